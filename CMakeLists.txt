@@ -1,0 +1,150 @@
+cmake_minimum_required(VERSION 3.18)
+project(tlbf VERSION 0.1 LANGUAGES C CXX)
+
+# One build: a static library per module, the `tlbf` program, tests (cmocka
+# under ctest) and benchmarks. Dependencies are Debian 12 packages only;
+# scripts/setup.sh installs them.
+
+set(CMAKE_C_STANDARD 17)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(TLBF_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(TLBF_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TLBF_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+set(TLBF_WARNINGS -Wall -Wextra)
+set(TLBF_C_WARNINGS ${TLBF_WARNINGS} -Wpedantic)
+if(TLBF_WERROR)
+  list(APPEND TLBF_WARNINGS -Werror)
+  list(APPEND TLBF_C_WARNINGS -Werror)
+endif()
+if(TLBF_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(Simbody 3.7 CONFIG REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+pkg_check_modules(GSL REQUIRED IMPORTED_TARGET gsl)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
+pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
+pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
+pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+
+function(tlbf_c_target t)
+  target_compile_options(${t} PRIVATE $<$<COMPILE_LANGUAGE:C>:${TLBF_C_WARNINGS}>
+                                      $<$<COMPILE_LANGUAGE:CXX>:${TLBF_WARNINGS}>)
+endfunction()
+
+# --- tlbf_base: errors, functions, small helpers (every module links it)
+add_library(tlbf_base STATIC core/tlbf_base.c core/tlbf_function.c)
+target_include_directories(tlbf_base PUBLIC core)
+target_link_libraries(tlbf_base PUBLIC PkgConfig::GSL m)
+tlbf_c_target(tlbf_base)
+
+# --- simbody_bridge: C++17 behind a C header
+file(GLOB TLBF_BRIDGE_SOURCES CONFIGURE_DEPENDS simbody_bridge/*.cpp)
+add_library(tlbf_simbody STATIC ${TLBF_BRIDGE_SOURCES})
+target_include_directories(tlbf_simbody PUBLIC simbody_bridge)
+target_link_libraries(tlbf_simbody PUBLIC tlbf_base PRIVATE SimTKsimbody SimTKmath SimTKcommon)
+tlbf_c_target(tlbf_simbody)
+# Simbody's own headers are not warning-clean.
+target_compile_options(tlbf_simbody PRIVATE -Wno-unused-parameter -Wno-deprecated-copy)
+
+# --- muscles and meshes (C, no Simbody)
+set(TLBF_OPTIONAL_MODULES)
+foreach(mod muscles meshes)
+  file(GLOB _src CONFIGURE_DEPENDS ${mod}/*.c)
+  if(_src)
+    add_library(tlbf_${mod} STATIC ${_src})
+    target_include_directories(tlbf_${mod} PUBLIC ${mod})
+    target_link_libraries(tlbf_${mod} PUBLIC tlbf_base)
+    tlbf_c_target(tlbf_${mod})
+    list(APPEND TLBF_OPTIONAL_MODULES tlbf_${mod})
+  endif()
+endforeach()
+if(TARGET tlbf_meshes)
+  target_link_libraries(tlbf_meshes PUBLIC PkgConfig::ASSIMP)
+endif()
+
+# --- core: model description, readers, linear algebra, control, QP, drivers
+file(GLOB TLBF_CORE_SOURCES CONFIGURE_DEPENDS core/*.c)
+list(REMOVE_ITEM TLBF_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/core/tlbf_base.c
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/core/tlbf_function.c)
+add_library(tlbf_core STATIC ${TLBF_CORE_SOURCES})
+target_include_directories(tlbf_core PUBLIC core)
+target_link_libraries(tlbf_core PUBLIC tlbf_base tlbf_simbody ${TLBF_OPTIONAL_MODULES}
+  PkgConfig::IPOPT PkgConfig::JANSSON PkgConfig::LIBXML2 PkgConfig::LAPACKE
+  PkgConfig::OPENBLAS PkgConfig::PLPLOT m)
+tlbf_c_target(tlbf_core)
+
+# --- the tlbf program
+file(GLOB TLBF_CLI_SOURCES CONFIGURE_DEPENDS cli/*.c)
+add_executable(tlbf ${TLBF_CLI_SOURCES})
+target_link_libraries(tlbf PRIVATE tlbf_core)
+tlbf_c_target(tlbf)
+target_compile_definitions(tlbf PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# --- tests: every tests/test_*.c (or .cpp) is one cmocka executable under ctest
+enable_testing()
+if(DEFINED ENV{TLBF_REFERENCE_DATA})
+  set(TLBF_REFERENCE_DATA_DEFAULT "$ENV{TLBF_REFERENCE_DATA}")
+else()
+  get_filename_component(TLBF_REFERENCE_DATA_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+endif()
+set(TLBF_REFERENCE_DATA "${TLBF_REFERENCE_DATA_DEFAULT}" CACHE PATH "OpenSim reference data (../shared/data)")
+file(GLOB TLBF_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.c tests/test_*.cpp)
+foreach(src ${TLBF_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} tests/tlbf_test_util.c)
+  target_include_directories(${name} PRIVATE tests)
+  target_link_libraries(${name} PRIVATE tlbf_core PkgConfig::CMOCKA)
+  if(src MATCHES "\\.cpp$")
+    target_link_libraries(${name} PRIVATE SimTKsimbody SimTKmath SimTKcommon)
+  endif()
+  tlbf_c_target(${name})
+  target_compile_definitions(${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    TLBF_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES
+    ENVIRONMENT "TLBF_REFERENCE_DATA=${TLBF_REFERENCE_DATA};TLBF_EXE=$<TARGET_FILE:tlbf>;CMOCKA_MESSAGE_OUTPUT=stdout"
+    TIMEOUT 900)
+endforeach()
+
+# --- benchmarks: every benchmarks/<name>/ is one executable bench_<name>
+file(GLOB TLBF_BENCH_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS benchmarks/*)
+foreach(dir ${TLBF_BENCH_DIRS})
+  if(IS_DIRECTORY ${dir})
+    get_filename_component(name ${dir} NAME)
+    file(GLOB _bsrc CONFIGURE_DEPENDS ${dir}/*.c ${dir}/*.cpp)
+    if(_bsrc)
+      add_executable(bench_${name} ${_bsrc})
+      target_link_libraries(bench_${name} PRIVATE tlbf_core SimTKsimbody SimTKmath SimTKcommon)
+      tlbf_c_target(bench_${name})
+      target_compile_options(bench_${name} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-unused-parameter -Wno-deprecated-copy>)
+      target_compile_definitions(bench_${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    endif()
+  endif()
+endforeach()
+
+# --- fuzzing (clang only)
+if(TLBF_FUZZ)
+  file(GLOB TLBF_FUZZ_SOURCES CONFIGURE_DEPENDS tests/fuzz_*.c)
+  foreach(src ${TLBF_FUZZ_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE tlbf_core)
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()

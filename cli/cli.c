@@ -1,0 +1,120 @@
+/* cli.c - error printing and option parsing shared by the subcommands. */
+#include "cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int tlbf_cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    fputs("tlbf: error: ", stderr);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+    return TLBF_EXIT_FAIL;
+}
+
+int tlbf_cli_report(const tlbf_error *err)
+{
+    return tlbf_cli_error("%s", err && err->message[0] ? err->message
+                                   : tlbf_strerror(err ? err->code : TLBF_EINVAL));
+}
+
+void tlbf_cli_note(const char *fmt, ...)
+{
+    va_list ap;
+    fputs("tlbf: note: ", stderr);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+}
+
+int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_options,
+                   const char **positional, int max_positional, int *n_positional)
+{
+    *n_positional = 0;
+    for (int k = 0; k < n_options; ++k)
+        options[k].value = NULL;
+    for (int i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h"))
+            return -1;
+        if (a[0] == '-' && a[1] == '-') {
+            const char *eq = strchr(a, '=');
+            size_t len = eq ? (size_t)(eq - a) : strlen(a);
+            int found = 0;
+            for (int k = 0; k < n_options; ++k) {
+                if (strlen(options[k].name) == len && !strncmp(options[k].name, a, len)) {
+                    found = 1;
+                    if (options[k].takes_value) {
+                        if (eq)
+                            options[k].value = eq + 1;
+                        else if (i + 1 < argc)
+                            options[k].value = argv[++i];
+                        else {
+                            tlbf_cli_error("%s: option %s needs a value", argv[0], options[k].name);
+                            return TLBF_EXIT_USAGE;
+                        }
+                    } else {
+                        if (eq) {
+                            tlbf_cli_error("%s: option %s takes no value", argv[0], options[k].name);
+                            return TLBF_EXIT_USAGE;
+                        }
+                        options[k].value = "1";
+                    }
+                    break;
+                }
+            }
+            if (!found) {
+                tlbf_cli_error("%s: unknown option '%s' (see 'tlbf %s --help')", argv[0], a, argv[0]);
+                return TLBF_EXIT_USAGE;
+            }
+        } else {
+            if (*n_positional >= max_positional) {
+                tlbf_cli_error("%s: unexpected argument '%s' (see 'tlbf %s --help')", argv[0], a,
+                               argv[0]);
+                return TLBF_EXIT_USAGE;
+            }
+            positional[(*n_positional)++] = a;
+        }
+    }
+    return 0;
+}
+
+int tlbf_cli_double(const char *option, const char *text, double *value)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (!text[0] || *end || errno || !isfinite(v)) {
+        tlbf_cli_error("%s: '%s' is not a finite number", option, text);
+        return TLBF_EXIT_USAGE;
+    }
+    *value = v;
+    return 0;
+}
+
+int tlbf_cli_int(const char *option, const char *text, long *value)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(text, &end, 10);
+    if (!text[0] || *end || errno) {
+        tlbf_cli_error("%s: '%s' is not an integer", option, text);
+        return TLBF_EXIT_USAGE;
+    }
+    *value = v;
+    return 0;
+}
+
+const char *tlbf_cli_source_dir(void)
+{
+    const char *env = getenv("TLBF_SOURCE_DIR");
+    return env && *env ? env : TLBF_SOURCE_DIR;
+}

@@ -1,0 +1,264 @@
+/* tlbf_model.h - the model description: plain data filled by the readers
+ * (native JSON, OpenSim .osim), validated, and compiled into a Simbody system
+ * by tlbf_system.h. Nothing here knows Simbody.
+ *
+ * Ownership: a tlbf_model_desc owns every string and array it points to;
+ * tlbf_model_desc_free releases them. Indices are 0-based. Body 0 is always
+ * the ground ("ground", mass 0, no joint). Units SI, angles in radians. */
+#ifndef TLBF_MODEL_H
+#define TLBF_MODEL_H
+
+#include "tlbf_base.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Location of a description element in its source file, for messages. */
+typedef struct tlbf_source_loc {
+    int line;   /* 0 when unknown (JSON values carry no line numbers) */
+} tlbf_source_loc;
+
+/* A frame offset: translation, then OpenSim body-fixed X-Y-Z rotation. */
+typedef struct tlbf_frame_desc {
+    double translation[3];
+    double rotation_xyz[3];
+} tlbf_frame_desc;
+
+typedef struct tlbf_mesh_desc {
+    char *file;         /* as written in the model (bare name or path) */
+    double scale[3];
+    int frame_body;     /* body the mesh is attached to */
+    tlbf_frame_desc offset; /* mesh frame in the body frame */
+} tlbf_mesh_desc;
+
+typedef struct tlbf_body_desc {
+    char *name;
+    double mass;
+    double mass_center[3];
+    double inertia[6];  /* about the mass centre, body axes: Ixx Iyy Izz Ixy Ixz Iyz */
+    tlbf_source_loc loc;
+} tlbf_body_desc;
+
+typedef enum tlbf_joint_type {
+    TLBF_JOINT_WELD = 0,
+    TLBF_JOINT_PIN,         /* rotation about the joint frame's z axis (OpenSim, Simbody) */
+    TLBF_JOINT_UNIVERSAL,   /* rotations about x then the new y */
+    TLBF_JOINT_GIMBAL,      /* body-fixed x-y-z rotations */
+    TLBF_JOINT_BALL,        /* 3 rotations (Euler angles in Simbody) */
+    TLBF_JOINT_FREE,        /* 3 rotations, 3 translations */
+    TLBF_JOINT_CUSTOM,      /* OpenSim CustomJoint: 6 function-driven axes */
+    TLBF_JOINT_TYPE_COUNT
+} tlbf_joint_type;
+
+/* One axis of a custom joint: the joint moves by function(coords) about
+ * (axes 0..2, rotations) or along (axes 3..5, translations) `axis`, given in
+ * the joint's parent frame. n_coords == 0 means a constant function. */
+typedef struct tlbf_axis_desc {
+    double axis[3];
+    int n_coords;
+    int coords[6];          /* model coordinate indices, the function's arguments */
+    tlbf_function function; /* n_args == n_coords */
+} tlbf_axis_desc;
+
+typedef struct tlbf_joint_desc {
+    char *name;
+    tlbf_joint_type type;
+    int parent;             /* body index */
+    int child;              /* body index; each non-ground body is the child of one joint */
+    tlbf_frame_desc in_parent;  /* joint frame in the parent body */
+    tlbf_frame_desc in_child;   /* joint frame in the child body */
+    int n_coords;           /* mobilities: WELD 0, PIN 1, UNIVERSAL 2, GIMBAL/BALL 3, FREE 6, CUSTOM k */
+    int coords[6];          /* model coordinate indices in mobility order */
+    tlbf_axis_desc axes[6]; /* CUSTOM only: x/y/z rotation slots then translations,
+                               in the order OpenSim's SpatialTransform lists them */
+    tlbf_source_loc loc;
+} tlbf_joint_desc;
+
+typedef enum tlbf_motion_type {
+    TLBF_MOTION_ROTATIONAL = 0,
+    TLBF_MOTION_TRANSLATIONAL,
+    TLBF_MOTION_COUPLED
+} tlbf_motion_type;
+
+typedef struct tlbf_coordinate_desc {
+    char *name;
+    int joint;              /* owning joint index */
+    tlbf_motion_type motion;
+    double range[2];        /* [min, max] */
+    double default_value;
+    double default_speed;
+    int locked;             /* held at default_value: compiled out of the dynamics */
+    int clamped;            /* range enforced */
+    tlbf_source_loc loc;
+} tlbf_coordinate_desc;
+
+/* q[dependent] = function(q[independent[0..n)]) (OpenSim CoordinateCouplerConstraint,
+ * scale factor folded into function.scale). */
+typedef struct tlbf_coupling_desc {
+    char *name;
+    int dependent;
+    int n_independent;
+    int independent[6];
+    tlbf_function function;
+    int active;
+    tlbf_source_loc loc;
+} tlbf_coupling_desc;
+
+/* ------------------------------------------------------ muscles and paths */
+
+typedef enum tlbf_path_point_type {
+    TLBF_POINT_FIXED = 0,
+    TLBF_POINT_CONDITIONAL, /* active while coordinate is inside range */
+    TLBF_POINT_MOVING       /* location[k] = function_k(coordinate_k) */
+} tlbf_path_point_type;
+
+typedef struct tlbf_path_point_desc {
+    char *name;
+    tlbf_path_point_type type;
+    int body;
+    double location[3];     /* FIXED, CONDITIONAL */
+    int coordinate;         /* CONDITIONAL */
+    double range[2];        /* CONDITIONAL */
+    int moving_coordinate[3];       /* MOVING: x, y, z; -1 = constant */
+    tlbf_function moving_function[3];
+    tlbf_source_loc loc;
+} tlbf_path_point_desc;
+
+typedef enum tlbf_wrap_type {
+    TLBF_WRAP_SPHERE = 0,
+    TLBF_WRAP_CYLINDER,
+    TLBF_WRAP_ELLIPSOID,
+    TLBF_WRAP_TORUS
+} tlbf_wrap_type;
+
+typedef struct tlbf_wrap_object_desc {
+    char *name;
+    tlbf_wrap_type type;
+    int body;
+    tlbf_frame_desc frame;  /* translation and xyz_body_rotation */
+    double radius;          /* sphere, cylinder */
+    double length;          /* cylinder */
+    double radii[3];        /* ellipsoid semi-axes */
+    double inner_radius, outer_radius; /* torus */
+    char quadrant[4];       /* "all", "x", "-x", "y", "-y", "z", "-z" */
+    int active;
+    tlbf_source_loc loc;
+} tlbf_wrap_object_desc;
+
+typedef struct tlbf_path_wrap_desc {
+    int wrap_object;        /* index into wrap_objects */
+    char *method;           /* "hybrid", "midpoint", "axial" or "" (default) */
+    int range[2];           /* path point range (1-based as OpenSim), -1 -1 = all */
+} tlbf_path_wrap_desc;
+
+typedef struct tlbf_param {
+    char *name;
+    double value;
+} tlbf_param;
+
+typedef struct tlbf_muscle_desc {
+    char *name;
+    char *class_name;       /* "Thelen2003Muscle", "Schutte1993Muscle", "PathActuator", ... */
+    double max_isometric_force;
+    double optimal_fiber_length;
+    double tendon_slack_length;
+    double pennation_angle;
+    double max_contraction_velocity;
+    int n_params;           /* further numeric parameters, by OpenSim name */
+    tlbf_param *params;
+    int n_points;
+    tlbf_path_point_desc *points;
+    int n_wraps;
+    tlbf_path_wrap_desc *wraps;
+    tlbf_source_loc loc;
+} tlbf_muscle_desc;
+
+/* ----------------------------------------------------------- the model */
+
+typedef struct tlbf_model_desc {
+    char *name;
+    char *source;           /* file it was read from ("" if built in memory) */
+    double gravity[3];
+    int n_metadata;         /* free-form key/value strings (credits, sources) */
+    char **metadata_keys;
+    char **metadata_values;
+    int n_bodies;    tlbf_body_desc *bodies;        /* bodies[0] is ground */
+    int n_joints;    tlbf_joint_desc *joints;
+    int n_coords;    tlbf_coordinate_desc *coords;
+    int n_couplings; tlbf_coupling_desc *couplings;
+    int n_muscles;   tlbf_muscle_desc *muscles;
+    int n_wrap_objects; tlbf_wrap_object_desc *wrap_objects;
+    int n_meshes;    tlbf_mesh_desc *meshes;
+} tlbf_model_desc;
+
+/* An empty model holding only the ground body. */
+int tlbf_model_desc_init(tlbf_model_desc *d, const char *name, tlbf_error *err);
+void tlbf_model_desc_free(tlbf_model_desc *d);
+int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_error *err);
+
+/* 1 if a and b describe the same model (every field, numbers bit-for-bit). */
+int tlbf_model_desc_equal(const tlbf_model_desc *a, const tlbf_model_desc *b);
+
+/* Lookups by name; -1 when absent. */
+int tlbf_model_find_body(const tlbf_model_desc *d, const char *name);
+int tlbf_model_find_joint(const tlbf_model_desc *d, const char *name);
+int tlbf_model_find_coordinate(const tlbf_model_desc *d, const char *name);
+int tlbf_model_find_muscle(const tlbf_model_desc *d, const char *name);
+
+/* Check everything the compiler relies on: tree topology (one parent, no
+ * cycle, reachable from ground), unique names, positive masses and physical
+ * inertias (principal moments >= 0 obeying the triangle inequality), finite
+ * numbers, valid indices, functions prepared. Messages name the source file,
+ * the element and, where known, the line. */
+int tlbf_model_desc_validate(const tlbf_model_desc *d, tlbf_error *err);
+
+/* Number of independent degrees of freedom: unlocked coordinates minus
+ * active couplings whose dependent coordinate is unlocked. */
+int tlbf_model_dof(const tlbf_model_desc *d);
+int tlbf_model_unlocked_coordinates(const tlbf_model_desc *d);
+
+/* ----------------------------------------------------------- native JSON */
+
+/* Read a native model (docs/model-format.md). A file may hold several
+ * variants ("variants": {...}); `variant` selects one (NULL = the file's
+ * default_variant). Validates before returning. */
+int tlbf_model_read_json(const char *path, const char *variant,
+                         tlbf_model_desc *d, tlbf_error *err);
+int tlbf_model_read_json_string(const char *text, const char *source_name,
+                                const char *variant, tlbf_model_desc *d, tlbf_error *err);
+/* Names of the variants of a native file (caller frees each and the array). */
+int tlbf_model_json_variants(const char *path, char ***names, int *count, tlbf_error *err);
+
+int tlbf_model_write_json(const tlbf_model_desc *d, const char *path, tlbf_error *err);
+/* Returns a malloc'd string (caller frees). */
+int tlbf_model_write_json_string(const tlbf_model_desc *d, char **text, tlbf_error *err);
+
+/* --------------------------------------------------------- OpenSim .osim */
+
+typedef struct tlbf_osim_options {
+    int strict;             /* unsupported elements are errors, not notes */
+} tlbf_osim_options;
+
+/* Notes about elements the reader did not support ("file:line: element ...
+ * ignored"), collected instead of printed. */
+typedef struct tlbf_notes {
+    int count;
+    char **lines;
+} tlbf_notes;
+void tlbf_notes_free(tlbf_notes *n);
+
+int tlbf_model_read_osim(const char *path, const tlbf_osim_options *opt,
+                         tlbf_model_desc *d, tlbf_notes *notes, tlbf_error *err);
+int tlbf_model_read_osim_memory(const char *buf, size_t len, const char *source_name,
+                                const tlbf_osim_options *opt, tlbf_model_desc *d,
+                                tlbf_notes *notes, tlbf_error *err);
+
+/* Any model by extension: .osim, otherwise native JSON. */
+int tlbf_model_read(const char *path, const char *variant, const tlbf_osim_options *opt,
+                    tlbf_model_desc *d, tlbf_notes *notes, tlbf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

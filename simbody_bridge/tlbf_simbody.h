@@ -1,0 +1,187 @@
+/* tlbf_simbody.h - a self-contained C binding of Simbody 3.7.
+ *
+ * A builder assembles bodies, joints (with function-driven axes) and
+ * coordinate couplings; tlbf_sb_build turns it into an immutable model
+ * (a Simbody MultibodySystem). States are mutable and belong to one thread:
+ * one model, many states (MuJoCo's mjModel/mjData split).
+ *
+ * Conventions (MATH.md section 2): the equations of motion read
+ *     M udot + b + g - Phi^T lambda = tau,   phi(q) = 0,
+ * so g = dV/dq (the gravity load), b the Coriolis/centrifugal force, and
+ * lambda has the framework's sign (Phi^T lambda = -G^T lambda_simbody).
+ * All matrices are column-major with leading dimension = number of rows.
+ * Ball and free joints use Euler angles (nq == nu); for them u is an angular
+ * velocity, not qdot; Jacobians are with respect to u.
+ *
+ * No C++ type or exception crosses this header: every exception becomes a
+ * TLBF_ESIMBODY error with Simbody's message. Simbody's console output is
+ * silenced. Nothing here prints, exits or aborts on bad input. */
+#ifndef TLBF_SIMBODY_H
+#define TLBF_SIMBODY_H
+
+#include "tlbf_base.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct tlbf_sb_builder tlbf_sb_builder;
+typedef struct tlbf_sb_model tlbf_sb_model;
+typedef struct tlbf_sb_state tlbf_sb_state;
+typedef struct tlbf_sb_integrator tlbf_sb_integrator;
+
+/* A rigid transform: rotation R (column-major 3x3) and position p. */
+typedef struct tlbf_sb_transform {
+    double R[9];
+    double p[3];
+} tlbf_sb_transform;
+
+typedef enum tlbf_sb_joint_type {
+    TLBF_SB_WELD = 0,
+    TLBF_SB_PIN,          /* about z of the joint frame */
+    TLBF_SB_UNIVERSAL,    /* x, then new y */
+    TLBF_SB_GIMBAL,       /* body-fixed x-y-z */
+    TLBF_SB_BALL,         /* Euler angles */
+    TLBF_SB_FREE,         /* Euler angles + translation */
+    TLBF_SB_FUNCTION      /* OpenSim CustomJoint: Simbody MobilizedBody::FunctionBased */
+} tlbf_sb_joint_type;
+
+/* One axis of a function-based joint; the function is copied by the builder.
+ * args[] are indices into the joint's own mobilities (0..n_mobilities). */
+typedef struct tlbf_sb_axis {
+    double axis[3];                 /* in the joint's parent frame (F) */
+    const tlbf_function *function;  /* NULL: constant 0 */
+    int n_args;
+    int args[6];
+} tlbf_sb_axis;
+
+typedef struct tlbf_sb_joint {
+    tlbf_sb_joint_type type;
+    tlbf_sb_transform X_PF;   /* joint frame F in the parent body */
+    tlbf_sb_transform X_BM;   /* joint frame M in the child body */
+    int n_mobilities;         /* TLBF_SB_FUNCTION only (1..6) */
+    tlbf_sb_axis axes[6];     /* TLBF_SB_FUNCTION only: 3 rotations then 3 translations */
+} tlbf_sb_joint;
+
+/* ------------------------------------------------------------- building */
+
+int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder **b, tlbf_error *err);
+void tlbf_sb_builder_free(tlbf_sb_builder *b);
+
+/* Add a body on a joint to `parent` (0 = ground, else a returned index).
+ * inertia: about the mass centre in body axes, Ixx Iyy Izz Ixy Ixz Iyz.
+ * Returns the new body's index and the index of its first generalized
+ * coordinate (its mobilities are contiguous in q and u). */
+int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mass,
+                     const double mass_center[3], const double inertia[6],
+                     int parent, const tlbf_sb_joint *joint,
+                     int *body_index, int *first_q, tlbf_error *err);
+
+/* Holonomic coupling q[dependent] - f(q[independent[0..n)]) = 0. All
+ * couplings of a model become one Simbody constraint object; row order is
+ * the order of these calls. */
+int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_independent,
+                         const int *independent_q, const tlbf_function *f, tlbf_error *err);
+
+/* Consume the builder (freed in every case) and realize the topology. */
+int tlbf_sb_build(tlbf_sb_builder *b, tlbf_sb_model **m, tlbf_error *err);
+void tlbf_sb_model_free(tlbf_sb_model *m);
+
+int tlbf_sb_nq(const tlbf_sb_model *m);
+int tlbf_sb_nu(const tlbf_sb_model *m);
+int tlbf_sb_nconstraints(const tlbf_sb_model *m);   /* rows of Phi */
+int tlbf_sb_nbodies(const tlbf_sb_model *m);        /* including ground */
+const char *tlbf_sb_body_name(const tlbf_sb_model *m, int body);
+
+/* ---------------------------------------------------------------- states */
+
+/* A state at the model's default configuration (q = 0, u = 0, t = 0). */
+int tlbf_sb_state_create(const tlbf_sb_model *m, tlbf_sb_state **s, tlbf_error *err);
+int tlbf_sb_state_copy(const tlbf_sb_model *m, const tlbf_sb_state *src, tlbf_sb_state **dst,
+                       tlbf_error *err);
+void tlbf_sb_state_free(tlbf_sb_state *s);
+
+int tlbf_sb_set_q(const tlbf_sb_model *m, tlbf_sb_state *s, const double *q, tlbf_error *err);
+int tlbf_sb_set_u(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u, tlbf_error *err);
+int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double t, tlbf_error *err);
+void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, double *q);
+void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, double *u);
+double tlbf_sb_get_time(const tlbf_sb_model *m, const tlbf_sb_state *s);
+
+/* ----------------------------------------------------- dynamics queries */
+/* Each call realizes the state to the stage it needs (cached by Simbody). */
+
+int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, double *M, tlbf_error *err);
+int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double *b, tlbf_error *err);
+int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double *g, tlbf_error *err);
+/* phi(q) (nc), Phi = dphi/du (nc x nu), Phidot*u (nc). */
+int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *s, double *phi, tlbf_error *err);
+int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phi, tlbf_error *err);
+int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phidot_u, tlbf_error *err);
+
+/* Simbody's own forward dynamics with applied generalized forces tau (nu):
+ * udot (nu) and lambda (nc, framework sign); either output may be NULL. */
+int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s, const double *tau,
+                             double *udot, double *lambda, tlbf_error *err);
+
+/* tau = M udot + b + g, ignoring constraints (OpenSim's inverse dynamics). */
+int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s, const double *udot,
+                             double *tau, tlbf_error *err);
+
+/* Station Jacobian (3 x nu) of a point fixed on `body` (body-frame coordinates)
+ * and its bias Jdot*u (3); either output may be NULL. */
+int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                             const double station[3], double *J, double *Jdot_u, tlbf_error *err);
+/* Frame Jacobian (6 x nu, angular rows first) of the frame on `body` at
+ * `station`, and its bias (6). */
+int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                           const double station[3], double *J, double *Jdot_u, tlbf_error *err);
+
+/* Ground-frame pose of a body; station position and velocity in ground. */
+int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                      tlbf_sb_transform *X_GB, tlbf_error *err);
+int tlbf_sb_station_position(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                             const double station[3], double p[3], tlbf_error *err);
+int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                             const double station[3], double v[3], tlbf_error *err);
+
+/* Kinetic and gravitational potential energy. */
+int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *kinetic,
+                   double *potential, tlbf_error *err);
+
+/* Simbody's realize(Acceleration) with zero applied force: the reference cost
+ * the benchmarks compare with. */
+int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_state *s, tlbf_error *err);
+
+/* ----------------------------------------------------------- integration */
+
+/* Applied generalized forces, called at every dynamics evaluation. `view`
+ * is the integrator's current state, realized through Velocity: every query
+ * above that needs no more than Velocity may be called on it. tau (nu) comes
+ * zeroed. A non-zero return stops the integration with that code. */
+typedef int (*tlbf_sb_force_fn)(void *user, const tlbf_sb_model *m, tlbf_sb_state *view,
+                                double *tau);
+
+typedef struct tlbf_sb_integrator_options {
+    double accuracy;              /* relative accuracy, e.g. 1e-8 */
+    double constraint_tolerance;  /* projection tolerance; 0 = accuracy */
+    double max_step;              /* 0 = unlimited */
+} tlbf_sb_integrator_options;
+
+/* Integrate s (the integrator keeps its own copy; s is written back after
+ * every step_to) with Simbody's Runge-Kutta-Merson and constraint projection.
+ * force may be NULL (no actuation). */
+int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
+                              const tlbf_sb_integrator_options *opt,
+                              tlbf_sb_force_fn force, void *user,
+                              tlbf_sb_integrator **it, tlbf_error *err);
+/* Advance to time t; afterwards s holds the state at t. */
+int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err);
+/* Steps taken and dynamics evaluations so far. */
+void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps, long *evaluations);
+void tlbf_sb_integrator_free(tlbf_sb_integrator *it);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
