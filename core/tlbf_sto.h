@@ -1,0 +1,55 @@
+/* tlbf_sto.h - OpenSim storage files (.sto, .mot): read both header
+ * generations (version=1 with endheader; the older "name / nRows= /
+ * nColumns=" form), write OpenSim 4's layout. Time is always the first
+ * column. Angles stay as the file has them: in_degrees says which. */
+#ifndef TLBF_STO_H
+#define TLBF_STO_H
+
+#include <stdio.h>
+#include "tlbf_base.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct tlbf_table {
+    char *name;         /* first header line */
+    int in_degrees;     /* header inDegrees=yes */
+    int n_rows;
+    int n_cols;         /* data columns, time excluded */
+    char **labels;      /* n_cols labels (time's label not included) */
+    double *time;       /* n_rows */
+    double *data;       /* row-major: data[r * n_cols + c] */
+    int capacity;       /* rows allocated */
+} tlbf_table;
+
+int tlbf_table_init(tlbf_table *t, const char *name, int n_cols, const char *const *labels,
+                    int in_degrees, tlbf_error *err);
+int tlbf_table_append(tlbf_table *t, double time, const double *row, tlbf_error *err);
+void tlbf_table_free(tlbf_table *t);
+int tlbf_table_find(const tlbf_table *t, const char *label);   /* -1 if absent */
+
+/* Read; errors name the file and line (bad numbers, short rows, missing
+ * endheader, non-monotonic time). */
+int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err);
+int tlbf_table_write(const char *path, const tlbf_table *t, tlbf_error *err);
+
+/* Streaming writer for simulations: rows reach the file as they come, so a
+ * run that stops early keeps what it wrote. */
+typedef struct tlbf_sto_writer {
+    FILE *f;
+    int n_cols;
+    long rows;
+    long nrows_offset;  /* where the nRows field sits, patched at close */
+    char *path;
+} tlbf_sto_writer;
+
+int tlbf_sto_writer_open(tlbf_sto_writer *w, const char *path, const char *name, int n_cols,
+                         const char *const *labels, int in_degrees, tlbf_error *err);
+int tlbf_sto_writer_row(tlbf_sto_writer *w, double time, const double *row, tlbf_error *err);
+int tlbf_sto_writer_close(tlbf_sto_writer *w, tlbf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
