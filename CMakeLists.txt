@@ -47,14 +47,15 @@ function(tlbf_c_target t)
 endfunction()
 
 # --- tlbf_base: errors, functions, small helpers (every module links it)
-add_library(tlbf_base STATIC core/tlbf_base.c core/tlbf_function.c)
+file(GLOB TLBF_BASE_SOURCES CONFIGURE_DEPENDS core/tlbf_base.c core/tlbf_function.c)
+add_library(tlbf_base STATIC ${TLBF_BASE_SOURCES})
 target_include_directories(tlbf_base PUBLIC core)
 target_link_libraries(tlbf_base PUBLIC PkgConfig::GSL m)
 tlbf_c_target(tlbf_base)
 
 # --- simbody_bridge: C++17 behind a C header
 file(GLOB TLBF_BRIDGE_SOURCES CONFIGURE_DEPENDS simbody_bridge/*.cpp)
-add_library(tlbf_simbody STATIC ${TLBF_BRIDGE_SOURCES})
+add_library(tlbf_simbody STATIC ${TLBF_BRIDGE_SOURCES} core/tlbf_base.h)
 target_include_directories(tlbf_simbody PUBLIC simbody_bridge)
 target_link_libraries(tlbf_simbody PUBLIC tlbf_base PRIVATE SimTKsimbody SimTKmath SimTKcommon)
 tlbf_c_target(tlbf_simbody)
