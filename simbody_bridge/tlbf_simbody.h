@@ -92,6 +92,9 @@ int tlbf_sb_nu(const tlbf_sb_model *m);
 int tlbf_sb_nconstraints(const tlbf_sb_model *m);   /* rows of Phi */
 int tlbf_sb_nbodies(const tlbf_sb_model *m);        /* including ground */
 const char *tlbf_sb_body_name(const tlbf_sb_model *m, int body);
+/* First generalized coordinate of a body's joint and how many it has (0 for
+ * ground and welds). Returns TLBF_EINVAL for a bad index. */
+int tlbf_sb_body_coordinates(const tlbf_sb_model *m, int body, int *first_q, int *nq);
 
 /* ---------------------------------------------------------------- states */
 
@@ -107,6 +110,12 @@ int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double t, tlbf_er
 void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, double *q);
 void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, double *u);
 double tlbf_sb_get_time(const tlbf_sb_model *m, const tlbf_sb_state *s);
+
+/* Satisfy the couplings by moving only the dependent coordinates:
+ * q_dep = f(q_indep), then u_dep so that Phi u = 0 (System::project would
+ * move the independent coordinates too). TLBF_EUNSUPPORTED when a dependent
+ * is a ball/free angle, TLBF_EMAXITER for cyclic couplings. */
+int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *s, tlbf_error *err);
 
 /* ----------------------------------------------------- dynamics queries */
 /* Each call realizes the state to the stage it needs (cached by Simbody). */

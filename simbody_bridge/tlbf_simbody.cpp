@@ -1,0 +1,1566 @@
+/* tlbf_simbody.cpp - the C binding of Simbody 3.7 declared in tlbf_simbody.h.
+ *
+ * Layout: a builder that only records plain data and validates it (so that
+ * Simbody, whose Debian build has assertions compiled in, never sees input it
+ * would abort on), tlbf_sb_build that turns the record into a
+ * MultibodySystem, states that wrap a SimTK::State plus per-state
+ * workspaces, the dynamics queries, and the integrator.
+ *
+ * Every extern "C" entry point catches every C++ exception (TLBF_ESIMBODY with
+ * Simbody's message, TLBF_ENOMEM for bad_alloc). */
+#include "tlbf_simbody.h"
+
+/* GCC 12 reports false -Warray-bounds positives inside Simbody's Vec/Mat
+ * templates (strided element loops) once they are inlined here. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+#include <Simbody.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <new>
+#include <string>
+#include <vector>
+
+using namespace SimTK;
+
+/* ============================================================ helpers */
+
+namespace {
+
+/* Simbody (CablePath in particular) writes to std::cout; nothing in tlbf is
+ * C++ besides this bridge, so the streams are muted once, process-wide
+ * (badbit makes every insertion a cheap no-op). Thread-safe through
+ * call_once. */
+void silence_console()
+{
+    static std::once_flag once;
+    std::call_once(once, [] {
+        std::cout.setstate(std::ios::badbit);
+        std::cerr.setstate(std::ios::badbit);
+        std::clog.setstate(std::ios::badbit);
+    });
+}
+
+/* Exception thrown from inside the force element to stop an integration when
+ * the user's callback fails; caught in tlbf_sb_integrator_step_to. */
+struct CallbackStop {
+    int code;
+};
+
+int fail(tlbf_error *err, int code, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+int fail(tlbf_error *err, int code, const char *fmt, ...)
+{
+    if (err) {
+        va_list ap;
+        va_start(ap, fmt);
+        err->code = code;
+        vsnprintf(err->message, sizeof err->message, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+/* Trim Simbody's multi-line exception text to something that fits. */
+int fail_exception(tlbf_error *err, const char *where, const std::exception &e)
+{
+    if (dynamic_cast<const std::bad_alloc *>(&e))
+        return fail(err, TLBF_ENOMEM, "%s: out of memory", where);
+    return fail(err, TLBF_ESIMBODY, "%s: Simbody: %s", where, e.what());
+}
+
+#define TLBF_SB_TRY try {
+#define TLBF_SB_CATCH(where)                                                    \
+    }                                                                           \
+    catch (const CallbackStop &stop) {                                          \
+        return fail(err, stop.code, "%s: force callback returned %d", where,    \
+                    stop.code);                                                 \
+    }                                                                           \
+    catch (const std::exception &e) {                                           \
+        return fail_exception(err, where, e);                                   \
+    }                                                                           \
+    catch (...) {                                                               \
+        return fail(err, TLBF_ESIMBODY, "%s: unknown C++ exception", where);    \
+    }
+
+bool finite3(const double v[3])
+{
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+/* Number of q (== u, Euler angles for ball/free) of a joint type. */
+int joint_dofs(const tlbf_sb_joint &j)
+{
+    switch (j.type) {
+    case TLBF_SB_WELD: return 0;
+    case TLBF_SB_PIN: return 1;
+    case TLBF_SB_UNIVERSAL: return 2;
+    case TLBF_SB_GIMBAL: return 3;
+    case TLBF_SB_BALL: return 3;
+    case TLBF_SB_FREE: return 6;
+    case TLBF_SB_FUNCTION: return j.n_mobilities;
+    default: return -1;
+    }
+}
+
+/* Validate a tlbf transform (finite, R a proper rotation to 1e-6) and
+ * convert it, re-orthonormalizing R to machine precision. */
+int to_transform(const tlbf_sb_transform &X, Transform &out, const char *what,
+                 const std::string &body, tlbf_error *err)
+{
+    for (int i = 0; i < 9; ++i)
+        if (!std::isfinite(X.R[i]))
+            return fail(err, TLBF_ENUMERIC, "body '%s': %s rotation entry %d is %g (not finite)",
+                        body.c_str(), what, i, X.R[i]);
+    if (!finite3(X.p))
+        return fail(err, TLBF_ENUMERIC, "body '%s': %s position (%g, %g, %g) is not finite",
+                    body.c_str(), what, X.p[0], X.p[1], X.p[2]);
+    Mat33 R;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            R(i, j) = X.R[i + 3 * j];
+    const Mat33 E = ~R * R - Mat33(1);
+    double worst = 0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            worst = std::max(worst, std::fabs(E(i, j)));
+    if (worst > 1e-6 || det(R) <= 0)
+        return fail(err, TLBF_EINVAL,
+                    "body '%s': %s rotation is not a proper rotation matrix "
+                    "(|R^T R - I| = %.3g, det = %.6g)", body.c_str(), what, worst, det(R));
+    Rotation rot;
+    rot.setRotationFromApproximateMat33(R);
+    out = Transform(rot, Vec3(X.p[0], X.p[1], X.p[2]));
+    return TLBF_OK;
+}
+
+/* Physical inertia about the mass centre: finite, positive semi-definite,
+ * principal moments obeying the triangle inequality (checked on the
+ * diagonal and the product bounds Simbody itself checks, with a small
+ * relative slack so that rounding in a file does not reject it). */
+int check_inertia(const double I[6], const std::string &body, tlbf_error *err)
+{
+    for (int k = 0; k < 6; ++k)
+        if (!std::isfinite(I[k]))
+            return fail(err, TLBF_ENUMERIC, "body '%s': inertia entry %d is %g (not finite)",
+                        body.c_str(), k, I[k]);
+    const double xx = I[0], yy = I[1], zz = I[2], xy = I[3], xz = I[4], yz = I[5];
+    const double scale = std::max(std::fabs(xx) + std::fabs(yy) + std::fabs(zz), 1e-300);
+    const double slop = 1e-9 * scale;
+    if (xx < -slop || yy < -slop || zz < -slop)
+        return fail(err, TLBF_ENUMERIC,
+                    "body '%s': negative moment of inertia (Ixx %g, Iyy %g, Izz %g)",
+                    body.c_str(), xx, yy, zz);
+    if (xx + yy + slop < zz || xx + zz + slop < yy || yy + zz + slop < xx)
+        return fail(err, TLBF_ENUMERIC,
+                    "body '%s': moments of inertia (%g, %g, %g) violate the triangle "
+                    "inequality (no rigid body has them)", body.c_str(), xx, yy, zz);
+    if (xx + slop < 2 * std::fabs(yz) || yy + slop < 2 * std::fabs(xz) ||
+        zz + slop < 2 * std::fabs(xy))
+        return fail(err, TLBF_ENUMERIC,
+                    "body '%s': products of inertia (%g, %g, %g) too large for the moments "
+                    "(%g, %g, %g)", body.c_str(), xy, xz, yz, xx, yy, zz);
+    /* positive semi-definite: all principal minors >= 0 (relative slack) */
+    const double m2a = xx * yy - xy * xy, m2b = xx * zz - xz * xz, m2c = yy * zz - yz * yz;
+    const double d3 = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+    const double s2 = 1e-9 * scale * scale, s3 = 1e-9 * scale * scale * scale;
+    if (m2a < -s2 || m2b < -s2 || m2c < -s2 || d3 < -s3)
+        return fail(err, TLBF_ENUMERIC,
+                    "body '%s': inertia matrix is not positive semi-definite", body.c_str());
+    return TLBF_OK;
+}
+
+/* Owned deep copy of a tlbf_function (prepared), shared by the Simbody
+ * Function wrappers (read-only after build, so safe across threads). */
+struct FnDeleter {
+    void operator()(tlbf_function *f) const
+    {
+        tlbf_function_free(f);
+        delete f;
+    }
+};
+using FnPtr = std::shared_ptr<tlbf_function>;
+
+int copy_function(const tlbf_function *src, FnPtr &out, const char *what, tlbf_error *err)
+{
+    std::unique_ptr<tlbf_function> f(new tlbf_function());
+    std::memset(f.get(), 0, sizeof *f);
+    tlbf_error e{};
+    int rc = tlbf_function_copy(f.get(), src, &e);
+    if (rc == TLBF_OK)
+        rc = tlbf_function_prepare(f.get(), &e);
+    if (rc != TLBF_OK) {
+        tlbf_function_free(f.get());
+        return fail(err, rc, "%s: %s", what, e.message);
+    }
+    out = FnPtr(f.release(), FnDeleter());
+    return TLBF_OK;
+}
+
+/* A SimTK::Function evaluated by tlbf's own evaluator (core/tlbf_function.c),
+ * so that the bridge and the C side compute the same numbers. */
+class TlbfFunction : public SimTK::Function {
+public:
+    TlbfFunction(FnPtr f, int nargs) : f_(std::move(f)), nargs_(nargs) {}
+    Real calcValue(const Vector &x) const override
+    {
+        double buf[6] = {0, 0, 0, 0, 0, 0};
+        for (int i = 0; i < nargs_ && i < 6; ++i)
+            buf[i] = x[i];
+        return tlbf_function_value(f_.get(), buf);
+    }
+    Real calcDerivative(const Array_<int> &comp, const Vector &x) const override
+    {
+        const int order = (int)comp.size();
+        if (order < 1)
+            return calcValue(x);
+        if (order > 3)
+            return 0.0; /* every tlbf function is at most cubic piecewise */
+        double buf[6] = {0, 0, 0, 0, 0, 0};
+        for (int i = 0; i < nargs_ && i < 6; ++i)
+            buf[i] = x[i];
+        int c[3] = {comp[0], order > 1 ? comp[1] : 0, order > 2 ? comp[2] : 0};
+        return tlbf_function_derivative(f_.get(), buf, order, c);
+    }
+    int getArgumentSize() const override { return nargs_; }
+    int getMaxDerivativeOrder() const override { return 3; }
+    SimTK::Function *clone() const override { return new TlbfFunction(*this); }
+
+private:
+    FnPtr f_;
+    int nargs_;
+};
+
+struct AxisRec {
+    Vec3 axis;
+    FnPtr fn;     /* null: constant 0 */
+    int n_args;
+    int args[6];
+};
+
+struct BodyRec {
+    std::string name;
+    double mass;
+    Vec3 com;
+    double inertia[6];
+    int parent;
+    tlbf_sb_joint_type type;
+    Transform X_PF, X_BM;
+    int nmob;
+    AxisRec axes[6];
+    int first_q;
+    int nq;
+};
+
+struct CouplingRec {
+    int dep;
+    std::vector<int> indep;
+    FnPtr fn;
+};
+
+} // namespace
+
+/* ============================================================ handles */
+
+struct tlbf_sb_builder {
+    Vec3 gravity;
+    std::vector<BodyRec> bodies; /* bodies[0] is ground (unused fields) */
+    std::vector<CouplingRec> couplings;
+    int nq = 0;
+};
+
+namespace {
+struct IntegContext;
+thread_local IntegContext *tls_integ = nullptr;
+} // namespace
+
+struct tlbf_sb_model {
+    MultibodySystem sys;
+    SimbodyMatterSubsystem matter;
+    GeneralForceSubsystem forces;
+    Force::Gravity gravity;
+    Force::DiscreteForces applied;
+    State defaultState;
+    int nq = 0, nu = 0, nc = 0, nb = 0;
+    std::vector<std::string> names;
+    std::vector<int> first_q, body_nq;
+    std::vector<int> dep_q;        /* dependent coordinate of each coupling row */
+    std::vector<char> dep_qdot_is_u; /* its u is its qdot (not a ball/free angle) */
+    tlbf_sb_model() : matter(sys), forces(sys) {}
+};
+
+struct tlbf_sb_state {
+    State own;
+    const State *cur = nullptr;   /* &own, or the integrator's state for a view */
+    bool view = false;
+    bool applied_set = false;     /* applied mobility forces are non-zero */
+    /* workspaces sized at creation: no allocation in per-step calls */
+    Matrix mat;
+    Vector vec, vec2, vec3;
+    Vector_<SpatialVec> bodyF;
+    const State &st() const { return *cur; }
+};
+
+namespace {
+
+/* ------------------------------------------------- the coupling constraint */
+
+/* All couplings q_dep - f(q_indep) = 0 as one holonomic Custom constraint
+ * (measured 1.5x faster than one CoordinateCoupler per row). Velocity and
+ * acceleration errors are the exact time derivatives; the generalized
+ * constraint force of row r is lambda_r * d perr_r / dq. */
+class CouplingConstraint : public Constraint::Custom::Implementation {
+public:
+    struct Ref {
+        ConstrainedMobilizerIndex mob;
+        MobilizerQIndex which;
+    };
+    struct Row {
+        Ref dep;
+        std::vector<Ref> indep;
+        FnPtr fn;
+    };
+
+    CouplingConstraint(SimbodyMatterSubsystem &matter, const std::vector<CouplingRec> &recs,
+                       const std::vector<int> &qbody, const std::vector<int> &qoff)
+        : Implementation(matter, (int)recs.size(), 0, 0)
+    {
+        std::vector<int> cmi(matter.getNumBodies(), -1);
+        auto ref = [&](int q) {
+            const int b = qbody[q];
+            if (cmi[b] < 0)
+                cmi[b] = (int)addConstrainedMobilizer(
+                    matter.getMobilizedBody(MobilizedBodyIndex(b)));
+            return Ref{ConstrainedMobilizerIndex(cmi[b]), MobilizerQIndex(qoff[q])};
+        };
+        for (const CouplingRec &c : recs) {
+            Row r;
+            r.dep = ref(c.dep);
+            for (int q : c.indep)
+                r.indep.push_back(ref(q));
+            r.fn = c.fn;
+            rows_.push_back(std::move(r));
+        }
+    }
+    Implementation *clone() const override { return new CouplingConstraint(*this); }
+
+    void calcPositionErrors(const State &s, const Array_<Transform, ConstrainedBodyIndex> &,
+                            const Array_<Real, ConstrainedQIndex> &cq,
+                            Array_<Real> &perr) const override
+    {
+        double x[6];
+        for (size_t r = 0; r < rows_.size(); ++r) {
+            const Row &row = rows_[r];
+            for (size_t k = 0; k < row.indep.size(); ++k)
+                x[k] = getOneQ(s, cq, row.indep[k].mob, row.indep[k].which);
+            perr[(unsigned)r] = getOneQ(s, cq, row.dep.mob, row.dep.which) -
+                                tlbf_function_value(row.fn.get(), x);
+        }
+    }
+
+    void calcPositionDotErrors(const State &s, const Array_<SpatialVec, ConstrainedBodyIndex> &,
+                               const Array_<Real, ConstrainedQIndex> &cqd,
+                               Array_<Real> &pverr) const override
+    {
+        double x[6];
+        for (size_t r = 0; r < rows_.size(); ++r) {
+            const Row &row = rows_[r];
+            const int n = (int)row.indep.size();
+            for (int k = 0; k < n; ++k)
+                x[k] = getOneQFromState(s, row.indep[k].mob, row.indep[k].which);
+            double v = getOneQDot(s, cqd, row.dep.mob, row.dep.which);
+            for (int k = 0; k < n; ++k)
+                v -= tlbf_function_derivative(row.fn.get(), x, 1, &k) *
+                     getOneQDot(s, cqd, row.indep[k].mob, row.indep[k].which);
+            pverr[(unsigned)r] = v;
+        }
+    }
+
+    void calcPositionDotDotErrors(const State &s,
+                                  const Array_<SpatialVec, ConstrainedBodyIndex> &,
+                                  const Array_<Real, ConstrainedQIndex> &cqdd,
+                                  Array_<Real> &paerr) const override
+    {
+        double x[6], xd[6];
+        for (size_t r = 0; r < rows_.size(); ++r) {
+            const Row &row = rows_[r];
+            const int n = (int)row.indep.size();
+            for (int k = 0; k < n; ++k) {
+                x[k] = getOneQFromState(s, row.indep[k].mob, row.indep[k].which);
+                xd[k] = getOneQDotFromState(s, row.indep[k].mob, row.indep[k].which);
+            }
+            double a = getOneQDotDot(s, cqdd, row.dep.mob, row.dep.which);
+            for (int k = 0; k < n; ++k) {
+                a -= tlbf_function_derivative(row.fn.get(), x, 1, &k) *
+                     getOneQDotDot(s, cqdd, row.indep[k].mob, row.indep[k].which);
+                for (int l = 0; l < n; ++l) {
+                    const int c[2] = {k, l};
+                    a -= tlbf_function_derivative(row.fn.get(), x, 2, c) * xd[k] * xd[l];
+                }
+            }
+            paerr[(unsigned)r] = a;
+        }
+    }
+
+    void addInPositionConstraintForces(const State &s, const Array_<Real> &lambda,
+                                       Array_<SpatialVec, ConstrainedBodyIndex> &,
+                                       Array_<Real, ConstrainedQIndex> &qForces) const override
+    {
+        double x[6];
+        for (size_t r = 0; r < rows_.size(); ++r) {
+            const Row &row = rows_[r];
+            const int n = (int)row.indep.size();
+            for (int k = 0; k < n; ++k)
+                x[k] = getOneQFromState(s, row.indep[k].mob, row.indep[k].which);
+            const Real L = lambda[(unsigned)r];
+            addInOneQForce(s, row.dep.mob, row.dep.which, L, qForces);
+            for (int k = 0; k < n; ++k)
+                addInOneQForce(s, row.indep[k].mob, row.indep[k].which,
+                               -L * tlbf_function_derivative(row.fn.get(), x, 1, &k), qForces);
+        }
+    }
+
+private:
+    std::vector<Row> rows_;
+};
+
+/* ------------------------------------------------------ the force callback */
+
+struct IntegContext {
+    tlbf_sb_force_fn fn = nullptr;
+    void *user = nullptr;
+    const tlbf_sb_model *model = nullptr;
+    tlbf_sb_state view;
+    std::vector<double> tau;
+    int rc = 0;
+    long evals = 0;
+};
+
+/* Applies the generalized forces of the integrator currently stepping on this
+ * thread (tls_integ); adds nothing outside tlbf_sb_integrator_step_to. */
+class CallbackForce : public Force::Custom::Implementation {
+public:
+    void calcForce(const State &s, Vector_<SpatialVec> &, Vector_<Vec3> &,
+                   Vector &mobilityForces) const override
+    {
+        IntegContext *c = tls_integ;
+        if (!c || !c->fn)
+            return;
+        ++c->evals;
+        const int nu = s.getNU();
+        std::fill(c->tau.begin(), c->tau.end(), 0.0);
+        c->view.cur = &s;
+        const int rc = c->fn(c->user, c->model, &c->view, c->tau.data());
+        c->view.cur = nullptr;
+        if (rc != 0) {
+            c->rc = rc;
+            throw CallbackStop{rc};
+        }
+        for (int i = 0; i < nu; ++i) {
+            if (!std::isfinite(c->tau[i])) {
+                c->rc = TLBF_ENUMERIC;
+                throw CallbackStop{TLBF_ENUMERIC};
+            }
+            mobilityForces[i] += c->tau[i];
+        }
+    }
+    Real calcPotentialEnergy(const State &) const override { return 0; }
+};
+
+/* ------------------------------------------------------------ validation */
+
+int check_model_state(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,
+                      tlbf_error *err)
+{
+    if (!m || !s)
+        return fail(err, TLBF_EINVAL, "%s: NULL model or state", where);
+    if (!s->cur)
+        return fail(err, TLBF_EINVAL,
+                    "%s: the state is a callback view used outside its callback", where);
+    return TLBF_OK;
+}
+
+int check_body(const tlbf_sb_model *m, int body, const char *where, tlbf_error *err)
+{
+    if (body < 0 || body >= m->nb)
+        return fail(err, TLBF_EINVAL, "%s: body index %d out of range (0..%d)", where, body,
+                    m->nb - 1);
+    return TLBF_OK;
+}
+
+int check_writable(const tlbf_sb_state *s, const char *where, tlbf_error *err)
+{
+    if (s->view)
+        return fail(err, TLBF_EINVAL,
+                    "%s: the state passed to a force callback is read-only", where);
+    return TLBF_OK;
+}
+
+void realize(const tlbf_sb_model *m, const tlbf_sb_state *s, Stage stage)
+{
+    if (s->st().getSystemStage() < stage)
+        m->sys.realize(s->st(), stage);
+}
+
+void copy_out(const Matrix &A, double *out)
+{
+    const int r = A.nrow(), c = A.ncol();
+    for (int j = 0; j < c; ++j)
+        for (int i = 0; i < r; ++i)
+            out[i + (size_t)r * j] = A(i, j);
+}
+
+/* Gram-Schmidt completion of a joint's axis triple: used axes are kept,
+ * unused ones are filled with unit vectors orthogonal to them. Returns
+ * false when the used axes are linearly dependent. */
+bool complete_axes(AxisRec *ax, const std::string &body, const char *kind, tlbf_error *err)
+{
+    Vec3 basis[3];
+    int nb = 0;
+    for (int i = 0; i < 3; ++i) {
+        if (!ax[i].fn)
+            continue;
+        Vec3 v = ax[i].axis;
+        for (int k = 0; k < nb; ++k)
+            v -= dot(v, basis[k]) * basis[k];
+        if (v.norm() < 1e-6) {
+            fail(err, TLBF_EINVAL,
+                 "body '%s': function joint %s axis %d is parallel to another used axis",
+                 body.c_str(), kind, i);
+            return false;
+        }
+        basis[nb++] = v / v.norm();
+    }
+    const Vec3 cand[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+    for (int i = 0; i < 3; ++i) {
+        if (ax[i].fn)
+            continue;
+        /* keep a given unused axis if it is independent, else pick one */
+        Vec3 best(0);
+        double bestn = 0;
+        for (int c = -1; c < 3; ++c) {
+            Vec3 v = c < 0 ? ax[i].axis : cand[c];
+            if (!(v.norm() > 0))
+                continue;
+            v = v / v.norm();
+            for (int k = 0; k < nb; ++k)
+                v -= dot(v, basis[k]) * basis[k];
+            const double n = v.norm();
+            if (c < 0 && n > 1e-3) {
+                best = v;
+                bestn = n;
+                break;
+            }
+            if (n > bestn) {
+                best = v;
+                bestn = n;
+            }
+        }
+        best = best / bestn;
+        basis[nb++] = best;
+        ax[i].axis = best;
+    }
+    return true;
+}
+
+} // namespace
+
+/* ============================================================ building */
+
+extern "C" int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder **b,
+                                      tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!b)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_builder_create: NULL output");
+    *b = nullptr;
+    if (gravity && !finite3(gravity))
+        return fail(err, TLBF_ENUMERIC, "tlbf_sb_builder_create: gravity (%g, %g, %g) is not finite",
+                    gravity[0], gravity[1], gravity[2]);
+    silence_console();
+    std::unique_ptr<tlbf_sb_builder> nb(new tlbf_sb_builder());
+    nb->gravity = gravity ? Vec3(gravity[0], gravity[1], gravity[2]) : Vec3(0);
+    BodyRec ground{};
+    ground.name = "ground";
+    nb->bodies.push_back(ground);
+    *b = nb.release();
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_builder_create")
+}
+
+extern "C" void tlbf_sb_builder_free(tlbf_sb_builder *b)
+{
+    try {
+        delete b;
+    } catch (...) {
+    }
+}
+
+extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mass,
+                                const double mass_center[3], const double inertia[6], int parent,
+                                const tlbf_sb_joint *joint, int *body_index, int *first_q,
+                                tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!b || !mass_center || !inertia || !joint)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_add_body: NULL argument");
+    const int index = (int)b->bodies.size();
+    BodyRec r{};
+    r.name = name && *name ? std::string(name) : "body" + std::to_string(index);
+    const char *bn = r.name.c_str();
+    if (!std::isfinite(mass))
+        return fail(err, TLBF_ENUMERIC, "body '%s': mass is %g (not finite)", bn, mass);
+    if (mass < 0)
+        return fail(err, TLBF_ENUMERIC, "body '%s': negative mass %g", bn, mass);
+    if (!finite3(mass_center))
+        return fail(err, TLBF_ENUMERIC, "body '%s': mass centre (%g, %g, %g) is not finite", bn,
+                    mass_center[0], mass_center[1], mass_center[2]);
+    int rc = check_inertia(inertia, r.name, err);
+    if (rc)
+        return rc;
+    if (parent < 0 || parent >= index)
+        return fail(err, TLBF_EINVAL,
+                    "body '%s': unknown parent index %d (0 = ground, or 1..%d added before)", bn,
+                    parent, index - 1);
+    if ((int)joint->type < TLBF_SB_WELD || (int)joint->type > TLBF_SB_FUNCTION)
+        return fail(err, TLBF_EINVAL, "body '%s': unknown joint type %d", bn, (int)joint->type);
+    r.mass = mass;
+    r.com = Vec3(mass_center[0], mass_center[1], mass_center[2]);
+    std::memcpy(r.inertia, inertia, sizeof r.inertia);
+    r.parent = parent;
+    r.type = joint->type;
+    if ((rc = to_transform(joint->X_PF, r.X_PF, "joint X_PF", r.name, err)) ||
+        (rc = to_transform(joint->X_BM, r.X_BM, "joint X_BM", r.name, err)))
+        return rc;
+    if (r.type == TLBF_SB_FUNCTION) {
+        const int n = joint->n_mobilities;
+        if (n < 1 || n > 6)
+            return fail(err, TLBF_EINVAL, "body '%s': function joint with %d mobilities (1..6)",
+                        bn, n);
+        r.nmob = n;
+        std::vector<int> used(n, 0);
+        for (int a = 0; a < 6; ++a) {
+            const tlbf_sb_axis &in = joint->axes[a];
+            AxisRec &out = r.axes[a];
+            if (!finite3(in.axis))
+                return fail(err, TLBF_ENUMERIC, "body '%s': function joint axis %d is not finite",
+                            bn, a);
+            out.axis = Vec3(in.axis[0], in.axis[1], in.axis[2]);
+            out.n_args = 0;
+            if (!in.function)
+                continue;
+            if (!(out.axis.norm() > 1e-12))
+                return fail(err, TLBF_EINVAL,
+                            "body '%s': function joint axis %d has a function but a zero direction",
+                            bn, a);
+            out.axis = out.axis / out.axis.norm();
+            if (in.n_args < 0 || in.n_args > 6)
+                return fail(err, TLBF_EINVAL, "body '%s': function joint axis %d has %d arguments",
+                            bn, a, in.n_args);
+            if (in.function->type != TLBF_FN_CONSTANT && in.function->n_args != in.n_args)
+                return fail(err, TLBF_EINVAL,
+                            "body '%s': function joint axis %d lists %d coordinates but its "
+                            "function takes %d", bn, a, in.n_args, in.function->n_args);
+            for (int k = 0; k < in.n_args; ++k) {
+                if (in.args[k] < 0 || in.args[k] >= n)
+                    return fail(err, TLBF_EINVAL,
+                                "body '%s': function joint axis %d argument %d is mobility %d "
+                                "(0..%d)", bn, a, k, in.args[k], n - 1);
+                for (int l = 0; l < k; ++l)
+                    if (in.args[l] == in.args[k])
+                        return fail(err, TLBF_EINVAL,
+                                    "body '%s': function joint axis %d lists mobility %d twice",
+                                    bn, a, in.args[k]);
+                out.args[k] = in.args[k];
+                if (in.function->type != TLBF_FN_CONSTANT)
+                    used[in.args[k]] = 1;
+            }
+            out.n_args = in.n_args;
+            char what[128];
+            std::snprintf(what, sizeof what, "body '%s': function joint axis %d", bn, a);
+            if ((rc = copy_function(in.function, out.fn, what, err)))
+                return rc;
+        }
+        for (int k = 0; k < n; ++k)
+            if (!used[k])
+                return fail(err, TLBF_EINVAL,
+                            "body '%s': function joint mobility %d drives no axis (its mass "
+                            "matrix row would be zero)", bn, k);
+        if (!complete_axes(r.axes, r.name, "rotation", err) ||
+            !complete_axes(r.axes + 3, r.name, "translation", err))
+            return err ? err->code : TLBF_EINVAL;
+    }
+    r.nq = joint_dofs(*joint);
+    r.first_q = b->nq;
+    b->nq += r.nq;
+    b->bodies.push_back(std::move(r));
+    if (body_index)
+        *body_index = index;
+    if (first_q)
+        *first_q = b->bodies.back().first_q;
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_add_body")
+}
+
+extern "C" int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_independent,
+                                    const int *independent_q, const tlbf_function *f,
+                                    tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!b || !f || (n_independent > 0 && !independent_q))
+        return fail(err, TLBF_EINVAL, "tlbf_sb_add_coupling: NULL argument");
+    const int row = (int)b->couplings.size();
+    if (dependent_q < 0 || dependent_q >= b->nq)
+        return fail(err, TLBF_EINVAL,
+                    "coupling %d: dependent coordinate %d out of range (0..%d; add the bodies "
+                    "first)", row, dependent_q, b->nq - 1);
+    if (n_independent < 0 || n_independent > 6)
+        return fail(err, TLBF_EINVAL, "coupling %d: %d independent coordinates (0..6)", row,
+                    n_independent);
+    if (f->type != TLBF_FN_CONSTANT && f->n_args != n_independent)
+        return fail(err, TLBF_EINVAL,
+                    "coupling %d: %d independent coordinates but the function takes %d", row,
+                    n_independent, f->n_args);
+    CouplingRec c;
+    c.dep = dependent_q;
+    for (int k = 0; k < n_independent; ++k) {
+        const int q = independent_q[k];
+        if (q < 0 || q >= b->nq)
+            return fail(err, TLBF_EINVAL, "coupling %d: independent coordinate %d out of range "
+                        "(0..%d)", row, q, b->nq - 1);
+        if (q == dependent_q)
+            return fail(err, TLBF_EINVAL, "coupling %d: coordinate %d is both dependent and "
+                        "independent", row, q);
+        if (std::find(c.indep.begin(), c.indep.end(), q) != c.indep.end())
+            return fail(err, TLBF_EINVAL, "coupling %d: independent coordinate %d listed twice",
+                        row, q);
+        c.indep.push_back(q);
+    }
+    for (size_t k = 0; k < b->couplings.size(); ++k)
+        if (b->couplings[k].dep == dependent_q)
+            return fail(err, TLBF_ERANK,
+                        "coupling %d: coordinate %d is already the dependent of coupling %zu "
+                        "(the rows of Phi would be redundant)", row, dependent_q, k);
+    char what[64];
+    std::snprintf(what, sizeof what, "coupling %d", row);
+    int rc = copy_function(f, c.fn, what, err);
+    if (rc)
+        return rc;
+    b->couplings.push_back(std::move(c));
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_add_coupling")
+}
+
+namespace {
+int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
+{
+    const Vec3 grav = b->gravity;
+    m->gravity = Force::Gravity(m->forces, m->matter, grav);
+    m->applied = Force::DiscreteForces(m->forces, m->matter);
+    Force::Custom(m->forces, new CallbackForce());
+    m->names.push_back("ground");
+    m->first_q.push_back(0);
+    m->body_nq.push_back(0);
+    std::vector<MobilizedBody> mob;
+    mob.push_back(m->matter.Ground());
+    std::vector<int> qbody(b->nq), qoff(b->nq);
+    for (size_t i = 1; i < b->bodies.size(); ++i) {
+        const BodyRec &r = b->bodies[i];
+        const Inertia Icom(Vec3(r.inertia[0], r.inertia[1], r.inertia[2]),
+                           Vec3(r.inertia[3], r.inertia[4], r.inertia[5]));
+        /* MassProperties wants the inertia about the body origin. */
+        const Inertia Io = Icom.shiftFromMassCenter(r.com, r.mass);
+        Body::Rigid body(MassProperties(r.mass, r.com, Io));
+        MobilizedBody &P = mob[(size_t)r.parent];
+        switch (r.type) {
+        case TLBF_SB_WELD: mob.push_back(MobilizedBody::Weld(P, r.X_PF, body, r.X_BM)); break;
+        case TLBF_SB_PIN: mob.push_back(MobilizedBody::Pin(P, r.X_PF, body, r.X_BM)); break;
+        case TLBF_SB_UNIVERSAL:
+            mob.push_back(MobilizedBody::Universal(P, r.X_PF, body, r.X_BM));
+            break;
+        case TLBF_SB_GIMBAL: mob.push_back(MobilizedBody::Gimbal(P, r.X_PF, body, r.X_BM)); break;
+        case TLBF_SB_BALL: mob.push_back(MobilizedBody::Ball(P, r.X_PF, body, r.X_BM)); break;
+        case TLBF_SB_FREE: mob.push_back(MobilizedBody::Free(P, r.X_PF, body, r.X_BM)); break;
+        case TLBF_SB_FUNCTION: {
+            Array_<const SimTK::Function *> fns;
+            Array_<Array_<int>> idx;
+            Array_<Vec3> axes;
+            for (int a = 0; a < 6; ++a) {
+                const AxisRec &ax = r.axes[a];
+                Array_<int> args;
+                if (ax.fn) {
+                    for (int k = 0; k < ax.n_args; ++k)
+                        args.push_back(ax.args[k]);
+                    fns.push_back(new TlbfFunction(ax.fn, ax.n_args));
+                } else {
+                    fns.push_back(new SimTK::Function::Constant(0, 0));
+                }
+                idx.push_back(args);
+                axes.push_back(ax.axis);
+            }
+            mob.push_back(MobilizedBody::FunctionBased(P, r.X_PF, body, r.X_BM, r.nmob, fns, idx,
+                                                       axes));
+            break;
+        }
+        }
+        if ((int)mob.back().getMobilizedBodyIndex() != (int)i)
+            return fail(err, TLBF_ESIMBODY, "body '%s': Simbody numbered it %d instead of %zu",
+                        r.name.c_str(), (int)mob.back().getMobilizedBodyIndex(), i);
+        for (int k = 0; k < r.nq; ++k) {
+            qbody[(size_t)(r.first_q + k)] = (int)i;
+            qoff[(size_t)(r.first_q + k)] = k;
+        }
+        m->names.push_back(r.name);
+        m->first_q.push_back(r.first_q);
+        m->body_nq.push_back(r.nq);
+    }
+    for (const CouplingRec &c : b->couplings) {
+        m->dep_q.push_back(c.dep);
+        const int t = b->bodies[(size_t)qbody[(size_t)c.dep]].type;
+        m->dep_qdot_is_u.push_back(t != TLBF_SB_BALL && t != TLBF_SB_FREE);
+    }
+    if (!b->couplings.empty())
+        Constraint::Custom(new CouplingConstraint(m->matter, b->couplings, qbody, qoff));
+
+    State s = m->sys.realizeTopology();
+    m->matter.setUseEulerAngles(s, true);
+    m->sys.realizeModel(s);
+    m->nq = s.getNQ();
+    m->nu = s.getNU();
+    m->nb = m->matter.getNumBodies();
+    if (m->nq != b->nq || m->nu != b->nq)
+        return fail(err, TLBF_ESIMBODY, "build: Simbody has nq %d, nu %d; expected %d", m->nq,
+                    m->nu, b->nq);
+    for (int i = 1; i < m->nb; ++i) {
+        const MobilizedBody &mb = m->matter.getMobilizedBody(MobilizedBodyIndex(i));
+        if (m->body_nq[(size_t)i] > 0 && (int)mb.getFirstQIndex(s) != m->first_q[(size_t)i])
+            return fail(err, TLBF_ESIMBODY,
+                        "body '%s': Simbody's first q is %d, the builder returned %d",
+                        m->names[(size_t)i].c_str(), (int)mb.getFirstQIndex(s),
+                        m->first_q[(size_t)i]);
+    }
+    m->sys.realize(s, Stage::Instance);
+    m->nc = s.getNQErr();
+    if (m->nc != (int)b->couplings.size() || s.getNUErr() != m->nc)
+        return fail(err, TLBF_ESIMBODY, "build: %d constraint rows for %zu couplings", m->nc,
+                    b->couplings.size());
+    m->defaultState = s;
+    return TLBF_OK;
+}
+} // namespace
+
+extern "C" int tlbf_sb_build(tlbf_sb_builder *b, tlbf_sb_model **m, tlbf_error *err)
+{
+    std::unique_ptr<tlbf_sb_builder> owned(b);
+    TLBF_SB_TRY
+    if (!m)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL output");
+    *m = nullptr;
+    if (!b)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL builder");
+    std::unique_ptr<tlbf_sb_model> nm(new tlbf_sb_model());
+    int rc = build_model(b, nm.get(), err);
+    if (rc)
+        return rc;
+    *m = nm.release();
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_build")
+}
+
+extern "C" void tlbf_sb_model_free(tlbf_sb_model *m)
+{
+    try {
+        delete m;
+    } catch (...) {
+    }
+}
+
+extern "C" int tlbf_sb_nq(const tlbf_sb_model *m) { return m ? m->nq : 0; }
+extern "C" int tlbf_sb_nu(const tlbf_sb_model *m) { return m ? m->nu : 0; }
+extern "C" int tlbf_sb_nconstraints(const tlbf_sb_model *m) { return m ? m->nc : 0; }
+extern "C" int tlbf_sb_nbodies(const tlbf_sb_model *m) { return m ? m->nb : 0; }
+extern "C" const char *tlbf_sb_body_name(const tlbf_sb_model *m, int body)
+{
+    if (!m || body < 0 || body >= m->nb)
+        return nullptr;
+    return m->names[(size_t)body].c_str();
+}
+
+extern "C" int tlbf_sb_body_coordinates(const tlbf_sb_model *m, int body, int *first_q, int *nq)
+{
+    if (!m || body < 0 || body >= m->nb)
+        return TLBF_EINVAL;
+    if (first_q)
+        *first_q = m->first_q[(size_t)body];
+    if (nq)
+        *nq = m->body_nq[(size_t)body];
+    return TLBF_OK;
+}
+
+/* ============================================================== states */
+
+namespace {
+void init_state(const tlbf_sb_model *m, tlbf_sb_state *s)
+{
+    s->cur = &s->own;
+    s->mat.resize(std::max(m->nu, 6), std::max(m->nu, 6));
+    s->vec.resize(m->nu);
+    s->vec2.resize(m->nu);
+    s->vec3.resize(std::max(m->nu, m->nc));
+    s->bodyF.resize(m->nb);
+}
+} // namespace
+
+extern "C" int tlbf_sb_state_create(const tlbf_sb_model *m, tlbf_sb_state **s, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!m || !s)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_state_create: NULL argument");
+    *s = nullptr;
+    std::unique_ptr<tlbf_sb_state> ns(new tlbf_sb_state());
+    ns->own = m->defaultState;
+    init_state(m, ns.get());
+    m->sys.realize(ns->own, Stage::Instance);
+    *s = ns.release();
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_state_create")
+}
+
+extern "C" int tlbf_sb_state_copy(const tlbf_sb_model *m, const tlbf_sb_state *src,
+                                  tlbf_sb_state **dst, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!m || !src || !dst || !src->cur)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_state_copy: NULL argument");
+    *dst = nullptr;
+    std::unique_ptr<tlbf_sb_state> ns(new tlbf_sb_state());
+    ns->own = src->st();
+    ns->applied_set = src->view ? false : src->applied_set;
+    init_state(m, ns.get());
+    *dst = ns.release();
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_state_copy")
+}
+
+extern "C" void tlbf_sb_state_free(tlbf_sb_state *s)
+{
+    try {
+        delete s;
+    } catch (...) {
+    }
+}
+
+extern "C" int tlbf_sb_set_q(const tlbf_sb_model *m, tlbf_sb_state *s, const double *q,
+                             tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_set_q", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_set_q", err)))
+        return rc;
+    if (m->nq && !q)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_set_q: NULL q");
+    for (int i = 0; i < m->nq; ++i)
+        if (!std::isfinite(q[i]))
+            return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_q: q[%d] is %g (not finite)", i, q[i]);
+    Vector &Q = s->own.updQ();
+    for (int i = 0; i < m->nq; ++i)
+        Q[i] = q[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_set_q")
+}
+
+extern "C" int tlbf_sb_set_u(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u,
+                             tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_set_u", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_set_u", err)))
+        return rc;
+    if (m->nu && !u)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_set_u: NULL u");
+    for (int i = 0; i < m->nu; ++i)
+        if (!std::isfinite(u[i]))
+            return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_u: u[%d] is %g (not finite)", i, u[i]);
+    Vector &U = s->own.updU();
+    for (int i = 0; i < m->nu; ++i)
+        U[i] = u[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_set_u")
+}
+
+extern "C" int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double t,
+                                tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_set_time", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_set_time", err)))
+        return rc;
+    if (!std::isfinite(t))
+        return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_time: t is %g (not finite)", t);
+    s->own.updTime() = t;
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_set_time")
+}
+
+extern "C" void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, double *q)
+{
+    if (!m || !s || !s->cur || !q)
+        return;
+    const Vector &Q = s->st().getQ();
+    for (int i = 0; i < m->nq; ++i)
+        q[i] = Q[i];
+}
+
+extern "C" void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, double *u)
+{
+    if (!m || !s || !s->cur || !u)
+        return;
+    const Vector &U = s->st().getU();
+    for (int i = 0; i < m->nu; ++i)
+        u[i] = U[i];
+}
+
+extern "C" double tlbf_sb_get_time(const tlbf_sb_model *m, const tlbf_sb_state *s)
+{
+    if (!m || !s || !s->cur)
+        return NAN;
+    return s->st().getTime();
+}
+
+/* ===================================================== dynamics queries */
+
+extern "C" int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, double *M,
+                                   tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_mass_matrix", err);
+    if (rc)
+        return rc;
+    if (!M)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_mass_matrix: NULL output");
+    realize(m, s, Stage::Position);
+    m->matter.calcM(s->st(), s->mat);
+    copy_out(s->mat, M);
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_mass_matrix")
+}
+
+extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double *b,
+                                tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_coriolis", err);
+    if (rc)
+        return rc;
+    if (!b)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_coriolis: NULL output");
+    realize(m, s, Stage::Velocity);
+    m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(), Vector_<SpatialVec>(),
+                                                   Vector(), s->vec);
+    for (int i = 0; i < m->nu; ++i)
+        b[i] = s->vec[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_coriolis")
+}
+
+extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double *g,
+                               tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_gravity", err);
+    if (rc)
+        return rc;
+    if (!g)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_gravity: NULL output");
+    realize(m, s, Stage::Position);
+    m->matter.multiplyBySystemJacobianTranspose(s->st(), m->gravity.getBodyForces(s->st()),
+                                                s->vec);
+    for (int i = 0; i < m->nu; ++i)
+        g[i] = -s->vec[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_gravity")
+}
+
+extern "C" int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *s, double *phi,
+                                         tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_constraint_errors", err);
+    if (rc)
+        return rc;
+    if (m->nc && !phi)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_errors: NULL output");
+    realize(m, s, Stage::Position);
+    const Vector &e = s->st().getQErr();
+    for (int i = 0; i < m->nc; ++i)
+        phi[i] = e[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_constraint_errors")
+}
+
+extern "C" int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phi,
+                                           tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_constraint_jacobian", err);
+    if (rc)
+        return rc;
+    if (m->nc == 0)
+        return TLBF_OK;
+    if (!Phi)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_jacobian: NULL output");
+    realize(m, s, Stage::Velocity);
+    m->matter.calcG(s->st(), s->mat);
+    copy_out(s->mat, Phi);
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_constraint_jacobian")
+}
+
+extern "C" int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                       double *Phidot_u, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_constraint_bias", err);
+    if (rc)
+        return rc;
+    if (m->nc == 0)
+        return TLBF_OK;
+    if (!Phidot_u)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_bias: NULL output");
+    realize(m, s, Stage::Velocity);
+    /* Simbody: paerr = G udot + bias, i.e. bias = Phidot u. */
+    m->matter.calcBiasForAccelerationConstraints(s->st(), s->vec3);
+    for (int i = 0; i < m->nc; ++i)
+        Phidot_u[i] = s->vec3[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_constraint_bias")
+}
+
+extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                        const double *tau, double *udot, double *lambda,
+                                        tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_forward_dynamics", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_forward_dynamics", err)))
+        return rc;
+    if (tau) {
+        for (int i = 0; i < m->nu; ++i) {
+            if (!std::isfinite(tau[i]))
+                return fail(err, TLBF_ENUMERIC, "tlbf_sb_forward_dynamics: tau[%d] is %g", i,
+                            tau[i]);
+            s->vec[i] = tau[i];
+        }
+        m->applied.setAllMobilityForces(s->own, s->vec);
+        s->applied_set = true;
+    } else if (s->applied_set) {
+        m->applied.clearAllMobilityForces(s->own);
+        s->applied_set = false;
+    }
+    m->sys.realize(s->own, Stage::Acceleration);
+    const Vector &ud = s->own.getUDot();
+    for (int i = 0; i < m->nu; ++i)
+        if (!std::isfinite(ud[i]))
+            return fail(err, TLBF_ENUMERIC,
+                        "tlbf_sb_forward_dynamics: udot[%d] is %g (singular mass matrix: a "
+                        "massless body on a moving joint?)", i, ud[i]);
+    if (udot)
+        for (int i = 0; i < m->nu; ++i)
+            udot[i] = ud[i];
+    if (lambda && m->nc) {
+        const Vector &L = m->matter.getConstraintMultipliers(s->own);
+        for (int i = 0; i < m->nc; ++i)
+            lambda[i] = -L[i]; /* Phi^T lambda = -G^T lambda_simbody */
+    }
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_forward_dynamics")
+}
+
+extern "C" int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                        const double *udot, double *tau, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_inverse_dynamics", err);
+    if (rc)
+        return rc;
+    if (!udot || !tau)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_inverse_dynamics: NULL argument");
+    for (int i = 0; i < m->nu; ++i) {
+        if (!std::isfinite(udot[i]))
+            return fail(err, TLBF_ENUMERIC, "tlbf_sb_inverse_dynamics: udot[%d] is %g", i,
+                        udot[i]);
+        s->vec2[i] = udot[i];
+    }
+    realize(m, s, Stage::Velocity);
+    /* residual = M udot + b - J^T F_gravity = M udot + b + g */
+    m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(),
+                                                   m->gravity.getBodyForces(s->st()), s->vec2,
+                                                   s->vec);
+    for (int i = 0; i < m->nu; ++i)
+        tau[i] = s->vec[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_inverse_dynamics")
+}
+
+namespace {
+int station_args(const tlbf_sb_model *m, tlbf_sb_state *s, int body, const double *station,
+                 const char *where, tlbf_error *err)
+{
+    int rc = check_model_state(m, s, where, err);
+    if (rc || (rc = check_body(m, body, where, err)))
+        return rc;
+    if (!station)
+        return fail(err, TLBF_EINVAL, "%s: NULL station", where);
+    if (!finite3(station))
+        return fail(err, TLBF_ENUMERIC, "%s: station (%g, %g, %g) on body '%s' is not finite",
+                    where, station[0], station[1], station[2], m->names[(size_t)body].c_str());
+    return TLBF_OK;
+}
+} // namespace
+
+extern "C" int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                                        const double station[3], double *J, double *Jdot_u,
+                                        tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = station_args(m, s, body, station, "tlbf_sb_station_jacobian", err);
+    if (rc)
+        return rc;
+    const Vec3 p(station[0], station[1], station[2]);
+    const MobilizedBodyIndex mb(body);
+    if (J) {
+        realize(m, s, Stage::Position);
+        m->matter.calcStationJacobian(s->st(), mb, p, s->mat);
+        copy_out(s->mat, J);
+    }
+    if (Jdot_u) {
+        realize(m, s, Stage::Velocity);
+        const Vec3 a = m->matter.calcBiasForStationJacobian(s->st(), mb, p);
+        for (int i = 0; i < 3; ++i)
+            Jdot_u[i] = a[i];
+    }
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_station_jacobian")
+}
+
+extern "C" int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                                      const double station[3], double *J, double *Jdot_u,
+                                      tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = station_args(m, s, body, station, "tlbf_sb_frame_jacobian", err);
+    if (rc)
+        return rc;
+    const Vec3 p(station[0], station[1], station[2]);
+    const MobilizedBodyIndex mb(body);
+    if (J) {
+        realize(m, s, Stage::Position);
+        m->matter.calcFrameJacobian(s->st(), mb, p, s->mat);
+        copy_out(s->mat, J);
+    }
+    if (Jdot_u) {
+        realize(m, s, Stage::Velocity);
+        const SpatialVec a = m->matter.calcBiasForFrameJacobian(s->st(), mb, p);
+        for (int i = 0; i < 3; ++i) {
+            Jdot_u[i] = a[0][i];
+            Jdot_u[3 + i] = a[1][i];
+        }
+    }
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_frame_jacobian")
+}
+
+extern "C" int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                                 tlbf_sb_transform *X_GB, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_body_pose", err);
+    if (rc || (rc = check_body(m, body, "tlbf_sb_body_pose", err)))
+        return rc;
+    if (!X_GB)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_body_pose: NULL output");
+    realize(m, s, Stage::Position);
+    const Transform &X =
+        m->matter.getMobilizedBody(MobilizedBodyIndex(body)).getBodyTransform(s->st());
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j)
+            X_GB->R[i + 3 * j] = X.R()[i][j];
+        X_GB->p[i] = X.p()[i];
+    }
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_body_pose")
+}
+
+extern "C" int tlbf_sb_station_position(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                                        const double station[3], double p[3], tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = station_args(m, s, body, station, "tlbf_sb_station_position", err);
+    if (rc)
+        return rc;
+    if (!p)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_station_position: NULL output");
+    realize(m, s, Stage::Position);
+    const Vec3 r = m->matter.getMobilizedBody(MobilizedBodyIndex(body))
+                       .findStationLocationInGround(s->st(), Vec3(station[0], station[1], station[2]));
+    for (int i = 0; i < 3; ++i)
+        p[i] = r[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_station_position")
+}
+
+extern "C" int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
+                                        const double station[3], double v[3], tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = station_args(m, s, body, station, "tlbf_sb_station_velocity", err);
+    if (rc)
+        return rc;
+    if (!v)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_station_velocity: NULL output");
+    realize(m, s, Stage::Velocity);
+    const Vec3 r = m->matter.getMobilizedBody(MobilizedBodyIndex(body))
+                       .findStationVelocityInGround(s->st(), Vec3(station[0], station[1], station[2]));
+    for (int i = 0; i < 3; ++i)
+        v[i] = r[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_station_velocity")
+}
+
+extern "C" int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *kinetic,
+                              double *potential, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_energy", err);
+    if (rc)
+        return rc;
+    if (kinetic) {
+        realize(m, s, Stage::Velocity);
+        *kinetic = m->matter.calcKineticEnergy(s->st());
+    }
+    if (potential) {
+        realize(m, s, Stage::Position);
+        *potential = m->gravity.getPotentialEnergy(s->st());
+    }
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_energy")
+}
+
+extern "C" int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                            tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_realize_acceleration", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_realize_acceleration", err)))
+        return rc;
+    if (s->applied_set) {
+        m->applied.clearAllMobilityForces(s->own);
+        s->applied_set = false;
+    }
+    m->sys.realize(s->own, Stage::Acceleration);
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_realize_acceleration")
+}
+
+extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                         tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_project_couplings", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_project_couplings", err)))
+        return rc;
+    if (m->nc == 0)
+        return TLBF_OK;
+    for (int r = 0; r < m->nc; ++r)
+        if (!m->dep_qdot_is_u[(size_t)r])
+            return fail(err, TLBF_EUNSUPPORTED,
+                        "tlbf_sb_project_couplings: coupling %d's dependent coordinate %d is a "
+                        "ball/free joint angle (its u is not its qdot)", r, m->dep_q[(size_t)r]);
+    /* Fixed-point (Jacobi) sweeps on the dependent coordinates only:
+     * phi_r = q_dep(r) - f_r(q_indep) has unit derivative in q_dep(r), so
+     * q_dep -= phi is exact for rows whose independents are not dependents,
+     * and converges in (chain depth) sweeps otherwise. Unlike
+     * System::project, the independent coordinates never move. */
+    Vector e((int)m->nc);
+    for (int level = 0; level < 2; ++level) {
+        const Stage stage = level == 0 ? Stage::Position : Stage::Velocity;
+        int sweep = 0;
+        for (; sweep < 100; ++sweep) {
+            m->sys.realize(s->own, stage);
+            e = level == 0 ? s->own.getQErr() : s->own.getUErr();
+            double worst = 0;
+            for (int i = 0; i < m->nc; ++i)
+                worst = std::max(worst, std::fabs(e[i]));
+            if (!std::isfinite(worst))
+                return fail(err, TLBF_ENUMERIC, "tlbf_sb_project_couplings: non-finite error");
+            if (worst <= 1e-15)
+                break;
+            Vector &x = level == 0 ? s->own.updQ() : s->own.updU();
+            for (int r = 0; r < m->nc; ++r)
+                x[m->dep_q[(size_t)r]] -= e[r];
+        }
+        if (sweep == 100)
+            return fail(err, TLBF_EMAXITER,
+                        "tlbf_sb_project_couplings: %s errors did not converge (cyclic "
+                        "couplings?)", level == 0 ? "position" : "velocity");
+    }
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_project_couplings")
+}
+
+/* ========================================================= integration */
+
+struct tlbf_sb_integrator {
+    const tlbf_sb_model *m = nullptr;
+    tlbf_sb_state *s = nullptr;
+    std::unique_ptr<RungeKuttaMersonIntegrator> integ;
+    IntegContext ctx;
+    bool failed = false;
+};
+
+namespace {
+/* Sets the thread's current integrator for the duration of a scope. */
+struct ScopedIntegrator {
+    IntegContext *prev;
+    explicit ScopedIntegrator(IntegContext *c) : prev(tls_integ) { tls_integ = c; }
+    ~ScopedIntegrator() { tls_integ = prev; }
+};
+} // namespace
+
+extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                         const tlbf_sb_integrator_options *opt,
+                                         tlbf_sb_force_fn force, void *user,
+                                         tlbf_sb_integrator **it, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!it)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
+    *it = nullptr;
+    int rc = check_model_state(m, s, "tlbf_sb_integrator_create", err);
+    if (rc || (rc = check_writable(s, "tlbf_sb_integrator_create", err)))
+        return rc;
+    const double acc = opt && opt->accuracy > 0 ? opt->accuracy : 1e-6;
+    const double ctol = opt && opt->constraint_tolerance > 0 ? opt->constraint_tolerance : acc;
+    const double hmax = opt ? opt->max_step : 0;
+    if (!std::isfinite(acc) || !std::isfinite(ctol) || !std::isfinite(hmax) || hmax < 0 ||
+        acc >= 1)
+        return fail(err, TLBF_EINVAL,
+                    "tlbf_sb_integrator_create: bad options (accuracy %g, constraint tolerance "
+                    "%g, max step %g)", acc, ctol, hmax);
+    std::unique_ptr<tlbf_sb_integrator> ni(new tlbf_sb_integrator());
+    ni->m = m;
+    ni->s = s;
+    ni->ctx.fn = force;
+    ni->ctx.user = user;
+    ni->ctx.model = m;
+    ni->ctx.view.view = true;
+    ni->ctx.view.cur = nullptr;
+    init_state(m, &ni->ctx.view);
+    ni->ctx.view.cur = nullptr;
+    ni->ctx.tau.assign((size_t)m->nu, 0.0);
+    ni->integ.reset(new RungeKuttaMersonIntegrator(m->sys));
+    ni->integ->setAccuracy(acc);
+    ni->integ->setConstraintTolerance(ctol);
+    if (hmax > 0)
+        ni->integ->setMaximumStepSize(hmax);
+    ni->integ->setAllowInterpolation(false);
+    ni->integ->setReturnEveryInternalStep(false);
+    State start = s->own;
+    /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
+    m->applied.clearAllMobilityForces(start);
+    {
+        ScopedIntegrator scope(&ni->ctx);
+        ni->integ->initialize(start);
+    }
+    if (ni->ctx.rc)
+        return fail(err, ni->ctx.rc, "tlbf_sb_integrator_create: force callback returned %d",
+                    ni->ctx.rc);
+    s->own = ni->integ->getState();
+    s->applied_set = false;
+    *it = ni.release();
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_integrator_create")
+}
+
+extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err)
+{
+    if (!it)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: NULL integrator");
+    if (it->failed)
+        return fail(err, TLBF_EINVAL,
+                    "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
+    if (!std::isfinite(t))
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: t is %g", t);
+    try {
+        ScopedIntegrator scope(&it->ctx);
+        Integrator &I = *it->integ;
+        if (t < I.getTime())
+            return fail(err, TLBF_EINVAL,
+                        "tlbf_sb_integrator_step_to: t = %g is before the current time %g", t,
+                        I.getTime());
+        while (I.getTime() < t) {
+            I.stepTo(t);
+            if (it->ctx.rc)
+                throw CallbackStop{it->ctx.rc};
+            if (I.isSimulationOver()) {
+                it->failed = true;
+                return fail(err, TLBF_EDIVERGED,
+                            "tlbf_sb_integrator_step_to: Simbody ended the simulation at t = %g "
+                            "(%s)", I.getTime(),
+                            Integrator::getTerminationReasonString(I.getTerminationReason())
+                                .c_str());
+            }
+        }
+        it->s->own = I.getState();
+        it->s->applied_set = false;
+        return TLBF_OK;
+    } catch (const CallbackStop &stop) {
+        it->failed = true;
+        return fail(err, stop.code,
+                    "tlbf_sb_integrator_step_to: force callback returned %d (%s) at t = %.9g; "
+                    "integration stopped", stop.code, tlbf_strerror(stop.code),
+                    it->integ->getTime());
+    } catch (const std::exception &e) {
+        it->failed = true;
+        if (it->ctx.rc)
+            return fail(err, it->ctx.rc,
+                        "tlbf_sb_integrator_step_to: force callback returned %d (%s); "
+                        "integration stopped", it->ctx.rc, tlbf_strerror(it->ctx.rc));
+        return fail_exception(err, "tlbf_sb_integrator_step_to", e);
+    } catch (...) {
+        it->failed = true;
+        return fail(err, TLBF_ESIMBODY, "tlbf_sb_integrator_step_to: unknown C++ exception");
+    }
+}
+
+extern "C" void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps,
+                                         long *evaluations)
+{
+    if (!it)
+        return;
+    if (steps)
+        *steps = it->integ->getNumStepsTaken();
+    if (evaluations)
+        *evaluations = it->integ->getNumRealizations();
+}
+
+extern "C" void tlbf_sb_integrator_free(tlbf_sb_integrator *it)
+{
+    try {
+        delete it;
+    } catch (...) {
+    }
+}
