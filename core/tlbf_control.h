@@ -1,0 +1,184 @@
+/* tlbf_control.h - task-level (operational-space) control of constrained
+ * systems with passive joints (MATH.md sections 2-5; docs/control.md).
+ *
+ * Equations of motion (MATH.md sec. 2):  M qdd + b + g - Phi^T lambda = tau,
+ * phi(q) = 0, so Phi qdd = -Phidot u. Tasks x(q) with Jacobian J (k x n) and
+ * bias Jdot u.
+ *
+ * Two layers:
+ *  - the algebra (control.c): on dense column-major arrays M, b, g, Phi,
+ *    Phidot u, J, Jdot u it computes every quantity of MATH.md sec. 2-4 and the
+ *    control law (39)-(41) with the passive-joint condition S_p tau = 0 of
+ *    sec. 5.3. A workspace is sized once (tlbf_control_alloc, GSL style); the
+ *    per-step calls allocate nothing. Factorizations are LAPACK Cholesky /
+ *    LU / SVD; inverses are formed only for the quantities that are
+ *    themselves outputs (Lambda_Phi, Lambda_c, Lambda).
+ *  - tasks on a compiled system (control_task.c): coordinate, station and
+ *    frame-orientation tasks and stacks of them, evaluated from a tlbf_state,
+ *    and tlbf_control_eval, which queries the state and runs the algebra.
+ *
+ * Rank: Phi M^-1 Phi^T, J Theta M^-1 Theta^T J^T and J M^-1 J^T are
+ * factorized by Cholesky with a reciprocal condition estimate (LAPACK
+ * dpocon); a failed factorization or rcond below `rank_tol` is TLBF_ERANK
+ * with a message saying which matrix. */
+#ifndef TLBF_CONTROL_H
+#define TLBF_CONTROL_H
+
+#include "tlbf_base.h"
+#include "tlbf_system.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ------------------------------------------------------------ the algebra */
+
+typedef struct tlbf_control {
+    int n;      /* generalized coordinates */
+    int mc;     /* constraint rows (0 allowed) */
+    int k;      /* task rows (>= 1) */
+    int np;     /* passive coordinates (tlbf_control_set_passive) */
+    double rank_tol;    /* rcond threshold for TLBF_ERANK (default 1e-11) */
+
+    /* Outputs of tlbf_control_compute (read only; column-major). */
+    double *Lambda_Phi; /* mc x mc   (Phi M^-1 Phi^T)^-1 */
+    double *Phibar;     /* n x mc    M^-1 Phi^T Lambda_Phi */
+    double *Theta;      /* n x n     I - Phibar Phi */
+    double *alpha;      /* mc        Phibar^T b - Lambda_Phi Phidot u */
+    double *rho;        /* mc        Phibar^T g */
+    double *Jc;         /* k x n     J Theta */
+    double *Lambda_c;   /* k x k     (J M^-1 Theta^T J^T)^-1 */
+    double *Jbar_c;     /* n x k     M^-1 Theta^T J^T Lambda_c */
+    double *mu_c;       /* k         Jbar_c^T b - Lambda_c (Jdot u - J Phibar Phidot u) */
+    double *p_c;        /* k         Jbar_c^T g */
+    double *NcT;        /* n x n     N_c^T = Theta^T - Theta^T J^T Jbar_c^T */
+    double *Lambda;     /* k x k     (J M^-1 J^T)^-1            (unconstrained, sec. 3) */
+    double *Jbar;       /* n x k     M^-1 J^T Lambda */
+    double *mu;         /* k         Jbar^T b - Lambda Jdot u */
+    double *p;          /* k         Jbar^T g */
+    double *NT;         /* n x n     N^T = I - J^T Jbar^T */
+    double rcond_Phi;   /* rcond of Phi M^-1 Phi^T (1 when mc == 0) */
+    double rcond_c;     /* rcond of J M^-1 Theta^T J^T */
+    double rcond_u;     /* rcond of J M^-1 J^T */
+
+    /* Outputs of tlbf_control_law. */
+    double *Fc;         /* k   Lambda_c f* + mu_c + p_c */
+    double *Gamma_par;  /* n   Theta^T J^T Fc + N_c^T tau0 (the motion-producing part) */
+    double *nu;         /* mc  tau = Gamma_par + Phi^T nu */
+    double *tau;        /* n   the control torque */
+    double *lambda;     /* mc  the constraint multipliers it produces: alpha + rho - nu */
+    double *tau0_used;  /* n   the null-space torque actually applied (tau0 + correction when np > mc) */
+    double passive_residual; /* ||S_p tau||_2 after the solve (0 to rounding unless np > mc
+                                and the passive condition is inconsistent) */
+
+    void *priv;         /* workspace (private) */
+} tlbf_control;
+
+/* Allocate a workspace for n coordinates, mc constraint rows and k task rows. */
+int tlbf_control_alloc(int n, int mc, int k, tlbf_control **ctl, tlbf_error *err);
+void tlbf_control_free(tlbf_control *ctl);
+
+/* Passive (unactuated) coordinates: S_p has rows e_idx[i]^T. Sizes the
+ * passive solve once; may be called again to change the set. np = 0 clears.
+ * With np == mc, S_p Phi^T must be invertible (checked at every law call,
+ * since Phi may depend on q). */
+int tlbf_control_set_passive(tlbf_control *ctl, int np, const int *idx, tlbf_error *err);
+
+/* All quantities of MATH.md sec. 2-4 from
+ *   M (n x n, SPD), b, g (n), Phi (mc x n), Phidot_u (mc), J (k x n), Jdot_u (k).
+ * Phi/Phidot_u may be NULL when mc == 0. Allocation-free.
+ * TLBF_ENUMERIC: M not SPD or non-finite input; TLBF_ERANK: Phi or J Theta
+ * (or J) rank-deficient. */
+int tlbf_control_compute(tlbf_control *ctl, const double *M, const double *b, const double *g,
+                         const double *Phi, const double *Phidot_u, const double *J,
+                         const double *Jdot_u, tlbf_error *err);
+
+/* The control law (39)-(41) after tlbf_control_compute (which keeps copies
+ * of Phi and J):
+ *   tau + Phi^T lambda = Theta^T J^T (Lambda_c f* + mu_c + p_c) + Phi^T (alpha + rho) + N_c^T tau0,
+ *   S_p tau = 0,
+ * solved as MATH.md 5.3: tau = Gamma_par + Phi^T nu with (S_p Phi^T) nu = -S_p Gamma_par
+ *   np == mc: unique nu (LU; TLBF_ERANK if S_p Phi^T is singular),
+ *   np <  mc: the nu closest to nu_d (minimum norm when no constraint force is commanded),
+ *   np >  mc: (delta tau0, nu) of minimum norm solving S_p (Gamma_par(tau0 + delta) + Phi^T nu) = 0
+ *             in least squares (SVD); passive_residual says whether it was consistent.
+ * fstar (k) is the commanded task acceleration; tau0 (n) the null-space torque
+ * (NULL = 0); lambda_d (mc) a commanded constraint force (NULL = none; MATH 4.1:
+ * nu_d = alpha + rho - lambda_d, met exactly when np == 0, as closely as the
+ * passive condition allows otherwise). Results in ctl->tau, ctl->lambda, ... and,
+ * if not NULL, copied to tau (n) and lambda (mc). Allocation-free. */
+int tlbf_control_law(tlbf_control *ctl, const double *fstar,
+                     const double *tau0, const double *lambda_d, double *tau, double *lambda,
+                     tlbf_error *err);
+
+/* f* = Kp (x_d - x) + Kv (xdot_d - xdot) + xddot_d with diagonal gains given
+ * the position error e = x_d - x (orientation tasks use a rotation error) and
+ * the velocity error edot = xdot_d - xdot; xddot_d may be NULL. */
+void tlbf_control_fstar(int k, const double *kp, const double *kv, const double *e,
+                        const double *edot, const double *xddot_d, double *fstar);
+
+/* ------------------------------------------------------------------ tasks */
+
+typedef enum tlbf_task_type {
+    TLBF_TASK_COORDINATES = 0, /* x = selected generalized coordinates */
+    TLBF_TASK_STATION,         /* x = ground position of a point fixed on a body (3) */
+    TLBF_TASK_ORIENTATION      /* a body frame's orientation (3 rows: angular velocity) */
+} tlbf_task_type;
+
+#define TLBF_TASK_MAX_COORDS 16
+
+typedef struct tlbf_task {
+    tlbf_task_type type;
+    char name[64];
+    int rows;                           /* 1..16 (coordinates) or 3 */
+    int coords[TLBF_TASK_MAX_COORDS];   /* COORDINATES: system coordinate indices */
+    int body;                           /* STATION, ORIENTATION: description body index */
+    double station[3];                  /* STATION: point in body coordinates */
+} tlbf_task;
+
+/* A stack of tasks: rows stacked in order; k = sum of rows. */
+typedef struct tlbf_task_stack {
+    int n_tasks;
+    tlbf_task *tasks;
+    int k;
+} tlbf_task_stack;
+
+/* Evaluate the stack on a state (realized by the caller or by the queries):
+ *   x (k): coordinates, station positions, or for orientation tasks the body's
+ *          ground-frame rotation as OpenSim body-fixed X-Y-Z angles (for output);
+ *   xdot (k) = J u (angular velocity for orientation tasks);
+ *   J (k x n) and Jdot_u (k); R (9 per orientation task, in task order, may be
+ *   NULL when the stack has none): the body's rotation matrix.
+ * work: at least 6 * n doubles. */
+int tlbf_task_stack_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_stack *stack,
+                         double *x, double *xdot, double *J, double *Jdot_u, double *R,
+                         double *work, tlbf_error *err);
+
+/* Orientation error e (3, ground frame) with R_d = R_err R: the rotation
+ * vector (axis * angle, angle in [0, pi]) of R_d R^T. */
+void tlbf_rotation_error(const double R_d[9], const double R[9], double e[3]);
+
+/* Inverse of tlbf_rotation_from_xyz: body-fixed X-Y-Z angles of R. */
+void tlbf_rotation_to_xyz(const double R[9], double angles[3]);
+
+/* --------------------------------------------------- evaluation on a state */
+
+/* Buffers for tlbf_control_eval, sized once for a system and a stack. */
+typedef struct tlbf_control_buffers {
+    int n, mc, k;
+    double *M, *b, *g, *Phi, *Phidot_u, *J, *Jdot_u, *x, *xdot, *R, *work;
+} tlbf_control_buffers;
+
+int tlbf_control_buffers_alloc(const tlbf_system *sys, const tlbf_task_stack *stack,
+                               tlbf_control_buffers *buf, tlbf_error *err);
+void tlbf_control_buffers_free(tlbf_control_buffers *buf);
+
+/* Query M, b, g, Phi, Phidot u and the stack's J, Jdot u, x, xdot on st into
+ * buf, then tlbf_control_compute. */
+int tlbf_control_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_stack *stack,
+                      tlbf_control_buffers *buf, tlbf_control *ctl, tlbf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
