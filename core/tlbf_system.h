@@ -42,6 +42,19 @@ const char *tlbf_system_coordinate_name(const tlbf_system *sys, int i);
  * models are; kept for models with springs later. */
 int tlbf_system_is_conservative(const tlbf_system *sys);
 
+/* Notes the compiler made (couplings dropped because their dependent is
+ * locked, locked independents held constant, kinematic-only bodies). */
+const tlbf_notes *tlbf_system_notes(const tlbf_system *sys);
+/* 1 if system coordinate i is the dependent of a coupling. */
+int tlbf_system_coordinate_is_dependent(const tlbf_system *sys, int i);
+/* Description coupling behind constraint row `row` (-1 if out of range). */
+int tlbf_system_constraint_coupling(const tlbf_system *sys, int row);
+/* Kinematic-only bodies (docs/system.md): massless bodies moved only by
+ * couplings (OpenSim's moving muscle points), left out of the dynamics. Their
+ * poses and station positions are available; Jacobians are not. */
+int tlbf_system_body_is_kinematic(const tlbf_system *sys, int body);
+int tlbf_system_n_kinematic_bodies(const tlbf_system *sys);
+
 /* ---------------------------------------------------------------- states */
 
 /* A state at the description's default coordinate values and speeds, with
@@ -60,6 +73,14 @@ double tlbf_state_get_time(const tlbf_system *sys, const tlbf_state *st);
 /* Set every dependent coordinate (and speed) from the couplings, keeping the
  * independent ones exactly (Simbody's project() would move them). */
 int tlbf_state_assemble(const tlbf_system *sys, tlbf_state *st, tlbf_error *err);
+
+/* A new state holding a copy of src. */
+int tlbf_state_clone(const tlbf_system *sys, const tlbf_state *src, tlbf_state **dst,
+                     tlbf_error *err);
+/* Values and speeds of EVERY description coordinate (desc order, n_coords):
+ * system coordinates from the state, locked ones at default_value (speed 0),
+ * kinematic-only ones from their couplings. Either output may be NULL. */
+int tlbf_state_desc_q(const tlbf_system *sys, tlbf_state *st, double *q_desc, double *u_desc);
 
 /* --------------------------------------------------------------- queries */
 
