@@ -197,7 +197,10 @@ int tlbf_model_desc_init(tlbf_model_desc *d, const char *name, tlbf_error *err);
 void tlbf_model_desc_free(tlbf_model_desc *d);
 int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_error *err);
 
-/* 1 if a and b describe the same model (every field, numbers bit-for-bit). */
+/* 1 if a and b describe the same model (every field, numbers bit-for-bit).
+ * Provenance is not part of the model: `source` and the elements' `loc` are
+ * not compared, nor fields an element's type does not use (axes of
+ * non-custom joints, a fixed point's moving functions, a sphere's length). */
 int tlbf_model_desc_equal(const tlbf_model_desc *a, const tlbf_model_desc *b);
 
 /* Lookups by name; -1 when absent. */
@@ -212,6 +215,44 @@ int tlbf_model_find_muscle(const tlbf_model_desc *d, const char *name);
  * numbers, valid indices, functions prepared. Messages name the source file,
  * the element and, where known, the line. */
 int tlbf_model_desc_validate(const tlbf_model_desc *d, tlbf_error *err);
+
+/* Flags of tlbf_model_desc_validate_ex. */
+enum {
+    /* Kinematic use only (paths, moment arms, kinematics): allow moving
+     * bodies of zero mass, as the Holzbaur 2005 file has. Negative masses
+     * and non-physical inertias are still errors. */
+    TLBF_VALIDATE_KINEMATIC = 1
+};
+int tlbf_model_desc_validate_ex(const tlbf_model_desc *d, int flags, tlbf_error *err);
+
+/* More lookups by name; -1 when absent. */
+int tlbf_model_find_coupling(const tlbf_model_desc *d, const char *name);
+int tlbf_model_find_wrap_object(const tlbf_model_desc *d, const char *name);
+
+/* Builders: append one zeroed element with a copy of `name` and return its
+ * index (or a negative TLBF_E* code). add_coordinate also appends the new
+ * coordinate to joint `joint`'s coords[] and sets a default range ([-pi, pi]
+ * rad, or [-1, 1] m for translations). New couplings are active; new wrap
+ * objects active with quadrant "all"; new path points have coordinate and
+ * moving_coordinate[] = -1; new meshes scale 1. */
+int tlbf_model_add_body(tlbf_model_desc *d, const char *name, tlbf_error *err);
+int tlbf_model_add_joint(tlbf_model_desc *d, const char *name, tlbf_joint_type type,
+                         int parent, int child, tlbf_error *err);
+int tlbf_model_add_coordinate(tlbf_model_desc *d, const char *name, int joint,
+                              tlbf_motion_type motion, tlbf_error *err);
+int tlbf_model_add_coupling(tlbf_model_desc *d, const char *name, tlbf_error *err);
+int tlbf_model_add_muscle(tlbf_model_desc *d, const char *name, const char *class_name,
+                          tlbf_error *err);
+int tlbf_model_add_wrap_object(tlbf_model_desc *d, const char *name, tlbf_wrap_type type,
+                               int body, tlbf_error *err);
+int tlbf_model_add_mesh(tlbf_model_desc *d, const char *file, int body, tlbf_error *err);
+int tlbf_model_add_metadata(tlbf_model_desc *d, const char *key, const char *value,
+                            tlbf_error *err);
+int tlbf_muscle_add_point(tlbf_muscle_desc *m, const char *name, tlbf_path_point_type type,
+                          int body, tlbf_error *err);
+int tlbf_muscle_add_param(tlbf_muscle_desc *m, const char *name, double value, tlbf_error *err);
+int tlbf_muscle_add_wrap(tlbf_muscle_desc *m, int wrap_object, const char *method,
+                         int range_first, int range_last, tlbf_error *err);
 
 /* Number of independent degrees of freedom: unlocked coordinates minus
  * active couplings whose dependent coordinate is unlocked. */
