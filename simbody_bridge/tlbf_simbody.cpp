@@ -8,6 +8,13 @@
  *
  * Every extern "C" entry point catches every C++ exception (TLBF_ESIMBODY with
  * Simbody's message, TLBF_ENOMEM for bad_alloc). */
+/* Debian's Simbody 3.7 is compiled WITHOUT NDEBUG, and the layout of inline
+ * State classes depends on it (StateImpl.h: CacheEntryInfo has debug-only
+ * members). A translation unit built with -DNDEBUG (CMake's Release and
+ * RelWithDebInfo) therefore corrupts memory inside Simbody (measured: a
+ * segfault in realizeTopology). Every C++ file that includes Simbody's
+ * headers must undefine NDEBUG first. */
+#undef NDEBUG
 #include "tlbf_simbody.h"
 
 /* GCC 12 reports false -Warray-bounds positives inside Simbody's Vec/Mat
