@@ -114,14 +114,6 @@ static void mat3_vec(const double A[9], const double x[3], double y[3])
     memcpy(y, t, sizeof t);
 }
 
-static void mat3_tvec(const double A[9], const double x[3], double y[3])
-{
-    double t[3];
-    for (int i = 0; i < 3; ++i)
-        t[i] = A[3 * i] * x[0] + A[3 * i + 1] * x[1] + A[3 * i + 2] * x[2];
-    memcpy(y, t, sizeof t);
-}
-
 static void identity_transform(tlbf_sb_transform *X)
 {
     memset(X, 0, sizeof *X);
@@ -697,7 +689,32 @@ int tlbf_system_build(const tlbf_model_desc *d_in, tlbf_system **out, tlbf_error
     if (!d_in || !out)
         return tlbf_error_set(err, TLBF_EINVAL, "tlbf_system_build: NULL argument");
     *out = NULL;
-    int rc = tlbf_model_desc_validate(d_in, err);
+    /* an axis driven by another joint's coordinate (OpenSim allows it) is not
+     * supported: say so before validation calls it a bad index */
+    for (int ji = 0; ji < d_in->n_joints; ++ji) {
+        const tlbf_joint_desc *j = &d_in->joints[ji];
+        if (j->type != TLBF_JOINT_CUSTOM)
+            continue;
+        for (int a = 0; a < 6; ++a)
+            for (int k = 0; k < j->axes[a].n_coords && k < 6; ++k) {
+                int c = j->axes[a].coords[k], mine = 0;
+                for (int m = 0; m < j->n_coords && m < 6; ++m)
+                    mine |= j->coords[m] == c;
+                if (!mine && c >= 0 && c < d_in->n_coords && d_in->coords[c].joint != ji &&
+                    d_in->coords[c].joint >= 0 && d_in->coords[c].joint < d_in->n_joints)
+                    return tlbf_error_set(
+                        err, TLBF_EUNSUPPORTED,
+                        "%s:%d: joint '%s': its %s axis %d is driven by coordinate '%s' of joint "
+                        "'%s'; an axis driven by another joint's coordinate is not supported "
+                        "(give the joint its own coordinate and couple it)",
+                        src_name(d_in), j->loc.line, j->name, a < 3 ? "rotation" : "translation",
+                        a < 3 ? a + 1 : a - 2, d_in->coords[c].name,
+                        d_in->joints[d_in->coords[c].joint].name);
+            }
+    }
+    /* massless moving bodies are allowed here: the compiler applies its own
+     * policy (kinematic-only bodies, else an error naming the body) */
+    int rc = tlbf_model_desc_validate_ex(d_in, TLBF_VALIDATE_KINEMATIC, err);
     if (rc)
         return rc;
     tlbf_system *sys = calloc(1, sizeof *sys);
