@@ -29,7 +29,16 @@ int tlbf_error_prefix(tlbf_error *err, const char *fmt, ...)
     vsnprintf(prefix, sizeof prefix, fmt, ap);
     va_end(ap);
     memcpy(old, err->message, sizeof old);
-    snprintf(err->message, sizeof err->message, "%s%s", prefix, old);
+    /* prefix + old message, truncated to the buffer (no format: GCC's
+     * -Wformat-truncation would flag the deliberate truncation) */
+    size_t np = strlen(prefix), no = strlen(old);
+    if (np > sizeof err->message - 1)
+        np = sizeof err->message - 1;
+    if (no > sizeof err->message - 1 - np)
+        no = sizeof err->message - 1 - np;
+    memcpy(err->message, prefix, np);
+    memcpy(err->message + np, old, no);
+    err->message[np + no] = '\0';
     return err->code;
 }
 
