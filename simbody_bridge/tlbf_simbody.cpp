@@ -251,6 +251,192 @@ private:
     int nargs_;
 };
 
+/* ------------------------------------------------ function-based joints */
+
+/* OpenSim's CustomJoint as a Simbody Custom mobilizer: X_FM(q) =
+ * [R(x0,a0) R(x1,a1) R(x2,a2), x3 t0 + x4 t1 + x5 t2] with x_i = f_i(q).
+ *
+ * Why not MobilizedBody::FunctionBased: in Simbody 3.7 its HDot (hence the
+ * Coriolis force b, Jdot u and the constraint bias) assumes that rotation
+ * function i depends on mobility i only. It builds Wdot from the angular
+ * velocities of "mobility 0" and "mobilities 0..1" instead of those of
+ * rotations 0 and 0..1. With z rotation = 0.5 q0 + q2 the bridge test
+ * measured J udot + Jdot u off by 4e-2 m/s^2 against finite differences.
+ * This class has the same kinematics with the exact derivative:
+ *   omega = W thetadot, W = [a0, R1 a1, R2 a2], R1 = R(x0,a0), R2 = R1 R(x1,a1)
+ *   Wdot  = [0, w1 x R1 a1, w2 x R2 a2],  w1 = a0 x0dot, w2 = w1 + R1 a1 x1dot
+ *   H = [W Fq_rot; A_t Fq_tr],  Hdot = [Wdot Fq_rot + W Fqdot_rot; A_t Fqdot_tr]
+ * where Fq = d x / d q and Fqdot = d/dt Fq. qdot = u (the default N). */
+class FunctionJoint : public MobilizedBody::Custom::Implementation {
+public:
+    struct Axis {
+        Vec3 dir;
+        FnPtr fn;  /* null: x_i = 0 */
+        int n_args;
+        int args[6];
+    };
+
+    FunctionJoint(SimbodyMatterSubsystem &matter, int nmob, const Axis axes[6])
+        : Implementation(matter, nmob, nmob, 0), matter_(&matter), n_(nmob)
+    {
+        for (int i = 0; i < 6; ++i)
+            ax_[i] = axes[i];
+    }
+    Implementation *clone() const override { return new FunctionJoint(*this); }
+    void setMobilizedBody(MobilizedBodyIndex mb) { mb_ = mb; }
+
+    Transform calcMobilizerTransformFromQ(const State &, int nq, const Real *q) const override
+    {
+        double x[6];
+        values(q, x);
+        (void)nq;
+        const Rotation R = Rotation(x[0], UnitVec3(ax_[0].dir, true)) *
+                           Rotation(x[1], UnitVec3(ax_[1].dir, true)) *
+                           Rotation(x[2], UnitVec3(ax_[2].dir, true));
+        return Transform(R, x[3] * ax_[3].dir + x[4] * ax_[4].dir + x[5] * ax_[5].dir);
+    }
+
+    SpatialVec multiplyByHMatrix(const State &s, int, const Real *u) const override
+    {
+        Vec3 Hw[6], Hv[6];
+        calcH(qOf(s), Hw, Hv);
+        SpatialVec V(Vec3(0), Vec3(0));
+        for (int j = 0; j < n_; ++j) {
+            V[0] += Hw[j] * u[j];
+            V[1] += Hv[j] * u[j];
+        }
+        return V;
+    }
+
+    void multiplyByHTranspose(const State &s, const SpatialVec &F, int, Real *f) const override
+    {
+        Vec3 Hw[6], Hv[6];
+        calcH(qOf(s), Hw, Hv);
+        for (int j = 0; j < n_; ++j)
+            f[j] = dot(Hw[j], F[0]) + dot(Hv[j], F[1]);
+    }
+
+    SpatialVec multiplyByHDotMatrix(const State &s, int, const Real *u) const override
+    {
+        Vec3 Dw[6], Dv[6];
+        calcHDot(qOf(s), uOf(s), Dw, Dv);
+        SpatialVec A(Vec3(0), Vec3(0));
+        for (int j = 0; j < n_; ++j) {
+            A[0] += Dw[j] * u[j];
+            A[1] += Dv[j] * u[j];
+        }
+        return A;
+    }
+
+    void multiplyByHDotTranspose(const State &s, const SpatialVec &F, int,
+                                 Real *f) const override
+    {
+        Vec3 Dw[6], Dv[6];
+        calcHDot(qOf(s), uOf(s), Dw, Dv);
+        for (int j = 0; j < n_; ++j)
+            f[j] = dot(Dw[j], F[0]) + dot(Dv[j], F[1]);
+    }
+
+private:
+    const Real *qOf(const State &s) const
+    {
+        const MobilizedBody &mb = matter_->getMobilizedBody(mb_);
+        return &s.getQ()[mb.getFirstQIndex(s)];
+    }
+    const Real *uOf(const State &s) const
+    {
+        const MobilizedBody &mb = matter_->getMobilizedBody(mb_);
+        return &s.getU()[mb.getFirstUIndex(s)];
+    }
+    void gather(const Axis &a, const Real *q, double *c) const
+    {
+        for (int k = 0; k < a.n_args; ++k)
+            c[k] = q[a.args[k]];
+    }
+    void values(const Real *q, double x[6]) const
+    {
+        for (int i = 0; i < 6; ++i) {
+            x[i] = 0;
+            if (ax_[i].fn) {
+                double c[6];
+                gather(ax_[i], q, c);
+                x[i] = tlbf_function_value(ax_[i].fn.get(), c);
+            }
+        }
+    }
+    /* x, Fq (6 x n, row i = gradient of x_i), and optionally Fqdot */
+    void partials(const Real *q, const Real *u, double x[6], double Fq[6][6],
+                  double Fqd[6][6]) const
+    {
+        for (int i = 0; i < 6; ++i) {
+            x[i] = 0;
+            for (int j = 0; j < 6; ++j) {
+                Fq[i][j] = 0;
+                if (Fqd)
+                    Fqd[i][j] = 0;
+            }
+            const Axis &a = ax_[i];
+            if (!a.fn)
+                continue;
+            double c[6];
+            gather(a, q, c);
+            x[i] = tlbf_function_value(a.fn.get(), c);
+            for (int k = 0; k < a.n_args; ++k) {
+                Fq[i][a.args[k]] = tlbf_function_derivative(a.fn.get(), c, 1, &k);
+                if (Fqd)
+                    for (int l = 0; l < a.n_args; ++l) {
+                        const int comp[2] = {k, l};
+                        Fqd[i][a.args[k]] +=
+                            tlbf_function_derivative(a.fn.get(), c, 2, comp) * u[a.args[l]];
+                    }
+            }
+        }
+    }
+    void rotationColumns(const double x[6], Vec3 W[3]) const
+    {
+        const Rotation R1(x[0], UnitVec3(ax_[0].dir, true));
+        const Rotation R2 = R1 * Rotation(x[1], UnitVec3(ax_[1].dir, true));
+        W[0] = ax_[0].dir;
+        W[1] = R1 * ax_[1].dir;
+        W[2] = R2 * ax_[2].dir;
+    }
+    void calcH(const Real *q, Vec3 Hw[6], Vec3 Hv[6]) const
+    {
+        double x[6], Fq[6][6];
+        partials(q, nullptr, x, Fq, nullptr);
+        Vec3 W[3];
+        rotationColumns(x, W);
+        for (int j = 0; j < n_; ++j) {
+            Hw[j] = W[0] * Fq[0][j] + W[1] * Fq[1][j] + W[2] * Fq[2][j];
+            Hv[j] = ax_[3].dir * Fq[3][j] + ax_[4].dir * Fq[4][j] + ax_[5].dir * Fq[5][j];
+        }
+    }
+    void calcHDot(const Real *q, const Real *u, Vec3 Dw[6], Vec3 Dv[6]) const
+    {
+        double x[6], Fq[6][6], Fqd[6][6];
+        partials(q, u, x, Fq, Fqd);
+        Vec3 W[3];
+        rotationColumns(x, W);
+        double xd[3] = {0, 0, 0};
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < n_; ++j)
+                xd[i] += Fq[i][j] * u[j];
+        const Vec3 w1 = W[0] * xd[0];
+        const Vec3 w2 = w1 + W[1] * xd[1];
+        const Vec3 Wd1 = w1 % W[1], Wd2 = w2 % W[2];
+        for (int j = 0; j < n_; ++j) {
+            Dw[j] = Wd1 * Fq[1][j] + Wd2 * Fq[2][j] + W[0] * Fqd[0][j] + W[1] * Fqd[1][j] +
+                    W[2] * Fqd[2][j];
+            Dv[j] = ax_[3].dir * Fqd[3][j] + ax_[4].dir * Fqd[4][j] + ax_[5].dir * Fqd[5][j];
+        }
+    }
+
+    const SimbodyMatterSubsystem *matter_;
+    int n_;
+    Axis ax_[6];
+    MobilizedBodyIndex mb_;
+};
+
 struct AxisRec {
     Vec3 axis;
     FnPtr fn;     /* null: constant 0 */
@@ -284,6 +470,7 @@ struct CouplingRec {
 
 struct tlbf_sb_builder {
     Vec3 gravity;
+    bool simbody_function_based = false; /* reference only: see FunctionJoint */
     std::vector<BodyRec> bodies; /* bodies[0] is ground (unused fields) */
     std::vector<CouplingRec> couplings;
     int nq = 0;
@@ -304,6 +491,8 @@ struct tlbf_sb_model {
     int nq = 0, nu = 0, nc = 0, nb = 0;
     std::vector<std::string> names;
     std::vector<int> first_q, body_nq;
+    std::vector<int> qmap;         /* bridge q index -> Simbody QIndex */
+    bool qmap_identity = true;
     std::vector<int> dep_q;        /* dependent coordinate of each coupling row */
     std::vector<char> dep_qdot_is_u; /* its u is its qdot (not a ball/free angle) */
     tlbf_sb_model() : matter(sys), forces(sys) {}
@@ -608,6 +797,14 @@ extern "C" int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder *
     TLBF_SB_CATCH("tlbf_sb_builder_create")
 }
 
+extern "C" int tlbf_sb_builder_use_simbody_function_based(tlbf_sb_builder *b, int enable)
+{
+    if (!b)
+        return TLBF_EINVAL;
+    b->simbody_function_based = enable != 0;
+    return TLBF_OK;
+}
+
 extern "C" void tlbf_sb_builder_free(tlbf_sb_builder *b)
 {
     try {
@@ -802,24 +999,38 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
         case TLBF_SB_BALL: mob.push_back(MobilizedBody::Ball(P, r.X_PF, body, r.X_BM)); break;
         case TLBF_SB_FREE: mob.push_back(MobilizedBody::Free(P, r.X_PF, body, r.X_BM)); break;
         case TLBF_SB_FUNCTION: {
-            Array_<const SimTK::Function *> fns;
-            Array_<Array_<int>> idx;
-            Array_<Vec3> axes;
-            for (int a = 0; a < 6; ++a) {
-                const AxisRec &ax = r.axes[a];
-                Array_<int> args;
-                if (ax.fn) {
-                    for (int k = 0; k < ax.n_args; ++k)
-                        args.push_back(ax.args[k]);
-                    fns.push_back(new TlbfFunction(ax.fn, ax.n_args));
-                } else {
-                    fns.push_back(new SimTK::Function::Constant(0, 0));
+            if (b->simbody_function_based) {
+                Array_<const SimTK::Function *> fns;
+                Array_<Array_<int>> idx;
+                Array_<Vec3> axes;
+                for (int a = 0; a < 6; ++a) {
+                    const AxisRec &ax = r.axes[a];
+                    Array_<int> args;
+                    if (ax.fn) {
+                        for (int k = 0; k < ax.n_args; ++k)
+                            args.push_back(ax.args[k]);
+                        fns.push_back(new TlbfFunction(ax.fn, ax.n_args));
+                    } else {
+                        fns.push_back(new SimTK::Function::Constant(0, 0));
+                    }
+                    idx.push_back(args);
+                    axes.push_back(ax.axis);
                 }
-                idx.push_back(args);
-                axes.push_back(ax.axis);
+                mob.push_back(MobilizedBody::FunctionBased(P, r.X_PF, body, r.X_BM, r.nmob, fns,
+                                                           idx, axes));
+                break;
             }
-            mob.push_back(MobilizedBody::FunctionBased(P, r.X_PF, body, r.X_BM, r.nmob, fns, idx,
-                                                       axes));
+            FunctionJoint::Axis axes[6];
+            for (int a = 0; a < 6; ++a) {
+                axes[a].dir = r.axes[a].axis;
+                axes[a].fn = r.axes[a].fn;
+                axes[a].n_args = r.axes[a].n_args;
+                for (int k = 0; k < 6; ++k)
+                    axes[a].args[k] = r.axes[a].args[k];
+            }
+            FunctionJoint *impl = new FunctionJoint(m->matter, r.nmob, axes);
+            mob.push_back(MobilizedBody::Custom(P, impl, r.X_PF, body, r.X_BM));
+            impl->setMobilizedBody(mob.back().getMobilizedBodyIndex());
             break;
         }
         }
@@ -845,19 +1056,34 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
     State s = m->sys.realizeTopology();
     m->matter.setUseEulerAngles(s, true);
     m->sys.realizeModel(s);
-    m->nq = s.getNQ();
+    /* With Euler angles Simbody keeps the quaternion-sized q allocation and
+     * leaves the last slot of each ball (free) mobilizer unused, so the
+     * bridge's compact q (nq == nu) maps onto Simbody's q through qmap. */
+    m->nq = b->nq;
     m->nu = s.getNU();
     m->nb = m->matter.getNumBodies();
-    if (m->nq != b->nq || m->nu != b->nq)
-        return fail(err, TLBF_ESIMBODY, "build: Simbody has nq %d, nu %d; expected %d", m->nq,
-                    m->nu, b->nq);
+    if (m->nu != b->nq)
+        return fail(err, TLBF_ESIMBODY, "build: Simbody has nu %d; expected %d", m->nu, b->nq);
+    m->qmap.assign((size_t)m->nq, 0);
+    m->qmap_identity = true;
     for (int i = 1; i < m->nb; ++i) {
         const MobilizedBody &mb = m->matter.getMobilizedBody(MobilizedBodyIndex(i));
-        if (m->body_nq[(size_t)i] > 0 && (int)mb.getFirstQIndex(s) != m->first_q[(size_t)i])
+        const int nqi = m->body_nq[(size_t)i];
+        if (nqi == 0)
+            continue;
+        if ((int)mb.getFirstUIndex(s) != m->first_q[(size_t)i] || mb.getNumQ(s) != nqi ||
+            mb.getNumU(s) != nqi)
             return fail(err, TLBF_ESIMBODY,
-                        "body '%s': Simbody's first q is %d, the builder returned %d",
-                        m->names[(size_t)i].c_str(), (int)mb.getFirstQIndex(s),
-                        m->first_q[(size_t)i]);
+                        "body '%s': Simbody's first u is %d (nq %d, nu %d); the builder returned "
+                        "first q %d with %d coordinates", m->names[(size_t)i].c_str(),
+                        (int)mb.getFirstUIndex(s), mb.getNumQ(s), mb.getNumU(s),
+                        m->first_q[(size_t)i], nqi);
+        for (int k = 0; k < nqi; ++k) {
+            const int sq = (int)mb.getFirstQIndex(s) + k;
+            m->qmap[(size_t)(m->first_q[(size_t)i] + k)] = sq;
+            if (sq != m->first_q[(size_t)i] + k)
+                m->qmap_identity = false;
+        }
     }
     m->sys.realize(s, Stage::Instance);
     m->nc = s.getNQErr();
@@ -984,7 +1210,7 @@ extern "C" int tlbf_sb_set_q(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
             return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_q: q[%d] is %g (not finite)", i, q[i]);
     Vector &Q = s->own.updQ();
     for (int i = 0; i < m->nq; ++i)
-        Q[i] = q[i];
+        Q[m->qmap[(size_t)i]] = q[i];
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_set_q")
 }
@@ -1028,7 +1254,7 @@ extern "C" void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, do
         return;
     const Vector &Q = s->st().getQ();
     for (int i = 0; i < m->nq; ++i)
-        q[i] = Q[i];
+        q[i] = Q[m->qmap[(size_t)i]];
 }
 
 extern "C" void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, double *u)
@@ -1416,8 +1642,10 @@ extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *
             if (worst <= 1e-15)
                 break;
             Vector &x = level == 0 ? s->own.updQ() : s->own.updU();
-            for (int r = 0; r < m->nc; ++r)
-                x[m->dep_q[(size_t)r]] -= e[r];
+            for (int r = 0; r < m->nc; ++r) {
+                const int d = m->dep_q[(size_t)r];
+                x[level == 0 ? m->qmap[(size_t)d] : d] -= e[r];
+            }
         }
         if (sweep == 100)
             return fail(err, TLBF_EMAXITER,

@@ -68,6 +68,12 @@ typedef struct tlbf_sb_joint {
 int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder **b, tlbf_error *err);
 void tlbf_sb_builder_free(tlbf_sb_builder *b);
 
+/* Reference only (tests): build TLBF_SB_FUNCTION joints with Simbody's own
+ * MobilizedBody::FunctionBased instead of the bridge's mobilizer. Same
+ * kinematics, but Simbody 3.7's HDot is wrong when a rotation function
+ * depends on a mobility other than its own index (docs/bridge.md). */
+int tlbf_sb_builder_use_simbody_function_based(tlbf_sb_builder *b, int enable);
+
 /* Add a body on a joint to `parent` (0 = ground, else a returned index).
  * inertia: about the mass centre in body axes, Ixx Iyy Izz Ixy Ixz Iyz.
  * Returns the new body's index and the index of its first generalized
