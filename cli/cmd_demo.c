@@ -1,0 +1,321 @@
+/* cmd_demo.c - `tlbf demo [--out DIR]`: the main job. Runs a list of steps
+ * (the tlbf_demo_step table below; later issues append theirs): the shipped
+ * models (every models/NAME.json, every variant) and the OpenSim reference models
+ * (TLBF_REFERENCE_DATA, default <source>/../shared/data), each summarized and
+ * self-checked. Writes <name>.info.json / <name>.check.json per model and
+ * demo_summary.json into DIR. Exits 1 if any check fails. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <glob.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "cli.h"
+#include "system_cli.h"
+
+/* Everything a step needs; steps add their entries to `summary` (an array)
+ * and count failures / skips. */
+typedef struct tlbf_demo_ctx {
+    const char *out_dir;        /* NULL: write nothing */
+    const char *source_dir;     /* the source tree (models/) */
+    const char *data_dir;       /* reference data folder */
+    tlbf_check_options check;
+    int failures, skipped, passed;
+    json_t *summary;
+} tlbf_demo_ctx;
+
+typedef int (*tlbf_demo_fn)(tlbf_demo_ctx *ctx);
+
+typedef struct tlbf_demo_step {
+    const char *name;
+    const char *title;
+    tlbf_demo_fn run;
+} tlbf_demo_step;
+
+/* ------------------------------------------------------------- helpers */
+
+static void write_json(const tlbf_demo_ctx *ctx, const char *stem, const char *kind, json_t *j)
+{
+    if (!ctx->out_dir)
+        return;
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s.%s.json", ctx->out_dir, stem, kind);
+    if (json_dump_file(j, path, JSON_INDENT(2) | JSON_REAL_PRECISION(10)))
+        tlbf_cli_error("demo: cannot write %s", path);
+}
+
+static void file_stem(const char *path, const char *variant, char *out, size_t size)
+{
+    const char *base = strrchr(path, '/');
+    base = base ? base + 1 : path;
+    const char *dot = strrchr(base, '.');
+    size_t len = dot ? (size_t)(dot - base) : strlen(base);
+    snprintf(out, size, "%.*s%s%s", (int)len, base, variant ? "." : "", variant ? variant : "");
+}
+
+enum { MODEL_PASS, MODEL_FAIL, MODEL_SKIP };
+
+/* Summarize and self-check one model. `optional_dynamics`: a model that
+ * cannot be compiled for dynamics because of missing mass properties is
+ * reported as skipped rather than failed (OpenSim files that are kinematic
+ * only, like Holzbaur's upper_limb.osim). */
+static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
+                      int optional_dynamics)
+{
+    char stem[512];
+    file_stem(path, variant, stem, sizeof stem);
+    printf("\n== %s%s%s\n", path, variant ? "  variant " : "", variant ? variant : "");
+    fflush(stdout);
+    json_t *entry = json_object();
+    json_object_set_new(entry, "file", json_string(path));
+    if (variant)
+        json_object_set_new(entry, "variant", json_string(variant));
+    tlbf_model_desc d;
+    if (tlbf_cli_load_model(path, variant, 0, 0, &d)) {
+        json_object_set_new(entry, "status", json_string("failed"));
+        json_object_set_new(entry, "reason", json_string("could not be read"));
+        json_array_append_new(ctx->summary, entry);
+        ++ctx->failures;
+        return MODEL_FAIL;
+    }
+    tlbf_system *sys = NULL;
+    tlbf_error err = {0};
+    int rc = tlbf_cli_build_system(&d, 0, &sys, &err);
+    tlbf_cli_info_text(stdout, &d, variant, sys, rc ? err.message : NULL, 1);
+    json_t *info = tlbf_cli_info_json(&d, variant, sys, rc ? err.message : NULL);
+    write_json(ctx, stem, "info", info);
+    json_object_set(entry, "dof", json_object_get(info, "dof"));
+    json_object_set(entry, "n", json_object_get(info, "n"));
+    json_object_set(entry, "constraints", json_object_get(info, "constraints"));
+    json_object_set(entry, "muscles", json_object_get(info, "muscles"));
+    json_decref(info);
+    int status;
+    if (rc) {
+        int skip = optional_dynamics && rc == TLBF_ENUMERIC;
+        if (skip)
+            printf("  dynamics self-check skipped: the file has no usable mass properties (%s)\n",
+                   err.message);
+        else
+            tlbf_cli_report(&err);
+        json_object_set_new(entry, "status", json_string(skip ? "skipped" : "failed"));
+        json_object_set_new(entry, "reason", json_string(err.message));
+        status = skip ? MODEL_SKIP : MODEL_FAIL;
+    } else {
+        tlbf_check_result r;
+        rc = tlbf_check_run(sys, &ctx->check, &r, &err);
+        if (rc && rc != TLBF_ETOLERANCE) {
+            tlbf_error_prefix(&err, "%s: ", path);
+            tlbf_cli_report(&err);
+            json_object_set_new(entry, "status", json_string("failed"));
+            json_object_set_new(entry, "reason", json_string(err.message));
+            status = MODEL_FAIL;
+        } else {
+            tlbf_cli_check_text(stdout, &d, &ctx->check, &r);
+            json_t *cj = tlbf_cli_check_json(&d, &ctx->check, &r);
+            write_json(ctx, stem, "check", cj);
+            json_object_set(entry, "check", cj);
+            json_decref(cj);
+            if (rc)
+                tlbf_cli_report(&err);
+            json_object_set_new(entry, "status", json_string(r.passed ? "passed" : "failed"));
+            status = r.passed ? MODEL_PASS : MODEL_FAIL;
+        }
+    }
+    json_array_append_new(ctx->summary, entry);
+    if (status == MODEL_PASS)
+        ++ctx->passed;
+    else if (status == MODEL_FAIL)
+        ++ctx->failures;
+    else
+        ++ctx->skipped;
+    tlbf_system_free(sys);
+    tlbf_model_desc_free(&d);
+    fflush(stdout);
+    return status;
+}
+
+/* --------------------------------------------------------------- steps */
+
+/* Every native model the project ships, every variant. */
+static int step_shipped_models(tlbf_demo_ctx *ctx)
+{
+    char pattern[4096];
+    snprintf(pattern, sizeof pattern, "%s/models/*.json", ctx->source_dir);
+    glob_t g;
+    memset(&g, 0, sizeof g);
+    int grc = glob(pattern, 0, NULL, &g);
+    if (grc == GLOB_NOMATCH || g.gl_pathc == 0) {
+        printf("no shipped models found (%s)\n", pattern);
+        globfree(&g);
+        return 0;
+    }
+    for (size_t i = 0; i < g.gl_pathc; ++i) {
+        const char *path = g.gl_pathv[i];
+        char **names = NULL;
+        int count = 0;
+        tlbf_error err = {0};
+        if (tlbf_model_json_variants(path, &names, &count, &err)) {
+            tlbf_cli_report(&err);
+            ++ctx->failures;
+            continue;
+        }
+        if (count == 0)
+            demo_model(ctx, path, NULL, 0);
+        for (int k = 0; k < count; ++k) {
+            demo_model(ctx, path, names[k], 0);
+            free(names[k]);
+        }
+        free(names);
+    }
+    globfree(&g);
+    return 0;
+}
+
+/* The OpenSim reference models, when the data folder is there. */
+static int step_reference_models(tlbf_demo_ctx *ctx)
+{
+    static const char *files[] = {
+        "arm26/arm26.osim",
+        "mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim",
+        "holzbaur2005_upper_limb/upper_limb.osim",
+    };
+    struct stat sb;
+    if (stat(ctx->data_dir, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+        printf("reference data folder %s not found: reference models SKIPPED "
+               "(set TLBF_REFERENCE_DATA)\n",
+               ctx->data_dir);
+        ++ctx->skipped;
+        json_t *e = json_object();
+        json_object_set_new(e, "file", json_string(ctx->data_dir));
+        json_object_set_new(e, "status", json_string("skipped"));
+        json_object_set_new(e, "reason", json_string("reference data folder not found"));
+        json_array_append_new(ctx->summary, e);
+        return 0;
+    }
+    for (size_t i = 0; i < sizeof files / sizeof files[0]; ++i) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/%s", ctx->data_dir, files[i]);
+        if (stat(path, &sb) != 0) {
+            printf("\n== %s: not found, SKIPPED\n", path);
+            ++ctx->skipped;
+            continue;
+        }
+        demo_model(ctx, path, NULL, 1);
+    }
+    return 0;
+}
+
+/* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
+ * above and append a row here. */
+static const tlbf_demo_step demo_steps[] = {
+    {"models", "shipped models (models/*.json, every variant): summary and self-check",
+     step_shipped_models},
+    {"reference", "OpenSim reference models (TLBF_REFERENCE_DATA): summary and self-check",
+     step_reference_models},
+};
+
+/* ----------------------------------------------------------------- main */
+
+static void help(void)
+{
+    printf("usage: tlbf demo [--out DIR] [--only STEP] [--samples N] [--seed S]\n\n"
+           "The main job: runs every demo step and exits non-zero if a check fails.\n"
+           "  --out DIR     write per-model info/check JSON and demo_summary.json there\n"
+           "  --only STEP   run one step\n"
+           "  --samples N   random states per self-check (default 10)\n"
+           "  --seed S      random seed of the self-checks (default 1)\n\n"
+           "steps:\n");
+    for (size_t i = 0; i < sizeof demo_steps / sizeof demo_steps[0]; ++i)
+        printf("  %-10s %s\n", demo_steps[i].name, demo_steps[i].title);
+    printf("\nReference data: TLBF_REFERENCE_DATA, default <source>/../shared/data.\n");
+}
+
+static int make_dirs(const char *dir)
+{
+    char buf[4096];
+    snprintf(buf, sizeof buf, "%s", dir);
+    for (char *p = buf + 1; *p; ++p) {
+        if (*p != '/')
+            continue;
+        *p = '\0';
+        if (mkdir(buf, 0777) && errno != EEXIST)
+            return -1;
+        *p = '/';
+    }
+    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
+}
+
+int tlbf_cmd_demo(int argc, char **argv)
+{
+    tlbf_cli_option o[] = {
+        {"--out", 1, NULL}, {"--only", 1, NULL}, {"--samples", 1, NULL}, {"--seed", 1, NULL}};
+    const char *pos[1];
+    int npos = 0;
+    int rc = tlbf_cli_parse(argc, argv, o, 4, pos, 0, &npos);
+    if (rc < 0) {
+        help();
+        return TLBF_EXIT_OK;
+    }
+    if (rc)
+        return rc;
+    tlbf_demo_ctx ctx;
+    memset(&ctx, 0, sizeof ctx);
+    tlbf_check_defaults(&ctx.check);
+    if (tlbf_cli_check_options(&ctx.check, o[3].value, o[2].value, NULL, NULL, NULL, NULL, NULL,
+                               NULL))
+        return TLBF_EXIT_USAGE;
+    ctx.source_dir = tlbf_cli_source_dir();
+    static char data[4096];
+    const char *env = getenv("TLBF_REFERENCE_DATA");
+    if (env && *env)
+        snprintf(data, sizeof data, "%s", env);
+    else
+        snprintf(data, sizeof data, "%s/../shared/data", ctx.source_dir);
+    ctx.data_dir = data;
+    ctx.out_dir = o[0].value;
+    if (ctx.out_dir && make_dirs(ctx.out_dir)) {
+        tlbf_cli_error("demo: cannot create output folder %s: %s", ctx.out_dir, strerror(errno));
+        return TLBF_EXIT_FAIL;
+    }
+    const size_t n_steps = sizeof demo_steps / sizeof demo_steps[0];
+    if (o[1].value) {
+        size_t k = 0;
+        while (k < n_steps && strcmp(demo_steps[k].name, o[1].value))
+            ++k;
+        if (k == n_steps) {
+            tlbf_cli_error("demo: unknown step '%s' (see 'tlbf demo --help')", o[1].value);
+            return TLBF_EXIT_USAGE;
+        }
+    }
+    ctx.summary = json_array();
+    printf("tlbf demo: source %s, reference data %s%s%s\n", ctx.source_dir, ctx.data_dir,
+           ctx.out_dir ? ", output " : "", ctx.out_dir ? ctx.out_dir : "");
+    for (size_t k = 0; k < n_steps; ++k) {
+        if (o[1].value && strcmp(demo_steps[k].name, o[1].value))
+            continue;
+        printf("\n#### step %s: %s\n", demo_steps[k].name, demo_steps[k].title);
+        fflush(stdout);
+        if (demo_steps[k].run(&ctx))
+            ++ctx.failures;
+    }
+    printf("\ntlbf demo: %d passed, %d failed, %d skipped\n", ctx.passed, ctx.failures, ctx.skipped);
+    if (ctx.out_dir) {
+        json_t *top = json_object();
+        json_object_set_new(top, "passed", json_integer(ctx.passed));
+        json_object_set_new(top, "failed", json_integer(ctx.failures));
+        json_object_set_new(top, "skipped", json_integer(ctx.skipped));
+        json_object_set_new(top, "models", ctx.summary);
+        ctx.summary = NULL;
+        char path[4096];
+        snprintf(path, sizeof path, "%s/demo_summary.json", ctx.out_dir);
+        if (json_dump_file(top, path, JSON_INDENT(2) | JSON_REAL_PRECISION(10)))
+            tlbf_cli_error("demo: cannot write %s", path);
+        else
+            printf("wrote %s\n", path);
+        json_decref(top);
+    }
+    json_decref(ctx.summary);
+    return ctx.failures ? TLBF_EXIT_FAIL : TLBF_EXIT_OK;
+}

@@ -1,0 +1,206 @@
+/* cmd_simulate.c - `tlbf simulate MODEL [--duration T] [--accuracy A] --out FILE.sto`:
+ * forward simulation without actuation, written as an OpenSim 4 states file
+ * (/jointset/<joint>/<coord>/value and /speed columns, radians).
+ *
+ * A JSON file that is a control scenario (a top-level "scenario", "task" or
+ * "tasks" key) goes to simulate_scenario() instead: the one place where the
+ * closed-loop branch plugs in. */
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "system_cli.h"
+#include "tlbf_sto.h"
+
+static void help(void)
+{
+    printf("usage: tlbf simulate MODEL --out FILE.sto [--duration T] [--accuracy A]\n"
+           "                     [--interval DT] [--variant NAME] [--strict]\n\n"
+           "Forward simulation of a model without actuation (gravity only), from its default\n"
+           "state (coordinates at their default values, dependent ones assembled from the\n"
+           "couplings), integrated by Simbody's Runge-Kutta-Merson with constraint projection.\n"
+           "Results are written in OpenSim's states format: one /jointset/<joint>/<coord>/value\n"
+           "and one .../speed column per coordinate (inDegrees=no), locked coordinates at\n"
+           "their values.\n\n"
+           "  --out FILE.sto   output file (required)\n"
+           "  --duration T     simulated time in s (default 1)\n"
+           "  --accuracy A     integrator relative accuracy (default 1e-8)\n"
+           "  --interval DT    reporting interval in s (default 0.01)\n"
+           "  --variant NAME   variant of a native file\n"
+           "  --strict         .osim: unsupported elements are errors\n\n"
+           "A control scenario (JSON with a \"scenario\", \"task\" or \"tasks\" key) is run as\n"
+           "a closed-loop simulation instead (docs/control.md).\n");
+}
+
+/* 1 if path is a JSON file whose top level is an object with a scenario key. */
+static int is_scenario(const char *path)
+{
+    size_t len = strlen(path);
+    if (len < 5 || strcmp(path + len - 5, ".json"))
+        return 0;
+    json_error_t je;
+    json_t *root = json_load_file(path, 0, &je);
+    int yes = json_is_object(root) &&
+              (json_object_get(root, "scenario") || json_object_get(root, "task") ||
+               json_object_get(root, "tasks"));
+    json_decref(root);
+    return yes;
+}
+
+/* The closed-loop branch: task-level control scenarios (docs/control.md). */
+static int simulate_scenario(const char *path, int argc, char **argv)
+{
+    (void)argc;
+    (void)argv;
+    return tlbf_cli_error("%s: is a control scenario; scenario simulation is not part of this "
+                          "build yet",
+                          path);
+}
+
+/* ------------------------------------------------------ model simulation */
+
+typedef struct sim_options {
+    double duration, accuracy, interval;
+    const char *out;
+} sim_options;
+
+static int write_row(tlbf_sto_writer *w, const tlbf_system *sys, tlbf_state *st, double *qd,
+                     double *ud, double *row, tlbf_error *err)
+{
+    int nd = tlbf_system_desc(sys)->n_coords;
+    tlbf_state_desc_q(sys, st, qd, ud);
+    for (int i = 0; i < nd; ++i) {
+        row[2 * i] = qd[i];
+        row[2 * i + 1] = ud[i];
+    }
+    return tlbf_sto_writer_row(w, tlbf_state_get_time(sys, st), row, err);
+}
+
+static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_options *so)
+{
+    tlbf_system *sys = NULL;
+    tlbf_state *st = NULL;
+    tlbf_integrator *it = NULL;
+    tlbf_error err = {0};
+    tlbf_sto_writer w;
+    memset(&w, 0, sizeof w);
+    int nd = d->n_coords, ok_writer = 0;
+    char **labels = calloc(2 * (size_t)nd + 1, sizeof *labels);
+    double *qd = calloc((size_t)nd + 1, sizeof *qd), *ud = calloc((size_t)nd + 1, sizeof *ud);
+    double *row = calloc(2 * (size_t)nd + 1, sizeof *row);
+    int rc = labels && qd && ud && row ? 0 : tlbf_error_set(&err, TLBF_ENOMEM, "out of memory");
+    for (int i = 0; !rc && i < nd; ++i) {
+        const char *jn = d->joints[d->coords[i].joint].name, *cn = d->coords[i].name;
+        size_t len = strlen(jn) + strlen(cn) + 32;
+        labels[2 * i] = malloc(len);
+        labels[2 * i + 1] = malloc(len);
+        if (!labels[2 * i] || !labels[2 * i + 1]) {
+            rc = tlbf_error_set(&err, TLBF_ENOMEM, "out of memory");
+            break;
+        }
+        snprintf(labels[2 * i], len, "/jointset/%s/%s/value", jn, cn);
+        snprintf(labels[2 * i + 1], len, "/jointset/%s/%s/speed", jn, cn);
+    }
+    if (!rc)
+        rc = tlbf_cli_build_system(d, 0, &sys, &err);
+    if (!rc)
+        rc = tlbf_state_create(sys, &st, &err);
+    tlbf_sb_integrator_options io = {so->accuracy, 0.0, 0.0};
+    if (!rc)
+        rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, &err);
+    if (!rc) {
+        rc = tlbf_sto_writer_open(&w, so->out, d->name && d->name[0] ? d->name : "states", 2 * nd,
+                                  (const char *const *)labels, 0, &err);
+        ok_writer = !rc;
+    }
+    if (!rc)
+        rc = write_row(&w, sys, st, qd, ud, row, &err);
+    long n_out = (long)ceil(so->duration / so->interval - 1e-9);
+    for (long k = 1; !rc && k <= n_out; ++k) {
+        double t = k == n_out ? so->duration : k * so->interval;
+        rc = tlbf_integrator_step_to(it, t, &err);
+        if (!rc)
+            rc = write_row(&w, sys, st, qd, ud, row, &err);
+    }
+    long steps = 0, evals = 0;
+    if (it)
+        tlbf_integrator_stats(it, &steps, &evals);
+    if (ok_writer) {
+        tlbf_error cerr = {0};
+        int crc = tlbf_sto_writer_close(&w, &cerr);
+        if (!rc && crc) {
+            rc = crc;
+            err = cerr;
+        }
+    }
+    int code = TLBF_EXIT_OK;
+    if (rc) {
+        if (!strstr(err.message, path) && !strstr(err.message, so->out))
+            tlbf_error_prefix(&err, "%s: ", path);
+        code = tlbf_cli_report(&err);
+    } else {
+        printf("simulated %s for %g s (%ld steps, %ld dynamics evaluations); wrote %s "
+               "(%ld rows, %d coordinates)\n",
+               d->name, so->duration, steps, evals, so->out, n_out + 1, nd);
+    }
+    tlbf_integrator_free(it);
+    tlbf_state_free(st);
+    tlbf_system_free(sys);
+    for (int i = 0; labels && i < 2 * nd; ++i)
+        free(labels[i]);
+    free(labels);
+    free(qd);
+    free(ud);
+    free(row);
+    return code;
+}
+
+int tlbf_cmd_simulate(int argc, char **argv)
+{
+    enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPT };
+    tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
+                               {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
+                               {"--variant", 1, NULL},  {"--strict", 0, NULL}};
+    const char *pos[1];
+    int npos = 0;
+    int rc = tlbf_cli_parse(argc, argv, o, NOPT, pos, 1, &npos);
+    if (rc < 0) {
+        help();
+        return TLBF_EXIT_OK;
+    }
+    if (rc)
+        return rc;
+    if (npos != 1) {
+        tlbf_cli_error("simulate: expected one MODEL argument (see 'tlbf simulate --help')");
+        return TLBF_EXIT_USAGE;
+    }
+    if (is_scenario(pos[0]))
+        return simulate_scenario(pos[0], argc, argv);
+
+    sim_options so = {1.0, 1e-8, 0.01, o[OUT].value};
+    if ((o[DURATION].value && tlbf_cli_double("--duration", o[DURATION].value, &so.duration)) ||
+        (o[ACCURACY].value && tlbf_cli_double("--accuracy", o[ACCURACY].value, &so.accuracy)) ||
+        (o[INTERVAL].value && tlbf_cli_double("--interval", o[INTERVAL].value, &so.interval)))
+        return TLBF_EXIT_USAGE;
+    if (!so.out) {
+        tlbf_cli_error("simulate: --out FILE.sto is required");
+        return TLBF_EXIT_USAGE;
+    }
+    if (!(so.duration > 0) || !(so.accuracy > 0) || !(so.interval > 0)) {
+        tlbf_cli_error("simulate: --duration, --accuracy and --interval must be positive");
+        return TLBF_EXIT_USAGE;
+    }
+    if (so.duration / so.interval > 1e7) {
+        tlbf_cli_error("simulate: --duration / --interval gives more than 1e7 rows");
+        return TLBF_EXIT_USAGE;
+    }
+    tlbf_model_desc d;
+    if (tlbf_cli_load_model(pos[0], o[VARIANT].value, o[STRICT].value != NULL, 0, &d))
+        return TLBF_EXIT_FAIL;
+    int code = simulate_model(pos[0], &d, &so);
+    tlbf_model_desc_free(&d);
+    return code;
+}
