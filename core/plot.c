@@ -52,7 +52,7 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
         const tlbf_plot_panel *p = &panels[pi];
         double h = 0.90 / n_panels, top = 0.94 - pi * h;
         plschr(0, 0.8);
-        plvpor(0.11, 0.76, top - h + 0.075, top - 0.045);
+        plvpor(0.10, 0.68, top - h + 0.075, top - 0.045);
         double x0, x1, y0, y1;
         limits(p, &x0, &x1, &y0, &y1);
         plwind(x0, x1, y0, y1);
@@ -96,8 +96,8 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
                 }
                 PLFLT lwid, lhei;
                 pllegend(&lwid, &lhei, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
-                         PL_POSITION_RIGHT | PL_POSITION_TOP | PL_POSITION_OUTSIDE, 0.01, 0.0, 0.08,
-                         0, 1, 1, 0, 0, nleg, opt, 0.8, 0.65, 1.8, 0.0, tcol, text, NULL, NULL,
+                         PL_POSITION_RIGHT | PL_POSITION_OUTSIDE, 0.015, 0.0, 0.06,
+                         0, 1, 1, 0, 0, nleg, opt, 0.6, 0.62, 1.6, 0.0, tcol, text, NULL, NULL,
                          NULL, NULL, lcol, lsty, lw, NULL, NULL, NULL, NULL);
             }
             free(opt); free(tcol); free(lcol); free(lsty); free(lw); free((void *)text);
