@@ -455,7 +455,8 @@ int tlbf_invdyn_run(const tlbf_system *sys, const tlbf_table *motion,
     memset(out, 0, sizeof *out);
     const tlbf_model_desc *d = tlbf_system_desc(sys);
     const int n = tlbf_system_n(sys);
-    const char *mname = motion->name && motion->name[0] ? motion->name : "motion";
+    const char *mname = opt && opt->source ? opt->source
+                        : motion->name && motion->name[0] ? motion->name : "motion";
     int rc = TLBF_OK;
     int *cols = calloc((size_t)(n ? n : 1), sizeof *cols);
     int *rot = calloc((size_t)(n ? n : 1), sizeof *rot);
@@ -525,8 +526,8 @@ int tlbf_invdyn_run(const tlbf_system *sys, const tlbf_table *motion,
         }
     if (n_extra) {
         char note[900];
-        snprintf(note, sizeof note, "%s: %d column%s not coordinates of the model, ignored: %s",
-                 mname, n_extra, n_extra > 1 ? "s are" : " is", list);
+        snprintf(note, sizeof note, "%s: %d column%s ignored: %s", mname, n_extra,
+                 n_extra > 1 ? "s are not model coordinates," : " is not a model coordinate,", list);
         if (add_note(notes, note)) goto nomem;
     }
 

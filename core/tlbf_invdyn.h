@@ -69,6 +69,7 @@ void tlbf_quintic_spline_free(tlbf_quintic_spline *s);
 
 typedef struct tlbf_invdyn_options {
     double lowpass_hz;  /* cut-off frequency; <= 0 or NaN: no filtering */
+    const char *source; /* motion file name for messages (NULL: the table's name) */
 } tlbf_invdyn_options;
 
 /* Coordinate trajectories on the output grid, row-major [k * n_coords + i]. */

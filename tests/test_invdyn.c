@@ -239,6 +239,291 @@ static void test_kinematics_filtered_grid(void **state)
     tlbf_table_free(&m);
 }
 
+
+/* ------------------------------------------- arm26 against OpenSim */
+
+#define ARM26_REF "arm26/reference_results_opensim-models/"
+
+typedef struct compare_stats {
+    double rms[2], max[2], peak[2];
+    int n;
+} compare_stats;
+
+/* Per-coordinate RMS and maximum of (ours - OpenSim) over OpenSim's rows,
+ * matched by time (the grids coincide to the 8 printed decimals). */
+static void compare_to_reference(const tlbf_table *ours, const char *ref_path, compare_stats *cs)
+{
+    tlbf_table ref;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(ref_path, &ref, &err), 0);
+    assert_int_equal(ref.n_cols, 2);
+    assert_int_equal(ours->n_cols, 2);
+    assert_int_equal(ours->n_rows, ref.n_rows);
+    memset(cs, 0, sizeof *cs);
+    for (int c = 0; c < 2; ++c) {
+        int oc = tlbf_table_find(ours, ref.labels[c]);
+        assert_true(oc >= 0); /* OpenSim's column names */
+        double ss = 0;
+        for (int r = 0; r < ref.n_rows; ++r) {
+            assert_true(fabs(ours->time[r] - ref.time[r]) < 1e-8);
+            double dlt = ours->data[r * 2 + oc] - ref.data[r * 2 + c];
+            ss += dlt * dlt;
+            cs->max[c] = fmax(cs->max[c], fabs(dlt));
+            cs->peak[c] = fmax(cs->peak[c], fabs(ref.data[r * 2 + c]));
+        }
+        cs->rms[c] = sqrt(ss / ref.n_rows);
+        print_message("  %-24s RMS %.3e N m (%.3f%% of peak %.3f), max %.3e (%.3f%%)\n",
+                      ref.labels[c], cs->rms[c], 100 * cs->rms[c] / cs->peak[c], cs->peak[c],
+                      cs->max[c], 100 * cs->max[c] / cs->peak[c]);
+    }
+    cs->n = ref.n_rows;
+    tlbf_table_free(&ref);
+}
+
+static int arm26_invdyn(const char *model, const char *motion, double lowpass, tlbf_table *out,
+                        tlbf_notes *notes)
+{
+    tlbf_model_desc d;
+    tlbf_system *sys = NULL;
+    tlbf_table m;
+    tlbf_error err;
+    tlbf_notes rn = {0, NULL};
+    tlbf_osim_options oo = {0};
+    int rc = tlbf_model_read_osim(model, &oo, &d, &rn, &err);
+    tlbf_notes_free(&rn);
+    if (rc) {
+        print_error("%s\n", err.message);
+        return rc;
+    }
+    rc = tlbf_system_build(&d, &sys, &err);
+    if (!rc) rc = tlbf_table_read(motion, &m, &err);
+    if (!rc) {
+        tlbf_invdyn_options o = {.lowpass_hz = lowpass};
+        rc = tlbf_invdyn_run(sys, &m, &o, out, notes, &err);
+        tlbf_table_free(&m);
+    }
+    if (rc) print_message("error: %s\n", err.message);
+    if (sys) tlbf_system_free(sys);
+    tlbf_model_desc_free(&d);
+    return rc;
+}
+
+/* OpenSim prints 8 decimals: a faithful reproduction differs by at most
+ * 5e-9 N m per value. The pipeline reaches that (docs/validation.md), so the
+ * bounds are the rounding of the reference file (with a 2x margin), far
+ * below the 1% of peak the issue asks for. */
+#define ARM26_MAX_ABS 1e-8   /* N m */
+#define ARM26_RMS_BOUND 1e-8 /* of the coordinate's peak moment */
+
+static void test_arm26_filtered(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(ik, ARM26_REF "InverseKinematics/arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(ref, ARM26_REF "InverseDynamics/FilteredResults/arm26_InverseDynamics.sto");
+    tlbf_table out;
+    tlbf_notes notes = {0, NULL};
+    assert_int_equal(arm26_invdyn(model, ik, 6.0, &out, &notes), 0);
+    print_message("arm26, --lowpass 6 vs OpenSim FilteredResults:\n");
+    compare_stats cs;
+    compare_to_reference(&out, ref, &cs);
+    for (int c = 0; c < 2; ++c) {
+        assert_true(cs.rms[c] / cs.peak[c] < ARM26_RMS_BOUND);
+        assert_true(cs.max[c] < ARM26_MAX_ABS);
+    }
+    tlbf_notes_free(&notes);
+    tlbf_table_free(&out);
+}
+
+static void test_arm26_unfiltered(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(ik, ARM26_REF "InverseKinematics/arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(ref, ARM26_REF "InverseDynamics/UnfilteredResults/arm26_InverseDynamics.sto");
+    tlbf_table out;
+    tlbf_notes notes = {0, NULL};
+    assert_int_equal(arm26_invdyn(model, ik, -1.0, &out, &notes), 0);
+    print_message("arm26, unfiltered vs OpenSim UnfilteredResults:\n");
+    compare_stats cs;
+    compare_to_reference(&out, ref, &cs);
+    for (int c = 0; c < 2; ++c) {
+        assert_true(cs.rms[c] / cs.peak[c] < ARM26_RMS_BOUND);
+        assert_true(cs.max[c] < ARM26_MAX_ABS);
+    }
+    tlbf_notes_free(&notes);
+    tlbf_table_free(&out);
+}
+
+/* ------------------------------------------------------- bad input */
+
+static const char *tmp_file(const char *name, const char *text)
+{
+    static char path[4][4096];
+    static int k;
+    char *p = path[k++ % 4];
+    snprintf(p, 4096, "%s/%s", tlbf_test_tmpdir(), name);
+    FILE *f = fopen(p, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+    return p;
+}
+
+/* A 2-column arm26 motion in degrees with `rows` rows and extra text. */
+static const char *arm26_motion(const char *name, const char *labels, int rows, int bad_row,
+                                const char *bad_value)
+{
+    static char text[65536];
+    int n = snprintf(text, sizeof text,
+                     "Coordinates\nversion=1\nnRows=%d\nnColumns=3\ninDegrees=yes\nendheader\n%s\n",
+                     rows, labels);
+    for (int r = 0; r < rows; ++r) {
+        double t = r * 0.01;
+        if (r == bad_row && !bad_value) t = (r - 2) * 0.01; /* goes back in time */
+        char v[64];
+        snprintf(v, sizeof v, "%.6f", 30.0 * sin(t));
+        n += snprintf(text + n, sizeof text - (size_t)n, "%.8f\t%s\t%.6f\n", t,
+                      r == bad_row && bad_value ? bad_value : v, 45.0 + 20.0 * t);
+    }
+    return tmp_file(name, text);
+}
+
+static void test_bad_input(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    tlbf_model_desc d;
+    tlbf_system *sys = NULL;
+    tlbf_error err;
+    tlbf_notes rn = {0, NULL};
+    tlbf_osim_options oo = {0};
+    assert_int_equal(tlbf_model_read_osim(model, &oo, &d, &rn, &err), 0);
+    tlbf_notes_free(&rn);
+    assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
+    tlbf_invdyn_options o = {.lowpass_hz = 6.0, .source = "test.mot"};
+    tlbf_table m, out;
+    tlbf_notes notes = {0, NULL};
+
+    /* a model coordinate missing from the motion: named */
+    const char *p = arm26_motion("missing.mot", "time\tr_shoulder_elev\tsomething_else", 40, -1, NULL);
+    assert_int_equal(tlbf_table_read(p, &m, &err), 0);
+    assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, &notes, &err), TLBF_EINVAL);
+    print_message("%s\n", err.message);
+    assert_non_null(strstr(err.message, "motion lacks 1 of the model's 2 unlocked coordinates: 'r_elbow_flex'"));
+    tlbf_table_free(&m);
+
+    /* an extra column: a note, and the result is the same as without it */
+    p = arm26_motion("extra.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, -1, NULL);
+    tlbf_table base;
+    assert_int_equal(tlbf_table_read(p, &m, &err), 0);
+    assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &base, &notes, &err), 0);
+    assert_int_equal(notes.count, 0);
+    tlbf_table_free(&m);
+    {
+        char text[65536];
+        int n = snprintf(text, sizeof text, "x\nversion=1\ninDegrees=yes\nendheader\n"
+                                            "time\tr_elbow_flex\tpelvis_tilt\tr_shoulder_elev\n");
+        for (int r = 0; r < 40; ++r) {
+            double t = r * 0.01;
+            n += snprintf(text + n, sizeof text - (size_t)n, "%.8f\t%.6f\t7\t%.6f\n", t,
+                          45.0 + 20.0 * t, 30.0 * sin(t));
+        }
+        p = tmp_file("extra2.mot", text);
+    }
+    assert_int_equal(tlbf_table_read(p, &m, &err), 0);
+    assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, &notes, &err), 0);
+    assert_int_equal(notes.count, 1);
+    print_message("note: %s\n", notes.lines[0]);
+    assert_non_null(strstr(notes.lines[0], "test.mot: 1 column is not a model coordinate, ignored: 'pelvis_tilt'"));
+    assert_int_equal(out.n_rows, base.n_rows);
+    assert_memory_equal(out.data, base.data, (size_t)out.n_rows * 2 * sizeof(double));
+    tlbf_table_free(&out);
+    tlbf_table_free(&base);
+    tlbf_table_free(&m);
+    tlbf_notes_free(&notes);
+
+    /* non-monotonic time and bad numbers: the reader names file and line */
+    p = arm26_motion("back.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, 17, NULL);
+    assert_int_equal(tlbf_table_read(p, &m, &err), TLBF_EPARSE);
+    print_message("%s\n", err.message);
+    assert_non_null(strstr(err.message, "back.mot:25: time 0.15 is not after the previous row's 0.16"));
+    p = arm26_motion("nan.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, 3, "1.2.3");
+    assert_int_equal(tlbf_table_read(p, &m, &err), TLBF_EPARSE);
+    assert_non_null(strstr(err.message, "nan.mot:11: column 'r_shoulder_elev': bad number '1.2.3'"));
+
+    /* too short to differentiate */
+    p = arm26_motion("short.mot", "time\tr_shoulder_elev\tr_elbow_flex", 4, -1, NULL);
+    assert_int_equal(tlbf_table_read(p, &m, &err), 0);
+    assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, NULL, &err), TLBF_EINVAL);
+    assert_non_null(strstr(err.message, "4 rows"));
+    tlbf_table_free(&m);
+    tlbf_system_free(sys);
+
+    /* a locked coordinate the motion moves */
+    int e = tlbf_model_find_coordinate(&d, "r_elbow_flex");
+    assert_true(e >= 0);
+    d.coords[e].locked = 1;
+    d.coords[e].default_value = 0.5;
+    assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
+    assert_int_equal(tlbf_system_n(sys), 1);
+    p = arm26_motion("locked.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, -1, NULL);
+    assert_int_equal(tlbf_table_read(p, &m, &err), 0);
+    assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, NULL, &err), TLBF_EINVAL);
+    print_message("%s\n", err.message);
+    assert_non_null(strstr(err.message, "coordinate 'r_elbow_flex' is locked at 0.5"));
+    tlbf_table_free(&m);
+    tlbf_system_free(sys);
+    tlbf_model_desc_free(&d);
+}
+
+/* ---------------------------------------------------------- the CLI */
+
+static void test_cli(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(ik, ARM26_REF "InverseKinematics/arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(ref, ARM26_REF "InverseDynamics/FilteredResults/arm26_InverseDynamics.sto");
+    char cmd[8192], out_path[4096];
+    char *output = NULL;
+    snprintf(out_path, sizeof out_path, "%s/cli_id.sto", tlbf_test_tmpdir());
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --lowpass 6 --out '%s'", tlbf_test_exe(),
+             model, ik, out_path);
+    int rc = tlbf_test_run(cmd, &output);
+    print_message("%s", output ? output : "");
+    assert_int_equal(rc, 0);
+    free(output);
+    tlbf_table out;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(out_path, &out, &err), 0);
+    assert_string_equal(out.name, "Inverse Dynamics Generalized Forces");
+    assert_int_equal(out.in_degrees, 0);
+    compare_stats cs;
+    compare_to_reference(&out, ref, &cs);
+    for (int c = 0; c < 2; ++c) assert_true(cs.max[c] < ARM26_MAX_ABS);
+    tlbf_table_free(&out);
+
+    /* a motion lacking a coordinate: exit 1 and a message naming it */
+    const char *bad = arm26_motion("cli_missing.mot", "time\tr_shoulder_elev\tfoo", 40, -1, NULL);
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --out '%s'", tlbf_test_exe(), model, bad,
+             out_path);
+    rc = tlbf_test_run(cmd, &output);
+    print_message("%s", output ? output : "");
+    assert_int_equal(rc, 1);
+    assert_non_null(output);
+    assert_non_null(strstr(output, "tlbf: error: "));
+    assert_non_null(strstr(output, "cli_missing.mot: the motion lacks 1 of the model's 2 unlocked "
+                                   "coordinates: 'r_elbow_flex'"));
+    free(output);
+    /* usage errors */
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --lowpass -3 --out x.sto", tlbf_test_exe(),
+             model, ik);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 2);
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s'", tlbf_test_exe(), model, ik);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -248,6 +533,10 @@ int main(void)
         cmocka_unit_test(test_quintic_spline_smooth),
         cmocka_unit_test(test_kinematics_unfiltered),
         cmocka_unit_test(test_kinematics_filtered_grid),
+        cmocka_unit_test(test_arm26_filtered),
+        cmocka_unit_test(test_arm26_unfiltered),
+        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_cli),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
