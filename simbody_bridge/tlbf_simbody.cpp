@@ -642,6 +642,7 @@ struct IntegContext {
     tlbf_sb_state view;
     std::vector<double> tau;
     int rc = 0;
+    double t_fail = 0;
     long evals = 0;
 };
 
@@ -663,11 +664,13 @@ public:
         c->view.cur = nullptr;
         if (rc != 0) {
             c->rc = rc;
+            c->t_fail = s.getTime();
             throw CallbackStop{rc};
         }
         for (int i = 0; i < nu; ++i) {
             if (!std::isfinite(c->tau[i])) {
                 c->rc = TLBF_ENUMERIC;
+                c->t_fail = s.getTime();
                 throw CallbackStop{TLBF_ENUMERIC};
             }
             mobilityForces[i] += c->tau[i];
@@ -837,8 +840,8 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
         return rc;
     if (parent < 0 || parent >= index)
         return fail(err, TLBF_EINVAL,
-                    "body '%s': unknown parent index %d (0 = ground, or 1..%d added before)", bn,
-                    parent, index - 1);
+                    "body '%s': unknown parent index %d (%s%d bodies added so far)", bn, parent,
+                    "0 = ground, 1.. = a body added before; ", index - 1);
     if ((int)joint->type < TLBF_SB_WELD || (int)joint->type > TLBF_SB_FUNCTION)
         return fail(err, TLBF_EINVAL, "body '%s': unknown joint type %d", bn, (int)joint->type);
     r.mass = mass;
@@ -1716,9 +1719,13 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     State start = s->own;
     /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
     m->applied.clearAllMobilityForces(start);
-    {
+    try {
         ScopedIntegrator scope(&ni->ctx);
         ni->integ->initialize(start);
+    } catch (...) {
+        /* Simbody may wrap the callback's stop in its own exception */
+        if (!ni->ctx.rc)
+            throw;
     }
     if (ni->ctx.rc)
         return fail(err, ni->ctx.rc, "tlbf_sb_integrator_create: force callback returned %d",
@@ -1767,13 +1774,14 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
         return fail(err, stop.code,
                     "tlbf_sb_integrator_step_to: force callback returned %d (%s) at t = %.9g; "
                     "integration stopped", stop.code, tlbf_strerror(stop.code),
-                    it->integ->getTime());
+                    it->ctx.t_fail);
     } catch (const std::exception &e) {
         it->failed = true;
         if (it->ctx.rc)
             return fail(err, it->ctx.rc,
-                        "tlbf_sb_integrator_step_to: force callback returned %d (%s); "
-                        "integration stopped", it->ctx.rc, tlbf_strerror(it->ctx.rc));
+                        "tlbf_sb_integrator_step_to: force callback returned %d (%s) at "
+                        "t = %.9g; integration stopped", it->ctx.rc, tlbf_strerror(it->ctx.rc),
+                        it->ctx.t_fail);
         return fail_exception(err, "tlbf_sb_integrator_step_to", e);
     } catch (...) {
         it->failed = true;
