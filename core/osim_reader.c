@@ -293,10 +293,17 @@ static int numbers_exact(osim_ctx *c, xmlNodePtr owner, xmlNodePtr p, double *v,
     double tmp[16];
     int k = parse_numbers(s, tmp, 16);
     free(s);
-    if (k != n)
-        return fail(c, p, TLBF_EPARSE, "<%s> of <%s> '%s' needs %d number%s",
-                    tag(p), tag(owner), attr(owner, "name") ? attr(owner, "name") : "", n,
-                    n == 1 ? "" : "s");
+    if (k > n)
+        k = -1;
+    if (k != n) {
+        char shown[64];
+        char *t = text_of(p);
+        snprintf(shown, sizeof shown, "%s", t ? t : "");
+        free(t);
+        return fail(c, p, TLBF_EPARSE, "<%s> of <%s> '%s' is '%s'; it needs %d number%s",
+                    tag(p), tag(owner), attr(owner, "name") ? attr(owner, "name") : "", shown,
+                    n, n == 1 ? "" : "s");
+    }
     for (int i = 0; i < n; ++i) {
         if (!isfinite(tmp[i]))
             return fail(c, p, TLBF_ENUMERIC, "<%s>: %g is not a finite number", tag(p), tmp[i]);
@@ -1423,24 +1430,34 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
             return fail(c, je, TLBF_EINVAL,
                         "CustomJoint '%s': coordinate '%s' drives none of the TransformAxes", jn,
                         c->d->coords[j->coords[t]].name);
-    /* Motion types as OpenSim infers them: a coordinate that is an axis'
-     * displacement (linear, slope 1) is rotational or translational by the
-     * axis; otherwise coupled. */
+    /* Motion types where the file gives none (OpenSim <= 3 files, most 4.x
+     * files): a coordinate that drives exactly one axis, as that axis'
+     * displacement (linear, slope 1, intercept 0), is rotational or
+     * translational by the axis; any other use is coupled. (OpenSim's own
+     * CustomJoint::constructCoordinates looks at the rotation axes only and
+     * tests the coordinate's index instead of the axis'; this is the rule it
+     * means.) */
     for (int t = 0; t < j->n_coords; ++t) {
         tlbf_coordinate_desc *q = &c->d->coords[j->coords[t]];
         if ((int)q->motion >= 0)
             continue;
-        q->motion = TLBF_MOTION_COUPLED;
+        int uses = 0, identity_axis = -1;
         for (int k = 0; k < 6; ++k) {
             const tlbf_axis_desc *ax = &j->axes[k];
-            if (ax->n_coords == 1 && ax->coords[0] == j->coords[t] &&
-                ax->function.type == TLBF_FN_LINEAR && ax->function.n == 2 &&
-                ax->function.c[0] == 1.0 && ax->function.c[1] == 0.0 &&
-                ax->function.scale == 1.0) {
-                q->motion = k < 3 ? TLBF_MOTION_ROTATIONAL : TLBF_MOTION_TRANSLATIONAL;
-                break;
+            for (int i = 0; i < ax->n_coords; ++i) {
+                if (ax->coords[i] != j->coords[t])
+                    continue;
+                ++uses;
+                if (ax->n_coords == 1 && ax->function.type == TLBF_FN_LINEAR &&
+                    ax->function.n == 2 && ax->function.c[0] == 1.0 &&
+                    ax->function.c[1] == 0.0 && ax->function.scale == 1.0)
+                    identity_axis = k;
             }
         }
+        if (uses == 1 && identity_axis >= 0)
+            q->motion = identity_axis < 3 ? TLBF_MOTION_ROTATIONAL : TLBF_MOTION_TRANSLATIONAL;
+        else
+            q->motion = TLBF_MOTION_COUPLED;
     }
     return 0;
 }
@@ -1974,9 +1991,9 @@ static int muscle_properties(osim_ctx *c, xmlNodePtr me, xmlNodePtr holder, tlbf
             char key[256];
             snprintf(key, sizeof key, "%s/%s", tag(me), tag(p));
             int rc = add_note(c, key, p,
-                              "<%s> of %s muscles not imported (tlbf_muscle_desc holds the "
-                              "scalar parameters only; tlbf's own %s curves apply)",
-                              tag(p), tag(me), tag(me));
+                              "<%s> of %s muscles not imported (tlbf_muscle_desc holds "
+                              "scalar parameters only, not curves or objects)",
+                              tag(p), tag(me));
             if (rc)
                 return rc;
         }
