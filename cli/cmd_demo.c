@@ -57,10 +57,10 @@ static void file_stem(const char *path, const char *variant, char *out, size_t s
 
 enum { MODEL_PASS, MODEL_FAIL, MODEL_SKIP };
 
-/* Summarize and self-check one model. `optional_dynamics`: a model that
- * cannot be compiled for dynamics because of missing mass properties is
- * reported as skipped rather than failed (OpenSim files that are kinematic
- * only, like Holzbaur's upper_limb.osim). */
+/* Summarize and self-check one model. `optional_dynamics`: a model without
+ * any mass (total mass 0: a kinematic OpenSim file such as Holzbaur's
+ * upper_limb.osim) that therefore cannot be compiled for dynamics is reported
+ * as skipped rather than failed; every other compile error is a failure. */
 static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
                       int optional_dynamics)
 {
@@ -93,10 +93,13 @@ static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
     json_decref(info);
     int status;
     if (rc) {
-        int skip = optional_dynamics && rc == TLBF_ENUMERIC;
+        double total = 0;
+        for (int b = 1; b < d.n_bodies; ++b)
+            total += d.bodies[b].mass;
+        int skip = optional_dynamics && !(total > 1e-12);
         if (skip)
-            printf("  dynamics self-check skipped: the file has no usable mass properties (%s)\n",
-                   err.message);
+            printf("  dynamics self-check skipped: the file has no mass properties at all "
+                   "(a kinematic model)\n");
         else
             tlbf_cli_report(&err);
         json_object_set_new(entry, "status", json_string(skip ? "skipped" : "failed"));
