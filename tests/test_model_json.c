@@ -424,10 +424,40 @@ static void test_read_dispatch_and_osim_round_trip(void **state)
     }
 }
 
+/* The complete example of docs/model-format.md reads, and is arm2.json. */
+static void test_doc_example(void **state)
+{
+    (void)state;
+    FILE *f = fopen(tlbf_test_source("docs/model-format.md"), "rb");
+    assert_non_null(f);
+    static char doc[1 << 17];
+    const size_t n = fread(doc, 1, sizeof doc - 1, f);
+    fclose(f);
+    doc[n] = '\0';
+    const char *sec = strstr(doc, "## A complete example");
+    assert_non_null(sec);
+    const char *start = strstr(sec, "```json\n");
+    assert_non_null(start);
+    start += 8;
+    const char *end = strstr(start, "```");
+    assert_non_null(end);
+    char *text = strndup(start, (size_t)(end - start));
+    tlbf_model_desc a, b;
+    tlbf_error err;
+    if (tlbf_model_read_json_string(text, "model-format.md", NULL, &a, &err))
+        fail_msg("%s", err.message);
+    free(text);
+    read_ok("arm2.json", NULL, &b);
+    assert_true(tlbf_model_desc_equal(&a, &b));
+    tlbf_model_desc_free(&a);
+    tlbf_model_desc_free(&b);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_arm2),
+        cmocka_unit_test(test_doc_example),
         cmocka_unit_test(test_rich_variants_round_trip),
         cmocka_unit_test(test_round_trip_exact_numbers),
         cmocka_unit_test(test_bad_files),
