@@ -1,0 +1,587 @@
+#!/usr/bin/env python3
+"""make_shoulder_model.py - writes models/shoulder_desapio13.json, the
+chapter's torque-actuated shoulder (De Sapio, Khatib & Delp 2012, sec. 2.3-2.4;
+MATH.md sec. 5), in three variants:
+
+  constrained  the chapter's reparameterization: 13 coordinates in the
+               chapter's order, the 6 holonomic constraints of MATH eq. (37)
+               (q1..q5 = c_i q7, q8 = -q6), p = 7 degrees of freedom, no
+               "undo" rotations;
+  simple       the same chain with the girdle q1..q5 locked at 0, keeping
+               q8 = -q6 (MATH 5.3, last paragraph);
+  holzbaur     Holzbaur et al. (2005)'s own topology with its undo rotations
+               (unrotscap, unrothum) and couplings, hand and fingers locked
+               (one rigid hand body): the anatomical reference.
+
+Usage:  python3 scripts/make_shoulder_model.py [--out models/shoulder_desapio13.json]
+        python3 scripts/make_shoulder_model.py --measure   (pose differences, docs/models.md)
+
+Python 3 standard library only. The numbers are written here, each with the
+element of the published model it was read from; nothing is read from
+../shared/data at generation time (the model is the project's own):
+
+  [H]  Holzbaur, Murray & Delp (2005), the OpenSim model "Stanford VA Upper
+       Limb Model", file upper_limb.osim (OpenSim test suite copy,
+       Apache-2.0): joint centres, joint axes, coupling functions, ranges.
+  [M]  MoBL 2016 "ideal muscles" model (Saul et al. 2014; opensim-core
+       TaskSpace example), file mobl_2016_ideal_muscles.osim: masses, mass
+       centres and inertias (the Holzbaur file has none).
+
+Conventions (docs/model-format.md): SI units, radians; a custom joint lists six
+axes (three rotations applied in order, body-fixed, then three translations in
+the parent frame), each with the coordinates it depends on and a function.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+PI = math.pi
+
+# ------------------------------------------------------------ the numbers
+
+# [H] joint axes (TransformAxis <axis>, 12 digits as printed in upper_limb.osim)
+AX_SC_R2 = [0.015299995323, 0.989298697571, -0.145099955643]    # sternoclavicular rotation1
+AX_SC_R3 = [-0.994472543667, 0.0, -0.104996951820]              # sternoclavicular rotation2
+AX_SC_3 = [-0.103812017405, 0.145416024380, 0.983909164962]     # sternoclavicular rotation3 (constant 0)
+AX_AC_R2 = [0.157094932444, 0.947268592643, -0.279290879896]    # acromioclavicular rotation1
+AX_AC_R3 = [-0.754084039566, 0.297594015615, 0.585487030720]    # acromioclavicular rotation2
+AX_AC_R1 = [0.637699853329, 0.118599972722, 0.761099824947]     # acromioclavicular rotation3
+AX_GH_Y = [0.004800000888, 0.999089184871, 0.042400007846]      # elv_angle, shoulder1_r2, shoulder_rot
+AX_GH_X = [-0.998261355119, 0.002300000818, 0.058898020952]     # shoulder_elv
+AX_GH_Z = [0.058797977694, -0.042597983840, 0.997360621637]     # shoulder0/1/2 rotation1 (constant 0)
+AX_ELBOW = [0.049400012358, 0.036600009156, 0.998108249695]     # elbow rotation3
+AX_PROSUP = [-0.017160993842, 0.992665643782, -0.119667957057]  # radioulnar rotation2
+AX_DEV = [-0.819064003050, -0.135611000505, -0.557444002076]    # radiocarpal rotation1
+AX_FLEX = [0.956426730291, -0.252206928878, 0.147103958517]     # radiocarpal rotation3
+AX_PD_R1 = [0.899135701080, -0.349052883957, -0.264039912219]   # proximal_distal rotation1
+AX_PD_R3 = [0.997118526188, 0.010699994916, -0.075100964313]    # proximal_distal rotation3
+
+# [H] joint centres: <location_in_parent> (every <location> and orientation is 0)
+LOC_SC = [0.006325, 0.00693, 0.025465]        # sternoclavicular in thorax (thorax welded at ground origin)
+LOC_AC = [-0.01433, 0.02007, 0.135535]        # unrotscap in clavicle (acromioclavicular at clavphant origin)
+LOC_GH = [-0.00955, -0.034, 0.009]            # unrothum in scapula (shoulder0/1/2 at the same point)
+LOC_ELBOW = [0.0061, -0.2904, -0.0123]        # elbow in humerus
+LOC_RU = [0.0004, -0.011503, 0.019999]        # radioulnar in ulna
+LOC_RC = [0.018, -0.242, 0.025]               # radiocarpal in radius
+LOC_PD = [0.003992, -0.015054, 0.002327]      # proximal_distal in lunate
+
+# [H] girdle couplings: 2-point NaturalCubicSplines through (0, 0), i.e. lines;
+# slope = end point y / x (CoordinateCouplerConstraint, independent shoulder_elv)
+SLOPE_SC_R2 = -0.633554518474 / 2.617993877991   # sternoclavicular_r2_con  (-0.2420)
+SLOPE_SC_R3 = 0.322013246993 / 3.141592653590    # sternoclavicular_r3_con  (+0.1025)
+SLOPE_AC_R1 = 0.466002910282 / 2.617993877991    # acromioclavicular_r1_con (+0.1780)
+SLOPE_AC_R2 = -0.128281700022 / 2.617993877991   # acromioclavicular_r2_con (-0.0490)
+SLOPE_AC_R3 = 1.036725575685 / 2.617993877991    # acromioclavicular_r3_con (+0.3960)
+# shoulder1_r2_con: spline through (-pi/2, pi/2), (pi, -pi): shoulder1_r2 = -elv_angle
+# radiocarpal flexion axis: spline (-pi/2, -pi/4), (pi/2, pi/4) = 0.5 flexion
+# proximal_distal_r3_con: spline (-1.2217, -0.6109), (1.2217, 0.6109) = 0.5 flexion
+# proximal_distal_r1_con: natural cubic spline of deviation through these knots
+PD_R1_X = [-0.174532925199, 0.0, 0.436332312999]
+PD_R1_Y = [-0.261799387799, 0.0, 0.436332312999]
+
+# [H] coordinate ranges (rad) and clamping
+RANGE_ELV_ANGLE = [-1.570796326795, 2.268928027593]
+RANGE_SHOULDER_ELV = [0.0, 3.141592653590]
+RANGE_SHOULDER_ROT = [-1.570796326795, 0.349065850399]
+RANGE_ELBOW = [0.0, 2.268928027593]
+RANGE_PROSUP = [-1.570796326795, 1.570796326795]
+RANGE_DEV = [-0.174532925199, 0.436332312999]
+RANGE_FLEX = [-1.221730476396, 1.221730476396]
+
+# [M] inertial properties: mass (kg), mass centre (m, body frame), inertia
+# about the mass centre (kg m^2: Ixx Iyy Izz Ixy Ixz Iyz)
+MASS = {
+    "clavicle": (0.156, [-0.011096, 0.0063723, 0.054168],
+                 [0.00024259, 0.00025526, 4.442e-05, -1.898e-05, -6.994e-05, 5.371e-05]),
+    "scapula": (0.70396, [-0.054694, -0.035032, -0.043734],
+                [0.0012429, 0.0011504, 0.0013651, 0.0004494, 0.00040922, 0.0002411]),
+    "humerus": (1.99757, [0.018064, -0.140141, -0.012746],
+                [0.01227763, 0.00255133, 0.01257888, -0.00034741, -0.0002325, 0.0012293]),
+    "ulna": (1.1053, [0.00971783, -0.0959509, 0.024286],
+             [0.00541309, 0.00115318, 0.00494361, 0.00031686, -7.615e-05, 0.00109169]),
+    "radius": (0.23359, [0.0336341, -0.181559, 0.0156],
+               [0.00043855, 8.859e-05, 0.00040258, 3.014e-05, -4.24e-06, 6.418e-05]),
+    "hand": (0.5819, [-0.00301314, -0.0424993, -0.00112205],
+             [0.00011, 6e-05, 0.00015, 9e-07, -2e-07, 1.2e-05]),
+}
+# Sign of the products of inertia. Taken as matrix entries (OpenSim reads
+# inertia_xy.. as the off-diagonal entries of the inertia matrix), MoBL's
+# clavicle and scapula are not physical: their principal moments violate the
+# triangle inequality (clavicle 1.35e-5 + 2.31e-4 < 2.98e-4; scapula
+# 7.23e-4 + 1.04e-3 < 2.00e-3), which no rigid body can have. With the
+# products negated (the products-of-inertia convention, I_xy = +sum m x y,
+# whose matrix entry is -I_xy) all six bodies are physical, and the humerus,
+# ulna, radius and hand change by under 1% in their principal moments. The
+# project therefore reads MoBL's three products as products of inertia and
+# writes their negatives as the matrix entries (docs/models.md).
+PRODUCTS_SIGN = -1.0
+MASS = {k: (m, com, I[:3] + [PRODUCTS_SIGN * x for x in I[3:]]) for k, (m, com, I) in MASS.items()}
+
+# [M] phantom bodies (clavphant, scapphant, humphant, humphant1, proximal_row)
+# have 1e-4 kg. MoBL gives clavphant..humphant1 inertias of 1 kg m^2, which
+# would outweigh the humerus's 0.012 kg m^2 eighty times, and proximal_row
+# 1e-5 kg m^2. The project uses proximal_row's 1e-5 kg m^2 for every phantom:
+# small against the bones (0.1% of the humerus), yet large enough that the
+# mass matrix stays well conditioned where two glenohumeral axes line up
+# (elv_angle and shoulder1_r2 share an axis at shoulder_elv = 0, and only the
+# phantom humphant tells them apart). With 1e-8 kg m^2, tlbf check's KKT
+# residual rises to 5e-10 (constrained) and 4e-9 (holzbaur), above its 1e-10
+# tolerance; with 1e-5 it is 1e-12 and 7e-12.
+PHANTOM = (1e-4, [0.0, 0.0, 0.0], [1e-5, 1e-5, 1e-5, 0.0, 0.0, 0.0])
+
+GRAVITY = [0.0, -9.80665, 0.0]   # [H], [M]
+
+# ------------------------------------------------------------ builders
+
+def lin(slope, intercept=0.0):
+    return {"type": "linear", "coefficients": [slope, intercept]}
+
+
+def const(v=0.0):
+    return {"type": "constant", "value": v}
+
+
+def spline(x, y):
+    return {"type": "natural_cubic_spline", "x": list(x), "y": list(y)}
+
+
+def axis(direction, coords=None, fn=None):
+    if not coords:
+        return {"axis": direction, "coordinates": [], "function": const(0.0)}
+    return {"axis": direction, "coordinates": coords, "function": fn or lin(1.0)}
+
+
+TX, TY, TZ = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+
+
+def custom(name, parent, child, loc, rotations, child_loc=None):
+    """rotations: three axis() entries in application order."""
+    assert len(rotations) == 3
+    coords = []
+    for r in rotations:
+        for c in r["coordinates"]:
+            if c not in coords:
+                coords.append(c)
+    return {
+        "name": name, "type": "custom", "parent": parent, "child": child,
+        "location_in_parent": list(loc), "orientation_in_parent": [0.0, 0.0, 0.0],
+        "location_in_child": list(child_loc or [0.0, 0.0, 0.0]),
+        "orientation_in_child": [0.0, 0.0, 0.0],
+        "coordinates": coords,
+        "axes": rotations + [axis(TX), axis(TY), axis(TZ)],
+    }
+
+
+def coord(name, joint, rng, clamped=False, locked=False, default=0.0):
+    return {"name": name, "joint": joint, "motion": "rotational", "range": list(rng),
+            "default_value": default, "default_speed": 0.0, "locked": locked,
+            "clamped": clamped}
+
+
+def coupling(name, dependent, independent, fn):
+    return {"name": name, "dependent": dependent, "independent": [independent], "function": fn}
+
+
+def body(name, props):
+    m, com, inertia = props
+    return {"name": name, "mass": m, "mass_center": list(com), "inertia": list(inertia)}
+
+
+def image(slope, rng):
+    a, b = slope * rng[0], slope * rng[1]
+    return [min(a, b), max(a, b)]
+
+
+# The chapter's q1..q5 (NOTES "Mapping to the chapter's 13 q's"), with their
+# coupling slope c_i on q7 = shoulder_elv; b_i = 0 (no elv_angle term).
+GIRDLE = [("sternoclavicular_r2", SLOPE_SC_R2), ("sternoclavicular_r3", SLOPE_SC_R3),
+          ("acromioclavicular_r1", SLOPE_AC_R1), ("acromioclavicular_r2", SLOPE_AC_R2),
+          ("acromioclavicular_r3", SLOPE_AC_R3)]
+
+
+def chapter_variant(simple):
+    """constrained (simple=False) or simple (simple=True)."""
+    bodies = [body("clavicle", MASS["clavicle"]), body("scapula", MASS["scapula"]),
+              body("humphant", PHANTOM), body("humphant1", PHANTOM),
+              body("humerus", MASS["humerus"]), body("ulna", MASS["ulna"]),
+              body("radius", MASS["radius"]), body("hand", MASS["hand"])]
+    joints = [
+        # thorax = ground ([H] ground_thorax is a weld at the origin)
+        custom("sternoclavicular", "ground", "clavicle", LOC_SC,
+               [axis(AX_SC_R2, ["sternoclavicular_r2"]), axis(AX_SC_R3, ["sternoclavicular_r3"]),
+                axis(AX_SC_3)]),
+        # No unrotscap: the scapula hangs on the clavicle at the AC centre, and
+        # keeps Holzbaur's rotation order r2, r3, r1 (coordinates are listed in
+        # the chapter's order below, independently of the joint's axis order).
+        custom("acromioclavicular", "clavicle", "scapula", LOC_AC,
+               [axis(AX_AC_R2, ["acromioclavicular_r2"]), axis(AX_AC_R3, ["acromioclavicular_r3"]),
+                axis(AX_AC_R1, ["acromioclavicular_r1"])]),
+        # No unrothum: the glenohumeral chain starts on the scapula itself.
+        custom("shoulder0", "scapula", "humphant", LOC_GH,
+               [axis(AX_GH_Z), axis(AX_GH_Y, ["elv_angle"]), axis(AX_GH_X)]),
+        custom("shoulder1", "humphant", "humphant1", [0.0, 0.0, 0.0],
+               [axis(AX_GH_Z), axis(AX_GH_X, ["shoulder_elv"]), axis(AX_GH_Y, ["shoulder1_r2"])]),
+        custom("shoulder2", "humphant1", "humerus", [0.0, 0.0, 0.0],
+               [axis(AX_GH_Z), axis(AX_GH_Y, ["shoulder_rot"]), axis(AX_GH_X)]),
+        custom("elbow", "humerus", "ulna", LOC_ELBOW,
+               [axis(TX), axis(TY), axis(AX_ELBOW, ["elbow_flexion"])]),
+        custom("radioulnar", "ulna", "radius", LOC_RU,
+               [axis(TX), axis(AX_PROSUP, ["pro_sup"]), axis(TZ)]),
+        # The hand on the wrist flexion chain: one joint at the radiocarpal
+        # centre carries deviation and the whole flexion (Holzbaur splits
+        # flexion in two halves, radiocarpal + midcarpal, about axes 17 deg
+        # apart). The hand frame is Holzbaur's capitate frame: the joint
+        # frame sits at -LOC_PD in the hand, so MoBL's hand inertia applies.
+        custom("radiocarpal", "radius", "hand", LOC_RC,
+               [axis(AX_DEV, ["deviation"]), axis(TY), axis(AX_FLEX, ["flexion"])],
+               child_loc=[-v for v in LOC_PD]),
+    ]
+    # q1..q13 in the chapter's order
+    coords = []
+    for name, c in GIRDLE:
+        j = "sternoclavicular" if name.startswith("sterno") else "acromioclavicular"
+        coords.append(coord(name, j, image(c, RANGE_SHOULDER_ELV), locked=simple))
+    coords += [
+        coord("elv_angle", "shoulder0", RANGE_ELV_ANGLE, clamped=True),
+        coord("shoulder_elv", "shoulder1", RANGE_SHOULDER_ELV, clamped=True),
+        coord("shoulder1_r2", "shoulder1", image(-1.0, RANGE_ELV_ANGLE)),
+        coord("shoulder_rot", "shoulder2", RANGE_SHOULDER_ROT, clamped=True),
+        coord("elbow_flexion", "elbow", RANGE_ELBOW, clamped=True),
+        coord("pro_sup", "radioulnar", RANGE_PROSUP, clamped=True),
+        coord("deviation", "radiocarpal", RANGE_DEV, clamped=True),
+        coord("flexion", "radiocarpal", RANGE_FLEX, clamped=True),
+    ]
+    couplings = []
+    if not simple:
+        # MATH (37) rows 1-5: q_i - c_i q7 = 0 (b_i = 0)
+        for name, c in GIRDLE:
+            couplings.append(coupling(name + "_con", name, "shoulder_elv", lin(c)))
+    # MATH (37) row 6: q8 + q6 = 0
+    couplings.append(coupling("shoulder1_r2_con", "shoulder1_r2", "elv_angle", lin(-1.0)))
+    return {"gravity": GRAVITY, "bodies": bodies, "joints": joints, "coordinates": coords,
+            "couplings": couplings}
+
+
+def holzbaur_variant():
+    bodies = [body("clavicle", MASS["clavicle"]), body("clavphant", PHANTOM),
+              body("scapula", MASS["scapula"]), body("scapphant", PHANTOM),
+              body("humphant", PHANTOM), body("humphant1", PHANTOM),
+              body("humerus", MASS["humerus"]), body("ulna", MASS["ulna"]),
+              body("radius", MASS["radius"]), body("lunate", PHANTOM),
+              body("hand", MASS["hand"])]
+    joints = [
+        custom("sternoclavicular", "ground", "clavicle", LOC_SC,
+               [axis(AX_SC_R2, ["sternoclavicular_r2"]), axis(AX_SC_R3, ["sternoclavicular_r3"]),
+                axis(AX_SC_3)]),
+        custom("unrotscap", "clavicle", "clavphant", LOC_AC,
+               [axis(AX_SC_R3, ["unrotscap_r3"]), axis(AX_SC_R2, ["unrotscap_r2"]), axis(AX_SC_3)]),
+        custom("acromioclavicular", "clavphant", "scapula", [0.0, 0.0, 0.0],
+               [axis(AX_AC_R2, ["acromioclavicular_r2"]), axis(AX_AC_R3, ["acromioclavicular_r3"]),
+                axis(AX_AC_R1, ["acromioclavicular_r1"])]),
+        custom("unrothum", "scapula", "scapphant", LOC_GH,
+               [axis(AX_AC_R1, ["unrothum_r1"]), axis(AX_AC_R3, ["unrothum_r3"]),
+                axis(AX_AC_R2, ["unrothum_r2"])]),
+        custom("shoulder0", "scapphant", "humphant", [0.0, 0.0, 0.0],
+               [axis(AX_GH_Z), axis(AX_GH_Y, ["elv_angle"]), axis(AX_GH_X)]),
+        custom("shoulder1", "humphant", "humphant1", [0.0, 0.0, 0.0],
+               [axis(AX_GH_Z), axis(AX_GH_X, ["shoulder_elv"]), axis(AX_GH_Y, ["shoulder1_r2"])]),
+        custom("shoulder2", "humphant1", "humerus", [0.0, 0.0, 0.0],
+               [axis(AX_GH_Z), axis(AX_GH_Y, ["shoulder_rot"]), axis(AX_GH_X)]),
+        custom("elbow", "humerus", "ulna", LOC_ELBOW,
+               [axis(TX), axis(TY), axis(AX_ELBOW, ["elbow_flexion"])]),
+        custom("radioulnar", "ulna", "radius", LOC_RU,
+               [axis(TX), axis(AX_PROSUP, ["pro_sup"]), axis(TZ)]),
+        # [H] radiocarpal: deviation through an identity spline, flexion halved
+        custom("radiocarpal", "radius", "lunate", LOC_RC,
+               [axis(AX_DEV, ["deviation"]), axis(TY), axis(AX_FLEX, ["flexion"], lin(0.5))]),
+        # [H] proximal_distal (lunate -> capitate); the hand is the capitate
+        # with the carpals, metacarpals and fingers welded or locked on it.
+        custom("proximal_distal", "lunate", "hand", LOC_PD,
+               [axis(AX_PD_R1, ["proximal_distal_r1"]), axis(TY),
+                axis(AX_PD_R3, ["proximal_distal_r3"])]),
+    ]
+    # [H] gives the coupled coordinates the range -99999.9..99999.9; the
+    # project writes the image of the independent coordinate's range instead
+    # (what the couplings can reach), so range-based sampling stays anatomical.
+    E, A, D, F = RANGE_SHOULDER_ELV, RANGE_ELV_ANGLE, RANGE_DEV, RANGE_FLEX
+    coords = [
+        coord("sternoclavicular_r2", "sternoclavicular", image(SLOPE_SC_R2, E)),
+        coord("sternoclavicular_r3", "sternoclavicular", image(SLOPE_SC_R3, E)),
+        coord("unrotscap_r3", "unrotscap", image(-SLOPE_SC_R3, E)),
+        coord("unrotscap_r2", "unrotscap", image(-SLOPE_SC_R2, E)),
+        coord("acromioclavicular_r2", "acromioclavicular", image(SLOPE_AC_R2, E)),
+        coord("acromioclavicular_r3", "acromioclavicular", image(SLOPE_AC_R3, E)),
+        coord("acromioclavicular_r1", "acromioclavicular", image(SLOPE_AC_R1, E)),
+        coord("unrothum_r1", "unrothum", image(-SLOPE_AC_R1, E)),
+        coord("unrothum_r3", "unrothum", image(-SLOPE_AC_R3, E)),
+        coord("unrothum_r2", "unrothum", image(-SLOPE_AC_R2, E)),
+        coord("elv_angle", "shoulder0", RANGE_ELV_ANGLE, clamped=True),
+        coord("shoulder_elv", "shoulder1", RANGE_SHOULDER_ELV, clamped=True),
+        coord("shoulder1_r2", "shoulder1", image(-1.0, A)),
+        coord("shoulder_rot", "shoulder2", RANGE_SHOULDER_ROT, clamped=True),
+        coord("elbow_flexion", "elbow", RANGE_ELBOW, clamped=True),
+        coord("pro_sup", "radioulnar", RANGE_PROSUP, clamped=True),
+        coord("deviation", "radiocarpal", RANGE_DEV, clamped=True),
+        coord("flexion", "radiocarpal", RANGE_FLEX, clamped=True),
+        coord("proximal_distal_r1", "proximal_distal", [PD_R1_Y[0], PD_R1_Y[-1]]),
+        coord("proximal_distal_r3", "proximal_distal", image(0.5, F)),
+    ]
+    couplings = [
+        coupling("sternoclavicular_r2_con", "sternoclavicular_r2", "shoulder_elv", lin(SLOPE_SC_R2)),
+        coupling("sternoclavicular_r3_con", "sternoclavicular_r3", "shoulder_elv", lin(SLOPE_SC_R3)),
+        coupling("unrotscap_r2_con", "unrotscap_r2", "shoulder_elv", lin(-SLOPE_SC_R2)),
+        coupling("unrotscap_r3_con", "unrotscap_r3", "shoulder_elv", lin(-SLOPE_SC_R3)),
+        coupling("acromioclavicular_r1_con", "acromioclavicular_r1", "shoulder_elv", lin(SLOPE_AC_R1)),
+        coupling("acromioclavicular_r2_con", "acromioclavicular_r2", "shoulder_elv", lin(SLOPE_AC_R2)),
+        coupling("acromioclavicular_r3_con", "acromioclavicular_r3", "shoulder_elv", lin(SLOPE_AC_R3)),
+        coupling("unrothum_r1_con", "unrothum_r1", "shoulder_elv", lin(-SLOPE_AC_R1)),
+        coupling("unrothum_r2_con", "unrothum_r2", "shoulder_elv", lin(-SLOPE_AC_R2)),
+        coupling("unrothum_r3_con", "unrothum_r3", "shoulder_elv", lin(-SLOPE_AC_R3)),
+        coupling("shoulder1_r2_con", "shoulder1_r2", "elv_angle", lin(-1.0)),
+        coupling("proximal_distal_r1_con", "proximal_distal_r1", "deviation", spline(PD_R1_X, PD_R1_Y)),
+        coupling("proximal_distal_r3_con", "proximal_distal_r3", "flexion", lin(0.5)),
+    ]
+    return {"gravity": GRAVITY, "bodies": bodies, "joints": joints, "coordinates": coords,
+            "couplings": couplings}
+
+
+METADATA = {
+    "title": "Torque-actuated shoulder of De Sapio, Khatib & Delp (2012), sec. 2.3-2.4",
+    "authors": "tlbf project (model assembled from the published models below)",
+    "kinematics_source": "Holzbaur, Murray & Delp (2005), Ann Biomed Eng 33:829-840; OpenSim "
+                         "model 'Stanford VA Upper Limb Model' (upper_limb.osim, OpenSim test "
+                         "suite, Apache-2.0): joint centres, axes, couplings, ranges",
+    "inertia_source": "MoBL 2016 ideal-muscles model (Saul et al. 2014, Comput Methods Biomech "
+                      "Biomed Engin 18:1445-1458; mobl_2016_ideal_muscles.osim, opensim-core "
+                      "TaskSpace example): masses, mass centres, inertias",
+    "chapter": "De Sapio V, Khatib O, Delp S (2012). A task-level biomechanical framework for "
+               "motion analysis and control synthesis. In: Human Musculoskeletal Biomechanics, "
+               "InTech. Sec. 2.3-2.4, eq. (37)",
+    "generator": "scripts/make_shoulder_model.py",
+    "documentation": "docs/models.md",
+}
+
+
+# ------------------------------------------------------------ native format
+
+VARIANT_NOTES = {
+    "constrained": "The chapter's reparameterization (MATH.md 5.1): 13 coordinates q1..q13 in the "
+                   "chapter's order, the 6 constraints of eq. (37) (q1..q5 = c_i q7 with Holzbaur's "
+                   "slopes, b_i = 0; q8 = -q6), 7 degrees of freedom, no undo rotations.",
+    "simple": "The same chain with the shoulder girdle not coupled to the glenohumeral motion: "
+              "q1..q5 locked at 0, q8 = -q6 kept (MATH.md 5.3, last paragraph); 8 unlocked "
+              "coordinates, 1 constraint, 7 degrees of freedom.",
+    "holzbaur": "Holzbaur et al. (2005)'s topology with its undo rotations (unrotscap, unrothum) "
+                "and its 13 couplings; hand and fingers rigid (the hand is the capitate with the "
+                "carpals, metacarpals and locked fingers); MoBL 2016 inertias. The anatomical "
+                "reference for the other two variants.",
+}
+
+
+def native(model, note):
+    """The neutral dicts above in the native format (docs/model-format.md)."""
+    def frame(t):
+        return {"translation": list(t), "rotation_xyz": [0.0, 0.0, 0.0]}
+
+    joints = []
+    for j in model["joints"]:
+        axes = []
+        for k, a in enumerate(j["axes"]):
+            axes.append({"type": "rotation" if k < 3 else "translation", "axis": a["axis"],
+                         "coordinates": a["coordinates"], "function": a["function"]})
+        joints.append({"name": j["name"], "type": "custom", "parent": j["parent"],
+                       "child": j["child"], "in_parent": frame(j["location_in_parent"]),
+                       "in_child": frame(j["location_in_child"]),
+                       "coordinates": j["coordinates"], "axes": axes})
+    coords = [{"name": c["name"], "motion": c["motion"], "range": c["range"],
+               "default_value": c["default_value"], "default_speed": c["default_speed"],
+               "locked": c["locked"], "clamped": c["clamped"]} for c in model["coordinates"]]
+    couplings = [dict(cp, active=True) for cp in model["couplings"]]
+    return {"name": "shoulder_desapio13", "metadata": {"variant": note},
+            "gravity": model["gravity"], "bodies": model["bodies"], "joints": joints,
+            "coordinates": coords, "couplings": couplings}
+
+# ------------------------------------------------------------ kinematics
+# A small forward-kinematics evaluator used only by --measure (pose
+# differences reported in docs/models.md); the C test recomputes them through
+# the compiled Simbody system.
+
+def normalize(v):
+    n = math.sqrt(sum(x * x for x in v))
+    return [x / n for x in v]
+
+
+def rot(axis_, angle):
+    x, y, z = normalize(axis_)
+    c, s = math.cos(angle), math.sin(angle)
+    C = 1 - c
+    return [[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+            [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+            [z * x * C - y * s, z * y * C + x * s, c + z * z * C]]
+
+
+def mm(A, B):
+    return [[sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def mv(A, v):
+    return [sum(A[i][k] * v[k] for k in range(3)) for i in range(3)]
+
+
+def feval(fn, x):
+    if fn["type"] == "constant":
+        return fn["value"]
+    if fn["type"] == "linear":
+        return fn["coefficients"][0] * x + fn["coefficients"][1]
+    if fn["type"] == "natural_cubic_spline":
+        return natural_cubic(fn["x"], fn["y"], x)
+    raise ValueError(fn["type"])
+
+
+def natural_cubic(xs, ys, x):
+    n = len(xs)
+    h = [xs[i + 1] - xs[i] for i in range(n - 1)]
+    # second derivatives M (natural: M0 = Mn-1 = 0), tridiagonal solve
+    a = [0.0] * n
+    b = [1.0] * n
+    c = [0.0] * n
+    r = [0.0] * n
+    for i in range(1, n - 1):
+        a[i] = h[i - 1]
+        b[i] = 2 * (h[i - 1] + h[i])
+        c[i] = h[i]
+        r[i] = 6 * ((ys[i + 1] - ys[i]) / h[i] - (ys[i] - ys[i - 1]) / h[i - 1])
+    for i in range(1, n):
+        w = a[i] / b[i - 1]
+        b[i] -= w * c[i - 1]
+        r[i] -= w * r[i - 1]
+    M = [0.0] * n
+    M[n - 1] = r[n - 1] / b[n - 1]
+    for i in range(n - 2, -1, -1):
+        M[i] = (r[i] - c[i] * M[i + 1]) / b[i]
+    k = 0
+    while k < n - 2 and x > xs[k + 1]:
+        k += 1
+    if x < xs[0] or x > xs[-1]:  # linear extrapolation (GSL-style natural ends)
+        if x < xs[0]:
+            k, x0 = 0, xs[0]
+            slope = (ys[1] - ys[0]) / h[0] - h[0] * (2 * M[0] + M[1]) / 6
+            return ys[0] + slope * (x - x0)
+        k, x1 = n - 2, xs[-1]
+        slope = (ys[-1] - ys[-2]) / h[-1] + h[-1] * (M[-2] + 2 * M[-1]) / 6
+        return ys[-1] + slope * (x - x1)
+    t = x - xs[k]
+    hk = h[k]
+    return (M[k] * (xs[k + 1] - x) ** 3 / (6 * hk) + M[k + 1] * t ** 3 / (6 * hk)
+            + (ys[k] / hk - M[k] * hk / 6) * (xs[k + 1] - x) + (ys[k + 1] / hk - M[k + 1] * hk / 6) * t)
+
+
+def poses(model, q):
+    """Ground poses (R, p) of every body for coordinate values q (dict)."""
+    out = {"ground": ([[1, 0, 0], [0, 1, 0], [0, 0, 1]], [0.0, 0.0, 0.0])}
+    for j in model["joints"]:  # joints are listed parent before child
+        Rp, pp = out[j["parent"]]
+        R = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+        for a in j["axes"][:3]:
+            ang = feval(a["function"], q[a["coordinates"][0]] if a["coordinates"] else 0.0)
+            R = mm(R, rot(a["axis"], ang))
+        p = mv(Rp, j["location_in_parent"])
+        pos = [pp[i] + p[i] for i in range(3)]
+        Rc = mm(Rp, R)
+        # child origin = joint origin - Rc * location_in_child
+        lc = mv(Rc, j["location_in_child"])
+        out[j["child"]] = (Rc, [pos[i] - lc[i] for i in range(3)])
+    return out
+
+
+def assemble(model, qind):
+    q = dict(qind)
+    for c in model["coordinates"]:
+        if c["locked"]:
+            q[c["name"]] = c["default_value"]
+    for cp in model["couplings"]:
+        q[cp["dependent"]] = feval(cp["function"], q[cp["independent"][0]])
+    return q
+
+
+def rot_angle(Ra, Rb):
+    D = mm(Ra, [list(r) for r in zip(*Rb)])
+    tr = max(-1.0, min(3.0, D[0][0] + D[1][1] + D[2][2]))
+    return math.acos(max(-1.0, min(1.0, (tr - 1) / 2)))
+
+
+# The sample grid of the 7 independent coordinates (degrees), shared with
+# tests/test_shoulder_model.c.
+GRID = [("elv_angle", [-90, -45, 0, 45, 90, 130]),
+        ("shoulder_elv", [0, 30, 60, 90, 120, 150, 180]),
+        ("shoulder_rot", [-90, -35, 20]),
+        ("elbow_flexion", [0, 65, 130]),
+        ("pro_sup", [-90, 0, 90]),
+        ("deviation", [-10, 0, 25]),
+        ("flexion", [-70, 0, 70])]
+COMPARED = ["clavicle", "scapula", "humerus", "ulna", "radius", "hand"]
+
+
+def measure(a, b):
+    import itertools
+    stats = {n: [0.0, 0.0, 0.0, 0.0, 0] for n in COMPARED}  # max dp, sum dp^2, max angle, sum ang^2, n
+    worst = {}
+    for vals in itertools.product(*[v for _, v in GRID]):
+        qind = {name: math.radians(v) for (name, _), v in zip(GRID, vals)}
+        pa = poses(a, assemble(a, qind))
+        pb = poses(b, assemble(b, qind))
+        for n in COMPARED:
+            Ra, xa = pa[n]
+            Rb, xb = pb[n]
+            dp = math.dist(xa, xb)
+            da = rot_angle(Ra, Rb)
+            s = stats[n]
+            if dp > s[0]:
+                worst[n] = vals
+            s[0] = max(s[0], dp)
+            s[1] += dp * dp
+            s[2] = max(s[2], da)
+            s[3] += da * da
+            s[4] += 1
+    return stats, worst
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap.add_argument("--out", default=os.path.join(here, "..", "models", "shoulder_desapio13.json"))
+    ap.add_argument("--measure", action="store_true",
+                    help="print the constrained/simple vs holzbaur pose differences")
+    args = ap.parse_args()
+    variants = {"constrained": chapter_variant(False), "simple": chapter_variant(True),
+                "holzbaur": holzbaur_variant()}
+    if args.measure:
+        for v in ("constrained", "simple"):
+            stats, worst = measure(variants[v], variants["holzbaur"])
+            print(f"{v} vs holzbaur over {stats['humerus'][4]} grid poses:")
+            for n in COMPARED:
+                s = stats[n]
+                print(f"  {n:10s} origin: max {1000 * s[0]:8.2f} mm  RMS {1000 * math.sqrt(s[1] / s[4]):8.2f} mm"
+                      f"   orientation: max {math.degrees(s[2]):7.2f} deg  RMS {math.degrees(math.sqrt(s[3] / s[4])):7.2f} deg"
+                      f"   (worst at {worst.get(n)})")
+        return 0
+    doc = {"format": "tlbf-model-1", "metadata": METADATA, "default_variant": "constrained",
+           "variants": {
+               "constrained": native(variants["constrained"], VARIANT_NOTES["constrained"]),
+               # simple = constrained with other coordinates and couplings
+               "simple": dict({"base": "constrained"},
+                              **{k: v for k, v in native(variants["simple"], VARIANT_NOTES["simple"]).items()
+                                 if k in ("name", "metadata", "coordinates", "couplings")}),
+               "holzbaur": native(variants["holzbaur"], VARIANT_NOTES["holzbaur"]),
+           }}
+    with open(args.out, "w") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
