@@ -521,7 +521,15 @@ GRID = [("elv_angle", [-90, -45, 0, 45, 90, 130]),
         ("pro_sup", [-90, 0, 90]),
         ("deviation", [-10, 0, 25]),
         ("flexion", [-70, 0, 70])]
-COMPARED = ["clavicle", "scapula", "humerus", "ulna", "radius", "hand"]
+COMPARED = ["clavicle", "scapula", "humerus", "ulna", "radius", "hand", "hand/radius"]
+
+
+def relative(A, B):
+    """Pose of B in A's frame."""
+    Ra, pa = A
+    Rb, pb = B
+    RaT = [list(r) for r in zip(*Ra)]
+    return mm(RaT, Rb), mv(RaT, [pb[i] - pa[i] for i in range(3)])
 
 
 def measure(a, b):
@@ -532,6 +540,8 @@ def measure(a, b):
         qind = {name: math.radians(v) for (name, _), v in zip(GRID, vals)}
         pa = poses(a, assemble(a, qind))
         pb = poses(b, assemble(b, qind))
+        pa["hand/radius"] = relative(pa["radius"], pa["hand"])  # the wrist alone
+        pb["hand/radius"] = relative(pb["radius"], pb["hand"])
         for n in COMPARED:
             Ra, xa = pa[n]
             Rb, xb = pb[n]
@@ -563,7 +573,7 @@ def main():
             print(f"{v} vs holzbaur over {stats['humerus'][4]} grid poses:")
             for n in COMPARED:
                 s = stats[n]
-                print(f"  {n:10s} origin: max {1000 * s[0]:8.2f} mm  RMS {1000 * math.sqrt(s[1] / s[4]):8.2f} mm"
+                print(f"  {n:11s} origin: max {1000 * s[0]:8.2f} mm  RMS {1000 * math.sqrt(s[1] / s[4]):8.2f} mm"
                       f"   orientation: max {math.degrees(s[2]):7.2f} deg  RMS {math.degrees(math.sqrt(s[3] / s[4])):7.2f} deg"
                       f"   (worst at {worst.get(n)})")
         return 0
