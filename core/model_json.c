@@ -1123,6 +1123,34 @@ static int parse_text(const char *text, size_t len, const char *source, json_t *
     return TLBF_OK;
 }
 
+/* Rewrite every "bodies[N]" (N >= 1) in msg as "bodies[N-1]". */
+static void renumber_bodies(char *msg, size_t size)
+{
+    char out[TLBF_ERROR_MESSAGE_SIZE];
+    size_t o = 0;
+    const char *p = msg;
+    while (*p && o + 1 < sizeof out) {
+        if (strncmp(p, "bodies[", 7) == 0 && isdigit((unsigned char)p[7])) {
+            char *end;
+            long n = strtol(p + 7, &end, 10);
+            if (*end == ']' && n >= 1) {
+                int w = snprintf(out + o, sizeof out - o, "bodies[%ld]", n - 1);
+                if (w < 0 || (size_t)w >= sizeof out - o)
+                    break;
+                o += (size_t)w;
+                p = end + 1;
+                continue;
+            }
+        }
+        out[o++] = *p++;
+    }
+    out[o] = '\0';
+    if (o >= size)
+        o = size - 1;
+    memcpy(msg, out, o);
+    msg[o] = '\0';
+}
+
 static int read_root(const json_t *root, const char *source, const char *variant,
                      tlbf_model_desc *d, tlbf_error *err)
 {
@@ -1200,7 +1228,10 @@ done:
     if (rc == TLBF_OK) {
         /* zero-mass moving bodies are for the compiler to judge (tlbf_system) */
         rc = tlbf_model_desc_validate_ex(d, TLBF_VALIDATE_KINEMATIC, err);
-        if (rc && err)
+        if (rc && err) {
+            /* validation counts the implicit ground as bodies[0]: give the
+             * index in the file's "bodies" array instead */
+            renumber_bodies(err->message, sizeof err->message);
             /* validation names the source already; add the variant */
             if (r.prefix[0]) {
                 char msg[TLBF_ERROR_MESSAGE_SIZE];
@@ -1209,6 +1240,7 @@ done:
                 if (strncmp(msg, source, sl) == 0 && msg[sl] == ':')
                     tlbf_error_set(err, rc, "%.300s: %.150s%.560s", source, r.prefix, msg + sl + 2);
             }
+        }
     }
     if (rc != TLBF_OK)
         tlbf_model_desc_free(d);
@@ -1772,7 +1804,14 @@ int tlbf_model_read(const char *path, const char *variant, const tlbf_osim_optio
         if (variant && variant[0])
             return tlbf_error_set(err, TLBF_EINVAL, "%s: OpenSim files have no variants ('%s' requested)",
                                   path, variant);
-        return tlbf_model_read_osim(path, opt, d, notes, err);
+        int rc = tlbf_model_read_osim(path, opt, d, notes, err);
+        if (rc)
+            return rc;
+        /* the same structural checks as a native file gets */
+        rc = tlbf_model_desc_validate_ex(d, TLBF_VALIDATE_KINEMATIC, err);
+        if (rc)
+            tlbf_model_desc_free(d);
+        return rc;
     }
     return tlbf_model_read_json(path, variant, d, err);
 }

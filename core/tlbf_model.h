@@ -295,7 +295,9 @@ int tlbf_model_read_osim_memory(const char *buf, size_t len, const char *source_
                                 const tlbf_osim_options *opt, tlbf_model_desc *d,
                                 tlbf_notes *notes, tlbf_error *err);
 
-/* Any model by extension: .osim, otherwise native JSON. */
+/* Any model by extension: .osim, otherwise native JSON. Either way the
+ * description is validated with TLBF_VALIDATE_KINEMATIC before returning
+ * (zero-mass moving bodies are left for the system compiler to judge). */
 int tlbf_model_read(const char *path, const char *variant, const tlbf_osim_options *opt,
                     tlbf_model_desc *d, tlbf_notes *notes, tlbf_error *err);
 

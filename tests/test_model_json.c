@@ -305,13 +305,13 @@ static void test_bad_files(void **state)
     expect_file_error("bad/unknown_parent.json", NULL, TLBF_EINVAL,
                       "unknown_parent.json: joints[0] 'shoulder': parent 'torso' is not a body of the model");
     expect_file_error("bad/cyclic.json", NULL, TLBF_EINVAL,
-                      "cyclic.json: bodies[1] 'a': cyclic joint graph, not reachable from ground (parent chain 'a' -ja-> 'b' -jb-> 'a')");
+                      "cyclic.json: bodies[0] 'a': cyclic joint graph, not reachable from ground (parent chain 'a' -ja-> 'b' -jb-> 'a')");
     expect_file_error("bad/duplicate_coordinate.json", NULL, TLBF_EINVAL,
                       "duplicate_coordinate.json: coordinates[1] 'q': coordinate name 'q' used twice (also coordinates[0])");
     expect_file_error("bad/negative_mass.json", NULL, TLBF_ENUMERIC,
                       "negative_mass.json: bodies[1] 'humerus': mass -1 must be positive");
     expect_file_error("bad/bad_inertia.json", NULL, TLBF_ENUMERIC,
-                      "bad_inertia.json: bodies[1] 'upper': inertia is not physical: principal moments 0.01 0.01 0.03 violate the triangle inequality");
+                      "bad_inertia.json: bodies[0] 'upper': inertia is not physical: principal moments 0.01 0.01 0.03 violate the triangle inequality");
     expect_file_error("bad/nan_string.json", NULL, TLBF_ENUMERIC,
                       "nan_string.json: bodies[0] 'upper': 'mass' must be a finite number, not the string \"nan\" (JSON has no NaN or infinity)");
     /* jansson reports the overflow as a syntax error with its position */
