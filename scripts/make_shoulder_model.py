@@ -113,7 +113,7 @@ MASS = {
 # 7.23e-4 + 1.04e-3 < 2.00e-3), which no rigid body can have. With the
 # products negated (the products-of-inertia convention, I_xy = +sum m x y,
 # whose matrix entry is -I_xy) all six bodies are physical, and the humerus,
-# ulna, radius and hand change by under 1% in their principal moments. The
+# ulna, radius and hand change by at most 1.6% in their principal moments. The
 # project therefore reads MoBL's three products as products of inertia and
 # writes their negatives as the matrix entries (docs/models.md).
 PRODUCTS_SIGN = -1.0
