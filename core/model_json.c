@@ -1531,8 +1531,12 @@ static json_t *write_model(wr *w)
     put(w, root, "gravity", nums(w, d->gravity, 3, "gravity"));
     json_t *meta = json_object();
     put(w, root, "metadata", meta);
-    for (int i = 0; w->rc == TLBF_OK && i < d->n_metadata; ++i)
-        put(w, meta, d->metadata_keys[i], str(w, d->metadata_values[i]));
+    for (int i = 0; w->rc == TLBF_OK && i < d->n_metadata; ++i) {
+        const char *key = d->metadata_keys[i] ? d->metadata_keys[i] : "";
+        if (json_object_get(meta, key))
+            return json_decref(root), wfail(w, TLBF_EINVAL, "metadata key '%.100s' appears twice", key);
+        put(w, meta, key, str(w, d->metadata_values[i]));
+    }
 
     json_t *bodies = json_array();
     put(w, root, "bodies", bodies);

@@ -453,6 +453,72 @@ static void test_doc_example(void **state)
     tlbf_model_desc_free(&b);
 }
 
+/* Robustness: thousands of corrupted copies of rich.json (bytes replaced,
+ * inserted, deleted, truncated; fixed seed). Each either reads - and then
+ * round-trips exactly - or fails with a code and a message naming the file.
+ * Crashes, leaks and undefined behaviour show under ASan/UBSan in CI. */
+static void test_corrupted_inputs(void **state)
+{
+    (void)state;
+    FILE *f = fopen(model_path("rich.json"), "rb");
+    assert_non_null(f);
+    static char orig[1 << 16];
+    const size_t n = fread(orig, 1, sizeof orig - 1, f);
+    fclose(f);
+    static char buf[(1 << 16) + 64];
+    const char alphabet[] = "{}[]\":,0123456789.eE-+ntfalsrugxyz\\ \n";
+    unsigned long long seed = 0x9E3779B97F4A7C15ull;
+    int accepted = 0, rejected = 0;
+    for (int trial = 0; trial < 3000; ++trial) {
+        memcpy(buf, orig, n);
+        size_t len = n;
+        const int edits = 1 + trial % 4;
+        for (int e = 0; e < edits; ++e) {
+            seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+            const size_t pos = (size_t)(seed >> 33) % len;
+            const int op = (int)((seed >> 20) % 4);
+            const char ch = alphabet[(seed >> 8) % (sizeof alphabet - 1)];
+            if (op == 0) {
+                buf[pos] = ch;
+            } else if (op == 1 && len + 1 < sizeof buf) {
+                memmove(buf + pos + 1, buf + pos, len - pos);
+                buf[pos] = ch;
+                ++len;
+            } else if (op == 2 && len > 1) {
+                memmove(buf + pos, buf + pos + 1, len - pos - 1);
+                --len;
+            } else {
+                len = pos + 1;
+            }
+        }
+        buf[len] = '\0';
+        tlbf_model_desc d;
+        tlbf_error err;
+        tlbf_error_clear(&err);
+        int rc = tlbf_model_read_json_string(buf, "corrupt.json", NULL, &d, &err);
+        if (rc == 0) {
+            ++accepted;
+            char *text = NULL;
+            tlbf_model_desc b;
+            assert_int_equal(tlbf_model_write_json_string(&d, &text, &err), 0);
+            assert_int_equal(tlbf_model_read_json_string(text, "again.json", NULL, &b, &err), 0);
+            assert_true(tlbf_model_desc_equal(&d, &b));
+            free(text);
+            tlbf_model_desc_free(&b);
+            tlbf_model_desc_free(&d);
+        } else {
+            ++rejected;
+            assert_true(rc < 0);
+            assert_int_equal(err.code, rc);
+            assert_true(strncmp(err.message, "corrupt.json:", 13) == 0);
+            assert_null(d.bodies);
+        }
+    }
+    print_message("corrupted inputs: %d read and round-tripped, %d rejected with a message\n",
+                  accepted, rejected);
+    assert_true(accepted > 0 && rejected > 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -462,6 +528,7 @@ int main(void)
         cmocka_unit_test(test_round_trip_exact_numbers),
         cmocka_unit_test(test_bad_files),
         cmocka_unit_test(test_bad_text),
+        cmocka_unit_test(test_corrupted_inputs),
         cmocka_unit_test(test_read_dispatch_and_osim_round_trip),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
