@@ -7,6 +7,7 @@
 #include "tlbf_test_util.h"
 #include "tlbf_base.h"
 
+#include <gsl/gsl_interp.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -380,6 +381,60 @@ static void test_bad_input(void **state)
     tlbf_function_free(&f);
 }
 
+/* Third divided difference f[x0..x3] (Newton's table). */
+static double divided3(const double *x, const double *y)
+{
+    double d1[3], d2[2];
+    for (int i = 0; i < 3; ++i)
+        d1[i] = (y[i + 1] - y[i]) / (x[i + 1] - x[i]);
+    for (int i = 0; i < 2; ++i)
+        d2[i] = (d1[i + 1] - d1[i]) / (x[i + 2] - x[i]);
+    return (d2[1] - d2[0]) / (x[3] - x[0]);
+}
+
+/* The FMM end conditions themselves: the third derivative on the first (last)
+ * segment equals 6 f[x0..x3] (6 f[x_{n-4}..x_{n-1}]) for data that is not a
+ * cubic. */
+static void test_simm_end_conditions(void **state)
+{
+    (void)state;
+    tlbf_function f;
+    tlbf_error err;
+    make_knots(&f, TLBF_FN_SIMM_SPLINE, KN, kx, ky);
+    assert_int_equal(tlbf_function_prepare(&f, &err), 0);
+    const double lo = 6.0 * divided3(kx, ky);
+    const double hi = 6.0 * divided3(kx + KN - 4, ky + KN - 4);
+    assert_true(fabs(der1(&f, 0.5 * (kx[0] + kx[1]), 3) - lo) < 1e-10 * fmax(1.0, fabs(lo)));
+    assert_true(fabs(der1(&f, 0.5 * (kx[KN - 2] + kx[KN - 1]), 3) - hi) < 1e-10 * fmax(1.0, fabs(hi)));
+    /* and they are not natural: the second derivative at the ends is not 0 */
+    assert_true(fabs(der1(&f, kx[0], 2)) > 1e-3);
+    tlbf_function_free(&f);
+}
+
+/* The stored coefficients reproduce GSL's own cspline evaluation. */
+static void test_natural_matches_gsl_eval(void **state)
+{
+    (void)state;
+    tlbf_function f;
+    tlbf_error err;
+    make_knots(&f, TLBF_FN_NATURAL_CUBIC_SPLINE, KN, kx, ky);
+    assert_int_equal(tlbf_function_prepare(&f, &err), 0);
+    gsl_interp *g = gsl_interp_alloc(gsl_interp_cspline, KN);
+    assert_non_null(g);
+    assert_int_equal(gsl_interp_init(g, kx, ky, KN), 0);
+    for (int i = 0; i <= 400; ++i) {
+        const double t = kx[0] + (kx[KN - 1] - kx[0]) * i / 400.0;
+        assert_true(fabs(val1(&f, t) - gsl_interp_eval(g, kx, ky, t, NULL)) < 1e-14);
+        assert_true(fabs(der1(&f, t, 1) - gsl_interp_eval_deriv(g, kx, ky, t, NULL)) < 1e-13);
+        assert_true(fabs(der1(&f, t, 2) - gsl_interp_eval_deriv2(g, kx, ky, t, NULL)) < 1e-12);
+    }
+    /* beyond the ends: the tangent line at the end knot */
+    const double s0 = gsl_interp_eval_deriv(g, kx, ky, kx[0], NULL);
+    assert_true(fabs(val1(&f, kx[0] - 0.3) - (ky[0] - 0.3 * s0)) < 1e-14);
+    gsl_interp_free(g);
+    tlbf_function_free(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -387,6 +442,8 @@ int main(void)
         cmocka_unit_test(test_natural_end_condition_and_gsl),
         cmocka_unit_test(test_natural_closed_form),
         cmocka_unit_test(test_simm_reproduces_cubic),
+        cmocka_unit_test(test_simm_end_conditions),
+        cmocka_unit_test(test_natural_matches_gsl_eval),
         cmocka_unit_test(test_few_knots),
         cmocka_unit_test(test_piecewise_linear_extrapolation),
         cmocka_unit_test(test_polynomial_linear_constant),
