@@ -73,6 +73,8 @@ typedef struct osim_ctx {
     xmlNodePtr *v3_joint;
     note_kind *notes;
     int n_notes, cap_notes;
+    /* the joint being read: whether each of its coordinates gave motion_type */
+    int motion_given[6];
 } osim_ctx;
 
 static int fail(osim_ctx *c, xmlNodePtr at, int code, const char *fmt, ...)
@@ -1241,7 +1243,7 @@ static int read_ground(osim_ctx *c, xmlNodePtr g, int v4)
 
 /* -------------------------------------------------------------- joints */
 
-static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index)
+static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int *motion_given)
 {
     tlbf_model_desc *d = c->d;
     char nm[256];
@@ -1262,7 +1264,8 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index)
     q->loc.line = (int)xmlGetLineNo(ce);
     q->range[0] = -10.0; /* OpenSim's defaults */
     q->range[1] = 10.0;
-    q->motion = (tlbf_motion_type)-1; /* decided by the joint unless given */
+    q->motion = TLBF_MOTION_ROTATIONAL; /* decided by the joint unless given */
+    *motion_given = 0;
     int rc, prescribed = 0, found = 0;
     if ((rc = get_numbers(c, ce, "default_value", &q->default_value, 1, NULL)) ||
         (rc = get_numbers(c, ce, "default_speed_value", &q->default_speed, 1, NULL)) ||
@@ -1299,6 +1302,7 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index)
             q->motion = TLBF_MOTION_COUPLED;
         else
             return fail(c, ce, TLBF_EINVAL, "coordinate '%s': unknown motion_type '%s'", nm, mt);
+        *motion_given = 1;
     }
     /* assembly hints and GUI keys: no effect on the model's dynamics */
     use_tree(child(ce, "initial_value"));
@@ -1439,7 +1443,7 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
      * means.) */
     for (int t = 0; t < j->n_coords; ++t) {
         tlbf_coordinate_desc *q = &c->d->coords[j->coords[t]];
-        if ((int)q->motion >= 0)
+        if (c->motion_given[t])
             continue;
         int uses = 0, identity_axis = -1;
         for (int k = 0; k < 6; ++k) {
@@ -1575,7 +1579,7 @@ static int read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
         if (j->n_coords >= 6)
             return fail(c, ce, TLBF_EINVAL, "joint '%s' has more than 6 coordinates", jn);
         int qi = -1;
-        if ((rc = add_coordinate(c, ce, ji, &qi)))
+        if ((rc = add_coordinate(c, ce, ji, &qi, &c->motion_given[j->n_coords])))
             return rc;
         /* d->joints may not move here (coords array only) */
         j->coords[j->n_coords++] = qi;
@@ -1591,7 +1595,7 @@ static int read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
     } else {
         for (int t = 0; t < j->n_coords; ++t) {
             tlbf_coordinate_desc *q = &d->coords[j->coords[t]];
-            if ((int)q->motion < 0)
+            if (!c->motion_given[t])
                 q->motion = (ti->type == TLBF_JOINT_FREE && t >= 3) ? TLBF_MOTION_TRANSLATIONAL
                                                                     : TLBF_MOTION_ROTATIONAL;
         }
