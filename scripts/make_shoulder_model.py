@@ -77,7 +77,13 @@ SLOPE_AC_R3 = 1.036725575685 / 2.617993877991    # acromioclavicular_r3_con (+0.
 # shoulder1_r2_con: spline through (-pi/2, pi/2), (pi, -pi): shoulder1_r2 = -elv_angle
 # radiocarpal flexion axis: spline (-pi/2, -pi/4), (pi/2, pi/4) = 0.5 flexion
 # proximal_distal_r3_con: spline (-1.2217, -0.6109), (1.2217, 0.6109) = 0.5 flexion
-# proximal_distal_r1_con: natural cubic spline of deviation through these knots
+# proximal_distal_r1_con: spline of deviation through these knots. The file
+# says NaturalCubicSpline, but OpenSim 4 reads that XML type as a SimmSpline
+# (docs/model-format.md), and MoBL writes the same knots as a SimmSpline
+# (wrist_hand_r1_con): the model uses simm_spline, as OpenSim evaluates it.
+# (The natural cubic spline through these three knots differs by up to
+# 0.011 rad.) Every other spline of the model has collinear knots, i.e. is a
+# line, and is written as one.
 PD_R1_X = [-0.174532925199, 0.0, 0.436332312999]
 PD_R1_Y = [-0.261799387799, 0.0, 0.436332312999]
 
@@ -143,8 +149,8 @@ def const(v=0.0):
     return {"type": "constant", "value": v}
 
 
-def spline(x, y):
-    return {"type": "natural_cubic_spline", "x": list(x), "y": list(y)}
+def simm_spline(x, y):
+    return {"type": "simm_spline", "x": list(x), "y": list(y)}
 
 
 def axis(direction, coords=None, fn=None):
@@ -340,7 +346,7 @@ def holzbaur_variant():
         coupling("unrothum_r2_con", "unrothum_r2", "shoulder_elv", lin(-SLOPE_AC_R2)),
         coupling("unrothum_r3_con", "unrothum_r3", "shoulder_elv", lin(-SLOPE_AC_R3)),
         coupling("shoulder1_r2_con", "shoulder1_r2", "elv_angle", lin(-1.0)),
-        coupling("proximal_distal_r1_con", "proximal_distal_r1", "deviation", spline(PD_R1_X, PD_R1_Y)),
+        coupling("proximal_distal_r1_con", "proximal_distal_r1", "deviation", simm_spline(PD_R1_X, PD_R1_Y)),
         coupling("proximal_distal_r3_con", "proximal_distal_r3", "flexion", lin(0.5)),
     ]
     return {"gravity": GRAVITY, "bodies": bodies, "joints": joints, "coordinates": coords,
@@ -435,47 +441,59 @@ def feval(fn, x):
         return fn["value"]
     if fn["type"] == "linear":
         return fn["coefficients"][0] * x + fn["coefficients"][1]
-    if fn["type"] == "natural_cubic_spline":
-        return natural_cubic(fn["x"], fn["y"], x)
+    if fn["type"] == "simm_spline":
+        return simm(fn["x"], fn["y"], x)
     raise ValueError(fn["type"])
 
 
-def natural_cubic(xs, ys, x):
+def simm(xs, ys, x):
+    """OpenSim's SimmSpline: the Forsythe-Malcolm-Moler cubic spline (end
+    third derivatives from divided differences; with 3 knots they are 0),
+    linear extrapolation with the end slopes."""
     n = len(xs)
-    h = [xs[i + 1] - xs[i] for i in range(n - 1)]
-    # second derivatives M (natural: M0 = Mn-1 = 0), tridiagonal solve
-    a = [0.0] * n
-    b = [1.0] * n
-    c = [0.0] * n
-    r = [0.0] * n
-    for i in range(1, n - 1):
-        a[i] = h[i - 1]
-        b[i] = 2 * (h[i - 1] + h[i])
-        c[i] = h[i]
-        r[i] = 6 * ((ys[i + 1] - ys[i]) / h[i] - (ys[i] - ys[i - 1]) / h[i - 1])
+    b, c, d = [0.0] * n, [0.0] * n, [0.0] * n
+    nm1 = n - 1
+    if n < 3:
+        s_ = (ys[1] - ys[0]) / (xs[1] - xs[0])
+        return ys[0] + s_ * (x - xs[0])
+    d[0] = xs[1] - xs[0]
+    c[1] = (ys[1] - ys[0]) / d[0]
+    for i in range(1, nm1):
+        d[i] = xs[i + 1] - xs[i]
+        b[i] = 2.0 * (d[i - 1] + d[i])
+        c[i + 1] = (ys[i + 1] - ys[i]) / d[i]
+        c[i] = c[i + 1] - c[i]
+    b[0] = -d[0]
+    b[nm1] = -d[n - 2]
+    c[0] = c[nm1] = 0.0
+    if n > 3:
+        c[0] = c[2] / (xs[3] - xs[1]) - c[1] / (xs[2] - xs[0])
+        c[nm1] = c[n - 2] / (xs[nm1] - xs[n - 3]) - c[n - 3] / (xs[n - 2] - xs[n - 4])
+        c[0] = c[0] * d[0] * d[0] / (xs[3] - xs[0])
+        c[nm1] = -c[nm1] * d[n - 2] * d[n - 2] / (xs[nm1] - xs[n - 4])
     for i in range(1, n):
-        w = a[i] / b[i - 1]
-        b[i] -= w * c[i - 1]
-        r[i] -= w * r[i - 1]
-    M = [0.0] * n
-    M[n - 1] = r[n - 1] / b[n - 1]
+        t = d[i - 1] / b[i - 1]
+        b[i] -= t * d[i - 1]
+        c[i] -= t * c[i - 1]
+    c[nm1] /= b[nm1]
     for i in range(n - 2, -1, -1):
-        M[i] = (r[i] - c[i] * M[i + 1]) / b[i]
+        c[i] = (c[i] - d[i] * c[i + 1]) / b[i]
+    b[nm1] = (ys[nm1] - ys[n - 2]) / d[n - 2] + d[n - 2] * (c[n - 2] + 2.0 * c[nm1])
+    for i in range(nm1):
+        b[i] = (ys[i + 1] - ys[i]) / d[i] - d[i] * (c[i + 1] + 2.0 * c[i])
+        d[i] = (c[i + 1] - c[i]) / d[i]
+        c[i] = 3.0 * c[i]
+    c[nm1] = 3.0 * c[nm1]
+    d[nm1] = d[n - 2]
+    if x <= xs[0]:
+        return ys[0] + b[0] * (x - xs[0])
+    if x >= xs[nm1]:
+        return ys[nm1] + b[nm1] * (x - xs[nm1])
     k = 0
-    while k < n - 2 and x > xs[k + 1]:
+    while x > xs[k + 1]:
         k += 1
-    if x < xs[0] or x > xs[-1]:  # linear extrapolation (GSL-style natural ends)
-        if x < xs[0]:
-            k, x0 = 0, xs[0]
-            slope = (ys[1] - ys[0]) / h[0] - h[0] * (2 * M[0] + M[1]) / 6
-            return ys[0] + slope * (x - x0)
-        k, x1 = n - 2, xs[-1]
-        slope = (ys[-1] - ys[-2]) / h[-1] + h[-1] * (M[-2] + 2 * M[-1]) / 6
-        return ys[-1] + slope * (x - x1)
-    t = x - xs[k]
-    hk = h[k]
-    return (M[k] * (xs[k + 1] - x) ** 3 / (6 * hk) + M[k + 1] * t ** 3 / (6 * hk)
-            + (ys[k] / hk - M[k] * hk / 6) * (xs[k + 1] - x) + (ys[k + 1] / hk - M[k + 1] * hk / 6) * t)
+    dx = x - xs[k]
+    return ys[k] + dx * (b[k] + dx * (c[k] + dx * d[k]))
 
 
 def poses(model, q):
@@ -519,7 +537,7 @@ GRID = [("elv_angle", [-90, -45, 0, 45, 90, 130]),
         ("shoulder_rot", [-90, -35, 20]),
         ("elbow_flexion", [0, 65, 130]),
         ("pro_sup", [-90, 0, 90]),
-        ("deviation", [-10, 0, 25]),
+        ("deviation", [-10, 0, 12, 25]),
         ("flexion", [-70, 0, 70])]
 COMPARED = ["clavicle", "scapula", "humerus", "ulna", "radius", "hand", "hand/radius"]
 

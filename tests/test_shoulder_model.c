@@ -148,8 +148,8 @@ static const char *const GRID_NAMES[7] = {"elv_angle", "shoulder_elv", "shoulder
                                           "elbow_flexion", "pro_sup", "deviation", "flexion"};
 static const double GRID_VALUES[7][7] = {
     {-90, -45, 0, 45, 90, 130}, {0, 30, 60, 90, 120, 150, 180}, {-90, -35, 20}, {0, 65, 130},
-    {-90, 0, 90}, {-10, 0, 25}, {-70, 0, 70}};
-static const int GRID_COUNT[7] = {6, 7, 3, 3, 3, 3, 3};
+    {-90, 0, 90}, {-10, 0, 12, 25}, {-70, 0, 70}};
+static const int GRID_COUNT[7] = {6, 7, 3, 3, 3, 4, 3};
 
 #define N_CMP 7
 static const char *const COMPARED[N_CMP] = {"clavicle", "scapula", "humerus", "ulna",
@@ -276,7 +276,7 @@ static const double DOC_CONSTRAINED[N_CMP][4] = {
     {29.14, 16.60, 74.39, 47.36},    /* humerus */
     {344.17, 197.74, 74.39, 47.36},  /* ulna */
     {358.42, 200.07, 74.39, 47.36},  /* radius */
-    {675.75, 298.73, 100.67, 50.89}, /* hand */
+    {675.75, 298.80, 100.67, 50.67}, /* hand */
     {0, 0, 0, 0},                    /* hand/radius: filled below */
 };
 static const double DOC_SIMPLE[N_CMP][4] = {
@@ -285,11 +285,11 @@ static const double DOC_SIMPLE[N_CMP][4] = {
     {88.46, 50.60, 0.00, 0.00},      /* humerus */
     {88.46, 50.60, 0.00, 0.00},      /* ulna */
     {88.46, 50.60, 0.00, 0.00},      /* radius */
-    {96.62, 51.09, 26.53, 19.28},    /* hand */
+    {96.62, 51.09, 26.53, 18.62},    /* hand */
     {0, 0, 0, 0},                    /* hand/radius: filled below */
 };
 /* hand in the radius frame (the wrist alone), the same for both variants */
-static const double DOC_WRIST[4] = {8.17, 6.67, 26.53, 19.28};
+static const double DOC_WRIST[4] = {8.17, 6.67, 26.53, 18.62};
 
 static void check_against_doc(const pose_stats *ps, const double doc[N_CMP][4])
 {
