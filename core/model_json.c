@@ -110,6 +110,7 @@ static int need_object(rd *r, const json_t *v, const char *path)
 
 static int as_number(rd *r, const json_t *v, double *out, const char *path, const char *key)
 {
+    *out = 0.0;
     if (!json_is_number(v)) {
         char got[80];
         describe(v, got, sizeof got);
@@ -126,6 +127,7 @@ static int as_number(rd *r, const json_t *v, double *out, const char *path, cons
 static int get_num(rd *r, const json_t *obj, const char *key, double *out, int required,
                    double def, const char *path)
 {
+    *out = def;
     const json_t *v = json_object_get(obj, key);
     if (!v) {
         if (required)
@@ -202,6 +204,7 @@ static int get_list(rd *r, const json_t *obj, const char *key, double **out, int
 static int get_str(rd *r, const json_t *obj, const char *key, const char **out, int required,
                    const char *def, const char *path)
 {
+    *out = def ? def : "";
     const json_t *v = json_object_get(obj, key);
     if (!v) {
         if (required)
@@ -220,6 +223,7 @@ static int get_str(rd *r, const json_t *obj, const char *key, const char **out, 
 
 static int get_bool(rd *r, const json_t *obj, const char *key, int *out, int def, const char *path)
 {
+    *out = def;
     const json_t *v = json_object_get(obj, key);
     if (!v) {
         *out = def;
