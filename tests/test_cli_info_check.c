@@ -296,7 +296,7 @@ static void test_shipped_models(void **state)
             json_decref(j);
             free(o);
             free(e);
-            snprintf(args, sizeof args, "check '%s' --json --samples 2%s%s", line,
+            snprintf(args, sizeof args, "check '%s' --json --samples 2 --duration 0.2%s%s", line,
                      count ? " --variant " : "", count ? names[k] : "");
             int rc = run_tlbf(args, &o, &e);
             if (rc)

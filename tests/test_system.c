@@ -539,6 +539,49 @@ static void test_check_engine(void **state)
     tlbf_model_desc_free(&d);
 }
 
+/* A free-floating body with a ball-jointed child: the check passes, and the
+ * rotation columns (u is an angular velocity there) are not differenced. */
+static void test_check_ball_free(void **state)
+{
+    (void)state;
+    tlbf_model_desc d;
+    init_desc(&d, "floating");
+    int b1 = add_body(&d, "torso", 3.0, 0.1, 0.05);
+    int b2 = add_body(&d, "arm", 1.0, 0.2, 0.02);
+    int jf = tlbf_model_add_joint(&d, "free", TLBF_JOINT_FREE, 0, b1, &err);
+    const char *fn[] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+    for (int k = 0; k < 6; ++k) {
+        int c = tlbf_model_add_coordinate(&d, fn[k], jf,
+                                          k < 3 ? TLBF_MOTION_ROTATIONAL : TLBF_MOTION_TRANSLATIONAL,
+                                          &err);
+        d.coords[c].range[0] = -0.8;
+        d.coords[c].range[1] = 0.8;
+    }
+    int jb = tlbf_model_add_joint(&d, "ball", TLBF_JOINT_BALL, b1, b2, &err);
+    d.joints[jb].in_parent.translation[1] = -0.3;
+    const char *bnm[] = {"b1", "b2", "b3"};
+    for (int k = 0; k < 3; ++k) {
+        int c = tlbf_model_add_coordinate(&d, bnm[k], jb, TLBF_MOTION_ROTATIONAL, &err);
+        d.coords[c].range[0] = -0.8;
+        d.coords[c].range[1] = 0.8;
+    }
+    tlbf_system *s = NULL;
+    OK(tlbf_system_build(&d, &s, &err));
+    assert_int_equal(tlbf_system_n(s), 9);
+    tlbf_check_options opt;
+    tlbf_check_defaults(&opt);
+    opt.samples = 3;
+    opt.duration = 0.5;
+    tlbf_check_result r;
+    OK(tlbf_check_run(s, &opt, &r, &err));
+    print_message("floating: kkt %.3g jac %.3g energy %.3g skipped %d\n", r.kkt_residual_max,
+                  r.jacobian_fd_error_max, r.energy_drift_rel, r.fd_columns_skipped);
+    assert_true(r.passed);
+    assert_int_equal(r.fd_columns_skipped, 6);
+    tlbf_system_free(s);
+    tlbf_model_desc_free(&d);
+}
+
 static void test_kinematic_only_body(void **state)
 {
     (void)state;
@@ -678,6 +721,7 @@ int main(void)
         cmocka_unit_test(test_locked_custom_joint),
         cmocka_unit_test(test_assemble),
         cmocka_unit_test(test_check_engine),
+        cmocka_unit_test(test_check_ball_free),
         cmocka_unit_test(test_kinematic_only_body),
         cmocka_unit_test(test_coupling_with_locked_coordinates),
         cmocka_unit_test(test_errors),
