@@ -237,7 +237,7 @@ def chapter_variant(simple):
                [axis(TX), axis(AX_PROSUP, ["pro_sup"]), axis(TZ)]),
         # The hand on the wrist flexion chain: one joint at the radiocarpal
         # centre carries deviation and the whole flexion (Holzbaur splits
-        # flexion in two halves, radiocarpal + midcarpal, about axes 17 deg
+        # flexion in two halves, radiocarpal + midcarpal, about axes 20 deg
         # apart). The hand frame is Holzbaur's capitate frame: the joint
         # frame sits at -LOC_PD in the hand, so MoBL's hand inertia applies.
         custom("radiocarpal", "radius", "hand", LOC_RC,

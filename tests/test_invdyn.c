@@ -477,6 +477,81 @@ static void test_bad_input(void **state)
     tlbf_model_desc_free(&d);
 }
 
+/* ------------------------------------- the constrained shoulder (n 13) */
+
+/* A motion in degrees whose coordinates are quadratics of time, consistent
+ * with eq. (37): the quintic spline reproduces quadratics, so the tool's
+ * tau must equal tlbf_inverse_dynamics at the analytic q, qdot, qddot. */
+static void test_shoulder_quadratic_motion(void **state)
+{
+    (void)state;
+    tlbf_model_desc d;
+    tlbf_system *sys = NULL;
+    tlbf_error err;
+    assert_int_equal(tlbf_model_read_json(tlbf_test_source("models/shoulder_desapio13.json"),
+                                          "constrained", &d, &err), 0);
+    assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
+    const int n = tlbf_system_n(sys);
+    assert_int_equal(n, 13);
+    const char *labels[13];
+    for (int i = 0; i < n; ++i) labels[i] = tlbf_system_coordinate_name(sys, i);
+    const double slopes[5] = {-0.242001, 0.1025, 0.178, -0.049, 0.396002};
+    double a[13], b[13], c[13];
+    for (int i = 0; i < n; ++i) {
+        a[i] = 0.2 * sin(i + 1.0);
+        b[i] = 0.5 * cos(2.0 * i);
+        c[i] = 0.8 * sin(3.0 * i + 0.5);
+    }
+    a[6] = 1.0; /* shoulder_elv */
+    for (int i = 0; i < 5; ++i) {
+        a[i] = slopes[i] * a[6];
+        b[i] = slopes[i] * b[6];
+        c[i] = slopes[i] * c[6];
+    }
+    a[7] = -a[5];
+    b[7] = -b[5];
+    c[7] = -c[5];
+    tlbf_table m;
+    assert_int_equal(tlbf_table_init(&m, "quadratic", n, labels, 1, &err), 0);
+    const double r2d = 180.0 / PI;
+    for (int r = 0; r < 101; ++r) {
+        double t = 0.01 * r, row[13];
+        for (int i = 0; i < n; ++i) row[i] = (a[i] + b[i] * t + c[i] * t * t) * r2d;
+        assert_int_equal(tlbf_table_append(&m, t, row, &err), 0);
+    }
+    tlbf_invdyn_options o = {.lowpass_hz = -1, .source = "quadratic.mot"};
+    tlbf_table out;
+    assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, NULL, &err), 0);
+    assert_int_equal(out.n_rows, 101);
+    assert_string_equal(out.labels[6], "shoulder_elv_moment");
+    tlbf_state *st;
+    assert_int_equal(tlbf_state_create(sys, &st, &err), 0);
+    double worst = 0, scale = 0;
+    for (int r = 0; r < 101; ++r) {
+        double t = out.time[r], q[13], u[13], ud[13], tau[13];
+        for (int i = 0; i < n; ++i) {
+            q[i] = a[i] + b[i] * t + c[i] * t * t;
+            u[i] = b[i] + 2 * c[i] * t;
+            ud[i] = 2 * c[i];
+        }
+        assert_int_equal(tlbf_state_set_q(sys, st, q, &err), 0);
+        assert_int_equal(tlbf_state_set_u(sys, st, u, &err), 0);
+        assert_int_equal(tlbf_inverse_dynamics(sys, st, ud, tau, &err), 0);
+        for (int i = 0; i < n; ++i) {
+            worst = fmax(worst, fabs(out.data[r * n + i] - tau[i]));
+            scale = fmax(scale, fabs(tau[i]));
+        }
+    }
+    print_message("shoulder, quadratic motion: max |tau - tau_exact| %.2e N m (peak %.3f N m)\n",
+                  worst, scale);
+    assert_true(worst < 1e-6 * scale);
+    tlbf_state_free(st);
+    tlbf_table_free(&out);
+    tlbf_table_free(&m);
+    tlbf_system_free(sys);
+    tlbf_model_desc_free(&d);
+}
+
 /* ---------------------------------------------------------- the CLI */
 
 static void test_cli(void **state)
@@ -536,6 +611,7 @@ int main(void)
         cmocka_unit_test(test_arm26_filtered),
         cmocka_unit_test(test_arm26_unfiltered),
         cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_shoulder_quadratic_motion),
         cmocka_unit_test(test_cli),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
