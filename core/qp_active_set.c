@@ -1,0 +1,412 @@
+/* qp_active_set.c - the reference QP solver: the dual active-set method of
+ * Goldfarb & Idnani (Math. Programming 27, 1983), in the numerically stable
+ * form of Powell's and Gaspero's QuadProg++ (J = L^{-T} Q kept orthogonal-
+ * updated by Givens rotations, R upper triangular).
+ *
+ * Written by hand because Debian 12 packages no dense active-set QP library
+ * for C (quadprog is R/Python only, qpOASES and OSQP are not packaged); the
+ * factorizations use LAPACK's Cholesky (done once per solve in qp_common.c).
+ * It needs no feasible start, detects infeasibility (a step of infinite
+ * length in the dual), and is exact to rounding on these small dense QPs. */
+#include "qp_internal.h"
+
+#include <lapacke.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct qp_gi {
+    int n, m;               /* capacities: variables, m_ineq + 2 n */
+    double *J, *R;          /* n x n */
+    double *d, *z, *r, *np, *x_old, *u, *u_old, *s;
+    int *A, *A_old, *iai, *iaexcl;
+};
+
+qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err)
+{
+    (void)me;
+    qp_gi *g = qp_calloc(1, sizeof *g, err);
+    if (!g)
+        return NULL;
+    g->n = n;
+    g->m = mi + 2 * n;
+    size_t nn = (size_t)n * n, v = (size_t)n + 2;
+    g->J = qp_calloc(nn, sizeof(double), err);
+    g->R = qp_calloc(nn, sizeof(double), err);
+    g->d = qp_calloc(v, sizeof(double), err);
+    g->z = qp_calloc(v, sizeof(double), err);
+    g->r = qp_calloc(v, sizeof(double), err);
+    g->np = qp_calloc(v, sizeof(double), err);
+    g->x_old = qp_calloc(v, sizeof(double), err);
+    g->u = qp_calloc(v, sizeof(double), err);
+    g->u_old = qp_calloc(v, sizeof(double), err);
+    g->s = qp_calloc((size_t)g->m, sizeof(double), err);
+    g->A = qp_calloc(v, sizeof(int), err);
+    g->A_old = qp_calloc(v, sizeof(int), err);
+    g->iai = qp_calloc((size_t)g->m, sizeof(int), err);
+    g->iaexcl = qp_calloc((size_t)g->m, sizeof(int), err);
+    if (!g->J || !g->R || !g->d || !g->z || !g->r || !g->np || !g->x_old || !g->u ||
+        !g->u_old || !g->s || !g->A || !g->A_old || !g->iai || !g->iaexcl) {
+        qp_gi_free(g);
+        return NULL;
+    }
+    return g;
+}
+
+void qp_gi_free(qp_gi *g)
+{
+    if (!g)
+        return;
+    free(g->J);
+    free(g->R);
+    free(g->d);
+    free(g->z);
+    free(g->r);
+    free(g->np);
+    free(g->x_old);
+    free(g->u);
+    free(g->u_old);
+    free(g->s);
+    free(g->A);
+    free(g->A_old);
+    free(g->iai);
+    free(g->iaexcl);
+    free(g);
+}
+
+#define JM(k, j) g->J[(k) + (size_t)(j) * n]
+#define RM(i, j) g->R[(i) + (size_t)(j) * n]
+
+/* d = J^T np */
+static void compute_d(qp_gi *g, int n)
+{
+    for (int i = 0; i < n; ++i) {
+        double s = 0.0;
+        const double *col = g->J + (size_t)i * n;
+        for (int k = 0; k < n; ++k)
+            s += col[k] * g->np[k];
+        g->d[i] = s;
+    }
+}
+
+/* z = J2 d2 (columns iq..n of J) */
+static void update_z(qp_gi *g, int n, int iq)
+{
+    memset(g->z, 0, sizeof(double) * (size_t)n);
+    for (int j = iq; j < n; ++j) {
+        double dj = g->d[j];
+        if (dj == 0.0)
+            continue;
+        const double *col = g->J + (size_t)j * n;
+        for (int i = 0; i < n; ++i)
+            g->z[i] += col[i] * dj;
+    }
+}
+
+/* r = R^{-1} d1 */
+static void update_r(qp_gi *g, int n, int iq)
+{
+    for (int i = iq - 1; i >= 0; --i) {
+        double s = 0.0;
+        for (int j = i + 1; j < iq; ++j)
+            s += RM(i, j) * g->r[j];
+        g->r[i] = (g->d[i] - s) / RM(i, i);
+    }
+}
+
+static int add_constraint(qp_gi *g, int n, int *iq, double *R_norm)
+{
+    for (int j = n - 1; j >= *iq + 1; --j) {
+        double cc = g->d[j - 1], ss = g->d[j], h = hypot(cc, ss);
+        if (h == 0.0)
+            continue;
+        g->d[j] = 0.0;
+        ss /= h;
+        cc /= h;
+        if (cc < 0.0) {
+            cc = -cc;
+            ss = -ss;
+            g->d[j - 1] = -h;
+        } else
+            g->d[j - 1] = h;
+        double xny = ss / (1.0 + cc);
+        double *c0 = g->J + (size_t)(j - 1) * n, *c1 = g->J + (size_t)j * n;
+        for (int k = 0; k < n; ++k) {
+            double t1 = c0[k], t2 = c1[k];
+            c0[k] = t1 * cc + t2 * ss;
+            c1[k] = xny * (t1 + c0[k]) - t2;
+        }
+    }
+    ++*iq;
+    for (int i = 0; i < *iq; ++i)
+        RM(i, *iq - 1) = g->d[i];
+    if (fabs(g->d[*iq - 1]) <= 1e-14 * *R_norm)
+        return 0; /* linearly dependent on the active set */
+    *R_norm = fmax(*R_norm, fabs(g->d[*iq - 1]));
+    return 1;
+}
+
+static void delete_constraint(qp_gi *g, int n, int p, int *iq, int l)
+{
+    int qq = -1;
+    for (int i = p; i < *iq; ++i)
+        if (g->A[i] == l) {
+            qq = i;
+            break;
+        }
+    if (qq < 0)
+        return;
+    for (int i = qq; i < *iq - 1; ++i) {
+        g->A[i] = g->A[i + 1];
+        g->u[i] = g->u[i + 1];
+        for (int j = 0; j < n; ++j)
+            RM(j, i) = RM(j, i + 1);
+    }
+    g->A[*iq - 1] = g->A[*iq];
+    g->u[*iq - 1] = g->u[*iq];
+    g->A[*iq] = 0;
+    g->u[*iq] = 0.0;
+    for (int j = 0; j < *iq; ++j)
+        RM(j, *iq - 1) = 0.0;
+    --*iq;
+    if (*iq == 0)
+        return;
+    for (int j = qq; j < *iq; ++j) {
+        double cc = RM(j, j), ss = RM(j + 1, j), h = hypot(cc, ss);
+        if (h == 0.0)
+            continue;
+        cc /= h;
+        ss /= h;
+        RM(j + 1, j) = 0.0;
+        if (cc < 0.0) {
+            RM(j, j) = -h;
+            cc = -cc;
+            ss = -ss;
+        } else
+            RM(j, j) = h;
+        double xny = ss / (1.0 + cc);
+        for (int k = j + 1; k < *iq; ++k) {
+            double t1 = RM(j, k), t2 = RM(j + 1, k);
+            RM(j, k) = t1 * cc + t2 * ss;
+            RM(j + 1, k) = xny * (t1 + RM(j, k)) - t2;
+        }
+        double *c0 = g->J + (size_t)j * n, *c1 = g->J + (size_t)(j + 1) * n;
+        for (int k = 0; k < n; ++k) {
+            double t1 = c0[k], t2 = c1[k];
+            c0[k] = t1 * cc + t2 * ss;
+            c1[k] = xny * (c0[k] + t1) - t2;
+        }
+    }
+}
+
+static double dotn(const double *a, const double *b, int n)
+{
+    double s = 0.0;
+    for (int i = 0; i < n; ++i)
+        s += a[i] * b[i];
+    return s;
+}
+
+/* normal of constraint i (ineq index >= 0, equality -k-1) into g->np */
+static void load_normal(qp_gi *g, const tlbf_qp_problem *p, int i)
+{
+    const int n = p->n;
+    if (i < 0) {
+        int k = -1 - i;
+        for (int j = 0; j < n; ++j)
+            g->np[j] = p->Aeq[k + (size_t)j * p->ldaeq];
+    } else {
+        memset(g->np, 0, sizeof(double) * (size_t)n);
+        qp_con_axpy(p, i, 1.0, g->np);
+    }
+}
+
+int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
+                tlbf_error *err)
+{
+    (void)err;
+    qp_gi *g = w->gi;
+    const int n = p->n, me = p->m_eq, m = qp_mall(p);
+    const double eps = 2.220446049250313e-16;
+    double *x = sol->x;
+    const int maxit = w->opt.max_iter > 0 ? w->opt.max_iter : 20 * (m + me + n) + 100;
+    int iters = 0;
+
+    /* J = L^{-T} (H = L L^T, factored in tlbf_qp_solve), x = -H^{-1} f */
+    double c1 = 0.0, c2 = 0.0;
+    memset(g->J, 0, sizeof(double) * (size_t)n * n);
+    memset(g->R, 0, sizeof(double) * (size_t)n * n);
+    for (int j = 0; j < n; ++j)
+        JM(j, j) = 1.0;
+    if (p->H) {
+        for (int j = 0; j < n; ++j)
+            c1 += p->H[j + (size_t)j * p->ldh];
+        /* solve L^T J = I: J upper triangular */
+        LAPACKE_dtrtrs_work(LAPACK_COL_MAJOR, 'L', 'T', 'N', n, n, w->Lh, n, g->J, n);
+        for (int j = 0; j < n; ++j)
+            c2 += JM(j, j);
+        for (int j = 0; j < n; ++j)
+            x[j] = p->f ? -p->f[j] : 0.0;
+        LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, w->Lh, n, x, n);
+    } else {
+        c1 = c2 = n;
+        for (int j = 0; j < n; ++j)
+            x[j] = p->f ? -p->f[j] : 0.0;
+    }
+    double R_norm = 1.0;
+    int iq = 0;
+
+    /* equalities */
+    int status = TLBF_QP_OPTIMAL;
+    for (int k = 0; k < me; ++k) {
+        load_normal(g, p, -1 - k);
+        compute_d(g, n);
+        update_z(g, n, iq);
+        update_r(g, n, iq);
+        double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
+        double t2 = 0.0;
+        double res = p->beq[k] - dotn(g->np, x, n);
+        if (fabs(zz) > eps && fabs(znp) > 0)
+            t2 = res / znp;
+        for (int j = 0; j < n; ++j)
+            x[j] += t2 * g->z[j];
+        g->u[iq] = t2;
+        for (int j = 0; j < iq; ++j)
+            g->u[j] -= t2 * g->r[j];
+        g->A[iq] = -1 - k;
+        if (!add_constraint(g, n, &iq, &R_norm)) {
+            /* dependent equality: drop it if consistent, else infeasible */
+            --iq;
+            for (int j = 0; j <= iq; ++j)
+                RM(j, iq) = 0.0;
+            g->u[iq] = 0.0;
+            double r2 = p->beq[k] - dotn(g->np, x, n);
+            if (fabs(r2) > w->opt.feas_tol * fmax(1.0, fabs(p->beq[k]))) {
+                status = TLBF_QP_INFEASIBLE;
+                goto done;
+            }
+        }
+    }
+    const int pe = iq; /* number of equalities held */
+    for (int i = 0; i < m; ++i)
+        g->iai[i] = i;
+
+    for (;;) {
+        /* step 1: choose a violated constraint */
+        if (++iters > maxit) {
+            status = TLBF_QP_MAXITER;
+            goto done;
+        }
+        for (int i = pe; i < iq; ++i)
+            g->iai[g->A[i]] = -1;
+        double psi = 0.0;
+        for (int i = 0; i < m; ++i) {
+            g->iaexcl[i] = 1;
+            if (!qp_con_exists(p, i)) {
+                g->s[i] = 0.0;
+                g->iai[i] = -1;
+                continue;
+            }
+            double sum = qp_con_dot(p, i, x) - qp_con_h(p, i);
+            g->s[i] = sum;
+            psi += fmin(0.0, sum);
+        }
+        if (fabs(psi) <= m * eps * c1 * c2 * 100.0)
+            break;
+        for (int i = 0; i < iq; ++i) {
+            g->u_old[i] = g->u[i];
+            g->A_old[i] = g->A[i];
+        }
+        memcpy(g->x_old, x, sizeof(double) * (size_t)n);
+    l2:;
+        double ss = 0.0;
+        int ip = 0;
+        for (int i = 0; i < m; ++i) {
+            double si = g->s[i];
+            if (si < ss && g->iai[i] != -1 && g->iaexcl[i]) {
+                ss = si;
+                ip = i;
+            }
+        }
+        if (ss >= 0.0)
+            break;
+        load_normal(g, p, ip);
+        g->u[iq] = 0.0;
+        g->A[iq] = ip;
+    l2a:
+        if (++iters > maxit) {
+            status = TLBF_QP_MAXITER;
+            goto done;
+        }
+        compute_d(g, n);
+        update_z(g, n, iq);
+        update_r(g, n, iq);
+        /* step length: t1 in the dual, t2 in the primal */
+        int l = 0;
+        double t1 = INFINITY, t2;
+        for (int k = pe; k < iq; ++k)
+            if (g->r[k] > 0.0 && g->u[k] / g->r[k] < t1) {
+                t1 = g->u[k] / g->r[k];
+                l = g->A[k];
+            }
+        double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
+        t2 = fabs(zz) > eps ? -g->s[ip] / znp : INFINITY;
+        double t = fmin(t1, t2);
+        if (!(t < INFINITY)) {
+            status = TLBF_QP_INFEASIBLE;
+            goto done;
+        }
+        if (!(t2 < INFINITY)) {
+            /* dual step only */
+            for (int k = 0; k < iq; ++k)
+                g->u[k] -= t * g->r[k];
+            g->u[iq] += t;
+            g->iai[l] = l;
+            delete_constraint(g, n, pe, &iq, l);
+            goto l2a;
+        }
+        for (int j = 0; j < n; ++j)
+            x[j] += t * g->z[j];
+        for (int k = 0; k < iq; ++k)
+            g->u[k] -= t * g->r[k];
+        g->u[iq] += t;
+        if (fabs(t - t2) < eps * fmax(1.0, fabs(t2))) {
+            /* full step: add constraint ip */
+            if (!add_constraint(g, n, &iq, &R_norm)) {
+                g->iaexcl[ip] = 0;
+                delete_constraint(g, n, pe, &iq, ip);
+                for (int i = 0; i < m; ++i)
+                    g->iai[i] = qp_con_exists(p, i) ? i : -1;
+                for (int i = pe; i < iq; ++i) {
+                    g->A[i] = g->A_old[i];
+                    g->u[i] = g->u_old[i];
+                    g->iai[g->A[i]] = -1;
+                }
+                memcpy(x, g->x_old, sizeof(double) * (size_t)n);
+                goto l2;
+            }
+            g->iai[ip] = -1;
+            continue;
+        }
+        /* partial step: drop constraint l */
+        g->iai[l] = l;
+        delete_constraint(g, n, pe, &iq, l);
+        g->s[ip] = qp_con_dot(p, ip, x) - qp_con_h(p, ip);
+        goto l2a;
+    }
+done:
+    sol->iterations = iters;
+    for (int k = 0; k < iq; ++k) {
+        int a = g->A[k];
+        if (a < 0)
+            sol->lambda_eq[-1 - a] = -g->u[k];
+        else {
+            *qp_con_mult(sol, p, a) = g->u[k];
+            sol->working_set[a] = 1;
+        }
+    }
+    sol->status = (tlbf_qp_status)status;
+    if (status == TLBF_QP_OPTIMAL && !tlbf_all_finite(x, (size_t)n))
+        sol->status = TLBF_QP_NUMERICAL;
+    return 0;
+}

@@ -1,0 +1,188 @@
+/* qp_internal.h - private pieces shared by the QP solvers (core/qp_*.c).
+ *
+ * Every inequality-type constraint (rows of A, finite lower and upper bounds) is
+ * handled in one form, g_i^T x >= h_i, with the index layout of the working set
+ * (tlbf_qp.h): i < m_ineq: g = -A_i, h = -b_i; m_ineq <= i < m_ineq + n: lower
+ * bound of x_j (g = e_j, h = lb_j); then upper bounds (g = -e_j, h = -ub_j).
+ * The multiplier l_i >= 0 of each then satisfies
+ *     H x + f + Aeq^T l_eq - sum_i l_i g_i = 0,
+ * which is quadprog's convention term by term. */
+#ifndef TLBF_QP_INTERNAL_H
+#define TLBF_QP_INTERNAL_H
+
+#include "tlbf_qp.h"
+
+#include <math.h>
+
+/* ---------------------------------------------- constraint access */
+
+static inline int qp_mall(const tlbf_qp_problem *p) { return p->m_ineq + 2 * p->n; }
+
+/* 1 if constraint i exists (a finite bound, or a row of A) */
+static inline int qp_con_exists(const tlbf_qp_problem *p, int i)
+{
+    if (i < p->m_ineq)
+        return 1;
+    i -= p->m_ineq;
+    if (i < p->n)
+        return p->lb && isfinite(p->lb[i]);
+    i -= p->n;
+    return p->ub && isfinite(p->ub[i]);
+}
+
+static inline double qp_con_h(const tlbf_qp_problem *p, int i)
+{
+    if (i < p->m_ineq)
+        return -p->b[i];
+    i -= p->m_ineq;
+    if (i < p->n)
+        return p->lb[i];
+    return -p->ub[i - p->n];
+}
+
+/* g_i^T x */
+static inline double qp_con_dot(const tlbf_qp_problem *p, int i, const double *x)
+{
+    if (i < p->m_ineq) {
+        double s = 0.0;
+        const double *a = p->A + i;
+        for (int j = 0; j < p->n; ++j)
+            s -= a[(size_t)j * p->lda] * x[j];
+        return s;
+    }
+    i -= p->m_ineq;
+    if (i < p->n)
+        return x[i];
+    return -x[i - p->n];
+}
+
+/* y += alpha g_i */
+static inline void qp_con_axpy(const tlbf_qp_problem *p, int i, double alpha, double *y)
+{
+    if (i < p->m_ineq) {
+        const double *a = p->A + i;
+        for (int j = 0; j < p->n; ++j)
+            y[j] -= alpha * a[(size_t)j * p->lda];
+        return;
+    }
+    i -= p->m_ineq;
+    if (i < p->n)
+        y[i] += alpha;
+    else
+        y[i - p->n] -= alpha;
+}
+
+/* ||g_i||_2 */
+static inline double qp_con_norm(const tlbf_qp_problem *p, int i)
+{
+    if (i >= p->m_ineq)
+        return 1.0;
+    double s = 0.0;
+    for (int j = 0; j < p->n; ++j) {
+        double a = p->A[i + (size_t)j * p->lda];
+        s += a * a;
+    }
+    return sqrt(s);
+}
+
+/* multiplier of constraint i stored in a solution */
+static inline double *qp_con_mult(tlbf_qp_solution *s, const tlbf_qp_problem *p, int i)
+{
+    if (i < p->m_ineq)
+        return &s->lambda_ineq[i];
+    i -= p->m_ineq;
+    if (i < p->n)
+        return &s->lambda_lower[i];
+    return &s->lambda_upper[i - p->n];
+}
+
+/* y = H x (identity fast path) */
+void qp_hmul(const tlbf_qp_problem *p, const double *x, double *y);
+
+/* ---------------------------------------------- equality-constrained QP (EQP)
+ * min 1/2 x^T H x + f^T x s.t. Aeq x = beq and every constraint of W held with
+ * equality, by the range-space method on the free variables. Used by the
+ * sphere polish (MATH §8.6), by the warm starts and by the multiplier
+ * estimates. Sized once. */
+typedef struct qp_eqp {
+    int n, mi, me;           /* capacities */
+    int *free_idx;           /* n */
+    int *rowk;               /* me + mi: row k of Aeq (k < me) or me + row of A */
+    int *W;                  /* m_all: working set of the primal active-set loop */
+    double *C;               /* (me + mi) x n, ld me + mi */
+    double *Y;               /* n x (me + mi), ld n */
+    double *L;               /* n x n */
+    double *S;               /* (me + mi)^2 */
+    double *V;               /* (me + mi)^2 */
+    double *ev;              /* me + mi */
+    double *q, *hq, *d, *nu, *hx, *xw, *p, *xb; /* vectors */
+    double *lwork;
+    int lwork_n;
+    int *iwork;
+} qp_eqp;
+
+int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err);
+void qp_eqp_free(qp_eqp *e);
+
+/* Solve the EQP on working set W into x (n) and the multipliers of s (all
+ * constraints outside W get 0). Returns 0, or TLBF_ENUMERIC (H_FF not PD). */
+int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
+                 tlbf_qp_solution *s);
+
+/* Primal active-set method from a (nearly) feasible x with the working-set
+ * guess W (both updated). On success returns 0 with s->x, the multipliers and
+ * s->working_set set; otherwise a negative code and s untouched except the
+ * multipliers. *iters counts EQP solves. */
+int qp_primal_active_set(qp_eqp *e, const tlbf_qp_problem *p, double *x, int *W, int maxit,
+                         double tol, tlbf_qp_solution *s, int *iters);
+
+/* Warm start by a working-set guess: solve the EQP on W0 and accept it (fill s,
+ * return 1) if it is primal feasible and its multipliers have the right signs
+ * within tol; return 0 otherwise (s's multipliers may be overwritten). */
+int qp_try_working_set(qp_eqp *e, const tlbf_qp_problem *p, const int *W0, double tol,
+                       tlbf_qp_solution *s);
+
+/* Least-squares multipliers at x for the constraints with W[i] != 0 and the
+ * equalities: min ||H x + f + Aeq^T m - sum l_i g_i||, then l clamped >= 0. */
+int qp_multipliers_lsq(qp_eqp *e, const tlbf_qp_problem *p, const double *x, const int *W,
+                       tlbf_qp_solution *s);
+
+/* Max violation of all constraints at x, in the units of the KKT primal residual. */
+double qp_primal_violation(const tlbf_qp_problem *p, const double *x);
+
+/* ---------------------------------------------- per-solver implementations */
+
+typedef struct qp_sphere qp_sphere;
+typedef struct qp_gi qp_gi;
+typedef struct qp_ipopt qp_ipopt;
+
+struct tlbf_qp_workspace {
+    tlbf_qp_solver solver;
+    int n, mi, me;
+    tlbf_qp_options opt;
+    double *Lh;              /* n x n Cholesky factor of H (lower), checked per solve */
+    qp_eqp eqp;
+    qp_sphere *sphere;
+    qp_gi *gi;
+    qp_ipopt *ipopt;
+};
+
+qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err);
+void qp_sphere_free(qp_sphere *s);
+int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
+                    int literal, tlbf_error *err);
+
+qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err);
+void qp_gi_free(qp_gi *g);
+int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
+                tlbf_error *err);
+
+qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err);
+void qp_ipopt_free(qp_ipopt *q);
+int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
+                   tlbf_error *err);
+
+/* calloc that reports ENOMEM through err */
+void *qp_calloc(size_t count, size_t size, tlbf_error *err);
+
+#endif

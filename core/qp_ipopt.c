@@ -1,0 +1,389 @@
+/* qp_ipopt.c - the QP through Ipopt's C interface (IpStdCInterface.h).
+ *
+ * Constraints g(x) = [Aeq x; A x] with g_L = [beq; -inf], g_U = [beq; b];
+ * variable bounds passed as Ipopt's x_L, x_U. The Jacobian and the Hessian
+ * (exact, constant: hessian_constant, jac_c_constant, jac_d_constant) are
+ * passed with the problem's sparsity (structural zeros of A, Aeq, H dropped).
+ * Output is silenced (print_level 0, sb yes, no options file).
+ *
+ * Ipopt's multipliers satisfy grad f + J^T mult_g - z_L + z_U = 0, which is
+ * quadprog's convention directly. Ipopt copies the bounds when a problem is
+ * created, so each solve creates and frees one IpoptProblem: Ipopt allocates
+ * internally; this file allocates nothing per solve.
+ *
+ * Symbol clash: Simbody's libSimTKmath.so.3.7 (linked into every tlbf program
+ * through the bridge) embeds an old Ipopt and exports the same C interface
+ * names (CreateIpoptProblem, IpoptSolve, AddIpopt*Option, ...). The dynamic
+ * linker binds to whichever library comes first, which is SimTKmath, and
+ * mixing the two crashes. So the C interface is looked up explicitly in
+ * Debian's libipopt.so.1 with dlsym, whatever the link order. */
+#define _POSIX_C_SOURCE 200809L
+#include "qp_internal.h"
+
+#include <IpStdCInterface.h>
+#include <dlfcn.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Ipopt's C interface, resolved in libipopt itself */
+typedef struct ipopt_api {
+    IpoptProblem (*create)(Index, Number *, Number *, Index, Number *, Number *, Index, Index,
+                           Index, Eval_F_CB, Eval_G_CB, Eval_Grad_F_CB, Eval_Jac_G_CB, Eval_H_CB);
+    void (*free_problem)(IpoptProblem);
+    Bool (*add_str)(IpoptProblem, char *, char *);
+    Bool (*add_num)(IpoptProblem, char *, Number);
+    Bool (*add_int)(IpoptProblem, char *, Int);
+    Bool (*set_callback)(IpoptProblem, Intermediate_CB);
+    enum ApplicationReturnStatus (*solve)(IpoptProblem, Number *, Number *, Number *, Number *,
+                                          Number *, Number *, UserDataPtr);
+} ipopt_api;
+
+static int lookup(void *h, const char *name, void *fp, size_t size, tlbf_error *err)
+{
+    void *sym = dlsym(h, name);
+    if (!sym)
+        return tlbf_error_set(err, TLBF_EUNSUPPORTED, "ipopt: symbol %s not found in libipopt",
+                              name);
+    memcpy(fp, &sym, size);
+    return 0;
+}
+
+static int load_api(ipopt_api *api, tlbf_error *err)
+{
+    void *h = dlopen("libipopt.so.1", RTLD_NOW | RTLD_LOCAL);
+    if (!h)
+        h = dlopen("libipopt.so", RTLD_NOW | RTLD_LOCAL);
+    if (!h)
+        return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                              "ipopt: cannot load libipopt.so.1 (install coinor-libipopt1v5): %s",
+                              dlerror());
+    int rc = 0;
+    rc = rc ? rc : lookup(h, "CreateIpoptProblem", &api->create, sizeof api->create, err);
+    rc = rc ? rc : lookup(h, "FreeIpoptProblem", &api->free_problem, sizeof api->free_problem, err);
+    rc = rc ? rc : lookup(h, "AddIpoptStrOption", &api->add_str, sizeof api->add_str, err);
+    rc = rc ? rc : lookup(h, "AddIpoptNumOption", &api->add_num, sizeof api->add_num, err);
+    rc = rc ? rc : lookup(h, "AddIpoptIntOption", &api->add_int, sizeof api->add_int, err);
+    rc = rc ? rc : lookup(h, "SetIntermediateCallback", &api->set_callback, sizeof api->set_callback, err);
+    rc = rc ? rc : lookup(h, "IpoptSolve", &api->solve, sizeof api->solve, err);
+    /* the handle stays open for the life of the process (libipopt is NEEDED anyway) */
+    return rc;
+}
+
+struct qp_ipopt {
+    ipopt_api api;
+    int n, mi, me;
+    int *jrow, *jcol;      /* Jacobian structure, (me + mi) n max */
+    double *jval;
+    int *hrow, *hcol;      /* Hessian lower triangle, n (n + 1) / 2 max */
+    double *hval;
+    double *xl, *xu, *gl, *gu, *mult_g, *mult_l, *mult_u;
+    int nj, nh;
+    int iter;
+    const tlbf_qp_problem *p;
+};
+
+qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err)
+{
+    qp_ipopt *q = qp_calloc(1, sizeof *q, err);
+    if (!q)
+        return NULL;
+    q->n = n;
+    q->mi = mi;
+    q->me = me;
+    if (load_api(&q->api, err)) {
+        free(q);
+        return NULL;
+    }
+    size_t nj = (size_t)(me + mi) * n + 1, nh = (size_t)n * (n + 1) / 2 + 1;
+    size_t m = (size_t)me + mi + 1;
+    q->jrow = qp_calloc(nj, sizeof(int), err);
+    q->jcol = qp_calloc(nj, sizeof(int), err);
+    q->jval = qp_calloc(nj, sizeof(double), err);
+    q->hrow = qp_calloc(nh, sizeof(int), err);
+    q->hcol = qp_calloc(nh, sizeof(int), err);
+    q->hval = qp_calloc(nh, sizeof(double), err);
+    q->xl = qp_calloc((size_t)n, sizeof(double), err);
+    q->xu = qp_calloc((size_t)n, sizeof(double), err);
+    q->mult_l = qp_calloc((size_t)n, sizeof(double), err);
+    q->mult_u = qp_calloc((size_t)n, sizeof(double), err);
+    q->gl = qp_calloc(m, sizeof(double), err);
+    q->gu = qp_calloc(m, sizeof(double), err);
+    q->mult_g = qp_calloc(m, sizeof(double), err);
+    if (!q->jrow || !q->jcol || !q->jval || !q->hrow || !q->hcol || !q->hval || !q->xl ||
+        !q->xu || !q->mult_l || !q->mult_u || !q->gl || !q->gu || !q->mult_g) {
+        qp_ipopt_free(q);
+        return NULL;
+    }
+    return q;
+}
+
+void qp_ipopt_free(qp_ipopt *q)
+{
+    if (!q)
+        return;
+    free(q->jrow);
+    free(q->jcol);
+    free(q->jval);
+    free(q->hrow);
+    free(q->hcol);
+    free(q->hval);
+    free(q->xl);
+    free(q->xu);
+    free(q->mult_l);
+    free(q->mult_u);
+    free(q->gl);
+    free(q->gu);
+    free(q->mult_g);
+    free(q);
+}
+
+static Bool cb_f(Index n, Number *x, Bool new_x, Number *obj, UserDataPtr ud)
+{
+    (void)n;
+    (void)new_x;
+    *obj = tlbf_qp_objective(((qp_ipopt *)ud)->p, x);
+    return isfinite(*obj);
+}
+
+static Bool cb_grad(Index n, Number *x, Bool new_x, Number *grad, UserDataPtr ud)
+{
+    (void)new_x;
+    const tlbf_qp_problem *p = ((qp_ipopt *)ud)->p;
+    qp_hmul(p, x, grad);
+    if (p->f)
+        for (int j = 0; j < n; ++j)
+            grad[j] += p->f[j];
+    return TRUE;
+}
+
+static Bool cb_g(Index n, Number *x, Bool new_x, Index m, Number *g, UserDataPtr ud)
+{
+    (void)new_x;
+    (void)m;
+    const tlbf_qp_problem *p = ((qp_ipopt *)ud)->p;
+    for (int k = 0; k < p->m_eq; ++k) {
+        double s = 0.0;
+        for (int j = 0; j < n; ++j)
+            s += p->Aeq[k + (size_t)j * p->ldaeq] * x[j];
+        g[k] = s;
+    }
+    for (int k = 0; k < p->m_ineq; ++k) {
+        double s = 0.0;
+        for (int j = 0; j < n; ++j)
+            s += p->A[k + (size_t)j * p->lda] * x[j];
+        g[p->m_eq + k] = s;
+    }
+    return TRUE;
+}
+
+static Bool cb_jac(Index n, Number *x, Bool new_x, Index m, Index nele, Index *iRow,
+                   Index *jCol, Number *values, UserDataPtr ud)
+{
+    (void)n;
+    (void)x;
+    (void)new_x;
+    (void)m;
+    qp_ipopt *q = ud;
+    if (!values) {
+        memcpy(iRow, q->jrow, sizeof(Index) * (size_t)nele);
+        memcpy(jCol, q->jcol, sizeof(Index) * (size_t)nele);
+    } else
+        memcpy(values, q->jval, sizeof(Number) * (size_t)nele);
+    return TRUE;
+}
+
+static Bool cb_h(Index n, Number *x, Bool new_x, Number obj_factor, Index m, Number *lambda,
+                 Bool new_lambda, Index nele, Index *iRow, Index *jCol, Number *values,
+                 UserDataPtr ud)
+{
+    (void)n;
+    (void)x;
+    (void)new_x;
+    (void)m;
+    (void)lambda;
+    (void)new_lambda;
+    qp_ipopt *q = ud;
+    if (!values) {
+        memcpy(iRow, q->hrow, sizeof(Index) * (size_t)nele);
+        memcpy(jCol, q->hcol, sizeof(Index) * (size_t)nele);
+    } else
+        for (int k = 0; k < nele; ++k)
+            values[k] = obj_factor * q->hval[k];
+    return TRUE;
+}
+
+static Bool cb_iter(Index alg_mod, Index iter_count, Number obj_value, Number inf_pr,
+                    Number inf_du, Number mu, Number d_norm, Number regularization_size,
+                    Number alpha_du, Number alpha_pr, Index ls_trials, UserDataPtr ud)
+{
+    (void)alg_mod;
+    (void)obj_value;
+    (void)inf_pr;
+    (void)inf_du;
+    (void)mu;
+    (void)d_norm;
+    (void)regularization_size;
+    (void)alpha_du;
+    (void)alpha_pr;
+    (void)ls_trials;
+    ((qp_ipopt *)ud)->iter = iter_count;
+    return TRUE;
+}
+
+/* "name=value": integer, number or string option */
+static int add_option(const ipopt_api *api, IpoptProblem ip, const char *spec, tlbf_error *err)
+{
+    char key[128], val[256];
+    const char *eq = strchr(spec, '=');
+    if (!eq || eq == spec || (size_t)(eq - spec) >= sizeof key || strlen(eq + 1) >= sizeof val)
+        return tlbf_error_set(err, TLBF_EINVAL, "ipopt option '%s' is not of the form name=value",
+                              spec);
+    memcpy(key, spec, (size_t)(eq - spec));
+    key[eq - spec] = '\0';
+    strcpy(val, eq + 1);
+    char *end;
+    long iv = strtol(val, &end, 10);
+    Bool ok;
+    if (*val && !*end)
+        ok = api->add_int(ip, key, (Int)iv);
+    else {
+        double dv = strtod(val, &end);
+        if (*val && !*end)
+            ok = api->add_num(ip, key, dv);
+        else
+            ok = api->add_str(ip, key, val);
+    }
+    if (!ok)
+        return tlbf_error_set(err, TLBF_EINVAL, "ipopt rejected option '%s'", spec);
+    return 0;
+}
+
+int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
+                   tlbf_error *err)
+{
+    qp_ipopt *q = w->ipopt;
+    const int n = p->n, me = p->m_eq, mi = p->m_ineq, m = me + mi;
+    q->p = p;
+    q->iter = 0;
+    /* structure */
+    int nj = 0;
+    for (int k = 0; k < me; ++k)
+        for (int j = 0; j < n; ++j) {
+            double a = p->Aeq[k + (size_t)j * p->ldaeq];
+            if (a != 0.0) {
+                q->jrow[nj] = k;
+                q->jcol[nj] = j;
+                q->jval[nj++] = a;
+            }
+        }
+    for (int k = 0; k < mi; ++k)
+        for (int j = 0; j < n; ++j) {
+            double a = p->A[k + (size_t)j * p->lda];
+            if (a != 0.0) {
+                q->jrow[nj] = me + k;
+                q->jcol[nj] = j;
+                q->jval[nj++] = a;
+            }
+        }
+    int nh = 0;
+    for (int j = 0; j < n; ++j)
+        for (int i = j; i < n; ++i) {
+            double h = p->H ? p->H[i + (size_t)j * p->ldh] : (i == j);
+            if (h != 0.0) {
+                q->hrow[nh] = i;
+                q->hcol[nh] = j;
+                q->hval[nh++] = h;
+            }
+        }
+    for (int j = 0; j < n; ++j) {
+        q->xl[j] = p->lb && isfinite(p->lb[j]) ? p->lb[j] : -1e20;
+        q->xu[j] = p->ub && isfinite(p->ub[j]) ? p->ub[j] : 1e20;
+    }
+    for (int k = 0; k < me; ++k)
+        q->gl[k] = q->gu[k] = p->beq[k];
+    for (int k = 0; k < mi; ++k) {
+        q->gl[me + k] = -1e20;
+        q->gu[me + k] = p->b[k];
+    }
+    const ipopt_api *api = &q->api;
+    IpoptProblem ip = api->create(n, q->xl, q->xu, m, q->gl, q->gu, nj, nh, 0, cb_f, cb_g,
+                                         cb_grad, cb_jac, cb_h);
+    if (!ip)
+        return tlbf_error_set(err, TLBF_ENUMERIC, "ipopt: could not create the problem");
+    int rc = 0;
+    api->add_int(ip, "print_level", 0);
+    api->add_str(ip, "sb", "yes");
+    api->add_str(ip, "option_file_name", "");
+    api->add_str(ip, "hessian_constant", "yes");
+    api->add_str(ip, "jac_c_constant", "yes");
+    api->add_str(ip, "jac_d_constant", "yes");
+    api->add_num(ip, "nlp_lower_bound_inf", -1e19);
+    api->add_num(ip, "nlp_upper_bound_inf", 1e19);
+    api->add_num(ip, "tol", w->opt.tol > 0 ? w->opt.tol : 1e-10);
+    if (w->opt.max_iter > 0)
+        api->add_int(ip, "max_iter", w->opt.max_iter);
+    for (int k = 0; k < w->opt.n_ipopt_options && !rc; ++k)
+        rc = add_option(api, ip, w->opt.ipopt_options[k], err);
+    if (rc) {
+        api->free_problem(ip);
+        return rc;
+    }
+    api->set_callback(ip, cb_iter);
+    /* start: the warm-start x if given, else the box centre (or 0) */
+    for (int j = 0; j < n; ++j) {
+        double l = q->xl[j], u = q->xu[j], x0;
+        if (w->opt.x0)
+            x0 = w->opt.x0[j];
+        else if (l > -1e19 && u < 1e19)
+            x0 = 0.5 * (l + u);
+        else if (l > -1e19)
+            x0 = l + 1.0;
+        else if (u < 1e19)
+            x0 = u - 1.0;
+        else
+            x0 = 0.0;
+        s->x[j] = x0;
+    }
+    double obj = 0.0;
+    enum ApplicationReturnStatus st =
+        api->solve(ip, s->x, NULL, &obj, q->mult_g, q->mult_l, q->mult_u, q);
+    api->free_problem(ip);
+    s->iterations = q->iter;
+    for (int k = 0; k < me; ++k)
+        s->lambda_eq[k] = q->mult_g[k];
+    for (int k = 0; k < mi; ++k)
+        s->lambda_ineq[k] = q->mult_g[me + k];
+    for (int j = 0; j < n; ++j) {
+        s->lambda_lower[j] = q->xl[j] > -1e19 ? q->mult_l[j] : 0.0;
+        s->lambda_upper[j] = q->xu[j] < 1e19 ? q->mult_u[j] : 0.0;
+    }
+    /* working set: constraints whose multiplier dominates the slack */
+    for (int i = 0; i < qp_mall(p); ++i) {
+        if (!qp_con_exists(p, i))
+            continue;
+        double sl = qp_con_dot(p, i, s->x) - qp_con_h(p, i);
+        s->working_set[i] = *qp_con_mult(s, p, i) > fabs(sl);
+    }
+    switch (st) {
+    case Solve_Succeeded:
+    case Solved_To_Acceptable_Level: s->status = TLBF_QP_OPTIMAL; break;
+    case Infeasible_Problem_Detected: s->status = TLBF_QP_INFEASIBLE; break;
+    case Maximum_Iterations_Exceeded:
+    case Maximum_CpuTime_Exceeded: s->status = TLBF_QP_MAXITER; break;
+    case Restoration_Failed:
+    case Search_Direction_Becomes_Too_Small:
+        /* Ipopt gives up in the restoration phase on problems with no feasible
+         * point: call it infeasible when the final point is not feasible */
+        if (qp_primal_violation(p, s->x) > 1e3 * w->opt.feas_tol) {
+            s->status = TLBF_QP_INFEASIBLE;
+            break;
+        }
+        /* fall through */
+    default:
+        s->status = TLBF_QP_NUMERICAL;
+        tlbf_error_set(err, TLBF_ENUMERIC, "ipopt returned status %d", (int)st);
+        break;
+    }
+    return 0;
+}

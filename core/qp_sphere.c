@@ -1,0 +1,997 @@
+/* qp_sphere.c - Murty's sphere method for the effort QP (MATH §8), as the
+ * chapter describes it (De Sapio, Khatib & Delp 2012, §3.3), with Murty's
+ * SM-7-3 for what the chapter leaves out. Written by hand: no library
+ * implements the sphere method. Dense linear algebra goes through LAPACKE.
+ *
+ * Geometry. Every inequality (rows of A, finite bounds) is a facet
+ * g_i^T x >= h_i (qp_internal.h). Two treatments of Aeq x = beq:
+ *   exact (default)  the polytope K is the box-and-rows polytope inside the
+ *                    affine set {Aeq x = beq}; every direction lies in
+ *                    null(Aeq) (projector P = I - Q1 Q1^T, Q1 an orthonormal
+ *                    basis of range(Aeq^T) from a pivoted QR, computed once per
+ *                    solve), and distances use the in-subspace normals
+ *                    n_i = P g_i / ||P g_i|| (MATH §8.7).
+ *   literal          eqs. (59)-(60): each equality becomes the slab
+ *                    |Aeq_k x - beq_k| <= eps ||Aeq_k|| (half-width eps in x),
+ *                    P = I; reproduces the chapter, stalls as §8.7 reports.
+ *
+ * One iteration (MATH §8.4-8.6): centering from x by LSFN (line searches
+ * along facet normals satisfying (64) and (65)) and LSCPD (directions (66)
+ * and (67)), each line search maximizing the inscribed-ball radius delta
+ * exactly (delta is concave piecewise linear along a line: we walk its
+ * breakpoints); then the descent steps D1 (-grad), D2 (path of centres),
+ * D3 (gradient projected on each touching facet, eq. 69), D4 (their average,
+ * eq. 70), D5.1 (D3 from the near touching points, eq. 71); each goes to the
+ * boundary (68), or to the ray's minimum (quadratic refinement, exact
+ * variant), pulled back by a relative eps; the best point starts the next
+ * iteration. Stop when the objective decrease over an iteration is <= tol.
+ *
+ * Phase-I (the chapter does not say how x_i is found) [ASM, documented in
+ * docs/qp.md]: start from the projection of the box centre on the affine set
+ * and climb delta by the same exact line search along the minimum-norm
+ * direction that raises every touching facet at unit rate (the LSCPD (66)
+ * direction without the objective row). It stops at an interior point, or at
+ * the maximum of delta; a maximum delta < 0 proves the problem infeasible
+ * (no point of the affine set is inside every facet).
+ *
+ * Before Phase-I the chapter's trivial check runs: the minimizer over the
+ * affine set alone (for the effort QP the least-norm activation (47)) is
+ * returned when it satisfies every inequality.
+ *
+ * Polish (exact variant, MATH §8.6): guess the active set from the final
+ * sphere point, solve the equality-constrained QP on it, and continue as a
+ * primal active-set method from the (feasible) sphere point until the KKT
+ * signs are right; the polished point is returned when it passes, else the
+ * sphere point with least-squares multipliers. */
+#include "qp_internal.h"
+
+#include <cblas.h>
+#include <lapacke.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct qp_sphere {
+    int n, mi, me, mf;       /* capacities; mf = facets incl. slabs */
+    double *Q;               /* n x me: pivoted-QR Q of Aeq^T; first re columns span range */
+    double *Rq;              /* me x me */
+    double *tau;             /* me */
+    int *jpvt;               /* me */
+    double *nrm;             /* mf: ||P g_i|| */
+    double *slab;            /* me: slab half-widths eps ||Aeq_k|| (literal) */
+    int *on;                 /* mf: facet in use */
+    int *fl, nfl;            /* compact list of the facets in use */
+    double *fhv;             /* mf: h_i (slabs included) */
+    double *P;               /* n x n projector on null(Aeq) (exact variant) */
+    double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
+    double *dist, *rate;     /* mf */
+    int *T;                  /* mf touching set */
+    double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln; /* n */
+    double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
+    int re_qr;               /* rank of Aeq from the pivoted QR */
+    int tmax;                /* touching facets kept in LSCPD systems */
+    double *lwork;
+    int lwork_n;
+    int *W;                  /* m_all */
+};
+
+qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
+{
+    qp_sphere *s = qp_calloc(1, sizeof *s, err);
+    if (!s)
+        return NULL;
+    s->n = n;
+    s->mi = mi;
+    s->me = me;
+    s->mf = mi + 2 * n + 2 * me;
+    s->tmax = n < 64 ? n : 64;
+    size_t v = (size_t)n + 1, mf = (size_t)s->mf + 1, t1 = (size_t)s->tmax + 2;
+    s->Q = qp_calloc((size_t)n * (me + 1), sizeof(double), err);
+    s->Rq = qp_calloc((size_t)(me + 1) * (me + 1), sizeof(double), err);
+    s->tau = qp_calloc((size_t)me + 1, sizeof(double), err);
+    s->jpvt = qp_calloc((size_t)me + 1, sizeof(int), err);
+    s->nrm = qp_calloc(mf, sizeof(double), err);
+    s->slab = qp_calloc((size_t)me + 1, sizeof(double), err);
+    s->on = qp_calloc(mf, sizeof(int), err);
+    s->fl = qp_calloc(mf, sizeof(int), err);
+    s->fhv = qp_calloc(mf, sizeof(double), err);
+    s->P = qp_calloc((size_t)n * n, sizeof(double), err);
+    s->Ng = qp_calloc(((size_t)mi + 2 * (size_t)me + 1) * n, sizeof(double), err);
+    s->dist = qp_calloc(mf, sizeof(double), err);
+    s->rate = qp_calloc(mf, sizeof(double), err);
+    s->T = qp_calloc(mf, sizeof(int), err);
+    double **vecs[] = {&s->x, &s->xr, &s->xr_prev, &s->gz, &s->y, &s->c, &s->best,
+                       &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln};
+    int bad = 0;
+    for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k) {
+        *vecs[k] = qp_calloc(v, sizeof(double), err);
+        bad |= !*vecs[k];
+    }
+    s->G = qp_calloc(t1 * t1, sizeof(double), err);
+    s->Gv = qp_calloc(t1 * t1, sizeof(double), err);
+    s->Gev = qp_calloc(t1, sizeof(double), err);
+    s->rhs1 = qp_calloc(t1, sizeof(double), err);
+    s->rhs2 = qp_calloc(t1, sizeof(double), err);
+    s->cw = qp_calloc(t1, sizeof(double), err);
+    s->lwork_n = 64 * ((int)t1 + n + me + 8);
+    s->lwork = qp_calloc((size_t)s->lwork_n, sizeof(double), err);
+    s->W = qp_calloc((size_t)mi + 2 * (size_t)n, sizeof(int), err);
+    if (bad || !s->Q || !s->Rq || !s->tau || !s->jpvt || !s->nrm || !s->slab || !s->on || !s->fl || !s->fhv || !s->P || !s->Ng ||
+        !s->dist || !s->rate || !s->T || !s->G || !s->Gv || !s->Gev || !s->rhs1 || !s->rhs2 ||
+        !s->cw || !s->lwork || !s->W) {
+        qp_sphere_free(s);
+        return NULL;
+    }
+    return s;
+}
+
+void qp_sphere_free(qp_sphere *s)
+{
+    if (!s)
+        return;
+    free(s->Q);
+    free(s->Rq);
+    free(s->tau);
+    free(s->jpvt);
+    free(s->nrm);
+    free(s->slab);
+    free(s->on);
+    free(s->fl);
+    free(s->fhv);
+    free(s->P);
+    free(s->Ng);
+    free(s->dist);
+    free(s->rate);
+    free(s->T);
+    double *vecs[] = {s->x, s->xr, s->xr_prev, s->gz, s->y, s->c, s->best,
+                      s->ntp, s->gn, s->hv, s->nj, s->xln};
+    for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
+        free(vecs[k]);
+    free(s->G);
+    free(s->Gv);
+    free(s->Gev);
+    free(s->rhs1);
+    free(s->rhs2);
+    free(s->cw);
+    free(s->lwork);
+    free(s->W);
+    free(s);
+}
+
+/* ------------------------------------------------------------ context */
+
+typedef struct ctx {
+    const tlbf_qp_problem *p;
+    qp_sphere *s;
+    int n, mall, mf, re, literal;
+    int pexp;                /* 1: s->P holds the projector (else P = I) */
+    double feas_tol;
+} ctx;
+
+/* facet i: g_i^T v (slabs: i >= mall; k-th slab pair) */
+static double f_dot(const ctx *c, int i, const double *v)
+{
+    if (i < c->mall)
+        return qp_con_dot(c->p, i, v);
+    const tlbf_qp_problem *p = c->p;
+    int k = i - c->mall, sign = 1;
+    if (k >= p->m_eq) {
+        k -= p->m_eq;
+        sign = -1;
+    }
+    double s = 0.0;
+    for (int j = 0; j < p->n; ++j)
+        s += p->Aeq[k + (size_t)j * p->ldaeq] * v[j];
+    return sign * s;
+}
+
+static double f_h(const ctx *c, int i)
+{
+    if (i < c->mall)
+        return qp_con_h(c->p, i);
+    int k = i - c->mall;
+    const tlbf_qp_problem *p = c->p;
+    if (k < p->m_eq)
+        return p->beq[k] - c->s->slab[k];
+    k -= p->m_eq;
+    return -(p->beq[k] + c->s->slab[k]);
+}
+
+static void f_axpy(const ctx *c, int i, double a, double *y)
+{
+    if (i < c->mall) {
+        qp_con_axpy(c->p, i, a, y);
+        return;
+    }
+    const tlbf_qp_problem *p = c->p;
+    int k = i - c->mall;
+    if (k >= p->m_eq) {
+        k -= p->m_eq;
+        a = -a;
+    }
+    for (int j = 0; j < p->n; ++j)
+        y[j] += a * p->Aeq[k + (size_t)j * p->ldaeq];
+}
+
+/* v <- P v (exact variant: remove the range(Aeq^T) part) */
+static void project(const ctx *c, double *v)
+{
+    if (c->literal || c->re == 0)
+        return;
+    const int n = c->n;
+    for (int k = 0; k < c->re; ++k) {
+        const double *q = c->s->Q + (size_t)k * n;
+        double t = 0.0;
+        for (int j = 0; j < n; ++j)
+            t += q[j] * v[j];
+        for (int j = 0; j < n; ++j)
+            v[j] -= t * q[j];
+    }
+}
+
+static double dot(const double *a, const double *b, int n)
+{
+    double s = 0.0;
+    for (int i = 0; i < n; ++i)
+        s += a[i] * b[i];
+    return s;
+}
+
+static double nrm2(const double *a, int n) { return sqrt(dot(a, a, n)); }
+
+/* x += alpha y */
+static void axpy(double *x, double a, const double *y, int n)
+{
+    for (int j = 0; j < n; ++j)
+        x[j] += a * y[j];
+}
+
+/* bound facets: variable index and sign of g (lower +1, upper -1); -1 otherwise */
+static inline int bound_var(const ctx *c, int i, double *sg)
+{
+    int mi = c->p->m_ineq;
+    if (i < mi || i >= c->mall)
+        return -1;
+    i -= mi;
+    if (i < c->n) {
+        *sg = 1.0;
+        return i;
+    }
+    *sg = -1.0;
+    return i - c->n;
+}
+
+/* stored unit normal of a row of A or a slab */
+static inline const double *stored_normal(const ctx *c, int i)
+{
+    int k = i < c->p->m_ineq ? i : c->p->m_ineq + (i - c->mall);
+    return c->s->Ng + (size_t)k * c->n;
+}
+
+/* out += a n_i (n_i the in-subspace unit normal of facet i) */
+static void normal_axpy(const ctx *c, int i, double a, double *out)
+{
+    double sg;
+    int j = bound_var(c, i, &sg);
+    if (j >= 0) {
+        a *= sg / c->s->nrm[i];
+        if (c->pexp)
+            axpy(out, a, c->s->P + (size_t)j * c->n, c->n);
+        else
+            out[j] += a;
+        return;
+    }
+    axpy(out, a, stored_normal(c, i), c->n);
+}
+
+static void unit_normal(const ctx *c, int i, double *out)
+{
+    memset(out, 0, sizeof(double) * (size_t)c->n);
+    normal_axpy(c, i, 1.0, out);
+}
+
+/* n_i^T n_j */
+static double ndot(const ctx *c, int i, int j)
+{
+    double si, sj;
+    int a = bound_var(c, i, &si), b = bound_var(c, j, &sj);
+    if (a >= 0 && b >= 0) {
+        double pab = c->pexp ? c->s->P[a + (size_t)b * c->n] : (a == b);
+        return si * sj * pab / (c->s->nrm[i] * c->s->nrm[j]);
+    }
+    if (a < 0)
+        return f_dot(c, j, stored_normal(c, i)) / c->s->nrm[j];
+    return f_dot(c, i, stored_normal(c, j)) / c->s->nrm[i];
+}
+
+/* gz = P (H x + f) */
+static void grad(const ctx *c, const double *x, double *gz)
+{
+    qp_hmul(c->p, x, gz);
+    if (c->p->f)
+        for (int j = 0; j < c->n; ++j)
+            gz[j] += c->p->f[j];
+    project(c, gz);
+}
+
+static double yhy(const ctx *c, const double *y)
+{
+    if (!c->p->H)
+        return dot(y, y, c->n);
+    qp_hmul(c->p, y, c->s->hv);
+    return dot(y, c->s->hv, c->n);
+}
+
+/* g_i^T v for a facet in use, specialised for bounds (the hot loop) */
+static inline double fdot_fast(const ctx *c, int i, const double *v)
+{
+    int mi = c->p->m_ineq;
+    if (i >= mi && i < c->mall) {
+        int j = i - mi;
+        return j < c->n ? v[j] : -v[j - c->n];
+    }
+    return f_dot(c, i, v);
+}
+
+/* distances of x to every facet in use; returns delta (min distance) */
+static double distances(const ctx *c, const double *x)
+{
+    qp_sphere *s = c->s;
+    double delta = INFINITY;
+    for (int t = 0; t < s->nfl; ++t) {
+        int i = s->fl[t];
+        double d = (fdot_fast(c, i, x) - s->fhv[i]) / s->nrm[i];
+        s->dist[i] = d;
+        if (d < delta)
+            delta = d;
+    }
+    return delta;
+}
+
+/* touching set T(x) (relative tolerance), at most tmax facets */
+static int touching(const ctx *c, double delta, double scale)
+{
+    qp_sphere *s = c->s;
+    double tol = 1e-9 * fmax(scale, fabs(delta)) + 1e-14;
+    int nt = 0;
+    for (int t = 0; t < s->nfl && nt < s->tmax; ++t) {
+        int i = s->fl[t];
+        if (s->dist[i] <= delta + tol)
+            s->T[nt++] = i;
+    }
+    return nt;
+}
+
+/* rates of change of every facet distance along y */
+static void rates(const ctx *c, const double *y)
+{
+    qp_sphere *s = c->s;
+    for (int t = 0; t < s->nfl; ++t) {
+        int i = s->fl[t];
+        s->rate[i] = fdot_fast(c, i, y) / s->nrm[i];
+    }
+}
+
+/* (68): distance to the boundary along y (rates() done); INFINITY if none */
+static double step_to_boundary(const ctx *c)
+{
+    qp_sphere *s = c->s;
+    double sig = INFINITY;
+    for (int t = 0; t < s->nfl; ++t) {
+        int i = s->fl[t];
+        if (s->rate[i] >= 0.0)
+            continue;
+        double a = fmax(0.0, s->dist[i]) / -s->rate[i];
+        if (a < sig)
+            sig = a;
+    }
+    return sig;
+}
+
+/* max over alpha in [0, amax] of delta(x + alpha y) = min_i dist_i + alpha rate_i
+ * (dist, rate filled): walk the breakpoints of the concave envelope; among the
+ * maximizers take the largest alpha. Returns alpha*, and the new delta. */
+static double envelope_max(const ctx *c, double amax, double *delta_out)
+{
+    qp_sphere *s = c->s;
+    const int *fl = s->fl, nfl = s->nfl;
+    const double *dist = s->dist, *rate = s->rate;
+    double a = 0.0;
+    for (int guard = 0; guard < nfl + 2; ++guard) {
+        /* value and right slope of the envelope at a */
+        double v = INFINITY;
+        for (int t = 0; t < nfl; ++t) {
+            double val = dist[fl[t]] + a * rate[fl[t]];
+            if (val < v)
+                v = val;
+        }
+        double tol = 1e-12 * fmax(1.0, fabs(v));
+        double slope = INFINITY;
+        for (int t = 0; t < nfl; ++t) {
+            int i = fl[t];
+            if (dist[i] + a * rate[i] <= v + tol && rate[i] < slope)
+                slope = rate[i];
+        }
+        if (slope < -1e-15) {
+            *delta_out = v;
+            return a;
+        }
+        /* next crossing of a lower-slope facet */
+        double b = INFINITY;
+        for (int t = 0; t < nfl; ++t) {
+            int i = fl[t];
+            if (rate[i] >= slope - 1e-15)
+                continue;
+            double tt = a + (dist[i] + a * rate[i] - v) / (slope - rate[i]);
+            if (tt > a && tt < b)
+                b = tt;
+        }
+        if (!(b < amax)) {
+            double aa = isfinite(amax) ? amax : a;
+            double vv = INFINITY;
+            for (int t = 0; t < nfl; ++t)
+                vv = fmin(vv, dist[fl[t]] + aa * rate[fl[t]]);
+            *delta_out = vv;
+            return aa;
+        }
+        a = b;
+    }
+    *delta_out = NAN;
+    return a;
+}
+
+/* Solve the Gram system G c = rhs (k x k, symmetric PSD) by the pseudo-inverse */
+static int gram_solve(qp_sphere *s, int k, double *rhs)
+{
+    memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
+    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', k, s->Gv, k, s->Gev, s->lwork,
+                           s->lwork_n) != 0)
+        return -1;
+    double emax = fabs(s->Gev[k - 1]);
+    for (int a = 0; a < k; ++a) {
+        double t = 0.0;
+        for (int i = 0; i < k; ++i)
+            t += s->Gv[i + (size_t)a * k] * rhs[i];
+        s->cw[a] = s->Gev[a] > 1e-11 * emax ? t / s->Gev[a] : 0.0;
+    }
+    for (int i = 0; i < k; ++i) {
+        double t = 0.0;
+        for (int a = 0; a < k; ++a)
+            t += s->Gv[i + (size_t)a * k] * s->cw[a];
+        rhs[i] = t;
+    }
+    return 0;
+}
+
+/* Gram of the touching normals (and optionally -gz as the last row/col),
+ * into s->G (k x k) with k = nt (+1). gz lies in range(P). */
+static int build_gram(const ctx *c, int nt, const double *gz, int with_grad)
+{
+    qp_sphere *s = c->s;
+    int k = nt + (with_grad ? 1 : 0);
+    for (int a = 0; a < nt; ++a) {
+        int i = s->T[a];
+        for (int b = a; b < nt; ++b) {
+            double v = a == b ? 1.0 : ndot(c, i, s->T[b]);
+            s->G[a + (size_t)b * k] = s->G[b + (size_t)a * k] = v;
+        }
+        if (with_grad) {
+            double v = -fdot_fast(c, i, gz) / s->nrm[i];
+            s->G[a + (size_t)nt * k] = s->G[nt + (size_t)a * k] = v;
+        }
+    }
+    if (with_grad)
+        s->G[nt + (size_t)nt * k] = dot(gz, gz, c->n);
+    return k;
+}
+
+/* y = sum_a coef[a] n_{T[a]} (+ coef[nt] (-gz)) */
+static void combine(const ctx *c, int nt, const double *coef, const double *gz, int with_grad,
+                    double *y)
+{
+    memset(y, 0, sizeof(double) * (size_t)c->n);
+    for (int a = 0; a < nt; ++a)
+        normal_axpy(c, c->s->T[a], coef[a], y);
+    if (with_grad)
+        axpy(y, -coef[nt], gz, c->n);
+}
+
+/* ------------------------------------------------------------ Phase-I */
+
+/* returns the final delta (x updated) */
+static double phase_one(const ctx *c, double *x, double scale, int maxit)
+{
+    qp_sphere *s = c->s;
+    double delta = distances(c, x);
+    for (int it = 0; it < maxit; ++it) {
+        int nt = touching(c, delta, scale);
+        if (nt == 0)
+            break;
+        int k = build_gram(c, nt, NULL, 0);
+        for (int a = 0; a < k; ++a)
+            s->rhs1[a] = 1.0;
+        if (gram_solve(s, k, s->rhs1))
+            break;
+        combine(c, nt, s->rhs1, NULL, 0, s->y);
+        double yn = nrm2(s->y, c->n);
+        if (!(yn > 1e-300))
+            break;
+        for (int j = 0; j < c->n; ++j)
+            s->y[j] /= yn;
+        rates(c, s->y);
+        /* an ascent direction raises every touching facet */
+        int ascent = 1;
+        for (int a = 0; a < nt; ++a)
+            if (s->rate[s->T[a]] <= 1e-12)
+                ascent = 0;
+        if (!ascent)
+            break;
+        double dnew;
+        double a = envelope_max(c, INFINITY, &dnew);
+        if (!(a > 0) || !isfinite(dnew))
+            break;
+        axpy(x, a, s->y, c->n);
+        double old = delta;
+        delta = distances(c, x);
+        /* interior and no longer growing fast: good enough to start */
+        if (delta > 0 && old > 0 && delta < 1.5 * old)
+            break;
+        if (!isfinite(a))
+            break;
+    }
+    return delta;
+}
+
+/* ------------------------------------------------------------ centering */
+
+static double zval(const ctx *c, const double *x) { return tlbf_qp_objective(c->p, x); }
+
+/* line search maximizing delta along unit y on [0, amax]; moves x */
+static int center_along(const ctx *c, double *x, const double *y, double amax)
+{
+    qp_sphere *s = c->s;
+    rates(c, y);
+    double sig = step_to_boundary(c);
+    if (sig < amax)
+        amax = sig;
+    if (!(amax > 0))
+        return 0;
+    double dnew;
+    double a = envelope_max(c, amax, &dnew);
+    if (!(a > 0) || !isfinite(a))
+        return 0;
+    axpy(x, a, y, c->n);
+    (void)s;
+    return 1;
+}
+
+static void centering(const ctx *c, double *x, double scale, double zrise, int *cursor)
+{
+    qp_sphere *s = c->s;
+    const int n = c->n;
+    /* LSFN: facet normals that leave every touching facet (64) and descend (65) */
+    for (int round = 0; round < 3; ++round) {
+        double delta = distances(c, x);
+        int nt = touching(c, delta, scale);
+        grad(c, x, s->gz);
+        int found = -1;
+        for (int t = 0; t < s->nfl && found < 0; ++t) {
+            int j = s->fl[(*cursor + t) % s->nfl];
+            if (-fdot_fast(c, j, s->gz) / s->nrm[j] <= 0) /* (65) */
+                continue;
+            int ok = 1;
+            for (int a = 0; a < nt && ok; ++a)           /* (64) */
+                if (s->T[a] == j || ndot(c, s->T[a], j) <= 0)
+                    ok = 0;
+            if (ok)
+                found = t;
+        }
+        if (found < 0)
+            break;
+        int jf = s->fl[(*cursor + found) % s->nfl];
+        *cursor = (*cursor + found + 1) % s->nfl;
+        unit_normal(c, jf, s->y);
+        double hy = yhy(c, s->y);
+        double adesc = -dot(s->gz, s->y, n) / hy; /* stop where (65) fails */
+        if (!center_along(c, x, s->y, adesc))
+            break;
+    }
+    /* LSCPD: directions (66) and (67) */
+    double zprev = zval(c, x);
+    for (int rep = 0; rep < 3; ++rep) {
+        double delta = distances(c, x);
+        int nt = touching(c, delta, scale);
+        grad(c, x, s->gz);
+        if (nrm2(s->gz, n) <= 1e-300)
+            break;
+        int k = build_gram(c, nt, s->gz, 1);
+        for (int a = 0; a < k; ++a) {
+            s->rhs1[a] = a < nt ? 1.0 : 0.0;
+            s->rhs2[a] = a < nt ? 0.0 : 1.0;
+        }
+        if (gram_solve(s, k, s->rhs1) || gram_solve(s, k, s->rhs2))
+            break;
+        /* y1: raise the touching facets on the (first-order) level set; accept
+         * a rise of z up to zrise [ASM] */
+        if (nt > 0) {
+            combine(c, nt, s->rhs1, s->gz, 1, s->y);
+            double yn = nrm2(s->y, n);
+            if (yn > 1e-300) {
+                for (int j = 0; j < n; ++j)
+                    s->y[j] /= yn;
+                double hy = yhy(c, s->y), g1 = dot(s->gz, s->y, n);
+                /* z(x + a y) - z(x) = a g1 + a^2 hy / 2 <= zrise */
+                double amax = (-g1 + sqrt(g1 * g1 + 2.0 * hy * zrise)) / hy;
+                center_along(c, x, s->y, amax);
+                grad(c, x, s->gz);
+            }
+        }
+        /* y2: descend while keeping the touching facets' distances */
+        combine(c, nt, s->rhs2, s->gz, 1, s->y);
+        double yn = nrm2(s->y, n);
+        if (yn > 1e-300) {
+            for (int j = 0; j < n; ++j)
+                s->y[j] /= yn;
+            double gy = dot(s->gz, s->y, n);
+            if (gy < 0) {
+                double adesc = -gy / yhy(c, s->y);
+                center_along(c, x, s->y, adesc);
+            }
+        }
+        double z = zval(c, x);
+        if (zprev - z <= 1e-9 * fmax(1e-12, fabs(z)))
+            break;
+        zprev = z;
+    }
+}
+
+/* ------------------------------------------------------------ descent */
+
+/* try the ray from x0 along y (not normalized); keep it in best if better */
+static void try_ray(const ctx *c, const double *x0, double *y, const double *g0, int quad,
+                    double pb, int fresh, double *zbest)
+{
+    qp_sphere *s = c->s;
+    const int n = c->n;
+    /* a direction that cancels to rounding noise (e.g. the gradient normal to
+     * the facet it is projected on) carries no information: skip it; others
+     * are re-projected on null(Aeq) so rounding cannot leave the affine set */
+    if (!(nrm2(y, n) > 1e-9 * nrm2(g0, n)))
+        return;
+    project(c, y);
+    double yn = nrm2(y, n);
+    if (!(yn > 1e-300))
+        return;
+    for (int j = 0; j < n; ++j)
+        y[j] /= yn;
+    double gy = dot(g0, y, n);
+    if (!(gy < 0))
+        return;
+    if (!fresh) /* s->dist must be the distances of x0 */
+        distances(c, x0);
+    rates(c, y);
+    double sig = step_to_boundary(c), step;
+    double amin = -gy / yhy(c, y);
+    if (quad && amin < sig)
+        step = amin;
+    else
+        step = (1.0 - pb) * sig; /* pull back inside */
+    if (!(step > 0) || !isfinite(step))
+        return;
+    for (int j = 0; j < n; ++j)
+        s->c[j] = x0[j] + step * y[j];
+    double z = zval(c, s->c);
+    if (z < *zbest) {
+        *zbest = z;
+        memcpy(s->best, s->c, sizeof(double) * (size_t)n);
+    }
+}
+
+/* ------------------------------------------------------------ the solver */
+
+int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
+                    int literal, tlbf_error *err)
+{
+    (void)err;
+    qp_sphere *s = w->sphere;
+    const int n = p->n, me = p->m_eq, mall = qp_mall(p);
+    ctx c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
+             .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol};
+    const double pb = w->opt.pullback_eps;
+    const int quad = literal ? 0 : w->opt.quadratic_step;
+    const double tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6);
+    const int maxit = w->opt.max_iter > 0 ? w->opt.max_iter : (literal ? 200 : TLBF_QP_SPHERE_DEFAULT_ITERATIONS);
+    double *x = s->x;
+
+    /* --- affine set: pivoted QR of Aeq^T, least-norm solution x_ln */
+    memset(s->xln, 0, sizeof(double) * (size_t)n);
+    s->re_qr = 0;
+    if (me > 0) {
+        for (int k = 0; k < me; ++k)
+            for (int j = 0; j < n; ++j)
+                s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq];
+        memset(s->jpvt, 0, sizeof(int) * (size_t)me);
+        if (LAPACKE_dgeqp3_work(LAPACK_COL_MAJOR, n, me, s->Q, n, s->jpvt, s->tau, s->lwork,
+                                s->lwork_n) != 0) {
+            sol->status = TLBF_QP_NUMERICAL;
+            return 0;
+        }
+        int kmax = me < n ? me : n;
+        double r00 = fabs(s->Q[0]);
+        int re = 0;
+        while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-12 * r00 * n && r00 > 0)
+            ++re;
+        for (int a = 0; a < re; ++a)
+            for (int b = 0; b < re; ++b)
+                s->Rq[a + (size_t)b * me] = a <= b ? s->Q[a + (size_t)b * n] : 0.0;
+        if (re > 0 &&
+            LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork,
+                                s->lwork_n) != 0) {
+            sol->status = TLBF_QP_NUMERICAL;
+            return 0;
+        }
+        c.re = re;
+        s->re_qr = re;
+        /* Aeq^T Pi = Q R: rows jpvt[0..re) of Aeq give R^T (Q^T x) = beq_piv */
+        for (int a = 0; a < re; ++a) {
+            double v = p->beq[s->jpvt[a] - 1];
+            for (int b = 0; b < a; ++b)
+                v -= s->Rq[b + (size_t)a * me] * s->cw[b];
+            s->cw[a] = v / s->Rq[a + (size_t)a * me];
+        }
+        for (int a = 0; a < re; ++a)
+            axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
+        /* consistency of the dependent equalities */
+        for (int k = 0; k < me; ++k) {
+            double r = -p->beq[k];
+            for (int j = 0; j < n; ++j)
+                r += p->Aeq[k + (size_t)j * p->ldaeq] * s->xln[j];
+            if (fabs(r) > 1e-9 * fmax(1.0, fabs(p->beq[k]))) {
+                memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
+                sol->status = TLBF_QP_INFEASIBLE;
+                return 0;
+            }
+        }
+        if (literal) {
+            c.re = 0;
+            for (int k = 0; k < me; ++k) {
+                double r = 0.0;
+                for (int j = 0; j < n; ++j)
+                    r += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
+                s->slab[k] = w->opt.slab_eps * sqrt(r);
+            }
+        }
+    }
+
+    /* --- the chapter's trivial check: the minimizer over the affine set */
+    qp_eqp *e = &w->eqp;
+    memset(s->W, 0, sizeof(int) * (size_t)mall);
+    if (!literal) {
+        if (qp_eqp_solve(e, p, s->W, sol->x, sol) == 0 &&
+            qp_primal_violation(p, sol->x) <= w->opt.feas_tol) {
+            sol->trivial = 1;
+            sol->status = TLBF_QP_OPTIMAL;
+            sol->raw_objective = tlbf_qp_objective(p, sol->x);
+            return 0;
+        }
+    } else {
+        /* literal: the unconstrained minimum inside K (slabs included) */
+        for (int j = 0; j < n; ++j)
+            x[j] = p->f ? -p->f[j] : 0.0;
+        if (p->H && p->f)
+            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, w->Lh, n, x, n);
+        int inside = 1;
+        for (int i = 0; i < c.mf && inside; ++i) {
+            if (i < mall && !qp_con_exists(p, i))
+                continue;
+            if (f_dot(&c, i, x) < f_h(&c, i))
+                inside = 0;
+        }
+        if (inside) {
+            memcpy(sol->x, x, sizeof(double) * (size_t)n);
+            sol->trivial = 1;
+            sol->status = TLBF_QP_OPTIMAL;
+            qp_multipliers_lsq(e, p, sol->x, s->W, sol);
+            return 0;
+        }
+    }
+
+    /* --- the projector P = I - Q1 Q1^T on null(Aeq), exact variant */
+    c.pexp = !literal && c.re > 0;
+    if (c.pexp) {
+        memset(s->P, 0, sizeof(double) * (size_t)n * n);
+        for (int j = 0; j < n; ++j)
+            s->P[j + (size_t)j * n] = 1.0;
+        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, n, n, c.re, -1.0, s->Q, n, s->Q, n,
+                    1.0, s->P, n);
+    }
+
+    /* --- facets in use, their right-hand sides and in-subspace norms (63) */
+    double scale = 1.0;
+    s->nfl = 0;
+    for (int i = 0; i < c.mf; ++i) {
+        s->on[i] = i >= mall || qp_con_exists(p, i);
+        if (!s->on[i])
+            continue;
+        s->fhv[i] = f_h(&c, i);
+        double sg, g, pg;
+        int j = bound_var(&c, i, &sg);
+        if (j >= 0) {
+            g = 1.0;
+            pg = c.pexp ? sqrt(fmax(s->P[j + (size_t)j * n], 0.0)) : 1.0;
+        } else {
+            double *ng = (double *)stored_normal(&c, i);
+            memset(ng, 0, sizeof(double) * (size_t)n);
+            f_axpy(&c, i, 1.0, ng);
+            g = nrm2(ng, n);
+            project(&c, ng);
+            pg = nrm2(ng, n);
+            if (pg > 1e-10 * g)
+                for (int k = 0; k < n; ++k)
+                    ng[k] /= pg;
+        }
+        if (pg <= 1e-10 * g) {
+            /* constant on the affine set: feasible or not, then unused */
+            s->on[i] = 0;
+            if (f_dot(&c, i, s->xln) - s->fhv[i] < -w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
+                memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
+                sol->status = TLBF_QP_INFEASIBLE;
+                return 0;
+            }
+            continue;
+        }
+        s->nrm[i] = pg;
+        s->fl[s->nfl++] = i;
+        if (i >= p->m_ineq)
+            scale = fmax(scale, fabs(s->fhv[i]) / pg);
+    }
+
+    /* --- Phase-I: an interior point */
+    int interior = 0;
+    if (w->opt.x0) {
+        memcpy(x, w->opt.x0, sizeof(double) * (size_t)n);
+        /* move onto the affine set: x = x_ln + P x0 */
+        if (!literal) {
+            project(&c, x);
+            axpy(x, 1.0, s->xln, n);
+        }
+        interior = distances(&c, x) > 0;
+    }
+    if (!interior) {
+        for (int j = 0; j < n; ++j) {
+            double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
+            x[j] = isfinite(l) && isfinite(u) ? 0.5 * (l + u)
+                   : isfinite(l)             ? l + 1.0
+                   : isfinite(u)             ? u - 1.0
+                                             : 0.0;
+        }
+        /* onto the affine set, x <- x_ln + (I - Q1 Q1^T) x (literal: the
+         * slab centres, with the same QR basis) */
+        if (me > 0) {
+            int save_lit = c.literal, save_re = c.re;
+            c.literal = 0;
+            c.re = s->re_qr;
+            project(&c, x);
+            axpy(x, 1.0, s->xln, n);
+            c.literal = save_lit;
+            c.re = save_re;
+        }
+        double d1 = phase_one(&c, x, scale, 4 * n + 20);
+        if (!(d1 > 0)) {
+            memcpy(sol->x, x, sizeof(double) * (size_t)n);
+            if (d1 < -w->opt.feas_tol * scale) {
+                sol->status = TLBF_QP_INFEASIBLE;
+                return 0;
+            }
+            /* feasible but without interior (e.g. lb == ub): polish directly */
+            interior = -1;
+        }
+    }
+
+    int iters = 0;
+    double z = zval(&c, x);
+    if (interior >= 0) {
+        int cursor = 0, have_prev = 0;
+        double last_drop = fabs(z) * 1e-2 + 1e-12;
+        for (iters = 0; iters < maxit;) {
+            ++iters;
+            double z0 = z;
+            memcpy(s->ntp, x, sizeof(double) * (size_t)n); /* iterate at the start */
+            /* centering -> x_r; (66) may raise z a little [ASM]: at most 5% of the
+             * last decrease and 1e-4 |z| */
+            centering(&c, x, scale, fmin(0.05 * last_drop, 1e-4 * fabs(z)), &cursor);
+            memcpy(s->xr, x, sizeof(double) * (size_t)n);
+            double zr = zval(&c, s->xr);
+            double zbest = zr;
+            memcpy(s->best, s->xr, sizeof(double) * (size_t)n);
+            double delta = distances(&c, s->xr);
+            int nt = touching(&c, delta, scale);
+            grad(&c, s->xr, s->gz);
+            /* D1 */
+            for (int j = 0; j < n; ++j)
+                s->y[j] = -s->gz[j];
+            try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+            /* D2: path of centres */
+            if (have_prev) {
+                for (int j = 0; j < n; ++j)
+                    s->y[j] = s->xr[j] - s->xr_prev[j];
+                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+            }
+            /* D3 (69) per touching facet, and D4 (70) their average in s->gn */
+            memset(s->gn, 0, sizeof(double) * (size_t)n);
+            for (int a = 0; a < nt; ++a) {
+                int i = s->T[a];
+                s->rhs1[a] = s->dist[i];
+                unit_normal(&c, i, s->nj);
+                double t = dot(s->nj, s->gz, n);
+                for (int j = 0; j < n; ++j) {
+                    s->y[j] = -s->gz[j] + t * s->nj[j];
+                    s->gn[j] += s->y[j] / nt;
+                }
+                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+            }
+            if (nt > 1) {
+                memcpy(s->y, s->gn, sizeof(double) * (size_t)n);
+                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+            }
+            /* D5.1: from the near touching points (71) */
+            for (int a = 0; a < nt; ++a) {
+                int i = s->T[a];
+                double dist_i = s->rhs1[a];
+                unit_normal(&c, i, s->nj);
+                for (int j = 0; j < n; ++j)
+                    s->ntp[j] = s->xr[j] - (1.0 - pb) * dist_i * s->nj[j];
+                grad(&c, s->ntp, s->gn);
+                double t = dot(s->nj, s->gn, n);
+                for (int j = 0; j < n; ++j)
+                    s->y[j] = -s->gn[j] + t * s->nj[j];
+                try_ray(&c, s->ntp, s->y, s->gn, quad, pb, 0, &zbest);
+            }
+            memcpy(s->xr_prev, s->xr, sizeof(double) * (size_t)n);
+            have_prev = 1;
+            if (zbest <= z0) {
+                memcpy(x, s->best, sizeof(double) * (size_t)n);
+                z = zbest;
+            } else {
+                /* no better point than the iterate we started from: keep it */
+                memcpy(x, s->ntp, sizeof(double) * (size_t)n);
+                z = z0;
+            }
+            double drop = z0 - z;
+            if (drop > 0)
+                last_drop = drop;
+            if (drop <= tol * fmax(1e-12, fabs(z)))
+                break;
+        }
+    }
+    sol->iterations = iters;
+    sol->raw_objective = z;
+    sol->status = iters >= maxit ? TLBF_QP_MAXITER : TLBF_QP_OPTIMAL;
+    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+
+    /* --- polish (MATH §8.6), exact variant */
+    double delta = distances(&c, x);
+    (void)delta;
+    double act = 1e-5 * fmax(1.0, scale);
+    for (int i = 0; i < mall; ++i)
+        s->W[i] = s->on[i] && s->dist[i] <= act;
+    if (!literal && w->opt.polish) {
+        int pit = 0;
+        memcpy(s->c, x, sizeof(double) * (size_t)n);
+        int rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
+                                      w->opt.feas_tol, sol, &pit);
+        sol->polish_iterations = pit;
+        if (rc == 0) {
+            sol->polished = 1;
+            sol->status = TLBF_QP_OPTIMAL;
+            return 0;
+        }
+        /* polish failed: back to the sphere point */
+        memcpy(sol->x, x, sizeof(double) * (size_t)n);
+        for (int i = 0; i < mall; ++i)
+            s->W[i] = s->on[i] && s->dist[i] <= act;
+    }
+    qp_multipliers_lsq(e, p, sol->x, s->W, sol);
+    memcpy(sol->working_set, s->W, sizeof(int) * (size_t)mall);
+    return 0;
+}

@@ -1,0 +1,290 @@
+/* tlbf_qp.h - dense convex QPs for muscle redundancy (MATH §6-§8).
+ *
+ * One interface, in MATLAB quadprog's convention:
+ *
+ *     minimize    1/2 x^T H x + f^T x
+ *     subject to  A x <= b          (m_ineq rows)
+ *                 Aeq x = beq       (m_eq rows)
+ *                 lb <= x <= ub     (entries may be -INFINITY / +INFINITY)
+ *
+ * H symmetric positive definite (H == NULL means the identity: a fast path).
+ * All matrices are column-major with explicit leading dimensions.
+ *
+ * Multipliers (quadprog's sign convention): lambda_ineq >= 0, lambda_lower >= 0,
+ * lambda_upper >= 0, lambda_eq free, and the Lagrangian's stationarity is
+ *
+ *     H x + f + A^T lambda_ineq + Aeq^T lambda_eq - lambda_lower + lambda_upper = 0.
+ *
+ * Solvers:
+ *   TLBF_QP_SPHERE          Murty's sphere method as in the chapter (MATH §8),
+ *                           equalities handled exactly (directions in null(Aeq)),
+ *                           finished by the active-set polish of MATH §8.6. Default.
+ *   TLBF_QP_SPHERE_LITERAL  the chapter's literal variant: equalities replaced by thin
+ *                           slabs |Aeq x - beq| <= eps (eqs. 59-60); no polish.
+ *   TLBF_QP_IPOPT           Ipopt (interior point) through its C interface.
+ *   TLBF_QP_ACTIVE_SET      reference: Goldfarb-Idnani dual active-set method.
+ *
+ * Lifecycle (GSL style): tlbf_qp_alloc for a size, tlbf_qp_solve many times (no
+ * allocation inside, except what Ipopt does internally), tlbf_qp_free.
+ *
+ * Working set layout (solution->working_set, options warm start): one int per
+ * inequality-type constraint, m_ineq + 2 n entries: [0, m_ineq) rows of A,
+ * [m_ineq, m_ineq + n) lower bounds, [m_ineq + n, m_ineq + 2 n) upper bounds;
+ * 1 = active (held with equality), 0 = inactive. */
+#ifndef TLBF_QP_H
+#define TLBF_QP_H
+
+#include "tlbf_base.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ------------------------------------------------------------ problem */
+
+typedef struct tlbf_qp_problem {
+    int n;              /* number of variables */
+    int m_ineq;         /* rows of A */
+    int m_eq;           /* rows of Aeq */
+    const double *H;    /* n x n, leading dimension ldh; NULL = identity */
+    int ldh;
+    const double *f;    /* n; NULL = 0 */
+    const double *A;    /* m_ineq x n, leading dimension lda (>= m_ineq) */
+    int lda;
+    const double *b;    /* m_ineq */
+    const double *Aeq;  /* m_eq x n, leading dimension ldaeq (>= m_eq) */
+    int ldaeq;
+    const double *beq;  /* m_eq */
+    const double *lb;   /* n; NULL = no lower bounds; -INFINITY entries allowed */
+    const double *ub;   /* n; NULL = no upper bounds; +INFINITY entries allowed */
+} tlbf_qp_problem;
+
+/* Check dimensions, finiteness (NaN anywhere, +-Inf outside bounds), lb <= ub,
+ * symmetry of H. Positive definiteness is checked by the solvers (they factor H).
+ * Returns 0, TLBF_EINVAL or TLBF_ENUMERIC with a message naming the element. */
+int tlbf_qp_validate(const tlbf_qp_problem *p, tlbf_error *err);
+
+/* 1/2 x^T H x + f^T x */
+double tlbf_qp_objective(const tlbf_qp_problem *p, const double *x);
+
+/* ----------------------------------------------------------- solution */
+
+typedef enum tlbf_qp_status {
+    TLBF_QP_OPTIMAL = 0,     /* the solver's termination test passed */
+    TLBF_QP_INFEASIBLE = 1,  /* no point satisfies the constraints */
+    TLBF_QP_MAXITER = 2,     /* iteration limit reached */
+    TLBF_QP_NUMERICAL = 3    /* numerical failure (singular system, NaN, ...) */
+} tlbf_qp_status;
+
+const char *tlbf_qp_status_name(tlbf_qp_status s);
+
+/* KKT certificate, computed the same way for every solver (tlbf_qp_kkt_check):
+ *   stationarity    ||H x + f + A^T l + Aeq^T m - l_lo + l_up||_inf / max(1, ||Hx||_inf, ||f||_inf)
+ *   primal          max over constraints of violation_i / max(1, |rhs_i|)
+ *   dual            max(0, -min(l_ineq, l_lo, l_up)) / max(1, ||l||_inf)
+ *   complementarity max_i |l_i| |slack_i| / (max(1, ||l||_inf) max(1, |rhs_i|))
+ * (rhs_i = b_i, beq_i, lb_i or ub_i; multipliers of infinite bounds count as
+ * complementarity violations by their magnitude). */
+typedef struct tlbf_qp_kkt {
+    double stationarity;
+    double primal;
+    double dual;
+    double complementarity;
+} tlbf_qp_kkt;
+
+/* max of the four residuals */
+double tlbf_qp_kkt_max(const tlbf_qp_kkt *k);
+
+typedef struct tlbf_qp_solution {
+    int n, m_ineq, m_eq;       /* sizes it was allocated for */
+    double *x;                 /* n */
+    double *lambda_ineq;       /* m_ineq */
+    double *lambda_eq;         /* m_eq */
+    double *lambda_lower;      /* n */
+    double *lambda_upper;      /* n */
+    int *working_set;          /* m_ineq + 2 n (layout above) */
+    tlbf_qp_status status;
+    int iterations;            /* solver's own iterations (sphere: sphere iterations) */
+    int polish_iterations;     /* sphere: active-set polish iterations (0 if not run) */
+    int polished;              /* sphere: 1 if the polish produced the returned x */
+    int trivial;               /* sphere: 1 if the least-norm point was already feasible */
+    double objective;
+    double raw_objective;      /* sphere: objective of the sphere point before polish */
+    tlbf_qp_kkt kkt;
+} tlbf_qp_solution;
+
+int tlbf_qp_solution_alloc(tlbf_qp_solution *s, int n, int m_ineq, int m_eq, tlbf_error *err);
+void tlbf_qp_solution_free(tlbf_qp_solution *s);
+
+/* Fill k from x and the multipliers in s (s->x etc.). No allocation. */
+void tlbf_qp_kkt_check(const tlbf_qp_problem *p, const tlbf_qp_solution *s, tlbf_qp_kkt *k);
+
+/* ------------------------------------------------------------ solvers */
+
+typedef enum tlbf_qp_solver {
+    TLBF_QP_SPHERE = 0,
+    TLBF_QP_SPHERE_LITERAL = 1,
+    TLBF_QP_IPOPT = 2,
+    TLBF_QP_ACTIVE_SET = 3
+} tlbf_qp_solver;
+
+const char *tlbf_qp_solver_name(tlbf_qp_solver s);    /* "sphere", "sphere-literal", ... */
+int tlbf_qp_solver_from_name(const char *name, tlbf_qp_solver *s, tlbf_error *err);
+
+/* Sphere iterations of the exact variant before the polish (see docs/qp.md:
+ * on the benchmark, further iterations do not shorten the polish). */
+#define TLBF_QP_SPHERE_DEFAULT_ITERATIONS 3
+
+typedef struct tlbf_qp_options {
+    int max_iter;             /* solver iterations (0 = solver's default: sphere exact
+                                 TLBF_QP_SPHERE_DEFAULT_ITERATIONS, literal 200, active set
+                                 20 (m + n) + 100, Ipopt 3000) */
+    double tol;               /* termination tolerance (0 = default: relative objective
+                                 decrease per iteration 1e-6 (sphere exact), 1e-9 (literal);
+                                 Ipopt's tol 1e-10) */
+    double feas_tol;          /* feasibility tolerance for infeasibility decisions (1e-9) */
+    /* sphere method */
+    double slab_eps;          /* literal variant: slab half-width eps (1e-3, MATH §8.7) */
+    double pullback_eps;      /* relative pull-back from the boundary (1e-3) */
+    int polish;               /* exact variant: run the MATH §8.6 polish (default 1) */
+    int quadratic_step;       /* exact variant: stop at the ray's minimum (MATH §8.5); 1 */
+    /* warm start (optional; arrays of the problem's size, read only) */
+    const double *x0;                 /* previous x */
+    const int *working_set0;          /* previous working set (layout above) */
+    /* Ipopt: extra options as "name=value" strings (numbers or strings) */
+    const char *const *ipopt_options;
+    int n_ipopt_options;
+} tlbf_qp_options;
+
+/* Defaults (every field; ipopt_options NULL, no warm start). */
+void tlbf_qp_options_default(tlbf_qp_options *o);
+
+typedef struct tlbf_qp_workspace tlbf_qp_workspace;
+
+/* Workspace for problems of at most n variables, m_ineq rows of A and m_eq
+ * equalities. opt may be NULL (defaults); it is copied. */
+tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m_eq,
+                                 const tlbf_qp_options *opt, tlbf_error *err);
+void tlbf_qp_free(tlbf_qp_workspace *w);
+
+/* Replace the options (e.g. to set or clear a warm start between solves). */
+void tlbf_qp_set_options(tlbf_qp_workspace *w, const tlbf_qp_options *opt);
+
+/* Solve p into s (allocated for p's sizes). Returns 0 when s->status is
+ * TLBF_QP_OPTIMAL; TLBF_EINFEASIBLE, TLBF_EMAXITER or TLBF_ENUMERIC (with
+ * s->status set and s filled with the best point found) otherwise; TLBF_EINVAL /
+ * TLBF_ENUMERIC for bad input (validate's messages, and "H is not positive
+ * definite"). The KKT certificate s->kkt is always filled when s->x is. */
+int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
+                  tlbf_error *err);
+
+/* One-shot convenience: alloc, solve, free. */
+int tlbf_qp_solve_once(tlbf_qp_solver solver, const tlbf_qp_problem *p,
+                       const tlbf_qp_options *opt, tlbf_qp_solution *s, tlbf_error *err);
+
+/* ---------------------------------------------- infeasibility fallback */
+
+/* Reserve actuators (OpenSim's convention): when Aeq x = beq cannot be met within
+ * the bounds, solve instead
+ *     minimize 1/2 x^T H x + f^T x + 1/2 w ||r||^2   s.t.  Aeq x + r = beq, A x <= b, lb <= x <= ub
+ * over (x, r), r free; always feasible if the bounds and A x <= b are. The
+ * augmented problem has n + m_eq variables. tlbf_qp_reserve_storage gives the
+ * number of doubles `storage` must hold; out points into storage. */
+size_t tlbf_qp_reserve_storage(const tlbf_qp_problem *p);
+int tlbf_qp_reserve_problem(const tlbf_qp_problem *p, double weight, tlbf_qp_problem *out,
+                            double *storage, tlbf_error *err);
+
+/* ------------------------------------------------------ JSON problems */
+
+/* A problem read from JSON (quadprog names H, f, A, b, Aeq, beq, lb, ub; matrices
+ * as arrays of rows; H omitted = identity; bounds may be null or "inf"/"-inf").
+ * Owns its arrays. */
+typedef struct tlbf_qp_owned {
+    tlbf_qp_problem p;
+    double *storage;
+} tlbf_qp_owned;
+
+int tlbf_qp_read_json(const char *path, tlbf_qp_owned *out, tlbf_error *err);
+int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, tlbf_error *err);
+void tlbf_qp_owned_free(tlbf_qp_owned *o);
+/* Write p as JSON (same format) to path. */
+int tlbf_qp_write_json(const char *path, const tlbf_qp_problem *p, tlbf_error *err);
+
+/* ---------------------------------------------------------- benchmark */
+
+/* Instance families of the effort-QP generator (static optimization shape:
+ * minimize ||a||^2 s.t. B^T a = tau, 0 <= a <= 1). */
+typedef enum tlbf_qp_family {
+    TLBF_QPF_TYPICAL = 0,   /* moderate tau: few active bounds */
+    TLBF_QPF_ACTIVE,        /* large tau: many activations at 0 or 1 */
+    TLBF_QPF_DEGENERATE,    /* duplicate and zero columns of B */
+    TLBF_QPF_BADLY_SCALED,  /* strengths and DOF scales spread over decades */
+    TLBF_QPF_INFEASIBLE,    /* tau beyond the muscles' capacity */
+    TLBF_QPF_COUNT
+} tlbf_qp_family;
+
+const char *tlbf_qp_family_name(tlbf_qp_family f);
+
+/* A generated effort QP: n = muscles variables, m_eq = dofs equalities,
+ * H = identity, f = 0, bounds [0, 1]. Owns its arrays. */
+typedef struct tlbf_qp_effort {
+    tlbf_qp_problem p;
+    tlbf_qp_family family;
+    int expected_feasible;   /* 1 by construction, 0 infeasible by construction,
+                                -1 unknown */
+    double *storage;
+} tlbf_qp_effort;
+
+/* Generate instance `index` of a family deterministically from seed. */
+int tlbf_qp_effort_generate(tlbf_qp_effort *e, int muscles, int dofs, tlbf_qp_family family,
+                            unsigned long seed, tlbf_error *err);
+void tlbf_qp_effort_free(tlbf_qp_effort *e);
+
+typedef struct tlbf_qp_bench_config {
+    const int *muscles;       /* sizes to run */
+    int n_muscles;
+    const int *equalities;
+    int n_equalities;
+    int instances;            /* instances per size (all solvers but Ipopt) */
+    int ipopt_instances;      /* the first ones of these are also solved by Ipopt */
+    unsigned long seed;
+    const char *out_dir;      /* CSV, JSON, Markdown, SVG written here */
+    int write_plot;           /* 1: time-vs-size plot through PLplot */
+} tlbf_qp_bench_config;
+
+void tlbf_qp_bench_config_default(tlbf_qp_bench_config *c);
+
+/* Summary of one solver at one size (also written to the files). */
+typedef struct tlbf_qp_bench_row {
+    int muscles, equalities;
+    tlbf_qp_solver solver;
+    int n_run;                  /* instances this solver ran */
+    int n_feasible;             /* of them, feasible per the reference */
+    int n_success;              /* feasible, status optimal, gap and KKT <= 1e-9 */
+    int n_infeasible_ok;        /* infeasible per reference and reported infeasible */
+    int n_infeasible;           /* infeasible per reference */
+    double success_rate;        /* n_success / n_feasible */
+    double worst_gap;           /* max relative objective gap to the reference (feasible) */
+    double median_gap;
+    double worst_kkt;           /* max of the KKT residual maxima (feasible) */
+    double worst_bound_violation;
+    double median_iterations;
+    double median_time_us, p95_time_us;
+    double ratio_to_ipopt;      /* median time / Ipopt's median time, same instances */
+    double ratio_to_reference;  /* median time / active-set median time, same instances */
+    double raw_worst_gap;       /* sphere: worst gap of the point before polish */
+    double raw_median_gap;
+    double polished_fraction;   /* sphere: fraction returned by the polish */
+    double trivial_fraction;    /* sphere: fraction solved by the trivial check */
+} tlbf_qp_bench_row;
+
+/* Run the benchmark; rows (malloc'd, *n_rows) are returned for the caller to
+ * print; files written to out_dir: qpbench.csv, qpbench.json, qpbench.md,
+ * qpbench_instances.csv, qpbench_time.svg (if write_plot). */
+int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows, int *n_rows,
+                      tlbf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
