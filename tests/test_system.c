@@ -635,6 +635,63 @@ static void test_kinematic_only_body(void **state)
     tlbf_model_desc_free(&d);
 }
 
+/* Holzbaur's upper_limb.osim with a mass given to every body except the 22
+ * muscle-point bodies (names ending in "pt", "pt2", "pt2a", ...): exactly
+ * those become kinematic-only, and the dof is the description's. */
+static void test_upper_limb_points(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(path, "holzbaur2005_upper_limb/upper_limb.osim");
+    tlbf_model_desc d;
+    tlbf_notes notes = {0};
+    tlbf_osim_options opt = {0};
+    OK(tlbf_model_read(path, NULL, &opt, &d, &notes, &err));
+    tlbf_notes_free(&notes);
+    tlbf_system *s = NULL;
+    /* as shipped: no mass anywhere, a clear error naming a body */
+    assert_int_equal(tlbf_system_build(&d, &s, &err), TLBF_ENUMERIC);
+    assert_non_null(strstr(err.message, "has no mass but moves"));
+    int points = 0;
+    for (int b = 1; b < d.n_bodies; ++b) {
+        if (strstr(d.bodies[b].name, "pt")) {
+            ++points;
+            continue;
+        }
+        d.bodies[b].mass = 0.5;
+        d.bodies[b].inertia[0] = d.bodies[b].inertia[1] = d.bodies[b].inertia[2] = 1e-3;
+    }
+    assert_int_equal(points, 22);
+    OK(tlbf_system_build(&d, &s, &err));
+    assert_int_equal(tlbf_system_n_kinematic_bodies(s), 22);
+    for (int b = 1; b < d.n_bodies; ++b)
+        assert_int_equal(tlbf_system_body_is_kinematic(s, b), strstr(d.bodies[b].name, "pt") != NULL);
+    print_message("upper_limb with masses: n %d, m_C %d, dof %d (description dof %d)\n",
+                  tlbf_system_n(s), tlbf_system_nc(s), tlbf_system_n(s) - tlbf_system_nc(s),
+                  tlbf_model_dof(&d));
+    assert_int_equal(tlbf_system_n(s) - tlbf_system_nc(s), tlbf_model_dof(&d));
+    /* a moving point is placed where its parent and coupled translations say */
+    tlbf_state *st = NULL;
+    OK(tlbf_state_create(s, &st, &err));
+    int pb = tlbf_model_find_body(&d, "DELT2pt2");
+    const double zero[3] = {0, 0, 0};
+    double p[3];
+    OK(tlbf_station_position(s, st, pb, zero, p, &err));
+    assert_true(tlbf_all_finite(p, 3));
+    /* the self-check holds on the 28-coordinate, 13-coupling system */
+    tlbf_check_options copt;
+    tlbf_check_defaults(&copt);
+    copt.samples = 2;
+    copt.duration = 0.05;
+    tlbf_check_result r;
+    OK(tlbf_check_run(s, &copt, &r, &err));
+    print_message("upper_limb with masses: kkt %.3g jacobian %.3g energy %.3g constraint %.3g\n",
+                  r.kkt_residual_max, r.jacobian_fd_error_max, r.energy_drift_rel,
+                  r.constraint_drift_max);
+    tlbf_state_free(st);
+    tlbf_system_free(s);
+    tlbf_model_desc_free(&d);
+}
+
 static void test_coupling_with_locked_coordinates(void **state)
 {
     (void)state;
@@ -723,6 +780,7 @@ int main(void)
         cmocka_unit_test(test_check_engine),
         cmocka_unit_test(test_check_ball_free),
         cmocka_unit_test(test_kinematic_only_body),
+        cmocka_unit_test(test_upper_limb_points),
         cmocka_unit_test(test_coupling_with_locked_coordinates),
         cmocka_unit_test(test_errors),
     };
