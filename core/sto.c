@@ -372,7 +372,8 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
     free(labels);
     labels = NULL;
     if (hdr_rows > 0) {
-        rc = table_reserve(t, hdr_rows, err);
+        /* a hint only: a wrong or hostile nRows must not allocate gigabytes */
+        rc = table_reserve(t, hdr_rows < 1000000 ? hdr_rows : 1000000, err);
         if (rc) goto fail;
     }
 
