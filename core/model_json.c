@@ -1739,7 +1739,145 @@ static json_t *write_model(wr *w)
     return root;
 }
 
-static const size_t dump_flags = JSON_INDENT(2) | JSON_REAL_PRECISION(17);
+/* ------------------------------------------------------------- emitter */
+
+/* The text layout is ours, not jansson's json_dumps: arrays of numbers and
+ * strings stay on one line ("translation": [0, -0.2904, 0]) and every number
+ * is the shortest of %.15g, %.16g, %.17g that reads back as the same double,
+ * so converted files read like hand-written ones and still round-trip
+ * exactly. Strings are escaped by jansson. */
+typedef struct sbuf {
+    char *p;
+    size_t len, cap;
+    int failed;
+} sbuf;
+
+static void sb_put(sbuf *b, const char *s, size_t n)
+{
+    if (b->failed)
+        return;
+    if (b->len + n + 1 > b->cap) {
+        size_t cap = b->cap ? b->cap : 4096;
+        while (b->len + n + 1 > cap)
+            cap *= 2;
+        char *p = realloc(b->p, cap);
+        if (!p) {
+            b->failed = 1;
+            return;
+        }
+        b->p = p;
+        b->cap = cap;
+    }
+    memcpy(b->p + b->len, s, n);
+    b->len += n;
+    b->p[b->len] = '\0';
+}
+
+static void sb_str(sbuf *b, const char *s) { sb_put(b, s, strlen(s)); }
+
+static void sb_indent(sbuf *b, int n)
+{
+    static const char spaces[] = "                                                                ";
+    while (n > 0) {
+        int k = n < 64 ? n : 64;
+        sb_put(b, spaces, (size_t)k);
+        n -= k;
+    }
+}
+
+/* Shortest decimal that strtod maps back to v (finite v). */
+static void format_real(double v, char *buf, size_t size)
+{
+    for (int prec = 15; prec <= 17; ++prec) {
+        snprintf(buf, size, "%.*g", prec, v);
+        if (strtod(buf, NULL) == v)
+            break;
+    }
+    /* keep it a JSON real: "2" -> "2.0", "-0" -> "-0.0" (sign kept) */
+    if (!strpbrk(buf, ".eEn")) {
+        size_t n = strlen(buf);
+        if (n + 3 <= size)
+            memcpy(buf + n, ".0", 3);
+    }
+}
+
+static int is_scalar(const json_t *v) { return !json_is_object(v) && !json_is_array(v); }
+
+static void emit(sbuf *b, const json_t *v, int indent)
+{
+    char num[64];
+    switch (json_typeof(v)) {
+    case JSON_OBJECT: {
+        if (json_object_size(v) == 0) {
+            sb_str(b, "{}");
+            return;
+        }
+        sb_str(b, "{\n");
+        const char *key;
+        json_t *val;
+        size_t i = 0, n = json_object_size(v);
+        json_object_foreach((json_t *)v, key, val) {
+            sb_indent(b, indent + 2);
+            json_t *k = json_string(key);
+            char *ks = k ? json_dumps(k, JSON_ENCODE_ANY) : NULL;
+            json_decref(k);
+            if (!ks) {
+                b->failed = 1;
+                return;
+            }
+            sb_str(b, ks);
+            free(ks);
+            sb_str(b, ": ");
+            emit(b, val, indent + 2);
+            sb_str(b, ++i < n ? ",\n" : "\n");
+        }
+        sb_indent(b, indent);
+        sb_str(b, "}");
+        return;
+    }
+    case JSON_ARRAY: {
+        const size_t n = json_array_size(v);
+        int flat = 1;
+        for (size_t i = 0; i < n && flat; ++i)
+            flat = is_scalar(json_array_get(v, i));
+        sb_str(b, n == 0 ? "[" : flat ? "[" : "[\n");
+        for (size_t i = 0; i < n; ++i) {
+            if (!flat)
+                sb_indent(b, indent + 2);
+            emit(b, json_array_get(v, i), indent + 2);
+            if (i + 1 < n)
+                sb_str(b, flat ? ", " : ",\n");
+            else if (!flat)
+                sb_str(b, "\n");
+        }
+        if (!flat && n > 0)
+            sb_indent(b, indent);
+        sb_str(b, "]");
+        return;
+    }
+    case JSON_STRING: {
+        char *s = json_dumps(v, JSON_ENCODE_ANY);
+        if (!s) {
+            b->failed = 1;
+            return;
+        }
+        sb_str(b, s);
+        free(s);
+        return;
+    }
+    case JSON_REAL:
+        format_real(json_real_value(v), num, sizeof num);
+        sb_str(b, num);
+        return;
+    case JSON_INTEGER:
+        snprintf(num, sizeof num, "%" JSON_INTEGER_FORMAT, json_integer_value(v));
+        sb_str(b, num);
+        return;
+    case JSON_TRUE: sb_str(b, "true"); return;
+    case JSON_FALSE: sb_str(b, "false"); return;
+    case JSON_NULL: sb_str(b, "null"); return;
+    }
+}
 
 int tlbf_model_write_json_string(const tlbf_model_desc *d, char **text, tlbf_error *err)
 {
@@ -1750,22 +1888,15 @@ int tlbf_model_write_json_string(const tlbf_model_desc *d, char **text, tlbf_err
     json_t *root = write_model(&w);
     if (!root)
         return w.rc ? w.rc : tlbf_error_set(err, TLBF_ENOMEM, "model JSON writer: out of memory");
-    char *s = json_dumps(root, dump_flags);
+    sbuf b = {NULL, 0, 0, 0};
+    emit(&b, root, 0);
+    sb_str(&b, "\n");
     json_decref(root);
-    if (!s)
-        return tlbf_error_set(err, TLBF_ENOMEM, "model JSON writer: out of memory");
-    /* hand back memory the caller can free() (jansson may use its own allocator) */
-    size_t n = strlen(s);
-    char *out = malloc(n + 2);
-    if (!out) {
-        free(s);
+    if (b.failed || !b.p) {
+        free(b.p);
         return tlbf_error_set(err, TLBF_ENOMEM, "model JSON writer: out of memory");
     }
-    memcpy(out, s, n);
-    out[n] = '\n';
-    out[n + 1] = '\0';
-    free(s);
-    *text = out;
+    *text = b.p;
     return TLBF_OK;
 }
 
