@@ -2,8 +2,9 @@
  * variants, writer, and tlbf_model_read's dispatch by extension.
  *
  * Elements refer to each other by name (bodies, joints, coordinates, wrap
- * objects), so files can be written by hand. Numbers are written with 17
- * significant digits, so read -> write -> read is exact. JSON through
+ * objects), so files can be written by hand. Each number is written as the
+ * shortest decimal (at most 17 digits) that reads back as the same double,
+ * so read -> write -> read is exact. JSON through
  * jansson; the schema walk is hand-written because jansson has no schema
  * validator and the messages must name the element ("model.json: joints[2]
  * 'elbow': unknown joint type 'hinge'"). */
