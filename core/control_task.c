@@ -169,6 +169,19 @@ int tlbf_control_buffers_alloc(const tlbf_system *sys, const tlbf_task_stack *st
     b->xdot = calloc(k, sizeof(double));
     b->R = calloc(9 * (size_t)(nrot > 0 ? nrot : 1), sizeof(double));
     b->work = calloc(8 * n, sizeof(double));
+    /* constant Phi: linear (or constant) couplings only, and no ball/free joint (u != qdot) */
+    const tlbf_model_desc *d = tlbf_system_desc(sys);
+    b->phi_constant = 1;
+    for (int j = 0; j < d->n_joints; ++j)
+        if (d->joints[j].type == TLBF_JOINT_BALL || d->joints[j].type == TLBF_JOINT_FREE)
+            b->phi_constant = 0;
+    for (int c = 0; c < d->n_couplings; ++c) {
+        const tlbf_coupling_desc *cp = &d->couplings[c];
+        if (!cp->active || tlbf_system_coordinate_of_desc(sys, cp->dependent) < 0) continue;
+        if (cp->function.type != TLBF_FN_LINEAR && cp->function.type != TLBF_FN_CONSTANT)
+            b->phi_constant = 0;
+    }
+    b->phi_ready = 0;
     if (!b->M || !b->b || !b->g || !b->Phi || !b->Phidot_u || !b->J || !b->Jdot_u || !b->x ||
         !b->xdot || !b->R || !b->work) {
         tlbf_control_buffers_free(b);
@@ -183,8 +196,15 @@ int tlbf_control_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_st
     int rc = tlbf_mass_matrix(sys, st, b->M, err);
     if (!rc) rc = tlbf_coriolis(sys, st, b->b, err);
     if (!rc) rc = tlbf_gravity(sys, st, b->g, err);
-    if (!rc && b->mc > 0) rc = tlbf_constraint_jacobian(sys, st, b->Phi, err);
-    if (!rc && b->mc > 0) rc = tlbf_constraint_bias(sys, st, b->Phidot_u, err);
+    if (!rc && b->mc > 0 && !(b->phi_constant && b->phi_ready)) {
+        rc = tlbf_constraint_jacobian(sys, st, b->Phi, err);
+        if (!rc && b->phi_constant) {
+            memset(b->Phidot_u, 0, (size_t)b->mc * sizeof(double));
+            b->phi_ready = 1;
+        } else if (!rc) {
+            rc = tlbf_constraint_bias(sys, st, b->Phidot_u, err);
+        }
+    }
     if (!rc)
         rc = tlbf_task_stack_eval(sys, st, stack, b->x, b->xdot, b->J, b->Jdot_u, b->R, b->work, err);
     if (rc) return rc;

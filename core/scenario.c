@@ -17,6 +17,7 @@
 #include "tlbf_sto.h"
 #include "tlbf_system.h"
 
+#include <cblas.h>
 #include <errno.h>
 #include <jansson.h>
 #include <math.h>
@@ -95,7 +96,7 @@ typedef struct run {
     double *xd, *xd_dot, *xd_ddot, *e, *edot, *fstar;
     double *Rgoal, *R0, *theta; /* 9 / 9 / 3 per orientation task (task order) */
     int *rot_of_task;           /* n_tasks: index among orientation tasks, -1 */
-    double *q, *u, *q0, *tau0, *tau_hold, *udot, *lambda_fd, *phi, *qd, *ud;
+    double *q, *u, *q0, *tau0, *tau_hold, *udot, *lambda_fd, *phi, *qd, *ud, *Phi_check;
     int zoh;
     double max_passive, max_tau;
     long n_control;
@@ -120,7 +121,7 @@ static void run_free(run *r)
     free(r->xd); free(r->xd_dot); free(r->xd_ddot); free(r->e); free(r->edot); free(r->fstar);
     free(r->Rgoal); free(r->R0); free(r->theta); free(r->rot_of_task);
     free(r->q); free(r->u); free(r->q0); free(r->tau0); free(r->tau_hold); free(r->udot);
-    free(r->lambda_fd); free(r->phi); free(r->qd); free(r->ud);
+    free(r->lambda_fd); free(r->phi); free(r->qd); free(r->ud); free(r->Phi_check);
     memset(r, 0, sizeof *r);
 }
 
@@ -285,7 +286,8 @@ static int prepare(run *r, const tlbf_scenario *sc, int vi, tlbf_error *err)
     r->qd = calloc((size_t)d->n_coords + 1, sizeof(double));
     r->ud = calloc((size_t)d->n_coords + 1, sizeof(double));
     r->pidx = calloc(N, sizeof(int));
-    if (!r->stack.tasks || !r->row_task || !r->row_names || !r->kp || !r->kv || !r->goal ||
+    r->Phi_check = calloc(MC * N, sizeof(double));
+    if (!r->Phi_check ||!r->stack.tasks || !r->row_task || !r->row_names || !r->kp || !r->kv || !r->goal ||
         !r->x0 || !r->e0 || !r->e0dot || !r->xd || !r->xd_dot || !r->xd_ddot || !r->e ||
         !r->edot || !r->fstar || !r->Rgoal || !r->R0 || !r->theta || !r->rot_of_task || !r->q ||
         !r->u || !r->q0 || !r->tau0 || !r->tau_hold || !r->udot || !r->lambda_fd || !r->phi ||
@@ -630,6 +632,19 @@ static int sample(run *r, tlbf_variant_result *vr, writers *w, int *cap, tlbf_er
     if (mc > 0) {
         if ((rc = tlbf_constraint_errors(sys, st, r->phi, err))) return rc;
         for (int j = 0; j < mc; ++j) cerr = fmax(cerr, fabs(r->phi[j]));
+        if (r->buf.phi_constant) {
+            /* the controller reuses Phi (linear couplings): confirm it against a fresh query */
+            if ((rc = tlbf_constraint_jacobian(sys, st, r->Phi_check, err))) return rc;
+            if ((rc = tlbf_constraint_bias(sys, st, r->phi, err))) return rc;
+            double dmax = 0;
+            for (size_t i = 0; i < (size_t)mc * (size_t)n; ++i)
+                dmax = fmax(dmax, fabs(r->Phi_check[i] - r->buf.Phi[i]));
+            for (int j = 0; j < mc; ++j) dmax = fmax(dmax, fabs(r->phi[j]));
+            if (dmax > 1e-12)
+                return tlbf_error_set(err, TLBF_ENUMERIC,
+                                      "at t = %.6g s: the constraint Jacobian changed by %.3g although "
+                                      "every coupling is linear (or Phidot u is not zero)", t, dmax);
+        }
     }
     double lmis = 0, amis = 0;
     if (!r->zoh) {
@@ -702,6 +717,13 @@ static int sample(run *r, tlbf_variant_result *vr, writers *w, int *cap, tlbf_er
     return 0;
 }
 
+static double cpu_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 static double now_seconds(void)
 {
     struct timespec ts;
@@ -725,7 +747,7 @@ static int simulate(run *r, const tlbf_scenario_options *opt, tlbf_variant_resul
     r->zoh = sc->control_rate > 0;
     if (r->zoh) memcpy(r->tau_hold, r->ctl->tau, (size_t)r->n * sizeof(double));
     tlbf_integrator *it = NULL;
-    double t0 = now_seconds();
+    double t0 = now_seconds(), c0 = cpu_seconds();
     rc = tlbf_integrator_create(sys, r->st, &sc->integrator, force_cb, r, &it, err);
     if (!rc) rc = sample(r, vr, &w, &cap, err);
     long n_out = (long)ceil(T / sc->output_interval - 1e-9);
@@ -756,12 +778,14 @@ static int simulate(run *r, const tlbf_scenario_options *opt, tlbf_variant_resul
             ++io;
         }
     }
-    double wall = now_seconds() - t0;
+    double wall = now_seconds() - t0, cpu = cpu_seconds() - c0;
     if (it) tlbf_integrator_stats(it, &vr->steps, &vr->evaluations);
     tlbf_integrator_free(it);
     writers_close(&w);
     vr->wall_seconds = wall;
     vr->real_time_factor = wall > 0 ? vr->t_end / wall : INFINITY;
+    vr->cpu_seconds = cpu;
+    vr->cpu_real_time_factor = cpu > 0 ? vr->t_end / cpu : INFINITY;
     vr->control_evaluations = r->n_control;
     vr->max_passive_torque = r->max_passive;
     vr->max_torque = r->max_tau;
@@ -898,6 +922,8 @@ static int write_summary(const tlbf_scenario *sc, run *runs, const tlbf_scenario
         json_object_set_new(o, "control_evaluations", json_integer(vr->control_evaluations));
         json_object_set_new(o, "wall_seconds", jnum(vr->wall_seconds));
         json_object_set_new(o, "real_time_factor", jnum(vr->real_time_factor));
+        json_object_set_new(o, "cpu_seconds", jnum(vr->cpu_seconds));
+        json_object_set_new(o, "cpu_real_time_factor", jnum(vr->cpu_real_time_factor));
         json_object_set_new(o, "max_closed_form_error", jnum(vr->max_closed_form_error));
         json_object_set_new(o, "max_closed_form_error_orientation", jnum(vr->max_closed_form_error_orientation));
         json_object_set_new(o, "max_passive_torque", jnum(vr->max_passive_torque));
@@ -991,6 +1017,10 @@ int tlbf_scenario_run(const tlbf_scenario *sc, const tlbf_scenario_options *opt,
                       tlbf_scenario_result *res, tlbf_error *err)
 {
     memset(res, 0, sizeof *res);
+    /* The matrices here are 13 x 13: OpenBLAS's worker threads only add wake-ups
+     * (sched_yield spinning measured at 15% of a run on this 2-core machine) and
+     * Simbody's LAPACK calls go through the same library. One thread. */
+    openblas_set_num_threads(1);
     int nv = sc->n_variants;
     run *runs = calloc((size_t)nv, sizeof *runs);
     res->v = calloc((size_t)nv, sizeof *res->v);

@@ -141,8 +141,11 @@ static int gains(reader *r, json_t *v, const char *path, int rows, double *out, 
         return FAIL(r, "%s: %s must be a number or an array of %d numbers", r->src, path, rows);
     }
     for (int i = 0; i < rows; ++i)
-        if (!(out[i] >= 0) || !isfinite(out[i]))
+        if (!(out[i] >= 0) || !isfinite(out[i])) {
+            if (json_is_array(v))
+                return FAIL(r, "%s: %s[%d] = %g: gains must be finite and non-negative", r->src, path, i, out[i]);
             return FAIL(r, "%s: %s = %g: gains must be finite and non-negative", r->src, path, out[i]);
+        }
     return 0;
 }
 

@@ -167,6 +167,11 @@ void tlbf_rotation_to_xyz(const double R[9], double angles[3]);
 typedef struct tlbf_control_buffers {
     int n, mc, k;
     double *M, *b, *g, *Phi, *Phidot_u, *J, *Jdot_u, *x, *xdot, *R, *work;
+    /* 1 when every coupling is linear and every joint has u = qdot: then Phi
+     * is constant and Phidot u = 0 (MATH 2, eq. (37)), so tlbf_control_eval
+     * queries Phi once and reuses it (phi_ready). Set phi_constant = 0 to
+     * query at every call. */
+    int phi_constant, phi_ready;
 } tlbf_control_buffers;
 
 int tlbf_control_buffers_alloc(const tlbf_system *sys, const tlbf_task_stack *stack,

@@ -94,6 +94,8 @@ typedef struct tlbf_variant_result {
     double t_end;
     long steps, evaluations, control_evaluations;
     double wall_seconds, real_time_factor;  /* simulated seconds per wall second */
+    double cpu_seconds, cpu_real_time_factor; /* the same per CPU second of this process
+                                                 (differs on a loaded machine) */
     double max_closed_form_error;       /* coordinate and station rows, over all samples */
     double max_closed_form_error_orientation;
     double max_passive_torque;          /* max |S_p tau| over every control evaluation */
