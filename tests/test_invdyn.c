@@ -552,6 +552,46 @@ static void test_shoulder_quadratic_motion(void **state)
     tlbf_model_desc_free(&d);
 }
 
+/* A motion that no force drives (arm26 falling under gravity, simulated by
+ * `tlbf simulate`, written by the streaming writer with OpenSim 4 state
+ * labels) must give zero generalized forces: an end-to-end check of the
+ * reader, the label matching and the differentiation against the
+ * integrator. The spline's natural end conditions (third and fourth
+ * derivatives 0) do not hold for the true motion, so the first and last few
+ * samples are worse, as in OpenSim. */
+static void test_free_fall_gives_zero_forces(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    char cmd[16384], states[2048], id[2048];
+    snprintf(states, sizeof states, "%s/fall.sto", tlbf_test_tmpdir());
+    snprintf(id, sizeof id, "%s/fall_id.sto", tlbf_test_tmpdir());
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --duration 1 --interval 0.005",
+             tlbf_test_exe(), model, states);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --out '%s'", tlbf_test_exe(), model, states, id);
+    char *output = NULL;
+    assert_int_equal(tlbf_test_run(cmd, &output), 0);
+    assert_non_null(strstr(output, "2 columns are not model coordinates")); /* the speeds */
+    free(output);
+    tlbf_table t;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(id, &t, &err), 0);
+    assert_int_equal(t.n_rows, 201);
+    double interior = 0, ends = 0;
+    for (int r = 0; r < t.n_rows; ++r)
+        for (int c = 0; c < 2; ++c) {
+            double v = fabs(t.data[r * 2 + c]);
+            if (r >= 10 && r < t.n_rows - 10) interior = fmax(interior, v);
+            else ends = fmax(ends, v);
+        }
+    print_message("free fall: max |tau| %.2e N m inside, %.2e N m in the first/last 10 samples "
+                  "(gravity torques are ~1 N m)\n", interior, ends);
+    assert_true(interior < 1e-6);
+    assert_true(ends < 5e-3);
+    tlbf_table_free(&t);
+}
+
 /* ---------------------------------------------------------- the CLI */
 
 static void test_cli(void **state)
@@ -613,6 +653,7 @@ int main(void)
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_shoulder_quadratic_motion),
         cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_free_fall_gives_zero_forces),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
