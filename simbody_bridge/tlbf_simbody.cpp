@@ -479,14 +479,14 @@ struct tlbf_sb_builder {
 namespace {
 struct IntegContext;
 thread_local IntegContext *tls_integ = nullptr;
+class BridgeForces;
 } // namespace
 
 struct tlbf_sb_model {
     MultibodySystem sys;
     SimbodyMatterSubsystem matter;
-    GeneralForceSubsystem forces;
-    Force::Gravity gravity;
-    Force::DiscreteForces applied;
+    ForceSubsystem forces;           /* handle; its guts are *fg */
+    const BridgeForces *fg = nullptr;
     State defaultState;
     int nq = 0, nu = 0, nc = 0, nb = 0;
     std::vector<std::string> names;
@@ -495,7 +495,7 @@ struct tlbf_sb_model {
     bool qmap_identity = true;
     std::vector<int> dep_q;        /* dependent coordinate of each coupling row */
     std::vector<char> dep_qdot_is_u; /* its u is its qdot (not a ball/free angle) */
-    tlbf_sb_model() : matter(sys), forces(sys) {}
+    tlbf_sb_model() : matter(sys) {}
 };
 
 struct tlbf_sb_state {
@@ -646,12 +646,94 @@ struct IntegContext {
     long evals = 0;
 };
 
-/* Applies the generalized forces of the integrator currently stepping on this
- * thread (tls_integ); adds nothing outside tlbf_sb_integrator_step_to. */
-class CallbackForce : public Force::Custom::Implementation {
+/* The bridge's whole force model as one ForceSubsystem: uniform gravity
+ * (at each mass centre), applied generalized forces stored per State (for
+ * tlbf_sb_forward_dynamics) and the generalized forces of the integrator
+ * currently stepping on this thread (tls_integ, for the force callback).
+ *
+ * Why not GeneralForceSubsystem + Force::Gravity + Force::Custom: Simbody
+ * 3.7's GeneralForceSubsystem keeps ONE mutable CalcForcesTask (holding
+ * pointers to the State being realized) and one ParallelExecutor per
+ * System, so two threads realizing Dynamics on one System at the same time
+ * race (measured here: two integrators on two threads differed from serial
+ * runs by up to 3e-7 in q, and a forward-dynamics loop by 1e2 in udot, in
+ * most runs). Everything here lives in the State or is read-only. */
+class BridgeForces : public ForceSubsystem::Guts {
 public:
-    void calcForce(const State &s, Vector_<SpatialVec> &, Vector_<Vec3> &,
-                   Vector &mobilityForces) const override
+    BridgeForces(const Vec3 &g, std::vector<double> mass, std::vector<Vec3> com)
+        : ForceSubsystem::Guts("tlbf bridge forces", "1.0"), g_(g), mass_(std::move(mass)),
+          com_(std::move(com))
+    {
+    }
+    BridgeForces *cloneImpl() const override { return new BridgeForces(*this); }
+
+    int realizeSubsystemTopologyImpl(State &s) const override
+    {
+        appliedIx_ = allocateDiscreteVariable(s, Stage::Dynamics, new Value<Vector>(Vector()));
+        return 0;
+    }
+
+    /* Gravity as spatial forces at the body origins, in Ground (Position). */
+    void gravityForces(const State &s, Vector_<SpatialVec> &F) const
+    {
+        const SimbodyMatterSubsystem &matter = getMultibodySystem().getMatterSubsystem();
+        const int nb = matter.getNumBodies();
+        if (F.size() != nb)
+            F.resize(nb);
+        F[0] = SpatialVec(Vec3(0), Vec3(0));
+        for (int i = 1; i < nb; ++i) {
+            const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
+            const Vec3 f = mass_[(size_t)i] * g_;
+            F[i] = SpatialVec((X.R() * com_[(size_t)i]) % f, f);
+        }
+    }
+
+    Real potential(const State &s) const
+    {
+        const SimbodyMatterSubsystem &matter = getMultibodySystem().getMatterSubsystem();
+        Real V = 0;
+        for (int i = 1; i < matter.getNumBodies(); ++i) {
+            const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
+            V -= mass_[(size_t)i] * dot(g_, X * com_[(size_t)i]);
+        }
+        return V;
+    }
+
+    Real calcPotentialEnergy(const State &s) const override { return potential(s); }
+
+    void setApplied(State &s, const double *tau, int nu) const
+    {
+        Vector &v = Value<Vector>::updDowncast(updDiscreteVariable(s, appliedIx_)).upd();
+        if (!tau) {
+            v.resize(0);
+            return;
+        }
+        if (v.size() != nu)
+            v.resize(nu);
+        for (int i = 0; i < nu; ++i)
+            v[i] = tau[i];
+    }
+
+    int realizeSubsystemDynamicsImpl(const State &s) const override
+    {
+        const MultibodySystem &mbs = getMultibodySystem();
+        const SimbodyMatterSubsystem &matter = mbs.getMatterSubsystem();
+        Vector_<SpatialVec> &F = mbs.updRigidBodyForces(s, Stage::Dynamics);
+        Vector &f = mbs.updMobilityForces(s, Stage::Dynamics);
+        for (int i = 1; i < matter.getNumBodies(); ++i) {
+            const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
+            const Vec3 fi = mass_[(size_t)i] * g_;
+            F[i] += SpatialVec((X.R() * com_[(size_t)i]) % fi, fi);
+        }
+        const Vector &applied = Value<Vector>::downcast(getDiscreteVariable(s, appliedIx_)).get();
+        if (applied.size() == f.size())
+            f += applied;
+        callback(s, f);
+        return 0;
+    }
+
+private:
+    static void callback(const State &s, Vector &mobilityForces)
     {
         IntegContext *c = tls_integ;
         if (!c || !c->fn)
@@ -668,15 +750,19 @@ public:
             throw CallbackStop{rc};
         }
         for (int i = 0; i < nu; ++i) {
-            if (!std::isfinite(c->tau[i])) {
+            if (!std::isfinite(c->tau[(size_t)i])) {
                 c->rc = TLBF_ENUMERIC;
                 c->t_fail = s.getTime();
                 throw CallbackStop{TLBF_ENUMERIC};
             }
-            mobilityForces[i] += c->tau[i];
+            mobilityForces[i] += c->tau[(size_t)i];
         }
     }
-    Real calcPotentialEnergy(const State &) const override { return 0; }
+
+    Vec3 g_;
+    std::vector<double> mass_;
+    std::vector<Vec3> com_;
+    mutable DiscreteVariableIndex appliedIx_;
 };
 
 /* ------------------------------------------------------------ validation */
@@ -974,10 +1060,18 @@ extern "C" int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_i
 namespace {
 int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
 {
-    const Vec3 grav = b->gravity;
-    m->gravity = Force::Gravity(m->forces, m->matter, grav);
-    m->applied = Force::DiscreteForces(m->forces, m->matter);
-    Force::Custom(m->forces, new CallbackForce());
+    {
+        std::vector<double> mass;
+        std::vector<Vec3> com;
+        for (const BodyRec &r : b->bodies) {
+            mass.push_back(r.mass);
+            com.push_back(r.com);
+        }
+        BridgeForces *g = new BridgeForces(b->gravity, std::move(mass), std::move(com));
+        m->forces.adoptSubsystemGuts(g);
+        m->sys.addForceSubsystem(m->forces);
+        m->fg = g;
+    }
     m->names.push_back("ground");
     m->first_q.push_back(0);
     m->body_nq.push_back(0);
@@ -1322,8 +1416,8 @@ extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double 
     if (!g)
         return fail(err, TLBF_EINVAL, "tlbf_sb_gravity: NULL output");
     realize(m, s, Stage::Position);
-    m->matter.multiplyBySystemJacobianTranspose(s->st(), m->gravity.getBodyForces(s->st()),
-                                                s->vec);
+    m->fg->gravityForces(s->st(), s->bodyF);
+    m->matter.multiplyBySystemJacobianTranspose(s->st(), s->bodyF, s->vec);
     for (int i = 0; i < m->nu; ++i)
         g[i] = -s->vec[i];
     return TLBF_OK;
@@ -1400,10 +1494,10 @@ extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
                             tau[i]);
             s->vec[i] = tau[i];
         }
-        m->applied.setAllMobilityForces(s->own, s->vec);
+        m->fg->setApplied(s->own, tau, m->nu);
         s->applied_set = true;
     } else if (s->applied_set) {
-        m->applied.clearAllMobilityForces(s->own);
+        m->fg->setApplied(s->own, nullptr, m->nu);
         s->applied_set = false;
     }
     m->sys.realize(s->own, Stage::Acceleration);
@@ -1442,9 +1536,8 @@ extern "C" int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
     }
     realize(m, s, Stage::Velocity);
     /* residual = M udot + b - J^T F_gravity = M udot + b + g */
-    m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(),
-                                                   m->gravity.getBodyForces(s->st()), s->vec2,
-                                                   s->vec);
+    m->fg->gravityForces(s->st(), s->bodyF);
+    m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(), s->bodyF, s->vec2, s->vec);
     for (int i = 0; i < m->nu; ++i)
         tau[i] = s->vec[i];
     return TLBF_OK;
@@ -1589,7 +1682,7 @@ extern "C" int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *
     }
     if (potential) {
         realize(m, s, Stage::Position);
-        *potential = m->gravity.getPotentialEnergy(s->st());
+        *potential = m->fg->potential(s->st());
     }
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_energy")
@@ -1603,7 +1696,7 @@ extern "C" int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_stat
     if (rc || (rc = check_writable(s, "tlbf_sb_realize_acceleration", err)))
         return rc;
     if (s->applied_set) {
-        m->applied.clearAllMobilityForces(s->own);
+        m->fg->setApplied(s->own, nullptr, m->nu);
         s->applied_set = false;
     }
     m->sys.realize(s->own, Stage::Acceleration);
@@ -1718,7 +1811,7 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     ni->integ->setReturnEveryInternalStep(false);
     State start = s->own;
     /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
-    m->applied.clearAllMobilityForces(start);
+    m->fg->setApplied(start, nullptr, m->nu);
     try {
         ScopedIntegrator scope(&ni->ctx);
         ni->integ->initialize(start);

@@ -418,15 +418,19 @@ static void test_two_threads_match_serial(void **state)
     run_args par[2] = {{m, 1, {0}, 0}, {m, 0, {0}, 0}};
     run_one(&serial[0]);
     run_one(&serial[1]);
-    pthread_t th[2];
-    for (int i = 0; i < 2; ++i)
-        assert_int_equal(pthread_create(&th[i], NULL, run_one, &par[i]), 0);
-    for (int i = 0; i < 2; ++i)
-        assert_int_equal(pthread_join(th[i], NULL), 0);
-    for (int i = 0; i < 2; ++i) {
-        assert_int_equal(serial[i].rc, 0);
-        assert_int_equal(par[i].rc, 0);
-        assert_memory_equal(serial[i].q_end, par[i].q_end, sizeof(double) * 13);
+    /* Several rounds: Simbody's own GeneralForceSubsystem raced in most
+     * rounds (the bridge therefore has its own force subsystem). */
+    for (int round = 0; round < 4; ++round) {
+        pthread_t th[2];
+        for (int i = 0; i < 2; ++i)
+            assert_int_equal(pthread_create(&th[i], NULL, run_one, &par[i]), 0);
+        for (int i = 0; i < 2; ++i)
+            assert_int_equal(pthread_join(th[i], NULL), 0);
+        for (int i = 0; i < 2; ++i) {
+            assert_int_equal(serial[i].rc, 0);
+            assert_int_equal(par[i].rc, 0);
+            assert_memory_equal(serial[i].q_end, par[i].q_end, sizeof(double) * 13);
+        }
     }
     /* and the force made a difference, so each thread used its own callback */
     assert_true(fabs(serial[0].q_end[0] - serial[1].q_end[0]) > 1e-6);
