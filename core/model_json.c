@@ -1502,7 +1502,7 @@ static json_t *function(wr *w, const tlbf_function *f, int n_args, const char *w
             return json_decref(o), wfail(w, TLBF_EINVAL, "%s: constant function without a value", what);
         put(w, o, "value", num(w, f->c[0], what));
         if (f->n_args != n_args)
-            put(w, o, "n_args", json_real(f->n_args));
+            put(w, o, "n_args", json_integer(f->n_args));
         break;
     case TLBF_FN_LINEAR:
     case TLBF_FN_POLYNOMIAL:
@@ -1715,8 +1715,10 @@ static json_t *write_model(wr *w)
             append(w, pw, wo);
             put(w, wo, "wrap_object", str(w, d->wrap_objects[x->wrap_object].name));
             put(w, wo, "method", str(w, x->method));
-            const double range[2] = {x->range[0], x->range[1]};
-            put(w, wo, "range", nums(w, range, 2, what));
+            json_t *range = json_array();
+            put(w, wo, "range", range);
+            append(w, range, json_integer(x->range[0]));
+            append(w, range, json_integer(x->range[1]));
         }
     }
 
