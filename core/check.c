@@ -131,9 +131,8 @@ static int work_alloc(const tlbf_system *sys, work *w)
         !w->A || !w->rhs || !w->udot || !w->lambda || !w->J || !w->pp || !w->pm || !w->phip ||
         !w->phim || !w->ipiv || !w->bodies)
         return TLBF_ENOMEM;
-    for (int bi = 1; bi < d->n_bodies; ++bi)
-        if (!tlbf_system_body_is_kinematic(sys, bi))
-            w->bodies[w->nbodies++] = bi;
+    for (int bi = 1; bi < d->n_bodies; ++bi) /* kinematic-only bodies included */
+        w->bodies[w->nbodies++] = bi;
     return 0;
 }
 

@@ -62,6 +62,8 @@ struct tlbf_state {
     double *qd, *ud;    /* description-sized scratch (all coordinates) */
     double *w;          /* bridge-ordered scratch: 12 n + n n + nc n + nc */
     double *v;          /* system-ordered scratch: n */
+    double *D;          /* n_coords x n: d q_desc / d q_sys (kinematic Jacobians) */
+    double *J6;         /* 6 x n */
 };
 
 /* ------------------------------------------------------------ small helpers */
@@ -1027,10 +1029,12 @@ static int state_alloc(const tlbf_system *sys, tlbf_state **st, tlbf_error *err)
         s->ud = calloc(nd, sizeof(double));
         s->w = calloc(12 * n + n * n + nc * n + nc + 8, sizeof(double));
         s->v = calloc(n + 1, sizeof(double));
+        s->D = calloc((nd + 1) * (n + 1), sizeof(double));
+        s->J6 = calloc(6 * n + 6, sizeof(double));
     }
-    if (!s || !s->qd || !s->ud || !s->w || !s->v) {
+    if (!s || !s->qd || !s->ud || !s->w || !s->v || !s->D || !s->J6) {
         if (s) {
-            free(s->qd), free(s->ud), free(s->w), free(s->v);
+            free(s->qd), free(s->ud), free(s->w), free(s->v), free(s->D), free(s->J6);
             free(s);
         }
         return tlbf_error_set(err, TLBF_ENOMEM, "out of memory allocating a state");
@@ -1049,6 +1053,8 @@ void tlbf_state_free(tlbf_state *st)
     free(st->ud);
     free(st->w);
     free(st->v);
+    free(st->D);
+    free(st->J6);
     free(st);
 }
 
@@ -1335,12 +1341,205 @@ static int check_body(const tlbf_system *sys, int body, const char *what, int al
     return 0;
 }
 
+/* The six axes of a description joint as (direction in F, value, partial
+ * derivatives with respect to description coordinates): custom joints from
+ * their functions, the others as identity functions of their coordinates
+ * (PIN z; UNIVERSAL x, y; GIMBAL/BALL x, y, z; FREE adds translations). */
+typedef struct axis_eval {
+    double dir[3];
+    double value;
+    int n;
+    int coord[6];
+    double dvalue[6];
+} axis_eval;
+
+static void joint_axes(const tlbf_joint_desc *j, const double *qd, axis_eval ax[6])
+{
+    memset(ax, 0, 6 * sizeof *ax);
+    for (int a = 0; a < 6; ++a)
+        ax[a].dir[a % 3] = 1.0;
+    if (j->type == TLBF_JOINT_CUSTOM) {
+        for (int a = 0; a < 6; ++a) {
+            const tlbf_axis_desc *da = &j->axes[a];
+            double k[3];
+            if (!normalize3(da->axis, k))
+                memcpy(ax[a].dir, k, sizeof k);
+            if (da->function.type == TLBF_FN_CONSTANT && !da->function.c)
+                continue;
+            double x[6];
+            for (int m = 0; m < da->n_coords; ++m)
+                x[m] = qd[da->coords[m]];
+            ax[a].value = tlbf_function_value(&da->function, x);
+            ax[a].n = da->n_coords;
+            for (int m = 0; m < da->n_coords; ++m) {
+                ax[a].coord[m] = da->coords[m];
+                ax[a].dvalue[m] = tlbf_function_derivative(&da->function, x, 1, &m);
+            }
+        }
+        return;
+    }
+    int slots[6], ns = 0;
+    switch (j->type) {
+    case TLBF_JOINT_PIN: slots[ns++] = 2; break;
+    case TLBF_JOINT_UNIVERSAL: slots[ns++] = 0, slots[ns++] = 1; break;
+    case TLBF_JOINT_GIMBAL:
+    case TLBF_JOINT_BALL: slots[ns++] = 0, slots[ns++] = 1, slots[ns++] = 2; break;
+    case TLBF_JOINT_FREE:
+        for (int a = 0; a < 6; ++a)
+            slots[ns++] = a;
+        break;
+    default: break;
+    }
+    for (int k = 0; k < ns && k < j->n_coords; ++k) {
+        axis_eval *e = &ax[slots[k]];
+        e->value = qd[j->coords[k]];
+        e->n = 1;
+        e->coord[0] = j->coords[k];
+        e->dvalue[0] = 1.0;
+    }
+}
+
+/* st->D = d q_desc / d q_sys (n_coords x n, column-major): unit rows for
+ * system coordinates, zero for locked ones, the chain rule through the
+ * couplings for dependent ones (st->qd must be filled). */
+static void fill_D(const tlbf_system *sys, tlbf_state *st)
+{
+    const tlbf_model_desc *d = &sys->desc;
+    int nd = d->n_coords, n = sys->n;
+    memset(st->D, 0, (size_t)nd * n * sizeof *st->D);
+    for (int i = 0; i < n; ++i)
+        st->D[sys->sys_to_desc[i] + (size_t)nd * i] = 1.0;
+    for (int k = 0; k < sys->n_assemble; ++k) {
+        const tlbf_coupling_desc *cp = &d->couplings[sys->assemble_order[k]];
+        double x[6];
+        for (int a = 0; a < cp->n_independent; ++a)
+            x[a] = st->qd[cp->independent[a]];
+        for (int i = 0; i < n; ++i)
+            st->D[cp->dependent + (size_t)nd * i] = 0.0;
+        for (int a = 0; a < cp->n_independent; ++a) {
+            double df = tlbf_function_derivative(&cp->function, x, 1, &a);
+            for (int i = 0; i < n; ++i)
+                st->D[cp->dependent + (size_t)nd * i] += df * st->D[cp->independent[a] + (size_t)nd * i];
+        }
+    }
+}
+
+/* Frame Jacobian (6 x n, angular rows first, system order) of a station on a
+ * kinematic-only body: the first dynamic ancestor's frame Jacobian at the
+ * coinciding point, plus each kinematic joint's contribution
+ * Omega = R_GF w, V = R_GF pdot + Omega x (p - o_M), where
+ * w = sum_a w_a df_a/dq (w_1 = a1, w_2 = R1 a2, w_3 = R1 R2 a3: Simbody's
+ * R_FM = R1 R2 R3) and pdot = sum_a a_a df_a/dq (a = 4..6). */
+static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int body,
+                                    const double station[3], double *J, tlbf_error *err)
+{
+    const tlbf_model_desc *d = &sys->desc;
+    int n = sys->n, nd = d->n_coords;
+    int chain[64], nch = 0;
+    for (int b = body; b > 0 && sys->body_to_sb[b] < 0; b = d->joints[sys->body_joint[b]].parent) {
+        if (nch == 64)
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "body '%s': more than 64 nested kinematic-only bodies",
+                                  d->bodies[body].name);
+        chain[nch++] = b;
+    }
+    int anc = d->joints[sys->body_joint[chain[nch - 1]]].parent;
+    fill_desc(sys, st, 0);
+    fill_D(sys, st);
+    /* poses down the chain: F_l and M_l frames in ground */
+    tlbf_sb_transform XA, X, XF[64], XM[64];
+    int rc = tlbf_sb_body_pose(sys->sb, st->sb, sys->body_to_sb[anc], &XA, err);
+    if (rc)
+        return rc;
+    X = XA;
+    for (int l = nch - 1; l >= 0; --l) {
+        const tlbf_joint_desc *j = &d->joints[sys->body_joint[chain[l]]];
+        tlbf_sb_transform T, XMB;
+        frame_to_transform(&j->in_parent, &T);
+        transform_mul(&X, &T, &XF[l]);
+        joint_X_FM(j, st->qd, &T);
+        transform_mul(&XF[l], &T, &XM[l]);
+        frame_to_transform(&j->in_child, &T);
+        transform_inv(&T, &XMB);
+        transform_mul(&XM[l], &XMB, &X);
+    }
+    double pG[3], sA[3], r[3];
+    mat3_vec(X.R, station, pG);
+    for (int k = 0; k < 3; ++k)
+        pG[k] += X.p[k];
+    for (int k = 0; k < 3; ++k)
+        r[k] = pG[k] - XA.p[k];
+    for (int k = 0; k < 3; ++k) /* sA = R_GA^T (pG - p_GA) */
+        sA[k] = XA.R[3 * k] * r[0] + XA.R[3 * k + 1] * r[1] + XA.R[3 * k + 2] * r[2];
+    double *Js = st->w + 6 * (size_t)n;
+    rc = tlbf_sb_frame_jacobian(sys->sb, st->sb, sys->body_to_sb[anc], sA, Js, NULL, err);
+    if (rc)
+        return rc;
+    cols_from_sb(sys, 6, Js, J);
+    for (int l = nch - 1; l >= 0; --l) {
+        const tlbf_joint_desc *j = &d->joints[sys->body_joint[chain[l]]];
+        axis_eval ax[6];
+        joint_axes(j, st->qd, ax);
+        /* w_a in F */
+        double w[3][3], R[9], Racc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+        for (int a = 0; a < 3; ++a) {
+            mat3_vec(Racc, ax[a].dir, w[a]);
+            rotation_about(ax[a].dir, ax[a].value, R);
+            mat3_mul(Racc, R, Racc);
+        }
+        double rel[3];
+        for (int k = 0; k < 3; ++k)
+            rel[k] = pG[k] - XM[l].p[k];
+        for (int i = 0; i < n; ++i) {
+            double om[3] = {0, 0, 0}, pd[3] = {0, 0, 0};
+            for (int a = 0; a < 6; ++a) {
+                double fd = 0;
+                for (int m = 0; m < ax[a].n; ++m)
+                    fd += ax[a].dvalue[m] * st->D[ax[a].coord[m] + (size_t)nd * i];
+                if (fd == 0.0)
+                    continue;
+                for (int k = 0; k < 3; ++k) {
+                    if (a < 3)
+                        om[k] += w[a][k] * fd;
+                    else
+                        pd[k] += ax[a].dir[k] * fd;
+                }
+            }
+            double Om[3], V[3];
+            mat3_vec(XF[l].R, om, Om);
+            mat3_vec(XF[l].R, pd, V);
+            V[0] += Om[1] * rel[2] - Om[2] * rel[1];
+            V[1] += Om[2] * rel[0] - Om[0] * rel[2];
+            V[2] += Om[0] * rel[1] - Om[1] * rel[0];
+            for (int k = 0; k < 3; ++k) {
+                J[k + 6 * (size_t)i] += Om[k];
+                J[3 + k + 6 * (size_t)i] += V[k];
+            }
+        }
+    }
+    return 0;
+}
+
 int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
                           double *J, double *Jdot_u, tlbf_error *err)
 {
-    int rc = check_body(sys, body, "tlbf_station_jacobian", 0, err);
+    int rc = check_body(sys, body, "tlbf_station_jacobian", 1, err);
     if (rc)
         return rc;
+    if (sys->body_to_sb[body] < 0) {
+        if (Jdot_u)
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "tlbf_station_jacobian: body '%s' is kinematic-only (a massless "
+                                  "body moved by couplings): its Jacobian is available, its bias "
+                                  "Jdot*u is not (pass NULL)",
+                                  sys->desc.bodies[body].name);
+        if (!J)
+            return 0;
+        rc = kinematic_frame_jacobian(sys, st, body, station, st->J6, err);
+        for (int i = 0; !rc && i < sys->n; ++i)
+            memcpy(J + 3 * (size_t)i, st->J6 + 6 * (size_t)i + 3, 3 * sizeof *J);
+        return rc;
+    }
     double *Js = st->w + 6 * (size_t)sys->n;
     rc = tlbf_sb_station_jacobian(sys->sb, st->sb, sys->body_to_sb[body], station, J ? Js : NULL,
                                   Jdot_u, err);
@@ -1352,9 +1551,18 @@ int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, cons
 int tlbf_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
                         double *J, double *Jdot_u, tlbf_error *err)
 {
-    int rc = check_body(sys, body, "tlbf_frame_jacobian", 0, err);
+    int rc = check_body(sys, body, "tlbf_frame_jacobian", 1, err);
     if (rc)
         return rc;
+    if (sys->body_to_sb[body] < 0) {
+        if (Jdot_u)
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "tlbf_frame_jacobian: body '%s' is kinematic-only (a massless "
+                                  "body moved by couplings): its Jacobian is available, its bias "
+                                  "Jdot*u is not (pass NULL)",
+                                  sys->desc.bodies[body].name);
+        return J ? kinematic_frame_jacobian(sys, st, body, station, J, err) : 0;
+    }
     double *Js = st->w + 6 * (size_t)sys->n;
     rc = tlbf_sb_frame_jacobian(sys->sb, st->sb, sys->body_to_sb[body], station, J ? Js : NULL,
                                 Jdot_u, err);

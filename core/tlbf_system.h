@@ -51,7 +51,8 @@ int tlbf_system_coordinate_is_dependent(const tlbf_system *sys, int i);
 int tlbf_system_constraint_coupling(const tlbf_system *sys, int row);
 /* Kinematic-only bodies (docs/system.md): massless bodies moved only by
  * couplings (OpenSim's moving muscle points), left out of the dynamics. Their
- * poses and station positions are available; Jacobians are not. */
+ * poses, station positions and station/frame Jacobians are available; the
+ * Jacobian bias Jdot*u is not (pass NULL). */
 int tlbf_system_body_is_kinematic(const tlbf_system *sys, int body);
 int tlbf_system_n_kinematic_bodies(const tlbf_system *sys);
 

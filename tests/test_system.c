@@ -421,8 +421,9 @@ static void coupled_chain(tlbf_model_desc *d, int with_point)
         d->joints[j].in_parent.translation[0] = 0.05;
         int tx = tlbf_model_add_coordinate(d, "pt_tx", j, TLBF_MOTION_TRANSLATIONAL, &err);
         int ty = tlbf_model_add_coordinate(d, "pt_ty", j, TLBF_MOTION_TRANSLATIONAL, &err);
+        int rz = tlbf_model_add_coordinate(d, "pt_rz", j, TLBF_MOTION_ROTATIONAL, &err);
         tlbf_joint_desc *jd = &d->joints[j];
-        set_axis(jd, 0, 1, 0, 0, -1, 0, 0);
+        set_axis(jd, 0, 0.2, 0.3, 1.0, rz, 1, 0);
         set_axis(jd, 1, 0, 1, 0, -1, 0, 0);
         set_axis(jd, 2, 0, 0, 1, -1, 0, 0);
         set_axis(jd, 3, 1, 0, 0, tx, 1, 0);
@@ -440,6 +441,12 @@ static void coupled_chain(tlbf_model_desc *d, int with_point)
         d->couplings[cy].independent[0] = 3; /* q4 */
         const double ex[] = {-2, 0, 2}, ey[] = {-0.01, 0.0, 0.03};
         make_spline(&d->couplings[cy].function, 3, ex, ey);
+        int cr = tlbf_model_add_coupling(d, "rz", &err);
+        d->couplings[cr].dependent = rz;
+        d->couplings[cr].n_independent = 1;
+        d->couplings[cr].independent[0] = 0;
+        const double rx[] = {-2, 0, 2}, ry[] = {-0.5, 0.1, 0.9};
+        make_spline(&d->couplings[cr].function, 3, rx, ry);
     }
 }
 
@@ -617,12 +624,59 @@ static void test_kinematic_only_body(void **state)
     for (int i = 0; i < 3; ++i)
         assert_true(fabs(got[i] - want[i]) < 1e-15);
     /* all description coordinates, including the kinematic ones */
-    double qd[6];
+    double qd[7];
     OK(tlbf_state_desc_q(s, st, qd, NULL));
     assert_true(fabs(qd[4] - tx) < 1e-16 && fabs(qd[5] - ty) < 1e-16);
-    /* no Jacobian for it, with a message naming it */
-    double J[12];
-    assert_int_equal(tlbf_station_jacobian(s, st, pt, zero, J, NULL, &err), TLBF_EUNSUPPORTED);
+    /* its frame Jacobian against central differences of the pose (the
+     * kinematic coordinates follow the couplings) */
+    const double stn[3] = {0.03, -0.02, 0.05};
+    double J6[24], J3[12], q0[4];
+    OK(tlbf_frame_jacobian(s, st, pt, stn, J6, NULL, &err));
+    OK(tlbf_station_jacobian(s, st, pt, stn, J3, NULL, &err));
+    tlbf_state_get_q(s, st, q0);
+    double maxerr = 0, maxang = 0;
+    for (int i = 0; i < 4; ++i) {
+        const double h = 1e-6;
+        double qp[4], pp[3], pm[3];
+        tlbf_sb_transform Xp, Xm;
+        memcpy(qp, q0, sizeof qp);
+        qp[i] += h;
+        OK(tlbf_state_set_q(s, st, qp, &err));
+        OK(tlbf_station_position(s, st, pt, stn, pp, &err));
+        OK(tlbf_body_pose(s, st, pt, &Xp, &err));
+        qp[i] -= 2 * h;
+        OK(tlbf_state_set_q(s, st, qp, &err));
+        OK(tlbf_station_position(s, st, pt, stn, pm, &err));
+        OK(tlbf_body_pose(s, st, pt, &Xm, &err));
+        /* angular: vee((R+ - R-)/2h R^T) with R = (R+ + R-)/2 */
+        double dR[9], Rm[9], W[9];
+        for (int k = 0; k < 9; ++k) {
+            dR[k] = (Xp.R[k] - Xm.R[k]) / (2 * h);
+            Rm[k] = 0.5 * (Xp.R[k] + Xm.R[k]);
+        }
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) {
+                W[r + 3 * c] = 0;
+                for (int k = 0; k < 3; ++k)
+                    W[r + 3 * c] += dR[r + 3 * k] * Rm[c + 3 * k];
+            }
+        double w_fd[3] = {0.5 * (W[2 + 3 * 1] - W[1 + 3 * 2]), 0.5 * (W[0 + 3 * 2] - W[2 + 3 * 0]),
+                          0.5 * (W[1 + 3 * 0] - W[0 + 3 * 1])};
+        for (int k = 0; k < 3; ++k) {
+            double v_fd = (pp[k] - pm[k]) / (2 * h);
+            maxerr = fmax(maxerr, fabs(J6[3 + k + 6 * i] - v_fd));
+            maxerr = fmax(maxerr, fabs(J3[k + 3 * i] - v_fd));
+            maxang = fmax(maxang, fabs(J6[k + 6 * i] - w_fd[k]));
+        }
+    }
+    print_message("kinematic-only body Jacobian vs FD: linear %.3g angular %.3g\n", maxerr, maxang);
+    assert_true(maxerr < 1e-8 && maxang < 1e-8);
+    /* the rotation is coupled to q1: its column is not zero */
+    assert_true(fabs(J6[2]) > 0.1);
+    OK(tlbf_state_set_q(s, st, q0, &err));
+    /* no bias for it, with a message naming it */
+    double Jd[3];
+    assert_int_equal(tlbf_station_jacobian(s, st, pt, zero, J3, Jd, &err), TLBF_EUNSUPPORTED);
     assert_non_null(strstr(err.message, "'pt'"));
     tlbf_state_free(st);
     tlbf_system_free(s);
