@@ -359,8 +359,9 @@ static int get_array(osim_ctx *c, xmlNodePtr p, double **out, int *n)
     }
     for (int i = 0; i < k; ++i) {
         if (!isfinite(v[i])) {
+            double bad = v[i];
             free(v);
-            return fail(c, p, TLBF_ENUMERIC, "<%s>: %g is not a finite number", tag(p), v[i]);
+            return fail(c, p, TLBF_ENUMERIC, "<%s>: %g is not a finite number", tag(p), bad);
         }
     }
     *out = v;
