@@ -120,7 +120,8 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
         rc = write_row(&w, sys, st, qd, ud, row, &err);
     long n_out = (long)ceil(so->duration / so->interval - 1e-9);
     for (long k = 1; !rc && k <= n_out; ++k) {
-        double t = k == n_out ? so->duration : k * so->interval;
+        /* round to 1e-12 s so 3 x 0.01 is written as 0.03 */
+        double t = k == n_out ? so->duration : round(k * so->interval * 1e12) / 1e12;
         rc = tlbf_integrator_step_to(it, t, &err);
         if (!rc)
             rc = write_row(&w, sys, st, qd, ud, row, &err);
