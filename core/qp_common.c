@@ -328,6 +328,8 @@ int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err)
     e->V = qp_calloc((size_t)(mc + 1) * (mc + 1), sizeof(double), err);
     e->ev = qp_calloc((size_t)big + mc + 1, sizeof(double), err);
     e->iwork = qp_calloc(64 * ((size_t)big + 8), sizeof(int), err);
+    e->r1 = qp_calloc((size_t)n + 1, sizeof(double), err);
+    e->r2 = qp_calloc((size_t)mc + 1, sizeof(double), err);
     size_t vb = (size_t)big + 1;
     e->q = qp_calloc(vb, sizeof(double), err);
     e->hq = qp_calloc(vb, sizeof(double), err);
@@ -341,7 +343,7 @@ int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err)
     e->lwork = qp_calloc((size_t)e->lwork_n, sizeof(double), err);
     if (!e->free_idx || !e->rowk || !e->W || !e->C || !e->Y || !e->L || !e->S || !e->V ||
         !e->ev || !e->q || !e->hq || !e->d || !e->nu || !e->hx || !e->xw || !e->p || !e->xb ||
-        !e->lwork || !e->iwork) {
+        !e->lwork || !e->iwork || !e->r1 || !e->r2) {
         qp_eqp_free(e);
         return TLBF_ENOMEM;
     }
@@ -369,6 +371,8 @@ void qp_eqp_free(qp_eqp *e)
     free(e->xb);
     free(e->lwork);
     free(e->iwork);
+    free(e->r1);
+    free(e->r2);
     memset(e, 0, sizeof *e);
 }
 
@@ -507,6 +511,43 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         for (int r = 0; r < mc; ++r)
             v += e->Y[c + (size_t)r * n] * e->nu[r];
         x[e->free_idx[c]] = v;
+    }
+    /* one step of iterative refinement on the KKT system
+     *   H_FF x_F - C_F^T nu = -q,  C_F x_F = d
+     * (the range-space solve squares the conditioning of C_F) */
+    if (mc > 0 && nf > 0) {
+        double *e1 = e->r1, *e2 = e->r2;
+        for (int c = 0; c < nf; ++c) {
+            double v = -e->q[c];
+            if (p->H) {
+                for (int c2 = 0; c2 < nf; ++c2)
+                    v -= p->H[e->free_idx[c] + (size_t)e->free_idx[c2] * p->ldh] * x[e->free_idx[c2]];
+            } else
+                v -= x[e->free_idx[c]];
+            for (int r = 0; r < mc; ++r)
+                v += e->C[r + (size_t)c * ldc] * e->nu[r];
+            e1[c] = v;
+        }
+        if (p->H)
+            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nf, 1, e->L, nf, e1, nf);
+        for (int r = 0; r < mc; ++r) {
+            double v = e->d[r], w2 = 0.0;
+            for (int c = 0; c < nf; ++c) {
+                v -= e->C[r + (size_t)c * ldc] * x[e->free_idx[c]];
+                w2 += e->C[r + (size_t)c * ldc] * e1[c];
+            }
+            e2[r] = v - w2;
+        }
+        if (solve_psd(e, mc, e2) == 0) {
+            for (int c = 0; c < nf; ++c) {
+                double v = e1[c];
+                for (int r = 0; r < mc; ++r)
+                    v += e->Y[c + (size_t)r * n] * e2[r];
+                x[e->free_idx[c]] += v;
+            }
+            for (int r = 0; r < mc; ++r)
+                e->nu[r] += e2[r];
+        }
     }
     /* multipliers */
     clear_multipliers(s);

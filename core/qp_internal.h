@@ -119,6 +119,7 @@ typedef struct qp_eqp {
     double *lwork;
     int lwork_n;
     int *iwork;
+    double *r1, *r2;         /* refinement residuals: n, me + mi */
 } qp_eqp;
 
 int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err);

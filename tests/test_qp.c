@@ -1,0 +1,592 @@
+/* test_qp.c - the QP layer: closed-form solutions, KKT certificates and
+ * multipliers on random instances for every solver (against the reference
+ * solver and finite differences of the optimal value), infeasibility,
+ * degenerate columns, warm starts, the literal variant and the reserve
+ * fallback. */
+#include "tlbf_test_util.h"
+#include "tlbf_qp.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const tlbf_qp_solver ALL[4] = {TLBF_QP_SPHERE, TLBF_QP_SPHERE_LITERAL, TLBF_QP_ACTIVE_SET,
+                                      TLBF_QP_IPOPT};
+/* exact solvers: sphere (polished) and the reference */
+static const tlbf_qp_solver EXACT[2] = {TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET};
+
+static double tol_of(tlbf_qp_solver s) { return s == TLBF_QP_IPOPT ? 1e-6 : 1e-9; }
+
+/* deterministic uniform numbers for the tests (independent of the generator) */
+static unsigned long long rng_state = 88172645463325252ULL;
+static double urand(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) / 9007199254740992.0;
+}
+
+static int solve(tlbf_qp_solver solver, const tlbf_qp_problem *p, const tlbf_qp_options *o,
+                 tlbf_qp_solution *s)
+{
+    tlbf_error err = {0};
+    int rc = tlbf_qp_solution_alloc(s, p->n, p->m_ineq, p->m_eq, &err);
+    assert_int_equal(rc, 0);
+    return tlbf_qp_solve_once(solver, p, o, s, &err);
+}
+
+/* -------------------------------------------------------- closed forms */
+
+static void test_unconstrained_inside_box(void **state)
+{
+    (void)state;
+    /* H diagonal, x* = -H^{-1} f inside the box: the answer is x*, all l = 0 */
+    double H[9] = {2, 0, 0, 0, 4, 0, 0, 0, 8}, xs[3] = {0.3, -0.2, 0.5}, f[3], lb[3], ub[3];
+    for (int j = 0; j < 3; ++j) {
+        f[j] = -H[j * 4] * xs[j];
+        lb[j] = -1;
+        ub[j] = 1;
+    }
+    tlbf_qp_problem p = {.n = 3, .H = H, .ldh = 3, .f = f, .lb = lb, .ub = ub, .lda = 1, .ldaeq = 1};
+    for (int k = 0; k < 4; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(ALL[k], &p, NULL, &s), 0);
+        for (int j = 0; j < 3; ++j) {
+            assert_true(fabs(s.x[j] - xs[j]) < 1e2 * tol_of(ALL[k]));
+            assert_true(fabs(s.lambda_lower[j]) < 1e2 * tol_of(ALL[k]));
+            assert_true(fabs(s.lambda_upper[j]) < 1e2 * tol_of(ALL[k]));
+        }
+        assert_true(tlbf_qp_kkt_max(&s.kkt) < tol_of(ALL[k]));
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_every_bound_active(void **state)
+{
+    (void)state;
+    /* H = I, f = -(5, 6, 7, ...) pushes every x_j to ub_j; l_up = -(ub + f) */
+    enum { N = 6 };
+    double f[N], lb[N], ub[N];
+    for (int j = 0; j < N; ++j) {
+        f[j] = j % 2 ? -(5.0 + j) : 4.0 + j; /* odd: to ub, even: to lb */
+        lb[j] = -0.5 - 0.1 * j;
+        ub[j] = 0.25 + 0.1 * j;
+    }
+    tlbf_qp_problem p = {.n = N, .f = f, .lb = lb, .ub = ub, .lda = 1, .ldaeq = 1, .ldh = N};
+    for (int k = 0; k < 4; ++k) {
+        if (ALL[k] == TLBF_QP_SPHERE_LITERAL)
+            continue; /* no polish: it ends near the vertex, not on it (test_literal_variant) */
+        tlbf_qp_solution s;
+        assert_int_equal(solve(ALL[k], &p, NULL, &s), 0);
+        double t = 1e2 * tol_of(ALL[k]);
+        for (int j = 0; j < N; ++j) {
+            if (j % 2) {
+                assert_true(fabs(s.x[j] - ub[j]) < t);
+                assert_true(fabs(s.lambda_upper[j] - (-(ub[j] + f[j]))) < t * 10);
+                assert_true(fabs(s.lambda_lower[j]) < t);
+            } else {
+                assert_true(fabs(s.x[j] - lb[j]) < t);
+                assert_true(fabs(s.lambda_lower[j] - (lb[j] + f[j])) < t * 10);
+                assert_true(fabs(s.lambda_upper[j]) < t);
+            }
+        }
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_single_equality_closed_form(void **state)
+{
+    (void)state;
+    /* min 1/2 ||x||^2 s.t. a^T x = c: x = a c / ||a||^2, l_eq = -c / ||a||^2 */
+    enum { N = 5 };
+    double a[N] = {1.0, -2.0, 0.5, 3.0, 0.0}, c = 0.7, lb[N], ub[N];
+    double aa = 0.0;
+    for (int j = 0; j < N; ++j) {
+        aa += a[j] * a[j];
+        lb[j] = -10;
+        ub[j] = 10;
+    }
+    tlbf_qp_problem p = {.n = N, .m_eq = 1, .Aeq = a, .ldaeq = 1, .beq = &c, .lb = lb, .ub = ub,
+                         .lda = 1, .ldh = N};
+    for (int k = 0; k < 4; ++k) {
+        tlbf_qp_solution s;
+        int rc = solve(ALL[k], &p, NULL, &s);
+        if (ALL[k] == TLBF_QP_SPHERE_LITERAL) {
+            /* the slab |a^T x - c| <= eps ||a|| holds; x is within eps of the answer */
+            assert_true(rc == 0 || rc == TLBF_EMAXITER);
+            for (int j = 0; j < N; ++j)
+                assert_true(fabs(s.x[j] - a[j] * c / aa) < 2e-3);
+            tlbf_qp_solution_free(&s);
+            continue;
+        }
+        assert_int_equal(rc, 0);
+        double t = 1e2 * tol_of(ALL[k]);
+        for (int j = 0; j < N; ++j)
+            assert_true(fabs(s.x[j] - a[j] * c / aa) < t);
+        assert_true(fabs(s.lambda_eq[0] + c / aa) < t * 10);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_quadprog_example(void **state)
+{
+    (void)state;
+    /* MATLAB's quadprog documentation example (linear inequalities): x = (2/3, 4/3),
+     * objective -8.2222, lambda.ineqlin = (3.1111, 0.4444, 0) */
+    const char *path = tlbf_test_source("tests/data/qp/simple.json");
+    tlbf_qp_owned o;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_qp_read_json(path, &o, &err), 0);
+    for (int k = 0; k < 4; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(ALL[k], &o.p, NULL, &s), 0);
+        double t = 1e3 * tol_of(ALL[k]);
+        assert_true(fabs(s.x[0] - 2.0 / 3.0) < t);
+        assert_true(fabs(s.x[1] - 4.0 / 3.0) < t);
+        assert_true(fabs(s.objective + 74.0 / 9.0) < t);
+        assert_true(fabs(s.lambda_ineq[0] - 28.0 / 9.0) < t);
+        assert_true(fabs(s.lambda_ineq[1] - 4.0 / 9.0) < t);
+        assert_true(fabs(s.lambda_ineq[2]) < t);
+        tlbf_qp_solution_free(&s);
+    }
+    tlbf_qp_owned_free(&o);
+}
+
+/* -------------------------------------------------------- random instances */
+
+/* a random strictly convex QP with every constraint type and a known feasible point */
+typedef struct rq {
+    int n, mi, me;
+    double H[64], f[8], A[32], b[4], Aeq[16], beq[2], lb[8], ub[8];
+    tlbf_qp_problem p;
+} rq;
+
+static void random_qp(rq *q)
+{
+    q->n = 8;
+    q->mi = 4;
+    q->me = 2;
+    const int n = 8;
+    double M[64], x0[8];
+    for (int i = 0; i < 64; ++i)
+        M[i] = urand() - 0.5;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double s = (i == j) ? 0.5 : 0.0;
+            for (int k = 0; k < n; ++k)
+                s += M[i + k * n] * M[j + k * n];
+            q->H[i + j * n] = s;
+        }
+    for (int j = 0; j < n; ++j) {
+        q->f[j] = 3.0 * (urand() - 0.5);
+        x0[j] = 0.8 * (urand() - 0.5);
+        q->lb[j] = -0.5;
+        q->ub[j] = 0.5;
+    }
+    for (int i = 0; i < q->mi; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < n; ++j) {
+            q->A[i + j * q->mi] = urand() - 0.5;
+            s += q->A[i + j * q->mi] * x0[j];
+        }
+        q->b[i] = s + 0.05 * urand();
+    }
+    for (int i = 0; i < q->me; ++i) {
+        double s = 0.0;
+        for (int j = 0; j < n; ++j) {
+            q->Aeq[i + j * q->me] = urand() - 0.5;
+            s += q->Aeq[i + j * q->me] * x0[j];
+        }
+        q->beq[i] = s;
+    }
+    tlbf_qp_problem p = {.n = n, .m_ineq = q->mi, .m_eq = q->me, .H = q->H, .ldh = n, .f = q->f,
+                         .A = q->A, .lda = q->mi, .b = q->b, .Aeq = q->Aeq, .ldaeq = q->me,
+                         .beq = q->beq, .lb = q->lb, .ub = q->ub};
+    q->p = p;
+}
+
+static void test_random_general_all_solvers(void **state)
+{
+    (void)state;
+    for (int inst = 0; inst < 25; ++inst) {
+        rq q;
+        random_qp(&q);
+        tlbf_qp_solution ref;
+        assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &q.p, NULL, &ref), 0);
+        assert_true(tlbf_qp_kkt_max(&ref.kkt) < 1e-9);
+        for (int k = 0; k < 4; ++k) {
+            if (ALL[k] == TLBF_QP_SPHERE_LITERAL || ALL[k] == TLBF_QP_ACTIVE_SET)
+                continue;
+            tlbf_qp_solution s;
+            assert_int_equal(solve(ALL[k], &q.p, NULL, &s), 0);
+            double t = tol_of(ALL[k]);
+            assert_true(tlbf_qp_kkt_max(&s.kkt) < t);
+            assert_true(fabs(s.objective - ref.objective) < t * fmax(1.0, fabs(ref.objective)));
+            /* multipliers are unique here (generic instance): compare to the reference */
+            double sc = 1e3 * t;
+            for (int i = 0; i < q.mi; ++i)
+                assert_true(fabs(s.lambda_ineq[i] - ref.lambda_ineq[i]) < sc);
+            for (int i = 0; i < q.me; ++i)
+                assert_true(fabs(s.lambda_eq[i] - ref.lambda_eq[i]) < sc);
+            for (int j = 0; j < q.n; ++j) {
+                assert_true(fabs(s.lambda_lower[j] - ref.lambda_lower[j]) < sc);
+                assert_true(fabs(s.lambda_upper[j] - ref.lambda_upper[j]) < sc);
+            }
+            tlbf_qp_solution_free(&s);
+        }
+        tlbf_qp_solution_free(&ref);
+    }
+}
+
+static void test_multipliers_are_sensitivities(void **state)
+{
+    (void)state;
+    /* quadprog's convention: d z* / d beq_k = -lambda_eq_k, d z* / d b_i = -lambda_ineq_i
+     * (central differences of the optimal value, an independent reference) */
+    rq q;
+    random_qp(&q);
+    for (int k = 0; k < 2; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(EXACT[k], &q.p, NULL, &s), 0);
+        const double h = 1e-6;
+        for (int i = 0; i < q.me; ++i) {
+            double save = q.beq[i], zp, zm;
+            tlbf_qp_solution t;
+            q.beq[i] = save + h;
+            assert_int_equal(solve(EXACT[k], &q.p, NULL, &t), 0);
+            zp = t.objective;
+            tlbf_qp_solution_free(&t);
+            q.beq[i] = save - h;
+            assert_int_equal(solve(EXACT[k], &q.p, NULL, &t), 0);
+            zm = t.objective;
+            tlbf_qp_solution_free(&t);
+            q.beq[i] = save;
+            assert_true(fabs((zp - zm) / (2 * h) + s.lambda_eq[i]) < 1e-6);
+        }
+        for (int i = 0; i < q.mi; ++i) {
+            double save = q.b[i], zp, zm;
+            tlbf_qp_solution t;
+            q.b[i] = save + h;
+            assert_int_equal(solve(EXACT[k], &q.p, NULL, &t), 0);
+            zp = t.objective;
+            tlbf_qp_solution_free(&t);
+            q.b[i] = save - h;
+            assert_int_equal(solve(EXACT[k], &q.p, NULL, &t), 0);
+            zm = t.objective;
+            tlbf_qp_solution_free(&t);
+            q.b[i] = save;
+            assert_true(fabs((zp - zm) / (2 * h) + s.lambda_ineq[i]) < 1e-6);
+        }
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_random_effort_qps(void **state)
+{
+    (void)state;
+    /* generated static-optimization QPs: exact solvers agree to 1e-9 and pass KKT;
+     * Ipopt to its tolerance */
+    const int sizes[3][2] = {{6, 2}, {20, 3}, {30, 7}};
+    for (int z = 0; z < 3; ++z)
+        for (int i = 0; i < 16; ++i) {
+            tlbf_qp_family fam = (tlbf_qp_family)(i % 4); /* all feasible families */
+            tlbf_qp_effort e;
+            tlbf_error err = {0};
+            assert_int_equal(tlbf_qp_effort_generate(&e, sizes[z][0], sizes[z][1], fam, 100 + i, &err), 0);
+            tlbf_qp_solution ref, s;
+            assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &e.p, NULL, &ref), 0);
+            assert_true(tlbf_qp_kkt_max(&ref.kkt) < 1e-9);
+            assert_int_equal(solve(TLBF_QP_SPHERE, &e.p, NULL, &s), 0);
+            assert_true(tlbf_qp_kkt_max(&s.kkt) < 1e-9);
+            assert_true(fabs(s.objective - ref.objective) <= 1e-9 * fabs(ref.objective));
+            tlbf_qp_solution_free(&s);
+            if (i < 3) {
+                assert_int_equal(solve(TLBF_QP_IPOPT, &e.p, NULL, &s), 0);
+                assert_true(tlbf_qp_kkt_max(&s.kkt) < 1e-5);
+                assert_true(fabs(s.objective - ref.objective) <= 1e-5 * fabs(ref.objective));
+                tlbf_qp_solution_free(&s);
+            }
+            tlbf_qp_solution_free(&ref);
+            tlbf_qp_effort_free(&e);
+        }
+}
+
+/* -------------------------------------------------------- infeasible and degenerate */
+
+static void test_infeasible_detected(void **state)
+{
+    (void)state;
+    for (int i = 0; i < 6; ++i) {
+        tlbf_qp_effort e;
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_effort_generate(&e, 12 + 4 * i, 1 + i % 3, TLBF_QPF_INFEASIBLE,
+                                                 500 + i, &err), 0);
+        assert_int_equal(e.expected_feasible, 0);
+        for (int k = 0; k < 4; ++k) {
+            tlbf_qp_solution s;
+            int rc = solve(ALL[k], &e.p, NULL, &s);
+            assert_int_equal(rc, TLBF_EINFEASIBLE);
+            assert_int_equal(s.status, TLBF_QP_INFEASIBLE);
+            tlbf_qp_solution_free(&s);
+        }
+        tlbf_qp_effort_free(&e);
+    }
+    /* a hand-made one: two muscles give at most 3, 5 asked */
+    double Aeq[2] = {1, 2}, beq = 5, lb[2] = {0, 0}, ub[2] = {1, 1};
+    tlbf_qp_problem p = {.n = 2, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = &beq, .lb = lb, .ub = ub,
+                         .lda = 1, .ldh = 2};
+    for (int k = 0; k < 4; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(ALL[k], &p, NULL, &s), TLBF_EINFEASIBLE);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_degenerate_columns(void **state)
+{
+    (void)state;
+    /* B^T with duplicate columns (0 and 1 equal, 2 and 5 equal) and a zero column
+     * (3): the strictly convex optimum gives duplicates equal activations and the
+     * zero column none */
+    enum { R = 7, K = 2 };
+    double Bt[K * R] = {1.0, 0.2, 1.0, 0.2, -0.5, 0.8, 0.0, 0.0, 0.3, -0.7, -0.5, 0.8, 0.6, 0.6};
+    double tau[K] = {0.9, 0.4}, lb[R], ub[R];
+    for (int j = 0; j < R; ++j) {
+        lb[j] = 0;
+        ub[j] = 1;
+    }
+    tlbf_qp_problem p = {.n = R, .m_eq = K, .Aeq = Bt, .ldaeq = K, .beq = tau, .lb = lb, .ub = ub,
+                         .lda = 1, .ldh = R};
+    tlbf_qp_solution ref;
+    assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &p, NULL, &ref), 0);
+    for (int k = 0; k < 4; ++k) {
+        if (ALL[k] == TLBF_QP_SPHERE_LITERAL)
+            continue;
+        tlbf_qp_solution s;
+        assert_int_equal(solve(ALL[k], &p, NULL, &s), 0);
+        double t = 1e2 * tol_of(ALL[k]);
+        assert_true(fabs(s.x[0] - s.x[1]) < t);
+        assert_true(fabs(s.x[2] - s.x[5]) < t);
+        assert_true(fabs(s.x[3]) < t);
+        assert_true(fabs(s.objective - ref.objective) < t);
+        assert_true(tlbf_qp_kkt_max(&s.kkt) < tol_of(ALL[k]));
+        tlbf_qp_solution_free(&s);
+    }
+    tlbf_qp_solution_free(&ref);
+    /* the generator's degenerate family, larger */
+    for (int i = 0; i < 8; ++i) {
+        tlbf_qp_effort e;
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_effort_generate(&e, 40, 5, TLBF_QPF_DEGENERATE, 900 + i, &err), 0);
+        tlbf_qp_solution a, b;
+        assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &e.p, NULL, &a), 0);
+        assert_int_equal(solve(TLBF_QP_SPHERE, &e.p, NULL, &b), 0);
+        assert_true(fabs(a.objective - b.objective) <= 1e-9 * fabs(a.objective));
+        assert_true(tlbf_qp_kkt_max(&b.kkt) < 1e-9);
+        tlbf_qp_solution_free(&a);
+        tlbf_qp_solution_free(&b);
+        tlbf_qp_effort_free(&e);
+    }
+}
+
+/* -------------------------------------------------------- warm starts */
+
+static void test_warm_start_same_answer(void **state)
+{
+    (void)state;
+    /* a sequence of QPs along a "motion" (tau drifting): warm from the previous
+     * solution (x and working set) gives the cold answer */
+    tlbf_qp_effort e;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_qp_effort_generate(&e, 30, 4, TLBF_QPF_ACTIVE, 4242, &err), 0);
+    double *tau0 = malloc(sizeof(double) * 4);
+    memcpy(tau0, e.p.beq, sizeof(double) * 4);
+    for (int k = 0; k < 3; ++k) {
+        tlbf_qp_solver sv = k == 0 ? TLBF_QP_SPHERE : k == 1 ? TLBF_QP_ACTIVE_SET : TLBF_QP_IPOPT;
+        tlbf_qp_solution cold, warm, prev;
+        tlbf_qp_solution_alloc(&cold, 30, 0, 4, &err);
+        tlbf_qp_solution_alloc(&warm, 30, 0, 4, &err);
+        tlbf_qp_solution_alloc(&prev, 30, 0, 4, &err);
+        tlbf_qp_workspace *wc = tlbf_qp_alloc(sv, 30, 0, 4, NULL, &err);
+        tlbf_qp_workspace *ww = tlbf_qp_alloc(sv, 30, 0, 4, NULL, &err);
+        assert_non_null(wc);
+        assert_non_null(ww);
+        assert_int_equal(tlbf_qp_solve(wc, &e.p, &prev, &err), 0);
+        int reused = 0;
+        for (int step = 1; step <= 6; ++step) {
+            double *tau = (double *)e.p.beq;
+            for (int j = 0; j < 4; ++j)
+                tau[j] = tau0[j] * (1.0 + 0.01 * step);
+            tlbf_qp_options o;
+            tlbf_qp_options_default(&o);
+            o.x0 = prev.x;
+            o.working_set0 = prev.working_set;
+            tlbf_qp_set_options(ww, &o);
+            assert_int_equal(tlbf_qp_solve(wc, &e.p, &cold, &err), 0);
+            assert_int_equal(tlbf_qp_solve(ww, &e.p, &warm, &err), 0);
+            double t = sv == TLBF_QP_IPOPT ? 1e-6 : 1e-10;
+            for (int j = 0; j < 30; ++j)
+                assert_true(fabs(cold.x[j] - warm.x[j]) < t);
+            assert_true(fabs(cold.objective - warm.objective) < t * fmax(1, fabs(cold.objective)));
+            reused += sv != TLBF_QP_IPOPT && warm.iterations == 0;
+            memcpy(prev.x, warm.x, sizeof(double) * 30);
+            memcpy(prev.working_set, warm.working_set, sizeof(int) * 60);
+        }
+        /* small steps keep the active set: the warm start is taken most of the time */
+        if (sv != TLBF_QP_IPOPT)
+            assert_true(reused >= 3);
+        memcpy((double *)e.p.beq, tau0, sizeof(double) * 4);
+        tlbf_qp_free(wc);
+        tlbf_qp_free(ww);
+        tlbf_qp_solution_free(&cold);
+        tlbf_qp_solution_free(&warm);
+        tlbf_qp_solution_free(&prev);
+    }
+    free(tau0);
+    tlbf_qp_effort_free(&e);
+}
+
+/* -------------------------------------------------------- literal variant */
+
+static void test_literal_variant(void **state)
+{
+    (void)state;
+    /* The literal sphere (eqs. 59-60) returns a point of the slab polytope
+     * |B^T a - tau| <= eps ||B_k||, 0 <= a <= 1: so its objective is at least the
+     * slab problem's optimum (computed by the reference), and it is reported
+     * whatever its gap to the exact optimum (MATH 8.7: it stalls). */
+    for (int i = 0; i < 6; ++i) {
+        tlbf_qp_effort e;
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_effort_generate(&e, 10, 2, TLBF_QPF_TYPICAL, 77 + i, &err), 0);
+        const int r = 10, k = 2;
+        tlbf_qp_options o;
+        tlbf_qp_options_default(&o);
+        tlbf_qp_solution s;
+        int rc = solve(TLBF_QP_SPHERE_LITERAL, &e.p, &o, &s);
+        assert_true(rc == 0 || rc == TLBF_EMAXITER);
+        /* slab problem as inequalities */
+        double A[4 * 10], b[4];
+        for (int q = 0; q < k; ++q) {
+            double nr = 0.0;
+            for (int j = 0; j < r; ++j) {
+                double v = e.p.Aeq[q + j * k];
+                A[q + j * 2 * k] = v;
+                A[k + q + j * 2 * k] = -v;
+                nr += v * v;
+            }
+            b[q] = e.p.beq[q] + o.slab_eps * sqrt(nr);
+            b[k + q] = -(e.p.beq[q] - o.slab_eps * sqrt(nr));
+            double res = -e.p.beq[q];
+            for (int j = 0; j < r; ++j)
+                res += e.p.Aeq[q + j * k] * s.x[j];
+            assert_true(fabs(res) <= o.slab_eps * sqrt(nr) * (1 + 1e-9));
+        }
+        for (int j = 0; j < r; ++j)
+            assert_true(s.x[j] >= -1e-12 && s.x[j] <= 1 + 1e-12);
+        tlbf_qp_problem slab = {.n = r, .m_ineq = 2 * k, .A = A, .lda = 2 * k, .b = b,
+                                .lb = e.p.lb, .ub = e.p.ub, .ldaeq = 1, .ldh = r};
+        tlbf_qp_solution ref;
+        assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &slab, NULL, &ref), 0);
+        assert_true(s.objective >= ref.objective - 1e-12);
+        print_message("literal sphere, instance %d: objective %.6g, slab optimum %.6g, "
+                      "%d iterations\n", i, s.objective, ref.objective, s.iterations);
+        tlbf_qp_solution_free(&ref);
+        tlbf_qp_solution_free(&s);
+        tlbf_qp_effort_free(&e);
+    }
+}
+
+/* -------------------------------------------------------- reserves */
+
+static void test_reserve_fallback(void **state)
+{
+    (void)state;
+    tlbf_qp_effort e;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_qp_effort_generate(&e, 16, 3, TLBF_QPF_INFEASIBLE, 31, &err), 0);
+    size_t ns = tlbf_qp_reserve_storage(&e.p);
+    double *st = malloc(sizeof(double) * ns);
+    tlbf_qp_problem rp;
+    const double w = 1e3;
+    assert_int_equal(tlbf_qp_reserve_problem(&e.p, w, &rp, st, &err), 0);
+    assert_int_equal(rp.n, 16 + 3);
+    tlbf_qp_solution a, b;
+    assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &rp, NULL, &a), 0);
+    assert_int_equal(solve(TLBF_QP_SPHERE, &rp, NULL, &b), 0);
+    assert_true(fabs(a.objective - b.objective) <= 1e-9 * fabs(a.objective));
+    /* B^T a + r = tau, and the KKT identity r = -l_eq / w */
+    for (int q = 0; q < 3; ++q) {
+        double res = -e.p.beq[q] + b.x[16 + q];
+        for (int j = 0; j < 16; ++j)
+            res += e.p.Aeq[q + j * 3] * b.x[j];
+        assert_true(fabs(res) < 1e-9 * fmax(1, fabs(e.p.beq[q])));
+        assert_true(fabs(b.x[16 + q] + b.lambda_eq[q] / w) < 1e-9 * fmax(1, fabs(b.x[16 + q])));
+    }
+    /* some reserve is needed: the muscles cannot produce tau */
+    double rn = 0;
+    for (int q = 0; q < 3; ++q)
+        rn += fabs(b.x[16 + q]);
+    assert_true(rn > 1e-3);
+    tlbf_qp_solution_free(&a);
+    tlbf_qp_solution_free(&b);
+    free(st);
+    tlbf_qp_effort_free(&e);
+}
+
+/* -------------------------------------------------------- API errors */
+
+static void test_bad_input_api(void **state)
+{
+    (void)state;
+    tlbf_error err = {0};
+    double f[2] = {1, 1}, lb[2] = {0, 2}, ub[2] = {1, 1};
+    tlbf_qp_problem p = {.n = 2, .f = f, .lb = lb, .ub = ub, .lda = 1, .ldaeq = 1, .ldh = 2};
+    assert_int_equal(tlbf_qp_validate(&p, &err), TLBF_EINVAL);
+    assert_non_null(strstr(err.message, "lb[1]"));
+    lb[1] = 0;
+    f[1] = NAN;
+    assert_int_equal(tlbf_qp_validate(&p, &err), TLBF_ENUMERIC);
+    assert_non_null(strstr(err.message, "f[1]"));
+    f[1] = 1;
+    double H[4] = {1, 2, 2, 1};
+    p.H = H;
+    tlbf_qp_solution s;
+    for (int k = 0; k < 4; ++k) {
+        tlbf_qp_solution_alloc(&s, 2, 0, 0, &err);
+        assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINVAL);
+        assert_non_null(strstr(err.message, "not positive definite"));
+        tlbf_qp_solution_free(&s);
+    }
+    /* a workspace too small */
+    tlbf_qp_workspace *w = tlbf_qp_alloc(TLBF_QP_SPHERE, 1, 0, 0, NULL, &err);
+    assert_non_null(w);
+    tlbf_qp_solution_alloc(&s, 2, 0, 0, &err);
+    p.H = NULL;
+    assert_int_equal(tlbf_qp_solve(w, &p, &s, &err), TLBF_EINVAL);
+    assert_non_null(strstr(err.message, "larger than the workspace"));
+    tlbf_qp_solution_free(&s);
+    tlbf_qp_free(w);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_unconstrained_inside_box),
+        cmocka_unit_test(test_every_bound_active),
+        cmocka_unit_test(test_single_equality_closed_form),
+        cmocka_unit_test(test_quadprog_example),
+        cmocka_unit_test(test_random_general_all_solvers),
+        cmocka_unit_test(test_multipliers_are_sensitivities),
+        cmocka_unit_test(test_random_effort_qps),
+        cmocka_unit_test(test_infeasible_detected),
+        cmocka_unit_test(test_degenerate_columns),
+        cmocka_unit_test(test_warm_start_same_answer),
+        cmocka_unit_test(test_literal_variant),
+        cmocka_unit_test(test_reserve_fallback),
+        cmocka_unit_test(test_bad_input_api),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
