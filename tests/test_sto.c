@@ -307,6 +307,54 @@ static void test_errors(void **state)
     tlbf_table_free(&t);
 }
 
+/* Damaged files: every prefix of a valid file, and copies with bytes
+ * overwritten at random, either read cleanly or fail with a parse error and
+ * a message; never crash (this runs under ASan/UBSan in CI) or return a
+ * half-filled table. */
+static void test_damaged_files(void **state)
+{
+    (void)state;
+    const char *good = "x\nversion=1\nnRows=4\nnColumns=3\ninDegrees=no\nendheader\n"
+                       "time\tq1\tq2\n0\t1.5\t-2e-3\n0.1\t2\t3\n0.2\tnan\t4\n0.3\t5\t6\n";
+    const size_t len = strlen(good);
+    const char *p = tmp_path("damaged.sto");
+    char buf[512];
+    unsigned long seed = 12345;
+    int ok = 0, failed = 0;
+    for (size_t k = 0; k < len + 400; ++k) {
+        size_t n = k < len ? k : len;
+        memcpy(buf, good, n);
+        if (k >= len) /* overwrite 1..3 bytes with arbitrary values */
+            for (int j = 0; j < 1 + (int)(k % 3); ++j) {
+                seed = seed * 6364136223846793005UL + 1442695040888963407UL;
+                buf[(seed >> 33) % len] = (char)(seed >> 17);
+            }
+        FILE *f = fopen(p, "wb");
+        assert_non_null(f);
+        fwrite(buf, 1, n, f);
+        fclose(f);
+        tlbf_table t;
+        tlbf_error err;
+        tlbf_error_clear(&err);
+        int rc = tlbf_table_read(p, &t, &err);
+        if (rc == 0) {
+            ok++;
+            assert_true(t.n_cols >= 0 && t.n_rows >= 0);
+            for (int r = 1; r < t.n_rows; ++r) assert_true(t.time[r] > t.time[r - 1]);
+            tlbf_table_free(&t);
+        } else {
+            failed++;
+            assert_true(rc < 0);
+            assert_true(err.message[0] != '\0');
+            assert_non_null(strstr(err.message, "damaged.sto"));
+            assert_null(t.data);
+            assert_null(t.labels);
+        }
+    }
+    print_message("damaged files: %d read, %d rejected with a message\n", ok, failed);
+    assert_true(ok > 0 && failed > 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -318,6 +366,7 @@ int main(void)
         cmocka_unit_test(test_round_trip_reference_file),
         cmocka_unit_test(test_streaming_writer),
         cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_damaged_files),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
