@@ -107,7 +107,7 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
         plvpor(0.0, 1.0, 0.0, 1.0);
         plwind(0, 1, 0, 1);
         plcol0(1);
-        plschr(0, 1.0);
+        plschr(0, 0.85);
         plptex(0.5, 0.975, 1, 0, 0.5, title);
     }
 }
@@ -137,6 +137,16 @@ static int one_device(const char *dev, const char *file, int width, int height, 
                               "PLplot wrote nothing to %s (is the '%s' driver installed? the PNG "
                               "device needs plplot-driver-cairo)", file, dev);
     return TLBF_OK;
+}
+
+/* The PNG device draws text through cairo, pango and fontconfig; fontconfig
+ * keeps a process-wide cache that is never freed (libfontconfig allocations at
+ * exit, no tlbf frame). Tell LeakSanitizer, which CI runs, that this is not a
+ * tlbf leak: the sanitizer runtime calls this hook when the program defines it. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void)
+{
+    return "leak:libfontconfig.so\n";
 }
 
 int tlbf_plot_write(const char *base, const char *title, int n_panels,

@@ -870,6 +870,9 @@ static int plot_figure(const tlbf_scenario *sc, run *runs, const tlbf_scenario_r
         for (int v = 0; v < nv; ++v) {
             const tlbf_variant_result *vr = &res->v[v];
             if (i >= runs[v].k) continue;
+            int keep = sc->n_figure_rows == 0;
+            for (int f = 0; f < sc->n_figure_rows; ++f) keep |= !strcmp(sc->figure_rows[f], runs[v].row_names[i]);
+            if (!keep) continue;
             for (int s = 0; s < vr->n_samples; ++s) yp[s] = vr->x[(size_t)s * vr->k + i];
             snprintf(lab[li], 128, "%s (%s)", runs[v].row_names[i], runs[v].vlabel);
             s1[n1++] = (tlbf_plot_series){vr->t, yp, vr->n_samples, lab[li++], i % 10, 1 + v};

@@ -46,6 +46,7 @@ void tlbf_scenario_free(tlbf_scenario *sc)
     free(sc->tasks);
     free(sc->figure_name); free(sc->figure_title);
     free_strings(sc->figure_torques, sc->n_figure_torques);
+    free_strings(sc->figure_rows, sc->n_figure_rows);
     memset(sc, 0, sizeof *sc);
 }
 
@@ -349,6 +350,9 @@ static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *s
         sc->figure_title = dupstr(json_is_string(v) ? json_string_value(v) : sc->name);
         v = json_object_get(fig, "torques");
         if (v && (rc = string_array(r, v, "figure.torques", &sc->figure_torques, &sc->n_figure_torques)))
+            return rc;
+        v = json_object_get(fig, "task_rows");
+        if (v && (rc = string_array(r, v, "figure.task_rows", &sc->figure_rows, &sc->n_figure_rows)))
             return rc;
     }
     return 0;

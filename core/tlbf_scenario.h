@@ -73,6 +73,8 @@ typedef struct tlbf_scenario {
     char *figure_name, *figure_title;
     int n_figure_torques;
     char **figure_torques;      /* coordinate names for the overlaid torque panel */
+    int n_figure_rows;
+    char **figure_rows;         /* task rows for the response panel (default: all) */
 } tlbf_scenario;
 
 /* Read a scenario; errors name the file and the element (tasks[1].kp). */
