@@ -239,18 +239,28 @@ static double norm1_sym(int n, const double *A)
     return best;
 }
 
-/* Cholesky-factor the SPD matrix A (n x n, lower) and estimate rcond.
- * Returns 0, or 1 when it is (numerically) singular. */
+/* Cholesky-factor the SPD matrix A (n x n, lower) and estimate its reciprocal
+ * condition. The cheap estimate is the pivot ratio min L_ii^2 / max A_ii (a
+ * rank-deficient Gram matrix leaves a pivot at rounding level); only when that
+ * is below 1e-6 is LAPACK's dpocon estimate computed (it costs as much as the
+ * rest of the factorization at these sizes). Returns 0, or 1 when the
+ * factorization fails. */
 static int chol_rcond(control_priv *w, int n, double *A, double *rcond)
 {
-    double anorm = norm1_sym(n, A);
+    double anorm = norm1_sym(n, A), dmax = 0;
     *rcond = 0;
     if (!(anorm > 0) || !isfinite(anorm)) return 1;
+    for (int i = 0; i < n; ++i) dmax = fmax(dmax, A[IDX(i, i, n)]);
     lapack_int info = LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', n, A, n);
     if (info != 0) return 1;
-    info = LAPACKE_dpocon_work(LAPACK_COL_MAJOR, 'L', n, A, n, anorm, rcond, w->con_work,
-                               w->con_iwork);
-    if (info != 0) return 1;
+    double pmin = INFINITY;
+    for (int i = 0; i < n; ++i) pmin = fmin(pmin, A[IDX(i, i, n)] * A[IDX(i, i, n)]);
+    *rcond = pmin / dmax;
+    if (*rcond < 1e-6) {
+        info = LAPACKE_dpocon_work(LAPACK_COL_MAJOR, 'L', n, A, n, anorm, rcond, w->con_work,
+                                   w->con_iwork);
+        if (info != 0) return 1;
+    }
     return 0;
 }
 
@@ -327,9 +337,14 @@ int tlbf_control_compute(tlbf_control *c, const double *M, const double *b, cons
     }
 
     /* ---- constrained task space (MATH 4) */
-    /* Jc = J Theta */
-    cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, k, n, n, 1.0, J, k, c->Theta, n, 0.0,
-                c->Jc, k);
+    /* Jc = J Theta = J - (J Phibar) Phi */
+    memcpy(c->Jc, J, (size_t)k * N * sizeof(double));
+    if (mc > 0) {
+        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, k, mc, n, 1.0, J, k, c->Phibar, n,
+                    0.0, w->JPhibar, k);
+        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, k, n, mc, -1.0, w->JPhibar, k, Phi,
+                    mc, 1.0, c->Jc, k);
+    }
     /* M^-1 J^T */
     transpose(k, n, J, w->MiJT);
     LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, k, w->LM, n, w->MiJT, n);
@@ -352,22 +367,16 @@ int tlbf_control_compute(tlbf_control *c, const double *M, const double *b, cons
     transpose(k, n, w->T, c->Jbar_c);
     /* jdc = Jdot u - J Phibar Phidot u */
     memcpy(w->jdc, Jdot_u, (size_t)k * sizeof(double));
-    if (mc > 0) {
-        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, k, mc, n, 1.0, J, k, c->Phibar, n,
-                    0.0, w->JPhibar, k);
+    if (mc > 0)
         cblas_dgemv(CblasColMajor, CblasNoTrans, k, mc, -1.0, w->JPhibar, k, Phidot_u, 1, 1.0,
                     w->jdc, 1);
-    }
     /* mu_c = Jbar_c^T b - Lambda_c jdc ; p_c = Jbar_c^T g */
     cblas_dgemv(CblasColMajor, CblasNoTrans, k, n, 1.0, w->T, k, b, 1, 0.0, c->mu_c, 1);
     cblas_dsymv(CblasColMajor, CblasLower, k, -1.0, c->Lambda_c, k, w->jdc, 1, 1.0, c->mu_c, 1);
     cblas_dgemv(CblasColMajor, CblasNoTrans, k, n, 1.0, w->T, k, g, 1, 0.0, c->p_c, 1);
-    /* N_c^T = Theta^T (I - J^T Jbar_c^T) */
-    memset(w->NN, 0, N * N * sizeof(double));
-    for (int i = 0; i < n; ++i) w->NN[IDX(i, i, n)] = 1.0;
-    cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, n, n, k, -1.0, J, k, w->T, k, 1.0,
-                w->NN, n);
-    cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, n, n, n, 1.0, c->Theta, n, w->NN, n, 0.0,
+    /* N_c^T = Theta^T (I - J^T Jbar_c^T) = Theta^T - (J Theta)^T Jbar_c^T */
+    transpose(n, n, c->Theta, c->NcT);
+    cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, n, n, k, -1.0, c->Jc, k, w->T, k, 1.0,
                 c->NcT, n);
 
     /* ---- unconstrained task space (MATH 3) */

@@ -18,9 +18,10 @@
  *    and tlbf_control_eval, which queries the state and runs the algebra.
  *
  * Rank: Phi M^-1 Phi^T, J Theta M^-1 Theta^T J^T and J M^-1 J^T are
- * factorized by Cholesky with a reciprocal condition estimate (LAPACK
- * dpocon); a failed factorization or rcond below `rank_tol` is TLBF_ERANK
- * with a message saying which matrix. */
+ * factorized by Cholesky with a reciprocal condition estimate (the pivot
+ * ratio min L_ii^2 / max A_ii, refined by LAPACK's dpocon when it is below
+ * 1e-6); a failed factorization or rcond below `rank_tol` is TLBF_ERANK with
+ * a message saying which matrix. */
 #ifndef TLBF_CONTROL_H
 #define TLBF_CONTROL_H
 
@@ -57,7 +58,7 @@ typedef struct tlbf_control {
     double *mu;         /* k         Jbar^T b - Lambda Jdot u */
     double *p;          /* k         Jbar^T g */
     double *NT;         /* n x n     N^T = I - J^T Jbar^T */
-    double rcond_Phi;   /* rcond of Phi M^-1 Phi^T (1 when mc == 0) */
+    double rcond_Phi;   /* rcond estimate of Phi M^-1 Phi^T (1 when mc == 0) */
     double rcond_c;     /* rcond of J M^-1 Theta^T J^T */
     double rcond_u;     /* rcond of J M^-1 J^T */
 
