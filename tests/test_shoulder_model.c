@@ -322,6 +322,92 @@ static void test_pose_difference_simple(void **state)
     check_against_doc(&ps, DOC_SIMPLE);
 }
 
+/* The holzbaur variant against Holzbaur's own file: upper_limb.osim read by
+ * tlbf's OpenSim reader (masses added so it compiles, as test_system does),
+ * the same independent coordinates, every dependent one assembled from the
+ * file's couplings. The bodies must coincide: this checks the generator's
+ * transcription of every centre, axis, order and slope. Deviation stays on
+ * the knots of the proximal_distal_r1 spline, where the file's natural cubic
+ * and the model's SimmSpline agree (docs/models.md). */
+static void test_holzbaur_matches_upper_limb_osim(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(path, "holzbaur2005_upper_limb/upper_limb.osim");
+    tlbf_model_desc od;
+    tlbf_notes notes = {0, NULL};
+    tlbf_osim_options oo = {0};
+    tlbf_error err;
+    assert_int_equal(tlbf_model_read_osim(path, &oo, &od, &notes, &err), 0);
+    tlbf_notes_free(&notes);
+    for (int b = 1; b < od.n_bodies; ++b) {
+        if (strstr(od.bodies[b].name, "pt")) continue; /* muscle points: kinematic-only */
+        od.bodies[b].mass = 0.5;
+        od.bodies[b].inertia[0] = od.bodies[b].inertia[1] = od.bodies[b].inertia[2] = 1e-3;
+    }
+    tlbf_system *os = NULL;
+    int rc = tlbf_system_build(&od, &os, &err);
+    if (rc) print_error("%s\n", err.message);
+    assert_int_equal(rc, 0);
+    tlbf_state *ost;
+    assert_int_equal(tlbf_state_create(os, &ost, &err), 0);
+    posed h;
+    posed_open(&h, "holzbaur");
+    const char *names[7] = {"clavicle", "scapula", "humerus", "ulna", "radius", "lunate", "hand"};
+    const char *onames[7] = {"clavicle", "scapula", "humerus", "ulna", "radius", "lunate", "capitate"};
+    int hb[7], ob[7], og[7];
+    for (int k = 0; k < 7; ++k) {
+        hb[k] = tlbf_model_find_body(&h.d, names[k]);
+        ob[k] = tlbf_model_find_body(&od, onames[k]);
+        og[k] = tlbf_system_find_coordinate(os, GRID_NAMES[k]);
+        assert_true(hb[k] > 0 && ob[k] > 0 && og[k] >= 0);
+    }
+    const double vals[7][4] = {{-90, 0, 90, 130}, {0, 60, 120, 180}, {-90, 20}, {0, 130},
+                               {-90, 90}, {-10, 0, 25}, {-70, 70}};
+    const int cnt[7] = {4, 4, 2, 2, 2, 3, 2};
+    const int on = tlbf_system_n(os);
+    double *oq = calloc((size_t)on, sizeof *oq);
+    int idx[7] = {0};
+    double worst_p = 0, worst_a = 0;
+    long poses = 0;
+    for (;;) {
+        double qind[7];
+        for (int k = 0; k < 7; ++k) qind[k] = vals[k][idx[k]] * PI / 180.0;
+        tlbf_sb_transform Xh[6];
+        posed_set(&h, qind, Xh);
+        memset(oq, 0, (size_t)on * sizeof *oq);
+        for (int k = 0; k < 7; ++k) oq[og[k]] = qind[k];
+        assert_int_equal(tlbf_state_set_q(os, ost, oq, &err), 0);
+        assert_int_equal(tlbf_state_assemble(os, ost, &err), 0);
+        for (int k = 0; k < 7; ++k) {
+            tlbf_sb_transform A, B;
+            assert_int_equal(tlbf_body_pose(h.sys, h.st, hb[k], &A, &err), 0);
+            assert_int_equal(tlbf_body_pose(os, ost, ob[k], &B, &err), 0);
+            double dp = 0;
+            for (int i = 0; i < 3; ++i) dp += (A.p[i] - B.p[i]) * (A.p[i] - B.p[i]);
+            worst_p = fmax(worst_p, sqrt(dp));
+            /* entrywise (acos of the trace cannot resolve angles below 1e-7) */
+            for (int i = 0; i < 9; ++i) worst_a = fmax(worst_a, fabs(A.R[i] - B.R[i]));
+        }
+        poses++;
+        int k = 0;
+        while (k < 7 && ++idx[k] == cnt[k]) idx[k++] = 0;
+        if (k == 7) break;
+    }
+    print_message("holzbaur variant vs upper_limb.osim over %ld poses: origins %.2e m, "
+                  "rotation entries %.2e\n",
+                  poses, worst_p, worst_a);
+    /* rotations: the file's 12-digit knots make its "0.5 flexion" spline a
+     * slope of 0.5 (1 - 6e-13), which the model writes as 0.5: 4.5e-13 at
+     * 70 deg of flexion */
+    assert_true(worst_p < 1e-12);
+    assert_true(worst_a < 1e-11);
+    free(oq);
+    posed_close(&h);
+    tlbf_state_free(ost);
+    tlbf_system_free(os);
+    tlbf_model_desc_free(&od);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -330,6 +416,7 @@ int main(void)
         cmocka_unit_test(test_cli_info_and_check),
         cmocka_unit_test(test_pose_difference_constrained),
         cmocka_unit_test(test_pose_difference_simple),
+        cmocka_unit_test(test_holzbaur_matches_upper_limb_osim),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
