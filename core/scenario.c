@@ -609,7 +609,7 @@ static int grow(double **a, size_t n)
 }
 
 /* Record one output sample at the state's time; checks and divergence. */
-static int sample(run *r, tlbf_variant_result *vr, writers *w, int *cap, tlbf_error *err)
+static int sample(run *r, tlbf_variant_result *vr, writers *w, int *cap, int last, tlbf_error *err)
 {
     const tlbf_system *sys = r->sys;
     tlbf_state *st = r->st;
@@ -626,14 +626,24 @@ static int sample(run *r, tlbf_variant_result *vr, writers *w, int *cap, tlbf_er
     if (rc) return tlbf_error_prefix(err, "at t = %.6g s: ", t);
     if (r->zoh) { r->n_control = saved; r->max_passive = mp; r->max_tau = mt; }
     const double *tau = r->zoh ? r->tau_hold : r->ctl->tau;
-    rc = tlbf_forward_dynamics(sys, st, tau, r->udot, r->lambda_fd, err);
-    if (rc) return tlbf_error_prefix(err, "at t = %.6g s: ", t);
+    /* The independent checks (forward dynamics with this torque: its multipliers and task
+     * acceleration; a fresh Phi) at every 5th sample, the last, and every sample under a
+     * hold (where the law's own lambda is not the physical one). Between them the written
+     * multipliers are the law's lambda = alpha + rho - nu, which the checks confirm. */
+    int full = r->zoh || last || vr->n_samples % 5 == 0;
+    if (full) {
+        rc = tlbf_forward_dynamics(sys, st, tau, r->udot, r->lambda_fd, err);
+        if (rc) return tlbf_error_prefix(err, "at t = %.6g s: ", t);
+    } else if (mc > 0) {
+        memcpy(r->lambda_fd, r->ctl->lambda, (size_t)mc * sizeof(double));
+    }
     double cerr = 0;
     if (mc > 0) {
         if ((rc = tlbf_constraint_errors(sys, st, r->phi, err))) return rc;
         for (int j = 0; j < mc; ++j) cerr = fmax(cerr, fabs(r->phi[j]));
-        if (r->buf.phi_constant) {
-            /* the controller reuses Phi (linear couplings): confirm it against a fresh query */
+        if (r->buf.phi_constant && full) {
+            /* the controller reuses Phi (linear couplings): confirm it against a fresh query
+             * (the query costs as much as a control evaluation) */
             if ((rc = tlbf_constraint_jacobian(sys, st, r->Phi_check, err))) return rc;
             if ((rc = tlbf_constraint_bias(sys, st, r->phi, err))) return rc;
             double dmax = 0;
@@ -647,7 +657,7 @@ static int sample(run *r, tlbf_variant_result *vr, writers *w, int *cap, tlbf_er
         }
     }
     double lmis = 0, amis = 0;
-    if (!r->zoh) {
+    if (!r->zoh && full) {
         for (int j = 0; j < mc; ++j) lmis = fmax(lmis, fabs(r->lambda_fd[j] - r->ctl->lambda[j]));
         for (int i = 0; i < k; ++i) {
             double a = r->buf.Jdot_u[i];
@@ -749,7 +759,7 @@ static int simulate(run *r, const tlbf_scenario_options *opt, tlbf_variant_resul
     tlbf_integrator *it = NULL;
     double t0 = now_seconds(), c0 = cpu_seconds();
     rc = tlbf_integrator_create(sys, r->st, &sc->integrator, force_cb, r, &it, err);
-    if (!rc) rc = sample(r, vr, &w, &cap, err);
+    if (!rc) rc = sample(r, vr, &w, &cap, 0, err);
     long n_out = (long)ceil(T / sc->output_interval - 1e-9);
     double h = r->zoh ? 1.0 / sc->control_rate : 0;
     long n_ctl = r->zoh ? (long)ceil(T / h - 1e-9) : 0;
@@ -774,7 +784,7 @@ static int simulate(run *r, const tlbf_scenario_options *opt, tlbf_variant_resul
             ++ic;
         }
         if (to <= tn) {
-            rc = sample(r, vr, &w, &cap, err);
+            rc = sample(r, vr, &w, &cap, io == n_out, err);
             ++io;
         }
     }

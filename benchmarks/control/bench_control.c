@@ -197,8 +197,26 @@ int main(int argc, char **argv)
                vr->wall_seconds, vr->cpu_seconds, vr->real_time_factor, vr->cpu_real_time_factor,
                vr->max_closed_form_error);
     }
-    printf("  aim: at least 20x faster than real time: %s\n",
+    printf("  aim: at least 20x faster than real time (wall clock, both variants): %s\n",
            res.v[0].real_time_factor >= 20 && (res.n_variants < 2 || res.v[1].real_time_factor >= 20) ? "met" : "NOT met");
+    /* the same run at lower integrator accuracy: cost against the closed-form error */
+    printf("\nThe same run at other integrator accuracies (closed-form error vs speed)\n");
+    printf("  %-9s %-12s %8s %8s %9s %9s %10s\n", "accuracy", "variant", "steps", "evals", "RTF wall", "RTF cpu", "cf err");
+    const double accs[2] = {1e-8, 1e-6};
+    for (int a = 0; a < 2; ++a) {
+        tlbf_scenario_result ra;
+        double keep = sc.integrator.accuracy, keepc = sc.integrator.constraint_tolerance;
+        sc.integrator.accuracy = accs[a];
+        sc.integrator.constraint_tolerance = 0;
+        if (tlbf_scenario_run(&sc, &so, &ra, &err)) return die(&err);
+        for (int v = 0; v < ra.n_variants; ++v)
+            printf("  %-9.0e %-12s %8ld %8ld %9.2f %9.2f %10.2e\n", accs[a], ra.v[v].variant, ra.v[v].steps,
+                   ra.v[v].evaluations, ra.v[v].real_time_factor, ra.v[v].cpu_real_time_factor,
+                   ra.v[v].max_closed_form_error);
+        tlbf_scenario_result_free(&ra);
+        sc.integrator.accuracy = keep;
+        sc.integrator.constraint_tolerance = keepc;
+    }
     if (json) {
         FILE *f = fopen(json, "w");
         if (f) {
