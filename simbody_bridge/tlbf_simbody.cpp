@@ -284,6 +284,13 @@ public:
     }
     Implementation *clone() const override { return new FunctionJoint(*this); }
     void setMobilizedBody(MobilizedBodyIndex mb) { mb_ = mb; }
+    /* Once, at build time, after realize(Instance) of the default state. */
+    void setIndices(const State &s)
+    {
+        const MobilizedBody &mb = matter_->getMobilizedBody(mb_);
+        q0_ = (int)mb.getFirstQIndex(s);
+        u0_ = (int)mb.getFirstUIndex(s);
+    }
 
     Transform calcMobilizerTransformFromQ(const State &, int nq, const Real *q) const override
     {
@@ -338,16 +345,9 @@ public:
     }
 
 private:
-    const Real *qOf(const State &s) const
-    {
-        const MobilizedBody &mb = matter_->getMobilizedBody(mb_);
-        return &s.getQ()[mb.getFirstQIndex(s)];
-    }
-    const Real *uOf(const State &s) const
-    {
-        const MobilizedBody &mb = matter_->getMobilizedBody(mb_);
-        return &s.getU()[mb.getFirstUIndex(s)];
-    }
+    /* first q and u of this mobilizer, fixed per model (set at build) */
+    const Real *qOf(const State &s) const { return &s.getQ()[QIndex(q0_)]; }
+    const Real *uOf(const State &s) const { return &s.getU()[UIndex(u0_)]; }
     void gather(const Axis &a, const Real *q, double *c) const
     {
         for (int k = 0; k < a.n_args; ++k)
@@ -435,6 +435,7 @@ private:
     int n_;
     Axis ax_[6];
     MobilizedBodyIndex mb_;
+    int q0_ = 0, u0_ = 0;
 };
 
 struct AxisRec {
@@ -523,6 +524,8 @@ public:
     struct Ref {
         ConstrainedMobilizerIndex mob;
         MobilizerQIndex which;
+        int cq = -1; /* ConstrainedQIndex, set by setIndices */
+        int gq = -1; /* global QIndex */
     };
     struct Row {
         Ref dep;
@@ -540,7 +543,10 @@ public:
             if (cmi[b] < 0)
                 cmi[b] = (int)addConstrainedMobilizer(
                     matter.getMobilizedBody(MobilizedBodyIndex(b)));
-            return Ref{ConstrainedMobilizerIndex(cmi[b]), MobilizerQIndex(qoff[q])};
+            Ref r;
+            r.mob = ConstrainedMobilizerIndex(cmi[b]);
+            r.which = MobilizerQIndex(qoff[q]);
+            return r;
         };
         for (const CouplingRec &c : recs) {
             Row r;
@@ -553,7 +559,26 @@ public:
     }
     Implementation *clone() const override { return new CouplingConstraint(*this); }
 
-    void calcPositionErrors(const State &s, const Array_<Transform, ConstrainedBodyIndex> &,
+    /* Called once at build time (single thread), after realize(Instance) of
+     * the default state: the constrained-q layout is fixed by the model (all
+     * states use Euler angles). Simbody's getOneQ() & co. look the layout up
+     * in the State cache with a dynamic_cast on every call, which was most of
+     * the cost of realize(Acceleration) in a profile. */
+    void setIndices(const Constraint &c, const State &s)
+    {
+        auto fill = [&](Ref &r) {
+            const ConstrainedQIndex cq = c.getConstrainedQIndex(s, r.mob, r.which);
+            r.cq = (int)cq;
+            r.gq = (int)c.getQIndexOfConstrainedQ(s, cq);
+        };
+        for (Row &row : rows_) {
+            fill(row.dep);
+            for (Ref &r : row.indep)
+                fill(r);
+        }
+    }
+
+    void calcPositionErrors(const State &, const Array_<Transform, ConstrainedBodyIndex> &,
                             const Array_<Real, ConstrainedQIndex> &cq,
                             Array_<Real> &perr) const override
     {
@@ -561,9 +586,9 @@ public:
         for (size_t r = 0; r < rows_.size(); ++r) {
             const Row &row = rows_[r];
             for (size_t k = 0; k < row.indep.size(); ++k)
-                x[k] = getOneQ(s, cq, row.indep[k].mob, row.indep[k].which);
-            perr[(unsigned)r] = getOneQ(s, cq, row.dep.mob, row.dep.which) -
-                                tlbf_function_value(row.fn.get(), x);
+                x[k] = cq[ConstrainedQIndex(row.indep[k].cq)];
+            perr[(unsigned)r] =
+                cq[ConstrainedQIndex(row.dep.cq)] - tlbf_function_value(row.fn.get(), x);
         }
     }
 
@@ -571,16 +596,17 @@ public:
                                const Array_<Real, ConstrainedQIndex> &cqd,
                                Array_<Real> &pverr) const override
     {
+        const Vector &Q = s.getQ();
         double x[6];
         for (size_t r = 0; r < rows_.size(); ++r) {
             const Row &row = rows_[r];
             const int n = (int)row.indep.size();
             for (int k = 0; k < n; ++k)
-                x[k] = getOneQFromState(s, row.indep[k].mob, row.indep[k].which);
-            double v = getOneQDot(s, cqd, row.dep.mob, row.dep.which);
+                x[k] = Q[row.indep[k].gq];
+            double v = cqd[ConstrainedQIndex(row.dep.cq)];
             for (int k = 0; k < n; ++k)
                 v -= tlbf_function_derivative(row.fn.get(), x, 1, &k) *
-                     getOneQDot(s, cqd, row.indep[k].mob, row.indep[k].which);
+                     cqd[ConstrainedQIndex(row.indep[k].cq)];
             pverr[(unsigned)r] = v;
         }
     }
@@ -590,18 +616,20 @@ public:
                                   const Array_<Real, ConstrainedQIndex> &cqdd,
                                   Array_<Real> &paerr) const override
     {
+        const Vector &Q = s.getQ();
+        const Vector &Qd = s.getQDot();
         double x[6], xd[6];
         for (size_t r = 0; r < rows_.size(); ++r) {
             const Row &row = rows_[r];
             const int n = (int)row.indep.size();
             for (int k = 0; k < n; ++k) {
-                x[k] = getOneQFromState(s, row.indep[k].mob, row.indep[k].which);
-                xd[k] = getOneQDotFromState(s, row.indep[k].mob, row.indep[k].which);
+                x[k] = Q[row.indep[k].gq];
+                xd[k] = Qd[row.indep[k].gq];
             }
-            double a = getOneQDotDot(s, cqdd, row.dep.mob, row.dep.which);
+            double a = cqdd[ConstrainedQIndex(row.dep.cq)];
             for (int k = 0; k < n; ++k) {
                 a -= tlbf_function_derivative(row.fn.get(), x, 1, &k) *
-                     getOneQDotDot(s, cqdd, row.indep[k].mob, row.indep[k].which);
+                     cqdd[ConstrainedQIndex(row.indep[k].cq)];
                 for (int l = 0; l < n; ++l) {
                     const int c[2] = {k, l};
                     a -= tlbf_function_derivative(row.fn.get(), x, 2, c) * xd[k] * xd[l];
@@ -615,17 +643,18 @@ public:
                                        Array_<SpatialVec, ConstrainedBodyIndex> &,
                                        Array_<Real, ConstrainedQIndex> &qForces) const override
     {
+        const Vector &Q = s.getQ();
         double x[6];
         for (size_t r = 0; r < rows_.size(); ++r) {
             const Row &row = rows_[r];
             const int n = (int)row.indep.size();
             for (int k = 0; k < n; ++k)
-                x[k] = getOneQFromState(s, row.indep[k].mob, row.indep[k].which);
+                x[k] = Q[row.indep[k].gq];
             const Real L = lambda[(unsigned)r];
-            addInOneQForce(s, row.dep.mob, row.dep.which, L, qForces);
+            qForces[ConstrainedQIndex(row.dep.cq)] += L;
             for (int k = 0; k < n; ++k)
-                addInOneQForce(s, row.indep[k].mob, row.indep[k].which,
-                               -L * tlbf_function_derivative(row.fn.get(), x, 1, &k), qForces);
+                qForces[ConstrainedQIndex(row.indep[k].cq)] -=
+                    L * tlbf_function_derivative(row.fn.get(), x, 1, &k);
         }
     }
 
@@ -1076,6 +1105,7 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
     m->first_q.push_back(0);
     m->body_nq.push_back(0);
     std::vector<MobilizedBody> mob;
+    std::vector<FunctionJoint *> fjoints;
     mob.push_back(m->matter.Ground());
     std::vector<int> qbody(b->nq), qoff(b->nq);
     for (size_t i = 1; i < b->bodies.size(); ++i) {
@@ -1126,6 +1156,7 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
                     axes[a].args[k] = r.axes[a].args[k];
             }
             FunctionJoint *impl = new FunctionJoint(m->matter, r.nmob, axes);
+            fjoints.push_back(impl);
             mob.push_back(MobilizedBody::Custom(P, impl, r.X_PF, body, r.X_BM));
             impl->setMobilizedBody(mob.back().getMobilizedBodyIndex());
             break;
@@ -1147,8 +1178,12 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
         const int t = b->bodies[(size_t)qbody[(size_t)c.dep]].type;
         m->dep_qdot_is_u.push_back(t != TLBF_SB_BALL && t != TLBF_SB_FREE);
     }
-    if (!b->couplings.empty())
-        Constraint::Custom(new CouplingConstraint(m->matter, b->couplings, qbody, qoff));
+    CouplingConstraint *cimpl = nullptr;
+    ConstraintIndex coupling;
+    if (!b->couplings.empty()) {
+        cimpl = new CouplingConstraint(m->matter, b->couplings, qbody, qoff);
+        coupling = Constraint::Custom(cimpl).getConstraintIndex();
+    }
 
     State s = m->sys.realizeTopology();
     m->matter.setUseEulerAngles(s, true);
@@ -1183,6 +1218,10 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
         }
     }
     m->sys.realize(s, Stage::Instance);
+    if (cimpl)
+        cimpl->setIndices(m->matter.getConstraint(coupling), s);
+    for (FunctionJoint *fj : fjoints)
+        fj->setIndices(s);
     m->nc = s.getNQErr();
     if (m->nc != (int)b->couplings.size() || s.getNUErr() != m->nc)
         return fail(err, TLBF_ESIMBODY, "build: %d constraint rows for %zu couplings", m->nc,
@@ -1900,3 +1939,18 @@ extern "C" void tlbf_sb_integrator_free(tlbf_sb_integrator *it)
     } catch (...) {
     }
 }
+
+/* ============================================ C++ access (tlbf_simbody_cxx.hpp) */
+
+#include "tlbf_simbody_cxx.hpp"
+
+namespace tlbf_sb_cxx {
+const MultibodySystem &system(const tlbf_sb_model *m) { return m->sys; }
+const SimbodyMatterSubsystem &matter(const tlbf_sb_model *m) { return m->matter; }
+State &state(tlbf_sb_state *s) { return s->own; }
+int q_index(const tlbf_sb_model *m, int q) { return m->qmap[(size_t)q]; }
+void gravity_forces(const tlbf_sb_model *m, const State &s, Vector_<SpatialVec> &F)
+{
+    m->fg->gravityForces(s, F);
+}
+} // namespace tlbf_sb_cxx

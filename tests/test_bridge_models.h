@@ -105,7 +105,8 @@ static inline void bm_functions_free(bm_functions *F)
  *   q11 = SimmSpline(q10)
  *   q12 = -0.4 q8 + 0.05             (linear)
  * Gravity (0, -9.80665, 0). Returns 0 or a TLBF_E* code. */
-static inline int bm_build_chain13(int ncoupling, tlbf_sb_model **model, tlbf_error *err)
+static inline int bm_build_chain13_ex(int ncoupling, int simbody_function_based,
+                                      tlbf_sb_model **model, tlbf_error *err)
 {
     const double grav[3] = {0, -9.80665, 0};
     tlbf_sb_builder *b = NULL;
@@ -114,6 +115,7 @@ static inline int bm_build_chain13(int ncoupling, tlbf_sb_model **model, tlbf_er
     int rc = tlbf_sb_builder_create(grav, &b, err);
     if (rc)
         return rc;
+    tlbf_sb_builder_use_simbody_function_based(b, simbody_function_based);
     int body, q0;
     const double I1[6] = {0.02, 0.015, 0.01, 0.001, -0.0005, 0.0008};
     const double I2[6] = {0.01, 0.012, 0.006, 0.0, 0.0002, 0.0};
@@ -193,6 +195,11 @@ fail:
     tlbf_sb_builder_free(b);
     bm_functions_free(&F);
     return rc;
+}
+
+static inline int bm_build_chain13(int ncoupling, tlbf_sb_model **model, tlbf_error *err)
+{
+    return bm_build_chain13_ex(ncoupling, 0, model, err);
 }
 
 /* Uniform random number in [lo, hi) from a caller-held LCG seed (the tests

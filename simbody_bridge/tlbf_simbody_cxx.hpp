@@ -1,0 +1,31 @@
+/* tlbf_simbody_cxx.hpp - C++ access to the Simbody objects behind the C API,
+ * for C++ benchmarks and reference tests only (the framework uses the C
+ * header). Lets a benchmark call the same Simbody functions on the same
+ * System and State directly, to measure the bridge's overhead.
+ *
+ * Include this before any other header that includes Simbody: Debian's
+ * Simbody 3.7 is built without NDEBUG and the inline State classes change
+ * layout with it, so NDEBUG must be undefined for every Simbody include. */
+#ifndef TLBF_SIMBODY_CXX_HPP
+#define TLBF_SIMBODY_CXX_HPP
+
+#undef NDEBUG
+#include <Simbody.h>
+
+#include "tlbf_simbody.h"
+
+namespace tlbf_sb_cxx {
+
+const SimTK::MultibodySystem &system(const tlbf_sb_model *m);
+const SimTK::SimbodyMatterSubsystem &matter(const tlbf_sb_model *m);
+/* The State a tlbf_sb_state owns (not valid for a callback view). */
+SimTK::State &state(tlbf_sb_state *s);
+/* Bridge q index -> Simbody QIndex (they differ after a ball/free joint). */
+int q_index(const tlbf_sb_model *m, int q);
+/* Gravity as spatial forces at the body origins, in Ground (Position stage). */
+void gravity_forces(const tlbf_sb_model *m, const SimTK::State &s,
+                    SimTK::Vector_<SimTK::SpatialVec> &F);
+
+} // namespace tlbf_sb_cxx
+
+#endif
