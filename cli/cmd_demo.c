@@ -57,10 +57,11 @@ static void file_stem(const char *path, const char *variant, char *out, size_t s
 
 enum { MODEL_PASS, MODEL_FAIL, MODEL_SKIP };
 
-/* Summarize and self-check one model. `optional_dynamics`: a model without
- * any mass (total mass 0: a kinematic OpenSim file such as Holzbaur's
- * upper_limb.osim) that therefore cannot be compiled for dynamics is reported
- * as skipped rather than failed; every other compile error is a failure. */
+/* Summarize and self-check one model. `optional_dynamics` (the third-party
+ * reference files): a model without any mass (total mass 0: a kinematic
+ * OpenSim file such as Holzbaur's upper_limb.osim), or whose numbers the
+ * validation rejects as non-physical, is reported as skipped with the reason
+ * rather than failed; every other error is a failure. */
 static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
                       int optional_dynamics)
 {
@@ -73,12 +74,25 @@ static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
     if (variant)
         json_object_set_new(entry, "variant", json_string(variant));
     tlbf_model_desc d;
-    if (tlbf_cli_load_model(path, variant, 0, 0, &d)) {
-        json_object_set_new(entry, "status", json_string("failed"));
-        json_object_set_new(entry, "reason", json_string("could not be read"));
+    tlbf_error rerr = {0};
+    int lrc = tlbf_cli_read_model(path, variant, 0, 0, &d, &rerr);
+    if (lrc) {
+        /* a third-party reference file whose numbers validation rejects (MoBL's
+         * non-physical inertias, docs/opensim-import.md) is not a tlbf
+         * failure: say so and skip it; anything else fails the demo */
+        int skip = optional_dynamics && lrc == TLBF_ENUMERIC;
+        if (skip)
+            printf("  SKIPPED: the file's data is rejected by validation: %s\n", rerr.message);
+        else
+            tlbf_cli_report(&rerr);
+        json_object_set_new(entry, "status", json_string(skip ? "skipped" : "failed"));
+        json_object_set_new(entry, "reason", json_string(rerr.message));
         json_array_append_new(ctx->summary, entry);
-        ++ctx->failures;
-        return MODEL_FAIL;
+        if (skip)
+            ++ctx->skipped;
+        else
+            ++ctx->failures;
+        return skip ? MODEL_SKIP : MODEL_FAIL;
     }
     tlbf_system *sys = NULL;
     tlbf_error err = {0};

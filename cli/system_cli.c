@@ -7,24 +7,33 @@
 
 #include "cli.h"
 
-int tlbf_cli_load_model(const char *path, const char *variant, int strict, int quiet,
-                        tlbf_model_desc *d)
+int tlbf_cli_read_model(const char *path, const char *variant, int strict, int quiet,
+                        tlbf_model_desc *d, tlbf_error *err)
 {
-    tlbf_error err = {0};
     tlbf_notes notes = {0};
     tlbf_osim_options opt = {strict};
     memset(d, 0, sizeof *d);
-    int rc = tlbf_model_read(path, variant, &opt, d, &notes, &err);
+    tlbf_error_clear(err);
+    int rc = tlbf_model_read(path, variant, &opt, d, &notes, err);
     if (!quiet)
         for (int i = 0; i < notes.count; ++i)
             tlbf_cli_note("%s", notes.lines[i]);
     tlbf_notes_free(&notes);
     if (rc) {
         /* make sure the message names the file */
-        if (!strstr(err.message, path))
-            tlbf_error_prefix(&err, "%s: ", path);
-        tlbf_cli_report(&err);
+        if (!strstr(err->message, path))
+            tlbf_error_prefix(err, "%s: ", path);
         tlbf_model_desc_free(d);
+    }
+    return rc;
+}
+
+int tlbf_cli_load_model(const char *path, const char *variant, int strict, int quiet,
+                        tlbf_model_desc *d)
+{
+    tlbf_error err = {0};
+    if (tlbf_cli_read_model(path, variant, strict, quiet, d, &err)) {
+        tlbf_cli_report(&err);
         return TLBF_EXIT_FAIL;
     }
     return 0;

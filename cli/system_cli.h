@@ -16,6 +16,10 @@
  * Returns 0, or prints "tlbf: error: ..." and returns TLBF_EXIT_FAIL. */
 int tlbf_cli_load_model(const char *path, const char *variant, int strict, int quiet,
                         tlbf_model_desc *d);
+/* The same without printing the error: returns the TLBF_E* code and fills
+ * err (its message names the file). Notes are printed unless quiet. */
+int tlbf_cli_read_model(const char *path, const char *variant, int strict, int quiet,
+                        tlbf_model_desc *d, tlbf_error *err);
 
 /* Compile; on failure err holds the message (nothing printed). Prints the
  * compiler's notes unless quiet. */
