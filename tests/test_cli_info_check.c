@@ -359,12 +359,55 @@ static void test_reference_models(void **state)
     free(eout);
 }
 
+/* `tlbf demo` on a private source tree (TLBF_SOURCE_DIR): a good model passes,
+ * a broken one fails the demo (exit 1), an absent reference folder is
+ * reported as skipped; demo_summary.json says so per model. */
+static void test_demo(void **state)
+{
+    (void)state;
+    char dir[4200], cmd[13000], *out = NULL;
+    snprintf(dir, sizeof dir, "%s/demo_src", tlbf_test_tmpdir());
+    snprintf(cmd, sizeof cmd, "mkdir -p '%s/models' && cp '%s' '%s/models/chain.json'", dir,
+             chain_path, dir);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+    snprintf(cmd, sizeof cmd,
+             "TLBF_SOURCE_DIR='%s' TLBF_REFERENCE_DATA='%s/absent' '%s' demo --samples 2 --out '%s/out'",
+             dir, dir, tlbf_test_exe(), dir);
+    int rc = tlbf_test_run(cmd, &out);
+    if (rc)
+        fail_msg("demo exit %d\n%s", rc, out);
+    assert_non_null(strstr(out, "reference models SKIPPED"));
+    assert_non_null(strstr(out, "1 passed, 0 failed, 1 skipped"));
+    free(out);
+    char sum[4300];
+    snprintf(sum, sizeof sum, "%s/out/demo_summary.json", dir);
+    json_error_t je;
+    json_t *j = json_load_file(sum, 0, &je);
+    assert_non_null(j);
+    json_t *m0 = json_array_get(json_object_get(j, "models"), 0);
+    assert_string_equal(json_string_value(json_object_get(m0, "status")), "passed");
+    assert_int_equal((int)num(m0, "dof"), 2);
+    assert_true(num(json_object_get(m0, "check"), "kkt_residual_max") <= 1e-10);
+    json_decref(j);
+    /* a broken shipped model fails the demo, naming the file */
+    snprintf(cmd, sizeof cmd, "printf '{ \"bodies\": [' > '%s/models/broken.json'", dir);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+    snprintf(cmd, sizeof cmd,
+             "TLBF_SOURCE_DIR='%s' TLBF_REFERENCE_DATA='%s/absent' '%s' demo --samples 2 --only models",
+             dir, dir, tlbf_test_exe());
+    assert_int_equal(tlbf_test_run(cmd, &out), 1);
+    assert_non_null(strstr(out, "broken.json"));
+    assert_non_null(strstr(out, "1 failed"));
+    free(out);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_info_json),     cmocka_unit_test(test_check_json),
         cmocka_unit_test(test_simulate),      cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_shipped_models), cmocka_unit_test(test_reference_models),
+        cmocka_unit_test(test_demo),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
