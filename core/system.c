@@ -1400,8 +1400,8 @@ static void joint_axes(const tlbf_joint_desc *j, const double *qd, axis_eval ax[
 }
 
 /* st->D = d q_desc / d q_sys (n_coords x n, column-major): unit rows for
- * system coordinates, zero for locked ones, the chain rule through the
- * couplings for dependent ones (st->qd must be filled). */
+ * system coordinates (coupled or not), zero for locked ones, the chain rule
+ * through the couplings for kinematic-only ones (st->qd must be filled). */
 static void fill_D(const tlbf_system *sys, tlbf_state *st)
 {
     const tlbf_model_desc *d = &sys->desc;
@@ -1411,6 +1411,10 @@ static void fill_D(const tlbf_system *sys, tlbf_state *st)
         st->D[sys->sys_to_desc[i] + (size_t)nd * i] = 1.0;
     for (int k = 0; k < sys->n_assemble; ++k) {
         const tlbf_coupling_desc *cp = &d->couplings[sys->assemble_order[k]];
+        /* a system coordinate is its own column (tree Jacobians treat every u
+         * as independent), even when a coupling constrains it */
+        if (sys->coord_kind[cp->dependent] != COORD_KINEMATIC)
+            continue;
         double x[6];
         for (int a = 0; a < cp->n_independent; ++a)
             x[a] = st->qd[cp->independent[a]];

@@ -438,7 +438,7 @@ static void coupled_chain(tlbf_model_desc *d, int with_point)
         int cy = tlbf_model_add_coupling(d, "ty", &err);
         d->couplings[cy].dependent = ty;
         d->couplings[cy].n_independent = 1;
-        d->couplings[cy].independent[0] = 3; /* q4 */
+        d->couplings[cy].independent[0] = 1; /* q2: itself a coupled system coordinate */
         const double ex[] = {-2, 0, 2}, ey[] = {-0.01, 0.0, 0.03};
         make_spline(&d->couplings[cy].function, 3, ex, ey);
         int cr = tlbf_model_add_coupling(d, "rz", &err);
@@ -615,7 +615,8 @@ static void test_kinematic_only_body(void **state)
     /* pt origin = pose(b) * (0.05 + tx, ty, 0) */
     tlbf_sb_transform Xb;
     OK(tlbf_body_pose(s, st, 2, &Xb, &err));
-    double tx = 0.02 * 0.6 + 0.01, ty = tlbf_function_value(&d.couplings[3].function, &q[3]);
+    double q2 = 0.5 * 0.6 - 0.1;
+    double tx = 0.02 * 0.6 + 0.01, ty = tlbf_function_value(&d.couplings[3].function, &q2);
     double loc[3] = {0.05 + tx, ty, 0}, want[3], got[3];
     for (int i = 0; i < 3; ++i)
         want[i] = Xb.p[i] + Xb.R[i] * loc[0] + Xb.R[i + 3] * loc[1] + Xb.R[i + 6] * loc[2];
