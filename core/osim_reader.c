@@ -1211,6 +1211,9 @@ static int add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
         if (j) {
             use(j);
             c->v3_joint[idx] = first_elem(j);
+            if (next_elem(c->v3_joint[idx]))
+                return fail(c, next_elem(c->v3_joint[idx]), TLBF_EINVAL,
+                            "body '%s' holds more than one joint", name);
         }
     }
     use_tree(child(e, "FrameGeometry"));
@@ -1473,12 +1476,50 @@ typedef struct joint_type_info {
     int n_coords;
 } joint_type_info;
 
+/* SliderJoint and PlanarJoint have no type of their own in tlbf: they are
+ * written as the custom joints they are (translation along the joint
+ * frame's x; rotation about z then translations along x and y, all in the
+ * parent's joint frame, as Simbody's Slider and Planar mobilizers). */
 static const joint_type_info joint_types[] = {
     {"WeldJoint", TLBF_JOINT_WELD, 0},         {"PinJoint", TLBF_JOINT_PIN, 1},
     {"UniversalJoint", TLBF_JOINT_UNIVERSAL, 2}, {"GimbalJoint", TLBF_JOINT_GIMBAL, 3},
     {"BallJoint", TLBF_JOINT_BALL, 3},         {"FreeJoint", TLBF_JOINT_FREE, 6},
-    {"CustomJoint", TLBF_JOINT_CUSTOM, -1},
+    {"CustomJoint", TLBF_JOINT_CUSTOM, -1},    {"SliderJoint", TLBF_JOINT_CUSTOM, 1},
+    {"PlanarJoint", TLBF_JOINT_CUSTOM, 3},
 };
+
+/* The custom-joint axes of a SliderJoint (1 coordinate) or PlanarJoint (3). */
+static int synthesize_axes(osim_ctx *c, tlbf_joint_desc *j)
+{
+    /* axis slots: rotation about z, x, y (independent directions), then
+     * translations along x, y, z */
+    static const double dirs[6][3] = {{0, 0, 1}, {1, 0, 0}, {0, 1, 0},
+                                      {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    /* which coordinate drives each slot (-1: constant 0) */
+    const int planar[6] = {0, -1, -1, 1, 2, -1}, slider[6] = {-1, -1, -1, 0, -1, -1};
+    const int *use_q = j->n_coords == 3 ? planar : slider;
+    for (int k = 0; k < 6; ++k) {
+        tlbf_axis_desc *ax = &j->axes[k];
+        memcpy(ax->axis, dirs[k], sizeof ax->axis);
+        int rc;
+        if (use_q[k] < 0) {
+            rc = tlbf_function_make_constant(&ax->function, 0.0, c->err);
+        } else {
+            const double one = 1.0;
+            ax->n_coords = 1;
+            ax->coords[0] = j->coords[use_q[k]];
+            rc = tlbf_function_make_linear(&ax->function, 1, &one, 0.0, c->err);
+        }
+        if (rc)
+            return rc;
+    }
+    for (int t = 0; t < j->n_coords; ++t) {
+        if (!c->motion_given[t])
+            c->d->coords[j->coords[t]].motion =
+                (j->n_coords == 3 && t == 0) ? TLBF_MOTION_ROTATIONAL : TLBF_MOTION_TRANSLATIONAL;
+    }
+    return 0;
+}
 
 /* One joint: je is the joint element; for OpenSim <= 3 child_body is the body
  * that holds it, for OpenSim 4 -1. */
@@ -1494,7 +1535,8 @@ static int read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
     if (!ti)
         return fail(c, je, TLBF_EUNSUPPORTED,
                     "joint '%s': joint type <%s> is not supported (WeldJoint, PinJoint, "
-                    "UniversalJoint, GimbalJoint, BallJoint, FreeJoint, CustomJoint are)",
+                    "SliderJoint, PlanarJoint, UniversalJoint, GimbalJoint, BallJoint, "
+                    "FreeJoint, CustomJoint are)",
                     jn, tag(je));
     use(je);
     if (!jn[0])
@@ -1588,7 +1630,10 @@ static int read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
     if (ti->n_coords >= 0 && j->n_coords != ti->n_coords)
         return fail(c, je, TLBF_EINVAL, "%s '%s' has %d coordinates; it needs %d", tag(je), jn,
                     j->n_coords, ti->n_coords);
-    if (ti->type == TLBF_JOINT_CUSTOM) {
+    if (ti->type == TLBF_JOINT_CUSTOM && ti->n_coords > 0) {
+        if ((rc = synthesize_axes(c, j)))
+            return rc;
+    } else if (ti->type == TLBF_JOINT_CUSTOM) {
         if (j->n_coords == 0)
             return fail(c, je, TLBF_EINVAL, "CustomJoint '%s' has no coordinates", jn);
         if ((rc = read_spatial_transform(c, je, j, first)))

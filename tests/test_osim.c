@@ -535,6 +535,44 @@ static void test_v4_edge(void **state)
     tlbf_model_desc_free(&d);
 }
 
+/* PlanarJoint and SliderJoint become the custom joints they are */
+static void test_planar_slider(void **state)
+{
+    (void)state;
+    tlbf_model_desc d;
+    tlbf_notes n;
+    read_ok(tlbf_test_source("tests/data/osim/v4_planar.osim"), NULL, &d, &n);
+    assert_int_equal(n.count, 0);
+    const tlbf_joint_desc *p = joint(&d, "ground_pelvis");
+    assert_int_equal(p->type, TLBF_JOINT_CUSTOM);
+    assert_int_equal(p->n_coords, 3);
+    const int tilt = tlbf_model_find_coordinate(&d, "pelvis_tilt");
+    const int tx = tlbf_model_find_coordinate(&d, "pelvis_tx");
+    const int ty = tlbf_model_find_coordinate(&d, "pelvis_ty");
+    assert_vec(p->axes[0].axis, (double[]){0, 0, 1}, 3, 0);
+    assert_int_equal(p->axes[0].coords[0], tilt);
+    assert_vec(p->axes[3].axis, (double[]){1, 0, 0}, 3, 0);
+    assert_int_equal(p->axes[3].coords[0], tx);
+    assert_vec(p->axes[4].axis, (double[]){0, 1, 0}, 3, 0);
+    assert_int_equal(p->axes[4].coords[0], ty);
+    assert_near(fval(&p->axes[4].function, 0.9), 0.9, 0);
+    for (int k = 0; k < 6; ++k)
+        assert_int_equal(p->axes[k].n_coords, (k == 0 || k == 3 || k == 4) ? 1 : 0);
+    assert_int_equal(d.coords[tilt].motion, TLBF_MOTION_ROTATIONAL);
+    assert_int_equal(d.coords[tx].motion, TLBF_MOTION_TRANSLATIONAL);
+    assert_int_equal(d.coords[ty].motion, TLBF_MOTION_TRANSLATIONAL);
+    assert_near(d.coords[ty].default_value, 0.9, 0);
+    const tlbf_joint_desc *r = joint(&d, "rail");
+    assert_int_equal(r->type, TLBF_JOINT_CUSTOM);
+    assert_int_equal(r->axes[3].coords[0], tlbf_model_find_coordinate(&d, "rail_x"));
+    assert_int_equal(r->axes[0].n_coords + r->axes[1].n_coords + r->axes[2].n_coords +
+                         r->axes[4].n_coords + r->axes[5].n_coords,
+                     0);
+    tlbf_error err;
+    assert_int_equal(tlbf_model_desc_validate(&d, &err), 0);
+    tlbf_model_desc_free(&d);
+}
+
 static char *slurp(const char *path, size_t *len)
 {
     FILE *f = fopen(path, "rb");
@@ -811,6 +849,7 @@ int main(void)
         cmocka_unit_test(test_mobl),
         cmocka_unit_test(test_upper_limb),
         cmocka_unit_test(test_v4_edge),
+        cmocka_unit_test(test_planar_slider),
         cmocka_unit_test(test_v3_defaults_and_memory),
         cmocka_unit_test(test_bad_inputs),
         cmocka_unit_test(test_strict),
