@@ -359,8 +359,9 @@ int tlbf_control_compute(tlbf_control *c, const double *M, const double *b, cons
         return tlbf_error_set(err, TLBF_ERANK,
                               "tlbf_control_compute: the constrained task Jacobian J Theta (%d x %d) is "
                               "rank-deficient (rcond of J M^-1 Theta^T J^T = %.3g): the task asks "
-                              "for motion the constraints forbid, or its rows are redundant on the "
-                              "constraint manifold", k, n, c->rcond_c);
+                              "for motion the constraints forbid, its rows are redundant on the "
+                              "constraint manifold, or the configuration is singular for it (e.g. "
+                              "a straight elbow for a hand task)", k, n, c->rcond_c);
     chol_inverse(k, w->Ac, c->Lambda_c);
     transpose(n, k, w->Y, w->T);
     LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', k, n, w->Ac, k, w->T, k);  /* T = Jbar_c^T */

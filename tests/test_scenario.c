@@ -575,6 +575,39 @@ static void test_divergence_keeps_results(void **state)
     tlbf_scenario_result_free(&res);
 }
 
+/* A goal that straightens the elbow: the stack loses rank at the singular arm; the
+ * run stops there with the rank message and keeps its rows. */
+static void test_singular_configuration_stops(void **state)
+{
+    (void)state;
+    const char *text =
+        SHOULDER_HEAD "\"tasks\": ["
+        "{\"name\": \"hand\", \"type\": \"station\", \"body\": \"hand\", \"point\": [0, -0.08, 0],"
+        " \"goal_offset\": [0.06, 0.10, 0.05]},"
+        "{\"name\": \"r\", \"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], \"goal\": [-0.2]},"
+        "{\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": [\"pro_sup\", \"deviation\", \"flexion\"],"
+        " \"goal\": [0, 0, 0]}], \"duration\": 1.0, \"integrator\": {\"accuracy\": 1e-8}}";
+    const char *out = outdir("singular");
+    tlbf_scenario_result res;
+    tlbf_error err = {0};
+    int rc = run_text(text, out, &res, &err);
+    print_message("-> %d: %s\n", rc, err.message);
+    assert_int_equal(rc, TLBF_EDIVERGED);
+    assert_non_null(strstr(err.message, "rank-deficient"));
+    assert_true(res.v[0].t_end > 0.1 && res.v[0].t_end < 1.0);
+    char p[4400];
+    snprintf(p, sizeof p, "%s/default_q.sto", out);
+    tlbf_table t;
+    assert_int_equal(tlbf_table_read(p, &t, &err), 0);
+    int c = tlbf_table_find(&t, "elbow_flexion");
+    assert_true(c >= 0);
+    print_message("kept %d rows; elbow_flexion %.3f -> %.3f rad at t = %.3f s\n", t.n_rows, t.data[c],
+                  t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], t.time[t.n_rows - 1]);
+    assert_true(t.data[(size_t)(t.n_rows - 1) * t.n_cols + c] < 0.1);   /* nearly straight */
+    tlbf_table_free(&t);
+    tlbf_scenario_result_free(&res);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -585,6 +618,7 @@ int main(void)
         cmocka_unit_test(test_zero_order_hold),
         cmocka_unit_test(test_bad_scenarios),
         cmocka_unit_test(test_divergence_keeps_results),
+        cmocka_unit_test(test_singular_configuration_stops),
     };
     int rc = cmocka_run_group_tests(tests, setup, NULL);
     if (fig7_done) {
