@@ -10,6 +10,7 @@
 #include "tlbf_test_util.h"
 
 #include "tlbf_model.h"
+#include "tlbf_system.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -570,6 +571,38 @@ static void test_planar_slider(void **state)
                      0);
     tlbf_error err;
     assert_int_equal(tlbf_model_desc_validate(&d, &err), 0);
+
+    /* compiled, the poses are Simbody's Planar and Slider by definition:
+     * pelvis at (x, y, 0) rotated by Rz(tilt); the sled at
+     * p_pelvis + Rz(tilt) (s, 0, 0) */
+    tlbf_system *sys = NULL;
+    tlbf_state *st = NULL;
+    int rc = tlbf_system_build(&d, &sys, &err);
+    if (rc)
+        print_message("build: %s\n", err.message);
+    assert_int_equal(rc, 0);
+    assert_int_equal(tlbf_state_create(sys, &st, &err), 0);
+    assert_int_equal(tlbf_system_n(sys), 4);
+    double q[4] = {0};
+    const double th = 0.7, x = 0.3, y = -0.2, sl = 0.25;
+    q[tlbf_system_find_coordinate(sys, "pelvis_tilt")] = th;
+    q[tlbf_system_find_coordinate(sys, "pelvis_tx")] = x;
+    q[tlbf_system_find_coordinate(sys, "pelvis_ty")] = y;
+    q[tlbf_system_find_coordinate(sys, "rail_x")] = sl;
+    assert_int_equal(tlbf_state_set_q(sys, st, q, &err), 0);
+    tlbf_sb_transform X;
+    assert_int_equal(tlbf_body_pose(sys, st, tlbf_model_find_body(&d, "pelvis"), &X, &err), 0);
+    assert_vec(X.p, (double[]){x, y, 0}, 3, 1e-14);
+    const double Rz[9] = {cos(th), sin(th), 0, -sin(th), cos(th), 0, 0, 0, 1};
+    assert_vec(X.R, Rz, 9, 1e-14);
+    double ps[3];
+    assert_int_equal(
+        tlbf_station_position(sys, st, tlbf_model_find_body(&d, "sled"), (double[]){0, 0, 0}, ps,
+                              &err),
+        0);
+    assert_vec(ps, (double[]){x + cos(th) * sl, y + sin(th) * sl, 0}, 3, 1e-14);
+    tlbf_state_free(st);
+    tlbf_system_free(sys);
     tlbf_model_desc_free(&d);
 }
 
