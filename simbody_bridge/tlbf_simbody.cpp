@@ -837,15 +837,18 @@ void copy_out(const Matrix &A, double *out)
             out[i + (size_t)r * j] = A(i, j);
 }
 
-/* Gram-Schmidt completion of a joint's axis triple: used axes are kept,
- * unused ones are filled with unit vectors orthogonal to them. Returns
- * false when the used axes are linearly dependent. */
+/* Gram-Schmidt completion of a joint's axis triple. Axes driven by a
+ * non-constant function must be linearly independent (else H loses rank);
+ * axes with a constant function (OpenSim's locked coordinates and fixed
+ * offsets) keep their direction; axes without a function are filled with
+ * unit vectors orthogonal to the varying ones. Returns false (err filled)
+ * when the varying axes are dependent. */
 bool complete_axes(AxisRec *ax, const std::string &body, const char *kind, tlbf_error *err)
 {
     Vec3 basis[3];
     int nb = 0;
     for (int i = 0; i < 3; ++i) {
-        if (!ax[i].fn)
+        if (!ax[i].fn || ax[i].fn->type == TLBF_FN_CONSTANT)
             continue;
         Vec3 v = ax[i].axis;
         for (int k = 0; k < nb; ++k)
@@ -1127,6 +1130,15 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
         case TLBF_SB_FREE: mob.push_back(MobilizedBody::Free(P, r.X_PF, body, r.X_BM)); break;
         case TLBF_SB_FUNCTION: {
             if (b->simbody_function_based) {
+                /* FunctionBased asserts (aborts) on colinear axes */
+                for (int base = 0; base < 6; base += 3)
+                    for (int i = 0; i < 3; ++i)
+                        for (int k = i + 1; k < 3; ++k)
+                            if ((r.axes[base + i].axis % r.axes[base + k].axis).norm() <= 1e-5)
+                                return fail(err, TLBF_EUNSUPPORTED,
+                                            "body '%s': Simbody's FunctionBased needs pairwise "
+                                            "independent axes (%d and %d are colinear)",
+                                            r.name.c_str(), base + i, base + k);
                 Array_<const SimTK::Function *> fns;
                 Array_<Array_<int>> idx;
                 Array_<Vec3> axes;

@@ -10,7 +10,18 @@
 #define TLBF_SIMBODY_CXX_HPP
 
 #undef NDEBUG
+/* Simbody's headers are not warning-clean (and GCC 12 reports false
+ * -Warray-bounds positives in its inlined Vec/Mat loops). */
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wdeprecated-copy"
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
 #include <Simbody.h>
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
 
 #include "tlbf_simbody.h"
 
