@@ -97,6 +97,8 @@ typedef struct run {
     double *Rgoal, *R0, *theta; /* 9 / 9 / 3 per orientation task (task order) */
     int *rot_of_task;           /* n_tasks: index among orientation tasks, -1 */
     double *q, *u, *q0, *tau0, *tau_hold, *udot, *lambda_fd, *phi, *qd, *ud, *Phi_check;
+    double *lambda_d;           /* mc, commanded multipliers, or NULL */
+    int *lambda_d_set;          /* mc: 1 where commanded */
     int zoh;
     double max_passive, max_tau;
     long n_control;
@@ -121,7 +123,7 @@ static void run_free(run *r)
     free(r->xd); free(r->xd_dot); free(r->xd_ddot); free(r->e); free(r->edot); free(r->fstar);
     free(r->Rgoal); free(r->R0); free(r->theta); free(r->rot_of_task);
     free(r->q); free(r->u); free(r->q0); free(r->tau0); free(r->tau_hold); free(r->udot);
-    free(r->lambda_fd); free(r->phi); free(r->qd); free(r->ud); free(r->Phi_check);
+    free(r->lambda_fd); free(r->phi); free(r->qd); free(r->ud); free(r->Phi_check); free(r->lambda_d); free(r->lambda_d_set);
     memset(r, 0, sizeof *r);
 }
 
@@ -195,7 +197,10 @@ static int control_at(run *r, tlbf_state *st, tlbf_error *err)
             r->tau0[i] = -r->sc->posture_kp * (r->q[i] - r->q0[i]) - r->sc->posture_kv * r->u[i];
         tau0 = r->tau0;
     }
-    rc = tlbf_control_law(r->ctl, r->fstar, tau0, NULL, NULL, NULL, err);
+    if (r->lambda_d)  /* rows without a command: nu_d = 0 there */
+        for (int j = 0; j < r->mc; ++j)
+            if (!r->lambda_d_set[j]) r->lambda_d[j] = r->ctl->alpha[j] + r->ctl->rho[j];
+    rc = tlbf_control_law(r->ctl, r->fstar, tau0, r->lambda_d, NULL, NULL, err);
     if (rc) return rc;
     r->n_control++;
     const double *tau = r->ctl->tau;
@@ -374,6 +379,36 @@ static int prepare(run *r, const tlbf_scenario *sc, int vi, tlbf_error *err)
                 return tlbf_error_set(err, TLBF_EINVAL, "%s: passive: '%s' listed twice", src, pnames[i]);
         r->pidx[r->np++] = sci;
     }
+    /* commanded constraint forces: rows by coupling name; the others stay at alpha + rho
+     * (no command: lambda_d row = the law's own multiplier, i.e. nu_d = 0 there) */
+    if (sc->n_constraint_force > 0) {
+        if (r->mc == 0)
+            return tlbf_error_set(err, TLBF_EINVAL, "%s: constraint_force: variant '%s' has no constraints",
+                                  src, r->vlabel);
+        if (r->np >= r->mc)
+            return tlbf_error_set(err, TLBF_EINVAL,
+                                  "%s: constraint_force: variant '%s' has %d passive coordinates for %d "
+                                  "constraints; the passive-joint condition fixes every multiplier, so "
+                                  "none can be commanded (MATH 5.3)", src, r->vlabel, r->np, r->mc);
+        r->lambda_d = calloc(MC, sizeof(double));
+        r->lambda_d_set = calloc(MC, sizeof(int));
+        if (!r->lambda_d || !r->lambda_d_set) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+        for (int i = 0; i < sc->n_constraint_force; ++i) {
+            int row = -1;
+            for (int j = 0; j < r->mc; ++j) {
+                int cp = tlbf_system_constraint_coupling(sys, j);
+                if (cp >= 0 && d->couplings[cp].name && !strcmp(d->couplings[cp].name, sc->constraint_force[i].name))
+                    row = j;
+            }
+            if (row < 0)
+                return tlbf_error_set(err, TLBF_EINVAL,
+                                      "%s: constraint_force.%s: no active coupling of that name in variant '%s'",
+                                      src, sc->constraint_force[i].name, r->vlabel);
+            r->lambda_d[row] = sc->constraint_force[i].value;
+            r->lambda_d_set[row] = 1;
+        }
+    }
+
     /* initial state */
     if ((rc = tlbf_state_create(sys, &r->st, err))) return rc;
     tlbf_state_get_q(sys, r->st, r->q);

@@ -38,6 +38,8 @@ void tlbf_scenario_free(tlbf_scenario *sc)
     for (int i = 0; i < sc->n_initial_q; ++i) free(sc->initial_q[i].name);
     for (int i = 0; i < sc->n_initial_u; ++i) free(sc->initial_u[i].name);
     free(sc->initial_q); free(sc->initial_u);
+    for (int i = 0; i < sc->n_constraint_force; ++i) free(sc->constraint_force[i].name);
+    free(sc->constraint_force);
     for (int i = 0; i < sc->n_tasks; ++i) {
         free(sc->tasks[i].name);
         free_strings(sc->tasks[i].coordinates, sc->tasks[i].coordinates ? sc->tasks[i].rows : 0);
@@ -303,6 +305,9 @@ static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *s
     if (!sc->tasks) return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
     for (int i = 0; i < sc->n_tasks; ++i)
         if ((rc = read_task(r, json_array_get(tasks, (size_t)i), i, &sc->tasks[i]))) return rc;
+    if ((rc = name_values(r, json_object_get(root, "constraint_force"), "constraint_force",
+                          &sc->constraint_force, &sc->n_constraint_force)))
+        return rc;
     json_t *post = json_object_get(root, "posture");
     if (post) {
         if ((rc = opt_number(r, post, "kp", "posture", &sc->posture_kp))) return rc;

@@ -63,6 +63,8 @@ typedef struct tlbf_scenario {
     int n_tasks;
     tlbf_scenario_task *tasks;
     double posture_kp, posture_kv;  /* tau0 = -kp (q - q_initial) - kv u (0: no posture control) */
+    int n_constraint_force;     /* commanded multipliers by coupling name (MATH 4.1) */
+    tlbf_name_value *constraint_force;
     double duration;
     tlbf_sb_integrator_options integrator;
     double control_rate;        /* Hz; 0 = at every dynamics evaluation */

@@ -575,6 +575,60 @@ static void test_divergence_keeps_results(void **state)
     tlbf_scenario_result_free(&res);
 }
 
+/* Commanded constraint forces (MATH 4.1) with the girdle actuated (only q8 passive):
+ * the multipliers of the five girdle couplings follow the command exactly, the
+ * task still follows the closed form, and S_p tau = 0 for q8. With all six passive
+ * the command is refused before the run (the passive condition fixes every multiplier). */
+static void test_constraint_force_command(void **state)
+{
+    (void)state;
+    const char *fmt =
+        "{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", \"passive\": [%s],"
+        " \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": 0.5}},"
+        " \"constraint_force\": {\"sternoclavicular_r2_con\": 2.5, \"acromioclavicular_r3_con\": -1.0},"
+        " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elv\","
+        " \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}, " HOLD_FOREARM "], \"duration\": 0.5,"
+        " \"output\": {\"interval\": 0.01}, \"integrator\": {\"accuracy\": 1e-10}}";
+    char text[4096];
+    snprintf(text, sizeof text, fmt, "\"shoulder1_r2\"");
+    const char *out = outdir("lambda_d");
+    tlbf_scenario_result res;
+    tlbf_error err = {0};
+    int rc = run_text(text, out, &res, &err);
+    if (rc) print_message("%s\n", err.message);
+    assert_int_equal(rc, 0);
+    const tlbf_variant_result *r = &res.v[0];
+    assert_true(r->max_closed_form_error < 1e-6);
+    assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
+    assert_true(r->max_lambda_mismatch < 1e-8);
+    char p[4400];
+    snprintf(p, sizeof p, "%s/default_lambda.sto", out);
+    tlbf_table t;
+    assert_int_equal(tlbf_table_read(p, &t, &err), 0);
+    int c1 = tlbf_table_find(&t, "sternoclavicular_r2_con"), c5 = tlbf_table_find(&t, "acromioclavicular_r3_con");
+    int c0 = tlbf_table_find(&t, "sternoclavicular_r3_con");
+    assert_true(c1 >= 0 && c5 >= 0 && c0 >= 0);
+    double dev = 0, other = 0;
+    for (int i = 0; i < t.n_rows; ++i) {
+        dev = fmax(dev, fabs(t.data[(size_t)i * t.n_cols + c1] - 2.5));
+        dev = fmax(dev, fabs(t.data[(size_t)i * t.n_cols + c5] + 1.0));
+        other = fmax(other, fabs(t.data[(size_t)i * t.n_cols + c0]));
+    }
+    print_message("commanded multipliers met to %.3e N m over %d rows (an uncommanded one reaches %.3f)\n",
+                  dev, t.n_rows, other);
+    assert_true(dev < 1e-9);
+    tlbf_table_free(&t);
+    tlbf_scenario_result_free(&res);
+    snprintf(text, sizeof text, fmt,
+             "\"sternoclavicular_r2\", \"sternoclavicular_r3\", \"acromioclavicular_r1\", "
+             "\"acromioclavicular_r2\", \"acromioclavicular_r3\", \"shoulder1_r2\"");
+    rc = run_text(text, NULL, &res, &err);
+    print_message("all passive -> %d: %s\n", rc, err.message);
+    assert_int_equal(rc, TLBF_EINVAL);
+    assert_non_null(strstr(err.message, "none can be commanded"));
+    tlbf_scenario_result_free(&res);
+}
+
 /* A goal that straightens the elbow: the stack loses rank at the singular arm; the
  * run stops there with the rank message and keeps its rows. */
 static void test_singular_configuration_stops(void **state)
@@ -619,6 +673,7 @@ int main(void)
         cmocka_unit_test(test_bad_scenarios),
         cmocka_unit_test(test_divergence_keeps_results),
         cmocka_unit_test(test_singular_configuration_stops),
+        cmocka_unit_test(test_constraint_force_command),
     };
     int rc = cmocka_run_group_tests(tests, setup, NULL);
     if (fig7_done) {
