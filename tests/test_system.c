@@ -305,10 +305,18 @@ static void custom_model(tlbf_model_desc *d, int lock_a, int lock_b)
     jd = &d->joints[j];
     set_axis(jd, 0, 0.3, 1.0, 0.2, qa, 1.0, 0.0);
     set_axis(jd, 1, 1.0, 0.0, 0.1, qb, 0.8, 0.05);
-    set_axis(jd, 2, 0.0, 0.0, 1.0, -1, 0, 0.0);
+    /* unused, and parallel to rotation 1: the compiler must complete the basis */
+    set_axis(jd, 2, 0.3, 1.0, 0.2, -1, 0, 0.0);
     set_axis(jd, 3, 1.0, 0.5, 0.0, qb, 0.02, 0.01);
     set_axis(jd, 4, 0.0, 1.0, 0.0, -1, 0, 0.03);
+    /* a linear function of both coordinates: locking one folds it */
     set_axis(jd, 5, 0.0, 0.0, 1.0, -1, 0, 0.0);
+    tlbf_function_free(&jd->axes[5].function);
+    const double sl[2] = {0.04, -0.03};
+    jd->axes[5].n_coords = 2;
+    jd->axes[5].coords[0] = qa;
+    jd->axes[5].coords[1] = qb;
+    OK(tlbf_function_make_linear(&jd->axes[5].function, 2, sl, 0.02, &err));
     d->coords[qa].default_value = 0.4;
     d->coords[qb].default_value = -0.7;
     d->coords[qa].locked = lock_a;
