@@ -219,7 +219,21 @@ void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant
     fprintf(out, "  bodies: %d besides ground (total mass %.6g kg)", d->n_bodies - 1, total);
     if (sys && tlbf_system_n_kinematic_bodies(sys))
         fprintf(out, ", %d kinematic-only", tlbf_system_n_kinematic_bodies(sys));
-    fprintf(out, "\n  joints: %d\n", d->n_joints);
+    fprintf(out, "\n");
+    if (!brief) {
+        for (int b = 1; b < d->n_bodies; ++b) {
+            int j = -1;
+            for (int k = 0; k < d->n_joints; ++k)
+                if (d->joints[k].child == b)
+                    j = k;
+            fprintf(out, "    %-24s %10.6g kg  on %-9s joint %-20s to %s%s\n", d->bodies[b].name,
+                    d->bodies[b].mass, j >= 0 ? joint_type_name(d->joints[j].type) : "?",
+                    j >= 0 ? d->joints[j].name : "?",
+                    j >= 0 ? d->bodies[d->joints[j].parent].name : "?",
+                    sys && tlbf_system_body_is_kinematic(sys, b) ? "  (kinematic-only)" : "");
+        }
+    }
+    fprintf(out, "  joints: %d\n", d->n_joints);
     fprintf(out, "  coordinates: %d (%d locked)\n", d->n_coords, locked);
     if (!brief) {
         for (int i = 0; i < d->n_coords; ++i) {
