@@ -124,7 +124,7 @@ int tlbf_cmd_qpbench(int argc, char **argv)
             fclose(f);
         }
     } else {
-        printf("%8s %4s %-15s %9s %9s %9s %9s %7s %10s %10s %9s %9s\n", "muscles", "eq", "solver",
+        printf("%8s %4s %-16s %9s %9s %9s %9s %7s %10s %10s %9s %9s\n", "muscles", "eq", "solver",
                "success", "worst_gap", "worst_kkt", "infeas", "med_it", "median_us", "p95_us",
                "x_ipopt", "x_ref");
         for (int k = 0; k < nr; ++k) {
@@ -132,8 +132,8 @@ int tlbf_cmd_qpbench(int argc, char **argv)
             char succ[32], inf[32];
             snprintf(succ, sizeof succ, "%d/%d", r->n_success, r->n_feasible);
             snprintf(inf, sizeof inf, "%d/%d", r->n_infeasible_ok, r->n_infeasible);
-            printf("%8d %4d %-15s %9s %9.1e %9.1e %9s %7.0f %10.2f %10.2f %9.3g %9.3g\n", r->muscles,
-                   r->equalities, tlbf_qp_solver_name(r->solver), succ, r->worst_gap, r->worst_kkt,
+            printf("%8d %4d %-16s %9s %9.1e %9.1e %9s %7.0f %10.2f %10.2f %9.3g %9.3g\n", r->muscles,
+                   r->equalities, r->label, succ, r->worst_gap, r->worst_kkt,
                    inf, r->median_iterations, r->median_time_us, r->p95_time_us, r->ratio_to_ipopt,
                    r->ratio_to_reference);
         }

@@ -311,7 +311,9 @@ int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution
             g->s[i] = sum;
             psi += fmin(0.0, sum);
         }
-        if (fabs(psi) <= m * eps * c1 * c2 * 100.0)
+        /* QuadProg++'s test, capped: with H = I and n = 100 it would accept
+         * violations of 4e-8 */
+        if (fabs(psi) <= fmin(m * eps * c1 * c2 * 100.0, 1e-11))
             break;
         for (int i = 0; i < iq; ++i) {
             g->u_old[i] = g->u[i];

@@ -191,9 +191,17 @@ static double quantile(double *v, int n, double q)
     return v[lo] + (pos - lo) * (v[hi] - v[lo]);
 }
 
-#define NSOLV 4
-static const tlbf_qp_solver bench_solvers[NSOLV] = {TLBF_QP_SPHERE, TLBF_QP_SPHERE_LITERAL,
-                                                    TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT};
+/* the configurations compared: the default sphere solver, the sphere method run
+ * to its own termination (tol 1e-9, up to 500 iterations) before the same
+ * polish, the literal variant, the reference, Ipopt */
+#define NSOLV 5
+#define REF 3
+#define IPO 4
+static const tlbf_qp_solver bench_solvers[NSOLV] = {TLBF_QP_SPHERE, TLBF_QP_SPHERE,
+                                                    TLBF_QP_SPHERE_LITERAL, TLBF_QP_ACTIVE_SET,
+                                                    TLBF_QP_IPOPT};
+static const char *const bench_labels[NSOLV] = {"sphere", "sphere-converged", "sphere-literal",
+                                                "active-set", "ipopt"};
 
 /* per-instance record */
 typedef struct rec {
@@ -291,7 +299,7 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
         const tlbf_qp_bench_row *r = &rows[k];
         fprintf(f, "%d,%d,%s,%d,%d,%d,%.6f,%d,%d,%.3e,%.3e,%.3e,%.3e,%.1f,%.3f,%.3f,%.4g,%.4g,"
                    "%.3e,%.3e,%.4f,%.4f\n",
-                r->muscles, r->equalities, tlbf_qp_solver_name(r->solver), r->n_run,
+                r->muscles, r->equalities, r->label, r->n_run,
                 r->n_feasible, r->n_success, r->success_rate, r->n_infeasible,
                 r->n_infeasible_ok, r->worst_gap, r->median_gap, r->worst_kkt,
                 r->worst_bound_violation, r->median_iterations, r->median_time_us,
@@ -318,7 +326,7 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
                 "\"median_time_us\": %s, \"p95_time_us\": %s, \"ratio_to_ipopt\": %s, "
                 "\"ratio_to_reference\": %s, \"raw_worst_gap\": %.3e, \"polished_fraction\": %.4f, "
                 "\"trivial_fraction\": %.4f}%s\n",
-                r->muscles, r->equalities, tlbf_qp_solver_name(r->solver), r->n_run, r->n_feasible,
+                r->muscles, r->equalities, r->label, r->n_run, r->n_feasible,
                 r->n_success, jnum(b1, r->success_rate), r->n_infeasible, r->n_infeasible_ok,
                 jnum(b2, r->worst_gap), jnum(b3, r->median_gap), jnum(b4, r->worst_kkt),
                 jnum(b5, r->worst_bound_violation), r->median_iterations,
@@ -333,15 +341,18 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
     if (!f)
         return TLBF_EIO;
     fprintf(f, "| muscles | eq | solver | success | worst gap | worst KKT | infeasible found | "
-               "median it | median us | p95 us | x Ipopt | x reference |\n"
-               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+               "median it | median us | p95 us | x Ipopt | x reference | sphere point gap "
+               "(median / worst) |\n"
+               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
-        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g |\n",
-                r->muscles, r->equalities, tlbf_qp_solver_name(r->solver), r->n_success,
-                r->n_feasible, r->worst_gap, r->worst_kkt, r->n_infeasible_ok, r->n_infeasible,
-                r->median_iterations, r->median_time_us, r->p95_time_us, r->ratio_to_ipopt,
-                r->ratio_to_reference);
+        char raw[64] = "-";
+        if (r->solver == TLBF_QP_SPHERE)
+            snprintf(raw, sizeof raw, "%.1e / %.1e", r->raw_median_gap, r->raw_worst_gap);
+        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | %s |\n",
+                r->muscles, r->equalities, r->label, r->n_success, r->n_feasible, r->worst_gap,
+                r->worst_kkt, r->n_infeasible_ok, r->n_infeasible, r->median_iterations,
+                r->median_time_us, r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, raw);
     }
     fclose(f);
     return 0;
@@ -370,7 +381,7 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
             double *y = ys + ((size_t)used * NSOLV + ns) * c->n_muscles;
             int cnt = 0;
             for (int k = 0; k < nr; ++k)
-                if (rows[k].equalities == c->equalities[e] && rows[k].solver == bench_solvers[s] &&
+                if (rows[k].equalities == c->equalities[e] && !strcmp(rows[k].label, bench_labels[s]) &&
                     rows[k].n_run > 0 && rows[k].median_time_us > 0) {
                     x[cnt] = rows[k].muscles;
                     y[cnt++] = log10(rows[k].median_time_us);
@@ -380,7 +391,7 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
             se->x = x;
             se->y = y;
             se->n = cnt;
-            se->label = tlbf_qp_solver_name(bench_solvers[s]);
+            se->label = bench_labels[s];
             se->color = s + 1;
             se->style = 1;
             ++ns;
@@ -472,11 +483,15 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
             if (k >= r)
                 continue; /* more equalities than muscles: not an effort QP */
             tlbf_qp_workspace *ws[NSOLV];
+            tlbf_qp_options conv;
+            tlbf_qp_options_default(&conv);
+            conv.max_iter = 500;
+            conv.tol = 1e-9;
             tlbf_qp_solution sol;
             memset(ws, 0, sizeof ws);
             rc = tlbf_qp_solution_alloc(&sol, r, 0, k, err);
             for (int s = 0; s < NSOLV && !rc; ++s)
-                if (!(ws[s] = tlbf_qp_alloc(bench_solvers[s], r, 0, k, NULL, err)))
+                if (!(ws[s] = tlbf_qp_alloc(bench_solvers[s], r, 0, k, s == 1 ? &conv : NULL, err)))
                     rc = err ? err->code : TLBF_ENOMEM;
             memset(recs, 0, sizeof(rec) * (size_t)N * NSOLV);
             double *refobj = tv + N; /* reference objectives */
@@ -489,7 +504,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                     break;
                 /* the reference first (index 2) */
                 for (int so = 0; so < NSOLV; ++so) {
-                    int s = so == 0 ? 2 : so <= 2 ? so - 1 : 3;
+                    int s = so == 0 ? REF : so <= REF ? so - 1 : so;
                     if (bench_solvers[s] == TLBF_QP_IPOPT && i >= NI)
                         continue;
                     rec *rr = &recs[(size_t)i * NSOLV + s];
@@ -506,7 +521,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                     rr->kkt = tlbf_qp_kkt_max(&sol.kkt);
                     rr->bviol = bound_violation(&e.p, sol.x);
                     rr->time_us = t;
-                    if (s == 2)
+                    if (s == REF)
                         refobj[i] = sol.status == TLBF_QP_OPTIMAL ? sol.objective : NAN;
                 }
                 for (int s = 0; s < NSOLV; ++s) {
@@ -518,7 +533,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                     double rgap = isnan(ref) ? NAN : fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
                     fprintf(inst, "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%.3f\n",
                             r, k, i, tlbf_qp_family_name(e.family),
-                            tlbf_qp_solver_name(bench_solvers[s]),
+                            bench_labels[s],
                             tlbf_qp_status_name((tlbf_qp_status)rr->status), rr->obj, ref, gap, rgap,
                             rr->kkt, rr->bviol, rr->iters, rr->polished, rr->trivial, rr->time_us);
                 }
@@ -531,6 +546,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                 row->muscles = r;
                 row->equalities = k;
                 row->solver = bench_solvers[s];
+                snprintf(row->label, sizeof row->label, "%s", bench_labels[s]);
                 double *gaps = malloc(sizeof(double) * (size_t)N * 4 + 8);
                 if (!gaps) {
                     rc = tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory");
@@ -560,8 +576,6 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                     row->n_feasible++;
                     double gap = fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
                     double rgap = fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
-                    if (rr->status != TLBF_QP_OPTIMAL)
-                        gap = INFINITY;
                     gaps[ng] = gap;
                     rg[ng++] = rgap;
                     row->worst_gap = fmax(row->worst_gap, gap);
@@ -587,7 +601,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                 /* ratios on the same instances: reference (all), Ipopt (first NI) */
                 int nref = 0, nip = 0;
                 for (int i = 0; i < N; ++i) {
-                    rec *rr = &recs[(size_t)i * NSOLV + s], *rf = &recs[(size_t)i * NSOLV + 2];
+                    rec *rr = &recs[(size_t)i * NSOLV + s], *rf = &recs[(size_t)i * NSOLV + REF];
                     if (rr->ran && rf->ran) {
                         gaps[nref] = rr->time_us;
                         rg[nref++] = rf->time_us;
@@ -596,7 +610,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                 double m1 = quantile(gaps, nref, 0.5), m2 = quantile(rg, nref, 0.5);
                 row->ratio_to_reference = m1 / m2;
                 for (int i = 0; i < N; ++i) {
-                    rec *rr = &recs[(size_t)i * NSOLV + s], *ri = &recs[(size_t)i * NSOLV + 3];
+                    rec *rr = &recs[(size_t)i * NSOLV + s], *ri = &recs[(size_t)i * NSOLV + IPO];
                     if (rr->ran && ri->ran) {
                         gaps[nip] = rr->time_us;
                         rg[nip++] = ri->time_us;

@@ -330,6 +330,7 @@ int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err)
     e->iwork = qp_calloc(64 * ((size_t)big + 8), sizeof(int), err);
     e->r1 = qp_calloc((size_t)n + 1, sizeof(double), err);
     e->r2 = qp_calloc((size_t)mc + 1, sizeof(double), err);
+    e->rs = qp_calloc((size_t)mc + 1, sizeof(double), err);
     size_t vb = (size_t)big + 1;
     e->q = qp_calloc(vb, sizeof(double), err);
     e->hq = qp_calloc(vb, sizeof(double), err);
@@ -343,7 +344,7 @@ int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err)
     e->lwork = qp_calloc((size_t)e->lwork_n, sizeof(double), err);
     if (!e->free_idx || !e->rowk || !e->W || !e->C || !e->Y || !e->L || !e->S || !e->V ||
         !e->ev || !e->q || !e->hq || !e->d || !e->nu || !e->hx || !e->xw || !e->p || !e->xb ||
-        !e->lwork || !e->iwork || !e->r1 || !e->r2) {
+        !e->lwork || !e->iwork || !e->r1 || !e->r2 || !e->rs) {
         qp_eqp_free(e);
         return TLBF_ENOMEM;
     }
@@ -373,6 +374,7 @@ void qp_eqp_free(qp_eqp *e)
     free(e->iwork);
     free(e->r1);
     free(e->r2);
+    free(e->rs);
     memset(e, 0, sizeof *e);
 }
 
@@ -396,6 +398,7 @@ static int solve_psd(qp_eqp *e, int mc, double *rhs)
             return 0;
         }
     }
+    e->singular = 1;
     memcpy(e->V, e->S, sizeof(double) * (size_t)mc * mc);
     if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', mc, e->V, mc, e->ev, e->lwork,
                            e->lwork_n) != 0)
@@ -447,15 +450,24 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         int ld = k < me ? p->ldaeq : p->lda;
         double rhs = k < me ? p->beq[k] : p->b[k - me];
         int c = 0;
+        double rn = 0.0;
         for (int j = 0; j < n; ++j) {
             double a = row[(size_t)j * ld];
+            rn += a * a;
             if (c < nf && e->free_idx[c] == j)
                 e->C[r + (size_t)(c++) * ldc] = a;
             else
                 rhs -= a * x[j];
         }
-        e->d[r] = rhs;
+        /* equilibrate: unit rows (badly scaled B^T rows would otherwise square
+         * their spread in S = C H^-1 C^T); nu is unscaled below */
+        rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
+        e->rs[r] = rn;
+        for (int cc = 0; cc < nf; ++cc)
+            e->C[r + (size_t)cc * ldc] *= rn;
+        e->d[r] = rhs * rn;
     }
+    e->singular = 0;
     /* q = f_F + H_FB x_B */
     for (int c = 0; c < nf; ++c) {
         int j = e->free_idx[c];
@@ -549,6 +561,8 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
                 e->nu[r] += e2[r];
         }
     }
+    for (int r = 0; r < mc; ++r)
+        e->nu[r] *= e->rs[r];
     /* multipliers */
     clear_multipliers(s);
     for (int r = 0; r < mc; ++r) {
@@ -618,6 +632,7 @@ int qp_primal_active_set(qp_eqp *e, const tlbf_qp_problem *p, double *x, int *W,
 {
     const int n = p->n, m = qp_mall(p);
     *iters = 0;
+    int restarted = 0;
     for (int i = 0; i < m; ++i)
         if (W[i] && !qp_con_exists(p, i))
             W[i] = 0;
@@ -626,6 +641,28 @@ int qp_primal_active_set(qp_eqp *e, const tlbf_qp_problem *p, double *x, int *W,
         int rc = qp_eqp_solve(e, p, W, e->xw, s);
         if (rc)
             return rc;
+        if (e->singular) {
+            /* dependent working set (a degenerate guess): restart once from the
+             * equalities alone; the loop then adds one blocking constraint at a
+             * time */
+            int any = 0;
+            for (int i = 0; i < m; ++i)
+                any |= W[i];
+            if (any && !restarted) {
+                restarted = 1;
+                memset(W, 0, sizeof(int) * (size_t)m);
+                continue;
+            }
+            /* otherwise the pseudo-inverse answer stands if it keeps the
+             * equalities */
+            for (int k = 0; k < p->m_eq; ++k) {
+                double r = -p->beq[k];
+                for (int j = 0; j < n; ++j)
+                    r += p->Aeq[k + (size_t)j * p->ldaeq] * e->xw[j];
+                if (fabs(r) > 1e3 * tol * fmax(1.0, fabs(p->beq[k])))
+                    return TLBF_ENUMERIC;
+            }
+        }
         for (int j = 0; j < n; ++j)
             e->p[j] = e->xw[j] - x[j];
         /* ratio test: every constraint that xw would violate (covers W rows

@@ -120,6 +120,8 @@ typedef struct qp_eqp {
     int lwork_n;
     int *iwork;
     double *r1, *r2;         /* refinement residuals: n, me + mi */
+    double *rs;              /* row scales of C */
+    int singular;            /* last solve needed the pseudo-inverse */
 } qp_eqp;
 
 int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err);

@@ -73,6 +73,11 @@ struct qp_sphere {
     double *lwork;
     int lwork_n;
     int *W;                  /* m_all */
+    /* Phase-I steepest ascent: Wolfe's min-norm point of the touching normals,
+     * a QP over the simplex solved by the reference solver (qp_active_set.c) */
+    tlbf_qp_workspace *wmn;
+    tlbf_qp_solution smn;
+    double *Hmn, *onesmn, *zerosmn;
 };
 
 qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
@@ -116,7 +121,16 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->lwork_n = 64 * ((int)t1 + n + me + 8);
     s->lwork = qp_calloc((size_t)s->lwork_n, sizeof(double), err);
     s->W = qp_calloc((size_t)mi + 2 * (size_t)n, sizeof(int), err);
-    if (bad || !s->Q || !s->Rq || !s->tau || !s->jpvt || !s->nrm || !s->slab || !s->on || !s->fl || !s->fhv || !s->P || !s->Ng ||
+    s->wmn = tlbf_qp_alloc(TLBF_QP_ACTIVE_SET, s->tmax, 0, 1, NULL, err);
+    if (s->wmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err))
+        bad = 1;
+    s->Hmn = qp_calloc(t1 * t1, sizeof(double), err);
+    s->onesmn = qp_calloc(t1, sizeof(double), err);
+    s->zerosmn = qp_calloc(t1, sizeof(double), err);
+    if (s->onesmn)
+        for (size_t k = 0; k < t1; ++k)
+            s->onesmn[k] = 1.0;
+    if (bad || !s->wmn || !s->Hmn || !s->onesmn || !s->zerosmn || !s->Q || !s->Rq || !s->tau || !s->jpvt || !s->nrm || !s->slab || !s->on || !s->fl || !s->fhv || !s->P || !s->Ng ||
         !s->dist || !s->rate || !s->T || !s->G || !s->Gv || !s->Gev || !s->rhs1 || !s->rhs2 ||
         !s->cw || !s->lwork || !s->W) {
         qp_sphere_free(s);
@@ -155,6 +169,12 @@ void qp_sphere_free(qp_sphere *s)
     free(s->cw);
     free(s->lwork);
     free(s->W);
+    tlbf_qp_free(s->wmn);
+    if (s->smn.x)
+        tlbf_qp_solution_free(&s->smn);
+    free(s->Hmn);
+    free(s->onesmn);
+    free(s->zerosmn);
     free(s);
 }
 
@@ -498,45 +518,99 @@ static void combine(const ctx *c, int nt, const double *coef, const double *gz, 
 
 /* ------------------------------------------------------------ Phase-I */
 
-/* returns the final delta (x updated) */
-static double phase_one(const ctx *c, double *x, double scale, int maxit)
+/* The steepest-ascent direction of delta at x: the min-norm point y of the
+ * convex hull of the touching normals (Wolfe's problem: min ||N c||^2 over the
+ * simplex, solved by the reference active-set solver on |T| variables).
+ * Returns ||y|| (y unnormalized); ||y|| = 0 certifies that delta is at its
+ * maximum (sum c_i n_i = 0 with c >= 0: no direction raises every touching
+ * facet); negative on failure. */
+static double minnorm_direction(const ctx *c, int nt, double *y)
+{
+    qp_sphere *s = c->s;
+    int k = build_gram(c, nt, NULL, 0);
+    double dmax = 0.0;
+    for (int a = 0; a < k; ++a)
+        dmax = fmax(dmax, s->G[a + (size_t)a * k]);
+    for (int b = 0; b < k; ++b)
+        for (int a = 0; a < k; ++a)
+            s->Hmn[a + (size_t)b * k] = s->G[a + (size_t)b * k] + (a == b ? 1e-12 * dmax : 0.0);
+    tlbf_qp_workspace *wm = s->wmn;
+    memcpy(wm->Lh, s->Hmn, sizeof(double) * (size_t)k * k);
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, wm->Lh, k) != 0)
+        return -1.0;
+    double one = 1.0;
+    tlbf_qp_problem mp = {.n = k, .m_eq = 1, .H = s->Hmn, .ldh = k, .Aeq = s->onesmn,
+                          .ldaeq = 1, .beq = &one, .lb = s->zerosmn, .lda = 1};
+    tlbf_qp_solution *sm = &s->smn;
+    memset(sm->lambda_lower, 0, sizeof(double) * (size_t)k);
+    memset(sm->lambda_upper, 0, sizeof(double) * (size_t)k);
+    qp_gi_solve(wm, &mp, sm, NULL);
+    if (sm->status != TLBF_QP_OPTIMAL)
+        return -1.0;
+    combine(c, nt, sm->x, NULL, 0, y);
+    return nrm2(y, c->n);
+}
+
+/* returns the final delta (x updated); *certified = 1 when delta stopped at
+ * its maximum (so delta < 0 proves infeasibility) */
+static double phase_one(const ctx *c, double *x, double scale, int maxit, int *certified)
 {
     qp_sphere *s = c->s;
     double delta = distances(c, x);
+    *certified = 0;
     for (int it = 0; it < maxit; ++it) {
         int nt = touching(c, delta, scale);
         if (nt == 0)
             break;
+        /* first the LSCPD-like direction raising every touching facet at unit
+         * rate; if that is no ascent (dependent touching normals), the
+         * steepest ascent */
+        int ascent = 0;
         int k = build_gram(c, nt, NULL, 0);
         for (int a = 0; a < k; ++a)
             s->rhs1[a] = 1.0;
-        if (gram_solve(s, k, s->rhs1))
-            break;
-        combine(c, nt, s->rhs1, NULL, 0, s->y);
-        double yn = nrm2(s->y, c->n);
-        if (!(yn > 1e-300))
-            break;
-        for (int j = 0; j < c->n; ++j)
-            s->y[j] /= yn;
-        rates(c, s->y);
-        /* an ascent direction raises every touching facet */
-        int ascent = 1;
-        for (int a = 0; a < nt; ++a)
-            if (s->rate[s->T[a]] <= 1e-12)
-                ascent = 0;
-        if (!ascent)
-            break;
+        if (gram_solve(s, k, s->rhs1) == 0) {
+            combine(c, nt, s->rhs1, NULL, 0, s->y);
+            double yn = nrm2(s->y, c->n);
+            if (yn > 1e-300) {
+                for (int j = 0; j < c->n; ++j)
+                    s->y[j] /= yn;
+                rates(c, s->y);
+                ascent = 1;
+                for (int a = 0; a < nt; ++a)
+                    if (s->rate[s->T[a]] <= 1e-12)
+                        ascent = 0;
+            }
+        }
+        if (!ascent) {
+            double yn = minnorm_direction(c, nt, s->y);
+            if (yn < 0)
+                break;
+            if (yn <= 1e-10) {
+                *certified = 1;
+                break;
+            }
+            for (int j = 0; j < c->n; ++j)
+                s->y[j] /= yn;
+            rates(c, s->y);
+            for (int a = 0; a < nt; ++a)
+                if (s->rate[s->T[a]] <= 0) {
+                    *certified = 1; /* ascent only below rounding: at the maximum */
+                    return delta;
+                }
+        }
         double dnew;
         double a = envelope_max(c, INFINITY, &dnew);
-        if (!(a > 0) || !isfinite(dnew))
+        if (!(a > 0) || !isfinite(dnew) || !isfinite(a)) {
+            /* no progress along an ascent direction: delta is maximal to rounding */
+            *certified = !(a > 0);
             break;
+        }
         axpy(x, a, s->y, c->n);
         double old = delta;
         delta = distances(c, x);
         /* interior and no longer growing fast: good enough to start */
         if (delta > 0 && old > 0 && delta < 1.5 * old)
-            break;
-        if (!isfinite(a))
             break;
     }
     return delta;
@@ -707,9 +781,17 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
     memset(s->xln, 0, sizeof(double) * (size_t)n);
     s->re_qr = 0;
     if (me > 0) {
-        for (int k = 0; k < me; ++k)
+        /* rows of Aeq normalized (range(Aeq^T) is unchanged; R is then well
+         * conditioned for badly scaled rows); beq scaled alike in s->slab */
+        for (int k = 0; k < me; ++k) {
+            double rn = 0.0;
             for (int j = 0; j < n; ++j)
-                s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq];
+                rn += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
+            rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
+            s->slab[k] = rn;
+            for (int j = 0; j < n; ++j)
+                s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq] * rn;
+        }
         memset(s->jpvt, 0, sizeof(int) * (size_t)me);
         if (LAPACKE_dgeqp3_work(LAPACK_COL_MAJOR, n, me, s->Q, n, s->jpvt, s->tau, s->lwork,
                                 s->lwork_n) != 0) {
@@ -719,7 +801,7 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         int kmax = me < n ? me : n;
         double r00 = fabs(s->Q[0]);
         int re = 0;
-        while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-12 * r00 * n && r00 > 0)
+        while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-10 * r00 && r00 > 0)
             ++re;
         for (int a = 0; a < re; ++a)
             for (int b = 0; b < re; ++b)
@@ -734,7 +816,7 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         s->re_qr = re;
         /* Aeq^T Pi = Q R: rows jpvt[0..re) of Aeq give R^T (Q^T x) = beq_piv */
         for (int a = 0; a < re; ++a) {
-            double v = p->beq[s->jpvt[a] - 1];
+            double v = p->beq[s->jpvt[a] - 1] * s->slab[s->jpvt[a] - 1];
             for (int b = 0; b < a; ++b)
                 v -= s->Rq[b + (size_t)a * me] * s->cw[b];
             s->cw[a] = v / s->Rq[a + (size_t)a * me];
@@ -876,11 +958,14 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
             c.literal = save_lit;
             c.re = save_re;
         }
-        double d1 = phase_one(&c, x, scale, 4 * n + 20);
+        int certified = 0;
+        double d1 = phase_one(&c, x, scale, 4 * n + 20, &certified);
         if (!(d1 > 0)) {
             memcpy(sol->x, x, sizeof(double) * (size_t)n);
             if (d1 < -w->opt.feas_tol * scale) {
-                sol->status = TLBF_QP_INFEASIBLE;
+                /* infeasible when delta's maximum is negative; an uncertified
+                 * stop is a numerical failure, not a verdict */
+                sol->status = certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL;
                 return 0;
             }
             /* feasible but without interior (e.g. lb == ub): polish directly */

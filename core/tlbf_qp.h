@@ -258,6 +258,8 @@ void tlbf_qp_bench_config_default(tlbf_qp_bench_config *c);
 typedef struct tlbf_qp_bench_row {
     int muscles, equalities;
     tlbf_qp_solver solver;
+    char label[32];             /* "sphere", "sphere-converged", "sphere-literal",
+                                   "active-set", "ipopt" */
     int n_run;                  /* instances this solver ran */
     int n_feasible;             /* of them, feasible per the reference */
     int n_success;              /* feasible, status optimal, gap and KKT <= 1e-9 */

@@ -140,12 +140,18 @@ static double row_num(json_t *row, const char *key)
 static void test_qpbench_small(void **state)
 {
     (void)state;
-    char dir[4096], args[8192], *out = NULL;
+    char dir[4096], *out = NULL;
     snprintf(dir, sizeof dir, "%s/qpbench", tlbf_test_tmpdir());
-    snprintf(args, sizeof args,
-             "qpbench --muscles 6,20 --equalities 1,3 --instances 20 --ipopt-instances 4 --out %s",
-             dir);
-    int rc = run(args, &out);
+    /* under LeakSanitizer, fontconfig's cache (PNG plots through cairo) is
+     * reported at exit: suppress exactly that library for this run */
+    char supp[4096];
+    snprintf(supp, sizeof supp, "%s", tlbf_test_source("tests/data/qp/lsan_fontconfig.supp"));
+    char cmd[16384];
+    snprintf(cmd, sizeof cmd,
+             "LSAN_OPTIONS=suppressions=%s:print_suppressions=0 %s qpbench --muscles 6,20 "
+             "--equalities 1,3 --instances 20 --ipopt-instances 4 --out %s",
+             supp, tlbf_test_exe(), dir);
+    int rc = tlbf_test_run(cmd, &out);
     if (rc)
         print_message("%s\n", out ? out : "");
     assert_int_equal(rc, 0);
@@ -165,8 +171,8 @@ static void test_qpbench_small(void **state)
     json_t *root = json_load_file(path, 0, &je);
     assert_non_null(root);
     json_t *rows = json_object_get(root, "rows");
-    /* 2 x 2 sizes (all have equalities < muscles) x 4 solvers */
-    assert_int_equal(json_array_size(rows), 16);
+    /* 2 x 2 sizes (all have equalities < muscles) x 5 solver configurations */
+    assert_int_equal(json_array_size(rows), 20);
     size_t i;
     json_t *row;
     int seen_sphere = 0;
@@ -174,7 +180,8 @@ static void test_qpbench_small(void **state)
     {
         const char *solver = json_string_value(json_object_get(row, "solver"));
         double feasible = row_num(row, "feasible"), infeasible = row_num(row, "infeasible");
-        if (!strcmp(solver, "sphere") || !strcmp(solver, "active-set")) {
+        if (!strcmp(solver, "sphere") || !strcmp(solver, "sphere-converged") ||
+            !strcmp(solver, "active-set")) {
             /* the accuracy criterion: >= 99% within 1e-9 (here: all of them) */
             assert_true(row_num(row, "success_rate") >= 0.99);
             assert_true(row_num(row, "worst_kkt") <= 1e-9);
