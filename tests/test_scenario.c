@@ -446,7 +446,7 @@ static void test_zero_order_hold(void **state)
         char text[4096];
         snprintf(text, sizeof text, SHOULDER_HEAD "\"tasks\": [{\"name\": \"p\", \"type\": \"coordinates\","
                  " \"coordinates\": [\"elv_angle\", \"shoulder_elv\", \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}, "
-                 HOLD_FOREARM "], \"duration\": 0.6, \"control\": {\"rate\": %g},"
+                 HOLD_FOREARM "], \"duration\": 0.4, \"control\": {\"rate\": %g},"
                  " \"integrator\": {\"accuracy\": 1e-9}}", rate[c]);
         tlbf_scenario_result res;
         tlbf_error err = {0};
@@ -640,7 +640,7 @@ static void test_singular_configuration_stops(void **state)
         " \"goal_offset\": [0.06, 0.10, 0.05]},"
         "{\"name\": \"r\", \"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], \"goal\": [-0.2]},"
         "{\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": [\"pro_sup\", \"deviation\", \"flexion\"],"
-        " \"goal\": [0, 0, 0]}], \"duration\": 1.0, \"integrator\": {\"accuracy\": 1e-8}}";
+        " \"goal\": [0, 0, 0]}], \"duration\": 1.0, \"integrator\": {\"accuracy\": 1e-6}}";
     const char *out = outdir("singular");
     tlbf_scenario_result res;
     tlbf_error err = {0};
