@@ -1791,11 +1791,7 @@ static void sb_indent(sbuf *b, int n)
 /* Shortest decimal that strtod maps back to v (finite v). */
 static void format_real(double v, char *buf, size_t size)
 {
-    for (int prec = 15; prec <= 17; ++prec) {
-        snprintf(buf, size, "%.*g", prec, v);
-        if (strtod(buf, NULL) == v)
-            break;
-    }
+    tlbf_format_double(v, buf, size);
     /* keep it a JSON real: "2" -> "2.0", "-0" -> "-0.0" (sign kept) */
     if (!strpbrk(buf, ".eEn")) {
         size_t n = strlen(buf);

@@ -11,7 +11,7 @@
  *
  * Writing produces OpenSim 4's layout: name, version=1, nRows, nColumns
  * (time included), inDegrees, endheader, tab-separated labels beginning with
- * "time", numbers in %.17g (round-trips every double exactly).
+ * "time", numbers as the shortest decimal that round-trips exactly (tlbf_format_double).
  *
  * The tokenizer is written by hand: it is a few lines, and no packaged
  * library reads this format. Numbers go through strtod. */
@@ -462,9 +462,13 @@ static int write_header(FILE *f, const char *name, long n_rows, int n_cols,
 
 static int write_row(FILE *f, double time, const double *row, int n_cols)
 {
-    if (fprintf(f, "%.17g", time) < 0) return -1;
-    for (int c = 0; c < n_cols; ++c)
-        if (fprintf(f, "\t%.17g", row[c]) < 0) return -1;
+    char num[40];
+    tlbf_format_double(time, num, sizeof num);
+    if (fputs(num, f) == EOF) return -1;
+    for (int c = 0; c < n_cols; ++c) {
+        tlbf_format_double(row[c], num, sizeof num);
+        if (fputc('\t', f) == EOF || fputs(num, f) == EOF) return -1;
+    }
     return fputc('\n', f) == EOF ? -1 : 0;
 }
 

@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 int tlbf_error_set(tlbf_error *err, int code, const char *fmt, ...)
@@ -76,6 +77,15 @@ int tlbf_all_finite(const double *v, size_t n)
         if (!isfinite(v[i]))
             return 0;
     return 1;
+}
+
+void tlbf_format_double(double v, char *buf, size_t size)
+{
+    for (int prec = 15; prec <= 17; ++prec) {
+        snprintf(buf, size, "%.*g", prec, v);
+        if (strtod(buf, NULL) == v)
+            break;
+    }
 }
 
 /* OpenSim's body-fixed X-Y-Z sequence: R = Rx(a) Ry(b) Rz(c). */

@@ -115,6 +115,11 @@ int tlbf_function_make_linear(tlbf_function *dst, int n_args, const double *slop
 /* 1 if every entry of v[0..n) is finite. */
 int tlbf_all_finite(const double *v, size_t n);
 
+/* The shortest of %.15g, %.16g, %.17g that strtod maps back to v exactly,
+ * so written numbers read like hand-written ones and still round-trip
+ * (0.03 stays "0.03", not "0.029999999999999999"). size >= 32. */
+void tlbf_format_double(double v, char *buf, size_t size);
+
 /* Rotation matrix (column-major 3x3) from OpenSim body-fixed X-Y-Z angles. */
 void tlbf_rotation_from_xyz(const double angles[3], double R[9]);
 
