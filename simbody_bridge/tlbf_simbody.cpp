@@ -190,6 +190,16 @@ int check_inertia(const double I[6], const std::string &body, tlbf_error *err)
     return TLBF_OK;
 }
 
+/* Type test on a caller's function without loading an out-of-range enum
+ * (undefined in C++; the evaluator validates the type itself). */
+bool is_constant(const tlbf_function *f)
+{
+    int t;
+    static_assert(sizeof t == sizeof f->type, "enum size");
+    std::memcpy(&t, &f->type, sizeof t);
+    return t == TLBF_FN_CONSTANT;
+}
+
 /* Owned deep copy of a tlbf_function (prepared), shared by the Simbody
  * Function wrappers (read-only after build, so safe across threads). */
 struct FnDeleter {
@@ -960,8 +970,13 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
         return fail(err, TLBF_EINVAL,
                     "body '%s': unknown parent index %d (%s%d bodies added so far)", bn, parent,
                     "0 = ground, 1.. = a body added before; ", index - 1);
-    if ((int)joint->type < TLBF_SB_WELD || (int)joint->type > TLBF_SB_FUNCTION)
-        return fail(err, TLBF_EINVAL, "body '%s': unknown joint type %d", bn, (int)joint->type);
+    /* read the C enum as an int: in C++ loading an out-of-range enum value
+     * is undefined (UBSan flags it), in C any int may arrive */
+    int jtype;
+    static_assert(sizeof jtype == sizeof joint->type, "enum size");
+    std::memcpy(&jtype, &joint->type, sizeof jtype);
+    if (jtype < TLBF_SB_WELD || jtype > TLBF_SB_FUNCTION)
+        return fail(err, TLBF_EINVAL, "body '%s': unknown joint type %d", bn, jtype);
     r.mass = mass;
     r.com = Vec3(mass_center[0], mass_center[1], mass_center[2]);
     std::memcpy(r.inertia, inertia, sizeof r.inertia);
@@ -995,7 +1010,7 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
             if (in.n_args < 0 || in.n_args > 6)
                 return fail(err, TLBF_EINVAL, "body '%s': function joint axis %d has %d arguments",
                             bn, a, in.n_args);
-            if (in.function->type != TLBF_FN_CONSTANT && in.function->n_args != in.n_args)
+            if (!is_constant(in.function) && in.function->n_args != in.n_args)
                 return fail(err, TLBF_EINVAL,
                             "body '%s': function joint axis %d lists %d coordinates but its "
                             "function takes %d", bn, a, in.n_args, in.function->n_args);
@@ -1010,7 +1025,7 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
                                     "body '%s': function joint axis %d lists mobility %d twice",
                                     bn, a, in.args[k]);
                 out.args[k] = in.args[k];
-                if (in.function->type != TLBF_FN_CONSTANT)
+                if (!is_constant(in.function))
                     used[in.args[k]] = 1;
             }
             out.n_args = in.n_args;
@@ -1055,7 +1070,7 @@ extern "C" int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_i
     if (n_independent < 0 || n_independent > 6)
         return fail(err, TLBF_EINVAL, "coupling %d: %d independent coordinates (0..6)", row,
                     n_independent);
-    if (f->type != TLBF_FN_CONSTANT && f->n_args != n_independent)
+    if (!is_constant(f) && f->n_args != n_independent)
         return fail(err, TLBF_EINVAL,
                     "coupling %d: %d independent coordinates but the function takes %d", row,
                     n_independent, f->n_args);
@@ -1400,18 +1415,24 @@ extern "C" void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, do
 {
     if (!m || !s || !s->cur || !q)
         return;
-    const Vector &Q = s->st().getQ();
-    for (int i = 0; i < m->nq; ++i)
-        q[i] = Q[m->qmap[(size_t)i]];
+    try {
+        const Vector &Q = s->st().getQ();
+        for (int i = 0; i < m->nq; ++i)
+            q[i] = Q[m->qmap[(size_t)i]];
+    } catch (...) { /* cannot happen for a valid state; never let C see it */
+    }
 }
 
 extern "C" void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, double *u)
 {
     if (!m || !s || !s->cur || !u)
         return;
-    const Vector &U = s->st().getU();
-    for (int i = 0; i < m->nu; ++i)
-        u[i] = U[i];
+    try {
+        const Vector &U = s->st().getU();
+        for (int i = 0; i < m->nu; ++i)
+            u[i] = U[i];
+    } catch (...) {
+    }
 }
 
 extern "C" double tlbf_sb_get_time(const tlbf_sb_model *m, const tlbf_sb_state *s)
@@ -1938,10 +1959,13 @@ extern "C" void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *ste
 {
     if (!it)
         return;
-    if (steps)
-        *steps = it->integ->getNumStepsTaken();
-    if (evaluations)
-        *evaluations = it->integ->getNumRealizations();
+    try {
+        if (steps)
+            *steps = it->integ->getNumStepsTaken();
+        if (evaluations)
+            *evaluations = it->integ->getNumRealizations();
+    } catch (...) {
+    }
 }
 
 extern "C" void tlbf_sb_integrator_free(tlbf_sb_integrator *it)

@@ -43,7 +43,9 @@ typedef enum tlbf_sb_joint_type {
     TLBF_SB_GIMBAL,       /* body-fixed x-y-z */
     TLBF_SB_BALL,         /* Euler angles */
     TLBF_SB_FREE,         /* Euler angles + translation */
-    TLBF_SB_FUNCTION      /* OpenSim CustomJoint: Simbody MobilizedBody::FunctionBased */
+    TLBF_SB_FUNCTION      /* OpenSim CustomJoint (the bridge's own Custom mobilizer:
+                             Simbody 3.7's FunctionBased has a wrong HDot when a
+                             rotation depends on another mobility; docs/bridge.md) */
 } tlbf_sb_joint_type;
 
 /* One axis of a function-based joint; the function is copied by the builder.
@@ -184,13 +186,18 @@ typedef struct tlbf_sb_integrator_options {
 } tlbf_sb_integrator_options;
 
 /* Integrate s (the integrator keeps its own copy; s is written back after
- * every step_to) with Simbody's Runge-Kutta-Merson and constraint projection.
- * force may be NULL (no actuation). */
+ * every step_to, so s must outlive the integrator) with Simbody's
+ * Runge-Kutta-Merson and constraint projection; steps end exactly at the
+ * requested times. force may be NULL (no actuation). Forces set on s by
+ * tlbf_sb_forward_dynamics are not applied. Thread-safe: integrators of one
+ * model may run on different threads (each with its own state). */
 int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
                               const tlbf_sb_integrator_options *opt,
                               tlbf_sb_force_fn force, void *user,
                               tlbf_sb_integrator **it, tlbf_error *err);
-/* Advance to time t; afterwards s holds the state at t. */
+/* Advance to time t (>= current time); afterwards s holds the state at t.
+ * After any failure (callback error, Simbody error) the integrator refuses
+ * further steps: create a new one. */
 int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err);
 /* Steps taken and dynamics evaluations so far. */
 void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps, long *evaluations);
