@@ -516,7 +516,7 @@ struct tlbf_sb_state {
     bool applied_set = false;     /* applied mobility forces are non-zero */
     /* workspaces sized at creation: no allocation in per-step calls */
     Matrix mat;
-    Vector vec, vec2, vec3;
+    Vector vec, vec2, vec3, qvec;
     Vector_<SpatialVec> bodyF;
     const State &st() const { return *cur; }
 };
@@ -1317,6 +1317,7 @@ void init_state(const tlbf_sb_model *m, tlbf_sb_state *s)
     s->vec2.resize(m->nu);
     s->vec3.resize(std::max(m->nu, m->nc));
     s->bodyF.resize(m->nb);
+    s->qvec.resize(m->defaultState.getNQ());
 }
 } // namespace
 
@@ -1631,6 +1632,32 @@ int station_args(const tlbf_sb_model *m, tlbf_sb_state *s, int body, const doubl
     return TLBF_OK;
 }
 } // namespace
+
+extern "C" int tlbf_sb_qdot(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u,
+                            double *qdot, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    int rc = check_model_state(m, s, "tlbf_sb_qdot", err);
+    if (rc)
+        return rc;
+    if (!qdot)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_qdot: NULL output");
+    realize(m, s, Stage::Position);
+    if (u) {
+        for (int i = 0; i < m->nu; ++i) {
+            if (!std::isfinite(u[i]))
+                return fail(err, TLBF_ENUMERIC, "tlbf_sb_qdot: u[%d] is %g", i, u[i]);
+            s->vec2[i] = u[i];
+        }
+    } else {
+        s->vec2 = s->st().getU();
+    }
+    m->matter.multiplyByN(s->st(), false, s->vec2, s->qvec);
+    for (int i = 0; i < m->nq; ++i)
+        qdot[i] = s->qvec[m->qmap[(size_t)i]];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_qdot")
+}
 
 extern "C" int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                                         const double station[3], double *J, double *Jdot_u,

@@ -145,6 +145,11 @@ int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
 int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s, const double *udot,
                              double *tau, tlbf_error *err);
 
+/* qdot = N(q) u for the given u (NULL: the state's u). Differs from u only
+ * for ball and free joints (Euler-angle rates from angular velocity). */
+int tlbf_sb_qdot(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u, double *qdot,
+                 tlbf_error *err);
+
 /* Station Jacobian (3 x nu) of a point fixed on `body` (body-frame coordinates)
  * and its bias Jdot*u (3); either output may be NULL. */
 int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,

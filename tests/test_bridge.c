@@ -468,8 +468,27 @@ static void test_ball_and_free_joints(void **state)
             if (fabs(col[i] - base[i] - M[i + 9 * k]) > worstM)
                 worstM = fabs(col[i] - base[i] - M[i + 9 * k]);
     }
-    print_message("ball/free: J u vs velocity %.3g, M vs ID %.3g\n", worst, worstM);
+    /* qdot = N u: moving q along qdot moves the station with velocity J u */
+    double qd[9], pp[3], pm[3], qs[9], worstN = 0;
+    assert_int_equal(tlbf_sb_qdot(m, s, NULL, qd, &err), 0);
+    const double h = 1e-6;
+    for (int sgn = -1; sgn <= 1; sgn += 2) {
+        for (int i = 0; i < 9; ++i)
+            qs[i] = q[i] + sgn * h * qd[i];
+        assert_int_equal(tlbf_sb_set_q(m, s, qs, &err), 0);
+        assert_int_equal(tlbf_sb_station_position(m, s, 3, st, sgn > 0 ? pp : pm, &err), 0);
+    }
+    for (int i = 0; i < 3; ++i)
+        if (fabs((pp[i] - pm[i]) / (2 * h) - v[i]) > worstN)
+            worstN = fabs((pp[i] - pm[i]) / (2 * h) - v[i]);
+    double qd_ball = 0;
+    for (int i = 6; i < 9; ++i)
+        qd_ball += fabs(qd[i] - u[i]);
+    print_message("ball/free: J u vs velocity %.3g, M vs ID %.3g, FD along N u vs J u %.3g "
+                  "(|qdot - u| on the ball %.3g)\n", worst, worstM, worstN, qd_ball);
     assert_true(worstM < 1e-12);
+    assert_true(worstN < 1e-8);
+    assert_true(qd_ball > 1e-3); /* Euler rates really differ from omega */
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
