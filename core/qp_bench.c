@@ -192,7 +192,7 @@ static double quantile(double *v, int n, double q)
 }
 
 /* the configurations compared: the default sphere solver, the sphere method run
- * to its own termination (tol 1e-9, up to 500 iterations) before the same
+ * to its own termination (tol 1e-9, up to 200 iterations) before the same
  * polish, the literal variant, the reference, Ipopt */
 #define NSOLV 5
 #define REF 3
@@ -205,7 +205,7 @@ static const char *const bench_labels[NSOLV] = {"sphere", "sphere-converged", "s
 
 /* per-instance record */
 typedef struct rec {
-    int ran, status, iters, polished, trivial;
+    int ran, status, iters, polished, trivial, polish_iters;
     double obj, raw_obj, kkt, bviol, time_us;
 } rec;
 
@@ -294,17 +294,18 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
     fprintf(f, "muscles,equalities,solver,instances,feasible,success,success_rate,infeasible,"
                "infeasible_detected,worst_gap,median_gap,worst_kkt,worst_bound_violation,"
                "median_iterations,median_time_us,p95_time_us,ratio_to_ipopt,ratio_to_reference,"
-               "raw_worst_gap,raw_median_gap,polished_fraction,trivial_fraction\n");
+               "raw_worst_gap,raw_median_gap,polished_fraction,trivial_fraction,median_polish_iterations\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
         fprintf(f, "%d,%d,%s,%d,%d,%d,%.6f,%d,%d,%.3e,%.3e,%.3e,%.3e,%.1f,%.3f,%.3f,%.4g,%.4g,"
-                   "%.3e,%.3e,%.4f,%.4f\n",
+                   "%.3e,%.3e,%.4f,%.4f,%.1f\n",
                 r->muscles, r->equalities, r->label, r->n_run,
                 r->n_feasible, r->n_success, r->success_rate, r->n_infeasible,
                 r->n_infeasible_ok, r->worst_gap, r->median_gap, r->worst_kkt,
                 r->worst_bound_violation, r->median_iterations, r->median_time_us,
                 r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, r->raw_worst_gap,
-                r->raw_median_gap, r->polished_fraction, r->trivial_fraction);
+                r->raw_median_gap, r->polished_fraction, r->trivial_fraction,
+                r->median_polish_iterations);
     }
     fclose(f);
 
@@ -324,15 +325,17 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
                 "\"infeasible_detected\": %d, \"worst_gap\": %s, \"median_gap\": %s, "
                 "\"worst_kkt\": %s, \"worst_bound_violation\": %s, \"median_iterations\": %.1f, "
                 "\"median_time_us\": %s, \"p95_time_us\": %s, \"ratio_to_ipopt\": %s, "
-                "\"ratio_to_reference\": %s, \"raw_worst_gap\": %.3e, \"polished_fraction\": %.4f, "
-                "\"trivial_fraction\": %.4f}%s\n",
+                "\"ratio_to_reference\": %s, \"raw_worst_gap\": %.3e, \"raw_median_gap\": %.3e, "
+                "\"polished_fraction\": %.4f, \"trivial_fraction\": %.4f, "
+                "\"median_polish_iterations\": %.1f}%s\n",
                 r->muscles, r->equalities, r->label, r->n_run, r->n_feasible,
                 r->n_success, jnum(b1, r->success_rate), r->n_infeasible, r->n_infeasible_ok,
                 jnum(b2, r->worst_gap), jnum(b3, r->median_gap), jnum(b4, r->worst_kkt),
                 jnum(b5, r->worst_bound_violation), r->median_iterations,
                 jnum(b6, r->median_time_us), jnum(b7, r->p95_time_us), jnum(b8, r->ratio_to_ipopt),
                 jnum(b9, r->ratio_to_reference), isfinite(r->raw_worst_gap) ? r->raw_worst_gap : -1.0,
-                r->polished_fraction, r->trivial_fraction, k + 1 < nr ? "," : "");
+                isfinite(r->raw_median_gap) ? r->raw_median_gap : -1.0, r->polished_fraction,
+                r->trivial_fraction, r->median_polish_iterations, k + 1 < nr ? "," : "");
     }
     fprintf(f, "  ]\n}\n");
     fclose(f);
@@ -342,17 +345,20 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
         return TLBF_EIO;
     fprintf(f, "| muscles | eq | solver | success | worst gap | worst KKT | infeasible found | "
                "median it | median us | p95 us | x Ipopt | x reference | sphere point gap "
-               "(median / worst) |\n"
-               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+               "(median / worst) | polish it (median) |\n"
+               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
-        char raw[64] = "-";
-        if (r->solver == TLBF_QP_SPHERE)
+        char raw[64] = "-", pol[32] = "-";
+        if (r->solver == TLBF_QP_SPHERE) {
             snprintf(raw, sizeof raw, "%.1e / %.1e", r->raw_median_gap, r->raw_worst_gap);
-        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | %s |\n",
+            snprintf(pol, sizeof pol, "%.0f", r->median_polish_iterations);
+        }
+        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | %s | %s |\n",
                 r->muscles, r->equalities, r->label, r->n_success, r->n_feasible, r->worst_gap,
                 r->worst_kkt, r->n_infeasible_ok, r->n_infeasible, r->median_iterations,
-                r->median_time_us, r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, raw);
+                r->median_time_us, r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, raw,
+                pol);
     }
     fclose(f);
     return 0;
@@ -463,7 +469,8 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
     if (!inst)
         return TLBF_EIO;
     fprintf(inst, "muscles,equalities,instance,family,solver,status,objective,reference_objective,"
-                  "gap,raw_gap,kkt_max,bound_violation,iterations,polished,trivial,time_us\n");
+                  "gap,raw_gap,kkt_max,bound_violation,iterations,polish_iterations,polished,trivial,"
+                  "time_us\n");
     int maxrows = c->n_muscles * c->n_equalities * NSOLV;
     tlbf_qp_bench_row *rows = qp_calloc((size_t)maxrows, sizeof *rows, err);
     const int N = c->instances, NI = c->ipopt_instances < N ? c->ipopt_instances : N;
@@ -485,7 +492,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
             tlbf_qp_workspace *ws[NSOLV];
             tlbf_qp_options conv;
             tlbf_qp_options_default(&conv);
-            conv.max_iter = 500;
+            conv.max_iter = 200;
             conv.tol = 1e-9;
             tlbf_qp_solution sol;
             memset(ws, 0, sizeof ws);
@@ -515,6 +522,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                     rr->status = sol.status;
                     rr->iters = sol.iterations;
                     rr->polished = sol.polished;
+                    rr->polish_iters = sol.polish_iterations;
                     rr->trivial = sol.trivial;
                     rr->obj = sol.objective;
                     rr->raw_obj = sol.raw_objective;
@@ -531,11 +539,12 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                     double ref = refobj[i];
                     double gap = isnan(ref) ? NAN : fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
                     double rgap = isnan(ref) ? NAN : fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
-                    fprintf(inst, "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%.3f\n",
+                    fprintf(inst, "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%d,%.3f\n",
                             r, k, i, tlbf_qp_family_name(e.family),
                             bench_labels[s],
                             tlbf_qp_status_name((tlbf_qp_status)rr->status), rr->obj, ref, gap, rgap,
-                            rr->kkt, rr->bviol, rr->iters, rr->polished, rr->trivial, rr->time_us);
+                            rr->kkt, rr->bviol, rr->iters, rr->polish_iters, rr->polished,
+                            rr->trivial, rr->time_us);
                 }
                 tlbf_qp_effort_free(&e);
             }
@@ -547,12 +556,12 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                 row->equalities = k;
                 row->solver = bench_solvers[s];
                 snprintf(row->label, sizeof row->label, "%s", bench_labels[s]);
-                double *gaps = malloc(sizeof(double) * (size_t)N * 4 + 8);
+                double *gaps = malloc(sizeof(double) * (size_t)N * 5 + 8);
                 if (!gaps) {
                     rc = tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory");
                     break;
                 }
-                double *rg = gaps + N, *its = rg + N, *times = its + N;
+                double *rg = gaps + N, *its = rg + N, *times = its + N, *pits = times + N;
                 int ng = 0, nt = 0;
                 row->worst_gap = row->worst_kkt = row->worst_bound_violation = 0.0;
                 row->raw_worst_gap = 0.0;
@@ -563,6 +572,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                         continue;
                     row->n_run++;
                     times[nt] = rr->time_us;
+                    pits[nt] = rr->polish_iters;
                     its[nt++] = rr->iters;
                     npol += rr->polished;
                     ntriv += rr->trivial;
@@ -589,6 +599,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                 row->median_gap = quantile(gaps, ng, 0.5);
                 row->raw_median_gap = quantile(rg, ng, 0.5);
                 row->median_iterations = quantile(its, nt, 0.5);
+                row->median_polish_iterations = quantile(pits, nt, 0.5);
                 row->polished_fraction = nt ? (double)npol / nt : NAN;
                 row->trivial_fraction = nt ? (double)ntriv / nt : NAN;
                 double *tt = malloc(sizeof(double) * (size_t)nt + 8);

@@ -321,6 +321,9 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
     api->add_num(ip, "nlp_lower_bound_inf", -1e19);
     api->add_num(ip, "nlp_upper_bound_inf", 1e19);
     api->add_num(ip, "tol", w->opt.tol > 0 ? w->opt.tol : 1e-10);
+    /* Ipopt relaxes every bound by 1e-8 (relative) by default, which shifts the
+     * effort optimum by ~1e-7: solve the stated problem */
+    api->add_num(ip, "bound_relax_factor", 0.0);
     if (w->opt.max_iter > 0)
         api->add_int(ip, "max_iter", w->opt.max_iter);
     for (int k = 0; k < w->opt.n_ipopt_options && !rc; ++k)

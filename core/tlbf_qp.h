@@ -271,6 +271,7 @@ typedef struct tlbf_qp_bench_row {
     double worst_kkt;           /* max of the KKT residual maxima (feasible) */
     double worst_bound_violation;
     double median_iterations;
+    double median_polish_iterations; /* sphere: active-set polish iterations */
     double median_time_us, p95_time_us;
     double ratio_to_ipopt;      /* median time / Ipopt's median time, same instances */
     double ratio_to_reference;  /* median time / active-set median time, same instances */
