@@ -193,8 +193,12 @@ static int control_at(run *r, tlbf_state *st, tlbf_error *err)
     if (r->sc->posture_kp > 0 || r->sc->posture_kv > 0) {
         tlbf_state_get_q(sys, st, r->q);
         tlbf_state_get_u(sys, st, r->u);
+        /* a joint-space acceleration, mass-weighted: tau0 = M (-kp (q - q0) - kv u), so every
+         * null-space mode sees the same stiffness per inertia (raw joint gains on the
+         * 1e-4 kg m^2 hand make the null-space dynamics stiff and unstable) */
         for (int i = 0; i < r->n; ++i)
-            r->tau0[i] = -r->sc->posture_kp * (r->q[i] - r->q0[i]) - r->sc->posture_kv * r->u[i];
+            r->udot[i] = -r->sc->posture_kp * (r->q[i] - r->q0[i]) - r->sc->posture_kv * r->u[i];
+        cblas_dsymv(CblasColMajor, CblasLower, r->n, 1.0, r->buf.M, r->n, r->udot, 1, 0.0, r->tau0, 1);
         tau0 = r->tau0;
     }
     if (r->lambda_d)  /* rows without a command: nu_d = 0 there */

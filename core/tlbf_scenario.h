@@ -62,7 +62,7 @@ typedef struct tlbf_scenario {
     tlbf_name_value *initial_q, *initial_u;
     int n_tasks;
     tlbf_scenario_task *tasks;
-    double posture_kp, posture_kv;  /* tau0 = -kp (q - q_initial) - kv u (0: no posture control) */
+    double posture_kp, posture_kv;  /* tau0 = M (-kp (q - q_initial) - kv u) (0: no posture control) */
     int n_constraint_force;     /* commanded multipliers by coupling name (MATH 4.1) */
     tlbf_name_value *constraint_force;
     double duration;

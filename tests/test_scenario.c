@@ -629,6 +629,31 @@ static void test_constraint_force_command(void **state)
     tlbf_scenario_result_free(&res);
 }
 
+/* The chapter's k = 3 task with a posture torque in the null space: N_c^T tau0 must
+ * not disturb the task (dynamic consistency), so the closed form still holds. */
+static void test_null_space_posture(void **state)
+{
+    (void)state;
+    const char *text =
+        SHOULDER_HEAD "\"posture\": {\"kp\": 100, \"kv\": 20}, \"tasks\": [{\"type\": \"coordinates\","
+        " \"coordinates\": [\"elv_angle\", \"shoulder_elv\", \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}],"
+        " \"duration\": 0.5, \"integrator\": {\"accuracy\": 1e-10}}";
+    tlbf_scenario_result res;
+    tlbf_error err = {0};
+    int rc = run_text(text, NULL, &res, &err);
+    if (rc) print_message("%s\n", err.message);
+    assert_int_equal(rc, 0);
+    const tlbf_variant_result *r = &res.v[0];
+    print_message("k = 3 with posture: max |e - closed form| %.3e rad, max |S_p tau| %.1e of %.3g, %ld evaluations\n",
+                  r->max_closed_form_error, r->max_passive_torque, r->max_torque, r->evaluations);
+    assert_int_equal(r->k, 3);
+    assert_true(r->max_closed_form_error < 1e-6);
+    assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
+    assert_true(r->max_constraint_error < 1e-9);
+    assert_true(r->max_task_accel_error < 1e-7);
+    tlbf_scenario_result_free(&res);
+}
+
 /* A goal that straightens the elbow: the stack loses rank at the singular arm; the
  * run stops there with the rank message and keeps its rows. */
 static void test_singular_configuration_stops(void **state)
@@ -672,6 +697,7 @@ int main(void)
         cmocka_unit_test(test_zero_order_hold),
         cmocka_unit_test(test_bad_scenarios),
         cmocka_unit_test(test_divergence_keeps_results),
+        cmocka_unit_test(test_null_space_posture),
         cmocka_unit_test(test_singular_configuration_stops),
         cmocka_unit_test(test_constraint_force_command),
     };
