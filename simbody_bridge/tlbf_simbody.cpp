@@ -506,6 +506,8 @@ struct tlbf_sb_model {
     bool qmap_identity = true;
     std::vector<int> dep_q;        /* dependent coordinate of each coupling row */
     std::vector<char> dep_qdot_is_u; /* its u is its qdot (not a ball/free angle) */
+    std::vector<CouplingRec> coup;   /* the coupling rows, for the analytic Phi */
+    bool analytic_phi = false;       /* every coupled coordinate has u == qdot */
     tlbf_sb_model() : matter(sys) {}
 };
 
@@ -1200,11 +1202,21 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
         m->first_q.push_back(r.first_q);
         m->body_nq.push_back(r.nq);
     }
+    m->analytic_phi = true;
     for (const CouplingRec &c : b->couplings) {
         m->dep_q.push_back(c.dep);
-        const int t = b->bodies[(size_t)qbody[(size_t)c.dep]].type;
-        m->dep_qdot_is_u.push_back(t != TLBF_SB_BALL && t != TLBF_SB_FREE);
+        auto qdot_is_u = [&](int q) {
+            const int t = b->bodies[(size_t)qbody[(size_t)q]].type;
+            return t != TLBF_SB_BALL && t != TLBF_SB_FREE;
+        };
+        m->dep_qdot_is_u.push_back(qdot_is_u(c.dep));
+        if (!qdot_is_u(c.dep))
+            m->analytic_phi = false;
+        for (int q : c.indep)
+            if (!qdot_is_u(q))
+                m->analytic_phi = false;
     }
+    m->coup = b->couplings;
     CouplingConstraint *cimpl = nullptr;
     ConstraintIndex coupling;
     if (!b->couplings.empty()) {
@@ -1525,6 +1537,26 @@ extern "C" int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state
         return TLBF_OK;
     if (!Phi)
         return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_jacobian: NULL output");
+    if (m->analytic_phi) {
+        /* phi_r = q_d - f_r(q_ind) and u == qdot on every coupled
+         * coordinate, so Phi = d phi/dq: a unit entry and -grad f per row
+         * (equal to Simbody's calcG, which costs O(nc nu) operator calls:
+         * 13 us of the 19 us of the query on the 13-coordinate chain). */
+        const Vector &Q = s->st().getQ();
+        std::fill(Phi, Phi + (size_t)m->nc * (size_t)m->nu, 0.0);
+        double x[6];
+        for (int r = 0; r < m->nc; ++r) {
+            const CouplingRec &c = m->coup[(size_t)r];
+            const int n = (int)c.indep.size();
+            for (int k = 0; k < n; ++k)
+                x[k] = Q[m->qmap[(size_t)c.indep[(size_t)k]]];
+            Phi[r + (size_t)m->nc * (size_t)c.dep] += 1.0;
+            for (int k = 0; k < n; ++k)
+                Phi[r + (size_t)m->nc * (size_t)c.indep[(size_t)k]] -=
+                    tlbf_function_derivative(c.fn.get(), x, 1, &k);
+        }
+        return TLBF_OK;
+    }
     realize(m, s, Stage::Velocity);
     m->matter.calcG(s->st(), s->mat);
     copy_out(s->mat, Phi);

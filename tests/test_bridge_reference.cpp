@@ -365,6 +365,36 @@ void test_function_joint_vs_function_based(void **)
     tlbf_sb_model_free(b);
 }
 
+/* The bridge's analytic Phi (couplings on u = qdot joints) against
+ * Simbody's calcG on the same State, with spline couplings. */
+void test_analytic_phi_equals_calcG(void **)
+{
+    tlbf_error err{};
+    tlbf_sb_model *m = nullptr;
+    assert_int_equal(bm_build_chain13(5, &m, &err), 0);
+    tlbf_sb_state *s = nullptr;
+    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    unsigned long long seed = 5;
+    double worst = 0;
+    for (int trial = 0; trial < 10; ++trial) {
+        assert_int_equal(bm_random_state(m, s, &seed, &err), 0);
+        double Phi[5 * 13];
+        assert_int_equal(tlbf_sb_constraint_jacobian(m, s, Phi, &err), 0);
+        State &S = tlbf_sb_cxx::state(s);
+        tlbf_sb_cxx::system(m).realize(S, Stage::Velocity);
+        Matrix G;
+        tlbf_sb_cxx::matter(m).calcG(S, G);
+        assert_int_equal(G.nrow(), 5);
+        for (int j = 0; j < 13; ++j)
+            for (int i = 0; i < 5; ++i)
+                worst = std::max(worst, std::fabs(Phi[i + 5 * j] - G(i, j)));
+    }
+    print_message("analytic Phi vs Simbody calcG (5 couplings, 2 splines): %.3g\n", worst);
+    assert_true(worst < 1e-14);
+    tlbf_sb_state_free(s);
+    tlbf_sb_model_free(m);
+}
+
 } // namespace
 
 int main()
@@ -372,6 +402,7 @@ int main()
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bridge_matches_stock_simbody),
         cmocka_unit_test(test_function_joint_vs_function_based),
+        cmocka_unit_test(test_analytic_phi_equals_calcG),
     };
     return cmocka_run_group_tests(tests, nullptr, nullptr);
 }

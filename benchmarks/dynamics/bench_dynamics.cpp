@@ -9,6 +9,8 @@
  *   direct  - the same Simbody calls made directly on the same State,
  *   ref     - Simbody's own realize(Acceleration) after a q change,
  * and prints bridge/ref, bridge/direct (the bridge's overhead; aim <= 1.2)
+ * (for Phi the bridge evaluates the couplings' gradients itself when every
+ * coupled coordinate has u = qdot, and "direct" is Simbody's calcG)
  * and the absolute times. Each figure is the median over batches of the
  * per-call time (batches interleave all operations in rotating order, so
  * that a shared machine's load hits them alike; minima are printed too).
