@@ -629,6 +629,37 @@ static void test_constraint_force_command(void **state)
     tlbf_scenario_result_free(&res);
 }
 
+/* Trajectory tracking: minimum-jerk references with feed-forward velocity and
+ * acceleration (coordinates, and an orientation task) are followed with zero error
+ * (e0 = 0, so the closed form is e = 0), and reach the goal. */
+static void test_min_jerk_tracking(void **state)
+{
+    (void)state;
+    const char *text =
+        SHOULDER_HEAD "\"tasks\": [{\"name\": \"p\", \"type\": \"coordinates\","
+        " \"coordinates\": [\"elv_angle\", \"shoulder_elv\"], \"goal\": [0.8, 1.2],"
+        " \"trajectory\": {\"type\": \"min_jerk\", \"duration\": 0.6}},"
+        " {\"name\": \"forearm\", \"type\": \"orientation\", \"body\": \"radius\", \"goal_offset\": [0.2, 0.1, -0.3],"
+        " \"trajectory\": {\"type\": \"min_jerk\", \"duration\": 0.5}},"
+        " {\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": [\"deviation\", \"flexion\"], \"goal\": [0, 0]}],"
+        " \"duration\": 0.8, \"integrator\": {\"accuracy\": 1e-10}}";
+    tlbf_scenario_result res;
+    tlbf_error err = {0};
+    int rc = run_text(text, NULL, &res, &err);
+    if (rc) print_message("%s\n", err.message);
+    assert_int_equal(rc, 0);
+    const tlbf_variant_result *r = &res.v[0];
+    const double *xe = r->x + (size_t)(r->n_samples - 1) * r->k;
+    print_message("min-jerk tracking: max |e| over the run %.3e rad (coordinates), %.3e rad (orientation); "
+                  "end: elv %.6f shoulder_elv %.6f\n", r->max_closed_form_error,
+                  r->max_closed_form_error_orientation, xe[0], xe[1]);
+    assert_true(r->max_closed_form_error < 1e-6);
+    assert_true(r->max_closed_form_error_orientation < 1e-6);
+    assert_true(fabs(xe[0] - 0.8) < 1e-6 && fabs(xe[1] - 1.2) < 1e-6);
+    assert_true(r->final_task_error < 1e-6);
+    tlbf_scenario_result_free(&res);
+}
+
 /* The chapter's k = 3 task with a posture torque in the null space: N_c^T tau0 must
  * not disturb the task (dynamic consistency), so the closed form still holds. */
 static void test_null_space_posture(void **state)
@@ -697,6 +728,7 @@ int main(void)
         cmocka_unit_test(test_zero_order_hold),
         cmocka_unit_test(test_bad_scenarios),
         cmocka_unit_test(test_divergence_keeps_results),
+        cmocka_unit_test(test_min_jerk_tracking),
         cmocka_unit_test(test_null_space_posture),
         cmocka_unit_test(test_singular_configuration_stops),
         cmocka_unit_test(test_constraint_force_command),
