@@ -31,6 +31,7 @@
 #include <cstring>
 #include <exception>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -166,8 +167,14 @@ int check_inertia(const double I[6], const std::string &body, tlbf_error *err)
                         body.c_str(), k, I[k]);
     const double xx = I[0], yy = I[1], zz = I[2], xy = I[3], xz = I[4], yz = I[5];
     const double scale = std::max(std::fabs(xx) + std::fabs(yy) + std::fabs(zz), 1e-300);
-    const double slop = 1e-9 * scale;
-    if (xx < -slop || yy < -slop || zz < -slop)
+    /* Simbody's own tolerance (Inertia::errChk, compiled into the Debian
+     * build): sqrt(eps) max(trace, 1) for the triangle and product bounds,
+     * SignificantReal for negative moments. Accepting exactly what Simbody
+     * accepts keeps rounding in model files from being rejected here and
+     * rejects, with a message, what Simbody would throw on. */
+    const double slop = std::sqrt(std::numeric_limits<double>::epsilon()) * std::max(scale, 1.0);
+    const double neg = 1e-14;
+    if (xx < -neg || yy < -neg || zz < -neg)
         return fail(err, TLBF_ENUMERIC,
                     "body '%s': negative moment of inertia (Ixx %g, Iyy %g, Izz %g)",
                     body.c_str(), xx, yy, zz);

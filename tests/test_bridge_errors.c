@@ -54,15 +54,29 @@ static void test_bad_mass_and_inertia(void **state)
     expect_add(b, "products", 1.0, COM, prod_I, 0, &pin, TLBF_ENUMERIC, "products");
     const double nan_I[6] = {0.01, 0.01, 0.01, 0, NAN, 0};
     expect_add(b, "nan_inertia", 1.0, COM, nan_I, 0, &pin, TLBF_ENUMERIC, "not finite");
+    /* a thin disk rounded in a file (Izz exceeds Ixx + Iyy by 1e-10) is
+     * within Simbody's own tolerance: accepted, and Simbody takes it */
+    const double disk[6] = {0.005, 0.005, 0.0100000001, 0, 0, 0};
+    {
+        tlbf_error e2 = {0};
+        int bd, fq;
+        assert_int_equal(tlbf_sb_add_body(b, "disk", 1.0, COM, disk, 0, &pin, &bd, &fq, &e2), 0);
+    }
     /* the builder survived all of that */
     tlbf_error err = {0};
     int body, q0;
     assert_int_equal(tlbf_sb_add_body(b, "good", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err), 0);
-    assert_int_equal(body, 1);
-    assert_int_equal(q0, 0);
+    assert_int_equal(body, 2);
+    assert_int_equal(q0, 1);
     tlbf_sb_model *m = NULL;
     assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
-    assert_int_equal(tlbf_sb_nbodies(m), 2);
+    assert_int_equal(tlbf_sb_nbodies(m), 3);
+    tlbf_sb_state *s = NULL;
+    double udot[2];
+    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    assert_int_equal(tlbf_sb_forward_dynamics(m, s, NULL, udot, NULL, &err), 0);
+    assert_true(tlbf_all_finite(udot, 2));
+    tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
 
