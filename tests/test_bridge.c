@@ -280,12 +280,12 @@ static void angular_from_dR(const double Rp[9], const double Rm[9], const double
     w[2] = 0.5 * (W[1 + 3 * 0] - W[0 + 3 * 1]);
 }
 
-static void test_jacobians_against_finite_differences(void **state)
+/* Station and frame Jacobians of every body of m (whose joints all have
+ * u = qdot) against central differences; J udot + Jdot u against the FD of
+ * the station/frame velocity along the motion. */
+static void check_jacobians(tlbf_sb_model *m, const char *label)
 {
-    (void)state;
     tlbf_error err = {0};
-    tlbf_sb_model *m = NULL;
-    assert_int_equal(bm_build_chain13(0, &m, &err), 0);
     const int n = tlbf_sb_nu(m), nb = tlbf_sb_nbodies(m);
     tlbf_sb_state *s = NULL;
     assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
@@ -389,15 +389,83 @@ static void test_jacobians_against_finite_differences(void **state)
         /* the udot of this state must be restored for the next body: it is,
          * since forward dynamics was computed before the loop */
     }
-    print_message("station J vs FD %.3g, frame J vs FD %.3g, J u vs velocity %.3g, "
+    print_message("%s: station J vs FD %.3g, frame J vs FD %.3g, J u vs velocity %.3g, "
                   "J udot + Jdot u vs FD (relative to max(1, |a|)): station %.3g, frame %.3g\n",
-                  worst_Js, worst_Jf, worst_v, worst_acc, worst_fracc);
+                  label, worst_Js, worst_Jf, worst_v, worst_acc, worst_fracc);
     assert_true(worst_Js < 1e-7);
     assert_true(worst_Jf < 1e-7);
     assert_true(worst_v < 1e-13);
     assert_true(worst_acc < 1e-6);
     assert_true(worst_fracc < 1e-6);
     tlbf_sb_state_free(s);
+}
+
+static void test_jacobians_against_finite_differences(void **state)
+{
+    (void)state;
+    tlbf_error err = {0};
+    tlbf_sb_model *m = NULL;
+    assert_int_equal(bm_build_chain13(0, &m, &err), 0);
+    check_jacobians(m, "13-coordinate chain");
+    tlbf_sb_model_free(m);
+}
+
+/* An OpenSim-style knee: one coordinate drives the flexion and, through
+ * splines, both translations of the tibia (the walker-knee pattern), plus a
+ * two-coordinate function joint whose rotations are driven in reverse
+ * order (x by m1, z by m0) and a translation by both. */
+static void test_knee_like_function_joints(void **state)
+{
+    (void)state;
+    tlbf_error err = {0};
+    const double grav[3] = {0, -9.81, 0};
+    tlbf_sb_builder *b = NULL;
+    assert_int_equal(tlbf_sb_builder_create(grav, &b, &err), 0);
+    bm_functions F;
+    memset(&F, 0, sizeof F);
+    const double one = 1.0, Ib[6] = {0.05, 0.01, 0.05, 0, 0, 0}, com[3] = {0, -0.2, 0};
+    tlbf_sb_joint hip = bm_joint(TLBF_SB_GIMBAL, bm_identity(), bm_identity());
+    int body, q0;
+    assert_int_equal(tlbf_sb_add_body(b, "femur", 8.0, com, Ib, 0, &hip, &body, &q0, &err), 0);
+    tlbf_sb_joint knee = bm_joint(TLBF_SB_FUNCTION, bm_xform(0, 0, 0, 0, -0.4, 0), bm_identity());
+    knee.n_mobilities = 1;
+    knee.axes[2].axis[2] = 1;
+    knee.axes[2].function = bm_linear(&F, 1, &one, 0.0);
+    knee.axes[2].n_args = 1;
+    knee.axes[3].axis[0] = 1;
+    knee.axes[3].function = bm_spline(&F, TLBF_FN_NATURAL_CUBIC_SPLINE, 0.01, 1.3, 0.004);
+    knee.axes[3].n_args = 1;
+    knee.axes[4].axis[1] = 1;
+    knee.axes[4].function = bm_spline(&F, TLBF_FN_SIMM_SPLINE, 0.02, 0.8, -0.003);
+    knee.axes[4].n_args = 1;
+    assert_int_equal(tlbf_sb_add_body(b, "tibia", 3.5, com, Ib, body, &knee, &body, &q0, &err), 0);
+    assert_int_equal(q0, 3);
+    tlbf_sb_joint two = bm_joint(TLBF_SB_FUNCTION, bm_xform(0.1, 0, 0, 0, -0.4, 0), bm_identity());
+    two.n_mobilities = 2;
+    const double s2[2] = {0.3, -0.2};
+    two.axes[0].axis[0] = 1;
+    two.axes[0].function = bm_linear(&F, 1, &one, 0.0);
+    two.axes[0].n_args = 1;
+    two.axes[0].args[0] = 1;
+    two.axes[1].axis[1] = 1;
+    two.axes[1].function = bm_spline(&F, TLBF_FN_NATURAL_CUBIC_SPLINE, 0.4, 1.0, 0.1);
+    two.axes[1].n_args = 1;
+    two.axes[1].args[0] = 1;
+    two.axes[2].axis[2] = 1;
+    two.axes[2].function = bm_linear(&F, 1, &one, 0.0);
+    two.axes[2].n_args = 1;
+    two.axes[2].args[0] = 0;
+    two.axes[5].axis[2] = 1;
+    two.axes[5].function = bm_linear(&F, 2, s2, 0.01);
+    two.axes[5].n_args = 2;
+    two.axes[5].args[0] = 0;
+    two.axes[5].args[1] = 1;
+    assert_int_equal(tlbf_sb_add_body(b, "foot", 1.2, com, Ib, body, &two, &body, &q0, &err), 0);
+    tlbf_sb_model *m = NULL;
+    assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
+    bm_functions_free(&F);
+    assert_int_equal(tlbf_sb_nq(m), 6);
+    check_jacobians(m, "knee-like joints");
     tlbf_sb_model_free(m);
 }
 
@@ -536,6 +604,7 @@ int main(void)
         cmocka_unit_test(test_gravity_is_gradient_of_potential),
         cmocka_unit_test(test_constraint_jacobian_and_bias),
         cmocka_unit_test(test_jacobians_against_finite_differences),
+        cmocka_unit_test(test_knee_like_function_joints),
         cmocka_unit_test(test_ball_and_free_joints),
         cmocka_unit_test(test_state_lifecycle),
     };
