@@ -407,7 +407,7 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
         snprintf(titles[used], sizeof titles[used], "%d equalities", c->equalities[e]);
         panels[used].title = titles[used];
         panels[used].xlabel = "muscles (QP variables)";
-        panels[used].ylabel = "log10 median time per solve [us]";
+        panels[used].ylabel = "log10 time [us]";
         panels[used].n_series = ns;
         panels[used].series = &series[used * NSOLV];
         ++used;
