@@ -138,7 +138,7 @@ static int work_alloc(const tlbf_system *sys, work *w)
 
 /* 1: KKT solve against Simbody's forward dynamics at the current state. */
 static int check_kkt(const tlbf_system *sys, tlbf_state *st, work *w, gsl_rng *rng,
-                     double *res_udot, double *res_lambda, tlbf_error *err)
+                     double *res_backward, double *res_udot, double *res_lambda, tlbf_error *err)
 {
     int n = tlbf_system_n(sys), nc = tlbf_system_nc(sys), N = n + nc;
     int rc = tlbf_mass_matrix(sys, st, w->M, err);
@@ -172,6 +172,30 @@ static int check_kkt(const tlbf_system *sys, tlbf_state *st, work *w, gsl_rng *r
         w->rhs[i] = w->tau[i] - w->b[i] - w->g[i];
     for (int r = 0; r < nc; ++r)
         w->rhs[n + r] = -w->bias[r];
+    /* Backward error first (A and rhs are overwritten by dgesv): do Simbody's
+     * udot and lambda satisfy the equations built from the bridge's M, b, g,
+     * Phi, Phidot u? Normwise relative residual
+     *   |A x_sb - rhs|_inf / (|A|_inf |x_sb|_inf + |rhs|_inf),
+     * independent of the conditioning of A (phantom bodies of 1e-4 kg make
+     * it large), unlike the forward error below. */
+    {
+        double rmax = 0, anorm = 0, xnorm = 0, bnorm = 0;
+        for (int i = 0; i < N; ++i) {
+            double xi = i < n ? w->udot[i] : w->lambda[i - n];
+            xnorm = fmax(xnorm, fabs(xi));
+            bnorm = fmax(bnorm, fabs(w->rhs[i]));
+            double ri = -w->rhs[i], rowsum = 0;
+            for (int j = 0; j < N; ++j) {
+                double a = w->A[i + (size_t)j * N];
+                double xj = j < n ? w->udot[j] : w->lambda[j - n];
+                ri += a * xj;
+                rowsum += fabs(a);
+            }
+            anorm = fmax(anorm, rowsum);
+            rmax = fmax(rmax, fabs(ri));
+        }
+        *res_backward = rmax / fmax(anorm * xnorm + bnorm, 1e-300);
+    }
     lapack_int info = LAPACKE_dgesv(LAPACK_COL_MAJOR, N, 1, w->A, N, w->ipiv, w->rhs, N);
     if (info != 0)
         return tlbf_error_set(err, TLBF_ERANK,
@@ -341,17 +365,18 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
     gsl_rng_set(rng, opt.seed);
     rc = tlbf_state_create(sys, &st, err);
     for (int s = 0; s < opt.samples && !rc; ++s) {
-        double ru = 0, rl = 0, es = 0, ep = 0;
+        double rb = 0, ru = 0, rl = 0, es = 0, ep = 0;
         int skipped = 0;
         rc = random_state(sys, st, rng, w.q, w.u, err);
         if (!rc && s == 0)
             rc = tlbf_state_clone(sys, st, &first, err);
         if (!rc)
-            rc = check_kkt(sys, st, &w, rng, &ru, &rl, err);
+            rc = check_kkt(sys, st, &w, rng, &rb, &ru, &rl, err);
         if (!rc)
             rc = check_fd(sys, st, &w, opt.fd_step, &es, &ep, &skipped, err);
         if (rc)
             break;
+        res->kkt_residual_max = fmax(res->kkt_residual_max, rb);
         res->kkt_udot_max = fmax(res->kkt_udot_max, ru);
         res->kkt_lambda_max = fmax(res->kkt_lambda_max, rl);
         res->station_fd_error_max = fmax(res->station_fd_error_max, es);
@@ -359,7 +384,6 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
         res->fd_columns_skipped = skipped;
         res->samples = s + 1;
     }
-    res->kkt_residual_max = fmax(res->kkt_udot_max, res->kkt_lambda_max);
     res->jacobian_fd_error_max = fmax(res->station_fd_error_max, res->constraint_fd_error_max);
     if (!rc && opt.duration > 0)
         rc = check_sim(sys, first, &opt, res, err);

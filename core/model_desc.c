@@ -709,6 +709,18 @@ static int principal_moments(const double in[6], double lambda[3])
     return LAPACKE_dsyev(LAPACK_COL_MAJOR, 'N', 'U', 3, A, 3, lambda);
 }
 
+int tlbf_inertia_check(const double inertia[6], double lam[3])
+{
+    if (principal_moments(inertia, lam) != 0)
+        return TLBF_ENUMERIC;
+    const double tol = 1e-9 * (fabs(lam[0]) + fabs(lam[1]) + fabs(lam[2]));
+    if (lam[0] < -tol)
+        return 1;
+    if (lam[0] + lam[1] < lam[2] - tol)
+        return 2;
+    return 0;
+}
+
 #define DUP_NAMES(arr, count, what)                                                \
     for (int i = 0; i < d->count; ++i) {                                           \
         const char *n_ = d->arr[i].name;                                           \
@@ -741,15 +753,15 @@ static int validate_bodies(const tlbf_model_desc *d, int flags, const int *joint
                            "bodies[%d] '%s': mass %g must be positive%s", i, n, b->mass,
                            b->mass < 0 ? "" : " (a body that moves needs mass; weld it or give it a mass)");
         double lam[3];
-        if (principal_moments(b->inertia, lam) != 0)
+        const int phys = tlbf_inertia_check(b->inertia, lam);
+        if (phys < 0)
             return fail_at(d, b->loc, err, TLBF_ENUMERIC,
                            "bodies[%d] '%s': eigenvalues of the inertia failed", i, n);
-        const double tol = 1e-9 * (fabs(lam[0]) + fabs(lam[1]) + fabs(lam[2]));
-        if (lam[0] < -tol)
+        if (phys == 1)
             return fail_at(d, b->loc, err, TLBF_ENUMERIC,
                            "bodies[%d] '%s': inertia is not physical: principal moment %g < 0 "
                            "(principal moments %g %g %g)", i, n, lam[0], lam[0], lam[1], lam[2]);
-        if (lam[0] + lam[1] < lam[2] - tol)
+        if (phys == 2)
             return fail_at(d, b->loc, err, TLBF_ENUMERIC,
                            "bodies[%d] '%s': inertia is not physical: principal moments %g %g %g "
                            "violate the triangle inequality (%g + %g < %g)",

@@ -852,9 +852,12 @@ static int parse_function(osim_ctx *c, xmlNodePtr fe, int n_args, tlbf_function 
         }
     } else if (!strcmp(t, "NaturalCubicSpline") || !strcmp(t, "natCubicSpline") ||
                !strcmp(t, "SimmSpline") || !strcmp(t, "PiecewiseLinearFunction")) {
-        f->type = !strcmp(t, "SimmSpline")                ? TLBF_FN_SIMM_SPLINE
-                  : !strcmp(t, "PiecewiseLinearFunction") ? TLBF_FN_PIECEWISE_LINEAR
-                                                          : TLBF_FN_NATURAL_CUBIC_SPLINE;
+        /* OpenSim 4 reads the old NaturalCubicSpline (and natCubicSpline)
+         * as SimmSpline: "the old NaturalCubicSpline wasn't a natural cubic
+         * spline" (RegisterTypes_osimCommon.cpp). Same here, so the numbers
+         * match OpenSim's (up to 0.011 rad on Holzbaur's wrist coupler). */
+        f->type = !strcmp(t, "PiecewiseLinearFunction") ? TLBF_FN_PIECEWISE_LINEAR
+                                                        : TLBF_FN_SIMM_SPLINE;
         if (n_args != 1)
             return fail(c, fe, TLBF_EINVAL, "<%s> is a function of one coordinate, used with %d",
                         t, n_args);
@@ -1143,6 +1146,27 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
 
 /* -------------------------------------------------------------- bodies */
 
+/* Some published models (MoBL 2016's clavicle and scapula) give products of
+ * inertia in the opposite sign convention (+integral of xy dm, as SIMM
+ * wrote them): as printed the tensor is not physical, negated it is.
+ * OpenSim builds them unchecked. tlbf flips the sign and says so in a note
+ * naming the body and line (--strict makes that an error); a tensor that
+ * no sign makes physical is left for validation to refuse. */
+static int repair_inertia_sign(osim_ctx *c, xmlNodePtr at, const char *name, double I[6])
+{
+    double lam[3], flipped[6] = {I[0], I[1], I[2], -I[3], -I[4], -I[5]}, lam_f[3];
+    if (tlbf_inertia_check(I, lam) <= 0 || tlbf_inertia_check(flipped, lam_f) != 0)
+        return 0;
+    memcpy(I, flipped, sizeof flipped);
+    char key[300];
+    snprintf(key, sizeof key, "inertia-sign/%s", name);
+    return add_note(c, key, at,
+                    "body '%s': inertia as written is not physical (principal moments %g %g %g "
+                    "violate the triangle inequality); its products of inertia were negated "
+                    "(the opposite sign convention), which makes it physical (principal "
+                    "moments %g %g %g)", name, lam[0], lam[1], lam[2], lam_f[0], lam_f[1], lam_f[2]);
+}
+
 static int add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
 {
     tlbf_model_desc *d = c->d;
@@ -1199,6 +1223,8 @@ static int add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
     }
     if (!isfinite(b->mass))
         return fail(c, e, TLBF_ENUMERIC, "body '%s': mass is not finite", name);
+    if ((rc = repair_inertia_sign(c, in ? in : e, name, b->inertia)))
+        return rc;
     if ((rc = read_wrap_objects(c, e, idx)))
         return rc;
     if (v4) {

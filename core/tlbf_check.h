@@ -4,13 +4,18 @@
  * range, dependents assembled from the couplings, speeds uniform in [-1, 1]
  * rad/s or m/s then assembled) it measures:
  *
- *  1. kkt_residual_max: udot and lambda from the saddle-point system of
- *     MATH.md sec. 2, [M -Phi^T; Phi 0][udot; lambda] = [tau-b-g; -Phidot u],
- *     built from the bridge's M, b, g, Phi, Phidot u and solved with LAPACKE
- *     (dgesv), against Simbody's own forward dynamics, for a random tau
- *     (uniform in [-1, 1] times max(1, |g|_inf)). Relative:
- *     max(|udot_kkt - udot_sb|_inf / max(|udot_sb|_inf, 1e-12),
- *         |lambda_kkt - lambda_sb|_inf / max(|lambda_sb|_inf, 1e-12)).
+ *  1. kkt_residual_max: for a random tau (uniform in [-1, 1] times
+ *     max(1, |g|_inf)), Simbody's own forward dynamics gives udot_sb and
+ *     lambda_sb; they are put into the saddle-point system of MATH.md sec. 2,
+ *     A x = r with A = [M -Phi^T; Phi 0], r = [tau-b-g; -Phidot u], built from
+ *     the bridge's M, b, g, Phi, Phidot u. The figure is the normwise relative
+ *     residual |A x_sb - r|_inf / (|A|_inf |x_sb|_inf + |r|_inf): rounding
+ *     level exactly when the two agree, whatever the conditioning of A.
+ *     Also reported (not checked): the forward errors of the LAPACKE solution
+ *     of A x = r against Simbody's, kkt_udot_max =
+ *     |udot_kkt - udot_sb|_inf / max(|udot_sb|_inf, 1e-12) and likewise
+ *     kkt_lambda_max; they grow with cond(A) (MoBL's 1e-4 kg phantom bodies
+ *     give 3e-10 while the residual stays at 1e-16).
  *  2. jacobian_fd_error_max: central finite differences (step fd_step) of the
  *     mass-centre station of every body and of the constraint errors phi,
  *     coordinate by coordinate, against the station Jacobian and Phi:
@@ -52,7 +57,7 @@ typedef struct tlbf_check_result {
     int n, nc, dof;             /* coordinates, constraint rows, n - nc */
     int samples;
     double kkt_residual_max;
-    double kkt_udot_max;        /* its two parts */
+    double kkt_udot_max;        /* forward errors of the LAPACKE solve (informative) */
     double kkt_lambda_max;
     double jacobian_fd_error_max;
     double station_fd_error_max;   /* its two parts */

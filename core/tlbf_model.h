@@ -216,6 +216,13 @@ int tlbf_model_find_muscle(const tlbf_model_desc *d, const char *name);
  * the element and, where known, the line. */
 int tlbf_model_desc_validate(const tlbf_model_desc *d, tlbf_error *err);
 
+/* Is an inertia (about the mass centre: Ixx Iyy Izz Ixy Ixz Iyz) physical?
+ * Fills the principal moments (ascending) and returns 0 when they are
+ * non-negative and obey the triangle inequality (relative tolerance 1e-9),
+ * 1 for a negative moment, 2 for a triangle violation, TLBF_ENUMERIC when
+ * the eigenvalue computation fails. */
+int tlbf_inertia_check(const double inertia[6], double principal[3]);
+
 /* Flags of tlbf_model_desc_validate_ex. */
 enum {
     /* Kinematic use only (paths, moment arms, kinematics): allow moving

@@ -268,7 +268,21 @@ static void test_mobl(void **state)
     /* 14 CoordinateLimitForces: one note with the count, and the markers */
     assert_true(has_note(&n, "<CoordinateLimitForce> ignored", "[14 such elements]"));
     assert_true(has_note(&n, "<MarkerSet> ignored", NULL));
-    assert_int_equal(n.count, 2);
+    /* The clavicle's and scapula's inertias as printed violate the triangle
+     * inequality (principal moments 1.35e-5 + 2.31e-4 < 2.98e-4); the reader
+     * negates their products (the opposite sign convention), says so, and
+     * keeps the moments as written. */
+    assert_true(has_note(&n, "body 'clavicle': inertia as written is not physical",
+                         "products of inertia were negated"));
+    assert_true(has_note(&n, "body 'scapula': inertia as written is not physical", NULL));
+    assert_int_equal(n.count, 4);
+    const tlbf_body_desc *cl = &d.bodies[tlbf_model_find_body(&d, "clavicle")];
+    assert_vec(cl->inertia, ((double[]){2.4259e-4, 2.5526e-4, 4.442e-5, 1.898e-5, 6.994e-5,
+                                        -5.371e-5}), 6, 0);
+    double lam[3];
+    assert_int_equal(tlbf_inertia_check(cl->inertia, lam), 0);
+    const double printed[6] = {2.4259e-4, 2.5526e-4, 4.442e-5, -1.898e-5, -6.994e-5, 5.371e-5};
+    assert_int_equal(tlbf_inertia_check(printed, lam), 2);
     tlbf_notes_free(&n);
     tlbf_model_desc_free(&d);
 }
@@ -763,12 +777,10 @@ static void test_strict(void **state)
 
 /* --------------------------------------------- convert and read back */
 
-/* MoBL's clavicle inertia (Ixx..Iyz 2.4259e-4 2.5526e-4 4.442e-5 -1.898e-5
- * -6.994e-5 5.371e-5) has principal moments 1.35e-5 2.31e-4 2.98e-4, and its
- * scapula's 7.23e-4 1.04e-3 2.00e-3: both violate the triangle inequality,
- * so the JSON reader's validation refuses the file as converted. The round
- * trip is then shown with those two inertias made diagonal (products 0). */
-static void roundtrip(const char *rel, const char *refused_body, const char *refused_too)
+/* Convert, write JSON, read back: the same description. MoBL's two
+ * sign-flipped inertias (see test_mobl) are physical as converted, so the
+ * file round-trips like the others. With --strict the flip is refused. */
+static void roundtrip(const char *rel)
 {
     const char *path = tlbf_test_data(rel);
     if (!path) {
@@ -783,23 +795,6 @@ static void roundtrip(const char *rel, const char *refused_body, const char *ref
     tlbf_error err;
     assert_int_equal(tlbf_model_write_json_string(&a, &text, &err), 0);
     int rc;
-    if (refused_body) {
-        rc = tlbf_model_read_json_string(text, "roundtrip.json", NULL, &b, &err);
-        print_message("%s as read: %s\n", rel, err.message);
-        assert_int_equal(rc, TLBF_ENUMERIC);
-        assert_non_null(strstr(err.message, refused_body));
-        assert_non_null(strstr(err.message, "triangle inequality"));
-        free(text);
-        text = NULL;
-        const char *fix[2] = {refused_body, refused_too};
-        for (int f = 0; f < 2; ++f) {
-            int bi = tlbf_model_find_body(&a, fix[f]);
-            assert_true(bi > 0);
-            for (int k = 3; k < 6; ++k)
-                a.bodies[bi].inertia[k] = 0.0;
-        }
-        assert_int_equal(tlbf_model_write_json_string(&a, &text, &err), 0);
-    }
     rc = tlbf_model_read_json_string(text, "roundtrip.json", NULL, &b, &err);
     if (rc)
         print_message("%s: read back: %s\n", rel, err.message);
@@ -818,9 +813,9 @@ static void test_json_roundtrip(void **state)
         print_message("skipped: reference data not found (set TLBF_REFERENCE_DATA)\n");
         skip();
     }
-    roundtrip("arm26/arm26.osim", NULL, NULL);
-    roundtrip("mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim", "clavicle", "scapula");
-    roundtrip("holzbaur2005_upper_limb/upper_limb.osim", NULL, NULL);
+    roundtrip("arm26/arm26.osim");
+    roundtrip("mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
+    roundtrip("holzbaur2005_upper_limb/upper_limb.osim");
 }
 
 static void test_cli_convert(void **state)
