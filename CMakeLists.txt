@@ -29,6 +29,11 @@ if(TLBF_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(TLBF_FUZZ)
+  # coverage instrumentation for the libraries too, so libFuzzer sees their edges
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(PkgConfig REQUIRED)
 find_package(Simbody 3.7 CONFIG REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
