@@ -1947,6 +1947,16 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
         ni->integ->setMaximumStepSize(hmax);
     ni->integ->setAllowInterpolation(false);
     ni->integ->setReturnEveryInternalStep(false);
+    /* Satisfy the couplings by moving only the dependent coordinates
+     * before Simbody's initial projection, which would move the
+     * independent ones too (where the dependents are ball/free angles,
+     * Simbody's projection does it). */
+    if (m->nc) {
+        tlbf_error perr{};
+        const int prc = tlbf_sb_project_couplings(m, s, &perr);
+        if (prc && prc != TLBF_EUNSUPPORTED)
+            return fail(err, prc, "tlbf_sb_integrator_create: %s", perr.message);
+    }
     State start = s->own;
     /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
     m->fg->setApplied(start, nullptr, m->nu);

@@ -193,7 +193,9 @@ typedef struct tlbf_sb_integrator_options {
 /* Integrate s (the integrator keeps its own copy; s is written back after
  * every step_to, so s must outlive the integrator) with Simbody's
  * Runge-Kutta-Merson and constraint projection; steps end exactly at the
- * requested times. force may be NULL (no actuation). Forces set on s by
+ * requested times. The couplings are first satisfied by moving only the
+ * dependent coordinates (tlbf_sb_project_couplings; s is updated). force may
+ * be NULL (no actuation). Forces set on s by
  * tlbf_sb_forward_dynamics are not applied. Thread-safe: integrators of one
  * model may run on different threads (each with its own state). */
 int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,

@@ -309,6 +309,47 @@ static void test_gravity_compensation_holds_still(void **state)
     tlbf_sb_model_free(m);
 }
 
+/* An integrator started from a state that violates the couplings satisfies
+ * them by moving the dependents only (Simbody's own projection would also
+ * move the independent coordinates). */
+static void test_integrator_start_projects_dependents(void **state)
+{
+    (void)state;
+    tlbf_error err = {0};
+    tlbf_sb_model *m = NULL;
+    assert_int_equal(bm_build_chain13(5, &m, &err), 0);
+    tlbf_sb_state *s = NULL;
+    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    double q[NMAX], q1[NMAX], phi[5];
+    unsigned long long seed = 3;
+    for (int i = 0; i < 13; ++i)
+        q[i] = bm_rand(&seed, -0.8, 0.8);
+    assert_int_equal(tlbf_sb_set_q(m, s, q, &err), 0);
+    assert_int_equal(tlbf_sb_constraint_errors(m, s, phi, &err), 0);
+    double before = 0;
+    for (int r = 0; r < 5; ++r)
+        before = fmax(before, fabs(phi[r]));
+    tlbf_sb_integrator_options opt = {1e-8, 1e-10, 0};
+    tlbf_sb_integrator *it = NULL;
+    assert_int_equal(tlbf_sb_integrator_create(m, s, &opt, NULL, NULL, &it, &err), 0);
+    tlbf_sb_get_q(m, s, q1);
+    assert_int_equal(tlbf_sb_constraint_errors(m, s, phi, &err), 0);
+    double after = 0, moved = 0;
+    for (int r = 0; r < 5; ++r)
+        after = fmax(after, fabs(phi[r]));
+    const int indep[8] = {0, 1, 2, 4, 6, 7, 8, 10};
+    for (int k = 0; k < 8; ++k)
+        moved = fmax(moved, fabs(q1[indep[k]] - q[indep[k]]));
+    print_message("start: |phi| %.3g -> %.3g, independent coordinates moved by %.3g\n", before,
+                  after, moved);
+    assert_true(before > 0.1);
+    assert_true(after < 1e-12);
+    assert_true(moved < 1e-14); /* roundoff from Simbody's projection of a consistent state */
+    tlbf_sb_integrator_free(it);
+    tlbf_sb_state_free(s);
+    tlbf_sb_model_free(m);
+}
+
 typedef struct fail_user {
     long calls, fail_at;
     int code;
@@ -444,6 +485,7 @@ int main(void)
         cmocka_unit_test(test_energy_conservation),
         cmocka_unit_test(test_coupled_chain_keeps_couplings),
         cmocka_unit_test(test_gravity_compensation_holds_still),
+        cmocka_unit_test(test_integrator_start_projects_dependents),
         cmocka_unit_test(test_callback_error_stops_integration),
         cmocka_unit_test(test_two_threads_match_serial),
     };
