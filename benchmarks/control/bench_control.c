@@ -6,7 +6,7 @@
  *   bench_control [--model models/shoulder_desapio13.json] [--scenario models/scenarios/fig7.json]
  *                 [--iterations N] [--json FILE]
  *
- * Prints a table; --json writes the numbers. */
+ * Prints a table and writes the numbers as JSON (bench_control.json by default). */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_control.h"
 #include "tlbf_scenario.h"
@@ -51,7 +51,7 @@ int main(int argc, char **argv)
 {
     const char *model = TLBF_SOURCE_DIR "/models/shoulder_desapio13.json";
     const char *scen = TLBF_SOURCE_DIR "/models/scenarios/fig7.json";
-    const char *json = NULL;
+    const char *json = "bench_control.json";  /* written in the current folder by default */
     long iters = 2000;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--model") && i + 1 < argc) model = argv[++i];
