@@ -951,8 +951,8 @@ static int plot_figure(const tlbf_scenario *sc, run *runs, const tlbf_scenario_r
 
 static json_t *jnum(double v) { return isfinite(v) ? json_real(v) : json_null(); }
 
-static int write_summary(const tlbf_scenario *sc, run *runs, const tlbf_scenario_result *res,
-                         const char *dir, tlbf_error *err)
+static int write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *res, const char *dir,
+                         tlbf_error *err)
 {
     json_t *root = json_object();
     json_object_set_new(root, "scenario", json_string(sc->name));
@@ -1005,7 +1005,6 @@ static int write_summary(const tlbf_scenario *sc, run *runs, const tlbf_scenario
         for (int v = 0; v < res->n_variants; ++v) json_array_append_new(dx, jnum(res->max_dx[v]));
         json_object_set_new(root, "max_task_difference_vs_first", dx);
     }
-    (void)runs;
     char *p = path_join(dir, "summary", ".json");
     int rc = 0;
     if (!p || json_dump_file(root, p, JSON_INDENT(2) | JSON_REAL_PRECISION(10)) != 0)
@@ -1141,7 +1140,7 @@ int tlbf_scenario_run(const tlbf_scenario *sc, const tlbf_scenario_options *opt,
         }
         if (opt && opt->out_dir) {
             tlbf_error e = {0};
-            int r = write_summary(sc, runs, res, opt->out_dir, &e);
+            int r = write_summary(sc, res, opt->out_dir, &e);
             if (r && !rc) { rc = r; first = e; }
             if (sc->plots && !opt->no_plots && (sc->figure_name || nv > 1)) {
                 r = plot_figure(sc, runs, res, opt->out_dir, &e);
