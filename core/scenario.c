@@ -937,7 +937,8 @@ static int plot_figure(const tlbf_scenario *sc, run *runs, const tlbf_scenario_r
             s2[n2++] = (tlbf_plot_series){vr->t, yp, vr->n_samples, lab[li++], j % 10, 1 + v};
             yp += maxs;
         }
-    tlbf_plot_panel p[2] = {{"Task response", "time (s)", "angle (rad)", n1, s1},
+    tlbf_plot_panel p[2] = {{"Task response", "time (s)",
+                             sc->figure_task_label ? sc->figure_task_label : "task coordinates (rad, m)", n1, s1},
                             {"Control torques", "time (s)", "torque (N m)", n2, s2}};
     char *base = path_join(dir, sc->figure_name ? sc->figure_name : sc->name, "");
     int rc = base ? tlbf_plot_write(base, sc->figure_title ? sc->figure_title : sc->name, nt > 0 ? 2 : 1, p,

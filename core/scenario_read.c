@@ -46,7 +46,7 @@ void tlbf_scenario_free(tlbf_scenario *sc)
         free(sc->tasks[i].body);
     }
     free(sc->tasks);
-    free(sc->figure_name); free(sc->figure_title);
+    free(sc->figure_name); free(sc->figure_title); free(sc->figure_task_label);
     free_strings(sc->figure_torques, sc->n_figure_torques);
     free_strings(sc->figure_rows, sc->n_figure_rows);
     memset(sc, 0, sizeof *sc);
@@ -353,6 +353,8 @@ static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *s
         sc->figure_name = dupstr(json_is_string(v) ? json_string_value(v) : sc->name);
         v = json_object_get(fig, "title");
         sc->figure_title = dupstr(json_is_string(v) ? json_string_value(v) : sc->name);
+        v = json_object_get(fig, "task_label");
+        sc->figure_task_label = dupstr(json_is_string(v) ? json_string_value(v) : "angle (rad)");
         v = json_object_get(fig, "torques");
         if (v && (rc = string_array(r, v, "figure.torques", &sc->figure_torques, &sc->n_figure_torques)))
             return rc;

@@ -73,6 +73,7 @@ typedef struct tlbf_scenario {
     double max_task_error;      /* divergence bounds (<= 0: automatic) */
     double max_constraint_error;
     char *figure_name, *figure_title;
+    char *figure_task_label;    /* y label of the response panel ("angle (rad)") */
     int n_figure_torques;
     char **figure_torques;      /* coordinate names for the overlaid torque panel */
     int n_figure_rows;
