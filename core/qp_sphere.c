@@ -655,7 +655,7 @@ static void centering(const ctx *c, double *x, double scale, double zrise, int *
                 continue;
             int ok = 1;
             for (int a = 0; a < nt && ok; ++a)           /* (64) */
-                if (s->T[a] == j || ndot(c, s->T[a], j) <= 0)
+                if (s->T[a] != j && ndot(c, s->T[a], j) <= 0)
                     ok = 0;
             if (ok)
                 found = t;
