@@ -453,10 +453,10 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         double rn = 0.0;
         for (int j = 0; j < n; ++j) {
             double a = row[(size_t)j * ld];
-            rn += a * a;
-            if (c < nf && e->free_idx[c] == j)
+            if (c < nf && e->free_idx[c] == j) {
                 e->C[r + (size_t)(c++) * ldc] = a;
-            else
+                rn += a * a; /* scale by the free part: that is what S sees */
+            } else
                 rhs -= a * x[j];
         }
         /* equilibrate: unit rows (badly scaled B^T rows would otherwise square

@@ -1068,6 +1068,24 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         int rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
                                       w->opt.feas_tol, sol, &pit);
         sol->polish_iterations = pit;
+        tlbf_qp_kkt kk;
+        if (rc == 0) {
+            /* the polish must pass the certificate itself */
+            tlbf_qp_kkt_check(p, sol, &kk);
+            if (!(tlbf_qp_kkt_max(&kk) <= 1e-9))
+                rc = TLBF_ETOLERANCE;
+        }
+        if (rc != 0) {
+            /* a bad guess (cycling on a degenerate set, or an inaccurate answer on
+             * a badly scaled one): once more from the sphere point with no
+             * guess, adding one blocking constraint at a time */
+            int pit2 = 0;
+            memcpy(s->c, x, sizeof(double) * (size_t)n);
+            memset(s->W, 0, sizeof(int) * (size_t)mall);
+            rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
+                                      w->opt.feas_tol, sol, &pit2);
+            sol->polish_iterations += pit2;
+        }
         if (rc == 0) {
             sol->polished = 1;
             sol->status = TLBF_QP_OPTIMAL;
