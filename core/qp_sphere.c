@@ -908,12 +908,13 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
             g = nrm2(ng, n);
             project(&c, ng);
             pg = nrm2(ng, n);
-            if (pg > 1e-10 * g)
+            if (pg > 1e-8 * g)
                 for (int k = 0; k < n; ++k)
                     ng[k] /= pg;
         }
-        if (pg <= 1e-10 * g) {
-            /* constant on the affine set: feasible or not, then unused */
+        if (pg <= 1e-8 * g) {
+            /* constant on the affine set (to 1e-8): feasible or not, then unused
+             * (the polish still holds it exactly) */
             s->on[i] = 0;
             if (f_dot(&c, i, s->xln) - s->fhv[i] < -w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
                 memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
@@ -925,7 +926,7 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         s->nrm[i] = pg;
         s->fl[s->nfl++] = i;
         if (i >= p->m_ineq)
-            scale = fmax(scale, fabs(s->fhv[i]) / pg);
+            scale = fmax(scale, fabs(s->fhv[i]));
     }
 
     /* --- Phase-I: an interior point */
@@ -962,7 +963,9 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         double d1 = phase_one(&c, x, scale, 4 * n + 20, &certified);
         if (!(d1 > 0)) {
             memcpy(sol->x, x, sizeof(double) * (size_t)n);
-            if (d1 < -w->opt.feas_tol * scale) {
+            /* judged in the constraints' own units (normalized distances blow up
+             * on facets nearly constant on the affine set) */
+            if (!(qp_primal_violation(p, x) <= w->opt.feas_tol)) {
                 /* infeasible when delta's maximum is negative; an uncertified
                  * stop is a numerical failure, not a verdict */
                 sol->status = certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL;
@@ -1091,10 +1094,13 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
             sol->status = TLBF_QP_OPTIMAL;
             return 0;
         }
-        /* polish failed: back to the sphere point */
+        /* polish failed: back to the sphere point, which is only an answer if
+         * the sphere iterations ran and it is feasible */
         memcpy(sol->x, x, sizeof(double) * (size_t)n);
         for (int i = 0; i < mall; ++i)
             s->W[i] = s->on[i] && s->dist[i] <= act;
+        if (interior < 0 || qp_primal_violation(p, x) > w->opt.feas_tol)
+            sol->status = TLBF_QP_NUMERICAL;
     }
     qp_multipliers_lsq(e, p, sol->x, s->W, sol);
     memcpy(sol->working_set, s->W, sizeof(int) * (size_t)mall);
