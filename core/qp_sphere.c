@@ -965,13 +965,15 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
             memcpy(sol->x, x, sizeof(double) * (size_t)n);
             /* judged in the constraints' own units (normalized distances blow up
              * on facets nearly constant on the affine set) */
-            if (!(qp_primal_violation(p, x) <= w->opt.feas_tol)) {
-                /* infeasible when delta's maximum is negative; an uncertified
-                 * stop is a numerical failure, not a verdict */
+            double viol = qp_primal_violation(p, x);
+            if (!(viol <= w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
+                /* infeasible when delta's maximum is negative (certified); a far
+                 * uncertified stop is a numerical failure, not a verdict */
                 sol->status = certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL;
                 return 0;
             }
-            /* feasible but without interior (e.g. lb == ub): polish directly */
+            /* feasible without interior (e.g. lb == ub, degenerate columns), or
+             * an uncertified stop close to feasibility: polish directly */
             interior = -1;
         }
     }
