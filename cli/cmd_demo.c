@@ -14,6 +14,7 @@
 
 #include "cli.h"
 #include "system_cli.h"
+#include "tlbf_scenario.h"
 
 /* Everything a step needs; steps add their entries to `summary` (an array)
  * and count failures / skips. */
@@ -224,6 +225,75 @@ static int step_reference_models(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* Fig. 7 of the chapter (docs/control.md): humeral pointing with kp = 100, kv = 20
+ * on the constrained and simple shoulders; checks the closed-form response, the
+ * passive-joint condition and the constraints, and writes the figure. */
+static int step_fig7(tlbf_demo_ctx *ctx)
+{
+    char path[4096], out[4200];
+    snprintf(path, sizeof path, "%s/models/scenarios/fig7.json", ctx->source_dir);
+    if (ctx->out_dir)
+        snprintf(out, sizeof out, "%s/fig7", ctx->out_dir);
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("fig7"));
+    json_object_set_new(e, "file", json_string(path));
+    tlbf_scenario sc;
+    tlbf_scenario_result res;
+    memset(&res, 0, sizeof res);
+    tlbf_error err = {0};
+    int rc = tlbf_scenario_read(path, &sc, &err);
+    int read_ok = !rc;
+    if (!rc) {
+        tlbf_scenario_options so = {ctx->out_dir ? out : NULL, 0, 0.0};
+        rc = tlbf_scenario_run(&sc, &so, &res, &err);
+    }
+    int ok = !rc;
+    if (rc) {
+        tlbf_cli_report(&err);
+        json_object_set_new(e, "message", json_string(err.message));
+    } else {
+        printf("%-12s %11s %12s %11s %8s  (limits 1e-6 rad, rounding, 1e-9)\n", "variant",
+               "cf error", "max|S_p tau|", "max|phi|", "RTF");
+        json_t *vs = json_array();
+        for (int i = 0; i < res.n_variants; ++i) {
+            const tlbf_variant_result *r = &res.v[i];
+            int vok = r->status == 0 && r->max_closed_form_error < 1e-6 &&
+                      r->max_passive_torque <= 1e-12 * (r->max_torque > 1 ? r->max_torque : 1) &&
+                      r->max_constraint_error < 1e-9;
+            ok &= vok;
+            printf("%-12s %11.3e %12.3e %11.3e %8.1f  %s\n", r->variant, r->max_closed_form_error,
+                   r->max_passive_torque, r->max_constraint_error, r->real_time_factor,
+                   vok ? "ok" : "FAILED");
+            json_t *o = json_object();
+            json_object_set_new(o, "variant", json_string(r->variant));
+            json_object_set_new(o, "max_closed_form_error", json_real(r->max_closed_form_error));
+            json_object_set_new(o, "max_passive_torque", json_real(r->max_passive_torque));
+            json_object_set_new(o, "max_constraint_error", json_real(r->max_constraint_error));
+            json_object_set_new(o, "real_time_factor", json_real(r->real_time_factor));
+            json_array_append_new(vs, o);
+        }
+        json_object_set_new(e, "variants", vs);
+        for (int i = 1; i < res.n_variants && res.max_dtau; ++i)
+            for (int j = 0; j < res.n_compare; ++j)
+                printf("tau %-13s max |%s| %8.4f  max |%s| %8.4f  max |difference| %8.4f N m\n",
+                       sc.figure_torques[j], res.v[0].variant, res.max_tau[j], res.v[i].variant,
+                       res.max_tau[i * res.n_compare + j], res.max_dtau[i * res.n_compare + j]);
+        if (ctx->out_dir)
+            printf("figure: %s/fig7.svg, %s/fig7.png\n", out, out);
+    }
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    tlbf_scenario_result_free(&res);
+    if (read_ok)
+        tlbf_scenario_free(&sc);
+    fflush(stdout);
+    return 0;
+}
+
 /* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
  * above and append a row here. */
 static const tlbf_demo_step demo_steps[] = {
@@ -231,6 +301,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_shipped_models},
     {"reference", "OpenSim reference models (TLBF_REFERENCE_DATA): summary and self-check",
      step_reference_models},
+    {"fig7", "Fig. 7: humeral pointing on the constrained and simple shoulders (docs/control.md)",
+     step_fig7},
 };
 
 /* ----------------------------------------------------------------- main */

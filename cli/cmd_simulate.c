@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "system_cli.h"
+#include "tlbf_scenario.h"
 #include "tlbf_sto.h"
 
 static void help(void)
@@ -32,7 +33,9 @@ static void help(void)
            "  --variant NAME   variant of a native file\n"
            "  --strict         .osim: unsupported elements are errors\n\n"
            "A control scenario (JSON with a \"scenario\", \"task\" or \"tasks\" key) is run as\n"
-           "a closed-loop simulation instead (docs/control.md).\n");
+           "a closed-loop simulation instead (docs/control.md): --out DIR is then the results\n"
+           "folder; --duration, --accuracy, --interval and --variant override the scenario's\n"
+           "values; --no-plots skips the SVG/PNG figures.\n");
 }
 
 /* 1 if path is a JSON file whose top level is an object with a scenario key. */
@@ -50,14 +53,91 @@ static int is_scenario(const char *path)
     return yes;
 }
 
-/* The closed-loop branch: task-level control scenarios (docs/control.md). */
+/* The closed-loop branch: task-level control scenarios (docs/control.md).
+ * Options: --out DIR (required), --duration T, --accuracy A, --interval DT and
+ * --variant NAME override the scenario's values; --no-plots skips the figures. */
 static int simulate_scenario(const char *path, int argc, char **argv)
 {
-    (void)argc;
-    (void)argv;
-    return tlbf_cli_error("%s: is a control scenario; scenario simulation is not part of this "
-                          "build yet",
-                          path);
+    enum { S_OUT, S_DURATION, S_ACCURACY, S_INTERVAL, S_VARIANT, S_STRICT, S_NOPLOTS, S_N };
+    tlbf_cli_option o[S_N] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
+                              {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
+                              {"--variant", 1, NULL},  {"--strict", 0, NULL},
+                              {"--no-plots", 0, NULL}};
+    const char *pos[1];
+    int npos = 0;
+    int rc = tlbf_cli_parse(argc, argv, o, S_N, pos, 1, &npos);
+    if (rc)
+        return rc < 0 ? TLBF_EXIT_OK : rc;
+    if (!o[S_OUT].value) {
+        tlbf_cli_error("simulate: %s is a control scenario: --out DIR (the results folder) is "
+                       "required", path);
+        return TLBF_EXIT_USAGE;
+    }
+    tlbf_scenario sc;
+    tlbf_error err = {0};
+    if (tlbf_scenario_read(path, &sc, &err))
+        return tlbf_cli_report(&err);
+    tlbf_scenario_options so = {o[S_OUT].value, o[S_NOPLOTS].value != NULL, 0.0};
+    double v = 0;
+    int usage = 0;
+    if (o[S_DURATION].value && (tlbf_cli_double("--duration", o[S_DURATION].value, &so.duration) || !(so.duration > 0)))
+        usage = 1;
+    if (!usage && o[S_ACCURACY].value) {
+        if (tlbf_cli_double("--accuracy", o[S_ACCURACY].value, &v) || !(v > 0 && v < 1))
+            usage = 1;
+        else
+            sc.integrator.accuracy = v;
+    }
+    if (!usage && o[S_INTERVAL].value) {
+        if (tlbf_cli_double("--interval", o[S_INTERVAL].value, &v) || !(v > 0))
+            usage = 1;
+        else
+            sc.output_interval = v;
+    }
+    if (!usage && o[S_VARIANT].value) {
+        char *name = malloc(strlen(o[S_VARIANT].value) + 1);
+        if (name) {
+            strcpy(name, o[S_VARIANT].value);
+            for (int i = 0; i < sc.n_variants; ++i)
+                free(sc.variants[i]);
+            sc.variants[0] = name;
+            sc.n_variants = 1;
+        }
+    }
+    if (usage) {
+        tlbf_cli_error("simulate: --duration, --accuracy (in (0, 1)) and --interval must be positive numbers");
+        tlbf_scenario_free(&sc);
+        return TLBF_EXIT_USAGE;
+    }
+    tlbf_scenario_result res;
+    rc = tlbf_scenario_run(&sc, &so, &res, &err);
+    if (res.n_variants > 0 && res.v && res.v[0].n_samples > 0) {
+        printf("scenario %s (%s): %g s, integrator accuracy %g, control %s\n", sc.name, path,
+               so.duration > 0 ? so.duration : sc.duration, sc.integrator.accuracy,
+               sc.control_rate > 0 ? "at a fixed rate (zero-order hold)" : "at every dynamics evaluation");
+        printf("  %-12s %6s %6s %8s %8s %11s %12s %11s %8s\n", "variant", "n", "m_C", "steps", "evals",
+               "cf error", "max|S_p tau|", "max|phi|", "RTF");
+        for (int i = 0; i < res.n_variants; ++i) {
+            const tlbf_variant_result *r = &res.v[i];
+            if (r->n_samples == 0)
+                continue;
+            printf("  %-12s %6d %6d %8ld %8ld %11.3e %12.3e %11.3e %8.1f%s\n", r->variant, r->n, r->mc,
+                   r->steps, r->evaluations, r->max_closed_form_error, r->max_passive_torque,
+                   r->max_constraint_error, r->real_time_factor, r->status ? "  STOPPED" : "");
+        }
+        for (int i = 1; i < res.n_variants && res.max_dtau; ++i)
+            for (int j = 0; j < res.n_compare; ++j)
+                printf("  tau %-16s max |%s| %9.4f  max |%s| %9.4f  max |difference| %9.4f N m\n",
+                       sc.figure_torques[j], res.v[0].variant, res.max_tau[j], res.v[i].variant,
+                       res.max_tau[i * res.n_compare + j], res.max_dtau[i * res.n_compare + j]);
+        printf("wrote %s (per variant: _q/_u/_task/_tau/_lambda/_checks .sto%s; summary.json%s)\n",
+               so.out_dir, so.no_plots || !sc.plots ? "" : ", _response .svg/.png",
+               sc.figure_name && !so.no_plots && sc.plots ? ", the overlay figure" : "");
+    }
+    int code = rc ? tlbf_cli_report(&err) : TLBF_EXIT_OK;
+    tlbf_scenario_result_free(&res);
+    tlbf_scenario_free(&sc);
+    return code;
 }
 
 /* ------------------------------------------------------ model simulation */
@@ -161,10 +241,11 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
 
 int tlbf_cmd_simulate(int argc, char **argv)
 {
-    enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPT };
+    enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPLOTS, NOPT };
     tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
                                {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
-                               {"--variant", 1, NULL},  {"--strict", 0, NULL}};
+                               {"--variant", 1, NULL},  {"--strict", 0, NULL},
+                               {"--no-plots", 0, NULL}};
     const char *pos[1];
     int npos = 0;
     int rc = tlbf_cli_parse(argc, argv, o, NOPT, pos, 1, &npos);
