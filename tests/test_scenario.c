@@ -718,6 +718,55 @@ static void test_singular_configuration_stops(void **state)
     tlbf_scenario_result_free(&res);
 }
 
+/* The command line: `tlbf simulate SCENARIO.json --out DIR` runs the scenario and
+ * writes the files; a bad scenario exits non-zero with "tlbf: error:" and writes
+ * nothing. */
+static void test_cli_simulate(void **state)
+{
+    (void)state;
+    const char *exe = tlbf_test_exe();
+    char cmd[16384], out[4300];
+    snprintf(out, sizeof out, "%s/cli_fig7", tlbf_test_tmpdir());
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --duration 0.3 --no-plots", exe, fig7_path, out);
+    char *text = NULL;
+    int st = tlbf_test_run(cmd, &text);
+    print_message("%s\n-> %d\n%s\n", cmd, st, text ? text : "");
+    assert_int_equal(st, 0);
+    assert_non_null(text);
+    assert_non_null(strstr(text, "constrained"));
+    assert_non_null(strstr(text, "simple"));
+    free(text);
+    assert_true(exists(out, "constrained_q.sto"));
+    assert_true(exists(out, "simple_tau.sto"));
+    assert_true(exists(out, "summary.json"));
+    assert_true(!exists(out, "fig7.svg"));   /* --no-plots */
+    tlbf_error err = {0};
+    char p[8400];
+    snprintf(p, sizeof p, "%s/constrained_task.sto", out);
+    tlbf_table t;
+    assert_int_equal(tlbf_table_read(p, &t, &err), 0);
+    assert_true(fabs(t.time[t.n_rows - 1] - 0.3) < 1e-12);   /* --duration took effect */
+    tlbf_table_free(&t);
+    /* a bad scenario: negative gain */
+    snprintf(p, sizeof p, "%s/bad_gain.json", tlbf_test_tmpdir());
+    FILE *f = fopen(p, "w");
+    assert_non_null(f);
+    fprintf(f, "{\"scenario\": \"bad\", \"model\": \"%s\", \"tasks\": [{\"type\": \"coordinates\","
+               " \"coordinates\": [\"elv_angle\"], \"goal\": [0.5], \"kv\": -3}]}\n", model_path);
+    fclose(f);
+    snprintf(out, sizeof out, "%s/cli_bad", tlbf_test_tmpdir());
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s'", exe, p, out);
+    st = tlbf_test_run(cmd, &text);
+    print_message("%s\n-> %d\n%s\n", cmd, st, text ? text : "");
+    assert_int_not_equal(st, 0);
+    assert_non_null(text);
+    assert_non_null(strstr(text, "tlbf: error:"));
+    assert_non_null(strstr(text, "kv"));
+    free(text);
+    struct stat sb;
+    assert_true(stat(out, &sb) != 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -732,6 +781,7 @@ int main(void)
         cmocka_unit_test(test_null_space_posture),
         cmocka_unit_test(test_singular_configuration_stops),
         cmocka_unit_test(test_constraint_force_command),
+        cmocka_unit_test(test_cli_simulate),
     };
     int rc = cmocka_run_group_tests(tests, setup, NULL);
     if (fig7_done) {
