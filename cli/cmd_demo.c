@@ -232,6 +232,12 @@ static int step_fig7(tlbf_demo_ctx *ctx)
 {
     char path[4096], out[4200];
     snprintf(path, sizeof path, "%s/models/scenarios/fig7.json", ctx->source_dir);
+    struct stat sb;
+    if (stat(path, &sb) != 0) {
+        /* a source tree without the scenario (TLBF_SOURCE_DIR pointing at a private tree) */
+        printf("%s not in this source tree: step not run\n", path);
+        return 0;
+    }
     if (ctx->out_dir)
         snprintf(out, sizeof out, "%s/fig7", ctx->out_dir);
     json_t *e = json_object();
