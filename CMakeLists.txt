@@ -55,7 +55,11 @@ endfunction()
 file(GLOB TLBF_BASE_SOURCES CONFIGURE_DEPENDS core/tlbf_base.c core/tlbf_function.c)
 add_library(tlbf_base STATIC ${TLBF_BASE_SOURCES})
 target_include_directories(tlbf_base PUBLIC core)
-target_link_libraries(tlbf_base PUBLIC PkgConfig::GSL m)
+# GSL without its reference CBLAS (gsl.pc adds -lgslcblas): OpenBLAS provides
+# cblas_*, and libgslcblas first in the load order would shadow it.
+find_library(TLBF_GSL_LIBRARY gsl REQUIRED)
+target_include_directories(tlbf_base PUBLIC ${GSL_INCLUDE_DIRS})
+target_link_libraries(tlbf_base PUBLIC ${TLBF_GSL_LIBRARY} PkgConfig::OPENBLAS m)
 tlbf_c_target(tlbf_base)
 
 # --- simbody_bridge: C++17 behind a C header
