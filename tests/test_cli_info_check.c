@@ -313,7 +313,7 @@ static void test_shipped_models(void **state)
     assert_true(models > 0);
 }
 
-/* OpenSim reference models: arm26 passes; the massless Holzbaur file is
+/* OpenSim reference models: arm26 and MoBL 2016 pass; the massless Holzbaur file is
  * summarized but its check fails with a message naming a body. */
 static void test_reference_models(void **state)
 {
@@ -339,6 +339,36 @@ static void test_reference_models(void **state)
     json_decref(j);
     free(out);
     free(eout);
+
+    /* MoBL 2016: 20 coordinates, 13 couplings, dof 7, 47 path actuators; its
+     * two sign-flipped inertias are repaired with notes, and the check passes */
+    const char *mobl = tlbf_test_data("mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
+    if (mobl) {
+        snprintf(args, sizeof args, "info '%s' --json", mobl);
+        assert_int_equal(run_tlbf(args, &out, &eout), 0);
+        j = parse(out);
+        assert_int_equal((int)num(j, "constraints"), 13);
+        assert_int_equal((int)num(j, "dof"), 7);
+        assert_int_equal((int)num(j, "muscles"), 47);
+        assert_int_equal((int)json_array_size(json_object_get(j, "coordinates")), 20);
+        assert_non_null(strstr(eout, "body 'clavicle': inertia as written is not physical"));
+        json_decref(j);
+        free(out);
+        free(eout);
+        snprintf(args, sizeof args, "check '%s' --json --samples 3 --duration 0.3", mobl);
+        rc = run_tlbf(args, &out, &eout);
+        if (rc)
+            fail_msg("MoBL check exit %d\n%s\n%s", rc, out, eout);
+        j = parse(out);
+        assert_true(num(j, "kkt_residual_max") <= 1e-10);
+        assert_true(num(j, "constraint_drift_max") <= 1e-8);
+        print_message("MoBL: kkt %.3g jacobian %.3g energy %.3g constraint %.3g\n",
+                      num(j, "kkt_residual_max"), num(j, "jacobian_fd_error_max"),
+                      num(j, "energy_drift_rel"), num(j, "constraint_drift_max"));
+        json_decref(j);
+        free(out);
+        free(eout);
+    }
 
     const char *ul = tlbf_test_data("holzbaur2005_upper_limb/upper_limb.osim");
     if (!ul)
