@@ -202,8 +202,8 @@ int main(int argc, char **argv)
     /* the same run at lower integrator accuracy: cost against the closed-form error */
     printf("\nThe same run at other integrator accuracies (closed-form error vs speed)\n");
     printf("  %-9s %-12s %8s %8s %9s %9s %10s\n", "accuracy", "variant", "steps", "evals", "RTF wall", "RTF cpu", "cf err");
-    const double accs[2] = {1e-8, 1e-6};
-    for (int a = 0; a < 2; ++a) {
+    const double accs[] = {1e-9, 1e-8, 1e-7, 1e-6};
+    for (int a = 0; a < (int)(sizeof accs / sizeof accs[0]); ++a) {
         tlbf_scenario_result ra;
         double keep = sc.integrator.accuracy, keepc = sc.integrator.constraint_tolerance;
         sc.integrator.accuracy = accs[a];
