@@ -52,7 +52,7 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
         const tlbf_plot_panel *p = &panels[pi];
         double h = 0.90 / n_panels, top = 0.94 - pi * h;
         plschr(0, 0.8);
-        plvpor(0.10, 0.68, top - h + 0.075, top - 0.045);
+        plvpor(0.15, 0.68, top - h + 0.075, top - 0.045);  /* room for the y label */
         double x0, x1, y0, y1;
         limits(p, &x0, &x1, &y0, &y1);
         plwind(x0, x1, y0, y1);
