@@ -444,42 +444,104 @@ static int read_function_member(rd *r, const json_t *obj, int n_args, tlbf_funct
 
 /* ------------------------------------------------------------- elements */
 
-static int read_bodies(rd *r, const json_t *root)
+/* Reads the rest of one element of a top-level array: `v` is an object whose
+ * keys are checked, `name` its naming member, `path` "<array>[i] '<name>'". */
+typedef int (*element_reader)(rd *r, const json_t *v, const char *name, const char *path);
+
+/* Each element of `arr` (NULL: none) in order: it must be an object with the
+ * string member `name_key`; it is then named in messages by that value, its
+ * keys are checked against `keys`, and `read` takes the rest. */
+static int for_each_element(rd *r, const json_t *arr, const char *array_key, const char *name_key,
+                            const char *const *keys, element_reader read)
 {
-    const json_t *arr;
-    int rc = get_array(r, root, "bodies", &arr, "");
-    if (rc || !arr)
-        return rc;
-    static const char *const keys[] = {"name", "mass", "mass_center", "inertia", NULL};
     size_t i;
     const json_t *v;
     json_array_foreach(arr, i, v) {
         char path[300];
-        snprintf(path, sizeof path, "bodies[%zu]", i);
+        snprintf(path, sizeof path, "%s[%zu]", array_key, i);
         const char *name;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "name", &name, 1, NULL, path)))
+        int rc;
+        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, name_key, &name, 1, NULL, path)))
             return rc;
-        snprintf(path, sizeof path, "bodies[%zu] '%.200s'", i, name);
-        if ((rc = check_keys(r, v, keys, path)))
+        snprintf(path, sizeof path, "%s[%zu] '%.200s'", array_key, i, name);
+        if ((rc = check_keys(r, v, keys, path)) || (rc = read(r, v, name, path)))
             return rc;
-        if (tlbf_model_find_body(r->d, name) >= 0)
-            return rfail(r, TLBF_EINVAL, "%s: a body named '%s' exists already%s", path, name,
-                         tlbf_model_find_body(r->d, name) == 0 ? " (the ground is implicit)" : "");
-        int b = tlbf_model_add_body(r->d, name, r->err);
-        if (b < 0)
-            return b;
-        tlbf_body_desc *bd = &r->d->bodies[b];
-        if ((rc = get_num(r, v, "mass", &bd->mass, 1, 0, path)) ||
-            (rc = get_vec(r, v, "mass_center", bd->mass_center, 3, 0, NULL, path)) ||
-            (rc = get_vec(r, v, "inertia", bd->inertia, 6, 0, NULL, path)))
-            return rc;
-        if (bd->mass < 0)
-            return rfail(r, TLBF_ENUMERIC, "%s: mass %g must be positive", path, bd->mass);
     }
     return TLBF_OK;
 }
 
+/* The array root[array_key] (absent = empty), element by element as above. */
+static int read_elements(rd *r, const json_t *root, const char *array_key, const char *name_key,
+                         const char *const *keys, element_reader read)
+{
+    const json_t *arr;
+    int rc = get_array(r, root, array_key, &arr, "");
+    return rc ? rc : for_each_element(r, arr, array_key, name_key, keys, read);
+}
+
+static int read_body(rd *r, const json_t *v, const char *name, const char *path)
+{
+    int rc;
+    if (tlbf_model_find_body(r->d, name) >= 0)
+        return rfail(r, TLBF_EINVAL, "%s: a body named '%s' exists already%s", path, name,
+                     tlbf_model_find_body(r->d, name) == 0 ? " (the ground is implicit)" : "");
+    int b = tlbf_model_add_body(r->d, name, r->err);
+    if (b < 0)
+        return b;
+    tlbf_body_desc *bd = &r->d->bodies[b];
+    if ((rc = get_num(r, v, "mass", &bd->mass, 1, 0, path)) ||
+        (rc = get_vec(r, v, "mass_center", bd->mass_center, 3, 0, NULL, path)) ||
+        (rc = get_vec(r, v, "inertia", bd->inertia, 6, 0, NULL, path)))
+        return rc;
+    if (bd->mass < 0)
+        return rfail(r, TLBF_ENUMERIC, "%s: mass %g must be positive", path, bd->mass);
+    return TLBF_OK;
+}
+
+static int read_bodies(rd *r, const json_t *root)
+{
+    static const char *const keys[] = {"name", "mass", "mass_center", "inertia", NULL};
+    return read_elements(r, root, "bodies", "name", keys, read_body);
+}
+
 static const char *const motion_names[] = {"rotational", "translational", "coupled"};
+
+static int read_coordinate(rd *r, const json_t *v, const char *name, const char *path)
+{
+    int rc;
+    const char *motion;
+    const int prev = tlbf_model_find_coordinate(r->d, name);
+    if (prev >= 0)
+        return rfail(r, TLBF_EINVAL, "%s: coordinate name '%s' used twice (also coordinates[%d])",
+                     path, name, prev);
+    int c = tlbf_model_add_coordinate(r->d, name, -1, TLBF_MOTION_ROTATIONAL, r->err);
+    if (c < 0)
+        return c;
+    tlbf_coordinate_desc *cd = &r->d->coords[c];
+    if ((rc = get_str(r, v, "motion", &motion, 0, NULL, path)))
+        return rc;
+    if (motion) {
+        int m = -1;
+        for (int k = 0; k < 3; ++k)
+            if (strcmp(motion, motion_names[k]) == 0)
+                m = k;
+        if (m < 0)
+            return rfail(r, TLBF_EINVAL, "%s: unknown motion '%s' (rotational, translational, coupled)",
+                         path, motion);
+        cd->motion = (tlbf_motion_type)m;
+        r->coord_has_motion[c] = 1;
+    }
+    r->coord_has_range[c] = json_object_get(v, "range") != NULL;
+    if ((rc = get_vec(r, v, "range", cd->range, 2, 0, NULL, path)) ||
+        (rc = get_num(r, v, "default_value", &cd->default_value, 0, 0, path)) ||
+        (rc = get_num(r, v, "default_speed", &cd->default_speed, 0, 0, path)) ||
+        (rc = get_bool(r, v, "locked", &cd->locked, 0, path)) ||
+        (rc = get_bool(r, v, "clamped", &cd->clamped, 0, path)))
+        return rc;
+    if (r->coord_has_range[c] && cd->range[0] > cd->range[1])
+        return rfail(r, TLBF_EINVAL, "%s: range [%g, %g] has min > max", path, cd->range[0], cd->range[1]);
+    return TLBF_OK;
+}
 
 static int read_coordinates(rd *r, const json_t *root)
 {
@@ -494,49 +556,7 @@ static int read_coordinates(rd *r, const json_t *root)
         return rfail(r, TLBF_ENOMEM, "out of memory");
     static const char *const keys[] = {"name", "range", "default_value", "default_speed",
                                        "locked", "clamped", "motion", NULL};
-    size_t i;
-    const json_t *v;
-    json_array_foreach(arr, i, v) {
-        char path[300];
-        snprintf(path, sizeof path, "coordinates[%zu]", i);
-        const char *name, *motion;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "name", &name, 1, NULL, path)))
-            return rc;
-        snprintf(path, sizeof path, "coordinates[%zu] '%.200s'", i, name);
-        if ((rc = check_keys(r, v, keys, path)))
-            return rc;
-        const int prev = tlbf_model_find_coordinate(r->d, name);
-        if (prev >= 0)
-            return rfail(r, TLBF_EINVAL, "%s: coordinate name '%s' used twice (also coordinates[%d])",
-                         path, name, prev);
-        int c = tlbf_model_add_coordinate(r->d, name, -1, TLBF_MOTION_ROTATIONAL, r->err);
-        if (c < 0)
-            return c;
-        tlbf_coordinate_desc *cd = &r->d->coords[c];
-        if ((rc = get_str(r, v, "motion", &motion, 0, NULL, path)))
-            return rc;
-        if (motion) {
-            int m = -1;
-            for (int k = 0; k < 3; ++k)
-                if (strcmp(motion, motion_names[k]) == 0)
-                    m = k;
-            if (m < 0)
-                return rfail(r, TLBF_EINVAL, "%s: unknown motion '%s' (rotational, translational, coupled)",
-                             path, motion);
-            cd->motion = (tlbf_motion_type)m;
-            r->coord_has_motion[c] = 1;
-        }
-        r->coord_has_range[c] = json_object_get(v, "range") != NULL;
-        if ((rc = get_vec(r, v, "range", cd->range, 2, 0, NULL, path)) ||
-            (rc = get_num(r, v, "default_value", &cd->default_value, 0, 0, path)) ||
-            (rc = get_num(r, v, "default_speed", &cd->default_speed, 0, 0, path)) ||
-            (rc = get_bool(r, v, "locked", &cd->locked, 0, path)) ||
-            (rc = get_bool(r, v, "clamped", &cd->clamped, 0, path)))
-            return rc;
-        if (r->coord_has_range[c] && cd->range[0] > cd->range[1])
-            return rfail(r, TLBF_EINVAL, "%s: range [%g, %g] has min > max", path, cd->range[0], cd->range[1]);
-    }
-    return TLBF_OK;
+    return for_each_element(r, arr, "coordinates", "name", keys, read_coordinate);
 }
 
 static const char *const joint_names[TLBF_JOINT_TYPE_COUNT] = {
@@ -593,6 +613,49 @@ static int read_axes(rd *r, const json_t *v, tlbf_joint_desc *j, const char *pat
     return TLBF_OK;
 }
 
+static int read_joint(rd *r, const json_t *v, const char *name, const char *path)
+{
+    int rc;
+    const char *type;
+    if ((rc = get_str(r, v, "type", &type, 1, NULL, path)))
+        return rc;
+    if (tlbf_model_find_joint(r->d, name) >= 0)
+        return rfail(r, TLBF_EINVAL, "%s: joint name '%s' used twice", path, name);
+    int t = -1;
+    for (int k = 0; k < TLBF_JOINT_TYPE_COUNT; ++k)
+        if (strcmp(type, joint_names[k]) == 0)
+            t = k;
+    if (t < 0)
+        return rfail(r, TLBF_EINVAL,
+                     "%s: unknown joint type '%s' (weld, pin, universal, gimbal, ball, free, custom)",
+                     path, type);
+    int parent, child;
+    if ((rc = ref_body(r, v, "parent", &parent, path)) || (rc = ref_body(r, v, "child", &child, path)))
+        return rc;
+    int ji = tlbf_model_add_joint(r->d, name, (tlbf_joint_type)t, parent, child, r->err);
+    if (ji < 0)
+        return ji;
+    tlbf_joint_desc *j = &r->d->joints[ji];
+    if ((rc = get_frame(r, v, "in_parent", &j->in_parent, path)) ||
+        (rc = get_frame(r, v, "in_child", &j->in_child, path)) ||
+        (rc = ref_coords(r, v, "coordinates", j->coords, &j->n_coords, 0, path)))
+        return rc;
+    for (int k = 0; k < j->n_coords; ++k) {
+        tlbf_coordinate_desc *c = &r->d->coords[j->coords[k]];
+        if (c->joint >= 0)
+            return rfail(r, TLBF_EINVAL, "%s: coordinate '%s' already belongs to joint '%s'",
+                         path, c->name, r->d->joints[c->joint].name);
+        c->joint = ji;
+    }
+    if (t == TLBF_JOINT_CUSTOM) {
+        if ((rc = read_axes(r, v, j, path)))
+            return rc;
+    } else if (json_object_get(v, "axes")) {
+        return rfail(r, TLBF_EINVAL, "%s: only custom joints have 'axes'", path);
+    }
+    return TLBF_OK;
+}
+
 static int read_joints(rd *r, const json_t *root)
 {
     const json_t *arr;
@@ -601,52 +664,8 @@ static int read_joints(rd *r, const json_t *root)
         return rc;
     static const char *const keys[] = {"name", "type", "parent", "child", "in_parent",
                                        "in_child", "coordinates", "axes", NULL};
-    size_t i;
-    const json_t *v;
-    json_array_foreach(arr, i, v) { /* NULL arr: no iterations */
-        char path[300];
-        snprintf(path, sizeof path, "joints[%zu]", i);
-        const char *name, *type;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "name", &name, 1, NULL, path)))
-            return rc;
-        snprintf(path, sizeof path, "joints[%zu] '%.200s'", i, name);
-        if ((rc = check_keys(r, v, keys, path)) || (rc = get_str(r, v, "type", &type, 1, NULL, path)))
-            return rc;
-        if (tlbf_model_find_joint(r->d, name) >= 0)
-            return rfail(r, TLBF_EINVAL, "%s: joint name '%s' used twice", path, name);
-        int t = -1;
-        for (int k = 0; k < TLBF_JOINT_TYPE_COUNT; ++k)
-            if (strcmp(type, joint_names[k]) == 0)
-                t = k;
-        if (t < 0)
-            return rfail(r, TLBF_EINVAL,
-                         "%s: unknown joint type '%s' (weld, pin, universal, gimbal, ball, free, custom)",
-                         path, type);
-        int parent, child;
-        if ((rc = ref_body(r, v, "parent", &parent, path)) || (rc = ref_body(r, v, "child", &child, path)))
-            return rc;
-        int ji = tlbf_model_add_joint(r->d, name, (tlbf_joint_type)t, parent, child, r->err);
-        if (ji < 0)
-            return ji;
-        tlbf_joint_desc *j = &r->d->joints[ji];
-        if ((rc = get_frame(r, v, "in_parent", &j->in_parent, path)) ||
-            (rc = get_frame(r, v, "in_child", &j->in_child, path)) ||
-            (rc = ref_coords(r, v, "coordinates", j->coords, &j->n_coords, 0, path)))
-            return rc;
-        for (int k = 0; k < j->n_coords; ++k) {
-            tlbf_coordinate_desc *c = &r->d->coords[j->coords[k]];
-            if (c->joint >= 0)
-                return rfail(r, TLBF_EINVAL, "%s: coordinate '%s' already belongs to joint '%s'",
-                             path, c->name, r->d->joints[c->joint].name);
-            c->joint = ji;
-        }
-        if (t == TLBF_JOINT_CUSTOM) {
-            if ((rc = read_axes(r, v, j, path)))
-                return rc;
-        } else if (json_object_get(v, "axes")) {
-            return rfail(r, TLBF_EINVAL, "%s: only custom joints have 'axes'", path);
-        }
-    }
+    if ((rc = for_each_element(r, arr, "joints", "name", keys, read_joint)))
+        return rc;
     /* every coordinate has a joint; infer motion and range when not given */
     for (int c = 0; c < r->d->n_coords; ++c) {
         tlbf_coordinate_desc *cd = &r->d->coords[c];
@@ -681,107 +700,90 @@ static int read_joints(rd *r, const json_t *root)
     return TLBF_OK;
 }
 
+static int read_coupling(rd *r, const json_t *v, const char *name, const char *path)
+{
+    int rc;
+    int ci = tlbf_model_add_coupling(r->d, name, r->err);
+    if (ci < 0)
+        return ci;
+    tlbf_coupling_desc *c = &r->d->couplings[ci];
+    const json_t *dep = json_object_get(v, "dependent");
+    if (!dep)
+        return rfail(r, TLBF_EINVAL, "%s: missing 'dependent'", path);
+    if ((rc = ref_coord_value(r, dep, &c->dependent, path, "dependent")) ||
+        (rc = ref_coords(r, v, "independent", c->independent, &c->n_independent, 1, path)) ||
+        (rc = get_bool(r, v, "active", &c->active, 1, path)))
+        return rc;
+    if (c->n_independent == 0)
+        return rfail(r, TLBF_EINVAL, "%s: 'independent' lists no coordinate", path);
+    if (!json_object_get(v, "function"))
+        return rfail(r, TLBF_EINVAL, "%s: missing 'function'", path);
+    if ((rc = read_function(r, json_object_get(v, "function"), c->n_independent, &c->function, path)))
+        return rc;
+    return TLBF_OK;
+}
+
 static int read_couplings(rd *r, const json_t *root)
 {
-    const json_t *arr;
-    int rc = get_array(r, root, "couplings", &arr, "");
-    if (rc || !arr)
-        return rc;
     static const char *const keys[] = {"name", "dependent", "independent", "function", "active", NULL};
-    size_t i;
-    const json_t *v;
-    json_array_foreach(arr, i, v) {
-        char path[300];
-        snprintf(path, sizeof path, "couplings[%zu]", i);
-        const char *name;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "name", &name, 1, NULL, path)))
-            return rc;
-        snprintf(path, sizeof path, "couplings[%zu] '%.200s'", i, name);
-        if ((rc = check_keys(r, v, keys, path)))
-            return rc;
-        int ci = tlbf_model_add_coupling(r->d, name, r->err);
-        if (ci < 0)
-            return ci;
-        tlbf_coupling_desc *c = &r->d->couplings[ci];
-        const json_t *dep = json_object_get(v, "dependent");
-        if (!dep)
-            return rfail(r, TLBF_EINVAL, "%s: missing 'dependent'", path);
-        if ((rc = ref_coord_value(r, dep, &c->dependent, path, "dependent")) ||
-            (rc = ref_coords(r, v, "independent", c->independent, &c->n_independent, 1, path)) ||
-            (rc = get_bool(r, v, "active", &c->active, 1, path)))
-            return rc;
-        if (c->n_independent == 0)
-            return rfail(r, TLBF_EINVAL, "%s: 'independent' lists no coordinate", path);
-        if (!json_object_get(v, "function"))
-            return rfail(r, TLBF_EINVAL, "%s: missing 'function'", path);
-        if ((rc = read_function(r, json_object_get(v, "function"), c->n_independent, &c->function, path)))
-            return rc;
-    }
-    return TLBF_OK;
+    return read_elements(r, root, "couplings", "name", keys, read_coupling);
 }
 
 static const char *const wrap_names[] = {"sphere", "cylinder", "ellipsoid", "torus"};
 
+static int read_wrap_object(rd *r, const json_t *v, const char *name, const char *path)
+{
+    int rc;
+    const char *type, *quadrant;
+    if ((rc = get_str(r, v, "type", &type, 1, NULL, path)))
+        return rc;
+    int t = -1;
+    for (int k = 0; k < 4; ++k)
+        if (strcmp(type, wrap_names[k]) == 0)
+            t = k;
+    if (t < 0)
+        return rfail(r, TLBF_EINVAL, "%s: unknown wrap object type '%s' (sphere, cylinder, ellipsoid, torus)",
+                     path, type);
+    int body;
+    if ((rc = ref_body(r, v, "body", &body, path)))
+        return rc;
+    if (tlbf_model_find_wrap_object(r->d, name) >= 0)
+        return rfail(r, TLBF_EINVAL, "%s: wrap object name '%s' used twice", path, name);
+    int wi = tlbf_model_add_wrap_object(r->d, name, (tlbf_wrap_type)t, body, r->err);
+    if (wi < 0)
+        return wi;
+    tlbf_wrap_object_desc *w = &r->d->wrap_objects[wi];
+    if ((rc = get_vec(r, v, "translation", w->frame.translation, 3, 0, NULL, path)) ||
+        (rc = get_vec(r, v, "rotation_xyz", w->frame.rotation_xyz, 3, 0, NULL, path)) ||
+        (rc = get_bool(r, v, "active", &w->active, 1, path)) ||
+        (rc = get_str(r, v, "quadrant", &quadrant, 0, "all", path)))
+        return rc;
+    if (strlen(quadrant) >= sizeof w->quadrant)
+        return rfail(r, TLBF_EINVAL, "%s: quadrant '%s' (all, x, -x, y, -y, z, -z)", path, quadrant);
+    memcpy(w->quadrant, quadrant, strlen(quadrant) + 1);
+    switch (w->type) {
+    case TLBF_WRAP_SPHERE: rc = get_num(r, v, "radius", &w->radius, 1, 0, path); break;
+    case TLBF_WRAP_CYLINDER:
+        if (!(rc = get_num(r, v, "radius", &w->radius, 1, 0, path)))
+            rc = get_num(r, v, "length", &w->length, 1, 0, path);
+        break;
+    case TLBF_WRAP_ELLIPSOID: rc = get_vec(r, v, "radii", w->radii, 3, 1, NULL, path); break;
+    case TLBF_WRAP_TORUS:
+        if (!(rc = get_num(r, v, "inner_radius", &w->inner_radius, 1, 0, path)))
+            rc = get_num(r, v, "outer_radius", &w->outer_radius, 1, 0, path);
+        break;
+    }
+    if (rc)
+        return rc;
+    return TLBF_OK;
+}
+
 static int read_wrap_objects(rd *r, const json_t *root)
 {
-    const json_t *arr;
-    int rc = get_array(r, root, "wrap_objects", &arr, "");
-    if (rc || !arr)
-        return rc;
     static const char *const keys[] = {"name", "type", "body", "translation", "rotation_xyz",
                                        "radius", "length", "radii", "inner_radius", "outer_radius",
                                        "quadrant", "active", NULL};
-    size_t i;
-    const json_t *v;
-    json_array_foreach(arr, i, v) {
-        char path[300];
-        snprintf(path, sizeof path, "wrap_objects[%zu]", i);
-        const char *name, *type, *quadrant;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "name", &name, 1, NULL, path)))
-            return rc;
-        snprintf(path, sizeof path, "wrap_objects[%zu] '%.200s'", i, name);
-        if ((rc = check_keys(r, v, keys, path)) || (rc = get_str(r, v, "type", &type, 1, NULL, path)))
-            return rc;
-        int t = -1;
-        for (int k = 0; k < 4; ++k)
-            if (strcmp(type, wrap_names[k]) == 0)
-                t = k;
-        if (t < 0)
-            return rfail(r, TLBF_EINVAL, "%s: unknown wrap object type '%s' (sphere, cylinder, ellipsoid, torus)",
-                         path, type);
-        int body;
-        if ((rc = ref_body(r, v, "body", &body, path)))
-            return rc;
-        if (tlbf_model_find_wrap_object(r->d, name) >= 0)
-            return rfail(r, TLBF_EINVAL, "%s: wrap object name '%s' used twice", path, name);
-        int wi = tlbf_model_add_wrap_object(r->d, name, (tlbf_wrap_type)t, body, r->err);
-        if (wi < 0)
-            return wi;
-        tlbf_wrap_object_desc *w = &r->d->wrap_objects[wi];
-        if ((rc = get_vec(r, v, "translation", w->frame.translation, 3, 0, NULL, path)) ||
-            (rc = get_vec(r, v, "rotation_xyz", w->frame.rotation_xyz, 3, 0, NULL, path)) ||
-            (rc = get_bool(r, v, "active", &w->active, 1, path)) ||
-            (rc = get_str(r, v, "quadrant", &quadrant, 0, "all", path)))
-            return rc;
-        if (strlen(quadrant) >= sizeof w->quadrant)
-            return rfail(r, TLBF_EINVAL, "%s: quadrant '%s' (all, x, -x, y, -y, z, -z)", path, quadrant);
-        memcpy(w->quadrant, quadrant, strlen(quadrant) + 1);
-        switch (w->type) {
-        case TLBF_WRAP_SPHERE: rc = get_num(r, v, "radius", &w->radius, 1, 0, path); break;
-        case TLBF_WRAP_CYLINDER:
-            if (!(rc = get_num(r, v, "radius", &w->radius, 1, 0, path)))
-                rc = get_num(r, v, "length", &w->length, 1, 0, path);
-            break;
-        case TLBF_WRAP_ELLIPSOID: rc = get_vec(r, v, "radii", w->radii, 3, 1, NULL, path); break;
-        case TLBF_WRAP_TORUS:
-            if (!(rc = get_num(r, v, "inner_radius", &w->inner_radius, 1, 0, path)))
-                rc = get_num(r, v, "outer_radius", &w->outer_radius, 1, 0, path);
-            break;
-        }
-        if (rc)
-            return rc;
-    }
-    return TLBF_OK;
+    return read_elements(r, root, "wrap_objects", "name", keys, read_wrap_object);
 }
 
 static const char *const point_names[] = {"fixed", "conditional", "moving"};
@@ -854,121 +856,105 @@ static int read_point(rd *r, const json_t *v, tlbf_muscle_desc *m, const char *m
     return TLBF_OK;
 }
 
+static int read_muscle(rd *r, const json_t *v, const char *name, const char *path)
+{
+    int rc;
+    const char *cls;
+    if ((rc = get_str(r, v, "class", &cls, 1, NULL, path)))
+        return rc;
+    if (tlbf_model_find_muscle(r->d, name) >= 0)
+        return rfail(r, TLBF_EINVAL, "%s: muscle name '%s' used twice", path, name);
+    int mi = tlbf_model_add_muscle(r->d, name, cls, r->err);
+    if (mi < 0)
+        return mi;
+    tlbf_muscle_desc *m = &r->d->muscles[mi];
+    if ((rc = get_num(r, v, "max_isometric_force", &m->max_isometric_force, 1, 0, path)) ||
+        (rc = get_num(r, v, "optimal_fiber_length", &m->optimal_fiber_length, 0, 0, path)) ||
+        (rc = get_num(r, v, "tendon_slack_length", &m->tendon_slack_length, 0, 0, path)) ||
+        (rc = get_num(r, v, "pennation_angle", &m->pennation_angle, 0, 0, path)) ||
+        (rc = get_num(r, v, "max_contraction_velocity", &m->max_contraction_velocity, 0, 0, path)))
+        return rc;
+    const json_t *params = json_object_get(v, "parameters");
+    if (params) {
+        char pp[350];
+        snprintf(pp, sizeof pp, "%s: parameters", path);
+        if ((rc = need_object(r, params, pp)))
+            return rc;
+        const char *key;
+        json_t *pv;
+        json_object_foreach((json_t *)params, key, pv) {
+            double value;
+            if ((rc = as_number(r, pv, &value, pp, key)))
+                return rc;
+            if ((rc = tlbf_muscle_add_param(m, key, value, r->err)) < 0)
+                return rc;
+        }
+    }
+    const json_t *pts;
+    if ((rc = get_array(r, v, "path_points", &pts, "")))
+        return rc;
+    size_t k;
+    const json_t *pv;
+    json_array_foreach(pts, k, pv)
+        if ((rc = read_point(r, pv, m, path, k)))
+            return rc;
+    const json_t *wraps;
+    if ((rc = get_array(r, v, "path_wraps", &wraps, "")))
+        return rc;
+    static const char *const wk[] = {"wrap_object", "method", "range", NULL};
+    json_array_foreach(wraps, k, pv) {
+        char wp[400];
+        snprintf(wp, sizeof wp, "%s: path_wraps[%zu]", path, k);
+        const char *obj, *method;
+        double range[2];
+        const double all[2] = {-1, -1};
+        if ((rc = need_object(r, pv, wp)) || (rc = check_keys(r, pv, wk, wp)) ||
+            (rc = get_str(r, pv, "wrap_object", &obj, 1, NULL, wp)) ||
+            (rc = get_str(r, pv, "method", &method, 0, "", wp)) ||
+            (rc = get_vec(r, pv, "range", range, 2, 0, all, wp)))
+            return rc;
+        const int wo = tlbf_model_find_wrap_object(r->d, obj);
+        if (wo < 0)
+            return rfail(r, TLBF_EINVAL, "%s: wrap_object '%s' is not a wrap object of the model", wp, obj);
+        if (range[0] != floor(range[0]) || range[1] != floor(range[1]) ||
+            fabs(range[0]) > 1e6 || fabs(range[1]) > 1e6)
+            return rfail(r, TLBF_EINVAL, "%s: 'range' must be two integers (1-based point indices, or -1 -1)", wp);
+        if ((rc = tlbf_muscle_add_wrap(m, wo, method, (int)range[0], (int)range[1], r->err)) < 0)
+            return rc;
+    }
+    return TLBF_OK;
+}
+
 static int read_muscles(rd *r, const json_t *root)
 {
-    const json_t *arr;
-    int rc = get_array(r, root, "muscles", &arr, "");
-    if (rc || !arr)
-        return rc;
     static const char *const keys[] = {"name", "class", "max_isometric_force", "optimal_fiber_length",
                                        "tendon_slack_length", "pennation_angle",
                                        "max_contraction_velocity", "parameters", "path_points",
                                        "path_wraps", NULL};
-    size_t i;
-    const json_t *v;
-    json_array_foreach(arr, i, v) {
-        char path[300];
-        snprintf(path, sizeof path, "muscles[%zu]", i);
-        const char *name, *cls;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "name", &name, 1, NULL, path)))
-            return rc;
-        snprintf(path, sizeof path, "muscles[%zu] '%.200s'", i, name);
-        if ((rc = check_keys(r, v, keys, path)) || (rc = get_str(r, v, "class", &cls, 1, NULL, path)))
-            return rc;
-        if (tlbf_model_find_muscle(r->d, name) >= 0)
-            return rfail(r, TLBF_EINVAL, "%s: muscle name '%s' used twice", path, name);
-        int mi = tlbf_model_add_muscle(r->d, name, cls, r->err);
-        if (mi < 0)
-            return mi;
-        tlbf_muscle_desc *m = &r->d->muscles[mi];
-        if ((rc = get_num(r, v, "max_isometric_force", &m->max_isometric_force, 1, 0, path)) ||
-            (rc = get_num(r, v, "optimal_fiber_length", &m->optimal_fiber_length, 0, 0, path)) ||
-            (rc = get_num(r, v, "tendon_slack_length", &m->tendon_slack_length, 0, 0, path)) ||
-            (rc = get_num(r, v, "pennation_angle", &m->pennation_angle, 0, 0, path)) ||
-            (rc = get_num(r, v, "max_contraction_velocity", &m->max_contraction_velocity, 0, 0, path)))
-            return rc;
-        const json_t *params = json_object_get(v, "parameters");
-        if (params) {
-            char pp[350];
-            snprintf(pp, sizeof pp, "%s: parameters", path);
-            if ((rc = need_object(r, params, pp)))
-                return rc;
-            const char *key;
-            json_t *pv;
-            json_object_foreach((json_t *)params, key, pv) {
-                double value;
-                if ((rc = as_number(r, pv, &value, pp, key)))
-                    return rc;
-                if ((rc = tlbf_muscle_add_param(m, key, value, r->err)) < 0)
-                    return rc;
-            }
-        }
-        const json_t *pts;
-        if ((rc = get_array(r, v, "path_points", &pts, "")))
-            return rc;
-        size_t k;
-        const json_t *pv;
-        json_array_foreach(pts, k, pv)
-            if ((rc = read_point(r, pv, m, path, k)))
-                return rc;
-        const json_t *wraps;
-        if ((rc = get_array(r, v, "path_wraps", &wraps, "")))
-            return rc;
-        static const char *const wk[] = {"wrap_object", "method", "range", NULL};
-        json_array_foreach(wraps, k, pv) {
-            char wp[400];
-            snprintf(wp, sizeof wp, "%s: path_wraps[%zu]", path, k);
-            const char *obj, *method;
-            double range[2];
-            const double all[2] = {-1, -1};
-            if ((rc = need_object(r, pv, wp)) || (rc = check_keys(r, pv, wk, wp)) ||
-                (rc = get_str(r, pv, "wrap_object", &obj, 1, NULL, wp)) ||
-                (rc = get_str(r, pv, "method", &method, 0, "", wp)) ||
-                (rc = get_vec(r, pv, "range", range, 2, 0, all, wp)))
-                return rc;
-            const int wo = tlbf_model_find_wrap_object(r->d, obj);
-            if (wo < 0)
-                return rfail(r, TLBF_EINVAL, "%s: wrap_object '%s' is not a wrap object of the model", wp, obj);
-            if (range[0] != floor(range[0]) || range[1] != floor(range[1]) ||
-                fabs(range[0]) > 1e6 || fabs(range[1]) > 1e6)
-                return rfail(r, TLBF_EINVAL, "%s: 'range' must be two integers (1-based point indices, or -1 -1)", wp);
-            if ((rc = tlbf_muscle_add_wrap(m, wo, method, (int)range[0], (int)range[1], r->err)) < 0)
-                return rc;
-        }
-    }
+    return read_elements(r, root, "muscles", "name", keys, read_muscle);
+}
+
+static int read_mesh(rd *r, const json_t *v, const char *file, const char *path)
+{
+    int rc, body;
+    if ((rc = ref_body(r, v, "body", &body, path)))
+        return rc;
+    int mi = tlbf_model_add_mesh(r->d, file, body, r->err);
+    if (mi < 0)
+        return mi;
+    tlbf_mesh_desc *m = &r->d->meshes[mi];
+    const double ones[3] = {1, 1, 1};
+    if ((rc = get_vec(r, v, "scale", m->scale, 3, 0, ones, path)) ||
+        (rc = get_vec(r, v, "translation", m->offset.translation, 3, 0, NULL, path)) ||
+        (rc = get_vec(r, v, "rotation_xyz", m->offset.rotation_xyz, 3, 0, NULL, path)))
+        return rc;
     return TLBF_OK;
 }
 
 static int read_meshes(rd *r, const json_t *root)
 {
-    const json_t *arr;
-    int rc = get_array(r, root, "meshes", &arr, "");
-    if (rc || !arr)
-        return rc;
     static const char *const keys[] = {"file", "body", "scale", "translation", "rotation_xyz", NULL};
-    size_t i;
-    const json_t *v;
-    json_array_foreach(arr, i, v) {
-        char path[300];
-        snprintf(path, sizeof path, "meshes[%zu]", i);
-        const char *file;
-        if ((rc = need_object(r, v, path)) || (rc = get_str(r, v, "file", &file, 1, NULL, path)))
-            return rc;
-        snprintf(path, sizeof path, "meshes[%zu] '%.200s'", i, file);
-        int body;
-        if ((rc = check_keys(r, v, keys, path)) || (rc = ref_body(r, v, "body", &body, path)))
-            return rc;
-        int mi = tlbf_model_add_mesh(r->d, file, body, r->err);
-        if (mi < 0)
-            return mi;
-        tlbf_mesh_desc *m = &r->d->meshes[mi];
-        const double ones[3] = {1, 1, 1};
-        if ((rc = get_vec(r, v, "scale", m->scale, 3, 0, ones, path)) ||
-            (rc = get_vec(r, v, "translation", m->offset.translation, 3, 0, NULL, path)) ||
-            (rc = get_vec(r, v, "rotation_xyz", m->offset.rotation_xyz, 3, 0, NULL, path)))
-            return rc;
-    }
-    return TLBF_OK;
+    return read_elements(r, root, "meshes", "file", keys, read_mesh);
 }
 
 /* Metadata: an object of strings; entries of `shared` first, then the model's
