@@ -87,6 +87,31 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
     return 0;
 }
 
+int tlbf_cli_begin(int argc, char **argv, tlbf_cli_option *options, int n_options,
+                   const char **positional, int min_pos, int max_pos, int *n_positional,
+                   void (*help)(void), const char *expected_args_message, int *exit_code)
+{
+    const int rc = tlbf_cli_parse(argc, argv, options, n_options, positional, max_pos,
+                                  n_positional);
+    if (rc < 0) {
+        if (help)
+            help();
+        *exit_code = TLBF_EXIT_OK;
+        return 1;
+    }
+    if (rc) {
+        *exit_code = rc;
+        return 1;
+    }
+    if (expected_args_message && (*n_positional < min_pos || *n_positional > max_pos)) {
+        tlbf_cli_error("%s", expected_args_message);
+        *exit_code = TLBF_EXIT_USAGE;
+        return 1;
+    }
+    *exit_code = TLBF_EXIT_OK;
+    return 0;
+}
+
 int tlbf_cli_double(const char *option, const char *text, double *value)
 {
     char *end = NULL;

@@ -41,6 +41,18 @@ typedef struct tlbf_cli_option {
 int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_options,
                    const char **positional, int max_positional, int *n_positional);
 
+/* The start every subcommand shares: tlbf_cli_parse, then help() on
+ * "--help"/"-h" (exit 0; help may be NULL to print nothing), then, when
+ * expected_args_message is not NULL, a check that min_pos..max_pos positional
+ * arguments were given (else it prints the message as an error, exit 2).
+ * Returns 1 when the command should stop and return *exit_code, 0 to go on.
+ * Call site:
+ *   if (tlbf_cli_begin(argc, argv, o, n, pos, 1, 1, &npos, help, "x: expected ...", &code))
+ *       return code; */
+int tlbf_cli_begin(int argc, char **argv, tlbf_cli_option *options, int n_options,
+                   const char **positional, int min_pos, int max_pos, int *n_positional,
+                   void (*help)(void), const char *expected_args_message, int *exit_code);
+
 /* Strict number parsing for option values; print an error on failure. */
 int tlbf_cli_double(const char *option, const char *text, double *value);
 int tlbf_cli_int(const char *option, const char *text, long *value);

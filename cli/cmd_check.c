@@ -48,18 +48,10 @@ int tlbf_cmd_check(int argc, char **argv)
         {"--tol-jacobian", 1, NULL},  {"--tol-energy", 1, NULL},   {"--tol-constraint", 1, NULL},
         {"--variant", 1, NULL},       {"--strict", 0, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, o, NOPT, pos, 1, &npos);
-    if (rc < 0) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (rc)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
+                       "check: expected one MODEL argument (see 'tlbf check --help')", &rc))
         return rc;
-    if (npos != 1) {
-        tlbf_cli_error("check: expected one MODEL argument (see 'tlbf check --help')");
-        return TLBF_EXIT_USAGE;
-    }
     tlbf_check_options opt;
     tlbf_check_defaults(&opt);
     rc = tlbf_cli_check_options(&opt, o[SEED].value, o[SAMPLES].value, o[DURATION].value,

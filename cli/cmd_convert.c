@@ -6,42 +6,33 @@
 #include <stdio.h>
 #include <string.h>
 
-static void help(FILE *out)
+static void help(void)
 {
-    fprintf(out,
-            "usage: tlbf convert IN.osim OUT.json [--strict] [--quiet]\n"
-            "\n"
-            "Read an OpenSim model (document version 10902 to 40000) and write it in\n"
-            "tlbf's native JSON format. Elements the reader does not import (markers,\n"
-            "non-muscle forces, muscle curves, ...) are listed as notes with their line;\n"
-            "elements that would change the dynamics if dropped are errors.\n"
-            "\n"
-            "options:\n"
-            "  --strict   treat every note as an error (exit 1, nothing written)\n"
-            "  --quiet    do not print the notes and the summary\n"
-            "  --help     this text\n"
-            "\n"
-            "The model is written even when it cannot be simulated as it is (for\n"
-            "example massless bodies, as in Holzbaur 2005's upper_limb.osim); such a\n"
-            "problem is printed as a note. Exit status: 0 written, 1 error, 2 usage.\n");
+    printf("usage: tlbf convert IN.osim OUT.json [--strict] [--quiet]\n"
+           "\n"
+           "Read an OpenSim model (document version 10902 to 40000) and write it in\n"
+           "tlbf's native JSON format. Elements the reader does not import (markers,\n"
+           "non-muscle forces, muscle curves, ...) are listed as notes with their line;\n"
+           "elements that would change the dynamics if dropped are errors.\n"
+           "\n"
+           "options:\n"
+           "  --strict   treat every note as an error (exit 1, nothing written)\n"
+           "  --quiet    do not print the notes and the summary\n"
+           "  --help     this text\n"
+           "\n"
+           "The model is written even when it cannot be simulated as it is (for\n"
+           "example massless bodies, as in Holzbaur 2005's upper_limb.osim); such a\n"
+           "problem is printed as a note. Exit status: 0 written, 1 error, 2 usage.\n");
 }
 
 int tlbf_cmd_convert(int argc, char **argv)
 {
     tlbf_cli_option opts[] = {{"--strict", 0, NULL}, {"--quiet", 0, NULL}};
     const char *pos[2];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, opts, 2, pos, 2, &npos);
-    if (rc < 0) {
-        help(stdout);
-        return TLBF_EXIT_OK;
-    }
-    if (rc != 0)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, opts, 2, pos, 2, 2, &npos, help,
+                       "convert needs IN.osim and OUT.json (tlbf convert --help)", &rc))
         return rc;
-    if (npos != 2) {
-        tlbf_cli_error("convert needs IN.osim and OUT.json (tlbf convert --help)");
-        return TLBF_EXIT_USAGE;
-    }
     const int quiet = opts[1].value != NULL;
     tlbf_osim_options o = {0};
     o.strict = opts[0].value != NULL;

@@ -347,13 +347,8 @@ int tlbf_cmd_demo(int argc, char **argv)
     tlbf_cli_option o[] = {
         {"--out", 1, NULL}, {"--only", 1, NULL}, {"--samples", 1, NULL}, {"--seed", 1, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, o, 4, pos, 0, &npos);
-    if (rc < 0) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (rc)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, o, 4, pos, 0, 0, &npos, help, NULL, &rc))
         return rc;
     tlbf_demo_ctx ctx;
     memset(&ctx, 0, sizeof ctx);

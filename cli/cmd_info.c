@@ -24,18 +24,10 @@ int tlbf_cmd_info(int argc, char **argv)
 {
     tlbf_cli_option o[] = {{"--json", 0, NULL}, {"--variant", 1, NULL}, {"--strict", 0, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, o, 3, pos, 1, &npos);
-    if (rc < 0) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (rc)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, o, 3, pos, 1, 1, &npos, help,
+                       "info: expected one MODEL argument (see 'tlbf info --help')", &rc))
         return rc;
-    if (npos != 1) {
-        tlbf_cli_error("info: expected one MODEL argument (see 'tlbf info --help')");
-        return TLBF_EXIT_USAGE;
-    }
     int json = o[0].value != NULL;
     const char *variant = o[1].value;
     tlbf_model_desc d;

@@ -40,17 +40,10 @@ int tlbf_cmd_invdyn(int argc, char **argv)
         {"--out", 1, NULL},
     };
     const char *pos[2];
-    int npos = 0;
-    int prc = tlbf_cli_parse(argc, argv, opts, 3, pos, 2, &npos);
-    if (prc == -1) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (prc) return prc;
-    if (npos != 2) {
-        tlbf_cli_error("invdyn: expected MODEL and MOTION (see 'tlbf invdyn --help')");
-        return TLBF_EXIT_USAGE;
-    }
+    int npos = 0, prc;
+    if (tlbf_cli_begin(argc, argv, opts, 3, pos, 2, 2, &npos, help,
+                       "invdyn: expected MODEL and MOTION (see 'tlbf invdyn --help')", &prc))
+        return prc;
     if (!opts[2].value) {
         tlbf_cli_error("invdyn: --out FILE.sto is required");
         return TLBF_EXIT_USAGE;

@@ -56,13 +56,8 @@ int tlbf_cmd_qpbench(int argc, char **argv)
                               {"--seed", 1, NULL},      {"--json", 0, NULL},
                               {"--out", 1, NULL},       {"--no-plot", 0, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, opts, 8, pos, 0, &npos);
-    if (rc < 0) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (rc)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, opts, 8, pos, 0, 0, &npos, help, NULL, &rc))
         return rc;
     tlbf_qp_bench_config c;
     tlbf_qp_bench_config_default(&c);

@@ -93,18 +93,10 @@ int tlbf_cmd_qpsolve(int argc, char **argv)
                               {"--tol", 1, NULL},    {"--max-iter", 1, NULL},
                               {"--reserve-weight", 1, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, opts, 5, pos, 1, &npos);
-    if (rc < 0) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (rc)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, opts, 5, pos, 1, 1, &npos, help,
+                       "qpsolve: give one PROBLEM.json (see 'tlbf qpsolve --help')", &rc))
         return rc;
-    if (npos != 1) {
-        tlbf_cli_error("qpsolve: give one PROBLEM.json (see 'tlbf qpsolve --help')");
-        return TLBF_EXIT_USAGE;
-    }
     tlbf_error err = {0};
     tlbf_qp_solver solver = TLBF_QP_SPHERE;
     if (opts[0].value && tlbf_qp_solver_from_name(opts[0].value, &solver, &err)) {

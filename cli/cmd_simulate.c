@@ -64,10 +64,10 @@ static int simulate_scenario(const char *path, int argc, char **argv)
                               {"--variant", 1, NULL},  {"--strict", 0, NULL},
                               {"--no-plots", 0, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, o, S_N, pos, 1, &npos);
-    if (rc)
-        return rc < 0 ? TLBF_EXIT_OK : rc;
+    int npos = 0, rc;
+    /* --help was answered by tlbf_cmd_simulate before it came here */
+    if (tlbf_cli_begin(argc, argv, o, S_N, pos, 0, 1, &npos, NULL, NULL, &rc))
+        return rc;
     if (!o[S_OUT].value) {
         tlbf_cli_error("simulate: %s is a control scenario: --out DIR (the results folder) is "
                        "required", path);
@@ -247,18 +247,10 @@ int tlbf_cmd_simulate(int argc, char **argv)
                                {"--variant", 1, NULL},  {"--strict", 0, NULL},
                                {"--no-plots", 0, NULL}};
     const char *pos[1];
-    int npos = 0;
-    int rc = tlbf_cli_parse(argc, argv, o, NOPT, pos, 1, &npos);
-    if (rc < 0) {
-        help();
-        return TLBF_EXIT_OK;
-    }
-    if (rc)
+    int npos = 0, rc;
+    if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
+                       "simulate: expected one MODEL argument (see 'tlbf simulate --help')", &rc))
         return rc;
-    if (npos != 1) {
-        tlbf_cli_error("simulate: expected one MODEL argument (see 'tlbf simulate --help')");
-        return TLBF_EXIT_USAGE;
-    }
     if (is_scenario(pos[0]))
         return simulate_scenario(pos[0], argc, argv);
 
