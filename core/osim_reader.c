@@ -172,6 +172,16 @@ static void use_tree(xmlNodePtr n)
         n->_private = USED_TREE;
 }
 
+/* The <objects> of a set element (OpenSim's FooSet/objects/...), the set and
+ * its <objects> marked used; NULL when set is NULL or has no <objects>. */
+static xmlNodePtr objects_of(xmlNodePtr set)
+{
+    use(set);
+    xmlNodePtr objs = child(set, "objects");
+    use(objs);
+    return objs;
+}
+
 /* The raw value of attribute `name` when it is one text node (no allocation). */
 static const char *attr(xmlNodePtr e, const char *name)
 {
@@ -1033,10 +1043,7 @@ static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
     }
     xmlNodePtr gs = child(vo, "GeometrySet");
     if (gs) {
-        use(gs);
-        xmlNodePtr objs = child(gs, "objects");
-        use(objs);
-        for (xmlNodePtr g = first_elem(objs); g; g = next_elem(g)) {
+        for (xmlNodePtr g = first_elem(objects_of(gs)); g; g = next_elem(g)) {
             if (!tag_is(g, "DisplayGeometry"))
                 continue;
             use(g);
@@ -1063,12 +1070,7 @@ static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
 
 static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
 {
-    xmlNodePtr ws = child(frame_elem, "WrapObjectSet");
-    if (!ws)
-        return 0;
-    use(ws);
-    xmlNodePtr objs = child(ws, "objects");
-    use(objs);
+    xmlNodePtr objs = objects_of(child(frame_elem, "WrapObjectSet"));
     tlbf_model_desc *d = c->d;
     for (xmlNodePtr w = first_elem(objs); w; w = next_elem(w)) {
         const char *t = tag(w);
@@ -1632,14 +1634,8 @@ static int read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
                         d->bodies[j->child].name, d->joints[i].name);
 
     /* coordinates, in the joint's order (its mobility order) */
-    xmlNodePtr list = NULL;
     xmlNodePtr cs = child(je, "CoordinateSet");
-    if (cs) {
-        use(cs);
-        list = child(cs, "objects");
-    } else {
-        list = child(je, "coordinates");
-    }
+    xmlNodePtr list = cs ? objects_of(cs) : child(je, "coordinates");
     use(list);
     int first = d->n_coords;
     for (xmlNodePtr ce = first_elem(list); ce; ce = next_elem(ce)) {
@@ -1716,12 +1712,7 @@ static int check_topology(osim_ctx *c)
 
 static int read_constraints(osim_ctx *c)
 {
-    xmlNodePtr cs = child(c->model, "ConstraintSet");
-    if (!cs)
-        return 0;
-    use(cs);
-    xmlNodePtr objs = child(cs, "objects");
-    use(objs);
+    xmlNodePtr objs = objects_of(child(c->model, "ConstraintSet"));
     tlbf_model_desc *d = c->d;
     for (xmlNodePtr e = first_elem(objs); e; e = next_elem(e)) {
         char nm[256];
@@ -1936,9 +1927,7 @@ static int read_path(osim_ctx *c, xmlNodePtr gp, tlbf_muscle_desc *m)
     xmlNodePtr pps = child(gp, "PathPointSet");
     if (!pps)
         return fail(c, gp, TLBF_EINVAL, "muscle '%s': GeometryPath has no PathPointSet", m->name);
-    use(pps);
-    xmlNodePtr objs = child(pps, "objects");
-    use(objs);
+    xmlNodePtr objs = objects_of(pps);
     int n = 0;
     for (xmlNodePtr pe = first_elem(objs); pe; pe = next_elem(pe))
         ++n;
@@ -1954,9 +1943,7 @@ static int read_path(osim_ctx *c, xmlNodePtr gp, tlbf_muscle_desc *m)
     }
     xmlNodePtr pws = child(gp, "PathWrapSet");
     if (pws) {
-        use(pws);
-        xmlNodePtr wobjs = child(pws, "objects");
-        use(wobjs);
+        xmlNodePtr wobjs = objects_of(pws);
         int nw = 0;
         for (xmlNodePtr we = first_elem(wobjs); we; we = next_elem(we))
             ++nw;
@@ -2143,12 +2130,7 @@ static int read_muscle(osim_ctx *c, xmlNodePtr me, xmlNodePtr gp)
 
 static int read_forces(osim_ctx *c)
 {
-    xmlNodePtr fs = child(c->model, "ForceSet");
-    if (!fs)
-        return 0;
-    use(fs);
-    xmlNodePtr objs = child(fs, "objects");
-    use(objs);
+    xmlNodePtr objs = objects_of(child(c->model, "ForceSet"));
     for (xmlNodePtr e = first_elem(objs); e; e = next_elem(e)) {
         xmlNodePtr gp = child(e, "GeometryPath");
         int rc;
@@ -2327,9 +2309,7 @@ static int read_model(osim_ctx *c)
     xmlNodePtr ground = child(m, "Ground");
     int v4 = ground != NULL || child(m, "JointSet") != NULL;
     xmlNodePtr bs = child(m, "BodySet");
-    xmlNodePtr bobjs = bs ? child(bs, "objects") : NULL;
-    use(bs);
-    use(bobjs);
+    xmlNodePtr bobjs = objects_of(bs);
     if (!v4) {
         for (xmlNodePtr b = first_elem(bobjs); b; b = next_elem(b)) {
             char nm[256];
@@ -2360,10 +2340,7 @@ static int read_model(osim_ctx *c)
 
     /* joints */
     if (v4) {
-        xmlNodePtr js = child(m, "JointSet");
-        use(js);
-        xmlNodePtr jobjs = child(js, "objects");
-        use(jobjs);
+        xmlNodePtr jobjs = objects_of(child(m, "JointSet"));
         for (xmlNodePtr j = first_elem(jobjs); j; j = next_elem(j))
             if ((rc = read_joint(c, j, -1)))
                 return rc;
