@@ -133,18 +133,23 @@ int tlbf_model_desc_init(tlbf_model_desc *d, const char *name, tlbf_error *err)
     return TLBF_OK;
 }
 
-#define ADD_NAMED(arr, count, name, err, what)                                     \
+/* Append one zeroed entry to arr (count entries) whose string member `field`
+ * is a copy of str, and set idx to its index; on allocation failure return
+ * TLBF_ENOMEM naming `what`, with arr as it was. */
+#define ADD_WITH_STRING(arr, count, field, str, err, what)                         \
     do {                                                                           \
         int i_ = grow((void **)&(arr), &(count), sizeof *(arr));                   \
         if (i_ < 0)                                                                \
             return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (%s)", what); \
-        (arr)[i_].name = dup_str(name);                                            \
-        if (!(arr)[i_].name) {                                                     \
+        (arr)[i_].field = dup_str(str);                                            \
+        if (!(arr)[i_].field) {                                                    \
             (count)--;                                                             \
             return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (%s)", what); \
         }                                                                          \
         idx = i_;                                                                  \
     } while (0)
+
+#define ADD_NAMED(arr, count, name_, err, what) ADD_WITH_STRING(arr, count, name, name_, err, what)
 
 int tlbf_model_add_body(tlbf_model_desc *d, const char *name, tlbf_error *err)
 {
@@ -232,18 +237,12 @@ int tlbf_muscle_add_param(tlbf_muscle_desc *m, const char *name, double value, t
 int tlbf_muscle_add_wrap(tlbf_muscle_desc *m, int wrap_object, const char *method,
                          int range_first, int range_last, tlbf_error *err)
 {
-    int idx = grow((void **)&m->wraps, &m->n_wraps, sizeof *m->wraps);
-    if (idx < 0)
-        return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (path wrap)");
+    int idx;
+    ADD_WITH_STRING(m->wraps, m->n_wraps, method, method, err, "path wrap");
     tlbf_path_wrap_desc *w = &m->wraps[idx];
     w->wrap_object = wrap_object;
     w->range[0] = range_first;
     w->range[1] = range_last;
-    w->method = dup_str(method);
-    if (!w->method) {
-        m->n_wraps--;
-        return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (path wrap)");
-    }
     return idx;
 }
 
@@ -262,15 +261,9 @@ int tlbf_model_add_wrap_object(tlbf_model_desc *d, const char *name, tlbf_wrap_t
 
 int tlbf_model_add_mesh(tlbf_model_desc *d, const char *file, int body, tlbf_error *err)
 {
-    int idx = grow((void **)&d->meshes, &d->n_meshes, sizeof *d->meshes);
-    if (idx < 0)
-        return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (mesh)");
+    int idx;
+    ADD_WITH_STRING(d->meshes, d->n_meshes, file, file, err, "mesh");
     tlbf_mesh_desc *m = &d->meshes[idx];
-    m->file = dup_str(file);
-    if (!m->file) {
-        d->n_meshes--;
-        return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (mesh)");
-    }
     m->frame_body = body;
     m->scale[0] = m->scale[1] = m->scale[2] = 1.0;
     return idx;
