@@ -1524,6 +1524,16 @@ static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int 
     return 0;
 }
 
+/* The station and frame Jacobians of a kinematic-only body are computed
+ * here, their bias term Jdot*u is not. */
+static int no_kinematic_bias(const tlbf_system *sys, int body, const char *what, tlbf_error *err)
+{
+    return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                          "%s: body '%s' is kinematic-only (a massless body moved by couplings): "
+                          "its Jacobian is available, its bias Jdot*u is not (pass NULL)",
+                          what, sys->desc.bodies[body].name);
+}
+
 int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
                           double *J, double *Jdot_u, tlbf_error *err)
 {
@@ -1532,11 +1542,7 @@ int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, cons
         return rc;
     if (sys->body_to_sb[body] < 0) {
         if (Jdot_u)
-            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
-                                  "tlbf_station_jacobian: body '%s' is kinematic-only (a massless "
-                                  "body moved by couplings): its Jacobian is available, its bias "
-                                  "Jdot*u is not (pass NULL)",
-                                  sys->desc.bodies[body].name);
+            return no_kinematic_bias(sys, body, "tlbf_station_jacobian", err);
         if (!J)
             return 0;
         rc = kinematic_frame_jacobian(sys, st, body, station, st->J6, err);
@@ -1560,11 +1566,7 @@ int tlbf_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const 
         return rc;
     if (sys->body_to_sb[body] < 0) {
         if (Jdot_u)
-            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
-                                  "tlbf_frame_jacobian: body '%s' is kinematic-only (a massless "
-                                  "body moved by couplings): its Jacobian is available, its bias "
-                                  "Jdot*u is not (pass NULL)",
-                                  sys->desc.bodies[body].name);
+            return no_kinematic_bias(sys, body, "tlbf_frame_jacobian", err);
         return J ? kinematic_frame_jacobian(sys, st, body, station, J, err) : 0;
     }
     double *Js = st->w + 6 * (size_t)sys->n;
