@@ -31,22 +31,22 @@ qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err)
     g->n = n;
     g->m = mi + 2 * n;
     size_t nn = (size_t)n * n, v = (size_t)n + 2;
-    g->J = qp_calloc(nn, sizeof(double), err);
-    g->R = qp_calloc(nn, sizeof(double), err);
-    g->d = qp_calloc(v, sizeof(double), err);
-    g->z = qp_calloc(v, sizeof(double), err);
-    g->r = qp_calloc(v, sizeof(double), err);
-    g->np = qp_calloc(v, sizeof(double), err);
-    g->x_old = qp_calloc(v, sizeof(double), err);
-    g->u = qp_calloc(v, sizeof(double), err);
-    g->u_old = qp_calloc(v, sizeof(double), err);
-    g->s = qp_calloc((size_t)g->m, sizeof(double), err);
-    g->A = qp_calloc(v, sizeof(int), err);
-    g->A_old = qp_calloc(v, sizeof(int), err);
-    g->iai = qp_calloc((size_t)g->m, sizeof(int), err);
-    g->iaexcl = qp_calloc((size_t)g->m, sizeof(int), err);
-    if (!g->J || !g->R || !g->d || !g->z || !g->r || !g->np || !g->x_old || !g->u ||
-        !g->u_old || !g->s || !g->A || !g->A_old || !g->iai || !g->iaexcl) {
+    qp_allocs a = {err, 0};
+    g->J = qp_take(&a, nn, sizeof(double));
+    g->R = qp_take(&a, nn, sizeof(double));
+    g->d = qp_take(&a, v, sizeof(double));
+    g->z = qp_take(&a, v, sizeof(double));
+    g->r = qp_take(&a, v, sizeof(double));
+    g->np = qp_take(&a, v, sizeof(double));
+    g->x_old = qp_take(&a, v, sizeof(double));
+    g->u = qp_take(&a, v, sizeof(double));
+    g->u_old = qp_take(&a, v, sizeof(double));
+    g->s = qp_take(&a, (size_t)g->m, sizeof(double));
+    g->A = qp_take(&a, v, sizeof(int));
+    g->A_old = qp_take(&a, v, sizeof(int));
+    g->iai = qp_take(&a, (size_t)g->m, sizeof(int));
+    g->iaexcl = qp_take(&a, (size_t)g->m, sizeof(int));
+    if (a.failed) {
         qp_gi_free(g);
         return NULL;
     }

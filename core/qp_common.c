@@ -23,6 +23,13 @@ void *qp_calloc(size_t count, size_t size, tlbf_error *err)
     return p;
 }
 
+void *qp_take(qp_allocs *a, size_t count, size_t size)
+{
+    void *p = qp_calloc(count, size, a->err);
+    a->failed |= !p;
+    return p;
+}
+
 void qp_hmul(const tlbf_qp_problem *p, const double *x, double *y)
 {
     if (!p->H) {
@@ -318,33 +325,32 @@ int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err)
     /* the least-squares multipliers use up to n + me columns */
     int mcl = mc > n + me ? mc : n + me;
     int big = mcl > n ? mcl : n;
-    e->free_idx = qp_calloc((size_t)n, sizeof(int), err);
-    e->rowk = qp_calloc((size_t)mcl + 1, sizeof(int), err);
-    e->W = qp_calloc((size_t)mi + 2 * (size_t)n, sizeof(int), err);
-    e->C = qp_calloc((size_t)(mc + 1) * n, sizeof(double), err);
-    e->Y = qp_calloc((size_t)n * (mcl + 1), sizeof(double), err);
-    e->L = qp_calloc((size_t)n * n, sizeof(double), err);
-    e->S = qp_calloc((size_t)(mc + 1) * (mc + 1), sizeof(double), err);
-    e->V = qp_calloc((size_t)(mc + 1) * (mc + 1), sizeof(double), err);
-    e->ev = qp_calloc((size_t)big + mc + 1, sizeof(double), err);
-    e->iwork = qp_calloc(64 * ((size_t)big + 8), sizeof(int), err);
-    e->r1 = qp_calloc((size_t)n + 1, sizeof(double), err);
-    e->r2 = qp_calloc((size_t)mc + 1, sizeof(double), err);
-    e->rs = qp_calloc((size_t)mc + 1, sizeof(double), err);
+    qp_allocs a = {err, 0};
+    e->free_idx = qp_take(&a, (size_t)n, sizeof(int));
+    e->rowk = qp_take(&a, (size_t)mcl + 1, sizeof(int));
+    e->W = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
+    e->C = qp_take(&a, (size_t)(mc + 1) * n, sizeof(double));
+    e->Y = qp_take(&a, (size_t)n * (mcl + 1), sizeof(double));
+    e->L = qp_take(&a, (size_t)n * n, sizeof(double));
+    e->S = qp_take(&a, (size_t)(mc + 1) * (mc + 1), sizeof(double));
+    e->V = qp_take(&a, (size_t)(mc + 1) * (mc + 1), sizeof(double));
+    e->ev = qp_take(&a, (size_t)big + mc + 1, sizeof(double));
+    e->iwork = qp_take(&a, 64 * ((size_t)big + 8), sizeof(int));
+    e->r1 = qp_take(&a, (size_t)n + 1, sizeof(double));
+    e->r2 = qp_take(&a, (size_t)mc + 1, sizeof(double));
+    e->rs = qp_take(&a, (size_t)mc + 1, sizeof(double));
     size_t vb = (size_t)big + 1;
-    e->q = qp_calloc(vb, sizeof(double), err);
-    e->hq = qp_calloc(vb, sizeof(double), err);
-    e->d = qp_calloc(vb, sizeof(double), err);
-    e->nu = qp_calloc(vb, sizeof(double), err);
-    e->hx = qp_calloc(vb, sizeof(double), err);
-    e->xw = qp_calloc(vb, sizeof(double), err);
-    e->p = qp_calloc(vb, sizeof(double), err);
-    e->xb = qp_calloc(vb, sizeof(double), err);
+    e->q = qp_take(&a, vb, sizeof(double));
+    e->hq = qp_take(&a, vb, sizeof(double));
+    e->d = qp_take(&a, vb, sizeof(double));
+    e->nu = qp_take(&a, vb, sizeof(double));
+    e->hx = qp_take(&a, vb, sizeof(double));
+    e->xw = qp_take(&a, vb, sizeof(double));
+    e->p = qp_take(&a, vb, sizeof(double));
+    e->xb = qp_take(&a, vb, sizeof(double));
     e->lwork_n = 128 * (big + mc + 8) + 1024;
-    e->lwork = qp_calloc((size_t)e->lwork_n, sizeof(double), err);
-    if (!e->free_idx || !e->rowk || !e->W || !e->C || !e->Y || !e->L || !e->S || !e->V ||
-        !e->ev || !e->q || !e->hq || !e->d || !e->nu || !e->hx || !e->xw || !e->p || !e->xb ||
-        !e->lwork || !e->iwork || !e->r1 || !e->r2 || !e->rs) {
+    e->lwork = qp_take(&a, (size_t)e->lwork_n, sizeof(double));
+    if (a.failed) {
         qp_eqp_free(e);
         return TLBF_ENOMEM;
     }

@@ -188,4 +188,12 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
 /* calloc that reports ENOMEM through err */
 void *qp_calloc(size_t count, size_t size, tlbf_error *err);
 
+/* The allocations of one workspace: qp_take is qp_calloc and records a
+ * failure, so that one test of `failed` replaces a test of every member. */
+typedef struct qp_allocs {
+    tlbf_error *err;
+    int failed;
+} qp_allocs;
+void *qp_take(qp_allocs *a, size_t count, size_t size);
+
 #endif

@@ -97,21 +97,21 @@ qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err)
     }
     size_t nj = (size_t)(me + mi) * n + 1, nh = (size_t)n * (n + 1) / 2 + 1;
     size_t m = (size_t)me + mi + 1;
-    q->jrow = qp_calloc(nj, sizeof(int), err);
-    q->jcol = qp_calloc(nj, sizeof(int), err);
-    q->jval = qp_calloc(nj, sizeof(double), err);
-    q->hrow = qp_calloc(nh, sizeof(int), err);
-    q->hcol = qp_calloc(nh, sizeof(int), err);
-    q->hval = qp_calloc(nh, sizeof(double), err);
-    q->xl = qp_calloc((size_t)n, sizeof(double), err);
-    q->xu = qp_calloc((size_t)n, sizeof(double), err);
-    q->mult_l = qp_calloc((size_t)n, sizeof(double), err);
-    q->mult_u = qp_calloc((size_t)n, sizeof(double), err);
-    q->gl = qp_calloc(m, sizeof(double), err);
-    q->gu = qp_calloc(m, sizeof(double), err);
-    q->mult_g = qp_calloc(m, sizeof(double), err);
-    if (!q->jrow || !q->jcol || !q->jval || !q->hrow || !q->hcol || !q->hval || !q->xl ||
-        !q->xu || !q->mult_l || !q->mult_u || !q->gl || !q->gu || !q->mult_g) {
+    qp_allocs a = {err, 0};
+    q->jrow = qp_take(&a, nj, sizeof(int));
+    q->jcol = qp_take(&a, nj, sizeof(int));
+    q->jval = qp_take(&a, nj, sizeof(double));
+    q->hrow = qp_take(&a, nh, sizeof(int));
+    q->hcol = qp_take(&a, nh, sizeof(int));
+    q->hval = qp_take(&a, nh, sizeof(double));
+    q->xl = qp_take(&a, (size_t)n, sizeof(double));
+    q->xu = qp_take(&a, (size_t)n, sizeof(double));
+    q->mult_l = qp_take(&a, (size_t)n, sizeof(double));
+    q->mult_u = qp_take(&a, (size_t)n, sizeof(double));
+    q->gl = qp_take(&a, m, sizeof(double));
+    q->gu = qp_take(&a, m, sizeof(double));
+    q->mult_g = qp_take(&a, m, sizeof(double));
+    if (a.failed) {
         qp_ipopt_free(q);
         return NULL;
     }

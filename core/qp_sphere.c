@@ -91,48 +91,43 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->mf = mi + 2 * n + 2 * me;
     s->tmax = n < 64 ? n : 64;
     size_t v = (size_t)n + 1, mf = (size_t)s->mf + 1, t1 = (size_t)s->tmax + 2;
-    s->Q = qp_calloc((size_t)n * (me + 1), sizeof(double), err);
-    s->Rq = qp_calloc((size_t)(me + 1) * (me + 1), sizeof(double), err);
-    s->tau = qp_calloc((size_t)me + 1, sizeof(double), err);
-    s->jpvt = qp_calloc((size_t)me + 1, sizeof(int), err);
-    s->nrm = qp_calloc(mf, sizeof(double), err);
-    s->slab = qp_calloc((size_t)me + 1, sizeof(double), err);
-    s->on = qp_calloc(mf, sizeof(int), err);
-    s->fl = qp_calloc(mf, sizeof(int), err);
-    s->fhv = qp_calloc(mf, sizeof(double), err);
-    s->P = qp_calloc((size_t)n * n, sizeof(double), err);
-    s->Ng = qp_calloc(((size_t)mi + 2 * (size_t)me + 1) * n, sizeof(double), err);
-    s->dist = qp_calloc(mf, sizeof(double), err);
-    s->rate = qp_calloc(mf, sizeof(double), err);
-    s->T = qp_calloc(mf, sizeof(int), err);
+    qp_allocs a = {err, 0};
+    s->Q = qp_take(&a, (size_t)n * (me + 1), sizeof(double));
+    s->Rq = qp_take(&a, (size_t)(me + 1) * (me + 1), sizeof(double));
+    s->tau = qp_take(&a, (size_t)me + 1, sizeof(double));
+    s->jpvt = qp_take(&a, (size_t)me + 1, sizeof(int));
+    s->nrm = qp_take(&a, mf, sizeof(double));
+    s->slab = qp_take(&a, (size_t)me + 1, sizeof(double));
+    s->on = qp_take(&a, mf, sizeof(int));
+    s->fl = qp_take(&a, mf, sizeof(int));
+    s->fhv = qp_take(&a, mf, sizeof(double));
+    s->P = qp_take(&a, (size_t)n * n, sizeof(double));
+    s->Ng = qp_take(&a, ((size_t)mi + 2 * (size_t)me + 1) * n, sizeof(double));
+    s->dist = qp_take(&a, mf, sizeof(double));
+    s->rate = qp_take(&a, mf, sizeof(double));
+    s->T = qp_take(&a, mf, sizeof(int));
     double **vecs[] = {&s->x, &s->xr, &s->xr_prev, &s->gz, &s->y, &s->c, &s->best,
                        &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln};
-    int bad = 0;
-    for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k) {
-        *vecs[k] = qp_calloc(v, sizeof(double), err);
-        bad |= !*vecs[k];
-    }
-    s->G = qp_calloc(t1 * t1, sizeof(double), err);
-    s->Gv = qp_calloc(t1 * t1, sizeof(double), err);
-    s->Gev = qp_calloc(t1, sizeof(double), err);
-    s->rhs1 = qp_calloc(t1, sizeof(double), err);
-    s->rhs2 = qp_calloc(t1, sizeof(double), err);
-    s->cw = qp_calloc(t1, sizeof(double), err);
+    for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
+        *vecs[k] = qp_take(&a, v, sizeof(double));
+    s->G = qp_take(&a, t1 * t1, sizeof(double));
+    s->Gv = qp_take(&a, t1 * t1, sizeof(double));
+    s->Gev = qp_take(&a, t1, sizeof(double));
+    s->rhs1 = qp_take(&a, t1, sizeof(double));
+    s->rhs2 = qp_take(&a, t1, sizeof(double));
+    s->cw = qp_take(&a, t1, sizeof(double));
     s->lwork_n = 64 * ((int)t1 + n + me + 8);
-    s->lwork = qp_calloc((size_t)s->lwork_n, sizeof(double), err);
-    s->W = qp_calloc((size_t)mi + 2 * (size_t)n, sizeof(int), err);
+    s->lwork = qp_take(&a, (size_t)s->lwork_n, sizeof(double));
+    s->W = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
     s->wmn = tlbf_qp_alloc(TLBF_QP_ACTIVE_SET, s->tmax, 0, 1, NULL, err);
-    if (s->wmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err))
-        bad = 1;
-    s->Hmn = qp_calloc(t1 * t1, sizeof(double), err);
-    s->onesmn = qp_calloc(t1, sizeof(double), err);
-    s->zerosmn = qp_calloc(t1, sizeof(double), err);
+    const int bad = s->wmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
+    s->Hmn = qp_take(&a, t1 * t1, sizeof(double));
+    s->onesmn = qp_take(&a, t1, sizeof(double));
+    s->zerosmn = qp_take(&a, t1, sizeof(double));
     if (s->onesmn)
         for (size_t k = 0; k < t1; ++k)
             s->onesmn[k] = 1.0;
-    if (bad || !s->wmn || !s->Hmn || !s->onesmn || !s->zerosmn || !s->Q || !s->Rq || !s->tau || !s->jpvt || !s->nrm || !s->slab || !s->on || !s->fl || !s->fhv || !s->P || !s->Ng ||
-        !s->dist || !s->rate || !s->T || !s->G || !s->Gv || !s->Gev || !s->rhs1 || !s->rhs2 ||
-        !s->cw || !s->lwork || !s->W) {
+    if (a.failed || bad || !s->wmn) {
         qp_sphere_free(s);
         return NULL;
     }
