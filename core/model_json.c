@@ -444,6 +444,15 @@ static int read_function_member(rd *r, const json_t *obj, int n_args, tlbf_funct
 
 /* ------------------------------------------------------------- elements */
 
+/* Index of s among the n names of a kind (joint types, ...), or -1. */
+static int name_index(const char *s, const char *const *names, int n)
+{
+    for (int k = 0; k < n; ++k)
+        if (strcmp(s, names[k]) == 0)
+            return k;
+    return -1;
+}
+
 /* Reads the rest of one element of a top-level array: `v` is an object whose
  * keys are checked, `name` its naming member, `path` "<array>[i] '<name>'". */
 typedef int (*element_reader)(rd *r, const json_t *v, const char *name, const char *path);
@@ -521,10 +530,7 @@ static int read_coordinate(rd *r, const json_t *v, const char *name, const char 
     if ((rc = get_str(r, v, "motion", &motion, 0, NULL, path)))
         return rc;
     if (motion) {
-        int m = -1;
-        for (int k = 0; k < 3; ++k)
-            if (strcmp(motion, motion_names[k]) == 0)
-                m = k;
+        const int m = name_index(motion, motion_names, 3);
         if (m < 0)
             return rfail(r, TLBF_EINVAL, "%s: unknown motion '%s' (rotational, translational, coupled)",
                          path, motion);
@@ -621,10 +627,7 @@ static int read_joint(rd *r, const json_t *v, const char *name, const char *path
         return rc;
     if (tlbf_model_find_joint(r->d, name) >= 0)
         return rfail(r, TLBF_EINVAL, "%s: joint name '%s' used twice", path, name);
-    int t = -1;
-    for (int k = 0; k < TLBF_JOINT_TYPE_COUNT; ++k)
-        if (strcmp(type, joint_names[k]) == 0)
-            t = k;
+    const int t = name_index(type, joint_names, TLBF_JOINT_TYPE_COUNT);
     if (t < 0)
         return rfail(r, TLBF_EINVAL,
                      "%s: unknown joint type '%s' (weld, pin, universal, gimbal, ball, free, custom)",
@@ -737,10 +740,7 @@ static int read_wrap_object(rd *r, const json_t *v, const char *name, const char
     const char *type, *quadrant;
     if ((rc = get_str(r, v, "type", &type, 1, NULL, path)))
         return rc;
-    int t = -1;
-    for (int k = 0; k < 4; ++k)
-        if (strcmp(type, wrap_names[k]) == 0)
-            t = k;
+    const int t = name_index(type, wrap_names, 4);
     if (t < 0)
         return rfail(r, TLBF_EINVAL, "%s: unknown wrap object type '%s' (sphere, cylinder, ellipsoid, torus)",
                      path, type);
@@ -799,10 +799,7 @@ static int read_point(rd *r, const json_t *v, tlbf_muscle_desc *m, const char *m
         return rc;
     if (name[0])
         snprintf(path, sizeof path, "%.300s: path_points[%zu] '%.100s'", mpath, i, name);
-    int t = -1;
-    for (int k = 0; k < 3; ++k)
-        if (strcmp(type, point_names[k]) == 0)
-            t = k;
+    const int t = name_index(type, point_names, 3);
     if (t < 0)
         return rfail(r, TLBF_EINVAL, "%s: unknown path point type '%s' (fixed, conditional, moving)", path, type);
     static const char *const kf[] = {"name", "type", "body", "location", NULL};
