@@ -834,11 +834,29 @@ int check_body(const tlbf_sb_model *m, int body, const char *where, tlbf_error *
     return TLBF_OK;
 }
 
-int check_writable(const tlbf_sb_state *s, const char *where, tlbf_error *err)
+/* check_model_state, and the state may be changed (it is not the read-only
+ * view a force callback gets): every entry point that writes the state. */
+int check_writable(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,
+                   tlbf_error *err)
 {
+    const int rc = check_model_state(m, s, where, err);
+    if (rc)
+        return rc;
     if (s->view)
         return fail(err, TLBF_EINVAL,
                     "%s: the state passed to a force callback is read-only", where);
+    return TLBF_OK;
+}
+
+/* A caller's input vector v[0..n): present when n > 0, and finite. */
+int check_input(const double *v, int n, const char *name, const char *where, tlbf_error *err)
+{
+    if (n && !v)
+        return fail(err, TLBF_EINVAL, "%s: NULL %s", where, name);
+    for (int i = 0; i < n; ++i)
+        if (!std::isfinite(v[i]))
+            return fail(err, TLBF_ENUMERIC, "%s: %s[%d] is %g (not finite)", where, name, i,
+                        v[i]);
     return TLBF_OK;
 }
 
@@ -854,6 +872,13 @@ void copy_out(const Matrix &A, double *out)
     for (int j = 0; j < c; ++j)
         for (int i = 0; i < r; ++i)
             out[i + (size_t)r * j] = A(i, j);
+}
+
+/* The first n entries of v (a workspace may be longer than the result). */
+void copy_out(const Vector &v, int n, double *out)
+{
+    for (int i = 0; i < n; ++i)
+        out[i] = v[i];
 }
 
 /* Gram-Schmidt completion of a joint's axis triple. Axes driven by a
@@ -1383,14 +1408,9 @@ extern "C" int tlbf_sb_set_q(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
                              tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_set_q", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_set_q", err)))
+    int rc = check_writable(m, s, "tlbf_sb_set_q", err);
+    if (rc || (rc = check_input(q, m->nq, "q", "tlbf_sb_set_q", err)))
         return rc;
-    if (m->nq && !q)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_set_q: NULL q");
-    for (int i = 0; i < m->nq; ++i)
-        if (!std::isfinite(q[i]))
-            return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_q: q[%d] is %g (not finite)", i, q[i]);
     Vector &Q = s->own.updQ();
     for (int i = 0; i < m->nq; ++i)
         Q[m->qmap[(size_t)i]] = q[i];
@@ -1402,14 +1422,9 @@ extern "C" int tlbf_sb_set_u(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
                              tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_set_u", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_set_u", err)))
+    int rc = check_writable(m, s, "tlbf_sb_set_u", err);
+    if (rc || (rc = check_input(u, m->nu, "u", "tlbf_sb_set_u", err)))
         return rc;
-    if (m->nu && !u)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_set_u: NULL u");
-    for (int i = 0; i < m->nu; ++i)
-        if (!std::isfinite(u[i]))
-            return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_u: u[%d] is %g (not finite)", i, u[i]);
     Vector &U = s->own.updU();
     for (int i = 0; i < m->nu; ++i)
         U[i] = u[i];
@@ -1421,8 +1436,8 @@ extern "C" int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double
                                 tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_set_time", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_set_time", err)))
+    int rc = check_writable(m, s, "tlbf_sb_set_time", err);
+    if (rc)
         return rc;
     if (!std::isfinite(t))
         return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_time: t is %g (not finite)", t);
@@ -1448,9 +1463,7 @@ extern "C" void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, do
     if (!m || !s || !s->cur || !u)
         return;
     try {
-        const Vector &U = s->st().getU();
-        for (int i = 0; i < m->nu; ++i)
-            u[i] = U[i];
+        copy_out(s->st().getU(), m->nu, u);
     } catch (...) {
     }
 }
@@ -1492,8 +1505,7 @@ extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double
     realize(m, s, Stage::Velocity);
     m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(), Vector_<SpatialVec>(),
                                                    Vector(), s->vec);
-    for (int i = 0; i < m->nu; ++i)
-        b[i] = s->vec[i];
+    copy_out(s->vec, m->nu, b);
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_coriolis")
 }
@@ -1526,9 +1538,7 @@ extern "C" int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *
     if (m->nc && !phi)
         return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_errors: NULL output");
     realize(m, s, Stage::Position);
-    const Vector &e = s->st().getQErr();
-    for (int i = 0; i < m->nc; ++i)
-        phi[i] = e[i];
+    copy_out(s->st().getQErr(), m->nc, phi);
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_constraint_errors")
 }
@@ -1585,8 +1595,7 @@ extern "C" int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s,
     realize(m, s, Stage::Velocity);
     /* Simbody: paerr = G udot + bias, i.e. bias = Phidot u. */
     m->matter.calcBiasForAccelerationConstraints(s->st(), s->vec3);
-    for (int i = 0; i < m->nc; ++i)
-        Phidot_u[i] = s->vec3[i];
+    copy_out(s->vec3, m->nc, Phidot_u);
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_constraint_bias")
 }
@@ -1596,8 +1605,8 @@ extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
                                         tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_forward_dynamics", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_forward_dynamics", err)))
+    int rc = check_writable(m, s, "tlbf_sb_forward_dynamics", err);
+    if (rc)
         return rc;
     if (tau) {
         for (int i = 0; i < m->nu; ++i) {
@@ -1620,8 +1629,7 @@ extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
                         "tlbf_sb_forward_dynamics: udot[%d] is %g (singular mass matrix: a "
                         "massless body on a moving joint?)", i, ud[i]);
     if (udot)
-        for (int i = 0; i < m->nu; ++i)
-            udot[i] = ud[i];
+        copy_out(ud, m->nu, udot);
     if (lambda && m->nc) {
         const Vector &L = m->matter.getConstraintMultipliers(s->own);
         for (int i = 0; i < m->nc; ++i)
@@ -1650,8 +1658,7 @@ extern "C" int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
     /* residual = M udot + b - J^T F_gravity = M udot + b + g */
     m->fg->gravityForces(s->st(), s->bodyF);
     m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(), s->bodyF, s->vec2, s->vec);
-    for (int i = 0; i < m->nu; ++i)
-        tau[i] = s->vec[i];
+    copy_out(s->vec, m->nu, tau);
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_inverse_dynamics")
 }
@@ -1830,8 +1837,8 @@ extern "C" int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_stat
                                             tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_realize_acceleration", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_realize_acceleration", err)))
+    int rc = check_writable(m, s, "tlbf_sb_realize_acceleration", err);
+    if (rc)
         return rc;
     if (s->applied_set) {
         m->fg->setApplied(s->own, nullptr, m->nu);
@@ -1846,8 +1853,8 @@ extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *
                                          tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_project_couplings", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_project_couplings", err)))
+    int rc = check_writable(m, s, "tlbf_sb_project_couplings", err);
+    if (rc)
         return rc;
     if (m->nc == 0)
         return TLBF_OK;
@@ -1918,8 +1925,8 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     if (!it)
         return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
     *it = nullptr;
-    int rc = check_model_state(m, s, "tlbf_sb_integrator_create", err);
-    if (rc || (rc = check_writable(s, "tlbf_sb_integrator_create", err)))
+    int rc = check_writable(m, s, "tlbf_sb_integrator_create", err);
+    if (rc)
         return rc;
     const double acc = opt && opt->accuracy > 0 ? opt->accuracy : 1e-6;
     const double ctol = opt && opt->constraint_tolerance > 0 ? opt->constraint_tolerance : acc;
