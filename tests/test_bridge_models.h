@@ -42,6 +42,19 @@ static inline tlbf_sb_joint bm_joint(tlbf_sb_joint_type type, tlbf_sb_transform 
     return j;
 }
 
+/* Axis a of a function joint: unit direction e_dir (0 x, 1 y, 2 z), driven by
+ * f (NULL: a free axis the builder completes) of the joint's mobilities
+ * arg0 (and arg1 when n_args is 2). */
+static inline void bm_axis(tlbf_sb_joint *j, int a, int dir, tlbf_function *f, int n_args,
+                           int arg0, int arg1)
+{
+    j->axes[a].axis[dir] = 1;
+    j->axes[a].function = f;
+    j->axes[a].n_args = n_args;
+    j->axes[a].args[0] = arg0;
+    j->axes[a].args[1] = arg1;
+}
+
 /* Functions used by the chain: kept alive by the caller (the builder copies
  * them, so these may be freed right after build). */
 typedef struct bm_functions {
@@ -138,25 +151,12 @@ static inline int bm_build_chain13_ex(int ncoupling, int simbody_function_based,
         const double s_x[1] = {1.0};
         const double s_z[2] = {0.5, 1.0};
         const double s_t[1] = {0.05};
-        j.axes[0].axis[0] = 1;
-        j.axes[0].function = bm_linear(&F, 1, s_x, 0.0);
-        j.axes[0].n_args = 1;
-        j.axes[0].args[0] = 0;
-        j.axes[1].axis[1] = 1;
-        j.axes[1].function = bm_spline(&F, TLBF_FN_NATURAL_CUBIC_SPLINE, 0.8, 0.9, 0.3);
-        j.axes[1].n_args = 1;
-        j.axes[1].args[0] = 1;
-        j.axes[2].axis[2] = 1;
-        j.axes[2].function = bm_linear(&F, 2, s_z, 0.0);
-        j.axes[2].n_args = 2;
-        j.axes[2].args[0] = 0;
-        j.axes[2].args[1] = 2;
-        j.axes[3].axis[0] = 1;
-        j.axes[3].function = bm_linear(&F, 1, s_t, 0.0);
-        j.axes[3].n_args = 1;
-        j.axes[3].args[0] = 2;
-        j.axes[4].axis[1] = 1;
-        j.axes[5].axis[2] = 1;
+        bm_axis(&j, 0, 0, bm_linear(&F, 1, s_x, 0.0), 1, 0, 0);
+        bm_axis(&j, 1, 1, bm_spline(&F, TLBF_FN_NATURAL_CUBIC_SPLINE, 0.8, 0.9, 0.3), 1, 1, 0);
+        bm_axis(&j, 2, 2, bm_linear(&F, 2, s_z, 0.0), 2, 0, 2);
+        bm_axis(&j, 3, 0, bm_linear(&F, 1, s_t, 0.0), 1, 2, 0);
+        bm_axis(&j, 4, 1, NULL, 0, 0, 0);
+        bm_axis(&j, 5, 2, NULL, 0, 0, 0);
     }
     if ((rc = tlbf_sb_add_body(b, "b4_function", 1.1, c2, I2, 3, &j, &body, &q0, err)))
         goto fail;
@@ -226,6 +226,28 @@ static inline int bm_random_state(const tlbf_sb_model *m, tlbf_sb_state *s,
         rc = tlbf_sb_set_u(m, s, u, err);
     if (!rc)
         rc = tlbf_sb_project_couplings(m, s, err);
+    return rc;
+}
+
+/* The start most bridge tests share: bm_build_chain13(ncoupling) and a state
+ * of it, at a random consistent configuration drawn from *seed
+ * (bm_random_state) unless seed is NULL (then the default state: q = u = 0).
+ * On failure nothing is left allocated. */
+static inline int bm_chain13_state(int ncoupling, unsigned long long *seed, tlbf_sb_model **m,
+                                   tlbf_sb_state **s, tlbf_error *err)
+{
+    int rc = bm_build_chain13(ncoupling, m, err);
+    if (rc)
+        return rc;
+    rc = tlbf_sb_state_create(*m, s, err);
+    if (!rc && seed)
+        rc = bm_random_state(*m, *s, seed, err);
+    if (rc) {
+        tlbf_sb_state_free(*s);
+        tlbf_sb_model_free(*m);
+        *s = NULL;
+        *m = NULL;
+    }
     return rc;
 }
 

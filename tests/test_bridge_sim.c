@@ -225,12 +225,10 @@ static void test_coupled_chain_keeps_couplings(void **state)
     (void)state;
     tlbf_error err = {0};
     tlbf_sb_model *m = NULL;
-    assert_int_equal(bm_build_chain13(5, &m, &err), 0);
-    const int n = tlbf_sb_nu(m), nc = tlbf_sb_nconstraints(m);
     tlbf_sb_state *s = NULL;
-    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
     unsigned long long seed = 2024;
-    assert_int_equal(bm_random_state(m, s, &seed, &err), 0);
+    assert_int_equal(bm_chain13_state(5, &seed, &m, &s, &err), 0);
+    const int n = tlbf_sb_nu(m), nc = tlbf_sb_nconstraints(m);
     pd_user p;
     memset(&p, 0, sizeof p);
     for (int i = 0; i < n; ++i)
@@ -280,12 +278,10 @@ static void test_gravity_compensation_holds_still(void **state)
     (void)state;
     tlbf_error err = {0};
     tlbf_sb_model *m = NULL;
-    assert_int_equal(bm_build_chain13(5, &m, &err), 0);
-    const int n = tlbf_sb_nu(m);
     tlbf_sb_state *s = NULL;
-    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
     unsigned long long seed = 11;
-    assert_int_equal(bm_random_state(m, s, &seed, &err), 0);
+    assert_int_equal(bm_chain13_state(5, &seed, &m, &s, &err), 0);
+    const int n = tlbf_sb_nu(m);
     double zero[NMAX] = {0}, q0[NMAX], q[NMAX];
     assert_int_equal(tlbf_sb_set_u(m, s, zero, &err), 0);
     tlbf_sb_get_q(m, s, q0);
@@ -317,9 +313,8 @@ static void test_integrator_start_projects_dependents(void **state)
     (void)state;
     tlbf_error err = {0};
     tlbf_sb_model *m = NULL;
-    assert_int_equal(bm_build_chain13(5, &m, &err), 0);
     tlbf_sb_state *s = NULL;
-    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    assert_int_equal(bm_chain13_state(5, NULL, &m, &s, &err), 0);
     double q[NMAX], q1[NMAX], phi[5];
     unsigned long long seed = 3;
     for (int i = 0; i < 13; ++i)
