@@ -132,6 +132,33 @@ static int dim_agree(int *n, int got, const char *what, const char *first, const
     return 0;
 }
 
+/* A constraint block: matrix `mkey` (its rows into *rows, its columns, named
+ * `cols_what` in messages, agreeing with n) and right-hand side `vkey` (one
+ * entry per row); the matrix needs the vector. The same checks for A, b and
+ * for Aeq, beq. */
+static int constraint_shape(json_t *jm, json_t *jv, const char *mkey, const char *vkey,
+                            const char *cols_what, const char *src, int *n, int *rows,
+                            const char **named, tlbf_error *err)
+{
+    int rc, cols = 0, len = 0;
+    if (jm) {
+        if ((rc = mat_shape(jm, mkey, src, rows, &cols, err)))
+            return rc;
+        if (*rows > 0 && (rc = dim_agree(n, cols, cols_what, mkey, src, err, named)))
+            return rc;
+        if (!jv)
+            return tlbf_error_set(err, TLBF_EINVAL, "%s: \"%s\" given without \"%s\"", src, mkey, vkey);
+    }
+    if (jv) {
+        if ((rc = vec_len(jv, vkey, src, &len, err)))
+            return rc;
+        if (len != *rows)
+            return tlbf_error_set(err, TLBF_EINVAL, "%s: mismatched dimensions: %s has %d rows but %s "
+                                  "has %d entries", src, mkey, *rows, vkey, len);
+    }
+    return 0;
+}
+
 int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, tlbf_error *err)
 {
     memset(out, 0, sizeof *out);
@@ -165,8 +192,7 @@ int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, t
            *jA = json_object_get(root, "A"), *jb = json_object_get(root, "b"),
            *jAeq = json_object_get(root, "Aeq"), *jbeq = json_object_get(root, "beq"),
            *jlb = json_object_get(root, "lb"), *jub = json_object_get(root, "ub");
-    int n = -1, hr = 0, hc = 0, ar = 0, ac = 0, er = 0, ec = 0, fl = 0, bl = 0, beql = 0, lbl = 0,
-        ubl = 0;
+    int n = -1, hr = 0, hc = 0, ar = 0, er = 0, fl = 0, lbl = 0, ubl = 0;
     const char *named = NULL;
     if (jf && ((rc = vec_len(jf, "f", src, &fl, err)) || (rc = dim_agree(&n, fl, "f", "f", src, err, &named))))
         goto done;
@@ -181,44 +207,10 @@ int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, t
         if ((rc = dim_agree(&n, hr, "H", "H", src, err, &named)))
             goto done;
     }
-    if (jA) {
-        if ((rc = mat_shape(jA, "A", src, &ar, &ac, err)))
-            goto done;
-        if (ar > 0 && (rc = dim_agree(&n, ac, "the columns of A", "A", src, err, &named)))
-            goto done;
-        if (!jb) {
-            rc = tlbf_error_set(err, TLBF_EINVAL, "%s: \"A\" given without \"b\"", src);
-            goto done;
-        }
-    }
-    if (jb) {
-        if ((rc = vec_len(jb, "b", src, &bl, err)))
-            goto done;
-        if (bl != ar) {
-            rc = tlbf_error_set(err, TLBF_EINVAL, "%s: mismatched dimensions: A has %d rows but b has "
-                                "%d entries", src, ar, bl);
-            goto done;
-        }
-    }
-    if (jAeq) {
-        if ((rc = mat_shape(jAeq, "Aeq", src, &er, &ec, err)))
-            goto done;
-        if (er > 0 && (rc = dim_agree(&n, ec, "the columns of Aeq", "Aeq", src, err, &named)))
-            goto done;
-        if (!jbeq) {
-            rc = tlbf_error_set(err, TLBF_EINVAL, "%s: \"Aeq\" given without \"beq\"", src);
-            goto done;
-        }
-    }
-    if (jbeq) {
-        if ((rc = vec_len(jbeq, "beq", src, &beql, err)))
-            goto done;
-        if (beql != er) {
-            rc = tlbf_error_set(err, TLBF_EINVAL, "%s: mismatched dimensions: Aeq has %d rows but beq "
-                                "has %d entries", src, er, beql);
-            goto done;
-        }
-    }
+    if ((rc = constraint_shape(jA, jb, "A", "b", "the columns of A", src, &n, &ar, &named, err)) ||
+        (rc = constraint_shape(jAeq, jbeq, "Aeq", "beq", "the columns of Aeq", src, &n, &er, &named,
+                               err)))
+        goto done;
     if (jlb && !json_is_null(jlb) &&
         ((rc = vec_len(jlb, "lb", src, &lbl, err)) || (rc = dim_agree(&n, lbl, "lb", "lb", src, err, &named))))
         goto done;
