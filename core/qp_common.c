@@ -801,29 +801,18 @@ tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m
         tlbf_qp_free(w);
         return NULL;
     }
+    int ok = 0; /* the solver's own workspace */
     switch (solver) {
     case TLBF_QP_SPHERE:
     case TLBF_QP_SPHERE_LITERAL:
-        w->sphere = qp_sphere_alloc(n, m_ineq, m_eq, err);
-        if (!w->sphere) {
-            tlbf_qp_free(w);
-            return NULL;
-        }
+        ok = (w->sphere = qp_sphere_alloc(n, m_ineq, m_eq, err)) != NULL;
         break;
-    case TLBF_QP_ACTIVE_SET:
-        w->gi = qp_gi_alloc(n, m_ineq, m_eq, err);
-        if (!w->gi) {
-            tlbf_qp_free(w);
-            return NULL;
-        }
-        break;
-    case TLBF_QP_IPOPT:
-        w->ipopt = qp_ipopt_alloc(n, m_ineq, m_eq, err);
-        if (!w->ipopt) {
-            tlbf_qp_free(w);
-            return NULL;
-        }
-        break;
+    case TLBF_QP_ACTIVE_SET: ok = (w->gi = qp_gi_alloc(n, m_ineq, m_eq, err)) != NULL; break;
+    case TLBF_QP_IPOPT: ok = (w->ipopt = qp_ipopt_alloc(n, m_ineq, m_eq, err)) != NULL; break;
+    }
+    if (!ok) {
+        tlbf_qp_free(w);
+        return NULL;
     }
     return w;
 }
