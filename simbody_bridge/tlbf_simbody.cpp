@@ -834,6 +834,18 @@ int check_body(const tlbf_sb_model *m, int body, const char *where, tlbf_error *
     return TLBF_OK;
 }
 
+/* check_model_state, and the query's output array is given. */
+int check_query(const tlbf_sb_model *m, const tlbf_sb_state *s, const void *out,
+                const char *where, tlbf_error *err)
+{
+    const int rc = check_model_state(m, s, where, err);
+    if (rc)
+        return rc;
+    if (!out)
+        return fail(err, TLBF_EINVAL, "%s: NULL output", where);
+    return TLBF_OK;
+}
+
 /* check_model_state, and the state may be changed (it is not the read-only
  * view a force callback gets): every entry point that writes the state. */
 int check_writable(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,
@@ -1481,11 +1493,9 @@ extern "C" int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, dou
                                    tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_mass_matrix", err);
+    int rc = check_query(m, s, M, "tlbf_sb_mass_matrix", err);
     if (rc)
         return rc;
-    if (!M)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_mass_matrix: NULL output");
     realize(m, s, Stage::Position);
     m->matter.calcM(s->st(), s->mat);
     copy_out(s->mat, M);
@@ -1497,11 +1507,9 @@ extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double
                                 tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_coriolis", err);
+    int rc = check_query(m, s, b, "tlbf_sb_coriolis", err);
     if (rc)
         return rc;
-    if (!b)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_coriolis: NULL output");
     realize(m, s, Stage::Velocity);
     m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(), Vector_<SpatialVec>(),
                                                    Vector(), s->vec);
@@ -1514,11 +1522,9 @@ extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double 
                                tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_gravity", err);
+    int rc = check_query(m, s, g, "tlbf_sb_gravity", err);
     if (rc)
         return rc;
-    if (!g)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_gravity: NULL output");
     realize(m, s, Stage::Position);
     m->fg->gravityForces(s->st(), s->bodyF);
     m->matter.multiplyBySystemJacobianTranspose(s->st(), s->bodyF, s->vec);
@@ -1683,11 +1689,9 @@ extern "C" int tlbf_sb_qdot(const tlbf_sb_model *m, tlbf_sb_state *s, const doub
                             double *qdot, tlbf_error *err)
 {
     TLBF_SB_TRY
-    int rc = check_model_state(m, s, "tlbf_sb_qdot", err);
+    int rc = check_query(m, s, qdot, "tlbf_sb_qdot", err);
     if (rc)
         return rc;
-    if (!qdot)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_qdot: NULL output");
     realize(m, s, Stage::Position);
     if (u) {
         for (int i = 0; i < m->nu; ++i) {
