@@ -3,7 +3,6 @@
  * and constraint drift of an unactuated simulation. Exits 1 when a figure
  * exceeds its tolerance. */
 #include <stdio.h>
-#include <stdlib.h>
 
 #include "cli.h"
 #include "system_cli.h"
@@ -78,13 +77,7 @@ int tlbf_cmd_check(int argc, char **argv)
         exit_code = tlbf_cli_report(&err);
     } else {
         if (o[JSON].value) {
-            json_t *j = tlbf_cli_check_json(&d, &opt, &r);
-            char *s = json_dumps(j, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
-            if (s) {
-                puts(s);
-                free(s);
-            }
-            json_decref(j);
+            tlbf_cli_put_json(tlbf_cli_check_json(&d, &opt, &r), 6);
         } else {
             tlbf_cli_check_text(stdout, &d, &opt, &r);
         }

@@ -1,7 +1,6 @@
 /* cmd_info.c - `tlbf info MODEL [--json]`: bodies, coordinates with ranges
  * and locks, constraints, independent degrees of freedom n - m_C, muscles. */
 #include <stdio.h>
-#include <stdlib.h>
 
 #include "cli.h"
 #include "system_cli.h"
@@ -39,13 +38,7 @@ int tlbf_cmd_info(int argc, char **argv)
     if (brc)
         tlbf_cli_note("%s: dynamics not available: %s", pos[0], err.message);
     if (json) {
-        json_t *j = tlbf_cli_info_json(&d, variant, sys, brc ? err.message : NULL);
-        char *s = json_dumps(j, JSON_INDENT(2) | JSON_REAL_PRECISION(17));
-        if (s) {
-            puts(s);
-            free(s);
-        }
-        json_decref(j);
+        tlbf_cli_put_json(tlbf_cli_info_json(&d, variant, sys, brc ? err.message : NULL), 17);
     } else {
         tlbf_cli_info_text(stdout, &d, variant, sys, brc ? err.message : NULL, 0);
     }

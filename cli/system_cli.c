@@ -3,6 +3,7 @@
 #include "system_cli.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
@@ -382,4 +383,14 @@ int tlbf_cli_check_options(tlbf_check_options *opt, const char *seed, const char
         *d[k].dst = x;
     }
     return 0;
+}
+
+void tlbf_cli_put_json(json_t *j, int real_precision)
+{
+    char *s = j ? json_dumps(j, JSON_INDENT(2) | JSON_REAL_PRECISION(real_precision)) : NULL;
+    if (s) {
+        puts(s);
+        free(s);
+    }
+    json_decref(j);
 }

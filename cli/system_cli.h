@@ -33,6 +33,10 @@ json_t *tlbf_cli_info_json(const tlbf_model_desc *d, const char *variant, const 
 void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant,
                         const tlbf_system *sys, const char *build_error, int brief);
 
+/* Print j indented on stdout with `real_precision` significant digits, then
+ * json_decref it (j may be NULL: nothing printed). */
+void tlbf_cli_put_json(json_t *j, int real_precision);
+
 /* Self-check figures as JSON / text. */
 json_t *tlbf_cli_check_json(const tlbf_model_desc *d, const tlbf_check_options *opt,
                             const tlbf_check_result *r);
