@@ -494,30 +494,6 @@ void tlbf_notes_free(tlbf_notes *n)
 
 /* ------------------------------------------------------ model building */
 
-static int find_body(const tlbf_model_desc *d, const char *name)
-{
-    for (int i = 0; i < d->n_bodies; ++i)
-        if (d->bodies[i].name && !strcmp(d->bodies[i].name, name))
-            return i;
-    return -1;
-}
-
-static int find_coord(const tlbf_model_desc *d, const char *name)
-{
-    for (int i = 0; i < d->n_coords; ++i)
-        if (d->coords[i].name && !strcmp(d->coords[i].name, name))
-            return i;
-    return -1;
-}
-
-static int find_wrap(const tlbf_model_desc *d, const char *name)
-{
-    for (int i = 0; i < d->n_wrap_objects; ++i)
-        if (d->wrap_objects[i].name && !strcmp(d->wrap_objects[i].name, name))
-            return i;
-    return -1;
-}
-
 static int is_identity_frame(const tlbf_frame_desc *f)
 {
     for (int i = 0; i < 3; ++i)
@@ -1093,7 +1069,7 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
         name_of(w, nm, sizeof nm);
         if (!nm[0])
             return fail(c, w, TLBF_EINVAL, "<%s> has no name", t);
-        if (find_wrap(d, nm) >= 0)
+        if (tlbf_model_find_wrap_object(d, nm) >= 0)
             return fail(c, w, TLBF_EINVAL, "wrap object name '%s' is used twice", nm);
         if (grow((void **)&d->wrap_objects, &c->cap_wraps, d->n_wrap_objects,
                  sizeof *d->wrap_objects))
@@ -1172,7 +1148,7 @@ static int repair_inertia_sign(osim_ctx *c, xmlNodePtr at, const char *name, dou
 static int add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
 {
     tlbf_model_desc *d = c->d;
-    if (find_body(d, name) >= 0)
+    if (tlbf_model_find_body(d, name) >= 0)
         return fail(c, e, TLBF_EINVAL, "body name '%s' is used twice", name);
     if (grow((void **)&d->bodies, &c->cap_bodies, d->n_bodies, sizeof *d->bodies))
         return oom(c);
@@ -1282,7 +1258,7 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int
     name_of(ce, nm, sizeof nm);
     if (!nm[0])
         return fail(c, ce, TLBF_EINVAL, "Coordinate has no name");
-    if (find_coord(d, nm) >= 0)
+    if (tlbf_model_find_coordinate(d, nm) >= 0)
         return fail(c, ce, TLBF_EINVAL, "coordinate name '%s' is used twice", nm);
     if (grow((void **)&d->coords, &c->cap_coords, d->n_coords, sizeof *d->coords))
         return oom(c);
@@ -1428,7 +1404,7 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
         if (ce && (rc = split_names(c, ce, names, &n)))
             return rc;
         for (int i = 0; i < n; ++i) {
-            int q = find_coord(c->d, names[i]);
+            int q = tlbf_model_find_coordinate(c->d, names[i]);
             int m = -1;
             for (int t = 0; t < j->n_coords; ++t)
                 if (j->coords[t] == q)
@@ -1610,7 +1586,7 @@ static int read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
             return rc;
         if (!found || !pb[0])
             return fail(c, je, TLBF_EINVAL, "joint '%s' has no <parent_body>", jn);
-        j->parent = find_body(d, pb);
+        j->parent = tlbf_model_find_body(d, pb);
         if (j->parent < 0)
             return fail(c, child(je, "parent_body"), TLBF_EINVAL,
                         "joint '%s': parent body '%s' not found", jn, pb);
@@ -1740,7 +1716,7 @@ static int read_constraints(osim_ctx *c)
             return rc;
         if (!found || !dep[0])
             return fail(c, e, TLBF_EINVAL, "constraint '%s' has no dependent_coordinate_name", nm);
-        int qd = find_coord(d, dep);
+        int qd = tlbf_model_find_coordinate(d, dep);
         if (qd < 0)
             return fail(c, child(e, "dependent_coordinate_name"), TLBF_EINVAL,
                         "constraint '%s': dependent coordinate '%s' not found", nm, dep);
@@ -1767,7 +1743,7 @@ static int read_constraints(osim_ctx *c)
         k->loc.line = (int)xmlGetLineNo(e);
         k->n_independent = n;
         for (int i = 0; i < n; ++i) {
-            k->independent[i] = find_coord(d, names[i]);
+            k->independent[i] = tlbf_model_find_coordinate(d, names[i]);
             if (k->independent[i] < 0)
                 return fail(c, ie, TLBF_EINVAL,
                             "constraint '%s': independent coordinate '%s' not found", nm,
@@ -1795,7 +1771,7 @@ static int coordinate_ref(osim_ctx *c, xmlNodePtr at, const char *ref, int *q)
 {
     const char *nm = strrchr(ref, '/');
     nm = nm ? nm + 1 : ref;
-    *q = find_coord(c->d, nm);
+    *q = tlbf_model_find_coordinate(c->d, nm);
     if (*q < 0)
         return fail(c, at, TLBF_EINVAL, "<%s>: coordinate '%s' not found", tag(at), ref);
     return 0;
@@ -1810,7 +1786,7 @@ static int point_frame(osim_ctx *c, xmlNodePtr pe, int *body, tlbf_frame_desc *f
     if ((rc = get_string(c, pe, "body", ref, sizeof ref, &found)))
         return rc;
     if (found) {
-        *body = find_body(c->d, ref);
+        *body = tlbf_model_find_body(c->d, ref);
         if (*body < 0)
             return fail(c, child(pe, "body"), TLBF_EINVAL, "%s: body '%s' not found", tag(pe),
                         ref);
@@ -1960,7 +1936,7 @@ static int read_path(osim_ctx *c, xmlNodePtr gp, tlbf_muscle_desc *m)
             int found = 0;
             if ((rc = get_string(c, we, "wrap_object", on, sizeof on, &found)))
                 return rc;
-            w->wrap_object = find_wrap(c->d, on);
+            w->wrap_object = tlbf_model_find_wrap_object(c->d, on);
             if (w->wrap_object < 0)
                 return fail(c, we, TLBF_EINVAL, "muscle '%s': wrap object '%s' not found",
                             m->name, on);
@@ -2080,9 +2056,8 @@ static int read_muscle(osim_ctx *c, xmlNodePtr me, xmlNodePtr gp)
         return add_note(c, "disabled-muscle", me, "disabled %s '%s' not imported", tag(me), nm);
     }
     use(me);
-    for (int i = 0; i < d->n_muscles; ++i)
-        if (!strcmp(d->muscles[i].name, nm))
-            return fail(c, me, TLBF_EINVAL, "muscle name '%s' is used twice", nm);
+    if (tlbf_model_find_muscle(d, nm) >= 0)
+        return fail(c, me, TLBF_EINVAL, "muscle name '%s' is used twice", nm);
     if (grow((void **)&d->muscles, &c->cap_muscles, d->n_muscles,
              sizeof *d->muscles))
         return oom(c);
