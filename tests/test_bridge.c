@@ -17,15 +17,6 @@
 
 #define NMAX 13
 
-static double max_abs(const double *v, int n)
-{
-    double m = 0;
-    for (int i = 0; i < n; ++i)
-        if (fabs(v[i]) > m || isnan(v[i]))
-            m = fabs(v[i]);
-    return m;
-}
-
 /* ------------------------------------------------------------ KKT check */
 
 static void test_kkt_matches_forward_dynamics(void **state)
@@ -47,7 +38,7 @@ static void test_kkt_matches_forward_dynamics(void **state)
         for (int i = 0; i < n; ++i)
             tau[i] = bm_rand(&seed, -5, 5);
         assert_int_equal(tlbf_sb_constraint_errors(m, s, phi, &err), 0);
-        assert_true(max_abs(phi, nc) < 1e-13);
+        assert_true(bm_max_abs(phi, nc) < 1e-13);
         assert_int_equal(tlbf_sb_mass_matrix(m, s, M, &err), 0);
         assert_int_equal(tlbf_sb_coriolis(m, s, b, &err), 0);
         assert_int_equal(tlbf_sb_gravity(m, s, g, &err), 0);
@@ -101,10 +92,10 @@ static void test_gravity_compensation(void **state)
     double zero[NMAX] = {0}, g[NMAX], udot[NMAX];
     assert_int_equal(tlbf_sb_set_u(m, s, zero, &err), 0);
     assert_int_equal(tlbf_sb_gravity(m, s, g, &err), 0);
-    assert_true(max_abs(g, 13) > 0.1);
+    assert_true(bm_max_abs(g, 13) > 0.1);
     assert_int_equal(tlbf_sb_forward_dynamics(m, s, g, udot, NULL, &err), 0);
-    print_message("tau = g holds the chain: |udot| = %.3g\n", max_abs(udot, 13));
-    assert_true(max_abs(udot, 13) < 1e-10);
+    print_message("tau = g holds the chain: |udot| = %.3g\n", bm_max_abs(udot, 13));
+    assert_true(bm_max_abs(udot, 13) < 1e-10);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
@@ -547,7 +538,7 @@ static void test_state_lifecycle(void **state)
     double q[NMAX], u[NMAX], q2[NMAX], u2[NMAX];
     tlbf_sb_get_q(m, s, q);
     tlbf_sb_get_u(m, s, u);
-    assert_true(max_abs(q, 13) == 0 && max_abs(u, 13) == 0);
+    assert_true(bm_max_abs(q, 13) == 0 && bm_max_abs(u, 13) == 0);
     assert_true(tlbf_sb_get_time(m, s) == 0);
     unsigned long long seed = 8;
     assert_int_equal(bm_random_state(m, s, &seed, &err), 0);
@@ -563,7 +554,7 @@ static void test_state_lifecycle(void **state)
     /* project_couplings moved only the dependents: q0 is as drawn */
     double phi[5];
     assert_int_equal(tlbf_sb_constraint_errors(m, c, phi, &err), 0);
-    assert_true(max_abs(phi, 5) < 1e-14);
+    assert_true(bm_max_abs(phi, 5) < 1e-14);
     tlbf_sb_state_free(c);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);

@@ -202,6 +202,28 @@ static inline int bm_build_chain13(int ncoupling, tlbf_sb_model **model, tlbf_er
     return bm_build_chain13_ex(ncoupling, 0, model, err);
 }
 
+/* max |v[i]|, NaN if any entry is NaN (so a NaN never passes a bound). */
+static inline double bm_max_abs(const double *v, int n)
+{
+    double m = 0;
+    for (int i = 0; i < n; ++i)
+        if (fabs(v[i]) > m || isnan(v[i]))
+            m = fabs(v[i]);
+    return m;
+}
+
+/* max |a[i] - b[i]|, NaN if any difference is NaN. */
+static inline double bm_max_abs_diff(const double *a, const double *b, int n)
+{
+    double m = 0;
+    for (int i = 0; i < n; ++i) {
+        const double d = fabs(a[i] - b[i]);
+        if (d > m || isnan(d))
+            m = d;
+    }
+    return m;
+}
+
 /* Uniform random number in [lo, hi) from a caller-held LCG seed (the tests
  * must be reproducible; rand() is shared global state). */
 static inline double bm_rand(unsigned long long *seed, double lo, double hi)

@@ -238,7 +238,7 @@ static void test_coupled_chain_keeps_couplings(void **state)
     tlbf_sb_integrator_options opt = {1e-8, 1e-10, 0};
     tlbf_sb_integrator *it = NULL;
     assert_int_equal(tlbf_sb_integrator_create(m, s, &opt, pd_force, &p, &it, &err), 0);
-    double worst_p = 0, worst_v = 0, moved = 0, q0[NMAX], q[NMAX];
+    double worst_p = 0, worst_v = 0, q0[NMAX], q[NMAX];
     tlbf_sb_get_q(m, s, q0);
     for (int k = 1; k <= 50; ++k) {
         assert_int_equal(tlbf_sb_integrator_step_to(it, 0.02 * k, &err), 0);
@@ -257,9 +257,7 @@ static void test_coupled_chain_keeps_couplings(void **state)
         }
     }
     tlbf_sb_get_q(m, s, q);
-    for (int i = 0; i < n; ++i)
-        if (fabs(q[i] - q0[i]) > moved)
-            moved = fabs(q[i] - q0[i]);
+    const double moved = bm_max_abs_diff(q, q0, n);
     long steps, evals;
     tlbf_sb_integrator_stats(it, &steps, &evals);
     print_message("coupled chain, 1 s: max |phi| %.3g, max |Phi u| %.3g, max |q - q0| %.3g, "
@@ -294,10 +292,7 @@ static void test_gravity_compensation_holds_still(void **state)
     assert_int_equal(tlbf_sb_integrator_create(m, s, &opt, pd_force, &p, &it, &err), 0);
     assert_int_equal(tlbf_sb_integrator_step_to(it, 1.0, &err), 0);
     tlbf_sb_get_q(m, s, q);
-    double moved = 0;
-    for (int i = 0; i < n; ++i)
-        if (fabs(q[i] - q0[i]) > moved)
-            moved = fabs(q[i] - q0[i]);
+    const double moved = bm_max_abs_diff(q, q0, n);
     print_message("gravity-compensated coupled chain after 1 s: max |q - q0| %.3g\n", moved);
     assert_true(moved < 1e-9);
     tlbf_sb_integrator_free(it);
@@ -321,17 +316,14 @@ static void test_integrator_start_projects_dependents(void **state)
         q[i] = bm_rand(&seed, -0.8, 0.8);
     assert_int_equal(tlbf_sb_set_q(m, s, q, &err), 0);
     assert_int_equal(tlbf_sb_constraint_errors(m, s, phi, &err), 0);
-    double before = 0;
-    for (int r = 0; r < 5; ++r)
-        before = fmax(before, fabs(phi[r]));
+    const double before = bm_max_abs(phi, 5);
     tlbf_sb_integrator_options opt = {1e-8, 1e-10, 0};
     tlbf_sb_integrator *it = NULL;
     assert_int_equal(tlbf_sb_integrator_create(m, s, &opt, NULL, NULL, &it, &err), 0);
     tlbf_sb_get_q(m, s, q1);
     assert_int_equal(tlbf_sb_constraint_errors(m, s, phi, &err), 0);
-    double after = 0, moved = 0;
-    for (int r = 0; r < 5; ++r)
-        after = fmax(after, fabs(phi[r]));
+    const double after = bm_max_abs(phi, 5);
+    double moved = 0;
     const int indep[8] = {0, 1, 2, 4, 6, 7, 8, 10};
     for (int k = 0; k < 8; ++k)
         moved = fmax(moved, fabs(q1[indep[k]] - q[indep[k]]));
