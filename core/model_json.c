@@ -1505,6 +1505,25 @@ static json_t *function(wr *w, const tlbf_function *f, int n_args, const char *w
     return o;
 }
 
+/* A new array as member `key` of obj. */
+static json_t *member_array(wr *w, json_t *obj, const char *key)
+{
+    json_t *arr = json_array();
+    put(w, obj, key, arr);
+    return arr;
+}
+
+/* A new object appended to arr for element i of the model's `key` array,
+ * with `what` naming it in messages ("joints[2] 'elbow'"). */
+static json_t *add_element(wr *w, json_t *arr, const char *key, int i, const char *name, char *what,
+                           size_t size)
+{
+    snprintf(what, size, "%s[%d] '%.200s'", key, i, name ? name : "");
+    json_t *o = json_object();
+    append(w, arr, o);
+    return o;
+}
+
 static json_t *write_model(wr *w)
 {
     const tlbf_model_desc *d = w->d;
@@ -1526,26 +1545,20 @@ static json_t *write_model(wr *w)
         put(w, meta, key, str(w, d->metadata_values[i]));
     }
 
-    json_t *bodies = json_array();
-    put(w, root, "bodies", bodies);
+    json_t *bodies = member_array(w, root, "bodies");
     for (int i = 1; w->rc == TLBF_OK && i < d->n_bodies; ++i) {
         const tlbf_body_desc *b = &d->bodies[i];
-        snprintf(what, sizeof what, "bodies[%d] '%.200s'", i, b->name ? b->name : "");
-        json_t *o = json_object();
-        append(w, bodies, o);
+        json_t *o = add_element(w, bodies, "bodies", i, b->name, what, sizeof what);
         put(w, o, "name", str(w, b->name));
         put(w, o, "mass", num(w, b->mass, what));
         put(w, o, "mass_center", nums(w, b->mass_center, 3, what));
         put(w, o, "inertia", nums(w, b->inertia, 6, what));
     }
 
-    json_t *coords = json_array();
-    put(w, root, "coordinates", coords);
+    json_t *coords = member_array(w, root, "coordinates");
     for (int i = 0; w->rc == TLBF_OK && i < d->n_coords; ++i) {
         const tlbf_coordinate_desc *c = &d->coords[i];
-        snprintf(what, sizeof what, "coordinates[%d] '%.200s'", i, c->name ? c->name : "");
-        json_t *o = json_object();
-        append(w, coords, o);
+        json_t *o = add_element(w, coords, "coordinates", i, c->name, what, sizeof what);
         put(w, o, "name", str(w, c->name));
         if ((int)c->motion < 0 || c->motion > TLBF_MOTION_COUPLED)
             return json_decref(root), wfail(w, TLBF_EINVAL, "%s: unknown motion %d", what, (int)c->motion);
@@ -1557,17 +1570,14 @@ static json_t *write_model(wr *w)
         put(w, o, "clamped", json_boolean(c->clamped));
     }
 
-    json_t *joints = json_array();
-    put(w, root, "joints", joints);
+    json_t *joints = member_array(w, root, "joints");
     for (int i = 0; w->rc == TLBF_OK && i < d->n_joints; ++i) {
         const tlbf_joint_desc *j = &d->joints[i];
-        snprintf(what, sizeof what, "joints[%d] '%.200s'", i, j->name ? j->name : "");
+        json_t *o = add_element(w, joints, "joints", i, j->name, what, sizeof what);
         if ((int)j->type < 0 || j->type >= TLBF_JOINT_TYPE_COUNT)
             return json_decref(root), wfail(w, TLBF_EINVAL, "%s: unknown joint type %d", what, (int)j->type);
         if (j->n_coords < 0 || j->n_coords > 6)
             return json_decref(root), wfail(w, TLBF_EINVAL, "%s: %d coordinates", what, j->n_coords);
-        json_t *o = json_object();
-        append(w, joints, o);
         put(w, o, "name", str(w, j->name));
         put(w, o, "type", str(w, joint_names[j->type]));
         put(w, o, "parent", str(w, body_name(w, j->parent, what)));
@@ -1577,8 +1587,7 @@ static json_t *write_model(wr *w)
         put(w, o, "coordinates", coord_list(w, j->coords, j->n_coords, what));
         if (j->type != TLBF_JOINT_CUSTOM)
             continue;
-        json_t *axes = json_array();
-        put(w, o, "axes", axes);
+        json_t *axes = member_array(w, o, "axes");
         for (int s = 0; w->rc == TLBF_OK && s < 6; ++s) {
             const tlbf_axis_desc *ax = &j->axes[s];
             if (ax->n_coords < 0 || ax->n_coords > 6)
@@ -1592,15 +1601,12 @@ static json_t *write_model(wr *w)
         }
     }
 
-    json_t *couplings = json_array();
-    put(w, root, "couplings", couplings);
+    json_t *couplings = member_array(w, root, "couplings");
     for (int i = 0; w->rc == TLBF_OK && i < d->n_couplings; ++i) {
         const tlbf_coupling_desc *c = &d->couplings[i];
-        snprintf(what, sizeof what, "couplings[%d] '%.200s'", i, c->name ? c->name : "");
+        json_t *o = add_element(w, couplings, "couplings", i, c->name, what, sizeof what);
         if (c->n_independent < 0 || c->n_independent > 6)
             return json_decref(root), wfail(w, TLBF_EINVAL, "%s: %d independents", what, c->n_independent);
-        json_t *o = json_object();
-        append(w, couplings, o);
         put(w, o, "name", str(w, c->name));
         put(w, o, "dependent", str(w, coord_name(w, c->dependent, what)));
         put(w, o, "independent", coord_list(w, c->independent, c->n_independent, what));
@@ -1608,15 +1614,12 @@ static json_t *write_model(wr *w)
         put(w, o, "active", json_boolean(c->active));
     }
 
-    json_t *wraps = json_array();
-    put(w, root, "wrap_objects", wraps);
+    json_t *wraps = member_array(w, root, "wrap_objects");
     for (int i = 0; w->rc == TLBF_OK && i < d->n_wrap_objects; ++i) {
         const tlbf_wrap_object_desc *o_ = &d->wrap_objects[i];
-        snprintf(what, sizeof what, "wrap_objects[%d] '%.200s'", i, o_->name ? o_->name : "");
+        json_t *o = add_element(w, wraps, "wrap_objects", i, o_->name, what, sizeof what);
         if ((int)o_->type < 0 || o_->type > TLBF_WRAP_TORUS)
             return json_decref(root), wfail(w, TLBF_EINVAL, "%s: unknown type %d", what, (int)o_->type);
-        json_t *o = json_object();
-        append(w, wraps, o);
         put(w, o, "name", str(w, o_->name));
         put(w, o, "type", str(w, wrap_names[o_->type]));
         put(w, o, "body", str(w, body_name(w, o_->body, what)));
@@ -1641,13 +1644,10 @@ static json_t *write_model(wr *w)
         put(w, o, "active", json_boolean(o_->active));
     }
 
-    json_t *muscles = json_array();
-    put(w, root, "muscles", muscles);
+    json_t *muscles = member_array(w, root, "muscles");
     for (int i = 0; w->rc == TLBF_OK && i < d->n_muscles; ++i) {
         const tlbf_muscle_desc *m = &d->muscles[i];
-        snprintf(what, sizeof what, "muscles[%d] '%.200s'", i, m->name ? m->name : "");
-        json_t *o = json_object();
-        append(w, muscles, o);
+        json_t *o = add_element(w, muscles, "muscles", i, m->name, what, sizeof what);
         put(w, o, "name", str(w, m->name));
         put(w, o, "class", str(w, m->class_name));
         put(w, o, "max_isometric_force", num(w, m->max_isometric_force, what));
@@ -1662,8 +1662,7 @@ static json_t *write_model(wr *w)
                 return json_decref(root), wfail(w, TLBF_EINVAL, "%s: parameter '%s' twice", what, m->params[k].name);
             put(w, params, m->params[k].name, num(w, m->params[k].value, what));
         }
-        json_t *pts = json_array();
-        put(w, o, "path_points", pts);
+        json_t *pts = member_array(w, o, "path_points");
         for (int k = 0; w->rc == TLBF_OK && k < m->n_points; ++k) {
             const tlbf_path_point_desc *p = &m->points[k];
             if ((int)p->type < 0 || p->type > TLBF_POINT_MOVING)
@@ -1688,8 +1687,7 @@ static json_t *write_model(wr *w)
                 }
             }
         }
-        json_t *pw = json_array();
-        put(w, o, "path_wraps", pw);
+        json_t *pw = member_array(w, o, "path_wraps");
         for (int k = 0; w->rc == TLBF_OK && k < m->n_wraps; ++k) {
             const tlbf_path_wrap_desc *x = &m->wraps[k];
             if (x->wrap_object < 0 || x->wrap_object >= d->n_wrap_objects)
@@ -1698,20 +1696,16 @@ static json_t *write_model(wr *w)
             append(w, pw, wo);
             put(w, wo, "wrap_object", str(w, d->wrap_objects[x->wrap_object].name));
             put(w, wo, "method", str(w, x->method));
-            json_t *range = json_array();
-            put(w, wo, "range", range);
+            json_t *range = member_array(w, wo, "range");
             append(w, range, json_integer(x->range[0]));
             append(w, range, json_integer(x->range[1]));
         }
     }
 
-    json_t *meshes = json_array();
-    put(w, root, "meshes", meshes);
+    json_t *meshes = member_array(w, root, "meshes");
     for (int i = 0; w->rc == TLBF_OK && i < d->n_meshes; ++i) {
         const tlbf_mesh_desc *m = &d->meshes[i];
-        snprintf(what, sizeof what, "meshes[%d] '%.200s'", i, m->file ? m->file : "");
-        json_t *o = json_object();
-        append(w, meshes, o);
+        json_t *o = add_element(w, meshes, "meshes", i, m->file, what, sizeof what);
         put(w, o, "file", str(w, m->file));
         put(w, o, "body", str(w, body_name(w, m->frame_body, what)));
         put(w, o, "scale", nums(w, m->scale, 3, what));
