@@ -8,14 +8,20 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* "<prefix><message>\n" on stderr. */
+static void print_line(const char *prefix, const char *fmt, va_list ap)
+{
+    fputs(prefix, stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+}
+
 int tlbf_cli_error(const char *fmt, ...)
 {
     va_list ap;
-    fputs("tlbf: error: ", stderr);
     va_start(ap, fmt);
-    vfprintf(stderr, fmt, ap);
+    print_line("tlbf: error: ", fmt, ap);
     va_end(ap);
-    fputc('\n', stderr);
     return TLBF_EXIT_FAIL;
 }
 
@@ -28,11 +34,9 @@ int tlbf_cli_report(const tlbf_error *err)
 void tlbf_cli_note(const char *fmt, ...)
 {
     va_list ap;
-    fputs("tlbf: note: ", stderr);
     va_start(ap, fmt);
-    vfprintf(stderr, fmt, ap);
+    print_line("tlbf: note: ", fmt, ap);
     va_end(ap);
-    fputc('\n', stderr);
 }
 
 int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_options,
