@@ -53,22 +53,16 @@ static int is_scenario(const char *path)
     return yes;
 }
 
+/* The options of both branches, parsed once by tlbf_cmd_simulate. */
+enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPLOTS, NOPT };
+
 /* The closed-loop branch: task-level control scenarios (docs/control.md).
  * Options: --out DIR (required), --duration T, --accuracy A, --interval DT and
- * --variant NAME override the scenario's values; --no-plots skips the figures. */
-static int simulate_scenario(const char *path, int argc, char **argv)
+ * --variant NAME override the scenario's values; --no-plots skips the figures
+ * (--strict is for the model branch). */
+static int simulate_scenario(const char *path, const tlbf_cli_option *o)
 {
-    enum { S_OUT, S_DURATION, S_ACCURACY, S_INTERVAL, S_VARIANT, S_STRICT, S_NOPLOTS, S_N };
-    tlbf_cli_option o[S_N] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
-                              {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
-                              {"--variant", 1, NULL},  {"--strict", 0, NULL},
-                              {"--no-plots", 0, NULL}};
-    const char *pos[1];
-    int npos = 0, rc;
-    /* --help was answered by tlbf_cmd_simulate before it came here */
-    if (tlbf_cli_begin(argc, argv, o, S_N, pos, 0, 1, &npos, NULL, NULL, &rc))
-        return rc;
-    if (!o[S_OUT].value) {
+    if (!o[OUT].value) {
         tlbf_cli_error("simulate: %s is a control scenario: --out DIR (the results folder) is "
                        "required", path);
         return TLBF_EXIT_USAGE;
@@ -77,27 +71,27 @@ static int simulate_scenario(const char *path, int argc, char **argv)
     tlbf_error err = {0};
     if (tlbf_scenario_read(path, &sc, &err))
         return tlbf_cli_report(&err);
-    tlbf_scenario_options so = {o[S_OUT].value, o[S_NOPLOTS].value != NULL, 0.0};
+    tlbf_scenario_options so = {o[OUT].value, o[NOPLOTS].value != NULL, 0.0};
     double v = 0;
     int usage = 0;
-    if (o[S_DURATION].value && (tlbf_cli_double("--duration", o[S_DURATION].value, &so.duration) || !(so.duration > 0)))
+    if (o[DURATION].value && (tlbf_cli_double("--duration", o[DURATION].value, &so.duration) || !(so.duration > 0)))
         usage = 1;
-    if (!usage && o[S_ACCURACY].value) {
-        if (tlbf_cli_double("--accuracy", o[S_ACCURACY].value, &v) || !(v > 0 && v < 1))
+    if (!usage && o[ACCURACY].value) {
+        if (tlbf_cli_double("--accuracy", o[ACCURACY].value, &v) || !(v > 0 && v < 1))
             usage = 1;
         else
             sc.integrator.accuracy = v;
     }
-    if (!usage && o[S_INTERVAL].value) {
-        if (tlbf_cli_double("--interval", o[S_INTERVAL].value, &v) || !(v > 0))
+    if (!usage && o[INTERVAL].value) {
+        if (tlbf_cli_double("--interval", o[INTERVAL].value, &v) || !(v > 0))
             usage = 1;
         else
             sc.output_interval = v;
     }
-    if (!usage && o[S_VARIANT].value) {
-        char *name = malloc(strlen(o[S_VARIANT].value) + 1);
+    if (!usage && o[VARIANT].value) {
+        char *name = malloc(strlen(o[VARIANT].value) + 1);
         if (name) {
-            strcpy(name, o[S_VARIANT].value);
+            strcpy(name, o[VARIANT].value);
             for (int i = 0; i < sc.n_variants; ++i)
                 free(sc.variants[i]);
             sc.variants[0] = name;
@@ -110,7 +104,7 @@ static int simulate_scenario(const char *path, int argc, char **argv)
         return TLBF_EXIT_USAGE;
     }
     tlbf_scenario_result res;
-    rc = tlbf_scenario_run(&sc, &so, &res, &err);
+    int rc = tlbf_scenario_run(&sc, &so, &res, &err);
     if (res.n_variants > 0 && res.v && res.v[0].n_samples > 0) {
         printf("scenario %s (%s): %g s, integrator accuracy %g, control %s\n", sc.name, path,
                so.duration > 0 ? so.duration : sc.duration, sc.integrator.accuracy,
@@ -241,7 +235,6 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
 
 int tlbf_cmd_simulate(int argc, char **argv)
 {
-    enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPLOTS, NOPT };
     tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
                                {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
                                {"--variant", 1, NULL},  {"--strict", 0, NULL},
@@ -252,7 +245,7 @@ int tlbf_cmd_simulate(int argc, char **argv)
                        "simulate: expected one MODEL argument (see 'tlbf simulate --help')", &rc))
         return rc;
     if (is_scenario(pos[0]))
-        return simulate_scenario(pos[0], argc, argv);
+        return simulate_scenario(pos[0], o);
 
     sim_options so = {1.0, 1e-8, 0.01, o[OUT].value};
     if ((o[DURATION].value && tlbf_cli_double("--duration", o[DURATION].value, &so.duration)) ||
