@@ -14,6 +14,7 @@
 
 #include "cli.h"
 #include "system_cli.h"
+#include "tlbf_qp.h"
 #include "tlbf_scenario.h"
 
 /* Everything a step needs; steps add their entries to `summary` (an array)
@@ -300,6 +301,78 @@ static int step_fig7(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* The activation-QP comparison at the issue's reference size (50 muscles,
+ * 7 equalities): accuracy is the pass criterion, times are printed as
+ * ratios measured in this run (speed is a benchmark, never a test). */
+static int step_qp(tlbf_demo_ctx *ctx)
+{
+    static const int muscles[] = {50}, equalities[] = {7};
+    char out[4200];
+    tlbf_qp_bench_config c;
+    tlbf_qp_bench_config_default(&c);
+    c.muscles = muscles;
+    c.n_muscles = 1;
+    c.equalities = equalities;
+    c.n_equalities = 1;
+    c.instances = 100;
+    c.ipopt_instances = 10;
+    c.out_dir = NULL;
+    c.write_plot = 0;
+    if (ctx->out_dir) {
+        snprintf(out, sizeof out, "%s/qp", ctx->out_dir);
+        if (mkdir(out, 0777) != 0 && errno != EEXIST) {
+            tlbf_cli_error("demo: cannot create %s", out);
+            ++ctx->failures;
+            return 0;
+        }
+        c.out_dir = out;
+    }
+    tlbf_qp_bench_row *rows = NULL;
+    int nr = 0, ok = 1;
+    tlbf_error err = {0};
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("qp"));
+    if (tlbf_qp_bench_run(&c, &rows, &nr, &err)) {
+        tlbf_cli_report(&err);
+        json_object_set_new(e, "message", json_string(err.message));
+        ok = 0;
+    } else {
+        printf("%-17s %9s %10s %11s %10s %10s\n", "solver (50 x 7)", "success", "worst gap",
+               "median us", "time/ipopt", "time/ref");
+        json_t *rs = json_array();
+        for (int k = 0; k < nr; ++k) {
+            const tlbf_qp_bench_row *r = &rows[k];
+            printf("%-17s %4d/%-4d %10.1e %11.1f %10.4f %10.2f\n", r->label, r->n_success,
+                   r->n_feasible, r->worst_gap, r->median_time_us, r->ratio_to_ipopt,
+                   r->ratio_to_reference);
+            /* the default solver and the reference must be exact (issue 4: 99%) and
+             * every solver must recognise the infeasible instances */
+            if (r->solver == TLBF_QP_SPHERE || r->solver == TLBF_QP_ACTIVE_SET)
+                ok &= r->success_rate >= 0.99;
+            ok &= r->n_infeasible_ok == r->n_infeasible;
+            json_t *o = json_object();
+            json_object_set_new(o, "solver", json_string(r->label));
+            json_object_set_new(o, "success_rate", json_real(r->success_rate));
+            json_object_set_new(o, "median_time_us", json_real(r->median_time_us));
+            json_object_set_new(o, "ratio_to_ipopt", json_real(r->ratio_to_ipopt));
+            json_object_set_new(o, "ratio_to_reference", json_real(r->ratio_to_reference));
+            json_array_append_new(rs, o);
+        }
+        json_object_set_new(e, "solvers", rs);
+        if (ctx->out_dir)
+            printf("tables: %s/qpbench.{csv,json,md}; all sizes: tlbf qpbench --out DIR\n", out);
+    }
+    free(rows);
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    fflush(stdout);
+    return 0;
+}
+
 /* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
  * above and append a row here. */
 static const tlbf_demo_step demo_steps[] = {
@@ -309,6 +382,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_reference_models},
     {"fig7", "Fig. 7: humeral pointing on the constrained and simple shoulders (docs/control.md)",
      step_fig7},
+    {"qp", "activation QPs: sphere method vs Ipopt vs the active-set reference (docs/qp.md)",
+     step_qp},
 };
 
 /* ----------------------------------------------------------------- main */

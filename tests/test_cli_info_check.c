@@ -391,7 +391,8 @@ static void test_reference_models(void **state)
 
 /* `tlbf demo` on a private source tree (TLBF_SOURCE_DIR): a good model passes,
  * a broken one fails the demo (exit 1), an absent reference folder is
- * reported as skipped; demo_summary.json says so per model. */
+ * reported as skipped, the QP step passes; demo_summary.json says so per
+ * model and step. */
 static void test_demo(void **state)
 {
     (void)state;
@@ -407,7 +408,10 @@ static void test_demo(void **state)
     if (rc)
         fail_msg("demo exit %d\n%s", rc, out);
     assert_non_null(strstr(out, "reference models SKIPPED"));
-    assert_non_null(strstr(out, "1 passed, 0 failed, 1 skipped"));
+    /* the model passes, the reference folder is skipped, and the QP step
+     * (independent of the source tree) passes its accuracy criteria */
+    assert_non_null(strstr(out, "2 passed, 0 failed, 1 skipped"));
+    assert_non_null(strstr(out, "#### step qp"));
     free(out);
     char sum[4300];
     snprintf(sum, sizeof sum, "%s/out/demo_summary.json", dir);
@@ -418,6 +422,10 @@ static void test_demo(void **state)
     assert_string_equal(json_string_value(json_object_get(m0, "status")), "passed");
     assert_int_equal((int)num(m0, "dof"), 2);
     assert_true(num(json_object_get(m0, "check"), "kkt_residual_max") <= 1e-10);
+    json_t *models = json_object_get(j, "models");
+    json_t *qp = json_array_get(models, json_array_size(models) - 1);
+    assert_string_equal(json_string_value(json_object_get(qp, "step")), "qp");
+    assert_string_equal(json_string_value(json_object_get(qp, "status")), "passed");
     json_decref(j);
     /* a broken shipped model fails the demo, naming the file */
     snprintf(cmd, sizeof cmd, "printf '{ \"bodies\": [' > '%s/models/broken.json'", dir);
