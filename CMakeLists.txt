@@ -3,7 +3,7 @@ project(tlbf VERSION 0.1 LANGUAGES C CXX)
 
 # One build: a static library per module, the `tlbf` program, tests (cmocka
 # under ctest) and benchmarks. Dependencies are Debian 12 packages only;
-# scripts/setup.sh installs them.
+# scripts/run.sh installs them.
 
 set(CMAKE_C_STANDARD 17)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -51,10 +51,9 @@ function(tlbf_c_target t)
                                       $<$<COMPILE_LANGUAGE:CXX>:${TLBF_WARNINGS}>)
 endfunction()
 
-# --- tlbf_base: errors, functions, small helpers (every module links it)
-file(GLOB TLBF_BASE_SOURCES CONFIGURE_DEPENDS core/tlbf_base.c core/tlbf_function.c)
-add_library(tlbf_base STATIC ${TLBF_BASE_SOURCES})
-target_include_directories(tlbf_base PUBLIC core)
+# --- core/base: errors, notes, functions, small helpers (every module links it)
+add_library(tlbf_base STATIC core/base/base.c core/base/function.c)
+target_include_directories(tlbf_base PUBLIC core/base)
 # GSL without its reference CBLAS (gsl.pc adds -lgslcblas): OpenBLAS provides
 # cblas_*, and libgslcblas first in the load order would shadow it.
 find_library(TLBF_GSL_LIBRARY gsl REQUIRED)
@@ -64,7 +63,7 @@ tlbf_c_target(tlbf_base)
 
 # --- simbody_bridge: C++17 behind a C header
 file(GLOB TLBF_BRIDGE_SOURCES CONFIGURE_DEPENDS simbody_bridge/*.cpp)
-add_library(tlbf_simbody STATIC ${TLBF_BRIDGE_SOURCES} core/tlbf_base.h)
+add_library(tlbf_simbody STATIC ${TLBF_BRIDGE_SOURCES})
 target_include_directories(tlbf_simbody PUBLIC simbody_bridge)
 target_link_libraries(tlbf_simbody PUBLIC tlbf_base PRIVATE SimTKsimbody SimTKmath SimTKcommon)
 tlbf_c_target(tlbf_simbody)
@@ -87,21 +86,41 @@ if(TARGET tlbf_meshes)
   target_link_libraries(tlbf_meshes PUBLIC PkgConfig::ASSIMP)
 endif()
 
-# --- core: model description, readers, linear algebra, control, QP, drivers
-file(GLOB TLBF_CORE_SOURCES CONFIGURE_DEPENDS core/*.c)
-list(REMOVE_ITEM TLBF_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/core/tlbf_base.c
-                                   ${CMAKE_CURRENT_SOURCE_DIR}/core/tlbf_function.c)
-add_library(tlbf_core STATIC ${TLBF_CORE_SOURCES})
-target_include_directories(tlbf_core PUBLIC core)
-target_link_libraries(tlbf_core PUBLIC tlbf_base tlbf_simbody ${TLBF_OPTIONAL_MODULES}
-  PkgConfig::IPOPT PkgConfig::JANSSON PkgConfig::LIBXML2 PkgConfig::LAPACKE
-  PkgConfig::OPENBLAS PkgConfig::PLPLOT m)
-tlbf_c_target(tlbf_core)
+# --- core submodules: one folder, one public header, one static library each.
+# The arrows point one way (docs/architecture.md):
+#   model, io, qp -> base;  dynamics -> model, io, simbody;  control -> dynamics
+function(tlbf_core_module name)
+  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  file(GLOB _src CONFIGURE_DEPENDS core/${name}/*.c)
+  add_library(tlbf_${name} STATIC ${_src})
+  target_include_directories(tlbf_${name} PUBLIC core/${name})
+  target_link_libraries(tlbf_${name} PUBLIC tlbf_base ${M_DEPS})
+  tlbf_c_target(tlbf_${name})
+endfunction()
+tlbf_core_module(model DEPS PkgConfig::JANSSON PkgConfig::LIBXML2)
+tlbf_core_module(io DEPS PkgConfig::PLPLOT)
+tlbf_core_module(qp DEPS PkgConfig::IPOPT PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::JANSSON ${CMAKE_DL_LIBS})
+tlbf_core_module(dynamics DEPS tlbf_model tlbf_io tlbf_simbody ${TLBF_OPTIONAL_MODULES}
+  PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::GSL)
+tlbf_core_module(control DEPS tlbf_dynamics tlbf_io PkgConfig::JANSSON
+  PkgConfig::LAPACKE PkgConfig::OPENBLAS)
+
+# tlbf_core: everything of core/, for the program, tests and benchmarks.
+add_library(tlbf_core INTERFACE)
+target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_dynamics tlbf_qp tlbf_io
+  tlbf_model tlbf_simbody tlbf_base)
+
+# --- the QP benchmark runner and instance generator (benchmarks/qp), used by
+# `tlbf qpbench`, `tlbf demo` and build/bench_qp.
+add_library(tlbf_qpbench STATIC benchmarks/qp/qp_bench.c)
+target_include_directories(tlbf_qpbench PUBLIC benchmarks/qp)
+target_link_libraries(tlbf_qpbench PUBLIC tlbf_qp tlbf_io)
+tlbf_c_target(tlbf_qpbench)
 
 # --- the tlbf program
 file(GLOB TLBF_CLI_SOURCES CONFIGURE_DEPENDS cli/*.c)
 add_executable(tlbf ${TLBF_CLI_SOURCES})
-target_link_libraries(tlbf PRIVATE tlbf_core)
+target_link_libraries(tlbf PRIVATE tlbf_core tlbf_qpbench)
 tlbf_c_target(tlbf)
 target_compile_definitions(tlbf PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
@@ -118,7 +137,7 @@ foreach(src ${TLBF_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} tests/tlbf_test_util.c)
   target_include_directories(${name} PRIVATE tests)
-  target_link_libraries(${name} PRIVATE tlbf_core PkgConfig::CMOCKA)
+  target_link_libraries(${name} PRIVATE tlbf_core tlbf_qpbench PkgConfig::CMOCKA)
   if(src MATCHES "\\.cpp$")
     target_link_libraries(${name} PRIVATE SimTKsimbody SimTKmath SimTKcommon)
   endif()
@@ -136,10 +155,10 @@ file(GLOB TLBF_BENCH_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS benchmarks/*)
 foreach(dir ${TLBF_BENCH_DIRS})
   if(IS_DIRECTORY ${dir})
     get_filename_component(name ${dir} NAME)
-    file(GLOB _bsrc CONFIGURE_DEPENDS ${dir}/*.c ${dir}/*.cpp)
+    file(GLOB _bsrc CONFIGURE_DEPENDS ${dir}/bench_*.c ${dir}/bench_*.cpp)
     if(_bsrc)
       add_executable(bench_${name} ${_bsrc})
-      target_link_libraries(bench_${name} PRIVATE tlbf_core SimTKsimbody SimTKmath SimTKcommon)
+      target_link_libraries(bench_${name} PRIVATE tlbf_core tlbf_qpbench SimTKsimbody SimTKmath SimTKcommon)
       tlbf_c_target(bench_${name})
       target_compile_options(bench_${name} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-unused-parameter -Wno-deprecated-copy>)
       target_compile_definitions(bench_${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

@@ -1,4 +1,4 @@
-/* cmd_check.c - `tlbf check MODEL`: the dynamics self-check (core/tlbf_check.h):
+/* cmd_check.c - `tlbf check MODEL`: the dynamics self-check (core/dynamics/tlbf_dynamics.h):
  * KKT solve vs Simbody's forward dynamics, finite-difference Jacobians, energy
  * and constraint drift of an unactuated simulation. Exits 1 when a figure
  * exceeds its tolerance. */

@@ -14,8 +14,8 @@
 
 #include "cli.h"
 #include "system_cli.h"
-#include "tlbf_qp.h"
-#include "tlbf_scenario.h"
+#include "tlbf_qpbench.h"
+#include "tlbf_control.h"
 
 /* Everything a step needs; steps add their entries to `summary` (an array)
  * and count failures / skips. */

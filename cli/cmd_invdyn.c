@@ -1,10 +1,9 @@
 /* cmd_invdyn.c - `tlbf invdyn MODEL MOTION --out FILE.sto`: inverse dynamics
- * over a motion, as OpenSim's InverseDynamicsTool does it (tlbf_invdyn.h). */
+ * over a motion, as OpenSim's InverseDynamicsTool does it (tlbf_dynamics.h). */
 #include "cli.h"
-#include "tlbf_invdyn.h"
+#include "tlbf_dynamics.h"
 #include "tlbf_model.h"
-#include "tlbf_sto.h"
-#include "tlbf_system.h"
+#include "tlbf_io.h"
 
 #include <math.h>
 #include <stdio.h>

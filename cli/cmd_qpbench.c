@@ -1,7 +1,7 @@
 /* cmd_qpbench.c - `tlbf qpbench`: accuracy and speed of the QP solvers on
  * generated effort QPs (static-optimization shape), all solvers in one run. */
 #include "cli.h"
-#include "tlbf_qp.h"
+#include "tlbf_qpbench.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -13,8 +13,8 @@
 
 #include "cli.h"
 #include "system_cli.h"
-#include "tlbf_scenario.h"
-#include "tlbf_sto.h"
+#include "tlbf_control.h"
+#include "tlbf_io.h"
 
 static void help(void)
 {

@@ -7,9 +7,8 @@
 #include <jansson.h>
 #include <stdio.h>
 
-#include "tlbf_check.h"
+#include "tlbf_dynamics.h"
 #include "tlbf_model.h"
-#include "tlbf_system.h"
 
 /* Read MODEL (.osim or native .json; `variant` may be NULL) with
  * tlbf_model_read, printing its notes as "tlbf: note: ..." (unless quiet).

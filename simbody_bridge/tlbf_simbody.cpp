@@ -234,7 +234,7 @@ int copy_function(const tlbf_function *src, FnPtr &out, const char *what, tlbf_e
     return TLBF_OK;
 }
 
-/* A SimTK::Function evaluated by tlbf's own evaluator (core/tlbf_function.c),
+/* A SimTK::Function evaluated by tlbf's own evaluator (core/base/function.c),
  * so that the bridge and the C side compute the same numbers. */
 class TlbfFunction : public SimTK::Function {
 public:

@@ -14,7 +14,7 @@
 #include <string.h>
 
 #include "tlbf_model.h"
-#include "tlbf_sto.h"
+#include "tlbf_io.h"
 
 static tlbf_error err;
 static char chain_path[4096];

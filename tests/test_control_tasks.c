@@ -1,4 +1,4 @@
-/* test_control_tasks.c - the task layer (core/control_task.c) on the shipped
+/* test_control_tasks.c - the task layer (core/control/control_task.c) on the shipped
  * shoulder: rotation helpers against closed forms; station and orientation
  * Jacobians and their biases against central finite differences of the
  * positions and rotations the system reports; and the control law on the real
@@ -7,7 +7,7 @@
 #include "tlbf_test_util.h"
 
 #include "tlbf_control.h"
-#include "tlbf_system.h"
+#include "tlbf_dynamics.h"
 
 #include <math.h>
 #include <stdio.h>

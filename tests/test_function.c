@@ -1,4 +1,4 @@
-/* test_function.c - the scalar function evaluator (core/tlbf_function.c).
+/* test_function.c - the scalar function evaluator (core/base/function.c).
  *
  * References: finite differences of the value (derivatives), the knots
  * themselves (interpolation), closed-form polynomials (FMM reproduces cubics;

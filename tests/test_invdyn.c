@@ -5,7 +5,7 @@
  * filtered and unfiltered, plus the bad-input paths. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_test_util.h"
-#include "tlbf_invdyn.h"
+#include "tlbf_dynamics.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -1,4 +1,4 @@
-/* test_osim.c - the OpenSim .osim reader (core/osim_reader.c) and
+/* test_osim.c - the OpenSim .osim reader (core/model/osim_reader.c) and
  * `tlbf convert`.
  *
  * References are independent of the reader: counts come from grep over the
@@ -10,7 +10,7 @@
 #include "tlbf_test_util.h"
 
 #include "tlbf_model.h"
-#include "tlbf_system.h"
+#include "tlbf_dynamics.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -4,7 +4,7 @@
  * degenerate columns, warm starts, the literal variant and the reserve
  * fallback. */
 #include "tlbf_test_util.h"
-#include "tlbf_qp.h"
+#include "tlbf_qpbench.h"
 
 #include <math.h>
 #include <stdio.h>

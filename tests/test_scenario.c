@@ -19,9 +19,8 @@
 #include "tlbf_test_util.h"
 
 #include "tlbf_control.h"
-#include "tlbf_scenario.h"
-#include "tlbf_sto.h"
-#include "tlbf_system.h"
+#include "tlbf_io.h"
+#include "tlbf_dynamics.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -8,7 +8,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_test_util.h"
 #include "tlbf_model.h"
-#include "tlbf_system.h"
+#include "tlbf_dynamics.h"
 
 #include <math.h>
 #include <stdio.h>

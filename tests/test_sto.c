@@ -3,7 +3,7 @@
  * a file left by a run that stopped early) and the error messages. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_test_util.h"
-#include "tlbf_sto.h"
+#include "tlbf_io.h"
 
 #include <math.h>
 #include <stdio.h>

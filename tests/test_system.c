@@ -1,4 +1,4 @@
-/* test_system.c - the compiled system (core/system.c) on small descriptions
+/* test_system.c - the compiled system (core/dynamics/system.c) on small descriptions
  * built in C, against closed forms and against equivalent direct builds:
  * coordinate permutation, locked coordinates, welds from locked custom
  * joints (OpenSim SpatialTransform composition vs Simbody's FunctionBased),
@@ -11,9 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "tlbf_check.h"
+#include "tlbf_dynamics.h"
 #include "tlbf_model.h"
-#include "tlbf_system.h"
 
 #define OK(call)                                                                                   \
     do {                                                                                           \

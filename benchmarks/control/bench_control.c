@@ -9,8 +9,7 @@
  * Prints a table and writes the numbers as JSON (bench_control.json by default). */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_control.h"
-#include "tlbf_scenario.h"
-#include "tlbf_system.h"
+#include "tlbf_dynamics.h"
 
 #include <cblas.h>
 #include <math.h>

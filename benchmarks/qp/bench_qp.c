@@ -2,7 +2,7 @@
  * tlbf_qp_bench_config_default (muscles 6, 20, 50, 100 x equalities 1, 3, 7,
  * 13, 200 instances each, Ipopt on the first 20), all solvers in one run.
  * Same engine as `tlbf qpbench`; usage: bench_qp [OUT_DIR] (default ./qpbench). */
-#include "tlbf_qp.h"
+#include "tlbf_qpbench.h"
 
 #include <stdio.h>
 #include <stdlib.h>

@@ -13,7 +13,7 @@
 #include <time.h>
 
 #include "tlbf_model.h"
-#include "tlbf_system.h"
+#include "tlbf_dynamics.h"
 
 static double now(void)
 {

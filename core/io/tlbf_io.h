@@ -1,9 +1,7 @@
-/* tlbf_sto.h - OpenSim storage files (.sto, .mot): read both header
- * generations (version=1 with endheader; the older "name / nRows= /
- * nColumns=" form), write OpenSim 4's layout. Time is always the first
- * column. Angles stay as the file has them: in_degrees says which. */
-#ifndef TLBF_STO_H
-#define TLBF_STO_H
+/* tlbf_io.h - the file and figure writers and readers every tool shares:
+ * OpenSim storage files (.sto/.mot) and line plots (SVG + PNG). */
+#ifndef TLBF_IO_H
+#define TLBF_IO_H
 
 #include <stdio.h>
 #include "tlbf_base.h"
@@ -11,6 +9,15 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* ================================================================== */
+/* storage files (.sto, .mot) */
+/* ================================================================== */
+
+/* OpenSim storage files (.sto, .mot): read both header
+ * generations (version=1 with endheader; the older "name / nRows= /
+ * nColumns=" form), write OpenSim 4's layout. Time is always the first
+ * column. Angles stay as the file has them: in_degrees says which. */
 
 typedef struct tlbf_table {
     char *name;         /* first header line */
@@ -48,6 +55,33 @@ int tlbf_sto_writer_open(tlbf_sto_writer *w, const char *path, const char *name,
                          const char *const *labels, int in_degrees, tlbf_error *err);
 int tlbf_sto_writer_row(tlbf_sto_writer *w, double time, const double *row, tlbf_error *err);
 int tlbf_sto_writer_close(tlbf_sto_writer *w, tlbf_error *err);
+
+/* ================================================================== */
+/* plots */
+/* ================================================================== */
+
+/* line plots through PLplot: stacked panels of x-y series
+ * with a legend, written as SVG (svg device) and PNG (pngcairo device).
+ * PLplot keeps global state: call from one thread at a time. */
+
+typedef struct tlbf_plot_series {
+    const double *x, *y;
+    int n;
+    const char *label;  /* legend text (NULL: no legend entry) */
+    int color;          /* 0..9 in tlbf's palette (black, blue, red, green, orange, ...) */
+    int style;          /* 1 solid, 2 dashed, 3 dotted, 4 dash-dot (PLplot line styles 1..8) */
+} tlbf_plot_series;
+
+typedef struct tlbf_plot_panel {
+    const char *title, *xlabel, *ylabel;
+    int n_series;
+    const tlbf_plot_series *series;
+} tlbf_plot_panel;
+
+/* Write base.svg and base.png (panels stacked top to bottom; width x height
+ * pixels, 0 for 900 x 420 per panel). */
+int tlbf_plot_write(const char *base, const char *title, int n_panels,
+                    const tlbf_plot_panel *panels, int width, int height, tlbf_error *err);
 
 #ifdef __cplusplus
 }

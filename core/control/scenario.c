@@ -1,5 +1,5 @@
 /* scenario.c - the closed-loop simulation driver of task-control scenarios
- * (tlbf_scenario.h, docs/control.md).
+ * (tlbf_control.h, docs/control.md).
  *
  * Every variant is prepared and checked before any simulation starts (model,
  * names, ranges, the rank of J Theta and the passive-joint solve at the
@@ -11,11 +11,10 @@
  * (from forward dynamics with that torque), and checks the closed-form error
  * response, S_p tau, the constraint errors and divergence. */
 #define _POSIX_C_SOURCE 200809L
-#include "tlbf_scenario.h"
+#include "tlbf_control.h"
 
-#include "tlbf_plot.h"
-#include "tlbf_sto.h"
-#include "tlbf_system.h"
+#include "tlbf_io.h"
+#include "tlbf_dynamics.h"
 
 #include <cblas.h>
 #include <errno.h>

@@ -1,8 +1,8 @@
-/* check.c - the dynamics self-check of a compiled system (tlbf_check.h).
+/* check.c - the dynamics self-check of a compiled system (tlbf_dynamics.h).
  * Random numbers: GSL's Mersenne twister, seeded by the caller. The KKT
  * system is solved with LAPACKE_dgesv; everything else is the system's own
  * queries. */
-#include "tlbf_check.h"
+#include "tlbf_dynamics.h"
 
 #include <gsl/gsl_rng.h>
 #include <lapacke.h>

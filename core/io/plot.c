@@ -1,5 +1,5 @@
 /* plot.c - line plots through PLplot (svg and pngcairo devices). */
-#include "tlbf_plot.h"
+#include "tlbf_io.h"
 
 #include <math.h>
 #include <plplot.h>

@@ -15,7 +15,7 @@
  *
  * The tokenizer is written by hand: it is a few lines, and no packaged
  * library reads this format. Numbers go through strtod. */
-#include "tlbf_sto.h"
+#include "tlbf_io.h"
 
 #include <errno.h>
 #include <math.h>

@@ -12,8 +12,8 @@
  * QPs from the shipped shoulder model along a motion are not generated yet:
  * the muscle module does not exist in this round (see docs/qp.md). */
 #define _POSIX_C_SOURCE 200809L
-#include "qp_internal.h"
-#include "tlbf_plot.h"
+#include "tlbf_io.h"
+#include "tlbf_qpbench.h"
 
 #include <errno.h>
 #include <gsl/gsl_randist.h>
@@ -23,6 +23,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+
+static void *bench_calloc(size_t count, size_t size, tlbf_error *err)
+{
+    void *p = calloc(count ? count : 1, size ? size : 1);
+    if (!p)
+        tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory (%zu x %zu bytes)", count, size);
+    return p;
+}
 #include <time.h>
 
 /* OpenBLAS (openblas-pthread cblas.h, which clashes with GSL's gsl_cblas.h here) */
@@ -56,7 +64,7 @@ int tlbf_qp_effort_generate(tlbf_qp_effort *e, int r, int k, tlbf_qp_family fami
         return tlbf_error_set(err, TLBF_EINVAL, "qp generator: bad size %d muscles x %d dofs or family %d",
                               r, k, (int)family);
     size_t total = (size_t)k * r + (size_t)k + 2 * (size_t)r + (size_t)r;
-    e->storage = qp_calloc(total, sizeof(double), err);
+    e->storage = bench_calloc(total, sizeof(double), err);
     if (!e->storage)
         return TLBF_ENOMEM;
     double *Bt = e->storage, *tau = Bt + (size_t)k * r, *lb = tau + k, *ub = lb + r,
@@ -368,11 +376,11 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
                       tlbf_error *err)
 {
     int np = c->n_equalities;
-    tlbf_plot_panel *panels = qp_calloc((size_t)np, sizeof *panels, err);
-    tlbf_plot_series *series = qp_calloc((size_t)np * NSOLV, sizeof *series, err);
-    double *xs = qp_calloc((size_t)np * NSOLV * (size_t)c->n_muscles, sizeof(double), err);
-    double *ys = qp_calloc((size_t)np * NSOLV * (size_t)c->n_muscles, sizeof(double), err);
-    char (*titles)[64] = qp_calloc((size_t)np, sizeof *titles, err);
+    tlbf_plot_panel *panels = bench_calloc((size_t)np, sizeof *panels, err);
+    tlbf_plot_series *series = bench_calloc((size_t)np * NSOLV, sizeof *series, err);
+    double *xs = bench_calloc((size_t)np * NSOLV * (size_t)c->n_muscles, sizeof(double), err);
+    double *ys = bench_calloc((size_t)np * NSOLV * (size_t)c->n_muscles, sizeof(double), err);
+    char (*titles)[64] = bench_calloc((size_t)np, sizeof *titles, err);
     int rc = 0;
     if (!panels || !series || !xs || !ys || !titles) {
         rc = TLBF_ENOMEM;
@@ -472,10 +480,10 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
                   "gap,raw_gap,kkt_max,bound_violation,iterations,polish_iterations,polished,trivial,"
                   "time_us\n");
     int maxrows = c->n_muscles * c->n_equalities * NSOLV;
-    tlbf_qp_bench_row *rows = qp_calloc((size_t)maxrows, sizeof *rows, err);
+    tlbf_qp_bench_row *rows = bench_calloc((size_t)maxrows, sizeof *rows, err);
     const int N = c->instances, NI = c->ipopt_instances < N ? c->ipopt_instances : N;
-    rec *recs = qp_calloc((size_t)N * NSOLV, sizeof *recs, err);
-    double *tv = qp_calloc((size_t)N * 2 + 2, sizeof(double), err);
+    rec *recs = bench_calloc((size_t)N * NSOLV, sizeof *recs, err);
+    double *tv = bench_calloc((size_t)N * 2 + 2, sizeof(double), err);
     if (!rows || !recs || !tv) {
         fclose(inst);
         free(rows);

@@ -1,7 +1,7 @@
 /* invdyn.c - inverse dynamics over a motion, OpenSim's pipeline (see
- * tlbf_invdyn.h for the steps and docs/validation.md for the comparison
+ * tlbf_dynamics.h for the steps and docs/validation.md for the comparison
  * with OpenSim's own results). */
-#include "tlbf_invdyn.h"
+#include "tlbf_dynamics.h"
 
 #include <float.h>
 #include <math.h>

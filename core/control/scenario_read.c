@@ -1,6 +1,6 @@
 /* scenario_read.c - the scenario JSON format (docs/control.md) through
  * jansson. Errors name the file and the element path. */
-#include "tlbf_scenario.h"
+#include "tlbf_control.h"
 
 #include <jansson.h>
 #include <math.h>

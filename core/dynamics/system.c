@@ -1,5 +1,5 @@
 /* system.c - a model description compiled into a Simbody system through the
- * bridge's builder (tlbf_system.h).
+ * bridge's builder (tlbf_dynamics.h).
  *
  * Compilation, in order:
  *   1. validate the description and copy it;
@@ -25,7 +25,7 @@
  *
  * Queries permute between the two orders with index maps and per-state
  * scratch sized at creation: no allocation per query. */
-#include "tlbf_system.h"
+#include "tlbf_dynamics.h"
 
 #include <math.h>
 #include <stdarg.h>

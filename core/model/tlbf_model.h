@@ -1,6 +1,6 @@
 /* tlbf_model.h - the model description: plain data filled by the readers
  * (native JSON, OpenSim .osim), validated, and compiled into a Simbody system
- * by tlbf_system.h. Nothing here knows Simbody.
+ * by tlbf_dynamics.h. Nothing here knows Simbody.
  *
  * Ownership: a tlbf_model_desc owns every string and array it points to;
  * tlbf_model_desc_free releases them. Indices are 0-based. Body 0 is always

@@ -1,0 +1,313 @@
+/* tlbf_dynamics.h - a model description compiled into a Simbody system and
+ * the analyses on it that need nothing but the dynamics: the compiled system
+ * and its queries, the dynamics self-check, inverse dynamics over a motion. */
+#ifndef TLBF_DYNAMICS_H
+#define TLBF_DYNAMICS_H
+
+#include "tlbf_base.h"
+#include "tlbf_io.h"
+#include "tlbf_model.h"
+#include "tlbf_simbody.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ================================================================== */
+/* the compiled system */
+/* ================================================================== */
+
+/* a model description compiled into a Simbody system.
+ *
+ * The system's generalized coordinates are the model's unlocked coordinates,
+ * in the order of the description (for the shipped shoulder: the chapter's
+ * q1..q13). Locked coordinates are compiled out (their joint axes become
+ * constants at the default value). Every array below is in this order, and
+ * body arguments are description body indices: the system maps both to
+ * Simbody's own numbering, which the caller never sees.
+ *
+ * Like tlbf_simbody.h: an immutable system, mutable states (one per thread).
+ * Equations of motion: M udot + b + g - Phi^T lambda = tau (MATH.md sec. 2). */
+
+typedef struct tlbf_system tlbf_system;
+typedef struct tlbf_state tlbf_state;
+
+/* Validate and compile; the system keeps its own copy of the description. */
+int tlbf_system_build(const tlbf_model_desc *d, tlbf_system **sys, tlbf_error *err);
+void tlbf_system_free(tlbf_system *sys);
+
+const tlbf_model_desc *tlbf_system_desc(const tlbf_system *sys);
+const tlbf_sb_model *tlbf_system_sb(const tlbf_system *sys);
+
+int tlbf_system_n(const tlbf_system *sys);      /* generalized coordinates */
+int tlbf_system_nc(const tlbf_system *sys);     /* constraint rows m_C */
+/* Description index of system coordinate i; system index of a description
+ * coordinate (-1 if locked); by name (-1 if unknown or locked). */
+int tlbf_system_coordinate_desc(const tlbf_system *sys, int i);
+int tlbf_system_coordinate_of_desc(const tlbf_system *sys, int desc_index);
+int tlbf_system_find_coordinate(const tlbf_system *sys, const char *name);
+const char *tlbf_system_coordinate_name(const tlbf_system *sys, int i);
+/* 1 if every joint is conservative under gravity alone (no actuation): all
+ * models are; kept for models with springs later. */
+int tlbf_system_is_conservative(const tlbf_system *sys);
+
+/* Notes the compiler made (couplings dropped because their dependent is
+ * locked, locked independents held constant, kinematic-only bodies). */
+const tlbf_notes *tlbf_system_notes(const tlbf_system *sys);
+/* 1 if system coordinate i is the dependent of a coupling. */
+int tlbf_system_coordinate_is_dependent(const tlbf_system *sys, int i);
+/* Description coupling behind constraint row `row` (-1 if out of range). */
+int tlbf_system_constraint_coupling(const tlbf_system *sys, int row);
+/* Kinematic-only bodies (docs/system.md): massless bodies moved only by
+ * couplings (OpenSim's moving muscle points), left out of the dynamics. Their
+ * poses, station positions and station/frame Jacobians are available; the
+ * Jacobian bias Jdot*u is not (pass NULL). */
+int tlbf_system_body_is_kinematic(const tlbf_system *sys, int body);
+int tlbf_system_n_kinematic_bodies(const tlbf_system *sys);
+
+/* ---------------------------------------------------------------- states */
+
+/* A state at the description's default coordinate values and speeds, with
+ * dependent coordinates set from their couplings. */
+int tlbf_state_create(const tlbf_system *sys, tlbf_state **st, tlbf_error *err);
+void tlbf_state_free(tlbf_state *st);
+int tlbf_state_copy(const tlbf_system *sys, const tlbf_state *src, tlbf_state *dst, tlbf_error *err);
+
+int tlbf_state_set_q(const tlbf_system *sys, tlbf_state *st, const double *q, tlbf_error *err);
+int tlbf_state_set_u(const tlbf_system *sys, tlbf_state *st, const double *u, tlbf_error *err);
+int tlbf_state_set_time(const tlbf_system *sys, tlbf_state *st, double t, tlbf_error *err);
+void tlbf_state_get_q(const tlbf_system *sys, const tlbf_state *st, double *q);
+void tlbf_state_get_u(const tlbf_system *sys, const tlbf_state *st, double *u);
+double tlbf_state_get_time(const tlbf_system *sys, const tlbf_state *st);
+
+/* Set every dependent coordinate (and speed) from the couplings, keeping the
+ * independent ones exactly (Simbody's project() would move them). */
+int tlbf_state_assemble(const tlbf_system *sys, tlbf_state *st, tlbf_error *err);
+
+/* A new state holding a copy of src. */
+int tlbf_state_clone(const tlbf_system *sys, const tlbf_state *src, tlbf_state **dst,
+                     tlbf_error *err);
+/* Values and speeds of EVERY description coordinate (desc order, n_coords):
+ * system coordinates from the state, locked ones at default_value (speed 0),
+ * kinematic-only ones from their couplings. Either output may be NULL. */
+int tlbf_state_desc_q(const tlbf_system *sys, tlbf_state *st, double *q_desc, double *u_desc);
+
+/* --------------------------------------------------------------- queries */
+
+int tlbf_mass_matrix(const tlbf_system *sys, tlbf_state *st, double *M, tlbf_error *err);
+int tlbf_coriolis(const tlbf_system *sys, tlbf_state *st, double *b, tlbf_error *err);
+int tlbf_gravity(const tlbf_system *sys, tlbf_state *st, double *g, tlbf_error *err);
+int tlbf_constraint_errors(const tlbf_system *sys, tlbf_state *st, double *phi, tlbf_error *err);
+int tlbf_constraint_jacobian(const tlbf_system *sys, tlbf_state *st, double *Phi, tlbf_error *err);
+int tlbf_constraint_bias(const tlbf_system *sys, tlbf_state *st, double *Phidot_u, tlbf_error *err);
+int tlbf_forward_dynamics(const tlbf_system *sys, tlbf_state *st, const double *tau,
+                          double *udot, double *lambda, tlbf_error *err);
+int tlbf_inverse_dynamics(const tlbf_system *sys, tlbf_state *st, const double *udot,
+                          double *tau, tlbf_error *err);
+int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
+                          double *J, double *Jdot_u, tlbf_error *err);
+int tlbf_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
+                        double *J, double *Jdot_u, tlbf_error *err);
+int tlbf_body_pose(const tlbf_system *sys, tlbf_state *st, int body, tlbf_sb_transform *X_GB,
+                   tlbf_error *err);
+int tlbf_station_position(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
+                          double p[3], tlbf_error *err);
+int tlbf_energy(const tlbf_system *sys, tlbf_state *st, double *kinetic, double *potential,
+                tlbf_error *err);
+
+/* ----------------------------------------------------------- integration */
+
+/* Applied generalized forces (n, zeroed on entry), evaluated at every
+ * dynamics evaluation; `view` is the integrator's current state (realized
+ * through Velocity). Non-zero return stops the integration. */
+typedef int (*tlbf_force_fn)(void *user, const tlbf_system *sys, tlbf_state *view, double *tau);
+
+typedef struct tlbf_integrator tlbf_integrator;
+int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
+                           const tlbf_sb_integrator_options *opt, tlbf_force_fn force,
+                           void *user, tlbf_integrator **it, tlbf_error *err);
+int tlbf_integrator_step_to(tlbf_integrator *it, double t, tlbf_error *err);
+void tlbf_integrator_stats(const tlbf_integrator *it, long *steps, long *evaluations);
+void tlbf_integrator_free(tlbf_integrator *it);
+
+/* ================================================================== */
+/* the dynamics self-check */
+/* ================================================================== */
+
+/* the dynamics self-check of a compiled system (`tlbf check`).
+ *
+ * At N random states (seeded; each independent coordinate uniform in its
+ * range, dependents assembled from the couplings, speeds uniform in [-1, 1]
+ * rad/s or m/s then assembled) it measures:
+ *
+ *  1. kkt_residual_max: for a random tau (uniform in [-1, 1] times
+ *     max(1, |g|_inf)), Simbody's own forward dynamics gives udot_sb and
+ *     lambda_sb; they are put into the saddle-point system of MATH.md sec. 2,
+ *     A x = r with A = [M -Phi^T; Phi 0], r = [tau-b-g; -Phidot u], built from
+ *     the bridge's M, b, g, Phi, Phidot u. The figure is the normwise relative
+ *     residual |A x_sb - r|_inf / (|A|_inf |x_sb|_inf + |r|_inf): rounding
+ *     level exactly when the two agree, whatever the conditioning of A.
+ *     Also reported (not checked): the forward errors of the LAPACKE solution
+ *     of A x = r against Simbody's, kkt_udot_max =
+ *     |udot_kkt - udot_sb|_inf / max(|udot_sb|_inf, 1e-12) and likewise
+ *     kkt_lambda_max; they grow with cond(A) (MoBL's 1e-4 kg phantom bodies
+ *     give 3e-10 while the residual stays at 1e-16).
+ *  2. jacobian_fd_error_max: central finite differences (step fd_step) of the
+ *     mass-centre station of every body and of the constraint errors phi,
+ *     coordinate by coordinate, against the station Jacobian and Phi:
+ *     max |J - J_fd| / max(1, |J|_max). Columns of ball/free rotation
+ *     coordinates (u is an angular velocity there, not qdot) are skipped.
+ *  3. energy_drift_rel and constraint_drift_max: a simulation of `duration`
+ *     seconds without actuation from the first random state (integrator
+ *     accuracy `accuracy`), sampled every duration/200 s:
+ *     energy_drift_rel = max_t |E(t) - E(0)| / max(|E(0)|, KE_max, 1e-12 J),
+ *     E = kinetic + gravitational potential, KE_max the largest kinetic energy
+ *     seen; constraint_drift_max = max_t |phi(t)|_inf. The energy figure is
+ *     only computed for conservative systems.
+ *
+ * A figure above its tolerance makes tlbf_check_run return TLBF_ETOLERANCE
+ * (the result is filled in every case). */
+
+typedef struct tlbf_check_options {
+    int samples;                /* random states (default 10) */
+    unsigned long seed;         /* default 1 */
+    double duration;            /* simulated seconds (default 1; 0 = no simulation) */
+    double accuracy;            /* integrator accuracy (default 1e-8) */
+    double constraint_tolerance;/* integrator projection tolerance (default 1e-10) */
+    double fd_step;             /* finite-difference step (default 1e-6) */
+    double tol_kkt;             /* default 1e-10 */
+    double tol_jacobian;        /* default 1e-6 (central differences at 1e-6) */
+    double tol_energy;          /* default 1e-5 */
+    double tol_constraint;      /* default 1e-8 */
+} tlbf_check_options;
+
+typedef struct tlbf_check_result {
+    int n, nc, dof;             /* coordinates, constraint rows, n - nc */
+    int samples;
+    double kkt_residual_max;
+    double kkt_udot_max;        /* forward errors of the LAPACKE solve (informative) */
+    double kkt_lambda_max;
+    double jacobian_fd_error_max;
+    double station_fd_error_max;   /* its two parts */
+    double constraint_fd_error_max;
+    int fd_columns_skipped;     /* ball/free rotation columns */
+    int conservative;
+    double energy_drift_rel;    /* NaN when not computed */
+    double constraint_drift_max;/* NaN when not simulated */
+    double energy_initial;      /* E(0), J */
+    double kinetic_max;         /* J */
+    double sim_duration;
+    long sim_steps;
+    double sim_seconds;         /* wall-clock time of the simulation */
+    int pass_kkt, pass_jacobian, pass_energy, pass_constraint;
+    int passed;                 /* all four */
+} tlbf_check_result;
+
+void tlbf_check_defaults(tlbf_check_options *opt);
+
+/* Run the check (opt NULL = defaults). Returns 0 when every figure is within
+ * its tolerance, TLBF_ETOLERANCE (message naming the figures) when one is
+ * not, another code when a query failed. */
+int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt, tlbf_check_result *res,
+                   tlbf_error *err);
+
+/* ================================================================== */
+/* inverse dynamics */
+/* ================================================================== */
+
+/* inverse dynamics over a motion, as OpenSim's
+ * InverseDynamicsTool does it (OpenSim 4, InverseDynamicsTool::run):
+ *
+ *   1. read the coordinates (.mot/.sto); degrees become radians for the
+ *      rotational coordinates when the header says inDegrees=yes;
+ *   2. when a cut-off is given: pad the motion by half its length at each end
+ *      (Storage::pad: reflected and negated, keeping value and slope),
+ *      resample it on a uniform grid of the smallest time step when the steps
+ *      are not uniform (Storage::resample, quintic splines), and low-pass it
+ *      with OpenSim's 3rd-order Butterworth IIR filter run forward and
+ *      backward (Signal::LowpassIIR: zero phase, effectively 6th order);
+ *   3. fit a quintic interpolating spline to every coordinate
+ *      (GCVSplineSet(5, ...) with zero error variance) and take q, qdot and
+ *      qddot from the spline and its derivatives;
+ *   4. tau = M qddot + b + g at every sample of the (padded, resampled)
+ *      grid inside the motion's time range, constraints ignored, muscles
+ *      excluded (InverseDynamicsSolver, forces_to_exclude = Muscles).
+ *
+ * Output: one column per system coordinate, named <coordinate>_moment
+ * (rotational) or <coordinate>_force (translational), as OpenSim names them.
+ * Differences from OpenSim are in docs/validation.md. */
+
+/* ------------------------------------------------------ signal processing */
+
+/* Signal::Pad: x (n) becomes out (n + 2 pad): `pad` points before and after,
+ * reflected about the end points and negated (out = 2 x[0] - x[j]), so the
+ * padded signal keeps the end values and slopes. 0 <= pad < n. */
+int tlbf_signal_pad(int n, const double *x, int pad, double *out, tlbf_error *err);
+
+/* Signal::LowpassIIR: 3rd-order Butterworth low-pass (bilinear transform,
+ * pre-warped cut-off fc in Hz, sample interval dt s) applied forward, then
+ * backward. As OpenSim's, the recursion starts from the first three samples
+ * copied unfiltered. fc >= fs/2 is lowered to 0.49 fs like OpenSim does.
+ * y may not alias x. n >= 4. */
+int tlbf_signal_lowpass_iir(double dt, double fc, int n, const double *x, double *y,
+                            tlbf_error *err);
+
+/* Natural quintic interpolating spline: the limit of Woltring's GCVSPL
+ * smoothing spline (half order 3) at zero error variance, which is what
+ * OpenSim's GCVSpline(5, ..., errorVariance = 0) fits. Natural end
+ * conditions f''' = f'''' = 0. Stored as a quintic per interval. */
+typedef struct tlbf_quintic_spline {
+    int n;          /* knots */
+    double *x;      /* n knots */
+    double *c;      /* (n-1) x 6 Taylor coefficients about each interval's midpoint */
+} tlbf_quintic_spline;
+
+/* n >= 6 strictly increasing knots (B-spline collocation through GSL's
+ * gsl_bspline, banded solve through LAPACKE_dgbsv). */
+int tlbf_quintic_spline_fit(tlbf_quintic_spline *s, int n, const double *x, const double *y,
+                            tlbf_error *err);
+/* Value (deriv 0) or derivative of order 1..5 at t; beyond the knots the end
+ * pieces are extended. */
+double tlbf_quintic_spline_eval(const tlbf_quintic_spline *s, double t, int deriv);
+void tlbf_quintic_spline_free(tlbf_quintic_spline *s);
+
+/* ------------------------------------------------ motion to kinematics */
+
+typedef struct tlbf_invdyn_options {
+    double lowpass_hz;  /* cut-off frequency; <= 0 or NaN: no filtering */
+    const char *source; /* motion file name for messages (NULL: the table's name) */
+} tlbf_invdyn_options;
+
+/* Coordinate trajectories on the output grid, row-major [k * n_coords + i]. */
+typedef struct tlbf_kinematics {
+    int n_times;
+    int n_coords;
+    double *time;
+    double *q, *qd, *qdd;
+} tlbf_kinematics;
+
+void tlbf_kinematics_free(tlbf_kinematics *k);
+
+/* Steps 1-3 for the columns `columns[0..n)` of `motion`; `rotational[i]`
+ * says whether column i is an angle (converted from degrees when the motion
+ * is in degrees). */
+int tlbf_invdyn_kinematics(const tlbf_table *motion, int n, const int *columns,
+                           const int *rotational, const tlbf_invdyn_options *opt,
+                           tlbf_kinematics *kin, tlbf_error *err);
+
+/* --------------------------------------------------- inverse dynamics */
+
+/* The whole tool: matches the system's coordinates to the motion's columns
+ * by name (an unlocked coordinate missing from the motion is an error naming
+ * every missing one; a locked coordinate the motion moves away from its
+ * locked value is an error; columns the model does not use are reported in
+ * `notes`), then fills `out` (initialized here; caller frees) with the
+ * generalized forces. notes may be NULL. */
+int tlbf_invdyn_run(const tlbf_system *sys, const tlbf_table *motion,
+                    const tlbf_invdyn_options *opt, tlbf_table *out, tlbf_notes *notes,
+                    tlbf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
