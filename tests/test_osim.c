@@ -81,14 +81,6 @@ static void assert_vec(const double *a, const double *b, int n, double tol)
     }
 }
 
-/* |a - b| <= tol, with both numbers in the message (cmocka's float
- * assertion works in single precision) */
-#define assert_near(a, b, tol) near_((a), (b), (tol), #a, __LINE__)
-static void near_(double a, double b, double tol, const char *what, int line)
-{
-    if (!(fabs(a - b) <= tol))
-        fail_msg("line %d: %s = %.17g, expected %.17g (tol %g)", line, what, a, b, tol);
-}
 
 static double fval(const tlbf_function *f, double x) { return tlbf_function_value(f, &x); }
 

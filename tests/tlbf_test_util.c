@@ -98,3 +98,14 @@ double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double sca
     }
     return den > 0 ? num / den : num;
 }
+
+void tlbf_test_assert_near(double actual, double expected, double tol, const char *a_text,
+                           const char *e_text, const char *file, int line)
+{
+    double d = fabs(actual - expected);
+    if (d <= tol) /* false for NaN */
+        return;
+    print_error("%s = %.17g\n%s = %.17g\n|difference| = %.3g > tolerance %.3g\n", a_text,
+                actual, e_text, expected, d, tol);
+    _fail(file, line);
+}

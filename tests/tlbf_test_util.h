@@ -7,6 +7,7 @@
 #include <setjmp.h>
 #include <stdint.h>
 #include <cmocka.h>
+#include <math.h>
 
 /* Path of a file in the reference data folder (../shared/data), or NULL when
  * that folder is absent; the caller then skips (tlbf_test_skip_no_data). */
@@ -31,5 +32,20 @@ double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double sca
                       "(set TLBF_REFERENCE_DATA)\n", relative);                  \
         skip();                                                                  \
     }
+
+/* Fail, printing both values, their difference and the tolerance, unless
+ * |actual - expected| <= tol (NaN fails). Use it instead of
+ * assert_true(fabs(a - b) < t), which says nothing useful when it fails. */
+#define assert_near(actual, expected, tol)                                      \
+    tlbf_test_assert_near((actual), (expected), (tol), #actual, #expected,       \
+                          __FILE__, __LINE__)
+/* Same with a relative tolerance: |a - e| <= tol * max(|e|, floor). */
+#define assert_near_rel(actual, expected, tol, floor)                           \
+    tlbf_test_assert_near((actual), (expected),                                  \
+                          (tol) * tlbf_test_max2(fabs((double)(expected)), (floor)), \
+                          #actual, #expected, __FILE__, __LINE__)
+void tlbf_test_assert_near(double actual, double expected, double tol, const char *a_text,
+                           const char *e_text, const char *file, int line);
+static inline double tlbf_test_max2(double a, double b) { return a > b ? a : b; }
 
 #endif

@@ -104,3 +104,81 @@ void tlbf_rotation_from_xyz(const double angles[3], double R[9])
         for (int j = 0; j < 3; ++j)
             R[i + 3 * j] = r[i][j];
 }
+
+/* ------------------------------------------------------------- notes */
+
+int tlbf_notes_add(tlbf_notes *notes, const char *fmt, ...)
+{
+    if (!notes)
+        return TLBF_OK;
+    va_list ap, ap2;
+    va_start(ap, fmt);
+    va_copy(ap2, ap);
+    int len = vsnprintf(NULL, 0, fmt, ap);
+    va_end(ap);
+    if (len < 0) {
+        va_end(ap2);
+        return TLBF_EINVAL;
+    }
+    char *line = malloc((size_t)len + 1);
+    char **lines = line ? realloc(notes->lines, (size_t)(notes->count + 1) * sizeof *lines) : NULL;
+    if (!lines) {
+        va_end(ap2);
+        free(line);
+        return TLBF_ENOMEM;
+    }
+    vsnprintf(line, (size_t)len + 1, fmt, ap2);
+    va_end(ap2);
+    notes->lines = lines;
+    notes->lines[notes->count++] = line;
+    return TLBF_OK;
+}
+
+void tlbf_notes_free(tlbf_notes *n)
+{
+    if (!n)
+        return;
+    for (int i = 0; i < n->count; ++i)
+        free(n->lines[i]);
+    free(n->lines);
+    n->lines = NULL;
+    n->count = 0;
+}
+
+/* ------------------------------------------------------- small helpers */
+
+char *tlbf_strdup(const char *s)
+{
+    if (!s)
+        return NULL;
+    size_t n = strlen(s) + 1;
+    char *d = malloc(n);
+    if (d)
+        memcpy(d, s, n);
+    return d;
+}
+
+int tlbf_array_reserve(void **array, int *capacity, int need, size_t elem_size)
+{
+    if (need <= *capacity)
+        return TLBF_OK;
+    int cap = *capacity > 0 ? *capacity : 4;
+    while (cap < need)
+        cap *= 2;
+    void *p = realloc(*array, (size_t)cap * elem_size);
+    if (!p)
+        return TLBF_ENOMEM;
+    memset((char *)p + (size_t)*capacity * elem_size, 0, (size_t)(cap - *capacity) * elem_size);
+    *array = p;
+    *capacity = cap;
+    return TLBF_OK;
+}
+
+void tlbf_mat3_mul(const double A[9], const double B[9], double C[9])
+{
+    double T[9];
+    for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 3; ++i)
+            T[i + 3 * j] = A[i] * B[3 * j] + A[i + 3] * B[1 + 3 * j] + A[i + 6] * B[2 + 3 * j];
+    memcpy(C, T, sizeof T);
+}

@@ -110,7 +110,37 @@ int tlbf_function_make_constant(tlbf_function *dst, double value, tlbf_error *er
 int tlbf_function_make_linear(tlbf_function *dst, int n_args, const double *slopes,
                               double intercept, tlbf_error *err);
 
+/* ------------------------------------------------------------- notes */
+
+/* Notes a library collects instead of printing ("file:line: element ...
+ * ignored", "a unit was assumed because ..."); the CLI prints them. */
+typedef struct tlbf_notes {
+    int count;
+    char **lines;
+} tlbf_notes;
+
+/* Append a printf-style note. Returns TLBF_OK or TLBF_ENOMEM (and then the
+ * note is lost, which the caller must report: no note is dropped silently).
+ * notes may be NULL (the note is discarded by request, TLBF_OK). */
+int tlbf_notes_add(tlbf_notes *notes, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+void tlbf_notes_free(tlbf_notes *n);
+
 /* ------------------------------------------------------- small helpers */
+
+/* malloc'd copy of s (NULL for NULL or on allocation failure). */
+char *tlbf_strdup(const char *s);
+
+/* Grow *array of elem_size-byte elements so that it holds at least `need`
+ * elements; capacity doubles. New elements are zeroed. Returns TLBF_OK or
+ * TLBF_ENOMEM (the array is then unchanged). */
+int tlbf_array_reserve(void **array, int *capacity, int need, size_t elem_size);
+
+/* C = A B for column-major 3x3 matrices (C may alias A or B). */
+void tlbf_mat3_mul(const double A[9], const double B[9], double C[9]);
 
 /* 1 if every entry of v[0..n) is finite. */
 int tlbf_all_finite(const double *v, size_t n);

@@ -481,16 +481,6 @@ static void free_note_kinds(osim_ctx *c)
     c->n_notes = c->cap_notes = 0;
 }
 
-void tlbf_notes_free(tlbf_notes *n)
-{
-    if (!n)
-        return;
-    for (int i = 0; i < n->count; ++i)
-        free(n->lines[i]);
-    free(n->lines);
-    n->lines = NULL;
-    n->count = 0;
-}
 
 /* ------------------------------------------------------ model building */
 

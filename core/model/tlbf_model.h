@@ -288,13 +288,6 @@ typedef struct tlbf_osim_options {
     int strict;             /* unsupported elements are errors, not notes */
 } tlbf_osim_options;
 
-/* Notes about elements the reader did not support ("file:line: element ...
- * ignored"), collected instead of printed. */
-typedef struct tlbf_notes {
-    int count;
-    char **lines;
-} tlbf_notes;
-void tlbf_notes_free(tlbf_notes *n);
 
 int tlbf_model_read_osim(const char *path, const tlbf_osim_options *opt,
                          tlbf_model_desc *d, tlbf_notes *notes, tlbf_error *err);
