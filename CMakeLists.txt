@@ -124,7 +124,14 @@ target_link_libraries(tlbf PRIVATE tlbf_core tlbf_qpbench)
 tlbf_c_target(tlbf)
 target_compile_definitions(tlbf PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-# --- tests: every tests/test_*.c (or .cpp) is one cmocka executable under ctest
+# --- tests: every tests/test_*.c (or .cpp) is one cmocka executable under ctest.
+# A program whose main is tlbf_test_main (tests/tlbf_test_util.h) has two
+# groups: <name> runs the data-free tests, which must pass everywhere, and
+# <name>_reference (label `reference`) the tests that need the OpenSim
+# reference data. Exit status 77 means "skipped for lack of that data", and
+# ctest reports it as Skipped, not Passed. TLBF_REFERENCE_DATA in the
+# environment of ctest overrides the folder configured here;
+# TLBF_REQUIRE_REFERENCE_DATA=1 turns such skips into failures (CI).
 enable_testing()
 if(DEFINED ENV{TLBF_REFERENCE_DATA})
   set(TLBF_REFERENCE_DATA_DEFAULT "$ENV{TLBF_REFERENCE_DATA}")
@@ -143,11 +150,17 @@ foreach(src ${TLBF_TEST_SOURCES})
   endif()
   tlbf_c_target(${name})
   target_compile_definitions(${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-    TLBF_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+    TLBF_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}" TLBF_REFERENCE_DATA_DIR="${TLBF_REFERENCE_DATA}")
+  set(_test_env "TLBF_EXE=$<TARGET_FILE:tlbf>;CMOCKA_MESSAGE_OUTPUT=stdout")
   add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "TLBF_REFERENCE_DATA=${TLBF_REFERENCE_DATA};TLBF_EXE=$<TARGET_FILE:tlbf>;CMOCKA_MESSAGE_OUTPUT=stdout"
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${_test_env}" SKIP_RETURN_CODE 77
     TIMEOUT 900)
+  file(STRINGS ${src} _has_reference_group REGEX "return tlbf_test_main\\(")
+  if(_has_reference_group)
+    add_test(NAME ${name}_reference COMMAND ${name} --reference)
+    set_tests_properties(${name}_reference PROPERTIES ENVIRONMENT "${_test_env}"
+      SKIP_RETURN_CODE 77 LABELS reference TIMEOUT 900)
+  endif()
 endforeach()
 
 # --- benchmarks: every benchmarks/<name>/ is one executable bench_<name>

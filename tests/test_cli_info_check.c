@@ -274,11 +274,9 @@ static void test_shipped_models(void **state)
     (void)state;
     char cmd[4600], *out = NULL;
     snprintf(cmd, sizeof cmd, "ls '%s'/models/*.json", TLBF_SOURCE_DIR);
-    if (tlbf_test_run(cmd, &out) != 0 || !out || !strstr(out, ".json")) {
-        free(out);
-        print_message("skipped: no models/*.json shipped yet\n");
-        skip();
-    }
+    /* models/ ships its files: their absence is a failure, not a skip */
+    if (tlbf_test_run(cmd, &out) != 0 || !out || !strstr(out, ".json"))
+        fail_msg("no models/*.json in %s: %s", TLBF_SOURCE_DIR, out ? out : "");
     int models = 0;
     for (char *line = strtok(out, "\n"); line; line = strtok(NULL, "\n")) {
         char **names = NULL;
@@ -313,9 +311,8 @@ static void test_shipped_models(void **state)
     assert_true(models > 0);
 }
 
-/* OpenSim reference models: arm26 and MoBL 2016 pass; the massless Holzbaur file is
- * summarized but its check fails with a message naming a body. */
-static void test_reference_models(void **state)
+/* OpenSim's arm26: 2 dof, 6 muscles, and the self-check passes. */
+static void test_reference_arm26(void **state)
 {
     (void)state;
     TLBF_REQUIRE_DATA(arm26, "arm26/arm26.osim");
@@ -339,40 +336,49 @@ static void test_reference_models(void **state)
     json_decref(j);
     free(out);
     free(eout);
+}
 
-    /* MoBL 2016: 20 coordinates, 13 couplings, dof 7, 47 path actuators; its
-     * two sign-flipped inertias are repaired with notes, and the check passes */
-    const char *mobl = tlbf_test_data("mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
-    if (mobl) {
-        snprintf(args, sizeof args, "info '%s' --json", mobl);
-        assert_int_equal(run_tlbf(args, &out, &eout), 0);
-        j = parse(out);
-        assert_int_equal((int)num(j, "constraints"), 13);
-        assert_int_equal((int)num(j, "dof"), 7);
-        assert_int_equal((int)num(j, "muscles"), 47);
-        assert_int_equal((int)json_array_size(json_object_get(j, "coordinates")), 20);
-        assert_non_null(strstr(eout, "body 'clavicle': inertia as written is not physical"));
-        json_decref(j);
-        free(out);
-        free(eout);
-        snprintf(args, sizeof args, "check '%s' --json --samples 3 --duration 0.3", mobl);
-        rc = run_tlbf(args, &out, &eout);
-        if (rc)
-            fail_msg("MoBL check exit %d\n%s\n%s", rc, out, eout);
-        j = parse(out);
-        assert_true(num(j, "kkt_residual_max") <= 1e-10);
-        assert_true(num(j, "constraint_drift_max") <= 1e-8);
-        print_message("MoBL: kkt %.3g jacobian %.3g energy %.3g constraint %.3g\n",
-                      num(j, "kkt_residual_max"), num(j, "jacobian_fd_error_max"),
-                      num(j, "energy_drift_rel"), num(j, "constraint_drift_max"));
-        json_decref(j);
-        free(out);
-        free(eout);
-    }
+/* MoBL 2016: 20 coordinates, 13 couplings, dof 7, 47 path actuators; its two
+ * sign-flipped inertias are repaired with notes, and the check passes */
+static void test_reference_mobl(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(mobl, "mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
+    char args[4600], *out = NULL, *eout = NULL;
+    snprintf(args, sizeof args, "info '%s' --json", mobl);
+    assert_int_equal(run_tlbf(args, &out, &eout), 0);
+    json_t *j = parse(out);
+    assert_int_equal((int)num(j, "constraints"), 13);
+    assert_int_equal((int)num(j, "dof"), 7);
+    assert_int_equal((int)num(j, "muscles"), 47);
+    assert_int_equal((int)json_array_size(json_object_get(j, "coordinates")), 20);
+    assert_non_null(strstr(eout, "body 'clavicle': inertia as written is not physical"));
+    json_decref(j);
+    free(out);
+    free(eout);
+    snprintf(args, sizeof args, "check '%s' --json --samples 3 --duration 0.3", mobl);
+    int rc = run_tlbf(args, &out, &eout);
+    if (rc)
+        fail_msg("MoBL check exit %d\n%s\n%s", rc, out, eout);
+    j = parse(out);
+    assert_true(num(j, "kkt_residual_max") <= 1e-10);
+    assert_true(num(j, "constraint_drift_max") <= 1e-8);
+    print_message("MoBL: kkt %.3g jacobian %.3g energy %.3g constraint %.3g\n",
+                  num(j, "kkt_residual_max"), num(j, "jacobian_fd_error_max"),
+                  num(j, "energy_drift_rel"), num(j, "constraint_drift_max"));
+    json_decref(j);
+    free(out);
+    free(eout);
+}
 
-    const char *ul = tlbf_test_data("holzbaur2005_upper_limb/upper_limb.osim");
-    if (!ul)
-        return;
+/* Holzbaur 2005 is purely kinematic: summarized, but its check fails naming
+ * a massless body that moves. */
+static void test_reference_upper_limb(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(ul, "holzbaur2005_upper_limb/upper_limb.osim");
+    char args[4600], *out = NULL, *eout = NULL;
+    json_t *j;
     snprintf(args, sizeof args, "info '%s' --json", ul);
     assert_int_equal(run_tlbf(args, &out, &eout), 0);
     j = parse(out);
@@ -439,13 +445,17 @@ static void test_demo(void **state)
     free(out);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_info_json),     cmocka_unit_test(test_check_json),
         cmocka_unit_test(test_simulate),      cmocka_unit_test(test_bad_input),
-        cmocka_unit_test(test_shipped_models), cmocka_unit_test(test_reference_models),
-        cmocka_unit_test(test_demo),
+        cmocka_unit_test(test_shipped_models), cmocka_unit_test(test_demo),
     };
-    return cmocka_run_group_tests(tests, setup, NULL);
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_reference_arm26),
+        cmocka_unit_test(test_reference_mobl),
+        cmocka_unit_test(test_reference_upper_limb),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, setup, NULL);
 }

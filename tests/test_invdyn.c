@@ -392,29 +392,28 @@ static const char *arm26_motion(const char *name, const char *labels, int rows, 
 static void test_bad_input(void **state)
 {
     (void)state;
-    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    /* the hand-written planar arm of tests/data, so this runs without the
+     * reference data */
     tlbf_model_desc d;
     tlbf_system *sys = NULL;
     tlbf_error err;
-    tlbf_notes rn = {0, NULL};
-    tlbf_osim_options oo = {0};
-    assert_int_equal(tlbf_model_read_osim(model, &oo, &d, &rn, &err), 0);
-    tlbf_notes_free(&rn);
+    assert_int_equal(tlbf_model_read_json(tlbf_test_source("tests/data/models/arm2.json"), NULL,
+                                          &d, &err), 0);
     assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
     tlbf_invdyn_options o = {.lowpass_hz = 6.0, .source = "test.mot"};
     tlbf_table m, out;
     tlbf_notes notes = {0, NULL};
 
     /* a model coordinate missing from the motion: named */
-    const char *p = arm26_motion("missing.mot", "time\tr_shoulder_elev\tsomething_else", 40, -1, NULL);
+    const char *p = arm26_motion("missing.mot", "time\tshoulder_flexion\tsomething_else", 40, -1, NULL);
     assert_int_equal(tlbf_table_read(p, &m, &err), 0);
     assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, &notes, &err), TLBF_EINVAL);
     print_message("%s\n", err.message);
-    assert_non_null(strstr(err.message, "motion lacks 1 of the model's 2 unlocked coordinates: 'r_elbow_flex'"));
+    assert_non_null(strstr(err.message, "motion lacks 1 of the model's 2 unlocked coordinates: 'elbow_flexion'"));
     tlbf_table_free(&m);
 
     /* an extra column: a note, and the result is the same as without it */
-    p = arm26_motion("extra.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, -1, NULL);
+    p = arm26_motion("extra.mot", "time\tshoulder_flexion\telbow_flexion", 40, -1, NULL);
     tlbf_table base;
     assert_int_equal(tlbf_table_read(p, &m, &err), 0);
     assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &base, &notes, &err), 0);
@@ -423,7 +422,7 @@ static void test_bad_input(void **state)
     {
         char text[65536];
         int n = snprintf(text, sizeof text, "x\nversion=1\ninDegrees=yes\nendheader\n"
-                                            "time\tr_elbow_flex\tpelvis_tilt\tr_shoulder_elev\n");
+                                            "time\telbow_flexion\tpelvis_tilt\tshoulder_flexion\n");
         for (int r = 0; r < 40; ++r) {
             double t = r * 0.01;
             n += snprintf(text + n, sizeof text - (size_t)n, "%.8f\t%.6f\t7\t%.6f\n", t,
@@ -444,16 +443,16 @@ static void test_bad_input(void **state)
     tlbf_notes_free(&notes);
 
     /* non-monotonic time and bad numbers: the reader names file and line */
-    p = arm26_motion("back.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, 17, NULL);
+    p = arm26_motion("back.mot", "time\tshoulder_flexion\telbow_flexion", 40, 17, NULL);
     assert_int_equal(tlbf_table_read(p, &m, &err), TLBF_EPARSE);
     print_message("%s\n", err.message);
     assert_non_null(strstr(err.message, "back.mot:25: time 0.15 is not after the previous row's 0.16"));
-    p = arm26_motion("nan.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, 3, "1.2.3");
+    p = arm26_motion("nan.mot", "time\tshoulder_flexion\telbow_flexion", 40, 3, "1.2.3");
     assert_int_equal(tlbf_table_read(p, &m, &err), TLBF_EPARSE);
-    assert_non_null(strstr(err.message, "nan.mot:11: column 'r_shoulder_elev': bad number '1.2.3'"));
+    assert_non_null(strstr(err.message, "nan.mot:11: column 'shoulder_flexion': bad number '1.2.3'"));
 
     /* too short to differentiate */
-    p = arm26_motion("short.mot", "time\tr_shoulder_elev\tr_elbow_flex", 4, -1, NULL);
+    p = arm26_motion("short.mot", "time\tshoulder_flexion\telbow_flexion", 4, -1, NULL);
     assert_int_equal(tlbf_table_read(p, &m, &err), 0);
     assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, NULL, &err), TLBF_EINVAL);
     assert_non_null(strstr(err.message, "4 rows"));
@@ -461,17 +460,17 @@ static void test_bad_input(void **state)
     tlbf_system_free(sys);
 
     /* a locked coordinate the motion moves */
-    int e = tlbf_model_find_coordinate(&d, "r_elbow_flex");
+    int e = tlbf_model_find_coordinate(&d, "elbow_flexion");
     assert_true(e >= 0);
     d.coords[e].locked = 1;
     d.coords[e].default_value = 0.5;
     assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
     assert_int_equal(tlbf_system_n(sys), 1);
-    p = arm26_motion("locked.mot", "time\tr_shoulder_elev\tr_elbow_flex", 40, -1, NULL);
+    p = arm26_motion("locked.mot", "time\tshoulder_flexion\telbow_flexion", 40, -1, NULL);
     assert_int_equal(tlbf_table_read(p, &m, &err), 0);
     assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, NULL, &err), TLBF_EINVAL);
     print_message("%s\n", err.message);
-    assert_non_null(strstr(err.message, "coordinate 'r_elbow_flex' is locked at 0.5"));
+    assert_non_null(strstr(err.message, "coordinate 'elbow_flexion' is locked at 0.5"));
     tlbf_table_free(&m);
     tlbf_system_free(sys);
     tlbf_model_desc_free(&d);
@@ -639,7 +638,7 @@ static void test_cli(void **state)
     assert_int_equal(tlbf_test_run(cmd, NULL), 2);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_pad),
@@ -648,12 +647,14 @@ int main(void)
         cmocka_unit_test(test_quintic_spline_smooth),
         cmocka_unit_test(test_kinematics_unfiltered),
         cmocka_unit_test(test_kinematics_filtered_grid),
-        cmocka_unit_test(test_arm26_filtered),
-        cmocka_unit_test(test_arm26_unfiltered),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_shoulder_quadratic_motion),
+    };
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_arm26_filtered),
+        cmocka_unit_test(test_arm26_unfiltered),
         cmocka_unit_test(test_cli),
         cmocka_unit_test(test_free_fall_gives_zero_forces),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

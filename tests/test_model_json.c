@@ -392,9 +392,8 @@ static void test_bad_text(void **state)
     tlbf_model_desc_free(&d);
 }
 
-/* tlbf_model_read dispatches on the extension; OpenSim models from the
- * reference data survive the JSON round trip exactly. */
-static void test_read_dispatch_and_osim_round_trip(void **state)
+/* tlbf_model_read dispatches on the extension. */
+static void test_read_dispatch(void **state)
 {
     (void)state;
     tlbf_model_desc d;
@@ -403,13 +402,20 @@ static void test_read_dispatch_and_osim_round_trip(void **state)
     assert_string_equal(d.name, "arm2");
     tlbf_model_desc_free(&d);
     assert_int_equal(tlbf_model_read("model.osim", "v", NULL, &d, NULL, &err), TLBF_EINVAL);
-    assert_non_null(strstr(err.message, "OpenSim files have no variants"));
+    assert_non_null(strstr(err.message, "model.osim: OpenSim files have no variants"));
+}
 
+/* OpenSim models from the reference data survive the JSON round trip
+ * exactly. */
+static void test_osim_round_trip(void **state)
+{
+    (void)state;
+    tlbf_model_desc d;
+    tlbf_error err;
     TLBF_REQUIRE_DATA(arm26, "arm26/arm26.osim");
-    const char *files[2] = {arm26, tlbf_test_data("holzbaur2005_upper_limb/upper_limb.osim")};
+    TLBF_REQUIRE_DATA(upper_limb, "holzbaur2005_upper_limb/upper_limb.osim");
+    const char *files[2] = {arm26, upper_limb};
     for (int f = 0; f < 2; ++f) {
-        if (!files[f])
-            continue;
         tlbf_notes notes = {0, NULL};
         tlbf_osim_options opt = {0};
         int rc = tlbf_model_read(files[f], NULL, &opt, &d, &notes, &err);
@@ -519,7 +525,7 @@ static void test_corrupted_inputs(void **state)
     assert_true(accepted > 0 && rejected > 0);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_arm2),
@@ -529,7 +535,10 @@ int main(void)
         cmocka_unit_test(test_bad_files),
         cmocka_unit_test(test_bad_text),
         cmocka_unit_test(test_corrupted_inputs),
-        cmocka_unit_test(test_read_dispatch_and_osim_round_trip),
+        cmocka_unit_test(test_read_dispatch),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_osim_round_trip),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

@@ -775,10 +775,6 @@ static void test_strict(void **state)
 static void roundtrip(const char *rel)
 {
     const char *path = tlbf_test_data(rel);
-    if (!path) {
-        print_message("skipped: reference data %s not found\n", rel);
-        return;
-    }
     tlbf_model_desc a, b;
     tlbf_notes n;
     read_ok(path, NULL, &a, &n);
@@ -801,10 +797,6 @@ static void roundtrip(const char *rel)
 static void test_json_roundtrip(void **state)
 {
     (void)state;
-    if (!tlbf_test_data("arm26/arm26.osim")) {
-        print_message("skipped: reference data not found (set TLBF_REFERENCE_DATA)\n");
-        skip();
-    }
     roundtrip("arm26/arm26.osim");
     roundtrip("mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
     roundtrip("holzbaur2005_upper_limb/upper_limb.osim");
@@ -853,28 +845,38 @@ static void test_cli_convert(void **state)
     rc = tlbf_test_run(cmd, &text);
     assert_int_equal(rc, 2);
     free(text);
-    /* a bad file: exit 1 and the reader's message */
+}
+
+/* A bad file: exit 1 and the reader's message (no reference data needed). */
+static void test_cli_convert_bad_file(void **state)
+{
+    (void)state;
+    char cmd[4096];
+    char *text = NULL;
     snprintf(cmd, sizeof cmd, "'%s' convert '%s' '%s/x.json'", tlbf_test_exe(),
              tlbf_test_source("tests/data/osim/bad_parent_body.osim"), tlbf_test_tmpdir());
-    rc = tlbf_test_run(cmd, &text);
+    int rc = tlbf_test_run(cmd, &text);
     assert_int_equal(rc, 1);
     assert_non_null(strstr(text, "tlbf: error: bad_parent_body.osim:49:"));
     free(text);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_arm26),
-        cmocka_unit_test(test_mobl),
-        cmocka_unit_test(test_upper_limb),
         cmocka_unit_test(test_v4_edge),
         cmocka_unit_test(test_planar_slider),
         cmocka_unit_test(test_v3_defaults_and_memory),
         cmocka_unit_test(test_bad_inputs),
         cmocka_unit_test(test_strict),
+        cmocka_unit_test(test_cli_convert_bad_file),
+    };
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_arm26),
+        cmocka_unit_test(test_mobl),
+        cmocka_unit_test(test_upper_limb),
         cmocka_unit_test(test_json_roundtrip),
         cmocka_unit_test(test_cli_convert),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

@@ -408,7 +408,7 @@ static void test_holzbaur_matches_upper_limb_osim(void **state)
     tlbf_model_desc_free(&od);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sizes),
@@ -416,7 +416,9 @@ int main(void)
         cmocka_unit_test(test_cli_info_and_check),
         cmocka_unit_test(test_pose_difference_constrained),
         cmocka_unit_test(test_pose_difference_simple),
+    };
+    const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_holzbaur_matches_upper_limb_osim),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

@@ -355,18 +355,20 @@ static void test_damaged_files(void **state)
     assert_true(ok > 0 && failed > 0);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_read_opensim4_degrees),
-        cmocka_unit_test(test_read_opensim4_free_text_header),
-        cmocka_unit_test(test_read_old_header),
         cmocka_unit_test(test_read_old_header_synthetic),
         cmocka_unit_test(test_round_trip),
-        cmocka_unit_test(test_round_trip_reference_file),
         cmocka_unit_test(test_streaming_writer),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_damaged_files),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_read_opensim4_degrees),
+        cmocka_unit_test(test_read_opensim4_free_text_header),
+        cmocka_unit_test(test_read_old_header),
+        cmocka_unit_test(test_round_trip_reference_file),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

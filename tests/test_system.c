@@ -831,7 +831,7 @@ static void test_errors(void **state)
     tlbf_model_desc_free(&d);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_permutation),
@@ -842,9 +842,11 @@ int main(void)
         cmocka_unit_test(test_check_engine),
         cmocka_unit_test(test_check_ball_free),
         cmocka_unit_test(test_kinematic_only_body),
-        cmocka_unit_test(test_upper_limb_points),
         cmocka_unit_test(test_coupling_with_locked_coordinates),
         cmocka_unit_test(test_errors),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_upper_limb_points),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

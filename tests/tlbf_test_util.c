@@ -20,14 +20,65 @@ static const char *stash(const char *a, const char *b)
     return p;
 }
 
-const char *tlbf_test_data(const char *relative)
+/* Which group tlbf_test_run_groups is running: the reference group may use
+ * the reference data, the data-free group (and a program that does not use
+ * tlbf_test_main, whose exit status could not report a skip) may not. */
+static enum { GROUP_NONE, GROUP_DATA_FREE, GROUP_REFERENCE } running_group = GROUP_NONE;
+static int skipped_for_data;
+
+static const char *data_root(void)
 {
     const char *root = getenv("TLBF_REFERENCE_DATA");
-    if (!root || !*root)
-        root = TLBF_SOURCE_DIR "/../shared/data";
-    const char *p = stash(root, relative);
+    return root && *root ? root : TLBF_REFERENCE_DATA_DIR;
+}
+
+const char *tlbf_test_data_at(const char *relative, const char *file, int line)
+{
+    if (running_group != GROUP_REFERENCE) {
+        print_error("test needs reference data (%s) but is not in the program's reference "
+                    "group: list it in reference_tests of tlbf_test_main\n", relative);
+        _fail(file, line);
+    }
+    const char *p = stash(data_root(), relative);
     struct stat st;
-    return stat(p, &st) == 0 ? p : NULL;
+    if (stat(p, &st) == 0)
+        return p;
+    const char *require = getenv("TLBF_REQUIRE_REFERENCE_DATA");
+    if (require && strcmp(require, "1") == 0) {
+        print_error("reference data %s not found in %s, and TLBF_REQUIRE_REFERENCE_DATA=1 "
+                    "forbids skipping (set TLBF_REFERENCE_DATA)\n", relative, data_root());
+        _fail(file, line);
+    }
+    print_message("skipped: reference data %s not found in %s (set TLBF_REFERENCE_DATA)\n",
+                  relative, data_root());
+    ++skipped_for_data;
+    _skip(file, line);
+    return NULL; /* not reached: _skip jumps out of the test */
+}
+
+int tlbf_test_run_groups(int argc, char **argv, const struct CMUnitTest *tests, size_t n_tests,
+                         const struct CMUnitTest *reference_tests, size_t n_reference,
+                         CMFixtureFunction setup, CMFixtureFunction teardown)
+{
+    int reference = argc == 2 && strcmp(argv[1], "--reference") == 0;
+    if (argc > 2 || (argc == 2 && !reference)) {
+        fprintf(stderr, "usage: %s [--reference]\n", argv[0]);
+        return 2;
+    }
+    running_group = reference ? GROUP_REFERENCE : GROUP_DATA_FREE;
+    int failed = reference
+                     ? _cmocka_run_group_tests("reference_tests", reference_tests, n_reference,
+                                               setup, teardown)
+                     : _cmocka_run_group_tests("tests", tests, n_tests, setup, teardown);
+    running_group = GROUP_NONE;
+    if (failed)
+        return 1;
+    if (skipped_for_data) {
+        print_message("%d test(s) skipped: reference data not found in %s\n", skipped_for_data,
+                      data_root());
+        return TLBF_TEST_EXIT_SKIPPED;
+    }
+    return 0;
 }
 
 const char *tlbf_test_source(const char *relative)

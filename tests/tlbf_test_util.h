@@ -9,9 +9,19 @@
 #include <cmocka.h>
 #include <math.h>
 
-/* Path of a file in the reference data folder (../shared/data), or NULL when
- * that folder is absent; the caller then skips (tlbf_test_skip_no_data). */
-const char *tlbf_test_data(const char *relative);
+/* Exit status of a test program in which nothing failed but some tests were
+ * skipped for lack of the reference data; CMake declares it the tests'
+ * SKIP_RETURN_CODE, so ctest reports "Skipped" rather than "Passed". */
+#define TLBF_TEST_EXIT_SKIPPED 77
+
+/* Path of a file in the reference data folder (TLBF_REFERENCE_DATA at run
+ * time, else the folder configured at build time, normally ../shared/data).
+ * Never NULL: when the file is absent the current test is skipped, saying
+ * which file and folder, or fails when TLBF_REQUIRE_REFERENCE_DATA=1 (CI).
+ * Only tests of the reference group (tlbf_test_main) may call it; in the
+ * data-free group it fails the test, so that group runs everywhere. */
+#define tlbf_test_data(relative) tlbf_test_data_at((relative), __FILE__, __LINE__)
+const char *tlbf_test_data_at(const char *relative, const char *file, int line);
 /* Path of a file in the source tree (models/, tests/data/). */
 const char *tlbf_test_source(const char *relative);
 /* Path of the built tlbf program. */
@@ -24,14 +34,23 @@ int tlbf_test_run(const char *command, char **output);
 /* max |a - b| / max(scale, max|b|) */
 double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double scale);
 
-/* Skip a test, saying why, when the reference data is not there. */
-#define TLBF_REQUIRE_DATA(path_var, relative)                                   \
-    const char *path_var = tlbf_test_data(relative);                            \
-    if (!path_var) {                                                             \
-        print_message("skipped: reference data %s not found "                    \
-                      "(set TLBF_REFERENCE_DATA)\n", relative);                  \
-        skip();                                                                  \
-    }
+/* Declare path_var as the path of a reference-data file (see tlbf_test_data). */
+#define TLBF_REQUIRE_DATA(path_var, relative) const char *path_var = tlbf_test_data(relative)
+
+/* main() of a test program: runs the data-free group `tests` (tests that
+ * must pass everywhere), or with the argument --reference the group
+ * `reference_tests` (tests that need the reference data); CMake registers the
+ * second as <program>_reference. Returns the exit status: 1 when a test
+ * failed, TLBF_TEST_EXIT_SKIPPED when none failed but some were skipped,
+ * else 0. */
+#define tlbf_test_main(argc, argv, tests, reference_tests, setup, teardown)      \
+    tlbf_test_run_groups((argc), (argv), (tests), sizeof(tests) / sizeof((tests)[0]), \
+                         (reference_tests),                                      \
+                         sizeof(reference_tests) / sizeof((reference_tests)[0]),  \
+                         (setup), (teardown))
+int tlbf_test_run_groups(int argc, char **argv, const struct CMUnitTest *tests, size_t n_tests,
+                         const struct CMUnitTest *reference_tests, size_t n_reference,
+                         CMFixtureFunction setup, CMFixtureFunction teardown);
 
 /* Fail, printing both values, their difference and the tolerance, unless
  * |actual - expected| <= tol (NaN fails). Use it instead of
