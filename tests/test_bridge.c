@@ -1,5 +1,5 @@
 /* test_bridge.c - the Simbody bridge's dynamics quantities against
- * independent references (issue 2, "What must hold", bridge level):
+ * independent references (docs/bridge.md, what must hold at bridge level):
  *   - udot, lambda from the bridge's M, b, g, Phi, Phidot u through a KKT
  *     solve (LAPACKE) vs Simbody's own forward dynamics;
  *   - station and frame Jacobians vs central finite differences of station
