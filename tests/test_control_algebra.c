@@ -75,13 +75,11 @@ static double rdiff(const double *A, const double *B, int len)
     }
     return m / s;
 }
-static double worst = 0;
 #define CHECK_SMALL(name, val, tol)                                                   \
     do {                                                                              \
         double v_ = (val);                                                            \
         print_message("  %-44s %.2e\n", name, v_);                                    \
-        if (v_ > worst && (tol) <= TOL) worst = v_;                                   \
-        assert_true(v_ <= (tol));                                                     \
+        assert_near(v_, 0.0, tol);                                                    \
     } while (0)
 
 /* Random SPD M = A A^T + n I */
@@ -581,11 +579,49 @@ static void test_rank_deficiency(void **state)
     free_problem(&p); free_problem(&q); free_problem(&r); free_problem(&s); free_problem(&t);
 }
 
-static void test_summary(void **state)
+/* Two masses m1, m2 on coordinates held equal by the constraint q1 - q2 = 0,
+ * the task x = q1, no velocity terms, generalized gravity g: by hand, the
+ * pair moves as one mass m1 + m2, so Lambda_Phi = m1 m2 / (m1 + m2),
+ * Phibar = (m2, -m1) / (m1 + m2), Theta = [m1 m2; m1 m2] / (m1 + m2),
+ * Lambda_c = m1 + m2 and Fc = (m1 + m2) f* + g1 + g2. Without passive joints
+ * tau = Theta^T J^T Fc and lambda = rho = (m2 g1 - m1 g2) / (m1 + m2); with q2
+ * passive, tau = (Fc, 0) and lambda = -(m2 f* + g2), from row 2 of
+ * M qdd + g - Phi^T lambda = tau at qdd = (f*, f*). */
+static void test_two_masses_closed_form(void **state)
 {
     (void)state;
-    print_message("worst identity residual (tolerance %.0e): %.2e\n", TOL, worst);
-    assert_true(worst <= TOL);
+    const double m1 = 2.0, m2 = 3.0, g1 = 0.5, g2 = -1.2, a = 0.7, s = m1 + m2;
+    const double M[4] = {m1, 0, 0, m2}, b[2] = {0, 0}, g[2] = {g1, g2};
+    const double Phi[2] = {1, -1}, Phidot_u[1] = {0}, J[2] = {1, 0}, Jdot_u[1] = {0};
+    tlbf_control *c = NULL;
+    tlbf_error err;
+    assert_int_equal(tlbf_control_alloc(2, 1, 1, &c, &err), 0);
+    assert_int_equal(tlbf_control_compute(c, M, b, g, Phi, Phidot_u, J, Jdot_u, &err), 0);
+    assert_near(c->Lambda_Phi[0], m1 * m2 / s, 1e-14);
+    assert_near(c->Phibar[0], m2 / s, 1e-14);
+    assert_near(c->Phibar[1], -m1 / s, 1e-14);
+    const double theta[4] = {m1 / s, m1 / s, m2 / s, m2 / s}; /* column-major */
+    for (int i = 0; i < 4; ++i) assert_near(c->Theta[i], theta[i], 1e-14);
+    assert_near(c->Lambda_c[0], s, 1e-13);
+    assert_near(c->rho[0], (m2 * g1 - m1 * g2) / s, 1e-14);
+    assert_near(c->p_c[0], g1 + g2, 1e-14);
+    const double fstar[1] = {a};
+    double tau[2], lambda[1];
+    assert_int_equal(tlbf_control_law(c, fstar, NULL, NULL, tau, lambda, &err), 0);
+    const double Fc = s * a + g1 + g2;
+    assert_near(c->Fc[0], Fc, 1e-13);
+    assert_near(tau[0], m1 / s * Fc, 1e-13);
+    assert_near(tau[1], m2 / s * Fc, 1e-13);
+    assert_near(lambda[0], (m2 * g1 - m1 * g2) / s, 1e-13);
+    /* row 1 of the equations of motion at qdd = (a, a) holds */
+    assert_near(m1 * a + g1 - Phi[0] * lambda[0], tau[0], 1e-13);
+    const int passive[1] = {1};
+    assert_int_equal(tlbf_control_set_passive(c, 1, passive, &err), 0);
+    assert_int_equal(tlbf_control_law(c, fstar, NULL, NULL, tau, lambda, &err), 0);
+    assert_near(tau[0], Fc, 1e-13);
+    assert_near(tau[1], 0.0, 1e-14);
+    assert_near(lambda[0], -(m2 * a + g2), 1e-13);
+    tlbf_control_free(c);
 }
 
 int main(void)
@@ -600,7 +636,7 @@ int main(void)
         cmocka_unit_test(test_reduced_coordinates),
         cmocka_unit_test(test_shoulder_structure),
         cmocka_unit_test(test_rank_deficiency),
-        cmocka_unit_test(test_summary),
+        cmocka_unit_test(test_two_masses_closed_form),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
