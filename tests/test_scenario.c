@@ -11,7 +11,9 @@
  *    identical task motion, and what MATH 5.3 says about tau9 (see
  *    test_fig7_torques for exactly what is asserted);
  *  - a station task on the hand and a frame-orientation task on the humerus
- *    reach their goals with the same closed form (3-D);
+ *    reach their goals with the same closed form (3-D); this and every other
+ *    closed-form check below is recomputed here from the written task file
+ *    (closed_form_deviation_from_file), not read from the driver's summary;
  *  - zero-order-hold control at a fixed rate converges to the continuous law;
  *  - bad scenarios fail before anything is simulated, and a diverging run
  *    stops with a message and keeps its results. */
@@ -60,6 +62,144 @@ static double crit(double e0, double e0dot, double w, double t)
     return (e0 + (e0dot + w * e0) * t) * exp(-w * t);
 }
 
+/* ------------------------------------------------------------------
+ * The closed form, recomputed here from the written V_task.sto alone. A
+ * task in these tests starts at rest with kp = 100, kv = 20 (w = 10):
+ *  - step goal: e(t) = e0 (1 + w t) exp(-w t), e0 = goal - x(0);
+ *  - min-jerk over T: e = 0 about x_d = x(0) + s(t) (goal - x(0)),
+ *    s = 10 a^3 - 15 a^4 + 6 a^5, a = min(t / T, 1) (docs/control.md);
+ *  - orientation (rows <name>_rx, _ry, _rz: X-Y-Z body-fixed angles): the
+ *    error is the rotation vector of R_d R^T with R_d = exp(s theta) R(0),
+ *    theta the goal offset, and a step follows e(t) = theta (1 + w t) exp(-w t)
+ *    (rotation about a fixed axis). Rotation helpers written here, not
+ *    taken from the library. */
+typedef struct task_check {
+    const char *name; /* a coordinate row, or the task name of station / orientation rows */
+    char kind;        /* 'c' one coordinate row, 's' station (_x, _y, _z), 'o' orientation */
+    double goal[3];   /* 'c': absolute goal; 's', 'o': offset from the start */
+    double min_jerk;  /* trajectory duration; 0: step goal */
+} task_check;
+
+static void rot_xyz(const double a[3], double R[9]) /* Rx(a0) Ry(a1) Rz(a2), column-major */
+{
+    const double c0 = cos(a[0]), s0 = sin(a[0]), c1 = cos(a[1]), s1 = sin(a[1]);
+    const double c2 = cos(a[2]), s2 = sin(a[2]);
+    const double X[9] = {1, 0, 0, 0, c0, s0, 0, -s0, c0}, Y[9] = {c1, 0, -s1, 0, 1, 0, s1, 0, c1};
+    const double Z[9] = {c2, s2, 0, -s2, c2, 0, 0, 0, 1};
+    double XY[9];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            XY[i + 3 * j] = 0;
+            for (int l = 0; l < 3; ++l) XY[i + 3 * j] += X[i + 3 * l] * Y[l + 3 * j];
+        }
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            R[i + 3 * j] = 0;
+            for (int l = 0; l < 3; ++l) R[i + 3 * j] += XY[i + 3 * l] * Z[l + 3 * j];
+        }
+}
+
+static void rot_exp_test(const double v[3], double R[9]) /* Rodrigues */
+{
+    const double th = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    const double a = th > 0 ? sin(th) / th : 1, b = th > 0 ? (1 - cos(th)) / (th * th) : 0.5;
+    const double K[9] = {0, v[2], -v[1], -v[2], 0, v[0], v[1], -v[0], 0};
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            double kk = 0;
+            for (int l = 0; l < 3; ++l) kk += K[i + 3 * l] * K[l + 3 * j];
+            R[i + 3 * j] = (i == j) + a * K[i + 3 * j] + b * kk;
+        }
+}
+
+/* Rotation vector of A B^T (angles well below pi here). */
+static void rot_log_ab_t(const double A[9], const double B[9], double v[3])
+{
+    double E[9];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            E[i + 3 * j] = 0;
+            for (int l = 0; l < 3; ++l) E[i + 3 * j] += A[i + 3 * l] * B[j + 3 * l];
+        }
+    const double c = fmax(-1.0, fmin(1.0, 0.5 * (E[0] + E[4] + E[8] - 1)));
+    const double th = acos(c), f = th > 1e-12 ? th / (2 * sin(th)) : 0.5;
+    v[0] = f * (E[2 + 3 * 1] - E[1 + 3 * 2]);
+    v[1] = f * (E[0 + 3 * 2] - E[2 + 3 * 0]);
+    v[2] = f * (E[1 + 3 * 0] - E[0 + 3 * 1]);
+}
+
+static double min_jerk_s(double t, double T)
+{
+    const double a = T > 0 ? fmin(t / T, 1.0) : 1.0;
+    return T > 0 ? a * a * a * (10 - 15 * a + 6 * a * a) : 1.0;
+}
+
+static int task_column(const tlbf_table *t, const char *name, const char *suffix)
+{
+    char label[256];
+    snprintf(label, sizeof label, "%s%s", name, suffix);
+    int c = tlbf_table_find(t, label);
+    if (c < 0) fail_msg("no column '%s' in the task file", label);
+    return c;
+}
+
+/* Max deviation from the closed form over DIR/<variant>_task.sto:
+ * dev[0] over coordinate and station rows, dev[1] over orientation rows. */
+static void closed_form_deviation_from_file(const char *dir, const char *variant, const task_check *tasks,
+                                            int n_tasks, double dev[2])
+{
+    char p[4400];
+    snprintf(p, sizeof p, "%s/%s_task.sto", dir, variant);
+    tlbf_table t;
+    tlbf_error err = {0};
+    if (tlbf_table_read(p, &t, &err)) fail_msg("%s", err.message);
+    assert_true(t.n_rows > 10);
+    assert_near(t.time[0], 0.0, 0.0);
+    dev[0] = dev[1] = 0;
+    static const char *const xyz[3] = {"_x", "_y", "_z"}, *const rxyz[3] = {"_rx", "_ry", "_rz"};
+    for (int k = 0; k < n_tasks; ++k) {
+        const task_check *tc = &tasks[k];
+        const int rows = tc->kind == 'c' ? 1 : 3;
+        int col[3];
+        for (int i = 0; i < rows; ++i)
+            col[i] = task_column(&t, tc->name, tc->kind == 'c' ? "" : tc->kind == 's' ? xyz[i] : rxyz[i]);
+        double x0[3], R0[9];
+        for (int i = 0; i < rows; ++i) x0[i] = t.data[col[i]];
+        if (tc->kind == 'o') rot_xyz(x0, R0);
+        for (int r = 0; r < t.n_rows; ++r) {
+            const double tm = t.time[r], *row = t.data + (size_t)r * t.n_cols;
+            const double decay = (1 + 10 * tm) * exp(-10 * tm), s = min_jerk_s(tm, tc->min_jerk);
+            if (tc->kind == 'o') {
+                double a[3] = {row[col[0]], row[col[1]], row[col[2]]}, R[9], E[9], Rd[9], e[3];
+                const double v[3] = {s * tc->goal[0], s * tc->goal[1], s * tc->goal[2]};
+                rot_xyz(a, R);
+                rot_exp_test(v, E);
+                for (int i = 0; i < 3; ++i)
+                    for (int j = 0; j < 3; ++j) {
+                        Rd[i + 3 * j] = 0;
+                        for (int l = 0; l < 3; ++l) Rd[i + 3 * j] += E[i + 3 * l] * R0[l + 3 * j];
+                    }
+                rot_log_ab_t(Rd, R, e);
+                for (int i = 0; i < 3; ++i)
+                    dev[1] = fmax(dev[1], fabs(e[i] - (tc->min_jerk > 0 ? 0.0 : tc->goal[i] * decay)));
+                continue;
+            }
+            for (int i = 0; i < rows; ++i) {
+                const double goal = tc->kind == 'c' ? tc->goal[i] : x0[i] + tc->goal[i];
+                const double xd = x0[i] + s * (goal - x0[i]);
+                const double e = goal - row[col[i]];
+                const double want = tc->min_jerk > 0 ? goal - xd : (goal - x0[i]) * decay;
+                dev[0] = fmax(dev[0], fabs(e - want));
+            }
+        }
+    }
+    tlbf_table_free(&t);
+}
+
+#define HOLD_FOREARM_CHECK                                                                     \
+    {"elbow_flexion", 'c', {0.5}, 0}, {"pro_sup", 'c', {0}, 0}, {"deviation", 'c', {0}, 0},      \
+        {"flexion", 'c', {0}, 0}
+
 static tlbf_scenario fig7;
 static tlbf_scenario_result fig7_res;
 static int fig7_done;
@@ -97,7 +237,7 @@ static void test_fig7_closed_loop(void **state)
         print_message("  final task error         %.3e rad\n", r->final_task_error);
         assert_int_equal(r->status, 0);
         assert_true(fabs(r->t_end - fig7.duration) < 1e-12);
-        assert_true(r->max_closed_form_error < 1e-6);
+        assert_true(r->max_closed_form_error < 1e-6); /* recomputed from the files: test_fig7_files */
         assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
         assert_true(r->max_constraint_error < 1e-9);
         assert_true(r->max_task_accel_error < 1e-7);
@@ -398,10 +538,15 @@ static void test_hand_station_and_orientation(void **state)
         "{\"name\": \"humerus\", \"type\": \"orientation\", \"body\": \"humerus\","
         " \"goal_offset\": [0.3, -0.2, 0.25], \"kp\": 100, \"kv\": 20}, " HOLD_FOREARM "],"
         " \"duration\": 1.2, \"integrator\": {\"accuracy\": 1e-10}}"};
+    const task_check checks[2][5] = {
+        {{"hand", 's', {-0.05, 0.05, 0.05}, 0}, {"shoulder_rot", 'c', {-0.2}, 0}, {"pro_sup", 'c', {0}, 0},
+         {"deviation", 'c', {0}, 0}, {"flexion", 'c', {0}, 0}},
+        {{"humerus", 'o', {0.3, -0.2, 0.25}, 0}, HOLD_FOREARM_CHECK}};
     for (int c = 0; c < 2; ++c) {
         tlbf_scenario_result res;
         tlbf_error err = {0};
-        int rc = run_text(cases[c], outdir(c ? "orientation" : "hand"), &res, &err);
+        const char *dir = outdir(c ? "orientation" : "hand");
+        int rc = run_text(cases[c], dir, &res, &err);
         if (rc) print_message("%s\n", err.message);
         assert_int_equal(rc, 0);
         for (int v = 0; v < res.n_variants; ++v) {
@@ -412,8 +557,12 @@ static void test_hand_station_and_orientation(void **state)
                           r->max_closed_form_error_orientation, r->final_task_error, r->max_passive_torque,
                           r->max_torque, r->max_constraint_error, r->evaluations);
             assert_int_equal(r->status, 0);
-            assert_true(r->max_closed_form_error < 1e-6);
-            assert_true(r->max_closed_form_error_orientation < 1e-6);
+            double dev[2];
+            closed_form_deviation_from_file(dir, r->variant, checks[c], 5, dev);
+            print_message("  from the written task file: max |e - closed form| %.3e (orientation rows %.3e)\n",
+                          dev[0], dev[1]);
+            assert_near(dev[0], 0.0, 1e-6);
+            assert_near(dev[1], 0.0, 1e-6);
             assert_true(r->final_task_error < 1e-3);
             assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
             assert_true(r->max_constraint_error < 1e-9);
@@ -449,13 +598,19 @@ static void test_zero_order_hold(void **state)
                  " \"integrator\": {\"accuracy\": 1e-9}}", rate[c]);
         tlbf_scenario_result res;
         tlbf_error err = {0};
-        int rc = run_text(text, NULL, &res, &err);
+        const char *dir = outdir(c ? "zoh2000" : "zoh200");
+        int rc = run_text(text, dir, &res, &err);
         if (rc) print_message("%s\n", err.message);
         assert_int_equal(rc, 0);
         const tlbf_variant_result *r = &res.v[0];
-        dev[c] = r->max_closed_form_error;
-        print_message("control at %g Hz (hold): max |e - closed form| %.3e rad, %ld control / %ld dynamics "
-                      "evaluations, max |S_p tau| %.2e\n", rate[c], dev[c], r->control_evaluations,
+        const task_check checks[7] = {{"elv_angle", 'c', {0.8}, 0}, {"shoulder_elv", 'c', {1.2}, 0},
+                                      {"shoulder_rot", 'c', {-0.4}, 0}, HOLD_FOREARM_CHECK};
+        double d2[2];
+        closed_form_deviation_from_file(dir, r->variant, checks, 7, d2);
+        dev[c] = d2[0];
+        print_message("control at %g Hz (hold): max |e - closed form| %.3e rad from the task file "
+                      "(driver: %.3e), %ld control / %ld dynamics evaluations, max |S_p tau| %.2e\n",
+                      rate[c], dev[c], r->max_closed_form_error, r->control_evaluations,
                       r->evaluations, r->max_passive_torque);
         assert_int_equal(r->status, 0);
         assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
@@ -597,7 +752,12 @@ static void test_constraint_force_command(void **state)
     if (rc) print_message("%s\n", err.message);
     assert_int_equal(rc, 0);
     const tlbf_variant_result *r = &res.v[0];
-    assert_true(r->max_closed_form_error < 1e-6);
+    const task_check checks[7] = {{"elv_angle", 'c', {0.8}, 0}, {"shoulder_elv", 'c', {1.2}, 0},
+                                  {"shoulder_rot", 'c', {-0.4}, 0}, HOLD_FOREARM_CHECK};
+    double cf[2];
+    closed_form_deviation_from_file(out, r->variant, checks, 7, cf);
+    print_message("from the written task file: max |e - closed form| %.3e rad\n", cf[0]);
+    assert_near(cf[0], 0.0, 1e-6);
     assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
     assert_true(r->max_lambda_mismatch < 1e-8);
     char p[4400];
@@ -644,16 +804,21 @@ static void test_min_jerk_tracking(void **state)
         " \"duration\": 0.8, \"integrator\": {\"accuracy\": 1e-10}}";
     tlbf_scenario_result res;
     tlbf_error err = {0};
-    int rc = run_text(text, NULL, &res, &err);
+    const char *dir = outdir("min_jerk");
+    int rc = run_text(text, dir, &res, &err);
     if (rc) print_message("%s\n", err.message);
     assert_int_equal(rc, 0);
     const tlbf_variant_result *r = &res.v[0];
     const double *xe = r->x + (size_t)(r->n_samples - 1) * r->k;
-    print_message("min-jerk tracking: max |e| over the run %.3e rad (coordinates), %.3e rad (orientation); "
-                  "end: elv %.6f shoulder_elv %.6f\n", r->max_closed_form_error,
-                  r->max_closed_form_error_orientation, xe[0], xe[1]);
-    assert_true(r->max_closed_form_error < 1e-6);
-    assert_true(r->max_closed_form_error_orientation < 1e-6);
+    const task_check checks[5] = {{"elv_angle", 'c', {0.8}, 0.6}, {"shoulder_elv", 'c', {1.2}, 0.6},
+                                  {"forearm", 'o', {0.2, 0.1, -0.3}, 0.5}, {"deviation", 'c', {0}, 0},
+                                  {"flexion", 'c', {0}, 0}};
+    double dev[2];
+    closed_form_deviation_from_file(dir, r->variant, checks, 5, dev);
+    print_message("min-jerk tracking, from the task file: max |x - x_d| over the run %.3e rad (coordinates), "
+                  "%.3e rad (orientation); end: elv %.6f shoulder_elv %.6f\n", dev[0], dev[1], xe[0], xe[1]);
+    assert_near(dev[0], 0.0, 1e-6);
+    assert_near(dev[1], 0.0, 1e-6);
     assert_true(fabs(xe[0] - 0.8) < 1e-6 && fabs(xe[1] - 1.2) < 1e-6);
     assert_true(r->final_task_error < 1e-6);
     tlbf_scenario_result_free(&res);
@@ -670,14 +835,19 @@ static void test_null_space_posture(void **state)
         " \"duration\": 0.5, \"integrator\": {\"accuracy\": 1e-10}}";
     tlbf_scenario_result res;
     tlbf_error err = {0};
-    int rc = run_text(text, NULL, &res, &err);
+    const char *dir = outdir("posture");
+    int rc = run_text(text, dir, &res, &err);
     if (rc) print_message("%s\n", err.message);
     assert_int_equal(rc, 0);
     const tlbf_variant_result *r = &res.v[0];
-    print_message("k = 3 with posture: max |e - closed form| %.3e rad, max |S_p tau| %.1e of %.3g, %ld evaluations\n",
-                  r->max_closed_form_error, r->max_passive_torque, r->max_torque, r->evaluations);
+    const task_check checks[3] = {{"elv_angle", 'c', {0.8}, 0}, {"shoulder_elv", 'c', {1.2}, 0},
+                                  {"shoulder_rot", 'c', {-0.4}, 0}};
+    double dev[2];
+    closed_form_deviation_from_file(dir, r->variant, checks, 3, dev);
+    print_message("k = 3 with posture: max |e - closed form| %.3e rad (task file), max |S_p tau| %.1e of %.3g, "
+                  "%ld evaluations\n", dev[0], r->max_passive_torque, r->max_torque, r->evaluations);
     assert_int_equal(r->k, 3);
-    assert_true(r->max_closed_form_error < 1e-6);
+    assert_near(dev[0], 0.0, 1e-6);
     assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
     assert_true(r->max_constraint_error < 1e-9);
     assert_true(r->max_task_accel_error < 1e-7);
