@@ -50,10 +50,19 @@ static void mul3(const double A[9], const double B[9], double C[9])
 static void test_rotations(void **state)
 {
     (void)state;
-    double worst_xyz = 0, worst_err = 0;
+    double worst_xyz = 0, worst_err = 0, worst_R = 0;
     for (int t = 0; t < 200; ++t) {
         double a[3] = {3 * urand(), 1.5 * urand(), 3 * urand()}, R[9], b[3];
         tlbf_rotation_from_xyz(a, R);
+        /* X-Y-Z body-fixed: R = Rx(a0) Ry(a1) Rz(a2), built here from axis rotations */
+        double ax[3] = {a[0], 0, 0}, ay[3] = {0, a[1], 0}, az[3] = {0, 0, a[2]};
+        double Rx[9], Ry[9], Rz[9], Rxy[9], Rref[9];
+        rexp(ax, Rx);
+        rexp(ay, Ry);
+        rexp(az, Rz);
+        mul3(Rx, Ry, Rxy);
+        mul3(Rxy, Rz, Rref);
+        for (int i = 0; i < 9; ++i) worst_R = fmax(worst_R, fabs(R[i] - Rref[i]));
         tlbf_rotation_to_xyz(R, b);
         for (int i = 0; i < 3; ++i) worst_xyz = fmax(worst_xyz, fabs(a[i] - b[i]));
         /* R_d = exp(v) R: the error is v, for angles up to just below pi */
@@ -67,9 +76,11 @@ static void test_rotations(void **state)
         tlbf_rotation_error(Rd, R, e);
         for (int i = 0; i < 3; ++i) worst_err = fmax(worst_err, fabs(e[i] - v[i]));
     }
-    print_message("xyz angles round trip %.2e rad, rotation error vs axis-angle %.2e rad\n", worst_xyz, worst_err);
-    assert_true(worst_xyz < 1e-12);
-    assert_true(worst_err < 1e-6);  /* near pi the axis comes from the diagonal */
+    print_message("xyz angles vs Rx Ry Rz %.2e, round trip %.2e rad, rotation error vs axis-angle %.2e rad\n",
+                  worst_R, worst_xyz, worst_err);
+    assert_below(worst_R, 1e-14);
+    assert_below(worst_xyz, 1e-12);
+    assert_below(worst_err, 1e-6);  /* near pi the axis comes from the diagonal */
 }
 
 typedef struct shoulder {
@@ -198,9 +209,9 @@ static void test_task_jacobians(void **state)
     for (int i = 0; i < 2; ++i) ec = fmax(ec, fabs(x[6 + i] - q[tasks[2].coords[i]]));
     print_message("station J u vs FD %.2e m/s, orientation J u vs FD %.2e rad/s, Jdot u vs FD %.2e, "
                   "coordinate rows %.1e\n", ej, ew, ejd, ec);
-    assert_true(ej < 1e-8);
-    assert_true(ew < 1e-8);
-    assert_true(ejd < 1e-7);
+    assert_below(ej, 1e-8);
+    assert_below(ew, 1e-8);
+    assert_below(ejd, 1e-7);
     assert_true(ec == 0);
     free(q); free(u); free(qp); free(qm); free(zero); free(J); free(Jp); free(Jm);
     unload(&s);
@@ -260,9 +271,9 @@ static void test_law_against_simbody(void **state)
         print_message("%s: S_p Phi^T - I %.1e; Simbody forward dynamics with the law's tau: "
                       "|J udot + Jdot u - f*| %.2e, |lambda_simbody - lambda_law| %.2e, |S_p tau| %.1e of %.3g\n",
                       variants[v], spp, ea, el, sp, tm);
-        assert_true(spp < 1e-14);
-        assert_true(ea < 1e-9);
-        assert_true(el < 1e-9 * fmax(1.0, tm));
+        assert_below(spp, 1e-14);
+        assert_below(ea, 1e-9);
+        assert_below(el, 1e-9 * fmax(1.0, tm));
         assert_true(sp <= 1e-13 * fmax(1.0, tm));
         free(q); free(u); free(tau); free(udot);
         tlbf_control_buffers_free(&buf);
