@@ -38,7 +38,7 @@ static void test_kkt_matches_forward_dynamics(void **state)
         for (int i = 0; i < n; ++i)
             tau[i] = bm_rand(&seed, -5, 5);
         assert_int_equal(tlbf_sb_constraint_errors(m, s, phi, &err), 0);
-        assert_true(bm_max_abs(phi, nc) < 1e-13);
+        assert_below(bm_max_abs(phi, nc), 1e-13);
         assert_int_equal(tlbf_sb_mass_matrix(m, s, M, &err), 0);
         assert_int_equal(tlbf_sb_coriolis(m, s, b, &err), 0);
         assert_int_equal(tlbf_sb_gravity(m, s, g, &err), 0);
@@ -73,8 +73,8 @@ static void test_kkt_matches_forward_dynamics(void **state)
     }
     print_message("KKT vs Simbody forward dynamics (20 random states): udot rel %.3g, "
                   "lambda rel %.3g\n", worst_udot, worst_lambda);
-    assert_true(worst_udot < 1e-10);
-    assert_true(worst_lambda < 1e-10);
+    assert_below(worst_udot, 1e-10);
+    assert_below(worst_lambda, 1e-10);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
@@ -95,7 +95,7 @@ static void test_gravity_compensation(void **state)
     assert_true(bm_max_abs(g, 13) > 0.1);
     assert_int_equal(tlbf_sb_forward_dynamics(m, s, g, udot, NULL, &err), 0);
     print_message("tau = g holds the chain: |udot| = %.3g\n", bm_max_abs(udot, 13));
-    assert_true(bm_max_abs(udot, 13) < 1e-10);
+    assert_below(bm_max_abs(udot, 13), 1e-10);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
@@ -122,7 +122,7 @@ static void test_mass_matrix_from_inverse_dynamics(void **state)
         assert_int_equal(tlbf_sb_gravity(m, s, g, &err), 0);
         for (int i = 0; i < n; ++i)
             col[i] = b[i] + g[i];
-        assert_true(tlbf_test_rel_diff(col, base, (size_t)n, 1.0) < 1e-13);
+        assert_below(tlbf_test_rel_diff(col, base, (size_t)n, 1.0), 1e-13);
         for (int j = 0; j < n; ++j) {
             e[j] = 1.0;
             assert_int_equal(tlbf_sb_inverse_dynamics(m, s, e, col, &err), 0);
@@ -139,8 +139,8 @@ static void test_mass_matrix_from_inverse_dynamics(void **state)
     }
     print_message("M vs inverse-dynamics columns: max |diff| %.3g, asymmetry %.3g\n", worst,
                   worst_sym);
-    assert_true(worst < 1e-12);
-    assert_true(worst_sym < 1e-13);
+    assert_below(worst, 1e-12);
+    assert_below(worst_sym, 1e-13);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
@@ -178,7 +178,7 @@ static void test_gravity_is_gradient_of_potential(void **state)
             worst = d;
     }
     print_message("g vs FD of potential energy: rel %.3g\n", worst);
-    assert_true(worst < 1e-8);
+    assert_below(worst, 1e-8);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
@@ -240,8 +240,8 @@ static void test_constraint_jacobian_and_bias(void **state)
         assert_int_equal(tlbf_sb_set_q(m, s, q, &err), 0);
     }
     print_message("Phi vs FD of phi: %.3g; Phidot u vs FD: %.3g\n", worst_J, worst_b);
-    assert_true(worst_J < 1e-8);
-    assert_true(worst_b < 1e-7);
+    assert_below(worst_J, 1e-8);
+    assert_below(worst_b, 1e-7);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
 }
@@ -377,11 +377,11 @@ static void check_jacobians(tlbf_sb_model *m, const char *label)
     print_message("%s: station J vs FD %.3g, frame J vs FD %.3g, J u vs velocity %.3g, "
                   "J udot + Jdot u vs FD (relative to max(1, |a|)): station %.3g, frame %.3g\n",
                   label, worst_Js, worst_Jf, worst_v, worst_acc, worst_fracc);
-    assert_true(worst_Js < 1e-7);
-    assert_true(worst_Jf < 1e-7);
-    assert_true(worst_v < 1e-13);
-    assert_true(worst_acc < 1e-6);
-    assert_true(worst_fracc < 1e-6);
+    assert_below(worst_Js, 1e-7);
+    assert_below(worst_Jf, 1e-7);
+    assert_below(worst_v, 1e-13);
+    assert_below(worst_acc, 1e-6);
+    assert_below(worst_fracc, 1e-6);
     tlbf_sb_state_free(s);
 }
 
@@ -490,7 +490,7 @@ static void test_ball_and_free_joints(void **state)
         if (fabs(Ju - v[i]) > worst)
             worst = fabs(Ju - v[i]);
     }
-    assert_true(worst < 1e-13);
+    assert_below(worst, 1e-13);
     assert_int_equal(tlbf_sb_mass_matrix(m, s, M, &err), 0);
     assert_int_equal(tlbf_sb_inverse_dynamics(m, s, e, base, &err), 0);
     double worstM = 0;
@@ -520,8 +520,8 @@ static void test_ball_and_free_joints(void **state)
         qd_ball += fabs(qd[i] - u[i]);
     print_message("ball/free: J u vs velocity %.3g, M vs ID %.3g, FD along N u vs J u %.3g "
                   "(|qdot - u| on the ball %.3g)\n", worst, worstM, worstN, qd_ball);
-    assert_true(worstM < 1e-12);
-    assert_true(worstN < 1e-8);
+    assert_below(worstM, 1e-12);
+    assert_below(worstN, 1e-8);
     assert_true(qd_ball > 1e-3); /* Euler rates really differ from omega */
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
@@ -554,7 +554,7 @@ static void test_state_lifecycle(void **state)
     /* project_couplings moved only the dependents: q0 is as drawn */
     double phi[5];
     assert_int_equal(tlbf_sb_constraint_errors(m, c, phi, &err), 0);
-    assert_true(bm_max_abs(phi, 5) < 1e-14);
+    assert_below(bm_max_abs(phi, 5), 1e-14);
     tlbf_sb_state_free(c);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);

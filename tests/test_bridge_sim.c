@@ -112,8 +112,8 @@ static void test_pendulum_period(void **state)
     print_message("pendulum: %d crossings, period %.12f s, 2 pi sqrt(l/g) %.12f s: rel %.3g "
                   "(vs exact amplitude-corrected period %.3g); %ld steps, %ld evaluations\n",
                   crossings, T, T0, fabs(T - T0) / T0, fabs(T - Texact) / Texact, steps, evals);
-    assert_true(fabs(T - T0) / T0 < 1e-6);
-    assert_true(fabs(T - Texact) / Texact < 1e-8);
+    assert_near_rel(T, T0, 1e-6, 0.0);
+    assert_near_rel(T, Texact, 1e-8, 0.0);
     assert_true(steps > 0 && evals >= steps);
     tlbf_sb_integrator_free(it);
     tlbf_sb_state_free(s);
@@ -185,12 +185,12 @@ static void test_energy_conservation(void **state)
         if (K > Kmax)
             Kmax = K;
     }
-    assert_true(fabs(tlbf_sb_get_time(m, s) - 1.0) < 1e-12);
+    assert_near(tlbf_sb_get_time(m, s), 1.0, 1e-12);
     print_message("5-link chain, 1 s at accuracy 1e-8: |E - E0| max %.3g J, relative to |E0| "
                   "= %.3g J: %.3g, relative to max kinetic energy %.3g J: %.3g\n",
                   worst, fabs(E0), worst / fabs(E0), Kmax, worst / Kmax);
-    assert_true(worst / fabs(E0) < 1e-6);
-    assert_true(worst / Kmax < 1e-6);
+    assert_near(worst, 0.0, 1e-6 * fabs(E0));
+    assert_below(worst / Kmax, 1e-6);
     tlbf_sb_integrator_free(it);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
@@ -262,8 +262,8 @@ static void test_coupled_chain_keeps_couplings(void **state)
     tlbf_sb_integrator_stats(it, &steps, &evals);
     print_message("coupled chain, 1 s: max |phi| %.3g, max |Phi u| %.3g, max |q - q0| %.3g, "
                   "%ld callback calls, %ld steps\n", worst_p, worst_v, moved, p.calls, steps);
-    assert_true(worst_p < 1e-9);
-    assert_true(worst_v < 1e-9);
+    assert_below(worst_p, 1e-9);
+    assert_below(worst_v, 1e-9);
     assert_true(moved > 0.05); /* the callback really drove it */
     assert_true(p.calls > 10);
     tlbf_sb_integrator_free(it);
@@ -294,7 +294,7 @@ static void test_gravity_compensation_holds_still(void **state)
     tlbf_sb_get_q(m, s, q);
     const double moved = bm_max_abs_diff(q, q0, n);
     print_message("gravity-compensated coupled chain after 1 s: max |q - q0| %.3g\n", moved);
-    assert_true(moved < 1e-9);
+    assert_below(moved, 1e-9);
     tlbf_sb_integrator_free(it);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
@@ -330,8 +330,8 @@ static void test_integrator_start_projects_dependents(void **state)
     print_message("start: |phi| %.3g -> %.3g, independent coordinates moved by %.3g\n", before,
                   after, moved);
     assert_true(before > 0.1);
-    assert_true(after < 1e-12);
-    assert_true(moved < 1e-14); /* roundoff from Simbody's projection of a consistent state */
+    assert_below(after, 1e-12);
+    assert_below(moved, 1e-14); /* roundoff from Simbody's projection of a consistent state */
     tlbf_sb_integrator_free(it);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);
@@ -382,7 +382,7 @@ static void test_callback_error_stops_integration(void **state)
     assert_int_equal(tlbf_sb_integrator_step_to(it, 6.0, &err), TLBF_EINVAL);
     double M;
     assert_int_equal(tlbf_sb_mass_matrix(m, s, &M, &err), 0);
-    assert_true(fabs(M - 1.0) < 1e-14); /* point mass at l = 1 */
+    assert_near(M, 1.0, 1e-14); /* point mass at l = 1 */
     tlbf_sb_integrator_free(it);
 
     /* NaN generalized forces are caught too */

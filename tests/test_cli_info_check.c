@@ -141,9 +141,9 @@ static void test_info_json(void **state)
         snprintf(want, sizeof want, "q%zu", i + 1);
         assert_string_equal(json_string_value(json_object_get(c, "name")), want);
         json_t *r = json_object_get(c, "range");
-        assert_true(fabs(json_number_value(json_array_get(r, 0)) - (-1.0 - 0.1 * (double)i)) < 1e-15);
-        assert_true(fabs(json_number_value(json_array_get(r, 1)) - (1.0 + 0.2 * (double)i)) < 1e-15);
-        assert_true(fabs(num(c, "default") - 0.2 * (double)(i + 1)) < 1e-15);
+        assert_near(json_number_value(json_array_get(r, 0)), (-1.0 - 0.1 * (double)i), 1e-15);
+        assert_near(json_number_value(json_array_get(r, 1)), (1.0 + 0.2 * (double)i), 1e-15);
+        assert_near(num(c, "default"), 0.2 * (double)(i + 1), 1e-15);
         assert_true(json_is_false(json_object_get(c, "locked")));
         assert_int_equal(json_is_true(json_object_get(c, "dependent")), i == 1 || i == 2);
     }
@@ -215,15 +215,16 @@ static void test_simulate(void **state)
     assert_string_equal(t.labels[0], "/jointset/ja/q1/value");
     assert_string_equal(t.labels[1], "/jointset/ja/q1/speed");
     assert_string_equal(t.labels[6], "/jointset/je/q4/value");
-    assert_true(fabs(t.time[30] - 0.3) < 1e-12);
+    assert_near(t.time[30], 0.3, 1e-12);
     /* row 0 is the default state; the chain moved under gravity */
-    assert_true(fabs(t.data[0] - 0.2) < 1e-15 && fabs(t.data[6] - 0.8) < 1e-15);
+    assert_near(t.data[0], 0.2, 1e-15);
+    assert_near(t.data[6], 0.8, 1e-15);
     assert_true(fabs(t.data[30 * 8 + 0] - 0.2) > 1e-3);
     /* the coupling q2 = 0.5 q1 - 0.1 and its rate hold in every row */
     for (int r = 0; r < t.n_rows; ++r) {
         const double *row = t.data + (size_t)r * 8;
-        assert_true(fabs(row[2] - (0.5 * row[0] - 0.1)) < 1e-8);
-        assert_true(fabs(row[3] - 0.5 * row[1]) < 1e-6);
+        assert_near(row[2], (0.5 * row[0] - 0.1), 1e-8);
+        assert_near(row[3], 0.5 * row[1], 1e-6);
     }
     tlbf_table_free(&t);
 }

@@ -85,14 +85,14 @@ static void test_splines_interpolate_and_fd(void **state)
         make_knots(&f, types[it], KN, kx, ky);
         assert_int_equal(tlbf_function_prepare(&f, &err), 0);
         for (int i = 0; i < KN; ++i)
-            assert_true(fabs(val1(&f, kx[i]) - ky[i]) < 1e-14);
+            assert_near(val1(&f, kx[i]), ky[i], 1e-14);
         check_fd(&f, kpts, KP, types[it] == TLBF_FN_PIECEWISE_LINEAR ? 1 : 3);
         /* continuity of value and (cubic) slope across interior knots */
         for (int i = 1; i < KN - 1; ++i) {
-            assert_true(fabs(val1(&f, kx[i] - 1e-9) - val1(&f, kx[i] + 1e-9)) < 1e-7);
+            assert_near(val1(&f, kx[i] - 1e-9), val1(&f, kx[i] + 1e-9), 1e-7);
             if (types[it] != TLBF_FN_PIECEWISE_LINEAR) {
-                assert_true(fabs(der1(&f, kx[i] - 1e-9, 1) - der1(&f, kx[i] + 1e-9, 1)) < 1e-6);
-                assert_true(fabs(der1(&f, kx[i] - 1e-9, 2) - der1(&f, kx[i] + 1e-9, 2)) < 1e-5);
+                assert_near(der1(&f, kx[i] - 1e-9, 1), der1(&f, kx[i] + 1e-9, 1), 1e-6);
+                assert_near(der1(&f, kx[i] - 1e-9, 2), der1(&f, kx[i] + 1e-9, 2), 1e-5);
             }
         }
         tlbf_function_free(&f);
@@ -106,11 +106,11 @@ static void test_natural_end_condition_and_gsl(void **state)
     tlbf_error err;
     make_knots(&f, TLBF_FN_NATURAL_CUBIC_SPLINE, KN, kx, ky);
     assert_int_equal(tlbf_function_prepare(&f, &err), 0);
-    assert_true(fabs(der1(&f, kx[0], 2)) < 1e-12);
-    assert_true(fabs(der1(&f, kx[KN - 1], 2)) < 1e-12);
+    assert_near(der1(&f, kx[0], 2), 0.0, 1e-12);
+    assert_near(der1(&f, kx[KN - 1], 2), 0.0, 1e-12);
     /* second derivative just inside the ends tends to 0 */
-    assert_true(fabs(der1(&f, kx[0] + 1e-7, 2)) < 1e-5);
-    assert_true(fabs(der1(&f, kx[KN - 1] - 1e-7, 2)) < 1e-5);
+    assert_near(der1(&f, kx[0] + 1e-7, 2), 0.0, 1e-5);
+    assert_near(der1(&f, kx[KN - 1] - 1e-7, 2), 0.0, 1e-5);
     /* the natural spline through points of a line is that line */
     double ly[KN];
     for (int i = 0; i < KN; ++i)
@@ -119,8 +119,8 @@ static void test_natural_end_condition_and_gsl(void **state)
     make_knots(&g, TLBF_FN_NATURAL_CUBIC_SPLINE, KN, kx, ly);
     assert_int_equal(tlbf_function_prepare(&g, &err), 0);
     for (int i = 0; i < KP; ++i) {
-        assert_true(fabs(val1(&g, kpts[i]) - (2.5 * kpts[i] - 0.75)) < 1e-12);
-        assert_true(fabs(der1(&g, kpts[i], 1) - 2.5) < 1e-12);
+        assert_near(val1(&g, kpts[i]), (2.5 * kpts[i] - 0.75), 1e-12);
+        assert_near(der1(&g, kpts[i], 1), 2.5, 1e-12);
     }
     tlbf_function_free(&g);
     tlbf_function_free(&f);
@@ -137,9 +137,9 @@ static void test_natural_closed_form(void **state)
     make_knots(&f, TLBF_FN_NATURAL_CUBIC_SPLINE, 3, x, y);
     assert_int_equal(tlbf_function_prepare(&f, &err), 0);
     /* s on [0,1]: s = a t + M1 t^3 / 6 with s(1) = 1 -> a = 1.5 */
-    assert_true(fabs(val1(&f, 0.5) - (1.5 * 0.5 - 0.5 * 0.125)) < 1e-14);
-    assert_true(fabs(der1(&f, 1.0, 2) - (-3.0)) < 1e-13);
-    assert_true(fabs(der1(&f, 0.0, 1) - 1.5) < 1e-13);
+    assert_near(val1(&f, 0.5), (1.5 * 0.5 - 0.5 * 0.125), 1e-14);
+    assert_near(der1(&f, 1.0, 2), (-3.0), 1e-13);
+    assert_near(der1(&f, 0.0, 1), 1.5, 1e-13);
     tlbf_function_free(&f);
 }
 
@@ -158,16 +158,16 @@ static void test_simm_reproduces_cubic(void **state)
     make_knots(&f, TLBF_FN_SIMM_SPLINE, KN, kx, y);
     assert_int_equal(tlbf_function_prepare(&f, &err), 0);
     for (double t = kx[0]; t <= kx[KN - 1]; t += 0.0137) {
-        assert_true(fabs(val1(&f, t) - cubic(t)) < 1e-12);
-        assert_true(fabs(der1(&f, t, 1) - cubic_d1(t)) < 1e-11);
-        assert_true(fabs(der1(&f, t, 2) - cubic_d2(t)) < 1e-10);
-        assert_true(fabs(der1(&f, t, 3) - 2.1) < 1e-9);
+        assert_near(val1(&f, t), cubic(t), 1e-12);
+        assert_near(der1(&f, t, 1), cubic_d1(t), 1e-11);
+        assert_near(der1(&f, t, 2), cubic_d2(t), 1e-10);
+        assert_near(der1(&f, t, 3), 2.1, 1e-9);
     }
     /* extrapolation is linear with the end slope (OpenSim SimmSpline) */
     const double lo = kx[0] - 0.5, hi = kx[KN - 1] + 0.7;
-    assert_true(fabs(val1(&f, lo) - (cubic(kx[0]) - 0.5 * cubic_d1(kx[0]))) < 1e-11);
-    assert_true(fabs(val1(&f, hi) - (cubic(kx[KN - 1]) + 0.7 * cubic_d1(kx[KN - 1]))) < 1e-11);
-    assert_true(fabs(der1(&f, hi, 1) - cubic_d1(kx[KN - 1])) < 1e-11);
+    assert_near(val1(&f, lo), (cubic(kx[0]) - 0.5 * cubic_d1(kx[0])), 1e-11);
+    assert_near(val1(&f, hi), (cubic(kx[KN - 1]) + 0.7 * cubic_d1(kx[KN - 1])), 1e-11);
+    assert_near(der1(&f, hi, 1), cubic_d1(kx[KN - 1]), 1e-11);
     assert_true(der1(&f, hi, 2) == 0.0 && der1(&f, lo, 3) == 0.0);
     /* the natural spline of the same data is NOT the cubic (its ends are straight) */
     tlbf_function g;
@@ -185,7 +185,7 @@ static void test_simm_reproduces_cubic(void **state)
     make_knots(&p, TLBF_FN_SIMM_SPLINE, 3, px, py);
     assert_int_equal(tlbf_function_prepare(&p, &err), 0);
     for (double t = 0.0; t <= 2.0; t += 0.05)
-        assert_true(fabs(val1(&p, t) - (1.0 - 2.0 * t + 0.5 * t * t)) < 1e-12);
+        assert_near(val1(&p, t), (1.0 - 2.0 * t + 0.5 * t * t), 1e-12);
     tlbf_function_free(&p);
     tlbf_function_free(&f);
 }
@@ -202,8 +202,8 @@ static void test_few_knots(void **state)
         make_knots(&f, types[it], 2, x2, y2);
         assert_int_equal(tlbf_function_prepare(&f, &err), 0);
         for (double t = -1.0; t < 2.0; t += 0.1) {
-            assert_true(fabs(val1(&f, t) - (1.0 + 2.5 * (t - 0.2))) < 1e-13);
-            assert_true(fabs(der1(&f, t, 1) - 2.5) < 1e-13);
+            assert_near(val1(&f, t), (1.0 + 2.5 * (t - 0.2)), 1e-13);
+            assert_near(der1(&f, t, 1), 2.5, 1e-13);
             assert_true(der1(&f, t, 2) == 0.0);
         }
         tlbf_function_free(&f);
@@ -223,10 +223,10 @@ static void test_piecewise_linear_extrapolation(void **state)
     tlbf_error err;
     make_knots(&f, TLBF_FN_PIECEWISE_LINEAR, 3, x, y);
     assert_int_equal(tlbf_function_prepare(&f, &err), 0);
-    assert_true(fabs(val1(&f, 0.5) - 1.0) < 1e-15);
-    assert_true(fabs(val1(&f, 2.0) - 2.5) < 1e-15);
-    assert_true(fabs(val1(&f, -1.0) - (-2.0)) < 1e-15); /* first segment's slope 2 */
-    assert_true(fabs(val1(&f, 5.0) - 4.0) < 1e-15);     /* last segment's slope 0.5 */
+    assert_near(val1(&f, 0.5), 1.0, 1e-15);
+    assert_near(val1(&f, 2.0), 2.5, 1e-15);
+    assert_near(val1(&f, -1.0), (-2.0), 1e-15); /* first segment's slope 2 */
+    assert_near(val1(&f, 5.0), 4.0, 1e-15);     /* last segment's slope 0.5 */
     assert_true(der1(&f, 4.0, 1) == 0.5 && der1(&f, -4.0, 1) == 2.0);
     tlbf_function_free(&f);
 }
@@ -241,10 +241,10 @@ static void test_polynomial_linear_constant(void **state)
     p.scale = -2.0;
     assert_int_equal(tlbf_function_prepare(&p, &err), 0);
     for (double t = -2.0; t <= 2.0; t += 0.25) {
-        assert_true(fabs(val1(&p, t) + 2.0 * cubic(t)) < 1e-13);
-        assert_true(fabs(der1(&p, t, 1) + 2.0 * cubic_d1(t)) < 1e-13);
-        assert_true(fabs(der1(&p, t, 2) + 2.0 * cubic_d2(t)) < 1e-13);
-        assert_true(fabs(der1(&p, t, 3) + 2.0 * 2.1) < 1e-13);
+        assert_near(val1(&p, t) + 2.0 * cubic(t), 0.0, 1e-13);
+        assert_near(der1(&p, t, 1) + 2.0 * cubic_d1(t), 0.0, 1e-13);
+        assert_near(der1(&p, t, 2) + 2.0 * cubic_d2(t), 0.0, 1e-13);
+        assert_near(der1(&p, t, 3) + 2.0 * 2.1, 0.0, 1e-13);
     }
     const double pts[3] = {-1.3, 0.2, 1.9};
     check_fd(&p, pts, 3, 3);
@@ -255,7 +255,7 @@ static void test_polynomial_linear_constant(void **state)
     const double slopes[3] = {1.5, -0.25, 2.0};
     assert_int_equal(tlbf_function_make_linear(&l, 3, slopes, 0.125, &err), 0);
     const double q[3] = {0.3, -1.2, 0.7};
-    assert_true(fabs(tlbf_function_value(&l, q) - (0.45 + 0.3 + 1.4 + 0.125)) < 1e-15);
+    assert_near(tlbf_function_value(&l, q), (0.45 + 0.3 + 1.4 + 0.125), 1e-15);
     for (int j = 0; j < 3; ++j) {
         const int comp[3] = {j, 0, 1};
         /* finite difference in argument j */
@@ -265,7 +265,7 @@ static void test_polynomial_linear_constant(void **state)
         qp[j] += 1e-6;
         qm[j] -= 1e-6;
         const double fd = (tlbf_function_value(&l, qp) - tlbf_function_value(&l, qm)) / 2e-6;
-        assert_true(fabs(tlbf_function_derivative(&l, q, 1, comp) - fd) < 1e-8);
+        assert_near(tlbf_function_derivative(&l, q, 1, comp), fd, 1e-8);
         assert_true(tlbf_function_derivative(&l, q, 1, comp) == slopes[j]);
         assert_true(tlbf_function_derivative(&l, q, 2, comp) == 0.0);
     }
@@ -276,7 +276,7 @@ static void test_polynomial_linear_constant(void **state)
     tlbf_function k;
     assert_int_equal(tlbf_function_make_constant(&k, 0.42, &err), 0);
     k.scale = 3.0;
-    assert_true(fabs(tlbf_function_value(&k, NULL) - 1.26) < 1e-15);
+    assert_near(tlbf_function_value(&k, NULL), 1.26, 1e-15);
     const int c0[1] = {0};
     assert_true(tlbf_function_derivative(&k, q, 1, c0) == 0.0);
 
@@ -312,13 +312,13 @@ static void test_scale_and_copy_spline(void **state)
     assert_false(tlbf_function_equal(&f, &g));
     for (int i = 0; i < KP; ++i) {
         const double t = kpts[i];
-        assert_true(fabs(val1(&g, t) + 0.5 * val1(&f, t)) < 1e-15);
+        assert_near(val1(&g, t) + 0.5 * val1(&f, t), 0.0, 1e-15);
         for (int k = 1; k <= 3; ++k)
-            assert_true(fabs(der1(&g, t, k) + 0.5 * der1(&f, t, k)) < 1e-14);
+            assert_near(der1(&g, t, k) + 0.5 * der1(&f, t, k), 0.0, 1e-14);
     }
     /* re-preparing is idempotent and leaks nothing */
     assert_int_equal(tlbf_function_prepare(&f, &err), 0);
-    assert_true(fabs(val1(&f, 0.3) + 2.0 * val1(&g, 0.3)) < 1e-15);
+    assert_near(val1(&f, 0.3) + 2.0 * val1(&g, 0.3), 0.0, 1e-15);
     tlbf_function_free(&f);
     tlbf_function_free(&g);
 }
@@ -404,8 +404,8 @@ static void test_simm_end_conditions(void **state)
     assert_int_equal(tlbf_function_prepare(&f, &err), 0);
     const double lo = 6.0 * divided3(kx, ky);
     const double hi = 6.0 * divided3(kx + KN - 4, ky + KN - 4);
-    assert_true(fabs(der1(&f, 0.5 * (kx[0] + kx[1]), 3) - lo) < 1e-10 * fmax(1.0, fabs(lo)));
-    assert_true(fabs(der1(&f, 0.5 * (kx[KN - 2] + kx[KN - 1]), 3) - hi) < 1e-10 * fmax(1.0, fabs(hi)));
+    assert_near(der1(&f, 0.5 * (kx[0] + kx[1]), 3), lo, 1e-10 * fmax(1.0, fabs(lo)));
+    assert_near(der1(&f, 0.5 * (kx[KN - 2] + kx[KN - 1]), 3), hi, 1e-10 * fmax(1.0, fabs(hi)));
     /* and they are not natural: the second derivative at the ends is not 0 */
     assert_true(fabs(der1(&f, kx[0], 2)) > 1e-3);
     tlbf_function_free(&f);
@@ -424,13 +424,13 @@ static void test_natural_matches_gsl_eval(void **state)
     assert_int_equal(gsl_interp_init(g, kx, ky, KN), 0);
     for (int i = 0; i <= 400; ++i) {
         const double t = kx[0] + (kx[KN - 1] - kx[0]) * i / 400.0;
-        assert_true(fabs(val1(&f, t) - gsl_interp_eval(g, kx, ky, t, NULL)) < 1e-14);
-        assert_true(fabs(der1(&f, t, 1) - gsl_interp_eval_deriv(g, kx, ky, t, NULL)) < 1e-13);
-        assert_true(fabs(der1(&f, t, 2) - gsl_interp_eval_deriv2(g, kx, ky, t, NULL)) < 1e-12);
+        assert_near(val1(&f, t), gsl_interp_eval(g, kx, ky, t, NULL), 1e-14);
+        assert_near(der1(&f, t, 1), gsl_interp_eval_deriv(g, kx, ky, t, NULL), 1e-13);
+        assert_near(der1(&f, t, 2), gsl_interp_eval_deriv2(g, kx, ky, t, NULL), 1e-12);
     }
     /* beyond the ends: the tangent line at the end knot */
     const double s0 = gsl_interp_eval_deriv(g, kx, ky, kx[0], NULL);
-    assert_true(fabs(val1(&f, kx[0] - 0.3) - (ky[0] - 0.3 * s0)) < 1e-14);
+    assert_near(val1(&f, kx[0] - 0.3), (ky[0] - 0.3 * s0), 1e-14);
     gsl_interp_free(g);
     tlbf_function_free(&f);
 }

@@ -30,7 +30,7 @@ static void test_pad(void **state)
     double line[6], lp[12];
     for (int i = 0; i < 6; ++i) line[i] = 0.5 + 0.25 * i;
     assert_int_equal(tlbf_signal_pad(6, line, 3, lp, &err), 0);
-    for (int i = 0; i < 12; ++i) assert_true(fabs(lp[i] - (0.5 + 0.25 * (i - 3))) < 1e-15);
+    for (int i = 0; i < 12; ++i) assert_near(lp[i], (0.5 + 0.25 * (i - 3)), 1e-15);
     assert_int_equal(tlbf_signal_pad(5, x, 5, p, &err), TLBF_EINVAL);
 }
 
@@ -69,16 +69,16 @@ static void test_lowpass_gain(void **state)
         double want = butter_gain(f, fc, dt);
         print_message("f=%5.1f Hz: gain %.6f (closed form %.6f), phase %.2e, DC %.6f\n", f, amp,
                       want, phase, m / len);
-        assert_true(fabs(amp - want) < 2e-3 * (want > 1e-3 ? 1.0 : 0.0) + 1e-4);
-        if (want > 0.01) assert_true(fabs(phase) < 1e-3); /* zero phase */
-        assert_true(fabs(m / len - 0.3) < 1e-3);
+        assert_near(amp, want, 2e-3 * (want > 1e-3 ? 1.0 : 0.0) + 1e-4);
+        if (want > 0.01) assert_near(phase, 0.0, 1e-3); /* zero phase */
+        assert_near(m / len, 0.3, 1e-3);
     }
     /* at the cut-off, exactly half (-6 dB: the filter runs twice) */
-    assert_true(fabs(butter_gain(fc, fc, dt) - 0.5) < 1e-15);
+    assert_near(butter_gain(fc, fc, dt), 0.5, 1e-15);
     /* a constant passes unchanged, start-up included */
     for (int i = 0; i < n; ++i) x[i] = -2.5;
     assert_int_equal(tlbf_signal_lowpass_iir(dt, fc, n, x, y, &err), 0);
-    for (int i = 0; i < n; ++i) assert_true(fabs(y[i] + 2.5) < 1e-12);
+    for (int i = 0; i < n; ++i) assert_near(y[i], -2.5, 1e-12);
     assert_int_equal(tlbf_signal_lowpass_iir(dt, -1, n, x, y, &err), TLBF_EINVAL);
     assert_int_equal(tlbf_signal_lowpass_iir(dt, fc, 3, x, y, &err), TLBF_EINVAL);
     free(x);
@@ -102,10 +102,10 @@ static void test_quintic_spline_quadratic(void **state)
     tlbf_error err;
     assert_int_equal(tlbf_quintic_spline_fit(&s, n, x, y, &err), 0);
     for (double t = x[0]; t <= x[n - 1]; t += 0.0137) {
-        assert_true(fabs(tlbf_quintic_spline_eval(&s, t, 0) - (1.5 - 2 * t + 0.75 * t * t)) < 1e-11);
-        assert_true(fabs(tlbf_quintic_spline_eval(&s, t, 1) - (-2 + 1.5 * t)) < 1e-9);
-        assert_true(fabs(tlbf_quintic_spline_eval(&s, t, 2) - 1.5) < 1e-7);
-        assert_true(fabs(tlbf_quintic_spline_eval(&s, t, 3)) < 1e-5);
+        assert_near(tlbf_quintic_spline_eval(&s, t, 0), (1.5 - 2 * t + 0.75 * t * t), 1e-11);
+        assert_near(tlbf_quintic_spline_eval(&s, t, 1), (-2 + 1.5 * t), 1e-9);
+        assert_near(tlbf_quintic_spline_eval(&s, t, 2), 1.5, 1e-7);
+        assert_near(tlbf_quintic_spline_eval(&s, t, 3), 0.0, 1e-5);
     }
     tlbf_quintic_spline_free(&s);
 }
@@ -125,9 +125,9 @@ static void test_quintic_spline_smooth(void **state)
     tlbf_quintic_spline s;
     tlbf_error err;
     assert_int_equal(tlbf_quintic_spline_fit(&s, n, x, y, &err), 0);
-    for (int i = 0; i < n; ++i) assert_true(fabs(tlbf_quintic_spline_eval(&s, x[i], 0) - y[i]) < 1e-13);
-    assert_true(fabs(tlbf_quintic_spline_eval(&s, x[0], 3)) < 1e-6);
-    assert_true(fabs(tlbf_quintic_spline_eval(&s, x[n - 1], 4)) < 1e-5);
+    for (int i = 0; i < n; ++i) assert_near(tlbf_quintic_spline_eval(&s, x[i], 0), y[i], 1e-13);
+    assert_near(tlbf_quintic_spline_eval(&s, x[0], 3), 0.0, 1e-6);
+    assert_near(tlbf_quintic_spline_eval(&s, x[n - 1], 4), 0.0, 1e-5);
     double emax = 0, e1 = 0;
     for (int i = 20; i < n - 20; ++i) {
         double t = x[i] + 0.37 / 120.0;
@@ -135,13 +135,13 @@ static void test_quintic_spline_smooth(void **state)
         e1 = fmax(e1, fabs(tlbf_quintic_spline_eval(&s, t, 1) - cos(t)));
     }
     print_message("interior error: qd %.2e, qdd %.2e\n", e1, emax);
-    assert_true(e1 < 1e-9);
-    assert_true(emax < 1e-7);
+    assert_below(e1, 1e-9);
+    assert_below(emax, 1e-7);
     for (int i = 1; i < n - 1; ++i)
         for (int d = 0; d <= 4; ++d) {
             double l = tlbf_quintic_spline_eval(&s, x[i] - 1e-12, d);
             double r = tlbf_quintic_spline_eval(&s, x[i] + 1e-12, d);
-            assert_true(fabs(l - r) < 1e-5 * (1 + fabs(l)));
+            assert_near(l, r, 1e-5 * (1 + fabs(l)));
         }
     tlbf_quintic_spline_free(&s);
     /* errors */
@@ -180,12 +180,12 @@ static void test_kinematics_unfiltered(void **state)
     for (int i = 0; i < k.n_times; ++i) {
         double t = k.time[i];
         assert_true(t == m.time[i]);
-        assert_true(fabs(k.q[2 * i] - (0.3 + 0.8 * t) * d2r) < 1e-14); /* degrees -> rad */
-        assert_true(fabs(k.qd[2 * i] - 0.8 * d2r) < 1e-9);
-        assert_true(fabs(k.qdd[2 * i]) < 1e-6);
-        assert_true(fabs(k.q[2 * i + 1] - 0.1 * t * t) < 1e-14);      /* not an angle */
-        assert_true(fabs(k.qd[2 * i + 1] - 0.2 * t) < 1e-9);
-        assert_true(fabs(k.qdd[2 * i + 1] - 0.2) < 1e-6);
+        assert_near(k.q[2 * i], (0.3 + 0.8 * t) * d2r, 1e-14); /* degrees -> rad */
+        assert_near(k.qd[2 * i], 0.8 * d2r, 1e-9);
+        assert_near(k.qdd[2 * i], 0.0, 1e-6);
+        assert_near(k.q[2 * i + 1], 0.1 * t * t, 1e-14);      /* not an angle */
+        assert_near(k.qd[2 * i + 1], 0.2 * t, 1e-9);
+        assert_near(k.qdd[2 * i + 1], 0.2, 1e-6);
     }
     tlbf_kinematics_free(&k);
     tlbf_table_free(&m);
@@ -228,12 +228,12 @@ static void test_kinematics_filtered_grid(void **state)
         ed = fmax(ed, fabs(k.qd[2 * i + 1] - 0.2 * tt));
         ea = fmax(ea, fabs(k.qdd[2 * i + 1] - 0.2));
         if (tt > 0.2 && tt < 0.8) ea_in = fmax(ea_in, fabs(k.qdd[2 * i + 1] - 0.2));
-        assert_true(fabs(k.qd[2 * i] - 0.8) < 1e-3); /* a line is (almost) untouched */
+        assert_near(k.qd[2 * i], 0.8, 1e-3); /* a line is (almost) untouched */
     }
     print_message("quadratic through the filter: |dq| %.2e |dqd| %.2e |dqdd| %.2e "
                   "(%.2e for 0.2 < t < 0.8)\n", eq, ed, ea, ea_in);
     assert_true(eq < 1e-4 && ed < 5e-3);
-    assert_true(ea_in < 5e-3);
+    assert_below(ea_in, 5e-3);
     assert_true(ea > 0.05 && ea < 0.25); /* the end effect is there, and bounded */
     tlbf_kinematics_free(&k);
     tlbf_table_free(&m);
@@ -265,7 +265,7 @@ static void compare_to_reference(const tlbf_table *ours, const char *ref_path, c
         assert_true(oc >= 0); /* OpenSim's column names */
         double ss = 0;
         for (int r = 0; r < ref.n_rows; ++r) {
-            assert_true(fabs(ours->time[r] - ref.time[r]) < 1e-8);
+            assert_near(ours->time[r], ref.time[r], 1e-8);
             double dlt = ours->data[r * 2 + oc] - ref.data[r * 2 + c];
             ss += dlt * dlt;
             cs->max[c] = fmax(cs->max[c], fabs(dlt));
@@ -328,8 +328,8 @@ static void test_arm26_filtered(void **state)
     compare_stats cs;
     compare_to_reference(&out, ref, &cs);
     for (int c = 0; c < 2; ++c) {
-        assert_true(cs.rms[c] / cs.peak[c] < ARM26_RMS_BOUND);
-        assert_true(cs.max[c] < ARM26_MAX_ABS);
+        assert_below(cs.rms[c] / cs.peak[c], ARM26_RMS_BOUND);
+        assert_below(cs.max[c], ARM26_MAX_ABS);
     }
     tlbf_notes_free(&notes);
     tlbf_table_free(&out);
@@ -348,8 +348,8 @@ static void test_arm26_unfiltered(void **state)
     compare_stats cs;
     compare_to_reference(&out, ref, &cs);
     for (int c = 0; c < 2; ++c) {
-        assert_true(cs.rms[c] / cs.peak[c] < ARM26_RMS_BOUND);
-        assert_true(cs.max[c] < ARM26_MAX_ABS);
+        assert_below(cs.rms[c] / cs.peak[c], ARM26_RMS_BOUND);
+        assert_below(cs.max[c], ARM26_MAX_ABS);
     }
     tlbf_notes_free(&notes);
     tlbf_table_free(&out);
@@ -543,7 +543,7 @@ static void test_shoulder_quadratic_motion(void **state)
     }
     print_message("shoulder, quadratic motion: max |tau - tau_exact| %.2e N m (peak %.3f N m)\n",
                   worst, scale);
-    assert_true(worst < 1e-6 * scale);
+    assert_below(worst, 1e-6 * scale);
     tlbf_state_free(st);
     tlbf_table_free(&out);
     tlbf_table_free(&m);
@@ -586,8 +586,8 @@ static void test_free_fall_gives_zero_forces(void **state)
         }
     print_message("free fall: max |tau| %.2e N m inside, %.2e N m in the first/last 10 samples "
                   "(gravity torques are ~1 N m)\n", interior, ends);
-    assert_true(interior < 1e-6);
-    assert_true(ends < 5e-3);
+    assert_below(interior, 1e-6);
+    assert_below(ends, 5e-3);
     tlbf_table_free(&t);
 }
 
@@ -615,7 +615,7 @@ static void test_cli(void **state)
     assert_int_equal(out.in_degrees, 0);
     compare_stats cs;
     compare_to_reference(&out, ref, &cs);
-    for (int c = 0; c < 2; ++c) assert_true(cs.max[c] < ARM26_MAX_ABS);
+    for (int c = 0; c < 2; ++c) assert_below(cs.max[c], ARM26_MAX_ABS);
     tlbf_table_free(&out);
 
     /* a motion lacking a coordinate: exit 1 and a message naming it */

@@ -172,16 +172,16 @@ static void test_rich_variants_round_trip(void **state)
     for (int a = 0; a < 6; ++a)
         assert_int_equal(cj->axes[a].function.type, ft[a]);
     const double x2[2] = {0.4, -0.6};
-    assert_true(fabs(tlbf_function_value(&cj->axes[0].function, x2) - (0.4 - 0.3 + 0.01)) < 1e-15);
+    assert_near(tlbf_function_value(&cj->axes[0].function, x2), (0.4 - 0.3 + 0.01), 1e-15);
     const double xs = 0.5;
-    assert_true(fabs(tlbf_function_value(&cj->axes[1].function, &xs) - 0.2) < 1e-15);
+    assert_near(tlbf_function_value(&cj->axes[1].function, &xs), 0.2, 1e-15);
     const double xc = 1.0;
-    assert_true(fabs(tlbf_function_value(&cj->axes[2].function, &xc) - (-1.5 * -0.1)) < 1e-15);
+    assert_near(tlbf_function_value(&cj->axes[2].function, &xc), (-1.5 * -0.1), 1e-15);
     const double xt = 0.015;
-    assert_true(fabs(tlbf_function_value(&cj->axes[3].function, &xt) - 0.0125) < 1e-15);
-    assert_true(fabs(tlbf_function_value(&cj->axes[4].function, &xt) -
-                     (0.001 + 0.5 * xt - 3.0 * xt * xt + 20.0 * xt * xt * xt)) < 1e-15);
-    assert_true(fabs(tlbf_function_value(&cj->axes[5].function, NULL) - 0.002) < 1e-17);
+    assert_near(tlbf_function_value(&cj->axes[3].function, &xt), 0.0125, 1e-15);
+    assert_near(tlbf_function_value(&cj->axes[4].function, &xt) -
+                     (0.001 + 0.5 * xt - 3.0 * xt * xt + 20.0 * xt * xt * xt), 0.0, 1e-15);
+    assert_near(tlbf_function_value(&cj->axes[5].function, NULL), 0.002, 1e-17);
     assert_int_equal(cj->axes[0].n_coords, 2);
     assert_int_equal(cj->axes[5].n_coords, 0);
     /* couplings */
@@ -514,7 +514,7 @@ static void test_corrupted_inputs(void **state)
             tlbf_model_desc_free(&d);
         } else {
             ++rejected;
-            assert_true(rc < 0);
+            assert_below(rc, 0);
             assert_int_equal(err.code, rc);
             assert_true(strncmp(err.message, "corrupt.json:", 13) == 0);
             assert_null(d.bodies);

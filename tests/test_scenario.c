@@ -236,7 +236,7 @@ static void test_fig7_closed_loop(void **state)
         print_message("  max |J udot + Jdot u - f*| %.3e rad/s^2\n", r->max_task_accel_error);
         print_message("  final task error         %.3e rad\n", r->final_task_error);
         assert_int_equal(r->status, 0);
-        assert_true(fabs(r->t_end - fig7.duration) < 1e-12);
+        assert_near(r->t_end, fig7.duration, 1e-12);
         assert_true(r->max_closed_form_error < 1e-6); /* recomputed from the files: test_fig7_files */
         assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
         assert_true(r->max_constraint_error < 1e-9);
@@ -333,8 +333,8 @@ static void test_fig7_files(void **state)
         print_message("%s (from the files): max |e - closed form| %.3e rad, max constraint residual "
                       "(eq. 37) %.3e, max |S_p tau| %.3e of max |tau| %.3g\n", vars[v], cf, cons, sp, tmax);
         /* the files hold 10 significant digits at least; 1e-6 is the requirement */
-        assert_true(cf < 1e-6);
-        assert_true(cons < 1e-9);
+        assert_below(cf, 1e-6);
+        assert_below(cons, 1e-9);
         assert_true(sp <= 1e-12 * fmax(1.0, tmax));
         tlbf_table_free(&q);
         tlbf_table_free(&tau);
@@ -458,15 +458,15 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
     assert_true(share9 <= 1e-12 * fmax(1.0, share7));
     assert_true(share7 > 0.05 * m0[1]);
     assert_true(share6 > 1e-3);
-    assert_true(redo < 1e-8);
+    assert_below(redo, 1e-8);
     /* (b): the tau9 difference is the model difference of row 9 of the inverse dynamics */
-    assert_true(fabs(d[2] - d9) < 1e-9 * fmax(1.0, d9));
+    assert_near(d[2], d9, 1e-9 * fmax(1.0, d9));
     /* what holds about "identical tau9" on this model, measured: during the motion the
      * tau9 difference is inertial (the girdle accelerates with q7 and carries the
      * glenohumeral frame), the gravity part is small; at rest at the goal the tau9
      * difference is a small fraction of the tau7 difference (the girdle's weight share) */
     assert_true(drest9 > 5 * dg9);
-    assert_true(fabs(end_d[2]) < 0.05 * fabs(end_d[1]));
+    assert_near(end_d[2], 0.0, 0.05 * fabs(end_d[1]));
     assert_true(fabs(end_d[1]) > 0.1 * fabs(end_t[1]));
     for (int v = 0; v < 2; ++v) {
         tlbf_table_free(&q[v]); tlbf_table_free(&u[v]); tlbf_table_free(&tau[v]);
@@ -577,7 +577,7 @@ static void test_hand_station_and_orientation(void **state)
                 d2 += (dx - o[i]) * (dx - o[i]);
             }
             print_message("hand displacement error at the end: %.3e m\n", sqrt(d2));
-            assert_true(sqrt(d2) < 1e-4);
+            assert_below(sqrt(d2), 1e-4);
         }
         tlbf_scenario_result_free(&res);
     }
@@ -618,8 +618,8 @@ static void test_zero_order_hold(void **state)
         assert_true(r->control_evaluations < r->evaluations);
         tlbf_scenario_result_free(&res);
     }
-    assert_true(dev[1] < dev[0] / 4);   /* first order in the hold interval */
-    assert_true(dev[0] < 5e-2);
+    assert_below(dev[1], dev[0] / 4);   /* first order in the hold interval */
+    assert_below(dev[0], 5e-2);
 }
 
 /* Bad scenarios: a clear error before anything is simulated (no output folder). */
@@ -723,7 +723,7 @@ static void test_divergence_keeps_results(void **state)
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
     print_message("kept %d rows up to t = %.4f s (stopped at %.4f s)\n", t.n_rows, t.time[t.n_rows - 1], r->t_end);
     assert_int_equal(t.n_rows, r->n_samples);
-    assert_true(fabs(t.time[t.n_rows - 1] - r->t_end) < 1e-12);
+    assert_near(t.time[t.n_rows - 1], r->t_end, 1e-12);
     tlbf_table_free(&t);
     assert_true(exists(out, "summary.json"));
     tlbf_scenario_result_free(&res);
@@ -775,7 +775,7 @@ static void test_constraint_force_command(void **state)
     }
     print_message("commanded multipliers met to %.3e N m over %d rows (an uncommanded one reaches %.3f)\n",
                   dev, t.n_rows, other);
-    assert_true(dev < 1e-9);
+    assert_below(dev, 1e-9);
     tlbf_table_free(&t);
     tlbf_scenario_result_free(&res);
     snprintf(text, sizeof text, fmt,
@@ -819,7 +819,8 @@ static void test_min_jerk_tracking(void **state)
                   "%.3e rad (orientation); end: elv %.6f shoulder_elv %.6f\n", dev[0], dev[1], xe[0], xe[1]);
     assert_near(dev[0], 0.0, 1e-6);
     assert_near(dev[1], 0.0, 1e-6);
-    assert_true(fabs(xe[0] - 0.8) < 1e-6 && fabs(xe[1] - 1.2) < 1e-6);
+    assert_near(xe[0], 0.8, 1e-6);
+    assert_near(xe[1], 1.2, 1e-6);
     assert_true(r->final_task_error < 1e-6);
     tlbf_scenario_result_free(&res);
 }
@@ -882,7 +883,7 @@ static void test_singular_configuration_stops(void **state)
     assert_true(c >= 0);
     print_message("kept %d rows; elbow_flexion %.3f -> %.3f rad at t = %.3f s\n", t.n_rows, t.data[c],
                   t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], t.time[t.n_rows - 1]);
-    assert_true(t.data[(size_t)(t.n_rows - 1) * t.n_cols + c] < 0.1);   /* nearly straight */
+    assert_below(t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], 0.1);   /* nearly straight */
     tlbf_table_free(&t);
     tlbf_scenario_result_free(&res);
 }
@@ -914,7 +915,7 @@ static void test_cli_simulate(void **state)
     snprintf(p, sizeof p, "%s/constrained_task.sto", out);
     tlbf_table t;
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
-    assert_true(fabs(t.time[t.n_rows - 1] - 0.3) < 1e-12);   /* --duration took effect */
+    assert_near(t.time[t.n_rows - 1], 0.3, 1e-12);   /* --duration took effect */
     tlbf_table_free(&t);
     /* a bad scenario: negative gain */
     snprintf(p, sizeof p, "%s/bad_gain.json", tlbf_test_tmpdir());

@@ -80,17 +80,17 @@ static void test_constraint_jacobian(void **state)
         assert_int_equal(tlbf_state_set_q(sys, st, q, &err), 0);
         assert_int_equal(tlbf_state_assemble(sys, st, &err), 0);
         assert_int_equal(tlbf_constraint_errors(sys, st, phi, &err), 0);
-        for (int r = 0; r < m; ++r) assert_true(fabs(phi[r]) < 1e-12);
+        for (int r = 0; r < m; ++r) assert_near(phi[r], 0.0, 1e-12);
         tlbf_state_get_q(sys, st, q);
-        for (int i = 0; i < 5; ++i) assert_true(fabs(q[i] - SLOPES[i] * q[6]) < 2e-6 * fabs(q[6]) + 1e-15);
-        assert_true(fabs(q[7] + q[5]) < 1e-14);
+        for (int i = 0; i < 5; ++i) assert_near(q[i], SLOPES[i] * q[6], 2e-6 * fabs(q[6]) + 1e-15);
+        assert_near(q[7], -q[5], 1e-14);
         assert_int_equal(tlbf_constraint_jacobian(sys, st, Phi, &err), 0); /* m x n, column-major */
         /* S_p Phi^T = I_6 for the passive set {q1..q5, q8} */
         const int passive[6] = {0, 1, 2, 3, 4, 7};
         for (int a = 0; a < 6; ++a)
             for (int b = 0; b < 6; ++b) {
                 double v = Phi[b + passive[a] * m]; /* (S_p Phi^T)_ab = Phi(b, passive a) */
-                assert_true(fabs(v - (a == b ? 1.0 : 0.0)) < 1e-12);
+                assert_near(v, (a == b ? 1.0 : 0.0), 1e-12);
             }
         /* the rest of eq. (37): rows 1..5 carry -c_i on q7, row 6 +1 on q6 */
         for (int r = 0; r < m; ++r)
@@ -99,7 +99,7 @@ static void test_constraint_jacobian(void **state)
                 if (c == passive[r]) want = 1.0;
                 else if (r < 5 && c == 6) want = -SLOPES[r];
                 else if (r == 5 && c == 5) want = 1.0;
-                assert_true(fabs(Phi[r + c * m] - want) < 2e-6);
+                assert_near(Phi[r + c * m], want, 2e-6);
             }
     }
     tlbf_state_free(st);
@@ -301,7 +301,7 @@ static void check_against_doc(const pose_stats *ps, const double doc[N_CMP][4])
             if (fabs(got[k] - w[k]) > 0.006)
                 print_error("%s figure %d: %.4f, docs/models.md says %.2f\n", COMPARED[b], k,
                             got[k], w[k]);
-            assert_true(fabs(got[k] - w[k]) <= 0.006); /* the doc's 2 decimals */
+            assert_near(got[k], w[k], 0.006); /* the doc's 2 decimals */
         }
     }
 }
@@ -399,8 +399,8 @@ static void test_holzbaur_matches_upper_limb_osim(void **state)
     /* rotations: the file's 12-digit knots make its "0.5 flexion" spline a
      * slope of 0.5 (1 - 6e-13), which the model writes as 0.5: 4.5e-13 at
      * 70 deg of flexion */
-    assert_true(worst_p < 1e-12);
-    assert_true(worst_a < 1e-11);
+    assert_below(worst_p, 1e-12);
+    assert_below(worst_a, 1e-11);
     free(oq);
     posed_close(&h);
     tlbf_state_free(ost);

@@ -75,9 +75,9 @@ static void test_read_opensim4_degrees(void **state)
     assert_int_equal(tlbf_table_find(&t, "r_elbow_flex"), 1);
     assert_int_equal(tlbf_table_find(&t, "time"), -1);
     /* First and a later row, against the file's own text. */
-    assert_true(fabs(t.time[0] - 0.0) < 1e-15);
-    assert_true(fabs(t.data[0] - (-0.03394423)) < 1e-15);
-    assert_true(fabs(t.data[1] - (-0.05440752)) < 1e-15);
+    assert_near(t.time[0], 0.0, 1e-15);
+    assert_near(t.data[0], (-0.03394423), 1e-15);
+    assert_near(t.data[1], (-0.05440752), 1e-15);
     for (int r = 0; r < t.n_rows; r += 17)
         for (int c = 0; c < 3; ++c) {
             double expect = raw_value(path, r, c);
@@ -99,8 +99,8 @@ static void test_read_opensim4_free_text_header(void **state)
     assert_int_equal(t.in_degrees, 1);
     assert_int_equal(t.n_rows, 348);
     assert_int_equal(t.n_cols, 16);
-    assert_true(fabs(t.time[2] - 0.00379746) < 1e-15);
-    assert_true(fabs(t.data[2 * 16 + 1] - 0.01424909) < 1e-15);
+    assert_near(t.time[2], 0.00379746, 1e-15);
+    assert_near(t.data[2 * 16 + 1], 0.01424909, 1e-15);
     tlbf_table_free(&t);
 }
 
@@ -118,8 +118,8 @@ static void test_read_old_header(void **state)
     assert_int_equal(t.n_rows, 527);
     assert_int_equal(t.n_cols, 50);
     assert_string_equal(t.labels[0], "DELT1");
-    assert_true(fabs(t.data[0] - 94.53542415629057416027) < 1e-12);
-    assert_true(fabs(t.time[1] - 0.00110539816559063436) < 1e-18);
+    assert_near(t.data[0], 94.53542415629057416027, 1e-12);
+    assert_near(t.time[1], 0.00110539816559063436, 1e-18);
     int last = t.n_rows - 1;
     assert_true(t.data[(size_t)last * 50 + 49] == raw_value(path, last, 50));
     tlbf_table_free(&t);
@@ -198,7 +198,7 @@ static void test_round_trip_reference_file(void **state)
     tlbf_table t, u;
     tlbf_error err;
     assert_int_equal(tlbf_table_read(path, &t, &err), 0);
-    assert_true(t.time[0] < 0); /* OpenSim's resampled grid starts at -2e-7 */
+    assert_below(t.time[0], 0); /* OpenSim's resampled grid starts at -2e-7 */
     const char *p = tmp_path("id.sto");
     assert_int_equal(tlbf_table_write(p, &t, &err), 0);
     assert_int_equal(tlbf_table_read(p, &u, &err), 0);
@@ -344,7 +344,7 @@ static void test_damaged_files(void **state)
             tlbf_table_free(&t);
         } else {
             failed++;
-            assert_true(rc < 0);
+            assert_below(rc, 0);
             assert_true(err.message[0] != '\0');
             assert_non_null(strstr(err.message, "damaged.sto"));
             assert_null(t.data);

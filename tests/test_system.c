@@ -123,35 +123,37 @@ static void test_permutation(void **state)
         OK(tlbf_coriolis(sb, tb, bb, &err));
         closed_form(q2, sin(q1), sin(q1 + q2), Mc, gc);
         /* natural order against the closed form */
-        assert_true(tlbf_test_rel_diff(Ma, Mc, 4, 1.0) < 1e-13);
-        assert_true(tlbf_test_rel_diff(ga, gc, 2, 1.0) < 1e-13);
+        assert_below(tlbf_test_rel_diff(Ma, Mc, 4, 1.0), 1e-13);
+        assert_below(tlbf_test_rel_diff(ga, gc, 2, 1.0), 1e-13);
         /* permuted: Mb = P Ma P^T, gb = P ga, bb = P ba */
         double Mp[4] = {Ma[3], Ma[2], Ma[1], Ma[0]}, gp[2] = {ga[1], ga[0]}, bp[2] = {ba[1], ba[0]};
-        assert_true(tlbf_test_rel_diff(Mb, Mp, 4, 1.0) < 1e-14);
-        assert_true(tlbf_test_rel_diff(gb, gp, 2, 1.0) < 1e-14);
-        assert_true(tlbf_test_rel_diff(bb, bp, 2, 1.0) < 1e-14);
+        assert_below(tlbf_test_rel_diff(Mb, Mp, 4, 1.0), 1e-14);
+        assert_below(tlbf_test_rel_diff(gb, gp, 2, 1.0), 1e-14);
+        assert_below(tlbf_test_rel_diff(bb, bp, 2, 1.0), 1e-14);
         /* Coriolis closed form: b1 = -m2 l1 c2 s2 (2 u1 u2 + u2^2), b2 = m2 l1 c2 s2 u1^2 */
         double h = M2 * L1 * C2 * sin(q2);
         double bc[2] = {-h * (2 * ua[0] * ua[1] + ua[1] * ua[1]), h * ua[0] * ua[0]};
-        assert_true(tlbf_test_rel_diff(ba, bc, 2, 1.0) < 1e-13);
+        assert_below(tlbf_test_rel_diff(ba, bc, 2, 1.0), 1e-13);
         /* station Jacobian of l2's mass centre: columns permuted */
         double Ja[6], Jb[6];
         const double st[3] = {0, -C2, 0};
         OK(tlbf_station_jacobian(sa, ta, 2, st, Ja, NULL, &err));
         OK(tlbf_station_jacobian(sb, tb, 1, st, Jb, NULL, &err));
         for (int r = 0; r < 3; ++r) {
-            assert_true(fabs(Ja[r] - Jb[3 + r]) < 1e-14);
-            assert_true(fabs(Ja[3 + r] - Jb[r]) < 1e-14);
+            assert_near(Ja[r], Jb[3 + r], 1e-14);
+            assert_near(Ja[3 + r], Jb[r], 1e-14);
         }
         /* forward dynamics with a torque on q1 only */
         double taua[2] = {1.3, 0}, taub[2] = {0, 1.3}, uda[2], udb[2];
         OK(tlbf_forward_dynamics(sa, ta, taua, uda, NULL, &err));
         OK(tlbf_forward_dynamics(sb, tb, taub, udb, NULL, &err));
-        assert_true(fabs(uda[0] - udb[1]) < 1e-12 && fabs(uda[1] - udb[0]) < 1e-12);
+        assert_near(uda[0], udb[1], 1e-12);
+        assert_near(uda[1], udb[0], 1e-12);
         /* inverse dynamics inverts it */
         double tinv[2];
         OK(tlbf_inverse_dynamics(sb, tb, udb, tinv, &err));
-        assert_true(fabs(tinv[0] - taub[0]) < 1e-12 && fabs(tinv[1] - taub[1]) < 1e-12);
+        assert_near(tinv[0], taub[0], 1e-12);
+        assert_near(tinv[1], taub[1], 1e-12);
     }
     tlbf_state_free(ta);
     tlbf_state_free(tb);
@@ -195,8 +197,9 @@ static void test_integrator_permutation(void **state)
     OK(tlbf_integrator_step_to(ib, 0.5, &err));
     tlbf_state_get_q(sa, ta, qa);
     tlbf_state_get_q(sb, tb, qb);
-    assert_true(fabs(tlbf_state_get_time(sa, ta) - 0.5) < 1e-12);
-    assert_true(fabs(qa[0] - qb[1]) < 1e-8 && fabs(qa[1] - qb[0]) < 1e-8);
+    assert_near(tlbf_state_get_time(sa, ta), 0.5, 1e-12);
+    assert_near(qa[0], qb[1], 1e-8);
+    assert_near(qa[1], qb[0], 1e-8);
     /* the damping changed the motion: energy is not conserved */
     long steps = 0, evals = 0;
     tlbf_integrator_stats(ia, &steps, &evals);
@@ -253,8 +256,8 @@ static void test_locked_coordinate(void **state)
     OK(tlbf_mass_matrix(sb, tb, Mb, &err));
     OK(tlbf_gravity(sa, ta, ga, &err));
     OK(tlbf_gravity(sb, tb, gb, &err));
-    assert_true(tlbf_test_rel_diff(Ma, Mb, 4, 1.0) < 1e-14);
-    assert_true(tlbf_test_rel_diff(ga, gb, 2, 1.0) < 1e-14);
+    assert_below(tlbf_test_rel_diff(Ma, Mb, 4, 1.0), 1e-14);
+    assert_below(tlbf_test_rel_diff(ga, gb, 2, 1.0), 1e-14);
     /* the description values: locked q2 at its default */
     double qd[3];
     OK(tlbf_state_desc_q(sa, ta, qd, NULL));
@@ -351,12 +354,12 @@ static void test_locked_custom_joint(void **state)
         OK(tlbf_body_pose(sw, tw, body, &Xw, &err));
         OK(tlbf_body_pose(sh, th, body, &Xh, &err));
         for (int k = 0; k < 9; ++k) {
-            assert_true(fabs(Xf.R[k] - Xw.R[k]) < 1e-14);
-            assert_true(fabs(Xf.R[k] - Xh.R[k]) < 1e-14);
+            assert_near(Xf.R[k], Xw.R[k], 1e-14);
+            assert_near(Xf.R[k], Xh.R[k], 1e-14);
         }
         for (int k = 0; k < 3; ++k) {
-            assert_true(fabs(Xf.p[k] - Xw.p[k]) < 1e-14);
-            assert_true(fabs(Xf.p[k] - Xh.p[k]) < 1e-14);
+            assert_near(Xf.p[k], Xw.p[k], 1e-14);
+            assert_near(Xf.p[k], Xh.p[k], 1e-14);
         }
     }
     /* the tip pin's mass matrix entry is the same in all three */
@@ -364,8 +367,9 @@ static void test_locked_custom_joint(void **state)
     OK(tlbf_mass_matrix(sf, tf, Mf, &err));
     OK(tlbf_mass_matrix(sw, tw, Mw, &err));
     OK(tlbf_mass_matrix(sh, th, Mh, &err));
-    assert_true(fabs(Mf[8] - Mw[0]) < 1e-14 && fabs(Mf[8] - Mh[3]) < 1e-14);
-    assert_true(fabs(Mf[0] - Mh[0]) < 1e-14);
+    assert_near(Mf[8], Mw[0], 1e-14);
+    assert_near(Mf[8], Mh[3], 1e-14);
+    assert_near(Mf[0], Mh[0], 1e-14);
     tlbf_state_free(tf);
     tlbf_state_free(tw);
     tlbf_state_free(th);
@@ -484,19 +488,20 @@ static void test_assemble(void **state)
         /* independents untouched, dependents from the closed forms */
         assert_true(qa[0] == q[0] && qa[3] == q[3] && ua[0] == u[0] && ua[3] == u[3]);
         double q2 = 0.5 * q[0] - 0.1;
-        assert_true(fabs(qa[1] - q2) < 1e-15);
-        assert_true(fabs(qa[2] - tlbf_function_value(spl, &q2)) < 1e-15);
+        assert_near(qa[1], q2, 1e-15);
+        assert_near(qa[2], tlbf_function_value(spl, &q2), 1e-15);
         int comp = 0;
         double du3 = tlbf_function_derivative(spl, &q2, 1, &comp) * 0.5 * u[0];
-        assert_true(fabs(ua[1] - 0.5 * u[0]) < 1e-15 && fabs(ua[2] - du3) < 1e-14);
+        assert_near(ua[1], 0.5 * u[0], 1e-15);
+        assert_near(ua[2], du3, 1e-14);
         /* the bridge's constraint errors and Phi u */
         OK(tlbf_constraint_errors(s, st, phi, &err));
         OK(tlbf_constraint_jacobian(s, st, Phi, &err));
         for (int r = 0; r < 2; ++r) {
-            assert_true(fabs(phi[r]) < 1e-14);
+            assert_near(phi[r], 0.0, 1e-14);
             for (int i = 0; i < 4; ++i)
                 Phiu[r] += Phi[r + 2 * i] * ua[i];
-            assert_true(fabs(Phiu[r]) < 1e-14);
+            assert_near(Phiu[r], 0.0, 1e-14);
         }
     }
     tlbf_state_free(st);
@@ -630,11 +635,12 @@ static void test_kinematic_only_body(void **state)
     const double zero[3] = {0, 0, 0};
     OK(tlbf_station_position(s, st, pt, zero, got, &err));
     for (int i = 0; i < 3; ++i)
-        assert_true(fabs(got[i] - want[i]) < 1e-15);
+        assert_near(got[i], want[i], 1e-15);
     /* all description coordinates, including the kinematic ones */
     double qd[7];
     OK(tlbf_state_desc_q(s, st, qd, NULL));
-    assert_true(fabs(qd[4] - tx) < 1e-16 && fabs(qd[5] - ty) < 1e-16);
+    assert_near(qd[4], tx, 1e-16);
+    assert_near(qd[5], ty, 1e-16);
     /* its frame Jacobian against central differences of the pose (the
      * kinematic coordinates follow the couplings) */
     const double stn[3] = {0.03, -0.02, 0.05};
@@ -782,11 +788,11 @@ static void test_coupling_with_locked_coordinates(void **state)
     OK(tlbf_state_create(s, &st, &err));
     double q[3], phi[2];
     tlbf_state_get_q(s, st, q);
-    assert_true(fabs(q[0] - 0.1) < 1e-15);
+    assert_near(q[0], 0.1, 1e-15);
     q[0] = 0.33; /* violate: the bridge's phi must see the constant */
     OK(tlbf_state_set_q(s, st, q, &err));
     OK(tlbf_constraint_errors(s, st, phi, &err));
-    assert_true(fabs(fabs(phi[1]) - 0.23) < 1e-14);
+    assert_near(fabs(phi[1]), 0.23, 1e-14);
     tlbf_state_free(st);
     tlbf_system_free(s);
     tlbf_model_desc_free(&d);

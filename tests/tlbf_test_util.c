@@ -160,3 +160,12 @@ void tlbf_test_assert_near(double actual, double expected, double tol, const cha
                 actual, e_text, expected, d, tol);
     _fail(file, line);
 }
+
+void tlbf_test_assert_below(double actual, double limit, const char *a_text, const char *l_text,
+                            const char *file, int line)
+{
+    if (actual < limit) /* false for NaN */
+        return;
+    print_error("%s = %.17g\nis not below\n%s = %.17g\n", a_text, actual, l_text, limit);
+    _fail(file, line);
+}

@@ -65,6 +65,12 @@ int tlbf_test_run_groups(int argc, char **argv, const struct CMUnitTest *tests, 
                           #actual, #expected, __FILE__, __LINE__)
 void tlbf_test_assert_near(double actual, double expected, double tol, const char *a_text,
                            const char *e_text, const char *file, int line);
+/* Fail, printing both values, unless actual < limit (NaN fails). Use it
+ * instead of assert_true(worst < tol). */
+#define assert_below(actual, limit)                                             \
+    tlbf_test_assert_below((actual), (limit), #actual, #limit, __FILE__, __LINE__)
+void tlbf_test_assert_below(double actual, double limit, const char *a_text, const char *l_text,
+                            const char *file, int line);
 static inline double tlbf_test_max2(double a, double b) { return a > b ? a : b; }
 
 #endif
