@@ -155,6 +155,8 @@ foreach(src ${TLBF_TEST_SOURCES})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${_test_env}" SKIP_RETURN_CODE 77
     TIMEOUT 900)
+  # re-read when the file changes, so a new reference group is registered
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${src})
   file(STRINGS ${src} _has_reference_group REGEX "return tlbf_test_main\\(")
   if(_has_reference_group)
     add_test(NAME ${name}_reference COMMAND ${name} --reference)
