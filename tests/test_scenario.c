@@ -476,22 +476,68 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
     tlbf_control_free(ctl);
 }
 
-/* Fig. 7 torques: constrained vs simple for the identical task motion. */
+/* max over rows of |a - b| and of |a|, |b| for column `label` of two tables
+ * on the same rows */
+static void column_diff(const tlbf_table *a, const tlbf_table *b, const char *label, double *dmax, double *amax,
+                        double *bmax)
+{
+    int ca = tlbf_table_find(a, label), cb = tlbf_table_find(b, label);
+    if (ca < 0 || cb < 0) fail_msg("no column '%s'", label);
+    assert_int_equal(a->n_rows, b->n_rows);
+    *dmax = *amax = *bmax = 0;
+    for (int r = 0; r < a->n_rows; ++r) {
+        assert_near(a->time[r], b->time[r], 1e-12);
+        double va = a->data[(size_t)r * a->n_cols + ca], vb = b->data[(size_t)r * b->n_cols + cb];
+        *dmax = fmax(*dmax, fabs(va - vb));
+        *amax = fmax(*amax, fabs(va));
+        *bmax = fmax(*bmax, fabs(vb));
+    }
+}
+
+/* Fig. 7 torques: constrained vs simple for the identical task motion, from
+ * the written task and torque files (the driver's own comparison must agree). */
 static void test_fig7_torques(void **state)
 {
     (void)state;
     run_fig7();
     const tlbf_scenario_result *r = &fig7_res;
     assert_int_equal(r->n_compare, 3);
-    print_message("max |x_simple - x_constrained| = %.3e rad (identical task motion)\n", r->max_dx[1]);
-    assert_true(r->max_dx[1] < 2e-6);
+    tlbf_table task[2], tau[2];
+    tlbf_error err = {0};
+    const char *vars[2] = {"constrained", "simple"};
+    for (int v = 0; v < 2; ++v) {
+        char p[4400];
+        snprintf(p, sizeof p, "%s/%s_task.sto", fig7_dir, vars[v]);
+        assert_int_equal(tlbf_table_read(p, &task[v], &err), 0);
+        snprintf(p, sizeof p, "%s/%s_tau.sto", fig7_dir, vars[v]);
+        assert_int_equal(tlbf_table_read(p, &tau[v], &err), 0);
+    }
+    /* every task row: the value columns (four columns per row) */
+    double dx = 0, unused0, unused1;
+    assert_int_equal(task[0].n_cols % 4, 0);
+    for (int c = 0; c < task[0].n_cols; c += 4) {
+        double di;
+        column_diff(&task[1], &task[0], task[0].labels[c], &di, &unused0, &unused1);
+        dx = fmax(dx, di);
+    }
+    print_message("max |x_simple - x_constrained| = %.3e rad from the files (driver %.3e): identical task motion\n",
+                  dx, r->max_dx[1]);
+    assert_below(dx, 2e-6);
+    assert_near(r->max_dx[1], dx, 1e-12);
     double d[3], m0[3], m1[3];
     for (int j = 0; j < 3; ++j) {
-        d[j] = r->max_dtau[1 * 3 + j];
-        m0[j] = r->max_tau[0 * 3 + j];
-        m1[j] = r->max_tau[1 * 3 + j];
+        char label[128];
+        snprintf(label, sizeof label, "%s_moment", fig7.figure_torques[j]);
+        column_diff(&tau[0], &tau[1], label, &d[j], &m0[j], &m1[j]);
         print_message("tau %-13s max |constrained| %8.4f  max |simple| %8.4f  max |difference| %8.4f N m (%.1f%%)\n",
                       fig7.figure_torques[j], m0[j], m1[j], d[j], 100 * d[j] / m0[j]);
+        /* the driver compares the same samples at full precision */
+        assert_near(r->max_dtau[1 * 3 + j], d[j], 1e-9 * fmax(1.0, m0[j]));
+        assert_near(r->max_tau[0 * 3 + j], m0[j], 1e-9 * fmax(1.0, m0[j]));
+    }
+    for (int v = 0; v < 2; ++v) {
+        tlbf_table_free(&task[v]);
+        tlbf_table_free(&tau[v]);
     }
     /* tau6 and tau7 differ substantially: the girdle's share of the task force goes to them */
     assert_true(d[0] > 0.05 * m0[0]);
