@@ -260,10 +260,12 @@ typedef struct tlbf_quintic_spline {
     int n;          /* knots */
     double *x;      /* n knots */
     double *c;      /* (n-1) x 6 Taylor coefficients about each interval's midpoint */
+    long work;      /* B-spline evaluations and interval steps of the fit (2n + 3): the
+                     * count tests use to show a fit is O(n) */
 } tlbf_quintic_spline;
 
-/* n >= 6 strictly increasing knots (B-spline collocation through GSL's
- * gsl_bspline, banded solve through LAPACKE_dgbsv). */
+/* n >= 6 strictly increasing knots (B-spline collocation, banded solve
+ * through LAPACKE_dgbsv); O(n) time and memory. */
 int tlbf_quintic_spline_fit(tlbf_quintic_spline *s, int n, const double *x, const double *y,
                             tlbf_error *err);
 /* Value (deriv 0) or derivative of order 1..5 at t; beyond the knots the end
@@ -274,7 +276,8 @@ void tlbf_quintic_spline_free(tlbf_quintic_spline *s);
 /* ------------------------------------------------ motion to kinematics */
 
 typedef struct tlbf_invdyn_options {
-    double lowpass_hz;  /* cut-off frequency; <= 0 or NaN: no filtering */
+    double lowpass_hz;  /* cut-off frequency; <= 0 or NaN: no filtering; at or above the
+                         * Nyquist frequency of the resampled motion: TLBF_EINVAL */
     const char *source; /* motion file name for messages (NULL: the table's name) */
 } tlbf_invdyn_options;
 
@@ -284,6 +287,7 @@ typedef struct tlbf_kinematics {
     int n_coords;
     double *time;
     double *q, *qd, *qdd;
+    long work;      /* spline work of every fit and resampling sweep: O(rows) */
 } tlbf_kinematics;
 
 void tlbf_kinematics_free(tlbf_kinematics *k);
@@ -300,8 +304,9 @@ int tlbf_invdyn_kinematics(const tlbf_table *motion, int n, const int *columns,
 /* The whole tool: matches the system's coordinates to the motion's columns
  * by name (an unlocked coordinate missing from the motion is an error naming
  * every missing one; a locked coordinate the motion moves away from its
- * locked value is an error; columns the model does not use are reported in
- * `notes`), then fills `out` (initialized here; caller frees) with the
+ * locked value is an error; a coordinate value that is not finite or beyond
+ * 1e6 is an error naming the file line (motion->line) and column; columns
+ * the model does not use are reported in `notes`), then fills `out` (initialized here; caller frees) with the
  * generalized forces. notes may be NULL. */
 int tlbf_invdyn_run(const tlbf_system *sys, const tlbf_table *motion,
                     const tlbf_invdyn_options *opt, tlbf_table *out, tlbf_notes *notes,

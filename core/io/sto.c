@@ -15,12 +15,14 @@
  *
  * The tokenizer is written by hand: it is a few lines, and no packaged
  * library reads this format. Numbers go through strtod. */
+#define _POSIX_C_SOURCE 200809L /* stat */
 #include "tlbf_io.h"
 
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* ------------------------------------------------------------ helpers */
 
@@ -32,11 +34,6 @@ static char *dup_str(const char *s)
     return p;
 }
 
-static const char *base_name(const char *path)
-{
-    const char *s = strrchr(path, '/');
-    return s ? s + 1 : path;
-}
 
 /* --------------------------------------------------------------- table */
 
@@ -75,6 +72,11 @@ static int table_reserve(tlbf_table *t, int rows, tlbf_error *err)
     double *tm = realloc(t->time, (size_t)cap * sizeof *tm);
     if (!tm) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (%d table rows)", rows);
     t->time = tm;
+    if (t->line) {
+        int *ln = realloc(t->line, (size_t)cap * sizeof *ln);
+        if (!ln) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (%d table rows)", rows);
+        t->line = ln;
+    }
     if (t->n_cols > 0) {
         double *d = realloc(t->data, (size_t)cap * (size_t)t->n_cols * sizeof *d);
         if (!d) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (%d table rows)", rows);
@@ -89,6 +91,7 @@ int tlbf_table_append(tlbf_table *t, double time, const double *row, tlbf_error 
     int rc = table_reserve(t, t->n_rows + 1, err);
     if (rc) return rc;
     t->time[t->n_rows] = time;
+    if (t->line) t->line[t->n_rows] = 0; /* not from a file line */
     if (t->n_cols > 0)
         memcpy(t->data + (size_t)t->n_rows * (size_t)t->n_cols, row,
                (size_t)t->n_cols * sizeof *row);
@@ -105,6 +108,7 @@ void tlbf_table_free(tlbf_table *t)
     free(t->name);
     free(t->time);
     free(t->data);
+    free(t->line);
     memset(t, 0, sizeof *t);
 }
 
@@ -243,17 +247,53 @@ nomem:
     return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
 }
 
+/* 1 if tok is a plain decimal number: [+-] digits [. digits] [e [+-] digits]
+ * with at least one mantissa digit. strtod alone would also take hex
+ * ("0x10"), "inf", "nan" and "infinity", none of which is a coordinate. */
+static int is_decimal(const char *tok)
+{
+    const char *p = tok;
+    int digits = 0;
+    if (*p == '+' || *p == '-') p++;
+    while (*p >= '0' && *p <= '9') p++, digits++;
+    if (*p == '.') {
+        p++;
+        while (*p >= '0' && *p <= '9') p++, digits++;
+    }
+    if (!digits) return 0;
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        if (*p == '+' || *p == '-') p++;
+        if (!(*p >= '0' && *p <= '9')) return 0;
+        while (*p >= '0' && *p <= '9') p++;
+    }
+    return *p == '\0';
+}
+
+/* 0, or -1 (not a number at all), -2 (not decimal: hex, inf, nan), -3 (out
+ * of range of a double). */
 static int parse_number(const char *tok, double *v)
 {
     char *end;
     errno = 0;
     double x = strtod(tok, &end);
     if (end == tok || *end != '\0') return -1;
-    /* OpenSim writes "nan" / "inf" for unset values; accept them as numbers
-     * (strtod does) but reject overflowing literals. */
-    if (errno == ERANGE && isinf(x)) return -1;
+    if (!is_decimal(tok)) return -2;
+    if (errno == ERANGE && isinf(x)) return -3;
     *v = x;
     return 0;
+}
+
+static int bad_number(tlbf_error *err, const char *path, int line, const char *label,
+                      const char *tok, int why)
+{
+    static const char *const reason[] = {
+        "",
+        " (numbers must be decimal: hex, inf and nan are not accepted)",
+        " (beyond the range of a double)",
+    };
+    return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: column '%s': bad number '%s'%s", path, line,
+                          label, tok, reason[-why - 1]);
 }
 
 static int header_int(const char *value, int *out)
@@ -270,7 +310,10 @@ static int header_int(const char *value, int *out)
 int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
 {
     memset(t, 0, sizeof *t);
-    const char *file = base_name(path);
+    const char *file = path; /* messages name the path as given */
+    struct stat sb;
+    if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode))
+        return tlbf_error_set(err, TLBF_EIO, "%s: is a directory, not a motion file", path);
     FILE *f = fopen(path, "r");
     if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
 
@@ -376,6 +419,12 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
         rc = table_reserve(t, hdr_rows < 1000000 ? hdr_rows : 1000000, err);
         if (rc) goto fail;
     }
+    /* rows remember their line, so later checks (tlbf_invdyn_run) can name it */
+    t->line = malloc((size_t)(t->capacity > 0 ? t->capacity : 1) * sizeof *t->line);
+    if (!t->line) {
+        rc = tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
+        goto fail;
+    }
 
     /* ---- rows */
     int nf = n_labels;
@@ -396,9 +445,10 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
         double tm = 0.0;
         for (int c = 0; c < nf; ++c) {
             double v;
-            if (parse_number(fields[c], &v)) {
-                rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: column '%s': bad number '%s'",
-                                    file, lr.line, c == 0 ? "time" : t->labels[c - 1], fields[c]);
+            int why = parse_number(fields[c], &v);
+            if (why) {
+                rc = bad_number(err, file, lr.line, c == 0 ? "time" : t->labels[c - 1], fields[c],
+                                why);
                 goto fail;
             }
             if (c == 0) tm = v;
@@ -417,6 +467,7 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
         }
         rc = tlbf_table_append(t, tm, row, err);
         if (rc) goto fail;
+        t->line[t->n_rows - 1] = lr.line;
     }
     if (rc < 0) goto fail;
 

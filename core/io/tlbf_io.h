@@ -28,6 +28,7 @@ typedef struct tlbf_table {
     double *time;       /* n_rows */
     double *data;       /* row-major: data[r * n_cols + c] */
     int capacity;       /* rows allocated */
+    int *line;          /* n_rows: the file line of each row (tlbf_table_read), or NULL */
 } tlbf_table;
 
 int tlbf_table_init(tlbf_table *t, const char *name, int n_cols, const char *const *labels,
@@ -36,8 +37,9 @@ int tlbf_table_append(tlbf_table *t, double time, const double *row, tlbf_error 
 void tlbf_table_free(tlbf_table *t);
 int tlbf_table_find(const tlbf_table *t, const char *label);   /* -1 if absent */
 
-/* Read; errors name the file and line (bad numbers, short rows, missing
- * endheader, non-monotonic time). */
+/* Read; errors name the file as given and the line (bad numbers, short
+ * rows, missing endheader, non-monotonic time, a directory). Numbers must be
+ * decimal: hex, inf and nan are rejected with the column's label. */
 int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err);
 int tlbf_table_write(const char *path, const tlbf_table *t, tlbf_error *err);
 
