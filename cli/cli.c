@@ -91,6 +91,35 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
     return 0;
 }
 
+/* One worked example per subcommand, run as printed from the project's
+ * root after a build into build/ (tests/test_robust_io.c runs each one).
+ * Those needing OpenSim's reference data reach it as ../shared/data. Kept
+ * here so a subcommand's own file needs no edit to show its example. */
+static const struct {
+    const char *command, *example;
+} cli_examples[] = {
+    {"demo", "build/tlbf demo --only fig7 --out /tmp/tlbf-demo"},
+    {"info", "build/tlbf info models/shoulder_desapio13.json --variant constrained"},
+    {"check", "build/tlbf check models/shoulder_desapio13.json --variant constrained "
+              "--samples 3 --duration 0.2"},
+    {"simulate", "build/tlbf simulate models/shoulder_desapio13.json --variant constrained "
+                 "--duration 0.5 --out /tmp/tlbf-shoulder.sto"},
+    {"convert", "build/tlbf convert ../shared/data/arm26/arm26.osim /tmp/tlbf-arm26.json"},
+    {"invdyn", "build/tlbf invdyn ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
+               "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
+               "--lowpass 6 --out /tmp/tlbf-arm26-id.sto"},
+    {"qpsolve", "build/tlbf qpsolve tests/data/qp/simple.json --json"},
+    {"qpbench", "build/tlbf qpbench --muscles 6 --equalities 1 --instances 20 "
+                "--ipopt-instances 2 --no-plot --out /tmp/tlbf-qpbench"},
+};
+
+const char *tlbf_cli_example(const char *command)
+{
+    for (size_t i = 0; i < sizeof cli_examples / sizeof cli_examples[0]; ++i)
+        if (!strcmp(cli_examples[i].command, command)) return cli_examples[i].example;
+    return NULL;
+}
+
 int tlbf_cli_begin(int argc, char **argv, tlbf_cli_option *options, int n_options,
                    const char **positional, int min_pos, int max_pos, int *n_positional,
                    void (*help)(void), const char *expected_args_message, int *exit_code)
@@ -100,6 +129,9 @@ int tlbf_cli_begin(int argc, char **argv, tlbf_cli_option *options, int n_option
     if (rc < 0) {
         if (help)
             help();
+        const char *example = tlbf_cli_example(argv[0]);
+        if (help && example)
+            printf("\nExample (from the project's root):\n  %s\n", example);
         *exit_code = TLBF_EXIT_OK;
         return 1;
     }

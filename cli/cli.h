@@ -42,7 +42,8 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
                    const char **positional, int max_positional, int *n_positional);
 
 /* The start every subcommand shares: tlbf_cli_parse, then help() on
- * "--help"/"-h" (exit 0; help may be NULL to print nothing), then, when
+ * "--help"/"-h" (exit 0; help may be NULL to print nothing; after help, the
+ * command's tlbf_cli_example), then, when
  * expected_args_message is not NULL, a check that min_pos..max_pos positional
  * arguments were given (else it prints the message as an error, exit 2).
  * Returns 1 when the command should stop and return *exit_code, 0 to go on.
@@ -52,6 +53,11 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
 int tlbf_cli_begin(int argc, char **argv, tlbf_cli_option *options, int n_options,
                    const char **positional, int min_pos, int max_pos, int *n_positional,
                    void (*help)(void), const char *expected_args_message, int *exit_code);
+
+/* The worked example `tlbf <command> --help` ends with (one command line
+ * that runs from the project's root), or NULL. tlbf_cli_begin prints it
+ * after help(). */
+const char *tlbf_cli_example(const char *command);
 
 /* Strict number parsing for option values; print an error on failure. */
 int tlbf_cli_double(const char *option, const char *text, double *value);

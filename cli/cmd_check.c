@@ -5,7 +5,9 @@
 #include <stdio.h>
 
 #include "cli.h"
-#include "system_cli.h"
+#include "check_report.h"
+#include "load_model.h"
+#include "model_report.h"
 
 static void help(void)
 {

@@ -13,7 +13,9 @@
 #include <sys/stat.h>
 
 #include "cli.h"
-#include "system_cli.h"
+#include "check_report.h"
+#include "load_model.h"
+#include "model_report.h"
 #include "tlbf_qpbench.h"
 #include "tlbf_control.h"
 
@@ -25,6 +27,7 @@ typedef struct tlbf_demo_ctx {
     const char *data_dir;       /* reference data folder */
     tlbf_check_options check;
     int failures, skipped, passed;
+    int explicit_step;          /* the step was asked for by --only: missing data fails it */
     json_t *summary;
 } tlbf_demo_ctx;
 
@@ -202,14 +205,23 @@ static int step_reference_models(tlbf_demo_ctx *ctx)
     };
     struct stat sb;
     if (stat(ctx->data_dir, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
-        printf("reference data folder %s not found: reference models SKIPPED "
-               "(set TLBF_REFERENCE_DATA)\n",
-               ctx->data_dir);
-        ++ctx->skipped;
         json_t *e = json_object();
         json_object_set_new(e, "file", json_string(ctx->data_dir));
-        json_object_set_new(e, "status", json_string("skipped"));
         json_object_set_new(e, "reason", json_string("reference data folder not found"));
+        if (ctx->explicit_step) {
+            /* asked for by name: not running it is a failure, not a skip */
+            tlbf_cli_error("demo: step 'reference': the reference data folder %s was not found; "
+                           "set TLBF_REFERENCE_DATA to the folder that holds arm26/arm26.osim",
+                           ctx->data_dir);
+            ++ctx->failures;
+            json_object_set_new(e, "status", json_string("failed"));
+        } else {
+            printf("reference data folder %s not found: reference models SKIPPED "
+                   "(set TLBF_REFERENCE_DATA)\n",
+                   ctx->data_dir);
+            ++ctx->skipped;
+            json_object_set_new(e, "status", json_string("skipped"));
+        }
         json_array_append_new(ctx->summary, e);
         return 0;
     }
@@ -217,8 +229,14 @@ static int step_reference_models(tlbf_demo_ctx *ctx)
         char path[4096];
         snprintf(path, sizeof path, "%s/%s", ctx->data_dir, files[i]);
         if (stat(path, &sb) != 0) {
-            printf("\n== %s: not found, SKIPPED\n", path);
-            ++ctx->skipped;
+            if (ctx->explicit_step) {
+                tlbf_cli_error("demo: step 'reference': %s was not found in the reference data "
+                               "folder (TLBF_REFERENCE_DATA)", path);
+                ++ctx->failures;
+            } else {
+                printf("\n== %s: not found, SKIPPED\n", path);
+                ++ctx->skipped;
+            }
             continue;
         }
         demo_model(ctx, path, NULL, 1);
@@ -236,7 +254,13 @@ static int step_fig7(tlbf_demo_ctx *ctx)
     struct stat sb;
     if (stat(path, &sb) != 0) {
         /* a source tree without the scenario (TLBF_SOURCE_DIR pointing at a private tree) */
-        printf("%s not in this source tree: step not run\n", path);
+        if (ctx->explicit_step) {
+            tlbf_cli_error("demo: step 'fig7': %s was not found (TLBF_SOURCE_DIR points at a "
+                           "source tree without it)", path);
+            ++ctx->failures;
+        } else {
+            printf("%s not in this source tree: step not run\n", path);
+        }
         return 0;
     }
     if (ctx->out_dir)
@@ -454,6 +478,7 @@ int tlbf_cmd_demo(int argc, char **argv)
             return TLBF_EXIT_USAGE;
         }
     }
+    ctx.explicit_step = o[1].value != NULL;
     ctx.summary = json_array();
     printf("tlbf demo: source %s, reference data %s%s%s\n", ctx.source_dir, ctx.data_dir,
            ctx.out_dir ? ", output " : "", ctx.out_dir ? ctx.out_dir : "");

@@ -3,7 +3,8 @@
 #include <stdio.h>
 
 #include "cli.h"
-#include "system_cli.h"
+#include "load_model.h"
+#include "model_report.h"
 
 static void help(void)
 {

@@ -1,13 +1,15 @@
 /* cmd_invdyn.c - `tlbf invdyn MODEL MOTION --out FILE.sto`: inverse dynamics
  * over a motion, as OpenSim's InverseDynamicsTool does it (tlbf_dynamics.h). */
+#define _POSIX_C_SOURCE 200809L /* stat */
 #include "cli.h"
+#include "load_model.h"
 #include "tlbf_dynamics.h"
-#include "tlbf_model.h"
 #include "tlbf_io.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 static void help(void)
 {
@@ -24,11 +26,35 @@ static void help(void)
            "  MODEL          .osim or native .json model\n"
            "  --variant V    variant of a native model file (default: the file's default)\n"
            "  --lowpass HZ   cut-off frequency of the coordinate filter (default: none),\n"
-           "                 OpenSim's lowpass_cutoff_frequency_for_coordinates\n"
-           "  --out FILE     output storage file (required)\n"
+           "                 OpenSim's lowpass_cutoff_frequency_for_coordinates; it must be\n"
+           "                 below 0.9 x the Nyquist frequency of the (resampled) motion\n"
+           "  --out FILE     output storage file (required; not the model or the motion)\n"
            "\n"
            "Every unlocked model coordinate must be in the motion; other columns are\n"
-           "ignored (with a note). Differences from OpenSim: docs/validation.md.\n");
+           "ignored (with a note). Numbers must be decimal (no hex, inf or nan);\n"
+           "coordinate values beyond 1e6 are refused with their line. Differences\n"
+           "from OpenSim: docs/validation.md.\n");
+}
+
+/* 1 if `out` names the same file as `in` (device and inode, so another
+ * spelling of the path is caught too); 0 if not, or if out does not exist. */
+static int same_file(const char *in, const char *out)
+{
+    struct stat a, b;
+    return stat(in, &a) == 0 && stat(out, &b) == 0 && a.st_dev == b.st_dev &&
+           a.st_ino == b.st_ino;
+}
+
+static int parse_lowpass(const char *text, double *hz)
+{
+    *hz = -1.0; /* no filtering */
+    if (!text) return 0;
+    if (tlbf_cli_double("--lowpass", text, hz)) return TLBF_EXIT_USAGE;
+    if (!(*hz > 0) || !isfinite(*hz)) {
+        tlbf_cli_error("invdyn: --lowpass must be a positive frequency in Hz, not '%s'", text);
+        return TLBF_EXIT_USAGE;
+    }
+    return 0;
 }
 
 int tlbf_cmd_invdyn(int argc, char **argv)
@@ -43,51 +69,43 @@ int tlbf_cmd_invdyn(int argc, char **argv)
     if (tlbf_cli_begin(argc, argv, opts, 3, pos, 2, 2, &npos, help,
                        "invdyn: expected MODEL and MOTION (see 'tlbf invdyn --help')", &prc))
         return prc;
-    if (!opts[2].value) {
+    const char *out_path = opts[2].value;
+    if (!out_path) {
         tlbf_cli_error("invdyn: --out FILE.sto is required");
         return TLBF_EXIT_USAGE;
     }
-    tlbf_invdyn_options o = {.lowpass_hz = -1.0, .source = NULL};
-    if (opts[0].value) {
-        if (tlbf_cli_double("--lowpass", opts[0].value, &o.lowpass_hz)) return TLBF_EXIT_USAGE;
-        if (!(o.lowpass_hz > 0) || !isfinite(o.lowpass_hz)) {
-            tlbf_cli_error("invdyn: --lowpass must be a positive frequency in Hz, not '%s'",
-                           opts[0].value);
+    for (int i = 0; i < 2; ++i)
+        if (same_file(pos[i], out_path)) {
+            tlbf_cli_error("invdyn: --out %s is the %s file %s itself: writing the forces would "
+                           "overwrite it; choose another output file",
+                           out_path, i == 0 ? "model" : "motion", pos[i]);
             return TLBF_EXIT_USAGE;
         }
-    }
+    tlbf_invdyn_options o = {.lowpass_hz = -1.0, .source = pos[1]};
+    if (parse_lowpass(opts[0].value, &o.lowpass_hz)) return TLBF_EXIT_USAGE;
 
     tlbf_error err;
     tlbf_error_clear(&err);
     tlbf_model_desc d;
-    memset(&d, 0, sizeof d);
     tlbf_notes notes = {0, NULL};
-    tlbf_osim_options oo = {0};
     tlbf_system *sys = NULL;
     tlbf_table motion, out;
     memset(&motion, 0, sizeof motion);
     memset(&out, 0, sizeof out);
+    if (tlbf_cli_load_model(pos[0], opts[1].value, 0, 0, &d)) return TLBF_EXIT_FAIL;
     int code = TLBF_EXIT_OK;
-
-    if (tlbf_model_read(pos[0], opts[1].value, &oo, &d, &notes, &err)) {
-        code = tlbf_cli_report(&err);
-        goto done;
-    }
-    for (int i = 0; i < notes.count; ++i) tlbf_cli_note("%s", notes.lines[i]);
-    tlbf_notes_free(&notes);
-    o.source = pos[1];
-    if (tlbf_system_build(&d, &sys, &err) || tlbf_table_read(pos[1], &motion, &err) ||
+    if (tlbf_cli_build_system(&d, 1, &sys, &err) || tlbf_table_read(pos[1], &motion, &err) ||
         tlbf_invdyn_run(sys, &motion, &o, &out, &notes, &err)) {
         code = tlbf_cli_report(&err);
         goto done;
     }
     for (int i = 0; i < notes.count; ++i) tlbf_cli_note("%s", notes.lines[i]);
-    if (tlbf_table_write(opts[2].value, &out, &err)) {
+    if (tlbf_table_write(out_path, &out, &err)) {
         code = tlbf_cli_report(&err);
         goto done;
     }
     printf("invdyn: %d coordinates x %d times%s -> %s\n", out.n_cols, out.n_rows,
-           o.lowpass_hz > 0 ? " (low-passed)" : "", opts[2].value);
+           o.lowpass_hz > 0 ? " (low-passed)" : "", out_path);
 
 done:
     tlbf_notes_free(&notes);

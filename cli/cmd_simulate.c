@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "cli.h"
-#include "system_cli.h"
+#include "load_model.h"
 #include "tlbf_control.h"
 #include "tlbf_io.h"
 

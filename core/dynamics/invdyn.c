@@ -426,22 +426,29 @@ static int resample_uniform(int n, signal_set *s, tlbf_error *err)
     return TLBF_OK;
 }
 
-/* A cut-off at or above the Nyquist frequency of the signal the filter sees
- * is not a low-pass: the recursion then rings at the sampling rate and the
- * second derivative turns the ringing into forces thousands of times too
- * large. OpenSim silently lowers it to 0.49 fs; we refuse it. */
+/* Highest usable cut-off, as a fraction of the Nyquist frequency. At and
+ * above Nyquist the filter is no low-pass at all (OpenSim silently lowers
+ * such a cut-off to 0.49 fs); just below it, the recursion's start-up
+ * transient rings at the sampling rate, decaying ever more slowly, and the
+ * second derivative turns it into forces many times too large: arm26 at
+ * 120 Hz gives 2.7 N m up to 55 Hz, 5 N m at 56 Hz, 190 N m at 58 Hz and
+ * 2,978 N m at 59 Hz (docs/validation.md). */
+#define TLBF_LOWPASS_MAX_NYQUIST_FRACTION 0.9
+
 static int check_cutoff(double fc, double dt, tlbf_error *err)
 {
     const double fs = 1.0 / dt, nyquist = 0.5 * fs;
+    const double limit = TLBF_LOWPASS_MAX_NYQUIST_FRACTION * nyquist;
     if (!(fc > 0) || !isfinite(fc))
         return tlbf_error_set(err, TLBF_EINVAL,
                               "low-pass cut-off %g Hz: it must be a positive frequency", fc);
-    if (fc >= nyquist)
+    if (fc >= limit)
         return tlbf_error_set(err, TLBF_EINVAL,
-                              "low-pass cut-off %g Hz is at or above the Nyquist frequency "
-                              "%.6g Hz of the motion (sampled every %.6g s = %.6g Hz after "
-                              "resampling): choose a cut-off below %.6g Hz",
-                              fc, nyquist, dt, fs, nyquist);
+                              "low-pass cut-off %g Hz is %s the Nyquist frequency %.6g Hz of the "
+                              "motion (sampled at %.6g Hz, every %.6g s, after resampling): it "
+                              "must be below %.6g Hz (%g of Nyquist)",
+                              fc, fc >= nyquist * (1 - 1e-6) ? "at or above" : "too close to", nyquist, fs, dt,
+                              limit, TLBF_LOWPASS_MAX_NYQUIST_FRACTION);
     return TLBF_OK;
 }
 
