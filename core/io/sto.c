@@ -307,6 +307,147 @@ static int header_int(const char *value, int *out)
     return 0;
 }
 
+/* What the header said. */
+typedef struct sto_header {
+    char *name;
+    int in_degrees, rows, cols; /* rows, cols: -1 when absent */
+} sto_header;
+
+/* One "key=value" header line (free text without '=' is ignored). */
+static int header_field(char *s, const char *file, int line, sto_header *h, tlbf_error *err)
+{
+    char *eq = strchr(s, '=');
+    if (!eq) return TLBF_OK; /* free text: description, units */
+    *eq = '\0';
+    char *key = trim(s), *value = trim(eq + 1);
+    if (strcmp(key, "inDegrees") == 0) {
+        if (strcmp(value, "yes") == 0) h->in_degrees = 1;
+        else if (strcmp(value, "no") == 0) h->in_degrees = 0;
+        else
+            return tlbf_error_set(err, TLBF_EPARSE,
+                                  "%s:%d: inDegrees must be 'yes' or 'no', not '%s'", file, line,
+                                  value);
+    } else if (strcmp(key, "nRows") == 0 || strcmp(key, "datarows") == 0) {
+        if (header_int(value, &h->rows))
+            return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: bad %s value '%s'", file, line, key,
+                                  value);
+    } else if (strcmp(key, "nColumns") == 0 || strcmp(key, "datacolumns") == 0) {
+        if (header_int(value, &h->cols))
+            return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: bad %s value '%s'", file, line, key,
+                                  value);
+    }
+    /* version=, DataType=, OpenSimVersion=, ... are informational. */
+    return TLBF_OK;
+}
+
+/* The header up to and including "endheader". */
+static int read_header(line_reader *lr, const char *file, sto_header *h, tlbf_error *err)
+{
+    int rc;
+    h->rows = h->cols = -1;
+    while ((rc = next_line(lr, err, file)) == 1) {
+        char *s = trim(lr->buf);
+        if (lr->line == 1) {
+            h->name = dup_str(s);
+            if (!h->name) return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
+            /* A file whose first line is already "endheader" has no name. */
+            if (strcmp(s, "endheader") != 0) continue;
+            h->name[0] = '\0';
+        }
+        if (strcmp(s, "endheader") == 0) return TLBF_OK;
+        rc = header_field(s, file, lr->line, h, err);
+        if (rc) return rc;
+    }
+    if (rc < 0) return rc;
+    return tlbf_error_set(err, TLBF_EPARSE,
+                          "%s:%d: no 'endheader' line: not an OpenSim storage file", file,
+                          lr->line);
+}
+
+/* The column-label line (after blank lines); initializes t. */
+static int read_labels(line_reader *lr, const char *file, const sto_header *h, tlbf_table *t,
+                       tlbf_error *err)
+{
+    int rc;
+    while ((rc = next_line(lr, err, file)) == 1 && is_blank(lr->buf)) {
+    }
+    if (rc < 0) return rc;
+    if (rc == 0)
+        return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: no column labels after endheader", file,
+                              lr->line);
+    char **labels = NULL;
+    int n_labels = 0;
+    rc = split_labels(lr->buf, &labels, &n_labels, err, file, lr->line);
+    if (rc) return rc;
+    if (strcmp(labels[0], "time") != 0 && strcmp(labels[0], "Time") != 0)
+        rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: the first column must be 'time', not '%s'",
+                            file, lr->line, labels[0]);
+    else if (h->cols >= 0 && h->cols != n_labels)
+        /* nColumns counts time; some writers get it wrong: trust the labels,
+         * but a mismatch usually means a broken file, so say so. */
+        rc = tlbf_error_set(err, TLBF_EPARSE,
+                            "%s:%d: %d column labels but the header says nColumns=%d", file,
+                            lr->line, n_labels, h->cols);
+    else {
+        rc = tlbf_table_init(t, h->name, n_labels - 1, (const char *const *)(labels + 1),
+                             h->in_degrees, err);
+        if (rc) tlbf_error_prefix(err, "%s:%d: ", file, lr->line);
+    }
+    free(labels); /* points into the line buffer, which the rows overwrite */
+    return rc;
+}
+
+/* One data line into t (time checked finite and increasing). */
+static int read_row(line_reader *lr, const char *file, char **fields, double *row, tlbf_table *t,
+                    tlbf_error *err)
+{
+    const int nf = t->n_cols + 1;
+    int n = split_fields(lr->buf, fields, nf + 1);
+    if (n != nf)
+        return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: %s row: %d values for %d columns", file,
+                              lr->line, n < nf ? "short" : "long", n, nf);
+    double tm = 0.0;
+    for (int c = 0; c < nf; ++c) {
+        double v;
+        int why = parse_number(fields[c], &v);
+        if (why)
+            return bad_number(err, file, lr->line, c == 0 ? "time" : t->labels[c - 1], fields[c],
+                              why);
+        if (c == 0) tm = v;
+        else row[c - 1] = v;
+    }
+    if (t->n_rows > 0 && !(tm > t->time[t->n_rows - 1]))
+        return tlbf_error_set(err, TLBF_EPARSE,
+                              "%s:%d: time %.10g is not after the previous row's %.10g", file,
+                              lr->line, tm, t->time[t->n_rows - 1]);
+    int rc = tlbf_table_append(t, tm, row, err);
+    if (rc) return rc;
+    t->line[t->n_rows - 1] = lr->line;
+    return TLBF_OK;
+}
+
+static int read_rows(line_reader *lr, const char *file, int hint_rows, tlbf_table *t,
+                     tlbf_error *err)
+{
+    int rc = TLBF_OK;
+    if (hint_rows > 0)
+        /* a hint only: a wrong or hostile nRows must not allocate gigabytes */
+        rc = table_reserve(t, hint_rows < 1000000 ? hint_rows : 1000000, err);
+    if (rc) return rc;
+    /* rows remember their line, so later checks (tlbf_invdyn_run) can name it */
+    t->line = malloc((size_t)(t->capacity > 0 ? t->capacity : 1) * sizeof *t->line);
+    const int nf = t->n_cols + 1;
+    char **fields = malloc((size_t)(nf + 1) * sizeof *fields);
+    double *row = malloc((size_t)nf * sizeof *row);
+    if (!t->line || !fields || !row)
+        rc = tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
+    while (!rc && (rc = next_line(lr, err, file)) == 1)
+        rc = is_blank(lr->buf) ? TLBF_OK : read_row(lr, file, fields, row, t, err);
+    free(fields);
+    free(row);
+    return rc;
+}
+
 int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
 {
     memset(t, 0, sizeof *t);
@@ -316,178 +457,16 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
         return tlbf_error_set(err, TLBF_EIO, "%s: is a directory, not a motion file", path);
     FILE *f = fopen(path, "r");
     if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
-
     line_reader lr = {f, NULL, 0, 0};
-    char *name = NULL;
-    char **labels = NULL;
-    int n_labels = 0;
-    int in_degrees = 0, hdr_rows = -1, hdr_cols = -1;
-    int rc;
-    int saw_end = 0;
-    double *row = NULL;
-    char **fields = NULL;
-
-    /* ---- header */
-    while ((rc = next_line(&lr, err, file)) == 1) {
-        char *s = trim(lr.buf);
-        if (lr.line == 1) {
-            name = dup_str(s);
-            if (!name) {
-                rc = tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
-                goto fail;
-            }
-            /* A file whose first line is already "endheader" has no name. */
-            if (strcmp(s, "endheader") != 0) continue;
-            name[0] = '\0';
-        }
-        if (strcmp(s, "endheader") == 0) {
-            saw_end = 1;
-            break;
-        }
-        char *eq = strchr(s, '=');
-        if (!eq) continue; /* free text: description, units */
-        *eq = '\0';
-        char *key = trim(s), *value = trim(eq + 1);
-        if (strcmp(key, "inDegrees") == 0) {
-            if (strcmp(value, "yes") == 0) in_degrees = 1;
-            else if (strcmp(value, "no") == 0) in_degrees = 0;
-            else {
-                rc = tlbf_error_set(err, TLBF_EPARSE,
-                                    "%s:%d: inDegrees must be 'yes' or 'no', not '%s'", file,
-                                    lr.line, value);
-                goto fail;
-            }
-        } else if (strcmp(key, "nRows") == 0 || strcmp(key, "datarows") == 0) {
-            if (header_int(value, &hdr_rows)) {
-                rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: bad %s value '%s'", file, lr.line,
-                                    key, value);
-                goto fail;
-            }
-        } else if (strcmp(key, "nColumns") == 0 || strcmp(key, "datacolumns") == 0) {
-            if (header_int(value, &hdr_cols)) {
-                rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: bad %s value '%s'", file, lr.line,
-                                    key, value);
-                goto fail;
-            }
-        }
-        /* version=, DataType=, OpenSimVersion=, ... are informational. */
-    }
-    if (rc < 0) goto fail;
-    if (!saw_end) {
-        rc = tlbf_error_set(err, TLBF_EPARSE,
-                            "%s:%d: no 'endheader' line: not an OpenSim storage file", file,
-                            lr.line);
-        goto fail;
-    }
-
-    /* ---- column labels (skip blank lines) */
-    while ((rc = next_line(&lr, err, file)) == 1 && is_blank(lr.buf)) {
-    }
-    if (rc < 0) goto fail;
-    if (rc == 0) {
-        rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: no column labels after endheader", file,
-                            lr.line);
-        goto fail;
-    }
-    rc = split_labels(lr.buf, &labels, &n_labels, err, file, lr.line);
-    if (rc) goto fail;
-    if (strcmp(labels[0], "time") != 0 && strcmp(labels[0], "Time") != 0) {
-        rc = tlbf_error_set(err, TLBF_EPARSE,
-                            "%s:%d: the first column must be 'time', not '%s'", file, lr.line,
-                            labels[0]);
-        goto fail;
-    }
-    if (hdr_cols >= 0 && hdr_cols != n_labels) {
-        /* nColumns counts time; some writers get it wrong: trust the labels,
-         * but a mismatch usually means a broken file, so say so. */
-        rc = tlbf_error_set(err, TLBF_EPARSE,
-                            "%s:%d: %d column labels but the header says nColumns=%d", file,
-                            lr.line, n_labels, hdr_cols);
-        goto fail;
-    }
-    rc = tlbf_table_init(t, name, n_labels - 1, (const char *const *)(labels + 1), in_degrees,
-                         err);
-    if (rc) {
-        tlbf_error_prefix(err, "%s:%d: ", file, lr.line);
-        goto fail;
-    }
-    /* labels[] points into the line buffer, which the rows overwrite. */
-    free(labels);
-    labels = NULL;
-    if (hdr_rows > 0) {
-        /* a hint only: a wrong or hostile nRows must not allocate gigabytes */
-        rc = table_reserve(t, hdr_rows < 1000000 ? hdr_rows : 1000000, err);
-        if (rc) goto fail;
-    }
-    /* rows remember their line, so later checks (tlbf_invdyn_run) can name it */
-    t->line = malloc((size_t)(t->capacity > 0 ? t->capacity : 1) * sizeof *t->line);
-    if (!t->line) {
-        rc = tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
-        goto fail;
-    }
-
-    /* ---- rows */
-    int nf = n_labels;
-    fields = malloc((size_t)(nf + 1) * sizeof *fields);
-    row = malloc((size_t)(nf > 1 ? nf : 1) * sizeof *row);
-    if (!fields || !row) {
-        rc = tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
-        goto fail;
-    }
-    while ((rc = next_line(&lr, err, file)) == 1) {
-        if (is_blank(lr.buf)) continue;
-        int n = split_fields(lr.buf, fields, nf + 1);
-        if (n != nf) {
-            rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: %s row: %d values for %d columns",
-                                file, lr.line, n < nf ? "short" : "long", n, nf);
-            goto fail;
-        }
-        double tm = 0.0;
-        for (int c = 0; c < nf; ++c) {
-            double v;
-            int why = parse_number(fields[c], &v);
-            if (why) {
-                rc = bad_number(err, file, lr.line, c == 0 ? "time" : t->labels[c - 1], fields[c],
-                                why);
-                goto fail;
-            }
-            if (c == 0) tm = v;
-            else row[c - 1] = v;
-        }
-        if (!isfinite(tm)) {
-            rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: time '%s' is not a finite number",
-                                file, lr.line, fields[0]);
-            goto fail;
-        }
-        if (t->n_rows > 0 && !(tm > t->time[t->n_rows - 1])) {
-            rc = tlbf_error_set(err, TLBF_EPARSE,
-                                "%s:%d: time %.10g is not after the previous row's %.10g", file,
-                                lr.line, tm, t->time[t->n_rows - 1]);
-            goto fail;
-        }
-        rc = tlbf_table_append(t, tm, row, err);
-        if (rc) goto fail;
-        t->line[t->n_rows - 1] = lr.line;
-    }
-    if (rc < 0) goto fail;
-
-    free(fields);
-    free(row);
-    free(labels);
-    free(name);
+    sto_header h = {0};
+    int rc = read_header(&lr, file, &h, err);
+    if (!rc) rc = read_labels(&lr, file, &h, t, err);
+    if (!rc) rc = read_rows(&lr, file, h.rows, t, err);
+    free(h.name);
     free(lr.buf);
     fclose(f);
-    return TLBF_OK;
-
-fail:
-    free(fields);
-    free(row);
-    free(labels);
-    free(name);
-    free(lr.buf);
-    fclose(f);
-    tlbf_table_free(t);
-    return rc ? rc : tlbf_error_set(err, TLBF_EPARSE, "%s: unreadable", file);
+    if (rc < 0) tlbf_table_free(t);
+    return rc < 0 ? rc : TLBF_OK;
 }
 
 /* ------------------------------------------------------------- writing */
