@@ -366,15 +366,17 @@ static void test_demo_step_without_data_fails(void **state)
 
 /* Every subcommand's --help ends with an example; run it from the source
  * root as printed, except that "build/tlbf" is the program under test (the
- * build folder may have another name) and "/tmp/" is this test's folder (so
- * parallel runs do not share files). Examples reading ../shared/data are
+ * build folder may have another name), "/tmp/" is this test's folder (so
+ * parallel runs do not share files) and LeakSanitizer is told about
+ * fontconfig. Examples reading ../shared/data are
  * skipped when it is absent. */
 static void test_help_examples_run(void **state)
 {
     (void)state;
     static const char *commands[] = {"demo", "info", "check", "simulate",
                                      "convert", "invdyn", "qpsolve", "qpbench"};
-    const char *root = tlbf_test_source(".");
+    char root[4096]; /* tlbf_test_source returns a buffer the next call reuses */
+    snprintf(root, sizeof root, "%s", tlbf_test_source("."));
     for (size_t k = 0; k < sizeof commands / sizeof commands[0]; ++k) {
         char cmd[8192], *help = NULL;
         snprintf(cmd, sizeof cmd, "'%s' %s --help", tlbf_test_exe(), commands[k]);
@@ -399,7 +401,12 @@ static void test_help_examples_run(void **state)
         }
         /* rebuild the command line with the two substitutions */
         char run[16384];
-        int n = snprintf(run, sizeof run, "cd '%s' && '%s'", root, tlbf_test_exe());
+        /* under LeakSanitizer, fontconfig (PNG figures through cairo) keeps its
+         * cache until exit: suppress exactly that, as test_qp_cli does */
+        int n = snprintf(run, sizeof run,
+                         "cd '%s' && LSAN_OPTIONS=suppressions='%s':print_suppressions=0 '%s'",
+                         root, tlbf_test_source("tests/data/qp/lsan_fontconfig.supp"),
+                         tlbf_test_exe());
         for (const char *p = example + 10; *p && n < (int)sizeof run - 512;) {
             if (!strncmp(p, "/tmp/", 5)) {
                 n += snprintf(run + n, sizeof run - (size_t)n, "%s/", tlbf_test_tmpdir());
