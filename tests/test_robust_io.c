@@ -8,6 +8,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <gsl/gsl_bspline.h>
+#include <gsl/gsl_linalg.h>
+
 #include "tlbf_test_util.h"
 
 #include "tlbf_dynamics.h"
@@ -80,6 +83,65 @@ static void test_spline_work_is_linear(void **state)
         free(x);
         free(y);
     }
+}
+
+/* The hand-written B-spline basis against GSL's (the one used before, whose
+ * only fault was its linear interval search): the same natural quintic,
+ * built here with gsl_bspline and a dense LU solve on 15 uneven knots, must
+ * give the same values and derivatives 0..5 everywhere. */
+static void test_spline_matches_gsl_bspline(void **state)
+{
+    (void)state;
+    enum { N = 15, K = 6, NB = N + 4 };
+    double x[N], y[N];
+    for (int i = 0; i < N; ++i) {
+        x[i] = i + 0.37 * sin(3.0 * i);
+        y[i] = cos(0.7 * x[i]) + 0.1 * x[i] * x[i];
+    }
+    gsl_bspline_workspace *bw = gsl_bspline_alloc(K, N);
+    gsl_vector *brk = gsl_vector_alloc(N), *rhs = gsl_vector_calloc(NB), *c = gsl_vector_alloc(NB);
+    gsl_matrix *A = gsl_matrix_calloc(NB, NB), *dB = gsl_matrix_alloc(K, K);
+    gsl_permutation *perm = gsl_permutation_alloc(NB);
+    for (int i = 0; i < N; ++i) gsl_vector_set(brk, (size_t)i, x[i]);
+    assert_int_equal(gsl_bspline_knots(brk, bw), 0);
+    for (int r = 0; r < NB; ++r) { /* third and fourth derivatives 0 at both ends, f(x_i) = y_i */
+        double at = r < 2 ? x[0] : r < N + 2 ? x[r - 2] : x[N - 1];
+        size_t order = r < 2 ? (size_t)(3 + r) : r < N + 2 ? 0 : (size_t)(3 + r - N - 2), i0, i1;
+        assert_int_equal(gsl_bspline_deriv_eval_nonzero(at, order, dB, &i0, &i1, bw), 0);
+        for (size_t j = i0; j <= i1; ++j)
+            gsl_matrix_set(A, (size_t)r, j, gsl_matrix_get(dB, j - i0, order));
+        if (order == 0) gsl_vector_set(rhs, (size_t)r, y[r - 2]);
+    }
+    int sign;
+    assert_int_equal(gsl_linalg_LU_decomp(A, perm, &sign), 0);
+    assert_int_equal(gsl_linalg_LU_solve(A, perm, rhs, c), 0);
+    tlbf_quintic_spline s;
+    tlbf_error err;
+    assert_int_equal(tlbf_quintic_spline_fit(&s, N, x, y, &err), 0);
+    double worst[K] = {0};
+    for (int k = 0; k <= 400; ++k) {
+        double t = x[0] + (x[N - 1] - x[0]) * k / 400.0;
+        t = fmin(t, x[N - 1] - 1e-9); /* GSL evaluates the last piece from the left */
+        size_t i0, i1;
+        assert_int_equal(gsl_bspline_deriv_eval_nonzero(t, K - 1, dB, &i0, &i1, bw), 0);
+        for (int d = 0; d < K; ++d) {
+            double v = 0;
+            for (size_t j = i0; j <= i1; ++j)
+                v += gsl_vector_get(c, j) * gsl_matrix_get(dB, j - i0, (size_t)d);
+            worst[d] = fmax(worst[d], fabs(tlbf_quintic_spline_eval(&s, t, d) - v));
+        }
+    }
+    print_message("tlbf vs GSL B-splines, max |difference| of derivatives 0..5: %.1e %.1e %.1e "
+                  "%.1e %.1e %.1e\n", worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
+    for (int d = 0; d < K; ++d) assert_near(worst[d], 0.0, 1e-11 * pow(10.0, d));
+    tlbf_quintic_spline_free(&s);
+    gsl_permutation_free(perm);
+    gsl_matrix_free(dB);
+    gsl_matrix_free(A);
+    gsl_vector_free(c);
+    gsl_vector_free(rhs);
+    gsl_vector_free(brk);
+    gsl_bspline_free(bw);
 }
 
 /* The whole filtered pipeline (pad, resample, low-pass, spline, derivatives)
@@ -429,6 +491,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_spline_work_is_linear),
+        cmocka_unit_test(test_spline_matches_gsl_bspline),
         cmocka_unit_test(test_invdyn_kinematics_work_is_linear),
         cmocka_unit_test(test_cutoff_near_nyquist_refused),
         cmocka_unit_test(test_numbers_must_be_decimal),
