@@ -54,8 +54,8 @@ int tlbf_cli_build_system(const tlbf_model_desc *d, int quiet, tlbf_system **sys
 
 static const char *joint_type_name(tlbf_joint_type t)
 {
-    static const char *names[] = {"weld", "pin", "universal", "gimbal", "ball", "free", "custom"};
-    return t >= 0 && t < TLBF_JOINT_TYPE_COUNT ? names[t] : "unknown";
+    const char *name = tlbf_joint_type_name(t);
+    return name ? name : "unknown";
 }
 
 static const char *motion_name(tlbf_motion_type m)

@@ -267,7 +267,11 @@ static void test_mobl(void **state)
     assert_true(has_note(&n, "body 'clavicle': inertia as written is not physical",
                          "products of inertia were negated"));
     assert_true(has_note(&n, "body 'scapula': inertia as written is not physical", NULL));
-    assert_int_equal(n.count, 4);
+    /* elbow_flexion's default -2e-8 lies outside its range [0, 2.27] by
+     * rounding: clamped to 0, with a note */
+    assert_true(has_note(&n, "coordinate 'elbow_flexion': default_value -1.99870688474894e-08",
+                         "clamped to 0"));
+    assert_int_equal(n.count, 5);
     const tlbf_body_desc *cl = &d.bodies[tlbf_model_find_body(&d, "clavicle")];
     assert_vec(cl->inertia, ((double[]){2.4259e-4, 2.5526e-4, 4.442e-5, 1.898e-5, 6.994e-5,
                                         -5.371e-5}), 6, 0);
@@ -821,7 +825,9 @@ static void test_cli_convert(void **state)
     int rc = tlbf_test_run(cmd, &text);
     print_message("%s", text ? text : "");
     assert_int_equal(rc, 0);
-    assert_non_null(strstr(text, "tlbf: note: arm26.osim:1555: <MarkerSet> ignored"));
+    char expect[4200];
+    snprintf(expect, sizeof expect, "tlbf: note: %s:1555: <MarkerSet> ignored", path);
+    assert_non_null(strstr(text, expect));
     assert_non_null(strstr(text, "wrote"));
     free(text);
     /* what was written reads back as the same description */
@@ -839,7 +845,8 @@ static void test_cli_convert(void **state)
     snprintf(cmd, sizeof cmd, "'%s' convert --strict '%s' '%s'", tlbf_test_exe(), path, out);
     rc = tlbf_test_run(cmd, &text);
     assert_int_equal(rc, 1);
-    assert_non_null(strstr(text, "tlbf: error: arm26.osim:1555: <MarkerSet> ignored"));
+    snprintf(expect, sizeof expect, "tlbf: error: %s:1555: <MarkerSet> ignored", path);
+    assert_non_null(strstr(text, expect));
     free(text);
     FILE *f = fopen(out, "r");
     assert_null(f);
@@ -858,7 +865,9 @@ static void test_cli_convert(void **state)
              tlbf_test_source("tests/data/osim/bad_parent_body.osim"), tlbf_test_tmpdir());
     rc = tlbf_test_run(cmd, &text);
     assert_int_equal(rc, 1);
-    assert_non_null(strstr(text, "tlbf: error: bad_parent_body.osim:49:"));
+    snprintf(expect, sizeof expect, "tlbf: error: %s:49:",
+             tlbf_test_source("tests/data/osim/bad_parent_body.osim"));
+    assert_non_null(strstr(text, expect));
     free(text);
 }
 

@@ -1,11 +1,14 @@
 /* tlbf_base.c - error handling and small helpers shared by every module. */
+#define _POSIX_C_SOURCE 200809L /* stat */
 #include "tlbf_base.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 int tlbf_error_set(tlbf_error *err, int code, const char *fmt, ...)
 {
@@ -181,4 +184,31 @@ void tlbf_mat3_mul(const double A[9], const double B[9], double C[9])
         for (int i = 0; i < 3; ++i)
             T[i + 3 * j] = A[i] * B[3 * j] + A[i + 3] * B[1 + 3 * j] + A[i + 6] * B[2 + 3 * j];
     memcpy(C, T, sizeof T);
+}
+
+/* ------------------------------------------------------------- files */
+
+int tlbf_check_input_file(const char *path, const char *what, tlbf_error *err)
+{
+    if (!path)
+        return tlbf_error_set(err, TLBF_EINVAL, "NULL path");
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
+    if (S_ISDIR(st.st_mode))
+        return tlbf_error_set(err, TLBF_EIO, "%s: is a directory, not a %s", path,
+                              what ? what : "file");
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
+    fclose(f);
+    return TLBF_OK;
+}
+
+int tlbf_same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    if (!a || !b || stat(a, &sa) != 0 || stat(b, &sb) != 0)
+        return 0;
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }

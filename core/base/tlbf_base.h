@@ -142,6 +142,16 @@ int tlbf_array_reserve(void **array, int *capacity, int need, size_t elem_size);
 /* C = A B for column-major 3x3 matrices (C may alias A or B). */
 void tlbf_mat3_mul(const double A[9], const double B[9], double C[9]);
 
+/* TLBF_OK when `path` can be opened for reading as a file; otherwise
+ * TLBF_EIO with "<path>: is a directory, not a <what>" or "<path>: cannot
+ * open: <the errno text>" (what: "model file", "problem file", ...). */
+int tlbf_check_input_file(const char *path, const char *what, tlbf_error *err);
+
+/* 1 when a and b name the same existing file (same device and inode, so
+ * "m.json" and "./dir/../m.json" or a hard link agree), 0 otherwise
+ * (different files, or either does not exist). */
+int tlbf_same_file(const char *a, const char *b);
+
 /* 1 if every entry of v[0..n) is finite. */
 int tlbf_all_finite(const double *v, size_t n);
 

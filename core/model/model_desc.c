@@ -14,16 +14,8 @@ static const double pi = 3.14159265358979323846;
 
 /* ------------------------------------------------------------ helpers */
 
-static char *dup_str(const char *s)
-{
-    if (!s)
-        s = "";
-    size_t n = strlen(s) + 1;
-    char *p = malloc(n);
-    if (p)
-        memcpy(p, s, n);
-    return p;
-}
+/* A copy of s, "" for NULL (the description's strings are never NULL). */
+static char *dup_str(const char *s) { return tlbf_strdup(s ? s : ""); }
 
 static const char *str_or_empty(const char *s) { return s ? s : ""; }
 
@@ -39,16 +31,33 @@ static int same_int(const int *a, const int *b, size_t n)
     return n == 0 || memcmp(a, b, n * sizeof *a) == 0;
 }
 
-/* Grow an array of `size`-byte elements by one zeroed element; returns its
- * index or -1 on allocation failure. */
+/* Append one zeroed element to an array of `size`-byte elements; returns its
+ * index or -1 on allocation failure. The description keeps no capacities,
+ * so the array is taken as full (capacity = count). */
 static int grow(void **array, int *count, size_t size)
 {
-    void *p = realloc(*array, ((size_t)*count + 1) * size);
-    if (!p)
+    int capacity = *count;
+    if (tlbf_array_reserve(array, &capacity, *count + 1, size) != TLBF_OK)
         return -1;
-    memset((char *)p + (size_t)*count * size, 0, size);
-    *array = p;
     return (*count)++;
+}
+
+/* ---------------------------------------------------------- joint types */
+
+static const char *const joint_type_names[TLBF_JOINT_TYPE_COUNT] = {
+    "weld", "pin", "universal", "gimbal", "ball", "free", "custom"};
+
+const char *tlbf_joint_type_name(tlbf_joint_type t)
+{
+    return (int)t >= 0 && t < TLBF_JOINT_TYPE_COUNT ? joint_type_names[t] : NULL;
+}
+
+int tlbf_joint_type_from_name(const char *name)
+{
+    for (int t = 0; name && t < TLBF_JOINT_TYPE_COUNT; ++t)
+        if (strcmp(name, joint_type_names[t]) == 0)
+            return t;
+    return -1;
 }
 
 /* ------------------------------------------------------------- freeing */
@@ -893,6 +902,16 @@ static int validate_coords(const tlbf_model_desc *d, tlbf_error *err)
                            "coordinates[%d] '%s': range, default_value or default_speed is not finite", i, n);
         if (c->range[0] > c->range[1])
             return fail_at(d, c->loc, err, TLBF_EINVAL, "coordinates[%d] '%s': range [%g, %g] has min > max", i, n, c->range[0], c->range[1]);
+        /* also when clamped: the model would start outside its own range */
+        if (c->default_value < c->range[0] || c->default_value > c->range[1]) {
+            char v[32], lo[32], hi[32];
+            tlbf_format_double(c->default_value, v, sizeof v);
+            tlbf_format_double(c->range[0], lo, sizeof lo);
+            tlbf_format_double(c->range[1], hi, sizeof hi);
+            return fail_at(d, c->loc, err, TLBF_EINVAL,
+                           "coordinates[%d] '%s': default_value %s is outside its range [%s, %s]",
+                           i, n, v, lo, hi);
+        }
     }
     for (int i = 0; i < d->n_couplings; ++i) {
         const tlbf_coupling_desc *c = &d->couplings[i];

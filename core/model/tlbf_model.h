@@ -51,6 +51,12 @@ typedef enum tlbf_joint_type {
     TLBF_JOINT_TYPE_COUNT
 } tlbf_joint_type;
 
+/* The native name of a joint type ("weld", "pin", "universal", "gimbal",
+ * "ball", "free", "custom"; docs/model-format.md), NULL for no such type. */
+const char *tlbf_joint_type_name(tlbf_joint_type t);
+/* The joint type of that name, or -1. */
+int tlbf_joint_type_from_name(const char *name);
+
 /* One axis of a custom joint: the joint moves by function(coords) about
  * (axes 0..2, rotations) or along (axes 3..5, translations) `axis`, given in
  * the joint's parent frame. n_coords == 0 means a constant function. */
