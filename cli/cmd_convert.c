@@ -20,9 +20,12 @@ static void help(void)
            "  --quiet    do not print the notes and the summary\n"
            "  --help     this text\n"
            "\n"
-           "The model is written even when it cannot be simulated as it is (for\n"
-           "example massless bodies, as in Holzbaur 2005's upper_limb.osim); such a\n"
-           "problem is printed as a note. Exit status: 0 written, 1 error, 2 usage.\n");
+           "Before writing, the model gets the checks the native reader makes (positive\n"
+           "masses, physical inertias, defaults inside their ranges, ...): a model that\n"
+           "fails them is an error and nothing is written. It is written even when it\n"
+           "cannot be simulated as it is (for example massless bodies, as in Holzbaur\n"
+           "2005's upper_limb.osim); such a problem is printed as a note. OUT.json must\n"
+           "not be IN.osim. Exit status: 0 written, 1 error, 2 usage.\n");
 }
 
 int tlbf_cmd_convert(int argc, char **argv)
@@ -34,6 +37,9 @@ int tlbf_cmd_convert(int argc, char **argv)
                        "convert needs IN.osim and OUT.json (tlbf convert --help)", &rc))
         return rc;
     const int quiet = opts[1].value != NULL;
+    if (tlbf_same_file(pos[0], pos[1]))
+        return tlbf_cli_error("%s: is the input model %s; refusing to overwrite it", pos[1],
+                              pos[0]);
     tlbf_osim_options o = {0};
     o.strict = opts[0].value != NULL;
     tlbf_model_desc d;
@@ -45,6 +51,13 @@ int tlbf_cmd_convert(int argc, char **argv)
         for (int i = 0; i < notes.count; ++i)
             tlbf_cli_note("%s", notes.lines[i]);
     if (rc) {
+        tlbf_notes_free(&notes);
+        return tlbf_cli_report(&err);
+    }
+    /* what is written must read back: the native reader's checks first */
+    rc = tlbf_model_desc_validate_ex(&d, TLBF_VALIDATE_KINEMATIC, &err);
+    if (rc) {
+        tlbf_model_desc_free(&d);
         tlbf_notes_free(&notes);
         return tlbf_cli_report(&err);
     }

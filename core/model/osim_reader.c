@@ -311,8 +311,9 @@ static int read_version(osim_ctx *c, xmlNodePtr root)
         ++p;
     long n = 0;
     int digits = 0;
-    for (; isdigit((unsigned char)*p) && digits < 9; ++p, ++digits)
-        n = 10 * n + (*p - '0');
+    for (; isdigit((unsigned char)*p); ++p, ++digits)
+        if (n < 1000000) /* beyond, the value is out of range anyway */
+            n = 10 * n + (*p - '0');
     while (isspace((unsigned char)*p))
         ++p;
     if (digits == 0 || *p)
@@ -321,8 +322,8 @@ static int read_version(osim_ctx *c, xmlNodePtr root)
                          "are read)", v);
     if (n < 10902 || n > 40000)
         return osim_fail(c, root, TLBF_EUNSUPPORTED,
-                         "<OpenSimDocument> Version %ld is outside the versions this reader "
-                         "knows (10902 to 40000)", n);
+                         "<OpenSimDocument> Version %.40s is outside the versions this reader "
+                         "knows (10902 to 40000)", v);
     c->version = (int)n;
     return 0;
 }
