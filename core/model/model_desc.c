@@ -15,7 +15,7 @@ static const double pi = 3.14159265358979323846;
 /* ------------------------------------------------------------ helpers */
 
 /* A copy of s, "" for NULL (the description's strings are never NULL). */
-static char *dup_str(const char *s) { return tlbf_strdup(s ? s : ""); }
+static char *strdup_or_empty(const char *s) { return tlbf_strdup(s ? s : ""); }
 
 static const char *str_or_empty(const char *s) { return s ? s : ""; }
 
@@ -34,7 +34,7 @@ static int same_int(const int *a, const int *b, size_t n)
 /* Append one zeroed element to an array of `size`-byte elements; returns its
  * index or -1 on allocation failure. The description keeps no capacities,
  * so the array is taken as full (capacity = count). */
-static int grow(void **array, int *count, size_t size)
+static int append_zeroed(void **array, int *count, size_t size)
 {
     int capacity = *count;
     if (tlbf_array_reserve(array, &capacity, *count + 1, size) != TLBF_OK)
@@ -132,8 +132,8 @@ int tlbf_model_desc_init(tlbf_model_desc *d, const char *name, tlbf_error *err)
     if (!d)
         return tlbf_error_set(err, TLBF_EINVAL, "model: NULL description");
     memset(d, 0, sizeof *d);
-    d->name = dup_str(name);
-    d->source = dup_str("");
+    d->name = strdup_or_empty(name);
+    d->source = strdup_or_empty("");
     d->gravity[1] = -9.80665; /* OpenSim's default gravity */
     if (!d->name || !d->source || tlbf_model_add_body(d, "ground", err) < 0) {
         tlbf_model_desc_free(d);
@@ -147,10 +147,10 @@ int tlbf_model_desc_init(tlbf_model_desc *d, const char *name, tlbf_error *err)
  * TLBF_ENOMEM naming `what`, with arr as it was. */
 #define ADD_WITH_STRING(arr, count, field, str, err, what)                         \
     do {                                                                           \
-        int i_ = grow((void **)&(arr), &(count), sizeof *(arr));                   \
+        int i_ = append_zeroed((void **)&(arr), &(count), sizeof *(arr));                   \
         if (i_ < 0)                                                                \
             return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (%s)", what); \
-        (arr)[i_].field = dup_str(str);                                            \
+        (arr)[i_].field = strdup_or_empty(str);                                            \
         if (!(arr)[i_].field) {                                                    \
             (count)--;                                                             \
             return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (%s)", what); \
@@ -179,6 +179,13 @@ int tlbf_model_add_joint(tlbf_model_desc *d, const char *name, tlbf_joint_type t
     return idx;
 }
 
+void tlbf_coordinate_default_range(tlbf_motion_type motion, double range[2])
+{
+    const double limit = motion == TLBF_MOTION_TRANSLATIONAL ? 1.0 : pi;
+    range[0] = -limit;
+    range[1] = limit;
+}
+
 int tlbf_model_add_coordinate(tlbf_model_desc *d, const char *name, int joint,
                               tlbf_motion_type motion, tlbf_error *err)
 {
@@ -187,13 +194,7 @@ int tlbf_model_add_coordinate(tlbf_model_desc *d, const char *name, int joint,
     tlbf_coordinate_desc *c = &d->coords[idx];
     c->joint = joint;
     c->motion = motion;
-    if (motion == TLBF_MOTION_TRANSLATIONAL) {
-        c->range[0] = -1.0;
-        c->range[1] = 1.0;
-    } else {
-        c->range[0] = -pi;
-        c->range[1] = pi;
-    }
+    tlbf_coordinate_default_range(motion, c->range);
     if (joint >= 0 && joint < d->n_joints && d->joints[joint].n_coords < 6) {
         tlbf_joint_desc *j = &d->joints[joint];
         j->coords[j->n_coords++] = idx;
@@ -215,7 +216,7 @@ int tlbf_model_add_muscle(tlbf_model_desc *d, const char *name, const char *clas
 {
     int idx;
     ADD_NAMED(d->muscles, d->n_muscles, name, err, "muscle");
-    d->muscles[idx].class_name = dup_str(class_name);
+    d->muscles[idx].class_name = strdup_or_empty(class_name);
     if (!d->muscles[idx].class_name)
         return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (muscle)");
     return idx;
@@ -289,7 +290,7 @@ int tlbf_model_add_metadata(tlbf_model_desc *d, const char *key, const char *val
     if (!v)
         return tlbf_error_set(err, TLBF_ENOMEM, "model: out of memory (metadata)");
     d->metadata_values = v;
-    char *ks = dup_str(key), *vs = dup_str(value);
+    char *ks = strdup_or_empty(key), *vs = strdup_or_empty(value);
     if (!ks || !vs) {
         free(ks);
         free(vs);
@@ -332,7 +333,7 @@ static int deep_muscle(tlbf_muscle_desc *m)
     m->wraps = NULL;
     int np = m->n_params, npt = m->n_points, nw = m->n_wraps;
     m->n_params = m->n_points = m->n_wraps = 0;
-    if (!(m->name = dup_str(s.name)) || !(m->class_name = dup_str(s.class_name)))
+    if (!(m->name = strdup_or_empty(s.name)) || !(m->class_name = strdup_or_empty(s.class_name)))
         return 0;
     if (!dup_block((void **)&m->params, s.params, np, sizeof *s.params))
         return 0;
@@ -340,7 +341,7 @@ static int deep_muscle(tlbf_muscle_desc *m)
         m->params[i].name = NULL;
     m->n_params = np;
     for (int i = 0; i < np; ++i)
-        if (!(m->params[i].name = dup_str(s.params[i].name)))
+        if (!(m->params[i].name = strdup_or_empty(s.params[i].name)))
             return 0;
     if (npt > 0) {
         m->points = calloc((size_t)npt, sizeof *m->points);
@@ -352,7 +353,7 @@ static int deep_muscle(tlbf_muscle_desc *m)
             *p = s.points[i];
             p->name = NULL;
             memset(p->moving_function, 0, sizeof p->moving_function);
-            if (!(p->name = dup_str(s.points[i].name)))
+            if (!(p->name = strdup_or_empty(s.points[i].name)))
                 return 0;
             for (int k = 0; k < 3; ++k)
                 if (!copy_fn(&p->moving_function[k], &s.points[i].moving_function[k]))
@@ -366,7 +367,7 @@ static int deep_muscle(tlbf_muscle_desc *m)
         m->n_wraps = nw;
         for (int i = 0; i < nw; ++i) {
             m->wraps[i] = s.wraps[i];
-            if (!(m->wraps[i].method = dup_str(s.wraps[i].method)))
+            if (!(m->wraps[i].method = strdup_or_empty(s.wraps[i].method)))
                 return 0;
         }
     }
@@ -380,7 +381,7 @@ int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_
     tlbf_model_desc d;
     memset(&d, 0, sizeof d);
     memcpy(d.gravity, src->gravity, sizeof d.gravity);
-    int ok = (d.name = dup_str(src->name)) && (d.source = dup_str(src->source));
+    int ok = (d.name = strdup_or_empty(src->name)) && (d.source = strdup_or_empty(src->source));
     for (int i = 0; ok && i < src->n_metadata; ++i)
         ok = tlbf_model_add_metadata(&d, src->metadata_keys[i], src->metadata_values[i], NULL) >= 0;
 
@@ -394,7 +395,7 @@ int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_
     COPY_ARRAY(bodies, n_bodies)
     for (int i = 0; ok && i < d.n_bodies; ++i) {
         d.bodies[i] = src->bodies[i];
-        ok = (d.bodies[i].name = dup_str(src->bodies[i].name)) != NULL;
+        ok = (d.bodies[i].name = strdup_or_empty(src->bodies[i].name)) != NULL;
     }
     COPY_ARRAY(joints, n_joints)
     for (int i = 0; ok && i < d.n_joints; ++i) {
@@ -403,14 +404,14 @@ int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_
         j->name = NULL;
         for (int k = 0; k < 6; ++k)
             memset(&j->axes[k].function, 0, sizeof j->axes[k].function);
-        ok = (j->name = dup_str(src->joints[i].name)) != NULL;
+        ok = (j->name = strdup_or_empty(src->joints[i].name)) != NULL;
         for (int k = 0; ok && k < 6; ++k)
             ok = copy_fn(&j->axes[k].function, &src->joints[i].axes[k].function);
     }
     COPY_ARRAY(coords, n_coords)
     for (int i = 0; ok && i < d.n_coords; ++i) {
         d.coords[i] = src->coords[i];
-        ok = (d.coords[i].name = dup_str(src->coords[i].name)) != NULL;
+        ok = (d.coords[i].name = strdup_or_empty(src->coords[i].name)) != NULL;
     }
     COPY_ARRAY(couplings, n_couplings)
     for (int i = 0; ok && i < d.n_couplings; ++i) {
@@ -418,7 +419,7 @@ int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_
         *c = src->couplings[i];
         c->name = NULL;
         memset(&c->function, 0, sizeof c->function);
-        ok = (c->name = dup_str(src->couplings[i].name)) != NULL &&
+        ok = (c->name = strdup_or_empty(src->couplings[i].name)) != NULL &&
              copy_fn(&c->function, &src->couplings[i].function);
     }
     COPY_ARRAY(muscles, n_muscles)
@@ -432,12 +433,12 @@ int tlbf_model_desc_copy(tlbf_model_desc *dst, const tlbf_model_desc *src, tlbf_
     COPY_ARRAY(wrap_objects, n_wrap_objects)
     for (int i = 0; ok && i < d.n_wrap_objects; ++i) {
         d.wrap_objects[i] = src->wrap_objects[i];
-        ok = (d.wrap_objects[i].name = dup_str(src->wrap_objects[i].name)) != NULL;
+        ok = (d.wrap_objects[i].name = strdup_or_empty(src->wrap_objects[i].name)) != NULL;
     }
     COPY_ARRAY(meshes, n_meshes)
     for (int i = 0; ok && i < d.n_meshes; ++i) {
         d.meshes[i] = src->meshes[i];
-        ok = (d.meshes[i].file = dup_str(src->meshes[i].file)) != NULL;
+        ok = (d.meshes[i].file = strdup_or_empty(src->meshes[i].file)) != NULL;
     }
 #undef COPY_ARRAY
     if (!ok) {

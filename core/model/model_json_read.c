@@ -11,8 +11,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const double pi = 3.14159265358979323846;
-
 /* ================================================================ reader */
 
 int mj_rfail(rd *r, int code, const char *fmt, ...)
@@ -669,11 +667,8 @@ int mj_read_joints(rd *r, const json_t *root)
             }
             cd->motion = tr && !rot ? TLBF_MOTION_TRANSLATIONAL : TLBF_MOTION_ROTATIONAL;
         }
-        if (!r->coord_has_range[c]) {
-            const double lim = cd->motion == TLBF_MOTION_TRANSLATIONAL ? 1.0 : pi;
-            cd->range[0] = -lim;
-            cd->range[1] = lim;
-        }
+        if (!r->coord_has_range[c])
+            tlbf_coordinate_default_range(cd->motion, cd->range);
     }
     return TLBF_OK;
 }
@@ -690,7 +685,7 @@ static int read_coupling(rd *r, const json_t *v, const char *name, const char *p
         return mj_rfail(r, TLBF_EINVAL, "%s: missing 'dependent'", path);
     if ((rc = ref_coord_value(r, dep, &c->dependent, path, "dependent")) ||
         (rc = ref_coords(r, v, "independent", c->independent, &c->n_independent, 1, path)) ||
-        (rc = get_bool(r, v, "active", &c->active, 1, path)))
+        (rc = get_bool(r, v, "active", &c->active, c->active, path)))
         return rc;
     if (c->n_independent == 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: 'independent' lists no coordinate", path);
@@ -730,12 +725,14 @@ static int read_wrap_object(rd *r, const json_t *v, const char *name, const char
     tlbf_wrap_object_desc *w = &r->d->wrap_objects[wi];
     if ((rc = mj_get_vec(r, v, "translation", w->frame.translation, 3, 0, NULL, path)) ||
         (rc = mj_get_vec(r, v, "rotation_xyz", w->frame.rotation_xyz, 3, 0, NULL, path)) ||
-        (rc = get_bool(r, v, "active", &w->active, 1, path)) ||
-        (rc = mj_get_str(r, v, "quadrant", &quadrant, 0, "all", path)))
+        (rc = get_bool(r, v, "active", &w->active, w->active, path)) ||
+        (rc = mj_get_str(r, v, "quadrant", &quadrant, 0, NULL, path)))
         return rc;
-    if (strlen(quadrant) >= sizeof w->quadrant)
+    /* absent: the builder's default, "all" */
+    if (quadrant && strlen(quadrant) >= sizeof w->quadrant)
         return mj_rfail(r, TLBF_EINVAL, "%s: quadrant '%s' (all, x, -x, y, -y, z, -z)", path, quadrant);
-    memcpy(w->quadrant, quadrant, strlen(quadrant) + 1);
+    if (quadrant)
+        memcpy(w->quadrant, quadrant, strlen(quadrant) + 1);
     switch (w->type) {
     case TLBF_WRAP_SPHERE: rc = get_num(r, v, "radius", &w->radius, 1, 0, path); break;
     case TLBF_WRAP_CYLINDER:
@@ -915,8 +912,8 @@ static int read_mesh(rd *r, const json_t *v, const char *file, const char *path)
     if (mi < 0)
         return mi;
     tlbf_mesh_desc *m = &r->d->meshes[mi];
-    const double ones[3] = {1, 1, 1};
-    if ((rc = mj_get_vec(r, v, "scale", m->scale, 3, 0, ones, path)) ||
+    /* absent scale: the builder's default (1 1 1) */
+    if ((rc = mj_get_vec(r, v, "scale", m->scale, 3, 0, m->scale, path)) ||
         (rc = mj_get_vec(r, v, "translation", m->offset.translation, 3, 0, NULL, path)) ||
         (rc = mj_get_vec(r, v, "rotation_xyz", m->offset.rotation_xyz, 3, 0, NULL, path)))
         return rc;

@@ -267,6 +267,10 @@ int tlbf_muscle_add_param(tlbf_muscle_desc *m, const char *name, double value, t
 int tlbf_muscle_add_wrap(tlbf_muscle_desc *m, int wrap_object, const char *method,
                          int range_first, int range_last, tlbf_error *err);
 
+/* The range a coordinate gets when none is given: [-pi, pi] rad, or
+ * [-1, 1] m for translations (add_coordinate's default). */
+void tlbf_coordinate_default_range(tlbf_motion_type motion, double range[2]);
+
 /* Number of independent degrees of freedom: unlocked coordinates minus
  * active couplings whose dependent coordinate is unlocked. */
 int tlbf_model_dof(const tlbf_model_desc *d);
