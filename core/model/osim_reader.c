@@ -365,7 +365,7 @@ static int collect_notes(osim_ctx *c, tlbf_notes *out)
         return tlbf_error_set(c->err, TLBF_EUNSUPPORTED,
                               "%.800s (--strict: %d kind%s of element not imported; the first "
                               "is shown)",
-                              c->notes[0].text, c->n_notes, c->n_notes == 1 ? "" : "s");
+                              out->lines[0], c->n_notes, c->n_notes == 1 ? "" : "s");
     return 0;
 }
 
