@@ -51,6 +51,12 @@ typedef enum tlbf_joint_type {
     TLBF_JOINT_TYPE_COUNT
 } tlbf_joint_type;
 
+/* The native name of a joint type ("weld", "pin", "universal", "gimbal",
+ * "ball", "free", "custom"; docs/model-format.md), NULL for no such type. */
+const char *tlbf_joint_type_name(tlbf_joint_type t);
+/* The joint type of that name, or -1. */
+int tlbf_joint_type_from_name(const char *name);
+
 /* One axis of a custom joint: the joint moves by function(coords) about
  * (axes 0..2, rotations) or along (axes 3..5, translations) `axis`, given in
  * the joint's parent frame. n_coords == 0 means a constant function. */
@@ -260,6 +266,10 @@ int tlbf_muscle_add_point(tlbf_muscle_desc *m, const char *name, tlbf_path_point
 int tlbf_muscle_add_param(tlbf_muscle_desc *m, const char *name, double value, tlbf_error *err);
 int tlbf_muscle_add_wrap(tlbf_muscle_desc *m, int wrap_object, const char *method,
                          int range_first, int range_last, tlbf_error *err);
+
+/* The range a coordinate gets when none is given: [-pi, pi] rad, or
+ * [-1, 1] m for translations (add_coordinate's default). */
+void tlbf_coordinate_default_range(tlbf_motion_type motion, double range[2]);
 
 /* Number of independent degrees of freedom: unlocked coordinates minus
  * active couplings whose dependent coordinate is unlocked. */
