@@ -114,8 +114,13 @@ static void test_single_equality_closed_form(void **state)
         tlbf_qp_solution s;
         int rc = solve(ALL[k], &p, NULL, &s);
         if (ALL[k] == TLBF_QP_SPHERE_LITERAL) {
-            /* the slab |a^T x - c| <= eps ||a|| holds; x is within eps of the answer */
-            assert_true(rc == 0 || rc == TLBF_EMAXITER);
+            /* the slab |a^T x - c| <= eps ||a|| holds; x is within eps of the answer,
+             * so the certificate (primal residual) refuses "optimal" */
+            assert_true(rc == TLBF_ETOLERANCE || rc == TLBF_EMAXITER);
+            if (rc == TLBF_ETOLERANCE) {
+                assert_int_equal(s.status, TLBF_QP_INACCURATE);
+                assert_true(tlbf_qp_kkt_max(&s.kkt) > TLBF_QP_DEFAULT_KKT_TOL);
+            }
             for (int j = 0; j < N; ++j)
                 assert_true(fabs(s.x[j] - a[j] * c / aa) < 2e-3);
             tlbf_qp_solution_free(&s);

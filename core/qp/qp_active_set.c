@@ -5,7 +5,7 @@
  *
  * Written by hand because Debian 12 packages no dense active-set QP library
  * for C (quadprog is R/Python only, qpOASES and OSQP are not packaged); the
- * factorizations use LAPACK's Cholesky (done once per solve in qp_common.c).
+ * factorizations use LAPACK's Cholesky (done once per solve in qp_dispatch.c).
  * It needs no feasible start, detects infeasibility (a step of infinite
  * length in the dual), and is exact to rounding on these small dense QPs. */
 #include "qp_internal.h"
@@ -74,6 +74,7 @@ void qp_gi_free(qp_gi *g)
     free(g);
 }
 
+#define GI_EPS 2.220446049250313e-16
 #define JM(k, j) g->J[(k) + (size_t)(j) * n]
 #define RM(i, j) g->R[(i) + (size_t)(j) * n]
 
@@ -221,83 +222,102 @@ static void load_normal(qp_gi *g, const tlbf_qp_problem *p, int i)
     }
 }
 
-int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
-                tlbf_error *err)
+/* J = L^{-T} (H = L L^T, factored by the caller), x = -H^{-1} f; returns the
+ * product c1 c2 of QuadProg++'s termination test (trace H times trace J) */
+static double gi_start(qp_gi *g, const double *Lh, const tlbf_qp_problem *p, double *x)
 {
-    (void)err;
-    qp_gi *g = w->gi;
-    const int n = p->n, me = p->m_eq, m = qp_mall(p);
-    const double eps = 2.220446049250313e-16;
-    double *x = sol->x;
-    const int maxit = w->opt.max_iter > 0 ? w->opt.max_iter : 20 * (m + me + n) + 100;
-    int iters = 0;
-
-    /* J = L^{-T} (H = L L^T, factored in tlbf_qp_solve), x = -H^{-1} f */
+    const int n = p->n;
     double c1 = 0.0, c2 = 0.0;
     memset(g->J, 0, sizeof(double) * (size_t)n * n);
     memset(g->R, 0, sizeof(double) * (size_t)n * n);
     for (int j = 0; j < n; ++j)
         JM(j, j) = 1.0;
-    if (p->H) {
-        for (int j = 0; j < n; ++j)
-            c1 += p->H[j + (size_t)j * p->ldh];
-        /* solve L^T J = I: J upper triangular */
-        LAPACKE_dtrtrs_work(LAPACK_COL_MAJOR, 'L', 'T', 'N', n, n, w->Lh, n, g->J, n);
-        for (int j = 0; j < n; ++j)
-            c2 += JM(j, j);
-        for (int j = 0; j < n; ++j)
-            x[j] = p->f ? -p->f[j] : 0.0;
-        LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, w->Lh, n, x, n);
-    } else {
-        c1 = c2 = n;
-        for (int j = 0; j < n; ++j)
-            x[j] = p->f ? -p->f[j] : 0.0;
-    }
-    double R_norm = 1.0;
-    int iq = 0;
+    for (int j = 0; j < n; ++j)
+        x[j] = p->f ? -p->f[j] : 0.0;
+    if (!p->H)
+        return (double)n * n;
+    for (int j = 0; j < n; ++j)
+        c1 += p->H[j + (size_t)j * p->ldh];
+    /* solve L^T J = I: J upper triangular */
+    LAPACKE_dtrtrs_work(LAPACK_COL_MAJOR, 'L', 'T', 'N', n, n, Lh, n, g->J, n);
+    for (int j = 0; j < n; ++j)
+        c2 += JM(j, j);
+    LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, Lh, n, x, n);
+    return c1 * c2;
+}
 
-    /* equalities */
-    int status = TLBF_QP_OPTIMAL;
-    for (int k = 0; k < me; ++k) {
+/* Hold every equality. A row dependent on those already held is dropped when
+ * consistent (multiplier 0), else the problem is infeasible. With iq == n the
+ * held rows span R^n, so the row is dependent without a rotation (which
+ * would write past R). */
+static int gi_equalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double feas_tol,
+                         int *iq, double *R_norm, tlbf_error *err)
+{
+    const int n = p->n;
+    for (int k = 0; k < p->m_eq; ++k) {
         load_normal(g, p, -1 - k);
-        compute_d(g, n);
-        update_z(g, n, iq);
-        update_r(g, n, iq);
-        double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
-        double t2 = 0.0;
-        double res = p->beq[k] - dotn(g->np, x, n);
-        if (fabs(zz) > eps && fabs(znp) > 0)
-            t2 = res / znp;
-        for (int j = 0; j < n; ++j)
-            x[j] += t2 * g->z[j];
-        g->u[iq] = t2;
-        for (int j = 0; j < iq; ++j)
-            g->u[j] -= t2 * g->r[j];
-        g->A[iq] = -1 - k;
-        if (!add_constraint(g, n, &iq, &R_norm)) {
-            /* dependent equality: drop it if consistent, else infeasible */
-            --iq;
-            for (int j = 0; j <= iq; ++j)
-                RM(j, iq) = 0.0;
-            g->u[iq] = 0.0;
-            double r2 = p->beq[k] - dotn(g->np, x, n);
-            if (fabs(r2) > w->opt.feas_tol * fmax(1.0, fabs(p->beq[k]))) {
-                status = TLBF_QP_INFEASIBLE;
-                goto done;
-            }
+        if (*iq < n) {
+            compute_d(g, n);
+            update_z(g, n, *iq);
+            update_r(g, n, *iq);
+            double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
+            double t2 = 0.0;
+            double res = p->beq[k] - dotn(g->np, x, n);
+            if (fabs(zz) > GI_EPS && fabs(znp) > 0)
+                t2 = res / znp;
+            for (int j = 0; j < n; ++j)
+                x[j] += t2 * g->z[j];
+            g->u[*iq] = t2;
+            for (int j = 0; j < *iq; ++j)
+                g->u[j] -= t2 * g->r[j];
+            g->A[*iq] = -1 - k;
+            if (add_constraint(g, n, iq, R_norm))
+                continue;
+            /* dependent: undo (u of the held rows changed by t2 r, t2 ~ 0 here) */
+            --*iq;
+            for (int j = 0; j <= *iq; ++j)
+                RM(j, *iq) = 0.0;
+            g->u[*iq] = 0.0;
+        }
+        double r2 = p->beq[k] - dotn(g->np, x, n);
+        if (fabs(r2) > feas_tol * fmax(1.0, fabs(p->beq[k]))) {
+            tlbf_error_set(err, TLBF_EINFEASIBLE,
+                           "equality row %d is a combination of the rows before it but "
+                           "misses their value by %.3g",
+                           k, r2);
+            return TLBF_QP_INFEASIBLE;
         }
     }
-    const int pe = iq; /* number of equalities held */
+    return TLBF_QP_OPTIMAL;
+}
+
+/* one constraint violated by x: the most violated one not excluded; -1 if none */
+static int gi_pick(const qp_gi *g, int m)
+{
+    double ss = 0.0;
+    int ip = -1;
+    for (int i = 0; i < m; ++i) {
+        double si = g->s[i];
+        if (si < ss && g->iai[i] != -1 && g->iaexcl[i]) {
+            ss = si;
+            ip = i;
+        }
+    }
+    return ip;
+}
+
+/* the inequalities: Goldfarb-Idnani's steps 1-3 (QuadProg++'s labels l2, l2a) */
+static int gi_inequalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double c1c2, int maxit,
+                           int *iq, double *R_norm, int *iters, tlbf_error *err)
+{
+    const int n = p->n, m = qp_mall(p), pe = *iq;
     for (int i = 0; i < m; ++i)
         g->iai[i] = i;
-
     for (;;) {
         /* step 1: choose a violated constraint */
-        if (++iters > maxit) {
-            status = TLBF_QP_MAXITER;
-            goto done;
-        }
-        for (int i = pe; i < iq; ++i)
+        if (++*iters > maxit)
+            return TLBF_QP_MAXITER;
+        for (int i = pe; i < *iq; ++i)
             g->iai[g->A[i]] = -1;
         double psi = 0.0;
         for (int i = 0; i < m; ++i) {
@@ -313,73 +333,68 @@ int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution
         }
         /* QuadProg++'s test, capped: with H = I and n = 100 it would accept
          * violations of 4e-8 */
-        if (fabs(psi) <= fmin(m * eps * c1 * c2 * 100.0, 1e-11))
-            break;
-        for (int i = 0; i < iq; ++i) {
+        if (fabs(psi) <= fmin(m * GI_EPS * c1c2 * 100.0, 1e-11))
+            return TLBF_QP_OPTIMAL;
+        for (int i = 0; i < *iq; ++i) {
             g->u_old[i] = g->u[i];
             g->A_old[i] = g->A[i];
         }
         memcpy(g->x_old, x, sizeof(double) * (size_t)n);
     l2:;
-        double ss = 0.0;
-        int ip = 0;
-        for (int i = 0; i < m; ++i) {
-            double si = g->s[i];
-            if (si < ss && g->iai[i] != -1 && g->iaexcl[i]) {
-                ss = si;
-                ip = i;
-            }
-        }
-        if (ss >= 0.0)
-            break;
+        int ip = gi_pick(g, m);
+        if (ip < 0)
+            return TLBF_QP_OPTIMAL;
         load_normal(g, p, ip);
-        g->u[iq] = 0.0;
-        g->A[iq] = ip;
+        g->u[*iq] = 0.0;
+        g->A[*iq] = ip;
     l2a:
-        if (++iters > maxit) {
-            status = TLBF_QP_MAXITER;
-            goto done;
-        }
+        if (++*iters > maxit)
+            return TLBF_QP_MAXITER;
         compute_d(g, n);
-        update_z(g, n, iq);
-        update_r(g, n, iq);
+        update_z(g, n, *iq);
+        update_r(g, n, *iq);
         /* step length: t1 in the dual, t2 in the primal */
         int l = 0;
         double t1 = INFINITY, t2;
-        for (int k = pe; k < iq; ++k)
+        for (int k = pe; k < *iq; ++k)
             if (g->r[k] > 0.0 && g->u[k] / g->r[k] < t1) {
                 t1 = g->u[k] / g->r[k];
                 l = g->A[k];
             }
         double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
-        t2 = fabs(zz) > eps ? -g->s[ip] / znp : INFINITY;
+        t2 = fabs(zz) > GI_EPS ? -g->s[ip] / znp : INFINITY;
         double t = fmin(t1, t2);
         if (!(t < INFINITY)) {
-            status = TLBF_QP_INFEASIBLE;
-            goto done;
+            char what[64];
+            qp_con_describe(p, ip, what, sizeof what);
+            tlbf_error_set(err, TLBF_EINFEASIBLE,
+                           "the %s (violated by %.3g) cannot be met together with the "
+                           "constraints held (unbounded dual step)",
+                           what, -g->s[ip]);
+            return TLBF_QP_INFEASIBLE;
         }
         if (!(t2 < INFINITY)) {
             /* dual step only */
-            for (int k = 0; k < iq; ++k)
+            for (int k = 0; k < *iq; ++k)
                 g->u[k] -= t * g->r[k];
-            g->u[iq] += t;
+            g->u[*iq] += t;
             g->iai[l] = l;
-            delete_constraint(g, n, pe, &iq, l);
+            delete_constraint(g, n, pe, iq, l);
             goto l2a;
         }
         for (int j = 0; j < n; ++j)
             x[j] += t * g->z[j];
-        for (int k = 0; k < iq; ++k)
+        for (int k = 0; k < *iq; ++k)
             g->u[k] -= t * g->r[k];
-        g->u[iq] += t;
-        if (fabs(t - t2) < eps * fmax(1.0, fabs(t2))) {
+        g->u[*iq] += t;
+        if (fabs(t - t2) < GI_EPS * fmax(1.0, fabs(t2))) {
             /* full step: add constraint ip */
-            if (!add_constraint(g, n, &iq, &R_norm)) {
+            if (!add_constraint(g, n, iq, R_norm)) {
                 g->iaexcl[ip] = 0;
-                delete_constraint(g, n, pe, &iq, ip);
+                delete_constraint(g, n, pe, iq, ip);
                 for (int i = 0; i < m; ++i)
                     g->iai[i] = qp_con_exists(p, i) ? i : -1;
-                for (int i = pe; i < iq; ++i) {
+                for (int i = pe; i < *iq; ++i) {
                     g->A[i] = g->A_old[i];
                     g->u[i] = g->u_old[i];
                     g->iai[g->A[i]] = -1;
@@ -392,11 +407,26 @@ int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution
         }
         /* partial step: drop constraint l */
         g->iai[l] = l;
-        delete_constraint(g, n, pe, &iq, l);
+        delete_constraint(g, n, pe, iq, l);
         g->s[ip] = qp_con_dot(p, ip, x) - qp_con_h(p, ip);
         goto l2a;
     }
-done:
+}
+
+int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt,
+                const tlbf_qp_problem *p, tlbf_qp_solution *sol, tlbf_error *err)
+{
+    const int n = p->n, me = p->m_eq, m = qp_mall(p);
+    double *x = sol->x;
+    const int maxit = opt->max_iter > 0 ? opt->max_iter : 20 * (m + me + n) + 100;
+    int iters = 0, iq = 0;
+    double R_norm = 1.0;
+    double c1c2 = gi_start(g, Lh, p, x);
+    int status = gi_equalities(g, p, x, opt->feas_tol, &iq, &R_norm, err);
+    if (status == TLBF_QP_OPTIMAL)
+        status = gi_inequalities(g, p, x, c1c2, maxit, &iq, &R_norm, &iters, err);
+    if (status == TLBF_QP_MAXITER)
+        tlbf_error_set(err, TLBF_EMAXITER, "no optimum after %d iterations", maxit);
     sol->iterations = iters;
     for (int k = 0; k < iq; ++k) {
         int a = g->A[k];
@@ -408,7 +438,9 @@ done:
         }
     }
     sol->status = (tlbf_qp_status)status;
-    if (status == TLBF_QP_OPTIMAL && !tlbf_all_finite(x, (size_t)n))
+    if (status == TLBF_QP_OPTIMAL && !tlbf_all_finite(x, (size_t)n)) {
         sol->status = TLBF_QP_NUMERICAL;
+        tlbf_error_set(err, TLBF_ENUMERIC, "the iterate is not finite (H badly conditioned?)");
+    }
     return 0;
 }

@@ -1,4 +1,12 @@
-/* qp_internal.h - private pieces shared by the QP solvers (core/qp_*.c).
+/* qp_internal.h - private pieces shared by the QP files (core/qp/qp_*.c).
+ *
+ * Layers (each file calls only the ones below it; docs/qp.md):
+ *   qp_dispatch.c                          alloc/solve/free, certificate gate
+ *   qp_sphere.c  qp_ipopt.c                solvers (the sphere's Phase-I calls
+ *   qp_active_set.c                        the active-set solver on a small QP)
+ *   qp_polish.c                            primal active set on the EQP
+ *   qp_linalg.c  qp_certificate.c          EQP, dependent rows; KKT residuals
+ *   qp_problem.c  (qp_problem_json.c)      validation, storage, helpers
  *
  * Every inequality-type constraint (rows of A, finite lower and upper bounds) is
  * handled in one form, g_i^T x >= h_i, with the index layout of the working set
@@ -153,6 +161,36 @@ int qp_multipliers_lsq(qp_eqp *e, const tlbf_qp_problem *p, const double *x, con
 /* Max violation of all constraints at x, in the units of the KKT primal residual. */
 double qp_primal_violation(const tlbf_qp_problem *p, const double *x);
 
+/* ---------------------------------------------- dependent equality rows
+ * A rank-revealing factorization (pivoted QR of the row-normalized Aeq^T) picks
+ * the independent rows; a dropped row must agree with the independent ones
+ * (else the problem is infeasible, with a message naming the rows). The solvers
+ * then see only the independent rows (reduced problem), and the dropped rows
+ * get multiplier 0. Sized once (n x m_eq). */
+typedef struct qp_eqred {
+    int n, me;               /* capacities */
+    double *Q;               /* n x me: QR of the normalized Aeq^T */
+    double *tau, *rn, *xln, *coef, *lwork;
+    int *jpvt, *keep, lwork_n;
+    int rank;                /* independent rows found by the last qp_eqred_run */
+    int *rows;               /* rank: indices of the kept rows, ascending */
+    double *Aeq, *beq;       /* rank x n (ld me) and rank: the kept rows */
+} qp_eqred;
+
+int qp_eqred_alloc(qp_eqred *r, int n, int me, tlbf_error *err);
+void qp_eqred_free(qp_eqred *r);
+
+/* Find the independent rows of p's equalities. Returns 0 and fills *out with
+ * p itself (all rows independent) or a copy of p that points at the kept rows;
+ * TLBF_EINFEASIBLE (message: the conflicting rows and by how much, xln in
+ * r->xln) when a dropped row contradicts them; TLBF_ENUMERIC if LAPACK fails. */
+int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp_problem *out,
+                 tlbf_error *err);
+
+/* Move the multipliers of the kept rows (s->lambda_eq[0..rank)) to their rows of
+ * the full problem, 0 for the dropped ones. */
+void qp_eqred_scatter(const qp_eqred *r, tlbf_qp_solution *s);
+
 /* ---------------------------------------------- per-solver implementations */
 
 typedef struct qp_sphere qp_sphere;
@@ -165,25 +203,33 @@ struct tlbf_qp_workspace {
     tlbf_qp_options opt;
     double *Lh;              /* n x n Cholesky factor of H (lower), checked per solve */
     qp_eqp eqp;
+    qp_eqred eqred;
+    double *trial_x;         /* Ipopt: 3 n + mi + me, the crossover trial's x and l */
+    int *trial_ws;           /* Ipopt: mi + 2 n */
     qp_sphere *sphere;
     qp_gi *gi;
     qp_ipopt *ipopt;
 };
 
+/* The solvers set sol->status and, for every status but optimal, a cause in
+ * err (which may be NULL); they return 0, or a negative code for bad input. */
 qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err);
 void qp_sphere_free(qp_sphere *s);
 int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                     int literal, tlbf_error *err);
 
+/* Lh: the Cholesky factor of p->H (ld p->n), unused when p->H is NULL */
 qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err);
 void qp_gi_free(qp_gi *g);
-int qp_gi_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
-                tlbf_error *err);
+int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt,
+                const tlbf_qp_problem *p, tlbf_qp_solution *s, tlbf_error *err);
 
 qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err);
 void qp_ipopt_free(qp_ipopt *q);
 int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                    tlbf_error *err);
+
+/* ---------------------------------------------- helpers (qp_problem.c) */
 
 /* calloc that reports ENOMEM through err */
 void *qp_calloc(size_t count, size_t size, tlbf_error *err);
@@ -195,5 +241,11 @@ typedef struct qp_allocs {
     int failed;
 } qp_allocs;
 void *qp_take(qp_allocs *a, size_t count, size_t size);
+
+/* every multiplier of s set to 0 */
+void qp_clear_multipliers(tlbf_qp_solution *s);
+
+/* "row 3 of A", "lower bound of x[2]", ... for constraint i (working-set layout) */
+void qp_con_describe(const tlbf_qp_problem *p, int i, char *buf, size_t size);
 
 #endif

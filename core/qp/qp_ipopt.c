@@ -259,6 +259,55 @@ static int add_option(const ipopt_api *api, IpoptProblem ip, const char *spec, t
     return 0;
 }
 
+/* Ipopt's return status in words (its numbers never reach the user alone) */
+static const char *status_words(enum ApplicationReturnStatus st)
+{
+    switch (st) {
+    case Solve_Succeeded: return "solved";
+    case Solved_To_Acceptable_Level: return "solved to the acceptable level";
+    case Infeasible_Problem_Detected: return "the problem is locally infeasible";
+    case Search_Direction_Becomes_Too_Small: return "the search direction became too small";
+    case Diverging_Iterates: return "the iterates diverge";
+    case User_Requested_Stop: return "stopped by the callback";
+    case Feasible_Point_Found: return "a feasible point was found";
+    case Maximum_Iterations_Exceeded: return "the iteration limit was reached";
+    case Restoration_Failed: return "the restoration phase failed";
+    case Error_In_Step_Computation: return "the step computation failed";
+    case Maximum_CpuTime_Exceeded: return "the CPU time limit was reached";
+    case Not_Enough_Degrees_Of_Freedom: return "too few degrees of freedom (more equalities than variables?)";
+    case Invalid_Problem_Definition: return "the problem definition is invalid";
+    case Invalid_Option: return "an option is invalid";
+    case Invalid_Number_Detected: return "a NaN or infinite number was found";
+    case Unrecoverable_Exception: return "an unrecoverable exception occurred";
+    case NonIpopt_Exception_Thrown: return "an exception was thrown outside Ipopt";
+    case Insufficient_Memory: return "not enough memory";
+    case Internal_Error: return "an internal error occurred";
+    }
+    return "an unknown status";
+}
+
+static void set_status(const tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
+                       enum ApplicationReturnStatus st, tlbf_error *err)
+{
+    switch (st) {
+    case Solve_Succeeded:
+    case Solved_To_Acceptable_Level: s->status = TLBF_QP_OPTIMAL; return;
+    case Infeasible_Problem_Detected: s->status = TLBF_QP_INFEASIBLE; break;
+    case Maximum_Iterations_Exceeded:
+    case Maximum_CpuTime_Exceeded: s->status = TLBF_QP_MAXITER; break;
+    case Restoration_Failed:
+    case Search_Direction_Becomes_Too_Small:
+        /* Ipopt gives up in the restoration phase on problems with no feasible
+         * point: call it infeasible when the final point is not feasible */
+        s->status = qp_primal_violation(p, s->x) > 1e3 * w->opt.feas_tol ? TLBF_QP_INFEASIBLE
+                                                                          : TLBF_QP_NUMERICAL;
+        break;
+    default: s->status = TLBF_QP_NUMERICAL; break;
+    }
+    tlbf_error_set(err, s->status == TLBF_QP_INFEASIBLE ? TLBF_EINFEASIBLE : TLBF_ENUMERIC,
+                   "Ipopt: %s (status %d)", status_words(st), (int)st);
+}
+
 int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                    tlbf_error *err)
 {
@@ -368,25 +417,6 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
         double sl = qp_con_dot(p, i, s->x) - qp_con_h(p, i);
         s->working_set[i] = *qp_con_mult(s, p, i) > fabs(sl);
     }
-    switch (st) {
-    case Solve_Succeeded:
-    case Solved_To_Acceptable_Level: s->status = TLBF_QP_OPTIMAL; break;
-    case Infeasible_Problem_Detected: s->status = TLBF_QP_INFEASIBLE; break;
-    case Maximum_Iterations_Exceeded:
-    case Maximum_CpuTime_Exceeded: s->status = TLBF_QP_MAXITER; break;
-    case Restoration_Failed:
-    case Search_Direction_Becomes_Too_Small:
-        /* Ipopt gives up in the restoration phase on problems with no feasible
-         * point: call it infeasible when the final point is not feasible */
-        if (qp_primal_violation(p, s->x) > 1e3 * w->opt.feas_tol) {
-            s->status = TLBF_QP_INFEASIBLE;
-            break;
-        }
-        /* fall through */
-    default:
-        s->status = TLBF_QP_NUMERICAL;
-        tlbf_error_set(err, TLBF_ENUMERIC, "ipopt returned status %d", (int)st);
-        break;
-    }
+    set_status(w, p, s, st, err);
     return 0;
 }

@@ -66,7 +66,7 @@ struct qp_sphere {
     double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
     double *dist, *rate;     /* mf */
     int *T;                  /* mf touching set */
-    double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln; /* n */
+    double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln, *c0; /* n */
     double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
     int re_qr;               /* rank of Aeq from the pivoted QR */
     int tmax;                /* touching facets kept in LSCPD systems */
@@ -75,9 +75,10 @@ struct qp_sphere {
     int *W;                  /* m_all */
     /* Phase-I steepest ascent: Wolfe's min-norm point of the touching normals,
      * a QP over the simplex solved by the reference solver (qp_active_set.c) */
-    tlbf_qp_workspace *wmn;
+    qp_gi *gmn;
+    tlbf_qp_options omn;
     tlbf_qp_solution smn;
-    double *Hmn, *onesmn, *zerosmn;
+    double *Hmn, *Lmn, *onesmn, *zerosmn;
 };
 
 qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
@@ -107,7 +108,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->rate = qp_take(&a, mf, sizeof(double));
     s->T = qp_take(&a, mf, sizeof(int));
     double **vecs[] = {&s->x, &s->xr, &s->xr_prev, &s->gz, &s->y, &s->c, &s->best,
-                       &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln};
+                       &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln, &s->c0};
     for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
         *vecs[k] = qp_take(&a, v, sizeof(double));
     s->G = qp_take(&a, t1 * t1, sizeof(double));
@@ -119,15 +120,17 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->lwork_n = 64 * ((int)t1 + n + me + 8);
     s->lwork = qp_take(&a, (size_t)s->lwork_n, sizeof(double));
     s->W = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
-    s->wmn = tlbf_qp_alloc(TLBF_QP_ACTIVE_SET, s->tmax, 0, 1, NULL, err);
-    const int bad = s->wmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
+    s->gmn = qp_gi_alloc(s->tmax, 0, 1, err);
+    tlbf_qp_options_default(&s->omn);
+    const int bad = s->gmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
     s->Hmn = qp_take(&a, t1 * t1, sizeof(double));
+    s->Lmn = qp_take(&a, t1 * t1, sizeof(double));
     s->onesmn = qp_take(&a, t1, sizeof(double));
     s->zerosmn = qp_take(&a, t1, sizeof(double));
     if (s->onesmn)
         for (size_t k = 0; k < t1; ++k)
             s->onesmn[k] = 1.0;
-    if (a.failed || bad || !s->wmn) {
+    if (a.failed || bad || !s->gmn) {
         qp_sphere_free(s);
         return NULL;
     }
@@ -153,7 +156,7 @@ void qp_sphere_free(qp_sphere *s)
     free(s->rate);
     free(s->T);
     double *vecs[] = {s->x, s->xr, s->xr_prev, s->gz, s->y, s->c, s->best,
-                      s->ntp, s->gn, s->hv, s->nj, s->xln};
+                      s->ntp, s->gn, s->hv, s->nj, s->xln, s->c0};
     for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
         free(vecs[k]);
     free(s->G);
@@ -164,10 +167,11 @@ void qp_sphere_free(qp_sphere *s)
     free(s->cw);
     free(s->lwork);
     free(s->W);
-    tlbf_qp_free(s->wmn);
+    qp_gi_free(s->gmn);
     if (s->smn.x)
         tlbf_qp_solution_free(&s->smn);
     free(s->Hmn);
+    free(s->Lmn);
     free(s->onesmn);
     free(s->zerosmn);
     free(s);
@@ -529,9 +533,8 @@ static double minnorm_direction(const ctx *c, int nt, double *y)
     for (int b = 0; b < k; ++b)
         for (int a = 0; a < k; ++a)
             s->Hmn[a + (size_t)b * k] = s->G[a + (size_t)b * k] + (a == b ? 1e-12 * dmax : 0.0);
-    tlbf_qp_workspace *wm = s->wmn;
-    memcpy(wm->Lh, s->Hmn, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, wm->Lh, k) != 0)
+    memcpy(s->Lmn, s->Hmn, sizeof(double) * (size_t)k * k);
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, s->Lmn, k) != 0)
         return -1.0;
     double one = 1.0;
     tlbf_qp_problem mp = {.n = k, .m_eq = 1, .H = s->Hmn, .ldh = k, .Aeq = s->onesmn,
@@ -539,7 +542,7 @@ static double minnorm_direction(const ctx *c, int nt, double *y)
     tlbf_qp_solution *sm = &s->smn;
     memset(sm->lambda_lower, 0, sizeof(double) * (size_t)k);
     memset(sm->lambda_upper, 0, sizeof(double) * (size_t)k);
-    qp_gi_solve(wm, &mp, sm, NULL);
+    qp_gi_solve(s->gmn, s->Lmn, &s->omn, &mp, sm, NULL);
     if (sm->status != TLBF_QP_OPTIMAL)
         return -1.0;
     combine(c, nt, sm->x, NULL, 0, y);
@@ -758,150 +761,185 @@ static void try_ray(const ctx *c, const double *x0, double *y, const double *g0,
 
 /* ------------------------------------------------------------ the solver */
 
-int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
-                    int literal, tlbf_error *err)
-{
-    (void)err;
-    qp_sphere *s = w->sphere;
-    const int n = p->n, me = p->m_eq, mall = qp_mall(p);
-    ctx c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
-             .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol};
-    const double pb = w->opt.pullback_eps;
-    const int quad = literal ? 0 : w->opt.quadratic_step;
-    const double tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6);
-    const int maxit = w->opt.max_iter > 0 ? w->opt.max_iter : (literal ? 200 : TLBF_QP_SPHERE_DEFAULT_ITERATIONS);
-    double *x = s->x;
+/* one solve's settings and outputs */
+typedef struct run {
+    ctx c;
+    tlbf_qp_workspace *w;
+    tlbf_qp_solution *sol;
+    tlbf_error *err;
+    int literal, quad, maxit;
+    double pb, tol, scale;
+} run;
 
-    /* --- affine set: pivoted QR of Aeq^T, least-norm solution x_ln */
+/* finish with a status, x and a cause; returns 1 (the solve is done) */
+static int finish(run *r, tlbf_qp_status status, const double *x, int code, const char *why)
+{
+    if (x)
+        memcpy(r->sol->x, x, sizeof(double) * (size_t)r->c.n);
+    r->sol->status = status;
+    if (why)
+        tlbf_error_set(r->err, code, "%s", why);
+    return 1;
+}
+
+/* Aeq^T Pi = Q R: rows jpvt[0..re) of Aeq give R^T (Q^T x) = beq_piv; x_ln is
+ * their least-norm solution (rows normalized by s->slab) */
+static void least_norm(run *r, int re)
+{
+    qp_sphere *s = r->c.s;
+    const tlbf_qp_problem *p = r->c.p;
+    const int n = r->c.n, me = p->m_eq;
+    for (int a = 0; a < re; ++a) {
+        double v = p->beq[s->jpvt[a] - 1] * s->slab[s->jpvt[a] - 1];
+        for (int b = 0; b < a; ++b)
+            v -= s->Rq[b + (size_t)a * me] * s->cw[b];
+        s->cw[a] = v / s->Rq[a + (size_t)a * me];
+    }
+    for (int a = 0; a < re; ++a)
+        axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
+}
+
+/* the affine set: pivoted QR of Aeq^T, least-norm solution x_ln; the literal
+ * variant's slab half-widths. Returns 1 when the solve is finished. */
+static int affine_set(run *r)
+{
+    qp_sphere *s = r->c.s;
+    const tlbf_qp_problem *p = r->c.p;
+    const int n = r->c.n, me = p->m_eq;
     memset(s->xln, 0, sizeof(double) * (size_t)n);
     s->re_qr = 0;
-    if (me > 0) {
-        /* rows of Aeq normalized (range(Aeq^T) is unchanged; R is then well
-         * conditioned for badly scaled rows); beq scaled alike in s->slab */
+    if (me == 0)
+        return 0;
+    /* rows of Aeq normalized (range(Aeq^T) is unchanged; R is then well
+     * conditioned for badly scaled rows); beq scaled alike in s->slab */
+    for (int k = 0; k < me; ++k) {
+        double rn = 0.0;
+        for (int j = 0; j < n; ++j)
+            rn += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
+        rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
+        s->slab[k] = rn;
+        for (int j = 0; j < n; ++j)
+            s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq] * rn;
+    }
+    memset(s->jpvt, 0, sizeof(int) * (size_t)me);
+    int info = LAPACKE_dgeqp3_work(LAPACK_COL_MAJOR, n, me, s->Q, n, s->jpvt, s->tau, s->lwork,
+                                   s->lwork_n);
+    if (info != 0)
+        return finish(r, TLBF_QP_NUMERICAL, NULL, TLBF_ENUMERIC,
+                      "the pivoted QR of Aeq^T failed (LAPACK dgeqp3)");
+    int kmax = me < n ? me : n;
+    double r00 = fabs(s->Q[0]);
+    int re = 0;
+    while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-10 * r00 && r00 > 0)
+        ++re;
+    for (int a = 0; a < re; ++a)
+        for (int b = 0; b < re; ++b)
+            s->Rq[a + (size_t)b * me] = a <= b ? s->Q[a + (size_t)b * n] : 0.0;
+    if (re > 0 && LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork,
+                                      s->lwork_n) != 0)
+        return finish(r, TLBF_QP_NUMERICAL, NULL, TLBF_ENUMERIC,
+                      "forming the basis of range(Aeq^T) failed (LAPACK dorgqr)");
+    r->c.re = re;
+    s->re_qr = re;
+    least_norm(r, re);
+    /* consistency of the equalities at x_ln (the dispatch removed dependent
+     * rows; this catches rows dependent only to within 1e-10) */
+    for (int k = 0; k < me; ++k) {
+        double res = -p->beq[k];
+        for (int j = 0; j < n; ++j)
+            res += p->Aeq[k + (size_t)j * p->ldaeq] * s->xln[j];
+        if (fabs(res) > 1e-9 * fmax(1.0, fabs(p->beq[k]))) {
+            tlbf_error_set(r->err, TLBF_EINFEASIBLE,
+                           "equality row %d cannot be met with the others (residual %.3g at "
+                           "their least-norm point)",
+                           k, res);
+            return finish(r, TLBF_QP_INFEASIBLE, s->xln, 0, NULL);
+        }
+    }
+    if (r->literal) {
+        r->c.re = 0;
         for (int k = 0; k < me; ++k) {
             double rn = 0.0;
             for (int j = 0; j < n; ++j)
                 rn += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
-            rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
-            s->slab[k] = rn;
-            for (int j = 0; j < n; ++j)
-                s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq] * rn;
-        }
-        memset(s->jpvt, 0, sizeof(int) * (size_t)me);
-        if (LAPACKE_dgeqp3_work(LAPACK_COL_MAJOR, n, me, s->Q, n, s->jpvt, s->tau, s->lwork,
-                                s->lwork_n) != 0) {
-            sol->status = TLBF_QP_NUMERICAL;
-            return 0;
-        }
-        int kmax = me < n ? me : n;
-        double r00 = fabs(s->Q[0]);
-        int re = 0;
-        while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-10 * r00 && r00 > 0)
-            ++re;
-        for (int a = 0; a < re; ++a)
-            for (int b = 0; b < re; ++b)
-                s->Rq[a + (size_t)b * me] = a <= b ? s->Q[a + (size_t)b * n] : 0.0;
-        if (re > 0 &&
-            LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork,
-                                s->lwork_n) != 0) {
-            sol->status = TLBF_QP_NUMERICAL;
-            return 0;
-        }
-        c.re = re;
-        s->re_qr = re;
-        /* Aeq^T Pi = Q R: rows jpvt[0..re) of Aeq give R^T (Q^T x) = beq_piv */
-        for (int a = 0; a < re; ++a) {
-            double v = p->beq[s->jpvt[a] - 1] * s->slab[s->jpvt[a] - 1];
-            for (int b = 0; b < a; ++b)
-                v -= s->Rq[b + (size_t)a * me] * s->cw[b];
-            s->cw[a] = v / s->Rq[a + (size_t)a * me];
-        }
-        for (int a = 0; a < re; ++a)
-            axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
-        /* consistency of the dependent equalities */
-        for (int k = 0; k < me; ++k) {
-            double r = -p->beq[k];
-            for (int j = 0; j < n; ++j)
-                r += p->Aeq[k + (size_t)j * p->ldaeq] * s->xln[j];
-            if (fabs(r) > 1e-9 * fmax(1.0, fabs(p->beq[k]))) {
-                memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
-                sol->status = TLBF_QP_INFEASIBLE;
-                return 0;
-            }
-        }
-        if (literal) {
-            c.re = 0;
-            for (int k = 0; k < me; ++k) {
-                double r = 0.0;
-                for (int j = 0; j < n; ++j)
-                    r += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
-                s->slab[k] = w->opt.slab_eps * sqrt(r);
-            }
+            s->slab[k] = r->w->opt.slab_eps * sqrt(rn);
         }
     }
+    return 0;
+}
 
-    /* --- the chapter's trivial check: the minimizer over the affine set */
-    qp_eqp *e = &w->eqp;
+/* the chapter's trivial check: the minimizer over the affine set (literal:
+ * the unconstrained minimum inside K, slabs included). 1 when it is the answer. */
+static int trivial_check(run *r, double *x)
+{
+    qp_sphere *s = r->c.s;
+    const tlbf_qp_problem *p = r->c.p;
+    tlbf_qp_solution *sol = r->sol;
+    const int n = r->c.n, mall = r->c.mall;
+    qp_eqp *e = &r->w->eqp;
     memset(s->W, 0, sizeof(int) * (size_t)mall);
-    if (!literal) {
+    if (!r->literal) {
         if (qp_eqp_solve(e, p, s->W, sol->x, sol) == 0 &&
-            qp_primal_violation(p, sol->x) <= w->opt.feas_tol) {
+            qp_primal_violation(p, sol->x) <= r->w->opt.feas_tol) {
             sol->trivial = 1;
             sol->status = TLBF_QP_OPTIMAL;
             sol->raw_objective = tlbf_qp_objective(p, sol->x);
-            return 0;
+            return 1;
         }
-    } else {
-        /* literal: the unconstrained minimum inside K (slabs included) */
-        for (int j = 0; j < n; ++j)
-            x[j] = p->f ? -p->f[j] : 0.0;
-        if (p->H && p->f)
-            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, w->Lh, n, x, n);
-        int inside = 1;
-        for (int i = 0; i < c.mf && inside; ++i) {
-            if (i < mall && !qp_con_exists(p, i))
-                continue;
-            if (f_dot(&c, i, x) < f_h(&c, i))
-                inside = 0;
-        }
-        if (inside) {
-            memcpy(sol->x, x, sizeof(double) * (size_t)n);
-            sol->trivial = 1;
-            sol->status = TLBF_QP_OPTIMAL;
-            qp_multipliers_lsq(e, p, sol->x, s->W, sol);
-            return 0;
-        }
+        return 0;
     }
+    for (int j = 0; j < n; ++j)
+        x[j] = p->f ? -p->f[j] : 0.0;
+    if (p->H && p->f)
+        LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, r->w->Lh, n, x, n);
+    for (int i = 0; i < r->c.mf; ++i) {
+        if (i < mall && !qp_con_exists(p, i))
+            continue;
+        if (f_dot(&r->c, i, x) < f_h(&r->c, i))
+            return 0;
+    }
+    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+    sol->trivial = 1;
+    sol->status = TLBF_QP_OPTIMAL;
+    qp_multipliers_lsq(e, p, sol->x, s->W, sol);
+    return 1;
+}
 
-    /* --- the projector P = I - Q1 Q1^T on null(Aeq), exact variant */
-    c.pexp = !literal && c.re > 0;
-    if (c.pexp) {
+/* the projector on null(Aeq) (exact variant), the facets in use, their
+ * right-hand sides and in-subspace norms (63). 1 when the solve is finished
+ * (a facet constant on the affine set and violated there). */
+static int facets(run *r)
+{
+    ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    const int n = c->n, mall = c->mall;
+    c->pexp = !r->literal && c->re > 0;
+    if (c->pexp) {
         memset(s->P, 0, sizeof(double) * (size_t)n * n);
         for (int j = 0; j < n; ++j)
             s->P[j + (size_t)j * n] = 1.0;
-        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, n, n, c.re, -1.0, s->Q, n, s->Q, n,
+        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, n, n, c->re, -1.0, s->Q, n, s->Q, n,
                     1.0, s->P, n);
     }
-
-    /* --- facets in use, their right-hand sides and in-subspace norms (63) */
-    double scale = 1.0;
+    r->scale = 1.0;
     s->nfl = 0;
-    for (int i = 0; i < c.mf; ++i) {
+    for (int i = 0; i < c->mf; ++i) {
         s->on[i] = i >= mall || qp_con_exists(p, i);
         if (!s->on[i])
             continue;
-        s->fhv[i] = f_h(&c, i);
+        s->fhv[i] = f_h(c, i);
         double sg, g, pg;
-        int j = bound_var(&c, i, &sg);
+        int j = bound_var(c, i, &sg);
         if (j >= 0) {
             g = 1.0;
-            pg = c.pexp ? sqrt(fmax(s->P[j + (size_t)j * n], 0.0)) : 1.0;
+            pg = c->pexp ? sqrt(fmax(s->P[j + (size_t)j * n], 0.0)) : 1.0;
         } else {
-            double *ng = (double *)stored_normal(&c, i);
+            double *ng = (double *)stored_normal(c, i);
             memset(ng, 0, sizeof(double) * (size_t)n);
-            f_axpy(&c, i, 1.0, ng);
+            f_axpy(c, i, 1.0, ng);
             g = nrm2(ng, n);
-            project(&c, ng);
+            project(c, ng);
             pg = nrm2(ng, n);
             if (pg > 1e-8 * g)
                 for (int k = 0; k < n; ++k)
@@ -911,162 +949,200 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
             /* constant on the affine set (to 1e-8): feasible or not, then unused
              * (the polish still holds it exactly) */
             s->on[i] = 0;
-            if (f_dot(&c, i, s->xln) - s->fhv[i] < -w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
-                memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
-                sol->status = TLBF_QP_INFEASIBLE;
-                return 0;
+            double miss = f_dot(c, i, s->xln) - s->fhv[i];
+            if (miss < -r->w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
+                char what[64];
+                qp_con_describe(p, i < mall ? i : 0, what, sizeof what);
+                tlbf_error_set(r->err, TLBF_EINFEASIBLE,
+                               "the %s is fixed by the equalities and violated by %.3g",
+                               i < mall ? what : "slab", -miss);
+                return finish(r, TLBF_QP_INFEASIBLE, s->xln, 0, NULL);
             }
             continue;
         }
         s->nrm[i] = pg;
         s->fl[s->nfl++] = i;
         if (i >= p->m_ineq)
-            scale = fmax(scale, fabs(s->fhv[i]));
+            r->scale = fmax(r->scale, fabs(s->fhv[i]));
     }
+    return 0;
+}
 
-    /* --- Phase-I: an interior point */
-    int interior = 0;
-    if (w->opt.x0) {
-        memcpy(x, w->opt.x0, sizeof(double) * (size_t)n);
+/* Phase-I: an interior point into x. *interior = 1 (interior), -1 (feasible
+ * without interior: polish directly). 1 when the solve is finished. */
+static int find_interior(run *r, double *x, int *interior)
+{
+    ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    const int n = c->n;
+    *interior = 0;
+    if (r->w->opt.x0) {
+        memcpy(x, r->w->opt.x0, sizeof(double) * (size_t)n);
         /* move onto the affine set: x = x_ln + P x0 */
-        if (!literal) {
-            project(&c, x);
+        if (!r->literal) {
+            project(c, x);
             axpy(x, 1.0, s->xln, n);
         }
-        interior = distances(&c, x) > 0;
+        *interior = distances(c, x) > 0;
+        if (*interior)
+            return 0;
     }
-    if (!interior) {
+    for (int j = 0; j < n; ++j) {
+        double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
+        x[j] = isfinite(l) && isfinite(u) ? 0.5 * (l + u)
+               : isfinite(l)             ? l + 1.0
+               : isfinite(u)             ? u - 1.0
+                                         : 0.0;
+    }
+    /* onto the affine set, x <- x_ln + (I - Q1 Q1^T) x (literal: the slab
+     * centres, with the same QR basis) */
+    if (p->m_eq > 0) {
+        int save_lit = c->literal, save_re = c->re;
+        c->literal = 0;
+        c->re = s->re_qr;
+        project(c, x);
+        axpy(x, 1.0, s->xln, n);
+        c->literal = save_lit;
+        c->re = save_re;
+    }
+    int certified = 0;
+    double d1 = phase_one(c, x, r->scale, 4 * n + 20, &certified);
+    if (d1 > 0) {
+        *interior = 1;
+        return 0;
+    }
+    /* judged in the constraints' own units (normalized distances blow up on
+     * facets nearly constant on the affine set) */
+    double viol = qp_primal_violation(p, x);
+    if (!(viol <= r->w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
+        /* infeasible when delta's maximum is negative (certified); a far
+         * uncertified stop is a numerical failure, not a verdict */
+        char why[160];
+        if (certified)
+            snprintf(why, sizeof why, "Phase-I: the largest ball inside the constraints has "
+                                      "radius %.3g < 0 (violation %.3g at its centre)", d1, viol);
+        else
+            snprintf(why, sizeof why, "Phase-I stopped without an interior point or a proof "
+                                      "of infeasibility (violation %.3g)", viol);
+        return finish(r, certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL, x,
+                      certified ? TLBF_EINFEASIBLE : TLBF_ENUMERIC, why);
+    }
+    /* feasible without interior (e.g. lb == ub, degenerate columns), or an
+     * uncertified stop close to feasibility: polish directly */
+    *interior = -1;
+    return 0;
+}
+
+/* One sphere iteration from x: centering to x_r, then the descent steps D1-D5.1;
+ * x and *z become the best point found (or stay). */
+static void one_iteration(run *r, double *x, double *z, double *last_drop, int *cursor,
+                          int *have_prev)
+{
+    ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const int n = c->n, quad = r->quad;
+    const double pb = r->pb, z0 = *z;
+    /* centering -> x_r; (66) may raise z a little [ASM]: at most 5% of the last
+     * decrease and 1e-4 |z| */
+    centering(c, x, r->scale, fmin(0.05 * *last_drop, 1e-4 * fabs(*z)), cursor);
+    memcpy(s->xr, x, sizeof(double) * (size_t)n);
+    double zbest = zval(c, s->xr);
+    memcpy(s->best, s->xr, sizeof(double) * (size_t)n);
+    double delta = distances(c, s->xr);
+    int nt = touching(c, delta, r->scale);
+    grad(c, s->xr, s->gz);
+    /* D1 */
+    for (int j = 0; j < n; ++j)
+        s->y[j] = -s->gz[j];
+    try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+    /* D2: path of centres */
+    if (*have_prev) {
+        for (int j = 0; j < n; ++j)
+            s->y[j] = s->xr[j] - s->xr_prev[j];
+        try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+    }
+    /* D3 (69) per touching facet, and D4 (70) their average in s->gn */
+    memset(s->gn, 0, sizeof(double) * (size_t)n);
+    for (int a = 0; a < nt; ++a) {
+        int i = s->T[a];
+        s->rhs1[a] = s->dist[i];
+        unit_normal(c, i, s->nj);
+        double t = dot(s->nj, s->gz, n);
         for (int j = 0; j < n; ++j) {
-            double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
-            x[j] = isfinite(l) && isfinite(u) ? 0.5 * (l + u)
-                   : isfinite(l)             ? l + 1.0
-                   : isfinite(u)             ? u - 1.0
-                                             : 0.0;
+            s->y[j] = -s->gz[j] + t * s->nj[j];
+            s->gn[j] += s->y[j] / nt;
         }
-        /* onto the affine set, x <- x_ln + (I - Q1 Q1^T) x (literal: the
-         * slab centres, with the same QR basis) */
-        if (me > 0) {
-            int save_lit = c.literal, save_re = c.re;
-            c.literal = 0;
-            c.re = s->re_qr;
-            project(&c, x);
-            axpy(x, 1.0, s->xln, n);
-            c.literal = save_lit;
-            c.re = save_re;
-        }
-        int certified = 0;
-        double d1 = phase_one(&c, x, scale, 4 * n + 20, &certified);
-        if (!(d1 > 0)) {
-            memcpy(sol->x, x, sizeof(double) * (size_t)n);
-            /* judged in the constraints' own units (normalized distances blow up
-             * on facets nearly constant on the affine set) */
-            double viol = qp_primal_violation(p, x);
-            if (!(viol <= w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
-                /* infeasible when delta's maximum is negative (certified); a far
-                 * uncertified stop is a numerical failure, not a verdict */
-                sol->status = certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL;
-                return 0;
-            }
-            /* feasible without interior (e.g. lb == ub, degenerate columns), or
-             * an uncertified stop close to feasibility: polish directly */
-            interior = -1;
-        }
+        try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
     }
-
-    int iters = 0;
-    double z = zval(&c, x);
-    if (interior >= 0) {
-        int cursor = 0, have_prev = 0;
-        double last_drop = fabs(z) * 1e-2 + 1e-12;
-        for (iters = 0; iters < maxit;) {
-            ++iters;
-            double z0 = z;
-            memcpy(s->ntp, x, sizeof(double) * (size_t)n); /* iterate at the start */
-            /* centering -> x_r; (66) may raise z a little [ASM]: at most 5% of the
-             * last decrease and 1e-4 |z| */
-            centering(&c, x, scale, fmin(0.05 * last_drop, 1e-4 * fabs(z)), &cursor);
-            memcpy(s->xr, x, sizeof(double) * (size_t)n);
-            double zr = zval(&c, s->xr);
-            double zbest = zr;
-            memcpy(s->best, s->xr, sizeof(double) * (size_t)n);
-            double delta = distances(&c, s->xr);
-            int nt = touching(&c, delta, scale);
-            grad(&c, s->xr, s->gz);
-            /* D1 */
-            for (int j = 0; j < n; ++j)
-                s->y[j] = -s->gz[j];
-            try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            /* D2: path of centres */
-            if (have_prev) {
-                for (int j = 0; j < n; ++j)
-                    s->y[j] = s->xr[j] - s->xr_prev[j];
-                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            }
-            /* D3 (69) per touching facet, and D4 (70) their average in s->gn */
-            memset(s->gn, 0, sizeof(double) * (size_t)n);
-            for (int a = 0; a < nt; ++a) {
-                int i = s->T[a];
-                s->rhs1[a] = s->dist[i];
-                unit_normal(&c, i, s->nj);
-                double t = dot(s->nj, s->gz, n);
-                for (int j = 0; j < n; ++j) {
-                    s->y[j] = -s->gz[j] + t * s->nj[j];
-                    s->gn[j] += s->y[j] / nt;
-                }
-                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            }
-            if (nt > 1) {
-                memcpy(s->y, s->gn, sizeof(double) * (size_t)n);
-                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            }
-            /* D5.1: from the near touching points (71) */
-            for (int a = 0; a < nt; ++a) {
-                int i = s->T[a];
-                double dist_i = s->rhs1[a];
-                unit_normal(&c, i, s->nj);
-                for (int j = 0; j < n; ++j)
-                    s->ntp[j] = s->xr[j] - (1.0 - pb) * dist_i * s->nj[j];
-                grad(&c, s->ntp, s->gn);
-                double t = dot(s->nj, s->gn, n);
-                for (int j = 0; j < n; ++j)
-                    s->y[j] = -s->gn[j] + t * s->nj[j];
-                try_ray(&c, s->ntp, s->y, s->gn, quad, pb, 0, &zbest);
-            }
-            memcpy(s->xr_prev, s->xr, sizeof(double) * (size_t)n);
-            have_prev = 1;
-            if (zbest <= z0) {
-                memcpy(x, s->best, sizeof(double) * (size_t)n);
-                z = zbest;
-            } else {
-                /* no better point than the iterate we started from: keep it */
-                memcpy(x, s->ntp, sizeof(double) * (size_t)n);
-                z = z0;
-            }
-            double drop = z0 - z;
-            if (drop > 0)
-                last_drop = drop;
-            if (drop <= tol * fmax(1e-12, fabs(z)))
-                break;
-        }
+    if (nt > 1) {
+        memcpy(s->y, s->gn, sizeof(double) * (size_t)n);
+        try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
     }
-    sol->iterations = iters;
-    sol->raw_objective = z;
-    sol->status = iters >= maxit ? TLBF_QP_MAXITER : TLBF_QP_OPTIMAL;
-    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+    /* D5.1: from the near touching points (71) */
+    for (int a = 0; a < nt; ++a) {
+        int i = s->T[a];
+        double dist_i = s->rhs1[a];
+        unit_normal(c, i, s->nj);
+        for (int j = 0; j < n; ++j)
+            s->ntp[j] = s->xr[j] - (1.0 - pb) * dist_i * s->nj[j];
+        grad(c, s->ntp, s->gn);
+        double t = dot(s->nj, s->gn, n);
+        for (int j = 0; j < n; ++j)
+            s->y[j] = -s->gn[j] + t * s->nj[j];
+        try_ray(c, s->ntp, s->y, s->gn, quad, pb, 0, &zbest);
+    }
+    memcpy(s->xr_prev, s->xr, sizeof(double) * (size_t)n);
+    *have_prev = 1;
+    if (zbest <= z0) {
+        memcpy(x, s->best, sizeof(double) * (size_t)n);
+        *z = zbest;
+    } else {
+        /* no better point than the iterate we started from (s->c0): keep it */
+        memcpy(x, s->c0, sizeof(double) * (size_t)n);
+        *z = z0;
+    }
+    double drop = z0 - *z;
+    if (drop > 0)
+        *last_drop = drop;
+}
 
-    /* --- polish (MATH §8.6), exact variant */
-    double delta = distances(&c, x);
-    (void)delta;
+/* the sphere iterations from the interior point x; returns their count */
+static int sphere_iterations(run *r, double *x, double *z)
+{
+    int cursor = 0, have_prev = 0, iters = 0;
+    double last_drop = fabs(*z) * 1e-2 + 1e-12;
+    while (iters < r->maxit) {
+        ++iters;
+        double z0 = *z;
+        memcpy(r->c.s->c0, x, sizeof(double) * (size_t)r->c.n);
+        one_iteration(r, x, z, &last_drop, &cursor, &have_prev);
+        if (z0 - *z <= r->tol * fmax(1e-12, fabs(*z)))
+            break;
+    }
+    return iters;
+}
+
+/* the polish (MATH §8.6, exact variant) from the sphere point x; else the
+ * sphere point with least-squares multipliers */
+static void polish(run *r, const double *x, int interior)
+{
+    ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    tlbf_qp_solution *sol = r->sol;
+    const int n = c->n, mall = c->mall;
+    qp_eqp *e = &r->w->eqp;
+    distances(c, x);
     /* active-set guess [ASM]: facets within 1e-2 (scaled) of the sphere point;
      * on the benchmark 1e-2..3e-2 need the fewest polish iterations */
-    double act = 1e-2 * fmax(1.0, scale);
+    double act = 1e-2 * fmax(1.0, r->scale);
     for (int i = 0; i < mall; ++i)
         s->W[i] = s->on[i] && s->dist[i] <= act;
-    if (!literal && w->opt.polish) {
-        int pit = 0;
+    if (!r->literal && r->w->opt.polish) {
+        int pit = 0, maxit = 4 * (n + p->m_ineq) + 20;
         memcpy(s->c, x, sizeof(double) * (size_t)n);
-        int rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
-                                      w->opt.feas_tol, sol, &pit);
+        int rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit);
         sol->polish_iterations = pit;
         tlbf_qp_kkt kk;
         if (rc == 0) {
@@ -1077,29 +1153,68 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         }
         if (rc != 0) {
             /* a bad guess (cycling on a degenerate set, or an inaccurate answer on
-             * a badly scaled one): once more from the sphere point with no
-             * guess, adding one blocking constraint at a time */
+             * a badly scaled one): once more from the sphere point with no guess,
+             * adding one blocking constraint at a time */
             int pit2 = 0;
             memcpy(s->c, x, sizeof(double) * (size_t)n);
             memset(s->W, 0, sizeof(int) * (size_t)mall);
-            rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
-                                      w->opt.feas_tol, sol, &pit2);
+            rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit2);
             sol->polish_iterations += pit2;
         }
         if (rc == 0) {
             sol->polished = 1;
             sol->status = TLBF_QP_OPTIMAL;
-            return 0;
+            return;
         }
         /* polish failed: back to the sphere point, which is only an answer if
          * the sphere iterations ran and it is feasible */
         memcpy(sol->x, x, sizeof(double) * (size_t)n);
         for (int i = 0; i < mall; ++i)
             s->W[i] = s->on[i] && s->dist[i] <= act;
-        if (interior < 0 || qp_primal_violation(p, x) > w->opt.feas_tol)
+        tlbf_error_set(r->err, TLBF_ENUMERIC,
+                       "the active-set polish failed (%s after %d iterations)",
+                       rc == TLBF_EMAXITER ? "iteration limit" : "singular or inconsistent "
+                                                                 "working set",
+                       sol->polish_iterations);
+        if (interior < 0 || qp_primal_violation(p, x) > r->w->opt.feas_tol)
             sol->status = TLBF_QP_NUMERICAL;
+        else
+            sol->status = TLBF_QP_MAXITER;
     }
-    qp_multipliers_lsq(e, p, sol->x, s->W, sol);
+    if (qp_multipliers_lsq(e, p, sol->x, s->W, sol) != 0) {
+        sol->status = TLBF_QP_NUMERICAL;
+        tlbf_error_set(r->err, TLBF_ENUMERIC,
+                       "least-squares multipliers failed (LAPACK dgelsd did not converge)");
+    }
     memcpy(sol->working_set, s->W, sizeof(int) * (size_t)mall);
+}
+
+int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
+                    int literal, tlbf_error *err)
+{
+    qp_sphere *s = w->sphere;
+    const int n = p->n, me = p->m_eq, mall = qp_mall(p);
+    run r = {.c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
+                   .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol},
+             .w = w, .sol = sol, .err = err, .literal = literal,
+             .quad = literal ? 0 : w->opt.quadratic_step, .pb = w->opt.pullback_eps,
+             .tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6),
+             .maxit = w->opt.max_iter > 0 ? w->opt.max_iter
+                                          : (literal ? 200 : TLBF_QP_SPHERE_DEFAULT_ITERATIONS)};
+    double *x = s->x;
+    int interior = 0;
+    if (affine_set(&r) || trivial_check(&r, x) || facets(&r) || find_interior(&r, x, &interior))
+        return 0;
+    int iters = 0;
+    double z = zval(&r.c, x);
+    if (interior > 0)
+        iters = sphere_iterations(&r, x, &z);
+    sol->iterations = iters;
+    sol->raw_objective = z;
+    sol->status = iters >= r.maxit ? TLBF_QP_MAXITER : TLBF_QP_OPTIMAL;
+    if (sol->status == TLBF_QP_MAXITER)
+        tlbf_error_set(err, TLBF_EMAXITER, "the sphere iterations did not converge in %d", iters);
+    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+    polish(&r, x, interior);
     return 0;
 }

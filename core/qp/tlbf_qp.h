@@ -59,10 +59,12 @@ typedef struct tlbf_qp_problem {
     const double *ub;   /* n; NULL = no upper bounds; +INFINITY entries allowed */
 } tlbf_qp_problem;
 
-/* Check dimensions, finiteness (NaN anywhere, +-Inf outside bounds), lb <= ub,
- * symmetry of H. Positive definiteness is checked by the solvers (they factor H).
+/* Check dimensions, finiteness (NaN anywhere, +-Inf outside bounds), magnitudes
+ * (every finite entry within TLBF_QP_MAX_MAGNITUDE, so that products in the
+ * objective cannot overflow), lb <= ub, symmetry of H. Positive definiteness is checked by the solvers (they factor H).
  * Returns 0, TLBF_EINVAL or TLBF_ENUMERIC with a message naming the element. */
 int tlbf_qp_validate(const tlbf_qp_problem *p, tlbf_error *err);
+#define TLBF_QP_MAX_MAGNITUDE 1e150
 
 /* 1/2 x^T H x + f^T x */
 double tlbf_qp_objective(const tlbf_qp_problem *p, const double *x);
@@ -70,29 +72,41 @@ double tlbf_qp_objective(const tlbf_qp_problem *p, const double *x);
 /* ----------------------------------------------------------- solution */
 
 typedef enum tlbf_qp_status {
-    TLBF_QP_OPTIMAL = 0,     /* the solver's termination test passed */
+    TLBF_QP_OPTIMAL = 0,     /* the solver stopped as optimal AND the certificate holds */
     TLBF_QP_INFEASIBLE = 1,  /* no point satisfies the constraints */
     TLBF_QP_MAXITER = 2,     /* iteration limit reached */
-    TLBF_QP_NUMERICAL = 3    /* numerical failure (singular system, NaN, ...) */
+    TLBF_QP_NUMERICAL = 3,   /* numerical failure (singular system, NaN, ...) */
+    TLBF_QP_INACCURATE = 4   /* the solver stopped as optimal, the certificate fails */
 } tlbf_qp_status;
 
 const char *tlbf_qp_status_name(tlbf_qp_status s);
 
-/* KKT certificate, computed the same way for every solver (tlbf_qp_kkt_check):
- *   stationarity    ||H x + f + A^T l + Aeq^T m - l_lo + l_up||_inf / max(1, ||Hx||_inf, ||f||_inf)
- *   primal          max over constraints of violation_i / max(1, |rhs_i|)
- *   dual            max(0, -min(l_ineq, l_lo, l_up)) / max(1, ||l||_inf)
- *   complementarity max_i |l_i| |slack_i| / (max(1, ||l||_inf) max(1, |rhs_i|))
- * (rhs_i = b_i, beq_i, lb_i or ub_i; multipliers of infinite bounds count as
- * complementarity violations by their magnitude). */
+/* KKT certificate, computed the same way for every solver (tlbf_qp_kkt_check;
+ * definitions in docs/qp.md, "The certificate"). With r = H x + f + A^T l_ineq +
+ * Aeq^T l_eq - l_lower + l_upper, and for every constraint i its slack s_i, its
+ * right-hand side h_i and its row a_i (a unit row for a bound):
+ *   stationarity     ||r|| / max(||Hx||, ||f||, ||A^T l_ineq||, ||Aeq^T l_eq||,
+ *                    ||l_lower||, ||l_upper||)
+ *   primal           max_i violation_i / max(|h_i|, ||a_i||_1 ||x||)
+ *   dual             max(0, -min(l_ineq, l_lower, l_upper)) / ||l||
+ *   complementarity  max_i |l_i s_i| / max(|x^T H x|, |f^T x|,
+ *                    max_i |l_i| max(|h_i|, ||a_i||_1 ||x||))
+ * (max norms; 0/0 counts as 0; a multiplier of an infinite bound counts as a
+ * complementarity violation |l_i| / ||l||). Each is relative, so the same
+ * tolerance suits problems in newtons and in activations. The abs_ fields are
+ * the numerators alone. */
 typedef struct tlbf_qp_kkt {
     double stationarity;
     double primal;
     double dual;
     double complementarity;
+    double abs_stationarity;    /* ||r|| */
+    double abs_primal;          /* max violation */
+    double abs_dual;            /* most negative sign-constrained multiplier */
+    double abs_complementarity; /* max |l_i s_i| */
 } tlbf_qp_kkt;
 
-/* max of the four residuals */
+/* max of the four (relative) residuals */
 double tlbf_qp_kkt_max(const tlbf_qp_kkt *k);
 
 typedef struct tlbf_qp_solution {
@@ -135,6 +149,9 @@ int tlbf_qp_solver_from_name(const char *name, tlbf_qp_solver *s, tlbf_error *er
  * on the benchmark, further iterations do not shorten the polish). */
 #define TLBF_QP_SPHERE_DEFAULT_ITERATIONS 3
 
+/* default certificate tolerance (relative residuals, docs/qp.md) */
+#define TLBF_QP_DEFAULT_KKT_TOL 1e-8
+
 typedef struct tlbf_qp_options {
     int max_iter;             /* solver iterations (0 = solver's default: sphere exact
                                  TLBF_QP_SPHERE_DEFAULT_ITERATIONS, literal 200, active set
@@ -151,6 +168,9 @@ typedef struct tlbf_qp_options {
     /* warm start (optional; arrays of the problem's size, read only) */
     const double *x0;                 /* previous x */
     const int *working_set0;          /* previous working set (layout above) */
+    /* the certificate every "optimal" must pass: tlbf_qp_kkt_max <= kkt_tol
+     * (0 = TLBF_QP_DEFAULT_KKT_TOL) */
+    double kkt_tol;
     /* Ipopt: extra options as "name=value" strings (numbers or strings) */
     const char *const *ipopt_options;
     int n_ipopt_options;
@@ -171,10 +191,14 @@ void tlbf_qp_free(tlbf_qp_workspace *w);
 void tlbf_qp_set_options(tlbf_qp_workspace *w, const tlbf_qp_options *opt);
 
 /* Solve p into s (allocated for p's sizes). Returns 0 when s->status is
- * TLBF_QP_OPTIMAL; TLBF_EINFEASIBLE, TLBF_EMAXITER or TLBF_ENUMERIC (with
- * s->status set and s filled with the best point found) otherwise; TLBF_EINVAL /
- * TLBF_ENUMERIC for bad input (validate's messages, and "H is not positive
- * definite"). The KKT certificate s->kkt is always filled when s->x is. */
+ * TLBF_QP_OPTIMAL; TLBF_EINFEASIBLE, TLBF_EMAXITER, TLBF_ETOLERANCE (status
+ * inaccurate) or TLBF_ENUMERIC (with s->status set, s filled with the best point
+ * found and err saying why) otherwise; TLBF_EINVAL / TLBF_ENUMERIC for bad input
+ * (validate's messages, and "H is not positive definite"). The KKT certificate
+ * s->kkt is always filled when s->x is, and "optimal" means it is within
+ * opt.kkt_tol. Dependent equality rows are allowed (any number of rows): the
+ * independent ones are solved for, the others get multiplier 0; rows that
+ * contradict each other make the problem infeasible (the message names them). */
 int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                   tlbf_error *err);
 
