@@ -31,7 +31,8 @@ tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m
     w->me = m_eq;
     tlbf_qp_set_options(w, opt);
     w->Lh = qp_calloc((size_t)n * n, sizeof(double), err);
-    if (!w->Lh || qp_eqp_alloc(&w->eqp, n, m_ineq, m_eq, err) ||
+    w->hdiag = qp_calloc((size_t)n, sizeof(double), err);
+    if (!w->Lh || !w->hdiag || qp_eqp_alloc(&w->eqp, n, m_ineq, m_eq, err) ||
         qp_eqred_alloc(&w->eqred, n, m_eq, err)) {
         tlbf_qp_free(w);
         return NULL;
@@ -66,6 +67,7 @@ void tlbf_qp_free(tlbf_qp_workspace *w)
     if (!w)
         return;
     free(w->Lh);
+    free(w->hdiag);
     free(w->trial_x);
     free(w->trial_ws);
     if (w->eqp.free_idx)
@@ -100,8 +102,41 @@ void tlbf_qp_set_options(tlbf_qp_workspace *w, const tlbf_qp_options *opt)
 /* positive definiteness: every solver uses the Cholesky factor of H from here */
 static int factor_h(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_error *err)
 {
+    w->h_diag = 0;
+    w->eqp.hd = NULL;
     if (!p->H)
         return 0;
+    /* a diagonal H (the effort QP's weights) is factored in O(n), and the
+     * solvers use it without n x n work */
+    w->h_diag = 1;
+    for (int c = 0; c < p->n && w->h_diag; ++c)
+        for (int r = 0; r < p->n; ++r)
+            if (r != c && p->H[r + (size_t)c * p->ldh] != 0.0) {
+                w->h_diag = 0;
+                break;
+            }
+    if (w->h_diag) {
+        double hmin = INFINITY, hmax = 0.0;
+        memset(w->Lh, 0, sizeof(double) * (size_t)p->n * p->n);
+        for (int j = 0; j < p->n; ++j) {
+            double h = p->H[j + (size_t)j * p->ldh];
+            if (!(h > 0))
+                return tlbf_error_set(err, TLBF_EINVAL,
+                                      "qp: H is not positive definite (H[%d][%d] = %g on its "
+                                      "diagonal); the QP layer needs a strictly convex objective",
+                                      j, j, h);
+            w->hdiag[j] = h;
+            w->Lh[j + (size_t)j * p->n] = sqrt(h);
+            hmin = fmin(hmin, h);
+            hmax = fmax(hmax, h);
+        }
+        if (hmin < 1e-14 * hmax)
+            return tlbf_error_set(err, TLBF_EINVAL,
+                                  "qp: H is not positive definite to working precision "
+                                  "(condition number above 1e14)");
+        w->eqp.hd = w->hdiag;
+        return 0;
+    }
     for (int c = 0; c < p->n; ++c)
         for (int r = 0; r < p->n; ++r)
             w->Lh[r + (size_t)c * p->n] = p->H[r + (size_t)c * p->ldh];

@@ -130,6 +130,7 @@ typedef struct qp_eqp {
     double *r1, *r2;         /* refinement residuals: n, me + mi */
     double *rs;              /* row scales of C */
     int singular;            /* last solve needed the pseudo-inverse */
+    const double *hd;        /* diagonal of H when H is diagonal (set per solve), else NULL */
 } qp_eqp;
 
 int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err);
@@ -191,6 +192,25 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
  * the full problem, 0 for the dropped ones. */
 void qp_eqred_scatter(const qp_eqred *r, tlbf_qp_solution *s);
 
+/* ---------------------------------------------- box + equalities, diagonal H
+ * The exact dual Newton method of qp_boxdual.c, for H = NULL or diagonal (hd:
+ * its diagonal, NULL = identity), no rows of A, m_eq >= 1. Sized once. */
+typedef struct qp_boxdual {
+    int n, me;
+    double *nu, *nt, *dnu, *F, *Ft;  /* me */
+    double *M;                       /* me x me */
+    double *g, *x, *xt;              /* n */
+} qp_boxdual;
+
+int qp_boxdual_alloc(qp_boxdual *d, int n, int me, tlbf_error *err);
+void qp_boxdual_free(qp_boxdual *d);
+
+/* Solve from the multipliers suggested by x0. Returns 0 with s->x, the
+ * multipliers and s->working_set filled; TLBF_EINVAL when p is not of this
+ * structure, TLBF_EMAXITER / TLBF_ENUMERIC when Newton stalls (s untouched). */
+int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
+                     const double *x0, int maxit, tlbf_qp_solution *s, int *iters);
+
 /* ---------------------------------------------- per-solver implementations */
 
 typedef struct qp_sphere qp_sphere;
@@ -202,6 +222,8 @@ struct tlbf_qp_workspace {
     int n, mi, me;
     tlbf_qp_options opt;
     double *Lh;              /* n x n Cholesky factor of H (lower), checked per solve */
+    double *hdiag;           /* n: the diagonal of H */
+    int h_diag;              /* 1: the last problem's H is diagonal (hdiag holds it) */
     qp_eqp eqp;
     qp_eqred eqred;
     double *trial_x;         /* Ipopt: 3 n + mi + me, the crossover trial's x and l */

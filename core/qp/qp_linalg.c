@@ -126,12 +126,11 @@ static int solve_psd(qp_eqp *e, int mc, double *rhs)
     return 0;
 }
 
-int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
-                 tlbf_qp_solution *s)
+/* the fixed variables (their bound values into x) and the free list; returns nf */
+static int eqp_free_set(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x)
 {
-    const int n = p->n, mi = p->m_ineq, me = p->m_eq;
+    const int n = p->n, mi = p->m_ineq;
     int nf = 0;
-    /* fixed variables and their values */
     for (int j = 0; j < n; ++j) {
         int lo = W[mi + j] && p->lb && isfinite(p->lb[j]);
         int up = W[mi + n + j] && p->ub && isfinite(p->ub[j]);
@@ -142,7 +141,15 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         else
             e->free_idx[nf++] = j;
     }
-    /* rows: equalities, then active rows of A */
+    return nf;
+}
+
+/* rows (equalities, then active rows of A) restricted to the free variables,
+ * equilibrated: unit rows (badly scaled B^T rows would otherwise square their
+ * spread in S = C H^-1 C^T); nu is unscaled at the end. Returns mc. */
+static int eqp_rows(qp_eqp *e, const tlbf_qp_problem *p, const int *W, const double *x, int nf)
+{
+    const int n = p->n, mi = p->m_ineq, me = p->m_eq;
     int mc = 0;
     for (int k = 0; k < me; ++k)
         e->rowk[mc++] = k;
@@ -165,22 +172,24 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
             } else
                 rhs -= a * x[j];
         }
-        /* equilibrate: unit rows (badly scaled B^T rows would otherwise square
-         * their spread in S = C H^-1 C^T); nu is unscaled below */
         rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
         e->rs[r] = rn;
         for (int cc = 0; cc < nf; ++cc)
             e->C[r + (size_t)cc * ldc] *= rn;
         e->d[r] = rhs * rn;
     }
-    e->singular = 0;
-    /* q = f_F + H_FB x_B */
+    return mc;
+}
+
+/* q = f_F + H_FB x_B (0 coupling for a diagonal H) */
+static void eqp_q(qp_eqp *e, const tlbf_qp_problem *p, const double *x, int nf)
+{
     for (int c = 0; c < nf; ++c) {
         int j = e->free_idx[c];
         double v = p->f ? p->f[j] : 0.0;
-        if (p->H) {
+        if (p->H && !e->hd) {
             int cc = 0;
-            for (int l = 0; l < n; ++l) {
+            for (int l = 0; l < p->n; ++l) {
                 if (cc < nf && e->free_idx[cc] == l) {
                     ++cc;
                     continue;
@@ -190,22 +199,140 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         }
         e->q[c] = v;
     }
+}
+
+/* v <- H_FF^{-1} v for k columns of leading dimension ld (L holds the
+ * Cholesky factor of a dense H_FF; a diagonal H divides) */
+static void eqp_hsolve(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int k, double *v,
+                       int ld)
+{
+    if (!p->H || nf == 0 || k == 0)
+        return;
+    if (e->hd) {
+        for (int c = 0; c < k; ++c)
+            for (int r = 0; r < nf; ++r)
+                v[r + (size_t)c * ld] /= e->hd[e->free_idx[r]];
+        return;
+    }
+    LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nf, k, e->L, nf, v, ld);
+}
+
+/* (H_FF x_F)_c */
+static double eqp_hff_row(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int c,
+                          const double *x)
+{
+    int j = e->free_idx[c];
+    if (!p->H)
+        return x[j];
+    if (e->hd)
+        return e->hd[j] * x[j];
+    double v = 0.0;
+    for (int c2 = 0; c2 < nf; ++c2)
+        v += p->H[j + (size_t)e->free_idx[c2] * p->ldh] * x[e->free_idx[c2]];
+    return v;
+}
+
+/* one step of iterative refinement on the KKT system
+ *   H_FF x_F - C_F^T nu = -q,  C_F x_F = d
+ * (the range-space solve squares the conditioning of C_F) */
+static void eqp_refine(qp_eqp *e, const tlbf_qp_problem *p, int nf, int mc, double *x)
+{
+    const int ldc = mc > 0 ? mc : 1;
+    double *e1 = e->r1, *e2 = e->r2;
+    for (int c = 0; c < nf; ++c) {
+        double v = -e->q[c] - eqp_hff_row(e, p, nf, c, x);
+        for (int r = 0; r < mc; ++r)
+            v += e->C[r + (size_t)c * ldc] * e->nu[r];
+        e1[c] = v;
+    }
+    eqp_hsolve(e, p, nf, 1, e1, nf);
+    for (int r = 0; r < mc; ++r) {
+        double v = e->d[r], w2 = 0.0;
+        for (int c = 0; c < nf; ++c) {
+            v -= e->C[r + (size_t)c * ldc] * x[e->free_idx[c]];
+            w2 += e->C[r + (size_t)c * ldc] * e1[c];
+        }
+        e2[r] = v - w2;
+    }
+    if (solve_psd(e, mc, e2) != 0)
+        return;
+    for (int c = 0; c < nf; ++c) {
+        double v = e1[c];
+        for (int r = 0; r < mc; ++r)
+            v += e->Y[c + (size_t)r * p->n] * e2[r];
+        x[e->free_idx[c]] += v;
+    }
+    for (int r = 0; r < mc; ++r)
+        e->nu[r] += e2[r];
+}
+
+/* multipliers of the rows and of the fixed variables' bounds */
+static void eqp_multipliers(qp_eqp *e, const tlbf_qp_problem *p, const int *W, int nf, int mc,
+                            const double *x, tlbf_qp_solution *s)
+{
+    const int n = p->n, mi = p->m_ineq, me = p->m_eq;
+    qp_clear_multipliers(s);
+    for (int r = 0; r < mc; ++r) {
+        int k = e->rowk[r];
+        if (k < me)
+            s->lambda_eq[k] = -e->nu[r];
+        else
+            s->lambda_ineq[k - me] = -e->nu[r];
+    }
+    if (nf == n)
+        return;
+    if (e->hd)
+        for (int j = 0; j < n; ++j)
+            e->hx[j] = e->hd[j] * x[j];
+    else
+        qp_hmul(p, x, e->hx);
+    int c = 0;
+    for (int j = 0; j < n; ++j) {
+        if (c < nf && e->free_idx[c] == j) {
+            ++c;
+            continue;
+        }
+        double r = e->hx[j] + (p->f ? p->f[j] : 0.0);
+        for (int k = 0; k < me; ++k)
+            r += p->Aeq[k + (size_t)j * p->ldaeq] * s->lambda_eq[k];
+        for (int k = 0; k < mi; ++k)
+            if (W[k])
+                r += p->A[k + (size_t)j * p->lda] * s->lambda_ineq[k];
+        int lo = W[mi + j] && p->lb && isfinite(p->lb[j]);
+        int up = W[mi + n + j] && p->ub && isfinite(p->ub[j]);
+        if (lo && up) {
+            s->lambda_lower[j] = fmax(r, 0.0);
+            s->lambda_upper[j] = fmax(-r, 0.0);
+        } else if (lo)
+            s->lambda_lower[j] = r;
+        else
+            s->lambda_upper[j] = -r;
+    }
+}
+
+int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
+                 tlbf_qp_solution *s)
+{
+    const int n = p->n;
+    const int nf = eqp_free_set(e, p, W, x);
+    const int mc = eqp_rows(e, p, W, x, nf);
+    const int ldc = mc > 0 ? mc : 1;
+    e->singular = 0;
+    eqp_q(e, p, x, nf);
     /* Y = H_FF^{-1} C_F^T, hq = H_FF^{-1} q */
     for (int r = 0; r < mc; ++r)
         for (int c = 0; c < nf; ++c)
             e->Y[c + (size_t)r * n] = e->C[r + (size_t)c * ldc];
     memcpy(e->hq, e->q, sizeof(double) * (size_t)nf);
-    if (p->H && nf > 0) {
+    if (p->H && !e->hd && nf > 0) {
         for (int c = 0; c < nf; ++c)
             for (int r = 0; r < nf; ++r)
-                e->L[r + (size_t)c * nf] =
-                    p->H[e->free_idx[r] + (size_t)e->free_idx[c] * p->ldh];
+                e->L[r + (size_t)c * nf] = p->H[e->free_idx[r] + (size_t)e->free_idx[c] * p->ldh];
         if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', nf, e->L, nf) != 0)
             return TLBF_ENUMERIC;
-        if (mc > 0)
-            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nf, mc, e->L, nf, e->Y, n);
-        LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nf, 1, e->L, nf, e->hq, nf);
     }
+    eqp_hsolve(e, p, nf, mc, e->Y, n);
+    eqp_hsolve(e, p, nf, 1, e->hq, nf);
     /* S = C_F Y, rhs = d + C_F hq */
     if (mc > 0) {
         if (nf > 0) {
@@ -230,79 +357,11 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
             v += e->Y[c + (size_t)r * n] * e->nu[r];
         x[e->free_idx[c]] = v;
     }
-    /* one step of iterative refinement on the KKT system
-     *   H_FF x_F - C_F^T nu = -q,  C_F x_F = d
-     * (the range-space solve squares the conditioning of C_F) */
-    if (mc > 0 && nf > 0) {
-        double *e1 = e->r1, *e2 = e->r2;
-        for (int c = 0; c < nf; ++c) {
-            double v = -e->q[c];
-            if (p->H) {
-                for (int c2 = 0; c2 < nf; ++c2)
-                    v -= p->H[e->free_idx[c] + (size_t)e->free_idx[c2] * p->ldh] * x[e->free_idx[c2]];
-            } else
-                v -= x[e->free_idx[c]];
-            for (int r = 0; r < mc; ++r)
-                v += e->C[r + (size_t)c * ldc] * e->nu[r];
-            e1[c] = v;
-        }
-        if (p->H)
-            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nf, 1, e->L, nf, e1, nf);
-        for (int r = 0; r < mc; ++r) {
-            double v = e->d[r], w2 = 0.0;
-            for (int c = 0; c < nf; ++c) {
-                v -= e->C[r + (size_t)c * ldc] * x[e->free_idx[c]];
-                w2 += e->C[r + (size_t)c * ldc] * e1[c];
-            }
-            e2[r] = v - w2;
-        }
-        if (solve_psd(e, mc, e2) == 0) {
-            for (int c = 0; c < nf; ++c) {
-                double v = e1[c];
-                for (int r = 0; r < mc; ++r)
-                    v += e->Y[c + (size_t)r * n] * e2[r];
-                x[e->free_idx[c]] += v;
-            }
-            for (int r = 0; r < mc; ++r)
-                e->nu[r] += e2[r];
-        }
-    }
+    if (mc > 0 && nf > 0)
+        eqp_refine(e, p, nf, mc, x);
     for (int r = 0; r < mc; ++r)
         e->nu[r] *= e->rs[r];
-    /* multipliers */
-    qp_clear_multipliers(s);
-    for (int r = 0; r < mc; ++r) {
-        int k = e->rowk[r];
-        if (k < me)
-            s->lambda_eq[k] = -e->nu[r];
-        else
-            s->lambda_ineq[k - me] = -e->nu[r];
-    }
-    if (nf < n) {
-        qp_hmul(p, x, e->hx);
-        int c = 0;
-        for (int j = 0; j < n; ++j) {
-            if (c < nf && e->free_idx[c] == j) {
-                ++c;
-                continue;
-            }
-            double r = e->hx[j] + (p->f ? p->f[j] : 0.0);
-            for (int k = 0; k < me; ++k)
-                r += p->Aeq[k + (size_t)j * p->ldaeq] * s->lambda_eq[k];
-            for (int k = 0; k < mi; ++k)
-                if (W[k])
-                    r += p->A[k + (size_t)j * p->lda] * s->lambda_ineq[k];
-            int lo = W[mi + j] && p->lb && isfinite(p->lb[j]);
-            int up = W[mi + n + j] && p->ub && isfinite(p->ub[j]);
-            if (lo && up) {
-                s->lambda_lower[j] = fmax(r, 0.0);
-                s->lambda_upper[j] = fmax(-r, 0.0);
-            } else if (lo)
-                s->lambda_lower[j] = r;
-            else
-                s->lambda_upper[j] = -r;
-        }
-    }
+    eqp_multipliers(e, p, W, nf, mc, x, s);
     return 0;
 }
 

@@ -45,9 +45,9 @@
  * sphere point with least-squares multipliers. */
 #include "qp_internal.h"
 
-#include <cblas.h>
 #include <lapacke.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -62,13 +62,19 @@ struct qp_sphere {
     int *on;                 /* mf: facet in use */
     int *fl, nfl;            /* compact list of the facets in use */
     double *fhv;             /* mf: h_i (slabs included) */
-    double *P;               /* n x n projector on null(Aeq) (exact variant) */
     double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
     double *dist, *rate;     /* mf */
     int *T;                  /* mf touching set */
     double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln, *c0; /* n */
     double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
     int re_qr;               /* rank of Aeq from the pivoted QR */
+    int nt_all;              /* facets touching at the last touching() (uncapped) */
+    double t_tol;            /* their distance bound */
+    /* Phase-I with more touching facets than tmax: the unit-rate direction as
+     * an EQP (rates fixed on every touching facet, y in null(Aeq)) */
+    double *lb1, *ub1, *b1, *zero_eq;
+    int *W1;
+    tlbf_qp_solution s1;
     int tmax;                /* touching facets kept in LSCPD systems */
     double *lwork;
     int lwork_n;
@@ -77,6 +83,7 @@ struct qp_sphere {
      * a QP over the simplex solved by the reference solver (qp_active_set.c) */
     qp_gi *gmn;
     tlbf_qp_options omn;
+    qp_boxdual bd;           /* the polish for H diagonal, bounds and equalities only */
     tlbf_qp_solution smn;
     double *Hmn, *Lmn, *onesmn, *zerosmn;
 };
@@ -90,7 +97,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->mi = mi;
     s->me = me;
     s->mf = mi + 2 * n + 2 * me;
-    s->tmax = n < 64 ? n : 64;
+    s->tmax = s->mf < 64 ? s->mf : 64; /* touching facets may exceed n (degenerate) */
     size_t v = (size_t)n + 1, mf = (size_t)s->mf + 1, t1 = (size_t)s->tmax + 2;
     qp_allocs a = {err, 0};
     s->Q = qp_take(&a, (size_t)n * (me + 1), sizeof(double));
@@ -102,7 +109,6 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->on = qp_take(&a, mf, sizeof(int));
     s->fl = qp_take(&a, mf, sizeof(int));
     s->fhv = qp_take(&a, mf, sizeof(double));
-    s->P = qp_take(&a, (size_t)n * n, sizeof(double));
     s->Ng = qp_take(&a, ((size_t)mi + 2 * (size_t)me + 1) * n, sizeof(double));
     s->dist = qp_take(&a, mf, sizeof(double));
     s->rate = qp_take(&a, mf, sizeof(double));
@@ -120,7 +126,14 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->lwork_n = 64 * ((int)t1 + n + me + 8);
     s->lwork = qp_take(&a, (size_t)s->lwork_n, sizeof(double));
     s->W = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
+    s->W1 = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
+    s->lb1 = qp_take(&a, v, sizeof(double));
+    s->ub1 = qp_take(&a, v, sizeof(double));
+    s->b1 = qp_take(&a, (size_t)mi + 1, sizeof(double));
+    s->zero_eq = qp_take(&a, (size_t)me + 1, sizeof(double));
+    const int s1_failed = tlbf_qp_solution_alloc(&s->s1, n, mi, me, err) != 0;
     s->gmn = qp_gi_alloc(s->tmax, 0, 1, err);
+    const int bd_failed = qp_boxdual_alloc(&s->bd, n, me, err) != 0;
     tlbf_qp_options_default(&s->omn);
     const int bad = s->gmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
     s->Hmn = qp_take(&a, t1 * t1, sizeof(double));
@@ -130,7 +143,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     if (s->onesmn)
         for (size_t k = 0; k < t1; ++k)
             s->onesmn[k] = 1.0;
-    if (a.failed || bad || !s->gmn) {
+    if (a.failed || bad || bd_failed || s1_failed || !s->gmn) {
         qp_sphere_free(s);
         return NULL;
     }
@@ -150,7 +163,6 @@ void qp_sphere_free(qp_sphere *s)
     free(s->on);
     free(s->fl);
     free(s->fhv);
-    free(s->P);
     free(s->Ng);
     free(s->dist);
     free(s->rate);
@@ -167,7 +179,16 @@ void qp_sphere_free(qp_sphere *s)
     free(s->cw);
     free(s->lwork);
     free(s->W);
+    free(s->W1);
+    free(s->lb1);
+    free(s->ub1);
+    free(s->b1);
+    free(s->zero_eq);
+    if (s->s1.x)
+        tlbf_qp_solution_free(&s->s1);
     qp_gi_free(s->gmn);
+    if (s->bd.nu)
+        qp_boxdual_free(&s->bd);
     if (s->smn.x)
         tlbf_qp_solution_free(&s->smn);
     free(s->Hmn);
@@ -183,7 +204,9 @@ typedef struct ctx {
     const tlbf_qp_problem *p;
     qp_sphere *s;
     int n, mall, mf, re, literal;
-    int pexp;                /* 1: s->P holds the projector (else P = I) */
+    int pexp;                /* 1: P = I - Q1 Q1^T (Q1 = s->Q's first re columns),
+                                never formed (O(n re) per use); else P = I */
+    const double *hd;        /* diagonal of H when H is diagonal (else NULL) */
     double feas_tol;
 } ctx;
 
@@ -294,8 +317,14 @@ static void normal_axpy(const ctx *c, int i, double a, double *out)
     int j = bound_var(c, i, &sg);
     if (j >= 0) {
         a *= sg / c->s->nrm[i];
-        if (c->pexp)
-            axpy(out, a, c->s->P + (size_t)j * c->n, c->n);
+        if (c->pexp) {
+            /* P e_j = e_j - Q1 (row j of Q1)^T */
+            const double *Q = c->s->Q;
+            const int n = c->n;
+            out[j] += a;
+            for (int k = 0; k < c->re; ++k)
+                axpy(out, -a * Q[j + (size_t)k * n], Q + (size_t)k * n, n);
+        }
         else
             out[j] += a;
         return;
@@ -315,7 +344,10 @@ static double ndot(const ctx *c, int i, int j)
     double si, sj;
     int a = bound_var(c, i, &si), b = bound_var(c, j, &sj);
     if (a >= 0 && b >= 0) {
-        double pab = c->pexp ? c->s->P[a + (size_t)b * c->n] : (a == b);
+        double pab = a == b;
+        if (c->pexp)
+            for (int k = 0; k < c->re; ++k)
+                pab -= c->s->Q[a + (size_t)k * c->n] * c->s->Q[b + (size_t)k * c->n];
         return si * sj * pab / (c->s->nrm[i] * c->s->nrm[j]);
     }
     if (a < 0)
@@ -323,10 +355,21 @@ static double ndot(const ctx *c, int i, int j)
     return f_dot(c, i, stored_normal(c, j)) / c->s->nrm[i];
 }
 
+/* y = H x, O(n) for a diagonal H */
+static void hmul(const ctx *c, const double *x, double *y)
+{
+    if (!c->hd) {
+        qp_hmul(c->p, x, y);
+        return;
+    }
+    for (int j = 0; j < c->n; ++j)
+        y[j] = c->hd[j] * x[j];
+}
+
 /* gz = P (H x + f) */
 static void grad(const ctx *c, const double *x, double *gz)
 {
-    qp_hmul(c->p, x, gz);
+    hmul(c, x, gz);
     if (c->p->f)
         for (int j = 0; j < c->n; ++j)
             gz[j] += c->p->f[j];
@@ -337,7 +380,7 @@ static double yhy(const ctx *c, const double *y)
 {
     if (!c->p->H)
         return dot(y, y, c->n);
-    qp_hmul(c->p, y, c->s->hv);
+    hmul(c, y, c->s->hv);
     return dot(y, c->s->hv, c->n);
 }
 
@@ -367,17 +410,27 @@ static double distances(const ctx *c, const double *x)
     return delta;
 }
 
-/* touching set T(x) (relative tolerance), at most tmax facets */
+/* touching set T(x) (relative tolerance), at most tmax facets; s->nt_all
+ * counts them all and s->t_tol is the tolerance used */
 static int touching(const ctx *c, double delta, double scale)
 {
     qp_sphere *s = c->s;
     double tol = 1e-9 * fmax(scale, fabs(delta)) + 1e-14;
-    int nt = 0;
-    for (int t = 0; t < s->nfl && nt < s->tmax; ++t) {
-        int i = s->fl[t];
-        if (s->dist[i] <= delta + tol)
-            s->T[nt++] = i;
-    }
+    int nt = 0, all = 0;
+    /* rows and slabs first: when the set is capped, the few structural facets
+     * (where an infeasibility certificate lives) are kept before the bounds */
+    for (int pass = 0; pass < 2; ++pass)
+        for (int t = 0; t < s->nfl; ++t) {
+            int i = s->fl[t];
+            double sg;
+            if ((bound_var(c, i, &sg) >= 0) != pass || !(s->dist[i] <= delta + tol))
+                continue;
+            if (nt < s->tmax)
+                s->T[nt++] = i;
+            ++all;
+        }
+    s->nt_all = all;
+    s->t_tol = delta + tol;
     return nt;
 }
 
@@ -459,9 +512,25 @@ static double envelope_max(const ctx *c, double amax, double *delta_out)
     return a;
 }
 
-/* Solve the Gram system G c = rhs (k x k, symmetric PSD) by the pseudo-inverse */
+/* Solve the Gram system G c = rhs (k x k, symmetric PSD): Cholesky when G is
+ * safely definite, else the pseudo-inverse through the eigen-decomposition */
 static int gram_solve(qp_sphere *s, int k, double *rhs)
 {
+    memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, s->Gv, k) == 0) {
+        double dmin = INFINITY, dmax = 0.0;
+        for (int a = 0; a < k; ++a) {
+            double dv = fabs(s->Gv[a + (size_t)a * k]);
+            dmin = fmin(dmin, dv);
+            dmax = fmax(dmax, dv);
+        }
+        /* well-conditioned pivots (the common case, and k^3/3 flops instead of
+         * an eigen-decomposition's ~9 k^3) */
+        if (dmin > 1e-5 * dmax) {
+            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', k, 1, s->Gv, k, rhs, k);
+            return 0;
+        }
+    }
     memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
     if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', k, s->Gv, k, s->Gev, s->lwork,
                            s->lwork_n) != 0)
@@ -504,13 +573,26 @@ static int build_gram(const ctx *c, int nt, const double *gz, int with_grad)
     return k;
 }
 
-/* y = sum_a coef[a] n_{T[a]} (+ coef[nt] (-gz)) */
+/* y = sum_a coef[a] n_{T[a]} (+ coef[nt] (-gz)): the bound normals are added
+ * as e_j and projected once at the end (P is idempotent and the stored normals
+ * and gz lie in range(P)), O(n (rows + re)) instead of O(n re) per bound */
 static void combine(const ctx *c, int nt, const double *coef, const double *gz, int with_grad,
                     double *y)
 {
     memset(y, 0, sizeof(double) * (size_t)c->n);
-    for (int a = 0; a < nt; ++a)
-        normal_axpy(c, c->s->T[a], coef[a], y);
+    int bounds = 0;
+    for (int a = 0; a < nt; ++a) {
+        int i = c->s->T[a];
+        double sg;
+        int j = bound_var(c, i, &sg);
+        if (j >= 0) {
+            y[j] += coef[a] * sg / c->s->nrm[i];
+            bounds = 1;
+        } else
+            normal_axpy(c, i, coef[a], y);
+    }
+    if (bounds && c->pexp)
+        project(c, y);
     if (with_grad)
         axpy(y, -coef[nt], gz, c->n);
 }
@@ -549,12 +631,60 @@ static double minnorm_direction(const ctx *c, int nt, double *y)
     return nrm2(y, c->n);
 }
 
+/* The unit-rate direction over ALL touching facets (exact variant), when they
+ * are more than tmax: min ||y|| s.t. Aeq y = 0 and g_i^T y = nrm_i on every
+ * touching facet, an EQP whose bound rows just fix coordinates of y: O(n (m_eq
+ * + rows)^2) whatever the number of touching bounds. y is normalized; returns
+ * 1 when it raises every touching facet. */
+static int unit_rate_all(const ctx *c, qp_eqp *e, double *y)
+{
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    const int n = c->n, mi = p->m_ineq;
+    for (int j = 0; j < n; ++j) {
+        s->lb1[j] = -INFINITY;
+        s->ub1[j] = INFINITY;
+    }
+    memset(s->W1, 0, sizeof(int) * (size_t)c->mall);
+    for (int t = 0; t < s->nfl; ++t) {
+        int i = s->fl[t];
+        if (s->dist[i] > s->t_tol)
+            continue;
+        s->W1[i] = 1;
+        if (i < mi)
+            s->b1[i] = -s->nrm[i]; /* g_i = -A_i */
+        else if (i < mi + n)
+            s->lb1[i - mi] = s->nrm[i];
+        else
+            s->ub1[i - mi - n] = -s->nrm[i];
+    }
+    tlbf_qp_problem q = {.n = n, .m_ineq = mi, .m_eq = p->m_eq, .A = p->A, .lda = p->lda,
+                         .b = s->b1, .Aeq = p->Aeq, .ldaeq = p->ldaeq, .beq = s->zero_eq,
+                         .lb = s->lb1, .ub = s->ub1, .ldh = n};
+    const double *hd = e->hd;
+    e->hd = NULL;
+    int rc = qp_eqp_solve(e, &q, s->W1, y, &s->s1);
+    e->hd = hd;
+    double yn = nrm2(y, n);
+    if (rc || !(yn > 1e-300))
+        return 0;
+    for (int j = 0; j < n; ++j)
+        y[j] /= yn;
+    rates(c, y);
+    for (int t = 0; t < s->nfl; ++t)
+        if (s->dist[s->fl[t]] <= s->t_tol && s->rate[s->fl[t]] <= 1e-12)
+            return 0;
+    return 1;
+}
+
 /* returns the final delta (x updated); *certified = 1 when delta stopped at
  * its maximum (so delta < 0 proves infeasibility) */
-static double phase_one(const ctx *c, double *x, double scale, int maxit, int *certified)
+static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int maxit,
+                        int *certified)
 {
     qp_sphere *s = c->s;
     double delta = distances(c, x);
+    int force_minnorm = 0;
     *certified = 0;
     for (int it = 0; it < maxit; ++it) {
         int nt = touching(c, delta, scale);
@@ -564,10 +694,13 @@ static double phase_one(const ctx *c, double *x, double scale, int maxit, int *c
          * rate; if that is no ascent (dependent touching normals), the
          * steepest ascent */
         int ascent = 0;
+        const int capped = s->nt_all > nt;
+        if (capped && !c->literal && !force_minnorm)
+            ascent = unit_rate_all(c, e, s->y);
         int k = build_gram(c, nt, NULL, 0);
         for (int a = 0; a < k; ++a)
             s->rhs1[a] = 1.0;
-        if (gram_solve(s, k, s->rhs1) == 0) {
+        if (!ascent && !force_minnorm && gram_solve(s, k, s->rhs1) == 0) {
             combine(c, nt, s->rhs1, NULL, 0, s->y);
             double yn = nrm2(s->y, c->n);
             if (yn > 1e-300) {
@@ -585,6 +718,8 @@ static double phase_one(const ctx *c, double *x, double scale, int maxit, int *c
             if (yn < 0)
                 break;
             if (yn <= 1e-10) {
+                /* 0 in the hull of (a subset of) the touching normals: no
+                 * direction raises delta, valid for a capped set too */
                 *certified = 1;
                 break;
             }
@@ -593,17 +728,26 @@ static double phase_one(const ctx *c, double *x, double scale, int maxit, int *c
             rates(c, s->y);
             for (int a = 0; a < nt; ++a)
                 if (s->rate[s->T[a]] <= 0) {
-                    *certified = 1; /* ascent only below rounding: at the maximum */
+                    /* ascent only below rounding: at the maximum */
+                    *certified = 1;
                     return delta;
                 }
         }
         double dnew;
         double a = envelope_max(c, INFINITY, &dnew);
         if (!(a > 0) || !isfinite(dnew) || !isfinite(a)) {
-            /* no progress along an ascent direction: delta is maximal to rounding */
-            *certified = !(a > 0);
+            /* no progress along an ascent direction: delta is maximal to rounding
+             * (only if the direction was computed on every touching facet); a
+             * capped unit-rate direction gets a second chance as the min-norm
+             * one, whose zero certifies even on a subset */
+            if (capped && ascent && !force_minnorm) {
+                force_minnorm = 1;
+                continue;
+            }
+            *certified = !(a > 0) && !capped;
             break;
         }
+        force_minnorm = 0;
         axpy(x, a, s->y, c->n);
         double old = delta;
         delta = distances(c, x);
@@ -616,7 +760,16 @@ static double phase_one(const ctx *c, double *x, double scale, int maxit, int *c
 
 /* ------------------------------------------------------------ centering */
 
-static double zval(const ctx *c, const double *x) { return tlbf_qp_objective(c->p, x); }
+/* the objective, O(n) for a diagonal H */
+static double zval(const ctx *c, const double *x)
+{
+    if (!c->hd)
+        return tlbf_qp_objective(c->p, x);
+    double z = 0.0;
+    for (int j = 0; j < c->n; ++j)
+        z += (0.5 * c->hd[j] * x[j] + (c->p->f ? c->p->f[j] : 0.0)) * x[j];
+    return z;
+}
 
 /* line search maximizing delta along unit y on [0, amax]; moves x */
 static int center_along(const ctx *c, double *x, const double *y, double amax)
@@ -915,13 +1068,6 @@ static int facets(run *r)
     const tlbf_qp_problem *p = c->p;
     const int n = c->n, mall = c->mall;
     c->pexp = !r->literal && c->re > 0;
-    if (c->pexp) {
-        memset(s->P, 0, sizeof(double) * (size_t)n * n);
-        for (int j = 0; j < n; ++j)
-            s->P[j + (size_t)j * n] = 1.0;
-        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, n, n, c->re, -1.0, s->Q, n, s->Q, n,
-                    1.0, s->P, n);
-    }
     r->scale = 1.0;
     s->nfl = 0;
     for (int i = 0; i < c->mf; ++i) {
@@ -933,7 +1079,14 @@ static int facets(run *r)
         int j = bound_var(c, i, &sg);
         if (j >= 0) {
             g = 1.0;
-            pg = c->pexp ? sqrt(fmax(s->P[j + (size_t)j * n], 0.0)) : 1.0;
+            pg = 1.0;
+            if (c->pexp) {
+                /* ||P e_j||^2 = 1 - ||row j of Q1||^2 */
+                double q2 = 0.0;
+                for (int k = 0; k < c->re; ++k)
+                    q2 += s->Q[j + (size_t)k * n] * s->Q[j + (size_t)k * n];
+                pg = sqrt(fmax(1.0 - q2, 0.0));
+            }
         } else {
             double *ng = (double *)stored_normal(c, i);
             memset(ng, 0, sizeof(double) * (size_t)n);
@@ -1007,7 +1160,7 @@ static int find_interior(run *r, double *x, int *interior)
         c->re = save_re;
     }
     int certified = 0;
-    double d1 = phase_one(c, x, r->scale, 4 * n + 20, &certified);
+    double d1 = phase_one(c, &r->w->eqp, x, r->scale, 4 * n + 20, &certified);
     if (d1 > 0) {
         *interior = 1;
         return 0;
@@ -1140,11 +1293,25 @@ static void polish(run *r, const double *x, int interior)
     for (int i = 0; i < mall; ++i)
         s->W[i] = s->on[i] && s->dist[i] <= act;
     if (!r->literal && r->w->opt.polish) {
-        int pit = 0, maxit = 4 * (n + p->m_ineq) + 20;
-        memcpy(s->c, x, sizeof(double) * (size_t)n);
-        int rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit);
-        sol->polish_iterations = pit;
+        int pit = 0, maxit = 4 * (n + p->m_ineq) + 20, rc;
         tlbf_qp_kkt kk;
+        if ((!p->H || c->hd) && p->m_ineq == 0 && p->m_eq > 0) {
+            /* the effort QP's structure: the exact dual Newton polish, O(n m^2)
+             * per iteration; the primal active set below if it stalls */
+            rc = qp_boxdual_solve(&s->bd, p, c->hd, x, 100, sol, &pit);
+            sol->polish_iterations = pit;
+            if (rc == 0) {
+                tlbf_qp_kkt_check(p, sol, &kk);
+                if (tlbf_qp_kkt_max(&kk) <= 1e-9) {
+                    sol->polished = 1;
+                    sol->status = TLBF_QP_OPTIMAL;
+                    return;
+                }
+            }
+        }
+        memcpy(s->c, x, sizeof(double) * (size_t)n);
+        rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit);
+        sol->polish_iterations += pit;
         if (rc == 0) {
             /* the polish must pass the certificate itself */
             tlbf_qp_kkt_check(p, sol, &kk);
@@ -1195,7 +1362,8 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
     qp_sphere *s = w->sphere;
     const int n = p->n, me = p->m_eq, mall = qp_mall(p);
     run r = {.c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
-                   .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol},
+                   .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol,
+                   .hd = w->h_diag ? w->hdiag : NULL},
              .w = w, .sol = sol, .err = err, .literal = literal,
              .quad = literal ? 0 : w->opt.quadratic_step, .pb = w->opt.pullback_eps,
              .tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6),
