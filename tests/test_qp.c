@@ -4,6 +4,7 @@
  * degenerate columns, warm starts, the literal variant and the reserve
  * fallback. */
 #include "tlbf_test_util.h"
+#include "qp_random.h"
 #include "tlbf_qpbench.h"
 
 #include <math.h>
@@ -541,6 +542,269 @@ static void test_reserve_fallback(void **state)
     tlbf_qp_effort_free(&e);
 }
 
+
+/* -------------------------------------------------------- dependent equality rows */
+
+/* solve with every solver that answers exactly here and compare with the
+ * closed form x*, objective z* (and the multipliers where they are unique) */
+static void expect_exact(const tlbf_qp_problem *p, const double *xs, double zs, double tol_x)
+{
+    const tlbf_qp_solver solvers[3] = {TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT};
+    for (int k = 0; k < 3; ++k) {
+        tlbf_qp_solution s;
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_solution_alloc(&s, p->n, p->m_ineq, p->m_eq, &err), 0);
+        int rc = tlbf_qp_solve_once(solvers[k], p, NULL, &s, &err);
+        if (rc)
+            print_message("%s: %s\n", tlbf_qp_solver_name(solvers[k]), err.message);
+        assert_int_equal(rc, 0);
+        assert_int_equal(s.status, TLBF_QP_OPTIMAL);
+        double t = solvers[k] == TLBF_QP_IPOPT ? 1e-7 : tol_x;
+        for (int j = 0; j < p->n; ++j)
+            assert_near(s.x[j], xs[j], t);
+        assert_near_rel(s.objective, zs, t, 1.0);
+        /* the certificate holds on the full problem, dropped rows included */
+        assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_more_equalities_than_variables(void **state)
+{
+    (void)state;
+    /* the issue's problem: x = (1, 1) is forced by rows 0 and 1; row 2 = row 0 +
+     * row 1 agrees. z = 1/2 (1 + 1) + (1 + 1) = 3 */
+    double f[2] = {1, 1}, Aeq[6] = {1, 0, 1, 0, 1, 1}, beq[3] = {1, 1, 2}, xs[2] = {1, 1};
+    tlbf_qp_problem p = {.n = 2, .m_eq = 3, .f = f, .Aeq = Aeq, .ldaeq = 3, .beq = beq,
+                         .lda = 1, .ldh = 2};
+    expect_exact(&p, xs, 3.0, 1e-12);
+    /* the literal variant relaxes the rows to slabs; it must not crash and not
+     * claim an optimum the certificate rejects */
+    tlbf_qp_solution s;
+    int rc = solve(TLBF_QP_SPHERE_LITERAL, &p, NULL, &s);
+    assert_true(rc == 0 || rc == TLBF_ETOLERANCE || rc == TLBF_EMAXITER);
+    if (rc == 0)
+        assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+    tlbf_qp_solution_free(&s);
+    /* inconsistent: beq[2] = 3 while rows 0 + 1 give 2 */
+    beq[2] = 3;
+    for (int k = 0; k < 4; ++k) {
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 3, &err), 0);
+        assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
+        assert_int_equal(s.status, TLBF_QP_INFEASIBLE);
+        assert_non_null(strstr(err.message, "equality rows conflict: row 2 of Aeq is 1 x row 0 "
+                                            "+ 1 x row 1, but beq[2] = 3 where those rows give 2 "
+                                            "(off by 1)"));
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+static void test_duplicated_and_combined_rows(void **state)
+{
+    (void)state;
+    /* min 1/2 ||x||^2 s.t. x0 + x1 + x2 = 3 (three times: duplicated and
+     * scaled) and x0 - x1 = 0, plus the row 2 (x0 + x1 + x2) + 3 (x0 - x1) = 6,
+     * 0 <= x <= 5: x* = (1, 1, 1), z* = 3/2 */
+    enum { N = 3, M = 5 };
+    double Aeq[M * N], beq[M] = {3, 3, 0, 6, 6}, lb[N] = {0, 0, 0}, ub[N] = {5, 5, 5};
+    const double rows[M][N] = {{1, 1, 1}, {1, 1, 1}, {1, -1, 0}, {2, 2, 2}, {5, -1, 2}};
+    for (int k = 0; k < M; ++k)
+        for (int j = 0; j < N; ++j)
+            Aeq[k + j * M] = rows[k][j];
+    double xs[N] = {1, 1, 1};
+    tlbf_qp_problem p = {.n = N, .m_eq = M, .Aeq = Aeq, .ldaeq = M, .beq = beq, .lb = lb,
+                         .ub = ub, .lda = 1, .ldh = N};
+    expect_exact(&p, xs, 1.5, 1e-12);
+    /* with a bound active: x2 <= 0.5 moves the answer to x0 = x1 = 1.25,
+     * x2 = 0.5 (the two independent rows, the bound as the third equation) */
+    ub[2] = 0.5;
+    double xs2[N] = {1.25, 1.25, 0.5};
+    expect_exact(&p, xs2, 0.5 * (1.25 * 1.25 * 2 + 0.25), 1e-12);
+    /* the dropped rows get multiplier 0 and the kept ones carry the force:
+     * stationarity x + Aeq^T l - l_lo + l_up = 0 (checked by the certificate)
+     * with l_eq[1] = l_eq[3] = l_eq[4] = 0 */
+    tlbf_qp_solution s;
+    assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &p, NULL, &s), 0);
+    assert_near(s.lambda_eq[1], 0.0, 0.0);
+    assert_near(s.lambda_eq[3], 0.0, 0.0);
+    assert_near(s.lambda_eq[4], 0.0, 0.0);
+    /* x0 + l0 + l2 = 0, x1 + l0 - l2 = 0: l0 = -1.25, l2 = 0 */
+    assert_near(s.lambda_eq[0], -1.25, 1e-12);
+    assert_near(s.lambda_eq[2], 0.0, 1e-12);
+    tlbf_qp_solution_free(&s);
+    /* a combination that misses: row 4 asks 7 where the others give 6 */
+    ub[2] = 5;
+    beq[4] = 7;
+    for (int k = 0; k < 4; ++k) {
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_solution_alloc(&s, N, 0, M, &err), 0);
+        assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
+        assert_non_null(strstr(err.message, "equality rows conflict: row 4 of Aeq is"));
+        assert_non_null(strstr(err.message, "but beq[4] = 7 where those rows give 6 (off by 1)"));
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+/* -------------------------------------------------------- failures carry their cause */
+
+static void test_failure_messages(void **state)
+{
+    (void)state;
+    /* an all-zero equality row with beq != 0: named, for every solver */
+    double Aeq[2] = {0, 0}, beq = 1;
+    tlbf_qp_problem p = {.n = 2, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = &beq, .lda = 1,
+                         .ldh = 2};
+    for (int k = 0; k < 4; ++k) {
+        tlbf_qp_solution s;
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 1, &err), 0);
+        assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
+        char want[256];
+        snprintf(want, sizeof want, "qp (%s): the constraints admit no point (infeasible "
+                 "problem): equality row 0 of Aeq is all zeros but beq[0] = 1",
+                 tlbf_qp_solver_name(ALL[k]));
+        assert_string_equal(err.message, want);
+        tlbf_qp_solution_free(&s);
+    }
+    /* the reference solver's own verdict names the constraint: x0 + x1 <= -1
+     * with x >= 0 */
+    double A[2] = {1, 1}, b = -1, lb[2] = {0, 0};
+    tlbf_qp_problem q = {.n = 2, .m_ineq = 1, .A = A, .lda = 1, .b = &b, .lb = lb, .ldaeq = 1,
+                         .ldh = 2};
+    tlbf_qp_solution s;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 1, 0, &err), 0);
+    assert_int_equal(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &q, NULL, &s, &err), TLBF_EINFEASIBLE);
+    assert_non_null(strstr(err.message, "qp (active-set): the constraints admit no point"));
+    assert_non_null(strstr(err.message, "cannot be met together with the constraints held"));
+    /* the iteration limit, with the limit in the message (a message that once
+     * was formatted into itself) */
+    tlbf_qp_options o;
+    tlbf_qp_options_default(&o);
+    o.max_iter = 1;
+    double f[2] = {-3, -3}, ub[2] = {1, 1};
+    tlbf_qp_problem r = {.n = 2, .f = f, .lb = lb, .ub = ub, .lda = 1, .ldaeq = 1, .ldh = 2};
+    tlbf_qp_solution_free(&s);
+    assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 0, &err), 0);
+    assert_int_equal(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &r, &o, &s, &err), TLBF_EMAXITER);
+    assert_string_equal(err.message, "qp (active-set): iteration limit reached after 2 "
+                                     "iterations: no optimum after 1 iterations");
+    /* Ipopt's status in words: one iteration allowed */
+    assert_int_equal(tlbf_qp_solve_once(TLBF_QP_IPOPT, &r, &o, &s, &err), TLBF_EMAXITER);
+    assert_non_null(strstr(err.message, "Ipopt: the iteration limit was reached (status -1)"));
+    tlbf_qp_solution_free(&s);
+}
+
+static void test_magnitudes_rejected(void **state)
+{
+    (void)state;
+    double f[2] = {1e308, 1};
+    tlbf_qp_problem p = {.n = 2, .f = f, .lda = 1, .ldaeq = 1, .ldh = 2};
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_qp_validate(&p, &err), TLBF_EINVAL);
+    assert_string_equal(err.message, "qp: f[0] = 1e+308 is too large (|value| > 1e+150: the "
+                                     "objective's products would overflow double precision); "
+                                     "rescale the problem");
+    f[0] = 1;
+    double ub[2] = {1, -2e200};
+    p.ub = ub;
+    assert_int_equal(tlbf_qp_validate(&p, &err), TLBF_EINVAL);
+    assert_non_null(strstr(err.message, "qp: ub[1] = -2e+200 is too large"));
+}
+
+/* -------------------------------------------------------- the property test */
+
+/* 300 seeded random problems of every shape (tests/qp_random.c): every solver
+ * against the reference's objective (1e-8 relative) and the certificate; the
+ * infeasible ones reported infeasible by every solver */
+static void test_random_property(void **state)
+{
+    (void)state;
+    tlbf_qp_options conv;
+    tlbf_qp_options_default(&conv);
+    conv.max_iter = 200;
+    conv.tol = 1e-9;
+    int feasible = 0, infeasible = 0, dependent = 0, wide = 0;
+    for (uint64_t seed = 0; seed < 300; ++seed) {
+        qp_random_shape sh;
+        qp_random_problem q;
+        tlbf_error err = {0};
+        qp_random_shape_from_seed(seed, &sh);
+        assert_int_equal(qp_random_build(&sh, seed, &q, &err), 0);
+        const tlbf_qp_problem *p = &q.p;
+        dependent += q.shape.m_dep > 0;
+        wide += q.shape.m_eq > q.shape.n;
+        tlbf_qp_solution ref;
+        int rc = solve(TLBF_QP_ACTIVE_SET, p, NULL, &ref);
+        if (!q.expected_feasible) {
+            ++infeasible;
+            tlbf_qp_solution_free(&ref);
+            for (int k = 0; k < 4; ++k) {
+                tlbf_qp_solution s;
+                int r2 = solve(ALL[k], p, NULL, &s);
+                if (r2 != TLBF_EINFEASIBLE)
+                    print_message("seed %d (kind %d, n %d, m_eq %d, m_ineq %d): %s returned %d\n",
+                                  (int)seed, (int)q.shape.infeasible, p->n, p->m_eq, p->m_ineq,
+                                  tlbf_qp_solver_name(ALL[k]), r2);
+                assert_int_equal(r2, TLBF_EINFEASIBLE);
+                assert_int_equal(s.status, TLBF_QP_INFEASIBLE);
+                tlbf_qp_solution_free(&s);
+            }
+            qp_random_free(&q);
+            continue;
+        }
+        ++feasible;
+        if (rc)
+            print_message("seed %d: reference returned %d\n", (int)seed, rc);
+        assert_int_equal(rc, 0);
+        assert_true(tlbf_qp_kkt_max(&ref.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+        for (int k = 0; k < 4; ++k) {
+            if (ALL[k] == TLBF_QP_ACTIVE_SET)
+                continue;
+            for (int variant = 0; variant < (ALL[k] == TLBF_QP_SPHERE ? 2 : 1); ++variant) {
+                tlbf_qp_solution s;
+                int r2 = solve(ALL[k], p, variant ? &conv : NULL, &s);
+                if (ALL[k] == TLBF_QP_SPHERE_LITERAL) {
+                    /* slabs instead of equalities, no polish: whatever it returns,
+                     * "optimal" only with the certificate */
+                    if (!(r2 == 0 || r2 == TLBF_ETOLERANCE || r2 == TLBF_EMAXITER ||
+                          r2 == TLBF_ENUMERIC))
+                        print_message("seed %d (n %d, m_eq %d [%d dependent], m_ineq %d, H %d, "
+                                      "bounds %d): literal returned %d\n",
+                                      (int)seed, p->n, p->m_eq, q.shape.m_dep, p->m_ineq,
+                                      (int)q.shape.h, q.shape.bounds, r2);
+                    assert_true(r2 == 0 || r2 == TLBF_ETOLERANCE || r2 == TLBF_EMAXITER ||
+                                r2 == TLBF_ENUMERIC);
+                    if (r2 == 0)
+                        assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+                    tlbf_qp_solution_free(&s);
+                    continue;
+                }
+                if (r2)
+                    print_message("seed %d (n %d, m_eq %d [%d dependent], m_ineq %d, H %d): "
+                                  "%s%s returned %d\n",
+                                  (int)seed, p->n, p->m_eq, q.shape.m_dep, p->m_ineq,
+                                  (int)q.shape.h, tlbf_qp_solver_name(ALL[k]),
+                                  variant ? " (converged)" : "", r2);
+                assert_int_equal(r2, 0);
+                assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+                assert_near_rel(s.objective, ref.objective, 1e-8, 1.0);
+                tlbf_qp_solution_free(&s);
+            }
+        }
+        tlbf_qp_solution_free(&ref);
+        qp_random_free(&q);
+    }
+    print_message("random QPs: %d feasible, %d infeasible, %d with dependent rows, %d with "
+                  "more rows than variables\n",
+                  feasible, infeasible, dependent, wide);
+    /* the generator really covers the shapes */
+    assert_true(infeasible >= 30);
+    assert_true(dependent >= 50);
+    assert_true(wide >= 10);
+}
+
 /* -------------------------------------------------------- API errors */
 
 static void test_bad_input_api(void **state)
@@ -592,6 +856,11 @@ int main(void)
         cmocka_unit_test(test_literal_variant),
         cmocka_unit_test(test_reserve_fallback),
         cmocka_unit_test(test_bad_input_api),
+        cmocka_unit_test(test_more_equalities_than_variables),
+        cmocka_unit_test(test_duplicated_and_combined_rows),
+        cmocka_unit_test(test_failure_messages),
+        cmocka_unit_test(test_magnitudes_rejected),
+        cmocka_unit_test(test_random_property),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

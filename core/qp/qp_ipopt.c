@@ -259,6 +259,30 @@ static int add_option(const ipopt_api *api, IpoptProblem ip, const char *spec, t
     return 0;
 }
 
+/* Ipopt removes a variable with lb == ub from its problem and returns no bound
+ * multiplier for it: take it from stationarity (the rest of the gradient of the
+ * Lagrangian), split by sign into l_lower and l_upper */
+static void fixed_multipliers(const tlbf_qp_problem *p, qp_ipopt *q, tlbf_qp_solution *s)
+{
+    const int n = p->n;
+    for (int j = 0; j < n; ++j) {
+        if (!(q->xl[j] == q->xu[j]))
+            continue;
+        double r = p->f ? p->f[j] : 0.0;
+        if (!p->H)
+            r += s->x[j];
+        else
+            for (int l = 0; l < n; ++l)
+                r += p->H[j + (size_t)l * p->ldh] * s->x[l];
+        for (int k = 0; k < p->m_eq; ++k)
+            r += p->Aeq[k + (size_t)j * p->ldaeq] * s->lambda_eq[k];
+        for (int k = 0; k < p->m_ineq; ++k)
+            r += p->A[k + (size_t)j * p->lda] * s->lambda_ineq[k];
+        s->lambda_lower[j] = fmax(r, 0.0);
+        s->lambda_upper[j] = fmax(-r, 0.0);
+    }
+}
+
 /* Ipopt's return status in words (its numbers never reach the user alone) */
 static const char *status_words(enum ApplicationReturnStatus st)
 {
@@ -410,6 +434,7 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
         s->lambda_lower[j] = q->xl[j] > -1e19 ? q->mult_l[j] : 0.0;
         s->lambda_upper[j] = q->xu[j] < 1e19 ? q->mult_u[j] : 0.0;
     }
+    fixed_multipliers(p, q, s);
     /* working set: constraints whose multiplier dominates the slack */
     for (int i = 0; i < qp_mall(p); ++i) {
         if (!qp_con_exists(p, i))

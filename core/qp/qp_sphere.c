@@ -69,6 +69,7 @@ struct qp_sphere {
     double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
     int re_qr;               /* rank of Aeq from the pivoted QR */
     int nt_all;              /* facets touching at the last touching() (uncapped) */
+    int unbounded;           /* the last envelope_max found delta unbounded above */
     double t_tol;            /* their distance bound */
     /* Phase-I with more touching facets than tmax: the unit-rate direction as
      * an EQP (rates fixed on every touching facet, y in null(Aeq)) */
@@ -84,6 +85,7 @@ struct qp_sphere {
     qp_gi *gmn;
     tlbf_qp_options omn;
     qp_boxdual bd;           /* the polish for H diagonal, bounds and equalities only */
+    qp_gi *gfb;              /* the reference solver, when Phase-I finds no interior */
     tlbf_qp_solution smn;
     double *Hmn, *Lmn, *onesmn, *zerosmn;
 };
@@ -134,6 +136,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     const int s1_failed = tlbf_qp_solution_alloc(&s->s1, n, mi, me, err) != 0;
     s->gmn = qp_gi_alloc(s->tmax, 0, 1, err);
     const int bd_failed = qp_boxdual_alloc(&s->bd, n, me, err) != 0;
+    s->gfb = qp_gi_alloc(n, mi, me, err);
     tlbf_qp_options_default(&s->omn);
     const int bad = s->gmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
     s->Hmn = qp_take(&a, t1 * t1, sizeof(double));
@@ -143,7 +146,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     if (s->onesmn)
         for (size_t k = 0; k < t1; ++k)
             s->onesmn[k] = 1.0;
-    if (a.failed || bad || bd_failed || s1_failed || !s->gmn) {
+    if (a.failed || bad || bd_failed || s1_failed || !s->gmn || !s->gfb) {
         qp_sphere_free(s);
         return NULL;
     }
@@ -187,6 +190,7 @@ void qp_sphere_free(qp_sphere *s)
     if (s->s1.x)
         tlbf_qp_solution_free(&s->s1);
     qp_gi_free(s->gmn);
+    qp_gi_free(s->gfb);
     if (s->bd.nu)
         qp_boxdual_free(&s->bd);
     if (s->smn.x)
@@ -469,6 +473,7 @@ static double envelope_max(const ctx *c, double amax, double *delta_out)
     const int *fl = s->fl, nfl = s->nfl;
     const double *dist = s->dist, *rate = s->rate;
     double a = 0.0;
+    s->unbounded = 0;
     for (int guard = 0; guard < nfl + 2; ++guard) {
         /* value and right slope of the envelope at a */
         double v = INFINITY;
@@ -500,6 +505,9 @@ static double envelope_max(const ctx *c, double amax, double *delta_out)
         }
         if (!(b < amax)) {
             double aa = isfinite(amax) ? amax : a;
+            c->s->unbounded = !isfinite(amax) && slope > 0;
+            if (c->s->unbounded) /* delta grows without end: go to delta = |v| + 1 > 0 */
+                aa = a + (fabs(v) + 1.0) / slope;
             double vv = INFINITY;
             for (int t = 0; t < nfl; ++t)
                 vv = fmin(vv, dist[fl[t]] + aa * rate[fl[t]]);
@@ -751,8 +759,9 @@ static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int ma
         axpy(x, a, s->y, c->n);
         double old = delta;
         delta = distances(c, x);
-        /* interior and no longer growing fast: good enough to start */
-        if (delta > 0 && old > 0 && delta < 1.5 * old)
+        /* interior and no longer growing fast (or growing without end: an
+         * unbounded polytope): good enough to start */
+        if (delta > 0 && ((old > 0 && delta < 1.5 * old) || s->unbounded))
             break;
     }
     return delta;
@@ -1121,6 +1130,20 @@ static int facets(run *r)
     return 0;
 }
 
+/* max violation of the facets in use (slabs included) at x, relative to
+ * max(1, |h_i|) like qp_primal_violation */
+static double facet_violation(const ctx *c, const double *x)
+{
+    double v = 0.0;
+    for (int t = 0; t < c->s->nfl; ++t) {
+        int i = c->s->fl[t];
+        double h = c->s->fhv[i], sl = f_dot(c, i, x) - h;
+        if (sl < 0)
+            v = fmax(v, -sl / fmax(1.0, fabs(h)));
+    }
+    return v;
+}
+
 /* Phase-I: an interior point into x. *interior = 1 (interior), -1 (feasible
  * without interior: polish directly). 1 when the solve is finished. */
 static int find_interior(run *r, double *x, int *interior)
@@ -1166,8 +1189,14 @@ static int find_interior(run *r, double *x, int *interior)
         return 0;
     }
     /* judged in the constraints' own units (normalized distances blow up on
-     * facets nearly constant on the affine set) */
-    double viol = qp_primal_violation(p, x);
+     * facets nearly constant on the affine set); the literal variant in its
+     * slabs' */
+    double viol = r->literal ? facet_violation(c, x) : qp_primal_violation(p, x);
+    /* a maximal radius of zero to rounding (a fixed variable, thin slabs) is a
+     * set without interior, not a proof of infeasibility: the verdict needs a
+     * violation beyond 1e-6 as well */
+    if (certified && (d1 >= -1e-12 * fmax(1.0, r->scale) || viol <= 1e-6))
+        certified = 0;
     if (!(viol <= r->w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
         /* infeasible when delta's maximum is negative (certified); a far
          * uncertified stop is a numerical failure, not a verdict */
@@ -1178,8 +1207,16 @@ static int find_interior(run *r, double *x, int *interior)
         else
             snprintf(why, sizeof why, "Phase-I stopped without an interior point or a proof "
                                       "of infeasibility (violation %.3g)", viol);
-        return finish(r, certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL, x,
-                      certified ? TLBF_EINFEASIBLE : TLBF_ENUMERIC, why);
+        if (certified || r->literal)
+            return finish(r, certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL, x,
+                          certified ? TLBF_EINFEASIBLE : TLBF_ENUMERIC, why);
+        /* exact variant: Phase-I zigzags on nearly flat polytopes; rather than
+         * fail, hand the problem to the reference solver (docs/qp.md) */
+        qp_gi_solve(s->gfb, r->w->Lh, &r->w->opt, p, r->sol, r->err);
+        r->sol->polish_iterations = r->sol->iterations;
+        r->sol->iterations = 0;
+        r->sol->polished = r->sol->status == TLBF_QP_OPTIMAL;
+        return 1;
     }
     /* feasible without interior (e.g. lb == ub, degenerate columns), or an
      * uncertified stop close to feasibility: polish directly */
