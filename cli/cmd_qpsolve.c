@@ -20,20 +20,49 @@ static void help(void)
            "H x + f + A'l_ineq + Aeq'l_eq - l_lower + l_upper = 0.\n\n"
            "--solver          default sphere (exact equalities, active-set polish)\n"
            "--json            print {x, status, objective, iterations, kkt{stationarity, primal,\n"
-           "                  dual, complementarity}, lambda{ineq, eq, lower, upper}, ...}\n"
+           "                  dual, complementarity} (relative), kkt_absolute{...}, lambda{ineq,\n"
+           "                  eq, lower, upper}, ...}; a non-finite number is written null\n"
            "--tol, --max-iter solver tolerance and iteration limit (0 = the solver's default)\n"
            "--reserve-weight  if the QP is infeasible, solve it again with reserve actuators on\n"
            "                  the equalities (min ... + W/2 ||r||^2, Aeq x + r = beq) and report\n"
            "                  that solution and r\n"
+           "Status: optimal (the solver's stop and the KKT certificate agree), infeasible,\n"
+           "iteration_limit, numerical_failure, inaccurate (stopped as optimal, certificate\n"
+           "fails). Dependent equality rows are allowed; conflicting ones are named.\n"
            "Exit status: 0 optimal (or solved with reserves), 1 infeasible / failure / bad input.\n");
+}
+
+/* a JSON number, or null: JSON has no NaN or Inf */
+static void print_num_json(const char *fmt, double v)
+{
+    if (isfinite(v))
+        printf(fmt, v);
+    else
+        printf("null");
 }
 
 static void print_vec_json(const char *key, const double *v, int n, int last)
 {
     printf("\"%s\": [", key);
-    for (int i = 0; i < n; ++i)
-        printf(i ? ", %.17g" : "%.17g", isfinite(v[i]) ? v[i] : 0.0);
+    for (int i = 0; i < n; ++i) {
+        if (i)
+            printf(", ");
+        print_num_json("%.17g", v[i]);
+    }
     printf("]%s", last ? "" : ", ");
+}
+
+/* "kkt" (relative residuals, docs/qp.md) or "kkt_absolute" */
+static void print_kkt_json(const char *key, double st, double pr, double du, double co)
+{
+    const char *names[4] = {"stationarity", "primal", "dual", "complementarity"};
+    const double v[4] = {st, pr, du, co};
+    printf("\"%s\": {", key);
+    for (int i = 0; i < 4; ++i) {
+        printf("%s\"%s\": ", i ? ", " : "", names[i]);
+        print_num_json("%.3e", v[i]);
+    }
+    printf("}, ");
 }
 
 static void print_vec_text(const char *name, const double *v, int n)
@@ -49,12 +78,15 @@ static void print_solution(const char *solver, const tlbf_qp_problem *p, const t
 {
     int n = n_res ? p->n - n_res : p->n;
     if (json) {
-        printf("{\"solver\": \"%s\", \"status\": \"%s\", \"objective\": %.17g, \"iterations\": %d, ",
-               solver, tlbf_qp_status_name(s->status), s->objective, s->iterations);
+        printf("{\"solver\": \"%s\", \"status\": \"%s\", \"objective\": ", solver,
+               tlbf_qp_status_name(s->status));
+        print_num_json("%.17g", s->objective);
+        printf(", \"iterations\": %d, ", s->iterations);
         print_vec_json("x", s->x, n, 0);
-        printf("\"kkt\": {\"stationarity\": %.3e, \"primal\": %.3e, \"dual\": %.3e, "
-               "\"complementarity\": %.3e}, ",
-               s->kkt.stationarity, s->kkt.primal, s->kkt.dual, s->kkt.complementarity);
+        print_kkt_json("kkt", s->kkt.stationarity, s->kkt.primal, s->kkt.dual,
+                       s->kkt.complementarity);
+        print_kkt_json("kkt_absolute", s->kkt.abs_stationarity, s->kkt.abs_primal,
+                       s->kkt.abs_dual, s->kkt.abs_complementarity);
         printf("\"lambda\": {");
         print_vec_json("ineq", s->lambda_ineq, p->m_ineq, 0);
         print_vec_json("eq", s->lambda_eq, p->m_eq, 0);
@@ -85,6 +117,9 @@ static void print_solution(const char *solver, const tlbf_qp_problem *p, const t
     print_vec_text("lambda_upper", s->lambda_upper, n);
     printf("kkt          stationarity %.2e  primal %.2e  dual %.2e  complementarity %.2e\n",
            s->kkt.stationarity, s->kkt.primal, s->kkt.dual, s->kkt.complementarity);
+    printf("kkt (abs)    stationarity %.2e  primal %.2e  dual %.2e  complementarity %.2e\n",
+           s->kkt.abs_stationarity, s->kkt.abs_primal, s->kkt.abs_dual,
+           s->kkt.abs_complementarity);
 }
 
 int tlbf_cmd_qpsolve(int argc, char **argv)

@@ -703,7 +703,7 @@ static void test_magnitudes_rejected(void **state)
     tlbf_qp_problem p = {.n = 2, .f = f, .lda = 1, .ldaeq = 1, .ldh = 2};
     tlbf_error err = {0};
     assert_int_equal(tlbf_qp_validate(&p, &err), TLBF_EINVAL);
-    assert_string_equal(err.message, "qp: f[0] = 1e+308 is too large (|value| > 1e+150: the "
+    assert_string_equal(err.message, "qp: f[0] = 1e+308 is too large (|value| > 1e+100: the "
                                      "objective's products would overflow double precision); "
                                      "rescale the problem");
     f[0] = 1;

@@ -131,6 +131,75 @@ static void test_infeasible_and_reserves(void **state)
     json_decref(root);
 }
 
+/* qpsolve --json on a data file: the parsed output (NULL if not JSON) and the
+ * exit status */
+static json_t *qpsolve_json(const char *file, const char *solver, int *status)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "%s qpsolve %s --json --solver %s 2>/dev/null", tlbf_test_exe(),
+             tlbf_test_source(file), solver);
+    FILE *p = popen(cmd, "r");
+    assert_non_null(p);
+    json_error_t je;
+    json_t *root = json_loadf(p, 0, &je);
+    *status = pclose(p);
+    return root;
+}
+
+static void test_dependent_rows(void **state)
+{
+    (void)state;
+    /* the issue's command: 3 consistent rows for 2 variables (it used to corrupt
+     * the heap in the active-set solver) */
+    const char *solvers[] = {"sphere", "active-set", "ipopt"};
+    for (int k = 0; k < 3; ++k) {
+        int status;
+        json_t *root = qpsolve_json("tests/data/qp/dependent_rows.json", solvers[k], &status);
+        assert_non_null(root);
+        assert_int_equal(status, 0);
+        assert_string_equal(json_string_value(json_object_get(root, "status")), "optimal");
+        json_t *x = json_object_get(root, "x");
+        assert_near(json_number_value(json_array_get(x, 0)), 1.0, 1e-9);
+        assert_near(json_number_value(json_array_get(x, 1)), 1.0, 1e-9);
+        assert_near(json_number_value(json_object_get(root, "objective")), 3.0, 1e-9);
+        /* three multipliers, the dropped row's 0; x + f + Aeq^T l = 0 gives
+         * l = (-2, -2, 0) */
+        json_t *leq = json_object_get(json_object_get(root, "lambda"), "eq");
+        assert_int_equal(json_array_size(leq), 3);
+        assert_near(json_number_value(json_array_get(leq, 0)), -2.0, 1e-7);
+        assert_near(json_number_value(json_array_get(leq, 1)), -2.0, 1e-7);
+        assert_near(json_number_value(json_array_get(leq, 2)), 0.0, 0.0);
+        /* relative and absolute certificates both there */
+        json_t *ka = json_object_get(root, "kkt_absolute");
+        assert_non_null(json_object_get(ka, "stationarity"));
+        assert_true(json_number_value(json_object_get(json_object_get(root, "kkt"), "primal")) <=
+                    1e-8);
+        json_decref(root);
+    }
+    expect_error("tests/data/qp/conflicting_rows.json",
+                 "the constraints admit no point (infeasible problem): equality rows conflict: "
+                 "row 2 of Aeq is 1 x row 0 + 1 x row 1, but beq[2] = 3 where those rows give 2 "
+                 "(off by 1)");
+}
+
+static void test_overflowing_objective(void **state)
+{
+    (void)state;
+    /* |f| = 1e308 printed "objective": -nan with status optimal: now refused,
+     * naming the entry; and no NaN or Inf in any output */
+    expect_error("tests/data/qp/huge_f.json",
+                 "huge_f.json: qp: f[0] = -1e+308 is too large (|value| > 1e+100: the objective's "
+                 "products would overflow double precision); rescale the problem");
+    /* finite entries whose products would overflow */
+    expect_error("tests/data/qp/overflow_objective.json", "qp: H[0][0] = 1e+150 is too large");
+    char args[2048], *out = NULL;
+    snprintf(args, sizeof args, "qpsolve %s --json", tlbf_test_source("tests/data/qp/huge_f.json"));
+    assert_int_not_equal(run(args, &out), 0);
+    assert_null(strstr(out, "nan"));
+    assert_null(strstr(out, "inf"));
+    free(out);
+}
+
 static double row_num(json_t *row, const char *key)
 {
     json_t *v = json_object_get(row, key);
@@ -212,6 +281,8 @@ int main(void)
         cmocka_unit_test(test_bad_nan),
         cmocka_unit_test(test_bad_missing_file),
         cmocka_unit_test(test_infeasible_and_reserves),
+        cmocka_unit_test(test_dependent_rows),
+        cmocka_unit_test(test_overflowing_objective),
         cmocka_unit_test(test_qpbench_small),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -7,10 +7,13 @@
  *   mixed   the same with a diagonal H (entries in [0.5, 2]) passed as a dense
  *           matrix and 10 dense inequality rows A x <= b (A >= 0, b above
  *           A a* for the generator's feasible a*, so feasible by construction).
- * Prints per size and shape the median time of each solver over a few
- * instances, the sphere / Ipopt ratio, and the fitted exponents of the growth
- * (log-log slope between consecutive sizes). Not a test: times depend on the
- * machine; the ratios are measured in one run. */
+ * Prints per size and shape the median CPU time of each solver over a few
+ * instances (CPU time of this process, single-threaded OpenBLAS: the shared
+ * machine's load does not count), the sphere / Ipopt ratio, the sphere's
+ * certificate and its objective gap to Ipopt and (up to n = 500, where it
+ * takes under a second) to the reference, and the fitted exponents of the
+ * growth (log-log slope between consecutive sizes). Not a test: times depend
+ * on the machine; the ratios are measured in one run. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_qp.h"
 #include "tlbf_qpbench.h"
@@ -21,14 +24,18 @@
 #include <string.h>
 #include <time.h>
 
+/* OpenBLAS's own call (its cblas.h is not included: one thread for fair times) */
+void openblas_set_num_threads(int num_threads);
+
 #define N_EQ 7
+#define REF_MAX_N 500
 #define N_INEQ 10
 #define MAX_SIZES 8
 
 static double now_s(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
@@ -67,13 +74,14 @@ static void make_mixed(const tlbf_qp_effort *e, double *H, double *A, double *b,
     out->b = b;
 }
 
-/* median seconds per solve of `solver` over the instances; worst relative gap
- * to the reference objectives ref (NULL: fill ref) */
+/* median CPU seconds per solve of `solver` over the instances; worst relative
+ * gap to the objectives ref (NaN entries are filled instead); worst KKT */
 static double time_solver(tlbf_qp_solver solver, tlbf_qp_problem *ps, int count, double *ref,
-                          double *worst_gap, int *failures)
+                          double *worst_gap, double *worst_kkt, int *failures)
 {
     double t[16];
     *worst_gap = 0.0;
+    *worst_kkt = 0.0;
     *failures = 0;
     for (int i = 0; i < count; ++i) {
         tlbf_error err = {0};
@@ -90,6 +98,7 @@ static double time_solver(tlbf_qp_solver solver, tlbf_qp_problem *ps, int count,
         double t0 = now_s();
         int rc = tlbf_qp_solve(w, &ps[i], &s, &err);
         t[i] = now_s() - t0;
+        *worst_kkt = fmax(*worst_kkt, tlbf_qp_kkt_max(&s.kkt));
         if (rc) {
             ++*failures;
             fprintf(stderr, "  %s, instance %d: %s\n", tlbf_qp_solver_name(solver), i, err.message);
@@ -116,11 +125,12 @@ int main(int argc, char **argv)
     const char *shape_names[2] = {"effort", "mixed"};
     const tlbf_qp_solver solvers[3] = {TLBF_QP_SPHERE, TLBF_QP_IPOPT, TLBF_QP_ACTIVE_SET};
     double med[2][3][MAX_SIZES];
-    printf("%-7s %6s %4s %4s %12s %12s %12s %10s %10s %10s\n", "shape", "n", "meq", "mineq",
-           "sphere_s", "ipopt_s", "active_s", "sph/ipopt", "sph_gap", "ipopt_gap");
+    openblas_set_num_threads(1);
+    printf("%-7s %6s %4s %5s %11s %11s %11s %10s %9s %10s %10s\n", "shape", "n", "meq", "mineq",
+           "sphere_s", "ipopt_s", "active_s", "sph/ipopt", "sph_kkt", "gap_ipopt", "gap_ref");
     for (int z = 0; z < nsizes; ++z) {
         const int n = sizes[z];
-        const int count = n >= 2000 ? 3 : 5;
+        const int count = n >= 1000 ? 3 : 5;
         tlbf_qp_effort e[5];
         double *H = malloc(sizeof(double) * (size_t)n * n * (size_t)count);
         double *A = malloc(sizeof(double) * (size_t)N_INEQ * n * (size_t)count);
@@ -137,18 +147,27 @@ int main(int argc, char **argv)
                        99 + i, &ps[1][i]);
         }
         for (int shape = 0; shape < 2; ++shape) {
-            double ref[5], gap[3];
-            int fails[3];
+            double ref[5], ipo[5], gap[3], kkt[3];
+            int fails[3] = {0, 0, 0};
             for (int i = 0; i < count; ++i)
-                ref[i] = NAN;
-            /* the reference first: its objectives are the yardstick */
-            med[shape][2][z] = time_solver(solvers[2], ps[shape], count, ref, &gap[2], &fails[2]);
-            for (int k = 0; k < 2; ++k)
-                med[shape][k][z] = time_solver(solvers[k], ps[shape], count, ref, &gap[k], &fails[k]);
-            printf("%-7s %6d %4d %4d %12.4g %12.4g %12.4g %10.3g %10.2g %10.2g%s\n",
+                ref[i] = ipo[i] = NAN;
+            /* Ipopt's objectives, and the reference's up to REF_MAX_N (its cost
+             * grows like n^3: 90 s at n = 2000) */
+            med[shape][1][z] = time_solver(solvers[1], ps[shape], count, ipo, &gap[1], &kkt[1], &fails[1]);
+            med[shape][2][z] = NAN;
+            gap[2] = NAN;
+            if (n <= REF_MAX_N)
+                med[shape][2][z] = time_solver(solvers[2], ps[shape], count, ref, &gap[2], &kkt[2],
+                                               &fails[2]);
+            double gap_ipo;
+            med[shape][0][z] = time_solver(solvers[0], ps[shape], count, ipo, &gap_ipo, &kkt[0], &fails[0]);
+            if (n <= REF_MAX_N)
+                time_solver(solvers[0], ps[shape], count, ref, &gap[0], &kkt[0], &fails[0]);
+            printf("%-7s %6d %4d %5d %11.4g %11.4g %11.4g %10.3g %9.1e %10.1e %10.1e%s\n",
                    shape_names[shape], n, N_EQ, shape ? N_INEQ : 0, med[shape][0][z],
                    med[shape][1][z], med[shape][2][z], med[shape][0][z] / med[shape][1][z],
-                   gap[0], gap[1], fails[0] + fails[1] + fails[2] ? "  (failures above)" : "");
+                   kkt[0], gap_ipo, n <= REF_MAX_N ? gap[0] : NAN,
+                   fails[0] + fails[1] + fails[2] ? "  (failures above)" : "");
             fflush(stdout);
         }
         for (int i = 0; i < count; ++i)

@@ -372,7 +372,20 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
     for (int j = 0; j < n; ++j) {
         q->xl[j] = p->lb && isfinite(p->lb[j]) ? p->lb[j] : -1e20;
         q->xu[j] = p->ub && isfinite(p->ub[j]) ? p->ub[j] : 1e20;
+        /* Ipopt reads |bound| >= 1e19 as infinite (and misbehaves on a finite
+         * one beyond it): say so rather than solve another problem */
+        if ((fabs(q->xl[j]) >= 1e19 && q->xl[j] != -1e20) ||
+            (fabs(q->xu[j]) >= 1e19 && q->xu[j] != 1e20))
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "Ipopt treats bounds beyond 1e19 as infinite, but x[%d] has "
+                                  "bounds [%g, %g]",
+                                  j, p->lb ? p->lb[j] : -INFINITY, p->ub ? p->ub[j] : INFINITY);
     }
+    for (int k = 0; k < mi; ++k)
+        if (fabs(p->b[k]) >= 1e19)
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "Ipopt treats bounds beyond 1e19 as infinite, but b[%d] = %g",
+                                  k, p->b[k]);
     for (int k = 0; k < me; ++k)
         q->gl[k] = q->gu[k] = p->beq[k];
     for (int k = 0; k < mi; ++k) {

@@ -64,7 +64,7 @@ typedef struct tlbf_qp_problem {
  * objective cannot overflow), lb <= ub, symmetry of H. Positive definiteness is checked by the solvers (they factor H).
  * Returns 0, TLBF_EINVAL or TLBF_ENUMERIC with a message naming the element. */
 int tlbf_qp_validate(const tlbf_qp_problem *p, tlbf_error *err);
-#define TLBF_QP_MAX_MAGNITUDE 1e150
+#define TLBF_QP_MAX_MAGNITUDE 1e100
 
 /* 1/2 x^T H x + f^T x */
 double tlbf_qp_objective(const tlbf_qp_problem *p, const double *x);
