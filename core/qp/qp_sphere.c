@@ -465,9 +465,10 @@ static double step_to_boundary(const ctx *c)
 }
 
 /* max over alpha in [0, amax] of delta(x + alpha y) = min_i dist_i + alpha rate_i
- * (dist, rate filled): walk the breakpoints of the concave envelope; among the
- * maximizers take the largest alpha. Returns alpha*, and the new delta. */
-static double envelope_max(const ctx *c, double amax, double *delta_out)
+ * (dist, rate filled) by walking the breakpoints of the concave envelope;
+ * among the maximizers the largest alpha. Returns alpha*, and the new delta.
+ * O(facets) per breakpoint: used when no facet decreases along y. */
+static double envelope_walk(const ctx *c, double amax, double *delta_out)
 {
     qp_sphere *s = c->s;
     const int *fl = s->fl, nfl = s->nfl;
@@ -518,6 +519,90 @@ static double envelope_max(const ctx *c, double amax, double *delta_out)
     }
     *delta_out = NAN;
     return a;
+}
+
+/* the lower envelopes of the decreasing facets (D, rate < -1e-15) and of the
+ * others (U) at a: their values and the facets attaining them */
+static void envelopes(const ctx *c, double a, double *D, int *p, double *U, int *q)
+{
+    const qp_sphere *s = c->s;
+    *D = *U = INFINITY;
+    *p = *q = -1;
+    for (int t = 0; t < s->nfl; ++t) {
+        int i = s->fl[t];
+        double v = s->dist[i] + a * s->rate[i];
+        if (s->rate[i] < -1e-15) {
+            if (v < *D) {
+                *D = v;
+                *p = i;
+            }
+        } else if (v < *U || (v == *U && *q >= 0 && s->rate[i] < s->rate[*q])) {
+            *U = v;
+            *q = i;
+        }
+    }
+}
+
+/* max over alpha in [0, amax] of delta(x + alpha y) (dist, rate filled).
+ * delta = min(D, U) with D strictly decreasing and U nondecreasing, so the
+ * maximizer is where D = U: found by crossing the active lines of D and U,
+ * safeguarded by a bisection bracket, O(facets) per step and few steps (the
+ * breakpoint walk costs O(facets) per breakpoint, O(facets^2) per search).
+ * Returns alpha*, and the new delta. */
+static double envelope_max(const ctx *c, double amax, double *delta_out)
+{
+    qp_sphere *s = c->s;
+    double D, U;
+    int p, q;
+    s->unbounded = 0;
+    envelopes(c, 0.0, &D, &p, &U, &q);
+    if (p < 0) /* nothing decreases: the walk handles flat and unbounded cases */
+        return envelope_walk(c, amax, delta_out);
+    /* a decreasing facet active at 0 (to the walk's tie tolerance): the max */
+    if (q < 0 || D <= U + 1e-12 * fmax(1.0, fabs(U))) {
+        *delta_out = fmin(D, U);
+        return 0.0;
+    }
+    double lo = 0.0, hi = amax;
+    if (isfinite(amax)) {
+        envelopes(c, amax, &D, &p, &U, &q);
+        if (D > U) {
+            *delta_out = U;
+            return amax;
+        }
+        envelopes(c, 0.0, &D, &p, &U, &q);
+    }
+    int plo = p, qlo = q;
+    for (int it = 0; it < 200; ++it) {
+        /* the crossing of the active lines at lo */
+        const double *dist = s->dist, *rate = s->rate;
+        double a = (dist[qlo] - dist[plo]) / (rate[plo] - rate[qlo]);
+        if (!(a > lo && a < hi))
+            a = isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * lo + 1.0;
+        envelopes(c, a, &D, &p, &U, &q);
+        if (fabs(D - U) <= 1e-13 * fmax(1.0, fabs(U))) { /* on the crossing */
+            *delta_out = fmin(D, U);
+            return a;
+        }
+        if (D > U) {
+            lo = a;
+            plo = p;
+            qlo = q;
+            continue;
+        }
+        hi = a;
+        /* the same two lines active at both ends: their crossing is exact */
+        double x = (dist[qlo] - dist[plo]) / (rate[plo] - rate[qlo]);
+        if ((p == plo && q == qlo) || hi - lo <= 1e-15 * fmax(1.0, hi)) {
+            double ax = x >= lo && x <= hi ? x : 0.5 * (lo + hi);
+            envelopes(c, ax, &D, &p, &U, &q);
+            *delta_out = fmin(D, U);
+            return ax;
+        }
+    }
+    envelopes(c, lo, &D, &p, &U, &q);
+    *delta_out = fmin(D, U);
+    return lo;
 }
 
 /* Solve the Gram system G c = rhs (k x k, symmetric PSD): Cholesky when G is
