@@ -1,36 +1,42 @@
-/* qp_boxdual.c - the effort QP's structure (H identity or diagonal, only box
- * bounds and a few equalities) solved exactly through its m_eq-dimensional
- * dual: for multipliers nu of Aeq x = beq the minimizer over the box is
- *     x_j(nu) = clip((-f_j - (Aeq^T nu)_j) / h_j, lb_j, ub_j),
- * the dual function theta(nu) = L(x(nu), nu) is concave and piecewise
- * quadratic with gradient F(nu) = Aeq x(nu) - beq, and F = 0 is solved by a
- * semismooth Newton method (generalized Hessian -Aeq_F D_F^-1 Aeq_F^T over the
- * free variables F) with an Armijo line search on theta. Each iteration is
- * O(n m_eq^2) and an m_eq x m_eq Cholesky; no n x n matrix is formed. Once the
- * free set is the optimal one, F is affine and one full step is exact.
- * Used as the sphere method's polish for this structure (docs/qp.md), started
- * from the least-squares multipliers at the sphere point. Written by hand: no
- * packaged library solves this dual. */
+/* qp_boxdual.c - the effort QP's structure (H identity or diagonal, box bounds,
+ * a few equalities and rows of A) solved exactly through its dual over the
+ * row multipliers y = (nu for Aeq, mu >= 0 for A): the minimizer over the box
+ *     x_j(y) = clip((-f_j - (C^T y)_j) / h_j, lb_j, ub_j),   C = [Aeq; A],
+ * makes the dual function theta(y) = L(x(y), y) concave and piecewise
+ * quadratic with gradient F(y) = C x(y) - [beq; b]. It is maximized by a
+ * semismooth Newton method on the rows R = equalities + rows of A with mu > 0
+ * or violated (a primal-dual active set for mu; generalized Hessian
+ * -C_R,F D_F^-1 C_R,F^T over the free variables F), mu projected on >= 0, with
+ * an Armijo line search on theta. Each iteration is O(n |R|^2) plus an |R| x |R|
+ * Cholesky; no n x n matrix is formed. Once the free set and R are the optimal
+ * ones, F is affine and a full step is exact. Used as the sphere method's
+ * polish for this structure (docs/qp.md), started from the least-squares
+ * multipliers at the sphere point; the caller falls back to the primal active
+ * set when it stalls. Written by hand: no packaged library solves this dual. */
 #include "qp_internal.h"
 
+#include <float.h>
 #include <lapacke.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-int qp_boxdual_alloc(qp_boxdual *d, int n, int me, tlbf_error *err)
+int qp_boxdual_alloc(qp_boxdual *d, int n, int me, int mi, tlbf_error *err)
 {
     memset(d, 0, sizeof *d);
     d->n = n;
     d->me = me;
-    size_t m1 = (size_t)me + 1;
+    d->mi = mi;
+    size_t m1 = (size_t)me + (size_t)mi + 1;
     qp_allocs a = {err, 0};
     d->nu = qp_take(&a, m1, sizeof(double));
     d->nt = qp_take(&a, m1, sizeof(double));
     d->dnu = qp_take(&a, m1, sizeof(double));
     d->F = qp_take(&a, m1, sizeof(double));
     d->Ft = qp_take(&a, m1, sizeof(double));
+    d->rhs = qp_take(&a, m1, sizeof(double));
     d->M = qp_take(&a, m1 * m1, sizeof(double));
+    d->R = qp_take(&a, m1, sizeof(int));
     d->g = qp_take(&a, (size_t)n + 1, sizeof(double));
     d->x = qp_take(&a, (size_t)n + 1, sizeof(double));
     d->xt = qp_take(&a, (size_t)n + 1, sizeof(double));
@@ -48,7 +54,9 @@ void qp_boxdual_free(qp_boxdual *d)
     free(d->dnu);
     free(d->F);
     free(d->Ft);
+    free(d->rhs);
     free(d->M);
+    free(d->R);
     free(d->g);
     free(d->x);
     free(d->xt);
@@ -57,28 +65,36 @@ void qp_boxdual_free(qp_boxdual *d)
 
 static inline double hdiag_of(const double *hd, int j) { return hd ? hd[j] : 1.0; }
 
-/* g = Aeq^T nu */
-static void aeq_t(const tlbf_qp_problem *p, const double *nu, double *g)
+/* entry (k, j) of C = [Aeq; A] */
+static inline double c_at(const tlbf_qp_problem *p, int k, int j)
 {
+    return k < p->m_eq ? p->Aeq[k + (size_t)j * p->ldaeq]
+                       : p->A[(k - p->m_eq) + (size_t)j * p->lda];
+}
+
+/* g = C^T y */
+static void ct_y(const tlbf_qp_problem *p, const double *y, double *g)
+{
+    const int m = p->m_eq + p->m_ineq;
     for (int j = 0; j < p->n; ++j) {
         double v = 0.0;
-        const double *col = p->Aeq + (size_t)j * p->ldaeq;
-        for (int k = 0; k < p->m_eq; ++k)
-            v += col[k] * nu[k];
+        for (int k = 0; k < m; ++k)
+            if (y[k] != 0.0)
+                v += c_at(p, k, j) * y[k];
         g[j] = v;
     }
 }
 
-/* x = x(nu) into x, F = Aeq x - beq; returns theta(nu) */
+/* x = x(y) into x, F = C x - rhs; returns theta(y) */
 static double evaluate(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
-                       const double *nu, double *x, double *F)
+                       const double *y, double *x, double *F)
 {
-    const int n = p->n, me = p->m_eq;
-    aeq_t(p, nu, d->g);
+    const int n = p->n, m = p->m_eq + p->m_ineq;
+    ct_y(p, y, d->g);
     double theta = 0.0;
-    for (int k = 0; k < me; ++k) {
-        F[k] = -p->beq[k];
-        theta -= nu[k] * p->beq[k];
+    for (int k = 0; k < m; ++k) {
+        F[k] = -d->rhs[k];
+        theta -= y[k] * d->rhs[k];
     }
     for (int j = 0; j < n; ++j) {
         double h = hdiag_of(hd, j), fj = p->f ? p->f[j] : 0.0;
@@ -89,9 +105,8 @@ static double evaluate(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd
             v = p->ub[j];
         x[j] = v;
         theta += (0.5 * h * v + fj + d->g[j]) * v;
-        const double *col = p->Aeq + (size_t)j * p->ldaeq;
-        for (int k = 0; k < me; ++k)
-            F[k] += col[k] * v;
+        for (int k = 0; k < m; ++k)
+            F[k] += c_at(p, k, j) * v;
     }
     return theta;
 }
@@ -102,44 +117,58 @@ static inline int is_free(const tlbf_qp_problem *p, const double *x, int j)
     return !(p->lb && x[j] <= p->lb[j]) && !(p->ub && x[j] >= p->ub[j]);
 }
 
-/* M = Aeq_F D_F^-1 Aeq_F^T (+ a small multiple of the full one, so that M is
- * definite when few variables are free); solve M dnu = rhs in place */
-static int newton_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
-                        const double *x, double *rhs)
+/* the rows in the Newton system: every equality, and the rows of A with mu > 0
+ * or violated; returns their count */
+static int newton_rows(qp_boxdual *d, const tlbf_qp_problem *p, const double *y, const double *F)
 {
-    const int n = p->n, me = p->m_eq;
-    memset(d->M, 0, sizeof(double) * (size_t)me * me);
+    int nr = 0;
+    for (int k = 0; k < p->m_eq; ++k)
+        d->R[nr++] = k;
+    for (int k = p->m_eq; k < p->m_eq + p->m_ineq; ++k)
+        if (y[k] > 0.0 || F[k] > 0.0)
+            d->R[nr++] = k;
+    return nr;
+}
+
+/* M = C_R,F D_F^-1 C_R,F^T (+ a small multiple of its full-variable version,
+ * so that M is definite when few variables are free); rhs <- M^-1 rhs */
+static int newton_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
+                        const double *x, int nr, double *rhs)
+{
+    const int n = p->n;
+    memset(d->M, 0, sizeof(double) * (size_t)nr * nr);
     double full_trace = 0.0;
     for (int j = 0; j < n; ++j) {
-        const double *col = p->Aeq + (size_t)j * p->ldaeq;
         double w = 1.0 / hdiag_of(hd, j);
-        for (int k = 0; k < me; ++k)
-            full_trace += w * col[k] * col[k];
-        if (!is_free(p, x, j))
-            continue;
-        for (int b = 0; b < me; ++b) {
-            double cb = w * col[b];
-            for (int a = b; a < me; ++a)
-                d->M[a + (size_t)b * me] += col[a] * cb;
+        int fr = is_free(p, x, j);
+        for (int b = 0; b < nr; ++b) {
+            double cb = c_at(p, d->R[b], j);
+            full_trace += w * cb * cb;
+            if (!fr || cb == 0.0)
+                continue;
+            for (int a = b; a < nr; ++a)
+                d->M[a + (size_t)b * nr] += c_at(p, d->R[a], j) * w * cb;
         }
     }
-    double reg = 1e-12 * full_trace / (me > 0 ? me : 1);
-    for (int k = 0; k < me; ++k)
-        d->M[k + (size_t)k * me] += reg;
-    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', me, d->M, me) != 0)
+    double reg = 1e-12 * full_trace / (nr > 0 ? nr : 1);
+    for (int k = 0; k < nr; ++k)
+        d->M[k + (size_t)k * nr] += reg;
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', nr, d->M, nr) != 0)
         return TLBF_ENUMERIC;
-    LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', me, 1, d->M, me, rhs, me);
+    LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nr, 1, d->M, nr, rhs, nr);
     return 0;
 }
 
-/* the least-squares multipliers at x0 over its free variables:
- * min ||(H x0 + f + Aeq^T nu)_F||, a start for the Newton iteration */
+/* the least-squares equality multipliers at x0 over its free variables
+ * (min ||(H x0 + f + Aeq^T nu)_F||, mu = 0), a start for Newton */
 static void start_multipliers(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
                               const double *x0)
 {
     const int n = p->n, me = p->m_eq;
+    memset(d->nu, 0, sizeof(double) * (size_t)(me + p->m_ineq));
+    if (me == 0)
+        return;
     memset(d->M, 0, sizeof(double) * (size_t)me * me);
-    memset(d->nu, 0, sizeof(double) * (size_t)me);
     int nf = 0;
     for (int j = 0; j < n; ++j) {
         if (!is_free(p, x0, j))
@@ -160,30 +189,40 @@ static void start_multipliers(qp_boxdual *d, const tlbf_qp_problem *p, const dou
     LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', me, 1, d->M, me, d->nu, me);
 }
 
-/* |F_k| relative to the size of row k's terms at x */
-static double residual(const tlbf_qp_problem *p, const double *x, const double *F)
+/* the worst KKT residual of the rows at (x, y), relative to the size of each
+ * row's terms: equalities |F|, rows of A max(F, 0) and |F| where mu > 0 */
+static double residual(const tlbf_qp_problem *p, const double *x, const double *y,
+                       const double *F, const double *rhs)
 {
+    const int m = p->m_eq + p->m_ineq;
     double worst = 0.0;
-    for (int k = 0; k < p->m_eq; ++k) {
-        double s = fabs(p->beq[k]);
+    for (int k = 0; k < m; ++k) {
+        double r = k < p->m_eq || y[k] > 0.0 ? fabs(F[k]) : fmax(F[k], 0.0);
+        if (r == 0.0)
+            continue;
+        double s = fabs(rhs[k]);
         for (int j = 0; j < p->n; ++j)
-            s += fabs(p->Aeq[k + (size_t)j * p->ldaeq] * x[j]);
-        if (F[k] != 0.0)
-            worst = fmax(worst, s > 0 ? fabs(F[k]) / s : INFINITY);
+            s += fabs(c_at(p, k, j) * x[j]);
+        worst = fmax(worst, s > 0 ? r / s : INFINITY);
     }
     return worst;
 }
 
-/* x, multipliers and working set of the dual point nu into s */
+/* x, multipliers and working set of the dual point into s */
 static void fill_solution(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
                           tlbf_qp_solution *s)
 {
-    const int n = p->n, mi = p->m_ineq;
+    const int n = p->n, mi = p->m_ineq, me = p->m_eq;
     qp_clear_multipliers(s);
     memset(s->working_set, 0, sizeof(int) * (size_t)qp_mall(p));
     memcpy(s->x, d->x, sizeof(double) * (size_t)n);
-    memcpy(s->lambda_eq, d->nu, sizeof(double) * (size_t)p->m_eq);
-    aeq_t(p, d->nu, d->g);
+    if (me)
+        memcpy(s->lambda_eq, d->nu, sizeof(double) * (size_t)me);
+    for (int k = 0; k < mi; ++k) {
+        s->lambda_ineq[k] = d->nu[me + k];
+        s->working_set[k] = d->nu[me + k] > 0.0;
+    }
+    ct_y(p, d->nu, d->g);
     for (int j = 0; j < n; ++j) {
         if (is_free(p, d->x, j))
             continue;
@@ -199,42 +238,60 @@ static void fill_solution(qp_boxdual *d, const tlbf_qp_problem *p, const double 
     }
 }
 
+/* trial point y + t dnu (dnu on the rows R), mu projected on >= 0 */
+static void trial(qp_boxdual *d, const tlbf_qp_problem *p, int nr, double t)
+{
+    const int m = p->m_eq + p->m_ineq;
+    memcpy(d->nt, d->nu, sizeof(double) * (size_t)m);
+    for (int a = 0; a < nr; ++a) {
+        int k = d->R[a];
+        d->nt[k] += t * d->dnu[a];
+        if (k >= p->m_eq && d->nt[k] < 0.0)
+            d->nt[k] = 0.0;
+    }
+}
+
 int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
                      const double *x0, int maxit, tlbf_qp_solution *s, int *iters)
 {
-    const int me = p->m_eq;
+    const int me = p->m_eq, m = me + p->m_ineq;
     *iters = 0;
-    if (p->m_ineq > 0 || me == 0)
-        return TLBF_EINVAL; /* not this structure (or nothing to do: the trivial check) */
+    if (m == 0)
+        return TLBF_EINVAL; /* nothing to do: the trivial check */
+    for (int k = 0; k < m; ++k)
+        d->rhs[k] = k < me ? p->beq[k] : p->b[k - me];
+    /* rounding in F grows with the row length */
+    const double rtol = fmax(1e-13, 10.0 * p->n * DBL_EPSILON);
     start_multipliers(d, p, hd, x0);
     double theta = evaluate(d, p, hd, d->nu, d->x, d->F);
     for (int it = 0; it < maxit; ++it) {
-        if (residual(p, d->x, d->F) <= 1e-13) {
+        if (residual(p, d->x, d->nu, d->F, d->rhs) <= rtol) {
             fill_solution(d, p, hd, s);
             return 0;
         }
         ++*iters;
-        memcpy(d->dnu, d->F, sizeof(double) * (size_t)me);
-        if (newton_solve(d, p, hd, d->x, d->dnu))
+        int nr = newton_rows(d, p, d->nu, d->F);
+        for (int a = 0; a < nr; ++a)
+            d->dnu[a] = d->F[d->R[a]];
+        if (newton_solve(d, p, hd, d->x, nr, d->dnu))
             return TLBF_ENUMERIC;
         double slope = 0.0;
-        for (int k = 0; k < me; ++k)
-            slope += d->F[k] * d->dnu[k];
+        for (int a = 0; a < nr; ++a)
+            slope += d->F[d->R[a]] * d->dnu[a];
         /* Armijo backtracking on the concave theta (ascent) */
         double t = 1.0, theta_t = -INFINITY;
         int accepted = 0;
         for (int ls = 0; ls < 40 && !accepted; ++ls, t *= 0.5) {
-            for (int k = 0; k < me; ++k)
-                d->nt[k] = d->nu[k] + t * d->dnu[k];
+            trial(d, p, nr, t);
             theta_t = evaluate(d, p, hd, d->nt, d->xt, d->Ft);
             accepted = theta_t >= theta + 1e-4 * t * slope ||
-                       residual(p, d->xt, d->Ft) <= 1e-13;
+                       residual(p, d->xt, d->nt, d->Ft, d->rhs) <= rtol;
         }
         if (!accepted)
             return TLBF_ENUMERIC; /* no ascent to rounding: stalled */
-        memcpy(d->nu, d->nt, sizeof(double) * (size_t)me);
+        memcpy(d->nu, d->nt, sizeof(double) * (size_t)m);
         memcpy(d->x, d->xt, sizeof(double) * (size_t)p->n);
-        memcpy(d->F, d->Ft, sizeof(double) * (size_t)me);
+        memcpy(d->F, d->Ft, sizeof(double) * (size_t)m);
         theta = theta_t;
     }
     return TLBF_EMAXITER;

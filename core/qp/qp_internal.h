@@ -192,22 +192,24 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
  * the full problem, 0 for the dropped ones. */
 void qp_eqred_scatter(const qp_eqred *r, tlbf_qp_solution *s);
 
-/* ---------------------------------------------- box + equalities, diagonal H
+/* ---------------------------------------------- box + rows, diagonal H
  * The exact dual Newton method of qp_boxdual.c, for H = NULL or diagonal (hd:
- * its diagonal, NULL = identity), no rows of A, m_eq >= 1. Sized once. */
+ * its diagonal, NULL = identity), box bounds, equalities and rows of A (few:
+ * its systems are (m_eq + active rows)^2). Sized once. */
 typedef struct qp_boxdual {
-    int n, me;
-    double *nu, *nt, *dnu, *F, *Ft;  /* me */
-    double *M;                       /* me x me */
-    double *g, *x, *xt;              /* n */
+    int n, me, mi;
+    double *nu, *nt, *dnu, *F, *Ft, *rhs; /* me + mi: multipliers (nu, mu), ... */
+    double *M;                            /* (me + mi)^2 */
+    int *R;                               /* me + mi: rows in the Newton system */
+    double *g, *x, *xt;                   /* n */
 } qp_boxdual;
 
-int qp_boxdual_alloc(qp_boxdual *d, int n, int me, tlbf_error *err);
+int qp_boxdual_alloc(qp_boxdual *d, int n, int me, int mi, tlbf_error *err);
 void qp_boxdual_free(qp_boxdual *d);
 
 /* Solve from the multipliers suggested by x0. Returns 0 with s->x, the
- * multipliers and s->working_set filled; TLBF_EINVAL when p is not of this
- * structure, TLBF_EMAXITER / TLBF_ENUMERIC when Newton stalls (s untouched). */
+ * multipliers and s->working_set filled; TLBF_EINVAL when there are no rows,
+ * TLBF_EMAXITER / TLBF_ENUMERIC when Newton stalls (s untouched). */
 int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
                      const double *x0, int maxit, tlbf_qp_solution *s, int *iters);
 
@@ -250,6 +252,83 @@ qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err);
 void qp_ipopt_free(qp_ipopt *q);
 int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                    tlbf_error *err);
+
+/* ---------------------------------------------- sphere method internals
+ * Shared by qp_sphere.c (the method) and qp_sphere_geom.c (its geometry). */
+struct qp_sphere {
+    int n, mi, me, mf;       /* capacities; mf = facets incl. slabs */
+    double *Q;               /* n x me: pivoted-QR Q of Aeq^T; first re columns span range */
+    double *Rq;              /* me x me */
+    double *tau;             /* me */
+    int *jpvt;               /* me */
+    double *nrm;             /* mf: ||P g_i|| */
+    double *slab;            /* me: slab half-widths eps ||Aeq_k|| (literal) */
+    int *on;                 /* mf: facet in use */
+    int *fl, nfl;            /* compact list of the facets in use */
+    double *fhv;             /* mf: h_i (slabs included) */
+    double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
+    double *dist, *rate;     /* mf */
+    int *T;                  /* mf touching set */
+    double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln, *c0; /* n */
+    double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
+    int re_qr;               /* rank of Aeq from the pivoted QR */
+    int nt_all;              /* facets touching at the last touching() (uncapped) */
+    int unbounded;           /* the last envelope_max found delta unbounded above */
+    double t_tol;            /* their distance bound */
+    /* Phase-I with more touching facets than tmax: the unit-rate direction as
+     * an EQP (rates fixed on every touching facet, y in null(Aeq)) */
+    double *lb1, *ub1, *b1, *zero_eq;
+    int *W1;
+    tlbf_qp_solution s1;
+    int tmax;                /* touching facets kept in LSCPD systems */
+    double *lwork;
+    int lwork_n;
+    int *W;                  /* m_all */
+    /* Phase-I steepest ascent: Wolfe's min-norm point of the touching normals,
+     * a QP over the simplex solved by the reference solver (qp_active_set.c) */
+    qp_gi *gmn;
+    tlbf_qp_options omn;
+    qp_boxdual bd;           /* the polish for H diagonal, bounds and equalities only */
+    qp_gi *gfb;              /* the reference solver, when Phase-I finds no interior */
+    tlbf_qp_solution smn;
+    double *Hmn, *Lmn, *onesmn, *zerosmn;
+};
+
+typedef struct sph_ctx {
+    const tlbf_qp_problem *p;
+    qp_sphere *s;
+    int n, mall, mf, re, literal;
+    int pexp;                /* 1: P = I - Q1 Q1^T (Q1 = s->Q's first re columns),
+                                never formed (O(n re) per use); else P = I */
+    const double *hd;        /* diagonal of H when H is diagonal (else NULL) */
+    double feas_tol;
+} sph_ctx;
+
+double sph_f_dot(const sph_ctx *c, int i, const double *v);
+double sph_f_h(const sph_ctx *c, int i);
+void sph_f_axpy(const sph_ctx *c, int i, double a, double *y);
+void sph_project(const sph_ctx *c, double *v);
+double sph_dot(const double *a, const double *b, int n);
+double sph_nrm2(const double *a, int n);
+void sph_axpy(double *x, double a, const double *y, int n);
+int sph_bound_var(const sph_ctx *c, int i, double *sg);
+const double *sph_stored_normal(const sph_ctx *c, int i);
+void sph_normal_axpy(const sph_ctx *c, int i, double a, double *out);
+void sph_unit_normal(const sph_ctx *c, int i, double *out);
+double sph_ndot(const sph_ctx *c, int i, int j);
+void sph_hmul(const sph_ctx *c, const double *x, double *y);
+void sph_grad(const sph_ctx *c, const double *x, double *gz);
+double sph_yhy(const sph_ctx *c, const double *y);
+double sph_fdot_fast(const sph_ctx *c, int i, const double *v);
+double sph_distances(const sph_ctx *c, const double *x);
+int sph_touching(const sph_ctx *c, double delta, double scale);
+void sph_rates(const sph_ctx *c, const double *y);
+double sph_step_to_boundary(const sph_ctx *c);
+double sph_envelope_max(const sph_ctx *c, double amax, double *delta_out);
+int sph_gram_solve(qp_sphere *s, int k, double *rhs);
+int sph_build_gram(const sph_ctx *c, int nt, const double *gz, int with_grad);
+void sph_combine(const sph_ctx *c, int nt, const double *coef, const double *gz, int with_grad,
+                 double *y);
 
 /* ---------------------------------------------- helpers (qp_problem.c) */
 

@@ -51,44 +51,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-struct qp_sphere {
-    int n, mi, me, mf;       /* capacities; mf = facets incl. slabs */
-    double *Q;               /* n x me: pivoted-QR Q of Aeq^T; first re columns span range */
-    double *Rq;              /* me x me */
-    double *tau;             /* me */
-    int *jpvt;               /* me */
-    double *nrm;             /* mf: ||P g_i|| */
-    double *slab;            /* me: slab half-widths eps ||Aeq_k|| (literal) */
-    int *on;                 /* mf: facet in use */
-    int *fl, nfl;            /* compact list of the facets in use */
-    double *fhv;             /* mf: h_i (slabs included) */
-    double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
-    double *dist, *rate;     /* mf */
-    int *T;                  /* mf touching set */
-    double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln, *c0; /* n */
-    double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
-    int re_qr;               /* rank of Aeq from the pivoted QR */
-    int nt_all;              /* facets touching at the last touching() (uncapped) */
-    int unbounded;           /* the last envelope_max found delta unbounded above */
-    double t_tol;            /* their distance bound */
-    /* Phase-I with more touching facets than tmax: the unit-rate direction as
-     * an EQP (rates fixed on every touching facet, y in null(Aeq)) */
-    double *lb1, *ub1, *b1, *zero_eq;
-    int *W1;
-    tlbf_qp_solution s1;
-    int tmax;                /* touching facets kept in LSCPD systems */
-    double *lwork;
-    int lwork_n;
-    int *W;                  /* m_all */
-    /* Phase-I steepest ascent: Wolfe's min-norm point of the touching normals,
-     * a QP over the simplex solved by the reference solver (qp_active_set.c) */
-    qp_gi *gmn;
-    tlbf_qp_options omn;
-    qp_boxdual bd;           /* the polish for H diagonal, bounds and equalities only */
-    qp_gi *gfb;              /* the reference solver, when Phase-I finds no interior */
-    tlbf_qp_solution smn;
-    double *Hmn, *Lmn, *onesmn, *zerosmn;
-};
 
 qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
 {
@@ -135,7 +97,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->zero_eq = qp_take(&a, (size_t)me + 1, sizeof(double));
     const int s1_failed = tlbf_qp_solution_alloc(&s->s1, n, mi, me, err) != 0;
     s->gmn = qp_gi_alloc(s->tmax, 0, 1, err);
-    const int bd_failed = qp_boxdual_alloc(&s->bd, n, me, err) != 0;
+    const int bd_failed = qp_boxdual_alloc(&s->bd, n, me, mi, err) != 0;
     s->gfb = qp_gi_alloc(n, mi, me, err);
     tlbf_qp_options_default(&s->omn);
     const int bad = s->gmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
@@ -202,494 +164,6 @@ void qp_sphere_free(qp_sphere *s)
     free(s);
 }
 
-/* ------------------------------------------------------------ context */
-
-typedef struct ctx {
-    const tlbf_qp_problem *p;
-    qp_sphere *s;
-    int n, mall, mf, re, literal;
-    int pexp;                /* 1: P = I - Q1 Q1^T (Q1 = s->Q's first re columns),
-                                never formed (O(n re) per use); else P = I */
-    const double *hd;        /* diagonal of H when H is diagonal (else NULL) */
-    double feas_tol;
-} ctx;
-
-/* facet i: g_i^T v (slabs: i >= mall; k-th slab pair) */
-static double f_dot(const ctx *c, int i, const double *v)
-{
-    if (i < c->mall)
-        return qp_con_dot(c->p, i, v);
-    const tlbf_qp_problem *p = c->p;
-    int k = i - c->mall, sign = 1;
-    if (k >= p->m_eq) {
-        k -= p->m_eq;
-        sign = -1;
-    }
-    double s = 0.0;
-    for (int j = 0; j < p->n; ++j)
-        s += p->Aeq[k + (size_t)j * p->ldaeq] * v[j];
-    return sign * s;
-}
-
-static double f_h(const ctx *c, int i)
-{
-    if (i < c->mall)
-        return qp_con_h(c->p, i);
-    int k = i - c->mall;
-    const tlbf_qp_problem *p = c->p;
-    if (k < p->m_eq)
-        return p->beq[k] - c->s->slab[k];
-    k -= p->m_eq;
-    return -(p->beq[k] + c->s->slab[k]);
-}
-
-static void f_axpy(const ctx *c, int i, double a, double *y)
-{
-    if (i < c->mall) {
-        qp_con_axpy(c->p, i, a, y);
-        return;
-    }
-    const tlbf_qp_problem *p = c->p;
-    int k = i - c->mall;
-    if (k >= p->m_eq) {
-        k -= p->m_eq;
-        a = -a;
-    }
-    for (int j = 0; j < p->n; ++j)
-        y[j] += a * p->Aeq[k + (size_t)j * p->ldaeq];
-}
-
-/* v <- P v (exact variant: remove the range(Aeq^T) part) */
-static void project(const ctx *c, double *v)
-{
-    if (c->literal || c->re == 0)
-        return;
-    const int n = c->n;
-    for (int k = 0; k < c->re; ++k) {
-        const double *q = c->s->Q + (size_t)k * n;
-        double t = 0.0;
-        for (int j = 0; j < n; ++j)
-            t += q[j] * v[j];
-        for (int j = 0; j < n; ++j)
-            v[j] -= t * q[j];
-    }
-}
-
-static double dot(const double *a, const double *b, int n)
-{
-    double s = 0.0;
-    for (int i = 0; i < n; ++i)
-        s += a[i] * b[i];
-    return s;
-}
-
-static double nrm2(const double *a, int n) { return sqrt(dot(a, a, n)); }
-
-/* x += alpha y */
-static void axpy(double *x, double a, const double *y, int n)
-{
-    for (int j = 0; j < n; ++j)
-        x[j] += a * y[j];
-}
-
-/* bound facets: variable index and sign of g (lower +1, upper -1); -1 otherwise */
-static inline int bound_var(const ctx *c, int i, double *sg)
-{
-    int mi = c->p->m_ineq;
-    if (i < mi || i >= c->mall)
-        return -1;
-    i -= mi;
-    if (i < c->n) {
-        *sg = 1.0;
-        return i;
-    }
-    *sg = -1.0;
-    return i - c->n;
-}
-
-/* stored unit normal of a row of A or a slab */
-static inline const double *stored_normal(const ctx *c, int i)
-{
-    int k = i < c->p->m_ineq ? i : c->p->m_ineq + (i - c->mall);
-    return c->s->Ng + (size_t)k * c->n;
-}
-
-/* out += a n_i (n_i the in-subspace unit normal of facet i) */
-static void normal_axpy(const ctx *c, int i, double a, double *out)
-{
-    double sg;
-    int j = bound_var(c, i, &sg);
-    if (j >= 0) {
-        a *= sg / c->s->nrm[i];
-        if (c->pexp) {
-            /* P e_j = e_j - Q1 (row j of Q1)^T */
-            const double *Q = c->s->Q;
-            const int n = c->n;
-            out[j] += a;
-            for (int k = 0; k < c->re; ++k)
-                axpy(out, -a * Q[j + (size_t)k * n], Q + (size_t)k * n, n);
-        }
-        else
-            out[j] += a;
-        return;
-    }
-    axpy(out, a, stored_normal(c, i), c->n);
-}
-
-static void unit_normal(const ctx *c, int i, double *out)
-{
-    memset(out, 0, sizeof(double) * (size_t)c->n);
-    normal_axpy(c, i, 1.0, out);
-}
-
-/* n_i^T n_j */
-static double ndot(const ctx *c, int i, int j)
-{
-    double si, sj;
-    int a = bound_var(c, i, &si), b = bound_var(c, j, &sj);
-    if (a >= 0 && b >= 0) {
-        double pab = a == b;
-        if (c->pexp)
-            for (int k = 0; k < c->re; ++k)
-                pab -= c->s->Q[a + (size_t)k * c->n] * c->s->Q[b + (size_t)k * c->n];
-        return si * sj * pab / (c->s->nrm[i] * c->s->nrm[j]);
-    }
-    if (a < 0)
-        return f_dot(c, j, stored_normal(c, i)) / c->s->nrm[j];
-    return f_dot(c, i, stored_normal(c, j)) / c->s->nrm[i];
-}
-
-/* y = H x, O(n) for a diagonal H */
-static void hmul(const ctx *c, const double *x, double *y)
-{
-    if (!c->hd) {
-        qp_hmul(c->p, x, y);
-        return;
-    }
-    for (int j = 0; j < c->n; ++j)
-        y[j] = c->hd[j] * x[j];
-}
-
-/* gz = P (H x + f) */
-static void grad(const ctx *c, const double *x, double *gz)
-{
-    hmul(c, x, gz);
-    if (c->p->f)
-        for (int j = 0; j < c->n; ++j)
-            gz[j] += c->p->f[j];
-    project(c, gz);
-}
-
-static double yhy(const ctx *c, const double *y)
-{
-    if (!c->p->H)
-        return dot(y, y, c->n);
-    hmul(c, y, c->s->hv);
-    return dot(y, c->s->hv, c->n);
-}
-
-/* g_i^T v for a facet in use, specialised for bounds (the hot loop) */
-static inline double fdot_fast(const ctx *c, int i, const double *v)
-{
-    int mi = c->p->m_ineq;
-    if (i >= mi && i < c->mall) {
-        int j = i - mi;
-        return j < c->n ? v[j] : -v[j - c->n];
-    }
-    return f_dot(c, i, v);
-}
-
-/* distances of x to every facet in use; returns delta (min distance) */
-static double distances(const ctx *c, const double *x)
-{
-    qp_sphere *s = c->s;
-    double delta = INFINITY;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        double d = (fdot_fast(c, i, x) - s->fhv[i]) / s->nrm[i];
-        s->dist[i] = d;
-        if (d < delta)
-            delta = d;
-    }
-    return delta;
-}
-
-/* touching set T(x) (relative tolerance), at most tmax facets; s->nt_all
- * counts them all and s->t_tol is the tolerance used */
-static int touching(const ctx *c, double delta, double scale)
-{
-    qp_sphere *s = c->s;
-    double tol = 1e-9 * fmax(scale, fabs(delta)) + 1e-14;
-    int nt = 0, all = 0;
-    /* rows and slabs first: when the set is capped, the few structural facets
-     * (where an infeasibility certificate lives) are kept before the bounds */
-    for (int pass = 0; pass < 2; ++pass)
-        for (int t = 0; t < s->nfl; ++t) {
-            int i = s->fl[t];
-            double sg;
-            if ((bound_var(c, i, &sg) >= 0) != pass || !(s->dist[i] <= delta + tol))
-                continue;
-            if (nt < s->tmax)
-                s->T[nt++] = i;
-            ++all;
-        }
-    s->nt_all = all;
-    s->t_tol = delta + tol;
-    return nt;
-}
-
-/* rates of change of every facet distance along y */
-static void rates(const ctx *c, const double *y)
-{
-    qp_sphere *s = c->s;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        s->rate[i] = fdot_fast(c, i, y) / s->nrm[i];
-    }
-}
-
-/* (68): distance to the boundary along y (rates() done); INFINITY if none */
-static double step_to_boundary(const ctx *c)
-{
-    qp_sphere *s = c->s;
-    double sig = INFINITY;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        if (s->rate[i] >= 0.0)
-            continue;
-        double a = fmax(0.0, s->dist[i]) / -s->rate[i];
-        if (a < sig)
-            sig = a;
-    }
-    return sig;
-}
-
-/* max over alpha in [0, amax] of delta(x + alpha y) = min_i dist_i + alpha rate_i
- * (dist, rate filled) by walking the breakpoints of the concave envelope;
- * among the maximizers the largest alpha. Returns alpha*, and the new delta.
- * O(facets) per breakpoint: used when no facet decreases along y. */
-static double envelope_walk(const ctx *c, double amax, double *delta_out)
-{
-    qp_sphere *s = c->s;
-    const int *fl = s->fl, nfl = s->nfl;
-    const double *dist = s->dist, *rate = s->rate;
-    double a = 0.0;
-    s->unbounded = 0;
-    for (int guard = 0; guard < nfl + 2; ++guard) {
-        /* value and right slope of the envelope at a */
-        double v = INFINITY;
-        for (int t = 0; t < nfl; ++t) {
-            double val = dist[fl[t]] + a * rate[fl[t]];
-            if (val < v)
-                v = val;
-        }
-        double tol = 1e-12 * fmax(1.0, fabs(v));
-        double slope = INFINITY;
-        for (int t = 0; t < nfl; ++t) {
-            int i = fl[t];
-            if (dist[i] + a * rate[i] <= v + tol && rate[i] < slope)
-                slope = rate[i];
-        }
-        if (slope < -1e-15) {
-            *delta_out = v;
-            return a;
-        }
-        /* next crossing of a lower-slope facet */
-        double b = INFINITY;
-        for (int t = 0; t < nfl; ++t) {
-            int i = fl[t];
-            if (rate[i] >= slope - 1e-15)
-                continue;
-            double tt = a + (dist[i] + a * rate[i] - v) / (slope - rate[i]);
-            if (tt > a && tt < b)
-                b = tt;
-        }
-        if (!(b < amax)) {
-            double aa = isfinite(amax) ? amax : a;
-            c->s->unbounded = !isfinite(amax) && slope > 0;
-            if (c->s->unbounded) /* delta grows without end: go to delta = |v| + 1 > 0 */
-                aa = a + (fabs(v) + 1.0) / slope;
-            double vv = INFINITY;
-            for (int t = 0; t < nfl; ++t)
-                vv = fmin(vv, dist[fl[t]] + aa * rate[fl[t]]);
-            *delta_out = vv;
-            return aa;
-        }
-        a = b;
-    }
-    *delta_out = NAN;
-    return a;
-}
-
-/* the lower envelopes of the decreasing facets (D, rate < -1e-15) and of the
- * others (U) at a: their values and the facets attaining them */
-static void envelopes(const ctx *c, double a, double *D, int *p, double *U, int *q)
-{
-    const qp_sphere *s = c->s;
-    *D = *U = INFINITY;
-    *p = *q = -1;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        double v = s->dist[i] + a * s->rate[i];
-        if (s->rate[i] < -1e-15) {
-            if (v < *D) {
-                *D = v;
-                *p = i;
-            }
-        } else if (v < *U || (v == *U && *q >= 0 && s->rate[i] < s->rate[*q])) {
-            *U = v;
-            *q = i;
-        }
-    }
-}
-
-/* max over alpha in [0, amax] of delta(x + alpha y) (dist, rate filled).
- * delta = min(D, U) with D strictly decreasing and U nondecreasing, so the
- * maximizer is where D = U: found by crossing the active lines of D and U,
- * safeguarded by a bisection bracket, O(facets) per step and few steps (the
- * breakpoint walk costs O(facets) per breakpoint, O(facets^2) per search).
- * Returns alpha*, and the new delta. */
-static double envelope_max(const ctx *c, double amax, double *delta_out)
-{
-    qp_sphere *s = c->s;
-    double D, U;
-    int p, q;
-    s->unbounded = 0;
-    envelopes(c, 0.0, &D, &p, &U, &q);
-    if (p < 0) /* nothing decreases: the walk handles flat and unbounded cases */
-        return envelope_walk(c, amax, delta_out);
-    /* a decreasing facet active at 0 (to the walk's tie tolerance): the max */
-    if (q < 0 || D <= U + 1e-12 * fmax(1.0, fabs(U))) {
-        *delta_out = fmin(D, U);
-        return 0.0;
-    }
-    double lo = 0.0, hi = amax;
-    if (isfinite(amax)) {
-        envelopes(c, amax, &D, &p, &U, &q);
-        if (D > U) {
-            *delta_out = U;
-            return amax;
-        }
-        envelopes(c, 0.0, &D, &p, &U, &q);
-    }
-    int plo = p, qlo = q;
-    for (int it = 0; it < 200; ++it) {
-        /* the crossing of the active lines at lo */
-        const double *dist = s->dist, *rate = s->rate;
-        double a = (dist[qlo] - dist[plo]) / (rate[plo] - rate[qlo]);
-        if (!(a > lo && a < hi))
-            a = isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * lo + 1.0;
-        envelopes(c, a, &D, &p, &U, &q);
-        if (fabs(D - U) <= 1e-13 * fmax(1.0, fabs(U))) { /* on the crossing */
-            *delta_out = fmin(D, U);
-            return a;
-        }
-        if (D > U) {
-            lo = a;
-            plo = p;
-            qlo = q;
-            continue;
-        }
-        hi = a;
-        /* the same two lines active at both ends: their crossing is exact */
-        double x = (dist[qlo] - dist[plo]) / (rate[plo] - rate[qlo]);
-        if ((p == plo && q == qlo) || hi - lo <= 1e-15 * fmax(1.0, hi)) {
-            double ax = x >= lo && x <= hi ? x : 0.5 * (lo + hi);
-            envelopes(c, ax, &D, &p, &U, &q);
-            *delta_out = fmin(D, U);
-            return ax;
-        }
-    }
-    envelopes(c, lo, &D, &p, &U, &q);
-    *delta_out = fmin(D, U);
-    return lo;
-}
-
-/* Solve the Gram system G c = rhs (k x k, symmetric PSD): Cholesky when G is
- * safely definite, else the pseudo-inverse through the eigen-decomposition */
-static int gram_solve(qp_sphere *s, int k, double *rhs)
-{
-    memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, s->Gv, k) == 0) {
-        double dmin = INFINITY, dmax = 0.0;
-        for (int a = 0; a < k; ++a) {
-            double dv = fabs(s->Gv[a + (size_t)a * k]);
-            dmin = fmin(dmin, dv);
-            dmax = fmax(dmax, dv);
-        }
-        /* well-conditioned pivots (the common case, and k^3/3 flops instead of
-         * an eigen-decomposition's ~9 k^3) */
-        if (dmin > 1e-5 * dmax) {
-            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', k, 1, s->Gv, k, rhs, k);
-            return 0;
-        }
-    }
-    memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', k, s->Gv, k, s->Gev, s->lwork,
-                           s->lwork_n) != 0)
-        return -1;
-    double emax = fabs(s->Gev[k - 1]);
-    for (int a = 0; a < k; ++a) {
-        double t = 0.0;
-        for (int i = 0; i < k; ++i)
-            t += s->Gv[i + (size_t)a * k] * rhs[i];
-        s->cw[a] = s->Gev[a] > 1e-11 * emax ? t / s->Gev[a] : 0.0;
-    }
-    for (int i = 0; i < k; ++i) {
-        double t = 0.0;
-        for (int a = 0; a < k; ++a)
-            t += s->Gv[i + (size_t)a * k] * s->cw[a];
-        rhs[i] = t;
-    }
-    return 0;
-}
-
-/* Gram of the touching normals (and optionally -gz as the last row/col),
- * into s->G (k x k) with k = nt (+1). gz lies in range(P). */
-static int build_gram(const ctx *c, int nt, const double *gz, int with_grad)
-{
-    qp_sphere *s = c->s;
-    int k = nt + (with_grad ? 1 : 0);
-    for (int a = 0; a < nt; ++a) {
-        int i = s->T[a];
-        for (int b = a; b < nt; ++b) {
-            double v = a == b ? 1.0 : ndot(c, i, s->T[b]);
-            s->G[a + (size_t)b * k] = s->G[b + (size_t)a * k] = v;
-        }
-        if (with_grad) {
-            double v = -fdot_fast(c, i, gz) / s->nrm[i];
-            s->G[a + (size_t)nt * k] = s->G[nt + (size_t)a * k] = v;
-        }
-    }
-    if (with_grad)
-        s->G[nt + (size_t)nt * k] = dot(gz, gz, c->n);
-    return k;
-}
-
-/* y = sum_a coef[a] n_{T[a]} (+ coef[nt] (-gz)): the bound normals are added
- * as e_j and projected once at the end (P is idempotent and the stored normals
- * and gz lie in range(P)), O(n (rows + re)) instead of O(n re) per bound */
-static void combine(const ctx *c, int nt, const double *coef, const double *gz, int with_grad,
-                    double *y)
-{
-    memset(y, 0, sizeof(double) * (size_t)c->n);
-    int bounds = 0;
-    for (int a = 0; a < nt; ++a) {
-        int i = c->s->T[a];
-        double sg;
-        int j = bound_var(c, i, &sg);
-        if (j >= 0) {
-            y[j] += coef[a] * sg / c->s->nrm[i];
-            bounds = 1;
-        } else
-            normal_axpy(c, i, coef[a], y);
-    }
-    if (bounds && c->pexp)
-        project(c, y);
-    if (with_grad)
-        axpy(y, -coef[nt], gz, c->n);
-}
-
 /* ------------------------------------------------------------ Phase-I */
 
 /* The steepest-ascent direction of delta at x: the min-norm point y of the
@@ -698,10 +172,10 @@ static void combine(const ctx *c, int nt, const double *coef, const double *gz, 
  * Returns ||y|| (y unnormalized); ||y|| = 0 certifies that delta is at its
  * maximum (sum c_i n_i = 0 with c >= 0: no direction raises every touching
  * facet); negative on failure. */
-static double minnorm_direction(const ctx *c, int nt, double *y)
+static double minnorm_direction(const sph_ctx *c, int nt, double *y)
 {
     qp_sphere *s = c->s;
-    int k = build_gram(c, nt, NULL, 0);
+    int k = sph_build_gram(c, nt, NULL, 0);
     double dmax = 0.0;
     for (int a = 0; a < k; ++a)
         dmax = fmax(dmax, s->G[a + (size_t)a * k]);
@@ -720,8 +194,8 @@ static double minnorm_direction(const ctx *c, int nt, double *y)
     qp_gi_solve(s->gmn, s->Lmn, &s->omn, &mp, sm, NULL);
     if (sm->status != TLBF_QP_OPTIMAL)
         return -1.0;
-    combine(c, nt, sm->x, NULL, 0, y);
-    return nrm2(y, c->n);
+    sph_combine(c, nt, sm->x, NULL, 0, y);
+    return sph_nrm2(y, c->n);
 }
 
 /* The unit-rate direction over ALL touching facets (exact variant), when they
@@ -729,7 +203,7 @@ static double minnorm_direction(const ctx *c, int nt, double *y)
  * touching facet, an EQP whose bound rows just fix coordinates of y: O(n (m_eq
  * + rows)^2) whatever the number of touching bounds. y is normalized; returns
  * 1 when it raises every touching facet. */
-static int unit_rate_all(const ctx *c, qp_eqp *e, double *y)
+static int unit_rate_all(const sph_ctx *c, qp_eqp *e, double *y)
 {
     qp_sphere *s = c->s;
     const tlbf_qp_problem *p = c->p;
@@ -758,12 +232,12 @@ static int unit_rate_all(const ctx *c, qp_eqp *e, double *y)
     e->hd = NULL;
     int rc = qp_eqp_solve(e, &q, s->W1, y, &s->s1);
     e->hd = hd;
-    double yn = nrm2(y, n);
+    double yn = sph_nrm2(y, n);
     if (rc || !(yn > 1e-300))
         return 0;
     for (int j = 0; j < n; ++j)
         y[j] /= yn;
-    rates(c, y);
+    sph_rates(c, y);
     for (int t = 0; t < s->nfl; ++t)
         if (s->dist[s->fl[t]] <= s->t_tol && s->rate[s->fl[t]] <= 1e-12)
             return 0;
@@ -772,15 +246,15 @@ static int unit_rate_all(const ctx *c, qp_eqp *e, double *y)
 
 /* returns the final delta (x updated); *certified = 1 when delta stopped at
  * its maximum (so delta < 0 proves infeasibility) */
-static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int maxit,
+static double phase_one(const sph_ctx *c, qp_eqp *e, double *x, double scale, int maxit,
                         int *certified)
 {
     qp_sphere *s = c->s;
-    double delta = distances(c, x);
+    double delta = sph_distances(c, x);
     int force_minnorm = 0;
     *certified = 0;
     for (int it = 0; it < maxit; ++it) {
-        int nt = touching(c, delta, scale);
+        int nt = sph_touching(c, delta, scale);
         if (nt == 0)
             break;
         /* first the LSCPD-like direction raising every touching facet at unit
@@ -790,16 +264,16 @@ static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int ma
         const int capped = s->nt_all > nt;
         if (capped && !c->literal && !force_minnorm)
             ascent = unit_rate_all(c, e, s->y);
-        int k = build_gram(c, nt, NULL, 0);
+        int k = sph_build_gram(c, nt, NULL, 0);
         for (int a = 0; a < k; ++a)
             s->rhs1[a] = 1.0;
-        if (!ascent && !force_minnorm && gram_solve(s, k, s->rhs1) == 0) {
-            combine(c, nt, s->rhs1, NULL, 0, s->y);
-            double yn = nrm2(s->y, c->n);
+        if (!ascent && !force_minnorm && sph_gram_solve(s, k, s->rhs1) == 0) {
+            sph_combine(c, nt, s->rhs1, NULL, 0, s->y);
+            double yn = sph_nrm2(s->y, c->n);
             if (yn > 1e-300) {
                 for (int j = 0; j < c->n; ++j)
                     s->y[j] /= yn;
-                rates(c, s->y);
+                sph_rates(c, s->y);
                 ascent = 1;
                 for (int a = 0; a < nt; ++a)
                     if (s->rate[s->T[a]] <= 1e-12)
@@ -818,7 +292,7 @@ static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int ma
             }
             for (int j = 0; j < c->n; ++j)
                 s->y[j] /= yn;
-            rates(c, s->y);
+            sph_rates(c, s->y);
             for (int a = 0; a < nt; ++a)
                 if (s->rate[s->T[a]] <= 0) {
                     /* ascent only below rounding: at the maximum */
@@ -827,7 +301,7 @@ static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int ma
                 }
         }
         double dnew;
-        double a = envelope_max(c, INFINITY, &dnew);
+        double a = sph_envelope_max(c, INFINITY, &dnew);
         if (!(a > 0) || !isfinite(dnew) || !isfinite(a)) {
             /* no progress along an ascent direction: delta is maximal to rounding
              * (only if the direction was computed on every touching facet); a
@@ -841,9 +315,9 @@ static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int ma
             break;
         }
         force_minnorm = 0;
-        axpy(x, a, s->y, c->n);
+        sph_axpy(x, a, s->y, c->n);
         double old = delta;
-        delta = distances(c, x);
+        delta = sph_distances(c, x);
         /* interior and no longer growing fast (or growing without end: an
          * unbounded polytope): good enough to start */
         if (delta > 0 && ((old > 0 && delta < 1.5 * old) || s->unbounded))
@@ -855,7 +329,7 @@ static double phase_one(const ctx *c, qp_eqp *e, double *x, double scale, int ma
 /* ------------------------------------------------------------ centering */
 
 /* the objective, O(n) for a diagonal H */
-static double zval(const ctx *c, const double *x)
+static double zval(const sph_ctx *c, const double *x)
 {
     if (!c->hd)
         return tlbf_qp_objective(c->p, x);
@@ -866,41 +340,41 @@ static double zval(const ctx *c, const double *x)
 }
 
 /* line search maximizing delta along unit y on [0, amax]; moves x */
-static int center_along(const ctx *c, double *x, const double *y, double amax)
+static int center_along(const sph_ctx *c, double *x, const double *y, double amax)
 {
     qp_sphere *s = c->s;
-    rates(c, y);
-    double sig = step_to_boundary(c);
+    sph_rates(c, y);
+    double sig = sph_step_to_boundary(c);
     if (sig < amax)
         amax = sig;
     if (!(amax > 0))
         return 0;
     double dnew;
-    double a = envelope_max(c, amax, &dnew);
+    double a = sph_envelope_max(c, amax, &dnew);
     if (!(a > 0) || !isfinite(a))
         return 0;
-    axpy(x, a, y, c->n);
+    sph_axpy(x, a, y, c->n);
     (void)s;
     return 1;
 }
 
-static void centering(const ctx *c, double *x, double scale, double zrise, int *cursor)
+static void centering(const sph_ctx *c, double *x, double scale, double zrise, int *cursor)
 {
     qp_sphere *s = c->s;
     const int n = c->n;
     /* LSFN: facet normals that leave every touching facet (64) and descend (65) */
     for (int round = 0; round < 3; ++round) {
-        double delta = distances(c, x);
-        int nt = touching(c, delta, scale);
-        grad(c, x, s->gz);
+        double delta = sph_distances(c, x);
+        int nt = sph_touching(c, delta, scale);
+        sph_grad(c, x, s->gz);
         int found = -1;
         for (int t = 0; t < s->nfl && found < 0; ++t) {
             int j = s->fl[(*cursor + t) % s->nfl];
-            if (-fdot_fast(c, j, s->gz) / s->nrm[j] <= 0) /* (65) */
+            if (-sph_fdot_fast(c, j, s->gz) / s->nrm[j] <= 0) /* (65) */
                 continue;
             int ok = 1;
             for (int a = 0; a < nt && ok; ++a)           /* (64) */
-                if (s->T[a] != j && ndot(c, s->T[a], j) <= 0)
+                if (s->T[a] != j && sph_ndot(c, s->T[a], j) <= 0)
                     ok = 0;
             if (ok)
                 found = t;
@@ -909,51 +383,51 @@ static void centering(const ctx *c, double *x, double scale, double zrise, int *
             break;
         int jf = s->fl[(*cursor + found) % s->nfl];
         *cursor = (*cursor + found + 1) % s->nfl;
-        unit_normal(c, jf, s->y);
-        double hy = yhy(c, s->y);
-        double adesc = -dot(s->gz, s->y, n) / hy; /* stop where (65) fails */
+        sph_unit_normal(c, jf, s->y);
+        double hy = sph_yhy(c, s->y);
+        double adesc = -sph_dot(s->gz, s->y, n) / hy; /* stop where (65) fails */
         if (!center_along(c, x, s->y, adesc))
             break;
     }
     /* LSCPD: directions (66) and (67) */
     double zprev = zval(c, x);
     for (int rep = 0; rep < 3; ++rep) {
-        double delta = distances(c, x);
-        int nt = touching(c, delta, scale);
-        grad(c, x, s->gz);
-        if (nrm2(s->gz, n) <= 1e-300)
+        double delta = sph_distances(c, x);
+        int nt = sph_touching(c, delta, scale);
+        sph_grad(c, x, s->gz);
+        if (sph_nrm2(s->gz, n) <= 1e-300)
             break;
-        int k = build_gram(c, nt, s->gz, 1);
+        int k = sph_build_gram(c, nt, s->gz, 1);
         for (int a = 0; a < k; ++a) {
             s->rhs1[a] = a < nt ? 1.0 : 0.0;
             s->rhs2[a] = a < nt ? 0.0 : 1.0;
         }
-        if (gram_solve(s, k, s->rhs1) || gram_solve(s, k, s->rhs2))
+        if (sph_gram_solve(s, k, s->rhs1) || sph_gram_solve(s, k, s->rhs2))
             break;
         /* y1: raise the touching facets on the (first-order) level set; accept
          * a rise of z up to zrise [ASM] */
         if (nt > 0) {
-            combine(c, nt, s->rhs1, s->gz, 1, s->y);
-            double yn = nrm2(s->y, n);
+            sph_combine(c, nt, s->rhs1, s->gz, 1, s->y);
+            double yn = sph_nrm2(s->y, n);
             if (yn > 1e-300) {
                 for (int j = 0; j < n; ++j)
                     s->y[j] /= yn;
-                double hy = yhy(c, s->y), g1 = dot(s->gz, s->y, n);
+                double hy = sph_yhy(c, s->y), g1 = sph_dot(s->gz, s->y, n);
                 /* z(x + a y) - z(x) = a g1 + a^2 hy / 2 <= zrise */
                 double amax = (-g1 + sqrt(g1 * g1 + 2.0 * hy * zrise)) / hy;
                 center_along(c, x, s->y, amax);
-                grad(c, x, s->gz);
+                sph_grad(c, x, s->gz);
             }
         }
         /* y2: descend while keeping the touching facets' distances */
-        combine(c, nt, s->rhs2, s->gz, 1, s->y);
-        double yn = nrm2(s->y, n);
+        sph_combine(c, nt, s->rhs2, s->gz, 1, s->y);
+        double yn = sph_nrm2(s->y, n);
         if (yn > 1e-300) {
             for (int j = 0; j < n; ++j)
                 s->y[j] /= yn;
-            double gy = dot(s->gz, s->y, n);
+            double gy = sph_dot(s->gz, s->y, n);
             if (gy < 0) {
-                double adesc = -gy / yhy(c, s->y);
+                double adesc = -gy / sph_yhy(c, s->y);
                 center_along(c, x, s->y, adesc);
             }
         }
@@ -967,7 +441,7 @@ static void centering(const ctx *c, double *x, double scale, double zrise, int *
 /* ------------------------------------------------------------ descent */
 
 /* try the ray from x0 along y (not normalized); keep it in best if better */
-static void try_ray(const ctx *c, const double *x0, double *y, const double *g0, int quad,
+static void try_ray(const sph_ctx *c, const double *x0, double *y, const double *g0, int quad,
                     double pb, int fresh, double *zbest)
 {
     qp_sphere *s = c->s;
@@ -975,22 +449,22 @@ static void try_ray(const ctx *c, const double *x0, double *y, const double *g0,
     /* a direction that cancels to rounding noise (e.g. the gradient normal to
      * the facet it is projected on) carries no information: skip it; others
      * are re-projected on null(Aeq) so rounding cannot leave the affine set */
-    if (!(nrm2(y, n) > 1e-9 * nrm2(g0, n)))
+    if (!(sph_nrm2(y, n) > 1e-9 * sph_nrm2(g0, n)))
         return;
-    project(c, y);
-    double yn = nrm2(y, n);
+    sph_project(c, y);
+    double yn = sph_nrm2(y, n);
     if (!(yn > 1e-300))
         return;
     for (int j = 0; j < n; ++j)
         y[j] /= yn;
-    double gy = dot(g0, y, n);
+    double gy = sph_dot(g0, y, n);
     if (!(gy < 0))
         return;
     if (!fresh) /* s->dist must be the distances of x0 */
-        distances(c, x0);
-    rates(c, y);
-    double sig = step_to_boundary(c), step;
-    double amin = -gy / yhy(c, y);
+        sph_distances(c, x0);
+    sph_rates(c, y);
+    double sig = sph_step_to_boundary(c), step;
+    double amin = -gy / sph_yhy(c, y);
     if (quad && amin < sig)
         step = amin;
     else
@@ -1010,7 +484,7 @@ static void try_ray(const ctx *c, const double *x0, double *y, const double *g0,
 
 /* one solve's settings and outputs */
 typedef struct run {
-    ctx c;
+    sph_ctx c;
     tlbf_qp_workspace *w;
     tlbf_qp_solution *sol;
     tlbf_error *err;
@@ -1043,7 +517,7 @@ static void least_norm(run *r, int re)
         s->cw[a] = v / s->Rq[a + (size_t)a * me];
     }
     for (int a = 0; a < re; ++a)
-        axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
+        sph_axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
 }
 
 /* the affine set: pivoted QR of Aeq^T, least-norm solution x_ln; the literal
@@ -1142,7 +616,7 @@ static int trivial_check(run *r, double *x)
     for (int i = 0; i < r->c.mf; ++i) {
         if (i < mall && !qp_con_exists(p, i))
             continue;
-        if (f_dot(&r->c, i, x) < f_h(&r->c, i))
+        if (sph_f_dot(&r->c, i, x) < sph_f_h(&r->c, i))
             return 0;
     }
     memcpy(sol->x, x, sizeof(double) * (size_t)n);
@@ -1157,7 +631,7 @@ static int trivial_check(run *r, double *x)
  * (a facet constant on the affine set and violated there). */
 static int facets(run *r)
 {
-    ctx *c = &r->c;
+    sph_ctx *c = &r->c;
     qp_sphere *s = c->s;
     const tlbf_qp_problem *p = c->p;
     const int n = c->n, mall = c->mall;
@@ -1168,9 +642,9 @@ static int facets(run *r)
         s->on[i] = i >= mall || qp_con_exists(p, i);
         if (!s->on[i])
             continue;
-        s->fhv[i] = f_h(c, i);
+        s->fhv[i] = sph_f_h(c, i);
         double sg, g, pg;
-        int j = bound_var(c, i, &sg);
+        int j = sph_bound_var(c, i, &sg);
         if (j >= 0) {
             g = 1.0;
             pg = 1.0;
@@ -1182,12 +656,12 @@ static int facets(run *r)
                 pg = sqrt(fmax(1.0 - q2, 0.0));
             }
         } else {
-            double *ng = (double *)stored_normal(c, i);
+            double *ng = (double *)sph_stored_normal(c, i);
             memset(ng, 0, sizeof(double) * (size_t)n);
-            f_axpy(c, i, 1.0, ng);
-            g = nrm2(ng, n);
-            project(c, ng);
-            pg = nrm2(ng, n);
+            sph_f_axpy(c, i, 1.0, ng);
+            g = sph_nrm2(ng, n);
+            sph_project(c, ng);
+            pg = sph_nrm2(ng, n);
             if (pg > 1e-8 * g)
                 for (int k = 0; k < n; ++k)
                     ng[k] /= pg;
@@ -1196,7 +670,7 @@ static int facets(run *r)
             /* constant on the affine set (to 1e-8): feasible or not, then unused
              * (the polish still holds it exactly) */
             s->on[i] = 0;
-            double miss = f_dot(c, i, s->xln) - s->fhv[i];
+            double miss = sph_f_dot(c, i, s->xln) - s->fhv[i];
             if (miss < -r->w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
                 char what[64];
                 qp_con_describe(p, i < mall ? i : 0, what, sizeof what);
@@ -1215,14 +689,21 @@ static int facets(run *r)
     return 0;
 }
 
+/* H identity or diagonal and few rows: the dual Newton method applies */
+static int boxdual_structure(const run *r)
+{
+    const tlbf_qp_problem *p = r->c.p;
+    return (!p->H || r->c.hd) && p->m_eq + p->m_ineq > 0 && p->m_ineq <= 64;
+}
+
 /* max violation of the facets in use (slabs included) at x, relative to
  * max(1, |h_i|) like qp_primal_violation */
-static double facet_violation(const ctx *c, const double *x)
+static double facet_violation(const sph_ctx *c, const double *x)
 {
     double v = 0.0;
     for (int t = 0; t < c->s->nfl; ++t) {
         int i = c->s->fl[t];
-        double h = c->s->fhv[i], sl = f_dot(c, i, x) - h;
+        double h = c->s->fhv[i], sl = sph_f_dot(c, i, x) - h;
         if (sl < 0)
             v = fmax(v, -sl / fmax(1.0, fabs(h)));
     }
@@ -1233,7 +714,7 @@ static double facet_violation(const ctx *c, const double *x)
  * without interior: polish directly). 1 when the solve is finished. */
 static int find_interior(run *r, double *x, int *interior)
 {
-    ctx *c = &r->c;
+    sph_ctx *c = &r->c;
     qp_sphere *s = c->s;
     const tlbf_qp_problem *p = c->p;
     const int n = c->n;
@@ -1242,10 +723,10 @@ static int find_interior(run *r, double *x, int *interior)
         memcpy(x, r->w->opt.x0, sizeof(double) * (size_t)n);
         /* move onto the affine set: x = x_ln + P x0 */
         if (!r->literal) {
-            project(c, x);
-            axpy(x, 1.0, s->xln, n);
+            sph_project(c, x);
+            sph_axpy(x, 1.0, s->xln, n);
         }
-        *interior = distances(c, x) > 0;
+        *interior = sph_distances(c, x) > 0;
         if (*interior)
             return 0;
     }
@@ -1262,13 +743,16 @@ static int find_interior(run *r, double *x, int *interior)
         int save_lit = c->literal, save_re = c->re;
         c->literal = 0;
         c->re = s->re_qr;
-        project(c, x);
-        axpy(x, 1.0, s->xln, n);
+        sph_project(c, x);
+        sph_axpy(x, 1.0, s->xln, n);
         c->literal = save_lit;
         c->re = save_re;
     }
     int certified = 0;
-    double d1 = phase_one(c, &r->w->eqp, x, r->scale, 4 * n + 20, &certified);
+    /* at most 300 climbs [ASM]: beyond that Phase-I zigzags, and the fallback below
+     * is cheaper */
+    double d1 = phase_one(c, &r->w->eqp, x, r->scale, 4 * n + 20 < 300 ? 4 * n + 20 : 300,
+                          &certified);
     if (d1 > 0) {
         *interior = 1;
         return 0;
@@ -1296,7 +780,22 @@ static int find_interior(run *r, double *x, int *interior)
             return finish(r, certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL, x,
                           certified ? TLBF_EINFEASIBLE : TLBF_ENUMERIC, why);
         /* exact variant: Phase-I zigzags on nearly flat polytopes; rather than
-         * fail, hand the problem to the reference solver (docs/qp.md) */
+         * fail, hand the problem to the exact dual Newton method (it needs no
+         * feasible start) when the structure allows, else to the reference
+         * solver (docs/qp.md) */
+        if (boxdual_structure(r)) {
+            int it = 0;
+            tlbf_qp_kkt kk;
+            if (qp_boxdual_solve(&s->bd, p, c->hd, x, 200, r->sol, &it) == 0) {
+                tlbf_qp_kkt_check(p, r->sol, &kk);
+                if (tlbf_qp_kkt_max(&kk) <= 1e-9) {
+                    r->sol->polish_iterations = it;
+                    r->sol->polished = 1;
+                    r->sol->status = TLBF_QP_OPTIMAL;
+                    return 1;
+                }
+            }
+        }
         qp_gi_solve(s->gfb, r->w->Lh, &r->w->opt, p, r->sol, r->err);
         r->sol->polish_iterations = r->sol->iterations;
         r->sol->iterations = 0;
@@ -1314,7 +813,7 @@ static int find_interior(run *r, double *x, int *interior)
 static void one_iteration(run *r, double *x, double *z, double *last_drop, int *cursor,
                           int *have_prev)
 {
-    ctx *c = &r->c;
+    sph_ctx *c = &r->c;
     qp_sphere *s = c->s;
     const int n = c->n, quad = r->quad;
     const double pb = r->pb, z0 = *z;
@@ -1324,9 +823,9 @@ static void one_iteration(run *r, double *x, double *z, double *last_drop, int *
     memcpy(s->xr, x, sizeof(double) * (size_t)n);
     double zbest = zval(c, s->xr);
     memcpy(s->best, s->xr, sizeof(double) * (size_t)n);
-    double delta = distances(c, s->xr);
-    int nt = touching(c, delta, r->scale);
-    grad(c, s->xr, s->gz);
+    double delta = sph_distances(c, s->xr);
+    int nt = sph_touching(c, delta, r->scale);
+    sph_grad(c, s->xr, s->gz);
     /* D1 */
     for (int j = 0; j < n; ++j)
         s->y[j] = -s->gz[j];
@@ -1342,8 +841,8 @@ static void one_iteration(run *r, double *x, double *z, double *last_drop, int *
     for (int a = 0; a < nt; ++a) {
         int i = s->T[a];
         s->rhs1[a] = s->dist[i];
-        unit_normal(c, i, s->nj);
-        double t = dot(s->nj, s->gz, n);
+        sph_unit_normal(c, i, s->nj);
+        double t = sph_dot(s->nj, s->gz, n);
         for (int j = 0; j < n; ++j) {
             s->y[j] = -s->gz[j] + t * s->nj[j];
             s->gn[j] += s->y[j] / nt;
@@ -1358,11 +857,11 @@ static void one_iteration(run *r, double *x, double *z, double *last_drop, int *
     for (int a = 0; a < nt; ++a) {
         int i = s->T[a];
         double dist_i = s->rhs1[a];
-        unit_normal(c, i, s->nj);
+        sph_unit_normal(c, i, s->nj);
         for (int j = 0; j < n; ++j)
             s->ntp[j] = s->xr[j] - (1.0 - pb) * dist_i * s->nj[j];
-        grad(c, s->ntp, s->gn);
-        double t = dot(s->nj, s->gn, n);
+        sph_grad(c, s->ntp, s->gn);
+        double t = sph_dot(s->nj, s->gn, n);
         for (int j = 0; j < n; ++j)
             s->y[j] = -s->gn[j] + t * s->nj[j];
         try_ray(c, s->ntp, s->y, s->gn, quad, pb, 0, &zbest);
@@ -1402,13 +901,13 @@ static int sphere_iterations(run *r, double *x, double *z)
  * sphere point with least-squares multipliers */
 static void polish(run *r, const double *x, int interior)
 {
-    ctx *c = &r->c;
+    sph_ctx *c = &r->c;
     qp_sphere *s = c->s;
     const tlbf_qp_problem *p = c->p;
     tlbf_qp_solution *sol = r->sol;
     const int n = c->n, mall = c->mall;
     qp_eqp *e = &r->w->eqp;
-    distances(c, x);
+    sph_distances(c, x);
     /* active-set guess [ASM]: facets within 1e-2 (scaled) of the sphere point;
      * on the benchmark 1e-2..3e-2 need the fewest polish iterations */
     double act = 1e-2 * fmax(1.0, r->scale);
@@ -1417,9 +916,10 @@ static void polish(run *r, const double *x, int interior)
     if (!r->literal && r->w->opt.polish) {
         int pit = 0, maxit = 4 * (n + p->m_ineq) + 20, rc;
         tlbf_qp_kkt kk;
-        if ((!p->H || c->hd) && p->m_ineq == 0 && p->m_eq > 0) {
-            /* the effort QP's structure: the exact dual Newton polish, O(n m^2)
-             * per iteration; the primal active set below if it stalls */
+        if (boxdual_structure(r)) {
+            /* the effort QP's structure (diagonal H, few rows): the exact dual
+             * Newton polish, O(n m^2) per iteration; the primal active set
+             * below if it stalls */
             rc = qp_boxdual_solve(&s->bd, p, c->hd, x, 100, sol, &pit);
             sol->polish_iterations = pit;
             if (rc == 0) {
