@@ -343,9 +343,24 @@ static void test_infeasible_detected(void **state)
     double Aeq[2] = {1, 2}, beq = 5, lb[2] = {0, 0}, ub[2] = {1, 1};
     tlbf_qp_problem p = {.n = 2, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = &beq, .lb = lb, .ub = ub,
                          .lda = 1, .ldh = 2};
+    /* each solver says why, where it found out (the sphere used to drop its
+     * cause) */
+    const char *why[4] = {"Phase-I: the largest ball inside the constraints has radius",
+                          "Phase-I: the largest ball inside the constraints has radius",
+                          "cannot be met together with the constraints held",
+                          "Ipopt: the problem is locally infeasible (status 2)"};
     for (int k = 0; k < 4; ++k) {
         tlbf_qp_solution s;
-        assert_int_equal(solve(ALL[k], &p, NULL, &s), TLBF_EINFEASIBLE);
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 1, &err), 0);
+        assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
+        char head[128];
+        snprintf(head, sizeof head, "qp (%s): the constraints admit no point (infeasible problem): ",
+                 tlbf_qp_solver_name(ALL[k]));
+        assert_memory_equal(err.message, head, strlen(head));
+        if (!strstr(err.message, why[k]))
+            print_message("%s\n", err.message);
+        assert_non_null(strstr(err.message, why[k]));
         tlbf_qp_solution_free(&s);
     }
 }

@@ -1,4 +1,4 @@
-/* qp_sphere_geom.c - the sphere method's geometry (MATH §8, docs/qp.md): facet
+/* qp_sphere_geom.c - the sphere method's geometry (docs/qp.md): facet
  * access (rows of A, bounds, the literal variant's slabs), in-subspace unit
  * normals and the projector on null(Aeq) (never formed), distances, touching
  * sets, rates along a direction, the exact line search of the inscribed-ball
