@@ -564,12 +564,18 @@ static void test_reserve_fallback(void **state)
  * closed form x*, objective z* (and the multipliers where they are unique) */
 static void expect_exact(const tlbf_qp_problem *p, const double *xs, double zs, double tol_x)
 {
-    const tlbf_qp_solver solvers[3] = {TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT};
-    for (int k = 0; k < 3; ++k) {
+    /* sphere, sphere run to its own termination, reference, Ipopt */
+    const tlbf_qp_solver solvers[4] = {TLBF_QP_SPHERE, TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET,
+                                       TLBF_QP_IPOPT};
+    tlbf_qp_options conv;
+    tlbf_qp_options_default(&conv);
+    conv.max_iter = 200;
+    conv.tol = 1e-9;
+    for (int k = 0; k < 4; ++k) {
         tlbf_qp_solution s;
         tlbf_error err = {0};
         assert_int_equal(tlbf_qp_solution_alloc(&s, p->n, p->m_ineq, p->m_eq, &err), 0);
-        int rc = tlbf_qp_solve_once(solvers[k], p, NULL, &s, &err);
+        int rc = tlbf_qp_solve_once(solvers[k], p, k == 1 ? &conv : NULL, &s, &err);
         if (rc)
             print_message("%s: %s\n", tlbf_qp_solver_name(solvers[k]), err.message);
         assert_int_equal(rc, 0);
