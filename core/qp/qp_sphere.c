@@ -45,40 +45,12 @@
  * sphere point with least-squares multipliers. */
 #include "qp_internal.h"
 
-#include <cblas.h>
 #include <lapacke.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-struct qp_sphere {
-    int n, mi, me, mf;       /* capacities; mf = facets incl. slabs */
-    double *Q;               /* n x me: pivoted-QR Q of Aeq^T; first re columns span range */
-    double *Rq;              /* me x me */
-    double *tau;             /* me */
-    int *jpvt;               /* me */
-    double *nrm;             /* mf: ||P g_i|| */
-    double *slab;            /* me: slab half-widths eps ||Aeq_k|| (literal) */
-    int *on;                 /* mf: facet in use */
-    int *fl, nfl;            /* compact list of the facets in use */
-    double *fhv;             /* mf: h_i (slabs included) */
-    double *P;               /* n x n projector on null(Aeq) (exact variant) */
-    double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
-    double *dist, *rate;     /* mf */
-    int *T;                  /* mf touching set */
-    double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln; /* n */
-    double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
-    int re_qr;               /* rank of Aeq from the pivoted QR */
-    int tmax;                /* touching facets kept in LSCPD systems */
-    double *lwork;
-    int lwork_n;
-    int *W;                  /* m_all */
-    /* Phase-I steepest ascent: Wolfe's min-norm point of the touching normals,
-     * a QP over the simplex solved by the reference solver (qp_active_set.c) */
-    tlbf_qp_workspace *wmn;
-    tlbf_qp_solution smn;
-    double *Hmn, *onesmn, *zerosmn;
-};
 
 qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
 {
@@ -89,7 +61,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->mi = mi;
     s->me = me;
     s->mf = mi + 2 * n + 2 * me;
-    s->tmax = n < 64 ? n : 64;
+    s->tmax = s->mf < 64 ? s->mf : 64; /* touching facets may exceed n (degenerate) */
     size_t v = (size_t)n + 1, mf = (size_t)s->mf + 1, t1 = (size_t)s->tmax + 2;
     qp_allocs a = {err, 0};
     s->Q = qp_take(&a, (size_t)n * (me + 1), sizeof(double));
@@ -101,13 +73,12 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->on = qp_take(&a, mf, sizeof(int));
     s->fl = qp_take(&a, mf, sizeof(int));
     s->fhv = qp_take(&a, mf, sizeof(double));
-    s->P = qp_take(&a, (size_t)n * n, sizeof(double));
     s->Ng = qp_take(&a, ((size_t)mi + 2 * (size_t)me + 1) * n, sizeof(double));
     s->dist = qp_take(&a, mf, sizeof(double));
     s->rate = qp_take(&a, mf, sizeof(double));
     s->T = qp_take(&a, mf, sizeof(int));
     double **vecs[] = {&s->x, &s->xr, &s->xr_prev, &s->gz, &s->y, &s->c, &s->best,
-                       &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln};
+                       &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln, &s->c0};
     for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
         *vecs[k] = qp_take(&a, v, sizeof(double));
     s->G = qp_take(&a, t1 * t1, sizeof(double));
@@ -119,15 +90,25 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->lwork_n = 64 * ((int)t1 + n + me + 8);
     s->lwork = qp_take(&a, (size_t)s->lwork_n, sizeof(double));
     s->W = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
-    s->wmn = tlbf_qp_alloc(TLBF_QP_ACTIVE_SET, s->tmax, 0, 1, NULL, err);
-    const int bad = s->wmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
+    s->W1 = qp_take(&a, (size_t)mi + 2 * (size_t)n, sizeof(int));
+    s->lb1 = qp_take(&a, v, sizeof(double));
+    s->ub1 = qp_take(&a, v, sizeof(double));
+    s->b1 = qp_take(&a, (size_t)mi + 1, sizeof(double));
+    s->zero_eq = qp_take(&a, (size_t)me + 1, sizeof(double));
+    const int s1_failed = tlbf_qp_solution_alloc(&s->s1, n, mi, me, err) != 0;
+    s->gmn = qp_gi_alloc(s->tmax, 0, 1, err);
+    const int bd_failed = qp_boxdual_alloc(&s->bd, n, me, mi, err) != 0;
+    s->gfb = qp_gi_alloc(n, mi, me, err);
+    tlbf_qp_options_default(&s->omn);
+    const int bad = s->gmn && tlbf_qp_solution_alloc(&s->smn, s->tmax, 0, 1, err);
     s->Hmn = qp_take(&a, t1 * t1, sizeof(double));
+    s->Lmn = qp_take(&a, t1 * t1, sizeof(double));
     s->onesmn = qp_take(&a, t1, sizeof(double));
     s->zerosmn = qp_take(&a, t1, sizeof(double));
     if (s->onesmn)
         for (size_t k = 0; k < t1; ++k)
             s->onesmn[k] = 1.0;
-    if (a.failed || bad || !s->wmn) {
+    if (a.failed || bad || bd_failed || s1_failed || !s->gmn || !s->gfb) {
         qp_sphere_free(s);
         return NULL;
     }
@@ -147,13 +128,12 @@ void qp_sphere_free(qp_sphere *s)
     free(s->on);
     free(s->fl);
     free(s->fhv);
-    free(s->P);
     free(s->Ng);
     free(s->dist);
     free(s->rate);
     free(s->T);
     double *vecs[] = {s->x, s->xr, s->xr_prev, s->gz, s->y, s->c, s->best,
-                      s->ntp, s->gn, s->hv, s->nj, s->xln};
+                      s->ntp, s->gn, s->hv, s->nj, s->xln, s->c0};
     for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
         free(vecs[k]);
     free(s->G);
@@ -164,351 +144,24 @@ void qp_sphere_free(qp_sphere *s)
     free(s->cw);
     free(s->lwork);
     free(s->W);
-    tlbf_qp_free(s->wmn);
+    free(s->W1);
+    free(s->lb1);
+    free(s->ub1);
+    free(s->b1);
+    free(s->zero_eq);
+    if (s->s1.x)
+        tlbf_qp_solution_free(&s->s1);
+    qp_gi_free(s->gmn);
+    qp_gi_free(s->gfb);
+    if (s->bd.nu)
+        qp_boxdual_free(&s->bd);
     if (s->smn.x)
         tlbf_qp_solution_free(&s->smn);
     free(s->Hmn);
+    free(s->Lmn);
     free(s->onesmn);
     free(s->zerosmn);
     free(s);
-}
-
-/* ------------------------------------------------------------ context */
-
-typedef struct ctx {
-    const tlbf_qp_problem *p;
-    qp_sphere *s;
-    int n, mall, mf, re, literal;
-    int pexp;                /* 1: s->P holds the projector (else P = I) */
-    double feas_tol;
-} ctx;
-
-/* facet i: g_i^T v (slabs: i >= mall; k-th slab pair) */
-static double f_dot(const ctx *c, int i, const double *v)
-{
-    if (i < c->mall)
-        return qp_con_dot(c->p, i, v);
-    const tlbf_qp_problem *p = c->p;
-    int k = i - c->mall, sign = 1;
-    if (k >= p->m_eq) {
-        k -= p->m_eq;
-        sign = -1;
-    }
-    double s = 0.0;
-    for (int j = 0; j < p->n; ++j)
-        s += p->Aeq[k + (size_t)j * p->ldaeq] * v[j];
-    return sign * s;
-}
-
-static double f_h(const ctx *c, int i)
-{
-    if (i < c->mall)
-        return qp_con_h(c->p, i);
-    int k = i - c->mall;
-    const tlbf_qp_problem *p = c->p;
-    if (k < p->m_eq)
-        return p->beq[k] - c->s->slab[k];
-    k -= p->m_eq;
-    return -(p->beq[k] + c->s->slab[k]);
-}
-
-static void f_axpy(const ctx *c, int i, double a, double *y)
-{
-    if (i < c->mall) {
-        qp_con_axpy(c->p, i, a, y);
-        return;
-    }
-    const tlbf_qp_problem *p = c->p;
-    int k = i - c->mall;
-    if (k >= p->m_eq) {
-        k -= p->m_eq;
-        a = -a;
-    }
-    for (int j = 0; j < p->n; ++j)
-        y[j] += a * p->Aeq[k + (size_t)j * p->ldaeq];
-}
-
-/* v <- P v (exact variant: remove the range(Aeq^T) part) */
-static void project(const ctx *c, double *v)
-{
-    if (c->literal || c->re == 0)
-        return;
-    const int n = c->n;
-    for (int k = 0; k < c->re; ++k) {
-        const double *q = c->s->Q + (size_t)k * n;
-        double t = 0.0;
-        for (int j = 0; j < n; ++j)
-            t += q[j] * v[j];
-        for (int j = 0; j < n; ++j)
-            v[j] -= t * q[j];
-    }
-}
-
-static double dot(const double *a, const double *b, int n)
-{
-    double s = 0.0;
-    for (int i = 0; i < n; ++i)
-        s += a[i] * b[i];
-    return s;
-}
-
-static double nrm2(const double *a, int n) { return sqrt(dot(a, a, n)); }
-
-/* x += alpha y */
-static void axpy(double *x, double a, const double *y, int n)
-{
-    for (int j = 0; j < n; ++j)
-        x[j] += a * y[j];
-}
-
-/* bound facets: variable index and sign of g (lower +1, upper -1); -1 otherwise */
-static inline int bound_var(const ctx *c, int i, double *sg)
-{
-    int mi = c->p->m_ineq;
-    if (i < mi || i >= c->mall)
-        return -1;
-    i -= mi;
-    if (i < c->n) {
-        *sg = 1.0;
-        return i;
-    }
-    *sg = -1.0;
-    return i - c->n;
-}
-
-/* stored unit normal of a row of A or a slab */
-static inline const double *stored_normal(const ctx *c, int i)
-{
-    int k = i < c->p->m_ineq ? i : c->p->m_ineq + (i - c->mall);
-    return c->s->Ng + (size_t)k * c->n;
-}
-
-/* out += a n_i (n_i the in-subspace unit normal of facet i) */
-static void normal_axpy(const ctx *c, int i, double a, double *out)
-{
-    double sg;
-    int j = bound_var(c, i, &sg);
-    if (j >= 0) {
-        a *= sg / c->s->nrm[i];
-        if (c->pexp)
-            axpy(out, a, c->s->P + (size_t)j * c->n, c->n);
-        else
-            out[j] += a;
-        return;
-    }
-    axpy(out, a, stored_normal(c, i), c->n);
-}
-
-static void unit_normal(const ctx *c, int i, double *out)
-{
-    memset(out, 0, sizeof(double) * (size_t)c->n);
-    normal_axpy(c, i, 1.0, out);
-}
-
-/* n_i^T n_j */
-static double ndot(const ctx *c, int i, int j)
-{
-    double si, sj;
-    int a = bound_var(c, i, &si), b = bound_var(c, j, &sj);
-    if (a >= 0 && b >= 0) {
-        double pab = c->pexp ? c->s->P[a + (size_t)b * c->n] : (a == b);
-        return si * sj * pab / (c->s->nrm[i] * c->s->nrm[j]);
-    }
-    if (a < 0)
-        return f_dot(c, j, stored_normal(c, i)) / c->s->nrm[j];
-    return f_dot(c, i, stored_normal(c, j)) / c->s->nrm[i];
-}
-
-/* gz = P (H x + f) */
-static void grad(const ctx *c, const double *x, double *gz)
-{
-    qp_hmul(c->p, x, gz);
-    if (c->p->f)
-        for (int j = 0; j < c->n; ++j)
-            gz[j] += c->p->f[j];
-    project(c, gz);
-}
-
-static double yhy(const ctx *c, const double *y)
-{
-    if (!c->p->H)
-        return dot(y, y, c->n);
-    qp_hmul(c->p, y, c->s->hv);
-    return dot(y, c->s->hv, c->n);
-}
-
-/* g_i^T v for a facet in use, specialised for bounds (the hot loop) */
-static inline double fdot_fast(const ctx *c, int i, const double *v)
-{
-    int mi = c->p->m_ineq;
-    if (i >= mi && i < c->mall) {
-        int j = i - mi;
-        return j < c->n ? v[j] : -v[j - c->n];
-    }
-    return f_dot(c, i, v);
-}
-
-/* distances of x to every facet in use; returns delta (min distance) */
-static double distances(const ctx *c, const double *x)
-{
-    qp_sphere *s = c->s;
-    double delta = INFINITY;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        double d = (fdot_fast(c, i, x) - s->fhv[i]) / s->nrm[i];
-        s->dist[i] = d;
-        if (d < delta)
-            delta = d;
-    }
-    return delta;
-}
-
-/* touching set T(x) (relative tolerance), at most tmax facets */
-static int touching(const ctx *c, double delta, double scale)
-{
-    qp_sphere *s = c->s;
-    double tol = 1e-9 * fmax(scale, fabs(delta)) + 1e-14;
-    int nt = 0;
-    for (int t = 0; t < s->nfl && nt < s->tmax; ++t) {
-        int i = s->fl[t];
-        if (s->dist[i] <= delta + tol)
-            s->T[nt++] = i;
-    }
-    return nt;
-}
-
-/* rates of change of every facet distance along y */
-static void rates(const ctx *c, const double *y)
-{
-    qp_sphere *s = c->s;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        s->rate[i] = fdot_fast(c, i, y) / s->nrm[i];
-    }
-}
-
-/* (68): distance to the boundary along y (rates() done); INFINITY if none */
-static double step_to_boundary(const ctx *c)
-{
-    qp_sphere *s = c->s;
-    double sig = INFINITY;
-    for (int t = 0; t < s->nfl; ++t) {
-        int i = s->fl[t];
-        if (s->rate[i] >= 0.0)
-            continue;
-        double a = fmax(0.0, s->dist[i]) / -s->rate[i];
-        if (a < sig)
-            sig = a;
-    }
-    return sig;
-}
-
-/* max over alpha in [0, amax] of delta(x + alpha y) = min_i dist_i + alpha rate_i
- * (dist, rate filled): walk the breakpoints of the concave envelope; among the
- * maximizers take the largest alpha. Returns alpha*, and the new delta. */
-static double envelope_max(const ctx *c, double amax, double *delta_out)
-{
-    qp_sphere *s = c->s;
-    const int *fl = s->fl, nfl = s->nfl;
-    const double *dist = s->dist, *rate = s->rate;
-    double a = 0.0;
-    for (int guard = 0; guard < nfl + 2; ++guard) {
-        /* value and right slope of the envelope at a */
-        double v = INFINITY;
-        for (int t = 0; t < nfl; ++t) {
-            double val = dist[fl[t]] + a * rate[fl[t]];
-            if (val < v)
-                v = val;
-        }
-        double tol = 1e-12 * fmax(1.0, fabs(v));
-        double slope = INFINITY;
-        for (int t = 0; t < nfl; ++t) {
-            int i = fl[t];
-            if (dist[i] + a * rate[i] <= v + tol && rate[i] < slope)
-                slope = rate[i];
-        }
-        if (slope < -1e-15) {
-            *delta_out = v;
-            return a;
-        }
-        /* next crossing of a lower-slope facet */
-        double b = INFINITY;
-        for (int t = 0; t < nfl; ++t) {
-            int i = fl[t];
-            if (rate[i] >= slope - 1e-15)
-                continue;
-            double tt = a + (dist[i] + a * rate[i] - v) / (slope - rate[i]);
-            if (tt > a && tt < b)
-                b = tt;
-        }
-        if (!(b < amax)) {
-            double aa = isfinite(amax) ? amax : a;
-            double vv = INFINITY;
-            for (int t = 0; t < nfl; ++t)
-                vv = fmin(vv, dist[fl[t]] + aa * rate[fl[t]]);
-            *delta_out = vv;
-            return aa;
-        }
-        a = b;
-    }
-    *delta_out = NAN;
-    return a;
-}
-
-/* Solve the Gram system G c = rhs (k x k, symmetric PSD) by the pseudo-inverse */
-static int gram_solve(qp_sphere *s, int k, double *rhs)
-{
-    memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', k, s->Gv, k, s->Gev, s->lwork,
-                           s->lwork_n) != 0)
-        return -1;
-    double emax = fabs(s->Gev[k - 1]);
-    for (int a = 0; a < k; ++a) {
-        double t = 0.0;
-        for (int i = 0; i < k; ++i)
-            t += s->Gv[i + (size_t)a * k] * rhs[i];
-        s->cw[a] = s->Gev[a] > 1e-11 * emax ? t / s->Gev[a] : 0.0;
-    }
-    for (int i = 0; i < k; ++i) {
-        double t = 0.0;
-        for (int a = 0; a < k; ++a)
-            t += s->Gv[i + (size_t)a * k] * s->cw[a];
-        rhs[i] = t;
-    }
-    return 0;
-}
-
-/* Gram of the touching normals (and optionally -gz as the last row/col),
- * into s->G (k x k) with k = nt (+1). gz lies in range(P). */
-static int build_gram(const ctx *c, int nt, const double *gz, int with_grad)
-{
-    qp_sphere *s = c->s;
-    int k = nt + (with_grad ? 1 : 0);
-    for (int a = 0; a < nt; ++a) {
-        int i = s->T[a];
-        for (int b = a; b < nt; ++b) {
-            double v = a == b ? 1.0 : ndot(c, i, s->T[b]);
-            s->G[a + (size_t)b * k] = s->G[b + (size_t)a * k] = v;
-        }
-        if (with_grad) {
-            double v = -fdot_fast(c, i, gz) / s->nrm[i];
-            s->G[a + (size_t)nt * k] = s->G[nt + (size_t)a * k] = v;
-        }
-    }
-    if (with_grad)
-        s->G[nt + (size_t)nt * k] = dot(gz, gz, c->n);
-    return k;
-}
-
-/* y = sum_a coef[a] n_{T[a]} (+ coef[nt] (-gz)) */
-static void combine(const ctx *c, int nt, const double *coef, const double *gz, int with_grad,
-                    double *y)
-{
-    memset(y, 0, sizeof(double) * (size_t)c->n);
-    for (int a = 0; a < nt; ++a)
-        normal_axpy(c, c->s->T[a], coef[a], y);
-    if (with_grad)
-        axpy(y, -coef[nt], gz, c->n);
 }
 
 /* ------------------------------------------------------------ Phase-I */
@@ -519,19 +172,18 @@ static void combine(const ctx *c, int nt, const double *coef, const double *gz, 
  * Returns ||y|| (y unnormalized); ||y|| = 0 certifies that delta is at its
  * maximum (sum c_i n_i = 0 with c >= 0: no direction raises every touching
  * facet); negative on failure. */
-static double minnorm_direction(const ctx *c, int nt, double *y)
+static double minnorm_direction(const sph_ctx *c, int nt, double *y)
 {
     qp_sphere *s = c->s;
-    int k = build_gram(c, nt, NULL, 0);
+    int k = sph_build_gram(c, nt, NULL, 0);
     double dmax = 0.0;
     for (int a = 0; a < k; ++a)
         dmax = fmax(dmax, s->G[a + (size_t)a * k]);
     for (int b = 0; b < k; ++b)
         for (int a = 0; a < k; ++a)
             s->Hmn[a + (size_t)b * k] = s->G[a + (size_t)b * k] + (a == b ? 1e-12 * dmax : 0.0);
-    tlbf_qp_workspace *wm = s->wmn;
-    memcpy(wm->Lh, s->Hmn, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, wm->Lh, k) != 0)
+    memcpy(s->Lmn, s->Hmn, sizeof(double) * (size_t)k * k);
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, s->Lmn, k) != 0)
         return -1.0;
     double one = 1.0;
     tlbf_qp_problem mp = {.n = k, .m_eq = 1, .H = s->Hmn, .ldh = k, .Aeq = s->onesmn,
@@ -539,38 +191,89 @@ static double minnorm_direction(const ctx *c, int nt, double *y)
     tlbf_qp_solution *sm = &s->smn;
     memset(sm->lambda_lower, 0, sizeof(double) * (size_t)k);
     memset(sm->lambda_upper, 0, sizeof(double) * (size_t)k);
-    qp_gi_solve(wm, &mp, sm, NULL);
+    qp_gi_solve(s->gmn, s->Lmn, &s->omn, &mp, sm, NULL);
     if (sm->status != TLBF_QP_OPTIMAL)
         return -1.0;
-    combine(c, nt, sm->x, NULL, 0, y);
-    return nrm2(y, c->n);
+    sph_combine(c, nt, sm->x, NULL, 0, y);
+    return sph_nrm2(y, c->n);
+}
+
+/* The unit-rate direction over ALL touching facets (exact variant), when they
+ * are more than tmax: min ||y|| s.t. Aeq y = 0 and g_i^T y = nrm_i on every
+ * touching facet, an EQP whose bound rows just fix coordinates of y: O(n (m_eq
+ * + rows)^2) whatever the number of touching bounds. y is normalized; returns
+ * 1 when it raises every touching facet. */
+static int unit_rate_all(const sph_ctx *c, qp_eqp *e, double *y)
+{
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    const int n = c->n, mi = p->m_ineq;
+    for (int j = 0; j < n; ++j) {
+        s->lb1[j] = -INFINITY;
+        s->ub1[j] = INFINITY;
+    }
+    memset(s->W1, 0, sizeof(int) * (size_t)c->mall);
+    for (int t = 0; t < s->nfl; ++t) {
+        int i = s->fl[t];
+        if (s->dist[i] > s->t_tol)
+            continue;
+        s->W1[i] = 1;
+        if (i < mi)
+            s->b1[i] = -s->nrm[i]; /* g_i = -A_i */
+        else if (i < mi + n)
+            s->lb1[i - mi] = s->nrm[i];
+        else
+            s->ub1[i - mi - n] = -s->nrm[i];
+    }
+    tlbf_qp_problem q = {.n = n, .m_ineq = mi, .m_eq = p->m_eq, .A = p->A, .lda = p->lda,
+                         .b = s->b1, .Aeq = p->Aeq, .ldaeq = p->ldaeq, .beq = s->zero_eq,
+                         .lb = s->lb1, .ub = s->ub1, .ldh = n};
+    const double *hd = e->hd;
+    e->hd = NULL;
+    int rc = qp_eqp_solve(e, &q, s->W1, y, &s->s1);
+    e->hd = hd;
+    double yn = sph_nrm2(y, n);
+    if (rc || !(yn > 1e-300))
+        return 0;
+    for (int j = 0; j < n; ++j)
+        y[j] /= yn;
+    sph_rates(c, y);
+    for (int t = 0; t < s->nfl; ++t)
+        if (s->dist[s->fl[t]] <= s->t_tol && s->rate[s->fl[t]] <= 1e-12)
+            return 0;
+    return 1;
 }
 
 /* returns the final delta (x updated); *certified = 1 when delta stopped at
  * its maximum (so delta < 0 proves infeasibility) */
-static double phase_one(const ctx *c, double *x, double scale, int maxit, int *certified)
+static double phase_one(const sph_ctx *c, qp_eqp *e, double *x, double scale, int maxit,
+                        int *certified)
 {
     qp_sphere *s = c->s;
-    double delta = distances(c, x);
+    double delta = sph_distances(c, x);
+    int force_minnorm = 0;
     *certified = 0;
     for (int it = 0; it < maxit; ++it) {
-        int nt = touching(c, delta, scale);
+        int nt = sph_touching(c, delta, scale);
         if (nt == 0)
             break;
         /* first the LSCPD-like direction raising every touching facet at unit
          * rate; if that is no ascent (dependent touching normals), the
          * steepest ascent */
         int ascent = 0;
-        int k = build_gram(c, nt, NULL, 0);
+        const int capped = s->nt_all > nt;
+        if (capped && !c->literal && !force_minnorm)
+            ascent = unit_rate_all(c, e, s->y);
+        int k = sph_build_gram(c, nt, NULL, 0);
         for (int a = 0; a < k; ++a)
             s->rhs1[a] = 1.0;
-        if (gram_solve(s, k, s->rhs1) == 0) {
-            combine(c, nt, s->rhs1, NULL, 0, s->y);
-            double yn = nrm2(s->y, c->n);
+        if (!ascent && !force_minnorm && sph_gram_solve(s, k, s->rhs1) == 0) {
+            sph_combine(c, nt, s->rhs1, NULL, 0, s->y);
+            double yn = sph_nrm2(s->y, c->n);
             if (yn > 1e-300) {
                 for (int j = 0; j < c->n; ++j)
                     s->y[j] /= yn;
-                rates(c, s->y);
+                sph_rates(c, s->y);
                 ascent = 1;
                 for (int a = 0; a < nt; ++a)
                     if (s->rate[s->T[a]] <= 1e-12)
@@ -582,30 +285,42 @@ static double phase_one(const ctx *c, double *x, double scale, int maxit, int *c
             if (yn < 0)
                 break;
             if (yn <= 1e-10) {
+                /* 0 in the hull of (a subset of) the touching normals: no
+                 * direction raises delta, valid for a capped set too */
                 *certified = 1;
                 break;
             }
             for (int j = 0; j < c->n; ++j)
                 s->y[j] /= yn;
-            rates(c, s->y);
+            sph_rates(c, s->y);
             for (int a = 0; a < nt; ++a)
                 if (s->rate[s->T[a]] <= 0) {
-                    *certified = 1; /* ascent only below rounding: at the maximum */
+                    /* ascent only below rounding: at the maximum */
+                    *certified = 1;
                     return delta;
                 }
         }
         double dnew;
-        double a = envelope_max(c, INFINITY, &dnew);
+        double a = sph_envelope_max(c, INFINITY, &dnew);
         if (!(a > 0) || !isfinite(dnew) || !isfinite(a)) {
-            /* no progress along an ascent direction: delta is maximal to rounding */
-            *certified = !(a > 0);
+            /* no progress along an ascent direction: delta is maximal to rounding
+             * (only if the direction was computed on every touching facet); a
+             * capped unit-rate direction gets a second chance as the min-norm
+             * one, whose zero certifies even on a subset */
+            if (capped && ascent && !force_minnorm) {
+                force_minnorm = 1;
+                continue;
+            }
+            *certified = !(a > 0) && !capped;
             break;
         }
-        axpy(x, a, s->y, c->n);
+        force_minnorm = 0;
+        sph_axpy(x, a, s->y, c->n);
         double old = delta;
-        delta = distances(c, x);
-        /* interior and no longer growing fast: good enough to start */
-        if (delta > 0 && old > 0 && delta < 1.5 * old)
+        delta = sph_distances(c, x);
+        /* interior and no longer growing fast (or growing without end: an
+         * unbounded polytope): good enough to start */
+        if (delta > 0 && ((old > 0 && delta < 1.5 * old) || s->unbounded))
             break;
     }
     return delta;
@@ -613,44 +328,53 @@ static double phase_one(const ctx *c, double *x, double scale, int maxit, int *c
 
 /* ------------------------------------------------------------ centering */
 
-static double zval(const ctx *c, const double *x) { return tlbf_qp_objective(c->p, x); }
+/* the objective, O(n) for a diagonal H */
+static double zval(const sph_ctx *c, const double *x)
+{
+    if (!c->hd)
+        return tlbf_qp_objective(c->p, x);
+    double z = 0.0;
+    for (int j = 0; j < c->n; ++j)
+        z += (0.5 * c->hd[j] * x[j] + (c->p->f ? c->p->f[j] : 0.0)) * x[j];
+    return z;
+}
 
 /* line search maximizing delta along unit y on [0, amax]; moves x */
-static int center_along(const ctx *c, double *x, const double *y, double amax)
+static int center_along(const sph_ctx *c, double *x, const double *y, double amax)
 {
     qp_sphere *s = c->s;
-    rates(c, y);
-    double sig = step_to_boundary(c);
+    sph_rates(c, y);
+    double sig = sph_step_to_boundary(c);
     if (sig < amax)
         amax = sig;
     if (!(amax > 0))
         return 0;
     double dnew;
-    double a = envelope_max(c, amax, &dnew);
+    double a = sph_envelope_max(c, amax, &dnew);
     if (!(a > 0) || !isfinite(a))
         return 0;
-    axpy(x, a, y, c->n);
+    sph_axpy(x, a, y, c->n);
     (void)s;
     return 1;
 }
 
-static void centering(const ctx *c, double *x, double scale, double zrise, int *cursor)
+static void centering(const sph_ctx *c, double *x, double scale, double zrise, int *cursor)
 {
     qp_sphere *s = c->s;
     const int n = c->n;
     /* LSFN: facet normals that leave every touching facet (64) and descend (65) */
     for (int round = 0; round < 3; ++round) {
-        double delta = distances(c, x);
-        int nt = touching(c, delta, scale);
-        grad(c, x, s->gz);
+        double delta = sph_distances(c, x);
+        int nt = sph_touching(c, delta, scale);
+        sph_grad(c, x, s->gz);
         int found = -1;
         for (int t = 0; t < s->nfl && found < 0; ++t) {
             int j = s->fl[(*cursor + t) % s->nfl];
-            if (-fdot_fast(c, j, s->gz) / s->nrm[j] <= 0) /* (65) */
+            if (-sph_fdot_fast(c, j, s->gz) / s->nrm[j] <= 0) /* (65) */
                 continue;
             int ok = 1;
             for (int a = 0; a < nt && ok; ++a)           /* (64) */
-                if (s->T[a] != j && ndot(c, s->T[a], j) <= 0)
+                if (s->T[a] != j && sph_ndot(c, s->T[a], j) <= 0)
                     ok = 0;
             if (ok)
                 found = t;
@@ -659,51 +383,51 @@ static void centering(const ctx *c, double *x, double scale, double zrise, int *
             break;
         int jf = s->fl[(*cursor + found) % s->nfl];
         *cursor = (*cursor + found + 1) % s->nfl;
-        unit_normal(c, jf, s->y);
-        double hy = yhy(c, s->y);
-        double adesc = -dot(s->gz, s->y, n) / hy; /* stop where (65) fails */
+        sph_unit_normal(c, jf, s->y);
+        double hy = sph_yhy(c, s->y);
+        double adesc = -sph_dot(s->gz, s->y, n) / hy; /* stop where (65) fails */
         if (!center_along(c, x, s->y, adesc))
             break;
     }
     /* LSCPD: directions (66) and (67) */
     double zprev = zval(c, x);
     for (int rep = 0; rep < 3; ++rep) {
-        double delta = distances(c, x);
-        int nt = touching(c, delta, scale);
-        grad(c, x, s->gz);
-        if (nrm2(s->gz, n) <= 1e-300)
+        double delta = sph_distances(c, x);
+        int nt = sph_touching(c, delta, scale);
+        sph_grad(c, x, s->gz);
+        if (sph_nrm2(s->gz, n) <= 1e-300)
             break;
-        int k = build_gram(c, nt, s->gz, 1);
+        int k = sph_build_gram(c, nt, s->gz, 1);
         for (int a = 0; a < k; ++a) {
             s->rhs1[a] = a < nt ? 1.0 : 0.0;
             s->rhs2[a] = a < nt ? 0.0 : 1.0;
         }
-        if (gram_solve(s, k, s->rhs1) || gram_solve(s, k, s->rhs2))
+        if (sph_gram_solve(s, k, s->rhs1) || sph_gram_solve(s, k, s->rhs2))
             break;
         /* y1: raise the touching facets on the (first-order) level set; accept
          * a rise of z up to zrise [ASM] */
         if (nt > 0) {
-            combine(c, nt, s->rhs1, s->gz, 1, s->y);
-            double yn = nrm2(s->y, n);
+            sph_combine(c, nt, s->rhs1, s->gz, 1, s->y);
+            double yn = sph_nrm2(s->y, n);
             if (yn > 1e-300) {
                 for (int j = 0; j < n; ++j)
                     s->y[j] /= yn;
-                double hy = yhy(c, s->y), g1 = dot(s->gz, s->y, n);
+                double hy = sph_yhy(c, s->y), g1 = sph_dot(s->gz, s->y, n);
                 /* z(x + a y) - z(x) = a g1 + a^2 hy / 2 <= zrise */
                 double amax = (-g1 + sqrt(g1 * g1 + 2.0 * hy * zrise)) / hy;
                 center_along(c, x, s->y, amax);
-                grad(c, x, s->gz);
+                sph_grad(c, x, s->gz);
             }
         }
         /* y2: descend while keeping the touching facets' distances */
-        combine(c, nt, s->rhs2, s->gz, 1, s->y);
-        double yn = nrm2(s->y, n);
+        sph_combine(c, nt, s->rhs2, s->gz, 1, s->y);
+        double yn = sph_nrm2(s->y, n);
         if (yn > 1e-300) {
             for (int j = 0; j < n; ++j)
                 s->y[j] /= yn;
-            double gy = dot(s->gz, s->y, n);
+            double gy = sph_dot(s->gz, s->y, n);
             if (gy < 0) {
-                double adesc = -gy / yhy(c, s->y);
+                double adesc = -gy / sph_yhy(c, s->y);
                 center_along(c, x, s->y, adesc);
             }
         }
@@ -717,7 +441,7 @@ static void centering(const ctx *c, double *x, double scale, double zrise, int *
 /* ------------------------------------------------------------ descent */
 
 /* try the ray from x0 along y (not normalized); keep it in best if better */
-static void try_ray(const ctx *c, const double *x0, double *y, const double *g0, int quad,
+static void try_ray(const sph_ctx *c, const double *x0, double *y, const double *g0, int quad,
                     double pb, int fresh, double *zbest)
 {
     qp_sphere *s = c->s;
@@ -725,22 +449,22 @@ static void try_ray(const ctx *c, const double *x0, double *y, const double *g0,
     /* a direction that cancels to rounding noise (e.g. the gradient normal to
      * the facet it is projected on) carries no information: skip it; others
      * are re-projected on null(Aeq) so rounding cannot leave the affine set */
-    if (!(nrm2(y, n) > 1e-9 * nrm2(g0, n)))
+    if (!(sph_nrm2(y, n) > 1e-9 * sph_nrm2(g0, n)))
         return;
-    project(c, y);
-    double yn = nrm2(y, n);
+    sph_project(c, y);
+    double yn = sph_nrm2(y, n);
     if (!(yn > 1e-300))
         return;
     for (int j = 0; j < n; ++j)
         y[j] /= yn;
-    double gy = dot(g0, y, n);
+    double gy = sph_dot(g0, y, n);
     if (!(gy < 0))
         return;
     if (!fresh) /* s->dist must be the distances of x0 */
-        distances(c, x0);
-    rates(c, y);
-    double sig = step_to_boundary(c), step;
-    double amin = -gy / yhy(c, y);
+        sph_distances(c, x0);
+    sph_rates(c, y);
+    double sig = sph_step_to_boundary(c), step;
+    double amin = -gy / sph_yhy(c, y);
     if (quad && amin < sig)
         step = amin;
     else
@@ -758,151 +482,186 @@ static void try_ray(const ctx *c, const double *x0, double *y, const double *g0,
 
 /* ------------------------------------------------------------ the solver */
 
-int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
-                    int literal, tlbf_error *err)
-{
-    (void)err;
-    qp_sphere *s = w->sphere;
-    const int n = p->n, me = p->m_eq, mall = qp_mall(p);
-    ctx c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
-             .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol};
-    const double pb = w->opt.pullback_eps;
-    const int quad = literal ? 0 : w->opt.quadratic_step;
-    const double tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6);
-    const int maxit = w->opt.max_iter > 0 ? w->opt.max_iter : (literal ? 200 : TLBF_QP_SPHERE_DEFAULT_ITERATIONS);
-    double *x = s->x;
+/* one solve's settings and outputs */
+typedef struct run {
+    sph_ctx c;
+    tlbf_qp_workspace *w;
+    tlbf_qp_solution *sol;
+    tlbf_error *err;
+    int literal, quad, maxit;
+    double pb, tol, scale;
+} run;
 
-    /* --- affine set: pivoted QR of Aeq^T, least-norm solution x_ln */
+/* finish with a status, x and a cause; returns 1 (the solve is done) */
+static int finish(run *r, tlbf_qp_status status, const double *x, int code, const char *why)
+{
+    if (x)
+        memcpy(r->sol->x, x, sizeof(double) * (size_t)r->c.n);
+    r->sol->status = status;
+    if (why)
+        tlbf_error_set(r->err, code, "%s", why);
+    return 1;
+}
+
+/* Aeq^T Pi = Q R: rows jpvt[0..re) of Aeq give R^T (Q^T x) = beq_piv; x_ln is
+ * their least-norm solution (rows normalized by s->slab) */
+static void least_norm(run *r, int re)
+{
+    qp_sphere *s = r->c.s;
+    const tlbf_qp_problem *p = r->c.p;
+    const int n = r->c.n, me = p->m_eq;
+    for (int a = 0; a < re; ++a) {
+        double v = p->beq[s->jpvt[a] - 1] * s->slab[s->jpvt[a] - 1];
+        for (int b = 0; b < a; ++b)
+            v -= s->Rq[b + (size_t)a * me] * s->cw[b];
+        s->cw[a] = v / s->Rq[a + (size_t)a * me];
+    }
+    for (int a = 0; a < re; ++a)
+        sph_axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
+}
+
+/* the affine set: pivoted QR of Aeq^T, least-norm solution x_ln; the literal
+ * variant's slab half-widths. Returns 1 when the solve is finished. */
+static int affine_set(run *r)
+{
+    qp_sphere *s = r->c.s;
+    const tlbf_qp_problem *p = r->c.p;
+    const int n = r->c.n, me = p->m_eq;
     memset(s->xln, 0, sizeof(double) * (size_t)n);
     s->re_qr = 0;
-    if (me > 0) {
-        /* rows of Aeq normalized (range(Aeq^T) is unchanged; R is then well
-         * conditioned for badly scaled rows); beq scaled alike in s->slab */
+    if (me == 0)
+        return 0;
+    /* rows of Aeq normalized (range(Aeq^T) is unchanged; R is then well
+     * conditioned for badly scaled rows); beq scaled alike in s->slab */
+    for (int k = 0; k < me; ++k) {
+        double rn = 0.0;
+        for (int j = 0; j < n; ++j)
+            rn += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
+        rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
+        s->slab[k] = rn;
+        for (int j = 0; j < n; ++j)
+            s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq] * rn;
+    }
+    memset(s->jpvt, 0, sizeof(int) * (size_t)me);
+    int info = LAPACKE_dgeqp3_work(LAPACK_COL_MAJOR, n, me, s->Q, n, s->jpvt, s->tau, s->lwork,
+                                   s->lwork_n);
+    if (info != 0)
+        return finish(r, TLBF_QP_NUMERICAL, NULL, TLBF_ENUMERIC,
+                      "the pivoted QR of Aeq^T failed (LAPACK dgeqp3)");
+    int kmax = me < n ? me : n;
+    double r00 = fabs(s->Q[0]);
+    int re = 0;
+    while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-10 * r00 && r00 > 0)
+        ++re;
+    for (int a = 0; a < re; ++a)
+        for (int b = 0; b < re; ++b)
+            s->Rq[a + (size_t)b * me] = a <= b ? s->Q[a + (size_t)b * n] : 0.0;
+    if (re > 0 && LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork,
+                                      s->lwork_n) != 0)
+        return finish(r, TLBF_QP_NUMERICAL, NULL, TLBF_ENUMERIC,
+                      "forming the basis of range(Aeq^T) failed (LAPACK dorgqr)");
+    r->c.re = re;
+    s->re_qr = re;
+    least_norm(r, re);
+    /* consistency of the equalities at x_ln (the dispatch removed dependent
+     * rows; this catches rows dependent only to within 1e-10) */
+    for (int k = 0; k < me; ++k) {
+        double res = -p->beq[k];
+        for (int j = 0; j < n; ++j)
+            res += p->Aeq[k + (size_t)j * p->ldaeq] * s->xln[j];
+        if (fabs(res) > 1e-9 * fmax(1.0, fabs(p->beq[k]))) {
+            tlbf_error_set(r->err, TLBF_EINFEASIBLE,
+                           "equality row %d cannot be met with the others (residual %.3g at "
+                           "their least-norm point)",
+                           k, res);
+            return finish(r, TLBF_QP_INFEASIBLE, s->xln, 0, NULL);
+        }
+    }
+    if (r->literal) {
+        r->c.re = 0;
         for (int k = 0; k < me; ++k) {
             double rn = 0.0;
             for (int j = 0; j < n; ++j)
                 rn += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
-            rn = rn > 0 ? 1.0 / sqrt(rn) : 1.0;
-            s->slab[k] = rn;
-            for (int j = 0; j < n; ++j)
-                s->Q[j + (size_t)k * n] = p->Aeq[k + (size_t)j * p->ldaeq] * rn;
-        }
-        memset(s->jpvt, 0, sizeof(int) * (size_t)me);
-        if (LAPACKE_dgeqp3_work(LAPACK_COL_MAJOR, n, me, s->Q, n, s->jpvt, s->tau, s->lwork,
-                                s->lwork_n) != 0) {
-            sol->status = TLBF_QP_NUMERICAL;
-            return 0;
-        }
-        int kmax = me < n ? me : n;
-        double r00 = fabs(s->Q[0]);
-        int re = 0;
-        while (re < kmax && fabs(s->Q[re + (size_t)re * n]) > 1e-10 * r00 && r00 > 0)
-            ++re;
-        for (int a = 0; a < re; ++a)
-            for (int b = 0; b < re; ++b)
-                s->Rq[a + (size_t)b * me] = a <= b ? s->Q[a + (size_t)b * n] : 0.0;
-        if (re > 0 &&
-            LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork,
-                                s->lwork_n) != 0) {
-            sol->status = TLBF_QP_NUMERICAL;
-            return 0;
-        }
-        c.re = re;
-        s->re_qr = re;
-        /* Aeq^T Pi = Q R: rows jpvt[0..re) of Aeq give R^T (Q^T x) = beq_piv */
-        for (int a = 0; a < re; ++a) {
-            double v = p->beq[s->jpvt[a] - 1] * s->slab[s->jpvt[a] - 1];
-            for (int b = 0; b < a; ++b)
-                v -= s->Rq[b + (size_t)a * me] * s->cw[b];
-            s->cw[a] = v / s->Rq[a + (size_t)a * me];
-        }
-        for (int a = 0; a < re; ++a)
-            axpy(s->xln, s->cw[a], s->Q + (size_t)a * n, n);
-        /* consistency of the dependent equalities */
-        for (int k = 0; k < me; ++k) {
-            double r = -p->beq[k];
-            for (int j = 0; j < n; ++j)
-                r += p->Aeq[k + (size_t)j * p->ldaeq] * s->xln[j];
-            if (fabs(r) > 1e-9 * fmax(1.0, fabs(p->beq[k]))) {
-                memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
-                sol->status = TLBF_QP_INFEASIBLE;
-                return 0;
-            }
-        }
-        if (literal) {
-            c.re = 0;
-            for (int k = 0; k < me; ++k) {
-                double r = 0.0;
-                for (int j = 0; j < n; ++j)
-                    r += p->Aeq[k + (size_t)j * p->ldaeq] * p->Aeq[k + (size_t)j * p->ldaeq];
-                s->slab[k] = w->opt.slab_eps * sqrt(r);
-            }
+            s->slab[k] = r->w->opt.slab_eps * sqrt(rn);
         }
     }
+    return 0;
+}
 
-    /* --- the chapter's trivial check: the minimizer over the affine set */
-    qp_eqp *e = &w->eqp;
+/* the chapter's trivial check: the minimizer over the affine set (literal:
+ * the unconstrained minimum inside K, slabs included). 1 when it is the answer. */
+static int trivial_check(run *r, double *x)
+{
+    qp_sphere *s = r->c.s;
+    const tlbf_qp_problem *p = r->c.p;
+    tlbf_qp_solution *sol = r->sol;
+    const int n = r->c.n, mall = r->c.mall;
+    qp_eqp *e = &r->w->eqp;
     memset(s->W, 0, sizeof(int) * (size_t)mall);
-    if (!literal) {
+    if (!r->literal) {
         if (qp_eqp_solve(e, p, s->W, sol->x, sol) == 0 &&
-            qp_primal_violation(p, sol->x) <= w->opt.feas_tol) {
+            qp_primal_violation(p, sol->x) <= r->w->opt.feas_tol) {
             sol->trivial = 1;
             sol->status = TLBF_QP_OPTIMAL;
             sol->raw_objective = tlbf_qp_objective(p, sol->x);
-            return 0;
+            return 1;
         }
-    } else {
-        /* literal: the unconstrained minimum inside K (slabs included) */
-        for (int j = 0; j < n; ++j)
-            x[j] = p->f ? -p->f[j] : 0.0;
-        if (p->H && p->f)
-            LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, w->Lh, n, x, n);
-        int inside = 1;
-        for (int i = 0; i < c.mf && inside; ++i) {
-            if (i < mall && !qp_con_exists(p, i))
-                continue;
-            if (f_dot(&c, i, x) < f_h(&c, i))
-                inside = 0;
-        }
-        if (inside) {
-            memcpy(sol->x, x, sizeof(double) * (size_t)n);
-            sol->trivial = 1;
-            sol->status = TLBF_QP_OPTIMAL;
-            qp_multipliers_lsq(e, p, sol->x, s->W, sol);
-            return 0;
-        }
+        return 0;
     }
-
-    /* --- the projector P = I - Q1 Q1^T on null(Aeq), exact variant */
-    c.pexp = !literal && c.re > 0;
-    if (c.pexp) {
-        memset(s->P, 0, sizeof(double) * (size_t)n * n);
-        for (int j = 0; j < n; ++j)
-            s->P[j + (size_t)j * n] = 1.0;
-        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, n, n, c.re, -1.0, s->Q, n, s->Q, n,
-                    1.0, s->P, n);
+    for (int j = 0; j < n; ++j)
+        x[j] = p->f ? -p->f[j] : 0.0;
+    if (p->H && p->f)
+        LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, r->w->Lh, n, x, n);
+    for (int i = 0; i < r->c.mf; ++i) {
+        if (i < mall && !qp_con_exists(p, i))
+            continue;
+        if (sph_f_dot(&r->c, i, x) < sph_f_h(&r->c, i))
+            return 0;
     }
+    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+    sol->trivial = 1;
+    sol->status = TLBF_QP_OPTIMAL;
+    qp_multipliers_lsq(e, p, sol->x, s->W, sol);
+    return 1;
+}
 
-    /* --- facets in use, their right-hand sides and in-subspace norms (63) */
-    double scale = 1.0;
+/* the projector on null(Aeq) (exact variant), the facets in use, their
+ * right-hand sides and in-subspace norms (63). 1 when the solve is finished
+ * (a facet constant on the affine set and violated there). */
+static int facets(run *r)
+{
+    sph_ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    const int n = c->n, mall = c->mall;
+    c->pexp = !r->literal && c->re > 0;
+    r->scale = 1.0;
     s->nfl = 0;
-    for (int i = 0; i < c.mf; ++i) {
+    for (int i = 0; i < c->mf; ++i) {
         s->on[i] = i >= mall || qp_con_exists(p, i);
         if (!s->on[i])
             continue;
-        s->fhv[i] = f_h(&c, i);
+        s->fhv[i] = sph_f_h(c, i);
         double sg, g, pg;
-        int j = bound_var(&c, i, &sg);
+        int j = sph_bound_var(c, i, &sg);
         if (j >= 0) {
             g = 1.0;
-            pg = c.pexp ? sqrt(fmax(s->P[j + (size_t)j * n], 0.0)) : 1.0;
+            pg = 1.0;
+            if (c->pexp) {
+                /* ||P e_j||^2 = 1 - ||row j of Q1||^2 */
+                double q2 = 0.0;
+                for (int k = 0; k < c->re; ++k)
+                    q2 += s->Q[j + (size_t)k * n] * s->Q[j + (size_t)k * n];
+                pg = sqrt(fmax(1.0 - q2, 0.0));
+            }
         } else {
-            double *ng = (double *)stored_normal(&c, i);
+            double *ng = (double *)sph_stored_normal(c, i);
             memset(ng, 0, sizeof(double) * (size_t)n);
-            f_axpy(&c, i, 1.0, ng);
-            g = nrm2(ng, n);
-            project(&c, ng);
-            pg = nrm2(ng, n);
+            sph_f_axpy(c, i, 1.0, ng);
+            g = sph_nrm2(ng, n);
+            sph_project(c, ng);
+            pg = sph_nrm2(ng, n);
             if (pg > 1e-8 * g)
                 for (int k = 0; k < n; ++k)
                     ng[k] /= pg;
@@ -911,164 +670,270 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
             /* constant on the affine set (to 1e-8): feasible or not, then unused
              * (the polish still holds it exactly) */
             s->on[i] = 0;
-            if (f_dot(&c, i, s->xln) - s->fhv[i] < -w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
-                memcpy(sol->x, s->xln, sizeof(double) * (size_t)n);
-                sol->status = TLBF_QP_INFEASIBLE;
-                return 0;
+            double miss = sph_f_dot(c, i, s->xln) - s->fhv[i];
+            if (miss < -r->w->opt.feas_tol * fmax(1.0, fabs(s->fhv[i]))) {
+                char what[64];
+                qp_con_describe(p, i < mall ? i : 0, what, sizeof what);
+                tlbf_error_set(r->err, TLBF_EINFEASIBLE,
+                               "the %s is fixed by the equalities and violated by %.3g",
+                               i < mall ? what : "slab", -miss);
+                return finish(r, TLBF_QP_INFEASIBLE, s->xln, 0, NULL);
             }
             continue;
         }
         s->nrm[i] = pg;
         s->fl[s->nfl++] = i;
         if (i >= p->m_ineq)
-            scale = fmax(scale, fabs(s->fhv[i]));
+            r->scale = fmax(r->scale, fabs(s->fhv[i]));
     }
+    return 0;
+}
 
-    /* --- Phase-I: an interior point */
-    int interior = 0;
-    if (w->opt.x0) {
-        memcpy(x, w->opt.x0, sizeof(double) * (size_t)n);
+/* H identity or diagonal and few rows: the dual Newton method applies */
+static int boxdual_structure(const run *r)
+{
+    const tlbf_qp_problem *p = r->c.p;
+    return (!p->H || r->c.hd) && p->m_eq + p->m_ineq > 0 && p->m_ineq <= 64;
+}
+
+/* max violation of the facets in use (slabs included) at x, relative to
+ * max(1, |h_i|) like qp_primal_violation */
+static double facet_violation(const sph_ctx *c, const double *x)
+{
+    double v = 0.0;
+    for (int t = 0; t < c->s->nfl; ++t) {
+        int i = c->s->fl[t];
+        double h = c->s->fhv[i], sl = sph_f_dot(c, i, x) - h;
+        if (sl < 0)
+            v = fmax(v, -sl / fmax(1.0, fabs(h)));
+    }
+    return v;
+}
+
+/* Phase-I: an interior point into x. *interior = 1 (interior), -1 (feasible
+ * without interior: polish directly). 1 when the solve is finished. */
+static int find_interior(run *r, double *x, int *interior)
+{
+    sph_ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    const int n = c->n;
+    *interior = 0;
+    if (r->w->opt.x0) {
+        memcpy(x, r->w->opt.x0, sizeof(double) * (size_t)n);
         /* move onto the affine set: x = x_ln + P x0 */
-        if (!literal) {
-            project(&c, x);
-            axpy(x, 1.0, s->xln, n);
+        if (!r->literal) {
+            sph_project(c, x);
+            sph_axpy(x, 1.0, s->xln, n);
         }
-        interior = distances(&c, x) > 0;
+        *interior = sph_distances(c, x) > 0;
+        if (*interior)
+            return 0;
     }
-    if (!interior) {
-        for (int j = 0; j < n; ++j) {
-            double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
-            x[j] = isfinite(l) && isfinite(u) ? 0.5 * (l + u)
-                   : isfinite(l)             ? l + 1.0
-                   : isfinite(u)             ? u - 1.0
-                                             : 0.0;
-        }
-        /* onto the affine set, x <- x_ln + (I - Q1 Q1^T) x (literal: the
-         * slab centres, with the same QR basis) */
-        if (me > 0) {
-            int save_lit = c.literal, save_re = c.re;
-            c.literal = 0;
-            c.re = s->re_qr;
-            project(&c, x);
-            axpy(x, 1.0, s->xln, n);
-            c.literal = save_lit;
-            c.re = save_re;
-        }
-        int certified = 0;
-        double d1 = phase_one(&c, x, scale, 4 * n + 20, &certified);
-        if (!(d1 > 0)) {
-            memcpy(sol->x, x, sizeof(double) * (size_t)n);
-            /* judged in the constraints' own units (normalized distances blow up
-             * on facets nearly constant on the affine set) */
-            double viol = qp_primal_violation(p, x);
-            if (!(viol <= w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
-                /* infeasible when delta's maximum is negative (certified); a far
-                 * uncertified stop is a numerical failure, not a verdict */
-                sol->status = certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL;
-                return 0;
-            }
-            /* feasible without interior (e.g. lb == ub, degenerate columns), or
-             * an uncertified stop close to feasibility: polish directly */
-            interior = -1;
-        }
+    for (int j = 0; j < n; ++j) {
+        double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
+        x[j] = isfinite(l) && isfinite(u) ? 0.5 * (l + u)
+               : isfinite(l)             ? l + 1.0
+               : isfinite(u)             ? u - 1.0
+                                         : 0.0;
     }
-
-    int iters = 0;
-    double z = zval(&c, x);
-    if (interior >= 0) {
-        int cursor = 0, have_prev = 0;
-        double last_drop = fabs(z) * 1e-2 + 1e-12;
-        for (iters = 0; iters < maxit;) {
-            ++iters;
-            double z0 = z;
-            memcpy(s->ntp, x, sizeof(double) * (size_t)n); /* iterate at the start */
-            /* centering -> x_r; (66) may raise z a little [ASM]: at most 5% of the
-             * last decrease and 1e-4 |z| */
-            centering(&c, x, scale, fmin(0.05 * last_drop, 1e-4 * fabs(z)), &cursor);
-            memcpy(s->xr, x, sizeof(double) * (size_t)n);
-            double zr = zval(&c, s->xr);
-            double zbest = zr;
-            memcpy(s->best, s->xr, sizeof(double) * (size_t)n);
-            double delta = distances(&c, s->xr);
-            int nt = touching(&c, delta, scale);
-            grad(&c, s->xr, s->gz);
-            /* D1 */
-            for (int j = 0; j < n; ++j)
-                s->y[j] = -s->gz[j];
-            try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            /* D2: path of centres */
-            if (have_prev) {
-                for (int j = 0; j < n; ++j)
-                    s->y[j] = s->xr[j] - s->xr_prev[j];
-                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            }
-            /* D3 (69) per touching facet, and D4 (70) their average in s->gn */
-            memset(s->gn, 0, sizeof(double) * (size_t)n);
-            for (int a = 0; a < nt; ++a) {
-                int i = s->T[a];
-                s->rhs1[a] = s->dist[i];
-                unit_normal(&c, i, s->nj);
-                double t = dot(s->nj, s->gz, n);
-                for (int j = 0; j < n; ++j) {
-                    s->y[j] = -s->gz[j] + t * s->nj[j];
-                    s->gn[j] += s->y[j] / nt;
+    /* onto the affine set, x <- x_ln + (I - Q1 Q1^T) x (literal: the slab
+     * centres, with the same QR basis) */
+    if (p->m_eq > 0) {
+        int save_lit = c->literal, save_re = c->re;
+        c->literal = 0;
+        c->re = s->re_qr;
+        sph_project(c, x);
+        sph_axpy(x, 1.0, s->xln, n);
+        c->literal = save_lit;
+        c->re = save_re;
+    }
+    int certified = 0;
+    /* at most 300 climbs [ASM]: beyond that Phase-I zigzags, and the fallback below
+     * is cheaper */
+    double d1 = phase_one(c, &r->w->eqp, x, r->scale, 4 * n + 20 < 300 ? 4 * n + 20 : 300,
+                          &certified);
+    if (d1 > 0) {
+        *interior = 1;
+        return 0;
+    }
+    /* judged in the constraints' own units (normalized distances blow up on
+     * facets nearly constant on the affine set); the literal variant in its
+     * slabs' */
+    double viol = r->literal ? facet_violation(c, x) : qp_primal_violation(p, x);
+    /* a maximal radius of zero to rounding (a fixed variable, thin slabs) is a
+     * set without interior, not a proof of infeasibility: the verdict needs a
+     * violation beyond 1e-6 as well */
+    if (certified && (d1 >= -1e-12 * fmax(1.0, r->scale) || viol <= 1e-6))
+        certified = 0;
+    if (!(viol <= r->w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
+        /* infeasible when delta's maximum is negative (certified); a far
+         * uncertified stop is a numerical failure, not a verdict */
+        char why[160];
+        if (certified)
+            snprintf(why, sizeof why, "Phase-I: the largest ball inside the constraints has "
+                                      "radius %.3g < 0 (violation %.3g at its centre)", d1, viol);
+        else
+            snprintf(why, sizeof why, "Phase-I stopped without an interior point or a proof "
+                                      "of infeasibility (violation %.3g)", viol);
+        if (certified || r->literal)
+            return finish(r, certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL, x,
+                          certified ? TLBF_EINFEASIBLE : TLBF_ENUMERIC, why);
+        /* exact variant: Phase-I zigzags on nearly flat polytopes; rather than
+         * fail, hand the problem to the exact dual Newton method (it needs no
+         * feasible start) when the structure allows, else to the reference
+         * solver (docs/qp.md) */
+        if (boxdual_structure(r)) {
+            int it = 0;
+            tlbf_qp_kkt kk;
+            if (qp_boxdual_solve(&s->bd, p, c->hd, x, 200, r->sol, &it) == 0) {
+                tlbf_qp_kkt_check(p, r->sol, &kk);
+                if (tlbf_qp_kkt_max(&kk) <= 1e-9) {
+                    r->sol->polish_iterations = it;
+                    r->sol->polished = 1;
+                    r->sol->status = TLBF_QP_OPTIMAL;
+                    return 1;
                 }
-                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
             }
-            if (nt > 1) {
-                memcpy(s->y, s->gn, sizeof(double) * (size_t)n);
-                try_ray(&c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
-            }
-            /* D5.1: from the near touching points (71) */
-            for (int a = 0; a < nt; ++a) {
-                int i = s->T[a];
-                double dist_i = s->rhs1[a];
-                unit_normal(&c, i, s->nj);
-                for (int j = 0; j < n; ++j)
-                    s->ntp[j] = s->xr[j] - (1.0 - pb) * dist_i * s->nj[j];
-                grad(&c, s->ntp, s->gn);
-                double t = dot(s->nj, s->gn, n);
-                for (int j = 0; j < n; ++j)
-                    s->y[j] = -s->gn[j] + t * s->nj[j];
-                try_ray(&c, s->ntp, s->y, s->gn, quad, pb, 0, &zbest);
-            }
-            memcpy(s->xr_prev, s->xr, sizeof(double) * (size_t)n);
-            have_prev = 1;
-            if (zbest <= z0) {
-                memcpy(x, s->best, sizeof(double) * (size_t)n);
-                z = zbest;
-            } else {
-                /* no better point than the iterate we started from: keep it */
-                memcpy(x, s->ntp, sizeof(double) * (size_t)n);
-                z = z0;
-            }
-            double drop = z0 - z;
-            if (drop > 0)
-                last_drop = drop;
-            if (drop <= tol * fmax(1e-12, fabs(z)))
-                break;
         }
+        qp_gi_solve(s->gfb, r->w->Lh, &r->w->opt, p, r->sol, r->err);
+        r->sol->polish_iterations = r->sol->iterations;
+        r->sol->iterations = 0;
+        r->sol->polished = r->sol->status == TLBF_QP_OPTIMAL;
+        return 1;
     }
-    sol->iterations = iters;
-    sol->raw_objective = z;
-    sol->status = iters >= maxit ? TLBF_QP_MAXITER : TLBF_QP_OPTIMAL;
-    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+    /* feasible without interior (e.g. lb == ub, degenerate columns), or an
+     * uncertified stop close to feasibility: polish directly */
+    *interior = -1;
+    return 0;
+}
 
-    /* --- polish (MATH §8.6), exact variant */
-    double delta = distances(&c, x);
-    (void)delta;
+/* One sphere iteration from x: centering to x_r, then the descent steps D1-D5.1;
+ * x and *z become the best point found (or stay). */
+static void one_iteration(run *r, double *x, double *z, double *last_drop, int *cursor,
+                          int *have_prev)
+{
+    sph_ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const int n = c->n, quad = r->quad;
+    const double pb = r->pb, z0 = *z;
+    /* centering -> x_r; (66) may raise z a little [ASM]: at most 5% of the last
+     * decrease and 1e-4 |z| */
+    centering(c, x, r->scale, fmin(0.05 * *last_drop, 1e-4 * fabs(*z)), cursor);
+    memcpy(s->xr, x, sizeof(double) * (size_t)n);
+    double zbest = zval(c, s->xr);
+    memcpy(s->best, s->xr, sizeof(double) * (size_t)n);
+    double delta = sph_distances(c, s->xr);
+    int nt = sph_touching(c, delta, r->scale);
+    sph_grad(c, s->xr, s->gz);
+    /* D1 */
+    for (int j = 0; j < n; ++j)
+        s->y[j] = -s->gz[j];
+    try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+    /* D2: path of centres */
+    if (*have_prev) {
+        for (int j = 0; j < n; ++j)
+            s->y[j] = s->xr[j] - s->xr_prev[j];
+        try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+    }
+    /* D3 (69) per touching facet, and D4 (70) their average in s->gn */
+    memset(s->gn, 0, sizeof(double) * (size_t)n);
+    for (int a = 0; a < nt; ++a) {
+        int i = s->T[a];
+        s->rhs1[a] = s->dist[i];
+        sph_unit_normal(c, i, s->nj);
+        double t = sph_dot(s->nj, s->gz, n);
+        for (int j = 0; j < n; ++j) {
+            s->y[j] = -s->gz[j] + t * s->nj[j];
+            s->gn[j] += s->y[j] / nt;
+        }
+        try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+    }
+    if (nt > 1) {
+        memcpy(s->y, s->gn, sizeof(double) * (size_t)n);
+        try_ray(c, s->xr, s->y, s->gz, quad, pb, 1, &zbest);
+    }
+    /* D5.1: from the near touching points (71) */
+    for (int a = 0; a < nt; ++a) {
+        int i = s->T[a];
+        double dist_i = s->rhs1[a];
+        sph_unit_normal(c, i, s->nj);
+        for (int j = 0; j < n; ++j)
+            s->ntp[j] = s->xr[j] - (1.0 - pb) * dist_i * s->nj[j];
+        sph_grad(c, s->ntp, s->gn);
+        double t = sph_dot(s->nj, s->gn, n);
+        for (int j = 0; j < n; ++j)
+            s->y[j] = -s->gn[j] + t * s->nj[j];
+        try_ray(c, s->ntp, s->y, s->gn, quad, pb, 0, &zbest);
+    }
+    memcpy(s->xr_prev, s->xr, sizeof(double) * (size_t)n);
+    *have_prev = 1;
+    if (zbest <= z0) {
+        memcpy(x, s->best, sizeof(double) * (size_t)n);
+        *z = zbest;
+    } else {
+        /* no better point than the iterate we started from (s->c0): keep it */
+        memcpy(x, s->c0, sizeof(double) * (size_t)n);
+        *z = z0;
+    }
+    double drop = z0 - *z;
+    if (drop > 0)
+        *last_drop = drop;
+}
+
+/* the sphere iterations from the interior point x; returns their count */
+static int sphere_iterations(run *r, double *x, double *z)
+{
+    int cursor = 0, have_prev = 0, iters = 0;
+    double last_drop = fabs(*z) * 1e-2 + 1e-12;
+    while (iters < r->maxit) {
+        ++iters;
+        double z0 = *z;
+        memcpy(r->c.s->c0, x, sizeof(double) * (size_t)r->c.n);
+        one_iteration(r, x, z, &last_drop, &cursor, &have_prev);
+        if (z0 - *z <= r->tol * fmax(1e-12, fabs(*z)))
+            break;
+    }
+    return iters;
+}
+
+/* the polish (MATH §8.6, exact variant) from the sphere point x; else the
+ * sphere point with least-squares multipliers */
+static void polish(run *r, const double *x, int interior)
+{
+    sph_ctx *c = &r->c;
+    qp_sphere *s = c->s;
+    const tlbf_qp_problem *p = c->p;
+    tlbf_qp_solution *sol = r->sol;
+    const int n = c->n, mall = c->mall;
+    qp_eqp *e = &r->w->eqp;
+    sph_distances(c, x);
     /* active-set guess [ASM]: facets within 1e-2 (scaled) of the sphere point;
      * on the benchmark 1e-2..3e-2 need the fewest polish iterations */
-    double act = 1e-2 * fmax(1.0, scale);
+    double act = 1e-2 * fmax(1.0, r->scale);
     for (int i = 0; i < mall; ++i)
         s->W[i] = s->on[i] && s->dist[i] <= act;
-    if (!literal && w->opt.polish) {
-        int pit = 0;
-        memcpy(s->c, x, sizeof(double) * (size_t)n);
-        int rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
-                                      w->opt.feas_tol, sol, &pit);
-        sol->polish_iterations = pit;
+    if (!r->literal && r->w->opt.polish) {
+        int pit = 0, maxit = 4 * (n + p->m_ineq) + 20, rc;
         tlbf_qp_kkt kk;
+        if (boxdual_structure(r)) {
+            /* the effort QP's structure (diagonal H, few rows): the exact dual
+             * Newton polish, O(n m^2) per iteration; the primal active set
+             * below if it stalls */
+            rc = qp_boxdual_solve(&s->bd, p, c->hd, x, 100, sol, &pit);
+            sol->polish_iterations = pit;
+            if (rc == 0) {
+                tlbf_qp_kkt_check(p, sol, &kk);
+                if (tlbf_qp_kkt_max(&kk) <= 1e-9) {
+                    sol->polished = 1;
+                    sol->status = TLBF_QP_OPTIMAL;
+                    return;
+                }
+            }
+        }
+        memcpy(s->c, x, sizeof(double) * (size_t)n);
+        rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit);
+        sol->polish_iterations += pit;
         if (rc == 0) {
             /* the polish must pass the certificate itself */
             tlbf_qp_kkt_check(p, sol, &kk);
@@ -1077,29 +942,69 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         }
         if (rc != 0) {
             /* a bad guess (cycling on a degenerate set, or an inaccurate answer on
-             * a badly scaled one): once more from the sphere point with no
-             * guess, adding one blocking constraint at a time */
+             * a badly scaled one): once more from the sphere point with no guess,
+             * adding one blocking constraint at a time */
             int pit2 = 0;
             memcpy(s->c, x, sizeof(double) * (size_t)n);
             memset(s->W, 0, sizeof(int) * (size_t)mall);
-            rc = qp_primal_active_set(e, p, s->c, s->W, 4 * (n + p->m_ineq) + 20,
-                                      w->opt.feas_tol, sol, &pit2);
+            rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit2);
             sol->polish_iterations += pit2;
         }
         if (rc == 0) {
             sol->polished = 1;
             sol->status = TLBF_QP_OPTIMAL;
-            return 0;
+            return;
         }
         /* polish failed: back to the sphere point, which is only an answer if
          * the sphere iterations ran and it is feasible */
         memcpy(sol->x, x, sizeof(double) * (size_t)n);
         for (int i = 0; i < mall; ++i)
             s->W[i] = s->on[i] && s->dist[i] <= act;
-        if (interior < 0 || qp_primal_violation(p, x) > w->opt.feas_tol)
+        tlbf_error_set(r->err, TLBF_ENUMERIC,
+                       "the active-set polish failed (%s after %d iterations)",
+                       rc == TLBF_EMAXITER ? "iteration limit" : "singular or inconsistent "
+                                                                 "working set",
+                       sol->polish_iterations);
+        if (interior < 0 || qp_primal_violation(p, x) > r->w->opt.feas_tol)
             sol->status = TLBF_QP_NUMERICAL;
+        else
+            sol->status = TLBF_QP_MAXITER;
     }
-    qp_multipliers_lsq(e, p, sol->x, s->W, sol);
+    if (qp_multipliers_lsq(e, p, sol->x, s->W, sol) != 0) {
+        sol->status = TLBF_QP_NUMERICAL;
+        tlbf_error_set(r->err, TLBF_ENUMERIC,
+                       "least-squares multipliers failed (LAPACK dgelsd did not converge)");
+    }
     memcpy(sol->working_set, s->W, sizeof(int) * (size_t)mall);
+}
+
+int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *sol,
+                    int literal, tlbf_error *err)
+{
+    qp_sphere *s = w->sphere;
+    const int n = p->n, me = p->m_eq, mall = qp_mall(p);
+    run r = {.c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
+                   .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol,
+                   .hd = w->h_diag ? w->hdiag : NULL},
+             .w = w, .sol = sol, .err = err, .literal = literal,
+             .quad = literal ? 0 : w->opt.quadratic_step, .pb = w->opt.pullback_eps,
+             .tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6),
+             .maxit = w->opt.max_iter > 0 ? w->opt.max_iter
+                                          : (literal ? 200 : TLBF_QP_SPHERE_DEFAULT_ITERATIONS)};
+    double *x = s->x;
+    int interior = 0;
+    if (affine_set(&r) || trivial_check(&r, x) || facets(&r) || find_interior(&r, x, &interior))
+        return 0;
+    int iters = 0;
+    double z = zval(&r.c, x);
+    if (interior > 0)
+        iters = sphere_iterations(&r, x, &z);
+    sol->iterations = iters;
+    sol->raw_objective = z;
+    sol->status = iters >= r.maxit ? TLBF_QP_MAXITER : TLBF_QP_OPTIMAL;
+    if (sol->status == TLBF_QP_MAXITER)
+        tlbf_error_set(err, TLBF_EMAXITER, "the sphere iterations did not converge in %d", iters);
+    memcpy(sol->x, x, sizeof(double) * (size_t)n);
+    polish(&r, x, interior);
     return 0;
 }
