@@ -207,7 +207,31 @@ int tlbf_control_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_st
  * (control.rate = 0) or at a fixed rate with zero-order hold, and writes
  * OpenSim .sto files, plots (SVG + PNG) and summary.json into the output
  * folder. A run that diverges stops with TLBF_EDIVERGED and keeps what it
- * wrote. */
+ * wrote; one that meets a bound of tlbf_run_limits (steps, rows, wall time)
+ * stops with TLBF_EMAXITER and keeps what it wrote. Messages name the
+ * scenario file and the variant. */
+
+/* Accepted ranges of scenario values (docs/limits.md). Outside them a run is
+ * not a physical motion, or could not finish: the reader rejects the value
+ * with the file, line, key and range. */
+#define TLBF_SCENARIO_MAX_KP 1e8          /* 1/s^2: closed-loop frequency 1e4 rad/s */
+#define TLBF_SCENARIO_MAX_KV 1e5          /* 1/s: critical damping of kp = 2.5e9 */
+#define TLBF_SCENARIO_MIN_INTERVAL 1e-6   /* s: output interval (1 MHz sampling) */
+#define TLBF_SCENARIO_MAX_RATE 1e6        /* Hz: control rate */
+#define TLBF_SCENARIO_MIN_MAX_STEP 1e-7   /* s: integrator maximum step (when set) */
+#define TLBF_SCENARIO_MIN_ACCURACY 1e-14  /* relative accuracy: a few ulp above rounding */
+#define TLBF_SCENARIO_MAX_SPEED 1e3       /* rad/s or m/s: initial speeds (10^4 rpm) */
+#define TLBF_SCENARIO_MAX_LENGTH 1e3      /* m: station points and station goals */
+#define TLBF_SCENARIO_MAX_FORCE 1e6       /* N or N m: commanded constraint forces */
+/* Tasks of one kind a scenario may stack: each orientation task keeps a 3x3
+ * desired rotation per control evaluation on the stack; 8 is the three body
+ * segments of an arm with room to spare. */
+#define TLBF_SCENARIO_MAX_ORIENTATION_TASKS 8
+
+/* An output file name taken from an input (a variant, a figure name) must
+ * stay inside the output folder: non-empty, no '/', '\\' or "..", no control
+ * characters. TLBF_EINVAL naming `what` otherwise. */
+int tlbf_output_name_check(const char *name, const char *what, tlbf_error *err);
 
 typedef enum tlbf_trajectory_type {
     TLBF_TRAJ_STEP = 0,     /* goal-position command: x_d = goal, xdot_d = xddot_d = 0 */
@@ -267,9 +291,13 @@ typedef struct tlbf_scenario {
     char **figure_torques;      /* coordinate names for the overlaid torque panel */
     int n_figure_rows;
     char **figure_rows;         /* task rows for the response panel (default: all) */
+    tlbf_run_limits limits;     /* "limits": max_steps, max_rows, max_wall_seconds (0: defaults) */
 } tlbf_scenario;
 
-/* Read a scenario; errors name the file and the element (tasks[1].kp). */
+/* Read a scenario. Errors name the file, the line and the element
+ * (tasks[1].kp); unknown keys are errors at every level (with a suggestion
+ * when one is close), and so are values outside the TLBF_SCENARIO_* ranges
+ * and output names that would leave the output folder. */
 int tlbf_scenario_read(const char *path, tlbf_scenario *sc, tlbf_error *err);
 /* From text; relative model paths resolve against base_dir (NULL: cwd). */
 int tlbf_scenario_read_string(const char *text, const char *source_name, const char *base_dir,
@@ -324,6 +352,13 @@ typedef struct tlbf_scenario_options {
 
 int tlbf_scenario_run(const tlbf_scenario *sc, const tlbf_scenario_options *opt,
                       tlbf_scenario_result *res, tlbf_error *err);
+/* The same with run limits and progress reports: the positive fields of
+ * `limits` override the scenario's own ("limits" key), which override the
+ * defaults; limits->progress (if set) is called about every
+ * progress_interval wall seconds of each variant. limits may be NULL. */
+int tlbf_scenario_run_limited(const tlbf_scenario *sc, const tlbf_scenario_options *opt,
+                              const tlbf_run_limits *limits, tlbf_scenario_result *res,
+                              tlbf_error *err);
 void tlbf_scenario_result_free(tlbf_scenario_result *res);
 
 /* Closed-form solution of e'' + kv e' + kp e = 0 with e(0) = e0, e'(0) = e0dot

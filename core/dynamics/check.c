@@ -14,6 +14,7 @@
 
 void tlbf_check_defaults(tlbf_check_options *opt)
 {
+    memset(opt, 0, sizeof *opt);   /* the limits: zero = the defaults */
     opt->samples = 10;
     opt->seed = 1;
     opt->duration = 1.0;
@@ -287,6 +288,9 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
     tlbf_sb_integrator_options io = {opt->accuracy, opt->constraint_tolerance, 0.0};
     if (!rc)
         rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, err);
+    if (!rc)
+        rc = tlbf_integrator_set_limits(it, &opt->limits, "check: energy drift simulation",
+                                        opt->duration, err);
     double ke = 0, pe = 0, e0 = 0, kemax = 0, dmax = 0, cmax = 0;
     if (!rc)
         rc = tlbf_energy(sys, st, &ke, &pe, err);
@@ -322,7 +326,7 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
         res->energy_drift_rel =
             res->conservative ? dmax / fmax(fmax(fabs(e0), kemax), 1e-12) : NAN;
         res->constraint_drift_max = cmax;
-    } else {
+    } else if (rc != TLBF_EMAXITER) {
         tlbf_error_prefix(err, "check: simulation: ");
     }
     tlbf_integrator_free(it);
@@ -349,6 +353,10 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
     if (opt.samples < 1 || !(opt.fd_step > 0) || !(opt.accuracy > 0) || opt.duration < 0)
         return tlbf_error_set(err, TLBF_EINVAL,
                               "check: need samples >= 1, fd_step > 0, accuracy > 0, duration >= 0");
+    if (!(opt.duration <= TLBF_MAX_DURATION))
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "check: duration %g s is outside the accepted range [0, %g] s "
+                              "(docs/limits.md)", opt.duration, TLBF_MAX_DURATION);
     if (res->n == 0)
         return tlbf_error_set(err, TLBF_EINVAL, "check: the system has no coordinates");
 

@@ -130,6 +130,53 @@ int tlbf_integrator_step_to(tlbf_integrator *it, double t, tlbf_error *err);
 void tlbf_integrator_stats(const tlbf_integrator *it, long *steps, long *evaluations);
 void tlbf_integrator_free(tlbf_integrator *it);
 
+/* ------------------------------------------------------------ run limits */
+
+/* Bounds on the work one simulation may do (docs/limits.md). Each default is
+ * far above what a normal run needs (the shipped Fig. 7 scenario takes about
+ * 2e3 steps and 2e2 rows per variant), so only a run that could not finish in
+ * reasonable time meets one; it then stops with TLBF_EMAXITER, keeps what it
+ * wrote, and the message names the bound and how to raise it. */
+#define TLBF_DEFAULT_MAX_STEPS 10000000L     /* integrator steps: minutes of work at 13 dof */
+#define TLBF_DEFAULT_MAX_ROWS 1000000L       /* output rows: about 1e2 MB per .sto file */
+#define TLBF_DEFAULT_MAX_WALL_SECONDS 3600.0 /* wall-clock seconds of one run */
+/* Simulated durations beyond this (28 h) are not a musculoskeletal motion. */
+#define TLBF_MAX_DURATION 1e5
+
+/* Where a long run is, for a progress display (the library never prints:
+ * the CLI does, from a tlbf_progress_fn). */
+typedef struct tlbf_progress {
+    const char *what;       /* "variant 'constrained'", "energy drift simulation" */
+    double t, t_end;        /* simulated time reached, and the end (s) */
+    double wall_seconds;    /* since the run started */
+    double rate;            /* simulated seconds per wall second so far */
+    double seconds_left;    /* (t_end - t) / rate; INFINITY while rate is 0 */
+} tlbf_progress;
+typedef void (*tlbf_progress_fn)(void *user, const tlbf_progress *p);
+
+/* "what: t = 0.52 of 1 s (52%), 0.26 simulated s per s, about 2 s left" */
+void tlbf_progress_format(const tlbf_progress *p, char *buf, size_t size);
+
+typedef struct tlbf_run_limits {
+    long max_steps;             /* <= 0: TLBF_DEFAULT_MAX_STEPS */
+    long max_rows;              /* <= 0: TLBF_DEFAULT_MAX_ROWS (enforced by the drivers) */
+    double max_wall_seconds;    /* <= 0: TLBF_DEFAULT_MAX_WALL_SECONDS */
+    tlbf_progress_fn progress;  /* NULL: no reports */
+    void *progress_user;
+    double progress_interval;   /* wall seconds between reports; <= 0: 1 s */
+} tlbf_run_limits;
+
+/* Replace the non-positive fields of lim by the defaults. */
+void tlbf_run_limits_resolve(tlbf_run_limits *lim);
+
+/* Bound the integrator's work from now on (lim NULL: the defaults; the
+ * integrator starts with them): steps taken since creation and wall time
+ * since this call; `what` (copied) and t_end label the progress reports and
+ * messages. A step_to that meets a bound returns TLBF_EMAXITER with a message
+ * naming it; the integrator is then spent, the state holds the last step. */
+int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, const char *what,
+                               double t_end, tlbf_error *err);
+
 /* ================================================================== */
 /* the dynamics self-check */
 /* ================================================================== */
@@ -171,7 +218,8 @@ void tlbf_integrator_free(tlbf_integrator *it);
 typedef struct tlbf_check_options {
     int samples;                /* random states (default 10) */
     unsigned long seed;         /* default 1 */
-    double duration;            /* simulated seconds (default 1; 0 = no simulation) */
+    double duration;            /* simulated seconds (default 1; 0 = no simulation; at most
+                                   TLBF_MAX_DURATION) */
     double accuracy;            /* integrator accuracy (default 1e-8) */
     double constraint_tolerance;/* integrator projection tolerance (default 1e-10) */
     double fd_step;             /* finite-difference step (default 1e-6) */
@@ -179,6 +227,7 @@ typedef struct tlbf_check_options {
     double tol_jacobian;        /* default 1e-6 (central differences at 1e-6) */
     double tol_energy;          /* default 1e-5 */
     double tol_constraint;      /* default 1e-8 */
+    tlbf_run_limits limits;     /* bounds and progress of the simulation (zero: defaults) */
 } tlbf_check_options;
 
 typedef struct tlbf_check_result {

@@ -1,0 +1,82 @@
+/* system_internal.h - private to core/dynamics: the layout of a compiled
+ * system and of a state, shared by system.c (accessors, states, integration),
+ * system_build.c (compilation), system_query.c (queries) and
+ * system_geometry.c (rigid-transform helpers). docs/system.md describes the
+ * compilation. */
+#ifndef TLBF_SYSTEM_INTERNAL_H
+#define TLBF_SYSTEM_INTERNAL_H
+
+#include "tlbf_dynamics.h"
+
+/* Below this mass a body counts as massless (kinematic-only or an error):
+ * MoBL's phantom bodies of 1e-4 kg stay dynamic. */
+#define TLBF_SYS_MASSLESS_KG 1e-12
+
+/* Nested kinematic-only bodies one Jacobian query walks through: the deepest
+ * chain in the shipped models is 2 (a muscle point on a muscle point), so 64
+ * is never reached by a real model and keeps the per-query frames on the
+ * stack. */
+#define TLBF_SYS_MAX_KINEMATIC_CHAIN 64
+
+enum { COORD_SYSTEM = 0, COORD_LOCKED = 1, COORD_KINEMATIC = 2 };
+
+struct tlbf_system {
+    tlbf_model_desc desc;
+    tlbf_sb_model *sb;
+    int n, nc;
+    int *sys_to_desc;   /* n */
+    int *desc_to_sys;   /* desc.n_coords, -1 when not a system coordinate */
+    int *sys_to_sb;     /* n: bridge q (= u) index of system coordinate i */
+    int *coord_kind;    /* desc.n_coords: COORD_* */
+    int *body_to_sb;    /* desc.n_bodies: bridge body index, -1 kinematic-only */
+    int *body_joint;    /* desc.n_bodies: joint whose child it is, -1 ground */
+    int *coupling_of;   /* desc.n_coords: coupling whose dependent it is, -1 */
+    int *assemble_order;/* couplings (active, unlocked dependent) in dependency order */
+    int n_assemble;
+    int *row_coupling;  /* nc: description coupling of each constraint row */
+    int n_kinematic;    /* kinematic-only bodies */
+    int conservative;
+    tlbf_notes notes;
+};
+
+/* Bridge-ordered scratch of a state: one block, sliced once at allocation
+ * (tlbf_sys_state_alloc) so no query computes offsets by hand. */
+typedef struct tlbf_state_scratch {
+    double *vec_a;      /* n: q, tau or udot in bridge order (a query's input) */
+    double *vec_b;      /* n: u, udot or tau in bridge order (a query's output) */
+    double *matrix;     /* max(n, nc, 6) x n: M, Phi or a 6-row Jacobian in bridge order */
+} tlbf_state_scratch;
+
+struct tlbf_state {
+    tlbf_sb_state *sb;
+    int owns_sb;
+    double *qd, *ud;    /* description-sized scratch (all coordinates) */
+    double *block;      /* the allocation behind `scratch` */
+    tlbf_state_scratch scratch;
+    double *v;          /* system-ordered scratch: n */
+    double *D;          /* n_coords x n: d q_desc / d q_sys (kinematic Jacobians) */
+    double *J6;         /* 6 x n */
+};
+
+/* ---------------------------------------------- system_geometry.c */
+
+/* File name for messages: the description's source, else its name. */
+const char *tlbf_sys_source_name(const tlbf_model_desc *d);
+void tlbf_sys_mat3_vec(const double A[9], const double x[3], double y[3]);
+void tlbf_sys_identity_transform(tlbf_sb_transform *X);
+void tlbf_sys_transform_mul(const tlbf_sb_transform *A, const tlbf_sb_transform *B,
+                            tlbf_sb_transform *C);
+void tlbf_sys_transform_inv(const tlbf_sb_transform *A, tlbf_sb_transform *C);
+void tlbf_sys_frame_to_transform(const tlbf_frame_desc *f, tlbf_sb_transform *X);
+void tlbf_sys_rotation_about(const double k[3], double a, double R[9]);
+int tlbf_sys_normalize3(const double a[3], double out[3]);
+double tlbf_sys_cross_norm(const double a[3], const double b[3]);
+void tlbf_sys_joint_X_FM(const tlbf_joint_desc *j, const double *qd, tlbf_sb_transform *X);
+
+/* ---------------------------------------------------------- system.c */
+
+int tlbf_sys_state_alloc(const tlbf_system *sys, tlbf_state **st, tlbf_error *err);
+/* st->qd/ud from the state's system coordinates (see system.c). */
+void tlbf_sys_fill_desc(const tlbf_system *sys, tlbf_state *st, int all_dependents);
+
+#endif
