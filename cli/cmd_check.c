@@ -13,7 +13,8 @@ static void help(void)
     tlbf_check_defaults(&d);
     printf("usage: tlbf check MODEL [--json] [--seed S] [--samples N] [--variant NAME] [--strict]\n"
            "                  [--duration T] [--accuracy A] [--tol-kkt X] [--tol-jacobian X]\n"
-           "                  [--tol-energy X] [--tol-constraint X]\n\n"
+           "                  [--tol-energy X] [--tol-constraint X] [--max-steps N]\n"
+           "                  [--max-wall-seconds S]\n\n"
            "Dynamics self-check of a model at N random states (coordinates uniform in their\n"
            "ranges, then assembled on the couplings; random speeds and torques):\n"
            "  kkt_residual_max       Simbody's udot, lambda in the KKT system of MATH.md sec. 2 built\n"
@@ -27,25 +28,61 @@ static void help(void)
            "  --json            print the figures as JSON\n"
            "  --seed S          random seed (default %lu)\n"
            "  --samples N       random states (default %d)\n"
-           "  --duration T      simulated time in s (default %g; 0 skips the simulation)\n"
+           "  --duration T      simulated time in s (default %g; 0 skips the simulation;\n"
+           "                    at most %g)\n"
            "  --accuracy A      integrator accuracy (default %.0e)\n"
            "  --tol-*           tolerances of the four figures\n"
            "  --variant NAME    variant of a native file\n"
-           "  --strict          .osim: unsupported elements are errors\n\n"
+           "  --strict          .osim: unsupported elements are errors\n"
+           "  --max-steps N     stop the simulation after N integrator steps (default %ld)\n"
+           "  --max-wall-seconds S  stop it after S s of wall time (default %g)\n\n"
+           "A simulation longer than a few seconds reports its progress on stderr; one that\n"
+           "meets a --max-* bound stops with exit status 1 (docs/limits.md).\n"
            "Exit status: 0 all figures within tolerance, 1 a figure exceeded it (or the\n"
            "model could not be read or compiled), 2 bad usage.\n",
            d.tol_kkt, d.tol_jacobian, d.duration, d.tol_energy, d.tol_constraint, d.seed,
-           d.samples, d.duration, d.accuracy);
+           d.samples, d.duration, TLBF_MAX_DURATION, d.accuracy, TLBF_DEFAULT_MAX_STEPS,
+           TLBF_DEFAULT_MAX_WALL_SECONDS);
+}
+
+/* Progress of a long simulation on stderr (the library reports, the CLI prints). */
+static void print_progress(void *user, const tlbf_progress *p)
+{
+    (void)user;
+    char line[256];
+    tlbf_progress_format(p, line, sizeof line);
+    fprintf(stderr, "tlbf: progress: %s\n", line);
+}
+
+/* --duration within TLBF_MAX_DURATION, --max-steps, --max-wall-seconds. */
+static int check_limits(tlbf_check_options *opt, const char *max_steps, const char *max_wall)
+{
+    if (opt->duration > TLBF_MAX_DURATION)
+        return tlbf_cli_error("check: --duration %g s is outside the accepted range [0, %g] s "
+                              "(docs/limits.md)", opt->duration, TLBF_MAX_DURATION),
+               TLBF_EXIT_USAGE;
+    if (max_steps && (tlbf_cli_int("--max-steps", max_steps, &opt->limits.max_steps) ||
+                      opt->limits.max_steps < 1))
+        return tlbf_cli_error("check: --max-steps must be a positive integer"), TLBF_EXIT_USAGE;
+    if (max_wall && (tlbf_cli_double("--max-wall-seconds", max_wall, &opt->limits.max_wall_seconds) ||
+                     !(opt->limits.max_wall_seconds > 0)))
+        return tlbf_cli_error("check: --max-wall-seconds must be a positive number"), TLBF_EXIT_USAGE;
+    /* the first report after this long: a check of a few seconds prints none */
+    opt->limits.progress = print_progress;
+    opt->limits.progress_interval = 2.0;
+    return 0;
 }
 
 int tlbf_cmd_check(int argc, char **argv)
 {
-    enum { JSON, SEED, SAMPLES, DURATION, ACCURACY, TK, TJ, TE, TC, VARIANT, STRICT, NOPT };
+    enum { JSON, SEED, SAMPLES, DURATION, ACCURACY, TK, TJ, TE, TC, VARIANT, STRICT, MAXSTEPS,
+           MAXWALL, NOPT };
     tlbf_cli_option o[NOPT] = {
         {"--json", 0, NULL},          {"--seed", 1, NULL},         {"--samples", 1, NULL},
         {"--duration", 1, NULL},      {"--accuracy", 1, NULL},     {"--tol-kkt", 1, NULL},
         {"--tol-jacobian", 1, NULL},  {"--tol-energy", 1, NULL},   {"--tol-constraint", 1, NULL},
-        {"--variant", 1, NULL},       {"--strict", 0, NULL}};
+        {"--variant", 1, NULL},       {"--strict", 0, NULL},       {"--max-steps", 1, NULL},
+        {"--max-wall-seconds", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
     if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
@@ -56,6 +93,8 @@ int tlbf_cmd_check(int argc, char **argv)
     rc = tlbf_cli_check_options(&opt, o[SEED].value, o[SAMPLES].value, o[DURATION].value,
                                 o[ACCURACY].value, o[TK].value, o[TJ].value, o[TE].value,
                                 o[TC].value);
+    if (!rc)
+        rc = check_limits(&opt, o[MAXSTEPS].value, o[MAXWALL].value);
     if (rc)
         return rc;
     tlbf_model_desc d;
@@ -63,7 +102,12 @@ int tlbf_cmd_check(int argc, char **argv)
         return TLBF_EXIT_FAIL;
     tlbf_system *sys = NULL;
     tlbf_error err = {0};
+    /* the compiler's messages name the model file as given (the reader's
+     * source may be its base name; the report below keeps the reader's) */
+    char *reader_source = d.source;
+    d.source = (char *)pos[0];
     rc = tlbf_cli_build_system(&d, 0, &sys, &err);
+    d.source = reader_source;
     if (rc) {
         tlbf_cli_report(&err);
         tlbf_model_desc_free(&d);

@@ -31,12 +31,32 @@ static void help(void)
            "  --accuracy A     integrator relative accuracy (default 1e-8)\n"
            "  --interval DT    reporting interval in s (default 0.01)\n"
            "  --variant NAME   variant of a native file\n"
-           "  --strict         .osim: unsupported elements are errors\n\n"
+           "  --strict         .osim: unsupported elements are errors\n"
+           "  --max-steps N    stop after N integrator steps (default %ld)\n"
+           "  --max-rows N     stop after N output rows (default %ld)\n"
+           "  --max-wall-seconds S  stop after S seconds of wall time (default %g)\n\n"
            "A control scenario (JSON with a \"scenario\", \"task\" or \"tasks\" key) is run as\n"
            "a closed-loop simulation instead (docs/control.md): --out DIR is then the results\n"
            "folder; --duration, --accuracy, --interval and --variant override the scenario's\n"
-           "values; --no-plots skips the SVG/PNG figures.\n");
+           "values; --no-plots skips the SVG/PNG figures.\n\n"
+           "A run that meets a --max-* bound stops with exit status 1, keeps the rows written so\n"
+           "far and says which bound it met (docs/limits.md). Runs longer than a few seconds\n"
+           "report their progress on stderr.\n",
+           TLBF_DEFAULT_MAX_STEPS, TLBF_DEFAULT_MAX_ROWS, TLBF_DEFAULT_MAX_WALL_SECONDS);
 }
+
+/* Progress of a long run on stderr (the library reports, the CLI prints). */
+static void print_progress(void *user, const tlbf_progress *p)
+{
+    (void)user;
+    char line[256];
+    tlbf_progress_format(p, line, sizeof line);
+    fprintf(stderr, "tlbf: progress: %s\n", line);
+}
+
+/* Wall seconds between progress reports: the first comes after this long,
+ * so a run of a few seconds prints none. */
+#define PROGRESS_INTERVAL_SECONDS 2.0
 
 /* 1 if path is a JSON file whose top level is an object with a scenario key. */
 static int is_scenario(const char *path)
@@ -54,7 +74,45 @@ static int is_scenario(const char *path)
 }
 
 /* The options of both branches, parsed once by tlbf_cmd_simulate. */
-enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPLOTS, NOPT };
+enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPLOTS, MAXSTEPS, MAXROWS, MAXWALL, NOPT };
+
+/* --max-steps, --max-rows, --max-wall-seconds (positive; absent: 0, the
+ * defaults) and the progress printer. Returns TLBF_EXIT_USAGE on a bad value. */
+static int parse_limits(const tlbf_cli_option *o, tlbf_run_limits *lim)
+{
+    memset(lim, 0, sizeof *lim);
+    lim->progress = print_progress;
+    lim->progress_interval = PROGRESS_INTERVAL_SECONDS;
+    if (o[MAXSTEPS].value && (tlbf_cli_int("--max-steps", o[MAXSTEPS].value, &lim->max_steps) ||
+                              lim->max_steps < 1))
+        return tlbf_cli_error("simulate: --max-steps must be a positive integer"), TLBF_EXIT_USAGE;
+    if (o[MAXROWS].value && (tlbf_cli_int("--max-rows", o[MAXROWS].value, &lim->max_rows) ||
+                             lim->max_rows < 1))
+        return tlbf_cli_error("simulate: --max-rows must be a positive integer"), TLBF_EXIT_USAGE;
+    if (o[MAXWALL].value &&
+        (tlbf_cli_double("--max-wall-seconds", o[MAXWALL].value, &lim->max_wall_seconds) ||
+         !(lim->max_wall_seconds > 0)))
+        return tlbf_cli_error("simulate: --max-wall-seconds must be a positive number"),
+               TLBF_EXIT_USAGE;
+    return 0;
+}
+
+/* A number option in (0, hi] (lo == 0) or [lo, hi]; TLBF_EXIT_USAGE (with a
+ * message naming the range) otherwise. */
+static int range_option(const char *name, const char *text, double lo, double hi,
+                        const char *unit, double *out)
+{
+    double v = 0;
+    if (tlbf_cli_double(name, text, &v))
+        return TLBF_EXIT_USAGE;
+    if (lo == 0 ? !(v > 0 && v <= hi) : !(v >= lo && v <= hi)) {
+        tlbf_cli_error("simulate: %s %s is outside the accepted range %s%g, %g]%s%s (docs/limits.md)",
+                       name, text, lo == 0 ? "(" : "[", lo, hi, unit[0] ? " " : "", unit);
+        return TLBF_EXIT_USAGE;
+    }
+    *out = v;
+    return 0;
+}
 
 /* The closed-loop branch: task-level control scenarios (docs/control.md).
  * Options: --out DIR (required), --duration T, --accuracy A, --interval DT and
@@ -72,26 +130,19 @@ static int simulate_scenario(const char *path, const tlbf_cli_option *o)
     if (tlbf_scenario_read(path, &sc, &err))
         return tlbf_cli_report(&err);
     tlbf_scenario_options so = {o[OUT].value, o[NOPLOTS].value != NULL, 0.0};
-    double v = 0;
-    int usage = 0;
-    if (o[DURATION].value && (tlbf_cli_double("--duration", o[DURATION].value, &so.duration) || !(so.duration > 0)))
-        usage = 1;
-    if (!usage && o[ACCURACY].value) {
-        if (tlbf_cli_double("--accuracy", o[ACCURACY].value, &v) || !(v > 0 && v < 1))
-            usage = 1;
-        else
-            sc.integrator.accuracy = v;
-    }
-    if (!usage && o[INTERVAL].value) {
-        if (tlbf_cli_double("--interval", o[INTERVAL].value, &v) || !(v > 0))
-            usage = 1;
-        else
-            sc.output_interval = v;
-    }
+    tlbf_run_limits lim;
+    int usage = parse_limits(o, &lim);
+    if (!usage && o[DURATION].value)
+        usage = range_option("--duration", o[DURATION].value, 0, TLBF_MAX_DURATION, "s", &so.duration);
+    if (!usage && o[ACCURACY].value)
+        usage = range_option("--accuracy", o[ACCURACY].value, TLBF_SCENARIO_MIN_ACCURACY, 0.5, "",
+                             &sc.integrator.accuracy);
+    if (!usage && o[INTERVAL].value)
+        usage = range_option("--interval", o[INTERVAL].value, TLBF_SCENARIO_MIN_INTERVAL,
+                             TLBF_MAX_DURATION, "s", &sc.output_interval);
     if (!usage && o[VARIANT].value) {
-        char *name = malloc(strlen(o[VARIANT].value) + 1);
+        char *name = tlbf_strdup(o[VARIANT].value);
         if (name) {
-            strcpy(name, o[VARIANT].value);
             for (int i = 0; i < sc.n_variants; ++i)
                 free(sc.variants[i]);
             sc.variants[0] = name;
@@ -99,12 +150,11 @@ static int simulate_scenario(const char *path, const tlbf_cli_option *o)
         }
     }
     if (usage) {
-        tlbf_cli_error("simulate: --duration, --accuracy (in (0, 1)) and --interval must be positive numbers");
         tlbf_scenario_free(&sc);
-        return TLBF_EXIT_USAGE;
+        return usage;
     }
     tlbf_scenario_result res;
-    int rc = tlbf_scenario_run(&sc, &so, &res, &err);
+    int rc = tlbf_scenario_run_limited(&sc, &so, &lim, &res, &err);
     if (res.n_variants > 0 && res.v && res.v[0].n_samples > 0) {
         printf("scenario %s (%s): %g s, integrator accuracy %g, control %s\n", sc.name, path,
                so.duration > 0 ? so.duration : sc.duration, sc.integrator.accuracy,
@@ -139,6 +189,7 @@ static int simulate_scenario(const char *path, const tlbf_cli_option *o)
 typedef struct sim_options {
     double duration, accuracy, interval;
     const char *out;
+    tlbf_run_limits limits;
 } sim_options;
 
 static int write_row(tlbf_sto_writer *w, const tlbf_system *sys, tlbf_state *st, double *qd,
@@ -185,6 +236,10 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
     tlbf_sb_integrator_options io = {so->accuracy, 0.0, 0.0};
     if (!rc)
         rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, &err);
+    tlbf_run_limits lim = so->limits;
+    tlbf_run_limits_resolve(&lim);
+    if (!rc)
+        rc = tlbf_integrator_set_limits(it, &lim, path, so->duration, &err);
     if (!rc) {
         rc = tlbf_sto_writer_open(&w, so->out, d->name && d->name[0] ? d->name : "states", 2 * nd,
                                   (const char *const *)labels, 0, &err);
@@ -196,9 +251,21 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
     for (long k = 1; !rc && k <= n_out; ++k) {
         /* round to 1e-12 s so 3 x 0.01 is written as 0.03 */
         double t = k == n_out ? so->duration : round(k * so->interval * 1e12) / 1e12;
-        rc = tlbf_integrator_step_to(it, t, &err);
+        if (k >= lim.max_rows)
+            rc = tlbf_error_set(&err, TLBF_EMAXITER,
+                                "%s: the output row limit of %ld rows was reached at t = %.6g of "
+                                "%.6g s (raise it with --max-rows N; docs/limits.md)",
+                                path, lim.max_rows, tlbf_state_get_time(sys, st), so->duration);
+        if (!rc)
+            rc = tlbf_integrator_step_to(it, t, &err);
         if (!rc)
             rc = write_row(&w, sys, st, qd, ud, row, &err);
+    }
+    if (rc == TLBF_EMAXITER && ok_writer) {
+        char msg[TLBF_ERROR_MESSAGE_SIZE];
+        snprintf(msg, sizeof msg, "%s", err.message);
+        tlbf_error_set(&err, rc, "%.700s; the rows up to t = %.6g s are kept in %.200s", msg,
+                       tlbf_state_get_time(sys, st), so->out);
     }
     long steps = 0, evals = 0;
     if (it)
@@ -235,10 +302,11 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
 
 int tlbf_cmd_simulate(int argc, char **argv)
 {
-    tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
-                               {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
-                               {"--variant", 1, NULL},  {"--strict", 0, NULL},
-                               {"--no-plots", 0, NULL}};
+    tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},       {"--duration", 1, NULL},
+                               {"--accuracy", 1, NULL},  {"--interval", 1, NULL},
+                               {"--variant", 1, NULL},   {"--strict", 0, NULL},
+                               {"--no-plots", 0, NULL},  {"--max-steps", 1, NULL},
+                               {"--max-rows", 1, NULL},  {"--max-wall-seconds", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
     if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
@@ -247,7 +315,9 @@ int tlbf_cmd_simulate(int argc, char **argv)
     if (is_scenario(pos[0]))
         return simulate_scenario(pos[0], o);
 
-    sim_options so = {1.0, 1e-8, 0.01, o[OUT].value};
+    sim_options so = {1.0, 1e-8, 0.01, o[OUT].value, {0}};
+    if ((rc = parse_limits(o, &so.limits)))
+        return rc;
     if ((o[DURATION].value && tlbf_cli_double("--duration", o[DURATION].value, &so.duration)) ||
         (o[ACCURACY].value && tlbf_cli_double("--accuracy", o[ACCURACY].value, &so.accuracy)) ||
         (o[INTERVAL].value && tlbf_cli_double("--interval", o[INTERVAL].value, &so.interval)))
@@ -260,6 +330,11 @@ int tlbf_cmd_simulate(int argc, char **argv)
         tlbf_cli_error("simulate: --duration, --accuracy and --interval must be positive");
         return TLBF_EXIT_USAGE;
     }
+    if (so.duration > TLBF_MAX_DURATION) {
+        tlbf_cli_error("simulate: --duration %g s is outside the accepted range (0, %g] s "
+                       "(docs/limits.md)", so.duration, TLBF_MAX_DURATION);
+        return TLBF_EXIT_USAGE;
+    }
     if (so.duration / so.interval > 1e7) {
         tlbf_cli_error("simulate: --duration / --interval gives more than 1e7 rows");
         return TLBF_EXIT_USAGE;
@@ -267,6 +342,9 @@ int tlbf_cmd_simulate(int argc, char **argv)
     tlbf_model_desc d;
     if (tlbf_cli_load_model(pos[0], o[VARIANT].value, o[STRICT].value != NULL, 0, &d))
         return TLBF_EXIT_FAIL;
+    /* messages of the compiler and the run name the model file as given */
+    free(d.source);
+    d.source = tlbf_strdup(pos[0]);
     int code = simulate_model(pos[0], &d, &so);
     tlbf_model_desc_free(&d);
     return code;

@@ -515,7 +515,7 @@ static int check_gravity(const tlbf_model_desc *d, tlbf_error *err)
     if (!tlbf_all_finite(g, 3))
         return tlbf_error_set(err, TLBF_ENUMERIC, "%s: gravity (%g, %g, %g) is not finite",
                               tlbf_sys_source_name(d), g[0], g[1], g[2]);
-    double mag = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    double mag = hypot(hypot(g[0], g[1]), g[2]);   /* no overflow at 1e308 */
     if (!(mag <= TLBF_SYS_MAX_GRAVITY))
         return tlbf_error_set(err, TLBF_ENUMERIC,
                               "%s: gravity (%g, %g, %g) m/s^2 has magnitude %g, above the %g m/s^2 "
