@@ -296,6 +296,8 @@ struct tlbf_integrator {
     tlbf_run_limits limits;
     char what[128];
     double t_end, wall_start, last_report;
+    double t_start;     /* state time at set_limits */
+    double t_reached;   /* the latest time evaluated (stages of a rejected step go back) */
     int limit_hit;      /* 0, or TLBF_EMAXITER once a bound stopped the run */
     tlbf_error limit_err;
 };
@@ -356,11 +358,13 @@ static int check_limits(tlbf_integrator *it, double t)
             "S} in a scenario; docs/limits.md)", it->what, lim->max_wall_seconds, t, it->t_end);
         return TLBF_EMAXITER;
     }
+    if (t > it->t_reached)
+        it->t_reached = t;
     if (lim->progress && now - it->last_report >= lim->progress_interval) {
         it->last_report = now;
-        double rate = wall > 0 ? t / wall : 0;
-        tlbf_progress p = {it->what, t, it->t_end, wall, rate,
-                           rate > 0 ? (it->t_end - t) / rate : INFINITY};
+        double tr = it->t_reached, rate = wall > 0 ? (tr - it->t_start) / wall : 0;
+        tlbf_progress p = {it->what, tr, it->t_end, wall, rate,
+                           rate > 0 ? (it->t_end - tr) / rate : INFINITY};
         lim->progress(lim->progress_user, &p);
     }
     return 0;
@@ -437,6 +441,7 @@ int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, 
     it->limits = l;
     snprintf(it->what, sizeof it->what, "%s", what && what[0] ? what : "simulation");
     it->t_end = t_end;
+    it->t_start = it->t_reached = tlbf_state_get_time(it->sys, it->st);
     it->wall_start = it->last_report = wall_now();
     return 0;
 }
