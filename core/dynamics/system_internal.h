@@ -12,10 +12,10 @@
  * MoBL's phantom bodies of 1e-4 kg stay dynamic. */
 #define TLBF_SYS_MASSLESS_KG 1e-12
 
-/* Nested kinematic-only bodies one Jacobian query walks through: the deepest
- * chain in the shipped models is 2 (a muscle point on a muscle point), so 64
- * is never reached by a real model and keeps the per-query frames on the
- * stack. */
+/* Nested kinematic-only bodies one Jacobian query walks through: muscle-point
+ * bodies hang off a skeletal body, one or a few deep, so 64 is far beyond a
+ * real model and lets the per-query frames live on the stack (no allocation
+ * per query). */
 #define TLBF_SYS_MAX_KINEMATIC_CHAIN 64
 
 enum { COORD_SYSTEM = 0, COORD_LOCKED = 1, COORD_KINEMATIC = 2 };

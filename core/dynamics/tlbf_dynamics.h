@@ -133,8 +133,9 @@ void tlbf_integrator_free(tlbf_integrator *it);
 /* ------------------------------------------------------------ run limits */
 
 /* Bounds on the work one simulation may do (docs/limits.md). Each default is
- * far above what a normal run needs (the shipped Fig. 7 scenario takes about
- * 2e3 steps and 2e2 rows per variant), so only a run that could not finish in
+ * far above what a normal run needs (the shipped Fig. 7 scenario takes 160
+ * steps and 150 rows per variant, a 1 s check of the shoulder 2,600 steps),
+ * so only a run that could not finish in
  * reasonable time meets one; it then stops with TLBF_EMAXITER, keeps what it
  * wrote, and the message names the bound and how to raise it. */
 #define TLBF_DEFAULT_MAX_STEPS 10000000L     /* integrator steps: minutes of work at 13 dof */
