@@ -73,7 +73,8 @@ int tlbf_task_stack_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task
 {
     const int n = tlbf_system_n(sys);
     const int k = stack->k;
-    double *q = work, *u = work + n, *Jt = work + 2 * n; /* Jt: 6 x n */
+    /* the slices of TLBF_TASK_WORK_PER_COORD * n: q, u, then a 6 x n Jacobian */
+    double *q = work, *u = work + n, *Jt = work + 2 * n;
     tlbf_state_get_q(sys, st, q);
     tlbf_state_get_u(sys, st, u);
     memset(J, 0, (size_t)k * (size_t)n * sizeof(double));
@@ -168,7 +169,7 @@ int tlbf_control_buffers_alloc(const tlbf_system *sys, const tlbf_task_stack *st
     b->x = calloc(k, sizeof(double));
     b->xdot = calloc(k, sizeof(double));
     b->R = calloc(9 * (size_t)(nrot > 0 ? nrot : 1), sizeof(double));
-    b->work = calloc(8 * n, sizeof(double));
+    b->work = calloc(TLBF_TASK_WORK_PER_COORD * n, sizeof(double));
     /* constant Phi: linear (or constant) couplings only, and no ball/free joint (u != qdot) */
     const tlbf_model_desc *d = tlbf_system_desc(sys);
     b->phi_constant = 1;

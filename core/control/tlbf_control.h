@@ -159,7 +159,8 @@ typedef struct tlbf_task_stack {
  *   xdot (k) = J u (angular velocity for orientation tasks);
  *   J (k x n) and Jdot_u (k); R (9 per orientation task, in task order, may be
  *   NULL when the stack has none): the body's rotation matrix.
- * work: at least 8 * n doubles. */
+ * work: at least TLBF_TASK_WORK_PER_COORD * n doubles. */
+#define TLBF_TASK_WORK_PER_COORD 8  /* q (n), u (n) and a 6 x n frame Jacobian */
 int tlbf_task_stack_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_stack *stack,
                          double *x, double *xdot, double *J, double *Jdot_u, double *R,
                          double *work, tlbf_error *err);

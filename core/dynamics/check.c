@@ -12,6 +12,10 @@
 #include <string.h>
 #include <time.h>
 
+/* Samples of the drift simulation (every duration / 200 s, tlbf_dynamics.h):
+ * enough to see an oscillating energy error, few enough to cost nothing. */
+#define CHECK_DRIFT_SAMPLES 200
+
 void tlbf_check_defaults(tlbf_check_options *opt)
 {
     memset(opt, 0, sizeof *opt);   /* the limits: zero = the defaults */
@@ -300,7 +304,7 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
         rc = tlbf_constraint_errors(sys, st, phi, err);
         cmax = inf_norm(phi, nc);
     }
-    const int steps = 200;
+    const int steps = CHECK_DRIFT_SAMPLES;
     double t0 = now_seconds();
     for (int k = 1; k <= steps && !rc; ++k) {
         rc = tlbf_integrator_step_to(it, opt->duration * k / steps, err);
