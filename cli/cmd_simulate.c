@@ -330,6 +330,11 @@ int tlbf_cmd_simulate(int argc, char **argv)
         tlbf_cli_error("simulate: --duration, --accuracy and --interval must be positive");
         return TLBF_EXIT_USAGE;
     }
+    if (!(so.accuracy >= TLBF_SCENARIO_MIN_ACCURACY && so.accuracy <= 0.5)) {
+        tlbf_cli_error("simulate: --accuracy %g is outside the accepted range [%g, 0.5] "
+                       "(docs/limits.md)", so.accuracy, TLBF_SCENARIO_MIN_ACCURACY);
+        return TLBF_EXIT_USAGE;
+    }
     if (so.duration > TLBF_MAX_DURATION) {
         tlbf_cli_error("simulate: --duration %g s is outside the accepted range (0, %g] s "
                        "(docs/limits.md)", so.duration, TLBF_MAX_DURATION);

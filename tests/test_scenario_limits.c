@@ -519,6 +519,14 @@ static void test_cli(void **state)
     assert_int_equal(t.n_rows, 5);
     assert_near(t.time[4], 0.04, 1e-12);
     tlbf_table_free(&t);
+    /* an accuracy no integrator can meet */
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --accuracy 1e-300", exe, model_path,
+             tmp_path("model_acc.sto"));
+    st = tlbf_test_run(cmd, &o);
+    assert_int_equal(st, 2);
+    assert_non_null(strstr(o, "tlbf: error: simulate: --accuracy 1e-300 is outside the accepted range [1e-14, 0.5]"));
+    free(o);
+    assert_false(exists(tmp_path("model_acc.sto")));
     /* check --duration 1e9 used to run for hours */
     snprintf(cmd, sizeof cmd, "'%s' check '%s' --duration 1e9", exe, model_path);
     st = tlbf_test_run(cmd, &o);
