@@ -290,6 +290,7 @@ typedef struct progress_log {
     int calls, bad_order;
     double last_t;
     tlbf_progress last;
+    char what[128];     /* p->what lives only during the call */
 } progress_log;
 
 static void record(void *user, const tlbf_progress *p)
@@ -298,6 +299,8 @@ static void record(void *user, const tlbf_progress *p)
     if (p->t < log->last_t) log->bad_order++;
     log->last_t = p->t;
     log->last = *p;
+    snprintf(log->what, sizeof log->what, "%s", p->what);
+    log->last.what = NULL;
     log->calls++;
 }
 
@@ -307,7 +310,7 @@ static void record(void *user, const tlbf_progress *p)
 static void test_progress(void **state)
 {
     (void)state;
-    progress_log log = {0, 0, 0, {0}};
+    progress_log log = {0, 0, 0, {0}, ""};
     tlbf_run_limits lim = {0};
     lim.progress = record;
     lim.progress_user = &log;
@@ -321,7 +324,7 @@ static void test_progress(void **state)
                   log.last.seconds_left);
     assert_true(log.calls >= res.v[0].steps);   /* at least one evaluation per step */
     assert_int_equal(log.bad_order, 0);
-    assert_string_equal(log.last.what, "variant 'default'");
+    assert_string_equal(log.what, "variant 'default'");
     assert_near(log.last.t_end, 0.2, 0);
     assert_true(log.last.t > 0.19 && log.last.t <= 0.2);
     assert_near_rel(log.last.rate * log.last.wall_seconds, log.last.t, 1e-12, 1e-300);

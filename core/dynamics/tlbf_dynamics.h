@@ -153,6 +153,7 @@ typedef struct tlbf_progress {
     double rate;            /* simulated seconds per wall second so far */
     double seconds_left;    /* (t_end - t) / rate; INFINITY while rate is 0 */
 } tlbf_progress;
+/* p and p->what are valid during the call only. */
 typedef void (*tlbf_progress_fn)(void *user, const tlbf_progress *p);
 
 /* "what: t = 0.52 of 1 s (52%), 0.26 simulated s per s, about 2 s left" */
