@@ -858,7 +858,7 @@ static void test_cli_convert(void **state)
 static void test_cli_convert_bad_file(void **state)
 {
     (void)state;
-    char cmd[4096];
+    char cmd[4096], expect[4096];
     char *text = NULL;
     snprintf(cmd, sizeof cmd, "'%s' convert '%s' '%s/x.json'", tlbf_test_exe(),
              tlbf_test_source("tests/data/osim/bad_parent_body.osim"), tlbf_test_tmpdir());
