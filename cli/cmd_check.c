@@ -19,7 +19,7 @@ static void help(void)
            "                  [--max-wall-seconds S]\n\n"
            "Dynamics self-check of a model at N random states (coordinates uniform in their\n"
            "ranges, then assembled on the couplings; random speeds and torques):\n"
-           "  kkt_residual_max       Simbody's udot, lambda in the KKT system of MATH.md sec. 2 built\n"
+           "  kkt_residual_max       Simbody's udot, lambda in the KKT system of docs/math.md sec. 2 built\n"
            "                         from the bridge's M, b, g, Phi (normwise relative residual)\n"
            "                         (tolerance %.0e)\n"
            "  jacobian_fd_error_max  mass-centre station Jacobians and Phi vs central\n"

@@ -369,7 +369,7 @@ static int step_qp(tlbf_demo_ctx *ctx)
             printf("%-17s %4d/%-4d %10.1e %11.1f %10.4f %10.2f\n", r->label, r->n_success,
                    r->n_feasible, r->worst_gap, r->median_time_us, r->ratio_to_ipopt,
                    r->ratio_to_reference);
-            /* the default solver and the reference must be exact (issue 4: 99%) and
+            /* the default solver and the reference must be exact (at least 99%) and
              * every solver must recognise the infeasible instances */
             if (r->solver == TLBF_QP_SPHERE || r->solver == TLBF_QP_ACTIVE_SET)
                 ok &= r->success_rate >= 0.99;

@@ -1,6 +1,6 @@
 /* test_control_algebra.c - the constrained operational-space algebra
  * (core/control/control.c) on random SPD M and full-rank Phi, J: the identities of
- * MATH.md sec. 2, 4 and 11 to 1e-12, the torque of (39) against (26), the
+ * docs/math.md sec. 2, 4 and 11 to 1e-12, the torque of (39) against (26), the
  * closed loop through an independently solved KKT system (xddot = f*,
  * S_p tau = 0, lambda = alpha + rho - nu), the reduced-coordinate computation
  * of MATH 5.3 (E basis) to 1e-9, and the rank checks. */

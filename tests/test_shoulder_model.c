@@ -1,5 +1,5 @@
 /* test_shoulder_model.c - the shipped shoulder (models/shoulder_desapio13.json):
- * the three variants load and compile with the sizes of MATH.md sec. 5; the
+ * the three variants load and compile with the sizes of docs/math.md sec. 5; the
  * constrained variant's Phi is eq. (37) with Holzbaur's slopes and satisfies
  * S_p Phi^T = I_6; `tlbf info --json` and `tlbf check` agree; the pose
  * differences to the holzbaur variant are the figures docs/models.md gives
@@ -31,13 +31,13 @@ static tlbf_system *load(const char *variant, tlbf_model_desc *d)
     return sys;
 }
 
-/* The chapter's q1..q13 (MATH.md 5.1, NOTES "Mapping to the chapter's 13 q's"). */
+/* The chapter's q1..q13 (docs/math.md 5.1, NOTES "Mapping to the chapter's 13 q's"). */
 static const char *const CHAPTER_Q[13] = {
     "sternoclavicular_r2", "sternoclavicular_r3", "acromioclavicular_r1",
     "acromioclavicular_r2", "acromioclavicular_r3", "elv_angle", "shoulder_elv",
     "shoulder1_r2", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion"};
 
-/* Slopes c_1..c_5 of eq. (37) as MATH.md 5.1 tabulates them (6 digits). */
+/* Slopes c_1..c_5 of eq. (37) as docs/math.md 5.1 tabulates them (6 digits). */
 static const double SLOPES[5] = {-0.242001, 0.102500, 0.178000, -0.049000, 0.396002};
 
 static void test_sizes(void **state)

@@ -1,5 +1,5 @@
 /* control.c - constraint-consistent operational-space algebra and the
- * torque-actuated control law with passive joints (MATH.md sec. 2-5).
+ * torque-actuated control law with passive joints (docs/math.md sec. 2-5).
  *
  * Hand-written because no packaged library offers the constrained
  * task-space quantities (Simbody's example TaskSpace class ignores

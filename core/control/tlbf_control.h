@@ -17,15 +17,15 @@ extern "C" {
 /* ================================================================== */
 
 /* task-level (operational-space) control of constrained
- * systems with passive joints (MATH.md sections 2-5; docs/control.md).
+ * systems with passive joints (docs/math.md sections 2-5; docs/control.md).
  *
- * Equations of motion (MATH.md sec. 2):  M qdd + b + g - Phi^T lambda = tau,
+ * Equations of motion (docs/math.md sec. 2):  M qdd + b + g - Phi^T lambda = tau,
  * phi(q) = 0, so Phi qdd = -Phidot u. Tasks x(q) with Jacobian J (k x n) and
  * bias Jdot u.
  *
  * Two layers:
  *  - the algebra (control.c): on dense column-major arrays M, b, g, Phi,
- *    Phidot u, J, Jdot u it computes every quantity of MATH.md sec. 2-4 and the
+ *    Phidot u, J, Jdot u it computes every quantity of docs/math.md sec. 2-4 and the
  *    control law (39)-(41) with the passive-joint condition S_p tau = 0 of
  *    sec. 5.3. A workspace is sized once (tlbf_control_alloc, GSL style); the
  *    per-step calls allocate nothing. Factorizations are LAPACK Cholesky /
@@ -94,7 +94,7 @@ void tlbf_control_free(tlbf_control *ctl);
  * since Phi may depend on q). */
 int tlbf_control_set_passive(tlbf_control *ctl, int np, const int *idx, tlbf_error *err);
 
-/* All quantities of MATH.md sec. 2-4 from
+/* All quantities of docs/math.md sec. 2-4 from
  *   M (n x n, SPD), b, g (n), Phi (mc x n), Phidot_u (mc), J (k x n), Jdot_u (k).
  * Phi/Phidot_u may be NULL when mc == 0. Allocation-free.
  * TLBF_ENUMERIC: M not SPD or non-finite input; TLBF_ERANK: Phi or J Theta
@@ -107,7 +107,7 @@ int tlbf_control_compute(tlbf_control *ctl, const double *M, const double *b, co
  * of Phi and J):
  *   tau + Phi^T lambda = Theta^T J^T (Lambda_c f* + mu_c + p_c) + Phi^T (alpha + rho) + N_c^T tau0,
  *   S_p tau = 0,
- * solved as MATH.md 5.3: tau = Gamma_par + Phi^T nu with (S_p Phi^T) nu = -S_p Gamma_par
+ * solved as docs/math.md 5.3: tau = Gamma_par + Phi^T nu with (S_p Phi^T) nu = -S_p Gamma_par
  *   np == mc: unique nu (LU; TLBF_ERANK if S_p Phi^T is singular),
  *   np <  mc: the nu closest to nu_d (minimum norm when no constraint force is commanded),
  *   np >  mc: (delta tau0, nu) of minimum norm solving S_p (Gamma_par(tau0 + delta) + Phi^T nu) = 0

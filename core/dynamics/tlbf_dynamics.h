@@ -27,7 +27,7 @@ extern "C" {
  * Simbody's own numbering, which the caller never sees.
  *
  * Like tlbf_simbody.h: an immutable system, mutable states (one per thread).
- * Equations of motion: M udot + b + g - Phi^T lambda = tau (MATH.md sec. 2). */
+ * Equations of motion: M udot + b + g - Phi^T lambda = tau (docs/math.md sec. 2). */
 
 typedef struct tlbf_system tlbf_system;
 typedef struct tlbf_state tlbf_state;
@@ -191,7 +191,7 @@ int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, 
  *
  *  1. kkt_residual_max: for a random tau (uniform in [-1, 1] times
  *     max(1, |g|_inf)), Simbody's own forward dynamics gives udot_sb and
- *     lambda_sb; they are put into the saddle-point system of MATH.md sec. 2,
+ *     lambda_sb; they are put into the saddle-point system of docs/math.md sec. 2,
  *     A x = r with A = [M -Phi^T; Phi 0], r = [tau-b-g; -Phidot u], built from
  *     the bridge's M, b, g, Phi, Phidot u. The figure is the normwise relative
  *     residual |A x_sb - r|_inf / (|A|_inf |x_sb|_inf + |r|_inf): rounding

@@ -110,7 +110,7 @@ void qp_hmul(const tlbf_qp_problem *p, const double *x, double *y);
 /* ---------------------------------------------- equality-constrained QP (EQP)
  * min 1/2 x^T H x + f^T x s.t. Aeq x = beq and every constraint of W held with
  * equality, by the range-space method on the free variables. Used by the
- * sphere polish (MATH §8.6), by the warm starts and by the multiplier
+ * sphere polish (docs/math.md §8.6), by the warm starts and by the multiplier
  * estimates. Sized once. */
 typedef struct qp_eqp {
     int n, mi, me;           /* capacities */

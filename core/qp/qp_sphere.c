@@ -1,4 +1,4 @@
-/* qp_sphere.c - Murty's sphere method for the effort QP (MATH §8), as the
+/* qp_sphere.c - Murty's sphere method for the effort QP (docs/math.md §8), as the
  * chapter describes it (De Sapio, Khatib & Delp 2012, §3.3), with Murty's
  * SM-7-3 for what the chapter leaves out. Written by hand: no library
  * implements the sphere method. Dense linear algebra goes through LAPACKE.
@@ -10,12 +10,12 @@
  *                    null(Aeq) (projector P = I - Q1 Q1^T, Q1 an orthonormal
  *                    basis of range(Aeq^T) from a pivoted QR, computed once per
  *                    solve), and distances use the in-subspace normals
- *                    n_i = P g_i / ||P g_i|| (MATH §8.7).
+ *                    n_i = P g_i / ||P g_i|| (docs/math.md §8.7).
  *   literal          eqs. (59)-(60): each equality becomes the slab
  *                    |Aeq_k x - beq_k| <= eps ||Aeq_k|| (half-width eps in x),
  *                    P = I; reproduces the chapter, stalls as §8.7 reports.
  *
- * One iteration (MATH §8.4-8.6): centering from x by LSFN (line searches
+ * One iteration (docs/math.md §8.4-8.6): centering from x by LSFN (line searches
  * along facet normals satisfying (64) and (65)) and LSCPD (directions (66)
  * and (67)), each line search maximizing the inscribed-ball radius delta
  * exactly (delta is concave piecewise linear along a line: we walk its
@@ -38,7 +38,7 @@
  * affine set alone (for the effort QP the least-norm activation (47)) is
  * returned when it satisfies every inequality.
  *
- * Polish (exact variant, MATH §8.6): guess the active set from the final
+ * Polish (exact variant, docs/math.md §8.6): guess the active set from the final
  * sphere point, solve the equality-constrained QP on it, and continue as a
  * primal active-set method from the (feasible) sphere point until the KKT
  * signs are right; the polished point is returned when it passes, else the
@@ -897,7 +897,7 @@ static int sphere_iterations(run *r, double *x, double *z)
     return iters;
 }
 
-/* the polish (MATH §8.6, exact variant) from the sphere point x; else the
+/* the polish (docs/math.md §8.6, exact variant) from the sphere point x; else the
  * sphere point with least-squares multipliers */
 static void polish(run *r, const double *x, int interior)
 {

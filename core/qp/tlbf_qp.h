@@ -1,4 +1,4 @@
-/* tlbf_qp.h - dense convex QPs for muscle redundancy (MATH §6-§8).
+/* tlbf_qp.h - dense convex QPs for muscle redundancy (docs/math.md §6-§8).
  *
  * One interface, in MATLAB quadprog's convention:
  *
@@ -16,9 +16,9 @@
  *     H x + f + A^T lambda_ineq + Aeq^T lambda_eq - lambda_lower + lambda_upper = 0.
  *
  * Solvers:
- *   TLBF_QP_SPHERE          Murty's sphere method as in the chapter (MATH §8),
+ *   TLBF_QP_SPHERE          Murty's sphere method as in the chapter (docs/math.md §8),
  *                           equalities handled exactly (directions in null(Aeq)),
- *                           finished by the active-set polish of MATH §8.6. Default.
+ *                           finished by the active-set polish of docs/math.md §8.6. Default.
  *   TLBF_QP_SPHERE_LITERAL  the chapter's literal variant: equalities replaced by thin
  *                           slabs |Aeq x - beq| <= eps (eqs. 59-60); no polish.
  *   TLBF_QP_IPOPT           Ipopt (interior point) through its C interface.
@@ -161,10 +161,10 @@ typedef struct tlbf_qp_options {
                                  Ipopt's tol 1e-10) */
     double feas_tol;          /* feasibility tolerance for infeasibility decisions (1e-9) */
     /* sphere method */
-    double slab_eps;          /* literal variant: slab half-width eps (1e-3, MATH §8.7) */
+    double slab_eps;          /* literal variant: slab half-width eps (1e-3, docs/math.md §8.7) */
     double pullback_eps;      /* relative pull-back from the boundary (1e-3) */
-    int polish;               /* exact variant: run the MATH §8.6 polish (default 1) */
-    int quadratic_step;       /* exact variant: stop at the ray's minimum (MATH §8.5); 1 */
+    int polish;               /* exact variant: run the docs/math.md §8.6 polish (default 1) */
+    int quadratic_step;       /* exact variant: stop at the ray's minimum (docs/math.md §8.5); 1 */
     /* warm start (optional; arrays of the problem's size, read only) */
     const double *x0;                 /* previous x */
     const int *working_set0;          /* previous working set (layout above) */
