@@ -110,11 +110,19 @@ add_library(tlbf_core INTERFACE)
 target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_dynamics tlbf_qp tlbf_io
   tlbf_model tlbf_simbody tlbf_base)
 
+# --- what every benchmark measures and records (benchmarks/common, docs/benchmarks.md)
+add_library(tlbf_benchkit STATIC benchmarks/common/benchkit.c)
+target_include_directories(tlbf_benchkit PUBLIC benchmarks/common)
+target_link_libraries(tlbf_benchkit PUBLIC tlbf_base PkgConfig::JANSSON)
+target_compile_definitions(tlbf_benchkit PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  TLBF_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+tlbf_c_target(tlbf_benchkit)
+
 # --- the QP benchmark runner and instance generator (benchmarks/qp), used by
 # `tlbf qpbench`, `tlbf demo` and build/bench_qp.
 add_library(tlbf_qpbench STATIC benchmarks/qp/qp_bench.c)
 target_include_directories(tlbf_qpbench PUBLIC benchmarks/qp)
-target_link_libraries(tlbf_qpbench PUBLIC tlbf_qp tlbf_io)
+target_link_libraries(tlbf_qpbench PUBLIC tlbf_qp tlbf_io tlbf_benchkit)
 tlbf_c_target(tlbf_qpbench)
 
 # --- the tlbf program
