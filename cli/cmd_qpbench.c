@@ -20,7 +20,8 @@ static void help(void)
            "gaps, KKT residuals, bound violations, iterations, median and 95th-percentile time,\n"
            "and time ratios to Ipopt and to the reference measured in the same run.\n\n"
            "Writes DIR/qpbench.csv, qpbench.json, qpbench.md, qpbench_instances.csv and\n"
-           "qpbench_time.svg/.png. Defaults: 200 instances (Ipopt 20), seed 1.\n"
+           "qpbench_time.svg/.png. Defaults: 200 instances (Ipopt 20), seed 1. Sizes with at least\n"
+           "as many equalities as muscles are skipped; an error when no size is left.\n"
            "--json prints the summary as JSON on stdout instead of the table.\n");
 }
 
@@ -105,7 +106,15 @@ int tlbf_cmd_qpbench(int argc, char **argv)
     tlbf_error err = {0};
     tlbf_qp_bench_row *rows = NULL;
     int nr = 0;
-    if (tlbf_qp_bench_run(&c, &rows, &nr, &err))
+    /* instruction counters (perf; callgrind under TLBF_BENCH_CALLGRIND=1), docs/benchmarks.md */
+    tlbf_bench bench;
+    if (tlbf_bench_open(&bench, "qpbench", tlbf_bench_mode_select(0, 0), &err))
+        return tlbf_cli_report(&err);
+    c.bench = &bench;
+    rc = tlbf_qp_bench_run(&c, &rows, &nr, &err);
+    const int in_cg = bench.mode == TLBF_BENCH_CALLGRIND;
+    tlbf_bench_close(&bench);
+    if (rc)
         return tlbf_cli_report(&err);
     if (opts[5].value) {
         char path[4096];
@@ -119,21 +128,25 @@ int tlbf_cmd_qpbench(int argc, char **argv)
             fclose(f);
         }
     } else {
-        printf("%8s %4s %-16s %9s %9s %9s %9s %7s %10s %10s %9s %9s\n", "muscles", "eq", "solver",
+        printf("%8s %4s %-16s %9s %9s %9s %9s %7s %10s %10s %9s %9s %12s %9s\n", "muscles", "eq", "solver",
                "success", "worst_gap", "worst_kkt", "infeas", "med_it", "median_us", "p95_us",
-               "x_ipopt", "x_ref");
+               "x_ipopt", "x_ref", "ins/solve", "ins x_ref");
         for (int k = 0; k < nr; ++k) {
             const tlbf_qp_bench_row *r = &rows[k];
-            char succ[32], inf[32];
+            char succ[32], inf[32], n1[32], n2[32];
             snprintf(succ, sizeof succ, "%d/%d", r->n_success, r->n_feasible);
             snprintf(inf, sizeof inf, "%d/%d", r->n_infeasible_ok, r->n_infeasible);
-            printf("%8d %4d %-16s %9s %9.1e %9.1e %9s %7.0f %10.2f %10.2f %9.3g %9.3g\n", r->muscles,
+            printf("%8d %4d %-16s %9s %9.1e %9.1e %9s %7.0f %10.2f %10.2f %9.3g %9.3g %12s %9s\n", r->muscles,
                    r->equalities, r->label, succ, r->worst_gap, r->worst_kkt,
                    inf, r->median_iterations, r->median_time_us, r->p95_time_us, r->ratio_to_ipopt,
-                   r->ratio_to_reference);
+                   r->ratio_to_reference,
+                   tlbf_bench_fmt_count(n1, in_cg ? r->callgrind_instructions : r->median_instructions),
+                   tlbf_bench_fmt_ratio(n2, in_cg ? r->callgrind_ratio_to_reference
+                                                  : r->instruction_ratio_to_reference));
         }
         printf("\nx_ipopt, x_ref: median time / median time of Ipopt or of the reference active-set\n"
-               "solver on the same instances (below 1 = faster). Files in %s\n", c.out_dir);
+               "solver on the same instances (below 1 = faster); ins/solve, ins x_ref: the same in\n"
+               "instructions (n/a where the CPU's counters are not available). Files in %s\n", c.out_dir);
     }
     free(rows);
     return TLBF_EXIT_OK;

@@ -280,6 +280,10 @@ json_t *tlbf_bench_parameters(tlbf_bench *b)
 tlbf_bench_mark tlbf_bench_start(tlbf_bench *b)
 {
     tlbf_bench_mark m;
+    if (!b) {
+        m.t0 = now_us();
+        return m;
+    }
     if (b->under_valgrind)
         CALLGRIND_TOGGLE_COLLECT;
     if (b->perf_fd >= 0) {
@@ -295,6 +299,8 @@ tlbf_bench_sample tlbf_bench_stop(tlbf_bench *b, const tlbf_bench_mark *m)
     tlbf_bench_sample s;
     s.us = now_us() - m->t0;
     s.instructions = NAN;
+    if (!b)
+        return s;
     if (b->perf_fd >= 0) {
         uint64_t v = 0;
         ioctl(b->perf_fd, PERF_EVENT_IOC_DISABLE, 0);
@@ -308,7 +314,7 @@ tlbf_bench_sample tlbf_bench_stop(tlbf_bench *b, const tlbf_bench_mark *m)
 
 double tlbf_bench_dump(tlbf_bench *b, const char *region)
 {
-    if (!b->under_valgrind)
+    if (!b || !b->under_valgrind)
         return NAN;
     CALLGRIND_DUMP_STATS_AT(region);
     return read_dump(b, ++b->callgrind_dumps, region);

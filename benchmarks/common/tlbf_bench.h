@@ -71,6 +71,7 @@ typedef struct tlbf_bench_sample {
     double instructions; /* user-space instructions retired (perf), NAN if unavailable */
 } tlbf_bench_sample;
 
+/* b may be NULL: time only. */
 tlbf_bench_mark tlbf_bench_start(tlbf_bench *b);
 tlbf_bench_sample tlbf_bench_stop(tlbf_bench *b, const tlbf_bench_mark *m);
 

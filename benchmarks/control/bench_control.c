@@ -303,7 +303,12 @@ static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int rep
     return 0;
 }
 
-/* one variant of the scenario, `runs` times; the last result stays in *res */
+/* One variant of the scenario, `runs` times; the last result stays in *res.
+ * Time per simulated second is the driver's own wall clock (integration
+ * only). Instructions per simulated second are marginal: those of the full
+ * run minus those of a SHORT_S run, over the difference in simulated time,
+ * so reading and building the model do not count. */
+#define SHORT_S 0.01
 static int run_variant(tlbf_scenario *sc, int v, int runs, tlbf_bench *b, tlbf_bench_series *ser,
                        tlbf_scenario_result *res, tlbf_error *err)
 {
@@ -311,26 +316,35 @@ static int run_variant(tlbf_scenario *sc, int v, int runs, tlbf_bench *b, tlbf_b
     const int keepn = sc->n_variants;
     sc->variants = keep + v;
     sc->n_variants = 1;
-    tlbf_scenario_options so = {NULL, 1, 0};
+    const double span = sc->duration - SHORT_S;
+    char region[128];
     int rc = 0;
     memset(res, 0, sizeof *res);
     for (int r = 0; r < runs && !rc; ++r) {
+        tlbf_scenario_result shortrun;
+        tlbf_scenario_options so = {NULL, 1, SHORT_S};
+        tlbf_bench_mark m = tlbf_bench_start(b);
+        rc = tlbf_scenario_run(sc, &so, &shortrun, err);
+        tlbf_bench_sample x0 = tlbf_bench_stop(b, &m);
+        if (rc)
+            break;
+        tlbf_scenario_result_free(&shortrun);
+        snprintf(region, sizeof region, "fig7/%s/short", keep[v] ? keep[v] : "default");
+        double cg0 = b->mode == TLBF_BENCH_CALLGRIND ? tlbf_bench_dump(b, region) : NAN;
         tlbf_scenario_result_free(res);
         memset(res, 0, sizeof *res);
-        tlbf_bench_mark m = tlbf_bench_start(b);
+        so.duration = 0;
+        m = tlbf_bench_start(b);
         rc = tlbf_scenario_run(sc, &so, res, err);
         tlbf_bench_sample x = tlbf_bench_stop(b, &m);
         if (rc)
             break;
-        /* per simulated second: the region's time and instructions over the duration */
-        const long per = 1;
-        x.us /= sc->duration;
-        x.instructions /= sc->duration;
-        tlbf_bench_series_push(ser, &x, per);
+        x.us = res->v[0].wall_seconds * 1e6 / sc->duration;
+        x.instructions = (x.instructions - x0.instructions) / span;
+        tlbf_bench_series_push(ser, &x, 1);
         if (b->mode == TLBF_BENCH_CALLGRIND) {
-            char region[128];
             snprintf(region, sizeof region, "fig7/%s", keep[v] ? keep[v] : "default");
-            tlbf_bench_series_callgrind(ser, tlbf_bench_dump(b, region) / sc->duration, per);
+            tlbf_bench_series_callgrind(ser, (tlbf_bench_dump(b, region) - cg0) / span, 1);
         }
     }
     sc->variants = keep;
@@ -344,10 +358,10 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
     json_t *arr = json_array();
     json_object_set_new(b->root, "fig7", arr);
     printf("\nFig. 7 closed loop (%s, %g s simulated, accuracy %g, control at every dynamics evaluation,\n"
-           "median of %d runs per variant; instructions per simulated second include reading the model)\n",
+           "median of %d runs per variant; instructions per simulated second: marginal, model set-up excluded)\n",
            sc->source, sc->duration, sc->integrator.accuracy, runs);
-    printf("  %-12s %8s %8s %8s %8s %9s %9s %10s %14s %10s\n", "variant", "steps", "evals", "wall s",
-           "cpu s", "RTF wall", "RTF cpu", "cf err", "ins/sim s", "x realizeA");
+    printf("  %-12s %8s %8s %8s %8s %9s %9s %10s %14s %10s %10s\n", "variant", "steps", "evals", "wall s",
+           "cpu s", "RTF wall", "RTF cpu", "cf err", "ins/sim s", "x realizeA", "ins x rA");
     int met = 1;
     for (int v = 0; v < sc->n_variants; ++v) {
         tlbf_bench_series ser;
@@ -361,7 +375,7 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
             return -1;
         }
         const tlbf_variant_result *vr = &res.v[0];
-        char name[128], c1[32];
+        char name[128], c1[32], c2[32];
         snprintf(name, sizeof name, "fig7/%s", vr->variant);
         tlbf_bench_figure f;
         tlbf_bench_figure_init(&f, name, "simulated second");
@@ -371,9 +385,10 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
         tlbf_bench_series_free(&ser);
         const double rtf = 1e6 / f.median_us;
         met &= rtf >= 20;
-        printf("  %-12s %8ld %8ld %8.3f %8.3f %9.2f %9.2f %10.2e %14s %10.0f\n", vr->variant, vr->steps,
+        printf("  %-12s %8ld %8ld %8.3f %8.3f %9.2f %9.2f %10.2e %14s %10.0f %10s\n", vr->variant, vr->steps,
                vr->evaluations, vr->wall_seconds, vr->cpu_seconds, rtf, vr->cpu_real_time_factor,
-               vr->max_closed_form_error, tlbf_bench_fmt_count(c1, ins(b, &f)), f.time_ratio);
+               vr->max_closed_form_error, tlbf_bench_fmt_count(c1, ins(b, &f)), f.time_ratio,
+               tlbf_bench_fmt_count(c2, ins_ratio(b, &f)));
         json_t *o = json_object();
         json_object_set_new(o, "variant", json_string(vr->variant));
         json_object_set_new(o, "steps", json_integer(vr->steps));

@@ -31,7 +31,6 @@ static void *bench_calloc(size_t count, size_t size, tlbf_error *err)
         tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory (%zu x %zu bytes)", count, size);
     return p;
 }
-#include <time.h>
 
 /* OpenBLAS (openblas-pthread cblas.h, which clashes with GSL's gsl_cblas.h here) */
 void openblas_set_num_threads(int num_threads);
@@ -175,13 +174,6 @@ void tlbf_qp_bench_config_default(tlbf_qp_bench_config *c)
     c->write_plot = 1;
 }
 
-static double now_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
-}
-
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -214,7 +206,7 @@ static const char *const bench_labels[NSOLV] = {"sphere", "sphere-converged", "s
 /* per-instance record */
 typedef struct rec {
     int ran, status, iters, polished, trivial, polish_iters;
-    double obj, raw_obj, kkt, bviol, time_us;
+    double obj, raw_obj, kkt, bviol, time_us, instructions;
 } rec;
 
 static double bound_violation(const tlbf_qp_problem *p, const double *x)
@@ -229,32 +221,32 @@ static double bound_violation(const tlbf_qp_problem *p, const double *x)
     return v;
 }
 
-/* solve repeatedly for at least ~min_us of wall time (at most max_reps); the
- * time per solve goes to *t */
+/* Solve repeatedly for at least ~min_us of wall time (at most max_reps); the
+ * time and the instructions (perf, NAN when not counted) per solve go to *t
+ * and *ins. The repeated runs (warm caches) are the measurement when there
+ * are any. */
 static int timed_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
-                       int max_reps, double min_us, double *t)
+                       int max_reps, double min_us, tlbf_bench *b, double *t, double *ins)
 {
     tlbf_error err;
-    double t0 = now_us();
+    tlbf_bench_mark m = tlbf_bench_start(b);
     int rc = tlbf_qp_solve(w, p, s, &err);
-    double t1 = now_us(), first = t1 - t0;
-    int reps = 1;
-    double total = first;
-    if (max_reps > 1 && first < min_us) {
-        int more = (int)(min_us / fmax(first, 0.05));
+    tlbf_bench_sample first = tlbf_bench_stop(b, &m);
+    *t = first.us;
+    *ins = first.instructions;
+    if (max_reps > 1 && first.us < min_us) {
+        int more = (int)(min_us / fmax(first.us, 0.05));
         if (more > max_reps - 1)
             more = max_reps - 1;
-        double a = now_us();
-        for (int k = 0; k < more; ++k)
-            tlbf_qp_solve(w, p, s, &err);
-        double b = now_us();
         if (more > 0) {
-            /* the repeated runs (warm caches) are the measurement */
-            *t = (b - a) / more;
-            return rc;
+            m = tlbf_bench_start(b);
+            for (int k = 0; k < more; ++k)
+                tlbf_qp_solve(w, p, s, &err);
+            tlbf_bench_sample x = tlbf_bench_stop(b, &m);
+            *t = x.us / more;
+            *ins = x.instructions / more;
         }
     }
-    *t = total / reps;
     return rc;
 }
 
@@ -302,18 +294,22 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
     fprintf(f, "muscles,equalities,solver,instances,feasible,success,success_rate,infeasible,"
                "infeasible_detected,worst_gap,median_gap,worst_kkt,worst_bound_violation,"
                "median_iterations,median_time_us,p95_time_us,ratio_to_ipopt,ratio_to_reference,"
-               "raw_worst_gap,raw_median_gap,polished_fraction,trivial_fraction,median_polish_iterations\n");
+               "raw_worst_gap,raw_median_gap,polished_fraction,trivial_fraction,median_polish_iterations,"
+               "median_instructions,callgrind_instructions,instruction_ratio_to_ipopt,"
+               "instruction_ratio_to_reference,callgrind_ratio_to_ipopt,callgrind_ratio_to_reference\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
         fprintf(f, "%d,%d,%s,%d,%d,%d,%.6f,%d,%d,%.3e,%.3e,%.3e,%.3e,%.1f,%.3f,%.3f,%.4g,%.4g,"
-                   "%.3e,%.3e,%.4f,%.4f,%.1f\n",
+                   "%.3e,%.3e,%.4f,%.4f,%.1f,%.6g,%.6g,%.4g,%.4g,%.4g,%.4g\n",
                 r->muscles, r->equalities, r->label, r->n_run,
                 r->n_feasible, r->n_success, r->success_rate, r->n_infeasible,
                 r->n_infeasible_ok, r->worst_gap, r->median_gap, r->worst_kkt,
                 r->worst_bound_violation, r->median_iterations, r->median_time_us,
                 r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, r->raw_worst_gap,
                 r->raw_median_gap, r->polished_fraction, r->trivial_fraction,
-                r->median_polish_iterations);
+                r->median_polish_iterations, r->median_instructions, r->callgrind_instructions,
+                r->instruction_ratio_to_ipopt, r->instruction_ratio_to_reference,
+                r->callgrind_ratio_to_ipopt, r->callgrind_ratio_to_reference);
     }
     fclose(f);
 
@@ -321,6 +317,7 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
     if (!f)
         return TLBF_EIO;
     char b1[32], b2[32], b3[32], b4[32], b5[32], b6[32], b7[32], b8[32], b9[32];
+    char i1[32], i2[32], i3[32], i4[32], i5[32], i6[32];
     fprintf(f, "{\n  \"config\": {\"instances\": %d, \"ipopt_instances\": %d, \"seed\": %lu, "
                "\"success_criterion\": \"status optimal, relative objective gap <= 1e-9, KKT "
                "residuals <= 1e-9\"},\n  \"rows\": [\n",
@@ -335,7 +332,10 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
                 "\"median_time_us\": %s, \"p95_time_us\": %s, \"ratio_to_ipopt\": %s, "
                 "\"ratio_to_reference\": %s, \"raw_worst_gap\": %.3e, \"raw_median_gap\": %.3e, "
                 "\"polished_fraction\": %.4f, \"trivial_fraction\": %.4f, "
-                "\"median_polish_iterations\": %.1f}%s\n",
+                "\"median_polish_iterations\": %.1f, \"median_instructions\": %s, "
+                "\"callgrind_instructions\": %s, \"instruction_ratio_to_ipopt\": %s, "
+                "\"instruction_ratio_to_reference\": %s, \"callgrind_ratio_to_ipopt\": %s, "
+                "\"callgrind_ratio_to_reference\": %s}%s\n",
                 r->muscles, r->equalities, r->label, r->n_run, r->n_feasible,
                 r->n_success, jnum(b1, r->success_rate), r->n_infeasible, r->n_infeasible_ok,
                 jnum(b2, r->worst_gap), jnum(b3, r->median_gap), jnum(b4, r->worst_kkt),
@@ -343,7 +343,10 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
                 jnum(b6, r->median_time_us), jnum(b7, r->p95_time_us), jnum(b8, r->ratio_to_ipopt),
                 jnum(b9, r->ratio_to_reference), isfinite(r->raw_worst_gap) ? r->raw_worst_gap : -1.0,
                 isfinite(r->raw_median_gap) ? r->raw_median_gap : -1.0, r->polished_fraction,
-                r->trivial_fraction, r->median_polish_iterations, k + 1 < nr ? "," : "");
+                r->trivial_fraction, r->median_polish_iterations, jnum(i1, r->median_instructions),
+                jnum(i2, r->callgrind_instructions), jnum(i3, r->instruction_ratio_to_ipopt),
+                jnum(i4, r->instruction_ratio_to_reference), jnum(i5, r->callgrind_ratio_to_ipopt),
+                jnum(i6, r->callgrind_ratio_to_reference), k + 1 < nr ? "," : "");
     }
     fprintf(f, "  ]\n}\n");
     fclose(f);
@@ -353,8 +356,9 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
         return TLBF_EIO;
     fprintf(f, "| muscles | eq | solver | success | worst gap | worst KKT | infeasible found | "
                "median it | median us | p95 us | x Ipopt | x reference | sphere point gap "
-               "(median / worst) | polish it (median) |\n"
-               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n");
+               "(median / worst) | polish it (median) | instructions (perf / callgrind) | "
+               "instructions x reference |\n"
+               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---|---:|\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
         char raw[64] = "-", pol[32] = "-";
@@ -362,11 +366,16 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
             snprintf(raw, sizeof raw, "%.1e / %.1e", r->raw_median_gap, r->raw_worst_gap);
             snprintf(pol, sizeof pol, "%.0f", r->median_polish_iterations);
         }
-        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | %s | %s |\n",
+        char ins[80], insr[32], n1[32], n2[32];
+        snprintf(ins, sizeof ins, "%s / %s", tlbf_bench_fmt_count(n1, r->median_instructions),
+                 tlbf_bench_fmt_count(n2, r->callgrind_instructions));
+        tlbf_bench_fmt_ratio(insr, isfinite(r->callgrind_ratio_to_reference) ? r->callgrind_ratio_to_reference
+                                                                           : r->instruction_ratio_to_reference);
+        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | %s | %s | %s | %s |\n",
                 r->muscles, r->equalities, r->label, r->n_success, r->n_feasible, r->worst_gap,
                 r->worst_kkt, r->n_infeasible_ok, r->n_infeasible, r->median_iterations,
                 r->median_time_us, r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, raw,
-                pol);
+                pol, ins, insr);
     }
     fclose(f);
     return 0;
@@ -451,23 +460,281 @@ static tlbf_qp_family family_of(int i)
     return TLBF_QPF_INFEASIBLE;
 }
 
+/* The instances, workspaces and records of one size (muscles r x equalities k). */
+typedef struct size_run {
+    int r, k, N, NI;
+    tlbf_qp_effort *inst;          /* N generated instances */
+    tlbf_qp_workspace *ws[NSOLV];
+    tlbf_qp_solution sol;
+    rec *recs;                     /* N x NSOLV */
+    double *refobj;                /* N: reference objectives, NAN if infeasible */
+    double cg_first[NSOLV];        /* callgrind: instructions on the first NI instances */
+    double cg_rest[NSOLV];         /* and on the others */
+} size_run;
+
+static void size_free(size_run *z)
+{
+    for (int i = 0; z->inst && i < z->N; ++i)
+        tlbf_qp_effort_free(&z->inst[i]);
+    free(z->inst);
+    for (int s = 0; s < NSOLV; ++s)
+        tlbf_qp_free(z->ws[s]);
+    tlbf_qp_solution_free(&z->sol);
+    free(z->recs);
+    free(z->refobj);
+    memset(z, 0, sizeof *z);
+}
+
+/* step 1: generate the size's instances, allocate every solver's workspace */
+static int size_setup(const tlbf_qp_bench_config *c, int r, int k, size_run *z, tlbf_error *err)
+{
+    memset(z, 0, sizeof *z);
+    z->r = r;
+    z->k = k;
+    z->N = c->instances;
+    z->NI = c->ipopt_instances < z->N ? c->ipopt_instances : z->N;
+    z->inst = bench_calloc((size_t)z->N, sizeof *z->inst, err);
+    z->recs = bench_calloc((size_t)z->N * NSOLV, sizeof *z->recs, err);
+    z->refobj = bench_calloc((size_t)z->N, sizeof(double), err);
+    if (!z->inst || !z->recs || !z->refobj)
+        return TLBF_ENOMEM;
+    for (int i = 0; i < z->N; ++i) {
+        unsigned long seed = c->seed * 1000003UL + (unsigned long)r * 7919UL +
+                             (unsigned long)k * 104729UL + (unsigned long)i * 15485863UL;
+        int rc = tlbf_qp_effort_generate(&z->inst[i], r, k, family_of(i), seed, err);
+        if (rc)
+            return rc;
+    }
+    tlbf_qp_options conv;
+    tlbf_qp_options_default(&conv);
+    conv.max_iter = 200;
+    conv.tol = 1e-9;
+    int rc = tlbf_qp_solution_alloc(&z->sol, r, 0, k, err);
+    for (int s = 0; s < NSOLV && !rc; ++s)
+        if (!(z->ws[s] = tlbf_qp_alloc(bench_solvers[s], r, 0, k, s == 1 ? &conv : NULL, err)))
+            rc = err ? err->code : TLBF_ENOMEM;
+    return rc;
+}
+
+/* one solve (timed: repeated) of instance i by solver s, recorded */
+static void solve_record(const tlbf_qp_bench_config *c, size_run *z, int i, int s)
+{
+    rec *rr = &z->recs[(size_t)i * NSOLV + s];
+    const int once = bench_solvers[s] == TLBF_QP_IPOPT ||
+                     (c->bench && c->bench->mode != TLBF_BENCH_TIMING);
+    const tlbf_qp_problem *p = &z->inst[i].p;
+    double t, ins;
+    timed_solve(z->ws[s], p, &z->sol, once ? 1 : 200, once ? 0 : 2000.0, c->bench, &t, &ins);
+    rr->ran = 1;
+    rr->status = z->sol.status;
+    rr->iters = z->sol.iterations;
+    rr->polished = z->sol.polished;
+    rr->polish_iters = z->sol.polish_iterations;
+    rr->trivial = z->sol.trivial;
+    rr->obj = z->sol.objective;
+    rr->raw_obj = z->sol.raw_objective;
+    rr->kkt = tlbf_qp_kkt_max(&z->sol.kkt);
+    rr->bviol = bound_violation(p, z->sol.x);
+    rr->time_us = t;
+    rr->instructions = ins;
+    if (s == REF)
+        z->refobj[i] = z->sol.status == TLBF_QP_OPTIMAL ? z->sol.objective : NAN;
+}
+
+/* the reference first, then the others in order */
+static int solver_at(int so)
+{
+    return so == 0 ? REF : so <= REF ? so - 1 : so;
+}
+
+/* step 2: every solver on every instance. Timing: instance by instance with
+ * the solvers interleaved, so that load hits all alike. Callgrind: solver by
+ * solver, one solve each, dumped once for the first NI instances (those
+ * Ipopt solves too) and once for the others. */
+static void size_solve(const tlbf_qp_bench_config *c, size_run *z)
+{
+    if (!c->bench || c->bench->mode != TLBF_BENCH_CALLGRIND) {
+        for (int i = 0; i < z->N; ++i)
+            for (int so = 0; so < NSOLV; ++so) {
+                const int s = solver_at(so);
+                if (bench_solvers[s] != TLBF_QP_IPOPT || i < z->NI)
+                    solve_record(c, z, i, s);
+            }
+        return;
+    }
+    for (int so = 0; so < NSOLV; ++so) {
+        const int s = solver_at(so);
+        for (int part = 0; part < 2; ++part) {
+            if (part == 1 && bench_solvers[s] == TLBF_QP_IPOPT) {
+                z->cg_rest[s] = 0.0;
+                continue;
+            }
+            for (int i = part ? z->NI : 0; i < (part ? z->N : z->NI); ++i)
+                solve_record(c, z, i, s);
+            char region[128];
+            snprintf(region, sizeof region, "qp/%dx%d/%s/%s", z->r, z->k, bench_labels[s],
+                     part ? "rest" : "first");
+            double v = tlbf_bench_dump(c->bench, region);
+            *(part ? &z->cg_rest[s] : &z->cg_first[s]) = v;
+        }
+    }
+}
+
+/* step 3: one line per instance and solver */
+static void write_instances(FILE *inst, const size_run *z)
+{
+    for (int i = 0; i < z->N; ++i)
+        for (int s = 0; s < NSOLV; ++s) {
+            const rec *rr = &z->recs[(size_t)i * NSOLV + s];
+            if (!rr->ran)
+                continue;
+            double ref = z->refobj[i];
+            double gap = isnan(ref) ? NAN : fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
+            double rgap = isnan(ref) ? NAN : fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
+            fprintf(inst, "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%d,%.3f,%.0f\n",
+                    z->r, z->k, i, tlbf_qp_family_name(z->inst[i].family), bench_labels[s],
+                    tlbf_qp_status_name((tlbf_qp_status)rr->status), rr->obj, ref, gap, rgap,
+                    rr->kkt, rr->bviol, rr->iters, rr->polish_iters, rr->polished, rr->trivial,
+                    rr->time_us, rr->instructions);
+        }
+}
+
+/* median of field `what` (0 time, 1 perf instructions) of solver s over
+ * the instances solver `peer` ran too, divided by the peer's */
+static double same_instance_ratio(const size_run *z, int s, int peer, int what, double *a, double *b)
+{
+    int n = 0;
+    for (int i = 0; i < z->N; ++i) {
+        const rec *rr = &z->recs[(size_t)i * NSOLV + s], *rp = &z->recs[(size_t)i * NSOLV + peer];
+        if (rr->ran && rp->ran) {
+            a[n] = what ? rr->instructions : rr->time_us;
+            b[n++] = what ? rp->instructions : rp->time_us;
+        }
+    }
+    return n ? quantile(a, n, 0.5) / quantile(b, n, 0.5) : NAN;
+}
+
+/* step 4b: speed of solver s: times, instructions, ratios on the same instances */
+static void summarize_speed(const size_run *z, int s, tlbf_qp_bench_row *row, double *a, double *b)
+{
+    int nt = 0, ni = 0;
+    for (int i = 0; i < z->N; ++i) {
+        const rec *rr = &z->recs[(size_t)i * NSOLV + s];
+        if (!rr->ran)
+            continue;
+        a[nt++] = rr->time_us;
+        if (isfinite(rr->instructions))
+            b[ni++] = rr->instructions;
+    }
+    row->p95_time_us = quantile(a, nt, 0.95);
+    row->median_time_us = quantile(a, nt, 0.5);
+    row->median_instructions = quantile(b, ni, 0.5);
+    row->ratio_to_reference = same_instance_ratio(z, s, REF, 0, a, b);
+    row->ratio_to_ipopt = same_instance_ratio(z, s, IPO, 0, a, b);
+    row->instruction_ratio_to_reference = same_instance_ratio(z, s, REF, 1, a, b);
+    row->instruction_ratio_to_ipopt = same_instance_ratio(z, s, IPO, 1, a, b);
+    row->callgrind_instructions = row->callgrind_ratio_to_reference = row->callgrind_ratio_to_ipopt = NAN;
+    const double total = z->cg_first[s] + z->cg_rest[s];
+    if (row->n_run > 0 && isfinite(total)) {
+        row->callgrind_instructions = total / row->n_run;
+        const int ipo = bench_solvers[s] == TLBF_QP_IPOPT;
+        row->callgrind_ratio_to_reference = ipo ? z->cg_first[s] / z->cg_first[REF]
+                                                : total / (z->cg_first[REF] + z->cg_rest[REF]);
+        if (z->NI > 0)
+            row->callgrind_ratio_to_ipopt = z->cg_first[s] / z->cg_first[IPO];
+    }
+}
+
+/* step 4a: accuracy of solver s against the reference */
+static int summarize(const size_run *z, int s, tlbf_qp_bench_row *row, tlbf_error *err)
+{
+    const int N = z->N;
+    memset(row, 0, sizeof *row);
+    row->muscles = z->r;
+    row->equalities = z->k;
+    row->solver = bench_solvers[s];
+    snprintf(row->label, sizeof row->label, "%s", bench_labels[s]);
+    double *gaps = malloc(sizeof(double) * (size_t)N * 4 + 8);
+    if (!gaps)
+        return tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory");
+    double *rg = gaps + N, *its = rg + N, *pits = its + N;
+    int ng = 0, nt = 0, npol = 0, ntriv = 0;
+    for (int i = 0; i < N; ++i) {
+        const rec *rr = &z->recs[(size_t)i * NSOLV + s];
+        if (!rr->ran)
+            continue;
+        row->n_run++;
+        pits[nt] = rr->polish_iters;
+        its[nt++] = rr->iters;
+        npol += rr->polished;
+        ntriv += rr->trivial;
+        double ref = z->refobj[i];
+        if (isnan(ref)) {
+            row->n_infeasible++;
+            row->n_infeasible_ok += rr->status == TLBF_QP_INFEASIBLE;
+            continue;
+        }
+        row->n_feasible++;
+        double gap = fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
+        double rgap = fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
+        gaps[ng] = gap;
+        rg[ng++] = rgap;
+        row->worst_gap = fmax(row->worst_gap, gap);
+        row->raw_worst_gap = fmax(row->raw_worst_gap, rgap);
+        row->worst_kkt = fmax(row->worst_kkt, rr->kkt);
+        row->worst_bound_violation = fmax(row->worst_bound_violation, rr->bviol);
+        if (rr->status == TLBF_QP_OPTIMAL && gap <= 1e-9 && rr->kkt <= 1e-9)
+            row->n_success++;
+    }
+    row->success_rate = row->n_feasible ? (double)row->n_success / row->n_feasible : NAN;
+    row->median_gap = quantile(gaps, ng, 0.5);
+    row->raw_median_gap = quantile(rg, ng, 0.5);
+    row->median_iterations = quantile(its, nt, 0.5);
+    row->median_polish_iterations = quantile(pits, nt, 0.5);
+    row->polished_fraction = nt ? (double)npol / nt : NAN;
+    row->trivial_fraction = nt ? (double)ntriv / nt : NAN;
+    summarize_speed(z, s, row, gaps, rg);
+    free(gaps);
+    return 0;
+}
+
+/* the sizes' arguments; an error when no size has fewer equalities than muscles */
+static int check_config(const tlbf_qp_bench_config *c, tlbf_error *err)
+{
+    if (c->instances <= 0 || c->n_muscles <= 0 || c->n_equalities <= 0)
+        return tlbf_error_set(err, TLBF_EINVAL, "qpbench: nothing to run (instances %d, %d sizes, "
+                              "%d equality counts)", c->instances, c->n_muscles, c->n_equalities);
+    int runnable = 0, max_muscles = 0, min_eq = 0;
+    for (int a = 0; a < c->n_muscles; ++a) {
+        if (c->muscles[a] < 2 || c->muscles[a] > 2000)
+            return tlbf_error_set(err, TLBF_EINVAL, "qpbench: muscle count %d out of range [2, 2000]",
+                                  c->muscles[a]);
+        max_muscles = c->muscles[a] > max_muscles ? c->muscles[a] : max_muscles;
+    }
+    for (int a = 0; a < c->n_equalities; ++a) {
+        if (c->equalities[a] < 1)
+            return tlbf_error_set(err, TLBF_EINVAL, "qpbench: equality count %d must be >= 1",
+                                  c->equalities[a]);
+        min_eq = a == 0 || c->equalities[a] < min_eq ? c->equalities[a] : min_eq;
+        for (int m = 0; m < c->n_muscles; ++m)
+            runnable += c->equalities[a] < c->muscles[m];
+    }
+    if (!runnable)
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "qpbench: nothing to run: every size has at least as many equalities "
+                              "as muscles (fewest equalities %d, most muscles %d); an effort QP needs "
+                              "fewer equalities than muscles", min_eq, max_muscles);
+    return 0;
+}
+
 int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_out, int *n_rows,
                       tlbf_error *err)
 {
     *rows_out = NULL;
     *n_rows = 0;
-    if (c->instances <= 0 || c->n_muscles <= 0 || c->n_equalities <= 0)
-        return tlbf_error_set(err, TLBF_EINVAL, "qpbench: nothing to run (instances %d, %d sizes, "
-                              "%d equality counts)", c->instances, c->n_muscles, c->n_equalities);
-    for (int a = 0; a < c->n_muscles; ++a)
-        if (c->muscles[a] < 2 || c->muscles[a] > 2000)
-            return tlbf_error_set(err, TLBF_EINVAL, "qpbench: muscle count %d out of range [2, 2000]",
-                                  c->muscles[a]);
-    for (int a = 0; a < c->n_equalities; ++a)
-        if (c->equalities[a] < 1)
-            return tlbf_error_set(err, TLBF_EINVAL, "qpbench: equality count %d must be >= 1",
-                                  c->equalities[a]);
-    int rc = mkdir_p(c->out_dir, err);
+    int rc = check_config(c, err);
+    if (!rc)
+        rc = mkdir_p(c->out_dir, err);
     if (rc)
         return rc;
     /* small dense problems: OpenBLAS's worker threads only add latency (and
@@ -478,177 +745,29 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
         return TLBF_EIO;
     fprintf(inst, "muscles,equalities,instance,family,solver,status,objective,reference_objective,"
                   "gap,raw_gap,kkt_max,bound_violation,iterations,polish_iterations,polished,trivial,"
-                  "time_us\n");
-    int maxrows = c->n_muscles * c->n_equalities * NSOLV;
-    tlbf_qp_bench_row *rows = bench_calloc((size_t)maxrows, sizeof *rows, err);
-    const int N = c->instances, NI = c->ipopt_instances < N ? c->ipopt_instances : N;
-    rec *recs = bench_calloc((size_t)N * NSOLV, sizeof *recs, err);
-    double *tv = bench_calloc((size_t)N * 2 + 2, sizeof(double), err);
-    if (!rows || !recs || !tv) {
+                  "time_us,instructions\n");
+    tlbf_qp_bench_row *rows = bench_calloc((size_t)c->n_muscles * c->n_equalities * NSOLV, sizeof *rows, err);
+    if (!rows) {
         fclose(inst);
-        free(rows);
-        free(recs);
-        free(tv);
         return TLBF_ENOMEM;
     }
     int nr = 0;
-    for (int a = 0; a < c->n_muscles; ++a)
-        for (int b = 0; b < c->n_equalities; ++b) {
+    for (int a = 0; a < c->n_muscles && !rc; ++a)
+        for (int b = 0; b < c->n_equalities && !rc; ++b) {
             const int r = c->muscles[a], k = c->equalities[b];
             if (k >= r)
-                continue; /* more equalities than muscles: not an effort QP */
-            tlbf_qp_workspace *ws[NSOLV];
-            tlbf_qp_options conv;
-            tlbf_qp_options_default(&conv);
-            conv.max_iter = 200;
-            conv.tol = 1e-9;
-            tlbf_qp_solution sol;
-            memset(ws, 0, sizeof ws);
-            rc = tlbf_qp_solution_alloc(&sol, r, 0, k, err);
-            for (int s = 0; s < NSOLV && !rc; ++s)
-                if (!(ws[s] = tlbf_qp_alloc(bench_solvers[s], r, 0, k, s == 1 ? &conv : NULL, err)))
-                    rc = err ? err->code : TLBF_ENOMEM;
-            memset(recs, 0, sizeof(rec) * (size_t)N * NSOLV);
-            double *refobj = tv + N; /* reference objectives */
-            for (int i = 0; i < N && !rc; ++i) {
-                tlbf_qp_effort e;
-                unsigned long seed = c->seed * 1000003UL + (unsigned long)r * 7919UL +
-                                     (unsigned long)k * 104729UL + (unsigned long)i * 15485863UL;
-                rc = tlbf_qp_effort_generate(&e, r, k, family_of(i), seed, err);
-                if (rc)
-                    break;
-                /* the reference first (index 2) */
-                for (int so = 0; so < NSOLV; ++so) {
-                    int s = so == 0 ? REF : so <= REF ? so - 1 : so;
-                    if (bench_solvers[s] == TLBF_QP_IPOPT && i >= NI)
-                        continue;
-                    rec *rr = &recs[(size_t)i * NSOLV + s];
-                    double t;
-                    int ipo = bench_solvers[s] == TLBF_QP_IPOPT;
-                    timed_solve(ws[s], &e.p, &sol, ipo ? 1 : 200, ipo ? 0 : 2000.0, &t);
-                    rr->ran = 1;
-                    rr->status = sol.status;
-                    rr->iters = sol.iterations;
-                    rr->polished = sol.polished;
-                    rr->polish_iters = sol.polish_iterations;
-                    rr->trivial = sol.trivial;
-                    rr->obj = sol.objective;
-                    rr->raw_obj = sol.raw_objective;
-                    rr->kkt = tlbf_qp_kkt_max(&sol.kkt);
-                    rr->bviol = bound_violation(&e.p, sol.x);
-                    rr->time_us = t;
-                    if (s == REF)
-                        refobj[i] = sol.status == TLBF_QP_OPTIMAL ? sol.objective : NAN;
-                }
-                for (int s = 0; s < NSOLV; ++s) {
-                    rec *rr = &recs[(size_t)i * NSOLV + s];
-                    if (!rr->ran)
-                        continue;
-                    double ref = refobj[i];
-                    double gap = isnan(ref) ? NAN : fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
-                    double rgap = isnan(ref) ? NAN : fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
-                    fprintf(inst, "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%d,%.3f\n",
-                            r, k, i, tlbf_qp_family_name(e.family),
-                            bench_labels[s],
-                            tlbf_qp_status_name((tlbf_qp_status)rr->status), rr->obj, ref, gap, rgap,
-                            rr->kkt, rr->bviol, rr->iters, rr->polish_iters, rr->polished,
-                            rr->trivial, rr->time_us);
-                }
-                tlbf_qp_effort_free(&e);
+                continue; /* not an effort QP; check_config made sure some size is left */
+            size_run z;
+            rc = size_setup(c, r, k, &z, err);
+            if (!rc) {
+                size_solve(c, &z);
+                write_instances(inst, &z);
+                for (int s = 0; s < NSOLV && !rc; ++s)
+                    rc = summarize(&z, s, &rows[nr++], err);
             }
-            /* summaries */
-            for (int s = 0; s < NSOLV && !rc; ++s) {
-                tlbf_qp_bench_row *row = &rows[nr++];
-                memset(row, 0, sizeof *row);
-                row->muscles = r;
-                row->equalities = k;
-                row->solver = bench_solvers[s];
-                snprintf(row->label, sizeof row->label, "%s", bench_labels[s]);
-                double *gaps = malloc(sizeof(double) * (size_t)N * 5 + 8);
-                if (!gaps) {
-                    rc = tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory");
-                    break;
-                }
-                double *rg = gaps + N, *its = rg + N, *times = its + N, *pits = times + N;
-                int ng = 0, nt = 0;
-                row->worst_gap = row->worst_kkt = row->worst_bound_violation = 0.0;
-                row->raw_worst_gap = 0.0;
-                int npol = 0, ntriv = 0;
-                for (int i = 0; i < N; ++i) {
-                    rec *rr = &recs[(size_t)i * NSOLV + s];
-                    if (!rr->ran)
-                        continue;
-                    row->n_run++;
-                    times[nt] = rr->time_us;
-                    pits[nt] = rr->polish_iters;
-                    its[nt++] = rr->iters;
-                    npol += rr->polished;
-                    ntriv += rr->trivial;
-                    double ref = refobj[i];
-                    if (isnan(ref)) {
-                        row->n_infeasible++;
-                        if (rr->status == TLBF_QP_INFEASIBLE)
-                            row->n_infeasible_ok++;
-                        continue;
-                    }
-                    row->n_feasible++;
-                    double gap = fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
-                    double rgap = fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
-                    gaps[ng] = gap;
-                    rg[ng++] = rgap;
-                    row->worst_gap = fmax(row->worst_gap, gap);
-                    row->raw_worst_gap = fmax(row->raw_worst_gap, rgap);
-                    row->worst_kkt = fmax(row->worst_kkt, rr->kkt);
-                    row->worst_bound_violation = fmax(row->worst_bound_violation, rr->bviol);
-                    if (rr->status == TLBF_QP_OPTIMAL && gap <= 1e-9 && rr->kkt <= 1e-9)
-                        row->n_success++;
-                }
-                row->success_rate = row->n_feasible ? (double)row->n_success / row->n_feasible : NAN;
-                row->median_gap = quantile(gaps, ng, 0.5);
-                row->raw_median_gap = quantile(rg, ng, 0.5);
-                row->median_iterations = quantile(its, nt, 0.5);
-                row->median_polish_iterations = quantile(pits, nt, 0.5);
-                row->polished_fraction = nt ? (double)npol / nt : NAN;
-                row->trivial_fraction = nt ? (double)ntriv / nt : NAN;
-                double *tt = malloc(sizeof(double) * (size_t)nt + 8);
-                if (tt) {
-                    memcpy(tt, times, sizeof(double) * (size_t)nt);
-                    row->median_time_us = quantile(tt, nt, 0.5);
-                    row->p95_time_us = quantile(tt, nt, 0.95);
-                    free(tt);
-                }
-                /* ratios on the same instances: reference (all), Ipopt (first NI) */
-                int nref = 0, nip = 0;
-                for (int i = 0; i < N; ++i) {
-                    rec *rr = &recs[(size_t)i * NSOLV + s], *rf = &recs[(size_t)i * NSOLV + REF];
-                    if (rr->ran && rf->ran) {
-                        gaps[nref] = rr->time_us;
-                        rg[nref++] = rf->time_us;
-                    }
-                }
-                double m1 = quantile(gaps, nref, 0.5), m2 = quantile(rg, nref, 0.5);
-                row->ratio_to_reference = m1 / m2;
-                for (int i = 0; i < N; ++i) {
-                    rec *rr = &recs[(size_t)i * NSOLV + s], *ri = &recs[(size_t)i * NSOLV + IPO];
-                    if (rr->ran && ri->ran) {
-                        gaps[nip] = rr->time_us;
-                        rg[nip++] = ri->time_us;
-                    }
-                }
-                m1 = quantile(gaps, nip, 0.5);
-                m2 = quantile(rg, nip, 0.5);
-                row->ratio_to_ipopt = nip ? m1 / m2 : NAN;
-                free(gaps);
-            }
-            for (int s = 0; s < NSOLV; ++s)
-                tlbf_qp_free(ws[s]);
-            tlbf_qp_solution_free(&sol);
-            if (rc)
-                break;
+            size_free(&z);
         }
     fclose(inst);
-    free(recs);
-    free(tv);
     if (!rc)
         rc = write_outputs(c, rows, nr, err);
     if (!rc && c->write_plot)

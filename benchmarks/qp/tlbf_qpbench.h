@@ -5,6 +5,7 @@
 #ifndef TLBF_QPBENCH_H
 #define TLBF_QPBENCH_H
 
+#include "tlbf_bench.h"
 #include "tlbf_qp.h"
 
 #ifdef __cplusplus
@@ -51,6 +52,9 @@ typedef struct tlbf_qp_bench_config {
     unsigned long seed;
     const char *out_dir;      /* CSV, JSON, Markdown, SVG written here */
     int write_plot;           /* 1: time-vs-size plot through PLplot */
+    tlbf_bench *bench;        /* instruction counters (perf; callgrind in callgrind
+                                 mode: one solve per instance, solver by solver);
+                                 NULL: times only */
 } tlbf_qp_bench_config;
 
 void tlbf_qp_bench_config_default(tlbf_qp_bench_config *c);
@@ -74,6 +78,10 @@ typedef struct tlbf_qp_bench_row {
     double median_iterations;
     double median_polish_iterations; /* sphere: active-set polish iterations */
     double median_time_us, p95_time_us;
+    double median_instructions; /* perf, per solve (NAN: not counted) */
+    double callgrind_instructions; /* mean per solve, callgrind mode */
+    double instruction_ratio_to_ipopt, instruction_ratio_to_reference; /* perf, same instances */
+    double callgrind_ratio_to_ipopt, callgrind_ratio_to_reference;
     double ratio_to_ipopt;      /* median time / Ipopt's median time, same instances */
     double ratio_to_reference;  /* median time / active-set median time, same instances */
     double raw_worst_gap;       /* sphere: worst gap of the point before polish */
