@@ -39,6 +39,8 @@
 
 using namespace SimTK;
 
+extern "C" void openblas_set_num_threads(int num_threads);
+
 namespace {
 
 struct Options {
@@ -426,6 +428,8 @@ Options parse(int argc, char **argv)
 int main(int argc, char **argv)
 {
     Options o = parse(argc, argv);
+    /* one thread: OpenBLAS's spinning workers would make callgrind's counts vary */
+    openblas_set_num_threads(1);
     tlbf_error err{};
     tlbf_bench b;
     check(tlbf_bench_open(&b, "bench_dynamics", tlbf_bench_mode_select(o.callgrind, o.quick), &err), err,

@@ -9,8 +9,9 @@
  *
  * Files: OUT_DIR/qpbench.{csv,json,md}, qpbench_instances.csv, the plot, and
  * the record OUT_DIR/bench_qp.json (default ./qpbench). Callgrind mode: sizes
- * 6, 20, 50 x 1, 3, 7, 20 instances (Ipopt 5), one solve each, no plot; quick:
- * 6, 20 x 1, 3, 10 instances (Ipopt 2). */
+ * 6, 20, 50 x 1, 7 (those with fewer equalities than muscles), 10 instances
+ * (Ipopt 3), one solve each, no plot; quick: 6, 20 x 1, 3, 10 instances
+ * (Ipopt 2). */
 #include "tlbf_qpbench.h"
 
 #include <math.h>
@@ -89,15 +90,16 @@ int main(int argc, char **argv)
     tlbf_bench b;
     if (tlbf_bench_open(&b, "bench_qp", tlbf_bench_mode_select(cg, quick), &err))
         return fail(&err);
-    static const int cg_muscles[] = {6, 20, 50}, cg_eq[] = {1, 3, 7};
+    /* reduced sizes: callgrind runs about 100 times slower than the CPU */
+    static const int cg_muscles[] = {6, 20, 50}, cg_eq[] = {1, 7}, q_eq[] = {1, 3};
     if (b.mode != TLBF_BENCH_TIMING) {
         const int q = b.mode == TLBF_BENCH_QUICK;
         c.muscles = cg_muscles;
         c.n_muscles = q ? 2 : 3;
-        c.equalities = cg_eq;
-        c.n_equalities = q ? 2 : 3;
-        c.instances = q ? 10 : 20;
-        c.ipopt_instances = q ? 2 : 5;
+        c.equalities = q ? q_eq : cg_eq;
+        c.n_equalities = 2;
+        c.instances = 10;
+        c.ipopt_instances = q ? 2 : 3;
         c.write_plot = 0;
     }
     c.bench = &b;

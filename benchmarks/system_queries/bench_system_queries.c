@@ -23,6 +23,8 @@
 #include "tlbf_dynamics.h"
 #include "tlbf_model.h"
 
+#include <cblas.h>
+
 #define N 13
 #define NC 6
 
@@ -188,6 +190,8 @@ int main(int argc, char **argv)
     int prc = parse(argc, argv, &o);
     if (prc >= 0)
         return prc;
+    /* one thread: OpenBLAS's spinning workers would make callgrind's counts vary */
+    openblas_set_num_threads(1);
     tlbf_bench b;
     tlbf_error err = {0};
     if (tlbf_bench_open(&b, "bench_system_queries", tlbf_bench_mode_select(o.callgrind, o.quick), &err))
