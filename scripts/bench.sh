@@ -6,10 +6,13 @@
 #
 #   scripts/bench.sh [--out DIR] [--build DIR] [--skip LIST] [--only LIST]
 #                    [--no-timing] [--no-callgrind] [--quick] [--keep-dumps] [--no-build]
+#                    [--qp-instances N]
 #   scripts/bench.sh --compare DIR1 DIR2 [--threshold PCT]
 #
 # LIST: comma-separated among dynamics, control, system_queries, qp
-# (--skip qp,control leaves out the two slow ones). --quick runs the timing
+# (--skip qp,control leaves out the two slow ones). --qp-instances N: the
+# timing run of bench_qp with N instances per size (Ipopt on N/10) instead of
+# 200 (a full run takes minutes on an idle machine). --quick runs the timing
 # pass in each benchmark's quick mode (a smoke test, not figures).
 # --compare prints, for two earlier OUT folders, the callgrind instructions
 # per operation of every figure in both and their relative difference, and
@@ -28,8 +31,9 @@ keep_dumps=0
 do_build=1
 compare=()
 threshold=1
+qp_instances=""
 
-usage() { sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out=$2; shift 2 ;;
@@ -43,6 +47,7 @@ while [ $# -gt 0 ]; do
     --no-build) do_build=0; shift ;;
     --compare) compare=("$2" "$3"); shift 3 ;;
     --threshold) threshold=$2; shift 2 ;;
+    --qp-instances) qp_instances=$2; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "bench.sh: error: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -80,7 +85,7 @@ if [ ${#compare[@]} -eq 2 ]; then
       | @tsv')
     while IFS=$'\t' read -r bench fig per v1 v2 rel; do
       [ -n "$bench" ] || continue
-      printf '| %s | %s | %s | %.0f | %.0f | %+.4f%% |\n' "$bench" "$fig" "$per" "$v1" "$v2" \
+      printf '| %s | %s | %s | %.2f | %.2f | %+.4f%% |\n' "$bench" "$fig" "$per" "$v1" "$v2" \
         "$(awk -v r="$rel" 'BEGIN { printf "%.6f", r * 100 }')"
       worst=$(awk -v w="$worst" -v r="$rel" 'BEGIN { r = r < 0 ? -r : r; print (r * 100 > w ? r * 100 : w) }')
     done <<< "$rows"
@@ -108,7 +113,7 @@ if [ $do_build -eq 1 ]; then
   cmake --build "$build" -j "$(nproc)" --target "${targets[@]}"
 fi
 commit=$(git -C "$here" rev-parse HEAD 2>/dev/null || true)
-export TLBF_GIT_COMMIT=$commit
+
 
 # run_one MODE BENCH: runs build/bench_BENCH, its JSON to OUT/MODE/bench_BENCH.json
 run_one() {
@@ -123,6 +128,8 @@ run_one() {
          --callgrind-out-file="$dumps/callgrind.out.%p" --log-file="$dir/bench_$bch.valgrind.log")
   elif [ $quick -eq 1 ]; then
     args+=(--quick)
+  elif [ "$bch" = qp ] && [ -n "$qp_instances" ]; then
+    args+=(--instances "$qp_instances" --ipopt-instances $(( qp_instances / 10 > 0 ? qp_instances / 10 : 1 )))
   fi
   echo "== $mode: bench_$bch"
   local t0=$SECONDS
