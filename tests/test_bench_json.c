@@ -264,6 +264,9 @@ static void test_qpbench_mixed_sizes(void **state)
         assert_int_equal(json_integer_value(json_object_get(row, "muscles")), 20);
         assert_non_null(json_object_get(row, "median_instructions"));
         assert_non_null(json_object_get(row, "instruction_ratio_to_reference"));
+        /* not under valgrind: no callgrind count, rather than a zero */
+        assert_true(json_is_null(json_object_get(row, "callgrind_instructions")));
+        assert_true(json_is_null(json_object_get(row, "callgrind_ratio_to_reference")));
         assert_true(num(row, "ratio_to_reference") > 0);
     }
     json_decref(root);

@@ -493,6 +493,8 @@ static int size_setup(const tlbf_qp_bench_config *c, int r, int k, size_run *z, 
     z->k = k;
     z->N = c->instances;
     z->NI = c->ipopt_instances < z->N ? c->ipopt_instances : z->N;
+    for (int s = 0; s < NSOLV; ++s)
+        z->cg_first[s] = z->cg_rest[s] = NAN; /* set by callgrind mode only */
     z->inst = bench_calloc((size_t)z->N, sizeof *z->inst, err);
     z->recs = bench_calloc((size_t)z->N * NSOLV, sizeof *z->recs, err);
     z->refobj = bench_calloc((size_t)z->N, sizeof(double), err);
