@@ -244,7 +244,8 @@ static void print_row(const tlbf_bench *b, const char *label, const tlbf_bench_f
     printf("  %-58s %9.2f us %12s\n", label, f->median_us, tlbf_bench_fmt_count(c1, ins(b, f)));
 }
 
-static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int reps, long iters)
+static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int reps, long iters,
+                          const char *model)
 {
     tlbf_bench_figure f[NQ], real, full, alg_law;
     for (int w = 0; w < NQ; ++w) {
@@ -277,7 +278,7 @@ static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int rep
     if (tlbf_bench_add(b, &full, &c->err) || tlbf_bench_add(b, &alg_law, &c->err))
         return -1;
 
-    printf("Task-level control on the shoulder (constrained: n = %d, m_C = %d, k = 3, n_p = %d)\n",
+    printf("Task-level control on %s (constrained: n = %d, m_C = %d, k = 3, n_p = %d)\n", model,
            c->n, c->mc, c->np);
     printf("median of %d x %ld calls per quantity, per call (state write subtracted where noted);\n"
            "instructions per call: perf %s; callgrind %s\n\n", reps, iters, b->perf_status,
@@ -291,8 +292,8 @@ static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int rep
            "    each alone after a q write: M / b / g / Phi / Phidot u / task", f[Q_M].median_us,
            f[Q_B].median_us, f[Q_G].median_us, f[Q_PHI].median_us, f[Q_PHIDOT].median_us,
            f[Q_TASK].median_us);
-    print_row(b, "  algebra (docs/control.md, all quantities)", &f[Q_ALGEBRA]);
-    print_row(b, "  law with the passive solve", &f[Q_LAW]);
+    print_row(b, "  algebra (MATH 2-4, all quantities)", &f[Q_ALGEBRA]);
+    print_row(b, "  law (39)-(41) with the passive solve", &f[Q_LAW]);
     print_row(b, "  q write (tlbf_state_set_q)", &f[Q_TOUCH]);
     char r1[32], r2[32];
     printf("  %-58s %9.2f    %12s\n", "ratio control evaluation / realize(Acceleration)", full.time_ratio,
@@ -501,7 +502,7 @@ int main(int argc, char **argv)
         if (tlbf_bench_series_init(&ser[w], o.reps, &c.err))
             return die(&c.err);
     if (setup(&c, o.model) || measure(&c, &b, o.reps, o.iters, ser) ||
-        report_queries(&c, &b, ser, o.reps, o.iters))
+        report_queries(&c, &b, ser, o.reps, o.iters, o.model))
         return die(&c.err);
     for (int w = 0; w < NQ; ++w)
         tlbf_bench_series_free(&ser[w]);
