@@ -231,6 +231,9 @@ static void callgrind_open(tlbf_bench *b)
 
 int tlbf_bench_open(tlbf_bench *b, const char *name, tlbf_bench_mode mode, tlbf_error *err)
 {
+    /* jansson seeds its hash tables at random: parsing a model (JSON) would
+     * then cost a different number of instructions on every run */
+    json_object_seed(1);
     memset(b, 0, sizeof *b);
     snprintf(b->name, sizeof b->name, "%s", name);
     b->mode = mode;
