@@ -1,0 +1,125 @@
+/* bridge_forces.cpp - the bridge's force subsystem: uniform gravity (at each
+ * mass centre), applied generalized forces stored per State (for
+ * tlbf_sb_forward_dynamics) and the generalized forces of the force callback
+ * of the integrator that is stepping.
+ *
+ * Why not GeneralForceSubsystem + Force::Gravity + Force::Custom: Simbody
+ * 3.7's GeneralForceSubsystem keeps ONE mutable CalcForcesTask (holding
+ * pointers to the State being realized) and one ParallelExecutor per
+ * System, so two threads realizing Dynamics on one System at the same time
+ * race (measured here: two integrators on two threads differed from serial
+ * runs by up to 3e-7 in q, and a forward-dynamics loop by 1e2 in udot, in
+ * most runs). Everything here lives in the State or is read-only. */
+#include "bridge_internal.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tlbf_bridge {
+
+thread_local IntegContext *tls_integ = nullptr;
+
+namespace {
+
+/* The user's forces for the state the integrator is realizing, added to the
+ * mobility forces; a failing or non-finite callback stops the integration. */
+void add_callback_forces(IntegContext *c, const State &s, Vector &mobilityForces)
+{
+    if (!c || !c->fn)
+        return;
+    ++c->evals;
+    const int nu = s.getNU();
+    std::fill(c->tau.begin(), c->tau.end(), 0.0);
+    c->view.cur = &s;
+    const int rc = c->fn(c->user, c->model, &c->view, c->tau.data());
+    c->view.cur = nullptr;
+    if (rc != 0) {
+        c->rc = rc;
+        c->t_fail = s.getTime();
+        throw CallbackStop{rc};
+    }
+    for (int i = 0; i < nu; ++i) {
+        if (!std::isfinite(c->tau[(size_t)i])) {
+            c->rc = TLBF_ENUMERIC;
+            c->t_fail = s.getTime();
+            throw CallbackStop{TLBF_ENUMERIC};
+        }
+        mobilityForces[i] += c->tau[(size_t)i];
+    }
+}
+
+} // namespace
+
+BridgeForces::BridgeForces(const Vec3 &g, std::vector<double> mass, std::vector<Vec3> com)
+    : ForceSubsystem::Guts("tlbf bridge forces", "1.0"), g_(g), mass_(std::move(mass)),
+      com_(std::move(com))
+{
+}
+
+BridgeForces *BridgeForces::cloneImpl() const { return new BridgeForces(*this); }
+
+int BridgeForces::realizeSubsystemTopologyImpl(State &s) const
+{
+    appliedIx_ = allocateDiscreteVariable(s, Stage::Dynamics, new Value<Vector>(Vector()));
+    return 0;
+}
+
+void BridgeForces::gravityForces(const State &s, Vector_<SpatialVec> &F) const
+{
+    const SimbodyMatterSubsystem &matter = getMultibodySystem().getMatterSubsystem();
+    const int nb = matter.getNumBodies();
+    if (F.size() != nb)
+        F.resize(nb);
+    F[0] = SpatialVec(Vec3(0), Vec3(0));
+    for (int i = 1; i < nb; ++i) {
+        const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
+        const Vec3 f = mass_[(size_t)i] * g_;
+        F[i] = SpatialVec((X.R() * com_[(size_t)i]) % f, f);
+    }
+}
+
+Real BridgeForces::potential(const State &s) const
+{
+    const SimbodyMatterSubsystem &matter = getMultibodySystem().getMatterSubsystem();
+    Real V = 0;
+    for (int i = 1; i < matter.getNumBodies(); ++i) {
+        const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
+        V -= mass_[(size_t)i] * dot(g_, X * com_[(size_t)i]);
+    }
+    return V;
+}
+
+Real BridgeForces::calcPotentialEnergy(const State &s) const { return potential(s); }
+
+void BridgeForces::setApplied(State &s, const double *tau, int nu) const
+{
+    Vector &v = Value<Vector>::updDowncast(updDiscreteVariable(s, appliedIx_)).upd();
+    if (!tau) {
+        v.resize(0);
+        return;
+    }
+    if (v.size() != nu)
+        v.resize(nu);
+    for (int i = 0; i < nu; ++i)
+        v[i] = tau[i];
+}
+
+int BridgeForces::realizeSubsystemDynamicsImpl(const State &s) const
+{
+    const MultibodySystem &mbs = getMultibodySystem();
+    const SimbodyMatterSubsystem &matter = mbs.getMatterSubsystem();
+    Vector_<SpatialVec> &F = mbs.updRigidBodyForces(s, Stage::Dynamics);
+    Vector &f = mbs.updMobilityForces(s, Stage::Dynamics);
+    for (int i = 1; i < matter.getNumBodies(); ++i) {
+        const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
+        const Vec3 fi = mass_[(size_t)i] * g_;
+        F[i] += SpatialVec((X.R() * com_[(size_t)i]) % fi, fi);
+    }
+    const Vector &applied = Value<Vector>::downcast(getDiscreteVariable(s, appliedIx_)).get();
+    if (applied.size() == f.size())
+        f += applied;
+    add_callback_forces(tls_integ, s, f);
+    return 0;
+}
+
+} // namespace tlbf_bridge

@@ -1,0 +1,174 @@
+/* bridge_integrator.cpp - time stepping: Simbody's Runge-Kutta-Merson with
+ * constraint projection, and the force callback's context. */
+#include "bridge_internal.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+
+using namespace tlbf_bridge;
+
+/* ========================================================= integration */
+
+struct tlbf_sb_integrator {
+    const tlbf_sb_model *m = nullptr;
+    tlbf_sb_state *s = nullptr;
+    std::unique_ptr<RungeKuttaMersonIntegrator> integ;
+    IntegContext ctx;
+    bool failed = false;
+};
+
+namespace {
+/* Sets the thread's current integrator for the duration of a scope. */
+struct ScopedIntegrator {
+    IntegContext *prev;
+    explicit ScopedIntegrator(IntegContext *c) : prev(tls_integ) { tls_integ = c; }
+    ~ScopedIntegrator() { tls_integ = prev; }
+};
+} // namespace
+
+extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                         const tlbf_sb_integrator_options *opt,
+                                         tlbf_sb_force_fn force, void *user,
+                                         tlbf_sb_integrator **it, tlbf_error *err)
+{
+    TLBF_SB_TRY
+    if (!it)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
+    *it = nullptr;
+    int rc = check_writable(m, s, "tlbf_sb_integrator_create", err);
+    if (rc)
+        return rc;
+    const double acc = opt && opt->accuracy > 0 ? opt->accuracy : 1e-6;
+    const double ctol = opt && opt->constraint_tolerance > 0 ? opt->constraint_tolerance : acc;
+    const double hmax = opt ? opt->max_step : 0;
+    if (!std::isfinite(acc) || !std::isfinite(ctol) || !std::isfinite(hmax) || hmax < 0 ||
+        acc >= 1)
+        return fail(err, TLBF_EINVAL,
+                    "tlbf_sb_integrator_create: bad options (accuracy %g, constraint tolerance "
+                    "%g, max step %g)", acc, ctol, hmax);
+    std::unique_ptr<tlbf_sb_integrator> ni(new tlbf_sb_integrator());
+    ni->m = m;
+    ni->s = s;
+    ni->ctx.fn = force;
+    ni->ctx.user = user;
+    ni->ctx.model = m;
+    ni->ctx.view.view = true;
+    ni->ctx.view.cur = nullptr;
+    init_state(m, &ni->ctx.view);
+    ni->ctx.view.cur = nullptr;
+    ni->ctx.tau.assign((size_t)m->nu, 0.0);
+    ni->integ.reset(new RungeKuttaMersonIntegrator(m->sys));
+    ni->integ->setAccuracy(acc);
+    ni->integ->setConstraintTolerance(ctol);
+    if (hmax > 0)
+        ni->integ->setMaximumStepSize(hmax);
+    ni->integ->setAllowInterpolation(false);
+    ni->integ->setReturnEveryInternalStep(false);
+    /* Satisfy the couplings by moving only the dependent coordinates
+     * before Simbody's initial projection, which would move the
+     * independent ones too (where the dependents are ball/free angles,
+     * Simbody's projection does it). */
+    if (m->nc) {
+        tlbf_error perr{};
+        const int prc = tlbf_sb_project_couplings(m, s, &perr);
+        if (prc && prc != TLBF_EUNSUPPORTED)
+            return fail(err, prc, "tlbf_sb_integrator_create: %s", perr.message);
+    }
+    State start = s->own;
+    /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
+    m->fg->setApplied(start, nullptr, m->nu);
+    try {
+        ScopedIntegrator scope(&ni->ctx);
+        ni->integ->initialize(start);
+    } catch (...) {
+        /* Simbody may wrap the callback's stop in its own exception */
+        if (!ni->ctx.rc)
+            throw;
+    }
+    if (ni->ctx.rc)
+        return fail(err, ni->ctx.rc, "tlbf_sb_integrator_create: force callback returned %d",
+                    ni->ctx.rc);
+    s->own = ni->integ->getState();
+    s->applied_set = false;
+    *it = ni.release();
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_integrator_create", "starting an integration (projecting the couplings)")
+}
+
+extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err)
+{
+    if (!it)
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: NULL integrator");
+    if (it->failed)
+        return fail(err, TLBF_EINVAL,
+                    "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
+    if (!std::isfinite(t))
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: t is %g", t);
+    try {
+        ScopedIntegrator scope(&it->ctx);
+        Integrator &I = *it->integ;
+        if (t < I.getTime())
+            return fail(err, TLBF_EINVAL,
+                        "tlbf_sb_integrator_step_to: t = %g is before the current time %g", t,
+                        I.getTime());
+        while (I.getTime() < t) {
+            I.stepTo(t);
+            if (it->ctx.rc)
+                throw CallbackStop{it->ctx.rc};
+            if (I.isSimulationOver()) {
+                it->failed = true;
+                return fail(err, TLBF_EDIVERGED,
+                            "tlbf_sb_integrator_step_to: Simbody ended the simulation at t = %g "
+                            "(%s)", I.getTime(),
+                            Integrator::getTerminationReasonString(I.getTerminationReason())
+                                .c_str());
+            }
+        }
+        it->s->own = I.getState();
+        it->s->applied_set = false;
+        return TLBF_OK;
+    } catch (const CallbackStop &stop) {
+        it->failed = true;
+        return fail(err, stop.code,
+                    "tlbf_sb_integrator_step_to: force callback returned %d (%s) at t = %.9g; "
+                    "integration stopped", stop.code, tlbf_strerror(stop.code),
+                    it->ctx.t_fail);
+    } catch (const std::exception &e) {
+        it->failed = true;
+        if (it->ctx.rc)
+            return fail(err, it->ctx.rc,
+                        "tlbf_sb_integrator_step_to: force callback returned %d (%s) at "
+                        "t = %.9g; integration stopped", it->ctx.rc, tlbf_strerror(it->ctx.rc),
+                        it->ctx.t_fail);
+        return fail_exception(err, "tlbf_sb_integrator_step_to",
+                              "integrating to t = " + std::to_string(t), e);
+    } catch (...) {
+        it->failed = true;
+        return fail(err, TLBF_ESIMBODY, "tlbf_sb_integrator_step_to: unknown C++ exception");
+    }
+}
+
+extern "C" void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps,
+                                         long *evaluations)
+{
+    if (!it)
+        return;
+    try {
+        if (steps)
+            *steps = it->integ->getNumStepsTaken();
+        if (evaluations)
+            *evaluations = it->integ->getNumRealizations();
+    } catch (...) {
+    }
+}
+
+extern "C" void tlbf_sb_integrator_free(tlbf_sb_integrator *it)
+{
+    try {
+        delete it;
+    } catch (...) {
+    }
+}
+
