@@ -264,7 +264,6 @@ extern "C" int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder *
     if (gravity && !finite3(gravity))
         return fail(err, TLBF_ENUMERIC, "tlbf_sb_builder_create: gravity (%g, %g, %g) is not finite",
                     gravity[0], gravity[1], gravity[2]);
-    silence_console();
     std::unique_ptr<tlbf_sb_builder> nb(new tlbf_sb_builder());
     nb->gravity = gravity ? Vec3(gravity[0], gravity[1], gravity[2]) : Vec3(0);
     BodyRec ground{};
@@ -657,7 +656,7 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
 extern "C" int tlbf_sb_build(tlbf_sb_builder *b, tlbf_sb_model **m, tlbf_error *err)
 {
     std::unique_ptr<tlbf_sb_builder> owned(b);
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     if (!m)
         return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL output");
     *m = nullptr;

@@ -3,12 +3,14 @@
  * argument checks and small copies. Calls nothing else of the bridge. */
 #include "bridge_internal.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <mutex>
+#include <streambuf>
 #include <new>
 
 namespace tlbf_bridge {
@@ -69,19 +71,103 @@ int fail_exception(tlbf_error *err, const char *where, const std::string &doing,
 
 /* =========================================================== console */
 
-/* Simbody (CablePath in particular) writes to std::cout; nothing in tlbf is
- * C++ besides this bridge, so the streams are muted once, process-wide
- * (badbit makes every insertion a cheap no-op). Thread-safe through
- * call_once. */
-void silence_console()
+namespace {
+
+/* Discards everything and reports success, so muted output costs little and
+ * never sets a stream's error flags (which could throw for a caller who
+ * enabled stream exceptions). */
+class NullBuffer : public std::streambuf {
+protected:
+    int overflow(int c) override { return traits_type::not_eof(c); }
+    std::streamsize xsputn(const char *, std::streamsize n) override { return n; }
+};
+
+struct Console {
+    std::mutex mutex;          /* held while the buffers are swapped */
+    std::atomic<int> depth{0}; /* guards alive, all threads */
+    NullBuffer sink;
+    std::streambuf *saved[3] = {nullptr, nullptr, nullptr};
+    std::ios::iostate state[3] = {};
+};
+
+Console &console()
 {
-    static std::once_flag once;
-    std::call_once(once, [] {
-        std::cout.setstate(std::ios::badbit);
-        std::cerr.setstate(std::ios::badbit);
-        std::clog.setstate(std::ios::badbit);
-    });
+    static Console c;
+    return c;
 }
+
+std::ostream *const streams[3] = {&std::cout, &std::cerr, &std::clog};
+
+void mute(Console &c)
+{
+    for (int i = 0; i < 3; ++i) {
+        c.state[i] = streams[i]->rdstate();
+        c.saved[i] = streams[i]->rdbuf(&c.sink);
+    }
+}
+
+void unmute(Console &c)
+{
+    for (int i = 0; i < 3; ++i) {
+        streams[i]->rdbuf(c.saved[i]);
+        try {
+            streams[i]->clear(c.state[i]);
+        } catch (...) { /* the caller's own exception mask; keep the flags quiet */
+        }
+    }
+}
+
+/* First one in (depth 0 -> 1) mutes under the mutex; others only count. */
+void enter()
+{
+    Console &c = console();
+    for (;;) {
+        int d = c.depth.load();
+        if (d > 0) {
+            if (c.depth.compare_exchange_weak(d, d + 1))
+                return;
+            continue;
+        }
+        std::lock_guard<std::mutex> lock(c.mutex);
+        if (c.depth.load() == 0) {
+            mute(c);
+            c.depth.store(1);
+        } else {
+            c.depth.fetch_add(1);
+        }
+        return;
+    }
+}
+
+/* Last one out (depth 1 -> 0) restores under the mutex; an entrant that sees
+ * depth 0 waits on the mutex until the restore is done. */
+void leave()
+{
+    Console &c = console();
+    for (;;) {
+        int d = c.depth.load();
+        if (d <= 0)
+            return; /* unbalanced (cannot happen): never spin */
+        if (d > 1) {
+            if (c.depth.compare_exchange_weak(d, d - 1))
+                return;
+            continue;
+        }
+        std::lock_guard<std::mutex> lock(c.mutex);
+        int one = 1;
+        if (c.depth.compare_exchange_strong(one, 0)) {
+            unmute(c);
+            return;
+        }
+    }
+}
+
+} // namespace
+
+QuietConsole::QuietConsole() { enter(); }
+QuietConsole::~QuietConsole() { leave(); }
+QuietConsole::Pause::Pause() { leave(); }
+QuietConsole::Pause::~Pause() { enter(); }
 
 /* ========================================================= arguments */
 

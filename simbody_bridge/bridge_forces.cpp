@@ -1,7 +1,10 @@
 /* bridge_forces.cpp - the bridge's force subsystem: uniform gravity (at each
  * mass centre), applied generalized forces stored per State (for
  * tlbf_sb_forward_dynamics) and the generalized forces of the force callback
- * of the integrator that is stepping.
+ * of the integrator whose State is being realized. Each integrator's State
+ * carries a pointer to that integrator's context (a discrete variable of this
+ * subsystem), so two integrators on two threads, or nested on one, each reach
+ * their own callback without thread-local or global data.
  *
  * Why not GeneralForceSubsystem + Force::Gravity + Force::Custom: Simbody
  * 3.7's GeneralForceSubsystem keeps ONE mutable CalcForcesTask (holding
@@ -17,8 +20,6 @@
 
 namespace tlbf_bridge {
 
-thread_local IntegContext *tls_integ = nullptr;
-
 namespace {
 
 /* The user's forces for the state the integrator is realizing, added to the
@@ -31,7 +32,12 @@ void add_callback_forces(IntegContext *c, const State &s, Vector &mobilityForces
     const int nu = s.getNU();
     std::fill(c->tau.begin(), c->tau.end(), 0.0);
     c->view.cur = &s;
-    const int rc = c->fn(c->user, c->model, &c->view, c->tau.data());
+    int rc;
+    {
+        /* the callback is the user's code, not the bridge's call into Simbody */
+        const QuietConsole::Pause user_code;
+        rc = c->fn(c->user, c->model, &c->view, c->tau.data());
+    }
     c->view.cur = nullptr;
     if (rc != 0) {
         c->rc = rc;
@@ -61,6 +67,11 @@ BridgeForces *BridgeForces::cloneImpl() const { return new BridgeForces(*this); 
 int BridgeForces::realizeSubsystemTopologyImpl(State &s) const
 {
     appliedIx_ = allocateDiscreteVariable(s, Stage::Dynamics, new Value<Vector>(Vector()));
+    /* The integrator is bookkeeping, not physics: changing it invalidates
+     * nothing below Report, so a state handed back from an integrator keeps
+     * its realized cache (as before, the forces its callback computed). */
+    integratorIx_ = allocateDiscreteVariable(s, Stage::Report,
+                                             new Value<IntegContext *>(nullptr));
     return 0;
 }
 
@@ -104,6 +115,11 @@ void BridgeForces::setApplied(State &s, const double *tau, int nu) const
         v[i] = tau[i];
 }
 
+void BridgeForces::attachIntegrator(State &s, IntegContext *c) const
+{
+    Value<IntegContext *>::updDowncast(updDiscreteVariable(s, integratorIx_)).upd() = c;
+}
+
 int BridgeForces::realizeSubsystemDynamicsImpl(const State &s) const
 {
     const MultibodySystem &mbs = getMultibodySystem();
@@ -118,7 +134,8 @@ int BridgeForces::realizeSubsystemDynamicsImpl(const State &s) const
     const Vector &applied = Value<Vector>::downcast(getDiscreteVariable(s, appliedIx_)).get();
     if (applied.size() == f.size())
         f += applied;
-    add_callback_forces(tls_integ, s, f);
+    add_callback_forces(Value<IntegContext *>::downcast(getDiscreteVariable(s, integratorIx_)).get(),
+                        s, f);
     return 0;
 }
 

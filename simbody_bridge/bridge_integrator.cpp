@@ -11,6 +11,8 @@ using namespace tlbf_bridge;
 
 /* ========================================================= integration */
 
+/* The context lives here, at a fixed address for the integrator's life; the
+ * integrator's own State points to it (BridgeForces::attachIntegrator). */
 struct tlbf_sb_integrator {
     const tlbf_sb_model *m = nullptr;
     tlbf_sb_state *s = nullptr;
@@ -20,12 +22,14 @@ struct tlbf_sb_integrator {
 };
 
 namespace {
-/* Sets the thread's current integrator for the duration of a scope. */
-struct ScopedIntegrator {
-    IntegContext *prev;
-    explicit ScopedIntegrator(IntegContext *c) : prev(tls_integ) { tls_integ = c; }
-    ~ScopedIntegrator() { tls_integ = prev; }
-};
+/* The integrator's state, handed to the user: without the integrator's
+ * context, so realizing it elsewhere never calls the force callback. */
+void hand_back(tlbf_sb_integrator *it)
+{
+    it->s->own = it->integ->getState();
+    it->m->fg->attachIntegrator(it->s->own, nullptr);
+    it->s->applied_set = false;
+}
 } // namespace
 
 extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
@@ -33,7 +37,7 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
                                          tlbf_sb_force_fn force, void *user,
                                          tlbf_sb_integrator **it, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     if (!it)
         return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
     *it = nullptr;
@@ -79,8 +83,8 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     State start = s->own;
     /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
     m->fg->setApplied(start, nullptr, m->nu);
+    m->fg->attachIntegrator(start, &ni->ctx);
     try {
-        ScopedIntegrator scope(&ni->ctx);
         ni->integ->initialize(start);
     } catch (...) {
         /* Simbody may wrap the callback's stop in its own exception */
@@ -90,8 +94,7 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     if (ni->ctx.rc)
         return fail(err, ni->ctx.rc, "tlbf_sb_integrator_create: force callback returned %d",
                     ni->ctx.rc);
-    s->own = ni->integ->getState();
-    s->applied_set = false;
+    hand_back(ni.get());
     *it = ni.release();
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_integrator_create", "starting an integration (projecting the couplings)")
@@ -107,7 +110,7 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
     if (!std::isfinite(t))
         return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: t is %g", t);
     try {
-        ScopedIntegrator scope(&it->ctx);
+        const QuietConsole quiet;
         Integrator &I = *it->integ;
         if (t < I.getTime())
             return fail(err, TLBF_EINVAL,
@@ -126,8 +129,7 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
                                 .c_str());
             }
         }
-        it->s->own = I.getState();
-        it->s->applied_set = false;
+        hand_back(it);
         return TLBF_OK;
     } catch (const CallbackStop &stop) {
         it->failed = true;

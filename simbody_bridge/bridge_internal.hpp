@@ -65,6 +65,9 @@ struct CallbackStop {
  * an expression (const char * or std::string) evaluated only when something
  * was thrown; the entry point's parameters are in scope there. */
 #define TLBF_SB_TRY try {
+/* The same, for entry points that call into Simbody: the console is muted
+ * for the call (QuietConsole). */
+#define TLBF_SB_TRY_QUIET try { const tlbf_bridge::QuietConsole quiet_console_;
 #define TLBF_SB_CATCH(where, doing)                                             \
     }                                                                           \
     catch (const tlbf_bridge::CallbackStop &stop) {                             \
@@ -81,8 +84,31 @@ struct CallbackStop {
 
 /* ========================================== console (bridge_common.cpp) */
 
-/* Mutes std::cout, std::cerr and std::clog, process-wide, once. */
-void silence_console();
+/* Mutes std::cout, std::cerr and std::clog while the bridge is inside
+ * Simbody (CablePath, for one, writes to std::cout on every solve), and
+ * restores their buffers and state flags afterwards. A process-wide count
+ * makes it nest and work with several threads: the first guard in swaps the
+ * buffers, the last one out restores them. Caveat (docs/bridge.md, "Errors
+ * and output"): while any thread is inside such a call, C++ stream output of
+ * every thread is muted, and a thread writing to std::cout at the very moment
+ * of a swap races on the stream's buffer pointer, which iostreams do not
+ * protect. C stdio (printf, the CLI) is never touched. */
+class QuietConsole {
+public:
+    QuietConsole();
+    ~QuietConsole();
+    QuietConsole(const QuietConsole &) = delete;
+    QuietConsole &operator=(const QuietConsole &) = delete;
+    /* The user's force callback is not the bridge's call: it runs with the
+     * streams restored (if no other thread is inside Simbody). */
+    class Pause {
+    public:
+        Pause();
+        ~Pause();
+        Pause(const Pause &) = delete;
+        Pause &operator=(const Pause &) = delete;
+    };
+};
 
 /* ==================================== functions (bridge_builder.cpp) */
 
@@ -205,8 +231,9 @@ struct IntegContext;
 
 /* The bridge's whole force model as one ForceSubsystem: uniform gravity,
  * applied generalized forces stored in the State (tlbf_sb_forward_dynamics)
- * and the force callback of the integrator stepping on this thread
- * (tls_integ). */
+ * and the force callback of the integrator whose State is being realized.
+ * That integrator is found through a pointer the State itself carries
+ * (attachIntegrator), never through thread-local or global data. */
 class BridgeForces : public ForceSubsystem::Guts {
 public:
     BridgeForces(const Vec3 &g, std::vector<double> mass, std::vector<Vec3> com);
@@ -221,12 +248,15 @@ public:
     Real potential(const State &s) const;
     /* Applied generalized forces tau (nu) in s; NULL clears them. */
     void setApplied(State &s, const double *tau, int nu) const;
+    /* The integrator whose callback supplies forces when s is realized;
+     * NULL detaches (every state handed back to the user is detached). */
+    void attachIntegrator(State &s, IntegContext *c) const;
 
 private:
     Vec3 g_;
     std::vector<double> mass_;
     std::vector<Vec3> com_;
-    mutable DiscreteVariableIndex appliedIx_;
+    mutable DiscreteVariableIndex appliedIx_, integratorIx_;
 };
 
 } // namespace tlbf_bridge
@@ -286,9 +316,6 @@ struct IntegContext {
     double t_fail = 0;
     long evals = 0;
 };
-
-/* The integrator currently stepping on this thread (bridge_forces.cpp). */
-extern thread_local IntegContext *tls_integ;
 
 /* ============================== arguments and helpers (bridge_common.cpp) */
 

@@ -16,7 +16,7 @@ using namespace tlbf_bridge;
 extern "C" int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, double *M,
                                    tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, M, "tlbf_sb_mass_matrix", err);
     if (rc)
         return rc;
@@ -30,7 +30,7 @@ extern "C" int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, dou
 extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double *b,
                                 tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, b, "tlbf_sb_coriolis", err);
     if (rc)
         return rc;
@@ -45,7 +45,7 @@ extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double
 extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double *g,
                                tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, g, "tlbf_sb_gravity", err);
     if (rc)
         return rc;
@@ -61,7 +61,7 @@ extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double 
 extern "C" int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *s, double *phi,
                                          tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_constraint_errors", err);
     if (rc)
         return rc;
@@ -104,6 +104,7 @@ extern "C" int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state
         }
         return TLBF_OK;
     }
+    const QuietConsole quiet;
     realize(m, s, Stage::Velocity);
     m->matter.calcG(s->st(), s->mat);
     copy_out(s->mat, Phi);
@@ -114,7 +115,7 @@ extern "C" int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state
 extern "C" int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s,
                                        double *Phidot_u, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_constraint_bias", err);
     if (rc)
         return rc;
@@ -134,7 +135,7 @@ extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
                                         const double *tau, double *udot, double *lambda,
                                         tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_writable(m, s, "tlbf_sb_forward_dynamics", err);
     if (rc)
         return rc;
@@ -172,7 +173,7 @@ extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
 extern "C" int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s,
                                         const double *udot, double *tau, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_inverse_dynamics", err);
     if (rc)
         return rc;
@@ -212,7 +213,7 @@ int station_args(const tlbf_sb_model *m, tlbf_sb_state *s, int body, const doubl
 extern "C" int tlbf_sb_qdot(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u,
                             double *qdot, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, qdot, "tlbf_sb_qdot", err);
     if (rc)
         return rc;
@@ -237,7 +238,7 @@ extern "C" int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s
                                         const double station[3], double *J, double *Jdot_u,
                                         tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_station_jacobian", err);
     if (rc)
         return rc;
@@ -262,7 +263,7 @@ extern "C" int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, 
                                       const double station[3], double *J, double *Jdot_u,
                                       tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_frame_jacobian", err);
     if (rc)
         return rc;
@@ -288,7 +289,7 @@ extern "C" int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, 
 extern "C" int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                                  tlbf_sb_transform *X_GB, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_body_pose", err);
     if (rc || (rc = check_body(m, body, "tlbf_sb_body_pose", err)))
         return rc;
@@ -309,7 +310,7 @@ extern "C" int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int b
 extern "C" int tlbf_sb_station_position(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                                         const double station[3], double p[3], tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_station_position", err);
     if (rc)
         return rc;
@@ -327,7 +328,7 @@ extern "C" int tlbf_sb_station_position(const tlbf_sb_model *m, tlbf_sb_state *s
 extern "C" int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                                         const double station[3], double v[3], tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_station_velocity", err);
     if (rc)
         return rc;
@@ -345,7 +346,7 @@ extern "C" int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s
 extern "C" int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *kinetic,
                               double *potential, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_energy", err);
     if (rc)
         return rc;
@@ -364,7 +365,7 @@ extern "C" int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *
 extern "C" int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_state *s,
                                             tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_writable(m, s, "tlbf_sb_realize_acceleration", err);
     if (rc)
         return rc;

@@ -24,7 +24,7 @@ void tlbf_bridge::init_state(const tlbf_sb_model *m, tlbf_sb_state *s)
 
 extern "C" int tlbf_sb_state_create(const tlbf_sb_model *m, tlbf_sb_state **s, tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     if (!m || !s)
         return fail(err, TLBF_EINVAL, "tlbf_sb_state_create: NULL argument");
     *s = nullptr;
@@ -46,6 +46,8 @@ extern "C" int tlbf_sb_state_copy(const tlbf_sb_model *m, const tlbf_sb_state *s
     *dst = nullptr;
     std::unique_ptr<tlbf_sb_state> ns(new tlbf_sb_state());
     ns->own = src->st();
+    /* a callback's view is the integrator's own state: the copy is not */
+    m->fg->attachIntegrator(ns->own, nullptr);
     ns->applied_set = src->view ? false : src->applied_set;
     init_state(m, ns.get());
     *dst = ns.release();
@@ -136,7 +138,7 @@ extern "C" double tlbf_sb_get_time(const tlbf_sb_model *m, const tlbf_sb_state *
 extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *s,
                                          tlbf_error *err)
 {
-    TLBF_SB_TRY
+    TLBF_SB_TRY_QUIET
     int rc = check_writable(m, s, "tlbf_sb_project_couplings", err);
     if (rc)
         return rc;
