@@ -61,12 +61,16 @@ std::string simbody_first_line(const std::exception &e, size_t max)
 }
 
 int fail_exception(tlbf_error *err, const char *where, const std::string &doing,
-                   const std::exception &e)
+                   const std::exception &e, const std::string &cause)
 {
-    (void)doing;
     if (dynamic_cast<const std::bad_alloc *>(&e))
-        return fail(err, TLBF_ENOMEM, "%s: out of memory", where);
-    return fail(err, TLBF_ESIMBODY, "%s: Simbody: %s", where, e.what());
+        return fail(err, TLBF_ENOMEM, "%s: %s failed: out of memory", where, doing.c_str());
+    const std::string line = simbody_first_line(e);
+    if (!cause.empty())
+        return fail(err, TLBF_ESIMBODY, "%s: %s failed: %s (Simbody: %s)", where, doing.c_str(),
+                    cause.c_str(), line.c_str());
+    return fail(err, TLBF_ESIMBODY, "%s: %s failed (Simbody: %s)", where, doing.c_str(),
+                line.c_str());
 }
 
 /* =========================================================== console */
@@ -181,6 +185,25 @@ std::string body_label(const tlbf_sb_model *m, int body)
     if (m && body >= 0 && body < m->nb)
         return "body '" + m->names[(size_t)body] + "'";
     return "body " + std::to_string(body);
+}
+
+std::string coordinate_label(const tlbf_sb_model *m, int q)
+{
+    std::string label = "coordinate " + std::to_string(q);
+    for (int b = 1; m && b < m->nb; ++b)
+        if (q >= m->first_q[(size_t)b] && q < m->first_q[(size_t)b] + m->body_nq[(size_t)b])
+            return label + " (joint of " + body_label(m, b) + ")";
+    return label;
+}
+
+std::string format(const char *fmt, ...)
+{
+    char buf[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    return buf;
 }
 
 int check_model_state(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,

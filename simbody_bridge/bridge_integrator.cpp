@@ -30,6 +30,36 @@ void hand_back(tlbf_sb_integrator *it)
     it->m->fg->attachIntegrator(it->s->own, nullptr);
     it->s->applied_set = false;
 }
+/* Why Simbody could not integrate, in the model's terms, found by looking at
+ * the state it stopped at: a coordinate without inertia (a massless body on
+ * a moving joint makes M singular and the step size collapse) or a
+ * non-finite coordinate. Empty when neither explains it. */
+std::string diagnose_failure(const tlbf_sb_integrator *it)
+{
+    try {
+        const tlbf_sb_model *m = it->m;
+        State s = it->integ->getState();
+        m->fg->attachIntegrator(s, nullptr);
+        for (int i = 0; i < m->nq; ++i)
+            if (!std::isfinite(s.getQ()[m->qmap[(size_t)i]]) || !std::isfinite(s.getU()[i]))
+                return format("%s is not finite at t = %.9g", coordinate_label(m, i).c_str(),
+                              s.getTime());
+        m->sys.realize(s, Stage::Position);
+        Matrix M;
+        m->matter.calcM(s, M);
+        double largest = 0;
+        for (int i = 0; i < m->nu; ++i)
+            largest = std::max(largest, std::fabs(M(i, i)));
+        for (int i = 0; i < m->nu; ++i)
+            if (!(M(i, i) > 1e-12 * largest))
+                return format("%s moves nothing with inertia at t = %.9g (singular mass matrix: "
+                              "a massless body on a moving joint?)",
+                              coordinate_label(m, i).c_str(), s.getTime());
+    } catch (...) { /* no diagnosis then; the caller still reports Simbody's text */
+    }
+    return std::string();
+}
+
 } // namespace
 
 extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
@@ -97,7 +127,8 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     hand_back(ni.get());
     *it = ni.release();
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_integrator_create", "starting an integration (projecting the couplings)")
+    TLBF_SB_CATCH("tlbf_sb_integrator_create",
+                  format("starting an integration at t = %.9g", tlbf_sb_get_time(m, s)))
 }
 
 extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err)
@@ -109,9 +140,11 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
                     "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
     if (!std::isfinite(t))
         return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: t is %g", t);
+    double t_start = NAN;
     try {
         const QuietConsole quiet;
         Integrator &I = *it->integ;
+        t_start = I.getTime();
         if (t < I.getTime())
             return fail(err, TLBF_EINVAL,
                         "tlbf_sb_integrator_step_to: t = %g is before the current time %g", t,
@@ -145,7 +178,8 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
                         "t = %.9g; integration stopped", it->ctx.rc, tlbf_strerror(it->ctx.rc),
                         it->ctx.t_fail);
         return fail_exception(err, "tlbf_sb_integrator_step_to",
-                              "integrating to t = " + std::to_string(t), e);
+                              format("integrating from t = %.9g to t = %.9g", t_start, t), e,
+                              diagnose_failure(it));
     } catch (...) {
         it->failed = true;
         return fail(err, TLBF_ESIMBODY, "tlbf_sb_integrator_step_to: unknown C++ exception");

@@ -43,13 +43,14 @@ int fail(tlbf_error *err, int code, const char *fmt, ...)
     ;
 
 /* A C++ exception caught at the C boundary, as a message in the user's terms:
- * "<where>: <doing> failed: <meaning> (Simbody: <first line>)". `doing` says
- * what the bridge was doing ("computing the mass matrix", "adding body
- * 'humerus'"); known Simbody texts get a plain meaning, and Simbody's own text
- * is kept only as a trailing clause, trimmed to its first line.
+ * "<where>: <doing> failed[: <cause>] (Simbody: <first line>)". `doing` says
+ * what the bridge was doing, on which body where it knows ("computing the
+ * mass matrix", "adding body 'humerus' on its joint"); `cause`, when the
+ * caller could find it out, why in the model's terms. Simbody's own text is
+ * kept only as the trailing clause, trimmed to its first line.
  * TLBF_ENOMEM for bad_alloc, TLBF_ESIMBODY otherwise. */
 int fail_exception(tlbf_error *err, const char *where, const std::string &doing,
-                   const std::exception &e);
+                   const std::exception &e, const std::string &cause = std::string());
 
 /* Simbody's text reduced to its first meaningful line (without the
  * "SimTK Exception thrown at file:line:" header), at most `max` characters. */
@@ -322,6 +323,14 @@ struct IntegContext {
 bool finite3(const double v[3]);
 /* "body 'name'" for a valid index, "body <index>" otherwise. */
 std::string body_label(const tlbf_sb_model *m, int body);
+/* "coordinate 3 (joint of body 'ulna')". */
+std::string coordinate_label(const tlbf_sb_model *m, int q);
+/* printf into a std::string (up to 255 characters). */
+std::string format(const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
 int check_model_state(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,
                       tlbf_error *err);
 int check_body(const tlbf_sb_model *m, int body, const char *where, tlbf_error *err);

@@ -235,6 +235,49 @@ static void test_massless_body(void **state)
     tlbf_sb_model_free(m);
 }
 
+/* The same model under the integrator: Simbody throws (its step size
+ * collapses). The bridge must say what it was doing and which coordinate is
+ * at fault, and keep Simbody's multi-line text only as a one-line trailer. */
+static void test_simbody_exception_translated(void **state)
+{
+    (void)state;
+    tlbf_sb_builder *b = new_builder();
+    tlbf_error err = {0};
+    const double zero[6] = {0, 0, 0, 0, 0, 0};
+    tlbf_sb_joint pin = bm_joint(TLBF_SB_PIN, bm_identity(), bm_identity());
+    int body, q0;
+    assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err), 0);
+    assert_int_equal(tlbf_sb_add_body(b, "ghost", 0.0, COM, zero, body, &pin, &body, &q0, &err), 0);
+    tlbf_sb_model *m = NULL;
+    assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
+    tlbf_sb_state *s = NULL;
+    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    tlbf_sb_integrator *it = NULL;
+    const tlbf_sb_integrator_options opt = {1e-6, 0, 0};
+    assert_int_equal(tlbf_sb_integrator_create(m, s, &opt, NULL, NULL, &it, &err), 0);
+    const int rc = tlbf_sb_integrator_step_to(it, 0.1, &err);
+    print_message("  massless body under the integrator: rc %d: %s\n", rc, err.message);
+    assert_int_equal(rc, TLBF_ESIMBODY);
+    assert_int_equal(err.code, TLBF_ESIMBODY);
+    const char *ours = "tlbf_sb_integrator_step_to: integrating from t = 0 to t = 0.1 failed: "
+                       "coordinate 1 (joint of body 'ghost') moves nothing with inertia at t = 0 "
+                       "(singular mass matrix: a massless body on a moving joint?) (Simbody: ";
+    assert_int_equal(strncmp(err.message, ours, strlen(ours)), 0);
+    /* Simbody's clause: its first line only, without its file:line header */
+    const char *simbody = err.message + strlen(ours);
+    assert_int_equal(strncmp(simbody, "Integrator step failed at time 0", 32), 0);
+    assert_null(strchr(err.message, '\n'));
+    assert_null(strstr(err.message, "SimTK Exception thrown at"));
+    assert_int_equal(err.message[strlen(err.message) - 1], ')');
+    /* and the integrator refuses to go on */
+    assert_int_equal(tlbf_sb_integrator_step_to(it, 0.2, &err), TLBF_EINVAL);
+    assert_string_equal(err.message,
+                        "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
+    tlbf_sb_integrator_free(it);
+    tlbf_sb_state_free(s);
+    tlbf_sb_model_free(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -242,6 +285,7 @@ int main(void)
         cmocka_unit_test(test_bad_topology_and_joints),
         cmocka_unit_test(test_bad_queries),
         cmocka_unit_test(test_massless_body),
+        cmocka_unit_test(test_simbody_exception_translated),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
