@@ -5,7 +5,7 @@
  * (a Simbody MultibodySystem). States are mutable and belong to one thread:
  * one model, many states (MuJoCo's mjModel/mjData split).
  *
- * Conventions (MATH.md section 2): the equations of motion read
+ * Conventions (docs/math.md sec. 2): the equations of motion read
  *     M udot + b + g - Phi^T lambda = tau,   phi(q) = 0,
  * so g = dV/dq (the gravity load), b the Coriolis/centrifugal force, and
  * lambda has the framework's sign (Phi^T lambda = -G^T lambda_simbody).
@@ -14,8 +14,10 @@
  * velocity, not qdot; Jacobians are with respect to u.
  *
  * No C++ type or exception crosses this header: every exception becomes a
- * TLBF_ESIMBODY error with Simbody's message. Simbody's console output is
- * silenced. Nothing here prints, exits or aborts on bad input. */
+ * TLBF_ESIMBODY error that says what the bridge was doing, with Simbody's own
+ * text only as a one-line trailing clause. Simbody's console output is muted
+ * while the bridge is inside Simbody. Nothing here prints, exits or aborts on
+ * bad input. */
 #ifndef TLBF_SIMBODY_H
 #define TLBF_SIMBODY_H
 
