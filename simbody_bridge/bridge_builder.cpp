@@ -34,7 +34,6 @@ int joint_dofs(const tlbf_sb_joint &j)
 
 /* Validate a tlbf transform (finite, R a proper rotation to 1e-6) and
  * convert it, re-orthonormalizing R to machine precision. */
-
 int to_transform(const tlbf_sb_transform &X, Transform &out, const char *what,
                  const std::string &body, tlbf_error *err)
 {
@@ -144,8 +143,9 @@ int copy_function(const tlbf_function *src, FnPtr &out, const char *what, tlbf_e
 }
 
 /* A SimTK::Function evaluated by tlbf's own evaluator (core/base/function.c),
- * so that the bridge and the C side compute the same numbers. */
-
+ * so that the bridge and the C side compute the same numbers. Used only for
+ * the reference FunctionBased mobilizer (bridge_mobilizer.cpp evaluates the
+ * functions directly). */
 class TlbfFunction : public SimTK::Function {
 public:
     TlbfFunction(FnPtr f, int nargs) : f_(std::move(f)), nargs_(nargs) {}
@@ -177,23 +177,6 @@ private:
     FnPtr f_;
     int nargs_;
 };
-
-/* ------------------------------------------------ function-based joints */
-
-/* OpenSim's CustomJoint as a Simbody Custom mobilizer: X_FM(q) =
- * [R(x0,a0) R(x1,a1) R(x2,a2), x3 t0 + x4 t1 + x5 t2] with x_i = f_i(q).
- *
- * Why not MobilizedBody::FunctionBased: in Simbody 3.7 its HDot (hence the
- * Coriolis force b, Jdot u and the constraint bias) assumes that rotation
- * function i depends on mobility i only. It builds Wdot from the angular
- * velocities of "mobility 0" and "mobilities 0..1" instead of those of
- * rotations 0 and 0..1. With z rotation = 0.5 q0 + q2 the bridge test
- * measured J udot + Jdot u off by 4e-2 m/s^2 against finite differences.
- * This class has the same kinematics with the exact derivative:
- *   omega = W thetadot, W = [a0, R1 a1, R2 a2], R1 = R(x0,a0), R2 = R1 R(x1,a1)
- *   Wdot  = [0, w1 x R1 a1, w2 x R2 a2],  w1 = a0 x0dot, w2 = w1 + R1 a1 x1dot
- *   H = [W Fq_rot; A_t Fq_tr],  Hdot = [Wdot Fq_rot + W Fqdot_rot; A_t Fqdot_tr]
- * where Fq = d x / d q and Fqdot = d/dt Fq. qdot = u (the default N). */
 
 /* Gram-Schmidt completion of a joint's axis triple. Axes driven by a
  * non-constant function must be linearly independent (else H loses rank);
