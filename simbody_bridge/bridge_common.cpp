@@ -4,6 +4,7 @@
 #include "bridge_internal.hpp"
 
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
