@@ -30,6 +30,7 @@ void hand_back(tlbf_sb_integrator *it)
     it->m->fg->attachIntegrator(it->s->own, nullptr);
     it->s->applied_set = false;
 }
+
 /* Why Simbody could not integrate, in the model's terms, found by looking at
  * the state it stopped at: a coordinate without inertia (a massless body on
  * a moving joint makes M singular and the step size collapse) or a
@@ -37,6 +38,7 @@ void hand_back(tlbf_sb_integrator *it)
 std::string diagnose_failure(const tlbf_sb_integrator *it)
 {
     try {
+        const QuietConsole quiet; /* called from a catch, outside the step's guard */
         const tlbf_sb_model *m = it->m;
         State s = it->integ->getState();
         m->fg->attachIntegrator(s, nullptr);
