@@ -1,6 +1,6 @@
-/* qp_bench.c - the effort-QP generator and the solver benchmark (issue 4).
+/* qp_bench.c - the effort-QP generator and the solver benchmark.
  *
- * Generated problems have the shape of static optimization (MATH §6-7):
+ * Generated problems have the shape of static optimization (docs/math.md §6-7):
  * minimize 1/2 ||a||^2 s.t. B^T a = tau, 0 <= a <= 1, where column i of B^T is
  * muscle i's generalized force per unit activation: moment arms of 5-50 mm
  * over 1-3 neighbouring coordinates times a peak isometric force drawn
