@@ -166,14 +166,25 @@ foreach(dir ${TLBF_BENCH_DIRS})
   endif()
 endforeach()
 
-# --- fuzzing (clang only)
+# --- fuzzing (clang only): every tests/fuzz/fuzz_<name>.c is one libFuzzer
+# executable; `fuzz_targets` builds them all and tests/fuzz/run.sh runs them
+# (docs/fuzzing.md). The libraries carry -fsanitize=fuzzer-no-link (above) so
+# libFuzzer sees their edges; the executables add the libFuzzer main, and
+# with TLBF_SANITIZE ASan + UBSan turn every memory error into a finding.
 if(TLBF_FUZZ)
-  file(GLOB TLBF_FUZZ_SOURCES CONFIGURE_DEPENDS tests/fuzz_*.c)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TLBF_FUZZ needs clang: CC=clang CXX=clang++ cmake ... -DTLBF_FUZZ=ON")
+  endif()
+  add_custom_target(fuzz_targets)
+  file(GLOB TLBF_FUZZ_SOURCES CONFIGURE_DEPENDS tests/fuzz/fuzz_*.c)
   foreach(src ${TLBF_FUZZ_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
+    target_include_directories(${name} PRIVATE tests/fuzz)
     target_link_libraries(${name} PRIVATE tlbf_core)
+    tlbf_c_target(${name})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    add_dependencies(fuzz_targets ${name})
   endforeach()
 endif()
