@@ -494,8 +494,10 @@ int tlbf_table_write(const char *path, const tlbf_table *t, tlbf_error *err)
     if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot write: %s", path, strerror(errno));
     int bad = write_header(f, t->name, t->n_rows, t->n_cols, (const char *const *)t->labels,
                            t->in_degrees, NULL);
+    /* a time-only table has no data array: no offset from NULL */
     for (int r = 0; !bad && r < t->n_rows; ++r)
-        bad = write_row(f, t->time[r], t->data + (size_t)r * (size_t)t->n_cols, t->n_cols);
+        bad = write_row(f, t->time[r], t->n_cols ? t->data + (size_t)r * (size_t)t->n_cols : NULL,
+                        t->n_cols);
     if (fclose(f) != 0) bad = 1;
     if (bad) return tlbf_error_set(err, TLBF_EIO, "%s: write failed: %s", path, strerror(errno));
     return TLBF_OK;
