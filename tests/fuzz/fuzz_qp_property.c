@@ -6,28 +6,35 @@
  * problem is feasible by construction (every right-hand side is computed
  * from a known point x0, inequalities and bounds with slack >= 0) unless the
  * bytes ask for an infeasible one, which adds a copy of a constraint with a
- * contradicting right-hand side. Every solver then runs and the checks
- * below apply (each switchable by name through TLBF_FUZZ_SKIP, see
- * docs/fuzzing.md for the findings that keep some off by default):
+ * contradicting right-hand side. Every solver then runs and is checked;
+ * each check can be switched off through TLBF_FUZZ_SKIP by its name (every
+ * solver) or as name:solver (one solver: active_set, sphere, converged,
+ * literal, ipopt); docs/fuzzing.md lists the findings that keep some off by
+ * default in tests/fuzz/run.sh:
  *
- *   status       return code and status agree and are valid (always on)
+ *   (always)     return code and status agree and are valid; an "optimal"
+ *                objective is the objective of the reported x
  *   kkt          an "optimal" answer passes the KKT certificate (1e-6),
- *                recomputed here from x and the multipliers, and is feasible
+ *                recomputed here from x and the multipliers, and x is
+ *                feasible (1e-6, computed here)
  *   objective    an "optimal" objective agrees with the active-set
- *                reference's to 1e-6 relative
+ *                reference's to 1e-6 relative, where the reference's own
+ *                certificate holds
  *   infeasible   an infeasible-by-construction problem is never "optimal"
- *   false_infeasible  the exact solvers never call a feasible-by-construction
- *                problem infeasible
- *   wide_eq      decode problems with more equality rows than variables
- *   ipopt        run Ipopt (n <= 4 only: it costs milliseconds per solve)
- *   ipopt_optimal  apply kkt/objective to Ipopt's "optimal" answers
- *   converged    run sphere-converged (sphere to its own termination,
- *                tol 1e-9, 200 iterations; n <= 16)
+ *   false_infeasible  an exact solver never calls a problem with a known
+ *                feasible point infeasible
+ *   feasible     sphere-literal: an "optimal" x is inside its slabs and
+ *                satisfies the inequalities and bounds
+ *
+ * and solvers or shapes are left out by name: wide_eq (problems with more
+ * equality rows than variables), sphere, converged (sphere to its own
+ * termination: tol 1e-9, 200 iterations; n <= 12), literal (n <= 10, 50
+ * iterations), ipopt (n <= 4: milliseconds per solve). The limits keep an
+ * input well under a second in the ASan build.
  *
  * sphere-literal replaces equalities by slabs of half-width 1e-3 and has no
  * polish (docs/qp.md): its "optimal" means the iteration stalled, so it is
- * held only to the status check, feasibility within its slabs, and never
- * "optimal" on an infeasible problem.
+ * held only to the status checks, feasible and infeasible.
  *
  * TLBF_FUZZ_QP_JSON=FILE writes each decoded problem to FILE (before any
  * solver runs, so a crash leaves it): replaying a reproducer with it set
