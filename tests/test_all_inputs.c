@@ -222,7 +222,9 @@ static void inspect_model(const char *path, const char *variant)
     run_checked(args, files, 1);
     format_checked(args, sizeof args, "info '%s' --json%s", path, opt);
     run_checked(args, files, 1);
-    format_checked(args, sizeof args, "check '%s' --samples 2 --duration 0.02%s", path, opt);
+    /* --duration 0: the check's simulation costs seconds per model under ASan,
+     * and `simulate` below integrates every model anyway */
+    format_checked(args, sizeof args, "check '%s' --samples 2 --duration 0%s", path, opt);
     run_checked(args, files, 1);
 }
 
