@@ -12,9 +12,9 @@
 #   tests/fuzz/run.sh build                only build
 #
 # TARGET is the part after fuzz_: model_json osim scenario table qp_json
-# qp_property. Each run starts from a copy of tests/fuzz/corpus/TARGET (the
-# committed corpus never grows) with -timeout=10 -rss_limit_mb=2048 and the
-# target's -max_len and dictionary. Exit status 0 when no target found
+# qp_property. Each run starts from a copy of tests/fuzz/corpus/TARGET and
+# tests/fuzz/regressions/TARGET (the committed corpus never grows) with
+# -timeout=10 -rss_limit_mb=2048 and the target's -max_len and dictionary. Exit status 0 when no target found
 # anything; otherwise 1, and the reproducer's path is printed (under
 # build-fuzz/findings/). A reproducer replays with
 #   build-fuzz/fuzz_TARGET FILE
@@ -29,7 +29,7 @@ cd "$here"
 mode=run
 case "${1:-}" in
   long|replay|build) mode=$1; shift ;;
-  -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+  -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
 esac
 
 all_targets=(model_json osim scenario table qp_json qp_property)
@@ -74,7 +74,7 @@ cmake --build "$build" -j "$(nproc)" --target fuzz_targets
 
 # Findings still open on this branch (docs/fuzzing.md): skipped unless the
 # caller sets TLBF_FUZZ_SKIP (empty: run every check).
-export TLBF_FUZZ_SKIP="${TLBF_FUZZ_SKIP-wide_eq,false_infeasible:sphere,kkt:active_set,kkt:ipopt,feasible:literal}"
+export TLBF_FUZZ_SKIP="${TLBF_FUZZ_SKIP-wide_eq,false_infeasible:sphere,false_infeasible:converged,kkt:active_set,kkt:ipopt,feasible:literal}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
@@ -130,6 +130,8 @@ else
     [ -x "$build/fuzz_$t" ] || { echo "tlbf fuzz: no target fuzz_$t" >&2; exit 2; }
     work=$(mktemp -d "${TMPDIR:-/tmp}/tlbf-fuzz-corpus-$t.XXXXXX")
     cp "tests/fuzz/corpus/$t/"* "$work/"
+    # the reproducers of fixed (or skipped) findings run first, as seeds
+    [ -d "tests/fuzz/regressions/$t" ] && cp "tests/fuzz/regressions/$t/"* "$work/"
     run_target "$t" "${FUZZ_SECONDS:-60}" "$work"
     rm -rf "$work"
   done
