@@ -29,7 +29,8 @@
  * and solvers or shapes are left out by name: wide_eq (problems with more
  * equality rows than variables), sphere, converged (sphere to its own
  * termination: tol 1e-9, 200 iterations; n <= 12), literal (n <= 10, 50
- * iterations), ipopt (n <= 4: milliseconds per solve). The limits keep an
+ * iterations), ipopt (n <= 4, 300 iterations: its default 3000 took 37 s on an
+ * infeasible input). The limits keep an
  * input well under a second in the ASan build.
  *
  * sphere-literal replaces equalities by slabs of half-width 1e-3 and has no
@@ -410,7 +411,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         {"sphere", "sphere", TLBF_QP_SPHERE, 0, 0, 1, 0, MAX_N},
         {"sphere-converged", "converged", TLBF_QP_SPHERE, 200, 1e-9, 1, 0, 12},
         {"sphere-literal", "literal", TLBF_QP_SPHERE_LITERAL, 50, 0, 0, 1, 10},
-        {"ipopt", "ipopt", TLBF_QP_IPOPT, 0, 0, 1, 0, 4},
+        {"ipopt", "ipopt", TLBF_QP_IPOPT, 300, 0, 1, 0, 4},
     };
     for (size_t i = 0; i < sizeof others / sizeof others[0]; ++i) {
         const run_config c = others[i];
