@@ -861,6 +861,50 @@ static void test_bad_input_api(void **state)
     tlbf_qp_free(w);
 }
 
+/* Every QP the fuzzer found a solver wrong on (tests/fuzz/regressions/qp/)
+ * stays fixed: the exact solvers and Ipopt either all call it infeasible or
+ * all return "optimal" at the same objective, and the certificate holds. */
+static void test_fuzz_regressions(void **state)
+{
+    (void)state;
+    static const char *files[] = {
+        "active_set_dependent_eq.json", "active_set_false_infeasible.json",
+        "active_set_wide_eq_overflow.json", "ipopt_fixed_variable_kkt.json",
+        "ipopt_infeasible_zero_row_maxiter.json", "ipopt_zero_rows_objective.json",
+        "literal_outside_slab.json", "sphere_false_infeasible.json"};
+    static const tlbf_qp_solver solvers[] = {TLBF_QP_ACTIVE_SET, TLBF_QP_SPHERE, TLBF_QP_IPOPT};
+    for (size_t k = 0; k < sizeof files / sizeof *files; ++k) {
+        char rel[256];
+        snprintf(rel, sizeof rel, "tests/fuzz/regressions/qp/%s", files[k]);
+        tlbf_qp_owned q;
+        tlbf_error err = {0};
+        assert_int_equal(tlbf_qp_read_json(tlbf_test_source(rel), &q, &err), 0);
+        int status[3];
+        double objective[3];
+        for (int j = 0; j < 3; ++j) {
+            tlbf_qp_solution s;
+            solve(solvers[j], &q.p, NULL, &s);
+            status[j] = s.status;
+            objective[j] = s.objective;
+            if (s.status == TLBF_QP_OPTIMAL) {
+                tlbf_qp_kkt kkt;
+                tlbf_qp_kkt_check(&q.p, &s, &kkt);
+                assert_below(tlbf_qp_kkt_max(&kkt), 1e-8);
+            }
+            tlbf_qp_solution_free(&s);
+        }
+        print_message("%s: active-set %s %.17g, sphere %s, ipopt %s\n", files[k],
+                      tlbf_qp_status_name(status[0]), objective[0],
+                      tlbf_qp_status_name(status[1]), tlbf_qp_status_name(status[2]));
+        for (int j = 1; j < 3; ++j) {
+            assert_int_equal(status[j], status[0]);
+            if (status[0] == TLBF_QP_OPTIMAL)
+                assert_near_rel(objective[j], objective[0], 1e-8, 1.0);
+        }
+        tlbf_qp_owned_free(&q);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -882,6 +926,7 @@ int main(void)
         cmocka_unit_test(test_failure_messages),
         cmocka_unit_test(test_magnitudes_rejected),
         cmocka_unit_test(test_random_property),
+        cmocka_unit_test(test_fuzz_regressions),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

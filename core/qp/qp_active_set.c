@@ -75,6 +75,12 @@ void qp_gi_free(qp_gi *g)
 }
 
 #define GI_EPS 2.220446049250313e-16
+/* A constraint violated by at most this much (relative to 1 + |h_i|) that
+ * cannot be added (its normal depends on the active ones, so the dual step
+ * is unbounded) is held already up to rounding: a fixed variable whose bound
+ * a row of A also holds gives such a pair. It is set aside, not reported as
+ * infeasible; the certificate checks the answer on the whole problem. */
+#define GI_ROUNDING_VIOLATION 1e-10
 #define JM(k, j) g->J[(k) + (size_t)(j) * n]
 #define RM(i, j) g->R[(i) + (size_t)(j) * n]
 
@@ -364,6 +370,10 @@ static int gi_inequalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double
         double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
         t2 = fabs(zz) > GI_EPS ? -g->s[ip] / znp : INFINITY;
         double t = fmin(t1, t2);
+        if (!(t < INFINITY) && -g->s[ip] <= GI_ROUNDING_VIOLATION * (1.0 + fabs(qp_con_h(p, ip)))) {
+            g->iaexcl[ip] = 0;
+            goto l2;
+        }
         if (!(t < INFINITY)) {
             char what[64];
             qp_con_describe(p, ip, what, sizeof what);

@@ -72,9 +72,10 @@ CC=clang CXX=clang++ cmake -S . -B "$build" -DTLBF_FUZZ=ON -DTLBF_SANITIZE=ON \
 cmake --build "$build" -j "$(nproc)" --target fuzz_targets
 [ "$mode" = build ] && exit 0
 
-# Findings still open on this branch (docs/fuzzing.md): skipped unless the
-# caller sets TLBF_FUZZ_SKIP (empty: run every check).
-export TLBF_FUZZ_SKIP="${TLBF_FUZZ_SKIP-wide_eq,false_infeasible:sphere,false_infeasible:converged,false_infeasible:active_set,kkt:active_set,kkt:ipopt,objective:ipopt,feasible:literal}"
+# Every check on: the solver findings of docs/fuzzing.md are fixed, and their
+# reproducers (tests/fuzz/regressions/) replay first. TLBF_FUZZ_SKIP=name,...
+# switches checks off by hand.
+export TLBF_FUZZ_SKIP="${TLBF_FUZZ_SKIP-}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
