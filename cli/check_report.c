@@ -63,7 +63,8 @@ static void fig(FILE *out, const char *name, double v, double tol, int ok)
     if (isnan(v))
         fprintf(out, "  %-24s %10s   (tolerance %.1e)  not computed\n", name, "-", tol);
     else
-        fprintf(out, "  %-24s %10.3e   (tolerance %.1e)  %s\n", name, v, tol, ok ? "ok" : "EXCEEDED");
+        fprintf(out, "  %-24s %10.3e   (tolerance %.1e)  %s\n", name, v, tol,
+                ok ? "ok" : "EXCEEDED");
 }
 
 void tlbf_cli_check_text(FILE *out, const tlbf_model_desc *d, const tlbf_check_options *opt,
@@ -72,12 +73,14 @@ void tlbf_cli_check_text(FILE *out, const tlbf_model_desc *d, const tlbf_check_o
     fprintf(out, "self-check of %s: n %d, m_C %d, dof %d; %d random states (seed %lu)\n", d->name,
             r->n, r->nc, r->dof, r->samples, opt->seed);
     fig(out, "kkt_residual_max", r->kkt_residual_max, opt->tol_kkt, r->pass_kkt);
-    fig(out, "jacobian_fd_error_max", r->jacobian_fd_error_max, opt->tol_jacobian, r->pass_jacobian);
+    fig(out, "jacobian_fd_error_max", r->jacobian_fd_error_max, opt->tol_jacobian,
+        r->pass_jacobian);
     fig(out, "energy_drift_rel", r->energy_drift_rel, opt->tol_energy, r->pass_energy);
     fig(out, "constraint_drift_max", r->constraint_drift_max, opt->tol_constraint,
         r->pass_constraint);
     if (opt->duration > 0)
-        fprintf(out, "  simulation: %g s without actuation, accuracy %.0e: %ld steps, %.3f s wall\n",
+        fprintf(out,
+                "  simulation: %g s without actuation, accuracy %.0e: %ld steps, %.3f s wall\n",
                 opt->duration, opt->accuracy, r->sim_steps, r->sim_seconds);
     if (r->fd_columns_skipped)
         fprintf(out, "  (%d ball/free rotation columns not finite-differenced)\n",
@@ -92,15 +95,12 @@ int tlbf_cli_check_options(tlbf_check_options *opt, const char *seed, const char
 {
     long v = 0;
     if (seed) {
-        if (tlbf_cli_int("--seed", seed, &v))
-            return TLBF_EXIT_USAGE;
-        if (v < 0)
-            return tlbf_cli_error("--seed: must be >= 0"), TLBF_EXIT_USAGE;
+        if (tlbf_cli_int("--seed", seed, &v)) return TLBF_EXIT_USAGE;
+        if (v < 0) return tlbf_cli_error("--seed: must be >= 0"), TLBF_EXIT_USAGE;
         opt->seed = (unsigned long)v;
     }
     if (samples) {
-        if (tlbf_cli_int("--samples", samples, &v))
-            return TLBF_EXIT_USAGE;
+        if (tlbf_cli_int("--samples", samples, &v)) return TLBF_EXIT_USAGE;
         if (v < 1 || v > 100000)
             return tlbf_cli_error("--samples: must be between 1 and 100000"), TLBF_EXIT_USAGE;
         opt->samples = (int)v;
@@ -116,11 +116,9 @@ int tlbf_cli_check_options(tlbf_check_options *opt, const char *seed, const char
              {"--tol-energy", tol_energy, &opt->tol_energy, 1},
              {"--tol-constraint", tol_constraint, &opt->tol_constraint, 1}};
     for (size_t k = 0; k < sizeof d / sizeof d[0]; ++k) {
-        if (!d[k].text)
-            continue;
+        if (!d[k].text) continue;
         double x = 0;
-        if (tlbf_cli_double(d[k].name, d[k].text, &x))
-            return TLBF_EXIT_USAGE;
+        if (tlbf_cli_double(d[k].name, d[k].text, &x)) return TLBF_EXIT_USAGE;
         if (x < 0 || (!d[k].allow_zero && x == 0))
             return tlbf_cli_error("%s: must be %s", d[k].name, d[k].allow_zero ? ">= 0" : "> 0"),
                    TLBF_EXIT_USAGE;

@@ -27,8 +27,8 @@ int tlbf_cli_error(const char *fmt, ...)
 
 int tlbf_cli_report(const tlbf_error *err)
 {
-    return tlbf_cli_error("%s", err && err->message[0] ? err->message
-                                   : tlbf_strerror(err ? err->code : TLBF_EINVAL));
+    return tlbf_cli_error(
+        "%s", err && err->message[0] ? err->message : tlbf_strerror(err ? err->code : TLBF_EINVAL));
 }
 
 void tlbf_cli_note(const char *fmt, ...)
@@ -47,8 +47,7 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
         options[k].value = NULL;
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h"))
-            return -1;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) return -1;
         if (a[0] == '-' && a[1] == '-') {
             const char *eq = strchr(a, '=');
             size_t len = eq ? (size_t)(eq - a) : strlen(a);
@@ -67,7 +66,8 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
                         }
                     } else {
                         if (eq) {
-                            tlbf_cli_error("%s: option %s takes no value", argv[0], options[k].name);
+                            tlbf_cli_error("%s: option %s takes no value", argv[0],
+                                           options[k].name);
                             return TLBF_EXIT_USAGE;
                         }
                         options[k].value = "1";
@@ -76,7 +76,8 @@ int tlbf_cli_parse(int argc, char **argv, tlbf_cli_option *options, int n_option
                 }
             }
             if (!found) {
-                tlbf_cli_error("%s: unknown option '%s' (see 'tlbf %s --help')", argv[0], a, argv[0]);
+                tlbf_cli_error("%s: unknown option '%s' (see 'tlbf %s --help')", argv[0], a,
+                               argv[0]);
                 return TLBF_EXIT_USAGE;
             }
         } else {
@@ -100,17 +101,21 @@ static const struct {
 } cli_examples[] = {
     {"demo", "build/tlbf demo --only fig7 --out /tmp/tlbf-demo"},
     {"info", "build/tlbf info models/shoulder_desapio13.json --variant constrained"},
-    {"check", "build/tlbf check models/shoulder_desapio13.json --variant constrained "
-              "--samples 3 --duration 0.2"},
-    {"simulate", "build/tlbf simulate models/shoulder_desapio13.json --variant constrained "
-                 "--duration 0.5 --out /tmp/tlbf-shoulder.sto"},
+    {"check",
+     "build/tlbf check models/shoulder_desapio13.json --variant constrained "
+     "--samples 3 --duration 0.2"},
+    {"simulate",
+     "build/tlbf simulate models/shoulder_desapio13.json --variant constrained "
+     "--duration 0.5 --out /tmp/tlbf-shoulder.sto"},
     {"convert", "build/tlbf convert ../shared/data/arm26/arm26.osim /tmp/tlbf-arm26.json"},
-    {"invdyn", "build/tlbf invdyn ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
-               "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
-               "--lowpass 6 --out /tmp/tlbf-arm26-id.sto"},
+    {"invdyn",
+     "build/tlbf invdyn ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
+     "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
+     "--lowpass 6 --out /tmp/tlbf-arm26-id.sto"},
     {"qpsolve", "build/tlbf qpsolve tests/data/qp/simple.json --json"},
-    {"qpbench", "build/tlbf qpbench --muscles 6 --equalities 1 --instances 20 "
-                "--ipopt-instances 2 --no-plot --out /tmp/tlbf-qpbench"},
+    {"qpbench",
+     "build/tlbf qpbench --muscles 6 --equalities 1 --instances 20 "
+     "--ipopt-instances 2 --no-plot --out /tmp/tlbf-qpbench"},
 };
 
 const char *tlbf_cli_example(const char *command)
@@ -124,14 +129,12 @@ int tlbf_cli_begin(int argc, char **argv, tlbf_cli_option *options, int n_option
                    const char **positional, int min_pos, int max_pos, int *n_positional,
                    void (*help)(void), const char *expected_args_message, int *exit_code)
 {
-    const int rc = tlbf_cli_parse(argc, argv, options, n_options, positional, max_pos,
-                                  n_positional);
+    const int rc =
+        tlbf_cli_parse(argc, argv, options, n_options, positional, max_pos, n_positional);
     if (rc < 0) {
-        if (help)
-            help();
+        if (help) help();
         const char *example = tlbf_cli_example(argv[0]);
-        if (help && example)
-            printf("\nExample (from the project's root):\n  %s\n", example);
+        if (help && example) printf("\nExample (from the project's root):\n  %s\n", example);
         *exit_code = TLBF_EXIT_OK;
         return 1;
     }

@@ -29,9 +29,9 @@ void tlbf_cli_note(const char *fmt, ...)
 
 /* Options: a table of long names; flags take no value. */
 typedef struct tlbf_cli_option {
-    const char *name;   /* "--json" */
+    const char *name; /* "--json" */
     int takes_value;
-    const char *value;  /* filled: the value, or "1" for a present flag, NULL if absent */
+    const char *value; /* filled: the value, or "1" for a present flag, NULL if absent */
 } tlbf_cli_option;
 
 /* Parse argv[1..argc): fills options and collects positional arguments into

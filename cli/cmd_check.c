@@ -19,7 +19,8 @@ static void help(void)
            "                  [--max-wall-seconds S]\n\n"
            "Dynamics self-check of a model at N random states (coordinates uniform in their\n"
            "ranges, then assembled on the couplings; random speeds and torques):\n"
-           "  kkt_residual_max       Simbody's udot, lambda in the KKT system of docs/math.md sec. 2 built\n"
+           "  kkt_residual_max       Simbody's udot, lambda in the KKT system of docs/math.md sec. "
+           "2 built\n"
            "                         from the bridge's M, b, g, Phi (normwise relative residual)\n"
            "                         (tolerance %.0e)\n"
            "  jacobian_fd_error_max  mass-centre station Jacobians and Phi vs central\n"
@@ -42,8 +43,8 @@ static void help(void)
            "meets a --max-* bound stops with exit status 1 (docs/limits.md).\n"
            "Exit status: 0 all figures within tolerance, 1 a figure exceeded it (or the\n"
            "model could not be read or compiled), 2 bad usage.\n",
-           d.tol_kkt, d.tol_jacobian, d.duration, d.tol_energy, d.tol_constraint, d.seed,
-           d.samples, d.duration, TLBF_MAX_DURATION, d.accuracy, TLBF_DEFAULT_MAX_STEPS,
+           d.tol_kkt, d.tol_jacobian, d.duration, d.tol_energy, d.tol_constraint, d.seed, d.samples,
+           d.duration, TLBF_MAX_DURATION, d.accuracy, TLBF_DEFAULT_MAX_STEPS,
            TLBF_DEFAULT_MAX_WALL_SECONDS);
 }
 
@@ -61,14 +62,18 @@ static int check_limits(tlbf_check_options *opt, const char *max_steps, const ch
 {
     if (opt->duration > TLBF_MAX_DURATION)
         return tlbf_cli_error("check: --duration %g s is outside the accepted range [0, %g] s "
-                              "(docs/limits.md)", opt->duration, TLBF_MAX_DURATION),
+                              "(docs/limits.md)",
+                              opt->duration, TLBF_MAX_DURATION),
                TLBF_EXIT_USAGE;
-    if (max_steps && (tlbf_cli_int("--max-steps", max_steps, &opt->limits.max_steps) ||
-                      opt->limits.max_steps < 1))
+    if (max_steps &&
+        (tlbf_cli_int("--max-steps", max_steps, &opt->limits.max_steps) ||
+         opt->limits.max_steps < 1))
         return tlbf_cli_error("check: --max-steps must be a positive integer"), TLBF_EXIT_USAGE;
-    if (max_wall && (tlbf_cli_double("--max-wall-seconds", max_wall, &opt->limits.max_wall_seconds) ||
-                     !(opt->limits.max_wall_seconds > 0)))
-        return tlbf_cli_error("check: --max-wall-seconds must be a positive number"), TLBF_EXIT_USAGE;
+    if (max_wall &&
+        (tlbf_cli_double("--max-wall-seconds", max_wall, &opt->limits.max_wall_seconds) ||
+         !(opt->limits.max_wall_seconds > 0)))
+        return tlbf_cli_error("check: --max-wall-seconds must be a positive number"),
+               TLBF_EXIT_USAGE;
     /* the first report after this long: a check of a few seconds prints none */
     opt->limits.progress = print_progress;
     opt->limits.progress_interval = 2.0;
@@ -77,14 +82,35 @@ static int check_limits(tlbf_check_options *opt, const char *max_steps, const ch
 
 int tlbf_cmd_check(int argc, char **argv)
 {
-    enum { JSON, SEED, SAMPLES, DURATION, ACCURACY, TK, TJ, TE, TC, VARIANT, STRICT, MAXSTEPS,
-           MAXWALL, NOPT };
-    tlbf_cli_option o[NOPT] = {
-        {"--json", 0, NULL},          {"--seed", 1, NULL},         {"--samples", 1, NULL},
-        {"--duration", 1, NULL},      {"--accuracy", 1, NULL},     {"--tol-kkt", 1, NULL},
-        {"--tol-jacobian", 1, NULL},  {"--tol-energy", 1, NULL},   {"--tol-constraint", 1, NULL},
-        {"--variant", 1, NULL},       {"--strict", 0, NULL},       {"--max-steps", 1, NULL},
-        {"--max-wall-seconds", 1, NULL}};
+    enum {
+        JSON,
+        SEED,
+        SAMPLES,
+        DURATION,
+        ACCURACY,
+        TK,
+        TJ,
+        TE,
+        TC,
+        VARIANT,
+        STRICT,
+        MAXSTEPS,
+        MAXWALL,
+        NOPT
+    };
+    tlbf_cli_option o[NOPT] = {{"--json", 0, NULL},
+                               {"--seed", 1, NULL},
+                               {"--samples", 1, NULL},
+                               {"--duration", 1, NULL},
+                               {"--accuracy", 1, NULL},
+                               {"--tol-kkt", 1, NULL},
+                               {"--tol-jacobian", 1, NULL},
+                               {"--tol-energy", 1, NULL},
+                               {"--tol-constraint", 1, NULL},
+                               {"--variant", 1, NULL},
+                               {"--strict", 0, NULL},
+                               {"--max-steps", 1, NULL},
+                               {"--max-wall-seconds", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
     if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
@@ -95,10 +121,8 @@ int tlbf_cmd_check(int argc, char **argv)
     rc = tlbf_cli_check_options(&opt, o[SEED].value, o[SAMPLES].value, o[DURATION].value,
                                 o[ACCURACY].value, o[TK].value, o[TJ].value, o[TE].value,
                                 o[TC].value);
-    if (!rc)
-        rc = check_limits(&opt, o[MAXSTEPS].value, o[MAXWALL].value);
-    if (rc)
-        return rc;
+    if (!rc) rc = check_limits(&opt, o[MAXSTEPS].value, o[MAXWALL].value);
+    if (rc) return rc;
     tlbf_model_desc d;
     if (tlbf_cli_load_model(pos[0], o[VARIANT].value, o[STRICT].value != NULL, 0, &d))
         return TLBF_EXIT_FAIL;

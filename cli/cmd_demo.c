@@ -22,12 +22,12 @@
 /* Everything a step needs; steps add their entries to `summary` (an array)
  * and count failures / skips. */
 typedef struct tlbf_demo_ctx {
-    const char *out_dir;        /* NULL: write nothing */
-    const char *source_dir;     /* the source tree (models/) */
-    const char *data_dir;       /* reference data folder */
+    const char *out_dir;    /* NULL: write nothing */
+    const char *source_dir; /* the source tree (models/) */
+    const char *data_dir;   /* reference data folder */
     tlbf_check_options check;
     int failures, skipped, passed;
-    int explicit_step;          /* the step was asked for by --only: missing data fails it */
+    int explicit_step; /* the step was asked for by --only: missing data fails it */
     json_t *summary;
 } tlbf_demo_ctx;
 
@@ -43,8 +43,7 @@ typedef struct tlbf_demo_step {
 
 static void write_json(const tlbf_demo_ctx *ctx, const char *stem, const char *kind, json_t *j)
 {
-    if (!ctx->out_dir)
-        return;
+    if (!ctx->out_dir) return;
     char path[4096];
     snprintf(path, sizeof path, "%s/%s.%s.json", ctx->out_dir, stem, kind);
     if (json_dump_file(j, path, JSON_INDENT(2) | JSON_REAL_PRECISION(10)))
@@ -76,8 +75,7 @@ static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
     fflush(stdout);
     json_t *entry = json_object();
     json_object_set_new(entry, "file", json_string(path));
-    if (variant)
-        json_object_set_new(entry, "variant", json_string(variant));
+    if (variant) json_object_set_new(entry, "variant", json_string(variant));
     tlbf_model_desc d;
     tlbf_error rerr = {0};
     int lrc = tlbf_cli_read_model(path, variant, 0, 0, &d, &rerr);
@@ -139,8 +137,7 @@ static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
             write_json(ctx, stem, "check", cj);
             json_object_set(entry, "check", cj);
             json_decref(cj);
-            if (rc)
-                tlbf_cli_report(&err);
+            if (rc) tlbf_cli_report(&err);
             json_object_set_new(entry, "status", json_string(r.passed ? "passed" : "failed"));
             status = r.passed ? MODEL_PASS : MODEL_FAIL;
         }
@@ -183,8 +180,7 @@ static int step_shipped_models(tlbf_demo_ctx *ctx)
             ++ctx->failures;
             continue;
         }
-        if (count == 0)
-            demo_model(ctx, path, NULL, 0);
+        if (count == 0) demo_model(ctx, path, NULL, 0);
         for (int k = 0; k < count; ++k) {
             demo_model(ctx, path, names[k], 0);
             free(names[k]);
@@ -231,7 +227,8 @@ static int step_reference_models(tlbf_demo_ctx *ctx)
         if (stat(path, &sb) != 0) {
             if (ctx->explicit_step) {
                 tlbf_cli_error("demo: step 'reference': %s was not found in the reference data "
-                               "folder (TLBF_REFERENCE_DATA)", path);
+                               "folder (TLBF_REFERENCE_DATA)",
+                               path);
                 ++ctx->failures;
             } else {
                 printf("\n== %s: not found, SKIPPED\n", path);
@@ -256,15 +253,15 @@ static int step_fig7(tlbf_demo_ctx *ctx)
         /* a source tree without the scenario (TLBF_SOURCE_DIR pointing at a private tree) */
         if (ctx->explicit_step) {
             tlbf_cli_error("demo: step 'fig7': %s was not found (TLBF_SOURCE_DIR points at a "
-                           "source tree without it)", path);
+                           "source tree without it)",
+                           path);
             ++ctx->failures;
         } else {
             printf("%s not in this source tree: step not run\n", path);
         }
         return 0;
     }
-    if (ctx->out_dir)
-        snprintf(out, sizeof out, "%s/fig7", ctx->out_dir);
+    if (ctx->out_dir) snprintf(out, sizeof out, "%s/fig7", ctx->out_dir);
     json_t *e = json_object();
     json_object_set_new(e, "step", json_string("fig7"));
     json_object_set_new(e, "file", json_string(path));
@@ -289,8 +286,8 @@ static int step_fig7(tlbf_demo_ctx *ctx)
         for (int i = 0; i < res.n_variants; ++i) {
             const tlbf_variant_result *r = &res.v[i];
             int vok = r->status == 0 && r->max_closed_form_error < 1e-6 &&
-                      r->max_passive_torque <= 1e-12 * (r->max_torque > 1 ? r->max_torque : 1) &&
-                      r->max_constraint_error < 1e-9;
+                r->max_passive_torque <= 1e-12 * (r->max_torque > 1 ? r->max_torque : 1) &&
+                r->max_constraint_error < 1e-9;
             ok &= vok;
             printf("%-12s %11.3e %12.3e %11.3e %8.1f  %s\n", r->variant, r->max_closed_form_error,
                    r->max_passive_torque, r->max_constraint_error, r->real_time_factor,
@@ -309,8 +306,7 @@ static int step_fig7(tlbf_demo_ctx *ctx)
                 printf("tau %-13s max |%s| %8.4f  max |%s| %8.4f  max |difference| %8.4f N m\n",
                        sc.figure_torques[j], res.v[0].variant, res.max_tau[j], res.v[i].variant,
                        res.max_tau[i * res.n_compare + j], res.max_dtau[i * res.n_compare + j]);
-        if (ctx->out_dir)
-            printf("figure: %s/fig7.svg, %s/fig7.png\n", out, out);
+        if (ctx->out_dir) printf("figure: %s/fig7.svg, %s/fig7.png\n", out, out);
     }
     json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
     json_array_append_new(ctx->summary, e);
@@ -319,8 +315,7 @@ static int step_fig7(tlbf_demo_ctx *ctx)
     else
         ++ctx->failures;
     tlbf_scenario_result_free(&res);
-    if (read_ok)
-        tlbf_scenario_free(&sc);
+    if (read_ok) tlbf_scenario_free(&sc);
     fflush(stdout);
     return 0;
 }
@@ -431,11 +426,9 @@ static int make_dirs(const char *dir)
     char buf[4096];
     snprintf(buf, sizeof buf, "%s", dir);
     for (char *p = buf + 1; *p; ++p) {
-        if (*p != '/')
-            continue;
+        if (*p != '/') continue;
         *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST)
-            return -1;
+        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
         *p = '/';
     }
     return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
@@ -447,8 +440,7 @@ int tlbf_cmd_demo(int argc, char **argv)
         {"--out", 1, NULL}, {"--only", 1, NULL}, {"--samples", 1, NULL}, {"--seed", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
-    if (tlbf_cli_begin(argc, argv, o, 4, pos, 0, 0, &npos, help, NULL, &rc))
-        return rc;
+    if (tlbf_cli_begin(argc, argv, o, 4, pos, 0, 0, &npos, help, NULL, &rc)) return rc;
     tlbf_demo_ctx ctx;
     memset(&ctx, 0, sizeof ctx);
     tlbf_check_defaults(&ctx.check);
@@ -483,14 +475,13 @@ int tlbf_cmd_demo(int argc, char **argv)
     printf("tlbf demo: source %s, reference data %s%s%s\n", ctx.source_dir, ctx.data_dir,
            ctx.out_dir ? ", output " : "", ctx.out_dir ? ctx.out_dir : "");
     for (size_t k = 0; k < n_steps; ++k) {
-        if (o[1].value && strcmp(demo_steps[k].name, o[1].value))
-            continue;
+        if (o[1].value && strcmp(demo_steps[k].name, o[1].value)) continue;
         printf("\n#### step %s: %s\n", demo_steps[k].name, demo_steps[k].title);
         fflush(stdout);
-        if (demo_steps[k].run(&ctx))
-            ++ctx.failures;
+        if (demo_steps[k].run(&ctx)) ++ctx.failures;
     }
-    printf("\ntlbf demo: %d passed, %d failed, %d skipped\n", ctx.passed, ctx.failures, ctx.skipped);
+    printf("\ntlbf demo: %d passed, %d failed, %d skipped\n", ctx.passed, ctx.failures,
+           ctx.skipped);
     if (ctx.out_dir) {
         json_t *top = json_object();
         json_object_set_new(top, "passed", json_integer(ctx.passed));

@@ -31,13 +31,11 @@ int tlbf_cmd_info(int argc, char **argv)
     int json = o[0].value != NULL;
     const char *variant = o[1].value;
     tlbf_model_desc d;
-    if (tlbf_cli_load_model(pos[0], variant, o[2].value != NULL, 0, &d))
-        return TLBF_EXIT_FAIL;
+    if (tlbf_cli_load_model(pos[0], variant, o[2].value != NULL, 0, &d)) return TLBF_EXIT_FAIL;
     tlbf_system *sys = NULL;
     tlbf_error err = {0};
     int brc = tlbf_cli_build_system(&d, 0, &sys, &err);
-    if (brc)
-        tlbf_cli_note("%s: dynamics not available: %s", pos[0], err.message);
+    if (brc) tlbf_cli_note("%s: dynamics not available: %s", pos[0], err.message);
     if (json) {
         tlbf_cli_put_json(tlbf_cli_info_json(&d, variant, sys, brc ? err.message : NULL), 17);
     } else {

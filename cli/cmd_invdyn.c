@@ -41,8 +41,7 @@ static void help(void)
 static int same_file(const char *in, const char *out)
 {
     struct stat a, b;
-    return stat(in, &a) == 0 && stat(out, &b) == 0 && a.st_dev == b.st_dev &&
-           a.st_ino == b.st_ino;
+    return stat(in, &a) == 0 && stat(out, &b) == 0 && a.st_dev == b.st_dev && a.st_ino == b.st_ino;
 }
 
 static int parse_lowpass(const char *text, double *hz)
@@ -99,7 +98,8 @@ int tlbf_cmd_invdyn(int argc, char **argv)
         code = tlbf_cli_report(&err);
         goto done;
     }
-    for (int i = 0; i < notes.count; ++i) tlbf_cli_note("%s", notes.lines[i]);
+    for (int i = 0; i < notes.count; ++i)
+        tlbf_cli_note("%s", notes.lines[i]);
     if (tlbf_table_write(out_path, &out, &err)) {
         code = tlbf_cli_report(&err);
         goto done;

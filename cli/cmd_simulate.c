@@ -62,19 +62,30 @@ static void print_progress(void *user, const tlbf_progress *p)
 static int is_scenario(const char *path)
 {
     size_t len = strlen(path);
-    if (len < 5 || strcmp(path + len - 5, ".json"))
-        return 0;
+    if (len < 5 || strcmp(path + len - 5, ".json")) return 0;
     json_error_t je;
     json_t *root = json_load_file(path, 0, &je);
     int yes = json_is_object(root) &&
-              (json_object_get(root, "scenario") || json_object_get(root, "task") ||
-               json_object_get(root, "tasks"));
+        (json_object_get(root, "scenario") || json_object_get(root, "task") ||
+         json_object_get(root, "tasks"));
     json_decref(root);
     return yes;
 }
 
 /* The options of both branches, parsed once by tlbf_cmd_simulate. */
-enum { OUT, DURATION, ACCURACY, INTERVAL, VARIANT, STRICT, NOPLOTS, MAXSTEPS, MAXROWS, MAXWALL, NOPT };
+enum {
+    OUT,
+    DURATION,
+    ACCURACY,
+    INTERVAL,
+    VARIANT,
+    STRICT,
+    NOPLOTS,
+    MAXSTEPS,
+    MAXROWS,
+    MAXWALL,
+    NOPT
+};
 
 /* --max-steps, --max-rows, --max-wall-seconds (positive; absent: 0, the
  * defaults) and the progress printer. Returns TLBF_EXIT_USAGE on a bad value. */
@@ -83,11 +94,11 @@ static int parse_limits(const tlbf_cli_option *o, tlbf_run_limits *lim)
     memset(lim, 0, sizeof *lim);
     lim->progress = print_progress;
     lim->progress_interval = PROGRESS_INTERVAL_SECONDS;
-    if (o[MAXSTEPS].value && (tlbf_cli_int("--max-steps", o[MAXSTEPS].value, &lim->max_steps) ||
-                              lim->max_steps < 1))
+    if (o[MAXSTEPS].value &&
+        (tlbf_cli_int("--max-steps", o[MAXSTEPS].value, &lim->max_steps) || lim->max_steps < 1))
         return tlbf_cli_error("simulate: --max-steps must be a positive integer"), TLBF_EXIT_USAGE;
-    if (o[MAXROWS].value && (tlbf_cli_int("--max-rows", o[MAXROWS].value, &lim->max_rows) ||
-                             lim->max_rows < 1))
+    if (o[MAXROWS].value &&
+        (tlbf_cli_int("--max-rows", o[MAXROWS].value, &lim->max_rows) || lim->max_rows < 1))
         return tlbf_cli_error("simulate: --max-rows must be a positive integer"), TLBF_EXIT_USAGE;
     if (o[MAXWALL].value &&
         (tlbf_cli_double("--max-wall-seconds", o[MAXWALL].value, &lim->max_wall_seconds) ||
@@ -99,15 +110,15 @@ static int parse_limits(const tlbf_cli_option *o, tlbf_run_limits *lim)
 
 /* A number option in (0, hi] (lo == 0) or [lo, hi]; TLBF_EXIT_USAGE (with a
  * message naming the range) otherwise. */
-static int range_option(const char *name, const char *text, double lo, double hi,
-                        const char *unit, double *out)
+static int range_option(const char *name, const char *text, double lo, double hi, const char *unit,
+                        double *out)
 {
     double v = 0;
-    if (tlbf_cli_double(name, text, &v))
-        return TLBF_EXIT_USAGE;
+    if (tlbf_cli_double(name, text, &v)) return TLBF_EXIT_USAGE;
     if (lo == 0 ? !(v > 0 && v <= hi) : !(v >= lo && v <= hi)) {
-        tlbf_cli_error("simulate: %s %s is outside the accepted range %s%g, %g]%s%s (docs/limits.md)",
-                       name, text, lo == 0 ? "(" : "[", lo, hi, unit[0] ? " " : "", unit);
+        tlbf_cli_error(
+            "simulate: %s %s is outside the accepted range %s%g, %g]%s%s (docs/limits.md)", name,
+            text, lo == 0 ? "(" : "[", lo, hi, unit[0] ? " " : "", unit);
         return TLBF_EXIT_USAGE;
     }
     *out = v;
@@ -122,18 +133,19 @@ static int simulate_scenario(const char *path, const tlbf_cli_option *o)
 {
     if (!o[OUT].value) {
         tlbf_cli_error("simulate: %s is a control scenario: --out DIR (the results folder) is "
-                       "required", path);
+                       "required",
+                       path);
         return TLBF_EXIT_USAGE;
     }
     tlbf_scenario sc;
     tlbf_error err = {0};
-    if (tlbf_scenario_read(path, &sc, &err))
-        return tlbf_cli_report(&err);
+    if (tlbf_scenario_read(path, &sc, &err)) return tlbf_cli_report(&err);
     tlbf_scenario_options so = {o[OUT].value, o[NOPLOTS].value != NULL, 0.0};
     tlbf_run_limits lim;
     int usage = parse_limits(o, &lim);
     if (!usage && o[DURATION].value)
-        usage = range_option("--duration", o[DURATION].value, 0, TLBF_MAX_DURATION, "s", &so.duration);
+        usage =
+            range_option("--duration", o[DURATION].value, 0, TLBF_MAX_DURATION, "s", &so.duration);
     if (!usage && o[ACCURACY].value)
         usage = range_option("--accuracy", o[ACCURACY].value, TLBF_SCENARIO_MIN_ACCURACY, 0.5, "",
                              &sc.integrator.accuracy);
@@ -158,15 +170,15 @@ static int simulate_scenario(const char *path, const tlbf_cli_option *o)
     if (res.n_variants > 0 && res.v && res.v[0].n_samples > 0) {
         printf("scenario %s (%s): %g s, integrator accuracy %g, control %s\n", sc.name, path,
                so.duration > 0 ? so.duration : sc.duration, sc.integrator.accuracy,
-               sc.control_rate > 0 ? "at a fixed rate (zero-order hold)" : "at every dynamics evaluation");
-        printf("  %-12s %6s %6s %8s %8s %11s %12s %11s %8s\n", "variant", "n", "m_C", "steps", "evals",
-               "cf error", "max|S_p tau|", "max|phi|", "RTF");
+               sc.control_rate > 0 ? "at a fixed rate (zero-order hold)"
+                                   : "at every dynamics evaluation");
+        printf("  %-12s %6s %6s %8s %8s %11s %12s %11s %8s\n", "variant", "n", "m_C", "steps",
+               "evals", "cf error", "max|S_p tau|", "max|phi|", "RTF");
         for (int i = 0; i < res.n_variants; ++i) {
             const tlbf_variant_result *r = &res.v[i];
-            if (r->n_samples == 0)
-                continue;
-            printf("  %-12s %6d %6d %8ld %8ld %11.3e %12.3e %11.3e %8.1f%s\n", r->variant, r->n, r->mc,
-                   r->steps, r->evaluations, r->max_closed_form_error, r->max_passive_torque,
+            if (r->n_samples == 0) continue;
+            printf("  %-12s %6d %6d %8ld %8ld %11.3e %12.3e %11.3e %8.1f%s\n", r->variant, r->n,
+                   r->mc, r->steps, r->evaluations, r->max_closed_form_error, r->max_passive_torque,
                    r->max_constraint_error, r->real_time_factor, r->status ? "  STOPPED" : "");
         }
         for (int i = 1; i < res.n_variants && res.max_dtau; ++i)
@@ -229,24 +241,19 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
         snprintf(labels[2 * i], len, "/jointset/%s/%s/value", jn, cn);
         snprintf(labels[2 * i + 1], len, "/jointset/%s/%s/speed", jn, cn);
     }
-    if (!rc)
-        rc = tlbf_cli_build_system(d, 0, &sys, &err);
-    if (!rc)
-        rc = tlbf_state_create(sys, &st, &err);
+    if (!rc) rc = tlbf_cli_build_system(d, 0, &sys, &err);
+    if (!rc) rc = tlbf_state_create(sys, &st, &err);
     tlbf_sb_integrator_options io = {so->accuracy, 0.0, 0.0};
-    if (!rc)
-        rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, &err);
+    if (!rc) rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, &err);
     tlbf_run_limits lim = so->limits;
     tlbf_run_limits_resolve(&lim);
-    if (!rc)
-        rc = tlbf_integrator_set_limits(it, &lim, path, so->duration, &err);
+    if (!rc) rc = tlbf_integrator_set_limits(it, &lim, path, so->duration, &err);
     if (!rc) {
         rc = tlbf_sto_writer_open(&w, so->out, d->name && d->name[0] ? d->name : "states", 2 * nd,
                                   (const char *const *)labels, 0, &err);
         ok_writer = !rc;
     }
-    if (!rc)
-        rc = write_row(&w, sys, st, qd, ud, row, &err);
+    if (!rc) rc = write_row(&w, sys, st, qd, ud, row, &err);
     long n_out = (long)ceil(so->duration / so->interval - 1e-9);
     for (long k = 1; !rc && k <= n_out; ++k) {
         /* round to 1e-12 s so 3 x 0.01 is written as 0.03 */
@@ -256,10 +263,8 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
                                 "%s: the output row limit of %ld rows was reached at t = %.6g of "
                                 "%.6g s (raise it with --max-rows N; docs/limits.md)",
                                 path, lim.max_rows, tlbf_state_get_time(sys, st), so->duration);
-        if (!rc)
-            rc = tlbf_integrator_step_to(it, t, &err);
-        if (!rc)
-            rc = write_row(&w, sys, st, qd, ud, row, &err);
+        if (!rc) rc = tlbf_integrator_step_to(it, t, &err);
+        if (!rc) rc = write_row(&w, sys, st, qd, ud, row, &err);
     }
     if (rc == TLBF_EMAXITER && ok_writer) {
         char msg[TLBF_ERROR_MESSAGE_SIZE];
@@ -268,8 +273,7 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
                        tlbf_state_get_time(sys, st), so->out);
     }
     long steps = 0, evals = 0;
-    if (it)
-        tlbf_integrator_stats(it, &steps, &evals);
+    if (it) tlbf_integrator_stats(it, &steps, &evals);
     if (ok_writer) {
         tlbf_error cerr = {0};
         int crc = tlbf_sto_writer_close(&w, &cerr);
@@ -302,22 +306,20 @@ static int simulate_model(const char *path, const tlbf_model_desc *d, const sim_
 
 int tlbf_cmd_simulate(int argc, char **argv)
 {
-    tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},       {"--duration", 1, NULL},
-                               {"--accuracy", 1, NULL},  {"--interval", 1, NULL},
-                               {"--variant", 1, NULL},   {"--strict", 0, NULL},
-                               {"--no-plots", 0, NULL},  {"--max-steps", 1, NULL},
-                               {"--max-rows", 1, NULL},  {"--max-wall-seconds", 1, NULL}};
+    tlbf_cli_option o[NOPT] = {{"--out", 1, NULL},      {"--duration", 1, NULL},
+                               {"--accuracy", 1, NULL}, {"--interval", 1, NULL},
+                               {"--variant", 1, NULL},  {"--strict", 0, NULL},
+                               {"--no-plots", 0, NULL}, {"--max-steps", 1, NULL},
+                               {"--max-rows", 1, NULL}, {"--max-wall-seconds", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
     if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
                        "simulate: expected one MODEL argument (see 'tlbf simulate --help')", &rc))
         return rc;
-    if (is_scenario(pos[0]))
-        return simulate_scenario(pos[0], o);
+    if (is_scenario(pos[0])) return simulate_scenario(pos[0], o);
 
     sim_options so = {1.0, 1e-8, 0.01, o[OUT].value, {0}};
-    if ((rc = parse_limits(o, &so.limits)))
-        return rc;
+    if ((rc = parse_limits(o, &so.limits))) return rc;
     if ((o[DURATION].value && tlbf_cli_double("--duration", o[DURATION].value, &so.duration)) ||
         (o[ACCURACY].value && tlbf_cli_double("--accuracy", o[ACCURACY].value, &so.accuracy)) ||
         (o[INTERVAL].value && tlbf_cli_double("--interval", o[INTERVAL].value, &so.interval)))
@@ -332,12 +334,14 @@ int tlbf_cmd_simulate(int argc, char **argv)
     }
     if (!(so.accuracy >= TLBF_SCENARIO_MIN_ACCURACY && so.accuracy <= 0.5)) {
         tlbf_cli_error("simulate: --accuracy %g is outside the accepted range [%g, 0.5] "
-                       "(docs/limits.md)", so.accuracy, TLBF_SCENARIO_MIN_ACCURACY);
+                       "(docs/limits.md)",
+                       so.accuracy, TLBF_SCENARIO_MIN_ACCURACY);
         return TLBF_EXIT_USAGE;
     }
     if (so.duration > TLBF_MAX_DURATION) {
         tlbf_cli_error("simulate: --duration %g s is outside the accepted range (0, %g] s "
-                       "(docs/limits.md)", so.duration, TLBF_MAX_DURATION);
+                       "(docs/limits.md)",
+                       so.duration, TLBF_MAX_DURATION);
         return TLBF_EXIT_USAGE;
     }
     if (so.duration / so.interval > 1e7) {

@@ -23,8 +23,7 @@ int tlbf_cli_read_model(const char *path, const char *variant, int strict, int q
     tlbf_notes_free(&notes);
     if (rc) {
         /* make sure the message names the file */
-        if (!strstr(err->message, path))
-            tlbf_error_prefix(err, "%s: ", path);
+        if (!strstr(err->message, path)) tlbf_error_prefix(err, "%s: ", path);
         tlbf_model_desc_free(d);
     }
     return rc;
@@ -44,8 +43,7 @@ int tlbf_cli_load_model(const char *path, const char *variant, int strict, int q
 int tlbf_cli_build_system(const tlbf_model_desc *d, int quiet, tlbf_system **sys, tlbf_error *err)
 {
     int rc = tlbf_system_build(d, sys, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     const tlbf_notes *n = tlbf_system_notes(*sys);
     if (!quiet)
         for (int i = 0; i < n->count; ++i)

@@ -26,12 +26,12 @@ typedef struct command {
 
 static void usage(FILE *out, const command *cmds, size_t n)
 {
-    fprintf(out, "usage: tlbf COMMAND [OPTIONS]   (tlbf COMMAND --help for each)\n\n"
-                 "tlbf - task-level biomechanical framework (De Sapio, Khatib & Delp 2012)\n\n"
-                 "commands:\n");
+    fprintf(out,
+            "usage: tlbf COMMAND [OPTIONS]   (tlbf COMMAND --help for each)\n\n"
+            "tlbf - task-level biomechanical framework (De Sapio, Khatib & Delp 2012)\n\n"
+            "commands:\n");
     for (size_t i = 0; i < n; ++i)
-        if (cmds[i].run)
-            fprintf(out, "  %-10s %s\n", cmds[i].name, cmds[i].summary);
+        if (cmds[i].run) fprintf(out, "  %-10s %s\n", cmds[i].name, cmds[i].summary);
 }
 
 int main(int argc, char **argv)

@@ -14,7 +14,7 @@ static const char *joint_type_name(tlbf_joint_type t)
 static const char *motion_name(tlbf_motion_type m)
 {
     return m == TLBF_MOTION_TRANSLATIONAL ? "translational"
-           : m == TLBF_MOTION_COUPLED     ? "coupled"
+        : m == TLBF_MOTION_COUPLED        ? "coupled"
                                           : "rotational";
 }
 
@@ -33,8 +33,7 @@ static void counts(const tlbf_model_desc *d, const tlbf_system *sys, int *n, int
 static int coupling_of(const tlbf_model_desc *d, int coord)
 {
     for (int c = 0; c < d->n_couplings; ++c)
-        if (d->couplings[c].active && d->couplings[c].dependent == coord)
-            return c;
+        if (d->couplings[c].active && d->couplings[c].dependent == coord) return c;
     return -1;
 }
 
@@ -54,8 +53,7 @@ json_t *tlbf_cli_info_json(const tlbf_model_desc *d, const char *variant, const 
     json_t *o = json_object();
     json_object_set_new(o, "name", json_string(d->name ? d->name : ""));
     json_object_set_new(o, "source", json_string(d->source ? d->source : ""));
-    if (variant)
-        json_object_set_new(o, "variant", json_string(variant));
+    if (variant) json_object_set_new(o, "variant", json_string(variant));
     json_object_set_new(o, "gravity", vec_json(d->gravity, 3));
 
     json_t *bodies = json_array();
@@ -71,8 +69,7 @@ json_t *tlbf_cli_info_json(const tlbf_model_desc *d, const char *variant, const 
             json_object_set_new(x, "kinematic_only",
                                 json_boolean(tlbf_system_body_is_kinematic(sys, b)));
         json_array_append_new(bodies, x);
-        if (b > 0)
-            total += bd->mass;
+        if (b > 0) total += bd->mass;
     }
     json_object_set_new(o, "bodies", bodies);
     json_object_set_new(o, "total_mass", json_real(total));
@@ -106,8 +103,7 @@ json_t *tlbf_cli_info_json(const tlbf_model_desc *d, const char *variant, const 
         json_object_set_new(x, "clamped", json_boolean(c->clamped));
         int cp = c->locked ? -1 : coupling_of(d, i);
         json_object_set_new(x, "dependent", json_boolean(cp >= 0));
-        if (cp >= 0)
-            json_object_set_new(x, "coupling", json_string(d->couplings[cp].name));
+        if (cp >= 0) json_object_set_new(x, "coupling", json_string(d->couplings[cp].name));
         if (sys) {
             int si = tlbf_system_coordinate_of_desc(sys, i);
             json_object_set_new(x, "system_index", si >= 0 ? json_integer(si) : json_null());
@@ -178,8 +174,7 @@ void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant
         for (int b = 1; b < d->n_bodies; ++b) {
             int j = -1;
             for (int k = 0; k < d->n_joints; ++k)
-                if (d->joints[k].child == b)
-                    j = k;
+                if (d->joints[k].child == b) j = k;
             fprintf(out, "    %-24s %10.6g kg  on %-9s joint %-20s to %s%s\n", d->bodies[b].name,
                     d->bodies[b].mass, j >= 0 ? joint_type_name(d->joints[j].type) : "?",
                     j >= 0 ? d->joints[j].name : "?",
@@ -196,10 +191,10 @@ void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant
             fprintf(out, "    %-24s %-18s [%9.4f, %9.4f] default %8.4f%s", c->name,
                     d->joints[c->joint].name, c->range[0], c->range[1], c->default_value,
                     c->locked ? "  locked" : "");
-            if (cp >= 0)
-                fprintf(out, "  = f(");
+            if (cp >= 0) fprintf(out, "  = f(");
             for (int k = 0; cp >= 0 && k < d->couplings[cp].n_independent; ++k)
-                fprintf(out, "%s%s", k ? ", " : "", d->coords[d->couplings[cp].independent[k]].name);
+                fprintf(out, "%s%s", k ? ", " : "",
+                        d->coords[d->couplings[cp].independent[k]].name);
             fprintf(out, "%s\n", cp >= 0 ? ")" : "");
         }
     }
@@ -213,8 +208,7 @@ void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant
             fprintf(out, " %s", d->muscles[m].name);
         fprintf(out, "\n");
     }
-    if (!sys && build_error)
-        fprintf(out, "  dynamics: not available: %s\n", build_error);
+    if (!sys && build_error) fprintf(out, "  dynamics: not available: %s\n", build_error);
 }
 
 void tlbf_cli_put_json(json_t *j, int real_precision)

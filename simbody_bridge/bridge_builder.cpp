@@ -15,7 +15,8 @@
 
 using namespace tlbf_bridge;
 
-namespace {
+namespace
+{
 
 /* Number of q (== u, Euler angles for ball/free) of a joint type. */
 int joint_dofs(const tlbf_sb_joint &j)
@@ -56,7 +57,8 @@ int to_transform(const tlbf_sb_transform &X, Transform &out, const char *what,
     if (worst > 1e-6 || det(R) <= 0)
         return fail(err, TLBF_EINVAL,
                     "body '%s': %s rotation is not a proper rotation matrix "
-                    "(|R^T R - I| = %.3g, det = %.6g)", body.c_str(), what, worst, det(R));
+                    "(|R^T R - I| = %.3g, det = %.6g)",
+                    body.c_str(), what, worst, det(R));
     Rotation rot;
     rot.setRotationFromApproximateMat33(R);
     out = Transform(rot, Vec3(X.p[0], X.p[1], X.p[2]));
@@ -84,24 +86,27 @@ int check_inertia(const double I[6], const std::string &body, tlbf_error *err)
     const double neg = 1e-14;
     if (xx < -neg || yy < -neg || zz < -neg)
         return fail(err, TLBF_ENUMERIC,
-                    "body '%s': negative moment of inertia (Ixx %g, Iyy %g, Izz %g)",
-                    body.c_str(), xx, yy, zz);
+                    "body '%s': negative moment of inertia (Ixx %g, Iyy %g, Izz %g)", body.c_str(),
+                    xx, yy, zz);
     if (xx + yy + slop < zz || xx + zz + slop < yy || yy + zz + slop < xx)
         return fail(err, TLBF_ENUMERIC,
                     "body '%s': moments of inertia (%g, %g, %g) violate the triangle "
-                    "inequality (no rigid body has them)", body.c_str(), xx, yy, zz);
+                    "inequality (no rigid body has them)",
+                    body.c_str(), xx, yy, zz);
     if (xx + slop < 2 * std::fabs(yz) || yy + slop < 2 * std::fabs(xz) ||
         zz + slop < 2 * std::fabs(xy))
         return fail(err, TLBF_ENUMERIC,
                     "body '%s': products of inertia (%g, %g, %g) too large for the moments "
-                    "(%g, %g, %g)", body.c_str(), xy, xz, yz, xx, yy, zz);
+                    "(%g, %g, %g)",
+                    body.c_str(), xy, xz, yz, xx, yy, zz);
     /* positive semi-definite: all principal minors >= 0 (relative slack) */
     const double m2a = xx * yy - xy * xy, m2b = xx * zz - xz * xz, m2c = yy * zz - yz * yz;
-    const double d3 = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+    const double d3 =
+        xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
     const double s2 = 1e-9 * scale * scale, s3 = 1e-9 * scale * scale * scale;
     if (m2a < -s2 || m2b < -s2 || m2c < -s2 || d3 < -s3)
-        return fail(err, TLBF_ENUMERIC,
-                    "body '%s': inertia matrix is not positive semi-definite", body.c_str());
+        return fail(err, TLBF_ENUMERIC, "body '%s': inertia matrix is not positive semi-definite",
+                    body.c_str());
     return TLBF_OK;
 }
 
@@ -132,8 +137,7 @@ int copy_function(const tlbf_function *src, FnPtr &out, const char *what, tlbf_e
     std::memset(f.get(), 0, sizeof *f);
     tlbf_error e{};
     int rc = tlbf_function_copy(f.get(), src, &e);
-    if (rc == TLBF_OK)
-        rc = tlbf_function_prepare(f.get(), &e);
+    if (rc == TLBF_OK) rc = tlbf_function_prepare(f.get(), &e);
     if (rc != TLBF_OK) {
         tlbf_function_free(f.get());
         return fail(err, rc, "%s: %s", what, e.message);
@@ -146,8 +150,9 @@ int copy_function(const tlbf_function *src, FnPtr &out, const char *what, tlbf_e
  * so that the bridge and the C side compute the same numbers. Used only for
  * the reference FunctionBased mobilizer (bridge_mobilizer.cpp evaluates the
  * functions directly). */
-class TlbfFunction : public SimTK::Function {
-public:
+class TlbfFunction : public SimTK::Function
+{
+  public:
     TlbfFunction(FnPtr f, int nargs) : f_(std::move(f)), nargs_(nargs) {}
     Real calcValue(const Vector &x) const override
     {
@@ -159,10 +164,8 @@ public:
     Real calcDerivative(const Array_<int> &comp, const Vector &x) const override
     {
         const int order = (int)comp.size();
-        if (order < 1)
-            return calcValue(x);
-        if (order > 3)
-            return 0.0; /* every tlbf function is at most cubic piecewise */
+        if (order < 1) return calcValue(x);
+        if (order > 3) return 0.0; /* every tlbf function is at most cubic piecewise */
         double buf[6] = {0, 0, 0, 0, 0, 0};
         for (int i = 0; i < nargs_ && i < 6; ++i)
             buf[i] = x[i];
@@ -173,7 +176,7 @@ public:
     int getMaxDerivativeOrder() const override { return 3; }
     SimTK::Function *clone() const override { return new TlbfFunction(*this); }
 
-private:
+  private:
     FnPtr f_;
     int nargs_;
 };
@@ -189,8 +192,7 @@ bool complete_axes(AxisRec *ax, const std::string &body, const char *kind, tlbf_
     Vec3 basis[3];
     int nb = 0;
     for (int i = 0; i < 3; ++i) {
-        if (!ax[i].fn || ax[i].fn->type == TLBF_FN_CONSTANT)
-            continue;
+        if (!ax[i].fn || ax[i].fn->type == TLBF_FN_CONSTANT) continue;
         Vec3 v = ax[i].axis;
         for (int k = 0; k < nb; ++k)
             v -= dot(v, basis[k]) * basis[k];
@@ -204,15 +206,13 @@ bool complete_axes(AxisRec *ax, const std::string &body, const char *kind, tlbf_
     }
     const Vec3 cand[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
     for (int i = 0; i < 3; ++i) {
-        if (ax[i].fn)
-            continue;
+        if (ax[i].fn) continue;
         /* keep a given unused axis if it is independent, else pick one */
         Vec3 best(0);
         double bestn = 0;
         for (int c = -1; c < 3; ++c) {
             Vec3 v = c < 0 ? ax[i].axis : cand[c];
-            if (!(v.norm() > 0))
-                continue;
+            if (!(v.norm() > 0)) continue;
             v = v / v.norm();
             for (int k = 0; k < nb; ++k)
                 v -= dot(v, basis[k]) * basis[k];
@@ -237,16 +237,15 @@ bool complete_axes(AxisRec *ax, const std::string &body, const char *kind, tlbf_
 
 /* ============================================================ building */
 
-extern "C" int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder **b,
-                                      tlbf_error *err)
+extern "C" int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder **b, tlbf_error *err)
 {
     TLBF_SB_TRY
-    if (!b)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_builder_create: NULL output");
+    if (!b) return fail(err, TLBF_EINVAL, "tlbf_sb_builder_create: NULL output");
     *b = nullptr;
     if (gravity && !finite3(gravity))
-        return fail(err, TLBF_ENUMERIC, "tlbf_sb_builder_create: gravity (%g, %g, %g) is not finite",
-                    gravity[0], gravity[1], gravity[2]);
+        return fail(err, TLBF_ENUMERIC,
+                    "tlbf_sb_builder_create: gravity (%g, %g, %g) is not finite", gravity[0],
+                    gravity[1], gravity[2]);
     std::unique_ptr<tlbf_sb_builder> nb(new tlbf_sb_builder());
     nb->gravity = gravity ? Vec3(gravity[0], gravity[1], gravity[2]) : Vec3(0);
     BodyRec ground{};
@@ -259,8 +258,7 @@ extern "C" int tlbf_sb_builder_create(const double gravity[3], tlbf_sb_builder *
 
 extern "C" int tlbf_sb_builder_use_simbody_function_based(tlbf_sb_builder *b, int enable)
 {
-    if (!b)
-        return TLBF_EINVAL;
+    if (!b) return TLBF_EINVAL;
     b->simbody_function_based = enable != 0;
     return TLBF_OK;
 }
@@ -287,14 +285,12 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
     const char *bn = r.name.c_str();
     if (!std::isfinite(mass))
         return fail(err, TLBF_ENUMERIC, "body '%s': mass is %g (not finite)", bn, mass);
-    if (mass < 0)
-        return fail(err, TLBF_ENUMERIC, "body '%s': negative mass %g", bn, mass);
+    if (mass < 0) return fail(err, TLBF_ENUMERIC, "body '%s': negative mass %g", bn, mass);
     if (!finite3(mass_center))
         return fail(err, TLBF_ENUMERIC, "body '%s': mass centre (%g, %g, %g) is not finite", bn,
                     mass_center[0], mass_center[1], mass_center[2]);
     int rc = check_inertia(inertia, r.name, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (parent < 0 || parent >= index)
         return fail(err, TLBF_EINVAL,
                     "body '%s': unknown parent index %d (%s%d bodies added so far)", bn, parent,
@@ -317,8 +313,8 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
     if (r.type == TLBF_SB_FUNCTION) {
         const int n = joint->n_mobilities;
         if (n < 1 || n > 6)
-            return fail(err, TLBF_EINVAL, "body '%s': function joint with %d mobilities (1..6)",
-                        bn, n);
+            return fail(err, TLBF_EINVAL, "body '%s': function joint with %d mobilities (1..6)", bn,
+                        n);
         r.nmob = n;
         std::vector<int> used(n, 0);
         for (int a = 0; a < 6; ++a) {
@@ -329,8 +325,7 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
                             bn, a);
             out.axis = Vec3(in.axis[0], in.axis[1], in.axis[2]);
             out.n_args = 0;
-            if (!in.function)
-                continue;
+            if (!in.function) continue;
             if (!(out.axis.norm() > 1e-12))
                 return fail(err, TLBF_EINVAL,
                             "body '%s': function joint axis %d has a function but a zero direction",
@@ -342,32 +337,33 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
             if (!is_constant(in.function) && in.function->n_args != in.n_args)
                 return fail(err, TLBF_EINVAL,
                             "body '%s': function joint axis %d lists %d coordinates but its "
-                            "function takes %d", bn, a, in.n_args, in.function->n_args);
+                            "function takes %d",
+                            bn, a, in.n_args, in.function->n_args);
             for (int k = 0; k < in.n_args; ++k) {
                 if (in.args[k] < 0 || in.args[k] >= n)
                     return fail(err, TLBF_EINVAL,
                                 "body '%s': function joint axis %d argument %d is mobility %d "
-                                "(0..%d)", bn, a, k, in.args[k], n - 1);
+                                "(0..%d)",
+                                bn, a, k, in.args[k], n - 1);
                 for (int l = 0; l < k; ++l)
                     if (in.args[l] == in.args[k])
                         return fail(err, TLBF_EINVAL,
-                                    "body '%s': function joint axis %d lists mobility %d twice",
-                                    bn, a, in.args[k]);
+                                    "body '%s': function joint axis %d lists mobility %d twice", bn,
+                                    a, in.args[k]);
                 out.args[k] = in.args[k];
-                if (!is_constant(in.function))
-                    used[in.args[k]] = 1;
+                if (!is_constant(in.function)) used[in.args[k]] = 1;
             }
             out.n_args = in.n_args;
             char what[128];
             std::snprintf(what, sizeof what, "body '%s': function joint axis %d", bn, a);
-            if ((rc = copy_function(in.function, out.fn, what, err)))
-                return rc;
+            if ((rc = copy_function(in.function, out.fn, what, err))) return rc;
         }
         for (int k = 0; k < n; ++k)
             if (!used[k])
                 return fail(err, TLBF_EINVAL,
                             "body '%s': function joint mobility %d drives no axis (its mass "
-                            "matrix row would be zero)", bn, k);
+                            "matrix row would be zero)",
+                            bn, k);
         if (!complete_axes(r.axes, r.name, "rotation", err) ||
             !complete_axes(r.axes + 3, r.name, "translation", err))
             return err ? err->code : TLBF_EINVAL;
@@ -376,10 +372,8 @@ extern "C" int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mas
     r.first_q = b->nq;
     b->nq += r.nq;
     b->bodies.push_back(std::move(r));
-    if (body_index)
-        *body_index = index;
-    if (first_q)
-        *first_q = b->bodies.back().first_q;
+    if (body_index) *body_index = index;
+    if (first_q) *first_q = b->bodies.back().first_q;
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_add_body", "adding body '" + std::string(name ? name : "") + "'")
 }
@@ -395,7 +389,8 @@ extern "C" int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_i
     if (dependent_q < 0 || dependent_q >= b->nq)
         return fail(err, TLBF_EINVAL,
                     "coupling %d: dependent coordinate %d out of range (0..%d; add the bodies "
-                    "first)", row, dependent_q, b->nq - 1);
+                    "first)",
+                    row, dependent_q, b->nq - 1);
     if (n_independent < 0 || n_independent > 6)
         return fail(err, TLBF_EINVAL, "coupling %d: %d independent coordinates (0..6)", row,
                     n_independent);
@@ -408,11 +403,15 @@ extern "C" int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_i
     for (int k = 0; k < n_independent; ++k) {
         const int q = independent_q[k];
         if (q < 0 || q >= b->nq)
-            return fail(err, TLBF_EINVAL, "coupling %d: independent coordinate %d out of range "
-                        "(0..%d)", row, q, b->nq - 1);
+            return fail(err, TLBF_EINVAL,
+                        "coupling %d: independent coordinate %d out of range "
+                        "(0..%d)",
+                        row, q, b->nq - 1);
         if (q == dependent_q)
-            return fail(err, TLBF_EINVAL, "coupling %d: coordinate %d is both dependent and "
-                        "independent", row, q);
+            return fail(err, TLBF_EINVAL,
+                        "coupling %d: coordinate %d is both dependent and "
+                        "independent",
+                        row, q);
         if (std::find(c.indep.begin(), c.indep.end(), q) != c.indep.end())
             return fail(err, TLBF_EINVAL, "coupling %d: independent coordinate %d listed twice",
                         row, q);
@@ -422,18 +421,20 @@ extern "C" int tlbf_sb_add_coupling(tlbf_sb_builder *b, int dependent_q, int n_i
         if (b->couplings[k].dep == dependent_q)
             return fail(err, TLBF_ERANK,
                         "coupling %d: coordinate %d is already the dependent of coupling %zu "
-                        "(the rows of Phi would be redundant)", row, dependent_q, k);
+                        "(the rows of Phi would be redundant)",
+                        row, dependent_q, k);
     char what[64];
     std::snprintf(what, sizeof what, "coupling %d", row);
     int rc = copy_function(f, c.fn, what, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     b->couplings.push_back(std::move(c));
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_add_coupling", "adding a coupling of coordinate " + std::to_string(dependent_q))
+    TLBF_SB_CATCH("tlbf_sb_add_coupling",
+                  "adding a coupling of coordinate " + std::to_string(dependent_q))
 }
 
-namespace {
+namespace
+{
 
 /* The bridge's force subsystem, with each body's mass and mass centre. */
 void add_forces(const tlbf_sb_builder *b, tlbf_sb_model *m)
@@ -505,8 +506,7 @@ int add_mobilizer(const tlbf_sb_builder *b, tlbf_sb_model *m, size_t i,
     case TLBF_SB_FUNCTION:
         if (b->simbody_function_based) {
             const int rc = add_function_based(r, P, body, mob, err);
-            if (rc)
-                return rc;
+            if (rc) return rc;
             break;
         }
         FunctionJoint *impl = new FunctionJoint(m->matter, r.nmob, r.axes);
@@ -535,15 +535,12 @@ CouplingConstraint *add_couplings(const tlbf_sb_builder *b, tlbf_sb_model *m,
     for (const CouplingRec &c : b->couplings) {
         m->dep_q.push_back(c.dep);
         m->dep_qdot_is_u.push_back(qdot_is_u(c.dep));
-        if (!qdot_is_u(c.dep))
-            m->analytic_phi = false;
+        if (!qdot_is_u(c.dep)) m->analytic_phi = false;
         for (int q : c.indep)
-            if (!qdot_is_u(q))
-                m->analytic_phi = false;
+            if (!qdot_is_u(q)) m->analytic_phi = false;
     }
     m->coup = b->couplings;
-    if (b->couplings.empty())
-        return nullptr;
+    if (b->couplings.empty()) return nullptr;
     CouplingConstraint *impl = new CouplingConstraint(m->matter, b->couplings, qbody, qoff);
     index = Constraint::Custom(impl).getConstraintIndex();
     return impl;
@@ -564,20 +561,18 @@ int map_coordinates(const tlbf_sb_builder *b, tlbf_sb_model *m, const State &s, 
     for (int i = 1; i < m->nb; ++i) {
         const MobilizedBody &mb = m->matter.getMobilizedBody(MobilizedBodyIndex(i));
         const int nqi = m->body_nq[(size_t)i];
-        if (nqi == 0)
-            continue;
+        if (nqi == 0) continue;
         if ((int)mb.getFirstUIndex(s) != m->first_q[(size_t)i] || mb.getNumQ(s) != nqi ||
             mb.getNumU(s) != nqi)
             return fail(err, TLBF_ESIMBODY,
                         "body '%s': Simbody's first u is %d (nq %d, nu %d); the builder returned "
-                        "first q %d with %d coordinates", m->names[(size_t)i].c_str(),
-                        (int)mb.getFirstUIndex(s), mb.getNumQ(s), mb.getNumU(s),
-                        m->first_q[(size_t)i], nqi);
+                        "first q %d with %d coordinates",
+                        m->names[(size_t)i].c_str(), (int)mb.getFirstUIndex(s), mb.getNumQ(s),
+                        mb.getNumU(s), m->first_q[(size_t)i], nqi);
         for (int k = 0; k < nqi; ++k) {
             const int sq = (int)mb.getFirstQIndex(s) + k;
             m->qmap[(size_t)(m->first_q[(size_t)i] + k)] = sq;
-            if (sq != m->first_q[(size_t)i] + k)
-                m->qmap_identity = false;
+            if (sq != m->first_q[(size_t)i] + k) m->qmap_identity = false;
         }
     }
     return TLBF_OK;
@@ -599,11 +594,10 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
         try {
             rc = add_mobilizer(b, m, i, mob, fjoints, err);
         } catch (const std::exception &e) {
-            return fail_exception(err, "tlbf_sb_build",
-                                  "adding body '" + r.name + "' on its joint", e);
+            return fail_exception(err, "tlbf_sb_build", "adding body '" + r.name + "' on its joint",
+                                  e);
         }
-        if (rc)
-            return rc;
+        if (rc) return rc;
         for (int k = 0; k < r.nq; ++k) {
             qbody[(size_t)(r.first_q + k)] = (int)i;
             qoff[(size_t)(r.first_q + k)] = k;
@@ -619,11 +613,9 @@ int build_model(tlbf_sb_builder *b, tlbf_sb_model *m, tlbf_error *err)
     m->matter.setUseEulerAngles(s, true);
     m->sys.realizeModel(s);
     int rc = map_coordinates(b, m, s, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     m->sys.realize(s, Stage::Instance);
-    if (cimpl)
-        cimpl->setIndices(m->matter.getConstraint(coupling), s);
+    if (cimpl) cimpl->setIndices(m->matter.getConstraint(coupling), s);
     for (FunctionJoint *fj : fjoints)
         fj->setIndices(s);
     m->nc = s.getNQErr();
@@ -640,15 +632,12 @@ extern "C" int tlbf_sb_build(tlbf_sb_builder *b, tlbf_sb_model **m, tlbf_error *
 {
     std::unique_ptr<tlbf_sb_builder> owned(b);
     TLBF_SB_TRY_QUIET
-    if (!m)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL output");
+    if (!m) return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL output");
     *m = nullptr;
-    if (!b)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL builder");
+    if (!b) return fail(err, TLBF_EINVAL, "tlbf_sb_build: NULL builder");
     std::unique_ptr<tlbf_sb_model> nm(new tlbf_sb_model());
     int rc = build_model(b, nm.get(), err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     *m = nm.release();
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_build", "building the model")
@@ -662,25 +651,32 @@ extern "C" void tlbf_sb_model_free(tlbf_sb_model *m)
     }
 }
 
-extern "C" int tlbf_sb_nq(const tlbf_sb_model *m) { return m ? m->nq : 0; }
-extern "C" int tlbf_sb_nu(const tlbf_sb_model *m) { return m ? m->nu : 0; }
-extern "C" int tlbf_sb_nconstraints(const tlbf_sb_model *m) { return m ? m->nc : 0; }
-extern "C" int tlbf_sb_nbodies(const tlbf_sb_model *m) { return m ? m->nb : 0; }
+extern "C" int tlbf_sb_nq(const tlbf_sb_model *m)
+{
+    return m ? m->nq : 0;
+}
+extern "C" int tlbf_sb_nu(const tlbf_sb_model *m)
+{
+    return m ? m->nu : 0;
+}
+extern "C" int tlbf_sb_nconstraints(const tlbf_sb_model *m)
+{
+    return m ? m->nc : 0;
+}
+extern "C" int tlbf_sb_nbodies(const tlbf_sb_model *m)
+{
+    return m ? m->nb : 0;
+}
 extern "C" const char *tlbf_sb_body_name(const tlbf_sb_model *m, int body)
 {
-    if (!m || body < 0 || body >= m->nb)
-        return nullptr;
+    if (!m || body < 0 || body >= m->nb) return nullptr;
     return m->names[(size_t)body].c_str();
 }
 
 extern "C" int tlbf_sb_body_coordinates(const tlbf_sb_model *m, int body, int *first_q, int *nq)
 {
-    if (!m || body < 0 || body >= m->nb)
-        return TLBF_EINVAL;
-    if (first_q)
-        *first_q = m->first_q[(size_t)body];
-    if (nq)
-        *nq = m->body_nq[(size_t)body];
+    if (!m || body < 0 || body >= m->nb) return TLBF_EINVAL;
+    if (first_q) *first_q = m->first_q[(size_t)body];
+    if (nq) *nq = m->body_nq[(size_t)body];
     return TLBF_OK;
 }
-

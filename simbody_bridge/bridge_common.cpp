@@ -14,7 +14,8 @@
 #include <streambuf>
 #include <new>
 
-namespace tlbf_bridge {
+namespace tlbf_bridge
+{
 
 /* ============================================================ errors */
 
@@ -41,8 +42,8 @@ std::string simbody_first_line(const std::exception &e, size_t max)
         while (begin < text.size() && std::isspace((unsigned char)text[begin]))
             ++begin;
         const size_t end = text.find('\n', begin);
-        std::string line = text.substr(begin, end == std::string::npos ? std::string::npos
-                                                                        : end - begin);
+        std::string line =
+            text.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
         while (!line.empty() && std::isspace((unsigned char)line.back()))
             line.pop_back();
         /* skip Simbody's location headers if getMessageText() was not there */
@@ -55,8 +56,7 @@ std::string simbody_first_line(const std::exception &e, size_t max)
             begin = end + 1;
             continue;
         }
-        if (line.size() > max)
-            line = line.substr(0, max - 3) + "...";
+        if (line.size() > max) line = line.substr(0, max - 3) + "...";
         return line;
     }
 }
@@ -76,13 +76,15 @@ int fail_exception(tlbf_error *err, const char *where, const std::string &doing,
 
 /* =========================================================== console */
 
-namespace {
+namespace
+{
 
 /* Discards everything and reports success, so muted output costs little and
  * never sets a stream's error flags (which could throw for a caller who
  * enabled stream exceptions). */
-class NullBuffer : public std::streambuf {
-protected:
+class NullBuffer : public std::streambuf
+{
+  protected:
     int overflow(int c) override { return traits_type::not_eof(c); }
     std::streamsize xsputn(const char *, std::streamsize n) override { return n; }
 };
@@ -129,8 +131,7 @@ void enter()
     for (;;) {
         int d = c.depth.load();
         if (d > 0) {
-            if (c.depth.compare_exchange_weak(d, d + 1))
-                return;
+            if (c.depth.compare_exchange_weak(d, d + 1)) return;
             continue;
         }
         std::lock_guard<std::mutex> lock(c.mutex);
@@ -151,11 +152,9 @@ void leave()
     Console &c = console();
     for (;;) {
         int d = c.depth.load();
-        if (d <= 0)
-            return; /* unbalanced (cannot happen): never spin */
+        if (d <= 0) return; /* unbalanced (cannot happen): never spin */
         if (d > 1) {
-            if (c.depth.compare_exchange_weak(d, d - 1))
-                return;
+            if (c.depth.compare_exchange_weak(d, d - 1)) return;
             continue;
         }
         std::lock_guard<std::mutex> lock(c.mutex);
@@ -169,10 +168,22 @@ void leave()
 
 } // namespace
 
-QuietConsole::QuietConsole() { enter(); }
-QuietConsole::~QuietConsole() { leave(); }
-QuietConsole::Pause::Pause() { leave(); }
-QuietConsole::Pause::~Pause() { enter(); }
+QuietConsole::QuietConsole()
+{
+    enter();
+}
+QuietConsole::~QuietConsole()
+{
+    leave();
+}
+QuietConsole::Pause::Pause()
+{
+    leave();
+}
+QuietConsole::Pause::~Pause()
+{
+    enter();
+}
 
 /* ========================================================= arguments */
 
@@ -183,8 +194,7 @@ bool finite3(const double v[3])
 
 std::string body_label(const tlbf_sb_model *m, int body)
 {
-    if (m && body >= 0 && body < m->nb)
-        return "body '" + m->names[(size_t)body] + "'";
+    if (m && body >= 0 && body < m->nb) return "body '" + m->names[(size_t)body] + "'";
     return "body " + std::to_string(body);
 }
 
@@ -210,11 +220,10 @@ std::string format(const char *fmt, ...)
 int check_model_state(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,
                       tlbf_error *err)
 {
-    if (!m || !s)
-        return fail(err, TLBF_EINVAL, "%s: NULL model or state", where);
+    if (!m || !s) return fail(err, TLBF_EINVAL, "%s: NULL model or state", where);
     if (!s->cur)
-        return fail(err, TLBF_EINVAL,
-                    "%s: the state is a callback view used outside its callback", where);
+        return fail(err, TLBF_EINVAL, "%s: the state is a callback view used outside its callback",
+                    where);
     return TLBF_OK;
 }
 
@@ -226,14 +235,12 @@ int check_body(const tlbf_sb_model *m, int body, const char *where, tlbf_error *
     return TLBF_OK;
 }
 
-int check_query(const tlbf_sb_model *m, const tlbf_sb_state *s, const void *out,
-                const char *where, tlbf_error *err)
+int check_query(const tlbf_sb_model *m, const tlbf_sb_state *s, const void *out, const char *where,
+                tlbf_error *err)
 {
     const int rc = check_model_state(m, s, where, err);
-    if (rc)
-        return rc;
-    if (!out)
-        return fail(err, TLBF_EINVAL, "%s: NULL output", where);
+    if (rc) return rc;
+    if (!out) return fail(err, TLBF_EINVAL, "%s: NULL output", where);
     return TLBF_OK;
 }
 
@@ -241,29 +248,25 @@ int check_writable(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *w
                    tlbf_error *err)
 {
     const int rc = check_model_state(m, s, where, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (s->view)
-        return fail(err, TLBF_EINVAL,
-                    "%s: the state passed to a force callback is read-only", where);
+        return fail(err, TLBF_EINVAL, "%s: the state passed to a force callback is read-only",
+                    where);
     return TLBF_OK;
 }
 
 int check_input(const double *v, int n, const char *name, const char *where, tlbf_error *err)
 {
-    if (n && !v)
-        return fail(err, TLBF_EINVAL, "%s: NULL %s", where, name);
+    if (n && !v) return fail(err, TLBF_EINVAL, "%s: NULL %s", where, name);
     for (int i = 0; i < n; ++i)
         if (!std::isfinite(v[i]))
-            return fail(err, TLBF_ENUMERIC, "%s: %s[%d] is %g (not finite)", where, name, i,
-                        v[i]);
+            return fail(err, TLBF_ENUMERIC, "%s: %s[%d] is %g (not finite)", where, name, i, v[i]);
     return TLBF_OK;
 }
 
 void realize(const tlbf_sb_model *m, const tlbf_sb_state *s, Stage stage)
 {
-    if (s->st().getSystemStage() < stage)
-        m->sys.realize(s->st(), stage);
+    if (s->st().getSystemStage() < stage) m->sys.realize(s->st(), stage);
 }
 
 void copy_out(const Matrix &A, double *out)

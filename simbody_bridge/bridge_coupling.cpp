@@ -6,12 +6,12 @@
  * (docs/math.md sec. 2). */
 #include "bridge_internal.hpp"
 
-namespace tlbf_bridge {
+namespace tlbf_bridge
+{
 
 CouplingConstraint::CouplingConstraint(SimbodyMatterSubsystem &matter,
                                        const std::vector<CouplingRec> &recs,
-                                       const std::vector<int> &qbody,
-                                       const std::vector<int> &qoff)
+                                       const std::vector<int> &qbody, const std::vector<int> &qoff)
     : Implementation(matter, (int)recs.size(), 0, 0)
 {
     std::vector<int> cmi(matter.getNumBodies(), -1);
@@ -68,7 +68,8 @@ void CouplingConstraint::calcPositionErrors(const State &,
         const Row &row = rows_[r];
         for (size_t k = 0; k < row.indep.size(); ++k)
             x[k] = cq[ConstrainedQIndex(row.indep[k].cq)];
-        perr[(unsigned)r] = cq[ConstrainedQIndex(row.dep.cq)] - tlbf_function_value(row.fn.get(), x);
+        perr[(unsigned)r] =
+            cq[ConstrainedQIndex(row.dep.cq)] - tlbf_function_value(row.fn.get(), x);
     }
 }
 
@@ -88,15 +89,16 @@ void CouplingConstraint::calcPositionDotErrors(const State &s,
         double v = cqd[ConstrainedQIndex(row.dep.cq)];
         for (int k = 0; k < n; ++k)
             v -= tlbf_function_derivative(row.fn.get(), x, 1, &k) *
-                 cqd[ConstrainedQIndex(row.indep[k].cq)];
+                cqd[ConstrainedQIndex(row.indep[k].cq)];
         pverr[(unsigned)r] = v;
     }
 }
 
 /* d2 phi_r/dt2 = qddot_dep - sum_k df/dx_k qddot_k - sum_kl d2f/dx_k dx_l qdot_k qdot_l */
-void CouplingConstraint::calcPositionDotDotErrors(
-    const State &s, const Array_<SpatialVec, ConstrainedBodyIndex> &,
-    const Array_<Real, ConstrainedQIndex> &cqdd, Array_<Real> &paerr) const
+void CouplingConstraint::calcPositionDotDotErrors(const State &s,
+                                                  const Array_<SpatialVec, ConstrainedBodyIndex> &,
+                                                  const Array_<Real, ConstrainedQIndex> &cqdd,
+                                                  Array_<Real> &paerr) const
 {
     const Vector &Q = s.getQ();
     const Vector &Qd = s.getQDot();
@@ -111,7 +113,7 @@ void CouplingConstraint::calcPositionDotDotErrors(
         double a = cqdd[ConstrainedQIndex(row.dep.cq)];
         for (int k = 0; k < n; ++k) {
             a -= tlbf_function_derivative(row.fn.get(), x, 1, &k) *
-                 cqdd[ConstrainedQIndex(row.indep[k].cq)];
+                cqdd[ConstrainedQIndex(row.indep[k].cq)];
             for (int l = 0; l < n; ++l) {
                 const int c[2] = {k, l};
                 a -= tlbf_function_derivative(row.fn.get(), x, 2, c) * xd[k] * xd[l];

@@ -18,16 +18,17 @@
 #include <algorithm>
 #include <cmath>
 
-namespace tlbf_bridge {
+namespace tlbf_bridge
+{
 
-namespace {
+namespace
+{
 
 /* The user's forces for the state the integrator is realizing, added to the
  * mobility forces; a failing or non-finite callback stops the integration. */
 void add_callback_forces(IntegContext *c, const State &s, Vector &mobilityForces)
 {
-    if (!c || !c->fn)
-        return;
+    if (!c || !c->fn) return;
     ++c->evals;
     const int nu = s.getNU();
     std::fill(c->tau.begin(), c->tau.end(), 0.0);
@@ -62,7 +63,10 @@ BridgeForces::BridgeForces(const Vec3 &g, std::vector<double> mass, std::vector<
 {
 }
 
-BridgeForces *BridgeForces::cloneImpl() const { return new BridgeForces(*this); }
+BridgeForces *BridgeForces::cloneImpl() const
+{
+    return new BridgeForces(*this);
+}
 
 int BridgeForces::realizeSubsystemTopologyImpl(State &s) const
 {
@@ -70,8 +74,7 @@ int BridgeForces::realizeSubsystemTopologyImpl(State &s) const
     /* The integrator is bookkeeping, not physics: changing it invalidates
      * nothing below Report, so a state handed back from an integrator keeps
      * its realized cache (as before, the forces its callback computed). */
-    integratorIx_ = allocateDiscreteVariable(s, Stage::Report,
-                                             new Value<IntegContext *>(nullptr));
+    integratorIx_ = allocateDiscreteVariable(s, Stage::Report, new Value<IntegContext *>(nullptr));
     return 0;
 }
 
@@ -79,8 +82,7 @@ void BridgeForces::gravityForces(const State &s, Vector_<SpatialVec> &F) const
 {
     const SimbodyMatterSubsystem &matter = getMultibodySystem().getMatterSubsystem();
     const int nb = matter.getNumBodies();
-    if (F.size() != nb)
-        F.resize(nb);
+    if (F.size() != nb) F.resize(nb);
     F[0] = SpatialVec(Vec3(0), Vec3(0));
     for (int i = 1; i < nb; ++i) {
         const Transform &X = matter.getMobilizedBody(MobilizedBodyIndex(i)).getBodyTransform(s);
@@ -100,7 +102,10 @@ Real BridgeForces::potential(const State &s) const
     return V;
 }
 
-Real BridgeForces::calcPotentialEnergy(const State &s) const { return potential(s); }
+Real BridgeForces::calcPotentialEnergy(const State &s) const
+{
+    return potential(s);
+}
 
 void BridgeForces::setApplied(State &s, const double *tau, int nu) const
 {
@@ -109,8 +114,7 @@ void BridgeForces::setApplied(State &s, const double *tau, int nu) const
         v.resize(0);
         return;
     }
-    if (v.size() != nu)
-        v.resize(nu);
+    if (v.size() != nu) v.resize(nu);
     for (int i = 0; i < nu; ++i)
         v[i] = tau[i];
 }
@@ -132,10 +136,9 @@ int BridgeForces::realizeSubsystemDynamicsImpl(const State &s) const
         F[i] += SpatialVec((X.R() * com_[(size_t)i]) % fi, fi);
     }
     const Vector &applied = Value<Vector>::downcast(getDiscreteVariable(s, appliedIx_)).get();
-    if (applied.size() == f.size())
-        f += applied;
-    add_callback_forces(Value<IntegContext *>::downcast(getDiscreteVariable(s, integratorIx_)).get(),
-                        s, f);
+    if (applied.size() == f.size()) f += applied;
+    add_callback_forces(
+        Value<IntegContext *>::downcast(getDiscreteVariable(s, integratorIx_)).get(), s, f);
     return 0;
 }
 

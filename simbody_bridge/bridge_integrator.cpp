@@ -21,7 +21,8 @@ struct tlbf_sb_integrator {
     bool failed = false;
 };
 
-namespace {
+namespace
+{
 /* The integrator's state, handed to the user: without the integrator's
  * context, so realizing it elsewhere never calls the force callback. */
 void hand_back(tlbf_sb_integrator *it)
@@ -70,20 +71,18 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
                                          tlbf_sb_integrator **it, tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
-    if (!it)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
+    if (!it) return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
     *it = nullptr;
     int rc = check_writable(m, s, "tlbf_sb_integrator_create", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     const double acc = opt && opt->accuracy > 0 ? opt->accuracy : 1e-6;
     const double ctol = opt && opt->constraint_tolerance > 0 ? opt->constraint_tolerance : acc;
     const double hmax = opt ? opt->max_step : 0;
-    if (!std::isfinite(acc) || !std::isfinite(ctol) || !std::isfinite(hmax) || hmax < 0 ||
-        acc >= 1)
+    if (!std::isfinite(acc) || !std::isfinite(ctol) || !std::isfinite(hmax) || hmax < 0 || acc >= 1)
         return fail(err, TLBF_EINVAL,
                     "tlbf_sb_integrator_create: bad options (accuracy %g, constraint tolerance "
-                    "%g, max step %g)", acc, ctol, hmax);
+                    "%g, max step %g)",
+                    acc, ctol, hmax);
     std::unique_ptr<tlbf_sb_integrator> ni(new tlbf_sb_integrator());
     ni->m = m;
     ni->s = s;
@@ -98,8 +97,7 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     ni->integ.reset(new RungeKuttaMersonIntegrator(m->sys));
     ni->integ->setAccuracy(acc);
     ni->integ->setConstraintTolerance(ctol);
-    if (hmax > 0)
-        ni->integ->setMaximumStepSize(hmax);
+    if (hmax > 0) ni->integ->setMaximumStepSize(hmax);
     ni->integ->setAllowInterpolation(false);
     ni->integ->setReturnEveryInternalStep(false);
     /* Satisfy the couplings by moving only the dependent coordinates
@@ -120,8 +118,7 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
         ni->integ->initialize(start);
     } catch (...) {
         /* Simbody may wrap the callback's stop in its own exception */
-        if (!ni->ctx.rc)
-            throw;
+        if (!ni->ctx.rc) throw;
     }
     if (ni->ctx.rc)
         return fail(err, ni->ctx.rc, "tlbf_sb_integrator_create: force callback returned %d",
@@ -135,13 +132,11 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
 
 extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err)
 {
-    if (!it)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: NULL integrator");
+    if (!it) return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: NULL integrator");
     if (it->failed)
         return fail(err, TLBF_EINVAL,
                     "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
-    if (!std::isfinite(t))
-        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: t is %g", t);
+    if (!std::isfinite(t)) return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_step_to: t is %g", t);
     double t_start = NAN;
     try {
         const QuietConsole quiet;
@@ -153,15 +148,15 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
                         I.getTime());
         while (I.getTime() < t) {
             I.stepTo(t);
-            if (it->ctx.rc)
-                throw CallbackStop{it->ctx.rc};
+            if (it->ctx.rc) throw CallbackStop{it->ctx.rc};
             if (I.isSimulationOver()) {
                 it->failed = true;
-                return fail(err, TLBF_EDIVERGED,
-                            "tlbf_sb_integrator_step_to: Simbody ended the simulation at t = %g "
-                            "(%s)", I.getTime(),
-                            Integrator::getTerminationReasonString(I.getTerminationReason())
-                                .c_str());
+                return fail(
+                    err, TLBF_EDIVERGED,
+                    "tlbf_sb_integrator_step_to: Simbody ended the simulation at t = %g "
+                    "(%s)",
+                    I.getTime(),
+                    Integrator::getTerminationReasonString(I.getTerminationReason()).c_str());
             }
         }
         hand_back(it);
@@ -170,15 +165,15 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
         it->failed = true;
         return fail(err, stop.code,
                     "tlbf_sb_integrator_step_to: force callback returned %d (%s) at t = %.9g; "
-                    "integration stopped", stop.code, tlbf_strerror(stop.code),
-                    it->ctx.t_fail);
+                    "integration stopped",
+                    stop.code, tlbf_strerror(stop.code), it->ctx.t_fail);
     } catch (const std::exception &e) {
         it->failed = true;
         if (it->ctx.rc)
             return fail(err, it->ctx.rc,
                         "tlbf_sb_integrator_step_to: force callback returned %d (%s) at "
-                        "t = %.9g; integration stopped", it->ctx.rc, tlbf_strerror(it->ctx.rc),
-                        it->ctx.t_fail);
+                        "t = %.9g; integration stopped",
+                        it->ctx.rc, tlbf_strerror(it->ctx.rc), it->ctx.t_fail);
         return fail_exception(err, "tlbf_sb_integrator_step_to",
                               format("integrating from t = %.9g to t = %.9g", t_start, t), e,
                               diagnose_failure(it));
@@ -191,13 +186,10 @@ extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf
 extern "C" void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps,
                                          long *evaluations)
 {
-    if (!it)
-        return;
+    if (!it) return;
     try {
-        if (steps)
-            *steps = it->integ->getNumStepsTaken();
-        if (evaluations)
-            *evaluations = it->integ->getNumRealizations();
+        if (steps) *steps = it->integ->getNumStepsTaken();
+        if (evaluations) *evaluations = it->integ->getNumRealizations();
     } catch (...) {
     }
 }
@@ -209,4 +201,3 @@ extern "C" void tlbf_sb_integrator_free(tlbf_sb_integrator *it)
     } catch (...) {
     }
 }
-

@@ -30,7 +30,8 @@
 #include <string>
 #include <vector>
 
-namespace tlbf_bridge {
+namespace tlbf_bridge
+{
 
 using namespace SimTK;
 
@@ -68,19 +69,23 @@ struct CallbackStop {
 #define TLBF_SB_TRY try {
 /* The same, for entry points that call into Simbody: the console is muted
  * for the call (QuietConsole). */
-#define TLBF_SB_TRY_QUIET try { const tlbf_bridge::QuietConsole quiet_console_;
-#define TLBF_SB_CATCH(where, doing)                                             \
-    }                                                                           \
-    catch (const tlbf_bridge::CallbackStop &stop) {                             \
-        return tlbf_bridge::fail(err, stop.code, "%s: force callback returned %d", \
-                                 where, stop.code);                             \
-    }                                                                           \
-    catch (const std::exception &e) {                                           \
-        return tlbf_bridge::fail_exception(err, where, doing, e);               \
-    }                                                                           \
-    catch (...) {                                                               \
-        return tlbf_bridge::fail(err, TLBF_ESIMBODY, "%s: unknown C++ exception", \
-                                 where);                                        \
+#define TLBF_SB_TRY_QUIET                                                                          \
+    try {                                                                                          \
+        const tlbf_bridge::QuietConsole quiet_console_;
+#define TLBF_SB_CATCH(where, doing)                                                                \
+    }                                                                                              \
+    catch (const tlbf_bridge::CallbackStop &stop)                                                  \
+    {                                                                                              \
+        return tlbf_bridge::fail(err, stop.code, "%s: force callback returned %d", where,          \
+                                 stop.code);                                                       \
+    }                                                                                              \
+    catch (const std::exception &e)                                                                \
+    {                                                                                              \
+        return tlbf_bridge::fail_exception(err, where, doing, e);                                  \
+    }                                                                                              \
+    catch (...)                                                                                    \
+    {                                                                                              \
+        return tlbf_bridge::fail(err, TLBF_ESIMBODY, "%s: unknown C++ exception", where);          \
     }
 
 /* ========================================== console (bridge_common.cpp) */
@@ -94,16 +99,18 @@ struct CallbackStop {
  * every thread is muted, and a thread writing to std::cout at the very moment
  * of a swap races on the stream's buffer pointer, which iostreams do not
  * protect. C stdio (printf, the CLI) is never touched. */
-class QuietConsole {
-public:
+class QuietConsole
+{
+  public:
     QuietConsole();
     ~QuietConsole();
     QuietConsole(const QuietConsole &) = delete;
     QuietConsole &operator=(const QuietConsole &) = delete;
     /* The user's force callback is not the bridge's call: it runs with the
      * streams restored (if no other thread is inside Simbody). */
-    class Pause {
-    public:
+    class Pause
+    {
+      public:
         Pause();
         ~Pause();
         Pause(const Pause &) = delete;
@@ -121,7 +128,7 @@ using FnPtr = std::shared_ptr<tlbf_function>;
 
 struct AxisRec {
     Vec3 axis;
-    FnPtr fn;     /* null: constant 0 */
+    FnPtr fn; /* null: constant 0 */
     int n_args;
     int args[6];
 };
@@ -151,8 +158,9 @@ struct CouplingRec {
 /* OpenSim's CustomJoint as a MobilizedBody::Custom with the exact HDot
  * (Simbody 3.7's FunctionBased gets it wrong when a rotation depends on
  * another mobility; docs/bridge.md, docs/math.md sec. 2). */
-class FunctionJoint : public MobilizedBody::Custom::Implementation {
-public:
+class FunctionJoint : public MobilizedBody::Custom::Implementation
+{
+  public:
     FunctionJoint(SimbodyMatterSubsystem &matter, int nmob, const AxisRec axes[6]);
     Implementation *clone() const override;
     void setMobilizedBody(MobilizedBodyIndex mb) { mb_ = mb; }
@@ -163,10 +171,9 @@ public:
     SpatialVec multiplyByHMatrix(const State &s, int, const Real *u) const override;
     void multiplyByHTranspose(const State &s, const SpatialVec &F, int, Real *f) const override;
     SpatialVec multiplyByHDotMatrix(const State &s, int, const Real *u) const override;
-    void multiplyByHDotTranspose(const State &s, const SpatialVec &F, int,
-                                 Real *f) const override;
+    void multiplyByHDotTranspose(const State &s, const SpatialVec &F, int, Real *f) const override;
 
-private:
+  private:
     const Real *qOf(const State &s) const { return &s.getQ()[QIndex(q0_)]; }
     const Real *uOf(const State &s) const { return &s.getU()[UIndex(u0_)]; }
     void values(const Real *q, double x[6]) const;
@@ -180,14 +187,15 @@ private:
     int n_;
     AxisRec ax_[6];
     MobilizedBodyIndex mb_;
-    int q0_ = 0, u0_ = 0;  /* first q and u of this mobilizer, fixed per model */
+    int q0_ = 0, u0_ = 0; /* first q and u of this mobilizer, fixed per model */
 };
 
 /* ========================== the coupling constraint (bridge_coupling.cpp) */
 
 /* All couplings q_dep - f(q_indep) = 0 as one holonomic Custom constraint. */
-class CouplingConstraint : public Constraint::Custom::Implementation {
-public:
+class CouplingConstraint : public Constraint::Custom::Implementation
+{
+  public:
     /* qbody[q], qoff[q]: the body (= MobilizedBodyIndex) of bridge
      * coordinate q and its index among that body's mobilities. */
     CouplingConstraint(SimbodyMatterSubsystem &matter, const std::vector<CouplingRec> &recs,
@@ -202,8 +210,7 @@ public:
     void calcPositionDotErrors(const State &s, const Array_<SpatialVec, ConstrainedBodyIndex> &,
                                const Array_<Real, ConstrainedQIndex> &cqd,
                                Array_<Real> &pverr) const override;
-    void calcPositionDotDotErrors(const State &s,
-                                  const Array_<SpatialVec, ConstrainedBodyIndex> &,
+    void calcPositionDotDotErrors(const State &s, const Array_<SpatialVec, ConstrainedBodyIndex> &,
                                   const Array_<Real, ConstrainedQIndex> &cqdd,
                                   Array_<Real> &paerr) const override;
     void addInPositionConstraintForces(const State &s, const Array_<Real> &lambda,
@@ -222,7 +229,7 @@ public:
         FnPtr fn;
     };
 
-private:
+  private:
     std::vector<Row> rows_;
 };
 
@@ -235,8 +242,9 @@ struct IntegContext;
  * and the force callback of the integrator whose State is being realized.
  * That integrator is found through a pointer the State itself carries
  * (attachIntegrator), never through thread-local or global data. */
-class BridgeForces : public ForceSubsystem::Guts {
-public:
+class BridgeForces : public ForceSubsystem::Guts
+{
+  public:
     BridgeForces(const Vec3 &g, std::vector<double> mass, std::vector<Vec3> com);
     BridgeForces *cloneImpl() const override;
     int realizeSubsystemTopologyImpl(State &s) const override;
@@ -253,7 +261,7 @@ public:
      * NULL detaches (every state handed back to the user is detached). */
     void attachIntegrator(State &s, IntegContext *c) const;
 
-private:
+  private:
     Vec3 g_;
     std::vector<double> mass_;
     std::vector<Vec3> com_;
@@ -266,7 +274,7 @@ private:
 
 struct tlbf_sb_builder {
     SimTK::Vec3 gravity;
-    bool simbody_function_based = false; /* reference only: see FunctionJoint */
+    bool simbody_function_based = false;      /* reference only: see FunctionJoint */
     std::vector<tlbf_bridge::BodyRec> bodies; /* bodies[0] is ground (unused fields) */
     std::vector<tlbf_bridge::CouplingRec> couplings;
     int nq = 0;
@@ -275,18 +283,18 @@ struct tlbf_sb_builder {
 struct tlbf_sb_model {
     SimTK::MultibodySystem sys;
     SimTK::SimbodyMatterSubsystem matter;
-    SimTK::ForceSubsystem forces;    /* handle; its guts are *fg */
+    SimTK::ForceSubsystem forces; /* handle; its guts are *fg */
     const tlbf_bridge::BridgeForces *fg = nullptr;
     SimTK::State defaultState;
     int nq = 0, nu = 0, nc = 0, nb = 0;
     std::vector<std::string> names;
     std::vector<int> first_q, body_nq;
-    std::vector<int> qmap;           /* bridge q index -> Simbody QIndex */
+    std::vector<int> qmap; /* bridge q index -> Simbody QIndex */
     bool qmap_identity = true;
-    std::vector<int> dep_q;          /* dependent coordinate of each coupling row */
-    std::vector<char> dep_qdot_is_u; /* its u is its qdot (not a ball/free angle) */
+    std::vector<int> dep_q;                     /* dependent coordinate of each coupling row */
+    std::vector<char> dep_qdot_is_u;            /* its u is its qdot (not a ball/free angle) */
     std::vector<tlbf_bridge::CouplingRec> coup; /* the coupling rows, for the analytic Phi */
-    bool analytic_phi = false;       /* every coupled coordinate has u == qdot */
+    bool analytic_phi = false;                  /* every coupled coordinate has u == qdot */
     tlbf_sb_model() : matter(sys) {}
 };
 
@@ -294,7 +302,7 @@ struct tlbf_sb_state {
     SimTK::State own;
     const SimTK::State *cur = nullptr; /* &own, or the integrator's state for a view */
     bool view = false;
-    bool applied_set = false;          /* applied mobility forces are non-zero */
+    bool applied_set = false; /* applied mobility forces are non-zero */
     /* workspaces sized at creation: no allocation in per-step calls */
     SimTK::Matrix mat;
     SimTK::Vector vec, vec2, vec3, qvec;
@@ -302,7 +310,8 @@ struct tlbf_sb_state {
     const SimTK::State &st() const { return *cur; }
 };
 
-namespace tlbf_bridge {
+namespace tlbf_bridge
+{
 
 /* What the force subsystem needs of the integrator that is stepping: the
  * user's callback, the read-only view it gets, and where a failure is kept.
@@ -335,8 +344,8 @@ int check_model_state(const tlbf_sb_model *m, const tlbf_sb_state *s, const char
                       tlbf_error *err);
 int check_body(const tlbf_sb_model *m, int body, const char *where, tlbf_error *err);
 /* check_model_state, and the query's output array is given. */
-int check_query(const tlbf_sb_model *m, const tlbf_sb_state *s, const void *out,
-                const char *where, tlbf_error *err);
+int check_query(const tlbf_sb_model *m, const tlbf_sb_state *s, const void *out, const char *where,
+                tlbf_error *err);
 /* check_model_state, and the state is not a callback's read-only view. */
 int check_writable(const tlbf_sb_model *m, const tlbf_sb_state *s, const char *where,
                    tlbf_error *err);

@@ -17,7 +17,8 @@
  * The functions are evaluated by core/base/function.c, as on the C side. */
 #include "bridge_internal.hpp"
 
-namespace tlbf_bridge {
+namespace tlbf_bridge
+{
 
 FunctionJoint::FunctionJoint(SimbodyMatterSubsystem &matter, int nmob, const AxisRec axes[6])
     : Implementation(matter, nmob, nmob, 0), matter_(&matter), n_(nmob)
@@ -44,8 +45,7 @@ Transform FunctionJoint::calcMobilizerTransformFromQ(const State &, int nq, cons
     values(q, x);
     (void)nq;
     const Rotation R = Rotation(x[0], UnitVec3(ax_[0].axis, true)) *
-                       Rotation(x[1], UnitVec3(ax_[1].axis, true)) *
-                       Rotation(x[2], UnitVec3(ax_[2].axis, true));
+        Rotation(x[1], UnitVec3(ax_[1].axis, true)) * Rotation(x[2], UnitVec3(ax_[2].axis, true));
     return Transform(R, x[3] * ax_[3].axis + x[4] * ax_[4].axis + x[5] * ax_[5].axis);
 }
 
@@ -61,8 +61,7 @@ SpatialVec FunctionJoint::multiplyByHMatrix(const State &s, int, const Real *u) 
     return V;
 }
 
-void FunctionJoint::multiplyByHTranspose(const State &s, const SpatialVec &F, int,
-                                         Real *f) const
+void FunctionJoint::multiplyByHTranspose(const State &s, const SpatialVec &F, int, Real *f) const
 {
     Vec3 Hw[6], Hv[6];
     calcH(qOf(s), Hw, Hv);
@@ -82,8 +81,7 @@ SpatialVec FunctionJoint::multiplyByHDotMatrix(const State &s, int, const Real *
     return A;
 }
 
-void FunctionJoint::multiplyByHDotTranspose(const State &s, const SpatialVec &F, int,
-                                            Real *f) const
+void FunctionJoint::multiplyByHDotTranspose(const State &s, const SpatialVec &F, int, Real *f) const
 {
     Vec3 Dw[6], Dv[6];
     calcHDot(qOf(s), uOf(s), Dw, Dv);
@@ -91,7 +89,8 @@ void FunctionJoint::multiplyByHDotTranspose(const State &s, const SpatialVec &F,
         f[j] = dot(Dw[j], F[0]) + dot(Dv[j], F[1]);
 }
 
-namespace {
+namespace
+{
 /* The joint's own coordinates an axis function takes, in its order. */
 void gather(const AxisRec &a, const Real *q, double *c)
 {
@@ -120,12 +119,10 @@ void FunctionJoint::partials(const Real *q, const Real *u, double x[6], double F
         x[i] = 0;
         for (int j = 0; j < 6; ++j) {
             Fq[i][j] = 0;
-            if (Fqd)
-                Fqd[i][j] = 0;
+            if (Fqd) Fqd[i][j] = 0;
         }
         const AxisRec &a = ax_[i];
-        if (!a.fn)
-            continue;
+        if (!a.fn) continue;
         double c[6];
         gather(a, q, c);
         x[i] = tlbf_function_value(a.fn.get(), c);
@@ -177,7 +174,7 @@ void FunctionJoint::calcHDot(const Real *q, const Real *u, Vec3 Dw[6], Vec3 Dv[6
     const Vec3 Wd1 = w1 % W[1], Wd2 = w2 % W[2];
     for (int j = 0; j < n_; ++j) {
         Dw[j] = Wd1 * Fq[1][j] + Wd2 * Fq[2][j] + W[0] * Fqd[0][j] + W[1] * Fqd[1][j] +
-                W[2] * Fqd[2][j];
+            W[2] * Fqd[2][j];
         Dv[j] = ax_[3].axis * Fqd[3][j] + ax_[4].axis * Fqd[4][j] + ax_[5].axis * Fqd[5][j];
     }
 }

@@ -18,8 +18,7 @@ extern "C" int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, dou
 {
     TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, M, "tlbf_sb_mass_matrix", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     realize(m, s, Stage::Position);
     m->matter.calcM(s->st(), s->mat);
     copy_out(s->mat, M);
@@ -32,8 +31,7 @@ extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double
 {
     TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, b, "tlbf_sb_coriolis", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     realize(m, s, Stage::Velocity);
     m->matter.calcResidualForceIgnoringConstraints(s->st(), Vector(), Vector_<SpatialVec>(),
                                                    Vector(), s->vec);
@@ -42,13 +40,11 @@ extern "C" int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double
     TLBF_SB_CATCH("tlbf_sb_coriolis", "computing the Coriolis/centrifugal forces")
 }
 
-extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double *g,
-                               tlbf_error *err)
+extern "C" int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double *g, tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, g, "tlbf_sb_gravity", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     realize(m, s, Stage::Position);
     m->fg->gravityForces(s->st(), s->bodyF);
     m->matter.multiplyBySystemJacobianTranspose(s->st(), s->bodyF, s->vec);
@@ -63,10 +59,8 @@ extern "C" int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *
 {
     TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_constraint_errors", err);
-    if (rc)
-        return rc;
-    if (m->nc && !phi)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_errors: NULL output");
+    if (rc) return rc;
+    if (m->nc && !phi) return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_errors: NULL output");
     realize(m, s, Stage::Position);
     copy_out(s->st().getQErr(), m->nc, phi);
     return TLBF_OK;
@@ -78,12 +72,9 @@ extern "C" int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state
 {
     TLBF_SB_TRY
     int rc = check_model_state(m, s, "tlbf_sb_constraint_jacobian", err);
-    if (rc)
-        return rc;
-    if (m->nc == 0)
-        return TLBF_OK;
-    if (!Phi)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_jacobian: NULL output");
+    if (rc) return rc;
+    if (m->nc == 0) return TLBF_OK;
+    if (!Phi) return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_jacobian: NULL output");
     if (m->analytic_phi) {
         /* phi_r = q_d - f_r(q_ind) and u == qdot on every coupled
          * coordinate, so Phi = d phi/dq: a unit entry and -grad f per row
@@ -112,17 +103,14 @@ extern "C" int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state
     TLBF_SB_CATCH("tlbf_sb_constraint_jacobian", "computing the constraint Jacobian")
 }
 
-extern "C" int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s,
-                                       double *Phidot_u, tlbf_error *err)
+extern "C" int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phidot_u,
+                                       tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_constraint_bias", err);
-    if (rc)
-        return rc;
-    if (m->nc == 0)
-        return TLBF_OK;
-    if (!Phidot_u)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_bias: NULL output");
+    if (rc) return rc;
+    if (m->nc == 0) return TLBF_OK;
+    if (!Phidot_u) return fail(err, TLBF_EINVAL, "tlbf_sb_constraint_bias: NULL output");
     realize(m, s, Stage::Velocity);
     /* Simbody: paerr = G udot + bias, i.e. bias = Phidot u. */
     m->matter.calcBiasForAccelerationConstraints(s->st(), s->vec3);
@@ -131,14 +119,12 @@ extern "C" int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s,
     TLBF_SB_CATCH("tlbf_sb_constraint_bias", "computing the constraint bias")
 }
 
-extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s,
-                                        const double *tau, double *udot, double *lambda,
-                                        tlbf_error *err)
+extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s, const double *tau,
+                                        double *udot, double *lambda, tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
     int rc = check_writable(m, s, "tlbf_sb_forward_dynamics", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (tau) {
         for (int i = 0; i < m->nu; ++i) {
             if (!std::isfinite(tau[i]))
@@ -158,9 +144,9 @@ extern "C" int tlbf_sb_forward_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
         if (!std::isfinite(ud[i]))
             return fail(err, TLBF_ENUMERIC,
                         "tlbf_sb_forward_dynamics: udot[%d] is %g (singular mass matrix: a "
-                        "massless body on a moving joint?)", i, ud[i]);
-    if (udot)
-        copy_out(ud, m->nu, udot);
+                        "massless body on a moving joint?)",
+                        i, ud[i]);
+    if (udot) copy_out(ud, m->nu, udot);
     if (lambda && m->nc) {
         const Vector &L = m->matter.getConstraintMultipliers(s->own);
         for (int i = 0; i < m->nc; ++i)
@@ -175,14 +161,11 @@ extern "C" int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
 {
     TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_inverse_dynamics", err);
-    if (rc)
-        return rc;
-    if (!udot || !tau)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_inverse_dynamics: NULL argument");
+    if (rc) return rc;
+    if (!udot || !tau) return fail(err, TLBF_EINVAL, "tlbf_sb_inverse_dynamics: NULL argument");
     for (int i = 0; i < m->nu; ++i) {
         if (!std::isfinite(udot[i]))
-            return fail(err, TLBF_ENUMERIC, "tlbf_sb_inverse_dynamics: udot[%d] is %g", i,
-                        udot[i]);
+            return fail(err, TLBF_ENUMERIC, "tlbf_sb_inverse_dynamics: udot[%d] is %g", i, udot[i]);
         s->vec2[i] = udot[i];
     }
     realize(m, s, Stage::Velocity);
@@ -194,15 +177,14 @@ extern "C" int tlbf_sb_inverse_dynamics(const tlbf_sb_model *m, tlbf_sb_state *s
     TLBF_SB_CATCH("tlbf_sb_inverse_dynamics", "computing the generalized forces (inverse dynamics)")
 }
 
-namespace {
+namespace
+{
 int station_args(const tlbf_sb_model *m, tlbf_sb_state *s, int body, const double *station,
                  const char *where, tlbf_error *err)
 {
     int rc = check_model_state(m, s, where, err);
-    if (rc || (rc = check_body(m, body, where, err)))
-        return rc;
-    if (!station)
-        return fail(err, TLBF_EINVAL, "%s: NULL station", where);
+    if (rc || (rc = check_body(m, body, where, err))) return rc;
+    if (!station) return fail(err, TLBF_EINVAL, "%s: NULL station", where);
     if (!finite3(station))
         return fail(err, TLBF_ENUMERIC, "%s: station (%g, %g, %g) on body '%s' is not finite",
                     where, station[0], station[1], station[2], m->names[(size_t)body].c_str());
@@ -210,13 +192,12 @@ int station_args(const tlbf_sb_model *m, tlbf_sb_state *s, int body, const doubl
 }
 } // namespace
 
-extern "C" int tlbf_sb_qdot(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u,
-                            double *qdot, tlbf_error *err)
+extern "C" int tlbf_sb_qdot(const tlbf_sb_model *m, tlbf_sb_state *s, const double *u, double *qdot,
+                            tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
     int rc = check_query(m, s, qdot, "tlbf_sb_qdot", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     realize(m, s, Stage::Position);
     if (u) {
         for (int i = 0; i < m->nu; ++i) {
@@ -240,8 +221,7 @@ extern "C" int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s
 {
     TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_station_jacobian", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     const Vec3 p(station[0], station[1], station[2]);
     const MobilizedBodyIndex mb(body);
     if (J) {
@@ -256,7 +236,8 @@ extern "C" int tlbf_sb_station_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s
             Jdot_u[i] = a[i];
     }
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_station_jacobian", "computing the Jacobian of a station on " + body_label(m, body))
+    TLBF_SB_CATCH("tlbf_sb_station_jacobian",
+                  "computing the Jacobian of a station on " + body_label(m, body))
 }
 
 extern "C" int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
@@ -265,8 +246,7 @@ extern "C" int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, 
 {
     TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_frame_jacobian", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     const Vec3 p(station[0], station[1], station[2]);
     const MobilizedBodyIndex mb(body);
     if (J) {
@@ -283,7 +263,8 @@ extern "C" int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, 
         }
     }
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_frame_jacobian", "computing the frame Jacobian on " + body_label(m, body))
+    TLBF_SB_CATCH("tlbf_sb_frame_jacobian",
+                  "computing the frame Jacobian on " + body_label(m, body))
 }
 
 extern "C" int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
@@ -291,10 +272,8 @@ extern "C" int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int b
 {
     TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_body_pose", err);
-    if (rc || (rc = check_body(m, body, "tlbf_sb_body_pose", err)))
-        return rc;
-    if (!X_GB)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_body_pose: NULL output");
+    if (rc || (rc = check_body(m, body, "tlbf_sb_body_pose", err))) return rc;
+    if (!X_GB) return fail(err, TLBF_EINVAL, "tlbf_sb_body_pose: NULL output");
     realize(m, s, Stage::Position);
     const Transform &X =
         m->matter.getMobilizedBody(MobilizedBodyIndex(body)).getBodyTransform(s->st());
@@ -312,17 +291,17 @@ extern "C" int tlbf_sb_station_position(const tlbf_sb_model *m, tlbf_sb_state *s
 {
     TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_station_position", err);
-    if (rc)
-        return rc;
-    if (!p)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_station_position: NULL output");
+    if (rc) return rc;
+    if (!p) return fail(err, TLBF_EINVAL, "tlbf_sb_station_position: NULL output");
     realize(m, s, Stage::Position);
-    const Vec3 r = m->matter.getMobilizedBody(MobilizedBodyIndex(body))
-                       .findStationLocationInGround(s->st(), Vec3(station[0], station[1], station[2]));
+    const Vec3 r =
+        m->matter.getMobilizedBody(MobilizedBodyIndex(body))
+            .findStationLocationInGround(s->st(), Vec3(station[0], station[1], station[2]));
     for (int i = 0; i < 3; ++i)
         p[i] = r[i];
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_station_position", "computing a station position on " + body_label(m, body))
+    TLBF_SB_CATCH("tlbf_sb_station_position",
+                  "computing a station position on " + body_label(m, body))
 }
 
 extern "C" int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
@@ -330,17 +309,17 @@ extern "C" int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s
 {
     TLBF_SB_TRY_QUIET
     int rc = station_args(m, s, body, station, "tlbf_sb_station_velocity", err);
-    if (rc)
-        return rc;
-    if (!v)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_station_velocity: NULL output");
+    if (rc) return rc;
+    if (!v) return fail(err, TLBF_EINVAL, "tlbf_sb_station_velocity: NULL output");
     realize(m, s, Stage::Velocity);
-    const Vec3 r = m->matter.getMobilizedBody(MobilizedBodyIndex(body))
-                       .findStationVelocityInGround(s->st(), Vec3(station[0], station[1], station[2]));
+    const Vec3 r =
+        m->matter.getMobilizedBody(MobilizedBodyIndex(body))
+            .findStationVelocityInGround(s->st(), Vec3(station[0], station[1], station[2]));
     for (int i = 0; i < 3; ++i)
         v[i] = r[i];
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_station_velocity", "computing a station velocity on " + body_label(m, body))
+    TLBF_SB_CATCH("tlbf_sb_station_velocity",
+                  "computing a station velocity on " + body_label(m, body))
 }
 
 extern "C" int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *kinetic,
@@ -348,8 +327,7 @@ extern "C" int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *
 {
     TLBF_SB_TRY_QUIET
     int rc = check_model_state(m, s, "tlbf_sb_energy", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (kinetic) {
         realize(m, s, Stage::Velocity);
         *kinetic = m->matter.calcKineticEnergy(s->st());
@@ -367,8 +345,7 @@ extern "C" int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_stat
 {
     TLBF_SB_TRY_QUIET
     int rc = check_writable(m, s, "tlbf_sb_realize_acceleration", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (s->applied_set) {
         m->fg->setApplied(s->own, nullptr, m->nu);
         s->applied_set = false;
@@ -377,4 +354,3 @@ extern "C" int tlbf_sb_realize_acceleration(const tlbf_sb_model *m, tlbf_sb_stat
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_realize_acceleration", "computing the accelerations")
 }
-

@@ -25,8 +25,7 @@ void tlbf_bridge::init_state(const tlbf_sb_model *m, tlbf_sb_state *s)
 extern "C" int tlbf_sb_state_create(const tlbf_sb_model *m, tlbf_sb_state **s, tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
-    if (!m || !s)
-        return fail(err, TLBF_EINVAL, "tlbf_sb_state_create: NULL argument");
+    if (!m || !s) return fail(err, TLBF_EINVAL, "tlbf_sb_state_create: NULL argument");
     *s = nullptr;
     std::unique_ptr<tlbf_sb_state> ns(new tlbf_sb_state());
     ns->own = m->defaultState;
@@ -68,8 +67,7 @@ extern "C" int tlbf_sb_set_q(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
 {
     TLBF_SB_TRY
     int rc = check_writable(m, s, "tlbf_sb_set_q", err);
-    if (rc || (rc = check_input(q, m->nq, "q", "tlbf_sb_set_q", err)))
-        return rc;
+    if (rc || (rc = check_input(q, m->nq, "q", "tlbf_sb_set_q", err))) return rc;
     Vector &Q = s->own.updQ();
     for (int i = 0; i < m->nq; ++i)
         Q[m->qmap[(size_t)i]] = q[i];
@@ -82,8 +80,7 @@ extern "C" int tlbf_sb_set_u(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
 {
     TLBF_SB_TRY
     int rc = check_writable(m, s, "tlbf_sb_set_u", err);
-    if (rc || (rc = check_input(u, m->nu, "u", "tlbf_sb_set_u", err)))
-        return rc;
+    if (rc || (rc = check_input(u, m->nu, "u", "tlbf_sb_set_u", err))) return rc;
     Vector &U = s->own.updU();
     for (int i = 0; i < m->nu; ++i)
         U[i] = u[i];
@@ -91,13 +88,11 @@ extern "C" int tlbf_sb_set_u(const tlbf_sb_model *m, tlbf_sb_state *s, const dou
     TLBF_SB_CATCH("tlbf_sb_set_u", "setting u")
 }
 
-extern "C" int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double t,
-                                tlbf_error *err)
+extern "C" int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double t, tlbf_error *err)
 {
     TLBF_SB_TRY
     int rc = check_writable(m, s, "tlbf_sb_set_time", err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (!std::isfinite(t))
         return fail(err, TLBF_ENUMERIC, "tlbf_sb_set_time: t is %g (not finite)", t);
     s->own.updTime() = t;
@@ -107,8 +102,7 @@ extern "C" int tlbf_sb_set_time(const tlbf_sb_model *m, tlbf_sb_state *s, double
 
 extern "C" void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, double *q)
 {
-    if (!m || !s || !s->cur || !q)
-        return;
+    if (!m || !s || !s->cur || !q) return;
     try {
         const Vector &Q = s->st().getQ();
         for (int i = 0; i < m->nq; ++i)
@@ -119,8 +113,7 @@ extern "C" void tlbf_sb_get_q(const tlbf_sb_model *m, const tlbf_sb_state *s, do
 
 extern "C" void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, double *u)
 {
-    if (!m || !s || !s->cur || !u)
-        return;
+    if (!m || !s || !s->cur || !u) return;
     try {
         copy_out(s->st().getU(), m->nu, u);
     } catch (...) {
@@ -129,26 +122,22 @@ extern "C" void tlbf_sb_get_u(const tlbf_sb_model *m, const tlbf_sb_state *s, do
 
 extern "C" double tlbf_sb_get_time(const tlbf_sb_model *m, const tlbf_sb_state *s)
 {
-    if (!m || !s || !s->cur)
-        return NAN;
+    if (!m || !s || !s->cur) return NAN;
     return s->st().getTime();
 }
 
-
-extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *s,
-                                         tlbf_error *err)
+extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *s, tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
     int rc = check_writable(m, s, "tlbf_sb_project_couplings", err);
-    if (rc)
-        return rc;
-    if (m->nc == 0)
-        return TLBF_OK;
+    if (rc) return rc;
+    if (m->nc == 0) return TLBF_OK;
     for (int r = 0; r < m->nc; ++r)
         if (!m->dep_qdot_is_u[(size_t)r])
             return fail(err, TLBF_EUNSUPPORTED,
                         "tlbf_sb_project_couplings: coupling %d's dependent coordinate %d is a "
-                        "ball/free joint angle (its u is not its qdot)", r, m->dep_q[(size_t)r]);
+                        "ball/free joint angle (its u is not its qdot)",
+                        r, m->dep_q[(size_t)r]);
     /* Fixed-point (Jacobi) sweeps on the dependent coordinates only:
      * phi_r = q_dep(r) - f_r(q_indep) has unit derivative in q_dep(r), so
      * q_dep -= phi is exact for rows whose independents are not dependents,
@@ -166,8 +155,7 @@ extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *
                 worst = std::max(worst, std::fabs(e[i]));
             if (!std::isfinite(worst))
                 return fail(err, TLBF_ENUMERIC, "tlbf_sb_project_couplings: non-finite error");
-            if (worst <= 1e-15)
-                break;
+            if (worst <= 1e-15) break;
             Vector &x = level == 0 ? s->own.updQ() : s->own.updU();
             for (int r = 0; r < m->nc; ++r) {
                 const int d = m->dep_q[(size_t)r];
@@ -177,9 +165,10 @@ extern "C" int tlbf_sb_project_couplings(const tlbf_sb_model *m, tlbf_sb_state *
         if (sweep == 100)
             return fail(err, TLBF_EMAXITER,
                         "tlbf_sb_project_couplings: %s errors did not converge (cyclic "
-                        "couplings?)", level == 0 ? "position" : "velocity");
+                        "couplings?)",
+                        level == 0 ? "position" : "velocity");
     }
     return TLBF_OK;
-    TLBF_SB_CATCH("tlbf_sb_project_couplings", "projecting the couplings onto the dependent coordinates")
+    TLBF_SB_CATCH("tlbf_sb_project_couplings",
+                  "projecting the couplings onto the dependent coordinates")
 }
-

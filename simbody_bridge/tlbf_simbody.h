@@ -40,12 +40,12 @@ typedef struct tlbf_sb_transform {
 
 typedef enum tlbf_sb_joint_type {
     TLBF_SB_WELD = 0,
-    TLBF_SB_PIN,          /* about z of the joint frame */
-    TLBF_SB_UNIVERSAL,    /* x, then new y */
-    TLBF_SB_GIMBAL,       /* body-fixed x-y-z */
-    TLBF_SB_BALL,         /* Euler angles */
-    TLBF_SB_FREE,         /* Euler angles + translation */
-    TLBF_SB_FUNCTION      /* OpenSim CustomJoint (the bridge's own Custom mobilizer:
+    TLBF_SB_PIN,       /* about z of the joint frame */
+    TLBF_SB_UNIVERSAL, /* x, then new y */
+    TLBF_SB_GIMBAL,    /* body-fixed x-y-z */
+    TLBF_SB_BALL,      /* Euler angles */
+    TLBF_SB_FREE,      /* Euler angles + translation */
+    TLBF_SB_FUNCTION   /* OpenSim CustomJoint (the bridge's own Custom mobilizer:
                              Simbody 3.7's FunctionBased has a wrong HDot when a
                              rotation depends on another mobility; docs/bridge.md) */
 } tlbf_sb_joint_type;
@@ -53,18 +53,18 @@ typedef enum tlbf_sb_joint_type {
 /* One axis of a function-based joint; the function is copied by the builder.
  * args[] are indices into the joint's own mobilities (0..n_mobilities). */
 typedef struct tlbf_sb_axis {
-    double axis[3];                 /* in the joint's parent frame (F) */
-    const tlbf_function *function;  /* NULL: constant 0 */
+    double axis[3];                /* in the joint's parent frame (F) */
+    const tlbf_function *function; /* NULL: constant 0 */
     int n_args;
     int args[6];
 } tlbf_sb_axis;
 
 typedef struct tlbf_sb_joint {
     tlbf_sb_joint_type type;
-    tlbf_sb_transform X_PF;   /* joint frame F in the parent body */
-    tlbf_sb_transform X_BM;   /* joint frame M in the child body */
-    int n_mobilities;         /* TLBF_SB_FUNCTION only (1..6) */
-    tlbf_sb_axis axes[6];     /* TLBF_SB_FUNCTION only: 3 rotations then 3 translations */
+    tlbf_sb_transform X_PF; /* joint frame F in the parent body */
+    tlbf_sb_transform X_BM; /* joint frame M in the child body */
+    int n_mobilities;       /* TLBF_SB_FUNCTION only (1..6) */
+    tlbf_sb_axis axes[6];   /* TLBF_SB_FUNCTION only: 3 rotations then 3 translations */
 } tlbf_sb_joint;
 
 /* ------------------------------------------------------------- building */
@@ -82,9 +82,8 @@ int tlbf_sb_builder_use_simbody_function_based(tlbf_sb_builder *b, int enable);
  * inertia: about the mass centre in body axes, Ixx Iyy Izz Ixy Ixz Iyz.
  * Returns the new body's index and the index of its first generalized
  * coordinate (its mobilities are contiguous in q and u). */
-int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mass,
-                     const double mass_center[3], const double inertia[6],
-                     int parent, const tlbf_sb_joint *joint,
+int tlbf_sb_add_body(tlbf_sb_builder *b, const char *name, double mass, const double mass_center[3],
+                     const double inertia[6], int parent, const tlbf_sb_joint *joint,
                      int *body_index, int *first_q, tlbf_error *err);
 
 /* Holonomic coupling q[dependent] - f(q[independent[0..n)]) = 0. All
@@ -99,8 +98,8 @@ void tlbf_sb_model_free(tlbf_sb_model *m);
 
 int tlbf_sb_nq(const tlbf_sb_model *m);
 int tlbf_sb_nu(const tlbf_sb_model *m);
-int tlbf_sb_nconstraints(const tlbf_sb_model *m);   /* rows of Phi */
-int tlbf_sb_nbodies(const tlbf_sb_model *m);        /* including ground */
+int tlbf_sb_nconstraints(const tlbf_sb_model *m); /* rows of Phi */
+int tlbf_sb_nbodies(const tlbf_sb_model *m);      /* including ground */
 const char *tlbf_sb_body_name(const tlbf_sb_model *m, int body);
 /* First generalized coordinate of a body's joint and how many it has (0 for
  * ground and welds). Returns TLBF_EINVAL for a bad index. */
@@ -134,9 +133,12 @@ int tlbf_sb_mass_matrix(const tlbf_sb_model *m, tlbf_sb_state *s, double *M, tlb
 int tlbf_sb_coriolis(const tlbf_sb_model *m, tlbf_sb_state *s, double *b, tlbf_error *err);
 int tlbf_sb_gravity(const tlbf_sb_model *m, tlbf_sb_state *s, double *g, tlbf_error *err);
 /* phi(q) (nc), Phi = dphi/du (nc x nu), Phidot*u (nc). */
-int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *s, double *phi, tlbf_error *err);
-int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phi, tlbf_error *err);
-int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phidot_u, tlbf_error *err);
+int tlbf_sb_constraint_errors(const tlbf_sb_model *m, tlbf_sb_state *s, double *phi,
+                              tlbf_error *err);
+int tlbf_sb_constraint_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phi,
+                                tlbf_error *err);
+int tlbf_sb_constraint_bias(const tlbf_sb_model *m, tlbf_sb_state *s, double *Phidot_u,
+                            tlbf_error *err);
 
 /* Simbody's own forward dynamics with applied generalized forces tau (nu):
  * udot (nu) and lambda (nc, framework sign); either output may be NULL. */
@@ -162,16 +164,16 @@ int tlbf_sb_frame_jacobian(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                            const double station[3], double *J, double *Jdot_u, tlbf_error *err);
 
 /* Ground-frame pose of a body; station position and velocity in ground. */
-int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
-                      tlbf_sb_transform *X_GB, tlbf_error *err);
+int tlbf_sb_body_pose(const tlbf_sb_model *m, tlbf_sb_state *s, int body, tlbf_sb_transform *X_GB,
+                      tlbf_error *err);
 int tlbf_sb_station_position(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                              const double station[3], double p[3], tlbf_error *err);
 int tlbf_sb_station_velocity(const tlbf_sb_model *m, tlbf_sb_state *s, int body,
                              const double station[3], double v[3], tlbf_error *err);
 
 /* Kinetic and gravitational potential energy. */
-int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *kinetic,
-                   double *potential, tlbf_error *err);
+int tlbf_sb_energy(const tlbf_sb_model *m, tlbf_sb_state *s, double *kinetic, double *potential,
+                   tlbf_error *err);
 
 /* Simbody's realize(Acceleration) with zero applied force: the reference cost
  * the benchmarks compare with. */
@@ -187,9 +189,9 @@ typedef int (*tlbf_sb_force_fn)(void *user, const tlbf_sb_model *m, tlbf_sb_stat
                                 double *tau);
 
 typedef struct tlbf_sb_integrator_options {
-    double accuracy;              /* relative accuracy, e.g. 1e-8 */
-    double constraint_tolerance;  /* projection tolerance; 0 = accuracy */
-    double max_step;              /* 0 = unlimited */
+    double accuracy;             /* relative accuracy, e.g. 1e-8 */
+    double constraint_tolerance; /* projection tolerance; 0 = accuracy */
+    double max_step;             /* 0 = unlimited */
 } tlbf_sb_integrator_options;
 
 /* Integrate s (the integrator keeps its own copy; s is written back after
@@ -201,9 +203,8 @@ typedef struct tlbf_sb_integrator_options {
  * tlbf_sb_forward_dynamics are not applied. Thread-safe: integrators of one
  * model may run on different threads (each with its own state). */
 int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
-                              const tlbf_sb_integrator_options *opt,
-                              tlbf_sb_force_fn force, void *user,
-                              tlbf_sb_integrator **it, tlbf_error *err);
+                              const tlbf_sb_integrator_options *opt, tlbf_sb_force_fn force,
+                              void *user, tlbf_sb_integrator **it, tlbf_error *err);
 /* Advance to time t (>= current time); afterwards s holds the state at t.
  * After any failure (callback error, Simbody error) the integrator refuses
  * further steps: create a new one. */

@@ -25,7 +25,8 @@
 
 #include "tlbf_simbody.h"
 
-namespace tlbf_sb_cxx {
+namespace tlbf_sb_cxx
+{
 
 const SimTK::MultibodySystem &system(const tlbf_sb_model *m);
 const SimTK::SimbodyMatterSubsystem &matter(const tlbf_sb_model *m);

@@ -19,11 +19,20 @@ static uint64_t next_u64(rng *r)
 }
 
 /* uniform in [0, 1) */
-static double unif(rng *r) { return (double)(next_u64(r) >> 11) / 9007199254740992.0; }
+static double unif(rng *r)
+{
+    return (double)(next_u64(r) >> 11) / 9007199254740992.0;
+}
 /* uniform in [a, b) */
-static double range(rng *r, double a, double b) { return a + (b - a) * unif(r); }
+static double range(rng *r, double a, double b)
+{
+    return a + (b - a) * unif(r);
+}
 /* uniform integer in [0, k) */
-static int pick(rng *r, int k) { return k > 0 ? (int)(next_u64(r) % (uint64_t)k) : 0; }
+static int pick(rng *r, int k)
+{
+    return k > 0 ? (int)(next_u64(r) % (uint64_t)k) : 0;
+}
 
 void qp_random_shape_from_seed(uint64_t seed, qp_random_shape *sh)
 {
@@ -35,10 +44,14 @@ void qp_random_shape_from_seed(uint64_t seed, qp_random_shape *sh)
     sh->m_ineq = pick(&r, 3) == 0 ? 0 : pick(&r, sh->n + 2);
     sh->bounds = pick(&r, 3);
     sh->h = (qp_random_h)pick(&r, QP_RANDOM_H_KINDS);
-    sh->infeasible = pick(&r, 5) == 0 ? (qp_random_infeasible)(1 + pick(&r, 3)) : QP_RANDOM_FEASIBLE;
+    sh->infeasible =
+        pick(&r, 5) == 0 ? (qp_random_infeasible)(1 + pick(&r, 3)) : QP_RANDOM_FEASIBLE;
 }
 
-static int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
+static int clampi(int v, int lo, int hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
 
 /* make the shape consistent (and able to hold its kind of infeasibility) */
 static void normalize(qp_random_shape *s)
@@ -46,19 +59,16 @@ static void normalize(qp_random_shape *s)
     s->n = clampi(s->n, 1, 30);
     s->bounds = clampi(s->bounds, 0, 2);
     s->h = (qp_random_h)clampi((int)s->h, 0, QP_RANDOM_H_KINDS - 1);
-    s->infeasible = (qp_random_infeasible)clampi((int)s->infeasible, 0, QP_RANDOM_INFEASIBLE_KINDS - 1);
+    s->infeasible =
+        (qp_random_infeasible)clampi((int)s->infeasible, 0, QP_RANDOM_INFEASIBLE_KINDS - 1);
     s->m_eq = clampi(s->m_eq, 0, s->n + 3);
     s->m_ineq = clampi(s->m_ineq, 0, 40);
-    if (s->infeasible == QP_RANDOM_CONFLICTING_ROWS && s->m_eq < 2)
-        s->m_eq = 2;
-    if (s->infeasible == QP_RANDOM_CONFLICTING_ROWS && s->m_dep < 1)
-        s->m_dep = 1;
-    if (s->infeasible == QP_RANDOM_OPPOSED_ROWS && s->m_ineq < 2)
-        s->m_ineq = 2;
+    if (s->infeasible == QP_RANDOM_CONFLICTING_ROWS && s->m_eq < 2) s->m_eq = 2;
+    if (s->infeasible == QP_RANDOM_CONFLICTING_ROWS && s->m_dep < 1) s->m_dep = 1;
+    if (s->infeasible == QP_RANDOM_OPPOSED_ROWS && s->m_ineq < 2) s->m_ineq = 2;
     if (s->infeasible == QP_RANDOM_BEYOND_BOUNDS) {
         s->bounds = 2;
-        if (s->m_eq < 1)
-            s->m_eq = 1;
+        if (s->m_eq < 1) s->m_eq = 1;
     }
     s->m_dep = clampi(s->m_dep, 0, s->m_eq > 0 ? s->m_eq - 1 : 0);
     if (s->m_eq - s->m_dep > s->n) /* at most n independent rows */
@@ -69,8 +79,7 @@ static void normalize(qp_random_shape *s)
 static const double *make_h(const qp_random_shape *sh, rng *r, double *H)
 {
     const int n = sh->n;
-    if (sh->h == QP_RANDOM_H_IDENTITY)
-        return NULL;
+    if (sh->h == QP_RANDOM_H_IDENTITY) return NULL;
     memset(H, 0, sizeof(double) * (size_t)n * n);
     if (sh->h == QP_RANDOM_H_DIAGONAL) {
         for (int j = 0; j < n; ++j)
@@ -91,20 +100,16 @@ static const double *make_h(const qp_random_shape *sh, rng *r, double *H)
 }
 
 /* bounds around x0 (kind 1: some variables, one side or both; kind 2: all) */
-static void make_bounds(const qp_random_shape *sh, rng *r, const double *x0, double *lb,
-                        double *ub)
+static void make_bounds(const qp_random_shape *sh, rng *r, const double *x0, double *lb, double *ub)
 {
     for (int j = 0; j < sh->n; ++j) {
         lb[j] = -INFINITY;
         ub[j] = INFINITY;
         int which = sh->bounds == 2 ? 3 : pick(r, 4); /* bit 0: lower, bit 1: upper */
         /* the optimum should sit on some bounds: a third of them touch x0 */
-        if (which & 1)
-            lb[j] = x0[j] - (pick(r, 3) == 0 ? 0.0 : range(r, 0.0, 1.0));
-        if (which & 2)
-            ub[j] = x0[j] + (pick(r, 3) == 0 ? 0.0 : range(r, 0.0, 1.0));
-        if (sh->bounds == 2 && pick(r, 20) == 0)
-            lb[j] = ub[j] = x0[j]; /* a fixed variable */
+        if (which & 1) lb[j] = x0[j] - (pick(r, 3) == 0 ? 0.0 : range(r, 0.0, 1.0));
+        if (which & 2) ub[j] = x0[j] + (pick(r, 3) == 0 ? 0.0 : range(r, 0.0, 1.0));
+        if (sh->bounds == 2 && pick(r, 20) == 0) lb[j] = ub[j] = x0[j]; /* a fixed variable */
     }
 }
 
@@ -119,8 +124,7 @@ static void make_equalities(const qp_random_shape *sh, rng *r, const double *x0,
         double sc = pow(10.0, range(r, -1.0, 1.0)), s = 0.0;
         for (int j = 0; j < n; ++j) {
             double a = sc * range(r, -1.0, 1.0);
-            if (beyond_bounds && k == 0)
-                a = fabs(a) + 0.1 * sc;
+            if (beyond_bounds && k == 0) a = fabs(a) + 0.1 * sc;
             Aeq[k + (size_t)j * me] = a;
             s += a * x0[j];
         }
@@ -181,8 +185,8 @@ int qp_random_build(const qp_random_shape *shape, uint64_t seed, qp_random_probl
     qp_random_shape sh = *shape;
     normalize(&sh);
     const int n = sh.n, me = sh.m_eq, mi = sh.m_ineq;
-    size_t total = 2 * (size_t)n * n + (size_t)n * 4 + (size_t)mi * (n + 1) +
-                   (size_t)me * (n + 1) + 8;
+    size_t total =
+        2 * (size_t)n * n + (size_t)n * 4 + (size_t)mi * (n + 1) + (size_t)me * (n + 1) + 8;
     q->storage = calloc(total, sizeof(double));
     if (!q->storage)
         return tlbf_error_set(err, TLBF_ENOMEM, "qp_random: out of memory (%zu doubles)", total);
@@ -194,8 +198,7 @@ int qp_random_build(const qp_random_shape *shape, uint64_t seed, qp_random_probl
         f[j] = range(&r, -2.0, 2.0);
     }
     const double *Hp = make_h(&sh, &r, H);
-    if (sh.bounds)
-        make_bounds(&sh, &r, x0, lb, ub);
+    if (sh.bounds) make_bounds(&sh, &r, x0, lb, ub);
     make_equalities(&sh, &r, x0, Aeq, beq, sh.infeasible == QP_RANDOM_BEYOND_BOUNDS, ub);
     if (sh.infeasible == QP_RANDOM_CONFLICTING_ROWS) {
         int k = me - 1; /* a dependent row */
@@ -204,10 +207,19 @@ int qp_random_build(const qp_random_shape *shape, uint64_t seed, qp_random_probl
     make_inequalities(&sh, &r, x0, A, b);
     q->shape = sh;
     q->expected_feasible = sh.infeasible == QP_RANDOM_FEASIBLE;
-    tlbf_qp_problem p = {.n = n, .m_ineq = mi, .m_eq = me, .H = Hp, .ldh = n, .f = f,
-                         .A = mi ? A : NULL, .lda = mi > 0 ? mi : 1, .b = mi ? b : NULL,
-                         .Aeq = me ? Aeq : NULL, .ldaeq = me > 0 ? me : 1,
-                         .beq = me ? beq : NULL, .lb = sh.bounds ? lb : NULL,
+    tlbf_qp_problem p = {.n = n,
+                         .m_ineq = mi,
+                         .m_eq = me,
+                         .H = Hp,
+                         .ldh = n,
+                         .f = f,
+                         .A = mi ? A : NULL,
+                         .lda = mi > 0 ? mi : 1,
+                         .b = mi ? b : NULL,
+                         .Aeq = me ? Aeq : NULL,
+                         .ldaeq = me > 0 ? me : 1,
+                         .beq = me ? beq : NULL,
+                         .lb = sh.bounds ? lb : NULL,
                          .ub = sh.bounds ? ub : NULL};
     q->p = p;
     return 0;
@@ -215,8 +227,7 @@ int qp_random_build(const qp_random_shape *shape, uint64_t seed, qp_random_probl
 
 void qp_random_free(qp_random_problem *q)
 {
-    if (!q)
-        return;
+    if (!q) return;
     free(q->storage);
     memset(q, 0, sizeof *q);
 }

@@ -19,18 +19,18 @@ typedef enum qp_random_h {
 
 typedef enum qp_random_infeasible {
     QP_RANDOM_FEASIBLE = 0,
-    QP_RANDOM_CONFLICTING_ROWS,  /* a dependent equality row whose beq is off */
-    QP_RANDOM_OPPOSED_ROWS,      /* a x <= b1 and -a x <= b2 with b1 < -b2 */
-    QP_RANDOM_BEYOND_BOUNDS,     /* an equality asking more than the box gives */
+    QP_RANDOM_CONFLICTING_ROWS, /* a dependent equality row whose beq is off */
+    QP_RANDOM_OPPOSED_ROWS,     /* a x <= b1 and -a x <= b2 with b1 < -b2 */
+    QP_RANDOM_BEYOND_BOUNDS,    /* an equality asking more than the box gives */
     QP_RANDOM_INFEASIBLE_KINDS
 } qp_random_infeasible;
 
 typedef struct qp_random_shape {
-    int n;            /* 1..30 */
-    int m_eq;         /* rows of Aeq, 0..n + 3 (independent ones: at most n) */
-    int m_dep;        /* of them: combinations or duplicates of earlier rows */
-    int m_ineq;       /* rows of A */
-    int bounds;       /* 0 none, 1 some variables, 2 every variable (finite box) */
+    int n;      /* 1..30 */
+    int m_eq;   /* rows of Aeq, 0..n + 3 (independent ones: at most n) */
+    int m_dep;  /* of them: combinations or duplicates of earlier rows */
+    int m_ineq; /* rows of A */
+    int bounds; /* 0 none, 1 some variables, 2 every variable (finite box) */
     qp_random_h h;
     qp_random_infeasible infeasible;
 } qp_random_shape;
@@ -38,7 +38,7 @@ typedef struct qp_random_shape {
 typedef struct qp_random_problem {
     qp_random_shape shape;
     tlbf_qp_problem p;
-    int expected_feasible;   /* 1 or 0, by construction */
+    int expected_feasible; /* 1 or 0, by construction */
     double *storage;
 } qp_random_problem;
 

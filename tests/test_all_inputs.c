@@ -20,10 +20,15 @@
 #include <string.h>
 #include <sys/stat.h>
 
-typedef enum input_kind { KIND_MODEL, KIND_QP, KIND_SCENARIO, KIND_MOTION, KIND_OTHER,
-                          KIND_COUNT } input_kind;
-static const char *const kind_names[KIND_COUNT] = {"model", "QP", "scenario", "motion",
-                                                   "other"};
+typedef enum input_kind {
+    KIND_MODEL,
+    KIND_QP,
+    KIND_SCENARIO,
+    KIND_MOTION,
+    KIND_OTHER,
+    KIND_COUNT
+} input_kind;
+static const char *const kind_names[KIND_COUNT] = {"model", "QP", "scenario", "motion", "other"};
 
 enum { MAX_INPUTS = 512 };
 typedef struct input {
@@ -33,7 +38,7 @@ typedef struct input {
 
 static input inputs[MAX_INPUTS];
 static int n_inputs;
-static int failures;    /* runs that broke the contract, each printed */
+static int failures; /* runs that broke the contract, each printed */
 static int runs;
 
 static int has_suffix(const char *s, const char *suffix)
@@ -56,14 +61,14 @@ static input_kind classify_json(const char *path)
     input_kind k = KIND_QP;
     const char *key;
     json_t *val;
-    json_object_foreach(root, key, val) {
-        static const char *const qp_keys[] = {"H", "f", "A", "b", "Aeq", "beq", "lb", "ub",
-                                              "name", "comment"};
+    json_object_foreach(root, key, val)
+    {
+        static const char *const qp_keys[] = {"H",   "f",  "A",  "b",    "Aeq",
+                                              "beq", "lb", "ub", "name", "comment"};
         int known = 0;
         for (size_t i = 0; i < sizeof qp_keys / sizeof qp_keys[0]; ++i)
             known |= !strcmp(key, qp_keys[i]);
-        if (!known)
-            k = KIND_MODEL;
+        if (!known) k = KIND_MODEL;
     }
     if (json_object_get(root, "tasks") || json_object_get(root, "task") ||
         json_object_get(root, "scenario"))
@@ -78,8 +83,7 @@ static void collect(const char *dir)
     assert_non_null(d);
     struct dirent *e;
     while ((e = readdir(d)) != NULL) {
-        if (e->d_name[0] == '.')
-            continue;
+        if (e->d_name[0] == '.') continue;
         char path[1024];
         snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
         struct stat st;
@@ -142,17 +146,16 @@ static const char *base_name(const char *path)
  * base name, which is how the storage reader names files)? */
 static int error_names_file(const char *out, const char *const *files, int n_files)
 {
-    for (const char *line = out; line && *line; line = strchr(line, '\n') ? strchr(line, '\n') + 1 : NULL) {
-        if (strncmp(line, "tlbf: error:", 12) != 0)
-            continue;
+    for (const char *line = out; line && *line;
+         line = strchr(line, '\n') ? strchr(line, '\n') + 1 : NULL) {
+        if (strncmp(line, "tlbf: error:", 12) != 0) continue;
         const char *end = strchr(line, '\n');
         size_t len = end ? (size_t)(end - line) : strlen(line);
         for (int i = 0; i < n_files; ++i) {
             const char *names[2] = {files[i], base_name(files[i])};
             for (int k = 0; k < 2; ++k) {
                 const char *hit = strstr(line, names[k]);
-                if (hit && (size_t)(hit - line) < len)
-                    return 1;
+                if (hit && (size_t)(hit - line) < len) return 1;
             }
         }
     }
@@ -215,8 +218,7 @@ static void test_inventory(void **state)
 static void inspect_model(const char *path, const char *variant)
 {
     char args[4096], opt[512] = "";
-    if (variant)
-        format_checked(opt, sizeof opt, " --variant '%s'", variant);
+    if (variant) format_checked(opt, sizeof opt, " --variant '%s'", variant);
     const char *files[] = {path};
     format_checked(args, sizeof args, "info '%s'%s", path, opt);
     run_checked(args, files, 1);
@@ -236,8 +238,7 @@ static void simulate_then_invdyn(const char *path, int index)
     format_checked(forces, sizeof forces, "%s/invdyn%d.sto", tlbf_test_tmpdir(), index);
     const char *files[] = {path, motion};
     format_checked(args, sizeof args, "simulate '%s' --duration 0.05 --out '%s'", path, motion);
-    if (run_checked(args, files, 1) != 0)
-        return;
+    if (run_checked(args, files, 1) != 0) return;
     format_checked(args, sizeof args, "invdyn '%s' '%s' --out '%s'", path, motion, forces);
     run_checked(args, files, 2);
 }
@@ -248,8 +249,7 @@ static void test_models(void **state)
     failures = runs = 0;
     for (int i = 0; i < n_inputs; ++i) {
         const input *in = &inputs[i];
-        if (in->kind != KIND_MODEL && in->kind != KIND_OTHER)
-            continue;
+        if (in->kind != KIND_MODEL && in->kind != KIND_OTHER) continue;
         const char *files[] = {in->path};
         inspect_model(in->path, NULL);
         char **variants = NULL;
@@ -272,8 +272,7 @@ static void test_models(void **state)
             /* what convert wrote must read back */
             if (run_checked(args, out_files, 1) != 0) {
                 failures++;
-                print_message("FAIL: the model converted from %s does not read back\n",
-                              in->path);
+                print_message("FAIL: the model converted from %s does not read back\n", in->path);
             }
         }
         simulate_then_invdyn(in->path, i);
@@ -288,13 +287,12 @@ static void test_motions(void **state)
     failures = runs = 0;
     const char *model = tlbf_test_source("tests/data/models/arm2.json");
     for (int i = 0; i < n_inputs; ++i) {
-        if (inputs[i].kind != KIND_MOTION)
-            continue;
+        if (inputs[i].kind != KIND_MOTION) continue;
         char args[4096], forces[2048];
         format_checked(forces, sizeof forces, "%s/motion_invdyn%d.sto", tlbf_test_tmpdir(), i);
         const char *files[] = {model, inputs[i].path};
         format_checked(args, sizeof args, "invdyn '%s' '%s' --out '%s'", model, inputs[i].path,
-                 forces);
+                       forces);
         run_checked(args, files, 2);
     }
     print_message("%d runs on motion files, %d broke the contract\n", runs, failures);
@@ -308,8 +306,7 @@ static void test_qps(void **state)
     static const char *const solvers[] = {"sphere", "sphere-literal", "ipopt", "active-set"};
     for (int i = 0; i < n_inputs; ++i) {
         const input *in = &inputs[i];
-        if (in->kind != KIND_QP)
-            continue;
+        if (in->kind != KIND_QP) continue;
         const char *files[] = {in->path};
         char args[4096];
         for (size_t s = 0; s < sizeof solvers / sizeof solvers[0]; ++s) {
@@ -331,12 +328,12 @@ static void test_scenarios(void **state)
     failures = runs = 0;
     for (int i = 0; i < n_inputs; ++i) {
         const input *in = &inputs[i];
-        if (in->kind != KIND_SCENARIO)
-            continue;
+        if (in->kind != KIND_SCENARIO) continue;
         const char *files[] = {in->path};
         char args[4096];
-        format_checked(args, sizeof args, "simulate '%s' --duration 0.02 --no-plots --out '%s/scenario%d'",
-                 in->path, tlbf_test_tmpdir(), i);
+        format_checked(args, sizeof args,
+                       "simulate '%s' --duration 0.02 --no-plots --out '%s/scenario%d'", in->path,
+                       tlbf_test_tmpdir(), i);
         run_checked(args, files, 1);
     }
     print_message("%d runs on scenario files, %d broke the contract\n", runs, failures);
@@ -346,10 +343,8 @@ static void test_scenarios(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_inventory),
-        cmocka_unit_test(test_models),
-        cmocka_unit_test(test_motions),
-        cmocka_unit_test(test_qps),
+        cmocka_unit_test(test_inventory), cmocka_unit_test(test_models),
+        cmocka_unit_test(test_motions),   cmocka_unit_test(test_qps),
         cmocka_unit_test(test_scenarios),
     };
     return cmocka_run_group_tests(tests, setup, NULL);

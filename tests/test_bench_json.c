@@ -24,10 +24,10 @@ static json_t *find_figure(json_t *figs, const char *name)
 {
     size_t i;
     json_t *f;
-    json_array_foreach(figs, i, f) {
+    json_array_foreach(figs, i, f)
+    {
         const char *n = json_string_value(json_object_get(f, "name"));
-        if (n && !strcmp(n, name))
-            return f;
+        if (n && !strcmp(n, name)) return f;
     }
     return NULL;
 }
@@ -51,10 +51,8 @@ static void check_record_header(json_t *root, const char *benchmark, const char 
             snprintf(model, sizeof model, "%s", v);
             model[strcspn(model, "\n")] = '\0';
         }
-    if (f)
-        fclose(f);
-    if (*model)
-        assert_string_equal(json_string_value(json_object_get(root, "cpu_model")), model);
+    if (f) fclose(f);
+    if (*model) assert_string_equal(json_string_value(json_object_get(root, "cpu_model")), model);
     assert_true(json_integer_value(json_object_get(root, "cores")) >= 1);
     const char *keys[2] = {"load_average_start", "load_average_end"};
     for (int k = 0; k < 2; ++k) {
@@ -72,7 +70,8 @@ static void check_record_header(json_t *root, const char *benchmark, const char 
     const char *perf = json_string_value(json_object_get(root, "perf_counters"));
     assert_non_null(perf);
     assert_true(!strcmp(perf, "supported") || !strncmp(perf, "not ", 4));
-    assert_string_equal(json_string_value(json_object_get(root, "callgrind")), "not running under valgrind");
+    assert_string_equal(json_string_value(json_object_get(root, "callgrind")),
+                        "not running under valgrind");
     assert_false(json_is_true(json_object_get(root, "under_valgrind")));
 }
 
@@ -83,26 +82,25 @@ static void test_system_queries_record(void **state)
     snprintf(dir, sizeof dir, "%s/bench_json", tlbf_test_tmpdir());
     snprintf(cmd, sizeof cmd, "%s/bench_system_queries --quick --out %s", TLBF_BINARY_DIR, dir);
     int rc = tlbf_test_run(cmd, &out);
-    if (rc)
-        print_message("%s\n", out ? out : "");
+    if (rc) print_message("%s\n", out ? out : "");
     assert_int_equal(rc, 0);
     assert_non_null(strstr(out, "ins rat"));
     free(out);
     snprintf(path, sizeof path, "%s/bench_system_queries.json", dir);
     json_error_t je;
     json_t *root = json_load_file(path, 0, &je);
-    if (!root)
-        print_message("%s: %s (line %d)\n", path, je.text, je.line);
+    if (!root) print_message("%s: %s (line %d)\n", path, je.text, je.line);
     assert_non_null(root);
     check_record_header(root, "bench_system_queries", "quick");
     json_t *par = json_object_get(root, "parameters");
     assert_int_equal(json_integer_value(json_object_get(par, "n")), 13);
     assert_int_equal(json_integer_value(json_object_get(par, "nc")), 6);
-    const int perf = !strcmp(json_string_value(json_object_get(root, "perf_counters")), "supported");
+    const int perf =
+        !strcmp(json_string_value(json_object_get(root, "perf_counters")), "supported");
     json_t *figs = json_object_get(root, "figures");
     assert_int_equal(json_array_size(figs), 12);
-    const char *ids[6] = {"mass_matrix", "coriolis", "gravity", "constraint_jacobian",
-                          "forward_dynamics", "station_jacobian"};
+    const char *ids[6] = {"mass_matrix",         "coriolis",         "gravity",
+                          "constraint_jacobian", "forward_dynamics", "station_jacobian"};
     for (int q = 0; q < 6; ++q) {
         char ns[96], nb[96];
         snprintf(ns, sizeof ns, "%s/system", ids[q]);
@@ -110,9 +108,16 @@ static void test_system_queries_record(void **state)
         json_t *fs = find_figure(figs, ns), *fb = find_figure(figs, nb);
         assert_non_null(fs);
         assert_non_null(fb);
-        const char *keys[] = {"per", "ops", "median_us", "p95_us", "peer", "time_ratio",
-                              "perf_instructions_per_op", "callgrind_instructions_per_op",
-                              "perf_instruction_ratio", "callgrind_instruction_ratio"};
+        const char *keys[] = {"per",
+                              "ops",
+                              "median_us",
+                              "p95_us",
+                              "peer",
+                              "time_ratio",
+                              "perf_instructions_per_op",
+                              "callgrind_instructions_per_op",
+                              "perf_instruction_ratio",
+                              "callgrind_instruction_ratio"};
         for (size_t k = 0; k < sizeof keys / sizeof keys[0]; ++k) {
             assert_non_null(json_object_get(fs, keys[k]));
             assert_non_null(json_object_get(fb, keys[k]));
@@ -129,7 +134,8 @@ static void test_system_queries_record(void **state)
         assert_near_rel(ratio, ms / mb, 1e-8, 1e-300);
         assert_true(json_is_null(json_object_get(fs, "callgrind_instructions_per_op")));
         if (perf) {
-            double is = num(fs, "perf_instructions_per_op"), ib = num(fb, "perf_instructions_per_op");
+            double is = num(fs, "perf_instructions_per_op"),
+                   ib = num(fb, "perf_instructions_per_op");
             assert_true(is > 0 && ib > 0);
             assert_near_rel(num(fs, "perf_instruction_ratio"), is / ib, 1e-8, 1e-300);
         } else {
@@ -217,20 +223,22 @@ static void test_qpbench_rejects_sizes(void **state)
 {
     (void)state;
     char args[8192], *out = NULL;
-    snprintf(args, sizeof args, "--muscles 6 --equalities 7,13 --instances 3 --no-plot --out %s/qp_none",
+    snprintf(args, sizeof args,
+             "--muscles 6 --equalities 7,13 --instances 3 --no-plot --out %s/qp_none",
              tlbf_test_tmpdir());
     int rc = run_qpbench(args, &out);
     assert_non_null(out);
-    if (rc == 0)
-        print_message("%s\n", out);
+    if (rc == 0) print_message("%s\n", out);
     assert_int_not_equal(rc, 0);
-    assert_non_null(strstr(out, "tlbf: error: qpbench: nothing to run: every size has at least as many "
-                                "equalities as muscles (fewest equalities 7, most muscles 6); an effort "
-                                "QP needs fewer equalities than muscles"));
+    assert_non_null(strstr(out,
+                           "tlbf: error: qpbench: nothing to run: every size has at least as many "
+                           "equalities as muscles (fewest equalities 7, most muscles 6); an effort "
+                           "QP needs fewer equalities than muscles"));
     assert_null(strstr(out, "median_us"));
     free(out);
     /* equal counts are not effort QPs either */
-    snprintf(args, sizeof args, "--muscles 6,7 --equalities 7 --instances 3 --no-plot --out %s/qp_none",
+    snprintf(args, sizeof args,
+             "--muscles 6,7 --equalities 7 --instances 3 --no-plot --out %s/qp_none",
              tlbf_test_tmpdir());
     rc = run_qpbench(args, &out);
     assert_int_not_equal(rc, 0);
@@ -244,11 +252,12 @@ static void test_qpbench_mixed_sizes(void **state)
     (void)state;
     char dir[4096], args[8192], path[8192], *out = NULL;
     snprintf(dir, sizeof dir, "%s/qp_mixed", tlbf_test_tmpdir());
-    snprintf(args, sizeof args, "--muscles 6,20 --equalities 7 --instances 3 --ipopt-instances 1 "
-             "--no-plot --out %s", dir);
+    snprintf(args, sizeof args,
+             "--muscles 6,20 --equalities 7 --instances 3 --ipopt-instances 1 "
+             "--no-plot --out %s",
+             dir);
     int rc = run_qpbench(args, &out);
-    if (rc)
-        print_message("%s\n", out ? out : "");
+    if (rc) print_message("%s\n", out ? out : "");
     assert_int_equal(rc, 0);
     assert_non_null(strstr(out, "ins/solve"));
     free(out);
@@ -260,7 +269,8 @@ static void test_qpbench_mixed_sizes(void **state)
     assert_int_equal(json_array_size(rows), 5); /* 20 x 7 only, 5 solver configurations */
     size_t i;
     json_t *row;
-    json_array_foreach(rows, i, row) {
+    json_array_foreach(rows, i, row)
+    {
         assert_int_equal(json_integer_value(json_object_get(row, "muscles")), 20);
         assert_non_null(json_object_get(row, "median_instructions"));
         assert_non_null(json_object_get(row, "instruction_ratio_to_reference"));

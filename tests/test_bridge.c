@@ -66,13 +66,12 @@ static void test_kkt_matches_forward_dynamics(void **state)
         assert_int_equal(tlbf_sb_forward_dynamics(m, s, tau, udot, lambda, &err), 0);
         const double du = tlbf_test_rel_diff(rhs, udot, (size_t)n, 1.0);
         const double dl = tlbf_test_rel_diff(rhs + n, lambda, (size_t)nc, 1.0);
-        if (du > worst_udot)
-            worst_udot = du;
-        if (dl > worst_lambda)
-            worst_lambda = dl;
+        if (du > worst_udot) worst_udot = du;
+        if (dl > worst_lambda) worst_lambda = dl;
     }
     print_message("KKT vs Simbody forward dynamics (20 random states): udot rel %.3g, "
-                  "lambda rel %.3g\n", worst_udot, worst_lambda);
+                  "lambda rel %.3g\n",
+                  worst_udot, worst_lambda);
     assert_below(worst_udot, 1e-10);
     assert_below(worst_lambda, 1e-10);
     tlbf_sb_state_free(s);
@@ -129,11 +128,9 @@ static void test_mass_matrix_from_inverse_dynamics(void **state)
             e[j] = 0.0;
             for (int i = 0; i < n; ++i) {
                 const double d = fabs((col[i] - base[i]) - M[i + n * j]);
-                if (d > worst)
-                    worst = d;
+                if (d > worst) worst = d;
                 const double a = fabs(M[i + n * j] - M[j + n * i]);
-                if (a > worst_sym)
-                    worst_sym = a;
+                if (a > worst_sym) worst_sym = a;
             }
         }
     }
@@ -174,8 +171,7 @@ static void test_gravity_is_gradient_of_potential(void **state)
         }
         assert_int_equal(tlbf_sb_set_q(m, s, q, &err), 0);
         const double d = tlbf_test_rel_diff(g, fd, (size_t)n, 1.0);
-        if (d > worst)
-            worst = d;
+        if (d > worst) worst = d;
     }
     print_message("g vs FD of potential energy: rel %.3g\n", worst);
     assert_below(worst, 1e-8);
@@ -214,8 +210,7 @@ static void test_constraint_jacobian_and_bias(void **state)
             q[j] = qj;
             for (int r = 0; r < nc; ++r) {
                 const double d = fabs((pp[r] - pm[r]) / (2 * h) - Phi[r + nc * j]);
-                if (d > worst_J)
-                    worst_J = d;
+                if (d > worst_J) worst_J = d;
             }
         }
         /* d/dt (Phi(q + t u) u) at t = 0 */
@@ -234,8 +229,7 @@ static void test_constraint_jacobian_and_bias(void **state)
             for (int j = 0; j < n; ++j)
                 fd += (Pp[r + nc * j] - Pm[r + nc * j]) / (2 * ht) * u[j];
             const double d = fabs(fd - bias[r]);
-            if (d > worst_b)
-                worst_b = d;
+            if (d > worst_b) worst_b = d;
         }
         assert_int_equal(tlbf_sb_set_q(m, s, q, &err), 0);
     }
@@ -249,8 +243,8 @@ static void test_constraint_jacobian_and_bias(void **state)
 /* -------------------------------------------------------- task Jacobians */
 
 /* omega such that dR = [omega]x R: the vee of the skew part of dR R^T. */
-static void angular_from_dR(const double Rp[9], const double Rm[9], const double R[9],
-                            double h, double w[3])
+static void angular_from_dR(const double Rp[9], const double Rm[9], const double R[9], double h,
+                            double w[3])
 {
     double W[9];
     for (int i = 0; i < 3; ++i)
@@ -298,8 +292,7 @@ static void check_jacobians(tlbf_sb_model *m, const char *label)
                 double Ju = 0;
                 for (int j = 0; j < n; ++j)
                     Ju += Js[i + 3 * j] * u[j];
-                if (fabs(Ju - v[i]) > worst_v)
-                    worst_v = fabs(Ju - v[i]);
+                if (fabs(Ju - v[i]) > worst_v) worst_v = fabs(Ju - v[i]);
             }
             const double h = 1e-6;
             for (int j = 0; j < n; ++j) {
@@ -319,14 +312,11 @@ static void check_jacobians(tlbf_sb_model *m, const char *label)
                 for (int i = 0; i < 3; ++i) {
                     const double fd = (pp[i] - pm[i]) / (2 * h);
                     const double ds = fabs(fd - Js[i + 3 * j]);
-                    if (ds > worst_Js)
-                        worst_Js = ds;
+                    if (ds > worst_Js) worst_Js = ds;
                     const double dfl = fabs(fd - Jf[3 + i + 6 * j]);
                     const double dfa = fabs(w[i] - Jf[i + 6 * j]);
-                    if (dfl > worst_Jf)
-                        worst_Jf = dfl;
-                    if (dfa > worst_Jf)
-                        worst_Jf = dfa;
+                    if (dfl > worst_Jf) worst_Jf = dfl;
+                    if (dfa > worst_Jf) worst_Jf = dfa;
                 }
             }
             /* J udot + Jdot u vs FD of the station velocity along the motion:
@@ -348,8 +338,8 @@ static void check_jacobians(tlbf_sb_model *m, const char *label)
                     for (int j = 0; j < n; ++j)
                         V[i] += Jl[i + 6 * j] * us[j];
                 }
-                assert_int_equal(tlbf_sb_station_velocity(m, s, body, station,
-                                                          sign > 0 ? vp : vm, &err), 0);
+                assert_int_equal(
+                    tlbf_sb_station_velocity(m, s, body, station, sign > 0 ? vp : vm, &err), 0);
             }
             assert_int_equal(tlbf_sb_set_q(m, s, q, &err), 0);
             assert_int_equal(tlbf_sb_set_u(m, s, u, &err), 0);
@@ -358,17 +348,14 @@ static void check_jacobians(tlbf_sb_model *m, const char *label)
                 for (int j = 0; j < n; ++j)
                     a += Js[i + 3 * j] * udot[j];
                 const double d = fabs(a - (vp[i] - vm[i]) / (2 * ht)) / fmax(1.0, fabs(a));
-                if (d > worst_acc)
-                    worst_acc = d;
-
+                if (d > worst_acc) worst_acc = d;
             }
             for (int i = 0; i < 6; ++i) {
                 double a = bf[i];
                 for (int j = 0; j < n; ++j)
                     a += Jf[i + 6 * j] * udot[j];
                 const double d = fabs(a - (wp[i] - wm[i]) / (2 * ht)) / fmax(1.0, fabs(a));
-                if (d > worst_fracc)
-                    worst_fracc = d;
+                if (d > worst_fracc) worst_fracc = d;
             }
         }
         /* the udot of this state must be restored for the next body: it is,
@@ -457,8 +444,7 @@ static void test_ball_and_free_joints(void **state)
     j = bm_joint(TLBF_SB_WELD, bm_xform(0.3, 0, 0, 0, 0, -0.3), bm_identity());
     assert_int_equal(tlbf_sb_add_body(b, "welded", 0.5, c, Ib, body, &j, &body, &q0, &err), 0);
     tlbf_sb_model *m = NULL;
-    if (tlbf_sb_build(b, &m, &err))
-        print_message("%s\n", err.message);
+    if (tlbf_sb_build(b, &m, &err)) print_message("%s\n", err.message);
     assert_non_null(m);
     assert_int_equal(tlbf_sb_nq(m), 9);
     assert_int_equal(tlbf_sb_nu(m), 9);
@@ -487,8 +473,7 @@ static void test_ball_and_free_joints(void **state)
         double Ju = 0;
         for (int k = 0; k < 9; ++k)
             Ju += J[i + 3 * k] * u[k];
-        if (fabs(Ju - v[i]) > worst)
-            worst = fabs(Ju - v[i]);
+        if (fabs(Ju - v[i]) > worst) worst = fabs(Ju - v[i]);
     }
     assert_below(worst, 1e-13);
     assert_int_equal(tlbf_sb_mass_matrix(m, s, M, &err), 0);
@@ -519,7 +504,8 @@ static void test_ball_and_free_joints(void **state)
     for (int i = 6; i < 9; ++i)
         qd_ball += fabs(qd[i] - u[i]);
     print_message("ball/free: J u vs velocity %.3g, M vs ID %.3g, FD along N u vs J u %.3g "
-                  "(|qdot - u| on the ball %.3g)\n", worst, worstM, worstN, qd_ball);
+                  "(|qdot - u| on the ball %.3g)\n",
+                  worst, worstM, worstN, qd_ball);
     assert_below(worstM, 1e-12);
     assert_below(worstN, 1e-8);
     assert_true(qd_ball > 1e-3); /* Euler rates really differ from omega */

@@ -12,7 +12,7 @@
 #include <setjmp.h>
 #include <stdint.h>
 extern "C" {
-#include <cmocka.h>         /* neither has C++ guards of its own */
+#include <cmocka.h> /* neither has C++ guards of its own */
 #include "tlbf_test_util.h"
 }
 
@@ -21,7 +21,8 @@ extern "C" {
 #include <string>
 #include <thread>
 
-namespace {
+namespace
+{
 
 /* Redirects a stream into a string for the scope of a test. */
 struct Capture {
@@ -41,14 +42,12 @@ int force_writing_to_cout(void *user, const tlbf_sb_model *m, tlbf_sb_state *vie
 {
     CallbackSeen *seen = static_cast<CallbackSeen *>(user);
     ++seen->calls;
-    if (std::cout.rdbuf() == seen->expected)
-        ++seen->real_stream;
+    if (std::cout.rdbuf() == seen->expected) ++seen->real_stream;
     std::cout << "x";
     double M[13 * 13];
     tlbf_error err{};
     /* a nested bridge call from inside the callback */
-    if (tlbf_sb_mass_matrix(m, view, M, &err) != 0)
-        return TLBF_EINVAL;
+    if (tlbf_sb_mass_matrix(m, view, M, &err) != 0) return TLBF_EINVAL;
     tau[0] = 0.1;
     return 0;
 }

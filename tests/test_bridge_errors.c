@@ -32,8 +32,7 @@ static void expect_add(tlbf_sb_builder *b, const char *name, double mass, const 
     print_message("  %-14s -> %d: %s\n", name, rc, err.message);
     assert_int_equal(rc, code);
     assert_int_equal(err.code, code);
-    if (needle)
-        assert_non_null(strstr(err.message, needle));
+    if (needle) assert_non_null(strstr(err.message, needle));
 }
 
 static void test_bad_mass_and_inertia(void **state)
@@ -107,7 +106,8 @@ static void test_bad_topology_and_joints(void **state)
     fj.axes[0].function = &lin;
     fj.axes[0].n_args = 1;
     fj.axes[0].args[0] = 0;
-    expect_add(b, "unused_mob", 1.0, COM, INERTIA, 0, &fj, TLBF_EINVAL, "mobility 1 drives no axis");
+    expect_add(b, "unused_mob", 1.0, COM, INERTIA, 0, &fj, TLBF_EINVAL,
+               "mobility 1 drives no axis");
     fj.axes[1].axis[2] = 1; /* parallel to axis 0 */
     fj.axes[1].function = &lin;
     fj.axes[1].n_args = 1;
@@ -221,7 +221,8 @@ static void test_massless_body(void **state)
     const double zero[6] = {0, 0, 0, 0, 0, 0};
     tlbf_sb_joint pin = bm_joint(TLBF_SB_PIN, bm_identity(), bm_identity());
     int body, q0;
-    assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err), 0);
+    assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err),
+                     0);
     assert_int_equal(tlbf_sb_add_body(b, "ghost", 0.0, COM, zero, body, &pin, &body, &q0, &err), 0);
     tlbf_sb_model *m = NULL;
     assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
@@ -246,7 +247,8 @@ static void test_simbody_exception_translated(void **state)
     const double zero[6] = {0, 0, 0, 0, 0, 0};
     tlbf_sb_joint pin = bm_joint(TLBF_SB_PIN, bm_identity(), bm_identity());
     int body, q0;
-    assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err), 0);
+    assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err),
+                     0);
     assert_int_equal(tlbf_sb_add_body(b, "ghost", 0.0, COM, zero, body, &pin, &body, &q0, &err), 0);
     tlbf_sb_model *m = NULL;
     assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
@@ -271,8 +273,8 @@ static void test_simbody_exception_translated(void **state)
     assert_int_equal(err.message[strlen(err.message) - 1], ')');
     /* and the integrator refuses to go on */
     assert_int_equal(tlbf_sb_integrator_step_to(it, 0.2, &err), TLBF_EINVAL);
-    assert_string_equal(err.message,
-                        "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
+    assert_string_equal(
+        err.message, "tlbf_sb_integrator_step_to: the integrator failed earlier; create a new one");
     tlbf_sb_integrator_free(it);
     tlbf_sb_state_free(s);
     tlbf_sb_model_free(m);

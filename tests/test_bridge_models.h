@@ -45,8 +45,8 @@ static inline tlbf_sb_joint bm_joint(tlbf_sb_joint_type type, tlbf_sb_transform 
 /* Axis a of a function joint: unit direction e_dir (0 x, 1 y, 2 z), driven by
  * f (NULL: a free axis the builder completes) of the joint's mobilities
  * arg0 (and arg1 when n_args is 2). */
-static inline void bm_axis(tlbf_sb_joint *j, int a, int dir, tlbf_function *f, int n_args,
-                           int arg0, int arg1)
+static inline void bm_axis(tlbf_sb_joint *j, int a, int dir, tlbf_function *f, int n_args, int arg0,
+                           int arg1)
 {
     j->axes[a].axis[dir] = 1;
     j->axes[a].function = f;
@@ -69,15 +69,14 @@ static inline tlbf_function *bm_linear(bm_functions *F, int n_args, const double
                                        double intercept)
 {
     tlbf_function *f = &F->lin[F->nlin++];
-    if (tlbf_function_make_linear(f, n_args, slopes, intercept, NULL) != TLBF_OK)
-        return NULL;
+    if (tlbf_function_make_linear(f, n_args, slopes, intercept, NULL) != TLBF_OK) return NULL;
     return f;
 }
 
 /* A natural cubic spline through 6 knots on [-2, 2] of a smooth curve
  * a sin(k x) + c x (the builder prepares its own copy). */
-static inline tlbf_function *bm_spline(bm_functions *F, tlbf_function_type type, double a,
-                                       double k, double c)
+static inline tlbf_function *bm_spline(bm_functions *F, tlbf_function_type type, double a, double k,
+                                       double c)
 {
     const int i = F->nspline++;
     tlbf_function *f = &F->spline[i];
@@ -126,8 +125,7 @@ static inline int bm_build_chain13_ex(int ncoupling, int simbody_function_based,
     bm_functions F;
     memset(&F, 0, sizeof F);
     int rc = tlbf_sb_builder_create(grav, &b, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     tlbf_sb_builder_use_simbody_function_based(b, simbody_function_based);
     int body, q0;
     const double I1[6] = {0.02, 0.015, 0.01, 0.001, -0.0005, 0.0008};
@@ -136,14 +134,12 @@ static inline int bm_build_chain13_ex(int ncoupling, int simbody_function_based,
     tlbf_sb_joint j;
 
     j = bm_joint(TLBF_SB_GIMBAL, bm_xform(0.1, 0.2, -0.1, 0, 0, 0), bm_xform(0, 0, 0, 0, 0.05, 0));
-    if ((rc = tlbf_sb_add_body(b, "b1_gimbal", 1.5, c1, I1, 0, &j, &body, &q0, err)))
-        goto fail;
-    j = bm_joint(TLBF_SB_UNIVERSAL, bm_xform(0, 0.3, 0, 0.01, -0.3, 0.0), bm_xform(0.2, 0, 0, 0, 0.02, 0));
-    if ((rc = tlbf_sb_add_body(b, "b2_universal", 1.2, c2, I2, 1, &j, &body, &q0, err)))
-        goto fail;
+    if ((rc = tlbf_sb_add_body(b, "b1_gimbal", 1.5, c1, I1, 0, &j, &body, &q0, err))) goto fail;
+    j = bm_joint(TLBF_SB_UNIVERSAL, bm_xform(0, 0.3, 0, 0.01, -0.3, 0.0),
+                 bm_xform(0.2, 0, 0, 0, 0.02, 0));
+    if ((rc = tlbf_sb_add_body(b, "b2_universal", 1.2, c2, I2, 1, &j, &body, &q0, err))) goto fail;
     j = bm_joint(TLBF_SB_PIN, bm_xform(0.4, 0, 0.2, 0.0, -0.25, 0.02), bm_identity());
-    if ((rc = tlbf_sb_add_body(b, "b3_pin", 0.9, c1, I1, 2, &j, &body, &q0, err)))
-        goto fail;
+    if ((rc = tlbf_sb_add_body(b, "b3_pin", 0.9, c1, I1, 2, &j, &body, &q0, err))) goto fail;
 
     j = bm_joint(TLBF_SB_FUNCTION, bm_xform(0, 0, 0.3, 0.0, -0.3, 0.0), bm_identity());
     j.n_mobilities = 3;
@@ -158,14 +154,12 @@ static inline int bm_build_chain13_ex(int ncoupling, int simbody_function_based,
         bm_axis(&j, 4, 1, NULL, 0, 0, 0);
         bm_axis(&j, 5, 2, NULL, 0, 0, 0);
     }
-    if ((rc = tlbf_sb_add_body(b, "b4_function", 1.1, c2, I2, 3, &j, &body, &q0, err)))
-        goto fail;
+    if ((rc = tlbf_sb_add_body(b, "b4_function", 1.1, c2, I2, 3, &j, &body, &q0, err))) goto fail;
     j = bm_joint(TLBF_SB_PIN, bm_xform(-0.2, 0.1, 0, 0.0, -0.28, 0.0), bm_identity());
-    if ((rc = tlbf_sb_add_body(b, "b5_pin", 0.8, c1, I1, 4, &j, &body, &q0, err)))
-        goto fail;
-    j = bm_joint(TLBF_SB_GIMBAL, bm_xform(0, 0, 0, 0.02, -0.3, 0.0), bm_xform(0.1, -0.1, 0, 0, 0, 0));
-    if ((rc = tlbf_sb_add_body(b, "b6_gimbal", 0.6, c2, I2, 5, &j, &body, &q0, err)))
-        goto fail;
+    if ((rc = tlbf_sb_add_body(b, "b5_pin", 0.8, c1, I1, 4, &j, &body, &q0, err))) goto fail;
+    j = bm_joint(TLBF_SB_GIMBAL, bm_xform(0, 0, 0, 0.02, -0.3, 0.0),
+                 bm_xform(0.1, -0.1, 0, 0, 0, 0));
+    if ((rc = tlbf_sb_add_body(b, "b6_gimbal", 0.6, c2, I2, 5, &j, &body, &q0, err))) goto fail;
 
     {
         const double l1[2] = {0.5, -0.2}, l3[2] = {0.3, -0.25}, l5[1] = {-0.4};
@@ -207,8 +201,7 @@ static inline double bm_max_abs(const double *v, int n)
 {
     double m = 0;
     for (int i = 0; i < n; ++i)
-        if (fabs(v[i]) > m || isnan(v[i]))
-            m = fabs(v[i]);
+        if (fabs(v[i]) > m || isnan(v[i])) m = fabs(v[i]);
     return m;
 }
 
@@ -218,8 +211,7 @@ static inline double bm_max_abs_diff(const double *a, const double *b, int n)
     double m = 0;
     for (int i = 0; i < n; ++i) {
         const double d = fabs(a[i] - b[i]);
-        if (d > m || isnan(d))
-            m = d;
+        if (d > m || isnan(d)) m = d;
     }
     return m;
 }
@@ -244,10 +236,8 @@ static inline int bm_random_state(const tlbf_sb_model *m, tlbf_sb_state *s,
         u[i] = bm_rand(seed, -1.0, 1.0);
     }
     int rc = tlbf_sb_set_q(m, s, q, err);
-    if (!rc)
-        rc = tlbf_sb_set_u(m, s, u, err);
-    if (!rc)
-        rc = tlbf_sb_project_couplings(m, s, err);
+    if (!rc) rc = tlbf_sb_set_u(m, s, u, err);
+    if (!rc) rc = tlbf_sb_project_couplings(m, s, err);
     return rc;
 }
 
@@ -259,11 +249,9 @@ static inline int bm_chain13_state(int ncoupling, unsigned long long *seed, tlbf
                                    tlbf_sb_state **s, tlbf_error *err)
 {
     int rc = bm_build_chain13(ncoupling, m, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     rc = tlbf_sb_state_create(*m, s, err);
-    if (!rc && seed)
-        rc = bm_random_state(*m, *s, seed, err);
+    if (!rc && seed) rc = bm_random_state(*m, *s, seed, err);
     if (rc) {
         tlbf_sb_state_free(*s);
         tlbf_sb_model_free(*m);

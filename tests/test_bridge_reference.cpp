@@ -18,7 +18,7 @@
 #include <setjmp.h>
 #include <stdint.h>
 extern "C" {
-#include <cmocka.h>         /* neither has C++ guards of its own */
+#include <cmocka.h> /* neither has C++ guards of its own */
 #include "tlbf_test_util.h"
 }
 
@@ -28,7 +28,8 @@ extern "C" {
 
 using namespace SimTK;
 
-namespace {
+namespace
+{
 
 Transform to_simtk(const tlbf_sb_transform &X)
 {
@@ -56,12 +57,15 @@ const double GRAV[3] = {0, -9.80665, 0};
 std::vector<BodySpec> specs()
 {
     return {
-        {TLBF_SB_GIMBAL, bm_xform(0.1, 0.2, -0.1, 0, 0, 0), bm_xform(0, 0, 0, 0, 0.05, 0), 1.5, C1, I1},
-        {TLBF_SB_UNIVERSAL, bm_xform(0, 0.3, 0, 0.01, -0.3, 0.0), bm_xform(0.2, 0, 0, 0, 0.02, 0), 1.2, C2, I2},
+        {TLBF_SB_GIMBAL, bm_xform(0.1, 0.2, -0.1, 0, 0, 0), bm_xform(0, 0, 0, 0, 0.05, 0), 1.5, C1,
+         I1},
+        {TLBF_SB_UNIVERSAL, bm_xform(0, 0.3, 0, 0.01, -0.3, 0.0), bm_xform(0.2, 0, 0, 0, 0.02, 0),
+         1.2, C2, I2},
         {TLBF_SB_PIN, bm_xform(0.4, 0, 0.2, 0.0, -0.25, 0.02), bm_identity(), 0.9, C1, I1},
         {TLBF_SB_FUNCTION, bm_xform(0, 0, 0.3, 0.0, -0.3, 0.0), bm_identity(), 1.1, C2, I2},
         {TLBF_SB_PIN, bm_xform(-0.2, 0.1, 0, 0.0, -0.28, 0.0), bm_identity(), 0.8, C1, I1},
-        {TLBF_SB_GIMBAL, bm_xform(0, 0, 0, 0.02, -0.3, 0.0), bm_xform(0.1, -0.1, 0, 0, 0, 0), 0.6, C2, I2},
+        {TLBF_SB_GIMBAL, bm_xform(0, 0, 0, 0.02, -0.3, 0.0), bm_xform(0.1, -0.1, 0, 0, 0, 0), 0.6,
+         C2, I2},
     };
 }
 
@@ -85,8 +89,7 @@ tlbf_sb_model *build_bridge()
 {
     tlbf_error err{};
     tlbf_sb_builder *b = nullptr;
-    if (tlbf_sb_builder_create(GRAV, &b, &err))
-        return nullptr;
+    if (tlbf_sb_builder_create(GRAV, &b, &err)) return nullptr;
     std::vector<tlbf_function> fns(16);
     int nf = 0;
     int parent = 0;
@@ -96,8 +99,7 @@ tlbf_sb_model *build_bridge()
             j.n_mobilities = 3;
             for (int a = 0; a < 6; ++a) {
                 j.axes[a].axis[a % 3] = 1.0;
-                if (FJ_ARG[a] < 0)
-                    continue;
+                if (FJ_ARG[a] < 0) continue;
                 tlbf_function_make_linear(&fns[(size_t)nf], 1, &FJ_SLOPE[a], FJ_OFF[a], nullptr);
                 j.axes[a].function = &fns[(size_t)nf++];
                 j.axes[a].n_args = 1;
@@ -123,8 +125,7 @@ tlbf_sb_model *build_bridge()
         }
     }
     tlbf_sb_model *m = nullptr;
-    if (tlbf_sb_build(b, &m, &err))
-        print_message("%s\n", err.message);
+    if (tlbf_sb_build(b, &m, &err)) print_message("%s\n", err.message);
     for (int i = 0; i < nf; ++i)
         tlbf_function_free(&fns[(size_t)i]);
     return m;
@@ -165,7 +166,8 @@ struct Stock {
                         f.push_back(new SimTK::Function::Constant(0, 0));
                         idx.push_back({});
                     } else {
-                        f.push_back(new SimTK::Function::Linear(Vector(Vec2(FJ_SLOPE[a], FJ_OFF[a]))));
+                        f.push_back(
+                            new SimTK::Function::Linear(Vector(Vec2(FJ_SLOPE[a], FJ_OFF[a]))));
                         idx.push_back({FJ_ARG[a]});
                     }
                 }
@@ -230,8 +232,8 @@ void test_bridge_matches_stock_simbody(void **)
     assert_int_equal(S.getNQ(), 13);
     unsigned long long seed = 1234;
     double worst[10] = {0};
-    const char *names[10] = {"M", "b", "g", "Phi", "Phidot u", "udot", "lambda", "J", "Jdot u",
-                             "energy"};
+    const char *names[10] = {"M",    "b",      "g", "Phi",    "Phidot u",
+                             "udot", "lambda", "J", "Jdot u", "energy"};
     for (int trial = 0; trial < 10; ++trial) {
         assert_int_equal(bm_random_state(m, s, &seed, &err), 0);
         double q[13], u[13], tau[13];

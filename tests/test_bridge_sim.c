@@ -29,8 +29,7 @@ static tlbf_sb_model *pendulum(double l, double g0, tlbf_error *err)
 {
     const double grav[3] = {0, -g0, 0};
     tlbf_sb_builder *b = NULL;
-    if (tlbf_sb_builder_create(grav, &b, err))
-        return NULL;
+    if (tlbf_sb_builder_create(grav, &b, err)) return NULL;
     const double com[3] = {0, -l, 0}, I0[6] = {0, 0, 0, 0, 0, 0};
     tlbf_sb_joint j = bm_joint(TLBF_SB_PIN, bm_identity(), bm_identity());
     int body, q0;
@@ -39,8 +38,7 @@ static tlbf_sb_model *pendulum(double l, double g0, tlbf_error *err)
         return NULL;
     }
     tlbf_sb_model *m = NULL;
-    if (tlbf_sb_build(b, &m, err))
-        return NULL;
+    if (tlbf_sb_build(b, &m, err)) return NULL;
     return m;
 }
 
@@ -54,11 +52,10 @@ static double hermite_root(double q0, double v0, double q1, double v1, double h)
         const double h01 = -2 * s3 + 3 * s2, h11 = s3 - s2;
         const double f = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1;
         const double d = (6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 +
-                         (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1;
+            (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1;
         const double ds = f / d;
         s -= ds;
-        if (fabs(ds) < 1e-16)
-            break;
+        if (fabs(ds) < 1e-16) break;
     }
     return s * h;
 }
@@ -88,8 +85,7 @@ static void test_pendulum_period(void **state)
         tlbf_sb_get_u(m, s, &u);
         if ((qprev > 0) != (q > 0)) {
             const double tc = tprev + hermite_root(qprev, uprev, q, u, t - tprev);
-            if (first < 0)
-                first = tc;
+            if (first < 0) first = tc;
             last = tc;
             ++crossings;
         }
@@ -126,16 +122,15 @@ static tlbf_sb_model *chain5(tlbf_error *err)
 {
     const double grav[3] = {0, -9.80665, 0};
     tlbf_sb_builder *b = NULL;
-    if (tlbf_sb_builder_create(grav, &b, err))
-        return NULL;
+    if (tlbf_sb_builder_create(grav, &b, err)) return NULL;
     const double Ib[6] = {0.02, 0.018, 0.008, 0.001, 0.0, -0.0005};
     const double com[3] = {0.01, -0.2, 0.0};
     const tlbf_sb_joint_type types[5] = {TLBF_SB_GIMBAL, TLBF_SB_PIN, TLBF_SB_UNIVERSAL,
                                          TLBF_SB_PIN, TLBF_SB_BALL};
     int parent = 0;
     for (int i = 0; i < 5; ++i) {
-        tlbf_sb_joint j = bm_joint(types[i], bm_xform(0.1 * i, -0.2, 0.3, 0, i ? -0.4 : 0, 0),
-                                   bm_identity());
+        tlbf_sb_joint j =
+            bm_joint(types[i], bm_xform(0.1 * i, -0.2, 0.3, 0, i ? -0.4 : 0, 0), bm_identity());
         char name[16];
         snprintf(name, sizeof name, "link%d", i + 1);
         int body, q0;
@@ -146,8 +141,7 @@ static tlbf_sb_model *chain5(tlbf_error *err)
         parent = body;
     }
     tlbf_sb_model *m = NULL;
-    if (tlbf_sb_build(b, &m, err))
-        return NULL;
+    if (tlbf_sb_build(b, &m, err)) return NULL;
     return m;
 }
 
@@ -180,10 +174,8 @@ static void test_energy_conservation(void **state)
         assert_int_equal(tlbf_sb_integrator_step_to(it, 0.01 * k, &err), 0);
         double K, V;
         assert_int_equal(tlbf_sb_energy(m, s, &K, &V, &err), 0);
-        if (fabs(K + V - E0) > worst)
-            worst = fabs(K + V - E0);
-        if (K > Kmax)
-            Kmax = K;
+        if (fabs(K + V - E0) > worst) worst = fabs(K + V - E0);
+        if (K > Kmax) Kmax = K;
     }
     assert_near(tlbf_sb_get_time(m, s), 1.0, 1e-12);
     print_message("5-link chain, 1 s at accuracy 1e-8: |E - E0| max %.3g J, relative to |E0| "
@@ -212,8 +204,7 @@ static int pd_force(void *user, const tlbf_sb_model *m, tlbf_sb_state *view, dou
     double q[NMAX], u[NMAX], g[NMAX];
     tlbf_sb_get_q(m, view, q);
     tlbf_sb_get_u(m, view, u);
-    if (tlbf_sb_gravity(m, view, g, NULL))
-        return TLBF_ESIMBODY;
+    if (tlbf_sb_gravity(m, view, g, NULL)) return TLBF_ESIMBODY;
     for (int i = 0; i < n; ++i)
         tau[i] = g[i] - p->kp * (q[i] - p->q_goal[i]) - p->kd * u[i];
     ++p->calls;
@@ -250,10 +241,8 @@ static void test_coupled_chain_keeps_couplings(void **state)
             double v = 0;
             for (int j = 0; j < n; ++j)
                 v += Phi[r + nc * j] * u[j];
-            if (fabs(phi[r]) > worst_p)
-                worst_p = fabs(phi[r]);
-            if (fabs(v) > worst_v)
-                worst_v = fabs(v);
+            if (fabs(phi[r]) > worst_p) worst_p = fabs(phi[r]);
+            if (fabs(v) > worst_v) worst_v = fabs(v);
         }
     }
     tlbf_sb_get_q(m, s, q);
@@ -261,7 +250,8 @@ static void test_coupled_chain_keeps_couplings(void **state)
     long steps, evals;
     tlbf_sb_integrator_stats(it, &steps, &evals);
     print_message("coupled chain, 1 s: max |phi| %.3g, max |Phi u| %.3g, max |q - q0| %.3g, "
-                  "%ld callback calls, %ld steps\n", worst_p, worst_v, moved, p.calls, steps);
+                  "%ld callback calls, %ld steps\n",
+                  worst_p, worst_v, moved, p.calls, steps);
     assert_below(worst_p, 1e-9);
     assert_below(worst_v, 1e-9);
     assert_true(moved > 0.05); /* the callback really drove it */
@@ -415,8 +405,7 @@ static void *run_one(void *arg)
     tlbf_error err = {0};
     tlbf_sb_state *s = NULL;
     a->rc = tlbf_sb_state_create(a->m, &s, &err);
-    if (a->rc)
-        return NULL;
+    if (a->rc) return NULL;
     unsigned long long seed = 5150;
     a->rc = bm_random_state(a->m, s, &seed, &err);
     pd_user p;
@@ -426,10 +415,9 @@ static void *run_one(void *arg)
     tlbf_sb_integrator_options opt = {1e-7, 0, 0};
     tlbf_sb_integrator *it = NULL;
     if (!a->rc)
-        a->rc = tlbf_sb_integrator_create(a->m, s, &opt, a->with_force ? pd_force : NULL, &p,
-                                          &it, &err);
-    if (!a->rc)
-        a->rc = tlbf_sb_integrator_step_to(it, 0.3, &err);
+        a->rc = tlbf_sb_integrator_create(a->m, s, &opt, a->with_force ? pd_force : NULL, &p, &it,
+                                          &err);
+    if (!a->rc) a->rc = tlbf_sb_integrator_step_to(it, 0.3, &err);
     tlbf_sb_get_q(a->m, s, a->q_end);
     tlbf_sb_integrator_free(it);
     tlbf_sb_state_free(s);

@@ -22,8 +22,7 @@ static char chain_path[4096];
 #define OK(call)                                                                                   \
     do {                                                                                           \
         int rc_ = (call);                                                                          \
-        if (rc_)                                                                                   \
-            fail_msg("%s -> %d: %s", #call, rc_, err.message);                                     \
+        if (rc_) fail_msg("%s -> %d: %s", #call, rc_, err.message);                                \
     } while (0)
 
 /* 4 pins, q2 = 0.5 q1 - 0.1 and q3 = 0.3 sin-like spline of q2; q4 free. */
@@ -100,8 +99,7 @@ static int run_tlbf(const char *args, char **out, char **errout)
             long n = ftell(f);
             fseek(f, 0, SEEK_SET);
             *errout = calloc((size_t)n + 1, 1);
-            if (*errout && fread(*errout, 1, (size_t)n, f) != (size_t)n)
-                (*errout)[0] = '\0';
+            if (*errout && fread(*errout, 1, (size_t)n, f) != (size_t)n) (*errout)[0] = '\0';
             fclose(f);
         }
     }
@@ -112,16 +110,14 @@ static json_t *parse(const char *text)
 {
     json_error_t je;
     json_t *j = json_loads(text ? text : "", 0, &je);
-    if (!j)
-        fail_msg("output is not JSON (%s):\n%s", je.text, text ? text : "(null)");
+    if (!j) fail_msg("output is not JSON (%s):\n%s", je.text, text ? text : "(null)");
     return j;
 }
 
 static double num(json_t *o, const char *key)
 {
     json_t *v = json_object_get(o, key);
-    if (!json_is_number(v))
-        fail_msg("key '%s' missing or not a number", key);
+    if (!json_is_number(v)) fail_msg("key '%s' missing or not a number", key);
     return json_number_value(v);
 }
 
@@ -167,8 +163,7 @@ static void test_check_json(void **state)
     char args[4200], *out = NULL, *eout = NULL;
     snprintf(args, sizeof args, "check '%s' --json --samples 3 --seed 7", chain_path);
     int rc = run_tlbf(args, &out, &eout);
-    if (rc)
-        fail_msg("exit %d\n%s\n%s", rc, out, eout);
+    if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     json_t *j = parse(out);
     double kkt = num(j, "kkt_residual_max"), jac = num(j, "jacobian_fd_error_max"),
            en = num(j, "energy_drift_rel"), cd = num(j, "constraint_drift_max");
@@ -203,8 +198,7 @@ static void test_simulate(void **state)
     snprintf(args, sizeof args, "simulate '%s' --duration 0.3 --interval 0.01 --out '%s'",
              chain_path, sto);
     int rc = run_tlbf(args, &out, &eout);
-    if (rc)
-        fail_msg("exit %d\n%s\n%s", rc, out, eout);
+    if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     free(out);
     free(eout);
     tlbf_table t;
@@ -237,8 +231,7 @@ static void test_bad_input(void **state)
     for (int k = 0; k < 3; ++k) {
         char args[4400];
         snprintf(args, sizeof args, "%s /nonexistent/no_such_model.json --out /tmp/x.sto", cmds[k]);
-        if (k < 2)
-            snprintf(args, sizeof args, "%s /nonexistent/no_such_model.json", cmds[k]);
+        if (k < 2) snprintf(args, sizeof args, "%s /nonexistent/no_such_model.json", cmds[k]);
         int rc = run_tlbf(args, &out, &eout);
         assert_true(rc != 0);
         assert_non_null(strstr(eout, "no_such_model.json"));
@@ -298,8 +291,7 @@ static void test_shipped_models(void **state)
             snprintf(args, sizeof args, "check '%s' --json --samples 2 --duration 0.2%s%s", line,
                      count ? " --variant " : "", count ? names[k] : "");
             int rc = run_tlbf(args, &o, &e);
-            if (rc)
-                fail_msg("check exit %d\n%s\n%s", rc, o, e);
+            if (rc) fail_msg("check exit %d\n%s\n%s", rc, o, e);
             free(o);
             free(e);
             ++models;
@@ -329,8 +321,7 @@ static void test_reference_arm26(void **state)
     free(eout);
     snprintf(args, sizeof args, "check '%s' --json --samples 3", arm26);
     int rc = run_tlbf(args, &out, &eout);
-    if (rc)
-        fail_msg("arm26 check exit %d\n%s\n%s", rc, out, eout);
+    if (rc) fail_msg("arm26 check exit %d\n%s\n%s", rc, out, eout);
     j = parse(out);
     print_message("arm26: kkt %.3g jacobian %.3g energy %.3g\n", num(j, "kkt_residual_max"),
                   num(j, "jacobian_fd_error_max"), num(j, "energy_drift_rel"));
@@ -359,8 +350,7 @@ static void test_reference_mobl(void **state)
     free(eout);
     snprintf(args, sizeof args, "check '%s' --json --samples 3 --duration 0.3", mobl);
     int rc = run_tlbf(args, &out, &eout);
-    if (rc)
-        fail_msg("MoBL check exit %d\n%s\n%s", rc, out, eout);
+    if (rc) fail_msg("MoBL check exit %d\n%s\n%s", rc, out, eout);
     j = parse(out);
     assert_true(num(j, "kkt_residual_max") <= 1e-10);
     assert_true(num(j, "constraint_drift_max") <= 1e-8);
@@ -408,12 +398,12 @@ static void test_demo(void **state)
     snprintf(cmd, sizeof cmd, "mkdir -p '%s/models' && cp '%s' '%s/models/chain.json'", dir,
              chain_path, dir);
     assert_int_equal(tlbf_test_run(cmd, NULL), 0);
-    snprintf(cmd, sizeof cmd,
-             "TLBF_SOURCE_DIR='%s' TLBF_REFERENCE_DATA='%s/absent' '%s' demo --samples 2 --out '%s/out'",
-             dir, dir, tlbf_test_exe(), dir);
+    snprintf(
+        cmd, sizeof cmd,
+        "TLBF_SOURCE_DIR='%s' TLBF_REFERENCE_DATA='%s/absent' '%s' demo --samples 2 --out '%s/out'",
+        dir, dir, tlbf_test_exe(), dir);
     int rc = tlbf_test_run(cmd, &out);
-    if (rc)
-        fail_msg("demo exit %d\n%s", rc, out);
+    if (rc) fail_msg("demo exit %d\n%s", rc, out);
     assert_non_null(strstr(out, "reference models SKIPPED"));
     /* the model passes, the reference folder is skipped, and the QP step
      * (independent of the source tree) passes its accuracy criteria */
@@ -437,9 +427,10 @@ static void test_demo(void **state)
     /* a broken shipped model fails the demo, naming the file */
     snprintf(cmd, sizeof cmd, "printf '{ \"bodies\": [' > '%s/models/broken.json'", dir);
     assert_int_equal(tlbf_test_run(cmd, NULL), 0);
-    snprintf(cmd, sizeof cmd,
-             "TLBF_SOURCE_DIR='%s' TLBF_REFERENCE_DATA='%s/absent' '%s' demo --samples 2 --only models",
-             dir, dir, tlbf_test_exe());
+    snprintf(
+        cmd, sizeof cmd,
+        "TLBF_SOURCE_DIR='%s' TLBF_REFERENCE_DATA='%s/absent' '%s' demo --samples 2 --only models",
+        dir, dir, tlbf_test_exe());
     assert_int_equal(tlbf_test_run(cmd, &out), 1);
     assert_non_null(strstr(out, "broken.json"));
     assert_non_null(strstr(out, "1 failed"));
@@ -449,8 +440,8 @@ static void test_demo(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_info_json),     cmocka_unit_test(test_check_json),
-        cmocka_unit_test(test_simulate),      cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_info_json),      cmocka_unit_test(test_check_json),
+        cmocka_unit_test(test_simulate),       cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_shipped_models), cmocka_unit_test(test_demo),
     };
     const struct CMUnitTest reference_tests[] = {

@@ -38,7 +38,10 @@ static void make_coeffs(tlbf_function *f, tlbf_function_type type, int n_args, i
     memcpy(f->c, c, (size_t)n * sizeof(double));
 }
 
-static double val1(const tlbf_function *f, double t) { return tlbf_function_value(f, &t); }
+static double val1(const tlbf_function *f, double t)
+{
+    return tlbf_function_value(f, &t);
+}
 static double der1(const tlbf_function *f, double t, int order)
 {
     const int comp[3] = {0, 0, 0};
@@ -59,8 +62,8 @@ static void check_fd(const tlbf_function *f, const double *pts, int npts, int ma
             const double an = der1(f, t, k);
             const double scale = fmax(1.0, fabs(an));
             if (fabs(fd - an) > 1e-6 * scale) {
-                print_error("type %d, t = %g, order %d: analytic %.12g, FD %.12g\n", f->type, t,
-                            k, an, fd);
+                print_error("type %d, t = %g, order %d: analytic %.12g, FD %.12g\n", f->type, t, k,
+                            an, fd);
                 fail();
             }
         }
@@ -143,9 +146,18 @@ static void test_natural_closed_form(void **state)
     tlbf_function_free(&f);
 }
 
-static double cubic(double t) { return 0.5 - 1.25 * t + 0.8 * t * t + 0.35 * t * t * t; }
-static double cubic_d1(double t) { return -1.25 + 1.6 * t + 1.05 * t * t; }
-static double cubic_d2(double t) { return 1.6 + 2.1 * t; }
+static double cubic(double t)
+{
+    return 0.5 - 1.25 * t + 0.8 * t * t + 0.35 * t * t * t;
+}
+static double cubic_d1(double t)
+{
+    return -1.25 + 1.6 * t + 1.05 * t * t;
+}
+static double cubic_d2(double t)
+{
+    return 1.6 + 2.1 * t;
+}
 
 static void test_simm_reproduces_cubic(void **state)
 {

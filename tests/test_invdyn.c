@@ -25,12 +25,15 @@ static void test_pad(void **state)
     assert_int_equal(tlbf_signal_pad(5, x, 3, p, &err), 0);
     /* 2 x0 - x[3..1], x, 2 x4 - x[3..1] */
     const double want[11] = {2 - 7, 2 - 4, 2 - 2, 1, 2, 4, 7, 11, 22 - 7, 22 - 4, 22 - 2};
-    for (int i = 0; i < 11; ++i) assert_true(p[i] == want[i]);
+    for (int i = 0; i < 11; ++i)
+        assert_true(p[i] == want[i]);
     /* A straight line stays a straight line. */
     double line[6], lp[12];
-    for (int i = 0; i < 6; ++i) line[i] = 0.5 + 0.25 * i;
+    for (int i = 0; i < 6; ++i)
+        line[i] = 0.5 + 0.25 * i;
     assert_int_equal(tlbf_signal_pad(6, line, 3, lp, &err), 0);
-    for (int i = 0; i < 12; ++i) assert_near(lp[i], (0.5 + 0.25 * (i - 3)), 1e-15);
+    for (int i = 0; i < 12; ++i)
+        assert_near(lp[i], (0.5 + 0.25 * (i - 3)), 1e-15);
     assert_int_equal(tlbf_signal_pad(5, x, 5, p, &err), TLBF_EINVAL);
 }
 
@@ -54,7 +57,8 @@ static void test_lowpass_gain(void **state)
     const double freqs[] = {1.0, 4.0, 6.0, 9.0, 15.0};
     for (size_t k = 0; k < sizeof freqs / sizeof freqs[0]; ++k) {
         double f = freqs[k];
-        for (int i = 0; i < n; ++i) x[i] = sin(2 * PI * f * i * dt) + 0.3;
+        for (int i = 0; i < n; ++i)
+            x[i] = sin(2 * PI * f * i * dt) + 0.3;
         assert_int_equal(tlbf_signal_lowpass_iir(dt, fc, n, x, y, &err), 0);
         /* Amplitude in the middle, away from the start-up transients, by
          * projection on sin/cos over whole periods; the DC part passes. */
@@ -76,9 +80,11 @@ static void test_lowpass_gain(void **state)
     /* at the cut-off, exactly half (-6 dB: the filter runs twice) */
     assert_near(butter_gain(fc, fc, dt), 0.5, 1e-15);
     /* a constant passes unchanged, start-up included */
-    for (int i = 0; i < n; ++i) x[i] = -2.5;
+    for (int i = 0; i < n; ++i)
+        x[i] = -2.5;
     assert_int_equal(tlbf_signal_lowpass_iir(dt, fc, n, x, y, &err), 0);
-    for (int i = 0; i < n; ++i) assert_near(y[i], -2.5, 1e-12);
+    for (int i = 0; i < n; ++i)
+        assert_near(y[i], -2.5, 1e-12);
     assert_int_equal(tlbf_signal_lowpass_iir(dt, -1, n, x, y, &err), TLBF_EINVAL);
     assert_int_equal(tlbf_signal_lowpass_iir(dt, fc, 3, x, y, &err), TLBF_EINVAL);
     free(x);
@@ -125,7 +131,8 @@ static void test_quintic_spline_smooth(void **state)
     tlbf_quintic_spline s;
     tlbf_error err;
     assert_int_equal(tlbf_quintic_spline_fit(&s, n, x, y, &err), 0);
-    for (int i = 0; i < n; ++i) assert_near(tlbf_quintic_spline_eval(&s, x[i], 0), y[i], 1e-13);
+    for (int i = 0; i < n; ++i)
+        assert_near(tlbf_quintic_spline_eval(&s, x[i], 0), y[i], 1e-13);
     assert_near(tlbf_quintic_spline_eval(&s, x[0], 3), 0.0, 1e-6);
     assert_near(tlbf_quintic_spline_eval(&s, x[n - 1], 4), 0.0, 1e-5);
     double emax = 0, e1 = 0;
@@ -183,7 +190,7 @@ static void test_kinematics_unfiltered(void **state)
         assert_near(k.q[2 * i], (0.3 + 0.8 * t) * d2r, 1e-14); /* degrees -> rad */
         assert_near(k.qd[2 * i], 0.8 * d2r, 1e-9);
         assert_near(k.qdd[2 * i], 0.0, 1e-6);
-        assert_near(k.q[2 * i + 1], 0.1 * t * t, 1e-14);      /* not an angle */
+        assert_near(k.q[2 * i + 1], 0.1 * t * t, 1e-14); /* not an angle */
         assert_near(k.qd[2 * i + 1], 0.2 * t, 1e-9);
         assert_near(k.qdd[2 * i + 1], 0.2, 1e-6);
     }
@@ -206,7 +213,8 @@ static void test_kinematics_filtered_grid(void **state)
     tlbf_error err;
     assert_int_equal(tlbf_invdyn_kinematics(&m, 2, cols, rot, &o, &k, &err), 0);
     double dtmin = INFINITY;
-    for (int r = 1; r < m.n_rows; ++r) dtmin = fmin(dtmin, m.time[r] - m.time[r - 1]);
+    for (int r = 1; r < m.n_rows; ++r)
+        dtmin = fmin(dtmin, m.time[r] - m.time[r - 1]);
     double t = -m.time[60];
     int first = -1;
     for (int i = 0; t <= m.time[m.n_rows - 1]; ++i, t += dtmin)
@@ -231,14 +239,14 @@ static void test_kinematics_filtered_grid(void **state)
         assert_near(k.qd[2 * i], 0.8, 1e-3); /* a line is (almost) untouched */
     }
     print_message("quadratic through the filter: |dq| %.2e |dqd| %.2e |dqdd| %.2e "
-                  "(%.2e for 0.2 < t < 0.8)\n", eq, ed, ea, ea_in);
+                  "(%.2e for 0.2 < t < 0.8)\n",
+                  eq, ed, ea, ea_in);
     assert_true(eq < 1e-4 && ed < 5e-3);
     assert_below(ea_in, 5e-3);
     assert_true(ea > 0.05 && ea < 0.25); /* the end effect is there, and bounded */
     tlbf_kinematics_free(&k);
     tlbf_table_free(&m);
 }
-
 
 /* ------------------------------------------- arm26 against OpenSim */
 
@@ -397,19 +405,21 @@ static void test_bad_input(void **state)
     tlbf_model_desc d;
     tlbf_system *sys = NULL;
     tlbf_error err;
-    assert_int_equal(tlbf_model_read_json(tlbf_test_source("tests/data/models/arm2.json"), NULL,
-                                          &d, &err), 0);
+    assert_int_equal(
+        tlbf_model_read_json(tlbf_test_source("tests/data/models/arm2.json"), NULL, &d, &err), 0);
     assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
     tlbf_invdyn_options o = {.lowpass_hz = 6.0, .source = "test.mot"};
     tlbf_table m, out;
     tlbf_notes notes = {0, NULL};
 
     /* a model coordinate missing from the motion: named */
-    const char *p = arm26_motion("missing.mot", "time\tshoulder_flexion\tsomething_else", 40, -1, NULL);
+    const char *p =
+        arm26_motion("missing.mot", "time\tshoulder_flexion\tsomething_else", 40, -1, NULL);
     assert_int_equal(tlbf_table_read(p, &m, &err), 0);
     assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, &notes, &err), TLBF_EINVAL);
     print_message("%s\n", err.message);
-    assert_non_null(strstr(err.message, "motion lacks 1 of the model's 2 unlocked coordinates: 'elbow_flexion'"));
+    assert_non_null(strstr(
+        err.message, "motion lacks 1 of the model's 2 unlocked coordinates: 'elbow_flexion'"));
     tlbf_table_free(&m);
 
     /* an extra column: a note, and the result is the same as without it */
@@ -421,8 +431,9 @@ static void test_bad_input(void **state)
     tlbf_table_free(&m);
     {
         char text[65536];
-        int n = snprintf(text, sizeof text, "x\nversion=1\ninDegrees=yes\nendheader\n"
-                                            "time\telbow_flexion\tpelvis_tilt\tshoulder_flexion\n");
+        int n = snprintf(text, sizeof text,
+                         "x\nversion=1\ninDegrees=yes\nendheader\n"
+                         "time\telbow_flexion\tpelvis_tilt\tshoulder_flexion\n");
         for (int r = 0; r < 40; ++r) {
             double t = r * 0.01;
             n += snprintf(text + n, sizeof text - (size_t)n, "%.8f\t%.6f\t7\t%.6f\n", t,
@@ -434,7 +445,8 @@ static void test_bad_input(void **state)
     assert_int_equal(tlbf_invdyn_run(sys, &m, &o, &out, &notes, &err), 0);
     assert_int_equal(notes.count, 1);
     print_message("note: %s\n", notes.lines[0]);
-    assert_non_null(strstr(notes.lines[0], "test.mot: 1 column is not a model coordinate, ignored: 'pelvis_tilt'"));
+    assert_non_null(strstr(notes.lines[0],
+                           "test.mot: 1 column is not a model coordinate, ignored: 'pelvis_tilt'"));
     assert_int_equal(out.n_rows, base.n_rows);
     assert_memory_equal(out.data, base.data, (size_t)out.n_rows * 2 * sizeof(double));
     tlbf_table_free(&out);
@@ -446,10 +458,12 @@ static void test_bad_input(void **state)
     p = arm26_motion("back.mot", "time\tshoulder_flexion\telbow_flexion", 40, 17, NULL);
     assert_int_equal(tlbf_table_read(p, &m, &err), TLBF_EPARSE);
     print_message("%s\n", err.message);
-    assert_non_null(strstr(err.message, "back.mot:25: time 0.15 is not after the previous row's 0.16"));
+    assert_non_null(
+        strstr(err.message, "back.mot:25: time 0.15 is not after the previous row's 0.16"));
     p = arm26_motion("nan.mot", "time\tshoulder_flexion\telbow_flexion", 40, 3, "1.2.3");
     assert_int_equal(tlbf_table_read(p, &m, &err), TLBF_EPARSE);
-    assert_non_null(strstr(err.message, "nan.mot:11: column 'shoulder_flexion': bad number '1.2.3'"));
+    assert_non_null(
+        strstr(err.message, "nan.mot:11: column 'shoulder_flexion': bad number '1.2.3'"));
 
     /* too short to differentiate */
     p = arm26_motion("short.mot", "time\tshoulder_flexion\telbow_flexion", 4, -1, NULL);
@@ -488,12 +502,14 @@ static void test_shoulder_quadratic_motion(void **state)
     tlbf_system *sys = NULL;
     tlbf_error err;
     assert_int_equal(tlbf_model_read_json(tlbf_test_source("models/shoulder_desapio13.json"),
-                                          "constrained", &d, &err), 0);
+                                          "constrained", &d, &err),
+                     0);
     assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
     const int n = tlbf_system_n(sys);
     assert_int_equal(n, 13);
     const char *labels[13];
-    for (int i = 0; i < n; ++i) labels[i] = tlbf_system_coordinate_name(sys, i);
+    for (int i = 0; i < n; ++i)
+        labels[i] = tlbf_system_coordinate_name(sys, i);
     const double slopes[5] = {-0.242001, 0.1025, 0.178, -0.049, 0.396002};
     double a[13], b[13], c[13];
     for (int i = 0; i < n; ++i) {
@@ -515,7 +531,8 @@ static void test_shoulder_quadratic_motion(void **state)
     const double r2d = 180.0 / PI;
     for (int r = 0; r < 101; ++r) {
         double t = 0.01 * r, row[13];
-        for (int i = 0; i < n; ++i) row[i] = (a[i] + b[i] * t + c[i] * t * t) * r2d;
+        for (int i = 0; i < n; ++i)
+            row[i] = (a[i] + b[i] * t + c[i] * t * t) * r2d;
         assert_int_equal(tlbf_table_append(&m, t, row, &err), 0);
     }
     tlbf_invdyn_options o = {.lowpass_hz = -1, .source = "quadratic.mot"};
@@ -568,7 +585,8 @@ static void test_free_fall_gives_zero_forces(void **state)
     snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --duration 1 --interval 0.005",
              tlbf_test_exe(), model, states);
     assert_int_equal(tlbf_test_run(cmd, NULL), 0);
-    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --out '%s'", tlbf_test_exe(), model, states, id);
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --out '%s'", tlbf_test_exe(), model, states,
+             id);
     char *output = NULL;
     assert_int_equal(tlbf_test_run(cmd, &output), 0);
     assert_non_null(strstr(output, "2 columns are not model coordinates")); /* the speeds */
@@ -581,11 +599,14 @@ static void test_free_fall_gives_zero_forces(void **state)
     for (int r = 0; r < t.n_rows; ++r)
         for (int c = 0; c < 2; ++c) {
             double v = fabs(t.data[r * 2 + c]);
-            if (r >= 10 && r < t.n_rows - 10) interior = fmax(interior, v);
-            else ends = fmax(ends, v);
+            if (r >= 10 && r < t.n_rows - 10)
+                interior = fmax(interior, v);
+            else
+                ends = fmax(ends, v);
         }
     print_message("free fall: max |tau| %.2e N m inside, %.2e N m in the first/last 10 samples "
-                  "(gravity torques are ~1 N m)\n", interior, ends);
+                  "(gravity torques are ~1 N m)\n",
+                  interior, ends);
     assert_below(interior, 1e-6);
     assert_below(ends, 5e-3);
     tlbf_table_free(&t);
@@ -615,7 +636,8 @@ static void test_cli(void **state)
     assert_int_equal(out.in_degrees, 0);
     compare_stats cs;
     compare_to_reference(&out, ref, &cs);
-    for (int c = 0; c < 2; ++c) assert_below(cs.max[c], ARM26_MAX_ABS);
+    for (int c = 0; c < 2; ++c)
+        assert_below(cs.max[c], ARM26_MAX_ABS);
     tlbf_table_free(&out);
 
     /* a motion lacking a coordinate: exit 1 and a message naming it */
@@ -627,8 +649,9 @@ static void test_cli(void **state)
     assert_int_equal(rc, 1);
     assert_non_null(output);
     assert_non_null(strstr(output, "tlbf: error: "));
-    assert_non_null(strstr(output, "cli_missing.mot: the motion lacks 1 of the model's 2 unlocked "
-                                   "coordinates: 'r_elbow_flex'"));
+    assert_non_null(strstr(output,
+                           "cli_missing.mot: the motion lacks 1 of the model's 2 unlocked "
+                           "coordinates: 'r_elbow_flex'"));
     free(output);
     /* usage errors */
     snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --lowpass -3 --out x.sto", tlbf_test_exe(),

@@ -53,25 +53,22 @@ typedef struct scan_result {
 static int cites_issue(const char *text, size_t len)
 {
     for (size_t i = 0; i + 5 <= len; ++i) {
-        if (strncasecmp(text + i, "issue", 5) != 0 || (i > 0 && isalnum((unsigned char)text[i - 1])))
+        if (strncasecmp(text + i, "issue", 5) != 0 ||
+            (i > 0 && isalnum((unsigned char)text[i - 1])))
             continue;
         size_t j = i + 5;
-        if (j < len && (text[j] == 's' || text[j] == 'S'))
-            ++j;
+        if (j < len && (text[j] == 's' || text[j] == 'S')) ++j;
         while (j < len && text[j] == ' ')
             ++j;
-        if (j < len && text[j] == '#')
-            ++j;
-        if (j < len && isdigit((unsigned char)text[j]))
-            return 1;
+        if (j < len && text[j] == '#') ++j;
+        if (j < len && isdigit((unsigned char)text[j])) return 1;
     }
     return 0;
 }
 
 static void note_comment(scan_result *r, const char *text, size_t len, int line)
 {
-    if (cites_issue(text, len) && r->n_issue_lines < 64)
-        r->issue_lines[r->n_issue_lines++] = line;
+    if (cites_issue(text, len) && r->n_issue_lines < 64) r->issue_lines[r->n_issue_lines++] = line;
 }
 
 /* Line of src[pos]; positions come in increasing order within one text. */
@@ -101,16 +98,14 @@ static size_t literal_length(const char *src, size_t n, size_t i, int raw)
             ++d;
         char close[24];
         int dl = (int)(d - i - 1);
-        if (dl > 16)
-            return 1;
+        if (dl > 16) return 1;
         snprintf(close, sizeof close, ")%.*s\"", dl, src + i + 1);
         const char *end = strstr(src + d, close);
         return end ? (size_t)(end - (src + i)) + strlen(close) : n - i;
     }
     size_t j = i + 1;
     while (j < n && src[j] != quote && src[j] != '\n') {
-        if (src[j] == '\\' && j + 1 < n)
-            ++j;
+        if (src[j] == '\\' && j + 1 < n) ++j;
         ++j;
     }
     return j < n ? j - i + 1 : n - i;
@@ -125,8 +120,7 @@ static size_t skip_comment(const char *src, char *code, size_t n, size_t i, scan
     size_t len = end ? (size_t)(end - (src + i)) + (block ? 2 : 0) : n - i;
     note_comment(r, src + i, len, line_at(src, i));
     for (size_t k = i; k < i + len; ++k)
-        if (code[k] != '\n')
-            code[k] = ' ';
+        if (code[k] != '\n') code[k] = ' ';
     return i + len;
 }
 
@@ -151,8 +145,7 @@ static char *blank_source(const char *src, scan_result *r)
                     i = skip_comment(src, code, n, i, r);
                     continue;
                 }
-                if (code[i] != '\n')
-                    code[i] = ' ';
+                if (code[i] != '\n') code[i] = ' ';
                 ++i;
             }
             continue; /* at the newline: still at a line start */
@@ -163,11 +156,10 @@ static char *blank_source(const char *src, scan_result *r)
         }
         if (c == '"' || (c == '\'' && !(i > 0 && isdigit((unsigned char)src[i - 1])))) {
             int raw = c == '"' && i > 0 && src[i - 1] == 'R' &&
-                      !(i > 1 && (isalnum((unsigned char)src[i - 2]) || src[i - 2] == '_'));
+                !(i > 1 && (isalnum((unsigned char)src[i - 2]) || src[i - 2] == '_'));
             size_t len = literal_length(src, n, i, raw);
             for (size_t k = i + 1; k + 1 < i + len; ++k)
-                if (code[k] != '\n')
-                    code[k] = ' ';
+                if (code[k] != '\n') code[k] = ' ';
             i += len;
             at_line_start = 0;
             continue;
@@ -212,11 +204,11 @@ static enum brace_kind classify(const char *head, char *name, size_t name_size)
     }
     if (has_word(h, "namespace") || (starts_with_word(h, "extern") && !strchr(h, '(')))
         return BRACE_SCOPE;
-    if (starts_with_word(h, "typedef"))
-        h += 7;
+    if (starts_with_word(h, "typedef")) h += 7;
     while (isspace((unsigned char)*h))
         ++h;
-    if (starts_with_word(h, "struct") || starts_with_word(h, "class") || starts_with_word(h, "union"))
+    if (starts_with_word(h, "struct") || starts_with_word(h, "class") ||
+        starts_with_word(h, "union"))
         return strchr(h, '(') ? BRACE_OTHER : BRACE_SCOPE;
     const char *paren = NULL;
     int depth = 0;
@@ -228,14 +220,14 @@ static enum brace_kind classify(const char *head, char *name, size_t name_size)
         else if (*p == '=' && depth == 0 && !has_word(h, "operator"))
             return BRACE_OTHER; /* an initializer */
     }
-    if (!paren || starts_with_word(h, "enum"))
-        return BRACE_OTHER;
+    if (!paren || starts_with_word(h, "enum")) return BRACE_OTHER;
     const char *end = paren;
     while (end > h && isspace((unsigned char)end[-1]))
         --end;
     const char *start = end;
-    while (start > h && (isalnum((unsigned char)start[-1]) || start[-1] == '_' || start[-1] == ':' ||
-                         start[-1] == '~'))
+    while (start > h &&
+           (isalnum((unsigned char)start[-1]) || start[-1] == '_' || start[-1] == ':' ||
+            start[-1] == '~'))
         --start;
     snprintf(name, name_size, "%.*s", (int)(end - start), start);
     return name[0] ? BRACE_FUNCTION : BRACE_OTHER;
@@ -275,8 +267,7 @@ static void scan_source(const char *src, scan_result *r)
     char head[4096], name[128];
     for (size_t i = 0; i < n; ++i) {
         const char c = code[i];
-        if (c == '\n')
-            ++line;
+        if (c == '\n') ++line;
         if (c == ';' || c == '}') {
             head_start = i + 1;
         } else if (c == '{') {
@@ -287,16 +278,14 @@ static void scan_source(const char *src, scan_result *r)
                 --b;
             snprintf(head, sizeof head, "%.*s", (int)(b - a), code + a);
             for (char *p = head; *p; ++p)
-                if (isspace((unsigned char)*p))
-                    *p = ' ';
+                if (isspace((unsigned char)*p)) *p = ' ';
             enum brace_kind kind = classify(head, name, sizeof name);
             if (kind != BRACE_SCOPE) { /* skip the block, counting its lines */
                 size_t close = matching_brace(code, n, i);
                 int first = line;
                 for (size_t k = i; k < close && k < n; ++k)
                     line += code[k] == '\n';
-                if (kind == BRACE_FUNCTION)
-                    add_function(r, name, first, line);
+                if (kind == BRACE_FUNCTION) add_function(r, name, first, line);
                 i = close < n ? close : n - 1;
             }
             head_start = i + 1;
@@ -416,15 +405,14 @@ static int n_files;
 static int is_source_name(const char *name)
 {
     const char *dot = strrchr(name, '.');
-    return dot && (!strcmp(dot, ".c") || !strcmp(dot, ".h") || !strcmp(dot, ".cpp") ||
-                   !strcmp(dot, ".hpp"));
+    return dot &&
+        (!strcmp(dot, ".c") || !strcmp(dot, ".h") || !strcmp(dot, ".cpp") || !strcmp(dot, ".hpp"));
 }
 
 static char *read_text(const char *path)
 {
     FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
+    if (!f) return NULL;
     fseek(f, 0, SEEK_END);
     long size = ftell(f);
     fseek(f, 0, SEEK_SET);
@@ -451,17 +439,14 @@ static void walk(const char *rel)
     DIR *d = opendir(abs);
     assert_non_null(d);
     for (struct dirent *e; (e = readdir(d));) {
-        if (e->d_name[0] == '.' || (!rel[0] && !strncmp(e->d_name, "build", 5)))
-            continue;
+        if (e->d_name[0] == '.' || (!rel[0] && !strncmp(e->d_name, "build", 5))) continue;
         char child_rel[512], child_abs[1400];
         snprintf(child_rel, sizeof child_rel, "%s%s%s", rel, rel[0] ? "/" : "", e->d_name);
         snprintf(child_abs, sizeof child_abs, "%s/%s", abs, e->d_name);
         struct stat st;
-        if (stat(child_abs, &st) != 0)
-            continue;
+        if (stat(child_abs, &st) != 0) continue;
         if (S_ISDIR(st.st_mode)) {
-            if (!is_build_dir(child_abs))
-                walk(child_rel);
+            if (!is_build_dir(child_abs)) walk(child_rel);
         } else if (is_source_name(e->d_name)) {
             files = realloc(files, (size_t)(n_files + 1) * sizeof *files);
             source_file *f = &files[n_files++];
@@ -471,8 +456,7 @@ static void walk(const char *rel)
             f->lines = 0;
             for (const char *p = f->text; *p; ++p)
                 f->lines += *p == '\n';
-            if (f->text[0] && f->text[strlen(f->text) - 1] != '\n')
-                ++f->lines;
+            if (f->text[0] && f->text[strlen(f->text) - 1] != '\n') ++f->lines;
         }
     }
     closedir(d);
@@ -502,15 +486,12 @@ static int n_allow;
 static void read_allow_list(void)
 {
     char *text = read_text(TLBF_SOURCE_DIR "/tests/layout_allow.txt");
-    if (!text)
-        return;
+    if (!text) return;
     for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
         char *hash = strchr(line, '#');
-        if (hash)
-            *hash = '\0';
+        if (hash) *hash = '\0';
         allow_entry e = {0};
-        if (sscanf(line, "%31s %479s", e.rule, e.name) == 2 && n_allow < 256)
-            allow[n_allow++] = e;
+        if (sscanf(line, "%31s %479s", e.rule, e.name) == 2 && n_allow < 256) allow[n_allow++] = e;
     }
     free(text);
 }
@@ -518,8 +499,7 @@ static void read_allow_list(void)
 static int allowed(const char *rule, const char *name)
 {
     for (int k = 0; k < n_allow; ++k)
-        if (!strcmp(allow[k].rule, rule) && !strcmp(allow[k].name, name))
-            return allow[k].used = 1;
+        if (!strcmp(allow[k].rule, rule) && !strcmp(allow[k].name, name)) return allow[k].used = 1;
     return 0;
 }
 
@@ -567,8 +547,7 @@ static void test_file_lengths(void **state)
     int violations = 0, checked = 0;
     for (int k = 0; k < n_files; ++k) {
         const source_file *f = &files[k];
-        if (!under(f->path, "core") && !under(f->path, "simbody_bridge"))
-            continue;
+        if (!under(f->path, "core") && !under(f->path, "simbody_bridge")) continue;
         ++checked;
         if (f->lines > MAX_FILE_LINES) {
             char what[640];
@@ -579,8 +558,7 @@ static void test_file_lengths(void **state)
     report_unused_allow_entries("file-lines");
     print_message("%d files of core/ and simbody_bridge/ checked\n", checked);
     assert_true(checked > 10);
-    if (violations)
-        fail_msg("%d file(s) over %d lines (listed above)", violations, MAX_FILE_LINES);
+    if (violations) fail_msg("%d file(s) over %d lines (listed above)", violations, MAX_FILE_LINES);
 }
 
 static void test_function_lengths(void **state)
@@ -593,16 +571,14 @@ static void test_function_lengths(void **state)
         int in_scope = 0;
         for (size_t d = 0; d < sizeof folders / sizeof folders[0]; ++d)
             in_scope |= under(f->path, folders[d]);
-        if (!in_scope)
-            continue;
+        if (!in_scope) continue;
         scan_result r;
         scan_source(f->text, &r);
         for (int i = 0; i < r.n_functions; ++i) {
             const scanned_function *fn = &r.functions[i];
             int lines = fn->last_line - fn->first_line + 1;
             ++functions;
-            if (lines <= MAX_FUNCTION_LINES)
-                continue;
+            if (lines <= MAX_FUNCTION_LINES) continue;
             char name[700], what[900];
             snprintf(name, sizeof name, "%s:%s", f->path, fn->name);
             snprintf(what, sizeof what, "%s:%d: function %s has %d lines > %d", f->path,
@@ -623,21 +599,17 @@ static const char *include_name(const char *line, char *buf, size_t size)
 {
     while (*line == ' ' || *line == '\t')
         ++line;
-    if (*line++ != '#')
-        return NULL;
+    if (*line++ != '#') return NULL;
     while (*line == ' ' || *line == '\t')
         ++line;
-    if (strncmp(line, "include", 7) != 0)
-        return NULL;
+    if (strncmp(line, "include", 7) != 0) return NULL;
     line += 7;
     while (*line == ' ' || *line == '\t')
         ++line;
-    if (*line != '"' && *line != '<')
-        return NULL;
+    if (*line != '"' && *line != '<') return NULL;
     const char close = *line == '"' ? '"' : '>';
     const char *end = strchr(line + 1, close);
-    if (!end || (size_t)(end - line) >= size)
-        return NULL;
+    if (!end || (size_t)(end - line) >= size) return NULL;
     snprintf(buf, size, "%.*s", (int)(end - line - 1), line + 1);
     return buf;
 }
@@ -650,12 +622,10 @@ static int resolve_include(const source_file *from, const char *name)
     const char *bn = base_name(name);
     size_t dir_len = (size_t)(base_name(from->path) - from->path);
     for (int k = 0; k < n_files; ++k) {
-        if (strcmp(base_name(files[k].path), bn) != 0)
-            continue;
+        if (strcmp(base_name(files[k].path), bn) != 0) continue;
         if (!strncmp(files[k].path, from->path, dir_len) && !strchr(files[k].path + dir_len, '/'))
             return k;
-        if (found < 0)
-            found = k;
+        if (found < 0) found = k;
     }
     return found;
 }
@@ -665,28 +635,26 @@ static const char *private_include(const char *from, const char *header, char *w
 {
     if (under(header, "core")) {
         char module[128], public_header[160];
-        if (sscanf(header, "core/%127[^/]/", module) != 1)
-            return NULL;
+        if (sscanf(header, "core/%127[^/]/", module) != 1) return NULL;
         snprintf(public_header, sizeof public_header, "tlbf_%s.h", module);
         char folder[160];
         snprintf(folder, sizeof folder, "core/%s", module);
-        if (under(from, folder) || !strcmp(base_name(header), public_header))
-            return NULL;
+        if (under(from, folder) || !strcmp(base_name(header), public_header)) return NULL;
         snprintf(why, size, "private header of core/%s/ (its public header is %s)", module,
                  public_header);
         return why;
     }
     if (under(header, "simbody_bridge") && !under(from, "simbody_bridge")) {
         const char *bn = base_name(header);
-        if (!strcmp(bn, "tlbf_simbody.h"))
-            return NULL;
+        if (!strcmp(bn, "tlbf_simbody.h")) return NULL;
         const char *dot = strrchr(from, '.');
         if (!strcmp(bn, "tlbf_simbody_cxx.hpp") && dot && !strcmp(dot, ".cpp") &&
             (under(from, "tests") || under(from, "benchmarks")))
             return NULL;
-        snprintf(why, size, "%s", !strcmp(bn, "tlbf_simbody_cxx.hpp")
-                                      ? "the C++ access header, for .cpp tests and benchmarks only"
-                                      : "private header of simbody_bridge/");
+        snprintf(why, size, "%s",
+                 !strcmp(bn, "tlbf_simbody_cxx.hpp")
+                     ? "the C++ access header, for .cpp tests and benchmarks only"
+                     : "private header of simbody_bridge/");
         return why;
     }
     return NULL;
@@ -696,7 +664,10 @@ static const char *private_include(const char *from, const char *header, char *w
 static void test_private_include_rule(void **state)
 {
     (void)state;
-    static const struct { const char *from, *header; int ok; } cases[] = {
+    static const struct {
+        const char *from, *header;
+        int ok;
+    } cases[] = {
         {"cli/cmd_qpsolve.c", "core/qp/qp_internal.h", 0},
         {"core/qp/qp_sphere.c", "core/qp/qp_internal.h", 1},
         {"core/control/control.c", "core/qp/tlbf_qp.h", 1},
@@ -730,11 +701,9 @@ static void test_private_headers(void **state)
             char one[512];
             snprintf(one, sizeof one, "%.*s", next ? (int)(next - line) : (int)strlen(line), line);
             line = next ? next + 1 : NULL;
-            if (!include_name(one, name, sizeof name))
-                continue;
+            if (!include_name(one, name, sizeof name)) continue;
             int h = resolve_include(&files[k], name);
-            if (h < 0)
-                continue;
+            if (h < 0) continue;
             ++includes;
             if (private_include(files[k].path, files[h].path, why, sizeof why)) {
                 print_error("violation: %s:%d includes %s: %s\n", files[k].path, line_no + 1,
@@ -745,8 +714,7 @@ static void test_private_headers(void **state)
     }
     print_message("%d includes of project headers checked\n", includes);
     assert_true(includes > 50);
-    if (violations)
-        fail_msg("%d include(s) of private headers (listed above)", violations);
+    if (violations) fail_msg("%d include(s) of private headers (listed above)", violations);
 }
 
 static int print_cycles = 1; /* off for the search's own test */
@@ -790,8 +758,7 @@ static void include_graph(int **edges, int *n_edges)
             snprintf(one, sizeof one, "%.*s", next ? (int)(next - line) : (int)strlen(line), line);
             line = next ? next + 1 : NULL;
             int h = include_name(one, name, sizeof name) ? resolve_include(&files[k], name) : -1;
-            if (h < 0 || h == k)
-                continue;
+            if (h < 0 || h == k) continue;
             edges[k] = realloc(edges[k], (size_t)(n_edges[k] + 1) * sizeof **edges);
             edges[k][n_edges[k]++] = h;
         }
@@ -810,15 +777,13 @@ static void test_cycle_search(void **state)
     int cycles = 0;
     print_cycles = 0;
     for (int k = 0; k < 4; ++k)
-        if (color[k] == 0)
-            cycles += find_cycles(k, color, stack, 0, edges, n_edges);
+        if (color[k] == 0) cycles += find_cycles(k, color, stack, 0, edges, n_edges);
     assert_int_equal(cycles, 1);
     n_edges[2] = 0;
     memset(color, 0, sizeof color);
     cycles = 0;
     for (int k = 0; k < 4; ++k)
-        if (color[k] == 0)
-            cycles += find_cycles(k, color, stack, 0, edges, n_edges);
+        if (color[k] == 0) cycles += find_cycles(k, color, stack, 0, edges, n_edges);
     print_cycles = 1;
     assert_int_equal(cycles, 0);
 }
@@ -833,16 +798,14 @@ static void test_include_cycles(void **state)
     include_graph(edges, n_edges);
     int cycles = 0;
     for (int k = 0; k < n_files; ++k)
-        if (color[k] == 0)
-            cycles += find_cycles(k, color, stack, 0, edges, n_edges);
+        if (color[k] == 0) cycles += find_cycles(k, color, stack, 0, edges, n_edges);
     for (int k = 0; k < n_files; ++k)
         free(edges[k]);
     free(edges);
     free(n_edges);
     free(color);
     free(stack);
-    if (cycles)
-        fail_msg("%d include cycle(s) (listed above)", cycles);
+    if (cycles) fail_msg("%d include cycle(s) (listed above)", cycles);
 }
 
 static void test_issue_citations(void **state)
@@ -855,8 +818,7 @@ static void test_issue_citations(void **state)
         int in_scope = 0;
         for (size_t d = 0; d < sizeof folders / sizeof folders[0]; ++d)
             in_scope |= under(f->path, folders[d]);
-        if (!in_scope)
-            continue;
+        if (!in_scope) continue;
         scan_result r;
         scan_source(f->text, &r);
         for (int i = 0; i < r.n_issue_lines; ++i) {
@@ -868,15 +830,13 @@ static void test_issue_citations(void **state)
         free(r.functions);
     }
     report_unused_allow_entries("issue-cite");
-    if (violations)
-        fail_msg("%d comment(s) citing issue numbers (listed above)", violations);
+    if (violations) fail_msg("%d comment(s) citing issue numbers (listed above)", violations);
 }
 
 static int folder_has_sources(const char *folder)
 {
     for (int k = 0; k < n_files; ++k)
-        if (under(files[k].path, folder))
-            return 1;
+        if (under(files[k].path, folder)) return 1;
     return 0;
 }
 
@@ -892,12 +852,10 @@ static void test_architecture_doc(void **state)
     for (int k = 0; k < n_files; ++k) {
         char folder[128] = "";
         const char *slash = strchr(files[k].path, '/');
-        if (!slash)
-            continue;
+        if (!slash) continue;
         if (under(files[k].path, "core")) {
             const char *second = strchr(slash + 1, '/');
-            if (!second)
-                continue;
+            if (!second) continue;
             snprintf(folder, sizeof folder, "%.*s", (int)(second - files[k].path), files[k].path);
         } else {
             snprintf(folder, sizeof folder, "%.*s", (int)(slash - files[k].path), files[k].path);
@@ -905,8 +863,7 @@ static void test_architecture_doc(void **state)
         int dup = 0;
         for (int s = 0; s < n_seen; ++s)
             dup |= !strcmp(seen[s], folder);
-        if (dup || n_seen == 64 || !folder_has_sources(folder))
-            continue;
+        if (dup || n_seen == 64 || !folder_has_sources(folder)) continue;
         snprintf(seen[n_seen++], sizeof seen[0], "%s", folder);
         ++folders;
         char mention[140];
@@ -919,8 +876,7 @@ static void test_architecture_doc(void **state)
     free(doc);
     print_message("%d folders checked against docs/architecture.md\n", folders);
     assert_true(folders >= 8); /* cli, tests, benchmarks, simbody_bridge, core/ x 6 */
-    if (missing)
-        fail_msg("%d folder(s) missing from docs/architecture.md (listed above)", missing);
+    if (missing) fail_msg("%d folder(s) missing from docs/architecture.md (listed above)", missing);
 }
 
 int main(void)

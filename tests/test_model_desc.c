@@ -85,7 +85,8 @@ static void expect_invalid(const tlbf_model_desc *d, int flags, int code, const 
     tlbf_error_clear(&err);
     const int rc = tlbf_model_desc_validate_ex(d, flags, &err);
     if (rc != code || !strstr(err.message, needle)) {
-        print_error("expected %d containing \"%s\"; got %d \"%s\"\n", code, needle, rc, err.message);
+        print_error("expected %d containing \"%s\"; got %d \"%s\"\n", code, needle, rc,
+                    err.message);
         fail();
     }
     assert_int_equal(err.code, rc);
@@ -123,8 +124,7 @@ static void test_validate_good_and_dof(void **state)
     tlbf_model_desc d;
     tlbf_error err;
     build_arm(&d);
-    if (tlbf_model_desc_validate(&d, &err) != 0)
-        fail_msg("%s", err.message);
+    if (tlbf_model_desc_validate(&d, &err) != 0) fail_msg("%s", err.message);
     /* 3 unlocked coordinates, one active coupling */
     assert_int_equal(tlbf_model_unlocked_coordinates(&d), 3);
     assert_int_equal(tlbf_model_dof(&d), 2);
@@ -198,8 +198,10 @@ static void test_validate_bodies(void **state)
     tlbf_model_desc d;
     build_arm(&d);
     d.bodies[2].mass = -1;
-    expect_invalid(&d, 0, TLBF_ENUMERIC, "arm_test.json: bodies[2] 'upper': mass -1 must be positive");
-    expect_invalid(&d, TLBF_VALIDATE_KINEMATIC, TLBF_ENUMERIC, "bodies[2] 'upper': mass -1 must be positive");
+    expect_invalid(&d, 0, TLBF_ENUMERIC,
+                   "arm_test.json: bodies[2] 'upper': mass -1 must be positive");
+    expect_invalid(&d, TLBF_VALIDATE_KINEMATIC, TLBF_ENUMERIC,
+                   "bodies[2] 'upper': mass -1 must be positive");
     d.bodies[2].mass = 0;
     expect_invalid(&d, 0, TLBF_ENUMERIC, "bodies[2] 'upper': mass 0 must be positive");
     assert_int_equal(tlbf_model_desc_validate_ex(&d, TLBF_VALIDATE_KINEMATIC, NULL), 0);
@@ -211,7 +213,8 @@ static void test_validate_bodies(void **state)
     d.bodies[2].inertia[1] = 1;
     d.bodies[2].inertia[2] = 3;
     expect_invalid(&d, 0, TLBF_ENUMERIC,
-                   "arm_test.json:42: bodies[2] 'upper': inertia is not physical: principal moments 1 1 3 violate the triangle inequality");
+                   "arm_test.json:42: bodies[2] 'upper': inertia is not physical: principal "
+                   "moments 1 1 3 violate the triangle inequality");
     /* the diagonal (1 1 1) passes a diagonal-only check; the product 0.9
      * makes the principal moments 0.1 1 1.9, which violate the inequality */
     d.bodies[2].inertia[2] = 1;
@@ -262,7 +265,8 @@ static void test_validate_topology(void **state)
     expect_invalid(&d, 0, TLBF_EINVAL, "cyclic joint graph");
     tlbf_error_clear(&err);
     tlbf_model_desc_validate(&d, &err);
-    assert_non_null(strstr(err.message, "(parent chain 'upper' -shoulder-> 'lower' -elbow-> 'upper')"));
+    assert_non_null(
+        strstr(err.message, "(parent chain 'upper' -shoulder-> 'lower' -elbow-> 'upper')"));
     d.joints[1].parent = 1;
     /* a body with two parent joints */
     d.joints[3].child = 2;
@@ -293,33 +297,42 @@ static void test_validate_coordinates_and_couplings(void **state)
     build_arm(&d);
     free(d.coords[1].name);
     d.coords[1].name = strdup("q_shoulder");
-    expect_invalid(&d, 0, TLBF_EINVAL, "coordinates[1] 'q_shoulder': name already used by coordinates[0]");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "coordinates[1] 'q_shoulder': name already used by coordinates[0]");
     free(d.coords[1].name);
     d.coords[1].name = strdup("q_elbow");
     d.coords[1].range[0] = 3;
     expect_invalid(&d, 0, TLBF_EINVAL, "coordinates[1] 'q_elbow': range [3, 2.2689] has min > max");
     d.coords[1].range[0] = NAN;
-    expect_invalid(&d, 0, TLBF_ENUMERIC, "coordinates[1] 'q_elbow': range, default_value or default_speed is not finite");
+    expect_invalid(&d, 0, TLBF_ENUMERIC,
+                   "coordinates[1] 'q_elbow': range, default_value or default_speed is not finite");
     d.coords[1].range[0] = 0;
     d.coords[1].default_speed = -INFINITY;
     expect_invalid(&d, 0, TLBF_ENUMERIC, "coordinates[1] 'q_elbow'");
     d.coords[1].default_speed = 0;
     d.coords[1].joint = 7;
-    expect_invalid(&d, 0, TLBF_EINVAL, "joints[2] 'elbow': coordinate 'q_elbow' belongs to joint index 7");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "joints[2] 'elbow': coordinate 'q_elbow' belongs to joint index 7");
     d.coords[1].joint = 2;
     tlbf_coupling_desc *c = &d.couplings[0];
     c->independent[0] = 2;
     expect_invalid(&d, 0, TLBF_EINVAL,
-                   "couplings[0] 'wrist_follows_elbow': dependent coordinate 'q_wrist' is also among its independents");
+                   "couplings[0] 'wrist_follows_elbow': dependent coordinate 'q_wrist' is also "
+                   "among its independents");
     c->independent[0] = 11;
-    expect_invalid(&d, 0, TLBF_EINVAL, "couplings[0] 'wrist_follows_elbow': independent coordinate index 11 does not exist");
+    expect_invalid(
+        &d, 0, TLBF_EINVAL,
+        "couplings[0] 'wrist_follows_elbow': independent coordinate index 11 does not exist");
     c->independent[0] = 1;
     c->n_independent = 2;
     c->independent[1] = 0;
-    expect_invalid(&d, 0, TLBF_EINVAL, "couplings[0] 'wrist_follows_elbow': function takes 1 argument but 2 coordinates are given");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "couplings[0] 'wrist_follows_elbow': function takes 1 argument but 2 "
+                   "coordinates are given");
     c->n_independent = 1;
     c->function.c[0] = NAN;
-    expect_invalid(&d, 0, TLBF_ENUMERIC, "couplings[0] 'wrist_follows_elbow': linear function: coefficient 0 is nan");
+    expect_invalid(&d, 0, TLBF_ENUMERIC,
+                   "couplings[0] 'wrist_follows_elbow': linear function: coefficient 0 is nan");
     c->function.c[0] = 0.5;
     assert_int_equal(tlbf_model_desc_validate(&d, NULL), 0);
     /* an unprepared spline is reported */
@@ -341,15 +354,21 @@ static void test_validate_coordinates_and_couplings(void **state)
     d.couplings[c2].n_independent = 1;
     d.couplings[c2].independent[0] = 0;
     assert_int_equal(tlbf_function_make_constant(&d.couplings[c2].function, 0.1, NULL), 0);
-    expect_invalid(&d, 0, TLBF_EINVAL, "couplings[1] 'again': coordinate 'q_wrist' is already the dependent of coupling 'wrist_follows_elbow'");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "couplings[1] 'again': coordinate 'q_wrist' is already the dependent of "
+                   "coupling 'wrist_follows_elbow'");
     d.couplings[c2].active = 0;
     assert_int_equal(tlbf_model_desc_validate(&d, NULL), 0);
     /* a custom joint's axis function with the wrong argument count */
     d.joints[3].axes[2].n_coords = 0;
-    expect_invalid(&d, 0, TLBF_EINVAL, "joints[3] 'wrist': rotation3: function takes 1 argument but 0 coordinates are given");
+    expect_invalid(
+        &d, 0, TLBF_EINVAL,
+        "joints[3] 'wrist': rotation3: function takes 1 argument but 0 coordinates are given");
     d.joints[3].axes[2].n_coords = 1;
     d.joints[3].axes[2].coords[0] = 0;
-    expect_invalid(&d, 0, TLBF_EINVAL, "joints[3] 'wrist': rotation3 uses coordinate index 0, which is not one of the joint's coordinates");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "joints[3] 'wrist': rotation3 uses coordinate index 0, which is not one of the "
+                   "joint's coordinates");
     d.joints[3].axes[2].coords[0] = 2;
     d.joints[3].axes[2].axis[2] = 0;
     expect_invalid(&d, 0, TLBF_EINVAL, "rotation3 axis is zero");
@@ -363,7 +382,8 @@ static void test_validate_muscles_wraps_meshes(void **state)
     build_arm(&d);
     tlbf_muscle_desc *m = &d.muscles[0];
     m->points[1].body = 8;
-    expect_invalid(&d, 0, TLBF_EINVAL, "muscles[0] 'flexor': path_points[1] 'insertion': body index 8 does not exist");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "muscles[0] 'flexor': path_points[1] 'insertion': body index 8 does not exist");
     m->points[1].body = 3;
     m->points[0].location[0] = NAN;
     expect_invalid(&d, 0, TLBF_ENUMERIC, "path_points[0] 'origin': location is not finite");
@@ -372,24 +392,30 @@ static void test_validate_muscles_wraps_meshes(void **state)
     m->points[1].coordinate = 1;
     m->points[1].range[0] = 1;
     m->points[1].range[1] = 0.5;
-    expect_invalid(&d, 0, TLBF_EINVAL, "path_points[1] 'insertion': range [1, 0.5] is not finite with min <= max");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "path_points[1] 'insertion': range [1, 0.5] is not finite with min <= max");
     m->points[1].range[1] = 2;
     assert_int_equal(tlbf_model_desc_validate(&d, NULL), 0);
     m->points[1].type = TLBF_POINT_MOVING;
     m->points[1].moving_coordinate[1] = 1;
     for (int k = 0; k < 3; ++k)
-        assert_int_equal(tlbf_function_make_constant(&m->points[1].moving_function[k], 0.01, NULL), 0);
+        assert_int_equal(tlbf_function_make_constant(&m->points[1].moving_function[k], 0.01, NULL),
+                         0);
     assert_int_equal(tlbf_model_desc_validate(&d, NULL), 0);
     tlbf_function_free(&m->points[1].moving_function[1]);
     const double s = 0.1;
-    assert_int_equal(tlbf_function_make_linear(&m->points[1].moving_function[1], 1, &s, 0, NULL), 0);
+    assert_int_equal(tlbf_function_make_linear(&m->points[1].moving_function[1], 1, &s, 0, NULL),
+                     0);
     assert_int_equal(tlbf_model_desc_validate(&d, NULL), 0);
     m->points[1].moving_coordinate[1] = -1; /* a linear function of nothing */
-    expect_invalid(&d, 0, TLBF_EINVAL, "path_points[1] 'insertion': y: function takes 1 argument but 0 coordinates are given");
+    expect_invalid(
+        &d, 0, TLBF_EINVAL,
+        "path_points[1] 'insertion': y: function takes 1 argument but 0 coordinates are given");
     m->points[1].type = TLBF_POINT_FIXED;
     m->wraps[0].range[0] = 1;
     m->wraps[0].range[1] = 3;
-    expect_invalid(&d, 0, TLBF_EINVAL, "muscles[0] 'flexor': path_wraps[0]: range 1 3 outside the path's points 1..2");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "muscles[0] 'flexor': path_wraps[0]: range 1 3 outside the path's points 1..2");
     m->wraps[0].range[1] = 2;
     free(m->wraps[0].method);
     m->wraps[0].method = strdup("geodesic");
@@ -398,16 +424,20 @@ static void test_validate_muscles_wraps_meshes(void **state)
     m->wraps[0].method = strdup("");
     assert_int_equal(tlbf_model_desc_validate(&d, NULL), 0);
     m->n_points = 1;
-    expect_invalid(&d, 0, TLBF_EINVAL, "muscles[0] 'flexor': a path needs at least 2 points, has 1");
+    expect_invalid(&d, 0, TLBF_EINVAL,
+                   "muscles[0] 'flexor': a path needs at least 2 points, has 1");
     m->n_points = 2;
     m->max_isometric_force = -5;
-    expect_invalid(&d, 0, TLBF_ENUMERIC, "max_isometric_force, optimal_fiber_length and tendon_slack_length must be >= 0");
+    expect_invalid(
+        &d, 0, TLBF_ENUMERIC,
+        "max_isometric_force, optimal_fiber_length and tendon_slack_length must be >= 0");
     m->max_isometric_force = 5;
     m->params[0].value = NAN;
     expect_invalid(&d, 0, TLBF_ENUMERIC, "parameter 'FmaxTendonStrain' is not finite");
     m->params[0].value = 0.033;
     d.wrap_objects[0].radius = 0;
-    expect_invalid(&d, 0, TLBF_ENUMERIC, "wrap_objects[0] 'elbow_cyl': sizes must be finite and positive");
+    expect_invalid(&d, 0, TLBF_ENUMERIC,
+                   "wrap_objects[0] 'elbow_cyl': sizes must be finite and positive");
     d.wrap_objects[0].radius = 0.02;
     memcpy(d.wrap_objects[0].quadrant, "+q", 3);
     expect_invalid(&d, 0, TLBF_EINVAL, "wrap_objects[0] 'elbow_cyl': quadrant must be");

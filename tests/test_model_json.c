@@ -29,8 +29,7 @@ static void read_ok(const char *file, const char *variant, tlbf_model_desc *d)
     tlbf_error err;
     tlbf_error_clear(&err);
     int rc = tlbf_model_read_json(model_path(file), variant, d, &err);
-    if (rc != 0)
-        fail_msg("reading %s: %s", file, err.message);
+    if (rc != 0) fail_msg("reading %s: %s", file, err.message);
 }
 
 /* read -> write (string and file) -> read gives an equal model, and writing
@@ -39,8 +38,7 @@ static void check_round_trip(const tlbf_model_desc *a)
 {
     tlbf_error err;
     char *text = NULL, *text2 = NULL;
-    if (tlbf_model_write_json_string(a, &text, &err))
-        fail_msg("write: %s", err.message);
+    if (tlbf_model_write_json_string(a, &text, &err)) fail_msg("write: %s", err.message);
     tlbf_model_desc b, c;
     if (tlbf_model_read_json_string(text, "round_trip.json", NULL, &b, &err))
         fail_msg("re-read: %s\n%s", err.message, text);
@@ -49,10 +47,10 @@ static void check_round_trip(const tlbf_model_desc *a)
     assert_int_equal(tlbf_model_write_json_string(&b, &text2, &err), 0);
     assert_string_equal(text, text2);
     char path[4200];
-    snprintf(path, sizeof path, "%s/round_trip_%s.json", tlbf_test_tmpdir(), a->name[0] ? "named" : "anon");
+    snprintf(path, sizeof path, "%s/round_trip_%s.json", tlbf_test_tmpdir(),
+             a->name[0] ? "named" : "anon");
     assert_int_equal(tlbf_model_write_json(a, path, &err), 0);
-    if (tlbf_model_read_json(path, NULL, &c, &err))
-        fail_msg("re-read file: %s", err.message);
+    if (tlbf_model_read_json(path, NULL, &c, &err)) fail_msg("re-read file: %s", err.message);
     assert_true(tlbf_model_desc_equal(a, &c));
     free(text);
     free(text2);
@@ -105,8 +103,7 @@ static void test_arm2(void **state)
     assert_true(d.wrap_objects[0].active);
     assert_true(d.gravity[1] == -9.80665);
     /* physically valid for simulation, not only for kinematics */
-    if (tlbf_model_desc_validate(&d, &err))
-        fail_msg("%s", err.message);
+    if (tlbf_model_desc_validate(&d, &err)) fail_msg("%s", err.message);
     assert_int_equal(tlbf_model_dof(&d), 2);
     check_round_trip(&d);
     tlbf_model_desc_free(&d);
@@ -148,7 +145,7 @@ static void test_rich_variants_round_trip(void **state)
     assert_string_equal(full.metadata_keys[3], "variant_note");
     assert_string_equal(full.metadata_values[3], "everything");
     /* every joint type, with its coordinates in order */
-    const tlbf_joint_type types[7] = {TLBF_JOINT_WELD, TLBF_JOINT_PIN, TLBF_JOINT_UNIVERSAL,
+    const tlbf_joint_type types[7] = {TLBF_JOINT_WELD,   TLBF_JOINT_PIN,  TLBF_JOINT_UNIVERSAL,
                                       TLBF_JOINT_GIMBAL, TLBF_JOINT_BALL, TLBF_JOINT_FREE,
                                       TLBF_JOINT_CUSTOM};
     for (int j = 0; j < 7; ++j)
@@ -157,18 +154,23 @@ static void test_rich_variants_round_trip(void **state)
     assert_int_equal(free_j->n_coords, 6);
     assert_int_equal(free_j->coords[5], tlbf_model_find_coordinate(&full, "f_tz"));
     /* motions inferred from the joints */
-    assert_int_equal(full.coords[tlbf_model_find_coordinate(&full, "f_tx")].motion, TLBF_MOTION_TRANSLATIONAL);
-    assert_int_equal(full.coords[tlbf_model_find_coordinate(&full, "f_rx")].motion, TLBF_MOTION_ROTATIONAL);
+    assert_int_equal(full.coords[tlbf_model_find_coordinate(&full, "f_tx")].motion,
+                     TLBF_MOTION_TRANSLATIONAL);
+    assert_int_equal(full.coords[tlbf_model_find_coordinate(&full, "f_rx")].motion,
+                     TLBF_MOTION_ROTATIONAL);
     const int qtr = tlbf_model_find_coordinate(&full, "q_tr");
     assert_int_equal(full.coords[qtr].motion, TLBF_MOTION_TRANSLATIONAL);
-    assert_int_equal(full.coords[tlbf_model_find_coordinate(&full, "q_c2")].motion, TLBF_MOTION_COUPLED);
+    assert_int_equal(full.coords[tlbf_model_find_coordinate(&full, "q_c2")].motion,
+                     TLBF_MOTION_COUPLED);
     /* default ranges: +-pi for rotations, +-1 m for translations */
-    assert_true(full.coords[tlbf_model_find_coordinate(&full, "q_g1")].range[1] == 3.14159265358979323846);
+    assert_true(full.coords[tlbf_model_find_coordinate(&full, "q_g1")].range[1] ==
+                3.14159265358979323846);
     assert_true(full.coords[tlbf_model_find_coordinate(&full, "f_ty")].range[0] == -1.0);
     /* every function type, evaluated against its definition */
     const tlbf_joint_desc *cj = &full.joints[6];
-    const tlbf_function_type ft[6] = {TLBF_FN_LINEAR, TLBF_FN_NATURAL_CUBIC_SPLINE, TLBF_FN_SIMM_SPLINE,
-                                      TLBF_FN_PIECEWISE_LINEAR, TLBF_FN_POLYNOMIAL, TLBF_FN_CONSTANT};
+    const tlbf_function_type ft[6] = {TLBF_FN_LINEAR,      TLBF_FN_NATURAL_CUBIC_SPLINE,
+                                      TLBF_FN_SIMM_SPLINE, TLBF_FN_PIECEWISE_LINEAR,
+                                      TLBF_FN_POLYNOMIAL,  TLBF_FN_CONSTANT};
     for (int a = 0; a < 6; ++a)
         assert_int_equal(cj->axes[a].function.type, ft[a]);
     const double x2[2] = {0.4, -0.6};
@@ -180,7 +182,8 @@ static void test_rich_variants_round_trip(void **state)
     const double xt = 0.015;
     assert_near(tlbf_function_value(&cj->axes[3].function, &xt), 0.0125, 1e-15);
     assert_near(tlbf_function_value(&cj->axes[4].function, &xt) -
-                     (0.001 + 0.5 * xt - 3.0 * xt * xt + 20.0 * xt * xt * xt), 0.0, 1e-15);
+                    (0.001 + 0.5 * xt - 3.0 * xt * xt + 20.0 * xt * xt * xt),
+                0.0, 1e-15);
     assert_near(tlbf_function_value(&cj->axes[5].function, NULL), 0.002, 1e-17);
     assert_int_equal(cj->axes[0].n_coords, 2);
     assert_int_equal(cj->axes[5].n_coords, 0);
@@ -261,7 +264,8 @@ static void test_round_trip_exact_numbers(void **state)
     int rc = tlbf_model_write_json_string(&d, &text, &err);
     assert_int_equal(rc, TLBF_ENUMERIC);
     assert_null(text);
-    assert_non_null(strstr(err.message, "bodies[2] 'forearm' is nan: JSON cannot hold non-finite numbers"));
+    assert_non_null(
+        strstr(err.message, "bodies[2] 'forearm' is nan: JSON cannot hold non-finite numbers"));
     tlbf_model_desc_free(&d);
 }
 
@@ -299,26 +303,33 @@ static void test_bad_files(void **state)
     expect_file_error("bad/malformed.json", NULL, TLBF_EPARSE, "malformed.json:5:");
     expect_file_error("bad/malformed.json", NULL, TLBF_EPARSE, "']' expected");
     expect_file_error("bad/unknown_joint_type.json", NULL, TLBF_EINVAL,
-                      "unknown_joint_type.json: joints[1] 'elbow': unknown joint type 'hinge' (weld, pin, universal, gimbal, ball, free, custom)");
+                      "unknown_joint_type.json: joints[1] 'elbow': unknown joint type 'hinge' "
+                      "(weld, pin, universal, gimbal, ball, free, custom)");
     expect_file_error("bad/missing_parent.json", NULL, TLBF_EINVAL,
                       "missing_parent.json: joints[0] 'shoulder': missing 'parent'");
-    expect_file_error("bad/unknown_parent.json", NULL, TLBF_EINVAL,
-                      "unknown_parent.json: joints[0] 'shoulder': parent 'torso' is not a body of the model");
+    expect_file_error(
+        "bad/unknown_parent.json", NULL, TLBF_EINVAL,
+        "unknown_parent.json: joints[0] 'shoulder': parent 'torso' is not a body of the model");
     expect_file_error("bad/cyclic.json", NULL, TLBF_EINVAL,
-                      "cyclic.json: bodies[0] 'a': cyclic joint graph, not reachable from ground (parent chain 'a' -ja-> 'b' -jb-> 'a')");
+                      "cyclic.json: bodies[0] 'a': cyclic joint graph, not reachable from ground "
+                      "(parent chain 'a' -ja-> 'b' -jb-> 'a')");
     expect_file_error("bad/duplicate_coordinate.json", NULL, TLBF_EINVAL,
-                      "duplicate_coordinate.json: coordinates[1] 'q': coordinate name 'q' used twice (also coordinates[0])");
+                      "duplicate_coordinate.json: coordinates[1] 'q': coordinate name 'q' used "
+                      "twice (also coordinates[0])");
     expect_file_error("bad/negative_mass.json", NULL, TLBF_ENUMERIC,
                       "negative_mass.json: bodies[1] 'humerus': mass -1 must be positive");
     expect_file_error("bad/bad_inertia.json", NULL, TLBF_ENUMERIC,
-                      "bad_inertia.json: bodies[0] 'upper': inertia is not physical: principal moments 0.01 0.01 0.03 violate the triangle inequality");
+                      "bad_inertia.json: bodies[0] 'upper': inertia is not physical: principal "
+                      "moments 0.01 0.01 0.03 violate the triangle inequality");
     expect_file_error("bad/nan_string.json", NULL, TLBF_ENUMERIC,
-                      "nan_string.json: bodies[0] 'upper': 'mass' must be a finite number, not the string \"nan\" (JSON has no NaN or infinity)");
+                      "nan_string.json: bodies[0] 'upper': 'mass' must be a finite number, not the "
+                      "string \"nan\" (JSON has no NaN or infinity)");
     /* jansson reports the overflow as a syntax error with its position */
     expect_file_error("bad/overflow.json", NULL, TLBF_EPARSE, "overflow.json:4:");
     expect_file_error("bad/overflow.json", NULL, TLBF_EPARSE, "real number overflow");
     expect_file_error("bad/unknown_coupling_coordinate.json", NULL, TLBF_EINVAL,
-                      "unknown_coupling_coordinate.json: couplings[0] 'elbow_follows': independent[0] 'q_shoulder' is not a coordinate of the model");
+                      "unknown_coupling_coordinate.json: couplings[0] 'elbow_follows': "
+                      "independent[0] 'q_shoulder' is not a coordinate of the model");
     expect_file_error("no_such_file.json", NULL, TLBF_EIO, "no_such_file.json: cannot open");
     /* variants */
     expect_file_error("rich.json", "lite", TLBF_EINVAL,
@@ -332,62 +343,80 @@ static void test_bad_text(void **state)
     (void)state;
     const char *base_ok =
         "{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}],"
-        " \"joints\": [{\"name\": \"j\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"b\","
+        " \"joints\": [{\"name\": \"j\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": "
+        "\"b\","
         " \"coordinates\": [\"q\"]}]}";
     tlbf_model_desc d;
     tlbf_error err;
     assert_int_equal(tlbf_model_read_json_string(base_ok, "ok.json", NULL, &d, &err), 0);
     assert_int_equal(d.n_bodies, 2);
     tlbf_model_desc_free(&d);
-    expect_text_error("{\"bodys\": []}", NULL, TLBF_EINVAL, "inline.json: model: unknown key 'bodys' (allowed: format, name,");
-    expect_text_error("[1, 2]", NULL, TLBF_EPARSE, "inline.json: the top level must be a JSON object");
+    expect_text_error("{\"bodys\": []}", NULL, TLBF_EINVAL,
+                      "inline.json: model: unknown key 'bodys' (allowed: format, name,");
+    expect_text_error("[1, 2]", NULL, TLBF_EPARSE,
+                      "inline.json: the top level must be a JSON object");
     expect_text_error("{\"name\": \"x\", \"name\": \"y\"}", NULL, TLBF_EPARSE, "inline.json:1:");
-    expect_text_error("{\"bodies\": [{\"name\": \"ground\", \"mass\": 1}]}", NULL, TLBF_EINVAL,
-                      "bodies[0] 'ground': a body named 'ground' exists already (the ground is implicit)");
-    expect_text_error("{\"bodies\": [{\"name\": \"b\", \"mass\": 1, \"inertia\": [1, 2]}]}", NULL, TLBF_EINVAL,
+    expect_text_error(
+        "{\"bodies\": [{\"name\": \"ground\", \"mass\": 1}]}", NULL, TLBF_EINVAL,
+        "bodies[0] 'ground': a body named 'ground' exists already (the ground is implicit)");
+    expect_text_error("{\"bodies\": [{\"name\": \"b\", \"mass\": 1, \"inertia\": [1, 2]}]}", NULL,
+                      TLBF_EINVAL,
                       "bodies[0] 'b': 'inertia' must be an array of 6 numbers, not an array of 2");
     expect_text_error("{\"gravity\": [0, \"-inf\", 0]}", NULL, TLBF_ENUMERIC,
                       "model: 'gravity[1]' must be a finite number, not the string \"-inf\"");
-    expect_text_error("{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}]}", NULL,
-                      TLBF_EINVAL, "coordinates[0] 'q': no joint lists it in its 'coordinates'");
+    expect_text_error(
+        "{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}]}",
+        NULL, TLBF_EINVAL, "coordinates[0] 'q': no joint lists it in its 'coordinates'");
     expect_text_error(
         "{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}],"
-        " \"joints\": [{\"name\": \"j\", \"type\": \"custom\", \"parent\": \"ground\", \"child\": \"b\","
+        " \"joints\": [{\"name\": \"j\", \"type\": \"custom\", \"parent\": \"ground\", \"child\": "
+        "\"b\","
         " \"coordinates\": [\"q\"], \"axes\": [{\"type\": \"rotation\", \"axis\": [0, 0, 1],"
-        " \"coordinates\": [\"q\"], \"function\": {\"type\": \"simm_spline\", \"x\": [0, 1, 1], \"y\": [0, 1, 2]}}]}]}",
+        " \"coordinates\": [\"q\"], \"function\": {\"type\": \"simm_spline\", \"x\": [0, 1, 1], "
+        "\"y\": [0, 1, 2]}}]}]}",
         NULL, TLBF_EINVAL,
-        "joints[0] 'j': axes[0]: function: simm_spline function: knots must be strictly increasing, but x[2] = 1 <= x[1] = 1");
+        "joints[0] 'j': axes[0]: function: simm_spline function: knots must be strictly "
+        "increasing, but x[2] = 1 <= x[1] = 1");
     expect_text_error(
         "{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}],"
-        " \"joints\": [{\"name\": \"j\", \"type\": \"custom\", \"parent\": \"ground\", \"child\": \"b\","
+        " \"joints\": [{\"name\": \"j\", \"type\": \"custom\", \"parent\": \"ground\", \"child\": "
+        "\"b\","
         " \"coordinates\": [\"q\"], \"axes\": [{\"type\": \"rotation\", \"axis\": [0, 0, 1],"
         " \"coordinates\": [\"q\"], \"function\": {\"type\": \"spline\"}}]}]}",
         NULL, TLBF_EINVAL, "joints[0] 'j': axes[0]: function: unknown function type 'spline'");
     expect_text_error(
         "{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}],"
-        " \"joints\": [{\"name\": \"j\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"b\","
+        " \"joints\": [{\"name\": \"j\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": "
+        "\"b\","
         " \"coordinates\": [\"q\"]}],"
         " \"couplings\": [{\"name\": \"c\", \"dependent\": \"q\", \"independent\": [\"q\"],"
         " \"function\": {\"type\": \"linear\", \"coefficients\": [1, 0]}}]}",
-        NULL, TLBF_EINVAL, "couplings[0] 'c': dependent coordinate 'q' is also among its independents");
+        NULL, TLBF_EINVAL,
+        "couplings[0] 'c': dependent coordinate 'q' is also among its independents");
     expect_text_error(
         "{\"bodies\": [{\"name\": \"b\", \"mass\": 1}], \"coordinates\": [{\"name\": \"q\"}],"
-        " \"joints\": [{\"name\": \"j\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"b\","
+        " \"joints\": [{\"name\": \"j\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": "
+        "\"b\","
         " \"coordinates\": [\"q\"]}],"
         " \"couplings\": [{\"name\": \"c\", \"dependent\": \"q\", \"independent\": [\"q\"],"
         " \"function\": {\"type\": \"linear\", \"coefficients\": [1, 0, 2]}}]}",
-        NULL, TLBF_EINVAL, "a linear function of 1 coordinate needs 2 coefficients (one slope per coordinate, then the intercept), not 3");
+        NULL, TLBF_EINVAL,
+        "a linear function of 1 coordinate needs 2 coefficients (one slope per coordinate, then "
+        "the intercept), not 3");
     /* variant errors */
     expect_text_error("{\"variants\": {\"a\": {}, \"b\": {}}}", NULL, TLBF_EINVAL,
                       "inline.json: the file has 2 variants and no 'default_variant': choose one");
-    expect_text_error("{\"variants\": {\"a\": {\"base\": \"b\"}, \"b\": {\"base\": \"a\"}}, \"default_variant\": \"a\"}",
+    expect_text_error("{\"variants\": {\"a\": {\"base\": \"b\"}, \"b\": {\"base\": \"a\"}}, "
+                      "\"default_variant\": \"a\"}",
                       NULL, TLBF_EINVAL, "the 'base' chain of");
     expect_text_error("{\"variants\": {\"a\": {}}, \"default_variant\": \"z\"}", NULL, TLBF_EINVAL,
                       "default_variant 'z' is not one of the variants");
-    expect_text_error("{\"variants\": {\"a\": {\"bodies\": [{\"name\": \"b\", \"mass\": -3}]}}}", NULL, TLBF_ENUMERIC,
+    expect_text_error("{\"variants\": {\"a\": {\"bodies\": [{\"name\": \"b\", \"mass\": -3}]}}}",
+                      NULL, TLBF_ENUMERIC,
                       "inline.json: variant 'a': bodies[0] 'b': mass -3 must be positive");
     /* a single variant is the default; its key names the model */
-    assert_int_equal(tlbf_model_read_json_string("{\"variants\": {\"solo\": {}}}", "v.json", NULL, &d, &err), 0);
+    assert_int_equal(
+        tlbf_model_read_json_string("{\"variants\": {\"solo\": {}}}", "v.json", NULL, &d, &err), 0);
     assert_string_equal(d.name, "solo");
     tlbf_model_desc_free(&d);
 }
@@ -420,8 +449,7 @@ static void test_osim_round_trip(void **state)
         tlbf_osim_options opt = {0};
         int rc = tlbf_model_read(files[f], NULL, &opt, &d, &notes, &err);
         tlbf_notes_free(&notes);
-        if (rc)
-            fail_msg("%s: %s", files[f], err.message);
+        if (rc) fail_msg("%s: %s", files[f], err.message);
         assert_true(d.n_bodies > 2 && d.n_muscles > 0);
         print_message("%s: %d bodies, %d coordinates, %d muscles, %d wrap objects round trip\n",
                       files[f], d.n_bodies, d.n_coords, d.n_muscles, d.n_wrap_objects);

@@ -26,16 +26,14 @@ static void read_ok(const char *path, const tlbf_osim_options *opt, tlbf_model_d
     tlbf_error err;
     tlbf_error_clear(&err);
     int rc = tlbf_model_read_osim(path, opt, d, n, &err);
-    if (rc)
-        print_message("read %s: %s\n", path, err.message);
+    if (rc) print_message("read %s: %s\n", path, err.message);
     assert_int_equal(rc, 0);
 }
 
 static int has_note(const tlbf_notes *n, const char *a, const char *b)
 {
     for (int i = 0; i < n->count; ++i)
-        if (strstr(n->lines[i], a) && (!b || strstr(n->lines[i], b)))
-            return 1;
+        if (strstr(n->lines[i], a) && (!b || strstr(n->lines[i], b))) return 1;
     return 0;
 }
 
@@ -51,8 +49,7 @@ static const tlbf_coupling_desc *coupling(const tlbf_model_desc *d, const char *
     int q = tlbf_model_find_coordinate(d, dependent);
     assert_true(q >= 0);
     for (int i = 0; i < d->n_couplings; ++i)
-        if (d->couplings[i].dependent == q)
-            return &d->couplings[i];
+        if (d->couplings[i].dependent == q) return &d->couplings[i];
     fail_msg("no coupling for %s", dependent);
     return NULL;
 }
@@ -67,8 +64,7 @@ static const tlbf_muscle_desc *muscle(const tlbf_model_desc *d, const char *name
 static double param(const tlbf_muscle_desc *m, const char *name)
 {
     for (int i = 0; i < m->n_params; ++i)
-        if (!strcmp(m->params[i].name, name))
-            return m->params[i].value;
+        if (!strcmp(m->params[i].name, name)) return m->params[i].value;
     fail_msg("muscle %s has no parameter %s", m->name, name);
     return NAN;
 }
@@ -81,8 +77,10 @@ static void assert_vec(const double *a, const double *b, int n, double tol)
     }
 }
 
-
-static double fval(const tlbf_function *f, double x) { return tlbf_function_value(f, &x); }
+static double fval(const tlbf_function *f, double x)
+{
+    return tlbf_function_value(f, &x);
+}
 
 static double now(void)
 {
@@ -104,10 +102,10 @@ static void test_arm26(void **state)
     assert_int_equal(d.n_bodies, 4);
     /* WeldJoint offset + CustomJoint r_shoulder, r_elbow */
     assert_int_equal(d.n_joints, 3);
-    assert_int_equal(d.n_coords, 2);                  /* grep -c '<Coordinate name' */
-    assert_int_equal(d.n_muscles, 6);                 /* grep -c '<Thelen2003Muscle' */
-    assert_int_equal(d.n_wrap_objects, 4);            /* grep -c '<Wrap[CE][a-z]* name' */
-    assert_int_equal(d.n_meshes, 36);                 /* grep -c '<mesh_file>' */
+    assert_int_equal(d.n_coords, 2);       /* grep -c '<Coordinate name' */
+    assert_int_equal(d.n_muscles, 6);      /* grep -c '<Thelen2003Muscle' */
+    assert_int_equal(d.n_wrap_objects, 4); /* grep -c '<Wrap[CE][a-z]* name' */
+    assert_int_equal(d.n_meshes, 36);      /* grep -c '<mesh_file>' */
     assert_int_equal(d.n_couplings, 0);
     assert_string_equal(d.name, "arm26");
     assert_near(d.gravity[1], -9.8066, 1e-12);
@@ -149,7 +147,10 @@ static void test_arm26(void **state)
     assert_vec(h->inertia, (double[]){0.01481, 0.004551, 0.013193, 0, 0, 0}, 6, 1e-15);
 
     /* NOTES section 7: F0, l_opt, l_ts, pennation */
-    static const struct { const char *n; double f0, lo, lt, pen; } ref[6] = {
+    static const struct {
+        const char *n;
+        double f0, lo, lt, pen;
+    } ref[6] = {
         {"TRIlong", 798.52, 0.134, 0.143, 0.20944}, {"TRIlat", 624.3, 0.1138, 0.098, 0.15708},
         {"TRImed", 624.3, 0.1138, 0.0908, 0.15708}, {"BIClong", 624.3, 0.1157, 0.2723, 0},
         {"BICshort", 435.56, 0.1321, 0.1923, 0},    {"BRA", 987.26, 0.0858, 0.0535, 0}};
@@ -217,12 +218,14 @@ static void test_mobl(void **state)
     /* clavicle's parent is the ground */
     assert_int_equal(joint(&d, "sternoclavicular")->parent, 0);
     /* NOTES section 3 slopes (SimmSplines through (0,0): straight lines) */
-    static const struct { const char *dep; double slope; } cpl[] = {
-        {"sternoclavicular_r2", -0.2420}, {"sternoclavicular_r3", 0.1025},
-        {"acromioclavicular_r1", 0.1780}, {"acromioclavicular_r2", -0.0490},
-        {"acromioclavicular_r3", 0.3960}, {"unrotscap_r2", 0.2420},
-        {"unrotscap_r3", -0.1025},        {"unrothum_r1", -0.1780},
-        {"unrothum_r2", 0.0490},          {"unrothum_r3", -0.3960}};
+    static const struct {
+        const char *dep;
+        double slope;
+    } cpl[] = {{"sternoclavicular_r2", -0.2420}, {"sternoclavicular_r3", 0.1025},
+               {"acromioclavicular_r1", 0.1780}, {"acromioclavicular_r2", -0.0490},
+               {"acromioclavicular_r3", 0.3960}, {"unrotscap_r2", 0.2420},
+               {"unrotscap_r3", -0.1025},        {"unrothum_r1", -0.1780},
+               {"unrothum_r2", 0.0490},          {"unrothum_r3", -0.3960}};
     const int elv = tlbf_model_find_coordinate(&d, "shoulder_elv");
     for (size_t i = 0; i < sizeof cpl / sizeof cpl[0]; ++i) {
         const tlbf_coupling_desc *k = coupling(&d, cpl[i].dep);
@@ -249,8 +252,7 @@ static void test_mobl(void **state)
     assert_int_equal(pp->body, tlbf_model_find_body(&d, "humerus"));
     for (int a = 0; a < 3; ++a)
         assert_int_equal(pp->moving_coordinate[a], elv);
-    assert_near(fval(&pp->moving_function[0], 3.14159 / 2), (0.01615 + 0.02205) / 2,
-                        1e-15);
+    assert_near(fval(&pp->moving_function[0], 3.14159 / 2), (0.01615 + 0.02205) / 2, 1e-15);
     assert_near(fval(&pp->moving_function[1], 3.14159), -0.01975, 1e-15);
     /* BRA's two conditional points: elbow_flexion in 0..0.813149 */
     const tlbf_muscle_desc *bra = muscle(&d, "BRA");
@@ -273,8 +275,8 @@ static void test_mobl(void **state)
                          "clamped to 0"));
     assert_int_equal(n.count, 5);
     const tlbf_body_desc *cl = &d.bodies[tlbf_model_find_body(&d, "clavicle")];
-    assert_vec(cl->inertia, ((double[]){2.4259e-4, 2.5526e-4, 4.442e-5, 1.898e-5, 6.994e-5,
-                                        -5.371e-5}), 6, 0);
+    assert_vec(cl->inertia,
+               ((double[]){2.4259e-4, 2.5526e-4, 4.442e-5, 1.898e-5, 6.994e-5, -5.371e-5}), 6, 0);
     double lam[3];
     assert_int_equal(tlbf_inertia_check(cl->inertia, lam), 0);
     const double printed[6] = {2.4259e-4, 2.5526e-4, 4.442e-5, -1.898e-5, -6.994e-5, 5.371e-5};
@@ -295,13 +297,13 @@ static void test_upper_limb(void **state)
     read_ok(path, NULL, &d, &n);
     double t1 = now();
     print_message("upper_limb.osim read in %.1f ms (reported, not asserted)\n", 1e3 * (t1 - t0));
-    assert_int_equal(d.n_bodies, 61);     /* grep -c '<Body name' (ground included) */
-    assert_int_equal(d.n_joints, 60);     /* 40 CustomJoint + 20 WeldJoint */
-    assert_int_equal(d.n_coords, 94);     /* grep -c '<Coordinate name' */
-    assert_int_equal(d.n_couplings, 79);  /* grep -c '<CoordinateCouplerConstraint' */
-    assert_int_equal(d.n_muscles, 50);    /* 51 <Schutte1993Muscle, one in <defaults> */
+    assert_int_equal(d.n_bodies, 61);    /* grep -c '<Body name' (ground included) */
+    assert_int_equal(d.n_joints, 60);    /* 40 CustomJoint + 20 WeldJoint */
+    assert_int_equal(d.n_coords, 94);    /* grep -c '<Coordinate name' */
+    assert_int_equal(d.n_couplings, 79); /* grep -c '<CoordinateCouplerConstraint' */
+    assert_int_equal(d.n_muscles, 50);   /* 51 <Schutte1993Muscle, one in <defaults> */
     assert_int_equal(d.n_wrap_objects, 52);
-    assert_int_equal(d.n_meshes, 33);     /* NOTES section 6: 33 .vtp names */
+    assert_int_equal(d.n_meshes, 33); /* NOTES section 6: 33 .vtp names */
     int nweld = 0, ncustom = 0;
     for (int i = 0; i < d.n_joints; ++i) {
         nweld += d.joints[i].type == TLBF_JOINT_WELD;
@@ -378,13 +380,15 @@ static void test_upper_limb(void **state)
     assert_false(q->locked);
 
     /* couplings: NOTES section 3 (NaturalCubicSplines through (0,0) and one point) */
-    static const struct { const char *dep; double slope; } cpl[] = {
-        {"sternoclavicular_r2", -0.2420}, {"sternoclavicular_r3", 0.1025},
-        {"acromioclavicular_r1", 0.1780}, {"acromioclavicular_r2", -0.0490},
-        {"acromioclavicular_r3", 0.3960}, {"unrotscap_r2", 0.2420},
-        {"unrotscap_r3", -0.1025},        {"unrothum_r1", -0.1780},
-        {"unrothum_r2", 0.0490},          {"unrothum_r3", -0.3960},
-        {"shoulder1_r2", -1.0},           {"proximal_distal_r3", 0.5}};
+    static const struct {
+        const char *dep;
+        double slope;
+    } cpl[] = {{"sternoclavicular_r2", -0.2420}, {"sternoclavicular_r3", 0.1025},
+               {"acromioclavicular_r1", 0.1780}, {"acromioclavicular_r2", -0.0490},
+               {"acromioclavicular_r3", 0.3960}, {"unrotscap_r2", 0.2420},
+               {"unrotscap_r3", -0.1025},        {"unrothum_r1", -0.1780},
+               {"unrothum_r2", 0.0490},          {"unrothum_r3", -0.3960},
+               {"shoulder1_r2", -1.0},           {"proximal_distal_r3", 0.5}};
     for (size_t i = 0; i < sizeof cpl / sizeof cpl[0]; ++i) {
         const tlbf_coupling_desc *k = coupling(&d, cpl[i].dep);
         assert_true(k->active);
@@ -393,7 +397,7 @@ static void test_upper_limb(void **state)
     }
     /* sternoclavicular_r2 exactly: the file's end point (2.617993877991, -0.633554518474) */
     assert_near(fval(&coupling(&d, "sternoclavicular_r2")->function, 1.0),
-                        -0.633554518474 / 2.617993877991, 1e-14);
+                -0.633554518474 / 2.617993877991, 1e-14);
     /* proximal_distal_r1 = spline of deviation through (-0.174533, -0.261799), (0,0), ... */
     const tlbf_coupling_desc *pd = coupling(&d, "proximal_distal_r1");
     assert_near(fval(&pd->function, -0.174533), -0.261799, 1e-6);
@@ -414,8 +418,7 @@ static void test_upper_limb(void **state)
     assert_int_equal(m->wraps[0].range[0], -1);
     const tlbf_muscle_desc *d2 = muscle(&d, "DELT2");
     assert_int_equal(d2->points[1].body, tlbf_model_find_body(&d, "DELT2pt2"));
-    const tlbf_wrap_object_desc *w =
-        &d.wrap_objects[tlbf_model_find_wrap_object(&d, "Deltoid2")];
+    const tlbf_wrap_object_desc *w = &d.wrap_objects[tlbf_model_find_wrap_object(&d, "Deltoid2")];
     assert_int_equal(w->type, TLBF_WRAP_ELLIPSOID);
     assert_false(w->active);
     assert_string_equal(w->quadrant, "-y");
@@ -446,7 +449,10 @@ static void test_upper_limb(void **state)
 
 /* ------------------------------------------------ small edge-case files */
 
-static void rot(const double a[3], double R[9]) { tlbf_rotation_from_xyz(a, R); }
+static void rot(const double a[3], double R[9])
+{
+    tlbf_rotation_from_xyz(a, R);
+}
 
 static void test_v4_edge(void **state)
 {
@@ -588,8 +594,7 @@ static void test_planar_slider(void **state)
     tlbf_system *sys = NULL;
     tlbf_state *st = NULL;
     int rc = tlbf_system_build(&d, &sys, &err);
-    if (rc)
-        print_message("build: %s\n", err.message);
+    if (rc) print_message("build: %s\n", err.message);
     assert_int_equal(rc, 0);
     assert_int_equal(tlbf_state_create(sys, &st, &err), 0);
     assert_int_equal(tlbf_system_n(sys), 4);
@@ -606,10 +611,9 @@ static void test_planar_slider(void **state)
     const double Rz[9] = {cos(th), sin(th), 0, -sin(th), cos(th), 0, 0, 0, 1};
     assert_vec(X.R, Rz, 9, 1e-14);
     double ps[3];
-    assert_int_equal(
-        tlbf_station_position(sys, st, tlbf_model_find_body(&d, "sled"), (double[]){0, 0, 0}, ps,
-                              &err),
-        0);
+    assert_int_equal(tlbf_station_position(sys, st, tlbf_model_find_body(&d, "sled"),
+                                           (double[]){0, 0, 0}, ps, &err),
+                     0);
     assert_vec(ps, (double[]){x + cos(th) * sl, y + sin(th) * sl, 0}, 3, 1e-14);
     tlbf_state_free(st);
     tlbf_system_free(sys);
@@ -688,18 +692,25 @@ static void test_bad_inputs(void **state)
         int code;
         const char *m1, *m2;
     } cases[] = {
-        {"bad_truncated.osim", TLBF_EPARSE, "bad_truncated.osim:69: malformed XML", "Premature end"},
-        {"bad_parent_body.osim", TLBF_EINVAL, "bad_parent_body.osim:49:", "parent body 'nosuchbody' not found"},
+        {"bad_truncated.osim", TLBF_EPARSE, "bad_truncated.osim:69: malformed XML",
+         "Premature end"},
+        {"bad_parent_body.osim", TLBF_EINVAL,
+         "bad_parent_body.osim:49:", "parent body 'nosuchbody' not found"},
         {"bad_path_body.osim", TLBF_EINVAL, "bad_path_body.osim:27:", "body 'forearm' not found"},
-        {"bad_coupler_coordinate.osim", TLBF_EINVAL, "bad_coupler_coordinate.osim:98:", "'nosuchcoord' not found"},
-        {"bad_function.osim", TLBF_EUNSUPPORTED, "bad_function.osim:100:", "<GCVSpline> is not supported"},
+        {"bad_coupler_coordinate.osim", TLBF_EINVAL,
+         "bad_coupler_coordinate.osim:98:", "'nosuchcoord' not found"},
+        {"bad_function.osim", TLBF_EUNSUPPORTED,
+         "bad_function.osim:100:", "<GCVSpline> is not supported"},
         {"bad_knots.osim", TLBF_EINVAL, "bad_knots.osim:76:", "strictly increasing"},
-        {"bad_joint_type.osim", TLBF_EUNSUPPORTED, "bad_joint_type.osim:48:", "<EllipsoidJoint> is not supported"},
-        {"bad_constraint.osim", TLBF_EUNSUPPORTED, "bad_constraint.osim:95:", "<WeldConstraint> is not supported"},
+        {"bad_joint_type.osim", TLBF_EUNSUPPORTED,
+         "bad_joint_type.osim:48:", "<EllipsoidJoint> is not supported"},
+        {"bad_constraint.osim", TLBF_EUNSUPPORTED,
+         "bad_constraint.osim:95:", "<WeldConstraint> is not supported"},
         {"bad_units.osim", TLBF_EUNSUPPORTED, "bad_units.osim:37:", "millimeters"},
         {"bad_number.osim", TLBF_EPARSE, "bad_number.osim:50:", "'0.1 zero 0.3'"},
         {"bad_cycle.osim", TLBF_EINVAL, "bad_cycle.osim:18:", "cycle"},
-        {"bad_frame_path.osim", TLBF_EINVAL, "bad_frame_path.osim:19:", "'/bodyset/nosuchframe' not found"},
+        {"bad_frame_path.osim", TLBF_EINVAL,
+         "bad_frame_path.osim:19:", "'/bodyset/nosuchframe' not found"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
         char rel[256];
@@ -719,7 +730,11 @@ static void test_bad_inputs(void **state)
         assert_int_equal(n.count, 0);
     }
     /* memory: garbage, empty, wrong root, missing file */
-    static const struct { const char *text; int code; const char *m; } mem[] = {
+    static const struct {
+        const char *text;
+        int code;
+        const char *m;
+    } mem[] = {
         {"", TLBF_EPARSE, "mem.osim"},
         {"not xml at all", TLBF_EPARSE, "malformed XML"},
         {"<?xml version=\"1.0\"?>\n<foo/>", TLBF_EINVAL, "not an OpenSim model"},
@@ -735,8 +750,8 @@ static void test_bad_inputs(void **state)
         tlbf_model_desc d;
         tlbf_error err;
         tlbf_error_clear(&err);
-        int rc = tlbf_model_read_osim_memory(mem[i].text, strlen(mem[i].text), "mem.osim", NULL,
-                                             &d, NULL, &err);
+        int rc = tlbf_model_read_osim_memory(mem[i].text, strlen(mem[i].text), "mem.osim", NULL, &d,
+                                             NULL, &err);
         print_message("memory case %zu -> %s\n", i, err.message);
         assert_int_equal(rc, mem[i].code);
         assert_non_null(strstr(err.message, mem[i].m));
@@ -755,8 +770,8 @@ static void test_strict(void **state)
     tlbf_notes n;
     tlbf_error err;
     /* v4_edge has three notes: strict turns them into an error that names the first */
-    int rc = tlbf_model_read_osim(tlbf_test_source("tests/data/osim/v4_edge.osim"), &strict, &d,
-                                  &n, &err);
+    int rc = tlbf_model_read_osim(tlbf_test_source("tests/data/osim/v4_edge.osim"), &strict, &d, &n,
+                                  &err);
     assert_int_equal(rc, TLBF_EUNSUPPORTED);
     assert_non_null(strstr(err.message, "v4_edge.osim:162: <ActiveForceLengthCurve>"));
     assert_non_null(strstr(err.message, "--strict: 3 kinds"));
@@ -764,8 +779,8 @@ static void test_strict(void **state)
     assert_null(d.bodies);
     tlbf_notes_free(&n);
     /* a file without notes reads the same under strict */
-    rc = tlbf_model_read_osim(tlbf_test_source("tests/data/osim/v3_defaults.osim"), &strict, &d,
-                              &n, &err);
+    rc = tlbf_model_read_osim(tlbf_test_source("tests/data/osim/v3_defaults.osim"), &strict, &d, &n,
+                              &err);
     assert_int_equal(rc, 0);
     assert_int_equal(n.count, 0);
     tlbf_model_desc_free(&d);
@@ -788,8 +803,7 @@ static void roundtrip(const char *rel)
     assert_int_equal(tlbf_model_write_json_string(&a, &text, &err), 0);
     int rc;
     rc = tlbf_model_read_json_string(text, "roundtrip.json", NULL, &b, &err);
-    if (rc)
-        print_message("%s: read back: %s\n", rel, err.message);
+    if (rc) print_message("%s: read back: %s\n", rel, err.message);
     assert_int_equal(rc, 0);
     assert_true(tlbf_model_desc_equal(&a, &b));
     print_message("%s: %zu bytes of JSON, read back equal\n", rel, strlen(text));
@@ -864,8 +878,8 @@ static void test_cli_convert_bad_file(void **state)
              tlbf_test_source("tests/data/osim/bad_parent_body.osim"), tlbf_test_tmpdir());
     int rc = tlbf_test_run(cmd, &text);
     assert_int_equal(rc, 1);
-    snprintf(expect, sizeof expect, "tlbf: error: %s:49:",
-             tlbf_test_source("tests/data/osim/bad_parent_body.osim"));
+    snprintf(expect, sizeof expect,
+             "tlbf: error: %s:49:", tlbf_test_source("tests/data/osim/bad_parent_body.osim"));
     assert_non_null(strstr(text, expect));
     free(text);
 }
@@ -881,10 +895,8 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_cli_convert_bad_file),
     };
     const struct CMUnitTest reference_tests[] = {
-        cmocka_unit_test(test_arm26),
-        cmocka_unit_test(test_mobl),
-        cmocka_unit_test(test_upper_limb),
-        cmocka_unit_test(test_json_roundtrip),
+        cmocka_unit_test(test_arm26),       cmocka_unit_test(test_mobl),
+        cmocka_unit_test(test_upper_limb),  cmocka_unit_test(test_json_roundtrip),
         cmocka_unit_test(test_cli_convert),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);

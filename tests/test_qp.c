@@ -17,7 +17,10 @@ static const tlbf_qp_solver ALL[4] = {TLBF_QP_SPHERE, TLBF_QP_SPHERE_LITERAL, TL
 /* exact solvers: sphere (polished) and the reference */
 static const tlbf_qp_solver EXACT[2] = {TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET};
 
-static double tol_of(tlbf_qp_solver s) { return s == TLBF_QP_IPOPT ? 1e-6 : 1e-9; }
+static double tol_of(tlbf_qp_solver s)
+{
+    return s == TLBF_QP_IPOPT ? 1e-6 : 1e-9;
+}
 
 /* deterministic uniform numbers for the tests (independent of the generator) */
 static unsigned long long rng_state = 88172645463325252ULL;
@@ -50,7 +53,8 @@ static void test_unconstrained_inside_box(void **state)
         lb[j] = -1;
         ub[j] = 1;
     }
-    tlbf_qp_problem p = {.n = 3, .H = H, .ldh = 3, .f = f, .lb = lb, .ub = ub, .lda = 1, .ldaeq = 1};
+    tlbf_qp_problem p = {
+        .n = 3, .H = H, .ldh = 3, .f = f, .lb = lb, .ub = ub, .lda = 1, .ldaeq = 1};
     for (int k = 0; k < 4; ++k) {
         tlbf_qp_solution s;
         assert_int_equal(solve(ALL[k], &p, NULL, &s), 0);
@@ -109,8 +113,8 @@ static void test_single_equality_closed_form(void **state)
         lb[j] = -10;
         ub[j] = 10;
     }
-    tlbf_qp_problem p = {.n = N, .m_eq = 1, .Aeq = a, .ldaeq = 1, .beq = &c, .lb = lb, .ub = ub,
-                         .lda = 1, .ldh = N};
+    tlbf_qp_problem p = {
+        .n = N, .m_eq = 1, .Aeq = a, .ldaeq = 1, .beq = &c, .lb = lb, .ub = ub, .lda = 1, .ldh = N};
     for (int k = 0; k < 4; ++k) {
         tlbf_qp_solution s;
         int rc = solve(ALL[k], &p, NULL, &s);
@@ -207,9 +211,20 @@ static void random_qp(rq *q)
         }
         q->beq[i] = s;
     }
-    tlbf_qp_problem p = {.n = n, .m_ineq = q->mi, .m_eq = q->me, .H = q->H, .ldh = n, .f = q->f,
-                         .A = q->A, .lda = q->mi, .b = q->b, .Aeq = q->Aeq, .ldaeq = q->me,
-                         .beq = q->beq, .lb = q->lb, .ub = q->ub};
+    tlbf_qp_problem p = {.n = n,
+                         .m_ineq = q->mi,
+                         .m_eq = q->me,
+                         .H = q->H,
+                         .ldh = n,
+                         .f = q->f,
+                         .A = q->A,
+                         .lda = q->mi,
+                         .b = q->b,
+                         .Aeq = q->Aeq,
+                         .ldaeq = q->me,
+                         .beq = q->beq,
+                         .lb = q->lb,
+                         .ub = q->ub};
     q->p = p;
 }
 
@@ -223,8 +238,7 @@ static void test_random_general_all_solvers(void **state)
         assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &q.p, NULL, &ref), 0);
         assert_true(tlbf_qp_kkt_max(&ref.kkt) < 1e-9);
         for (int k = 0; k < 4; ++k) {
-            if (ALL[k] == TLBF_QP_SPHERE_LITERAL || ALL[k] == TLBF_QP_ACTIVE_SET)
-                continue;
+            if (ALL[k] == TLBF_QP_SPHERE_LITERAL || ALL[k] == TLBF_QP_ACTIVE_SET) continue;
             tlbf_qp_solution s;
             assert_int_equal(solve(ALL[k], &q.p, NULL, &s), 0);
             double t = tol_of(ALL[k]);
@@ -300,7 +314,8 @@ static void test_random_effort_qps(void **state)
             tlbf_qp_family fam = (tlbf_qp_family)(i % 4); /* all feasible families */
             tlbf_qp_effort e;
             tlbf_error err = {0};
-            assert_int_equal(tlbf_qp_effort_generate(&e, sizes[z][0], sizes[z][1], fam, 100 + i, &err), 0);
+            assert_int_equal(
+                tlbf_qp_effort_generate(&e, sizes[z][0], sizes[z][1], fam, 100 + i, &err), 0);
             tlbf_qp_solution ref, s;
             assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &e.p, NULL, &ref), 0);
             assert_true(tlbf_qp_kkt_max(&ref.kkt) < 1e-9);
@@ -327,8 +342,9 @@ static void test_infeasible_detected(void **state)
     for (int i = 0; i < 6; ++i) {
         tlbf_qp_effort e;
         tlbf_error err = {0};
-        assert_int_equal(tlbf_qp_effort_generate(&e, 12 + 4 * i, 1 + i % 3, TLBF_QPF_INFEASIBLE,
-                                                 500 + i, &err), 0);
+        assert_int_equal(
+            tlbf_qp_effort_generate(&e, 12 + 4 * i, 1 + i % 3, TLBF_QPF_INFEASIBLE, 500 + i, &err),
+            0);
         assert_int_equal(e.expected_feasible, 0);
         for (int k = 0; k < 4; ++k) {
             tlbf_qp_solution s;
@@ -341,8 +357,15 @@ static void test_infeasible_detected(void **state)
     }
     /* a hand-made one: two muscles give at most 3, 5 asked */
     double Aeq[2] = {1, 2}, beq = 5, lb[2] = {0, 0}, ub[2] = {1, 1};
-    tlbf_qp_problem p = {.n = 2, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = &beq, .lb = lb, .ub = ub,
-                         .lda = 1, .ldh = 2};
+    tlbf_qp_problem p = {.n = 2,
+                         .m_eq = 1,
+                         .Aeq = Aeq,
+                         .ldaeq = 1,
+                         .beq = &beq,
+                         .lb = lb,
+                         .ub = ub,
+                         .lda = 1,
+                         .ldh = 2};
     /* each solver says why, where it found out (the sphere used to drop its
      * cause) */
     const char *why[4] = {"Phase-I: the largest ball inside the constraints has radius",
@@ -355,11 +378,11 @@ static void test_infeasible_detected(void **state)
         assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 1, &err), 0);
         assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
         char head[128];
-        snprintf(head, sizeof head, "qp (%s): the constraints admit no point (infeasible problem): ",
+        snprintf(head, sizeof head,
+                 "qp (%s): the constraints admit no point (infeasible problem): ",
                  tlbf_qp_solver_name(ALL[k]));
         assert_memory_equal(err.message, head, strlen(head));
-        if (!strstr(err.message, why[k]))
-            print_message("%s\n", err.message);
+        if (!strstr(err.message, why[k])) print_message("%s\n", err.message);
         assert_non_null(strstr(err.message, why[k]));
         tlbf_qp_solution_free(&s);
     }
@@ -378,13 +401,19 @@ static void test_degenerate_columns(void **state)
         lb[j] = 0;
         ub[j] = 1;
     }
-    tlbf_qp_problem p = {.n = R, .m_eq = K, .Aeq = Bt, .ldaeq = K, .beq = tau, .lb = lb, .ub = ub,
-                         .lda = 1, .ldh = R};
+    tlbf_qp_problem p = {.n = R,
+                         .m_eq = K,
+                         .Aeq = Bt,
+                         .ldaeq = K,
+                         .beq = tau,
+                         .lb = lb,
+                         .ub = ub,
+                         .lda = 1,
+                         .ldh = R};
     tlbf_qp_solution ref;
     assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &p, NULL, &ref), 0);
     for (int k = 0; k < 4; ++k) {
-        if (ALL[k] == TLBF_QP_SPHERE_LITERAL)
-            continue;
+        if (ALL[k] == TLBF_QP_SPHERE_LITERAL) continue;
         tlbf_qp_solution s;
         assert_int_equal(solve(ALL[k], &p, NULL, &s), 0);
         double t = 1e2 * tol_of(ALL[k]);
@@ -456,8 +485,7 @@ static void test_warm_start_same_answer(void **state)
             memcpy(prev.working_set, warm.working_set, sizeof(int) * 60);
         }
         /* small steps keep the active set: the warm start is taken most of the time */
-        if (sv != TLBF_QP_IPOPT)
-            assert_true(reused >= 3);
+        if (sv != TLBF_QP_IPOPT) assert_true(reused >= 3);
         memcpy((double *)e.p.beq, tau0, sizeof(double) * 4);
         tlbf_qp_free(wc);
         tlbf_qp_free(ww);
@@ -507,13 +535,21 @@ static void test_literal_variant(void **state)
         }
         for (int j = 0; j < r; ++j)
             assert_true(s.x[j] >= -1e-12 && s.x[j] <= 1 + 1e-12);
-        tlbf_qp_problem slab = {.n = r, .m_ineq = 2 * k, .A = A, .lda = 2 * k, .b = b,
-                                .lb = e.p.lb, .ub = e.p.ub, .ldaeq = 1, .ldh = r};
+        tlbf_qp_problem slab = {.n = r,
+                                .m_ineq = 2 * k,
+                                .A = A,
+                                .lda = 2 * k,
+                                .b = b,
+                                .lb = e.p.lb,
+                                .ub = e.p.ub,
+                                .ldaeq = 1,
+                                .ldh = r};
         tlbf_qp_solution ref;
         assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &slab, NULL, &ref), 0);
         assert_true(s.objective >= ref.objective - 1e-12);
         print_message("literal sphere, instance %d: objective %.6g, slab optimum %.6g, "
-                      "%d iterations\n", i, s.objective, ref.objective, s.iterations);
+                      "%d iterations\n",
+                      i, s.objective, ref.objective, s.iterations);
         tlbf_qp_solution_free(&ref);
         tlbf_qp_solution_free(&s);
         tlbf_qp_effort_free(&e);
@@ -557,7 +593,6 @@ static void test_reserve_fallback(void **state)
     tlbf_qp_effort_free(&e);
 }
 
-
 /* -------------------------------------------------------- dependent equality rows */
 
 /* solve with every solver that answers exactly here and compare with the
@@ -576,8 +611,7 @@ static void expect_exact(const tlbf_qp_problem *p, const double *xs, double zs, 
         tlbf_error err = {0};
         assert_int_equal(tlbf_qp_solution_alloc(&s, p->n, p->m_ineq, p->m_eq, &err), 0);
         int rc = tlbf_qp_solve_once(solvers[k], p, k == 1 ? &conv : NULL, &s, &err);
-        if (rc)
-            print_message("%s: %s\n", tlbf_qp_solver_name(solvers[k]), err.message);
+        if (rc) print_message("%s: %s\n", tlbf_qp_solver_name(solvers[k]), err.message);
         assert_int_equal(rc, 0);
         assert_int_equal(s.status, TLBF_QP_OPTIMAL);
         double t = solvers[k] == TLBF_QP_IPOPT ? 1e-7 : tol_x;
@@ -596,16 +630,15 @@ static void test_more_equalities_than_variables(void **state)
     /* the issue's problem: x = (1, 1) is forced by rows 0 and 1; row 2 = row 0 +
      * row 1 agrees. z = 1/2 (1 + 1) + (1 + 1) = 3 */
     double f[2] = {1, 1}, Aeq[6] = {1, 0, 1, 0, 1, 1}, beq[3] = {1, 1, 2}, xs[2] = {1, 1};
-    tlbf_qp_problem p = {.n = 2, .m_eq = 3, .f = f, .Aeq = Aeq, .ldaeq = 3, .beq = beq,
-                         .lda = 1, .ldh = 2};
+    tlbf_qp_problem p = {
+        .n = 2, .m_eq = 3, .f = f, .Aeq = Aeq, .ldaeq = 3, .beq = beq, .lda = 1, .ldh = 2};
     expect_exact(&p, xs, 3.0, 1e-12);
     /* the literal variant relaxes the rows to slabs; it must not crash and not
      * claim an optimum the certificate rejects */
     tlbf_qp_solution s;
     int rc = solve(TLBF_QP_SPHERE_LITERAL, &p, NULL, &s);
     assert_true(rc == 0 || rc == TLBF_ETOLERANCE || rc == TLBF_EMAXITER);
-    if (rc == 0)
-        assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+    if (rc == 0) assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
     tlbf_qp_solution_free(&s);
     /* inconsistent: beq[2] = 3 while rows 0 + 1 give 2 */
     beq[2] = 3;
@@ -614,9 +647,10 @@ static void test_more_equalities_than_variables(void **state)
         assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 3, &err), 0);
         assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
         assert_int_equal(s.status, TLBF_QP_INFEASIBLE);
-        assert_non_null(strstr(err.message, "equality rows conflict: row 2 of Aeq is 1 x row 0 "
-                                            "+ 1 x row 1, but beq[2] = 3 where those rows give 2 "
-                                            "(off by 1)"));
+        assert_non_null(strstr(err.message,
+                               "equality rows conflict: row 2 of Aeq is 1 x row 0 "
+                               "+ 1 x row 1, but beq[2] = 3 where those rows give 2 "
+                               "(off by 1)"));
         tlbf_qp_solution_free(&s);
     }
 }
@@ -634,8 +668,15 @@ static void test_duplicated_and_combined_rows(void **state)
         for (int j = 0; j < N; ++j)
             Aeq[k + j * M] = rows[k][j];
     double xs[N] = {1, 1, 1};
-    tlbf_qp_problem p = {.n = N, .m_eq = M, .Aeq = Aeq, .ldaeq = M, .beq = beq, .lb = lb,
-                         .ub = ub, .lda = 1, .ldh = N};
+    tlbf_qp_problem p = {.n = N,
+                         .m_eq = M,
+                         .Aeq = Aeq,
+                         .ldaeq = M,
+                         .beq = beq,
+                         .lb = lb,
+                         .ub = ub,
+                         .lda = 1,
+                         .ldh = N};
     expect_exact(&p, xs, 1.5, 1e-12);
     /* with a bound active: x2 <= 0.5 moves the answer to x0 = x1 = 1.25,
      * x2 = 0.5 (the two independent rows, the bound as the third equation) */
@@ -674,15 +715,16 @@ static void test_failure_messages(void **state)
     (void)state;
     /* an all-zero equality row with beq != 0: named, for every solver */
     double Aeq[2] = {0, 0}, beq = 1;
-    tlbf_qp_problem p = {.n = 2, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = &beq, .lda = 1,
-                         .ldh = 2};
+    tlbf_qp_problem p = {
+        .n = 2, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = &beq, .lda = 1, .ldh = 2};
     for (int k = 0; k < 4; ++k) {
         tlbf_qp_solution s;
         tlbf_error err = {0};
         assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 1, &err), 0);
         assert_int_equal(tlbf_qp_solve_once(ALL[k], &p, NULL, &s, &err), TLBF_EINFEASIBLE);
         char want[256];
-        snprintf(want, sizeof want, "qp (%s): the constraints admit no point (infeasible "
+        snprintf(want, sizeof want,
+                 "qp (%s): the constraints admit no point (infeasible "
                  "problem): equality row 0 of Aeq is all zeros but beq[0] = 1",
                  tlbf_qp_solver_name(ALL[k]));
         assert_string_equal(err.message, want);
@@ -691,8 +733,8 @@ static void test_failure_messages(void **state)
     /* the reference solver's own verdict names the constraint: x0 + x1 <= -1
      * with x >= 0 */
     double A[2] = {1, 1}, b = -1, lb[2] = {0, 0};
-    tlbf_qp_problem q = {.n = 2, .m_ineq = 1, .A = A, .lda = 1, .b = &b, .lb = lb, .ldaeq = 1,
-                         .ldh = 2};
+    tlbf_qp_problem q = {
+        .n = 2, .m_ineq = 1, .A = A, .lda = 1, .b = &b, .lb = lb, .ldaeq = 1, .ldh = 2};
     tlbf_qp_solution s;
     tlbf_error err = {0};
     assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 1, 0, &err), 0);
@@ -709,8 +751,9 @@ static void test_failure_messages(void **state)
     tlbf_qp_solution_free(&s);
     assert_int_equal(tlbf_qp_solution_alloc(&s, 2, 0, 0, &err), 0);
     assert_int_equal(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &r, &o, &s, &err), TLBF_EMAXITER);
-    assert_string_equal(err.message, "qp (active-set): iteration limit reached after 2 "
-                                     "iterations: no optimum after 1 iterations");
+    assert_string_equal(err.message,
+                        "qp (active-set): iteration limit reached after 2 "
+                        "iterations: no optimum after 1 iterations");
     /* Ipopt's status in words: one iteration allowed */
     assert_int_equal(tlbf_qp_solve_once(TLBF_QP_IPOPT, &r, &o, &s, &err), TLBF_EMAXITER);
     assert_non_null(strstr(err.message, "Ipopt: the iteration limit was reached (status -1)"));
@@ -724,9 +767,10 @@ static void test_magnitudes_rejected(void **state)
     tlbf_qp_problem p = {.n = 2, .f = f, .lda = 1, .ldaeq = 1, .ldh = 2};
     tlbf_error err = {0};
     assert_int_equal(tlbf_qp_validate(&p, &err), TLBF_EINVAL);
-    assert_string_equal(err.message, "qp: f[0] = 1e+308 is too large (|value| > 1e+100: the "
-                                     "objective's products would overflow double precision); "
-                                     "rescale the problem");
+    assert_string_equal(err.message,
+                        "qp: f[0] = 1e+308 is too large (|value| > 1e+100: the "
+                        "objective's products would overflow double precision); "
+                        "rescale the problem");
     f[0] = 1;
     double ub[2] = {1, -2e200};
     p.ub = ub;
@@ -776,13 +820,11 @@ static void test_random_property(void **state)
             continue;
         }
         ++feasible;
-        if (rc)
-            print_message("seed %d: reference returned %d\n", (int)seed, rc);
+        if (rc) print_message("seed %d: reference returned %d\n", (int)seed, rc);
         assert_int_equal(rc, 0);
         assert_true(tlbf_qp_kkt_max(&ref.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
         for (int k = 0; k < 4; ++k) {
-            if (ALL[k] == TLBF_QP_ACTIVE_SET)
-                continue;
+            if (ALL[k] == TLBF_QP_ACTIVE_SET) continue;
             for (int variant = 0; variant < (ALL[k] == TLBF_QP_SPHERE ? 2 : 1); ++variant) {
                 tlbf_qp_solution s;
                 int r2 = solve(ALL[k], p, variant ? &conv : NULL, &s);
@@ -797,8 +839,7 @@ static void test_random_property(void **state)
                                       (int)q.shape.h, q.shape.bounds, r2);
                     assert_true(r2 == 0 || r2 == TLBF_ETOLERANCE || r2 == TLBF_EMAXITER ||
                                 r2 == TLBF_ENUMERIC);
-                    if (r2 == 0)
-                        assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
+                    if (r2 == 0) assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
                     tlbf_qp_solution_free(&s);
                     continue;
                 }
@@ -867,11 +908,14 @@ static void test_bad_input_api(void **state)
 static void test_fuzz_regressions(void **state)
 {
     (void)state;
-    static const char *files[] = {
-        "active_set_dependent_eq.json", "active_set_false_infeasible.json",
-        "active_set_wide_eq_overflow.json", "ipopt_fixed_variable_kkt.json",
-        "ipopt_infeasible_zero_row_maxiter.json", "ipopt_zero_rows_objective.json",
-        "literal_outside_slab.json", "sphere_false_infeasible.json"};
+    static const char *files[] = {"active_set_dependent_eq.json",
+                                  "active_set_false_infeasible.json",
+                                  "active_set_wide_eq_overflow.json",
+                                  "ipopt_fixed_variable_kkt.json",
+                                  "ipopt_infeasible_zero_row_maxiter.json",
+                                  "ipopt_zero_rows_objective.json",
+                                  "literal_outside_slab.json",
+                                  "sphere_false_infeasible.json"};
     static const tlbf_qp_solver solvers[] = {TLBF_QP_ACTIVE_SET, TLBF_QP_SPHERE, TLBF_QP_IPOPT};
     for (size_t k = 0; k < sizeof files / sizeof *files; ++k) {
         char rel[256];
@@ -894,8 +938,8 @@ static void test_fuzz_regressions(void **state)
             tlbf_qp_solution_free(&s);
         }
         print_message("%s: active-set %s %.17g, sphere %s, ipopt %s\n", files[k],
-                      tlbf_qp_status_name(status[0]), objective[0],
-                      tlbf_qp_status_name(status[1]), tlbf_qp_status_name(status[2]));
+                      tlbf_qp_status_name(status[0]), objective[0], tlbf_qp_status_name(status[1]),
+                      tlbf_qp_status_name(status[2]));
         for (int j = 1; j < 3; ++j) {
             assert_int_equal(status[j], status[0]);
             if (status[0] == TLBF_QP_OPTIMAL)

@@ -35,8 +35,7 @@ static void test_qpsolve_json_answer(void **state)
         int status = pclose(p);
         assert_non_null(root);
         double tol = k == 2 ? 1e-6 : k == 3 ? 1e-2 : 1e-9;
-        if (k < 3)
-            assert_int_equal(status, 0);
+        if (k < 3) assert_int_equal(status, 0);
         json_t *x = json_object_get(root, "x");
         assert_int_equal(json_array_size(x), 2);
         assert_true(fabs(json_number_value(json_array_get(x, 0)) - 2.0 / 3.0) < tol);
@@ -49,8 +48,7 @@ static void test_qpsolve_json_answer(void **state)
         for (int i = 0; i < 4; ++i) {
             json_t *v = json_object_get(kkt, keys[i]);
             assert_non_null(v);
-            if (k < 3)
-                assert_true(json_number_value(v) < tol);
+            if (k < 3) assert_true(json_number_value(v) < tol);
         }
         if (k < 2)
             assert_string_equal(json_string_value(json_object_get(root, "status")), "optimal");
@@ -221,8 +219,7 @@ static void test_qpbench_small(void **state)
              "--equalities 1,3 --instances 20 --ipopt-instances 4 --out %s",
              supp, tlbf_test_exe(), dir);
     int rc = tlbf_test_run(cmd, &out);
-    if (rc)
-        print_message("%s\n", out ? out : "");
+    if (rc) print_message("%s\n", out ? out : "");
     assert_int_equal(rc, 0);
     free(out);
     const char *files[] = {"qpbench.csv", "qpbench.json", "qpbench.md", "qpbench_instances.csv",
@@ -263,8 +260,7 @@ static void test_qpbench_small(void **state)
             assert_true(row_num(row, "ratio_to_ipopt") > 0);
             seen_sphere += !strcmp(solver, "sphere");
         }
-        if (!strcmp(solver, "ipopt"))
-            assert_true(row_num(row, "instances") == 4);
+        if (!strcmp(solver, "ipopt")) assert_true(row_num(row, "instances") == 4);
     }
     assert_int_equal(seen_sphere, 4);
     json_decref(root);
@@ -273,16 +269,11 @@ static void test_qpbench_small(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_qpsolve_json_answer),
-        cmocka_unit_test(test_bad_malformed),
-        cmocka_unit_test(test_bad_mismatch),
-        cmocka_unit_test(test_bad_not_pd),
-        cmocka_unit_test(test_bad_lb_gt_ub),
-        cmocka_unit_test(test_bad_nan),
-        cmocka_unit_test(test_bad_missing_file),
-        cmocka_unit_test(test_infeasible_and_reserves),
-        cmocka_unit_test(test_dependent_rows),
-        cmocka_unit_test(test_overflowing_objective),
+        cmocka_unit_test(test_qpsolve_json_answer), cmocka_unit_test(test_bad_malformed),
+        cmocka_unit_test(test_bad_mismatch),        cmocka_unit_test(test_bad_not_pd),
+        cmocka_unit_test(test_bad_lb_gt_ub),        cmocka_unit_test(test_bad_nan),
+        cmocka_unit_test(test_bad_missing_file),    cmocka_unit_test(test_infeasible_and_reserves),
+        cmocka_unit_test(test_dependent_rows),      cmocka_unit_test(test_overflowing_objective),
         cmocka_unit_test(test_qpbench_small),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -75,7 +75,8 @@ static void test_spline_work_is_linear(void **state)
         assert_int_equal(tlbf_quintic_spline_fit(&s, n, x, y, &err), 0);
         assert_int_equal(s.work, 2L * n + 3);
         /* and it still interpolates, at the far end too */
-        for (int i = n - 3; i < n; ++i) assert_near(tlbf_quintic_spline_eval(&s, x[i], 0), y[i], 1e-12);
+        for (int i = n - 3; i < n; ++i)
+            assert_near(tlbf_quintic_spline_eval(&s, x[i], 0), y[i], 1e-12);
         if (n > 100) /* interior accuracy: f'' = -sin, closed form */
             assert_near(tlbf_quintic_spline_eval(&s, x[n / 2] + 0.004, 2), -sin(x[n / 2] + 0.004),
                         1e-6);
@@ -102,7 +103,8 @@ static void test_spline_matches_gsl_bspline(void **state)
     gsl_vector *brk = gsl_vector_alloc(N), *rhs = gsl_vector_calloc(NB), *c = gsl_vector_alloc(NB);
     gsl_matrix *A = gsl_matrix_calloc(NB, NB), *dB = gsl_matrix_alloc(K, K);
     gsl_permutation *perm = gsl_permutation_alloc(NB);
-    for (int i = 0; i < N; ++i) gsl_vector_set(brk, (size_t)i, x[i]);
+    for (int i = 0; i < N; ++i)
+        gsl_vector_set(brk, (size_t)i, x[i]);
     assert_int_equal(gsl_bspline_knots(brk, bw), 0);
     for (int r = 0; r < NB; ++r) { /* third and fourth derivatives 0 at both ends, f(x_i) = y_i */
         double at = r < 2 ? x[0] : r < N + 2 ? x[r - 2] : x[N - 1];
@@ -132,8 +134,10 @@ static void test_spline_matches_gsl_bspline(void **state)
         }
     }
     print_message("tlbf vs GSL B-splines, max |difference| of derivatives 0..5: %.1e %.1e %.1e "
-                  "%.1e %.1e %.1e\n", worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
-    for (int d = 0; d < K; ++d) assert_near(worst[d], 0.0, 1e-11 * pow(10.0, d));
+                  "%.1e %.1e %.1e\n",
+                  worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
+    for (int d = 0; d < K; ++d)
+        assert_near(worst[d], 0.0, 1e-11 * pow(10.0, d));
     tlbf_quintic_spline_free(&s);
     gsl_permutation_free(perm);
     gsl_matrix_free(dB);
@@ -199,8 +203,9 @@ static void test_cutoff_near_nyquist_refused(void **state)
                         "resampling): it must be below 54 Hz (0.9 of Nyquist)");
     o.lowpass_hz = 75.0;
     assert_int_equal(tlbf_invdyn_kinematics(&m, 1, cols, rot, &o, &kin, &err), TLBF_EINVAL);
-    assert_non_null(strstr(err.message, "walk.mot: low-pass cut-off 75 Hz is at or above the "
-                                        "Nyquist frequency 60 Hz"));
+    assert_non_null(strstr(err.message,
+                           "walk.mot: low-pass cut-off 75 Hz is at or above the "
+                           "Nyquist frequency 60 Hz"));
     o.lowpass_hz = 50.0;
     assert_int_equal(tlbf_invdyn_kinematics(&m, 1, cols, rot, &o, &kin, &err), 0);
     /* far below the cut-off the filter passes the sine: closed-form q'' */
@@ -215,8 +220,9 @@ static void test_cutoff_near_nyquist_refused(void **state)
     snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' x.mot --lowpass 0 --out y.sto", tlbf_test_exe(),
              tlbf_test_source("models/shoulder_desapio13.json"));
     assert_int_equal(tlbf_test_run(cmd, &out), 2);
-    assert_non_null(strstr(out, "tlbf: error: invdyn: --lowpass must be a positive frequency in "
-                                "Hz, not '0'"));
+    assert_non_null(strstr(out,
+                           "tlbf: error: invdyn: --lowpass must be a positive frequency in "
+                           "Hz, not '0'"));
     free(out);
 }
 
@@ -243,14 +249,18 @@ static void test_numbers_must_be_decimal(void **state)
     static const struct {
         const char *token, *tail;
     } cases[] = {
-        {"0x10", ":7: column 'q2': bad number '0x10' (numbers must be decimal: hex, inf and nan "
-                 "are not accepted)"},
-        {"inf", ":7: column 'q2': bad number 'inf' (numbers must be decimal: hex, inf and nan "
-                "are not accepted)"},
-        {"-Infinity", ":7: column 'q2': bad number '-Infinity' (numbers must be decimal: hex, "
-                      "inf and nan are not accepted)"},
-        {"nan", ":7: column 'q2': bad number 'nan' (numbers must be decimal: hex, inf and nan "
-                "are not accepted)"},
+        {"0x10",
+         ":7: column 'q2': bad number '0x10' (numbers must be decimal: hex, inf and nan "
+         "are not accepted)"},
+        {"inf",
+         ":7: column 'q2': bad number 'inf' (numbers must be decimal: hex, inf and nan "
+         "are not accepted)"},
+        {"-Infinity",
+         ":7: column 'q2': bad number '-Infinity' (numbers must be decimal: hex, "
+         "inf and nan are not accepted)"},
+        {"nan",
+         ":7: column 'q2': bad number 'nan' (numbers must be decimal: hex, inf and nan "
+         "are not accepted)"},
         {"1e400", ":7: column 'q2': bad number '1e400' (beyond the range of a double)"},
         {"1.2.3", ":7: column 'q2': bad number '1.2.3'"},
         {"1e", ":7: column 'q2': bad number '1e'"},
@@ -284,7 +294,8 @@ static void test_absurd_value_has_its_line(void **state)
     tlbf_system *sys = NULL;
     tlbf_error err;
     assert_int_equal(tlbf_model_read_json(tlbf_test_source("models/shoulder_desapio13.json"),
-                                          "constrained", &d, &err), 0);
+                                          "constrained", &d, &err),
+                     0);
     assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
     const int n = tlbf_system_n(sys);
     size_t cap = 65536, len = 0;
@@ -435,7 +446,7 @@ static void test_demo_step_without_data_fails(void **state)
 static void test_help_examples_run(void **state)
 {
     (void)state;
-    static const char *commands[] = {"demo", "info", "check", "simulate",
+    static const char *commands[] = {"demo",    "info",   "check",   "simulate",
                                      "convert", "invdyn", "qpsolve", "qpbench"};
     char root[4096]; /* tlbf_test_source returns a buffer the next call reuses */
     snprintf(root, sizeof root, "%s", tlbf_test_source("."));
@@ -465,10 +476,9 @@ static void test_help_examples_run(void **state)
         char run[16384];
         /* under LeakSanitizer, fontconfig (PNG figures through cairo) keeps its
          * cache until exit: suppress exactly that, as test_qp_cli does */
-        int n = snprintf(run, sizeof run,
-                         "cd '%s' && LSAN_OPTIONS=suppressions='%s':print_suppressions=0 '%s'",
-                         root, tlbf_test_source("tests/data/qp/lsan_fontconfig.supp"),
-                         tlbf_test_exe());
+        int n = snprintf(
+            run, sizeof run, "cd '%s' && LSAN_OPTIONS=suppressions='%s':print_suppressions=0 '%s'",
+            root, tlbf_test_source("tests/data/qp/lsan_fontconfig.supp"), tlbf_test_exe());
         for (const char *p = example + 10; *p && n < (int)sizeof run - 512;) {
             if (!strncmp(p, "/tmp/", 5)) {
                 n += snprintf(run + n, sizeof run - (size_t)n, "%s/", tlbf_test_tmpdir());

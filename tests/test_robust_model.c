@@ -20,18 +20,18 @@
 /* A one-body OpenSim 3 model; MASS, DEFAULT, RANGE, CLAMPED and VERSION are
  * substituted. Line 4 holds the mass, line 9 the default value. */
 static const char osim_template[] =
-    "<?xml version=\"1.0\"?>\n"                                         /* 1 */
+    "<?xml version=\"1.0\"?>\n"                                                   /* 1 */
     "<OpenSimDocument Version=\"VERSION\"><Model name=\"m\"><BodySet><objects>\n" /* 2 */
-    "<Body name=\"ground\"/>\n"                                         /* 3 */
-    "<Body name=\"b\"><mass>MASS</mass><inertia_xx>0.1</inertia_xx>\n"  /* 4 */
-    "<inertia_yy>0.1</inertia_yy><inertia_zz>0.1</inertia_zz>\n"        /* 5 */
-    "<Joint><PinJoint name=\"j\"><parent_body>ground</parent_body>\n"   /* 6 */
-    "<CoordinateSet><objects>\n"                                        /* 7 */
-    "<Coordinate name=\"q\">\n"                                         /* 8 */
-    "<default_value>DEFAULT</default_value>\n"                          /* 9 */
-    "<range>RANGE</range><clamped>CLAMPED</clamped>\n"                  /* 10 */
-    "</Coordinate></objects></CoordinateSet></PinJoint></Joint></Body>\n" /* 11 */
-    "</objects></BodySet></Model></OpenSimDocument>\n";                 /* 12 */
+    "<Body name=\"ground\"/>\n"                                                   /* 3 */
+    "<Body name=\"b\"><mass>MASS</mass><inertia_xx>0.1</inertia_xx>\n"            /* 4 */
+    "<inertia_yy>0.1</inertia_yy><inertia_zz>0.1</inertia_zz>\n"                  /* 5 */
+    "<Joint><PinJoint name=\"j\"><parent_body>ground</parent_body>\n"             /* 6 */
+    "<CoordinateSet><objects>\n"                                                  /* 7 */
+    "<Coordinate name=\"q\">\n"                                                   /* 8 */
+    "<default_value>DEFAULT</default_value>\n"                                    /* 9 */
+    "<range>RANGE</range><clamped>CLAMPED</clamped>\n"                            /* 10 */
+    "</Coordinate></objects></CoordinateSet></PinJoint></Joint></Body>\n"         /* 11 */
+    "</objects></BodySet></Model></OpenSimDocument>\n";                           /* 12 */
 
 /* The template with each "KEY" replaced (keys: MASS DEFAULT RANGE CLAMPED
  * VERSION); values NULL keep the defaults 1, 0, "-1 1", false, 30000. */
@@ -47,8 +47,7 @@ static char *osim_text(const char *mass, const char *def, const char *range, con
     for (const char *p = osim_template; *p;) {
         int hit = -1;
         for (int k = 0; k < 5 && hit < 0; ++k)
-            if (strncmp(p, keys[k], strlen(keys[k])) == 0)
-                hit = k;
+            if (strncmp(p, keys[k], strlen(keys[k])) == 0) hit = k;
         if (hit >= 0) {
             size_t n = strlen(vals[hit]);
             assert_true(o + n < 4096);
@@ -115,17 +114,20 @@ static void test_osim_numbers_are_decimal(void **state)
         {"inf", TLBF_EPARSE,
          "dir/mem.osim:4: <mass> of <Body> 'b' is 'inf': 'inf' is not a decimal number"},
         {"-Infinity", TLBF_EPARSE,
-         "dir/mem.osim:4: <mass> of <Body> 'b' is '-Infinity': '-Infinity' is not a decimal number"},
+         "dir/mem.osim:4: <mass> of <Body> 'b' is '-Infinity': '-Infinity' is not a decimal "
+         "number"},
         {"nan", TLBF_EPARSE,
          "dir/mem.osim:4: <mass> of <Body> 'b' is 'nan': 'nan' is not a decimal number"},
         {"1.5kg", TLBF_EPARSE,
          "dir/mem.osim:4: <mass> of <Body> 'b' is '1.5kg': '1.5kg' is not a decimal number"},
         {"1e", TLBF_EPARSE,
          "dir/mem.osim:4: <mass> of <Body> 'b' is '1e': '1e' is not a decimal number"},
-        {".", TLBF_EPARSE, "dir/mem.osim:4: <mass> of <Body> 'b' is '.': '.' is not a decimal number"},
+        {".", TLBF_EPARSE,
+         "dir/mem.osim:4: <mass> of <Body> 'b' is '.': '.' is not a decimal number"},
         {"", TLBF_EPARSE, "dir/mem.osim:4: <mass> of <Body> 'b' is ''; it needs 1 number"},
         {"1 2", TLBF_EPARSE, "dir/mem.osim:4: <mass> of <Body> 'b' is '1 2'; it needs 1 number"},
-        {"1e999", TLBF_ENUMERIC, "dir/mem.osim:4: <mass> of <Body> 'b' is '1e999': not a finite number"},
+        {"1e999", TLBF_ENUMERIC,
+         "dir/mem.osim:4: <mass> of <Body> 'b' is '1e999': not a finite number"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         char *text = osim_text(bad[i].mass, NULL, NULL, NULL, NULL);
@@ -134,23 +136,23 @@ static void test_osim_numbers_are_decimal(void **state)
     }
     /* a bad token inside a list names the token */
     char *text = osim_text(NULL, NULL, "-1 0x1", NULL, NULL);
-    osim_fails(text, TLBF_EPARSE,
-               "dir/mem.osim:10: <range> of <Coordinate> 'q' is '-1 0x1': '0x1' is not a decimal number");
+    osim_fails(
+        text, TLBF_EPARSE,
+        "dir/mem.osim:10: <range> of <Coordinate> 'q' is '-1 0x1': '0x1' is not a decimal number");
     free(text);
     /* decimal spellings are read exactly as strtod reads them */
     static const struct {
         const char *mass;
         double value;
-    } good[] = {{"16", 16.0}, {"+2.5e-1", 0.25}, {".5", 0.5}, {"5.", 5.0}, {" 3E+2 ", 300.0},
-                {"1.0000000000000002", 1.0000000000000002}};
+    } good[] = {{"16", 16.0}, {"+2.5e-1", 0.25}, {".5", 0.5},
+                {"5.", 5.0},  {" 3E+2 ", 300.0}, {"1.0000000000000002", 1.0000000000000002}};
     for (size_t i = 0; i < sizeof good / sizeof good[0]; ++i) {
         text = osim_text(good[i].mass, NULL, NULL, NULL, NULL);
         tlbf_model_desc d;
         tlbf_notes n;
         tlbf_error err;
         int rc = read_osim_text(text, &d, &n, &err);
-        if (rc)
-            fail_msg("mass '%s': %s", good[i].mass, err.message);
+        if (rc) fail_msg("mass '%s': %s", good[i].mass, err.message);
         assert_int_equal(d.n_bodies, 2);
         assert_true(d.bodies[1].mass == good[i].value);
         tlbf_notes_free(&n);
@@ -206,21 +208,27 @@ static void test_osim_version(void **state)
         const char *message;
     } bad[] = {
         {"abc", TLBF_EPARSE,
-         "dir/mem.osim:2: <OpenSimDocument> Version 'abc' is not a number (10902 to 40000 are read)"},
+         "dir/mem.osim:2: <OpenSimDocument> Version 'abc' is not a number (10902 to 40000 are "
+         "read)"},
         {"30000x", TLBF_EPARSE,
-         "dir/mem.osim:2: <OpenSimDocument> Version '30000x' is not a number (10902 to 40000 are read)"},
+         "dir/mem.osim:2: <OpenSimDocument> Version '30000x' is not a number (10902 to 40000 are "
+         "read)"},
         {"", TLBF_EPARSE,
          "dir/mem.osim:2: <OpenSimDocument> Version '' is not a number (10902 to 40000 are read)"},
         {"-30000", TLBF_EPARSE,
-         "dir/mem.osim:2: <OpenSimDocument> Version '-30000' is not a number (10902 to 40000 are read)"},
+         "dir/mem.osim:2: <OpenSimDocument> Version '-30000' is not a number (10902 to 40000 are "
+         "read)"},
         {"10901", TLBF_EUNSUPPORTED,
-         "dir/mem.osim:2: <OpenSimDocument> Version 10901 is outside the versions this reader knows "
+         "dir/mem.osim:2: <OpenSimDocument> Version 10901 is outside the versions this reader "
+         "knows "
          "(10902 to 40000)"},
         {"40001", TLBF_EUNSUPPORTED,
-         "dir/mem.osim:2: <OpenSimDocument> Version 40001 is outside the versions this reader knows "
+         "dir/mem.osim:2: <OpenSimDocument> Version 40001 is outside the versions this reader "
+         "knows "
          "(10902 to 40000)"},
         {"99999999999", TLBF_EUNSUPPORTED,
-         "dir/mem.osim:2: <OpenSimDocument> Version 99999999999 is outside the versions this reader "
+         "dir/mem.osim:2: <OpenSimDocument> Version 99999999999 is outside the versions this "
+         "reader "
          "knows (10902 to 40000)"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
@@ -239,7 +247,7 @@ static void test_osim_version(void **state)
         int found = 0;
         for (int k = 0; k < d.n_metadata; ++k)
             found |= !strcmp(d.metadata_keys[k], "opensim_document_version") &&
-                     !strcmp(d.metadata_values[k], ok[i]);
+                !strcmp(d.metadata_values[k], ok[i]);
         assert_true(found);
         tlbf_notes_free(&n);
         tlbf_model_desc_free(&d);
@@ -264,8 +272,9 @@ static void test_osim_default_outside_range(void **state)
     free(text);
     /* just above the tolerance (1e-6 of the width 2) is still an error */
     text = osim_text(NULL, "1.0000021", "-1 1", "false", NULL);
-    osim_fails(text, TLBF_EINVAL,
-               "dir/mem.osim:9: coordinate 'q': default_value 1.0000021 is outside its range [-1, 1]");
+    osim_fails(
+        text, TLBF_EINVAL,
+        "dir/mem.osim:9: coordinate 'q': default_value 1.0000021 is outside its range [-1, 1]");
     free(text);
     /* a miss by rounding (as MoBL 2016's elbow_flexion) is clamped with a note */
     text = osim_text(NULL, "1.000000001", "-1 1", "false", NULL);
@@ -275,17 +284,18 @@ static void test_osim_default_outside_range(void **state)
     assert_int_equal(read_osim_text(text, &d, &n, &err), 0);
     assert_true(d.coords[0].default_value == 1.0);
     assert_int_equal(n.count, 1);
-    assert_string_equal(n.lines[0], "dir/mem.osim:9: coordinate 'q': default_value 1.000000001 is "
-                                    "outside its range [-1, 1] by rounding; clamped to 1");
+    assert_string_equal(n.lines[0],
+                        "dir/mem.osim:9: coordinate 'q': default_value 1.000000001 is "
+                        "outside its range [-1, 1] by rounding; clamped to 1");
     tlbf_notes_free(&n);
     tlbf_model_desc_free(&d);
     free(text);
     /* --strict makes that note an error */
     text = osim_text(NULL, "-1.000000001", "-1 1", "false", NULL);
     tlbf_osim_options strict = {1};
-    assert_int_equal(tlbf_model_read_osim_memory(text, strlen(text), "dir/mem.osim", &strict, &d,
-                                                 &n, &err),
-                     TLBF_EUNSUPPORTED);
+    assert_int_equal(
+        tlbf_model_read_osim_memory(text, strlen(text), "dir/mem.osim", &strict, &d, &n, &err),
+        TLBF_EUNSUPPORTED);
     assert_string_equal(err.message,
                         "dir/mem.osim:9: coordinate 'q': default_value -1.000000001 is outside its "
                         "range [-1, 1] by rounding; clamped to -1 (--strict: 1 kind of element not "
@@ -303,8 +313,10 @@ static void test_json_default_outside_range(void **state)
     } bad[] = {
         {"{\"name\": \"q\", \"range\": [-1, 1], \"default_value\": 4}",
          "dir/m.json: coordinates[0] 'q': default_value 4 is outside its range [-1, 1]"},
-        {"{\"name\": \"q\", \"range\": [-1, 1], \"default_value\": -1.0000000001, \"clamped\": true}",
-         "dir/m.json: coordinates[0] 'q': default_value -1.0000000001 is outside its range [-1, 1]"},
+        {"{\"name\": \"q\", \"range\": [-1, 1], \"default_value\": -1.0000000001, \"clamped\": "
+         "true}",
+         "dir/m.json: coordinates[0] 'q': default_value -1.0000000001 is outside its range [-1, "
+         "1]"},
         /* no range given: the default range of a rotation, [-pi, pi] */
         {"{\"name\": \"q\", \"default_value\": 3.2}",
          "dir/m.json: coordinates[0] 'q': default_value 3.2 is outside its range "
@@ -497,7 +509,7 @@ static void test_same_file(void **state)
     snprintf(missing, sizeof missing, "%s/missing.txt", tlbf_test_tmpdir());
     assert_int_equal(tlbf_same_file(a, a), 1);
     assert_int_equal(tlbf_same_file(a, spelled), 1);
-    assert_int_equal(tlbf_same_file(a, b), 0);     /* same content, other file */
+    assert_int_equal(tlbf_same_file(a, b), 0); /* same content, other file */
     assert_int_equal(tlbf_same_file(a, missing), 0);
     assert_int_equal(tlbf_same_file(missing, missing), 0);
     assert_int_equal(tlbf_same_file(NULL, a), 0);
@@ -540,10 +552,12 @@ static void test_osim_builder_defaults(void **state)
         "<OpenSimDocument Version=\"40000\"><Model name=\"m\">\n"
         "<Ground name=\"ground\"/>\n"
         "<BodySet><objects><Body name=\"b\"><mass>1</mass><inertia>1 1 1 0 0 0</inertia>\n"
-        "<attached_geometry><Mesh name=\"g\"><mesh_file>b.vtp</mesh_file></Mesh></attached_geometry>\n"
+        "<attached_geometry><Mesh "
+        "name=\"g\"><mesh_file>b.vtp</mesh_file></Mesh></attached_geometry>\n"
         "<WrapObjectSet><objects><WrapSphere name=\"s\"><radius>0.1</radius></WrapSphere>\n"
         "</objects></WrapObjectSet></Body></objects></BodySet>\n"
-        "<JointSet><objects><PinJoint name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>\n"
+        "<JointSet><objects><PinJoint "
+        "name=\"j\"><socket_parent_frame>/ground</socket_parent_frame>\n"
         "<socket_child_frame>/bodyset/b</socket_child_frame><coordinates><Coordinate name=\"q\"/>\n"
         "</coordinates></PinJoint></objects></JointSet>\n"
         "<ForceSet><objects><PathActuator name=\"a\"><GeometryPath><PathPointSet><objects>\n"
@@ -557,8 +571,7 @@ static void test_osim_builder_defaults(void **state)
     tlbf_notes n;
     tlbf_error err;
     int rc = read_osim_text(text, &d, &n, &err);
-    if (rc)
-        fail_msg("%s", err.message);
+    if (rc) fail_msg("%s", err.message);
     assert_int_equal(d.n_wrap_objects, 1);
     assert_int_equal(d.wrap_objects[0].active, 1);
     assert_string_equal(d.wrap_objects[0].quadrant, "all");

@@ -35,7 +35,8 @@ static char model_path[4096], fig7_path[4096], models_dir[4096];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(model_path, sizeof model_path, "%s", tlbf_test_source("models/shoulder_desapio13.json"));
+    snprintf(model_path, sizeof model_path, "%s",
+             tlbf_test_source("models/shoulder_desapio13.json"));
     snprintf(fig7_path, sizeof fig7_path, "%s", tlbf_test_source("models/scenarios/fig7.json"));
     snprintf(models_dir, sizeof models_dir, "%s", tlbf_test_source("models/scenarios"));
     return 0;
@@ -90,12 +91,14 @@ static void rot_xyz(const double a[3], double R[9]) /* Rx(a0) Ry(a1) Rz(a2), col
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             XY[i + 3 * j] = 0;
-            for (int l = 0; l < 3; ++l) XY[i + 3 * j] += X[i + 3 * l] * Y[l + 3 * j];
+            for (int l = 0; l < 3; ++l)
+                XY[i + 3 * j] += X[i + 3 * l] * Y[l + 3 * j];
         }
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             R[i + 3 * j] = 0;
-            for (int l = 0; l < 3; ++l) R[i + 3 * j] += XY[i + 3 * l] * Z[l + 3 * j];
+            for (int l = 0; l < 3; ++l)
+                R[i + 3 * j] += XY[i + 3 * l] * Z[l + 3 * j];
         }
 }
 
@@ -107,7 +110,8 @@ static void rot_exp_test(const double v[3], double R[9]) /* Rodrigues */
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             double kk = 0;
-            for (int l = 0; l < 3; ++l) kk += K[i + 3 * l] * K[l + 3 * j];
+            for (int l = 0; l < 3; ++l)
+                kk += K[i + 3 * l] * K[l + 3 * j];
             R[i + 3 * j] = (i == j) + a * K[i + 3 * j] + b * kk;
         }
 }
@@ -119,7 +123,8 @@ static void rot_log_ab_t(const double A[9], const double B[9], double v[3])
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             E[i + 3 * j] = 0;
-            for (int l = 0; l < 3; ++l) E[i + 3 * j] += A[i + 3 * l] * B[j + 3 * l];
+            for (int l = 0; l < 3; ++l)
+                E[i + 3 * j] += A[i + 3 * l] * B[j + 3 * l];
         }
     const double c = fmax(-1.0, fmin(1.0, 0.5 * (E[0] + E[4] + E[8] - 1)));
     const double th = acos(c), f = th > 1e-12 ? th / (2 * sin(th)) : 0.5;
@@ -145,8 +150,8 @@ static int task_column(const tlbf_table *t, const char *name, const char *suffix
 
 /* Max deviation from the closed form over DIR/<variant>_task.sto:
  * dev[0] over coordinate and station rows, dev[1] over orientation rows. */
-static void closed_form_deviation_from_file(const char *dir, const char *variant, const task_check *tasks,
-                                            int n_tasks, double dev[2])
+static void closed_form_deviation_from_file(const char *dir, const char *variant,
+                                            const task_check *tasks, int n_tasks, double dev[2])
 {
     char p[4400];
     snprintf(p, sizeof p, "%s/%s_task.sto", dir, variant);
@@ -162,9 +167,13 @@ static void closed_form_deviation_from_file(const char *dir, const char *variant
         const int rows = tc->kind == 'c' ? 1 : 3;
         int col[3];
         for (int i = 0; i < rows; ++i)
-            col[i] = task_column(&t, tc->name, tc->kind == 'c' ? "" : tc->kind == 's' ? xyz[i] : rxyz[i]);
+            col[i] = task_column(&t, tc->name,
+                                 tc->kind == 'c'       ? ""
+                                     : tc->kind == 's' ? xyz[i]
+                                                       : rxyz[i]);
         double x0[3], R0[9];
-        for (int i = 0; i < rows; ++i) x0[i] = t.data[col[i]];
+        for (int i = 0; i < rows; ++i)
+            x0[i] = t.data[col[i]];
         if (tc->kind == 'o') rot_xyz(x0, R0);
         for (int r = 0; r < t.n_rows; ++r) {
             const double tm = t.time[r], *row = t.data + (size_t)r * t.n_cols;
@@ -177,11 +186,13 @@ static void closed_form_deviation_from_file(const char *dir, const char *variant
                 for (int i = 0; i < 3; ++i)
                     for (int j = 0; j < 3; ++j) {
                         Rd[i + 3 * j] = 0;
-                        for (int l = 0; l < 3; ++l) Rd[i + 3 * j] += E[i + 3 * l] * R0[l + 3 * j];
+                        for (int l = 0; l < 3; ++l)
+                            Rd[i + 3 * j] += E[i + 3 * l] * R0[l + 3 * j];
                     }
                 rot_log_ab_t(Rd, R, e);
                 for (int i = 0; i < 3; ++i)
-                    dev[1] = fmax(dev[1], fabs(e[i] - (tc->min_jerk > 0 ? 0.0 : tc->goal[i] * decay)));
+                    dev[1] =
+                        fmax(dev[1], fabs(e[i] - (tc->min_jerk > 0 ? 0.0 : tc->goal[i] * decay)));
                 continue;
             }
             for (int i = 0; i < rows; ++i) {
@@ -196,9 +207,11 @@ static void closed_form_deviation_from_file(const char *dir, const char *variant
     tlbf_table_free(&t);
 }
 
-#define HOLD_FOREARM_CHECK                                                                     \
-    {"elbow_flexion", 'c', {0.5}, 0}, {"pro_sup", 'c', {0}, 0}, {"deviation", 'c', {0}, 0},      \
-        {"flexion", 'c', {0}, 0}
+#define HOLD_FOREARM_CHECK                                                                         \
+    {"elbow_flexion", 'c', {0.5}, 0}, {"pro_sup", 'c', {0}, 0}, {"deviation", 'c', {0}, 0},        \
+    {                                                                                              \
+        "flexion", 'c', {0}, 0                                                                     \
+    }
 
 static tlbf_scenario fig7;
 static tlbf_scenario_result fig7_res;
@@ -227,32 +240,44 @@ static void test_fig7_closed_loop(void **state)
     assert_int_equal(fig7_res.n_variants, 2);
     for (int v = 0; v < 2; ++v) {
         const tlbf_variant_result *r = &fig7_res.v[v];
-        print_message("%s: n=%d mc=%d np=%d, %ld steps, %ld evaluations, RTF %.1f\n", r->variant, r->n,
-                      r->mc, r->np, r->steps, r->evaluations, r->real_time_factor);
+        print_message("%s: n=%d mc=%d np=%d, %ld steps, %ld evaluations, RTF %.1f\n", r->variant,
+                      r->n, r->mc, r->np, r->steps, r->evaluations, r->real_time_factor);
         print_message("  max |e - e_closed_form|  %.3e rad\n", r->max_closed_form_error);
-        print_message("  max |S_p tau|            %.3e N m (max |tau| %.3g)\n", r->max_passive_torque, r->max_torque);
+        print_message("  max |S_p tau|            %.3e N m (max |tau| %.3g)\n",
+                      r->max_passive_torque, r->max_torque);
         print_message("  max |phi|                %.3e\n", r->max_constraint_error);
-        print_message("  max |lambda law - lambda forward dynamics| %.3e\n", r->max_lambda_mismatch);
+        print_message("  max |lambda law - lambda forward dynamics| %.3e\n",
+                      r->max_lambda_mismatch);
         print_message("  max |J udot + Jdot u - f*| %.3e rad/s^2\n", r->max_task_accel_error);
         print_message("  final task error         %.3e rad\n", r->final_task_error);
         assert_int_equal(r->status, 0);
         assert_near(r->t_end, fig7.duration, 1e-12);
-        assert_true(r->max_closed_form_error < 1e-6); /* recomputed from the files: test_fig7_files */
+        assert_true(r->max_closed_form_error <
+                    1e-6); /* recomputed from the files: test_fig7_files */
         assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
         assert_true(r->max_constraint_error < 1e-9);
         assert_true(r->max_task_accel_error < 1e-7);
         assert_true(r->max_lambda_mismatch < 1e-7 * fmax(1.0, r->max_torque));
-        assert_true(r->final_task_error < 1e-3);  /* 1.5 s = 15 time constants */
+        assert_true(r->final_task_error < 1e-3); /* 1.5 s = 15 time constants */
         assert_true(r->control_evaluations >= r->evaluations);
     }
     assert_int_equal(fig7_res.v[0].mc, 6);
     assert_int_equal(fig7_res.v[0].np, 6);
     assert_int_equal(fig7_res.v[1].np, 1);
     /* output files */
-    const char *files[] = {"fig7.svg", "fig7.png", "summary.json", "constrained_q.sto", "constrained_u.sto",
-                           "constrained_task.sto", "constrained_tau.sto", "constrained_lambda.sto",
-                           "constrained_checks.sto", "simple_q.sto", "simple_tau.sto",
-                           "constrained_response.svg", "simple_response.png"};
+    const char *files[] = {"fig7.svg",
+                           "fig7.png",
+                           "summary.json",
+                           "constrained_q.sto",
+                           "constrained_u.sto",
+                           "constrained_task.sto",
+                           "constrained_tau.sto",
+                           "constrained_lambda.sto",
+                           "constrained_checks.sto",
+                           "simple_q.sto",
+                           "simple_tau.sto",
+                           "constrained_response.svg",
+                           "simple_response.png"};
     for (size_t i = 0; i < sizeof files / sizeof files[0]; ++i) {
         if (!exists(fig7_dir, files[i])) print_message("missing %s/%s\n", fig7_dir, files[i]);
         assert_true(exists(fig7_dir, files[i]));
@@ -301,12 +326,19 @@ static void test_fig7_files(void **state)
         assert_int_equal(tau.n_rows, q.n_rows);
         double cf = 0, cons = 0, sp = 0, tmax = 0;
         int ci[3], gi[5], c8 = tlbf_table_find(&q, "shoulder1_r2");
-        for (int i = 0; i < 3; ++i) { ci[i] = tlbf_table_find(&q, task[i]); assert_true(ci[i] >= 0); }
-        for (int i = 0; i < 5; ++i) { gi[i] = tlbf_table_find(&q, girdle[i]); assert_true(gi[i] >= 0); }
+        for (int i = 0; i < 3; ++i) {
+            ci[i] = tlbf_table_find(&q, task[i]);
+            assert_true(ci[i] >= 0);
+        }
+        for (int i = 0; i < 5; ++i) {
+            gi[i] = tlbf_table_find(&q, girdle[i]);
+            assert_true(gi[i] >= 0);
+        }
         assert_true(c8 >= 0);
         /* girdle defaults (simple: locked there, constrained: intercepts of (37)) */
         double g0[5];
-        for (int i = 0; i < 5; ++i) g0[i] = q.data[gi[i]] - (v == 0 ? slope[i] * q.data[ci[1]] : 0.0);
+        for (int i = 0; i < 5; ++i)
+            g0[i] = q.data[gi[i]] - (v == 0 ? slope[i] * q.data[ci[1]] : 0.0);
         for (int r = 0; r < q.n_rows; ++r) {
             double t = q.time[r];
             const double *row = q.data + (size_t)r * q.n_cols;
@@ -315,10 +347,12 @@ static void test_fig7_files(void **state)
                 cf = fmax(cf, fabs(e - crit(qg[i] - q0[i], 0.0, 10.0, t)));
             }
             for (int i = 0; i < 5; ++i)
-                cons = fmax(cons, fabs(row[gi[i]] - g0[i] - (v == 0 ? slope[i] * row[ci[1]] : 0.0)));
+                cons =
+                    fmax(cons, fabs(row[gi[i]] - g0[i] - (v == 0 ? slope[i] * row[ci[1]] : 0.0)));
             cons = fmax(cons, fabs(row[c8] + row[ci[0]]));
             const double *tr = tau.data + (size_t)r * tau.n_cols;
-            for (int c = 0; c < tau.n_cols; ++c) tmax = fmax(tmax, fabs(tr[c]));
+            for (int c = 0; c < tau.n_cols; ++c)
+                tmax = fmax(tmax, fabs(tr[c]));
             for (int i = 0; i < 5 && v == 0; ++i) {
                 char lab[128];
                 snprintf(lab, sizeof lab, "%s_moment", girdle[i]);
@@ -330,8 +364,10 @@ static void test_fig7_files(void **state)
             assert_true(c >= 0);
             sp = fmax(sp, fabs(tr[c]));
         }
-        print_message("%s (from the files): max |e - closed form| %.3e rad, max constraint residual "
-                      "(eq. 37) %.3e, max |S_p tau| %.3e of max |tau| %.3g\n", vars[v], cf, cons, sp, tmax);
+        print_message(
+            "%s (from the files): max |e - closed form| %.3e rad, max constraint residual "
+            "(eq. 37) %.3e, max |S_p tau| %.3e of max |tau| %.3g\n",
+            vars[v], cf, cons, sp, tmax);
         /* the files hold 10 significant digits at least; 1e-6 is the requirement */
         assert_below(cf, 1e-6);
         assert_below(cons, 1e-9);
@@ -342,8 +378,8 @@ static void test_fig7_files(void **state)
 }
 
 /* System state from a row of the written q/u files (description order). */
-static void set_row(const tlbf_system *sys, tlbf_state *st, const tlbf_table *q, const tlbf_table *u, int r,
-                    double *qs, double *us)
+static void set_row(const tlbf_system *sys, tlbf_state *st, const tlbf_table *q,
+                    const tlbf_table *u, int r, double *qs, double *us)
 {
     tlbf_error err = {0};
     int n = tlbf_system_n(sys);
@@ -392,33 +428,41 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
     /* the controller of the constrained model, rebuilt here from the algebra API */
     const tlbf_system *S = sys[0];
     int n = tlbf_system_n(S), mc = tlbf_system_nc(S);
-    const char *tn[7] = {"elv_angle", "shoulder_elv", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion"};
+    const char *tn[7] = {"elv_angle", "shoulder_elv", "shoulder_rot", "elbow_flexion",
+                         "pro_sup",   "deviation",    "flexion"};
     tlbf_task tk = {TLBF_TASK_COORDINATES, "all", 7, {0}, 0, {0, 0, 0}};
-    for (int i = 0; i < 7; ++i) tk.coords[i] = tlbf_system_find_coordinate(S, tn[i]);
+    for (int i = 0; i < 7; ++i)
+        tk.coords[i] = tlbf_system_find_coordinate(S, tn[i]);
     tlbf_task_stack stack = {1, &tk, 7};
     tlbf_control *ctl = NULL;
     tlbf_control_buffers buf;
     int pidx[6], np = 0;
-    const char *pn[6] = {"sternoclavicular_r2", "sternoclavicular_r3", "acromioclavicular_r1",
+    const char *pn[6] = {"sternoclavicular_r2",  "sternoclavicular_r3",  "acromioclavicular_r1",
                          "acromioclavicular_r2", "acromioclavicular_r3", "shoulder1_r2"};
-    for (int i = 0; i < 6; ++i) pidx[np++] = tlbf_system_find_coordinate(S, pn[i]);
+    for (int i = 0; i < 6; ++i)
+        pidx[np++] = tlbf_system_find_coordinate(S, pn[i]);
     assert_int_equal(tlbf_control_alloc(n, mc, 7, &ctl, &err), 0);
     assert_int_equal(tlbf_control_set_passive(ctl, np, pidx, &err), 0);
     assert_int_equal(tlbf_control_buffers_alloc(S, &stack, &buf, &err), 0);
     double qs[16], us[16], g0[16], g1[16], fstar[7];
-    int i6 = tlbf_system_find_coordinate(S, "elv_angle"), i7 = tlbf_system_find_coordinate(S, "shoulder_elv");
+    int i6 = tlbf_system_find_coordinate(S, "elv_angle"),
+        i7 = tlbf_system_find_coordinate(S, "shoulder_elv");
     int i9 = tlbf_system_find_coordinate(S, "shoulder_rot");
     int j9 = tlbf_system_find_coordinate(sys[1], "shoulder_rot");
-    int c9[2] = {tlbf_table_find(&tau[0], "shoulder_rot_moment"), tlbf_table_find(&tau[1], "shoulder_rot_moment")};
+    int c9[2] = {tlbf_table_find(&tau[0], "shoulder_rot_moment"),
+                 tlbf_table_find(&tau[1], "shoulder_rot_moment")};
     const double goal[7] = {0.8, 1.2, -0.4, 0.5, 0, 0, 0};
     double share9 = 0, share6 = 0, share7 = 0, redo = 0, dg9 = 0, drest9 = 0, d9 = 0;
     double end_d[3] = {0, 0, 0}, end_t[3] = {0, 0, 0};
-    int c67[2][2] = {{tlbf_table_find(&tau[0], "elv_angle_moment"), tlbf_table_find(&tau[0], "shoulder_elv_moment")},
-                     {tlbf_table_find(&tau[1], "elv_angle_moment"), tlbf_table_find(&tau[1], "shoulder_elv_moment")}};
+    int c67[2][2] = {{tlbf_table_find(&tau[0], "elv_angle_moment"),
+                      tlbf_table_find(&tau[0], "shoulder_elv_moment")},
+                     {tlbf_table_find(&tau[1], "elv_angle_moment"),
+                      tlbf_table_find(&tau[1], "shoulder_elv_moment")}};
     for (int r = 0; r < q[0].n_rows; ++r) {
         set_row(S, st[0], &q[0], &u[0], r, qs, us);
         assert_int_equal(tlbf_control_eval(S, st[0], &stack, &buf, ctl, &err), 0);
-        for (int i = 0; i < 7; ++i) fstar[i] = 100 * (goal[i] - buf.x[i]) - 20 * buf.xdot[i];
+        for (int i = 0; i < 7; ++i)
+            fstar[i] = 100 * (goal[i] - buf.x[i]) - 20 * buf.xdot[i];
         assert_int_equal(tlbf_control_law(ctl, fstar, NULL, NULL, NULL, NULL, &err), 0);
         /* the rebuilt torque equals the one the run wrote */
         for (int i = 0; i < n; ++i) {
@@ -433,11 +477,12 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
         assert_int_equal(tlbf_gravity(S, st[0], g0, &err), 0);
         set_row(sys[1], st[1], &q[1], &u[1], r, qs, us);
         assert_int_equal(tlbf_gravity(sys[1], st[1], g1, &err), 0);
-        double t0 = tau[0].data[(size_t)r * tau[0].n_cols + c9[0]], t1 = tau[1].data[(size_t)r * tau[1].n_cols + c9[1]];
+        double t0 = tau[0].data[(size_t)r * tau[0].n_cols + c9[0]],
+               t1 = tau[1].data[(size_t)r * tau[1].n_cols + c9[1]];
         d9 = fmax(d9, fabs(t0 - t1));
         dg9 = fmax(dg9, fabs(g0[i9] - g1[j9]));
         drest9 = fmax(drest9, fabs((t0 - g0[i9]) - (t1 - g1[j9])));
-        if (r == q[0].n_rows - 1) {   /* at rest at the goal (15 time constants) */
+        if (r == q[0].n_rows - 1) { /* at rest at the goal (15 time constants) */
             for (int j = 0; j < 2; ++j) {
                 end_t[j] = tau[0].data[(size_t)r * tau[0].n_cols + c67[0][j]];
                 end_d[j] = end_t[j] - tau[1].data[(size_t)r * tau[1].n_cols + c67[1][j]];
@@ -446,14 +491,18 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
             end_d[2] = t0 - t1;
         }
     }
-    print_message("girdle's share of the task force, max |tau - Gamma_par|: tau6 %.4f, tau7 %.4f, tau9 %.3e N m\n",
+    print_message("girdle's share of the task force, max |tau - Gamma_par|: tau6 %.4f, tau7 %.4f, "
+                  "tau9 %.3e N m\n",
                   share6, share7, share9);
     print_message("tau rebuilt from the written states vs written tau: %.3e N m\n", redo);
-    print_message("tau9 constrained - simple: max %.4f N m (%.1f%% of max |tau9|); gravity part max %.4f, "
-                  "inertial part (M qdd + b) max %.4f N m\n", d9, 100 * d9 / m0[2], dg9, drest9);
-    print_message("at rest at the goal (t = %.2f s): constrained tau6 %.4f tau7 %.4f tau9 %.4f N m; "
-                  "constrained - simple: %.4f, %.4f, %.4f N m\n", q[0].time[q[0].n_rows - 1], end_t[0], end_t[1],
-                  end_t[2], end_d[0], end_d[1], end_d[2]);
+    print_message(
+        "tau9 constrained - simple: max %.4f N m (%.1f%% of max |tau9|); gravity part max %.4f, "
+        "inertial part (M qdd + b) max %.4f N m\n",
+        d9, 100 * d9 / m0[2], dg9, drest9);
+    print_message(
+        "at rest at the goal (t = %.2f s): constrained tau6 %.4f tau7 %.4f tau9 %.4f N m; "
+        "constrained - simple: %.4f, %.4f, %.4f N m\n",
+        q[0].time[q[0].n_rows - 1], end_t[0], end_t[1], end_t[2], end_d[0], end_d[1], end_d[2]);
     /* (a): exactly zero share on tau9, large on tau6 and tau7 */
     assert_true(share9 <= 1e-12 * fmax(1.0, share7));
     assert_true(share7 > 0.05 * m0[1]);
@@ -469,8 +518,12 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
     assert_near(end_d[2], 0.0, 0.05 * fabs(end_d[1]));
     assert_true(fabs(end_d[1]) > 0.1 * fabs(end_t[1]));
     for (int v = 0; v < 2; ++v) {
-        tlbf_table_free(&q[v]); tlbf_table_free(&u[v]); tlbf_table_free(&tau[v]);
-        tlbf_state_free(st[v]); tlbf_system_free(sys[v]); tlbf_model_desc_free(&desc[v]);
+        tlbf_table_free(&q[v]);
+        tlbf_table_free(&u[v]);
+        tlbf_table_free(&tau[v]);
+        tlbf_state_free(st[v]);
+        tlbf_system_free(sys[v]);
+        tlbf_model_desc_free(&desc[v]);
     }
     tlbf_control_buffers_free(&buf);
     tlbf_control_free(ctl);
@@ -478,8 +531,8 @@ static void fig7_tau9_analysis(const double *d, const double *m0)
 
 /* max over rows of |a - b| and of |a|, |b| for column `label` of two tables
  * on the same rows */
-static void column_diff(const tlbf_table *a, const tlbf_table *b, const char *label, double *dmax, double *amax,
-                        double *bmax)
+static void column_diff(const tlbf_table *a, const tlbf_table *b, const char *label, double *dmax,
+                        double *amax, double *bmax)
 {
     int ca = tlbf_table_find(a, label), cb = tlbf_table_find(b, label);
     if (ca < 0 || cb < 0) fail_msg("no column '%s'", label);
@@ -520,7 +573,8 @@ static void test_fig7_torques(void **state)
         column_diff(&task[1], &task[0], task[0].labels[c], &di, &unused0, &unused1);
         dx = fmax(dx, di);
     }
-    print_message("max |x_simple - x_constrained| = %.3e rad from the files (driver %.3e): identical task motion\n",
+    print_message("max |x_simple - x_constrained| = %.3e rad from the files (driver %.3e): "
+                  "identical task motion\n",
                   dx, r->max_dx[1]);
     assert_below(dx, 2e-6);
     assert_near(r->max_dx[1], dx, 1e-12);
@@ -529,7 +583,8 @@ static void test_fig7_torques(void **state)
         char label[128];
         snprintf(label, sizeof label, "%s_moment", fig7.figure_torques[j]);
         column_diff(&tau[0], &tau[1], label, &d[j], &m0[j], &m1[j]);
-        print_message("tau %-13s max |constrained| %8.4f  max |simple| %8.4f  max |difference| %8.4f N m (%.1f%%)\n",
+        print_message("tau %-13s max |constrained| %8.4f  max |simple| %8.4f  max |difference| "
+                      "%8.4f N m (%.1f%%)\n",
                       fig7.figure_torques[j], m0[j], m1[j], d[j], 100 * d[j] / m0[j]);
         /* the driver compares the same samples at full precision */
         assert_near(r->max_dtau[1 * 3 + j], d[j], 1e-9 * fmax(1.0, m0[j]));
@@ -558,13 +613,13 @@ static int run_text(const char *text, const char *out, tlbf_scenario_result *res
     return rc;
 }
 
-#define SHOULDER_HEAD                                                                          \
+#define SHOULDER_HEAD                                                                              \
     "{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\",                          \
       \"passive\": [\"sternoclavicular_r2\", \"sternoclavicular_r3\", \"acromioclavicular_r1\",     \
                   \"acromioclavicular_r2\", \"acromioclavicular_r3\", \"shoulder1_r2\"],           \
       \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": 0.5}}, "
 
-#define HOLD_FOREARM                                                                           \
+#define HOLD_FOREARM                                                                               \
     "{\"name\": \"hold\", \"type\": \"coordinates\", \"coordinates\": [\"elbow_flexion\", \"pro_sup\", \
       \"deviation\", \"flexion\"], \"goal\": [0.5, 0, 0, 0], \"kp\": 100, \"kv\": 20}"
 
@@ -574,20 +629,26 @@ static void test_hand_station_and_orientation(void **state)
 {
     (void)state;
     const char *cases[2] = {
-        SHOULDER_HEAD "\"variants\": [\"constrained\", \"simple\"], \"tasks\": ["
+        SHOULDER_HEAD
+        "\"variants\": [\"constrained\", \"simple\"], \"tasks\": ["
         "{\"name\": \"hand\", \"type\": \"station\", \"body\": \"hand\", \"point\": [0, -0.08, 0],"
         " \"goal_offset\": [-0.05, 0.05, 0.05], \"kp\": 100, \"kv\": 20},"
-        "{\"name\": \"pointing\", \"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], \"goal\": [-0.2]},"
-        "{\"name\": \"wrist\", \"type\": \"coordinates\", \"coordinates\": [\"pro_sup\", \"deviation\", \"flexion\"],"
+        "{\"name\": \"pointing\", \"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], "
+        "\"goal\": [-0.2]},"
+        "{\"name\": \"wrist\", \"type\": \"coordinates\", \"coordinates\": [\"pro_sup\", "
+        "\"deviation\", \"flexion\"],"
         " \"goal\": [0, 0, 0]}], \"duration\": 1.2, \"integrator\": {\"accuracy\": 1e-10}}",
         SHOULDER_HEAD "\"tasks\": ["
-        "{\"name\": \"humerus\", \"type\": \"orientation\", \"body\": \"humerus\","
-        " \"goal_offset\": [0.3, -0.2, 0.25], \"kp\": 100, \"kv\": 20}, " HOLD_FOREARM "],"
-        " \"duration\": 1.2, \"integrator\": {\"accuracy\": 1e-10}}"};
-    const task_check checks[2][5] = {
-        {{"hand", 's', {-0.05, 0.05, 0.05}, 0}, {"shoulder_rot", 'c', {-0.2}, 0}, {"pro_sup", 'c', {0}, 0},
-         {"deviation", 'c', {0}, 0}, {"flexion", 'c', {0}, 0}},
-        {{"humerus", 'o', {0.3, -0.2, 0.25}, 0}, HOLD_FOREARM_CHECK}};
+                      "{\"name\": \"humerus\", \"type\": \"orientation\", \"body\": \"humerus\","
+                      " \"goal_offset\": [0.3, -0.2, 0.25], \"kp\": 100, \"kv\": 20}, " HOLD_FOREARM
+                      "],"
+                      " \"duration\": 1.2, \"integrator\": {\"accuracy\": 1e-10}}"};
+    const task_check checks[2][5] = {{{"hand", 's', {-0.05, 0.05, 0.05}, 0},
+                                      {"shoulder_rot", 'c', {-0.2}, 0},
+                                      {"pro_sup", 'c', {0}, 0},
+                                      {"deviation", 'c', {0}, 0},
+                                      {"flexion", 'c', {0}, 0}},
+                                     {{"humerus", 'o', {0.3, -0.2, 0.25}, 0}, HOLD_FOREARM_CHECK}};
     for (int c = 0; c < 2; ++c) {
         tlbf_scenario_result res;
         tlbf_error err = {0};
@@ -597,15 +658,17 @@ static void test_hand_station_and_orientation(void **state)
         assert_int_equal(rc, 0);
         for (int v = 0; v < res.n_variants; ++v) {
             const tlbf_variant_result *r = &res.v[v];
-            print_message("%s %s: max |e - closed form| %.3e (orientation rows %.3e), final |e| %.3e, "
-                          "max |S_p tau| %.2e of %.3g, max |phi| %.2e, %ld evaluations\n",
-                          c ? "humerus orientation" : "hand station", r->variant, r->max_closed_form_error,
-                          r->max_closed_form_error_orientation, r->final_task_error, r->max_passive_torque,
-                          r->max_torque, r->max_constraint_error, r->evaluations);
+            print_message(
+                "%s %s: max |e - closed form| %.3e (orientation rows %.3e), final |e| %.3e, "
+                "max |S_p tau| %.2e of %.3g, max |phi| %.2e, %ld evaluations\n",
+                c ? "humerus orientation" : "hand station", r->variant, r->max_closed_form_error,
+                r->max_closed_form_error_orientation, r->final_task_error, r->max_passive_torque,
+                r->max_torque, r->max_constraint_error, r->evaluations);
             assert_int_equal(r->status, 0);
             double dev[2];
             closed_form_deviation_from_file(dir, r->variant, checks[c], 5, dev);
-            print_message("  from the written task file: max |e - closed form| %.3e (orientation rows %.3e)\n",
+            print_message("  from the written task file: max |e - closed form| %.3e (orientation "
+                          "rows %.3e)\n",
                           dev[0], dev[1]);
             assert_near(dev[0], 0.0, 1e-6);
             assert_near(dev[1], 0.0, 1e-6);
@@ -638,10 +701,13 @@ static void test_zero_order_hold(void **state)
     const double rate[2] = {200, 2000};
     for (int c = 0; c < 2; ++c) {
         char text[4096];
-        snprintf(text, sizeof text, SHOULDER_HEAD "\"tasks\": [{\"name\": \"p\", \"type\": \"coordinates\","
-                 " \"coordinates\": [\"elv_angle\", \"shoulder_elv\", \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}, "
-                 HOLD_FOREARM "], \"duration\": 0.4, \"control\": {\"rate\": %g},"
-                 " \"integrator\": {\"accuracy\": 1e-9}}", rate[c]);
+        snprintf(text, sizeof text,
+                 SHOULDER_HEAD "\"tasks\": [{\"name\": \"p\", \"type\": \"coordinates\","
+                               " \"coordinates\": [\"elv_angle\", \"shoulder_elv\", "
+                               "\"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}, " HOLD_FOREARM
+                               "], \"duration\": 0.4, \"control\": {\"rate\": %g},"
+                               " \"integrator\": {\"accuracy\": 1e-9}}",
+                 rate[c]);
         tlbf_scenario_result res;
         tlbf_error err = {0};
         const char *dir = outdir(c ? "zoh2000" : "zoh200");
@@ -649,22 +715,25 @@ static void test_zero_order_hold(void **state)
         if (rc) print_message("%s\n", err.message);
         assert_int_equal(rc, 0);
         const tlbf_variant_result *r = &res.v[0];
-        const task_check checks[7] = {{"elv_angle", 'c', {0.8}, 0}, {"shoulder_elv", 'c', {1.2}, 0},
-                                      {"shoulder_rot", 'c', {-0.4}, 0}, HOLD_FOREARM_CHECK};
+        const task_check checks[7] = {{"elv_angle", 'c', {0.8}, 0},
+                                      {"shoulder_elv", 'c', {1.2}, 0},
+                                      {"shoulder_rot", 'c', {-0.4}, 0},
+                                      HOLD_FOREARM_CHECK};
         double d2[2];
         closed_form_deviation_from_file(dir, r->variant, checks, 7, d2);
         dev[c] = d2[0];
-        print_message("control at %g Hz (hold): max |e - closed form| %.3e rad from the task file "
-                      "(driver: %.3e), %ld control / %ld dynamics evaluations, max |S_p tau| %.2e\n",
-                      rate[c], dev[c], r->max_closed_form_error, r->control_evaluations,
-                      r->evaluations, r->max_passive_torque);
+        print_message(
+            "control at %g Hz (hold): max |e - closed form| %.3e rad from the task file "
+            "(driver: %.3e), %ld control / %ld dynamics evaluations, max |S_p tau| %.2e\n",
+            rate[c], dev[c], r->max_closed_form_error, r->control_evaluations, r->evaluations,
+            r->max_passive_torque);
         assert_int_equal(r->status, 0);
         assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
         assert_true(r->max_constraint_error < 1e-9);
         assert_true(r->control_evaluations < r->evaluations);
         tlbf_scenario_result_free(&res);
     }
-    assert_below(dev[1], dev[0] / 4);   /* first order in the hold interval */
+    assert_below(dev[1], dev[0] / 4); /* first order in the hold interval */
     assert_below(dev[0], 5e-2);
 }
 
@@ -672,36 +741,47 @@ static void test_zero_order_hold(void **state)
 static void test_bad_scenarios(void **state)
 {
     (void)state;
-    struct { const char *what, *task, *expect; int code; } bad[] = {
+    struct {
+        const char *what, *task, *expect;
+        int code;
+    } bad[] = {
         {"unknown coordinate",
-         "{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elevation\"], \"goal\": [0.5, 1]}",
+         "{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elevation\"], "
+         "\"goal\": [0.5, 1]}",
          "unknown coordinate 'shoulder_elevation'", TLBF_EINVAL},
         {"unknown body",
          "{\"type\": \"station\", \"body\": \"hand_r\", \"goal_offset\": [0, 0.1, 0]}",
          "unknown body 'hand_r'", TLBF_EINVAL},
         {"task incompatible with the constraints (q1 = c1 q7 on the manifold)",
-         "{\"type\": \"coordinates\", \"coordinates\": [\"shoulder_elv\", \"sternoclavicular_r2\"], \"goal\": [1.0, -0.2]}",
+         "{\"type\": \"coordinates\", \"coordinates\": [\"shoulder_elv\", "
+         "\"sternoclavicular_r2\"], \"goal\": [1.0, -0.2]}",
          "J Theta", TLBF_ERANK},
         {"negative gain",
-         "{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\"], \"goal\": [0.5], \"kp\": -100}",
+         "{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\"], \"goal\": [0.5], \"kp\": "
+         "-100}",
          "non-negative", TLBF_EINVAL},
         {"negative velocity gain (per row)",
-         "{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elv\"], \"goal\": [0.5, 1], \"kv\": [20, -1]}",
+         "{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elv\"], "
+         "\"goal\": [0.5, 1], \"kv\": [20, -1]}",
          "kv[1]", TLBF_EINVAL},
         {"goal outside the coordinate range",
          "{\"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], \"goal\": [1.2]}",
          "outside the coordinate's range", TLBF_EINVAL},
         {"goal offset leaving the range",
-         "{\"type\": \"coordinates\", \"coordinates\": [\"shoulder_elv\"], \"goal_offset\": [-0.8]}",
+         "{\"type\": \"coordinates\", \"coordinates\": [\"shoulder_elv\"], \"goal_offset\": "
+         "[-0.8]}",
          "outside the coordinate's range", TLBF_EINVAL},
         {"task on a coordinate locked in the variant",
-         "{\"type\": \"coordinates\", \"coordinates\": [\"acromioclavicular_r3\"], \"goal\": [0.3]}",
+         "{\"type\": \"coordinates\", \"coordinates\": [\"acromioclavicular_r3\"], \"goal\": "
+         "[0.3]}",
          "locked", TLBF_EINVAL},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         char text[4096];
-        snprintf(text, sizeof text, SHOULDER_HEAD "\"variants\": [\"constrained\", \"%s\"], \"tasks\": [%s],"
-                 " \"duration\": 0.2}", i == 7 ? "simple" : "constrained", bad[i].task);
+        snprintf(text, sizeof text,
+                 SHOULDER_HEAD "\"variants\": [\"constrained\", \"%s\"], \"tasks\": [%s],"
+                               " \"duration\": 0.2}",
+                 i == 7 ? "simple" : "constrained", bad[i].task);
         char out[4300];
         snprintf(out, sizeof out, "%s/bad%zu", tlbf_test_tmpdir(), i);
         tlbf_scenario_result res;
@@ -711,20 +791,25 @@ static void test_bad_scenarios(void **state)
         assert_int_equal(rc, bad[i].code);
         assert_non_null(strstr(err.message, bad[i].expect));
         struct stat sb;
-        assert_true(stat(out, &sb) != 0);  /* nothing was simulated or written */
+        assert_true(stat(out, &sb) != 0); /* nothing was simulated or written */
         tlbf_scenario_result_free(&res);
     }
     /* unknown passive coordinate, initial value out of range, dependent initial value */
-    const char *other[3][2] = {
-        {"{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", \"passive\": [\"scapula_r1\"],"
-         " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\"], \"goal\": [0.5]}]}",
-         "unknown coordinate 'scapula_r1'"},
-        {"{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", \"initial\": {\"q\": {\"shoulder_elv\": -0.5}},"
-         " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\"], \"goal\": [0.5]}]}",
-         "outside the coordinate's range"},
-        {"{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", \"initial\": {\"q\": {\"sternoclavicular_r2\": -0.1}},"
-         " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\"], \"goal\": [0.5]}]}",
-         "set by a coupling"}};
+    const char *other[3][2] = {{"{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", "
+                                "\"passive\": [\"scapula_r1\"],"
+                                " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": "
+                                "[\"elv_angle\"], \"goal\": [0.5]}]}",
+                                "unknown coordinate 'scapula_r1'"},
+                               {"{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", "
+                                "\"initial\": {\"q\": {\"shoulder_elv\": -0.5}},"
+                                " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": "
+                                "[\"elv_angle\"], \"goal\": [0.5]}]}",
+                                "outside the coordinate's range"},
+                               {"{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", "
+                                "\"initial\": {\"q\": {\"sternoclavicular_r2\": -0.1}},"
+                                " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": "
+                                "[\"elv_angle\"], \"goal\": [0.5]}]}",
+                                "set by a coupling"}};
     for (int i = 0; i < 3; ++i) {
         tlbf_scenario_result res;
         tlbf_error err = {0};
@@ -747,7 +832,8 @@ static void test_divergence_keeps_results(void **state)
         " \"acromioclavicular_r2\", \"acromioclavicular_r3\", \"shoulder1_r2\"],"
         " \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": 0.5},"
         "             \"u\": {\"shoulder_elv\": -6.0}},"
-        " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elv\","
+        " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", "
+        "\"shoulder_elv\","
         " \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}, " HOLD_FOREARM "],"
         " \"duration\": 1.0, \"output\": {\"interval\": 0.005},"
         " \"divergence\": {\"max_task_error\": 0.75}}";
@@ -767,7 +853,8 @@ static void test_divergence_keeps_results(void **state)
     snprintf(p, sizeof p, "%s/default_q.sto", out);
     tlbf_table t;
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
-    print_message("kept %d rows up to t = %.4f s (stopped at %.4f s)\n", t.n_rows, t.time[t.n_rows - 1], r->t_end);
+    print_message("kept %d rows up to t = %.4f s (stopped at %.4f s)\n", t.n_rows,
+                  t.time[t.n_rows - 1], r->t_end);
     assert_int_equal(t.n_rows, r->n_samples);
     assert_near(t.time[t.n_rows - 1], r->t_end, 1e-12);
     tlbf_table_free(&t);
@@ -784,9 +871,12 @@ static void test_constraint_force_command(void **state)
     (void)state;
     const char *fmt =
         "{\"scenario\": \"t\", \"model\": \"../shoulder_desapio13.json\", \"passive\": [%s],"
-        " \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": 0.5}},"
-        " \"constraint_force\": {\"sternoclavicular_r2_con\": 2.5, \"acromioclavicular_r3_con\": -1.0},"
-        " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elv\","
+        " \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": "
+        "0.5}},"
+        " \"constraint_force\": {\"sternoclavicular_r2_con\": 2.5, \"acromioclavicular_r3_con\": "
+        "-1.0},"
+        " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", "
+        "\"shoulder_elv\","
         " \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}, " HOLD_FOREARM "], \"duration\": 0.5,"
         " \"output\": {\"interval\": 0.01}, \"integrator\": {\"accuracy\": 1e-10}}";
     char text[4096];
@@ -798,8 +888,10 @@ static void test_constraint_force_command(void **state)
     if (rc) print_message("%s\n", err.message);
     assert_int_equal(rc, 0);
     const tlbf_variant_result *r = &res.v[0];
-    const task_check checks[7] = {{"elv_angle", 'c', {0.8}, 0}, {"shoulder_elv", 'c', {1.2}, 0},
-                                  {"shoulder_rot", 'c', {-0.4}, 0}, HOLD_FOREARM_CHECK};
+    const task_check checks[7] = {{"elv_angle", 'c', {0.8}, 0},
+                                  {"shoulder_elv", 'c', {1.2}, 0},
+                                  {"shoulder_rot", 'c', {-0.4}, 0},
+                                  HOLD_FOREARM_CHECK};
     double cf[2];
     closed_form_deviation_from_file(out, r->variant, checks, 7, cf);
     print_message("from the written task file: max |e - closed form| %.3e rad\n", cf[0]);
@@ -810,7 +902,8 @@ static void test_constraint_force_command(void **state)
     snprintf(p, sizeof p, "%s/default_lambda.sto", out);
     tlbf_table t;
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
-    int c1 = tlbf_table_find(&t, "sternoclavicular_r2_con"), c5 = tlbf_table_find(&t, "acromioclavicular_r3_con");
+    int c1 = tlbf_table_find(&t, "sternoclavicular_r2_con"),
+        c5 = tlbf_table_find(&t, "acromioclavicular_r3_con");
     int c0 = tlbf_table_find(&t, "sternoclavicular_r3_con");
     assert_true(c1 >= 0 && c5 >= 0 && c0 >= 0);
     double dev = 0, other = 0;
@@ -819,8 +912,9 @@ static void test_constraint_force_command(void **state)
         dev = fmax(dev, fabs(t.data[(size_t)i * t.n_cols + c5] + 1.0));
         other = fmax(other, fabs(t.data[(size_t)i * t.n_cols + c0]));
     }
-    print_message("commanded multipliers met to %.3e N m over %d rows (an uncommanded one reaches %.3f)\n",
-                  dev, t.n_rows, other);
+    print_message(
+        "commanded multipliers met to %.3e N m over %d rows (an uncommanded one reaches %.3f)\n",
+        dev, t.n_rows, other);
     assert_below(dev, 1e-9);
     tlbf_table_free(&t);
     tlbf_scenario_result_free(&res);
@@ -842,12 +936,14 @@ static void test_min_jerk_tracking(void **state)
     (void)state;
     const char *text =
         SHOULDER_HEAD "\"tasks\": [{\"name\": \"p\", \"type\": \"coordinates\","
-        " \"coordinates\": [\"elv_angle\", \"shoulder_elv\"], \"goal\": [0.8, 1.2],"
-        " \"trajectory\": {\"type\": \"min_jerk\", \"duration\": 0.6}},"
-        " {\"name\": \"forearm\", \"type\": \"orientation\", \"body\": \"radius\", \"goal_offset\": [0.2, 0.1, -0.3],"
-        " \"trajectory\": {\"type\": \"min_jerk\", \"duration\": 0.5}},"
-        " {\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": [\"deviation\", \"flexion\"], \"goal\": [0, 0]}],"
-        " \"duration\": 0.8, \"integrator\": {\"accuracy\": 1e-10}}";
+                      " \"coordinates\": [\"elv_angle\", \"shoulder_elv\"], \"goal\": [0.8, 1.2],"
+                      " \"trajectory\": {\"type\": \"min_jerk\", \"duration\": 0.6}},"
+                      " {\"name\": \"forearm\", \"type\": \"orientation\", \"body\": \"radius\", "
+                      "\"goal_offset\": [0.2, 0.1, -0.3],"
+                      " \"trajectory\": {\"type\": \"min_jerk\", \"duration\": 0.5}},"
+                      " {\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": "
+                      "[\"deviation\", \"flexion\"], \"goal\": [0, 0]}],"
+                      " \"duration\": 0.8, \"integrator\": {\"accuracy\": 1e-10}}";
     tlbf_scenario_result res;
     tlbf_error err = {0};
     const char *dir = outdir("min_jerk");
@@ -856,13 +952,17 @@ static void test_min_jerk_tracking(void **state)
     assert_int_equal(rc, 0);
     const tlbf_variant_result *r = &res.v[0];
     const double *xe = r->x + (size_t)(r->n_samples - 1) * r->k;
-    const task_check checks[5] = {{"elv_angle", 'c', {0.8}, 0.6}, {"shoulder_elv", 'c', {1.2}, 0.6},
-                                  {"forearm", 'o', {0.2, 0.1, -0.3}, 0.5}, {"deviation", 'c', {0}, 0},
+    const task_check checks[5] = {{"elv_angle", 'c', {0.8}, 0.6},
+                                  {"shoulder_elv", 'c', {1.2}, 0.6},
+                                  {"forearm", 'o', {0.2, 0.1, -0.3}, 0.5},
+                                  {"deviation", 'c', {0}, 0},
                                   {"flexion", 'c', {0}, 0}};
     double dev[2];
     closed_form_deviation_from_file(dir, r->variant, checks, 5, dev);
-    print_message("min-jerk tracking, from the task file: max |x - x_d| over the run %.3e rad (coordinates), "
-                  "%.3e rad (orientation); end: elv %.6f shoulder_elv %.6f\n", dev[0], dev[1], xe[0], xe[1]);
+    print_message(
+        "min-jerk tracking, from the task file: max |x - x_d| over the run %.3e rad (coordinates), "
+        "%.3e rad (orientation); end: elv %.6f shoulder_elv %.6f\n",
+        dev[0], dev[1], xe[0], xe[1]);
     assert_near(dev[0], 0.0, 1e-6);
     assert_near(dev[1], 0.0, 1e-6);
     assert_near(xe[0], 0.8, 1e-6);
@@ -876,9 +976,10 @@ static void test_min_jerk_tracking(void **state)
 static void test_null_space_posture(void **state)
 {
     (void)state;
-    const char *text =
-        SHOULDER_HEAD "\"posture\": {\"kp\": 100, \"kv\": 20}, \"tasks\": [{\"type\": \"coordinates\","
-        " \"coordinates\": [\"elv_angle\", \"shoulder_elv\", \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]}],"
+    const char *text = SHOULDER_HEAD
+        "\"posture\": {\"kp\": 100, \"kv\": 20}, \"tasks\": [{\"type\": \"coordinates\","
+        " \"coordinates\": [\"elv_angle\", \"shoulder_elv\", \"shoulder_rot\"], \"goal\": [0.8, "
+        "1.2, -0.4]}],"
         " \"duration\": 0.5, \"integrator\": {\"accuracy\": 1e-10}}";
     tlbf_scenario_result res;
     tlbf_error err = {0};
@@ -887,12 +988,15 @@ static void test_null_space_posture(void **state)
     if (rc) print_message("%s\n", err.message);
     assert_int_equal(rc, 0);
     const tlbf_variant_result *r = &res.v[0];
-    const task_check checks[3] = {{"elv_angle", 'c', {0.8}, 0}, {"shoulder_elv", 'c', {1.2}, 0},
+    const task_check checks[3] = {{"elv_angle", 'c', {0.8}, 0},
+                                  {"shoulder_elv", 'c', {1.2}, 0},
                                   {"shoulder_rot", 'c', {-0.4}, 0}};
     double dev[2];
     closed_form_deviation_from_file(dir, r->variant, checks, 3, dev);
-    print_message("k = 3 with posture: max |e - closed form| %.3e rad (task file), max |S_p tau| %.1e of %.3g, "
-                  "%ld evaluations\n", dev[0], r->max_passive_torque, r->max_torque, r->evaluations);
+    print_message("k = 3 with posture: max |e - closed form| %.3e rad (task file), max |S_p tau| "
+                  "%.1e of %.3g, "
+                  "%ld evaluations\n",
+                  dev[0], r->max_passive_torque, r->max_torque, r->evaluations);
     assert_int_equal(r->k, 3);
     assert_near(dev[0], 0.0, 1e-6);
     assert_true(r->max_passive_torque <= 1e-12 * fmax(1.0, r->max_torque));
@@ -906,12 +1010,14 @@ static void test_null_space_posture(void **state)
 static void test_singular_configuration_stops(void **state)
 {
     (void)state;
-    const char *text =
-        SHOULDER_HEAD "\"tasks\": ["
+    const char *text = SHOULDER_HEAD
+        "\"tasks\": ["
         "{\"name\": \"hand\", \"type\": \"station\", \"body\": \"hand\", \"point\": [0, -0.08, 0],"
         " \"goal_offset\": [0.06, 0.10, 0.05]},"
-        "{\"name\": \"r\", \"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], \"goal\": [-0.2]},"
-        "{\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": [\"pro_sup\", \"deviation\", \"flexion\"],"
+        "{\"name\": \"r\", \"type\": \"coordinates\", \"coordinates\": [\"shoulder_rot\"], "
+        "\"goal\": [-0.2]},"
+        "{\"name\": \"w\", \"type\": \"coordinates\", \"coordinates\": [\"pro_sup\", "
+        "\"deviation\", \"flexion\"],"
         " \"goal\": [0, 0, 0]}], \"duration\": 1.0, \"integrator\": {\"accuracy\": 1e-6}}";
     const char *out = outdir("singular");
     tlbf_scenario_result res;
@@ -927,9 +1033,9 @@ static void test_singular_configuration_stops(void **state)
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
     int c = tlbf_table_find(&t, "elbow_flexion");
     assert_true(c >= 0);
-    print_message("kept %d rows; elbow_flexion %.3f -> %.3f rad at t = %.3f s\n", t.n_rows, t.data[c],
-                  t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], t.time[t.n_rows - 1]);
-    assert_below(t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], 0.1);   /* nearly straight */
+    print_message("kept %d rows; elbow_flexion %.3f -> %.3f rad at t = %.3f s\n", t.n_rows,
+                  t.data[c], t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], t.time[t.n_rows - 1]);
+    assert_below(t.data[(size_t)(t.n_rows - 1) * t.n_cols + c], 0.1); /* nearly straight */
     tlbf_table_free(&t);
     tlbf_scenario_result_free(&res);
 }
@@ -943,7 +1049,8 @@ static void test_cli_simulate(void **state)
     const char *exe = tlbf_test_exe();
     char cmd[16384], out[4300];
     snprintf(out, sizeof out, "%s/cli_fig7", tlbf_test_tmpdir());
-    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --duration 0.3 --no-plots", exe, fig7_path, out);
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --duration 0.3 --no-plots", exe,
+             fig7_path, out);
     char *text = NULL;
     int st = tlbf_test_run(cmd, &text);
     print_message("%s\n-> %d\n%s\n", cmd, st, text ? text : "");
@@ -955,20 +1062,22 @@ static void test_cli_simulate(void **state)
     assert_true(exists(out, "constrained_q.sto"));
     assert_true(exists(out, "simple_tau.sto"));
     assert_true(exists(out, "summary.json"));
-    assert_true(!exists(out, "fig7.svg"));   /* --no-plots */
+    assert_true(!exists(out, "fig7.svg")); /* --no-plots */
     tlbf_error err = {0};
     char p[8400];
     snprintf(p, sizeof p, "%s/constrained_task.sto", out);
     tlbf_table t;
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
-    assert_near(t.time[t.n_rows - 1], 0.3, 1e-12);   /* --duration took effect */
+    assert_near(t.time[t.n_rows - 1], 0.3, 1e-12); /* --duration took effect */
     tlbf_table_free(&t);
     /* a bad scenario: negative gain */
     snprintf(p, sizeof p, "%s/bad_gain.json", tlbf_test_tmpdir());
     FILE *f = fopen(p, "w");
     assert_non_null(f);
-    fprintf(f, "{\"scenario\": \"bad\", \"model\": \"%s\", \"tasks\": [{\"type\": \"coordinates\","
-               " \"coordinates\": [\"elv_angle\"], \"goal\": [0.5], \"kv\": -3}]}\n", model_path);
+    fprintf(f,
+            "{\"scenario\": \"bad\", \"model\": \"%s\", \"tasks\": [{\"type\": \"coordinates\","
+            " \"coordinates\": [\"elv_angle\"], \"goal\": [0.5], \"kv\": -3}]}\n",
+            model_path);
     fclose(f);
     snprintf(out, sizeof out, "%s/cli_bad", tlbf_test_tmpdir());
     snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s'", exe, p, out);

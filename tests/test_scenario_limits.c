@@ -30,7 +30,8 @@ static int setup(void **state)
 {
     (void)state;
     snprintf(models_dir, sizeof models_dir, "%s", tlbf_test_source("models/scenarios"));
-    snprintf(model_path, sizeof model_path, "%s", tlbf_test_source("models/shoulder_desapio13.json"));
+    snprintf(model_path, sizeof model_path, "%s",
+             tlbf_test_source("models/shoulder_desapio13.json"));
     return 0;
 }
 
@@ -40,17 +41,20 @@ static int setup(void **state)
 static void scenario_text(char *buf, size_t size, const char *model, const char *initial_extra,
                           const char *task_extra, const char *root_extra)
 {
-    snprintf(buf, size,
-             "{\"scenario\": \"t\", \"model\": \"%s\",\n"
-             " \"passive\": [\"sternoclavicular_r2\", \"sternoclavicular_r3\", \"acromioclavicular_r1\","
-             " \"acromioclavicular_r2\", \"acromioclavicular_r3\", \"shoulder1_r2\"],\n"
-             " \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": 0.5}%s},\n"
-             " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", \"shoulder_elv\","
-             " \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]%s},\n"
-             "   {\"name\": \"hold\", \"type\": \"coordinates\", \"coordinates\": [\"elbow_flexion\","
-             " \"pro_sup\", \"deviation\", \"flexion\"], \"goal\": [0.5, 0, 0, 0]}],\n"
-             " \"duration\": 0.2%s}\n",
-             model, initial_extra, task_extra, root_extra);
+    snprintf(
+        buf, size,
+        "{\"scenario\": \"t\", \"model\": \"%s\",\n"
+        " \"passive\": [\"sternoclavicular_r2\", \"sternoclavicular_r3\", \"acromioclavicular_r1\","
+        " \"acromioclavicular_r2\", \"acromioclavicular_r3\", \"shoulder1_r2\"],\n"
+        " \"initial\": {\"q\": {\"elv_angle\": 0.3, \"shoulder_elv\": 0.5, \"elbow_flexion\": "
+        "0.5}%s},\n"
+        " \"tasks\": [{\"type\": \"coordinates\", \"coordinates\": [\"elv_angle\", "
+        "\"shoulder_elv\","
+        " \"shoulder_rot\"], \"goal\": [0.8, 1.2, -0.4]%s},\n"
+        "   {\"name\": \"hold\", \"type\": \"coordinates\", \"coordinates\": [\"elbow_flexion\","
+        " \"pro_sup\", \"deviation\", \"flexion\"], \"goal\": [0.5, 0, 0, 0]}],\n"
+        " \"duration\": 0.2%s}\n",
+        model, initial_extra, task_extra, root_extra);
 }
 
 static int read_text(const char *text, tlbf_scenario *sc, tlbf_error *err)
@@ -93,26 +97,33 @@ static int exists(const char *path)
 static void test_out_of_range_values(void **state)
 {
     (void)state;
-    expect_read_error("", ", \"kp\": 1e300", "", TLBF_EINVAL,
-                      "limits_test.json:4: tasks[0].kp = 1e+300 is outside the accepted range [0, 1e+08]",
-                      "docs/limits.md");
-    expect_read_error("", ", \"kv\": [20, 20, 1e7]", "", TLBF_EINVAL,
-                      "limits_test.json:4: tasks[0].kv[2] = 1e+07 is outside the accepted range [0, 100000]",
-                      NULL);
+    expect_read_error(
+        "", ", \"kp\": 1e300", "", TLBF_EINVAL,
+        "limits_test.json:4: tasks[0].kp = 1e+300 is outside the accepted range [0, 1e+08]",
+        "docs/limits.md");
+    expect_read_error(
+        "", ", \"kv\": [20, 20, 1e7]", "", TLBF_EINVAL,
+        "limits_test.json:4: tasks[0].kv[2] = 1e+07 is outside the accepted range [0, 100000]",
+        NULL);
     expect_read_error("", "", ", \"output\": {\"interval\": 1e-9}", TLBF_EINVAL,
-                      "limits_test.json:6: output.interval = 1e-09 is outside the accepted range [1e-06, 100000] s",
+                      "limits_test.json:6: output.interval = 1e-09 is outside the accepted range "
+                      "[1e-06, 100000] s",
                       NULL);
     expect_read_error("", "", ", \"control\": {\"rate\": 1e9}", TLBF_EINVAL,
-                      "limits_test.json:6: control.rate = 1e+09 is outside the accepted range 0 or [1e-06, 1e+06] Hz",
+                      "limits_test.json:6: control.rate = 1e+09 is outside the accepted range 0 or "
+                      "[1e-06, 1e+06] Hz",
                       NULL);
     expect_read_error("", "", ", \"integrator\": {\"max_step\": 1e-9}", TLBF_EINVAL,
-                      "limits_test.json:6: integrator.max_step = 1e-09 is outside the accepted range 0 or [1e-07, 100000] s",
+                      "limits_test.json:6: integrator.max_step = 1e-09 is outside the accepted "
+                      "range 0 or [1e-07, 100000] s",
                       NULL);
     expect_read_error(", \"u\": {\"shoulder_elv\": 1e6}", "", "", TLBF_EINVAL,
-                      "limits_test.json:3: initial.u.shoulder_elv = 1e+06 is outside the accepted range [-1000, 1000] rad/s",
+                      "limits_test.json:3: initial.u.shoulder_elv = 1e+06 is outside the accepted "
+                      "range [-1000, 1000] rad/s",
                       NULL);
     expect_read_error("", "", ",\n \"integrator\": {\"accuracy\": 1e-300}", TLBF_EINVAL,
-                      "limits_test.json:7: integrator.accuracy = 1e-300 is outside the accepted range [1e-14, 0.5]",
+                      "limits_test.json:7: integrator.accuracy = 1e-300 is outside the accepted "
+                      "range [1e-14, 0.5]",
                       NULL);
     /* the duration key is on line 6: 1e20 s used to give one row at t = 0 and "ok" */
     char text[8192];
@@ -128,7 +139,9 @@ static void test_out_of_range_values(void **state)
     int rc = read_text(text, &sc, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EINVAL);
-    assert_non_null(strstr(err.message, "limits_test.json:6: duration = 1e+20 is outside the accepted range [1e-06, 100000] s"));
+    assert_non_null(strstr(
+        err.message,
+        "limits_test.json:6: duration = 1e+20 is outside the accepted range [1e-06, 100000] s"));
     /* the same ranges hold for values a program (or a CLI override) sets after reading */
     scenario_text(text, sizeof text, "../shoulder_desapio13.json", "", "", "");
     assert_int_equal(read_text(text, &sc, &err), 0);
@@ -137,13 +150,16 @@ static void test_out_of_range_values(void **state)
     rc = tlbf_scenario_run(&sc, &opt, &res, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EINVAL);
-    assert_non_null(strstr(err.message, "limits_test.json: duration 1e+20 s is outside the accepted range (0, 100000] s"));
+    assert_non_null(
+        strstr(err.message,
+               "limits_test.json: duration 1e+20 s is outside the accepted range (0, 100000] s"));
     tlbf_scenario_result_free(&res);
     sc.output_interval = 1e-9;
     opt.duration = 0;
     rc = tlbf_scenario_run(&sc, &opt, &res, &err);
     assert_int_equal(rc, TLBF_EINVAL);
-    assert_non_null(strstr(err.message, "output interval 1e-09 s is outside the accepted range [1e-06, 100000] s"));
+    assert_non_null(strstr(
+        err.message, "output interval 1e-09 s is outside the accepted range [1e-06, 100000] s"));
     tlbf_scenario_result_free(&res);
     tlbf_scenario_free(&sc);
 }
@@ -152,13 +168,16 @@ static void test_out_of_range_values(void **state)
 static void test_unknown_keys(void **state)
 {
     (void)state;
-    struct { const char *initial, *task, *root, *expect; } cases[] = {
+    struct {
+        const char *initial, *task, *root, *expect;
+    } cases[] = {
         {"", "", ",\n \"durtion\": 0.3",
          "limits_test.json:7: unknown key 'durtion' in the scenario (did you mean 'duration'?)"},
         {"", ",\n \"kpp\": 50", "",
          "limits_test.json:5: unknown key 'kpp' in tasks[0] (did you mean 'kp'?)"},
         {"", ", \"trajectory\": {\"type\": \"min_jerk\",\n \"duraton\": 0.1}", "",
-         "limits_test.json:5: unknown key 'duraton' in tasks[0].trajectory (did you mean 'duration'?)"},
+         "limits_test.json:5: unknown key 'duraton' in tasks[0].trajectory (did you mean "
+         "'duration'?)"},
         {",\n \"uu\": {}", "", "",
          "limits_test.json:4: unknown key 'uu' in initial (did you mean 'u'?)"},
         {"", "", ", \"integrator\": {\"accuracy\": 1e-8,\n \"max_stp\": 0.01}",
@@ -173,8 +192,7 @@ static void test_unknown_keys(void **state)
          "limits_test.json:6: unknown key 'kd' in posture (did you mean 'kp'?)"},
         {"", "", ", \"divergence\": {\"max_error\": 1}",
          "limits_test.json:6: unknown key 'max_error' in divergence"},
-        {"", ", \"body\": \"hand\"", "",
-         "limits_test.json:4: unknown key 'body' in tasks[0]"},
+        {"", ", \"body\": \"hand\"", "", "limits_test.json:4: unknown key 'body' in tasks[0]"},
         {"", "", ", \"zzzzzz\": 1",
          "limits_test.json:6: unknown key 'zzzzzz' in the scenario; allowed: scenario,"},
     };
@@ -189,8 +207,8 @@ static void test_unknown_keys(void **state)
     assert_int_equal(read_text(text, &sc, &err), TLBF_EINVAL);
     assert_null(strstr(err.message, "did you mean"));
     /* a key given twice: jansson's position of the second one */
-    expect_read_error("", "", ", \"duration\": 0.3", TLBF_EPARSE, "limits_test.json:6:",
-                      "duplicate object key");
+    expect_read_error("", "", ", \"duration\": 0.3", TLBF_EPARSE,
+                      "limits_test.json:6:", "duplicate object key");
 }
 
 /* A small run of `extra` (limits) written to a file; returns the code. */
@@ -242,17 +260,18 @@ static void test_run_bounds(void **state)
     int rc = run_file("steps.json", ", \"limits\": {\"max_steps\": 30}", out, NULL, &res, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EMAXITER);
-    assert_non_null(strstr(err.message, tmp_path("steps.json")));  /* the file as given */
-    assert_non_null(strstr(err.message, "variant 'default': the step limit of 30 integrator steps was reached"));
+    assert_non_null(strstr(err.message, tmp_path("steps.json"))); /* the file as given */
+    assert_non_null(strstr(err.message,
+                           "variant 'default': the step limit of 30 integrator steps was reached"));
     assert_non_null(strstr(err.message, "--max-steps N"));
     assert_non_null(strstr(err.message, "\"max_steps\": N"));
     const tlbf_variant_result *v = &res.v[0];
     assert_int_equal(v->status, TLBF_EMAXITER);
-    assert_int_equal(v->steps, 30);             /* exactly the bound */
+    assert_int_equal(v->steps, 30); /* exactly the bound */
     assert_true(v->n_samples >= 2);
     assert_true(v->t_end < 0.2);
     double t_last = 0;
-    assert_int_equal(sto_rows(out, "default_q.sto", &t_last), v->n_samples);  /* the rows are kept */
+    assert_int_equal(sto_rows(out, "default_q.sto", &t_last), v->n_samples); /* the rows are kept */
     assert_near(t_last, v->t_end, 1e-12);
     tlbf_scenario_result_free(&res);
 
@@ -263,7 +282,9 @@ static void test_run_bounds(void **state)
     rc = run_file("rows.json", ", \"limits\": {\"max_rows\": 1000}", out, &lim, &res, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EMAXITER);
-    assert_non_null(strstr(err.message, "variant 'default': the output row limit of 3 rows was reached at t = 0.03 of 0.2 s"));
+    assert_non_null(strstr(
+        err.message,
+        "variant 'default': the output row limit of 3 rows was reached at t = 0.03 of 0.2 s"));
     assert_non_null(strstr(err.message, "--max-rows N"));
     assert_int_equal(res.v[0].n_samples, 3);
     assert_int_equal(sto_rows(out, "default_task.sto", &t_last), 3);
@@ -271,7 +292,8 @@ static void test_run_bounds(void **state)
     tlbf_scenario_result_free(&res);
 
     /* wall time: 1 ms cannot simulate 0.2 s of the shoulder (0.1 s of wall time at least) */
-    rc = run_file("wall.json", ", \"limits\": {\"max_wall_seconds\": 0.001}", NULL, NULL, &res, &err);
+    rc = run_file("wall.json", ", \"limits\": {\"max_wall_seconds\": 0.001}", NULL, NULL, &res,
+                  &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EMAXITER);
     assert_non_null(strstr(err.message, "the wall-time limit of 0.001 s was reached"));
@@ -290,7 +312,7 @@ typedef struct progress_log {
     int calls, bad_order;
     double last_t;
     tlbf_progress last;
-    char what[128];     /* p->what lives only during the call */
+    char what[128]; /* p->what lives only during the call */
 } progress_log;
 
 static void record(void *user, const tlbf_progress *p)
@@ -322,23 +344,26 @@ static void test_progress(void **state)
     print_message("%d reports, last t = %.6g of %.6g s, %.3g s wall, rate %.3g, %.3g s left\n",
                   log.calls, log.last.t, log.last.t_end, log.last.wall_seconds, log.last.rate,
                   log.last.seconds_left);
-    assert_true(log.calls >= res.v[0].steps);   /* at least one evaluation per step */
+    assert_true(log.calls >= res.v[0].steps); /* at least one evaluation per step */
     assert_int_equal(log.bad_order, 0);
     assert_string_equal(log.what, "variant 'default'");
     assert_near(log.last.t_end, 0.2, 0);
     assert_true(log.last.t > 0.19 && log.last.t <= 0.2);
     assert_near_rel(log.last.rate * log.last.wall_seconds, log.last.t, 1e-12, 1e-300);
-    assert_near_rel(log.last.seconds_left, (log.last.t_end - log.last.t) / log.last.rate, 1e-12, 1e-300);
+    assert_near_rel(log.last.seconds_left, (log.last.t_end - log.last.t) / log.last.rate, 1e-12,
+                    1e-300);
     tlbf_scenario_result_free(&res);
     /* the text the CLI prints */
     tlbf_progress p = {"variant 'x'", 0.5, 2.0, 1.0, 0.5, 3.0};
     char line[256];
     tlbf_progress_format(&p, line, sizeof line);
-    assert_string_equal(line, "variant 'x': t = 0.5 of 2 s (25%), 0.5 simulated s per s, about 3 s left");
+    assert_string_equal(line,
+                        "variant 'x': t = 0.5 of 2 s (25%), 0.5 simulated s per s, about 3 s left");
     p.rate = 0;
     p.seconds_left = INFINITY;
     tlbf_progress_format(&p, line, sizeof line);
-    assert_string_equal(line, "variant 'x': t = 0.5 of 2 s (25%), 0 simulated s per s, time left unknown");
+    assert_string_equal(
+        line, "variant 'x': t = 0.5 of 2 s (25%), 0 simulated s per s, time left unknown");
 }
 
 /* The integrator's own bound without any force (tlbf check, tlbf simulate MODEL). */
@@ -361,7 +386,8 @@ static void test_integrator_bound(void **state)
     int rc = tlbf_integrator_step_to(it, 5.0, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EMAXITER);
-    assert_non_null(strstr(err.message, "pendulum test: the step limit of 10 integrator steps was reached at t = "));
+    assert_non_null(strstr(
+        err.message, "pendulum test: the step limit of 10 integrator steps was reached at t = "));
     long steps = 0, evals = 0;
     tlbf_integrator_stats(it, &steps, &evals);
     assert_int_equal(steps, 10);
@@ -382,16 +408,17 @@ static void test_gravity(void **state)
     assert_int_equal(tlbf_model_read(model_path, NULL, NULL, &d, NULL, &err), 0);
     tlbf_system *sys = NULL;
     const double g_ok[3] = {0, -981, 0}, g_bad[3] = {0, -1e308, 0}, g_big[3] = {600, -900, 0};
-    memcpy(d.gravity, g_ok, sizeof g_ok);   /* 100 g: accepted */
+    memcpy(d.gravity, g_ok, sizeof g_ok); /* 100 g: accepted */
     assert_int_equal(tlbf_system_build(&d, &sys, &err), 0);
     tlbf_system_free(sys);
     memcpy(d.gravity, g_bad, sizeof g_bad);
     int rc = tlbf_system_build(&d, &sys, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_ENUMERIC);
-    assert_non_null(strstr(err.message, "gravity (0, -1e+308, 0) m/s^2 has magnitude 1e+308, above the 1000 m/s^2"));
+    assert_non_null(strstr(
+        err.message, "gravity (0, -1e+308, 0) m/s^2 has magnitude 1e+308, above the 1000 m/s^2"));
     assert_non_null(strstr(err.message, "shoulder_desapio13.json"));
-    memcpy(d.gravity, g_big, sizeof g_big);  /* |g| = 1081.67: the norm, not a component */
+    memcpy(d.gravity, g_big, sizeof g_big); /* |g| = 1081.67: the norm, not a component */
     rc = tlbf_system_build(&d, &sys, &err);
     assert_int_equal(rc, TLBF_ENUMERIC);
     assert_non_null(strstr(err.message, "magnitude 1081.67"));
@@ -402,7 +429,9 @@ static void test_gravity(void **state)
 static void test_output_names(void **state)
 {
     (void)state;
-    struct { const char *name, *expect; } bad[] = {
+    struct {
+        const char *name, *expect;
+    } bad[] = {
         {"", "is empty"},
         {"../../escape_fig", "contains a path separator"},
         {"/tmp/abs", "is an absolute path"},
@@ -420,14 +449,16 @@ static void test_output_names(void **state)
     tlbf_error err = {0};
     assert_int_equal(tlbf_output_name_check("fig7.v2-a_b", "figure.name", &err), 0);
     /* in a scenario file: the reader stops it, with the line */
-    expect_read_error("", "", ", \"figure\": {\"name\": \"../../escape_fig\"}", TLBF_EINVAL,
-                      "limits_test.json:6: figure.name '../../escape_fig' contains a path separator",
-                      "output names must stay inside the output folder");
+    expect_read_error(
+        "", "", ", \"figure\": {\"name\": \"../../escape_fig\"}", TLBF_EINVAL,
+        "limits_test.json:6: figure.name '../../escape_fig' contains a path separator",
+        "output names must stay inside the output folder");
     expect_read_error("", "", ", \"variant\": \"../up\"", TLBF_EINVAL,
                       "limits_test.json:6: variant '../up' contains a path separator", NULL);
     /* set after reading (a program, or `--variant`): the run stops it before writing */
     char text[8192];
-    scenario_text(text, sizeof text, "../shoulder_desapio13.json", "", "", ", \"figure\": {\"name\": \"ok\"}");
+    scenario_text(text, sizeof text, "../shoulder_desapio13.json", "", "",
+                  ", \"figure\": {\"name\": \"ok\"}");
     tlbf_scenario sc;
     assert_int_equal(read_text(text, &sc, &err), 0);
     free(sc.figure_name);
@@ -438,7 +469,8 @@ static void test_output_names(void **state)
     int rc = tlbf_scenario_run(&sc, &opt, &res, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EINVAL);
-    assert_non_null(strstr(err.message, "limits_test.json: figure.name '../escape_fig' contains a path separator"));
+    assert_non_null(strstr(
+        err.message, "limits_test.json: figure.name '../escape_fig' contains a path separator"));
     assert_false(exists(out));
     assert_false(exists(tmp_path("names/escape_fig.svg")));
     tlbf_scenario_result_free(&res);
@@ -459,7 +491,8 @@ static void test_messages(void **state)
     const char *path = tmp_path("messages_prepare.json");
     FILE *f = fopen(path, "w");
     assert_non_null(f);
-    fprintf(f, "%.*s\"no_such_coordinate\"%s", (int)(coord - text), text, coord + strlen("\"shoulder_rot\""));
+    fprintf(f, "%.*s\"no_such_coordinate\"%s", (int)(coord - text), text,
+            coord + strlen("\"shoulder_rot\""));
     fclose(f);
     tlbf_scenario sc;
     assert_int_equal(tlbf_scenario_read(path, &sc, &err), 0);
@@ -468,15 +501,19 @@ static void test_messages(void **state)
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EINVAL);
     char expect[8400];
-    snprintf(expect, sizeof expect, "%s: variant 'default': tasks[0] 'task0': unknown coordinate 'no_such_coordinate'", path);
+    snprintf(expect, sizeof expect,
+             "%s: variant 'default': tasks[0] 'task0': unknown coordinate 'no_such_coordinate'",
+             path);
     assert_non_null(strstr(err.message, expect));
     tlbf_scenario_result_free(&res);
     tlbf_scenario_free(&sc);
     /* during the run: a divergence */
-    rc = run_file("messages_run.json", ", \"divergence\": {\"max_task_error\": 0.05}", NULL, NULL, &res, &err);
+    rc = run_file("messages_run.json", ", \"divergence\": {\"max_task_error\": 0.05}", NULL, NULL,
+                  &res, &err);
     print_message("-> %d: %s\n", rc, err.message);
     assert_int_equal(rc, TLBF_EDIVERGED);
-    snprintf(expect, sizeof expect, "%s: variant 'default': simulation stopped", tmp_path("messages_run.json"));
+    snprintf(expect, sizeof expect, "%s: variant 'default': simulation stopped",
+             tmp_path("messages_run.json"));
     assert_non_null(strstr(err.message, expect));
     tlbf_scenario_result_free(&res);
 }
@@ -494,7 +531,8 @@ static void test_cli(void **state)
     fputs(text, f);
     fclose(f);
     const char *out = tmp_path("cli_out");
-    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --no-plots --max-steps 25", exe, path, out);
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --no-plots --max-steps 25", exe, path,
+             out);
     char *o = NULL;
     int st = tlbf_test_run(cmd, &o);
     print_message("%s\n-> %d\n%s\n", cmd, st, o ? o : "");
@@ -527,7 +565,8 @@ static void test_cli(void **state)
              tmp_path("model_acc.sto"));
     st = tlbf_test_run(cmd, &o);
     assert_int_equal(st, 2);
-    assert_non_null(strstr(o, "tlbf: error: simulate: --accuracy 1e-300 is outside the accepted range [1e-14, 0.5]"));
+    assert_non_null(strstr(
+        o, "tlbf: error: simulate: --accuracy 1e-300 is outside the accepted range [1e-14, 0.5]"));
     free(o);
     assert_false(exists(tmp_path("model_acc.sto")));
     /* check --duration 1e9 used to run for hours */
@@ -535,14 +574,17 @@ static void test_cli(void **state)
     st = tlbf_test_run(cmd, &o);
     print_message("%s\n-> %d\n%s\n", cmd, st, o ? o : "");
     assert_int_equal(st, 2);
-    assert_non_null(strstr(o, "tlbf: error: check: --duration 1e+09 s is outside the accepted range [0, 100000] s"));
+    assert_non_null(strstr(
+        o, "tlbf: error: check: --duration 1e+09 s is outside the accepted range [0, 100000] s"));
     free(o);
     /* check: the step bound of the drift simulation */
-    snprintf(cmd, sizeof cmd, "'%s' check '%s' --samples 1 --duration 5 --max-steps 20", exe, model_path);
+    snprintf(cmd, sizeof cmd, "'%s' check '%s' --samples 1 --duration 5 --max-steps 20", exe,
+             model_path);
     st = tlbf_test_run(cmd, &o);
     print_message("%s\n-> %d\n%s\n", cmd, st, o ? o : "");
     assert_int_equal(st, 1);
-    assert_non_null(strstr(o, "check: energy drift simulation: the step limit of 20 integrator steps"));
+    assert_non_null(
+        strstr(o, "check: energy drift simulation: the step limit of 20 integrator steps"));
     free(o);
     /* gravity 1e308 in an .osim model: the gravity is named, with the path as given */
     const char *osim = tlbf_test_source("tests/data/scenarios/huge_gravity.osim");
@@ -555,13 +597,15 @@ static void test_cli(void **state)
         print_message("%s\n-> %d\n%s\n", cmd, st, o ? o : "");
         assert_int_equal(st, 1);
         char expect[8400];
-        snprintf(expect, sizeof expect, "tlbf: error: %s: gravity (0, -1e+308, 0) m/s^2 has magnitude 1e+308", osim);
+        snprintf(expect, sizeof expect,
+                 "tlbf: error: %s: gravity (0, -1e+308, 0) m/s^2 has magnitude 1e+308", osim);
         assert_non_null(strstr(o, expect));
         assert_null(strstr(o, "singular mass matrix"));
         free(o);
     }
     /* an unsafe --variant override */
-    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --variant '../up'", exe, path, tmp_path("cli_v"));
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --variant '../up'", exe, path,
+             tmp_path("cli_v"));
     st = tlbf_test_run(cmd, &o);
     print_message("%s\n-> %d\n%s\n", cmd, st, o ? o : "");
     assert_int_equal(st, 1);

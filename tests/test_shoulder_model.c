@@ -32,10 +32,19 @@ static tlbf_system *load(const char *variant, tlbf_model_desc *d)
 }
 
 /* The chapter's q1..q13 (docs/math.md 5.1, NOTES "Mapping to the chapter's 13 q's"). */
-static const char *const CHAPTER_Q[13] = {
-    "sternoclavicular_r2", "sternoclavicular_r3", "acromioclavicular_r1",
-    "acromioclavicular_r2", "acromioclavicular_r3", "elv_angle", "shoulder_elv",
-    "shoulder1_r2", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion"};
+static const char *const CHAPTER_Q[13] = {"sternoclavicular_r2",
+                                          "sternoclavicular_r3",
+                                          "acromioclavicular_r1",
+                                          "acromioclavicular_r2",
+                                          "acromioclavicular_r3",
+                                          "elv_angle",
+                                          "shoulder_elv",
+                                          "shoulder1_r2",
+                                          "shoulder_rot",
+                                          "elbow_flexion",
+                                          "pro_sup",
+                                          "deviation",
+                                          "flexion"};
 
 /* Slopes c_1..c_5 of eq. (37) as docs/math.md 5.1 tabulates them (6 digits). */
 static const double SLOPES[5] = {-0.242001, 0.102500, 0.178000, -0.049000, 0.396002};
@@ -43,7 +52,10 @@ static const double SLOPES[5] = {-0.242001, 0.102500, 0.178000, -0.049000, 0.396
 static void test_sizes(void **state)
 {
     (void)state;
-    const struct { const char *v; int n, nc, dof, ncoords; } want[] = {
+    const struct {
+        const char *v;
+        int n, nc, dof, ncoords;
+    } want[] = {
         {"constrained", 13, 6, 7, 13}, {"simple", 8, 1, 7, 13}, {"holzbaur", 20, 13, 7, 20}};
     for (int k = 0; k < 3; ++k) {
         tlbf_model_desc d;
@@ -56,9 +68,11 @@ static void test_sizes(void **state)
         assert_int_equal(tlbf_model_dof(&d), want[k].dof);
         assert_int_equal(tlbf_system_n(sys) - tlbf_system_nc(sys), 7);
         if (k < 2)
-            for (int i = 0; i < 13; ++i) assert_string_equal(d.coords[i].name, CHAPTER_Q[i]);
+            for (int i = 0; i < 13; ++i)
+                assert_string_equal(d.coords[i].name, CHAPTER_Q[i]);
         if (k == 1) /* simple: the girdle is compiled out */
-            for (int i = 0; i < 5; ++i) assert_int_equal(tlbf_system_coordinate_of_desc(sys, i), -1);
+            for (int i = 0; i < 5; ++i)
+                assert_int_equal(tlbf_system_coordinate_of_desc(sys, i), -1);
         tlbf_system_free(sys);
         tlbf_model_desc_free(&d);
     }
@@ -76,13 +90,16 @@ static void test_constraint_jacobian(void **state)
     double q[13], Phi[6 * 13], phi[6];
     /* Phi of (37) is constant: check it at several assembled states */
     for (int s = 0; s < 5; ++s) {
-        for (int i = 0; i < n; ++i) q[i] = 0.3 * sin(1.7 * i + s) + (i == 6 ? 1.0 : 0.0);
+        for (int i = 0; i < n; ++i)
+            q[i] = 0.3 * sin(1.7 * i + s) + (i == 6 ? 1.0 : 0.0);
         assert_int_equal(tlbf_state_set_q(sys, st, q, &err), 0);
         assert_int_equal(tlbf_state_assemble(sys, st, &err), 0);
         assert_int_equal(tlbf_constraint_errors(sys, st, phi, &err), 0);
-        for (int r = 0; r < m; ++r) assert_near(phi[r], 0.0, 1e-12);
+        for (int r = 0; r < m; ++r)
+            assert_near(phi[r], 0.0, 1e-12);
         tlbf_state_get_q(sys, st, q);
-        for (int i = 0; i < 5; ++i) assert_near(q[i], SLOPES[i] * q[6], 2e-6 * fabs(q[6]) + 1e-15);
+        for (int i = 0; i < 5; ++i)
+            assert_near(q[i], SLOPES[i] * q[6], 2e-6 * fabs(q[6]) + 1e-15);
         assert_near(q[7], -q[5], 1e-14);
         assert_int_equal(tlbf_constraint_jacobian(sys, st, Phi, &err), 0); /* m x n, column-major */
         /* S_p Phi^T = I_6 for the passive set {q1..q5, q8} */
@@ -96,9 +113,12 @@ static void test_constraint_jacobian(void **state)
         for (int r = 0; r < m; ++r)
             for (int c = 0; c < n; ++c) {
                 double want = 0.0;
-                if (c == passive[r]) want = 1.0;
-                else if (r < 5 && c == 6) want = -SLOPES[r];
-                else if (r == 5 && c == 5) want = 1.0;
+                if (c == passive[r])
+                    want = 1.0;
+                else if (r < 5 && c == 6)
+                    want = -SLOPES[r];
+                else if (r == 5 && c == 5)
+                    want = 1.0;
                 assert_near(Phi[r + c * m], want, 2e-6);
             }
     }
@@ -144,16 +164,21 @@ static void test_cli_info_and_check(void **state)
 /* ---------------------------------------------------- pose differences */
 
 /* The grid of scripts/make_shoulder_model.py (GRID), degrees. */
-static const char *const GRID_NAMES[7] = {"elv_angle", "shoulder_elv", "shoulder_rot",
-                                          "elbow_flexion", "pro_sup", "deviation", "flexion"};
-static const double GRID_VALUES[7][7] = {
-    {-90, -45, 0, 45, 90, 130}, {0, 30, 60, 90, 120, 150, 180}, {-90, -35, 20}, {0, 65, 130},
-    {-90, 0, 90}, {-10, 0, 12, 25}, {-70, 0, 70}};
+static const char *const GRID_NAMES[7] = {"elv_angle",     "shoulder_elv", "shoulder_rot",
+                                          "elbow_flexion", "pro_sup",      "deviation",
+                                          "flexion"};
+static const double GRID_VALUES[7][7] = {{-90, -45, 0, 45, 90, 130},
+                                         {0, 30, 60, 90, 120, 150, 180},
+                                         {-90, -35, 20},
+                                         {0, 65, 130},
+                                         {-90, 0, 90},
+                                         {-10, 0, 12, 25},
+                                         {-70, 0, 70}};
 static const int GRID_COUNT[7] = {6, 7, 3, 3, 3, 4, 3};
 
 #define N_CMP 7
-static const char *const COMPARED[N_CMP] = {"clavicle", "scapula", "humerus", "ulna",
-                                            "radius", "hand", "hand/radius"};
+static const char *const COMPARED[N_CMP] = {"clavicle", "scapula", "humerus",    "ulna",
+                                            "radius",   "hand",    "hand/radius"};
 
 typedef struct pose_stats {
     double max_dp[N_CMP], ss_dp[N_CMP], max_da[N_CMP], ss_da[N_CMP];
@@ -164,7 +189,7 @@ typedef struct posed {
     tlbf_model_desc d;
     tlbf_system *sys;
     tlbf_state *st;
-    int grid[7];      /* system index of each grid coordinate */
+    int grid[7]; /* system index of each grid coordinate */
     int body[6];
     double *q;
 } posed;
@@ -197,7 +222,8 @@ static void posed_set(posed *p, const double *qind, tlbf_sb_transform X[6])
 {
     tlbf_error err;
     memset(p->q, 0, (size_t)tlbf_system_n(p->sys) * sizeof *p->q);
-    for (int k = 0; k < 7; ++k) p->q[p->grid[k]] = qind[k];
+    for (int k = 0; k < 7; ++k)
+        p->q[p->grid[k]] = qind[k];
     assert_int_equal(tlbf_state_set_q(p->sys, p->st, p->q, &err), 0);
     assert_int_equal(tlbf_state_assemble(p->sys, p->st, &err), 0);
     for (int b = 0; b < 6; ++b)
@@ -209,7 +235,8 @@ static double rot_angle(const double *Ra, const double *Rb)
 {
     double tr = 0;
     for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k) tr += Ra[i + 3 * k] * Rb[i + 3 * k];
+        for (int k = 0; k < 3; ++k)
+            tr += Ra[i + 3 * k] * Rb[i + 3 * k];
     double c = (tr - 1) / 2;
     return acos(c > 1 ? 1 : c < -1 ? -1 : c);
 }
@@ -219,10 +246,12 @@ static void relative(const tlbf_sb_transform *A, const tlbf_sb_transform *B, tlb
 {
     for (int i = 0; i < 3; ++i) {
         out->p[i] = 0;
-        for (int k = 0; k < 3; ++k) out->p[i] += A->R[k + 3 * i] * (B->p[k] - A->p[k]);
+        for (int k = 0; k < 3; ++k)
+            out->p[i] += A->R[k + 3 * i] * (B->p[k] - A->p[k]);
         for (int j = 0; j < 3; ++j) {
             double s = 0;
-            for (int k = 0; k < 3; ++k) s += A->R[k + 3 * i] * B->R[k + 3 * j];
+            for (int k = 0; k < 3; ++k)
+                s += A->R[k + 3 * i] * B->R[k + 3 * j];
             out->R[i + 3 * j] = s;
         }
     }
@@ -237,7 +266,8 @@ static void measure(const char *variant, pose_stats *ps)
     int idx[7] = {0};
     for (;;) {
         double qind[7];
-        for (int k = 0; k < 7; ++k) qind[k] = GRID_VALUES[k][idx[k]] * PI / 180.0;
+        for (int k = 0; k < 7; ++k)
+            qind[k] = GRID_VALUES[k][idx[k]] * PI / 180.0;
         tlbf_sb_transform Xa[7], Xh[7];
         posed_set(&a, qind, Xa);
         posed_set(&h, qind, Xh);
@@ -245,7 +275,8 @@ static void measure(const char *variant, pose_stats *ps)
         relative(&Xh[4], &Xh[5], &Xh[6]);
         for (int b = 0; b < N_CMP; ++b) {
             double dp = 0;
-            for (int i = 0; i < 3; ++i) dp += (Xa[b].p[i] - Xh[b].p[i]) * (Xa[b].p[i] - Xh[b].p[i]);
+            for (int i = 0; i < 3; ++i)
+                dp += (Xa[b].p[i] - Xh[b].p[i]) * (Xa[b].p[i] - Xh[b].p[i]);
             dp = sqrt(dp);
             double da = rot_angle(Xa[b].R, Xh[b].R);
             ps->max_dp[b] = fmax(ps->max_dp[b], dp);
@@ -255,7 +286,8 @@ static void measure(const char *variant, pose_stats *ps)
         }
         ps->count++;
         int k = 0;
-        while (k < 7 && ++idx[k] == GRID_COUNT[k]) idx[k++] = 0;
+        while (k < 7 && ++idx[k] == GRID_COUNT[k])
+            idx[k++] = 0;
         if (k == 7) break;
     }
     print_message("%s vs holzbaur over %ld grid poses:\n", variant, ps->count);
@@ -280,13 +312,13 @@ static const double DOC_CONSTRAINED[N_CMP][4] = {
     {0, 0, 0, 0},                    /* hand/radius: filled below */
 };
 static const double DOC_SIMPLE[N_CMP][4] = {
-    {0.00, 0.00, 47.13, 28.35},      /* clavicle */
-    {108.93, 66.34, 75.41, 45.76},   /* scapula */
-    {88.46, 50.60, 0.00, 0.00},      /* humerus */
-    {88.46, 50.60, 0.00, 0.00},      /* ulna */
-    {88.46, 50.60, 0.00, 0.00},      /* radius */
-    {96.62, 51.09, 26.53, 18.62},    /* hand */
-    {0, 0, 0, 0},                    /* hand/radius: filled below */
+    {0.00, 0.00, 47.13, 28.35},    /* clavicle */
+    {108.93, 66.34, 75.41, 45.76}, /* scapula */
+    {88.46, 50.60, 0.00, 0.00},    /* humerus */
+    {88.46, 50.60, 0.00, 0.00},    /* ulna */
+    {88.46, 50.60, 0.00, 0.00},    /* radius */
+    {96.62, 51.09, 26.53, 18.62},  /* hand */
+    {0, 0, 0, 0},                  /* hand/radius: filled below */
 };
 /* hand in the radius frame (the wrist alone), the same for both variants */
 static const double DOC_WRIST[4] = {8.17, 6.67, 26.53, 18.62};
@@ -353,7 +385,8 @@ static void test_holzbaur_matches_upper_limb_osim(void **state)
     posed h;
     posed_open(&h, "holzbaur");
     const char *names[7] = {"clavicle", "scapula", "humerus", "ulna", "radius", "lunate", "hand"};
-    const char *onames[7] = {"clavicle", "scapula", "humerus", "ulna", "radius", "lunate", "capitate"};
+    const char *onames[7] = {"clavicle", "scapula", "humerus", "ulna",
+                             "radius",   "lunate",  "capitate"};
     int hb[7], ob[7], og[7];
     for (int k = 0; k < 7; ++k) {
         hb[k] = tlbf_model_find_body(&h.d, names[k]);
@@ -362,7 +395,7 @@ static void test_holzbaur_matches_upper_limb_osim(void **state)
         assert_true(hb[k] > 0 && ob[k] > 0 && og[k] >= 0);
     }
     const double vals[7][4] = {{-90, 0, 90, 130}, {0, 60, 120, 180}, {-90, 20}, {0, 130},
-                               {-90, 90}, {-10, 0, 25}, {-70, 70}};
+                               {-90, 90},         {-10, 0, 25},      {-70, 70}};
     const int cnt[7] = {4, 4, 2, 2, 2, 3, 2};
     const int on = tlbf_system_n(os);
     double *oq = calloc((size_t)on, sizeof *oq);
@@ -371,11 +404,13 @@ static void test_holzbaur_matches_upper_limb_osim(void **state)
     long poses = 0;
     for (;;) {
         double qind[7];
-        for (int k = 0; k < 7; ++k) qind[k] = vals[k][idx[k]] * PI / 180.0;
+        for (int k = 0; k < 7; ++k)
+            qind[k] = vals[k][idx[k]] * PI / 180.0;
         tlbf_sb_transform Xh[6];
         posed_set(&h, qind, Xh);
         memset(oq, 0, (size_t)on * sizeof *oq);
-        for (int k = 0; k < 7; ++k) oq[og[k]] = qind[k];
+        for (int k = 0; k < 7; ++k)
+            oq[og[k]] = qind[k];
         assert_int_equal(tlbf_state_set_q(os, ost, oq, &err), 0);
         assert_int_equal(tlbf_state_assemble(os, ost, &err), 0);
         for (int k = 0; k < 7; ++k) {
@@ -383,14 +418,17 @@ static void test_holzbaur_matches_upper_limb_osim(void **state)
             assert_int_equal(tlbf_body_pose(h.sys, h.st, hb[k], &A, &err), 0);
             assert_int_equal(tlbf_body_pose(os, ost, ob[k], &B, &err), 0);
             double dp = 0;
-            for (int i = 0; i < 3; ++i) dp += (A.p[i] - B.p[i]) * (A.p[i] - B.p[i]);
+            for (int i = 0; i < 3; ++i)
+                dp += (A.p[i] - B.p[i]) * (A.p[i] - B.p[i]);
             worst_p = fmax(worst_p, sqrt(dp));
             /* entrywise (acos of the trace cannot resolve angles below 1e-7) */
-            for (int i = 0; i < 9; ++i) worst_a = fmax(worst_a, fabs(A.R[i] - B.R[i]));
+            for (int i = 0; i < 9; ++i)
+                worst_a = fmax(worst_a, fabs(A.R[i] - B.R[i]));
         }
         poses++;
         int k = 0;
-        while (k < 7 && ++idx[k] == cnt[k]) idx[k++] = 0;
+        while (k < 7 && ++idx[k] == cnt[k])
+            idx[k++] = 0;
         if (k == 7) break;
     }
     print_message("holzbaur variant vs upper_limb.osim over %ld poses: origins %.2e m, "

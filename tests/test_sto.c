@@ -47,7 +47,8 @@ static double raw_value(const char *path, int data_line_index, int column)
         }
         if (in_data == data_line_index) {
             char *p = line;
-            for (int c = 0; c <= column; ++c) v = strtod(p, &p);
+            for (int c = 0; c <= column; ++c)
+                v = strtod(p, &p);
             break;
         }
         in_data++;
@@ -61,8 +62,9 @@ static double raw_value(const char *path, int data_line_index, int column)
 static void test_read_opensim4_degrees(void **state)
 {
     (void)state;
-    TLBF_REQUIRE_DATA(path, "arm26/reference_results_opensim-models/InverseKinematics/"
-                            "arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(path,
+                      "arm26/reference_results_opensim-models/InverseKinematics/"
+                      "arm26_InverseKinematics.mot");
     tlbf_table t;
     tlbf_error err;
     assert_int_equal(tlbf_table_read(path, &t, &err), 0);
@@ -91,8 +93,9 @@ static void test_read_opensim4_free_text_header(void **state)
 {
     (void)state;
     /* A header with a free-text line and the embedded SIMM header. */
-    TLBF_REQUIRE_DATA(path, "arm26/reference_results_opensim-models/ForwardDynamics/"
-                            "PhysiologicalResults/arm26_states_degrees.mot");
+    TLBF_REQUIRE_DATA(path,
+                      "arm26/reference_results_opensim-models/ForwardDynamics/"
+                      "PhysiologicalResults/arm26_states_degrees.mot");
     tlbf_table t;
     tlbf_error err;
     assert_int_equal(tlbf_table_read(path, &t, &err), 0);
@@ -130,8 +133,9 @@ static void test_read_old_header_synthetic(void **state)
     (void)state;
     /* Space-separated labels and numbers, CRLF line ends, inDegrees=no. */
     const char *p = tmp_path("old.mot");
-    write_text(p, "walk\r\nnRows=3\r\nnColumns=3\r\ninDegrees=no\r\nendheader\r\n"
-                  "time hip knee\r\n0 1.5 -2\r\n0.5   1e-3\t7\r\n\r\n1.0 2 3\r\n");
+    write_text(p,
+               "walk\r\nnRows=3\r\nnColumns=3\r\ninDegrees=no\r\nendheader\r\n"
+               "time hip knee\r\n0 1.5 -2\r\n0.5   1e-3\t7\r\n\r\n1.0 2 3\r\n");
     tlbf_table t;
     tlbf_error err;
     assert_int_equal(tlbf_table_read(p, &t, &err), 0);
@@ -193,8 +197,9 @@ static void test_round_trip(void **state)
 static void test_round_trip_reference_file(void **state)
 {
     (void)state;
-    TLBF_REQUIRE_DATA(path, "arm26/reference_results_opensim-models/InverseDynamics/"
-                            "FilteredResults/arm26_InverseDynamics.sto");
+    TLBF_REQUIRE_DATA(path,
+                      "arm26/reference_results_opensim-models/InverseDynamics/"
+                      "FilteredResults/arm26_InverseDynamics.sto");
     tlbf_table t, u;
     tlbf_error err;
     assert_int_equal(tlbf_table_read(path, &t, &err), 0);
@@ -340,7 +345,8 @@ static void test_damaged_files(void **state)
         if (rc == 0) {
             ok++;
             assert_true(t.n_cols >= 0 && t.n_rows >= 0);
-            for (int r = 1; r < t.n_rows; ++r) assert_true(t.time[r] > t.time[r - 1]);
+            for (int r = 1; r < t.n_rows; ++r)
+                assert_true(t.time[r] > t.time[r - 1]);
             tlbf_table_free(&t);
         } else {
             failed++;

@@ -17,8 +17,7 @@
 #define OK(call)                                                                                   \
     do {                                                                                           \
         int rc_ = (call);                                                                          \
-        if (rc_)                                                                                   \
-            fail_msg("%s -> %d: %s", #call, rc_, err.message);                                     \
+        if (rc_) fail_msg("%s -> %d: %s", #call, rc_, err.message);                                \
     } while (0)
 
 static tlbf_error err;
@@ -472,7 +471,8 @@ static void test_assemble(void **state)
     assert_int_equal(tlbf_system_nc(s), 2);
     assert_int_equal(tlbf_model_dof(&d), 2);
     assert_int_equal(tlbf_system_constraint_coupling(s, 0), 0);
-    assert_true(tlbf_system_coordinate_is_dependent(s, 1) && tlbf_system_coordinate_is_dependent(s, 2));
+    assert_true(tlbf_system_coordinate_is_dependent(s, 1) &&
+                tlbf_system_coordinate_is_dependent(s, 2));
     assert_false(tlbf_system_coordinate_is_dependent(s, 0));
     tlbf_state *st = NULL;
     OK(tlbf_state_create(s, &st, &err));
@@ -570,9 +570,8 @@ static void test_check_ball_free(void **state)
     int jf = tlbf_model_add_joint(&d, "free", TLBF_JOINT_FREE, 0, b1, &err);
     const char *fn[] = {"rx", "ry", "rz", "tx", "ty", "tz"};
     for (int k = 0; k < 6; ++k) {
-        int c = tlbf_model_add_coordinate(&d, fn[k], jf,
-                                          k < 3 ? TLBF_MOTION_ROTATIONAL : TLBF_MOTION_TRANSLATIONAL,
-                                          &err);
+        int c = tlbf_model_add_coordinate(
+            &d, fn[k], jf, k < 3 ? TLBF_MOTION_ROTATIONAL : TLBF_MOTION_TRANSLATIONAL, &err);
         d.coords[c].range[0] = -0.8;
         d.coords[c].range[1] = 0.8;
     }
@@ -609,7 +608,7 @@ static void test_kinematic_only_body(void **state)
     tlbf_system *s = NULL;
     OK(tlbf_system_build(&d, &s, &err));
     int pt = tlbf_model_find_body(&d, "pt");
-    assert_int_equal(tlbf_system_n(s), 4);   /* pt_tx, pt_ty left out */
+    assert_int_equal(tlbf_system_n(s), 4); /* pt_tx, pt_ty left out */
     assert_int_equal(tlbf_system_nc(s), 2);
     assert_true(tlbf_system_body_is_kinematic(s, pt));
     assert_int_equal(tlbf_system_n_kinematic_bodies(s), 1);
@@ -732,7 +731,8 @@ static void test_upper_limb_points(void **state)
     OK(tlbf_system_build(&d, &s, &err));
     assert_int_equal(tlbf_system_n_kinematic_bodies(s), 22);
     for (int b = 1; b < d.n_bodies; ++b)
-        assert_int_equal(tlbf_system_body_is_kinematic(s, b), strstr(d.bodies[b].name, "pt") != NULL);
+        assert_int_equal(tlbf_system_body_is_kinematic(s, b),
+                         strstr(d.bodies[b].name, "pt") != NULL);
     print_message("upper_limb with masses: n %d, m_C %d, dof %d (description dof %d)\n",
                   tlbf_system_n(s), tlbf_system_nc(s), tlbf_system_n(s) - tlbf_system_nc(s),
                   tlbf_model_dof(&d));

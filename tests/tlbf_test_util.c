@@ -36,17 +36,18 @@ const char *tlbf_test_data_at(const char *relative, const char *file, int line)
 {
     if (running_group != GROUP_REFERENCE) {
         print_error("test needs reference data (%s) but is not in the program's reference "
-                    "group: list it in reference_tests of tlbf_test_main\n", relative);
+                    "group: list it in reference_tests of tlbf_test_main\n",
+                    relative);
         _fail(file, line);
     }
     const char *p = stash(data_root(), relative);
     struct stat st;
-    if (stat(p, &st) == 0)
-        return p;
+    if (stat(p, &st) == 0) return p;
     const char *require = getenv("TLBF_REQUIRE_REFERENCE_DATA");
     if (require && strcmp(require, "1") == 0) {
         print_error("reference data %s not found in %s, and TLBF_REQUIRE_REFERENCE_DATA=1 "
-                    "forbids skipping (set TLBF_REFERENCE_DATA)\n", relative, data_root());
+                    "forbids skipping (set TLBF_REFERENCE_DATA)\n",
+                    relative, data_root());
         _fail(file, line);
     }
     print_message("skipped: reference data %s not found in %s (set TLBF_REFERENCE_DATA)\n",
@@ -67,12 +68,10 @@ int tlbf_test_run_groups(int argc, char **argv, const struct CMUnitTest *tests, 
     }
     running_group = reference ? GROUP_REFERENCE : GROUP_DATA_FREE;
     int failed = reference
-                     ? _cmocka_run_group_tests("reference_tests", reference_tests, n_reference,
-                                               setup, teardown)
-                     : _cmocka_run_group_tests("tests", tests, n_tests, setup, teardown);
+        ? _cmocka_run_group_tests("reference_tests", reference_tests, n_reference, setup, teardown)
+        : _cmocka_run_group_tests("tests", tests, n_tests, setup, teardown);
     running_group = GROUP_NONE;
-    if (failed)
-        return 1;
+    if (failed) return 1;
     if (skipped_for_data) {
         print_message("%d test(s) skipped: reference data not found in %s\n", skipped_for_data,
                       data_root());
@@ -98,8 +97,7 @@ const char *tlbf_test_tmpdir(void)
     if (!dir[0]) {
         const char *base = getenv("TMPDIR");
         snprintf(dir, sizeof dir, "%s/tlbf-test-XXXXXX", base && *base ? base : "/tmp");
-        if (!mkdtemp(dir))
-            snprintf(dir, sizeof dir, "/tmp");
+        if (!mkdtemp(dir)) snprintf(dir, sizeof dir, "/tmp");
     }
     return dir;
 }
@@ -109,8 +107,7 @@ int tlbf_test_run(const char *command, char **output)
     char cmd[8192];
     snprintf(cmd, sizeof cmd, "%s 2>&1", command);
     FILE *p = popen(cmd, "r");
-    if (!p)
-        return -1;
+    if (!p) return -1;
     size_t cap = 4096, len = 0;
     char *buf = malloc(cap);
     size_t got;
@@ -127,8 +124,7 @@ int tlbf_test_run(const char *command, char **output)
             cap *= 2;
         }
     }
-    if (buf)
-        buf[len] = '\0';
+    if (buf) buf[len] = '\0';
     int status = pclose(p);
     if (output)
         *output = buf;
@@ -142,10 +138,8 @@ double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double sca
     double num = 0, den = scale;
     for (size_t i = 0; i < n; ++i) {
         double d = fabs(a[i] - b[i]);
-        if (d > num || isnan(d))
-            num = d;
-        if (fabs(b[i]) > den)
-            den = fabs(b[i]);
+        if (d > num || isnan(d)) num = d;
+        if (fabs(b[i]) > den) den = fabs(b[i]);
     }
     return den > 0 ? num / den : num;
 }
@@ -156,8 +150,8 @@ void tlbf_test_assert_near(double actual, double expected, double tol, const cha
     double d = fabs(actual - expected);
     if (d <= tol) /* false for NaN */
         return;
-    print_error("%s = %.17g\n%s = %.17g\n|difference| = %.3g > tolerance %.3g\n", a_text,
-                actual, e_text, expected, d, tol);
+    print_error("%s = %.17g\n%s = %.17g\n|difference| = %.3g > tolerance %.3g\n", a_text, actual,
+                e_text, expected, d, tol);
     _fail(file, line);
 }
 

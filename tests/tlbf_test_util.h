@@ -43,11 +43,10 @@ double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double sca
  * second as <program>_reference. Returns the exit status: 1 when a test
  * failed, TLBF_TEST_EXIT_SKIPPED when none failed but some were skipped,
  * else 0. */
-#define tlbf_test_main(argc, argv, tests, reference_tests, setup, teardown)      \
-    tlbf_test_run_groups((argc), (argv), (tests), sizeof(tests) / sizeof((tests)[0]), \
-                         (reference_tests),                                      \
-                         sizeof(reference_tests) / sizeof((reference_tests)[0]),  \
-                         (setup), (teardown))
+#define tlbf_test_main(argc, argv, tests, reference_tests, setup, teardown)                        \
+    tlbf_test_run_groups(                                                                          \
+        (argc), (argv), (tests), sizeof(tests) / sizeof((tests)[0]), (reference_tests),            \
+        sizeof(reference_tests) / sizeof((reference_tests)[0]), (setup), (teardown))
 int tlbf_test_run_groups(int argc, char **argv, const struct CMUnitTest *tests, size_t n_tests,
                          const struct CMUnitTest *reference_tests, size_t n_reference,
                          CMFixtureFunction setup, CMFixtureFunction teardown);
@@ -55,22 +54,24 @@ int tlbf_test_run_groups(int argc, char **argv, const struct CMUnitTest *tests, 
 /* Fail, printing both values, their difference and the tolerance, unless
  * |actual - expected| <= tol (NaN fails). Use it instead of
  * assert_true(fabs(a - b) < t), which says nothing useful when it fails. */
-#define assert_near(actual, expected, tol)                                      \
-    tlbf_test_assert_near((actual), (expected), (tol), #actual, #expected,       \
-                          __FILE__, __LINE__)
+#define assert_near(actual, expected, tol)                                                         \
+    tlbf_test_assert_near((actual), (expected), (tol), #actual, #expected, __FILE__, __LINE__)
 /* Same with a relative tolerance: |a - e| <= tol * max(|e|, floor). */
-#define assert_near_rel(actual, expected, tol, floor)                           \
-    tlbf_test_assert_near((actual), (expected),                                  \
-                          (tol) * tlbf_test_max2(fabs((double)(expected)), (floor)), \
-                          #actual, #expected, __FILE__, __LINE__)
+#define assert_near_rel(actual, expected, tol, floor)                                              \
+    tlbf_test_assert_near((actual), (expected),                                                    \
+                          (tol)*tlbf_test_max2(fabs((double)(expected)), (floor)), #actual,        \
+                          #expected, __FILE__, __LINE__)
 void tlbf_test_assert_near(double actual, double expected, double tol, const char *a_text,
                            const char *e_text, const char *file, int line);
 /* Fail, printing both values, unless actual < limit (NaN fails). Use it
  * instead of assert_true(worst < tol). */
-#define assert_below(actual, limit)                                             \
+#define assert_below(actual, limit)                                                                \
     tlbf_test_assert_below((actual), (limit), #actual, #limit, __FILE__, __LINE__)
 void tlbf_test_assert_below(double actual, double limit, const char *a_text, const char *l_text,
                             const char *file, int line);
-static inline double tlbf_test_max2(double a, double b) { return a > b ? a : b; }
+static inline double tlbf_test_max2(double a, double b)
+{
+    return a > b ? a : b;
+}
 
 #endif

@@ -39,8 +39,7 @@ const char *tlbf_bench_mode_name(tlbf_bench_mode m)
 tlbf_bench_mode tlbf_bench_mode_select(int callgrind_flag, int quick_flag)
 {
     const char *env = getenv("TLBF_BENCH_CALLGRIND");
-    if (callgrind_flag || (env && !strcmp(env, "1")))
-        return TLBF_BENCH_CALLGRIND;
+    if (callgrind_flag || (env && !strcmp(env, "1"))) return TLBF_BENCH_CALLGRIND;
     return quick_flag ? TLBF_BENCH_QUICK : TLBF_BENCH_TIMING;
 }
 
@@ -57,10 +56,8 @@ static void read_loadavg(double out[3])
 {
     out[0] = out[1] = out[2] = NAN;
     FILE *f = fopen("/proc/loadavg", "r");
-    if (!f)
-        return;
-    if (fscanf(f, "%lf %lf %lf", &out[0], &out[1], &out[2]) != 3)
-        out[0] = out[1] = out[2] = NAN;
+    if (!f) return;
+    if (fscanf(f, "%lf %lf %lf", &out[0], &out[1], &out[2]) != 3) out[0] = out[1] = out[2] = NAN;
     fclose(f);
 }
 
@@ -82,19 +79,16 @@ static json_t *cpu_model(void)
     FILE *f = fopen("/proc/cpuinfo", "r");
     char line[512];
     while (f && fgets(line, sizeof line, f)) {
-        if (strncmp(line, "model name", 10))
-            continue;
+        if (strncmp(line, "model name", 10)) continue;
         const char *v = strchr(line, ':');
-        if (!v)
-            break;
+        if (!v) break;
         for (++v; *v == ' ' || *v == '\t'; ++v) {
         }
         line[strcspn(line, "\n")] = '\0';
         fclose(f);
         return json_string(v);
     }
-    if (f)
-        fclose(f);
+    if (f) fclose(f);
     return json_null();
 }
 
@@ -105,10 +99,8 @@ static void git_line(const char *args, char *out, size_t size)
     out[0] = '\0';
     snprintf(cmd, sizeof cmd, "git -C '%s' %s 2>/dev/null", TLBF_SOURCE_DIR, args);
     FILE *p = popen(cmd, "r");
-    if (!p)
-        return;
-    if (!fgets(out, (int)size, p))
-        out[0] = '\0';
+    if (!p) return;
+    if (!fgets(out, (int)size, p)) out[0] = '\0';
     out[strcspn(out, "\n")] = '\0';
     pclose(p);
 }
@@ -189,7 +181,8 @@ static double read_dump(tlbf_bench *b, int n, const char *region)
     if (!f) {
         snprintf(b->callgrind_status, sizeof b->callgrind_status,
                  "dump '%s' not found: run under valgrind --tool=callgrind "
-                 "--callgrind-out-file=DIR/callgrind.out.%%p with TLBF_CALLGRIND_DIR=DIR", path);
+                 "--callgrind-out-file=DIR/callgrind.out.%%p with TLBF_CALLGRIND_DIR=DIR",
+                 path);
         return NAN;
     }
     int trigger_ok = 0;
@@ -225,8 +218,7 @@ static void callgrind_open(tlbf_bench *b)
      * A dump now counts what ran since start: non-zero means the run was
      * started without --collect-atstart=no, so switch collection off. */
     double start = tlbf_bench_dump(b, "tlbf-bench-start");
-    if (start > 0)
-        CALLGRIND_TOGGLE_COLLECT;
+    if (start > 0) CALLGRIND_TOGGLE_COLLECT;
 }
 
 int tlbf_bench_open(tlbf_bench *b, const char *name, tlbf_bench_mode mode, tlbf_error *err)
@@ -266,10 +258,8 @@ int tlbf_bench_open(tlbf_bench *b, const char *name, tlbf_bench_mode mode, tlbf_
 
 void tlbf_bench_close(tlbf_bench *b)
 {
-    if (!b)
-        return;
-    if (b->perf_fd >= 0)
-        close(b->perf_fd);
+    if (!b) return;
+    if (b->perf_fd >= 0) close(b->perf_fd);
     json_decref(b->root);
     b->root = b->figures = NULL;
     b->perf_fd = -1;
@@ -287,8 +277,7 @@ tlbf_bench_mark tlbf_bench_start(tlbf_bench *b)
         m.t0 = now_us();
         return m;
     }
-    if (b->under_valgrind)
-        CALLGRIND_TOGGLE_COLLECT;
+    if (b->under_valgrind) CALLGRIND_TOGGLE_COLLECT;
     if (b->perf_fd >= 0) {
         ioctl(b->perf_fd, PERF_EVENT_IOC_RESET, 0);
         ioctl(b->perf_fd, PERF_EVENT_IOC_ENABLE, 0);
@@ -302,23 +291,19 @@ tlbf_bench_sample tlbf_bench_stop(tlbf_bench *b, const tlbf_bench_mark *m)
     tlbf_bench_sample s;
     s.us = now_us() - m->t0;
     s.instructions = NAN;
-    if (!b)
-        return s;
+    if (!b) return s;
     if (b->perf_fd >= 0) {
         uint64_t v = 0;
         ioctl(b->perf_fd, PERF_EVENT_IOC_DISABLE, 0);
-        if (read(b->perf_fd, &v, sizeof v) == (ssize_t)sizeof v)
-            s.instructions = (double)v;
+        if (read(b->perf_fd, &v, sizeof v) == (ssize_t)sizeof v) s.instructions = (double)v;
     }
-    if (b->under_valgrind)
-        CALLGRIND_TOGGLE_COLLECT;
+    if (b->under_valgrind) CALLGRIND_TOGGLE_COLLECT;
     return s;
 }
 
 double tlbf_bench_dump(tlbf_bench *b, const char *region)
 {
-    if (!b || !b->under_valgrind)
-        return NAN;
+    if (!b || !b->under_valgrind) return NAN;
     CALLGRIND_DUMP_STATS_AT(region);
     return read_dump(b, ++b->callgrind_dumps, region);
 }
@@ -331,8 +316,7 @@ static int cmp_double(const void *a, const void *b)
 
 double tlbf_bench_quantile(double *v, int n, double q)
 {
-    if (n <= 0)
-        return NAN;
+    if (n <= 0) return NAN;
     qsort(v, (size_t)n, sizeof(double), cmp_double);
     double pos = q * (n - 1);
     int lo = (int)floor(pos);
@@ -362,10 +346,10 @@ int tlbf_bench_find(const tlbf_bench *b, const char *name, tlbf_bench_figure *ou
 {
     size_t i;
     json_t *o;
-    json_array_foreach(b->figures, i, o) {
+    json_array_foreach(b->figures, i, o)
+    {
         const char *n = json_string_value(json_object_get(o, "name"));
-        if (!n || strcmp(n, name))
-            continue;
+        if (!n || strcmp(n, name)) continue;
         tlbf_bench_figure_init(out, n, json_string_value(json_object_get(o, "per")));
         out->ops = (long)json_integer_value(json_object_get(o, "ops"));
         out->median_us = jnum(o, "median_us");
@@ -387,16 +371,13 @@ int tlbf_bench_add(tlbf_bench *b, tlbf_bench_figure *f, tlbf_error *err)
         return tlbf_error_set(err, TLBF_EINVAL, "%s: a figure needs a name and a unit", b->name);
     tlbf_bench_figure peer;
     if (f->peer && tlbf_bench_find(b, f->peer, &peer)) {
-        if (isnan(f->time_ratio))
-            f->time_ratio = f->median_us / peer.median_us;
-        if (isnan(f->perf_ratio))
-            f->perf_ratio = f->perf_instructions / peer.perf_instructions;
+        if (isnan(f->time_ratio)) f->time_ratio = f->median_us / peer.median_us;
+        if (isnan(f->perf_ratio)) f->perf_ratio = f->perf_instructions / peer.perf_instructions;
         if (isnan(f->callgrind_ratio))
             f->callgrind_ratio = f->callgrind_instructions / peer.callgrind_instructions;
     }
     json_t *o = json_object();
-    if (!o)
-        return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", b->name);
+    if (!o) return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", b->name);
     json_object_set_new(o, "name", json_string(f->name));
     json_object_set_new(o, "per", json_string(f->per));
     json_object_set_new(o, "ops", json_integer(f->ops));
@@ -405,7 +386,8 @@ int tlbf_bench_add(tlbf_bench *b, tlbf_bench_figure *f, tlbf_error *err)
     json_object_set_new(o, "peer", f->peer ? json_string(f->peer) : json_null());
     json_object_set_new(o, "time_ratio", number_or_null(f->time_ratio));
     json_object_set_new(o, "perf_instructions_per_op", number_or_null(f->perf_instructions));
-    json_object_set_new(o, "callgrind_instructions_per_op", number_or_null(f->callgrind_instructions));
+    json_object_set_new(o, "callgrind_instructions_per_op",
+                        number_or_null(f->callgrind_instructions));
     json_object_set_new(o, "perf_instruction_ratio", number_or_null(f->perf_ratio));
     json_object_set_new(o, "callgrind_instruction_ratio", number_or_null(f->callgrind_ratio));
     if (json_array_append_new(b->figures, o))
@@ -435,8 +417,7 @@ void tlbf_bench_series_free(tlbf_bench_series *s)
 
 void tlbf_bench_series_push(tlbf_bench_series *s, const tlbf_bench_sample *x, long ops)
 {
-    if (s->n >= s->cap || ops <= 0)
-        return;
+    if (s->n >= s->cap || ops <= 0) return;
     s->us[s->n] = x->us / (double)ops;
     s->instructions[s->n] = x->instructions / (double)ops;
     s->ops = ops;
@@ -445,8 +426,7 @@ void tlbf_bench_series_push(tlbf_bench_series *s, const tlbf_bench_sample *x, lo
 
 void tlbf_bench_series_callgrind(tlbf_bench_series *s, double instructions, long ops)
 {
-    if (isnan(instructions) || ops <= 0)
-        return;
+    if (isnan(instructions) || ops <= 0) return;
     s->callgrind_ir += instructions;
     s->callgrind_ops += ops;
 }
@@ -461,8 +441,7 @@ void tlbf_bench_series_summary(const tlbf_bench_series *s, tlbf_bench_figure *f)
         f->p95_us = tlbf_bench_quantile(tmp, s->n, 0.95);
         int m = 0;
         for (int i = 0; i < s->n; ++i)
-            if (isfinite(s->instructions[i]))
-                tmp[m++] = s->instructions[i];
+            if (isfinite(s->instructions[i])) tmp[m++] = s->instructions[i];
         f->perf_instructions = tlbf_bench_quantile(tmp, m, 0.5);
     }
     free(tmp);
@@ -474,13 +453,14 @@ int tlbf_bench_add_ratio(tlbf_bench *b, const char *name, const char *to, tlbf_e
 {
     tlbf_bench_figure f, t;
     if (!tlbf_bench_find(b, name, &f) || !tlbf_bench_find(b, to, &t))
-        return tlbf_error_set(err, TLBF_EINVAL, "%s: no figure '%s' or '%s' for a ratio", b->name, name, to);
+        return tlbf_error_set(err, TLBF_EINVAL, "%s: no figure '%s' or '%s' for a ratio", b->name,
+                              name, to);
     size_t i;
     json_t *o;
-    json_array_foreach(b->figures, i, o) {
+    json_array_foreach(b->figures, i, o)
+    {
         const char *n = json_string_value(json_object_get(o, "name"));
-        if (!n || strcmp(n, name))
-            continue;
+        if (!n || strcmp(n, name)) continue;
         json_t *all = json_object_get(o, "ratios_to");
         if (!all) {
             all = json_object();
@@ -529,8 +509,7 @@ int tlbf_bench_write_file(tlbf_bench *b, const char *path, tlbf_error *err)
 int tlbf_bench_write(tlbf_bench *b, const char *dir, tlbf_error *err)
 {
     int rc = make_dirs(dir, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     char path[4096];
     snprintf(path, sizeof path, "%s/%s.json", dir, b->name);
     return tlbf_bench_write_file(b, path, err);

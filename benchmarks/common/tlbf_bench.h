@@ -41,16 +41,16 @@ tlbf_bench_mode tlbf_bench_mode_select(int callgrind_flag, int quick_flag);
 typedef struct tlbf_bench {
     char name[64];
     tlbf_bench_mode mode;
-    int under_valgrind;     /* running under valgrind (callgrind counts available) */
-    int perf_fd;            /* instructions counter, -1 when not available */
-    char perf_status[256];  /* "supported" or "not supported: <why>" */
+    int under_valgrind;    /* running under valgrind (callgrind counts available) */
+    int perf_fd;           /* instructions counter, -1 when not available */
+    char perf_status[256]; /* "supported" or "not supported: <why>" */
     char callgrind_status[2048];
     char callgrind_dir[1024];
-    int callgrind_dumps;    /* dumps made so far (file suffix .N) */
+    int callgrind_dumps; /* dumps made so far (file suffix .N) */
     double load_start[3];
     char date[32];
-    json_t *root;           /* owned; figures and parameters go here */
-    json_t *figures;        /* borrowed from root */
+    json_t *root;    /* owned; figures and parameters go here */
+    json_t *figures; /* borrowed from root */
 } tlbf_bench;
 
 /* Opens the record: machine, date, load at start, commit, build type, the
@@ -88,12 +88,12 @@ double tlbf_bench_quantile(double *v, int n, double q);
  * NAN are computed from the peer's figures when the peer is named and was
  * added before. */
 typedef struct tlbf_bench_figure {
-    const char *name;        /* e.g. "realize_acceleration" */
-    const char *per;         /* what one operation is: "call", "QP solve", "simulated second" */
-    long ops;                /* operations measured (per sample in timing mode) */
+    const char *name; /* e.g. "realize_acceleration" */
+    const char *per;  /* what one operation is: "call", "QP solve", "simulated second" */
+    long ops;         /* operations measured (per sample in timing mode) */
     double median_us, p95_us;
-    const char *peer;        /* name of the figure the ratios are taken to, or NULL */
-    double time_ratio;       /* median_us / peer's median_us */
+    const char *peer;              /* name of the figure the ratios are taken to, or NULL */
+    double time_ratio;             /* median_us / peer's median_us */
     double perf_instructions;      /* per operation */
     double callgrind_instructions; /* per operation */
     double perf_ratio, callgrind_ratio;
@@ -114,8 +114,8 @@ int tlbf_bench_find(const tlbf_bench *b, const char *name, tlbf_bench_figure *ou
 typedef struct tlbf_bench_series {
     double *us, *instructions; /* per operation, one entry per region */
     int n, cap;
-    long ops;                  /* operations per region (the last one pushed) */
-    double callgrind_ir;       /* summed over dumps */
+    long ops;            /* operations per region (the last one pushed) */
+    double callgrind_ir; /* summed over dumps */
     long callgrind_ops;
 } tlbf_bench_series;
 

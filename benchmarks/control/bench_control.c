@@ -84,15 +84,15 @@ static int set_state(ctx *c, const char *model)
     c->q = calloc(n, sizeof(double));
     c->u = calloc(n, sizeof(double));
     c->q2 = calloc(n, sizeof(double));
-    if (!c->q || !c->u || !c->q2)
-        return tlbf_error_set(&c->err, TLBF_ENOMEM, "out of memory");
+    if (!c->q || !c->u || !c->q2) return tlbf_error_set(&c->err, TLBF_ENOMEM, "out of memory");
     tlbf_state_get_q(c->sys, c->st, c->q);
     const double qv[3] = {0.55, 0.85, -0.2}, uv[3] = {1.2, 1.6, -0.9};
     for (int i = 0; i < 3; ++i) {
         c->q[c->task.coords[i]] = qv[i];
         c->u[c->task.coords[i]] = uv[i];
     }
-    if (tlbf_state_set_q(c->sys, c->st, c->q, &c->err) || tlbf_state_set_u(c->sys, c->st, c->u, &c->err) ||
+    if (tlbf_state_set_q(c->sys, c->st, c->q, &c->err) ||
+        tlbf_state_set_u(c->sys, c->st, c->u, &c->err) ||
         tlbf_state_assemble(c->sys, c->st, &c->err))
         return -1;
     tlbf_state_get_q(c->sys, c->st, c->q);
@@ -104,22 +104,19 @@ static int set_state(ctx *c, const char *model)
 static int setup(ctx *c, const char *model)
 {
     tlbf_notes notes = {0};
-    if (tlbf_model_read(model, "constrained", NULL, &c->d, &notes, &c->err))
-        return -1;
+    if (tlbf_model_read(model, "constrained", NULL, &c->d, &notes, &c->err)) return -1;
     tlbf_notes_free(&notes);
     if (tlbf_system_build(&c->d, &c->sys, &c->err) || tlbf_state_create(c->sys, &c->st, &c->err))
         return -1;
     c->n = tlbf_system_n(c->sys);
     c->mc = tlbf_system_nc(c->sys);
-    if (set_state(c, model))
-        return -1;
+    if (set_state(c, model)) return -1;
     int pidx[16];
-    const char *pnames[6] = {"sternoclavicular_r2", "sternoclavicular_r3", "acromioclavicular_r1",
+    const char *pnames[6] = {"sternoclavicular_r2",  "sternoclavicular_r3",  "acromioclavicular_r1",
                              "acromioclavicular_r2", "acromioclavicular_r3", "shoulder1_r2"};
     for (int i = 0; i < 6; ++i) {
         int k = tlbf_system_find_coordinate(c->sys, pnames[i]);
-        if (k >= 0)
-            pidx[c->np++] = k;
+        if (k >= 0) pidx[c->np++] = k;
     }
     if (tlbf_control_alloc(c->n, c->mc, 3, &c->ctl, &c->err) ||
         tlbf_control_set_passive(c->ctl, c->np, pidx, &c->err) ||
@@ -128,31 +125,51 @@ static int setup(ctx *c, const char *model)
     c->fstar[0] = 10, c->fstar[1] = -5, c->fstar[2] = 3;
     /* the bridge state for Simbody's own realize(Acceleration), same configuration */
     c->sb = tlbf_system_sb(c->sys);
-    if (tlbf_sb_state_create(c->sb, &c->sbs, &c->err))
-        return -1;
+    if (tlbf_sb_state_create(c->sb, &c->sbs, &c->err)) return -1;
     int nsb = tlbf_sb_nq(c->sb);
     c->qsb = calloc((size_t)nsb + 1, sizeof(double));
     c->usb = calloc((size_t)nsb + 1, sizeof(double));
-    if (!c->qsb || !c->usb)
-        return tlbf_error_set(&c->err, TLBF_ENOMEM, "out of memory");
+    if (!c->qsb || !c->usb) return tlbf_error_set(&c->err, TLBF_ENOMEM, "out of memory");
     /* system and bridge orders coincide for a model whose coordinates are in tree order (the
      * shoulder); the cost of realize() does not depend on the values anyway */
     for (int i = 0; i < c->n && i < nsb; ++i) {
         c->qsb[i] = c->q[i];
         c->usb[i] = c->u[i];
     }
-    return tlbf_sb_set_q(c->sb, c->sbs, c->qsb, &c->err) || tlbf_sb_set_u(c->sb, c->sbs, c->usb, &c->err);
+    return tlbf_sb_set_q(c->sb, c->sbs, c->qsb, &c->err) ||
+        tlbf_sb_set_u(c->sb, c->sbs, c->usb, &c->err);
 }
 
 /* the measured operations, one call each */
 enum {
-    Q_TOUCH, Q_TOUCH_SB, Q_REALIZE, Q_FULL, Q_QUERIES, Q_M, Q_B, Q_G, Q_PHI, Q_PHIDOT, Q_TASK,
-    Q_ALGEBRA, Q_LAW, NQ
+    Q_TOUCH,
+    Q_TOUCH_SB,
+    Q_REALIZE,
+    Q_FULL,
+    Q_QUERIES,
+    Q_M,
+    Q_B,
+    Q_G,
+    Q_PHI,
+    Q_PHIDOT,
+    Q_TASK,
+    Q_ALGEBRA,
+    Q_LAW,
+    NQ
 };
-static const char *const q_ids[NQ] = {
-    "state_write", "bridge_state_write", "realize_acceleration_gross", "control_evaluation_gross",
-    "queries", "mass_matrix", "coriolis", "gravity", "constraint_jacobian", "constraint_bias",
-    "task_stack", "algebra", "law"};
+static const char *const q_ids[NQ] = {"state_write",
+                                      "bridge_state_write",
+                                      "realize_acceleration_gross",
+                                      "control_evaluation_gross",
+                                      "queries",
+                                      "mass_matrix",
+                                      "coriolis",
+                                      "gravity",
+                                      "constraint_jacobian",
+                                      "constraint_bias",
+                                      "task_stack",
+                                      "algebra",
+                                      "law"};
 
 static void task_eval(ctx *c)
 {
@@ -167,7 +184,10 @@ static void op(ctx *c, int which)
     switch (which) {
     case Q_TOUCH: touch_state(c); break;
     case Q_TOUCH_SB: touch_sb(c); break;
-    case Q_REALIZE: touch_sb(c); c->rc |= tlbf_sb_realize_acceleration(c->sb, c->sbs, &c->err); break;
+    case Q_REALIZE:
+        touch_sb(c);
+        c->rc |= tlbf_sb_realize_acceleration(c->sb, c->sbs, &c->err);
+        break;
     case Q_FULL:
         touch_state(c);
         c->rc |= tlbf_control_eval(c->sys, c->st, &c->stack, b, c->ctl, &c->err);
@@ -184,15 +204,33 @@ static void op(ctx *c, int which)
         }
         task_eval(c);
         break;
-    case Q_M: touch_state(c); c->rc |= tlbf_mass_matrix(c->sys, c->st, b->M, &c->err); break;
-    case Q_B: touch_state(c); c->rc |= tlbf_coriolis(c->sys, c->st, b->b, &c->err); break;
-    case Q_G: touch_state(c); c->rc |= tlbf_gravity(c->sys, c->st, b->g, &c->err); break;
-    case Q_PHI: touch_state(c); c->rc |= tlbf_constraint_jacobian(c->sys, c->st, b->Phi, &c->err); break;
-    case Q_PHIDOT: touch_state(c); c->rc |= tlbf_constraint_bias(c->sys, c->st, b->Phidot_u, &c->err); break;
-    case Q_TASK: touch_state(c); task_eval(c); break;
+    case Q_M:
+        touch_state(c);
+        c->rc |= tlbf_mass_matrix(c->sys, c->st, b->M, &c->err);
+        break;
+    case Q_B:
+        touch_state(c);
+        c->rc |= tlbf_coriolis(c->sys, c->st, b->b, &c->err);
+        break;
+    case Q_G:
+        touch_state(c);
+        c->rc |= tlbf_gravity(c->sys, c->st, b->g, &c->err);
+        break;
+    case Q_PHI:
+        touch_state(c);
+        c->rc |= tlbf_constraint_jacobian(c->sys, c->st, b->Phi, &c->err);
+        break;
+    case Q_PHIDOT:
+        touch_state(c);
+        c->rc |= tlbf_constraint_bias(c->sys, c->st, b->Phidot_u, &c->err);
+        break;
+    case Q_TASK:
+        touch_state(c);
+        task_eval(c);
+        break;
     case Q_ALGEBRA:
-        c->rc |= tlbf_control_compute(c->ctl, b->M, b->b, b->g, b->Phi, b->Phidot_u, b->J, b->Jdot_u,
-                                      &c->err);
+        c->rc |= tlbf_control_compute(c->ctl, b->M, b->b, b->g, b->Phi, b->Phidot_u, b->J,
+                                      b->Jdot_u, &c->err);
         break;
     default: c->rc |= tlbf_control_law(c->ctl, c->fstar, NULL, NULL, NULL, NULL, &c->err); break;
     }
@@ -259,14 +297,11 @@ static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int rep
     full = f[Q_FULL];
     full.name = "control_evaluation";
     net_of(&full, &f[Q_TOUCH]);
-    if (tlbf_bench_add(b, &real, &c->err))
-        return -1;
+    if (tlbf_bench_add(b, &real, &c->err)) return -1;
     full.peer = "realize_acceleration";
     for (int w = 0; w < NQ; ++w) {
-        if (w >= Q_QUERIES)
-            f[w].peer = "realize_acceleration";
-        if (tlbf_bench_add(b, &f[w], &c->err))
-            return -1;
+        if (w >= Q_QUERIES) f[w].peer = "realize_acceleration";
+        if (tlbf_bench_add(b, &f[w], &c->err)) return -1;
     }
     alg_law = f[Q_ALGEBRA];
     alg_law.name = "algebra_plus_law";
@@ -275,19 +310,20 @@ static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int rep
     alg_law.perf_instructions += f[Q_LAW].perf_instructions;
     alg_law.callgrind_instructions += f[Q_LAW].callgrind_instructions;
     alg_law.time_ratio = alg_law.perf_ratio = alg_law.callgrind_ratio = NAN;
-    if (tlbf_bench_add(b, &full, &c->err) || tlbf_bench_add(b, &alg_law, &c->err))
-        return -1;
+    if (tlbf_bench_add(b, &full, &c->err) || tlbf_bench_add(b, &alg_law, &c->err)) return -1;
 
     printf("Task-level control on %s (constrained: n = %d, m_C = %d, k = 3, n_p = %d)\n", model,
            c->n, c->mc, c->np);
     printf("median of %d x %ld calls per quantity, per call (state write subtracted where noted);\n"
-           "instructions per call: perf %s; callgrind %s\n\n", reps, iters, b->perf_status,
-           b->callgrind_status);
+           "instructions per call: perf %s; callgrind %s\n\n",
+           reps, iters, b->perf_status, b->callgrind_status);
     printf("  %-58s %12s %12s\n", "", "time", "instructions");
     print_row(b, "Simbody realize(Acceleration) (net of the q write)", &real);
     print_row(b, "control evaluation: queries + algebra + law (net)", &full);
-    print_row(b, c->buf.phi_constant ? "  queries M, b, g, J, Jdot u (Phi constant: reused)"
-                                     : "  queries M, b, g, Phi, Phidot u, J, Jdot u", &f[Q_QUERIES]);
+    print_row(b,
+              c->buf.phi_constant ? "  queries M, b, g, J, Jdot u (Phi constant: reused)"
+                                  : "  queries M, b, g, Phi, Phidot u, J, Jdot u",
+              &f[Q_QUERIES]);
     printf("  %-58s %9.2f / %.2f / %.2f / %.2f / %.2f / %.2f us\n",
            "    each alone after a q write: M / b / g / Phi / Phidot u / task", f[Q_M].median_us,
            f[Q_B].median_us, f[Q_G].median_us, f[Q_PHI].median_us, f[Q_PHIDOT].median_us,
@@ -296,11 +332,12 @@ static int report_queries(ctx *c, tlbf_bench *b, tlbf_bench_series *ser, int rep
     print_row(b, "  law (39)-(41) with the passive solve", &f[Q_LAW]);
     print_row(b, "  q write (tlbf_state_set_q)", &f[Q_TOUCH]);
     char r1[32], r2[32];
-    printf("  %-58s %9.2f    %12s\n", "ratio control evaluation / realize(Acceleration)", full.time_ratio,
-           tlbf_bench_fmt_ratio(r1, ins_ratio(b, &full)));
-    printf("  %-58s %9.2f    %12s\n", "ratio algebra + law / realize(Acceleration)", alg_law.time_ratio,
-           tlbf_bench_fmt_ratio(r2, ins_ratio(b, &alg_law)));
-    printf("  %-58s %9s\n", "aim: control evaluation within 50 us", full.median_us <= 50 ? "met" : "NOT met");
+    printf("  %-58s %9.2f    %12s\n", "ratio control evaluation / realize(Acceleration)",
+           full.time_ratio, tlbf_bench_fmt_ratio(r1, ins_ratio(b, &full)));
+    printf("  %-58s %9.2f    %12s\n", "ratio algebra + law / realize(Acceleration)",
+           alg_law.time_ratio, tlbf_bench_fmt_ratio(r2, ins_ratio(b, &alg_law)));
+    printf("  %-58s %9s\n", "aim: control evaluation within 50 us",
+           full.median_us <= 50 ? "met" : "NOT met");
     return 0;
 }
 
@@ -327,8 +364,7 @@ static int run_variant(tlbf_scenario *sc, int v, int runs, tlbf_bench *b, tlbf_b
         tlbf_bench_mark m = tlbf_bench_start(b);
         rc = tlbf_scenario_run(sc, &so, &shortrun, err);
         tlbf_bench_sample x0 = tlbf_bench_stop(b, &m);
-        if (rc)
-            break;
+        if (rc) break;
         tlbf_scenario_result_free(&shortrun);
         snprintf(region, sizeof region, "fig7/%s/short", keep[v] ? keep[v] : "default");
         double cg0 = b->mode == TLBF_BENCH_CALLGRIND ? tlbf_bench_dump(b, region) : NAN;
@@ -338,8 +374,7 @@ static int run_variant(tlbf_scenario *sc, int v, int runs, tlbf_bench *b, tlbf_b
         m = tlbf_bench_start(b);
         rc = tlbf_scenario_run(sc, &so, res, err);
         tlbf_bench_sample x = tlbf_bench_stop(b, &m);
-        if (rc)
-            break;
+        if (rc) break;
         x.us = res->v[0].wall_seconds * 1e6 / sc->duration;
         x.instructions = (x.instructions - x0.instructions) / span;
         tlbf_bench_series_push(ser, &x, 1);
@@ -358,17 +393,19 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
     const int runs = b->mode == TLBF_BENCH_TIMING ? 5 : 1;
     json_t *arr = json_array();
     json_object_set_new(b->root, "fig7", arr);
-    printf("\nFig. 7 closed loop (%s, %g s simulated, accuracy %g, control at every dynamics evaluation,\n"
-           "median of %d runs per variant; instructions per simulated second: marginal, model set-up excluded)\n",
+    printf("\nFig. 7 closed loop (%s, %g s simulated, accuracy %g, control at every dynamics "
+           "evaluation,\n"
+           "median of %d runs per variant; instructions per simulated second: marginal, model "
+           "set-up excluded)\n",
            sc->source, sc->duration, sc->integrator.accuracy, runs);
-    printf("  %-12s %8s %8s %8s %8s %9s %9s %10s %14s %10s %10s\n", "variant", "steps", "evals", "wall s",
-           "cpu s", "RTF wall", "RTF cpu", "cf err", "ins/sim s", "x realizeA", "ins x rA");
+    printf("  %-12s %8s %8s %8s %8s %9s %9s %10s %14s %10s %10s\n", "variant", "steps", "evals",
+           "wall s", "cpu s", "RTF wall", "RTF cpu", "cf err", "ins/sim s", "x realizeA",
+           "ins x rA");
     int met = 1;
     for (int v = 0; v < sc->n_variants; ++v) {
         tlbf_bench_series ser;
         tlbf_scenario_result res;
-        if (tlbf_bench_series_init(&ser, runs, &c->err))
-            return -1;
+        if (tlbf_bench_series_init(&ser, runs, &c->err)) return -1;
         int rc = run_variant(sc, v, runs, b, &ser, &res, &c->err);
         if (rc) {
             tlbf_bench_series_free(&ser);
@@ -386,9 +423,10 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
         tlbf_bench_series_free(&ser);
         const double rtf = 1e6 / f.median_us;
         met &= rtf >= 20;
-        printf("  %-12s %8ld %8ld %8.3f %8.3f %9.2f %9.2f %10.2e %14s %10.0f %10s\n", vr->variant, vr->steps,
-               vr->evaluations, vr->wall_seconds, vr->cpu_seconds, rtf, vr->cpu_real_time_factor,
-               vr->max_closed_form_error, tlbf_bench_fmt_count(c1, ins(b, &f)), f.time_ratio,
+        printf("  %-12s %8ld %8ld %8.3f %8.3f %9.2f %9.2f %10.2e %14s %10.0f %10s\n", vr->variant,
+               vr->steps, vr->evaluations, vr->wall_seconds, vr->cpu_seconds, rtf,
+               vr->cpu_real_time_factor, vr->max_closed_form_error,
+               tlbf_bench_fmt_count(c1, ins(b, &f)), f.time_ratio,
                tlbf_bench_fmt_count(c2, ins_ratio(b, &f)));
         json_t *o = json_object();
         json_object_set_new(o, "variant", json_string(vr->variant));
@@ -399,8 +437,7 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
         json_object_set_new(o, "max_closed_form_error", json_real(vr->max_closed_form_error));
         json_array_append_new(arr, o);
         tlbf_scenario_result_free(&res);
-        if (rc)
-            return -1;
+        if (rc) return -1;
     }
     printf("  aim: at least 20x faster than real time (wall clock, every variant): %s\n",
            met ? "met" : "NOT met");
@@ -411,8 +448,8 @@ static int fig7(ctx *c, tlbf_bench *b, tlbf_scenario *sc)
 static int accuracy_sweep(tlbf_scenario *sc, tlbf_error *err)
 {
     printf("\nThe same run at other integrator accuracies (closed-form error vs speed)\n");
-    printf("  %-9s %-12s %8s %8s %9s %9s %10s\n", "accuracy", "variant", "steps", "evals", "RTF wall",
-           "RTF cpu", "cf err");
+    printf("  %-9s %-12s %8s %8s %9s %9s %10s\n", "accuracy", "variant", "steps", "evals",
+           "RTF wall", "RTF cpu", "cf err");
     const double accs[] = {1e-9, 1e-8, 1e-7, 1e-6};
     tlbf_scenario_options so = {NULL, 1, 0};
     for (int a = 0; a < (int)(sizeof accs / sizeof accs[0]); ++a) {
@@ -423,12 +460,11 @@ static int accuracy_sweep(tlbf_scenario *sc, tlbf_error *err)
         int rc = tlbf_scenario_run(sc, &so, &ra, err);
         sc->integrator.accuracy = keep;
         sc->integrator.constraint_tolerance = keepc;
-        if (rc)
-            return -1;
+        if (rc) return -1;
         for (int v = 0; v < ra.n_variants; ++v)
-            printf("  %-9.0e %-12s %8ld %8ld %9.2f %9.2f %10.2e\n", accs[a], ra.v[v].variant, ra.v[v].steps,
-                   ra.v[v].evaluations, ra.v[v].real_time_factor, ra.v[v].cpu_real_time_factor,
-                   ra.v[v].max_closed_form_error);
+            printf("  %-9.0e %-12s %8ld %8ld %9.2f %9.2f %10.2e\n", accs[a], ra.v[v].variant,
+                   ra.v[v].steps, ra.v[v].evaluations, ra.v[v].real_time_factor,
+                   ra.v[v].cpu_real_time_factor, ra.v[v].max_closed_form_error);
         tlbf_scenario_result_free(&ra);
     }
     return 0;
@@ -444,16 +480,25 @@ static int parse(int argc, char **argv, options *o)
     o->reps = 11;
     o->quick = o->callgrind = 0;
     for (int i = 1; i < argc; ++i) {
-        if (!strcmp(argv[i], "--model") && i + 1 < argc) o->model = argv[++i];
-        else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) o->scen = argv[++i];
-        else if (!strcmp(argv[i], "--json") && i + 1 < argc) o->json = argv[++i];
-        else if (!strcmp(argv[i], "--out") && i + 1 < argc) o->out = argv[++i];
-        else if (!strcmp(argv[i], "--iterations") && i + 1 < argc) o->iters = atol(argv[++i]);
-        else if (!strcmp(argv[i], "--reps") && i + 1 < argc) o->reps = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--quick")) o->quick = 1;
-        else if (!strcmp(argv[i], "--callgrind")) o->callgrind = 1;
+        if (!strcmp(argv[i], "--model") && i + 1 < argc)
+            o->model = argv[++i];
+        else if (!strcmp(argv[i], "--scenario") && i + 1 < argc)
+            o->scen = argv[++i];
+        else if (!strcmp(argv[i], "--json") && i + 1 < argc)
+            o->json = argv[++i];
+        else if (!strcmp(argv[i], "--out") && i + 1 < argc)
+            o->out = argv[++i];
+        else if (!strcmp(argv[i], "--iterations") && i + 1 < argc)
+            o->iters = atol(argv[++i]);
+        else if (!strcmp(argv[i], "--reps") && i + 1 < argc)
+            o->reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--quick"))
+            o->quick = 1;
+        else if (!strcmp(argv[i], "--callgrind"))
+            o->callgrind = 1;
         else {
-            printf("usage: bench_control [--model FILE] [--scenario FILE] [--iterations N] [--reps N]\n"
+            printf("usage: bench_control [--model FILE] [--scenario FILE] [--iterations N] [--reps "
+                   "N]\n"
                    "                     [--out DIR] [--json FILE] [--quick] [--callgrind]\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
@@ -468,7 +513,11 @@ static int parse(int argc, char **argv, options *o)
 static void cleanup(ctx *c)
 {
     tlbf_sb_state_free(c->sbs);
-    free(c->qsb); free(c->usb); free(c->q); free(c->u); free(c->q2);
+    free(c->qsb);
+    free(c->usb);
+    free(c->q);
+    free(c->u);
+    free(c->q2);
     tlbf_control_buffers_free(&c->buf);
     tlbf_control_free(c->ctl);
     tlbf_state_free(c->st);
@@ -486,8 +535,7 @@ int main(int argc, char **argv)
 {
     options o;
     int prc = parse(argc, argv, &o);
-    if (prc >= 0)
-        return prc;
+    if (prc >= 0) return prc;
     openblas_set_num_threads(1); /* as the scenario driver does: 13 x 13 matrices */
     tlbf_bench b;
     static ctx c;
@@ -499,8 +547,7 @@ int main(int argc, char **argv)
         o.reps = 3, o.iters = 20;
     tlbf_bench_series ser[NQ];
     for (int w = 0; w < NQ; ++w)
-        if (tlbf_bench_series_init(&ser[w], o.reps, &c.err))
-            return die(&c.err);
+        if (tlbf_bench_series_init(&ser[w], o.reps, &c.err)) return die(&c.err);
     if (setup(&c, o.model) || measure(&c, &b, o.reps, o.iters, ser) ||
         report_queries(&c, &b, ser, o.reps, o.iters, o.model))
         return die(&c.err);
@@ -516,15 +563,12 @@ int main(int argc, char **argv)
     json_object_set_new(par, "calls_per_repetition", json_integer(o.iters));
 
     tlbf_scenario sc;
-    if (tlbf_scenario_read(o.scen, &sc, &c.err))
-        return die(&c.err);
-    if (b.mode == TLBF_BENCH_QUICK)
-        sc.duration = 0.05; /* exercises the loop, nothing more */
+    if (tlbf_scenario_read(o.scen, &sc, &c.err)) return die(&c.err);
+    if (b.mode == TLBF_BENCH_QUICK) sc.duration = 0.05; /* exercises the loop, nothing more */
     json_object_set_new(par, "fig7_duration_s", json_real(sc.duration));
     if (fig7(&c, &b, &sc) || (b.mode == TLBF_BENCH_TIMING && accuracy_sweep(&sc, &c.err)))
         return die(&c.err);
-    if (write_record(&b, &o, &c.err))
-        return die(&c.err);
+    if (write_record(&b, &o, &c.err)) return die(&c.err);
     tlbf_scenario_free(&sc);
     tlbf_bench_close(&b);
     cleanup(&c);

@@ -41,7 +41,8 @@ using namespace SimTK;
 
 extern "C" void openblas_set_num_threads(int num_threads);
 
-namespace {
+namespace
+{
 
 struct Options {
     std::string out;
@@ -77,8 +78,7 @@ struct Timer {
         const int n = (int)ops.size();
         series.assign((size_t)n, tlbf_bench_series{});
         for (int k = 0; k < n; ++k)
-            if (tlbf_bench_series_init(&series[(size_t)k], batches, err))
-                return -1;
+            if (tlbf_bench_series_init(&series[(size_t)k], batches, err)) return -1;
         for (int k = 0; k < n; ++k) /* warm-up */
             for (int i = 0; i < reps; ++i)
                 ops[(size_t)k](i);
@@ -92,8 +92,8 @@ struct Timer {
                 t[(size_t)k].push_back(x.us / reps);
                 tlbf_bench_series_push(&series[(size_t)k], &x, reps);
                 if (bench->mode == TLBF_BENCH_CALLGRIND)
-                    tlbf_bench_series_callgrind(&series[(size_t)k],
-                                                tlbf_bench_dump(bench, names[(size_t)k].c_str()), reps);
+                    tlbf_bench_series_callgrind(
+                        &series[(size_t)k], tlbf_bench_dump(bench, names[(size_t)k].c_str()), reps);
             }
         return 0;
     }
@@ -116,7 +116,7 @@ struct Timer {
 
 struct QueryRow {
     std::string name, id;
-    int ib, id_direct;     /* timer indices */
+    int ib, id_direct;             /* timer indices */
     double bridge = 0, direct = 0; /* us, medians */
     double bridge_min = 0, direct_min = 0;
 };
@@ -203,21 +203,37 @@ void add_single_queries(Chain &c, Timer &T, std::vector<QueryRow> &rows)
         const int idd = T.add(std::string(id) + "/direct", std::move(direct));
         rows.push_back(QueryRow{name, id, ib, idd});
     };
-    row("M", "mass_matrix", [&c, o1](int k) { c.set_q_bridge(k); tlbf_sb_mass_matrix(c.m, c.s, o1, nullptr); },
+    row(
+        "M", "mass_matrix",
+        [&c, o1](int k) {
+            c.set_q_bridge(k);
+            tlbf_sb_mass_matrix(c.m, c.s, o1, nullptr);
+        },
         [&c](int k) {
             c.set_q_direct(k);
             c.sys->realize(*c.S, Stage::Position);
             c.matter->calcM(*c.S, c.Mw);
             c.copy_matrix(c.Mw);
         });
-    row("b (Coriolis)", "coriolis", [&c, o1](int k) { c.set_q_bridge(k); tlbf_sb_coriolis(c.m, c.s, o1, nullptr); },
+    row(
+        "b (Coriolis)", "coriolis",
+        [&c, o1](int k) {
+            c.set_q_bridge(k);
+            tlbf_sb_coriolis(c.m, c.s, o1, nullptr);
+        },
         [&c](int k) {
             c.set_q_direct(k);
             c.sys->realize(*c.S, Stage::Velocity);
-            c.matter->calcResidualForceIgnoringConstraints(*c.S, Vector(), Vector_<SpatialVec>(), Vector(), c.vw);
+            c.matter->calcResidualForceIgnoringConstraints(*c.S, Vector(), Vector_<SpatialVec>(),
+                                                           Vector(), c.vw);
             c.copy_vector(c.vw);
         });
-    row("g (gravity)", "gravity", [&c, o1](int k) { c.set_q_bridge(k); tlbf_sb_gravity(c.m, c.s, o1, nullptr); },
+    row(
+        "g (gravity)", "gravity",
+        [&c, o1](int k) {
+            c.set_q_bridge(k);
+            tlbf_sb_gravity(c.m, c.s, o1, nullptr);
+        },
         [&c, o1](int k) {
             c.set_q_direct(k);
             c.sys->realize(*c.S, Stage::Position);
@@ -226,23 +242,32 @@ void add_single_queries(Chain &c, Timer &T, std::vector<QueryRow> &rows)
             for (int i = 0; i < c.n; ++i)
                 o1[i] = -c.vw[i];
         });
-    row("Phi", "constraint_jacobian",
-        [&c, o1](int k) { c.set_q_bridge(k); tlbf_sb_constraint_jacobian(c.m, c.s, o1, nullptr); },
+    row(
+        "Phi", "constraint_jacobian",
+        [&c, o1](int k) {
+            c.set_q_bridge(k);
+            tlbf_sb_constraint_jacobian(c.m, c.s, o1, nullptr);
+        },
         [&c](int k) {
             c.set_q_direct(k);
             c.sys->realize(*c.S, Stage::Velocity);
             c.matter->calcG(*c.S, c.Mw);
             c.copy_matrix(c.Mw);
         });
-    row("Phidot u", "constraint_bias",
-        [&c, o1](int k) { c.set_q_bridge(k); tlbf_sb_constraint_bias(c.m, c.s, o1, nullptr); },
+    row(
+        "Phidot u", "constraint_bias",
+        [&c, o1](int k) {
+            c.set_q_bridge(k);
+            tlbf_sb_constraint_bias(c.m, c.s, o1, nullptr);
+        },
         [&c](int k) {
             c.set_q_direct(k);
             c.sys->realize(*c.S, Stage::Velocity);
             c.matter->calcBiasForAccelerationConstraints(*c.S, c.vw);
             c.copy_vector(c.vw);
         });
-    row("station J + Jdot u", "station_jacobian",
+    row(
+        "station J + Jdot u", "station_jacobian",
         [&c, o1](int k) {
             c.set_q_bridge(k);
             tlbf_sb_station_jacobian(c.m, c.s, c.body, c.st, o1, o1 + 3 * c.n, nullptr);
@@ -252,12 +277,17 @@ void add_single_queries(Chain &c, Timer &T, std::vector<QueryRow> &rows)
             c.sys->realize(*c.S, Stage::Velocity);
             c.matter->calcStationJacobian(*c.S, MobilizedBodyIndex(c.body), c.stv, c.Mw);
             c.copy_matrix(c.Mw);
-            const Vec3 a = c.matter->calcBiasForStationJacobian(*c.S, MobilizedBodyIndex(c.body), c.stv);
+            const Vec3 a =
+                c.matter->calcBiasForStationJacobian(*c.S, MobilizedBodyIndex(c.body), c.stv);
             for (int i = 0; i < 3; ++i)
                 o1[3 * c.n + i] = a[i];
         });
-    row("forward dynamics", "forward_dynamics",
-        [&c, o1](int k) { c.set_q_bridge(k); tlbf_sb_forward_dynamics(c.m, c.s, c.tau, o1, o1 + c.n, nullptr); },
+    row(
+        "forward dynamics", "forward_dynamics",
+        [&c, o1](int k) {
+            c.set_q_bridge(k);
+            tlbf_sb_forward_dynamics(c.m, c.s, c.tau, o1, o1 + c.n, nullptr);
+        },
         [&c, o1](int k) {
             c.set_q_direct(k);
             c.sys->realize(*c.S, Stage::Acceleration);
@@ -287,7 +317,8 @@ void add_full_evaluation(Chain &c, Timer &T, std::vector<QueryRow> &rows)
         c.sys->realize(*c.S, Stage::Velocity);
         c.matter->calcM(*c.S, c.Mw);
         c.copy_matrix(c.Mw);
-        c.matter->calcResidualForceIgnoringConstraints(*c.S, Vector(), Vector_<SpatialVec>(), Vector(), c.vw);
+        c.matter->calcResidualForceIgnoringConstraints(*c.S, Vector(), Vector_<SpatialVec>(),
+                                                       Vector(), c.vw);
         for (int i = 0; i < n; ++i)
             bo[i] = c.vw[i];
         tlbf_sb_cxx::gravity_forces(c.m, *c.S, c.F);
@@ -302,7 +333,8 @@ void add_full_evaluation(Chain &c, Timer &T, std::vector<QueryRow> &rows)
         for (int j = 0; j < n; ++j)
             for (int i = 0; i < 3; ++i)
                 Jo[i + 3 * j] = c.Mw(i, j);
-        const Vec3 a = c.matter->calcBiasForStationJacobian(*c.S, MobilizedBodyIndex(c.body), c.stv);
+        const Vec3 a =
+            c.matter->calcBiasForStationJacobian(*c.S, MobilizedBodyIndex(c.body), c.stv);
         for (int i = 0; i < 3; ++i)
             jo[i] = a[i];
     });
@@ -314,12 +346,14 @@ struct Refs {
 };
 
 /* the record: every operation as a figure, ratios to its peer and to realize(Acceleration) */
-void add_figures(tlbf_bench &b, Timer &T, const Refs &r, const std::vector<QueryRow> &rows, tlbf_error &err)
+void add_figures(tlbf_bench &b, Timer &T, const Refs &r, const std::vector<QueryRow> &rows,
+                 tlbf_error &err)
 {
     tlbf_bench_figure f = T.figure(r.acc, "realize_acceleration");
     check(tlbf_bench_add(&b, &f, &err), err, "record");
     const int others[3] = {r.pos, r.vel, r.fb};
-    const char *names[3] = {"realize_position", "realize_velocity", "realize_acceleration_function_based"};
+    const char *names[3] = {"realize_position", "realize_velocity",
+                            "realize_acceleration_function_based"};
     for (int i = 0; i < 3; ++i) {
         f = T.figure(others[i], names[i]);
         f.peer = "realize_acceleration";
@@ -345,17 +379,18 @@ double instr(const tlbf_bench &b, const tlbf_bench_figure &f)
 void print_table(tlbf_bench &b, Timer &T, const Refs &r, std::vector<QueryRow> &rows)
 {
     const double ref = T.median(r.acc), refMin = T.minimum(r.acc);
-    std::printf("\nreference: Simbody realize(Acceleration) %.3f us (Position %.3f us, Velocity "
-                "%.3f us); with Simbody's FunctionBased mobilizer instead of the bridge's: %.3f us\n",
-                ref, T.median(r.pos), T.median(r.vel), T.median(r.fb));
+    std::printf(
+        "\nreference: Simbody realize(Acceleration) %.3f us (Position %.3f us, Velocity "
+        "%.3f us); with Simbody's FunctionBased mobilizer instead of the bridge's: %.3f us\n",
+        ref, T.median(r.pos), T.median(r.vel), T.median(r.fb));
     tlbf_bench_figure fa;
     tlbf_bench_find(&b, "realize_acceleration", &fa);
     char c0[32], c1[32], c2[32], c3[32];
     std::printf("instructions per call: perf %s; callgrind %s; realize(Acceleration) %s\n\n",
                 b.perf_status, b.callgrind_status, tlbf_bench_fmt_count(c0, instr(b, fa)));
-    std::printf("%-24s %12s %12s %14s %16s %20s %12s %10s %10s\n", "query", "bridge [us]", "direct [us]",
-                "bridge/direct", "bridge/realizeA", "(minima: b/d, b/rA)", "bridge ins", "ins b/d",
-                "ins b/rA");
+    std::printf("%-24s %12s %12s %14s %16s %20s %12s %10s %10s\n", "query", "bridge [us]",
+                "direct [us]", "bridge/direct", "bridge/realizeA", "(minima: b/d, b/rA)",
+                "bridge ins", "ins b/d", "ins b/rA");
     double worst = 0;
     for (QueryRow &q : rows) {
         q.bridge = T.median(q.ib);
@@ -366,9 +401,10 @@ void print_table(tlbf_bench &b, Timer &T, const Refs &r, std::vector<QueryRow> &
         tlbf_bench_figure fb, fd;
         tlbf_bench_find(&b, (q.id + "/bridge").c_str(), &fb);
         tlbf_bench_find(&b, (q.id + "/direct").c_str(), &fd);
-        std::printf("%-24s %12.3f %12.3f %14.3f %16.3f %10.3f %9.3f %12s %10s %10s\n", q.name.c_str(),
-                    q.bridge, q.direct, q.bridge / q.direct, q.bridge / ref, q.bridge_min / q.direct_min,
-                    q.bridge_min / refMin, tlbf_bench_fmt_count(c1, instr(b, fb)),
+        std::printf("%-24s %12.3f %12.3f %14.3f %16.3f %10.3f %9.3f %12s %10s %10s\n",
+                    q.name.c_str(), q.bridge, q.direct, q.bridge / q.direct, q.bridge / ref,
+                    q.bridge_min / q.direct_min, q.bridge_min / refMin,
+                    tlbf_bench_fmt_count(c1, instr(b, fb)),
                     tlbf_bench_fmt_ratio(c2, instr(b, fb) / instr(b, fd)),
                     tlbf_bench_fmt_ratio(c3, instr(b, fb) / instr(b, fa)));
     }
@@ -381,14 +417,17 @@ void write_csv(const Options &o, Timer &T, const Refs &r, const std::vector<Quer
     const std::string csv = o.out + "/bench_dynamics.csv";
     FILE *f = std::fopen(csv.c_str(), "w");
     if (!f) {
-        std::fprintf(stderr, "bench_dynamics: error: cannot write %s (does the folder exist?)\n", csv.c_str());
+        std::fprintf(stderr, "bench_dynamics: error: cannot write %s (does the folder exist?)\n",
+                     csv.c_str());
         std::exit(1);
     }
     const double ref = T.median(r.acc), refMin = T.minimum(r.acc), refFB = T.median(r.fb);
-    std::fprintf(f, "query,bridge_us,direct_us,bridge_over_direct,bridge_over_realize_acc,"
-                    "bridge_min_us,direct_min_us\n");
+    std::fprintf(f,
+                 "query,bridge_us,direct_us,bridge_over_direct,bridge_over_realize_acc,"
+                 "bridge_min_us,direct_min_us\n");
     std::fprintf(f, "realize(Acceleration),%.6f,%.6f,1,1,%.6f,%.6f\n", ref, ref, refMin, refMin);
-    std::fprintf(f, "realize(Acceleration) FunctionBased,%.6f,%.6f,1,%.6f,,\n", refFB, refFB, refFB / ref);
+    std::fprintf(f, "realize(Acceleration) FunctionBased,%.6f,%.6f,1,%.6f,,\n", refFB, refFB,
+                 refFB / ref);
     for (const QueryRow &q : rows)
         std::fprintf(f, "%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", q.name.c_str(), q.bridge, q.direct,
                      q.bridge / q.direct, q.bridge / ref, q.bridge_min, q.direct_min);
@@ -410,13 +449,15 @@ Options parse(int argc, char **argv)
         else if (!std::strcmp(argv[i], "--callgrind"))
             o.callgrind = 1;
         else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-            std::printf("usage: bench_dynamics [--out DIR] [--batches N] [--reps N] [--quick] [--callgrind]\n"
+            std::printf("usage: bench_dynamics [--out DIR] [--batches N] [--reps N] [--quick] "
+                        "[--callgrind]\n"
                         "Times the Simbody bridge's dynamics queries on a 13-coordinate coupled\n"
                         "chain against Simbody's realize(Acceleration) and direct Simbody calls,\n"
                         "with instructions per call (docs/benchmarks.md).\n");
             std::exit(0);
         } else {
-            std::fprintf(stderr, "bench_dynamics: error: unknown argument '%s' (try --help)\n", argv[i]);
+            std::fprintf(stderr, "bench_dynamics: error: unknown argument '%s' (try --help)\n",
+                         argv[i]);
             std::exit(2);
         }
     }
@@ -432,8 +473,8 @@ int main(int argc, char **argv)
     openblas_set_num_threads(1);
     tlbf_error err{};
     tlbf_bench b;
-    check(tlbf_bench_open(&b, "bench_dynamics", tlbf_bench_mode_select(o.callgrind, o.quick), &err), err,
-          "record");
+    check(tlbf_bench_open(&b, "bench_dynamics", tlbf_bench_mode_select(o.callgrind, o.quick), &err),
+          err, "record");
     if (b.mode == TLBF_BENCH_CALLGRIND)
         o.batches = 1; /* one fixed batch of R calls per operation */
     else if (b.mode == TLBF_BENCH_QUICK)
@@ -442,15 +483,25 @@ int main(int argc, char **argv)
     c.build(err);
     const int B = o.batches, R = o.reps;
     std::printf("bench_dynamics: chain with nq = nu = %d, %d coupling rows; %d batches x %d "
-                "calls, medians\n", c.n, c.nc, B, R);
+                "calls, medians\n",
+                c.n, c.nc, B, R);
 
     /* the peer: Simbody's realize(Acceleration) after a q change */
     Timer T;
     T.bench = &b;
     Refs r;
-    r.acc = T.add("realize_acceleration", [&c](int k) { c.set_q_direct(k); c.sys->realize(*c.S, Stage::Acceleration); });
-    r.pos = T.add("realize_position", [&c](int k) { c.set_q_direct(k); c.sys->realize(*c.S, Stage::Position); });
-    r.vel = T.add("realize_velocity", [&c](int k) { c.set_q_direct(k); c.sys->realize(*c.S, Stage::Velocity); });
+    r.acc = T.add("realize_acceleration", [&c](int k) {
+        c.set_q_direct(k);
+        c.sys->realize(*c.S, Stage::Acceleration);
+    });
+    r.pos = T.add("realize_position", [&c](int k) {
+        c.set_q_direct(k);
+        c.sys->realize(*c.S, Stage::Position);
+    });
+    r.vel = T.add("realize_velocity", [&c](int k) {
+        c.set_q_direct(k);
+        c.sys->realize(*c.S, Stage::Velocity);
+    });
     std::vector<QueryRow> rows;
     add_single_queries(c, T, rows);
     add_full_evaluation(c, T, rows);
@@ -482,7 +533,8 @@ int main(int argc, char **argv)
     check(tlbf_bench_write(&b, dir.c_str(), &err), err, "record");
     if (!o.out.empty()) {
         write_csv(o, T, r, rows);
-        std::printf("wrote %s/bench_dynamics.csv and %s/bench_dynamics.json\n", o.out.c_str(), o.out.c_str());
+        std::printf("wrote %s/bench_dynamics.csv and %s/bench_dynamics.json\n", o.out.c_str(),
+                    o.out.c_str());
     } else
         std::printf("wrote ./bench_dynamics.json\n");
     tlbf_bench_close(&b);

@@ -42,8 +42,9 @@ static int parse(int argc, char **argv, tlbf_qp_bench_config *c, int *quick, int
             c->out_dir = argv[i];
         else {
             int help = !strcmp(argv[i], "--help");
-            fprintf(help ? stdout : stderr, "usage: bench_qp [OUT_DIR] [--out DIR] [--instances N] "
-                                            "[--ipopt-instances M] [--quick] [--callgrind]\n");
+            fprintf(help ? stdout : stderr,
+                    "usage: bench_qp [OUT_DIR] [--out DIR] [--instances N] "
+                    "[--ipopt-instances M] [--quick] [--callgrind]\n");
             return help ? 0 : 2;
         }
     }
@@ -71,8 +72,7 @@ static int record(tlbf_bench *b, const tlbf_qp_bench_row *rows, int nr, tlbf_err
             f.perf_ratio = r->instruction_ratio_to_reference;
             f.callgrind_ratio = r->callgrind_ratio_to_reference;
         }
-        if (tlbf_bench_add(b, &f, err))
-            return -1;
+        if (tlbf_bench_add(b, &f, err)) return -1;
     }
     return 0;
 }
@@ -84,12 +84,10 @@ int main(int argc, char **argv)
     c.out_dir = "qpbench";
     int quick = 0, cg = 0;
     int prc = parse(argc, argv, &c, &quick, &cg);
-    if (prc >= 0)
-        return prc;
+    if (prc >= 0) return prc;
     tlbf_error err = {0};
     tlbf_bench b;
-    if (tlbf_bench_open(&b, "bench_qp", tlbf_bench_mode_select(cg, quick), &err))
-        return fail(&err);
+    if (tlbf_bench_open(&b, "bench_qp", tlbf_bench_mode_select(cg, quick), &err)) return fail(&err);
     /* reduced sizes: callgrind runs about 100 times slower than the CPU */
     static const int cg_muscles[] = {6, 20, 50}, cg_eq[] = {1, 7}, q_eq[] = {1, 3};
     if (b.mode != TLBF_BENCH_TIMING) {
@@ -105,24 +103,23 @@ int main(int argc, char **argv)
     c.bench = &b;
     tlbf_qp_bench_row *rows = NULL;
     int nr = 0;
-    if (tlbf_qp_bench_run(&c, &rows, &nr, &err))
-        return fail(&err);
+    if (tlbf_qp_bench_run(&c, &rows, &nr, &err)) return fail(&err);
     printf("instructions per solve: perf %s; callgrind %s\n", b.perf_status, b.callgrind_status);
     printf("%8s %4s %-16s %9s %9s %9s %7s %10s %10s %9s %9s %12s %9s\n", "muscles", "eq", "solver",
-           "success", "worst_gap", "worst_kkt", "med_it", "median_us", "p95_us", "x_ipopt",
-           "x_ref", "ins/solve", "ins x_ref");
+           "success", "worst_gap", "worst_kkt", "med_it", "median_us", "p95_us", "x_ipopt", "x_ref",
+           "ins/solve", "ins x_ref");
     const int in_cg = b.mode == TLBF_BENCH_CALLGRIND;
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
         char succ[32], n1[32], n2[32];
         snprintf(succ, sizeof succ, "%d/%d", r->n_success, r->n_feasible);
-        printf("%8d %4d %-16s %9s %9.1e %9.1e %7.0f %10.2f %10.2f %9.3g %9.3g %12s %9s\n", r->muscles,
-               r->equalities, r->label, succ, r->worst_gap, r->worst_kkt,
-               r->median_iterations, r->median_time_us, r->p95_time_us, r->ratio_to_ipopt,
-               r->ratio_to_reference,
-               tlbf_bench_fmt_count(n1, in_cg ? r->callgrind_instructions : r->median_instructions),
-               tlbf_bench_fmt_ratio(n2, in_cg ? r->callgrind_ratio_to_reference
-                                              : r->instruction_ratio_to_reference));
+        printf(
+            "%8d %4d %-16s %9s %9.1e %9.1e %7.0f %10.2f %10.2f %9.3g %9.3g %12s %9s\n", r->muscles,
+            r->equalities, r->label, succ, r->worst_gap, r->worst_kkt, r->median_iterations,
+            r->median_time_us, r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference,
+            tlbf_bench_fmt_count(n1, in_cg ? r->callgrind_instructions : r->median_instructions),
+            tlbf_bench_fmt_ratio(
+                n2, in_cg ? r->callgrind_ratio_to_reference : r->instruction_ratio_to_reference));
     }
     json_t *par = tlbf_bench_parameters(&b);
     json_t *ms = json_array(), *es = json_array();
@@ -135,10 +132,9 @@ int main(int argc, char **argv)
     json_object_set_new(par, "instances", json_integer(c.instances));
     json_object_set_new(par, "ipopt_instances", json_integer(c.ipopt_instances));
     json_object_set_new(par, "seed", json_integer((json_int_t)c.seed));
-    if (record(&b, rows, nr, &err) || tlbf_bench_write(&b, c.out_dir, &err))
-        return fail(&err);
-    printf("\nfiles in %s (bench_qp.json, qpbench.csv/.json/.md, qpbench_instances.csv%s)\n", c.out_dir,
-           c.write_plot ? ", qpbench_time.svg/.png" : "");
+    if (record(&b, rows, nr, &err) || tlbf_bench_write(&b, c.out_dir, &err)) return fail(&err);
+    printf("\nfiles in %s (bench_qp.json, qpbench.csv/.json/.md, qpbench_instances.csv%s)\n",
+           c.out_dir, c.write_plot ? ", qpbench_time.svg/.png" : "");
     free(rows);
     tlbf_bench_close(&b);
     return 0;

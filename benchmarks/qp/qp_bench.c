@@ -49,8 +49,7 @@ const char *tlbf_qp_family_name(tlbf_qp_family f)
 
 void tlbf_qp_effort_free(tlbf_qp_effort *e)
 {
-    if (!e)
-        return;
+    if (!e) return;
     free(e->storage);
     memset(e, 0, sizeof *e);
 }
@@ -60,12 +59,12 @@ int tlbf_qp_effort_generate(tlbf_qp_effort *e, int r, int k, tlbf_qp_family fami
 {
     memset(e, 0, sizeof *e);
     if (r <= 0 || k <= 0 || (int)family < 0 || family >= TLBF_QPF_COUNT)
-        return tlbf_error_set(err, TLBF_EINVAL, "qp generator: bad size %d muscles x %d dofs or family %d",
-                              r, k, (int)family);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "qp generator: bad size %d muscles x %d dofs or family %d", r, k,
+                              (int)family);
     size_t total = (size_t)k * r + (size_t)k + 2 * (size_t)r + (size_t)r;
     e->storage = bench_calloc(total, sizeof(double), err);
-    if (!e->storage)
-        return TLBF_ENOMEM;
+    if (!e->storage) return TLBF_ENOMEM;
     double *Bt = e->storage, *tau = Bt + (size_t)k * r, *lb = tau + k, *ub = lb + r,
            *astar = ub + r;
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
@@ -81,8 +80,8 @@ int tlbf_qp_effort_generate(tlbf_qp_effort *e, int r, int k, tlbf_qp_family fami
         int first = (int)gsl_rng_uniform_int(rng, (unsigned long)k);
         for (int s = 0; s < span; ++s) {
             int j = (first + s) % k;
-            double arm = (0.005 + 0.045 * gsl_rng_uniform(rng)) *
-                         (gsl_rng_uniform(rng) < 0.5 ? -1.0 : 1.0);
+            double arm =
+                (0.005 + 0.045 * gsl_rng_uniform(rng)) * (gsl_rng_uniform(rng) < 0.5 ? -1.0 : 1.0);
             Bt[j + (size_t)i * k] = arm * F;
         }
     }
@@ -106,8 +105,7 @@ int tlbf_qp_effort_generate(tlbf_qp_effort *e, int r, int k, tlbf_qp_family fami
         for (int d = 0; d < ndup; ++d) {
             int a = (int)gsl_rng_uniform_int(rng, (unsigned long)r);
             int b = (int)gsl_rng_uniform_int(rng, (unsigned long)r);
-            if (a != b)
-                memcpy(Bt + (size_t)b * k, Bt + (size_t)a * k, sizeof(double) * (size_t)k);
+            if (a != b) memcpy(Bt + (size_t)b * k, Bt + (size_t)a * k, sizeof(double) * (size_t)k);
         }
         for (int d = 0; d < nzero; ++d) {
             int a = (int)gsl_rng_uniform_int(rng, (unsigned long)r);
@@ -182,8 +180,7 @@ static int cmp_double(const void *a, const void *b)
 
 static double quantile(double *v, int n, double q)
 {
-    if (n <= 0)
-        return NAN;
+    if (n <= 0) return NAN;
     qsort(v, (size_t)n, sizeof(double), cmp_double);
     double pos = q * (n - 1);
     int lo = (int)floor(pos);
@@ -197,9 +194,8 @@ static double quantile(double *v, int n, double q)
 #define NSOLV 5
 #define REF 3
 #define IPO 4
-static const tlbf_qp_solver bench_solvers[NSOLV] = {TLBF_QP_SPHERE, TLBF_QP_SPHERE,
-                                                    TLBF_QP_SPHERE_LITERAL, TLBF_QP_ACTIVE_SET,
-                                                    TLBF_QP_IPOPT};
+static const tlbf_qp_solver bench_solvers[NSOLV] = {
+    TLBF_QP_SPHERE, TLBF_QP_SPHERE, TLBF_QP_SPHERE_LITERAL, TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT};
 static const char *const bench_labels[NSOLV] = {"sphere", "sphere-converged", "sphere-literal",
                                                 "active-set", "ipopt"};
 
@@ -213,10 +209,8 @@ static double bound_violation(const tlbf_qp_problem *p, const double *x)
 {
     double v = 0.0;
     for (int j = 0; j < p->n; ++j) {
-        if (p->lb)
-            v = fmax(v, p->lb[j] - x[j]);
-        if (p->ub)
-            v = fmax(v, x[j] - p->ub[j]);
+        if (p->lb) v = fmax(v, p->lb[j] - x[j]);
+        if (p->ub) v = fmax(v, x[j] - p->ub[j]);
     }
     return v;
 }
@@ -236,8 +230,7 @@ static int timed_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_s
     *ins = first.instructions;
     if (max_reps > 1 && first.us < min_us) {
         int more = (int)(min_us / fmax(first.us, 0.05));
-        if (more > max_reps - 1)
-            more = max_reps - 1;
+        if (more > max_reps - 1) more = max_reps - 1;
         if (more > 0) {
             m = tlbf_bench_start(b);
             for (int k = 0; k < more; ++k)
@@ -271,8 +264,7 @@ static FILE *open_out(const char *dir, const char *name, tlbf_error *err)
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     FILE *f = fopen(path, "w");
-    if (!f)
-        tlbf_error_set(err, TLBF_EIO, "qpbench: cannot write '%s': %s", path, strerror(errno));
+    if (!f) tlbf_error_set(err, TLBF_EIO, "qpbench: cannot write '%s': %s", path, strerror(errno));
     return f;
 }
 
@@ -289,22 +281,23 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
                          tlbf_error *err)
 {
     FILE *f = open_out(c->out_dir, "qpbench.csv", err);
-    if (!f)
-        return TLBF_EIO;
-    fprintf(f, "muscles,equalities,solver,instances,feasible,success,success_rate,infeasible,"
-               "infeasible_detected,worst_gap,median_gap,worst_kkt,worst_bound_violation,"
-               "median_iterations,median_time_us,p95_time_us,ratio_to_ipopt,ratio_to_reference,"
-               "raw_worst_gap,raw_median_gap,polished_fraction,trivial_fraction,median_polish_iterations,"
-               "median_instructions,callgrind_instructions,instruction_ratio_to_ipopt,"
-               "instruction_ratio_to_reference,callgrind_ratio_to_ipopt,callgrind_ratio_to_reference\n");
+    if (!f) return TLBF_EIO;
+    fprintf(
+        f,
+        "muscles,equalities,solver,instances,feasible,success,success_rate,infeasible,"
+        "infeasible_detected,worst_gap,median_gap,worst_kkt,worst_bound_violation,"
+        "median_iterations,median_time_us,p95_time_us,ratio_to_ipopt,ratio_to_reference,"
+        "raw_worst_gap,raw_median_gap,polished_fraction,trivial_fraction,median_polish_iterations,"
+        "median_instructions,callgrind_instructions,instruction_ratio_to_ipopt,"
+        "instruction_ratio_to_reference,callgrind_ratio_to_ipopt,callgrind_ratio_to_reference\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
-        fprintf(f, "%d,%d,%s,%d,%d,%d,%.6f,%d,%d,%.3e,%.3e,%.3e,%.3e,%.1f,%.3f,%.3f,%.4g,%.4g,"
-                   "%.3e,%.3e,%.4f,%.4f,%.1f,%.6g,%.6g,%.4g,%.4g,%.4g,%.4g\n",
-                r->muscles, r->equalities, r->label, r->n_run,
-                r->n_feasible, r->n_success, r->success_rate, r->n_infeasible,
-                r->n_infeasible_ok, r->worst_gap, r->median_gap, r->worst_kkt,
-                r->worst_bound_violation, r->median_iterations, r->median_time_us,
+        fprintf(f,
+                "%d,%d,%s,%d,%d,%d,%.6f,%d,%d,%.3e,%.3e,%.3e,%.3e,%.1f,%.3f,%.3f,%.4g,%.4g,"
+                "%.3e,%.3e,%.4f,%.4f,%.1f,%.6g,%.6g,%.4g,%.4g,%.4g,%.4g\n",
+                r->muscles, r->equalities, r->label, r->n_run, r->n_feasible, r->n_success,
+                r->success_rate, r->n_infeasible, r->n_infeasible_ok, r->worst_gap, r->median_gap,
+                r->worst_kkt, r->worst_bound_violation, r->median_iterations, r->median_time_us,
                 r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, r->raw_worst_gap,
                 r->raw_median_gap, r->polished_fraction, r->trivial_fraction,
                 r->median_polish_iterations, r->median_instructions, r->callgrind_instructions,
@@ -314,13 +307,13 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
     fclose(f);
 
     f = open_out(c->out_dir, "qpbench.json", err);
-    if (!f)
-        return TLBF_EIO;
+    if (!f) return TLBF_EIO;
     char b1[32], b2[32], b3[32], b4[32], b5[32], b6[32], b7[32], b8[32], b9[32];
     char i1[32], i2[32], i3[32], i4[32], i5[32], i6[32];
-    fprintf(f, "{\n  \"config\": {\"instances\": %d, \"ipopt_instances\": %d, \"seed\": %lu, "
-               "\"success_criterion\": \"status optimal, relative objective gap <= 1e-9, KKT "
-               "residuals <= 1e-9\"},\n  \"rows\": [\n",
+    fprintf(f,
+            "{\n  \"config\": {\"instances\": %d, \"ipopt_instances\": %d, \"seed\": %lu, "
+            "\"success_criterion\": \"status optimal, relative objective gap <= 1e-9, KKT "
+            "residuals <= 1e-9\"},\n  \"rows\": [\n",
             c->instances, c->ipopt_instances, c->seed);
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
@@ -336,12 +329,13 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
                 "\"callgrind_instructions\": %s, \"instruction_ratio_to_ipopt\": %s, "
                 "\"instruction_ratio_to_reference\": %s, \"callgrind_ratio_to_ipopt\": %s, "
                 "\"callgrind_ratio_to_reference\": %s}%s\n",
-                r->muscles, r->equalities, r->label, r->n_run, r->n_feasible,
-                r->n_success, jnum(b1, r->success_rate), r->n_infeasible, r->n_infeasible_ok,
+                r->muscles, r->equalities, r->label, r->n_run, r->n_feasible, r->n_success,
+                jnum(b1, r->success_rate), r->n_infeasible, r->n_infeasible_ok,
                 jnum(b2, r->worst_gap), jnum(b3, r->median_gap), jnum(b4, r->worst_kkt),
                 jnum(b5, r->worst_bound_violation), r->median_iterations,
                 jnum(b6, r->median_time_us), jnum(b7, r->p95_time_us), jnum(b8, r->ratio_to_ipopt),
-                jnum(b9, r->ratio_to_reference), isfinite(r->raw_worst_gap) ? r->raw_worst_gap : -1.0,
+                jnum(b9, r->ratio_to_reference),
+                isfinite(r->raw_worst_gap) ? r->raw_worst_gap : -1.0,
                 isfinite(r->raw_median_gap) ? r->raw_median_gap : -1.0, r->polished_fraction,
                 r->trivial_fraction, r->median_polish_iterations, jnum(i1, r->median_instructions),
                 jnum(i2, r->callgrind_instructions), jnum(i3, r->instruction_ratio_to_ipopt),
@@ -352,13 +346,13 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
     fclose(f);
 
     f = open_out(c->out_dir, "qpbench.md", err);
-    if (!f)
-        return TLBF_EIO;
-    fprintf(f, "| muscles | eq | solver | success | worst gap | worst KKT | infeasible found | "
-               "median it | median us | p95 us | x Ipopt | x reference | sphere point gap "
-               "(median / worst) | polish it (median) | instructions (perf / callgrind) | "
-               "instructions x reference |\n"
-               "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---|---:|\n");
+    if (!f) return TLBF_EIO;
+    fprintf(f,
+            "| muscles | eq | solver | success | worst gap | worst KKT | infeasible found | "
+            "median it | median us | p95 us | x Ipopt | x reference | sphere point gap "
+            "(median / worst) | polish it (median) | instructions (perf / callgrind) | "
+            "instructions x reference |\n"
+            "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---|---:|\n");
     for (int k = 0; k < nr; ++k) {
         const tlbf_qp_bench_row *r = &rows[k];
         char raw[64] = "-", pol[32] = "-";
@@ -369,9 +363,13 @@ static int write_outputs(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row 
         char ins[80], insr[32], n1[32], n2[32];
         snprintf(ins, sizeof ins, "%s / %s", tlbf_bench_fmt_count(n1, r->median_instructions),
                  tlbf_bench_fmt_count(n2, r->callgrind_instructions));
-        tlbf_bench_fmt_ratio(insr, isfinite(r->callgrind_ratio_to_reference) ? r->callgrind_ratio_to_reference
-                                                                           : r->instruction_ratio_to_reference);
-        fprintf(f, "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | %s | %s | %s | %s |\n",
+        tlbf_bench_fmt_ratio(insr,
+                             isfinite(r->callgrind_ratio_to_reference)
+                                 ? r->callgrind_ratio_to_reference
+                                 : r->instruction_ratio_to_reference);
+        fprintf(f,
+                "| %d | %d | %s | %d/%d | %.1e | %.1e | %d/%d | %.0f | %.1f | %.1f | %.3g | %.3g | "
+                "%s | %s | %s | %s |\n",
                 r->muscles, r->equalities, r->label, r->n_success, r->n_feasible, r->worst_gap,
                 r->worst_kkt, r->n_infeasible_ok, r->n_infeasible, r->median_iterations,
                 r->median_time_us, r->p95_time_us, r->ratio_to_ipopt, r->ratio_to_reference, raw,
@@ -389,7 +387,7 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
     tlbf_plot_series *series = bench_calloc((size_t)np * NSOLV, sizeof *series, err);
     double *xs = bench_calloc((size_t)np * NSOLV * (size_t)c->n_muscles, sizeof(double), err);
     double *ys = bench_calloc((size_t)np * NSOLV * (size_t)c->n_muscles, sizeof(double), err);
-    char (*titles)[64] = bench_calloc((size_t)np, sizeof *titles, err);
+    char(*titles)[64] = bench_calloc((size_t)np, sizeof *titles, err);
     int rc = 0;
     if (!panels || !series || !xs || !ys || !titles) {
         rc = TLBF_ENOMEM;
@@ -404,13 +402,13 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
             double *y = ys + ((size_t)used * NSOLV + ns) * c->n_muscles;
             int cnt = 0;
             for (int k = 0; k < nr; ++k)
-                if (rows[k].equalities == c->equalities[e] && !strcmp(rows[k].label, bench_labels[s]) &&
-                    rows[k].n_run > 0 && rows[k].median_time_us > 0) {
+                if (rows[k].equalities == c->equalities[e] &&
+                    !strcmp(rows[k].label, bench_labels[s]) && rows[k].n_run > 0 &&
+                    rows[k].median_time_us > 0) {
                     x[cnt] = rows[k].muscles;
                     y[cnt++] = log10(rows[k].median_time_us);
                 }
-            if (cnt == 0)
-                continue;
+            if (cnt == 0) continue;
             se->x = x;
             se->y = y;
             se->n = cnt;
@@ -419,8 +417,7 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
             se->style = 1;
             ++ns;
         }
-        if (ns == 0)
-            continue;
+        if (ns == 0) continue;
         snprintf(titles[used], sizeof titles[used], "%d equalities", c->equalities[e]);
         panels[used].title = titles[used];
         panels[used].xlabel = "muscles (QP variables)";
@@ -432,8 +429,8 @@ static int write_plot(const tlbf_qp_bench_config *c, const tlbf_qp_bench_row *ro
     if (used > 0) {
         char base[4096];
         snprintf(base, sizeof base, "%s/qpbench_time", c->out_dir);
-        rc = tlbf_plot_write(base, "QP solve time against problem size (same run)", used, panels,
-                             0, 0, err);
+        rc = tlbf_plot_write(base, "QP solve time against problem size (same run)", used, panels, 0,
+                             0, err);
     }
 out:
     free(panels);
@@ -449,27 +446,23 @@ out:
 static tlbf_qp_family family_of(int i)
 {
     int m = i % 20;
-    if (m < 8)
-        return TLBF_QPF_TYPICAL;
-    if (m < 13)
-        return TLBF_QPF_ACTIVE;
-    if (m < 15)
-        return TLBF_QPF_DEGENERATE;
-    if (m < 18)
-        return TLBF_QPF_BADLY_SCALED;
+    if (m < 8) return TLBF_QPF_TYPICAL;
+    if (m < 13) return TLBF_QPF_ACTIVE;
+    if (m < 15) return TLBF_QPF_DEGENERATE;
+    if (m < 18) return TLBF_QPF_BADLY_SCALED;
     return TLBF_QPF_INFEASIBLE;
 }
 
 /* The instances, workspaces and records of one size (muscles r x equalities k). */
 typedef struct size_run {
     int r, k, N, NI;
-    tlbf_qp_effort *inst;          /* N generated instances */
+    tlbf_qp_effort *inst; /* N generated instances */
     tlbf_qp_workspace *ws[NSOLV];
     tlbf_qp_solution sol;
-    rec *recs;                     /* N x NSOLV */
-    double *refobj;                /* N: reference objectives, NAN if infeasible */
-    double cg_first[NSOLV];        /* callgrind: instructions on the first NI instances */
-    double cg_rest[NSOLV];         /* and on the others */
+    rec *recs;              /* N x NSOLV */
+    double *refobj;         /* N: reference objectives, NAN if infeasible */
+    double cg_first[NSOLV]; /* callgrind: instructions on the first NI instances */
+    double cg_rest[NSOLV];  /* and on the others */
 } size_run;
 
 static void size_free(size_run *z)
@@ -498,14 +491,12 @@ static int size_setup(const tlbf_qp_bench_config *c, int r, int k, size_run *z, 
     z->inst = bench_calloc((size_t)z->N, sizeof *z->inst, err);
     z->recs = bench_calloc((size_t)z->N * NSOLV, sizeof *z->recs, err);
     z->refobj = bench_calloc((size_t)z->N, sizeof(double), err);
-    if (!z->inst || !z->recs || !z->refobj)
-        return TLBF_ENOMEM;
+    if (!z->inst || !z->recs || !z->refobj) return TLBF_ENOMEM;
     for (int i = 0; i < z->N; ++i) {
         unsigned long seed = c->seed * 1000003UL + (unsigned long)r * 7919UL +
-                             (unsigned long)k * 104729UL + (unsigned long)i * 15485863UL;
+            (unsigned long)k * 104729UL + (unsigned long)i * 15485863UL;
         int rc = tlbf_qp_effort_generate(&z->inst[i], r, k, family_of(i), seed, err);
-        if (rc)
-            return rc;
+        if (rc) return rc;
     }
     tlbf_qp_options conv;
     tlbf_qp_options_default(&conv);
@@ -522,8 +513,8 @@ static int size_setup(const tlbf_qp_bench_config *c, int r, int k, size_run *z, 
 static void solve_record(const tlbf_qp_bench_config *c, size_run *z, int i, int s)
 {
     rec *rr = &z->recs[(size_t)i * NSOLV + s];
-    const int once = bench_solvers[s] == TLBF_QP_IPOPT ||
-                     (c->bench && c->bench->mode != TLBF_BENCH_TIMING);
+    const int once =
+        bench_solvers[s] == TLBF_QP_IPOPT || (c->bench && c->bench->mode != TLBF_BENCH_TIMING);
     const tlbf_qp_problem *p = &z->inst[i].p;
     double t, ins;
     timed_solve(z->ws[s], p, &z->sol, once ? 1 : 200, once ? 0 : 2000.0, c->bench, &t, &ins);
@@ -539,8 +530,7 @@ static void solve_record(const tlbf_qp_bench_config *c, size_run *z, int i, int 
     rr->bviol = bound_violation(p, z->sol.x);
     rr->time_us = t;
     rr->instructions = ins;
-    if (s == REF)
-        z->refobj[i] = z->sol.status == TLBF_QP_OPTIMAL ? z->sol.objective : NAN;
+    if (s == REF) z->refobj[i] = z->sol.status == TLBF_QP_OPTIMAL ? z->sol.objective : NAN;
 }
 
 /* the reference first, then the others in order */
@@ -559,8 +549,7 @@ static void size_solve(const tlbf_qp_bench_config *c, size_run *z)
         for (int i = 0; i < z->N; ++i)
             for (int so = 0; so < NSOLV; ++so) {
                 const int s = solver_at(so);
-                if (bench_solvers[s] != TLBF_QP_IPOPT || i < z->NI)
-                    solve_record(c, z, i, s);
+                if (bench_solvers[s] != TLBF_QP_IPOPT || i < z->NI) solve_record(c, z, i, s);
             }
         return;
     }
@@ -588,12 +577,12 @@ static void write_instances(FILE *inst, const size_run *z)
     for (int i = 0; i < z->N; ++i)
         for (int s = 0; s < NSOLV; ++s) {
             const rec *rr = &z->recs[(size_t)i * NSOLV + s];
-            if (!rr->ran)
-                continue;
+            if (!rr->ran) continue;
             double ref = z->refobj[i];
             double gap = isnan(ref) ? NAN : fabs(rr->obj - ref) / fmax(fabs(ref), 1e-6);
             double rgap = isnan(ref) ? NAN : fabs(rr->raw_obj - ref) / fmax(fabs(ref), 1e-6);
-            fprintf(inst, "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%d,%.3f,%.0f\n",
+            fprintf(inst,
+                    "%d,%d,%d,%s,%s,%s,%.17g,%.17g,%.3e,%.3e,%.3e,%.3e,%d,%d,%d,%d,%.3f,%.0f\n",
                     z->r, z->k, i, tlbf_qp_family_name(z->inst[i].family), bench_labels[s],
                     tlbf_qp_status_name((tlbf_qp_status)rr->status), rr->obj, ref, gap, rgap,
                     rr->kkt, rr->bviol, rr->iters, rr->polish_iters, rr->polished, rr->trivial,
@@ -603,7 +592,8 @@ static void write_instances(FILE *inst, const size_run *z)
 
 /* median of field `what` (0 time, 1 perf instructions) of solver s over
  * the instances solver `peer` ran too, divided by the peer's */
-static double same_instance_ratio(const size_run *z, int s, int peer, int what, double *a, double *b)
+static double same_instance_ratio(const size_run *z, int s, int peer, int what, double *a,
+                                  double *b)
 {
     int n = 0;
     for (int i = 0; i < z->N; ++i) {
@@ -622,11 +612,9 @@ static void summarize_speed(const size_run *z, int s, tlbf_qp_bench_row *row, do
     int nt = 0, ni = 0;
     for (int i = 0; i < z->N; ++i) {
         const rec *rr = &z->recs[(size_t)i * NSOLV + s];
-        if (!rr->ran)
-            continue;
+        if (!rr->ran) continue;
         a[nt++] = rr->time_us;
-        if (isfinite(rr->instructions))
-            b[ni++] = rr->instructions;
+        if (isfinite(rr->instructions)) b[ni++] = rr->instructions;
     }
     row->p95_time_us = quantile(a, nt, 0.95);
     row->median_time_us = quantile(a, nt, 0.5);
@@ -635,15 +623,15 @@ static void summarize_speed(const size_run *z, int s, tlbf_qp_bench_row *row, do
     row->ratio_to_ipopt = same_instance_ratio(z, s, IPO, 0, a, b);
     row->instruction_ratio_to_reference = same_instance_ratio(z, s, REF, 1, a, b);
     row->instruction_ratio_to_ipopt = same_instance_ratio(z, s, IPO, 1, a, b);
-    row->callgrind_instructions = row->callgrind_ratio_to_reference = row->callgrind_ratio_to_ipopt = NAN;
+    row->callgrind_instructions = row->callgrind_ratio_to_reference =
+        row->callgrind_ratio_to_ipopt = NAN;
     const double total = z->cg_first[s] + z->cg_rest[s];
     if (row->n_run > 0 && isfinite(total)) {
         row->callgrind_instructions = total / row->n_run;
         const int ipo = bench_solvers[s] == TLBF_QP_IPOPT;
-        row->callgrind_ratio_to_reference = ipo ? z->cg_first[s] / z->cg_first[REF]
-                                                : total / (z->cg_first[REF] + z->cg_rest[REF]);
-        if (z->NI > 0)
-            row->callgrind_ratio_to_ipopt = z->cg_first[s] / z->cg_first[IPO];
+        row->callgrind_ratio_to_reference =
+            ipo ? z->cg_first[s] / z->cg_first[REF] : total / (z->cg_first[REF] + z->cg_rest[REF]);
+        if (z->NI > 0) row->callgrind_ratio_to_ipopt = z->cg_first[s] / z->cg_first[IPO];
     }
 }
 
@@ -657,14 +645,12 @@ static int summarize(const size_run *z, int s, tlbf_qp_bench_row *row, tlbf_erro
     row->solver = bench_solvers[s];
     snprintf(row->label, sizeof row->label, "%s", bench_labels[s]);
     double *gaps = malloc(sizeof(double) * (size_t)N * 4 + 8);
-    if (!gaps)
-        return tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory");
+    if (!gaps) return tlbf_error_set(err, TLBF_ENOMEM, "qpbench: out of memory");
     double *rg = gaps + N, *its = rg + N, *pits = its + N;
     int ng = 0, nt = 0, npol = 0, ntriv = 0;
     for (int i = 0; i < N; ++i) {
         const rec *rr = &z->recs[(size_t)i * NSOLV + s];
-        if (!rr->ran)
-            continue;
+        if (!rr->ran) continue;
         row->n_run++;
         pits[nt] = rr->polish_iters;
         its[nt++] = rr->iters;
@@ -685,8 +671,7 @@ static int summarize(const size_run *z, int s, tlbf_qp_bench_row *row, tlbf_erro
         row->raw_worst_gap = fmax(row->raw_worst_gap, rgap);
         row->worst_kkt = fmax(row->worst_kkt, rr->kkt);
         row->worst_bound_violation = fmax(row->worst_bound_violation, rr->bviol);
-        if (rr->status == TLBF_QP_OPTIMAL && gap <= 1e-9 && rr->kkt <= 1e-9)
-            row->n_success++;
+        if (rr->status == TLBF_QP_OPTIMAL && gap <= 1e-9 && rr->kkt <= 1e-9) row->n_success++;
     }
     row->success_rate = row->n_feasible ? (double)row->n_success / row->n_feasible : NAN;
     row->median_gap = quantile(gaps, ng, 0.5);
@@ -704,13 +689,15 @@ static int summarize(const size_run *z, int s, tlbf_qp_bench_row *row, tlbf_erro
 static int check_config(const tlbf_qp_bench_config *c, tlbf_error *err)
 {
     if (c->instances <= 0 || c->n_muscles <= 0 || c->n_equalities <= 0)
-        return tlbf_error_set(err, TLBF_EINVAL, "qpbench: nothing to run (instances %d, %d sizes, "
-                              "%d equality counts)", c->instances, c->n_muscles, c->n_equalities);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "qpbench: nothing to run (instances %d, %d sizes, "
+                              "%d equality counts)",
+                              c->instances, c->n_muscles, c->n_equalities);
     int runnable = 0, max_muscles = 0, min_eq = 0;
     for (int a = 0; a < c->n_muscles; ++a) {
         if (c->muscles[a] < 2 || c->muscles[a] > 2000)
-            return tlbf_error_set(err, TLBF_EINVAL, "qpbench: muscle count %d out of range [2, 2000]",
-                                  c->muscles[a]);
+            return tlbf_error_set(err, TLBF_EINVAL,
+                                  "qpbench: muscle count %d out of range [2, 2000]", c->muscles[a]);
         max_muscles = c->muscles[a] > max_muscles ? c->muscles[a] : max_muscles;
     }
     for (int a = 0; a < c->n_equalities; ++a) {
@@ -722,10 +709,12 @@ static int check_config(const tlbf_qp_bench_config *c, tlbf_error *err)
             runnable += c->equalities[a] < c->muscles[m];
     }
     if (!runnable)
-        return tlbf_error_set(err, TLBF_EINVAL,
-                              "qpbench: nothing to run: every size has at least as many equalities "
-                              "as muscles (fewest equalities %d, most muscles %d); an effort QP needs "
-                              "fewer equalities than muscles", min_eq, max_muscles);
+        return tlbf_error_set(
+            err, TLBF_EINVAL,
+            "qpbench: nothing to run: every size has at least as many equalities "
+            "as muscles (fewest equalities %d, most muscles %d); an effort QP needs "
+            "fewer equalities than muscles",
+            min_eq, max_muscles);
     return 0;
 }
 
@@ -735,20 +724,19 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
     *rows_out = NULL;
     *n_rows = 0;
     int rc = check_config(c, err);
-    if (!rc)
-        rc = mkdir_p(c->out_dir, err);
-    if (rc)
-        return rc;
+    if (!rc) rc = mkdir_p(c->out_dir, err);
+    if (rc) return rc;
     /* small dense problems: OpenBLAS's worker threads only add latency (and
      * the machine is shared); every solver is timed single-threaded */
     openblas_set_num_threads(1);
     FILE *inst = open_out(c->out_dir, "qpbench_instances.csv", err);
-    if (!inst)
-        return TLBF_EIO;
-    fprintf(inst, "muscles,equalities,instance,family,solver,status,objective,reference_objective,"
-                  "gap,raw_gap,kkt_max,bound_violation,iterations,polish_iterations,polished,trivial,"
-                  "time_us,instructions\n");
-    tlbf_qp_bench_row *rows = bench_calloc((size_t)c->n_muscles * c->n_equalities * NSOLV, sizeof *rows, err);
+    if (!inst) return TLBF_EIO;
+    fprintf(inst,
+            "muscles,equalities,instance,family,solver,status,objective,reference_objective,"
+            "gap,raw_gap,kkt_max,bound_violation,iterations,polish_iterations,polished,trivial,"
+            "time_us,instructions\n");
+    tlbf_qp_bench_row *rows =
+        bench_calloc((size_t)c->n_muscles * c->n_equalities * NSOLV, sizeof *rows, err);
     if (!rows) {
         fclose(inst);
         return TLBF_ENOMEM;
@@ -757,8 +745,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
     for (int a = 0; a < c->n_muscles && !rc; ++a)
         for (int b = 0; b < c->n_equalities && !rc; ++b) {
             const int r = c->muscles[a], k = c->equalities[b];
-            if (k >= r)
-                continue; /* not an effort QP; check_config made sure some size is left */
+            if (k >= r) continue; /* not an effort QP; check_config made sure some size is left */
             size_run z;
             rc = size_setup(c, r, k, &z, err);
             if (!rc) {
@@ -770,10 +757,8 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
             size_free(&z);
         }
     fclose(inst);
-    if (!rc)
-        rc = write_outputs(c, rows, nr, err);
-    if (!rc && c->write_plot)
-        rc = write_plot(c, rows, nr, err);
+    if (!rc) rc = write_outputs(c, rows, nr, err);
+    if (!rc && c->write_plot) rc = write_plot(c, rows, nr, err);
     if (rc) {
         free(rows);
         return rc;

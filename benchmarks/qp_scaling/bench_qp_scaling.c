@@ -46,8 +46,8 @@ static int cmp_double(const void *a, const void *b)
 }
 
 /* the mixed shape on top of an effort instance: H and A, b in storage */
-static void make_mixed(const tlbf_qp_effort *e, double *H, double *A, double *b,
-                       unsigned long seed, tlbf_qp_problem *out)
+static void make_mixed(const tlbf_qp_effort *e, double *H, double *A, double *b, unsigned long seed,
+                       tlbf_qp_problem *out)
 {
     const int n = e->p.n;
     srand((unsigned)seed);
@@ -138,7 +138,8 @@ int main(int argc, char **argv)
         tlbf_qp_problem ps[2][5];
         for (int i = 0; i < count; ++i) {
             tlbf_error err = {0};
-            if (!H || !A || tlbf_qp_effort_generate(&e[i], n, N_EQ, TLBF_QPF_TYPICAL, 17 + i, &err)) {
+            if (!H || !A ||
+                tlbf_qp_effort_generate(&e[i], n, N_EQ, TLBF_QPF_TYPICAL, 17 + i, &err)) {
                 fprintf(stderr, "bench_qp_scaling: %s\n", H && A ? err.message : "out of memory");
                 return 1;
             }
@@ -153,20 +154,22 @@ int main(int argc, char **argv)
                 ref[i] = ipo[i] = NAN;
             /* Ipopt's objectives, and the reference's up to REF_MAX_N (its cost
              * grows like n^3: 90 s at n = 2000) */
-            med[shape][1][z] = time_solver(solvers[1], ps[shape], count, ipo, &gap[1], &kkt[1], &fails[1]);
+            med[shape][1][z] =
+                time_solver(solvers[1], ps[shape], count, ipo, &gap[1], &kkt[1], &fails[1]);
             med[shape][2][z] = NAN;
             gap[2] = NAN;
             if (n <= REF_MAX_N)
-                med[shape][2][z] = time_solver(solvers[2], ps[shape], count, ref, &gap[2], &kkt[2],
-                                               &fails[2]);
+                med[shape][2][z] =
+                    time_solver(solvers[2], ps[shape], count, ref, &gap[2], &kkt[2], &fails[2]);
             double gap_ipo;
-            med[shape][0][z] = time_solver(solvers[0], ps[shape], count, ipo, &gap_ipo, &kkt[0], &fails[0]);
+            med[shape][0][z] =
+                time_solver(solvers[0], ps[shape], count, ipo, &gap_ipo, &kkt[0], &fails[0]);
             if (n <= REF_MAX_N)
                 time_solver(solvers[0], ps[shape], count, ref, &gap[0], &kkt[0], &fails[0]);
             printf("%-7s %6d %4d %5d %11.4g %11.4g %11.4g %10.3g %9.1e %10.1e %10.1e%s\n",
                    shape_names[shape], n, N_EQ, shape ? N_INEQ : 0, med[shape][0][z],
-                   med[shape][1][z], med[shape][2][z], med[shape][0][z] / med[shape][1][z],
-                   kkt[0], gap_ipo, n <= REF_MAX_N ? gap[0] : NAN,
+                   med[shape][1][z], med[shape][2][z], med[shape][0][z] / med[shape][1][z], kkt[0],
+                   gap_ipo, n <= REF_MAX_N ? gap[0] : NAN,
                    fails[0] + fails[1] + fails[2] ? "  (failures above)" : "");
             fflush(stdout);
         }

@@ -30,8 +30,7 @@
 
 static int build(tlbf_model_desc *d, tlbf_error *err)
 {
-    if (tlbf_model_desc_init(d, "bench_chain", err))
-        return -1;
+    if (tlbf_model_desc_init(d, "bench_chain", err)) return -1;
     d->gravity[1] = -9.81;
     int body[N + 1] = {0};
     char name[32];
@@ -46,7 +45,8 @@ static int build(tlbf_model_desc *d, tlbf_error *err)
     }
     for (int k = N; k >= 1; --k) {
         snprintf(name, sizeof name, "j%d", k);
-        int j = tlbf_model_add_joint(d, name, TLBF_JOINT_PIN, k == 1 ? 0 : body[k - 1], body[k], err);
+        int j =
+            tlbf_model_add_joint(d, name, TLBF_JOINT_PIN, k == 1 ? 0 : body[k - 1], body[k], err);
         d->joints[j].in_parent.translation[1] = k == 1 ? 0 : -0.2;
         d->joints[j].in_parent.rotation_xyz[k % 2] = 0.5;
         snprintf(name, sizeof name, "q%d", k);
@@ -55,23 +55,22 @@ static int build(tlbf_model_desc *d, tlbf_error *err)
     for (int c = 0; c < NC; ++c) {
         snprintf(name, sizeof name, "c%d", c);
         int ci = tlbf_model_add_coupling(d, name, err);
-        d->couplings[ci].dependent = c;      /* q13 .. q8 depend on q1 */
+        d->couplings[ci].dependent = c; /* q13 .. q8 depend on q1 */
         d->couplings[ci].n_independent = 1;
         d->couplings[ci].independent[0] = N - 1;
         double s = 0.1 + 0.05 * c;
-        if (tlbf_function_make_linear(&d->couplings[ci].function, 1, &s, 0.0, err))
-            return -1;
+        if (tlbf_function_make_linear(&d->couplings[ci].function, 1, &s, 0.0, err)) return -1;
     }
     return 0;
 }
 
 #define NQUERY 6
-static const char *const query_names[NQUERY] = {"mass matrix", "coriolis b", "gravity g",
-                                                "constraint Jacobian", "forward dynamics",
-                                                "station Jacobian"};
-static const char *const query_ids[NQUERY] = {"mass_matrix", "coriolis", "gravity",
-                                              "constraint_jacobian", "forward_dynamics",
-                                              "station_jacobian"};
+static const char *const query_names[NQUERY] = {"mass matrix",      "coriolis b",
+                                                "gravity g",        "constraint Jacobian",
+                                                "forward dynamics", "station Jacobian"};
+static const char *const query_ids[NQUERY] = {"mass_matrix",      "coriolis",
+                                              "gravity",          "constraint_jacobian",
+                                              "forward_dynamics", "station_jacobian"};
 
 typedef struct bench_ctx {
     tlbf_system *sys;
@@ -91,7 +90,8 @@ static int run_calls(bench_ctx *c, int r, int side, int calls, tlbf_error *err)
         for (int i = 0; i < N; ++i)
             c->q[i] = 0.3 * sin(0.01 * k + i);
         if (side == 0) {
-            rc |= tlbf_state_set_q(c->sys, c->st, c->q, err) | tlbf_state_set_u(c->sys, c->st, c->u, err);
+            rc |= tlbf_state_set_q(c->sys, c->st, c->q, err) |
+                tlbf_state_set_u(c->sys, c->st, c->u, err);
             switch (r) {
             case 0: rc |= tlbf_mass_matrix(c->sys, c->st, c->M, err); break;
             case 1: rc |= tlbf_coriolis(c->sys, c->st, c->v, err); break;
@@ -171,13 +171,14 @@ static int measure(tlbf_bench *b, bench_ctx *c, int batches, int calls, tlbf_ben
                 tlbf_bench_mark m = tlbf_bench_start(b);
                 int rc = run_calls(c, r, side, calls, err);
                 tlbf_bench_sample x = tlbf_bench_stop(b, &m);
-                if (rc)
-                    return rc;
+                if (rc) return rc;
                 tlbf_bench_series_push(&ser[2 * r + side], &x, calls);
                 if (b->mode == TLBF_BENCH_CALLGRIND) {
                     char region[96];
-                    snprintf(region, sizeof region, "%s/%s", query_ids[r], side ? "bridge" : "system");
-                    tlbf_bench_series_callgrind(&ser[2 * r + side], tlbf_bench_dump(b, region), calls);
+                    snprintf(region, sizeof region, "%s/%s", query_ids[r],
+                             side ? "bridge" : "system");
+                    tlbf_bench_series_callgrind(&ser[2 * r + side], tlbf_bench_dump(b, region),
+                                                calls);
                 }
             }
     }
@@ -188,13 +189,13 @@ int main(int argc, char **argv)
 {
     options o;
     int prc = parse(argc, argv, &o);
-    if (prc >= 0)
-        return prc;
+    if (prc >= 0) return prc;
     /* one thread: OpenBLAS's spinning workers would make callgrind's counts vary */
     openblas_set_num_threads(1);
     tlbf_bench b;
     tlbf_error err = {0};
-    if (tlbf_bench_open(&b, "bench_system_queries", tlbf_bench_mode_select(o.callgrind, o.quick), &err))
+    if (tlbf_bench_open(&b, "bench_system_queries", tlbf_bench_mode_select(o.callgrind, o.quick),
+                        &err))
         return fail(&err);
     if (b.mode == TLBF_BENCH_CALLGRIND)
         o.batches = 1; /* one fixed batch per region: a callgrind run of a few seconds */
@@ -202,27 +203,26 @@ int main(int argc, char **argv)
         o.batches = 3, o.calls = 20;
     tlbf_model_desc d;
     static bench_ctx c;
-    if (build(&d, &err) || tlbf_system_build(&d, &c.sys, &err) || tlbf_state_create(c.sys, &c.st, &err))
+    if (build(&d, &err) || tlbf_system_build(&d, &c.sys, &err) ||
+        tlbf_state_create(c.sys, &c.st, &err))
         return fail(&err);
     c.sb = tlbf_system_sb(c.sys);
     /* the bridge's own state for the peer measurement */
-    if (tlbf_sb_state_create(c.sb, &c.ss, &err))
-        return fail(&err);
+    if (tlbf_sb_state_create(c.sb, &c.ss, &err)) return fail(&err);
     for (int i = 0; i < N; ++i)
         c.u[i] = 0.1 * i, c.tau[i] = 0.5;
     tlbf_bench_series ser[2 * NQUERY];
     for (int i = 0; i < 2 * NQUERY; ++i)
-        if (tlbf_bench_series_init(&ser[i], o.batches, &err))
-            return fail(&err);
-    if (measure(&b, &c, o.batches, o.calls, ser, &err))
-        return fail(&err);
+        if (tlbf_bench_series_init(&ser[i], o.batches, &err)) return fail(&err);
+    if (measure(&b, &c, o.batches, o.calls, ser, &err)) return fail(&err);
     json_t *par = tlbf_bench_parameters(&b);
     json_object_set_new(par, "n", json_integer(N));
     json_object_set_new(par, "nc", json_integer(NC));
     json_object_set_new(par, "batches", json_integer(o.batches));
     json_object_set_new(par, "calls_per_batch", json_integer(o.calls));
 
-    printf("tlbf_system query vs the bridge's (n %d, m_C %d, %d batches x %d calls each, set_q + set_u + query)\n",
+    printf("tlbf_system query vs the bridge's (n %d, m_C %d, %d batches x %d calls each, set_q + "
+           "set_u + query)\n",
            N, NC, o.batches, o.calls);
     printf("instructions per call: perf %s; callgrind %s\n", b.perf_status, b.callgrind_status);
     printf("%-22s %12s %12s %8s %12s %12s %8s\n", "query", "system us", "bridge us", "ratio",
@@ -237,16 +237,15 @@ int main(int argc, char **argv)
         tlbf_bench_figure_init(&fs, nsys, "call");
         tlbf_bench_series_summary(&ser[2 * r], &fs);
         fs.peer = nbr;
-        if (tlbf_bench_add(&b, &fb, &err) || tlbf_bench_add(&b, &fs, &err))
-            return fail(&err);
+        if (tlbf_bench_add(&b, &fb, &err) || tlbf_bench_add(&b, &fs, &err)) return fail(&err);
         const int cg = b.mode == TLBF_BENCH_CALLGRIND;
-        printf("%-22s %12.3f %12.3f %8.3f %12s %12s %8s\n", query_names[r], fs.median_us, fb.median_us,
-               fs.time_ratio, tlbf_bench_fmt_count(c1, cg ? fs.callgrind_instructions : fs.perf_instructions),
+        printf("%-22s %12.3f %12.3f %8.3f %12s %12s %8s\n", query_names[r], fs.median_us,
+               fb.median_us, fs.time_ratio,
+               tlbf_bench_fmt_count(c1, cg ? fs.callgrind_instructions : fs.perf_instructions),
                tlbf_bench_fmt_count(c2, cg ? fb.callgrind_instructions : fb.perf_instructions),
                tlbf_bench_fmt_ratio(c3, cg ? fs.callgrind_ratio : fs.perf_ratio));
     }
-    if (tlbf_bench_write(&b, o.out, &err))
-        return fail(&err);
+    if (tlbf_bench_write(&b, o.out, &err)) return fail(&err);
     printf("wrote %s/bench_system_queries.json\n", o.out);
     for (int i = 0; i < 2 * NQUERY; ++i)
         tlbf_bench_series_free(&ser[i]);

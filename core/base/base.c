@@ -24,8 +24,7 @@ int tlbf_error_set(tlbf_error *err, int code, const char *fmt, ...)
 
 int tlbf_error_prefix(tlbf_error *err, const char *fmt, ...)
 {
-    if (!err)
-        return TLBF_EINVAL;
+    if (!err) return TLBF_EINVAL;
     char prefix[TLBF_ERROR_MESSAGE_SIZE];
     char old[TLBF_ERROR_MESSAGE_SIZE];
     va_list ap;
@@ -36,10 +35,8 @@ int tlbf_error_prefix(tlbf_error *err, const char *fmt, ...)
     /* prefix + old message, truncated to the buffer (no format: GCC's
      * -Wformat-truncation would flag the deliberate truncation) */
     size_t np = strlen(prefix), no = strlen(old);
-    if (np > sizeof err->message - 1)
-        np = sizeof err->message - 1;
-    if (no > sizeof err->message - 1 - np)
-        no = sizeof err->message - 1 - np;
+    if (np > sizeof err->message - 1) np = sizeof err->message - 1;
+    if (no > sizeof err->message - 1 - np) no = sizeof err->message - 1 - np;
     memcpy(err->message, prefix, np);
     memcpy(err->message + np, old, no);
     err->message[np + no] = '\0';
@@ -77,8 +74,7 @@ const char *tlbf_strerror(int code)
 int tlbf_all_finite(const double *v, size_t n)
 {
     for (size_t i = 0; i < n; ++i)
-        if (!isfinite(v[i]))
-            return 0;
+        if (!isfinite(v[i])) return 0;
     return 1;
 }
 
@@ -86,8 +82,7 @@ void tlbf_format_double(double v, char *buf, size_t size)
 {
     for (int prec = 15; prec <= 17; ++prec) {
         snprintf(buf, size, "%.*g", prec, v);
-        if (strtod(buf, NULL) == v)
-            break;
+        if (strtod(buf, NULL) == v) break;
     }
 }
 
@@ -112,8 +107,7 @@ void tlbf_rotation_from_xyz(const double angles[3], double R[9])
 
 int tlbf_notes_add(tlbf_notes *notes, const char *fmt, ...)
 {
-    if (!notes)
-        return TLBF_OK;
+    if (!notes) return TLBF_OK;
     va_list ap, ap2;
     va_start(ap, fmt);
     va_copy(ap2, ap);
@@ -139,8 +133,7 @@ int tlbf_notes_add(tlbf_notes *notes, const char *fmt, ...)
 
 void tlbf_notes_free(tlbf_notes *n)
 {
-    if (!n)
-        return;
+    if (!n) return;
     for (int i = 0; i < n->count; ++i)
         free(n->lines[i]);
     free(n->lines);
@@ -152,25 +145,21 @@ void tlbf_notes_free(tlbf_notes *n)
 
 char *tlbf_strdup(const char *s)
 {
-    if (!s)
-        return NULL;
+    if (!s) return NULL;
     size_t n = strlen(s) + 1;
     char *d = malloc(n);
-    if (d)
-        memcpy(d, s, n);
+    if (d) memcpy(d, s, n);
     return d;
 }
 
 int tlbf_array_reserve(void **array, int *capacity, int need, size_t elem_size)
 {
-    if (need <= *capacity)
-        return TLBF_OK;
+    if (need <= *capacity) return TLBF_OK;
     int cap = *capacity > 0 ? *capacity : 4;
     while (cap < need)
         cap *= 2;
     void *p = realloc(*array, (size_t)cap * elem_size);
-    if (!p)
-        return TLBF_ENOMEM;
+    if (!p) return TLBF_ENOMEM;
     memset((char *)p + (size_t)*capacity * elem_size, 0, (size_t)(cap - *capacity) * elem_size);
     *array = p;
     *capacity = cap;
@@ -190,8 +179,7 @@ void tlbf_mat3_mul(const double A[9], const double B[9], double C[9])
 
 int tlbf_check_input_file(const char *path, const char *what, tlbf_error *err)
 {
-    if (!path)
-        return tlbf_error_set(err, TLBF_EINVAL, "NULL path");
+    if (!path) return tlbf_error_set(err, TLBF_EINVAL, "NULL path");
     struct stat st;
     if (stat(path, &st) != 0)
         return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
@@ -199,8 +187,7 @@ int tlbf_check_input_file(const char *path, const char *what, tlbf_error *err)
         return tlbf_error_set(err, TLBF_EIO, "%s: is a directory, not a %s", path,
                               what ? what : "file");
     FILE *f = fopen(path, "rb");
-    if (!f)
-        return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
     fclose(f);
     return TLBF_OK;
 }
@@ -208,7 +195,6 @@ int tlbf_check_input_file(const char *path, const char *what, tlbf_error *err)
 int tlbf_same_file(const char *a, const char *b)
 {
     struct stat sa, sb;
-    if (!a || !b || stat(a, &sa) != 0 || stat(b, &sb) != 0)
-        return 0;
+    if (!a || !b || stat(a, &sa) != 0 || stat(b, &sb) != 0) return 0;
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }

@@ -41,7 +41,7 @@
 static int uses_knots(tlbf_function_type t)
 {
     return t == TLBF_FN_NATURAL_CUBIC_SPLINE || t == TLBF_FN_SIMM_SPLINE ||
-           t == TLBF_FN_PIECEWISE_LINEAR;
+        t == TLBF_FN_PIECEWISE_LINEAR;
 }
 
 static int uses_coefficients(tlbf_function_type t)
@@ -54,12 +54,9 @@ static size_t work_size(const tlbf_function *f)
 {
     switch (f->type) {
     case TLBF_FN_NATURAL_CUBIC_SPLINE:
-    case TLBF_FN_SIMM_SPLINE:
-        return 3 * (size_t)f->n;
-    case TLBF_FN_PIECEWISE_LINEAR:
-        return (size_t)f->n;
-    default:
-        return 0;
+    case TLBF_FN_SIMM_SPLINE: return 3 * (size_t)f->n;
+    case TLBF_FN_PIECEWISE_LINEAR: return (size_t)f->n;
+    default: return 0;
     }
 }
 
@@ -78,11 +75,9 @@ static const char *type_name(tlbf_function_type t)
 
 static double *dup_array(const double *src, int n)
 {
-    if (!src || n <= 0)
-        return NULL;
+    if (!src || n <= 0) return NULL;
     double *p = malloc((size_t)n * sizeof *p);
-    if (p)
-        memcpy(p, src, (size_t)n * sizeof *p);
+    if (p) memcpy(p, src, (size_t)n * sizeof *p);
     return p;
 }
 
@@ -108,8 +103,8 @@ static int find_segment(const double *x, int n, double t)
  * end rows  -h0 s0 + h0 s1 = h0^2 * f[x0..x3]  (and the mirror at the end),
  * i.e. the third derivative at each end equals that of the interpolating
  * cubic through the four end points. b: diagonal, d: off-diagonal, c: rhs. */
-static void simm_coefficients(int n, const double *x, const double *y,
-                              double *b, double *c, double *d)
+static void simm_coefficients(int n, const double *x, const double *y, double *b, double *c,
+                              double *d)
 {
     const int nm1 = n - 1, nm2 = n - 2;
     d[0] = x[1] - x[0];
@@ -157,18 +152,16 @@ static void simm_coefficients(int n, const double *x, const double *y,
  * is opaque, so the per-knot slope and curvature are read back with
  * gsl_interp_eval_deriv/_deriv2 at the knots (exact: the spline is C2) and the
  * cubic term follows from the curvature jump. */
-static int natural_coefficients(int n, const double *x, const double *y,
-                                double *b, double *c, double *d, tlbf_error *err)
+static int natural_coefficients(int n, const double *x, const double *y, double *b, double *c,
+                                double *d, tlbf_error *err)
 {
     gsl_interp *interp = gsl_interp_alloc(gsl_interp_cspline, (size_t)n);
-    if (!interp)
-        return tlbf_error_set(err, TLBF_ENOMEM, "natural cubic spline: out of memory");
+    if (!interp) return tlbf_error_set(err, TLBF_ENOMEM, "natural cubic spline: out of memory");
     int st = gsl_interp_init(interp, x, y, (size_t)n);
     for (int i = 0; st == GSL_SUCCESS && i < n; ++i) {
         double d1 = 0.0, d2 = 0.0;
         st = gsl_interp_eval_deriv_e(interp, x, y, x[i], NULL, &d1);
-        if (st == GSL_SUCCESS)
-            st = gsl_interp_eval_deriv2_e(interp, x, y, x[i], NULL, &d2);
+        if (st == GSL_SUCCESS) st = gsl_interp_eval_deriv2_e(interp, x, y, x[i], NULL, &d2);
         b[i] = d1;
         c[i] = 0.5 * d2;
     }
@@ -187,24 +180,22 @@ static int natural_coefficients(int n, const double *x, const double *y,
 
 int tlbf_function_prepare(tlbf_function *f, tlbf_error *err)
 {
-    if (!f)
-        return tlbf_error_set(err, TLBF_EINVAL, "function: NULL");
+    if (!f) return tlbf_error_set(err, TLBF_EINVAL, "function: NULL");
     const int t = (int)f->type;
     if (t < TLBF_FN_CONSTANT || t > TLBF_FN_POLYNOMIAL)
         return tlbf_error_set(err, TLBF_EINVAL, "function: unknown type %d", t);
     const char *tn = type_name(f->type);
     if (f->n <= 0)
-        return tlbf_error_set(err, TLBF_EINVAL, "%s function: needs at least one %s (n = %d)",
-                              tn, uses_knots(f->type) ? "knot" : "coefficient", f->n);
+        return tlbf_error_set(err, TLBF_EINVAL, "%s function: needs at least one %s (n = %d)", tn,
+                              uses_knots(f->type) ? "knot" : "coefficient", f->n);
     if (f->n_args < 0 || f->n_args > 6)
-        return tlbf_error_set(err, TLBF_EINVAL, "%s function: %d arguments (0..6 allowed)",
-                              tn, f->n_args);
+        return tlbf_error_set(err, TLBF_EINVAL, "%s function: %d arguments (0..6 allowed)", tn,
+                              f->n_args);
     if (!isfinite(f->scale))
-        return tlbf_error_set(err, TLBF_ENUMERIC, "%s function: scale %g is not finite",
-                              tn, f->scale);
+        return tlbf_error_set(err, TLBF_ENUMERIC, "%s function: scale %g is not finite", tn,
+                              f->scale);
     switch (f->type) {
-    case TLBF_FN_CONSTANT:
-        break;
+    case TLBF_FN_CONSTANT: break;
     case TLBF_FN_LINEAR:
         if (f->n != f->n_args + 1)
             return tlbf_error_set(err, TLBF_EINVAL,
@@ -214,21 +205,19 @@ int tlbf_function_prepare(tlbf_function *f, tlbf_error *err)
         break;
     default:
         if (f->n_args != 1)
-            return tlbf_error_set(err, TLBF_EINVAL,
-                                  "%s function: takes exactly 1 argument, not %d", tn, f->n_args);
+            return tlbf_error_set(err, TLBF_EINVAL, "%s function: takes exactly 1 argument, not %d",
+                                  tn, f->n_args);
         break;
     }
     if (uses_coefficients(f->type)) {
-        if (!f->c)
-            return tlbf_error_set(err, TLBF_EINVAL, "%s function: no coefficients", tn);
+        if (!f->c) return tlbf_error_set(err, TLBF_EINVAL, "%s function: no coefficients", tn);
         for (int i = 0; i < f->n; ++i)
             if (!isfinite(f->c[i]))
                 return tlbf_error_set(err, TLBF_ENUMERIC,
-                                      "%s function: coefficient %d is %g (not finite)",
-                                      tn, i, f->c[i]);
+                                      "%s function: coefficient %d is %g (not finite)", tn, i,
+                                      f->c[i]);
     } else {
-        if (!f->x || !f->y)
-            return tlbf_error_set(err, TLBF_EINVAL, "%s function: no knots", tn);
+        if (!f->x || !f->y) return tlbf_error_set(err, TLBF_EINVAL, "%s function: no knots", tn);
         for (int i = 0; i < f->n; ++i) {
             if (!isfinite(f->x[i]))
                 return tlbf_error_set(err, TLBF_ENUMERIC, "%s function: x[%d] is %g (not finite)",
@@ -247,11 +236,9 @@ int tlbf_function_prepare(tlbf_function *f, tlbf_error *err)
     free(f->work);
     f->work = NULL;
     const size_t nw = work_size(f);
-    if (nw == 0)
-        return TLBF_OK;
+    if (nw == 0) return TLBF_OK;
     double *w = calloc(nw, sizeof *w);
-    if (!w)
-        return tlbf_error_set(err, TLBF_ENOMEM, "%s function: out of memory", tn);
+    if (!w) return tlbf_error_set(err, TLBF_ENOMEM, "%s function: out of memory", tn);
     const int n = f->n;
     int rc = TLBF_OK;
     if (f->type == TLBF_FN_PIECEWISE_LINEAR) {
@@ -273,7 +260,8 @@ int tlbf_function_prepare(tlbf_function *f, tlbf_error *err)
     if (rc == TLBF_OK && !tlbf_all_finite(w, nw))
         rc = tlbf_error_set(err, TLBF_ENUMERIC,
                             "%s function: spline coefficients are not finite "
-                            "(knots too close together?)", tn);
+                            "(knots too close together?)",
+                            tn);
     if (rc != TLBF_OK) {
         free(w);
         return rc;
@@ -289,10 +277,8 @@ static double eval_knots(const tlbf_function *f, double t, int order)
 {
     const int n = f->n;
     const double *x = f->x, *y = f->y;
-    if (!f->work)
-        return NAN;
-    if (n == 1)
-        return order == 0 ? y[0] : 0.0;
+    if (!f->work) return NAN;
+    if (n == 1) return order == 0 ? y[0] : 0.0;
     const double *b = f->work;
     if (f->type == TLBF_FN_PIECEWISE_LINEAR) {
         int k;
@@ -303,8 +289,7 @@ static double eval_knots(const tlbf_function *f, double t, int order)
         else
             k = find_segment(x, n, t);
         if (order == 0) {
-            if (k == n - 1)
-                return y[n - 1] + (t - x[n - 1]) * b[n - 1];
+            if (k == n - 1) return y[n - 1] + (t - x[n - 1]) * b[n - 1];
             return y[k] + (t - x[k]) * b[k];
         }
         return order == 1 ? b[k] : 0.0;
@@ -312,13 +297,11 @@ static double eval_knots(const tlbf_function *f, double t, int order)
     const double *c = f->work + n, *d = f->work + 2 * n;
     /* linear extrapolation with the end slopes, as OpenSim */
     if (t < x[0]) {
-        if (order == 0)
-            return y[0] + (t - x[0]) * b[0];
+        if (order == 0) return y[0] + (t - x[0]) * b[0];
         return order == 1 ? b[0] : 0.0;
     }
     if (t > x[n - 1]) {
-        if (order == 0)
-            return y[n - 1] + (t - x[n - 1]) * b[n - 1];
+        if (order == 0) return y[n - 1] + (t - x[n - 1]) * b[n - 1];
         return order == 1 ? b[n - 1] : 0.0;
     }
     if (t == x[n - 1]) {
@@ -355,70 +338,56 @@ static double eval_polynomial(const double *c, int n, double t, int order)
 
 double tlbf_function_value(const tlbf_function *f, const double *x)
 {
-    if (!f)
-        return NAN;
+    if (!f) return NAN;
     double v;
     switch (f->type) {
-    case TLBF_FN_CONSTANT:
-        v = f->c ? f->c[0] : NAN;
-        break;
+    case TLBF_FN_CONSTANT: v = f->c ? f->c[0] : NAN; break;
     case TLBF_FN_LINEAR:
-        if (!f->c || (f->n_args > 0 && !x))
-            return NAN;
+        if (!f->c || (f->n_args > 0 && !x)) return NAN;
         v = f->c[f->n_args];
         for (int k = 0; k < f->n_args; ++k)
             v += f->c[k] * x[k];
         break;
     case TLBF_FN_POLYNOMIAL:
-        if (!f->c || !x)
-            return NAN;
+        if (!f->c || !x) return NAN;
         v = eval_polynomial(f->c, f->n, x[0], 0);
         break;
     case TLBF_FN_NATURAL_CUBIC_SPLINE:
     case TLBF_FN_SIMM_SPLINE:
     case TLBF_FN_PIECEWISE_LINEAR:
-        if (!x || !f->x)
-            return NAN;
+        if (!x || !f->x) return NAN;
         v = eval_knots(f, x[0], 0);
         break;
-    default:
-        return NAN;
+    default: return NAN;
     }
     return f->scale * v;
 }
 
-double tlbf_function_derivative(const tlbf_function *f, const double *x,
-                                int order, const int *components)
+double tlbf_function_derivative(const tlbf_function *f, const double *x, int order,
+                                const int *components)
 {
-    if (!f || order < 1 || order > 3 || !components)
-        return NAN;
+    if (!f || order < 1 || order > 3 || !components) return NAN;
     for (int j = 0; j < order; ++j)
         if (components[j] < 0 || (f->type != TLBF_FN_CONSTANT && components[j] >= f->n_args))
             return NAN;
     double v;
     switch (f->type) {
-    case TLBF_FN_CONSTANT:
-        v = 0.0;
-        break;
+    case TLBF_FN_CONSTANT: v = 0.0; break;
     case TLBF_FN_LINEAR:
-        if (!f->c)
-            return NAN;
+        if (!f->c) return NAN;
         v = order == 1 ? f->c[components[0]] : 0.0;
         break;
     case TLBF_FN_POLYNOMIAL:
-        if (!f->c || !x)
-            return NAN;
+        if (!f->c || !x) return NAN;
         v = eval_polynomial(f->c, f->n, x[0], order);
         break;
     case TLBF_FN_NATURAL_CUBIC_SPLINE:
     case TLBF_FN_SIMM_SPLINE:
     case TLBF_FN_PIECEWISE_LINEAR:
-        if (!x || !f->x)
-            return NAN;
+        if (!x || !f->x) return NAN;
         v = eval_knots(f, x[0], order);
         break;
-    default:
-        return NAN;
+    default: return NAN;
     }
     return f->scale * v;
 }
@@ -427,8 +396,7 @@ double tlbf_function_derivative(const tlbf_function *f, const double *x,
 
 void tlbf_function_free(tlbf_function *f)
 {
-    if (!f)
-        return;
+    if (!f) return;
     free(f->x);
     free(f->y);
     free(f->c);
@@ -438,8 +406,7 @@ void tlbf_function_free(tlbf_function *f)
 
 int tlbf_function_copy(tlbf_function *dst, const tlbf_function *src, tlbf_error *err)
 {
-    if (!dst || !src)
-        return tlbf_error_set(err, TLBF_EINVAL, "function copy: NULL argument");
+    if (!dst || !src) return tlbf_error_set(err, TLBF_EINVAL, "function copy: NULL argument");
     tlbf_function f = *src;
     f.x = f.y = f.c = f.work = NULL;
     int ok = 1;
@@ -466,27 +433,20 @@ int tlbf_function_copy(tlbf_function *dst, const tlbf_function *src, tlbf_error 
 
 static int same_doubles(const double *a, const double *b, int n)
 {
-    if (n <= 0)
-        return 1;
-    if (!a || !b)
-        return a == b;
+    if (n <= 0) return 1;
+    if (!a || !b) return a == b;
     return memcmp(a, b, (size_t)n * sizeof *a) == 0;
 }
 
 int tlbf_function_equal(const tlbf_function *a, const tlbf_function *b)
 {
-    if (a == b)
-        return 1;
-    if (!a || !b)
-        return 0;
-    if (a->type != b->type || a->n_args != b->n_args || a->n != b->n)
-        return 0;
-    if (memcmp(&a->scale, &b->scale, sizeof a->scale) != 0)
-        return 0;
+    if (a == b) return 1;
+    if (!a || !b) return 0;
+    if (a->type != b->type || a->n_args != b->n_args || a->n != b->n) return 0;
+    if (memcmp(&a->scale, &b->scale, sizeof a->scale) != 0) return 0;
     if (uses_knots(a->type))
         return same_doubles(a->x, b->x, a->n) && same_doubles(a->y, b->y, a->n);
-    if (uses_coefficients(a->type))
-        return same_doubles(a->c, b->c, a->n);
+    if (uses_coefficients(a->type)) return same_doubles(a->c, b->c, a->n);
     return 1;
 }
 
@@ -494,28 +454,24 @@ int tlbf_function_equal(const tlbf_function *a, const tlbf_function *b)
 
 int tlbf_function_make_constant(tlbf_function *dst, double value, tlbf_error *err)
 {
-    if (!dst)
-        return tlbf_error_set(err, TLBF_EINVAL, "constant function: NULL destination");
+    if (!dst) return tlbf_error_set(err, TLBF_EINVAL, "constant function: NULL destination");
     memset(dst, 0, sizeof *dst);
     dst->type = TLBF_FN_CONSTANT;
     dst->n_args = 0;
     dst->n = 1;
     dst->scale = 1.0;
     dst->c = malloc(sizeof *dst->c);
-    if (!dst->c)
-        return tlbf_error_set(err, TLBF_ENOMEM, "constant function: out of memory");
+    if (!dst->c) return tlbf_error_set(err, TLBF_ENOMEM, "constant function: out of memory");
     dst->c[0] = value;
     int rc = tlbf_function_prepare(dst, err);
-    if (rc != TLBF_OK)
-        tlbf_function_free(dst);
+    if (rc != TLBF_OK) tlbf_function_free(dst);
     return rc;
 }
 
 int tlbf_function_make_linear(tlbf_function *dst, int n_args, const double *slopes,
                               double intercept, tlbf_error *err)
 {
-    if (!dst)
-        return tlbf_error_set(err, TLBF_EINVAL, "linear function: NULL destination");
+    if (!dst) return tlbf_error_set(err, TLBF_EINVAL, "linear function: NULL destination");
     memset(dst, 0, sizeof *dst);
     if (n_args < 0 || n_args > 6 || (n_args > 0 && !slopes))
         return tlbf_error_set(err, TLBF_EINVAL, "linear function: bad arguments (n_args %d)",
@@ -525,13 +481,11 @@ int tlbf_function_make_linear(tlbf_function *dst, int n_args, const double *slop
     dst->n = n_args + 1;
     dst->scale = 1.0;
     dst->c = malloc((size_t)dst->n * sizeof *dst->c);
-    if (!dst->c)
-        return tlbf_error_set(err, TLBF_ENOMEM, "linear function: out of memory");
+    if (!dst->c) return tlbf_error_set(err, TLBF_ENOMEM, "linear function: out of memory");
     for (int k = 0; k < n_args; ++k)
         dst->c[k] = slopes[k];
     dst->c[n_args] = intercept;
     int rc = tlbf_function_prepare(dst, err);
-    if (rc != TLBF_OK)
-        tlbf_function_free(dst);
+    if (rc != TLBF_OK) tlbf_function_free(dst);
     return rc;
 }

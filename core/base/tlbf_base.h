@@ -65,23 +65,23 @@ const char *tlbf_strerror(int code);
 
 /* Scalar functions of joint coordinates, as OpenSim defines them. */
 typedef enum tlbf_function_type {
-    TLBF_FN_CONSTANT = 0,           /* c[0]; n_args 0 (or any: ignored) */
-    TLBF_FN_LINEAR,                 /* sum_k c[k] x[k] + c[n_args]; n = n_args + 1 */
-    TLBF_FN_NATURAL_CUBIC_SPLINE,   /* knots x[0..n), y[0..n); n_args 1 */
-    TLBF_FN_SIMM_SPLINE,            /* OpenSim SimmSpline (FMM end conditions); n_args 1 */
-    TLBF_FN_PIECEWISE_LINEAR,       /* knots x, y; linear extrapolation; n_args 1 */
-    TLBF_FN_POLYNOMIAL              /* sum_k c[k] x^k, ascending powers; n_args 1 */
+    TLBF_FN_CONSTANT = 0,         /* c[0]; n_args 0 (or any: ignored) */
+    TLBF_FN_LINEAR,               /* sum_k c[k] x[k] + c[n_args]; n = n_args + 1 */
+    TLBF_FN_NATURAL_CUBIC_SPLINE, /* knots x[0..n), y[0..n); n_args 1 */
+    TLBF_FN_SIMM_SPLINE,          /* OpenSim SimmSpline (FMM end conditions); n_args 1 */
+    TLBF_FN_PIECEWISE_LINEAR,     /* knots x, y; linear extrapolation; n_args 1 */
+    TLBF_FN_POLYNOMIAL            /* sum_k c[k] x^k, ascending powers; n_args 1 */
 } tlbf_function_type;
 
 typedef struct tlbf_function {
     tlbf_function_type type;
-    int n_args;     /* number of arguments (coordinates) the function takes */
-    int n;          /* number of knots (splines) or coefficients (others) */
-    double *x;      /* knots, strictly increasing (splines, piecewise linear) */
-    double *y;      /* knot values */
-    double *c;      /* coefficients (constant, linear, polynomial) */
-    double scale;   /* output multiplier (OpenSim MultiplierFunction); 1 by default */
-    double *work;   /* derived spline coefficients, owned; filled by tlbf_function_prepare */
+    int n_args;   /* number of arguments (coordinates) the function takes */
+    int n;        /* number of knots (splines) or coefficients (others) */
+    double *x;    /* knots, strictly increasing (splines, piecewise linear) */
+    double *y;    /* knot values */
+    double *c;    /* coefficients (constant, linear, polynomial) */
+    double scale; /* output multiplier (OpenSim MultiplierFunction); 1 by default */
+    double *work; /* derived spline coefficients, owned; filled by tlbf_function_prepare */
 } tlbf_function;
 
 /* Validate f (finite numbers, increasing knots, sizes) and precompute spline
@@ -93,8 +93,8 @@ double tlbf_function_value(const tlbf_function *f, const double *x);
 
 /* Partial derivative of order `order` (1..3) with respect to the arguments
  * listed in components[0..order) (Simbody's Function::calcDerivative). */
-double tlbf_function_derivative(const tlbf_function *f, const double *x,
-                                int order, const int *components);
+double tlbf_function_derivative(const tlbf_function *f, const double *x, int order,
+                                const int *components);
 
 /* Deep copy (dst must not own memory); dst is prepared when src was. */
 int tlbf_function_copy(tlbf_function *dst, const tlbf_function *src, tlbf_error *err);

@@ -33,7 +33,8 @@ void tlbf_rotation_error(const double R_d[9], const double R[9], double e[3])
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             double s = 0;
-            for (int l = 0; l < 3; ++l) s += R_d[i + 3 * l] * R[j + 3 * l];
+            for (int l = 0; l < 3; ++l)
+                s += R_d[i + 3 * l] * R[j + 3 * l];
             E[i + 3 * j] = s;
         }
     double tr = E[0] + E[4] + E[8];
@@ -41,15 +42,18 @@ void tlbf_rotation_error(const double R_d[9], const double R[9], double e[3])
     if (c > 1) c = 1;
     if (c < -1) c = -1;
     double th = acos(c);
-    double v[3] = {E[2 + 3 * 1] - E[1 + 3 * 2], E[0 + 3 * 2] - E[2 + 3 * 0], E[1 + 3 * 0] - E[0 + 3 * 1]};
+    double v[3] = {E[2 + 3 * 1] - E[1 + 3 * 2], E[0 + 3 * 2] - E[2 + 3 * 0],
+                   E[1 + 3 * 0] - E[0 + 3 * 1]};
     if (th < 1e-6) {
         /* sin th ~ th: rotation vector ~ vee(E - E^T) / 2 */
-        for (int i = 0; i < 3; ++i) e[i] = 0.5 * v[i];
+        for (int i = 0; i < 3; ++i)
+            e[i] = 0.5 * v[i];
         return;
     }
     if (3.14159265358979323846 - th > 1e-4) {
         double f = th / (2 * sin(th));
-        for (int i = 0; i < 3; ++i) e[i] = f * v[i];
+        for (int i = 0; i < 3; ++i)
+            e[i] = f * v[i];
         return;
     }
     /* near pi: axis from the largest diagonal of (E + I) / 2 = n n^T (approximately) */
@@ -64,7 +68,8 @@ void tlbf_rotation_error(const double R_d[9], const double R[9], double e[3])
     /* sign from the antisymmetric part (sin th small but informative) */
     double sg = ax[0] * v[0] + ax[1] * v[1] + ax[2] * v[2];
     if (sg < 0) nn = -nn;
-    for (int i = 0; i < 3; ++i) e[i] = th * ax[i] / nn;
+    for (int i = 0; i < 3; ++i)
+        e[i] = th * ax[i] / nn;
 }
 
 int tlbf_task_stack_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_stack *stack,
@@ -144,8 +149,17 @@ int tlbf_task_stack_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task
 void tlbf_control_buffers_free(tlbf_control_buffers *b)
 {
     if (!b) return;
-    free(b->M); free(b->b); free(b->g); free(b->Phi); free(b->Phidot_u); free(b->J);
-    free(b->Jdot_u); free(b->x); free(b->xdot); free(b->R); free(b->work);
+    free(b->M);
+    free(b->b);
+    free(b->g);
+    free(b->Phi);
+    free(b->Phidot_u);
+    free(b->J);
+    free(b->Jdot_u);
+    free(b->x);
+    free(b->xdot);
+    free(b->R);
+    free(b->work);
     memset(b, 0, sizeof *b);
 }
 
@@ -158,7 +172,8 @@ int tlbf_control_buffers_alloc(const tlbf_system *sys, const tlbf_task_stack *st
     b->k = stack->k;
     size_t n = (size_t)b->n, mc = (size_t)(b->mc > 0 ? b->mc : 1), k = (size_t)b->k;
     int nrot = 0;
-    for (int t = 0; t < stack->n_tasks; ++t) nrot += stack->tasks[t].type == TLBF_TASK_ORIENTATION;
+    for (int t = 0; t < stack->n_tasks; ++t)
+        nrot += stack->tasks[t].type == TLBF_TASK_ORIENTATION;
     b->M = calloc(n * n, sizeof(double));
     b->b = calloc(n, sizeof(double));
     b->g = calloc(n, sizeof(double));
@@ -207,7 +222,8 @@ int tlbf_control_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_st
         }
     }
     if (!rc)
-        rc = tlbf_task_stack_eval(sys, st, stack, b->x, b->xdot, b->J, b->Jdot_u, b->R, b->work, err);
+        rc = tlbf_task_stack_eval(sys, st, stack, b->x, b->xdot, b->J, b->Jdot_u, b->R, b->work,
+                                  err);
     if (rc) return rc;
     return tlbf_control_compute(ctl, b->M, b->b, b->g, b->Phi, b->Phidot_u, b->J, b->Jdot_u, err);
 }

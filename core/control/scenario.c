@@ -42,8 +42,8 @@ static int force_cb(void *user, const tlbf_system *sys, tlbf_state *view, double
 /* ---------------------------------------------------------------- samples */
 
 /* Record one output sample at the state's time; checks and divergence. */
-static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w, int cap[4], int last,
-                  tlbf_error *err)
+static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w, int cap[4],
+                  int last, tlbf_error *err)
 {
     const tlbf_system *sys = r->sys;
     tlbf_state *st = r->st;
@@ -58,7 +58,11 @@ static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w,
     double mp = r->max_passive, mt = r->max_tau;
     int rc = tlbf_scn_control_at(r, st, err);
     if (rc) return tlbf_error_prefix(err, "at t = %.6g s: ", t);
-    if (r->zoh) { r->n_control = saved; r->max_passive = mp; r->max_tau = mt; }
+    if (r->zoh) {
+        r->n_control = saved;
+        r->max_passive = mp;
+        r->max_tau = mt;
+    }
     const double *tau = r->zoh ? r->tau_hold : r->ctl->tau;
     /* The independent checks (forward dynamics with this torque: its multipliers and task
      * acceleration; a fresh Phi) at every 5th sample, the last, and every sample under a
@@ -74,7 +78,8 @@ static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w,
     double cerr = 0;
     if (mc > 0) {
         if ((rc = tlbf_constraint_errors(sys, st, r->phi, err))) return rc;
-        for (int j = 0; j < mc; ++j) cerr = fmax(cerr, fabs(r->phi[j]));
+        for (int j = 0; j < mc; ++j)
+            cerr = fmax(cerr, fabs(r->phi[j]));
         if (r->buf.phi_constant && full) {
             /* the controller reuses Phi (linear couplings): confirm it against a fresh query
              * (the query costs as much as a control evaluation) */
@@ -83,19 +88,24 @@ static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w,
             double dmax = 0;
             for (size_t i = 0; i < (size_t)mc * (size_t)n; ++i)
                 dmax = fmax(dmax, fabs(r->Phi_check[i] - r->buf.Phi[i]));
-            for (int j = 0; j < mc; ++j) dmax = fmax(dmax, fabs(r->phi[j]));
+            for (int j = 0; j < mc; ++j)
+                dmax = fmax(dmax, fabs(r->phi[j]));
             if (dmax > 1e-12)
-                return tlbf_error_set(err, TLBF_ENUMERIC,
-                                      "at t = %.6g s: the constraint Jacobian changed by %.3g although "
-                                      "every coupling is linear (or Phidot u is not zero)", t, dmax);
+                return tlbf_error_set(
+                    err, TLBF_ENUMERIC,
+                    "at t = %.6g s: the constraint Jacobian changed by %.3g although "
+                    "every coupling is linear (or Phidot u is not zero)",
+                    t, dmax);
         }
     }
     double lmis = 0, amis = 0;
     if (!r->zoh && full) {
-        for (int j = 0; j < mc; ++j) lmis = fmax(lmis, fabs(r->lambda_fd[j] - r->ctl->lambda[j]));
+        for (int j = 0; j < mc; ++j)
+            lmis = fmax(lmis, fabs(r->lambda_fd[j] - r->ctl->lambda[j]));
         for (int i = 0; i < k; ++i) {
             double a = r->buf.Jdot_u[i];
-            for (int j = 0; j < n; ++j) a += r->buf.J[IDX(i, j, k)] * r->udot[j];
+            for (int j = 0; j < n; ++j)
+                a += r->buf.J[IDX(i, j, k)] * r->udot[j];
             amis = fmax(amis, fabs(a - r->fstar[i]));
         }
     }
@@ -104,8 +114,10 @@ static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w,
     for (int i = 0; i < k; ++i) {
         double ecf = tlbf_second_order_response(r->kp[i], r->kv[i], r->e0[i], r->e0dot[i], t);
         double dev = r->e[i] - ecf;
-        if (r->stack.tasks[r->row_task[i]].type == TLBF_TASK_ORIENTATION) cfo = fmax(cfo, fabs(dev));
-        else cf = fmax(cf, fabs(dev));
+        if (r->stack.tasks[r->row_task[i]].type == TLBF_TASK_ORIENTATION)
+            cfo = fmax(cfo, fabs(dev));
+        else
+            cf = fmax(cf, fabs(dev));
         emax = fmax(emax, fabs(r->e[i]));
         trow[4 * i] = r->buf.x[i];
         trow[4 * i + 1] = r->xd[i];
@@ -113,7 +125,8 @@ static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w,
         trow[4 * i + 3] = dev;
     }
     double sp = 0;
-    for (int a = 0; a < r->np; ++a) sp = fmax(sp, fabs(tau[r->pidx[a]]));
+    for (int a = 0; a < r->np; ++a)
+        sp = fmax(sp, fabs(tau[r->pidx[a]]));
     vr->max_closed_form_error = fmax(vr->max_closed_form_error, cf);
     vr->max_closed_form_error_orientation = fmax(vr->max_closed_form_error_orientation, cfo);
     vr->max_constraint_error = fmax(vr->max_constraint_error, cerr);
@@ -190,7 +203,10 @@ static int simulate(scenario_run *r, const tlbf_scenario_options *opt, const tlb
     double T = opt && opt->duration > 0 ? opt->duration : sc->duration;
     scenario_writers w = {0};
     int rc = 0, cap[4] = {0};
-    vr->n = r->n; vr->mc = r->mc; vr->k = r->k; vr->np = r->np;
+    vr->n = r->n;
+    vr->mc = r->mc;
+    vr->k = r->k;
+    vr->np = r->np;
     if (opt && opt->out_dir && (rc = tlbf_scn_writers_open(&w, r, opt->out_dir, err))) {
         tlbf_scn_writers_close(&w);
         return rc;
@@ -219,19 +235,25 @@ static int simulate(scenario_run *r, const tlbf_scenario_options *opt, const tlb
         if (rc) {
             if (r->cb_rc) *err = r->cb_err;
             if (rc != TLBF_EMAXITER)
-                tlbf_error_prefix(err, "integration stopped at t = %.6g s: ",
-                                  tlbf_state_get_time(sys, r->st));
+                tlbf_error_prefix(
+                    err, "integration stopped at t = %.6g s: ", tlbf_state_get_time(sys, r->st));
             break;
         }
         if (r->zoh && tc <= tn) {
             /* new control tick: the law on the state at the tick, held until the next */
             rc = tlbf_scn_control_at(r, r->st, err);
-            if (rc) { tlbf_error_prefix(err, "at t = %.6g s: ", tn); break; }
+            if (rc) {
+                tlbf_error_prefix(err, "at t = %.6g s: ", tn);
+                break;
+            }
             memcpy(r->tau_hold, r->ctl->tau, (size_t)r->n * sizeof(double));
             ++ic;
         }
         if (to <= tn) {
-            if (vr->n_samples >= lim->max_rows) { rc = row_limit(r, lim, tn, T, err); break; }
+            if (vr->n_samples >= lim->max_rows) {
+                rc = row_limit(r, lim, tn, T, err);
+                break;
+            }
             rc = sample(r, vr, &w, cap, io == n_out, err);
             ++io;
         }
@@ -262,8 +284,10 @@ static int simulate(scenario_run *r, const tlbf_scenario_options *opt, const tlb
             tlbf_error_prefix(err, "%s: simulation stopped (results up to t = %.6g s kept): ", src,
                               vr->t_end);
         else
-            tlbf_error_prefix(err, "%s: variant '%s': simulation stopped (results up to t = %.6g s "
-                                   "kept): ", src, r->vlabel, vr->t_end);
+            tlbf_error_prefix(err,
+                              "%s: variant '%s': simulation stopped (results up to t = %.6g s "
+                              "kept): ",
+                              src, r->vlabel, vr->t_end);
         snprintf(vr->message, sizeof vr->message, "%s", err->message);
     }
     return rc;
@@ -276,18 +300,26 @@ void tlbf_scenario_result_free(tlbf_scenario_result *res)
     if (!res) return;
     for (int v = 0; v < res->n_variants; ++v) {
         tlbf_variant_result *vr = &res->v[v];
-        free(vr->variant); free(vr->t); free(vr->x); free(vr->xd); free(vr->tau);
+        free(vr->variant);
+        free(vr->t);
+        free(vr->x);
+        free(vr->xd);
+        free(vr->tau);
         if (vr->row_names)
-            for (int i = 0; i < vr->k; ++i) free(vr->row_names[i]);
+            for (int i = 0; i < vr->k; ++i)
+                free(vr->row_names[i]);
         free(vr->row_names);
         if (vr->coord_names)
-            for (int i = 0; i < vr->n; ++i) free(vr->coord_names[i]);
+            for (int i = 0; i < vr->n; ++i)
+                free(vr->coord_names[i]);
         free(vr->coord_names);
     }
-    free(res->v); free(res->max_dtau); free(res->max_tau); free(res->max_dx);
+    free(res->v);
+    free(res->max_dtau);
+    free(res->max_tau);
+    free(res->max_dx);
     memset(res, 0, sizeof *res);
 }
-
 
 /* Values a caller (the CLI's overrides, a program) may set after reading:
  * the same ranges as the reader, so no run starts that cannot finish. */
@@ -297,31 +329,41 @@ static int check_run_values(const tlbf_scenario *sc, const tlbf_scenario_options
     const char *src = sc->source ? sc->source : "scenario";
     double T = opt && opt->duration > 0 ? opt->duration : sc->duration;
     if (!(T > 0 && T <= TLBF_MAX_DURATION))
-        return tlbf_error_set(err, TLBF_EINVAL, "%s: duration %g s is outside the accepted range "
-                              "(0, %g] s (docs/limits.md)", src, T, TLBF_MAX_DURATION);
-    if (!(sc->output_interval >= TLBF_SCENARIO_MIN_INTERVAL && sc->output_interval <= TLBF_MAX_DURATION))
-        return tlbf_error_set(err, TLBF_EINVAL, "%s: output interval %g s is outside the accepted "
-                              "range [%g, %g] s (docs/limits.md)", src, sc->output_interval,
-                              TLBF_SCENARIO_MIN_INTERVAL, TLBF_MAX_DURATION);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "%s: duration %g s is outside the accepted range "
+                              "(0, %g] s (docs/limits.md)",
+                              src, T, TLBF_MAX_DURATION);
+    if (!(sc->output_interval >= TLBF_SCENARIO_MIN_INTERVAL &&
+          sc->output_interval <= TLBF_MAX_DURATION))
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "%s: output interval %g s is outside the accepted "
+                              "range [%g, %g] s (docs/limits.md)",
+                              src, sc->output_interval, TLBF_SCENARIO_MIN_INTERVAL,
+                              TLBF_MAX_DURATION);
     if (!(sc->control_rate >= 0 && sc->control_rate <= TLBF_SCENARIO_MAX_RATE))
-        return tlbf_error_set(err, TLBF_EINVAL, "%s: control rate %g Hz is outside the accepted "
-                              "range 0 or (0, %g] Hz (docs/limits.md)", src, sc->control_rate,
-                              TLBF_SCENARIO_MAX_RATE);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "%s: control rate %g Hz is outside the accepted "
+                              "range 0 or (0, %g] Hz (docs/limits.md)",
+                              src, sc->control_rate, TLBF_SCENARIO_MAX_RATE);
     double hmax = sc->integrator.max_step, acc = sc->integrator.accuracy;
     if (!(hmax == 0 || (hmax >= TLBF_SCENARIO_MIN_MAX_STEP && hmax <= TLBF_MAX_DURATION)))
-        return tlbf_error_set(err, TLBF_EINVAL, "%s: integrator max_step %g s is outside the accepted "
-                              "range 0 or [%g, %g] s (docs/limits.md)", src, hmax,
-                              TLBF_SCENARIO_MIN_MAX_STEP, TLBF_MAX_DURATION);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "%s: integrator max_step %g s is outside the accepted "
+                              "range 0 or [%g, %g] s (docs/limits.md)",
+                              src, hmax, TLBF_SCENARIO_MIN_MAX_STEP, TLBF_MAX_DURATION);
     if (!(acc >= TLBF_SCENARIO_MIN_ACCURACY && acc <= 0.5))
-        return tlbf_error_set(err, TLBF_EINVAL, "%s: integrator accuracy %g is outside the accepted "
-                              "range [%g, 0.5] (docs/limits.md)", src, acc, TLBF_SCENARIO_MIN_ACCURACY);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "%s: integrator accuracy %g is outside the accepted "
+                              "range [%g, 0.5] (docs/limits.md)",
+                              src, acc, TLBF_SCENARIO_MIN_ACCURACY);
     /* names that become files: every variant, and the overlay figure's */
     int overlay = sc->figure_name || sc->n_variants > 1;
     for (int v = 0; v < sc->n_variants; ++v)
         if (sc->variants[v] && tlbf_output_name_check(sc->variants[v], "variant", err))
             return tlbf_error_prefix(err, "%s: ", src);
-    if (overlay && tlbf_output_name_check(sc->figure_name ? sc->figure_name : sc->name,
-                                          sc->figure_name ? "figure.name" : "scenario name", err))
+    if (overlay &&
+        tlbf_output_name_check(sc->figure_name ? sc->figure_name : sc->name,
+                               sc->figure_name ? "figure.name" : "scenario name", err))
         return tlbf_error_prefix(err, "%s: ", src);
     return 0;
 }
@@ -369,12 +411,15 @@ static void name_results(const tlbf_scenario *sc, const scenario_run *runs, int 
 {
     for (int v = 0; v < res->n_variants; ++v) {
         tlbf_variant_result *vr = &res->v[v];
-        vr->variant = tlbf_strdup(runs[v].vlabel ? runs[v].vlabel : (sc->variants[v] ? sc->variants[v] : "default"));
+        vr->variant = tlbf_strdup(runs[v].vlabel ? runs[v].vlabel
+                                                 : (sc->variants[v] ? sc->variants[v] : "default"));
         if (!ready || !runs[v].sys) continue;
-        vr->n = runs[v].n; vr->k = runs[v].k;
+        vr->n = runs[v].n;
+        vr->k = runs[v].k;
         vr->row_names = calloc((size_t)runs[v].k, sizeof(char *));
         vr->coord_names = calloc((size_t)runs[v].n, sizeof(char *));
-        for (int i = 0; i < runs[v].k && vr->row_names; ++i) vr->row_names[i] = tlbf_strdup(runs[v].row_names[i]);
+        for (int i = 0; i < runs[v].k && vr->row_names; ++i)
+            vr->row_names[i] = tlbf_strdup(runs[v].row_names[i]);
         for (int i = 0; i < runs[v].n && vr->coord_names; ++i)
             vr->coord_names[i] = tlbf_strdup(tlbf_system_coordinate_name(runs[v].sys, i));
     }
@@ -414,10 +459,16 @@ int tlbf_scenario_run_limited(const tlbf_scenario *sc, const tlbf_scenario_optio
     int nv = sc->n_variants;
     scenario_run *runs = calloc((size_t)nv, sizeof *runs);
     res->v = calloc((size_t)nv, sizeof *res->v);
-    if (!runs || !res->v) { free(runs); free(res->v); res->v = NULL; return tlbf_error_set(err, TLBF_ENOMEM, "out of memory"); }
+    if (!runs || !res->v) {
+        free(runs);
+        free(res->v);
+        res->v = NULL;
+        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    }
     res->n_variants = nv;
     /* 1. prepare and check every variant before anything runs */
-    for (int v = 0; v < nv && !rc; ++v) rc = tlbf_scn_prepare(&runs[v], sc, v, err);
+    for (int v = 0; v < nv && !rc; ++v)
+        rc = tlbf_scn_prepare(&runs[v], sc, v, err);
     if (!rc && opt && opt->out_dir) rc = tlbf_scn_make_dir(opt->out_dir, err);
     name_results(sc, runs, !rc, res);
     /* 2. simulate every variant (a diverging one does not stop the others) */
@@ -428,8 +479,13 @@ int tlbf_scenario_run_limited(const tlbf_scenario *sc, const tlbf_scenario_optio
     for (int v = 0; v < nv && !first_rc; ++v) {
         tlbf_error e = {0};
         int r = simulate(&runs[v], opt, &lim, &res->v[v], &e);
-        if (r && !rc) { rc = r; first = e; }
-        if (plots) keep_first(sc, tlbf_scn_plots_variant(&runs[v], &res->v[v], opt->out_dir, &e), &e, &rc, &first);
+        if (r && !rc) {
+            rc = r;
+            first = e;
+        }
+        if (plots)
+            keep_first(sc, tlbf_scn_plots_variant(&runs[v], &res->v[v], opt->out_dir, &e), &e, &rc,
+                       &first);
     }
     /* 3. comparisons against variant 0, the summary and the overlay figure */
     if (!first_rc) {
@@ -438,10 +494,12 @@ int tlbf_scenario_run_limited(const tlbf_scenario *sc, const tlbf_scenario_optio
             tlbf_error e = {0};
             keep_first(sc, tlbf_scn_write_summary(sc, res, opt->out_dir, &e), &e, &rc, &first);
             if (plots && (sc->figure_name || nv > 1))
-                keep_first(sc, tlbf_scn_plot_figure(sc, runs, res, opt->out_dir, &e), &e, &rc, &first);
+                keep_first(sc, tlbf_scn_plot_figure(sc, runs, res, opt->out_dir, &e), &e, &rc,
+                           &first);
         }
     }
-    for (int v = 0; v < nv; ++v) tlbf_scn_run_free(&runs[v]);
+    for (int v = 0; v < nv; ++v)
+        tlbf_scn_run_free(&runs[v]);
     free(runs);
     if (rc && err) *err = first;
     return rc;

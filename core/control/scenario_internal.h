@@ -13,7 +13,7 @@
 typedef struct scenario_run {
     const tlbf_scenario *sc;
     const char *variant;
-    const char *vlabel;         /* variant name for files and messages */
+    const char *vlabel; /* variant name for files and messages */
     tlbf_model_desc desc;
     int have_desc;
     tlbf_system *sys;
@@ -23,16 +23,16 @@ typedef struct scenario_run {
     tlbf_control_buffers buf;
     int n, mc, k, np, n_desc;
     int *pidx;
-    int *row_task;              /* k: task of each row */
-    char **row_names;           /* k */
+    int *row_task;    /* k: task of each row */
+    char **row_names; /* k */
     double *kp, *kv, *goal, *x0, *e0, *e0dot;
     double *xd, *xd_dot, *xd_ddot, *e, *edot, *fstar;
     double *Rgoal, *R0, *theta; /* 9 / 9 / 3 per orientation task (task order) */
     int *rot_of_task;           /* n_tasks: index among orientation tasks, -1 */
     double *q, *u, *q0, *tau0, *tau_hold, *udot, *lambda_fd, *phi, *qd, *ud, *Phi_check;
-    double *task_row;           /* 4 k + 1: one row of the _task.sto file */
-    double *lambda_d;           /* mc, commanded multipliers, or NULL */
-    int *lambda_d_set;          /* mc: 1 where commanded */
+    double *task_row;  /* 4 k + 1: one row of the _task.sto file */
+    double *lambda_d;  /* mc, commanded multipliers, or NULL */
+    int *lambda_d_set; /* mc: 1 where commanded */
     int zoh;
     double max_passive, max_tau;
     long n_control;

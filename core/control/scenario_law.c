@@ -13,17 +13,17 @@ double tlbf_second_order_response(double kp, double kv, double e0, double e0dot,
 {
     double disc = kv * kv - 4 * kp;
     double scale = fmax(kv * kv, 4 * kp);
-    if (fabs(disc) <= 1e-12 * scale) {          /* critically damped (also kp = kv = 0) */
+    if (fabs(disc) <= 1e-12 * scale) { /* critically damped (also kp = kv = 0) */
         double w = 0.5 * kv;
         return (e0 + (e0dot + w * e0) * t) * exp(-w * t);
     }
-    if (disc > 0) {                              /* over-damped */
+    if (disc > 0) { /* over-damped */
         double sq = sqrt(disc);
         double r1 = 0.5 * (-kv + sq), r2 = 0.5 * (-kv - sq);
         double A = (e0dot - r2 * e0) / (r1 - r2);
         return A * exp(r1 * t) + (e0 - A) * exp(r2 * t);
     }
-    double s = -0.5 * kv, w = 0.5 * sqrt(-disc);  /* under-damped */
+    double s = -0.5 * kv, w = 0.5 * sqrt(-disc); /* under-damped */
     return exp(s * t) * (e0 * cos(w * t) + (e0dot - s * e0) / w * sin(w * t));
 }
 
@@ -38,13 +38,16 @@ void tlbf_scn_rot_exp(const double v[3], double R[9])
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             double s = 0;
-            for (int l = 0; l < 3; ++l) s += K[i + 3 * l] * K[l + 3 * j];
+            for (int l = 0; l < 3; ++l)
+                s += K[i + 3 * l] * K[l + 3 * j];
             K2[i + 3 * j] = s;
         }
-    for (int i = 0; i < 9; ++i) R[i] = a * K[i] + b * K2[i];
-    R[0] += 1; R[4] += 1; R[8] += 1;
+    for (int i = 0; i < 9; ++i)
+        R[i] = a * K[i] + b * K2[i];
+    R[0] += 1;
+    R[4] += 1;
+    R[8] += 1;
 }
-
 
 /* Desired values at time t (rows), and for orientation tasks R_d. */
 static void desired(scenario_run *r, double t, double *Rd_all)
@@ -69,7 +72,7 @@ static void desired(scenario_run *r, double t, double *Rd_all)
             tlbf_scn_rot_exp(v, E);
             tlbf_mat3_mul(E, r->R0 + 9 * ri, Rd_all + 9 * ri);
             for (int i = 0; i < 3; ++i) {
-                r->xd[row + i] = NAN;   /* filled with the desired angles below */
+                r->xd[row + i] = NAN; /* filled with the desired angles below */
                 r->xd_dot[row + i] = sd * th[i];
                 r->xd_ddot[row + i] = sdd * th[i];
             }
@@ -102,9 +105,11 @@ int tlbf_scn_control_at(scenario_run *r, tlbf_state *st, tlbf_error *err)
             int ri = r->rot_of_task[ti];
             tlbf_rotation_error(Rd + 9 * ri, r->buf.R + 9 * ri, r->e + row);
         } else {
-            for (int i = 0; i < tk->rows; ++i) r->e[row + i] = r->xd[row + i] - r->buf.x[row + i];
+            for (int i = 0; i < tk->rows; ++i)
+                r->e[row + i] = r->xd[row + i] - r->buf.x[row + i];
         }
-        for (int i = 0; i < tk->rows; ++i) r->edot[row + i] = r->xd_dot[row + i] - r->buf.xdot[row + i];
+        for (int i = 0; i < tk->rows; ++i)
+            r->edot[row + i] = r->xd_dot[row + i] - r->buf.xdot[row + i];
         row += tk->rows;
     }
     tlbf_control_fstar(r->k, r->kp, r->kv, r->e, r->edot, r->xd_ddot, r->fstar);
@@ -117,19 +122,20 @@ int tlbf_scn_control_at(scenario_run *r, tlbf_state *st, tlbf_error *err)
          * 1e-4 kg m^2 hand make the null-space dynamics stiff and unstable) */
         for (int i = 0; i < r->n; ++i)
             r->udot[i] = -r->sc->posture_kp * (r->q[i] - r->q0[i]) - r->sc->posture_kv * r->u[i];
-        cblas_dsymv(CblasColMajor, CblasLower, r->n, 1.0, r->buf.M, r->n, r->udot, 1, 0.0, r->tau0, 1);
+        cblas_dsymv(CblasColMajor, CblasLower, r->n, 1.0, r->buf.M, r->n, r->udot, 1, 0.0, r->tau0,
+                    1);
         tau0 = r->tau0;
     }
-    if (r->lambda_d)  /* rows without a command: nu_d = 0 there */
+    if (r->lambda_d) /* rows without a command: nu_d = 0 there */
         for (int j = 0; j < r->mc; ++j)
             if (!r->lambda_d_set[j]) r->lambda_d[j] = r->ctl->alpha[j] + r->ctl->rho[j];
     rc = tlbf_control_law(r->ctl, r->fstar, tau0, r->lambda_d, NULL, NULL, err);
     if (rc) return rc;
     r->n_control++;
     const double *tau = r->ctl->tau;
-    for (int i = 0; i < r->n; ++i) if (fabs(tau[i]) > r->max_tau) r->max_tau = fabs(tau[i]);
+    for (int i = 0; i < r->n; ++i)
+        if (fabs(tau[i]) > r->max_tau) r->max_tau = fabs(tau[i]);
     for (int a = 0; a < r->np; ++a)
         if (fabs(tau[r->pidx[a]]) > r->max_passive) r->max_passive = fabs(tau[r->pidx[a]]);
     return 0;
 }
-

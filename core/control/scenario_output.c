@@ -16,7 +16,6 @@
 
 /* ---------------------------------------------------------------- outputs */
 
-
 static char *path_join(const char *dir, const char *a, const char *b)
 {
     size_t n = strlen(dir) + strlen(a) + strlen(b) + 3;
@@ -54,7 +53,8 @@ static char **make_labels(int n, const char *fmt1, char **names, const char *sfx
 static void free_labels(char **l, int n)
 {
     if (!l) return;
-    for (int i = 0; i < n; ++i) free(l[i]);
+    for (int i = 0; i < n; ++i)
+        free(l[i]);
     free(l);
 }
 
@@ -67,16 +67,23 @@ int tlbf_scn_writers_open(scenario_writers *w, scenario_run *r, const char *dir,
     char **snames = calloc((size_t)n + 1, sizeof(char *));
     char **cnames = calloc((size_t)mc + 1, sizeof(char *));
     if (!dnames || !snames || !cnames) {
-        free(dnames); free(snames); free(cnames);
+        free(dnames);
+        free(snames);
+        free(cnames);
         return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     }
-    for (int i = 0; i < nd; ++i) dnames[i] = d->coords[i].name;
-    for (int i = 0; i < n; ++i) snames[i] = (char *)tlbf_system_coordinate_name(r->sys, i);
+    for (int i = 0; i < nd; ++i)
+        dnames[i] = d->coords[i].name;
+    for (int i = 0; i < n; ++i)
+        snames[i] = (char *)tlbf_system_coordinate_name(r->sys, i);
     char rowbuf[32];
     for (int j = 0; j < mc; ++j) {
         int c = tlbf_system_constraint_coupling(r->sys, j);
         cnames[j] = c >= 0 && d->couplings[c].name ? d->couplings[c].name : NULL;
-        if (!cnames[j]) { snprintf(rowbuf, sizeof rowbuf, "constraint%d", j); cnames[j] = rowbuf; }
+        if (!cnames[j]) {
+            snprintf(rowbuf, sizeof rowbuf, "constraint%d", j);
+            cnames[j] = rowbuf;
+        }
     }
     int rc = 0;
     char name[160];
@@ -99,8 +106,9 @@ int tlbf_scn_writers_open(scenario_writers *w, scenario_run *r, const char *dir,
             }
     }
     snprintf(name, sizeof name, "%s %s task", r->sc->name, r->vlabel);
-    if (!rc) rc = lt ? open_writer(&w->task, dir, r->vlabel, "task", name, 4 * k, lt, err)
-                     : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    if (!rc)
+        rc = lt ? open_writer(&w->task, dir, r->vlabel, "task", name, 4 * k, lt, err)
+                : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     free_labels(lt, 4 * k);
     char **ltau = make_labels(n, "%s%s", snames, "_moment");
     snprintf(name, sizeof name, "%s %s generalized forces", r->sc->name, r->vlabel);
@@ -117,7 +125,9 @@ int tlbf_scn_writers_open(scenario_writers *w, scenario_run *r, const char *dir,
                    "max_abs_task_accel_error", "max_abs_closed_form_error"};
     snprintf(name, sizeof name, "%s %s checks", r->sc->name, r->vlabel);
     if (!rc) rc = open_writer(&w->checks, dir, r->vlabel, "checks", name, 5, lc, err);
-    free(dnames); free(snames); free(cnames);
+    free(dnames);
+    free(snames);
+    free(cnames);
     w->open = 1;
     return rc;
 }
@@ -135,21 +145,30 @@ void tlbf_scn_writers_close(scenario_writers *w)
     w->open = 0;
 }
 
-
 /* ------------------------------------------------------------------ plots */
 
-int tlbf_scn_plots_variant(const scenario_run *r, const tlbf_variant_result *vr, const char *dir, tlbf_error *err)
+int tlbf_scn_plots_variant(const scenario_run *r, const tlbf_variant_result *vr, const char *dir,
+                           tlbf_error *err)
 {
     int k = r->k, n = r->n, ns = vr->n_samples;
     if (ns < 2) return 0;
     double *xs = calloc((size_t)ns * (2 * k + n) + 1, sizeof(double));
-    tlbf_plot_series *s1 = calloc(2 * (size_t)k + 1, sizeof *s1), *s2 = calloc((size_t)n + 1, sizeof *s2);
-    if (!xs || !s1 || !s2) { free(xs); free(s1); free(s2); return tlbf_error_set(err, TLBF_ENOMEM, "out of memory"); }
-    char (*lab)[96] = calloc(2 * (size_t)k + n + 1, sizeof *lab);
+    tlbf_plot_series *s1 = calloc(2 * (size_t)k + 1, sizeof *s1),
+                     *s2 = calloc((size_t)n + 1, sizeof *s2);
+    if (!xs || !s1 || !s2) {
+        free(xs);
+        free(s1);
+        free(s2);
+        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    }
+    char(*lab)[96] = calloc(2 * (size_t)k + n + 1, sizeof *lab);
     int n1 = 0, n2 = 0;
     for (int i = 0; i < k && lab; ++i) {
         double *y = xs + (size_t)(2 * i) * ns, *yd = xs + (size_t)(2 * i + 1) * ns;
-        for (int s = 0; s < ns; ++s) { y[s] = vr->x[(size_t)s * k + i]; yd[s] = vr->xd[(size_t)s * k + i]; }
+        for (int s = 0; s < ns; ++s) {
+            y[s] = vr->x[(size_t)s * k + i];
+            yd[s] = vr->xd[(size_t)s * k + i];
+        }
         snprintf(lab[2 * i], 96, "%s", r->row_names[i]);
         snprintf(lab[2 * i + 1], 96, "%s desired", r->row_names[i]);
         s1[n1++] = (tlbf_plot_series){vr->t, y, ns, lab[2 * i], i % 10, 1};
@@ -157,43 +176,58 @@ int tlbf_scn_plots_variant(const scenario_run *r, const tlbf_variant_result *vr,
     }
     for (int j = 0, c = 0; j < n && lab; ++j) {
         int passive = 0;
-        for (int a = 0; a < r->np; ++a) passive |= r->pidx[a] == j;
+        for (int a = 0; a < r->np; ++a)
+            passive |= r->pidx[a] == j;
         if (passive) continue;
         double *y = xs + (size_t)(2 * k + j) * ns;
-        for (int s = 0; s < ns; ++s) y[s] = vr->tau[(size_t)s * n + j];
+        for (int s = 0; s < ns; ++s)
+            y[s] = vr->tau[(size_t)s * n + j];
         snprintf(lab[2 * k + j], 96, "%s", tlbf_system_coordinate_name(r->sys, j));
         s2[n2++] = (tlbf_plot_series){vr->t, y, ns, lab[2 * k + j], c % 10, 1 + (c / 10)};
         ++c;
     }
     int rc = 0;
     if (lab) {
-        tlbf_plot_panel p[2] = {{"Task response (dotted: desired)", "time (s)", "task coordinates (rad, m)", n1, s1},
-                                {"Control torques (actuated coordinates)", "time (s)",
-                                 "generalized force (N m, N)", n2, s2}};
+        tlbf_plot_panel p[2] = {
+            {"Task response (dotted: desired)", "time (s)", "task coordinates (rad, m)", n1, s1},
+            {"Control torques (actuated coordinates)", "time (s)", "generalized force (N m, N)", n2,
+             s2}};
         char title[256];
         snprintf(title, sizeof title, "%s - variant %s", r->sc->name, r->vlabel);
         char *base = path_join(dir, r->vlabel, "_response");
-        rc = base ? tlbf_plot_write(base, title, 2, p, 0, 0, err) : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+        rc = base ? tlbf_plot_write(base, title, 2, p, 0, 0, err)
+                  : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
         free(base);
     }
-    free(lab); free(xs); free(s1); free(s2);
+    free(lab);
+    free(xs);
+    free(s1);
+    free(s2);
     return rc;
 }
 
 /* The overlay figure (Fig. 7 layout): task rows of every variant, then the
  * named torques of every variant (variant 0 solid, 1 dashed, ...). */
-int tlbf_scn_plot_figure(const tlbf_scenario *sc, scenario_run *runs, const tlbf_scenario_result *res, const char *dir,
-                       tlbf_error *err)
+int tlbf_scn_plot_figure(const tlbf_scenario *sc, scenario_run *runs,
+                         const tlbf_scenario_result *res, const char *dir, tlbf_error *err)
 {
     int nv = res->n_variants, k = runs[0].k, nt = sc->n_figure_torques;
     int maxs = 0;
-    for (int v = 0; v < nv; ++v) if (res->v[v].n_samples > maxs) maxs = res->v[v].n_samples;
+    for (int v = 0; v < nv; ++v)
+        if (res->v[v].n_samples > maxs) maxs = res->v[v].n_samples;
     if (maxs < 2) return 0;
     size_t tot = (size_t)nv * (size_t)(k + nt) * (size_t)maxs;
     double *ys = calloc(tot + 1, sizeof(double));
-    tlbf_plot_series *s1 = calloc((size_t)nv * k + 1, sizeof *s1), *s2 = calloc((size_t)nv * nt + 1, sizeof *s2);
-    char (*lab)[128] = calloc((size_t)nv * (k + nt) + 1, sizeof *lab);
-    if (!ys || !s1 || !s2 || !lab) { free(ys); free(s1); free(s2); free(lab); return tlbf_error_set(err, TLBF_ENOMEM, "out of memory"); }
+    tlbf_plot_series *s1 = calloc((size_t)nv * k + 1, sizeof *s1),
+                     *s2 = calloc((size_t)nv * nt + 1, sizeof *s2);
+    char(*lab)[128] = calloc((size_t)nv * (k + nt) + 1, sizeof *lab);
+    if (!ys || !s1 || !s2 || !lab) {
+        free(ys);
+        free(s1);
+        free(s2);
+        free(lab);
+        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    }
     int n1 = 0, n2 = 0, li = 0;
     double *yp = ys;
     for (int i = 0; i < k; ++i)
@@ -201,9 +235,11 @@ int tlbf_scn_plot_figure(const tlbf_scenario *sc, scenario_run *runs, const tlbf
             const tlbf_variant_result *vr = &res->v[v];
             if (i >= runs[v].k) continue;
             int keep = sc->n_figure_rows == 0;
-            for (int f = 0; f < sc->n_figure_rows; ++f) keep |= !strcmp(sc->figure_rows[f], runs[v].row_names[i]);
+            for (int f = 0; f < sc->n_figure_rows; ++f)
+                keep |= !strcmp(sc->figure_rows[f], runs[v].row_names[i]);
             if (!keep) continue;
-            for (int s = 0; s < vr->n_samples; ++s) yp[s] = vr->x[(size_t)s * vr->k + i];
+            for (int s = 0; s < vr->n_samples; ++s)
+                yp[s] = vr->x[(size_t)s * vr->k + i];
             snprintf(lab[li], 128, "%s (%s)", runs[v].row_names[i], runs[v].vlabel);
             s1[n1++] = (tlbf_plot_series){vr->t, yp, vr->n_samples, lab[li++], i % 10, 1 + v};
             yp += maxs;
@@ -213,28 +249,37 @@ int tlbf_scn_plot_figure(const tlbf_scenario *sc, scenario_run *runs, const tlbf
             const tlbf_variant_result *vr = &res->v[v];
             int c = tlbf_system_find_coordinate(runs[v].sys, sc->figure_torques[j]);
             if (c < 0) continue;
-            for (int s = 0; s < vr->n_samples; ++s) yp[s] = vr->tau[(size_t)s * vr->n + c];
+            for (int s = 0; s < vr->n_samples; ++s)
+                yp[s] = vr->tau[(size_t)s * vr->n + c];
             snprintf(lab[li], 128, "tau %s (%s)", sc->figure_torques[j], runs[v].vlabel);
             s2[n2++] = (tlbf_plot_series){vr->t, yp, vr->n_samples, lab[li++], j % 10, 1 + v};
             yp += maxs;
         }
-    tlbf_plot_panel p[2] = {{"Task response", "time (s)",
-                             sc->figure_task_label ? sc->figure_task_label : "task coordinates (rad, m)", n1, s1},
-                            {"Control torques", "time (s)", "torque (N m)", n2, s2}};
+    tlbf_plot_panel p[2] = {
+        {"Task response", "time (s)",
+         sc->figure_task_label ? sc->figure_task_label : "task coordinates (rad, m)", n1, s1},
+        {"Control torques", "time (s)", "torque (N m)", n2, s2}};
     char *base = path_join(dir, sc->figure_name ? sc->figure_name : sc->name, "");
-    int rc = base ? tlbf_plot_write(base, sc->figure_title ? sc->figure_title : sc->name, nt > 0 ? 2 : 1, p,
-                                    1000, nt > 0 ? 900 : 480, err)
+    int rc = base ? tlbf_plot_write(base, sc->figure_title ? sc->figure_title : sc->name,
+                                    nt > 0 ? 2 : 1, p, 1000, nt > 0 ? 900 : 480, err)
                   : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
-    free(base); free(ys); free(s1); free(s2); free(lab);
+    free(base);
+    free(ys);
+    free(s1);
+    free(s2);
+    free(lab);
     return rc;
 }
 
 /* ---------------------------------------------------------------- summary */
 
-static json_t *jnum(double v) { return isfinite(v) ? json_real(v) : json_null(); }
+static json_t *jnum(double v)
+{
+    return isfinite(v) ? json_real(v) : json_null();
+}
 
-int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *res, const char *dir,
-                         tlbf_error *err)
+int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *res,
+                           const char *dir, tlbf_error *err)
 {
     json_t *root = json_object();
     json_object_set_new(root, "scenario", json_string(sc->name));
@@ -244,7 +289,8 @@ int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *
         const tlbf_variant_result *vr = &res->v[v];
         json_t *o = json_object();
         json_object_set_new(o, "variant", json_string(vr->variant));
-        json_object_set_new(o, "status", json_string(vr->status ? tlbf_strerror(vr->status) : "ok"));
+        json_object_set_new(o, "status",
+                            json_string(vr->status ? tlbf_strerror(vr->status) : "ok"));
         if (vr->status) json_object_set_new(o, "message", json_string(vr->message));
         json_object_set_new(o, "n", json_integer(vr->n));
         json_object_set_new(o, "constraints", json_integer(vr->mc));
@@ -259,7 +305,8 @@ int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *
         json_object_set_new(o, "cpu_seconds", jnum(vr->cpu_seconds));
         json_object_set_new(o, "cpu_real_time_factor", jnum(vr->cpu_real_time_factor));
         json_object_set_new(o, "max_closed_form_error", jnum(vr->max_closed_form_error));
-        json_object_set_new(o, "max_closed_form_error_orientation", jnum(vr->max_closed_form_error_orientation));
+        json_object_set_new(o, "max_closed_form_error_orientation",
+                            jnum(vr->max_closed_form_error_orientation));
         json_object_set_new(o, "max_passive_torque", jnum(vr->max_passive_torque));
         json_object_set_new(o, "max_torque", jnum(vr->max_torque));
         json_object_set_new(o, "max_constraint_error", jnum(vr->max_constraint_error));
@@ -277,14 +324,18 @@ int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *
                 json_object_set_new(o, "coordinate", json_string(sc->figure_torques[j]));
                 json_object_set_new(o, "variant", json_string(res->v[v].variant));
                 json_object_set_new(o, "against", json_string(res->v[0].variant));
-                json_object_set_new(o, "max_abs_torque_difference", jnum(res->max_dtau[v * res->n_compare + j]));
-                json_object_set_new(o, "max_abs_torque", jnum(res->max_tau[0 * res->n_compare + j]));
-                json_object_set_new(o, "max_abs_torque_variant", jnum(res->max_tau[v * res->n_compare + j]));
+                json_object_set_new(o, "max_abs_torque_difference",
+                                    jnum(res->max_dtau[v * res->n_compare + j]));
+                json_object_set_new(o, "max_abs_torque",
+                                    jnum(res->max_tau[0 * res->n_compare + j]));
+                json_object_set_new(o, "max_abs_torque_variant",
+                                    jnum(res->max_tau[v * res->n_compare + j]));
                 json_array_append_new(cmp, o);
             }
         json_object_set_new(root, "torque_comparison", cmp);
         json_t *dx = json_array();
-        for (int v = 0; v < res->n_variants; ++v) json_array_append_new(dx, jnum(res->max_dx[v]));
+        for (int v = 0; v < res->n_variants; ++v)
+            json_array_append_new(dx, jnum(res->max_dx[v]));
         json_object_set_new(root, "max_task_difference_vs_first", dx);
     }
     char *p = path_join(dir, "summary", ".json");
@@ -296,19 +347,19 @@ int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *
     return rc;
 }
 
-
 int tlbf_scn_make_dir(const char *dir, tlbf_error *err)
 {
     /* mkdir -p */
     char *p = tlbf_strdup(dir);
     if (!p) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
-    for (char *c = p + 1; ; ++c) {
+    for (char *c = p + 1;; ++c) {
         if (*c == '/' || *c == 0) {
             char save = *c;
             *c = 0;
             if (mkdir(p, 0777) != 0 && errno != EEXIST) {
                 int e = errno;
-                tlbf_error_set(err, TLBF_EIO, "%s: cannot create the output folder (%s)", p, strerror(e));
+                tlbf_error_set(err, TLBF_EIO, "%s: cannot create the output folder (%s)", p,
+                               strerror(e));
                 free(p);
                 return TLBF_EIO;
             }
@@ -319,4 +370,3 @@ int tlbf_scn_make_dir(const char *dir, tlbf_error *err)
     free(p);
     return 0;
 }
-

@@ -20,15 +20,41 @@ void tlbf_scn_run_free(scenario_run *r)
     if (r->have_desc) tlbf_model_desc_free(&r->desc);
     free(r->stack.tasks);
     if (r->row_names)
-        for (int i = 0; i < r->k; ++i) free(r->row_names[i]);
+        for (int i = 0; i < r->k; ++i)
+            free(r->row_names[i]);
     free(r->row_names);
-    free(r->pidx); free(r->row_task);
-    free(r->kp); free(r->kv); free(r->goal); free(r->x0); free(r->e0); free(r->e0dot);
-    free(r->xd); free(r->xd_dot); free(r->xd_ddot); free(r->e); free(r->edot); free(r->fstar);
-    free(r->Rgoal); free(r->R0); free(r->theta); free(r->rot_of_task);
-    free(r->q); free(r->u); free(r->q0); free(r->tau0); free(r->tau_hold); free(r->udot);
-    free(r->lambda_fd); free(r->phi); free(r->qd); free(r->ud); free(r->Phi_check);
-    free(r->task_row); free(r->lambda_d); free(r->lambda_d_set);
+    free(r->pidx);
+    free(r->row_task);
+    free(r->kp);
+    free(r->kv);
+    free(r->goal);
+    free(r->x0);
+    free(r->e0);
+    free(r->e0dot);
+    free(r->xd);
+    free(r->xd_dot);
+    free(r->xd_ddot);
+    free(r->e);
+    free(r->edot);
+    free(r->fstar);
+    free(r->Rgoal);
+    free(r->R0);
+    free(r->theta);
+    free(r->rot_of_task);
+    free(r->q);
+    free(r->u);
+    free(r->q0);
+    free(r->tau0);
+    free(r->tau_hold);
+    free(r->udot);
+    free(r->lambda_fd);
+    free(r->phi);
+    free(r->qd);
+    free(r->ud);
+    free(r->Phi_check);
+    free(r->task_row);
+    free(r->lambda_d);
+    free(r->lambda_d_set);
     memset(r, 0, sizeof *r);
 }
 
@@ -54,7 +80,8 @@ static int alloc_arrays(scenario_run *r, tlbf_error *err)
     if (k > r->n - r->mc)
         return tlbf_error_set(err, TLBF_ERANK,
                               "the tasks have %d rows but the model has only %d degrees of freedom "
-                              "(%d coordinates, %d constraints)", k, r->n - r->mc, r->n, r->mc);
+                              "(%d coordinates, %d constraints)",
+                              k, r->n - r->mc, r->n, r->mc);
     r->k = k;
     size_t K = (size_t)k, N = (size_t)r->n, MC = (size_t)(r->mc > 0 ? r->mc : 1);
     size_t R = (size_t)nrot + 1, ND = (size_t)r->n_desc + 1;
@@ -63,8 +90,8 @@ static int alloc_arrays(scenario_run *r, tlbf_error *err)
     r->stack.k = k;
     r->row_task = calloc(K, sizeof(int));
     r->row_names = calloc(K, sizeof(char *));
-    double **kvecs[] = {&r->kp, &r->kv, &r->goal, &r->x0, &r->e0, &r->e0dot, &r->xd,
-                        &r->xd_dot, &r->xd_ddot, &r->e, &r->edot, &r->fstar};
+    double **kvecs[] = {&r->kp, &r->kv,     &r->goal,    &r->x0, &r->e0,   &r->e0dot,
+                        &r->xd, &r->xd_dot, &r->xd_ddot, &r->e,  &r->edot, &r->fstar};
     double **nvecs[] = {&r->q, &r->u, &r->q0, &r->tau0, &r->tau_hold, &r->udot};
     int ok = r->stack.tasks && r->row_task && r->row_names;
     for (size_t i = 0; i < sizeof kvecs / sizeof kvecs[0]; ++i)
@@ -83,7 +110,7 @@ static int alloc_arrays(scenario_run *r, tlbf_error *err)
     r->Phi_check = calloc(MC * N, sizeof(double));
     r->task_row = calloc(4 * K + 1, sizeof(double));
     ok &= r->Rgoal && r->R0 && r->theta && r->rot_of_task && r->lambda_fd && r->phi && r->qd &&
-          r->ud && r->pidx && r->Phi_check && r->task_row;
+        r->ud && r->pidx && r->Phi_check && r->task_row;
     return ok ? 0 : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
 }
 
@@ -97,19 +124,22 @@ static int resolve_coordinate_task(scenario_run *r, int ti, int row, tlbf_error 
         const char *cn = st->coordinates[i];
         int dc = tlbf_model_find_coordinate(d, cn);
         if (dc < 0)
-            return tlbf_error_set(err, TLBF_EINVAL, "tasks[%d] '%s': unknown coordinate '%s' (model '%s')",
-                                  ti, st->name, cn, model_name(r));
+            return tlbf_error_set(err, TLBF_EINVAL,
+                                  "tasks[%d] '%s': unknown coordinate '%s' (model '%s')", ti,
+                                  st->name, cn, model_name(r));
         int sci = tlbf_system_coordinate_of_desc(r->sys, dc);
         if (sci < 0)
             return tlbf_error_set(err, TLBF_EINVAL,
                                   "tasks[%d] '%s': coordinate '%s' is locked in variant '%s' and "
-                                  "cannot be a task", ti, st->name, cn, r->vlabel);
+                                  "cannot be a task",
+                                  ti, st->name, cn, r->vlabel);
         tk->coords[i] = sci;
         const double *rg = d->coords[dc].range;
         if (!st->goal_is_offset && (st->goal[i] < rg[0] || st->goal[i] > rg[1]))
             return tlbf_error_set(err, TLBF_EINVAL,
                                   "tasks[%d] '%s': goal %g for '%s' is outside the coordinate's "
-                                  "range [%g, %g]", ti, st->name, st->goal[i], cn, rg[0], rg[1]);
+                                  "range [%g, %g]",
+                                  ti, st->name, st->goal[i], cn, rg[0], rg[1]);
         r->row_names[row + i] = tlbf_strdup(cn);
     }
     return 0;
@@ -123,8 +153,8 @@ static int resolve_body_task(scenario_run *r, int ti, int row, tlbf_error *err)
     tlbf_task *tk = &r->stack.tasks[ti];
     int b = tlbf_model_find_body(d, st->body);
     if (b < 0)
-        return tlbf_error_set(err, TLBF_EINVAL, "tasks[%d] '%s': unknown body '%s' (model '%s')", ti,
-                              st->name, st->body, model_name(r));
+        return tlbf_error_set(err, TLBF_EINVAL, "tasks[%d] '%s': unknown body '%s' (model '%s')",
+                              ti, st->name, st->body, model_name(r));
     if (b == 0)
         return tlbf_error_set(err, TLBF_EINVAL, "tasks[%d] '%s': the ground cannot be a task body",
                               ti, st->name);
@@ -208,7 +238,8 @@ static int resolve_constraint_forces(scenario_run *r, tlbf_error *err)
         return tlbf_error_set(err, TLBF_EINVAL,
                               "constraint_force: variant '%s' has %d passive coordinates for %d "
                               "constraints; the passive-joint condition fixes every multiplier, so "
-                              "none can be commanded (MATH 5.3)", r->vlabel, r->np, r->mc);
+                              "none can be commanded (MATH 5.3)",
+                              r->vlabel, r->np, r->mc);
     r->lambda_d = calloc((size_t)r->mc, sizeof(double));
     r->lambda_d_set = calloc((size_t)r->mc, sizeof(int));
     if (!r->lambda_d || !r->lambda_d_set) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
@@ -216,13 +247,15 @@ static int resolve_constraint_forces(scenario_run *r, tlbf_error *err)
         int row = -1;
         for (int j = 0; j < r->mc; ++j) {
             int cp = tlbf_system_constraint_coupling(r->sys, j);
-            if (cp >= 0 && d->couplings[cp].name && !strcmp(d->couplings[cp].name, sc->constraint_force[i].name))
+            if (cp >= 0 && d->couplings[cp].name &&
+                !strcmp(d->couplings[cp].name, sc->constraint_force[i].name))
                 row = j;
         }
         if (row < 0)
-            return tlbf_error_set(err, TLBF_EINVAL,
-                                  "constraint_force.%s: no active coupling of that name in variant '%s'",
-                                  sc->constraint_force[i].name, r->vlabel);
+            return tlbf_error_set(
+                err, TLBF_EINVAL,
+                "constraint_force.%s: no active coupling of that name in variant '%s'",
+                sc->constraint_force[i].name, r->vlabel);
         r->lambda_d[row] = sc->constraint_force[i].value;
         r->lambda_d_set[row] = 1;
     }
@@ -236,19 +269,22 @@ static int initial_value(scenario_run *r, const tlbf_name_value *nv, int isq, tl
     const char *which = isq ? "q" : "u";
     int dc = tlbf_model_find_coordinate(d, nv->name);
     if (dc < 0)
-        return tlbf_error_set(err, TLBF_EINVAL, "initial.%s: unknown coordinate '%s'", which, nv->name);
+        return tlbf_error_set(err, TLBF_EINVAL, "initial.%s: unknown coordinate '%s'", which,
+                              nv->name);
     int sci = tlbf_system_coordinate_of_desc(r->sys, dc);
     if (sci < 0) {
         if (isq && fabs(nv->value - d->coords[dc].default_value) > 1e-12)
-            return tlbf_error_set(err, TLBF_EINVAL,
-                                  "initial.q.%s = %g: the coordinate is locked at %g in variant '%s'",
-                                  nv->name, nv->value, d->coords[dc].default_value, r->vlabel);
+            return tlbf_error_set(
+                err, TLBF_EINVAL,
+                "initial.q.%s = %g: the coordinate is locked at %g in variant '%s'", nv->name,
+                nv->value, d->coords[dc].default_value, r->vlabel);
         return 0;
     }
     if (tlbf_system_coordinate_is_dependent(r->sys, sci))
         return tlbf_error_set(err, TLBF_EINVAL,
                               "initial.%s.%s: the coordinate is set by a coupling in variant '%s'; "
-                              "give the independent coordinates only", which, nv->name, r->vlabel);
+                              "give the independent coordinates only",
+                              which, nv->name, r->vlabel);
     if (!isq) {
         r->u[sci] = nv->value;
         return 0;
@@ -271,8 +307,10 @@ static int set_initial_state(scenario_run *r, tlbf_error *err)
     if (rc) return rc;
     tlbf_state_get_q(sys, r->st, r->q);
     tlbf_state_get_u(sys, r->st, r->u);
-    for (int i = 0; i < sc->n_initial_q && !rc; ++i) rc = initial_value(r, &sc->initial_q[i], 1, err);
-    for (int i = 0; i < sc->n_initial_u && !rc; ++i) rc = initial_value(r, &sc->initial_u[i], 0, err);
+    for (int i = 0; i < sc->n_initial_q && !rc; ++i)
+        rc = initial_value(r, &sc->initial_q[i], 1, err);
+    for (int i = 0; i < sc->n_initial_u && !rc; ++i)
+        rc = initial_value(r, &sc->initial_u[i], 0, err);
     if (!rc) rc = tlbf_state_set_q(sys, r->st, r->q, err);
     if (!rc) rc = tlbf_state_set_u(sys, r->st, r->u, err);
     if (!rc) rc = tlbf_state_assemble(sys, r->st, err);
@@ -290,7 +328,8 @@ static int resolve_goals(scenario_run *r, tlbf_error *err)
     int row = 0;
     for (int ti = 0; ti < sc->n_tasks; ++ti) {
         const tlbf_scenario_task *st = &sc->tasks[ti];
-        for (int i = 0; i < st->rows; ++i) r->x0[row + i] = r->buf.x[row + i];
+        for (int i = 0; i < st->rows; ++i)
+            r->x0[row + i] = r->buf.x[row + i];
         if (st->type == TLBF_TASK_ORIENTATION) {
             int q = r->rot_of_task[ti];
             memcpy(r->R0 + 9 * q, r->buf.R + 9 * q, 9 * sizeof(double));
@@ -302,18 +341,21 @@ static int resolve_goals(scenario_run *r, tlbf_error *err)
                 tlbf_rotation_from_xyz(st->goal, r->Rgoal + 9 * q);
             }
             tlbf_rotation_error(r->Rgoal + 9 * q, r->R0 + 9 * q, r->theta + 3 * q);
-            for (int i = 0; i < 3; ++i) r->goal[row + i] = NAN;
+            for (int i = 0; i < 3; ++i)
+                r->goal[row + i] = NAN;
         } else {
             for (int i = 0; i < st->rows; ++i)
                 r->goal[row + i] = st->goal_is_offset ? r->x0[row + i] + st->goal[i] : st->goal[i];
-            for (int i = 0; st->type == TLBF_TASK_COORDINATES && st->goal_is_offset && i < st->rows; ++i) {
+            for (int i = 0; st->type == TLBF_TASK_COORDINATES && st->goal_is_offset && i < st->rows;
+                 ++i) {
                 int dc = tlbf_system_coordinate_desc(r->sys, r->stack.tasks[ti].coords[i]);
                 const double *rg = d->coords[dc].range;
                 if (r->goal[row + i] < rg[0] || r->goal[row + i] > rg[1])
                     return tlbf_error_set(err, TLBF_EINVAL,
                                           "tasks[%d] '%s': goal %g for '%s' is outside the "
-                                          "coordinate's range [%g, %g]", ti, st->name,
-                                          r->goal[row + i], d->coords[dc].name, rg[0], rg[1]);
+                                          "coordinate's range [%g, %g]",
+                                          ti, st->name, r->goal[row + i], d->coords[dc].name, rg[0],
+                                          rg[1]);
             }
         }
         row += st->rows;
@@ -344,7 +386,8 @@ static int initial_control(scenario_run *r, tlbf_error *err)
     r->task_bound = sc->max_task_error > 0 ? sc->max_task_error : 3 * emax + 0.05;
     double ctol = sc->integrator.constraint_tolerance > 0 ? sc->integrator.constraint_tolerance
                                                           : sc->integrator.accuracy;
-    r->constraint_bound = sc->max_constraint_error > 0 ? sc->max_constraint_error : fmax(1e-6, 1e3 * ctol);
+    r->constraint_bound =
+        sc->max_constraint_error > 0 ? sc->max_constraint_error : fmax(1e-6, 1e3 * ctol);
     r->max_passive = r->max_tau = 0;
     r->n_control = 0;
     return 0;
@@ -360,7 +403,8 @@ int tlbf_scn_prepare(scenario_run *r, const tlbf_scenario *sc, int vi, tlbf_erro
     tlbf_notes notes = {0};
     int rc = tlbf_model_read(sc->model, r->variant, NULL, &r->desc, &notes, err);
     tlbf_notes_free(&notes);
-    if (rc) return tlbf_error_prefix(err, "%s: model '%s' variant '%s': ", src, sc->model, r->vlabel);
+    if (rc)
+        return tlbf_error_prefix(err, "%s: model '%s' variant '%s': ", src, sc->model, r->vlabel);
     r->have_desc = 1;
     rc = tlbf_system_build(&r->desc, &r->sys, err);
     if (!rc) {

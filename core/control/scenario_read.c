@@ -15,14 +15,18 @@
 static void free_strings(char **s, int n)
 {
     if (!s) return;
-    for (int i = 0; i < n; ++i) free(s[i]);
+    for (int i = 0; i < n; ++i)
+        free(s[i]);
     free(s);
 }
 
 void tlbf_scenario_free(tlbf_scenario *sc)
 {
     if (!sc) return;
-    free(sc->source); free(sc->name); free(sc->description); free(sc->model);
+    free(sc->source);
+    free(sc->name);
+    free(sc->description);
+    free(sc->model);
     free_strings(sc->variants, sc->n_variants);
     free_strings(sc->passive, sc->n_passive);
     for (int i = 0; i < sc->n_passive_variant; ++i)
@@ -30,10 +34,14 @@ void tlbf_scenario_free(tlbf_scenario *sc)
     free(sc->passive_variant);
     free(sc->passive_variant_count);
     free_strings(sc->passive_variant_name, sc->n_passive_variant);
-    for (int i = 0; i < sc->n_initial_q; ++i) free(sc->initial_q[i].name);
-    for (int i = 0; i < sc->n_initial_u; ++i) free(sc->initial_u[i].name);
-    free(sc->initial_q); free(sc->initial_u);
-    for (int i = 0; i < sc->n_constraint_force; ++i) free(sc->constraint_force[i].name);
+    for (int i = 0; i < sc->n_initial_q; ++i)
+        free(sc->initial_q[i].name);
+    for (int i = 0; i < sc->n_initial_u; ++i)
+        free(sc->initial_u[i].name);
+    free(sc->initial_q);
+    free(sc->initial_u);
+    for (int i = 0; i < sc->n_constraint_force; ++i)
+        free(sc->constraint_force[i].name);
     free(sc->constraint_force);
     for (int i = 0; i < sc->n_tasks; ++i) {
         free(sc->tasks[i].name);
@@ -41,7 +49,9 @@ void tlbf_scenario_free(tlbf_scenario *sc)
         free(sc->tasks[i].body);
     }
     free(sc->tasks);
-    free(sc->figure_name); free(sc->figure_title); free(sc->figure_task_label);
+    free(sc->figure_name);
+    free(sc->figure_title);
+    free(sc->figure_task_label);
     free_strings(sc->figure_torques, sc->n_figure_torques);
     free_strings(sc->figure_rows, sc->n_figure_rows);
     memset(sc, 0, sizeof *sc);
@@ -61,7 +71,8 @@ int tlbf_output_name_check(const char *name, const char *what, tlbf_error *err)
     if (why)
         return tlbf_error_set(err, TLBF_EINVAL,
                               "%s '%.200s' %s: output names must stay inside the output folder "
-                              "(letters, digits, '_', '-', '.'; no '/' or '..')", what, name, why);
+                              "(letters, digits, '_', '-', '.'; no '/' or '..')",
+                              what, name, why);
     return 0;
 }
 
@@ -87,7 +98,8 @@ static int skip_string(scan *s, const char **start, size_t *len)
 {
     if (*s->p != '"') return -1;
     const char *b = ++s->p;
-    while (*s->p && *s->p != '"') s->p += s->p[0] == '\\' && s->p[1] ? 2 : 1;
+    while (*s->p && *s->p != '"')
+        s->p += s->p[0] == '\\' && s->p[1] ? 2 : 1;
     if (!*s->p) return -1;
     if (start) *start = b;
     if (len) *len = (size_t)(s->p - b);
@@ -100,7 +112,8 @@ static int skip_value(scan *s, int depth)
     skip_space(s);
     if (*s->p == '"') return skip_string(s, NULL, NULL);
     if (*s->p != '{' && *s->p != '[') {
-        while (*s->p && !strchr(",]} \t\r\n", *s->p)) ++s->p;
+        while (*s->p && !strchr(",]} \t\r\n", *s->p))
+            ++s->p;
         return 0;
     }
     char close = *s->p == '{' ? '}' : ']';
@@ -108,7 +121,10 @@ static int skip_value(scan *s, int depth)
     ++s->p;
     for (;;) {
         skip_space(s);
-        if (*s->p == close) { ++s->p; return 0; }
+        if (*s->p == close) {
+            ++s->p;
+            return 0;
+        }
         if (close == '}') {
             if (skip_string(s, NULL, NULL)) return -1;
             skip_space(s);
@@ -116,8 +132,10 @@ static int skip_value(scan *s, int depth)
         }
         if (skip_value(s, depth + 1)) return -1;
         skip_space(s);
-        if (*s->p == ',') ++s->p;
-        else if (*s->p != close) return -1;
+        if (*s->p == ',')
+            ++s->p;
+        else if (*s->p != close)
+            return -1;
     }
 }
 
@@ -134,7 +152,10 @@ static int enter_member(scan *s, const char *name, size_t len, int *line)
         if (skip_string(s, &k, &kl)) return -1;
         skip_space(s);
         if (*s->p++ != ':') return -1;
-        if (kl == len && !memcmp(k, name, len)) { *line = at; return 0; }
+        if (kl == len && !memcmp(k, name, len)) {
+            *line = at;
+            return 0;
+        }
         if (skip_value(s, 0)) return -1;
         skip_space(s);
         if (*s->p++ != ',') return -1;
@@ -212,7 +233,8 @@ static int edit_distance(const char *a, const char *b)
     int la = (int)strlen(a), lb = (int)strlen(b);
     if (la > 63 || lb > 63) return 64;
     int row[64];
-    for (int j = 0; j <= lb; ++j) row[j] = j;
+    for (int j = 0; j <= lb; ++j)
+        row[j] = j;
     for (int i = 1; i <= la; ++i) {
         int diag = row[0];
         row[0] = i;
@@ -238,13 +260,17 @@ static int check_keys(reader *r, json_t *obj, const char *path, const char *cons
 {
     const char *key;
     json_t *val;
-    json_object_foreach(obj, key, val) {
+    json_object_foreach(obj, key, val)
+    {
         int known = 0, best = 3;
         const char *suggest = NULL;
         for (const char *const *a = allowed; *a && !known; ++a) {
             known = !strcmp(key, *a);
             int d = edit_distance(key, *a);
-            if (d < best && d < (int)strlen(key)) { best = d; suggest = *a; }
+            if (d < best && d < (int)strlen(key)) {
+                best = d;
+                suggest = *a;
+            }
         }
         if (known) continue;
         char list[400] = "", full[256], hint[96] = "";
@@ -268,8 +294,8 @@ static int get_number(reader *r, json_t *v, const char *path, double *out)
 }
 
 /* A number in [lo, hi] (or exactly 0 when zero_ok). */
-static int get_in_range(reader *r, json_t *v, const char *path, double lo, double hi,
-                        int zero_ok, const char *unit, double *out)
+static int get_in_range(reader *r, json_t *v, const char *path, double lo, double hi, int zero_ok,
+                        const char *unit, double *out)
 {
     if (get_number(r, v, path, out)) return RC(r);
     if ((*out >= lo && *out <= hi) || (zero_ok && *out == 0)) return 0;
@@ -288,8 +314,7 @@ static int opt_in_range(reader *r, json_t *obj, const char *key, const char *par
 }
 
 /* An optional string member (NULL when absent); non-strings are errors. */
-static int opt_string(reader *r, json_t *obj, const char *key, const char *parent,
-                      const char **out)
+static int opt_string(reader *r, json_t *obj, const char *key, const char *parent, const char **out)
 {
     json_t *v = json_object_get(obj, key);
     *out = NULL;
@@ -322,7 +347,10 @@ static int string_array(reader *r, json_t *v, const char *path, char ***out, int
             free_strings(s, i);
             return FAIL(r, p, "%s must be a string", p);
         }
-        if (!(s[i] = tlbf_strdup(json_string_value(e)))) { free_strings(s, i); return NOMEM(r); }
+        if (!(s[i] = tlbf_strdup(json_string_value(e)))) {
+            free_strings(s, i);
+            return NOMEM(r);
+        }
     }
     *out = s;
     *count = n;
@@ -336,14 +364,16 @@ static int name_values(reader *r, json_t *v, const char *path, double bound, con
     *out = NULL;
     *count = 0;
     if (!v) return 0;
-    if (!json_is_object(v)) return FAIL(r, path, "%s must be an object {\"coordinate\": value}", path);
+    if (!json_is_object(v))
+        return FAIL(r, path, "%s must be an object {\"coordinate\": value}", path);
     int n = (int)json_object_size(v);
     tlbf_name_value *nv = calloc((size_t)(n > 0 ? n : 1), sizeof *nv);
     if (!nv) return NOMEM(r);
     *out = nv;
     const char *key;
     json_t *val;
-    json_object_foreach(v, key, val) {
+    json_object_foreach(v, key, val)
+    {
         char p[256];
         join_path(p, sizeof p, path, key);
         tlbf_name_value *e = &nv[(*count)++];
@@ -358,11 +388,13 @@ static int gains(reader *r, json_t *v, const char *path, int rows, double *out, 
                  double max, const char *unit)
 {
     if (!v) {
-        for (int i = 0; i < rows; ++i) out[i] = def;
+        for (int i = 0; i < rows; ++i)
+            out[i] = def;
         return 0;
     }
     if (json_is_number(v)) {
-        for (int i = 0; i < rows; ++i) out[i] = json_number_value(v);
+        for (int i = 0; i < rows; ++i)
+            out[i] = json_number_value(v);
     } else if (json_is_array(v) && (int)json_array_size(v) == rows) {
         for (int i = 0; i < rows; ++i) {
             char p[256];
@@ -378,8 +410,9 @@ static int gains(reader *r, json_t *v, const char *path, int rows, double *out, 
         if (!(out[i] >= 0) || !isfinite(out[i]))
             return FAIL(r, path, "%s = %g: gains must be finite and non-negative", p, out[i]);
         if (out[i] > max)
-            return FAIL(r, path, "%s = %g is outside the accepted range [0, %g] %s (docs/limits.md)",
-                        p, out[i], max, unit);
+            return FAIL(r, path,
+                        "%s = %g is outside the accepted range [0, %g] %s (docs/limits.md)", p,
+                        out[i], max, unit);
     }
     return 0;
 }
@@ -401,8 +434,8 @@ static int vec(reader *r, json_t *v, const char *path, int n, double bound, doub
 
 static const char *const task_keys_coordinates[] = {
     "name", "type", "coordinates", "goal", "goal_offset", "kp", "kv", "trajectory", NULL};
-static const char *const task_keys_body[] = {
-    "name", "type", "body", "point", "goal", "goal_offset", "kp", "kv", "trajectory", NULL};
+static const char *const task_keys_body[] = {"name",        "type", "body", "point",      "goal",
+                                             "goal_offset", "kp",   "kv",   "trajectory", NULL};
 
 /* The kind of task and what it acts on (coordinates, or a body and point). */
 static int read_task_target(reader *r, json_t *t, const char *path, tlbf_scenario_task *tk)
@@ -410,7 +443,9 @@ static int read_task_target(reader *r, json_t *t, const char *path, tlbf_scenari
     char p[160];
     const char *ty = NULL;
     if (opt_string(r, t, "type", path, &ty)) return RC(r);
-    if (!ty) return FAIL(r, path, "%s.type missing (\"coordinates\", \"station\" or \"orientation\")", path);
+    if (!ty)
+        return FAIL(r, path, "%s.type missing (\"coordinates\", \"station\" or \"orientation\")",
+                    path);
     snprintf(p, sizeof p, "%s.type", path);
     if (!strcmp(ty, "coordinates")) {
         if (check_keys(r, t, path, task_keys_coordinates)) return RC(r);
@@ -426,7 +461,8 @@ static int read_task_target(reader *r, json_t *t, const char *path, tlbf_scenari
         return 0;
     }
     if (strcmp(ty, "station") && strcmp(ty, "orientation"))
-        return FAIL(r, p, "%s '%s' unknown (\"coordinates\", \"station\" or \"orientation\")", p, ty);
+        return FAIL(r, p, "%s '%s' unknown (\"coordinates\", \"station\" or \"orientation\")", p,
+                    ty);
     if (check_keys(r, t, path, task_keys_body)) return RC(r);
     tk->type = !strcmp(ty, "station") ? TLBF_TASK_STATION : TLBF_TASK_ORIENTATION;
     tk->rows = 3;
@@ -449,14 +485,16 @@ static int read_trajectory(reader *r, json_t *tr, const char *path, tlbf_scenari
     if (json_is_object(tr) && check_keys(r, tr, p, keys)) return RC(r);
     json_t *type = json_is_object(tr) ? json_object_get(tr, "type") : tr;
     const char *tt = json_is_string(type) ? json_string_value(type) : NULL;
-    if (!tt) return FAIL(r, p, "%s must be \"step\" or {\"type\": \"min_jerk\", \"duration\": T}", p);
+    if (!tt)
+        return FAIL(r, p, "%s must be \"step\" or {\"type\": \"min_jerk\", \"duration\": T}", p);
     if (!strcmp(tt, "step")) return 0;
     if (strcmp(tt, "min_jerk"))
         return FAIL(r, p, "%s type '%s' unknown (\"step\" or \"min_jerk\")", p, tt);
     tk->trajectory = TLBF_TRAJ_MIN_JERK;
     tk->trajectory_duration = 0;
-    if (json_is_object(tr) && opt_in_range(r, tr, "duration", p, 1e-6, TLBF_MAX_DURATION, 0, "s",
-                                           &tk->trajectory_duration))
+    if (json_is_object(tr) &&
+        opt_in_range(r, tr, "duration", p, 1e-6, TLBF_MAX_DURATION, 0, "s",
+                     &tk->trajectory_duration))
         return RC(r);
     if (!(tk->trajectory_duration > 0)) return FAIL(r, p, "%s.duration must be > 0 s", p);
     return 0;
@@ -482,7 +520,8 @@ static int read_task(reader *r, json_t *t, int ti, tlbf_scenario_task *tk)
     double bound = tk->type == TLBF_TASK_STATION ? TLBF_SCENARIO_MAX_LENGTH : 1e6;
     if (vec(r, off ? off : goal, p, tk->rows, bound, tk->goal)) return RC(r);
     snprintf(p, sizeof p, "%s.kp", path);
-    if (gains(r, json_object_get(t, "kp"), p, tk->rows, tk->kp, 100.0, TLBF_SCENARIO_MAX_KP, "1/s^2"))
+    if (gains(r, json_object_get(t, "kp"), p, tk->rows, tk->kp, 100.0, TLBF_SCENARIO_MAX_KP,
+              "1/s^2"))
         return RC(r);
     snprintf(p, sizeof p, "%s.kv", path);
     if (gains(r, json_object_get(t, "kv"), p, tk->rows, tk->kv, 20.0, TLBF_SCENARIO_MAX_KV, "1/s"))
@@ -536,8 +575,9 @@ static int parse_passive(reader *r, json_t *v, tlbf_scenario *sc)
     if (!v) return 0;
     if (json_is_array(v)) return string_array(r, v, "passive", &sc->passive, &sc->n_passive);
     if (!json_is_object(v))
-        return FAIL(r, "passive", "\"passive\" must be an array of coordinate names or an object "
-                                  "{\"variant\": [names]}");
+        return FAIL(r, "passive",
+                    "\"passive\" must be an array of coordinate names or an object "
+                    "{\"variant\": [names]}");
     int n = (int)json_object_size(v);
     sc->passive_variant_name = calloc((size_t)n + 1, sizeof(char *));
     sc->passive_variant_count = calloc((size_t)n + 1, sizeof(int));
@@ -546,7 +586,8 @@ static int parse_passive(reader *r, json_t *v, tlbf_scenario *sc)
         return NOMEM(r);
     const char *key;
     json_t *val;
-    json_object_foreach(v, key, val) {
+    json_object_foreach(v, key, val)
+    {
         int i = sc->n_passive_variant;
         char p[160];
         join_path(p, sizeof p, "passive", key);
@@ -578,17 +619,19 @@ static int parse_integrator_control(reader *r, json_t *root, tlbf_scenario *sc)
     json_t *in = json_object_get(root, "integrator"), *ctl = json_object_get(root, "control");
     sc->integrator.accuracy = 1e-8;
     if (object_or_absent(r, in, "integrator") || object_or_absent(r, ctl, "control")) return RC(r);
-    if (in && (check_keys(r, in, "integrator", in_keys) ||
-               opt_in_range(r, in, "accuracy", "integrator", TLBF_SCENARIO_MIN_ACCURACY, 0.5, 0, "",
-                            &sc->integrator.accuracy) ||
-               opt_in_range(r, in, "constraint_tolerance", "integrator", TLBF_SCENARIO_MIN_ACCURACY,
-                            0.5, 1, "", &sc->integrator.constraint_tolerance) ||
-               opt_in_range(r, in, "max_step", "integrator", TLBF_SCENARIO_MIN_MAX_STEP,
-                            TLBF_MAX_DURATION, 1, "s", &sc->integrator.max_step)))
+    if (in &&
+        (check_keys(r, in, "integrator", in_keys) ||
+         opt_in_range(r, in, "accuracy", "integrator", TLBF_SCENARIO_MIN_ACCURACY, 0.5, 0, "",
+                      &sc->integrator.accuracy) ||
+         opt_in_range(r, in, "constraint_tolerance", "integrator", TLBF_SCENARIO_MIN_ACCURACY, 0.5,
+                      1, "", &sc->integrator.constraint_tolerance) ||
+         opt_in_range(r, in, "max_step", "integrator", TLBF_SCENARIO_MIN_MAX_STEP,
+                      TLBF_MAX_DURATION, 1, "s", &sc->integrator.max_step)))
         return RC(r);
-    if (ctl && (check_keys(r, ctl, "control", ctl_keys) ||
-                opt_in_range(r, ctl, "rate", "control", 1e-6, TLBF_SCENARIO_MAX_RATE, 1,
-                             "Hz (0: every dynamics evaluation)", &sc->control_rate)))
+    if (ctl &&
+        (check_keys(r, ctl, "control", ctl_keys) ||
+         opt_in_range(r, ctl, "rate", "control", 1e-6, TLBF_SCENARIO_MAX_RATE, 1,
+                      "Hz (0: every dynamics evaluation)", &sc->control_rate)))
         return RC(r);
     return 0;
 }
@@ -607,24 +650,27 @@ static int parse_output_limits(reader *r, json_t *root, tlbf_scenario *sc)
         return RC(r);
     if (out) {
         if (check_keys(r, out, "output", out_keys) ||
-            opt_in_range(r, out, "interval", "output", TLBF_SCENARIO_MIN_INTERVAL, TLBF_MAX_DURATION,
-                         0, "s", &sc->output_interval))
+            opt_in_range(r, out, "interval", "output", TLBF_SCENARIO_MIN_INTERVAL,
+                         TLBF_MAX_DURATION, 0, "s", &sc->output_interval))
             return RC(r);
         json_t *pl = json_object_get(out, "plots");
-        if (pl && !json_is_boolean(pl)) return FAIL(r, "output.plots", "output.plots must be true or false");
+        if (pl && !json_is_boolean(pl))
+            return FAIL(r, "output.plots", "output.plots must be true or false");
         if (pl) sc->plots = json_is_true(pl);
     }
-    if (dv && (check_keys(r, dv, "divergence", dv_keys) ||
-               opt_in_range(r, dv, "max_task_error", "divergence", 0, 1e6, 0, "", &sc->max_task_error) ||
-               opt_in_range(r, dv, "max_constraint_error", "divergence", 0, 1e6, 0, "",
-                            &sc->max_constraint_error)))
+    if (dv &&
+        (check_keys(r, dv, "divergence", dv_keys) ||
+         opt_in_range(r, dv, "max_task_error", "divergence", 0, 1e6, 0, "", &sc->max_task_error) ||
+         opt_in_range(r, dv, "max_constraint_error", "divergence", 0, 1e6, 0, "",
+                      &sc->max_constraint_error)))
         return RC(r);
     double steps = 0, rows = 0;
-    if (lim && (check_keys(r, lim, "limits", lim_keys) ||
-                opt_in_range(r, lim, "max_steps", "limits", 1, 1e15, 0, "steps", &steps) ||
-                opt_in_range(r, lim, "max_rows", "limits", 1, 1e12, 0, "rows", &rows) ||
-                opt_in_range(r, lim, "max_wall_seconds", "limits", 1e-3, 1e9, 0, "s",
-                             &sc->limits.max_wall_seconds)))
+    if (lim &&
+        (check_keys(r, lim, "limits", lim_keys) ||
+         opt_in_range(r, lim, "max_steps", "limits", 1, 1e15, 0, "steps", &steps) ||
+         opt_in_range(r, lim, "max_rows", "limits", 1, 1e12, 0, "rows", &rows) ||
+         opt_in_range(r, lim, "max_wall_seconds", "limits", 1e-3, 1e9, 0, "s",
+                      &sc->limits.max_wall_seconds)))
         return RC(r);
     sc->limits.max_steps = (long)steps;
     sc->limits.max_rows = (long)rows;
@@ -637,7 +683,8 @@ static int parse_figure(reader *r, json_t *fig, tlbf_scenario *sc)
     if (!fig) return 0;
     if (object_or_absent(r, fig, "figure") || check_keys(r, fig, "figure", keys)) return RC(r);
     const char *name, *title, *label;
-    if (opt_string(r, fig, "name", "figure", &name) || opt_string(r, fig, "title", "figure", &title) ||
+    if (opt_string(r, fig, "name", "figure", &name) ||
+        opt_string(r, fig, "title", "figure", &title) ||
         opt_string(r, fig, "task_label", "figure", &label))
         return RC(r);
     sc->figure_name = tlbf_strdup(name ? name : sc->name);
@@ -645,8 +692,11 @@ static int parse_figure(reader *r, json_t *fig, tlbf_scenario *sc)
     sc->figure_task_label = tlbf_strdup(label ? label : "angle (rad)");
     if (!sc->figure_name || !sc->figure_title || !sc->figure_task_label) return NOMEM(r);
     const char *where = name ? "figure.name" : "scenario";
-    if (tlbf_output_name_check(sc->figure_name, name ? "figure.name" : "the scenario name (the figure's "
-                               "default name)", r->err))
+    if (tlbf_output_name_check(sc->figure_name,
+                               name ? "figure.name"
+                                    : "the scenario name (the figure's "
+                                      "default name)",
+                               r->err))
         return fail_code(r, r->err->code, where, "%s", r->err->message);
     json_t *v = json_object_get(fig, "torques");
     if (v && string_array(r, v, "figure.torques", &sc->figure_torques, &sc->n_figure_torques))
@@ -660,9 +710,10 @@ static int parse_figure(reader *r, json_t *fig, tlbf_scenario *sc)
 static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *sc)
 {
     static const char *const keys[] = {
-        "scenario", "name", "description", "model", "variants", "variant", "passive", "initial",
-        "tasks", "constraint_force", "posture", "duration", "integrator", "control", "output",
-        "divergence", "figure", "limits", NULL};
+        "scenario",   "name",     "description", "model",   "variants",
+        "variant",    "passive",  "initial",     "tasks",   "constraint_force",
+        "posture",    "duration", "integrator",  "control", "output",
+        "divergence", "figure",   "limits",      NULL};
     static const char *const posture_keys[] = {"kp", "kv", NULL};
     if (!json_is_object(root)) return FAIL(r, NULL, "a scenario must be a JSON object");
     if (check_keys(r, root, "", keys) || parse_header(r, root, base_dir, sc) ||
@@ -671,21 +722,24 @@ static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *s
         return RC(r);
     json_t *tasks = json_object_get(root, "tasks");
     if (!json_is_array(tasks) || json_array_size(tasks) == 0)
-        return FAIL(r, tasks ? "tasks" : NULL, "\"tasks\" missing or empty (an array of task objects)");
+        return FAIL(r, tasks ? "tasks" : NULL,
+                    "\"tasks\" missing or empty (an array of task objects)");
     sc->n_tasks = (int)json_array_size(tasks);
     if (!(sc->tasks = calloc((size_t)sc->n_tasks, sizeof *sc->tasks))) return NOMEM(r);
     for (int i = 0; i < sc->n_tasks; ++i)
         if (read_task(r, json_array_get(tasks, (size_t)i), i, &sc->tasks[i])) return RC(r);
     if (name_values(r, json_object_get(root, "constraint_force"), "constraint_force",
-                    TLBF_SCENARIO_MAX_FORCE, "N or N m", &sc->constraint_force, &sc->n_constraint_force))
+                    TLBF_SCENARIO_MAX_FORCE, "N or N m", &sc->constraint_force,
+                    &sc->n_constraint_force))
         return RC(r);
     json_t *post = json_object_get(root, "posture");
     if (object_or_absent(r, post, "posture")) return RC(r);
-    if (post && (check_keys(r, post, "posture", posture_keys) ||
-                 opt_in_range(r, post, "kp", "posture", 0, TLBF_SCENARIO_MAX_KP, 0, "1/s^2",
-                              &sc->posture_kp) ||
-                 opt_in_range(r, post, "kv", "posture", 0, TLBF_SCENARIO_MAX_KV, 0, "1/s",
-                              &sc->posture_kv)))
+    if (post &&
+        (check_keys(r, post, "posture", posture_keys) ||
+         opt_in_range(r, post, "kp", "posture", 0, TLBF_SCENARIO_MAX_KP, 0, "1/s^2",
+                      &sc->posture_kp) ||
+         opt_in_range(r, post, "kv", "posture", 0, TLBF_SCENARIO_MAX_KV, 0, "1/s",
+                      &sc->posture_kv)))
         return RC(r);
     sc->duration = 1.0;
     if (opt_in_range(r, root, "duration", "", 1e-6, TLBF_MAX_DURATION, 0, "s", &sc->duration) ||
@@ -723,7 +777,10 @@ int tlbf_scenario_read(const char *path, tlbf_scenario *sc, tlbf_error *err)
     long len = ftell(f);
     fseek(f, 0, SEEK_SET);
     char *text = malloc((size_t)(len > 0 ? len : 0) + 1);
-    if (!text) { fclose(f); return tlbf_error_set(err, TLBF_ENOMEM, "out of memory"); }
+    if (!text) {
+        fclose(f);
+        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    }
     size_t got = fread(text, 1, (size_t)(len > 0 ? len : 0), f);
     fclose(f);
     text[got] = 0;

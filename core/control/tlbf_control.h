@@ -44,11 +44,11 @@ extern "C" {
 /* ------------------------------------------------------------ the algebra */
 
 typedef struct tlbf_control {
-    int n;      /* generalized coordinates */
-    int mc;     /* constraint rows (0 allowed) */
-    int k;      /* task rows (>= 1) */
-    int np;     /* passive coordinates (tlbf_control_set_passive) */
-    double rank_tol;    /* rcond threshold for TLBF_ERANK (default 1e-11) */
+    int n;           /* generalized coordinates */
+    int mc;          /* constraint rows (0 allowed) */
+    int k;           /* task rows (>= 1) */
+    int np;          /* passive coordinates (tlbf_control_set_passive) */
+    double rank_tol; /* rcond threshold for TLBF_ERANK (default 1e-11) */
 
     /* Outputs of tlbf_control_compute (read only; column-major). */
     double *Lambda_Phi; /* mc x mc   (Phi M^-1 Phi^T)^-1 */
@@ -72,16 +72,17 @@ typedef struct tlbf_control {
     double rcond_u;     /* rcond of J M^-1 J^T */
 
     /* Outputs of tlbf_control_law. */
-    double *Fc;         /* k   Lambda_c f* + mu_c + p_c */
-    double *Gamma_par;  /* n   Theta^T J^T Fc + N_c^T tau0 (the motion-producing part) */
-    double *nu;         /* mc  tau = Gamma_par + Phi^T nu */
-    double *tau;        /* n   the control torque */
-    double *lambda;     /* mc  the constraint multipliers it produces: alpha + rho - nu */
-    double *tau0_used;  /* n   the null-space torque actually applied (tau0 + correction when np > mc) */
+    double *Fc;        /* k   Lambda_c f* + mu_c + p_c */
+    double *Gamma_par; /* n   Theta^T J^T Fc + N_c^T tau0 (the motion-producing part) */
+    double *nu;        /* mc  tau = Gamma_par + Phi^T nu */
+    double *tau;       /* n   the control torque */
+    double *lambda;    /* mc  the constraint multipliers it produces: alpha + rho - nu */
+    double *
+        tau0_used; /* n   the null-space torque actually applied (tau0 + correction when np > mc) */
     double passive_residual; /* ||S_p tau||_2 after the solve (0 to rounding unless np > mc
                                 and the passive condition is inconsistent) */
 
-    void *priv;         /* workspace (private) */
+    void *priv; /* workspace (private) */
 } tlbf_control;
 
 /* Allocate a workspace for n coordinates, mc constraint rows and k task rows. */
@@ -117,9 +118,8 @@ int tlbf_control_compute(tlbf_control *ctl, const double *M, const double *b, co
  * nu_d = alpha + rho - lambda_d, met exactly when np == 0, as closely as the
  * passive condition allows otherwise). Results in ctl->tau, ctl->lambda, ... and,
  * if not NULL, copied to tau (n) and lambda (mc). Allocation-free. */
-int tlbf_control_law(tlbf_control *ctl, const double *fstar,
-                     const double *tau0, const double *lambda_d, double *tau, double *lambda,
-                     tlbf_error *err);
+int tlbf_control_law(tlbf_control *ctl, const double *fstar, const double *tau0,
+                     const double *lambda_d, double *tau, double *lambda, tlbf_error *err);
 
 /* f* = Kp (x_d - x) + Kv (xdot_d - xdot) + xddot_d with diagonal gains given
  * the position error e = x_d - x (orientation tasks use a rotation error) and
@@ -140,10 +140,10 @@ typedef enum tlbf_task_type {
 typedef struct tlbf_task {
     tlbf_task_type type;
     char name[64];
-    int rows;                           /* 1..16 (coordinates) or 3 */
-    int coords[TLBF_TASK_MAX_COORDS];   /* COORDINATES: system coordinate indices */
-    int body;                           /* STATION, ORIENTATION: description body index */
-    double station[3];                  /* STATION: point in body coordinates */
+    int rows;                         /* 1..16 (coordinates) or 3 */
+    int coords[TLBF_TASK_MAX_COORDS]; /* COORDINATES: system coordinate indices */
+    int body;                         /* STATION, ORIENTATION: description body index */
+    double station[3];                /* STATION: point in body coordinates */
 } tlbf_task;
 
 /* A stack of tasks: rows stacked in order; k = sum of rows. */
@@ -160,7 +160,7 @@ typedef struct tlbf_task_stack {
  *   J (k x n) and Jdot_u (k); R (9 per orientation task, in task order, may be
  *   NULL when the stack has none): the body's rotation matrix.
  * work: at least TLBF_TASK_WORK_PER_COORD * n doubles. */
-#define TLBF_TASK_WORK_PER_COORD 8  /* q (n), u (n) and a 6 x n frame Jacobian */
+#define TLBF_TASK_WORK_PER_COORD 8 /* q (n), u (n) and a 6 x n frame Jacobian */
 int tlbf_task_stack_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_stack *stack,
                          double *x, double *xdot, double *J, double *Jdot_u, double *R,
                          double *work, tlbf_error *err);
@@ -215,15 +215,15 @@ int tlbf_control_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_st
 /* Accepted ranges of scenario values (docs/limits.md). Outside them a run is
  * not a physical motion, or could not finish: the reader rejects the value
  * with the file, line, key and range. */
-#define TLBF_SCENARIO_MAX_KP 1e8          /* 1/s^2: closed-loop frequency 1e4 rad/s */
-#define TLBF_SCENARIO_MAX_KV 1e5          /* 1/s: critical damping of kp = 2.5e9 */
-#define TLBF_SCENARIO_MIN_INTERVAL 1e-6   /* s: output interval (1 MHz sampling) */
-#define TLBF_SCENARIO_MAX_RATE 1e6        /* Hz: control rate */
-#define TLBF_SCENARIO_MIN_MAX_STEP 1e-7   /* s: integrator maximum step (when set) */
-#define TLBF_SCENARIO_MIN_ACCURACY 1e-14  /* relative accuracy: a few ulp above rounding */
-#define TLBF_SCENARIO_MAX_SPEED 1e3       /* rad/s or m/s: initial speeds (10^4 rpm) */
-#define TLBF_SCENARIO_MAX_LENGTH 1e3      /* m: station points and station goals */
-#define TLBF_SCENARIO_MAX_FORCE 1e6       /* N or N m: commanded constraint forces */
+#define TLBF_SCENARIO_MAX_KP 1e8         /* 1/s^2: closed-loop frequency 1e4 rad/s */
+#define TLBF_SCENARIO_MAX_KV 1e5         /* 1/s: critical damping of kp = 2.5e9 */
+#define TLBF_SCENARIO_MIN_INTERVAL 1e-6  /* s: output interval (1 MHz sampling) */
+#define TLBF_SCENARIO_MAX_RATE 1e6       /* Hz: control rate */
+#define TLBF_SCENARIO_MIN_MAX_STEP 1e-7  /* s: integrator maximum step (when set) */
+#define TLBF_SCENARIO_MIN_ACCURACY 1e-14 /* relative accuracy: a few ulp above rounding */
+#define TLBF_SCENARIO_MAX_SPEED 1e3      /* rad/s or m/s: initial speeds (10^4 rpm) */
+#define TLBF_SCENARIO_MAX_LENGTH 1e3     /* m: station points and station goals */
+#define TLBF_SCENARIO_MAX_FORCE 1e6      /* N or N m: commanded constraint forces */
 /* Tasks of one kind a scenario may stack: each orientation task keeps a 3x3
  * desired rotation per control evaluation on the stack; 8 is the three body
  * segments of an arm with room to spare. */
@@ -235,18 +235,18 @@ int tlbf_control_eval(const tlbf_system *sys, tlbf_state *st, const tlbf_task_st
 int tlbf_output_name_check(const char *name, const char *what, tlbf_error *err);
 
 typedef enum tlbf_trajectory_type {
-    TLBF_TRAJ_STEP = 0,     /* goal-position command: x_d = goal, xdot_d = xddot_d = 0 */
-    TLBF_TRAJ_MIN_JERK      /* quintic from the initial value to the goal over `duration` */
+    TLBF_TRAJ_STEP = 0, /* goal-position command: x_d = goal, xdot_d = xddot_d = 0 */
+    TLBF_TRAJ_MIN_JERK  /* quintic from the initial value to the goal over `duration` */
 } tlbf_trajectory_type;
 
 typedef struct tlbf_scenario_task {
     char *name;
     tlbf_task_type type;
     int rows;
-    char **coordinates;         /* COORDINATES: rows names */
-    char *body;                 /* STATION, ORIENTATION */
-    double point[3];            /* STATION: point on the body (body frame, m) */
-    int goal_is_offset;         /* goal given relative to the initial value */
+    char **coordinates;                /* COORDINATES: rows names */
+    char *body;                        /* STATION, ORIENTATION */
+    double point[3];                   /* STATION: point on the body (body frame, m) */
+    int goal_is_offset;                /* goal given relative to the initial value */
     double goal[TLBF_TASK_MAX_COORDS]; /* coordinates (rad / m), station position (m, ground),
                                    orientation: ground X-Y-Z body-fixed angles, or with
                                    goal_is_offset a rotation vector (rad, ground) */
@@ -261,14 +261,14 @@ typedef struct tlbf_name_value {
 } tlbf_name_value;
 
 typedef struct tlbf_scenario {
-    char *source;               /* file it came from */
+    char *source; /* file it came from */
     char *name, *description;
-    char *model;                /* model path, resolved against the scenario's folder */
+    char *model; /* model path, resolved against the scenario's folder */
     int n_variants;
-    char **variants;            /* NULL entries: the model file's default variant */
-    int n_passive;              /* passive coordinates; names locked in a variant are skipped */
+    char **variants; /* NULL entries: the model file's default variant */
+    int n_passive;   /* passive coordinates; names locked in a variant are skipped */
     char **passive;
-    int n_passive_variant;      /* per-variant overrides ("passive": {"variant": [...]}) */
+    int n_passive_variant; /* per-variant overrides ("passive": {"variant": [...]}) */
     char **passive_variant_name;
     int *passive_variant_count;
     char ***passive_variant;
@@ -276,23 +276,24 @@ typedef struct tlbf_scenario {
     tlbf_name_value *initial_q, *initial_u;
     int n_tasks;
     tlbf_scenario_task *tasks;
-    double posture_kp, posture_kv;  /* tau0 = M (-kp (q - q_initial) - kv u) (0: no posture control) */
-    int n_constraint_force;     /* commanded multipliers by coupling name (MATH 4.1) */
+    double posture_kp,
+        posture_kv;         /* tau0 = M (-kp (q - q_initial) - kv u) (0: no posture control) */
+    int n_constraint_force; /* commanded multipliers by coupling name (MATH 4.1) */
     tlbf_name_value *constraint_force;
     double duration;
     tlbf_sb_integrator_options integrator;
-    double control_rate;        /* Hz; 0 = at every dynamics evaluation */
-    double output_interval;     /* s */
+    double control_rate;    /* Hz; 0 = at every dynamics evaluation */
+    double output_interval; /* s */
     int plots;
-    double max_task_error;      /* divergence bounds (<= 0: automatic) */
+    double max_task_error; /* divergence bounds (<= 0: automatic) */
     double max_constraint_error;
     char *figure_name, *figure_title;
-    char *figure_task_label;    /* y label of the response panel ("angle (rad)") */
+    char *figure_task_label; /* y label of the response panel ("angle (rad)") */
     int n_figure_torques;
-    char **figure_torques;      /* coordinate names for the overlaid torque panel */
+    char **figure_torques; /* coordinate names for the overlaid torque panel */
     int n_figure_rows;
-    char **figure_rows;         /* task rows for the response panel (default: all) */
-    tlbf_run_limits limits;     /* "limits": max_steps, max_rows, max_wall_seconds (0: defaults) */
+    char **figure_rows;     /* task rows for the response panel (default: all) */
+    tlbf_run_limits limits; /* "limits": max_steps, max_rows, max_wall_seconds (0: defaults) */
 } tlbf_scenario;
 
 /* Read a scenario. Errors name the file, the line and the element
@@ -311,27 +312,27 @@ int tlbf_scenario_file_is_scenario(const char *path);
 
 typedef struct tlbf_variant_result {
     char *variant;
-    int status;                 /* 0, or the code that stopped the run */
+    int status; /* 0, or the code that stopped the run */
     char message[TLBF_ERROR_MESSAGE_SIZE];
     int n, mc, k, np;
     double t_end;
     long steps, evaluations, control_evaluations;
-    double wall_seconds, real_time_factor;  /* simulated seconds per wall second */
+    double wall_seconds, real_time_factor;    /* simulated seconds per wall second */
     double cpu_seconds, cpu_real_time_factor; /* the same per CPU second of this process
                                                  (differs on a loaded machine) */
-    double max_closed_form_error;       /* coordinate and station rows, over all samples */
+    double max_closed_form_error;             /* coordinate and station rows, over all samples */
     double max_closed_form_error_orientation;
-    double max_passive_torque;          /* max |S_p tau| over every control evaluation */
-    double max_torque;                  /* max |tau| over every control evaluation */
-    double max_constraint_error;        /* max |phi| over the samples */
-    double max_lambda_mismatch;         /* |lambda of the law - lambda of forward dynamics| */
-    double max_task_accel_error;        /* |J udot + Jdot u - f*| at the samples */
-    double final_task_error;            /* max |e| at the end */
+    double max_passive_torque;   /* max |S_p tau| over every control evaluation */
+    double max_torque;           /* max |tau| over every control evaluation */
+    double max_constraint_error; /* max |phi| over the samples */
+    double max_lambda_mismatch;  /* |lambda of the law - lambda of forward dynamics| */
+    double max_task_accel_error; /* |J udot + Jdot u - f*| at the samples */
+    double final_task_error;     /* max |e| at the end */
     /* sampled series (n_samples rows): time, task x (k), tau (n), system coordinate names */
     int n_samples;
     double *t, *x, *xd, *tau;
-    char **coord_names;         /* n, borrowed from the system until free */
-    char **row_names;           /* k */
+    char **coord_names; /* n, borrowed from the system until free */
+    char **row_names;   /* k */
 } tlbf_variant_result;
 
 typedef struct tlbf_scenario_result {
@@ -340,15 +341,15 @@ typedef struct tlbf_scenario_result {
     /* figure torques, every variant against variant 0 at the common samples:
      * max |tau_i - tau_0| and max |tau_0| per named coordinate (NaN if absent) */
     int n_compare;
-    double *max_dtau;           /* n_variants x n_compare, row-major */
-    double *max_tau;            /* n_variants x n_compare */
-    double *max_dx;             /* n_variants: max |x_i - x_0| over the task rows */
+    double *max_dtau; /* n_variants x n_compare, row-major */
+    double *max_tau;  /* n_variants x n_compare */
+    double *max_dx;   /* n_variants: max |x_i - x_0| over the task rows */
 } tlbf_scenario_result;
 
 typedef struct tlbf_scenario_options {
-    const char *out_dir;        /* NULL: no files */
+    const char *out_dir; /* NULL: no files */
     int no_plots;
-    double duration;            /* > 0 overrides the scenario's */
+    double duration; /* > 0 overrides the scenario's */
 } tlbf_scenario_options;
 
 int tlbf_scenario_run(const tlbf_scenario *sc, const tlbf_scenario_options *opt,

@@ -18,7 +18,7 @@
 
 void tlbf_check_defaults(tlbf_check_options *opt)
 {
-    memset(opt, 0, sizeof *opt);   /* the limits: zero = the defaults */
+    memset(opt, 0, sizeof *opt); /* the limits: zero = the defaults */
     opt->samples = 10;
     opt->seed = 1;
     opt->duration = 1.0;
@@ -35,8 +35,7 @@ static double inf_norm(const double *v, int n)
 {
     double m = 0;
     for (int i = 0; i < n; ++i) {
-        if (isnan(v[i]))
-            return NAN;
+        if (isnan(v[i])) return NAN;
         m = fmax(m, fabs(v[i]));
     }
     return m;
@@ -47,8 +46,7 @@ static double max_diff(const double *a, const double *b, int n)
     double m = 0;
     for (int i = 0; i < n; ++i) {
         double d = fabs(a[i] - b[i]);
-        if (d > m || isnan(d))
-            m = isnan(d) ? INFINITY : d;
+        if (d > m || isnan(d)) m = isnan(d) ? INFINITY : d;
     }
     return m;
 }
@@ -84,10 +82,8 @@ static int random_state(const tlbf_system *sys, tlbf_state *st, gsl_rng *rng, do
         u[i] = 2.0 * gsl_rng_uniform(rng) - 1.0;
     }
     int rc = tlbf_state_set_q(sys, st, q, err);
-    if (!rc)
-        rc = tlbf_state_set_u(sys, st, u, err);
-    if (!rc)
-        rc = tlbf_state_assemble(sys, st, err);
+    if (!rc) rc = tlbf_state_set_u(sys, st, u, err);
+    if (!rc) rc = tlbf_state_assemble(sys, st, err);
     return rc;
 }
 
@@ -147,22 +143,16 @@ static int check_kkt(const tlbf_system *sys, tlbf_state *st, work *w, gsl_rng *r
 {
     int n = tlbf_system_n(sys), nc = tlbf_system_nc(sys), N = n + nc;
     int rc = tlbf_mass_matrix(sys, st, w->M, err);
-    if (!rc)
-        rc = tlbf_coriolis(sys, st, w->b, err);
-    if (!rc)
-        rc = tlbf_gravity(sys, st, w->g, err);
-    if (!rc && nc)
-        rc = tlbf_constraint_jacobian(sys, st, w->Phi, err);
-    if (!rc && nc)
-        rc = tlbf_constraint_bias(sys, st, w->bias, err);
-    if (rc)
-        return rc;
+    if (!rc) rc = tlbf_coriolis(sys, st, w->b, err);
+    if (!rc) rc = tlbf_gravity(sys, st, w->g, err);
+    if (!rc && nc) rc = tlbf_constraint_jacobian(sys, st, w->Phi, err);
+    if (!rc && nc) rc = tlbf_constraint_bias(sys, st, w->bias, err);
+    if (rc) return rc;
     double scale = fmax(1.0, inf_norm(w->g, n));
     for (int i = 0; i < n; ++i)
         w->tau[i] = scale * (2.0 * gsl_rng_uniform(rng) - 1.0);
     rc = tlbf_forward_dynamics(sys, st, w->tau, w->udot, w->lambda, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     memset(w->A, 0, (size_t)N * N * sizeof *w->A);
     for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i)
@@ -170,8 +160,8 @@ static int check_kkt(const tlbf_system *sys, tlbf_state *st, work *w, gsl_rng *r
     for (int r = 0; r < nc; ++r)
         for (int j = 0; j < n; ++j) {
             double p = w->Phi[r + (size_t)j * nc];
-            w->A[(n + r) + (size_t)j * N] = p;     /* Phi in the lower-left block */
-            w->A[j + (size_t)(n + r) * N] = -p;    /* -Phi^T in the upper-right block */
+            w->A[(n + r) + (size_t)j * N] = p;  /* Phi in the lower-left block */
+            w->A[j + (size_t)(n + r) * N] = -p; /* -Phi^T in the upper-right block */
         }
     for (int i = 0; i < n; ++i)
         w->rhs[i] = w->tau[i] - w->b[i] - w->g[i];
@@ -208,8 +198,8 @@ static int check_kkt(const tlbf_system *sys, tlbf_state *st, work *w, gsl_rng *r
                               "%d): constraints dependent or a massless mobility",
                               (int)info);
     *res_udot = max_diff(w->rhs, w->udot, n) / fmax(inf_norm(w->udot, n), 1e-12);
-    *res_lambda = nc ? max_diff(w->rhs + n, w->lambda, nc) / fmax(inf_norm(w->lambda, nc), 1e-12)
-                     : 0.0;
+    *res_lambda =
+        nc ? max_diff(w->rhs + n, w->lambda, nc) / fmax(inf_norm(w->lambda, nc), 1e-12) : 0.0;
     return 0;
 }
 
@@ -230,8 +220,7 @@ static int check_fd(const tlbf_system *sys, tlbf_state *st, work *w, double h, d
         rc = tlbf_constraint_jacobian(sys, st, w->Phi, err);
         pmax = inf_norm(w->Phi, nc * n);
     }
-    if (rc)
-        return rc;
+    if (rc) return rc;
     tlbf_state_get_q(sys, st, w->q0);
     *skipped = 0;
     double es = 0, ep = 0;
@@ -254,11 +243,9 @@ static int check_fd(const tlbf_system *sys, tlbf_state *st, work *w, double h, d
             for (int k = 0; k < nb && !rc; ++k)
                 rc = tlbf_station_position(sys, st, w->bodies[k],
                                            d->bodies[w->bodies[k]].mass_center, p + 3 * k, err);
-            if (!rc && nc)
-                rc = tlbf_constraint_errors(sys, st, sgn ? w->phim : w->phip, err);
+            if (!rc && nc) rc = tlbf_constraint_errors(sys, st, sgn ? w->phim : w->phip, err);
         }
-        if (rc)
-            break;
+        if (rc) break;
         for (int k = 0; k < nb; ++k)
             for (int c = 0; c < 3; ++c) {
                 double fd = (w->pp[3 * k + c] - w->pm[3 * k + c]) / (2 * h);
@@ -271,8 +258,7 @@ static int check_fd(const tlbf_system *sys, tlbf_state *st, work *w, double h, d
         }
     }
     int rc2 = tlbf_state_set_q(sys, st, w->q0, err);
-    if (!rc)
-        rc = rc2;
+    if (!rc) rc = rc2;
     *station_err = es / fmax(1.0, jmax);
     *phi_err = ep / fmax(1.0, pmax);
     return rc;
@@ -286,18 +272,15 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
     tlbf_state *st = NULL;
     tlbf_integrator *it = NULL;
     double *phi = calloc((size_t)nc + 1, sizeof *phi);
-    if (!phi)
-        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    if (!phi) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     int rc = tlbf_state_clone(sys, st0, &st, err);
     tlbf_sb_integrator_options io = {opt->accuracy, opt->constraint_tolerance, 0.0};
-    if (!rc)
-        rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, err);
+    if (!rc) rc = tlbf_integrator_create(sys, st, &io, NULL, NULL, &it, err);
     if (!rc)
         rc = tlbf_integrator_set_limits(it, &opt->limits, "check: energy drift simulation",
                                         opt->duration, err);
     double ke = 0, pe = 0, e0 = 0, kemax = 0, dmax = 0, cmax = 0;
-    if (!rc)
-        rc = tlbf_energy(sys, st, &ke, &pe, err);
+    if (!rc) rc = tlbf_energy(sys, st, &ke, &pe, err);
     e0 = ke + pe;
     kemax = fabs(ke);
     if (!rc && nc) {
@@ -308,16 +291,12 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
     double t0 = now_seconds();
     for (int k = 1; k <= steps && !rc; ++k) {
         rc = tlbf_integrator_step_to(it, opt->duration * k / steps, err);
-        if (!rc)
-            rc = tlbf_energy(sys, st, &ke, &pe, err);
-        if (!rc && nc)
-            rc = tlbf_constraint_errors(sys, st, phi, err);
-        if (rc)
-            break;
+        if (!rc) rc = tlbf_energy(sys, st, &ke, &pe, err);
+        if (!rc && nc) rc = tlbf_constraint_errors(sys, st, phi, err);
+        if (rc) break;
         kemax = fmax(kemax, fabs(ke));
         dmax = fmax(dmax, fabs(ke + pe - e0));
-        if (nc)
-            cmax = fmax(cmax, inf_norm(phi, nc));
+        if (nc) cmax = fmax(cmax, inf_norm(phi, nc));
     }
     res->sim_seconds = now_seconds() - t0;
     if (!rc) {
@@ -327,8 +306,7 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
         res->sim_duration = opt->duration;
         res->energy_initial = e0;
         res->kinetic_max = kemax;
-        res->energy_drift_rel =
-            res->conservative ? dmax / fmax(fmax(fabs(e0), kemax), 1e-12) : NAN;
+        res->energy_drift_rel = res->conservative ? dmax / fmax(fmax(fabs(e0), kemax), 1e-12) : NAN;
         res->constraint_drift_max = cmax;
     } else if (rc != TLBF_EMAXITER) {
         tlbf_error_prefix(err, "check: simulation: ");
@@ -339,8 +317,8 @@ static int check_sim(const tlbf_system *sys, tlbf_state *st0, const tlbf_check_o
     return rc;
 }
 
-int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
-                   tlbf_check_result *res, tlbf_error *err)
+int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in, tlbf_check_result *res,
+                   tlbf_error *err)
 {
     tlbf_check_options opt;
     if (opt_in)
@@ -360,7 +338,8 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
     if (!(opt.duration <= TLBF_MAX_DURATION))
         return tlbf_error_set(err, TLBF_EINVAL,
                               "check: duration %g s is outside the accepted range [0, %g] s "
-                              "(docs/limits.md)", opt.duration, TLBF_MAX_DURATION);
+                              "(docs/limits.md)",
+                              opt.duration, TLBF_MAX_DURATION);
     if (res->n == 0)
         return tlbf_error_set(err, TLBF_EINVAL, "check: the system has no coordinates");
 
@@ -370,8 +349,7 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
     int rc = work_alloc(sys, &w);
     if (rc || !rng) {
         work_free(&w);
-        if (rng)
-            gsl_rng_free(rng);
+        if (rng) gsl_rng_free(rng);
         return tlbf_error_set(err, TLBF_ENOMEM, "check: out of memory");
     }
     gsl_rng_set(rng, opt.seed);
@@ -380,14 +358,10 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
         double rb = 0, ru = 0, rl = 0, es = 0, ep = 0;
         int skipped = 0;
         rc = random_state(sys, st, rng, w.q, w.u, err);
-        if (!rc && s == 0)
-            rc = tlbf_state_clone(sys, st, &first, err);
-        if (!rc)
-            rc = check_kkt(sys, st, &w, rng, &rb, &ru, &rl, err);
-        if (!rc)
-            rc = check_fd(sys, st, &w, opt.fd_step, &es, &ep, &skipped, err);
-        if (rc)
-            break;
+        if (!rc && s == 0) rc = tlbf_state_clone(sys, st, &first, err);
+        if (!rc) rc = check_kkt(sys, st, &w, rng, &rb, &ru, &rl, err);
+        if (!rc) rc = check_fd(sys, st, &w, opt.fd_step, &es, &ep, &skipped, err);
+        if (rc) break;
         res->kkt_residual_max = fmax(res->kkt_residual_max, rb);
         res->kkt_udot_max = fmax(res->kkt_udot_max, ru);
         res->kkt_lambda_max = fmax(res->kkt_lambda_max, rl);
@@ -397,31 +371,29 @@ int tlbf_check_run(const tlbf_system *sys, const tlbf_check_options *opt_in,
         res->samples = s + 1;
     }
     res->jacobian_fd_error_max = fmax(res->station_fd_error_max, res->constraint_fd_error_max);
-    if (!rc && opt.duration > 0)
-        rc = check_sim(sys, first, &opt, res, err);
+    if (!rc && opt.duration > 0) rc = check_sim(sys, first, &opt, res, err);
     tlbf_state_free(first);
     tlbf_state_free(st);
     gsl_rng_free(rng);
     work_free(&w);
-    if (rc)
-        return rc;
+    if (rc) return rc;
 
     /* NaN never passes */
     res->pass_kkt = res->kkt_residual_max <= opt.tol_kkt;
     res->pass_jacobian = res->jacobian_fd_error_max <= opt.tol_jacobian;
     res->pass_energy = isnan(res->energy_drift_rel) && (!res->conservative || opt.duration == 0)
-                           ? 1
-                           : res->energy_drift_rel <= opt.tol_energy;
+        ? 1
+        : res->energy_drift_rel <= opt.tol_energy;
     res->pass_constraint = isnan(res->constraint_drift_max) && opt.duration == 0
-                               ? 1
-                               : res->constraint_drift_max <= opt.tol_constraint;
+        ? 1
+        : res->constraint_drift_max <= opt.tol_constraint;
     res->passed = res->pass_kkt && res->pass_jacobian && res->pass_energy && res->pass_constraint;
     if (!res->passed) {
         char msg[TLBF_ERROR_MESSAGE_SIZE] = "";
         size_t len = 0;
-#define FIG(ok, name, val, tol)                                                                  \
-    if (!(ok) && len < sizeof msg)                                                               \
-        len += (size_t)snprintf(msg + len, sizeof msg - len, "%s%s %.3g > tolerance %.3g",       \
+#define FIG(ok, name, val, tol)                                                                    \
+    if (!(ok) && len < sizeof msg)                                                                 \
+        len += (size_t)snprintf(msg + len, sizeof msg - len, "%s%s %.3g > tolerance %.3g",         \
                                 len ? "; " : "", name, val, tol);
         FIG(res->pass_kkt, "kkt_residual_max", res->kkt_residual_max, opt.tol_kkt)
         FIG(res->pass_jacobian, "jacobian_fd_error_max", res->jacobian_fd_error_max,

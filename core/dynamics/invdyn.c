@@ -27,9 +27,11 @@ int tlbf_signal_pad(int n, const double *x, int pad, double *out, tlbf_error *er
                               pad);
     /* Prepend x[pad], ..., x[1] reflected about x[0]; append x[n-2], ...
      * reflected about x[n-1] (OpenSim's Signal::Pad). */
-    for (int i = 0, j = pad; i < pad; ++i, --j) out[i] = 2.0 * x[0] - x[j];
+    for (int i = 0, j = pad; i < pad; ++i, --j)
+        out[i] = 2.0 * x[0] - x[j];
     memcpy(out + pad, x, (size_t)n * sizeof *x);
-    for (int i = pad + n, j = n - 2; i < 2 * pad + n; ++i, --j) out[i] = 2.0 * x[n - 1] - x[j];
+    for (int i = pad + n, j = n - 2; i < 2 * pad + n; ++i, --j)
+        out[i] = 2.0 * x[n - 1] - x[j];
     return TLBF_OK;
 }
 
@@ -62,17 +64,21 @@ int tlbf_signal_lowpass_iir(double dt, double fc, int n, const double *x, double
     if (!r) return tlbf_error_set(err, TLBF_ENOMEM, "low-pass filter: out of memory");
     double *f2 = r + n;
     /* forward pass into y */
-    for (int i = 0; i < 3; ++i) y[i] = x[i];
+    for (int i = 0; i < 3; ++i)
+        y[i] = x[i];
     for (int i = 3; i < n; ++i)
         y[i] = a0 * x[i] + a1 * x[i - 1] + a1 * x[i - 2] + a0 * x[i - 3] - b1 * y[i - 1] -
-               b2 * y[i - 2] - b3 * y[i - 3];
+            b2 * y[i - 2] - b3 * y[i - 3];
     /* backward pass: the same recursion over the reversed forward output */
-    for (int i = 0; i < n; ++i) r[i] = y[n - 1 - i];
-    for (int i = 0; i < 3; ++i) f2[i] = r[i];
+    for (int i = 0; i < n; ++i)
+        r[i] = y[n - 1 - i];
+    for (int i = 0; i < 3; ++i)
+        f2[i] = r[i];
     for (int i = 3; i < n; ++i)
         f2[i] = a0 * r[i] + a1 * r[i - 1] + a1 * r[i - 2] + a0 * r[i - 3] - b1 * f2[i - 1] -
-                b2 * f2[i - 2] - b3 * f2[i - 3];
-    for (int i = 0; i < n; ++i) y[i] = f2[n - 1 - i];
+            b2 * f2[i - 2] - b3 * f2[i - 3];
+    for (int i = 0; i < n; ++i)
+        y[i] = f2[n - 1 - i];
     free(r);
     return TLBF_OK;
 }
@@ -90,7 +96,8 @@ static void spline_knots(int n, const double *x, double *t)
         t[i] = x[0];
         t[n + 4 + i] = x[n - 1];
     }
-    for (int i = 1; i < n - 1; ++i) t[QK - 1 + i] = x[i];
+    for (int i = 1; i < n - 1; ++i)
+        t[QK - 1 + i] = x[i];
 }
 
 /* The QK B-splines that are non-zero on breakpoint interval j (x[j] <= u <=
@@ -118,7 +125,8 @@ static void bspline_derivs(const double *t, int j, double u, int nd, double ders
         }
         ndu[k][k] = saved;
     }
-    for (int r = 0; r <= P; ++r) ders[0][r] = ndu[r][P];
+    for (int r = 0; r <= P; ++r)
+        ders[0][r] = ndu[r][P];
     for (int r = 0; r <= P; ++r) {
         int s1 = 0, s2 = 1;
         a[0][0] = 1.0;
@@ -146,7 +154,8 @@ static void bspline_derivs(const double *t, int j, double u, int nd, double ders
     }
     double f = P;
     for (int k = 1; k <= nd; ++k) {
-        for (int r = 0; r <= P; ++r) ders[k][r] *= f;
+        for (int r = 0; r <= P; ++r)
+            ders[k][r] *= f;
         f *= P - k;
     }
 }
@@ -158,8 +167,7 @@ static int check_spline_points(int n, const double *x, const double *y, tlbf_err
                               "quintic spline: %d points (at least %d are needed)", n, QK);
     for (int i = 0; i < n; ++i) {
         if (!isfinite(x[i]) || !isfinite(y[i]))
-            return tlbf_error_set(err, TLBF_ENUMERIC, "quintic spline: point %d is not finite",
-                                  i);
+            return tlbf_error_set(err, TLBF_ENUMERIC, "quintic spline: point %d is not finite", i);
         if (i > 0 && !(x[i] > x[i - 1]))
             return tlbf_error_set(err, TLBF_EINVAL,
                                   "quintic spline: knots not increasing at %d (%.17g after %.17g)",
@@ -208,14 +216,16 @@ int tlbf_quintic_spline_fit(tlbf_quintic_spline *s, int n, const double *x, cons
         const int j = at < n - 1 ? at : n - 2; /* interval holding x[at] */
         bspline_derivs(t, j, x[at], order, B);
         s->work++;
-        for (int q = 0; q < QK; ++q) AB(r, j + q) = B[order][q];
+        for (int q = 0; q < QK; ++q)
+            AB(r, j + q) = B[order][q];
         rhs[r] = order == 0 ? y[at] : 0.0;
     }
 #undef AB
     lapack_int info = LAPACKE_dgbsv(LAPACK_COL_MAJOR, N, kl, ku, 1, ab, ldab, ipiv, rhs, N);
     if (info != 0) {
-        rc = tlbf_error_set(err, TLBF_ENUMERIC, "quintic spline: collocation system singular "
-                                                "(LAPACKE_dgbsv info %d)",
+        rc = tlbf_error_set(err, TLBF_ENUMERIC,
+                            "quintic spline: collocation system singular "
+                            "(LAPACKE_dgbsv info %d)",
                             (int)info);
         goto done;
     }
@@ -228,7 +238,8 @@ int tlbf_quintic_spline_fit(tlbf_quintic_spline *s, int n, const double *x, cons
         double fact = 1.0;
         for (int p = 0; p < QK; ++p) {
             double v = 0.0;
-            for (int q = 0; q < QK; ++q) v += rhs[j + q] * B[p][q];
+            for (int q = 0; q < QK; ++q)
+                v += rhs[j + q] * B[p][q];
             if (p > 0) fact *= p;
             s->c[(size_t)j * QK + (size_t)p] = v / fact;
         }
@@ -255,7 +266,8 @@ static double spline_piece_eval(const tlbf_quintic_spline *s, int j, double t, i
     double v = 0.0;
     for (int p = QK - 1; p >= deriv; --p) {
         double f = 1.0;
-        for (int k = 0; k < deriv; ++k) f *= (double)(p - k);
+        for (int k = 0; k < deriv; ++k)
+            f *= (double)(p - k);
         v = v * d + f * c[p];
     }
     return v;
@@ -266,12 +278,16 @@ double tlbf_quintic_spline_eval(const tlbf_quintic_spline *s, double t, int deri
     if (s->n < 2 || deriv < 0) return NAN;
     /* interval j with x[j] <= t < x[j+1], clamped to the end pieces */
     int lo = 0, hi = s->n - 1;
-    if (t <= s->x[0]) hi = 1;
-    else if (t >= s->x[s->n - 1]) lo = s->n - 2;
+    if (t <= s->x[0])
+        hi = 1;
+    else if (t >= s->x[s->n - 1])
+        lo = s->n - 2;
     while (hi - lo > 1) {
         int mid = (lo + hi) / 2;
-        if (t < s->x[mid]) hi = mid;
-        else lo = mid;
+        if (t < s->x[mid])
+            hi = mid;
+        else
+            lo = mid;
     }
     return spline_piece_eval(s, lo, t, deriv);
 }
@@ -312,17 +328,18 @@ void tlbf_kinematics_free(tlbf_kinematics *k)
 static int find_index(const double *grid, int n, double t)
 {
     int i = 0;
-    while (i < n && !(t < grid[i])) ++i;
+    while (i < n && !(t < grid[i]))
+        ++i;
     return i > 0 ? i - 1 : 0;
 }
 
 /* The processed signal: n columns on a common time grid. */
 typedef struct signal_set {
-    int ng;         /* grid size */
-    double *grid;   /* ng times */
-    double *sig;    /* n columns x ng, column-major (signal i at sig + i*ng) */
-    double dt;      /* sample interval of a uniform grid (filtered case) */
-    long work;      /* spline work of the resampling (see tlbf_kinematics.work) */
+    int ng;       /* grid size */
+    double *grid; /* ng times */
+    double *sig;  /* n columns x ng, column-major (signal i at sig + i*ng) */
+    double dt;    /* sample interval of a uniform grid (filtered case) */
+    long work;    /* spline work of the resampling (see tlbf_kinematics.work) */
 } signal_set;
 
 static void signal_set_free(signal_set *s)
@@ -368,7 +385,8 @@ static int pad_columns(const tlbf_table *motion, int n, const int *columns, sign
     }
     tlbf_signal_pad(nr, motion->time, pad, s->grid, NULL);
     for (int i = 0; i < n; ++i) {
-        for (int r = 0; r < nr; ++r) col[r] = motion->data[(size_t)r * motion->n_cols + columns[i]];
+        for (int r = 0; r < nr; ++r)
+            col[r] = motion->data[(size_t)r * motion->n_cols + columns[i]];
         tlbf_signal_pad(nr, col, pad, s->sig + (size_t)i * np, NULL);
     }
     free(col);
@@ -388,8 +406,7 @@ static int resample_uniform(int n, signal_set *s, tlbf_error *err)
         if (pt[r] - pt[r - 1] < dtmin) dtmin = pt[r] - pt[r - 1];
     const double avg = (pt[np - 1] - pt[0]) / (np - 1);
     if (!(dtmin > DBL_EPSILON))
-        return tlbf_error_set(err, TLBF_EINVAL, "time steps too small to resample (%g s)",
-                              dtmin);
+        return tlbf_error_set(err, TLBF_EINVAL, "time steps too small to resample (%g s)", dtmin);
     s->dt = dtmin;
     if (!(avg - dtmin > DBL_EPSILON)) return TLBF_OK;
     const double range = pt[np - 1] - pt[0];
@@ -401,7 +418,8 @@ static int resample_uniform(int n, signal_set *s, tlbf_error *err)
     r.dt = dtmin;
     r.grid = malloc((size_t)cap * sizeof *r.grid);
     if (!r.grid) return TLBF_ENOMEM;
-    for (double t = pt[0]; t <= pt[np - 1] && r.ng < cap; t += dtmin) r.grid[r.ng++] = t;
+    for (double t = pt[0]; t <= pt[np - 1] && r.ng < cap; t += dtmin)
+        r.grid[r.ng++] = t;
     r.sig = malloc((size_t)r.ng * (size_t)(n ? n : 1) * sizeof *r.sig);
     if (!r.sig) {
         signal_set_free(&r);
@@ -447,8 +465,8 @@ static int check_cutoff(double fc, double dt, tlbf_error *err)
                               "low-pass cut-off %g Hz is %s the Nyquist frequency %.6g Hz of the "
                               "motion (sampled at %.6g Hz, every %.6g s, after resampling): it "
                               "must be below %.6g Hz (%g of Nyquist)",
-                              fc, fc >= nyquist * (1 - 1e-6) ? "at or above" : "too close to", nyquist, fs, dt,
-                              limit, TLBF_LOWPASS_MAX_NYQUIST_FRACTION);
+                              fc, fc >= nyquist * (1 - 1e-6) ? "at or above" : "too close to",
+                              nyquist, fs, dt, limit, TLBF_LOWPASS_MAX_NYQUIST_FRACTION);
     return TLBF_OK;
 }
 
@@ -535,7 +553,8 @@ int tlbf_invdyn_kinematics(const tlbf_table *motion, int n, const int *columns,
         if (motion->in_degrees)
             for (int i = 0; i < n; ++i)
                 if (rotational[i])
-                    for (int k = 0; k < s.ng; ++k) s.sig[(size_t)i * s.ng + k] *= PI / 180.0;
+                    for (int k = 0; k < s.ng; ++k)
+                        s.sig[(size_t)i * s.ng + k] *= PI / 180.0;
         rc = differentiate(&s, n, k0, k1, kin, err);
     }
     if (rc == TLBF_ENOMEM)
@@ -586,8 +605,10 @@ static void cat_name(char *buf, size_t size, const char *s)
  * else "<source>: time <t>". */
 static void row_place(const tlbf_table *m, const char *mname, int r, char *buf, size_t size)
 {
-    if (m->line && m->line[r] > 0) snprintf(buf, size, "%s:%d", mname, m->line[r]);
-    else snprintf(buf, size, "%s: time %.10g", mname, m->time[r]);
+    if (m->line && m->line[r] > 0)
+        snprintf(buf, size, "%s:%d", mname, m->line[r]);
+    else
+        snprintf(buf, size, "%s: time %.10g", mname, m->time[r]);
 }
 
 /* Every value of column c must be a plausible coordinate. */
@@ -649,8 +670,8 @@ static int check_other_columns(const tlbf_model_desc *d, const tlbf_table *motio
         int cc = find_column(motion, c->name);
         if (cc < 0) continue;
         used[cc] = 1;
-        double scale = (motion->in_degrees && c->motion != TLBF_MOTION_TRANSLATIONAL)
-                           ? PI / 180.0 : 1.0;
+        double scale =
+            (motion->in_degrees && c->motion != TLBF_MOTION_TRANSLATIONAL) ? PI / 180.0 : 1.0;
         for (int r = 0; r < motion->n_rows; ++r) {
             double v = motion->data[(size_t)r * motion->n_cols + cc] * scale;
             /* 1e-6: the motion's printed precision (8 digits in degrees) */
@@ -665,8 +686,10 @@ static int check_other_columns(const tlbf_model_desc *d, const tlbf_table *motio
                                   motion->data[(size_t)r * motion->n_cols + cc],
                                   scale != 1.0 ? " deg" : "");
         }
-        if (tlbf_notes_add(notes, "%s: column '%s' holds a locked coordinate at its locked "
-                                  "value: ignored", mname, c->name))
+        if (tlbf_notes_add(notes,
+                           "%s: column '%s' holds a locked coordinate at its locked "
+                           "value: ignored",
+                           mname, c->name))
             return tlbf_error_set(err, TLBF_ENOMEM, "inverse dynamics: out of memory");
     }
     char list[700] = "";
@@ -676,9 +699,10 @@ static int check_other_columns(const tlbf_model_desc *d, const tlbf_table *motio
             cat_name(list, sizeof list, motion->labels[c]);
             n_extra++;
         }
-    if (n_extra && tlbf_notes_add(notes, "%s: %d column%s ignored: %s", mname, n_extra,
-                                  n_extra > 1 ? "s are not model coordinates,"
-                                              : " is not a model coordinate,", list))
+    if (n_extra &&
+        tlbf_notes_add(notes, "%s: %d column%s ignored: %s", mname, n_extra,
+                       n_extra > 1 ? "s are not model coordinates," : " is not a model coordinate,",
+                       list))
         return tlbf_error_set(err, TLBF_ENOMEM, "inverse dynamics: out of memory");
     return TLBF_OK;
 }
@@ -699,12 +723,14 @@ static int forces(const tlbf_system *sys, const tlbf_kinematics *kin, const char
         labels[i] = malloc(len + 8);
         if (!labels[i]) rc = TLBF_ENOMEM;
         /* OpenSim: "_moment" for Rotational coordinates, "_force" otherwise */
-        else snprintf(labels[i], len + 8, "%s%s", c->name,
-                      c->motion == TLBF_MOTION_ROTATIONAL ? "_moment" : "_force");
+        else
+            snprintf(labels[i], len + 8, "%s%s", c->name,
+                     c->motion == TLBF_MOTION_ROTATIONAL ? "_moment" : "_force");
     }
     if (rc) tlbf_error_set(err, TLBF_ENOMEM, "inverse dynamics: out of memory");
-    if (!rc) rc = tlbf_table_init(out, "Inverse Dynamics Generalized Forces", n,
-                                  (const char *const *)labels, 0, err);
+    if (!rc)
+        rc = tlbf_table_init(out, "Inverse Dynamics Generalized Forces", n,
+                             (const char *const *)labels, 0, err);
     if (!rc) rc = tlbf_state_create(sys, &st, err);
     for (int k = 0; k < kin->n_times && !rc; ++k) {
         const size_t at = (size_t)k * (size_t)n;
@@ -725,7 +751,8 @@ static int forces(const tlbf_system *sys, const tlbf_kinematics *kin, const char
     }
     if (st) tlbf_state_free(st);
     if (labels)
-        for (int i = 0; i < n; ++i) free(labels[i]);
+        for (int i = 0; i < n; ++i)
+            free(labels[i]);
     free(labels);
     free(tau);
     return rc;
@@ -742,8 +769,9 @@ int tlbf_invdyn_run(const tlbf_system *sys, const tlbf_table *motion,
     int *rot = calloc((size_t)(n ? n : 1), sizeof *rot);
     int *used = calloc((size_t)(motion->n_cols ? motion->n_cols : 1), sizeof *used);
     tlbf_kinematics kin = {0};
-    int rc = cols && rot && used ? TLBF_OK
-                                 : tlbf_error_set(err, TLBF_ENOMEM, "inverse dynamics: out of memory");
+    int rc = cols && rot && used
+        ? TLBF_OK
+        : tlbf_error_set(err, TLBF_ENOMEM, "inverse dynamics: out of memory");
     if (!rc) rc = match_coordinates(sys, motion, mname, cols, rot, used, err);
     if (!rc) rc = check_other_columns(tlbf_system_desc(sys), motion, mname, used, notes, err);
     if (!rc) rc = tlbf_invdyn_kinematics(motion, n, cols, rot, opt, &kin, err);

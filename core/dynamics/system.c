@@ -17,13 +17,34 @@
 
 /* ----------------------------------------------------------------- accessors */
 
-const tlbf_model_desc *tlbf_system_desc(const tlbf_system *sys) { return &sys->desc; }
-const tlbf_sb_model *tlbf_system_sb(const tlbf_system *sys) { return sys->sb; }
-int tlbf_system_n(const tlbf_system *sys) { return sys->n; }
-int tlbf_system_nc(const tlbf_system *sys) { return sys->nc; }
-int tlbf_system_is_conservative(const tlbf_system *sys) { return sys->conservative; }
-const tlbf_notes *tlbf_system_notes(const tlbf_system *sys) { return &sys->notes; }
-int tlbf_system_n_kinematic_bodies(const tlbf_system *sys) { return sys->n_kinematic; }
+const tlbf_model_desc *tlbf_system_desc(const tlbf_system *sys)
+{
+    return &sys->desc;
+}
+const tlbf_sb_model *tlbf_system_sb(const tlbf_system *sys)
+{
+    return sys->sb;
+}
+int tlbf_system_n(const tlbf_system *sys)
+{
+    return sys->n;
+}
+int tlbf_system_nc(const tlbf_system *sys)
+{
+    return sys->nc;
+}
+int tlbf_system_is_conservative(const tlbf_system *sys)
+{
+    return sys->conservative;
+}
+const tlbf_notes *tlbf_system_notes(const tlbf_system *sys)
+{
+    return &sys->notes;
+}
+int tlbf_system_n_kinematic_bodies(const tlbf_system *sys)
+{
+    return sys->n_kinematic;
+}
 
 int tlbf_system_coordinate_desc(const tlbf_system *sys, int i)
 {
@@ -95,10 +116,8 @@ int tlbf_sys_state_alloc(const tlbf_system *sys, tlbf_state **st, tlbf_error *er
 
 void tlbf_state_free(tlbf_state *st)
 {
-    if (!st)
-        return;
-    if (st->owns_sb)
-        tlbf_sb_state_free(st->sb);
+    if (!st) return;
+    if (st->owns_sb) tlbf_sb_state_free(st->sb);
     free(st->qd);
     free(st->ud);
     free(st->block);
@@ -110,13 +129,11 @@ void tlbf_state_free(tlbf_state *st)
 
 int tlbf_state_create(const tlbf_system *sys, tlbf_state **st, tlbf_error *err)
 {
-    if (!sys || !st)
-        return tlbf_error_set(err, TLBF_EINVAL, "tlbf_state_create: NULL argument");
+    if (!sys || !st) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_state_create: NULL argument");
     *st = NULL;
     tlbf_state *s = NULL;
     int rc = tlbf_sys_state_alloc(sys, &s, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     rc = tlbf_sb_state_create(sys->sb, &s->sb, err);
     if (rc) {
         tlbf_state_free(s);
@@ -129,10 +146,8 @@ int tlbf_state_create(const tlbf_system *sys, tlbf_state **st, tlbf_error *err)
     rc = tlbf_state_set_q(sys, s, q, err);
     for (int i = 0; !rc && i < sys->n; ++i)
         q[i] = sys->desc.coords[sys->sys_to_desc[i]].default_speed;
-    if (!rc)
-        rc = tlbf_state_set_u(sys, s, q, err);
-    if (!rc)
-        rc = tlbf_state_assemble(sys, s, err);
+    if (!rc) rc = tlbf_state_set_u(sys, s, q, err);
+    if (!rc) rc = tlbf_state_assemble(sys, s, err);
     if (rc) {
         tlbf_state_free(s);
         return rc;
@@ -147,10 +162,8 @@ int tlbf_state_copy(const tlbf_system *sys, const tlbf_state *src, tlbf_state *d
         return tlbf_error_set(err, TLBF_EINVAL, "tlbf_state_copy: NULL argument");
     tlbf_sb_state *copy = NULL;
     int rc = tlbf_sb_state_copy(sys->sb, src->sb, &copy, err);
-    if (rc)
-        return rc;
-    if (dst->owns_sb)
-        tlbf_sb_state_free(dst->sb);
+    if (rc) return rc;
+    if (dst->owns_sb) tlbf_sb_state_free(dst->sb);
     dst->sb = copy;
     dst->owns_sb = 1;
     return 0;
@@ -162,8 +175,7 @@ int tlbf_state_clone(const tlbf_system *sys, const tlbf_state *src, tlbf_state *
 {
     tlbf_state *s = NULL;
     int rc = tlbf_sys_state_alloc(sys, &s, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     rc = tlbf_sb_state_copy(sys->sb, src->sb, &s->sb, err);
     if (rc) {
         tlbf_state_free(s);
@@ -238,8 +250,7 @@ void tlbf_sys_fill_desc(const tlbf_system *sys, tlbf_state *st, int all_dependen
     }
     for (int k = 0; k < sys->n_assemble; ++k) {
         const tlbf_coupling_desc *cp = &d->couplings[sys->assemble_order[k]];
-        if (!all_dependents && sys->coord_kind[cp->dependent] != COORD_KINEMATIC)
-            continue;
+        if (!all_dependents && sys->coord_kind[cp->dependent] != COORD_KINEMATIC) continue;
         double x[6];
         for (int a = 0; a < cp->n_independent; ++a)
             x[a] = st->qd[cp->independent[a]];
@@ -247,8 +258,7 @@ void tlbf_sys_fill_desc(const tlbf_system *sys, tlbf_state *st, int all_dependen
         double ud = 0.0;
         for (int a = 0; a < cp->n_independent; ++a) {
             double ui = st->ud[cp->independent[a]];
-            if (ui != 0.0)
-                ud += tlbf_function_derivative(&cp->function, x, 1, &a) * ui;
+            if (ui != 0.0) ud += tlbf_function_derivative(&cp->function, x, 1, &a) * ui;
         }
         st->ud[cp->dependent] = ud;
     }
@@ -266,8 +276,7 @@ int tlbf_state_assemble(const tlbf_system *sys, tlbf_state *st, tlbf_error *err)
         return tlbf_error_set(err, TLBF_ENUMERIC,
                               "tlbf_state_assemble: a coupling function gave NaN or Inf");
     int rc = tlbf_sb_set_q(sys->sb, st->sb, q, err);
-    if (!rc)
-        rc = tlbf_sb_set_u(sys->sb, st->sb, u, err);
+    if (!rc) rc = tlbf_sb_set_u(sys->sb, st->sb, u, err);
     return rc;
 }
 
@@ -275,10 +284,8 @@ int tlbf_state_desc_q(const tlbf_system *sys, tlbf_state *st, double *q_desc, do
 {
     tlbf_sys_fill_desc(sys, st, 0);
     size_t nd = (size_t)sys->desc.n_coords;
-    if (q_desc)
-        memcpy(q_desc, st->qd, nd * sizeof *q_desc);
-    if (u_desc)
-        memcpy(u_desc, st->ud, nd * sizeof *u_desc);
+    if (q_desc) memcpy(q_desc, st->qd, nd * sizeof *q_desc);
+    if (u_desc) memcpy(u_desc, st->ud, nd * sizeof *u_desc);
     return 0;
 }
 
@@ -290,15 +297,15 @@ struct tlbf_integrator {
     tlbf_sb_integrator *sb;
     tlbf_force_fn force;
     void *user;
-    tlbf_state *view;   /* wraps the bridge's view; scratch owned */
-    double *tau;        /* n, system order */
+    tlbf_state *view; /* wraps the bridge's view; scratch owned */
+    double *tau;      /* n, system order */
     /* run limits (tlbf_integrator_set_limits) */
     tlbf_run_limits limits;
     char what[128];
     double t_end, wall_start, last_report;
-    double t_start;     /* state time at set_limits */
-    double t_reached;   /* the latest time evaluated (stages of a rejected step go back) */
-    int limit_hit;      /* 0, or TLBF_EMAXITER once a bound stopped the run */
+    double t_start;   /* state time at set_limits */
+    double t_reached; /* the latest time evaluated (stages of a rejected step go back) */
+    int limit_hit;    /* 0, or TLBF_EMAXITER once a bound stopped the run */
     tlbf_error limit_err;
 };
 
@@ -311,14 +318,10 @@ static double wall_now(void)
 
 void tlbf_run_limits_resolve(tlbf_run_limits *lim)
 {
-    if (lim->max_steps <= 0)
-        lim->max_steps = TLBF_DEFAULT_MAX_STEPS;
-    if (lim->max_rows <= 0)
-        lim->max_rows = TLBF_DEFAULT_MAX_ROWS;
-    if (!(lim->max_wall_seconds > 0))
-        lim->max_wall_seconds = TLBF_DEFAULT_MAX_WALL_SECONDS;
-    if (!(lim->progress_interval > 0))
-        lim->progress_interval = 1.0;
+    if (lim->max_steps <= 0) lim->max_steps = TLBF_DEFAULT_MAX_STEPS;
+    if (lim->max_rows <= 0) lim->max_rows = TLBF_DEFAULT_MAX_ROWS;
+    if (!(lim->max_wall_seconds > 0)) lim->max_wall_seconds = TLBF_DEFAULT_MAX_WALL_SECONDS;
+    if (!(lim->progress_interval > 0)) lim->progress_interval = 1.0;
 }
 
 void tlbf_progress_format(const tlbf_progress *p, char *buf, size_t size)
@@ -347,7 +350,8 @@ static int check_limits(tlbf_integrator *it, double t)
             &it->limit_err, TLBF_EMAXITER,
             "%s: the step limit of %ld integrator steps was reached at t = %.6g of %.6g s "
             "(raise max_steps: tlbf --max-steps N, or \"limits\": {\"max_steps\": N} in a "
-            "scenario; docs/limits.md)", it->what, lim->max_steps, t, it->t_end);
+            "scenario; docs/limits.md)",
+            it->what, lim->max_steps, t, it->t_end);
         return TLBF_EMAXITER;
     }
     if (wall >= lim->max_wall_seconds) {
@@ -355,16 +359,16 @@ static int check_limits(tlbf_integrator *it, double t)
             &it->limit_err, TLBF_EMAXITER,
             "%s: the wall-time limit of %g s was reached at t = %.6g of %.6g s (raise "
             "max_wall_seconds: tlbf --max-wall-seconds S, or \"limits\": {\"max_wall_seconds\": "
-            "S} in a scenario; docs/limits.md)", it->what, lim->max_wall_seconds, t, it->t_end);
+            "S} in a scenario; docs/limits.md)",
+            it->what, lim->max_wall_seconds, t, it->t_end);
         return TLBF_EMAXITER;
     }
-    if (t > it->t_reached)
-        it->t_reached = t;
+    if (t > it->t_reached) it->t_reached = t;
     if (lim->progress && now - it->last_report >= lim->progress_interval) {
         it->last_report = now;
         double tr = it->t_reached, rate = wall > 0 ? (tr - it->t_start) / wall : 0;
-        tlbf_progress p = {it->what, tr, it->t_end, wall, rate,
-                           rate > 0 ? (it->t_end - tr) / rate : INFINITY};
+        tlbf_progress p = {it->what, tr,   it->t_end,
+                           wall,     rate, rate > 0 ? (it->t_end - tr) / rate : INFINITY};
         lim->progress(lim->progress_user, &p);
     }
     return 0;
@@ -376,13 +380,11 @@ static int force_trampoline(void *user, const tlbf_sb_model *m, tlbf_sb_state *v
     tlbf_integrator *it = user;
     const tlbf_system *sys = it->sys;
     int rc = check_limits(it, tlbf_sb_get_time(sys->sb, view));
-    if (rc || !it->force)
-        return rc;
+    if (rc || !it->force) return rc;
     it->view->sb = view;
     memset(it->tau, 0, (size_t)sys->n * sizeof *it->tau);
     rc = it->force(it->user, sys, it->view, it->tau);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     for (int i = 0; i < sys->n; ++i)
         tau_sb[sys->sys_to_sb[i]] = it->tau[i];
     return 0;
@@ -390,8 +392,7 @@ static int force_trampoline(void *user, const tlbf_sb_model *m, tlbf_sb_state *v
 
 void tlbf_integrator_free(tlbf_integrator *it)
 {
-    if (!it)
-        return;
+    if (!it) return;
     tlbf_sb_integrator_free(it->sb);
     tlbf_state_free(it->view);
     free(it->tau);
@@ -406,8 +407,7 @@ int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
         return tlbf_error_set(err, TLBF_EINVAL, "tlbf_integrator_create: NULL argument");
     *out = NULL;
     tlbf_integrator *it = calloc(1, sizeof *it);
-    if (!it)
-        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    if (!it) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     it->sys = sys;
     it->st = st;
     it->force = force;
@@ -432,11 +432,9 @@ int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
 int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, const char *what,
                                double t_end, tlbf_error *err)
 {
-    if (!it)
-        return tlbf_error_set(err, TLBF_EINVAL, "tlbf_integrator_set_limits: NULL integrator");
+    if (!it) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_integrator_set_limits: NULL integrator");
     tlbf_run_limits l = {0};
-    if (lim)
-        l = *lim;
+    if (lim) l = *lim;
     tlbf_run_limits_resolve(&l);
     it->limits = l;
     snprintf(it->what, sizeof it->what, "%s", what && what[0] ? what : "simulation");
@@ -448,12 +446,10 @@ int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, 
 
 int tlbf_integrator_step_to(tlbf_integrator *it, double t, tlbf_error *err)
 {
-    if (it->t_end < t)
-        it->t_end = t;
+    if (it->t_end < t) it->t_end = t;
     int rc = tlbf_sb_integrator_step_to(it->sb, t, err);
     if (rc && it->limit_hit) {
-        if (err)
-            *err = it->limit_err;
+        if (err) *err = it->limit_err;
         return it->limit_hit;
     }
     return rc;

@@ -35,9 +35,9 @@
  * at value[k]: out takes the remaining arguments in order. Linear functions
  * fold into the intercept; other function types take one argument, so either
  * nothing or everything is fixed. */
-static int fold_function(const tlbf_function *f, int n_args, const int *fixed,
-                         const double *value, tlbf_function *out, int *free_pos, int *n_free,
-                         const char *what, tlbf_error *err)
+static int fold_function(const tlbf_function *f, int n_args, const int *fixed, const double *value,
+                         tlbf_function *out, int *free_pos, int *n_free, const char *what,
+                         tlbf_error *err)
 {
     double x[6] = {0};
     int nf = 0, nfixed = 0;
@@ -51,10 +51,8 @@ static int fold_function(const tlbf_function *f, int n_args, const int *fixed,
     }
     *n_free = nf;
     memset(out, 0, sizeof *out);
-    if (nfixed == 0)
-        return tlbf_function_copy(out, f, err);
-    if (nf == 0)
-        return tlbf_function_make_constant(out, tlbf_function_value(f, x), err);
+    if (nfixed == 0) return tlbf_function_copy(out, f, err);
+    if (nf == 0) return tlbf_function_make_constant(out, tlbf_function_value(f, x), err);
     if (f->type != TLBF_FN_LINEAR)
         return tlbf_error_set(err, TLBF_EUNSUPPORTED,
                               "%s: a non-linear function of several coordinates with some of "
@@ -74,8 +72,7 @@ static int fold_function(const tlbf_function *f, int n_args, const int *fixed,
 
 void tlbf_system_free(tlbf_system *sys)
 {
-    if (!sys)
-        return;
+    if (!sys) return;
     tlbf_sb_model_free(sys->sb);
     tlbf_model_desc_free(&sys->desc);
     free(sys->sys_to_desc);
@@ -108,16 +105,15 @@ static int repair_axes(tlbf_sb_axis *ax, const int *unused, int first, const cha
             }
     if (ok) {
         /* also require the triple not to be coplanar */
-        double c0 = a[0][1] * a[1][2] - a[0][2] * a[1][1], c1 = a[0][2] * a[1][0] - a[0][0] * a[1][2],
+        double c0 = a[0][1] * a[1][2] - a[0][2] * a[1][1],
+               c1 = a[0][2] * a[1][0] - a[0][0] * a[1][2],
                c2 = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        if (fabs(c0 * a[2][0] + c1 * a[2][1] + c2 * a[2][2]) > 1e-3)
-            return 0;
+        if (fabs(c0 * a[2][0] + c1 * a[2][1] + c2 * a[2][2]) > 1e-3) return 0;
     }
     double basis[3][3];
     int nb = 0;
     for (int i = 0; i < 3; ++i) {
-        if (unused[first + i])
-            continue;
+        if (unused[first + i]) continue;
         double v[3];
         memcpy(v, a[i], sizeof v);
         for (int b = 0; b < nb; ++b) {
@@ -134,8 +130,7 @@ static int repair_axes(tlbf_sb_axis *ax, const int *unused, int first, const cha
     }
     static const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
     for (int i = 0; i < 3; ++i) {
-        if (!unused[first + i])
-            continue;
+        if (!unused[first + i]) continue;
         for (int c = 0; c < 3; ++c) {
             double v[3] = {e[c][0], e[c][1], e[c][2]};
             for (int b = 0; b < nb; ++b) {
@@ -159,8 +154,7 @@ static int repair_axes(tlbf_sb_axis *ax, const int *unused, int first, const cha
  * used_mob[m] the mobilities some axis depends on. */
 static int compile_custom_axes(tlbf_system *sys, const tlbf_joint_desc *j, const double *qdef,
                                tlbf_sb_axis *ax, int n_mob, const int *mob_desc,
-                               tlbf_function fn[6], int unused[6], int used_mob[6],
-                               tlbf_error *err)
+                               tlbf_function fn[6], int unused[6], int used_mob[6], tlbf_error *err)
 {
     const tlbf_model_desc *d = &sys->desc;
     for (int a = 0; a < 6; ++a) {
@@ -180,8 +174,7 @@ static int compile_custom_axes(tlbf_system *sys, const tlbf_joint_desc *j, const
             }
             int m = -1;
             for (int q = 0; q < n_mob; ++q)
-                if (mob_desc[q] == c)
-                    m = q;
+                if (mob_desc[q] == c) m = q;
             if (m < 0)
                 return tlbf_error_set(
                     err, TLBF_EUNSUPPORTED,
@@ -189,8 +182,8 @@ static int compile_custom_axes(tlbf_system *sys, const tlbf_joint_desc *j, const
                     "joint '%s'; an axis driven by another joint's coordinate is not "
                     "supported (express it as a coordinate of this joint plus a coupling)",
                     tlbf_sys_source_name(d), j->loc.line, j->name,
-                    a < 3 ? "rotation" : "translation", a < 3 ? a + 1 : a - 2,
-                    d->coords[c].name, d->joints[d->coords[c].joint].name);
+                    a < 3 ? "rotation" : "translation", a < 3 ? a + 1 : a - 2, d->coords[c].name,
+                    d->joints[d->coords[c].joint].name);
         }
         if (da->n_coords == 0 && (da->function.type == TLBF_FN_CONSTANT && !da->function.c)) {
             /* an empty function slot: constant 0 */
@@ -201,10 +194,9 @@ static int compile_custom_axes(tlbf_system *sys, const tlbf_joint_desc *j, const
         int free_pos[6], nf = 0;
         char what[256];
         snprintf(what, sizeof what, "joint '%s' axis %d", j->name, a);
-        int rc = fold_function(&da->function, da->n_coords, fixed, val, &fn[a], free_pos, &nf,
-                               what, err);
-        if (rc)
-            return rc;
+        int rc = fold_function(&da->function, da->n_coords, fixed, val, &fn[a], free_pos, &nf, what,
+                               err);
+        if (rc) return rc;
         ax[a].function = &fn[a];
         ax[a].n_args = nf;
         for (int k = 0; k < nf; ++k) {
@@ -215,8 +207,7 @@ static int compile_custom_axes(tlbf_system *sys, const tlbf_joint_desc *j, const
                     used_mob[q] = 1;
                 }
         }
-        if (nf == 0 && tlbf_function_value(&fn[a], NULL) == 0.0)
-            unused[a] = 1;
+        if (nf == 0 && tlbf_function_value(&fn[a], NULL) == 0.0) unused[a] = 1;
     }
     return 0;
 }
@@ -262,8 +253,7 @@ static int compile_partly_locked_axes(tlbf_system *sys, const tlbf_joint_desc *j
                 }
             unused[a] = 0;
         }
-        if (rc)
-            return rc;
+        if (rc) return rc;
         ax[a].function = &fn[a];
     }
     return 0;
@@ -271,9 +261,9 @@ static int compile_partly_locked_axes(tlbf_system *sys, const tlbf_joint_desc *j
 
 /* Every mobility must drive an axis; axis directions become unit vectors and
  * each triple independent (repair_axes). */
-static int finish_function_axes(const tlbf_system *sys, const tlbf_joint_desc *j,
-                                tlbf_sb_axis *ax, const int unused[6], const int used_mob[6],
-                                int n_mob, const int *mob_desc, tlbf_error *err)
+static int finish_function_axes(const tlbf_system *sys, const tlbf_joint_desc *j, tlbf_sb_axis *ax,
+                                const int unused[6], const int used_mob[6], int n_mob,
+                                const int *mob_desc, tlbf_error *err)
 {
     const tlbf_model_desc *d = &sys->desc;
     for (int q = 0; q < n_mob; ++q)
@@ -296,8 +286,7 @@ static int finish_function_axes(const tlbf_system *sys, const tlbf_joint_desc *j
         }
     }
     int rc = repair_axes(ax, unused, 0, j->name, err);
-    if (!rc)
-        rc = repair_axes(ax, unused, 3, j->name, err);
+    if (!rc) rc = repair_axes(ax, unused, 3, j->name, err);
     return rc;
 }
 
@@ -351,14 +340,11 @@ static int compile_joint(tlbf_system *sys, int ji, const double *qdef, tlbf_sb_j
             sys->coord_kind[j->coords[k]] == COORD_KINEMATIC)
             mob_desc[(*n_mob)++] = j->coords[k];
     int rc = j->type == TLBF_JOINT_CUSTOM
-                 ? compile_custom_axes(sys, j, qdef, out->axes, *n_mob, mob_desc, fn, unused,
-                                       used_mob, err)
-                 : compile_partly_locked_axes(sys, j, qdef, out->axes, *n_mob, mob_desc, fn,
-                                              unused, used_mob, err);
-    if (!rc)
-        rc = finish_function_axes(sys, j, out->axes, unused, used_mob, *n_mob, mob_desc, err);
-    if (rc)
-        return rc;
+        ? compile_custom_axes(sys, j, qdef, out->axes, *n_mob, mob_desc, fn, unused, used_mob, err)
+        : compile_partly_locked_axes(sys, j, qdef, out->axes, *n_mob, mob_desc, fn, unused,
+                                     used_mob, err);
+    if (!rc) rc = finish_function_axes(sys, j, out->axes, unused, used_mob, *n_mob, mob_desc, err);
+    if (rc) return rc;
 
     if (*n_mob == 0) {
         /* every coordinate locked: a weld at the composed transform */
@@ -392,8 +378,7 @@ static int order_couplings(tlbf_system *sys, tlbf_error *err)
     /* iterative DFS: mark 1 = on stack, 2 = done */
     for (int c0 = 0; c0 < nc && !rc; ++c0) {
         const tlbf_coupling_desc *c = &d->couplings[c0];
-        if (!c->active || sys->coord_kind[c->dependent] == COORD_LOCKED || mark[c0])
-            continue;
+        if (!c->active || sys->coord_kind[c->dependent] == COORD_LOCKED || mark[c0]) continue;
         int top = 0;
         stack[top] = c0;
         pos[top] = 0;
@@ -403,8 +388,7 @@ static int order_couplings(tlbf_system *sys, tlbf_error *err)
             const tlbf_coupling_desc *cc = &d->couplings[ci];
             if (pos[top] < cc->n_independent) {
                 int dep = sys->coupling_of[cc->independent[pos[top]++]];
-                if (dep < 0 || mark[dep] == 2)
-                    continue;
+                if (dep < 0 || mark[dep] == 2) continue;
                 if (mark[dep] == 1) {
                     rc = tlbf_error_set(err, TLBF_EINVAL,
                                         "%s:%d: coupling '%s' is part of a cycle of couplings "
@@ -441,9 +425,9 @@ static int alloc_arrays(tlbf_system *sys)
     sys->body_joint = calloc(nb, sizeof(int));
     sys->row_coupling = calloc((size_t)d->n_couplings + 1, sizeof(int));
     return sys->sys_to_desc && sys->desc_to_sys && sys->sys_to_sb && sys->coord_kind &&
-                   sys->coupling_of && sys->body_to_sb && sys->body_joint && sys->row_coupling
-               ? 0
-               : TLBF_ENOMEM;
+            sys->coupling_of && sys->body_to_sb && sys->body_joint && sys->row_coupling
+        ? 0
+        : TLBF_ENOMEM;
 }
 
 /* Decide which massless bodies are kinematic-only (see the file comment) and
@@ -466,18 +450,14 @@ static int classify_bodies(tlbf_system *sys, const int *order, int n_order, tlbf
         int ji = order[k];
         const tlbf_joint_desc *j = &d->joints[ji];
         int b = j->child;
-        if (d->bodies[b].mass >= TLBF_SYS_MASSLESS_KG)
-            cand[b] = 0;
+        if (d->bodies[b].mass >= TLBF_SYS_MASSLESS_KG) cand[b] = 0;
         for (int c = 0; c < j->n_coords; ++c) {
             int q = j->coords[c];
-            if (sys->coord_kind[q] == COORD_LOCKED)
-                continue;
+            if (sys->coord_kind[q] == COORD_LOCKED) continue;
             moves[b] = 1;
-            if (sys->coupling_of[q] < 0)
-                cand[b] = 0;
+            if (sys->coupling_of[q] < 0) cand[b] = 0;
         }
-        if (!cand[b] && j->parent > 0)
-            cand[j->parent] = 0;
+        if (!cand[b] && j->parent > 0) cand[j->parent] = 0;
     }
     int rc = 0;
     for (int k = 0; k < n_order; ++k) {
@@ -495,7 +475,8 @@ static int classify_bodies(tlbf_system *sys, const int *order, int n_order, tlbf
                                 "%s:%d: body '%s' has no mass but moves (joint '%s'): Simbody's "
                                 "dynamics would be singular; give it a mass (e.g. 1e-4 kg as MoBL "
                                 "does) or weld it (lock its coordinates)",
-                                tlbf_sys_source_name(d), d->bodies[b].loc.line, d->bodies[b].name, j->name);
+                                tlbf_sys_source_name(d), d->bodies[b].loc.line, d->bodies[b].name,
+                                j->name);
         }
     }
     free(cand);
@@ -515,12 +496,13 @@ static int check_gravity(const tlbf_model_desc *d, tlbf_error *err)
     if (!tlbf_all_finite(g, 3))
         return tlbf_error_set(err, TLBF_ENUMERIC, "%s: gravity (%g, %g, %g) is not finite",
                               tlbf_sys_source_name(d), g[0], g[1], g[2]);
-    double mag = hypot(hypot(g[0], g[1]), g[2]);   /* no overflow at 1e308 */
+    double mag = hypot(hypot(g[0], g[1]), g[2]); /* no overflow at 1e308 */
     if (!(mag <= TLBF_SYS_MAX_GRAVITY))
-        return tlbf_error_set(err, TLBF_ENUMERIC,
-                              "%s: gravity (%g, %g, %g) m/s^2 has magnitude %g, above the %g m/s^2 "
-                              "(about 100 g) tlbf accepts; gravity is in m/s^2, e.g. (0, -9.80665, 0)",
-                              tlbf_sys_source_name(d), g[0], g[1], g[2], mag, TLBF_SYS_MAX_GRAVITY);
+        return tlbf_error_set(
+            err, TLBF_ENUMERIC,
+            "%s: gravity (%g, %g, %g) m/s^2 has magnitude %g, above the %g m/s^2 "
+            "(about 100 g) tlbf accepts; gravity is in m/s^2, e.g. (0, -9.80665, 0)",
+            tlbf_sys_source_name(d), g[0], g[1], g[2], mag, TLBF_SYS_MAX_GRAVITY);
     return 0;
 }
 
@@ -530,8 +512,7 @@ static int check_foreign_axes(const tlbf_model_desc *d, tlbf_error *err)
 {
     for (int ji = 0; ji < d->n_joints; ++ji) {
         const tlbf_joint_desc *j = &d->joints[ji];
-        if (j->type != TLBF_JOINT_CUSTOM)
-            continue;
+        if (j->type != TLBF_JOINT_CUSTOM) continue;
         for (int a = 0; a < 6; ++a)
             for (int k = 0; k < j->axes[a].n_coords && k < 6; ++k) {
                 int c = j->axes[a].coords[k], mine = 0;
@@ -572,15 +553,14 @@ static int classify_coordinates(tlbf_system *sys, double *qdef, tlbf_error *err)
     }
     for (int c = 0; c < d->n_couplings; ++c) {
         const tlbf_coupling_desc *cp = &d->couplings[c];
-        if (!cp->active)
-            continue;
+        if (!cp->active) continue;
         if (sys->coord_kind[cp->dependent] == COORD_LOCKED) {
             int rc = tlbf_notes_add(&sys->notes,
                                     "%s:%d: coupling '%s' dropped: its dependent coordinate '%s' "
-                                    "is locked", tlbf_sys_source_name(d), cp->loc.line, cp->name,
+                                    "is locked",
+                                    tlbf_sys_source_name(d), cp->loc.line, cp->name,
                                     d->coords[cp->dependent].name);
-            if (rc)
-                return note_rc(rc, err);
+            if (rc) return note_rc(rc, err);
             continue;
         }
         if (sys->coupling_of[cp->dependent] >= 0)
@@ -619,8 +599,7 @@ static int order_joints(tlbf_system *sys, int *order, int *added, int *n_order, 
     if (*n_order != d->n_bodies - 1)
         return tlbf_error_set(err, TLBF_EINVAL,
                               "%s: %d of %d bodies are not connected to ground by joints",
-                              tlbf_sys_source_name(d), d->n_bodies - 1 - *n_order,
-                              d->n_bodies - 1);
+                              tlbf_sys_source_name(d), d->n_bodies - 1 - *n_order, d->n_bodies - 1);
     return 0;
 }
 
@@ -639,15 +618,13 @@ static int note_kinematic_bodies(tlbf_system *sys, double *qdef, tlbf_error *err
                                         d->bodies[bb].name);
                 ++shown;
             }
-        if (shown < sys->n_kinematic)
-            snprintf(list + len, sizeof list - len, ", ...");
+        if (shown < sys->n_kinematic) snprintf(list + len, sizeof list - len, ", ...");
         int rc = tlbf_notes_add(&sys->notes,
                                 "%s: %d massless bodies whose motion is fully prescribed by "
                                 "couplings are kinematic-only (left out of the dynamics, poses "
                                 "still available): %s",
                                 tlbf_sys_source_name(d), sys->n_kinematic, list);
-        if (rc)
-            return note_rc(rc, err);
+        if (rc) return note_rc(rc, err);
     }
     for (int k = 0; k < sys->n_assemble; ++k) {
         const tlbf_coupling_desc *cp = &d->couplings[sys->assemble_order[k]];
@@ -671,8 +648,7 @@ static int add_bodies(tlbf_system *sys, tlbf_sb_builder *b, const int *order, in
         int ji = order[k];
         const tlbf_joint_desc *j = &d->joints[ji];
         int child = j->child;
-        if (sys->body_to_sb[child] < 0)
-            continue;
+        if (sys->body_to_sb[child] < 0) continue;
         tlbf_sb_joint sj;
         int n_mob = 0, mob_desc[6];
         tlbf_function fn[6];
@@ -684,8 +660,8 @@ static int add_bodies(tlbf_system *sys, tlbf_sb_builder *b, const int *order, in
             rc = tlbf_sb_add_body(b, bd->name, bd->mass, bd->mass_center, bd->inertia,
                                   sys->body_to_sb[j->parent], &sj, &bi, &first_q, err);
             if (rc)
-                tlbf_error_prefix(err, "%s:%d: body '%s' (joint '%s'): ",
-                                  tlbf_sys_source_name(d), bd->loc.line, bd->name, j->name);
+                tlbf_error_prefix(err, "%s:%d: body '%s' (joint '%s'): ", tlbf_sys_source_name(d),
+                                  bd->loc.line, bd->name, j->name);
             sys->body_to_sb[child] = bi;
             for (int m = 0; m < n_mob; ++m)
                 desc_to_sbq[mob_desc[m]] = first_q + m;
@@ -702,13 +678,12 @@ static int map_system_coordinates(tlbf_system *sys, const int *desc_to_sbq, tlbf
     const tlbf_model_desc *d = &sys->desc;
     sys->n = 0;
     for (int i = 0; i < d->n_coords; ++i) {
-        if (sys->coord_kind[i] != COORD_SYSTEM)
-            continue;
+        if (sys->coord_kind[i] != COORD_SYSTEM) continue;
         if (desc_to_sbq[i] < 0)
             return tlbf_error_set(err, TLBF_EINVAL,
                                   "%s:%d: coordinate '%s' is not a mobility of its joint '%s'",
-                                  tlbf_sys_source_name(d), d->coords[i].loc.line,
-                                  d->coords[i].name, d->joints[d->coords[i].joint].name);
+                                  tlbf_sys_source_name(d), d->coords[i].loc.line, d->coords[i].name,
+                                  d->joints[d->coords[i].joint].name);
         sys->desc_to_sys[i] = sys->n;
         sys->sys_to_desc[sys->n] = i;
         sys->sys_to_sb[sys->n] = desc_to_sbq[i];
@@ -742,10 +717,9 @@ static int add_coupling(tlbf_system *sys, tlbf_sb_builder *b, int c, const doubl
     tlbf_function f;
     char what[256];
     snprintf(what, sizeof what, "coupling '%s'", cp->name);
-    int rc = fold_function(&cp->function, cp->n_independent, fixed, val, &f, free_pos, &nf, what,
-                           err);
-    if (rc)
-        return rc;
+    int rc =
+        fold_function(&cp->function, cp->n_independent, fixed, val, &f, free_pos, &nf, what, err);
+    if (rc) return rc;
     for (int a = 0; a < nf; ++a)
         ind[a] = desc_to_sbq[cp->independent[free_pos[a]]];
     rc = tlbf_sb_add_coupling(b, desc_to_sbq[cp->dependent], nf, ind, &f, err);
@@ -754,12 +728,12 @@ static int add_coupling(tlbf_system *sys, tlbf_sb_builder *b, int c, const doubl
                           cp->name);
     for (int a = 0; a < cp->n_independent && !rc; ++a)
         if (fixed[a])
-            rc = note_rc(
-                      tlbf_notes_add(&sys->notes,
-                                     "%s:%d: coupling '%s': locked independent coordinate '%s' "
-                                     "held at %g", tlbf_sys_source_name(d), cp->loc.line,
-                                     cp->name, d->coords[cp->independent[a]].name, val[a]),
-                      err);
+            rc = note_rc(tlbf_notes_add(&sys->notes,
+                                        "%s:%d: coupling '%s': locked independent coordinate '%s' "
+                                        "held at %g",
+                                        tlbf_sys_source_name(d), cp->loc.line, cp->name,
+                                        d->coords[cp->independent[a]].name, val[a]),
+                         err);
     tlbf_function_free(&f);
     sys->row_coupling[sys->nc++] = c;
     return rc;
@@ -771,8 +745,7 @@ static int finish_build(tlbf_system *sys, tlbf_sb_builder *b, tlbf_error *err)
 {
     const tlbf_model_desc *d = &sys->desc;
     int rc = tlbf_sb_build(b, &sys->sb, err);
-    if (rc)
-        return tlbf_error_prefix(err, "%s: ", tlbf_sys_source_name(d));
+    if (rc) return tlbf_error_prefix(err, "%s: ", tlbf_sys_source_name(d));
     if (tlbf_sb_nq(sys->sb) != sys->n || tlbf_sb_nu(sys->sb) != sys->n ||
         tlbf_sb_nconstraints(sys->sb) != sys->nc)
         return tlbf_error_set(err, TLBF_ESIMBODY,
@@ -796,26 +769,19 @@ static int compile_system(tlbf_system *sys, tlbf_error *err)
     int rc = 0;
     if (!order || !added || !desc_to_sbq || !qdef || alloc_arrays(sys))
         rc = tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
-    if (!rc)
-        rc = classify_coordinates(sys, qdef, err);
-    if (!rc)
-        rc = order_joints(sys, order, added, &n_order, err);
-    if (!rc)
-        rc = classify_bodies(sys, order, n_order, err);
-    if (!rc)
-        rc = order_couplings(sys, err);
-    if (!rc)
-        rc = note_kinematic_bodies(sys, qdef, err);
-    if (!rc)
-        rc = tlbf_sb_builder_create(d->gravity, &b, err);
+    if (!rc) rc = classify_coordinates(sys, qdef, err);
+    if (!rc) rc = order_joints(sys, order, added, &n_order, err);
+    if (!rc) rc = classify_bodies(sys, order, n_order, err);
+    if (!rc) rc = order_couplings(sys, err);
+    if (!rc) rc = note_kinematic_bodies(sys, qdef, err);
+    if (!rc) rc = tlbf_sb_builder_create(d->gravity, &b, err);
     if (!rc) {
         sys->body_to_sb[0] = 0;
         for (int i = 0; i < d->n_coords; ++i)
             sys->desc_to_sys[i] = desc_to_sbq[i] = -1;
         rc = add_bodies(sys, b, order, n_order, qdef, desc_to_sbq, err);
     }
-    if (!rc)
-        rc = map_system_coordinates(sys, desc_to_sbq, err);
+    if (!rc) rc = map_system_coordinates(sys, desc_to_sbq, err);
     sys->nc = 0;
     for (int c = 0; c < d->n_couplings && !rc; ++c)
         if (d->couplings[c].active && sys->coord_kind[d->couplings[c].dependent] == COORD_SYSTEM)
@@ -834,21 +800,16 @@ static int compile_system(tlbf_system *sys, tlbf_error *err)
 
 int tlbf_system_build(const tlbf_model_desc *d_in, tlbf_system **out, tlbf_error *err)
 {
-    if (!d_in || !out)
-        return tlbf_error_set(err, TLBF_EINVAL, "tlbf_system_build: NULL argument");
+    if (!d_in || !out) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_system_build: NULL argument");
     *out = NULL;
     int rc = check_foreign_axes(d_in, err);
     /* massless moving bodies are allowed here: the compiler applies its own
      * policy (kinematic-only bodies, else an error naming the body) */
-    if (!rc)
-        rc = tlbf_model_desc_validate_ex(d_in, TLBF_VALIDATE_KINEMATIC, err);
-    if (!rc)
-        rc = check_gravity(d_in, err);
-    if (rc)
-        return rc;
+    if (!rc) rc = tlbf_model_desc_validate_ex(d_in, TLBF_VALIDATE_KINEMATIC, err);
+    if (!rc) rc = check_gravity(d_in, err);
+    if (rc) return rc;
     tlbf_system *sys = calloc(1, sizeof *sys);
-    if (!sys)
-        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    if (!sys) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     sys->conservative = 1;
     rc = tlbf_model_desc_copy(&sys->desc, d_in, err);
     if (rc) {

@@ -28,7 +28,7 @@ void tlbf_sys_identity_transform(tlbf_sb_transform *X)
 
 /* C = A * B (compose rigid transforms: frame B given in A, A in its parent). */
 void tlbf_sys_transform_mul(const tlbf_sb_transform *A, const tlbf_sb_transform *B,
-                          tlbf_sb_transform *C)
+                            tlbf_sb_transform *C)
 {
     tlbf_sb_transform T;
     tlbf_mat3_mul(A->R, B->R, T.R);
@@ -62,16 +62,21 @@ void tlbf_sys_rotation_about(const double k[3], double a, double R[9])
 {
     const double c = cos(a), s = sin(a), v = 1.0 - c;
     const double x = k[0], y = k[1], z = k[2];
-    R[0] = c + x * x * v;     R[3] = x * y * v - z * s; R[6] = x * z * v + y * s;
-    R[1] = y * x * v + z * s; R[4] = c + y * y * v;     R[7] = y * z * v - x * s;
-    R[2] = z * x * v - y * s; R[5] = z * y * v + x * s; R[8] = c + z * z * v;
+    R[0] = c + x * x * v;
+    R[3] = x * y * v - z * s;
+    R[6] = x * z * v + y * s;
+    R[1] = y * x * v + z * s;
+    R[4] = c + y * y * v;
+    R[7] = y * z * v - x * s;
+    R[2] = z * x * v - y * s;
+    R[5] = z * y * v + x * s;
+    R[8] = c + z * z * v;
 }
 
 int tlbf_sys_normalize3(const double a[3], double out[3])
 {
     double n = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    if (!(n > 1e-12))
-        return -1;
+    if (!(n > 1e-12)) return -1;
     for (int i = 0; i < 3; ++i)
         out[i] = a[i] / n;
     return 0;
@@ -98,11 +103,8 @@ void tlbf_sys_joint_X_FM(const tlbf_joint_desc *j, const double *qd, tlbf_sb_tra
     const double *unit[3] = {ex, ey, ez};
     switch (j->type) {
     case TLBF_JOINT_WELD:
-    case TLBF_JOINT_TYPE_COUNT:
-        break;
-    case TLBF_JOINT_PIN:
-        tlbf_sys_rotation_about(ez, qd[j->coords[0]], X->R);
-        break;
+    case TLBF_JOINT_TYPE_COUNT: break;
+    case TLBF_JOINT_PIN: tlbf_sys_rotation_about(ez, qd[j->coords[0]], X->R); break;
     case TLBF_JOINT_UNIVERSAL:
     case TLBF_JOINT_GIMBAL:
     case TLBF_JOINT_BALL:
@@ -125,20 +127,18 @@ void tlbf_sys_joint_X_FM(const tlbf_joint_desc *j, const double *qd, tlbf_sb_tra
             for (int k = 0; k < ax->n_coords; ++k)
                 x[k] = qd[ax->coords[k]];
             val[a] = ax->function.type == TLBF_FN_CONSTANT && ax->function.c == NULL
-                         ? 0.0
-                         : tlbf_function_value(&ax->function, x);
+                ? 0.0
+                : tlbf_function_value(&ax->function, x);
         }
         for (int a = 0; a < 3; ++a) {
             double k[3];
-            if (val[a] == 0.0 || tlbf_sys_normalize3(j->axes[a].axis, k))
-                continue;
+            if (val[a] == 0.0 || tlbf_sys_normalize3(j->axes[a].axis, k)) continue;
             tlbf_sys_rotation_about(k, val[a], R);
             tlbf_mat3_mul(X->R, R, X->R);
         }
         for (int a = 3; a < 6; ++a) {
             double k[3];
-            if (val[a] == 0.0 || tlbf_sys_normalize3(j->axes[a].axis, k))
-                continue;
+            if (val[a] == 0.0 || tlbf_sys_normalize3(j->axes[a].axis, k)) continue;
             for (int i = 0; i < 3; ++i)
                 X->p[i] += val[a] * k[i];
         }
@@ -146,4 +146,3 @@ void tlbf_sys_joint_X_FM(const tlbf_joint_desc *j, const double *qd, tlbf_sb_tra
     }
     }
 }
-

@@ -24,17 +24,17 @@ struct tlbf_system {
     tlbf_model_desc desc;
     tlbf_sb_model *sb;
     int n, nc;
-    int *sys_to_desc;   /* n */
-    int *desc_to_sys;   /* desc.n_coords, -1 when not a system coordinate */
-    int *sys_to_sb;     /* n: bridge q (= u) index of system coordinate i */
-    int *coord_kind;    /* desc.n_coords: COORD_* */
-    int *body_to_sb;    /* desc.n_bodies: bridge body index, -1 kinematic-only */
-    int *body_joint;    /* desc.n_bodies: joint whose child it is, -1 ground */
-    int *coupling_of;   /* desc.n_coords: coupling whose dependent it is, -1 */
-    int *assemble_order;/* couplings (active, unlocked dependent) in dependency order */
+    int *sys_to_desc;    /* n */
+    int *desc_to_sys;    /* desc.n_coords, -1 when not a system coordinate */
+    int *sys_to_sb;      /* n: bridge q (= u) index of system coordinate i */
+    int *coord_kind;     /* desc.n_coords: COORD_* */
+    int *body_to_sb;     /* desc.n_bodies: bridge body index, -1 kinematic-only */
+    int *body_joint;     /* desc.n_bodies: joint whose child it is, -1 ground */
+    int *coupling_of;    /* desc.n_coords: coupling whose dependent it is, -1 */
+    int *assemble_order; /* couplings (active, unlocked dependent) in dependency order */
     int n_assemble;
-    int *row_coupling;  /* nc: description coupling of each constraint row */
-    int n_kinematic;    /* kinematic-only bodies */
+    int *row_coupling; /* nc: description coupling of each constraint row */
+    int n_kinematic;   /* kinematic-only bodies */
     int conservative;
     tlbf_notes notes;
 };
@@ -42,20 +42,20 @@ struct tlbf_system {
 /* Bridge-ordered scratch of a state: one block, sliced once at allocation
  * (tlbf_sys_state_alloc) so no query computes offsets by hand. */
 typedef struct tlbf_state_scratch {
-    double *vec_a;      /* n: q, tau or udot in bridge order (a query's input) */
-    double *vec_b;      /* n: u, udot or tau in bridge order (a query's output) */
-    double *matrix;     /* max(n, nc, 6) x n: M, Phi or a 6-row Jacobian in bridge order */
+    double *vec_a;  /* n: q, tau or udot in bridge order (a query's input) */
+    double *vec_b;  /* n: u, udot or tau in bridge order (a query's output) */
+    double *matrix; /* max(n, nc, 6) x n: M, Phi or a 6-row Jacobian in bridge order */
 } tlbf_state_scratch;
 
 struct tlbf_state {
     tlbf_sb_state *sb;
     int owns_sb;
-    double *qd, *ud;    /* description-sized scratch (all coordinates) */
-    double *block;      /* the allocation behind `scratch` */
+    double *qd, *ud; /* description-sized scratch (all coordinates) */
+    double *block;   /* the allocation behind `scratch` */
     tlbf_state_scratch scratch;
-    double *v;          /* system-ordered scratch: n */
-    double *D;          /* n_coords x n: d q_desc / d q_sys (kinematic Jacobians) */
-    double *J6;         /* 6 x n */
+    double *v;  /* system-ordered scratch: n */
+    double *D;  /* n_coords x n: d q_desc / d q_sys (kinematic Jacobians) */
+    double *J6; /* 6 x n */
 };
 
 /* ---------------------------------------------- system_geometry.c */

@@ -32,8 +32,7 @@ int tlbf_mass_matrix(const tlbf_system *sys, tlbf_state *st, double *M, tlbf_err
     int n = sys->n;
     double *Ms = st->scratch.matrix;
     int rc = tlbf_sb_mass_matrix(sys->sb, st->sb, Ms, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     for (int j = 0; j < n; ++j) {
         const double *col = Ms + (size_t)sys->sys_to_sb[j] * n;
         for (int i = 0; i < n; ++i)
@@ -45,16 +44,14 @@ int tlbf_mass_matrix(const tlbf_system *sys, tlbf_state *st, double *M, tlbf_err
 int tlbf_coriolis(const tlbf_system *sys, tlbf_state *st, double *b, tlbf_error *err)
 {
     int rc = tlbf_sb_coriolis(sys->sb, st->sb, st->scratch.vec_b, err);
-    if (!rc)
-        vec_from_sb(sys, st->scratch.vec_b, b);
+    if (!rc) vec_from_sb(sys, st->scratch.vec_b, b);
     return rc;
 }
 
 int tlbf_gravity(const tlbf_system *sys, tlbf_state *st, double *g, tlbf_error *err)
 {
     int rc = tlbf_sb_gravity(sys->sb, st->sb, st->scratch.vec_b, err);
-    if (!rc)
-        vec_from_sb(sys, st->scratch.vec_b, g);
+    if (!rc) vec_from_sb(sys, st->scratch.vec_b, g);
     return rc;
 }
 
@@ -65,12 +62,10 @@ int tlbf_constraint_errors(const tlbf_system *sys, tlbf_state *st, double *phi, 
 
 int tlbf_constraint_jacobian(const tlbf_system *sys, tlbf_state *st, double *Phi, tlbf_error *err)
 {
-    if (!sys->nc)
-        return 0;
+    if (!sys->nc) return 0;
     double *P = st->scratch.matrix;
     int rc = tlbf_sb_constraint_jacobian(sys->sb, st->sb, P, err);
-    if (!rc)
-        cols_from_sb(sys, sys->nc, P, Phi);
+    if (!rc) cols_from_sb(sys, sys->nc, P, Phi);
     return rc;
 }
 
@@ -86,10 +81,9 @@ int tlbf_forward_dynamics(const tlbf_system *sys, tlbf_state *st, const double *
     double *ts = st->scratch.vec_a, *us = st->scratch.vec_b;
     for (int i = 0; i < n; ++i)
         ts[sys->sys_to_sb[i]] = tau ? tau[i] : 0.0;
-    int rc = tlbf_sb_forward_dynamics(sys->sb, st->sb, ts, udot ? us : NULL, sys->nc ? lambda : NULL,
-                                      err);
-    if (!rc && udot)
-        vec_from_sb(sys, us, udot);
+    int rc = tlbf_sb_forward_dynamics(sys->sb, st->sb, ts, udot ? us : NULL,
+                                      sys->nc ? lambda : NULL, err);
+    if (!rc && udot) vec_from_sb(sys, us, udot);
     return rc;
 }
 
@@ -101,8 +95,7 @@ int tlbf_inverse_dynamics(const tlbf_system *sys, tlbf_state *st, const double *
     for (int i = 0; i < n; ++i)
         as[sys->sys_to_sb[i]] = udot[i];
     int rc = tlbf_sb_inverse_dynamics(sys->sb, st->sb, as, ts, err);
-    if (!rc)
-        vec_from_sb(sys, ts, tau);
+    if (!rc) vec_from_sb(sys, ts, tau);
     return rc;
 }
 
@@ -141,10 +134,8 @@ static void joint_axes(const tlbf_joint_desc *j, const double *qd, axis_eval ax[
         for (int a = 0; a < 6; ++a) {
             const tlbf_axis_desc *da = &j->axes[a];
             double k[3];
-            if (!tlbf_sys_normalize3(da->axis, k))
-                memcpy(ax[a].dir, k, sizeof k);
-            if (da->function.type == TLBF_FN_CONSTANT && !da->function.c)
-                continue;
+            if (!tlbf_sys_normalize3(da->axis, k)) memcpy(ax[a].dir, k, sizeof k);
+            if (da->function.type == TLBF_FN_CONSTANT && !da->function.c) continue;
             double x[6];
             for (int m = 0; m < da->n_coords; ++m)
                 x[m] = qd[da->coords[m]];
@@ -192,8 +183,7 @@ static void fill_D(const tlbf_system *sys, tlbf_state *st)
         const tlbf_coupling_desc *cp = &d->couplings[sys->assemble_order[k]];
         /* a system coordinate is its own column (tree Jacobians treat every u
          * as independent), even when a coupling constrains it */
-        if (sys->coord_kind[cp->dependent] != COORD_KINEMATIC)
-            continue;
+        if (sys->coord_kind[cp->dependent] != COORD_KINEMATIC) continue;
         double x[6];
         for (int a = 0; a < cp->n_independent; ++a)
             x[a] = st->qd[cp->independent[a]];
@@ -202,7 +192,8 @@ static void fill_D(const tlbf_system *sys, tlbf_state *st)
         for (int a = 0; a < cp->n_independent; ++a) {
             double df = tlbf_function_derivative(&cp->function, x, 1, &a);
             for (int i = 0; i < n; ++i)
-                st->D[cp->dependent + (size_t)nd * i] += df * st->D[cp->independent[a] + (size_t)nd * i];
+                st->D[cp->dependent + (size_t)nd * i] +=
+                    df * st->D[cp->independent[a] + (size_t)nd * i];
         }
     }
 }
@@ -232,8 +223,7 @@ static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int 
     /* poses down the chain: F_l and M_l frames in ground */
     tlbf_sb_transform XA, X, XF[TLBF_SYS_MAX_KINEMATIC_CHAIN], XM[TLBF_SYS_MAX_KINEMATIC_CHAIN];
     int rc = tlbf_sb_body_pose(sys->sb, st->sb, sys->body_to_sb[anc], &XA, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     X = XA;
     for (int l = nch - 1; l >= 0; --l) {
         const tlbf_joint_desc *j = &d->joints[sys->body_joint[chain[l]]];
@@ -256,8 +246,7 @@ static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int 
         sA[k] = XA.R[3 * k] * r[0] + XA.R[3 * k + 1] * r[1] + XA.R[3 * k + 2] * r[2];
     double *Js = st->scratch.matrix;
     rc = tlbf_sb_frame_jacobian(sys->sb, st->sb, sys->body_to_sb[anc], sA, Js, NULL, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     cols_from_sb(sys, 6, Js, J);
     for (int l = nch - 1; l >= 0; --l) {
         const tlbf_joint_desc *j = &d->joints[sys->body_joint[chain[l]]];
@@ -279,8 +268,7 @@ static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int 
                 double fd = 0;
                 for (int m = 0; m < ax[a].n; ++m)
                     fd += ax[a].dvalue[m] * st->D[ax[a].coord[m] + (size_t)nd * i];
-                if (fd == 0.0)
-                    continue;
+                if (fd == 0.0) continue;
                 for (int k = 0; k < 3; ++k) {
                     if (a < 3)
                         om[k] += w[a][k] * fd;
@@ -317,13 +305,10 @@ int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, cons
                           double *J, double *Jdot_u, tlbf_error *err)
 {
     int rc = check_body(sys, body, "tlbf_station_jacobian", 1, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (sys->body_to_sb[body] < 0) {
-        if (Jdot_u)
-            return no_kinematic_bias(sys, body, "tlbf_station_jacobian", err);
-        if (!J)
-            return 0;
+        if (Jdot_u) return no_kinematic_bias(sys, body, "tlbf_station_jacobian", err);
+        if (!J) return 0;
         rc = kinematic_frame_jacobian(sys, st, body, station, st->J6, err);
         for (int i = 0; !rc && i < sys->n; ++i)
             memcpy(J + 3 * (size_t)i, st->J6 + 6 * (size_t)i + 3, 3 * sizeof *J);
@@ -332,8 +317,7 @@ int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, cons
     double *Js = st->scratch.matrix;
     rc = tlbf_sb_station_jacobian(sys->sb, st->sb, sys->body_to_sb[body], station, J ? Js : NULL,
                                   Jdot_u, err);
-    if (!rc && J)
-        cols_from_sb(sys, 3, Js, J);
+    if (!rc && J) cols_from_sb(sys, 3, Js, J);
     return rc;
 }
 
@@ -341,18 +325,15 @@ int tlbf_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const 
                         double *J, double *Jdot_u, tlbf_error *err)
 {
     int rc = check_body(sys, body, "tlbf_frame_jacobian", 1, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (sys->body_to_sb[body] < 0) {
-        if (Jdot_u)
-            return no_kinematic_bias(sys, body, "tlbf_frame_jacobian", err);
+        if (Jdot_u) return no_kinematic_bias(sys, body, "tlbf_frame_jacobian", err);
         return J ? kinematic_frame_jacobian(sys, st, body, station, J, err) : 0;
     }
     double *Js = st->scratch.matrix;
     rc = tlbf_sb_frame_jacobian(sys->sb, st->sb, sys->body_to_sb[body], station, J ? Js : NULL,
                                 Jdot_u, err);
-    if (!rc && J)
-        cols_from_sb(sys, 6, Js, J);
+    if (!rc && J) cols_from_sb(sys, 6, Js, J);
     return rc;
 }
 
@@ -364,10 +345,9 @@ static int kinematic_pose(const tlbf_system *sys, tlbf_state *st, int body, tlbf
     const tlbf_joint_desc *j = &sys->desc.joints[sys->body_joint[body]];
     tlbf_sb_transform XP, XPF, XFM, XBM, XMB;
     int rc = sys->body_to_sb[j->parent] >= 0
-                 ? tlbf_sb_body_pose(sys->sb, st->sb, sys->body_to_sb[j->parent], &XP, err)
-                 : kinematic_pose(sys, st, j->parent, &XP, err);
-    if (rc)
-        return rc;
+        ? tlbf_sb_body_pose(sys->sb, st->sb, sys->body_to_sb[j->parent], &XP, err)
+        : kinematic_pose(sys, st, j->parent, &XP, err);
+    if (rc) return rc;
     tlbf_sys_frame_to_transform(&j->in_parent, &XPF);
     tlbf_sys_frame_to_transform(&j->in_child, &XBM);
     tlbf_sys_joint_X_FM(j, st->qd, &XFM);
@@ -382,8 +362,7 @@ int tlbf_body_pose(const tlbf_system *sys, tlbf_state *st, int body, tlbf_sb_tra
                    tlbf_error *err)
 {
     int rc = check_body(sys, body, "tlbf_body_pose", 1, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (sys->body_to_sb[body] >= 0)
         return tlbf_sb_body_pose(sys->sb, st->sb, sys->body_to_sb[body], X_GB, err);
     tlbf_sys_fill_desc(sys, st, 0);
@@ -394,14 +373,12 @@ int tlbf_station_position(const tlbf_system *sys, tlbf_state *st, int body, cons
                           double p[3], tlbf_error *err)
 {
     int rc = check_body(sys, body, "tlbf_station_position", 1, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (sys->body_to_sb[body] >= 0)
         return tlbf_sb_station_position(sys->sb, st->sb, sys->body_to_sb[body], station, p, err);
     tlbf_sb_transform X;
     rc = tlbf_body_pose(sys, st, body, &X, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     tlbf_sys_mat3_vec(X.R, station, p);
     for (int i = 0; i < 3; ++i)
         p[i] += X.p[i];
@@ -413,4 +390,3 @@ int tlbf_energy(const tlbf_system *sys, tlbf_state *st, double *kinetic, double 
 {
     return tlbf_sb_energy(sys->sb, st->sb, kinetic, potential, err);
 }
-

@@ -39,8 +39,8 @@ void tlbf_system_free(tlbf_system *sys);
 const tlbf_model_desc *tlbf_system_desc(const tlbf_system *sys);
 const tlbf_sb_model *tlbf_system_sb(const tlbf_system *sys);
 
-int tlbf_system_n(const tlbf_system *sys);      /* generalized coordinates */
-int tlbf_system_nc(const tlbf_system *sys);     /* constraint rows m_C */
+int tlbf_system_n(const tlbf_system *sys);  /* generalized coordinates */
+int tlbf_system_nc(const tlbf_system *sys); /* constraint rows m_C */
 /* Description index of system coordinate i; system index of a description
  * coordinate (-1 if locked); by name (-1 if unknown or locked). */
 int tlbf_system_coordinate_desc(const tlbf_system *sys, int i);
@@ -71,7 +71,8 @@ int tlbf_system_n_kinematic_bodies(const tlbf_system *sys);
  * dependent coordinates set from their couplings. */
 int tlbf_state_create(const tlbf_system *sys, tlbf_state **st, tlbf_error *err);
 void tlbf_state_free(tlbf_state *st);
-int tlbf_state_copy(const tlbf_system *sys, const tlbf_state *src, tlbf_state *dst, tlbf_error *err);
+int tlbf_state_copy(const tlbf_system *sys, const tlbf_state *src, tlbf_state *dst,
+                    tlbf_error *err);
 
 int tlbf_state_set_q(const tlbf_system *sys, tlbf_state *st, const double *q, tlbf_error *err);
 int tlbf_state_set_u(const tlbf_system *sys, tlbf_state *st, const double *u, tlbf_error *err);
@@ -100,10 +101,10 @@ int tlbf_gravity(const tlbf_system *sys, tlbf_state *st, double *g, tlbf_error *
 int tlbf_constraint_errors(const tlbf_system *sys, tlbf_state *st, double *phi, tlbf_error *err);
 int tlbf_constraint_jacobian(const tlbf_system *sys, tlbf_state *st, double *Phi, tlbf_error *err);
 int tlbf_constraint_bias(const tlbf_system *sys, tlbf_state *st, double *Phidot_u, tlbf_error *err);
-int tlbf_forward_dynamics(const tlbf_system *sys, tlbf_state *st, const double *tau,
-                          double *udot, double *lambda, tlbf_error *err);
-int tlbf_inverse_dynamics(const tlbf_system *sys, tlbf_state *st, const double *udot,
-                          double *tau, tlbf_error *err);
+int tlbf_forward_dynamics(const tlbf_system *sys, tlbf_state *st, const double *tau, double *udot,
+                          double *lambda, tlbf_error *err);
+int tlbf_inverse_dynamics(const tlbf_system *sys, tlbf_state *st, const double *udot, double *tau,
+                          tlbf_error *err);
 int tlbf_station_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
                           double *J, double *Jdot_u, tlbf_error *err);
 int tlbf_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int body, const double station[3],
@@ -124,8 +125,8 @@ typedef int (*tlbf_force_fn)(void *user, const tlbf_system *sys, tlbf_state *vie
 
 typedef struct tlbf_integrator tlbf_integrator;
 int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
-                           const tlbf_sb_integrator_options *opt, tlbf_force_fn force,
-                           void *user, tlbf_integrator **it, tlbf_error *err);
+                           const tlbf_sb_integrator_options *opt, tlbf_force_fn force, void *user,
+                           tlbf_integrator **it, tlbf_error *err);
 int tlbf_integrator_step_to(tlbf_integrator *it, double t, tlbf_error *err);
 void tlbf_integrator_stats(const tlbf_integrator *it, long *steps, long *evaluations);
 void tlbf_integrator_free(tlbf_integrator *it);
@@ -147,11 +148,11 @@ void tlbf_integrator_free(tlbf_integrator *it);
 /* Where a long run is, for a progress display (the library never prints:
  * the CLI does, from a tlbf_progress_fn). */
 typedef struct tlbf_progress {
-    const char *what;       /* "variant 'constrained'", "energy drift simulation" */
-    double t, t_end;        /* simulated time reached, and the end (s) */
-    double wall_seconds;    /* since the run started */
-    double rate;            /* simulated seconds per wall second so far */
-    double seconds_left;    /* (t_end - t) / rate; INFINITY while rate is 0 */
+    const char *what;    /* "variant 'constrained'", "energy drift simulation" */
+    double t, t_end;     /* simulated time reached, and the end (s) */
+    double wall_seconds; /* since the run started */
+    double rate;         /* simulated seconds per wall second so far */
+    double seconds_left; /* (t_end - t) / rate; INFINITY while rate is 0 */
 } tlbf_progress;
 /* p and p->what are valid during the call only. */
 typedef void (*tlbf_progress_fn)(void *user, const tlbf_progress *p);
@@ -160,12 +161,12 @@ typedef void (*tlbf_progress_fn)(void *user, const tlbf_progress *p);
 void tlbf_progress_format(const tlbf_progress *p, char *buf, size_t size);
 
 typedef struct tlbf_run_limits {
-    long max_steps;             /* <= 0: TLBF_DEFAULT_MAX_STEPS */
-    long max_rows;              /* <= 0: TLBF_DEFAULT_MAX_ROWS (enforced by the drivers) */
-    double max_wall_seconds;    /* <= 0: TLBF_DEFAULT_MAX_WALL_SECONDS */
-    tlbf_progress_fn progress;  /* NULL: no reports */
+    long max_steps;            /* <= 0: TLBF_DEFAULT_MAX_STEPS */
+    long max_rows;             /* <= 0: TLBF_DEFAULT_MAX_ROWS (enforced by the drivers) */
+    double max_wall_seconds;   /* <= 0: TLBF_DEFAULT_MAX_WALL_SECONDS */
+    tlbf_progress_fn progress; /* NULL: no reports */
     void *progress_user;
-    double progress_interval;   /* wall seconds between reports; <= 0: 1 s */
+    double progress_interval; /* wall seconds between reports; <= 0: 1 s */
 } tlbf_run_limits;
 
 /* Replace the non-positive fields of lim by the defaults. */
@@ -218,40 +219,40 @@ int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, 
  * (the result is filled in every case). */
 
 typedef struct tlbf_check_options {
-    int samples;                /* random states (default 10) */
-    unsigned long seed;         /* default 1 */
-    double duration;            /* simulated seconds (default 1; 0 = no simulation; at most
+    int samples;                 /* random states (default 10) */
+    unsigned long seed;          /* default 1 */
+    double duration;             /* simulated seconds (default 1; 0 = no simulation; at most
                                    TLBF_MAX_DURATION) */
-    double accuracy;            /* integrator accuracy (default 1e-8) */
-    double constraint_tolerance;/* integrator projection tolerance (default 1e-10) */
-    double fd_step;             /* finite-difference step (default 1e-6) */
-    double tol_kkt;             /* default 1e-10 */
-    double tol_jacobian;        /* default 1e-6 (central differences at 1e-6) */
-    double tol_energy;          /* default 1e-5 */
-    double tol_constraint;      /* default 1e-8 */
-    tlbf_run_limits limits;     /* bounds and progress of the simulation (zero: defaults) */
+    double accuracy;             /* integrator accuracy (default 1e-8) */
+    double constraint_tolerance; /* integrator projection tolerance (default 1e-10) */
+    double fd_step;              /* finite-difference step (default 1e-6) */
+    double tol_kkt;              /* default 1e-10 */
+    double tol_jacobian;         /* default 1e-6 (central differences at 1e-6) */
+    double tol_energy;           /* default 1e-5 */
+    double tol_constraint;       /* default 1e-8 */
+    tlbf_run_limits limits;      /* bounds and progress of the simulation (zero: defaults) */
 } tlbf_check_options;
 
 typedef struct tlbf_check_result {
-    int n, nc, dof;             /* coordinates, constraint rows, n - nc */
+    int n, nc, dof; /* coordinates, constraint rows, n - nc */
     int samples;
     double kkt_residual_max;
-    double kkt_udot_max;        /* forward errors of the LAPACKE solve (informative) */
+    double kkt_udot_max; /* forward errors of the LAPACKE solve (informative) */
     double kkt_lambda_max;
     double jacobian_fd_error_max;
-    double station_fd_error_max;   /* its two parts */
+    double station_fd_error_max; /* its two parts */
     double constraint_fd_error_max;
-    int fd_columns_skipped;     /* ball/free rotation columns */
+    int fd_columns_skipped; /* ball/free rotation columns */
     int conservative;
-    double energy_drift_rel;    /* NaN when not computed */
-    double constraint_drift_max;/* NaN when not simulated */
-    double energy_initial;      /* E(0), J */
-    double kinetic_max;         /* J */
+    double energy_drift_rel;     /* NaN when not computed */
+    double constraint_drift_max; /* NaN when not simulated */
+    double energy_initial;       /* E(0), J */
+    double kinetic_max;          /* J */
     double sim_duration;
     long sim_steps;
-    double sim_seconds;         /* wall-clock time of the simulation */
+    double sim_seconds; /* wall-clock time of the simulation */
     int pass_kkt, pass_jacobian, pass_energy, pass_constraint;
-    int passed;                 /* all four */
+    int passed; /* all four */
 } tlbf_check_result;
 
 void tlbf_check_defaults(tlbf_check_options *opt);
@@ -308,10 +309,10 @@ int tlbf_signal_lowpass_iir(double dt, double fc, int n, const double *x, double
  * OpenSim's GCVSpline(5, ..., errorVariance = 0) fits. Natural end
  * conditions f''' = f'''' = 0. Stored as a quintic per interval. */
 typedef struct tlbf_quintic_spline {
-    int n;          /* knots */
-    double *x;      /* n knots */
-    double *c;      /* (n-1) x 6 Taylor coefficients about each interval's midpoint */
-    long work;      /* B-spline evaluations and interval steps of the fit (2n + 3): the
+    int n;     /* knots */
+    double *x; /* n knots */
+    double *c; /* (n-1) x 6 Taylor coefficients about each interval's midpoint */
+    long work; /* B-spline evaluations and interval steps of the fit (2n + 3): the
                      * count tests use to show a fit is O(n) */
 } tlbf_quintic_spline;
 
@@ -338,7 +339,7 @@ typedef struct tlbf_kinematics {
     int n_coords;
     double *time;
     double *q, *qd, *qdd;
-    long work;      /* spline work of every fit and resampling sweep: O(rows) */
+    long work; /* spline work of every fit and resampling sweep: O(rows) */
 } tlbf_kinematics;
 
 void tlbf_kinematics_free(tlbf_kinematics *k);

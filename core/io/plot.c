@@ -10,9 +10,8 @@
 /* tlbf's palette: index 0 of PLplot's cmap0 is the background (white),
  * 1 the axes (black), then ten line colours (colour-blind-safe order). */
 static const int palette[12][3] = {
-    {255, 255, 255}, {0, 0, 0},
-    {0, 0, 0}, {0, 114, 178}, {213, 94, 0}, {0, 158, 115}, {230, 159, 0},
-    {204, 121, 167}, {86, 180, 233}, {120, 80, 40}, {200, 200, 200}, {170, 0, 255},
+    {255, 255, 255}, {0, 0, 0},       {0, 0, 0},      {0, 114, 178}, {213, 94, 0},    {0, 158, 115},
+    {230, 159, 0},   {204, 121, 167}, {86, 180, 233}, {120, 80, 40}, {200, 200, 200}, {170, 0, 255},
 };
 
 static int file_nonempty(const char *path)
@@ -37,12 +36,27 @@ static void limits(const tlbf_plot_panel *p, double *x0, double *x1, double *y0,
             if (y < *y0) *y0 = y;
             if (y > *y1) *y1 = y;
         }
-    if (!isfinite(*x0)) { *x0 = 0; *x1 = 1; }
-    if (!isfinite(*y0)) { *y0 = 0; *y1 = 1; }
-    if (*x1 - *x0 <= 0) { *x0 -= 0.5; *x1 += 0.5; }
+    if (!isfinite(*x0)) {
+        *x0 = 0;
+        *x1 = 1;
+    }
+    if (!isfinite(*y0)) {
+        *y0 = 0;
+        *y1 = 1;
+    }
+    if (*x1 - *x0 <= 0) {
+        *x0 -= 0.5;
+        *x1 += 0.5;
+    }
     double dy = *y1 - *y0;
-    if (dy <= 1e-12 * fmax(1.0, fabs(*y1))) { dy = fmax(1e-3, 0.1 * fabs(*y1)); *y0 -= dy; *y1 += dy; }
-    else { *y0 -= 0.06 * dy; *y1 += 0.06 * dy; }
+    if (dy <= 1e-12 * fmax(1.0, fabs(*y1))) {
+        dy = fmax(1e-3, 0.1 * fabs(*y1));
+        *y0 -= dy;
+        *y1 += dy;
+    } else {
+        *y0 -= 0.06 * dy;
+        *y1 += 0.06 * dy;
+    }
 }
 
 static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
@@ -52,11 +66,11 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
         const tlbf_plot_panel *p = &panels[pi];
         double h = 0.90 / n_panels, top = 0.94 - pi * h;
         plschr(0, 0.8);
-        plvpor(0.15, 0.68, top - h + 0.075, top - 0.045);  /* room for the y label */
+        plvpor(0.15, 0.68, top - h + 0.075, top - 0.045); /* room for the y label */
         double x0, x1, y0, y1;
         limits(p, &x0, &x1, &y0, &y1);
         plwind(x0, x1, y0, y1);
-        plcol0(10);  /* light grey grid, then black axes */
+        plcol0(10); /* light grey grid, then black axes */
         pllsty(1);
         plwidth(0.5);
         plbox("g", 0.0, 0, "g", 0.0, 0);
@@ -77,8 +91,10 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
         pllsty(1);
         plwidth(1.0);
         if (nleg > 0) {
-            PLINT *opt = calloc((size_t)nleg, sizeof(PLINT)), *tcol = calloc((size_t)nleg, sizeof(PLINT));
-            PLINT *lcol = calloc((size_t)nleg, sizeof(PLINT)), *lsty = calloc((size_t)nleg, sizeof(PLINT));
+            PLINT *opt = calloc((size_t)nleg, sizeof(PLINT)),
+                  *tcol = calloc((size_t)nleg, sizeof(PLINT));
+            PLINT *lcol = calloc((size_t)nleg, sizeof(PLINT)),
+                  *lsty = calloc((size_t)nleg, sizeof(PLINT));
             PLFLT *lw = calloc((size_t)nleg, sizeof(PLFLT));
             const char **text = calloc((size_t)nleg, sizeof(char *));
             if (opt && tcol && lcol && lsty && lw && text) {
@@ -96,11 +112,16 @@ static void draw(const char *title, int n_panels, const tlbf_plot_panel *panels)
                 }
                 PLFLT lwid, lhei;
                 pllegend(&lwid, &lhei, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
-                         PL_POSITION_RIGHT | PL_POSITION_OUTSIDE, 0.015, 0.0, 0.06,
-                         0, 1, 1, 0, 0, nleg, opt, 0.6, 0.62, 1.6, 0.0, tcol, text, NULL, NULL,
-                         NULL, NULL, lcol, lsty, lw, NULL, NULL, NULL, NULL);
+                         PL_POSITION_RIGHT | PL_POSITION_OUTSIDE, 0.015, 0.0, 0.06, 0, 1, 1, 0, 0,
+                         nleg, opt, 0.6, 0.62, 1.6, 0.0, tcol, text, NULL, NULL, NULL, NULL, lcol,
+                         lsty, lw, NULL, NULL, NULL, NULL);
             }
-            free(opt); free(tcol); free(lcol); free(lsty); free(lw); free((void *)text);
+            free(opt);
+            free(tcol);
+            free(lcol);
+            free(lsty);
+            free(lw);
+            free((void *)text);
         }
     }
     if (title) {
@@ -126,7 +147,8 @@ static int one_device(const char *dev, const char *file, int width, int height, 
     snprintf(geom, sizeof geom, "%dx%d", width, height);
     plsetopt("geometry", geom);
     plscmap0n(12);
-    for (int i = 0; i < 12; ++i) plscol0(i, palette[i][0], palette[i][1], palette[i][2]);
+    for (int i = 0; i < 12; ++i)
+        plscol0(i, palette[i][0], palette[i][1], palette[i][2]);
     plfontld(1);
     plinit();
     plfont(1);
@@ -135,7 +157,8 @@ static int one_device(const char *dev, const char *file, int width, int height, 
     if (!file_nonempty(file))
         return tlbf_error_set(err, TLBF_EIO,
                               "PLplot wrote nothing to %s (is the '%s' driver installed? the PNG "
-                              "device needs plplot-driver-cairo)", file, dev);
+                              "device needs plplot-driver-cairo)",
+                              file, dev);
     return TLBF_OK;
 }
 

@@ -34,7 +34,6 @@ static char *dup_str(const char *s)
     return p;
 }
 
-
 /* --------------------------------------------------------------- table */
 
 int tlbf_table_init(tlbf_table *t, const char *name, int n_cols, const char *const *labels,
@@ -68,7 +67,8 @@ static int table_reserve(tlbf_table *t, int rows, tlbf_error *err)
 {
     if (rows <= t->capacity) return TLBF_OK;
     int cap = t->capacity ? t->capacity : 64;
-    while (cap < rows) cap *= 2;
+    while (cap < rows)
+        cap *= 2;
     double *tm = realloc(t->time, (size_t)cap * sizeof *tm);
     if (!tm) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (%d table rows)", rows);
     t->time = tm;
@@ -103,7 +103,8 @@ void tlbf_table_free(tlbf_table *t)
 {
     if (!t) return;
     if (t->labels)
-        for (int c = 0; c < t->n_cols; ++c) free(t->labels[c]);
+        for (int c = 0; c < t->n_cols; ++c)
+            free(t->labels[c]);
     free(t->labels);
     free(t->name);
     free(t->time);
@@ -147,14 +148,16 @@ static int next_line(line_reader *lr, tlbf_error *err, const char *file)
         }
         lr->buf[len++] = (char)c;
     }
-    if (ferror(lr->f)) return tlbf_error_set(err, TLBF_EIO, "%s:%d: read error", file, lr->line + 1);
+    if (ferror(lr->f))
+        return tlbf_error_set(err, TLBF_EIO, "%s:%d: read error", file, lr->line + 1);
     if (!any) return 0;
     if (!lr->buf) {
         lr->buf = malloc(256);
         if (!lr->buf) return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory", file);
         lr->cap = 256;
     }
-    while (len > 0 && (lr->buf[len - 1] == '\r')) len--;
+    while (len > 0 && (lr->buf[len - 1] == '\r'))
+        len--;
     lr->buf[len] = '\0';
     lr->line++;
     return 1;
@@ -162,9 +165,11 @@ static int next_line(line_reader *lr, tlbf_error *err, const char *file)
 
 static char *trim(char *s)
 {
-    while (*s == ' ' || *s == '\t') s++;
+    while (*s == ' ' || *s == '\t')
+        s++;
     size_t n = strlen(s);
-    while (n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t')) s[--n] = '\0';
+    while (n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t'))
+        s[--n] = '\0';
     return s;
 }
 
@@ -182,10 +187,12 @@ static int split_fields(char *s, char **fields, int max)
     int n = 0;
     char *p = s;
     for (;;) {
-        while (*p == ' ' || *p == '\t') p++;
+        while (*p == ' ' || *p == '\t')
+            p++;
         if (!*p) break;
         char *start = p;
-        while (*p && *p != ' ' && *p != '\t') p++;
+        while (*p && *p != ' ' && *p != '\t')
+            p++;
         if (n < max) fields[n] = start;
         n++;
         if (*p) *p++ = '\0';
@@ -221,10 +228,12 @@ static int split_labels(char *s, char ***out, int *count, tlbf_error *err, const
             if (!e) break;
             p = e + 1;
         } else {
-            while (*p == ' ') p++;
+            while (*p == ' ')
+                p++;
             if (!*p) break;
             char *start = p;
-            while (*p && *p != ' ') p++;
+            while (*p && *p != ' ')
+                p++;
             if (*p) *p++ = '\0';
             if (n == cap) {
                 cap *= 2;
@@ -255,17 +264,20 @@ static int is_decimal(const char *tok)
     const char *p = tok;
     int digits = 0;
     if (*p == '+' || *p == '-') p++;
-    while (*p >= '0' && *p <= '9') p++, digits++;
+    while (*p >= '0' && *p <= '9')
+        p++, digits++;
     if (*p == '.') {
         p++;
-        while (*p >= '0' && *p <= '9') p++, digits++;
+        while (*p >= '0' && *p <= '9')
+            p++, digits++;
     }
     if (!digits) return 0;
     if (*p == 'e' || *p == 'E') {
         p++;
         if (*p == '+' || *p == '-') p++;
         if (!(*p >= '0' && *p <= '9')) return 0;
-        while (*p >= '0' && *p <= '9') p++;
+        while (*p >= '0' && *p <= '9')
+            p++;
     }
     return *p == '\0';
 }
@@ -300,7 +312,8 @@ static int header_int(const char *value, int *out)
 {
     char *end;
     long v = strtol(value, &end, 10);
-    while (*end == ' ' || *end == '\t') end++;
+    while (*end == ' ' || *end == '\t')
+        end++;
     if (end == value || *end) return -1;
     if (v < 0 || v > 1000000000L) return -1;
     *out = (int)v;
@@ -321,8 +334,10 @@ static int header_field(char *s, const char *file, int line, sto_header *h, tlbf
     *eq = '\0';
     char *key = trim(s), *value = trim(eq + 1);
     if (strcmp(key, "inDegrees") == 0) {
-        if (strcmp(value, "yes") == 0) h->in_degrees = 1;
-        else if (strcmp(value, "no") == 0) h->in_degrees = 0;
+        if (strcmp(value, "yes") == 0)
+            h->in_degrees = 1;
+        else if (strcmp(value, "no") == 0)
+            h->in_degrees = 0;
         else
             return tlbf_error_set(err, TLBF_EPARSE,
                                   "%s:%d: inDegrees must be 'yes' or 'no', not '%s'", file, line,
@@ -413,8 +428,10 @@ static int read_row(line_reader *lr, const char *file, char **fields, double *ro
         if (why)
             return bad_number(err, file, lr->line, c == 0 ? "time" : t->labels[c - 1], fields[c],
                               why);
-        if (c == 0) tm = v;
-        else row[c - 1] = v;
+        if (c == 0)
+            tm = v;
+        else
+            row[c - 1] = v;
     }
     if (t->n_rows > 0 && !(tm > t->time[t->n_rows - 1]))
         return tlbf_error_set(err, TLBF_EPARSE,
@@ -430,8 +447,7 @@ static int read_rows(line_reader *lr, const char *file, int hint_rows, tlbf_tabl
                      tlbf_error *err)
 {
     int rc = TLBF_OK;
-    if (hint_rows > 0)
-        /* a hint only: a wrong or hostile nRows must not allocate gigabytes */
+    if (hint_rows > 0) /* a hint only: a wrong or hostile nRows must not allocate gigabytes */
         rc = table_reserve(t, hint_rows < 1000000 ? hint_rows : 1000000, err);
     if (rc) return rc;
     /* rows remember their line, so later checks (tlbf_invdyn_run) can name it */
@@ -502,8 +518,7 @@ static int write_row(FILE *f, double time, const double *row, int n_cols)
     return fputc('\n', f) == EOF ? -1 : 0;
 }
 
-static int check_labels(const char *path, int n_cols, const char *const *labels,
-                        tlbf_error *err)
+static int check_labels(const char *path, int n_cols, const char *const *labels, tlbf_error *err)
 {
     for (int c = 0; c < n_cols; ++c) {
         if (!labels || !labels[c] || !labels[c][0])
@@ -583,8 +598,10 @@ int tlbf_sto_writer_close(tlbf_sto_writer *w, tlbf_error *err)
         return TLBF_OK;
     }
     int bad = 0;
-    if (fseek(w->f, w->nrows_offset, SEEK_SET) != 0) bad = 1;
-    else if (fprintf(w->f, "nRows=%-*ld", NROWS_WIDTH, w->rows) < 0) bad = 1;
+    if (fseek(w->f, w->nrows_offset, SEEK_SET) != 0)
+        bad = 1;
+    else if (fprintf(w->f, "nRows=%-*ld", NROWS_WIDTH, w->rows) < 0)
+        bad = 1;
     if (fclose(w->f) != 0) bad = 1;
     int rc = TLBF_OK;
     if (bad)

@@ -20,22 +20,22 @@ extern "C" {
  * column. Angles stay as the file has them: in_degrees says which. */
 
 typedef struct tlbf_table {
-    char *name;         /* first header line */
-    int in_degrees;     /* header inDegrees=yes */
+    char *name;     /* first header line */
+    int in_degrees; /* header inDegrees=yes */
     int n_rows;
-    int n_cols;         /* data columns, time excluded */
-    char **labels;      /* n_cols labels (time's label not included) */
-    double *time;       /* n_rows */
-    double *data;       /* row-major: data[r * n_cols + c] */
-    int capacity;       /* rows allocated */
-    int *line;          /* n_rows: the file line of each row (tlbf_table_read), or NULL */
+    int n_cols;    /* data columns, time excluded */
+    char **labels; /* n_cols labels (time's label not included) */
+    double *time;  /* n_rows */
+    double *data;  /* row-major: data[r * n_cols + c] */
+    int capacity;  /* rows allocated */
+    int *line;     /* n_rows: the file line of each row (tlbf_table_read), or NULL */
 } tlbf_table;
 
 int tlbf_table_init(tlbf_table *t, const char *name, int n_cols, const char *const *labels,
                     int in_degrees, tlbf_error *err);
 int tlbf_table_append(tlbf_table *t, double time, const double *row, tlbf_error *err);
 void tlbf_table_free(tlbf_table *t);
-int tlbf_table_find(const tlbf_table *t, const char *label);   /* -1 if absent */
+int tlbf_table_find(const tlbf_table *t, const char *label); /* -1 if absent */
 
 /* Read; errors name the file as given and the line (bad numbers, short
  * rows, missing endheader, non-monotonic time, a directory). Numbers must be
@@ -49,7 +49,7 @@ typedef struct tlbf_sto_writer {
     FILE *f;
     int n_cols;
     long rows;
-    long nrows_offset;  /* where the nRows field sits, patched at close */
+    long nrows_offset; /* where the nRows field sits, patched at close */
     char *path;
 } tlbf_sto_writer;
 
@@ -69,9 +69,9 @@ int tlbf_sto_writer_close(tlbf_sto_writer *w, tlbf_error *err);
 typedef struct tlbf_plot_series {
     const double *x, *y;
     int n;
-    const char *label;  /* legend text (NULL: no legend entry) */
-    int color;          /* 0..9 in tlbf's palette (black, blue, red, green, orange, ...) */
-    int style;          /* 1 solid, 2 dashed, 3 dotted, 4 dash-dot (PLplot line styles 1..8) */
+    const char *label; /* legend text (NULL: no legend entry) */
+    int color;         /* 0..9 in tlbf's palette (black, blue, red, green, orange, ...) */
+    int style;         /* 1 solid, 2 dashed, 3 dotted, 4 dash-dot (PLplot line styles 1..8) */
 } tlbf_plot_series;
 
 typedef struct tlbf_plot_panel {

@@ -20,12 +20,12 @@ const char *mj_fn_type_name(tlbf_function_type t);
 
 /* The reading context. */
 typedef struct rd {
-    const char *source;     /* file name for messages */
-    char prefix[160];       /* "variant 'x': " or "" */
+    const char *source; /* file name for messages */
+    char prefix[160];   /* "variant 'x': " or "" */
     tlbf_model_desc *d;
     tlbf_error *err;
-    signed char *coord_has_range;   /* per coordinate: range given */
-    signed char *coord_has_motion;  /* per coordinate: motion given */
+    signed char *coord_has_range;  /* per coordinate: range given */
+    signed char *coord_has_motion; /* per coordinate: motion given */
 } rd;
 
 /* Error "<source>: <prefix><message>"; returns code. */

@@ -52,10 +52,10 @@ int mj_check_keys(rd *r, const json_t *obj, const char *const *allowed, const ch
 {
     const char *key;
     json_t *v;
-    json_object_foreach((json_t *)obj, key, v) {
+    json_object_foreach((json_t *)obj, key, v)
+    {
         (void)v;
-        if (key[0] == '_')
-            continue;
+        if (key[0] == '_') continue;
         int ok = 0;
         for (const char *const *a = allowed; *a && !ok; ++a)
             ok = strcmp(*a, key) == 0;
@@ -64,8 +64,7 @@ int mj_check_keys(rd *r, const json_t *obj, const char *const *allowed, const ch
             size_t len = 0;
             for (const char *const *a = allowed; *a; ++a) {
                 int w = snprintf(list + len, sizeof list - len, "%s%s", len ? ", " : "", *a);
-                if (w < 0 || (size_t)w >= sizeof list - len)
-                    break;
+                if (w < 0 || (size_t)w >= sizeof list - len) break;
                 len += (size_t)w;
             }
             return mj_rfail(r, TLBF_EINVAL, "%s: unknown key '%s' (allowed: %s)", path, key, list);
@@ -90,24 +89,22 @@ static int as_number(rd *r, const json_t *v, double *out, const char *path, cons
     if (!json_is_number(v)) {
         char got[80];
         mj_describe(v, got, sizeof got);
-        return mj_rfail(r, TLBF_ENUMERIC, "%s: '%s' must be a finite number, not %s%s", path, key, got,
-                     json_is_string(v) ? " (JSON has no NaN or infinity)" : "");
+        return mj_rfail(r, TLBF_ENUMERIC, "%s: '%s' must be a finite number, not %s%s", path, key,
+                        got, json_is_string(v) ? " (JSON has no NaN or infinity)" : "");
     }
     *out = json_number_value(v);
-    if (!isfinite(*out))
-        return mj_rfail(r, TLBF_ENUMERIC, "%s: '%s' is not finite", path, key);
+    if (!isfinite(*out)) return mj_rfail(r, TLBF_ENUMERIC, "%s: '%s' is not finite", path, key);
     return TLBF_OK;
 }
 
 /* obj[key] as a number; absent -> def (or an error when required). */
-static int get_num(rd *r, const json_t *obj, const char *key, double *out, int required,
-                   double def, const char *path)
+static int get_num(rd *r, const json_t *obj, const char *key, double *out, int required, double def,
+                   const char *path)
 {
     *out = def;
     const json_t *v = json_object_get(obj, key);
     if (!v) {
-        if (required)
-            return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
+        if (required) return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
         *out = def;
         return TLBF_OK;
     }
@@ -115,13 +112,12 @@ static int get_num(rd *r, const json_t *obj, const char *key, double *out, int r
 }
 
 /* obj[key] as exactly n numbers; absent -> zeros/def (or an error). */
-int mj_get_vec(rd *r, const json_t *obj, const char *key, double *out, size_t n,
-                   int required, const double *def, const char *path)
+int mj_get_vec(rd *r, const json_t *obj, const char *key, double *out, size_t n, int required,
+               const double *def, const char *path)
 {
     const json_t *v = json_object_get(obj, key);
     if (!v) {
-        if (required)
-            return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
+        if (required) return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
         for (size_t i = 0; i < n; ++i)
             out[i] = def ? def[i] : 0.0;
         return TLBF_OK;
@@ -129,16 +125,15 @@ int mj_get_vec(rd *r, const json_t *obj, const char *key, double *out, size_t n,
     if (!json_is_array(v) || json_array_size(v) != n) {
         char got[80];
         mj_describe(v, got, sizeof got);
-        if (json_is_array(v))
-            snprintf(got, sizeof got, "an array of %zu", json_array_size(v));
-        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' must be an array of %zu numbers, not %s", path, key, n, got);
+        if (json_is_array(v)) snprintf(got, sizeof got, "an array of %zu", json_array_size(v));
+        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' must be an array of %zu numbers, not %s", path,
+                        key, n, got);
     }
     for (size_t i = 0; i < n; ++i) {
         char k[64];
         snprintf(k, sizeof k, "%s[%zu]", key, i);
         int rc = as_number(r, json_array_get(v, i), &out[i], path, k);
-        if (rc)
-            return rc;
+        if (rc) return rc;
     }
     return TLBF_OK;
 }
@@ -150,19 +145,19 @@ static int get_list(rd *r, const json_t *obj, const char *key, double **out, int
     const json_t *v = json_object_get(obj, key);
     *out = NULL;
     *n = 0;
-    if (!v)
-        return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
+    if (!v) return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
     if (!json_is_array(v)) {
         char got[80];
         mj_describe(v, got, sizeof got);
-        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' must be an array of numbers, not %s", path, key, got);
+        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' must be an array of numbers, not %s", path, key,
+                        got);
     }
     const size_t m = json_array_size(v);
     if ((int)m < min_n)
-        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' needs at least %d number%s", path, key, min_n, min_n == 1 ? "" : "s");
+        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' needs at least %d number%s", path, key, min_n,
+                        min_n == 1 ? "" : "s");
     double *p = malloc((m ? m : 1) * sizeof *p);
-    if (!p)
-        return mj_rfail(r, TLBF_ENOMEM, "out of memory");
+    if (!p) return mj_rfail(r, TLBF_ENOMEM, "out of memory");
     for (size_t i = 0; i < m; ++i) {
         char k[64];
         snprintf(k, sizeof k, "%s[%zu]", key, i);
@@ -178,13 +173,12 @@ static int get_list(rd *r, const json_t *obj, const char *key, double **out, int
 }
 
 int mj_get_str(rd *r, const json_t *obj, const char *key, const char **out, int required,
-                   const char *def, const char *path)
+               const char *def, const char *path)
 {
     *out = def ? def : "";
     const json_t *v = json_object_get(obj, key);
     if (!v) {
-        if (required)
-            return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
+        if (required) return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
         *out = def;
         return TLBF_OK;
     }
@@ -215,7 +209,8 @@ static int get_bool(rd *r, const json_t *obj, const char *key, int *out, int def
 }
 
 /* An array member (absent = empty); each entry must be an object. */
-static int get_array(rd *r, const json_t *obj, const char *key, const json_t **out, const char *path)
+static int get_array(rd *r, const json_t *obj, const char *key, const json_t **out,
+                     const char *path)
 {
     const json_t *v = json_object_get(obj, key);
     *out = v;
@@ -227,12 +222,12 @@ static int get_array(rd *r, const json_t *obj, const char *key, const json_t **o
     return TLBF_OK;
 }
 
-static int get_frame(rd *r, const json_t *obj, const char *key, tlbf_frame_desc *f, const char *path)
+static int get_frame(rd *r, const json_t *obj, const char *key, tlbf_frame_desc *f,
+                     const char *path)
 {
     const json_t *v = json_object_get(obj, key);
     memset(f, 0, sizeof *f);
-    if (!v)
-        return TLBF_OK;
+    if (!v) return TLBF_OK;
     char p[300];
     snprintf(p, sizeof p, "%s: %s", path, key);
     static const char *const keys[] = {"translation", "rotation_xyz", NULL};
@@ -249,8 +244,7 @@ static int ref_body(rd *r, const json_t *obj, const char *key, int *out, const c
 {
     const char *s = NULL;
     int rc = mj_get_str(r, obj, key, &s, 1, NULL, path);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     *out = tlbf_model_find_body(r->d, s);
     if (*out < 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: %s '%s' is not a body of the model", path, key, s);
@@ -262,12 +256,13 @@ static int ref_coord_value(rd *r, const json_t *v, int *out, const char *path, c
     if (!json_is_string(v)) {
         char got[80];
         mj_describe(v, got, sizeof got);
-        return mj_rfail(r, TLBF_EINVAL, "%s: %s must be a coordinate name, not %s", path, what, got);
+        return mj_rfail(r, TLBF_EINVAL, "%s: %s must be a coordinate name, not %s", path, what,
+                        got);
     }
     *out = tlbf_model_find_coordinate(r->d, json_string_value(v));
     if (*out < 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: %s '%s' is not a coordinate of the model", path, what,
-                     json_string_value(v));
+                        json_string_value(v));
     return TLBF_OK;
 }
 
@@ -278,18 +273,17 @@ static int ref_coords(rd *r, const json_t *obj, const char *key, int *out, int *
     const json_t *v = json_object_get(obj, key);
     *n = 0;
     if (!v) {
-        if (required)
-            return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
+        if (required) return mj_rfail(r, TLBF_EINVAL, "%s: missing '%s'", path, key);
         return TLBF_OK;
     }
     if (!json_is_array(v) || json_array_size(v) > 6)
-        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' must be an array of at most 6 coordinate names", path, key);
+        return mj_rfail(r, TLBF_EINVAL, "%s: '%s' must be an array of at most 6 coordinate names",
+                        path, key);
     for (size_t i = 0; i < json_array_size(v); ++i) {
         char what[64];
         snprintf(what, sizeof what, "%s[%zu]", key, i);
         int rc = ref_coord_value(r, json_array_get(v, i), &out[i], path, what);
-        if (rc)
-            return rc;
+        if (rc) return rc;
     }
     *n = (int)json_array_size(v);
     return TLBF_OK;
@@ -312,8 +306,7 @@ static const struct {
 const char *mj_fn_type_name(tlbf_function_type t)
 {
     for (size_t i = 0; i < sizeof fn_types / sizeof *fn_types; ++i)
-        if (fn_types[i].type == t)
-            return fn_types[i].name;
+        if (fn_types[i].type == t) return fn_types[i].name;
     return NULL;
 }
 
@@ -324,28 +317,24 @@ static int read_function(rd *r, const json_t *v, int n_args, tlbf_function *f, c
     snprintf(path, sizeof path, "%s: function", where);
     memset(f, 0, sizeof *f);
     int rc = mj_need_object(r, v, path);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     const char *tname;
-    if ((rc = mj_get_str(r, v, "type", &tname, 1, NULL, path)))
-        return rc;
+    if ((rc = mj_get_str(r, v, "type", &tname, 1, NULL, path))) return rc;
     int found = -1;
     for (size_t i = 0; i < sizeof fn_types / sizeof *fn_types; ++i)
-        if (strcmp(fn_types[i].name, tname) == 0)
-            found = (int)i;
+        if (strcmp(fn_types[i].name, tname) == 0) found = (int)i;
     if (found < 0)
         return mj_rfail(r, TLBF_EINVAL,
-                     "%s: unknown function type '%s' (constant, linear, natural_cubic_spline, "
-                     "simm_spline, piecewise_linear, polynomial)", path, tname);
+                        "%s: unknown function type '%s' (constant, linear, natural_cubic_spline, "
+                        "simm_spline, piecewise_linear, polynomial)",
+                        path, tname);
     f->type = fn_types[found].type;
-    if ((rc = get_num(r, v, "scale", &f->scale, 0, 1.0, path)))
-        return rc;
+    if ((rc = get_num(r, v, "scale", &f->scale, 0, 1.0, path))) return rc;
     double nargs_d;
     switch (f->type) {
     case TLBF_FN_CONSTANT: {
         static const char *const keys[] = {"type", "value", "scale", "n_args", NULL};
-        if ((rc = mj_check_keys(r, v, keys, path)))
-            return rc;
+        if ((rc = mj_check_keys(r, v, keys, path))) return rc;
         double value;
         if ((rc = get_num(r, v, "value", &value, 1, 0, path)) ||
             (rc = get_num(r, v, "n_args", &nargs_d, 0, n_args, path)))
@@ -355,8 +344,7 @@ static int read_function(rd *r, const json_t *v, int n_args, tlbf_function *f, c
         f->n_args = (int)nargs_d;
         f->n = 1;
         f->c = malloc(sizeof *f->c);
-        if (!f->c)
-            return mj_rfail(r, TLBF_ENOMEM, "out of memory");
+        if (!f->c) return mj_rfail(r, TLBF_ENOMEM, "out of memory");
         f->c[0] = value;
         break;
     }
@@ -369,9 +357,9 @@ static int read_function(rd *r, const json_t *v, int n_args, tlbf_function *f, c
         f->n_args = f->type == TLBF_FN_LINEAR ? f->n - 1 : 1;
         if (f->type == TLBF_FN_LINEAR && f->n_args != n_args)
             return mj_rfail(r, TLBF_EINVAL,
-                         "%s: a linear function of %d coordinate%s needs %d coefficients "
-                         "(one slope per coordinate, then the intercept), not %d",
-                         path, n_args, n_args == 1 ? "" : "s", n_args + 1, f->n);
+                            "%s: a linear function of %d coordinate%s needs %d coefficients "
+                            "(one slope per coordinate, then the intercept), not %d",
+                            path, n_args, n_args == 1 ? "" : "s", n_args + 1, f->n);
         break;
     }
     default: {
@@ -388,13 +376,13 @@ static int read_function(rd *r, const json_t *v, int n_args, tlbf_function *f, c
     }
     }
     if (f->type != TLBF_FN_CONSTANT && f->n_args != n_args)
-        return mj_rfail(r, TLBF_EINVAL, "%s: a %s function takes %d argument%s, but %d coordinate%s given",
-                     path, tname, f->n_args, f->n_args == 1 ? "" : "s", n_args,
-                     n_args == 1 ? " is" : "s are");
+        return mj_rfail(r, TLBF_EINVAL,
+                        "%s: a %s function takes %d argument%s, but %d coordinate%s given", path,
+                        tname, f->n_args, f->n_args == 1 ? "" : "s", n_args,
+                        n_args == 1 ? " is" : "s are");
     tlbf_error e;
     tlbf_error_clear(&e);
-    if ((rc = tlbf_function_prepare(f, &e)))
-        return mj_rfail(r, rc, "%s: %s", path, e.message);
+    if ((rc = tlbf_function_prepare(f, &e))) return mj_rfail(r, rc, "%s: %s", path, e.message);
     return TLBF_OK;
 }
 
@@ -403,8 +391,7 @@ static int read_function_member(rd *r, const json_t *obj, int n_args, tlbf_funct
                                 const char *where)
 {
     const json_t *v = json_object_get(obj, "function");
-    if (v)
-        return read_function(r, v, n_args, f, where);
+    if (v) return read_function(r, v, n_args, f, where);
     tlbf_error e;
     int rc;
     if (n_args == 0)
@@ -413,7 +400,8 @@ static int read_function_member(rd *r, const json_t *obj, int n_args, tlbf_funct
         const double one = 1.0;
         rc = tlbf_function_make_linear(f, 1, &one, 0.0, &e);
     } else
-        return mj_rfail(r, TLBF_EINVAL, "%s: missing 'function' (needed for %d coordinates)", where, n_args);
+        return mj_rfail(r, TLBF_EINVAL, "%s: missing 'function' (needed for %d coordinates)", where,
+                        n_args);
     return rc ? mj_rfail(r, rc, "%s: %s", where, e.message) : TLBF_OK;
 }
 
@@ -423,8 +411,7 @@ static int read_function_member(rd *r, const json_t *obj, int n_args, tlbf_funct
 static int name_index(const char *s, const char *const *names, int n)
 {
     for (int k = 0; k < n; ++k)
-        if (strcmp(s, names[k]) == 0)
-            return k;
+        if (strcmp(s, names[k]) == 0) return k;
     return -1;
 }
 
@@ -440,16 +427,17 @@ static int for_each_element(rd *r, const json_t *arr, const char *array_key, con
 {
     size_t i;
     const json_t *v;
-    json_array_foreach(arr, i, v) {
+    json_array_foreach(arr, i, v)
+    {
         char path[300];
         snprintf(path, sizeof path, "%s[%zu]", array_key, i);
         const char *name;
         int rc;
-        if ((rc = mj_need_object(r, v, path)) || (rc = mj_get_str(r, v, name_key, &name, 1, NULL, path)))
+        if ((rc = mj_need_object(r, v, path)) ||
+            (rc = mj_get_str(r, v, name_key, &name, 1, NULL, path)))
             return rc;
         snprintf(path, sizeof path, "%s[%zu] '%.200s'", array_key, i, name);
-        if ((rc = mj_check_keys(r, v, keys, path)) || (rc = read(r, v, name, path)))
-            return rc;
+        if ((rc = mj_check_keys(r, v, keys, path)) || (rc = read(r, v, name, path))) return rc;
     }
     return TLBF_OK;
 }
@@ -468,10 +456,9 @@ static int read_body(rd *r, const json_t *v, const char *name, const char *path)
     int rc;
     if (tlbf_model_find_body(r->d, name) >= 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: a body named '%s' exists already%s", path, name,
-                     tlbf_model_find_body(r->d, name) == 0 ? " (the ground is implicit)" : "");
+                        tlbf_model_find_body(r->d, name) == 0 ? " (the ground is implicit)" : "");
     int b = tlbf_model_add_body(r->d, name, r->err);
-    if (b < 0)
-        return b;
+    if (b < 0) return b;
     tlbf_body_desc *bd = &r->d->bodies[b];
     if ((rc = get_num(r, v, "mass", &bd->mass, 1, 0, path)) ||
         (rc = mj_get_vec(r, v, "mass_center", bd->mass_center, 3, 0, NULL, path)) ||
@@ -496,19 +483,19 @@ static int read_coordinate(rd *r, const json_t *v, const char *name, const char 
     const char *motion;
     const int prev = tlbf_model_find_coordinate(r->d, name);
     if (prev >= 0)
-        return mj_rfail(r, TLBF_EINVAL, "%s: coordinate name '%s' used twice (also coordinates[%d])",
-                     path, name, prev);
+        return mj_rfail(r, TLBF_EINVAL,
+                        "%s: coordinate name '%s' used twice (also coordinates[%d])", path, name,
+                        prev);
     int c = tlbf_model_add_coordinate(r->d, name, -1, TLBF_MOTION_ROTATIONAL, r->err);
-    if (c < 0)
-        return c;
+    if (c < 0) return c;
     tlbf_coordinate_desc *cd = &r->d->coords[c];
-    if ((rc = mj_get_str(r, v, "motion", &motion, 0, NULL, path)))
-        return rc;
+    if ((rc = mj_get_str(r, v, "motion", &motion, 0, NULL, path))) return rc;
     if (motion) {
         const int m = name_index(motion, mj_motion_names, 3);
         if (m < 0)
-            return mj_rfail(r, TLBF_EINVAL, "%s: unknown motion '%s' (rotational, translational, coupled)",
-                         path, motion);
+            return mj_rfail(r, TLBF_EINVAL,
+                            "%s: unknown motion '%s' (rotational, translational, coupled)", path,
+                            motion);
         cd->motion = (tlbf_motion_type)m;
         r->coord_has_motion[c] = 1;
     }
@@ -520,7 +507,8 @@ static int read_coordinate(rd *r, const json_t *v, const char *name, const char 
         (rc = get_bool(r, v, "clamped", &cd->clamped, 0, path)))
         return rc;
     if (r->coord_has_range[c] && cd->range[0] > cd->range[1])
-        return mj_rfail(r, TLBF_EINVAL, "%s: range [%g, %g] has min > max", path, cd->range[0], cd->range[1]);
+        return mj_rfail(r, TLBF_EINVAL, "%s: range [%g, %g] has min > max", path, cd->range[0],
+                        cd->range[1]);
     return TLBF_OK;
 }
 
@@ -528,33 +516,30 @@ int mj_read_coordinates(rd *r, const json_t *root)
 {
     const json_t *arr;
     int rc = get_array(r, root, "coordinates", &arr, "");
-    if (rc || !arr)
-        return rc;
+    if (rc || !arr) return rc;
     const size_t n = json_array_size(arr);
     r->coord_has_range = calloc(n ? n : 1, 1);
     r->coord_has_motion = calloc(n ? n : 1, 1);
     if (!r->coord_has_range || !r->coord_has_motion)
         return mj_rfail(r, TLBF_ENOMEM, "out of memory");
-    static const char *const keys[] = {"name", "range", "default_value", "default_speed",
-                                       "locked", "clamped", "motion", NULL};
+    static const char *const keys[] = {"name",   "range",   "default_value", "default_speed",
+                                       "locked", "clamped", "motion",        NULL};
     return for_each_element(r, arr, "coordinates", "name", keys, read_coordinate);
 }
-
 
 static int read_axes(rd *r, const json_t *v, tlbf_joint_desc *j, const char *path)
 {
     const json_t *arr;
     int rc = get_array(r, v, "axes", &arr, path);
-    if (rc)
-        return rc;
-    if (!arr)
-        return mj_rfail(r, TLBF_EINVAL, "%s: a custom joint needs 'axes'", path);
+    if (rc) return rc;
+    if (!arr) return mj_rfail(r, TLBF_EINVAL, "%s: a custom joint needs 'axes'", path);
     int used[6] = {0};
     int n_rot = 0, n_tr = 0;
     static const char *const keys[] = {"type", "axis", "coordinates", "function", NULL};
     size_t i;
     const json_t *a;
-    json_array_foreach(arr, i, a) {
+    json_array_foreach(arr, i, a)
+    {
         char ap[400];
         snprintf(ap, sizeof ap, "%s: axes[%zu]", path, i);
         const char *type;
@@ -563,15 +548,14 @@ static int read_axes(rd *r, const json_t *v, tlbf_joint_desc *j, const char *pat
             return rc;
         int slot;
         if (strcmp(type, "rotation") == 0) {
-            if (n_rot == 3)
-                return mj_rfail(r, TLBF_EINVAL, "%s: more than 3 rotation axes", ap);
+            if (n_rot == 3) return mj_rfail(r, TLBF_EINVAL, "%s: more than 3 rotation axes", ap);
             slot = n_rot++;
         } else if (strcmp(type, "translation") == 0) {
-            if (n_tr == 3)
-                return mj_rfail(r, TLBF_EINVAL, "%s: more than 3 translation axes", ap);
+            if (n_tr == 3) return mj_rfail(r, TLBF_EINVAL, "%s: more than 3 translation axes", ap);
             slot = 3 + n_tr++;
         } else {
-            return mj_rfail(r, TLBF_EINVAL, "%s: unknown axis type '%s' (rotation, translation)", ap, type);
+            return mj_rfail(r, TLBF_EINVAL, "%s: unknown axis type '%s' (rotation, translation)",
+                            ap, type);
         }
         tlbf_axis_desc *ax = &j->axes[slot];
         used[slot] = 1;
@@ -582,8 +566,7 @@ static int read_axes(rd *r, const json_t *v, tlbf_joint_desc *j, const char *pat
     }
     /* unlisted slots: constant 0 about the slot's unit axis (OpenSim's defaults) */
     for (int s = 0; s < 6; ++s) {
-        if (used[s])
-            continue;
+        if (used[s]) continue;
         j->axes[s].axis[s % 3] = 1.0;
         tlbf_error e;
         if ((rc = tlbf_function_make_constant(&j->axes[s].function, 0.0, &e)))
@@ -596,21 +579,21 @@ static int read_joint(rd *r, const json_t *v, const char *name, const char *path
 {
     int rc;
     const char *type;
-    if ((rc = mj_get_str(r, v, "type", &type, 1, NULL, path)))
-        return rc;
+    if ((rc = mj_get_str(r, v, "type", &type, 1, NULL, path))) return rc;
     if (tlbf_model_find_joint(r->d, name) >= 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: joint name '%s' used twice", path, name);
     const int t = tlbf_joint_type_from_name(type);
     if (t < 0)
-        return mj_rfail(r, TLBF_EINVAL,
-                     "%s: unknown joint type '%s' (weld, pin, universal, gimbal, ball, free, custom)",
-                     path, type);
+        return mj_rfail(
+            r, TLBF_EINVAL,
+            "%s: unknown joint type '%s' (weld, pin, universal, gimbal, ball, free, custom)", path,
+            type);
     int parent, child;
-    if ((rc = ref_body(r, v, "parent", &parent, path)) || (rc = ref_body(r, v, "child", &child, path)))
+    if ((rc = ref_body(r, v, "parent", &parent, path)) ||
+        (rc = ref_body(r, v, "child", &child, path)))
         return rc;
     int ji = tlbf_model_add_joint(r->d, name, (tlbf_joint_type)t, parent, child, r->err);
-    if (ji < 0)
-        return ji;
+    if (ji < 0) return ji;
     tlbf_joint_desc *j = &r->d->joints[ji];
     if ((rc = get_frame(r, v, "in_parent", &j->in_parent, path)) ||
         (rc = get_frame(r, v, "in_child", &j->in_child, path)) ||
@@ -620,12 +603,11 @@ static int read_joint(rd *r, const json_t *v, const char *name, const char *path
         tlbf_coordinate_desc *c = &r->d->coords[j->coords[k]];
         if (c->joint >= 0)
             return mj_rfail(r, TLBF_EINVAL, "%s: coordinate '%s' already belongs to joint '%s'",
-                         path, c->name, r->d->joints[c->joint].name);
+                            path, c->name, r->d->joints[c->joint].name);
         c->joint = ji;
     }
     if (t == TLBF_JOINT_CUSTOM) {
-        if ((rc = read_axes(r, v, j, path)))
-            return rc;
+        if ((rc = read_axes(r, v, j, path))) return rc;
     } else if (json_object_get(v, "axes")) {
         return mj_rfail(r, TLBF_EINVAL, "%s: only custom joints have 'axes'", path);
     }
@@ -636,18 +618,17 @@ int mj_read_joints(rd *r, const json_t *root)
 {
     const json_t *arr;
     int rc = get_array(r, root, "joints", &arr, "");
-    if (rc)
-        return rc;
-    static const char *const keys[] = {"name", "type", "parent", "child", "in_parent",
-                                       "in_child", "coordinates", "axes", NULL};
-    if ((rc = for_each_element(r, arr, "joints", "name", keys, read_joint)))
-        return rc;
+    if (rc) return rc;
+    static const char *const keys[] = {"name",     "type",        "parent", "child", "in_parent",
+                                       "in_child", "coordinates", "axes",   NULL};
+    if ((rc = for_each_element(r, arr, "joints", "name", keys, read_joint))) return rc;
     /* every coordinate has a joint; infer motion and range when not given */
     for (int c = 0; c < r->d->n_coords; ++c) {
         tlbf_coordinate_desc *cd = &r->d->coords[c];
         if (cd->joint < 0)
-            return mj_rfail(r, TLBF_EINVAL, "coordinates[%d] '%s': no joint lists it in its 'coordinates'",
-                         c, cd->name);
+            return mj_rfail(r, TLBF_EINVAL,
+                            "coordinates[%d] '%s': no joint lists it in its 'coordinates'", c,
+                            cd->name);
         const tlbf_joint_desc *j = &r->d->joints[cd->joint];
         if (!r->coord_has_motion[c]) {
             int rot = 0, tr = 0;
@@ -667,8 +648,7 @@ int mj_read_joints(rd *r, const json_t *root)
             }
             cd->motion = tr && !rot ? TLBF_MOTION_TRANSLATIONAL : TLBF_MOTION_ROTATIONAL;
         }
-        if (!r->coord_has_range[c])
-            tlbf_coordinate_default_range(cd->motion, cd->range);
+        if (!r->coord_has_range[c]) tlbf_coordinate_default_range(cd->motion, cd->range);
     }
     return TLBF_OK;
 }
@@ -677,12 +657,10 @@ static int read_coupling(rd *r, const json_t *v, const char *name, const char *p
 {
     int rc;
     int ci = tlbf_model_add_coupling(r->d, name, r->err);
-    if (ci < 0)
-        return ci;
+    if (ci < 0) return ci;
     tlbf_coupling_desc *c = &r->d->couplings[ci];
     const json_t *dep = json_object_get(v, "dependent");
-    if (!dep)
-        return mj_rfail(r, TLBF_EINVAL, "%s: missing 'dependent'", path);
+    if (!dep) return mj_rfail(r, TLBF_EINVAL, "%s: missing 'dependent'", path);
     if ((rc = ref_coord_value(r, dep, &c->dependent, path, "dependent")) ||
         (rc = ref_coords(r, v, "independent", c->independent, &c->n_independent, 1, path)) ||
         (rc = get_bool(r, v, "active", &c->active, c->active, path)))
@@ -691,14 +669,16 @@ static int read_coupling(rd *r, const json_t *v, const char *name, const char *p
         return mj_rfail(r, TLBF_EINVAL, "%s: 'independent' lists no coordinate", path);
     if (!json_object_get(v, "function"))
         return mj_rfail(r, TLBF_EINVAL, "%s: missing 'function'", path);
-    if ((rc = read_function(r, json_object_get(v, "function"), c->n_independent, &c->function, path)))
+    if ((rc = read_function(r, json_object_get(v, "function"), c->n_independent, &c->function,
+                            path)))
         return rc;
     return TLBF_OK;
 }
 
 int mj_read_couplings(rd *r, const json_t *root)
 {
-    static const char *const keys[] = {"name", "dependent", "independent", "function", "active", NULL};
+    static const char *const keys[] = {"name",     "dependent", "independent",
+                                       "function", "active",    NULL};
     return read_elements(r, root, "couplings", "name", keys, read_coupling);
 }
 
@@ -708,20 +688,18 @@ static int read_wrap_object(rd *r, const json_t *v, const char *name, const char
 {
     int rc;
     const char *type, *quadrant;
-    if ((rc = mj_get_str(r, v, "type", &type, 1, NULL, path)))
-        return rc;
+    if ((rc = mj_get_str(r, v, "type", &type, 1, NULL, path))) return rc;
     const int t = name_index(type, mj_wrap_names, 4);
     if (t < 0)
-        return mj_rfail(r, TLBF_EINVAL, "%s: unknown wrap object type '%s' (sphere, cylinder, ellipsoid, torus)",
-                     path, type);
+        return mj_rfail(r, TLBF_EINVAL,
+                        "%s: unknown wrap object type '%s' (sphere, cylinder, ellipsoid, torus)",
+                        path, type);
     int body;
-    if ((rc = ref_body(r, v, "body", &body, path)))
-        return rc;
+    if ((rc = ref_body(r, v, "body", &body, path))) return rc;
     if (tlbf_model_find_wrap_object(r->d, name) >= 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: wrap object name '%s' used twice", path, name);
     int wi = tlbf_model_add_wrap_object(r->d, name, (tlbf_wrap_type)t, body, r->err);
-    if (wi < 0)
-        return wi;
+    if (wi < 0) return wi;
     tlbf_wrap_object_desc *w = &r->d->wrap_objects[wi];
     if ((rc = mj_get_vec(r, v, "translation", w->frame.translation, 3, 0, NULL, path)) ||
         (rc = mj_get_vec(r, v, "rotation_xyz", w->frame.rotation_xyz, 3, 0, NULL, path)) ||
@@ -730,9 +708,9 @@ static int read_wrap_object(rd *r, const json_t *v, const char *name, const char
         return rc;
     /* absent: the builder's default, "all" */
     if (quadrant && strlen(quadrant) >= sizeof w->quadrant)
-        return mj_rfail(r, TLBF_EINVAL, "%s: quadrant '%s' (all, x, -x, y, -y, z, -z)", path, quadrant);
-    if (quadrant)
-        memcpy(w->quadrant, quadrant, strlen(quadrant) + 1);
+        return mj_rfail(r, TLBF_EINVAL, "%s: quadrant '%s' (all, x, -x, y, -y, z, -z)", path,
+                        quadrant);
+    if (quadrant) memcpy(w->quadrant, quadrant, strlen(quadrant) + 1);
     switch (w->type) {
     case TLBF_WRAP_SPHERE: rc = get_num(r, v, "radius", &w->radius, 1, 0, path); break;
     case TLBF_WRAP_CYLINDER:
@@ -745,16 +723,15 @@ static int read_wrap_object(rd *r, const json_t *v, const char *name, const char
             rc = get_num(r, v, "outer_radius", &w->outer_radius, 1, 0, path);
         break;
     }
-    if (rc)
-        return rc;
+    if (rc) return rc;
     return TLBF_OK;
 }
 
 int mj_read_wrap_objects(rd *r, const json_t *root)
 {
-    static const char *const keys[] = {"name", "type", "body", "translation", "rotation_xyz",
-                                       "radius", "length", "radii", "inner_radius", "outer_radius",
-                                       "quadrant", "active", NULL};
+    static const char *const keys[] = {
+        "name",  "type",         "body",         "translation", "rotation_xyz", "radius", "length",
+        "radii", "inner_radius", "outer_radius", "quadrant",    "active",       NULL};
     return read_elements(r, root, "wrap_objects", "name", keys, read_wrap_object);
 }
 
@@ -769,29 +746,27 @@ static int read_point(rd *r, const json_t *v, tlbf_muscle_desc *m, const char *m
     if ((rc = mj_need_object(r, v, path)) || (rc = mj_get_str(r, v, "name", &name, 0, "", path)) ||
         (rc = mj_get_str(r, v, "type", &type, 0, "fixed", path)))
         return rc;
-    if (name[0])
-        snprintf(path, sizeof path, "%.300s: path_points[%zu] '%.100s'", mpath, i, name);
+    if (name[0]) snprintf(path, sizeof path, "%.300s: path_points[%zu] '%.100s'", mpath, i, name);
     const int t = name_index(type, mj_point_names, 3);
     if (t < 0)
-        return mj_rfail(r, TLBF_EINVAL, "%s: unknown path point type '%s' (fixed, conditional, moving)", path, type);
+        return mj_rfail(r, TLBF_EINVAL,
+                        "%s: unknown path point type '%s' (fixed, conditional, moving)", path,
+                        type);
     static const char *const kf[] = {"name", "type", "body", "location", NULL};
-    static const char *const kc[] = {"name", "type", "body", "location", "coordinate", "range", NULL};
+    static const char *const kc[] = {"name",       "type",  "body", "location",
+                                     "coordinate", "range", NULL};
     static const char *const km[] = {"name", "type", "body", "location", "x", "y", "z", NULL};
-    if ((rc = mj_check_keys(r, v, t == 0 ? kf : t == 1 ? kc : km, path)))
-        return rc;
+    if ((rc = mj_check_keys(r, v, t == 0 ? kf : t == 1 ? kc : km, path))) return rc;
     int body;
-    if ((rc = ref_body(r, v, "body", &body, path)))
-        return rc;
+    if ((rc = ref_body(r, v, "body", &body, path))) return rc;
     int pi_ = tlbf_muscle_add_point(m, name, (tlbf_path_point_type)t, body, r->err);
-    if (pi_ < 0)
-        return pi_;
+    if (pi_ < 0) return pi_;
     tlbf_path_point_desc *p = &m->points[pi_];
     if ((rc = mj_get_vec(r, v, "location", p->location, 3, t != TLBF_POINT_MOVING, NULL, path)))
         return rc;
     if (t == TLBF_POINT_CONDITIONAL) {
         const json_t *cv = json_object_get(v, "coordinate");
-        if (!cv)
-            return mj_rfail(r, TLBF_EINVAL, "%s: missing 'coordinate'", path);
+        if (!cv) return mj_rfail(r, TLBF_EINVAL, "%s: missing 'coordinate'", path);
         if ((rc = ref_coord_value(r, cv, &p->coordinate, path, "coordinate")) ||
             (rc = mj_get_vec(r, v, "range", p->range, 2, 1, NULL, path)))
             return rc;
@@ -816,9 +791,9 @@ static int read_point(rd *r, const json_t *v, tlbf_muscle_desc *m, const char *m
                 (rc = ref_coord_value(r, cv, &p->moving_coordinate[a], apath, "coordinate")))
                 return rc;
             const json_t *fv = json_object_get(av, "function");
-            if (!fv)
-                return mj_rfail(r, TLBF_EINVAL, "%s: missing 'function'", apath);
-            if ((rc = read_function(r, fv, p->moving_coordinate[a] >= 0 ? 1 : 0, &p->moving_function[a], apath)))
+            if (!fv) return mj_rfail(r, TLBF_EINVAL, "%s: missing 'function'", apath);
+            if ((rc = read_function(r, fv, p->moving_coordinate[a] >= 0 ? 1 : 0,
+                                    &p->moving_function[a], apath)))
                 return rc;
         }
     }
@@ -829,13 +804,11 @@ static int read_muscle(rd *r, const json_t *v, const char *name, const char *pat
 {
     int rc;
     const char *cls;
-    if ((rc = mj_get_str(r, v, "class", &cls, 1, NULL, path)))
-        return rc;
+    if ((rc = mj_get_str(r, v, "class", &cls, 1, NULL, path))) return rc;
     if (tlbf_model_find_muscle(r->d, name) >= 0)
         return mj_rfail(r, TLBF_EINVAL, "%s: muscle name '%s' used twice", path, name);
     int mi = tlbf_model_add_muscle(r->d, name, cls, r->err);
-    if (mi < 0)
-        return mi;
+    if (mi < 0) return mi;
     tlbf_muscle_desc *m = &r->d->muscles[mi];
     if ((rc = get_num(r, v, "max_isometric_force", &m->max_isometric_force, 1, 0, path)) ||
         (rc = get_num(r, v, "optimal_fiber_length", &m->optimal_fiber_length, 0, 0, path)) ||
@@ -847,31 +820,26 @@ static int read_muscle(rd *r, const json_t *v, const char *name, const char *pat
     if (params) {
         char pp[350];
         snprintf(pp, sizeof pp, "%s: parameters", path);
-        if ((rc = mj_need_object(r, params, pp)))
-            return rc;
+        if ((rc = mj_need_object(r, params, pp))) return rc;
         const char *key;
         json_t *pv;
-        json_object_foreach((json_t *)params, key, pv) {
+        json_object_foreach((json_t *)params, key, pv)
+        {
             double value;
-            if ((rc = as_number(r, pv, &value, pp, key)))
-                return rc;
-            if ((rc = tlbf_muscle_add_param(m, key, value, r->err)) < 0)
-                return rc;
+            if ((rc = as_number(r, pv, &value, pp, key))) return rc;
+            if ((rc = tlbf_muscle_add_param(m, key, value, r->err)) < 0) return rc;
         }
     }
     const json_t *pts;
-    if ((rc = get_array(r, v, "path_points", &pts, "")))
-        return rc;
+    if ((rc = get_array(r, v, "path_points", &pts, ""))) return rc;
     size_t k;
     const json_t *pv;
-    json_array_foreach(pts, k, pv)
-        if ((rc = read_point(r, pv, m, path, k)))
-            return rc;
+    json_array_foreach(pts, k, pv) if ((rc = read_point(r, pv, m, path, k))) return rc;
     const json_t *wraps;
-    if ((rc = get_array(r, v, "path_wraps", &wraps, "")))
-        return rc;
+    if ((rc = get_array(r, v, "path_wraps", &wraps, ""))) return rc;
     static const char *const wk[] = {"wrap_object", "method", "range", NULL};
-    json_array_foreach(wraps, k, pv) {
+    json_array_foreach(wraps, k, pv)
+    {
         char wp[400];
         snprintf(wp, sizeof wp, "%s: path_wraps[%zu]", path, k);
         const char *obj, *method;
@@ -884,10 +852,13 @@ static int read_muscle(rd *r, const json_t *v, const char *name, const char *pat
             return rc;
         const int wo = tlbf_model_find_wrap_object(r->d, obj);
         if (wo < 0)
-            return mj_rfail(r, TLBF_EINVAL, "%s: wrap_object '%s' is not a wrap object of the model", wp, obj);
-        if (range[0] != floor(range[0]) || range[1] != floor(range[1]) ||
-            fabs(range[0]) > 1e6 || fabs(range[1]) > 1e6)
-            return mj_rfail(r, TLBF_EINVAL, "%s: 'range' must be two integers (1-based point indices, or -1 -1)", wp);
+            return mj_rfail(r, TLBF_EINVAL,
+                            "%s: wrap_object '%s' is not a wrap object of the model", wp, obj);
+        if (range[0] != floor(range[0]) || range[1] != floor(range[1]) || fabs(range[0]) > 1e6 ||
+            fabs(range[1]) > 1e6)
+            return mj_rfail(r, TLBF_EINVAL,
+                            "%s: 'range' must be two integers (1-based point indices, or -1 -1)",
+                            wp);
         if ((rc = tlbf_muscle_add_wrap(m, wo, method, (int)range[0], (int)range[1], r->err)) < 0)
             return rc;
     }
@@ -896,21 +867,26 @@ static int read_muscle(rd *r, const json_t *v, const char *name, const char *pat
 
 int mj_read_muscles(rd *r, const json_t *root)
 {
-    static const char *const keys[] = {"name", "class", "max_isometric_force", "optimal_fiber_length",
-                                       "tendon_slack_length", "pennation_angle",
-                                       "max_contraction_velocity", "parameters", "path_points",
-                                       "path_wraps", NULL};
+    static const char *const keys[] = {"name",
+                                       "class",
+                                       "max_isometric_force",
+                                       "optimal_fiber_length",
+                                       "tendon_slack_length",
+                                       "pennation_angle",
+                                       "max_contraction_velocity",
+                                       "parameters",
+                                       "path_points",
+                                       "path_wraps",
+                                       NULL};
     return read_elements(r, root, "muscles", "name", keys, read_muscle);
 }
 
 static int read_mesh(rd *r, const json_t *v, const char *file, const char *path)
 {
     int rc, body;
-    if ((rc = ref_body(r, v, "body", &body, path)))
-        return rc;
+    if ((rc = ref_body(r, v, "body", &body, path))) return rc;
     int mi = tlbf_model_add_mesh(r->d, file, body, r->err);
-    if (mi < 0)
-        return mi;
+    if (mi < 0) return mi;
     tlbf_mesh_desc *m = &r->d->meshes[mi];
     /* absent scale: the builder's default (1 1 1) */
     if ((rc = mj_get_vec(r, v, "scale", m->scale, 3, 0, m->scale, path)) ||
@@ -922,7 +898,7 @@ static int read_mesh(rd *r, const json_t *v, const char *file, const char *path)
 
 int mj_read_meshes(rd *r, const json_t *root)
 {
-    static const char *const keys[] = {"file", "body", "scale", "translation", "rotation_xyz", NULL};
+    static const char *const keys[] = {"file",        "body",         "scale",
+                                       "translation", "rotation_xyz", NULL};
     return read_elements(r, root, "meshes", "file", keys, read_mesh);
 }
-

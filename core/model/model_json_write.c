@@ -47,8 +47,7 @@ static void put(wr *w, json_t *obj, const char *key, json_t *value)
         return;
     }
     if (!value || json_object_set_new(obj, key, value)) {
-        if (w->rc == TLBF_OK)
-            wfail(w, TLBF_ENOMEM, "out of memory at '%s'", key);
+        if (w->rc == TLBF_OK) wfail(w, TLBF_ENOMEM, "out of memory at '%s'", key);
     }
 }
 
@@ -58,8 +57,7 @@ static void append(wr *w, json_t *arr, json_t *value)
         json_decref(value);
         return;
     }
-    if (!value || json_array_append_new(arr, value))
-        wfail(w, TLBF_ENOMEM, "out of memory");
+    if (!value || json_array_append_new(arr, value)) wfail(w, TLBF_ENOMEM, "out of memory");
 }
 
 static json_t *num(wr *w, double v, const char *what)
@@ -72,8 +70,7 @@ static json_t *num(wr *w, double v, const char *what)
 static json_t *nums(wr *w, const double *v, int n, const char *what)
 {
     json_t *a = json_array();
-    if (!a)
-        return wfail(w, TLBF_ENOMEM, "out of memory");
+    if (!a) return wfail(w, TLBF_ENOMEM, "out of memory");
     for (int i = 0; i < n; ++i)
         append(w, a, num(w, v[i], what));
     return a;
@@ -83,7 +80,8 @@ static json_t *str(wr *w, const char *s)
 {
     json_t *v = json_string(s ? s : "");
     if (!v)
-        return wfail(w, TLBF_ENOMEM, "string '%.40s' is not valid UTF-8 or memory ran out", s ? s : "");
+        return wfail(w, TLBF_ENOMEM, "string '%.40s' is not valid UTF-8 or memory ran out",
+                     s ? s : "");
     return v;
 }
 
@@ -108,8 +106,7 @@ static const char *coord_name(wr *w, int c, const char *what)
 static json_t *coord_list(wr *w, const int *c, int n, const char *what)
 {
     json_t *a = json_array();
-    if (!a)
-        return wfail(w, TLBF_ENOMEM, "out of memory");
+    if (!a) return wfail(w, TLBF_ENOMEM, "out of memory");
     for (int i = 0; i < n; ++i)
         append(w, a, str(w, coord_name(w, c[i], what)));
     return a;
@@ -118,8 +115,7 @@ static json_t *coord_list(wr *w, const int *c, int n, const char *what)
 static json_t *frame(wr *w, const tlbf_frame_desc *f, const char *what)
 {
     json_t *o = json_object();
-    if (!o)
-        return wfail(w, TLBF_ENOMEM, "out of memory");
+    if (!o) return wfail(w, TLBF_ENOMEM, "out of memory");
     put(w, o, "translation", nums(w, f->translation, 3, what));
     put(w, o, "rotation_xyz", nums(w, f->rotation_xyz, 3, what));
     return o;
@@ -128,19 +124,17 @@ static json_t *frame(wr *w, const tlbf_frame_desc *f, const char *what)
 static json_t *function(wr *w, const tlbf_function *f, int n_args, const char *what)
 {
     const char *t = mj_fn_type_name(f->type);
-    if (!t)
-        return wfail(w, TLBF_EINVAL, "%s: unknown function type %d", what, (int)f->type);
+    if (!t) return wfail(w, TLBF_EINVAL, "%s: unknown function type %d", what, (int)f->type);
     json_t *o = json_object();
-    if (!o)
-        return wfail(w, TLBF_ENOMEM, "out of memory");
+    if (!o) return wfail(w, TLBF_ENOMEM, "out of memory");
     put(w, o, "type", str(w, t));
     switch (f->type) {
     case TLBF_FN_CONSTANT:
         if (f->n < 1 || !f->c)
-            return json_decref(o), wfail(w, TLBF_EINVAL, "%s: constant function without a value", what);
+            return json_decref(o),
+                   wfail(w, TLBF_EINVAL, "%s: constant function without a value", what);
         put(w, o, "value", num(w, f->c[0], what));
-        if (f->n_args != n_args)
-            put(w, o, "n_args", json_integer(f->n_args));
+        if (f->n_args != n_args) put(w, o, "n_args", json_integer(f->n_args));
         break;
     case TLBF_FN_LINEAR:
     case TLBF_FN_POLYNOMIAL:
@@ -262,8 +256,7 @@ static void write_joints(wr *w, json_t *root)
         put(w, o, "in_parent", frame(w, &j->in_parent, what));
         put(w, o, "in_child", frame(w, &j->in_child, what));
         put(w, o, "coordinates", coord_list(w, j->coords, j->n_coords, what));
-        if (j->type == TLBF_JOINT_CUSTOM)
-            write_axes(w, o, j, what);
+        if (j->type == TLBF_JOINT_CUSTOM) write_axes(w, o, j, what);
     }
 }
 
@@ -424,8 +417,7 @@ static json_t *write_model(wr *w)
 {
     const tlbf_model_desc *d = w->d;
     json_t *root = json_object();
-    if (!root)
-        return wfail(w, TLBF_ENOMEM, "out of memory");
+    if (!root) return wfail(w, TLBF_ENOMEM, "out of memory");
     put(w, root, "format", str(w, "tlbf-model-1"));
     put(w, root, "name", str(w, d->name));
     if (d->n_bodies > 0 && strcmp(d->bodies[0].name ? d->bodies[0].name : "", "ground") != 0)
@@ -436,7 +428,8 @@ static json_t *write_model(wr *w)
     for (int i = 0; w->rc == TLBF_OK && i < d->n_metadata; ++i) {
         const char *key = d->metadata_keys[i] ? d->metadata_keys[i] : "";
         if (json_object_get(meta, key))
-            return json_decref(root), wfail(w, TLBF_EINVAL, "metadata key '%.100s' appears twice", key);
+            return json_decref(root),
+                   wfail(w, TLBF_EINVAL, "metadata key '%.100s' appears twice", key);
         put(w, meta, key, str(w, d->metadata_values[i]));
     }
     write_bodies(w, root);
@@ -468,8 +461,7 @@ typedef struct sbuf {
 
 static void sb_put(sbuf *b, const char *s, size_t n)
 {
-    if (b->failed)
-        return;
+    if (b->failed) return;
     if (b->len + n + 1 > b->cap) {
         size_t cap = b->cap ? b->cap : 4096;
         while (b->len + n + 1 > cap)
@@ -487,7 +479,10 @@ static void sb_put(sbuf *b, const char *s, size_t n)
     b->p[b->len] = '\0';
 }
 
-static void sb_str(sbuf *b, const char *s) { sb_put(b, s, strlen(s)); }
+static void sb_str(sbuf *b, const char *s)
+{
+    sb_put(b, s, strlen(s));
+}
 
 static void sb_indent(sbuf *b, int n)
 {
@@ -506,12 +501,14 @@ static void format_real(double v, char *buf, size_t size)
     /* keep it a JSON real: "2" -> "2.0", "-0" -> "-0.0" (sign kept) */
     if (!strpbrk(buf, ".eEn")) {
         size_t n = strlen(buf);
-        if (n + 3 <= size)
-            memcpy(buf + n, ".0", 3);
+        if (n + 3 <= size) memcpy(buf + n, ".0", 3);
     }
 }
 
-static int is_scalar(const json_t *v) { return !json_is_object(v) && !json_is_array(v); }
+static int is_scalar(const json_t *v)
+{
+    return !json_is_object(v) && !json_is_array(v);
+}
 
 static void emit(sbuf *b, const json_t *v, int indent)
 {
@@ -526,7 +523,8 @@ static void emit(sbuf *b, const json_t *v, int indent)
         const char *key;
         json_t *val;
         size_t i = 0, n = json_object_size(v);
-        json_object_foreach((json_t *)v, key, val) {
+        json_object_foreach((json_t *)v, key, val)
+        {
             sb_indent(b, indent + 2);
             json_t *k = json_string(key);
             char *ks = k ? json_dumps(k, JSON_ENCODE_ANY) : NULL;
@@ -552,16 +550,14 @@ static void emit(sbuf *b, const json_t *v, int indent)
             flat = is_scalar(json_array_get(v, i));
         sb_str(b, n == 0 ? "[" : flat ? "[" : "[\n");
         for (size_t i = 0; i < n; ++i) {
-            if (!flat)
-                sb_indent(b, indent + 2);
+            if (!flat) sb_indent(b, indent + 2);
             emit(b, json_array_get(v, i), indent + 2);
             if (i + 1 < n)
                 sb_str(b, flat ? ", " : ",\n");
             else if (!flat)
                 sb_str(b, "\n");
         }
-        if (!flat && n > 0)
-            sb_indent(b, indent);
+        if (!flat && n > 0) sb_indent(b, indent);
         sb_str(b, "]");
         return;
     }
@@ -591,8 +587,7 @@ static void emit(sbuf *b, const json_t *v, int indent)
 
 int tlbf_model_write_json_string(const tlbf_model_desc *d, char **text, tlbf_error *err)
 {
-    if (!d || !text)
-        return tlbf_error_set(err, TLBF_EINVAL, "model JSON writer: NULL argument");
+    if (!d || !text) return tlbf_error_set(err, TLBF_EINVAL, "model JSON writer: NULL argument");
     *text = NULL;
     wr w = {d, err, TLBF_OK};
     json_t *root = write_model(&w);
@@ -612,12 +607,10 @@ int tlbf_model_write_json_string(const tlbf_model_desc *d, char **text, tlbf_err
 
 int tlbf_model_write_json(const tlbf_model_desc *d, const char *path, tlbf_error *err)
 {
-    if (!path)
-        return tlbf_error_set(err, TLBF_EINVAL, "model JSON writer: NULL path");
+    if (!path) return tlbf_error_set(err, TLBF_EINVAL, "model JSON writer: NULL path");
     char *text;
     int rc = tlbf_model_write_json_string(d, &text, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     FILE *f = fopen(path, "wb");
     if (!f) {
         free(text);
@@ -626,8 +619,6 @@ int tlbf_model_write_json(const tlbf_model_desc *d, const char *path, tlbf_error
     const size_t n = strlen(text);
     const int bad = fwrite(text, 1, n, f) != n;
     free(text);
-    if (fclose(f) != 0 || bad)
-        return tlbf_error_set(err, TLBF_EIO, "%s: write failed", path);
+    if (fclose(f) != 0 || bad) return tlbf_error_set(err, TLBF_EIO, "%s: write failed", path);
     return TLBF_OK;
 }
-

@@ -18,13 +18,13 @@ extern char osim_mark_used_node, osim_mark_used_tree;
 #define USED_TREE ((void *)&osim_mark_used_tree)
 
 typedef struct note_kind {
-    char *key;      /* what is aggregated: tag or "Class/property" */
-    char *text;     /* the note, without the count */
+    char *key;  /* what is aggregated: tag or "Class/property" */
+    char *text; /* the note, without the count */
     int count;
 } note_kind;
 
 typedef struct osim_ctx {
-    const char *src;    /* file name used in messages, as the caller gave it */
+    const char *src; /* file name used in messages, as the caller gave it */
     int strict;
     tlbf_model_desc *d;
     tlbf_error *err;

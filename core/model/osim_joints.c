@@ -16,8 +16,7 @@ static int add_mesh(osim_ctx *c, xmlNodePtr at, const char *file, const double s
                     const tlbf_frame_desc *offset)
 {
     const int i = tlbf_model_add_mesh(c->d, file, body, c->err);
-    if (i < 0)
-        return i;
+    if (i < 0) return i;
     tlbf_mesh_desc *m = &c->d->meshes[i];
     memcpy(m->scale, scale, 3 * sizeof(double));
     m->offset = *offset;
@@ -29,8 +28,7 @@ static int add_mesh(osim_ctx *c, xmlNodePtr at, const char *file, const double s
 static int read_attached_geometry(osim_ctx *c, xmlNodePtr frame_elem, int body)
 {
     xmlNodePtr ag = osim_child(frame_elem, "attached_geometry");
-    if (!ag)
-        return 0;
+    if (!ag) return 0;
     osim_use(ag);
     for (xmlNodePtr g = osim_first_elem(ag); g; g = osim_next_elem(g)) {
         if (!osim_tag_is(g, "Mesh"))
@@ -39,23 +37,17 @@ static int read_attached_geometry(osim_ctx *c, xmlNodePtr frame_elem, int body)
         char file[1024], sock[512];
         int found = 0, rc;
         double scale[3] = {1, 1, 1};
-        if ((rc = osim_get_string(c, g, "mesh_file", file, sizeof file, &found)))
-            return rc;
-        if (!found || !file[0])
-            return osim_fail(c, g, TLBF_EINVAL, "Mesh has no <mesh_file>");
-        if ((rc = osim_get_numbers(c, g, "scale_factors", scale, 3, NULL)))
-            return rc;
+        if ((rc = osim_get_string(c, g, "mesh_file", file, sizeof file, &found))) return rc;
+        if (!found || !file[0]) return osim_fail(c, g, TLBF_EINVAL, "Mesh has no <mesh_file>");
+        if ((rc = osim_get_numbers(c, g, "scale_factors", scale, 3, NULL))) return rc;
         tlbf_frame_desc off;
         memset(&off, 0, sizeof off);
         int b = body;
-        if ((rc = osim_get_string(c, g, "socket_frame", sock, sizeof sock, &found)))
-            return rc;
+        if ((rc = osim_get_string(c, g, "socket_frame", sock, sizeof sock, &found))) return rc;
         if (found && sock[0] && strcmp(sock, "..")) {
-            if ((rc = osim_frame_of_path(c, g, g, sock, 0, &b, &off)))
-                return rc;
+            if ((rc = osim_frame_of_path(c, g, g, sock, 0, &b, &off))) return rc;
         }
-        if ((rc = add_mesh(c, g, file, scale, b, &off)))
-            return rc;
+        if ((rc = add_mesh(c, g, file, scale, b, &off))) return rc;
     }
     return 0;
 }
@@ -64,8 +56,7 @@ static int read_attached_geometry(osim_ctx *c, xmlNodePtr frame_elem, int body)
 static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
 {
     xmlNodePtr vo = osim_child(body_elem, "VisibleObject");
-    if (!vo)
-        return 0;
+    if (!vo) return 0;
     osim_use(vo);
     int rc;
     double vs[3] = {1, 1, 1}, vt[6] = {0, 0, 0, 0, 0, 0};
@@ -78,10 +69,10 @@ static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
     xmlNodePtr gf = osim_prop(c, vo, "geometry_files");
     if (gf) {
         char *s = osim_text_of(gf);
-        if (!s)
-            return osim_oom(c);
+        if (!s) return osim_oom(c);
         char *save = NULL;
-        for (char *tok = strtok_r(s, " \t\r\n", &save); tok; tok = strtok_r(NULL, " \t\r\n", &save)) {
+        for (char *tok = strtok_r(s, " \t\r\n", &save); tok;
+             tok = strtok_r(NULL, " \t\r\n", &save)) {
             if ((rc = add_mesh(c, gf, tok, vs, body, &vf))) {
                 free(s);
                 return rc;
@@ -92,8 +83,7 @@ static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
     xmlNodePtr gs = osim_child(vo, "GeometrySet");
     if (gs) {
         for (xmlNodePtr g = osim_first_elem(osim_objects_of(gs)); g; g = osim_next_elem(g)) {
-            if (!osim_tag_is(g, "DisplayGeometry"))
-                continue;
+            if (!osim_tag_is(g, "DisplayGeometry")) continue;
             osim_use(g);
             char file[1024];
             int found = 0;
@@ -102,15 +92,13 @@ static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
                 (rc = osim_get_numbers(c, g, "scale_factors", gsf, 3, NULL)) ||
                 (rc = osim_get_numbers(c, g, "transform", gt, 6, NULL)))
                 return rc;
-            if (!file[0])
-                continue;
+            if (!file[0]) continue;
             tlbf_frame_desc gfd, off;
             memcpy(gfd.rotation_xyz, gt, 3 * sizeof(double));
             memcpy(gfd.translation, gt + 3, 3 * sizeof(double));
             osim_compose(&vf, &gfd, &off);
             double sc[3] = {vs[0] * gsf[0], vs[1] * gsf[1], vs[2] * gsf[2]};
-            if ((rc = add_mesh(c, g, file, sc, body, &off)))
-                return rc;
+            if ((rc = add_mesh(c, g, file, sc, body, &off))) return rc;
         }
     }
     return 0;
@@ -133,19 +121,17 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
             type = TLBF_WRAP_TORUS;
         else
             return osim_fail(c, w, TLBF_EUNSUPPORTED,
-                        "wrap object type <%s> is not supported (WrapSphere, WrapCylinder, "
-                        "WrapEllipsoid, WrapTorus are)",
-                        t);
+                             "wrap object type <%s> is not supported (WrapSphere, WrapCylinder, "
+                             "WrapEllipsoid, WrapTorus are)",
+                             t);
         osim_use(w);
         char nm[256];
         osim_name_of(w, nm, sizeof nm);
-        if (!nm[0])
-            return osim_fail(c, w, TLBF_EINVAL, "<%s> has no name", t);
+        if (!nm[0]) return osim_fail(c, w, TLBF_EINVAL, "<%s> has no name", t);
         if (tlbf_model_find_wrap_object(d, nm) >= 0)
             return osim_fail(c, w, TLBF_EINVAL, "wrap object name '%s' is used twice", nm);
         const int wi = tlbf_model_add_wrap_object(d, nm, type, body, c->err);
-        if (wi < 0)
-            return wi;
+        if (wi < 0) return wi;
         tlbf_wrap_object_desc *o = &d->wrap_objects[wi];
         o->loc.line = (int)xmlGetLineNo(w);
         int rc;
@@ -155,17 +141,16 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
             return rc;
         char q[16];
         int found = 0;
-        if ((rc = osim_get_string(c, w, "quadrant", q, sizeof q, &found)))
-            return rc;
-        if (!found || !q[0])
-            snprintf(q, sizeof q, "all");
+        if ((rc = osim_get_string(c, w, "quadrant", q, sizeof q, &found))) return rc;
+        if (!found || !q[0]) snprintf(q, sizeof q, "all");
         for (char *p = q; *p; ++p)
             *p = (char)tolower((unsigned char)*p);
         const char *qq = q[0] == '+' ? q + 1 : q;
         if (strcmp(qq, "all") && strcmp(qq, "x") && strcmp(qq, "y") && strcmp(qq, "z") &&
             strcmp(qq, "-x") && strcmp(qq, "-y") && strcmp(qq, "-z"))
             return osim_fail(c, w, TLBF_EINVAL,
-                        "%s '%s': quadrant '%s' is not one of all, x, -x, y, -y, z, -z", t, nm, q);
+                             "%s '%s': quadrant '%s' is not one of all, x, -x, y, -y, z, -z", t, nm,
+                             q);
         memcpy(o->quadrant, qq, strlen(qq) + 1); /* at most "all" / "-x": fits */
         switch (type) {
         case TLBF_WRAP_SPHERE: rc = osim_get_required(c, w, "radius", &o->radius, 1); break;
@@ -179,8 +164,7 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
                 rc = osim_get_required(c, w, "outer_radius", &o->outer_radius, 1);
             break;
         }
-        if (rc)
-            return rc;
+        if (rc) return rc;
         osim_use_tree(osim_child(w, "VisibleObject"));      /* display only */
         osim_use_tree(osim_child(w, "display_preference")); /* display only */
     }
@@ -198,16 +182,17 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
 static int repair_inertia_sign(osim_ctx *c, xmlNodePtr at, const char *name, double I[6])
 {
     double lam[3], flipped[6] = {I[0], I[1], I[2], -I[3], -I[4], -I[5]}, lam_f[3];
-    if (tlbf_inertia_check(I, lam) <= 0 || tlbf_inertia_check(flipped, lam_f) != 0)
-        return 0;
+    if (tlbf_inertia_check(I, lam) <= 0 || tlbf_inertia_check(flipped, lam_f) != 0) return 0;
     memcpy(I, flipped, sizeof flipped);
     char key[300];
     snprintf(key, sizeof key, "inertia-sign/%s", name);
-    return osim_add_note(c, key, at,
-                    "body '%s': inertia as written is not physical (principal moments %g %g %g "
-                    "violate the triangle inequality); its products of inertia were negated "
-                    "(the opposite sign convention), which makes it physical (principal "
-                    "moments %g %g %g)", name, lam[0], lam[1], lam[2], lam_f[0], lam_f[1], lam_f[2]);
+    return osim_add_note(
+        c, key, at,
+        "body '%s': inertia as written is not physical (principal moments %g %g %g "
+        "violate the triangle inequality); its products of inertia were negated "
+        "(the opposite sign convention), which makes it physical (principal "
+        "moments %g %g %g)",
+        name, lam[0], lam[1], lam[2], lam_f[0], lam_f[1], lam_f[2]);
 }
 
 int osim_add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
@@ -221,8 +206,7 @@ int osim_add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
                            sizeof *c->v3_joint))
         return osim_oom(c);
     const int idx = tlbf_model_add_body(d, name, c->err);
-    if (idx < 0)
-        return idx;
+    if (idx < 0) return idx;
     tlbf_body_desc *b = &d->bodies[idx];
     c->body_elem[idx] = e;
     c->v3_joint[idx] = NULL;
@@ -235,41 +219,36 @@ int osim_add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
     if (in) {
         double v[16];
         int n = 0;
-        if ((rc = osim_get_numbers_at(c, e, in, v, 16, &n)))
-            return rc;
+        if ((rc = osim_get_numbers_at(c, e, in, v, 16, &n))) return rc;
         if (n == 3) {
             v[3] = v[4] = v[5] = 0.0;
         } else if (n != 6) {
             return osim_fail(c, in, TLBF_EPARSE,
-                        "body '%s': <inertia> needs 6 numbers (Ixx Iyy Izz Ixy Ixz Iyz)", name);
+                             "body '%s': <inertia> needs 6 numbers (Ixx Iyy Izz Ixy Ixz Iyz)",
+                             name);
         }
         memcpy(b->inertia, v, sizeof b->inertia);
     } else {
         static const char *const keys[6] = {"inertia_xx", "inertia_yy", "inertia_zz",
                                             "inertia_xy", "inertia_xz", "inertia_yz"};
         for (int i = 0; i < 6; ++i)
-            if ((rc = osim_get_numbers(c, e, keys[i], &b->inertia[i], 1, NULL)))
-                return rc;
+            if ((rc = osim_get_numbers(c, e, keys[i], &b->inertia[i], 1, NULL))) return rc;
     }
     if (!isfinite(b->mass))
         return osim_fail(c, e, TLBF_ENUMERIC, "body '%s': mass is not finite", name);
-    if ((rc = repair_inertia_sign(c, in ? in : e, name, b->inertia)))
-        return rc;
-    if ((rc = read_wrap_objects(c, e, idx)))
-        return rc;
+    if ((rc = repair_inertia_sign(c, in ? in : e, name, b->inertia))) return rc;
+    if ((rc = read_wrap_objects(c, e, idx))) return rc;
     if (v4) {
-        if ((rc = read_attached_geometry(c, e, idx)))
-            return rc;
+        if ((rc = read_attached_geometry(c, e, idx))) return rc;
     } else {
-        if ((rc = read_visible_object(c, e, idx)))
-            return rc;
+        if ((rc = read_visible_object(c, e, idx))) return rc;
         xmlNodePtr j = osim_child(e, "Joint");
         if (j) {
             osim_use(j);
             c->v3_joint[idx] = osim_first_elem(j);
             if (osim_next_elem(c->v3_joint[idx]))
                 return osim_fail(c, osim_next_elem(c->v3_joint[idx]), TLBF_EINVAL,
-                            "body '%s' holds more than one joint", name);
+                                 "body '%s' holds more than one joint", name);
         }
     }
     osim_use_tree(osim_child(e, "FrameGeometry"));
@@ -282,22 +261,19 @@ int osim_read_ground(osim_ctx *c, xmlNodePtr g, int v4)
      * properties in OpenSim 3 files (often 1 1 1) are meaningless: skipped */
     c->body_elem[0] = g;
     osim_use(g);
-    if (!g)
-        return 0;
-    static const char *const skip[] = {"mass", "mass_center", "inertia", "inertia_xx",
-                                       "inertia_yy", "inertia_zz", "inertia_xy",
-                                       "inertia_xz", "inertia_yz", "FrameGeometry"};
+    if (!g) return 0;
+    static const char *const skip[] = {"mass",       "mass_center",  "inertia",    "inertia_xx",
+                                       "inertia_yy", "inertia_zz",   "inertia_xy", "inertia_xz",
+                                       "inertia_yz", "FrameGeometry"};
     for (size_t i = 0; i < sizeof skip / sizeof skip[0]; ++i)
         osim_use_tree(osim_child(g, skip[i]));
     xmlNodePtr j = osim_child(g, "Joint");
     if (j) {
-        if (osim_first_elem(j))
-            return osim_fail(c, j, TLBF_EINVAL, "the ground body has a joint");
+        if (osim_first_elem(j)) return osim_fail(c, j, TLBF_EINVAL, "the ground body has a joint");
         osim_use(j);
     }
     int rc;
-    if ((rc = read_wrap_objects(c, g, 0)))
-        return rc;
+    if ((rc = read_wrap_objects(c, g, 0))) return rc;
     return v4 ? read_attached_geometry(c, g, 0) : read_visible_object(c, g, 0);
 }
 
@@ -310,8 +286,7 @@ int osim_read_ground(osim_ctx *c, xmlNodePtr g, int v4)
 static int check_default_in_range(osim_ctx *c, xmlNodePtr ce, tlbf_coordinate_desc *q)
 {
     const double v = q->default_value, lo = q->range[0], hi = q->range[1];
-    if (v >= lo && v <= hi)
-        return 0;
+    if (v >= lo && v <= hi) return 0;
     xmlNodePtr at = osim_child(ce, "default_value") ? osim_child(ce, "default_value") : ce;
     char vs[32], los[32], his[32];
     tlbf_format_double(v, vs, sizeof vs);
@@ -320,14 +295,15 @@ static int check_default_in_range(osim_ctx *c, xmlNodePtr ce, tlbf_coordinate_de
     const double tol = 1e-6 * fmax(1.0, hi - lo);
     if (v < lo - tol || v > hi + tol)
         return osim_fail(c, at, TLBF_EINVAL,
-                         "coordinate '%s': default_value %s is outside its range [%s, %s]",
-                         q->name, vs, los, his);
+                         "coordinate '%s': default_value %s is outside its range [%s, %s]", q->name,
+                         vs, los, his);
     q->default_value = v < lo ? lo : hi;
     char key[300];
     snprintf(key, sizeof key, "default-outside-range/%.200s", q->name);
     return osim_add_note(c, key, at,
                          "coordinate '%s': default_value %s is outside its range [%s, %s] by "
-                         "rounding; clamped to %s", q->name, vs, los, his, v < lo ? los : his);
+                         "rounding; clamped to %s",
+                         q->name, vs, los, his, v < lo ? los : his);
 }
 
 static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int *motion_given)
@@ -335,15 +311,13 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int
     tlbf_model_desc *d = c->d;
     char nm[256];
     osim_name_of(ce, nm, sizeof nm);
-    if (!nm[0])
-        return osim_fail(c, ce, TLBF_EINVAL, "Coordinate has no name");
+    if (!nm[0]) return osim_fail(c, ce, TLBF_EINVAL, "Coordinate has no name");
     if (tlbf_model_find_coordinate(d, nm) >= 0)
         return osim_fail(c, ce, TLBF_EINVAL, "coordinate name '%s' is used twice", nm);
     /* rotational until the joint or motion_type decides; the builder also
      * lists the coordinate among the joint's */
     const int qi = tlbf_model_add_coordinate(d, nm, joint, TLBF_MOTION_ROTATIONAL, c->err);
-    if (qi < 0)
-        return qi;
+    if (qi < 0) return qi;
     tlbf_coordinate_desc *q = &d->coords[qi];
     *index = qi;
     osim_use(ce);
@@ -361,25 +335,24 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int
         return rc;
     if (!(q->range[0] <= q->range[1]))
         return osim_fail(c, osim_child(ce, "range"), TLBF_EINVAL,
-                    "coordinate '%s': range %g %g has its minimum above its maximum", nm,
-                    q->range[0], q->range[1]);
-    if ((rc = check_default_in_range(c, ce, q)))
-        return rc;
+                         "coordinate '%s': range %g %g has its minimum above its maximum", nm,
+                         q->range[0], q->range[1]);
+    if ((rc = check_default_in_range(c, ce, q))) return rc;
     if (prescribed)
         return osim_fail(c, ce, TLBF_EUNSUPPORTED,
-                    "coordinate '%s' is prescribed: prescribed motion is not supported", nm);
+                         "coordinate '%s' is prescribed: prescribed motion is not supported", nm);
     xmlNodePtr pf = osim_child(ce, "prescribed_function");
     if (pf) {
         osim_use_tree(pf);
         if (osim_first_elem(pf) && !prescribed &&
             (rc = osim_add_note(c, "Coordinate/prescribed_function", pf,
                                 "<prescribed_function> of coordinate '%s' ignored (prescribed "
-                                "is false)", nm)))
+                                "is false)",
+                                nm)))
             return rc;
     }
     char mt[64];
-    if ((rc = osim_get_string(c, ce, "motion_type", mt, sizeof mt, &found)))
-        return rc;
+    if ((rc = osim_get_string(c, ce, "motion_type", mt, sizeof mt, &found))) return rc;
     if (found) {
         for (char *p = mt; *p; ++p)
             *p = (char)tolower((unsigned char)*p);
@@ -390,7 +363,8 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int
         else if (!strcmp(mt, "coupled"))
             q->motion = TLBF_MOTION_COUPLED;
         else
-            return osim_fail(c, ce, TLBF_EINVAL, "coordinate '%s': unknown motion_type '%s'", nm, mt);
+            return osim_fail(c, ce, TLBF_EINVAL, "coordinate '%s': unknown motion_type '%s'", nm,
+                             mt);
         *motion_given = 1;
     }
     /* assembly hints and GUI keys: no effect on the model's dynamics */
@@ -403,8 +377,7 @@ static int add_coordinate(osim_ctx *c, xmlNodePtr ce, int joint, int *index, int
 static int split_names(osim_ctx *c, xmlNodePtr e, char names[6][256], int *n)
 {
     char *s = osim_text_of(e);
-    if (!s)
-        return osim_oom(c);
+    if (!s) return osim_oom(c);
     *n = 0;
     char *save = NULL;
     for (char *tok = strtok_r(s, " \t\r\n", &save); tok; tok = strtok_r(NULL, " \t\r\n", &save)) {
@@ -430,30 +403,28 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
     if (!st) {
         if (osim_child(je, "TransformAxisSet"))
             return osim_fail(c, osim_child(je, "TransformAxisSet"), TLBF_EUNSUPPORTED,
-                        "CustomJoint '%s': <TransformAxisSet> (OpenSim before 1.9.1) is not "
-                        "supported; open and save the model in OpenSim to update it",
-                        jn);
+                             "CustomJoint '%s': <TransformAxisSet> (OpenSim before 1.9.1) is not "
+                             "supported; open and save the model in OpenSim to update it",
+                             jn);
         return osim_fail(c, je, TLBF_EINVAL, "CustomJoint '%s' has no <SpatialTransform>", jn);
     }
     osim_use(st);
     xmlNodePtr axes_e[6] = {0};
     for (xmlNodePtr a = osim_first_elem(st); a; a = osim_next_elem(a)) {
-        if (!osim_tag_is(a, "TransformAxis"))
-            continue; /* reported by the final walk */
+        if (!osim_tag_is(a, "TransformAxis")) continue; /* reported by the final walk */
         char an[64];
         osim_name_of(a, an, sizeof an);
         int k = -1;
         for (int i = 0; i < 6; ++i)
-            if (!strcmp(an, axis_names[i]))
-                k = i;
+            if (!strcmp(an, axis_names[i])) k = i;
         if (k < 0)
             return osim_fail(c, a, TLBF_EINVAL,
-                        "CustomJoint '%s': TransformAxis '%s' is not one of rotation1..3, "
-                        "translation1..3",
-                        jn, an);
+                             "CustomJoint '%s': TransformAxis '%s' is not one of rotation1..3, "
+                             "translation1..3",
+                             jn, an);
         if (axes_e[k])
-            return osim_fail(c, a, TLBF_EINVAL, "CustomJoint '%s': TransformAxis '%s' given twice", jn,
-                        an);
+            return osim_fail(c, a, TLBF_EINVAL, "CustomJoint '%s': TransformAxis '%s' given twice",
+                             jn, an);
         axes_e[k] = a;
     }
     static const double default_axes[6][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1},
@@ -465,43 +436,37 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
         xmlNodePtr a = axes_e[k];
         int rc;
         if (!a) {
-            if ((rc = tlbf_function_make_constant(&ax->function, 0.0, c->err)))
-                return rc;
+            if ((rc = tlbf_function_make_constant(&ax->function, 0.0, c->err))) return rc;
             continue;
         }
         osim_use(a);
-        if ((rc = osim_get_numbers(c, a, "axis", ax->axis, 3, NULL)))
-            return rc;
-        double nrm = sqrt(ax->axis[0] * ax->axis[0] + ax->axis[1] * ax->axis[1] +
-                          ax->axis[2] * ax->axis[2]);
+        if ((rc = osim_get_numbers(c, a, "axis", ax->axis, 3, NULL))) return rc;
+        double nrm =
+            sqrt(ax->axis[0] * ax->axis[0] + ax->axis[1] * ax->axis[1] + ax->axis[2] * ax->axis[2]);
         if (!(nrm > 0.0))
             return osim_fail(c, a, TLBF_EINVAL, "CustomJoint '%s': %s has a zero axis", jn,
-                        axis_names[k]);
+                             axis_names[k]);
         char names[6][256];
         int n = 0;
         xmlNodePtr ce = osim_prop(c, a, "coordinates");
-        if (!ce)
-            ce = osim_prop(c, a, "coordinate");
-        if (ce && (rc = split_names(c, ce, names, &n)))
-            return rc;
+        if (!ce) ce = osim_prop(c, a, "coordinate");
+        if (ce && (rc = split_names(c, ce, names, &n))) return rc;
         for (int i = 0; i < n; ++i) {
             int q = tlbf_model_find_coordinate(c->d, names[i]);
             int m = -1;
             for (int t = 0; t < j->n_coords; ++t)
-                if (j->coords[t] == q)
-                    m = t;
+                if (j->coords[t] == q) m = t;
             if (q < first_coord || m < 0)
                 return osim_fail(c, ce, TLBF_EINVAL,
-                            "CustomJoint '%s': %s uses coordinate '%s', which is not one of "
-                            "the joint's coordinates",
-                            jn, axis_names[k], names[i]);
+                                 "CustomJoint '%s': %s uses coordinate '%s', which is not one of "
+                                 "the joint's coordinates",
+                                 jn, axis_names[k], names[i]);
             ax->coords[i] = q;
             used[m] = 1;
         }
         ax->n_coords = n;
         int found = 0;
-        if ((rc = osim_get_function(c, a, "function", n, &ax->function, &found)))
-            return rc;
+        if ((rc = osim_get_function(c, a, "function", n, &ax->function, &found))) return rc;
         if (!found) {
             /* OpenSim (SpatialTransform::connectToJoint): identity for one
              * coordinate, the constant 0 for none */
@@ -512,17 +477,16 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
                 rc = tlbf_function_make_linear(&ax->function, 1, &one, 0.0, c->err);
             } else
                 rc = osim_fail(c, a, TLBF_EINVAL,
-                          "CustomJoint '%s': %s has %d coordinates but no function", jn,
-                          axis_names[k], n);
-            if (rc)
-                return rc;
+                               "CustomJoint '%s': %s has %d coordinates but no function", jn,
+                               axis_names[k], n);
+            if (rc) return rc;
         }
     }
     for (int t = 0; t < j->n_coords; ++t)
         if (!used[t])
             return osim_fail(c, je, TLBF_EINVAL,
-                        "CustomJoint '%s': coordinate '%s' drives none of the TransformAxes", jn,
-                        c->d->coords[j->coords[t]].name);
+                             "CustomJoint '%s': coordinate '%s' drives none of the TransformAxes",
+                             jn, c->d->coords[j->coords[t]].name);
     /* Motion types where the file gives none (OpenSim <= 3 files, most 4.x
      * files): a coordinate that drives exactly one axis, as that axis'
      * displacement (linear, slope 1, intercept 0), is rotational or
@@ -532,18 +496,16 @@ static int read_spatial_transform(osim_ctx *c, xmlNodePtr je, tlbf_joint_desc *j
      * means.) */
     for (int t = 0; t < j->n_coords; ++t) {
         tlbf_coordinate_desc *q = &c->d->coords[j->coords[t]];
-        if (c->motion_given[t])
-            continue;
+        if (c->motion_given[t]) continue;
         int uses = 0, identity_axis = -1;
         for (int k = 0; k < 6; ++k) {
             const tlbf_axis_desc *ax = &j->axes[k];
             for (int i = 0; i < ax->n_coords; ++i) {
-                if (ax->coords[i] != j->coords[t])
-                    continue;
+                if (ax->coords[i] != j->coords[t]) continue;
                 ++uses;
                 if (ax->n_coords == 1 && ax->function.type == TLBF_FN_LINEAR &&
-                    ax->function.n == 2 && ax->function.c[0] == 1.0 &&
-                    ax->function.c[1] == 0.0 && ax->function.scale == 1.0)
+                    ax->function.n == 2 && ax->function.c[0] == 1.0 && ax->function.c[1] == 0.0 &&
+                    ax->function.scale == 1.0)
                     identity_axis = k;
             }
         }
@@ -566,10 +528,10 @@ typedef struct joint_type_info {
  * frame's x; rotation about z then translations along x and y, all in the
  * parent's joint frame, as Simbody's Slider and Planar mobilizers). */
 static const joint_type_info joint_types[] = {
-    {"WeldJoint", TLBF_JOINT_WELD, 0},         {"PinJoint", TLBF_JOINT_PIN, 1},
+    {"WeldJoint", TLBF_JOINT_WELD, 0},           {"PinJoint", TLBF_JOINT_PIN, 1},
     {"UniversalJoint", TLBF_JOINT_UNIVERSAL, 2}, {"GimbalJoint", TLBF_JOINT_GIMBAL, 3},
-    {"BallJoint", TLBF_JOINT_BALL, 3},         {"FreeJoint", TLBF_JOINT_FREE, 6},
-    {"CustomJoint", TLBF_JOINT_CUSTOM, -1},    {"SliderJoint", TLBF_JOINT_CUSTOM, 1},
+    {"BallJoint", TLBF_JOINT_BALL, 3},           {"FreeJoint", TLBF_JOINT_FREE, 6},
+    {"CustomJoint", TLBF_JOINT_CUSTOM, -1},      {"SliderJoint", TLBF_JOINT_CUSTOM, 1},
     {"PlanarJoint", TLBF_JOINT_CUSTOM, 3},
 };
 
@@ -595,8 +557,7 @@ static int synthesize_axes(osim_ctx *c, tlbf_joint_desc *j)
             ax->coords[0] = j->coords[use_q[k]];
             rc = tlbf_function_make_linear(&ax->function, 1, &one, 0.0, c->err);
         }
-        if (rc)
-            return rc;
+        if (rc) return rc;
     }
     for (int t = 0; t < j->n_coords; ++t) {
         if (!c->motion_given[t])
@@ -613,31 +574,28 @@ int osim_read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
     tlbf_model_desc *d = c->d;
     const joint_type_info *ti = NULL;
     for (size_t i = 0; i < sizeof joint_types / sizeof joint_types[0]; ++i)
-        if (!strcmp(osim_tag(je), joint_types[i].tag))
-            ti = &joint_types[i];
+        if (!strcmp(osim_tag(je), joint_types[i].tag)) ti = &joint_types[i];
     char jn[256];
     osim_name_of(je, jn, sizeof jn);
     if (!ti)
         return osim_fail(c, je, TLBF_EUNSUPPORTED,
-                    "joint '%s': joint type <%s> is not supported (WeldJoint, PinJoint, "
-                    "SliderJoint, PlanarJoint, UniversalJoint, GimbalJoint, BallJoint, "
-                    "FreeJoint, CustomJoint are)",
-                    jn, osim_tag(je));
+                         "joint '%s': joint type <%s> is not supported (WeldJoint, PinJoint, "
+                         "SliderJoint, PlanarJoint, UniversalJoint, GimbalJoint, BallJoint, "
+                         "FreeJoint, CustomJoint are)",
+                         jn, osim_tag(je));
     osim_use(je);
-    if (!jn[0])
-        return osim_fail(c, je, TLBF_EINVAL, "<%s> has no name", osim_tag(je));
+    if (!jn[0]) return osim_fail(c, je, TLBF_EINVAL, "<%s> has no name", osim_tag(je));
     for (int i = 0; i < d->n_joints; ++i)
         if (!strcmp(d->joints[i].name, jn))
             return osim_fail(c, je, TLBF_EINVAL, "joint name '%s' is used twice", jn);
     int rev = 0, rc;
-    if ((rc = osim_get_bool(c, je, "reverse", &rev, NULL)))
-        return rc;
+    if ((rc = osim_get_bool(c, je, "reverse", &rev, NULL))) return rc;
     if (rev)
-        return osim_fail(c, je, TLBF_EUNSUPPORTED, "joint '%s': reversed joints are not supported", jn);
+        return osim_fail(c, je, TLBF_EUNSUPPORTED, "joint '%s': reversed joints are not supported",
+                         jn);
     /* parent and child are resolved below */
     const int ji = tlbf_model_add_joint(d, jn, ti->type, -1, -1, c->err);
-    if (ji < 0)
-        return ji;
+    if (ji < 0) return ji;
     tlbf_joint_desc *j = &d->joints[ji];
     j->loc.line = (int)xmlGetLineNo(je);
 
@@ -649,42 +607,43 @@ int osim_read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
             return rc;
         if (!fp || !fc)
             return osim_fail(c, je, TLBF_EINVAL,
-                        "joint '%s' needs socket_parent_frame and socket_child_frame", jn);
+                             "joint '%s' needs socket_parent_frame and socket_child_frame", jn);
         osim_use(osim_child(je, "frames"));
-        if ((rc = osim_frame_of_path(c, je, osim_child(je, "socket_parent_frame"), pp, 0, &j->parent,
-                                &j->in_parent)) ||
+        if ((rc = osim_frame_of_path(c, je, osim_child(je, "socket_parent_frame"), pp, 0,
+                                     &j->parent, &j->in_parent)) ||
             (rc = osim_frame_of_path(c, je, osim_child(je, "socket_child_frame"), cp, 0, &j->child,
-                                &j->in_child)))
+                                     &j->in_child)))
             return rc;
     } else { /* OpenSim <= 3: inside the child body */
         char pb[256];
         int found = 0;
-        if ((rc = osim_get_string(c, je, "parent_body", pb, sizeof pb, &found)))
-            return rc;
+        if ((rc = osim_get_string(c, je, "parent_body", pb, sizeof pb, &found))) return rc;
         if (!found || !pb[0])
             return osim_fail(c, je, TLBF_EINVAL, "joint '%s' has no <parent_body>", jn);
         j->parent = tlbf_model_find_body(d, pb);
         if (j->parent < 0)
             return osim_fail(c, osim_child(je, "parent_body"), TLBF_EINVAL,
-                        "joint '%s': parent body '%s' not found", jn, pb);
+                             "joint '%s': parent body '%s' not found", jn, pb);
         j->child = child_body;
-        if ((rc = osim_get_numbers(c, je, "location_in_parent", j->in_parent.translation, 3, NULL)) ||
+        if ((rc = osim_get_numbers(c, je, "location_in_parent", j->in_parent.translation, 3,
+                                   NULL)) ||
             (rc = osim_get_numbers(c, je, "orientation_in_parent", j->in_parent.rotation_xyz, 3,
-                              NULL)) ||
+                                   NULL)) ||
             (rc = osim_get_numbers(c, je, "location", j->in_child.translation, 3, NULL)) ||
             (rc = osim_get_numbers(c, je, "orientation", j->in_child.rotation_xyz, 3, NULL)))
             return rc;
     }
     if (j->child == 0)
-        return osim_fail(c, je, TLBF_EINVAL, "joint '%s': the ground cannot be a joint's child", jn);
+        return osim_fail(c, je, TLBF_EINVAL, "joint '%s': the ground cannot be a joint's child",
+                         jn);
     if (j->parent == j->child)
         return osim_fail(c, je, TLBF_EINVAL, "joint '%s' connects body '%s' to itself", jn,
-                    d->bodies[j->child].name);
+                         d->bodies[j->child].name);
     for (int i = 0; i < ji; ++i)
         if (d->joints[i].child == j->child)
             return osim_fail(c, je, TLBF_EINVAL,
-                        "joint '%s': body '%s' is already the child of joint '%s'", jn,
-                        d->bodies[j->child].name, d->joints[i].name);
+                             "joint '%s': body '%s' is already the child of joint '%s'", jn,
+                             d->bodies[j->child].name, d->joints[i].name);
 
     /* coordinates, in the joint's order (its mobility order) */
     xmlNodePtr cs = osim_child(je, "CoordinateSet");
@@ -692,28 +651,24 @@ int osim_read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
     osim_use(list);
     int first = d->n_coords;
     for (xmlNodePtr ce = osim_first_elem(list); ce; ce = osim_next_elem(ce)) {
-        if (!osim_tag_is(ce, "Coordinate"))
-            continue;
+        if (!osim_tag_is(ce, "Coordinate")) continue;
         if (j->n_coords >= 6)
             return osim_fail(c, ce, TLBF_EINVAL, "joint '%s' has more than 6 coordinates", jn);
         int qi = -1;
-        if ((rc = add_coordinate(c, ce, ji, &qi, &c->motion_given[j->n_coords])))
-            return rc;
+        if ((rc = add_coordinate(c, ce, ji, &qi, &c->motion_given[j->n_coords]))) return rc;
         /* d->joints does not move here (the builder grows coords only) and
          * lists qi among j->coords */
         (void)qi;
     }
     if (ti->n_coords >= 0 && j->n_coords != ti->n_coords)
-        return osim_fail(c, je, TLBF_EINVAL, "%s '%s' has %d coordinates; it needs %d", osim_tag(je), jn,
-                    j->n_coords, ti->n_coords);
+        return osim_fail(c, je, TLBF_EINVAL, "%s '%s' has %d coordinates; it needs %d",
+                         osim_tag(je), jn, j->n_coords, ti->n_coords);
     if (ti->type == TLBF_JOINT_CUSTOM && ti->n_coords > 0) {
-        if ((rc = synthesize_axes(c, j)))
-            return rc;
+        if ((rc = synthesize_axes(c, j))) return rc;
     } else if (ti->type == TLBF_JOINT_CUSTOM) {
         if (j->n_coords == 0)
             return osim_fail(c, je, TLBF_EINVAL, "CustomJoint '%s' has no coordinates", jn);
-        if ((rc = read_spatial_transform(c, je, j, first)))
-            return rc;
+        if ((rc = read_spatial_transform(c, je, j, first))) return rc;
     } else {
         for (int t = 0; t < j->n_coords; ++t) {
             tlbf_coordinate_desc *q = &d->coords[j->coords[t]];
@@ -729,8 +684,7 @@ int osim_check_topology(osim_ctx *c)
 {
     tlbf_model_desc *d = c->d;
     int *parent_joint = malloc((size_t)d->n_bodies * sizeof *parent_joint);
-    if (!parent_joint)
-        return osim_oom(c);
+    if (!parent_joint) return osim_oom(c);
     for (int b = 0; b < d->n_bodies; ++b)
         parent_joint[b] = -1;
     for (int i = 0; i < d->n_joints; ++i)
@@ -739,16 +693,15 @@ int osim_check_topology(osim_ctx *c)
     for (int b = 1; b < d->n_bodies && !rc; ++b) {
         if (parent_joint[b] < 0) {
             rc = osim_fail(c, c->body_elem[b], TLBF_EINVAL,
-                      "body '%s' has no joint (every body but the ground needs one)",
-                      d->bodies[b].name);
+                           "body '%s' has no joint (every body but the ground needs one)",
+                           d->bodies[b].name);
             break;
         }
         int cur = b, steps = 0;
         while (cur != 0 && steps <= d->n_bodies) {
             cur = d->joints[parent_joint[cur]].parent;
             ++steps;
-            if (cur != 0 && parent_joint[cur] < 0)
-                break;
+            if (cur != 0 && parent_joint[cur] < 0) break;
         }
         if (cur != 0) {
             const tlbf_joint_desc *j = &d->joints[parent_joint[b]];
@@ -779,11 +732,12 @@ int osim_read_constraints(osim_ctx *c)
         if (!osim_tag_is(e, "CoordinateCouplerConstraint")) {
             if (active)
                 return osim_fail(c, e, TLBF_EUNSUPPORTED,
-                            "constraint '%s': <%s> is not supported (only "
-                            "CoordinateCouplerConstraint is)",
-                            nm, osim_tag(e));
+                                 "constraint '%s': <%s> is not supported (only "
+                                 "CoordinateCouplerConstraint is)",
+                                 nm, osim_tag(e));
             osim_use_tree(e);
-            if ((rc = osim_add_note(c, osim_tag(e), e, "disabled <%s> '%s' ignored", osim_tag(e), nm)))
+            if ((rc = osim_add_note(c, osim_tag(e), e, "disabled <%s> '%s' ignored", osim_tag(e),
+                                    nm)))
                 return rc;
             continue;
         }
@@ -793,24 +747,23 @@ int osim_read_constraints(osim_ctx *c)
         if ((rc = osim_get_string(c, e, "dependent_coordinate_name", dep, sizeof dep, &found)))
             return rc;
         if (!found || !dep[0])
-            return osim_fail(c, e, TLBF_EINVAL, "constraint '%s' has no dependent_coordinate_name", nm);
+            return osim_fail(c, e, TLBF_EINVAL, "constraint '%s' has no dependent_coordinate_name",
+                             nm);
         int qd = tlbf_model_find_coordinate(d, dep);
         if (qd < 0)
             return osim_fail(c, osim_child(e, "dependent_coordinate_name"), TLBF_EINVAL,
-                        "constraint '%s': dependent coordinate '%s' not found", nm, dep);
+                             "constraint '%s': dependent coordinate '%s' not found", nm, dep);
         xmlNodePtr ie = osim_prop(c, e, "independent_coordinate_names");
         if (!ie)
-            return osim_fail(c, e, TLBF_EINVAL, "constraint '%s' has no independent_coordinate_names",
-                        nm);
+            return osim_fail(c, e, TLBF_EINVAL,
+                             "constraint '%s' has no independent_coordinate_names", nm);
         char names[6][256];
         int n = 0;
-        if ((rc = split_names(c, ie, names, &n)))
-            return rc;
+        if ((rc = split_names(c, ie, names, &n))) return rc;
         if (n == 0)
             return osim_fail(c, ie, TLBF_EINVAL, "constraint '%s': no independent coordinates", nm);
         const int ki = tlbf_model_add_coupling(d, nm[0] ? nm : dep, c->err);
-        if (ki < 0)
-            return ki;
+        if (ki < 0) return ki;
         tlbf_coupling_desc *k = &d->couplings[ki];
         k->dependent = qd;
         k->active = active;
@@ -820,22 +773,20 @@ int osim_read_constraints(osim_ctx *c)
             k->independent[i] = tlbf_model_find_coordinate(d, names[i]);
             if (k->independent[i] < 0)
                 return osim_fail(c, ie, TLBF_EINVAL,
-                            "constraint '%s': independent coordinate '%s' not found", nm,
-                            names[i]);
+                                 "constraint '%s': independent coordinate '%s' not found", nm,
+                                 names[i]);
             if (k->independent[i] == qd)
                 return osim_fail(c, ie, TLBF_EINVAL,
-                            "constraint '%s': coordinate '%s' depends on itself", nm, dep);
+                                 "constraint '%s': coordinate '%s' depends on itself", nm, dep);
         }
         if ((rc = osim_get_function(c, e, "coupled_coordinates_function", n, &k->function, &found)))
             return rc;
         if (!found)
-            return osim_fail(c, e, TLBF_EINVAL, "constraint '%s' has no coupled_coordinates_function",
-                        nm);
+            return osim_fail(c, e, TLBF_EINVAL,
+                             "constraint '%s' has no coupled_coordinates_function", nm);
         double s = 1.0;
-        if ((rc = osim_get_numbers(c, e, "scale_factor", &s, 1, NULL)))
-            return rc;
+        if ((rc = osim_get_numbers(c, e, "scale_factor", &s, 1, NULL))) return rc;
         k->function.scale *= s;
     }
     return 0;
 }
-

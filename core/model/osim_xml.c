@@ -27,8 +27,7 @@ int osim_fail(osim_ctx *c, xmlNodePtr at, int code, const char *fmt, ...)
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     long line = at ? xmlGetLineNo(at) : 0;
-    if (line > 0)
-        return tlbf_error_set(c->err, code, "%.400s:%ld: %.600s", c->src, line, msg);
+    if (line > 0) return tlbf_error_set(c->err, code, "%.400s:%ld: %.600s", c->src, line, msg);
     return tlbf_error_set(c->err, code, "%.400s: %.600s", c->src, msg);
 }
 
@@ -39,46 +38,50 @@ int osim_oom(osim_ctx *c)
 
 /* -------------------------------------------------------- XML helpers */
 
-int osim_is_elem(xmlNodePtr n) { return n && n->type == XML_ELEMENT_NODE; }
+int osim_is_elem(xmlNodePtr n)
+{
+    return n && n->type == XML_ELEMENT_NODE;
+}
 
-const char *osim_tag(xmlNodePtr n) { return (const char *)n->name; }
+const char *osim_tag(xmlNodePtr n)
+{
+    return (const char *)n->name;
+}
 
-int osim_tag_is(xmlNodePtr n, const char *t) { return osim_is_elem(n) && !strcmp(osim_tag(n), t); }
+int osim_tag_is(xmlNodePtr n, const char *t)
+{
+    return osim_is_elem(n) && !strcmp(osim_tag(n), t);
+}
 
 xmlNodePtr osim_first_elem(xmlNodePtr e)
 {
     for (xmlNodePtr k = e ? e->children : NULL; k; k = k->next)
-        if (osim_is_elem(k))
-            return k;
+        if (osim_is_elem(k)) return k;
     return NULL;
 }
 
 xmlNodePtr osim_next_elem(xmlNodePtr k)
 {
     for (k = k ? k->next : NULL; k; k = k->next)
-        if (osim_is_elem(k))
-            return k;
+        if (osim_is_elem(k)) return k;
     return NULL;
 }
 
 xmlNodePtr osim_child(xmlNodePtr e, const char *name)
 {
     for (xmlNodePtr k = osim_first_elem(e); k; k = osim_next_elem(k))
-        if (!strcmp(osim_tag(k), name))
-            return k;
+        if (!strcmp(osim_tag(k), name)) return k;
     return NULL;
 }
 
 void osim_use(xmlNodePtr n)
 {
-    if (n && n->_private != USED_TREE)
-        n->_private = USED_NODE;
+    if (n && n->_private != USED_TREE) n->_private = USED_NODE;
 }
 
 void osim_use_tree(xmlNodePtr n)
 {
-    if (n)
-        n->_private = USED_TREE;
+    if (n) n->_private = USED_TREE;
 }
 
 /* The <objects> of a set element (OpenSim's FooSet/objects/...), the set and
@@ -114,8 +117,7 @@ char *osim_text_of(xmlNodePtr e)
         if ((k->type == XML_TEXT_NODE || k->type == XML_CDATA_SECTION_NODE) && k->content)
             len += strlen((const char *)k->content);
     char *s = malloc(len + 1);
-    if (!s)
-        return NULL;
+    if (!s) return NULL;
     size_t at = 0;
     for (xmlNodePtr k = e ? e->children : NULL; k; k = k->next) {
         if ((k->type == XML_TEXT_NODE || k->type == XML_CDATA_SECTION_NODE) && k->content) {
@@ -131,8 +133,7 @@ char *osim_text_of(xmlNodePtr e)
     char *end = b + strlen(b);
     while (end > b && isspace((unsigned char)end[-1]))
         *--end = '\0';
-    if (b != s)
-        memmove(s, b, strlen(b) + 1);
+    if (b != s) memmove(s, b, strlen(b) + 1);
     return s;
 }
 
@@ -140,15 +141,13 @@ char *osim_text_of(xmlNodePtr e)
 void osim_name_of(xmlNodePtr e, char *buf, size_t size)
 {
     const char *a = osim_attr(e, "name");
-    if (!a)
-        a = "";
+    if (!a) a = "";
     while (*a && isspace((unsigned char)*a))
         ++a;
     size_t n = strlen(a);
     while (n > 0 && isspace((unsigned char)a[n - 1]))
         --n;
-    if (n >= size)
-        n = size - 1;
+    if (n >= size) n = size - 1;
     memcpy(buf, a, n);
     buf[n] = '\0';
 }
@@ -159,11 +158,9 @@ xmlNodePtr osim_prop(osim_ctx *c, xmlNodePtr e, const char *name)
     xmlNodePtr p = osim_child(e, name);
     if (!p && c->defaults && e) {
         xmlNodePtr def = osim_child(c->defaults, osim_tag(e));
-        if (def)
-            p = osim_child(def, name);
+        if (def) p = osim_child(def, name);
     }
-    if (p)
-        osim_use_tree(p);
+    if (p) osim_use_tree(p);
     return p;
 }
 
@@ -173,21 +170,17 @@ xmlNodePtr osim_prop(osim_ctx *c, xmlNodePtr e, const char *name)
 static size_t decimal_length(const char *s)
 {
     size_t i = 0, digits = 0;
-    if (s[i] == '+' || s[i] == '-')
-        ++i;
+    if (s[i] == '+' || s[i] == '-') ++i;
     for (; isdigit((unsigned char)s[i]); ++i)
         ++digits;
     if (s[i] == '.')
         for (++i; isdigit((unsigned char)s[i]); ++i)
             ++digits;
-    if (digits == 0)
-        return 0;
+    if (digits == 0) return 0;
     if (s[i] == 'e' || s[i] == 'E') {
         size_t j = i + 1;
-        if (s[j] == '+' || s[j] == '-')
-            ++j;
-        if (!isdigit((unsigned char)s[j]))
-            return 0;
+        if (s[j] == '+' || s[j] == '-') ++j;
+        if (!isdigit((unsigned char)s[j])) return 0;
         while (isdigit((unsigned char)s[j]))
             ++j;
         i = j;
@@ -199,21 +192,17 @@ int osim_parse_numbers(const char *s, double *out, int max, const char **bad)
 {
     int n = 0;
     const char *p = s;
-    if (bad)
-        *bad = NULL;
+    if (bad) *bad = NULL;
     for (;;) {
         while (*p && isspace((unsigned char)*p))
             ++p;
-        if (!*p)
-            break;
+        if (!*p) break;
         const size_t len = decimal_length(p);
         if (len == 0 || (p[len] && !isspace((unsigned char)p[len]))) {
-            if (bad)
-                *bad = p;
+            if (bad) *bad = p;
             return -1;
         }
-        if (n >= max)
-            return -1;
+        if (n >= max) return -1;
         out[n++] = strtod(p, NULL); /* +-HUGE_VAL on overflow: callers test finiteness */
         p += len;
     }
@@ -226,8 +215,7 @@ static int count_tokens(const char *s)
     for (const char *p = s; *p;) {
         while (*p && isspace((unsigned char)*p))
             ++p;
-        if (!*p)
-            break;
+        if (!*p) break;
         ++n;
         while (*p && !isspace((unsigned char)*p))
             ++p;
@@ -262,12 +250,10 @@ static void describe_property(xmlNodePtr owner, xmlNodePtr p, char *buf, size_t 
 
 /* Parse the numbers of property p (of element owner, may be NULL) into
  * v[0..max); the count in *n. Errors name the property and the bad token. */
-static int property_numbers(osim_ctx *c, xmlNodePtr owner, xmlNodePtr p, double *v, int max,
-                            int *n)
+static int property_numbers(osim_ctx *c, xmlNodePtr owner, xmlNodePtr p, double *v, int max, int *n)
 {
     char *s = osim_text_of(p);
-    if (!s)
-        return osim_oom(c);
+    if (!s) return osim_oom(c);
     const char *bad = NULL;
     *n = osim_parse_numbers(s, v, max, &bad);
     int rc = 0;
@@ -292,14 +278,13 @@ static int numbers_exact(osim_ctx *c, xmlNodePtr owner, xmlNodePtr p, double *v,
     double tmp[16];
     int k = 0;
     int rc = property_numbers(c, owner, p, tmp, 16, &k);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (k != n) {
         char *t = osim_text_of(p);
         char what[400];
         describe_property(owner, p, what, sizeof what);
-        rc = osim_fail(c, p, TLBF_EPARSE, "%s is '%.60s'; it needs %d number%s", what,
-                       t ? t : "", n, n == 1 ? "" : "s");
+        rc = osim_fail(c, p, TLBF_EPARSE, "%s is '%.60s'; it needs %d number%s", what, t ? t : "",
+                       n, n == 1 ? "" : "s");
         free(t);
         return rc;
     }
@@ -316,10 +301,8 @@ int osim_get_numbers_at(osim_ctx *c, xmlNodePtr owner, xmlNodePtr p, double *v, 
 int osim_get_numbers(osim_ctx *c, xmlNodePtr e, const char *name, double *v, int n, int *found)
 {
     xmlNodePtr p = osim_prop(c, e, name);
-    if (found)
-        *found = p != NULL;
-    if (!p)
-        return 0;
+    if (found) *found = p != NULL;
+    if (!p) return 0;
     return numbers_exact(c, e, p, v, n);
 }
 
@@ -327,8 +310,7 @@ int osim_get_required(osim_ctx *c, xmlNodePtr e, const char *name, double *v, in
 {
     int found = 0;
     int rc = osim_get_numbers(c, e, name, v, n, &found);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (!found) {
         char nm[128];
         osim_name_of(e, nm, sizeof nm);
@@ -341,16 +323,14 @@ int osim_get_required(osim_ctx *c, xmlNodePtr e, const char *name, double *v, in
 static int get_array(osim_ctx *c, xmlNodePtr p, double **out, int *n)
 {
     char *s = osim_text_of(p);
-    if (!s)
-        return osim_oom(c);
+    if (!s) return osim_oom(c);
     int k = count_tokens(s);
     free(s);
     double *v = malloc((size_t)(k > 0 ? k : 1) * sizeof *v);
-    if (!v)
-        return osim_oom(c);
+    if (!v) return osim_oom(c);
     int got = 0;
-    int rc = property_numbers(c, p->parent && osim_is_elem(p->parent) ? p->parent : NULL, p, v,
-                              k, &got);
+    int rc =
+        property_numbers(c, p->parent && osim_is_elem(p->parent) ? p->parent : NULL, p, v, k, &got);
     if (rc) {
         free(v);
         return rc;
@@ -364,13 +344,10 @@ static int get_array(osim_ctx *c, xmlNodePtr p, double **out, int *n)
 int osim_get_bool(osim_ctx *c, xmlNodePtr e, const char *name, int *v, int *found)
 {
     xmlNodePtr p = osim_prop(c, e, name);
-    if (found)
-        *found = p != NULL;
-    if (!p)
-        return 0;
+    if (found) *found = p != NULL;
+    if (!p) return 0;
     char *s = osim_text_of(p);
-    if (!s)
-        return osim_oom(c);
+    if (!s) return osim_oom(c);
     int rc = 0;
     char low[8] = {0};
     size_t n = strlen(s);
@@ -387,18 +364,14 @@ int osim_get_bool(osim_ctx *c, xmlNodePtr e, const char *name, int *v, int *foun
 }
 
 /* Optional string property, trimmed, into buf. */
-int osim_get_string(osim_ctx *c, xmlNodePtr e, const char *name, char *buf, size_t size,
-                      int *found)
+int osim_get_string(osim_ctx *c, xmlNodePtr e, const char *name, char *buf, size_t size, int *found)
 {
     xmlNodePtr p = osim_prop(c, e, name);
-    if (found)
-        *found = p != NULL;
+    if (found) *found = p != NULL;
     buf[0] = '\0';
-    if (!p)
-        return 0;
+    if (!p) return 0;
     char *s = osim_text_of(p);
-    if (!s)
-        return osim_oom(c);
+    if (!s) return osim_oom(c);
     if (strlen(s) >= size) {
         free(s);
         return osim_fail(c, p, TLBF_EPARSE, "<%s>: value too long", name);
@@ -460,8 +433,7 @@ void osim_free_note_kinds(osim_ctx *c)
 int osim_is_identity_frame(const tlbf_frame_desc *f)
 {
     for (int i = 0; i < 3; ++i)
-        if (f->translation[i] != 0.0 || f->rotation_xyz[i] != 0.0)
-            return 0;
+        if (f->translation[i] != 0.0 || f->rotation_xyz[i] != 0.0) return 0;
     return 1;
 }
 
@@ -470,10 +442,8 @@ static void xyz_from_rotation(const double R[9], double a[3])
 {
 #define RR(i, j) R[(i) + 3 * (j)]
     double s = RR(0, 2);
-    if (s > 1.0)
-        s = 1.0;
-    if (s < -1.0)
-        s = -1.0;
+    if (s > 1.0) s = 1.0;
+    if (s < -1.0) s = -1.0;
     a[1] = asin(s);
     if (fabs(s) < 1.0 - 1e-12) {
         a[0] = atan2(-RR(1, 2), RR(2, 2));
@@ -486,8 +456,7 @@ static void xyz_from_rotation(const double R[9], double a[3])
 }
 
 /* out = outer * inner (inner's frame given in outer's frame). */
-void osim_compose(const tlbf_frame_desc *outer, const tlbf_frame_desc *inner,
-                    tlbf_frame_desc *out)
+void osim_compose(const tlbf_frame_desc *outer, const tlbf_frame_desc *inner, tlbf_frame_desc *out)
 {
     if (osim_is_identity_frame(outer)) {
         *out = *inner;
@@ -530,8 +499,7 @@ void osim_frame_apply(const tlbf_frame_desc *f, const double p[3], double out[3]
  * unnamed Set its default name (BodySet -> "bodyset"). */
 static int component_name(xmlNodePtr e, char *buf, size_t size)
 {
-    if (!osim_is_elem(e))
-        return 0;
+    if (!osim_is_elem(e)) return 0;
     const char *a = osim_attr(e, "name");
     if (a) {
         snprintf(buf, size, "%s", a);
@@ -552,7 +520,8 @@ static int component_name(xmlNodePtr e, char *buf, size_t size)
 static int is_component(xmlNodePtr e)
 {
     char b[8];
-    return osim_is_elem(e) && isupper((unsigned char)osim_tag(e)[0]) && component_name(e, b, sizeof b);
+    return osim_is_elem(e) && isupper((unsigned char)osim_tag(e)[0]) &&
+        component_name(e, b, sizeof b);
 }
 
 /* Subcomponent of e named `name`: searched below e without descending into
@@ -560,17 +529,14 @@ static int is_component(xmlNodePtr e)
  * transparent). */
 static xmlNodePtr find_sub(xmlNodePtr e, const char *name, int depth)
 {
-    if (depth > 64)
-        return NULL;
+    if (depth > 64) return NULL;
     for (xmlNodePtr k = osim_first_elem(e); k; k = osim_next_elem(k)) {
         char nm[256];
         if (is_component(k)) {
-            if (component_name(k, nm, sizeof nm) && !strcmp(nm, name))
-                return k;
+            if (component_name(k, nm, sizeof nm) && !strcmp(nm, name)) return k;
         } else {
             xmlNodePtr r = find_sub(k, name, depth + 1);
-            if (r)
-                return r;
+            if (r) return r;
         }
     }
     return NULL;
@@ -579,10 +545,8 @@ static xmlNodePtr find_sub(xmlNodePtr e, const char *name, int depth)
 static xmlNodePtr owner_of(osim_ctx *c, xmlNodePtr e)
 {
     for (xmlNodePtr p = e ? e->parent : NULL; p && p != (xmlNodePtr)c->doc; p = p->parent) {
-        if (p == c->model)
-            return p;
-        if (is_component(p))
-            return p;
+        if (p == c->model) return p;
+        if (is_component(p)) return p;
     }
     return NULL;
 }
@@ -600,8 +564,7 @@ static xmlNodePtr resolve_path(osim_ctx *c, xmlNodePtr from, const char *path)
         const char *slash = strchr(p, '/');
         size_t n = slash ? (size_t)(slash - p) : strlen(p);
         char seg[256];
-        if (n >= sizeof seg)
-            return NULL;
+        if (n >= sizeof seg) return NULL;
         memcpy(seg, p, n);
         seg[n] = '\0';
         if (n == 0 || !strcmp(seg, ".")) {
@@ -612,8 +575,7 @@ static xmlNodePtr resolve_path(osim_ctx *c, xmlNodePtr from, const char *path)
             cur = find_sub(cur, seg, 0);
         }
         p += n;
-        if (*p == '/')
-            ++p;
+        if (*p == '/') ++p;
     }
     return cur;
 }
@@ -621,8 +583,7 @@ static xmlNodePtr resolve_path(osim_ctx *c, xmlNodePtr from, const char *path)
 static int body_of_elem(osim_ctx *c, xmlNodePtr e)
 {
     for (int i = 0; i < c->d->n_bodies; ++i)
-        if (c->body_elem[i] == e)
-            return i;
+        if (c->body_elem[i] == e) return i;
     return -1;
 }
 
@@ -630,14 +591,12 @@ static int body_of_elem(osim_ctx *c, xmlNodePtr e)
 static int frame_of_elem(osim_ctx *c, xmlNodePtr e, xmlNodePtr at, int depth, int *body,
                          tlbf_frame_desc *f);
 
-int osim_frame_of_path(osim_ctx *c, xmlNodePtr from, xmlNodePtr at, const char *path,
-                         int depth, int *body, tlbf_frame_desc *f)
+int osim_frame_of_path(osim_ctx *c, xmlNodePtr from, xmlNodePtr at, const char *path, int depth,
+                       int *body, tlbf_frame_desc *f)
 {
-    if (!path[0])
-        return osim_fail(c, at, TLBF_EINVAL, "<%s>: empty frame path", osim_tag(at));
+    if (!path[0]) return osim_fail(c, at, TLBF_EINVAL, "<%s>: empty frame path", osim_tag(at));
     xmlNodePtr t = resolve_path(c, from, path);
-    if (!t)
-        return osim_fail(c, at, TLBF_EINVAL, "<%s>: frame '%s' not found", osim_tag(at), path);
+    if (!t) return osim_fail(c, at, TLBF_EINVAL, "<%s>: frame '%s' not found", osim_tag(at), path);
     return frame_of_elem(c, t, at, depth, body, f);
 }
 
@@ -646,7 +605,8 @@ static int frame_of_elem(osim_ctx *c, xmlNodePtr e, xmlNodePtr at, int depth, in
 {
     memset(f, 0, sizeof *f);
     if (depth > 32)
-        return osim_fail(c, at, TLBF_EINVAL, "frame offsets nest too deeply (a cycle of offset frames?)");
+        return osim_fail(c, at, TLBF_EINVAL,
+                         "frame offsets nest too deeply (a cycle of offset frames?)");
     int b = body_of_elem(c, e);
     if (b >= 0) {
         *body = b;
@@ -656,17 +616,16 @@ static int frame_of_elem(osim_ctx *c, xmlNodePtr e, xmlNodePtr at, int depth, in
         osim_use(e);
         char path[512];
         int found = 0, rc;
-        if ((rc = osim_get_string(c, e, "socket_parent", path, sizeof path, &found)))
-            return rc;
-        if (!found && (rc = osim_get_string(c, e, "socket_parent_frame", path, sizeof path, &found)))
+        if ((rc = osim_get_string(c, e, "socket_parent", path, sizeof path, &found))) return rc;
+        if (!found &&
+            (rc = osim_get_string(c, e, "socket_parent_frame", path, sizeof path, &found)))
             return rc;
         if (!found)
             return osim_fail(c, e, TLBF_EINVAL, "PhysicalOffsetFrame '%s' has no socket_parent",
-                        osim_attr(e, "name") ? osim_attr(e, "name") : "");
+                             osim_attr(e, "name") ? osim_attr(e, "name") : "");
         tlbf_frame_desc parent, own;
         memset(&own, 0, sizeof own);
-        if ((rc = osim_frame_of_path(c, e, e, path, depth + 1, body, &parent)))
-            return rc;
+        if ((rc = osim_frame_of_path(c, e, e, path, depth + 1, body, &parent))) return rc;
         if ((rc = osim_get_numbers(c, e, "translation", own.translation, 3, NULL)) ||
             (rc = osim_get_numbers(c, e, "orientation", own.rotation_xyz, 3, NULL)))
             return rc;
@@ -675,22 +634,32 @@ static int frame_of_elem(osim_ctx *c, xmlNodePtr e, xmlNodePtr at, int depth, in
     }
     char nm[128];
     osim_name_of(e, nm, sizeof nm);
-    return osim_fail(c, at, TLBF_EINVAL, "<%s>: '%s' is a <%s>, not a body or offset frame", osim_tag(at),
-                nm, osim_tag(e));
+    return osim_fail(c, at, TLBF_EINVAL, "<%s>: '%s' is a <%s>, not a body or offset frame",
+                     osim_tag(at), nm, osim_tag(e));
 }
 
 /* ----------------------------------------------------------- functions */
 
 static int is_function_tag(const char *t)
 {
-    static const char *const names[] = {
-        "Constant", "LinearFunction", "NaturalCubicSpline", "natCubicSpline", "SimmSpline",
-        "PiecewiseLinearFunction", "PolynomialFunction", "MultiplierFunction", "GCVSpline",
-        "StepFunction", "Sine", "PiecewiseConstantFunction", "FunctionAdapter",
-        "MultivariatePolynomialFunction", "ExpressionBasedFunction", "LinearFunctionOld"};
+    static const char *const names[] = {"Constant",
+                                        "LinearFunction",
+                                        "NaturalCubicSpline",
+                                        "natCubicSpline",
+                                        "SimmSpline",
+                                        "PiecewiseLinearFunction",
+                                        "PolynomialFunction",
+                                        "MultiplierFunction",
+                                        "GCVSpline",
+                                        "StepFunction",
+                                        "Sine",
+                                        "PiecewiseConstantFunction",
+                                        "FunctionAdapter",
+                                        "MultivariatePolynomialFunction",
+                                        "ExpressionBasedFunction",
+                                        "LinearFunctionOld"};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i)
-        if (!strcmp(t, names[i]))
-            return 1;
+        if (!strcmp(t, names[i])) return 1;
     return 0;
 }
 
@@ -704,8 +673,7 @@ xmlNodePtr osim_function_elem(osim_ctx *c, xmlNodePtr e, const char *pname, int 
         xmlNodePtr holder = e;
         if (pass == 1) {
             holder = c->defaults && e ? osim_child(c->defaults, osim_tag(e)) : NULL;
-            if (!holder)
-                break;
+            if (!holder) break;
         }
         xmlNodePtr w = osim_child(holder, pname);
         if (w) {
@@ -723,8 +691,7 @@ xmlNodePtr osim_function_elem(osim_ctx *c, xmlNodePtr e, const char *pname, int 
         }
         for (xmlNodePtr k = osim_first_elem(holder); k; k = osim_next_elem(k)) {
             const char *nm = osim_attr(k, "name");
-            if (nm && !strcmp(nm, pname) && is_function_tag(osim_tag(k)))
-                return k;
+            if (nm && !strcmp(nm, pname) && is_function_tag(osim_tag(k))) return k;
         }
     }
     return NULL;
@@ -733,17 +700,14 @@ xmlNodePtr osim_function_elem(osim_ctx *c, xmlNodePtr e, const char *pname, int 
 static int knots(osim_ctx *c, xmlNodePtr fe, tlbf_function *f)
 {
     xmlNodePtr xe = osim_prop(c, fe, "x"), ye = osim_prop(c, fe, "y");
-    if (!xe || !ye)
-        return osim_fail(c, fe, TLBF_EINVAL, "<%s> needs <x> and <y>", osim_tag(fe));
+    if (!xe || !ye) return osim_fail(c, fe, TLBF_EINVAL, "<%s> needs <x> and <y>", osim_tag(fe));
     int nx = 0, ny = 0, rc;
-    if ((rc = get_array(c, xe, &f->x, &nx)))
-        return rc;
-    if ((rc = get_array(c, ye, &f->y, &ny)))
-        return rc;
+    if ((rc = get_array(c, xe, &f->x, &nx))) return rc;
+    if ((rc = get_array(c, ye, &f->y, &ny))) return rc;
     if (nx != ny)
-        return osim_fail(c, fe, TLBF_EINVAL, "<%s>: %d x values but %d y values", osim_tag(fe), nx, ny);
-    if (nx < 1)
-        return osim_fail(c, fe, TLBF_EINVAL, "<%s>: no knots", osim_tag(fe));
+        return osim_fail(c, fe, TLBF_EINVAL, "<%s>: %d x values but %d y values", osim_tag(fe), nx,
+                         ny);
+    if (nx < 1) return osim_fail(c, fe, TLBF_EINVAL, "<%s>: no knots", osim_tag(fe));
     f->n = nx;
     return 0;
 }
@@ -755,19 +719,16 @@ int osim_parse_function(osim_ctx *c, xmlNodePtr fe, int n_args, tlbf_function *f
     int rc;
     const char *t = osim_tag(fe);
     osim_use(fe);
-    if (depth > 16)
-        return osim_fail(c, fe, TLBF_EINVAL, "functions nest too deeply");
+    if (depth > 16) return osim_fail(c, fe, TLBF_EINVAL, "functions nest too deeply");
     memset(f, 0, sizeof *f);
     f->scale = 1.0;
     f->n_args = n_args;
     if (!strcmp(t, "Constant")) {
         double v = 0.0;
-        if ((rc = osim_get_numbers(c, fe, "value", &v, 1, NULL)))
-            return rc;
+        if ((rc = osim_get_numbers(c, fe, "value", &v, 1, NULL))) return rc;
         f->type = TLBF_FN_CONSTANT;
         f->n = 1;
-        if (!(f->c = malloc(sizeof *f->c)))
-            return osim_oom(c);
+        if (!(f->c = malloc(sizeof *f->c))) return osim_oom(c);
         f->c[0] = v;
     } else if (!strcmp(t, "LinearFunction")) {
         xmlNodePtr ce = osim_prop(c, fe, "coefficients");
@@ -776,23 +737,21 @@ int osim_parse_function(osim_ctx *c, xmlNodePtr fe, int n_args, tlbf_function *f
             /* OpenSim's default LinearFunction: slope 1, intercept 0 */
             if (n_args != 1)
                 return osim_fail(c, fe, TLBF_EINVAL,
-                            "LinearFunction without coefficients needs one argument, has %d",
-                            n_args);
-            if (!(f->c = malloc(2 * sizeof *f->c)))
-                return osim_oom(c);
+                                 "LinearFunction without coefficients needs one argument, has %d",
+                                 n_args);
+            if (!(f->c = malloc(2 * sizeof *f->c))) return osim_oom(c);
             f->c[0] = 1.0;
             f->c[1] = 0.0;
             f->n = 2;
         } else {
             int n = 0;
-            if ((rc = get_array(c, ce, &f->c, &n)))
-                return rc;
+            if ((rc = get_array(c, ce, &f->c, &n))) return rc;
             f->n = n;
             if (n != n_args + 1)
                 return osim_fail(c, ce, TLBF_EINVAL,
-                            "LinearFunction of %d coordinate%s needs %d coefficients "
-                            "(slopes, then intercept), has %d",
-                            n_args, n_args == 1 ? "" : "s", n_args + 1, n);
+                                 "LinearFunction of %d coordinate%s needs %d coefficients "
+                                 "(slopes, then intercept), has %d",
+                                 n_args, n_args == 1 ? "" : "s", n_args + 1, n);
         }
     } else if (!strcmp(t, "NaturalCubicSpline") || !strcmp(t, "natCubicSpline") ||
                !strcmp(t, "SimmSpline") || !strcmp(t, "PiecewiseLinearFunction")) {
@@ -800,26 +759,22 @@ int osim_parse_function(osim_ctx *c, xmlNodePtr fe, int n_args, tlbf_function *f
          * as SimmSpline: "the old NaturalCubicSpline wasn't a natural cubic
          * spline" (RegisterTypes_osimCommon.cpp). Same here, so the numbers
          * match OpenSim's (up to 0.011 rad on Holzbaur's wrist coupler). */
-        f->type = !strcmp(t, "PiecewiseLinearFunction") ? TLBF_FN_PIECEWISE_LINEAR
-                                                        : TLBF_FN_SIMM_SPLINE;
-        if (n_args != 1)
-            return osim_fail(c, fe, TLBF_EINVAL, "<%s> is a function of one coordinate, used with %d",
-                        t, n_args);
-        if ((rc = knots(c, fe, f)))
-            return rc;
-    } else if (!strcmp(t, "PolynomialFunction")) {
-        xmlNodePtr ce = osim_prop(c, fe, "coefficients");
-        if (!ce)
-            return osim_fail(c, fe, TLBF_EINVAL, "PolynomialFunction has no <coefficients>");
+        f->type =
+            !strcmp(t, "PiecewiseLinearFunction") ? TLBF_FN_PIECEWISE_LINEAR : TLBF_FN_SIMM_SPLINE;
         if (n_args != 1)
             return osim_fail(c, fe, TLBF_EINVAL,
-                        "PolynomialFunction is a function of one coordinate, used with %d",
-                        n_args);
+                             "<%s> is a function of one coordinate, used with %d", t, n_args);
+        if ((rc = knots(c, fe, f))) return rc;
+    } else if (!strcmp(t, "PolynomialFunction")) {
+        xmlNodePtr ce = osim_prop(c, fe, "coefficients");
+        if (!ce) return osim_fail(c, fe, TLBF_EINVAL, "PolynomialFunction has no <coefficients>");
+        if (n_args != 1)
+            return osim_fail(c, fe, TLBF_EINVAL,
+                             "PolynomialFunction is a function of one coordinate, used with %d",
+                             n_args);
         int n = 0;
-        if ((rc = get_array(c, ce, &f->c, &n)))
-            return rc;
-        if (n < 1)
-            return osim_fail(c, ce, TLBF_EINVAL, "PolynomialFunction has no coefficients");
+        if ((rc = get_array(c, ce, &f->c, &n))) return rc;
+        if (n < 1) return osim_fail(c, ce, TLBF_EINVAL, "PolynomialFunction has no coefficients");
         /* OpenSim (SimTK::Function::Polynomial) lists the highest power first */
         for (int i = 0; i < n / 2; ++i) {
             double tmp = f->c[i];
@@ -830,23 +785,21 @@ int osim_parse_function(osim_ctx *c, xmlNodePtr fe, int n_args, tlbf_function *f
         f->n = n;
     } else if (!strcmp(t, "MultiplierFunction")) {
         double s = 1.0;
-        if ((rc = osim_get_numbers(c, fe, "scale", &s, 1, NULL)))
-            return rc;
+        if ((rc = osim_get_numbers(c, fe, "scale", &s, 1, NULL))) return rc;
         xmlNodePtr inner = osim_function_elem(c, fe, "function", &rc);
-        if (rc)
-            return rc;
+        if (rc) return rc;
         if (!inner)
             return osim_fail(c, fe, TLBF_EINVAL, "MultiplierFunction has no inner <function>");
-        if ((rc = osim_parse_function(c, inner, n_args, f, depth + 1)))
-            return rc;
+        if ((rc = osim_parse_function(c, inner, n_args, f, depth + 1))) return rc;
         f->scale *= s;
         return 0; /* inner already prepared */
     } else {
-        return osim_fail(c, fe, TLBF_EUNSUPPORTED,
-                    "function type <%s> is not supported (supported: Constant, LinearFunction, "
-                    "NaturalCubicSpline, SimmSpline, PiecewiseLinearFunction, "
-                    "PolynomialFunction, MultiplierFunction)",
-                    t);
+        return osim_fail(
+            c, fe, TLBF_EUNSUPPORTED,
+            "function type <%s> is not supported (supported: Constant, LinearFunction, "
+            "NaturalCubicSpline, SimmSpline, PiecewiseLinearFunction, "
+            "PolynomialFunction, MultiplierFunction)",
+            t);
     }
     tlbf_error e2;
     tlbf_error_clear(&e2);
@@ -856,17 +809,15 @@ int osim_parse_function(osim_ctx *c, xmlNodePtr fe, int n_args, tlbf_function *f
 }
 
 /* Function property `pname` of e into f; *found = 0 when absent. */
-int osim_get_function(osim_ctx *c, xmlNodePtr e, const char *pname, int n_args,
-                        tlbf_function *f, int *found)
+int osim_get_function(osim_ctx *c, xmlNodePtr e, const char *pname, int n_args, tlbf_function *f,
+                      int *found)
 {
     int rc = 0;
     xmlNodePtr fe = osim_function_elem(c, e, pname, &rc);
     *found = fe != NULL;
-    if (rc || !fe)
-        return rc;
+    if (rc || !fe) return rc;
     rc = osim_parse_function(c, fe, n_args, f, 0);
-    if (rc)
-        tlbf_function_free(f);
+    if (rc) tlbf_function_free(f);
     return rc;
 }
 
@@ -874,10 +825,8 @@ int osim_get_function(osim_ctx *c, xmlNodePtr e, const char *pname, int n_args,
  * all being linear in their y data). */
 int osim_function_shift(tlbf_function *f, double t)
 {
-    if (t == 0.0)
-        return 0;
-    if (f->scale == 0.0)
-        return -1;
+    if (t == 0.0) return 0;
+    if (f->scale == 0.0) return -1;
     double s = t / f->scale;
     switch (f->type) {
     case TLBF_FN_CONSTANT: f->c[0] += s; break;
@@ -890,4 +839,3 @@ int osim_function_shift(tlbf_function *f, double t)
     }
     return tlbf_function_prepare(f, NULL) == TLBF_OK ? 0 : -1;
 }
-

@@ -16,7 +16,7 @@ extern "C" {
 
 /* Location of a description element in its source file, for messages. */
 typedef struct tlbf_source_loc {
-    int line;   /* 0 when unknown (JSON values carry no line numbers) */
+    int line; /* 0 when unknown (JSON values carry no line numbers) */
 } tlbf_source_loc;
 
 /* A frame offset: translation, then OpenSim body-fixed X-Y-Z rotation. */
@@ -26,9 +26,9 @@ typedef struct tlbf_frame_desc {
 } tlbf_frame_desc;
 
 typedef struct tlbf_mesh_desc {
-    char *file;         /* as written in the model (bare name or path) */
+    char *file; /* as written in the model (bare name or path) */
     double scale[3];
-    int frame_body;     /* body the mesh is attached to */
+    int frame_body;         /* body the mesh is attached to */
     tlbf_frame_desc offset; /* mesh frame in the body frame */
 } tlbf_mesh_desc;
 
@@ -36,18 +36,18 @@ typedef struct tlbf_body_desc {
     char *name;
     double mass;
     double mass_center[3];
-    double inertia[6];  /* about the mass centre, body axes: Ixx Iyy Izz Ixy Ixz Iyz */
+    double inertia[6]; /* about the mass centre, body axes: Ixx Iyy Izz Ixy Ixz Iyz */
     tlbf_source_loc loc;
 } tlbf_body_desc;
 
 typedef enum tlbf_joint_type {
     TLBF_JOINT_WELD = 0,
-    TLBF_JOINT_PIN,         /* rotation about the joint frame's z axis (OpenSim, Simbody) */
-    TLBF_JOINT_UNIVERSAL,   /* rotations about x then the new y */
-    TLBF_JOINT_GIMBAL,      /* body-fixed x-y-z rotations */
-    TLBF_JOINT_BALL,        /* 3 rotations (Euler angles in Simbody) */
-    TLBF_JOINT_FREE,        /* 3 rotations, 3 translations */
-    TLBF_JOINT_CUSTOM,      /* OpenSim CustomJoint: 6 function-driven axes */
+    TLBF_JOINT_PIN,       /* rotation about the joint frame's z axis (OpenSim, Simbody) */
+    TLBF_JOINT_UNIVERSAL, /* rotations about x then the new y */
+    TLBF_JOINT_GIMBAL,    /* body-fixed x-y-z rotations */
+    TLBF_JOINT_BALL,      /* 3 rotations (Euler angles in Simbody) */
+    TLBF_JOINT_FREE,      /* 3 rotations, 3 translations */
+    TLBF_JOINT_CUSTOM,    /* OpenSim CustomJoint: 6 function-driven axes */
     TLBF_JOINT_TYPE_COUNT
 } tlbf_joint_type;
 
@@ -70,12 +70,12 @@ typedef struct tlbf_axis_desc {
 typedef struct tlbf_joint_desc {
     char *name;
     tlbf_joint_type type;
-    int parent;             /* body index */
-    int child;              /* body index; each non-ground body is the child of one joint */
-    tlbf_frame_desc in_parent;  /* joint frame in the parent body */
-    tlbf_frame_desc in_child;   /* joint frame in the child body */
-    int n_coords;           /* mobilities: WELD 0, PIN 1, UNIVERSAL 2, GIMBAL/BALL 3, FREE 6, CUSTOM k */
-    int coords[6];          /* model coordinate indices in mobility order */
+    int parent;                /* body index */
+    int child;                 /* body index; each non-ground body is the child of one joint */
+    tlbf_frame_desc in_parent; /* joint frame in the parent body */
+    tlbf_frame_desc in_child;  /* joint frame in the child body */
+    int n_coords;  /* mobilities: WELD 0, PIN 1, UNIVERSAL 2, GIMBAL/BALL 3, FREE 6, CUSTOM k */
+    int coords[6]; /* model coordinate indices in mobility order */
     tlbf_axis_desc axes[6]; /* CUSTOM only: x/y/z rotation slots then translations,
                                in the order OpenSim's SpatialTransform lists them */
     tlbf_source_loc loc;
@@ -89,13 +89,13 @@ typedef enum tlbf_motion_type {
 
 typedef struct tlbf_coordinate_desc {
     char *name;
-    int joint;              /* owning joint index */
+    int joint; /* owning joint index */
     tlbf_motion_type motion;
-    double range[2];        /* [min, max] */
+    double range[2]; /* [min, max] */
     double default_value;
     double default_speed;
-    int locked;             /* held at default_value: compiled out of the dynamics */
-    int clamped;            /* range enforced */
+    int locked;  /* held at default_value: compiled out of the dynamics */
+    int clamped; /* range enforced */
     tlbf_source_loc loc;
 } tlbf_coordinate_desc;
 
@@ -123,10 +123,10 @@ typedef struct tlbf_path_point_desc {
     char *name;
     tlbf_path_point_type type;
     int body;
-    double location[3];     /* FIXED, CONDITIONAL */
-    int coordinate;         /* CONDITIONAL */
-    double range[2];        /* CONDITIONAL */
-    int moving_coordinate[3];       /* MOVING: x, y, z; -1 = constant */
+    double location[3];       /* FIXED, CONDITIONAL */
+    int coordinate;           /* CONDITIONAL */
+    double range[2];          /* CONDITIONAL */
+    int moving_coordinate[3]; /* MOVING: x, y, z; -1 = constant */
     tlbf_function moving_function[3];
     tlbf_source_loc loc;
 } tlbf_path_point_desc;
@@ -142,20 +142,20 @@ typedef struct tlbf_wrap_object_desc {
     char *name;
     tlbf_wrap_type type;
     int body;
-    tlbf_frame_desc frame;  /* translation and xyz_body_rotation */
-    double radius;          /* sphere, cylinder */
-    double length;          /* cylinder */
-    double radii[3];        /* ellipsoid semi-axes */
+    tlbf_frame_desc frame;             /* translation and xyz_body_rotation */
+    double radius;                     /* sphere, cylinder */
+    double length;                     /* cylinder */
+    double radii[3];                   /* ellipsoid semi-axes */
     double inner_radius, outer_radius; /* torus */
-    char quadrant[4];       /* "all", "x", "-x", "y", "-y", "z", "-z" */
+    char quadrant[4];                  /* "all", "x", "-x", "y", "-y", "z", "-z" */
     int active;
     tlbf_source_loc loc;
 } tlbf_wrap_object_desc;
 
 typedef struct tlbf_path_wrap_desc {
-    int wrap_object;        /* index into wrap_objects */
-    char *method;           /* "hybrid", "midpoint", "axial" or "" (default) */
-    int range[2];           /* path point range (1-based as OpenSim), -1 -1 = all */
+    int wrap_object; /* index into wrap_objects */
+    char *method;    /* "hybrid", "midpoint", "axial" or "" (default) */
+    int range[2];    /* path point range (1-based as OpenSim), -1 -1 = all */
 } tlbf_path_wrap_desc;
 
 typedef struct tlbf_param {
@@ -165,13 +165,13 @@ typedef struct tlbf_param {
 
 typedef struct tlbf_muscle_desc {
     char *name;
-    char *class_name;       /* "Thelen2003Muscle", "Schutte1993Muscle", "PathActuator", ... */
+    char *class_name; /* "Thelen2003Muscle", "Schutte1993Muscle", "PathActuator", ... */
     double max_isometric_force;
     double optimal_fiber_length;
     double tendon_slack_length;
     double pennation_angle;
     double max_contraction_velocity;
-    int n_params;           /* further numeric parameters, by OpenSim name */
+    int n_params; /* further numeric parameters, by OpenSim name */
     tlbf_param *params;
     int n_points;
     tlbf_path_point_desc *points;
@@ -184,18 +184,25 @@ typedef struct tlbf_muscle_desc {
 
 typedef struct tlbf_model_desc {
     char *name;
-    char *source;           /* file it was read from ("" if built in memory) */
+    char *source; /* file it was read from ("" if built in memory) */
     double gravity[3];
-    int n_metadata;         /* free-form key/value strings (credits, sources) */
+    int n_metadata; /* free-form key/value strings (credits, sources) */
     char **metadata_keys;
     char **metadata_values;
-    int n_bodies;    tlbf_body_desc *bodies;        /* bodies[0] is ground */
-    int n_joints;    tlbf_joint_desc *joints;
-    int n_coords;    tlbf_coordinate_desc *coords;
-    int n_couplings; tlbf_coupling_desc *couplings;
-    int n_muscles;   tlbf_muscle_desc *muscles;
-    int n_wrap_objects; tlbf_wrap_object_desc *wrap_objects;
-    int n_meshes;    tlbf_mesh_desc *meshes;
+    int n_bodies;
+    tlbf_body_desc *bodies; /* bodies[0] is ground */
+    int n_joints;
+    tlbf_joint_desc *joints;
+    int n_coords;
+    tlbf_coordinate_desc *coords;
+    int n_couplings;
+    tlbf_coupling_desc *couplings;
+    int n_muscles;
+    tlbf_muscle_desc *muscles;
+    int n_wrap_objects;
+    tlbf_wrap_object_desc *wrap_objects;
+    int n_meshes;
+    tlbf_mesh_desc *meshes;
 } tlbf_model_desc;
 
 /* An empty model holding only the ground body. */
@@ -249,23 +256,23 @@ int tlbf_model_find_wrap_object(const tlbf_model_desc *d, const char *name);
  * objects active with quadrant "all"; new path points have coordinate and
  * moving_coordinate[] = -1; new meshes scale 1. */
 int tlbf_model_add_body(tlbf_model_desc *d, const char *name, tlbf_error *err);
-int tlbf_model_add_joint(tlbf_model_desc *d, const char *name, tlbf_joint_type type,
-                         int parent, int child, tlbf_error *err);
+int tlbf_model_add_joint(tlbf_model_desc *d, const char *name, tlbf_joint_type type, int parent,
+                         int child, tlbf_error *err);
 int tlbf_model_add_coordinate(tlbf_model_desc *d, const char *name, int joint,
                               tlbf_motion_type motion, tlbf_error *err);
 int tlbf_model_add_coupling(tlbf_model_desc *d, const char *name, tlbf_error *err);
 int tlbf_model_add_muscle(tlbf_model_desc *d, const char *name, const char *class_name,
                           tlbf_error *err);
-int tlbf_model_add_wrap_object(tlbf_model_desc *d, const char *name, tlbf_wrap_type type,
-                               int body, tlbf_error *err);
+int tlbf_model_add_wrap_object(tlbf_model_desc *d, const char *name, tlbf_wrap_type type, int body,
+                               tlbf_error *err);
 int tlbf_model_add_mesh(tlbf_model_desc *d, const char *file, int body, tlbf_error *err);
 int tlbf_model_add_metadata(tlbf_model_desc *d, const char *key, const char *value,
                             tlbf_error *err);
 int tlbf_muscle_add_point(tlbf_muscle_desc *m, const char *name, tlbf_path_point_type type,
                           int body, tlbf_error *err);
 int tlbf_muscle_add_param(tlbf_muscle_desc *m, const char *name, double value, tlbf_error *err);
-int tlbf_muscle_add_wrap(tlbf_muscle_desc *m, int wrap_object, const char *method,
-                         int range_first, int range_last, tlbf_error *err);
+int tlbf_muscle_add_wrap(tlbf_muscle_desc *m, int wrap_object, const char *method, int range_first,
+                         int range_last, tlbf_error *err);
 
 /* The range a coordinate gets when none is given: [-pi, pi] rad, or
  * [-1, 1] m for translations (add_coordinate's default). */
@@ -281,10 +288,10 @@ int tlbf_model_unlocked_coordinates(const tlbf_model_desc *d);
 /* Read a native model (docs/model-format.md). A file may hold several
  * variants ("variants": {...}); `variant` selects one (NULL = the file's
  * default_variant). Validates before returning. */
-int tlbf_model_read_json(const char *path, const char *variant,
-                         tlbf_model_desc *d, tlbf_error *err);
-int tlbf_model_read_json_string(const char *text, const char *source_name,
-                                const char *variant, tlbf_model_desc *d, tlbf_error *err);
+int tlbf_model_read_json(const char *path, const char *variant, tlbf_model_desc *d,
+                         tlbf_error *err);
+int tlbf_model_read_json_string(const char *text, const char *source_name, const char *variant,
+                                tlbf_model_desc *d, tlbf_error *err);
 /* Names of the variants of a native file (caller frees each and the array). */
 int tlbf_model_json_variants(const char *path, char ***names, int *count, tlbf_error *err);
 
@@ -295,15 +302,14 @@ int tlbf_model_write_json_string(const tlbf_model_desc *d, char **text, tlbf_err
 /* --------------------------------------------------------- OpenSim .osim */
 
 typedef struct tlbf_osim_options {
-    int strict;             /* unsupported elements are errors, not notes */
+    int strict; /* unsupported elements are errors, not notes */
 } tlbf_osim_options;
 
-
-int tlbf_model_read_osim(const char *path, const tlbf_osim_options *opt,
-                         tlbf_model_desc *d, tlbf_notes *notes, tlbf_error *err);
+int tlbf_model_read_osim(const char *path, const tlbf_osim_options *opt, tlbf_model_desc *d,
+                         tlbf_notes *notes, tlbf_error *err);
 int tlbf_model_read_osim_memory(const char *buf, size_t len, const char *source_name,
-                                const tlbf_osim_options *opt, tlbf_model_desc *d,
-                                tlbf_notes *notes, tlbf_error *err);
+                                const tlbf_osim_options *opt, tlbf_model_desc *d, tlbf_notes *notes,
+                                tlbf_error *err);
 
 /* Any model by extension: .osim, otherwise native JSON. Either way the
  * description is validated with TLBF_VALIDATE_KINEMATIC before returning

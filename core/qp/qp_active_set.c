@@ -16,8 +16,8 @@
 #include <string.h>
 
 struct qp_gi {
-    int n, m;               /* capacities: variables, m_ineq + 2 n */
-    double *J, *R;          /* n x n */
+    int n, m;      /* capacities: variables, m_ineq + 2 n */
+    double *J, *R; /* n x n */
     double *d, *z, *r, *np, *x_old, *u, *u_old, *s;
     int *A, *A_old, *iai, *iaexcl;
 };
@@ -26,8 +26,7 @@ qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err)
 {
     (void)me;
     qp_gi *g = qp_calloc(1, sizeof *g, err);
-    if (!g)
-        return NULL;
+    if (!g) return NULL;
     g->n = n;
     g->m = mi + 2 * n;
     size_t nn = (size_t)n * n, v = (size_t)n + 2;
@@ -55,8 +54,7 @@ qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err)
 
 void qp_gi_free(qp_gi *g)
 {
-    if (!g)
-        return;
+    if (!g) return;
     free(g->J);
     free(g->R);
     free(g->d);
@@ -81,8 +79,8 @@ void qp_gi_free(qp_gi *g)
  * a row of A also holds gives such a pair. It is set aside, not reported as
  * infeasible; the certificate checks the answer on the whole problem. */
 #define GI_ROUNDING_VIOLATION 1e-10
-#define JM(k, j) g->J[(k) + (size_t)(j) * n]
-#define RM(i, j) g->R[(i) + (size_t)(j) * n]
+#define JM(k, j) g->J[(k) + (size_t)(j)*n]
+#define RM(i, j) g->R[(i) + (size_t)(j)*n]
 
 /* d = J^T np */
 static void compute_d(qp_gi *g, int n)
@@ -102,8 +100,7 @@ static void update_z(qp_gi *g, int n, int iq)
     memset(g->z, 0, sizeof(double) * (size_t)n);
     for (int j = iq; j < n; ++j) {
         double dj = g->d[j];
-        if (dj == 0.0)
-            continue;
+        if (dj == 0.0) continue;
         const double *col = g->J + (size_t)j * n;
         for (int i = 0; i < n; ++i)
             g->z[i] += col[i] * dj;
@@ -125,8 +122,7 @@ static int add_constraint(qp_gi *g, int n, int *iq, double *R_norm)
 {
     for (int j = n - 1; j >= *iq + 1; --j) {
         double cc = g->d[j - 1], ss = g->d[j], h = hypot(cc, ss);
-        if (h == 0.0)
-            continue;
+        if (h == 0.0) continue;
         g->d[j] = 0.0;
         ss /= h;
         cc /= h;
@@ -147,8 +143,7 @@ static int add_constraint(qp_gi *g, int n, int *iq, double *R_norm)
     ++*iq;
     for (int i = 0; i < *iq; ++i)
         RM(i, *iq - 1) = g->d[i];
-    if (fabs(g->d[*iq - 1]) <= 1e-14 * *R_norm)
-        return 0; /* linearly dependent on the active set */
+    if (fabs(g->d[*iq - 1]) <= 1e-14 * *R_norm) return 0; /* linearly dependent on the active set */
     *R_norm = fmax(*R_norm, fabs(g->d[*iq - 1]));
     return 1;
 }
@@ -161,8 +156,7 @@ static void delete_constraint(qp_gi *g, int n, int p, int *iq, int l)
             qq = i;
             break;
         }
-    if (qq < 0)
-        return;
+    if (qq < 0) return;
     for (int i = qq; i < *iq - 1; ++i) {
         g->A[i] = g->A[i + 1];
         g->u[i] = g->u[i + 1];
@@ -176,12 +170,10 @@ static void delete_constraint(qp_gi *g, int n, int p, int *iq, int l)
     for (int j = 0; j < *iq; ++j)
         RM(j, *iq - 1) = 0.0;
     --*iq;
-    if (*iq == 0)
-        return;
+    if (*iq == 0) return;
     for (int j = qq; j < *iq; ++j) {
         double cc = RM(j, j), ss = RM(j + 1, j), h = hypot(cc, ss);
-        if (h == 0.0)
-            continue;
+        if (h == 0.0) continue;
         cc /= h;
         ss /= h;
         RM(j + 1, j) = 0.0;
@@ -240,8 +232,7 @@ static double gi_start(qp_gi *g, const double *Lh, const tlbf_qp_problem *p, dou
         JM(j, j) = 1.0;
     for (int j = 0; j < n; ++j)
         x[j] = p->f ? -p->f[j] : 0.0;
-    if (!p->H)
-        return (double)n * n;
+    if (!p->H) return (double)n * n;
     for (int j = 0; j < n; ++j)
         c1 += p->H[j + (size_t)j * p->ldh];
     /* solve L^T J = I: J upper triangular */
@@ -256,8 +247,8 @@ static double gi_start(qp_gi *g, const double *Lh, const tlbf_qp_problem *p, dou
  * consistent (multiplier 0), else the problem is infeasible. With iq == n the
  * held rows span R^n, so the row is dependent without a rotation (which
  * would write past R). */
-static int gi_equalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double feas_tol,
-                         int *iq, double *R_norm, tlbf_error *err)
+static int gi_equalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double feas_tol, int *iq,
+                         double *R_norm, tlbf_error *err)
 {
     const int n = p->n;
     for (int k = 0; k < p->m_eq; ++k) {
@@ -269,16 +260,14 @@ static int gi_equalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double f
             double zz = dotn(g->z, g->z, n), znp = dotn(g->z, g->np, n);
             double t2 = 0.0;
             double res = p->beq[k] - dotn(g->np, x, n);
-            if (fabs(zz) > GI_EPS && fabs(znp) > 0)
-                t2 = res / znp;
+            if (fabs(zz) > GI_EPS && fabs(znp) > 0) t2 = res / znp;
             for (int j = 0; j < n; ++j)
                 x[j] += t2 * g->z[j];
             g->u[*iq] = t2;
             for (int j = 0; j < *iq; ++j)
                 g->u[j] -= t2 * g->r[j];
             g->A[*iq] = -1 - k;
-            if (add_constraint(g, n, iq, R_norm))
-                continue;
+            if (add_constraint(g, n, iq, R_norm)) continue;
             /* dependent: undo (u of the held rows changed by t2 r, t2 ~ 0 here) */
             --*iq;
             for (int j = 0; j <= *iq; ++j)
@@ -321,8 +310,7 @@ static int gi_inequalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double
         g->iai[i] = i;
     for (;;) {
         /* step 1: choose a violated constraint */
-        if (++*iters > maxit)
-            return TLBF_QP_MAXITER;
+        if (++*iters > maxit) return TLBF_QP_MAXITER;
         for (int i = pe; i < *iq; ++i)
             g->iai[g->A[i]] = -1;
         double psi = 0.0;
@@ -339,8 +327,7 @@ static int gi_inequalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double
         }
         /* QuadProg++'s test, capped: with H = I and n = 100 it would accept
          * violations of 4e-8 */
-        if (fabs(psi) <= fmin(m * GI_EPS * c1c2 * 100.0, 1e-11))
-            return TLBF_QP_OPTIMAL;
+        if (fabs(psi) <= fmin(m * GI_EPS * c1c2 * 100.0, 1e-11)) return TLBF_QP_OPTIMAL;
         for (int i = 0; i < *iq; ++i) {
             g->u_old[i] = g->u[i];
             g->A_old[i] = g->A[i];
@@ -348,14 +335,12 @@ static int gi_inequalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double
         memcpy(g->x_old, x, sizeof(double) * (size_t)n);
     l2:;
         int ip = gi_pick(g, m);
-        if (ip < 0)
-            return TLBF_QP_OPTIMAL;
+        if (ip < 0) return TLBF_QP_OPTIMAL;
         load_normal(g, p, ip);
         g->u[*iq] = 0.0;
         g->A[*iq] = ip;
     l2a:
-        if (++*iters > maxit)
-            return TLBF_QP_MAXITER;
+        if (++*iters > maxit) return TLBF_QP_MAXITER;
         compute_d(g, n);
         update_z(g, n, *iq);
         update_r(g, n, *iq);
@@ -423,8 +408,8 @@ static int gi_inequalities(qp_gi *g, const tlbf_qp_problem *p, double *x, double
     }
 }
 
-int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt,
-                const tlbf_qp_problem *p, tlbf_qp_solution *sol, tlbf_error *err)
+int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt, const tlbf_qp_problem *p,
+                tlbf_qp_solution *sol, tlbf_error *err)
 {
     const int n = p->n, me = p->m_eq, m = qp_mall(p);
     double *x = sol->x;

@@ -63,7 +63,10 @@ void qp_boxdual_free(qp_boxdual *d)
     memset(d, 0, sizeof *d);
 }
 
-static inline double hdiag_of(const double *hd, int j) { return hd ? hd[j] : 1.0; }
+static inline double hdiag_of(const double *hd, int j)
+{
+    return hd ? hd[j] : 1.0;
+}
 
 /* entry (k, j) of C = [Aeq; A] */
 static inline double c_at(const tlbf_qp_problem *p, int k, int j)
@@ -79,15 +82,14 @@ static void ct_y(const tlbf_qp_problem *p, const double *y, double *g)
     for (int j = 0; j < p->n; ++j) {
         double v = 0.0;
         for (int k = 0; k < m; ++k)
-            if (y[k] != 0.0)
-                v += c_at(p, k, j) * y[k];
+            if (y[k] != 0.0) v += c_at(p, k, j) * y[k];
         g[j] = v;
     }
 }
 
 /* x = x(y) into x, F = C x - rhs; returns theta(y) */
-static double evaluate(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
-                       const double *y, double *x, double *F)
+static double evaluate(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd, const double *y,
+                       double *x, double *F)
 {
     const int n = p->n, m = p->m_eq + p->m_ineq;
     ct_y(p, y, d->g);
@@ -99,10 +101,8 @@ static double evaluate(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd
     for (int j = 0; j < n; ++j) {
         double h = hdiag_of(hd, j), fj = p->f ? p->f[j] : 0.0;
         double v = (-fj - d->g[j]) / h;
-        if (p->lb && v < p->lb[j])
-            v = p->lb[j];
-        if (p->ub && v > p->ub[j])
-            v = p->ub[j];
+        if (p->lb && v < p->lb[j]) v = p->lb[j];
+        if (p->ub && v > p->ub[j]) v = p->ub[j];
         x[j] = v;
         theta += (0.5 * h * v + fj + d->g[j]) * v;
         for (int k = 0; k < m; ++k)
@@ -125,15 +125,14 @@ static int newton_rows(qp_boxdual *d, const tlbf_qp_problem *p, const double *y,
     for (int k = 0; k < p->m_eq; ++k)
         d->R[nr++] = k;
     for (int k = p->m_eq; k < p->m_eq + p->m_ineq; ++k)
-        if (y[k] > 0.0 || F[k] > 0.0)
-            d->R[nr++] = k;
+        if (y[k] > 0.0 || F[k] > 0.0) d->R[nr++] = k;
     return nr;
 }
 
 /* M = C_R,F D_F^-1 C_R,F^T (+ a small multiple of its full-variable version,
  * so that M is definite when few variables are free); rhs <- M^-1 rhs */
-static int newton_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
-                        const double *x, int nr, double *rhs)
+static int newton_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd, const double *x,
+                        int nr, double *rhs)
 {
     const int n = p->n;
     memset(d->M, 0, sizeof(double) * (size_t)nr * nr);
@@ -144,8 +143,7 @@ static int newton_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *h
         for (int b = 0; b < nr; ++b) {
             double cb = c_at(p, d->R[b], j);
             full_trace += w * cb * cb;
-            if (!fr || cb == 0.0)
-                continue;
+            if (!fr || cb == 0.0) continue;
             for (int a = b; a < nr; ++a)
                 d->M[a + (size_t)b * nr] += c_at(p, d->R[a], j) * w * cb;
         }
@@ -153,8 +151,7 @@ static int newton_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *h
     double reg = 1e-12 * full_trace / (nr > 0 ? nr : 1);
     for (int k = 0; k < nr; ++k)
         d->M[k + (size_t)k * nr] += reg;
-    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', nr, d->M, nr) != 0)
-        return TLBF_ENUMERIC;
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', nr, d->M, nr) != 0) return TLBF_ENUMERIC;
     LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', nr, 1, d->M, nr, rhs, nr);
     return 0;
 }
@@ -166,13 +163,11 @@ static void start_multipliers(qp_boxdual *d, const tlbf_qp_problem *p, const dou
 {
     const int n = p->n, me = p->m_eq;
     memset(d->nu, 0, sizeof(double) * (size_t)(me + p->m_ineq));
-    if (me == 0)
-        return;
+    if (me == 0) return;
     memset(d->M, 0, sizeof(double) * (size_t)me * me);
     int nf = 0;
     for (int j = 0; j < n; ++j) {
-        if (!is_free(p, x0, j))
-            continue;
+        if (!is_free(p, x0, j)) continue;
         ++nf;
         const double *col = p->Aeq + (size_t)j * p->ldaeq;
         double r = -(hdiag_of(hd, j) * x0[j] + (p->f ? p->f[j] : 0.0));
@@ -191,15 +186,14 @@ static void start_multipliers(qp_boxdual *d, const tlbf_qp_problem *p, const dou
 
 /* the worst KKT residual of the rows at (x, y), relative to the size of each
  * row's terms: equalities |F|, rows of A max(F, 0) and |F| where mu > 0 */
-static double residual(const tlbf_qp_problem *p, const double *x, const double *y,
-                       const double *F, const double *rhs)
+static double residual(const tlbf_qp_problem *p, const double *x, const double *y, const double *F,
+                       const double *rhs)
 {
     const int m = p->m_eq + p->m_ineq;
     double worst = 0.0;
     for (int k = 0; k < m; ++k) {
         double r = k < p->m_eq || y[k] > 0.0 ? fabs(F[k]) : fmax(F[k], 0.0);
-        if (r == 0.0)
-            continue;
+        if (r == 0.0) continue;
         double s = fabs(rhs[k]);
         for (int j = 0; j < p->n; ++j)
             s += fabs(c_at(p, k, j) * x[j]);
@@ -216,16 +210,14 @@ static void fill_solution(qp_boxdual *d, const tlbf_qp_problem *p, const double 
     qp_clear_multipliers(s);
     memset(s->working_set, 0, sizeof(int) * (size_t)qp_mall(p));
     memcpy(s->x, d->x, sizeof(double) * (size_t)n);
-    if (me)
-        memcpy(s->lambda_eq, d->nu, sizeof(double) * (size_t)me);
+    if (me) memcpy(s->lambda_eq, d->nu, sizeof(double) * (size_t)me);
     for (int k = 0; k < mi; ++k) {
         s->lambda_ineq[k] = d->nu[me + k];
         s->working_set[k] = d->nu[me + k] > 0.0;
     }
     ct_y(p, d->nu, d->g);
     for (int j = 0; j < n; ++j) {
-        if (is_free(p, d->x, j))
-            continue;
+        if (is_free(p, d->x, j)) continue;
         double r = hdiag_of(hd, j) * d->x[j] + (p->f ? p->f[j] : 0.0) + d->g[j];
         int at_lo = p->lb && d->x[j] <= p->lb[j], at_up = p->ub && d->x[j] >= p->ub[j];
         if (at_lo && (!at_up || r >= 0)) {
@@ -246,18 +238,16 @@ static void trial(qp_boxdual *d, const tlbf_qp_problem *p, int nr, double t)
     for (int a = 0; a < nr; ++a) {
         int k = d->R[a];
         d->nt[k] += t * d->dnu[a];
-        if (k >= p->m_eq && d->nt[k] < 0.0)
-            d->nt[k] = 0.0;
+        if (k >= p->m_eq && d->nt[k] < 0.0) d->nt[k] = 0.0;
     }
 }
 
-int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
-                     const double *x0, int maxit, tlbf_qp_solution *s, int *iters)
+int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd, const double *x0,
+                     int maxit, tlbf_qp_solution *s, int *iters)
 {
     const int me = p->m_eq, m = me + p->m_ineq;
     *iters = 0;
-    if (m == 0)
-        return TLBF_EINVAL; /* nothing to do: the trivial check */
+    if (m == 0) return TLBF_EINVAL; /* nothing to do: the trivial check */
     for (int k = 0; k < m; ++k)
         d->rhs[k] = k < me ? p->beq[k] : p->b[k - me];
     /* rounding in F grows with the row length */
@@ -273,8 +263,7 @@ int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
         int nr = newton_rows(d, p, d->nu, d->F);
         for (int a = 0; a < nr; ++a)
             d->dnu[a] = d->F[d->R[a]];
-        if (newton_solve(d, p, hd, d->x, nr, d->dnu))
-            return TLBF_ENUMERIC;
+        if (newton_solve(d, p, hd, d->x, nr, d->dnu)) return TLBF_ENUMERIC;
         double slope = 0.0;
         for (int a = 0; a < nr; ++a)
             slope += d->F[d->R[a]] * d->dnu[a];
@@ -285,10 +274,9 @@ int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
             trial(d, p, nr, t);
             theta_t = evaluate(d, p, hd, d->nt, d->xt, d->Ft);
             accepted = theta_t >= theta + 1e-4 * t * slope ||
-                       residual(p, d->xt, d->nt, d->Ft, d->rhs) <= rtol;
+                residual(p, d->xt, d->nt, d->Ft, d->rhs) <= rtol;
         }
-        if (!accepted)
-            return TLBF_ENUMERIC; /* no ascent to rounding: stalled */
+        if (!accepted) return TLBF_ENUMERIC; /* no ascent to rounding: stalled */
         memcpy(d->nu, d->nt, sizeof(double) * (size_t)m);
         memcpy(d->x, d->xt, sizeof(double) * (size_t)p->n);
         memcpy(d->F, d->Ft, sizeof(double) * (size_t)m);

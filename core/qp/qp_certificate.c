@@ -19,12 +19,10 @@ double qp_primal_violation(const tlbf_qp_problem *p, const double *x)
     }
     int m = qp_mall(p);
     for (int i = 0; i < m; ++i) {
-        if (!qp_con_exists(p, i))
-            continue;
+        if (!qp_con_exists(p, i)) continue;
         double h = qp_con_h(p, i);
         double s = qp_con_dot(p, i, x) - h;
-        if (s < 0)
-            v = fmax(v, -s / fmax(1.0, fabs(h)));
+        if (s < 0) v = fmax(v, -s / fmax(1.0, fabs(h)));
     }
     return v;
 }
@@ -32,8 +30,7 @@ double qp_primal_violation(const tlbf_qp_problem *p, const double *x)
 /* a / b with 0 / 0 = 0 (b >= 0) */
 static double ratio(double a, double b)
 {
-    if (a == 0.0)
-        return 0.0;
+    if (a == 0.0) return 0.0;
     return b > 0.0 ? a / b : INFINITY;
 }
 
@@ -49,8 +46,7 @@ static double norm_inf(const double *x, int n)
 /* ||a_i||_1 of constraint i (working-set layout; 1 for a bound) */
 static double row_norm1(const tlbf_qp_problem *p, int i)
 {
-    if (i >= p->m_ineq)
-        return 1.0;
+    if (i >= p->m_ineq) return 1.0;
     double s = 0.0;
     for (int j = 0; j < p->n; ++j)
         s += fabs(p->A[i + (size_t)j * p->lda]);
@@ -109,11 +105,9 @@ static void primal(const tlbf_qp_problem *p, const double *x, double xn, tlbf_qp
     }
     const int m = qp_mall(p);
     for (int i = 0; i < m; ++i) {
-        if (!qp_con_exists(p, i))
-            continue;
+        if (!qp_con_exists(p, i)) continue;
         double h = qp_con_h(p, i), sl = qp_con_dot(p, i, x) - h;
-        if (sl >= 0)
-            continue;
+        if (sl >= 0) continue;
         abs_v = fmax(abs_v, -sl);
         rel = fmax(rel, ratio(-sl, fmax(fabs(h), row_norm1(p, i) * xn)));
     }
@@ -145,8 +139,7 @@ void tlbf_qp_kkt_check(const tlbf_qp_problem *p, const tlbf_qp_solution *s, tlbf
     double cabs = 0.0, lterm = 0.0, ghost = 0.0;
     for (int i = 0; i < m; ++i) {
         double l = *qp_con_mult((tlbf_qp_solution *)s, p, i);
-        if (l == 0.0)
-            continue;
+        if (l == 0.0) continue;
         if (!qp_con_exists(p, i)) {
             ghost = fmax(ghost, ratio(fabs(l), lmax));
             continue;

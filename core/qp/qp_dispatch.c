@@ -23,8 +23,7 @@ tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m
         return NULL;
     }
     tlbf_qp_workspace *w = qp_calloc(1, sizeof *w, err);
-    if (!w)
-        return NULL;
+    if (!w) return NULL;
     w->solver = solver;
     w->n = n;
     w->mi = m_ineq;
@@ -64,22 +63,16 @@ tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m
 
 void tlbf_qp_free(tlbf_qp_workspace *w)
 {
-    if (!w)
-        return;
+    if (!w) return;
     free(w->Lh);
     free(w->hdiag);
     free(w->trial_x);
     free(w->trial_ws);
-    if (w->eqp.free_idx)
-        qp_eqp_free(&w->eqp);
-    if (w->eqred.Q)
-        qp_eqred_free(&w->eqred);
-    if (w->sphere)
-        qp_sphere_free(w->sphere);
-    if (w->gi)
-        qp_gi_free(w->gi);
-    if (w->ipopt)
-        qp_ipopt_free(w->ipopt);
+    if (w->eqp.free_idx) qp_eqp_free(&w->eqp);
+    if (w->eqred.Q) qp_eqred_free(&w->eqred);
+    if (w->sphere) qp_sphere_free(w->sphere);
+    if (w->gi) qp_gi_free(w->gi);
+    if (w->ipopt) qp_ipopt_free(w->ipopt);
     free(w);
 }
 
@@ -89,14 +82,10 @@ void tlbf_qp_set_options(tlbf_qp_workspace *w, const tlbf_qp_options *opt)
         w->opt = *opt;
     else
         tlbf_qp_options_default(&w->opt);
-    if (w->opt.feas_tol <= 0)
-        w->opt.feas_tol = 1e-9;
-    if (w->opt.slab_eps <= 0)
-        w->opt.slab_eps = 1e-3;
-    if (w->opt.pullback_eps <= 0 || w->opt.pullback_eps >= 1)
-        w->opt.pullback_eps = 1e-3;
-    if (!(w->opt.kkt_tol > 0))
-        w->opt.kkt_tol = TLBF_QP_DEFAULT_KKT_TOL;
+    if (w->opt.feas_tol <= 0) w->opt.feas_tol = 1e-9;
+    if (w->opt.slab_eps <= 0) w->opt.slab_eps = 1e-3;
+    if (w->opt.pullback_eps <= 0 || w->opt.pullback_eps >= 1) w->opt.pullback_eps = 1e-3;
+    if (!(w->opt.kkt_tol > 0)) w->opt.kkt_tol = TLBF_QP_DEFAULT_KKT_TOL;
 }
 
 /* positive definiteness: every solver uses the Cholesky factor of H from here */
@@ -104,8 +93,7 @@ static int factor_h(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_error *
 {
     w->h_diag = 0;
     w->eqp.hd = NULL;
-    if (!p->H)
-        return 0;
+    if (!p->H) return 0;
     /* a diagonal H (the effort QP's weights) is factored in O(n), and the
      * solvers use it without n x n work */
     w->h_diag = 1;
@@ -195,8 +183,7 @@ static void reset_solution(const tlbf_qp_problem *p, tlbf_qp_solution *s)
 static int run_solver(tlbf_qp_workspace *w, const tlbf_qp_problem *pr, tlbf_qp_solution *s,
                       tlbf_error *cause)
 {
-    if (w->opt.working_set0 && w->solver != TLBF_QP_IPOPT &&
-        w->solver != TLBF_QP_SPHERE_LITERAL &&
+    if (w->opt.working_set0 && w->solver != TLBF_QP_IPOPT && w->solver != TLBF_QP_SPHERE_LITERAL &&
         qp_try_working_set(&w->eqp, pr, w->opt.working_set0, w->opt.feas_tol, s)) {
         s->status = TLBF_QP_OPTIMAL;
         s->polished = 1;
@@ -214,17 +201,20 @@ static int run_solver(tlbf_qp_workspace *w, const tlbf_qp_problem *pr, tlbf_qp_s
 /* An "optimal" answer must pass the certificate on the full problem. Ipopt's
  * interior point is first crossed over to the working set its multipliers
  * suggest (one EQP solve, exact when the guess is right). */
-static void gate_optimal(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
-                         const tlbf_qp_problem *pr, tlbf_qp_solution *s, tlbf_error *cause)
+static void gate_optimal(tlbf_qp_workspace *w, const tlbf_qp_problem *p, const tlbf_qp_problem *pr,
+                         tlbf_qp_solution *s, tlbf_error *cause)
 {
     const double tol = w->opt.kkt_tol;
-    if (s->status != TLBF_QP_OPTIMAL || tlbf_qp_kkt_max(&s->kkt) <= tol)
-        return;
+    if (s->status != TLBF_QP_OPTIMAL || tlbf_qp_kkt_max(&s->kkt) <= tol) return;
     if (w->solver == TLBF_QP_IPOPT && w->trial_x) {
         /* the trial in the workspace's spare arrays, laid out for p's sizes */
         const int n = p->n, mi = p->m_ineq;
-        tlbf_qp_solution t = {.n = n, .m_ineq = mi, .m_eq = p->m_eq, .x = w->trial_x,
-                              .lambda_lower = w->trial_x + n, .lambda_upper = w->trial_x + 2 * n,
+        tlbf_qp_solution t = {.n = n,
+                              .m_ineq = mi,
+                              .m_eq = p->m_eq,
+                              .x = w->trial_x,
+                              .lambda_lower = w->trial_x + n,
+                              .lambda_upper = w->trial_x + 2 * n,
                               .lambda_ineq = w->trial_x + 3 * n,
                               .lambda_eq = w->trial_x + 3 * n + mi,
                               .working_set = w->trial_ws};
@@ -235,10 +225,8 @@ static void gate_optimal(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
                 memcpy(s->x, t.x, sizeof(double) * (size_t)n);
                 memcpy(s->lambda_lower, t.lambda_lower, sizeof(double) * (size_t)n);
                 memcpy(s->lambda_upper, t.lambda_upper, sizeof(double) * (size_t)n);
-                if (mi)
-                    memcpy(s->lambda_ineq, t.lambda_ineq, sizeof(double) * (size_t)mi);
-                if (p->m_eq)
-                    memcpy(s->lambda_eq, t.lambda_eq, sizeof(double) * (size_t)p->m_eq);
+                if (mi) memcpy(s->lambda_ineq, t.lambda_ineq, sizeof(double) * (size_t)mi);
+                if (p->m_eq) memcpy(s->lambda_eq, t.lambda_eq, sizeof(double) * (size_t)p->m_eq);
                 memcpy(s->working_set, t.working_set, sizeof(int) * (size_t)qp_mall(p));
                 s->kkt = t.kkt;
                 s->objective = tlbf_qp_objective(p, s->x);
@@ -281,8 +269,7 @@ int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_soluti
                   tlbf_error *err)
 {
     int rc = tlbf_qp_validate(p, err);
-    if (rc || (rc = check_sizes(w, p, s, err)) || (rc = factor_h(w, p, err)))
-        return rc;
+    if (rc || (rc = check_sizes(w, p, s, err)) || (rc = factor_h(w, p, err))) return rc;
     reset_solution(p, s);
     tlbf_error cause = {0};
     tlbf_qp_problem pr;
@@ -302,27 +289,27 @@ int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_soluti
         qp_eqred_scatter(&w->eqred, s);
     }
     s->objective = tlbf_qp_objective(p, s->x);
-    if (isnan(s->raw_objective))
-        s->raw_objective = s->objective;
+    if (isnan(s->raw_objective)) s->raw_objective = s->objective;
     tlbf_qp_kkt_check(p, s, &s->kkt);
-    if (s->status == TLBF_QP_OPTIMAL && !(isfinite(s->objective) && tlbf_all_finite(s->x, (size_t)p->n))) {
+    if (s->status == TLBF_QP_OPTIMAL &&
+        !(isfinite(s->objective) && tlbf_all_finite(s->x, (size_t)p->n))) {
         s->status = TLBF_QP_NUMERICAL;
-        tlbf_error_set(&cause, TLBF_ENUMERIC, "the answer or its objective is not finite "
-                                              "(objective %g)", s->objective);
+        tlbf_error_set(&cause, TLBF_ENUMERIC,
+                       "the answer or its objective is not finite "
+                       "(objective %g)",
+                       s->objective);
     }
     gate_optimal(w, p, &pr, s, &cause);
     return report(w, s, &cause, err);
 }
 
-int tlbf_qp_solve_once(tlbf_qp_solver solver, const tlbf_qp_problem *p,
-                       const tlbf_qp_options *opt, tlbf_qp_solution *s, tlbf_error *err)
+int tlbf_qp_solve_once(tlbf_qp_solver solver, const tlbf_qp_problem *p, const tlbf_qp_options *opt,
+                       tlbf_qp_solution *s, tlbf_error *err)
 {
     int rc = tlbf_qp_validate(p, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     tlbf_qp_workspace *w = tlbf_qp_alloc(solver, p->n, p->m_ineq, p->m_eq, opt, err);
-    if (!w)
-        return err ? err->code : TLBF_ENOMEM;
+    if (!w) return err ? err->code : TLBF_ENOMEM;
     rc = tlbf_qp_solve(w, p, s, err);
     tlbf_qp_free(w);
     return rc;

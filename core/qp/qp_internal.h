@@ -24,27 +24,26 @@
 
 /* ---------------------------------------------- constraint access */
 
-static inline int qp_mall(const tlbf_qp_problem *p) { return p->m_ineq + 2 * p->n; }
+static inline int qp_mall(const tlbf_qp_problem *p)
+{
+    return p->m_ineq + 2 * p->n;
+}
 
 /* 1 if constraint i exists (a finite bound, or a row of A) */
 static inline int qp_con_exists(const tlbf_qp_problem *p, int i)
 {
-    if (i < p->m_ineq)
-        return 1;
+    if (i < p->m_ineq) return 1;
     i -= p->m_ineq;
-    if (i < p->n)
-        return p->lb && isfinite(p->lb[i]);
+    if (i < p->n) return p->lb && isfinite(p->lb[i]);
     i -= p->n;
     return p->ub && isfinite(p->ub[i]);
 }
 
 static inline double qp_con_h(const tlbf_qp_problem *p, int i)
 {
-    if (i < p->m_ineq)
-        return -p->b[i];
+    if (i < p->m_ineq) return -p->b[i];
     i -= p->m_ineq;
-    if (i < p->n)
-        return p->lb[i];
+    if (i < p->n) return p->lb[i];
     return -p->ub[i - p->n];
 }
 
@@ -59,8 +58,7 @@ static inline double qp_con_dot(const tlbf_qp_problem *p, int i, const double *x
         return s;
     }
     i -= p->m_ineq;
-    if (i < p->n)
-        return x[i];
+    if (i < p->n) return x[i];
     return -x[i - p->n];
 }
 
@@ -83,8 +81,7 @@ static inline void qp_con_axpy(const tlbf_qp_problem *p, int i, double alpha, do
 /* ||g_i||_2 */
 static inline double qp_con_norm(const tlbf_qp_problem *p, int i)
 {
-    if (i >= p->m_ineq)
-        return 1.0;
+    if (i >= p->m_ineq) return 1.0;
     double s = 0.0;
     for (int j = 0; j < p->n; ++j) {
         double a = p->A[i + (size_t)j * p->lda];
@@ -96,11 +93,9 @@ static inline double qp_con_norm(const tlbf_qp_problem *p, int i)
 /* multiplier of constraint i stored in a solution */
 static inline double *qp_con_mult(tlbf_qp_solution *s, const tlbf_qp_problem *p, int i)
 {
-    if (i < p->m_ineq)
-        return &s->lambda_ineq[i];
+    if (i < p->m_ineq) return &s->lambda_ineq[i];
     i -= p->m_ineq;
-    if (i < p->n)
-        return &s->lambda_lower[i];
+    if (i < p->n) return &s->lambda_lower[i];
     return &s->lambda_upper[i - p->n];
 }
 
@@ -113,24 +108,24 @@ void qp_hmul(const tlbf_qp_problem *p, const double *x, double *y);
  * sphere polish (docs/math.md §8.6), by the warm starts and by the multiplier
  * estimates. Sized once. */
 typedef struct qp_eqp {
-    int n, mi, me;           /* capacities */
-    int *free_idx;           /* n */
-    int *rowk;               /* me + mi: row k of Aeq (k < me) or me + row of A */
-    int *W;                  /* m_all: working set of the primal active-set loop */
-    double *C;               /* (me + mi) x n, ld me + mi */
-    double *Y;               /* n x (me + mi), ld n */
-    double *L;               /* n x n */
-    double *S;               /* (me + mi)^2 */
-    double *V;               /* (me + mi)^2 */
-    double *ev;              /* me + mi */
+    int n, mi, me; /* capacities */
+    int *free_idx; /* n */
+    int *rowk;     /* me + mi: row k of Aeq (k < me) or me + row of A */
+    int *W;        /* m_all: working set of the primal active-set loop */
+    double *C;     /* (me + mi) x n, ld me + mi */
+    double *Y;     /* n x (me + mi), ld n */
+    double *L;     /* n x n */
+    double *S;     /* (me + mi)^2 */
+    double *V;     /* (me + mi)^2 */
+    double *ev;    /* me + mi */
     double *q, *hq, *d, *nu, *hx, *xw, *p, *xb; /* vectors */
     double *lwork;
     int lwork_n;
     int *iwork;
-    double *r1, *r2;         /* refinement residuals: n, me + mi */
-    double *rs;              /* row scales of C */
-    int singular;            /* last solve needed the pseudo-inverse */
-    const double *hd;        /* diagonal of H when H is diagonal (set per solve), else NULL */
+    double *r1, *r2;  /* refinement residuals: n, me + mi */
+    double *rs;       /* row scales of C */
+    int singular;     /* last solve needed the pseudo-inverse */
+    const double *hd; /* diagonal of H when H is diagonal (set per solve), else NULL */
 } qp_eqp;
 
 int qp_eqp_alloc(qp_eqp *e, int n, int mi, int me, tlbf_error *err);
@@ -138,8 +133,7 @@ void qp_eqp_free(qp_eqp *e);
 
 /* Solve the EQP on working set W into x (n) and the multipliers of s (all
  * constraints outside W get 0). Returns 0, or TLBF_ENUMERIC (H_FF not PD). */
-int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
-                 tlbf_qp_solution *s);
+int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x, tlbf_qp_solution *s);
 
 /* Primal active-set method from a (nearly) feasible x with the working-set
  * guess W (both updated). On success returns 0 with s->x, the multipliers and
@@ -169,13 +163,13 @@ double qp_primal_violation(const tlbf_qp_problem *p, const double *x);
  * then see only the independent rows (reduced problem), and the dropped rows
  * get multiplier 0. Sized once (n x m_eq). */
 typedef struct qp_eqred {
-    int n, me;               /* capacities */
-    double *Q;               /* n x me: QR of the normalized Aeq^T */
+    int n, me; /* capacities */
+    double *Q; /* n x me: QR of the normalized Aeq^T */
     double *tau, *rn, *xln, *coef, *lwork;
     int *jpvt, *keep, lwork_n;
-    int rank;                /* independent rows found by the last qp_eqred_run */
-    int *rows;               /* rank: indices of the kept rows, ascending */
-    double *Aeq, *beq;       /* rank x n (ld me) and rank: the kept rows */
+    int rank;          /* independent rows found by the last qp_eqred_run */
+    int *rows;         /* rank: indices of the kept rows, ascending */
+    double *Aeq, *beq; /* rank x n (ld me) and rank: the kept rows */
 } qp_eqred;
 
 int qp_eqred_alloc(qp_eqred *r, int n, int me, tlbf_error *err);
@@ -210,8 +204,8 @@ void qp_boxdual_free(qp_boxdual *d);
 /* Solve from the multipliers suggested by x0. Returns 0 with s->x, the
  * multipliers and s->working_set filled; TLBF_EINVAL when there are no rows,
  * TLBF_EMAXITER / TLBF_ENUMERIC when Newton stalls (s untouched). */
-int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd,
-                     const double *x0, int maxit, tlbf_qp_solution *s, int *iters);
+int qp_boxdual_solve(qp_boxdual *d, const tlbf_qp_problem *p, const double *hd, const double *x0,
+                     int maxit, tlbf_qp_solution *s, int *iters);
 
 /* ---------------------------------------------- per-solver implementations */
 
@@ -223,13 +217,13 @@ struct tlbf_qp_workspace {
     tlbf_qp_solver solver;
     int n, mi, me;
     tlbf_qp_options opt;
-    double *Lh;              /* n x n Cholesky factor of H (lower), checked per solve */
-    double *hdiag;           /* n: the diagonal of H */
-    int h_diag;              /* 1: the last problem's H is diagonal (hdiag holds it) */
+    double *Lh;    /* n x n Cholesky factor of H (lower), checked per solve */
+    double *hdiag; /* n: the diagonal of H */
+    int h_diag;    /* 1: the last problem's H is diagonal (hdiag holds it) */
     qp_eqp eqp;
     qp_eqred eqred;
-    double *trial_x;         /* Ipopt: 3 n + mi + me, the crossover trial's x and l */
-    int *trial_ws;           /* Ipopt: mi + 2 n */
+    double *trial_x; /* Ipopt: 3 n + mi + me, the crossover trial's x and l */
+    int *trial_ws;   /* Ipopt: mi + 2 n */
     qp_sphere *sphere;
     qp_gi *gi;
     qp_ipopt *ipopt;
@@ -245,8 +239,8 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
 /* Lh: the Cholesky factor of p->H (ld p->n), unused when p->H is NULL */
 qp_gi *qp_gi_alloc(int n, int mi, int me, tlbf_error *err);
 void qp_gi_free(qp_gi *g);
-int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt,
-                const tlbf_qp_problem *p, tlbf_qp_solution *s, tlbf_error *err);
+int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt, const tlbf_qp_problem *p,
+                tlbf_qp_solution *s, tlbf_error *err);
 
 qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err);
 void qp_ipopt_free(qp_ipopt *q);
@@ -256,40 +250,40 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
 /* ---------------------------------------------- sphere method internals
  * Shared by qp_sphere.c (the method) and qp_sphere_geom.c (its geometry). */
 struct qp_sphere {
-    int n, mi, me, mf;       /* capacities; mf = facets incl. slabs */
-    double *Q;               /* n x me: pivoted-QR Q of Aeq^T; first re columns span range */
-    double *Rq;              /* me x me */
-    double *tau;             /* me */
-    int *jpvt;               /* me */
-    double *nrm;             /* mf: ||P g_i|| */
-    double *slab;            /* me: slab half-widths eps ||Aeq_k|| (literal) */
-    int *on;                 /* mf: facet in use */
-    int *fl, nfl;            /* compact list of the facets in use */
-    double *fhv;             /* mf: h_i (slabs included) */
-    double *Ng;              /* (mi + 2 me) x n: unit normals of rows of A and slabs */
-    double *dist, *rate;     /* mf */
-    int *T;                  /* mf touching set */
+    int n, mi, me, mf;   /* capacities; mf = facets incl. slabs */
+    double *Q;           /* n x me: pivoted-QR Q of Aeq^T; first re columns span range */
+    double *Rq;          /* me x me */
+    double *tau;         /* me */
+    int *jpvt;           /* me */
+    double *nrm;         /* mf: ||P g_i|| */
+    double *slab;        /* me: slab half-widths eps ||Aeq_k|| (literal) */
+    int *on;             /* mf: facet in use */
+    int *fl, nfl;        /* compact list of the facets in use */
+    double *fhv;         /* mf: h_i (slabs included) */
+    double *Ng;          /* (mi + 2 me) x n: unit normals of rows of A and slabs */
+    double *dist, *rate; /* mf */
+    int *T;              /* mf touching set */
     double *x, *xr, *xr_prev, *gz, *y, *c, *best, *ntp, *gn, *hv, *nj, *xln, *c0; /* n */
-    double *G, *Gv, *Gev, *rhs1, *rhs2, *cw;  /* LSCPD Gram (tmax+1)^2 etc. */
-    int re_qr;               /* rank of Aeq from the pivoted QR */
-    int nt_all;              /* facets touching at the last touching() (uncapped) */
-    int unbounded;           /* the last envelope_max found delta unbounded above */
-    double t_tol;            /* their distance bound */
+    double *G, *Gv, *Gev, *rhs1, *rhs2, *cw; /* LSCPD Gram (tmax+1)^2 etc. */
+    int re_qr;                               /* rank of Aeq from the pivoted QR */
+    int nt_all;                              /* facets touching at the last touching() (uncapped) */
+    int unbounded;                           /* the last envelope_max found delta unbounded above */
+    double t_tol;                            /* their distance bound */
     /* Phase-I with more touching facets than tmax: the unit-rate direction as
      * an EQP (rates fixed on every touching facet, y in null(Aeq)) */
     double *lb1, *ub1, *b1, *zero_eq;
     int *W1;
     tlbf_qp_solution s1;
-    int tmax;                /* touching facets kept in LSCPD systems */
+    int tmax; /* touching facets kept in LSCPD systems */
     double *lwork;
     int lwork_n;
-    int *W;                  /* m_all */
+    int *W; /* m_all */
     /* Phase-I steepest ascent: Wolfe's min-norm point of the touching normals,
      * a QP over the simplex solved by the reference solver (qp_active_set.c) */
     qp_gi *gmn;
     tlbf_qp_options omn;
-    qp_boxdual bd;           /* the polish for H diagonal, bounds and equalities only */
-    qp_gi *gfb;              /* the reference solver, when Phase-I finds no interior */
+    qp_boxdual bd; /* the polish for H diagonal, bounds and equalities only */
+    qp_gi *gfb;    /* the reference solver, when Phase-I finds no interior */
     tlbf_qp_solution smn;
     double *Hmn, *Lmn, *onesmn, *zerosmn;
 };
@@ -298,9 +292,9 @@ typedef struct sph_ctx {
     const tlbf_qp_problem *p;
     qp_sphere *s;
     int n, mall, mf, re, literal;
-    int pexp;                /* 1: P = I - Q1 Q1^T (Q1 = s->Q's first re columns),
+    int pexp;         /* 1: P = I - Q1 Q1^T (Q1 = s->Q's first re columns),
                                 never formed (O(n re) per use); else P = I */
-    const double *hd;        /* diagonal of H when H is diagonal (else NULL) */
+    const double *hd; /* diagonal of H when H is diagonal (else NULL) */
     double feas_tol;
 } sph_ctx;
 

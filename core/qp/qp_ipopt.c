@@ -52,8 +52,7 @@ static int lookup(void *h, const char *name, void *fp, size_t size, tlbf_error *
 static int load_api(ipopt_api *api, tlbf_error *err)
 {
     void *h = dlopen("libipopt.so.1", RTLD_NOW | RTLD_LOCAL);
-    if (!h)
-        h = dlopen("libipopt.so", RTLD_NOW | RTLD_LOCAL);
+    if (!h) h = dlopen("libipopt.so", RTLD_NOW | RTLD_LOCAL);
     if (!h)
         return tlbf_error_set(err, TLBF_EUNSUPPORTED,
                               "ipopt: cannot load libipopt.so.1 (install coinor-libipopt1v5): %s",
@@ -64,7 +63,9 @@ static int load_api(ipopt_api *api, tlbf_error *err)
     rc = rc ? rc : lookup(h, "AddIpoptStrOption", &api->add_str, sizeof api->add_str, err);
     rc = rc ? rc : lookup(h, "AddIpoptNumOption", &api->add_num, sizeof api->add_num, err);
     rc = rc ? rc : lookup(h, "AddIpoptIntOption", &api->add_int, sizeof api->add_int, err);
-    rc = rc ? rc : lookup(h, "SetIntermediateCallback", &api->set_callback, sizeof api->set_callback, err);
+    rc = rc
+        ? rc
+        : lookup(h, "SetIntermediateCallback", &api->set_callback, sizeof api->set_callback, err);
     rc = rc ? rc : lookup(h, "IpoptSolve", &api->solve, sizeof api->solve, err);
     /* the handle stays open for the life of the process (libipopt is NEEDED anyway) */
     return rc;
@@ -73,9 +74,9 @@ static int load_api(ipopt_api *api, tlbf_error *err)
 struct qp_ipopt {
     ipopt_api api;
     int n, mi, me;
-    int *jrow, *jcol;      /* Jacobian structure, (me + mi) n max */
+    int *jrow, *jcol; /* Jacobian structure, (me + mi) n max */
     double *jval;
-    int *hrow, *hcol;      /* Hessian lower triangle, n (n + 1) / 2 max */
+    int *hrow, *hcol; /* Hessian lower triangle, n (n + 1) / 2 max */
     double *hval;
     double *xl, *xu, *gl, *gu, *mult_g, *mult_l, *mult_u;
     int nj, nh;
@@ -86,8 +87,7 @@ struct qp_ipopt {
 qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err)
 {
     qp_ipopt *q = qp_calloc(1, sizeof *q, err);
-    if (!q)
-        return NULL;
+    if (!q) return NULL;
     q->n = n;
     q->mi = mi;
     q->me = me;
@@ -120,8 +120,7 @@ qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err)
 
 void qp_ipopt_free(qp_ipopt *q)
 {
-    if (!q)
-        return;
+    if (!q) return;
     free(q->jrow);
     free(q->jcol);
     free(q->jval);
@@ -177,8 +176,8 @@ static Bool cb_g(Index n, Number *x, Bool new_x, Index m, Number *g, UserDataPtr
     return TRUE;
 }
 
-static Bool cb_jac(Index n, Number *x, Bool new_x, Index m, Index nele, Index *iRow,
-                   Index *jCol, Number *values, UserDataPtr ud)
+static Bool cb_jac(Index n, Number *x, Bool new_x, Index m, Index nele, Index *iRow, Index *jCol,
+                   Number *values, UserDataPtr ud)
 {
     (void)n;
     (void)x;
@@ -213,9 +212,9 @@ static Bool cb_h(Index n, Number *x, Bool new_x, Number obj_factor, Index m, Num
     return TRUE;
 }
 
-static Bool cb_iter(Index alg_mod, Index iter_count, Number obj_value, Number inf_pr,
-                    Number inf_du, Number mu, Number d_norm, Number regularization_size,
-                    Number alpha_du, Number alpha_pr, Index ls_trials, UserDataPtr ud)
+static Bool cb_iter(Index alg_mod, Index iter_count, Number obj_value, Number inf_pr, Number inf_du,
+                    Number mu, Number d_norm, Number regularization_size, Number alpha_du,
+                    Number alpha_pr, Index ls_trials, UserDataPtr ud)
 {
     (void)alg_mod;
     (void)obj_value;
@@ -254,8 +253,7 @@ static int add_option(const ipopt_api *api, IpoptProblem ip, const char *spec, t
         else
             ok = api->add_str(ip, key, val);
     }
-    if (!ok)
-        return tlbf_error_set(err, TLBF_EINVAL, "ipopt rejected option '%s'", spec);
+    if (!ok) return tlbf_error_set(err, TLBF_EINVAL, "ipopt rejected option '%s'", spec);
     return 0;
 }
 
@@ -266,8 +264,7 @@ static void fixed_multipliers(const tlbf_qp_problem *p, qp_ipopt *q, tlbf_qp_sol
 {
     const int n = p->n;
     for (int j = 0; j < n; ++j) {
-        if (!(q->xl[j] == q->xu[j]))
-            continue;
+        if (!(q->xl[j] == q->xu[j])) continue;
         double r = p->f ? p->f[j] : 0.0;
         if (!p->H)
             r += s->x[j];
@@ -298,7 +295,8 @@ static const char *status_words(enum ApplicationReturnStatus st)
     case Restoration_Failed: return "the restoration phase failed";
     case Error_In_Step_Computation: return "the step computation failed";
     case Maximum_CpuTime_Exceeded: return "the CPU time limit was reached";
-    case Not_Enough_Degrees_Of_Freedom: return "too few degrees of freedom (more equalities than variables?)";
+    case Not_Enough_Degrees_Of_Freedom:
+        return "too few degrees of freedom (more equalities than variables?)";
     case Invalid_Problem_Definition: return "the problem definition is invalid";
     case Invalid_Option: return "an option is invalid";
     case Invalid_Number_Detected: return "a NaN or infinite number was found";
@@ -324,7 +322,7 @@ static void set_status(const tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlb
         /* Ipopt gives up in the restoration phase on problems with no feasible
          * point: call it infeasible when the final point is not feasible */
         s->status = qp_primal_violation(p, s->x) > 1e3 * w->opt.feas_tol ? TLBF_QP_INFEASIBLE
-                                                                          : TLBF_QP_NUMERICAL;
+                                                                         : TLBF_QP_NUMERICAL;
         break;
     default: s->status = TLBF_QP_NUMERICAL; break;
     }
@@ -384,8 +382,8 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
     for (int k = 0; k < mi; ++k)
         if (fabs(p->b[k]) >= 1e19)
             return tlbf_error_set(err, TLBF_EUNSUPPORTED,
-                                  "Ipopt treats bounds beyond 1e19 as infinite, but b[%d] = %g",
-                                  k, p->b[k]);
+                                  "Ipopt treats bounds beyond 1e19 as infinite, but b[%d] = %g", k,
+                                  p->b[k]);
     for (int k = 0; k < me; ++k)
         q->gl[k] = q->gu[k] = p->beq[k];
     for (int k = 0; k < mi; ++k) {
@@ -393,10 +391,9 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
         q->gu[me + k] = p->b[k];
     }
     const ipopt_api *api = &q->api;
-    IpoptProblem ip = api->create(n, q->xl, q->xu, m, q->gl, q->gu, nj, nh, 0, cb_f, cb_g,
-                                         cb_grad, cb_jac, cb_h);
-    if (!ip)
-        return tlbf_error_set(err, TLBF_ENUMERIC, "ipopt: could not create the problem");
+    IpoptProblem ip =
+        api->create(n, q->xl, q->xu, m, q->gl, q->gu, nj, nh, 0, cb_f, cb_g, cb_grad, cb_jac, cb_h);
+    if (!ip) return tlbf_error_set(err, TLBF_ENUMERIC, "ipopt: could not create the problem");
     int rc = 0;
     api->add_int(ip, "print_level", 0);
     api->add_str(ip, "sb", "yes");
@@ -410,8 +407,7 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
     /* Ipopt relaxes every bound by 1e-8 (relative) by default, which shifts the
      * effort optimum by ~1e-7: solve the stated problem */
     api->add_num(ip, "bound_relax_factor", 0.0);
-    if (w->opt.max_iter > 0)
-        api->add_int(ip, "max_iter", w->opt.max_iter);
+    if (w->opt.max_iter > 0) api->add_int(ip, "max_iter", w->opt.max_iter);
     for (int k = 0; k < w->opt.n_ipopt_options && !rc; ++k)
         rc = add_option(api, ip, w->opt.ipopt_options[k], err);
     if (rc) {
@@ -450,8 +446,7 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
     fixed_multipliers(p, q, s);
     /* working set: constraints whose multiplier dominates the slack */
     for (int i = 0; i < qp_mall(p); ++i) {
-        if (!qp_con_exists(p, i))
-            continue;
+        if (!qp_con_exists(p, i)) continue;
         double sl = qp_con_dot(p, i, s->x) - qp_con_h(p, i);
         s->working_set[i] = *qp_con_mult(s, p, i) > fabs(sl);
     }

@@ -88,8 +88,7 @@ void qp_eqp_free(qp_eqp *e)
  * through the eigen-decomposition when S is singular (dependent active rows). */
 static int solve_psd(qp_eqp *e, int mc, double *rhs)
 {
-    if (mc == 0)
-        return 0;
+    if (mc == 0) return 0;
     memcpy(e->V, e->S, sizeof(double) * (size_t)mc * mc);
     if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', mc, e->V, mc) == 0) {
         /* reject numerically singular factors: the pseudo-inverse is safer */
@@ -106,8 +105,8 @@ static int solve_psd(qp_eqp *e, int mc, double *rhs)
     }
     e->singular = 1;
     memcpy(e->V, e->S, sizeof(double) * (size_t)mc * mc);
-    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', mc, e->V, mc, e->ev, e->lwork,
-                           e->lwork_n) != 0)
+    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', mc, e->V, mc, e->ev, e->lwork, e->lwork_n) !=
+        0)
         return TLBF_ENUMERIC;
     double emax = fabs(e->ev[mc - 1]);
     double *t = e->xb; /* scratch of size >= mc */
@@ -154,8 +153,7 @@ static int eqp_rows(qp_eqp *e, const tlbf_qp_problem *p, const int *W, const dou
     for (int k = 0; k < me; ++k)
         e->rowk[mc++] = k;
     for (int k = 0; k < mi; ++k)
-        if (W[k])
-            e->rowk[mc++] = me + k;
+        if (W[k]) e->rowk[mc++] = me + k;
     const int ldc = mc > 0 ? mc : 1;
     for (int r = 0; r < mc; ++r) {
         int k = e->rowk[r];
@@ -203,11 +201,9 @@ static void eqp_q(qp_eqp *e, const tlbf_qp_problem *p, const double *x, int nf)
 
 /* v <- H_FF^{-1} v for k columns of leading dimension ld (L holds the
  * Cholesky factor of a dense H_FF; a diagonal H divides) */
-static void eqp_hsolve(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int k, double *v,
-                       int ld)
+static void eqp_hsolve(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int k, double *v, int ld)
 {
-    if (!p->H || nf == 0 || k == 0)
-        return;
+    if (!p->H || nf == 0 || k == 0) return;
     if (e->hd) {
         for (int c = 0; c < k; ++c)
             for (int r = 0; r < nf; ++r)
@@ -218,14 +214,11 @@ static void eqp_hsolve(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int k,
 }
 
 /* (H_FF x_F)_c */
-static double eqp_hff_row(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int c,
-                          const double *x)
+static double eqp_hff_row(const qp_eqp *e, const tlbf_qp_problem *p, int nf, int c, const double *x)
 {
     int j = e->free_idx[c];
-    if (!p->H)
-        return x[j];
-    if (e->hd)
-        return e->hd[j] * x[j];
+    if (!p->H) return x[j];
+    if (e->hd) return e->hd[j] * x[j];
     double v = 0.0;
     for (int c2 = 0; c2 < nf; ++c2)
         v += p->H[j + (size_t)e->free_idx[c2] * p->ldh] * x[e->free_idx[c2]];
@@ -254,8 +247,7 @@ static void eqp_refine(qp_eqp *e, const tlbf_qp_problem *p, int nf, int mc, doub
         }
         e2[r] = v - w2;
     }
-    if (solve_psd(e, mc, e2) != 0)
-        return;
+    if (solve_psd(e, mc, e2) != 0) return;
     for (int c = 0; c < nf; ++c) {
         double v = e1[c];
         for (int r = 0; r < mc; ++r)
@@ -279,8 +271,7 @@ static void eqp_multipliers(qp_eqp *e, const tlbf_qp_problem *p, const int *W, i
         else
             s->lambda_ineq[k - me] = -e->nu[r];
     }
-    if (nf == n)
-        return;
+    if (nf == n) return;
     if (e->hd)
         for (int j = 0; j < n; ++j)
             e->hx[j] = e->hd[j] * x[j];
@@ -296,8 +287,7 @@ static void eqp_multipliers(qp_eqp *e, const tlbf_qp_problem *p, const int *W, i
         for (int k = 0; k < me; ++k)
             r += p->Aeq[k + (size_t)j * p->ldaeq] * s->lambda_eq[k];
         for (int k = 0; k < mi; ++k)
-            if (W[k])
-                r += p->A[k + (size_t)j * p->lda] * s->lambda_ineq[k];
+            if (W[k]) r += p->A[k + (size_t)j * p->lda] * s->lambda_ineq[k];
         int lo = W[mi + j] && p->lb && isfinite(p->lb[j]);
         int up = W[mi + n + j] && p->ub && isfinite(p->ub[j]);
         if (lo && up) {
@@ -310,8 +300,7 @@ static void eqp_multipliers(qp_eqp *e, const tlbf_qp_problem *p, const int *W, i
     }
 }
 
-int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
-                 tlbf_qp_solution *s)
+int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x, tlbf_qp_solution *s)
 {
     const int n = p->n;
     const int nf = eqp_free_set(e, p, W, x);
@@ -328,18 +317,17 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         for (int c = 0; c < nf; ++c)
             for (int r = 0; r < nf; ++r)
                 e->L[r + (size_t)c * nf] = p->H[e->free_idx[r] + (size_t)e->free_idx[c] * p->ldh];
-        if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', nf, e->L, nf) != 0)
-            return TLBF_ENUMERIC;
+        if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', nf, e->L, nf) != 0) return TLBF_ENUMERIC;
     }
     eqp_hsolve(e, p, nf, mc, e->Y, n);
     eqp_hsolve(e, p, nf, 1, e->hq, nf);
     /* S = C_F Y, rhs = d + C_F hq */
     if (mc > 0) {
         if (nf > 0) {
-            cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, mc, mc, nf, 1.0, e->C, ldc,
-                        e->Y, n, 0.0, e->S, mc);
-            cblas_dgemv(CblasColMajor, CblasNoTrans, mc, nf, 1.0, e->C, ldc, e->hq, 1, 0.0,
-                        e->nu, 1);
+            cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, mc, mc, nf, 1.0, e->C, ldc, e->Y,
+                        n, 0.0, e->S, mc);
+            cblas_dgemv(CblasColMajor, CblasNoTrans, mc, nf, 1.0, e->C, ldc, e->hq, 1, 0.0, e->nu,
+                        1);
         } else {
             memset(e->S, 0, sizeof(double) * (size_t)mc * mc);
             memset(e->nu, 0, sizeof(double) * (size_t)mc);
@@ -347,8 +335,7 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
         for (int r = 0; r < mc; ++r)
             e->nu[r] += e->d[r];
         int rc = solve_psd(e, mc, e->nu);
-        if (rc)
-            return rc;
+        if (rc) return rc;
     }
     /* x_F = Y nu - hq */
     for (int c = 0; c < nf; ++c) {
@@ -357,8 +344,7 @@ int qp_eqp_solve(qp_eqp *e, const tlbf_qp_problem *p, const int *W, double *x,
             v += e->Y[c + (size_t)r * n] * e->nu[r];
         x[e->free_idx[c]] = v;
     }
-    if (mc > 0 && nf > 0)
-        eqp_refine(e, p, nf, mc, x);
+    if (mc > 0 && nf > 0) eqp_refine(e, p, nf, mc, x);
     for (int r = 0; r < mc; ++r)
         e->nu[r] *= e->rs[r];
     eqp_multipliers(e, p, W, nf, mc, x, s);
@@ -377,16 +363,14 @@ int qp_multipliers_lsq(qp_eqp *e, const tlbf_qp_problem *p, const double *x, con
         e->rowk[nc++] = -1 - k;
     }
     for (int i = 0; i < m && nc < n + me; ++i) {
-        if (!W[i] || !qp_con_exists(p, i))
-            continue;
+        if (!W[i] || !qp_con_exists(p, i)) continue;
         double *col = e->Y + (size_t)nc * n;
         memset(col, 0, sizeof(double) * (size_t)n);
         qp_con_axpy(p, i, -1.0, col);
         e->rowk[nc++] = i;
     }
     qp_clear_multipliers(s);
-    if (nc == 0)
-        return 0;
+    if (nc == 0) return 0;
     /* rhs = -(H x + f) */
     qp_hmul(p, x, e->hx);
     double *rhs = e->q;
@@ -398,8 +382,8 @@ int qp_multipliers_lsq(qp_eqp *e, const tlbf_qp_problem *p, const double *x, con
     for (int j = 0; j < (nc > n ? nc : n); ++j)
         bvec[j] = j < n ? rhs[j] : 0.0;
     int rank;
-    if (LAPACKE_dgelsd_work(LAPACK_COL_MAJOR, rows, nc, 1, e->Y, n, bvec, nc > n ? nc : n,
-                            e->ev, 1e-12, &rank, e->lwork, e->lwork_n, e->iwork) != 0)
+    if (LAPACKE_dgelsd_work(LAPACK_COL_MAJOR, rows, nc, 1, e->Y, n, bvec, nc > n ? nc : n, e->ev,
+                            1e-12, &rank, e->lwork, e->lwork_n, e->iwork) != 0)
         return TLBF_ENUMERIC;
     for (int c = 0; c < nc; ++c) {
         int i = e->rowk[c];
@@ -489,8 +473,7 @@ static int conflict_message(qp_eqred *r, const tlbf_qp_problem *p, int k, double
     for (int a = 0; a < rk && used + 64 < sizeof terms; ++a) {
         int row = r->jpvt[a] - 1;
         double coef = c[a] / r->rn[row]; /* on the row as given */
-        if (fabs(c[a]) <= 1e-12 * cmax)
-            continue;
+        if (fabs(c[a]) <= 1e-12 * cmax) continue;
         if (shown == 6) {
             used += (size_t)snprintf(terms + used, sizeof terms - used, " + ...");
             break;
@@ -513,8 +496,9 @@ static int least_norm_point(qp_eqred *r, const tlbf_qp_problem *p)
     for (int b = 0; b < rk; ++b)
         for (int a = 0; a < rk; ++a)
             r->coef[a + (size_t)b * rk] = a <= b ? r->Q[a + (size_t)b * n] : 0.0;
-    if (rk > 0 && LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, rk, rk, r->Q, n, r->tau, r->lwork,
-                                      r->lwork_n) != 0)
+    if (rk > 0 &&
+        LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, rk, rk, r->Q, n, r->tau, r->lwork, r->lwork_n) !=
+            0)
         return TLBF_ENUMERIC;
     double *y = r->beq; /* scratch until the kept rows are copied */
     for (int a = 0; a < rk; ++a) {
@@ -540,8 +524,7 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
     r->rank = me;
     for (int k = 0; k < me; ++k)
         r->rows[k] = k;
-    if (me == 0)
-        return 0;
+    if (me == 0) return 0;
     /* pivoted QR of the normalized Aeq^T (a zero row stays a zero column) */
     for (int k = 0; k < me; ++k) {
         double s = 0.0;
@@ -563,8 +546,7 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
     int rk = 0;
     while (rk < kmax && r00 > 0 && fabs(r->Q[rk + (size_t)rk * n]) > 1e-10 * r00)
         ++rk;
-    if (rk == me)
-        return 0; /* all independent: the problem as given */
+    if (rk == me) return 0; /* all independent: the problem as given */
     r->rank = rk;
     if (least_norm_point(r, p))
         return tlbf_error_set(err, TLBF_ENUMERIC,
@@ -578,8 +560,7 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
         xn += r->xln[j] * r->xln[j];
     xn = sqrt(xn);
     for (int k = 0; k < me; ++k) {
-        if (r->keep[k])
-            continue;
+        if (r->keep[k]) continue;
         double v = 0.0, vabs = 0.0;
         for (int j = 0; j < n; ++j) {
             double t = p->Aeq[k + (size_t)j * p->ldaeq] * r->xln[j];
@@ -593,8 +574,7 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
     /* the kept rows, in their original order */
     int m = 0;
     for (int k = 0; k < me; ++k)
-        if (r->keep[k])
-            r->rows[m++] = k;
+        if (r->keep[k]) r->rows[m++] = k;
     for (int a = 0; a < rk; ++a) {
         r->beq[a] = p->beq[r->rows[a]];
         for (int j = 0; j < n; ++j)
@@ -609,8 +589,7 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
 
 void qp_eqred_scatter(const qp_eqred *r, tlbf_qp_solution *s)
 {
-    if (r->rank == s->m_eq)
-        return;
+    if (r->rank == s->m_eq) return;
     /* rows[] ascending, rows[a] >= a: moving from the back never overwrites a
      * value still to be moved */
     for (int k = s->m_eq - 1, a = r->rank - 1; k >= 0; --k) {

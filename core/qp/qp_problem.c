@@ -15,8 +15,7 @@
 void *qp_calloc(size_t count, size_t size, tlbf_error *err)
 {
     void *p = calloc(count ? count : 1, size ? size : 1);
-    if (!p)
-        tlbf_error_set(err, TLBF_ENOMEM, "qp: out of memory (%zu x %zu bytes)", count, size);
+    if (!p) tlbf_error_set(err, TLBF_ENOMEM, "qp: out of memory (%zu x %zu bytes)", count, size);
     return p;
 }
 
@@ -86,9 +85,10 @@ int tlbf_qp_solver_from_name(const char *name, tlbf_qp_solver *s, tlbf_error *er
             *s = (tlbf_qp_solver)k;
             return 0;
         }
-    return tlbf_error_set(err, TLBF_EINVAL,
-                          "unknown QP solver '%s' (use sphere, sphere-literal, ipopt or active-set)",
-                          name ? name : "(null)");
+    return tlbf_error_set(
+        err, TLBF_EINVAL,
+        "unknown QP solver '%s' (use sphere, sphere-literal, ipopt or active-set)",
+        name ? name : "(null)");
 }
 
 void tlbf_qp_options_default(tlbf_qp_options *o)
@@ -125,8 +125,7 @@ static int check_finite(const double *v, int count, const char *name, tlbf_error
         if (!isfinite(v[i]))
             return tlbf_error_set(err, TLBF_ENUMERIC, "qp: %s[%d] is %s", name, i,
                                   isnan(v[i]) ? "NaN" : "infinite");
-        if (fabs(v[i]) > TLBF_QP_MAX_MAGNITUDE)
-            return too_large(v[i], name, i, -1, err);
+        if (fabs(v[i]) > TLBF_QP_MAX_MAGNITUDE) return too_large(v[i], name, i, -1, err);
     }
     return 0;
 }
@@ -143,16 +142,14 @@ static int check_matrix(const double *M, int rows, int cols, int ld, const char 
             if (!isfinite(v))
                 return tlbf_error_set(err, TLBF_ENUMERIC, "qp: %s[%d][%d] is %s", name, i, j,
                                       isnan(v) ? "NaN" : "infinite");
-            if (fabs(v) > TLBF_QP_MAX_MAGNITUDE)
-                return too_large(v, name, i, j, err);
+            if (fabs(v) > TLBF_QP_MAX_MAGNITUDE) return too_large(v, name, i, j, err);
         }
     return 0;
 }
 
 int tlbf_qp_validate(const tlbf_qp_problem *p, tlbf_error *err)
 {
-    if (!p)
-        return tlbf_error_set(err, TLBF_EINVAL, "qp: no problem given");
+    if (!p) return tlbf_error_set(err, TLBF_EINVAL, "qp: no problem given");
     if (p->n <= 0 || p->m_ineq < 0 || p->m_eq < 0)
         return tlbf_error_set(err, TLBF_EINVAL,
                               "qp: bad sizes n=%d m_ineq=%d m_eq=%d (need n > 0, m >= 0)", p->n,
@@ -161,44 +158,38 @@ int tlbf_qp_validate(const tlbf_qp_problem *p, tlbf_error *err)
         return tlbf_error_set(err, TLBF_EINVAL, "qp: A/b or Aeq/beq missing for nonzero rows");
     int rc;
     if (p->H) {
-        if ((rc = check_matrix(p->H, p->n, p->n, p->ldh, "H", err)))
-            return rc;
+        if ((rc = check_matrix(p->H, p->n, p->n, p->ldh, "H", err))) return rc;
         for (int j = 0; j < p->n; ++j)
             for (int i = j + 1; i < p->n; ++i) {
                 double a = p->H[i + (size_t)j * p->ldh], b = p->H[j + (size_t)i * p->ldh];
                 if (fabs(a - b) > 1e-12 * fmax(1.0, fmax(fabs(a), fabs(b))))
-                    return tlbf_error_set(err, TLBF_EINVAL,
-                                          "qp: H is not symmetric: H[%d][%d] = %g but H[%d][%d] = %g",
-                                          i, j, a, j, i, b);
+                    return tlbf_error_set(
+                        err, TLBF_EINVAL,
+                        "qp: H is not symmetric: H[%d][%d] = %g but H[%d][%d] = %g", i, j, a, j, i,
+                        b);
             }
     }
-    if (p->f && (rc = check_finite(p->f, p->n, "f", err)))
-        return rc;
+    if (p->f && (rc = check_finite(p->f, p->n, "f", err))) return rc;
     if (p->m_ineq > 0) {
-        if ((rc = check_matrix(p->A, p->m_ineq, p->n, p->lda, "A", err)))
-            return rc;
-        if ((rc = check_finite(p->b, p->m_ineq, "b", err)))
-            return rc;
+        if ((rc = check_matrix(p->A, p->m_ineq, p->n, p->lda, "A", err))) return rc;
+        if ((rc = check_finite(p->b, p->m_ineq, "b", err))) return rc;
     }
     if (p->m_eq > 0) {
-        if ((rc = check_matrix(p->Aeq, p->m_eq, p->n, p->ldaeq, "Aeq", err)))
-            return rc;
-        if ((rc = check_finite(p->beq, p->m_eq, "beq", err)))
-            return rc;
+        if ((rc = check_matrix(p->Aeq, p->m_eq, p->n, p->ldaeq, "Aeq", err))) return rc;
+        if ((rc = check_finite(p->beq, p->m_eq, "beq", err))) return rc;
     }
     for (int j = 0; j < p->n; ++j) {
         double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
         if (isnan(l) || isnan(u))
-            return tlbf_error_set(err, TLBF_ENUMERIC, "qp: %s[%d] is NaN", isnan(l) ? "lb" : "ub", j);
+            return tlbf_error_set(err, TLBF_ENUMERIC, "qp: %s[%d] is NaN", isnan(l) ? "lb" : "ub",
+                                  j);
         if (l == INFINITY || u == -INFINITY)
-            return tlbf_error_set(err, TLBF_EINVAL, "qp: %s[%d] = %s leaves no feasible x", 
+            return tlbf_error_set(err, TLBF_EINVAL, "qp: %s[%d] = %s leaves no feasible x",
                                   l == INFINITY ? "lb" : "ub", j, l == INFINITY ? "+inf" : "-inf");
         if (l > u)
             return tlbf_error_set(err, TLBF_EINVAL, "qp: lb[%d] = %g > ub[%d] = %g", j, l, j, u);
-        if (isfinite(l) && fabs(l) > TLBF_QP_MAX_MAGNITUDE)
-            return too_large(l, "lb", j, -1, err);
-        if (isfinite(u) && fabs(u) > TLBF_QP_MAX_MAGNITUDE)
-            return too_large(u, "ub", j, -1, err);
+        if (isfinite(l) && fabs(l) > TLBF_QP_MAX_MAGNITUDE) return too_large(l, "lb", j, -1, err);
+        if (isfinite(u) && fabs(u) > TLBF_QP_MAX_MAGNITUDE) return too_large(u, "ub", j, -1, err);
     }
     return 0;
 }
@@ -209,8 +200,8 @@ int tlbf_qp_solution_alloc(tlbf_qp_solution *s, int n, int m_ineq, int m_eq, tlb
 {
     memset(s, 0, sizeof *s);
     if (n <= 0 || m_ineq < 0 || m_eq < 0)
-        return tlbf_error_set(err, TLBF_EINVAL, "qp: bad solution sizes n=%d m_ineq=%d m_eq=%d",
-                              n, m_ineq, m_eq);
+        return tlbf_error_set(err, TLBF_EINVAL, "qp: bad solution sizes n=%d m_ineq=%d m_eq=%d", n,
+                              m_ineq, m_eq);
     s->n = n;
     s->m_ineq = m_ineq;
     s->m_eq = m_eq;
@@ -233,8 +224,7 @@ int tlbf_qp_solution_alloc(tlbf_qp_solution *s, int n, int m_ineq, int m_eq, tlb
 
 void tlbf_qp_solution_free(tlbf_qp_solution *s)
 {
-    if (!s)
-        return;
+    if (!s) return;
     free(s->x);
     free(s->working_set);
     memset(s, 0, sizeof *s);
@@ -244,10 +234,8 @@ void qp_clear_multipliers(tlbf_qp_solution *s)
 {
     memset(s->lambda_lower, 0, sizeof(double) * (size_t)s->n);
     memset(s->lambda_upper, 0, sizeof(double) * (size_t)s->n);
-    if (s->m_ineq)
-        memset(s->lambda_ineq, 0, sizeof(double) * (size_t)s->m_ineq);
-    if (s->m_eq)
-        memset(s->lambda_eq, 0, sizeof(double) * (size_t)s->m_eq);
+    if (s->m_ineq) memset(s->lambda_ineq, 0, sizeof(double) * (size_t)s->m_ineq);
+    if (s->m_eq) memset(s->lambda_eq, 0, sizeof(double) * (size_t)s->m_eq);
 }
 
 void qp_con_describe(const tlbf_qp_problem *p, int i, char *buf, size_t size)
@@ -272,8 +260,7 @@ int tlbf_qp_reserve_problem(const tlbf_qp_problem *p, double weight, tlbf_qp_pro
                             double *storage, tlbf_error *err)
 {
     int rc = tlbf_qp_validate(p, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     if (!(weight > 0) || !isfinite(weight))
         return tlbf_error_set(err, TLBF_EINVAL, "qp: reserve weight must be positive (got %g)",
                               weight);

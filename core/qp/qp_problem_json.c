@@ -20,8 +20,7 @@
 
 void tlbf_qp_owned_free(tlbf_qp_owned *o)
 {
-    if (!o)
-        return;
+    if (!o) return;
     free(o->storage);
     memset(o, 0, sizeof *o);
 }
@@ -51,8 +50,10 @@ static int number(json_t *v, double *out, const char *src, const char *what, tlb
             return 0;
         }
     }
-    return tlbf_error_set(err, TLBF_EPARSE, "%s: %s is not a number (use a number, or \"inf\", "
-                          "\"-inf\", null for bounds)", src, what);
+    return tlbf_error_set(err, TLBF_EPARSE,
+                          "%s: %s is not a number (use a number, or \"inf\", "
+                          "\"-inf\", null for bounds)",
+                          src, what);
 }
 
 /* a vector: sets *len; values into out (if not NULL) */
@@ -70,8 +71,7 @@ static int vec_read(json_t *v, const char *key, const char *src, double *out, tl
     for (size_t i = 0; i < json_array_size(v); ++i) {
         snprintf(what, sizeof what, "%s[%zu]", key, i);
         int rc = number(json_array_get(v, i), &out[i], src, what, err);
-        if (rc)
-            return rc;
+        if (rc) return rc;
     }
     return 0;
 }
@@ -96,8 +96,7 @@ static int mat_shape(json_t *v, const char *key, const char *src, int *rows, int
                                   c, *cols);
         *cols = c;
     }
-    if (*cols < 0)
-        *cols = 0;
+    if (*cols < 0) *cols = 0;
     return 0;
 }
 
@@ -110,8 +109,7 @@ static int mat_read(json_t *v, const char *key, const char *src, double *out, in
         for (size_t j = 0; j < json_array_size(r); ++j) {
             snprintf(what, sizeof what, "%s[%zu][%zu]", key, i, j);
             int rc = number(json_array_get(r, j), &out[i + j * (size_t)ld], src, what, err);
-            if (rc)
-                return rc;
+            if (rc) return rc;
         }
     }
     return 0;
@@ -142,19 +140,19 @@ static int constraint_shape(json_t *jm, json_t *jv, const char *mkey, const char
 {
     int rc, cols = 0, len = 0;
     if (jm) {
-        if ((rc = mat_shape(jm, mkey, src, rows, &cols, err)))
-            return rc;
-        if (*rows > 0 && (rc = dim_agree(n, cols, cols_what, mkey, src, err, named)))
-            return rc;
+        if ((rc = mat_shape(jm, mkey, src, rows, &cols, err))) return rc;
+        if (*rows > 0 && (rc = dim_agree(n, cols, cols_what, mkey, src, err, named))) return rc;
         if (!jv)
-            return tlbf_error_set(err, TLBF_EINVAL, "%s: \"%s\" given without \"%s\"", src, mkey, vkey);
+            return tlbf_error_set(err, TLBF_EINVAL, "%s: \"%s\" given without \"%s\"", src, mkey,
+                                  vkey);
     }
     if (jv) {
-        if ((rc = vec_len(jv, vkey, src, &len, err)))
-            return rc;
+        if ((rc = vec_len(jv, vkey, src, &len, err))) return rc;
         if (len != *rows)
-            return tlbf_error_set(err, TLBF_EINVAL, "%s: mismatched dimensions: %s has %d rows but %s "
-                                  "has %d entries", src, mkey, *rows, vkey, len);
+            return tlbf_error_set(err, TLBF_EINVAL,
+                                  "%s: mismatched dimensions: %s has %d rows but %s "
+                                  "has %d entries",
+                                  src, mkey, *rows, vkey, len);
     }
     return 0;
 }
@@ -170,21 +168,26 @@ int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, t
                               je.column, je.text);
     int rc = 0;
     if (!json_is_object(root)) {
-        rc = tlbf_error_set(err, TLBF_EPARSE, "%s: the top level must be an object with keys H, f, "
-                            "A, b, Aeq, beq, lb, ub", src);
+        rc = tlbf_error_set(err, TLBF_EPARSE,
+                            "%s: the top level must be an object with keys H, f, "
+                            "A, b, Aeq, beq, lb, ub",
+                            src);
         goto done;
     }
     const char *key;
     json_t *val;
     json_object_foreach(root, key, val)
     {
-        static const char *known[] = {"H", "f", "A", "b", "Aeq", "beq", "lb", "ub", "name", "comment"};
+        static const char *known[] = {"H",   "f",  "A",  "b",    "Aeq",
+                                      "beq", "lb", "ub", "name", "comment"};
         int ok = 0;
         for (size_t k = 0; k < sizeof known / sizeof known[0]; ++k)
             ok |= !strcmp(key, known[k]);
         if (!ok) {
-            rc = tlbf_error_set(err, TLBF_EPARSE, "%s: unknown key \"%s\" (expected H, f, A, b, Aeq, "
-                                "beq, lb, ub)", src, key);
+            rc = tlbf_error_set(err, TLBF_EPARSE,
+                                "%s: unknown key \"%s\" (expected H, f, A, b, Aeq, "
+                                "beq, lb, ub)",
+                                src, key);
             goto done;
         }
     }
@@ -194,32 +197,36 @@ int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, t
            *jlb = json_object_get(root, "lb"), *jub = json_object_get(root, "ub");
     int n = -1, hr = 0, hc = 0, ar = 0, er = 0, fl = 0, lbl = 0, ubl = 0;
     const char *named = NULL;
-    if (jf && ((rc = vec_len(jf, "f", src, &fl, err)) || (rc = dim_agree(&n, fl, "f", "f", src, err, &named))))
+    if (jf &&
+        ((rc = vec_len(jf, "f", src, &fl, err)) ||
+         (rc = dim_agree(&n, fl, "f", "f", src, err, &named))))
         goto done;
     if (jH) {
-        if ((rc = mat_shape(jH, "H", src, &hr, &hc, err)))
-            goto done;
+        if ((rc = mat_shape(jH, "H", src, &hr, &hc, err))) goto done;
         if (hr != hc) {
-            rc = tlbf_error_set(err, TLBF_EINVAL, "%s: mismatched dimensions: H is %d x %d, not square",
-                                src, hr, hc);
+            rc = tlbf_error_set(err, TLBF_EINVAL,
+                                "%s: mismatched dimensions: H is %d x %d, not square", src, hr, hc);
             goto done;
         }
-        if ((rc = dim_agree(&n, hr, "H", "H", src, err, &named)))
-            goto done;
+        if ((rc = dim_agree(&n, hr, "H", "H", src, err, &named))) goto done;
     }
     if ((rc = constraint_shape(jA, jb, "A", "b", "the columns of A", src, &n, &ar, &named, err)) ||
         (rc = constraint_shape(jAeq, jbeq, "Aeq", "beq", "the columns of Aeq", src, &n, &er, &named,
                                err)))
         goto done;
     if (jlb && !json_is_null(jlb) &&
-        ((rc = vec_len(jlb, "lb", src, &lbl, err)) || (rc = dim_agree(&n, lbl, "lb", "lb", src, err, &named))))
+        ((rc = vec_len(jlb, "lb", src, &lbl, err)) ||
+         (rc = dim_agree(&n, lbl, "lb", "lb", src, err, &named))))
         goto done;
     if (jub && !json_is_null(jub) &&
-        ((rc = vec_len(jub, "ub", src, &ubl, err)) || (rc = dim_agree(&n, ubl, "ub", "ub", src, err, &named))))
+        ((rc = vec_len(jub, "ub", src, &ubl, err)) ||
+         (rc = dim_agree(&n, ubl, "ub", "ub", src, err, &named))))
         goto done;
     if (n <= 0) {
-        rc = tlbf_error_set(err, TLBF_EINVAL, "%s: no variables: give at least one of f, H, A, Aeq, lb, "
-                            "ub with a nonzero size", src);
+        rc = tlbf_error_set(err, TLBF_EINVAL,
+                            "%s: no variables: give at least one of f, H, A, Aeq, lb, "
+                            "ub with a nonzero size",
+                            src);
         goto done;
     }
     size_t total = (size_t)n * n + n + (size_t)ar * n + ar + (size_t)er * n + er + 2 * (size_t)n;
@@ -230,19 +237,17 @@ int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, t
     }
     out->storage = st;
     tlbf_qp_problem *p = &out->p;
-    double *H = st, *f = H + (size_t)n * n, *A = f + n, *b = A + (size_t)ar * n,
-           *Aeq = b + ar, *beq = Aeq + (size_t)er * n, *lb = beq + er, *ub = lb + n;
+    double *H = st, *f = H + (size_t)n * n, *A = f + n, *b = A + (size_t)ar * n, *Aeq = b + ar,
+           *beq = Aeq + (size_t)er * n, *lb = beq + er, *ub = lb + n;
     p->n = n;
     p->m_ineq = ar;
     p->m_eq = er;
     p->ldh = n;
     p->lda = ar > 0 ? ar : 1;
     p->ldaeq = er > 0 ? er : 1;
-    if (jH && (rc = mat_read(jH, "H", src, H, n, err)))
-        goto done;
+    if (jH && (rc = mat_read(jH, "H", src, H, n, err))) goto done;
     p->H = jH ? H : NULL;
-    if (jf && (rc = vec_read(jf, "f", src, f, err)))
-        goto done;
+    if (jf && (rc = vec_read(jf, "f", src, f, err))) goto done;
     p->f = f;
     if (ar > 0) {
         if ((rc = mat_read(jA, "A", src, A, ar, err)) || (rc = vec_read(jb, "b", src, b, err)))
@@ -261,18 +266,14 @@ int tlbf_qp_parse_json(const char *text, const char *name, tlbf_qp_owned *out, t
         lb[j] = -INFINITY;
         ub[j] = INFINITY;
     }
-    if (lbl && (rc = vec_read(jlb, "lb", src, lb, err)))
-        goto done;
-    if (ubl && (rc = vec_read(jub, "ub", src, ub, err)))
-        goto done;
+    if (lbl && (rc = vec_read(jlb, "lb", src, lb, err))) goto done;
+    if (ubl && (rc = vec_read(jub, "ub", src, ub, err))) goto done;
     p->lb = lb;
     p->ub = ub;
-    if ((rc = tlbf_qp_validate(p, err)))
-        tlbf_error_prefix(err, "%s: ", src);
+    if ((rc = tlbf_qp_validate(p, err))) tlbf_error_prefix(err, "%s: ", src);
 done:
     json_decref(root);
-    if (rc)
-        tlbf_qp_owned_free(out);
+    if (rc) tlbf_qp_owned_free(out);
     return rc;
 }
 
@@ -280,8 +281,7 @@ int tlbf_qp_read_json(const char *path, tlbf_qp_owned *out, tlbf_error *err)
 {
     memset(out, 0, sizeof *out);
     FILE *f = fopen(path, "rb");
-    if (!f)
-        return tlbf_error_set(err, TLBF_EIO, "%s: cannot open the QP file", path);
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open the QP file", path);
     if (fseek(f, 0, SEEK_END) != 0) {
         fclose(f);
         return tlbf_error_set(err, TLBF_EIO, "%s: cannot read", path);
@@ -321,8 +321,7 @@ static void write_rows(FILE *f, const char *key, const double *M, int rows, int 
     for (int i = 0; i < rows; ++i) {
         fprintf(f, "%s[", i ? ",\n    " : "");
         for (int j = 0; j < cols; ++j) {
-            if (j)
-                fputs(", ", f);
+            if (j) fputs(", ", f);
             write_num(f, M[i + (size_t)j * ld]);
         }
         fputc(']', f);
@@ -334,8 +333,7 @@ static void write_vec(FILE *f, const char *key, const double *v, int n)
 {
     fprintf(f, "  \"%s\": [", key);
     for (int i = 0; i < n; ++i) {
-        if (i)
-            fputs(", ", f);
+        if (i) fputs(", ", f);
         write_num(f, v[i]);
     }
     fputs("]", f);
@@ -344,18 +342,15 @@ static void write_vec(FILE *f, const char *key, const double *v, int n)
 int tlbf_qp_write_json(const char *path, const tlbf_qp_problem *p, tlbf_error *err)
 {
     int rc = tlbf_qp_validate(p, err);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     FILE *f = fopen(path, "w");
-    if (!f)
-        return tlbf_error_set(err, TLBF_EIO, "%s: cannot write", path);
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot write", path);
     fputs("{\n", f);
     int first = 1;
-#define SEP()                                                                                  \
-    do {                                                                                       \
-        if (!first)                                                                            \
-            fputs(",\n", f);                                                                   \
-        first = 0;                                                                             \
+#define SEP()                                                                                      \
+    do {                                                                                           \
+        if (!first) fputs(",\n", f);                                                               \
+        first = 0;                                                                                 \
     } while (0)
     if (p->H) {
         SEP();
@@ -394,7 +389,6 @@ int tlbf_qp_write_json(const char *path, const tlbf_qp_problem *p, tlbf_error *e
     }
 #undef SEP
     fputs("\n}\n", f);
-    if (fclose(f) != 0)
-        return tlbf_error_set(err, TLBF_EIO, "%s: write failed", path);
+    if (fclose(f) != 0) return tlbf_error_set(err, TLBF_EIO, "%s: write failed", path);
     return 0;
 }

@@ -51,12 +51,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-
 qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
 {
     qp_sphere *s = qp_calloc(1, sizeof *s, err);
-    if (!s)
-        return NULL;
+    if (!s) return NULL;
     s->n = n;
     s->mi = mi;
     s->me = me;
@@ -77,8 +75,8 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
     s->dist = qp_take(&a, mf, sizeof(double));
     s->rate = qp_take(&a, mf, sizeof(double));
     s->T = qp_take(&a, mf, sizeof(int));
-    double **vecs[] = {&s->x, &s->xr, &s->xr_prev, &s->gz, &s->y, &s->c, &s->best,
-                       &s->ntp, &s->gn, &s->hv, &s->nj, &s->xln, &s->c0};
+    double **vecs[] = {&s->x,   &s->xr, &s->xr_prev, &s->gz, &s->y,   &s->c, &s->best,
+                       &s->ntp, &s->gn, &s->hv,      &s->nj, &s->xln, &s->c0};
     for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
         *vecs[k] = qp_take(&a, v, sizeof(double));
     s->G = qp_take(&a, t1 * t1, sizeof(double));
@@ -117,8 +115,7 @@ qp_sphere *qp_sphere_alloc(int n, int mi, int me, tlbf_error *err)
 
 void qp_sphere_free(qp_sphere *s)
 {
-    if (!s)
-        return;
+    if (!s) return;
     free(s->Q);
     free(s->Rq);
     free(s->tau);
@@ -132,8 +129,8 @@ void qp_sphere_free(qp_sphere *s)
     free(s->dist);
     free(s->rate);
     free(s->T);
-    double *vecs[] = {s->x, s->xr, s->xr_prev, s->gz, s->y, s->c, s->best,
-                      s->ntp, s->gn, s->hv, s->nj, s->xln, s->c0};
+    double *vecs[] = {s->x,   s->xr, s->xr_prev, s->gz, s->y,   s->c, s->best,
+                      s->ntp, s->gn, s->hv,      s->nj, s->xln, s->c0};
     for (size_t k = 0; k < sizeof vecs / sizeof vecs[0]; ++k)
         free(vecs[k]);
     free(s->G);
@@ -149,14 +146,11 @@ void qp_sphere_free(qp_sphere *s)
     free(s->ub1);
     free(s->b1);
     free(s->zero_eq);
-    if (s->s1.x)
-        tlbf_qp_solution_free(&s->s1);
+    if (s->s1.x) tlbf_qp_solution_free(&s->s1);
     qp_gi_free(s->gmn);
     qp_gi_free(s->gfb);
-    if (s->bd.nu)
-        qp_boxdual_free(&s->bd);
-    if (s->smn.x)
-        tlbf_qp_solution_free(&s->smn);
+    if (s->bd.nu) qp_boxdual_free(&s->bd);
+    if (s->smn.x) tlbf_qp_solution_free(&s->smn);
     free(s->Hmn);
     free(s->Lmn);
     free(s->onesmn);
@@ -183,17 +177,22 @@ static double minnorm_direction(const sph_ctx *c, int nt, double *y)
         for (int a = 0; a < k; ++a)
             s->Hmn[a + (size_t)b * k] = s->G[a + (size_t)b * k] + (a == b ? 1e-12 * dmax : 0.0);
     memcpy(s->Lmn, s->Hmn, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, s->Lmn, k) != 0)
-        return -1.0;
+    if (LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', k, s->Lmn, k) != 0) return -1.0;
     double one = 1.0;
-    tlbf_qp_problem mp = {.n = k, .m_eq = 1, .H = s->Hmn, .ldh = k, .Aeq = s->onesmn,
-                          .ldaeq = 1, .beq = &one, .lb = s->zerosmn, .lda = 1};
+    tlbf_qp_problem mp = {.n = k,
+                          .m_eq = 1,
+                          .H = s->Hmn,
+                          .ldh = k,
+                          .Aeq = s->onesmn,
+                          .ldaeq = 1,
+                          .beq = &one,
+                          .lb = s->zerosmn,
+                          .lda = 1};
     tlbf_qp_solution *sm = &s->smn;
     memset(sm->lambda_lower, 0, sizeof(double) * (size_t)k);
     memset(sm->lambda_upper, 0, sizeof(double) * (size_t)k);
     qp_gi_solve(s->gmn, s->Lmn, &s->omn, &mp, sm, NULL);
-    if (sm->status != TLBF_QP_OPTIMAL)
-        return -1.0;
+    if (sm->status != TLBF_QP_OPTIMAL) return -1.0;
     sph_combine(c, nt, sm->x, NULL, 0, y);
     return sph_nrm2(y, c->n);
 }
@@ -215,8 +214,7 @@ static int unit_rate_all(const sph_ctx *c, qp_eqp *e, double *y)
     memset(s->W1, 0, sizeof(int) * (size_t)c->mall);
     for (int t = 0; t < s->nfl; ++t) {
         int i = s->fl[t];
-        if (s->dist[i] > s->t_tol)
-            continue;
+        if (s->dist[i] > s->t_tol) continue;
         s->W1[i] = 1;
         if (i < mi)
             s->b1[i] = -s->nrm[i]; /* g_i = -A_i */
@@ -225,22 +223,29 @@ static int unit_rate_all(const sph_ctx *c, qp_eqp *e, double *y)
         else
             s->ub1[i - mi - n] = -s->nrm[i];
     }
-    tlbf_qp_problem q = {.n = n, .m_ineq = mi, .m_eq = p->m_eq, .A = p->A, .lda = p->lda,
-                         .b = s->b1, .Aeq = p->Aeq, .ldaeq = p->ldaeq, .beq = s->zero_eq,
-                         .lb = s->lb1, .ub = s->ub1, .ldh = n};
+    tlbf_qp_problem q = {.n = n,
+                         .m_ineq = mi,
+                         .m_eq = p->m_eq,
+                         .A = p->A,
+                         .lda = p->lda,
+                         .b = s->b1,
+                         .Aeq = p->Aeq,
+                         .ldaeq = p->ldaeq,
+                         .beq = s->zero_eq,
+                         .lb = s->lb1,
+                         .ub = s->ub1,
+                         .ldh = n};
     const double *hd = e->hd;
     e->hd = NULL;
     int rc = qp_eqp_solve(e, &q, s->W1, y, &s->s1);
     e->hd = hd;
     double yn = sph_nrm2(y, n);
-    if (rc || !(yn > 1e-300))
-        return 0;
+    if (rc || !(yn > 1e-300)) return 0;
     for (int j = 0; j < n; ++j)
         y[j] /= yn;
     sph_rates(c, y);
     for (int t = 0; t < s->nfl; ++t)
-        if (s->dist[s->fl[t]] <= s->t_tol && s->rate[s->fl[t]] <= 1e-12)
-            return 0;
+        if (s->dist[s->fl[t]] <= s->t_tol && s->rate[s->fl[t]] <= 1e-12) return 0;
     return 1;
 }
 
@@ -255,15 +260,13 @@ static double phase_one(const sph_ctx *c, qp_eqp *e, double *x, double scale, in
     *certified = 0;
     for (int it = 0; it < maxit; ++it) {
         int nt = sph_touching(c, delta, scale);
-        if (nt == 0)
-            break;
+        if (nt == 0) break;
         /* first the LSCPD-like direction raising every touching facet at unit
          * rate; if that is no ascent (dependent touching normals), the
          * steepest ascent */
         int ascent = 0;
         const int capped = s->nt_all > nt;
-        if (capped && !c->literal && !force_minnorm)
-            ascent = unit_rate_all(c, e, s->y);
+        if (capped && !c->literal && !force_minnorm) ascent = unit_rate_all(c, e, s->y);
         int k = sph_build_gram(c, nt, NULL, 0);
         for (int a = 0; a < k; ++a)
             s->rhs1[a] = 1.0;
@@ -276,14 +279,12 @@ static double phase_one(const sph_ctx *c, qp_eqp *e, double *x, double scale, in
                 sph_rates(c, s->y);
                 ascent = 1;
                 for (int a = 0; a < nt; ++a)
-                    if (s->rate[s->T[a]] <= 1e-12)
-                        ascent = 0;
+                    if (s->rate[s->T[a]] <= 1e-12) ascent = 0;
             }
         }
         if (!ascent) {
             double yn = minnorm_direction(c, nt, s->y);
-            if (yn < 0)
-                break;
+            if (yn < 0) break;
             if (yn <= 1e-10) {
                 /* 0 in the hull of (a subset of) the touching normals: no
                  * direction raises delta, valid for a capped set too */
@@ -320,8 +321,7 @@ static double phase_one(const sph_ctx *c, qp_eqp *e, double *x, double scale, in
         delta = sph_distances(c, x);
         /* interior and no longer growing fast (or growing without end: an
          * unbounded polytope): good enough to start */
-        if (delta > 0 && ((old > 0 && delta < 1.5 * old) || s->unbounded))
-            break;
+        if (delta > 0 && ((old > 0 && delta < 1.5 * old) || s->unbounded)) break;
     }
     return delta;
 }
@@ -331,8 +331,7 @@ static double phase_one(const sph_ctx *c, qp_eqp *e, double *x, double scale, in
 /* the objective, O(n) for a diagonal H */
 static double zval(const sph_ctx *c, const double *x)
 {
-    if (!c->hd)
-        return tlbf_qp_objective(c->p, x);
+    if (!c->hd) return tlbf_qp_objective(c->p, x);
     double z = 0.0;
     for (int j = 0; j < c->n; ++j)
         z += (0.5 * c->hd[j] * x[j] + (c->p->f ? c->p->f[j] : 0.0)) * x[j];
@@ -345,14 +344,11 @@ static int center_along(const sph_ctx *c, double *x, const double *y, double ama
     qp_sphere *s = c->s;
     sph_rates(c, y);
     double sig = sph_step_to_boundary(c);
-    if (sig < amax)
-        amax = sig;
-    if (!(amax > 0))
-        return 0;
+    if (sig < amax) amax = sig;
+    if (!(amax > 0)) return 0;
     double dnew;
     double a = sph_envelope_max(c, amax, &dnew);
-    if (!(a > 0) || !isfinite(a))
-        return 0;
+    if (!(a > 0) || !isfinite(a)) return 0;
     sph_axpy(x, a, y, c->n);
     (void)s;
     return 1;
@@ -373,21 +369,17 @@ static void centering(const sph_ctx *c, double *x, double scale, double zrise, i
             if (-sph_fdot_fast(c, j, s->gz) / s->nrm[j] <= 0) /* (65) */
                 continue;
             int ok = 1;
-            for (int a = 0; a < nt && ok; ++a)           /* (64) */
-                if (s->T[a] != j && sph_ndot(c, s->T[a], j) <= 0)
-                    ok = 0;
-            if (ok)
-                found = t;
+            for (int a = 0; a < nt && ok; ++a) /* (64) */
+                if (s->T[a] != j && sph_ndot(c, s->T[a], j) <= 0) ok = 0;
+            if (ok) found = t;
         }
-        if (found < 0)
-            break;
+        if (found < 0) break;
         int jf = s->fl[(*cursor + found) % s->nfl];
         *cursor = (*cursor + found + 1) % s->nfl;
         sph_unit_normal(c, jf, s->y);
         double hy = sph_yhy(c, s->y);
         double adesc = -sph_dot(s->gz, s->y, n) / hy; /* stop where (65) fails */
-        if (!center_along(c, x, s->y, adesc))
-            break;
+        if (!center_along(c, x, s->y, adesc)) break;
     }
     /* LSCPD: directions (66) and (67) */
     double zprev = zval(c, x);
@@ -395,15 +387,13 @@ static void centering(const sph_ctx *c, double *x, double scale, double zrise, i
         double delta = sph_distances(c, x);
         int nt = sph_touching(c, delta, scale);
         sph_grad(c, x, s->gz);
-        if (sph_nrm2(s->gz, n) <= 1e-300)
-            break;
+        if (sph_nrm2(s->gz, n) <= 1e-300) break;
         int k = sph_build_gram(c, nt, s->gz, 1);
         for (int a = 0; a < k; ++a) {
             s->rhs1[a] = a < nt ? 1.0 : 0.0;
             s->rhs2[a] = a < nt ? 0.0 : 1.0;
         }
-        if (sph_gram_solve(s, k, s->rhs1) || sph_gram_solve(s, k, s->rhs2))
-            break;
+        if (sph_gram_solve(s, k, s->rhs1) || sph_gram_solve(s, k, s->rhs2)) break;
         /* y1: raise the touching facets on the (first-order) level set; accept
          * a rise of z up to zrise [ASM] */
         if (nt > 0) {
@@ -432,8 +422,7 @@ static void centering(const sph_ctx *c, double *x, double scale, double zrise, i
             }
         }
         double z = zval(c, x);
-        if (zprev - z <= 1e-9 * fmax(1e-12, fabs(z)))
-            break;
+        if (zprev - z <= 1e-9 * fmax(1e-12, fabs(z))) break;
         zprev = z;
     }
 }
@@ -449,17 +438,14 @@ static void try_ray(const sph_ctx *c, const double *x0, double *y, const double 
     /* a direction that cancels to rounding noise (e.g. the gradient normal to
      * the facet it is projected on) carries no information: skip it; others
      * are re-projected on null(Aeq) so rounding cannot leave the affine set */
-    if (!(sph_nrm2(y, n) > 1e-9 * sph_nrm2(g0, n)))
-        return;
+    if (!(sph_nrm2(y, n) > 1e-9 * sph_nrm2(g0, n))) return;
     sph_project(c, y);
     double yn = sph_nrm2(y, n);
-    if (!(yn > 1e-300))
-        return;
+    if (!(yn > 1e-300)) return;
     for (int j = 0; j < n; ++j)
         y[j] /= yn;
     double gy = sph_dot(g0, y, n);
-    if (!(gy < 0))
-        return;
+    if (!(gy < 0)) return;
     if (!fresh) /* s->dist must be the distances of x0 */
         sph_distances(c, x0);
     sph_rates(c, y);
@@ -469,8 +455,7 @@ static void try_ray(const sph_ctx *c, const double *x0, double *y, const double 
         step = amin;
     else
         step = (1.0 - pb) * sig; /* pull back inside */
-    if (!(step > 0) || !isfinite(step))
-        return;
+    if (!(step > 0) || !isfinite(step)) return;
     for (int j = 0; j < n; ++j)
         s->c[j] = x0[j] + step * y[j];
     double z = zval(c, s->c);
@@ -495,11 +480,9 @@ typedef struct run {
 /* finish with a status, x and a cause; returns 1 (the solve is done) */
 static int finish(run *r, tlbf_qp_status status, const double *x, int code, const char *why)
 {
-    if (x)
-        memcpy(r->sol->x, x, sizeof(double) * (size_t)r->c.n);
+    if (x) memcpy(r->sol->x, x, sizeof(double) * (size_t)r->c.n);
     r->sol->status = status;
-    if (why)
-        tlbf_error_set(r->err, code, "%s", why);
+    if (why) tlbf_error_set(r->err, code, "%s", why);
     return 1;
 }
 
@@ -529,8 +512,7 @@ static int affine_set(run *r)
     const int n = r->c.n, me = p->m_eq;
     memset(s->xln, 0, sizeof(double) * (size_t)n);
     s->re_qr = 0;
-    if (me == 0)
-        return 0;
+    if (me == 0) return 0;
     /* rows of Aeq normalized (range(Aeq^T) is unchanged; R is then well
      * conditioned for badly scaled rows); beq scaled alike in s->slab */
     for (int k = 0; k < me; ++k) {
@@ -556,8 +538,9 @@ static int affine_set(run *r)
     for (int a = 0; a < re; ++a)
         for (int b = 0; b < re; ++b)
             s->Rq[a + (size_t)b * me] = a <= b ? s->Q[a + (size_t)b * n] : 0.0;
-    if (re > 0 && LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork,
-                                      s->lwork_n) != 0)
+    if (re > 0 &&
+        LAPACKE_dorgqr_work(LAPACK_COL_MAJOR, n, re, re, s->Q, n, s->tau, s->lwork, s->lwork_n) !=
+            0)
         return finish(r, TLBF_QP_NUMERICAL, NULL, TLBF_ENUMERIC,
                       "forming the basis of range(Aeq^T) failed (LAPACK dorgqr)");
     r->c.re = re;
@@ -611,13 +594,10 @@ static int trivial_check(run *r, double *x)
     }
     for (int j = 0; j < n; ++j)
         x[j] = p->f ? -p->f[j] : 0.0;
-    if (p->H && p->f)
-        LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, r->w->Lh, n, x, n);
+    if (p->H && p->f) LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, 1, r->w->Lh, n, x, n);
     for (int i = 0; i < r->c.mf; ++i) {
-        if (i < mall && !qp_con_exists(p, i))
-            continue;
-        if (sph_f_dot(&r->c, i, x) < sph_f_h(&r->c, i))
-            return 0;
+        if (i < mall && !qp_con_exists(p, i)) continue;
+        if (sph_f_dot(&r->c, i, x) < sph_f_h(&r->c, i)) return 0;
     }
     memcpy(sol->x, x, sizeof(double) * (size_t)n);
     sol->trivial = 1;
@@ -640,8 +620,7 @@ static int facets(run *r)
     s->nfl = 0;
     for (int i = 0; i < c->mf; ++i) {
         s->on[i] = i >= mall || qp_con_exists(p, i);
-        if (!s->on[i])
-            continue;
+        if (!s->on[i]) continue;
         s->fhv[i] = sph_f_h(c, i);
         double sg, g, pg;
         int j = sph_bound_var(c, i, &sg);
@@ -683,8 +662,7 @@ static int facets(run *r)
         }
         s->nrm[i] = pg;
         s->fl[s->nfl++] = i;
-        if (i >= p->m_ineq)
-            r->scale = fmax(r->scale, fabs(s->fhv[i]));
+        if (i >= p->m_ineq) r->scale = fmax(r->scale, fabs(s->fhv[i]));
     }
     return 0;
 }
@@ -704,8 +682,7 @@ static double facet_violation(const sph_ctx *c, const double *x)
     for (int t = 0; t < c->s->nfl; ++t) {
         int i = c->s->fl[t];
         double h = c->s->fhv[i], sl = sph_f_dot(c, i, x) - h;
-        if (sl < 0)
-            v = fmax(v, -sl / fmax(1.0, fabs(h)));
+        if (sl < 0) v = fmax(v, -sl / fmax(1.0, fabs(h)));
     }
     return v;
 }
@@ -727,15 +704,14 @@ static int find_interior(run *r, double *x, int *interior)
             sph_axpy(x, 1.0, s->xln, n);
         }
         *interior = sph_distances(c, x) > 0;
-        if (*interior)
-            return 0;
+        if (*interior) return 0;
     }
     for (int j = 0; j < n; ++j) {
         double l = p->lb ? p->lb[j] : -INFINITY, u = p->ub ? p->ub[j] : INFINITY;
         x[j] = isfinite(l) && isfinite(u) ? 0.5 * (l + u)
-               : isfinite(l)             ? l + 1.0
-               : isfinite(u)             ? u - 1.0
-                                         : 0.0;
+            : isfinite(l)                 ? l + 1.0
+            : isfinite(u)                 ? u - 1.0
+                                          : 0.0;
     }
     /* onto the affine set, x <- x_ln + (I - Q1 Q1^T) x (literal: the slab
      * centres, with the same QR basis) */
@@ -751,8 +727,8 @@ static int find_interior(run *r, double *x, int *interior)
     int certified = 0;
     /* at most 300 climbs [ASM]: beyond that Phase-I zigzags, and the fallback below
      * is cheaper */
-    double d1 = phase_one(c, &r->w->eqp, x, r->scale, 4 * n + 20 < 300 ? 4 * n + 20 : 300,
-                          &certified);
+    double d1 =
+        phase_one(c, &r->w->eqp, x, r->scale, 4 * n + 20 < 300 ? 4 * n + 20 : 300, &certified);
     if (d1 > 0) {
         *interior = 1;
         return 0;
@@ -764,18 +740,21 @@ static int find_interior(run *r, double *x, int *interior)
     /* a maximal radius of zero to rounding (a fixed variable, thin slabs) is a
      * set without interior, not a proof of infeasibility: the verdict needs a
      * violation beyond 1e-6 as well */
-    if (certified && (d1 >= -1e-12 * fmax(1.0, r->scale) || viol <= 1e-6))
-        certified = 0;
+    if (certified && (d1 >= -1e-12 * fmax(1.0, r->scale) || viol <= 1e-6)) certified = 0;
     if (!(viol <= r->w->opt.feas_tol) && (certified || !(viol <= 1e-6))) {
         /* infeasible when delta's maximum is negative (certified); a far
          * uncertified stop is a numerical failure, not a verdict */
         char why[160];
         if (certified)
-            snprintf(why, sizeof why, "Phase-I: the largest ball inside the constraints has "
-                                      "radius %.3g < 0 (violation %.3g at its centre)", d1, viol);
+            snprintf(why, sizeof why,
+                     "Phase-I: the largest ball inside the constraints has "
+                     "radius %.3g < 0 (violation %.3g at its centre)",
+                     d1, viol);
         else
-            snprintf(why, sizeof why, "Phase-I stopped without an interior point or a proof "
-                                      "of infeasibility (violation %.3g)", viol);
+            snprintf(why, sizeof why,
+                     "Phase-I stopped without an interior point or a proof "
+                     "of infeasibility (violation %.3g)",
+                     viol);
         if (certified || r->literal)
             return finish(r, certified ? TLBF_QP_INFEASIBLE : TLBF_QP_NUMERICAL, x,
                           certified ? TLBF_EINFEASIBLE : TLBF_ENUMERIC, why);
@@ -877,8 +856,7 @@ static void one_iteration(run *r, double *x, double *z, double *last_drop, int *
         *z = z0;
     }
     double drop = z0 - *z;
-    if (drop > 0)
-        *last_drop = drop;
+    if (drop > 0) *last_drop = drop;
 }
 
 /* the sphere iterations from the interior point x; returns their count */
@@ -891,8 +869,7 @@ static int sphere_iterations(run *r, double *x, double *z)
         double z0 = *z;
         memcpy(r->c.s->c0, x, sizeof(double) * (size_t)r->c.n);
         one_iteration(r, x, z, &last_drop, &cursor, &have_prev);
-        if (z0 - *z <= r->tol * fmax(1e-12, fabs(*z)))
-            break;
+        if (z0 - *z <= r->tol * fmax(1e-12, fabs(*z))) break;
     }
     return iters;
 }
@@ -937,8 +914,7 @@ static void polish(run *r, const double *x, int interior)
         if (rc == 0) {
             /* the polish must pass the certificate itself */
             tlbf_qp_kkt_check(p, sol, &kk);
-            if (!(tlbf_qp_kkt_max(&kk) <= 1e-9))
-                rc = TLBF_ETOLERANCE;
+            if (!(tlbf_qp_kkt_max(&kk) <= 1e-9)) rc = TLBF_ETOLERANCE;
         }
         if (rc != 0) {
             /* a bad guess (cycling on a degenerate set, or an inaccurate answer on
@@ -962,8 +938,9 @@ static void polish(run *r, const double *x, int interior)
             s->W[i] = s->on[i] && s->dist[i] <= act;
         tlbf_error_set(r->err, TLBF_ENUMERIC,
                        "the active-set polish failed (%s after %d iterations)",
-                       rc == TLBF_EMAXITER ? "iteration limit" : "singular or inconsistent "
-                                                                 "working set",
+                       rc == TLBF_EMAXITER ? "iteration limit"
+                                           : "singular or inconsistent "
+                                             "working set",
                        sol->polish_iterations);
         if (interior < 0 || qp_primal_violation(p, x) > r->w->opt.feas_tol)
             sol->status = TLBF_QP_NUMERICAL;
@@ -983,11 +960,22 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
 {
     qp_sphere *s = w->sphere;
     const int n = p->n, me = p->m_eq, mall = qp_mall(p);
-    run r = {.c = {.p = p, .s = s, .n = n, .mall = mall, .mf = mall + (literal ? 2 * me : 0),
-                   .re = 0, .literal = literal, .pexp = 0, .feas_tol = w->opt.feas_tol,
+    run r = {.c = {.p = p,
+                   .s = s,
+                   .n = n,
+                   .mall = mall,
+                   .mf = mall + (literal ? 2 * me : 0),
+                   .re = 0,
+                   .literal = literal,
+                   .pexp = 0,
+                   .feas_tol = w->opt.feas_tol,
                    .hd = w->h_diag ? w->hdiag : NULL},
-             .w = w, .sol = sol, .err = err, .literal = literal,
-             .quad = literal ? 0 : w->opt.quadratic_step, .pb = w->opt.pullback_eps,
+             .w = w,
+             .sol = sol,
+             .err = err,
+             .literal = literal,
+             .quad = literal ? 0 : w->opt.quadratic_step,
+             .pb = w->opt.pullback_eps,
              .tol = w->opt.tol > 0 ? w->opt.tol : (literal ? 1e-9 : 1e-6),
              .maxit = w->opt.max_iter > 0 ? w->opt.max_iter
                                           : (literal ? 200 : TLBF_QP_SPHERE_DEFAULT_ITERATIONS)};
@@ -997,8 +985,7 @@ int qp_sphere_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solu
         return 0;
     int iters = 0;
     double z = zval(&r.c, x);
-    if (interior > 0)
-        iters = sphere_iterations(&r, x, &z);
+    if (interior > 0) iters = sphere_iterations(&r, x, &z);
     sol->iterations = iters;
     sol->raw_objective = z;
     sol->status = iters >= r.maxit ? TLBF_QP_MAXITER : TLBF_QP_OPTIMAL;

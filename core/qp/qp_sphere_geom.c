@@ -11,13 +11,10 @@
 #include <math.h>
 #include <string.h>
 
-
-
 /* facet i: g_i^T v (slabs: i >= mall; k-th slab pair) */
 double sph_f_dot(const sph_ctx *c, int i, const double *v)
 {
-    if (i < c->mall)
-        return qp_con_dot(c->p, i, v);
+    if (i < c->mall) return qp_con_dot(c->p, i, v);
     const tlbf_qp_problem *p = c->p;
     int k = i - c->mall, sign = 1;
     if (k >= p->m_eq) {
@@ -32,12 +29,10 @@ double sph_f_dot(const sph_ctx *c, int i, const double *v)
 
 double sph_f_h(const sph_ctx *c, int i)
 {
-    if (i < c->mall)
-        return qp_con_h(c->p, i);
+    if (i < c->mall) return qp_con_h(c->p, i);
     int k = i - c->mall;
     const tlbf_qp_problem *p = c->p;
-    if (k < p->m_eq)
-        return p->beq[k] - c->s->slab[k];
+    if (k < p->m_eq) return p->beq[k] - c->s->slab[k];
     k -= p->m_eq;
     return -(p->beq[k] + c->s->slab[k]);
 }
@@ -61,8 +56,7 @@ void sph_f_axpy(const sph_ctx *c, int i, double a, double *y)
 /* v <- P v (exact variant: remove the range(Aeq^T) part) */
 void sph_project(const sph_ctx *c, double *v)
 {
-    if (c->literal || c->re == 0)
-        return;
+    if (c->literal || c->re == 0) return;
     const int n = c->n;
     for (int k = 0; k < c->re; ++k) {
         const double *q = c->s->Q + (size_t)k * n;
@@ -82,7 +76,10 @@ double sph_dot(const double *a, const double *b, int n)
     return s;
 }
 
-double sph_nrm2(const double *a, int n) { return sqrt(sph_dot(a, a, n)); }
+double sph_nrm2(const double *a, int n)
+{
+    return sqrt(sph_dot(a, a, n));
+}
 
 /* x += alpha y */
 void sph_axpy(double *x, double a, const double *y, int n)
@@ -95,8 +92,7 @@ void sph_axpy(double *x, double a, const double *y, int n)
 int sph_bound_var(const sph_ctx *c, int i, double *sg)
 {
     int mi = c->p->m_ineq;
-    if (i < mi || i >= c->mall)
-        return -1;
+    if (i < mi || i >= c->mall) return -1;
     i -= mi;
     if (i < c->n) {
         *sg = 1.0;
@@ -127,8 +123,7 @@ void sph_normal_axpy(const sph_ctx *c, int i, double a, double *out)
             out[j] += a;
             for (int k = 0; k < c->re; ++k)
                 sph_axpy(out, -a * Q[j + (size_t)k * n], Q + (size_t)k * n, n);
-        }
-        else
+        } else
             out[j] += a;
         return;
     }
@@ -153,8 +148,7 @@ double sph_ndot(const sph_ctx *c, int i, int j)
                 pab -= c->s->Q[a + (size_t)k * c->n] * c->s->Q[b + (size_t)k * c->n];
         return si * sj * pab / (c->s->nrm[i] * c->s->nrm[j]);
     }
-    if (a < 0)
-        return sph_f_dot(c, j, sph_stored_normal(c, i)) / c->s->nrm[j];
+    if (a < 0) return sph_f_dot(c, j, sph_stored_normal(c, i)) / c->s->nrm[j];
     return sph_f_dot(c, i, sph_stored_normal(c, j)) / c->s->nrm[i];
 }
 
@@ -181,8 +175,7 @@ void sph_grad(const sph_ctx *c, const double *x, double *gz)
 
 double sph_yhy(const sph_ctx *c, const double *y)
 {
-    if (!c->p->H)
-        return sph_dot(y, y, c->n);
+    if (!c->p->H) return sph_dot(y, y, c->n);
     sph_hmul(c, y, c->s->hv);
     return sph_dot(y, c->s->hv, c->n);
 }
@@ -207,8 +200,7 @@ double sph_distances(const sph_ctx *c, const double *x)
         int i = s->fl[t];
         double d = (sph_fdot_fast(c, i, x) - s->fhv[i]) / s->nrm[i];
         s->dist[i] = d;
-        if (d < delta)
-            delta = d;
+        if (d < delta) delta = d;
     }
     return delta;
 }
@@ -226,10 +218,8 @@ int sph_touching(const sph_ctx *c, double delta, double scale)
         for (int t = 0; t < s->nfl; ++t) {
             int i = s->fl[t];
             double sg;
-            if ((sph_bound_var(c, i, &sg) >= 0) != pass || !(s->dist[i] <= delta + tol))
-                continue;
-            if (nt < s->tmax)
-                s->T[nt++] = i;
+            if ((sph_bound_var(c, i, &sg) >= 0) != pass || !(s->dist[i] <= delta + tol)) continue;
+            if (nt < s->tmax) s->T[nt++] = i;
             ++all;
         }
     s->nt_all = all;
@@ -254,11 +244,9 @@ double sph_step_to_boundary(const sph_ctx *c)
     double sig = INFINITY;
     for (int t = 0; t < s->nfl; ++t) {
         int i = s->fl[t];
-        if (s->rate[i] >= 0.0)
-            continue;
+        if (s->rate[i] >= 0.0) continue;
         double a = fmax(0.0, s->dist[i]) / -s->rate[i];
-        if (a < sig)
-            sig = a;
+        if (a < sig) sig = a;
     }
     return sig;
 }
@@ -279,15 +267,13 @@ static double envelope_walk(const sph_ctx *c, double amax, double *delta_out)
         double v = INFINITY;
         for (int t = 0; t < nfl; ++t) {
             double val = dist[fl[t]] + a * rate[fl[t]];
-            if (val < v)
-                v = val;
+            if (val < v) v = val;
         }
         double tol = 1e-12 * fmax(1.0, fabs(v));
         double slope = INFINITY;
         for (int t = 0; t < nfl; ++t) {
             int i = fl[t];
-            if (dist[i] + a * rate[i] <= v + tol && rate[i] < slope)
-                slope = rate[i];
+            if (dist[i] + a * rate[i] <= v + tol && rate[i] < slope) slope = rate[i];
         }
         if (slope < -1e-15) {
             *delta_out = v;
@@ -297,11 +283,9 @@ static double envelope_walk(const sph_ctx *c, double amax, double *delta_out)
         double b = INFINITY;
         for (int t = 0; t < nfl; ++t) {
             int i = fl[t];
-            if (rate[i] >= slope - 1e-15)
-                continue;
+            if (rate[i] >= slope - 1e-15) continue;
             double tt = a + (dist[i] + a * rate[i] - v) / (slope - rate[i]);
-            if (tt > a && tt < b)
-                b = tt;
+            if (tt > a && tt < b) b = tt;
         }
         if (!(b < amax)) {
             double aa = isfinite(amax) ? amax : a;
@@ -376,8 +360,7 @@ double sph_envelope_max(const sph_ctx *c, double amax, double *delta_out)
         /* the crossing of the active lines at lo */
         const double *dist = s->dist, *rate = s->rate;
         double a = (dist[qlo] - dist[plo]) / (rate[plo] - rate[qlo]);
-        if (!(a > lo && a < hi))
-            a = isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * lo + 1.0;
+        if (!(a > lo && a < hi)) a = isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * lo + 1.0;
         envelopes(c, a, &D, &p, &U, &q);
         if (fabs(D - U) <= 1e-13 * fmax(1.0, fabs(U))) { /* on the crossing */
             *delta_out = fmin(D, U);
@@ -424,8 +407,8 @@ int sph_gram_solve(qp_sphere *s, int k, double *rhs)
         }
     }
     memcpy(s->Gv, s->G, sizeof(double) * (size_t)k * k);
-    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', k, s->Gv, k, s->Gev, s->lwork,
-                           s->lwork_n) != 0)
+    if (LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'L', k, s->Gv, k, s->Gev, s->lwork, s->lwork_n) !=
+        0)
         return -1;
     double emax = fabs(s->Gev[k - 1]);
     for (int a = 0; a < k; ++a) {
@@ -460,8 +443,7 @@ int sph_build_gram(const sph_ctx *c, int nt, const double *gz, int with_grad)
             s->G[a + (size_t)nt * k] = s->G[nt + (size_t)a * k] = v;
         }
     }
-    if (with_grad)
-        s->G[nt + (size_t)nt * k] = sph_dot(gz, gz, c->n);
+    if (with_grad) s->G[nt + (size_t)nt * k] = sph_dot(gz, gz, c->n);
     return k;
 }
 
@@ -469,7 +451,7 @@ int sph_build_gram(const sph_ctx *c, int nt, const double *gz, int with_grad)
  * as e_j and projected once at the end (P is idempotent and the stored normals
  * and gz lie in range(P)), O(n (rows + re)) instead of O(n re) per bound */
 void sph_combine(const sph_ctx *c, int nt, const double *coef, const double *gz, int with_grad,
-                    double *y)
+                 double *y)
 {
     memset(y, 0, sizeof(double) * (size_t)c->n);
     int bounds = 0;
@@ -483,9 +465,6 @@ void sph_combine(const sph_ctx *c, int nt, const double *coef, const double *gz,
         } else
             sph_normal_axpy(c, i, coef[a], y);
     }
-    if (bounds && c->pexp)
-        sph_project(c, y);
-    if (with_grad)
-        sph_axpy(y, -coef[nt], gz, c->n);
+    if (bounds && c->pexp) sph_project(c, y);
+    if (with_grad) sph_axpy(y, -coef[nt], gz, c->n);
 }
-

@@ -43,20 +43,20 @@ extern "C" {
 /* ------------------------------------------------------------ problem */
 
 typedef struct tlbf_qp_problem {
-    int n;              /* number of variables */
-    int m_ineq;         /* rows of A */
-    int m_eq;           /* rows of Aeq */
-    const double *H;    /* n x n, leading dimension ldh; NULL = identity */
+    int n;           /* number of variables */
+    int m_ineq;      /* rows of A */
+    int m_eq;        /* rows of Aeq */
+    const double *H; /* n x n, leading dimension ldh; NULL = identity */
     int ldh;
-    const double *f;    /* n; NULL = 0 */
-    const double *A;    /* m_ineq x n, leading dimension lda (>= m_ineq) */
+    const double *f; /* n; NULL = 0 */
+    const double *A; /* m_ineq x n, leading dimension lda (>= m_ineq) */
     int lda;
-    const double *b;    /* m_ineq */
-    const double *Aeq;  /* m_eq x n, leading dimension ldaeq (>= m_eq) */
+    const double *b;   /* m_ineq */
+    const double *Aeq; /* m_eq x n, leading dimension ldaeq (>= m_eq) */
     int ldaeq;
-    const double *beq;  /* m_eq */
-    const double *lb;   /* n; NULL = no lower bounds; -INFINITY entries allowed */
-    const double *ub;   /* n; NULL = no upper bounds; +INFINITY entries allowed */
+    const double *beq; /* m_eq */
+    const double *lb;  /* n; NULL = no lower bounds; -INFINITY entries allowed */
+    const double *ub;  /* n; NULL = no upper bounds; +INFINITY entries allowed */
 } tlbf_qp_problem;
 
 /* Check dimensions, finiteness (NaN anywhere, +-Inf outside bounds), magnitudes
@@ -72,11 +72,11 @@ double tlbf_qp_objective(const tlbf_qp_problem *p, const double *x);
 /* ----------------------------------------------------------- solution */
 
 typedef enum tlbf_qp_status {
-    TLBF_QP_OPTIMAL = 0,     /* the solver stopped as optimal AND the certificate holds */
-    TLBF_QP_INFEASIBLE = 1,  /* no point satisfies the constraints */
-    TLBF_QP_MAXITER = 2,     /* iteration limit reached */
-    TLBF_QP_NUMERICAL = 3,   /* numerical failure (singular system, NaN, ...) */
-    TLBF_QP_INACCURATE = 4   /* the solver stopped as optimal, the certificate fails */
+    TLBF_QP_OPTIMAL = 0,    /* the solver stopped as optimal AND the certificate holds */
+    TLBF_QP_INFEASIBLE = 1, /* no point satisfies the constraints */
+    TLBF_QP_MAXITER = 2,    /* iteration limit reached */
+    TLBF_QP_NUMERICAL = 3,  /* numerical failure (singular system, NaN, ...) */
+    TLBF_QP_INACCURATE = 4  /* the solver stopped as optimal, the certificate fails */
 } tlbf_qp_status;
 
 const char *tlbf_qp_status_name(tlbf_qp_status s);
@@ -110,20 +110,20 @@ typedef struct tlbf_qp_kkt {
 double tlbf_qp_kkt_max(const tlbf_qp_kkt *k);
 
 typedef struct tlbf_qp_solution {
-    int n, m_ineq, m_eq;       /* sizes it was allocated for */
-    double *x;                 /* n */
-    double *lambda_ineq;       /* m_ineq */
-    double *lambda_eq;         /* m_eq */
-    double *lambda_lower;      /* n */
-    double *lambda_upper;      /* n */
-    int *working_set;          /* m_ineq + 2 n (layout above) */
+    int n, m_ineq, m_eq;  /* sizes it was allocated for */
+    double *x;            /* n */
+    double *lambda_ineq;  /* m_ineq */
+    double *lambda_eq;    /* m_eq */
+    double *lambda_lower; /* n */
+    double *lambda_upper; /* n */
+    int *working_set;     /* m_ineq + 2 n (layout above) */
     tlbf_qp_status status;
-    int iterations;            /* solver's own iterations (sphere: sphere iterations) */
-    int polish_iterations;     /* sphere: active-set polish iterations (0 if not run) */
-    int polished;              /* sphere: 1 if the polish produced the returned x */
-    int trivial;               /* sphere: 1 if the least-norm point was already feasible */
+    int iterations;        /* solver's own iterations (sphere: sphere iterations) */
+    int polish_iterations; /* sphere: active-set polish iterations (0 if not run) */
+    int polished;          /* sphere: 1 if the polish produced the returned x */
+    int trivial;           /* sphere: 1 if the least-norm point was already feasible */
     double objective;
-    double raw_objective;      /* sphere: objective of the sphere point before polish */
+    double raw_objective; /* sphere: objective of the sphere point before polish */
     tlbf_qp_kkt kkt;
 } tlbf_qp_solution;
 
@@ -142,7 +142,7 @@ typedef enum tlbf_qp_solver {
     TLBF_QP_ACTIVE_SET = 3
 } tlbf_qp_solver;
 
-const char *tlbf_qp_solver_name(tlbf_qp_solver s);    /* "sphere", "sphere-literal", ... */
+const char *tlbf_qp_solver_name(tlbf_qp_solver s); /* "sphere", "sphere-literal", ... */
 int tlbf_qp_solver_from_name(const char *name, tlbf_qp_solver *s, tlbf_error *err);
 
 /* Sphere iterations of the exact variant before the polish (see docs/qp.md:
@@ -153,21 +153,21 @@ int tlbf_qp_solver_from_name(const char *name, tlbf_qp_solver *s, tlbf_error *er
 #define TLBF_QP_DEFAULT_KKT_TOL 1e-8
 
 typedef struct tlbf_qp_options {
-    int max_iter;             /* solver iterations (0 = solver's default: sphere exact
+    int max_iter;    /* solver iterations (0 = solver's default: sphere exact
                                  TLBF_QP_SPHERE_DEFAULT_ITERATIONS, literal 200, active set
                                  20 (m + n) + 100, Ipopt 3000) */
-    double tol;               /* termination tolerance (0 = default: relative objective
+    double tol;      /* termination tolerance (0 = default: relative objective
                                  decrease per iteration 1e-6 (sphere exact), 1e-9 (literal);
                                  Ipopt's tol 1e-10) */
-    double feas_tol;          /* feasibility tolerance for infeasibility decisions (1e-9) */
+    double feas_tol; /* feasibility tolerance for infeasibility decisions (1e-9) */
     /* sphere method */
-    double slab_eps;          /* literal variant: slab half-width eps (1e-3, docs/math.md §8.7) */
-    double pullback_eps;      /* relative pull-back from the boundary (1e-3) */
-    int polish;               /* exact variant: run the docs/math.md §8.6 polish (default 1) */
-    int quadratic_step;       /* exact variant: stop at the ray's minimum (docs/math.md §8.5); 1 */
+    double slab_eps;     /* literal variant: slab half-width eps (1e-3, docs/math.md §8.7) */
+    double pullback_eps; /* relative pull-back from the boundary (1e-3) */
+    int polish;          /* exact variant: run the docs/math.md §8.6 polish (default 1) */
+    int quadratic_step;  /* exact variant: stop at the ray's minimum (docs/math.md §8.5); 1 */
     /* warm start (optional; arrays of the problem's size, read only) */
-    const double *x0;                 /* previous x */
-    const int *working_set0;          /* previous working set (layout above) */
+    const double *x0;        /* previous x */
+    const int *working_set0; /* previous working set (layout above) */
     /* the certificate every "optimal" must pass: tlbf_qp_kkt_max <= kkt_tol
      * (0 = TLBF_QP_DEFAULT_KKT_TOL) */
     double kkt_tol;
@@ -203,8 +203,8 @@ int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_soluti
                   tlbf_error *err);
 
 /* One-shot convenience: alloc, solve, free. */
-int tlbf_qp_solve_once(tlbf_qp_solver solver, const tlbf_qp_problem *p,
-                       const tlbf_qp_options *opt, tlbf_qp_solution *s, tlbf_error *err);
+int tlbf_qp_solve_once(tlbf_qp_solver solver, const tlbf_qp_problem *p, const tlbf_qp_options *opt,
+                       tlbf_qp_solution *s, tlbf_error *err);
 
 /* ---------------------------------------------- infeasibility fallback */
 

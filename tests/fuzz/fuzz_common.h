@@ -20,14 +20,14 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-#define FUZZ_REQUIRE(cond, ...)                                                                \
-    do {                                                                                       \
-        if (!(cond)) {                                                                         \
-            fprintf(stderr, "fuzz contract violated (%s:%d): ", __FILE__, __LINE__);           \
-            fprintf(stderr, __VA_ARGS__);                                                      \
-            fputc('\n', stderr);                                                               \
-            abort();                                                                           \
-        }                                                                                      \
+#define FUZZ_REQUIRE(cond, ...)                                                                    \
+    do {                                                                                           \
+        if (!(cond)) {                                                                             \
+            fprintf(stderr, "fuzz contract violated (%s:%d): ", __FILE__, __LINE__);               \
+            fprintf(stderr, __VA_ARGS__);                                                          \
+            fputc('\n', stderr);                                                                   \
+            abort();                                                                               \
+        }                                                                                          \
     } while (0)
 
 /* The return-code and message contract of one call. `source` is the name the
@@ -37,8 +37,7 @@ static inline void fuzz_check_result(const char *call, int rc, const tlbf_error 
 {
     FUZZ_REQUIRE(rc == TLBF_OK || (rc <= TLBF_EINVAL && rc >= TLBF_ETOLERANCE),
                  "%s returned %d, not 0 or a TLBF_E* code", call, rc);
-    if (rc == TLBF_OK)
-        return;
+    if (rc == TLBF_OK) return;
     FUZZ_REQUIRE(memchr(err->message, '\0', sizeof err->message) != NULL,
                  "%s: message not NUL-terminated", call);
     FUZZ_REQUIRE(err->message[0] != '\0', "%s failed with %d and an empty message", call, rc);
@@ -69,8 +68,7 @@ static char fuzz_scratch_paths[FUZZ_SCRATCH_SLOTS][600];
 static void fuzz_scratch_cleanup(void)
 {
     for (int i = 0; i < FUZZ_SCRATCH_SLOTS; ++i)
-        if (fuzz_scratch_paths[i][0])
-            remove(fuzz_scratch_paths[i]);
+        if (fuzz_scratch_paths[i][0]) remove(fuzz_scratch_paths[i]);
     remove(fuzz_scratch_dir);
 }
 
@@ -84,8 +82,8 @@ static inline const char *fuzz_scratch_path(int slot, const char *name)
                      fuzz_scratch_dir);
         atexit(fuzz_scratch_cleanup);
     }
-    snprintf(fuzz_scratch_paths[slot], sizeof fuzz_scratch_paths[slot], "%s/%s",
-             fuzz_scratch_dir, name);
+    snprintf(fuzz_scratch_paths[slot], sizeof fuzz_scratch_paths[slot], "%s/%s", fuzz_scratch_dir,
+             name);
     return fuzz_scratch_paths[slot];
 }
 
@@ -106,12 +104,10 @@ static inline const char *fuzz_scratch_write(int slot, const char *name, const u
 static inline int fuzz_check_enabled(const char *name)
 {
     const char *skip = getenv("TLBF_FUZZ_SKIP");
-    if (!skip)
-        return 1;
+    if (!skip) return 1;
     size_t n = strlen(name);
     for (const char *p = skip; (p = strstr(p, name)) != NULL; p += n)
-        if ((p == skip || p[-1] == ',') && (p[n] == '\0' || p[n] == ','))
-            return 0;
+        if ((p == skip || p[-1] == ',') && (p[n] == '\0' || p[n] == ',')) return 0;
     return 1;
 }
 

@@ -34,10 +34,9 @@ static void check_model(tlbf_model_desc *d, const char *source)
     tlbf_error err;
     int rc = tlbf_model_desc_validate_ex(d, TLBF_VALIDATE_KINEMATIC, &err);
     fuzz_check_result("tlbf_model_desc_validate_ex", rc, &err, NULL);
-    FUZZ_REQUIRE(rc == TLBF_OK, "%s: the reader returned a model that fails validation: %s",
-                 source, err.message);
-    if (fuzz_check_enabled("roundtrip"))
-        check_round_trip(d, source);
+    FUZZ_REQUIRE(rc == TLBF_OK, "%s: the reader returned a model that fails validation: %s", source,
+                 err.message);
+    if (fuzz_check_enabled("roundtrip")) check_round_trip(d, source);
     tlbf_model_desc_free(d);
 }
 
@@ -48,8 +47,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     char *text = fuzz_text(data, size);
     int rc = tlbf_model_read_json_string(text, "fuzz.json", NULL, &d, &err);
     fuzz_check_result("tlbf_model_read_json_string", rc, &err, "fuzz.json");
-    if (rc == TLBF_OK)
-        check_model(&d, "fuzz.json");
+    if (rc == TLBF_OK) check_model(&d, "fuzz.json");
     free(text);
 
     /* the file entry points see every byte (embedded NULs included) */
@@ -64,8 +62,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const char *variant = i < 0 ? NULL : names[i];
         rc = tlbf_model_read_json(path, variant, &d, &err);
         fuzz_check_result("tlbf_model_read_json", rc, &err, path);
-        if (rc == TLBF_OK)
-            check_model(&d, path);
+        if (rc == TLBF_OK) check_model(&d, path);
     }
     for (int i = 0; i < n_names; ++i)
         free(names[i]);

@@ -33,8 +33,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     tlbf_notes notes = {0, NULL};
     tlbf_error err;
     tlbf_osim_options opt = {(int)(size & 1)};
-    int rc = tlbf_model_read_osim_memory((const char *)data, size, "fuzz.osim", &opt, &d, &notes,
-                                         &err);
+    int rc =
+        tlbf_model_read_osim_memory((const char *)data, size, "fuzz.osim", &opt, &d, &notes, &err);
     fuzz_check_result("tlbf_model_read_osim_memory", rc, &err, "fuzz.osim");
     for (int i = 0; i < notes.count; ++i)
         FUZZ_REQUIRE(notes.lines[i] && notes.lines[i][0], "note %d is empty", i);
@@ -45,8 +45,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_check_result("tlbf_model_desc_validate_ex", kinematic, &err, "fuzz.osim");
         FUZZ_REQUIRE(full != TLBF_OK || kinematic == TLBF_OK,
                      "a model passes full validation but not the kinematic one: %s", err.message);
-        if (kinematic == TLBF_OK && fuzz_check_enabled("roundtrip"))
-            check_convert(&d);
+        if (kinematic == TLBF_OK && fuzz_check_enabled("roundtrip")) check_convert(&d);
         tlbf_model_desc_free(&d);
     }
     tlbf_notes_free(&notes);

@@ -10,12 +10,10 @@
 /* equal values (JSON has one zero: -0 reads back as 0; NaN never validates) */
 static int same_matrix(const double *a, int lda, const double *b, int ldb, int rows, int cols)
 {
-    if ((a == NULL) != (b == NULL))
-        return 0;
+    if ((a == NULL) != (b == NULL)) return 0;
     for (int j = 0; a && j < cols; ++j)
         for (int i = 0; i < rows; ++i)
-            if (!(a[i + (size_t)j * lda] == b[i + (size_t)j * ldb]))
-                return 0;
+            if (!(a[i + (size_t)j * lda] == b[i + (size_t)j * ldb])) return 0;
     return 1;
 }
 
@@ -37,8 +35,8 @@ static void check_round_trip(const tlbf_qp_problem *p)
     FUZZ_REQUIRE(rc == TLBF_OK, "a written problem does not read back: %s", err.message);
     const tlbf_qp_problem *q = &back.p;
     FUZZ_REQUIRE(q->n == p->n && q->m_ineq == p->m_ineq && q->m_eq == p->m_eq,
-                 "sizes %d/%d/%d read back as %d/%d/%d", p->n, p->m_ineq, p->m_eq, q->n,
-                 q->m_ineq, q->m_eq);
+                 "sizes %d/%d/%d read back as %d/%d/%d", p->n, p->m_ineq, p->m_eq, q->n, q->m_ineq,
+                 q->m_eq);
     const size_t n = (size_t)p->n;
     FUZZ_REQUIRE(same_matrix(p->H, p->ldh, q->H, q->ldh, p->n, p->n), "H differs");
     FUZZ_REQUIRE(same_array(p->f, q->f, n), "f differs");
@@ -59,8 +57,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_check_result("tlbf_qp_parse_json", rc, &err, "fuzz_qp.json");
     if (rc == TLBF_OK) {
         const tlbf_qp_problem *p = &o.p;
-        FUZZ_REQUIRE(p->n >= 1 && p->m_ineq >= 0 && p->m_eq >= 0, "sizes %d/%d/%d", p->n,
-                     p->m_ineq, p->m_eq);
+        FUZZ_REQUIRE(p->n >= 1 && p->m_ineq >= 0 && p->m_eq >= 0, "sizes %d/%d/%d", p->n, p->m_ineq,
+                     p->m_eq);
         FUZZ_REQUIRE((p->m_ineq == 0 || (p->A && p->b && p->lda >= p->m_ineq)) &&
                          (p->m_eq == 0 || (p->Aeq && p->beq && p->ldaeq >= p->m_eq)) &&
                          (!p->H || p->ldh >= p->n),
@@ -69,8 +67,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_check_result("tlbf_qp_validate", rc, &err, NULL);
         FUZZ_REQUIRE(rc == TLBF_OK, "the reader returned a problem that fails validation: %s",
                      err.message);
-        if (fuzz_check_enabled("roundtrip"))
-            check_round_trip(p);
+        if (fuzz_check_enabled("roundtrip")) check_round_trip(p);
         tlbf_qp_owned_free(&o);
     }
     free(text);

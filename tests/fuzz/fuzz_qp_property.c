@@ -59,8 +59,7 @@ typedef struct bytes {
 
 static unsigned take_u8(bytes *b)
 {
-    if (!b->left)
-        return 0;
+    if (!b->left) return 0;
     b->left--;
     return *b->p++;
 }
@@ -75,8 +74,8 @@ static double take_in(bytes *b, double lo, double hi)
 
 typedef struct generated {
     tlbf_qp_problem p;
-    int infeasible;         /* by construction */
-    double x0[MAX_N];       /* the known feasible point (feasible problems) */
+    int infeasible;   /* by construction */
+    double x0[MAX_N]; /* the known feasible point (feasible problems) */
     double H[MAX_N * MAX_N], f[MAX_N], lb[MAX_N], ub[MAX_N];
     double A[MAX_ROWS * MAX_N], b[MAX_ROWS];
     double Aeq[MAX_ROWS * MAX_N], beq[MAX_ROWS];
@@ -229,8 +228,7 @@ static void generate(const uint8_t *data, size_t size, generated *g)
     g->p.ub = g->ub;
     make_equalities(&in, g, n, m_eq);
     make_inequalities(&in, g, n, m_ineq);
-    if (want_infeasible)
-        make_infeasible(g, n);
+    if (want_infeasible) make_infeasible(g, n);
 }
 
 /* ------------------------------------------------------------ checks */
@@ -238,8 +236,8 @@ static void generate(const uint8_t *data, size_t size, generated *g)
 /* max relative violation of the constraints at x, computed here (not by
  * tlbf_qp_kkt_check), with the equalities allowed slab_eps ||row||_2;
  * *where names the worst constraint */
-static double violation(const tlbf_qp_problem *p, const double *x, double slab_eps,
-                        char *where, size_t where_size)
+static double violation(const tlbf_qp_problem *p, const double *x, double slab_eps, char *where,
+                        size_t where_size)
 {
     double v = 0;
     snprintf(where, where_size, "none");
@@ -247,8 +245,8 @@ static double violation(const tlbf_qp_problem *p, const double *x, double slab_e
         double norm2 = 0;
         for (int j = 0; j < p->n; ++j)
             norm2 += p->Aeq[r + (size_t)j * p->ldaeq] * p->Aeq[r + (size_t)j * p->ldaeq];
-        const double d = fabs(row_dot(p->Aeq, p->ldaeq, r, p->n, x) - p->beq[r]) -
-                         slab_eps * sqrt(norm2);
+        const double d =
+            fabs(row_dot(p->Aeq, p->ldaeq, r, p->n, x) - p->beq[r]) - slab_eps * sqrt(norm2);
         if (d / fmax(1.0, fabs(p->beq[r])) > v) {
             v = d / fmax(1.0, fabs(p->beq[r]));
             snprintf(where, where_size, "equality row %d", r);
@@ -274,13 +272,13 @@ static double violation(const tlbf_qp_problem *p, const double *x, double slab_e
 
 typedef struct run_config {
     const char *name;
-    const char *check;  /* TLBF_FUZZ_SKIP name that leaves it out */
+    const char *check; /* TLBF_FUZZ_SKIP name that leaves it out */
     tlbf_qp_solver solver;
     int max_iter;
     double tol;
-    int exact;          /* held to the certificate and the reference */
-    int slabs;          /* equalities as slabs: feasibility within them */
-    int max_n;          /* larger problems skip it (its cost per input) */
+    int exact; /* held to the certificate and the reference */
+    int slabs; /* equalities as slabs: feasibility within them */
+    int max_n; /* larger problems skip it (its cost per input) */
 } run_config;
 
 /* a check for one solver: off when its name or "name:solver" is skipped */
@@ -291,8 +289,7 @@ static int solver_check(const run_config *c, const char *check)
     return fuzz_check_enabled(check) && fuzz_check_enabled(both);
 }
 
-static void check_status(const char *name, int rc, const tlbf_qp_solution *s,
-                         const tlbf_error *err)
+static void check_status(const char *name, int rc, const tlbf_qp_solution *s, const tlbf_error *err)
 {
     fuzz_check_result(name, rc, err, NULL);
     FUZZ_REQUIRE(s->status >= TLBF_QP_OPTIMAL && s->status <= TLBF_QP_NUMERICAL,
@@ -329,15 +326,13 @@ static void check_optimal(const run_config *c, const generated *g, const tlbf_qp
                  "%s: reported objective %.17g, x gives %.17g", name, s->objective, z);
     /* the reference is a yardstick only where its own certificate holds */
     tlbf_qp_kkt rk = {0, 0, 0, 0};
-    if (ref && ref->status == TLBF_QP_OPTIMAL)
-        tlbf_qp_kkt_check(p, ref, &rk);
+    if (ref && ref->status == TLBF_QP_OPTIMAL) tlbf_qp_kkt_check(p, ref, &rk);
     if (ref && ref->status == TLBF_QP_OPTIMAL && tlbf_qp_kkt_max(&rk) <= KKT_TOL &&
         solver_check(c, "objective"))
         FUZZ_REQUIRE(fabs(z - ref->objective) <= OBJ_TOL * fmax(1.0, fabs(ref->objective)),
                      "%s: objective %.17g, the active-set reference %.17g", name, z,
                      ref->objective);
 }
-
 
 /* Solve with one configuration and check. ref is the reference's solution
  * (NULL while solving the reference itself). */
@@ -347,10 +342,8 @@ static void run_solver(const run_config *c, const generated *g, tlbf_qp_solution
     const tlbf_qp_problem *p = &g->p;
     tlbf_qp_options opt;
     tlbf_qp_options_default(&opt);
-    if (c->max_iter)
-        opt.max_iter = c->max_iter;
-    if (c->tol > 0)
-        opt.tol = c->tol;
+    if (c->max_iter) opt.max_iter = c->max_iter;
+    if (c->tol > 0) opt.tol = c->tol;
     tlbf_error err;
     tlbf_qp_workspace *w = tlbf_qp_alloc(c->solver, p->n, p->m_ineq, p->m_eq, &opt, &err);
     FUZZ_REQUIRE(w != NULL, "%s: tlbf_qp_alloc failed: %s", c->name, err.message);
@@ -359,13 +352,11 @@ static void run_solver(const run_config *c, const generated *g, tlbf_qp_solution
     check_status(c->name, rc, s, &err);
     const int optimal = s->status == TLBF_QP_OPTIMAL;
     if (g->infeasible && solver_check(c, "infeasible"))
-        FUZZ_REQUIRE(!optimal, "%s: \"optimal\" on a problem infeasible by construction",
-                     c->name);
+        FUZZ_REQUIRE(!optimal, "%s: \"optimal\" on a problem infeasible by construction", c->name);
     if (!g->infeasible && c->exact && solver_check(c, "false_infeasible"))
         FUZZ_REQUIRE(s->status != TLBF_QP_INFEASIBLE,
                      "%s: \"infeasible\" on a problem with a known feasible point", c->name);
-    if (!optimal || g->infeasible)
-        return;
+    if (!optimal || g->infeasible) return;
     if (c->exact) {
         check_optimal(c, g, s, ref);
     } else if (c->slabs && solver_check(c, "feasible")) {
@@ -379,8 +370,7 @@ static void run_solver(const run_config *c, const generated *g, tlbf_qp_solution
 static void write_problem(const tlbf_qp_problem *p)
 {
     const char *path = getenv("TLBF_FUZZ_QP_JSON");
-    if (!path || !path[0])
-        return;
+    if (!path || !path[0]) return;
     tlbf_error err;
     FUZZ_REQUIRE(tlbf_qp_write_json(path, p, &err) == TLBF_OK, "cannot write %s: %s", path,
                  err.message);
@@ -393,8 +383,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     const tlbf_qp_problem *p = &g.p;
     /* skipped, not clamped: the same bytes decode the same problem whatever
      * the checks, so a reproducer replays under any TLBF_FUZZ_SKIP */
-    if (p->m_eq > p->n && !fuzz_check_enabled("wide_eq"))
-        return 0;
+    if (p->m_eq > p->n && !fuzz_check_enabled("wide_eq")) return 0;
     tlbf_error err;
     FUZZ_REQUIRE(tlbf_qp_validate(p, &err) == TLBF_OK, "generated an invalid problem: %s",
                  err.message);
@@ -404,7 +393,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_REQUIRE(tlbf_qp_solution_alloc(&ref, p->n, p->m_ineq, p->m_eq, &err) == TLBF_OK &&
                      tlbf_qp_solution_alloc(&s, p->n, p->m_ineq, p->m_eq, &err) == TLBF_OK,
                  "solution allocation: %s", err.message);
-    const run_config reference = {"active-set", "active_set", TLBF_QP_ACTIVE_SET, 0, 0, 1, 0, MAX_N};
+    const run_config reference = {"active-set", "active_set", TLBF_QP_ACTIVE_SET, 0, 0, 1, 0,
+                                  MAX_N};
     run_solver(&reference, &g, &ref, NULL);
 
     const run_config others[] = {
@@ -415,8 +405,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     };
     for (size_t i = 0; i < sizeof others / sizeof others[0]; ++i) {
         const run_config c = others[i];
-        if (!fuzz_check_enabled(c.check) || p->n > c.max_n)
-            continue;
+        if (!fuzz_check_enabled(c.check) || p->n > c.max_n) continue;
         run_solver(&c, &g, &s, &ref);
     }
     tlbf_qp_solution_free(&s);

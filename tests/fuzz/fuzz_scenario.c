@@ -17,7 +17,8 @@ static void check_task(const tlbf_scenario_task *t, int i)
                  t->rows);
     if (t->type == TLBF_TASK_COORDINATES) {
         for (int r = 0; r < t->rows; ++r)
-            FUZZ_REQUIRE(t->coordinates && t->coordinates[r], "tasks[%d].coordinates[%d] NULL", i, r);
+            FUZZ_REQUIRE(t->coordinates && t->coordinates[r], "tasks[%d].coordinates[%d] NULL", i,
+                         r);
     } else {
         FUZZ_REQUIRE(t->type == TLBF_TASK_STATION || t->type == TLBF_TASK_ORIENTATION,
                      "tasks[%d].type = %d", i, (int)t->type);
@@ -72,8 +73,8 @@ static void check_scenario(const tlbf_scenario *sc)
                  sc->control_rate);
     FUZZ_REQUIRE(isfinite(sc->output_interval) && sc->output_interval > 0, "output interval %g",
                  sc->output_interval);
-    FUZZ_REQUIRE(sc->posture_kp >= 0 && sc->posture_kv >= 0, "posture gains %g %g",
-                 sc->posture_kp, sc->posture_kv);
+    FUZZ_REQUIRE(sc->posture_kp >= 0 && sc->posture_kv >= 0, "posture gains %g %g", sc->posture_kp,
+                 sc->posture_kv);
     for (int i = 0; i < sc->n_figure_torques; ++i)
         FUZZ_REQUIRE(sc->figure_torques[i] != NULL, "figure.torques[%d] NULL", i);
     for (int i = 0; i < sc->n_figure_rows; ++i)

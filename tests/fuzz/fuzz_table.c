@@ -80,8 +80,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_check_result("tlbf_table_read", rc, &err, "fuzz.sto");
     if (rc == TLBF_OK) {
         check_table(&t);
-        if (fuzz_check_enabled("roundtrip"))
-            check_round_trip(&t);
+        if (fuzz_check_enabled("roundtrip")) check_round_trip(&t);
         for (int c = 0; c < t.n_cols; ++c)
             FUZZ_REQUIRE(tlbf_table_find(&t, t.labels[c]) >= 0, "label '%s' not found",
                          t.labels[c]);
