@@ -328,6 +328,12 @@ int tlbf_cmd_simulate(int argc, char **argv)
         tlbf_cli_error("simulate: --out FILE.sto is required");
         return TLBF_EXIT_USAGE;
     }
+    if (tlbf_same_file(pos[0], so.out)) {
+        tlbf_cli_error("simulate: --out %s is the model file %s itself: writing the states "
+                       "would overwrite it; choose another output file",
+                       so.out, pos[0]);
+        return TLBF_EXIT_USAGE;
+    }
     if (!(so.duration > 0) || !(so.accuracy > 0) || !(so.interval > 0)) {
         tlbf_cli_error("simulate: --duration, --accuracy and --interval must be positive");
         return TLBF_EXIT_USAGE;

@@ -497,6 +497,38 @@ static void test_help_examples_run(void **state)
     }
 }
 
+/* simulate MODEL --out MODEL (through another spelling) is refused and the
+ * model is intact; a folder given to qpsolve is named as a folder. */
+static void test_simulate_out_onto_model_and_qp_folder(void **state)
+{
+    (void)state;
+    char model[4200], alias[4200], cmd[16000], *out = NULL, want[9000];
+    snprintf(model, sizeof model, "%s/sim_model.json", tlbf_test_tmpdir());
+    snprintf(alias, sizeof alias, "%s/./sim_model.json", tlbf_test_tmpdir());
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", tlbf_test_source("tests/data/models/arm2.json"),
+             model);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+    snprintf(cmd, sizeof cmd, "'%s' simulate '%s' --out '%s' --duration 0.01", tlbf_test_exe(),
+             model, alias);
+    assert_int_equal(tlbf_test_run(cmd, &out), 2);
+    snprintf(want, sizeof want,
+             "tlbf: error: simulate: --out %s is the model file %s itself: writing the states "
+             "would overwrite it; choose another output file",
+             alias, model);
+    assert_non_null(strstr(out, want));
+    free(out);
+    snprintf(cmd, sizeof cmd, "cmp -s '%s' '%s'", model,
+             tlbf_test_source("tests/data/models/arm2.json"));
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+
+    snprintf(cmd, sizeof cmd, "'%s' qpsolve '%s'", tlbf_test_exe(), tlbf_test_tmpdir());
+    assert_int_equal(tlbf_test_run(cmd, &out), 1);
+    snprintf(want, sizeof want, "tlbf: error: %s: is a directory, not a QP problem file",
+             tlbf_test_tmpdir());
+    assert_non_null(strstr(out, want));
+    free(out);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -508,6 +540,7 @@ int main(void)
         cmocka_unit_test(test_absurd_value_has_its_line),
         cmocka_unit_test(test_directory_and_full_paths),
         cmocka_unit_test(test_out_onto_input_refused),
+        cmocka_unit_test(test_simulate_out_onto_model_and_qp_folder),
         cmocka_unit_test(test_demo_step_without_data_fails),
         cmocka_unit_test(test_help_examples_run),
     };

@@ -280,6 +280,8 @@ done:
 int tlbf_qp_read_json(const char *path, tlbf_qp_owned *out, tlbf_error *err)
 {
     memset(out, 0, sizeof *out);
+    int rc = tlbf_check_input_file(path, "QP problem file", err);
+    if (rc) return rc;
     FILE *f = fopen(path, "rb");
     if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open the QP file", path);
     if (fseek(f, 0, SEEK_END) != 0) {
@@ -300,7 +302,7 @@ int tlbf_qp_read_json(const char *path, tlbf_qp_owned *out, tlbf_error *err)
     size_t got = fread(text, 1, (size_t)size, f);
     fclose(f);
     text[got] = '\0';
-    int rc = tlbf_qp_parse_json(text, path, out, err);
+    rc = tlbf_qp_parse_json(text, path, out, err);
     free(text);
     return rc;
 }
