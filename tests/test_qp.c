@@ -845,10 +845,11 @@ static void test_random_property(void **state)
                 }
                 if (r2)
                     print_message("seed %d (n %d, m_eq %d [%d dependent], m_ineq %d, H %d): "
-                                  "%s%s returned %d\n",
+                                  "%s%s returned %d: kkt %.3g %.3g %.3g %.3g\n",
                                   (int)seed, p->n, p->m_eq, q.shape.m_dep, p->m_ineq,
                                   (int)q.shape.h, tlbf_qp_solver_name(ALL[k]),
-                                  variant ? " (converged)" : "", r2);
+                                  variant ? " (converged)" : "", r2, s.kkt.stationarity,
+                                  s.kkt.primal, s.kkt.dual, s.kkt.complementarity);
                 assert_int_equal(r2, 0);
                 assert_true(tlbf_qp_kkt_max(&s.kkt) <= TLBF_QP_DEFAULT_KKT_TOL);
                 assert_near_rel(s.objective, ref.objective, 1e-8, 1.0);
