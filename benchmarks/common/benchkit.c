@@ -478,7 +478,7 @@ int tlbf_bench_add_ratio(tlbf_bench *b, const char *name, const char *to, tlbf_e
     return 0;
 }
 
-static int make_dirs(const char *dir, tlbf_error *err)
+int tlbf_bench_make_dirs(const char *dir, tlbf_error *err)
 {
     char buf[4096];
     snprintf(buf, sizeof buf, "%s", dir);
@@ -508,7 +508,7 @@ int tlbf_bench_write_file(tlbf_bench *b, const char *path, tlbf_error *err)
 
 int tlbf_bench_write(tlbf_bench *b, const char *dir, tlbf_error *err)
 {
-    int rc = make_dirs(dir, err);
+    int rc = tlbf_bench_make_dirs(dir, err);
     if (rc) return rc;
     char path[4096];
     snprintf(path, sizeof path, "%s/%s.json", dir, b->name);

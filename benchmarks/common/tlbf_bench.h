@@ -130,6 +130,9 @@ void tlbf_bench_series_callgrind(tlbf_bench_series *s, double instructions, long
  * callgrind instructions per operation. */
 void tlbf_bench_series_summary(const tlbf_bench_series *s, tlbf_bench_figure *f);
 
+/* mkdir -p: the folder and its parents (existing ones are fine). */
+int tlbf_bench_make_dirs(const char *dir, tlbf_error *err);
+
 /* Writes DIR/<name>.json (the load at the end is taken now). */
 int tlbf_bench_write(tlbf_bench *b, const char *dir, tlbf_error *err);
 /* The same to a named file (its folder must exist). */

@@ -243,22 +243,6 @@ static int timed_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_s
     return rc;
 }
 
-static int mkdir_p(const char *dir, tlbf_error *err)
-{
-    char buf[4096];
-    snprintf(buf, sizeof buf, "%s", dir);
-    for (char *q = buf + 1; *q; ++q)
-        if (*q == '/') {
-            *q = '\0';
-            mkdir(buf, 0777);
-            *q = '/';
-        }
-    if (mkdir(buf, 0777) != 0 && errno != EEXIST)
-        return tlbf_error_set(err, TLBF_EIO, "qpbench: cannot create directory '%s': %s", dir,
-                              strerror(errno));
-    return 0;
-}
-
 static FILE *open_out(const char *dir, const char *name, tlbf_error *err)
 {
     char path[4096];
@@ -724,7 +708,7 @@ int tlbf_qp_bench_run(const tlbf_qp_bench_config *c, tlbf_qp_bench_row **rows_ou
     *rows_out = NULL;
     *n_rows = 0;
     int rc = check_config(c, err);
-    if (!rc) rc = mkdir_p(c->out_dir, err);
+    if (!rc) rc = tlbf_bench_make_dirs(c->out_dir, err);
     if (rc) return rc;
     /* small dense problems: OpenBLAS's worker threads only add latency (and
      * the machine is shared); every solver is timed single-threaded */
