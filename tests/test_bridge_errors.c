@@ -211,11 +211,10 @@ static void test_bad_queries(void **state)
     tlbf_sb_model_free(m);
 }
 
-/* A massless body on a moving joint at the end of a chain makes M singular:
- * the bridge must report it, not return NaN or abort. */
-static void test_massless_body(void **state)
+/* A pin chain whose terminal body 'ghost' is massless (singular M), and a
+ * state of it. */
+static void build_massless_chain(tlbf_sb_model **m, tlbf_sb_state **s)
 {
-    (void)state;
     tlbf_sb_builder *b = new_builder();
     tlbf_error err = {0};
     const double zero[6] = {0, 0, 0, 0, 0, 0};
@@ -224,10 +223,21 @@ static void test_massless_body(void **state)
     assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err),
                      0);
     assert_int_equal(tlbf_sb_add_body(b, "ghost", 0.0, COM, zero, body, &pin, &body, &q0, &err), 0);
-    tlbf_sb_model *m = NULL;
-    assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
-    tlbf_sb_state *s = NULL;
-    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    *m = NULL;
+    assert_int_equal(tlbf_sb_build(b, m, &err), 0);
+    *s = NULL;
+    assert_int_equal(tlbf_sb_state_create(*m, s, &err), 0);
+}
+
+/* A massless body on a moving joint at the end of a chain makes M singular:
+ * the bridge must report it, not return NaN or abort. */
+static void test_massless_body(void **state)
+{
+    (void)state;
+    tlbf_error err = {0};
+    tlbf_sb_model *m;
+    tlbf_sb_state *s;
+    build_massless_chain(&m, &s);
     double udot[2];
     const int rc = tlbf_sb_forward_dynamics(m, s, NULL, udot, NULL, &err);
     print_message("  massless terminal body: rc %d: %s\n", rc, err.message);
@@ -242,18 +252,10 @@ static void test_massless_body(void **state)
 static void test_simbody_exception_translated(void **state)
 {
     (void)state;
-    tlbf_sb_builder *b = new_builder();
     tlbf_error err = {0};
-    const double zero[6] = {0, 0, 0, 0, 0, 0};
-    tlbf_sb_joint pin = bm_joint(TLBF_SB_PIN, bm_identity(), bm_identity());
-    int body, q0;
-    assert_int_equal(tlbf_sb_add_body(b, "massive", 1.0, COM, INERTIA, 0, &pin, &body, &q0, &err),
-                     0);
-    assert_int_equal(tlbf_sb_add_body(b, "ghost", 0.0, COM, zero, body, &pin, &body, &q0, &err), 0);
-    tlbf_sb_model *m = NULL;
-    assert_int_equal(tlbf_sb_build(b, &m, &err), 0);
-    tlbf_sb_state *s = NULL;
-    assert_int_equal(tlbf_sb_state_create(m, &s, &err), 0);
+    tlbf_sb_model *m;
+    tlbf_sb_state *s;
+    build_massless_chain(&m, &s);
     tlbf_sb_integrator *it = NULL;
     const tlbf_sb_integrator_options opt = {1e-6, 0, 0};
     assert_int_equal(tlbf_sb_integrator_create(m, s, &opt, NULL, NULL, &it, &err), 0);

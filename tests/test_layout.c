@@ -468,6 +468,14 @@ static int under(const char *path, const char *folder)
     return strncmp(path, folder, len) == 0 && path[len] == '/';
 }
 
+/* 1 if path lies under one of folders[0..n) */
+static int under_any(const char *path, const char *const *folders, size_t n)
+{
+    for (size_t d = 0; d < n; ++d)
+        if (under(path, folders[d])) return 1;
+    return 0;
+}
+
 static const char *base_name(const char *path)
 {
     const char *s = strrchr(path, '/');
@@ -568,10 +576,7 @@ static void test_function_lengths(void **state)
     int violations = 0, functions = 0;
     for (int k = 0; k < n_files; ++k) {
         const source_file *f = &files[k];
-        int in_scope = 0;
-        for (size_t d = 0; d < sizeof folders / sizeof folders[0]; ++d)
-            in_scope |= under(f->path, folders[d]);
-        if (!in_scope) continue;
+        if (!under_any(f->path, folders, sizeof folders / sizeof folders[0])) continue;
         scan_result r;
         scan_source(f->text, &r);
         for (int i = 0; i < r.n_functions; ++i) {
@@ -815,10 +820,7 @@ static void test_issue_citations(void **state)
     int violations = 0;
     for (int k = 0; k < n_files; ++k) {
         const source_file *f = &files[k];
-        int in_scope = 0;
-        for (size_t d = 0; d < sizeof folders / sizeof folders[0]; ++d)
-            in_scope |= under(f->path, folders[d]);
-        if (!in_scope) continue;
+        if (!under_any(f->path, folders, sizeof folders / sizeof folders[0])) continue;
         scan_result r;
         scan_source(f->text, &r);
         for (int i = 0; i < r.n_issue_lines; ++i) {
