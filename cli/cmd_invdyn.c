@@ -9,7 +9,6 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-#include <sys/stat.h>
 
 static void help(void)
 {
@@ -34,14 +33,6 @@ static void help(void)
            "ignored (with a note). Numbers must be decimal (no hex, inf or nan);\n"
            "coordinate values beyond 1e6 are refused with their line. Differences\n"
            "from OpenSim: docs/validation.md.\n");
-}
-
-/* 1 if `out` names the same file as `in` (device and inode, so another
- * spelling of the path is caught too); 0 if not, or if out does not exist. */
-static int same_file(const char *in, const char *out)
-{
-    struct stat a, b;
-    return stat(in, &a) == 0 && stat(out, &b) == 0 && a.st_dev == b.st_dev && a.st_ino == b.st_ino;
 }
 
 static int parse_lowpass(const char *text, double *hz)
@@ -74,7 +65,7 @@ int tlbf_cmd_invdyn(int argc, char **argv)
         return TLBF_EXIT_USAGE;
     }
     for (int i = 0; i < 2; ++i)
-        if (same_file(pos[i], out_path)) {
+        if (tlbf_same_file(pos[i], out_path)) {
             tlbf_cli_error("invdyn: --out %s is the %s file %s itself: writing the forces would "
                            "overwrite it; choose another output file",
                            out_path, i == 0 ? "model" : "motion", pos[i]);

@@ -22,7 +22,6 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 /* ------------------------------------------------------------ helpers */
 
@@ -468,14 +467,13 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
 {
     memset(t, 0, sizeof *t);
     const char *file = path; /* messages name the path as given */
-    struct stat sb;
-    if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode))
-        return tlbf_error_set(err, TLBF_EIO, "%s: is a directory, not a motion file", path);
+    int rc = tlbf_check_input_file(path, "motion file", err);
+    if (rc) return rc;
     FILE *f = fopen(path, "r");
     if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
     line_reader lr = {f, NULL, 0, 0};
     sto_header h = {0};
-    int rc = read_header(&lr, file, &h, err);
+    rc = read_header(&lr, file, &h, err);
     if (!rc) rc = read_labels(&lr, file, &h, t, err);
     if (!rc) rc = read_rows(&lr, file, h.rows, t, err);
     free(h.name);
