@@ -213,6 +213,23 @@ int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err
 void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps, long *evaluations);
 void tlbf_sb_integrator_free(tlbf_sb_integrator *it);
 
+/* ------------------------------------------------------------ cable paths */
+
+/* Simbody's CablePath as the second path engine, with the same contract as
+ * tlbf_wrap_path_solve (tlbf_base.h: ground-frame points and surface poses
+ * in; length, unit-tension forces and contacts out). A tlbf_sb_paths owns
+ * its own Simbody System, separate from any tlbf_sb_model, and keeps
+ * per-path solver state: it is not thread-safe, make one per thread
+ * (docs/paths.md). Results do not depend on the order of evaluations. */
+typedef struct tlbf_sb_paths tlbf_sb_paths;
+
+int tlbf_sb_paths_create(int n_surfaces, const tlbf_wrap_surface *surfaces, int n_paths,
+                         const tlbf_path_layout *layouts, tlbf_sb_paths **paths,
+                         tlbf_error *err);
+void tlbf_sb_paths_free(tlbf_sb_paths *paths);
+int tlbf_sb_paths_solve(tlbf_sb_paths *paths, int path, const tlbf_path_input *in,
+                        tlbf_path_solution *out, tlbf_error *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -163,6 +163,94 @@ void tlbf_format_double(double v, char *buf, size_t size);
 /* Rotation matrix (column-major 3x3) from OpenSim body-fixed X-Y-Z angles. */
 void tlbf_rotation_from_xyz(const double angles[3], double R[9]);
 
+/* ------------------------------------------- muscle path geometry (shared) */
+
+/* What both path engines take and give: the analytic engine in muscles/
+ * (tlbf_muscle.h) and Simbody's CablePath behind the bridge (tlbf_simbody.h).
+ * Both are pure geometry in the ground frame: core/dynamics evaluates the
+ * active path points and the wrap surfaces' poses at a configuration, calls
+ * an engine, and maps the forces a unit tension exerts back to generalized
+ * coordinates with the point and body Jacobians:
+ *     -dl/dq = sum_points J_P^T point_force + sum_wraps J_S^T wrap_force,
+ * J_S being the 6 x n frame Jacobian (angular rows first) of the surface's
+ * body at the surface origin. Kinematic-only bodies and moving points are
+ * the caller's business (their ground positions and Jacobians); an engine
+ * never sees a body or a coordinate. */
+
+typedef enum tlbf_wrap_type {
+    TLBF_WRAP_SPHERE = 0,
+    TLBF_WRAP_CYLINDER,
+    TLBF_WRAP_ELLIPSOID,
+    TLBF_WRAP_TORUS
+} tlbf_wrap_type;
+
+/* OpenSim's PathWrap methods; the ellipsoid uses them, the others ignore. */
+typedef enum tlbf_wrap_method {
+    TLBF_WRAP_METHOD_HYBRID = 0, /* OpenSim's default ("" or "hybrid") */
+    TLBF_WRAP_METHOD_MIDPOINT,
+    TLBF_WRAP_METHOD_AXIAL
+} tlbf_wrap_method;
+
+/* A rigid transform x_G = R x_S + p; R column-major (R[i + 3*j]), as
+ * tlbf_sb_transform and tlbf_rotation_from_xyz. */
+typedef struct tlbf_pose {
+    double R[9];
+    double p[3];
+} tlbf_pose;
+
+/* A wrap surface in its own frame S (OpenSim's conventions: a cylinder's
+ * axis and a torus's symmetry axis are S's z axis). Immutable. */
+typedef struct tlbf_wrap_surface {
+    const char *name;                  /* for messages */
+    tlbf_wrap_type type;
+    double radius;                     /* sphere, cylinder */
+    double length;                     /* cylinder */
+    double radii[3];                   /* ellipsoid semi-axes */
+    double inner_radius, outer_radius; /* torus, as OpenSim's WrapTorus */
+    int quadrant_axis;                 /* -1 = all, else 0 x, 1 y, 2 z */
+    int quadrant_sign;                 /* +1 or -1 (with quadrant_axis >= 0) */
+    tlbf_wrap_method method;
+} tlbf_wrap_surface;
+
+/* One wrap of a path: a surface and OpenSim's point range. */
+typedef struct tlbf_path_wrap {
+    int surface;     /* index into the caller's surface array */
+    int first_point; /* OpenSim's range, 0-based over the listed points, */
+    int last_point;  /* inclusive; -1 -1 = the whole path */
+} tlbf_path_wrap;
+
+/* A path's fixed layout: how many points are listed (fixed, conditional
+ * and moving alike) and its wraps in the order OpenSim applies them. */
+typedef struct tlbf_path_layout {
+    const char *name; /* the muscle, for messages */
+    int n_points;
+    int n_wraps;
+    const tlbf_path_wrap *wraps;
+} tlbf_path_layout;
+
+/* One configuration of a path, all in ground. */
+typedef struct tlbf_path_input {
+    int n_active;               /* active points (>= 2), in path order */
+    const int *active;          /* listed index of each active point */
+    const double *points;       /* 3 per active point */
+    const tlbf_pose *wrap_pose; /* per layout wrap: its surface frame S */
+} tlbf_path_input;
+
+/* What an engine returns. Arrays are the caller's, sized by the layout:
+ * point_force 3 * n_points (entries of active points filled, in active
+ * order), wrap_force 6 * n_wraps, wrap_contact n_wraps; polyline may be
+ * NULL, else max_polyline points of 3 (the path as drawn: points, tangent
+ * points and samples of the arcs on the surfaces). */
+typedef struct tlbf_path_solution {
+    double length;
+    double *point_force; /* force a unit tension exerts on each active point */
+    double *wrap_force;  /* per wrap: moment about the surface origin, then force */
+    int *wrap_contact;   /* per wrap: 1 while the path touches the surface */
+    double *polyline;
+    int max_polyline;
+    int n_polyline;
+} tlbf_path_solution;
+
 #ifdef __cplusplus
 }
 #endif

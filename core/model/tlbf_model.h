@@ -131,13 +131,7 @@ typedef struct tlbf_path_point_desc {
     tlbf_source_loc loc;
 } tlbf_path_point_desc;
 
-typedef enum tlbf_wrap_type {
-    TLBF_WRAP_SPHERE = 0,
-    TLBF_WRAP_CYLINDER,
-    TLBF_WRAP_ELLIPSOID,
-    TLBF_WRAP_TORUS
-} tlbf_wrap_type;
-
+/* tlbf_wrap_type is in tlbf_base.h (both path engines use it). */
 typedef struct tlbf_wrap_object_desc {
     char *name;
     tlbf_wrap_type type;

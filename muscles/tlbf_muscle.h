@@ -1,0 +1,104 @@
+/* tlbf_muscle.h - Hill-type musculotendon models and the analytic wrapping
+ * engine. Pure C over tlbf_base.h; knows nothing of Simbody, of bodies or of
+ * coordinates (docs/muscles.md, docs/paths.md).
+ *
+ * Two halves, each with its own prefix:
+ *   tlbf_muscle_*  one musculotendon actuator: curves, rigid and elastic
+ *                  tendon, activation dynamics (muscle_*.c);
+ *   tlbf_wrap_*    the analytic path engine: a path's length and the forces
+ *                  a unit tension exerts, from ground-frame points and
+ *                  surface poses, with OpenSim's wrap semantics (wrap_*.c).
+ * Libraries never print: errors come back as tlbf_error. */
+#ifndef TLBF_MUSCLE_H
+#define TLBF_MUSCLE_H
+
+#include "tlbf_base.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ================================================= musculotendon models */
+
+/* What a muscle is built from: the model description's fields, passed as
+ * plain data (muscles/ does not see core/model). Parameters not named here
+ * go by their OpenSim names in param_names/param_values
+ * ("FmaxTendonStrain", "activation_time_constant", "damping", ...). A NULL
+ * curve means the model's own (built from its parameters); a given curve
+ * (Schutte 1993's splines from the file's <defaults>) replaces it. */
+typedef struct tlbf_muscle_input {
+    const char *name;       /* for messages */
+    const char *class_name; /* OpenSim class: "Thelen2003Muscle", "Schutte1993Muscle",
+                               "Millard2012EquilibriumMuscle", "Zajac1989",
+                               "PathActuator", ... */
+    const char *source_file; /* for messages ("" if none) */
+    int source_line;         /* 0 if unknown */
+    double max_isometric_force;
+    double optimal_fiber_length;
+    double tendon_slack_length;
+    double pennation_angle; /* at optimal fibre length, rad */
+    double max_contraction_velocity; /* optimal fibre lengths per second */
+    int n_params;
+    const char *const *param_names;
+    const double *param_values;
+    const tlbf_function *active_force_length;  /* normalized fibre length -> f_L */
+    const tlbf_function *passive_force_length; /* normalized fibre length -> f_PE */
+    const tlbf_function *tendon_force_length;  /* tendon strain -> normalized force */
+    const tlbf_function *force_velocity;       /* normalized velocity -> f_V */
+} tlbf_muscle_input;
+
+typedef struct tlbf_muscle tlbf_muscle; /* immutable once created */
+
+/* Validate the input (positive force and lengths, pennation in [0, pi/2),
+ * finite numbers, a class this module models) and build the muscle. Errors
+ * name source_file:source_line and the muscle. */
+int tlbf_muscle_create(const tlbf_muscle_input *in, tlbf_muscle **m, tlbf_error *err);
+void tlbf_muscle_free(tlbf_muscle *m);
+const char *tlbf_muscle_name(const tlbf_muscle *m);
+
+/* One evaluation of a muscle at musculotendon length lmt (m), lengthening
+ * rate vmt (m/s) and activation a. Forces are along the tendon (N). */
+typedef struct tlbf_muscle_eval {
+    double force;           /* tendon force at activation a */
+    double active_gain;     /* F_ii of MATH sec. 6: d force / d a at this state */
+    double passive_force;   /* the force at a = 0 (f_pass of MATH sec. 6) */
+    double isometric_force; /* at a = 1 and zero velocity (Fig. 9) */
+    double fiber_length;    /* m */
+    double fiber_velocity;  /* m/s */
+    double pennation;       /* rad */
+    double tendon_length;   /* m */
+    double tendon_strain;   /* (l_T - l_TS) / l_TS */
+    double residual;        /* elastic tendon: fibre-tendon equilibrium residual (N) */
+} tlbf_muscle_eval;
+
+/* Rigid tendon: the fibre follows lmt. */
+int tlbf_muscle_eval_rigid(const tlbf_muscle *m, double lmt, double vmt, double a,
+                           tlbf_muscle_eval *out, tlbf_error *err);
+
+/* Elastic tendon, solved for fibre-tendon equilibrium at (lmt, vmt, a);
+ * out->residual tells how well it holds. */
+int tlbf_muscle_eval_equilibrium(const tlbf_muscle *m, double lmt, double vmt, double a,
+                                 tlbf_muscle_eval *out, tlbf_error *err);
+
+/* Elastic tendon as a state: given the fibre length (the state), the fibre
+ * velocity that holds equilibrium (the state's derivative) and the rest. */
+int tlbf_muscle_eval_state(const tlbf_muscle *m, double lmt, double vmt, double a,
+                           double fiber_length, tlbf_muscle_eval *out, tlbf_error *err);
+
+/* First-order activation dynamics: da/dt at excitation u and activation a. */
+double tlbf_muscle_activation_rate(const tlbf_muscle *m, double excitation, double activation);
+
+/* ===================================================== analytic paths */
+
+/* Solve one path (tlbf_path_layout/tlbf_path_input/tlbf_path_solution in
+ * tlbf_base.h) over the given surfaces. Sphere and cylinder are exact
+ * shortest paths; ellipsoid and torus follow OpenSim's methods. A path that
+ * cannot be solved is an error naming the path and the surface, never a
+ * number. No allocation. */
+int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
+                         const tlbf_path_input *in, tlbf_path_solution *out, tlbf_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
