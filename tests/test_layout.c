@@ -1,6 +1,7 @@
 /* test_layout.c - the house rules of the source tree (docs/architecture.md),
  * checked on the files themselves, every violation printed:
- *   (a) no source file in core/ or simbody_bridge/ over 1200 lines;
+ *   (a) no source file in core/, simbody_bridge/, muscles/ or meshes/ over
+ *       1200 lines;
  *   (b) no function over 150 lines in core/, simbody_bridge/, cli/, muscles/,
  *       meshes/ (counted from the line of its opening brace to the line of
  *       its closing brace);
@@ -555,7 +556,8 @@ static void test_file_lengths(void **state)
     int violations = 0, checked = 0;
     for (int k = 0; k < n_files; ++k) {
         const source_file *f = &files[k];
-        if (!under(f->path, "core") && !under(f->path, "simbody_bridge")) continue;
+        static const char *const limited[] = {"core", "simbody_bridge", "muscles", "meshes"};
+        if (!under_any(f->path, limited, sizeof limited / sizeof limited[0])) continue;
         ++checked;
         if (f->lines > MAX_FILE_LINES) {
             char what[640];
@@ -564,7 +566,7 @@ static void test_file_lengths(void **state)
         }
     }
     report_unused_allow_entries("file-lines");
-    print_message("%d files of core/ and simbody_bridge/ checked\n", checked);
+    print_message("%d files of core/, simbody_bridge/, muscles/ and meshes/ checked\n", checked);
     assert_true(checked > 10);
     if (violations) fail_msg("%d file(s) over %d lines (listed above)", violations, MAX_FILE_LINES);
 }
@@ -638,6 +640,24 @@ static int resolve_include(const source_file *from, const char *name)
 /* Why `from` may not include `header`, or NULL when it may. */
 static const char *private_include(const char *from, const char *header, char *why, size_t size)
 {
+    /* muscles/ and meshes/: one public header each; below core, they see
+     * nothing of core but tlbf_base.h (docs/architecture.md). */
+    static const char *const leaf_modules[][2] = {{"muscles", "tlbf_muscle.h"},
+                                                  {"meshes", "tlbf_mesh.h"}};
+    for (size_t k = 0; k < sizeof leaf_modules / sizeof leaf_modules[0]; ++k) {
+        const char *folder = leaf_modules[k][0], *public_header = leaf_modules[k][1];
+        if (under(header, folder) && !under(from, folder) &&
+            strcmp(base_name(header), public_header)) {
+            snprintf(why, size, "private header of %s/ (its public header is %s)", folder,
+                     public_header);
+            return why;
+        }
+        if (under(from, folder) && under(header, "core") &&
+            strcmp(base_name(header), "tlbf_base.h")) {
+            snprintf(why, size, "%s/ may include only tlbf_base.h from core/", folder);
+            return why;
+        }
+    }
     if (under(header, "core")) {
         char module[128], public_header[160];
         if (sscanf(header, "core/%127[^/]/", module) != 1) return NULL;
@@ -678,6 +698,12 @@ static void test_private_include_rule(void **state)
         {"core/control/control.c", "core/qp/tlbf_qp.h", 1},
         {"tests/test_qp.c", "core/qp/qp_internal.h", 0},
         {"core/dynamics/system.c", "simbody_bridge/tlbf_simbody.h", 1},
+        {"core/dynamics/muscle_set.c", "muscles/tlbf_muscle.h", 1},
+        {"core/dynamics/muscle_set.c", "muscles/wrap_internal.h", 0},
+        {"muscles/wrap_sphere.c", "muscles/wrap_internal.h", 1},
+        {"muscles/wrap_sphere.c", "core/base/tlbf_base.h", 1},
+        {"muscles/wrap_sphere.c", "core/model/tlbf_model.h", 0},
+        {"meshes/mesh_read.c", "core/dynamics/tlbf_dynamics.h", 0},
         {"core/dynamics/system.c", "simbody_bridge/bridge_internal.hpp", 0},
         {"simbody_bridge/b.cpp", "simbody_bridge/bridge_internal.hpp", 1},
         {"tests/test_bridge_reference.cpp", "simbody_bridge/tlbf_simbody_cxx.hpp", 1},
