@@ -84,8 +84,12 @@ int tlbf_cmd_invdyn(int argc, char **argv)
     memset(&out, 0, sizeof out);
     if (tlbf_cli_load_model(pos[0], opts[1].value, 0, 0, &d)) return TLBF_EXIT_FAIL;
     int code = TLBF_EXIT_OK;
-    if (tlbf_cli_build_system(&d, 1, &sys, &err) || tlbf_table_read(pos[1], &motion, &err) ||
-        tlbf_invdyn_run(sys, &motion, &o, &out, &notes, &err)) {
+    if (tlbf_cli_build_system(&d, 1, &sys, &err) || tlbf_table_read(pos[1], &motion, &err)) {
+        code = tlbf_cli_report(&err);
+        goto done;
+    }
+    if (motion.unit_note) tlbf_cli_note("%s", motion.unit_note);
+    if (tlbf_invdyn_run(sys, &motion, &o, &out, &notes, &err)) {
         code = tlbf_cli_report(&err);
         goto done;
     }

@@ -661,6 +661,59 @@ static void test_cli(void **state)
     assert_int_equal(tlbf_test_run(cmd, NULL), 2);
 }
 
+/* A SIMM-era copy of the arm26 IK motion (no version= and no inDegrees
+ * lines) is read in degrees, as OpenSim's Storage reads it, with a note
+ * saying so: the moments equal those from the original file bit for bit. */
+static void test_cli_legacy_motion_in_degrees(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(ik, ARM26_REF "InverseKinematics/arm26_InverseKinematics.mot");
+    FILE *in = fopen(ik, "r");
+    assert_non_null(in);
+    char legacy[4096], line[4096];
+    snprintf(legacy, sizeof legacy, "%s/legacy_ik.mot", tlbf_test_tmpdir());
+    FILE *out = fopen(legacy, "w");
+    assert_non_null(out);
+    int dropped = 0;
+    while (fgets(line, sizeof line, in)) {
+        if (!strncmp(line, "version=", 8) || !strncmp(line, "inDegrees=", 10)) {
+            ++dropped;
+            continue;
+        }
+        fputs(line, out);
+    }
+    fclose(in);
+    fclose(out);
+    assert_int_equal(dropped, 2);
+
+    char cmd[16384], path_new[4096], path_old[4096];
+    snprintf(path_new, sizeof path_new, "%s/legacy_id.sto", tlbf_test_tmpdir());
+    snprintf(path_old, sizeof path_old, "%s/versioned_id.sto", tlbf_test_tmpdir());
+    char *output = NULL;
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --lowpass 6 --out '%s'", tlbf_test_exe(),
+             model, legacy, path_new);
+    assert_int_equal(tlbf_test_run(cmd, &output), 0);
+    print_message("%s", output ? output : "");
+    assert_non_null(output);
+    assert_non_null(strstr(output, "legacy_ik.mot: angles read as degrees: the header has no "
+                                   "version= line, so this is a SIMM-era motion file"));
+    free(output);
+    snprintf(cmd, sizeof cmd, "'%s' invdyn '%s' '%s' --lowpass 6 --out '%s'", tlbf_test_exe(),
+             model, ik, path_old);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+
+    tlbf_table a, b;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(path_new, &a, &err), 0);
+    assert_int_equal(tlbf_table_read(path_old, &b, &err), 0);
+    assert_int_equal(a.n_rows, b.n_rows);
+    assert_int_equal(a.n_cols, b.n_cols);
+    assert_memory_equal(a.data, b.data, (size_t)a.n_rows * (size_t)a.n_cols * sizeof(double));
+    tlbf_table_free(&a);
+    tlbf_table_free(&b);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
@@ -677,6 +730,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_arm26_filtered),
         cmocka_unit_test(test_arm26_unfiltered),
         cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_cli_legacy_motion_in_degrees),
         cmocka_unit_test(test_free_fall_gives_zero_forces),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);

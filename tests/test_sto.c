@@ -146,6 +146,59 @@ static void test_read_old_header_synthetic(void **state)
     tlbf_table_free(&t);
 }
 
+/* OpenSim's unit rule (Storage.cpp): a header without version= >= 1 is
+ * SIMM-era, and a SIMM-era .mot is in degrees even if it says inDegrees=no;
+ * whenever the header does not settle the unit, a note says what was
+ * assumed. */
+static void test_unit_rule(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *file, *header;
+        int degrees;
+        const char *note; /* NULL: no note */
+    } cases[] = {
+        {"simm.mot", "walk\nnRows=1\nnColumns=2\nendheader\n", 1,
+         "simm.mot: angles read as degrees: the header has no version= line, so this is a "
+         "SIMM-era motion file, and OpenSim reads those in degrees"},
+        {"simm_no.mot", "walk\nnRows=1\nnColumns=2\ninDegrees=no\nendheader\n", 1,
+         "(its inDegrees=no is overridden, as OpenSim does)"},
+        {"simm.sto", "walk\nnRows=1\nnColumns=2\nendheader\n", 0,
+         "simm.sto: angles read as radians: the header has no inDegrees line and the file is "
+         "not a .mot"},
+        {"v1.mot", "walk\nversion=1\nendheader\n", 0,
+         "v1.mot: angles read as radians: the header has no inDegrees line"},
+        {"v1deg.mot", "walk\nversion=1\ninDegrees=yes\nendheader\n", 1, NULL},
+        {"v1rad.sto", "walk\nversion=1\ninDegrees=no\nendheader\n", 0, NULL},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+        char text[512];
+        snprintf(text, sizeof text, "%stime\tq\n0\t90\n", cases[k].header);
+        const char *p = tmp_path(cases[k].file);
+        write_text(p, text);
+        tlbf_table t;
+        tlbf_error err;
+        assert_int_equal(tlbf_table_read(p, &t, &err), 0);
+        print_message("%s: in_degrees %d, note: %s\n", cases[k].file, t.in_degrees,
+                      t.unit_note ? t.unit_note : "(none)");
+        assert_int_equal(t.in_degrees, cases[k].degrees);
+        if (cases[k].note) {
+            assert_non_null(t.unit_note);
+            assert_non_null(strstr(t.unit_note, cases[k].note));
+        } else {
+            assert_null(t.unit_note);
+        }
+        tlbf_table_free(&t);
+    }
+    /* a bad version value is an error with its line */
+    const char *p = tmp_path("badversion.sto");
+    write_text(p, "walk\nversion=one\nendheader\ntime\tq\n0\t1\n");
+    tlbf_table t;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(p, &t, &err), TLBF_EPARSE);
+    assert_non_null(strstr(err.message, "badversion.sto:2: bad version value 'one'"));
+}
+
 /* ------------------------------------------------------- round trips */
 
 static void test_round_trip(void **state)
@@ -365,6 +418,7 @@ int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_read_old_header_synthetic),
+        cmocka_unit_test(test_unit_rule),
         cmocka_unit_test(test_round_trip),
         cmocka_unit_test(test_streaming_writer),
         cmocka_unit_test(test_errors),

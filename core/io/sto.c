@@ -109,6 +109,7 @@ void tlbf_table_free(tlbf_table *t)
     free(t->time);
     free(t->data);
     free(t->line);
+    free(t->unit_note);
     memset(t, 0, sizeof *t);
 }
 
@@ -323,6 +324,8 @@ static int header_int(const char *value, int *out)
 typedef struct sto_header {
     char *name;
     int in_degrees, rows, cols; /* rows, cols: -1 when absent */
+    int has_in_degrees;         /* an inDegrees= line was present */
+    int version;                /* version=; 0 when absent (OpenSim's reading) */
 } sto_header;
 
 /* One "key=value" header line (free text without '=' is ignored). */
@@ -333,6 +336,7 @@ static int header_field(char *s, const char *file, int line, sto_header *h, tlbf
     *eq = '\0';
     char *key = trim(s), *value = trim(eq + 1);
     if (strcmp(key, "inDegrees") == 0) {
+        h->has_in_degrees = 1;
         if (strcmp(value, "yes") == 0)
             h->in_degrees = 1;
         else if (strcmp(value, "no") == 0)
@@ -349,8 +353,12 @@ static int header_field(char *s, const char *file, int line, sto_header *h, tlbf
         if (header_int(value, &h->cols))
             return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: bad %s value '%s'", file, line, key,
                                   value);
+    } else if (strcmp(key, "version") == 0) {
+        if (header_int(value, &h->version))
+            return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: bad version value '%s'", file, line,
+                                  value);
     }
-    /* version=, DataType=, OpenSimVersion=, ... are informational. */
+    /* DataType=, OpenSimVersion=, ... are informational. */
     return TLBF_OK;
 }
 
@@ -463,6 +471,29 @@ static int read_rows(line_reader *lr, const char *file, int hint_rows, tlbf_tabl
     return rc;
 }
 
+/* OpenSim's unit rule for files whose header does not settle it
+ * (tlbf_io.h): sets h->in_degrees and returns the note to show, or NULL. */
+static char *assumed_unit(const char *file, sto_header *h)
+{
+    const char *dot = strrchr(file, '.');
+    const int is_mot = dot && strcmp(dot, ".mot") == 0;
+    char buf[512];
+    if (h->version < 1 && is_mot) {
+        const int contradicted = h->has_in_degrees && !h->in_degrees;
+        h->in_degrees = 1;
+        snprintf(buf, sizeof buf,
+                 "%s: angles read as degrees: the header has no version= line, so this is a "
+                 "SIMM-era motion file, and OpenSim reads those in degrees%s",
+                 file, contradicted ? " (its inDegrees=no is overridden, as OpenSim does)" : "");
+    } else if (!h->has_in_degrees) {
+        snprintf(buf, sizeof buf, "%s: angles read as radians: the header has no inDegrees line%s",
+                 file, h->version < 1 ? " and the file is not a .mot" : "");
+    } else {
+        return NULL;
+    }
+    return dup_str(buf);
+}
+
 int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
 {
     memset(t, 0, sizeof *t);
@@ -474,7 +505,14 @@ int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err)
     line_reader lr = {f, NULL, 0, 0};
     sto_header h = {0};
     rc = read_header(&lr, file, &h, err);
+    char *unit_note = rc ? NULL : assumed_unit(file, &h);
     if (!rc) rc = read_labels(&lr, file, &h, t, err);
+    if (!rc) {
+        t->version = h.version;
+        t->unit_note = unit_note;
+        unit_note = NULL;
+    }
+    free(unit_note);
     if (!rc) rc = read_rows(&lr, file, h.rows, t, err);
     free(h.name);
     free(lr.buf);

@@ -29,6 +29,9 @@ typedef struct tlbf_table {
     double *data;  /* row-major: data[r * n_cols + c] */
     int capacity;  /* rows allocated */
     int *line;     /* n_rows: the file line of each row (tlbf_table_read), or NULL */
+    int version;   /* the header's version= (tlbf_table_read); 0 when absent, as OpenSim */
+    char *unit_note; /* why the angle unit was assumed, when the header did not say
+                        (tlbf_table_read; NULL otherwise): callers show it as a note */
 } tlbf_table;
 
 int tlbf_table_init(tlbf_table *t, const char *name, int n_cols, const char *const *labels,
@@ -39,7 +42,13 @@ int tlbf_table_find(const tlbf_table *t, const char *label); /* -1 if absent */
 
 /* Read; errors name the file as given and the line (bad numbers, short
  * rows, missing endheader, non-monotonic time, a directory). Numbers must be
- * decimal: hex, inf and nan are rejected with the column's label. */
+ * decimal: hex, inf and nan are rejected with the column's label.
+ * Angle units follow OpenSim's Storage: a file whose header has no
+ * version= of 1 or more is a SIMM-era file, and a SIMM-era `.mot` is in
+ * degrees whatever its inDegrees says ("Motion files from SIMM are in
+ * degrees"); any other file without inDegrees is in radians. Whenever the
+ * unit was not stated by a versioned header, unit_note says which unit was
+ * assumed and why. */
 int tlbf_table_read(const char *path, tlbf_table *t, tlbf_error *err);
 int tlbf_table_write(const char *path, const tlbf_table *t, tlbf_error *err);
 
