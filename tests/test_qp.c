@@ -783,6 +783,63 @@ static void test_magnitudes_rejected(void **state)
 /* 300 seeded random problems of every shape (tests/qp_random.c): every solver
  * against the reference's objective (1e-8 relative) and the certificate; the
  * infeasible ones reported infeasible by every solver */
+/* Effort QPs whose optimum is small (objectives 1e-8 .. 1e-2: low demands
+ * on strong muscles), where Ipopt's absolute tolerances once stopped 1e-4
+ * (relative) above the optimum with every residual below 1e-10. Reference:
+ * the active-set solver (exact, certified). Ipopt as configured must reach
+ * 1e-8 relative objective on all of them; run with the old configuration
+ * (one pass, tol 1e-10: opt.tol set disables the rescaled second run), an
+ * answer may be refused by the certificate, but never called optimal when
+ * it is off by more than 1e-8. */
+static void test_ipopt_small_effort_objectives(void **state)
+{
+    (void)state;
+    rng_state = 12345;
+    int old_refused = 0, old_far = 0;
+    for (int t = 0; t < 80; ++t) {
+        const int n = 10 + (int)(50 * urand()), k = 3 + (int)(4 * urand());
+        double Aeq[60 * 6], beq[6], lb[60], ub[60], a[60];
+        const double level = pow(10.0, -1.0 - 3.0 * urand());
+        for (int j = 0; j < n; ++j) {
+            lb[j] = 0.0;
+            ub[j] = 1.0;
+            a[j] = urand() < 0.5 ? 0.0 : level * urand();
+        }
+        for (int i = 0; i < k; ++i) {
+            beq[i] = 0.0;
+            for (int j = 0; j < n; ++j) {
+                Aeq[i + j * k] = 100.0 * (urand() - 0.5) * urand(); /* moment arm x F */
+                beq[i] += Aeq[i + j * k] * a[j];
+            }
+        }
+        tlbf_qp_problem p = {.n = n, .m_eq = k, .Aeq = Aeq, .ldaeq = k, .beq = beq, .lb = lb,
+                             .ub = ub, .lda = 1, .ldh = n};
+        tlbf_qp_solution ref, ip, old;
+        assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &p, NULL, &ref), 0);
+        int rc = solve(TLBF_QP_IPOPT, &p, NULL, &ip);
+        if (rc) print_message("problem %d: ipopt returned %d\n", t, rc);
+        assert_int_equal(rc, 0);
+        assert_near_rel(ip.objective, ref.objective, 1e-8, 0.0);
+        tlbf_qp_options o;
+        tlbf_qp_options_default(&o);
+        o.tol = 1e-10;
+        rc = solve(TLBF_QP_IPOPT, &p, &o, &old);
+        const double off = fabs(old.objective - ref.objective) / fabs(ref.objective);
+        if (rc == 0)
+            assert_below(off, 1e-8);
+        else
+            ++old_refused;
+        if (off > 1e-8) ++old_far;
+        tlbf_qp_solution_free(&ref);
+        tlbf_qp_solution_free(&ip);
+        tlbf_qp_solution_free(&old);
+    }
+    print_message("single-pass Ipopt (tol 1e-10): %d of 80 answers more than 1e-8 off, %d "
+                  "refused by the certificate\n",
+                  old_far, old_refused);
+    assert_true(old_far > 0); /* the case this guards against does arise */
+}
+
 static void test_random_property(void **state)
 {
     (void)state;
@@ -971,6 +1028,7 @@ int main(void)
         cmocka_unit_test(test_failure_messages),
         cmocka_unit_test(test_magnitudes_rejected),
         cmocka_unit_test(test_random_property),
+        cmocka_unit_test(test_ipopt_small_effort_objectives),
         cmocka_unit_test(test_fuzz_regressions),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

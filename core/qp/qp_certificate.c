@@ -135,8 +135,13 @@ void tlbf_qp_kkt_check(const tlbf_qp_problem *p, const tlbf_qp_solution *s, tlbf
     }
     k->abs_dual = lneg;
     k->dual = ratio(lneg, lmax);
-    /* complementarity, in the units of the objective */
-    double cabs = 0.0, lterm = 0.0, ghost = 0.0;
+    /* complementarity as a duality gap relative to the objective: the
+     * objective of a feasible, stationary point exceeds the optimum by at most
+     * sum |l_i s_i|, compared with the size of the primal and dual objective
+     * terms (x^T H x, f^T x, sum |l_i h_i|). A max over i, or a scale built
+     * from |l_i| ||a_i|| ||x||, lets an answer 1e-4 off an objective of 1e-6
+     * pass (docs/qp.md, "The certificate"). */
+    double cmax = 0.0, gap = 0.0, dual_terms = 0.0, ghost = 0.0;
     for (int i = 0; i < m; ++i) {
         double l = *qp_con_mult((tlbf_qp_solution *)s, p, i);
         if (l == 0.0) continue;
@@ -145,11 +150,14 @@ void tlbf_qp_kkt_check(const tlbf_qp_problem *p, const tlbf_qp_solution *s, tlbf
             continue;
         }
         double h = qp_con_h(p, i), sl = qp_con_dot(p, i, x) - h;
-        cabs = fmax(cabs, fabs(l * sl));
-        lterm = fmax(lterm, fabs(l) * fmax(fabs(h), row_norm1(p, i) * xn));
+        cmax = fmax(cmax, fabs(l * sl));
+        gap += fabs(l * sl);
+        dual_terms += fabs(l * h);
     }
-    k->abs_complementarity = cabs;
-    k->complementarity = fmax(ghost, ratio(cabs, fmax(fmax(fabs(xhx), fabs(fx)), lterm)));
+    for (int q = 0; q < p->m_eq; ++q)
+        dual_terms += fabs(s->lambda_eq[q] * p->beq[q]);
+    k->abs_complementarity = cmax;
+    k->complementarity = fmax(ghost, ratio(gap, fmax(fmax(fabs(xhx), fabs(fx)), dual_terms)));
 }
 
 double tlbf_qp_kkt_max(const tlbf_qp_kkt *k)

@@ -79,6 +79,7 @@ struct qp_ipopt {
     int *hrow, *hcol; /* Hessian lower triangle, n (n + 1) / 2 max */
     double *hval;
     double *xl, *xu, *gl, *gu, *mult_g, *mult_l, *mult_u;
+    double *x1, *g1, *l1, *u1; /* the first pass's answer, kept if the second fails */
     int nj, nh;
     int iter;
     const tlbf_qp_problem *p;
@@ -111,6 +112,10 @@ qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err)
     q->gl = qp_take(&a, m, sizeof(double));
     q->gu = qp_take(&a, m, sizeof(double));
     q->mult_g = qp_take(&a, m, sizeof(double));
+    q->x1 = qp_take(&a, (size_t)n + 1, sizeof(double));
+    q->l1 = qp_take(&a, (size_t)n + 1, sizeof(double));
+    q->u1 = qp_take(&a, (size_t)n + 1, sizeof(double));
+    q->g1 = qp_take(&a, m, sizeof(double));
     if (a.failed) {
         qp_ipopt_free(q);
         return NULL;
@@ -134,6 +139,10 @@ void qp_ipopt_free(qp_ipopt *q)
     free(q->gl);
     free(q->gu);
     free(q->mult_g);
+    free(q->x1);
+    free(q->l1);
+    free(q->u1);
+    free(q->g1);
     free(q);
 }
 
@@ -230,6 +239,24 @@ static Bool cb_iter(Index alg_mod, Index iter_count, Number obj_value, Number in
     return TRUE;
 }
 
+/* Ipopt's integer-valued options a user may plausibly set (3.11's list).
+ * The type must be known before the call: setting a Number option through
+ * AddIpoptIntOption fails and makes Ipopt print, and "obj_scaling_factor=2"
+ * looks like an integer. */
+static int is_integer_option(const char *key)
+{
+    static const char *const names[] = {
+        "max_iter", "print_level", "file_print_level", "acceptable_iter", "max_soc",
+        "watchdog_shortened_iter_trigger", "watchdog_trial_iter_max", "max_refinement_steps",
+        "min_refinement_steps", "limited_memory_max_history", "limited_memory_max_skipping",
+        "max_resto_iter", "accept_after_max_steps", "max_filter_resets", "filter_reset_trigger",
+        "print_frequency_iter", "num_linear_variables", "quality_function_max_section_steps",
+        "mumps_permuting_scaling", "mumps_pivot_order", "mumps_scaling", "bound_mult_reset_threshold"};
+    for (size_t k = 0; k < sizeof names / sizeof names[0]; ++k)
+        if (!strcmp(key, names[k])) return 1;
+    return 0;
+}
+
 /* "name=value": integer, number or string option */
 static int add_option(const ipopt_api *api, IpoptProblem ip, const char *spec, tlbf_error *err)
 {
@@ -244,7 +271,7 @@ static int add_option(const ipopt_api *api, IpoptProblem ip, const char *spec, t
     char *end;
     long iv = strtol(val, &end, 10);
     Bool ok;
-    if (*val && !*end)
+    if (*val && !*end && is_integer_option(key))
         ok = api->add_int(ip, key, (Int)iv);
     else {
         double dv = strtod(val, &end);
@@ -330,6 +357,50 @@ static void set_status(const tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlb
                    "Ipopt: %s (status %d)", status_words(st), (int)st);
 }
 
+/* One Ipopt run from s->x (the start), the objective multiplied by
+ * obj_scale; x and the multipliers into s and q. */
+static enum ApplicationReturnStatus ipopt_pass(tlbf_qp_workspace *w, qp_ipopt *q, int n, int m,
+                                              int nj, int nh, double obj_scale, double tol,
+                                              tlbf_qp_solution *s, int *rc_out, tlbf_error *err)
+{
+    const ipopt_api *api = &q->api;
+    IpoptProblem ip =
+        api->create(n, q->xl, q->xu, m, q->gl, q->gu, nj, nh, 0, cb_f, cb_g, cb_grad, cb_jac, cb_h);
+    *rc_out = 0;
+    if (!ip) {
+        *rc_out = tlbf_error_set(err, TLBF_ENUMERIC, "ipopt: could not create the problem");
+        return Internal_Error;
+    }
+    int rc = 0;
+    api->add_int(ip, "print_level", 0);
+    api->add_str(ip, "sb", "yes");
+    api->add_str(ip, "option_file_name", "");
+    api->add_str(ip, "hessian_constant", "yes");
+    api->add_str(ip, "jac_c_constant", "yes");
+    api->add_str(ip, "jac_d_constant", "yes");
+    api->add_num(ip, "nlp_lower_bound_inf", -1e19);
+    api->add_num(ip, "nlp_upper_bound_inf", 1e19);
+    api->add_num(ip, "tol", tol);
+    api->add_num(ip, "obj_scaling_factor", obj_scale);
+    /* Ipopt relaxes every bound by 1e-8 (relative) by default, which shifts the
+     * effort optimum by ~1e-7: solve the stated problem */
+    api->add_num(ip, "bound_relax_factor", 0.0);
+    if (w->opt.max_iter > 0) api->add_int(ip, "max_iter", w->opt.max_iter);
+    for (int k = 0; k < w->opt.n_ipopt_options && !rc; ++k)
+        rc = add_option(api, ip, w->opt.ipopt_options[k], err);
+    if (rc) {
+        api->free_problem(ip);
+        *rc_out = rc;
+        return Invalid_Option;
+    }
+    api->set_callback(ip, cb_iter);
+    double obj = 0.0;
+    enum ApplicationReturnStatus st =
+        api->solve(ip, s->x, NULL, &obj, q->mult_g, q->mult_l, q->mult_u, q);
+    api->free_problem(ip);
+    return st;
+}
+
 int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                    tlbf_error *err)
 {
@@ -390,31 +461,7 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
         q->gl[me + k] = -1e20;
         q->gu[me + k] = p->b[k];
     }
-    const ipopt_api *api = &q->api;
-    IpoptProblem ip =
-        api->create(n, q->xl, q->xu, m, q->gl, q->gu, nj, nh, 0, cb_f, cb_g, cb_grad, cb_jac, cb_h);
-    if (!ip) return tlbf_error_set(err, TLBF_ENUMERIC, "ipopt: could not create the problem");
-    int rc = 0;
-    api->add_int(ip, "print_level", 0);
-    api->add_str(ip, "sb", "yes");
-    api->add_str(ip, "option_file_name", "");
-    api->add_str(ip, "hessian_constant", "yes");
-    api->add_str(ip, "jac_c_constant", "yes");
-    api->add_str(ip, "jac_d_constant", "yes");
-    api->add_num(ip, "nlp_lower_bound_inf", -1e19);
-    api->add_num(ip, "nlp_upper_bound_inf", 1e19);
-    api->add_num(ip, "tol", w->opt.tol > 0 ? w->opt.tol : 1e-10);
-    /* Ipopt relaxes every bound by 1e-8 (relative) by default, which shifts the
-     * effort optimum by ~1e-7: solve the stated problem */
-    api->add_num(ip, "bound_relax_factor", 0.0);
-    if (w->opt.max_iter > 0) api->add_int(ip, "max_iter", w->opt.max_iter);
-    for (int k = 0; k < w->opt.n_ipopt_options && !rc; ++k)
-        rc = add_option(api, ip, w->opt.ipopt_options[k], err);
-    if (rc) {
-        api->free_problem(ip);
-        return rc;
-    }
-    api->set_callback(ip, cb_iter);
+    int rc = 0, iterations = 0;
     /* start: the warm-start x if given, else the box centre (or 0) */
     for (int j = 0; j < n; ++j) {
         double l = q->xl[j], u = q->xu[j], x0;
@@ -430,10 +477,39 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
             x0 = 0.0;
         s->x[j] = x0;
     }
-    double obj = 0.0;
-    enum ApplicationReturnStatus st =
-        api->solve(ip, s->x, NULL, &obj, q->mult_g, q->mult_l, q->mult_u, q);
-    api->free_problem(ip);
+    const double tol = w->opt.tol > 0 ? w->opt.tol : 1e-10;
+    enum ApplicationReturnStatus st = ipopt_pass(w, q, n, m, nj, nh, 1.0, tol, s, &rc, err);
+    if (rc) return rc;
+    iterations = q->iter;
+    /* Ipopt's tol is absolute in the objective's units, so an effort QP whose
+     * optimum is 1e-6 stops far from it relative to its size: solve again from
+     * there with the objective scaled to order one and tol 1e-12, which reaches
+     * 1e-8 relative objective and better (docs/qp.md, "Ipopt's tuning"). Not
+     * on the first run: on nearly determined problems Ipopt cannot bring its
+     * dual error to 1e-12 and runs to its iteration limit. */
+    double obj1 = tlbf_qp_objective(p, s->x);
+    const int scale_again = (st == Solve_Succeeded || st == Solved_To_Acceptable_Level) &&
+                            isfinite(obj1) && obj1 != 0.0 &&
+                            (fabs(obj1) < 1e-2 || fabs(obj1) > 1e2) && !w->opt.tol;
+    if (scale_again) {
+        memcpy(q->x1, s->x, sizeof(double) * (size_t)n);
+        memcpy(q->l1, q->mult_l, sizeof(double) * (size_t)n);
+        memcpy(q->u1, q->mult_u, sizeof(double) * (size_t)n);
+        memcpy(q->g1, q->mult_g, sizeof(double) * (size_t)m);
+        enum ApplicationReturnStatus st2 =
+            ipopt_pass(w, q, n, m, nj, nh, 1.0 / fabs(obj1), 1e-12, s, &rc, err);
+        if (rc) return rc;
+        iterations += q->iter;
+        if (st2 == Solve_Succeeded || st2 == Solved_To_Acceptable_Level)
+            st = st2;
+        else { /* keep the first answer: the second run did not finish */
+            memcpy(s->x, q->x1, sizeof(double) * (size_t)n);
+            memcpy(q->mult_l, q->l1, sizeof(double) * (size_t)n);
+            memcpy(q->mult_u, q->u1, sizeof(double) * (size_t)n);
+            memcpy(q->mult_g, q->g1, sizeof(double) * (size_t)m);
+        }
+    }
+    q->iter = iterations;
     s->iterations = q->iter;
     for (int k = 0; k < me; ++k)
         s->lambda_eq[k] = q->mult_g[k];

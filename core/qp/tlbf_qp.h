@@ -158,7 +158,9 @@ typedef struct tlbf_qp_options {
                                  20 (m + n) + 100, Ipopt 3000) */
     double tol;      /* termination tolerance (0 = default: relative objective
                                  decrease per iteration 1e-6 (sphere exact), 1e-9 (literal);
-                                 Ipopt's tol 1e-10) */
+                                 Ipopt's tol 1e-10, plus a rescaled second run
+                                 at 1e-12 when the objective is far from 1:
+                                 docs/qp.md; setting tol turns that run off) */
     double feas_tol; /* feasibility tolerance for infeasibility decisions (1e-9) */
     /* sphere method */
     double slab_eps;     /* literal variant: slab half-width eps (1e-3, docs/math.md §8.7) */
