@@ -83,7 +83,9 @@ foreach(mod muscles meshes)
   endif()
 endforeach()
 if(TARGET tlbf_meshes)
-  target_link_libraries(tlbf_meshes PUBLIC PkgConfig::ASSIMP)
+  # assimp for the formats it reads; libxml2 and zlib for OpenSim's .vtp
+  find_package(ZLIB REQUIRED)
+  target_link_libraries(tlbf_meshes PUBLIC PkgConfig::ASSIMP PRIVATE PkgConfig::LIBXML2 ZLIB::ZLIB)
 endif()
 
 # --- core submodules: one folder, one public header, one static library each.
@@ -153,6 +155,9 @@ foreach(src ${TLBF_TEST_SOURCES})
   add_executable(${name} ${src} tests/tlbf_test_util.c)
   if(name STREQUAL "test_qp")
     target_sources(${name} PRIVATE tests/qp_random.c) # the random QPs (tests/qp_random.h)
+  endif()
+  if(name STREQUAL "test_meshes")
+    target_link_libraries(${name} PRIVATE tlbf_meshes ZLIB::ZLIB) # writes compressed .vtp
   endif()
   target_include_directories(${name} PRIVATE tests)
   target_link_libraries(${name} PRIVATE tlbf_core tlbf_qpbench PkgConfig::CMOCKA)

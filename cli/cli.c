@@ -116,6 +116,7 @@ static const struct {
     {"qpbench",
      "build/tlbf qpbench --muscles 6 --equalities 1 --instances 20 "
      "--ipopt-instances 2 --no-plot --out /tmp/tlbf-qpbench"},
+    {"mesh", "build/tlbf mesh info ../shared/data/arm26/Geometry/arm_r_humerus.vtp --json"},
 };
 
 const char *tlbf_cli_example(const char *command)

@@ -16,6 +16,7 @@ TLBF_COMMAND(convert)
 TLBF_COMMAND(invdyn)
 TLBF_COMMAND(qpsolve)
 TLBF_COMMAND(qpbench)
+TLBF_COMMAND(mesh)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -45,6 +46,7 @@ int main(int argc, char **argv)
         {"invdyn", tlbf_cmd_invdyn, "inverse dynamics over a motion (.mot/.sto)"},
         {"qpsolve", tlbf_cmd_qpsolve, "solve a QP given in JSON"},
         {"qpbench", tlbf_cmd_qpbench, "accuracy and speed benchmark of the QP solvers"},
+        {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||

@@ -446,8 +446,8 @@ static void test_demo_step_without_data_fails(void **state)
 static void test_help_examples_run(void **state)
 {
     (void)state;
-    static const char *commands[] = {"demo",    "info",   "check",   "simulate",
-                                     "convert", "invdyn", "qpsolve", "qpbench"};
+    static const char *commands[] = {"demo",   "info",    "check",   "simulate", "convert",
+                                     "invdyn", "qpsolve", "qpbench", "mesh"};
     char root[4096]; /* tlbf_test_source returns a buffer the next call reuses */
     snprintf(root, sizeof root, "%s", tlbf_test_source("."));
     for (size_t k = 0; k < sizeof commands / sizeof commands[0]; ++k) {
