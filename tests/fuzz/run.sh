@@ -12,7 +12,7 @@
 #   tests/fuzz/run.sh build                only build
 #
 # TARGET is the part after fuzz_: model_json osim scenario table qp_json
-# qp_property. Each run starts from a copy of tests/fuzz/corpus/TARGET and
+# qp_property vtp. Each run starts from a copy of tests/fuzz/corpus/TARGET and
 # tests/fuzz/regressions/TARGET (the committed corpus never grows) with
 # -timeout=10 -rss_limit_mb=2048 and the target's -max_len and dictionary. Exit status 0 when no target found
 # anything; otherwise 1, and the reproducer's path is printed (under
@@ -32,13 +32,13 @@ case "${1:-}" in
   -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
 esac
 
-all_targets=(model_json osim scenario table qp_json qp_property)
+all_targets=(model_json osim scenario table qp_json qp_property vtp)
 
 # per-target input size limit and dictionary
 max_len_of() {
   case "$1" in
     model_json|osim) echo 16384 ;;
-    scenario|qp_json) echo 8192 ;;
+    scenario|qp_json|vtp) echo 8192 ;;
     table|qp_property) echo 4096 ;;
     *) echo 4096 ;;
   esac
@@ -53,7 +53,7 @@ dict_of() {
 # --- packages: the build's (as scripts/run.sh) and clang's fuzzer runtime
 packages=(build-essential cmake pkg-config g++ libsimbody-dev coinor-libipopt-dev
   libassimp-dev liblapacke-dev libopenblas-dev libgsl-dev libxml2-dev libjansson-dev
-  libplplot-dev libcmocka-dev clang libclang-rt-14-dev)
+  libplplot-dev libcmocka-dev zlib1g-dev clang libclang-rt-14-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
