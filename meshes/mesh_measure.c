@@ -171,6 +171,15 @@ int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *
         diag2 += (p->bbox_max[i] - p->bbox_min[i]) * (p->bbox_max[i] - p->bbox_min[i]);
     }
     integrals(m, o, diag2, &vol, s, ss, &p->area, &p->degenerate_triangles);
+    int finite = isfinite(diag2) && isfinite(p->area) && isfinite(vol);
+    for (int i = 0; i < 6; ++i)
+        finite = finite && isfinite(ss[i]) && (i >= 3 || isfinite(s[i]));
+    if (!finite)
+        return tlbf_error_set(err, TLBF_ENUMERIC,
+                              "mesh: the coordinates are too large to measure (the area, volume "
+                              "or moments overflow; box %g .. %g)",
+                              fmin(fmin(p->bbox_min[0], p->bbox_min[1]), p->bbox_min[2]),
+                              fmax(fmax(p->bbox_max[0], p->bbox_max[1]), p->bbox_max[2]));
     /* an inside-out (consistently inward) surface encloses the same solid */
     const double sign = vol < 0 ? -1.0 : 1.0;
     p->volume_valid = p->oriented;
@@ -204,5 +213,9 @@ int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *
     p->inertia[3] = -xy;
     p->inertia[4] = -xz;
     p->inertia[5] = -yz;
+    if (!isfinite(p->mass) || !tlbf_all_finite(p->inertia, 6) ||
+        !tlbf_all_finite(p->mass_center, 3))
+        return tlbf_error_set(err, TLBF_ENUMERIC,
+                              "mesh: the mass properties overflow at density %g", density);
     return TLBF_OK;
 }

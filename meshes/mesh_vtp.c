@@ -166,8 +166,19 @@ static int fail(vtp_ctx *c, xmlNodePtr n, int code, const char *fmt, const char 
 /* Inline binary: the block header and the data, each base64 encoded on its
  * own (as VTK writes them) or together (as some writers do). raw gets the
  * decoded, decompressed bytes; *raw_size their count. */
+static int wrong_size(vtp_ctx *c, xmlNodePtr n, const char *what, uint64_t got, size_t expected,
+                      const char *type)
+{
+    char detail[160];
+    snprintf(detail, sizeof detail, "%llu bytes of %s, %zu expected", (unsigned long long)got, type,
+             expected);
+    return fail(c, n, TLBF_EPARSE, "%s: wrong array size: %s", what, detail);
+}
+
+/* expected: the byte count the piece announces; a header claiming another
+ * is refused before anything of its size is allocated */
 static int decode_blocks(vtp_ctx *c, xmlNodePtr n, const char *what, const char *b64, size_t len,
-                         unsigned char **raw, size_t *raw_size)
+                         size_t expected, const char *type, unsigned char **raw, size_t *raw_size)
 {
     const int hs = c->header_size;
     unsigned char *all = malloc(len / 4 * 3 + 16);
@@ -203,6 +214,10 @@ static int decode_blocks(vtp_ctx *c, xmlNodePtr n, const char *what, const char 
         if (!c->compressed) {
             uint64_t nbytes = read_word(head, hs);
             if (nbytes > data_len) continue;
+            if (nbytes != expected) {
+                free(all);
+                return wrong_size(c, n, what, nbytes, expected, type);
+            }
             *raw = malloc(nbytes ? (size_t)nbytes : 1);
             if (!*raw) break;
             memcpy(*raw, data, (size_t)nbytes);
@@ -215,8 +230,12 @@ static int decode_blocks(vtp_ctx *c, xmlNodePtr n, const char *what, const char 
         for (uint64_t b = 0; b < nb; ++b)
             total_c += read_word(head + (3 + b) * (size_t)hs, hs);
         if (total_c != data_len) continue;
+        if (nb && bs > (UINT64_MAX - (last ? last : bs)) / nb) continue; /* no overflow */
         uint64_t total = nb ? (nb - 1) * bs + (last ? last : bs) : 0;
-        if (total > ((uint64_t)1 << 32)) continue;
+        if (total != expected) {
+            free(all);
+            return wrong_size(c, n, what, total, expected, type);
+        }
         unsigned char *out = malloc(total ? (size_t)total : 1);
         if (!out) break;
         size_t at = 0, src = 0;
@@ -283,14 +302,9 @@ static int read_array(vtp_ctx *c, xmlNodePtr n, const char *what, size_t count, 
         char *b64 = strip_space(content ? (const char *)content : "", &len);
         unsigned char *raw = NULL;
         size_t raw_size = 0;
-        rc = b64 ? decode_blocks(c, n, what, b64, len, &raw, &raw_size)
+        const size_t expected = count * (size_t)TYPES[t].size;
+        rc = b64 ? decode_blocks(c, n, what, b64, len, expected, TYPES[t].name, &raw, &raw_size)
                  : tlbf_error_set(c->err, TLBF_ENOMEM, "%s: out of memory", c->path);
-        if (!rc && raw_size != count * (size_t)TYPES[t].size) {
-            char detail[128];
-            snprintf(detail, sizeof detail, "%zu bytes of %s, %zu expected", raw_size,
-                     TYPES[t].name, count * (size_t)TYPES[t].size);
-            rc = fail(c, n, TLBF_EPARSE, "%s: wrong array size: %s", what, detail);
-        }
         for (size_t k = 0; !rc && k < count; ++k)
             out[k] = element_value(raw + k * (size_t)TYPES[t].size, t);
         free(raw);
@@ -308,6 +322,26 @@ static int read_array(vtp_ctx *c, xmlNodePtr n, const char *what, size_t count, 
     xmlFree(type);
     xmlFree(format);
     return rc;
+}
+
+/* Whether DataArray n's text can hold count numbers (ascii: a digit and a
+ * separator each; base64: 3 bytes per 4 characters, times zlib's largest
+ * ratio, 1032, when compressed), so a hostile count is refused before
+ * memory of its size is taken. */
+static int array_fits(vtp_ctx *c, xmlNodePtr n, const char *what, size_t count)
+{
+    xmlChar *content = xmlNodeGetContent(n);
+    char *format = attr(n, "format");
+    const double len = content ? (double)strlen((const char *)content) : 0.0;
+    const int binary = format && !strcmp(format, "binary");
+    const double most = binary ? len * 0.75 * (c->compressed ? 1032.0 : 1.0) : (len + 1) / 2;
+    xmlFree(content);
+    xmlFree(format);
+    if ((double)count <= most) return TLBF_OK;
+    char detail[160];
+    snprintf(detail, sizeof detail, "%zu numbers announced, the data holds at most %.0f", count,
+             most);
+    return fail(c, n, TLBF_EPARSE, "%s: wrong array size: %s", what, detail);
 }
 
 /* ------------------------------------------------------------- pieces */
@@ -365,11 +399,13 @@ static int read_cells(vtp_ctx *c, xmlNodePtr piece, const char *kind, size_t n, 
     if (!conn || !offs)
         return fail(c, e ? e : piece, TLBF_EPARSE, "%s: %s", kind,
                     "needs DataArrays 'connectivity' and 'offsets'");
-    cells->offs = malloc(n * sizeof(double));
-    if (!cells->offs) return tlbf_error_set(c->err, TLBF_ENOMEM, "%s: out of memory", c->path);
     char what[64];
     snprintf(what, sizeof what, "%s offsets", kind);
-    int rc = read_array(c, offs, what, n, cells->offs);
+    int rc = array_fits(c, offs, what, n);
+    if (rc) return rc;
+    cells->offs = malloc(n * sizeof(double));
+    if (!cells->offs) return tlbf_error_set(c->err, TLBF_ENOMEM, "%s: out of memory", c->path);
+    rc = read_array(c, offs, what, n, cells->offs);
     double prev = 0;
     for (size_t k = 0; !rc && k < n; ++k) {
         if (!(cells->offs[k] >= prev) || cells->offs[k] > (double)MESH_MAX_ELEMENTS)
@@ -378,9 +414,10 @@ static int read_cells(vtp_ctx *c, xmlNodePtr piece, const char *kind, size_t n, 
     }
     if (rc) return rc;
     cells->n_conn = (size_t)prev;
+    snprintf(what, sizeof what, "%s connectivity", kind);
+    if ((rc = array_fits(c, conn, what, cells->n_conn))) return rc;
     cells->conn = malloc((cells->n_conn ? cells->n_conn : 1) * sizeof(double));
     if (!cells->conn) return tlbf_error_set(c->err, TLBF_ENOMEM, "%s: out of memory", c->path);
-    snprintf(what, sizeof what, "%s connectivity", kind);
     return read_array(c, conn, what, cells->n_conn, cells->conn);
 }
 
@@ -439,6 +476,7 @@ static int read_piece(vtp_ctx *c, xmlNodePtr piece, tlbf_mesh *mesh)
         if (!three)
             return fail(c, pts, TLBF_EPARSE, "Points: %s%s", "NumberOfComponents must be 3", "");
     }
+    if (pts && (rc = array_fits(c, pts, "Points", 3 * np))) return rc;
     vtp_cells polys = {0}, strips = {0};
     rc = read_cells(c, piece, "Polys", npoly, &polys);
     if (!rc) rc = read_cells(c, piece, "Strips", nstrip, &strips);

@@ -271,6 +271,13 @@ static void test_topology_defects(void **state)
     assert_int_equal(tlbf_mesh_measure(&d.m, 0.0, &p, &err), TLBF_ENUMERIC);
     assert_string_equal(err.message, "mesh: vertex 1 has a NaN or infinite coordinate");
     d.m.vertices[4] = 1;
+    /* finite coordinates whose area overflows (found by fuzz_vtp) */
+    for (int k = 0; k < 24; ++k)
+        d.m.vertices[k] *= 1e200;
+    assert_int_equal(tlbf_mesh_measure(&d.m, 0.0, &p, &err), TLBF_ENUMERIC);
+    assert_non_null(strstr(err.message, "mesh: the coordinates are too large to measure"));
+    for (int k = 0; k < 24; ++k)
+        d.m.vertices[k] /= 1e200;
     d.m.triangles[5] = 8;
     assert_int_equal(tlbf_mesh_measure(&d.m, 0.0, &p, &err), TLBF_EINVAL);
     assert_string_equal(err.message, "mesh: triangle 1 refers to vertex 8 of 8");
