@@ -90,11 +90,24 @@ double tlbf_muscle_activation_rate(const tlbf_muscle *m, double excitation, doub
 
 /* ===================================================== analytic paths */
 
+/* Limits of one path (the engine works on the stack, without allocation):
+ * listed points, wraps, and the samples drawn on each wrapped arc. */
+#define TLBF_WRAP_MAX_POINTS 64
+#define TLBF_WRAP_MAX_WRAPS 8
+#define TLBF_WRAP_ARC_SAMPLES 16
+/* A polyline buffer (points of 3) that always suffices. */
+#define TLBF_WRAP_POLYLINE_MAX(n_points, n_wraps)                                                  \
+    ((n_points) + (n_wraps) * (2 + TLBF_WRAP_ARC_SAMPLES))
+
 /* Solve one path (tlbf_path_layout/tlbf_path_input/tlbf_path_solution in
- * tlbf_base.h) over the given surfaces. Sphere and cylinder are exact
- * shortest paths; ellipsoid and torus follow OpenSim's methods. A path that
- * cannot be solved is an error naming the path and the surface, never a
- * number. No allocation. */
+ * tlbf_base.h) over the given surfaces, with OpenSim's rules for which
+ * segment a wrap takes, when it lifts off, quadrants and point ranges
+ * (docs/paths.md). Sphere and cylinder are exact shortest paths (great
+ * circle, helix), so point_force and wrap_force are exactly -dl/dx. An end
+ * point inside a surface leaves that segment straight, as in OpenSim.
+ * Ellipsoid and torus: TLBF_EUNSUPPORTED for now. Bad input and a path
+ * that cannot be solved are errors naming the path and the surface, never
+ * a number. No allocation; reentrant. */
 int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
                          const tlbf_path_input *in, tlbf_path_solution *out, tlbf_error *err);
 

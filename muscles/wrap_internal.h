@@ -1,0 +1,42 @@
+/* wrap_internal.h - private to muscles/wrap_*.c: one wrap surface against
+ * one straight path segment, in OpenSim's terms (docs/paths.md, "The
+ * analytic engine"). */
+#ifndef TLBF_WRAP_INTERNAL_H
+#define TLBF_WRAP_INTERNAL_H
+
+#include "tlbf_muscle.h"
+
+/* OpenSim's WrapObject outcomes of wrapping one segment. */
+typedef enum wrap_status {
+    WRAP_NONE = 0, /* the segment misses the surface (or is on the wrong side) */
+    WRAP_INSIDE,   /* an end point is inside the surface: no wrap, straight line */
+    WRAP_WRAPPED,  /* a possible wrap (quadrant rules), chosen by least length change */
+    WRAP_MANDATORY /* the segment pierces the surface: this segment must wrap */
+} wrap_status;
+
+/* One wrap of one segment: tangent points and the surface arc between them.
+ * The arc in the surface frame S is
+ *     x(u) = radius (cos(phi1 + u sweep) e1 + sin(phi1 + u sweep) e2) + (z1 + u dz) e3,
+ * u in [0, 1]; e3 = 0 for the sphere, the axis for the cylinder (a helix). */
+typedef struct wrap_arc {
+    double t1[3], t2[3]; /* tangent points in ground, in path order */
+    double length;       /* along the surface, >= 0 */
+    double e1[3], e2[3], e3[3];
+    double radius, phi1, sweep, z1, dz;
+} wrap_arc;
+
+/* Wrap the segment a -> b (ground) over a sphere or a cylinder at pose. */
+wrap_status wrap_line_sphere(const tlbf_wrap_surface *surface, const tlbf_pose *pose,
+                             const double a[3], const double b[3], wrap_arc *arc);
+wrap_status wrap_line_cylinder(const tlbf_wrap_surface *surface, const tlbf_pose *pose,
+                               const double a[3], const double b[3], wrap_arc *arc);
+
+/* The point of the arc at u in [0, 1], in ground. */
+void wrap_arc_point(const wrap_arc *arc, const tlbf_pose *pose, double u, double out[3]);
+
+/* Everything tlbf_wrap_path_solve needs checked before it solves: counts,
+ * indices, finite numbers, rotations, surface sizes (wrap_check.c). */
+int wrap_check_input(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
+                     const tlbf_path_input *in, const tlbf_path_solution *out, tlbf_error *err);
+
+#endif
