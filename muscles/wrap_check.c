@@ -73,7 +73,7 @@ static int check_pose(const tlbf_path_layout *layout, const tlbf_wrap_surface *s
                               path, name);
     double worst = 0.0;
     for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) {
+        for (int j = i; j < 3; ++j) {
             double d = 0.0;
             for (int k = 0; k < 3; ++k)
                 d += pose->R[k + 3 * i] * pose->R[k + 3 * j];

@@ -295,7 +295,7 @@ int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layo
     for (int k = 0; k < in->n_active; ++k)
         ps.nodes[k] = k;
     memset(ps.contact, 0, sizeof ps.contact);
-    memset(ps.arcs, 0, sizeof ps.arcs);
+    memset(ps.arcs, 0, (size_t)layout->n_wraps * sizeof ps.arcs[0]);
     rc = wrap_passes(&ps, err);
     if (rc) return rc;
     out->length = path_length(&ps);

@@ -66,20 +66,6 @@ typedef struct circle_wrap {
     double phi1, arc, ta, tb;
 } circle_wrap;
 
-static void circle_wrap_dir(const double a[2], const double b[2], double r, int sigma,
-                            circle_wrap *w)
-{
-    const double ra = hypot(a[0], a[1]), rb = hypot(b[0], b[1]);
-    const double alpha_a = acos(fmin(1.0, r / ra)), alpha_b = acos(fmin(1.0, r / rb));
-    double delta = fmod(sigma * (atan2(b[1], b[0]) - atan2(a[1], a[0])), two_pi);
-    if (delta < 0.0) delta += two_pi;
-    w->sigma = sigma;
-    w->phi1 = atan2(a[1], a[0]) + sigma * alpha_a;
-    w->arc = delta - alpha_a - alpha_b;
-    w->ta = sqrt(fmax(0.0, ra * ra - r * r));
-    w->tb = sqrt(fmax(0.0, rb * rb - r * r));
-}
-
 /* Of the two ways round, the shorter one; with a quadrant (allowed, the
  * in-plane direction of the allowed side, non-NULL) the one whose arc
  * midpoint lies furthest on the allowed side, as OpenSim's quadrant rules
@@ -87,9 +73,20 @@ static void circle_wrap_dir(const double a[2], const double b[2], double r, int 
 static void circle_choose(const double a[2], const double b[2], double r, const double *allowed,
                           circle_wrap *out)
 {
+    const double ra = hypot(a[0], a[1]), rb = hypot(b[0], b[1]);
+    const double alpha_a = acos(fmin(1.0, r / ra)), alpha_b = acos(fmin(1.0, r / rb));
+    const double theta_a = atan2(a[1], a[0]);
+    /* the angle from a to b counter-clockwise, in [0, 2 pi) */
+    double ccw = atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]);
+    if (ccw < 0.0) ccw += two_pi;
     circle_wrap w[2];
-    circle_wrap_dir(a, b, r, 1, &w[0]);
-    circle_wrap_dir(a, b, r, -1, &w[1]);
+    for (int k = 0; k < 2; ++k) {
+        w[k].sigma = k == 0 ? 1 : -1;
+        w[k].phi1 = theta_a + w[k].sigma * alpha_a;
+        w[k].arc = (k == 0 ? ccw : two_pi - ccw) - alpha_a - alpha_b;
+        w[k].ta = sqrt(fmax(0.0, ra * ra - r * r));
+        w[k].tb = sqrt(fmax(0.0, rb * rb - r * r));
+    }
     int pick = w[0].arc <= w[1].arc ? 0 : 1;
     if (allowed && w[0].arc >= 0.0 && w[1].arc >= 0.0) {
         double score[2];
