@@ -55,11 +55,16 @@ static int check_surface(const tlbf_path_layout *layout, const tlbf_wrap_surface
                               "path '%s': wrap surface '%s': quadrant axis %d sign %d is not "
                               "one of all, x, y, z, -x, -y, -z",
                               path, name, s->quadrant_axis, s->quadrant_sign);
-    if (s->type == TLBF_WRAP_ELLIPSOID || s->type == TLBF_WRAP_TORUS)
+    if ((unsigned)s->method > TLBF_WRAP_METHOD_AXIAL)
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "path '%s': wrap surface '%s': method %d is not hybrid, midpoint "
+                              "or axial",
+                              path, name, (int)s->method);
+    if (s->type == TLBF_WRAP_TORUS)
         return tlbf_error_set(err, TLBF_EUNSUPPORTED,
                               "path '%s': wrap surface '%s': the analytic engine does not wrap "
-                              "%s surfaces yet (use --paths simbody)",
-                              path, name, s->type == TLBF_WRAP_TORUS ? "torus" : "ellipsoid");
+                              "torus surfaces yet (use --paths simbody)",
+                              path, name);
     return TLBF_OK;
 }
 

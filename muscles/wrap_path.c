@@ -78,8 +78,11 @@ static double path_length(const path_state *ps)
 static wrap_status wrap_line(const tlbf_wrap_surface *s, const tlbf_pose *pose, const double a[3],
                              const double b[3], wrap_arc *arc)
 {
-    return s->type == TLBF_WRAP_SPHERE ? wrap_line_sphere(s, pose, a, b, arc)
-                                       : wrap_line_cylinder(s, pose, a, b, arc);
+    switch (s->type) {
+    case TLBF_WRAP_SPHERE: return wrap_line_sphere(s, pose, a, b, arc);
+    case TLBF_WRAP_CYLINDER: return wrap_line_cylinder(s, pose, a, b, arc);
+    default: return wrap_line_ellipsoid(s, pose, a, b, arc);
+    }
 }
 
 static void remove_wrap_nodes(path_state *ps, int w)
@@ -138,6 +141,7 @@ static wrap_status apply_wrap(path_state *ps, int w)
         if (is_arc(a, b)) continue;
         const double *pa = node_position(ps, a), *pb = node_position(ps, b);
         last = wrap_line(surface, pose, pa, pb, &candidate);
+        if (last == WRAP_FAILED) return last;
         if (last == WRAP_MANDATORY) {
             ps->arcs[w] = candidate;
             best_at = i;
@@ -194,8 +198,16 @@ static int wrap_passes(path_state *ps, tlbf_error *err)
         int contact_before[TLBF_WRAP_MAX_WRAPS];
         memcpy(before, ps->arcs, (size_t)n_wraps * sizeof before[0]);
         memcpy(contact_before, ps->contact, (size_t)n_wraps * sizeof contact_before[0]);
-        for (int i = 0; i < n_wraps; ++i)
+        for (int i = 0; i < n_wraps; ++i) {
             status[i] = apply_wrap(ps, order[i]);
+            if (status[i] == WRAP_FAILED)
+                return tlbf_error_set(
+                    err, TLBF_ENUMERIC,
+                    "path '%s': wrap surface '%s': no wrap could be computed (the closest-point "
+                    "iteration did not converge, or the wrap plane is degenerate)",
+                    name_of(ps->layout->name),
+                    name_of(ps->surfaces[ps->layout->wraps[order[i]].surface].name));
+        }
         if (n_wraps < 2) return TLBF_OK;
         if (pass > 0 && pass_change(ps, before, contact_before) <= 1e-13 * (1.0 + path_length(ps)))
             return TLBF_OK;

@@ -34,7 +34,7 @@ static void cross3(const double a[3], const double b[3], double out[3])
 }
 
 /* x_S = R^T (x_G - p) */
-static void to_surface(const tlbf_pose *pose, const double g[3], double s[3])
+void wrap_to_surface(const tlbf_pose *pose, const double g[3], double s[3])
 {
     const double d[3] = {g[0] - pose->p[0], g[1] - pose->p[1], g[2] - pose->p[2]};
     for (int j = 0; j < 3; ++j)
@@ -57,21 +57,8 @@ void wrap_arc_point(const wrap_arc *arc, const tlbf_pose *pose, double u, double
     to_ground(pose, xs, out);
 }
 
-/* A wrap of the plane points a -> b (relative to the circle's centre) over
- * a circle of radius r, turning in direction sigma (+1 counter-clockwise):
- * the tangent lengths, the start angle and the arc; arc < 0 means the
- * straight line already clears the circle on that side (no wrap there). */
-typedef struct circle_wrap {
-    int sigma;
-    double phi1, arc, ta, tb;
-} circle_wrap;
-
-/* Of the two ways round, the shorter one; with a quadrant (allowed, the
- * in-plane direction of the allowed side, non-NULL) the one whose arc
- * midpoint lies furthest on the allowed side, as OpenSim's quadrant rules
- * intend. Only a way round with arc >= 0 is a wrap. */
-static void circle_choose(const double a[2], const double b[2], double r, const double *allowed,
-                          circle_wrap *out)
+/* Both ways round: w[0] counter-clockwise, w[1] clockwise. */
+static void circle_both(const double a[2], const double b[2], double r, circle_wrap w[2])
 {
     const double ra = hypot(a[0], a[1]), rb = hypot(b[0], b[1]);
     const double alpha_a = acos(fmin(1.0, r / ra)), alpha_b = acos(fmin(1.0, r / rb));
@@ -79,7 +66,6 @@ static void circle_choose(const double a[2], const double b[2], double r, const 
     /* the angle from a to b counter-clockwise, in [0, 2 pi) */
     double ccw = atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]);
     if (ccw < 0.0) ccw += two_pi;
-    circle_wrap w[2];
     for (int k = 0; k < 2; ++k) {
         w[k].sigma = k == 0 ? 1 : -1;
         w[k].phi1 = theta_a + w[k].sigma * alpha_a;
@@ -87,6 +73,24 @@ static void circle_choose(const double a[2], const double b[2], double r, const 
         w[k].ta = sqrt(fmax(0.0, ra * ra - r * r));
         w[k].tb = sqrt(fmax(0.0, rb * rb - r * r));
     }
+}
+
+static void circle_pick(const circle_wrap *w, circle_wrap *out)
+{
+    *out = *w;
+    if (out->arc < 0.0) /* round-off at tangency */
+        out->arc = 0.0;
+}
+
+/* Of the two ways round, the shorter one; with a quadrant (allowed, the
+ * in-plane direction of the allowed side, non-NULL) the one whose arc
+ * midpoint lies furthest on the allowed side, as OpenSim's quadrant rules
+ * intend. Only a way round with arc >= 0 is a wrap. */
+void wrap_circle_choose(const double a[2], const double b[2], double r, const double *allowed,
+                        circle_wrap *out)
+{
+    circle_wrap w[2];
+    circle_both(a, b, r, w);
     int pick = w[0].arc <= w[1].arc ? 0 : 1;
     if (allowed && w[0].arc >= 0.0 && w[1].arc >= 0.0) {
         double score[2];
@@ -98,9 +102,18 @@ static void circle_choose(const double a[2], const double b[2], double r, const 
     } else if (w[pick].arc < 0.0) {
         pick = 1 - pick;
     }
-    *out = w[pick];
-    if (out->arc < 0.0) /* round-off at tangency */
-        out->arc = 0.0;
+    circle_pick(&w[pick], out);
+}
+
+/* The way round that passes on the side of the line a -> b where c lies
+ * (counter-clockwise passes on its right). */
+void wrap_circle_through(const double a[2], const double b[2], double r, const double c[2],
+                         circle_wrap *out)
+{
+    circle_wrap w[2];
+    circle_both(a, b, r, w);
+    const double side = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+    circle_pick(&w[side < 0.0 ? 0 : 1], out);
 }
 
 /* OpenSim's quadrant rule for a segment that does not pierce the surface
@@ -156,8 +169,8 @@ wrap_status wrap_line_sphere(const tlbf_wrap_surface *s, const tlbf_pose *pose, 
 {
     const double r = s->radius;
     double a[3], b[3], d[3];
-    to_surface(pose, ag, a);
-    to_surface(pose, bg, b);
+    wrap_to_surface(pose, ag, a);
+    wrap_to_surface(pose, bg, b);
     if (dot3(a, a) < r * r || dot3(b, b) < r * r) return WRAP_INSIDE;
     for (int i = 0; i < 3; ++i)
         d[i] = b[i] - a[i];
@@ -182,7 +195,7 @@ wrap_status wrap_line_sphere(const tlbf_wrap_surface *s, const tlbf_pose *pose, 
         allowed[1] = s->quadrant_sign * arc->e2[k];
     }
     circle_wrap w;
-    circle_choose(a2, b2, r, k >= 0 ? allowed : NULL, &w);
+    wrap_circle_choose(a2, b2, r, k >= 0 ? allowed : NULL, &w);
     arc->radius = r;
     arc->phi1 = w.phi1;
     arc->sweep = w.sigma * w.arc;
@@ -216,8 +229,8 @@ wrap_status wrap_line_cylinder(const tlbf_wrap_surface *s, const tlbf_pose *pose
 {
     const double r = s->radius;
     double a[3], b[3];
-    to_surface(pose, ag, a);
-    to_surface(pose, bg, b);
+    wrap_to_surface(pose, ag, a);
+    wrap_to_surface(pose, bg, b);
     if (a[0] * a[0] + a[1] * a[1] < r * r || b[0] * b[0] + b[1] * b[1] < r * r) return WRAP_INSIDE;
     const wrap_status status = cylinder_status(s, a, b);
     if (status == WRAP_NONE) return status;
@@ -226,7 +239,7 @@ wrap_status wrap_line_cylinder(const tlbf_wrap_surface *s, const tlbf_pose *pose
     double allowed[2] = {0.0, 0.0};
     if (k == 0 || k == 1) allowed[k] = s->quadrant_sign;
     circle_wrap w;
-    circle_choose(a, b, r, (k == 0 || k == 1) ? allowed : NULL, &w);
+    wrap_circle_choose(a, b, r, (k == 0 || k == 1) ? allowed : NULL, &w);
     /* The helix is the straight line of the unrolled cylinder: the rise is
      * shared out in proportion to the planar lengths. */
     const double planar = w.ta + r * w.arc + w.tb, rise = b[2] - a[2];

@@ -330,6 +330,7 @@ typedef struct fd_stats {
     int checked;  /* configurations checked */
     int wrapped;  /* of which with contact */
     int skipped;  /* a perturbation changed the contact set */
+    double last;  /* this configuration's gap */
 } fd_stats;
 
 /* Central differences of the length in every point coordinate and every
@@ -387,8 +388,10 @@ static void fd_check(const rig *base, fd_stats *st)
         }
         fd[d] = -(lp - lm) / (2.0 * h);
     }
+    st->last = 0.0;
     for (int d = 0; d < n_dof; ++d)
-        st->worst = fmax(st->worst, fabs(an[d] - fd[d]) / fmax(1.0, fabs(an[d])));
+        st->last = fmax(st->last, fabs(an[d] - fd[d]) / fmax(1.0, fabs(an[d])));
+    st->worst = fmax(st->worst, st->last);
     st->checked++;
     for (int w = 0; w < nw; ++w)
         if (contact[w]) {
@@ -539,6 +542,169 @@ static void test_fd_chained_wraps(void **state)
     report_fd("chained cylinders", &st);
     assert_true(both >= 20);
     assert_below(st.worst, 1e-7);
+}
+
+/* ---------------------------------------------------------- ellipsoid */
+
+static int compare_double(const void *a, const void *b)
+{
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static const tlbf_wrap_method methods[3] = {TLBF_WRAP_METHOD_HYBRID, TLBF_WRAP_METHOD_MIDPOINT,
+                                            TLBF_WRAP_METHOD_AXIAL};
+static const char *const method_names[3] = {"hybrid", "midpoint", "axial"};
+
+static void ellipsoid(rig *r, int w, double a, double b, double c, tlbf_wrap_method method)
+{
+    r->surf[w].type = TLBF_WRAP_ELLIPSOID;
+    r->surf[w].radii[0] = a;
+    r->surf[w].radii[1] = b;
+    r->surf[w].radii[2] = c;
+    r->surf[w].method = method;
+}
+
+/* An ellipsoid with equal semi-axes is a sphere: every method's plane holds
+ * the centre, so the wrap is the great circle, forces included. */
+static void test_ellipsoid_equal_axes_is_sphere(void **state)
+{
+    (void)state;
+    for (int trial = 0; trial < 60; ++trial) {
+        rig s, e;
+        rig_init(&s, 2, 1);
+        const double c[3] = {0.01, -0.02, 0.03};
+        sphere(&s, 0, 0.03);
+        random_pose(&s.pose[0], c);
+        random_point_near(c, 0.04, 0.1, s.points);
+        random_point_near(c, 0.04, 0.1, s.points + 3);
+        solve_ok(&s);
+        e = s;
+        e.layout.wraps = e.wraps;
+        e.in.active = e.active;
+        e.in.points = e.points;
+        e.in.wrap_pose = e.pose;
+        e.sol.point_force = e.point_force;
+        e.sol.wrap_force = e.wrap_force;
+        e.sol.wrap_contact = e.contact;
+        e.sol.polyline = e.polyline;
+        ellipsoid(&e, 0, 0.03, 0.03, 0.03, methods[trial % 3]);
+        solve_ok(&e);
+        assert_int_equal(e.contact[0], s.contact[0]);
+        assert_near(e.sol.length, s.sol.length, 1e-13);
+        for (int i = 0; i < 6; ++i) {
+            assert_near(e.point_force[i], s.point_force[i], 1e-9);
+            assert_near(e.wrap_force[i], s.wrap_force[i], 1e-9);
+        }
+    }
+}
+
+/* Planar reference for a path in the z = 0 symmetry plane of an ellipsoid:
+ * tangent points by bisection of the tangency condition (P - E(t)) . N(t)
+ * = 0 over the ellipse's parameter, arc by the trapezoid rule on 2e5
+ * pieces; independent of the engine's affine map to the unit circle. */
+static double ellipse_tangent(double a, double b, const double p[2], double lo, double hi)
+{
+    for (int it = 0; it < 200; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        const double gl = (p[0] - a * cos(lo)) * cos(lo) / a + (p[1] - b * sin(lo)) * sin(lo) / b;
+        const double gm =
+            (p[0] - a * cos(mid)) * cos(mid) / a + (p[1] - b * sin(mid)) * sin(mid) / b;
+        if ((gl < 0.0) == (gm < 0.0))
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+static void test_ellipsoid_symmetry_plane(void **state)
+{
+    (void)state;
+    const double a = 0.05, b = 0.03, c = 0.04;
+    /* P0 upper left, P1 upper right, the chord through the ellipse: the
+     * path goes over the top (y > 0) */
+    const double p0[2] = {-0.09, 0.02}, p1[2] = {0.08, 0.015};
+    /* tangent parameters: from p0 on the upper left quarter, p1 upper right */
+    const double t0 = ellipse_tangent(a, b, p0, PI / 2, PI),
+                 t1 = ellipse_tangent(a, b, p1, 0.0, PI / 2);
+    double arc = 0.0;
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) {
+        const double ta = t1 + (t0 - t1) * i / n, tb = t1 + (t0 - t1) * (i + 1) / n;
+        arc += hypot(a * (cos(tb) - cos(ta)), b * (sin(tb) - sin(ta)));
+    }
+    const double e0[2] = {a * cos(t0), b * sin(t0)}, e1[2] = {a * cos(t1), b * sin(t1)};
+    const double want =
+        hypot(p0[0] - e0[0], p0[1] - e0[1]) + arc + hypot(p1[0] - e1[0], p1[1] - e1[1]);
+    for (int m = 0; m < 3; ++m) {
+        rig r;
+        rig_init(&r, 2, 1);
+        ellipsoid(&r, 0, a, b, c, methods[m]);
+        set_point(&r, 0, p0[0], p0[1], 0.0);
+        set_point(&r, 1, p1[0], p1[1], 0.0);
+        solve_ok(&r);
+        assert_int_equal(r.contact[0], 1);
+        assert_near(r.sol.length, want, 1e-10);
+        for (int k = 1; k + 1 < r.sol.n_polyline; ++k) { /* the drawn arc is on the surface */
+            const double *x = r.polyline + 3 * k;
+            assert_near((x[0] / a) * (x[0] / a) + (x[1] / b) * (x[1] / b) + (x[2] / c) * (x[2] / c),
+                        1.0, 1e-12);
+        }
+        assert_int_equal(r.sol.n_polyline, 4 + TLBF_WRAP_ARC_SAMPLES);
+        /* in a symmetry plane the planar path is a geodesic: exact forces */
+        fd_stats st = {0};
+        fd_check(&r, &st);
+        assert_int_equal(st.checked, 1);
+        assert_below(st.worst, 1e-7);
+    }
+}
+
+/* Random configurations: OpenSim's plane makes the length shortest only
+ * within the plane, so the unit-tension forces are not exact gradients;
+ * measure how far off they are (docs/paths.md quotes these figures). */
+static void test_ellipsoid_gradient_gap(void **state)
+{
+    (void)state;
+    for (int m = 0; m < 3; ++m) {
+        fd_stats st = {0};
+        double gaps[150];
+        int n_gaps = 0;
+        for (int trial = 0; trial < 150; ++trial) {
+            rig r;
+            rig_init(&r, 2, 1);
+            const double c[3] = {uniform(-0.05, 0.05), uniform(-0.05, 0.05), 0.0};
+            ellipsoid(&r, 0, uniform(0.02, 0.05), uniform(0.02, 0.05), uniform(0.02, 0.05),
+                      methods[m]);
+            if (trial % 3 == 1) {
+                r.surf[0].quadrant_axis = (trial / 3) % 3;
+                r.surf[0].quadrant_sign = trial % 2 ? 1 : -1;
+            }
+            random_pose(&r.pose[0], c);
+            /* ends roughly opposite, so that most segments pierce */
+            random_point_near(c, 0.07, 0.15, r.points);
+            double across[3];
+            random_point_near(c, 0.0, 0.03, across);
+            const double k = -uniform(0.6, 1.5);
+            for (int i = 0; i < 3; ++i)
+                r.points[3 + i] = c[i] + k * (r.points[i] - c[i]) + (across[i] - c[i]);
+            solve_ok(&r);
+            check_equilibrium(&r);
+            const int checked = st.checked;
+            fd_check(&r, &st);
+            if (st.checked > checked) gaps[n_gaps++] = st.last;
+        }
+        char what[64];
+        snprintf(what, sizeof what, "ellipsoid, %s", method_names[m]);
+        report_fd(what, &st);
+        qsort(gaps, (size_t)n_gaps, sizeof gaps[0], compare_double);
+        const double median = gaps[n_gaps / 2], p90 = gaps[(9 * n_gaps) / 10];
+        printf("  ellipsoid, %s: gap median %.2e, 90th percentile %.2e\n", method_names[m], median,
+               p90);
+        assert_true(st.wrapped >= 100);
+        assert_true(isfinite(st.worst));
+        assert_below(median, 0.5);
+    }
 }
 
 /* --------------------------------------------------------- quadrants */
@@ -746,8 +912,16 @@ static void test_errors(void **state)
     r.wraps[0].first_point = r.wraps[0].last_point = -1;
     r.surf[0].type = TLBF_WRAP_ELLIPSOID;
     r.surf[0].radii[0] = r.surf[0].radii[1] = r.surf[0].radii[2] = 0.5;
+    r.surf[0].method = (tlbf_wrap_method)7;
+    expect_error(&r, TLBF_EINVAL,
+                 "wrap surface 'wrap_a': method 7 is not hybrid, midpoint or axial");
+    r.surf[0].method = TLBF_WRAP_METHOD_HYBRID;
+    r.surf[0].type = TLBF_WRAP_TORUS;
+    r.surf[0].inner_radius = 0.1;
+    r.surf[0].outer_radius = 0.2;
     expect_error(&r, TLBF_EUNSUPPORTED,
-                 "wrap surface 'wrap_a': the analytic engine does not wrap ellipsoid surfaces");
+                 "wrap surface 'wrap_a': the analytic engine does not wrap torus surfaces yet");
+    r.surf[0].type = TLBF_WRAP_ELLIPSOID;
     r.surf[0].radii[1] = -0.5;
     expect_error(&r, TLBF_EINVAL, "its semi-axes must be positive and finite (got -0.5)");
     r.surf[0].type = TLBF_WRAP_TORUS;
@@ -818,6 +992,9 @@ int main(void)
         cmocka_unit_test(test_fd_cylinder),
         cmocka_unit_test(test_fd_two_wraps),
         cmocka_unit_test(test_fd_chained_wraps),
+        cmocka_unit_test(test_ellipsoid_equal_axes_is_sphere),
+        cmocka_unit_test(test_ellipsoid_symmetry_plane),
+        cmocka_unit_test(test_ellipsoid_gradient_gap),
         cmocka_unit_test(test_quadrant_cylinder),
         cmocka_unit_test(test_quadrant_sphere),
         cmocka_unit_test(test_point_range),

@@ -1,0 +1,374 @@
+/* wrap_ellipsoid.c - one straight path segment against an ellipsoid, as
+ * OpenSim's WrapEllipsoid: the path wraps when the segment pierces the
+ * ellipsoid, in the plane through its two ends and a surface point c1 that
+ * OpenSim's method picks (midpoint, axial = "Frans", hybrid = Frans blended
+ * with the "fan" average), moved to the allowed side by a quadrant. In that
+ * plane tlbf's tangent points and arc are exact (the plane cuts an ellipse;
+ * an affine map takes it to the unit circle, which keeps tangency), where
+ * OpenSim iterates to a tolerance and sums chords. The path is shortest
+ * only within the plane, so its unit-tension forces are not exact
+ * gradients (docs/paths.md, "The analytic engine", measures the gap).
+ *
+ * Hand-written: no packaged library does OpenSim-style wrapping. */
+#include "wrap_internal.h"
+
+#include <math.h>
+#include <string.h>
+
+/* OpenSim's WrapEllipsoid constants. */
+#define MU_BLEND_MIN 0.7073 /* 100% fan below */
+#define MU_BLEND_MAX 0.9    /* 100% Frans above */
+#define NUM_FAN_SAMPLES 300
+#define SV_BOUNDARY_BLEND 0.3
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double normalize3(double v[3])
+{
+    const double n = sqrt(dot3(v, v));
+    if (n > 0.0)
+        for (int i = 0; i < 3; ++i)
+            v[i] /= n;
+    return n;
+}
+
+/* The point of the ellipsoid (semi-axes a) closest to x: c_i = a_i^2 x_i /
+ * (a_i^2 + lambda) with sum (c_i / a_i)^2 = 1, lambda by safeguarded
+ * Newton (the sum falls monotonically in lambda > -min a_i^2). Returns 0, or
+ * -1 when the iteration does not converge. */
+static int closest_point(const double a[3], const double x[3], double c[3])
+{
+    int k = 0;
+    for (int i = 1; i < 3; ++i)
+        if (a[i] < a[k]) k = i;
+    double lo = -a[k] * a[k], hi = sqrt(dot3(x, x)) * fmax(a[0], fmax(a[1], a[2]));
+    double lambda = 0.0;
+    for (int it = 0; it < 200; ++it) {
+        double f = -1.0, df = 0.0;
+        for (int i = 0; i < 3; ++i) {
+            const double d = a[i] * a[i] + lambda, q = a[i] * x[i] / d;
+            f += q * q;
+            df -= 2.0 * q * q / d;
+        }
+        if (f > 0.0)
+            lo = lambda;
+        else
+            hi = lambda;
+        if (fabs(f) < 1e-15 || hi - lo <= 1e-16 * fmax(1.0, fabs(lambda))) break;
+        double next = lambda - f / df;
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        lambda = next;
+        if (it == 199) return -1;
+    }
+    for (int i = 0; i < 3; ++i)
+        c[i] = a[i] * a[i] * x[i] / (a[i] * a[i] + lambda);
+    /* x on the smallest axis's symmetry plane, inside: lambda pins at -a_k^2
+     * and c_k comes from the surface equation */
+    if (lambda <= -a[k] * a[k] * (1.0 - 1e-12)) {
+        double rest = 1.0;
+        for (int i = 0; i < 3; ++i)
+            if (i != k) rest -= (c[i] / a[i]) * (c[i] / a[i]);
+        c[k] = (x[k] < 0.0 ? -1.0 : 1.0) * a[k] * sqrt(fmax(0.0, rest));
+    }
+    return 0;
+}
+
+/* Frans' point: where the chord r1 -> r2 crosses the symmetry plane of the
+ * axis most parallel to it; mu and t say how parallel, and where. */
+static int frans_point(const double a[3], const double r1[3], const double r12[3], int *best,
+                       double *mu, double *t, double sv[3], double c1[3])
+{
+    double dir[3] = {r12[0], r12[1], r12[2]};
+    normalize3(dir);
+    *best = 0;
+    for (int i = 1; i < 3; ++i)
+        if (fabs(dir[i]) > fabs(dir[*best])) *best = i;
+    *mu = fabs(dir[*best]);
+    *t = -r1[*best] / r12[*best];
+    for (int j = 0; j < 3; ++j)
+        sv[j] = r1[j] + *t * r12[j];
+    return closest_point(a, sv, c1);
+}
+
+/* The fan: the mean direction from points along the chord to their closest
+ * surface points, from the chord's midpoint. */
+static int fan_point(const double a[3], const double r1[3], const double r12[3], double c1[3])
+{
+    double sum[3] = {0.0, 0.0, 0.0}, sv[3], c[3];
+    for (int i = 1; i < NUM_FAN_SAMPLES - 1; ++i) {
+        const double tt = (double)i / NUM_FAN_SAMPLES;
+        for (int j = 0; j < 3; ++j)
+            sv[j] = r1[j] + tt * r12[j];
+        if (closest_point(a, sv, c)) return -1;
+        double v[3] = {c[0] - sv[0], c[1] - sv[1], c[2] - sv[2]};
+        normalize3(v);
+        for (int j = 0; j < 3; ++j)
+            sum[j] += v[j];
+    }
+    normalize3(sum);
+    for (int j = 0; j < 3; ++j)
+        c1[j] = r1[j] + 0.5 * r12[j] + sum[j];
+    return 0;
+}
+
+/* OpenSim's surface point c1 for the wrap plane; fan_weight as OpenSim's
+ * (-1 when the fan took no part). */
+static int method_point(const tlbf_wrap_surface *s, const double a[3], const double r1[3],
+                        const double r12[3], double c1[3], double *fan_weight, double *mu,
+                        int *c1_side)
+{
+    *fan_weight = -1.0;
+    *c1_side = 1;
+    int best;
+    double t, sv[3];
+    if (frans_point(a, r1, r12, &best, mu, &t, sv, c1)) return -1;
+    if (s->method == TLBF_WRAP_METHOD_MIDPOINT) {
+        for (int j = 0; j < 3; ++j)
+            sv[j] = r1[j] + 0.5 * r12[j];
+        return closest_point(a, sv, c1);
+    }
+    if (s->method == TLBF_WRAP_METHOD_AXIAL) {
+        /* OpenSim starts its tangent points from c1 only when Frans' point
+         * lies on the chord; else from the chord's ends, the near side */
+        *c1_side = t > 0.0 && t < 1.0;
+        return 0;
+    }
+    if (*mu > MU_BLEND_MIN) { /* fade Frans out where its point nears the chord's ends */
+        double fade = 1.0;
+        if (t < 0.0 || t > 1.0)
+            fade = 0.0;
+        else if (t < SV_BOUNDARY_BLEND)
+            fade = t / SV_BOUNDARY_BLEND;
+        else if (t > 1.0 - SV_BOUNDARY_BLEND)
+            fade = (1.0 - t) / SV_BOUNDARY_BLEND;
+        if (fade < 1.0) *mu = MU_BLEND_MIN + fade * (*mu - MU_BLEND_MIN);
+    }
+    if (*mu >= MU_BLEND_MAX) return 0;
+    double fan[3], fan_c1[3];
+    if (fan_point(a, r1, r12, fan) || closest_point(a, fan, fan_c1)) return -1;
+    if (*mu <= MU_BLEND_MIN) {
+        memcpy(c1, fan_c1, sizeof fan_c1);
+        *fan_weight = 1.0;
+        return 0;
+    }
+    const double tt = (*mu - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN);
+    double blend[3];
+    for (int j = 0; j < 3; ++j)
+        blend[j] = tt * c1[j] + (1.0 - tt) * fan_c1[j];
+    *fan_weight = 1.0 - tt;
+    return closest_point(a, blend, c1);
+}
+
+/* OpenSim's quadrant rule: a c1 on the forbidden side is mirrored to the
+ * allowed one (pulled towards the symmetry plane by the fan's weight). */
+static int quadrant_point(const tlbf_wrap_surface *s, const double a[3], double mu,
+                          double fan_weight, double c1[3])
+{
+    const int k = s->quadrant_axis;
+    if (k < 0 || (c1[k] < 0.0 ? -1 : 1) == s->quadrant_sign) return 0;
+    c1[k] = -c1[k];
+    if (fan_weight < 0.0) fan_weight = 1.0 - (mu - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN);
+    fan_weight = fmin(fan_weight, 1.0);
+    if (fan_weight > 0.0) {
+        double moved[3] = {c1[0], c1[1], c1[2]};
+        moved[k] = c1[k] * (1.0 - fan_weight); /* towards the bisection, 0 */
+        return closest_point(a, moved, c1);
+    }
+    return 0;
+}
+
+/* The ellipse the plane through q (on the surface) with normal n cuts from
+ * the ellipsoid, as centre o + M (cos phi, sin phi); to_circle maps a point
+ * of the plane to the unit circle's coordinates. */
+typedef struct plane_ellipse {
+    double q[3], u[3], v[3]; /* plane point and orthonormal basis */
+    double w0[2], l11, l21, l22, scale;
+    double o[3], m1[3], m2[3];
+} plane_ellipse;
+
+static int plane_ellipse_make(const double a[3], const double q[3], const double n[3],
+                              plane_ellipse *e)
+{
+    double helper[3] = {1.0, 0.0, 0.0};
+    if (fabs(n[0]) > 0.6) {
+        helper[0] = 0.0;
+        helper[1] = 1.0;
+    }
+    memcpy(e->q, q, sizeof e->q);
+    cross3(n, helper, e->u);
+    normalize3(e->u);
+    cross3(n, e->u, e->v);
+    double g[2] = {0.0, 0.0}, G[3] = {0.0, 0.0, 0.0}, c = -1.0; /* G = [G0 G1; G1 G2] */
+    for (int i = 0; i < 3; ++i) {
+        const double d = 1.0 / (a[i] * a[i]);
+        G[0] += d * e->u[i] * e->u[i];
+        G[1] += d * e->u[i] * e->v[i];
+        G[2] += d * e->v[i] * e->v[i];
+        g[0] += d * e->u[i] * q[i];
+        g[1] += d * e->v[i] * q[i];
+        c += d * q[i] * q[i];
+    }
+    const double det = G[0] * G[2] - G[1] * G[1];
+    e->w0[0] = -(G[2] * g[0] - G[1] * g[1]) / det;
+    e->w0[1] = -(-G[1] * g[0] + G[0] * g[1]) / det;
+    const double k = -(g[0] * e->w0[0] + g[1] * e->w0[1]) - c;
+    if (!(det > 0.0 && k > 0.0)) return -1;
+    e->scale = sqrt(k);
+    e->l11 = sqrt(G[0]);
+    e->l21 = G[1] / e->l11;
+    e->l22 = sqrt(G[2] - e->l21 * e->l21);
+    /* M = B sqrt(k) L^-T, L^-T = [1/l11, -l21/(l11 l22); 0, 1/l22] */
+    const double m11 = e->scale / e->l11, m12 = -e->scale * e->l21 / (e->l11 * e->l22);
+    const double m22 = e->scale / e->l22;
+    for (int i = 0; i < 3; ++i) {
+        e->o[i] = q[i] + e->w0[0] * e->u[i] + e->w0[1] * e->v[i];
+        e->m1[i] = m11 * e->u[i];
+        e->m2[i] = m12 * e->u[i] + m22 * e->v[i];
+    }
+    return 0;
+}
+
+static void to_circle(const plane_ellipse *e, const double x[3], double z[2])
+{
+    const double d[3] = {x[0] - e->q[0], x[1] - e->q[1], x[2] - e->q[2]};
+    const double w[2] = {dot3(d, e->u) - e->w0[0], dot3(d, e->v) - e->w0[1]};
+    z[0] = (e->l11 * w[0] + e->l21 * w[1]) / e->scale;
+    z[1] = e->l22 * w[1] / e->scale;
+}
+
+/* The ellipse arc's length, Gauss-Legendre (8 nodes) on pieces of at most
+ * pi/8: the integrand is smooth and periodic. */
+static double arc_length(const plane_ellipse *e, double phi1, double sweep)
+{
+    static const double x[4] = {0.1834346424956498, 0.5255324099163290, 0.7966664774136267,
+                                0.9602898564975363};
+    static const double w[4] = {0.3626837833783620, 0.3137066458778873, 0.2223810344533745,
+                                0.1012285362903763};
+    const int pieces = 1 + (int)(fabs(sweep) / (3.14159265358979323846 / 8.0));
+    const double h = sweep / pieces;
+    double total = 0.0;
+    for (int p = 0; p < pieces; ++p) {
+        const double mid = phi1 + (p + 0.5) * h;
+        for (int j = 0; j < 8; ++j) {
+            const double phi = mid + 0.5 * h * (j < 4 ? -x[j] : x[j - 4]);
+            const double sp = -sin(phi), cp = cos(phi);
+            const double d[3] = {sp * e->m1[0] + cp * e->m2[0], sp * e->m1[1] + cp * e->m2[1],
+                                 sp * e->m1[2] + cp * e->m2[2]};
+            total += w[j < 4 ? j : j - 4] * sqrt(dot3(d, d));
+        }
+    }
+    return fabs(0.5 * h * total);
+}
+
+static void ellipse_point(const plane_ellipse *e, double phi, double x[3])
+{
+    for (int i = 0; i < 3; ++i)
+        x[i] = e->o[i] + cos(phi) * e->m1[i] + sin(phi) * e->m2[i];
+}
+
+static double distance3(const double a[3], const double b[3])
+{
+    const double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+    return sqrt(dot3(d, d));
+}
+
+/* The whole length of one way round: the two tangents and the arc. */
+static double way_length(const plane_ellipse *e, const double a[3], const double b[3],
+                         const circle_wrap *w)
+{
+    double t1[3], t2[3];
+    ellipse_point(e, w->phi1, t1);
+    ellipse_point(e, w->phi1 + w->sigma * w->arc, t2);
+    return distance3(a, t1) + arc_length(e, w->phi1, w->sigma * w->arc) + distance3(t2, b);
+}
+
+/* OpenSim's tests: inside (0.0001 in the ellipsoid's normalized measure),
+ * ends in line with the centre, a segment that does not pierce. */
+static wrap_status ellipsoid_status(const double r[3], const double a[3], const double b[3],
+                                    double r1[3], double r12[3])
+{
+    double ea = -1.0, eb = -1.0, pa[3], pb[3], f1[3], f2[3];
+    for (int i = 0; i < 3; ++i) {
+        ea += (a[i] / r[i]) * (a[i] / r[i]);
+        eb += (b[i] / r[i]) * (b[i] / r[i]);
+        pa[i] = -a[i];
+        pb[i] = -b[i];
+    }
+    if (ea < -0.0001 || eb < -0.0001) return WRAP_INSIDE;
+    normalize3(pa);
+    normalize3(pb);
+    if (fabs(dot3(pa, pb) - 1.0) < 0.0001) return WRAP_NONE;
+    for (int i = 0; i < 3; ++i) {
+        f1[i] = (a[i] - b[i]) / r[i];
+        f2[i] = b[i] / r[i];
+    }
+    const double qa = dot3(f1, f1), qb = 2.0 * dot3(f1, f2), qc = dot3(f2, f2) - 1.0;
+    const double disc = qb * qb - 4.0 * qa * qc;
+    if (disc < 0.0) return WRAP_NONE;
+    const double l1 = (-qb + sqrt(disc)) / (2.0 * qa), l2 = (-qb - sqrt(disc)) / (2.0 * qa);
+    if (!(l1 > 0.0 && l1 < 1.0 && l2 > 0.0 && l2 < 1.0)) return WRAP_NONE;
+    /* r1 near a (OpenSim's order: the fan samples from r1 to r2) */
+    for (int i = 0; i < 3; ++i) {
+        r1[i] = b[i] + l1 * (a[i] - b[i]);
+        r12[i] = (b[i] + l2 * (a[i] - b[i])) - r1[i];
+    }
+    return WRAP_MANDATORY;
+}
+
+wrap_status wrap_line_ellipsoid(const tlbf_wrap_surface *s, const tlbf_pose *pose,
+                                const double ag[3], const double bg[3], wrap_arc *arc)
+{
+    double a[3], b[3], r1[3], r12[3], c1[3], fan_weight, mu;
+    int c1_side;
+    wrap_to_surface(pose, ag, a);
+    wrap_to_surface(pose, bg, b);
+    const wrap_status status = ellipsoid_status(s->radii, a, b, r1, r12);
+    if (status != WRAP_MANDATORY) return status;
+    if (method_point(s, s->radii, r1, r12, c1, &fan_weight, &mu, &c1_side) ||
+        quadrant_point(s, s->radii, mu, fan_weight, c1))
+        return WRAP_FAILED;
+    /* the plane through a, b and c1 */
+    const double ab[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+    const double ac[3] = {a[0] - c1[0], a[1] - c1[1], a[2] - c1[2]};
+    double n[3];
+    cross3(ab, ac, n);
+    if (normalize3(n) <= 1e-14 * sqrt(dot3(ab, ab) * dot3(ac, ac))) return WRAP_FAILED;
+    plane_ellipse e;
+    if (plane_ellipse_make(s->radii, c1, n, &e)) return WRAP_FAILED;
+    double za[2], zb[2], zc[2];
+    to_circle(&e, a, za);
+    to_circle(&e, b, zb);
+    to_circle(&e, c1, zc);
+    circle_wrap w;
+    wrap_circle_through(za, zb, 1.0, zc, &w);
+    if (!c1_side) { /* the shorter of the two ways round */
+        circle_wrap other;
+        const double dx = zb[0] - za[0], dy = zb[1] - za[1], dd = dx * dx + dy * dy;
+        const double f = 2.0 * ((zc[0] - za[0]) * dx + (zc[1] - za[1]) * dy) / dd;
+        const double mirror[2] = {2.0 * za[0] + f * dx - zc[0], 2.0 * za[1] + f * dy - zc[1]};
+        wrap_circle_through(za, zb, 1.0, mirror, &other);
+        if (way_length(&e, a, b, &other) < way_length(&e, a, b, &w)) w = other;
+    }
+    memset(arc, 0, sizeof *arc);
+    memcpy(arc->e1, e.m1, sizeof e.m1);
+    memcpy(arc->e2, e.m2, sizeof e.m2);
+    memcpy(arc->e3, e.o, sizeof e.o);
+    arc->radius = 1.0;
+    arc->z1 = 1.0; /* x(u) = o + M (cos, sin) */
+    arc->phi1 = w.phi1;
+    arc->sweep = w.sigma * w.arc;
+    arc->length = arc_length(&e, arc->phi1, arc->sweep);
+    wrap_arc_point(arc, pose, 0.0, arc->t1);
+    wrap_arc_point(arc, pose, 1.0, arc->t2);
+    return status;
+}
