@@ -44,15 +44,16 @@ static double normalize3(double v[3])
 
 /* The point of the ellipsoid (semi-axes a) closest to x: c_i = a_i^2 x_i /
  * (a_i^2 + lambda) with sum (c_i / a_i)^2 = 1, lambda by safeguarded
- * Newton (the sum falls monotonically in lambda > -min a_i^2). Returns 0, or
- * -1 when the iteration does not converge. */
-static int closest_point(const double a[3], const double x[3], double c[3])
+ * Newton (the sum falls monotonically in lambda > -min a_i^2) from *start,
+ * where the root is left to warm-start the next call. Returns 0, or -1 when
+ * the iteration does not converge. */
+static int closest_point_from(const double a[3], const double x[3], double c[3], double *start)
 {
     int k = 0;
     for (int i = 1; i < 3; ++i)
         if (a[i] < a[k]) k = i;
     double lo = -a[k] * a[k], hi = sqrt(dot3(x, x)) * fmax(a[0], fmax(a[1], a[2]));
-    double lambda = 0.0;
+    double lambda = *start > lo && *start < hi ? *start : 0.0;
     for (int it = 0; it < 200; ++it) {
         double f = -1.0, df = 0.0;
         for (int i = 0; i < 3; ++i) {
@@ -70,6 +71,7 @@ static int closest_point(const double a[3], const double x[3], double c[3])
         lambda = next;
         if (it == 199) return -1;
     }
+    *start = lambda;
     for (int i = 0; i < 3; ++i)
         c[i] = a[i] * a[i] * x[i] / (a[i] * a[i] + lambda);
     /* x on the smallest axis's symmetry plane, inside: lambda pins at -a_k^2
@@ -81,6 +83,12 @@ static int closest_point(const double a[3], const double x[3], double c[3])
         c[k] = (x[k] < 0.0 ? -1.0 : 1.0) * a[k] * sqrt(fmax(0.0, rest));
     }
     return 0;
+}
+
+static int closest_point(const double a[3], const double x[3], double c[3])
+{
+    double start = 0.0;
+    return closest_point_from(a, x, c, &start);
 }
 
 /* Frans' point: where the chord r1 -> r2 crosses the symmetry plane of the
@@ -105,11 +113,12 @@ static int frans_point(const double a[3], const double r1[3], const double r12[3
 static int fan_point(const double a[3], const double r1[3], const double r12[3], double c1[3])
 {
     double sum[3] = {0.0, 0.0, 0.0}, sv[3], c[3];
+    double lambda = 0.0; /* warm-started from the previous sample along the chord */
     for (int i = 1; i < NUM_FAN_SAMPLES - 1; ++i) {
         const double tt = (double)i / NUM_FAN_SAMPLES;
         for (int j = 0; j < 3; ++j)
             sv[j] = r1[j] + tt * r12[j];
-        if (closest_point(a, sv, c)) return -1;
+        if (closest_point_from(a, sv, c, &lambda)) return -1;
         double v[3] = {c[0] - sv[0], c[1] - sv[1], c[2] - sv[2]};
         normalize3(v);
         for (int j = 0; j < 3; ++j)
