@@ -60,11 +60,6 @@ static int check_surface(const tlbf_path_layout *layout, const tlbf_wrap_surface
                               "path '%s': wrap surface '%s': method %d is not hybrid, midpoint "
                               "or axial",
                               path, name, (int)s->method);
-    if (s->type == TLBF_WRAP_TORUS)
-        return tlbf_error_set(err, TLBF_EUNSUPPORTED,
-                              "path '%s': wrap surface '%s': the analytic engine does not wrap "
-                              "torus surfaces yet (use --paths simbody)",
-                              path, name);
     return TLBF_OK;
 }
 

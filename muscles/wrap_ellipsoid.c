@@ -371,9 +371,8 @@ wrap_status wrap_line_ellipsoid(const tlbf_wrap_surface *s, const tlbf_pose *pos
     memset(arc, 0, sizeof *arc);
     memcpy(arc->e1, e.m1, sizeof e.m1);
     memcpy(arc->e2, e.m2, sizeof e.m2);
-    memcpy(arc->e3, e.o, sizeof e.o);
-    arc->radius = 1.0;
-    arc->z1 = 1.0; /* x(u) = o + M (cos, sin) */
+    memcpy(arc->o, e.o, sizeof e.o);
+    arc->radius = 1.0; /* x(u) = o + M (cos, sin) */
     arc->phi1 = w.phi1;
     arc->sweep = w.sigma * w.arc;
     arc->length = arc_length(&e, arc->phi1, arc->sweep);

@@ -17,12 +17,12 @@ typedef enum wrap_status {
 
 /* One wrap of one segment: tangent points and the surface arc between them.
  * The arc in the surface frame S is
- *     x(u) = radius (cos(phi1 + u sweep) e1 + sin(phi1 + u sweep) e2) + (z1 + u dz) e3,
+ *     x(u) = o + radius (cos(phi1 + u sweep) e1 + sin(phi1 + u sweep) e2) + (z1 + u dz) e3,
  * u in [0, 1]; e3 = 0 for the sphere, the axis for the cylinder (a helix). */
 typedef struct wrap_arc {
     double t1[3], t2[3]; /* tangent points in ground, in path order */
     double length;       /* along the surface, >= 0 */
-    double e1[3], e2[3], e3[3];
+    double o[3], e1[3], e2[3], e3[3];
     double radius, phi1, sweep, z1, dz;
 } wrap_arc;
 
@@ -55,6 +55,11 @@ wrap_status wrap_line_cylinder(const tlbf_wrap_surface *surface, const tlbf_pose
 /* The same over an ellipsoid, with OpenSim's methods for the wrap plane. */
 wrap_status wrap_line_ellipsoid(const tlbf_wrap_surface *surface, const tlbf_pose *pose,
                                 const double a[3], const double b[3], wrap_arc *arc);
+
+/* The same over a torus, as OpenSim's WrapTorus: a cylinder of the tube's
+ * radius placed at the ring point closest to the segment's line. */
+wrap_status wrap_line_torus(const tlbf_wrap_surface *surface, const tlbf_pose *pose,
+                            const double a[3], const double b[3], wrap_arc *arc);
 
 /* The point of the arc at u in [0, 1], in ground. */
 void wrap_arc_point(const wrap_arc *arc, const tlbf_pose *pose, double u, double out[3]);

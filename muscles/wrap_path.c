@@ -81,7 +81,8 @@ static wrap_status wrap_line(const tlbf_wrap_surface *s, const tlbf_pose *pose, 
     switch (s->type) {
     case TLBF_WRAP_SPHERE: return wrap_line_sphere(s, pose, a, b, arc);
     case TLBF_WRAP_CYLINDER: return wrap_line_cylinder(s, pose, a, b, arc);
-    default: return wrap_line_ellipsoid(s, pose, a, b, arc);
+    case TLBF_WRAP_ELLIPSOID: return wrap_line_ellipsoid(s, pose, a, b, arc);
+    default: return wrap_line_torus(s, pose, a, b, arc);
     }
 }
 

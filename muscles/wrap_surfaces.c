@@ -53,7 +53,7 @@ void wrap_arc_point(const wrap_arc *arc, const tlbf_pose *pose, double u, double
     const double c = arc->radius * cos(phi), s = arc->radius * sin(phi), z = arc->z1 + u * arc->dz;
     double xs[3];
     for (int i = 0; i < 3; ++i)
-        xs[i] = c * arc->e1[i] + s * arc->e2[i] + z * arc->e3[i];
+        xs[i] = arc->o[i] + c * arc->e1[i] + s * arc->e2[i] + z * arc->e3[i];
     to_ground(pose, xs, out);
 }
 

@@ -707,6 +707,90 @@ static void test_ellipsoid_gradient_gap(void **state)
     }
 }
 
+/* -------------------------------------------------------------- torus */
+
+static void torus(rig *r, int w, double tube, double ring)
+{
+    r->surf[w].type = TLBF_WRAP_TORUS;
+    r->surf[w].inner_radius = tube;
+    r->surf[w].outer_radius = ring;
+}
+
+/* Through the hole, parallel to the axis, at x = R - d (d < tube radius
+ * r): the closest ring point is (R, 0, 0), the cylinder there runs along
+ * -y and the path wraps on the hole's side. In the cylinder's cross-section
+ * the ends are (d, +-h): l = 2 sqrt(d^2 + h^2 - r^2) + r (2 atan2(h, d) -
+ * 2 acos(r / sqrt(d^2 + h^2))). Off to the side (the line clear of the
+ * tube but on the hole's side) the allowed side is still the hole's: no
+ * wrap when the line passes outside the ring (quadrant +x of the cylinder). */
+static void test_torus_through_hole(void **state)
+{
+    (void)state;
+    const double R = 0.1, r = 0.02, d = 0.012, h = 0.05, rho = hypot(d, h);
+    rig t;
+    rig_init(&t, 2, 1);
+    torus(&t, 0, r, R);
+    const double w[3] = {0.2, -0.4, 0.7};
+    rotation(w, t.pose[0].R);
+    t.pose[0].p[0] = 0.3;
+    const double s0[3] = {R - d, 0.0, h}, s1[3] = {R - d, 0.0, -h};
+    pose_apply(&t.pose[0], s0, t.points);
+    pose_apply(&t.pose[0], s1, t.points + 3);
+    solve_ok(&t);
+    assert_int_equal(t.contact[0], 1);
+    assert_near(t.sol.length,
+                2.0 * sqrt(rho * rho - r * r) + r * (2.0 * atan2(h, d) - 2.0 * acos(r / rho)),
+                1e-14);
+    check_equilibrium(&t);
+    /* the drawn arc lies on the tube: distance r from the ring point (R, 0, 0) */
+    const double ring_point_s[3] = {R, 0.0, 0.0};
+    double ring_point[3];
+    pose_apply(&t.pose[0], ring_point_s, ring_point);
+    for (int k = 1; k + 1 < t.sol.n_polyline; ++k)
+        assert_near(dist(t.polyline + 3 * k, ring_point), r, 1e-14);
+    /* outside the ring, beyond the tube: the cylinder's allowed side is the
+     * hole's, the ends are both on the other side: OpenSim wraps round it */
+    const double o0[3] = {R + 0.03, 0.0, h}, o1[3] = {R + 0.03, 0.0, -h};
+    pose_apply(&t.pose[0], o0, t.points);
+    pose_apply(&t.pose[0], o1, t.points + 3);
+    solve_ok(&t);
+    assert_int_equal(t.contact[0], 1);
+    const double rho2 = hypot(0.03, h);
+    assert_near(t.sol.length,
+                2.0 * sqrt(rho2 * rho2 - r * r) +
+                    r * (2.0 * PI - 2.0 * atan2(h, 0.03) - 2.0 * acos(r / rho2)),
+                1e-13);
+}
+
+/* The cylinder moves with the segment: measure the forces' gap. */
+static void test_torus_gradient_gap(void **state)
+{
+    (void)state;
+    fd_stats st = {0};
+    for (int trial = 0; trial < 150; ++trial) {
+        rig r;
+        rig_init(&r, 2, 1);
+        const double R = uniform(0.05, 0.1), tube = uniform(0.01, 0.03);
+        torus(&r, 0, tube, R);
+        const double c[3] = {0.0, 0.0, 0.0};
+        random_pose(&r.pose[0], c);
+        /* through the hole near the ring, at an angle */
+        const double phi = uniform(-PI, PI), d = uniform(-0.8, 0.8) * tube;
+        const double s0[3] = {(R - d) * cos(phi) + uniform(-0.01, 0.01),
+                              (R - d) * sin(phi) + uniform(-0.01, 0.01), uniform(0.04, 0.08)};
+        const double s1[3] = {(R - d) * cos(phi) + uniform(-0.01, 0.01),
+                              (R - d) * sin(phi) + uniform(-0.01, 0.01), -uniform(0.04, 0.08)};
+        pose_apply(&r.pose[0], s0, r.points);
+        pose_apply(&r.pose[0], s1, r.points + 3);
+        solve_ok(&r);
+        check_equilibrium(&r);
+        fd_check(&r, &st);
+    }
+    report_fd("torus", &st);
+    assert_true(st.wrapped >= 100);
+    assert_true(isfinite(st.worst));
+}
+
 /* --------------------------------------------------------- quadrants */
 
 /* Cylinder r = 1 at the origin, P0 = (-2, -0.5), P1 = (2, -0.5): the line
@@ -916,12 +1000,6 @@ static void test_errors(void **state)
     expect_error(&r, TLBF_EINVAL,
                  "wrap surface 'wrap_a': method 7 is not hybrid, midpoint or axial");
     r.surf[0].method = TLBF_WRAP_METHOD_HYBRID;
-    r.surf[0].type = TLBF_WRAP_TORUS;
-    r.surf[0].inner_radius = 0.1;
-    r.surf[0].outer_radius = 0.2;
-    expect_error(&r, TLBF_EUNSUPPORTED,
-                 "wrap surface 'wrap_a': the analytic engine does not wrap torus surfaces yet");
-    r.surf[0].type = TLBF_WRAP_ELLIPSOID;
     r.surf[0].radii[1] = -0.5;
     expect_error(&r, TLBF_EINVAL, "its semi-axes must be positive and finite (got -0.5)");
     r.surf[0].type = TLBF_WRAP_TORUS;
@@ -995,6 +1073,8 @@ int main(void)
         cmocka_unit_test(test_ellipsoid_equal_axes_is_sphere),
         cmocka_unit_test(test_ellipsoid_symmetry_plane),
         cmocka_unit_test(test_ellipsoid_gradient_gap),
+        cmocka_unit_test(test_torus_through_hole),
+        cmocka_unit_test(test_torus_gradient_gap),
         cmocka_unit_test(test_quadrant_cylinder),
         cmocka_unit_test(test_quadrant_sphere),
         cmocka_unit_test(test_point_range),
