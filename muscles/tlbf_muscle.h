@@ -105,9 +105,10 @@ double tlbf_muscle_activation_rate(const tlbf_muscle *m, double excitation, doub
  * (docs/paths.md). Sphere and cylinder are exact shortest paths (great
  * circle, helix), so point_force and wrap_force are exactly -dl/dx. An end
  * point inside a surface leaves that segment straight, as in OpenSim.
- * Ellipsoid and torus: TLBF_EUNSUPPORTED for now. Bad input and a path
- * that cannot be solved are errors naming the path and the surface, never
- * a number. No allocation; reentrant. */
+ * Ellipsoid and torus follow OpenSim's WrapEllipsoid (its methods) and
+ * WrapTorus; their forces are not exact gradients (docs/paths.md measures
+ * the gap). Bad input and a path that cannot be solved are errors naming
+ * the path and the surface, never a number. No allocation; reentrant. */
 int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
                          const tlbf_path_input *in, tlbf_path_solution *out, tlbf_error *err);
 
