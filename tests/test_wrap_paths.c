@@ -1035,7 +1035,7 @@ static double solve_ns(rig *r, int reps)
 
 /* Cost per solve of a wrapped two-point path: a figure for the lead (the
  * benchmark proper is benchmarks/paths); the bound only catches a
- * pathological slowdown (sanitizer builds included). */
+ * pathological slowdown (a pass loop that runs away, say). */
 static void test_cost_per_solve(void **state)
 {
     (void)state;
@@ -1055,8 +1055,10 @@ static void test_cost_per_solve(void **state)
     const double ns_straight = solve_ns(&r, 200000);
     printf("  cost per solve: sphere %.0f ns, cylinder %.0f ns, straight %.0f ns\n", ns_sphere,
            ns_cylinder, ns_straight);
-    assert_below(ns_sphere, 20000.0);
-    assert_below(ns_cylinder, 20000.0);
+    /* ~1 us unloaded in a release build; sanitizer builds on a machine
+     * shared by many run 20-30x slower, so the bound is far above that */
+    assert_below(ns_sphere, 500000.0);
+    assert_below(ns_cylinder, 500000.0);
 }
 
 int main(void)
