@@ -5,6 +5,7 @@
 #include "muscle_internal.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -381,4 +382,78 @@ double tlbf_muscle_activation_rate(const tlbf_muscle *m, double u, double a)
         return (uc - ac) / tau;
     }
     }
+}
+
+int tlbf_muscle_class_supported(const char *class_name)
+{
+    muscle_kind kind;
+    return class_name && class_kind(class_name, &kind);
+}
+
+/* snprintf that appends and never overruns; returns the new length needed. */
+static int append(char *buf, size_t size, int len, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int append(char *buf, size_t size, int len, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    size_t at = (size_t)len < size ? (size_t)len : size;
+    int n = vsnprintf(buf ? buf + at : NULL, buf ? size - at : 0, fmt, ap);
+    va_end(ap);
+    return n < 0 ? len : len + n;
+}
+
+int tlbf_muscle_describe(const tlbf_muscle *m, char *buf, size_t size)
+{
+    if (buf && size) buf[0] = '\0';
+    if (!m) return 0;
+    int n =
+        append(buf, size, 0, "%s: max_isometric_force %g N", m->class_name, m->max_isometric_force);
+    if (m->kind == MUSCLE_PATH_ACTUATOR) return n;
+    n = append(buf, size, n,
+               ", optimal_fiber_length %g m, tendon_slack_length %g m, "
+               "pennation_angle %g rad",
+               m->optimal_fiber_length, m->tendon_slack_length, m->pennation_angle);
+    switch (m->kind) {
+    case MUSCLE_SCHUTTE:
+        n = append(buf, size, n, ", time_scale %g s, activation1 %g, activation2 %g, damping %g",
+                   m->time_scale, m->activation1, m->activation2, m->damping);
+        break;
+    case MUSCLE_MILLARD:
+        n = append(buf, size, n,
+                   ", max_contraction_velocity %g l_opt/s, fiber_damping %g, "
+                   "activation_time_constant %g s, deactivation_time_constant %g s, "
+                   "minimum_activation %g",
+                   m->velocity_scale / m->optimal_fiber_length, m->damping, m->tau_act,
+                   m->tau_deact, m->min_activation);
+        break;
+    default:
+        n = append(buf, size, n,
+                   ", max_contraction_velocity %g l_opt/s, activation_time_constant %g s, "
+                   "deactivation_time_constant %g s, FmaxTendonStrain %g, FmaxMuscleStrain %g, "
+                   "KshapePassive %g, Af %g, Flen %g",
+                   m->velocity_scale / m->optimal_fiber_length, m->tau_act, m->tau_deact,
+                   m->tendon_strain_at_f0, m->muscle_strain_at_f0, m->kshape_passive, m->af,
+                   m->flen);
+        if (m->kind == MUSCLE_ZAJAC)
+            n = append(buf, size, n, ", active_width %g", m->active_width);
+        else
+            n = append(buf, size, n,
+                       ", KshapeActive %g, fv_linear_extrap_threshold %g, "
+                       "minimum_activation %g",
+                       m->kshape_active, m->fv_threshold, m->min_activation);
+        break;
+    }
+    const struct {
+        const muscle_curve *c;
+        const char *what;
+    } curves[] = {{&m->active_fl, "active force-length"},
+                  {&m->passive_fl, "passive force-length"},
+                  {&m->tendon_fl, "tendon force-length"},
+                  {&m->force_velocity, "force-velocity"}};
+    for (int i = 0; i < 4; i++)
+        if (curves[i].c->has_function)
+            n = append(buf, size, n, "; %s: a %d-knot spline", curves[i].what,
+                       curves[i].c->function.n);
+    return n;
 }

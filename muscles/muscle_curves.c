@@ -234,6 +234,7 @@ double muscle_fiber_velocity(const tlbf_muscle *m, double a, double fl, double t
         return k * thelen_h(m, target / (a * fl), &dh);
     }
     fv_target t = {m, a, fl, target};
+    const double bracket[2] = {-1.0, 1.0}, limits[2] = {-1e6, 1e6};
     double res;
-    return muscle_solve_increasing(fv_residual, &t, -1.0, 1.0, 1e-14, 1e-15, &res);
+    return muscle_solve_increasing(fv_residual, &t, bracket, limits, 1e-14, 1e-15, &res);
 }

@@ -17,35 +17,37 @@
 #include <math.h>
 #include <string.h>
 
-double muscle_solve_increasing(muscle_scalar_fn f, const void *ctx, double lo, double hi,
-                               double ftol, double xtol, double *residual)
+double muscle_solve_increasing(muscle_scalar_fn f, const void *ctx, const double bracket[2],
+                               const double limits[2], double ftol, double xtol, double *residual)
 {
-    double d, flo = f(lo, &d, ctx), fhi = f(hi, &d, ctx);
-    /* widen until the sign changes (the function is increasing) */
-    for (int i = 0; i < 60 && flo > 0.0; i++) {
+    double d, lo = bracket[0], hi = bracket[1];
+    double flo = f(lo, &d, ctx), fhi = f(hi, &d, ctx);
+    /* widen until the sign changes (the function is increasing), never
+     * past the limits */
+    for (int i = 0; i < 60 && flo > 0.0 && lo > limits[0]; i++) {
         double w = hi - lo;
         hi = lo;
         fhi = flo;
-        lo -= 2.0 * w;
+        lo = fmax(lo - 2.0 * w, limits[0]);
         flo = f(lo, &d, ctx);
     }
-    for (int i = 0; i < 60 && fhi < 0.0; i++) {
+    for (int i = 0; i < 60 && fhi < 0.0 && hi < limits[1]; i++) {
         double w = hi - lo;
         lo = hi;
         flo = fhi;
-        hi += 2.0 * w;
+        hi = fmin(hi + 2.0 * w, limits[1]);
         fhi = f(hi, &d, ctx);
     }
-    if (flo > 0.0) {
+    if (flo >= 0.0) { /* no sign change: the end nearest to one */
         *residual = flo;
         return lo;
     }
-    if (fhi < 0.0) {
+    if (fhi <= 0.0) {
         *residual = fhi;
         return hi;
     }
-    double x = (fabs(flo) < fabs(fhi)) ? lo : hi;
-    double fx = (x == lo) ? flo : fhi;
+    double x = 0.5 * (lo + hi);
+    double fx = f(x, &d, ctx);
     for (int it = 0; it < 200; it++) {
         if (fabs(fx) <= ftol) break;
         if (fx < 0.0)
@@ -180,11 +182,12 @@ static void solve_equilibrium(const tlbf_muscle *m, double lmt, double vmt, doub
 {
     equilibrium_ctx c = {m, lmt, vmt, a};
     const double lopt = m->optimal_fiber_length, lts = m->tendon_slack_length;
-    double lo = 1e-6 * lopt, hi = fmax(lmt - lts, 2e-6 * lopt);
-    e->x = muscle_solve_increasing(equilibrium_residual, &c, lo, hi, 1e-13 * m->max_isometric_force,
-                                   1e-15, &e->residual);
-    if (e->x < lo) e->x = lo; /* the fibre cannot be shorter than this */
-    e->residual = equilibrium_residual(e->x, &(double){0}, &c);
+    /* x between a vanishing fibre and a vanishing tendon, starting from the
+     * interval where the tendon is taut */
+    const double limits[2] = {1e-6 * lopt, fmax(lmt - 1e-6 * lts, 2e-6 * lopt)};
+    const double bracket[2] = {limits[0], fmin(fmax(lmt - lts, 2e-6 * lopt), limits[1])};
+    e->x = muscle_solve_increasing(equilibrium_residual, &c, bracket, limits,
+                                   1e-13 * m->max_isometric_force, 1e-15, &e->residual);
     fibre_at(m, e->x, vmt, a, a, &e->s);
     double dft;
     e->strain = (lmt - e->x - lts) / lts;

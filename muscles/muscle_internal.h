@@ -83,9 +83,11 @@ int muscle_millard_force_velocity(muscle_bezier *b, double fmax_e, double dydx_c
                                   double dydx_near_c, double dydx_iso, double dydx_e,
                                   double dydx_near_e, double conc_curviness, double ecc_curviness);
 
-/* Bracketed Newton on an increasing scalar function (muscle_eval.c). */
+/* Bracketed Newton on an increasing scalar function (muscle_eval.c): the
+ * bracket widens until the sign changes, never past limits; without a sign
+ * change the end nearest to a root is returned with its residual. */
 typedef double (*muscle_scalar_fn)(double x, double *dfdx, const void *ctx);
-double muscle_solve_increasing(muscle_scalar_fn f, const void *ctx, double lo, double hi,
-                               double ftol, double xtol, double *residual);
+double muscle_solve_increasing(muscle_scalar_fn f, const void *ctx, const double bracket[2],
+                               const double limits[2], double ftol, double xtol, double *residual);
 
 #endif

@@ -88,6 +88,15 @@ int tlbf_muscle_eval_state(const tlbf_muscle *m, double lmt, double vmt, double 
 /* First-order activation dynamics: da/dt at excitation u and activation a. */
 double tlbf_muscle_activation_rate(const tlbf_muscle *m, double excitation, double activation);
 
+/* 1 if tlbf_muscle_create models this class name (OpenSim's names and the
+ * aliases docs/muscles.md lists), else 0. */
+int tlbf_muscle_class_supported(const char *class_name);
+
+/* One line for `tlbf info`: the class and the parameters in use, defaults
+ * included ("Thelen2003Muscle: max_isometric_force 624.3 N, ..."). Writes at
+ * most size bytes (always terminated); returns the length it needed. */
+int tlbf_muscle_describe(const tlbf_muscle *m, char *buf, size_t size);
+
 /* ===================================================== analytic paths */
 
 /* Solve one path (tlbf_path_layout/tlbf_path_input/tlbf_path_solution in

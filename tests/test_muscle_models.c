@@ -4,9 +4,8 @@
  * closed forms and eqs. 6-7, OpenSim's Millard curve parameters, the knots of
  * Holzbaur's Schutte splines, OpenSim's Schutte calcFiberVelocity
  * re-implemented here), central finite differences for slopes and for the
- * activation gain, the equilibrium residual, explicit integration of the
- * fibre-length state to the equilibrium, and OpenSim's own CMC output for
- * arm26 (fibre lengths, activations and forces) in the reference group. */
+ * activation gain, the equilibrium residual, and explicit integration of
+ * the fibre-length state to the equilibrium. */
 #include "tlbf_test_util.h"
 #include "tlbf_muscle.h"
 
@@ -475,6 +474,57 @@ static void test_activation_dynamics(void **state)
     tlbf_muscle_free(z);
 }
 
+/* No fibre-tendon equilibrium exists when the musculotendon unit is shorter
+ * than its tendon's slack length (the fibre still pulls) or shortens faster
+ * than the fibre can: the solution comes back with its residual, which says
+ * so. */
+static void test_equilibrium_without_solution(void **state)
+{
+    (void)state;
+    tlbf_muscle *m = make("Thelen2003Muscle", 0.2);
+    tlbf_muscle_eval e;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_muscle_eval_equilibrium(m, 0.9 * LTS, 0.0, 0.5, &e, &err), TLBF_OK);
+    assert_near(e.force, 0.0, 0.0);
+    assert_true(e.residual > 0.0);
+    assert_true(e.fiber_length > 0.0 && e.tendon_length > 0.0);
+    assert_int_equal(tlbf_muscle_eval_equilibrium(m, LTS + LOPT, 0.0, 0.5, &e, &err), TLBF_OK);
+    assert_below(fabs(e.residual), 1e-9 * F0);
+    tlbf_muscle_free(m);
+}
+
+static void test_classes_and_description(void **state)
+{
+    (void)state;
+    const char *yes[] = {"Thelen2003Muscle",
+                         "Thelen2003Muscle_Deprecated",
+                         "Schutte1993Muscle",
+                         "Schutte1993Muscle_Deprecated",
+                         "Millard2012EquilibriumMuscle",
+                         "Zajac1989",
+                         "PathActuator"};
+    for (int i = 0; i < 7; i++)
+        assert_int_equal(tlbf_muscle_class_supported(yes[i]), 1);
+    assert_int_equal(tlbf_muscle_class_supported("Delp1990Muscle"), 0);
+    assert_int_equal(tlbf_muscle_class_supported(NULL), 0);
+    tlbf_muscle *m = make("Thelen2003Muscle", 0.0);
+    char buf[1024];
+    int n = tlbf_muscle_describe(m, buf, sizeof buf);
+    assert_int_equal(n, (int)strlen(buf));
+    assert_string_equal(buf,
+                        "Thelen2003Muscle: max_isometric_force 1000 N, optimal_fiber_length "
+                        "0.1 m, tendon_slack_length 0.2 m, pennation_angle 0 rad, "
+                        "max_contraction_velocity 10 l_opt/s, activation_time_constant "
+                        "0.015 s, deactivation_time_constant 0.05 s, FmaxTendonStrain 0.033, "
+                        "FmaxMuscleStrain 0.6, KshapePassive 5, Af 0.25, Flen 1.8, "
+                        "KshapeActive 0.45, fv_linear_extrap_threshold 0.95, "
+                        "minimum_activation 0.01");
+    char small[16];
+    assert_int_equal(tlbf_muscle_describe(m, small, sizeof small), n);
+    assert_string_equal(small, "Thelen2003Muscl");
+    tlbf_muscle_free(m);
+}
+
 /* ------------------------------------------------------------ bad input */
 
 static void expect_create_error(tlbf_muscle_input in, int code, const char *message)
@@ -581,7 +631,7 @@ static void test_bad_input(void **state)
     tlbf_muscle_free(m);
 }
 
-int main(int argc, char **argv)
+int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_thelen_curves),
@@ -595,10 +645,9 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_equilibrium_residual_and_gain),
         cmocka_unit_test(test_state_integrates_to_equilibrium),
         cmocka_unit_test(test_activation_dynamics),
+        cmocka_unit_test(test_equilibrium_without_solution),
+        cmocka_unit_test(test_classes_and_description),
         cmocka_unit_test(test_bad_input),
     };
-    const struct CMUnitTest reference_tests[] = {
-        cmocka_unit_test(test_thelen_curves),
-    };
-    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
+    return cmocka_run_group_tests(tests, NULL, NULL);
 }
