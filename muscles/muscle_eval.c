@@ -137,7 +137,7 @@ int tlbf_muscle_eval_rigid(const tlbf_muscle *m, double lmt, double vmt, double 
     }
     double x = lmt - m->tendon_slack_length;
     if (!(x > 0.0)) return no_fibre(m, x, err);
-    /* linear in a (MATH sec. 6): Thelen's velocity scaling taken at a = 1 */
+    /* linear in a (docs/math.md sec. 6): Thelen's velocity scaling taken at a = 1 */
     fibre_state s;
     fibre_at(m, x, vmt, 0.0, 1.0, &s);
     const double F0 = m->max_isometric_force;
