@@ -166,7 +166,7 @@ static int set_millard(tlbf_muscle *m, const tlbf_muscle_input *in, check_ctx *c
     char key[96];
 #define MP(cls, prop, def) (snprintf(key, sizeof key, "%s%s", cls, prop), param(in, key, def))
     double x0 = MP(P, "min_norm_active_fiber_length", 0.4441);
-    double x1 = MP(P, "transition_norm_fiber_length", 0.73);
+    double x1 = MP(P, "transition_norm_fiber_length", 0.6259);
     double x3 = MP(P, "max_norm_active_fiber_length", 1.8123);
     double slope = MP(P, "shallow_ascending_slope", 0.8616);
     double ymin = MP(P, "minimum_value", 0.1);

@@ -233,6 +233,8 @@ double muscle_fiber_velocity(const tlbf_muscle *m, double a, double fl, double t
         double k = m->activation_scales_velocity ? 0.25 + 0.75 * a : 1.0, dh;
         return k * thelen_h(m, target / (a * fl), &dh);
     }
+    /* Schutte's computeActuation floors the velocity-dependent force at 0 */
+    if (m->kind == MUSCLE_SCHUTTE && target < 0.0) target = 0.0;
     fv_target t = {m, a, fl, target};
     const double bracket[2] = {-1.0, 1.0}, limits[2] = {-1e6, 1e6};
     double res;

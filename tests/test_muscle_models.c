@@ -155,7 +155,7 @@ static void test_millard_curves(void **state)
     assert_near(rigid(m, 1.8123, 0, 1).isometric_force, 0.1 * F0, 1e-9);
     assert_near(rigid(m, 2.2, 0, 1).isometric_force, 0.1 * F0, 1e-9);
     /* the shallow ascending limb has slope 0.8616 near the plateau's start */
-    double xs = 1.0 - 0.0259, x1s = 0.73 + 0.5 * (xs - 0.73);
+    double xs = 1.0 - 0.0259, x1s = 0.6259 + 0.5 * (xs - 0.6259);
     assert_near(fd_iso(m, x1s) / F0, 0.8616, 1e-6);
     /* FiberForceLengthCurve: 0 at strain 0, 1 at strain 0.7 with slope 2/0.7 */
     assert_near(rigid(m, 1.0, 0, 0).passive_force, 0.0, 1e-12);
@@ -603,6 +603,16 @@ static void test_bad_input(void **state)
     b.max_isometric_force = -5;
     expect_create_error(b, TLBF_EINVAL,
                         "muscle 'BIClong': max_isometric_force must be positive, not -5");
+
+    /* a curve with a NaN knot value */
+    const double kx[] = {0.0, 1.0, 2.0}, ky[] = {0.0, NAN, 0.0};
+    tlbf_function bad = {
+        TLBF_FN_NATURAL_CUBIC_SPLINE, 1, 3, (double *)kx, (double *)ky, NULL, 1.0, NULL};
+    b = in;
+    b.active_force_length = &bad;
+    expect_create_error(b, TLBF_ENUMERIC,
+                        "muscle 'BIClong' (arm26.osim:812): active force-length curve: "
+                        "natural_cubic_spline function: y[1] is nan (not finite)");
 
     /* an elastic tendon of zero slack length, and a rigid one too short */
     b = in;
