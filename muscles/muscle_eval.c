@@ -215,11 +215,22 @@ int tlbf_muscle_eval_equilibrium(const tlbf_muscle *m, double lmt, double vmt, d
         return TLBF_OK;
     }
     if ((rc = check_elastic(m, err))) return rc;
+    /* the state asked for, a = 0 (passive) and the isometric pair; the
+     * same problem is not solved twice */
     equilibrium e, passive, iso, iso0;
     solve_equilibrium(m, lmt, vmt, a, &e);
-    solve_equilibrium(m, lmt, vmt, 0.0, &passive);
-    solve_equilibrium(m, lmt, 0.0, 1.0, &iso);
-    solve_equilibrium(m, lmt, 0.0, 0.0, &iso0);
+    if (a == 0.0)
+        passive = e;
+    else
+        solve_equilibrium(m, lmt, vmt, 0.0, &passive);
+    if (a == 1.0 && vmt == 0.0)
+        iso = e;
+    else
+        solve_equilibrium(m, lmt, 0.0, 1.0, &iso);
+    if (vmt == 0.0)
+        iso0 = passive;
+    else
+        solve_equilibrium(m, lmt, 0.0, 0.0, &iso0);
     memset(out, 0, sizeof *out);
     out->force = e.force;
     out->active_gain = e.gain;
