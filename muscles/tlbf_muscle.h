@@ -71,17 +71,23 @@ typedef struct tlbf_muscle_eval {
     double residual;        /* elastic tendon: fibre-tendon equilibrium residual (N) */
 } tlbf_muscle_eval;
 
-/* Rigid tendon: the fibre follows lmt. */
+/* Rigid tendon: the fibre follows lmt; force = active_gain * a +
+ * passive_force exactly (Thelen's activation-scaled velocity taken at a = 1).
+ * isometric_force is the active part at a = 1, zero velocity
+ * (F0 f_L cos(alpha)). lmt <= tendon slack length is an error. */
 int tlbf_muscle_eval_rigid(const tlbf_muscle *m, double lmt, double vmt, double a,
                            tlbf_muscle_eval *out, tlbf_error *err);
 
-/* Elastic tendon, solved for fibre-tendon equilibrium at (lmt, vmt, a);
- * out->residual tells how well it holds. */
+/* Elastic tendon, solved for fibre-tendon equilibrium at (lmt, vmt, a),
+ * the tendon taken as not stretching at that instant; out->residual tells
+ * how well it holds (large where no equilibrium exists: check it). */
 int tlbf_muscle_eval_equilibrium(const tlbf_muscle *m, double lmt, double vmt, double a,
                                  tlbf_muscle_eval *out, tlbf_error *err);
 
 /* Elastic tendon as a state: given the fibre length (the state), the fibre
- * velocity that holds equilibrium (the state's derivative) and the rest. */
+ * velocity that holds equilibrium (the state's derivative) and the rest. At
+ * a fixed fibre length the force does not depend on a: active_gain is 0 and
+ * passive_force equals force. */
 int tlbf_muscle_eval_state(const tlbf_muscle *m, double lmt, double vmt, double a,
                            double fiber_length, tlbf_muscle_eval *out, tlbf_error *err);
 
