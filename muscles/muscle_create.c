@@ -226,9 +226,9 @@ static int schutte_default(muscle_curve *c, int n, const double *x, const double
 {
     tlbf_function f = {TLBF_FN_SIMM_SPLINE, 1, n, (double *)x, (double *)y, NULL, 1.0, NULL};
     int rc = tlbf_function_copy(&c->function, &f, err);
-    if (rc == TLBF_OK) rc = tlbf_function_prepare(&c->function, err);
+    if (rc != TLBF_OK) return rc;
     c->has_function = 1;
-    return rc;
+    return tlbf_function_prepare(&c->function, err);
 }
 
 static int schutte_defaults(tlbf_muscle *m, tlbf_error *err)
@@ -258,13 +258,14 @@ static int copy_curve(muscle_curve *dst, const tlbf_function *src, const char *w
 {
     if (!src) return TLBF_OK;
     int rc = tlbf_function_copy(&dst->function, src, err);
-    if (rc == TLBF_OK) rc = tlbf_function_prepare(&dst->function, err);
+    if (rc != TLBF_OK) return tlbf_error_prefix(err, "%s: %s curve: ", where, what);
+    dst->has_function = 1; /* owned from here on: tlbf_muscle_free releases it */
+    rc = tlbf_function_prepare(&dst->function, err);
     if (rc != TLBF_OK) return tlbf_error_prefix(err, "%s: %s curve: ", where, what);
     if (dst->function.n_args != 1) {
         return tlbf_error_set(err, TLBF_EINVAL, "%s: %s curve must take one argument, not %d",
                               where, what, dst->function.n_args);
     }
-    dst->has_function = 1;
     return TLBF_OK;
 }
 
