@@ -71,22 +71,37 @@ typedef struct tlbf_muscle_eval {
     double residual;        /* elastic tendon: fibre-tendon equilibrium residual (N) */
 } tlbf_muscle_eval;
 
-/* Rigid tendon: the fibre follows lmt. */
+/* Rigid tendon: the fibre follows lmt; force = active_gain * a +
+ * passive_force exactly (Thelen's activation-scaled velocity taken at a = 1).
+ * isometric_force is the active part at a = 1, zero velocity
+ * (F0 f_L cos(alpha)). lmt <= tendon slack length is an error. */
 int tlbf_muscle_eval_rigid(const tlbf_muscle *m, double lmt, double vmt, double a,
                            tlbf_muscle_eval *out, tlbf_error *err);
 
-/* Elastic tendon, solved for fibre-tendon equilibrium at (lmt, vmt, a);
- * out->residual tells how well it holds. */
+/* Elastic tendon, solved for fibre-tendon equilibrium at (lmt, vmt, a),
+ * the tendon taken as not stretching at that instant; out->residual tells
+ * how well it holds (large where no equilibrium exists: check it). */
 int tlbf_muscle_eval_equilibrium(const tlbf_muscle *m, double lmt, double vmt, double a,
                                  tlbf_muscle_eval *out, tlbf_error *err);
 
 /* Elastic tendon as a state: given the fibre length (the state), the fibre
- * velocity that holds equilibrium (the state's derivative) and the rest. */
+ * velocity that holds equilibrium (the state's derivative) and the rest. At
+ * a fixed fibre length the force does not depend on a: active_gain is 0 and
+ * passive_force equals force. */
 int tlbf_muscle_eval_state(const tlbf_muscle *m, double lmt, double vmt, double a,
                            double fiber_length, tlbf_muscle_eval *out, tlbf_error *err);
 
 /* First-order activation dynamics: da/dt at excitation u and activation a. */
 double tlbf_muscle_activation_rate(const tlbf_muscle *m, double excitation, double activation);
+
+/* 1 if tlbf_muscle_create models this class name (OpenSim's names and the
+ * aliases docs/muscles.md lists), else 0. */
+int tlbf_muscle_class_supported(const char *class_name);
+
+/* One line for `tlbf info`: the class and the parameters in use, defaults
+ * included ("Thelen2003Muscle: max_isometric_force 624.3 N, ..."). Writes at
+ * most size bytes (always terminated); returns the length it needed. */
+int tlbf_muscle_describe(const tlbf_muscle *m, char *buf, size_t size);
 
 /* ===================================================== analytic paths */
 
