@@ -1,0 +1,561 @@
+/* bridge_paths.cpp - Simbody's CablePath as the second path engine
+ * (tlbf_sb_paths_*; docs/paths.md, "The Simbody engine").
+ *
+ * CablePath lifts off and touches down only inside Simbody's TimeStepper,
+ * warm-starts from whatever it solved last, and never reports a failed
+ * solve. So the bridge decides contact itself, per evaluation: it splits
+ * the path at its active points, finds which wraps touch which straight
+ * piece (bridge_paths_geometry.cpp), and solves each wrapped piece with a
+ * CablePath built for exactly that ordered list of surfaces, in a small
+ * System of its own (one Translation body per end point, one Free body per
+ * surface). Every solve restarts CablePath from the bridge's own contact
+ * hints, so the result depends only on the input, and the converged path is
+ * checked (tangency, side, no negative wrap; for spheres and cylinders the
+ * exact length) before it is reported. */
+#include "bridge_paths.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+using namespace tlbf_bridge;
+
+namespace
+{
+
+/* The most surfaces one straight piece may touch at once. */
+constexpr int max_surfaces_per_piece = 3;
+
+/* A CablePath from body a to body b over an ordered list of surfaces. */
+struct CableRig {
+    std::vector<int> surfaces;
+    MultibodySystem sys;
+    SimbodyMatterSubsystem matter;
+    CableTrackerSubsystem cables;
+    MobilizedBody::Translation a, b;
+    std::vector<MobilizedBody::Free> bodies;
+    std::vector<CableObstacle::Surface> obstacles;
+    std::unique_ptr<CablePath> path;
+    State state;
+    Vector_<SpatialVec> F;
+
+    CableRig(const std::vector<PathSurface> &all, const std::vector<int> &list)
+        : surfaces(list), matter(sys), cables(sys)
+    {
+        const Body::Rigid body(MassProperties(1, Vec3(0), UnitInertia(1)));
+        a = MobilizedBody::Translation(matter.Ground(), Transform(), body, Transform());
+        b = MobilizedBody::Translation(matter.Ground(), Transform(), body, Transform());
+        path.reset(new CablePath(cables, a, Vec3(0), b, Vec3(0)));
+        for (int s : list) {
+            bodies.push_back(MobilizedBody::Free(matter.Ground(), Transform(), body, Transform()));
+            obstacles.push_back(
+                CableObstacle::Surface(*path, bodies.back(), Transform(), geometry(all[(size_t)s])));
+        }
+        sys.realizeTopology();
+        state = sys.getDefaultState();
+        F.resize(matter.getNumBodies());
+    }
+
+    static ContactGeometry geometry(const PathSurface &g)
+    {
+        switch (g.type) {
+        case TLBF_WRAP_SPHERE:
+            return ContactGeometry::Sphere(g.radius);
+        case TLBF_WRAP_CYLINDER:
+            return ContactGeometry::Cylinder(g.radius);
+        case TLBF_WRAP_ELLIPSOID:
+            return ContactGeometry::Ellipsoid(g.radii);
+        case TLBF_WRAP_TORUS:
+            break;
+        }
+        return ContactGeometry::Torus(g.torus_radius, g.tube_radius);
+    }
+};
+
+/* One surface touching a straight piece: which layout wrap, and the hints
+ * (ground) CablePath starts from. */
+struct Contact {
+    int wrap;
+    Vec3 P, Q;
+};
+
+/* A straight piece between consecutive active points (ground) and the
+ * surfaces it touches, in path order. */
+struct Piece {
+    int first;  /* active index of its start point */
+    int listed; /* listed index of its start point */
+    int listed_end;
+    std::vector<Contact> contacts;
+};
+
+} // namespace
+
+struct tlbf_sb_paths {
+    std::vector<PathSurface> surfaces;
+    struct Layout {
+        std::string name;
+        int n_points;
+        std::vector<tlbf_path_wrap> wraps;
+    };
+    std::vector<Layout> layouts;
+    std::map<std::vector<int>, std::unique_ptr<CableRig>> rigs;
+    /* per-solve scratch, sized at creation */
+    std::vector<Piece> pieces;
+    std::vector<Transform> pose; /* per wrap of the path being solved */
+};
+
+namespace
+{
+
+const char *const create_where = "tlbf_sb_paths_create";
+const char *const solve_where = "tlbf_sb_paths_solve";
+
+std::string surface_label(const tlbf_wrap_surface &s, int i)
+{
+    return s.name && *s.name ? "surface '" + std::string(s.name) + "'"
+                             : "surface " + std::to_string(i);
+}
+
+bool positive(double v)
+{
+    return std::isfinite(v) && v > 0;
+}
+
+int check_surface(const tlbf_wrap_surface &s, int i, PathSurface &g, tlbf_error *err)
+{
+    const std::string who = surface_label(s, i);
+    g.name = s.name && *s.name ? s.name : "surface " + std::to_string(i);
+    g.type = s.type;
+    g.quadrant_axis = s.quadrant_axis;
+    g.quadrant_sign = s.quadrant_sign;
+    if (s.quadrant_axis < -1 || s.quadrant_axis > 2 ||
+        (s.quadrant_axis >= 0 && s.quadrant_sign != 1 && s.quadrant_sign != -1))
+        return fail(err, TLBF_EINVAL, "%s: %s: quadrant axis %d sign %d (want -1, or 0..2 with +-1)",
+                    create_where, who.c_str(), s.quadrant_axis, s.quadrant_sign);
+    switch (s.type) {
+    case TLBF_WRAP_SPHERE:
+    case TLBF_WRAP_CYLINDER:
+        if (!positive(s.radius))
+            return fail(err, TLBF_EINVAL, "%s: %s: radius %g must be positive", create_where,
+                        who.c_str(), s.radius);
+        if (s.type == TLBF_WRAP_CYLINDER && !(std::isfinite(s.length) && s.length >= 0))
+            return fail(err, TLBF_EINVAL, "%s: %s: cylinder length %g must be >= 0", create_where,
+                        who.c_str(), s.length);
+        g.radius = s.radius;
+        g.length = s.type == TLBF_WRAP_CYLINDER ? s.length : 0;
+        return 0;
+    case TLBF_WRAP_ELLIPSOID:
+        for (int k = 0; k < 3; ++k)
+            if (!positive(s.radii[k]))
+                return fail(err, TLBF_EINVAL, "%s: %s: ellipsoid radius %d is %g, must be positive",
+                            create_where, who.c_str(), k, s.radii[k]);
+        g.radii = Vec3(s.radii[0], s.radii[1], s.radii[2]);
+        return 0;
+    case TLBF_WRAP_TORUS:
+        if (!positive(s.inner_radius) || !positive(s.outer_radius) ||
+            s.outer_radius <= s.inner_radius)
+            return fail(err, TLBF_EINVAL,
+                        "%s: %s: torus radii inner %g outer %g (want 0 < inner < outer)",
+                        create_where, who.c_str(), s.inner_radius, s.outer_radius);
+        /* OpenSim's WrapTorus: outer = radius of the centre circle, inner =
+         * radius of the tube (Simbody's torusRadius and tubeRadius) */
+        g.torus_radius = s.outer_radius;
+        g.tube_radius = s.inner_radius;
+        return 0;
+    }
+    return fail(err, TLBF_EINVAL, "%s: %s: unknown wrap type %d", create_where, who.c_str(),
+                (int)s.type);
+}
+
+int check_layout(const tlbf_path_layout &l, int p, int n_surfaces, tlbf_error *err)
+{
+    const std::string who =
+        l.name && *l.name ? "path '" + std::string(l.name) + "'" : "path " + std::to_string(p);
+    if (l.n_points < 2)
+        return fail(err, TLBF_EINVAL, "%s: %s: %d points (a path needs at least 2)", create_where,
+                    who.c_str(), l.n_points);
+    if (l.n_wraps < 0 || (l.n_wraps > 0 && !l.wraps))
+        return fail(err, TLBF_EINVAL, "%s: %s: %d wraps but no wrap array", create_where,
+                    who.c_str(), l.n_wraps);
+    for (int w = 0; w < l.n_wraps; ++w) {
+        const tlbf_path_wrap &pw = l.wraps[w];
+        if (pw.surface < 0 || pw.surface >= n_surfaces)
+            return fail(err, TLBF_EINVAL, "%s: %s: wrap %d names surface %d (there are %d)",
+                        create_where, who.c_str(), w, pw.surface, n_surfaces);
+        const bool whole = pw.first_point == -1 && pw.last_point == -1;
+        if (!whole && (pw.first_point < 0 || pw.last_point >= l.n_points ||
+                       pw.first_point >= pw.last_point))
+            return fail(err, TLBF_EINVAL,
+                        "%s: %s: wrap %d point range %d..%d is not within 0..%d (or -1 -1)",
+                        create_where, who.c_str(), w, pw.first_point, pw.last_point,
+                        l.n_points - 1);
+    }
+    return 0;
+}
+
+CableRig &rig_for(tlbf_sb_paths *ps, const std::vector<int> &list)
+{
+    auto it = ps->rigs.find(list);
+    if (it != ps->rigs.end()) return *it->second;
+    std::unique_ptr<CableRig> rig(new CableRig(ps->surfaces, list));
+    CableRig &r = *rig;
+    ps->rigs.emplace(list, std::move(rig));
+    return r;
+}
+
+Vec3 to_vec(const double *v)
+{
+    return Vec3(v[0], v[1], v[2]);
+}
+
+} // namespace
+
+extern "C" int tlbf_sb_paths_create(int n_surfaces, const tlbf_wrap_surface *surfaces, int n_paths,
+                                    const tlbf_path_layout *layouts, tlbf_sb_paths **paths,
+                                    tlbf_error *err)
+{
+    if (!paths) return fail(err, TLBF_EINVAL, "%s: no output handle", create_where);
+    *paths = nullptr;
+    if (n_surfaces < 0 || (n_surfaces > 0 && !surfaces) || n_paths < 0 || (n_paths > 0 && !layouts))
+        return fail(err, TLBF_EINVAL, "%s: %d surfaces and %d paths, arrays missing", create_where,
+                    n_surfaces, n_paths);
+    TLBF_SB_TRY_QUIET
+    std::unique_ptr<tlbf_sb_paths> ps(new tlbf_sb_paths);
+    ps->surfaces.resize((size_t)n_surfaces);
+    for (int i = 0; i < n_surfaces; ++i) {
+        const int rc = check_surface(surfaces[i], i, ps->surfaces[(size_t)i], err);
+        if (rc) return rc;
+    }
+    size_t max_points = 2, max_wraps = 0;
+    for (int p = 0; p < n_paths; ++p) {
+        const int rc = check_layout(layouts[p], p, n_surfaces, err);
+        if (rc) return rc;
+        tlbf_sb_paths::Layout l;
+        l.name = layouts[p].name && *layouts[p].name ? layouts[p].name : "path " + std::to_string(p);
+        l.n_points = layouts[p].n_points;
+        l.wraps.assign(layouts[p].wraps, layouts[p].wraps + layouts[p].n_wraps);
+        max_points = std::max(max_points, (size_t)l.n_points);
+        max_wraps = std::max(max_wraps, l.wraps.size());
+        /* every single-surface rig now: most wrapped pieces touch one */
+        for (const tlbf_path_wrap &w : l.wraps)
+            rig_for(ps.get(), std::vector<int>(1, w.surface));
+        ps->layouts.push_back(std::move(l));
+    }
+    ps->pieces.resize(max_points);
+    for (Piece &pc : ps->pieces)
+        pc.contacts.reserve(max_wraps);
+    ps->pose.resize(max_wraps);
+    *paths = ps.release();
+    return 0;
+    TLBF_SB_CATCH(create_where, "building the CablePath systems")
+}
+
+extern "C" void tlbf_sb_paths_free(tlbf_sb_paths *paths)
+{
+    try {
+        const QuietConsole quiet;
+        delete paths;
+    } catch (...) { /* nothing can be reported from here */
+    }
+}
+
+namespace
+{
+
+int check_solve_input(const tlbf_sb_paths *ps, int path, const tlbf_path_input *in,
+                      const tlbf_path_solution *out, tlbf_error *err)
+{
+    if (!ps || !in || !out) return fail(err, TLBF_EINVAL, "%s: missing argument", solve_where);
+    if (path < 0 || path >= (int)ps->layouts.size())
+        return fail(err, TLBF_EINVAL, "%s: path %d out of range (there are %d)", solve_where, path,
+                    (int)ps->layouts.size());
+    const tlbf_sb_paths::Layout &l = ps->layouts[(size_t)path];
+    const char *who = l.name.c_str();
+    if (in->n_active < 2 || in->n_active > l.n_points || !in->active || !in->points)
+        return fail(err, TLBF_EINVAL, "%s: path '%s': %d active points (want 2..%d, with arrays)",
+                    solve_where, who, in->n_active, l.n_points);
+    for (int k = 0; k < in->n_active; ++k) {
+        const int i = in->active[k];
+        if (i < 0 || i >= l.n_points || (k > 0 && i <= in->active[k - 1]))
+            return fail(err, TLBF_EINVAL,
+                        "%s: path '%s': active point %d is listed point %d (want increasing, "
+                        "0..%d)",
+                        solve_where, who, k, i, l.n_points - 1);
+        if (!finite3(in->points + 3 * k))
+            return fail(err, TLBF_EINVAL, "%s: path '%s': point %d is not finite", solve_where,
+                        who, i);
+    }
+    if (!l.wraps.empty() && !in->wrap_pose)
+        return fail(err, TLBF_EINVAL, "%s: path '%s': no wrap poses", solve_where, who);
+    for (size_t w = 0; w < l.wraps.size(); ++w) {
+        const tlbf_pose &X = in->wrap_pose[w];
+        double worst = 0;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                double d = (i == j) ? -1.0 : 0.0;
+                for (int k = 0; k < 3; ++k)
+                    d += X.R[k + 3 * i] * X.R[k + 3 * j];
+                worst = std::isfinite(d) ? std::max(worst, std::fabs(d)) : INFINITY;
+            }
+        if (!(worst < 1e-6) || !finite3(X.p))
+            return fail(err, TLBF_EINVAL,
+                        "%s: path '%s': pose of wrap %d (%s) is not a finite rotation and "
+                        "translation",
+                        solve_where, who, (int)w,
+                        ps->surfaces[(size_t)l.wraps[w].surface].name.c_str());
+    }
+    if (!out->point_force || (!l.wraps.empty() && (!out->wrap_force || !out->wrap_contact)))
+        return fail(err, TLBF_EINVAL, "%s: path '%s': output arrays missing", solve_where, who);
+    return 0;
+}
+
+/* The ground position of the start (k) and end (k + 1) of piece k's
+ * sub-piece j: the path between contacts j - 1 and j. */
+void sub_piece(const Piece &pc, const double *pts, int j, Vec3 &from, Vec3 &to)
+{
+    from = j == 0 ? to_vec(pts + 3 * pc.first) : pc.contacts[(size_t)j - 1].Q;
+    to = j == (int)pc.contacts.size() ? to_vec(pts + 3 * (pc.first + 1))
+                                      : pc.contacts[(size_t)j].P;
+}
+
+/* Decide which wraps touch which straight piece: each wrap, in the order of
+ * the layout, on the piece within its point range where it lengthens the
+ * path least (OpenSim's rule), tested against the path as the earlier
+ * wraps left it. */
+void find_contacts(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const tlbf_path_input *in,
+                   int n_pieces)
+{
+    for (int k = 0; k < n_pieces; ++k) {
+        Piece &pc = ps->pieces[(size_t)k];
+        pc.first = k;
+        pc.listed = in->active[k];
+        pc.listed_end = in->active[k + 1];
+        pc.contacts.clear();
+    }
+    for (size_t w = 0; w < l.wraps.size(); ++w) {
+        const tlbf_path_wrap &pw = l.wraps[w];
+        const PathSurface &g = ps->surfaces[(size_t)pw.surface];
+        const Transform &X = ps->pose[w];
+        int best_piece = -1, best_slot = 0;
+        double best_gain = INFINITY;
+        Vec3 bestP, bestQ;
+        for (int k = 0; k < n_pieces; ++k) {
+            Piece &pc = ps->pieces[(size_t)k];
+            if (pw.first_point >= 0 && (pc.listed < pw.first_point || pc.listed_end > pw.last_point))
+                continue;
+            if ((int)pc.contacts.size() >= max_surfaces_per_piece) continue;
+            for (int j = 0; j <= (int)pc.contacts.size(); ++j) {
+                Vec3 from, to, P, Q;
+                sub_piece(pc, in->points, j, from, to);
+                double wrapped;
+                if (!path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped)) continue;
+                const double gain = wrapped - (to - from).norm();
+                if (gain < best_gain) {
+                    best_gain = gain, best_piece = k, best_slot = j;
+                    bestP = X * P, bestQ = X * Q;
+                }
+            }
+        }
+        if (best_piece < 0) continue;
+        std::vector<Contact> &cs = ps->pieces[(size_t)best_piece].contacts;
+        cs.insert(cs.begin() + best_slot, Contact{(int)w, bestP, bestQ});
+    }
+}
+
+/* Hints for a piece with several surfaces: each surface's wrap between the
+ * previous contact and the next one's hint (ground), twice over. */
+void refine_hints(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, Piece &pc,
+                  const double *pts)
+{
+    if (pc.contacts.size() < 2) return;
+    for (int sweep = 0; sweep < 2; ++sweep)
+        for (size_t j = 0; j < pc.contacts.size(); ++j) {
+            Contact &c = pc.contacts[j];
+            const Transform &X = ps->pose[(size_t)c.wrap];
+            const PathSurface &g = ps->surfaces[(size_t)l.wraps[(size_t)c.wrap].surface];
+            const Vec3 from = j == 0 ? to_vec(pts + 3 * pc.first) : pc.contacts[j - 1].Q;
+            const Vec3 to = j + 1 == pc.contacts.size() ? to_vec(pts + 3 * (pc.first + 1))
+                                                        : pc.contacts[j + 1].P;
+            Vec3 P, Q;
+            double wrapped;
+            if (path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped))
+                c.P = X * P, c.Q = X * Q;
+        }
+}
+
+struct PieceResult {
+    double length;
+    Vec3 f_start, f_end; /* unit-tension forces on the two end points */
+};
+
+/* Solve one wrapped piece with its CablePath, restarted from the hints,
+ * and check what it converged to. */
+int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
+                  const double *pts, tlbf_path_solution *out, PieceResult &res, tlbf_error *err)
+{
+    std::vector<int> list;
+    list.reserve(pc.contacts.size());
+    for (const Contact &c : pc.contacts)
+        list.push_back(l.wraps[(size_t)c.wrap].surface);
+    CableRig &rig = rig_for(ps, list);
+    const Vec3 A = to_vec(pts + 3 * pc.first), B = to_vec(pts + 3 * (pc.first + 1));
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const Transform &X = ps->pose[(size_t)pc.contacts[j].wrap];
+        rig.obstacles[j].setContactPointHints(~X * pc.contacts[j].P, ~X * pc.contacts[j].Q);
+    }
+    /* CablePath reads the hints when it realizes Instance: that restart is
+     * what makes the answer independent of earlier solves */
+    rig.state.invalidateAllCacheAtOrAbove(Stage::Instance);
+    rig.a.setQToFitTranslation(rig.state, A);
+    rig.b.setQToFitTranslation(rig.state, B);
+    for (size_t j = 0; j < pc.contacts.size(); ++j)
+        rig.bodies[j].setQToFitTransform(rig.state, ps->pose[(size_t)pc.contacts[j].wrap]);
+    rig.sys.realize(rig.state, Stage::Position);
+    res.length = rig.path->getCableLength(rig.state);
+    rig.F.setToZero();
+    rig.path->applyBodyForces(rig.state, 1.0, rig.F);
+    res.f_start = rig.F[rig.a.getMobilizedBodyIndex()][1];
+    res.f_end = rig.F[rig.b.getMobilizedBodyIndex()][1];
+
+    /* Recover the contact points from the unit forces: the first straight
+     * line leaves A along f_start; each surface's moment about its origin
+     * fixes the line it sends on (r x e = M + (P - o) x e_in). */
+    Vec3 x0 = A, e = res.f_start;
+    double straight = 0, geodesic_check = 0;
+    bool exact = pc.contacts.size() == 1;
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const Contact &c = pc.contacts[j];
+        const Transform &X = ps->pose[(size_t)c.wrap];
+        const PathSurface &g = ps->surfaces[(size_t)l.wraps[(size_t)c.wrap].surface];
+        const SpatialVec &Fs = rig.F[rig.bodies[j].getMobilizedBodyIndex()];
+        const Vec3 e_out = e + Fs[1];
+        const double e_norm = e_out.norm();
+        Vec3 P_S, Q_S;
+        const double gapP = path_surface_tangent(g, ~X * x0, ~X.R() * e, ~X * c.P, P_S);
+        const Vec3 P = X * P_S;
+        const Vec3 c_line = Fs[0] + cross(P - X.p(), e);
+        const Vec3 e_unit = e_out / e_norm;
+        const Vec3 x1 = X.p() + cross(e_unit, c_line);
+        const double gapQ = path_surface_tangent(g, ~X * x1, ~X.R() * e_unit, ~X * c.Q, Q_S);
+        const Vec3 Q = X * Q_S;
+        straight += (P - x0).norm();
+        const double scale = g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER
+                                 ? g.radius
+                                 : (g.type == TLBF_WRAP_TORUS ? g.tube_radius
+                                                                 : std::max(g.radii[0], std::max(g.radii[1], g.radii[2])));
+        const double tol = 1e-6 * scale;
+        const bool side_ok = dot(path_surface_normal(g, P_S), path_surface_normal(g, ~X * c.P)) > 0 &&
+                             dot(path_surface_normal(g, Q_S), path_surface_normal(g, ~X * c.Q)) > 0;
+        if (!std::isfinite(res.length) || std::fabs(e_norm - 1) > 1e-6 || std::fabs(gapP) > tol ||
+            std::fabs(gapQ) > tol || !side_ok)
+            return fail(err, TLBF_ENUMERIC,
+                        "%s: path '%s': CablePath found no valid wrap over %s (tangency gaps %.3g "
+                        "and %.3g m, %s side)",
+                        solve_where, l.name.c_str(), g.name.c_str(), gapP, gapQ,
+                        side_ok ? "right" : "wrong");
+        if (out->polyline && out->n_polyline + 2 <= out->max_polyline) {
+            for (const Vec3 &v : {P, Q})
+                for (int i = 0; i < 3; ++i)
+                    out->polyline[3 * out->n_polyline + i] = v[i];
+            out->n_polyline += 2;
+        }
+        if (exact && (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER)) {
+            Vec3 Ph, Qh;
+            if (path_surface_contact(g, ~X * A, ~X * B, Ph, Qh, geodesic_check) &&
+                std::fabs(geodesic_check - res.length) > 1e-8 * (1 + res.length))
+                return fail(err, TLBF_ENUMERIC,
+                            "%s: path '%s': CablePath did not converge over %s (length %.12g m, "
+                            "exact %.12g m)",
+                            solve_where, l.name.c_str(), g.name.c_str(), res.length,
+                            geodesic_check);
+        }
+        x0 = Q;
+        e = e_unit;
+    }
+    straight += (B - x0).norm();
+    if (res.length - straight < -1e-9 * (1 + res.length))
+        return fail(err, TLBF_ENUMERIC,
+                    "%s: path '%s': CablePath returned a negative wrap (%.3g m) over %s", solve_where,
+                    l.name.c_str(), res.length - straight,
+                    ps->surfaces[(size_t)list[0]].name.c_str());
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const SpatialVec &Fs = rig.F[rig.bodies[j].getMobilizedBodyIndex()];
+        double *wf = out->wrap_force + 6 * pc.contacts[j].wrap;
+        for (int i = 0; i < 3; ++i)
+            wf[i] = Fs[0][i], wf[3 + i] = Fs[1][i];
+        out->wrap_contact[pc.contacts[j].wrap] = 1;
+    }
+    return 0;
+}
+
+void add_point(tlbf_path_solution *out, const Vec3 &v)
+{
+    if (!out->polyline || out->n_polyline >= out->max_polyline) return;
+    for (int i = 0; i < 3; ++i)
+        out->polyline[3 * out->n_polyline + i] = v[i];
+    ++out->n_polyline;
+}
+
+int solve_path(tlbf_sb_paths *ps, int path, const tlbf_path_input *in, tlbf_path_solution *out,
+               tlbf_error *err)
+{
+    const tlbf_sb_paths::Layout &l = ps->layouts[(size_t)path];
+    for (size_t w = 0; w < l.wraps.size(); ++w) {
+        const tlbf_pose &X = in->wrap_pose[w];
+        Mat33 R;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                R(i, j) = X.R[i + 3 * j];
+        ps->pose[w] = Transform(Rotation(R, true), to_vec(X.p));
+        out->wrap_contact[w] = 0;
+        for (int i = 0; i < 6; ++i)
+            out->wrap_force[6 * w + i] = 0;
+    }
+    for (int k = 0; k < 3 * l.n_points; ++k)
+        out->point_force[k] = 0;
+    out->length = 0;
+    out->n_polyline = 0;
+    const int n_pieces = in->n_active - 1;
+    for (int k = 0; k < n_pieces; ++k) {
+        const Vec3 a = to_vec(in->points + 3 * k), b = to_vec(in->points + 3 * (k + 1));
+        if (!((b - a).norm() > 1e-12))
+            return fail(err, TLBF_ENUMERIC,
+                        "%s: path '%s': points %d and %d coincide (no direction for the tension)",
+                        solve_where, l.name.c_str(), in->active[k], in->active[k + 1]);
+    }
+    find_contacts(ps, l, in, n_pieces);
+    for (int k = 0; k < n_pieces; ++k) {
+        Piece &pc = ps->pieces[(size_t)k];
+        const Vec3 a = to_vec(in->points + 3 * k), b = to_vec(in->points + 3 * (k + 1));
+        add_point(out, a);
+        PieceResult r;
+        if (pc.contacts.empty()) { /* a straight piece: CablePath would give the same line */
+            r.length = (b - a).norm();
+            r.f_start = (b - a) / r.length;
+            r.f_end = -r.f_start;
+        } else {
+            refine_hints(ps, l, pc, in->points);
+            const int rc = solve_wrapped(ps, l, pc, in->points, out, r, err);
+            if (rc) return rc;
+        }
+        out->length += r.length;
+        for (int i = 0; i < 3; ++i) {
+            out->point_force[3 * k + i] += r.f_start[i];
+            out->point_force[3 * (k + 1) + i] += r.f_end[i];
+        }
+    }
+    add_point(out, to_vec(in->points + 3 * n_pieces));
+    return 0;
+}
+
+} // namespace
+
+extern "C" int tlbf_sb_paths_solve(tlbf_sb_paths *paths, int path, const tlbf_path_input *in,
+                                   tlbf_path_solution *out, tlbf_error *err)
+{
+    const int rc = check_solve_input(paths, path, in, out, err);
+    if (rc) return rc;
+    TLBF_SB_TRY_QUIET
+    return solve_path(paths, path, in, out, err);
+    TLBF_SB_CATCH(solve_where, "solving path '" + paths->layouts[(size_t)path].name + "'")
+}
