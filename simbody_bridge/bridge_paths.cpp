@@ -26,6 +26,21 @@ namespace
 /* The most surfaces one straight piece may touch at once. */
 constexpr int max_surfaces_per_piece = 3;
 
+/* How far CablePath's length may stray from the exact wrap of a sphere or
+ * a cylinder: its geodesics are integrated numerically (measured errors up
+ * to about 1e-7 m on 0.1 m paths, docs/paths.md); a solve on the wrong
+ * side or unconverged is off by millimetres. */
+constexpr double exact_tolerance = 1e-6;
+
+/* CablePath's geodesic between two contact points takes the shorter way
+ * round, so it cannot hold a wrap near half a turn or beyond (measured: a
+ * 174 degree wrap over a cylinder converged to a path through it). */
+constexpr double max_turn = 0.9 * 3.14159265358979323846;
+
+/* Restarts of CablePath from its own answer over surfaces whose hints are
+ * only approximate (ellipsoid, torus). */
+constexpr int polish_rounds = 4;
+
 /* A CablePath from body a to body b over an ordered list of surfaces. */
 struct CableRig {
     std::vector<int> surfaces;
@@ -48,8 +63,8 @@ struct CableRig {
         path.reset(new CablePath(cables, a, Vec3(0), b, Vec3(0)));
         for (int s : list) {
             bodies.push_back(MobilizedBody::Free(matter.Ground(), Transform(), body, Transform()));
-            obstacles.push_back(
-                CableObstacle::Surface(*path, bodies.back(), Transform(), geometry(all[(size_t)s])));
+            obstacles.push_back(CableObstacle::Surface(*path, bodies.back(), Transform(),
+                                                       geometry(all[(size_t)s])));
         }
         sys.realizeTopology();
         state = sys.getDefaultState();
@@ -59,14 +74,10 @@ struct CableRig {
     static ContactGeometry geometry(const PathSurface &g)
     {
         switch (g.type) {
-        case TLBF_WRAP_SPHERE:
-            return ContactGeometry::Sphere(g.radius);
-        case TLBF_WRAP_CYLINDER:
-            return ContactGeometry::Cylinder(g.radius);
-        case TLBF_WRAP_ELLIPSOID:
-            return ContactGeometry::Ellipsoid(g.radii);
-        case TLBF_WRAP_TORUS:
-            break;
+        case TLBF_WRAP_SPHERE: return ContactGeometry::Sphere(g.radius);
+        case TLBF_WRAP_CYLINDER: return ContactGeometry::Cylinder(g.radius);
+        case TLBF_WRAP_ELLIPSOID: return ContactGeometry::Ellipsoid(g.radii);
+        case TLBF_WRAP_TORUS: break;
         }
         return ContactGeometry::Torus(g.torus_radius, g.tube_radius);
     }
@@ -77,6 +88,7 @@ struct CableRig {
 struct Contact {
     int wrap;
     Vec3 P, Q;
+    double turn; /* rad round the surface */
 };
 
 /* A straight piece between consecutive active points (ground) and the
@@ -102,6 +114,7 @@ struct tlbf_sb_paths {
     /* per-solve scratch, sized at creation */
     std::vector<Piece> pieces;
     std::vector<Transform> pose; /* per wrap of the path being solved */
+    std::vector<int> key;        /* the surfaces of the piece being solved */
 };
 
 namespace
@@ -130,8 +143,9 @@ int check_surface(const tlbf_wrap_surface &s, int i, PathSurface &g, tlbf_error 
     g.quadrant_sign = s.quadrant_sign;
     if (s.quadrant_axis < -1 || s.quadrant_axis > 2 ||
         (s.quadrant_axis >= 0 && s.quadrant_sign != 1 && s.quadrant_sign != -1))
-        return fail(err, TLBF_EINVAL, "%s: %s: quadrant axis %d sign %d (want -1, or 0..2 with +-1)",
-                    create_where, who.c_str(), s.quadrant_axis, s.quadrant_sign);
+        return fail(err, TLBF_EINVAL,
+                    "%s: %s: quadrant axis %d sign %d (want -1, or 0..2 with +-1)", create_where,
+                    who.c_str(), s.quadrant_axis, s.quadrant_sign);
     switch (s.type) {
     case TLBF_WRAP_SPHERE:
     case TLBF_WRAP_CYLINDER:
@@ -183,8 +197,8 @@ int check_layout(const tlbf_path_layout &l, int p, int n_surfaces, tlbf_error *e
             return fail(err, TLBF_EINVAL, "%s: %s: wrap %d names surface %d (there are %d)",
                         create_where, who.c_str(), w, pw.surface, n_surfaces);
         const bool whole = pw.first_point == -1 && pw.last_point == -1;
-        if (!whole && (pw.first_point < 0 || pw.last_point >= l.n_points ||
-                       pw.first_point >= pw.last_point))
+        if (!whole &&
+            (pw.first_point < 0 || pw.last_point >= l.n_points || pw.first_point >= pw.last_point))
             return fail(err, TLBF_EINVAL,
                         "%s: %s: wrap %d point range %d..%d is not within 0..%d (or -1 -1)",
                         create_where, who.c_str(), w, pw.first_point, pw.last_point,
@@ -231,7 +245,8 @@ extern "C" int tlbf_sb_paths_create(int n_surfaces, const tlbf_wrap_surface *sur
         const int rc = check_layout(layouts[p], p, n_surfaces, err);
         if (rc) return rc;
         tlbf_sb_paths::Layout l;
-        l.name = layouts[p].name && *layouts[p].name ? layouts[p].name : "path " + std::to_string(p);
+        l.name =
+            layouts[p].name && *layouts[p].name ? layouts[p].name : "path " + std::to_string(p);
         l.n_points = layouts[p].n_points;
         l.wraps.assign(layouts[p].wraps, layouts[p].wraps + layouts[p].n_wraps);
         max_points = std::max(max_points, (size_t)l.n_points);
@@ -245,6 +260,7 @@ extern "C" int tlbf_sb_paths_create(int n_surfaces, const tlbf_wrap_surface *sur
     for (Piece &pc : ps->pieces)
         pc.contacts.reserve(max_wraps);
     ps->pose.resize(max_wraps);
+    ps->key.reserve(max_surfaces_per_piece);
     *paths = ps.release();
     return 0;
     TLBF_SB_CATCH(create_where, "building the CablePath systems")
@@ -282,8 +298,8 @@ int check_solve_input(const tlbf_sb_paths *ps, int path, const tlbf_path_input *
                         "0..%d)",
                         solve_where, who, k, i, l.n_points - 1);
         if (!finite3(in->points + 3 * k))
-            return fail(err, TLBF_EINVAL, "%s: path '%s': point %d is not finite", solve_where,
-                        who, i);
+            return fail(err, TLBF_EINVAL, "%s: path '%s': point %d is not finite", solve_where, who,
+                        i);
     }
     if (!l.wraps.empty() && !in->wrap_pose)
         return fail(err, TLBF_EINVAL, "%s: path '%s': no wrap poses", solve_where, who);
@@ -314,8 +330,7 @@ int check_solve_input(const tlbf_sb_paths *ps, int path, const tlbf_path_input *
 void sub_piece(const Piece &pc, const double *pts, int j, Vec3 &from, Vec3 &to)
 {
     from = j == 0 ? to_vec(pts + 3 * pc.first) : pc.contacts[(size_t)j - 1].Q;
-    to = j == (int)pc.contacts.size() ? to_vec(pts + 3 * (pc.first + 1))
-                                      : pc.contacts[(size_t)j].P;
+    to = j == (int)pc.contacts.size() ? to_vec(pts + 3 * (pc.first + 1)) : pc.contacts[(size_t)j].P;
 }
 
 /* Decide which wraps touch which straight piece: each wrap, in the order of
@@ -337,35 +352,35 @@ void find_contacts(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const tlbf
         const PathSurface &g = ps->surfaces[(size_t)pw.surface];
         const Transform &X = ps->pose[w];
         int best_piece = -1, best_slot = 0;
-        double best_gain = INFINITY;
+        double best_gain = INFINITY, best_turn = 0;
         Vec3 bestP, bestQ;
         for (int k = 0; k < n_pieces; ++k) {
             Piece &pc = ps->pieces[(size_t)k];
-            if (pw.first_point >= 0 && (pc.listed < pw.first_point || pc.listed_end > pw.last_point))
+            if (pw.first_point >= 0 &&
+                (pc.listed < pw.first_point || pc.listed_end > pw.last_point))
                 continue;
             if ((int)pc.contacts.size() >= max_surfaces_per_piece) continue;
             for (int j = 0; j <= (int)pc.contacts.size(); ++j) {
                 Vec3 from, to, P, Q;
                 sub_piece(pc, in->points, j, from, to);
-                double wrapped;
-                if (!path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped)) continue;
+                double wrapped, turn;
+                if (!path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped, turn)) continue;
                 const double gain = wrapped - (to - from).norm();
                 if (gain < best_gain) {
-                    best_gain = gain, best_piece = k, best_slot = j;
+                    best_gain = gain, best_piece = k, best_slot = j, best_turn = turn;
                     bestP = X * P, bestQ = X * Q;
                 }
             }
         }
         if (best_piece < 0) continue;
         std::vector<Contact> &cs = ps->pieces[(size_t)best_piece].contacts;
-        cs.insert(cs.begin() + best_slot, Contact{(int)w, bestP, bestQ});
+        cs.insert(cs.begin() + best_slot, Contact{(int)w, bestP, bestQ, best_turn});
     }
 }
 
 /* Hints for a piece with several surfaces: each surface's wrap between the
  * previous contact and the next one's hint (ground), twice over. */
-void refine_hints(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, Piece &pc,
-                  const double *pts)
+void refine_hints(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, Piece &pc, const double *pts)
 {
     if (pc.contacts.size() < 2) return;
     for (int sweep = 0; sweep < 2; ++sweep)
@@ -377,10 +392,18 @@ void refine_hints(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, Piece &pc,
             const Vec3 to = j + 1 == pc.contacts.size() ? to_vec(pts + 3 * (pc.first + 1))
                                                         : pc.contacts[j + 1].P;
             Vec3 P, Q;
-            double wrapped;
-            if (path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped))
-                c.P = X * P, c.Q = X * Q;
+            double wrapped, turn;
+            if (path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped, turn))
+                c.P = X * P, c.Q = X * Q, c.turn = turn;
         }
+}
+
+void add_point(tlbf_path_solution *out, const Vec3 &v)
+{
+    if (!out->polyline || out->n_polyline >= out->max_polyline) return;
+    for (int i = 0; i < 3; ++i)
+        out->polyline[3 * out->n_polyline + i] = v[i];
+    ++out->n_polyline;
 }
 
 struct PieceResult {
@@ -388,20 +411,59 @@ struct PieceResult {
     Vec3 f_start, f_end; /* unit-tension forces on the two end points */
 };
 
-/* Solve one wrapped piece with its CablePath, restarted from the hints,
- * and check what it converged to. */
-int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
-                  const double *pts, tlbf_path_solution *out, PieceResult &res, tlbf_error *err)
+/* Where CablePath put a wrapped piece, recovered from its unit forces: the
+ * first straight line leaves A along f_start; each surface's moment about
+ * its origin fixes the line it sends on (r x e = M + (P - o) x e_in). The
+ * contact points are the lines' points nearest each surface, `gap` their
+ * clearance (zero for a tangent line). */
+struct Recovered {
+    Vec3 P[max_surfaces_per_piece], Q[max_surfaces_per_piece];
+    double gapP[max_surfaces_per_piece], gapQ[max_surfaces_per_piece];
+    double straight;   /* the straight parts' length */
+    double worst_unit; /* | |e| - 1 | of the lines' directions */
+};
+
+const PathSurface &surface_of(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l,
+                              const Contact &c)
 {
-    std::vector<int> list;
-    list.reserve(pc.contacts.size());
-    for (const Contact &c : pc.contacts)
-        list.push_back(l.wraps[(size_t)c.wrap].surface);
-    CableRig &rig = rig_for(ps, list);
-    const Vec3 A = to_vec(pts + 3 * pc.first), B = to_vec(pts + 3 * (pc.first + 1));
+    return ps->surfaces[(size_t)l.wraps[(size_t)c.wrap].surface];
+}
+
+void recover(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
+             const CableRig &rig, const Vec3 &A, const Vec3 &B, const Vec3 *nearP,
+             const Vec3 *nearQ, const Vec3 &f_start, Recovered &rc)
+{
+    Vec3 x0 = A, e = f_start;
+    rc.straight = 0;
+    rc.worst_unit = std::fabs(e.norm() - 1);
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
         const Transform &X = ps->pose[(size_t)pc.contacts[j].wrap];
-        rig.obstacles[j].setContactPointHints(~X * pc.contacts[j].P, ~X * pc.contacts[j].Q);
+        const PathSurface &g = surface_of(ps, l, pc.contacts[j]);
+        const SpatialVec &Fs = rig.F[rig.bodies[j].getMobilizedBodyIndex()];
+        const Vec3 e_out = e + Fs[1];
+        rc.worst_unit = std::max(rc.worst_unit, std::fabs(e_out.norm() - 1));
+        const Vec3 e_unit = e_out / e_out.norm();
+        Vec3 P_S, Q_S;
+        rc.gapP[j] = path_surface_tangent(g, ~X * x0, ~X.R() * e, ~X * nearP[j], P_S);
+        rc.P[j] = X * P_S;
+        const Vec3 line_moment = Fs[0] + cross(rc.P[j] - X.p(), e);
+        const Vec3 x1 = X.p() + cross(e_unit, line_moment);
+        rc.gapQ[j] = path_surface_tangent(g, ~X * x1, ~X.R() * e_unit, ~X * nearQ[j], Q_S);
+        rc.Q[j] = X * Q_S;
+        rc.straight += (rc.P[j] - x0).norm();
+        x0 = rc.Q[j];
+        e = e_unit;
+    }
+    rc.straight += (B - x0).norm();
+}
+
+/* One CablePath solve of the piece, restarted from hints P, Q (ground). */
+void run_rig(const tlbf_sb_paths *ps, const Piece &pc, CableRig &rig, const Vec3 &A, const Vec3 &B,
+             const Vec3 *P, const Vec3 *Q, PieceResult &res)
+{
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const Transform &X = ps->pose[(size_t)pc.contacts[j].wrap];
+        rig.obstacles[j].setContactPointHints(~X * P[j], ~X * Q[j]);
     }
     /* CablePath reads the hints when it realizes Instance: that restart is
      * what makes the answer independent of earlier solves */
@@ -416,69 +478,103 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
     rig.path->applyBodyForces(rig.state, 1.0, rig.F);
     res.f_start = rig.F[rig.a.getMobilizedBodyIndex()][1];
     res.f_end = rig.F[rig.b.getMobilizedBodyIndex()][1];
+}
 
-    /* Recover the contact points from the unit forces: the first straight
-     * line leaves A along f_start; each surface's moment about its origin
-     * fixes the line it sends on (r x e = M + (P - o) x e_in). */
-    Vec3 x0 = A, e = res.f_start;
-    double straight = 0, geodesic_check = 0;
-    bool exact = pc.contacts.size() == 1;
+double surface_scale(const PathSurface &g)
+{
+    switch (g.type) {
+    case TLBF_WRAP_SPHERE:
+    case TLBF_WRAP_CYLINDER: return g.radius;
+    case TLBF_WRAP_ELLIPSOID: return std::max(g.radii[0], std::max(g.radii[1], g.radii[2]));
+    case TLBF_WRAP_TORUS: break;
+    }
+    return g.tube_radius;
+}
+
+/* Is what CablePath converged to a wrap? Tangent lines (a line off
+ * tangency by an angle a clears the surface by -scale a^2/2: 1e-10 scale
+ * catches a = 1.4e-5, CablePath converges to 1e-9), contacts on the side
+ * of the hints, no negative wrap; for one sphere or cylinder, the exact
+ * length. */
+int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
+                  const Vec3 &A, const Vec3 &B, const PieceResult &res, const Recovered &rc,
+                  tlbf_error *err)
+{
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
         const Contact &c = pc.contacts[j];
         const Transform &X = ps->pose[(size_t)c.wrap];
-        const PathSurface &g = ps->surfaces[(size_t)l.wraps[(size_t)c.wrap].surface];
-        const SpatialVec &Fs = rig.F[rig.bodies[j].getMobilizedBodyIndex()];
-        const Vec3 e_out = e + Fs[1];
-        const double e_norm = e_out.norm();
-        Vec3 P_S, Q_S;
-        const double gapP = path_surface_tangent(g, ~X * x0, ~X.R() * e, ~X * c.P, P_S);
-        const Vec3 P = X * P_S;
-        const Vec3 c_line = Fs[0] + cross(P - X.p(), e);
-        const Vec3 e_unit = e_out / e_norm;
-        const Vec3 x1 = X.p() + cross(e_unit, c_line);
-        const double gapQ = path_surface_tangent(g, ~X * x1, ~X.R() * e_unit, ~X * c.Q, Q_S);
-        const Vec3 Q = X * Q_S;
-        straight += (P - x0).norm();
-        const double scale = g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER
-                                 ? g.radius
-                                 : (g.type == TLBF_WRAP_TORUS ? g.tube_radius
-                                                                 : std::max(g.radii[0], std::max(g.radii[1], g.radii[2])));
-        const double tol = 1e-6 * scale;
-        const bool side_ok = dot(path_surface_normal(g, P_S), path_surface_normal(g, ~X * c.P)) > 0 &&
-                             dot(path_surface_normal(g, Q_S), path_surface_normal(g, ~X * c.Q)) > 0;
-        if (!std::isfinite(res.length) || std::fabs(e_norm - 1) > 1e-6 || std::fabs(gapP) > tol ||
-            std::fabs(gapQ) > tol || !side_ok)
+        const PathSurface &g = surface_of(ps, l, c);
+        const double tol = 1e-10 * surface_scale(g);
+        const bool side_ok =
+            dot(path_surface_normal(g, ~X * rc.P[j]), path_surface_normal(g, ~X * c.P)) > 0 &&
+            dot(path_surface_normal(g, ~X * rc.Q[j]), path_surface_normal(g, ~X * c.Q)) > 0;
+        if (!std::isfinite(res.length) || rc.worst_unit > 1e-6 || std::fabs(rc.gapP[j]) > tol ||
+            std::fabs(rc.gapQ[j]) > tol || !side_ok)
             return fail(err, TLBF_ENUMERIC,
                         "%s: path '%s': CablePath found no valid wrap over %s (tangency gaps %.3g "
                         "and %.3g m, %s side)",
-                        solve_where, l.name.c_str(), g.name.c_str(), gapP, gapQ,
+                        solve_where, l.name.c_str(), g.name.c_str(), rc.gapP[j], rc.gapQ[j],
                         side_ok ? "right" : "wrong");
-        if (out->polyline && out->n_polyline + 2 <= out->max_polyline) {
-            for (const Vec3 &v : {P, Q})
-                for (int i = 0; i < 3; ++i)
-                    out->polyline[3 * out->n_polyline + i] = v[i];
-            out->n_polyline += 2;
-        }
-        if (exact && (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER)) {
+        if (pc.contacts.size() == 1 &&
+            (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER)) {
             Vec3 Ph, Qh;
-            if (path_surface_contact(g, ~X * A, ~X * B, Ph, Qh, geodesic_check) &&
-                std::fabs(geodesic_check - res.length) > 1e-8 * (1 + res.length))
+            double exact, turn;
+            if (path_surface_contact(g, ~X * A, ~X * B, Ph, Qh, exact, turn) &&
+                std::fabs(exact - res.length) > exact_tolerance)
                 return fail(err, TLBF_ENUMERIC,
                             "%s: path '%s': CablePath did not converge over %s (length %.12g m, "
                             "exact %.12g m)",
-                            solve_where, l.name.c_str(), g.name.c_str(), res.length,
-                            geodesic_check);
+                            solve_where, l.name.c_str(), g.name.c_str(), res.length, exact);
         }
-        x0 = Q;
-        e = e_unit;
     }
-    straight += (B - x0).norm();
-    if (res.length - straight < -1e-9 * (1 + res.length))
+    if (res.length - rc.straight < -1e-9 * (1 + res.length))
         return fail(err, TLBF_ENUMERIC,
-                    "%s: path '%s': CablePath returned a negative wrap (%.3g m) over %s", solve_where,
-                    l.name.c_str(), res.length - straight,
-                    ps->surfaces[(size_t)list[0]].name.c_str());
+                    "%s: path '%s': CablePath returned a negative wrap (%.3g m) over %s",
+                    solve_where, l.name.c_str(), res.length - rc.straight,
+                    surface_of(ps, l, pc.contacts[0]).name.c_str());
+    return 0;
+}
+
+/* Solve one wrapped piece with its CablePath, restarted from the hints;
+ * over ellipsoids and tori (approximate hints), restarted again from where
+ * it stopped until the length settles; then checked. */
+int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
+                  const double *pts, tlbf_path_solution *out, PieceResult &res, tlbf_error *err)
+{
+    int list_buf[max_surfaces_per_piece];
+    bool approximate = false;
+    Vec3 hintP[max_surfaces_per_piece], hintQ[max_surfaces_per_piece];
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const Contact &c = pc.contacts[j];
+        const PathSurface &g = surface_of(ps, l, c);
+        if (c.turn > max_turn)
+            return fail(err, TLBF_ENUMERIC,
+                        "%s: path '%s': the wrap over %s turns %.0f degrees; CablePath cannot "
+                        "solve wraps beyond %.0f degrees (its geodesic between the contact points "
+                        "may take the other way round)",
+                        solve_where, l.name.c_str(), g.name.c_str(), c.turn * 180 / Pi,
+                        max_turn * 180 / Pi);
+        list_buf[j] = l.wraps[(size_t)c.wrap].surface;
+        approximate |= g.type == TLBF_WRAP_ELLIPSOID || g.type == TLBF_WRAP_TORUS;
+        hintP[j] = c.P, hintQ[j] = c.Q;
+    }
+    ps->key.assign(list_buf, list_buf + pc.contacts.size());
+    CableRig &rig = rig_for(ps, ps->key);
+    const Vec3 A = to_vec(pts + 3 * pc.first), B = to_vec(pts + 3 * (pc.first + 1));
+    Recovered rc;
+    run_rig(ps, pc, rig, A, B, hintP, hintQ, res);
+    recover(ps, l, pc, rig, A, B, hintP, hintQ, res.f_start, rc);
+    for (int round = 0; approximate && round < polish_rounds; ++round) {
+        const double before = res.length;
+        run_rig(ps, pc, rig, A, B, rc.P, rc.Q, res);
+        recover(ps, l, pc, rig, A, B, hintP, hintQ, res.f_start, rc);
+        if (std::fabs(res.length - before) < 1e-13) break;
+    }
+    const int code = check_wrapped(ps, l, pc, A, B, res, rc, err);
+    if (code) return code;
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        add_point(out, rc.P[j]);
+        add_point(out, rc.Q[j]);
         const SpatialVec &Fs = rig.F[rig.bodies[j].getMobilizedBodyIndex()];
         double *wf = out->wrap_force + 6 * pc.contacts[j].wrap;
         for (int i = 0; i < 3; ++i)
@@ -486,14 +582,6 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
         out->wrap_contact[pc.contacts[j].wrap] = 1;
     }
     return 0;
-}
-
-void add_point(tlbf_path_solution *out, const Vec3 &v)
-{
-    if (!out->polyline || out->n_polyline >= out->max_polyline) return;
-    for (int i = 0; i < 3; ++i)
-        out->polyline[3 * out->n_polyline + i] = v[i];
-    ++out->n_polyline;
 }
 
 int solve_path(tlbf_sb_paths *ps, int path, const tlbf_path_input *in, tlbf_path_solution *out,
@@ -528,7 +616,7 @@ int solve_path(tlbf_sb_paths *ps, int path, const tlbf_path_input *in, tlbf_path
         Piece &pc = ps->pieces[(size_t)k];
         const Vec3 a = to_vec(in->points + 3 * k), b = to_vec(in->points + 3 * (k + 1));
         add_point(out, a);
-        PieceResult r;
+        PieceResult r{0, Vec3(0), Vec3(0)};
         if (pc.contacts.empty()) { /* a straight piece: CablePath would give the same line */
             r.length = (b - a).norm();
             r.f_start = (b - a) / r.length;

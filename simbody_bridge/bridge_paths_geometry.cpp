@@ -93,7 +93,7 @@ int choose_sense(const PathSurface &g, double x1, double y1, double x2, double y
 
 /* Sphere of radius r at the origin of S (also the ellipsoid, scaled). */
 bool sphere_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, double r, Vec3 &P,
-                    Vec3 &Q, double &wrapped_length)
+                    Vec3 &Q, double &wrapped_length, double &turn)
 {
     const double d1 = p1.norm(), d2 = p2.norm();
     if (d1 <= r || d2 <= r) return false; /* OpenSim: a point inside, no wrap */
@@ -122,11 +122,12 @@ bool sphere_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, double
     P = to_s(w.t1);
     Q = to_s(w.t2);
     wrapped_length = w.h1 + r * w.arc + w.h2;
+    turn = w.arc;
     return true;
 }
 
 bool cylinder_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                      double &wrapped_length)
+                      double &wrapped_length, double &turn)
 {
     const double r = g.radius;
     if (std::hypot(p1[0], p1[1]) <= r || std::hypot(p2[0], p2[1]) <= r) return false;
@@ -147,6 +148,7 @@ bool cylinder_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3
         if (std::fabs(P[2]) > half && std::fabs(Q[2]) > half) return false;
     }
     wrapped_length = std::sqrt(H * H + dz * dz);
+    turn = w.arc;
     return true;
 }
 
@@ -185,7 +187,7 @@ template <class F> double minimise_1d(F f, double lo, double hi)
  * the wrap of a cylinder of the tube's radius laid along the centre circle
  * at its point nearest the piece (as OpenSim's WrapTorus places one). */
 bool torus_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                   double &wrapped_length)
+                   double &wrapped_length, double &turn)
 {
     const double a = g.tube_radius;
     if (circle_distance2(g, p1) <= a * a || circle_distance2(g, p2) <= a * a) return false;
@@ -198,14 +200,16 @@ bool torus_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P
     /* local cylinder frame: origin on the circle, z along the circle's tangent */
     const Vec3 o = g.torus_radius * radial, ez(-radial[1], radial[0], 0), ex = radial,
                ey = cross(ez, ex);
-    auto local = [&](const Vec3 &v) { return Vec3(dot(v - o, ex), dot(v - o, ey), dot(v - o, ez)); };
+    auto local = [&](const Vec3 &v) {
+        return Vec3(dot(v - o, ex), dot(v - o, ey), dot(v - o, ez));
+    };
     PathSurface cyl = g;
     cyl.type = TLBF_WRAP_CYLINDER;
     cyl.radius = a;
     cyl.length = 0;
     cyl.quadrant_axis = -1;
     Vec3 Pl, Ql;
-    if (!cylinder_contact(cyl, local(p1), local(p2), Pl, Ql, wrapped_length)) return false;
+    if (!cylinder_contact(cyl, local(p1), local(p2), Pl, Ql, wrapped_length, turn)) return false;
     P = o + Pl[0] * ex + Pl[1] * ey + Pl[2] * ez;
     Q = o + Ql[0] * ex + Ql[1] * ey + Ql[2] * ez;
     return true;
@@ -214,13 +218,11 @@ bool torus_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P
 } // namespace
 
 bool path_surface_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                          double &wrapped_length)
+                          double &wrapped_length, double &turn)
 {
     switch (g.type) {
-    case TLBF_WRAP_SPHERE:
-        return sphere_contact(g, p1, p2, g.radius, P, Q, wrapped_length);
-    case TLBF_WRAP_CYLINDER:
-        return cylinder_contact(g, p1, p2, P, Q, wrapped_length);
+    case TLBF_WRAP_SPHERE: return sphere_contact(g, p1, p2, g.radius, P, Q, wrapped_length, turn);
+    case TLBF_WRAP_CYLINDER: return cylinder_contact(g, p1, p2, P, Q, wrapped_length, turn);
     case TLBF_WRAP_ELLIPSOID: {
         /* scaled to the unit sphere: contact and side are exact there, the
          * points mapped back are hints (the length only ranks candidates) */
@@ -228,14 +230,13 @@ bool path_surface_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, 
         const Vec3 s2(p2[0] / g.radii[0], p2[1] / g.radii[1], p2[2] / g.radii[2]);
         Vec3 Ps, Qs;
         double unused;
-        if (!sphere_contact(g, s1, s2, 1.0, Ps, Qs, unused)) return false;
+        if (!sphere_contact(g, s1, s2, 1.0, Ps, Qs, unused, turn)) return false;
         for (int i = 0; i < 3; ++i)
             P[i] = Ps[i] * g.radii[i], Q[i] = Qs[i] * g.radii[i];
         wrapped_length = (P - p1).norm() + (Q - P).norm() + (p2 - Q).norm();
         return true;
     }
-    case TLBF_WRAP_TORUS:
-        return torus_contact(g, p1, p2, P, Q, wrapped_length);
+    case TLBF_WRAP_TORUS: return torus_contact(g, p1, p2, P, Q, wrapped_length, turn);
     }
     return false;
 }
@@ -278,12 +279,8 @@ Vec3 path_surface_normal(const PathSurface &g, const Vec3 &x)
 {
     Vec3 n;
     switch (g.type) {
-    case TLBF_WRAP_SPHERE:
-        n = x;
-        break;
-    case TLBF_WRAP_CYLINDER:
-        n = Vec3(x[0], x[1], 0);
-        break;
+    case TLBF_WRAP_SPHERE: n = x; break;
+    case TLBF_WRAP_CYLINDER: n = Vec3(x[0], x[1], 0); break;
     case TLBF_WRAP_ELLIPSOID:
         n = Vec3(x[0] / (g.radii[0] * g.radii[0]), x[1] / (g.radii[1] * g.radii[1]),
                  x[2] / (g.radii[2] * g.radii[2]));
