@@ -333,10 +333,10 @@ void sub_piece(const Piece &pc, const double *pts, int j, Vec3 &from, Vec3 &to)
     to = j == (int)pc.contacts.size() ? to_vec(pts + 3 * (pc.first + 1)) : pc.contacts[(size_t)j].P;
 }
 
-/* Decide which wraps touch which straight piece: each wrap, in the order of
- * the layout, on the piece within its point range where it lengthens the
- * path least (OpenSim's rule), tested against the path as the earlier
- * wraps left it. */
+/* Decide which wraps touch which straight piece, as the analytic engine
+ * (docs/paths.md): each wrap in the order of the layout, on the pieces
+ * within its point range as the earlier wraps left them, the first piece it
+ * pierces, else the forced (quadrant) wrap that lengthens the path least. */
 void find_contacts(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const tlbf_path_input *in,
                    int n_pieces)
 {
@@ -351,22 +351,26 @@ void find_contacts(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const tlbf
         const tlbf_path_wrap &pw = l.wraps[w];
         const PathSurface &g = ps->surfaces[(size_t)pw.surface];
         const Transform &X = ps->pose[w];
+        const int first = pw.first_point < 0 ? 0 : pw.first_point;
+        const int last = pw.last_point < 0 ? l.n_points - 1 : pw.last_point;
         int best_piece = -1, best_slot = 0;
         double best_gain = INFINITY, best_turn = 0;
         Vec3 bestP, bestQ;
-        for (int k = 0; k < n_pieces; ++k) {
+        bool found_pierce = false;
+        for (int k = 0; k < n_pieces && !found_pierce; ++k) {
             Piece &pc = ps->pieces[(size_t)k];
-            if (pw.first_point >= 0 &&
-                (pc.listed < pw.first_point || pc.listed_end > pw.last_point))
-                continue;
+            if (pc.listed < first || pc.listed_end > last) continue;
             if ((int)pc.contacts.size() >= max_surfaces_per_piece) continue;
-            for (int j = 0; j <= (int)pc.contacts.size(); ++j) {
+            for (int j = 0; j <= (int)pc.contacts.size() && !found_pierce; ++j) {
                 Vec3 from, to, P, Q;
                 sub_piece(pc, in->points, j, from, to);
                 double wrapped, turn;
-                if (!path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped, turn)) continue;
+                bool pierces;
+                if (!path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped, turn, pierces))
+                    continue;
                 const double gain = wrapped - (to - from).norm();
-                if (gain < best_gain) {
+                if (pierces || gain < best_gain) {
+                    found_pierce = pierces;
                     best_gain = gain, best_piece = k, best_slot = j, best_turn = turn;
                     bestP = X * P, bestQ = X * Q;
                 }
@@ -393,7 +397,8 @@ void refine_hints(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, Piece &pc, 
                                                         : pc.contacts[j + 1].P;
             Vec3 P, Q;
             double wrapped, turn;
-            if (path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped, turn))
+            bool pierces;
+            if (path_surface_contact(g, ~X * from, ~X * to, P, Q, wrapped, turn, pierces))
                 c.P = X * P, c.Q = X * Q, c.turn = turn;
         }
 }
@@ -519,7 +524,8 @@ int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const
             (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER)) {
             Vec3 Ph, Qh;
             double exact, turn;
-            if (path_surface_contact(g, ~X * A, ~X * B, Ph, Qh, exact, turn) &&
+            bool pierces;
+            if (path_surface_contact(g, ~X * A, ~X * B, Ph, Qh, exact, turn, pierces) &&
                 std::fabs(exact - res.length) > exact_tolerance)
                 return fail(err, TLBF_ENUMERIC,
                             "%s: path '%s': CablePath did not converge over %s (length %.12g m, "

@@ -26,9 +26,10 @@ struct PathSurface {
  * contact: the contact-point hints P, Q (exact for sphere and cylinder) and
  * the length p1 -> P -> surface -> Q -> p2 (exact for sphere and cylinder,
  * an estimate otherwise) and the angle the wrap turns through round the
- * surface (rad; the torus: round its tube). Lift-off and quadrant rules: docs/paths.md. */
+ * surface (rad; the torus: round its tube), and whether the straight piece
+ * pierces the surface (else the contact is a quadrant's forced wrap). Lift-off and quadrant rules: docs/paths.md. */
 bool path_surface_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                          double &wrapped_length, double &turn);
+                          double &wrapped_length, double &turn, bool &pierces);
 /* The point P of the line x0 + t e (in S, e a unit vector) nearest the
  * surface (torus: searched around `near`), and its signed clearance (zero
  * for a tangent line, negative when the line enters the surface). */

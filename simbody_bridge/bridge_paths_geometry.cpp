@@ -47,15 +47,6 @@ CircleWrap circle_wrap(double x1, double y1, double x2, double y2, double r, int
     return w;
 }
 
-/* The side a wrap may take: quadrant axis a and sign s allow s * x_a >= 0
- * at the middle of the arc (OpenSim's quadrants, docs/paths.md). */
-bool side_allowed(const PathSurface &g, const Vec3 &mid)
-{
-    if (g.quadrant_axis < 0) return true;
-    if (g.type == TLBF_WRAP_CYLINDER && g.quadrant_axis == 2) return true; /* along the axis */
-    return g.quadrant_sign * mid[g.quadrant_axis] >= 0;
-}
-
 bool both_allowed(const PathSurface &g, const Vec3 &p1, const Vec3 &p2)
 {
     if (g.quadrant_axis < 0) return true;
@@ -66,25 +57,31 @@ bool both_allowed(const PathSurface &g, const Vec3 &p1, const Vec3 &p2)
 
 /* The contact rule shared by circle-like wraps (sphere in the plane of its
  * centre and the two points, cylinder in projection, ellipsoid scaled to a
- * unit sphere): the natural (shorter) side when the straight piece cuts the
- * circle; with a quadrant, the allowed side, forced as OpenSim forces it
- * when the straight piece passes on the forbidden side. Returns the sense
- * chosen, 0 for no contact. `mid_of(sense, wrap)` maps the arc's middle to
- * S for the quadrant test. */
+ * unit sphere), as the analytic engine has it (docs/paths.md): without a
+ * quadrant, the shorter way round when the straight piece pierces the
+ * circle; with one, the way round whose arc middle lies furthest on the
+ * allowed side, taken when the piece pierces or, for a cylinder
+ * (`forced`), also when the piece passes clear on the forbidden side with
+ * an end there (OpenSim's WrapCylinder). Returns the sense chosen, 0 for
+ * no contact. `mid_of(sense, wrap)` maps the arc's middle to S. */
 template <class MidOf>
 int choose_sense(const PathSurface &g, double x1, double y1, double x2, double y2, double r,
-                 const Vec3 &p1, const Vec3 &p2, MidOf mid_of, CircleWrap &out)
+                 const Vec3 &p1, const Vec3 &p2, bool forced, MidOf mid_of, CircleWrap &out,
+                 bool &pierces)
 {
     const int natural = (x1 * y2 - y1 * x2) >= 0 ? 1 : -1;
     const CircleWrap wn = circle_wrap(x1, y1, x2, y2, r, natural);
-    if (side_allowed(g, mid_of(natural, wn))) {
-        out = wn;
-        return wn.arc > 0 ? natural : 0;
-    }
-    /* the natural side is forbidden: go round the other way if the piece
-     * cuts the surface or does not lie wholly on the allowed side */
+    pierces = wn.arc > 0;
+    out = wn;
+    const bool constrained =
+        g.quadrant_axis >= 0 && !(g.type == TLBF_WRAP_CYLINDER && g.quadrant_axis == 2);
+    if (!constrained) return pierces ? natural : 0;
     const CircleWrap wf = circle_wrap(x1, y1, x2, y2, r, -natural);
-    if (wf.arc > 0 && (wn.arc > 0 || !both_allowed(g, p1, p2))) {
+    const int a = g.quadrant_axis;
+    const double sn = g.quadrant_sign * mid_of(natural, wn)[a];
+    const double sf = g.quadrant_sign * mid_of(-natural, wf)[a];
+    if (sn >= sf) return pierces ? natural : 0;
+    if (wf.arc > 0 && (pierces || (forced && !both_allowed(g, p1, p2)))) {
         out = wf;
         return -natural;
     }
@@ -93,7 +90,7 @@ int choose_sense(const PathSurface &g, double x1, double y1, double x2, double y
 
 /* Sphere of radius r at the origin of S (also the ellipsoid, scaled). */
 bool sphere_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, double r, Vec3 &P,
-                    Vec3 &Q, double &wrapped_length, double &turn)
+                    Vec3 &Q, double &wrapped_length, double &turn, bool &pierces)
 {
     const double d1 = p1.norm(), d2 = p2.norm();
     if (d1 <= r || d2 <= r) return false; /* OpenSim: a point inside, no wrap */
@@ -116,8 +113,8 @@ bool sphere_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, double
     auto to_s = [&](double angle) { return r * (std::cos(angle) * e1 + std::sin(angle) * e2); };
     CircleWrap w;
     const int sense = choose_sense(
-        g, d1, 0.0, x2, y2, r, p1, p2,
-        [&](int s, const CircleWrap &cw) { return to_s(cw.t1 + s * 0.5 * cw.arc); }, w);
+        g, d1, 0.0, x2, y2, r, p1, p2, false,
+        [&](int s, const CircleWrap &cw) { return to_s(cw.t1 + s * 0.5 * cw.arc); }, w, pierces);
     if (!sense) return false;
     P = to_s(w.t1);
     Q = to_s(w.t2);
@@ -127,7 +124,7 @@ bool sphere_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, double
 }
 
 bool cylinder_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                      double &wrapped_length, double &turn)
+                      double &wrapped_length, double &turn, bool &pierces)
 {
     const double r = g.radius;
     if (std::hypot(p1[0], p1[1]) <= r || std::hypot(p2[0], p2[1]) <= r) return false;
@@ -136,8 +133,8 @@ bool cylinder_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3
     };
     CircleWrap w;
     const int sense = choose_sense(
-        g, p1[0], p1[1], p2[0], p2[1], r, p1, p2,
-        [&](int s, const CircleWrap &cw) { return at(cw.t1 + s * 0.5 * cw.arc, 0.0); }, w);
+        g, p1[0], p1[1], p2[0], p2[1], r, p1, p2, true,
+        [&](int s, const CircleWrap &cw) { return at(cw.t1 + s * 0.5 * cw.arc, 0.0); }, w, pierces);
     if (!sense) return false;
     /* the helix unrolls to a straight line: z grows with the unrolled length */
     const double H = w.h1 + r * w.arc + w.h2, dz = p2[2] - p1[2];
@@ -187,7 +184,7 @@ template <class F> double minimise_1d(F f, double lo, double hi)
  * the wrap of a cylinder of the tube's radius laid along the centre circle
  * at its point nearest the piece (as OpenSim's WrapTorus places one). */
 bool torus_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                   double &wrapped_length, double &turn)
+                   double &wrapped_length, double &turn, bool &pierces)
 {
     const double a = g.tube_radius;
     if (circle_distance2(g, p1) <= a * a || circle_distance2(g, p2) <= a * a) return false;
@@ -209,7 +206,8 @@ bool torus_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P
     cyl.length = 0;
     cyl.quadrant_axis = -1;
     Vec3 Pl, Ql;
-    if (!cylinder_contact(cyl, local(p1), local(p2), Pl, Ql, wrapped_length, turn)) return false;
+    if (!cylinder_contact(cyl, local(p1), local(p2), Pl, Ql, wrapped_length, turn, pierces))
+        return false;
     P = o + Pl[0] * ex + Pl[1] * ey + Pl[2] * ez;
     Q = o + Ql[0] * ex + Ql[1] * ey + Ql[2] * ez;
     return true;
@@ -218,11 +216,13 @@ bool torus_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P
 } // namespace
 
 bool path_surface_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, Vec3 &P, Vec3 &Q,
-                          double &wrapped_length, double &turn)
+                          double &wrapped_length, double &turn, bool &pierces)
 {
     switch (g.type) {
-    case TLBF_WRAP_SPHERE: return sphere_contact(g, p1, p2, g.radius, P, Q, wrapped_length, turn);
-    case TLBF_WRAP_CYLINDER: return cylinder_contact(g, p1, p2, P, Q, wrapped_length, turn);
+    case TLBF_WRAP_SPHERE:
+        return sphere_contact(g, p1, p2, g.radius, P, Q, wrapped_length, turn, pierces);
+    case TLBF_WRAP_CYLINDER:
+        return cylinder_contact(g, p1, p2, P, Q, wrapped_length, turn, pierces);
     case TLBF_WRAP_ELLIPSOID: {
         /* scaled to the unit sphere: contact and side are exact there, the
          * points mapped back are hints (the length only ranks candidates) */
@@ -230,13 +230,13 @@ bool path_surface_contact(const PathSurface &g, const Vec3 &p1, const Vec3 &p2, 
         const Vec3 s2(p2[0] / g.radii[0], p2[1] / g.radii[1], p2[2] / g.radii[2]);
         Vec3 Ps, Qs;
         double unused;
-        if (!sphere_contact(g, s1, s2, 1.0, Ps, Qs, unused, turn)) return false;
+        if (!sphere_contact(g, s1, s2, 1.0, Ps, Qs, unused, turn, pierces)) return false;
         for (int i = 0; i < 3; ++i)
             P[i] = Ps[i] * g.radii[i], Q[i] = Qs[i] * g.radii[i];
         wrapped_length = (P - p1).norm() + (Q - P).norm() + (p2 - Q).norm();
         return true;
     }
-    case TLBF_WRAP_TORUS: return torus_contact(g, p1, p2, P, Q, wrapped_length, turn);
+    case TLBF_WRAP_TORUS: return torus_contact(g, p1, p2, P, Q, wrapped_length, turn, pierces);
     }
     return false;
 }
