@@ -516,10 +516,10 @@ int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const
         if (!std::isfinite(res.length) || rc.worst_unit > 1e-6 || std::fabs(rc.gapP[j]) > tol ||
             std::fabs(rc.gapQ[j]) > tol || !side_ok)
             return fail(err, TLBF_ENUMERIC,
-                        "%s: path '%s': CablePath found no valid wrap over %s (tangency gaps %.3g "
-                        "and %.3g m, %s side)",
-                        solve_where, l.name.c_str(), g.name.c_str(), rc.gapP[j], rc.gapQ[j],
-                        side_ok ? "right" : "wrong");
+                        "%s: path '%s': CablePath found no valid wrap over %s (a %.0f degree "
+                        "wrap; tangency gaps %.3g and %.3g m, %s side)",
+                        solve_where, l.name.c_str(), g.name.c_str(), c.turn * 180 / Pi, rc.gapP[j],
+                        rc.gapQ[j], side_ok ? "right" : "wrong");
         if (pc.contacts.size() == 1 &&
             (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER)) {
             Vec3 Ph, Qh;

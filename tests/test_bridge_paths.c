@@ -8,6 +8,7 @@
  * forces and moments sum to zero), and the engine itself evaluated fresh
  * (sweeps in any order give the same numbers). */
 #include "tlbf_test_util.h"
+#include "tlbf_muscle.h"
 #include "tlbf_simbody.h"
 
 #include <math.h>
@@ -417,6 +418,88 @@ static void test_round_ellipsoid_is_a_sphere(void **state)
     tlbf_sb_paths_free(pe);
 }
 
+/* ------------------------------------------ against the analytic engine */
+
+static double uniform(double lo, double hi)
+{
+    return lo + (hi - lo) * rand() / (double)RAND_MAX;
+}
+
+/* A random point at a distance in [lo, hi] from c. */
+static void random_point(const double *c, double lo, double hi, double *x)
+{
+    double d[3], n;
+    do {
+        for (int i = 0; i < 3; ++i)
+            d[i] = uniform(-1, 1);
+        n = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    } while (n < 0.1 || n > 1);
+    const double r = uniform(lo, hi);
+    for (int i = 0; i < 3; ++i)
+        x[i] = c[i] + r * d[i] / n;
+}
+
+/* Random three-point paths past a sphere or a cylinder, with and without a
+ * quadrant: where both engines wrap the same surfaces, the same length to
+ * 1e-6 m and the same unit forces to 1e-5 (the issue's agreement figures;
+ * CablePath's numerical geodesics set the floor). */
+static void test_agrees_with_analytic_engine(void **state)
+{
+    (void)state;
+    tlbf_wrap_surface s[4] = {sphere("ball", 0.03), cylinder("roll", 0.025, -1, 1),
+                              sphere("cap", 0.03), cylinder("pulley", 0.025, 0, -1)};
+    s[2].quadrant_axis = 1;
+    s[2].quadrant_sign = 1;
+    s[1].length = s[3].length = 1.0; /* the analytic engine wants a length */
+    const tlbf_path_wrap wraps[4][1] = {{{0, -1, -1}}, {{1, -1, -1}}, {{2, -1, -1}}, {{3, -1, -1}}};
+    const int active[3] = {0, 1, 2};
+    int compared = 0, wrapped = 0, refused = 0;
+    srand(11);
+    for (int surf = 0; surf < 4; ++surf) {
+        tlbf_path_layout layout = {"muscle", 3, 1, wraps[surf]};
+        tlbf_sb_paths *p = make_paths(4, s, 3, 1, wraps[surf]);
+        for (int trial = 0; trial < 60; ++trial) {
+            tlbf_pose pose;
+            rotation_xyz(uniform(-3, 3), uniform(-1.5, 1.5), uniform(-3, 3), pose.R);
+            for (int i = 0; i < 3; ++i)
+                pose.p[i] = uniform(-0.05, 0.05);
+            double x[9];
+            for (int k = 0; k < 3; ++k)
+                random_point(pose.p, 0.045, 0.12, x + 3 * k);
+            result a, b;
+            tlbf_error err = {0, ""};
+            tlbf_path_input in = {3, active, x, &pose};
+            tlbf_path_solution out = {0, b.point_force, b.wrap_force, b.wrap_contact, NULL, 0, 0};
+            const int rc_analytic = tlbf_wrap_path_solve(s, &layout, &in, &out, &err);
+            if (rc_analytic) print_error("%s\n", err.message);
+            assert_int_equal(rc_analytic, 0);
+            if (solve(p, 3, active, x, &pose, &a, &err) != 0) {
+                /* only the pulley's forced wraps round its far side, near half a
+                 * turn or beyond, which CablePath cannot hold */
+                assert_int_equal(surf, 3);
+                assert_true(b.wrap_contact[0]);
+                assert_true(strstr(err.message, "CablePath cannot solve wraps beyond") ||
+                            strstr(err.message, "CablePath found no valid wrap over pulley"));
+                ++refused;
+                continue;
+            }
+            assert_int_equal(a.wrap_contact[0], b.wrap_contact[0]);
+            ++compared;
+            wrapped += a.wrap_contact[0];
+            assert_near(a.length, out.length, 1e-6);
+            for (int i = 0; i < 9; ++i)
+                assert_near(a.point_force[i], b.point_force[i], 1e-5);
+            for (int i = 0; i < 6; ++i)
+                assert_near(a.wrap_force[i], b.wrap_force[i], 1e-5);
+        }
+        tlbf_sb_paths_free(p);
+    }
+    print_message("analytic vs CablePath: %d compared (%d wrapped), %d refused\n", compared,
+                  wrapped, refused);
+    assert_true(wrapped > 60);
+    assert_true(refused < 24);
+}
+
 /* ------------------------------------------------------------- errors */
 
 static void test_errors(void **state)
@@ -478,6 +561,7 @@ int main(void)
         cmocka_unit_test(test_sweep_order_does_not_matter),
         cmocka_unit_test(test_large_jump_keeps_side),
         cmocka_unit_test(test_round_ellipsoid_is_a_sphere),
+        cmocka_unit_test(test_agrees_with_analytic_engine),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
