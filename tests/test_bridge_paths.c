@@ -18,6 +18,9 @@
 #define MAX_POINTS 8
 
 static const double pi = 3.14159265358979323846;
+/* CablePath's forces over a torus match -dl/dx to 5e-5 only (its geodesics
+ * are integrated numerically, docs/paths.md) */
+#define TORUS_FD_TOL 2e-4
 #define MAX_WRAPS 3
 
 typedef struct {
@@ -418,6 +421,38 @@ static void test_round_ellipsoid_is_a_sphere(void **state)
     tlbf_sb_paths_free(pe);
 }
 
+/* -------------------------------------------------------------- torus */
+
+/* A path in a meridian plane over the tube's outer side: the meridian is a
+ * geodesic, so the wrap is the circle's closed form; off the plane, the
+ * forces are -dl/dx. OpenSim's outer radius is the centre circle's. */
+static void test_torus_meridian_and_gradient(void **state)
+{
+    (void)state;
+    tlbf_wrap_surface s = sphere("ring", 0);
+    s.type = TLBF_WRAP_TORUS;
+    s.inner_radius = 0.01, s.outer_radius = 0.04;
+    const tlbf_path_wrap w = {0, -1, -1};
+    tlbf_sb_paths *p = make_paths(1, &s, 2, 1, &w);
+    const int active[2] = {0, 1};
+    double x[6] = {0.045, 0, 0.05, 0.045, 0, -0.05};
+    result r;
+    solve_ok(p, 2, active, x, &identity_pose, &r);
+    assert_int_equal(r.wrap_contact[0], 1);
+    const double a = 0.01, d = sqrt(0.005 * 0.005 + 0.05 * 0.05);
+    const double expected =
+        2 * sqrt(d * d - a * a) + a * (2 * atan2(0.05, 0.005) - 2 * acos(a / d));
+    assert_near(r.length, expected, 1e-6);
+    /* off the meridian plane, through the hole, skimming the tube */
+    double y[6] = {0.0, 0.033, 0.08, 0.004, 0.031, -0.07};
+    tlbf_pose pose = identity_pose;
+    solve_ok(p, 2, active, y, &pose, &r);
+    assert_int_equal(r.wrap_contact[0], 1);
+    const double point_tol[2] = {TORUS_FD_TOL, TORUS_FD_TOL};
+    check_fd(p, 2, active, y, &pose, 1, point_tol, TORUS_FD_TOL);
+    tlbf_sb_paths_free(p);
+}
+
 /* ------------------------------------------ against the analytic engine */
 
 static double uniform(double lo, double hi)
@@ -561,6 +596,7 @@ int main(void)
         cmocka_unit_test(test_sweep_order_does_not_matter),
         cmocka_unit_test(test_large_jump_keeps_side),
         cmocka_unit_test(test_round_ellipsoid_is_a_sphere),
+        cmocka_unit_test(test_torus_meridian_and_gradient),
         cmocka_unit_test(test_agrees_with_analytic_engine),
         cmocka_unit_test(test_errors),
     };
