@@ -12,6 +12,7 @@
 #include "tlbf_simbody.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -535,6 +536,57 @@ static void test_agrees_with_analytic_engine(void **state)
     assert_true(refused < 24);
 }
 
+/* ----------------------------------------------------- one per thread */
+
+enum { thread_steps = 60 };
+
+typedef struct {
+    double length[thread_steps];
+    int failures;
+} thread_sweep;
+
+/* An ellipsoid sweep on an engine of its own (Simbody's geodesic scratch
+ * lives in the surfaces, so engines must not be shared). */
+static void *ellipsoid_sweep(void *arg)
+{
+    thread_sweep *out = arg;
+    tlbf_wrap_surface s = sphere("egg", 0);
+    s.type = TLBF_WRAP_ELLIPSOID;
+    s.radii[0] = 0.04, s.radii[1] = 0.025, s.radii[2] = 0.03;
+    const tlbf_path_wrap w = {0, -1, -1};
+    tlbf_path_layout layout = {"muscle", 2, 1, &w};
+    tlbf_sb_paths *p = NULL;
+    tlbf_error err = {0, ""};
+    out->failures = tlbf_sb_paths_create(1, &s, 1, &layout, &p, &err) != 0;
+    const int active[2] = {0, 1};
+    for (int k = 0; k < thread_steps && p; ++k) {
+        const double t = 0.5 + 2.0 * k / thread_steps;
+        const double x[6] = {-0.1, 0.004, 0.01, 0.1 * cos(t), 0.03 * sin(t), -0.01};
+        result r;
+        out->failures += solve(p, 2, active, x, &identity_pose, &r, &err) != 0;
+        out->length[k] = r.length;
+    }
+    tlbf_sb_paths_free(p);
+    return NULL;
+}
+
+static void test_one_engine_per_thread(void **state)
+{
+    (void)state;
+    thread_sweep serial, a, b;
+    ellipsoid_sweep(&serial);
+    pthread_t ta, tb;
+    assert_int_equal(pthread_create(&ta, NULL, ellipsoid_sweep, &a), 0);
+    assert_int_equal(pthread_create(&tb, NULL, ellipsoid_sweep, &b), 0);
+    pthread_join(ta, NULL);
+    pthread_join(tb, NULL);
+    assert_int_equal(serial.failures + a.failures + b.failures, 0);
+    for (int k = 0; k < thread_steps; ++k) {
+        assert_near(a.length[k], serial.length[k], 0);
+        assert_near(b.length[k], serial.length[k], 0);
+    }
+}
+
 /* ------------------------------------------------------------- errors */
 
 static void test_errors(void **state)
@@ -598,6 +650,7 @@ int main(void)
         cmocka_unit_test(test_round_ellipsoid_is_a_sphere),
         cmocka_unit_test(test_torus_meridian_and_gradient),
         cmocka_unit_test(test_agrees_with_analytic_engine),
+        cmocka_unit_test(test_one_engine_per_thread),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
