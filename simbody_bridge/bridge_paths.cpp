@@ -37,6 +37,10 @@ constexpr double exact_tolerance = 1e-6;
  * 174 degree wrap over a cylinder converged to a path through it). */
 constexpr double max_turn = 0.9 * 3.14159265358979323846;
 
+/* The least clearance of a tangent line the check of a converged path
+ * allows (m): CablePath's own noise on small wraps of real muscles. */
+constexpr double tangency_floor = 1e-9;
+
 /* Restarts of CablePath from its own answer over surfaces whose hints are
  * only approximate (ellipsoid, torus). */
 constexpr int polish_rounds = 4;
@@ -497,10 +501,11 @@ double surface_scale(const PathSurface &g)
 }
 
 /* Is what CablePath converged to a wrap? Tangent lines (a line off
- * tangency by an angle a clears the surface by -scale a^2/2: 1e-10 scale
- * catches a = 1.4e-5, CablePath converges to 1e-9), contacts on the side
- * of the hints, no negative wrap; for one sphere or cylinder, the exact
- * length. */
+ * tangency by an angle a clears the surface by -scale a^2/2; CablePath
+ * leaves its contact points off the surface by up to about 1e-11 m, so
+ * the bound is 1e-9 m, which catches a = 3e-4 on a 2 cm surface),
+ * contacts on the side of the hints, no negative wrap; for one sphere or
+ * cylinder, the exact length. */
 int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
                   const Vec3 &A, const Vec3 &B, const PieceResult &res, const Recovered &rc,
                   tlbf_error *err)
@@ -509,7 +514,7 @@ int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const
         const Contact &c = pc.contacts[j];
         const Transform &X = ps->pose[(size_t)c.wrap];
         const PathSurface &g = surface_of(ps, l, c);
-        const double tol = 1e-10 * surface_scale(g);
+        const double tol = std::max(1e-10 * surface_scale(g), tangency_floor);
         const bool side_ok =
             dot(path_surface_normal(g, ~X * rc.P[j]), path_surface_normal(g, ~X * c.P)) > 0 &&
             dot(path_surface_normal(g, ~X * rc.Q[j]), path_surface_normal(g, ~X * c.Q)) > 0;
