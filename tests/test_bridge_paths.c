@@ -536,6 +536,41 @@ static void test_agrees_with_analytic_engine(void **state)
     assert_true(refused < 24);
 }
 
+/* Two cylinders on one straight piece (an S): one CablePath over both,
+ * against the analytic engine's settled passes. */
+static void test_two_surfaces_on_one_piece(void **state)
+{
+    (void)state;
+    tlbf_wrap_surface s[2] = {cylinder("upper", 0.02, -1, 1), cylinder("lower", 0.02, -1, 1)};
+    s[0].length = s[1].length = 1.0;
+    const tlbf_path_wrap w[2] = {{0, -1, -1}, {1, -1, -1}};
+    tlbf_path_layout layout = {"muscle", 2, 2, w};
+    tlbf_sb_paths *p = make_paths(2, s, 2, 2, w);
+    tlbf_pose poses[2] = {identity_pose, identity_pose};
+    poses[0].p[0] = -0.03, poses[0].p[1] = 0.01;
+    poses[1].p[0] = 0.03, poses[1].p[1] = -0.01;
+    const int active[2] = {0, 1};
+    for (int k = 0; k < 8; ++k) {
+        const double x[6] = {-0.1, -0.02 + 0.004 * k, 0.01, 0.1, 0.02 - 0.004 * k, -0.01};
+        result a, b;
+        solve_ok(p, 2, active, x, poses, &a);
+        tlbf_error err = {0, ""};
+        tlbf_path_input in = {2, active, x, poses};
+        tlbf_path_solution out = {0, b.point_force, b.wrap_force, b.wrap_contact, NULL, 0, 0};
+        assert_int_equal(tlbf_wrap_path_solve(s, &layout, &in, &out, &err), 0);
+        assert_int_equal(a.wrap_contact[0], 1);
+        assert_int_equal(a.wrap_contact[1], 1);
+        assert_int_equal(b.wrap_contact[0], 1);
+        assert_int_equal(b.wrap_contact[1], 1);
+        assert_near(a.length, out.length, 1e-6); /* measured: 8e-8 */
+        for (int i = 0; i < 6; ++i)
+            assert_near(a.point_force[i], b.point_force[i], 1e-6);
+        for (int i = 0; i < 12; ++i)
+            assert_near(a.wrap_force[i], b.wrap_force[i], 1e-5);
+    }
+    tlbf_sb_paths_free(p);
+}
+
 /* ----------------------------------------------------- one per thread */
 
 enum { thread_steps = 60 };
@@ -650,6 +685,7 @@ int main(void)
         cmocka_unit_test(test_round_ellipsoid_is_a_sphere),
         cmocka_unit_test(test_torus_meridian_and_gradient),
         cmocka_unit_test(test_agrees_with_analytic_engine),
+        cmocka_unit_test(test_two_surfaces_on_one_piece),
         cmocka_unit_test(test_one_engine_per_thread),
         cmocka_unit_test(test_errors),
     };
