@@ -87,6 +87,8 @@ static void free_muscle(tlbf_muscle_desc *m)
     for (int i = 0; i < m->n_wraps; ++i)
         free(m->wraps[i].method);
     free(m->wraps);
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k)
+        tlbf_function_free(tlbf_muscle_curve(m, k, NULL));
 }
 
 void tlbf_model_desc_free(tlbf_model_desc *d)
@@ -328,8 +330,13 @@ static int deep_muscle(tlbf_muscle_desc *m)
     m->params = NULL;
     m->points = NULL;
     m->wraps = NULL;
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k)
+        memset(tlbf_muscle_curve(m, k, NULL), 0, sizeof(tlbf_function));
     int np = m->n_params, npt = m->n_points, nw = m->n_wraps;
     m->n_params = m->n_points = m->n_wraps = 0;
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k)
+        if (!copy_fn(tlbf_muscle_curve(m, k, NULL), tlbf_muscle_curve_const(&s, k, NULL)))
+            return 0;
     if (!(m->name = strdup_or_empty(s.name)) || !(m->class_name = strdup_or_empty(s.class_name)))
         return 0;
     if (!dup_block((void **)&m->params, s.params, np, sizeof *s.params)) return 0;
@@ -483,6 +490,12 @@ static int same_muscle(const tlbf_muscle_desc *a, const tlbf_muscle_desc *b)
             !same_str(a->wraps[i].method, b->wraps[i].method) ||
             !same_int(a->wraps[i].range, b->wraps[i].range, 2))
             return 0;
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k) {
+        int ha, hb;
+        const tlbf_function *fa = tlbf_muscle_curve_const(a, k, &ha);
+        const tlbf_function *fb = tlbf_muscle_curve_const(b, k, &hb);
+        if (ha != hb || (ha && !tlbf_function_equal(fa, fb))) return 0;
+    }
     return 1;
 }
 

@@ -150,6 +150,7 @@ typedef struct tlbf_path_wrap_desc {
     int wrap_object; /* index into wrap_objects */
     char *method;    /* "hybrid", "midpoint", "axial" or "" (default) */
     int range[2];    /* path point range (1-based as OpenSim), -1 -1 = all */
+    tlbf_source_loc loc; /* the <PathWrap> */
 } tlbf_path_wrap_desc;
 
 typedef struct tlbf_param {
@@ -172,7 +173,29 @@ typedef struct tlbf_muscle_desc {
     int n_wraps;
     tlbf_path_wrap_desc *wraps;
     tlbf_source_loc loc;
+    /* Curves the file gives (1.9-era <active_force_length_curve> splines,
+     * native "curves"); has_* == 0: the muscle model builds its own from its
+     * parameters (OpenSim 4's curve objects carry parameters, which are in
+     * params as "ActiveForceLengthCurve.min_norm_active_fiber_length", ...).
+     * Arguments: normalized fibre length (active, passive), tendon strain
+     * (tendon), normalized fibre velocity (force-velocity); docs/muscles.md. */
+    int has_active_force_length;
+    tlbf_function active_force_length;
+    int has_passive_force_length;
+    tlbf_function passive_force_length;
+    int has_tendon_force_length;
+    tlbf_function tendon_force_length;
+    int has_force_velocity;
+    tlbf_function force_velocity;
 } tlbf_muscle_desc;
+
+/* The four curves of a muscle by index (0 active_force_length, 1
+ * passive_force_length, 2 tendon_force_length, 3 force_velocity), for code
+ * that treats them alike; the names are the native JSON keys. */
+enum { TLBF_MUSCLE_CURVE_COUNT = 4 };
+const char *tlbf_muscle_curve_name(int k);
+tlbf_function *tlbf_muscle_curve(tlbf_muscle_desc *m, int k, int **has);
+const tlbf_function *tlbf_muscle_curve_const(const tlbf_muscle_desc *m, int k, int *has);
 
 /* ----------------------------------------------------------- the model */
 
@@ -276,6 +299,36 @@ void tlbf_coordinate_default_range(tlbf_motion_type motion, double range[2]);
  * active couplings whose dependent coordinate is unlocked. */
 int tlbf_model_dof(const tlbf_model_desc *d);
 int tlbf_model_unlocked_coordinates(const tlbf_model_desc *d);
+
+/* ------------------------------------------- muscles and wrap surfaces */
+
+/* The muscle classes tlbf models ("Thelen2003Muscle, Schutte1993Muscle,
+ * ..."), as one string for messages; 1 if class_name is one of them. */
+const char *tlbf_muscle_classes_supported(void);
+int tlbf_muscle_class_is_modelled(const char *class_name);
+
+/* The method of that name ("" and "hybrid" are OpenSim's default; case
+ * matters: the readers lower-case), or -1. */
+int tlbf_wrap_method_from_name(const char *name);
+/* The quadrant string of a wrap object ("all", "x", "-x", ...) as the
+ * engines take it: axis -1 for all, else 0..2 with sign +1 or -1. Returns
+ * 0, or -1 for a string that is not a quadrant. */
+int tlbf_wrap_quadrant_parse(const char *quadrant, int *axis, int *sign);
+
+/* Fill the engine's surface for wrap object `wrap_object`: type, sizes,
+ * quadrant axis and sign, name (points into d: valid while d lives) and
+ * method HYBRID (a path wrap may choose another: tlbf_path_wrap_surface).
+ * The surface's frame S is the wrap object's frame (its translation and
+ * xyz_body_rotation in its body); the pose is the caller's. An inactive
+ * object is filled too (the caller skips it). Errors: index out of range
+ * or a description that validation would refuse (sizes, quadrant). */
+int tlbf_wrap_object_surface(const tlbf_model_desc *d, int wrap_object, tlbf_wrap_surface *out,
+                             tlbf_error *err);
+/* The same for the k-th path wrap of muscle `muscle`, with that wrap's
+ * method, and (pw may be NULL) its engine layout entry: surface index =
+ * the wrap object's index, OpenSim's 1-based range made 0-based. */
+int tlbf_path_wrap_surface(const tlbf_model_desc *d, int muscle, int k, tlbf_wrap_surface *out,
+                           tlbf_path_wrap *pw, tlbf_error *err);
 
 /* ----------------------------------------------------------- native JSON */
 
