@@ -435,11 +435,16 @@ static void test_upper_limb(void **state)
     const tlbf_coupling_desc *ty = coupling(&d, "DELT2pt2a_ty");
     assert_near(fval(&ty->function, 3.14159265358979323846 / 2), -0.0781 / 2, 1e-6);
     assert_int_equal(d.coords[pt->coords[1]].motion, TLBF_MOTION_TRANSLATIONAL);
-    /* the three default curves: noted once each, for the 50 muscles */
-    assert_true(has_note(&n, "<active_force_length_curve> of Schutte1993Muscle", "[50 such"));
-    assert_true(has_note(&n, "upper_limb.osim:11: <tendon_force_length_curve>", NULL));
-    assert_true(has_note(&n, "<passive_force_length_curve>", NULL));
-    assert_int_equal(n.count, 3);
+    /* the three default curves are read into every muscle (no notes): the
+     * active curve's knot at x = 1.045 holds 0.993333 (upper_limb.osim:18) */
+    assert_int_equal(n.count, 0);
+    for (int i = 0; i < d.n_muscles; ++i) {
+        assert_true(d.muscles[i].has_active_force_length);
+        assert_true(d.muscles[i].has_passive_force_length);
+        assert_true(d.muscles[i].has_tendon_force_length);
+        assert_false(d.muscles[i].has_force_velocity);
+    }
+    assert_near(fval(&d.muscles[0].active_force_length, 1.045), 0.993333, 1e-15);
     /* meshes: bare names with scale 1 */
     assert_string_equal(d.meshes[0].file, "thorax.vtp");
     assert_int_equal(d.meshes[0].frame_body, tlbf_model_find_body(&d, "thorax"));
@@ -543,9 +548,11 @@ static void test_v4_edge(void **state)
     assert_int_equal(m->wraps[0].range[1], 3);
     const tlbf_muscle_desc *pa = muscle(&d, "pa");
     assert_near(pa->max_isometric_force, 42, 0);
-    /* notes with lines: the Millard curve object, the spring, the markers */
-    assert_int_equal(n.count, 3);
-    assert_true(has_note(&n, "v4_edge.osim:162: <ActiveForceLengthCurve>", NULL));
+    /* the Millard curve object's parameter, by object and property name */
+    assert_near(param(m, "ActiveForceLengthCurve.min_norm_active_fiber_length"), 0.47, 0);
+    assert_false(m->has_active_force_length);
+    /* notes with lines: the spring, the markers */
+    assert_int_equal(n.count, 2);
     assert_true(has_note(&n, "v4_edge.osim:183: <SpringGeneralizedForce> ignored", NULL));
     assert_true(has_note(&n, "v4_edge.osim:189: <MarkerSet> ignored", "markers"));
     tlbf_notes_free(&n);
@@ -769,13 +776,13 @@ static void test_strict(void **state)
     tlbf_model_desc d;
     tlbf_notes n;
     tlbf_error err;
-    /* v4_edge has three notes: strict turns them into an error that names the first */
+    /* v4_edge has two notes: strict turns them into an error that names the first */
     int rc = tlbf_model_read_osim(tlbf_test_source("tests/data/osim/v4_edge.osim"), &strict, &d, &n,
                                   &err);
     assert_int_equal(rc, TLBF_EUNSUPPORTED);
-    assert_non_null(strstr(err.message, "v4_edge.osim:162: <ActiveForceLengthCurve>"));
-    assert_non_null(strstr(err.message, "--strict: 3 kinds"));
-    assert_int_equal(n.count, 3); /* the notes are still there, for the report */
+    assert_non_null(strstr(err.message, "v4_edge.osim:183: <SpringGeneralizedForce>"));
+    assert_non_null(strstr(err.message, "--strict: 2 kinds"));
+    assert_int_equal(n.count, 2); /* the notes are still there, for the report */
     assert_null(d.bodies);
     tlbf_notes_free(&n);
     /* a file without notes reads the same under strict */

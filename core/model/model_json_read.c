@@ -800,6 +800,37 @@ static int read_point(rd *r, const json_t *v, tlbf_muscle_desc *m, const char *m
     return TLBF_OK;
 }
 
+/* "curves": {"active_force_length": <function>, ...}: functions of one
+ * argument (docs/model-format.md). */
+static int read_curves(rd *r, const json_t *v, tlbf_muscle_desc *m, const char *path)
+{
+    const json_t *curves = json_object_get(v, "curves");
+    if (!curves) return TLBF_OK;
+    char cp[350];
+    snprintf(cp, sizeof cp, "%.300s: curves", path);
+    int rc;
+    if ((rc = mj_need_object(r, curves, cp))) return rc;
+    const char *key;
+    json_t *fv;
+    json_object_foreach((json_t *)curves, key, fv)
+    {
+        int k = 0, *has = NULL;
+        while (k < TLBF_MUSCLE_CURVE_COUNT && strcmp(key, tlbf_muscle_curve_name(k)))
+            ++k;
+        if (k == TLBF_MUSCLE_CURVE_COUNT)
+            return mj_rfail(r, TLBF_EINVAL,
+                            "%s: unknown curve '%s' (active_force_length, passive_force_length, "
+                            "tendon_force_length, force_velocity)",
+                            cp, key);
+        char fp[420];
+        snprintf(fp, sizeof fp, "%s: %s", cp, key);
+        tlbf_function *f = tlbf_muscle_curve(m, k, &has);
+        if ((rc = read_function(r, fv, 1, f, fp))) return rc;
+        *has = 1;
+    }
+    return TLBF_OK;
+}
+
 static int read_muscle(rd *r, const json_t *v, const char *name, const char *path)
 {
     int rc;
@@ -830,6 +861,7 @@ static int read_muscle(rd *r, const json_t *v, const char *name, const char *pat
             if ((rc = tlbf_muscle_add_param(m, key, value, r->err)) < 0) return rc;
         }
     }
+    if ((rc = read_curves(r, v, m, path))) return rc;
     const json_t *pts;
     if ((rc = get_array(r, v, "path_points", &pts, ""))) return rc;
     size_t k;
@@ -877,6 +909,7 @@ int mj_read_muscles(rd *r, const json_t *root)
                                        "parameters",
                                        "path_points",
                                        "path_wraps",
+                                       "curves",
                                        NULL};
     return read_elements(r, root, "muscles", "name", keys, read_muscle);
 }

@@ -394,6 +394,14 @@ static void write_muscles(wr *w, json_t *root)
         put(w, o, "pennation_angle", num(w, m->pennation_angle, what));
         put(w, o, "max_contraction_velocity", num(w, m->max_contraction_velocity, what));
         write_muscle_path(w, o, m, what);
+        json_t *curves = NULL;
+        for (int k = 0; w->rc == TLBF_OK && k < TLBF_MUSCLE_CURVE_COUNT; ++k) {
+            int has;
+            const tlbf_function *f = tlbf_muscle_curve_const(m, k, &has);
+            if (!has) continue;
+            if (!curves) put(w, o, "curves", curves = json_object());
+            put(w, curves, tlbf_muscle_curve_name(k), function(w, f, 1, what));
+        }
     }
 }
 

@@ -6,6 +6,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <string.h>
 
 /* ------------------------------------------------------------ classes */
@@ -91,31 +92,40 @@ int tlbf_wrap_quadrant_parse(const char *quadrant, int *axis, int *sign)
     return 0;
 }
 
-static int positive(double v)
+int tlbf_wrap_object_size_fault(const tlbf_wrap_object_desc *w, char *why, size_t size)
 {
-    return isfinite(v) && v > 0;
-}
-
-/* Why a wrap object's sizes are unusable ("" when they are fine); the
- * same rule as validation (model_validate.c). */
-static const char *size_fault(const tlbf_wrap_object_desc *w)
-{
+    const double *v[3] = {NULL, NULL, NULL};
+    const char *names[3] = {NULL, NULL, NULL};
     switch (w->type) {
-    case TLBF_WRAP_SPHERE: return positive(w->radius) ? "" : "radius must be finite and > 0";
+    case TLBF_WRAP_SPHERE: v[0] = &w->radius, names[0] = "radius"; break;
     case TLBF_WRAP_CYLINDER:
-        return positive(w->radius) && positive(w->length)
-            ? ""
-            : "radius and length must be finite and > 0";
+        v[0] = &w->radius, names[0] = "radius";
+        v[1] = &w->length, names[1] = "length";
+        break;
     case TLBF_WRAP_ELLIPSOID:
-        return positive(w->radii[0]) && positive(w->radii[1]) && positive(w->radii[2])
-            ? ""
-            : "radii must be finite and > 0";
+        for (int k = 0; k < 3; ++k)
+            v[k] = &w->radii[k];
+        names[0] = "radii[0]", names[1] = "radii[1]", names[2] = "radii[2]";
+        break;
     case TLBF_WRAP_TORUS:
-        return positive(w->inner_radius) && positive(w->outer_radius)
-            ? ""
-            : "inner_radius and outer_radius must be finite and > 0";
-    default: return "unknown type";
+        v[0] = &w->inner_radius, names[0] = "inner_radius";
+        v[1] = &w->outer_radius, names[1] = "outer_radius";
+        break;
+    default: snprintf(why, size, "unknown type %d", (int)w->type); return 1;
     }
+    for (int k = 0; k < 3 && v[k]; ++k)
+        if (!(isfinite(*v[k]) && *v[k] > 0)) {
+            snprintf(why, size, "%s %g must be finite and positive", names[k], *v[k]);
+            return 1;
+        }
+    /* OpenSim's WrapTorus refuses outer_radius <= inner_radius */
+    if (w->type == TLBF_WRAP_TORUS && !(w->outer_radius > w->inner_radius)) {
+        snprintf(why, size, "outer_radius %g must exceed inner_radius %g", w->outer_radius,
+                 w->inner_radius);
+        return 1;
+    }
+    why[0] = '\0';
+    return 0;
 }
 
 int tlbf_wrap_object_surface(const tlbf_model_desc *d, int wrap_object, tlbf_wrap_surface *out,
@@ -127,8 +137,9 @@ int tlbf_wrap_object_surface(const tlbf_model_desc *d, int wrap_object, tlbf_wra
                               wrap_object, d->n_wrap_objects);
     const tlbf_wrap_object_desc *w = &d->wrap_objects[wrap_object];
     const char *name = w->name ? w->name : "";
-    const char *fault = size_fault(w);
-    if (fault[0]) return tlbf_error_set(err, TLBF_EINVAL, "wrap object '%s': %s", name, fault);
+    char fault[160];
+    if (tlbf_wrap_object_size_fault(w, fault, sizeof fault))
+        return tlbf_error_set(err, TLBF_EINVAL, "wrap object '%s': %s", name, fault);
     memset(out, 0, sizeof *out);
     if (!memchr(w->quadrant, '\0', sizeof w->quadrant) ||
         tlbf_wrap_quadrant_parse(w->quadrant, &out->quadrant_axis, &out->quadrant_sign))

@@ -404,130 +404,163 @@ static int validate_wraps(const tlbf_model_desc *d, tlbf_error *err)
             return fail_at(d, w->loc, err, TLBF_EINVAL,
                            "wrap_objects[%d] '%s': quadrant must be all, x, -x, y, -y, z or -z", i,
                            n);
-        int sizes_ok;
-        switch (w->type) {
-        case TLBF_WRAP_SPHERE: sizes_ok = w->radius > 0 && isfinite(w->radius); break;
-        case TLBF_WRAP_CYLINDER:
-            sizes_ok = w->radius > 0 && isfinite(w->radius) && w->length > 0 && isfinite(w->length);
-            break;
-        case TLBF_WRAP_ELLIPSOID:
-            sizes_ok = tlbf_all_finite(w->radii, 3) && w->radii[0] > 0 && w->radii[1] > 0 &&
-                w->radii[2] > 0;
-            break;
-        case TLBF_WRAP_TORUS:
-            sizes_ok = w->inner_radius > 0 && w->outer_radius > 0 && isfinite(w->inner_radius) &&
-                isfinite(w->outer_radius);
-            break;
-        default:
-            return fail_at(d, w->loc, err, TLBF_EINVAL, "wrap_objects[%d] '%s': unknown type %d", i,
-                           n, (int)w->type);
-        }
-        if (!sizes_ok)
-            return fail_at(d, w->loc, err, TLBF_ENUMERIC,
-                           "wrap_objects[%d] '%s': sizes must be finite and positive", i, n);
+        char fault[160];
+        if (tlbf_wrap_object_size_fault(w, fault, sizeof fault))
+            return fail_at(d, w->loc, err, TLBF_ENUMERIC, "wrap_objects[%d] '%s': %s", i, n, fault);
     }
+    return TLBF_OK;
+}
+
+/* The numbers of muscle i: finite, and in range for its class (a path
+ * actuator has only its optimal force, in max_isometric_force). */
+static int validate_muscle_numbers(const tlbf_model_desc *d, int i, tlbf_error *err)
+{
+    const double half_pi = 1.57079632679489661923;
+    const tlbf_muscle_desc *m = &d->muscles[i];
+    const char *n = nm(m->name);
+    static const char *const names[5] = {"max_isometric_force", "optimal_fiber_length",
+                                         "tendon_slack_length", "pennation_angle",
+                                         "max_contraction_velocity"};
+    const double nums[5] = {m->max_isometric_force, m->optimal_fiber_length,
+                            m->tendon_slack_length, m->pennation_angle,
+                            m->max_contraction_velocity};
+    for (int k = 0; k < 5; ++k)
+        if (!isfinite(nums[k]))
+            return fail_at(d, m->loc, err, TLBF_ENUMERIC, "muscles[%d] '%s': %s is not finite (%g)",
+                           i, n, names[k], nums[k]);
+    if (!tlbf_muscle_class_is_modelled(m->class_name))
+        return fail_at(d, m->loc, err, TLBF_EUNSUPPORTED,
+                       "muscles[%d] '%s': class '%s' is not modelled by tlbf (supported: %s)", i, n,
+                       nm(m->class_name), tlbf_muscle_classes_supported());
+    const int actuator = strcmp(m->class_name, "PathActuator") == 0;
+    const char *bad = NULL, *rule = NULL;
+    if (m->max_isometric_force < 0)
+        bad = names[0], rule = ">= 0";
+    else if (!actuator && !(m->optimal_fiber_length > 0))
+        bad = names[1], rule = "> 0";
+    else if (!actuator && m->tendon_slack_length < 0)
+        bad = names[2], rule = ">= 0";
+    else if (!actuator && !(m->pennation_angle >= 0 && m->pennation_angle < half_pi))
+        bad = names[3], rule = "in [0, pi/2)";
+    else if (!actuator && m->max_contraction_velocity < 0)
+        bad = names[4], rule = ">= 0";
+    for (int k = 0; bad && k < 5; ++k)
+        if (bad == names[k])
+            return fail_at(d, m->loc, err, TLBF_ENUMERIC, "muscles[%d] '%s': %s %g must be %s", i,
+                           n, bad, nums[k], rule);
+    for (int k = 0; k < m->n_params; ++k) {
+        if (!m->params[k].name || !m->params[k].name[0])
+            return fail_at(d, m->loc, err, TLBF_EINVAL, "muscles[%d] '%s': parameters[%d] has no name",
+                           i, n, k);
+        if (!isfinite(m->params[k].value))
+            return fail_at(d, m->loc, err, TLBF_ENUMERIC,
+                           "muscles[%d] '%s': parameter '%s' is not finite", i, n,
+                           m->params[k].name);
+    }
+    char why[512];
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k) {
+        int has;
+        const tlbf_function *f = tlbf_muscle_curve_const(m, k, &has);
+        int rc = has ? check_function(f, 1, why, sizeof why) : TLBF_OK;
+        if (rc != TLBF_OK)
+            return fail_at(d, m->loc, err, rc, "muscles[%d] '%s': curve %s: %s", i, n,
+                           tlbf_muscle_curve_name(k), why);
+    }
+    return TLBF_OK;
+}
+
+/* Path point k of muscle i. */
+static int validate_point(const tlbf_model_desc *d, int i, int k, tlbf_error *err)
+{
+    char why[512];
+    const tlbf_muscle_desc *m = &d->muscles[i];
+    const char *n = nm(m->name);
+    const tlbf_path_point_desc *p = &m->points[k];
+    const char *pn = nm(p->name);
+    if (p->body < 0 || p->body >= d->n_bodies)
+        return fail_at(d, p->loc, err, TLBF_EINVAL,
+                       "muscles[%d] '%s': path_points[%d] '%s': body index %d does not exist", i, n,
+                       k, pn, p->body);
+    if (!finite3(p->location))
+        return fail_at(d, p->loc, err, TLBF_ENUMERIC,
+                       "muscles[%d] '%s': path_points[%d] '%s': location is not finite", i, n, k,
+                       pn);
+    if (p->type == TLBF_POINT_CONDITIONAL) {
+        if (p->coordinate < 0 || p->coordinate >= d->n_coords)
+            return fail_at(d, p->loc, err, TLBF_EINVAL,
+                           "muscles[%d] '%s': path_points[%d] '%s': coordinate index %d "
+                           "does not exist",
+                           i, n, k, pn, p->coordinate);
+        if (!tlbf_all_finite(p->range, 2) || p->range[0] > p->range[1])
+            return fail_at(d, p->loc, err, TLBF_EINVAL,
+                           "muscles[%d] '%s': path_points[%d] '%s': range [%g, %g] is not "
+                           "finite with min <= max",
+                           i, n, k, pn, p->range[0], p->range[1]);
+    } else if (p->type == TLBF_POINT_MOVING) {
+        for (int a = 0; a < 3; ++a) {
+            const int q = p->moving_coordinate[a];
+            if (q < -1 || q >= d->n_coords)
+                return fail_at(d, p->loc, err, TLBF_EINVAL,
+                               "muscles[%d] '%s': path_points[%d] '%s': %c coordinate "
+                               "index %d does not exist",
+                               i, n, k, pn, "xyz"[a], q);
+            int rc = check_function(&p->moving_function[a], q >= 0 ? 1 : 0, why, sizeof why);
+            if (rc != TLBF_OK)
+                return fail_at(d, p->loc, err, rc, "muscles[%d] '%s': path_points[%d] '%s': %c: %s",
+                               i, n, k, pn, "xyz"[a], why);
+        }
+    } else if (p->type != TLBF_POINT_FIXED) {
+        return fail_at(d, p->loc, err, TLBF_EINVAL,
+                       "muscles[%d] '%s': path_points[%d] '%s': unknown point type %d", i, n, k, pn,
+                       (int)p->type);
+    }
+    return TLBF_OK;
+}
+
+/* Path wrap k of muscle i (its own line when the reader kept one). */
+static int validate_path_wrap(const tlbf_model_desc *d, int i, int k, tlbf_error *err)
+{
+    const tlbf_muscle_desc *m = &d->muscles[i];
+    const char *n = nm(m->name);
+    const tlbf_path_wrap_desc *w = &m->wraps[k];
+    const tlbf_source_loc loc = w->loc.line > 0 ? w->loc : m->loc;
+    if (w->wrap_object < 0 || w->wrap_object >= d->n_wrap_objects)
+        return fail_at(d, loc, err, TLBF_EINVAL,
+                       "muscles[%d] '%s': path_wraps[%d]: wrap object index %d does not exist", i,
+                       n, k, w->wrap_object);
+    const char *meth = w->method ? w->method : "";
+    if (tlbf_wrap_method_from_name(meth) < 0)
+        return fail_at(d, loc, err, TLBF_EINVAL,
+                       "muscles[%d] '%s': path_wraps[%d]: unknown method '%s' (hybrid, "
+                       "midpoint, axial)",
+                       i, n, k, meth);
+    for (int e = 0; e < 2; ++e)
+        if (w->range[e] != -1 && (w->range[e] < 1 || w->range[e] > m->n_points))
+            return fail_at(d, loc, err, TLBF_EINVAL,
+                           "muscles[%d] '%s': path_wraps[%d]: range %d %d outside the "
+                           "path's points 1..%d (or -1)",
+                           i, n, k, w->range[0], w->range[1], m->n_points);
+    if (w->range[0] > 0 && w->range[1] > 0 && w->range[0] > w->range[1])
+        return fail_at(d, loc, err, TLBF_EINVAL,
+                       "muscles[%d] '%s': path_wraps[%d]: range %d %d is decreasing", i, n, k,
+                       w->range[0], w->range[1]);
     return TLBF_OK;
 }
 
 static int validate_muscles(const tlbf_model_desc *d, tlbf_error *err)
 {
-    char why[512];
     for (int i = 0; i < d->n_muscles; ++i) {
         const tlbf_muscle_desc *m = &d->muscles[i];
-        const char *n = nm(m->name);
-        const double nums[5] = {m->max_isometric_force, m->optimal_fiber_length,
-                                m->tendon_slack_length, m->pennation_angle,
-                                m->max_contraction_velocity};
-        if (!tlbf_all_finite(nums, 5))
-            return fail_at(d, m->loc, err, TLBF_ENUMERIC,
-                           "muscles[%d] '%s': a muscle parameter is not finite", i, n);
-        if (m->max_isometric_force < 0 || m->optimal_fiber_length < 0 || m->tendon_slack_length < 0)
-            return fail_at(d, m->loc, err, TLBF_ENUMERIC,
-                           "muscles[%d] '%s': max_isometric_force, optimal_fiber_length and "
-                           "tendon_slack_length must be >= 0",
-                           i, n);
-        for (int k = 0; k < m->n_params; ++k) {
-            if (!m->params[k].name || !m->params[k].name[0])
-                return fail_at(d, m->loc, err, TLBF_EINVAL,
-                               "muscles[%d] '%s': parameters[%d] has no name", i, n, k);
-            if (!isfinite(m->params[k].value))
-                return fail_at(d, m->loc, err, TLBF_ENUMERIC,
-                               "muscles[%d] '%s': parameter '%s' is not finite", i, n,
-                               m->params[k].name);
-        }
+        int rc = validate_muscle_numbers(d, i, err);
+        if (rc != TLBF_OK) return rc;
         if (m->n_points < 2)
             return fail_at(d, m->loc, err, TLBF_EINVAL,
-                           "muscles[%d] '%s': a path needs at least 2 points, has %d", i, n,
-                           m->n_points);
-        for (int k = 0; k < m->n_points; ++k) {
-            const tlbf_path_point_desc *p = &m->points[k];
-            const char *pn = nm(p->name);
-            if (p->body < 0 || p->body >= d->n_bodies)
-                return fail_at(
-                    d, p->loc, err, TLBF_EINVAL,
-                    "muscles[%d] '%s': path_points[%d] '%s': body index %d does not exist", i, n, k,
-                    pn, p->body);
-            if (!finite3(p->location))
-                return fail_at(d, p->loc, err, TLBF_ENUMERIC,
-                               "muscles[%d] '%s': path_points[%d] '%s': location is not finite", i,
-                               n, k, pn);
-            if (p->type == TLBF_POINT_CONDITIONAL) {
-                if (p->coordinate < 0 || p->coordinate >= d->n_coords)
-                    return fail_at(d, p->loc, err, TLBF_EINVAL,
-                                   "muscles[%d] '%s': path_points[%d] '%s': coordinate index %d "
-                                   "does not exist",
-                                   i, n, k, pn, p->coordinate);
-                if (!tlbf_all_finite(p->range, 2) || p->range[0] > p->range[1])
-                    return fail_at(d, p->loc, err, TLBF_EINVAL,
-                                   "muscles[%d] '%s': path_points[%d] '%s': range [%g, %g] is not "
-                                   "finite with min <= max",
-                                   i, n, k, pn, p->range[0], p->range[1]);
-            } else if (p->type == TLBF_POINT_MOVING) {
-                for (int a = 0; a < 3; ++a) {
-                    const int q = p->moving_coordinate[a];
-                    if (q < -1 || q >= d->n_coords)
-                        return fail_at(d, p->loc, err, TLBF_EINVAL,
-                                       "muscles[%d] '%s': path_points[%d] '%s': %c coordinate "
-                                       "index %d does not exist",
-                                       i, n, k, pn, "xyz"[a], q);
-                    int rc =
-                        check_function(&p->moving_function[a], q >= 0 ? 1 : 0, why, sizeof why);
-                    if (rc != TLBF_OK)
-                        return fail_at(d, p->loc, err, rc,
-                                       "muscles[%d] '%s': path_points[%d] '%s': %c: %s", i, n, k,
-                                       pn, "xyz"[a], why);
-                }
-            } else if (p->type != TLBF_POINT_FIXED) {
-                return fail_at(d, p->loc, err, TLBF_EINVAL,
-                               "muscles[%d] '%s': path_points[%d] '%s': unknown point type %d", i,
-                               n, k, pn, (int)p->type);
-            }
-        }
-        for (int k = 0; k < m->n_wraps; ++k) {
-            const tlbf_path_wrap_desc *w = &m->wraps[k];
-            if (w->wrap_object < 0 || w->wrap_object >= d->n_wrap_objects)
-                return fail_at(
-                    d, m->loc, err, TLBF_EINVAL,
-                    "muscles[%d] '%s': path_wraps[%d]: wrap object index %d does not exist", i, n,
-                    k, w->wrap_object);
-            const char *meth = w->method ? w->method : "";
-            if (meth[0] && strcmp(meth, "hybrid") && strcmp(meth, "midpoint") &&
-                strcmp(meth, "axial"))
-                return fail_at(d, m->loc, err, TLBF_EINVAL,
-                               "muscles[%d] '%s': path_wraps[%d]: unknown method '%s' (hybrid, "
-                               "midpoint, axial)",
-                               i, n, k, meth);
-            for (int e = 0; e < 2; ++e)
-                if (w->range[e] != -1 && (w->range[e] < 1 || w->range[e] > m->n_points))
-                    return fail_at(d, m->loc, err, TLBF_EINVAL,
-                                   "muscles[%d] '%s': path_wraps[%d]: range %d %d outside the "
-                                   "path's points 1..%d (or -1)",
-                                   i, n, k, w->range[0], w->range[1], m->n_points);
-            if (w->range[0] > 0 && w->range[1] > 0 && w->range[0] > w->range[1])
-                return fail_at(d, m->loc, err, TLBF_EINVAL,
-                               "muscles[%d] '%s': path_wraps[%d]: range %d %d is decreasing", i, n,
-                               k, w->range[0], w->range[1]);
-        }
+                           "muscles[%d] '%s': a path needs at least 2 points, has %d", i,
+                           nm(m->name), m->n_points);
+        for (int k = 0; k < m->n_points; ++k)
+            if ((rc = validate_point(d, i, k, err)) != TLBF_OK) return rc;
+        for (int k = 0; k < m->n_wraps; ++k)
+            if ((rc = validate_path_wrap(d, i, k, err)) != TLBF_OK) return rc;
     }
     return TLBF_OK;
 }

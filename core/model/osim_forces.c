@@ -1,6 +1,6 @@
 /* osim_forces.c - the .osim reader's ForceSet: muscles and path actuators
  * with their geometry paths (fixed, conditional and moving points, path
- * wraps) and scalar parameters; other forces become notes
+ * wraps), curves and scalar parameters; other forces become notes
  * (docs/opensim-import.md). */
 #include "osim_internal.h"
 
@@ -22,8 +22,9 @@ static int coordinate_ref(osim_ctx *c, xmlNodePtr at, const char *ref, int *q)
     return 0;
 }
 
-/* The body and frame a path point is expressed in. */
-static int point_frame(osim_ctx *c, xmlNodePtr pe, int *body, tlbf_frame_desc *f)
+/* The body and frame path point `point` of `muscle` is expressed in. */
+static int point_frame(osim_ctx *c, xmlNodePtr pe, const char *muscle, const char *point,
+                       int *body, tlbf_frame_desc *f)
 {
     char ref[512];
     int found = 0, rc;
@@ -32,8 +33,9 @@ static int point_frame(osim_ctx *c, xmlNodePtr pe, int *body, tlbf_frame_desc *f
     if (found) {
         *body = tlbf_model_find_body(c->d, ref);
         if (*body < 0)
-            return osim_fail(c, osim_child(pe, "body"), TLBF_EINVAL, "%s: body '%s' not found",
-                             osim_tag(pe), ref);
+            return osim_fail(c, osim_child(pe, "body"), TLBF_EINVAL,
+                             "muscle '%s': %s '%s': body '%s' not found", muscle, osim_tag(pe),
+                             point, ref);
         return 0;
     }
     if ((rc = osim_get_string(c, pe, "socket_parent_frame", ref, sizeof ref, &found))) return rc;
@@ -59,7 +61,7 @@ static int read_path_point(osim_ctx *c, xmlNodePtr pe, tlbf_muscle_desc *m, int 
     tlbf_path_point_desc *p = &m->points[pi];
     p->loc.line = (int)xmlGetLineNo(pe);
     tlbf_frame_desc f;
-    if ((rc = point_frame(c, pe, &p->body, &f))) return rc;
+    if ((rc = point_frame(c, pe, muscle, nm, &p->body, &f))) return rc;
     double loc[3] = {0, 0, 0};
     if ((rc = osim_get_numbers(c, pe, "location", loc, 3, NULL))) return rc;
     if (!strcmp(t, "PathPoint") || !strcmp(t, "ConditionalPathPoint")) {
@@ -99,6 +101,11 @@ static int read_path_point(osim_ctx *c, xmlNodePtr pe, tlbf_muscle_desc *m, int 
         int has_coord = found && ref[0];
         xmlNodePtr fe = osim_function_elem(c, pe, fn[a], &rc);
         if (rc) return rc;
+        if (fe && !has_coord && strcmp(osim_tag(fe), "Constant"))
+            return osim_fail(c, pe, TLBF_EINVAL,
+                             "muscle '%s': MovingPathPoint '%s': %s is a function but no %s "
+                             "names its coordinate",
+                             muscle, nm, fn[a], cn[a]);
         if (fe && has_coord) {
             if ((rc = coordinate_ref(c, pe, ref, &p->moving_coordinate[a]))) return rc;
             if ((rc = osim_parse_function(c, fe, 1, &p->moving_function[a], 0))) return rc;
@@ -154,13 +161,16 @@ static int read_path(osim_ctx *c, xmlNodePtr gp, tlbf_muscle_desc *m)
             if (!osim_tag_is(we, "PathWrap"))
                 return osim_fail(c, we, TLBF_EUNSUPPORTED, "muscle '%s': <%s> in a PathWrapSet",
                                  m->name, osim_tag(we));
+            const int line = (int)xmlGetLineNo(we);
             osim_use(we);
             char on[256], meth[64];
             int found = 0;
             if ((rc = osim_get_string(c, we, "wrap_object", on, sizeof on, &found))) return rc;
             const int wo = tlbf_model_find_wrap_object(c->d, on);
             if (wo < 0)
-                return osim_fail(c, we, TLBF_EINVAL, "muscle '%s': wrap object '%s' not found",
+                return osim_fail(c, we, TLBF_EINVAL,
+                                 "muscle '%s': PathWrap names wrap object '%s', which the model "
+                                 "does not have",
                                  m->name, on);
             if ((rc = osim_get_string(c, we, "method", meth, sizeof meth, &found))) return rc;
             for (char *p = meth; *p; ++p)
@@ -179,8 +189,9 @@ static int read_path(osim_ctx *c, xmlNodePtr gp, tlbf_muscle_desc *m)
                                      "%d points",
                                      m->name, r[0], r[1], m->n_points);
             }
-            if ((rc = tlbf_muscle_add_wrap(m, wo, meth, (int)r[0], (int)r[1], c->err)) < 0)
-                return rc;
+            const int wi = tlbf_muscle_add_wrap(m, wo, meth, (int)r[0], (int)r[1], c->err);
+            if (wi < 0) return wi;
+            m->wraps[wi].loc.line = line;
         }
     }
     return 0;
@@ -207,6 +218,45 @@ static int add_param(osim_ctx *c, tlbf_muscle_desc *m, const char *name, double 
     return rc < 0 ? rc : 0;
 }
 
+/* The curve properties of OpenSim <= 3 muscles (a function inside), in the
+ * order of tlbf_muscle_curve. */
+static const char *const curve_props[TLBF_MUSCLE_CURVE_COUNT] = {
+    "active_force_length_curve", "passive_force_length_curve", "tendon_force_length_curve",
+    "force_velocity_curve"};
+
+/* The curves a muscle or its class's <defaults> gives (the muscle's own
+ * first: osim_get_function looks there before <defaults>). */
+static int muscle_curves(osim_ctx *c, xmlNodePtr me, tlbf_muscle_desc *m)
+{
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k) {
+        int *has = NULL, rc;
+        tlbf_function *f = tlbf_muscle_curve(m, k, &has);
+        /* a bad curve's message names its own file:line and element */
+        if ((rc = osim_get_function(c, me, curve_props[k], 1, f, has))) return rc;
+    }
+    return 0;
+}
+
+/* An object property of numbers only (OpenSim 4's curve objects, which
+ * carry parameters, not knots): each number becomes the parameter
+ * "Object.property". Returns 1 when p was such an object. */
+static int object_params(osim_ctx *c, xmlNodePtr p, tlbf_muscle_desc *m, int *rc)
+{
+    double v;
+    int n = 0;
+    *rc = 0;
+    for (xmlNodePtr k = osim_first_elem(p); k; k = osim_next_elem(k), ++n)
+        if (!is_numeric_scalar(k, &v)) return 0;
+    if (n == 0) return 0;
+    for (xmlNodePtr k = osim_first_elem(p); k; k = osim_next_elem(k)) {
+        char key[512];
+        is_numeric_scalar(k, &v);
+        snprintf(key, sizeof key, "%.250s.%.250s", osim_tag(p), osim_tag(k));
+        if ((*rc = add_param(c, m, key, v))) return 1;
+    }
+    return 1;
+}
+
 /* Scalar properties and unmapped objects of a muscle (holder: the muscle or
  * its <defaults> object). */
 static int muscle_properties(osim_ctx *c, xmlNodePtr me, xmlNodePtr holder, tlbf_muscle_desc *m)
@@ -219,7 +269,11 @@ static int muscle_properties(osim_ctx *c, xmlNodePtr me, xmlNodePtr holder, tlbf
                                          "max_contraction_velocity",
                                          "GeometryPath",
                                          "isDisabled",
-                                         "appliesForce"};
+                                         "appliesForce",
+                                         "active_force_length_curve",
+                                         "passive_force_length_curve",
+                                         "tendon_force_length_curve",
+                                         "force_velocity_curve"};
     /* display or bookkeeping only */
     static const char *const cosmetic[] = {"Appearance", "groups", "display_preference"};
     for (xmlNodePtr p = osim_first_elem(holder); p; p = osim_next_elem(p)) {
@@ -237,12 +291,17 @@ static int muscle_properties(osim_ctx *c, xmlNodePtr me, xmlNodePtr holder, tlbf
             int rc = add_param(c, m, osim_tag(p), v);
             if (rc) return rc;
         } else {
+            int rc;
+            if (object_params(c, p, m, &rc)) {
+                if (rc) return rc;
+                continue;
+            }
             char key[256];
             snprintf(key, sizeof key, "%s/%s", osim_tag(me), osim_tag(p));
-            int rc = osim_add_note(c, key, p,
-                                   "<%s> of %s muscles not imported (tlbf_muscle_desc holds "
-                                   "scalar parameters only, not curves or objects)",
-                                   osim_tag(p), osim_tag(me));
+            rc = osim_add_note(c, key, p,
+                               "<%s> of %s muscles not imported (neither a number, a curve "
+                               "nor an object of numbers)",
+                               osim_tag(p), osim_tag(me));
             if (rc) return rc;
         }
     }
@@ -265,6 +324,10 @@ static int read_muscle(osim_ctx *c, xmlNodePtr me, xmlNodePtr gp)
                              osim_tag(me), nm);
     }
     osim_use(me);
+    if (!tlbf_muscle_class_is_modelled(osim_tag(me)))
+        return osim_fail(c, me, TLBF_EUNSUPPORTED,
+                         "muscle '%s': class '%s' is not modelled by tlbf (supported: %s)", nm,
+                         osim_tag(me), tlbf_muscle_classes_supported());
     if (tlbf_model_find_muscle(d, nm) >= 0)
         return osim_fail(c, me, TLBF_EINVAL, "muscle name '%s' is used twice", nm);
     const int mi = tlbf_model_add_muscle(d, nm, osim_tag(me), c->err);
@@ -296,6 +359,7 @@ static int read_muscle(osim_ctx *c, xmlNodePtr me, xmlNodePtr gp)
             return rc;
     }
     if ((rc = read_path(c, gp, m))) return rc;
+    if ((rc = muscle_curves(c, me, m))) return rc;
     if ((rc = muscle_properties(c, me, me, m))) return rc;
     if (c->defaults) {
         xmlNodePtr def = osim_child(c->defaults, osim_tag(me));
@@ -304,13 +368,28 @@ static int read_muscle(osim_ctx *c, xmlNodePtr me, xmlNodePtr gp)
     return 0;
 }
 
+/* Forces along a path that are not actuators: imported as notes, not as
+ * muscles (a muscle class tlbf does not model is an error instead). */
+static int is_passive_path_force(const char *tag)
+{
+    return !strcmp(tag, "Ligament") || !strcmp(tag, "PathSpring") ||
+        !strcmp(tag, "Blankevoort1991Ligament");
+}
+
 int osim_read_forces(osim_ctx *c)
 {
     xmlNodePtr objs = osim_objects_of(osim_child(c->model, "ForceSet"));
     for (xmlNodePtr e = osim_first_elem(objs); e; e = osim_next_elem(e)) {
         xmlNodePtr gp = osim_child(e, "GeometryPath");
         int rc;
-        if (gp) {
+        if (gp && is_passive_path_force(osim_tag(e))) {
+            osim_use_tree(e);
+            if ((rc = osim_add_note(c, osim_tag(e), e,
+                                    "<%s> ignored (a passive path force, not a muscle: tlbf does "
+                                    "not apply it)",
+                                    osim_tag(e))))
+                return rc;
+        } else if (gp) {
             if ((rc = read_muscle(c, e, gp))) return rc;
         } else {
             osim_use_tree(e);

@@ -315,6 +315,11 @@ int tlbf_wrap_method_from_name(const char *name);
  * 0, or -1 for a string that is not a quadrant. */
 int tlbf_wrap_quadrant_parse(const char *quadrant, int *axis, int *sign);
 
+/* 1 (with the reason in why) when a wrap object's sizes are unusable: a
+ * size not finite and positive, or a torus whose outer_radius does not
+ * exceed its inner_radius (OpenSim's WrapTorus rule); 0 when fine. */
+int tlbf_wrap_object_size_fault(const tlbf_wrap_object_desc *w, char *why, size_t size);
+
 /* Fill the engine's surface for wrap object `wrap_object`: type, sizes,
  * quadrant axis and sign, name (points into d: valid while d lives) and
  * method HYBRID (a path wrap may choose another: tlbf_path_wrap_surface).
