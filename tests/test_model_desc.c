@@ -430,14 +430,14 @@ static void test_validate_muscles_wraps_meshes(void **state)
     m->max_isometric_force = -5;
     expect_invalid(
         &d, 0, TLBF_ENUMERIC,
-        "max_isometric_force, optimal_fiber_length and tendon_slack_length must be >= 0");
+        "muscles[0] 'flexor': max_isometric_force -5 must be >= 0");
     m->max_isometric_force = 5;
     m->params[0].value = NAN;
     expect_invalid(&d, 0, TLBF_ENUMERIC, "parameter 'FmaxTendonStrain' is not finite");
     m->params[0].value = 0.033;
     d.wrap_objects[0].radius = 0;
     expect_invalid(&d, 0, TLBF_ENUMERIC,
-                   "wrap_objects[0] 'elbow_cyl': sizes must be finite and positive");
+                   "wrap_objects[0] 'elbow_cyl': radius 0 must be finite and positive");
     d.wrap_objects[0].radius = 0.02;
     memcpy(d.wrap_objects[0].quadrant, "+q", 3);
     expect_invalid(&d, 0, TLBF_EINVAL, "wrap_objects[0] 'elbow_cyl': quadrant must be");

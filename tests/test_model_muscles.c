@@ -646,7 +646,8 @@ static void test_unmodelled_classes(void **state)
     expect_osim_error("", "McKibbenActuator", good_props, NULL, "", TLBF_EUNSUPPORTED,
                       "<McKibbenActuator",
                       "muscle 'mus': class 'McKibbenActuator' is not modelled by tlbf (supported: "
-                      "Thelen2003Muscle, Schutte1993Muscle, Schutte1993Muscle_Deprecated, "
+                      "Thelen2003Muscle, Thelen2003Muscle_Deprecated, Schutte1993Muscle, "
+                      "Schutte1993Muscle_Deprecated, "
                       "Millard2012EquilibriumMuscle, Zajac1989, PathActuator)");
     expect_osim_error("", "DeGrooteFregly2016Muscle", good_props, NULL, "", TLBF_EUNSUPPORTED,
                       "<DeGrooteFregly2016Muscle",
@@ -672,8 +673,9 @@ static void test_unmodelled_classes(void **state)
 /* ---------------------------------------------- the published models */
 
 /* Holzbaur 2005: every muscle carries the three spline curves of the
- * Schutte1993Muscle <defaults> (upper_limb.osim lines 11-28); knots from
- * the file's text. Written to JSON and read back, equal. */
+ * Schutte1993Muscle <defaults> (upper_limb.osim lines 11-28; knots from the
+ * file's text); every wrap object and path wrap becomes an engine surface,
+ * the inactive ones kept. Written to JSON and read back, equal. */
 static void test_holzbaur_curves(void **state)
 {
     (void)state;
@@ -701,6 +703,43 @@ static void test_holzbaur_curves(void **state)
             assert_near(fval(&m->tendon_force_length, ten[k][0]), ten[k][1], 1e-12);
         }
     }
+    /* wrap objects: 52 (grep -c '<Wrap[A-Z][a-z]* '), 3 inactive and kept
+     * (grep -c '<active> false'); quadrants as tallied by
+     * grep -h '<quadrant>' | sort | uniq -c: -x 6, -y 3, -z 6, x 9, y 1, z 3 */
+    assert_int_equal(d.n_wrap_objects, 52);
+    int inactive = 0, tally[3][2] = {{0}};
+    for (int w = 0; w < d.n_wrap_objects; ++w) {
+        tlbf_wrap_surface s;
+        rc = tlbf_wrap_object_surface(&d, w, &s, &err);
+        if (rc) fail_msg("%s", err.message);
+        inactive += !d.wrap_objects[w].active;
+        if (s.quadrant_axis >= 0) ++tally[s.quadrant_axis][s.quadrant_sign > 0];
+    }
+    assert_int_equal(inactive, 3);
+    const int want[3][2] = {{6, 9}, {3, 1}, {6, 3}};
+    for (int a = 0; a < 3; ++a)
+        for (int k = 0; k < 2; ++k)
+            assert_int_equal(tally[a][k], want[a][k]);
+    /* 91 PathWraps (grep -c '<PathWrap>'), all hybrid (39 say so, the rest
+     * default); DELT1's second wraps points 2..3 (0-based 1..2) */
+    int n_wraps = 0;
+    for (int i = 0; i < d.n_muscles; ++i)
+        for (int k = 0; k < d.muscles[i].n_wraps; ++k, ++n_wraps) {
+            tlbf_wrap_surface s;
+            tlbf_path_wrap pw;
+            rc = tlbf_path_wrap_surface(&d, i, k, &s, &pw, &err);
+            if (rc) fail_msg("%s", err.message);
+            assert_int_equal(s.method, TLBF_WRAP_METHOD_HYBRID);
+        }
+    assert_int_equal(n_wraps, 91);
+    tlbf_path_wrap pw;
+    tlbf_wrap_surface s;
+    assert_int_equal(
+        tlbf_path_wrap_surface(&d, tlbf_model_find_muscle(&d, "DELT1"), 1, &s, &pw, &err), 0);
+    assert_string_equal(s.name, "DELT1hh");
+    assert_int_equal(pw.first_point, 1);
+    assert_int_equal(pw.last_point, 2);
+
     char *json = NULL;
     assert_int_equal(tlbf_model_write_json_string(&d, &json, &err), 0);
     tlbf_model_desc back;

@@ -13,6 +13,7 @@
 
 /* Kept in step with muscles/ (tlbf_muscle_create), which implements them. */
 static const char *const modelled_classes[] = {"Thelen2003Muscle",
+                                               "Thelen2003Muscle_Deprecated",
                                                "Schutte1993Muscle",
                                                "Schutte1993Muscle_Deprecated",
                                                "Millard2012EquilibriumMuscle",
@@ -21,8 +22,8 @@ static const char *const modelled_classes[] = {"Thelen2003Muscle",
 
 const char *tlbf_muscle_classes_supported(void)
 {
-    return "Thelen2003Muscle, Schutte1993Muscle, Schutte1993Muscle_Deprecated, "
-           "Millard2012EquilibriumMuscle, Zajac1989, PathActuator";
+    return "Thelen2003Muscle, Thelen2003Muscle_Deprecated, Schutte1993Muscle, "
+           "Schutte1993Muscle_Deprecated, Millard2012EquilibriumMuscle, Zajac1989, PathActuator";
 }
 
 int tlbf_muscle_class_is_modelled(const char *class_name)
