@@ -453,6 +453,43 @@ static void test_wrap_surfaces(void **state)
     tlbf_notes_free(&n);
 }
 
+/* OpenSim 4 lets any physical frame hold wrap objects: one on a joint's
+ * offset frame lands on that frame's body, its frame composed with the
+ * offset (a pure translation here: the sum). */
+static void test_wraps_on_offset_frame(void **state)
+{
+    (void)state;
+    static const char text[] =
+        "<OpenSimDocument Version=\"40000\"><Model name=\"m\">\n"
+        "<Ground name=\"ground\"/>\n"
+        "<BodySet><objects><Body name=\"b\"><mass>1</mass><inertia>1 1 1 0 0 0</inertia>"
+        "</Body></objects></BodySet>\n"
+        "<JointSet><objects><PinJoint name=\"j\">"
+        "<socket_parent_frame>/ground</socket_parent_frame>\n"
+        "<socket_child_frame>b_offset</socket_child_frame><coordinates>"
+        "<Coordinate name=\"q\"/></coordinates>\n"
+        "<frames><PhysicalOffsetFrame name=\"b_offset\"><socket_parent>/bodyset/b</socket_parent>"
+        "<translation>0.1 0.2 0.3</translation>\n"
+        "<WrapObjectSet><objects><WrapSphere name=\"s\"><translation>0.01 0.02 0.03</translation>"
+        "<radius>0.05</radius></WrapSphere></objects></WrapObjectSet>\n"
+        "</PhysicalOffsetFrame></frames></PinJoint></objects></JointSet>\n"
+        "</Model></OpenSimDocument>\n";
+    tlbf_model_desc d;
+    tlbf_notes n;
+    tlbf_error err;
+    int rc = read_osim_text(text, &d, &n, &err);
+    if (rc) fail_msg("%s", err.message);
+    assert_int_equal(n.count, 0);
+    assert_int_equal(d.n_wrap_objects, 1);
+    assert_int_equal(d.wrap_objects[0].body, tlbf_model_find_body(&d, "b"));
+    const double want[3] = {0.11, 0.22, 0.33};
+    for (int k = 0; k < 3; ++k)
+        assert_near(d.wrap_objects[0].frame.translation[k], want[k], 1e-16);
+    assert_int_equal(d.wrap_objects[0].loc.line, line_of(text, "<WrapSphere"));
+    tlbf_model_desc_free(&d);
+    tlbf_notes_free(&n);
+}
+
 /* ------------------------------------------------------------ bad input */
 
 static void test_bad_wrap_sizes(void **state)
@@ -755,11 +792,17 @@ static void test_holzbaur_curves(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_v19_curves),         cmocka_unit_test(test_v4_curve_objects),
-        cmocka_unit_test(test_json_curves),        cmocka_unit_test(test_wrap_surfaces),
-        cmocka_unit_test(test_bad_wrap_sizes),     cmocka_unit_test(test_bad_muscle_numbers),
-        cmocka_unit_test(test_nan_in_description), cmocka_unit_test(test_bad_paths),
-        cmocka_unit_test(test_bad_path_wraps),     cmocka_unit_test(test_unmodelled_classes),
+        cmocka_unit_test(test_v19_curves),
+        cmocka_unit_test(test_v4_curve_objects),
+        cmocka_unit_test(test_json_curves),
+        cmocka_unit_test(test_wrap_surfaces),
+        cmocka_unit_test(test_wraps_on_offset_frame),
+        cmocka_unit_test(test_bad_wrap_sizes),
+        cmocka_unit_test(test_bad_muscle_numbers),
+        cmocka_unit_test(test_nan_in_description),
+        cmocka_unit_test(test_bad_paths),
+        cmocka_unit_test(test_bad_path_wraps),
+        cmocka_unit_test(test_unmodelled_classes),
     };
     const struct CMUnitTest reference[] = {
         cmocka_unit_test(test_holzbaur_curves),

@@ -104,7 +104,11 @@ static int read_visible_object(osim_ctx *c, xmlNodePtr body_elem, int body)
     return 0;
 }
 
-static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
+/* The wrap objects of frame_elem (a body, the ground or an offset frame
+ * of a joint) on body `body`; in_body (NULL = the body's own frame) is
+ * frame_elem's frame in the body, composed into each object's frame. */
+static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body,
+                             const tlbf_frame_desc *in_body)
 {
     xmlNodePtr objs = osim_objects_of(osim_child(frame_elem, "WrapObjectSet"));
     tlbf_model_desc *d = c->d;
@@ -139,6 +143,10 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
             (rc = osim_get_numbers(c, w, "translation", o->frame.translation, 3, NULL)) ||
             (rc = osim_get_bool(c, w, "active", &o->active, NULL)))
             return rc;
+        if (in_body) {
+            const tlbf_frame_desc own = o->frame;
+            osim_compose(in_body, &own, &o->frame);
+        }
         char q[16];
         int found = 0;
         if ((rc = osim_get_string(c, w, "quadrant", q, sizeof q, &found))) return rc;
@@ -167,6 +175,24 @@ static int read_wrap_objects(osim_ctx *c, xmlNodePtr frame_elem, int body)
         if (rc) return rc;
         osim_use_tree(osim_child(w, "VisibleObject"));      /* display only */
         osim_use_tree(osim_child(w, "display_preference")); /* display only */
+    }
+    return 0;
+}
+
+/* OpenSim 4: the wrap objects of a joint's offset frames (any physical
+ * frame may hold a WrapObjectSet), on the frame's body. */
+static int offset_frame_wraps(osim_ctx *c, xmlNodePtr je)
+{
+    xmlNodePtr frames = osim_child(je, "frames");
+    for (xmlNodePtr fe = osim_first_elem(frames); fe; fe = osim_next_elem(fe)) {
+        if (!osim_child(fe, "WrapObjectSet")) continue;
+        char nm[256];
+        osim_name_of(fe, nm, sizeof nm);
+        int body, rc;
+        tlbf_frame_desc f;
+        if ((rc = osim_frame_of_path(c, je, fe, nm, 0, &body, &f)) ||
+            (rc = read_wrap_objects(c, fe, body, &f)))
+            return rc;
     }
     return 0;
 }
@@ -237,7 +263,7 @@ int osim_add_body(osim_ctx *c, xmlNodePtr e, const char *name, int v4)
     if (!isfinite(b->mass))
         return osim_fail(c, e, TLBF_ENUMERIC, "body '%s': mass is not finite", name);
     if ((rc = repair_inertia_sign(c, in ? in : e, name, b->inertia))) return rc;
-    if ((rc = read_wrap_objects(c, e, idx))) return rc;
+    if ((rc = read_wrap_objects(c, e, idx, NULL))) return rc;
     if (v4) {
         if ((rc = read_attached_geometry(c, e, idx))) return rc;
     } else {
@@ -273,7 +299,7 @@ int osim_read_ground(osim_ctx *c, xmlNodePtr g, int v4)
         osim_use(j);
     }
     int rc;
-    if ((rc = read_wrap_objects(c, g, 0))) return rc;
+    if ((rc = read_wrap_objects(c, g, 0, NULL))) return rc;
     return v4 ? read_attached_geometry(c, g, 0) : read_visible_object(c, g, 0);
 }
 
@@ -612,7 +638,8 @@ int osim_read_joint(osim_ctx *c, xmlNodePtr je, int child_body)
         if ((rc = osim_frame_of_path(c, je, osim_child(je, "socket_parent_frame"), pp, 0,
                                      &j->parent, &j->in_parent)) ||
             (rc = osim_frame_of_path(c, je, osim_child(je, "socket_child_frame"), cp, 0, &j->child,
-                                     &j->in_child)))
+                                     &j->in_child)) ||
+            (rc = offset_frame_wraps(c, je)))
             return rc;
     } else { /* OpenSim <= 3: inside the child body */
         char pb[256];
