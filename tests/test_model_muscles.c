@@ -285,7 +285,9 @@ static void test_v4_curve_objects(void **state)
         "</TendonForceLengthCurve>\n"
         "<ForceVelocityCurve name=\"fv\">"
         "<max_eccentric_velocity_force_multiplier>1.4</max_eccentric_velocity_force_multiplier>"
-        "</ForceVelocityCurve>\n",
+        "</ForceVelocityCurve>\n"
+        "<ForceVelocityInverseCurve name=\"fvi\"/>\n"
+        "<comment_text>abc</comment_text>\n",
         good_props);
     char *mus = v4_muscle("Millard2012EquilibriumMuscle", props, NULL, "");
     char *text = v4_model("", mus);
@@ -294,7 +296,13 @@ static void test_v4_curve_objects(void **state)
     tlbf_error err;
     int rc = read_osim_text(text, &d, &n, &err);
     if (rc) fail_msg("%s", err.message);
-    assert_int_equal(n.count, 0);
+    /* an empty curve object (all defaults) is no loss; text that is no number is */
+    assert_int_equal(n.count, 1);
+    char want[160];
+    snprintf(want, sizeof want,
+             "t.osim:%d: <comment_text> of Millard2012EquilibriumMuscle muscles not imported",
+             line_of(text, "<comment_text>"));
+    assert_true(has_note(&n, want));
     const tlbf_muscle_desc *m = &d.muscles[0];
     assert_near(param(m, "ActiveForceLengthCurve.min_norm_active_fiber_length"), 0.47, 0);
     assert_near(param(m, "ActiveForceLengthCurve.shallow_ascending_slope"), 0.8616, 0);

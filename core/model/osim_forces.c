@@ -239,15 +239,22 @@ static int muscle_curves(osim_ctx *c, xmlNodePtr me, tlbf_muscle_desc *m)
 
 /* An object property of numbers only (OpenSim 4's curve objects, which
  * carry parameters, not knots): each number becomes the parameter
- * "Object.property". Returns 1 when p was such an object. */
+ * "Object.property". Returns 1 when p was such an object; an empty one
+ * (<ActiveForceLengthCurve/>: all OpenSim's defaults) adds nothing. */
 static int object_params(osim_ctx *c, xmlNodePtr p, tlbf_muscle_desc *m, int *rc)
 {
     double v;
-    int n = 0;
     *rc = 0;
-    for (xmlNodePtr k = osim_first_elem(p); k; k = osim_next_elem(k), ++n)
+    if (!osim_first_elem(p)) { /* no objects: empty, or text that is no number */
+        char *s = osim_text_of(p);
+        int blank = 1;
+        for (const char *q = s ? s : ""; *q; ++q)
+            blank &= isspace((unsigned char)*q) != 0;
+        free(s);
+        return blank;
+    }
+    for (xmlNodePtr k = osim_first_elem(p); k; k = osim_next_elem(k))
         if (!is_numeric_scalar(k, &v)) return 0;
-    if (n == 0) return 0;
     for (xmlNodePtr k = osim_first_elem(p); k; k = osim_next_elem(k)) {
         char key[512];
         is_numeric_scalar(k, &v);
