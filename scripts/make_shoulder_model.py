@@ -13,12 +13,21 @@ MATH.md sec. 5), in three variants:
                (unrotscap, unrothum) and couplings, hand and fingers locked
                (one rigid hand body): the anatomical reference.
 
-Usage:  python3 scripts/make_shoulder_model.py [--out models/shoulder_desapio13.json]
-        python3 scripts/make_shoulder_model.py --measure   (pose differences, docs/models.md)
+Every variant carries the same 20 shoulder-spanning muscles of Holzbaur
+(2005) with their wrap objects (docs/models.md, "Muscles").
 
-Python 3 standard library only. The numbers are written here, each with the
-element of the published model it was read from; nothing is read from
-../shared/data at generation time (the model is the project's own):
+Usage:  python3 scripts/make_shoulder_model.py [--out models/shoulder_desapio13.json]
+                [--osim PATH/upper_limb.osim]
+        python3 scripts/make_shoulder_model.py --measure   (pose and path-point
+                differences, docs/models.md)
+
+Python 3 standard library only. The kinematic and inertial numbers are written
+here, each with the element of the published model it was read from. The
+muscles (parameters, curves, path points, wrap objects) are read at generation
+time from Holzbaur's upper_limb.osim (xml.etree), by default
+../shared/data/holzbaur2005_upper_limb/upper_limb.osim next to the repository
+(--osim to give another path). The JSON is committed: nothing reads
+../shared/data at run time.
 
   [H]  Holzbaur, Murray & Delp (2005), the OpenSim model "Stanford VA Upper
        Limb Model", file upper_limb.osim (OpenSim test suite copy,
@@ -370,6 +379,275 @@ METADATA = {
 }
 
 
+# ------------------------------------------------------------ muscles
+# [H] read from upper_limb.osim at generation time (see the docstring).
+
+# The shoulder-spanning muscles (the file's group "shoulder", 15) and the
+# biceps and triceps heads (group "elbow"), in the file's order.
+SHOULDER_MUSCLES = ["DELT1", "DELT2", "DELT3", "SUPSP", "INFSP", "SUBSC", "TMIN", "TMAJ",
+                    "PECM1", "PECM2", "PECM3", "LAT1", "LAT2", "LAT3", "CORB",
+                    "TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort"]
+# Holzbaur's thorax is welded to the ground at the origin with no rotation
+# (ground_thorax); the model's ground is the thorax.
+BODY_RENAME = {"thorax": "ground"}
+# Moving-point bodies that stay bodies (kinematic-only, docs/system.md
+# "Massless bodies"): DELT2pt2 rides on DELT2pt2a, so each coordinate of the
+# point is a function of shoulder_elv plus one of shoulder_rot, which no
+# one-coordinate MovingPathPoint component can express; bicpt carries a
+# ConditionalPathPoint, and a point cannot be conditional and moving at once.
+# Every other moving-point body becomes a MovingPathPoint on its parent.
+KINEMATIC_POINT_BODIES = ["DELT2pt2a", "DELT2pt2", "bicpt"]
+# The native format's "curves" (docs/model-format.md) are written once the
+# reader knows them.
+WITH_CURVES = False
+CURVE_KEYS = [("active_force_length_curve", "active_force_length"),
+              ("passive_force_length_curve", "passive_force_length"),
+              ("tendon_force_length_curve", "tendon_force_length")]
+
+
+def nums(text):
+    return [float(v) for v in text.split()]
+
+
+def osim_function(fe):
+    """An OpenSim 1.9 function element as a native function. OpenSim 4 (and
+    tlbf's reader) read NaturalCubicSpline / natCubicSpline as a SimmSpline
+    (docs/model-format.md): written as simm_spline, as they are evaluated."""
+    if fe.tag in ("NaturalCubicSpline", "natCubicSpline", "SimmSpline"):
+        return simm_spline(nums(fe.findtext("x")), nums(fe.findtext("y")))
+    if fe.tag == "Constant":
+        return const(float(fe.findtext("value")))
+    raise ValueError(f"upper_limb.osim: function <{fe.tag}> not handled by the generator")
+
+
+class Osim:
+    def __init__(self, path):
+        import xml.etree.ElementTree as ET
+        self.path = path
+        self.root = ET.parse(path).getroot()
+        self.bodies = {b.get("name"): b for b in self.root.find(".//BodySet/objects")}
+        self.couplers = {}
+        for c in self.root.iter("CoordinateCouplerConstraint"):
+            self.couplers[c.findtext("dependent_coordinate_name").strip()] = c
+        self.muscles = {m.get("name"): m for m in self.root.find(".//ForceSet/objects")}
+        self.defaults = self.root.find(".//defaults")
+
+    def joint(self, body):
+        return self.bodies[body].find("Joint")[0]
+
+    def parent(self, body):
+        return self.joint(body).findtext("parent_body").strip()
+
+    def prop(self, muscle, name):
+        """A muscle's property, else its class's <defaults> value (OpenSim 1.9)."""
+        v = muscle.find(name)
+        if v is None:
+            dm = self.defaults.find(muscle.tag)
+            v = dm.find(name) if dm is not None else None
+        return v
+
+    def is_point_body(self, body):
+        """A massless body of the 1.9 moving-point encoding: a CustomJoint
+        whose translations are coordinates coupled to joint angles."""
+        if body not in self.bodies or self.joint(body).tag != "CustomJoint":
+            return False
+        tas = self.joint(body).findall(".//TransformAxis")[3:]
+        return len(tas) == 3 and all((ta.findtext("coordinates") or "").strip() in self.couplers
+                                     for ta in tas)
+
+    def coordinate_default(self, name):
+        for c in self.root.iter("Coordinate"):
+            if c.get("name") == name:
+                return float(c.findtext("default_value"))
+        raise KeyError(name)
+
+    def point_body_axes(self, body):
+        """The 3 translations of a moving-point body: [(coordinate, coupler
+        function of its independent, independent name)], after checking that
+        the body sits at its parent's origin, unrotated, with unit axes."""
+        j = self.joint(body)
+        for tag in ("location_in_parent", "orientation_in_parent", "location", "orientation"):
+            assert all(v == 0.0 for v in nums(j.findtext(tag))), (body, tag)
+        out = []
+        for k, ta in enumerate(j.findall(".//TransformAxis")):
+            if k < 3:
+                assert ta.find("function")[0].tag == "Constant" and float(
+                    ta.find("function")[0].findtext("value")) == 0.0, (body, k)
+                continue
+            assert nums(ta.findtext("axis")) == [1.0 if i == k - 3 else 0.0 for i in range(3)]
+            assert ta.find("function") is None or len(ta.find("function")) == 0, (body, k)
+            cn = ta.findtext("coordinates").strip()
+            cp = self.couplers[cn]
+            assert (cp.findtext("isDisabled") or "false").strip() == "false"
+            assert cp.find("scale_factor") is None
+            out.append((cn, osim_function(cp.find("coupled_coordinates_function")[0]),
+                        cp.findtext("independent_coordinate_names").strip()))
+        return out
+
+
+def shifted(fn, offset):
+    """fn + offset: a spline's knots moved up (exact: splines are linear in y)."""
+    if offset == 0.0:
+        return fn
+    if fn["type"] == "simm_spline":
+        return simm_spline(fn["x"], [y + offset for y in fn["y"]])
+    if fn["type"] == "constant":
+        return const(fn["value"] + offset)
+    raise ValueError(fn["type"])
+
+
+def point_name(muscle, pe, k):
+    n = pe.get("name") or ""
+    return n if n and n != "default" else f"{muscle}-P{k + 1}"  # as tlbf's reader names them
+
+
+def read_point(osim, muscle, pe, k):
+    body = pe.findtext("body").strip()
+    loc = nums(pe.findtext("location"))
+    p = {"name": point_name(muscle, pe, k)}
+    if pe.tag == "ConditionalPathPoint":
+        p.update(type="conditional", coordinate=pe.findtext("coordinate").strip(),
+                 range=nums(pe.findtext("range")))
+    else:
+        assert pe.tag == "PathPoint", pe.tag
+    if osim.is_point_body(body) and body not in KINEMATIC_POINT_BODIES:
+        # a moving-point body on a bone: the point's location in the bone is
+        # its location on the point body plus the body's coupled translations
+        assert pe.tag == "PathPoint"
+        p["type"] = "moving"
+        axes = osim.point_body_axes(body)
+        p["body"] = BODY_RENAME.get(osim.parent(body), osim.parent(body))
+        p["location"] = [feval(f, 0.0) + loc[a] for a, (_, f, _) in enumerate(axes)]
+        for a, (_, f, indep) in enumerate(axes):
+            p["xyz"[a]] = {"coordinate": indep, "function": shifted(f, loc[a])}
+        return p
+    p["body"] = BODY_RENAME.get(body, body)
+    p["location"] = loc
+    return p
+
+
+def read_wrap_objects(osim, names):
+    out = []
+    for bname, b in osim.bodies.items():
+        ws = b.find("WrapObjectSet")
+        if ws is None:
+            continue
+        for w in ws.find("objects"):
+            if w.get("name") not in names:
+                continue
+            o = {"name": w.get("name"), "body": BODY_RENAME.get(bname, bname)}
+            t = w.tag
+            if t == "WrapSphere":
+                o.update(type="sphere", radius=float(w.findtext("radius")))
+            elif t == "WrapCylinder":
+                o.update(type="cylinder", radius=float(w.findtext("radius")),
+                         length=float(w.findtext("length")))
+            elif t == "WrapEllipsoid":
+                o.update(type="ellipsoid", radii=nums(w.findtext("dimensions")))
+            elif t == "WrapTorus":
+                o.update(type="torus", inner_radius=float(w.findtext("inner_radius")),
+                         outer_radius=float(w.findtext("outer_radius")))
+            else:
+                raise ValueError(t)
+            o["translation"] = nums(w.findtext("translation") or "0 0 0")
+            o["rotation_xyz"] = nums(w.findtext("xyz_body_rotation") or "0 0 0")
+            q = (w.findtext("quadrant") or "all").strip().lower()
+            o["quadrant"] = q[1:] if q.startswith("+") else q
+            o["active"] = (w.findtext("active") or "true").strip() == "true"
+            out.append(o)
+    return out
+
+
+def read_curves(osim, m):
+    """The Hill curves of the muscle's class from <defaults> (OpenSim 1.9
+    natCubicSpline, evaluated as a SimmSpline like every 1.9 spline)."""
+    curves = {}
+    for tag, key in CURVE_KEYS:
+        c = osim.prop(m, tag)
+        if c is not None:
+            curves[key] = osim_function(c[0])
+    return curves
+
+
+def read_muscle(osim, name):
+    m = osim.muscles[name]
+    num = lambda tag, dflt: float(osim.prop(m, tag).text) if osim.prop(m, tag) is not None else dflt
+    out = {"name": name, "class": m.tag,
+           "max_isometric_force": num("max_isometric_force", None),
+           "optimal_fiber_length": num("optimal_fiber_length", None),
+           "tendon_slack_length": num("tendon_slack_length", None),
+           "pennation_angle": num("pennation_angle", 0.0),
+           # OpenSim's default is 10; Holzbaur's <defaults> say 0
+           "max_contraction_velocity": num("max_contraction_velocity", 10.0)}
+    if WITH_CURVES:
+        out["curves"] = read_curves(osim, m)
+    pts = m.find(".//PathPointSet/objects")
+    out["path_points"] = [read_point(osim, name, pe, k) for k, pe in enumerate(pts)]
+    wraps = []
+    for w in m.findall(".//PathWrapSet/objects/PathWrap"):
+        pw = {"wrap_object": w.findtext("wrap_object").strip(),
+              "method": (w.findtext("method") or "").strip().lower()}
+        rng = nums(w.findtext("range") or "-1 -1")
+        pw["range"] = [int(v) for v in rng]
+        wraps.append(pw)
+    out["path_wraps"] = wraps
+    return out
+
+
+def image_of(fn, rng, pad=1e-3):
+    """Range of a coupled point coordinate: the image of its independent
+    coordinate's range (sampled; splines may overshoot their knots), 1 mm
+    wider (Holzbaur writes -99999.9..99999.9)."""
+    vals = [feval(fn, rng[0] + (rng[1] - rng[0]) * i / 2000.0) for i in range(2001)]
+    return [min(vals) - pad, max(vals) + pad]
+
+
+INDEPENDENT_RANGE = {"shoulder_elv": RANGE_SHOULDER_ELV, "shoulder_rot": RANGE_SHOULDER_ROT,
+                     "elbow_flexion": RANGE_ELBOW, "pro_sup": RANGE_PROSUP}
+
+
+def muscle_part(osim):
+    """Bodies, joints, coordinates, couplings (of the kinematic-only point
+    bodies), wrap objects and muscles shared by the three variants."""
+    muscles = [read_muscle(osim, n) for n in SHOULDER_MUSCLES]
+    used = []
+    for m in muscles:
+        for w in m["path_wraps"]:
+            if w["wrap_object"] not in used:
+                used.append(w["wrap_object"])
+    wraps = read_wrap_objects(osim, used)
+    assert sorted(w["name"] for w in wraps) == sorted(used)
+    bodies, joints, coords, couplings = [], [], [], []
+    for b in KINEMATIC_POINT_BODIES:
+        parent = BODY_RENAME.get(osim.parent(b), osim.parent(b))
+        axes = osim.point_body_axes(b)
+        bodies.append({"name": b, "mass": 0.0, "mass_center": [0.0, 0.0, 0.0],
+                       "inertia": [0.0] * 6})
+        j = custom(b, parent, b, [0.0, 0.0, 0.0], [axis(TX), axis(TY), axis(TZ)])
+        j["coordinates"] = [cn for cn, _, _ in axes]
+        j["axes"][3:] = [axis(ax, [cn]) for ax, (cn, _, _) in zip((TX, TY, TZ), axes)]
+        joints.append(j)
+        for cn, fn, indep in axes:
+            c = coord(cn, b, image_of(fn, INDEPENDENT_RANGE[indep]),
+                      default=osim.coordinate_default(cn))
+            c["motion"] = "translational"
+            coords.append(c)
+            couplings.append(coupling(cn + "_con", cn, indep, fn))
+    return {"bodies": bodies, "joints": joints, "coordinates": coords, "couplings": couplings,
+            "wrap_objects": wraps, "muscles": muscles}
+
+
+def with_muscles(model, part):
+    """The variant with the shared muscle part appended (point bodies after
+    the skeleton, so joints stay listed parent before child)."""
+    out = dict(model)
+    for k in ("bodies", "joints", "coordinates", "couplings"):
+        out[k] = model[k] + part[k]
+    out["wrap_objects"] = part["wrap_objects"]
+    out["muscles"] = part["muscles"]
+    return out
+
+
 # ------------------------------------------------------------ native format
 
 VARIANT_NOTES = {
@@ -407,7 +685,8 @@ def native(model, note):
     couplings = [dict(cp, active=True) for cp in model["couplings"]]
     return {"name": "shoulder_desapio13", "metadata": {"variant": note},
             "gravity": model["gravity"], "bodies": model["bodies"], "joints": joints,
-            "coordinates": coords, "couplings": couplings}
+            "coordinates": coords, "couplings": couplings,
+            "wrap_objects": model["wrap_objects"], "muscles": model["muscles"]}
 
 # ------------------------------------------------------------ kinematics
 # A small forward-kinematics evaluator used only by --measure (pose
@@ -505,7 +784,11 @@ def poses(model, q):
         for a in j["axes"][:3]:
             ang = feval(a["function"], q[a["coordinates"][0]] if a["coordinates"] else 0.0)
             R = mm(R, rot(a["axis"], ang))
-        p = mv(Rp, j["location_in_parent"])
+        t = list(j["location_in_parent"])
+        for a in j["axes"][3:]:  # translations, in the parent frame
+            v = feval(a["function"], q[a["coordinates"][0]] if a["coordinates"] else 0.0)
+            t = [t[i] + v * a["axis"][i] for i in range(3)]
+        p = mv(Rp, t)
         pos = [pp[i] + p[i] for i in range(3)]
         Rc = mm(Rp, R)
         # child origin = joint origin - Rc * location_in_child
@@ -550,6 +833,51 @@ def relative(A, B):
     return mm(RaT, Rb), mv(RaT, [pb[i] - pa[i] for i in range(3)])
 
 
+def point_positions(model, pose, q):
+    """Ground position of every path point (conditional ones whether active or
+    not): [(muscle, point, [x, y, z])]."""
+    out = []
+    for m in model["muscles"]:
+        for pt in m["path_points"]:
+            if pt.get("type") == "moving":
+                loc = [feval(pt[c]["function"], q[pt[c]["coordinate"]]) for c in "xyz"]
+            else:
+                loc = pt["location"]
+            R, o = pose[pt["body"]]
+            g = mv(R, loc)
+            out.append((m["name"], pt["name"], [o[i] + g[i] for i in range(3)]))
+    return out
+
+
+# The grid of the path-point comparison: GRID without the wrist, which no
+# path point of these muscles depends on (1134 poses).
+POINT_GRID = GRID[:5]
+
+
+def measure_points(a, b):
+    """Distances between the ground positions of the same path point in
+    variants a and b over POINT_GRID: per muscle [max, sum of squares, count]
+    and over all points."""
+    import itertools
+    stats = {m["name"]: [0.0, 0.0, 0] for m in a["muscles"]}
+    stats["all points"] = [0.0, 0.0, 0]
+    for vals in itertools.product(*[v for _, v in POINT_GRID]):
+        qind = {name: math.radians(v) for (name, _), v in zip(POINT_GRID, vals)}
+        qind.update(deviation=0.0, flexion=0.0)
+        qa, qb = assemble(a, qind), assemble(b, qind)
+        pa = point_positions(a, poses(a, qa), qa)
+        pb = point_positions(b, poses(b, qb), qb)
+        for (ma, na, xa), (mb, nb, xb) in zip(pa, pb):
+            assert (ma, na) == (mb, nb)
+            d = math.dist(xa, xb)
+            for key in (ma, "all points"):
+                s = stats[key]
+                s[0] = max(s[0], d)
+                s[1] += d * d
+                s[2] += 1
+    return stats
+
+
 def measure(a, b):
     import itertools
     stats = {n: [0.0, 0.0, 0.0, 0.0, 0] for n in COMPARED}  # max dp, sum dp^2, max angle, sum ang^2, n
@@ -582,10 +910,25 @@ def main():
     ap.add_argument("--out", default=os.path.join(here, "..", "models", "shoulder_desapio13.json"))
     ap.add_argument("--measure", action="store_true",
                     help="print the constrained/simple vs holzbaur pose differences")
+    ap.add_argument("--points-only", action="store_true",
+                    help="with --measure: only the path-point table")
+    ap.add_argument("--osim", default=os.path.join(here, "..", "..", "shared", "data",
+                                                   "holzbaur2005_upper_limb", "upper_limb.osim"),
+                    help="Holzbaur's upper_limb.osim, read for the muscles")
     args = ap.parse_args()
-    variants = {"constrained": chapter_variant(False), "simple": chapter_variant(True),
-                "holzbaur": holzbaur_variant()}
+    part = muscle_part(Osim(args.osim))
+    variants = {"constrained": with_muscles(chapter_variant(False), part),
+                "simple": with_muscles(chapter_variant(True), part),
+                "holzbaur": with_muscles(holzbaur_variant(), part)}
     if args.measure:
+        for v in ("constrained", "simple"):
+            stats = measure_points(variants[v], variants["holzbaur"])
+            print(f"{v} vs holzbaur: path point ground positions over {stats['all points'][2]} "
+                  "point poses (mm):")
+            for n, s in stats.items():
+                print(f"  {n:11s} max {1000 * s[0]:8.2f}  RMS {1000 * math.sqrt(s[1] / s[2]):8.2f}")
+        if args.points_only:
+            return 0
         for v in ("constrained", "simple"):
             stats, worst = measure(variants[v], variants["holzbaur"])
             print(f"{v} vs holzbaur over {stats['humerus'][4]} grid poses:")

@@ -57,12 +57,19 @@ static void test_sizes(void **state)
         int n, nc, dof, ncoords;
     } want[] = {
         {"constrained", 13, 6, 7, 13}, {"simple", 8, 1, 7, 13}, {"holzbaur", 20, 13, 7, 20}};
+    /* the muscles' moving points add 9 coordinates of kinematic-only bodies
+     * (DELT2pt2a, DELT2pt2, bicpt; docs/models.md), compiled out: the
+     * dynamic system keeps its sizes */
+    const int point_coords = 9;
     for (int k = 0; k < 3; ++k) {
         tlbf_model_desc d;
         tlbf_system *sys = load(want[k].v, &d);
         print_message("%-12s n %d, m_C %d, dof %d\n", want[k].v, tlbf_system_n(sys),
                       tlbf_system_nc(sys), tlbf_model_dof(&d));
-        assert_int_equal(d.n_coords, want[k].ncoords);
+        assert_int_equal(d.n_coords, want[k].ncoords + point_coords);
+        assert_int_equal(tlbf_system_n_kinematic_bodies(sys), 3);
+        for (int i = want[k].ncoords; i < d.n_coords; ++i)
+            assert_int_equal(tlbf_system_coordinate_of_desc(sys, i), -1);
         assert_int_equal(tlbf_system_n(sys), want[k].n);
         assert_int_equal(tlbf_system_nc(sys), want[k].nc);
         assert_int_equal(tlbf_model_dof(&d), want[k].dof);
