@@ -835,17 +835,33 @@ def relative(A, B):
 
 def point_positions(model, pose, q):
     """Ground position of every path point (conditional ones whether active or
-    not): [(muscle, point, [x, y, z])]."""
+    not): [(muscle, point, [x, y, z], active)]."""
     out = []
     for m in model["muscles"]:
         for pt in m["path_points"]:
+            active = True
+            if pt.get("type") == "conditional":
+                active = pt["range"][0] <= q[pt["coordinate"]] <= pt["range"][1]
             if pt.get("type") == "moving":
                 loc = [feval(pt[c]["function"], q[pt[c]["coordinate"]]) for c in "xyz"]
             else:
                 loc = pt["location"]
             R, o = pose[pt["body"]]
             g = mv(R, loc)
-            out.append((m["name"], pt["name"], [o[i] + g[i] for i in range(3)]))
+            out.append((m["name"], pt["name"], [o[i] + g[i] for i in range(3)], active))
+    return out
+
+
+def polylines(points):
+    """Length of each muscle's polyline through its active points (no
+    wrapping): {muscle: length}."""
+    out, last = {}, {}
+    for m, _, x, active in points:
+        if not active:
+            continue
+        if m in last:
+            out[m] = out.get(m, 0.0) + math.dist(last[m], x)
+        last[m] = x
     return out
 
 
@@ -859,15 +875,15 @@ def measure_points(a, b):
     variants a and b over POINT_GRID: per muscle [max, sum of squares, count]
     and over all points."""
     import itertools
-    stats = {m["name"]: [0.0, 0.0, 0] for m in a["muscles"]}
-    stats["all points"] = [0.0, 0.0, 0]
+    stats = {m["name"]: [0.0, 0.0, 0, 0.0, 0.0, 0] for m in a["muscles"]}
+    stats["all points"] = [0.0, 0.0, 0, 0.0, 0.0, 0]
     for vals in itertools.product(*[v for _, v in POINT_GRID]):
         qind = {name: math.radians(v) for (name, _), v in zip(POINT_GRID, vals)}
         qind.update(deviation=0.0, flexion=0.0)
         qa, qb = assemble(a, qind), assemble(b, qind)
         pa = point_positions(a, poses(a, qa), qa)
         pb = point_positions(b, poses(b, qb), qb)
-        for (ma, na, xa), (mb, nb, xb) in zip(pa, pb):
+        for (ma, na, xa, _), (mb, nb, xb, _) in zip(pa, pb):
             assert (ma, na) == (mb, nb)
             d = math.dist(xa, xb)
             for key in (ma, "all points"):
@@ -875,6 +891,14 @@ def measure_points(a, b):
                 s[0] = max(s[0], d)
                 s[1] += d * d
                 s[2] += 1
+        la, lb = polylines(pa), polylines(pb)
+        for mname in la:
+            d = abs(la[mname] - lb[mname])
+            for key in (mname, "all points"):
+                s = stats[key]
+                s[3] = max(s[3], d)
+                s[4] += d * d
+                s[5] += 1
     return stats
 
 
@@ -923,10 +947,11 @@ def main():
     if args.measure:
         for v in ("constrained", "simple"):
             stats = measure_points(variants[v], variants["holzbaur"])
-            print(f"{v} vs holzbaur: path point ground positions over {stats['all points'][2]} "
-                  "point poses (mm):")
+            print(f"{v} vs holzbaur over {stats['all points'][5] // len(variants[v]['muscles'])} "
+                  "poses: path points' ground positions, via-point polyline lengths (mm):")
             for n, s in stats.items():
-                print(f"  {n:11s} max {1000 * s[0]:8.2f}  RMS {1000 * math.sqrt(s[1] / s[2]):8.2f}")
+                print(f"  {n:11s} points: max {1000 * s[0]:7.2f}  RMS {1000 * math.sqrt(s[1] / s[2]):7.2f}"
+                      f"   polyline: max {1000 * s[3]:7.2f}  RMS {1000 * math.sqrt(s[4] / s[5]):7.2f}")
         if args.points_only:
             return 0
         for v in ("constrained", "simple"):
