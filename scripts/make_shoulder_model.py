@@ -397,9 +397,9 @@ BODY_RENAME = {"thorax": "ground"}
 # ConditionalPathPoint, and a point cannot be conditional and moving at once.
 # Every other moving-point body becomes a MovingPathPoint on its parent.
 KINEMATIC_POINT_BODIES = ["DELT2pt2a", "DELT2pt2", "bicpt"]
-# The native format's "curves" (docs/model-format.md) are written once the
-# reader knows them.
-WITH_CURVES = False
+# Write the <defaults> Hill curves as each muscle's native "curves"
+# (docs/model-format.md).
+WITH_CURVES = True
 CURVE_KEYS = [("active_force_length_curve", "active_force_length"),
               ("passive_force_length_curve", "passive_force_length"),
               ("tendon_force_length_curve", "tendon_force_length")]

@@ -116,6 +116,27 @@ static const char *body_name(const tlbf_model_desc *d, int b)
 
 /* ------------------------------------------- the variants agree */
 
+/* The same Hill curves, knot for knot (a curve the file leaves out is the
+ * model's own in both). */
+static void assert_same_curves(const tlbf_muscle_desc *a, const tlbf_muscle_desc *b)
+{
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k) {
+        int ha, hb;
+        const tlbf_function *fa = tlbf_muscle_curve_const(a, k, &ha);
+        const tlbf_function *fb = tlbf_muscle_curve_const(b, k, &hb);
+        assert_int_equal(ha, hb);
+        if (!ha) continue;
+        assert_int_equal(fa->type, fb->type);
+        assert_int_equal(fa->n, fb->n);
+        assert_near(fa->scale, fb->scale, 0.0);
+        for (int i = 0; i < fa->n; ++i) {
+            if (fa->x) assert_near(fa->x[i], fb->x[i], 0.0);
+            if (fa->y) assert_near(fa->y[i], fb->y[i], 0.0);
+            if (fa->c) assert_near(fa->c[i], fb->c[i], 0.0);
+        }
+    }
+}
+
 static void assert_same_function_values(const tlbf_function *a, const tlbf_function *b, double lo,
                                         double hi)
 {
@@ -136,6 +157,7 @@ static void assert_same_muscle(const tlbf_model_desc *da, const tlbf_muscle_desc
     assert_near(a->pennation_angle, b->pennation_angle, 0.0);
     assert_near(a->max_contraction_velocity, b->max_contraction_velocity, 0.0);
     assert_int_equal(a->n_params, b->n_params);
+    assert_same_curves(a, b);
     assert_int_equal(a->n_points, b->n_points);
     for (int k = 0; k < a->n_points; ++k) {
         const tlbf_path_point_desc *p = &a->points[k], *q = &b->points[k];
@@ -493,6 +515,7 @@ static void assert_parameters_are_import(const tlbf_muscle_desc *m, const tlbf_m
         assert_string_equal(m->params[i].name, om->params[i].name);
         assert_near(m->params[i].value, om->params[i].value, 0.0);
     }
+    assert_same_curves(m, om);
 }
 
 static void test_muscles_equal_upper_limb_osim(void **state)
