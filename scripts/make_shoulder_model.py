@@ -928,6 +928,13 @@ def measure(a, b):
     return stats, worst
 
 
+def compact_number_arrays(text):
+    """Arrays of numbers on one line (vectors, knots), the rest indented."""
+    import re
+    return re.sub(r"\[\s*(-?[0-9][-0-9.eE+]*(?:,\s*-?[0-9][-0-9.eE+]*)*)\s*\]",
+                  lambda m: "[" + ", ".join(v.strip() for v in m.group(1).split(",")) + "]", text)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     here = os.path.dirname(os.path.abspath(__file__))
@@ -973,7 +980,7 @@ def main():
                "holzbaur": native(variants["holzbaur"], VARIANT_NOTES["holzbaur"]),
            }}
     with open(args.out, "w") as f:
-        json.dump(doc, f, indent=1)
+        f.write(compact_number_arrays(json.dumps(doc, indent=1)))
         f.write("\n")
     print(f"wrote {args.out}")
     return 0
