@@ -453,6 +453,43 @@ static void test_wrap_surfaces(void **state)
     tlbf_notes_free(&n);
 }
 
+/* OpenSim 4 lets any physical frame hold wrap objects: one on a joint's
+ * offset frame lands on that frame's body, its frame composed with the
+ * offset (a pure translation here: the sum). */
+static void test_wraps_on_offset_frame(void **state)
+{
+    (void)state;
+    static const char text[] =
+        "<OpenSimDocument Version=\"40000\"><Model name=\"m\">\n"
+        "<Ground name=\"ground\"/>\n"
+        "<BodySet><objects><Body name=\"b\"><mass>1</mass><inertia>1 1 1 0 0 0</inertia>"
+        "</Body></objects></BodySet>\n"
+        "<JointSet><objects><PinJoint name=\"j\">"
+        "<socket_parent_frame>/ground</socket_parent_frame>\n"
+        "<socket_child_frame>b_offset</socket_child_frame><coordinates>"
+        "<Coordinate name=\"q\"/></coordinates>\n"
+        "<frames><PhysicalOffsetFrame name=\"b_offset\"><socket_parent>/bodyset/b</socket_parent>"
+        "<translation>0.1 0.2 0.3</translation>\n"
+        "<WrapObjectSet><objects><WrapSphere name=\"s\"><translation>0.01 0.02 0.03</translation>"
+        "<radius>0.05</radius></WrapSphere></objects></WrapObjectSet>\n"
+        "</PhysicalOffsetFrame></frames></PinJoint></objects></JointSet>\n"
+        "</Model></OpenSimDocument>\n";
+    tlbf_model_desc d;
+    tlbf_notes n;
+    tlbf_error err;
+    int rc = read_osim_text(text, &d, &n, &err);
+    if (rc) fail_msg("%s", err.message);
+    assert_int_equal(n.count, 0);
+    assert_int_equal(d.n_wrap_objects, 1);
+    assert_int_equal(d.wrap_objects[0].body, tlbf_model_find_body(&d, "b"));
+    const double want[3] = {0.11, 0.22, 0.33};
+    for (int k = 0; k < 3; ++k)
+        assert_near(d.wrap_objects[0].frame.translation[k], want[k], 1e-16);
+    assert_int_equal(d.wrap_objects[0].loc.line, line_of(text, "<WrapSphere"));
+    tlbf_model_desc_free(&d);
+    tlbf_notes_free(&n);
+}
+
 /* ------------------------------------------------------------ bad input */
 
 static void test_bad_wrap_sizes(void **state)
@@ -646,7 +683,8 @@ static void test_unmodelled_classes(void **state)
     expect_osim_error("", "McKibbenActuator", good_props, NULL, "", TLBF_EUNSUPPORTED,
                       "<McKibbenActuator",
                       "muscle 'mus': class 'McKibbenActuator' is not modelled by tlbf (supported: "
-                      "Thelen2003Muscle, Schutte1993Muscle, Schutte1993Muscle_Deprecated, "
+                      "Thelen2003Muscle, Thelen2003Muscle_Deprecated, Schutte1993Muscle, "
+                      "Schutte1993Muscle_Deprecated, "
                       "Millard2012EquilibriumMuscle, Zajac1989, PathActuator)");
     expect_osim_error("", "DeGrooteFregly2016Muscle", good_props, NULL, "", TLBF_EUNSUPPORTED,
                       "<DeGrooteFregly2016Muscle",
@@ -672,8 +710,9 @@ static void test_unmodelled_classes(void **state)
 /* ---------------------------------------------- the published models */
 
 /* Holzbaur 2005: every muscle carries the three spline curves of the
- * Schutte1993Muscle <defaults> (upper_limb.osim lines 11-28); knots from
- * the file's text. Written to JSON and read back, equal. */
+ * Schutte1993Muscle <defaults> (upper_limb.osim lines 11-28; knots from the
+ * file's text); every wrap object and path wrap becomes an engine surface,
+ * the inactive ones kept. Written to JSON and read back, equal. */
 static void test_holzbaur_curves(void **state)
 {
     (void)state;
@@ -701,6 +740,43 @@ static void test_holzbaur_curves(void **state)
             assert_near(fval(&m->tendon_force_length, ten[k][0]), ten[k][1], 1e-12);
         }
     }
+    /* wrap objects: 52 (grep -c '<Wrap[A-Z][a-z]* '), 3 inactive and kept
+     * (grep -c '<active> false'); quadrants as tallied by
+     * grep -h '<quadrant>' | sort | uniq -c: -x 6, -y 3, -z 6, x 9, y 1, z 3 */
+    assert_int_equal(d.n_wrap_objects, 52);
+    int inactive = 0, tally[3][2] = {{0}};
+    for (int w = 0; w < d.n_wrap_objects; ++w) {
+        tlbf_wrap_surface s;
+        rc = tlbf_wrap_object_surface(&d, w, &s, &err);
+        if (rc) fail_msg("%s", err.message);
+        inactive += !d.wrap_objects[w].active;
+        if (s.quadrant_axis >= 0) ++tally[s.quadrant_axis][s.quadrant_sign > 0];
+    }
+    assert_int_equal(inactive, 3);
+    const int want[3][2] = {{6, 9}, {3, 1}, {6, 3}};
+    for (int a = 0; a < 3; ++a)
+        for (int k = 0; k < 2; ++k)
+            assert_int_equal(tally[a][k], want[a][k]);
+    /* 91 PathWraps (grep -c '<PathWrap>'), all hybrid (39 say so, the rest
+     * default); DELT1's second wraps points 2..3 (0-based 1..2) */
+    int n_wraps = 0;
+    for (int i = 0; i < d.n_muscles; ++i)
+        for (int k = 0; k < d.muscles[i].n_wraps; ++k, ++n_wraps) {
+            tlbf_wrap_surface s;
+            tlbf_path_wrap pw;
+            rc = tlbf_path_wrap_surface(&d, i, k, &s, &pw, &err);
+            if (rc) fail_msg("%s", err.message);
+            assert_int_equal(s.method, TLBF_WRAP_METHOD_HYBRID);
+        }
+    assert_int_equal(n_wraps, 91);
+    tlbf_path_wrap pw;
+    tlbf_wrap_surface s;
+    assert_int_equal(
+        tlbf_path_wrap_surface(&d, tlbf_model_find_muscle(&d, "DELT1"), 1, &s, &pw, &err), 0);
+    assert_string_equal(s.name, "DELT1hh");
+    assert_int_equal(pw.first_point, 1);
+    assert_int_equal(pw.last_point, 2);
+
     char *json = NULL;
     assert_int_equal(tlbf_model_write_json_string(&d, &json, &err), 0);
     tlbf_model_desc back;
@@ -716,11 +792,17 @@ static void test_holzbaur_curves(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_v19_curves),         cmocka_unit_test(test_v4_curve_objects),
-        cmocka_unit_test(test_json_curves),        cmocka_unit_test(test_wrap_surfaces),
-        cmocka_unit_test(test_bad_wrap_sizes),     cmocka_unit_test(test_bad_muscle_numbers),
-        cmocka_unit_test(test_nan_in_description), cmocka_unit_test(test_bad_paths),
-        cmocka_unit_test(test_bad_path_wraps),     cmocka_unit_test(test_unmodelled_classes),
+        cmocka_unit_test(test_v19_curves),
+        cmocka_unit_test(test_v4_curve_objects),
+        cmocka_unit_test(test_json_curves),
+        cmocka_unit_test(test_wrap_surfaces),
+        cmocka_unit_test(test_wraps_on_offset_frame),
+        cmocka_unit_test(test_bad_wrap_sizes),
+        cmocka_unit_test(test_bad_muscle_numbers),
+        cmocka_unit_test(test_nan_in_description),
+        cmocka_unit_test(test_bad_paths),
+        cmocka_unit_test(test_bad_path_wraps),
+        cmocka_unit_test(test_unmodelled_classes),
     };
     const struct CMUnitTest reference[] = {
         cmocka_unit_test(test_holzbaur_curves),
