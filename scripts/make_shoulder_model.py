@@ -371,6 +371,9 @@ METADATA = {
     "inertia_source": "MoBL 2016 ideal-muscles model (Saul et al. 2014, Comput Methods Biomech "
                       "Biomed Engin 18:1445-1458; mobl_2016_ideal_muscles.osim, opensim-core "
                       "TaskSpace example): masses, mass centres, inertias",
+    "muscle_source": "Holzbaur, Murray & Delp (2005), upper_limb.osim: the 20 shoulder-spanning "
+                     "muscles (Schutte1993Muscle parameters, the <defaults> Hill curves, path "
+                     "points, path wraps) and their 26 wrap objects",
     "chapter": "De Sapio V, Khatib O, Delp S (2012). A task-level biomechanical framework for "
                "motion analysis and control synthesis. In: Human Musculoskeletal Biomechanics, "
                "InTech. Sec. 2.3-2.4, eq. (37)",
