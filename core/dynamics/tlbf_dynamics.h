@@ -1,6 +1,7 @@
 /* tlbf_dynamics.h - a model description compiled into a Simbody system and
  * the analyses on it that need nothing but the dynamics: the compiled system
- * and its queries, the dynamics self-check, inverse dynamics over a motion. */
+ * and its queries, the dynamics self-check, inverse dynamics over a motion,
+ * the muscles and their paths (lengths, moment arms, forces). */
 #ifndef TLBF_DYNAMICS_H
 #define TLBF_DYNAMICS_H
 
@@ -363,6 +364,153 @@ int tlbf_invdyn_kinematics(const tlbf_table *motion, int n, const int *columns,
 int tlbf_invdyn_run(const tlbf_system *sys, const tlbf_table *motion,
                     const tlbf_invdyn_options *opt, tlbf_table *out, tlbf_notes *notes,
                     tlbf_error *err);
+
+/* ================================================================== */
+/* muscles and paths */
+/* ================================================================== */
+
+/* The model's muscles compiled against a system (docs/paths.md, "Moment
+ * arms, the constraint manifold and continuity"): at a configuration, each
+ * muscle's path length l (r of them), the path Jacobian L = dl/du (r x n,
+ * exact: the unit-tension forces of the path engine mapped through one frame
+ * Jacobian per body), ldot = L u, the moment arms along the constraint
+ * manifold -(L E), and the musculotendon forces with the generalized force
+ * -L^T f they produce. Matrices are column-major like every matrix here
+ * (L[i + r*j]: muscle i, coordinate j). For pin and custom-joint coordinates
+ * u = qdot, so L = dl/dq and -L's rows are the moment arms.
+ *
+ * A tlbf_muscle_set holds all its workspaces (sized at create: no allocation
+ * per evaluation) and the path engine's solver state: one per thread. The
+ * results of the last path evaluation (contacts, polylines) are kept in it.
+ * struct tlbf_muscle and struct tlbf_muscle_eval are muscles/tlbf_muscle.h's. */
+
+typedef enum tlbf_path_engine {
+    TLBF_PATHS_ANALYTIC = 0, /* muscles/: OpenSim's wrap semantics (the default) */
+    TLBF_PATHS_SIMBODY       /* Simbody's CablePath geodesics (tlbf_sb_paths) */
+} tlbf_path_engine;
+
+/* "analytic" / "simbody"; NULL for no such engine. */
+const char *tlbf_path_engine_name(tlbf_path_engine e);
+/* The engine of that name, or -1. */
+int tlbf_path_engine_from_name(const char *name);
+
+typedef struct tlbf_muscle_set tlbf_muscle_set;
+struct tlbf_muscle;
+struct tlbf_muscle_eval;
+
+/* Every muscle of the system's description, in description order. Errors
+ * (a muscle parameter out of range, a class tlbf does not model, a wrap
+ * object of non-positive size, a path point on a missing body, a path with
+ * fewer than two points) name the model file, the line and the element. */
+int tlbf_muscle_set_create(const tlbf_system *sys, tlbf_path_engine engine,
+                           tlbf_muscle_set **set, tlbf_error *err);
+void tlbf_muscle_set_free(tlbf_muscle_set *set);
+
+int tlbf_muscle_set_count(const tlbf_muscle_set *set); /* r */
+tlbf_path_engine tlbf_muscle_set_engine(const tlbf_muscle_set *set);
+const tlbf_system *tlbf_muscle_set_system(const tlbf_muscle_set *set);
+/* Muscle i's description (names, class, parameters, points, wraps) and its
+ * compiled model; NULL when i is out of range. */
+const tlbf_muscle_desc *tlbf_muscle_set_desc(const tlbf_muscle_set *set, int i);
+const struct tlbf_muscle *tlbf_muscle_set_muscle(const tlbf_muscle_set *set, int i);
+/* Muscle index by name, -1 when absent. */
+int tlbf_muscle_set_find(const tlbf_muscle_set *set, const char *name);
+
+/* What `tlbf info` lists per muscle. Strings point into the description. */
+typedef struct tlbf_muscle_summary {
+    const char *name;
+    const char *class_name;
+    double max_isometric_force, optimal_fiber_length, tendon_slack_length;
+    double pennation_angle, max_contraction_velocity;
+    int n_points;      /* listed path points */
+    int n_conditional; /* of which conditional */
+    int n_moving;      /* of which moving (functions of coordinates) */
+    int n_wraps;       /* active wraps the engine sees */
+    const char *first_body, *last_body; /* origin and insertion bodies */
+} tlbf_muscle_summary;
+int tlbf_muscle_set_summary(const tlbf_muscle_set *set, int i, tlbf_muscle_summary *out,
+                            tlbf_error *err);
+
+/* ------------------------------------------------------------- paths */
+
+/* At the state's configuration (and speeds, for ldot): lengths (r), L (r x n)
+ * and ldot = L u (r). Any output may be NULL (length only is cheapest: no
+ * Jacobian). A path the engine cannot solve is an error naming the muscle. */
+int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, double *L,
+                      double *ldot, tlbf_error *err);
+
+/* Independent coordinates (p = n - nc): the system coordinates that are not
+ * the dependent of a coupling, in system order. */
+int tlbf_muscle_set_n_independent(const tlbf_muscle_set *set);
+/* System index of independent coordinate k (-1 if out of range). */
+int tlbf_muscle_set_independent(const tlbf_muscle_set *set, int k);
+
+/* E (n x p): the basis of the constraint null space (Phi E = 0) whose rows
+ * on the independent coordinates are the identity, E_dep = -Phi_dep^-1
+ * Phi_ind (docs/math.md sec. 5.3). The identity when nc = 0. */
+int tlbf_muscle_set_constraint_basis(tlbf_muscle_set *set, tlbf_state *st, double *E,
+                                     tlbf_error *err);
+
+/* Moment arms along the constraint manifold (r x p): -(L E), the total
+ * derivative of -l about each independent coordinate with the dependents
+ * moving with the couplings. For an unconstrained model, -L. length (r) may
+ * be NULL. */
+int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length,
+                            double *moment_arm, tlbf_error *err);
+
+/* From the last tlbf_muscle_paths / tlbf_muscle_moment_arms: muscle i's
+ * contact flag per active wrap (n_wraps of the summary), a bit mask of them
+ * (bit k = wrap k touches; wraps beyond 63 not in the mask) and its polyline
+ * (n points of 3, in ground). */
+const int *tlbf_muscle_path_contacts(const tlbf_muscle_set *set, int i, int *n_wraps);
+unsigned long long tlbf_muscle_path_contact_mask(const tlbf_muscle_set *set, int i);
+const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *n_points);
+
+/* ------------------------------------------------------------ forces */
+
+typedef enum tlbf_tendon_model {
+    TLBF_TENDON_RIGID = 0,  /* the fibre follows the path (the default) */
+    TLBF_TENDON_EQUILIBRIUM /* elastic tendon in fibre-tendon equilibrium */
+} tlbf_tendon_model;
+
+/* Muscle forces at the state for activations a (r, each in [0, 1]): per
+ * muscle the full tlbf_muscle_eval (force, active_gain = F_ii of
+ * docs/math.md sec. 6, passive_force, isometric_force at a = 1, fibre
+ * length, tendon strain, equilibrium residual) at lmt = l(q), vmt = ldot,
+ * and tau = -L^T f (n), the generalized force the muscles exert
+ * (B^T a + passive). eval or tau may be NULL. */
+int tlbf_muscle_forces(tlbf_muscle_set *set, tlbf_state *st, const double *activation,
+                       tlbf_tendon_model tendon, struct tlbf_muscle_eval *eval, double *tau,
+                       tlbf_error *err);
+
+/* -------------------------------------------------------- continuity */
+
+/* The continuity rule of a sweep (docs/paths.md): the change of a moment arm
+ * from sample k-1 to k, d_k, is a jump when |d_k| > abs_tol + ratio * (mean
+ * of |d_{k-1}| and |d_{k+1}|, those that exist). A jump where the muscle's
+ * contact mask changed between k-1 and k is a genuine touch-down or
+ * lift-off; one where it did not is a defect to report. */
+typedef struct tlbf_continuity_options {
+    double abs_tol; /* m; <= 0: 1e-4 */
+    double ratio;   /* <= 0: 10 */
+} tlbf_continuity_options;
+
+typedef struct tlbf_moment_arm_jump {
+    int step;   /* sample k (the jump is between k-1 and k) */
+    int muscle; /* 0..r-1 */
+    int column; /* 0..p-1 (coordinate of the moment arm) */
+    double before, after;
+    int contact_changed; /* 1: a wrap touched or left there */
+} tlbf_moment_arm_jump;
+
+/* Samples k = 0..n_steps-1 of moment arms arms[k*r*p + i + r*j] (each one
+ * column-major r x p block as tlbf_muscle_moment_arms gives) and contact
+ * masks contacts[k*r + i] (NULL: unknown, every jump counts as a defect).
+ * Writes up to max_jumps jumps in sample order and returns how many there
+ * are in all (>= 0), or a negative TLBF_E* code. */
+int tlbf_moment_arm_jumps(int n_steps, int r, int p, const double *arms,
+                          const unsigned long long *contacts, const tlbf_continuity_options *opt,
+                          tlbf_moment_arm_jump *jumps, int max_jumps, tlbf_error *err);
 
 #ifdef __cplusplus
 }
