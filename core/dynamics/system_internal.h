@@ -1,8 +1,9 @@
 /* system_internal.h - private to core/dynamics: the layout of a compiled
  * system and of a state, shared by system.c (accessors, states, integration),
  * system_build.c (compilation), system_query.c (queries) and
- * system_geometry.c (rigid-transform helpers). docs/system.md describes the
- * compilation. */
+ * system_geometry.c (rigid-transform helpers), and the muscle set of
+ * muscle_*.c. docs/system.md describes the compilation, docs/paths.md the
+ * muscle set. */
 #ifndef TLBF_SYSTEM_INTERNAL_H
 #define TLBF_SYSTEM_INTERNAL_H
 
@@ -78,5 +79,64 @@ void tlbf_sys_joint_X_FM(const tlbf_joint_desc *j, const double *qd, tlbf_sb_tra
 int tlbf_sys_state_alloc(const tlbf_system *sys, tlbf_state **st, tlbf_error *err);
 /* st->qd/ud from the state's system coordinates (see system.c). */
 void tlbf_sys_fill_desc(const tlbf_system *sys, tlbf_state *st, int all_dependents);
+
+/* ---------------------------------------------------- system_query.c */
+
+/* st->D (n_coords x n: d q_desc / d q_sys) from st->qd, which the caller
+ * fills first (tlbf_sys_fill_desc(sys, st, 0)). */
+void tlbf_sys_fill_D(const tlbf_system *sys, tlbf_state *st);
+
+/* ----------------------------------------------------------- muscle_*.c */
+
+#include "tlbf_muscle.h"
+
+/* One muscle's path: its layout for the engine and the buffers of one
+ * evaluation, all sized at create. */
+typedef struct tlbf_msys_path {
+    int desc_index;            /* muscle in the description */
+    tlbf_path_layout layout;   /* n_points = listed points, wraps = active wraps */
+    tlbf_path_wrap *wraps;     /* n_wraps */
+    int *wrap_object;          /* n_wraps: description wrap object of each */
+    int *active;               /* n_points: listed index of each active point */
+    double *points;            /* 3 n_points: active points in ground */
+    tlbf_pose *wrap_pose;      /* n_wraps */
+    double *point_force;       /* 3 n_points */
+    double *wrap_force;        /* 6 n_wraps */
+    int *contact;              /* n_wraps */
+    double *polyline;          /* 3 max_polyline */
+    tlbf_path_input in;
+    tlbf_path_solution out;
+} tlbf_msys_path;
+
+struct tlbf_muscle_set {
+    const tlbf_system *sys;
+    tlbf_path_engine engine;
+    int r, n, nc, p, nd, nb; /* muscles, coordinates, rows, independents, desc coords, bodies */
+    tlbf_msys_path *paths;   /* r */
+    tlbf_muscle **muscles;   /* r */
+    int n_surfaces;
+    tlbf_wrap_surface *surfaces; /* one per active description wrap object */
+    int *surface_of_object;      /* desc wrap object -> surface, -1 inactive */
+    tlbf_sb_transform *wrap_frame; /* desc wrap object: its frame in its body */
+    tlbf_sb_paths *sb_paths;     /* TLBF_PATHS_SIMBODY */
+    int has_moving;              /* some path point moves with coordinates */
+    /* per-evaluation workspaces */
+    double *qd;                  /* nd: every description coordinate */
+    tlbf_sb_transform *pose;     /* nb: body poses of this evaluation */
+    int *pose_done;              /* nb */
+    double *wrench;              /* 6 r nb: per muscle and body, moment about the body
+                                    origin then force, of a unit tension */
+    unsigned char *wrench_used;  /* r nb */
+    double *g_desc;              /* nd r: moving-point terms per description coordinate */
+    double *J6;                  /* 6 n */
+    double *length, *L, *u;      /* r, r n, n */
+    int *indep, *dep;            /* p, nc */
+    double *Phi, *A, *X, *E;     /* nc n, nc nc, nc p, n p */
+    int *ipiv;                   /* nc */
+};
+
+/* Evaluate every path at the state's configuration into set->length and,
+ * when `jacobian`, set->L (muscle_paths.c). */
+int tlbf_msys_eval_paths(tlbf_muscle_set *set, tlbf_state *st, int jacobian, tlbf_error *err);
 
 #endif

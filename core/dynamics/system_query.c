@@ -172,7 +172,7 @@ static void joint_axes(const tlbf_joint_desc *j, const double *qd, axis_eval ax[
 /* st->D = d q_desc / d q_sys (n_coords x n, column-major): unit rows for
  * system coordinates (coupled or not), zero for locked ones, the chain rule
  * through the couplings for kinematic-only ones (st->qd must be filled). */
-static void fill_D(const tlbf_system *sys, tlbf_state *st)
+void tlbf_sys_fill_D(const tlbf_system *sys, tlbf_state *st)
 {
     const tlbf_model_desc *d = &sys->desc;
     int nd = d->n_coords, n = sys->n;
@@ -219,7 +219,7 @@ static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int 
     }
     int anc = d->joints[sys->body_joint[chain[nch - 1]]].parent;
     tlbf_sys_fill_desc(sys, st, 0);
-    fill_D(sys, st);
+    tlbf_sys_fill_D(sys, st);
     /* poses down the chain: F_l and M_l frames in ground */
     tlbf_sb_transform XA, X, XF[TLBF_SYS_MAX_KINEMATIC_CHAIN], XM[TLBF_SYS_MAX_KINEMATIC_CHAIN];
     int rc = tlbf_sb_body_pose(sys->sb, st->sb, sys->body_to_sb[anc], &XA, err);
