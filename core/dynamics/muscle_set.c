@@ -39,71 +39,12 @@ static int element_error(const tlbf_model_desc *d, tlbf_source_loc loc, int code
     return tlbf_error_set(err, code, "%.400s: %.600s", src, msg);
 }
 
-static int positive_finite(double x)
+/* file:line before a message an engine helper wrote about an element. */
+static int element_prefix(const tlbf_model_desc *d, tlbf_source_loc loc, tlbf_error *err)
 {
-    return isfinite(x) && x > 0.0;
-}
-
-/* The engine's surface of a description wrap object; non-positive or
- * non-finite sizes are errors naming the object. */
-static int surface_from_object(const tlbf_model_desc *d, const tlbf_wrap_object_desc *w,
-                               tlbf_wrap_surface *s, tlbf_error *err)
-{
-    char msg[512];
-    memset(s, 0, sizeof *s);
-    s->name = w->name;
-    s->type = w->type;
-    s->radius = w->radius;
-    s->length = w->length;
-    memcpy(s->radii, w->radii, sizeof s->radii);
-    s->inner_radius = w->inner_radius;
-    s->outer_radius = w->outer_radius;
-    s->quadrant_axis = -1;
-    s->quadrant_sign = 1;
-    int ok = 1;
-    switch (w->type) {
-    case TLBF_WRAP_SPHERE: ok = positive_finite(w->radius); break;
-    case TLBF_WRAP_CYLINDER: ok = positive_finite(w->radius) && positive_finite(w->length); break;
-    case TLBF_WRAP_ELLIPSOID:
-        ok = positive_finite(w->radii[0]) && positive_finite(w->radii[1]) &&
-             positive_finite(w->radii[2]);
-        break;
-    case TLBF_WRAP_TORUS:
-        ok = positive_finite(w->inner_radius) && positive_finite(w->outer_radius) &&
-             w->outer_radius > w->inner_radius;
-        break;
-    default:
-        snprintf(msg, sizeof msg, "wrap object '%s': unknown type %d", w->name, (int)w->type);
-        return element_error(d, w->loc, TLBF_EUNSUPPORTED, err, msg);
-    }
-    if (!ok) {
-        snprintf(msg, sizeof msg,
-                 "wrap object '%s': its size must be positive and finite (radius %g, length "
-                 "%g, radii %g %g %g, inner/outer radius %g %g)",
-                 w->name, w->radius, w->length, w->radii[0], w->radii[1], w->radii[2],
-                 w->inner_radius, w->outer_radius);
-        return element_error(d, w->loc, TLBF_EINVAL, err, msg);
-    }
-    const char *q = w->quadrant;
-    if (q[0] && strcmp(q, "all")) {
-        int neg = q[0] == '-';
-        char axis = q[neg];
-        if ((axis != 'x' && axis != 'y' && axis != 'z') || q[neg + 1]) {
-            snprintf(msg, sizeof msg, "wrap object '%s': quadrant '%s' is not one of all, x, -x, "
-                     "y, -y, z, -z", w->name, q);
-            return element_error(d, w->loc, TLBF_EINVAL, err, msg);
-        }
-        s->quadrant_axis = axis - 'x';
-        s->quadrant_sign = neg ? -1 : 1;
-    }
-    return 0;
-}
-
-static tlbf_wrap_method wrap_method(const char *m)
-{
-    if (m && !strcmp(m, "midpoint")) return TLBF_WRAP_METHOD_MIDPOINT;
-    if (m && !strcmp(m, "axial")) return TLBF_WRAP_METHOD_AXIAL;
-    return TLBF_WRAP_METHOD_HYBRID;
+    const char *src = tlbf_sys_source_name(d);
+    if (loc.line > 0) return tlbf_error_prefix(err, "%.400s:%d: ", src, loc.line);
+    return tlbf_error_prefix(err, "%.400s: ", src);
 }
 
 /* Bodies of the points and wrap objects exist; enough points. */
@@ -173,6 +114,10 @@ static int build_muscle(const tlbf_model_desc *d, const tlbf_muscle_desc *m, tlb
         .n_params = m->n_params,
         .param_names = names,
         .param_values = values,
+        .active_force_length = m->has_active_force_length ? &m->active_force_length : NULL,
+        .passive_force_length = m->has_passive_force_length ? &m->passive_force_length : NULL,
+        .tendon_force_length = m->has_tendon_force_length ? &m->tendon_force_length : NULL,
+        .force_velocity = m->has_force_velocity ? &m->force_velocity : NULL,
     };
     int rc = tlbf_muscle_create(&in, out, err);
     free(names);
@@ -224,11 +169,12 @@ static int build_path(tlbf_muscle_set *set, int mi, tlbf_error *err)
         const tlbf_path_wrap_desc *wd = &m->wraps[k];
         int s = set->surface_of_object[wd->wrap_object];
         if (s < 0) continue;
-        /* OpenSim's 1-based inclusive range; -1 -1 is the whole path */
-        int first = wd->range[0] > 0 ? wd->range[0] - 1 : -1;
-        int last = wd->range[1] > 0 ? wd->range[1] - 1 : -1;
-        s = surface_with_method(set, s, wrap_method(wd->method));
-        p->wraps[nw] = (tlbf_path_wrap){.surface = s, .first_point = first, .last_point = last};
+        tlbf_wrap_surface surf;
+        tlbf_path_wrap pw;
+        if ((rc = tlbf_path_wrap_surface(d, mi, k, &surf, &pw, err)))
+            return element_prefix(d, wd->loc.line > 0 ? wd->loc : m->loc, err);
+        pw.surface = surface_with_method(set, s, surf.method);
+        p->wraps[nw] = pw;
         p->wrap_object[nw++] = wd->wrap_object;
     }
     p->layout = (tlbf_path_layout){.name = m->name, .n_points = np, .n_wraps = nw,
@@ -258,8 +204,8 @@ static int build_surfaces(tlbf_muscle_set *set, tlbf_error *err)
         set->surface_of_object[w] = -1;
         tlbf_sys_frame_to_transform(&d->wrap_objects[w].frame, &set->wrap_frame[w]);
         if (!d->wrap_objects[w].active) continue;
-        int rc = surface_from_object(d, &d->wrap_objects[w], &set->surfaces[set->n_surfaces], err);
-        if (rc) return rc;
+        if (tlbf_wrap_object_surface(d, w, &set->surfaces[set->n_surfaces], err))
+            return element_prefix(d, d->wrap_objects[w].loc, err);
         set->surface_of_object[w] = set->n_surfaces++;
     }
     return 0;
@@ -482,8 +428,20 @@ unsigned long long tlbf_muscle_path_contact_mask(const tlbf_muscle_set *set, int
     int nw = 0;
     const int *c = tlbf_muscle_path_contacts(set, i, &nw);
     unsigned long long mask = 0;
-    for (int k = 0; c && k < nw && k < 64; ++k)
+    for (int k = 0; c && k < nw && k < 32; ++k)
         if (c[k]) mask |= 1ULL << k;
+    if (!c) return 0;
+    /* conditional points in the path change its structure as a touch does */
+    const tlbf_muscle_desc *m = tlbf_muscle_set_desc(set, i);
+    const tlbf_msys_path *p = &set->paths[i];
+    int cond = 0;
+    for (int k = 0, a = 0; k < m->n_points && cond < 32; ++k) {
+        while (a < p->in.n_active && p->active[a] < k)
+            ++a;
+        if (m->points[k].type != TLBF_POINT_CONDITIONAL) continue;
+        if (a < p->in.n_active && p->active[a] == k) mask |= 1ULL << (32 + cond);
+        ++cond;
+    }
     return mask;
 }
 

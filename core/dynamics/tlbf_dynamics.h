@@ -459,9 +459,10 @@ int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length
                             double *moment_arm, tlbf_error *err);
 
 /* From the last tlbf_muscle_paths / tlbf_muscle_moment_arms: muscle i's
- * contact flag per active wrap (n_wraps of the summary), a bit mask of them
- * (bit k = wrap k touches; wraps beyond 63 not in the mask) and its polyline
- * (n points of 3, in ground). */
+ * contact flag per active wrap (n_wraps of the summary); the path's
+ * structure as a bit mask (bit k < 32: wrap k touches; bit 32 + c: its c-th
+ * conditional point is in the path), what the continuity rule compares; and
+ * its polyline (n points of 3, in ground). */
 const int *tlbf_muscle_path_contacts(const tlbf_muscle_set *set, int i, int *n_wraps);
 unsigned long long tlbf_muscle_path_contact_mask(const tlbf_muscle_set *set, int i);
 const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *n_points);
@@ -505,7 +506,8 @@ typedef struct tlbf_moment_arm_jump {
 
 /* Samples k = 0..n_steps-1 of moment arms arms[k*r*p + i + r*j] (each one
  * column-major r x p block as tlbf_muscle_moment_arms gives) and contact
- * masks contacts[k*r + i] (NULL: unknown, every jump counts as a defect).
+ * masks contacts[k*r + i] (tlbf_muscle_path_contact_mask; NULL: unknown,
+ * every jump counts as a defect).
  * Writes up to max_jumps jumps in sample order and returns how many there
  * are in all (>= 0), or a negative TLBF_E* code. */
 int tlbf_moment_arm_jumps(int n_steps, int r, int p, const double *arms,

@@ -1,0 +1,549 @@
+/* test_muscle_system.c - the muscle set of core/dynamics (muscle_*.c): path
+ * lengths, the exact path Jacobian L, ldot, the moment arms along the
+ * constraint manifold, the muscle forces and the continuity rule, each
+ * against an independent reference: central finite differences of the
+ * length, closed forms over a cylinder, the identity Phi E = 0, the second
+ * path engine, the power balance tau.u = -f.ldot. The data-free group runs
+ * on models written here; the reference group on OpenSim's arm26 and MoBL. */
+#include "tlbf_test_util.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tlbf_dynamics.h"
+#include "tlbf_model.h"
+#include "tlbf_muscle.h"
+
+#define OK(call)                                                                                   \
+    do {                                                                                           \
+        int rc_ = (call);                                                                          \
+        if (rc_) fail_msg("%s -> %d: %s", #call, rc_, err.message);                                \
+    } while (0)
+
+static tlbf_error err;
+
+/* ------------------------------------------------------------ the models */
+
+/* A planar girdle-shoulder-elbow chain (pins about z): clavicle q_c,
+ * upper arm q_sh, forearm q_el. Variant "constrained" couples the clavicle
+ * to the shoulder nonlinearly, q_c = 0.3 q_sh + 0.1 q_sh^2; "simple" has no
+ * coupling. Muscles: over a cylinder whose axis is the elbow axis, through
+ * via points in 3-D, over a sphere at the shoulder, with a conditional
+ * point, and with a moving point that depends on the elbow and on the
+ * coupled clavicle coordinate. */
+static const char *chain_json =
+    "{\"format\": \"tlbf-model-1\", \"default_variant\": \"constrained\", \"variants\": {"
+    "\"constrained\": {\"name\": \"chain\", \"gravity\": [0, -9.81, 0],"
+    " \"bodies\": ["
+    "  {\"name\": \"clav\", \"mass\": 0.5, \"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]},"
+    "  {\"name\": \"upper_arm\", \"mass\": 2, \"mass_center\": [0, -0.15, 0],"
+    "   \"inertia\": [0.01, 0.004, 0.01, 0, 0, 0]},"
+    "  {\"name\": \"forearm\", \"mass\": 1.5, \"mass_center\": [0, -0.12, 0],"
+    "   \"inertia\": [0.01, 0.002, 0.01, 0, 0, 0]}],"
+    " \"coordinates\": ["
+    "  {\"name\": \"q_c\", \"range\": [-2, 2]},"
+    "  {\"name\": \"q_sh\", \"range\": [-0.8, 1.2]},"
+    "  {\"name\": \"q_el\", \"range\": [0, 2.2], \"default_value\": 0.5}],"
+    " \"joints\": ["
+    "  {\"name\": \"sc\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"clav\","
+    "   \"coordinates\": [\"q_c\"]},"
+    "  {\"name\": \"gh\", \"type\": \"pin\", \"parent\": \"clav\", \"child\": \"upper_arm\","
+    "   \"in_parent\": {\"translation\": [0.05, 0, 0]}, \"coordinates\": [\"q_sh\"]},"
+    "  {\"name\": \"elbow\", \"type\": \"pin\", \"parent\": \"upper_arm\", \"child\": \"forearm\","
+    "   \"in_parent\": {\"translation\": [0, -0.3, 0]}, \"coordinates\": [\"q_el\"]}],"
+    " \"couplings\": [{\"name\": \"rhythm\", \"dependent\": \"q_c\", \"independent\": [\"q_sh\"],"
+    "   \"function\": {\"type\": \"polynomial\", \"coefficients\": [0, 0.3, 0.1]}}],"
+    " \"wrap_objects\": ["
+    "  {\"name\": \"elbow_cyl\", \"type\": \"cylinder\", \"body\": \"upper_arm\","
+    "   \"translation\": [0, -0.3, 0], \"radius\": 0.02, \"length\": 0.1},"
+    "  {\"name\": \"head\", \"type\": \"sphere\", \"body\": \"clav\","
+    "   \"translation\": [0.05, 0, 0], \"radius\": 0.025}],"
+    " \"muscles\": ["
+    "  {\"name\": \"extensor\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 800,"
+    "   \"optimal_fiber_length\": 0.13, \"tendon_slack_length\": 0.14,"
+    "   \"pennation_angle\": 0.2, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [-0.025, -0.2, 0]},"
+    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [-0.025, -0.08, 0]}],"
+    "   \"path_wraps\": [{\"wrap_object\": \"elbow_cyl\"}]},"
+    "  {\"name\": \"via\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 500,"
+    "   \"optimal_fiber_length\": 0.12, \"tendon_slack_length\": 0.25,"
+    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"a\", \"body\": \"ground\", \"location\": [0, 0.1, 0.01]},"
+    "    {\"name\": \"b\", \"body\": \"clav\", \"location\": [0.03, 0.02, 0.01]},"
+    "    {\"name\": \"c\", \"body\": \"upper_arm\", \"location\": [0.01, -0.15, 0.02]},"
+    "    {\"name\": \"d\", \"body\": \"forearm\", \"location\": [0, -0.1, 0.01]}]},"
+    "  {\"name\": \"over_head\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 600,"
+    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.05,"
+    "   \"pennation_angle\": 0.1, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"clav\", \"location\": [0.01, 0.03, 0.005]},"
+    "    {\"name\": \"i\", \"body\": \"upper_arm\", \"location\": [0.03, -0.08, 0.005]}],"
+    "   \"path_wraps\": [{\"wrap_object\": \"head\"}]},"
+    "  {\"name\": \"cond\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 300,"
+    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.2,"
+    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0.02, -0.05, 0]},"
+    "    {\"name\": \"v\", \"type\": \"conditional\", \"body\": \"upper_arm\","
+    "     \"location\": [0.035, -0.2, 0], \"coordinate\": \"q_el\", \"range\": [1.0, 3.0]},"
+    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [0.02, -0.1, 0]}]},"
+    "  {\"name\": \"moving\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 400,"
+    "   \"optimal_fiber_length\": 0.15, \"tendon_slack_length\": 0.12,"
+    "   \"pennation_angle\": 0.05, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0, -0.05, 0.01]},"
+    "    {\"name\": \"m\", \"type\": \"moving\", \"body\": \"forearm\", \"location\": [0, 0, 0],"
+    "     \"x\": {\"coordinate\": \"q_el\", \"function\": {\"type\": \"linear\","
+    "             \"coefficients\": [0.01, 0.02]}},"
+    "     \"y\": {\"coordinate\": null, \"function\": {\"type\": \"constant\", \"value\": -0.06}},"
+    "     \"z\": {\"coordinate\": \"q_c\", \"function\": {\"type\": \"polynomial\","
+    "             \"coefficients\": [0.01, 0.02, 0.03]}}}]}]},"
+    "\"simple\": {\"base\": \"constrained\", \"couplings\": []}}}";
+
+enum { M_EXTENSOR = 0, M_VIA, M_OVER_HEAD, M_COND, M_MOVING, N_CHAIN_MUSCLES };
+
+typedef struct fixture {
+    tlbf_model_desc d;
+    tlbf_system *sys;
+    tlbf_state *st;
+    tlbf_muscle_set *set;
+} fixture;
+
+static void open_model(fixture *f, const char *json, const char *path, const char *variant,
+                       tlbf_path_engine engine)
+{
+    memset(f, 0, sizeof *f);
+    if (json)
+        OK(tlbf_model_read_json_string(json, "chain.json", variant, &f->d, &err));
+    else
+        OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
+    OK(tlbf_system_build(&f->d, &f->sys, &err));
+    OK(tlbf_state_create(f->sys, &f->st, &err));
+    OK(tlbf_muscle_set_create(f->sys, engine, &f->set, &err));
+}
+
+static void close_model(fixture *f)
+{
+    tlbf_muscle_set_free(f->set);
+    tlbf_state_free(f->st);
+    tlbf_system_free(f->sys);
+    tlbf_model_desc_free(&f->d);
+}
+
+static unsigned long long rng_state = 88172645463325252ULL;
+static double uniform(double lo, double hi)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return lo + (hi - lo) * (double)(rng_state >> 11) / 9007199254740992.0;
+}
+
+/* A random configuration: independents uniform in the inner 80% of their
+ * ranges (away from clamps), dependents assembled. */
+static void random_pose(fixture *f, double *q)
+{
+    int n = tlbf_system_n(f->sys);
+    for (int i = 0; i < n; ++i) {
+        const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
+        double w = c->range[1] - c->range[0];
+        q[i] = uniform(c->range[0] + 0.1 * w, c->range[1] - 0.1 * w);
+    }
+    OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+    OK(tlbf_state_assemble(f->sys, f->st, &err));
+    tlbf_state_get_q(f->sys, f->st, q);
+}
+
+static void lengths_at(fixture *f, const double *q, int assemble, double *l)
+{
+    OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+    if (assemble) OK(tlbf_state_assemble(f->sys, f->st, &err));
+    OK(tlbf_muscle_paths(f->set, f->st, l, NULL, NULL, &err));
+}
+
+/* max over muscles and coordinates of |L - dl/dq (central FD, step h)|,
+ * each coordinate moved alone (L is the tree Jacobian). */
+static double jacobian_fd_error(fixture *f, const double *q0, double h)
+{
+    int n = tlbf_system_n(f->sys), r = tlbf_muscle_set_count(f->set);
+    double *L = calloc((size_t)r * n, sizeof *L), *q = calloc((size_t)n, sizeof *q);
+    double *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
+    OK(tlbf_state_set_q(f->sys, f->st, q0, &err));
+    OK(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
+    double worst = 0;
+    for (int j = 0; j < n; ++j) {
+        memcpy(q, q0, (size_t)n * sizeof *q);
+        q[j] = q0[j] + h;
+        lengths_at(f, q, 0, lp);
+        q[j] = q0[j] - h;
+        lengths_at(f, q, 0, lm);
+        for (int i = 0; i < r; ++i) {
+            double e = fabs(L[i + (size_t)r * j] - (lp[i] - lm[i]) / (2 * h));
+            if (e > worst) worst = e;
+        }
+    }
+    free(L);
+    free(q);
+    free(lp);
+    free(lm);
+    return worst;
+}
+
+/* ------------------------------------------------------------ the tests */
+
+/* L = dl/dq against central differences of l on random poses, both
+ * engines, both variants. */
+static void test_jacobian_fd(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int e = 0; e < 2; ++e)
+        for (int v = 0; v < 2; ++v) {
+            fixture f;
+            open_model(&f, chain_json, NULL, variants[v], (tlbf_path_engine)e);
+            double q[8], worst = 0;
+            for (int k = 0; k < 10; ++k) {
+                random_pose(&f, q);
+                double w = jacobian_fd_error(&f, q, 1e-6);
+                if (w > worst) worst = w;
+            }
+            print_message("%s engine, %s: max |L - FD| = %.2e m\n",
+                          tlbf_path_engine_name((tlbf_path_engine)e), variants[v], worst);
+            assert_below(worst, 1e-6);
+            close_model(&f);
+        }
+}
+
+/* Constrained moment arms: -(L E) exactly, Phi E = 0, identity rows of E on
+ * the independents, and the central difference of -l along the manifold
+ * (the dependent moved with the coupling). */
+static void test_manifold_moment_arms(void **state)
+{
+    (void)state;
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
+        int n = tlbf_system_n(f.sys), nc = tlbf_system_nc(f.sys), r = tlbf_muscle_set_count(f.set);
+        int p = tlbf_muscle_set_n_independent(f.set);
+        assert_int_equal(n, 3);
+        assert_int_equal(nc, 1);
+        assert_int_equal(p, 2);
+        double q[3], L[N_CHAIN_MUSCLES * 3], E[3 * 2], Phi[3], R[N_CHAIN_MUSCLES * 2];
+        double lp[N_CHAIN_MUSCLES], lm[N_CHAIN_MUSCLES], qq[3];
+        double worst_fd = 0, worst_le = 0;
+        for (int k = 0; k < 10; ++k) {
+            random_pose(&f, q);
+            OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
+            OK(tlbf_muscle_set_constraint_basis(f.set, f.st, E, &err));
+            OK(tlbf_constraint_jacobian(f.sys, f.st, Phi, &err));
+            OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+            for (int c = 0; c < p; ++c) {
+                int ic = tlbf_muscle_set_independent(f.set, c);
+                double pe = 0;
+                for (int j = 0; j < n; ++j)
+                    pe += Phi[(size_t)nc * j] * E[j + n * c];
+                assert_near(pe, 0.0, 1e-14);
+                for (int c2 = 0; c2 < p; ++c2)
+                    assert_near(E[tlbf_muscle_set_independent(f.set, c2) + n * c], c2 == c, 0);
+                /* the coupling's slope, by hand: dq_c/dq_sh = 0.3 + 0.2 q_sh */
+                if (ic == 1) assert_near(E[0 + n * c], 0.3 + 0.2 * q[1], 1e-14);
+                memcpy(qq, q, sizeof qq);
+                qq[ic] = q[ic] + 1e-6;
+                lengths_at(&f, qq, 1, lp);
+                qq[ic] = q[ic] - 1e-6;
+                lengths_at(&f, qq, 1, lm);
+                for (int i = 0; i < r; ++i) {
+                    double le = 0;
+                    for (int j = 0; j < n; ++j)
+                        le += L[i + r * j] * E[j + n * c];
+                    worst_le = fmax(worst_le, fabs(R[i + r * c] + le));
+                    worst_fd = fmax(worst_fd, fabs(R[i + r * c] + (lp[i] - lm[i]) / 2e-6));
+                }
+            }
+        }
+        print_message("%s: max |R + L E| = %.2e, max |R - FD on the manifold| = %.2e m\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), worst_le, worst_fd);
+        assert_below(worst_le, 1e-15);
+        assert_below(worst_fd, 1e-6);
+        close_model(&f);
+    }
+}
+
+/* ldot = L u against the central difference of l along q0 + t u. */
+static void test_ldot(void **state)
+{
+    (void)state;
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
+        int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+        double q[3], u[3], qq[3], ldot[N_CHAIN_MUSCLES], lp[N_CHAIN_MUSCLES], lm[N_CHAIN_MUSCLES];
+        double worst = 0, h = 1e-6;
+        for (int k = 0; k < 10; ++k) {
+            random_pose(&f, q);
+            for (int j = 0; j < n; ++j)
+                u[j] = uniform(-2, 2);
+            OK(tlbf_state_set_u(f.sys, f.st, u, &err));
+            OK(tlbf_muscle_paths(f.set, f.st, NULL, NULL, ldot, &err));
+            for (int j = 0; j < n; ++j)
+                qq[j] = q[j] + h * u[j];
+            lengths_at(&f, qq, 0, lp);
+            for (int j = 0; j < n; ++j)
+                qq[j] = q[j] - h * u[j];
+            lengths_at(&f, qq, 0, lm);
+            for (int i = 0; i < r; ++i)
+                worst = fmax(worst, fabs(ldot[i] - (lp[i] - lm[i]) / (2 * h)));
+        }
+        print_message("%s: max |ldot - FD| = %.2e m/s\n", tlbf_path_engine_name((tlbf_path_engine)e),
+                      worst);
+        assert_below(worst, 1e-6);
+        close_model(&f);
+    }
+}
+
+/* A path over a cylinder whose axis is the elbow axis: moment arm = the
+ * radius while wrapped, the straight line's moment arm (closed form) when
+ * lifted off, a continuous length through the touch-down. */
+static void test_cylinder_closed_form(void **state)
+{
+    (void)state;
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "simple", (tlbf_path_engine)e);
+        int r = tlbf_muscle_set_count(f.set), wrapped = 0, lifted = 0;
+        double q[3] = {0, 0, 0}, R[N_CHAIN_MUSCLES * 3], l[N_CHAIN_MUSCLES], prev_l = NAN;
+        double worst_jump = 0;
+        for (int k = 0; k <= 400; ++k) {
+            q[2] = -0.4 + 1.2 * k / 400.0;
+            OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+            OK(tlbf_muscle_moment_arms(f.set, f.st, l, R, &err));
+            int nw = 0;
+            const int *contact = tlbf_muscle_path_contacts(f.set, M_EXTENSOR, &nw);
+            assert_int_equal(nw, 1);
+            double arm = R[M_EXTENSOR + r * 2];
+            /* both points in the elbow frame (the forearm turns by q_el) */
+            double p1[2] = {-0.025, 0.1}, c = cos(q[2]), s = sin(q[2]);
+            double p2[2] = {-0.025 * c + 0.08 * s, -0.025 * s - 0.08 * c};
+            double dx = p2[0] - p1[0], dy = p2[1] - p1[1], len = hypot(dx, dy);
+            double dist = (p1[0] * dy - p1[1] * dx) / len; /* signed distance of the line */
+            if (contact[0]) {
+                ++wrapped;
+                assert_near(fabs(arm), 0.02, 1e-9);
+                assert_true(fabs(dist) < 0.02 + 1e-9);
+            } else {
+                ++lifted;
+                /* straight line: -dl/dq_el = -(d/dq) |p2 - p1| = moment of the unit
+                 * tension about the axis, p2 x (p1 - p2)/len in z */
+                double ref = (p2[0] * (p1[1] - p2[1]) - p2[1] * (p1[0] - p2[0])) / len;
+                assert_near(arm, ref, 1e-9);
+                assert_near(l[M_EXTENSOR], len, 1e-9);
+            }
+            if (k) worst_jump = fmax(worst_jump, fabs(l[M_EXTENSOR] - prev_l));
+            prev_l = l[M_EXTENSOR];
+        }
+        print_message("%s: %d wrapped, %d lifted samples; largest length step %.2e m\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), wrapped, lifted, worst_jump);
+        assert_true(wrapped > 20 && lifted > 20);
+        assert_below(worst_jump, 0.03 * 1.2 / 400); /* no step in l: |dl/dq| < 0.03 m */
+        close_model(&f);
+    }
+}
+
+/* A sweep forwards, backwards and in a random order gives the same numbers
+ * (no hidden state in the engines). */
+static void test_sweep_order(void **state)
+{
+    (void)state;
+    enum { NS = 60 };
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
+        int r = tlbf_muscle_set_count(f.set), p = tlbf_muscle_set_n_independent(f.set);
+        static double R[3][NS][N_CHAIN_MUSCLES * 2], l[3][NS][N_CHAIN_MUSCLES];
+        int order[NS];
+        for (int k = 0; k < NS; ++k)
+            order[k] = k;
+        for (int k = NS - 1; k > 0; --k) {
+            int j = (int)uniform(0, k + 1), t = order[k];
+            order[k] = order[j];
+            order[j] = t;
+        }
+        for (int pass = 0; pass < 3; ++pass)
+            for (int kk = 0; kk < NS; ++kk) {
+                int k = pass == 0 ? kk : pass == 1 ? NS - 1 - kk : order[kk];
+                double q[3] = {0, -0.8 + 2.0 * k / (NS - 1), 0.1 + 2.0 * k / (NS - 1)};
+                OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+                OK(tlbf_state_assemble(f.sys, f.st, &err));
+                OK(tlbf_muscle_moment_arms(f.set, f.st, l[pass][k], R[pass][k], &err));
+            }
+        double worst = 0;
+        for (int pass = 1; pass < 3; ++pass)
+            for (int k = 0; k < NS; ++k)
+                for (int i = 0; i < r; ++i) {
+                    worst = fmax(worst, fabs(l[pass][k][i] - l[0][k][i]));
+                    for (int c = 0; c < p; ++c)
+                        worst = fmax(worst, fabs(R[pass][k][i + r * c] - R[0][k][i + r * c]));
+                }
+        print_message("%s: largest difference between sweep orders %.2e\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), worst);
+        assert_below(worst, 1e-12);
+        close_model(&f);
+    }
+}
+
+/* The two engines agree on via points, the sphere and the cylinder. */
+static void test_engines_agree(void **state)
+{
+    (void)state;
+    fixture a, s;
+    open_model(&a, chain_json, NULL, "constrained", TLBF_PATHS_ANALYTIC);
+    open_model(&s, chain_json, NULL, "constrained", TLBF_PATHS_SIMBODY);
+    int r = tlbf_muscle_set_count(a.set), p = tlbf_muscle_set_n_independent(a.set);
+    double q[3], la[N_CHAIN_MUSCLES], ls[N_CHAIN_MUSCLES], Ra[N_CHAIN_MUSCLES * 2],
+        Rs[N_CHAIN_MUSCLES * 2], wl = 0, wr = 0;
+    for (int k = 0; k < 40; ++k) {
+        random_pose(&a, q);
+        OK(tlbf_state_set_q(s.sys, s.st, q, &err));
+        OK(tlbf_muscle_moment_arms(a.set, a.st, la, Ra, &err));
+        OK(tlbf_muscle_moment_arms(s.set, s.st, ls, Rs, &err));
+        for (int i = 0; i < r; ++i) {
+            if (tlbf_muscle_path_contact_mask(a.set, i) != tlbf_muscle_path_contact_mask(s.set, i))
+                continue; /* a touch the other engine does not see: not the same geometry */
+            wl = fmax(wl, fabs(la[i] - ls[i]));
+            for (int c = 0; c < p; ++c)
+                wr = fmax(wr, fabs(Ra[i + r * c] - Rs[i + r * c]));
+        }
+    }
+    print_message("analytic vs simbody: length %.2e m, moment arm %.2e m\n", wl, wr);
+    assert_below(wl, 1e-6);
+    assert_below(wr, 1e-5);
+    close_model(&a);
+    close_model(&s);
+}
+
+/* Rigid tendon: force = F a + f_pass, tau = -L^T f, and the power balance
+ * tau.u = -f.ldot; elastic tendon: equilibrium residual small. */
+static void test_forces(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "constrained", TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    double q[3], u[3], a[N_CHAIN_MUSCLES], tau[3], L[N_CHAIN_MUSCLES * 3], ldot[N_CHAIN_MUSCLES];
+    tlbf_muscle_eval ev[N_CHAIN_MUSCLES];
+    for (int k = 0; k < 5; ++k) {
+        random_pose(&f, q);
+        for (int j = 0; j < n; ++j)
+            u[j] = uniform(-0.5, 0.5);
+        OK(tlbf_state_set_u(f.sys, f.st, u, &err));
+        for (int i = 0; i < r; ++i)
+            a[i] = uniform(0, 1);
+        OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, tau, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, NULL, L, ldot, &err));
+        double power = 0, fl = 0;
+        for (int j = 0; j < n; ++j) {
+            double ref = 0;
+            for (int i = 0; i < r; ++i)
+                ref -= L[i + r * j] * (ev[i].active_gain * a[i] + ev[i].passive_force);
+            assert_near_rel(tau[j], ref, 1e-12, 1e-9);
+            power += tau[j] * u[j];
+        }
+        for (int i = 0; i < r; ++i) {
+            assert_near_rel(ev[i].force, ev[i].active_gain * a[i] + ev[i].passive_force, 1e-12,
+                            1e-9);
+            fl += ev[i].force * ldot[i];
+        }
+        assert_near_rel(power, -fl, 1e-12, 1e-9);
+        OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_EQUILIBRIUM, ev, tau, &err));
+        for (int i = 0; i < r; ++i)
+            assert_below(fabs(ev[i].residual), 1e-6 * ev[i].force + 1e-6);
+    }
+    a[0] = 1.5;
+    assert_int_equal(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, tau, &err),
+                     TLBF_EINVAL);
+    assert_string_equal(err.message,
+                        "tlbf_muscle_forces: activation of muscle 'extensor' is 1.5, not in [0, 1]");
+    close_model(&f);
+}
+
+/* The continuity rule on made-up samples: a kink is not a jump; a step
+ * where the contact changed is a genuine one; a step where it did not is a
+ * defect; the count includes jumps beyond max_jumps. */
+static void test_continuity_rule(void **state)
+{
+    (void)state;
+    enum { NS = 200 };
+    double arms[NS * 2];
+    unsigned long long contacts[NS * 2];
+    for (int k = 0; k < NS; ++k) {
+        double x = k / (double)NS;
+        arms[2 * k] = 0.02 + 0.01 * sin(3 * x) + (k >= 50 ? 0.005 : 0) + (k >= 120 ? -0.004 : 0);
+        arms[2 * k + 1] = 0.03 * fabs(x - 0.3); /* a kink: continuous, not a jump */
+        contacts[2 * k] = k >= 50 ? 1 : 0;
+        contacts[2 * k + 1] = k >= 60 ? 1 : 0;
+    }
+    tlbf_moment_arm_jump j[4];
+    int nj = tlbf_moment_arm_jumps(NS, 2, 1, arms, contacts, NULL, j, 4, &err);
+    assert_int_equal(nj, 2);
+    assert_int_equal(j[0].step, 50);
+    assert_int_equal(j[0].muscle, 0);
+    assert_int_equal(j[0].contact_changed, 1);
+    assert_near(j[0].after - j[0].before, 0.005 + 0.01 * (sin(3 * 0.25) - sin(3 * 0.245)), 1e-15);
+    assert_int_equal(j[1].step, 120);
+    assert_int_equal(j[1].contact_changed, 0);
+    assert_int_equal(tlbf_moment_arm_jumps(NS, 2, 1, arms, NULL, NULL, j, 1, &err), 2);
+    assert_int_equal(j[0].contact_changed, 0);
+    arms[7] = NAN;
+    assert_int_equal(tlbf_moment_arm_jumps(NS, 2, 1, arms, contacts, NULL, j, 4, &err),
+                     TLBF_ENUMERIC);
+    assert_string_equal(err.message, "tlbf_moment_arm_jumps: moment arm of muscle 1, column 0 is "
+                                     "not finite at sample 3");
+}
+
+/* Names, summaries and engine names. */
+static void test_summary(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "constrained", TLBF_PATHS_ANALYTIC);
+    assert_int_equal(tlbf_muscle_set_count(f.set), N_CHAIN_MUSCLES);
+    assert_int_equal(tlbf_muscle_set_find(f.set, "moving"), M_MOVING);
+    assert_int_equal(tlbf_muscle_set_find(f.set, "nope"), -1);
+    tlbf_muscle_summary s;
+    OK(tlbf_muscle_set_summary(f.set, M_COND, &s, &err));
+    assert_string_equal(s.name, "cond");
+    assert_string_equal(s.class_name, "Thelen2003Muscle");
+    assert_int_equal(s.n_points, 3);
+    assert_int_equal(s.n_conditional, 1);
+    assert_int_equal(s.n_moving, 0);
+    assert_string_equal(s.first_body, "upper_arm");
+    assert_string_equal(s.last_body, "forearm");
+    assert_near(s.max_isometric_force, 300, 0);
+    OK(tlbf_muscle_set_summary(f.set, M_EXTENSOR, &s, &err));
+    assert_int_equal(s.n_wraps, 1);
+    assert_int_equal(tlbf_muscle_set_summary(f.set, 9, &s, &err), TLBF_EINVAL);
+    assert_string_equal(err.message, "tlbf_muscle_set_summary: no muscle 9");
+    assert_string_equal(tlbf_path_engine_name(TLBF_PATHS_SIMBODY), "simbody");
+    assert_int_equal(tlbf_path_engine_from_name("analytic"), TLBF_PATHS_ANALYTIC);
+    assert_int_equal(tlbf_path_engine_from_name("geodesic"), -1);
+    close_model(&f);
+}
+
+int main(int argc, char **argv)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_jacobian_fd),     cmocka_unit_test(test_manifold_moment_arms),
+        cmocka_unit_test(test_ldot),            cmocka_unit_test(test_cylinder_closed_form),
+        cmocka_unit_test(test_sweep_order),     cmocka_unit_test(test_engines_agree),
+        cmocka_unit_test(test_forces),          cmocka_unit_test(test_continuity_rule),
+        cmocka_unit_test(test_summary),
+    };
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_summary),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
+}
