@@ -533,6 +533,192 @@ static void test_summary(void **state)
     close_model(&f);
 }
 
+/* ------------------------------------------------- reference models */
+
+#define ARM26_CMC "arm26/reference_results_opensim-models/ComputedMuscleControl/Results/"
+
+/* Column c of a table at row k, in radians when the table is in degrees. */
+static double cell(const tlbf_table *t, int k, int c, int angle)
+{
+    double v = t->data[(size_t)k * t->n_cols + c];
+    return angle && t->in_degrees ? v * (3.14159265358979323846 / 180.0) : v;
+}
+
+/* arm26 against OpenSim's own numbers from the CMC tutorial run: ldot = L u
+ * against OpenSim's actuator speeds (the musculotendon lengthening speeds)
+ * at every row of its kinematics, and the path lengths against OpenSim's
+ * fibre lengths: the tendon strain they imply, (l - l_M cos(alpha) -
+ * l_TS) / l_TS with constant-thickness pennation, must be a physiological
+ * tendon strain (0 to 4%, Thelen 2003's FmaxTendonStrain is 3.3%). */
+static void test_arm26_opensim(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(kq, ARM26_CMC "arm26_Kinematics_q.sto");
+    TLBF_REQUIRE_DATA(ku, ARM26_CMC "arm26_Kinematics_u.sto");
+    TLBF_REQUIRE_DATA(spd, ARM26_CMC "arm26_Actuation_speed.sto");
+    TLBF_REQUIRE_DATA(states, ARM26_CMC "arm26_states.sto");
+    tlbf_table tq, tu, ts, tst;
+    OK(tlbf_table_read(kq, &tq, &err));
+    OK(tlbf_table_read(ku, &tu, &err));
+    OK(tlbf_table_read(spd, &ts, &err));
+    OK(tlbf_table_read(states, &tst, &err));
+    fixture f;
+    open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    assert_int_equal(n, 2);
+    assert_int_equal(r, 6);
+    assert_int_equal(tq.n_rows, ts.n_rows);
+    double q[2], u[2], l[6], ldot[6], worst = 0, worst_rel = 0, smin = 1, smax = -1;
+    for (int k = 0; k < tq.n_rows; ++k) {
+        for (int j = 0; j < n; ++j) {
+            const char *name = tlbf_system_coordinate_name(f.sys, j);
+            q[j] = cell(&tq, k, tlbf_table_find(&tq, name), 1);
+            u[j] = cell(&tu, k, tlbf_table_find(&tu, name), 1);
+        }
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_state_set_u(f.sys, f.st, u, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, l, NULL, ldot, &err));
+        for (int i = 0; i < r; ++i) {
+            int c = tlbf_table_find(&ts, tlbf_muscle_set_desc(f.set, i)->name);
+            assert_true(c >= 0);
+            double ref = cell(&ts, k, c, 0), e = fabs(ldot[i] - ref);
+            worst = fmax(worst, e);
+            worst_rel = fmax(worst_rel, e / fmax(fabs(ref), 1e-3));
+        }
+    }
+    for (int k = 0; k < tst.n_rows; ++k) {
+        for (int j = 0; j < n; ++j)
+            q[j] = cell(&tst, k, tlbf_table_find(&tst, tlbf_system_coordinate_name(f.sys, j)), 1);
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, l, NULL, NULL, &err));
+        for (int i = 0; i < r; ++i) {
+            const tlbf_muscle_desc *m = tlbf_muscle_set_desc(f.set, i);
+            char label[128];
+            snprintf(label, sizeof label, "%s.fiber_length", m->name);
+            double lm = cell(&tst, k, tlbf_table_find(&tst, label), 0);
+            double h = m->optimal_fiber_length * sin(m->pennation_angle);
+            double strain =
+                (l[i] - sqrt(lm * lm - h * h) - m->tendon_slack_length) / m->tendon_slack_length;
+            smin = fmin(smin, strain);
+            smax = fmax(smax, strain);
+        }
+    }
+    print_message("arm26: ldot vs OpenSim's actuator speeds over %d rows: max %.2e m/s (%.2e "
+                  "relative); tendon strain implied by OpenSim's fibre lengths %.4f .. %.4f\n",
+                  tq.n_rows, worst, worst_rel, smin, smax);
+    assert_below(worst, 1e-4);
+    assert_true(smin > -0.005 && smax < 0.04);
+    close_model(&f);
+    tlbf_table_free(&tq);
+    tlbf_table_free(&tu);
+    tlbf_table_free(&ts);
+    tlbf_table_free(&tst);
+}
+
+/* Sweep coordinate `coord` over its range in n_steps with the others at
+ * their defaults (dependents assembled), and apply the continuity rule to
+ * the moment arms about the independent coordinates; prints every jump
+ * and returns how many were not explained by a contact change. */
+static int sweep_continuity(fixture *f, int coord, int n_steps, const char *label)
+{
+    int r = tlbf_muscle_set_count(f->set), p = tlbf_muscle_set_n_independent(f->set);
+    int n = tlbf_system_n(f->sys);
+    double *arms = calloc((size_t)n_steps * r * p, sizeof *arms);
+    unsigned long long *masks = calloc((size_t)n_steps * r, sizeof *masks);
+    double *q = calloc((size_t)n, sizeof *q);
+    tlbf_state_get_q(f->sys, f->st, q);
+    const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, coord)];
+    for (int k = 0; k < n_steps; ++k) {
+        q[coord] = c->range[0] + (c->range[1] - c->range[0]) * k / (n_steps - 1);
+        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+        OK(tlbf_state_assemble(f->sys, f->st, &err));
+        OK(tlbf_muscle_moment_arms(f->set, f->st, NULL, arms + (size_t)k * r * p, &err));
+        for (int i = 0; i < r; ++i)
+            masks[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
+    }
+    tlbf_moment_arm_jump jumps[64];
+    int nj = tlbf_moment_arm_jumps(n_steps, r, p, arms, masks, NULL, jumps, 64, &err);
+    assert_true(nj >= 0);
+    int defects = 0;
+    for (int k = 0; k < nj && k < 64; ++k) {
+        const tlbf_moment_arm_jump *j = &jumps[k];
+        double at = c->range[0] + (c->range[1] - c->range[0]) * j->step / (n_steps - 1);
+        print_message("%s: sweep of %s: %s moment arm about %s jumps %.5f -> %.5f m at %.4f "
+                      "(%s)\n",
+                      label, c->name, tlbf_muscle_set_desc(f->set, j->muscle)->name,
+                      tlbf_system_coordinate_name(f->sys,
+                                                  tlbf_muscle_set_independent(f->set, j->column)),
+                      j->before, j->after, at,
+                      j->contact_changed ? "a wrap touches or leaves" : "NO CONTACT CHANGE");
+        defects += !j->contact_changed;
+    }
+    defects += nj > 64 ? nj - 64 : 0;
+    free(arms);
+    free(masks);
+    free(q);
+    return defects;
+}
+
+/* arm26's six paths over the elbow's and the shoulder's ranges (1000
+ * steps): no moment-arm jump without a contact change. */
+static void test_arm26_continuity(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    fixture f;
+    open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
+    int defects = 0;
+    for (int j = 0; j < tlbf_system_n(f.sys); ++j)
+        defects += sweep_continuity(&f, j, 1000, "arm26");
+    assert_int_equal(defects, 0);
+    close_model(&f);
+}
+
+/* MoBL (13 couplings, moving and conditional points, all four surfaces):
+ * L against central differences on random poses, and the manifold moment
+ * arms against central differences along the manifold. */
+static void test_mobl_fd(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
+    fixture f;
+    open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    int p = tlbf_muscle_set_n_independent(f.set);
+    double *q = calloc((size_t)n, sizeof *q), *qq = calloc((size_t)n, sizeof *qq);
+    double *R = calloc((size_t)r * p, sizeof *R), *lp = calloc((size_t)r, sizeof *lp),
+           *lm = calloc((size_t)r, sizeof *lm);
+    double worst = 0, worst_m = 0;
+    for (int k = 0; k < 3; ++k) {
+        random_pose(&f, q);
+        worst = fmax(worst, jacobian_fd_error(&f, q, 1e-6));
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+        for (int c = 0; c < p; ++c) {
+            int ic = tlbf_muscle_set_independent(f.set, c);
+            memcpy(qq, q, (size_t)n * sizeof *qq);
+            qq[ic] = q[ic] + 1e-6;
+            lengths_at(&f, qq, 1, lp);
+            qq[ic] = q[ic] - 1e-6;
+            lengths_at(&f, qq, 1, lm);
+            for (int i = 0; i < r; ++i)
+                worst_m = fmax(worst_m, fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / 2e-6));
+        }
+    }
+    print_message("MoBL (%d muscles, %d coordinates, %d independent): max |L - FD| = %.2e m, "
+                  "max |manifold moment arm - FD| = %.2e m\n",
+                  r, n, p, worst, worst_m);
+    assert_below(worst, 1e-6);
+    assert_below(worst_m, 1e-6);
+    free(q);
+    free(qq);
+    free(R);
+    free(lp);
+    free(lm);
+    close_model(&f);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
@@ -543,7 +729,9 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_summary),
     };
     const struct CMUnitTest reference_tests[] = {
-        cmocka_unit_test(test_summary),
+        cmocka_unit_test(test_arm26_opensim),
+        cmocka_unit_test(test_arm26_continuity),
+        cmocka_unit_test(test_mobl_fd),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }
