@@ -682,7 +682,10 @@ static int sweep_continuity(fixture *f, int coord, int n_steps, const char *labe
     double *arms = calloc((size_t)n_steps * r * p, sizeof *arms);
     unsigned long long *masks = calloc((size_t)n_steps * r, sizeof *masks);
     double *q = calloc((size_t)n, sizeof *q);
-    tlbf_state_get_q(f->sys, f->st, q);
+    tlbf_state *defaults;
+    OK(tlbf_state_create(f->sys, &defaults, &err));
+    tlbf_state_get_q(f->sys, defaults, q);
+    tlbf_state_free(defaults);
     const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, coord)];
     for (int k = 0; k < n_steps; ++k) {
         q[coord] = c->range[0] + (c->range[1] - c->range[0]) * k / (n_steps - 1);
