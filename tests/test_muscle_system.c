@@ -118,9 +118,15 @@ typedef struct fixture {
  * unit-sized surface at the origin tells (TLBF_EUNSUPPORTED or not). */
 static int engine_wraps(tlbf_path_engine engine, tlbf_wrap_type type)
 {
-    tlbf_wrap_surface s = {.name = "probe", .type = type, .radius = 0.5, .length = 2,
-                           .radii = {0.5, 0.6, 0.7}, .inner_radius = 0.1, .outer_radius = 0.5,
-                           .quadrant_axis = -1, .quadrant_sign = 1};
+    tlbf_wrap_surface s = {.name = "probe",
+                           .type = type,
+                           .radius = 0.5,
+                           .length = 2,
+                           .radii = {0.5, 0.6, 0.7},
+                           .inner_radius = 0.1,
+                           .outer_radius = 0.5,
+                           .quadrant_axis = -1,
+                           .quadrant_sign = 1};
     tlbf_path_wrap w = {.surface = 0, .first_point = -1, .last_point = -1};
     tlbf_path_layout lay = {.name = "probe", .n_points = 2, .n_wraps = 1, .wraps = &w};
     int active[2] = {0, 1};
@@ -128,8 +134,11 @@ static int engine_wraps(tlbf_path_engine engine, tlbf_wrap_type type)
     int contact;
     tlbf_pose pose = {.R = {1, 0, 0, 0, 1, 0, 0, 0, 1}, .p = {0, 0, 0}};
     tlbf_path_input in = {.n_active = 2, .active = active, .points = pts, .wrap_pose = &pose};
-    tlbf_path_solution out = {.point_force = pf, .wrap_force = wf, .wrap_contact = &contact,
-                              .polyline = poly, .max_polyline = 64};
+    tlbf_path_solution out = {.point_force = pf,
+                              .wrap_force = wf,
+                              .wrap_contact = &contact,
+                              .polyline = poly,
+                              .max_polyline = 64};
     tlbf_error e;
     int rc;
     if (engine == TLBF_PATHS_ANALYTIC) {
@@ -373,8 +382,8 @@ static void test_ldot(void **state)
             for (int i = 0; i < r; ++i)
                 worst = fmax(worst, fabs(ldot[i] - (lp[i] - lm[i]) / (2 * h)));
         }
-        print_message("%s: max |ldot - FD| = %.2e m/s\n", tlbf_path_engine_name((tlbf_path_engine)e),
-                      worst);
+        print_message("%s: max |ldot - FD| = %.2e m/s\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), worst);
         assert_below(worst, 1e-6);
         close_model(&f);
     }
@@ -542,8 +551,8 @@ static void test_forces(void **state)
     a[0] = 1.5;
     assert_int_equal(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, tau, &err),
                      TLBF_EINVAL);
-    assert_string_equal(err.message,
-                        "tlbf_muscle_forces: activation of muscle 'extensor' is 1.5, not in [0, 1]");
+    assert_string_equal(
+        err.message, "tlbf_muscle_forces: activation of muscle 'extensor' is 1.5, not in [0, 1]");
     close_model(&f);
 }
 
@@ -577,8 +586,9 @@ static void test_continuity_rule(void **state)
     arms[7] = NAN;
     assert_int_equal(tlbf_moment_arm_jumps(NS, 2, 1, arms, contacts, NULL, j, 4, &err),
                      TLBF_ENUMERIC);
-    assert_string_equal(err.message, "tlbf_moment_arm_jumps: moment arm of muscle 1, column 0 is "
-                                     "not finite at sample 3");
+    assert_string_equal(err.message,
+                        "tlbf_moment_arm_jumps: moment arm of muscle 1, column 0 is "
+                        "not finite at sample 3");
 }
 
 /* Names, summaries and engine names. */
@@ -687,8 +697,9 @@ static void test_arm26_opensim(void **state)
                   "relative); tendon strain implied by OpenSim's fibre lengths %.4f .. %.4f\n",
                   tq.n_rows, worst, worst_rel, smin, smax);
     for (int i = 0; i < r; ++i)
-        print_message("  %s: max |ldot - OpenSim| %.2e m/s%s\n", tlbf_muscle_set_desc(f.set, i)->name,
-                      worst_i[i], engine_exact(&f, i) ? "" : " (over an ellipsoid)");
+        print_message("  %s: max |ldot - OpenSim| %.2e m/s%s\n",
+                      tlbf_muscle_set_desc(f.set, i)->name, worst_i[i],
+                      engine_exact(&f, i) ? "" : " (over an ellipsoid)");
     /* every arm26 path wraps a cylinder or an ellipsoid, where OpenSim's own
      * wrap algorithms differ from the engine's exact shortest paths by a few
      * 0.1% (docs/paths.md, "How the engines compare") */
@@ -733,13 +744,13 @@ static int sweep_continuity(fixture *f, int coord, int n_steps, const char *labe
     for (int k = 0; k < nj && k < 64; ++k) {
         const tlbf_moment_arm_jump *j = &jumps[k];
         double at = c->range[0] + (c->range[1] - c->range[0]) * j->step / (n_steps - 1);
-        print_message("%s: sweep of %s: %s moment arm about %s jumps %.5f -> %.5f m at %.4f "
-                      "(%s)\n",
-                      label, c->name, tlbf_muscle_set_desc(f->set, j->muscle)->name,
-                      tlbf_system_coordinate_name(f->sys,
-                                                  tlbf_muscle_set_independent(f->set, j->column)),
-                      j->before, j->after, at,
-                      j->contact_changed ? "a wrap touches or leaves" : "NO CONTACT CHANGE");
+        print_message(
+            "%s: sweep of %s: %s moment arm about %s jumps %.5f -> %.5f m at %.4f "
+            "(%s)\n",
+            label, c->name, tlbf_muscle_set_desc(f->set, j->muscle)->name,
+            tlbf_system_coordinate_name(f->sys, tlbf_muscle_set_independent(f->set, j->column)),
+            j->before, j->after, at,
+            j->contact_changed ? "a wrap touches or leaves" : "NO CONTACT CHANGE");
         defects += !j->contact_changed;
     }
     defects += nj > 64 ? nj - 64 : 0;
@@ -856,7 +867,8 @@ static void test_shoulder_manifold(void **state)
     int p = tlbf_muscle_set_n_independent(f.set);
     assert_int_equal(n, 13);
     assert_int_equal(p, 7);
-    double q[13], qq[13], *R = calloc((size_t)r * p, sizeof *R), *L = calloc((size_t)r * n, sizeof *L);
+    double q[13], qq[13], *R = calloc((size_t)r * p, sizeof *R),
+                          *L = calloc((size_t)r * n, sizeof *L);
     double E[13 * 7], *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
     double worst = 0, worst_le = 0;
     for (int k = 0; k < 4; ++k) {
@@ -924,8 +936,8 @@ static void test_shoulder_continuity(void **state)
         fixture f;
         open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], TLBF_PATHS_ANALYTIC);
         for (int c = 0; c < tlbf_muscle_set_n_independent(f.set); ++c)
-            defects += sweep_continuity(&f, tlbf_muscle_set_independent(f.set, c), 1000,
-                                        variants[v]);
+            defects +=
+                sweep_continuity(&f, tlbf_muscle_set_independent(f.set, c), 1000, variants[v]);
         close_model(&f);
     }
     assert_int_equal(defects, 0);
@@ -946,7 +958,8 @@ static void test_shoulder_engines(void **state)
     double *Ra = calloc(NS * blk, sizeof *Ra), *Rs = calloc(NS * blk, sizeof *Rs);
     double *la = calloc((size_t)NS * r, sizeof *la), *ls = calloc((size_t)NS * r, sizeof *ls);
     double *R2 = calloc(blk, sizeof *R2), *l2 = calloc((size_t)r, sizeof *l2);
-    unsigned long long *ma = calloc((size_t)NS * r, sizeof *ma), *ms = calloc((size_t)NS * r, sizeof *ms);
+    unsigned long long *ma = calloc((size_t)NS * r, sizeof *ma),
+                       *ms = calloc((size_t)NS * r, sizeof *ms);
     const char *sweep[] = {"shoulder_elv", "elv_angle", "shoulder_rot"};
     double wl = 0, wr = 0, worder = 0;
     int compared = 0, differ = 0;
@@ -975,7 +988,9 @@ static void test_shoulder_engines(void **state)
                 ++compared;
                 wl = fmax(wl, fabs(la[(size_t)k * r + i] - ls[(size_t)k * r + i]));
                 for (int j = 0; j < p; ++j)
-                    wr = fmax(wr, fabs(Ra[k * blk + i + (size_t)r * j] - Rs[k * blk + i + (size_t)r * j]));
+                    wr = fmax(
+                        wr,
+                        fabs(Ra[k * blk + i + (size_t)r * j] - Rs[k * blk + i + (size_t)r * j]));
             }
         /* the same sweep again in a shuffled order */
         for (int kk = 0; kk < NS; ++kk) {
@@ -989,8 +1004,9 @@ static void test_shoulder_engines(void **state)
                 for (int i = 0; i < r; ++i) {
                     worder = fmax(worder, fabs(l2[i] - (e ? ls : la)[(size_t)k * r + i]));
                     for (int j = 0; j < p; ++j)
-                        worder = fmax(worder, fabs(R2[i + (size_t)r * j] -
-                                                   (e ? Rs : Ra)[k * blk + i + (size_t)r * j]));
+                        worder = fmax(worder,
+                                      fabs(R2[i + (size_t)r * j] -
+                                           (e ? Rs : Ra)[k * blk + i + (size_t)r * j]));
                 }
             }
         }
@@ -1016,12 +1032,18 @@ static void test_shoulder_engines(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_jacobian_fd),     cmocka_unit_test(test_manifold_moment_arms),
-        cmocka_unit_test(test_ldot),            cmocka_unit_test(test_cylinder_closed_form),
-        cmocka_unit_test(test_sweep_order),     cmocka_unit_test(test_engines_agree),
-        cmocka_unit_test(test_forces),          cmocka_unit_test(test_continuity_rule),
-        cmocka_unit_test(test_summary),         cmocka_unit_test(test_shoulder_fd),
-        cmocka_unit_test(test_shoulder_manifold), cmocka_unit_test(test_shoulder_continuity),
+        cmocka_unit_test(test_jacobian_fd),
+        cmocka_unit_test(test_manifold_moment_arms),
+        cmocka_unit_test(test_ldot),
+        cmocka_unit_test(test_cylinder_closed_form),
+        cmocka_unit_test(test_sweep_order),
+        cmocka_unit_test(test_engines_agree),
+        cmocka_unit_test(test_forces),
+        cmocka_unit_test(test_continuity_rule),
+        cmocka_unit_test(test_summary),
+        cmocka_unit_test(test_shoulder_fd),
+        cmocka_unit_test(test_shoulder_manifold),
+        cmocka_unit_test(test_shoulder_continuity),
         cmocka_unit_test(test_shoulder_engines),
     };
     const struct CMUnitTest reference_tests[] = {

@@ -34,8 +34,8 @@ int tlbf_muscle_forces(tlbf_muscle_set *set, tlbf_state *st, const double *activ
         tlbf_muscle_eval e;
         rc = tendon == TLBF_TENDON_RIGID
             ? tlbf_muscle_eval_rigid(set->muscles[i], set->length[i], vmt, activation[i], &e, err)
-            : tlbf_muscle_eval_equilibrium(set->muscles[i], set->length[i], vmt, activation[i],
-                                           &e, err);
+            : tlbf_muscle_eval_equilibrium(set->muscles[i], set->length[i], vmt, activation[i], &e,
+                                           err);
         if (rc) return rc;
         if (eval) eval[i] = e;
         for (int j = 0; tau && j < n; ++j)
@@ -74,7 +74,8 @@ int tlbf_moment_arm_jumps(int n_steps, int r, int p, const double *arms,
         for (int j = 0; j < p; ++j)
             for (int i = 0; i < r; ++i) {
                 size_t idx = (size_t)i + (size_t)r * j;
-                double before = arms[(size_t)(k - 1) * rp + idx], after = arms[(size_t)k * rp + idx];
+                double before = arms[(size_t)(k - 1) * rp + idx],
+                       after = arms[(size_t)k * rp + idx];
                 double change = fabs(after - before);
                 if (!isfinite(change))
                     return tlbf_error_set(err, TLBF_ENUMERIC,
@@ -85,9 +86,13 @@ int tlbf_moment_arm_jumps(int n_steps, int r, int p, const double *arms,
                 if (change <= abs_tol + ratio * (nb > 0 ? nb : 0.0)) continue;
                 if (count < max_jumps)
                     jumps[count] = (tlbf_moment_arm_jump){
-                        .step = k, .muscle = i, .column = j, .before = before, .after = after,
-                        .contact_changed = contacts && contacts[(size_t)k * r + i] !=
-                                                           contacts[(size_t)(k - 1) * r + i]};
+                        .step = k,
+                        .muscle = i,
+                        .column = j,
+                        .before = before,
+                        .after = after,
+                        .contact_changed = contacts &&
+                            contacts[(size_t)k * r + i] != contacts[(size_t)(k - 1) * r + i]};
                 ++count;
             }
     return count;

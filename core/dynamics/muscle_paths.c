@@ -197,8 +197,8 @@ int tlbf_msys_eval_paths(tlbf_muscle_set *set, tlbf_state *st, int jacobian, tlb
     return map_to_coordinates(set, st, err);
 }
 
-int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, double *L,
-                      double *ldot, tlbf_error *err)
+int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, double *L, double *ldot,
+                      tlbf_error *err)
 {
     if (!set || !st) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_muscle_paths: NULL argument");
     int rc = tlbf_msys_eval_paths(set, st, L || ldot, err);

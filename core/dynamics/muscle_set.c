@@ -31,8 +31,8 @@ int tlbf_path_engine_from_name(const char *name)
 }
 
 /* "file:line: " or "file: " before a message about a model element. */
-static int element_error(const tlbf_model_desc *d, tlbf_source_loc loc, int code,
-                         tlbf_error *err, const char *msg)
+static int element_error(const tlbf_model_desc *d, tlbf_source_loc loc, int code, tlbf_error *err,
+                         const char *msg)
 {
     const char *src = tlbf_sys_source_name(d);
     if (loc.line > 0) return tlbf_error_set(err, code, "%.400s:%d: %.600s", src, loc.line, msg);
@@ -59,8 +59,9 @@ static int check_path(const tlbf_model_desc *d, const tlbf_muscle_desc *m, tlbf_
     for (int k = 0; k < m->n_points; ++k) {
         const tlbf_path_point_desc *pt = &m->points[k];
         if (pt->body < 0 || pt->body >= d->n_bodies) {
-            snprintf(msg, sizeof msg, "muscle '%s': path point '%s' is on a missing body (index %d)",
-                     m->name, pt->name ? pt->name : "?", pt->body);
+            snprintf(msg, sizeof msg,
+                     "muscle '%s': path point '%s' is on a missing body (index %d)", m->name,
+                     pt->name ? pt->name : "?", pt->body);
             return element_error(d, pt->loc.line > 0 ? pt->loc : m->loc, TLBF_EINVAL, err, msg);
         }
         int c = pt->type == TLBF_POINT_CONDITIONAL ? pt->coordinate : -1;
@@ -129,8 +130,7 @@ static int build_muscle(const tlbf_model_desc *d, const tlbf_muscle_desc *m, tlb
  * ellipsoid wrapped by another method gets a copy of its surface. */
 static int surface_with_method(tlbf_muscle_set *set, int s, tlbf_wrap_method method)
 {
-    if (set->surfaces[s].type != TLBF_WRAP_ELLIPSOID || set->surfaces[s].method == method)
-        return s;
+    if (set->surfaces[s].type != TLBF_WRAP_ELLIPSOID || set->surfaces[s].method == method) return s;
     for (int k = 0; k < set->n_surfaces; ++k)
         if (set->surfaces[k].name == set->surfaces[s].name && set->surfaces[k].method == method)
             return k;
@@ -177,12 +177,13 @@ static int build_path(tlbf_muscle_set *set, int mi, tlbf_error *err)
         p->wraps[nw] = pw;
         p->wrap_object[nw++] = wd->wrap_object;
     }
-    p->layout = (tlbf_path_layout){.name = m->name, .n_points = np, .n_wraps = nw,
-                                   .wraps = p->wraps};
-    p->in = (tlbf_path_input){.active = p->active, .points = p->points,
-                              .wrap_pose = p->wrap_pose};
-    p->out = (tlbf_path_solution){.point_force = p->point_force, .wrap_force = p->wrap_force,
-                                  .wrap_contact = p->contact, .polyline = p->polyline,
+    p->layout =
+        (tlbf_path_layout){.name = m->name, .n_points = np, .n_wraps = nw, .wraps = p->wraps};
+    p->in = (tlbf_path_input){.active = p->active, .points = p->points, .wrap_pose = p->wrap_pose};
+    p->out = (tlbf_path_solution){.point_force = p->point_force,
+                                  .wrap_force = p->wrap_force,
+                                  .wrap_contact = p->contact,
+                                  .polyline = p->polyline,
                                   .max_polyline = npoly};
     for (int k = 0; k < np; ++k)
         if (m->points[k].type == TLBF_POINT_MOVING) set->has_moving = 1;
@@ -265,14 +266,14 @@ static int build_engine(tlbf_muscle_set *set, tlbf_error *err)
     if (!layouts) return tlbf_error_set(err, TLBF_ENOMEM, "muscle set: out of memory");
     for (int i = 0; i < set->r; ++i)
         layouts[i] = set->paths[i].layout;
-    int rc = tlbf_sb_paths_create(set->n_surfaces, set->surfaces, set->r, layouts, &set->sb_paths,
-                                  err);
+    int rc =
+        tlbf_sb_paths_create(set->n_surfaces, set->surfaces, set->r, layouts, &set->sb_paths, err);
     free(layouts);
     return rc;
 }
 
-int tlbf_muscle_set_create(const tlbf_system *sys, tlbf_path_engine engine,
-                           tlbf_muscle_set **out, tlbf_error *err)
+int tlbf_muscle_set_create(const tlbf_system *sys, tlbf_path_engine engine, tlbf_muscle_set **out,
+                           tlbf_error *err)
 {
     if (!out) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_muscle_set_create: NULL output");
     *out = NULL;
@@ -336,9 +337,9 @@ void tlbf_muscle_set_free(tlbf_muscle_set *set)
     free(set->surfaces);
     free(set->surface_of_object);
     free(set->wrap_frame);
-    void *ws[] = {set->qd, set->pose, set->pose_done, set->wrench, set->wrench_used, set->g_desc,
-                  set->J6, set->length, set->L, set->u, set->indep, set->dep, set->Phi,
-                  set->A, set->X, set->E, set->ipiv};
+    void *ws[] = {set->qd,  set->pose,   set->pose_done, set->wrench, set->wrench_used, set->g_desc,
+                  set->J6,  set->length, set->L,         set->u,      set->indep,       set->dep,
+                  set->Phi, set->A,      set->X,         set->E,      set->ipiv};
     for (size_t k = 0; k < sizeof ws / sizeof ws[0]; ++k)
         free(ws[k]);
     free(set);
