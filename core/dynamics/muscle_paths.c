@@ -142,25 +142,80 @@ static void collect_wrenches(tlbf_muscle_set *set, int i)
     }
 }
 
+/* Body p's frame Jacobian from its child c's (docs/paths.md): the same
+ * angular columns and, moved to p's origin, the same linear ones, but for
+ * the columns of the joint between them, which do not move p. */
+static int derive_parent(tlbf_muscle_set *set, tlbf_state *st, int c, int p, tlbf_error *err)
+{
+    const tlbf_system *sys = set->sys;
+    const tlbf_sb_transform *Xp, *Xc;
+    int rc = body_pose(set, st, p, &Xp, err);
+    if (!rc) rc = body_pose(set, st, c, &Xc, err);
+    if (rc) return rc;
+    int n = set->n;
+    double d[3] = {Xp->p[0] - Xc->p[0], Xp->p[1] - Xc->p[1], Xp->p[2] - Xc->p[2]};
+    const double *Jc = set->Jb + 6 * (size_t)n * c;
+    double *Jp = set->Jb + 6 * (size_t)n * p;
+    for (int j = 0; j < n; ++j) {
+        const double *w = Jc + 6 * (size_t)j;
+        double *o = Jp + 6 * (size_t)j, wd[3];
+        cross3(w, d, wd);
+        for (int k = 0; k < 3; ++k) {
+            o[k] = w[k];
+            o[3 + k] = w[3 + k] + wd[k];
+        }
+    }
+    const tlbf_joint_desc *jt = &sys->desc.joints[sys->body_joint[c]];
+    for (int a = 0; a < jt->n_coords; ++a) {
+        int si = sys->desc_to_sys[jt->coords[a]];
+        if (si >= 0) memset(Jp + 6 * (size_t)si, 0, 6 * sizeof *Jp);
+    }
+    set->J_done[p] = 1;
+    return 0;
+}
+
+/* Frame Jacobians of every body a path touches: from Simbody for the
+ * deepest, derived for their ancestors where the joints allow. */
+static int body_jacobians(tlbf_muscle_set *set, tlbf_state *st, tlbf_error *err)
+{
+    const tlbf_system *sys = set->sys;
+    static const double origin[3] = {0, 0, 0};
+    int r = set->r, nb = set->nb;
+    memset(set->J_done, 0, (size_t)nb);
+    for (int k = 0; k < nb; ++k) {
+        int b = set->depth_order[k], used = 0;
+        for (int i = 0; i < r && !used; ++i)
+            used = set->wrench_used[(size_t)i * nb + b];
+        if (!used || b == 0 || set->J_done[b]) continue; /* ground does not move */
+        int rc =
+            tlbf_frame_jacobian(sys, st, b, origin, set->Jb + 6 * (size_t)set->n * b, NULL, err);
+        if (rc) return rc;
+        set->J_done[b] = 1;
+        for (int c = b; set->derives_parent[c]; c = sys->desc.joints[sys->body_joint[c]].parent) {
+            int p = sys->desc.joints[sys->body_joint[c]].parent;
+            if (set->J_done[p]) break;
+            if ((rc = derive_parent(set, st, c, p, err))) return rc;
+        }
+    }
+    return 0;
+}
+
 /* L = -(sum_B J_B^T W_B + D^T g_desc): one frame Jacobian per body that any
  * path touches, shared by every muscle on it. */
 static int map_to_coordinates(tlbf_muscle_set *set, tlbf_state *st, tlbf_error *err)
 {
     int r = set->r, n = set->n, nb = set->nb, nd = set->nd;
     memset(set->L, 0, (size_t)r * n * sizeof *set->L);
-    static const double origin[3] = {0, 0, 0};
-    for (int b = 0; b < nb; ++b) {
-        int used = 0;
-        for (int i = 0; i < r && !used; ++i)
-            used = set->wrench_used[(size_t)i * nb + b];
-        if (!used || b == 0) continue; /* ground does not move */
-        int rc = tlbf_frame_jacobian(set->sys, st, b, origin, set->J6, NULL, err);
-        if (rc) return rc;
+    int rc = body_jacobians(set, st, err);
+    if (rc) return rc;
+    for (int b = 1; b < nb; ++b) {
+        if (!set->J_done[b]) continue;
+        const double *J = set->Jb + 6 * (size_t)n * b;
         for (int i = 0; i < r; ++i) {
             if (!set->wrench_used[(size_t)i * nb + b]) continue;
             const double *w = set->wrench + 6 * ((size_t)i * nb + b);
             for (int j = 0; j < n; ++j) {
-                const double *Jj = set->J6 + 6 * (size_t)j;
+                const double *Jj = J + 6 * (size_t)j;
                 double t = 0.0;
                 for (int k = 0; k < 6; ++k)
                     t += Jj[k] * w[k];

@@ -212,6 +212,45 @@ static int build_surfaces(tlbf_muscle_set *set, tlbf_error *err)
     return 0;
 }
 
+/* Bodies deepest first, and which bodies' frame Jacobians give their
+ * parent's: a dynamic body whose joint has no kinematic-only coordinate
+ * moves with its parent in every column but its own joint's
+ * (muscle_paths.c derives the parent's Jacobian from it). */
+static void body_order(tlbf_muscle_set *set)
+{
+    const tlbf_system *sys = set->sys;
+    const tlbf_model_desc *d = &sys->desc;
+    int nb = set->nb, k = 0;
+    int max_depth = 0;
+    for (int b = 1; b < nb; ++b) {
+        int depth = 0;
+        for (int c = b; c > 0; c = d->joints[sys->body_joint[c]].parent)
+            ++depth;
+        max_depth = depth > max_depth ? depth : max_depth;
+    }
+    for (int depth = max_depth; depth >= 0; --depth)
+        for (int b = 0; b < nb; ++b) {
+            int db = 0;
+            for (int c = b; c > 0; c = d->joints[sys->body_joint[c]].parent)
+                ++db;
+            if (db == depth) set->depth_order[k++] = b;
+        }
+    for (int b = 1; b < nb; ++b) {
+        const tlbf_joint_desc *j = &d->joints[sys->body_joint[b]];
+        int ok = sys->body_to_sb[b] >= 0 && j->parent > 0 && sys->body_to_sb[j->parent] >= 0;
+        for (int a = 0; ok && a < j->n_coords; ++a)
+            ok = sys->coord_kind[j->coords[a]] != COORD_KINEMATIC;
+        for (int a = 0; ok && j->type == TLBF_JOINT_CUSTOM && a < 6; ++a)
+            for (int m = 0; ok && m < j->axes[a].n_coords; ++m) {
+                int c = j->axes[a].coords[m], own = 0;
+                for (int e = 0; e < j->n_coords; ++e)
+                    own |= j->coords[e] == c;
+                ok = own; /* an axis driven by another joint's coordinate */
+            }
+        set->derives_parent[b] = (unsigned char)ok;
+    }
+}
+
 /* Independent and dependent system coordinates, and the workspaces of an
  * evaluation. */
 static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
@@ -234,7 +273,10 @@ static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
     set->wrench = calloc(6 * (size_t)r * nb + 1, sizeof *set->wrench);
     set->wrench_used = calloc((size_t)r * nb + 1, sizeof *set->wrench_used);
     set->g_desc = calloc(nd * r + 1, sizeof *set->g_desc);
-    set->J6 = calloc(6 * (size_t)n + 1, sizeof *set->J6);
+    set->Jb = calloc(6 * (size_t)n * nb + 1, sizeof *set->Jb);
+    set->J_done = calloc(nb + 1, sizeof *set->J_done);
+    set->depth_order = calloc(nb + 1, sizeof *set->depth_order);
+    set->derives_parent = calloc(nb + 1, sizeof *set->derives_parent);
     set->length = calloc((size_t)r + 1, sizeof *set->length);
     set->L = calloc((size_t)r * n + 1, sizeof *set->L);
     set->u = calloc((size_t)n + 1, sizeof *set->u);
@@ -246,9 +288,11 @@ static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
     set->E = calloc((size_t)n * set->p + 1, sizeof *set->E);
     set->ipiv = calloc((size_t)nc + 1, sizeof *set->ipiv);
     if (!set->qd || !set->pose || !set->pose_done || !set->wrench || !set->wrench_used ||
-        !set->g_desc || !set->J6 || !set->length || !set->L || !set->u || !set->indep ||
-        !set->dep || !set->Phi || !set->A || !set->X || !set->E || !set->ipiv)
+        !set->g_desc || !set->Jb || !set->J_done || !set->depth_order || !set->derives_parent ||
+        !set->length || !set->L || !set->u || !set->indep || !set->dep || !set->Phi || !set->A ||
+        !set->X || !set->E || !set->ipiv)
         return tlbf_error_set(err, TLBF_ENOMEM, "muscle set: out of memory");
+    body_order(set);
     int ki = 0, kd = 0;
     for (int i = 0; i < n; ++i) {
         if (tlbf_system_coordinate_is_dependent(sys, i))
@@ -337,9 +381,10 @@ void tlbf_muscle_set_free(tlbf_muscle_set *set)
     free(set->surfaces);
     free(set->surface_of_object);
     free(set->wrap_frame);
-    void *ws[] = {set->qd,  set->pose,   set->pose_done, set->wrench, set->wrench_used, set->g_desc,
-                  set->J6,  set->length, set->L,         set->u,      set->indep,       set->dep,
-                  set->Phi, set->A,      set->X,         set->E,      set->ipiv};
+    void *ws[] = {set->qd,     set->pose, set->pose_done, set->wrench,      set->wrench_used,
+                  set->g_desc, set->Jb,   set->J_done,    set->depth_order, set->derives_parent,
+                  set->length, set->L,    set->u,         set->indep,       set->dep,
+                  set->Phi,    set->A,    set->X,         set->E,           set->ipiv};
     for (size_t k = 0; k < sizeof ws / sizeof ws[0]; ++k)
         free(ws[k]);
     free(set);

@@ -128,7 +128,10 @@ struct tlbf_muscle_set {
                                     origin then force, of a unit tension */
     unsigned char *wrench_used;  /* r nb */
     double *g_desc;              /* nd r: moving-point terms per description coordinate */
-    double *J6;                  /* 6 n */
+    double *Jb;                  /* 6 n nb: frame Jacobian of each body at its origin */
+    unsigned char *J_done;       /* nb */
+    int *depth_order;            /* nb: bodies, deepest first */
+    unsigned char *derives_parent; /* nb: J of the parent follows from this body's */
     double *length, *L, *u;      /* r, r n, n */
     int *indep, *dep;            /* p, nc */
     double *Phi, *A, *X, *E;     /* nc n, nc nc, nc p, n p */
