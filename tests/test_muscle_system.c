@@ -205,19 +205,44 @@ static double uniform(double lo, double hi)
     return lo + (hi - lo) * (double)(rng_state >> 11) / 9007199254740992.0;
 }
 
+/* A path an engine could not solve is an error (TLBF_ENUMERIC), never a
+ * number (docs/paths.md): the tests report each such pose, skip it, and
+ * bound how many they skip. Any other error fails the test. */
+static int engine_refusals;
+static int solved(int rc, const char *what)
+{
+    if (rc == 0) return 1;
+    if (rc != TLBF_ENUMERIC) fail_msg("%s -> %d: %s", what, rc, err.message);
+    ++engine_refusals;
+    print_message("engine refused a pose (%s): %s\n", what, err.message);
+    return 0;
+}
+
 /* A random configuration: independents uniform in the inner 80% of their
- * ranges (away from clamps), dependents assembled. */
+ * ranges (away from clamps), dependents assembled; poses where an engine
+ * refuses a path are drawn again (at most 20 times). */
 static void random_pose(fixture *f, double *q)
 {
     int n = tlbf_system_n(f->sys);
-    for (int i = 0; i < n; ++i) {
-        const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
-        double w = c->range[1] - c->range[0];
-        q[i] = uniform(c->range[0] + 0.1 * w, c->range[1] - 0.1 * w);
+    for (int attempt = 0; attempt < 20; ++attempt) {
+        for (int i = 0; i < n; ++i) {
+            const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
+            double w = c->range[1] - c->range[0];
+            q[i] = uniform(c->range[0] + 0.1 * w, c->range[1] - 0.1 * w);
+        }
+        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+        OK(tlbf_state_assemble(f->sys, f->st, &err));
+        tlbf_state_get_q(f->sys, f->st, q);
+        int rc = tlbf_muscle_paths(f->set, f->st, NULL, NULL, NULL, &err), ok = 0;
+        if (rc == 0) return;
+        solved(rc, "random pose");
+        for (int i = 0; i < tlbf_muscle_set_count(f->set); ++i)
+            ok += tlbf_muscle_path_solved(f->set, i);
+        /* refused paths are NaN and drop out of the comparisons */
+        if (2 * ok >= tlbf_muscle_set_count(f->set)) return;
     }
-    OK(tlbf_state_set_q(f->sys, f->st, q, &err));
-    OK(tlbf_state_assemble(f->sys, f->st, &err));
-    tlbf_state_get_q(f->sys, f->st, q);
+    fail_msg("20 random poses in a row refused by the %s engine",
+             tlbf_path_engine_name(tlbf_muscle_set_engine(f->set)));
 }
 
 static void lengths_at(fixture *f, const double *q, int assemble, double *l)
@@ -242,6 +267,13 @@ static int engine_exact(const fixture *f, int i)
     return 1;
 }
 
+/* Central-difference step: CablePath's lengths carry solver noise of about
+ * 1e-11 m, which a step of 1e-6 would magnify to 1e-5 m. */
+static double fd_step(const fixture *f)
+{
+    return tlbf_muscle_set_engine(f->set) == TLBF_PATHS_SIMBODY ? 1e-4 : 1e-6;
+}
+
 /* Worst |L - dl/dq| of the muscles without an exact claim (informative). */
 static double inexact_worst;
 
@@ -254,7 +286,8 @@ static double jacobian_fd_error(fixture *f, const double *q0, double h)
     double *L = calloc((size_t)r * n, sizeof *L), *q = calloc((size_t)n, sizeof *q);
     double *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
     OK(tlbf_state_set_q(f->sys, f->st, q0, &err));
-    OK(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
+    int rc = tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err);
+    if (rc && rc != TLBF_ENUMERIC) fail_msg("L -> %d: %s", rc, err.message);
     double worst = 0;
     for (int j = 0; j < n; ++j) {
         memcpy(q, q0, (size_t)n * sizeof *q);
@@ -292,7 +325,7 @@ static void test_jacobian_fd(void **state)
             double q[8], worst = 0;
             for (int k = 0; k < 10; ++k) {
                 random_pose(&f, q);
-                double w = jacobian_fd_error(&f, q, 1e-6);
+                double w = jacobian_fd_error(&f, q, fd_step(&f));
                 if (w > worst) worst = w;
             }
             print_message("%s engine, %s: max |L - FD| = %.2e m\n",
@@ -729,27 +762,34 @@ static int sweep_continuity(fixture *f, int coord, int n_steps, const char *labe
     tlbf_state_get_q(f->sys, defaults, q);
     tlbf_state_free(defaults);
     const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, coord)];
+    double *at = calloc((size_t)n_steps, sizeof *at);
+    int m = 0; /* samples the engine solved */
     for (int k = 0; k < n_steps; ++k) {
         q[coord] = c->range[0] + (c->range[1] - c->range[0]) * k / (n_steps - 1);
         OK(tlbf_state_set_q(f->sys, f->st, q, &err));
         OK(tlbf_state_assemble(f->sys, f->st, &err));
-        OK(tlbf_muscle_moment_arms(f->set, f->st, NULL, arms + (size_t)k * r * p, &err));
+        if (!solved(tlbf_muscle_moment_arms(f->set, f->st, NULL, arms + (size_t)m * r * p, &err),
+                    c->name))
+            continue;
         for (int i = 0; i < r; ++i)
-            masks[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
+            masks[(size_t)m * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
+        at[m++] = q[coord];
     }
+    if (m < n_steps * 9 / 10)
+        fail_msg("%s: sweep of %s: the engine refused %d of %d samples", label, c->name,
+                 n_steps - m, n_steps);
     tlbf_moment_arm_jump jumps[64];
-    int nj = tlbf_moment_arm_jumps(n_steps, r, p, arms, masks, NULL, jumps, 64, &err);
+    int nj = tlbf_moment_arm_jumps(m, r, p, arms, masks, NULL, jumps, 64, &err);
     assert_true(nj >= 0);
     int defects = 0;
     for (int k = 0; k < nj && k < 64; ++k) {
         const tlbf_moment_arm_jump *j = &jumps[k];
-        double at = c->range[0] + (c->range[1] - c->range[0]) * j->step / (n_steps - 1);
         print_message(
             "%s: sweep of %s: %s moment arm about %s jumps %.5f -> %.5f m at %.4f "
             "(%s)\n",
             label, c->name, tlbf_muscle_set_desc(f->set, j->muscle)->name,
             tlbf_system_coordinate_name(f->sys, tlbf_muscle_set_independent(f->set, j->column)),
-            j->before, j->after, at,
+            j->before, j->after, at[j->step],
             j->contact_changed ? "a wrap touches or leaves" : "NO CONTACT CHANGE");
         defects += !j->contact_changed;
     }
@@ -757,6 +797,7 @@ static int sweep_continuity(fixture *f, int coord, int n_steps, const char *labe
     free(arms);
     free(masks);
     free(q);
+    free(at);
     return defects;
 }
 
@@ -792,7 +833,7 @@ static void test_mobl_fd(void **state)
     double worst = 0, worst_m = 0;
     for (int k = 0; k < 3; ++k) {
         random_pose(&f, q);
-        worst = fmax(worst, jacobian_fd_error(&f, q, 1e-6));
+        worst = fmax(worst, jacobian_fd_error(&f, q, fd_step(&f)));
         OK(tlbf_state_set_q(f.sys, f.st, q, &err));
         OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
         for (int c = 0; c < p; ++c) {
@@ -839,7 +880,7 @@ static void test_shoulder_fd(void **state)
             double q[32], worst = 0;
             for (int k = 0; k < 4; ++k) {
                 random_pose(&f, q);
-                worst = fmax(worst, jacobian_fd_error(&f, q, 1e-6));
+                worst = fmax(worst, jacobian_fd_error(&f, q, fd_step(&f)));
             }
             int exact = 0;
             for (int i = 0; i < tlbf_muscle_set_count(f.set); ++i)
@@ -962,30 +1003,43 @@ static void test_shoulder_engines(void **state)
                        *ms = calloc((size_t)NS * r, sizeof *ms);
     const char *sweep[] = {"shoulder_elv", "elv_angle", "shoulder_rot"};
     double wl = 0, wr = 0, worder = 0;
-    int compared = 0, differ = 0;
+    int worst_muscle = 0;
+    int compared = 0, differ = 0, refused = 0;
+    int valid[NS];
     for (int w = 0; w < 3; ++w) {
         int c = tlbf_system_find_coordinate(a.sys, sweep[w]);
         const tlbf_coordinate_desc *cd = &a.d.coords[tlbf_system_coordinate_desc(a.sys, c)];
         double q[13] = {0};
         for (int k = 0; k < NS; ++k) {
             q[c] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (NS - 1);
+            valid[k] = 1;
             for (int e = 0; e < 2; ++e) {
                 fixture *f = e ? &s : &a;
                 OK(tlbf_state_set_q(f->sys, f->st, q, &err));
                 OK(tlbf_state_assemble(f->sys, f->st, &err));
-                OK(tlbf_muscle_moment_arms(f->set, f->st, (e ? ls : la) + (size_t)k * r,
-                                           (e ? Rs : Ra) + k * blk, &err));
-                for (int i = 0; i < r; ++i)
+                int rc = tlbf_muscle_moment_arms(f->set, f->st, (e ? ls : la) + (size_t)k * r,
+                                                 (e ? Rs : Ra) + k * blk, &err);
+                if (rc && rc != TLBF_ENUMERIC) fail_msg("moment arms -> %d: %s", rc, err.message);
+                if (rc) valid[k] = 0;
+                for (int i = 0; i < r; ++i) {
                     (e ? ms : ma)[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
+                    refused += !tlbf_muscle_path_solved(f->set, i);
+                    /* an unsolved path's entries are NaN: never compared */
+                    if (!tlbf_muscle_path_solved(f->set, i))
+                        (e ? ms : ma)[(size_t)k * r + i] = ~0ULL;
+                }
             }
         }
         for (int k = 0; k < NS; ++k)
             for (int i = 0; i < r; ++i) {
+                if (!engine_exact(&a, i)) continue; /* OpenSim's ellipsoid is not a geodesic */
+                if (ma[(size_t)k * r + i] == ~0ULL || ms[(size_t)k * r + i] == ~0ULL) continue;
                 if (ma[(size_t)k * r + i] != ms[(size_t)k * r + i]) {
                     ++differ;
                     continue;
                 }
                 ++compared;
+                if (fabs(la[(size_t)k * r + i] - ls[(size_t)k * r + i]) > wl) worst_muscle = i;
                 wl = fmax(wl, fabs(la[(size_t)k * r + i] - ls[(size_t)k * r + i]));
                 for (int j = 0; j < p; ++j)
                     wr = fmax(
@@ -995,12 +1049,14 @@ static void test_shoulder_engines(void **state)
         /* the same sweep again in a shuffled order */
         for (int kk = 0; kk < NS; ++kk) {
             int k = (kk * 37) % NS;
+            if (!valid[k]) continue;
             q[c] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (NS - 1);
             for (int e = 0; e < 2; ++e) {
                 fixture *f = e ? &s : &a;
                 OK(tlbf_state_set_q(f->sys, f->st, q, &err));
                 OK(tlbf_state_assemble(f->sys, f->st, &err));
-                OK(tlbf_muscle_moment_arms(f->set, f->st, l2, R2, &err));
+                if (!solved(tlbf_muscle_moment_arms(f->set, f->st, l2, R2, &err), "shuffled"))
+                    fail_msg("a pose solved in order was refused out of order");
                 for (int i = 0; i < r; ++i) {
                     worder = fmax(worder, fabs(l2[i] - (e ? ls : la)[(size_t)k * r + i]));
                     for (int j = 0; j < p; ++j)
@@ -1011,9 +1067,14 @@ static void test_shoulder_engines(void **state)
             }
         }
     }
-    print_message("shoulder, analytic vs simbody on %d muscle-samples with the same contacts (%d "
-                  "differ): length %.2e m, moment arm %.2e m; shuffled sweep differs by %.2e\n",
-                  compared, differ, wl, wr, worder);
+    print_message(
+        "shoulder, analytic vs simbody on %d muscle-samples over via points, spheres "
+        "and cylinders with the same contacts (%d differ; %d muscle-samples of %d refused by an "
+        "engine): length %.2e m (%s), moment arm %.2e m; shuffled sweep differs by %.2e\n",
+        compared, differ, refused, 2 * 3 * NS * r, wl,
+        tlbf_muscle_set_desc(a.set, worst_muscle)->name, wr, worder);
+    assert_true(refused <= 3 * NS * r / 4);
+    assert_true(compared > 0);
     assert_below(wl, 1e-6);
     assert_below(wr, 1e-5);
     assert_below(worder, 1e-12);

@@ -239,17 +239,29 @@ int tlbf_msys_eval_paths(tlbf_muscle_set *set, tlbf_state *st, int jacobian, tlb
 {
     tlbf_state_desc_q(set->sys, st, set->qd, NULL);
     memset(set->pose_done, 0, (size_t)set->nb * sizeof *set->pose_done);
+    int first = 0;
+    tlbf_error e;
     for (int i = 0; i < set->r; ++i) {
-        int rc = solve_path(set, st, i, err);
-        if (rc) return rc;
+        int rc = solve_path(set, st, i, first ? &e : err);
+        set->solved[i] = rc == 0;
+        if (rc) {
+            set->length[i] = NAN;
+            if (!first) first = rc;
+        }
     }
-    if (!jacobian) return 0;
-    memset(set->wrench, 0, 6 * (size_t)set->r * set->nb * sizeof *set->wrench);
-    memset(set->wrench_used, 0, (size_t)set->r * set->nb);
-    if (set->has_moving) memset(set->g_desc, 0, (size_t)set->nd * set->r * sizeof *set->g_desc);
-    for (int i = 0; i < set->r; ++i)
-        collect_wrenches(set, i);
-    return map_to_coordinates(set, st, err);
+    if (jacobian) {
+        memset(set->wrench, 0, 6 * (size_t)set->r * set->nb * sizeof *set->wrench);
+        memset(set->wrench_used, 0, (size_t)set->r * set->nb);
+        if (set->has_moving) memset(set->g_desc, 0, (size_t)set->nd * set->r * sizeof *set->g_desc);
+        for (int i = 0; i < set->r; ++i)
+            if (set->solved[i]) collect_wrenches(set, i);
+        int rc = map_to_coordinates(set, st, first ? &e : err);
+        if (rc) return rc;
+        for (int i = 0; i < set->r; ++i)
+            for (int j = 0; !set->solved[i] && j < set->n; ++j)
+                set->L[i + (size_t)set->r * j] = NAN;
+    }
+    return first;
 }
 
 int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, double *L, double *ldot,
@@ -257,7 +269,6 @@ int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, doub
 {
     if (!set || !st) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_muscle_paths: NULL argument");
     int rc = tlbf_msys_eval_paths(set, st, L || ldot, err);
-    if (rc) return rc;
     int r = set->r, n = set->n;
     if (length) memcpy(length, set->length, (size_t)r * sizeof *length);
     if (L) memcpy(L, set->L, (size_t)r * n * sizeof *L);
@@ -270,7 +281,7 @@ int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, doub
             ldot[i] = s;
         }
     }
-    return 0;
+    return rc;
 }
 
 /* E into set->E: identity rows on the independents, E_dep = -Phi_dep^-1
@@ -317,8 +328,9 @@ int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length
 {
     if (!set || !st || !moment_arm)
         return tlbf_error_set(err, TLBF_EINVAL, "tlbf_muscle_moment_arms: NULL argument");
-    int rc = tlbf_msys_eval_paths(set, st, 1, err);
-    if (!rc) rc = constraint_basis(set, st, err);
+    int path_rc = tlbf_msys_eval_paths(set, st, 1, err);
+    tlbf_error e;
+    int rc = constraint_basis(set, st, path_rc ? &e : err);
     if (rc) return rc;
     int r = set->r, n = set->n, p = set->p;
     for (int k = 0; k < p; ++k)
@@ -329,5 +341,5 @@ int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length
             moment_arm[i + (size_t)r * k] = -s;
         }
     if (length) memcpy(length, set->length, (size_t)r * sizeof *length);
-    return 0;
+    return path_rc;
 }

@@ -280,6 +280,7 @@ static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
     set->length = calloc((size_t)r + 1, sizeof *set->length);
     set->L = calloc((size_t)r * n + 1, sizeof *set->L);
     set->u = calloc((size_t)n + 1, sizeof *set->u);
+    set->solved = calloc((size_t)r + 1, sizeof *set->solved);
     set->indep = calloc((size_t)set->p + 1, sizeof *set->indep);
     set->dep = calloc((size_t)nc + 1, sizeof *set->dep);
     set->Phi = calloc((size_t)nc * n + 1, sizeof *set->Phi);
@@ -289,8 +290,8 @@ static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
     set->ipiv = calloc((size_t)nc + 1, sizeof *set->ipiv);
     if (!set->qd || !set->pose || !set->pose_done || !set->wrench || !set->wrench_used ||
         !set->g_desc || !set->Jb || !set->J_done || !set->depth_order || !set->derives_parent ||
-        !set->length || !set->L || !set->u || !set->indep || !set->dep || !set->Phi || !set->A ||
-        !set->X || !set->E || !set->ipiv)
+        !set->length || !set->L || !set->u || !set->solved || !set->indep || !set->dep ||
+        !set->Phi || !set->A || !set->X || !set->E || !set->ipiv)
         return tlbf_error_set(err, TLBF_ENOMEM, "muscle set: out of memory");
     body_order(set);
     int ki = 0, kd = 0;
@@ -499,4 +500,9 @@ const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *
     }
     if (n_points) *n_points = set->paths[i].out.n_polyline;
     return set->paths[i].polyline;
+}
+
+int tlbf_muscle_path_solved(const tlbf_muscle_set *set, int i)
+{
+    return set && i >= 0 && i < set->r ? set->solved[i] : 0;
 }

@@ -133,13 +133,16 @@ struct tlbf_muscle_set {
     int *depth_order;            /* nb: bodies, deepest first */
     unsigned char *derives_parent; /* nb: J of the parent follows from this body's */
     double *length, *L, *u;      /* r, r n, n */
+    unsigned char *solved;       /* r: the engine solved the path in the last evaluation */
     int *indep, *dep;            /* p, nc */
     double *Phi, *A, *X, *E;     /* nc n, nc nc, nc p, n p */
     int *ipiv;                   /* nc */
 };
 
 /* Evaluate every path at the state's configuration into set->length and,
- * when `jacobian`, set->L (muscle_paths.c). */
+ * when `jacobian`, set->L (muscle_paths.c). A path the engine cannot solve
+ * gets NaN entries and solved[i] = 0; the others are still evaluated, and
+ * the first such error is returned (muscle_paths.c). */
 int tlbf_msys_eval_paths(tlbf_muscle_set *set, tlbf_state *st, int jacobian, tlbf_error *err);
 
 #endif

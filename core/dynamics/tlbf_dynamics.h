@@ -435,7 +435,9 @@ int tlbf_muscle_set_summary(const tlbf_muscle_set *set, int i, tlbf_muscle_summa
 
 /* At the state's configuration (and speeds, for ldot): lengths (r), L (r x n)
  * and ldot = L u (r). Any output may be NULL (length only is cheapest: no
- * Jacobian). A path the engine cannot solve is an error naming the muscle. */
+ * Jacobian). A path the engine cannot solve is an error naming the muscle
+ * (the first such); the other muscles are still evaluated and their
+ * entries valid, the failed ones' are NaN (tlbf_muscle_path_solved). */
 int tlbf_muscle_paths(tlbf_muscle_set *set, tlbf_state *st, double *length, double *L,
                       double *ldot, tlbf_error *err);
 
@@ -454,7 +456,7 @@ int tlbf_muscle_set_constraint_basis(tlbf_muscle_set *set, tlbf_state *st, doubl
 /* Moment arms along the constraint manifold (r x p): -(L E), the total
  * derivative of -l about each independent coordinate with the dependents
  * moving with the couplings. For an unconstrained model, -L. length (r) may
- * be NULL. */
+ * be NULL. Unsolved paths as tlbf_muscle_paths (NaN rows, the error). */
 int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length,
                             double *moment_arm, tlbf_error *err);
 
@@ -466,6 +468,8 @@ int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length
 const int *tlbf_muscle_path_contacts(const tlbf_muscle_set *set, int i, int *n_wraps);
 unsigned long long tlbf_muscle_path_contact_mask(const tlbf_muscle_set *set, int i);
 const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *n_points);
+/* 1 if the engine solved muscle i's path in the last evaluation. */
+int tlbf_muscle_path_solved(const tlbf_muscle_set *set, int i);
 
 /* ------------------------------------------------------------ forces */
 
