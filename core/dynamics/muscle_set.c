@@ -385,7 +385,8 @@ void tlbf_muscle_set_free(tlbf_muscle_set *set)
     void *ws[] = {set->qd,     set->pose, set->pose_done, set->wrench,      set->wrench_used,
                   set->g_desc, set->Jb,   set->J_done,    set->depth_order, set->derives_parent,
                   set->length, set->L,    set->u,         set->indep,       set->dep,
-                  set->Phi,    set->A,    set->X,         set->E,           set->ipiv};
+                  set->Phi,    set->A,    set->X,         set->E,           set->ipiv,
+                  set->solved};
     for (size_t k = 0; k < sizeof ws / sizeof ws[0]; ++k)
         free(ws[k]);
     free(set);
