@@ -118,6 +118,23 @@ target_compile_definitions(tlbf_benchkit PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURREN
   TLBF_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 tlbf_c_target(tlbf_benchkit)
 
+# --- MuJoCo (Debian libmujoco-dev 2.2): the outside reference for sphere and
+# cylinder paths (benchmarks/paths/mujoco_rig.c, used by test_mujoco_paths and
+# bench_paths). Optional: without it test_mujoco_paths is not built and
+# bench_paths leaves out the MuJoCo cases.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+find_library(MUJOCO_LIBRARY mujoco)
+if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
+  set(TLBF_HAVE_MUJOCO ON)
+  add_library(tlbf_mujoco_rig STATIC benchmarks/paths/mujoco_rig.c)
+  target_include_directories(tlbf_mujoco_rig PUBLIC benchmarks/paths ${MUJOCO_INCLUDE_DIR})
+  target_link_libraries(tlbf_mujoco_rig PUBLIC tlbf_base ${MUJOCO_LIBRARY} m)
+  tlbf_c_target(tlbf_mujoco_rig)
+else()
+  set(TLBF_HAVE_MUJOCO OFF)
+  message(STATUS "MuJoCo not found (libmujoco-dev): no test_mujoco_paths, bench_paths without MuJoCo")
+endif()
+
 # --- the QP benchmark runner and instance generator (benchmarks/qp), used by
 # `tlbf qpbench`, `tlbf demo` and build/bench_qp.
 add_library(tlbf_qpbench STATIC benchmarks/qp/qp_bench.c)
@@ -150,6 +167,9 @@ set(TLBF_REFERENCE_DATA "${TLBF_REFERENCE_DATA_DEFAULT}" CACHE PATH "OpenSim ref
 file(GLOB TLBF_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.c tests/test_*.cpp)
 foreach(src ${TLBF_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
+  if(name STREQUAL "test_mujoco_paths" AND NOT TLBF_HAVE_MUJOCO)
+    continue()
+  endif()
   add_executable(${name} ${src} tests/tlbf_test_util.c)
   if(name STREQUAL "test_qp")
     target_sources(${name} PRIVATE tests/qp_random.c) # the random QPs (tests/qp_random.h)
@@ -158,6 +178,9 @@ foreach(src ${TLBF_TEST_SOURCES})
   target_link_libraries(${name} PRIVATE tlbf_core tlbf_qpbench PkgConfig::CMOCKA)
   if(src MATCHES "\\.cpp$")
     target_link_libraries(${name} PRIVATE SimTKsimbody SimTKmath SimTKcommon)
+  endif()
+  if(name STREQUAL "test_mujoco_paths")
+    target_link_libraries(${name} PRIVATE tlbf_mujoco_rig)
   endif()
   tlbf_c_target(${name})
   target_compile_definitions(${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
@@ -188,6 +211,10 @@ foreach(dir ${TLBF_BENCH_DIRS})
       tlbf_c_target(bench_${name})
       target_compile_options(bench_${name} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-unused-parameter -Wno-deprecated-copy>)
       target_compile_definitions(bench_${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+      if(name STREQUAL "paths" AND TLBF_HAVE_MUJOCO)
+        target_link_libraries(bench_${name} PRIVATE tlbf_mujoco_rig)
+        target_compile_definitions(bench_${name} PRIVATE TLBF_HAVE_MUJOCO=1)
+      endif()
     endif()
   endif()
 endforeach()

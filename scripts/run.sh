@@ -13,7 +13,7 @@ what=${1:-test}
 
 packages=(build-essential cmake pkg-config g++ libsimbody-dev coinor-libipopt-dev
   libassimp-dev liblapacke-dev libopenblas-dev libgsl-dev libxml2-dev libjansson-dev
-  libplplot-dev plplot-driver-cairo libcmocka-dev valgrind jq)
+  libplplot-dev plplot-driver-cairo libcmocka-dev libmujoco-dev valgrind jq)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
