@@ -33,9 +33,11 @@ typedef struct case_def {
 /* The planar cylinder and sphere cases share one geometry: origin (0, 0.2)
  * on ground, insertion (0, -0.2) on an arm turning about z through the
  * centre, radius 0.03, side site on +x. The straight line crosses the
- * surface for |q| < 2 asin(0.15) = 17.25 deg; below -17.25 deg it would
- * clear on the far side of the side site (MuJoCo's forced wrap, not
- * OpenSim's), so the range starts at -15 deg; above 17.25 deg it lifts off. */
+ * surface for |q| < 2 asin(0.15) = 17.25 deg; above that it lifts off on
+ * the side site's side; below -17.25 deg it clears the surface on the far
+ * side, and MuJoCo wraps it round the side site. So does OpenSim's
+ * WrapCylinder (the cylinder cases go down to -60 deg), not its WrapSphere
+ * (the sphere case starts at -15 deg). */
 static const case_def cases[TLBF_MJRIG_N_CASES] = {
     {"via",
      "  <worldbody>\n"
@@ -88,7 +90,7 @@ static const case_def cases[TLBF_MJRIG_N_CASES] = {
      0.03,
      0.1,
      0,
-     {-15 * DEG},
+     {-60 * DEG},
      {100 * DEG}},
     {"cylinder_helix",
      "  <worldbody>\n"
@@ -114,7 +116,7 @@ static const case_def cases[TLBF_MJRIG_N_CASES] = {
      0.03,
      0.1,
      0,
-     {-15 * DEG},
+     {-60 * DEG},
      {100 * DEG}},
     {"cylinder_moving",
      "  <worldbody>\n"
@@ -402,8 +404,8 @@ int tlbf_mjrig_mujoco_on_quadrant(const tlbf_mjrig *r, double tol)
 {
     const double *t0, *t1;
     if (r->geom < 0 || !mujoco_tangents(r, &t0, &t1)) return 1;
-    /* a wrap of a line that clears the surface is MuJoCo's side-site rule */
-    if (segment_clearance(r) > r->surface.radius) return 0;
+    /* a sphere wrapped round the side site although the line clears it */
+    if (r->surface.type == TLBF_WRAP_SPHERE && segment_clearance(r) > r->surface.radius) return 0;
     double s0[3], s1[3];
     to_geom_frame(r, t0, s0);
     to_geom_frame(r, t1, s1);

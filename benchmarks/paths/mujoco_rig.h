@@ -15,9 +15,9 @@
  * -ten_J. Side sites sit at three radii along the quadrant axis of the
  * surface's frame, on the surface's body: where the straight line crosses
  * the surface, MuJoCo then takes the tangent pair on that side, as OpenSim's
- * quadrant does. Where they differ (a line that clears the surface on the
- * far side of the side site: MuJoCo wraps it round the side site) is left to
- * the caller to detect (tlbf_mjrig_mujoco_on_quadrant). */
+ * quadrant does. Where they differ (a line that clears a sphere on the far
+ * side of the side site: MuJoCo wraps it round the side site, OpenSim does
+ * not) is left to the caller to detect (tlbf_mjrig_mujoco_on_quadrant). */
 #ifndef TLBF_MUJOCO_RIG_H
 #define TLBF_MUJOCO_RIG_H
 
@@ -76,9 +76,11 @@ double tlbf_mjrig_mujoco_length(const tlbf_mjrig *r);
 void tlbf_mjrig_mujoco_moment_arms(const tlbf_mjrig *r, double *moment_arm);
 /* 1 when MuJoCo's tendon wraps its geom at the last set_q. */
 int tlbf_mjrig_mujoco_wrapped(const tlbf_mjrig *r);
-/* 1 unless MuJoCo wraps with a tangent point off the side site's half of
- * the surface frame (by more than tol): the one geometry OpenSim's quadrant
- * cannot produce. */
+/* 1 when OpenSim's wrap semantics claim MuJoCo's geometry: 0 when MuJoCo
+ * wraps with a tangent point off the side site's half of the surface frame
+ * (by more than tol), which a quadrant forbids, or wraps a sphere the
+ * straight line clears on the far side of the side site, which OpenSim's
+ * WrapSphere leaves straight (its WrapCylinder wraps it, as MuJoCo does). */
 int tlbf_mjrig_mujoco_on_quadrant(const tlbf_mjrig *r, double tol);
 
 /* r->in from MuJoCo's kinematics of the last set_q: site_xpos, geom pose. */
