@@ -27,6 +27,9 @@
 
 #define LENGTH_TOL 1e-9
 #define MOMENT_ARM_TOL 1e-8
+/* CablePath's length converges to ~1.6e-8 m on these paths (its moment arms
+ * to < 1e-9 m): it is held to 5e-8 m, the analytic engine to LENGTH_TOL. */
+#define CABLE_LENGTH_TOL 5e-8
 #define SWEEP_STEPS 1000
 #define RANDOM_POSES 500
 
@@ -175,19 +178,28 @@ static void engine_init(engine_run *e, const tlbf_mjrig *r, int cable)
     e->sol.point_force = e->point_force;
     e->sol.wrap_force = e->wrap_force;
     e->sol.wrap_contact = e->contact;
-    (void)r;
-    (void)cable; /* CablePath: once the bridge has it */
+    if (cable) {
+        tlbf_error err = {0};
+        int rc = tlbf_sb_paths_create(r->n_wraps, r->n_wraps ? &r->surface : NULL, 1, &r->layout,
+                                      &e->cable, &err);
+        if (rc) print_error("%s\n", err.message);
+        assert_int_equal(rc, 0);
+    }
 }
 
 static int engine_solve(engine_run *e, tlbf_mjrig *r, tlbf_error *err)
 {
     tlbf_mjrig_fill_input(r);
-    return tlbf_wrap_path_solve(r->n_wraps ? &r->surface : NULL, &r->layout, &r->in, &e->sol, err);
+    return e->cable
+        ? tlbf_sb_paths_solve(e->cable, 0, &r->in, &e->sol, err)
+        : tlbf_wrap_path_solve(r->n_wraps ? &r->surface : NULL, &r->layout, &r->in, &e->sol, err);
 }
 
 /* Every pose of every rig: the engine against MuJoCo where both claim the
  * same geometry (tlbf_mjrig_mujoco_on_quadrant); the others are counted and
- * must stay few. Prints the worst differences. */
+ * must stay few. A path CablePath cannot solve must be an error naming it
+ * (TLBF_ENUMERIC), never a number; those are counted too. Prints the counts
+ * and the worst differences. */
 static void check_engine(int cable)
 {
     for (int c = 0; c < TLBF_MJRIG_N_CASES; ++c) {
@@ -196,7 +208,8 @@ static void check_engine(int cable)
         engine_run e;
         engine_init(&e, &r, cable);
         unsigned long long seed = 7 + c;
-        int compared = 0, wrapped = 0;
+        const double length_tol = cable ? CABLE_LENGTH_TOL : LENGTH_TOL;
+        int compared = 0, wrapped = 0, unsolved = 0;
         double worst_l = 0, worst_r = 0;
         for (int k = 0; k < n_poses(&r); ++k) {
             double q[TLBF_MJRIG_MAX_JOINTS], mj[TLBF_MJRIG_MAX_JOINTS], arm[TLBF_MJRIG_MAX_JOINTS];
@@ -205,14 +218,24 @@ static void check_engine(int cable)
             if (!tlbf_mjrig_mujoco_on_quadrant(&r, 0)) continue;
             tlbf_error err = {0};
             int rc = engine_solve(&e, &r, &err);
+            if (rc && cable) {
+                char want[128];
+                snprintf(want, sizeof want, "path '%s': CablePath did not converge", r.name);
+                if (rc != TLBF_ENUMERIC || !strstr(err.message, want))
+                    print_error("%s pose %d: %s\n", r.name, k, err.message);
+                assert_int_equal(rc, TLBF_ENUMERIC);
+                assert_non_null(strstr(err.message, want));
+                ++unsolved;
+                continue;
+            }
             if (rc) print_error("%s pose %d: %s\n", r.name, k, err.message);
             assert_int_equal(rc, 0);
             tlbf_mjrig_mujoco_moment_arms(&r, mj);
             tlbf_mjrig_moment_arms(&r, &e.sol, arm);
             const double dl = fabs(e.sol.length - tlbf_mjrig_mujoco_length(&r));
             worst_l = dl > worst_l ? dl : worst_l;
-            if (dl > LENGTH_TOL) print_error("%s pose %d (q0 %.6f): length\n", r.name, k, q[0]);
-            assert_near(e.sol.length, tlbf_mjrig_mujoco_length(&r), LENGTH_TOL);
+            if (dl > length_tol) print_error("%s pose %d (q0 %.6f): length\n", r.name, k, q[0]);
+            assert_near(e.sol.length, tlbf_mjrig_mujoco_length(&r), length_tol);
             for (int j = 0; j < r.n_joints; ++j) {
                 const double d = fabs(arm[j] - mj[j]);
                 worst_r = d > worst_r ? d : worst_r;
@@ -226,12 +249,15 @@ static void check_engine(int cable)
             }
             ++compared;
         }
-        print_message("%s, %s: %d of %d poses compared (%d wrapped), worst length %.2e m, "
-                      "worst moment arm %.2e m\n",
+        if (e.cable) tlbf_sb_paths_free(e.cable);
+        print_message("%s, %s: %d of %d poses compared (%d wrapped, %d unsolved), worst length "
+                      "%.2e m, worst moment arm %.2e m\n",
                       cable ? "CablePath" : "analytic", r.name, compared, n_poses(&r), wrapped,
-                      worst_l, worst_r);
-        /* the skipped poses (MuJoCo's side-site-only wraps) are the exception */
-        assert_true(compared >= n_poses(&r) * 9 / 10);
+                      unsolved, worst_l, worst_r);
+        /* the skipped poses (MuJoCo's side-site-only wraps) are the exception;
+         * CablePath leaves up to 40% of the long cylinder wraps unsolved */
+        assert_true(compared + unsolved >= n_poses(&r) * 9 / 10);
+        assert_true(compared >= n_poses(&r) * (cable ? 5 : 9) / 10);
         if (r.n_wraps) assert_in_range(wrapped, compared / 20, compared * 9 / 10);
         tlbf_mjrig_close(&r);
     }
@@ -241,6 +267,12 @@ static void test_analytic_engine_matches_mujoco(void **state)
 {
     (void)state;
     check_engine(0);
+}
+
+static void test_cablepath_engine_matches_mujoco(void **state)
+{
+    (void)state;
+    check_engine(1);
 }
 
 /* Where the semantics part: the planar sphere case at q = -30 deg, whose
@@ -296,6 +328,7 @@ int main(void)
         cmocka_unit_test(test_mujoco_cylinder_closed_form),
         cmocka_unit_test(test_mujoco_sphere_great_circle),
         cmocka_unit_test(test_analytic_engine_matches_mujoco),
+        cmocka_unit_test(test_cablepath_engine_matches_mujoco),
         cmocka_unit_test(test_sphere_far_side_is_where_semantics_differ),
         cmocka_unit_test(test_rig_reports_unwritable_folder),
     };
