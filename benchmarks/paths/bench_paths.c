@@ -15,7 +15,7 @@
  * writes OUT/bench_paths.json.
  *
  *   bench_paths [--model FILE] [--variant V] [--out DIR] [--batches N]
- *               [--calls N] [--quick] [--callgrind]
+ *               [--calls N] [--parts shoulder,mujoco] [--quick] [--callgrind]
  *
  * Timing: N batches (default 11) per figure group, the figures of a group in
  * rotating order inside each batch; each region is `calls` (200) evaluations over
@@ -43,6 +43,7 @@
 typedef struct options {
     const char *model, *variant, *out;
     int model_given, batches, calls, quick, callgrind;
+    int shoulder, mujoco; /* the parts to run (--parts) */
 } options;
 
 #define HOLZBAUR_MODEL TLBF_SOURCE_DIR "/../shared/data/holzbaur2005_upper_limb/upper_limb.osim"
@@ -95,8 +96,8 @@ static figure_def *add_figure(bench_run *r, const char *name, const char *per, o
 static int measure_group(bench_run *r, int first, int last, tlbf_error *err)
 {
     const int n = last - first;
-    for (int i = first; i < last; ++i)
-        if (r->fig[i].fn(r->fig[i].ctx, 0, err)) return -1;
+    for (int i = first; i < last; ++i) /* the last pose: no region starts where it ended */
+        if (r->fig[i].fn(r->fig[i].ctx, N_POSES - 1, err)) return -1;
     for (int bt = 0; bt < r->o.batches; ++bt)
         for (int j = 0; j < n; ++j) {
             figure_def *f = &r->fig[first + (j + bt) % n];
@@ -466,6 +467,11 @@ static int report(bench_run *r, tlbf_error *err)
                tlbf_bench_fmt_count(c1, cg ? x.callgrind_instructions : x.perf_instructions),
                tlbf_bench_fmt_ratio(c2, x.time_ratio),
                tlbf_bench_fmt_ratio(c3, cg ? x.callgrind_ratio : x.perf_ratio));
+        if (analytic) { /* the speed-up, easier to read than a small ratio */
+            const double ins = 1 / (cg ? x.callgrind_ratio : x.perf_ratio);
+            printf("%-34s %10s %12s %8.1fx %8s\n", "  CablePath / analytic", "", "",
+                   1 / x.time_ratio, isfinite(ins) ? tlbf_bench_fmt_ratio(c3, ins) : "n/a");
+        }
         if (analytic && mujoco_case) {
             tlbf_bench_figure m;
             tlbf_bench_find(&r->b, r->fig[i - 2].name, &m);
@@ -487,6 +493,7 @@ static int parse(int argc, char **argv, options *o)
     o->batches = 11;
     o->calls = 200;
     o->quick = o->callgrind = o->model_given = 0;
+    o->shoulder = o->mujoco = 1;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--model") && i + 1 < argc)
             o->model = argv[++i], o->model_given = 1;
@@ -498,7 +505,11 @@ static int parse(int argc, char **argv, options *o)
             o->batches = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--calls") && i + 1 < argc)
             o->calls = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--quick"))
+        else if (!strcmp(argv[i], "--parts") && i + 1 < argc) {
+            const char *p = argv[++i];
+            o->shoulder = strstr(p, "shoulder") != NULL;
+            o->mujoco = strstr(p, "mujoco") != NULL;
+        } else if (!strcmp(argv[i], "--quick"))
             o->quick = 1;
         else if (!strcmp(argv[i], "--callgrind"))
             o->callgrind = 1;
@@ -506,9 +517,13 @@ static int parse(int argc, char **argv, options *o)
             int help = !strcmp(argv[i], "--help");
             fprintf(help ? stdout : stderr,
                     "usage: bench_paths [--model FILE] [--variant V] [--out DIR] [--batches N] "
-                    "[--calls N] [--quick] [--callgrind]\n");
+                    "[--calls N] [--parts shoulder,mujoco] [--quick] [--callgrind]\n");
             return help ? 0 : 2;
         }
+    }
+    if (!o->shoulder && !o->mujoco) {
+        fprintf(stderr, "bench_paths: error: --parts takes shoulder, mujoco or both\n");
+        return 2;
     }
     if (o->batches < 1 || o->calls < 1) {
         fprintf(stderr, "bench_paths: error: --batches and --calls must be >= 1\n");
@@ -533,13 +548,17 @@ int main(int argc, char **argv)
     else if (r->b.mode == TLBF_BENCH_QUICK)
         r->o.batches = 2, r->o.calls = 4;
     static shoulder s;
-    int rc = shoulder_open(r, &s, &err) || shoulder_figures(r, &s, &err);
+    int rc = r->o.shoulder && (shoulder_open(r, &s, &err) || shoulder_figures(r, &s, &err));
 #ifdef TLBF_HAVE_MUJOCO
     static mj_ctx mj[TLBF_MJRIG_N_CASES];
-    if (!rc) rc = mujoco_figures(r, mj, &err);
+    if (!rc && r->o.mujoco) rc = mujoco_figures(r, mj, &err);
 #endif
     if (rc) return fail(&err);
     json_t *par = tlbf_bench_parameters(&r->b);
+    json_object_set_new(par, "parts",
+                        json_string(r->o.shoulder && r->o.mujoco ? "shoulder,mujoco"
+                                        : r->o.shoulder          ? "shoulder"
+                                                                 : "mujoco"));
     json_object_set_new(par, "model", json_string(r->o.model));
     json_object_set_new(par, "variant", r->o.variant ? json_string(r->o.variant) : json_null());
     json_object_set_new(par, "coordinates", json_integer(s.whole[0].n));
