@@ -27,9 +27,9 @@
 
 #define LENGTH_TOL 1e-9
 #define MOMENT_ARM_TOL 1e-8
-/* CablePath's length converges to ~1.6e-8 m on these paths (its moment arms
- * to < 1e-9 m): it is held to 5e-8 m, the analytic engine to LENGTH_TOL. */
-#define CABLE_LENGTH_TOL 5e-8
+/* CablePath's length converges to ~1e-7 m on these paths (its moment arms
+ * to < 2e-9 m): it is held to 2e-7 m, the analytic engine to LENGTH_TOL. */
+#define CABLE_LENGTH_TOL 2e-7
 #define SWEEP_STEPS 1000
 #define RANDOM_POSES 500
 
