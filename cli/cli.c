@@ -116,6 +116,10 @@ static const struct {
     {"qpbench",
      "build/tlbf qpbench --muscles 6 --equalities 1 --instances 20 "
      "--ipopt-instances 2 --no-plot --out /tmp/tlbf-qpbench"},
+    {"momentarms",
+     "build/tlbf momentarms models/shoulder_desapio13.json --variant constrained,simple "
+     "--coord shoulder_elv --from 0 --to 120 --steps 60 --muscles DELT1,DELT2,DELT3 "
+     "--out /tmp/tlbf-momentarms"},
 };
 
 const char *tlbf_cli_example(const char *command)

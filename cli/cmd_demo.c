@@ -7,6 +7,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <glob.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,6 +16,7 @@
 #include "cli.h"
 #include "check_report.h"
 #include "load_model.h"
+#include "momentarm_sweep.h"
 #include "model_report.h"
 #include "tlbf_qpbench.h"
 #include "tlbf_control.h"
@@ -154,6 +156,9 @@ static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
     fflush(stdout);
     return status;
 }
+
+/* mkdir -p (defined below, with main) */
+static int make_dirs(const char *dir);
 
 /* --------------------------------------------------------------- steps */
 
@@ -392,6 +397,201 @@ static int step_qp(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* d q / d q_swept along the couplings, for every system coordinate: 1 on
+ * the swept one, the chain rule through each coupling (dependents of
+ * dependents included), 0 elsewhere. */
+static void coupling_slopes(const tlbf_system *sys, tlbf_state *st, int swept, double *slope_sys,
+                            double *q_desc, double *slope_desc)
+{
+    const tlbf_model_desc *d = tlbf_system_desc(sys);
+    tlbf_state_desc_q(sys, st, q_desc, NULL);
+    for (int c = 0; c < d->n_coords; ++c)
+        slope_desc[c] = c == tlbf_system_coordinate_desc(sys, swept) ? 1.0 : 0.0;
+    for (int pass = 0; pass < d->n_couplings; ++pass)
+        for (int c = 0; c < d->n_couplings; ++c) {
+            const tlbf_coupling_desc *cp = &d->couplings[c];
+            if (!cp->active) continue;
+            double x[8] = {0}, s = 0;
+            for (int k = 0; k < cp->n_independent && k < 8; ++k)
+                x[k] = q_desc[cp->independent[k]];
+            for (int k = 0; k < cp->n_independent && k < 8; ++k)
+                if (slope_desc[cp->independent[k]] != 0.0)
+                    s += tlbf_function_derivative(&cp->function, x, 1, &k) *
+                        slope_desc[cp->independent[k]];
+            slope_desc[cp->dependent] = s;
+        }
+    for (int j = 0; j < tlbf_system_n(sys); ++j)
+        slope_sys[j] = slope_desc[tlbf_system_coordinate_desc(sys, j)];
+}
+
+/* Fig. 9's independent checks at every 10th sample of a run: the moment arm
+ * of the sweep equals (1) the unconstrained path Jacobian combined with the
+ * coupling slopes, -(dl/dq_swept + sum_j c_j dl/dq_j), and (2) the central
+ * difference (h = 1e-6 rad) of the length along the manifold. Returns the
+ * worst differences (m). */
+static int fig9_check(const tlbf_system *sys, const tlbf_ma_result *res, double worst[2],
+                      tlbf_error *err)
+{
+    const int n = tlbf_system_n(sys), nd = tlbf_system_desc(sys)->n_coords;
+    const int swept = tlbf_system_find_coordinate(sys, res->coordinate);
+    tlbf_muscle_set *set = NULL;
+    tlbf_state *st = NULL;
+    int rc = tlbf_muscle_set_create(sys, TLBF_PATHS_ANALYTIC, &set, err);
+    if (!rc) rc = tlbf_state_create(sys, &st, err);
+    const int r = rc ? 0 : tlbf_muscle_set_count(set);
+    double *q = calloc((size_t)n, sizeof *q), *slope = calloc((size_t)n, sizeof *slope),
+           *L = calloc((size_t)(r * n) + 1, sizeof *L), *lp = calloc((size_t)r + 1, sizeof *lp),
+           *lm = calloc((size_t)r + 1, sizeof *lm), *qd = calloc((size_t)nd, sizeof *qd),
+           *sd = calloc((size_t)nd, sizeof *sd);
+    if (!rc && (!q || !slope || !L || !lp || !lm || !qd || !sd))
+        rc = tlbf_error_set(err, TLBF_ENOMEM, "demo: out of memory");
+    worst[0] = worst[1] = 0;
+    for (int k = 0; !rc && k < res->n_samples; k += 10) {
+        const double h = 1e-6;
+        tlbf_state_get_q(sys, st, q);
+        for (int pass = 0; !rc && pass < 3; ++pass) {
+            q[swept] = res->q[k] + (pass == 1 ? h : pass == 2 ? -h : 0);
+            rc = tlbf_state_set_q(sys, st, q, err);
+            if (!rc) rc = tlbf_state_assemble(sys, st, err);
+            if (!rc && pass == 0) {
+                rc = tlbf_muscle_paths(set, st, NULL, L, NULL, err);
+                if (!rc) coupling_slopes(sys, st, swept, slope, qd, sd);
+            }
+            if (!rc && pass) rc = tlbf_muscle_paths(set, st, pass == 1 ? lp : lm, NULL, NULL, err);
+        }
+        for (int i = 0; !rc && i < res->r; ++i) {
+            const int m = tlbf_muscle_set_find(set, res->names[i]);
+            double total = 0;
+            for (int j = 0; j < n; ++j)
+                total += L[m + r * j] * slope[j];
+            const double arm = res->moment_arm[k * res->r + i];
+            worst[0] = fmax(worst[0], fabs(arm + total));
+            worst[1] = fmax(worst[1], fabs(arm + (lp[m] - lm[m]) / (2 * h)));
+        }
+    }
+    free(q);
+    free(slope);
+    free(L);
+    free(lp);
+    free(lm);
+    free(qd);
+    free(sd);
+    tlbf_state_free(st);
+    tlbf_muscle_set_free(set);
+    return rc;
+}
+
+/* One Fig. 9 run: the deltoids' sweep over elevation on a variant. */
+static int fig9_run(const tlbf_demo_ctx *ctx, const char *path, const char *variant,
+                    tlbf_ma_result *res, double worst[2], tlbf_error *err)
+{
+    tlbf_model_desc d;
+    int rc = tlbf_cli_read_model(path, variant, 0, 1, &d, err);
+    if (rc) return rc;
+    tlbf_system *sys = NULL;
+    rc = tlbf_cli_build_system(&d, 1, &sys, err);
+    const tlbf_ma_options opt = {"shoulder_elv", 0, 150, 150, "DELT1,DELT2,DELT3",
+                                 TLBF_PATHS_ANALYTIC, 0, NULL, NULL};
+    if (!rc) rc = tlbf_ma_sweep(sys, &opt, variant, res, err);
+    if (!rc) rc = fig9_check(sys, res, worst, err);
+    if (!rc && ctx->out_dir) {
+        char csv[4400];
+        snprintf(csv, sizeof csv, "%s/fig9/momentarms_%s.csv", ctx->out_dir, variant);
+        rc = tlbf_ma_write_csv(csv, res, err);
+    }
+    tlbf_system_free(sys);
+    tlbf_model_desc_free(&d);
+    return rc;
+}
+
+/* Fig. 9 of the chapter (docs/cli.md, "tlbf momentarms"): the deltoids' moment
+ * arms about the elevation angle, their isometric forces at full activation
+ * and capacities, constrained and simple shoulders overlaid. Checked: the
+ * constrained moment arm is the simple partial derivatives combined with the
+ * coupling slopes, and the manifold's finite difference (1e-8 m); no jump
+ * without a contact change. */
+static int step_fig9(tlbf_demo_ctx *ctx)
+{
+    char path[4096], dir[4200];
+    snprintf(path, sizeof path, "%s/models/shoulder_desapio13.json", ctx->source_dir);
+    tlbf_model_desc d;
+    tlbf_error err = {0};
+    int have = !tlbf_cli_read_model(path, "constrained", 0, 1, &d, &err);
+    if (have) {
+        have = tlbf_model_find_muscle(&d, "DELT1") >= 0;
+        tlbf_model_desc_free(&d);
+    }
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("fig9"));
+    json_object_set_new(e, "file", json_string(path));
+    if (!have) {
+        printf("%s has no deltoids (DELT1): step SKIPPED\n", path);
+        json_object_set_new(e, "status", json_string(ctx->explicit_step ? "failed" : "skipped"));
+        json_array_append_new(ctx->summary, e);
+        if (ctx->explicit_step)
+            ++ctx->failures;
+        else
+            ++ctx->skipped;
+        return 0;
+    }
+    if (ctx->out_dir) snprintf(dir, sizeof dir, "%s/fig9", ctx->out_dir);
+    if (ctx->out_dir && make_dirs(dir)) tlbf_cli_error("demo: cannot create %s", dir);
+    static const char *variants[2] = {"constrained", "simple"};
+    tlbf_ma_result res[2];
+    memset(res, 0, sizeof res);
+    int ok = 1;
+    json_t *vs = json_array();
+    printf("%-12s %14s %14s %7s  (limit 1e-8 m)\n", "variant", "|r + L E|", "|r + dl/dq FD|",
+           "defects");
+    for (int v = 0; v < 2; ++v) {
+        double worst[2] = {NAN, NAN};
+        if (fig9_run(ctx, path, variants[v], &res[v], worst, &err)) {
+            tlbf_cli_report(&err);
+            ok = 0;
+            continue;
+        }
+        const int vok = worst[0] <= 1e-8 && worst[1] <= 1e-8 && res[v].n_defects == 0;
+        ok &= vok;
+        printf("%-12s %14.3e %14.3e %7d  %s\n", variants[v], worst[0], worst[1], res[v].n_defects,
+               vok ? "ok" : "FAILED");
+        json_t *o = tlbf_ma_summary_json(&res[v]);
+        json_object_set_new(o, "max_jacobian_coupling_error", json_real(worst[0]));
+        json_object_set_new(o, "max_finite_difference_error", json_real(worst[1]));
+        json_array_append_new(vs, o);
+    }
+    for (int i = 0; ok && i < res[0].r; ++i) {
+        double dmax = 0;
+        for (int k = 0; k < res[0].n_samples; ++k)
+            dmax = fmax(dmax, fabs(res[0].moment_arm[k * res[0].r + i] -
+                                   res[1].moment_arm[k * res[1].r + i]));
+        printf("%-6s moment arm: max |constrained - simple| %.2f mm\n", res[0].names[i],
+               1000 * dmax);
+    }
+    if (ok && ctx->out_dir) {
+        char base[4300];
+        snprintf(base, sizeof base, "%s/fig9", dir);
+        if (tlbf_ma_plot(base, "Fig. 9: deltoids against elevation, constrained (solid) and "
+                               "simple (dashed)",
+                         2, res, NULL, &err)) {
+            tlbf_cli_report(&err);
+            ok = 0;
+        } else {
+            printf("figure: %s.svg, %s.png; tables: %s/momentarms_*.csv\n", base, base, dir);
+        }
+    }
+    json_object_set_new(e, "variants", vs);
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    tlbf_ma_result_free(&res[0]);
+    tlbf_ma_result_free(&res[1]);
+    fflush(stdout);
+    return 0;
+}
+
 /* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
  * above and append a row here. */
 static const tlbf_demo_step demo_steps[] = {
@@ -403,6 +603,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_fig7},
     {"qp", "activation QPs: sphere method vs Ipopt vs the active-set reference (docs/qp.md)",
      step_qp},
+    {"fig9", "Fig. 9: deltoid moment arms, forces and capacities, constrained vs simple",
+     step_fig9},
 };
 
 /* ----------------------------------------------------------------- main */

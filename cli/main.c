@@ -16,6 +16,7 @@ TLBF_COMMAND(convert)
 TLBF_COMMAND(invdyn)
 TLBF_COMMAND(qpsolve)
 TLBF_COMMAND(qpbench)
+TLBF_COMMAND(momentarms)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -45,6 +46,7 @@ int main(int argc, char **argv)
         {"invdyn", tlbf_cmd_invdyn, "inverse dynamics over a motion (.mot/.sto)"},
         {"qpsolve", tlbf_cmd_qpsolve, "solve a QP given in JSON"},
         {"qpbench", tlbf_cmd_qpbench, "accuracy and speed benchmark of the QP solvers"},
+        {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||

@@ -134,6 +134,7 @@ json_t *tlbf_cli_info_json(const tlbf_model_desc *d, const char *variant, const 
     for (int m = 0; m < d->n_muscles; ++m)
         json_array_append_new(mn, json_string(d->muscles[m].name));
     json_object_set_new(o, "muscle_names", mn);
+    json_object_set_new(o, "muscle_details", tlbf_cli_muscles_json(d));
     json_object_set_new(o, "wrap_objects", json_integer(d->n_wrap_objects));
 
     json_t *s = json_object();
@@ -207,8 +208,202 @@ void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant
         for (int m = 0; m < d->n_muscles; ++m)
             fprintf(out, " %s", d->muscles[m].name);
         fprintf(out, "\n");
+        tlbf_cli_muscles_text(out, d);
     }
     if (!sys && build_error) fprintf(out, "  dynamics: not available: %s\n", build_error);
+}
+
+/* ------------------------------------------------------ muscle listing */
+
+static const char *point_type_name(tlbf_path_point_type t)
+{
+    return t == TLBF_POINT_CONDITIONAL ? "conditional" : t == TLBF_POINT_MOVING ? "moving" : "fixed";
+}
+
+static const char *wrap_type_name(tlbf_wrap_type t)
+{
+    return t == TLBF_WRAP_CYLINDER ? "cylinder"
+        : t == TLBF_WRAP_ELLIPSOID ? "ellipsoid"
+        : t == TLBF_WRAP_TORUS     ? "torus"
+                                   : "sphere";
+}
+
+static const char *body_name(const tlbf_model_desc *d, int b)
+{
+    return b >= 0 && b < d->n_bodies ? d->bodies[b].name : "?";
+}
+
+static const char *coord_name(const tlbf_model_desc *d, int c)
+{
+    return c >= 0 && c < d->n_coords ? d->coords[c].name : "?";
+}
+
+/* Where a muscle's curves come from: the file (given curves) or the muscle
+ * model's own, built from its parameters (docs/muscles.md). */
+static const char *curves_source(const tlbf_muscle_desc *m)
+{
+    (void)m;
+    return "model";
+}
+
+/* The wrap's size in words, as OpenSim names the properties. */
+static void wrap_size_text(const tlbf_wrap_object_desc *w, char *buf, size_t size)
+{
+    switch (w->type) {
+    case TLBF_WRAP_CYLINDER:
+        snprintf(buf, size, "radius %.6g m, length %.6g m", w->radius, w->length);
+        break;
+    case TLBF_WRAP_ELLIPSOID:
+        snprintf(buf, size, "radii %.6g %.6g %.6g m", w->radii[0], w->radii[1], w->radii[2]);
+        break;
+    case TLBF_WRAP_TORUS:
+        snprintf(buf, size, "inner radius %.6g m, outer radius %.6g m", w->inner_radius,
+                 w->outer_radius);
+        break;
+    default:
+        snprintf(buf, size, "radius %.6g m", w->radius);
+    }
+}
+
+static json_t *point_json(const tlbf_model_desc *d, const tlbf_path_point_desc *p)
+{
+    json_t *x = json_object();
+    json_object_set_new(x, "name", json_string(p->name ? p->name : ""));
+    json_object_set_new(x, "type", json_string(point_type_name(p->type)));
+    json_object_set_new(x, "body", json_string(body_name(d, p->body)));
+    if (p->type == TLBF_POINT_MOVING) {
+        json_t *mc = json_array();
+        for (int k = 0; k < 3; ++k)
+            json_array_append_new(mc, p->moving_coordinate[k] >= 0
+                                          ? json_string(coord_name(d, p->moving_coordinate[k]))
+                                          : json_null());
+        json_object_set_new(x, "moving_coordinates", mc);
+    } else {
+        json_object_set_new(x, "location", vec_json(p->location, 3));
+    }
+    if (p->type == TLBF_POINT_CONDITIONAL) {
+        json_object_set_new(x, "coordinate", json_string(coord_name(d, p->coordinate)));
+        json_object_set_new(x, "range", vec_json(p->range, 2));
+    }
+    return x;
+}
+
+static json_t *wrap_json(const tlbf_model_desc *d, const tlbf_path_wrap_desc *pw)
+{
+    json_t *x = json_object();
+    const int ok = pw->wrap_object >= 0 && pw->wrap_object < d->n_wrap_objects;
+    const tlbf_wrap_object_desc *w = ok ? &d->wrap_objects[pw->wrap_object] : NULL;
+    json_object_set_new(x, "object", json_string(w ? w->name : "?"));
+    if (w) {
+        json_object_set_new(x, "type", json_string(wrap_type_name(w->type)));
+        json_object_set_new(x, "body", json_string(body_name(d, w->body)));
+        json_object_set_new(x, "quadrant", json_string(w->quadrant));
+        json_object_set_new(x, "active", json_boolean(w->active));
+        if (w->type == TLBF_WRAP_CYLINDER || w->type == TLBF_WRAP_SPHERE)
+            json_object_set_new(x, "radius", json_real(w->radius));
+        if (w->type == TLBF_WRAP_CYLINDER) json_object_set_new(x, "length", json_real(w->length));
+        if (w->type == TLBF_WRAP_ELLIPSOID) json_object_set_new(x, "radii", vec_json(w->radii, 3));
+        if (w->type == TLBF_WRAP_TORUS) {
+            json_object_set_new(x, "inner_radius", json_real(w->inner_radius));
+            json_object_set_new(x, "outer_radius", json_real(w->outer_radius));
+        }
+    }
+    json_object_set_new(x, "method",
+                        json_string(pw->method && pw->method[0] ? pw->method : "hybrid"));
+    json_t *r = json_array();
+    if (pw->range[0] >= 0) {
+        json_array_append_new(r, json_integer(pw->range[0]));
+        json_array_append_new(r, json_integer(pw->range[1]));
+    }
+    json_object_set_new(x, "range", r); /* OpenSim's 1-based point range; [] = the whole path */
+    return x;
+}
+
+json_t *tlbf_cli_muscles_json(const tlbf_model_desc *d)
+{
+    json_t *a = json_array();
+    for (int i = 0; i < d->n_muscles; ++i) {
+        const tlbf_muscle_desc *m = &d->muscles[i];
+        json_t *x = json_object(), *params = json_object(), *pts = json_array(),
+               *wraps = json_array();
+        json_object_set_new(x, "name", json_string(m->name));
+        json_object_set_new(x, "class", json_string(m->class_name ? m->class_name : ""));
+        json_object_set_new(x, "max_isometric_force", json_real(m->max_isometric_force));
+        json_object_set_new(x, "optimal_fiber_length", json_real(m->optimal_fiber_length));
+        json_object_set_new(x, "tendon_slack_length", json_real(m->tendon_slack_length));
+        json_object_set_new(x, "pennation_angle", json_real(m->pennation_angle));
+        json_object_set_new(x, "max_contraction_velocity", json_real(m->max_contraction_velocity));
+        json_object_set_new(x, "curves", json_string(curves_source(m)));
+        for (int k = 0; k < m->n_params; ++k)
+            json_object_set_new(params, m->params[k].name, json_real(m->params[k].value));
+        json_object_set_new(x, "parameters", params);
+        for (int k = 0; k < m->n_points; ++k)
+            json_array_append_new(pts, point_json(d, &m->points[k]));
+        json_object_set_new(x, "points", pts);
+        for (int k = 0; k < m->n_wraps; ++k)
+            json_array_append_new(wraps, wrap_json(d, &m->wraps[k]));
+        json_object_set_new(x, "wraps", wraps);
+        json_array_append_new(a, x);
+    }
+    return a;
+}
+
+static void point_text(FILE *out, const tlbf_model_desc *d, const tlbf_path_point_desc *p)
+{
+    fprintf(out, "        %-22s %-11s on %-16s", p->name ? p->name : "", point_type_name(p->type),
+            body_name(d, p->body));
+    if (p->type == TLBF_POINT_MOVING) {
+        fprintf(out, " x, y, z = f(");
+        for (int k = 0; k < 3; ++k)
+            fprintf(out, "%s%s", k ? ", " : "",
+                    p->moving_coordinate[k] >= 0 ? coord_name(d, p->moving_coordinate[k])
+                                                 : "const");
+        fprintf(out, ")\n");
+        return;
+    }
+    fprintf(out, " (%9.5f, %9.5f, %9.5f) m", p->location[0], p->location[1], p->location[2]);
+    if (p->type == TLBF_POINT_CONDITIONAL)
+        fprintf(out, "  while %s in [%.4f, %.4f]", coord_name(d, p->coordinate), p->range[0],
+                p->range[1]);
+    fprintf(out, "\n");
+}
+
+static void wrap_text(FILE *out, const tlbf_model_desc *d, const tlbf_path_wrap_desc *pw)
+{
+    if (pw->wrap_object < 0 || pw->wrap_object >= d->n_wrap_objects) {
+        fprintf(out, "        ? (missing wrap object)\n");
+        return;
+    }
+    const tlbf_wrap_object_desc *w = &d->wrap_objects[pw->wrap_object];
+    char size[160], range[64];
+    wrap_size_text(w, size, sizeof size);
+    if (pw->range[0] >= 0)
+        snprintf(range, sizeof range, "points %d-%d", pw->range[0], pw->range[1]);
+    else
+        snprintf(range, sizeof range, "whole path");
+    fprintf(out, "        %-22s %-9s on %-16s %s, quadrant %s, method %s, %s%s\n", w->name,
+            wrap_type_name(w->type), body_name(d, w->body), size, w->quadrant,
+            pw->method && pw->method[0] ? pw->method : "hybrid", range,
+            w->active ? "" : " (inactive)");
+}
+
+void tlbf_cli_muscles_text(FILE *out, const tlbf_model_desc *d)
+{
+    for (int i = 0; i < d->n_muscles; ++i) {
+        const tlbf_muscle_desc *m = &d->muscles[i];
+        fprintf(out,
+                "    %s (%s): F0 %.6g N, l_opt %.6g m, l_ts %.6g m, pennation %.6g rad, "
+                "vmax %.6g l_opt/s, curves %s",
+                m->name, m->class_name ? m->class_name : "?", m->max_isometric_force,
+                m->optimal_fiber_length, m->tendon_slack_length, m->pennation_angle,
+                m->max_contraction_velocity, curves_source(m));
+        if (m->n_params) fprintf(out, ", %d more parameters (--json)", m->n_params);
+        fprintf(out, "\n      path: %d points, %d wraps\n", m->n_points, m->n_wraps);
+        for (int k = 0; k < m->n_points; ++k)
+            point_text(out, d, &m->points[k]);
+        for (int k = 0; k < m->n_wraps; ++k)
+            wrap_text(out, d, &m->wraps[k]);
+    }
 }
 
 void tlbf_cli_put_json(json_t *j, int real_precision)

@@ -17,6 +17,12 @@ json_t *tlbf_cli_info_json(const tlbf_model_desc *d, const char *variant, const 
 void tlbf_cli_info_text(FILE *out, const tlbf_model_desc *d, const char *variant,
                         const tlbf_system *sys, const char *build_error, int brief);
 
+/* Each muscle: class, parameters, curves source, path points (type, body)
+ * and wraps (object, type, method, range); the "muscle_details" of the
+ * summary's JSON, and the listing of its text form (not brief). */
+json_t *tlbf_cli_muscles_json(const tlbf_model_desc *d);
+void tlbf_cli_muscles_text(FILE *out, const tlbf_model_desc *d);
+
 /* Print j indented on stdout with `real_precision` significant digits, then
  * json_decref it (j may be NULL: nothing printed). */
 void tlbf_cli_put_json(json_t *j, int real_precision);
