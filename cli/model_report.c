@@ -242,8 +242,21 @@ static const char *coord_name(const tlbf_model_desc *d, int c)
  * model's own, built from its parameters (docs/muscles.md). */
 static const char *curves_source(const tlbf_muscle_desc *m)
 {
-    (void)m;
-    return "model";
+    const int given = m->has_active_force_length + m->has_passive_force_length +
+        m->has_tendon_force_length + m->has_force_velocity;
+    return given == 4 ? "file" : given ? "file+model" : "model";
+}
+
+/* Which of the four curves the file gives, by their native JSON names. */
+static json_t *curves_json(const tlbf_muscle_desc *m)
+{
+    json_t *o = json_object();
+    for (int k = 0; k < TLBF_MUSCLE_CURVE_COUNT; ++k) {
+        int has = 0;
+        tlbf_muscle_curve_const(m, k, &has);
+        json_object_set_new(o, tlbf_muscle_curve_name(k), json_string(has ? "file" : "model"));
+    }
+    return o;
 }
 
 /* The wrap's size in words, as OpenSim names the properties. */
@@ -334,6 +347,7 @@ json_t *tlbf_cli_muscles_json(const tlbf_model_desc *d)
         json_object_set_new(x, "pennation_angle", json_real(m->pennation_angle));
         json_object_set_new(x, "max_contraction_velocity", json_real(m->max_contraction_velocity));
         json_object_set_new(x, "curves", json_string(curves_source(m)));
+        json_object_set_new(x, "curve_sources", curves_json(m));
         for (int k = 0; k < m->n_params; ++k)
             json_object_set_new(params, m->params[k].name, json_real(m->params[k].value));
         json_object_set_new(x, "parameters", params);

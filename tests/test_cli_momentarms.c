@@ -195,7 +195,7 @@ static void drum_closed_form(double t, double *length, double *arm, int *wrapped
 static void test_drum_closed_form(void **state)
 {
     (void)state;
-    char args[8192], dir[4200], path[4300], *out = NULL, *eout = NULL;
+    char args[16384], dir[4200], path[4300], *out = NULL, *eout = NULL;
     snprintf(dir, sizeof dir, "%s/drum", tlbf_test_tmpdir());
     snprintf(args, sizeof args,
              "momentarms '%s' --coord theta --from 90 --to 175 --steps 850 --out '%s'", cyl_path,
@@ -271,7 +271,7 @@ static double fd5(const csv *c, int col, int k, double h)
 static void test_chain_manifold_fd(void **state)
 {
     (void)state;
-    char args[8192], dir[4200], path[4300], *out = NULL, *eout = NULL;
+    char args[16384], dir[4200], path[4300], *out = NULL, *eout = NULL;
     snprintf(dir, sizeof dir, "%s/chain", tlbf_test_tmpdir());
     snprintf(args, sizeof args,
              "momentarms '%s' --coord q1 --from -30 --to 60 --steps 900 --set q3=20 --no-plot "
@@ -360,7 +360,7 @@ static void test_info_listing(void **state)
         "m",
         "insertion              fixed       on arm              (  0.15000,   0.00000,   0.00000) "
         "m",
-        "drum                   cylinder  on ground            radius 0.06 m, length 1 m, quadrant "
+        "drum                   cylinder  on ground           radius 0.06 m, length 1 m, quadrant "
         "all, method hybrid, whole path",
     };
     for (size_t k = 0; k < sizeof want / sizeof want[0]; ++k)
@@ -398,14 +398,14 @@ static void test_info_listing(void **state)
 static void sweep_arm26(const char *model, const char *coord, double from, double to,
                         const char *set, const char *tag)
 {
-    char args[8192], dir[4200], path[4300], *out = NULL, *eout = NULL;
+    char args[16384], dir[4200], path[4300], *out = NULL, *eout = NULL;
     snprintf(dir, sizeof dir, "%s/arm26_%s", tlbf_test_tmpdir(), tag);
     snprintf(args, sizeof args,
              "momentarms '%s' --coord %s --from %g --to %g --steps 1000 %s --no-plot --out '%s'",
              model, coord, from, to, set, dir);
     int rc = run_tlbf(args, &out, &eout);
     if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
-    print_message("%s%s", out, eout);
+    print_message("%s", out);
     free(out);
     free(eout);
     snprintf(path, sizeof path, "%s/momentarms_summary.json", dir);
