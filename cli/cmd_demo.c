@@ -525,7 +525,8 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     json_object_set_new(e, "step", json_string("fig9"));
     json_object_set_new(e, "file", json_string(path));
     if (!have) {
-        printf("%s has no deltoids (DELT1): step SKIPPED\n", path);
+        printf("%s has no deltoids (DELT1): step %s\n", path,
+               ctx->explicit_step ? "FAILED (asked for with --only)" : "SKIPPED");
         json_object_set_new(e, "status", json_string(ctx->explicit_step ? "failed" : "skipped"));
         json_array_append_new(ctx->summary, e);
         if (ctx->explicit_step)
@@ -570,7 +571,7 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     if (ok && ctx->out_dir) {
         char base[4300];
         snprintf(base, sizeof base, "%s/fig9", dir);
-        if (tlbf_ma_plot(base, "Fig. 9: deltoids against elevation, constrained (solid) and "
+        if (tlbf_ma_plot(base, "Fig. 9: deltoids, constrained (solid) vs "
                                "simple (dashed)",
                          2, res, NULL, &err)) {
             tlbf_cli_report(&err);

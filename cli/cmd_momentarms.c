@@ -153,6 +153,10 @@ static int run_variant(const char *model, const char *variant, int strict,
                    "change)\n",
                    path, res->n_samples, res->r, res->n_jumps, res->n_defects);
             print_jumps(res);
+            if (res->n_force_failures)
+                tlbf_cli_note("%d isometric forces could not be evaluated (nan in the CSV); the "
+                              "first: %s",
+                              res->n_force_failures, res->force_message);
             json_t *j = tlbf_ma_summary_json(res);
             json_object_set_new(j, "csv", json_string(path));
             json_array_append_new(runs, j);

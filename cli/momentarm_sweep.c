@@ -176,8 +176,7 @@ static int alloc_result(tlbf_ma_result *res, const tlbf_model_desc *d, tlbf_musc
 
 /* Workspaces of one sweep, sized once (no allocation per sample). */
 typedef struct sweep_work {
-    double *q, *u, *length, *arms, *ones, *column;
-    tlbf_muscle_eval *eval;
+    double *q, *u, *length, *arms, *column;
     unsigned long long *mask;
 } sweep_work;
 
@@ -187,9 +186,7 @@ static void work_free(sweep_work *w)
     free(w->u);
     free(w->length);
     free(w->arms);
-    free(w->ones);
     free(w->column);
-    free(w->eval);
     free(w->mask);
 }
 
@@ -199,14 +196,10 @@ static int work_alloc(sweep_work *w, int n, int r_all, int p, int n_samples, int
     w->u = calloc((size_t)n + 1, sizeof(double));
     w->length = calloc((size_t)r_all, sizeof(double));
     w->arms = calloc((size_t)r_all * (size_t)(p > 0 ? p : 1), sizeof(double));
-    w->ones = calloc((size_t)r_all, sizeof(double));
-    w->eval = calloc((size_t)r_all, sizeof *w->eval);
     w->column = calloc((size_t)n_samples * (size_t)r, sizeof(double));
     w->mask = calloc((size_t)n_samples * (size_t)r, sizeof *w->mask);
-    if (!w->q || !w->u || !w->length || !w->arms || !w->ones || !w->eval || !w->column || !w->mask)
+    if (!w->q || !w->u || !w->length || !w->arms || !w->column || !w->mask)
         return tlbf_error_set(err, TLBF_ENOMEM, "momentarms: out of memory");
-    for (int i = 0; i < r_all; ++i)
-        w->ones[i] = 1.0;
     return 0;
 }
 
@@ -233,10 +226,22 @@ static int sample(tlbf_muscle_set *set, tlbf_state *st, const sweep_work *w, int
             res->contact[(size_t)k * (size_t)nw + (size_t)(res->wrap_offset[i] + j)] =
                 flags[j] != 0;
     }
-    if (!rc) rc = tlbf_muscle_forces(set, st, w->ones, TLBF_TENDON_RIGID, w->eval, NULL, err);
+    /* isometric: zero velocity, full activation, rigid tendon; a length the
+     * muscle cannot take (fibre not positive) leaves NaN and a note */
     for (int i = 0; !rc && i < r; ++i) {
-        res->iso_force[k * r + i] = w->eval[index[i]].isometric_force;
-        res->capacity[k * r + i] = res->moment_arm[k * r + i] * res->iso_force[k * r + i];
+        tlbf_muscle_eval ev;
+        tlbf_error ferr = {0};
+        const int x = k * r + i;
+        if (tlbf_muscle_eval_rigid(tlbf_muscle_set_muscle(set, index[i]), res->length[x], 0.0, 1.0,
+                                   &ev, &ferr)) {
+            res->iso_force[x] = res->capacity[x] = NAN;
+            if (!res->n_force_failures++)
+                snprintf(res->force_message, sizeof res->force_message, "%s = %.6g deg: %s",
+                         res->coordinate, res->q[k] / DEG, ferr.message);
+            continue;
+        }
+        res->iso_force[x] = ev.isometric_force;
+        res->capacity[x] = res->moment_arm[x] * ev.isometric_force;
     }
     if (rc) tlbf_error_prefix(err, "momentarms: %s = %.6g deg: ", res->coordinate, res->q[k] / DEG);
     return rc;
@@ -400,6 +405,9 @@ json_t *tlbf_ma_summary_json(const tlbf_ma_result *res)
     json_object_set_new(o, "jumps", js);
     json_object_set_new(o, "n_jumps", json_integer(res->n_jumps));
     json_object_set_new(o, "n_jumps_without_contact_change", json_integer(res->n_defects));
+    json_object_set_new(o, "n_force_failures", json_integer(res->n_force_failures));
+    if (res->n_force_failures)
+        json_object_set_new(o, "first_force_failure", json_string(res->force_message));
     return o;
 }
 

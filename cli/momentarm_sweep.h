@@ -30,7 +30,8 @@ typedef struct tlbf_ma_result {
     double *q;              /* n_samples, rad */
     double *length;         /* [k * r + i], m */
     double *moment_arm;     /* [k * r + i], m, about the swept coordinate */
-    double *iso_force;      /* [k * r + i], N, a = 1, rigid tendon, zero velocity */
+    double *iso_force;      /* [k * r + i], N, a = 1, rigid tendon, zero velocity; NaN where the
+                          * muscle cannot take the length (fibre not positive) */
     double *capacity;       /* [k * r + i], N m: moment_arm * iso_force */
     int *wrap_offset;       /* r + 1: muscle i's wraps are wrap_offset[i] .. [i+1]-1 */
     char **wrap_names;      /* the active wraps' objects, wrap_offset[r] of them */
@@ -39,6 +40,8 @@ typedef struct tlbf_ma_result {
     int n_defects;          /* of which no contact changed there */
     int n_stored;
     tlbf_moment_arm_jump *jumps;
+    int n_force_failures;    /* samples x muscles whose force could not be evaluated (NaN) */
+    char force_message[1200];/* the first of them */
 } tlbf_ma_result;
 
 /* Check the options against the system (coordinate exists, is unlocked,

@@ -390,6 +390,68 @@ static void test_info_listing(void **state)
     free(out);
 }
 
+/* The example `tlbf momentarms --help` ends with runs as printed from the
+ * source root ("/tmp/" made this test's folder) and writes the files
+ * docs/cli.md names: one CSV per variant, the summary and the figure. */
+static void test_help_example(void **state)
+{
+    (void)state;
+    char cmd[16384], *help = NULL;
+    snprintf(cmd, sizeof cmd, "'%s' momentarms --help", tlbf_test_exe());
+    assert_int_equal(tlbf_test_run(cmd, &help), 0);
+    const char *mark = "Example (from the project's root):\n  build/tlbf ";
+    const char *at = strstr(help, mark);
+    assert_non_null(at);
+    at += strlen(mark);
+    char example[4096], out_dir[4200] = "";
+    snprintf(example, sizeof example, "%.*s", (int)strcspn(at, "\n"), at);
+    free(help);
+    char root[4096];
+    snprintf(root, sizeof root, "%s", tlbf_test_source("."));
+    int n = snprintf(cmd, sizeof cmd, "cd '%s' && '%s' ", root, tlbf_test_exe());
+    for (const char *p = example; *p && n < (int)sizeof cmd - 4400;) {
+        if (!strncmp(p, "/tmp/", 5)) {
+            const int len = (int)strcspn(p + 5, " ");
+            snprintf(out_dir, sizeof out_dir, "%s/%.*s", tlbf_test_tmpdir(), len, p + 5);
+            n += snprintf(cmd + n, sizeof cmd - (size_t)n, "'%s'", out_dir);
+            p += 5 + len;
+        } else {
+            cmd[n++] = *p++;
+            cmd[n] = '\0';
+        }
+    }
+    char *out = NULL;
+    int rc = tlbf_test_run(cmd, &out);
+    print_message("%s\n-> %d\n%s", example, rc, out ? out : "");
+    free(out);
+    assert_int_equal(rc, 0);
+    assert_true(out_dir[0]);
+    const char *variants = strstr(example, "--variant ");
+    char path[8400];
+    for (const char *v = variants ? variants + 10 : NULL; v && *v && *v != ' ';) {
+        const int len = (int)strcspn(v, ", ");
+        snprintf(path, sizeof path, "%s/momentarms_%.*s.csv", out_dir, len, v);
+        csv c;
+        csv_read(path, &c);
+        assert_true(c.rows > 1);
+        csv_free(&c);
+        v += len + (v[len] == ',');
+    }
+    snprintf(path, sizeof path, "%s/momentarms_summary.json", out_dir);
+    json_t *j = load_json(path);
+    json_t *runs = json_object_get(j, "runs");
+    assert_true(json_array_size(runs) >= 1);
+    for (size_t k = 0; k < json_array_size(runs); ++k)
+        assert_int_equal(json_integer_value(json_object_get(json_array_get(runs, k),
+                                                            "n_jumps_without_contact_change")),
+                         0);
+    json_decref(j);
+    snprintf(path, sizeof path, "%s/momentarms.png", out_dir);
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    fclose(f);
+}
+
 /* ------------------------------------------------------- reference group */
 
 /* arm26 over the elbow's range (shoulder at 0) and the shoulder's range:
@@ -551,10 +613,9 @@ static void test_arm26_tutorial_lengths(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_drum_closed_form),
-        cmocka_unit_test(test_chain_manifold_fd),
-        cmocka_unit_test(test_bad_options),
-        cmocka_unit_test(test_info_listing),
+        cmocka_unit_test(test_drum_closed_form), cmocka_unit_test(test_chain_manifold_fd),
+        cmocka_unit_test(test_bad_options),      cmocka_unit_test(test_info_listing),
+        cmocka_unit_test(test_help_example),
     };
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_arm26_continuity),
