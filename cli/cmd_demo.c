@@ -571,9 +571,8 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     if (ok && ctx->out_dir) {
         char base[4300];
         snprintf(base, sizeof base, "%s/fig9", dir);
-        if (tlbf_ma_plot(base, "Fig. 9: deltoids, constrained (solid) vs "
-                               "simple (dashed)",
-                         2, res, NULL, &err)) {
+        if (tlbf_ma_plot(base, "Fig. 9: deltoids, constrained (solid) vs simple (dashed)", 2,
+                         res, NULL, &err)) {
             tlbf_cli_report(&err);
             ok = 0;
         } else {
