@@ -514,6 +514,12 @@ static int step_fig9(tlbf_demo_ctx *ctx)
 {
     char path[4096], dir[4200];
     snprintf(path, sizeof path, "%s/models/shoulder_desapio13.json", ctx->source_dir);
+    struct stat sb;
+    if (stat(path, &sb) != 0 && !ctx->explicit_step) {
+        /* a source tree without the shoulder (TLBF_SOURCE_DIR at a private tree) */
+        printf("%s not in this source tree: step not run\n", path);
+        return 0;
+    }
     tlbf_model_desc d;
     tlbf_error err = {0};
     int have = !tlbf_cli_read_model(path, "constrained", 0, 1, &d, &err);
