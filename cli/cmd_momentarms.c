@@ -124,6 +124,21 @@ static void print_jumps(const tlbf_ma_result *res)
         tlbf_cli_note("... and %d more jumps (not listed)", res->n_jumps - res->n_stored);
 }
 
+/* A sweep beyond the coordinate's range is allowed (paths are geometry
+ * there too) but said, since the model's data are meant for the range. */
+static void note_range(const tlbf_model_desc *d, const tlbf_ma_options *opt)
+{
+    const int c = tlbf_model_find_coordinate(d, opt->coordinate);
+    const double to_deg = 180.0 / 3.14159265358979323846, eps = 1e-9;
+    const double lo = d->coords[c].range[0] * to_deg, hi = d->coords[c].range[1] * to_deg;
+    const double a = opt->from_deg < opt->to_deg ? opt->from_deg : opt->to_deg;
+    const double b = opt->from_deg < opt->to_deg ? opt->to_deg : opt->from_deg;
+    if (a < lo - eps || b > hi + eps)
+        tlbf_cli_note("momentarms: the sweep %.6g .. %.6g deg leaves the range [%.6g, %.6g] deg "
+                      "of coordinate '%s'",
+                      a, b, lo, hi, opt->coordinate);
+}
+
 /* One variant: load, compile, check the options, sweep, write the CSV. */
 static int run_variant(const char *model, const char *variant, int strict,
                        const tlbf_ma_options *opt, const char *out_dir, tlbf_ma_result *res,
@@ -140,7 +155,7 @@ static int run_variant(const char *model, const char *variant, int strict,
     } else if (tlbf_ma_check_options(sys, opt, &err)) {
         tlbf_cli_error("momentarms: %s", err.message);
         code = TLBF_EXIT_USAGE;
-    } else if (tlbf_ma_sweep(sys, opt, variant, res, &err)) {
+    } else if (note_range(&d, opt), tlbf_ma_sweep(sys, opt, variant, res, &err)) {
         code = tlbf_cli_report(&err);
     } else {
         char path[4300];

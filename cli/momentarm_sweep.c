@@ -422,8 +422,16 @@ static int muscle_in(const tlbf_ma_result *run, const char *name)
 int tlbf_ma_plot(const char *base, const char *title, int n_runs, const tlbf_ma_result *runs,
                  const char *muscles, tlbf_error *err)
 {
-    (void)muscles; /* the runs hold the selected muscles in the given order */
-    const int plotted = runs[0].r < MAX_PLOTTED ? runs[0].r : MAX_PLOTTED;
+    /* which of the first run's muscles: the deltoids (Fig. 9) when no
+     * selection was given and the model has them, else the first ten */
+    static const char *deltoids[] = {"DELT1", "DELT2", "DELT3"};
+    int pick[MAX_PLOTTED], plotted = 0;
+    for (int k = 0; !(muscles && muscles[0]) && k < 3; ++k)
+        if (muscle_in(&runs[0], deltoids[k]) >= 0)
+            pick[plotted++] = muscle_in(&runs[0], deltoids[k]);
+    if (plotted == 0)
+        for (; plotted < runs[0].r && plotted < MAX_PLOTTED; ++plotted)
+            pick[plotted] = plotted;
     const int n_series = plotted * n_runs;
     tlbf_plot_series *s = calloc((size_t)(3 * n_series) + 1, sizeof *s);
     double *y = calloc((size_t)3 * (size_t)n_series * (size_t)runs[0].n_samples + 1, sizeof *y);
@@ -444,7 +452,7 @@ int tlbf_ma_plot(const char *base, const char *title, int n_runs, const tlbf_ma_
         for (int k = 0; k < nk; ++k)
             x[v * ns + k] = run->q[k] / DEG;
         for (int m = 0; m < plotted; ++m) {
-            const int i = muscle_in(run, runs[0].names[m]);
+            const int i = muscle_in(run, runs[0].names[pick[m]]);
             if (i < 0) continue;
             snprintf(labels[used], sizeof labels[used], "%s%s%s", run->names[i],
                      run->variant[0] ? " " : "", run->variant);

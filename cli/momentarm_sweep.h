@@ -40,8 +40,8 @@ typedef struct tlbf_ma_result {
     int n_defects;          /* of which no contact changed there */
     int n_stored;
     tlbf_moment_arm_jump *jumps;
-    int n_force_failures;    /* samples x muscles whose force could not be evaluated (NaN) */
-    char force_message[1200];/* the first of them */
+    int n_force_failures;     /* samples x muscles whose force could not be evaluated (NaN) */
+    char force_message[1200]; /* the first of them */
 } tlbf_ma_result;
 
 /* Check the options against the system (coordinate exists, is unlocked,
@@ -67,8 +67,9 @@ json_t *tlbf_ma_summary_json(const tlbf_ma_result *res);
 
 /* Fig. 9: moment arms, isometric forces and capacities against the swept
  * coordinate (degrees), one colour per muscle, one line style per run
- * (solid, dashed, ...); at most 10 muscles (the first ones, by name list
- * `muscles` when given). Writes base.svg and base.png. */
+ * (solid, dashed, ...). Plotted: DELT1-3 when `muscles` (the user's
+ * selection) is NULL or empty and the model has them, else the first ten
+ * muscles of the first run. Writes base.svg and base.png. */
 int tlbf_ma_plot(const char *base, const char *title, int n_runs, const tlbf_ma_result *runs,
                  const char *muscles, tlbf_error *err);
 
