@@ -566,7 +566,11 @@ static void test_arm26_tutorial_lengths(void **state)
         const int cs = tlbf_table_find(&t, "r_shoulder_elev"),
                   ce = tlbf_table_find(&t, "r_elbow_flex");
         const double scale = t.in_degrees ? DEG : 1.0;
-        double worst = 0;
+        double dlo[6], dhi[6];
+        for (int m = 0; m < r; ++m) {
+            dlo[m] = INFINITY;
+            dhi[m] = -INFINITY;
+        }
         for (int row = 0; row < t.n_rows; ++row) {
             q[i_sh] = t.data[row * t.n_cols + cs] * scale;
             q[i_el] = t.data[row * t.n_cols + ce] * scale;
@@ -586,15 +590,22 @@ static void test_arm26_tutorial_lengths(void **state)
                 snprintf(label, sizeof label, "%s.fiber_length", md->name);
                 const int cf = tlbf_table_find(&t, label);
                 assert_true(cf >= 0);
-                const double diff = fabs(fibre - t.data[row * t.n_cols + cf]);
-                worst = fmax(worst, diff / md->tendon_slack_length);
+                /* the elastic tendon only lengthens (l_T >= l_ts under
+                 * tension), so OpenSim's fibre is shorter than the rigid one,
+                 * by at most FmaxTendonStrain l_ts along the tendon */
+                const double diff = fibre - t.data[row * t.n_cols + cf];
+                dlo[m] = fmin(dlo[m], diff);
+                dhi[m] = fmax(dhi[m], diff / md->tendon_slack_length);
             }
         }
-        if (pass) {
-            print_message("arm26 CMC states (%d poses): max |rigid-tendon fibre - OpenSim fibre| = "
-                          "%.4f l_ts\n",
-                          t.n_rows, worst);
-            assert_below(worst, 0.033);
+        for (int m = 0; pass && m < r; ++m) {
+            const tlbf_muscle_desc *md = tlbf_muscle_set_desc(set, m);
+            print_message("arm26 CMC states (%d poses): %-8s rigid-tendon fibre - OpenSim fibre "
+                          "%.3f .. %.3f mm (at most %.4f l_ts)\n",
+                          t.n_rows, md->name, 1000 * dlo[m],
+                          1000 * dhi[m] * md->tendon_slack_length, dhi[m]);
+            assert_true(dlo[m] > -1e-4); /* a path 0.1 mm short of OpenSim's would show */
+            assert_below(dhi[m], 0.033 / cos(md->pennation_angle));
         }
         tlbf_table_free(&t);
     }
