@@ -86,7 +86,13 @@ static int setup(void **state)
         "   \"path_points\": [\n"
         "     {\"name\": \"o\", \"body\": \"ground\", \"location\": [0.05, 0.1, 0]},\n"
         "     {\"name\": \"v\", \"body\": \"a\", \"location\": [0.04, -0.2, 0.01]},\n"
-        "     {\"name\": \"i\", \"body\": \"b\", \"location\": [0.03, -0.1, 0]}]}]}\n");
+        "     {\"name\": \"i\", \"body\": \"b\", \"location\": [0.03, -0.1, 0]}]},\n"
+        "  {\"name\": \"wrist\", \"class\": \"Thelen2003Muscle\",\n"
+        "   \"max_isometric_force\": 100, \"optimal_fiber_length\": 0.08,\n"
+        "   \"tendon_slack_length\": 0.02, \"max_contraction_velocity\": 10,\n"
+        "   \"path_points\": [\n"
+        "     {\"name\": \"o\", \"body\": \"b\", \"location\": [0.05, -0.3, 0]},\n"
+        "     {\"name\": \"i\", \"body\": \"c\", \"location\": [0, -0.1, 0]}]}]}\n");
     return 0;
 }
 
@@ -296,6 +302,14 @@ static void test_chain_manifold_fd(void **state)
                   worst, largest);
     assert_below(worst, 1e-9);
     assert_true(largest > 0.01); /* a real moment arm, not zero */
+    /* the wrist muscle spans q3 only, held at 20 deg by --set: its length is
+     * the closed form there at every sample and its moment arm about q1 is 0 */
+    const int wl = csv_col(&c, "wrist_length"), wm = csv_col(&c, "wrist_moment_arm");
+    const double want = sqrt(0.0125 - 0.01 * sin(20 * DEG));
+    for (int k = 0; k < c.rows; ++k) {
+        assert_near(at(&c, k, wl), want, 1e-15);
+        assert_near(at(&c, k, wm), 0.0, 1e-15);
+    }
     csv_free(&c);
 }
 
