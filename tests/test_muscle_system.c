@@ -1,0 +1,989 @@
+/* test_muscle_system.c - the muscle set of core/dynamics (muscle_*.c): path
+ * lengths, the exact path Jacobian L, ldot, the moment arms along the
+ * constraint manifold, the muscle forces and the continuity rule, each
+ * against an independent reference: central finite differences of the
+ * length, closed forms over a cylinder, the identity Phi E = 0, the second
+ * path engine, the power balance tau.u = -f.ldot. The data-free group runs
+ * on models written here; the reference group on OpenSim's arm26 and MoBL. */
+#include "tlbf_test_util.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tlbf_dynamics.h"
+#include "tlbf_model.h"
+#include "tlbf_muscle.h"
+#include "tlbf_simbody.h"
+
+#define OK(call)                                                                                   \
+    do {                                                                                           \
+        int rc_ = (call);                                                                          \
+        if (rc_) fail_msg("%s -> %d: %s", #call, rc_, err.message);                                \
+    } while (0)
+
+static tlbf_error err;
+
+/* ------------------------------------------------------------ the models */
+
+/* A planar girdle-shoulder-elbow chain (pins about z): clavicle q_c,
+ * upper arm q_sh, forearm q_el. Variant "constrained" couples the clavicle
+ * to the shoulder nonlinearly, q_c = 0.3 q_sh + 0.1 q_sh^2; "simple" has no
+ * coupling. Muscles: over a cylinder whose axis is the elbow axis, through
+ * via points in 3-D, over a sphere at the shoulder, with a conditional
+ * point, and with a moving point that depends on the elbow and on the
+ * coupled clavicle coordinate. */
+static const char *chain_json =
+    "{\"format\": \"tlbf-model-1\", \"default_variant\": \"constrained\", \"variants\": {"
+    "\"constrained\": {\"name\": \"chain\", \"gravity\": [0, -9.81, 0],"
+    " \"bodies\": ["
+    "  {\"name\": \"clav\", \"mass\": 0.5, \"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]},"
+    "  {\"name\": \"upper_arm\", \"mass\": 2, \"mass_center\": [0, -0.15, 0],"
+    "   \"inertia\": [0.01, 0.004, 0.01, 0, 0, 0]},"
+    "  {\"name\": \"forearm\", \"mass\": 1.5, \"mass_center\": [0, -0.12, 0],"
+    "   \"inertia\": [0.01, 0.002, 0.01, 0, 0, 0]}],"
+    " \"coordinates\": ["
+    "  {\"name\": \"q_c\", \"range\": [-2, 2]},"
+    "  {\"name\": \"q_sh\", \"range\": [-0.8, 1.2]},"
+    "  {\"name\": \"q_el\", \"range\": [0, 2.2], \"default_value\": 0.5}],"
+    " \"joints\": ["
+    "  {\"name\": \"sc\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"clav\","
+    "   \"coordinates\": [\"q_c\"]},"
+    "  {\"name\": \"gh\", \"type\": \"pin\", \"parent\": \"clav\", \"child\": \"upper_arm\","
+    "   \"in_parent\": {\"translation\": [0.05, 0, 0]}, \"coordinates\": [\"q_sh\"]},"
+    "  {\"name\": \"elbow\", \"type\": \"pin\", \"parent\": \"upper_arm\", \"child\": \"forearm\","
+    "   \"in_parent\": {\"translation\": [0, -0.3, 0]}, \"coordinates\": [\"q_el\"]}],"
+    " \"couplings\": [{\"name\": \"rhythm\", \"dependent\": \"q_c\", \"independent\": [\"q_sh\"],"
+    "   \"function\": {\"type\": \"polynomial\", \"coefficients\": [0, 0.3, 0.1]}}],"
+    " \"wrap_objects\": ["
+    "  {\"name\": \"elbow_cyl\", \"type\": \"cylinder\", \"body\": \"upper_arm\","
+    "   \"translation\": [0, -0.3, 0], \"radius\": 0.02, \"length\": 0.1},"
+    "  {\"name\": \"head\", \"type\": \"sphere\", \"body\": \"clav\","
+    "   \"translation\": [0.05, 0, 0], \"radius\": 0.025}],"
+    " \"muscles\": ["
+    "  {\"name\": \"extensor\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 800,"
+    "   \"optimal_fiber_length\": 0.13, \"tendon_slack_length\": 0.14,"
+    "   \"pennation_angle\": 0.2, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [-0.025, -0.2, 0]},"
+    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [-0.025, -0.08, 0]}],"
+    "   \"path_wraps\": [{\"wrap_object\": \"elbow_cyl\"}]},"
+    "  {\"name\": \"via\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 500,"
+    "   \"optimal_fiber_length\": 0.12, \"tendon_slack_length\": 0.25,"
+    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"a\", \"body\": \"ground\", \"location\": [0, 0.1, 0.01]},"
+    "    {\"name\": \"b\", \"body\": \"clav\", \"location\": [0.03, 0.02, 0.01]},"
+    "    {\"name\": \"c\", \"body\": \"upper_arm\", \"location\": [0.01, -0.15, 0.02]},"
+    "    {\"name\": \"d\", \"body\": \"forearm\", \"location\": [0, -0.1, 0.01]}]},"
+    "  {\"name\": \"over_head\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 600,"
+    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.05,"
+    "   \"pennation_angle\": 0.1, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"clav\", \"location\": [0.01, 0.03, 0.005]},"
+    "    {\"name\": \"i\", \"body\": \"upper_arm\", \"location\": [0.03, -0.08, 0.005]}],"
+    "   \"path_wraps\": [{\"wrap_object\": \"head\"}]},"
+    "  {\"name\": \"cond\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 300,"
+    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.2,"
+    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0.02, -0.05, 0]},"
+    "    {\"name\": \"v\", \"type\": \"conditional\", \"body\": \"upper_arm\","
+    "     \"location\": [0.035, -0.2, 0], \"coordinate\": \"q_el\", \"range\": [1.0, 3.0]},"
+    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [0.02, -0.1, 0]}]},"
+    "  {\"name\": \"moving\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 400,"
+    "   \"optimal_fiber_length\": 0.15, \"tendon_slack_length\": 0.12,"
+    "   \"pennation_angle\": 0.05, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0, -0.05, 0.01]},"
+    "    {\"name\": \"m\", \"type\": \"moving\", \"body\": \"forearm\", \"location\": [0, 0, 0],"
+    "     \"x\": {\"coordinate\": \"q_el\", \"function\": {\"type\": \"linear\","
+    "             \"coefficients\": [0.01, 0.02]}},"
+    "     \"y\": {\"coordinate\": null, \"function\": {\"type\": \"constant\", \"value\": -0.06}},"
+    "     \"z\": {\"coordinate\": \"q_c\", \"function\": {\"type\": \"polynomial\","
+    "             \"coefficients\": [0.01, 0.02, 0.03]}}}]}]},"
+    "\"simple\": {\"base\": \"constrained\", \"couplings\": []}}}";
+
+enum { M_EXTENSOR = 0, M_VIA, M_OVER_HEAD, M_COND, M_MOVING, N_CHAIN_MUSCLES };
+
+typedef struct fixture {
+    tlbf_model_desc d;
+    tlbf_system *sys;
+    tlbf_state *st;
+    tlbf_muscle_set *set;
+} fixture;
+
+/* Does the engine wrap surfaces of this type? A two-point path across a
+ * unit-sized surface at the origin tells (TLBF_EUNSUPPORTED or not). */
+static int engine_wraps(tlbf_path_engine engine, tlbf_wrap_type type)
+{
+    tlbf_wrap_surface s = {.name = "probe", .type = type, .radius = 0.5, .length = 2,
+                           .radii = {0.5, 0.6, 0.7}, .inner_radius = 0.1, .outer_radius = 0.5,
+                           .quadrant_axis = -1, .quadrant_sign = 1};
+    tlbf_path_wrap w = {.surface = 0, .first_point = -1, .last_point = -1};
+    tlbf_path_layout lay = {.name = "probe", .n_points = 2, .n_wraps = 1, .wraps = &w};
+    int active[2] = {0, 1};
+    double pts[6] = {-1, 0.1, 0.05, 1, 0.1, 0.05}, pf[6], wf[6], poly[3 * 64];
+    int contact;
+    tlbf_pose pose = {.R = {1, 0, 0, 0, 1, 0, 0, 0, 1}, .p = {0, 0, 0}};
+    tlbf_path_input in = {.n_active = 2, .active = active, .points = pts, .wrap_pose = &pose};
+    tlbf_path_solution out = {.point_force = pf, .wrap_force = wf, .wrap_contact = &contact,
+                              .polyline = poly, .max_polyline = 64};
+    tlbf_error e;
+    int rc;
+    if (engine == TLBF_PATHS_ANALYTIC) {
+        rc = tlbf_wrap_path_solve(&s, &lay, &in, &out, &e);
+    } else {
+        tlbf_sb_paths *sp = NULL;
+        rc = tlbf_sb_paths_create(1, &s, 1, &lay, &sp, &e);
+        if (!rc) rc = tlbf_sb_paths_solve(sp, 0, &in, &out, &e);
+        tlbf_sb_paths_free(sp);
+    }
+    return rc != TLBF_EUNSUPPORTED;
+}
+
+/* Wrap objects of a type an engine does not wrap yet are switched off (said
+ * in the output) for both engines, so the rest of the model can be checked
+ * and both see the same geometry. */
+static void drop_unsupported_wraps(tlbf_model_desc *d)
+{
+    for (int t = TLBF_WRAP_SPHERE; t <= TLBF_WRAP_TORUS; ++t) {
+        if (engine_wraps(TLBF_PATHS_ANALYTIC, (tlbf_wrap_type)t) &&
+            engine_wraps(TLBF_PATHS_SIMBODY, (tlbf_wrap_type)t))
+            continue;
+        int dropped = 0;
+        for (int w = 0; w < d->n_wrap_objects; ++w)
+            if (d->wrap_objects[w].type == (tlbf_wrap_type)t && d->wrap_objects[w].active) {
+                d->wrap_objects[w].active = 0;
+                ++dropped;
+            }
+        if (dropped)
+            print_message("NOTE: %s: an engine does not wrap type %d yet: %d wrap objects "
+                          "switched off in this test (both engines)\n",
+                          d->name, t, dropped);
+    }
+}
+
+static void open_model(fixture *f, const char *json, const char *path, const char *variant,
+                       tlbf_path_engine engine)
+{
+    memset(f, 0, sizeof *f);
+    if (json)
+        OK(tlbf_model_read_json_string(json, "chain.json", variant, &f->d, &err));
+    else
+        OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
+    drop_unsupported_wraps(&f->d);
+    OK(tlbf_system_build(&f->d, &f->sys, &err));
+    OK(tlbf_state_create(f->sys, &f->st, &err));
+    OK(tlbf_muscle_set_create(f->sys, engine, &f->set, &err));
+}
+
+static void close_model(fixture *f)
+{
+    tlbf_muscle_set_free(f->set);
+    tlbf_state_free(f->st);
+    tlbf_system_free(f->sys);
+    tlbf_model_desc_free(&f->d);
+}
+
+static unsigned long long rng_state = 88172645463325252ULL;
+static double uniform(double lo, double hi)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return lo + (hi - lo) * (double)(rng_state >> 11) / 9007199254740992.0;
+}
+
+/* A random configuration: independents uniform in the inner 80% of their
+ * ranges (away from clamps), dependents assembled. */
+static void random_pose(fixture *f, double *q)
+{
+    int n = tlbf_system_n(f->sys);
+    for (int i = 0; i < n; ++i) {
+        const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
+        double w = c->range[1] - c->range[0];
+        q[i] = uniform(c->range[0] + 0.1 * w, c->range[1] - 0.1 * w);
+    }
+    OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+    OK(tlbf_state_assemble(f->sys, f->st, &err));
+    tlbf_state_get_q(f->sys, f->st, q);
+}
+
+static void lengths_at(fixture *f, const double *q, int assemble, double *l)
+{
+    OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+    if (assemble) OK(tlbf_state_assemble(f->sys, f->st, &err));
+    OK(tlbf_muscle_paths(f->set, f->st, l, NULL, NULL, &err));
+}
+
+/* max over muscles and coordinates of |L - dl/dq (central FD, step h)|,
+ * each coordinate moved alone (L is the tree Jacobian). */
+static double jacobian_fd_error(fixture *f, const double *q0, double h)
+{
+    int n = tlbf_system_n(f->sys), r = tlbf_muscle_set_count(f->set);
+    double *L = calloc((size_t)r * n, sizeof *L), *q = calloc((size_t)n, sizeof *q);
+    double *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
+    OK(tlbf_state_set_q(f->sys, f->st, q0, &err));
+    OK(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
+    double worst = 0;
+    for (int j = 0; j < n; ++j) {
+        memcpy(q, q0, (size_t)n * sizeof *q);
+        q[j] = q0[j] + h;
+        lengths_at(f, q, 0, lp);
+        q[j] = q0[j] - h;
+        lengths_at(f, q, 0, lm);
+        for (int i = 0; i < r; ++i) {
+            double e = fabs(L[i + (size_t)r * j] - (lp[i] - lm[i]) / (2 * h));
+            if (e > worst) worst = e;
+        }
+    }
+    free(L);
+    free(q);
+    free(lp);
+    free(lm);
+    return worst;
+}
+
+/* ------------------------------------------------------------ the tests */
+
+/* L = dl/dq against central differences of l on random poses, both
+ * engines, both variants. */
+static void test_jacobian_fd(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int e = 0; e < 2; ++e)
+        for (int v = 0; v < 2; ++v) {
+            fixture f;
+            open_model(&f, chain_json, NULL, variants[v], (tlbf_path_engine)e);
+            double q[8], worst = 0;
+            for (int k = 0; k < 10; ++k) {
+                random_pose(&f, q);
+                double w = jacobian_fd_error(&f, q, 1e-6);
+                if (w > worst) worst = w;
+            }
+            print_message("%s engine, %s: max |L - FD| = %.2e m\n",
+                          tlbf_path_engine_name((tlbf_path_engine)e), variants[v], worst);
+            assert_below(worst, 1e-6);
+            close_model(&f);
+        }
+}
+
+/* Constrained moment arms: -(L E) exactly, Phi E = 0, identity rows of E on
+ * the independents, and the central difference of -l along the manifold
+ * (the dependent moved with the coupling). */
+static void test_manifold_moment_arms(void **state)
+{
+    (void)state;
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
+        int n = tlbf_system_n(f.sys), nc = tlbf_system_nc(f.sys), r = tlbf_muscle_set_count(f.set);
+        int p = tlbf_muscle_set_n_independent(f.set);
+        assert_int_equal(n, 3);
+        assert_int_equal(nc, 1);
+        assert_int_equal(p, 2);
+        double q[3], L[N_CHAIN_MUSCLES * 3], E[3 * 2], Phi[3], R[N_CHAIN_MUSCLES * 2];
+        double lp[N_CHAIN_MUSCLES], lm[N_CHAIN_MUSCLES], qq[3];
+        double worst_fd = 0, worst_le = 0;
+        for (int k = 0; k < 10; ++k) {
+            random_pose(&f, q);
+            OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
+            OK(tlbf_muscle_set_constraint_basis(f.set, f.st, E, &err));
+            OK(tlbf_constraint_jacobian(f.sys, f.st, Phi, &err));
+            OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+            for (int c = 0; c < p; ++c) {
+                int ic = tlbf_muscle_set_independent(f.set, c);
+                double pe = 0;
+                for (int j = 0; j < n; ++j)
+                    pe += Phi[(size_t)nc * j] * E[j + n * c];
+                assert_near(pe, 0.0, 1e-14);
+                for (int c2 = 0; c2 < p; ++c2)
+                    assert_near(E[tlbf_muscle_set_independent(f.set, c2) + n * c], c2 == c, 0);
+                /* the coupling's slope, by hand: dq_c/dq_sh = 0.3 + 0.2 q_sh */
+                if (ic == 1) assert_near(E[0 + n * c], 0.3 + 0.2 * q[1], 1e-14);
+                memcpy(qq, q, sizeof qq);
+                qq[ic] = q[ic] + 1e-6;
+                lengths_at(&f, qq, 1, lp);
+                qq[ic] = q[ic] - 1e-6;
+                lengths_at(&f, qq, 1, lm);
+                for (int i = 0; i < r; ++i) {
+                    double le = 0;
+                    for (int j = 0; j < n; ++j)
+                        le += L[i + r * j] * E[j + n * c];
+                    worst_le = fmax(worst_le, fabs(R[i + r * c] + le));
+                    worst_fd = fmax(worst_fd, fabs(R[i + r * c] + (lp[i] - lm[i]) / 2e-6));
+                }
+            }
+        }
+        print_message("%s: max |R + L E| = %.2e, max |R - FD on the manifold| = %.2e m\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), worst_le, worst_fd);
+        assert_below(worst_le, 1e-15);
+        assert_below(worst_fd, 1e-6);
+        close_model(&f);
+    }
+}
+
+/* ldot = L u against the central difference of l along q0 + t u. */
+static void test_ldot(void **state)
+{
+    (void)state;
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
+        int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+        double q[3], u[3], qq[3], ldot[N_CHAIN_MUSCLES], lp[N_CHAIN_MUSCLES], lm[N_CHAIN_MUSCLES];
+        double worst = 0, h = 1e-6;
+        for (int k = 0; k < 10; ++k) {
+            random_pose(&f, q);
+            for (int j = 0; j < n; ++j)
+                u[j] = uniform(-2, 2);
+            OK(tlbf_state_set_u(f.sys, f.st, u, &err));
+            OK(tlbf_muscle_paths(f.set, f.st, NULL, NULL, ldot, &err));
+            for (int j = 0; j < n; ++j)
+                qq[j] = q[j] + h * u[j];
+            lengths_at(&f, qq, 0, lp);
+            for (int j = 0; j < n; ++j)
+                qq[j] = q[j] - h * u[j];
+            lengths_at(&f, qq, 0, lm);
+            for (int i = 0; i < r; ++i)
+                worst = fmax(worst, fabs(ldot[i] - (lp[i] - lm[i]) / (2 * h)));
+        }
+        print_message("%s: max |ldot - FD| = %.2e m/s\n", tlbf_path_engine_name((tlbf_path_engine)e),
+                      worst);
+        assert_below(worst, 1e-6);
+        close_model(&f);
+    }
+}
+
+/* A path over a cylinder whose axis is the elbow axis: moment arm = the
+ * radius while wrapped, the straight line's moment arm (closed form) when
+ * lifted off, a continuous length through the touch-down. */
+static void test_cylinder_closed_form(void **state)
+{
+    (void)state;
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "simple", (tlbf_path_engine)e);
+        int r = tlbf_muscle_set_count(f.set), wrapped = 0, lifted = 0;
+        double q[3] = {0, 0, 0}, R[N_CHAIN_MUSCLES * 3], l[N_CHAIN_MUSCLES], prev_l = NAN;
+        double worst_jump = 0, max_arm = 0;
+        for (int k = 0; k <= 400; ++k) {
+            q[2] = -0.4 + 1.2 * k / 400.0;
+            OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+            OK(tlbf_muscle_moment_arms(f.set, f.st, l, R, &err));
+            int nw = 0;
+            const int *contact = tlbf_muscle_path_contacts(f.set, M_EXTENSOR, &nw);
+            assert_int_equal(nw, 1);
+            double arm = R[M_EXTENSOR + r * 2];
+            /* both points in the elbow frame (the forearm turns by q_el) */
+            double p1[2] = {-0.025, 0.1}, c = cos(q[2]), s = sin(q[2]);
+            double p2[2] = {-0.025 * c + 0.08 * s, -0.025 * s - 0.08 * c};
+            double dx = p2[0] - p1[0], dy = p2[1] - p1[1], len = hypot(dx, dy);
+            double dist = (p1[0] * dy - p1[1] * dx) / len; /* signed distance of the line */
+            if (contact[0]) {
+                ++wrapped;
+                assert_near(fabs(arm), 0.02, 1e-9);
+                assert_true(fabs(dist) < 0.02 + 1e-9);
+            } else {
+                ++lifted;
+                /* straight line: -dl/dq_el = -(d/dq) |p2 - p1| = moment of the unit
+                 * tension about the axis, p2 x (p1 - p2)/len in z */
+                double ref = (p2[0] * (p1[1] - p2[1]) - p2[1] * (p1[0] - p2[0])) / len;
+                assert_near(arm, ref, 1e-9);
+                assert_near(l[M_EXTENSOR], len, 1e-9);
+            }
+            max_arm = fmax(max_arm, fabs(arm));
+            if (k) worst_jump = fmax(worst_jump, fabs(l[M_EXTENSOR] - prev_l));
+            prev_l = l[M_EXTENSOR];
+        }
+        print_message("%s: %d wrapped, %d lifted samples; largest length step %.2e m\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), wrapped, lifted, worst_jump);
+        assert_true(wrapped > 20 && lifted > 20);
+        /* no step in l: |l_k - l_k-1| <= max |dl/dq| dq (mean value theorem) */
+        assert_below(worst_jump, 1.02 * max_arm * 1.2 / 400);
+        close_model(&f);
+    }
+}
+
+/* A sweep forwards, backwards and in a random order gives the same numbers
+ * (no hidden state in the engines). */
+static void test_sweep_order(void **state)
+{
+    (void)state;
+    enum { NS = 60 };
+    for (int e = 0; e < 2; ++e) {
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
+        int r = tlbf_muscle_set_count(f.set), p = tlbf_muscle_set_n_independent(f.set);
+        static double R[3][NS][N_CHAIN_MUSCLES * 2], l[3][NS][N_CHAIN_MUSCLES];
+        int order[NS];
+        for (int k = 0; k < NS; ++k)
+            order[k] = k;
+        for (int k = NS - 1; k > 0; --k) {
+            int j = (int)uniform(0, k + 1), t = order[k];
+            order[k] = order[j];
+            order[j] = t;
+        }
+        for (int pass = 0; pass < 3; ++pass)
+            for (int kk = 0; kk < NS; ++kk) {
+                int k = pass == 0 ? kk : pass == 1 ? NS - 1 - kk : order[kk];
+                double q[3] = {0, -0.8 + 2.0 * k / (NS - 1), 0.1 + 2.0 * k / (NS - 1)};
+                OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+                OK(tlbf_state_assemble(f.sys, f.st, &err));
+                OK(tlbf_muscle_moment_arms(f.set, f.st, l[pass][k], R[pass][k], &err));
+            }
+        double worst = 0;
+        for (int pass = 1; pass < 3; ++pass)
+            for (int k = 0; k < NS; ++k)
+                for (int i = 0; i < r; ++i) {
+                    worst = fmax(worst, fabs(l[pass][k][i] - l[0][k][i]));
+                    for (int c = 0; c < p; ++c)
+                        worst = fmax(worst, fabs(R[pass][k][i + r * c] - R[0][k][i + r * c]));
+                }
+        print_message("%s: largest difference between sweep orders %.2e\n",
+                      tlbf_path_engine_name((tlbf_path_engine)e), worst);
+        assert_below(worst, 1e-12);
+        close_model(&f);
+    }
+}
+
+/* The two engines agree on via points, the sphere and the cylinder. */
+static void test_engines_agree(void **state)
+{
+    (void)state;
+    fixture a, s;
+    open_model(&a, chain_json, NULL, "constrained", TLBF_PATHS_ANALYTIC);
+    open_model(&s, chain_json, NULL, "constrained", TLBF_PATHS_SIMBODY);
+    int r = tlbf_muscle_set_count(a.set), p = tlbf_muscle_set_n_independent(a.set);
+    double q[3], la[N_CHAIN_MUSCLES], ls[N_CHAIN_MUSCLES], Ra[N_CHAIN_MUSCLES * 2],
+        Rs[N_CHAIN_MUSCLES * 2], wl = 0, wr = 0;
+    for (int k = 0; k < 40; ++k) {
+        random_pose(&a, q);
+        OK(tlbf_state_set_q(s.sys, s.st, q, &err));
+        OK(tlbf_muscle_moment_arms(a.set, a.st, la, Ra, &err));
+        OK(tlbf_muscle_moment_arms(s.set, s.st, ls, Rs, &err));
+        for (int i = 0; i < r; ++i) {
+            if (tlbf_muscle_path_contact_mask(a.set, i) != tlbf_muscle_path_contact_mask(s.set, i))
+                continue; /* a touch the other engine does not see: not the same geometry */
+            wl = fmax(wl, fabs(la[i] - ls[i]));
+            for (int c = 0; c < p; ++c)
+                wr = fmax(wr, fabs(Ra[i + r * c] - Rs[i + r * c]));
+        }
+    }
+    print_message("analytic vs simbody: length %.2e m, moment arm %.2e m\n", wl, wr);
+    assert_below(wl, 1e-6);
+    assert_below(wr, 1e-5);
+    close_model(&a);
+    close_model(&s);
+}
+
+/* Rigid tendon: force = F a + f_pass, tau = -L^T f, and the power balance
+ * tau.u = -f.ldot; elastic tendon: equilibrium residual small. */
+static void test_forces(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "constrained", TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    double q[3], u[3], a[N_CHAIN_MUSCLES], tau[3], L[N_CHAIN_MUSCLES * 3], ldot[N_CHAIN_MUSCLES];
+    tlbf_muscle_eval ev[N_CHAIN_MUSCLES];
+    for (int k = 0; k < 5; ++k) {
+        random_pose(&f, q);
+        for (int j = 0; j < n; ++j)
+            u[j] = uniform(-0.5, 0.5);
+        OK(tlbf_state_set_u(f.sys, f.st, u, &err));
+        for (int i = 0; i < r; ++i)
+            a[i] = uniform(0, 1);
+        OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, tau, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, NULL, L, ldot, &err));
+        double power = 0, fl = 0;
+        for (int j = 0; j < n; ++j) {
+            double ref = 0;
+            for (int i = 0; i < r; ++i)
+                ref -= L[i + r * j] * (ev[i].active_gain * a[i] + ev[i].passive_force);
+            assert_near_rel(tau[j], ref, 1e-12, 1e-9);
+            power += tau[j] * u[j];
+        }
+        for (int i = 0; i < r; ++i) {
+            assert_near_rel(ev[i].force, ev[i].active_gain * a[i] + ev[i].passive_force, 1e-12,
+                            1e-9);
+            fl += ev[i].force * ldot[i];
+        }
+        assert_near_rel(power, -fl, 1e-12, 1e-9);
+        OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_EQUILIBRIUM, ev, tau, &err));
+        for (int i = 0; i < r; ++i)
+            assert_below(fabs(ev[i].residual), 1e-6 * ev[i].force + 1e-6);
+    }
+    a[0] = 1.5;
+    assert_int_equal(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, tau, &err),
+                     TLBF_EINVAL);
+    assert_string_equal(err.message,
+                        "tlbf_muscle_forces: activation of muscle 'extensor' is 1.5, not in [0, 1]");
+    close_model(&f);
+}
+
+/* The continuity rule on made-up samples: a kink is not a jump; a step
+ * where the contact changed is a genuine one; a step where it did not is a
+ * defect; the count includes jumps beyond max_jumps. */
+static void test_continuity_rule(void **state)
+{
+    (void)state;
+    enum { NS = 200 };
+    double arms[NS * 2];
+    unsigned long long contacts[NS * 2];
+    for (int k = 0; k < NS; ++k) {
+        double x = k / (double)NS;
+        arms[2 * k] = 0.02 + 0.01 * sin(3 * x) + (k >= 50 ? 0.005 : 0) + (k >= 120 ? -0.004 : 0);
+        arms[2 * k + 1] = 0.03 * fabs(x - 0.3); /* a kink: continuous, not a jump */
+        contacts[2 * k] = k >= 50 ? 1 : 0;
+        contacts[2 * k + 1] = k >= 60 ? 1 : 0;
+    }
+    tlbf_moment_arm_jump j[4];
+    int nj = tlbf_moment_arm_jumps(NS, 2, 1, arms, contacts, NULL, j, 4, &err);
+    assert_int_equal(nj, 2);
+    assert_int_equal(j[0].step, 50);
+    assert_int_equal(j[0].muscle, 0);
+    assert_int_equal(j[0].contact_changed, 1);
+    assert_near(j[0].after - j[0].before, 0.005 + 0.01 * (sin(3 * 0.25) - sin(3 * 0.245)), 1e-15);
+    assert_int_equal(j[1].step, 120);
+    assert_int_equal(j[1].contact_changed, 0);
+    assert_int_equal(tlbf_moment_arm_jumps(NS, 2, 1, arms, NULL, NULL, j, 1, &err), 2);
+    assert_int_equal(j[0].contact_changed, 0);
+    arms[7] = NAN;
+    assert_int_equal(tlbf_moment_arm_jumps(NS, 2, 1, arms, contacts, NULL, j, 4, &err),
+                     TLBF_ENUMERIC);
+    assert_string_equal(err.message, "tlbf_moment_arm_jumps: moment arm of muscle 1, column 0 is "
+                                     "not finite at sample 3");
+}
+
+/* Names, summaries and engine names. */
+static void test_summary(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "constrained", TLBF_PATHS_ANALYTIC);
+    assert_int_equal(tlbf_muscle_set_count(f.set), N_CHAIN_MUSCLES);
+    assert_int_equal(tlbf_muscle_set_find(f.set, "moving"), M_MOVING);
+    assert_int_equal(tlbf_muscle_set_find(f.set, "nope"), -1);
+    tlbf_muscle_summary s;
+    OK(tlbf_muscle_set_summary(f.set, M_COND, &s, &err));
+    assert_string_equal(s.name, "cond");
+    assert_string_equal(s.class_name, "Thelen2003Muscle");
+    assert_int_equal(s.n_points, 3);
+    assert_int_equal(s.n_conditional, 1);
+    assert_int_equal(s.n_moving, 0);
+    assert_string_equal(s.first_body, "upper_arm");
+    assert_string_equal(s.last_body, "forearm");
+    assert_near(s.max_isometric_force, 300, 0);
+    OK(tlbf_muscle_set_summary(f.set, M_EXTENSOR, &s, &err));
+    assert_int_equal(s.n_wraps, 1);
+    assert_int_equal(tlbf_muscle_set_summary(f.set, 9, &s, &err), TLBF_EINVAL);
+    assert_string_equal(err.message, "tlbf_muscle_set_summary: no muscle 9");
+    assert_string_equal(tlbf_path_engine_name(TLBF_PATHS_SIMBODY), "simbody");
+    assert_int_equal(tlbf_path_engine_from_name("analytic"), TLBF_PATHS_ANALYTIC);
+    assert_int_equal(tlbf_path_engine_from_name("geodesic"), -1);
+    close_model(&f);
+}
+
+/* ------------------------------------------------- reference models */
+
+#define ARM26_CMC "arm26/reference_results_opensim-models/ComputedMuscleControl/Results/"
+
+/* Column c of a table at row k, in radians when the table is in degrees. */
+static double cell(const tlbf_table *t, int k, int c, int angle)
+{
+    double v = t->data[(size_t)k * t->n_cols + c];
+    return angle && t->in_degrees ? v * (3.14159265358979323846 / 180.0) : v;
+}
+
+/* arm26 against OpenSim's own numbers from the CMC tutorial run: ldot = L u
+ * against OpenSim's actuator speeds (the musculotendon lengthening speeds)
+ * at every row of its kinematics, and the path lengths against OpenSim's
+ * fibre lengths: the tendon strain they imply, (l - l_M cos(alpha) -
+ * l_TS) / l_TS with constant-thickness pennation, must be a physiological
+ * tendon strain (0 to 4%, Thelen 2003's FmaxTendonStrain is 3.3%). */
+static void test_arm26_opensim(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(kq, ARM26_CMC "arm26_Kinematics_q.sto");
+    TLBF_REQUIRE_DATA(ku, ARM26_CMC "arm26_Kinematics_u.sto");
+    TLBF_REQUIRE_DATA(spd, ARM26_CMC "arm26_Actuation_speed.sto");
+    TLBF_REQUIRE_DATA(states, ARM26_CMC "arm26_states.sto");
+    tlbf_table tq, tu, ts, tst;
+    OK(tlbf_table_read(kq, &tq, &err));
+    OK(tlbf_table_read(ku, &tu, &err));
+    OK(tlbf_table_read(spd, &ts, &err));
+    OK(tlbf_table_read(states, &tst, &err));
+    fixture f;
+    open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    assert_int_equal(n, 2);
+    assert_int_equal(r, 6);
+    assert_int_equal(tq.n_rows, ts.n_rows);
+    double q[2], u[2], l[6], ldot[6], worst = 0, worst_rel = 0, smin = 1, smax = -1;
+    for (int k = 0; k < tq.n_rows; ++k) {
+        for (int j = 0; j < n; ++j) {
+            const char *name = tlbf_system_coordinate_name(f.sys, j);
+            q[j] = cell(&tq, k, tlbf_table_find(&tq, name), 1);
+            u[j] = cell(&tu, k, tlbf_table_find(&tu, name), 1);
+        }
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_state_set_u(f.sys, f.st, u, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, l, NULL, ldot, &err));
+        for (int i = 0; i < r; ++i) {
+            int c = tlbf_table_find(&ts, tlbf_muscle_set_desc(f.set, i)->name);
+            assert_true(c >= 0);
+            double ref = cell(&ts, k, c, 0), e = fabs(ldot[i] - ref);
+            worst = fmax(worst, e);
+            worst_rel = fmax(worst_rel, e / fmax(fabs(ref), 1e-3));
+        }
+    }
+    for (int k = 0; k < tst.n_rows; ++k) {
+        for (int j = 0; j < n; ++j)
+            q[j] = cell(&tst, k, tlbf_table_find(&tst, tlbf_system_coordinate_name(f.sys, j)), 1);
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, l, NULL, NULL, &err));
+        for (int i = 0; i < r; ++i) {
+            const tlbf_muscle_desc *m = tlbf_muscle_set_desc(f.set, i);
+            char label[128];
+            snprintf(label, sizeof label, "%s.fiber_length", m->name);
+            double lm = cell(&tst, k, tlbf_table_find(&tst, label), 0);
+            double h = m->optimal_fiber_length * sin(m->pennation_angle);
+            double strain =
+                (l[i] - sqrt(lm * lm - h * h) - m->tendon_slack_length) / m->tendon_slack_length;
+            smin = fmin(smin, strain);
+            smax = fmax(smax, strain);
+        }
+    }
+    print_message("arm26: ldot vs OpenSim's actuator speeds over %d rows: max %.2e m/s (%.2e "
+                  "relative); tendon strain implied by OpenSim's fibre lengths %.4f .. %.4f\n",
+                  tq.n_rows, worst, worst_rel, smin, smax);
+    assert_below(worst, 1e-4);
+    assert_true(smin > -0.005 && smax < 0.04);
+    close_model(&f);
+    tlbf_table_free(&tq);
+    tlbf_table_free(&tu);
+    tlbf_table_free(&ts);
+    tlbf_table_free(&tst);
+}
+
+/* Sweep coordinate `coord` over its range in n_steps with the others at
+ * their defaults (dependents assembled), and apply the continuity rule to
+ * the moment arms about the independent coordinates; prints every jump
+ * and returns how many were not explained by a contact change. */
+static int sweep_continuity(fixture *f, int coord, int n_steps, const char *label)
+{
+    int r = tlbf_muscle_set_count(f->set), p = tlbf_muscle_set_n_independent(f->set);
+    int n = tlbf_system_n(f->sys);
+    double *arms = calloc((size_t)n_steps * r * p, sizeof *arms);
+    unsigned long long *masks = calloc((size_t)n_steps * r, sizeof *masks);
+    double *q = calloc((size_t)n, sizeof *q);
+    tlbf_state_get_q(f->sys, f->st, q);
+    const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, coord)];
+    for (int k = 0; k < n_steps; ++k) {
+        q[coord] = c->range[0] + (c->range[1] - c->range[0]) * k / (n_steps - 1);
+        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+        OK(tlbf_state_assemble(f->sys, f->st, &err));
+        OK(tlbf_muscle_moment_arms(f->set, f->st, NULL, arms + (size_t)k * r * p, &err));
+        for (int i = 0; i < r; ++i)
+            masks[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
+    }
+    tlbf_moment_arm_jump jumps[64];
+    int nj = tlbf_moment_arm_jumps(n_steps, r, p, arms, masks, NULL, jumps, 64, &err);
+    assert_true(nj >= 0);
+    int defects = 0;
+    for (int k = 0; k < nj && k < 64; ++k) {
+        const tlbf_moment_arm_jump *j = &jumps[k];
+        double at = c->range[0] + (c->range[1] - c->range[0]) * j->step / (n_steps - 1);
+        print_message("%s: sweep of %s: %s moment arm about %s jumps %.5f -> %.5f m at %.4f "
+                      "(%s)\n",
+                      label, c->name, tlbf_muscle_set_desc(f->set, j->muscle)->name,
+                      tlbf_system_coordinate_name(f->sys,
+                                                  tlbf_muscle_set_independent(f->set, j->column)),
+                      j->before, j->after, at,
+                      j->contact_changed ? "a wrap touches or leaves" : "NO CONTACT CHANGE");
+        defects += !j->contact_changed;
+    }
+    defects += nj > 64 ? nj - 64 : 0;
+    free(arms);
+    free(masks);
+    free(q);
+    return defects;
+}
+
+/* arm26's six paths over the elbow's and the shoulder's ranges (1000
+ * steps): no moment-arm jump without a contact change. */
+static void test_arm26_continuity(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    fixture f;
+    open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
+    int defects = 0;
+    for (int j = 0; j < tlbf_system_n(f.sys); ++j)
+        defects += sweep_continuity(&f, j, 1000, "arm26");
+    assert_int_equal(defects, 0);
+    close_model(&f);
+}
+
+/* MoBL (13 couplings, moving and conditional points, all four surfaces):
+ * L against central differences on random poses, and the manifold moment
+ * arms against central differences along the manifold. */
+static void test_mobl_fd(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
+    fixture f;
+    open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    int p = tlbf_muscle_set_n_independent(f.set);
+    double *q = calloc((size_t)n, sizeof *q), *qq = calloc((size_t)n, sizeof *qq);
+    double *R = calloc((size_t)r * p, sizeof *R), *lp = calloc((size_t)r, sizeof *lp),
+           *lm = calloc((size_t)r, sizeof *lm);
+    double worst = 0, worst_m = 0;
+    for (int k = 0; k < 3; ++k) {
+        random_pose(&f, q);
+        worst = fmax(worst, jacobian_fd_error(&f, q, 1e-6));
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+        for (int c = 0; c < p; ++c) {
+            int ic = tlbf_muscle_set_independent(f.set, c);
+            memcpy(qq, q, (size_t)n * sizeof *qq);
+            qq[ic] = q[ic] + 1e-6;
+            lengths_at(&f, qq, 1, lp);
+            qq[ic] = q[ic] - 1e-6;
+            lengths_at(&f, qq, 1, lm);
+            for (int i = 0; i < r; ++i)
+                worst_m = fmax(worst_m, fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / 2e-6));
+        }
+    }
+    print_message("MoBL (%d muscles, %d coordinates, %d independent): max |L - FD| = %.2e m, "
+                  "max |manifold moment arm - FD| = %.2e m\n",
+                  r, n, p, worst, worst_m);
+    assert_below(worst, 1e-6);
+    assert_below(worst_m, 1e-6);
+    free(q);
+    free(qq);
+    free(R);
+    free(lp);
+    free(lm);
+    close_model(&f);
+}
+
+/* ------------------------------------------------- the shipped shoulder */
+
+#define SHOULDER "models/shoulder_desapio13.json"
+
+/* L against central differences on random poses of the shipped shoulder,
+ * both engines, the constrained and the simple variant. */
+static void test_shoulder_fd(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int e = 0; e < 2; ++e)
+        for (int v = 0; v < 2; ++v) {
+            fixture f;
+            open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], (tlbf_path_engine)e);
+            double q[32], worst = 0;
+            for (int k = 0; k < 4; ++k) {
+                random_pose(&f, q);
+                worst = fmax(worst, jacobian_fd_error(&f, q, 1e-6));
+            }
+            print_message("shoulder, %s, %s engine (%d muscles): max |L - FD| = %.2e m\n",
+                          variants[v], tlbf_path_engine_name((tlbf_path_engine)e),
+                          tlbf_muscle_set_count(f.set), worst);
+            assert_below(worst, 1e-6);
+            close_model(&f);
+        }
+}
+
+/* The constrained shoulder: moment arms along the manifold against central
+ * differences of l with the girdle moved by its couplings, and -(L E); the
+ * deltoids' elevation moment arms constrained and simple at one pose. */
+static void test_shoulder_manifold(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_ANALYTIC);
+    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
+    int p = tlbf_muscle_set_n_independent(f.set);
+    assert_int_equal(n, 13);
+    assert_int_equal(p, 7);
+    double q[13], qq[13], *R = calloc((size_t)r * p, sizeof *R), *L = calloc((size_t)r * n, sizeof *L);
+    double E[13 * 7], *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
+    double worst = 0, worst_le = 0;
+    for (int k = 0; k < 4; ++k) {
+        random_pose(&f, q);
+        OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+        OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
+        OK(tlbf_muscle_set_constraint_basis(f.set, f.st, E, &err));
+        for (int c = 0; c < p; ++c) {
+            int ic = tlbf_muscle_set_independent(f.set, c);
+            memcpy(qq, q, sizeof qq);
+            qq[ic] = q[ic] + 1e-6;
+            lengths_at(&f, qq, 1, lp);
+            qq[ic] = q[ic] - 1e-6;
+            lengths_at(&f, qq, 1, lm);
+            for (int i = 0; i < r; ++i) {
+                double le = 0;
+                for (int j = 0; j < n; ++j)
+                    le += L[i + (size_t)r * j] * E[j + n * c];
+                worst_le = fmax(worst_le, fabs(R[i + (size_t)r * c] + le));
+                worst = fmax(worst, fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / 2e-6));
+            }
+        }
+    }
+    print_message("shoulder, constrained: max |R - FD on the manifold| = %.2e m, max |R + L E| = "
+                  "%.2e m\n",
+                  worst, worst_le);
+    assert_below(worst, 1e-6);
+    assert_below(worst_le, 1e-15);
+    /* at 60 degrees of elevation: the girdle's share of the deltoids' arms */
+    memset(q, 0, sizeof q);
+    int elv = tlbf_system_find_coordinate(f.sys, "shoulder_elv"), c7 = -1;
+    for (int c = 0; c < p; ++c)
+        if (tlbf_muscle_set_independent(f.set, c) == elv) c7 = c;
+    assert_true(c7 >= 0);
+    q[elv] = 60 * 3.14159265358979323846 / 180;
+    OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+    OK(tlbf_state_assemble(f.sys, f.st, &err));
+    OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+    OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
+    const char *delts[] = {"DELT1", "DELT2", "DELT3"};
+    for (int k = 0; k < 3; ++k) {
+        int i = tlbf_muscle_set_find(f.set, delts[k]);
+        assert_true(i >= 0);
+        print_message("%s at 60 deg elevation: moment arm %.4f m along the manifold, %.4f m with "
+                      "the girdle held\n",
+                      delts[k], R[i + (size_t)r * c7], -L[i + (size_t)r * elv]);
+    }
+    free(R);
+    free(L);
+    free(lp);
+    free(lm);
+    close_model(&f);
+}
+
+/* 1000-step sweeps of each of the 13 coordinates (the constrained variant
+ * sweeps its 7 independent ones, the simple variant all 13): no moment-arm
+ * jump without a contact change; the jumps are printed. */
+static void test_shoulder_continuity(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    int defects = 0;
+    for (int v = 0; v < 2; ++v) {
+        fixture f;
+        open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], TLBF_PATHS_ANALYTIC);
+        for (int c = 0; c < tlbf_muscle_set_n_independent(f.set); ++c)
+            defects += sweep_continuity(&f, tlbf_muscle_set_independent(f.set, c), 1000,
+                                        variants[v]);
+        close_model(&f);
+    }
+    assert_int_equal(defects, 0);
+}
+
+/* The engines agree on the shoulder over sweeps of elevation, plane and
+ * rotation wherever both see the same contacts; a sweep in random order
+ * gives the same numbers as in order, for each engine. */
+static void test_shoulder_engines(void **state)
+{
+    (void)state;
+    enum { NS = 60 };
+    fixture a, s;
+    open_model(&a, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_ANALYTIC);
+    open_model(&s, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_SIMBODY);
+    int r = tlbf_muscle_set_count(a.set), p = tlbf_muscle_set_n_independent(a.set);
+    size_t blk = (size_t)r * p;
+    double *Ra = calloc(NS * blk, sizeof *Ra), *Rs = calloc(NS * blk, sizeof *Rs);
+    double *la = calloc((size_t)NS * r, sizeof *la), *ls = calloc((size_t)NS * r, sizeof *ls);
+    double *R2 = calloc(blk, sizeof *R2), *l2 = calloc((size_t)r, sizeof *l2);
+    unsigned long long *ma = calloc((size_t)NS * r, sizeof *ma), *ms = calloc((size_t)NS * r, sizeof *ms);
+    const char *sweep[] = {"shoulder_elv", "elv_angle", "shoulder_rot"};
+    double wl = 0, wr = 0, worder = 0;
+    int compared = 0, differ = 0;
+    for (int w = 0; w < 3; ++w) {
+        int c = tlbf_system_find_coordinate(a.sys, sweep[w]);
+        const tlbf_coordinate_desc *cd = &a.d.coords[tlbf_system_coordinate_desc(a.sys, c)];
+        double q[13] = {0};
+        for (int k = 0; k < NS; ++k) {
+            q[c] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (NS - 1);
+            for (int e = 0; e < 2; ++e) {
+                fixture *f = e ? &s : &a;
+                OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+                OK(tlbf_state_assemble(f->sys, f->st, &err));
+                OK(tlbf_muscle_moment_arms(f->set, f->st, (e ? ls : la) + (size_t)k * r,
+                                           (e ? Rs : Ra) + k * blk, &err));
+                for (int i = 0; i < r; ++i)
+                    (e ? ms : ma)[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
+            }
+        }
+        for (int k = 0; k < NS; ++k)
+            for (int i = 0; i < r; ++i) {
+                if (ma[(size_t)k * r + i] != ms[(size_t)k * r + i]) {
+                    ++differ;
+                    continue;
+                }
+                ++compared;
+                wl = fmax(wl, fabs(la[(size_t)k * r + i] - ls[(size_t)k * r + i]));
+                for (int j = 0; j < p; ++j)
+                    wr = fmax(wr, fabs(Ra[k * blk + i + (size_t)r * j] - Rs[k * blk + i + (size_t)r * j]));
+            }
+        /* the same sweep again in a shuffled order */
+        for (int kk = 0; kk < NS; ++kk) {
+            int k = (kk * 37) % NS;
+            q[c] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (NS - 1);
+            for (int e = 0; e < 2; ++e) {
+                fixture *f = e ? &s : &a;
+                OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+                OK(tlbf_state_assemble(f->sys, f->st, &err));
+                OK(tlbf_muscle_moment_arms(f->set, f->st, l2, R2, &err));
+                for (int i = 0; i < r; ++i) {
+                    worder = fmax(worder, fabs(l2[i] - (e ? ls : la)[(size_t)k * r + i]));
+                    for (int j = 0; j < p; ++j)
+                        worder = fmax(worder, fabs(R2[i + (size_t)r * j] -
+                                                   (e ? Rs : Ra)[k * blk + i + (size_t)r * j]));
+                }
+            }
+        }
+    }
+    print_message("shoulder, analytic vs simbody on %d muscle-samples with the same contacts (%d "
+                  "differ): length %.2e m, moment arm %.2e m; shuffled sweep differs by %.2e\n",
+                  compared, differ, wl, wr, worder);
+    assert_below(wl, 1e-6);
+    assert_below(wr, 1e-5);
+    assert_below(worder, 1e-12);
+    free(Ra);
+    free(Rs);
+    free(la);
+    free(ls);
+    free(R2);
+    free(l2);
+    free(ma);
+    free(ms);
+    close_model(&a);
+    close_model(&s);
+}
+
+int main(int argc, char **argv)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_jacobian_fd),     cmocka_unit_test(test_manifold_moment_arms),
+        cmocka_unit_test(test_ldot),            cmocka_unit_test(test_cylinder_closed_form),
+        cmocka_unit_test(test_sweep_order),     cmocka_unit_test(test_engines_agree),
+        cmocka_unit_test(test_forces),          cmocka_unit_test(test_continuity_rule),
+        cmocka_unit_test(test_summary),         cmocka_unit_test(test_shoulder_fd),
+        cmocka_unit_test(test_shoulder_manifold), cmocka_unit_test(test_shoulder_continuity),
+        cmocka_unit_test(test_shoulder_engines),
+    };
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_arm26_opensim),
+        cmocka_unit_test(test_arm26_continuity),
+        cmocka_unit_test(test_mobl_fd),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
+}
