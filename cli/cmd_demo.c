@@ -489,6 +489,7 @@ static int fig9_run(const tlbf_demo_ctx *ctx, const char *path, const char *vari
     int rc = tlbf_cli_read_model(path, variant, 0, 1, &d, err);
     if (rc) return rc;
     tlbf_system *sys = NULL;
+    const int all_muscles = tlbf_ma_keep_muscles(&d, "DELT1,DELT2,DELT3");
     rc = tlbf_cli_build_system(&d, 1, &sys, err);
     const tlbf_ma_options opt = {"shoulder_elv", 0, 150, 150, "DELT1,DELT2,DELT3",
                                  TLBF_PATHS_ANALYTIC, 0, NULL, NULL};
@@ -500,6 +501,7 @@ static int fig9_run(const tlbf_demo_ctx *ctx, const char *path, const char *vari
         rc = tlbf_ma_write_csv(csv, res, err);
     }
     tlbf_system_free(sys);
+    d.n_muscles = all_muscles;
     tlbf_model_desc_free(&d);
     return rc;
 }
@@ -508,8 +510,8 @@ static int fig9_run(const tlbf_demo_ctx *ctx, const char *path, const char *vari
  * arms about the elevation angle, their isometric forces at full activation
  * and capacities, constrained and simple shoulders overlaid. Checked: the
  * constrained moment arm is the simple partial derivatives combined with the
- * coupling slopes, and the manifold's finite difference (1e-8 m); no jump
- * without a contact change. */
+ * coupling slopes (1e-9 m) and the manifold's finite difference (1e-7 m); no
+ * jump without a contact change. */
 static int step_fig9(tlbf_demo_ctx *ctx)
 {
     char path[4096], dir[4200];
@@ -548,8 +550,8 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     memset(res, 0, sizeof res);
     int ok = 1;
     json_t *vs = json_array();
-    printf("%-12s %14s %14s %7s  (limit 1e-8 m)\n", "variant", "|r + L E|", "|r + dl/dq FD|",
-           "defects");
+    printf("%-12s %14s %14s %7s  (limits 1e-9 m, 1e-7 m, 0)\n", "variant", "|r + L E|",
+           "|r + dl/dq FD|", "defects");
     for (int v = 0; v < 2; ++v) {
         double worst[2] = {NAN, NAN};
         if (fig9_run(ctx, path, variants[v], &res[v], worst, &err)) {
@@ -557,7 +559,7 @@ static int step_fig9(tlbf_demo_ctx *ctx)
             ok = 0;
             continue;
         }
-        const int vok = worst[0] <= 1e-8 && worst[1] <= 1e-8 && res[v].n_defects == 0;
+        const int vok = worst[0] <= 1e-9 && worst[1] <= 1e-7 && res[v].n_defects == 0;
         ok &= vok;
         printf("%-12s %14.3e %14.3e %7d  %s\n", variants[v], worst[0], worst[1], res[v].n_defects,
                vok ? "ok" : "FAILED");

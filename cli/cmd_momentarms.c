@@ -129,7 +129,7 @@ static void print_jumps(const tlbf_ma_result *res)
 static void note_range(const tlbf_model_desc *d, const tlbf_ma_options *opt)
 {
     const int c = tlbf_model_find_coordinate(d, opt->coordinate);
-    const double to_deg = 180.0 / 3.14159265358979323846, eps = 1e-9;
+    const double to_deg = 180.0 / 3.14159265358979323846, eps = 1e-6; /* deg: files round */
     const double lo = d->coords[c].range[0] * to_deg, hi = d->coords[c].range[1] * to_deg;
     const double a = opt->from_deg < opt->to_deg ? opt->from_deg : opt->to_deg;
     const double b = opt->from_deg < opt->to_deg ? opt->to_deg : opt->from_deg;
@@ -149,6 +149,7 @@ static int run_variant(const char *model, const char *variant, int strict,
     tlbf_system *sys = NULL;
     tlbf_error err = {0};
     int code = TLBF_EXIT_OK;
+    const int all_muscles = tlbf_ma_keep_muscles(&d, opt->muscles);
     if (tlbf_cli_build_system(&d, 0, &sys, &err)) {
         tlbf_error_prefix(&err, "%s: ", model);
         code = tlbf_cli_report(&err);
@@ -178,6 +179,7 @@ static int run_variant(const char *model, const char *variant, int strict,
         }
     }
     tlbf_system_free(sys);
+    d.n_muscles = all_muscles;
     tlbf_model_desc_free(&d);
     return code;
 }

@@ -104,6 +104,31 @@ int tlbf_ma_check_options(const tlbf_system *sys, const tlbf_ma_options *opt, tl
     return 0;
 }
 
+/* 1 if `name` is in the comma-separated list. */
+static int listed(const char *list, const char *name)
+{
+    char buf[256];
+    while (next_name(&list, buf, sizeof buf))
+        if (!strcmp(buf, name)) return 1;
+    return 0;
+}
+
+int tlbf_ma_keep_muscles(tlbf_model_desc *d, const char *muscles)
+{
+    const int all = d->n_muscles;
+    if (!muscles || !muscles[0]) return all;
+    int kept = 0;
+    for (int m = 0; m < all; ++m) {
+        if (!listed(muscles, d->muscles[m].name)) continue;
+        /* stable: the kept ones move to the front in description order */
+        tlbf_muscle_desc keep = d->muscles[m];
+        memmove(d->muscles + kept + 1, d->muscles + kept, (size_t)(m - kept) * sizeof keep);
+        d->muscles[kept++] = keep;
+    }
+    d->n_muscles = kept;
+    return all;
+}
+
 /* The selected muscles' indices (set order = description order). */
 static int select_muscles(const tlbf_model_desc *d, const char *muscles, int *index)
 {

@@ -44,6 +44,14 @@ typedef struct tlbf_ma_result {
     char force_message[1200]; /* the first of them */
 } tlbf_ma_result;
 
+/* Compile only what the sweep asks for: move the muscles named in the
+ * comma-separated `muscles` to the front of d->muscles (description order)
+ * and set d->n_muscles to their count, so that a muscle not asked for (and
+ * a wrap an engine cannot do on it) stays out of the system built from d.
+ * Returns the previous count: restore d->n_muscles to it before freeing d.
+ * NULL or "" keeps every muscle. */
+int tlbf_ma_keep_muscles(tlbf_model_desc *d, const char *muscles);
+
 /* Check the options against the system (coordinate exists, is unlocked,
  * rotational and independent; --set names are unlocked independents;
  * muscles exist; steps >= 1). TLBF_EINVAL with a message naming the culprit
