@@ -122,6 +122,19 @@ static void print_jumps(const tlbf_ma_result *res)
     }
     if (res->n_jumps > res->n_stored)
         tlbf_cli_note("... and %d more jumps (not listed)", res->n_jumps - res->n_stored);
+    for (int j = 0; j < res->n_length_stored; ++j) {
+        const tlbf_moment_arm_jump *jp = &res->length_jumps[j];
+        const double to_deg = 180.0 / 3.14159265358979323846;
+        tlbf_cli_note("%s%s%slength of %s jumps from %.6f to %.6f m between %s = %.4f and %.4f "
+                      "deg (%s)",
+                      res->variant[0] ? "variant " : "", res->variant, res->variant[0] ? ": " : "",
+                      res->names[jp->muscle], jp->before, jp->after, res->coordinate,
+                      res->q[jp->step - 1] * to_deg, res->q[jp->step] * to_deg,
+                      jp->contact_changed ? "at a contact change: a wrap engaged or released "
+                                            "at a finite depth, as OpenSim's quadrant and "
+                                            "range rules do"
+                                          : "no contact changed: a path defect");
+    }
 }
 
 /* A sweep beyond the coordinate's range is allowed (paths are geometry
@@ -166,8 +179,8 @@ static int run_variant(const char *model, const char *variant, int strict,
             code = tlbf_cli_report(&err);
         } else {
             printf("wrote %s (%d samples, %d muscles, %d moment-arm jumps, %d without a contact "
-                   "change)\n",
-                   path, res->n_samples, res->r, res->n_jumps, res->n_defects);
+                   "change, %d length jumps)\n",
+                   path, res->n_samples, res->r, res->n_jumps, res->n_defects, res->n_length_jumps);
             print_jumps(res);
             if (res->n_force_failures)
                 tlbf_cli_note("%d isometric forces could not be evaluated (nan in the CSV); the "

@@ -178,8 +178,9 @@ static int alloc_result(tlbf_ma_result *res, const tlbf_model_desc *d, tlbf_musc
     res->capacity = calloc(nr, sizeof(double));
     res->wrap_offset = calloc((size_t)r + 1, sizeof(int));
     res->jumps = calloc(MAX_STORED_JUMPS, sizeof *res->jumps);
+    res->length_jumps = calloc(MAX_STORED_JUMPS, sizeof *res->length_jumps);
     if (!res->names || !res->q || !res->length || !res->moment_arm || !res->iso_force ||
-        !res->capacity || !res->wrap_offset || !res->jumps)
+        !res->capacity || !res->wrap_offset || !res->jumps || !res->length_jumps)
         return tlbf_error_set(err, TLBF_ENOMEM, "momentarms: out of memory");
     for (int i = 0; i < r; ++i) {
         tlbf_muscle_summary s;
@@ -312,6 +313,19 @@ static int run_samples(tlbf_muscle_set *set, const tlbf_ma_options *opt, const i
         for (int j = 0; j < res->n_stored; ++j)
             res->n_defects += !res->jumps[j].contact_changed;
     }
+    if (!rc) {
+        /* the same rule on the lengths: a length is continuous where a path
+         * rolls onto or off a surface, so a length jump is either a wrap
+         * engaging at a finite depth (OpenSim's quadrant and range rules, at
+         * a contact change) or a defect (none changed) */
+        tlbf_continuity_options co = {0, 0};
+        int nj = tlbf_moment_arm_jumps(res->n_samples, res->r, 1, res->length, w.mask, &co,
+                                       res->length_jumps, MAX_STORED_JUMPS, err);
+        if (nj < 0) rc = nj;
+        res->n_length_jumps = nj > 0 ? nj : 0;
+        res->n_length_stored =
+            res->n_length_jumps < MAX_STORED_JUMPS ? res->n_length_jumps : MAX_STORED_JUMPS;
+    }
     tlbf_state_free(st);
     work_free(&w);
     return rc;
@@ -361,6 +375,7 @@ void tlbf_ma_result_free(tlbf_ma_result *res)
     free(res->wrap_offset);
     free(res->contact);
     free(res->jumps);
+    free(res->length_jumps);
     memset(res, 0, sizeof *res);
 }
 
@@ -394,9 +409,26 @@ int tlbf_ma_write_csv(const char *path, const tlbf_ma_result *res, tlbf_error *e
     return 0;
 }
 
+static json_t *jumps_json(const tlbf_ma_result *res, const tlbf_moment_arm_jump *jumps, int n)
+{
+    json_t *js = json_array();
+    for (int j = 0; j < n; ++j) {
+        const tlbf_moment_arm_jump *jp = &jumps[j];
+        json_t *x = json_object();
+        json_object_set_new(x, "step", json_integer(jp->step));
+        json_object_set_new(x, "angle_deg", json_real(res->q[jp->step] / DEG));
+        json_object_set_new(x, "muscle", json_string(res->names[jp->muscle]));
+        json_object_set_new(x, "before", json_real(jp->before));
+        json_object_set_new(x, "after", json_real(jp->after));
+        json_object_set_new(x, "contact_changed", json_boolean(jp->contact_changed));
+        json_array_append_new(js, x);
+    }
+    return js;
+}
+
 json_t *tlbf_ma_summary_json(const tlbf_ma_result *res)
 {
-    json_t *o = json_object(), *ms = json_array(), *js = json_array();
+    json_t *o = json_object(), *ms = json_array();
     json_object_set_new(o, "variant", json_string(res->variant ? res->variant : ""));
     json_object_set_new(o, "coordinate", json_string(res->coordinate));
     json_object_set_new(o, "samples", json_integer(res->n_samples));
@@ -416,18 +448,10 @@ json_t *tlbf_ma_summary_json(const tlbf_ma_result *res)
         json_array_append_new(ms, m);
     }
     json_object_set_new(o, "muscles", ms);
-    for (int j = 0; j < res->n_stored; ++j) {
-        const tlbf_moment_arm_jump *jp = &res->jumps[j];
-        json_t *x = json_object();
-        json_object_set_new(x, "step", json_integer(jp->step));
-        json_object_set_new(x, "angle_deg", json_real(res->q[jp->step] / DEG));
-        json_object_set_new(x, "muscle", json_string(res->names[jp->muscle]));
-        json_object_set_new(x, "before", json_real(jp->before));
-        json_object_set_new(x, "after", json_real(jp->after));
-        json_object_set_new(x, "contact_changed", json_boolean(jp->contact_changed));
-        json_array_append_new(js, x);
-    }
-    json_object_set_new(o, "jumps", js);
+    json_object_set_new(o, "jumps", jumps_json(res, res->jumps, res->n_stored));
+    json_object_set_new(o, "length_jumps",
+                        jumps_json(res, res->length_jumps, res->n_length_stored));
+    json_object_set_new(o, "n_length_jumps", json_integer(res->n_length_jumps));
     json_object_set_new(o, "n_jumps", json_integer(res->n_jumps));
     json_object_set_new(o, "n_jumps_without_contact_change", json_integer(res->n_defects));
     json_object_set_new(o, "n_force_failures", json_integer(res->n_force_failures));

@@ -40,6 +40,8 @@ typedef struct tlbf_ma_result {
     int n_defects;          /* of which no contact changed there */
     int n_stored;
     tlbf_moment_arm_jump *jumps;
+    tlbf_moment_arm_jump *length_jumps; /* the same rule on the lengths */
+    int n_length_jumps, n_length_stored;
     int n_force_failures;     /* samples x muscles whose force could not be evaluated (NaN) */
     char force_message[1200]; /* the first of them */
 } tlbf_ma_result;

@@ -256,6 +256,7 @@ static void test_drum_closed_form(void **state)
     json_t *j = load_json(path);
     json_t *run = json_array_get(json_object_get(j, "runs"), 0);
     assert_int_equal(json_integer_value(json_object_get(run, "n_jumps_without_contact_change")), 0);
+    assert_int_equal(json_integer_value(json_object_get(run, "n_length_jumps")), 0); /* lift-off */
     assert_int_equal(json_integer_value(json_object_get(run, "samples")), 851);
     json_decref(j);
     snprintf(path, sizeof path, "%s/momentarms.svg", dir);
@@ -472,7 +473,7 @@ static void test_help_example(void **state)
  * every moment arm equals the 5-point derivative of its own length column
  * away from contact changes, and no moment arm jumps without one. */
 static void sweep_arm26(const char *model, const char *coord, double from, double to,
-                        const char *set, const char *tag, double tolerance)
+                        const char *set, const char *tag, double tolerance, int length_jumps)
 {
     char args[16384], dir[4200], path[4300], *out = NULL, *eout = NULL;
     snprintf(dir, sizeof dir, "%s/arm26_%s", tlbf_test_tmpdir(), tag);
@@ -488,6 +489,7 @@ static void sweep_arm26(const char *model, const char *coord, double from, doubl
     json_t *j = load_json(path);
     json_t *run = json_array_get(json_object_get(j, "runs"), 0);
     assert_int_equal(json_integer_value(json_object_get(run, "n_jumps_without_contact_change")), 0);
+    assert_int_equal(json_integer_value(json_object_get(run, "n_length_jumps")), length_jumps);
     json_decref(j);
     snprintf(path, sizeof path, "%s/momentarms.csv", dir);
     csv c;
@@ -530,8 +532,8 @@ static void test_arm26_continuity(void **state)
     TLBF_REQUIRE_DATA(arm26, "arm26/arm26.osim");
     char model[4096];
     snprintf(model, sizeof model, "%s", arm26);
-    sweep_arm26(model, "r_elbow_flex", 0, 130, "--set r_shoulder_elev=0", "elbow", 1e-6);
-    sweep_arm26(model, "r_elbow_flex", 0, 130, "--set r_shoulder_elev=60", "elbow60", 1e-6);
+    sweep_arm26(model, "r_elbow_flex", 0, 130, "--set r_shoulder_elev=0", "elbow", 1e-6, 0);
+    sweep_arm26(model, "r_elbow_flex", 0, 130, "--set r_shoulder_elev=60", "elbow60", 1e-6, 0);
     /* the shoulder over -70 .. 60 deg only: below about -78 deg both engines
      * flip BIClong over its ellipsoid (a length jump this command reports as
      * a defect); above 62 deg TRIlong wraps its ellipsoid and the analytic
@@ -539,8 +541,10 @@ static void test_arm26_continuity(void **state)
      * neither engine solves it. Over the shoulder, BIClong lies on its
      * ellipsoid, where OpenSim's wrap plane is not a shortest path and the
      * unit-tension moment arm differs from -dl/dq by up to 0.74 mm: hence 1e-3
-     * there (docs/cli.md, measured there) */
-    sweep_arm26(model, "r_shoulder_elev", -70, 60, "--set r_elbow_flex=45", "shoulder", 1e-3);
+     * there. Both engines give the same two length jumps, where TRIlong's and
+     * BIClong's quadrant-limited surfaces engage or release at a finite depth
+     * as OpenSim's quadrant rule has it (docs/cli.md, measured there) */
+    sweep_arm26(model, "r_shoulder_elev", -70, 60, "--set r_elbow_flex=45", "shoulder", 1e-3, 2);
 }
 
 /* At each pose of the tutorial's IK motion, every muscle's fibre length
