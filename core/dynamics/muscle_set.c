@@ -31,8 +31,8 @@ int tlbf_path_engine_from_name(const char *name)
 }
 
 /* "file:line: " or "file: " before a message about a model element. */
-static int element_error(const tlbf_model_desc *d, tlbf_source_loc loc, int code,
-                         tlbf_error *err, const char *msg)
+static int element_error(const tlbf_model_desc *d, tlbf_source_loc loc, int code, tlbf_error *err,
+                         const char *msg)
 {
     const char *src = tlbf_sys_source_name(d);
     if (loc.line > 0) return tlbf_error_set(err, code, "%.400s:%d: %.600s", src, loc.line, msg);
@@ -59,8 +59,9 @@ static int check_path(const tlbf_model_desc *d, const tlbf_muscle_desc *m, tlbf_
     for (int k = 0; k < m->n_points; ++k) {
         const tlbf_path_point_desc *pt = &m->points[k];
         if (pt->body < 0 || pt->body >= d->n_bodies) {
-            snprintf(msg, sizeof msg, "muscle '%s': path point '%s' is on a missing body (index %d)",
-                     m->name, pt->name ? pt->name : "?", pt->body);
+            snprintf(msg, sizeof msg,
+                     "muscle '%s': path point '%s' is on a missing body (index %d)", m->name,
+                     pt->name ? pt->name : "?", pt->body);
             return element_error(d, pt->loc.line > 0 ? pt->loc : m->loc, TLBF_EINVAL, err, msg);
         }
         int c = pt->type == TLBF_POINT_CONDITIONAL ? pt->coordinate : -1;
@@ -129,8 +130,7 @@ static int build_muscle(const tlbf_model_desc *d, const tlbf_muscle_desc *m, tlb
  * ellipsoid wrapped by another method gets a copy of its surface. */
 static int surface_with_method(tlbf_muscle_set *set, int s, tlbf_wrap_method method)
 {
-    if (set->surfaces[s].type != TLBF_WRAP_ELLIPSOID || set->surfaces[s].method == method)
-        return s;
+    if (set->surfaces[s].type != TLBF_WRAP_ELLIPSOID || set->surfaces[s].method == method) return s;
     for (int k = 0; k < set->n_surfaces; ++k)
         if (set->surfaces[k].name == set->surfaces[s].name && set->surfaces[k].method == method)
             return k;
@@ -177,12 +177,13 @@ static int build_path(tlbf_muscle_set *set, int mi, tlbf_error *err)
         p->wraps[nw] = pw;
         p->wrap_object[nw++] = wd->wrap_object;
     }
-    p->layout = (tlbf_path_layout){.name = m->name, .n_points = np, .n_wraps = nw,
-                                   .wraps = p->wraps};
-    p->in = (tlbf_path_input){.active = p->active, .points = p->points,
-                              .wrap_pose = p->wrap_pose};
-    p->out = (tlbf_path_solution){.point_force = p->point_force, .wrap_force = p->wrap_force,
-                                  .wrap_contact = p->contact, .polyline = p->polyline,
+    p->layout =
+        (tlbf_path_layout){.name = m->name, .n_points = np, .n_wraps = nw, .wraps = p->wraps};
+    p->in = (tlbf_path_input){.active = p->active, .points = p->points, .wrap_pose = p->wrap_pose};
+    p->out = (tlbf_path_solution){.point_force = p->point_force,
+                                  .wrap_force = p->wrap_force,
+                                  .wrap_contact = p->contact,
+                                  .polyline = p->polyline,
                                   .max_polyline = npoly};
     for (int k = 0; k < np; ++k)
         if (m->points[k].type == TLBF_POINT_MOVING) set->has_moving = 1;
@@ -211,6 +212,45 @@ static int build_surfaces(tlbf_muscle_set *set, tlbf_error *err)
     return 0;
 }
 
+/* Bodies deepest first, and which bodies' frame Jacobians give their
+ * parent's: a dynamic body whose joint has no kinematic-only coordinate
+ * moves with its parent in every column but its own joint's
+ * (muscle_paths.c derives the parent's Jacobian from it). */
+static void body_order(tlbf_muscle_set *set)
+{
+    const tlbf_system *sys = set->sys;
+    const tlbf_model_desc *d = &sys->desc;
+    int nb = set->nb, k = 0;
+    int max_depth = 0;
+    for (int b = 1; b < nb; ++b) {
+        int depth = 0;
+        for (int c = b; c > 0; c = d->joints[sys->body_joint[c]].parent)
+            ++depth;
+        max_depth = depth > max_depth ? depth : max_depth;
+    }
+    for (int depth = max_depth; depth >= 0; --depth)
+        for (int b = 0; b < nb; ++b) {
+            int db = 0;
+            for (int c = b; c > 0; c = d->joints[sys->body_joint[c]].parent)
+                ++db;
+            if (db == depth) set->depth_order[k++] = b;
+        }
+    for (int b = 1; b < nb; ++b) {
+        const tlbf_joint_desc *j = &d->joints[sys->body_joint[b]];
+        int ok = sys->body_to_sb[b] >= 0 && j->parent > 0 && sys->body_to_sb[j->parent] >= 0;
+        for (int a = 0; ok && a < j->n_coords; ++a)
+            ok = sys->coord_kind[j->coords[a]] != COORD_KINEMATIC;
+        for (int a = 0; ok && j->type == TLBF_JOINT_CUSTOM && a < 6; ++a)
+            for (int m = 0; ok && m < j->axes[a].n_coords; ++m) {
+                int c = j->axes[a].coords[m], own = 0;
+                for (int e = 0; e < j->n_coords; ++e)
+                    own |= j->coords[e] == c;
+                ok = own; /* an axis driven by another joint's coordinate */
+            }
+        set->derives_parent[b] = (unsigned char)ok;
+    }
+}
+
 /* Independent and dependent system coordinates, and the workspaces of an
  * evaluation. */
 static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
@@ -233,10 +273,14 @@ static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
     set->wrench = calloc(6 * (size_t)r * nb + 1, sizeof *set->wrench);
     set->wrench_used = calloc((size_t)r * nb + 1, sizeof *set->wrench_used);
     set->g_desc = calloc(nd * r + 1, sizeof *set->g_desc);
-    set->J6 = calloc(6 * (size_t)n + 1, sizeof *set->J6);
+    set->Jb = calloc(6 * (size_t)n * nb + 1, sizeof *set->Jb);
+    set->J_done = calloc(nb + 1, sizeof *set->J_done);
+    set->depth_order = calloc(nb + 1, sizeof *set->depth_order);
+    set->derives_parent = calloc(nb + 1, sizeof *set->derives_parent);
     set->length = calloc((size_t)r + 1, sizeof *set->length);
     set->L = calloc((size_t)r * n + 1, sizeof *set->L);
     set->u = calloc((size_t)n + 1, sizeof *set->u);
+    set->solved = calloc((size_t)r + 1, sizeof *set->solved);
     set->indep = calloc((size_t)set->p + 1, sizeof *set->indep);
     set->dep = calloc((size_t)nc + 1, sizeof *set->dep);
     set->Phi = calloc((size_t)nc * n + 1, sizeof *set->Phi);
@@ -245,9 +289,11 @@ static int build_workspaces(tlbf_muscle_set *set, tlbf_error *err)
     set->E = calloc((size_t)n * set->p + 1, sizeof *set->E);
     set->ipiv = calloc((size_t)nc + 1, sizeof *set->ipiv);
     if (!set->qd || !set->pose || !set->pose_done || !set->wrench || !set->wrench_used ||
-        !set->g_desc || !set->J6 || !set->length || !set->L || !set->u || !set->indep ||
-        !set->dep || !set->Phi || !set->A || !set->X || !set->E || !set->ipiv)
+        !set->g_desc || !set->Jb || !set->J_done || !set->depth_order || !set->derives_parent ||
+        !set->length || !set->L || !set->u || !set->solved || !set->indep || !set->dep ||
+        !set->Phi || !set->A || !set->X || !set->E || !set->ipiv)
         return tlbf_error_set(err, TLBF_ENOMEM, "muscle set: out of memory");
+    body_order(set);
     int ki = 0, kd = 0;
     for (int i = 0; i < n; ++i) {
         if (tlbf_system_coordinate_is_dependent(sys, i))
@@ -265,14 +311,14 @@ static int build_engine(tlbf_muscle_set *set, tlbf_error *err)
     if (!layouts) return tlbf_error_set(err, TLBF_ENOMEM, "muscle set: out of memory");
     for (int i = 0; i < set->r; ++i)
         layouts[i] = set->paths[i].layout;
-    int rc = tlbf_sb_paths_create(set->n_surfaces, set->surfaces, set->r, layouts, &set->sb_paths,
-                                  err);
+    int rc =
+        tlbf_sb_paths_create(set->n_surfaces, set->surfaces, set->r, layouts, &set->sb_paths, err);
     free(layouts);
     return rc;
 }
 
-int tlbf_muscle_set_create(const tlbf_system *sys, tlbf_path_engine engine,
-                           tlbf_muscle_set **out, tlbf_error *err)
+int tlbf_muscle_set_create(const tlbf_system *sys, tlbf_path_engine engine, tlbf_muscle_set **out,
+                           tlbf_error *err)
 {
     if (!out) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_muscle_set_create: NULL output");
     *out = NULL;
@@ -336,9 +382,10 @@ void tlbf_muscle_set_free(tlbf_muscle_set *set)
     free(set->surfaces);
     free(set->surface_of_object);
     free(set->wrap_frame);
-    void *ws[] = {set->qd, set->pose, set->pose_done, set->wrench, set->wrench_used, set->g_desc,
-                  set->J6, set->length, set->L, set->u, set->indep, set->dep, set->Phi,
-                  set->A, set->X, set->E, set->ipiv};
+    void *ws[] = {set->qd,     set->pose, set->pose_done, set->wrench,      set->wrench_used,
+                  set->g_desc, set->Jb,   set->J_done,    set->depth_order, set->derives_parent,
+                  set->length, set->L,    set->u,         set->indep,       set->dep,
+                  set->Phi,    set->A,    set->X,         set->E,           set->ipiv};
     for (size_t k = 0; k < sizeof ws / sizeof ws[0]; ++k)
         free(ws[k]);
     free(set);
@@ -453,4 +500,9 @@ const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *
     }
     if (n_points) *n_points = set->paths[i].out.n_polyline;
     return set->paths[i].polyline;
+}
+
+int tlbf_muscle_path_solved(const tlbf_muscle_set *set, int i)
+{
+    return set && i >= 0 && i < set->r ? set->solved[i] : 0;
 }
