@@ -190,6 +190,11 @@ foreach(src ${TLBF_TEST_SOURCES})
   tlbf_c_target(${name})
   target_compile_definitions(${name} PRIVATE TLBF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     TLBF_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}" TLBF_REFERENCE_DATA_DIR="${TLBF_REFERENCE_DATA}")
+  if(TLBF_SANITIZE)
+    # sanitizer runs look for memory errors; the release run checks the figures
+    # at full size, so long sweeps may be shortened there (TLBF_SANITIZED)
+    target_compile_definitions(${name} PRIVATE TLBF_SANITIZED=1)
+  endif()
   set(_test_env "TLBF_EXE=$<TARGET_FILE:tlbf>;CMOCKA_MESSAGE_OUTPUT=stdout")
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${_test_env}" SKIP_RETURN_CODE 77

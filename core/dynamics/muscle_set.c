@@ -378,7 +378,6 @@ void tlbf_muscle_set_free(tlbf_muscle_set *set)
     for (int i = 0; set->muscles && i < set->r; ++i)
         tlbf_muscle_free(set->muscles[i]);
     free(set->paths);
-    free(set->solved);
     free(set->muscles);
     free(set->surfaces);
     free(set->surface_of_object);
