@@ -82,29 +82,6 @@ static int setup(void **state)
     return 0;
 }
 
-/* Run `tlbf ARGS`, returning the exit code; stdout only into *out (stderr
- * into *errout) when given. */
-static int run_tlbf(const char *args, char **out, char **errout)
-{
-    char cmd[8192], errfile[4096];
-    snprintf(errfile, sizeof errfile, "%s/stderr.txt", tlbf_test_tmpdir());
-    /* a subshell: tlbf_test_run's own 2>&1 then applies to it, not to tlbf */
-    snprintf(cmd, sizeof cmd, "('%s' %s 2>'%s')", tlbf_test_exe(), args, errfile);
-    int rc = tlbf_test_run(cmd, out);
-    if (errout) {
-        FILE *f = fopen(errfile, "rb");
-        *errout = NULL;
-        if (f) {
-            fseek(f, 0, SEEK_END);
-            long n = ftell(f);
-            fseek(f, 0, SEEK_SET);
-            *errout = calloc((size_t)n + 1, 1);
-            if (*errout && fread(*errout, 1, (size_t)n, f) != (size_t)n) (*errout)[0] = '\0';
-            fclose(f);
-        }
-    }
-    return rc;
-}
 
 static json_t *parse(const char *text)
 {
@@ -126,7 +103,7 @@ static void test_info_json(void **state)
     (void)state;
     char args[4200], *out = NULL;
     snprintf(args, sizeof args, "info '%s' --json", chain_path);
-    assert_int_equal(run_tlbf(args, &out, NULL), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, NULL), 0);
     json_t *j = parse(out);
     assert_string_equal(json_string_value(json_object_get(j, "name")), "cli_chain");
     json_t *coords = json_object_get(j, "coordinates");
@@ -152,7 +129,7 @@ static void test_info_json(void **state)
     free(out);
     /* text form mentions the dof line */
     snprintf(args, sizeof args, "info '%s'", chain_path);
-    assert_int_equal(run_tlbf(args, &out, NULL), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, NULL), 0);
     assert_non_null(strstr(out, "independent degrees of freedom n - m_C: 2"));
     free(out);
 }
@@ -162,7 +139,7 @@ static void test_check_json(void **state)
     (void)state;
     char args[4200], *out = NULL, *eout = NULL;
     snprintf(args, sizeof args, "check '%s' --json --samples 3 --seed 7", chain_path);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     json_t *j = parse(out);
     double kkt = num(j, "kkt_residual_max"), jac = num(j, "jacobian_fd_error_max"),
@@ -180,7 +157,7 @@ static void test_check_json(void **state)
     /* an impossible tolerance: exit 1, the figure named */
     snprintf(args, sizeof args, "check '%s' --json --samples 2 --duration 0.1 --tol-kkt 0",
              chain_path);
-    assert_int_equal(run_tlbf(args, &out, &eout), 1);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 1);
     j = parse(out);
     assert_true(json_is_false(json_object_get(j, "passed")));
     assert_true(json_is_false(json_object_get(json_object_get(j, "pass"), "kkt_residual_max")));
@@ -197,7 +174,7 @@ static void test_simulate(void **state)
     snprintf(sto, sizeof sto, "%s/chain.sto", tlbf_test_tmpdir());
     snprintf(args, sizeof args, "simulate '%s' --duration 0.3 --interval 0.01 --out '%s'",
              chain_path, sto);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     free(out);
     free(eout);
@@ -232,14 +209,14 @@ static void test_bad_input(void **state)
         char args[4400];
         snprintf(args, sizeof args, "%s /nonexistent/no_such_model.json --out /tmp/x.sto", cmds[k]);
         if (k < 2) snprintf(args, sizeof args, "%s /nonexistent/no_such_model.json", cmds[k]);
-        int rc = run_tlbf(args, &out, &eout);
+        int rc = tlbf_test_run_tlbf(args, &out, &eout);
         assert_true(rc != 0);
         assert_non_null(strstr(eout, "no_such_model.json"));
         assert_non_null(strstr(eout, "tlbf: error:"));
         free(out);
         free(eout);
         snprintf(args, sizeof args, "%s '%s' --bogus-option", cmds[k], chain_path);
-        assert_int_equal(run_tlbf(args, &out, &eout), 2);
+        assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 2);
         assert_non_null(strstr(eout, "--bogus-option"));
         free(out);
         free(eout);
@@ -247,17 +224,17 @@ static void test_bad_input(void **state)
     /* simulate needs --out; check needs numbers */
     char args[4400];
     snprintf(args, sizeof args, "simulate '%s'", chain_path);
-    assert_int_equal(run_tlbf(args, &out, &eout), 2);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 2);
     assert_non_null(strstr(eout, "--out"));
     free(out);
     free(eout);
     snprintf(args, sizeof args, "check '%s' --samples many", chain_path);
-    assert_int_equal(run_tlbf(args, &out, &eout), 2);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 2);
     assert_non_null(strstr(eout, "many"));
     free(out);
     free(eout);
     /* help exits 0 */
-    assert_int_equal(run_tlbf("check --help", &out, NULL), 0);
+    assert_int_equal(tlbf_test_run_tlbf("check --help", &out, NULL), 0);
     assert_non_null(strstr(out, "kkt_residual_max"));
     free(out);
 }
@@ -280,7 +257,7 @@ static void test_shipped_models(void **state)
             char args[4600], *o = NULL, *e = NULL;
             snprintf(args, sizeof args, "info '%s' --json%s%s", line, count ? " --variant " : "",
                      count ? names[k] : "");
-            assert_int_equal(run_tlbf(args, &o, &e), 0);
+            assert_int_equal(tlbf_test_run_tlbf(args, &o, &e), 0);
             json_t *j = parse(o);
             int n = (int)num(j, "n"), mc = (int)num(j, "constraints"), dof = (int)num(j, "dof");
             print_message("%s %s: n %d m_C %d dof %d\n", line, count ? names[k] : "", n, mc, dof);
@@ -290,7 +267,7 @@ static void test_shipped_models(void **state)
             free(e);
             snprintf(args, sizeof args, "check '%s' --json --samples 2 --duration 0.2%s%s", line,
                      count ? " --variant " : "", count ? names[k] : "");
-            int rc = run_tlbf(args, &o, &e);
+            int rc = tlbf_test_run_tlbf(args, &o, &e);
             if (rc) fail_msg("check exit %d\n%s\n%s", rc, o, e);
             free(o);
             free(e);
@@ -311,7 +288,7 @@ static void test_reference_arm26(void **state)
     TLBF_REQUIRE_DATA(arm26, "arm26/arm26.osim");
     char args[4600], *out = NULL, *eout = NULL;
     snprintf(args, sizeof args, "info '%s' --json", arm26);
-    assert_int_equal(run_tlbf(args, &out, &eout), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 0);
     json_t *j = parse(out);
     assert_int_equal((int)num(j, "dof"), 2);
     assert_int_equal((int)num(j, "constraints"), 0);
@@ -320,7 +297,7 @@ static void test_reference_arm26(void **state)
     free(out);
     free(eout);
     snprintf(args, sizeof args, "check '%s' --json --samples 3", arm26);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("arm26 check exit %d\n%s\n%s", rc, out, eout);
     j = parse(out);
     print_message("arm26: kkt %.3g jacobian %.3g energy %.3g\n", num(j, "kkt_residual_max"),
@@ -338,7 +315,7 @@ static void test_reference_mobl(void **state)
     TLBF_REQUIRE_DATA(mobl, "mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
     char args[4600], *out = NULL, *eout = NULL;
     snprintf(args, sizeof args, "info '%s' --json", mobl);
-    assert_int_equal(run_tlbf(args, &out, &eout), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 0);
     json_t *j = parse(out);
     assert_int_equal((int)num(j, "constraints"), 13);
     assert_int_equal((int)num(j, "dof"), 7);
@@ -349,7 +326,7 @@ static void test_reference_mobl(void **state)
     free(out);
     free(eout);
     snprintf(args, sizeof args, "check '%s' --json --samples 3 --duration 0.3", mobl);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("MoBL check exit %d\n%s\n%s", rc, out, eout);
     j = parse(out);
     assert_true(num(j, "kkt_residual_max") <= 1e-10);
@@ -371,7 +348,7 @@ static void test_reference_upper_limb(void **state)
     char args[4600], *out = NULL, *eout = NULL;
     json_t *j;
     snprintf(args, sizeof args, "info '%s' --json", ul);
-    assert_int_equal(run_tlbf(args, &out, &eout), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 0);
     j = parse(out);
     int n = (int)num(j, "n"), mc = (int)num(j, "constraints");
     assert_int_equal((int)num(j, "dof"), n - mc);
@@ -380,7 +357,7 @@ static void test_reference_upper_limb(void **state)
     free(out);
     free(eout);
     snprintf(args, sizeof args, "check '%s'", ul);
-    assert_int_equal(run_tlbf(args, &out, &eout), 1);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 1);
     assert_non_null(strstr(eout, "has no mass but moves"));
     free(out);
     free(eout);

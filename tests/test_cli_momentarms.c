@@ -96,27 +96,6 @@ static int setup(void **state)
     return 0;
 }
 
-/* `tlbf ARGS` with stdout in *out and stderr in *errout (either may be NULL). */
-static int run_tlbf(const char *args, char **out, char **errout)
-{
-    char cmd[16384], errfile[4096];
-    snprintf(errfile, sizeof errfile, "%s/stderr.txt", tlbf_test_tmpdir());
-    snprintf(cmd, sizeof cmd, "('%s' %s 2>'%s')", tlbf_test_exe(), args, errfile);
-    int rc = tlbf_test_run(cmd, out);
-    if (errout) {
-        FILE *f = fopen(errfile, "rb");
-        *errout = NULL;
-        if (f) {
-            fseek(f, 0, SEEK_END);
-            long n = ftell(f);
-            fseek(f, 0, SEEK_SET);
-            *errout = calloc((size_t)n + 1, 1);
-            if (*errout && fread(*errout, 1, (size_t)n, f) != (size_t)n) (*errout)[0] = '\0';
-            fclose(f);
-        }
-    }
-    return rc;
-}
 
 /* A CSV of numbers with one header line. */
 typedef struct csv {
@@ -206,7 +185,7 @@ static void test_drum_closed_form(void **state)
     snprintf(args, sizeof args,
              "momentarms '%s' --coord theta --from 90 --to 175 --steps 850 --out '%s'", cyl_path,
              dir);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     free(out);
     free(eout);
@@ -284,7 +263,7 @@ static void test_chain_manifold_fd(void **state)
              "momentarms '%s' --coord q1 --from -30 --to 60 --steps 900 --set q3=20 --no-plot "
              "--out '%s'",
              chain_path, dir);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     free(out);
     free(eout);
@@ -348,7 +327,7 @@ static void test_bad_options(void **state)
         /* X: a folder inside the test's temporary one */
         char *x = strstr(args, "--out X");
         snprintf(x, sizeof args - (size_t)(x - args), "--out '%s/bad'", tlbf_test_tmpdir());
-        int rc = run_tlbf(args, &out, &eout);
+        int rc = tlbf_test_run_tlbf(args, &out, &eout);
         print_message("%s -> %d: %s", cases[k].args, rc, eout ? eout : "");
         assert_int_equal(rc, 2);
         assert_non_null(strstr(eout, "tlbf: error: "));
@@ -365,7 +344,7 @@ static void test_info_listing(void **state)
     (void)state;
     char args[8192], *out = NULL;
     snprintf(args, sizeof args, "info '%s'", cyl_path);
-    assert_int_equal(run_tlbf(args, &out, NULL), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, NULL), 0);
     const char *want[] = {
         "  muscles: 1, wrap objects: 1\n",
         "    m1 (Thelen2003Muscle): F0 1000 N, l_opt 0.2 m, l_ts 0.1 m, pennation 0 rad, "
@@ -382,7 +361,7 @@ static void test_info_listing(void **state)
         if (!strstr(out, want[k])) fail_msg("'%s' not in:\n%s", want[k], out);
     free(out);
     snprintf(args, sizeof args, "info '%s' --json", cyl_path);
-    assert_int_equal(run_tlbf(args, &out, NULL), 0);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, NULL), 0);
     json_error_t je;
     json_t *j = json_loads(out, 0, &je);
     assert_non_null(j);
@@ -480,7 +459,7 @@ static void sweep_arm26(const char *model, const char *coord, double from, doubl
     snprintf(args, sizeof args,
              "momentarms '%s' --coord %s --from %g --to %g --steps 1000 %s --no-plot --out '%s'",
              model, coord, from, to, set, dir);
-    int rc = run_tlbf(args, &out, &eout);
+    int rc = tlbf_test_run_tlbf(args, &out, &eout);
     if (rc) fail_msg("exit %d\n%s\n%s", rc, out, eout);
     print_message("%s", out);
     free(out);

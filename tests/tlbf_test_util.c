@@ -163,3 +163,25 @@ void tlbf_test_assert_below(double actual, double limit, const char *a_text, con
     print_error("%s = %.17g\nis not below\n%s = %.17g\n", a_text, actual, l_text, limit);
     _fail(file, line);
 }
+
+int tlbf_test_run_tlbf(const char *args, char **out, char **errout)
+{
+    char cmd[8192], errfile[4096];
+    snprintf(errfile, sizeof errfile, "%s/stderr.txt", tlbf_test_tmpdir());
+    /* a subshell: tlbf_test_run's own 2>&1 then applies to it, not to tlbf */
+    snprintf(cmd, sizeof cmd, "('%s' %s 2>'%s')", tlbf_test_exe(), args, errfile);
+    int rc = tlbf_test_run(cmd, out);
+    if (errout) {
+        FILE *f = fopen(errfile, "rb");
+        *errout = NULL;
+        if (f) {
+            fseek(f, 0, SEEK_END);
+            long n = ftell(f);
+            fseek(f, 0, SEEK_SET);
+            *errout = calloc((size_t)n + 1, 1);
+            if (*errout && fread(*errout, 1, (size_t)n, f) != (size_t)n) (*errout)[0] = '\0';
+            fclose(f);
+        }
+    }
+    return rc;
+}

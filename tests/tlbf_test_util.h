@@ -31,6 +31,9 @@ const char *tlbf_test_tmpdir(void);
 /* Run a shell command, capturing stdout+stderr into *output (malloc'd, may be
  * NULL); returns the exit status. */
 int tlbf_test_run(const char *command, char **output);
+/* Run `tlbf ARGS` (the program under test), returning the exit status;
+ * stdout into *out and stderr into *errout apart (either may be NULL). */
+int tlbf_test_run_tlbf(const char *args, char **out, char **errout);
 /* max |a - b| / max(scale, max|b|) */
 double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double scale);
 
