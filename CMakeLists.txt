@@ -104,12 +104,14 @@ tlbf_core_module(io DEPS PkgConfig::PLPLOT)
 tlbf_core_module(qp DEPS PkgConfig::IPOPT PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::JANSSON ${CMAKE_DL_LIBS})
 tlbf_core_module(dynamics DEPS tlbf_model tlbf_io tlbf_simbody ${TLBF_OPTIONAL_MODULES}
   PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::GSL)
-tlbf_core_module(control DEPS tlbf_dynamics tlbf_io PkgConfig::JANSSON
+tlbf_core_module(analysis DEPS tlbf_dynamics tlbf_qp tlbf_io PkgConfig::JANSSON
+  PkgConfig::LAPACKE PkgConfig::OPENBLAS)
+tlbf_core_module(control DEPS tlbf_analysis tlbf_dynamics tlbf_io PkgConfig::JANSSON
   PkgConfig::LAPACKE PkgConfig::OPENBLAS)
 
 # tlbf_core: everything of core/, for the program, tests and benchmarks.
 add_library(tlbf_core INTERFACE)
-target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_dynamics tlbf_qp tlbf_io
+target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_analysis tlbf_dynamics tlbf_qp tlbf_io
   tlbf_model tlbf_simbody tlbf_base)
 
 # --- what every benchmark measures and records (benchmarks/common, docs/benchmarks.md)

@@ -1,0 +1,111 @@
+/* tlbf_analysis.h - muscle-driven analyses on a compiled system: the
+ * activation QP and muscle effort at a state (docs/math.md sec. 6-7), static
+ * optimization as OpenSim does it, forward simulation with muscle states,
+ * posture prediction on the self-motion manifold.
+ *
+ * Layering: analysis uses dynamics (system, states, muscle set) and qp;
+ * core/control uses analysis (the muscle-actuated law (45) calls the
+ * activation QP below). Every call takes the workspace first, the mutable
+ * state second, like the rest of core. One workspace per thread. */
+#ifndef TLBF_ANALYSIS_H
+#define TLBF_ANALYSIS_H
+
+#include "tlbf_base.h"
+#include "tlbf_dynamics.h"
+#include "tlbf_qp.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ================================================================== */
+/* the activation QP and muscle effort (docs/math.md sec. 6-7)          */
+/* ================================================================== */
+
+/* With r muscles and n system coordinates, at a state:
+ *   B^T = -L^T F               (n x r, column-major; F = diag(F_ii))
+ *   tau_passive = -L^T f_pass  (n)
+ * where F_ii is the muscle's active gain at the state (rigid tendon,
+ * force-length-velocity: "physiology") or its maximum isometric force
+ * (no physiology), and f_pass its passive force (0 without physiology).
+ *
+ * The activation QP with m rows of equalities G (m x n):
+ *     minimize ||a||^2  s.t.  G B^T a = rhs - G tau_passive,  0 <= a <= 1.
+ * Static effort (eq. 52) is G = E^T (the constraint basis of
+ * tlbf_muscle_set_constraint_basis; the identity for unconstrained models),
+ * rhs = E^T tau; the law (45) is G = Jbar^T Theta^T. */
+
+typedef struct tlbf_effort tlbf_effort;
+
+typedef struct tlbf_effort_options {
+    tlbf_qp_solver solver; /* TLBF_QP_SPHERE (default) */
+    int physiology;        /* 1 (default): F_ii = active gain, passive counted;
+                              0: F_ii = max isometric force, no passive */
+    double speed_scale;    /* 1 (default): velocities from the state's u;
+                              0: isometric (speeds taken as 0) */
+    tlbf_qp_options qp;    /* passed to the QP workspace (defaults) */
+} tlbf_effort_options;
+
+void tlbf_effort_options_default(tlbf_effort_options *o);
+
+/* A workspace over the set's muscles (sized at create: no allocation per
+ * solve). The set must outlive it; one per thread, as the set. */
+int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlbf_effort **ws,
+                       tlbf_error *err);
+void tlbf_effort_free(tlbf_effort *ws);
+
+typedef struct tlbf_effort_result {
+    tlbf_qp_status status; /* of the bounded QP */
+    int feasible;          /* 0: the muscles cannot meet the demand (U = +INFINITY) */
+    int bounds_active;     /* 1: the least-norm activations (47) leave [0, 1] */
+    double U;              /* ||a||^2 of the bounded QP (50)/(52) */
+    double U_least_norm;   /* the closed form (48) with G: rhs^T (G B^T B G^T)^-1 rhs */
+    double residual;       /* max |G (B^T a + tau_passive) - rhs| at the returned a */
+    double kkt;            /* tlbf_qp_kkt_max of the QP's certificate */
+} tlbf_effort_result;
+
+/* B^T (n x r, leading dimension n) and tau_passive (n; may be NULL) at st. */
+int tlbf_effort_matrices(tlbf_effort *ws, tlbf_state *st, double *BT, double *tau_passive,
+                         tlbf_error *err);
+
+/* The activation QP above at st (G: m x n, leading dimension ldg; rhs: m).
+ * a (r) gets the bounded solution, a_least_norm (r, may be NULL) the
+ * least-norm one (47). Returns 0 when solved; TLBF_EINFEASIBLE when the
+ * muscles cannot meet the demand (res filled, a the least-squares best
+ * within the bounds, the message saying by how much), other codes as
+ * tlbf_qp_solve. */
+int tlbf_activation_qp(tlbf_effort *ws, tlbf_state *st, int m, const double *G, int ldg,
+                       const double *rhs, double *a, double *a_least_norm,
+                       tlbf_effort_result *res, tlbf_error *err);
+
+/* Static effort at st (eq. 52 with the hand load as a generalized force):
+ * G = E^T, rhs = E^T (g(q) + tau_load); tau_load (n) may be NULL. */
+int tlbf_effort_static(tlbf_effort *ws, tlbf_state *st, const double *tau_load, double *a,
+                       tlbf_effort_result *res, tlbf_error *err);
+
+/* The muscular capacity of eq. (49) on the constraint manifold:
+ * C = E^T L^T F F^T L E (p x p, leading dimension p). */
+int tlbf_effort_capacity(tlbf_effort *ws, tlbf_state *st, double *C, tlbf_error *err);
+
+/* ================================================================== */
+/* static optimization (docs/static-optimization.md)                    */
+/* ================================================================== */
+
+/* Declared by the static-optimization work (core/analysis/so*.c). */
+
+/* ================================================================== */
+/* forward simulation with muscles (docs/forward.md)                    */
+/* ================================================================== */
+
+/* Declared by the forward-simulation work (core/analysis/forward*.c). */
+
+/* ================================================================== */
+/* posture prediction (docs/prediction.md)                              */
+/* ================================================================== */
+
+/* Declared by the posture work (core/analysis/posture*.c). */
+
+#ifdef __cplusplus
+}
+#endif
+#endif
