@@ -2,6 +2,7 @@
  * solver (docs/qp.md, "The certificate"). */
 #include "qp_internal.h"
 
+#include <float.h>
 #include <math.h>
 
 /* ------------------------------------------------------------ KKT */
@@ -137,11 +138,13 @@ void tlbf_qp_kkt_check(const tlbf_qp_problem *p, const tlbf_qp_solution *s, tlbf
     k->dual = ratio(lneg, lmax);
     /* complementarity as a duality gap relative to the objective: the
      * objective of a feasible, stationary point exceeds the optimum by at most
-     * sum |l_i s_i|, compared with the size of the primal and dual objective
-     * terms (x^T H x, f^T x, sum |l_i h_i|). A max over i, or a scale built
-     * from |l_i| ||a_i|| ||x||, lets an answer 1e-4 off an objective of 1e-6
-     * pass (docs/qp.md, "The certificate"). */
-    double cmax = 0.0, gap = 0.0, dual_terms = 0.0, ghost = 0.0;
+     * sum |l_i s_i|, compared with the size of the objective's terms (x^T H x,
+     * f^T x), so the figure bounds the relative objective error. A max over
+     * i, a scale built from |l_i| ||a_i|| ||x||, or one that includes the dual
+     * terms sum |l_i h_i| (1e9 where multipliers are 1e8 on a nearly
+     * determined problem) lets answers 1e-6 to 1e-4 off pass (docs/qp.md, "The
+     * certificate"). */
+    double cmax = 0.0, gap = 0.0, ghost = 0.0;
     for (int i = 0; i < m; ++i) {
         double l = *qp_con_mult((tlbf_qp_solution *)s, p, i);
         if (l == 0.0) continue;
@@ -151,13 +154,15 @@ void tlbf_qp_kkt_check(const tlbf_qp_problem *p, const tlbf_qp_solution *s, tlbf
         }
         double h = qp_con_h(p, i), sl = qp_con_dot(p, i, x) - h;
         cmax = fmax(cmax, fabs(l * sl));
-        gap += fabs(l * sl);
-        dual_terms += fabs(l * h);
+        /* a slack within the rounding error of evaluating the constraint is
+         * zero: nearly dependent active constraints give multipliers of 1e13
+         * (not unique) whose product with a 1e-16 slack would otherwise
+         * refuse an exact answer */
+        double rounding = 8.0 * n * DBL_EPSILON * (fabs(h) + row_norm1(p, i) * xn);
+        gap += fabs(l) * fmax(fabs(sl) - rounding, 0.0);
     }
-    for (int q = 0; q < p->m_eq; ++q)
-        dual_terms += fabs(s->lambda_eq[q] * p->beq[q]);
     k->abs_complementarity = cmax;
-    k->complementarity = fmax(ghost, ratio(gap, fmax(fmax(fabs(xhx), fabs(fx)), dual_terms)));
+    k->complementarity = fmax(ghost, ratio(gap, fmax(fabs(xhx), fabs(fx))));
 }
 
 double tlbf_qp_kkt_max(const tlbf_qp_kkt *k)

@@ -361,7 +361,8 @@ static void set_status(const tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlb
  * obj_scale; x and the multipliers into s and q. */
 static enum ApplicationReturnStatus ipopt_pass(tlbf_qp_workspace *w, qp_ipopt *q, int n, int m,
                                               int nj, int nh, double obj_scale, double tol,
-                                              tlbf_qp_solution *s, int *rc_out, tlbf_error *err)
+                                              int max_iter, tlbf_qp_solution *s, int *rc_out,
+                                              tlbf_error *err)
 {
     const ipopt_api *api = &q->api;
     IpoptProblem ip =
@@ -381,11 +382,24 @@ static enum ApplicationReturnStatus ipopt_pass(tlbf_qp_workspace *w, qp_ipopt *q
     api->add_num(ip, "nlp_lower_bound_inf", -1e19);
     api->add_num(ip, "nlp_upper_bound_inf", 1e19);
     api->add_num(ip, "tol", tol);
+    /* where Ipopt cannot reach tol (nearly determined problems), stop once it
+     * has stayed within 1e-10 for ten iterations instead of running to the
+     * iteration limit */
+    api->add_num(ip, "acceptable_tol", tol > 1e-10 ? tol : 1e-10);
+    api->add_int(ip, "acceptable_iter", 10);
+    /* ... by the same measures as tol (Ipopt's acceptable defaults are far looser) */
+    api->add_num(ip, "acceptable_dual_inf_tol", 1.0);
+    api->add_num(ip, "acceptable_constr_viol_tol", 1e-4);
+    /* the second run (tol 1e-12) also asks for complementarity in absolute
+     * terms: Ipopt scales its error by the multipliers' size, which lets a
+     * problem with multipliers of 1e7 keep l s near 1e-8 */
+    api->add_num(ip, "compl_inf_tol", tol < 1e-10 ? 1e-12 : 1e-4);
+    api->add_num(ip, "acceptable_compl_inf_tol", tol < 1e-10 ? 1e-10 : 1e-4);
     api->add_num(ip, "obj_scaling_factor", obj_scale);
     /* Ipopt relaxes every bound by 1e-8 (relative) by default, which shifts the
      * effort optimum by ~1e-7: solve the stated problem */
     api->add_num(ip, "bound_relax_factor", 0.0);
-    if (w->opt.max_iter > 0) api->add_int(ip, "max_iter", w->opt.max_iter);
+    if (max_iter > 0) api->add_int(ip, "max_iter", max_iter);
     for (int k = 0; k < w->opt.n_ipopt_options && !rc; ++k)
         rc = add_option(api, ip, w->opt.ipopt_options[k], err);
     if (rc) {
@@ -399,6 +413,21 @@ static enum ApplicationReturnStatus ipopt_pass(tlbf_qp_workspace *w, qp_ipopt *q
         api->solve(ip, s->x, NULL, &obj, q->mult_g, q->mult_l, q->mult_u, q);
     api->free_problem(ip);
     return st;
+}
+
+/* Ipopt's multipliers into s, in quadprog's convention. */
+static void read_multipliers(const tlbf_qp_problem *p, qp_ipopt *q, tlbf_qp_solution *s)
+{
+    const int n = p->n, me = p->m_eq, mi = p->m_ineq;
+    for (int k = 0; k < me; ++k)
+        s->lambda_eq[k] = q->mult_g[k];
+    for (int k = 0; k < mi; ++k)
+        s->lambda_ineq[k] = q->mult_g[me + k];
+    for (int j = 0; j < n; ++j) {
+        s->lambda_lower[j] = q->xl[j] > -1e19 ? q->mult_l[j] : 0.0;
+        s->lambda_upper[j] = q->xu[j] < 1e19 ? q->mult_u[j] : 0.0;
+    }
+    fixed_multipliers(p, q, s);
 }
 
 int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
@@ -478,48 +507,49 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
         s->x[j] = x0;
     }
     const double tol = w->opt.tol > 0 ? w->opt.tol : 1e-10;
-    enum ApplicationReturnStatus st = ipopt_pass(w, q, n, m, nj, nh, 1.0, tol, s, &rc, err);
+    enum ApplicationReturnStatus st = ipopt_pass(w, q, n, m, nj, nh, 1.0, tol, w->opt.max_iter, s, &rc, err);
     if (rc) return rc;
     iterations = q->iter;
-    /* Ipopt's tol is absolute in the objective's units, so an effort QP whose
-     * optimum is 1e-6 stops far from it relative to its size: solve again from
-     * there with the objective scaled to order one and tol 1e-12, which reaches
-     * 1e-8 relative objective and better (docs/qp.md, "Ipopt's tuning"). Not
-     * on the first run: on nearly determined problems Ipopt cannot bring its
-     * dual error to 1e-12 and runs to its iteration limit. */
+    read_multipliers(p, q, s);
+    /* Ipopt's tol is absolute in the objective's units and its error is scaled
+     * by the multipliers' size, so an answer can pass it and still sit 1e-9
+     * (relative) from the optimum. Where the relative certificate is not yet
+     * at 1e-10, or the objective is far from 1, solve again from there with
+     * the objective scaled to order one and tol 1e-12, and keep whichever
+     * answer has the better certificate (docs/qp.md, "Ipopt's tuning"). Not
+     * as the first run: on nearly determined problems Ipopt cannot bring its
+     * dual error to 1e-12 and wanders. Setting opt.tol turns this off. */
     double obj1 = tlbf_qp_objective(p, s->x);
-    const int scale_again = (st == Solve_Succeeded || st == Solved_To_Acceptable_Level) &&
-                            isfinite(obj1) && obj1 != 0.0 &&
-                            (fabs(obj1) < 1e-2 || fabs(obj1) > 1e2) && !w->opt.tol;
-    if (scale_again) {
+    tlbf_qp_kkt_check(p, s, &s->kkt);
+    const double kkt1 = tlbf_qp_kkt_max(&s->kkt);
+    const int far = isfinite(obj1) && obj1 != 0.0 && (fabs(obj1) < 1e-2 || fabs(obj1) > 1e2);
+    const int again = (st == Solve_Succeeded || st == Solved_To_Acceptable_Level) &&
+                      (far || !(kkt1 <= 1e-10)) && !w->opt.tol;
+    if (again) {
         memcpy(q->x1, s->x, sizeof(double) * (size_t)n);
         memcpy(q->l1, q->mult_l, sizeof(double) * (size_t)n);
         memcpy(q->u1, q->mult_u, sizeof(double) * (size_t)n);
         memcpy(q->g1, q->mult_g, sizeof(double) * (size_t)m);
         enum ApplicationReturnStatus st2 =
-            ipopt_pass(w, q, n, m, nj, nh, 1.0 / fabs(obj1), 1e-12, s, &rc, err);
+            ipopt_pass(w, q, n, m, nj, nh, far ? 1.0 / fabs(obj1) : 1.0, 1e-12,
+                       w->opt.max_iter > 0 ? w->opt.max_iter : 200, s, &rc, err);
         if (rc) return rc;
         iterations += q->iter;
-        if (st2 == Solve_Succeeded || st2 == Solved_To_Acceptable_Level)
+        read_multipliers(p, q, s);
+        tlbf_qp_kkt_check(p, s, &s->kkt);
+        if ((st2 == Solve_Succeeded || st2 == Solved_To_Acceptable_Level) &&
+            tlbf_qp_kkt_max(&s->kkt) <= kkt1)
             st = st2;
-        else { /* keep the first answer: the second run did not finish */
+        else { /* keep the first answer: the second run did not improve on it */
             memcpy(s->x, q->x1, sizeof(double) * (size_t)n);
             memcpy(q->mult_l, q->l1, sizeof(double) * (size_t)n);
             memcpy(q->mult_u, q->u1, sizeof(double) * (size_t)n);
             memcpy(q->mult_g, q->g1, sizeof(double) * (size_t)m);
+            read_multipliers(p, q, s);
         }
     }
     q->iter = iterations;
     s->iterations = q->iter;
-    for (int k = 0; k < me; ++k)
-        s->lambda_eq[k] = q->mult_g[k];
-    for (int k = 0; k < mi; ++k)
-        s->lambda_ineq[k] = q->mult_g[me + k];
-    for (int j = 0; j < n; ++j) {
-        s->lambda_lower[j] = q->xl[j] > -1e19 ? q->mult_l[j] : 0.0;
-        s->lambda_upper[j] = q->xu[j] < 1e19 ? q->mult_u[j] : 0.0;
-    }
-    fixed_multipliers(p, q, s);
     /* working set: constraints whose multiplier dominates the slack */
     for (int i = 0; i < qp_mall(p); ++i) {
         if (!qp_con_exists(p, i)) continue;
