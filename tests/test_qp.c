@@ -355,6 +355,26 @@ static void test_infeasible_detected(void **state)
         }
         tlbf_qp_effort_free(&e);
     }
+    /* many muscles, few equalities: the sphere's Phase-I stops just short of
+     * feasibility there and its polish fails; it used to call these a
+     * numerical failure (qpbench 100 x 1 and 100 x 3 instances 18, 19) */
+    const int wide[][2] = {{100, 1}, {100, 3}};
+    for (int z = 0; z < 2; ++z)
+        for (int i = 18; i < 20; ++i) {
+            const int r = wide[z][0], k = wide[z][1];
+            unsigned long seed = 1000003UL + (unsigned long)r * 7919UL +
+                                 (unsigned long)k * 104729UL + (unsigned long)i * 15485863UL;
+            tlbf_qp_effort e;
+            tlbf_error err = {0};
+            assert_int_equal(tlbf_qp_effort_generate(&e, r, k, TLBF_QPF_INFEASIBLE, seed, &err), 0);
+            tlbf_qp_solution s;
+            int rc = solve(TLBF_QP_SPHERE, &e.p, NULL, &s);
+            if (rc != TLBF_EINFEASIBLE) print_message("%d x %d #%d: sphere %d\n", r, k, i, rc);
+            assert_int_equal(rc, TLBF_EINFEASIBLE);
+            assert_int_equal(s.status, TLBF_QP_INFEASIBLE);
+            tlbf_qp_solution_free(&s);
+            tlbf_qp_effort_free(&e);
+        }
     /* a hand-made one: two muscles give at most 3, 5 asked */
     double Aeq[2] = {1, 2}, beq = 5, lb[2] = {0, 0}, ub[2] = {1, 1};
     tlbf_qp_problem p = {.n = 2,

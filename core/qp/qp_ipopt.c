@@ -80,6 +80,8 @@ struct qp_ipopt {
     double *hval;
     double *xl, *xu, *gl, *gu, *mult_g, *mult_l, *mult_u;
     double *x1, *g1, *l1, *u1; /* the first pass's answer, kept if the second fails */
+    int *row;                  /* Ipopt's constraint k is row[k] of [Aeq; A] */
+    int m_kept, me_kept;       /* constraints given to Ipopt (equalities first) */
     int nj, nh;
     int iter;
     const tlbf_qp_problem *p;
@@ -116,6 +118,7 @@ qp_ipopt *qp_ipopt_alloc(int n, int mi, int me, tlbf_error *err)
     q->l1 = qp_take(&a, (size_t)n + 1, sizeof(double));
     q->u1 = qp_take(&a, (size_t)n + 1, sizeof(double));
     q->g1 = qp_take(&a, m, sizeof(double));
+    q->row = qp_take(&a, m, sizeof(int));
     if (a.failed) {
         qp_ipopt_free(q);
         return NULL;
@@ -143,6 +146,7 @@ void qp_ipopt_free(qp_ipopt *q)
     free(q->l1);
     free(q->u1);
     free(q->g1);
+    free(q->row);
     free(q);
 }
 
@@ -168,19 +172,16 @@ static Bool cb_grad(Index n, Number *x, Bool new_x, Number *grad, UserDataPtr ud
 static Bool cb_g(Index n, Number *x, Bool new_x, Index m, Number *g, UserDataPtr ud)
 {
     (void)new_x;
-    (void)m;
-    const tlbf_qp_problem *p = ((qp_ipopt *)ud)->p;
-    for (int k = 0; k < p->m_eq; ++k) {
-        double s = 0.0;
+    const qp_ipopt *q = ud;
+    const tlbf_qp_problem *p = q->p;
+    for (int k = 0; k < m; ++k) {
+        const int r = q->row[k];
+        const double *a = r < p->m_eq ? p->Aeq + r : p->A + (r - p->m_eq);
+        const size_t ld = (size_t)(r < p->m_eq ? p->ldaeq : p->lda);
+        double sum = 0.0;
         for (int j = 0; j < n; ++j)
-            s += p->Aeq[k + (size_t)j * p->ldaeq] * x[j];
-        g[k] = s;
-    }
-    for (int k = 0; k < p->m_ineq; ++k) {
-        double s = 0.0;
-        for (int j = 0; j < n; ++j)
-            s += p->A[k + (size_t)j * p->lda] * x[j];
-        g[p->m_eq + k] = s;
+            sum += a[(size_t)j * ld] * x[j];
+        g[k] = sum;
     }
     return TRUE;
 }
@@ -420,9 +421,16 @@ static void read_multipliers(const tlbf_qp_problem *p, qp_ipopt *q, tlbf_qp_solu
 {
     const int n = p->n, me = p->m_eq, mi = p->m_ineq;
     for (int k = 0; k < me; ++k)
-        s->lambda_eq[k] = q->mult_g[k];
+        s->lambda_eq[k] = 0.0;
     for (int k = 0; k < mi; ++k)
-        s->lambda_ineq[k] = q->mult_g[me + k];
+        s->lambda_ineq[k] = 0.0;
+    for (int k = 0; k < q->m_kept; ++k) {
+        const int r = q->row[k];
+        if (r < me)
+            s->lambda_eq[r] = q->mult_g[k];
+        else
+            s->lambda_ineq[r - me] = q->mult_g[k];
+    }
     for (int j = 0; j < n; ++j) {
         s->lambda_lower[j] = q->xl[j] > -1e19 ? q->mult_l[j] : 0.0;
         s->lambda_upper[j] = q->xu[j] < 1e19 ? q->mult_u[j] : 0.0;
@@ -430,33 +438,61 @@ static void read_multipliers(const tlbf_qp_problem *p, qp_ipopt *q, tlbf_qp_solu
     fixed_multipliers(p, q, s);
 }
 
+/* The constraints Ipopt is given, their bounds and Jacobian (returns its
+ * number of nonzeros). A row with no coefficient on a free variable (all zero,
+ * or only on variables fixed by lb = ub) is checked here and left out when it
+ * holds: Ipopt 3.11 removes fixed variables and, given a constraint with an
+ * empty Jacobian, stops at its starting point as "optimal" (stationarity 0.63,
+ * docs/fuzzing.md). A row that does not hold stays, for Ipopt to find the
+ * problem infeasible. */
+static int ipopt_rows(qp_ipopt *q, const tlbf_qp_problem *p, double feas_tol)
+{
+    const int n = p->n, me = p->m_eq, m = me + p->m_ineq;
+    int nj = 0;
+    q->m_kept = q->me_kept = 0;
+    for (int r = 0; r < m; ++r) {
+        const int eq = r < me;
+        const double *a = eq ? p->Aeq + r : p->A + (r - me);
+        const size_t ld = (size_t)(eq ? p->ldaeq : p->lda);
+        const double rhs = eq ? p->beq[r] : p->b[r - me];
+        int free_coef = 0;
+        double fixed_value = 0.0, scale = fabs(rhs);
+        for (int j = 0; j < n; ++j) {
+            const double c = a[(size_t)j * ld];
+            if (c == 0.0) continue;
+            if (q->xl[j] == q->xu[j]) {
+                fixed_value += c * q->xl[j];
+                scale += fabs(c * q->xl[j]);
+            } else
+                free_coef = 1;
+        }
+        const double miss = eq ? fabs(fixed_value - rhs) : fixed_value - rhs;
+        if (!free_coef && miss <= feas_tol * (1.0 + scale)) continue;
+        const int k = q->m_kept++;
+        q->me_kept += eq;
+        q->row[k] = r;
+        q->gl[k] = eq ? rhs : -1e20;
+        q->gu[k] = rhs;
+        for (int j = 0; j < n; ++j) {
+            const double c = a[(size_t)j * ld];
+            if (c == 0.0) continue;
+            q->jrow[nj] = k;
+            q->jcol[nj] = j;
+            q->jval[nj++] = c;
+        }
+    }
+    return nj;
+}
+
 int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solution *s,
                    tlbf_error *err)
 {
     qp_ipopt *q = w->ipopt;
-    const int n = p->n, me = p->m_eq, mi = p->m_ineq, m = me + mi;
+    const int n = p->n, mi = p->m_ineq;
+    int m = 0;
     q->p = p;
     q->iter = 0;
-    /* structure */
-    int nj = 0;
-    for (int k = 0; k < me; ++k)
-        for (int j = 0; j < n; ++j) {
-            double a = p->Aeq[k + (size_t)j * p->ldaeq];
-            if (a != 0.0) {
-                q->jrow[nj] = k;
-                q->jcol[nj] = j;
-                q->jval[nj++] = a;
-            }
-        }
-    for (int k = 0; k < mi; ++k)
-        for (int j = 0; j < n; ++j) {
-            double a = p->A[k + (size_t)j * p->lda];
-            if (a != 0.0) {
-                q->jrow[nj] = me + k;
-                q->jcol[nj] = j;
-                q->jval[nj++] = a;
-            }
-        }
+    /* structure: the bounds first (which variables are fixed), then the rows */
     int nh = 0;
     for (int j = 0; j < n; ++j)
         for (int i = j; i < n; ++i) {
@@ -484,12 +520,8 @@ int qp_ipopt_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_solut
             return tlbf_error_set(err, TLBF_EUNSUPPORTED,
                                   "Ipopt treats bounds beyond 1e19 as infinite, but b[%d] = %g", k,
                                   p->b[k]);
-    for (int k = 0; k < me; ++k)
-        q->gl[k] = q->gu[k] = p->beq[k];
-    for (int k = 0; k < mi; ++k) {
-        q->gl[me + k] = -1e20;
-        q->gu[me + k] = p->b[k];
-    }
+    const int nj = ipopt_rows(q, p, w->opt.feas_tol);
+    m = q->m_kept;
     int rc = 0, iterations = 0;
     /* start: the warm-start x if given, else the box centre (or 0) */
     for (int j = 0; j < n; ++j) {

@@ -942,9 +942,18 @@ static void polish(run *r, const double *x, int interior)
                                            : "singular or inconsistent "
                                              "working set",
                        sol->polish_iterations);
-        if (interior < 0 || qp_primal_violation(p, x) > r->w->opt.feas_tol)
+        if (interior < 0 || qp_primal_violation(p, x) > r->w->opt.feas_tol) {
+            /* no feasible point in hand: an infeasible problem ends here when
+             * Phase-I stopped just short of feasibility, so let the reference
+             * method (it needs no feasible start and proves infeasibility)
+             * give the verdict rather than call it a numerical failure */
+            qp_gi_solve(s->gfb, r->w->Lh, &r->w->opt, p, sol, r->err);
+            sol->polish_iterations += sol->iterations;
+            sol->iterations = 0;
+            sol->polished = sol->status == TLBF_QP_OPTIMAL;
+            if (sol->status == TLBF_QP_OPTIMAL || sol->status == TLBF_QP_INFEASIBLE) return;
             sol->status = TLBF_QP_NUMERICAL;
-        else
+        } else
             sol->status = TLBF_QP_MAXITER;
     }
     if (qp_multipliers_lsq(e, p, sol->x, s->W, sol) != 0) {

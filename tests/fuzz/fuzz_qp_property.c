@@ -48,13 +48,11 @@
 enum { MAX_N = 40, EXTRA_ROWS = 4, MAX_ROWS = MAX_N + EXTRA_ROWS };
 #define KKT_TOL 1e-6
 #define OBJ_TOL 1e-6
-/* Ipopt's "optimal" can pass the relative certificate at 1e-8 and still be
- * 3.4e-6 (relative) above the optimum: its complementarity is compared with
- * multiplier-weighted data, which large multipliers make large. Tightening
- * the certificate to the objective's units and tuning Ipopt to 1e-8 is the
- * muscle-driven analysis work (docs/fuzzing.md); until then Ipopt's objective
- * is held to 1e-5. */
-#define IPOPT_OBJ_TOL 1e-5
+/* Ipopt is held to the same objective tolerance as the others: the
+ * certificate now bounds the relative objective error, and Ipopt's second run
+ * reaches it (docs/qp.md, "Ipopt's tuning"; it once passed answers 3.4e-6 above
+ * the optimum, docs/fuzzing.md). */
+#define IPOPT_OBJ_TOL OBJ_TOL
 #define FEAS_TOL 1e-6
 
 /* ------------------------------------------------------- byte decoding */

@@ -20,9 +20,8 @@
 #   build-fuzz/fuzz_TARGET FILE
 #
 # Environment: FUZZ_SECONDS (60), BUILD_DIR (build-fuzz), TLBF_FUZZ_SKIP
-# (checks to switch off, docs/fuzzing.md; unset = the findings still open on
-# this branch are skipped, empty = every check on), FUZZ_ARGS (extra
-# libFuzzer options).
+# (checks to switch off, docs/fuzzing.md; unset or empty = every check on),
+# FUZZ_ARGS (extra libFuzzer options).
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 cd "$here"
@@ -72,12 +71,10 @@ CC=clang CXX=clang++ cmake -S . -B "$build" -DTLBF_FUZZ=ON -DTLBF_SANITIZE=ON \
 cmake --build "$build" -j "$(nproc)" --target fuzz_targets
 [ "$mode" = build ] && exit 0
 
-# Every check on but one: the solver findings of docs/fuzzing.md are fixed and
-# their reproducers (tests/fuzz/regressions/) replay first; Ipopt still stops
-# as "optimal" at points the certificate rejects, which tlbf reports as
-# inaccurate (loudly, as it must), so that check is off for Ipopt by default.
-# TLBF_FUZZ_SKIP=name,... sets the list by hand (empty: every check).
-export TLBF_FUZZ_SKIP="${TLBF_FUZZ_SKIP-inaccurate:ipopt}"
+# Every check on: the solver findings of docs/fuzzing.md are fixed and their
+# reproducers (tests/fuzz/regressions/) replay first.
+# TLBF_FUZZ_SKIP=name,... turns checks off by hand (e.g. inaccurate:ipopt).
+export TLBF_FUZZ_SKIP="${TLBF_FUZZ_SKIP-}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
