@@ -112,6 +112,11 @@ static const struct {
      "build/tlbf invdyn ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
      "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
      "--lowpass 6 --out /tmp/tlbf-arm26-id.sto"},
+    {"forward",
+     "build/tlbf forward ../shared/data/arm26/arm26.osim --controls ../shared/data/arm26/"
+     "reference_results_opensim-models/ForwardDynamics/PhysiologicalResults/arm26_controls.sto "
+     "--initial-states ../shared/data/arm26/reference_results_opensim-models/ForwardDynamics/"
+     "PhysiologicalResults/arm26_states.sto --to 0.1 --out /tmp/tlbf-forward"},
     {"qpsolve", "build/tlbf qpsolve tests/data/qp/simple.json --json"},
     {"qpbench",
      "build/tlbf qpbench --muscles 6 --equalities 1 --instances 20 "

@@ -14,6 +14,7 @@ TLBF_COMMAND(check)
 TLBF_COMMAND(simulate)
 TLBF_COMMAND(convert)
 TLBF_COMMAND(invdyn)
+TLBF_COMMAND(forward)
 TLBF_COMMAND(qpsolve)
 TLBF_COMMAND(qpbench)
 TLBF_COMMAND(momentarms)
@@ -45,6 +46,7 @@ int main(int argc, char **argv)
         {"simulate", tlbf_cmd_simulate, "forward simulation of a model or a control scenario"},
         {"convert", tlbf_cmd_convert, "convert an OpenSim .osim model to the native format"},
         {"invdyn", tlbf_cmd_invdyn, "inverse dynamics over a motion (.mot/.sto)"},
+        {"forward", tlbf_cmd_forward, "forward simulation driven by muscle excitations"},
         {"qpsolve", tlbf_cmd_qpsolve, "solve a QP given in JSON"},
         {"qpbench", tlbf_cmd_qpbench, "accuracy and speed benchmark of the QP solvers"},
         {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},

@@ -1,7 +1,8 @@
 /* bridge_forces.cpp - the bridge's force subsystem: uniform gravity (at each
  * mass centre), applied generalized forces stored per State (for
  * tlbf_sb_forward_dynamics) and the generalized forces of the force callback
- * of the integrator whose State is being realized. Each integrator's State
+ * of the integrator whose State is being realized, with the rates of its
+ * auxiliary states z (muscle activations, fibre lengths). Each integrator's State
  * carries a pointer to that integrator's context (a discrete variable of this
  * subsystem), so two integrators on two threads, or nested on one, each reach
  * their own callback without thread-local or global data.
@@ -26,9 +27,14 @@ namespace
 
 /* The user's forces for the state the integrator is realizing, added to the
  * mobility forces; a failing or non-finite callback stops the integration. */
-void add_callback_forces(IntegContext *c, const State &s, Vector &mobilityForces)
+void add_callback_forces(IntegContext *c, const State &s, const Vector &z, Vector &zdot,
+                         Vector &mobilityForces)
 {
-    if (!c || !c->fn) return;
+    const int nz = z.size();
+    if (!c || !(c->fn || c->aux)) {
+        if (nz) zdot = 0.0; /* no callback: the auxiliary states rest */
+        return;
+    }
     ++c->evals;
     const int nu = s.getNU();
     std::fill(c->tau.begin(), c->tau.end(), 0.0);
@@ -37,7 +43,14 @@ void add_callback_forces(IntegContext *c, const State &s, Vector &mobilityForces
     {
         /* the callback is the user's code, not the bridge's call into Simbody */
         const QuietConsole::Pause user_code;
-        rc = c->fn(c->user, c->model, &c->view, c->tau.data());
+        if (c->aux) {
+            for (int i = 0; i < nz; ++i)
+                c->z[(size_t)i] = z[i];
+            std::fill(c->zdot.begin(), c->zdot.end(), 0.0);
+            rc = c->aux(c->user, c->model, &c->view, c->z.data(), c->tau.data(), c->zdot.data());
+        } else {
+            rc = c->fn(c->user, c->model, &c->view, c->tau.data());
+        }
     }
     c->view.cur = nullptr;
     if (rc != 0) {
@@ -45,14 +58,20 @@ void add_callback_forces(IntegContext *c, const State &s, Vector &mobilityForces
         c->t_fail = s.getTime();
         throw CallbackStop{rc};
     }
-    for (int i = 0; i < nu; ++i) {
-        if (!std::isfinite(c->tau[(size_t)i])) {
-            c->rc = TLBF_ENUMERIC;
-            c->t_fail = s.getTime();
-            throw CallbackStop{TLBF_ENUMERIC};
-        }
-        mobilityForces[i] += c->tau[(size_t)i];
+    bool finite = true;
+    for (int i = 0; i < nu; ++i)
+        finite = finite && std::isfinite(c->tau[(size_t)i]);
+    for (int i = 0; c->aux && i < nz; ++i)
+        finite = finite && std::isfinite(c->zdot[(size_t)i]);
+    if (!finite) {
+        c->rc = TLBF_ENUMERIC;
+        c->t_fail = s.getTime();
+        throw CallbackStop{TLBF_ENUMERIC};
     }
+    for (int i = 0; i < nu; ++i)
+        mobilityForces[i] += c->tau[(size_t)i];
+    for (int i = 0; i < nz; ++i)
+        zdot[i] = c->aux ? c->zdot[(size_t)i] : 0.0;
 }
 
 } // namespace
@@ -75,7 +94,25 @@ int BridgeForces::realizeSubsystemTopologyImpl(State &s) const
      * nothing below Report, so a state handed back from an integrator keeps
      * its realized cache (as before, the forces its callback computed). */
     integratorIx_ = allocateDiscreteVariable(s, Stage::Report, new Value<IntegContext *>(nullptr));
+    auxCountIx_ = allocateDiscreteVariable(s, Stage::Model, new Value<int>(0));
     return 0;
+}
+
+int BridgeForces::realizeSubsystemModelImpl(State &s) const
+{
+    const int nz = Value<int>::downcast(getDiscreteVariable(s, auxCountIx_)).get();
+    if (nz > 0) allocateZ(s, Vector(nz, 0.0));
+    return 0;
+}
+
+int BridgeForces::auxCount(const State &s) const
+{
+    return Value<int>::downcast(getDiscreteVariable(s, auxCountIx_)).get();
+}
+
+void BridgeForces::setAuxCount(State &s, int nz) const
+{
+    Value<int>::updDowncast(updDiscreteVariable(s, auxCountIx_)).upd() = nz;
 }
 
 void BridgeForces::gravityForces(const State &s, Vector_<SpatialVec> &F) const
@@ -137,8 +174,8 @@ int BridgeForces::realizeSubsystemDynamicsImpl(const State &s) const
     }
     const Vector &applied = Value<Vector>::downcast(getDiscreteVariable(s, appliedIx_)).get();
     if (applied.size() == f.size()) f += applied;
-    add_callback_forces(
-        Value<IntegContext *>::downcast(getDiscreteVariable(s, integratorIx_)).get(), s, f);
+    add_callback_forces(Value<IntegContext *>::downcast(getDiscreteVariable(s, integratorIx_)).get(),
+                        s, getZ(s), updZDot(s), f);
     return 0;
 }
 

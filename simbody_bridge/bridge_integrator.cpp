@@ -63,12 +63,29 @@ std::string diagnose_failure(const tlbf_sb_integrator *it)
     return std::string();
 }
 
-} // namespace
+/* Give st n_z auxiliary states (a Model-stage change reallocates every
+ * continuous variable: q, u and t are kept, z starts at z0). */
+void set_aux_count(const tlbf_sb_model *m, State &st, int nz, const double *z0)
+{
+    if (m->fg->auxCount(st) != nz) {
+        const Real t = st.getTime();
+        const Vector q = st.getQ(), u = st.getU();
+        m->fg->setAuxCount(st, nz);
+        m->sys.realizeModel(st);
+        st.updTime() = t;
+        st.updQ() = q;
+        st.updU() = u;
+    }
+    Vector &z = m->fg->updZ(st);
+    for (int i = 0; i < nz; ++i)
+        z[i] = z0[i];
+}
 
-extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
-                                         const tlbf_sb_integrator_options *opt,
-                                         tlbf_sb_force_fn force, void *user,
-                                         tlbf_sb_integrator **it, tlbf_error *err)
+/* Both entry points: exactly one of force (or neither) and aux is used. */
+int create_integrator(const tlbf_sb_model *m, tlbf_sb_state *s,
+                      const tlbf_sb_integrator_options *opt, tlbf_sb_force_fn force,
+                      tlbf_sb_aux_fn aux, int nz, const double *z0, void *user,
+                      tlbf_sb_integrator **it, tlbf_error *err)
 {
     TLBF_SB_TRY_QUIET
     if (!it) return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_create: NULL output");
@@ -87,6 +104,9 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     ni->m = m;
     ni->s = s;
     ni->ctx.fn = force;
+    ni->ctx.aux = aux;
+    ni->ctx.z.assign((size_t)nz, 0.0);
+    ni->ctx.zdot.assign((size_t)nz, 0.0);
     ni->ctx.user = user;
     ni->ctx.model = m;
     ni->ctx.view.view = true;
@@ -113,6 +133,7 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     State start = s->own;
     /* forces set by tlbf_sb_forward_dynamics must not leak into the motion */
     m->fg->setApplied(start, nullptr, m->nu);
+    set_aux_count(m, start, nz, z0);
     m->fg->attachIntegrator(start, &ni->ctx);
     try {
         ni->integ->initialize(start);
@@ -128,6 +149,44 @@ extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *
     return TLBF_OK;
     TLBF_SB_CATCH("tlbf_sb_integrator_create",
                   format("starting an integration at t = %.9g", tlbf_sb_get_time(m, s)))
+}
+
+} // namespace
+
+extern "C" int tlbf_sb_integrator_create(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                         const tlbf_sb_integrator_options *opt,
+                                         tlbf_sb_force_fn force, void *user,
+                                         tlbf_sb_integrator **it, tlbf_error *err)
+{
+    return create_integrator(m, s, opt, force, nullptr, 0, nullptr, user, it, err);
+}
+
+extern "C" int tlbf_sb_integrator_create_aux(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                             const tlbf_sb_integrator_options *opt, int n_z,
+                                             const double *z0, tlbf_sb_aux_fn fn, void *user,
+                                             tlbf_sb_integrator **it, tlbf_error *err)
+{
+    if (it) *it = nullptr;
+    if (n_z < 1 || !z0 || !fn)
+        return fail(err, TLBF_EINVAL,
+                    "tlbf_sb_integrator_create_aux: needs n_z >= 1 (got %d), initial values and "
+                    "a callback",
+                    n_z);
+    int rc = check_input(z0, n_z, "z0", "tlbf_sb_integrator_create_aux", err);
+    if (rc) return rc;
+    return create_integrator(m, s, opt, nullptr, fn, n_z, z0, user, it, err);
+}
+
+extern "C" int tlbf_sb_integrator_get_z(const tlbf_sb_integrator *it, double *z, tlbf_error *err)
+{
+    if (!it || (!z && !it->ctx.z.empty()))
+        return fail(err, TLBF_EINVAL, "tlbf_sb_integrator_get_z: NULL argument");
+    TLBF_SB_TRY
+    const Vector &zs = it->m->fg->getZ(it->integ->getState());
+    for (int i = 0; i < (int)it->ctx.z.size(); ++i)
+        z[i] = zs[i];
+    return TLBF_OK;
+    TLBF_SB_CATCH("tlbf_sb_integrator_get_z", "reading the auxiliary states")
 }
 
 extern "C" int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err)

@@ -248,6 +248,8 @@ class BridgeForces : public ForceSubsystem::Guts
     BridgeForces(const Vec3 &g, std::vector<double> mass, std::vector<Vec3> com);
     BridgeForces *cloneImpl() const override;
     int realizeSubsystemTopologyImpl(State &s) const override;
+    /* allocates the auxiliary states z (setAuxCount) */
+    int realizeSubsystemModelImpl(State &s) const override;
     int realizeSubsystemDynamicsImpl(const State &s) const override;
     Real calcPotentialEnergy(const State &s) const override;
 
@@ -260,12 +262,17 @@ class BridgeForces : public ForceSubsystem::Guts
     /* The integrator whose callback supplies forces when s is realized;
      * NULL detaches (every state handed back to the user is detached). */
     void attachIntegrator(State &s, IntegContext *c) const;
+    /* Number of auxiliary states z in s (a Model-stage choice: changing it
+     * reallocates every continuous variable, so the caller restores q, u
+     * and t; set_aux_count in bridge_integrator.cpp does). */
+    int auxCount(const State &s) const;
+    void setAuxCount(State &s, int nz) const;
 
   private:
     Vec3 g_;
     std::vector<double> mass_;
     std::vector<Vec3> com_;
-    mutable DiscreteVariableIndex appliedIx_, integratorIx_;
+    mutable DiscreteVariableIndex appliedIx_, integratorIx_, auxCountIx_;
 };
 
 } // namespace tlbf_bridge
@@ -318,10 +325,12 @@ namespace tlbf_bridge
  * Owned by the integrator; its State points here (BridgeForces). */
 struct IntegContext {
     tlbf_sb_force_fn fn = nullptr;
+    tlbf_sb_aux_fn aux = nullptr; /* instead of fn when there are auxiliary states */
     void *user = nullptr;
     const tlbf_sb_model *model = nullptr;
     tlbf_sb_state view;
     std::vector<double> tau;
+    std::vector<double> z, zdot; /* auxiliary states and their rates (aux only) */
     int rc = 0;
     double t_fail = 0;
     long evals = 0;

@@ -213,6 +213,27 @@ int tlbf_sb_integrator_step_to(tlbf_sb_integrator *it, double t, tlbf_error *err
 void tlbf_sb_integrator_stats(const tlbf_sb_integrator *it, long *steps, long *evaluations);
 void tlbf_sb_integrator_free(tlbf_sb_integrator *it);
 
+/* Auxiliary states: n_z first-order continuous variables z (muscle
+ * activations and fibre lengths, docs/forward.md) integrated with q and u by
+ * the same integrator, under one error control (Simbody's z, unit weights,
+ * relative to max(|z|, 1) as Simbody does). The callback gets z at the
+ * state being evaluated and returns the applied generalized forces tau (nu,
+ * zeroed) and the rates zdot (n_z, zeroed); like tlbf_sb_force_fn otherwise.
+ * A non-finite tau or zdot stops the integration (TLBF_ENUMERIC). */
+typedef int (*tlbf_sb_aux_fn)(void *user, const tlbf_sb_model *m, tlbf_sb_state *view,
+                              const double *z, double *tau, double *zdot);
+
+/* As tlbf_sb_integrator_create, with n_z >= 1 auxiliary states starting at
+ * z0 (n_z, finite). Read z with tlbf_sb_integrator_get_z (s gets q, u
+ * and t back as with tlbf_sb_integrator_create). */
+int tlbf_sb_integrator_create_aux(const tlbf_sb_model *m, tlbf_sb_state *s,
+                                  const tlbf_sb_integrator_options *opt, int n_z,
+                                  const double *z0, tlbf_sb_aux_fn fn, void *user,
+                                  tlbf_sb_integrator **it, tlbf_error *err);
+/* The auxiliary states at the integrator's current time (n_z of them; none
+ * for an integrator without). */
+int tlbf_sb_integrator_get_z(const tlbf_sb_integrator *it, double *z, tlbf_error *err);
+
 /* ------------------------------------------------------------ cable paths */
 
 /* Simbody's CablePath as the second path engine, with the same contract as

@@ -97,7 +97,79 @@ int tlbf_effort_capacity(tlbf_effort *ws, tlbf_state *st, double *C, tlbf_error 
 /* forward simulation with muscles (docs/forward.md)                    */
 /* ================================================================== */
 
-/* Declared by the forward-simulation work (core/analysis/forward*.c). */
+/* Excitations as OpenSim's ControlSet of ControlLinear curves: per control
+ * the nodes (t, value), linear between them (or steps: the next node's
+ * value, use_steps), and before the first / after the last node either
+ * extrapolated from the two end nodes (extrapolate, OpenSim's default) or
+ * held. Read from a controls .xml (<ControlLinear name="M.excitation">
+ * with <x_nodes>) or a storage file (.sto/.mot: one control per column, a
+ * node per row). Names lose a ".excitation" suffix. */
+typedef struct tlbf_controls {
+    int n;
+    char **names;
+    int *n_nodes;
+    double **t, **value;
+    int *use_steps, *extrapolate;
+    char *source; /* the file as given */
+} tlbf_controls;
+
+int tlbf_controls_read(const char *path, tlbf_controls *c, tlbf_error *err);
+void tlbf_controls_free(tlbf_controls *c);
+/* Control i at time t (no allocation; binary search). */
+double tlbf_controls_value(const tlbf_controls *c, int i, double t);
+int tlbf_controls_find(const tlbf_controls *c, const char *name); /* -1 if absent */
+
+/* Muscle dynamics of the run: the muscle model's own (muscles/:
+ * tlbf_muscle_activation_rate and tlbf_muscle_eval_state, OpenSim 4's
+ * Thelen2003Muscle), or OpenSim 2's Thelen2003Muscle (constant activation
+ * time constants without a floor, its own passive and tendon curves, fibre
+ * damping, Vmax0): what OpenSim's published arm26 forward run was computed
+ * with (docs/forward.md). */
+typedef enum tlbf_muscle_dynamics {
+    TLBF_FORWARD_MODEL = 0,
+    TLBF_FORWARD_OPENSIM2
+} tlbf_muscle_dynamics;
+
+typedef struct tlbf_forward_options {
+    double t_start;  /* NaN: the first row of the initial states */
+    double t_end;    /* NaN: the last control node */
+    double accuracy; /* <= 0: 1e-5 (OpenSim's integrator_error_tolerance) */
+    int equilibrate; /* 1 (default): fibre lengths in equilibrium at the start
+                        (OpenSim's solve_for_equilibrium_for_auxiliary_states) */
+    tlbf_muscle_dynamics dynamics;
+    tlbf_run_limits limits; /* bounds and progress (zero: defaults) */
+    const char *states_source; /* initial-states file name for messages */
+} tlbf_forward_options;
+
+void tlbf_forward_options_default(tlbf_forward_options *o);
+
+typedef struct tlbf_forward_result {
+    long rows;        /* written to each file */
+    long steps, evaluations;
+    double t_reached; /* time of the last row written */
+    char states_path[1024], forces_path[1024], controls_path[1024];
+} tlbf_forward_result;
+
+/* Forward simulation with muscles (docs/forward.md): every muscle of the
+ * system's description (none may be a PathActuator) gets two states,
+ * activation and fibre length, integrated with q and u by one integrator
+ * (tlbf_integrator_create_aux): da/dt from the excitation of its control
+ * (0 for a muscle with none, with a note), the fibre velocity that holds
+ * the elastic tendon in equilibrium (tlbf_muscle_eval_state), and the
+ * generalized force -L^T f of the tendon forces. The initial state is the
+ * last row of `initial` at or before t_start; its columns must all be
+ * states of this model (coordinates, <coordinate>_u, MUSCLE.activation,
+ * MUSCLE.fiber_length, or OpenSim 4's /jointset/.../value paths); states
+ * it lacks keep the model's defaults (noted). A control naming no muscle
+ * of the model is an error. Rows are written at t_start, at every control
+ * node inside the run, and at t_end, to DIR/<model>_states.sto (OpenSim's
+ * column names), _forces.sto (tendon forces, N) and _controls.sto, as they
+ * come: a run that stops keeps what it wrote, and the error says where it
+ * stopped. notes may be NULL. */
+int tlbf_forward_run(const tlbf_system *sys, const tlbf_controls *controls,
+                     const tlbf_table *initial, const tlbf_forward_options *opt,
+                     const char *out_dir, tlbf_forward_result *res, tlbf_notes *notes,
+                     tlbf_error *err);
 
 /* ================================================================== */
 /* posture prediction (docs/prediction.md)                              */

@@ -296,6 +296,7 @@ struct tlbf_integrator {
     tlbf_state *st;
     tlbf_sb_integrator *sb;
     tlbf_force_fn force;
+    tlbf_aux_force_fn aux; /* instead of force, with auxiliary states */
     void *user;
     tlbf_state *view; /* wraps the bridge's view; scratch owned */
     double *tau;      /* n, system order */
@@ -374,20 +375,34 @@ static int check_limits(tlbf_integrator *it, double t)
     return 0;
 }
 
-static int force_trampoline(void *user, const tlbf_sb_model *m, tlbf_sb_state *view, double *tau_sb)
+/* Both callbacks: limits first, then the user's forces in system order. */
+static int call_user(tlbf_integrator *it, tlbf_sb_state *view, const double *z, double *tau_sb,
+                     double *zdot)
 {
-    (void)m;
-    tlbf_integrator *it = user;
     const tlbf_system *sys = it->sys;
     int rc = check_limits(it, tlbf_sb_get_time(sys->sb, view));
-    if (rc || !it->force) return rc;
+    if (rc || !(it->force || it->aux)) return rc;
     it->view->sb = view;
     memset(it->tau, 0, (size_t)sys->n * sizeof *it->tau);
-    rc = it->force(it->user, sys, it->view, it->tau);
+    rc = it->aux ? it->aux(it->user, sys, it->view, z, it->tau, zdot)
+                 : it->force(it->user, sys, it->view, it->tau);
     if (rc) return rc;
     for (int i = 0; i < sys->n; ++i)
         tau_sb[sys->sys_to_sb[i]] = it->tau[i];
     return 0;
+}
+
+static int force_trampoline(void *user, const tlbf_sb_model *m, tlbf_sb_state *view, double *tau_sb)
+{
+    (void)m;
+    return call_user(user, view, NULL, tau_sb, NULL);
+}
+
+static int aux_trampoline(void *user, const tlbf_sb_model *m, tlbf_sb_state *view, const double *z,
+                          double *tau_sb, double *zdot)
+{
+    (void)m;
+    return call_user(user, view, z, tau_sb, zdot);
 }
 
 void tlbf_integrator_free(tlbf_integrator *it)
@@ -399,9 +414,10 @@ void tlbf_integrator_free(tlbf_integrator *it)
     free(it);
 }
 
-int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
-                           const tlbf_sb_integrator_options *opt, tlbf_force_fn force, void *user,
-                           tlbf_integrator **out, tlbf_error *err)
+static int integrator_create(const tlbf_system *sys, tlbf_state *st,
+                             const tlbf_sb_integrator_options *opt, tlbf_force_fn force,
+                             tlbf_aux_force_fn aux, int n_z, const double *z0, void *user,
+                             tlbf_integrator **out, tlbf_error *err)
 {
     if (!sys || !st || !out)
         return tlbf_error_set(err, TLBF_EINVAL, "tlbf_integrator_create: NULL argument");
@@ -411,6 +427,7 @@ int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
     it->sys = sys;
     it->st = st;
     it->force = force;
+    it->aux = aux;
     it->user = user;
     tlbf_run_limits_resolve(&it->limits);
     snprintf(it->what, sizeof it->what, "simulation");
@@ -420,13 +437,41 @@ int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
     int rc = it->tau ? tlbf_sys_state_alloc(sys, &it->view, err)
                      : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     if (!rc)
-        rc = tlbf_sb_integrator_create(sys->sb, st->sb, opt, force_trampoline, it, &it->sb, err);
+        rc = aux ? tlbf_sb_integrator_create_aux(sys->sb, st->sb, opt, n_z, z0, aux_trampoline, it,
+                                                 &it->sb, err)
+                 : tlbf_sb_integrator_create(sys->sb, st->sb, opt, force_trampoline, it, &it->sb,
+                                             err);
     if (rc) {
         tlbf_integrator_free(it);
         return rc;
     }
     *out = it;
     return 0;
+}
+
+int tlbf_integrator_create(const tlbf_system *sys, tlbf_state *st,
+                           const tlbf_sb_integrator_options *opt, tlbf_force_fn force, void *user,
+                           tlbf_integrator **out, tlbf_error *err)
+{
+    return integrator_create(sys, st, opt, force, NULL, 0, NULL, user, out, err);
+}
+
+int tlbf_integrator_create_aux(const tlbf_system *sys, tlbf_state *st,
+                               const tlbf_sb_integrator_options *opt, int n_z, const double *z0,
+                               tlbf_aux_force_fn fn, void *user, tlbf_integrator **out,
+                               tlbf_error *err)
+{
+    if (!fn) {
+        if (out) *out = NULL;
+        return tlbf_error_set(err, TLBF_EINVAL, "tlbf_integrator_create_aux: NULL callback");
+    }
+    return integrator_create(sys, st, opt, NULL, fn, n_z, z0, user, out, err);
+}
+
+int tlbf_integrator_get_z(const tlbf_integrator *it, double *z, tlbf_error *err)
+{
+    if (!it) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_integrator_get_z: NULL integrator");
+    return tlbf_sb_integrator_get_z(it->sb, z, err);
 }
 
 int tlbf_integrator_set_limits(tlbf_integrator *it, const tlbf_run_limits *lim, const char *what,

@@ -132,6 +132,18 @@ int tlbf_integrator_step_to(tlbf_integrator *it, double t, tlbf_error *err);
 void tlbf_integrator_stats(const tlbf_integrator *it, long *steps, long *evaluations);
 void tlbf_integrator_free(tlbf_integrator *it);
 
+/* With auxiliary states z (n_z >= 1, from z0): integrated with q and u by
+ * the same integrator under one error control (tlbf_sb_integrator_create_aux).
+ * The callback gets z at the evaluated state and fills tau (n, zeroed) and
+ * zdot (n_z, zeroed). Read z after a step_to with tlbf_integrator_get_z. */
+typedef int (*tlbf_aux_force_fn)(void *user, const tlbf_system *sys, tlbf_state *view,
+                                 const double *z, double *tau, double *zdot);
+int tlbf_integrator_create_aux(const tlbf_system *sys, tlbf_state *st,
+                               const tlbf_sb_integrator_options *opt, int n_z, const double *z0,
+                               tlbf_aux_force_fn fn, void *user, tlbf_integrator **it,
+                               tlbf_error *err);
+int tlbf_integrator_get_z(const tlbf_integrator *it, double *z, tlbf_error *err);
+
 /* ------------------------------------------------------------ run limits */
 
 /* Bounds on the work one simulation may do (docs/limits.md). Each default is
