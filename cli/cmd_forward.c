@@ -81,7 +81,7 @@ static int parse_options(const tlbf_cli_option *o, tlbf_forward_options *f)
         return tlbf_cli_error("forward: --accuracy must be in (0, 1)"), TLBF_EXIT_USAGE;
     if (o[ACTIVATION].value) {
         if (strcmp(o[ACTIVATION].value, "opensim2") == 0)
-            f->dynamics = TLBF_FORWARD_OPENSIM2;
+            f->dynamics = TLBF_MUSCLE_DYNAMICS_OPENSIM2;
         else if (strcmp(o[ACTIVATION].value, "model") != 0)
             return tlbf_cli_error("forward: --muscle-dynamics is 'model' or 'opensim2', not "
                                   "'%s'",

@@ -23,7 +23,7 @@ void tlbf_forward_options_default(tlbf_forward_options *o)
     o->t_end = NAN;
     o->accuracy = 1e-5;
     o->equilibrate = 1;
-    o->dynamics = TLBF_FORWARD_MODEL;
+    o->dynamics = TLBF_MUSCLE_DYNAMICS_MODEL;
 }
 
 /* Everything one dynamics evaluation needs, sized before the run. */
@@ -34,7 +34,7 @@ typedef struct fwd {
     tlbf_muscle_dynamics dynamics;
     int n, r;
     int *control_of;            /* r: control index or -1 */
-    fwd_thelen2 *thelen2;       /* r: OpenSim 2's muscles (TLBF_FORWARD_OPENSIM2) */
+    fwd_thelen2 *thelen2;       /* r: OpenSim 2's muscles (TLBF_MUSCLE_DYNAMICS_OPENSIM2) */
     double *length, *L, *ldot;  /* r, r x n, r */
     double *force, *excitation; /* r */
     tlbf_error err;             /* why the last evaluation failed */
@@ -92,7 +92,7 @@ static int fwd_init(fwd *f, const tlbf_system *sys, const tlbf_controls *c,
                                   "state: tlbf forward drives muscles only",
                                   d->source && d->source[0] ? d->source : d->name, m->name);
         const char *src = d->source && d->source[0] ? d->source : d->name;
-        if (f->dynamics == TLBF_FORWARD_OPENSIM2 &&
+        if (f->dynamics == TLBF_MUSCLE_DYNAMICS_OPENSIM2 &&
             (rc = fwd_thelen2_init(m, src, &f->thelen2[i], err)))
             return rc;
         f->control_of[i] = tlbf_controls_find(c, m->name);
@@ -119,7 +119,7 @@ static int fwd_init(fwd *f, const tlbf_system *sys, const tlbf_controls *c,
 static int muscle_rates(const fwd *f, int i, double lmt, double vmt, double u, double a, double lf,
                         double *force, double *adot, double *lfdot, tlbf_error *err)
 {
-    if (f->dynamics == TLBF_FORWARD_OPENSIM2) {
+    if (f->dynamics == TLBF_MUSCLE_DYNAMICS_OPENSIM2) {
         fwd_thelen2_state(&f->thelen2[i], lmt, vmt, a, lf, force, lfdot);
         *adot = fwd_thelen2_activation_rate(&f->thelen2[i], u, a);
         return 0;
@@ -307,7 +307,7 @@ static int initial_fibres(fwd *f, tlbf_state *st, double *z, int equilibrate, tl
         const int k = f->control_of[i];
         if (isnan(z[i])) z[i] = clamp01(k >= 0 ? tlbf_controls_value(f->controls, k, t) : 0.0);
         if (!equilibrate && !isnan(z[r + i])) continue;
-        if (f->dynamics == TLBF_FORWARD_OPENSIM2) {
+        if (f->dynamics == TLBF_MUSCLE_DYNAMICS_OPENSIM2) {
             z[r + i] = fwd_thelen2_equilibrium(&f->thelen2[i], f->length[i], z[i]);
             continue;
         }

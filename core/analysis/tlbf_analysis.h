@@ -126,8 +126,8 @@ int tlbf_controls_find(const tlbf_controls *c, const char *name); /* -1 if absen
  * damping, Vmax0): what OpenSim's published arm26 forward run was computed
  * with (docs/forward.md). */
 typedef enum tlbf_muscle_dynamics {
-    TLBF_FORWARD_MODEL = 0,
-    TLBF_FORWARD_OPENSIM2
+    TLBF_MUSCLE_DYNAMICS_MODEL = 0,
+    TLBF_MUSCLE_DYNAMICS_OPENSIM2
 } tlbf_muscle_dynamics;
 
 typedef struct tlbf_forward_options {
