@@ -15,6 +15,7 @@
 
 #include "cli.h"
 #include "check_report.h"
+#include "demo_forward.h"
 #include "load_model.h"
 #include "momentarm_sweep.h"
 #include "model_report.h"
@@ -600,6 +601,45 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* OpenSim's arm26 forward run reproduced (docs/forward.md): joint angles
+ * within 0.5 deg RMS and activations within 0.01 RMS of OpenSim's. */
+static int step_forward(tlbf_demo_ctx *ctx)
+{
+    tlbf_demo_forward r;
+    tlbf_error err;
+    tlbf_error_clear(&err);
+    char dir[4096];
+    if (ctx->out_dir) snprintf(dir, sizeof dir, "%s/forward", ctx->out_dir);
+    int rc = tlbf_demo_forward_run(ctx->data_dir, ctx->out_dir ? dir : NULL, &r, &err);
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("forward"));
+    if (rc == TLBF_EIO && !ctx->explicit_step) {
+        printf("%s: SKIPPED\n", err.message);
+        ++ctx->skipped;
+        json_object_set_new(e, "status", json_string("skipped"));
+    } else if (rc) {
+        tlbf_cli_report(&err);
+        ++ctx->failures;
+        json_object_set_new(e, "status", json_string("failed"));
+    } else {
+        int ok = r.angle_rms_deg[0] < 0.5 && r.angle_rms_deg[1] < 0.5 && r.activation_rms_max < 0.01;
+        printf("arm26 forward vs OpenSim (%ld rows, %ld steps, %.2f s): shoulder %.3f deg RMS "
+               "(worst %+.3f at t = %.3f), elbow %.3f deg RMS (worst %+.3f at t = %.3f), "
+               "activations <= %.1e RMS (%s): %s\n",
+               r.rows, r.steps, r.seconds, r.angle_rms_deg[0], r.angle_worst_deg[0],
+               r.angle_worst_t[0], r.angle_rms_deg[1], r.angle_worst_deg[1], r.angle_worst_t[1],
+               r.activation_rms_max, r.activation_worst_muscle, ok ? "PASS" : "FAIL");
+        ok ? ++ctx->passed : ++ctx->failures;
+        json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+        json_object_set_new(e, "shoulder_rms_deg", json_real(r.angle_rms_deg[0]));
+        json_object_set_new(e, "elbow_rms_deg", json_real(r.angle_rms_deg[1]));
+        json_object_set_new(e, "activation_rms_max", json_real(r.activation_rms_max));
+    }
+    json_array_append_new(ctx->summary, e);
+    fflush(stdout);
+    return 0;
+}
+
 /* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
  * above and append a row here. */
 static const tlbf_demo_step demo_steps[] = {
@@ -613,6 +653,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_qp},
     {"fig9", "Fig. 9: deltoid moment arms, forces and capacities, constrained vs simple",
      step_fig9},
+    {"forward", "OpenSim's arm26 forward run reproduced by tlbf forward (docs/forward.md)",
+     step_forward},
 };
 
 /* ----------------------------------------------------------------- main */
