@@ -6,7 +6,6 @@
 #include "tlbf_analysis.h"
 #include "tlbf_io.h"
 
-#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -164,9 +163,8 @@ int tlbf_cmd_forward(int argc, char **argv)
         goto done;
     }
     printf("forward: %s from t = %g to %g s: %ld rows, %ld integrator steps -> %s, %s, %s\n",
-           d.name,
-           initial.n_rows ? fmax(initial.time[0], isnan(fo.t_start) ? -INFINITY : fo.t_start) : 0.0,
-           res.t_reached, res.rows, res.steps, res.states_path, res.forces_path, res.controls_path);
+           d.name, res.t_start, res.t_reached, res.rows, res.steps, res.states_path,
+           res.forces_path, res.controls_path);
 
 done:
     tlbf_notes_free(&notes);

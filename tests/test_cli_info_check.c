@@ -382,9 +382,10 @@ static void test_demo(void **state)
     int rc = tlbf_test_run(cmd, &out);
     if (rc) fail_msg("demo exit %d\n%s", rc, out);
     assert_non_null(strstr(out, "reference models SKIPPED"));
-    /* the model passes, the reference folder is skipped, and the QP step
-     * (independent of the source tree) passes its accuracy criteria */
-    assert_non_null(strstr(out, "2 passed, 0 failed, 1 skipped"));
+    /* the model passes, the reference folder and the forward step (which
+     * needs it) are skipped, and the QP step (independent of the source
+     * tree) passes its accuracy criteria */
+    assert_non_null(strstr(out, "2 passed, 0 failed, 2 skipped"));
     assert_non_null(strstr(out, "#### step qp"));
     free(out);
     char sum[4300];
@@ -397,8 +398,12 @@ static void test_demo(void **state)
     assert_int_equal((int)num(m0, "dof"), 2);
     assert_true(num(json_object_get(m0, "check"), "kkt_residual_max") <= 1e-10);
     json_t *models = json_object_get(j, "models");
-    json_t *qp = json_array_get(models, json_array_size(models) - 1);
-    assert_string_equal(json_string_value(json_object_get(qp, "step")), "qp");
+    json_t *qp = NULL; /* the qp step's entry; later steps add theirs after it */
+    for (size_t k = 0; k < json_array_size(models) && !qp; ++k) {
+        const char *step = json_string_value(json_object_get(json_array_get(models, k), "step"));
+        if (step && strcmp(step, "qp") == 0) qp = json_array_get(models, k);
+    }
+    assert_non_null(qp);
     assert_string_equal(json_string_value(json_object_get(qp, "status")), "passed");
     json_decref(j);
     /* a broken shipped model fails the demo, naming the file */

@@ -489,7 +489,7 @@ static int integrate(fwd *f, fwd_out *o, tlbf_state *st, double *z, const double
     tlbf_run_limits lim = opt->limits;
     tlbf_run_limits_resolve(&lim);
     if (!rc) rc = write_row(f, o, st, z, err);
-    if (!rc) res->rows = 1, res->t_reached = times[0];
+    if (!rc) res->rows = 1, res->t_start = res->t_reached = times[0];
     for (int k = 1; !rc && k < n_times; ++k) {
         if (res->rows >= lim.max_rows) {
             rc = tlbf_error_set(err, TLBF_EMAXITER,

@@ -146,6 +146,7 @@ void tlbf_forward_options_default(tlbf_forward_options *o);
 typedef struct tlbf_forward_result {
     long rows;        /* written to each file */
     long steps, evaluations;
+    double t_start;   /* time of the first row */
     double t_reached; /* time of the last row written */
     char states_path[1024], forces_path[1024], controls_path[1024];
 } tlbf_forward_result;
