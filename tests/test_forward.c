@@ -380,10 +380,12 @@ static void test_arm26_bad_input(void **state)
     assert_string_equal(err.message, want);
     tlbf_controls_free(&bad);
     /* initial states of another model */
-    const char *spath = write_file("other.sto",
-                                   "s\nversion=1\nnRows=1\nnColumns=4\ninDegrees=no\n"
-                                   "endheader\ntime\tshoulder_elv\tshoulder_elv_u\t"
-                                   "DELT1.activation\n0\t0.1\t0\t0.1\n");
+    char spath[4096];
+    snprintf(spath, sizeof spath, "%s",
+             write_file("other.sto",
+                        "s\nversion=1\nnRows=1\nnColumns=4\ninDegrees=no\n"
+                        "endheader\ntime\tshoulder_elv\tshoulder_elv_u\t"
+                        "DELT1.activation\n0\t0.1\t0\t0.1\n"));
     tlbf_table other;
     assert_int_equal(tlbf_table_read(spath, &other, &err), 0);
     tlbf_forward_options o;
@@ -399,7 +401,8 @@ static void test_arm26_bad_input(void **state)
     assert_string_equal(err.message, want);
     tlbf_table_free(&other);
     /* an output folder that cannot be made: a file is in the way */
-    const char *file = write_file("a_file", "x\n");
+    char file[4096];
+    snprintf(file, sizeof file, "%s", write_file("a_file", "x\n"));
     assert_int_equal(tlbf_forward_run(a.sys, &a.controls, &a.initial, NULL, file, &res, NULL, &err),
                      TLBF_EIO);
     snprintf(want, sizeof want, "%s: is not a directory: cannot write results there", file);
@@ -412,6 +415,22 @@ static void test_arm26_bad_input(void **state)
     assert_int_equal(tlbf_test_run_tlbf(args, &out, &errout), 1);
     assert_non_null(strstr(errout, "tlbf: error: "));
     assert_non_null(strstr(errout, "control 'DELT1' names no muscle of model 'arm26'"));
+    free(out);
+    free(errout);
+    /* the CLI with the other model's states, and with the file in the way */
+    snprintf(args, sizeof args, "forward '%s' --controls '%s' --initial-states '%s' --out '%s'",
+             tlbf_test_data("arm26/arm26.osim"), tlbf_test_data(FD "arm26_controls.sto"), spath,
+             out_dir("cli_w"));
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &errout), 1);
+    assert_non_null(strstr(errout, "tlbf: error: "));
+    assert_non_null(strstr(errout, "3 of its 3 columns name no state of model 'arm26'"));
+    free(out);
+    free(errout);
+    snprintf(args, sizeof args, "forward '%s' --controls '%s' --initial-states '%s' --out '%s'",
+             tlbf_test_data("arm26/arm26.osim"), tlbf_test_data(FD "arm26_controls.sto"),
+             tlbf_test_data(FD "arm26_states.sto"), file);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &errout), 1);
+    assert_non_null(strstr(errout, "is not a directory: cannot write results there"));
     free(out);
     free(errout);
     arm26_free(&a);
