@@ -469,6 +469,56 @@ static void test_arm26_results_kept(void **state)
     tlbf_table_free(&ref);
 }
 
+/* OpenSim 4's state paths name the same states as the older names. */
+static void test_arm26_opensim4_state_names(void **state)
+{
+    (void)state;
+    arm26_run a;
+    arm26_load(&a);
+    const tlbf_table *ref = &a.initial;
+    char **labels = calloc((size_t)ref->n_cols, sizeof *labels);
+    assert_non_null(labels);
+    for (int c = 0; c < ref->n_cols; ++c) {
+        char buf[256];
+        const char *l = ref->labels[c], *dot = strchr(l, '.');
+        size_t n = strlen(l);
+        if (dot)
+            snprintf(buf, sizeof buf, "/forceset/%.*s/%s", (int)(dot - l), l, dot + 1);
+        else if (n > 2 && strcmp(l + n - 2, "_u") == 0)
+            snprintf(buf, sizeof buf, "/jointset/j/%.*s/speed", (int)(n - 2), l);
+        else
+            snprintf(buf, sizeof buf, "/jointset/j/%s/value", l);
+        labels[c] = tlbf_strdup(buf);
+    }
+    tlbf_table t4;
+    tlbf_error err;
+    assert_int_equal(
+        tlbf_table_init(&t4, "states", ref->n_cols, (const char *const *)labels, 0, &err), 0);
+    assert_int_equal(tlbf_table_append(&t4, ref->time[0], ref->data, &err), 0);
+    tlbf_forward_options o;
+    tlbf_forward_options_default(&o);
+    o.dynamics = TLBF_MUSCLE_DYNAMICS_OPENSIM2;
+    o.t_end = 0.0011678;
+    tlbf_forward_result r_old, r_new;
+    tlbf_table a_old, a_new;
+    assert_int_equal(
+        tlbf_forward_run(a.sys, &a.controls, ref, &o, out_dir("old"), &r_old, NULL, &err), 0);
+    assert_int_equal(
+        tlbf_forward_run(a.sys, &a.controls, &t4, &o, out_dir("new"), &r_new, NULL, &err), 0);
+    assert_int_equal(tlbf_table_read(r_old.states_path, &a_old, &err), 0);
+    assert_int_equal(tlbf_table_read(r_new.states_path, &a_new, &err), 0);
+    assert_int_equal(a_old.n_rows, 2);
+    assert_int_equal(a_new.n_rows, 2);
+    assert_memory_equal(a_old.data, a_new.data, 2 * (size_t)a_old.n_cols * sizeof(double));
+    tlbf_table_free(&a_old);
+    tlbf_table_free(&a_new);
+    tlbf_table_free(&t4);
+    for (int c = 0; c < ref->n_cols; ++c)
+        free(labels[c]);
+    free(labels);
+    arm26_free(&a);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
@@ -480,6 +530,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_arm26_opensim_forward),
         cmocka_unit_test(test_arm26_bad_input),
         cmocka_unit_test(test_arm26_results_kept),
+        cmocka_unit_test(test_arm26_opensim4_state_names),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }
