@@ -85,7 +85,8 @@ endforeach()
 if(TARGET tlbf_meshes)
   # assimp for the formats it reads; libxml2 and zlib for OpenSim's .vtp
   find_package(ZLIB REQUIRED)
-  target_link_libraries(tlbf_meshes PUBLIC PkgConfig::ASSIMP PRIVATE PkgConfig::LIBXML2 ZLIB::ZLIB)
+  target_link_libraries(tlbf_meshes PUBLIC PkgConfig::ASSIMP PRIVATE PkgConfig::LIBXML2 ZLIB::ZLIB
+    PkgConfig::JANSSON) # landmark files
 endif()
 
 # --- core submodules: one folder, one public header, one static library each.
@@ -101,6 +102,7 @@ function(tlbf_core_module name)
 endfunction()
 tlbf_core_module(model DEPS PkgConfig::JANSSON PkgConfig::LIBXML2)
 tlbf_core_module(io DEPS PkgConfig::PLPLOT)
+tlbf_core_module(bones DEPS tlbf_model tlbf_meshes) # a model's bone meshes (docs/meshes.md)
 tlbf_core_module(qp DEPS PkgConfig::IPOPT PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::JANSSON ${CMAKE_DL_LIBS})
 tlbf_core_module(dynamics DEPS tlbf_model tlbf_io tlbf_simbody ${TLBF_OPTIONAL_MODULES}
   PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::GSL)
@@ -112,7 +114,7 @@ tlbf_core_module(control DEPS tlbf_analysis tlbf_dynamics tlbf_io PkgConfig::JAN
 # tlbf_core: everything of core/, for the program, tests and benchmarks.
 add_library(tlbf_core INTERFACE)
 target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_analysis tlbf_dynamics tlbf_qp tlbf_io
-  tlbf_model tlbf_simbody tlbf_base)
+  tlbf_bones tlbf_model tlbf_simbody tlbf_base)
 
 # --- what every benchmark measures and records (benchmarks/common, docs/benchmarks.md)
 add_library(tlbf_benchkit STATIC benchmarks/common/benchkit.c)

@@ -136,7 +136,8 @@ static void integrals(const tlbf_mesh *m, const double o[3], double diag2, doubl
     }
 }
 
-int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *p, tlbf_error *err)
+static int measure(const tlbf_mesh *m, double density, int allow_open, tlbf_mesh_properties *p,
+                   tlbf_error *err)
 {
     memset(p, 0, sizeof *p);
     if (!m || m->n_vertices <= 0 || m->n_triangles <= 0 || !m->vertices || !m->triangles)
@@ -187,7 +188,7 @@ int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *
     for (int i = 0; i < 3; ++i)
         p->centroid[i] = vol != 0.0 ? o[i] + s[i] / vol : o[i];
     if (density <= 0.0) return TLBF_OK;
-    if (!p->oriented)
+    if (!p->oriented && !allow_open)
         return tlbf_error_set(err, TLBF_EINVAL,
                               "mesh: mass properties need a closed, consistently oriented "
                               "surface; this one has %d boundary, %d non-manifold and %d "
@@ -196,6 +197,7 @@ int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *
     if (vol == 0.0)
         return tlbf_error_set(err, TLBF_ENUMERIC, "mesh: the surface encloses no volume");
     p->density = density;
+    p->mass_valid = p->oriented;
     p->mass = density * p->volume;
     double c[3]; /* mass centre relative to o */
     for (int i = 0; i < 3; ++i) {
@@ -218,4 +220,15 @@ int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *
         return tlbf_error_set(err, TLBF_ENUMERIC,
                               "mesh: the mass properties overflow at density %g", density);
     return TLBF_OK;
+}
+
+int tlbf_mesh_measure(const tlbf_mesh *m, double density, tlbf_mesh_properties *p, tlbf_error *err)
+{
+    return measure(m, density, 0, p, err);
+}
+
+int tlbf_mesh_measure_estimate(const tlbf_mesh *m, double density, tlbf_mesh_properties *p,
+                               tlbf_error *err)
+{
+    return measure(m, density, 1, p, err);
 }
