@@ -1,6 +1,8 @@
 /* cmd_mesh.c - `tlbf mesh info MESH [--json] [--density RHO]`: what a bone
- * mesh is (docs/meshes.md). */
+ * mesh is; and the dispatch to `mesh check`, `mesh fit` and `mesh attach`
+ * (cli/mesh_tools.c) (docs/meshes.md). */
 #include "cli.h"
+#include "mesh_tools.h"
 #include "tlbf_mesh.h"
 
 #include <jansson.h>
@@ -11,6 +13,10 @@
 static void help(void)
 {
     printf("usage: tlbf mesh info MESH [--json] [--density RHO]\n"
+           "       tlbf mesh check MODEL [--density RHO] [--geometry-path DIR ...] [--json]\n"
+           "       tlbf mesh fit MESH --shape SHAPE --region SPEC [--json] [--out FILE]\n"
+           "       tlbf mesh attach MODEL --attachments FILE [--out OUT.json]\n"
+           "(tlbf mesh check|fit|attach --help for those)\n"
            "\n"
            "Read a surface mesh (.vtp as OpenSim ships bones, or any format assimp reads:\n"
            "STL, OBJ, PLY, OFF, glTF, Collada, 3MF, ...) and measure it: triangles,\n"
@@ -111,6 +117,19 @@ int tlbf_cmd_mesh(int argc, char **argv)
     /* "mesh info ARGS" parses as "mesh ARGS", so messages and the --help
      * example stay the mesh command's */
     char *args[64];
+    static const struct {
+        const char *name, *full;
+        int (*run)(int, char **);
+    } tools[] = {{"check", "mesh check", tlbf_mesh_cmd_check},
+                 {"fit", "mesh fit", tlbf_mesh_cmd_fit},
+                 {"attach", "mesh attach", tlbf_mesh_cmd_attach}};
+    for (size_t k = 0; argc >= 2 && argc - 1 <= 64 && k < sizeof tools / sizeof tools[0]; ++k)
+        if (!strcmp(argv[1], tools[k].name)) {
+            args[0] = (char *)tools[k].full;
+            for (int i = 2; i < argc; ++i)
+                args[i - 1] = argv[i];
+            return tools[k].run(argc - 1, args);
+        }
     if (argc >= 2 && strcmp(argv[1], "info") == 0 && argc - 1 <= 64) {
         args[0] = argv[0];
         for (int k = 2; k < argc; ++k)
@@ -118,7 +137,7 @@ int tlbf_cmd_mesh(int argc, char **argv)
         --argc;
         argv = args;
     } else if (!(argc >= 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")))) {
-        tlbf_cli_error("mesh needs a subcommand: tlbf mesh info MESH (tlbf mesh --help)");
+        tlbf_cli_error("mesh needs a subcommand: info, check, fit or attach (tlbf mesh --help)");
         return TLBF_EXIT_USAGE;
     }
     tlbf_cli_option opts[] = {{"--json", 0, NULL}, {"--density", 1, NULL}};

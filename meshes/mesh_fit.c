@@ -86,14 +86,18 @@ static void xyz_from_rotation(const double R[9], double q[3])
         q[0] = atan2(R[5], R[4]);
         q[2] = 0.0;
     }
+    for (int i = 0; i < 3; ++i)
+        q[i] += 0.0; /* no "-0" in the written model */
 }
 
 /* ---------------------------------------------------------- distances */
 
 /* Orthogonal distance of q (ellipsoid frame) to the ellipsoid of semi-axes
  * e: the closest point x_i = e_i^2 q_i / (t + e_i^2) with the root t of
- * sum (e_i q_i / (t + e_i^2))^2 = 1, found by bisection (Eberly, "Distance
- * from a point to an ellipse, an ellipsoid, or a hyperellipsoid"). */
+ * F(t) = sum (e_i q_i / (t + e_i^2))^2 - 1 (Eberly, "Distance from a point
+ * to an ellipse, an ellipsoid, or a hyperellipsoid"). F is convex and
+ * decreasing, and F >= 0 at t0 = max_i (e_i |q_i| - e_i^2), so Newton's
+ * steps from t0 rise monotonically to the root. */
 static double ellipsoid_distance(const double q[3], const double e_in[3])
 {
     double e[3], y[3], scale = 0;
@@ -101,29 +105,25 @@ static double ellipsoid_distance(const double q[3], const double e_in[3])
         e[i] = fabs(e_in[i]) + 1e-300;
         scale = fmax(scale, e[i]);
     }
-    double emin = fmin(e[0], fmin(e[1], e[2])), ny = 0;
+    double t = -INFINITY;
     for (int i = 0; i < 3; ++i) {
         /* a point on a symmetry plane: nudged off it, so the root is
          * bracketed; the distance changes by far less than the tolerance */
         y[i] = fmax(fabs(q[i]), 1e-9 * scale);
-        ny += y[i] * y[i];
+        t = fmax(t, e[i] * y[i] - e[i] * e[i]);
     }
-    ny = sqrt(ny);
-    double lo = -emin * emin, hi = scale * ny + scale * scale;
-    for (int it = 0; it < 200; ++it) {
-        const double t = 0.5 * (lo + hi);
-        if (t <= lo || t >= hi) break;
-        double f = -1.0;
+    for (int it = 0; it < 100; ++it) {
+        double f = -1.0, df = 0.0;
         for (int i = 0; i < 3; ++i) {
-            const double u = e[i] * y[i] / (t + e[i] * e[i]);
+            const double den = t + e[i] * e[i], u = e[i] * y[i] / den;
             f += u * u;
+            df -= 2.0 * u * u / den;
         }
-        if (f > 0)
-            lo = t;
-        else
-            hi = t;
+        if (!(f > 0) || !(df < 0)) break;
+        const double step = -f / df;
+        t += step;
+        if (step <= 1e-15 * (fabs(t) + scale * scale)) break;
     }
-    const double t = 0.5 * (lo + hi);
     double d2 = 0, s = 0;
     for (int i = 0; i < 3; ++i) {
         const double x = e[i] * e[i] * y[i] / (t + e[i] * e[i]);
@@ -319,7 +319,8 @@ static int irls(problem *pb, surface *s, double scale, double *r, double *work, 
             moved = fmax(moved, fabs(s->radii[i] - before.radii[i]));
         for (int k = 0; k < 9; ++k)
             moved = fmax(moved, scale * fabs(s->R[k] - before.R[k]));
-        if (round > 0 && (moved <= 1e-10 * scale || fabs(prev_sigma - *sigma) <= 1e-12 * scale))
+        /* the weights have settled when the robust scale has */
+        if (round > 0 && (moved <= 1e-10 * scale || fabs(prev_sigma - *sigma) <= 1e-6 * *sigma))
             break;
         prev_sigma = *sigma;
     }
@@ -547,9 +548,9 @@ static int check_points(const double *points, int n, tlbf_wrap_type shape, doubl
         return tlbf_error_set(err, TLBF_EINVAL, "fit: unknown shape %d", shape);
     const int need = tlbf_mesh_fit_min_points(shape);
     if (n < need)
-        return tlbf_error_set(err, TLBF_EINVAL,
-                              "fit: the region holds %d point%s; a %s fit needs at least %d", n,
-                              n == 1 ? "" : "s", shape_name(shape), need);
+        return tlbf_error_set(
+            err, TLBF_EINVAL, "fit: the region holds %d point%s; %s %s fit needs at least %d", n,
+            n == 1 ? "" : "s", shape == TLBF_WRAP_ELLIPSOID ? "an" : "a", shape_name(shape), need);
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (int i = 0; i < n; ++i)
         for (int k = 0; k < 3; ++k) {

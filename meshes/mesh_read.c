@@ -119,6 +119,55 @@ static int from_scene(const struct aiScene *scene, const char *path, tlbf_mesh *
     return TLBF_OK;
 }
 
+/* Vertices at the same position joined. assimp's aiProcess_JoinIdenticalVertices
+ * keeps corners apart whose normals differ, and STL writers give each
+ * facet's corners the facet normal, so the topology would see every
+ * triangle alone. */
+typedef struct keyed_vertex {
+    double p[3];
+    int index;
+} keyed_vertex;
+
+static int keyed_cmp(const void *a, const void *b)
+{
+    const keyed_vertex *x = a, *y = b;
+    for (int i = 0; i < 3; ++i)
+        if (x->p[i] != y->p[i]) return x->p[i] < y->p[i] ? -1 : 1;
+    return 0;
+}
+
+static int weld(tlbf_mesh *m, const char *path, tlbf_error *err)
+{
+    const size_t n = (size_t)m->n_vertices;
+    keyed_vertex *kv = malloc((n + 1) * sizeof *kv);
+    int *id = malloc((n + 1) * sizeof *id);
+    if (!kv || !id) {
+        free(kv);
+        free(id);
+        tlbf_mesh_free(m);
+        return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory joining vertices", path);
+    }
+    for (size_t k = 0; k < n; ++k) {
+        memcpy(kv[k].p, m->vertices + 3 * k, sizeof kv[k].p);
+        kv[k].index = (int)k;
+    }
+    qsort(kv, n, sizeof *kv, keyed_cmp);
+    int kept = 0;
+    for (size_t k = 0; k < n; ++k) {
+        if (k == 0 || keyed_cmp(&kv[k - 1], &kv[k]) != 0) {
+            memcpy(m->vertices + 3 * kept, kv[k].p, sizeof kv[k].p);
+            ++kept;
+        }
+        id[kv[k].index] = kept - 1;
+    }
+    for (int t = 0; t < 3 * m->n_triangles; ++t)
+        m->triangles[t] = id[m->triangles[t]];
+    m->n_vertices = kept;
+    free(kv);
+    free(id);
+    return TLBF_OK;
+}
+
 static int read_with_assimp(const char *path, tlbf_mesh *mesh, tlbf_error *err)
 {
     const unsigned flags =
@@ -131,7 +180,7 @@ static int read_with_assimp(const char *path, tlbf_mesh *mesh, tlbf_error *err)
     }
     int rc = from_scene(scene, path, mesh, err);
     aiReleaseImport(scene);
-    return rc;
+    return rc ? rc : weld(mesh, path, err);
 }
 
 int tlbf_mesh_read(const char *path, tlbf_mesh *mesh, tlbf_error *err)

@@ -48,8 +48,10 @@ int tlbf_bones_load(const tlbf_model_desc *d, const char *const *dirs, int n_dir
                     tlbf_bones *bones, tlbf_notes *notes, tlbf_error *err);
 void tlbf_bones_free(tlbf_bones *bones);
 
-/* Cortical and cancellous bone together, as whole-bone segment models take
- * it: 1.85e3 kg/m^3 (docs/meshes.md gives the source). */
+/* Cortical bone, ICRP (NIST's material composition data, "Bone, Cortical
+ * (ICRP)"): 1.85e3 kg/m^3. A bone's outer surface also encloses marrow
+ * and cancellous bone, so its mass at this density is an upper bound for
+ * the bone alone (docs/meshes.md). */
 #define TLBF_BONE_DENSITY 1850.0
 
 /* One body's inertial parameters against its meshes'. */
@@ -71,6 +73,48 @@ typedef struct tlbf_bone_check {
  * TLBF_BONE_DENSITY. Errors: NaN coordinates, a mesh enclosing no volume. */
 int tlbf_bones_check_inertia(const tlbf_model_desc *d, const tlbf_bones *bones, double density,
                              tlbf_bone_check **checks, int *n_checks, tlbf_error *err);
+
+/* A fixed or conditional muscle path point against its body's bones. */
+typedef struct tlbf_bone_point {
+    int muscle, point; /* d->muscles[muscle].points[point] */
+    int body;
+    double distance;   /* to the closest surface point of the body's meshes (m) */
+    double closest[3]; /* that point, body frame */
+    double winding;    /* the winding number, summed over the body's meshes */
+    int inside;        /* |winding| > 0.5: the point lies inside the bone */
+} tlbf_bone_point;
+
+/* Every fixed and conditional path point on a body with a found mesh (a
+ * moving point's location is a function of a coordinate: not checked).
+ * *points malloc'd (free()). */
+int tlbf_bones_path_points(const tlbf_model_desc *d, const tlbf_bones *bones,
+                           tlbf_bone_point **points, int *n_points, tlbf_error *err);
+
+/* The closest point to p (body frame) on the surfaces of `body`'s found
+ * meshes: snapped[3] and the distance moved. TLBF_EINVAL when the body has
+ * no found mesh, naming it. */
+int tlbf_bones_snap(const tlbf_model_desc *d, const tlbf_bones *bones, int body, const double p[3],
+                    double snapped[3], double *distance, tlbf_error *err);
+
+/* One attachment placed by tlbf_bones_attach. */
+typedef struct tlbf_bone_attachment {
+    int muscle, point;
+    int body;
+    double given[3];   /* the location the file gives (or its landmark's) */
+    double snapped[3]; /* on the surface */
+    double moved;      /* |snapped - given| */
+} tlbf_bone_attachment;
+
+/* Read an attachments file and carry it into the model: each entry of
+ * {"attachments": [{"muscle": M, "point": "origin" | "insertion" | NAME,
+ * "body": B (optional: the point's own), "location": [x, y, z] or
+ * "landmark": NAME}]} is snapped to the closest point of B's meshes and
+ * becomes that path point's body and location. Landmarks come from the
+ * same file's "landmarks" (tlbf_mesh_landmarks_read). Errors name the file,
+ * the entry and what is wrong; the model is changed only when every entry
+ * is good. *placed malloc'd (free()). */
+int tlbf_bones_attach(tlbf_model_desc *d, const tlbf_bones *bones, const char *path,
+                      tlbf_bone_attachment **placed, int *n_placed, tlbf_error *err);
 
 #ifdef __cplusplus
 }
