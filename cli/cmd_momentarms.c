@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "fit_wraps.h"
 #include "load_model.h"
 #include "momentarm_sweep.h"
 
@@ -22,7 +23,8 @@ static void help(void)
     printf(
         "usage: tlbf momentarms MODEL --coord NAME --from DEG --to DEG --steps N --out DIR\n"
         "                       [--muscles LIST] [--variant V[,V2...]] [--paths analytic|simbody]\n"
-        "                       [--set COORD=VALUE ...] [--no-plot] [--strict]\n\n"
+        "                       [--set COORD=VALUE ...] [--no-plot] [--strict]\n"
+        "                       [--fit-wraps FILE]\n\n"
         "Sweep coordinate NAME from DEG to DEG in N steps (N + 1 samples) and write, per\n"
         "variant, DIR/momentarms_<variant>.csv (DIR/momentarms.csv without --variant):\n"
         "NAME_deg and NAME_rad, then per muscle M: M_length (m), M_moment_arm (m, about\n"
@@ -42,7 +44,12 @@ static void help(void)
         "                     translation); repeatable; the rest stay at their defaults\n"
         "  --out DIR          output folder (created)\n"
         "  --no-plot          write no figure\n"
-        "  --strict           .osim: unsupported elements are errors, not notes\n\n"
+        "  --strict           .osim: unsupported elements are errors, not notes\n"
+        "  --fit-wraps FILE   also sweep with the wrap objects of FILE (tlbf mesh fit --out)\n"
+        "                     in place of the model's own of the same name (or of their\n"
+        "                     \"replaces\" name): DIR/momentarms[_V]_fitted.csv, the two\n"
+        "                     overlaid in the plot, their difference in\n"
+        "                     DIR/momentarms_fit_difference.svg, .png and the summary\n\n"
         "Dependent coordinates follow their couplings; jumps in a moment arm are printed\n"
         "as notes on stderr.\n");
 }
@@ -155,13 +162,24 @@ static void note_range(const tlbf_model_desc *d, const tlbf_ma_options *opt)
 /* One variant: load, compile, check the options, sweep, write the CSV. */
 static int run_variant(const char *model, const char *variant, int strict,
                        const tlbf_ma_options *opt, const char *out_dir, tlbf_ma_result *res,
-                       json_t *runs)
+                       json_t *runs, const char *fit_wraps)
 {
     tlbf_model_desc d;
     if (tlbf_cli_load_model(model, variant, strict, 0, &d)) return TLBF_EXIT_FAIL;
     tlbf_system *sys = NULL;
     tlbf_error err = {0};
     int code = TLBF_EXIT_OK;
+    /* with --fit-wraps, the run's label (CSV name, legend) says so */
+    char fitted_label[160];
+    if (fit_wraps) {
+        if (tlbf_cli_apply_fit_wraps(&d, fit_wraps, &err)) {
+            tlbf_model_desc_free(&d);
+            return tlbf_cli_report(&err);
+        }
+        snprintf(fitted_label, sizeof fitted_label, "%s%sfitted", variant ? variant : "",
+                 variant ? "_" : "");
+        variant = fitted_label;
+    }
     const int all_muscles = tlbf_ma_keep_muscles(&d, opt->muscles);
     if (tlbf_cli_build_system(&d, 0, &sys, &err)) {
         tlbf_error_prefix(&err, "%s: ", model);
@@ -246,6 +264,35 @@ static int read_numbers(const tlbf_cli_option *o, tlbf_ma_options *opt)
     return 0;
 }
 
+/* --fit-wraps: the differences per muscle printed and put in each fitted
+ * run's summary, and their plot. */
+static int compare_fitted(const char *out_dir, int n_variants, const tlbf_ma_result *res,
+                          json_t *runs, const tlbf_ma_options *opt, int no_plot)
+{
+    for (int k = 0; k < n_variants; ++k) {
+        json_t *diff = tlbf_cli_fit_difference_json(&res[k], &res[n_variants + k]);
+        for (size_t i = 0; i < json_array_size(diff); ++i) {
+            const json_t *m = json_array_get(diff, i);
+            printf("%s%s%s: moment arm with fitted wraps - with the model's: largest %+.3f mm "
+                   "(at %.2f deg), rms %.3f mm\n",
+                   json_string_value(json_object_get(m, "name")), res[k].variant[0] ? " " : "",
+                   res[k].variant, 1000 * json_real_value(json_object_get(m, "max_difference")),
+                   json_real_value(json_object_get(m, "at_deg")),
+                   1000 * json_real_value(json_object_get(m, "rms_difference")));
+        }
+        json_object_set_new(json_array_get(runs, (size_t)(n_variants + k)),
+                            "moment_arm_difference", diff);
+    }
+    if (no_plot) return TLBF_EXIT_OK;
+    char base[4300];
+    tlbf_error err = {0};
+    snprintf(base, sizeof base, "%s/momentarms_fit_difference", out_dir);
+    if (tlbf_cli_plot_fit_difference(base, &res[0], &res[n_variants], opt->muscles, &err))
+        return tlbf_cli_report(&err);
+    printf("figure: %s.svg, %s.png\n", base, base);
+    return TLBF_EXIT_OK;
+}
+
 /* Split --variant's comma list (into buf); NULL alone when absent. */
 static int split_variants(const char *list, char (*buf)[128], const char **variants)
 {
@@ -278,10 +325,10 @@ int tlbf_cmd_momentarms(int argc, char **argv)
     tlbf_cli_option o[] = {{"--coord", 1, NULL},   {"--from", 1, NULL},  {"--to", 1, NULL},
                            {"--steps", 1, NULL},   {"--out", 1, NULL},   {"--muscles", 1, NULL},
                            {"--variant", 1, NULL}, {"--paths", 1, NULL}, {"--no-plot", 0, NULL},
-                           {"--strict", 0, NULL}};
+                           {"--strict", 0, NULL},  {"--fit-wraps", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
-    if (tlbf_cli_begin(argc, argv, o, 10, pos, 1, 1, &npos, help,
+    if (tlbf_cli_begin(argc, argv, o, 11, pos, 1, 1, &npos, help,
                        "momentarms: expected one MODEL argument (see 'tlbf momentarms --help')",
                        &rc))
         return rc;
@@ -302,20 +349,27 @@ int tlbf_cmd_momentarms(int argc, char **argv)
     if (make_dirs(out_dir))
         return tlbf_cli_error("momentarms: cannot create output folder %s: %s", out_dir,
                               strerror(errno));
-    tlbf_ma_result res[MAX_VARIANTS];
+    tlbf_ma_result res[2 * MAX_VARIANTS];
     memset(res, 0, sizeof res);
     json_t *runs = json_array();
     int code = TLBF_EXIT_OK, done = 0;
+    const char *fit = o[10].value;
     for (; done < n_variants && code == TLBF_EXIT_OK; ++done)
         code = run_variant(pos[0], variants[done], o[9].value != NULL, &opt, out_dir, &res[done],
-                           runs);
+                           runs, NULL);
+    /* the same sweeps with the mesh-fitted wraps, after the model's own */
+    for (int k = 0; fit && k < n_variants && code == TLBF_EXIT_OK; ++k, ++done)
+        code = run_variant(pos[0], variants[k], o[9].value != NULL, &opt, out_dir,
+                           &res[n_variants + k], runs, fit);
+    if (code == TLBF_EXIT_OK && fit) code = compare_fitted(out_dir, n_variants, res, runs, &opt,
+                                                           o[8].value != NULL);
     if (code == TLBF_EXIT_OK) code = write_summary(out_dir, pos[0], &opt, runs);
     if (code == TLBF_EXIT_OK && !o[8].value) {
         char base[4300], title[512];
         tlbf_error err = {0};
         snprintf(base, sizeof base, "%s/momentarms", out_dir);
         snprintf(title, sizeof title, "moment arms about %s", opt.coordinate);
-        if (tlbf_ma_plot(base, title, n_variants, res, opt.muscles, &err))
+        if (tlbf_ma_plot(base, title, done, res, opt.muscles, &err))
             code = tlbf_cli_report(&err);
         else
             printf("figure: %s.svg, %s.png\n", base, base);

@@ -316,6 +316,7 @@ static json_t *fit_figures(const tlbf_mesh_fit *f, const char *region)
     json_object_set_new(o, "sigma", json_real(f->sigma));
     json_object_set_new(o, "max_distance", json_real(f->max_distance));
     json_object_set_new(o, "rounds", json_integer(f->iterations));
+    json_object_set_new(o, "settled", json_boolean(f->settled));
     return o;
 }
 
@@ -346,6 +347,10 @@ static void fit_text(const char *path, const tlbf_mesh_fit *f, const char *regio
            "%.4g, largest |d| %.4g; %d reweighting rounds\n",
            f->rms, f->sigma, f->n_inliers, f->n_points, f->inlier_rms, f->max_distance,
            f->iterations);
+    if (!f->settled)
+        printf("  note: the robust weights had not settled after %d rounds (few points, or "
+               "the region is no %s): the surface is the last round's\n",
+               f->iterations - 1, shape_names[f->shape]);
     char *s = json_dumps(wrap, JSON_INDENT(2) | JSON_REAL_PRECISION(9));
     if (s) printf("wrap object:\n%s\n", s);
     free(s);

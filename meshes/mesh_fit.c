@@ -604,6 +604,7 @@ int tlbf_mesh_fit_shape(const double *points, int n, tlbf_wrap_type shape, tlbf_
     if (rc == TLBF_OK) {
         finish(points, n, rbest, best_sigma, &best, fit);
         fit->iterations = rounds;
+        fit->settled = rounds <= MAX_ROUNDS;
         double size =
             fit->radius + fit->ring_radius + fit->radii[0] + fit->radii[1] + fit->radii[2];
         if (!isfinite(fit->rms) || !(size > 0) || size > 1e6 * scale)

@@ -12,4 +12,8 @@
 int mesh_alloc(tlbf_mesh *mesh, size_t n_vertices, size_t n_triangles, const char *path,
                tlbf_error *err);
 
+/* Checks before assimp reads path (mesh_guard.c): a damaged 3MF archive,
+ * an ASCII OFF or PLY file with fewer lines than its header declares. */
+int mesh_guard_before(const char *path, const char *ext, tlbf_error *err);
+
 #endif

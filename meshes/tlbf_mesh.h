@@ -157,6 +157,7 @@ typedef struct tlbf_mesh_fit {
     double max_distance;    /* largest |distance| */
     double sigma;           /* robust scale: 1.4826 median |distance| */
     int iterations;         /* reweighting rounds */
+    int settled;            /* 1: the weights settled; 0: the round limit (40) ended it */
 } tlbf_mesh_fit;
 
 /* Fewest points tlbf_mesh_fit takes for a shape (twice its parameters). */
