@@ -54,11 +54,12 @@ static int merge(json_t *model, json_t *fits, const char *path, tlbf_error *err)
             json_object_del(e, "replaces");
             json_array_set_new(theirs, at, e);
         } else if (rep) {
+            tlbf_error_set(err, TLBF_EINVAL,
+                           "%s: wrap_objects[%zu] '%s': the model has no wrap object '%s' to "
+                           "replace",
+                           path, k, name, target);
             json_decref(e);
-            return tlbf_error_set(err, TLBF_EINVAL,
-                                  "%s: wrap_objects[%zu] '%s': the model has no wrap object '%s' "
-                                  "to replace",
-                                  path, k, name, target);
+            return TLBF_EINVAL;
         } else
             json_array_append_new(theirs, e);
     }

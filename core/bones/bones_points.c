@@ -73,7 +73,8 @@ int tlbf_bones_path_points(const tlbf_model_desc *d, const tlbf_bones *bones,
             for (int b = 0; b < bones->n; ++b)
                 if (bones->bones[b].body == pp->body && bones->bones[b].path)
                     bp->winding += tlbf_mesh_winding_number(&bones->bones[b].mesh, pp->location);
-            bp->inside = fabs(bp->winding) > 0.5;
+            /* on the surface (a snapped attachment) is not inside */
+            bp->inside = fabs(bp->winding) > 0.5 && bp->distance > 1e-9;
             ++n;
         }
     *points = out;

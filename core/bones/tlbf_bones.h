@@ -81,7 +81,7 @@ typedef struct tlbf_bone_point {
     double distance;   /* to the closest surface point of the body's meshes (m) */
     double closest[3]; /* that point, body frame */
     double winding;    /* the winding number, summed over the body's meshes */
-    int inside;        /* |winding| > 0.5: the point lies inside the bone */
+    int inside;        /* |winding| > 0.5 and over 1e-9 m from the surface: inside the bone */
 } tlbf_bone_point;
 
 /* Every fixed and conditional path point on a body with a found mesh (a
