@@ -1,9 +1,9 @@
 /* mesh_fit.c - robust geometric least-squares fits of wrap surfaces
  * (sphere, cylinder, ellipsoid, torus) to points of a bone mesh
  * (docs/meshes.md, "Fitting"). GSL's gsl_multifit_nlinear minimizes the
- * weighted orthogonal distances (its finite-difference Jacobian); the
- * Cauchy reweighting around it and the distances themselves are written
- * here, since no packaged library offers geometric fits of these shapes. */
+ * weighted orthogonal distances; the distances, their Jacobian and the
+ * Cauchy reweighting around the solver are written here, since no packaged
+ * library offers geometric fits of these shapes. */
 #include "mesh_internal.h"
 
 #include <gsl/gsl_blas.h>
@@ -98,7 +98,7 @@ static void xyz_from_rotation(const double R[9], double q[3])
  * to an ellipse, an ellipsoid, or a hyperellipsoid"). F is convex and
  * decreasing, and F >= 0 at t0 = max_i (e_i |q_i| - e_i^2), so Newton's
  * steps from t0 rise monotonically to the root. */
-static double ellipsoid_distance(const double q[3], const double e_in[3])
+static double ellipsoid_distance(const double q[3], const double e_in[3], double closest[3])
 {
     double e[3], y[3], scale = 0;
     for (int i = 0; i < 3; ++i) {
@@ -129,6 +129,7 @@ static double ellipsoid_distance(const double q[3], const double e_in[3])
         const double x = e[i] * e[i] * y[i] / (t + e[i] * e[i]);
         d2 += (y[i] - x) * (y[i] - x);
         s += (y[i] / e[i]) * (y[i] / e[i]);
+        if (closest) closest[i] = q[i] < 0 ? -x : x; /* back to q's octant */
     }
     return s >= 1.0 ? sqrt(d2) : -sqrt(d2);
 }
@@ -182,7 +183,7 @@ static double surface_distance(const surface *s, const double p[3])
     switch (s->shape) {
     case TLBF_WRAP_SPHERE: return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - fabs(s->a);
     case TLBF_WRAP_CYLINDER: matTvec(s->R, d, q); return hypot(q[0], q[1]) - fabs(s->a);
-    case TLBF_WRAP_ELLIPSOID: matTvec(s->R, d, q); return ellipsoid_distance(q, s->radii);
+    case TLBF_WRAP_ELLIPSOID: matTvec(s->R, d, q); return ellipsoid_distance(q, s->radii, NULL);
     case TLBF_WRAP_TORUS:
         matTvec(s->R, d, q);
         return hypot(hypot(q[0], q[1]) - fabs(s->a), q[2]) - fabs(s->b);
@@ -206,6 +207,126 @@ static int residuals(const gsl_vector *x, void *data, gsl_vector *f)
     surface_from_params(pb->shape, pb->c0, pb->R0, x->data, &s);
     for (int i = 0; i < pb->n; ++i)
         gsl_vector_set(f, (size_t)i, surface_distance(&s, pb->points + 3 * i));
+    return GSL_SUCCESS;
+}
+
+/* The right Jacobian of the rotation exponential, Jr(w) (column-major):
+ * R0 exp(w + dw) = R0 exp(w) exp([Jr dw]x) to first order. */
+static void right_jacobian(const double w[3], double J[9])
+{
+    const double th2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2], th = sqrt(th2);
+    const double a = th > 1e-4 ? (1 - cos(th)) / th2 : 0.5 - th2 / 24,
+                 b = th > 1e-4 ? (th - sin(th)) / (th2 * th) : 1.0 / 6 - th2 / 120;
+    const double K[9] = {0, w[2], -w[1], -w[2], 0, w[0], w[1], -w[0], 0};
+    double K2[9];
+    tlbf_mat3_mul(K, K, K2);
+    for (int k = 0; k < 9; ++k)
+        J[k] = (k % 4 == 0 ? 1.0 : 0.0) - a * K[k] + b * K2[k];
+}
+
+/* The distance's gradient with respect to q (the point in the surface's
+ * frame) and to the sizes (sphere, cylinder: a; torus: a, b; ellipsoid:
+ * the three semi-axes). */
+static void distance_gradient(const surface *s, const double q[3], double gq[3], double gs[3])
+{
+    memset(gq, 0, 3 * sizeof *gq);
+    memset(gs, 0, 3 * sizeof *gs);
+    const double rho = hypot(q[0], q[1]);
+    switch (s->shape) {
+    case TLBF_WRAP_SPHERE: {
+        const double r = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+        for (int i = 0; i < 3; ++i)
+            gq[i] = r > 0 ? q[i] / r : (i == 2);
+        gs[0] = s->a < 0 ? 1.0 : -1.0;
+        break;
+    }
+    case TLBF_WRAP_CYLINDER:
+        gq[0] = rho > 0 ? q[0] / rho : 1.0;
+        gq[1] = rho > 0 ? q[1] / rho : 0.0;
+        gq[2] = 0.0;
+        gs[0] = s->a < 0 ? 1.0 : -1.0;
+        break;
+    case TLBF_WRAP_TORUS: {
+        const double u = rho - fabs(s->a), t = hypot(u, q[2]);
+        const double cu = t > 0 ? u / t : 1.0, cz = t > 0 ? q[2] / t : 0.0;
+        gq[0] = cu * (rho > 0 ? q[0] / rho : 1.0);
+        gq[1] = cu * (rho > 0 ? q[1] / rho : 0.0);
+        gq[2] = cz;
+        gs[0] = -cu * (s->a < 0 ? -1.0 : 1.0);
+        gs[1] = s->b < 0 ? 1.0 : -1.0;
+        break;
+    }
+    case TLBF_WRAP_ELLIPSOID: {
+        /* the outward normal at the closest point x; moving a semi-axis
+         * moves the surface by dF/de / |grad F| (F = sum x^2/e^2 - 1) */
+        double x[3], n[3], nn = 0;
+        ellipsoid_distance(q, s->radii, x);
+        for (int i = 0; i < 3; ++i) {
+            const double e = fabs(s->radii[i]) + 1e-300;
+            n[i] = x[i] / (e * e);
+            nn += n[i] * n[i];
+        }
+        nn = sqrt(nn);
+        for (int i = 0; i < 3; ++i) {
+            const double e = fabs(s->radii[i]) + 1e-300;
+            gq[i] = nn > 0 ? n[i] / nn : 0.0;
+            gs[i] =
+                nn > 0 ? -(x[i] * x[i] / (e * e * e)) / nn * (s->radii[i] < 0 ? -1.0 : 1.0) : 0.0;
+        }
+        break;
+    }
+    }
+}
+
+/* The Jacobian of residuals(): per point, through q = R^T (p - c). */
+static int jacobian(const gsl_vector *xv, void *data, gsl_matrix *J)
+{
+    const problem *pb = data;
+    const double *x = xv->data;
+    surface s;
+    surface_from_params(pb->shape, pb->c0, pb->R0, x, &s);
+    double w[3] = {0, 0, 0}, Jr[9];
+    if (pb->shape == TLBF_WRAP_ELLIPSOID) memcpy(w, x, sizeof w);
+    if (pb->shape == TLBF_WRAP_CYLINDER || pb->shape == TLBF_WRAP_TORUS) w[0] = x[0], w[1] = x[1];
+    right_jacobian(w, Jr);
+    for (int i = 0; i < pb->n; ++i) {
+        const double *p = pb->points + 3 * i;
+        const double d[3] = {p[0] - s.c[0], p[1] - s.c[1], p[2] - s.c[2]};
+        double q[3], gq[3], gs[3], gc[3], gw[3], gr[3];
+        matTvec(s.R, d, q);
+        distance_gradient(&s, q, gq, gs);
+        matvec(s.R, gq, gc); /* d(dist)/dc = -R gq */
+        /* d(dist)/dw = Jr^T (gq x q) */
+        const double cr[3] = {gq[1] * q[2] - gq[2] * q[1], gq[2] * q[0] - gq[0] * q[2],
+                              gq[0] * q[1] - gq[1] * q[0]};
+        matTvec(Jr, cr, gw);
+        double *row = gsl_matrix_ptr(J, (size_t)i, 0);
+        switch (pb->shape) {
+        case TLBF_WRAP_SPHERE:
+            for (int k = 0; k < 3; ++k)
+                row[k] = -gc[k];
+            row[3] = gs[0];
+            break;
+        case TLBF_WRAP_CYLINDER:
+            /* the centre moves by R0 (u, v, 0) */
+            matTvec(pb->R0, gc, gr);
+            row[0] = gw[0], row[1] = gw[1], row[2] = -gr[0], row[3] = -gr[1], row[4] = gs[0];
+            break;
+        case TLBF_WRAP_ELLIPSOID:
+            for (int k = 0; k < 3; ++k) {
+                row[k] = gw[k];
+                row[3 + k] = -gc[k];
+                row[6 + k] = gs[k];
+            }
+            break;
+        case TLBF_WRAP_TORUS:
+            row[0] = gw[0], row[1] = gw[1];
+            for (int k = 0; k < 3; ++k)
+                row[2 + k] = -gc[k];
+            row[5] = gs[0], row[6] = gs[1];
+            break;
+        }
+    }
     return GSL_SUCCESS;
 }
 
@@ -269,7 +390,8 @@ static int solve_weighted(problem *pb, surface *s, const gsl_vector *weights, in
     double x0[MAX_PARAMS];
     base_params(s, x0);
     gsl_vector_view xv = gsl_vector_view_array(x0, (size_t)p);
-    gsl_multifit_nlinear_fdf fdf = {residuals, NULL, NULL, (size_t)pb->n, (size_t)p, pb, 0, 0, 0};
+    gsl_multifit_nlinear_fdf fdf = {residuals, jacobian, NULL, (size_t)pb->n, (size_t)p, pb,
+                                    0,         0,        0};
     gsl_multifit_nlinear_parameters par = gsl_multifit_nlinear_default_parameters();
     par.fdtype = GSL_MULTIFIT_NLINEAR_CTRDIFF;
     gsl_multifit_nlinear_workspace *w =

@@ -12,7 +12,7 @@
 #   tests/fuzz/run.sh build                only build
 #
 # TARGET is the part after fuzz_: model_json osim scenario table qp_json
-# qp_property vtp. Each run starts from a copy of tests/fuzz/corpus/TARGET and
+# qp_property vtp mesh. Each run starts from a copy of tests/fuzz/corpus/TARGET and
 # tests/fuzz/regressions/TARGET (the committed corpus never grows) with
 # -timeout=10 -rss_limit_mb=2048 and the target's -max_len and dictionary. Exit status 0 when no target found
 # anything; otherwise 1, and the reproducer's path is printed (under
@@ -32,13 +32,13 @@ case "${1:-}" in
   -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
 esac
 
-all_targets=(model_json osim scenario table qp_json qp_property vtp)
+all_targets=(model_json osim scenario table qp_json qp_property vtp mesh)
 
 # per-target input size limit and dictionary
 max_len_of() {
   case "$1" in
     model_json|osim) echo 16384 ;;
-    scenario|qp_json|vtp) echo 8192 ;;
+    scenario|qp_json|vtp|mesh) echo 8192 ;;
     table|qp_property) echo 4096 ;;
     *) echo 4096 ;;
   esac
