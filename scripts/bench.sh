@@ -9,7 +9,7 @@
 #                    [--qp-instances N]
 #   scripts/bench.sh --compare DIR1 DIR2 [--threshold PCT]
 #
-# LIST: comma-separated among dynamics, control, system_queries, qp, paths
+# LIST: comma-separated among dynamics, control, system_queries, qp, paths, meshes
 # (--skip qp,control leaves out the two slow ones). --qp-instances N: the
 # timing run of bench_qp with N instances per size (Ipopt on N/10) instead of
 # 200 (a full run takes minutes on an idle machine). --quick runs the timing
@@ -97,7 +97,7 @@ if [ ${#compare[@]} -eq 2 ]; then
 fi
 
 out=${out:-$build/bench}
-all=(dynamics control system_queries qp paths)
+all=(dynamics control system_queries qp paths meshes)
 selected=()
 for bch in "${all[@]}"; do
   if [ -n "$only" ] && [[ ",$only," != *",$bch,"* ]]; then continue; fi

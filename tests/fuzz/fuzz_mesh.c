@@ -3,7 +3,8 @@
  * "f i j k" lines, 0-based, any numbers, NaN and huge ones included, up to
  * 256 of each). The mesh is measured (with and without a density, and as an
  * estimate), queried (closest point, winding number) at the region's
- * centre, and the region's vertices are fitted with each shape. Contract:
+ * centre, and the region's vertices are fitted with one shape (the input's
+ * size modulo 4 picks it). Contract:
  * every call returns 0 or a TLBF_E* code with a message (fuzz_common.h);
  * a closest point is on the mesh's bounding box (to rounding) at a
  * distance no larger than to any vertex; a fit's sizes and residuals are
@@ -115,9 +116,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_check_result("tlbf_mesh_region_points", rc, &err, "region");
         FUZZ_REQUIRE(rc || (n >= 0 && n <= m.n_vertices), "%d region points of %d", n,
                      m.n_vertices);
-        /* the fits are the slow part: a few dozen points at most */
-        for (int s = 0; rc == 0 && s < 4; ++s)
-            check_fit(pts, n < 48 ? n : 48, (tlbf_wrap_type)s);
+        /* the fits are the slow part: one shape (from the input's size), a
+         * few dozen points at most */
+        if (rc == 0) check_fit(pts, n < 32 ? n : 32, (tlbf_wrap_type)(size % 4));
         free(pts);
     }
     free(text);
