@@ -96,8 +96,9 @@ static void xyz_from_rotation(const double R[9], double q[3])
  * e: the closest point x_i = e_i^2 q_i / (t + e_i^2) with the root t of
  * F(t) = sum (e_i q_i / (t + e_i^2))^2 - 1 (Eberly, "Distance from a point
  * to an ellipse, an ellipsoid, or a hyperellipsoid"). F is convex and
- * decreasing, and F >= 0 at t0 = max_i (e_i |q_i| - e_i^2), so Newton's
- * steps from t0 rise monotonically to the root. */
+ * decreasing, and F >= 0 at t0 = max_i (e_i |q_i| - e_i^2) and at
+ * |e q| - max e^2, so Newton's steps from the larger rise monotonically to
+ * the root. */
 static double ellipsoid_distance(const double q[3], const double e_in[3], double closest[3])
 {
     double e[3], y[3], scale = 0;
@@ -105,13 +106,17 @@ static double ellipsoid_distance(const double q[3], const double e_in[3], double
         e[i] = fabs(e_in[i]) + 1e-300;
         scale = fmax(scale, e[i]);
     }
-    double t = -INFINITY;
+    double t = -INFINITY, ey2 = 0;
     for (int i = 0; i < 3; ++i) {
         /* a point on a symmetry plane: nudged off it, so the root is
          * bracketed; the distance changes by far less than the tolerance */
         y[i] = fmax(fabs(q[i]), 1e-9 * scale);
         t = fmax(t, e[i] * y[i] - e[i] * e[i]);
+        ey2 += e[i] * e[i] * y[i] * y[i];
     }
+    /* F(t) >= |e y|^2 / (t + emax^2)^2 - 1 too: a start close to the root
+     * for a point far outside */
+    t = fmax(t, sqrt(ey2) - scale * scale);
     for (int it = 0; it < 100; ++it) {
         double f = -1.0, df = 0.0;
         for (int i = 0; i < 3; ++i) {
@@ -398,8 +403,9 @@ static int solve_weighted(problem *pb, surface *s, const gsl_vector *weights, in
         gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &par, (size_t)pb->n, (size_t)p);
     if (!w) return TLBF_ENOMEM;
     int info = 0, rc = gsl_multifit_nlinear_winit(&xv.vector, weights, &fdf, w);
+    /* a few dozen steps a round: the next round carries the solution on */
     if (rc == GSL_SUCCESS)
-        rc = gsl_multifit_nlinear_driver(200, 1e-13, 1e-13, 0.0, NULL, NULL, &info, w);
+        rc = gsl_multifit_nlinear_driver(50, 1e-13, 1e-13, 0.0, NULL, NULL, &info, w);
     *gsl_status = rc;
     if (rc == GSL_SUCCESS || rc == GSL_EMAXITER || rc == GSL_ENOPROG) {
         const gsl_vector *x = gsl_multifit_nlinear_position(w);

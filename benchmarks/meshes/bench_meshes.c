@@ -11,8 +11,10 @@
  *                   area, volume, mass properties
  *   fit_<shape>     tlbf_mesh_fit_shape on 2,000 noisy points of each shape
  * and prints the times per million triangles (read, measure) and per fit,
- * with tlbf_read / assimp_import as the ratio. Not a test: times depend on
- * the machine; the ratios are taken in one run. */
+ * wall (the benchmark kit's figures) and CPU time of the process (which the
+ * load of a shared machine does not inflate), with tlbf_read /
+ * assimp_import as the ratio. Not a test: times depend on the machine; the
+ * ratios are taken in one run. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_bench.h"
 #include "tlbf_mesh.h"
@@ -25,8 +27,24 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define PI 3.14159265358979323846
+
+/* CPU seconds of this process: on a shared machine the wall time of the
+ * kit's figures carries the other users' load, the CPU time does not. */
+static double cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    const double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
 
 typedef struct options {
     const char *out;
@@ -198,19 +216,27 @@ int main(int argc, char **argv)
     for (int s = 0; s < 4; ++s)
         shape_points((tlbf_wrap_type)s, pts + (size_t)s * 3 * NPTS, NPTS);
     tlbf_bench_series ser[NREGION];
+    double *cpu = calloc((size_t)NREGION * (size_t)o.batches, sizeof *cpu), cpu_med[NREGION];
+    if (!cpu) return fail(&err);
     for (int r = 0; r < NREGION; ++r)
         if (tlbf_bench_series_init(&ser[r], o.batches, &err)) return fail(&err);
     for (int r = 0; r < NREGION; ++r) {
         if (run_region(r, stl, pts, NPTS, &err)) return fail(&err); /* warm-up */
         for (int k = 0; k < o.batches; ++k) {
+            const double c0 = cpu_s();
             tlbf_bench_mark m = tlbf_bench_start(&b);
             const int rc = run_region(r, stl, pts, NPTS, &err);
             tlbf_bench_sample x = tlbf_bench_stop(&b, &m);
+            cpu[r * o.batches + k] = cpu_s() - c0;
             if (rc) return fail(&err);
             tlbf_bench_series_push(&ser[r], &x, 1);
             if (b.mode == TLBF_BENCH_CALLGRIND)
                 tlbf_bench_series_callgrind(&ser[r], tlbf_bench_dump(&b, region_names[r]), 1);
         }
+    }
+    for (int r = 0; r < NREGION; ++r) {
+        qsort(cpu + r * o.batches, (size_t)o.batches, sizeof *cpu, cmp_double);
+        cpu_med[r] = cpu[r * o.batches + o.batches / 2];
     }
     json_t *par = tlbf_bench_parameters(&b);
     json_object_set_new(par, "triangles", json_integer(nt));
@@ -220,8 +246,8 @@ int main(int argc, char **argv)
     printf("bench_meshes: %ld triangles (binary STL), %d batches; instructions: perf %s; "
            "callgrind %s\n",
            nt, o.batches, b.perf_status, b.callgrind_status);
-    printf("%-14s %8s %12s %14s %10s %14s\n", "region", "per", "median ms", "ms per Mtri",
-           "vs assimp", "instructions");
+    printf("%-14s %6s %10s %12s %10s %12s %12s %10s\n", "region", "per", "wall ms", "wall/Mtri",
+           "cpu ms", "cpu ms/Mtri", "cpu/assimp", "instr");
     for (int r = 0; r < NREGION; ++r) {
         tlbf_bench_figure f;
         tlbf_bench_figure_init(&f, region_names[r], r < FIT0 ? "mesh" : "fit");
@@ -230,15 +256,33 @@ int main(int argc, char **argv)
         if (tlbf_bench_add(&b, &f, &err)) return fail(&err);
         char c1[32], c2[32], c3[32];
         const int cg = b.mode == TLBF_BENCH_CALLGRIND;
-        printf("%-14s %8s %12.3f %14s %10s %14s\n", region_names[r], f.per, f.median_us / 1000,
-               r < FIT0 ? (snprintf(c1, sizeof c1, "%.1f", f.median_us / 1000 / (nt / 1e6)), c1)
-                        : "",
-               r == READ || r == MEASURE ? tlbf_bench_fmt_ratio(c2, f.time_ratio) : "",
+        const double mtri = nt / 1e6;
+        if (r < FIT0)
+            snprintf(c1, sizeof c1, "%.1f", cpu_med[r] * 1000 / mtri);
+        else
+            c1[0] = '\0';
+        if (r == READ || r == MEASURE)
+            snprintf(c2, sizeof c2, "%.3f", cpu_med[r] / cpu_med[ASSIMP]);
+        else
+            c2[0] = '\0';
+        char wall[32] = "";
+        if (r < FIT0) snprintf(wall, sizeof wall, "%.1f", f.median_us / 1000 / mtri);
+        printf("%-14s %6s %10.1f %12s %10.1f %12s %12s %10s\n", region_names[r], f.per,
+               f.median_us / 1000, wall, cpu_med[r] * 1000, c1, c2,
                tlbf_bench_fmt_count(c3, cg ? f.callgrind_instructions : f.perf_instructions));
-        if (r < FIT0 && isfinite(f.median_us))
-            json_object_set_new(
-                par, region_names[r],
-                json_pack("{s:f}", "ms_per_million_triangles", f.median_us / 1000 / (nt / 1e6)));
+        json_t *o_r = json_object();
+        json_object_set_new(o_r, "cpu_ms", json_real(cpu_med[r] * 1000));
+        if (r < FIT0) {
+            json_object_set_new(o_r, "cpu_ms_per_million_triangles",
+                                json_real(cpu_med[r] * 1000 / mtri));
+            if (isfinite(f.median_us))
+                json_object_set_new(o_r, "wall_ms_per_million_triangles",
+                                    json_real(f.median_us / 1000 / mtri));
+        }
+        if (r == READ || r == MEASURE)
+            json_object_set_new(o_r, "cpu_ratio_to_assimp_import",
+                                json_real(cpu_med[r] / cpu_med[ASSIMP]));
+        json_object_set_new(par, region_names[r], o_r);
     }
     if (tlbf_bench_write(&b, o.out, &err)) return fail(&err);
     printf("wrote %s/bench_meshes.json\n", o.out);
@@ -246,6 +290,7 @@ int main(int argc, char **argv)
     for (int r = 0; r < NREGION; ++r)
         tlbf_bench_series_free(&ser[r]);
     free(pts);
+    free(cpu);
     tlbf_bench_close(&b);
     return 0;
 }

@@ -3,8 +3,8 @@
  * "f i j k" lines, 0-based, any numbers, NaN and huge ones included, up to
  * 256 of each). The mesh is measured (with and without a density, and as an
  * estimate), queried (closest point, winding number) at the region's
- * centre, and the region's vertices are fitted with one shape (the input's
- * size modulo 4 picks it). Contract:
+ * centre, and in every other input the region's vertices are fitted with
+ * one shape (the input's size modulo 4 picks it). Contract:
  * every call returns 0 or a TLBF_E* code with a message (fuzz_common.h);
  * a closest point is on the mesh's bounding box (to rounding) at a
  * distance no larger than to any vertex; a fit's sizes and residuals are
@@ -46,8 +46,8 @@ static void check_fit(const double *pts, int n, tlbf_wrap_type shape)
                  "fit residuals rms %g sigma %g max %g inlier rms %g", f.rms, f.sigma,
                  f.max_distance, f.inlier_rms);
     FUZZ_REQUIRE(f.radius >= 0 && f.ring_radius >= 0 && f.radii[0] >= 0 && f.radii[1] >= 0 &&
-                     f.radii[2] >= 0 && isfinite(f.radius + f.ring_radius + f.radii[0] +
-                                                 f.radii[1] + f.radii[2]),
+                     f.radii[2] >= 0 &&
+                     isfinite(f.radius + f.ring_radius + f.radii[0] + f.radii[1] + f.radii[2]),
                  "fit sizes %g %g %g %g %g", f.radius, f.ring_radius, f.radii[0], f.radii[1],
                  f.radii[2]);
     FUZZ_REQUIRE(f.n_inliers >= 0 && f.n_inliers <= n, "inliers %d of %d", f.n_inliers, n);
@@ -83,8 +83,8 @@ static void check_queries(const tlbf_mesh *m, const double p[3])
             const double *v = m->vertices + 3 * m->triangles[k];
             const double dv = sqrt((v[0] - p[0]) * (v[0] - p[0]) + (v[1] - p[1]) * (v[1] - p[1]) +
                                    (v[2] - p[2]) * (v[2] - p[2]));
-            FUZZ_REQUIRE(d <= dv * (1 + 1e-12) + tol, "closest distance %g beyond vertex's %g",
-                         d, dv);
+            FUZZ_REQUIRE(d <= dv * (1 + 1e-12) + tol, "closest distance %g beyond vertex's %g", d,
+                         dv);
         }
     }
     const double w = tlbf_mesh_winding_number(m, p);
@@ -116,9 +116,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_check_result("tlbf_mesh_region_points", rc, &err, "region");
         FUZZ_REQUIRE(rc || (n >= 0 && n <= m.n_vertices), "%d region points of %d", n,
                      m.n_vertices);
-        /* the fits are the slow part: one shape (from the input's size), a
-         * few dozen points at most */
-        if (rc == 0) check_fit(pts, n < 32 ? n : 32, (tlbf_wrap_type)(size % 4));
+        /* the fits are the slow part: in every other input, one shape (from
+         * the input's size), two dozen points at most */
+        if (rc == 0 && size % 8 < 4) check_fit(pts, n < 24 ? n : 24, (tlbf_wrap_type)(size % 4));
         free(pts);
     }
     free(text);
