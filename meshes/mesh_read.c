@@ -6,6 +6,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <errno.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -124,47 +125,57 @@ static int from_scene(const struct aiScene *scene, const char *path, tlbf_mesh *
  * differ (STL gives each facet's corners the facet normal, so every
  * triangle would stand alone) and merges a NaN vertex into another, which
  * would hide it. */
-typedef struct keyed_vertex {
-    double p[3];
-    int index;
-} keyed_vertex;
-
-static int keyed_cmp(const void *a, const void *b)
+static uint64_t position_hash(const double *p)
 {
-    const keyed_vertex *x = a, *y = b;
-    for (int i = 0; i < 3; ++i)
-        if (x->p[i] != y->p[i]) return x->p[i] < y->p[i] ? -1 : 1;
-    return 0;
+    uint64_t h = 1469598103934665603ull; /* FNV-1a over the coordinates' bits */
+    for (int i = 0; i < 3; ++i) {
+        uint64_t b = 0;
+        const double x = p[i] == 0.0 ? 0.0 : p[i]; /* -0 and 0 are one position */
+        memcpy(&b, &x, sizeof b);
+        for (int k = 0; k < 8; ++k) {
+            h ^= (b >> (8 * k)) & 0xff;
+            h *= 1099511628211ull;
+        }
+    }
+    return h;
 }
 
+/* An open-addressing table of the positions kept so far: linear time. */
 static int weld(tlbf_mesh *m, const char *path, tlbf_error *err)
 {
     const size_t n = (size_t)m->n_vertices;
-    keyed_vertex *kv = malloc((n + 1) * sizeof *kv);
-    int *id = malloc((n + 1) * sizeof *id);
-    if (!kv || !id) {
-        free(kv);
+    size_t cap = 16;
+    while (cap < 2 * n)
+        cap *= 2;
+    int *slot = malloc(cap * sizeof *slot), *id = malloc((n + 1) * sizeof *id);
+    if (!slot || !id) {
+        free(slot);
         free(id);
         tlbf_mesh_free(m);
         return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory joining vertices", path);
     }
-    for (size_t k = 0; k < n; ++k) {
-        memcpy(kv[k].p, m->vertices + 3 * k, sizeof kv[k].p);
-        kv[k].index = (int)k;
-    }
-    qsort(kv, n, sizeof *kv, keyed_cmp);
+    for (size_t k = 0; k < cap; ++k)
+        slot[k] = -1;
     int kept = 0;
+    double *v = m->vertices;
     for (size_t k = 0; k < n; ++k) {
-        if (k == 0 || keyed_cmp(&kv[k - 1], &kv[k]) != 0) {
-            memcpy(m->vertices + 3 * kept, kv[k].p, sizeof kv[k].p);
-            ++kept;
+        const double *p = v + 3 * k;
+        size_t s = (size_t)(position_hash(p) & (cap - 1));
+        while (slot[s] >= 0) {
+            const double *q = v + 3 * slot[s];
+            if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) break;
+            s = (s + 1) & (cap - 1);
         }
-        id[kv[k].index] = kept - 1;
+        if (slot[s] < 0) {
+            memmove(v + 3 * kept, p, 3 * sizeof *v); /* kept <= k: in place */
+            slot[s] = kept++;
+        }
+        id[k] = slot[s];
     }
     for (int t = 0; t < 3 * m->n_triangles; ++t)
         m->triangles[t] = id[m->triangles[t]];
     m->n_vertices = kept;
-    free(kv);
+    free(slot);
     free(id);
     return TLBF_OK;
 }
