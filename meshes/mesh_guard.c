@@ -2,9 +2,12 @@
  * would not report: Debian's assimp is built with its internal assertions
  * on, and a damaged 3MF archive trips one that aborts the process, so a 3MF
  * is checked here first (zip directory, every entry inflating to its CRC,
- * the package's _rels/.rels present); and OFF and PLY files cut short are
- * read by assimp as their first faces, so the lines their headers declare
- * are counted (docs/meshes.md). Written here: no packaged zip library is a
+ * the package's _rels/.rels present); OFF and PLY files cut short are read
+ * by assimp as their first faces, so the lines their headers declare are
+ * counted; an ASCII STL cut short is read as its first facets and one with
+ * a bad number leaks assimp's half-built mesh, so it must end with
+ * "endsolid" and its vertex and normal lines must hold three numbers
+ * (docs/meshes.md). Written here: no packaged zip library is a
  * dependency, and zlib does the inflating. */
 #include "mesh_internal.h"
 
@@ -165,9 +168,75 @@ static int check_counts(const char *path, const char *ext, const char *text, siz
     return TLBF_OK;
 }
 
+/* Three numbers after s (to the line's end e), each ending at a blank. */
+static int three_numbers(const char *s, const char *e)
+{
+    for (int k = 0; k < 3; ++k) {
+        while (s < e && (*s == ' ' || *s == '\t'))
+            ++s;
+        char buf[64];
+        size_t n = 0;
+        while (s + n < e && s[n] != ' ' && s[n] != '\t' && s[n] != '\r' && n < sizeof buf - 1)
+            ++n;
+        memcpy(buf, s, n);
+        buf[n] = '\0';
+        char *end;
+        strtod(buf, &end);
+        if (n == 0 || *end) return 0;
+        s += n;
+    }
+    return 1;
+}
+
+static int check_ascii_stl(const char *path, const char *text, size_t size, tlbf_error *err)
+{
+    if (size >= 84) {
+        const unsigned char *h = (const unsigned char *)text;
+        const unsigned long n = (unsigned long)h[80] | (unsigned long)h[81] << 8 |
+            (unsigned long)h[82] << 16 | (unsigned long)h[83] << 24;
+        if (size == 84 + 50 * n) return TLBF_OK; /* binary */
+    }
+    if (size < 5 || strncasecmp(text, "solid", 5)) return TLBF_OK; /* assimp says why */
+    const char *end = text + size, *s = text;
+    int line = 1, ended = 0;
+    while (s < end) {
+        const char *e = memchr(s, '\n', (size_t)(end - s));
+        if (!e) e = end;
+        const char *c = s;
+        while (c < e && (*c == ' ' || *c == '\t'))
+            ++c;
+        const size_t len = (size_t)(e - c);
+        int bad = 0;
+        if (len >= 6 && !strncasecmp(c, "vertex", 6))
+            bad = !three_numbers(c + 6, e);
+        else if (len >= 12 && !strncasecmp(c, "facet normal", 12))
+            bad = !three_numbers(c + 12, e);
+        else if (len >= 8 && !strncasecmp(c, "endsolid", 8))
+            ended = 1;
+        if (bad) {
+            char shown[48];
+            size_t n = len < sizeof shown - 1 ? len : sizeof shown - 1;
+            for (size_t i = 0; i < n; ++i)
+                shown[i] = c[i] >= 32 && c[i] < 127 ? c[i] : '?';
+            shown[n] = '\0';
+            return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: expected three numbers in '%s'", path,
+                                  line, shown);
+        }
+        s = e + 1;
+        ++line;
+    }
+    if (!ended)
+        return tlbf_error_set(err, TLBF_EPARSE,
+                              "%s: ASCII STL cut short: no 'endsolid' at its end (%zu bytes)", path,
+                              size);
+    return TLBF_OK;
+}
+
 int mesh_guard_before(const char *path, const char *ext, tlbf_error *err)
 {
-    if (!ext || (strcasecmp(ext, ".3mf") && strcasecmp(ext, ".off") && strcasecmp(ext, ".ply")))
+    if (!ext ||
+        (strcasecmp(ext, ".3mf") && strcasecmp(ext, ".off") && strcasecmp(ext, ".ply") &&
+         strcasecmp(ext, ".stl")))
         return TLBF_OK;
     FILE *f = fopen(path, "rb");
     if (!f) return TLBF_OK; /* assimp says why */
@@ -177,6 +246,20 @@ int mesh_guard_before(const char *path, const char *ext, tlbf_error *err)
     if (len < 0 || len > (1L << 30)) {
         fclose(f);
         return TLBF_OK;
+    }
+    if (!strcasecmp(ext, ".stl") && len >= 84) { /* binary: its size says so, nothing to read */
+        unsigned char h[84];
+        const int binary = fread(h, 1, 84, f) == 84 &&
+            (unsigned long)len ==
+                84 +
+                    50 *
+                        ((unsigned long)h[80] | (unsigned long)h[81] << 8 |
+                         (unsigned long)h[82] << 16 | (unsigned long)h[83] << 24);
+        if (binary) {
+            fclose(f);
+            return TLBF_OK;
+        }
+        fseek(f, 0, SEEK_SET);
     }
     unsigned char *buf = malloc((size_t)len + 1);
     if (!buf) {
@@ -188,6 +271,8 @@ int mesh_guard_before(const char *path, const char *ext, tlbf_error *err)
     int rc = TLBF_OK;
     if (!strcasecmp(ext, ".3mf"))
         rc = check_zip(path, buf, got, err);
+    else if (!strcasecmp(ext, ".stl"))
+        rc = check_ascii_stl(path, (const char *)buf, got, err);
     else
         rc = check_counts(path, ext, (const char *)buf, got, err);
     free(buf);

@@ -13,7 +13,9 @@ int mesh_alloc(tlbf_mesh *mesh, size_t n_vertices, size_t n_triangles, const cha
                tlbf_error *err);
 
 /* Checks before assimp reads path (mesh_guard.c): a damaged 3MF archive,
- * an ASCII OFF or PLY file with fewer lines than its header declares. */
+ * an ASCII OFF or PLY file with fewer lines than its header declares, an
+ * ASCII STL without 'endsolid' or with a vertex or normal line that does
+ * not hold three numbers. */
 int mesh_guard_before(const char *path, const char *ext, tlbf_error *err);
 
 #endif

@@ -180,52 +180,12 @@ static int weld(tlbf_mesh *m, const char *path, tlbf_error *err)
     return TLBF_OK;
 }
 
-/* assimp reads an ASCII STL cut short as the facets before the cut; a
- * whole one ends with "endsolid". A binary STL is 84 + 50 n bytes. */
-static int check_ascii_stl_end(const char *path, tlbf_error *err)
-{
-    const char *dot = strrchr(path, '.');
-    if (!dot || strcasecmp(dot, ".stl")) return TLBF_OK;
-    FILE *f = fopen(path, "rb");
-    if (!f) return TLBF_OK; /* assimp says why */
-    unsigned char head[84];
-    const size_t got = fread(head, 1, sizeof head, f);
-    fseek(f, 0, SEEK_END);
-    const long size = ftell(f);
-    if (got == sizeof head) {
-        const unsigned long n = (unsigned long)head[80] | (unsigned long)head[81] << 8 |
-            (unsigned long)head[82] << 16 | (unsigned long)head[83] << 24;
-        if (size >= 0 && (unsigned long)size == 84 + 50 * n) {
-            fclose(f);
-            return TLBF_OK;
-        }
-    }
-    if (got < 5 || strncasecmp((const char *)head, "solid", 5)) {
-        fclose(f);
-        return TLBF_OK; /* neither: assimp says why */
-    }
-    char tail[257];
-    const long from = size > 256 ? size - 256 : 0;
-    fseek(f, from, SEEK_SET);
-    const size_t nt = fread(tail, 1, 256, f);
-    fclose(f);
-    tail[nt] = '\0';
-    for (size_t i = 0; i < nt; ++i)
-        if (tail[i] == '\0') tail[i] = ' ';
-    for (char *c = tail; *c; ++c)
-        if (!strncasecmp(c, "endsolid", 8)) return TLBF_OK;
-    return tlbf_error_set(err, TLBF_EPARSE,
-                          "%s: ASCII STL cut short: no 'endsolid' at its end (%ld bytes)", path,
-                          size);
-}
-
 static int read_with_assimp(const char *path, tlbf_mesh *mesh, tlbf_error *err)
 {
     /* no aiProcess_Triangulate: its assertion aborts on some damaged PLY files;
      * from_scene splits polygons itself */
     const unsigned flags = aiProcess_PreTransformVertices;
-    int rc = check_ascii_stl_end(path, err);
-    if (!rc) rc = mesh_guard_before(path, strrchr(path, '.'), err);
+    int rc = mesh_guard_before(path, strrchr(path, '.'), err);
     if (rc) return rc;
     const struct aiScene *scene = aiImportFile(path, flags);
     if (!scene) {
