@@ -282,12 +282,36 @@ static void test_nan_coordinates(void **state)
     assert_string_equal(err.message, expected);
 }
 
+/* An ASCII STL with a bad number: the line named (assimp alone leaks on
+ * it); one without its endsolid: cut short. */
+static void test_ascii_stl_errors(void **state)
+{
+    (void)state;
+    static const char bad[] = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n"
+                              "vertex 1 x 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n";
+    const char *p = tmp_path("bad_number.stl");
+    write_file(p, bad, sizeof bad - 1);
+    tlbf_mesh m;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_mesh_read(p, &m, &err), TLBF_EPARSE);
+    char expected[4200];
+    snprintf(expected, sizeof expected, "%s:5: expected three numbers in 'vertex 1 x 0'", p);
+    assert_string_equal(err.message, expected);
+    p = tmp_path("no_end.stl");
+    write_file(p, bad, 38); /* up to "outer loop" */
+    assert_int_equal(tlbf_mesh_read(p, &m, &err), TLBF_EPARSE);
+    snprintf(expected, sizeof expected,
+             "%s: ASCII STL cut short: no 'endsolid' at its end (38 bytes)", p);
+    assert_string_equal(err.message, expected);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_exporter_round_trip),
         cmocka_unit_test(test_truncated_and_corrupt),
         cmocka_unit_test(test_nan_coordinates),
+        cmocka_unit_test(test_ascii_stl_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
