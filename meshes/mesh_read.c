@@ -6,6 +6,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <errno.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -119,19 +120,89 @@ static int from_scene(const struct aiScene *scene, const char *path, tlbf_mesh *
     return TLBF_OK;
 }
 
+/* Vertices at the same position joined, here rather than by assimp's
+ * aiProcess_JoinIdenticalVertices: that keeps corners apart whose normals
+ * differ (STL gives each facet's corners the facet normal, so every
+ * triangle would stand alone) and merges a NaN vertex into another, which
+ * would hide it. */
+static uint64_t position_hash(const double *p)
+{
+    uint64_t h = 1469598103934665603ull; /* FNV-1a over the coordinates' bits */
+    for (int i = 0; i < 3; ++i) {
+        uint64_t b = 0;
+        const double x = p[i] == 0.0 ? 0.0 : p[i]; /* -0 and 0 are one position */
+        memcpy(&b, &x, sizeof b);
+        for (int k = 0; k < 8; ++k) {
+            h ^= (b >> (8 * k)) & 0xff;
+            h *= 1099511628211ull;
+        }
+    }
+    return h;
+}
+
+/* An open-addressing table of the positions kept so far: linear time. */
+static int weld(tlbf_mesh *m, const char *path, tlbf_error *err)
+{
+    const size_t n = (size_t)m->n_vertices;
+    size_t cap = 16;
+    while (cap < 2 * n)
+        cap *= 2;
+    int *slot = malloc(cap * sizeof *slot), *id = malloc((n + 1) * sizeof *id);
+    if (!slot || !id) {
+        free(slot);
+        free(id);
+        tlbf_mesh_free(m);
+        return tlbf_error_set(err, TLBF_ENOMEM, "%s: out of memory joining vertices", path);
+    }
+    for (size_t k = 0; k < cap; ++k)
+        slot[k] = -1;
+    int kept = 0;
+    double *v = m->vertices;
+    for (size_t k = 0; k < n; ++k) {
+        const double *p = v + 3 * k;
+        size_t s = (size_t)(position_hash(p) & (cap - 1));
+        while (slot[s] >= 0) {
+            const double *q = v + 3 * slot[s];
+            if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) break;
+            s = (s + 1) & (cap - 1);
+        }
+        if (slot[s] < 0) {
+            memmove(v + 3 * kept, p, 3 * sizeof *v); /* kept <= k: in place */
+            slot[s] = kept++;
+        }
+        id[k] = slot[s];
+    }
+    for (int t = 0; t < 3 * m->n_triangles; ++t)
+        m->triangles[t] = id[m->triangles[t]];
+    m->n_vertices = kept;
+    free(slot);
+    free(id);
+    return TLBF_OK;
+}
+
 static int read_with_assimp(const char *path, tlbf_mesh *mesh, tlbf_error *err)
 {
-    const unsigned flags =
-        aiProcess_JoinIdenticalVertices | aiProcess_Triangulate | aiProcess_PreTransformVertices;
+    /* no aiProcess_Triangulate: its assertion aborts on some damaged PLY files;
+     * from_scene splits polygons itself */
+    const unsigned flags = aiProcess_PreTransformVertices;
+    int rc = mesh_guard_before(path, strrchr(path, '.'), err);
+    if (rc) return rc;
     const struct aiScene *scene = aiImportFile(path, flags);
     if (!scene) {
         const char *why = aiGetErrorString();
         return tlbf_error_set(err, TLBF_EPARSE, "%s: not a mesh assimp can read: %s", path,
                               why && why[0] ? why : "no reason given");
     }
-    int rc = from_scene(scene, path, mesh, err);
+    rc = from_scene(scene, path, mesh, err);
     aiReleaseImport(scene);
-    return rc;
+    if (rc) return rc;
+    for (int v = 0; v < mesh->n_vertices; ++v)
+        if (!tlbf_all_finite(mesh->vertices + 3 * v, 3)) {
+            tlbf_mesh_free(mesh);
+            return tlbf_error_set(err, TLBF_ENUMERIC,
+                                  "%s: vertex %d has a NaN or infinite coordinate", path, v);
+        }
+    return weld(mesh, path, err);
 }
 
 int tlbf_mesh_read(const char *path, tlbf_mesh *mesh, tlbf_error *err)
