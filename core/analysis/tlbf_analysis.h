@@ -87,6 +87,26 @@ int tlbf_effort_static(tlbf_effort *ws, tlbf_state *st, const double *tau_load, 
  * C = E^T L^T F F^T L E (p x p, leading dimension p). */
 int tlbf_effort_capacity(tlbf_effort *ws, tlbf_state *st, double *C, tlbf_error *err);
 
+/* The activation QP with n_act further actuators (torque actuators and
+ * reserves, as OpenSim's CoordinateActuator): actuator j adds the
+ * generalized force optimal_force[j] x[j] at system coordinate coord[j],
+ * x[j] unbounded, and x[j]^2 to the cost:
+ *     minimize ||a||^2 + ||x||^2
+ *     s.t.  G (B^T a + tau_passive + sum_j optimal_force[j] x[j] e_coord[j]) = rhs,
+ *           0 <= a <= 1.
+ * At most one actuator per coordinate (n_act <= n). Returns and fills res
+ * as tlbf_activation_qp (U and U_least_norm count x too). */
+int tlbf_activation_qp_actuated(tlbf_effort *ws, tlbf_state *st, int m, const double *G, int ldg,
+                                const double *rhs, int n_act, const int *coord,
+                                const double *optimal_force, double *a, double *x,
+                                tlbf_effort_result *res, tlbf_error *err);
+
+/* B^T (n x r) and tau_passive (n) of the workspace's last evaluation (any
+ * call above), valid until the next call: what the caller needs to apply
+ * the activations without evaluating the paths again. */
+const double *tlbf_effort_last_BT(const tlbf_effort *ws);
+const double *tlbf_effort_last_tau_passive(const tlbf_effort *ws);
+
 /* ================================================================== */
 /* static optimization (docs/static-optimization.md)                    */
 /* ================================================================== */

@@ -1,0 +1,588 @@
+/* test_effort.c - the activation QP and muscle effort (core/analysis/effort.c)
+ * against independent references: B^T a + tau_passive equals the generalized
+ * muscle force -L^T f of tlbf_muscle_forces (identity), the effort equals the
+ * closed form (48) where no bound is active, the bounded QP equals the
+ * active-set reference solver, the capacity equals a sum over the manifold
+ * moment arms of tlbf_muscle_moment_arms, the static effort balances gravity
+ * by tlbf_muscle_forces, and an unreachable demand is TLBF_EINFEASIBLE with
+ * the bounded least-squares activations of its closed form. */
+#include "tlbf_test_util.h"
+
+#include <lapacke.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tlbf_analysis.h"
+#include "tlbf_dynamics.h"
+#include "tlbf_model.h"
+#include "tlbf_muscle.h"
+
+#define OK(call)                                                                                   \
+    do {                                                                                           \
+        int rc_ = (call);                                                                          \
+        if (rc_) fail_msg("%s -> %d: %s", #call, rc_, err.message);                                \
+    } while (0)
+
+static tlbf_error err;
+
+/* A planar girdle-shoulder-elbow chain (as test_muscle_system's): variant
+ * "constrained" couples the clavicle to the shoulder nonlinearly, "simple"
+ * does not. Five muscles over a cylinder, via points, a sphere, a
+ * conditional and a moving point. */
+static const char *chain_json =
+    "{\"format\": \"tlbf-model-1\", \"default_variant\": \"constrained\", \"variants\": {"
+    "\"constrained\": {\"name\": \"chain\", \"gravity\": [0, -9.81, 0],"
+    " \"bodies\": ["
+    "  {\"name\": \"clav\", \"mass\": 0.5, \"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]},"
+    "  {\"name\": \"upper_arm\", \"mass\": 2, \"mass_center\": [0, -0.15, 0],"
+    "   \"inertia\": [0.01, 0.004, 0.01, 0, 0, 0]},"
+    "  {\"name\": \"forearm\", \"mass\": 1.5, \"mass_center\": [0, -0.12, 0],"
+    "   \"inertia\": [0.01, 0.002, 0.01, 0, 0, 0]}],"
+    " \"coordinates\": ["
+    "  {\"name\": \"q_c\", \"range\": [-2, 2]},"
+    "  {\"name\": \"q_sh\", \"range\": [-0.8, 1.2]},"
+    "  {\"name\": \"q_el\", \"range\": [0, 2.2], \"default_value\": 0.5}],"
+    " \"joints\": ["
+    "  {\"name\": \"sc\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"clav\","
+    "   \"coordinates\": [\"q_c\"]},"
+    "  {\"name\": \"gh\", \"type\": \"pin\", \"parent\": \"clav\", \"child\": \"upper_arm\","
+    "   \"in_parent\": {\"translation\": [0.05, 0, 0]}, \"coordinates\": [\"q_sh\"]},"
+    "  {\"name\": \"elbow\", \"type\": \"pin\", \"parent\": \"upper_arm\", \"child\": \"forearm\","
+    "   \"in_parent\": {\"translation\": [0, -0.3, 0]}, \"coordinates\": [\"q_el\"]}],"
+    " \"couplings\": [{\"name\": \"rhythm\", \"dependent\": \"q_c\", \"independent\": [\"q_sh\"],"
+    "   \"function\": {\"type\": \"polynomial\", \"coefficients\": [0, 0.3, 0.1]}}],"
+    " \"wrap_objects\": ["
+    "  {\"name\": \"elbow_cyl\", \"type\": \"cylinder\", \"body\": \"upper_arm\","
+    "   \"translation\": [0, -0.3, 0], \"radius\": 0.02, \"length\": 0.1},"
+    "  {\"name\": \"head\", \"type\": \"sphere\", \"body\": \"clav\","
+    "   \"translation\": [0.05, 0, 0], \"radius\": 0.025}],"
+    " \"muscles\": ["
+    "  {\"name\": \"extensor\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 800,"
+    "   \"optimal_fiber_length\": 0.13, \"tendon_slack_length\": 0.14,"
+    "   \"pennation_angle\": 0.2, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [-0.025, -0.2, 0]},"
+    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [-0.025, -0.08, 0]}],"
+    "   \"path_wraps\": [{\"wrap_object\": \"elbow_cyl\"}]},"
+    "  {\"name\": \"via\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 500,"
+    "   \"optimal_fiber_length\": 0.12, \"tendon_slack_length\": 0.25,"
+    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"a\", \"body\": \"ground\", \"location\": [0, 0.1, 0.01]},"
+    "    {\"name\": \"b\", \"body\": \"clav\", \"location\": [0.03, 0.02, 0.01]},"
+    "    {\"name\": \"c\", \"body\": \"upper_arm\", \"location\": [0.01, -0.15, 0.02]},"
+    "    {\"name\": \"d\", \"body\": \"forearm\", \"location\": [0, -0.1, 0.01]}]},"
+    "  {\"name\": \"over_head\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 600,"
+    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.05,"
+    "   \"pennation_angle\": 0.1, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"clav\", \"location\": [0.01, 0.03, 0.005]},"
+    "    {\"name\": \"i\", \"body\": \"upper_arm\", \"location\": [0.03, -0.08, 0.005]}],"
+    "   \"path_wraps\": [{\"wrap_object\": \"head\"}]},"
+    "  {\"name\": \"cond\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 300,"
+    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.2,"
+    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0.02, -0.05, 0]},"
+    "    {\"name\": \"v\", \"type\": \"conditional\", \"body\": \"upper_arm\","
+    "     \"location\": [0.035, -0.2, 0], \"coordinate\": \"q_el\", \"range\": [1.0, 3.0]},"
+    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [0.02, -0.1, 0]}]},"
+    "  {\"name\": \"moving\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 400,"
+    "   \"optimal_fiber_length\": 0.15, \"tendon_slack_length\": 0.12,"
+    "   \"pennation_angle\": 0.05, \"max_contraction_velocity\": 10,"
+    "   \"path_points\": ["
+    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0, -0.05, 0.01]},"
+    "    {\"name\": \"m\", \"type\": \"moving\", \"body\": \"forearm\", \"location\": [0, 0, 0],"
+    "     \"x\": {\"coordinate\": \"q_el\", \"function\": {\"type\": \"linear\","
+    "             \"coefficients\": [0.01, 0.02]}},"
+    "     \"y\": {\"coordinate\": null, \"function\": {\"type\": \"constant\", \"value\": -0.06}},"
+    "     \"z\": {\"coordinate\": \"q_c\", \"function\": {\"type\": \"polynomial\","
+    "             \"coefficients\": [0.01, 0.02, 0.03]}}}]}]},"
+    "\"simple\": {\"base\": \"constrained\", \"couplings\": []}}}";
+
+typedef struct fixture {
+    tlbf_model_desc d;
+    tlbf_system *sys;
+    tlbf_state *st;
+    tlbf_muscle_set *set;
+    tlbf_effort *ws;
+    int n, r, p;
+} fixture;
+
+static void open_model(fixture *f, const char *json, const char *path, const char *variant,
+                       const tlbf_effort_options *opt)
+{
+    memset(f, 0, sizeof *f);
+    if (json)
+        OK(tlbf_model_read_json_string(json, "chain.json", variant, &f->d, &err));
+    else
+        OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
+    OK(tlbf_system_build(&f->d, &f->sys, &err));
+    OK(tlbf_state_create(f->sys, &f->st, &err));
+    OK(tlbf_muscle_set_create(f->sys, TLBF_PATHS_ANALYTIC, &f->set, &err));
+    OK(tlbf_effort_create(f->set, opt, &f->ws, &err));
+    f->n = tlbf_system_n(f->sys);
+    f->r = tlbf_muscle_set_count(f->set);
+    f->p = tlbf_muscle_set_n_independent(f->set);
+}
+
+static void close_model(fixture *f)
+{
+    tlbf_effort_free(f->ws);
+    tlbf_muscle_set_free(f->set);
+    tlbf_state_free(f->st);
+    tlbf_system_free(f->sys);
+    tlbf_model_desc_free(&f->d);
+}
+
+static unsigned long long rng_state = 88172645463325252ULL;
+static double uniform(double lo, double hi)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return lo + (hi - lo) * (double)(rng_state >> 11) / 9007199254740992.0;
+}
+
+/* A random configuration (independents in the inner 60% of their ranges,
+ * dependents assembled) with random speeds; redrawn while a path is
+ * unsolved. */
+static void random_state(fixture *f, double speed)
+{
+    double q[64], u[64];
+    for (int attempt = 0; attempt < 20; ++attempt) {
+        for (int i = 0; i < f->n; ++i) {
+            const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
+            double w = c->range[1] - c->range[0];
+            q[i] = uniform(c->range[0] + 0.2 * w, c->range[1] - 0.2 * w);
+            u[i] = uniform(-speed, speed);
+        }
+        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+        OK(tlbf_state_set_u(f->sys, f->st, u, &err));
+        OK(tlbf_state_assemble(f->sys, f->st, &err));
+        if (tlbf_muscle_paths(f->set, f->st, NULL, NULL, NULL, &err) == 0) return;
+    }
+    fail_msg("20 random poses in a row with an unsolved path: %s", err.message);
+}
+
+static double max_abs(const double *x, int n)
+{
+    double m = 0;
+    for (int i = 0; i < n; ++i)
+        m = fmax(m, fabs(x[i]));
+    return m;
+}
+
+/* B^T a + tau_passive equals tau = -L^T f of tlbf_muscle_forces at the same
+ * activations (rigid tendon), with physiology; without it B^T a equals
+ * -L^T (F0 a) from the path Jacobian alone. */
+static void test_matrices_identity(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int v = 0; v < 2; ++v)
+        for (int phys = 1; phys >= 0; --phys) {
+            tlbf_effort_options o;
+            tlbf_effort_options_default(&o);
+            o.physiology = phys;
+            fixture f;
+            open_model(&f, chain_json, NULL, variants[v], &o);
+            double *BT = calloc((size_t)f.n * f.r, sizeof *BT), taup[64], tau[64], mine[64];
+            double a[64], L[512];
+            for (int trial = 0; trial < 10; ++trial) {
+                random_state(&f, 2.0);
+                for (int i = 0; i < f.r; ++i)
+                    a[i] = uniform(0, 1);
+                OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
+                if (phys) {
+                    OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, NULL, tau, &err));
+                } else {
+                    OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
+                    for (int j = 0; j < f.n; ++j) {
+                        tau[j] = 0;
+                        for (int i = 0; i < f.r; ++i)
+                            tau[j] -= L[i + f.r * j] * f.d.muscles[i].max_isometric_force * a[i];
+                    }
+                }
+                for (int j = 0; j < f.n; ++j) {
+                    mine[j] = taup[j];
+                    for (int i = 0; i < f.r; ++i)
+                        mine[j] += BT[j + (size_t)f.n * i] * a[i];
+                    if (!phys) assert_near(taup[j], 0.0, 0.0);
+                }
+                double scale = fmax(1.0, max_abs(tau, f.n));
+                for (int j = 0; j < f.n; ++j)
+                    assert_near(mine[j], tau[j], 1e-12 * scale);
+            }
+            free(BT);
+            close_model(&f);
+        }
+}
+
+/* The effort quantities against references computed here: the closed form
+ * (48) by a Cholesky solve of G B^T B G^T where no bound is active, the
+ * bounded QP against the active-set reference solver everywhere, U >= the
+ * least-norm U where bounds are active (the QP only adds constraints). */
+static void check_random_demands(fixture *f, int m, int trials, int *n_free, int *n_bounded)
+{
+    double *BT = calloc((size_t)f->n * f->r, sizeof *BT), taup[64], G[64 * 64], rhs[64];
+    double Aeq[64 * 64], beq[64], W[64 * 64], y[64], a[64], aln[64], a0[64];
+    for (int trial = 0; trial < trials; ++trial) {
+        random_state(f, 1.0);
+        OK(tlbf_effort_matrices(f->ws, f->st, BT, taup, &err));
+        for (int k = 0; k < m; ++k)
+            for (int j = 0; j < f->n; ++j)
+                G[k + m * j] = uniform(-1, 1);
+        /* a demand some activations in (0, 0.6) realize: feasible */
+        for (int i = 0; i < f->r; ++i)
+            a0[i] = uniform(0, 0.6);
+        for (int k = 0; k < m; ++k) {
+            rhs[k] = 0;
+            for (int j = 0; j < f->n; ++j) {
+                double t = taup[j];
+                for (int i = 0; i < f->r; ++i)
+                    t += BT[j + (size_t)f->n * i] * a0[i];
+                rhs[k] += G[k + m * j] * t;
+            }
+        }
+        tlbf_effort_result res;
+        OK(tlbf_activation_qp(f->ws, f->st, m, G, m, rhs, a, aln, &res, &err));
+        assert_int_equal(res.feasible, 1);
+        assert_int_equal(res.status, TLBF_QP_OPTIMAL);
+        /* the reference: Aeq = G B^T, beq = rhs - G tau_passive formed here */
+        for (int k = 0; k < m; ++k) {
+            beq[k] = rhs[k];
+            for (int j = 0; j < f->n; ++j)
+                beq[k] -= G[k + m * j] * taup[j];
+            for (int i = 0; i < f->r; ++i) {
+                Aeq[k + m * i] = 0;
+                for (int j = 0; j < f->n; ++j)
+                    Aeq[k + m * i] += G[k + m * j] * BT[j + (size_t)f->n * i];
+            }
+        }
+        for (int k = 0; k < m; ++k)
+            for (int l = 0; l < m; ++l) {
+                W[k + m * l] = 0;
+                for (int i = 0; i < f->r; ++i)
+                    W[k + m * l] += Aeq[k + m * i] * Aeq[l + m * i];
+            }
+        memcpy(y, beq, sizeof(double) * (size_t)m);
+        assert_int_equal(LAPACKE_dposv(LAPACK_COL_MAJOR, 'L', m, 1, W, m, y, m), 0);
+        double U48 = 0;
+        for (int k = 0; k < m; ++k)
+            U48 += beq[k] * y[k];
+        assert_near_rel(res.U_least_norm, U48, 1e-9, 1e-12);
+        int inside = 1;
+        for (int i = 0; i < f->r; ++i) {
+            double ai = 0; /* (47): a = (G B^T)^T y */
+            for (int k = 0; k < m; ++k)
+                ai += Aeq[k + m * i] * y[k];
+            assert_near(aln[i], ai, 1e-9 * fmax(1.0, fabs(ai)));
+            if (ai < 0 || ai > 1) inside = 0;
+        }
+        assert_int_equal(res.bounds_active, !inside);
+        if (inside) {
+            ++*n_free;
+            assert_near_rel(res.U, U48, 1e-9, 1e-12);
+        } else {
+            ++*n_bounded;
+            assert_true(res.U >= U48 * (1 - 1e-12));
+        }
+        tlbf_qp_problem p = {.n = f->r, .m_eq = m, .Aeq = Aeq, .ldaeq = m, .beq = beq, .lda = 1};
+        double lb[64], ub[64];
+        for (int i = 0; i < f->r; ++i) {
+            lb[i] = 0;
+            ub[i] = 1;
+        }
+        p.lb = lb;
+        p.ub = ub;
+        tlbf_qp_solution s;
+        OK(tlbf_qp_solution_alloc(&s, f->r, 0, m, &err));
+        OK(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &p, NULL, &s, &err));
+        double ref = 0;
+        for (int i = 0; i < f->r; ++i) {
+            assert_near(a[i], s.x[i], 1e-7);
+            assert_true(a[i] >= 0 && a[i] <= 1);
+            ref += s.x[i] * s.x[i];
+        }
+        assert_near_rel(res.U, ref, 1e-8, 1e-12);
+        assert_below(res.residual, 1e-9 * fmax(1.0, max_abs(beq, m)));
+        assert_below(res.kkt, 1e-8);
+        tlbf_qp_solution_free(&s);
+    }
+    free(BT);
+}
+
+static void test_qp_references(void **state)
+{
+    (void)state;
+    tlbf_qp_solver solvers[] = {TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET};
+    for (int s = 0; s < 2; ++s) {
+        tlbf_effort_options o;
+        tlbf_effort_options_default(&o);
+        o.solver = solvers[s];
+        fixture f;
+        open_model(&f, chain_json, NULL, "simple", &o);
+        int n_free = 0, n_bounded = 0;
+        for (int m = 1; m <= 3; ++m)
+            check_random_demands(&f, m, 30, &n_free, &n_bounded);
+        print_message("chain, %s: %d demands inside the bounds, %d with bounds active\n",
+                      tlbf_qp_solver_name(solvers[s]), n_free, n_bounded);
+        /* both branches were exercised */
+        assert_true(n_free >= 5);
+        assert_true(n_bounded >= 5);
+        close_model(&f);
+    }
+}
+
+/* C = E^T L^T F F^T L E against sum_i F_ii^2 r_i r_i^T with r_i the
+ * manifold moment arms -(L E) of tlbf_muscle_moment_arms and F_ii the
+ * active gain of tlbf_muscle_forces. */
+static void test_capacity(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int v = 0; v < 2; ++v) {
+        fixture f;
+        open_model(&f, chain_json, NULL, variants[v], NULL);
+        double C[64], R[512], a[64];
+        tlbf_muscle_eval ev[64];
+        for (int i = 0; i < f.r; ++i)
+            a[i] = 1;
+        for (int trial = 0; trial < 10; ++trial) {
+            random_state(&f, 1.0);
+            OK(tlbf_effort_capacity(f.ws, f.st, C, &err));
+            OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
+            OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, NULL, &err));
+            double scale = 0;
+            for (int k = 0; k < f.p * f.p; ++k)
+                scale = fmax(scale, fabs(C[k]));
+            for (int k = 0; k < f.p; ++k)
+                for (int l = 0; l < f.p; ++l) {
+                    double ref = 0;
+                    for (int i = 0; i < f.r; ++i)
+                        ref +=
+                            ev[i].active_gain * ev[i].active_gain * R[i + f.r * k] * R[i + f.r * l];
+                    assert_near(C[k + f.p * l], ref, 1e-12 * scale);
+                }
+        }
+        close_model(&f);
+    }
+}
+
+/* Static effort balances gravity and the hand load on the manifold: with
+ * the returned a, E^T (-L^T F0 a) = E^T (g(q) + load), L from
+ * tlbf_muscle_paths, g from tlbf_gravity, E from the constraint basis, to
+ * 1e-9 (no physiology: the chain's muscles are stretched so far at most
+ * poses that their passive forces alone exceed what gravity asks). */
+static void test_static_balance(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int v = 0; v < 2; ++v) {
+        tlbf_effort_options o;
+        tlbf_effort_options_default(&o);
+        o.physiology = 0;
+        fixture f;
+        open_model(&f, chain_json, NULL, variants[v], &o);
+        double a[64], tau[64], g[64], E[256], load[64], L[512];
+        int solved = 0;
+        for (int trial = 0; trial < 10; ++trial) {
+            random_state(&f, 0.0);
+            /* a load that some activations in (0, 0.6) balance: BT a0 - g(q) */
+            double *BT = calloc((size_t)f.n * f.r, sizeof *BT), a0[64];
+            OK(tlbf_effort_matrices(f.ws, f.st, BT, NULL, &err));
+            OK(tlbf_gravity(f.sys, f.st, g, &err));
+            for (int i = 0; i < f.r; ++i)
+                a0[i] = uniform(0, 0.6);
+            for (int j = 0; j < f.n; ++j) {
+                load[j] = -g[j];
+                for (int i = 0; i < f.r; ++i)
+                    load[j] += BT[j + (size_t)f.n * i] * a0[i];
+            }
+            free(BT);
+            tlbf_effort_result res;
+            int rc = tlbf_effort_static(f.ws, f.st, load, a, &res, &err);
+            if (rc == TLBF_EINFEASIBLE) {
+                print_message("infeasible: %s\n", err.message);
+                continue;
+            }
+            OK(rc);
+            ++solved;
+            OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
+            for (int j = 0; j < f.n; ++j) {
+                tau[j] = 0; /* -L^T (F0 a) */
+                for (int i = 0; i < f.r; ++i)
+                    tau[j] -= L[i + f.r * j] * f.d.muscles[i].max_isometric_force * a[i];
+            }
+            OK(tlbf_gravity(f.sys, f.st, g, &err));
+            OK(tlbf_muscle_set_constraint_basis(f.set, f.st, E, &err));
+            for (int k = 0; k < f.p; ++k) {
+                double lhs = 0, rhs = 0;
+                for (int j = 0; j < f.n; ++j) {
+                    lhs += E[j + f.n * k] * tau[j];
+                    rhs += E[j + f.n * k] * (g[j] + load[j]);
+                }
+                assert_near(lhs, rhs, 1e-9 * fmax(1.0, fabs(rhs)));
+            }
+        }
+        print_message("chain %s: %d of 10 static poses feasible\n", variants[v], solved);
+        assert_int_equal(solved, 10);
+        close_model(&f);
+    }
+}
+
+/* A demand far beyond the muscles: TLBF_EINFEASIBLE, U = inf, and the
+ * activations of the closed-form bounded least squares of one row: a_i = 1
+ * where the muscle pushes towards the demand, 0 where it pushes against. */
+static void test_infeasible(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "simple", NULL);
+    double *BT = calloc((size_t)f.n * f.r, sizeof *BT), taup[64], a[64], G[64], rhs = 1e6;
+    random_state(&f, 0.0);
+    OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
+    for (int j = 0; j < f.n; ++j)
+        G[j] = j == 1; /* the shoulder row */
+    tlbf_effort_result res;
+    int rc = tlbf_activation_qp(f.ws, f.st, 1, G, 1, &rhs, a, NULL, &res, &err);
+    assert_int_equal(rc, TLBF_EINFEASIBLE);
+    assert_non_null(strstr(err.message, "the muscles cannot meet the demand"));
+    assert_non_null(strstr(err.message, "1e+06 asked"));
+    assert_int_equal(res.feasible, 0);
+    assert_true(isinf(res.U));
+    double reached = taup[1];
+    for (int i = 0; i < f.r; ++i) {
+        double expect = BT[1 + f.n * i] > 1e-9 ? 1.0 : 0.0;
+        if (fabs(BT[1 + f.n * i]) > 1e-9) assert_near(a[i], expect, 1e-6);
+        reached += BT[1 + f.n * i] * a[i];
+    }
+    assert_near_rel(res.residual, rhs - reached, 1e-9, 1.0);
+    /* the message names the reached value */
+    char text[64];
+    snprintf(text, sizeof text, "%.6g reached", reached);
+    assert_non_null(strstr(err.message, text));
+    free(BT);
+    close_model(&f);
+}
+
+/* Torque actuators next to the muscles: a demand beyond the muscles is met
+ * with the actuator taking the rest, equal to the active-set reference on
+ * the same problem formed here (actuator column optimal_force e_j, free). */
+static void test_actuated(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "simple", NULL);
+    double *BT = calloc((size_t)f.n * f.r, sizeof *BT), taup[64], a[64], x[4], G[3 * 64];
+    int coord[3] = {0, 1, 2};
+    double force[3] = {30, 50, 20};
+    for (int trial = 0; trial < 10; ++trial) {
+        random_state(&f, 1.0);
+        OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
+        int m = 1 + trial % 3;
+        double rhs[3];
+        for (int k = 0; k < m; ++k) {
+            for (int j = 0; j < f.n; ++j)
+                G[k + m * j] = uniform(-1, 1);
+            rhs[k] = uniform(-300, 300); /* beyond the chain's muscles */
+        }
+        tlbf_effort_result res;
+        OK(tlbf_activation_qp_actuated(f.ws, f.st, m, G, m, rhs, 3, coord, force, a, x, &res,
+                                       &err));
+        int nv = f.r + 3;
+        double Aeq[3 * 64], beq[3], lb[64], ub[64];
+        for (int k = 0; k < m; ++k) {
+            beq[k] = rhs[k];
+            for (int j = 0; j < f.n; ++j)
+                beq[k] -= G[k + m * j] * taup[j];
+            for (int i = 0; i < f.r; ++i) {
+                Aeq[k + m * i] = 0;
+                for (int j = 0; j < f.n; ++j)
+                    Aeq[k + m * i] += G[k + m * j] * BT[j + (size_t)f.n * i];
+            }
+            for (int c = 0; c < 3; ++c)
+                Aeq[k + m * (f.r + c)] = G[k + m * coord[c]] * force[c];
+        }
+        for (int i = 0; i < nv; ++i) {
+            lb[i] = i < f.r ? 0 : -INFINITY;
+            ub[i] = i < f.r ? 1 : INFINITY;
+        }
+        tlbf_qp_problem p = {
+            .n = nv, .m_eq = m, .Aeq = Aeq, .ldaeq = m, .beq = beq, .lb = lb, .ub = ub, .lda = 1};
+        tlbf_qp_solution s;
+        OK(tlbf_qp_solution_alloc(&s, nv, 0, m, &err));
+        OK(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &p, NULL, &s, &err));
+        double ref = 0;
+        for (int i = 0; i < nv; ++i) {
+            double mine = i < f.r ? a[i] : x[i - f.r];
+            assert_near(mine, s.x[i], 1e-7 * fmax(1.0, fabs(s.x[i])));
+            ref += s.x[i] * s.x[i];
+        }
+        assert_near_rel(res.U, ref, 1e-8, 1e-12);
+        assert_below(res.residual, 1e-9 * fmax(1.0, max_abs(beq, m)));
+        tlbf_qp_solution_free(&s);
+    }
+    /* an actuator on a coordinate the model does not have */
+    int bad = 7;
+    double rhs1 = 1;
+    int rc =
+        tlbf_activation_qp_actuated(f.ws, f.st, 1, G, 1, &rhs1, 1, &bad, force, a, x, NULL, &err);
+    assert_int_equal(rc, TLBF_EINVAL);
+    assert_string_equal(err.message,
+                        "tlbf_activation_qp_actuated: actuator 0 acts on coordinate "
+                        "7, not one of the model's 0..2");
+    free(BT);
+    close_model(&f);
+}
+
+/* Bad arguments: exact codes and messages. */
+static void test_bad_arguments(void **state)
+{
+    (void)state;
+    fixture f;
+    open_model(&f, chain_json, NULL, "simple", NULL);
+    double G[64] = {0}, rhs[8] = {0}, a[64];
+    int rc = tlbf_activation_qp(f.ws, f.st, 4, G, 4, rhs, a, NULL, NULL, &err);
+    assert_int_equal(rc, TLBF_EINVAL);
+    assert_string_equal(err.message,
+                        "tlbf_activation_qp: 4 demand rows (leading dimension 4) "
+                        "for a model of 3 coordinates: expected 1 to 3 rows");
+    rhs[0] = NAN;
+    rc = tlbf_activation_qp(f.ws, f.st, 1, G, 1, rhs, a, NULL, NULL, &err);
+    assert_int_equal(rc, TLBF_ENUMERIC);
+    assert_string_equal(err.message, "tlbf_activation_qp: demand row 0 is not finite (nan)");
+    close_model(&f);
+}
+
+/* The shoulder (20 muscles, 13 coordinates, constrained and simple): the
+ * B^T identity and the QP against the active-set reference on random
+ * 3-row demands, the law (45)'s shape. */
+static void test_shoulder(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int v = 0; v < 2; ++v) {
+        fixture f;
+        open_model(&f, NULL, tlbf_test_source("models/shoulder_desapio13.json"), variants[v], NULL);
+        int n_free = 0, n_bounded = 0;
+        check_random_demands(&f, 3, 8, &n_free, &n_bounded);
+        print_message("shoulder %s: %d demands inside the bounds, %d with bounds active\n",
+                      variants[v], n_free, n_bounded);
+        close_model(&f);
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_matrices_identity), cmocka_unit_test(test_qp_references),
+        cmocka_unit_test(test_capacity),          cmocka_unit_test(test_static_balance),
+        cmocka_unit_test(test_infeasible),        cmocka_unit_test(test_actuated),
+        cmocka_unit_test(test_bad_arguments),     cmocka_unit_test(test_shoulder),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
