@@ -125,6 +125,26 @@ static int range_option(const char *name, const char *text, double lo, double hi
     return 0;
 }
 
+/* Muscle actuation (docs/control.md): whether, when and by how much the
+ * muscles fell short of the law (45), and what the reserves did. */
+static void print_muscle_actuation(const tlbf_variant_result *r)
+{
+    if (r->n_muscles == 0 || r->n_samples == 0) return;
+    printf("  %s: %d muscles, %ld activation QPs, activations in [%.4g, %.4g]; ", r->variant,
+           r->n_muscles, r->qp_solves, r->min_activation, r->max_activation);
+    if (r->qp_infeasible == 0) {
+        printf("the muscles realized f* at every evaluation (max |task accel error| %.3g)\n",
+               r->max_task_accel_error_feasible);
+        return;
+    }
+    printf("the muscles fell short of (45) at %ld evaluations between t = %.4g and %.4g s, by up "
+           "to %.4g N m at t = %.4g s; the reserves covered %ld of them (max %.4g N m), %ld "
+           "were left unmet\n",
+           r->qp_infeasible, r->first_infeasible_t, r->last_infeasible_t,
+           r->max_infeasible_residual, r->max_infeasible_residual_t, r->qp_reserve_used,
+           r->max_reserve_force, r->qp_unmet);
+}
+
 /* The closed-loop branch: task-level control scenarios (docs/control.md).
  * Options: --out DIR (required), --duration T, --accuracy A, --interval DT and
  * --variant NAME override the scenario's values; --no-plots skips the figures
@@ -181,6 +201,8 @@ static int simulate_scenario(const char *path, const tlbf_cli_option *o)
                    r->mc, r->steps, r->evaluations, r->max_closed_form_error, r->max_passive_torque,
                    r->max_constraint_error, r->real_time_factor, r->status ? "  STOPPED" : "");
         }
+        for (int i = 0; i < res.n_variants; ++i)
+            print_muscle_actuation(&res.v[i]);
         for (int i = 1; i < res.n_variants && res.max_dtau; ++i)
             for (int j = 0; j < res.n_compare; ++j)
                 printf("  tau %-16s max |%s| %9.4f  max |%s| %9.4f  max |difference| %9.4f N m\n",

@@ -134,6 +134,7 @@ static int sample(scenario_run *r, tlbf_variant_result *vr, scenario_writers *w,
     vr->max_task_accel_error = fmax(vr->max_task_accel_error, amis);
     vr->final_task_error = emax;
     vr->t_end = t;
+    if (r->mus && (rc = tlbf_scn_muscles_sample(r, st, tau, vr, w, err))) return rc;
     /* series */
     int need = vr->n_samples + 1;
     if (tlbf_array_reserve((void **)&vr->t, &cap[0], need, sizeof(double)) ||

@@ -7,8 +7,39 @@
 #ifndef TLBF_SCENARIO_INTERNAL_H
 #define TLBF_SCENARIO_INTERNAL_H
 
+#include "tlbf_analysis.h"
 #include "tlbf_control.h"
 #include "tlbf_io.h"
+
+/* Muscle actuation of a run (scenario_muscles.c; docs/control.md, "Muscle
+ * actuation"): the activation QP of (45) at every control evaluation. */
+typedef struct scenario_muscles {
+    tlbf_muscle_set *set;
+    tlbf_effort *eff;
+    int r, n_tq, n_res; /* muscles, torque actuators, reserves */
+    int *act_coord;     /* n_tq + n_res: system coordinate of each actuator */
+    double *act_force;  /* n_tq + n_res: optimal force */
+    double *G, *rhs, *w;  /* k x n, k, n: the rows of (45) */
+    double *cmd, *a, *x;  /* r: the QP's activations, r: applied, n_tq + n_res */
+    double *held;         /* r: the command held since the last tick */
+    double *tau, *udot, *lambda, *phi; /* n, n, mc, mc */
+    double *qrow;                      /* 8 + n_tq + n_res: a row of the _qp file */
+    double *arow;                      /* 2 r: a row of the _activations file */
+    /* activation dynamics between ticks (control rate): state at the last tick */
+    double tick, next_tick;
+    int started;
+    /* the last evaluation */
+    tlbf_effort_result last;
+    int last_rc, reserve_used;
+    double t_last;
+    /* over every control evaluation */
+    long solves, infeasible, reserve_steps, unmet;
+    double muscle_resid; /* the muscles' residual of (45) at the last evaluation */
+    double first_bad_t, last_bad_t, max_resid, max_resid_t, max_reserve;
+    /* series at the samples, for the plots */
+    int ns, cap_t, cap_a, cap_s;
+    double *st, *sa, *sres; /* ns, ns x r, ns */
+} scenario_muscles;
 
 typedef struct scenario_run {
     const tlbf_scenario *sc;
@@ -39,12 +70,15 @@ typedef struct scenario_run {
     int cb_rc;
     tlbf_error cb_err;
     double task_bound, constraint_bound;
+    scenario_muscles *mus; /* NULL: ideal joint torques */
 } scenario_run;
 
 typedef struct scenario_writers {
     int open;
     tlbf_sto_writer q, u, task, tau, lambda, checks;
     int have_lambda;
+    tlbf_sto_writer activations, qp; /* muscle actuation */
+    int have_muscles;
 } scenario_writers;
 
 /* scenario_prepare.c: build variant vi's system and resolve and check
@@ -56,6 +90,20 @@ void tlbf_scn_run_free(scenario_run *r);
 void tlbf_scn_rot_exp(const double v[3], double R[9]);
 /* The control law on st (tlbf_control_eval, errors, f*, tau0, the law). */
 int tlbf_scn_control_at(scenario_run *r, tlbf_state *st, tlbf_error *err);
+
+/* scenario_muscles.c: create the muscle set and the activation QP of a run
+ * with "actuation": "muscles" (nothing otherwise); free it. */
+int tlbf_scn_muscles_prepare(scenario_run *r, tlbf_error *err);
+void tlbf_scn_muscles_free(scenario_run *r);
+/* After the torque law at st: the activations of (45), the muscle
+ * generalized force into r->ctl->tau and its multipliers into
+ * r->ctl->lambda. */
+int tlbf_scn_muscles_law(scenario_run *r, tlbf_state *st, tlbf_error *err);
+/* At an output sample (after the law at st; tau the applied generalized
+ * force): the checks where the QP was feasible, the rows of the
+ * _activations and _qp files, the statistics into vr. */
+int tlbf_scn_muscles_sample(scenario_run *r, tlbf_state *st, const double *tau,
+                            tlbf_variant_result *vr, scenario_writers *w, tlbf_error *err);
 
 /* scenario_output.c */
 int tlbf_scn_writers_open(scenario_writers *w, scenario_run *r, const char *dir, tlbf_error *err);

@@ -130,6 +130,7 @@ int tlbf_scn_control_at(scenario_run *r, tlbf_state *st, tlbf_error *err)
         for (int j = 0; j < r->mc; ++j)
             if (!r->lambda_d_set[j]) r->lambda_d[j] = r->ctl->alpha[j] + r->ctl->rho[j];
     rc = tlbf_control_law(r->ctl, r->fstar, tau0, r->lambda_d, NULL, NULL, err);
+    if (!rc && r->mus) rc = tlbf_scn_muscles_law(r, st, err); /* replaces tau and lambda */
     if (rc) return rc;
     r->n_control++;
     const double *tau = r->ctl->tau;

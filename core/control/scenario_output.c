@@ -58,6 +58,49 @@ static void free_labels(char **l, int n)
     free(l);
 }
 
+/* Muscle actuation: _activations (the applied activations, one column per
+ * muscle) and _qp (the QP per sample: status, feasible, reserves used, U,
+ * the residual of (45) left, the muscles' own shortfall, the certificate,
+ * the task acceleration error, the torque actuators' and reserves'
+ * generalized forces). */
+static int open_muscle_writers(scenario_writers *w, scenario_run *r, const char *dir,
+                               tlbf_error *err)
+{
+    const scenario_muscles *m = r->mus;
+    int na = m->n_tq + m->n_res, nq = 8 + na;
+    /* with activation dynamics the QP's command follows (<muscle>_command) */
+    int dyn = r->sc->activation_time_constant > 0, nac = dyn ? 2 * m->r : m->r;
+    char **la = calloc(2 * (size_t)m->r + 1, sizeof(char *));
+    char **lq = calloc((size_t)nq + 1, sizeof(char *));
+    int rc = la && lq ? 0 : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    static const char *const head[8] = {"status",   "feasible",         "reserves_used",
+                                        "effort",   "residual",         "muscle_shortfall",
+                                        "kkt",      "task_accel_error"};
+    for (int i = 0; !rc && i < m->r; ++i) {
+        char b[256];
+        la[i] = tlbf_strdup(tlbf_muscle_set_desc(m->set, i)->name);
+        snprintf(b, sizeof b, "%s_command", tlbf_muscle_set_desc(m->set, i)->name);
+        la[m->r + i] = tlbf_strdup(b);
+    }
+    for (int i = 0; !rc && i < 8; ++i)
+        lq[i] = tlbf_strdup(head[i]);
+    for (int j = 0; !rc && j < na; ++j) {
+        char b[256];
+        snprintf(b, sizeof b, "%s_%s", tlbf_system_coordinate_name(r->sys, m->act_coord[j]),
+                 j < m->n_tq ? "torque" : "reserve");
+        lq[8 + j] = tlbf_strdup(b);
+    }
+    char name[160];
+    snprintf(name, sizeof name, "%s %s activations", r->sc->name, r->vlabel);
+    if (!rc) rc = open_writer(&w->activations, dir, r->vlabel, "activations", name, nac, la, err);
+    snprintf(name, sizeof name, "%s %s activation QP", r->sc->name, r->vlabel);
+    if (!rc) rc = open_writer(&w->qp, dir, r->vlabel, "qp", name, nq, lq, err);
+    if (!rc) w->have_muscles = 1;
+    free_labels(la, 2 * m->r);
+    free_labels(lq, nq);
+    return rc;
+}
+
 int tlbf_scn_writers_open(scenario_writers *w, scenario_run *r, const char *dir, tlbf_error *err)
 {
     memset(w, 0, sizeof *w);
@@ -125,6 +168,7 @@ int tlbf_scn_writers_open(scenario_writers *w, scenario_run *r, const char *dir,
                    "max_abs_task_accel_error", "max_abs_closed_form_error"};
     snprintf(name, sizeof name, "%s %s checks", r->sc->name, r->vlabel);
     if (!rc) rc = open_writer(&w->checks, dir, r->vlabel, "checks", name, 5, lc, err);
+    if (!rc && r->mus) rc = open_muscle_writers(w, r, dir, err);
     free(dnames);
     free(snames);
     free(cnames);
@@ -142,14 +186,56 @@ void tlbf_scn_writers_close(scenario_writers *w)
     if (w->tau.f) tlbf_sto_writer_close(&w->tau, &e);
     if (w->have_lambda && w->lambda.f) tlbf_sto_writer_close(&w->lambda, &e);
     if (w->checks.f) tlbf_sto_writer_close(&w->checks, &e);
+    if (w->activations.f) tlbf_sto_writer_close(&w->activations, &e);
+    if (w->qp.f) tlbf_sto_writer_close(&w->qp, &e);
     w->open = 0;
 }
 
 /* ------------------------------------------------------------------ plots */
 
+/* <variant>_activations: the applied activations, and the residual of (45)
+ * the QP left (0 wherever the muscles met the law). */
+static int plot_muscles(const scenario_run *r, const char *dir, tlbf_error *err)
+{
+    const scenario_muscles *m = r->mus;
+    int ns = m->ns, nr = m->r;
+    if (ns < 2) return 0;
+    double *ys = calloc((size_t)ns * nr + 1, sizeof(double));
+    tlbf_plot_series *s1 = calloc((size_t)nr + 1, sizeof *s1);
+    if (!ys || !s1) {
+        free(ys);
+        free(s1);
+        return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    }
+    for (int i = 0; i < nr; ++i) {
+        double *y = ys + (size_t)i * ns;
+        for (int k = 0; k < ns; ++k)
+            y[k] = m->sa[(size_t)k * nr + i];
+        s1[i] = (tlbf_plot_series){m->st, y, ns, tlbf_muscle_set_desc(m->set, i)->name, i % 10,
+                                   1 + i / 10};
+    }
+    tlbf_plot_series s2 = {m->st, m->sres, ns, "max |G tau - rhs| the muscles leave", 2, 1};
+    tlbf_plot_panel p[2] = {{"Muscle activations", "time (s)", "activation", nr, s1},
+                            {"Shortfall of the muscles in the law (45) (0: they realize f*)",
+                             "time (s)", "N m, N", 1, &s2}};
+    char title[256];
+    snprintf(title, sizeof title, "%s - variant %s - muscle actuation", r->sc->name, r->vlabel);
+    char *base = path_join(dir, r->vlabel, "_activations");
+    int rc = base ? tlbf_plot_write(base, title, 2, p, 0, 0, err)
+                  : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    free(base);
+    free(ys);
+    free(s1);
+    return rc;
+}
+
 int tlbf_scn_plots_variant(const scenario_run *r, const tlbf_variant_result *vr, const char *dir,
                            tlbf_error *err)
 {
+    if (r->mus) {
+        int rc = plot_muscles(r, dir, err);
+        if (rc) return rc;
+    }
     int k = r->k, n = r->n, ns = vr->n_samples;
     if (ns < 2) return 0;
     double *xs = calloc((size_t)ns * (2 * k + n) + 1, sizeof(double));
@@ -278,6 +364,32 @@ static json_t *jnum(double v)
     return isfinite(v) ? json_real(v) : json_null();
 }
 
+/* Muscle actuation: how often and when the muscles could not realize f*,
+ * and by how much; the reserves; the checks where the QP was feasible. */
+static json_t *muscle_summary(const tlbf_variant_result *vr)
+{
+    json_t *o = json_object();
+    json_object_set_new(o, "count", json_integer(vr->n_muscles));
+    json_object_set_new(o, "qp_solves", json_integer(vr->qp_solves));
+    json_object_set_new(o, "qp_infeasible", json_integer(vr->qp_infeasible));
+    json_object_set_new(o, "reserves_used", json_integer(vr->qp_reserve_used));
+    json_object_set_new(o, "unmet", json_integer(vr->qp_unmet));
+    json_object_set_new(o, "first_infeasible_t", jnum(vr->first_infeasible_t));
+    json_object_set_new(o, "last_infeasible_t", jnum(vr->last_infeasible_t));
+    json_object_set_new(o, "max_muscle_shortfall", jnum(vr->max_infeasible_residual));
+    json_object_set_new(o, "max_muscle_shortfall_t", jnum(vr->max_infeasible_residual_t));
+    json_object_set_new(o, "max_reserve_force", jnum(vr->max_reserve_force));
+    json_object_set_new(o, "min_activation", jnum(vr->min_activation));
+    json_object_set_new(o, "max_activation", jnum(vr->max_activation));
+    json_object_set_new(o, "feasible_samples", json_integer(vr->feasible_samples));
+    json_object_set_new(o, "infeasible_samples", json_integer(vr->infeasible_samples));
+    json_object_set_new(o, "max_task_accel_error_feasible",
+                        jnum(vr->max_task_accel_error_feasible));
+    json_object_set_new(o, "max_constraint_error_feasible",
+                        jnum(vr->max_constraint_error_feasible));
+    return o;
+}
+
 int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *res,
                            const char *dir, tlbf_error *err)
 {
@@ -313,6 +425,7 @@ int tlbf_scn_write_summary(const tlbf_scenario *sc, const tlbf_scenario_result *
         json_object_set_new(o, "max_lambda_mismatch", jnum(vr->max_lambda_mismatch));
         json_object_set_new(o, "max_task_accel_error", jnum(vr->max_task_accel_error));
         json_object_set_new(o, "final_task_error", jnum(vr->final_task_error));
+        if (vr->n_muscles > 0) json_object_set_new(o, "muscles", muscle_summary(vr));
         json_array_append_new(vs, o);
     }
     json_object_set_new(root, "variants", vs);

@@ -13,6 +13,7 @@
 
 void tlbf_scn_run_free(scenario_run *r)
 {
+    tlbf_scn_muscles_free(r);
     tlbf_control_free(r->ctl);
     tlbf_control_buffers_free(&r->buf);
     tlbf_state_free(r->st);
@@ -417,6 +418,7 @@ int tlbf_scn_prepare(scenario_run *r, const tlbf_scenario *sc, int vi, tlbf_erro
     if (!rc) rc = resolve_passive(r, err);
     if (!rc) rc = resolve_constraint_forces(r, err);
     if (!rc) rc = set_initial_state(r, err);
+    if (!rc) rc = tlbf_scn_muscles_prepare(r, err);
     if (!rc) rc = initial_control(r, err);
     if (rc) return tlbf_error_prefix(err, "%s: variant '%s': ", src, r->vlabel);
     return 0;

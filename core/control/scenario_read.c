@@ -54,6 +54,8 @@ void tlbf_scenario_free(tlbf_scenario *sc)
     free(sc->figure_task_label);
     free_strings(sc->figure_torques, sc->n_figure_torques);
     free_strings(sc->figure_rows, sc->n_figure_rows);
+    free_strings(sc->torque_actuators, sc->n_torque_actuators);
+    free_strings(sc->reserves, sc->n_reserves);
     memset(sc, 0, sizeof *sc);
 }
 
@@ -707,13 +709,77 @@ static int parse_figure(reader *r, json_t *fig, tlbf_scenario *sc)
     return 0;
 }
 
+/* "torques" / "reserves" of the actuation: {"coordinates": [...],
+ * "optimal_force": F}. */
+static int parse_actuators(reader *r, json_t *v, const char *path, char ***names, int *count,
+                           double *force)
+{
+    static const char *const keys[] = {"coordinates", "optimal_force", NULL};
+    if (!v) return 0;
+    char p[64];
+    if (object_or_absent(r, v, path) || check_keys(r, v, path, keys)) return RC(r);
+    snprintf(p, sizeof p, "%s.coordinates", path);
+    json_t *c = json_object_get(v, "coordinates");
+    if (!c) return FAIL(r, path, "%s needs \"coordinates\" (an array of coordinate names)", path);
+    if (string_array(r, c, p, names, count)) return RC(r);
+    return opt_in_range(r, v, "optimal_force", path, 1e-6, TLBF_SCENARIO_MAX_FORCE, 0, "N m or N",
+                        force);
+}
+
+/* "actuation": "torques" (the default), "muscles", or {"type": "muscles",
+ * "solver", "physiology", "activation_time_constant", "torques",
+ * "reserves"} (docs/control.md, "Muscle actuation"). */
+static int parse_actuation(reader *r, json_t *v, tlbf_scenario *sc)
+{
+    static const char *const keys[] = {"type",     "solver",  "physiology", "activation_time_constant",
+                                       "torques",  "reserves", NULL};
+    sc->muscle_solver = TLBF_QP_SPHERE;
+    sc->muscle_physiology = 1;
+    sc->torque_optimal_force = 100;
+    sc->reserve_optimal_force = 10;
+    if (!v) return 0;
+    json_t *type = json_is_object(v) ? json_object_get(v, "type") : v;
+    const char *tp = json_is_object(v) ? "actuation.type" : "actuation";
+    if (json_is_object(v) && check_keys(r, v, "actuation", keys)) return RC(r);
+    if (!json_is_string(type) || (strcmp(json_string_value(type), "torques") &&
+                                  strcmp(json_string_value(type), "muscles")))
+        return FAIL(r, type ? tp : "actuation",
+                    "%s must be \"torques\" (ideal joint torques) or \"muscles\" (the model's "
+                    "muscles)",
+                    tp);
+    sc->muscles = !strcmp(json_string_value(type), "muscles");
+    if (!json_is_object(v)) return 0;
+    if (!sc->muscles && json_object_size(v) > 1)
+        return FAIL(r, "actuation", "actuation options other than \"type\" need \"type\": "
+                                    "\"muscles\"");
+    const char *solver;
+    if (opt_string(r, v, "solver", "actuation", &solver)) return RC(r);
+    if (solver && tlbf_qp_solver_from_name(solver, &sc->muscle_solver, r->err))
+        return fail_code(r, TLBF_EINVAL, "actuation.solver", "actuation.solver: %s",
+                         r->err->message);
+    json_t *ph = json_object_get(v, "physiology");
+    if (ph && !json_is_boolean(ph))
+        return FAIL(r, "actuation.physiology", "actuation.physiology must be true or false");
+    if (ph) sc->muscle_physiology = json_is_true(ph);
+    if (opt_in_range(r, v, "activation_time_constant", "actuation", 1e-4, 10, 1, "s",
+                     &sc->activation_time_constant))
+        return RC(r);
+    if (parse_actuators(r, json_object_get(v, "torques"), "actuation.torques",
+                        &sc->torque_actuators, &sc->n_torque_actuators,
+                        &sc->torque_optimal_force) ||
+        parse_actuators(r, json_object_get(v, "reserves"), "actuation.reserves", &sc->reserves,
+                        &sc->n_reserves, &sc->reserve_optimal_force))
+        return RC(r);
+    return 0;
+}
+
 static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *sc)
 {
     static const char *const keys[] = {
         "scenario",   "name",     "description", "model",   "variants",
         "variant",    "passive",  "initial",     "tasks",   "constraint_force",
         "posture",    "duration", "integrator",  "control", "output",
-        "divergence", "figure",   "limits",      NULL};
+        "divergence", "figure",   "limits",      "actuation", NULL};
     static const char *const posture_keys[] = {"kp", "kv", NULL};
     if (!json_is_object(root)) return FAIL(r, NULL, "a scenario must be a JSON object");
     if (check_keys(r, root, "", keys) || parse_header(r, root, base_dir, sc) ||
@@ -744,7 +810,8 @@ static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *s
     sc->duration = 1.0;
     if (opt_in_range(r, root, "duration", "", 1e-6, TLBF_MAX_DURATION, 0, "s", &sc->duration) ||
         parse_integrator_control(r, root, sc) || parse_output_limits(r, root, sc) ||
-        parse_figure(r, json_object_get(root, "figure"), sc))
+        parse_figure(r, json_object_get(root, "figure"), sc) ||
+        parse_actuation(r, json_object_get(root, "actuation"), sc))
         return RC(r);
     return 0;
 }
