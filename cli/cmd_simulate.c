@@ -132,6 +132,10 @@ static void print_muscle_actuation(const tlbf_variant_result *r)
     if (r->n_muscles == 0 || r->n_samples == 0) return;
     printf("  %s: %d muscles, %ld activation QPs, activations in [%.4g, %.4g]; ", r->variant,
            r->n_muscles, r->qp_solves, r->min_activation, r->max_activation);
+    if (r->path_unsolved)
+        printf("%ld evaluations left out a muscle whose path did not solve (first %s at t = "
+               "%.4g s); ",
+               r->path_unsolved, r->path_unsolved_muscle, r->path_unsolved_first_t);
     if (r->qp_infeasible == 0) {
         printf("the muscles realized f* at every evaluation (max |task accel error| %.3g)\n",
                r->max_task_accel_error_feasible);

@@ -16,13 +16,14 @@ struct tlbf_effort {
     tlbf_muscle_set *set;
     const tlbf_system *sys;
     tlbf_effort_options opt;
-    int r, n, p, m_max, nv_max; /* nv_max = r + n: muscles and one actuator per coordinate */
-    double *length, *L, *ldot;  /* r, r x n, r */
-    double *gain, *fpass;       /* r: F_ii and f_pass */
-    double *BT, *taup;          /* n x r, n */
-    double *E, *g, *Gs, *rhs_s; /* n x p, n, p x n, p: the static problem */
-    double *Aeq, *beq;          /* m_max x nv_max, m_max: G [B^T, S^T F], rhs - G tau_passive */
-    double *ls_A, *ls_b, *sv;   /* copies for the least-norm solve (dgelss) */
+    int r, n, p, m_max, nv_max;     /* nv_max = r + n: muscles and one actuator per coordinate */
+    int n_unsolved, first_unsolved; /* of the last evaluation (skip_unsolved) */
+    double *length, *L, *ldot;      /* r, r x n, r */
+    double *gain, *fpass;           /* r: F_ii and f_pass */
+    double *BT, *taup;              /* n x r, n */
+    double *E, *g, *Gs, *rhs_s;     /* n x p, n, p x n, p: the static problem */
+    double *Aeq, *beq;              /* m_max x nv_max, m_max: G [B^T, S^T F], rhs - G tau_passive */
+    double *ls_A, *ls_b, *sv;       /* copies for the least-norm solve (dgelss) */
     double *lwork;
     int n_lwork;
     double *lb, *ub;    /* nv_max: [0, 1] for muscles, free for actuators */
@@ -131,10 +132,30 @@ int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlb
     return 0;
 }
 
+/* Muscles whose path the engine could not solve: their rows of L zero,
+ * marked by a NaN length (muscle_gains gives them no force). */
+static int leave_out_unsolved(tlbf_effort *ws)
+{
+    int r = ws->r;
+    for (int i = 0; i < r; ++i) {
+        if (tlbf_muscle_path_solved(ws->set, i)) continue;
+        if (ws->n_unsolved++ == 0) ws->first_unsolved = i;
+        ws->length[i] = NAN;
+        ws->ldot[i] = 0.0;
+        for (int j = 0; j < ws->n; ++j)
+            ws->L[i + (size_t)r * j] = 0.0;
+    }
+    return 0;
+}
+
 /* F_ii and f_pass of every muscle at the last path evaluation. */
 static int muscle_gains(tlbf_effort *ws, tlbf_error *err)
 {
     for (int i = 0; i < ws->r; ++i) {
+        if (isnan(ws->length[i])) { /* left out: unsolved path */
+            ws->gain[i] = ws->fpass[i] = 0.0;
+            continue;
+        }
         if (!ws->opt.physiology) {
             ws->gain[i] = tlbf_muscle_set_desc(ws->set, i)->max_isometric_force;
             ws->fpass[i] = 0.0;
@@ -154,7 +175,10 @@ int tlbf_effort_matrices(tlbf_effort *ws, tlbf_state *st, double *BT, double *ta
                          tlbf_error *err)
 {
     if (!ws || !st) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_effort_matrices: NULL argument");
+    ws->n_unsolved = 0;
+    ws->first_unsolved = -1;
     int rc = tlbf_muscle_paths(ws->set, st, ws->length, ws->L, ws->ldot, err);
+    if (rc == TLBF_ENUMERIC && ws->opt.skip_unsolved) rc = leave_out_unsolved(ws);
     if (!rc) rc = muscle_gains(ws, err);
     if (rc) return rc;
     int r = ws->r, n = ws->n;
@@ -330,7 +354,10 @@ static int least_norm_effort(tlbf_effort *ws, int m, int nv, tlbf_effort_result 
 static int solve_rows(tlbf_effort *ws, int m, int nv, const double *rhs, double *xall,
                       tlbf_effort_result *res, tlbf_error *err)
 {
-    tlbf_effort_result out = {.status = TLBF_QP_OPTIMAL, .feasible = 1};
+    tlbf_effort_result out = {.status = TLBF_QP_OPTIMAL,
+                              .feasible = 1,
+                              .unsolved = ws->n_unsolved,
+                              .first_unsolved = ws->first_unsolved};
     int rc = least_norm_effort(ws, m, nv, &out, err), row = 0;
     if (rc < 0) return rc;
     tlbf_qp_problem p = {.n = nv,

@@ -44,6 +44,10 @@ typedef struct tlbf_effort_options {
     double speed_scale;    /* 1 (default): velocities from the state's u;
                               0: isometric (speeds taken as 0) */
     tlbf_qp_options qp;    /* passed to the QP workspace (defaults) */
+    int skip_unsolved;     /* 0 (default): a path the engine cannot solve is an error;
+                              1: that muscle is left out at that state (its column of B^T
+                              and its passive force 0, so its activation comes out 0),
+                              counted in tlbf_effort_result.unsolved */
 } tlbf_effort_options;
 
 void tlbf_effort_options_default(tlbf_effort_options *o);
@@ -62,6 +66,8 @@ typedef struct tlbf_effort_result {
     double U_least_norm;   /* the closed form (48) with G: rhs^T (G B^T B G^T)^-1 rhs */
     double residual;       /* max |G (B^T a + tau_passive) - rhs| at the returned a */
     double kkt;            /* tlbf_qp_kkt_max of the QP's certificate */
+    int unsolved;          /* muscles left out for an unsolved path (skip_unsolved) */
+    int first_unsolved;    /* the first of them (-1: none) */
 } tlbf_effort_result;
 
 /* B^T (n x r, leading dimension n) and tau_passive (n; may be NULL) at st. */

@@ -16,12 +16,12 @@
 typedef struct scenario_muscles {
     tlbf_muscle_set *set;
     tlbf_effort *eff;
-    int r, n_tq, n_res; /* muscles, torque actuators, reserves */
-    int *act_coord;     /* n_tq + n_res: system coordinate of each actuator */
-    double *act_force;  /* n_tq + n_res: optimal force */
-    double *G, *rhs, *w;  /* k x n, k, n: the rows of (45) */
-    double *cmd, *a, *x;  /* r: the QP's activations, r: applied, n_tq + n_res */
-    double *held;         /* r: the command held since the last tick */
+    int r, n_tq, n_res;                /* muscles, torque actuators, reserves */
+    int *act_coord;                    /* n_tq + n_res: system coordinate of each actuator */
+    double *act_force;                 /* n_tq + n_res: optimal force */
+    double *G, *rhs, *w;               /* k x n, k, n: the rows of (45) */
+    double *cmd, *a, *x;               /* r: the QP's activations, r: applied, n_tq + n_res */
+    double *held;                      /* r: the command held since the last tick */
     double *tau, *udot, *lambda, *phi; /* n, n, mc, mc */
     double *qrow;                      /* 8 + n_tq + n_res: a row of the _qp file */
     double *arow;                      /* 2 r: a row of the _activations file */
@@ -35,6 +35,9 @@ typedef struct scenario_muscles {
     /* over every control evaluation */
     long solves, infeasible, reserve_steps, unmet;
     double muscle_resid; /* the muscles' residual of (45) at the last evaluation */
+    long unsolved;       /* evaluations with a muscle left out (unsolved path) */
+    double unsolved_t;   /* the first */
+    int unsolved_muscle;
     double first_bad_t, last_bad_t, max_resid, max_resid_t, max_reserve;
     /* series at the samples, for the plots */
     int ns, cap_t, cap_a, cap_s;

@@ -10,6 +10,7 @@
 
 #include <cblas.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -82,7 +83,7 @@ int tlbf_scn_muscles_prepare(scenario_run *r, tlbf_error *err)
     scenario_muscles *m = calloc(1, sizeof *m);
     if (!m) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
     r->mus = m;
-    m->first_bad_t = m->last_bad_t = m->max_resid_t = NAN;
+    m->first_bad_t = m->last_bad_t = m->max_resid_t = m->unsolved_t = NAN;
     int rc = tlbf_muscle_set_create(r->sys, TLBF_PATHS_ANALYTIC, &m->set, err);
     if (rc) return rc;
     m->r = tlbf_muscle_set_count(m->set);
@@ -94,6 +95,7 @@ int tlbf_scn_muscles_prepare(scenario_run *r, tlbf_error *err)
     tlbf_effort_options_default(&o);
     o.solver = sc->muscle_solver;
     o.physiology = sc->muscle_physiology;
+    o.skip_unsolved = 1; /* a path the engine cannot solve drops that muscle there, reported */
     m->n_tq = sc->n_torque_actuators;
     m->n_res = sc->n_reserves;
     if (m->n_tq + m->n_res > r->n)
@@ -221,6 +223,10 @@ int tlbf_scn_muscles_law(scenario_run *r, tlbf_state *st, tlbf_error *err)
     m->last_rc = rc;
     m->t_last = t;
     count_evaluation(m, rc, rc || m->reserve_used, t);
+    if (m->last.unsolved > 0 && m->unsolved++ == 0) {
+        m->unsolved_t = t;
+        m->unsolved_muscle = m->last.first_unsolved;
+    }
     applied_activations(r, t);
     /* tau = B^T a + tau_passive + the actuators' forces */
     int n = r->n, mc = r->mc;
@@ -290,6 +296,11 @@ static void record_stats(const scenario_muscles *m, tlbf_variant_result *vr)
     vr->max_infeasible_residual = m->max_resid;
     vr->max_infeasible_residual_t = m->max_resid_t;
     vr->max_reserve_force = m->max_reserve;
+    vr->path_unsolved = m->unsolved;
+    vr->path_unsolved_first_t = m->unsolved_t;
+    if (m->unsolved)
+        snprintf(vr->path_unsolved_muscle, sizeof vr->path_unsolved_muscle, "%s",
+                 tlbf_muscle_set_desc(m->set, m->unsolved_muscle)->name);
 }
 
 /* One row of the _qp file: status, feasible, reserves used, U, the residual

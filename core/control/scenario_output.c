@@ -73,9 +73,9 @@ static int open_muscle_writers(scenario_writers *w, scenario_run *r, const char 
     char **la = calloc(2 * (size_t)m->r + 1, sizeof(char *));
     char **lq = calloc((size_t)nq + 1, sizeof(char *));
     int rc = la && lq ? 0 : tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
-    static const char *const head[8] = {"status",   "feasible",         "reserves_used",
-                                        "effort",   "residual",         "muscle_shortfall",
-                                        "kkt",      "task_accel_error"};
+    static const char *const head[8] = {"status", "feasible",        "reserves_used",
+                                        "effort", "residual",        "muscle_shortfall",
+                                        "kkt",    "task_accel_error"};
     for (int i = 0; !rc && i < m->r; ++i) {
         char b[256];
         la[i] = tlbf_strdup(tlbf_muscle_set_desc(m->set, i)->name);
@@ -211,13 +211,12 @@ static int plot_muscles(const scenario_run *r, const char *dir, tlbf_error *err)
         double *y = ys + (size_t)i * ns;
         for (int k = 0; k < ns; ++k)
             y[k] = m->sa[(size_t)k * nr + i];
-        s1[i] = (tlbf_plot_series){m->st, y, ns, tlbf_muscle_set_desc(m->set, i)->name, i % 10,
-                                   1 + i / 10};
+        s1[i] = (tlbf_plot_series){m->st,  y,         ns, tlbf_muscle_set_desc(m->set, i)->name,
+                                   i % 10, 1 + i / 10};
     }
     tlbf_plot_series s2 = {m->st, m->sres, ns, "max |G tau - rhs| the muscles leave", 2, 1};
     tlbf_plot_panel p[2] = {{"Muscle activations", "time (s)", "activation", nr, s1},
-                            {"Shortfall of the muscles in the law (45) (0: they realize f*)",
-                             "time (s)", "N m, N", 1, &s2}};
+                            {"Muscle shortfall in (45)", "time (s)", "N m, N", 1, &s2}};
     char title[256];
     snprintf(title, sizeof title, "%s - variant %s - muscle actuation", r->sc->name, r->vlabel);
     char *base = path_join(dir, r->vlabel, "_activations");
@@ -387,6 +386,11 @@ static json_t *muscle_summary(const tlbf_variant_result *vr)
                         jnum(vr->max_task_accel_error_feasible));
     json_object_set_new(o, "max_constraint_error_feasible",
                         jnum(vr->max_constraint_error_feasible));
+    json_object_set_new(o, "unsolved_path_evaluations", json_integer(vr->path_unsolved));
+    if (vr->path_unsolved) {
+        json_object_set_new(o, "first_unsolved_path_t", jnum(vr->path_unsolved_first_t));
+        json_object_set_new(o, "first_unsolved_path_muscle", json_string(vr->path_unsolved_muscle));
+    }
     return o;
 }
 

@@ -731,8 +731,8 @@ static int parse_actuators(reader *r, json_t *v, const char *path, char ***names
  * "reserves"} (docs/control.md, "Muscle actuation"). */
 static int parse_actuation(reader *r, json_t *v, tlbf_scenario *sc)
 {
-    static const char *const keys[] = {"type",     "solver",  "physiology", "activation_time_constant",
-                                       "torques",  "reserves", NULL};
+    static const char *const keys[] = {
+        "type", "solver", "physiology", "activation_time_constant", "torques", "reserves", NULL};
     sc->muscle_solver = TLBF_QP_SPHERE;
     sc->muscle_physiology = 1;
     sc->torque_optimal_force = 100;
@@ -741,8 +741,8 @@ static int parse_actuation(reader *r, json_t *v, tlbf_scenario *sc)
     json_t *type = json_is_object(v) ? json_object_get(v, "type") : v;
     const char *tp = json_is_object(v) ? "actuation.type" : "actuation";
     if (json_is_object(v) && check_keys(r, v, "actuation", keys)) return RC(r);
-    if (!json_is_string(type) || (strcmp(json_string_value(type), "torques") &&
-                                  strcmp(json_string_value(type), "muscles")))
+    if (!json_is_string(type) ||
+        (strcmp(json_string_value(type), "torques") && strcmp(json_string_value(type), "muscles")))
         return FAIL(r, type ? tp : "actuation",
                     "%s must be \"torques\" (ideal joint torques) or \"muscles\" (the model's "
                     "muscles)",
@@ -750,8 +750,9 @@ static int parse_actuation(reader *r, json_t *v, tlbf_scenario *sc)
     sc->muscles = !strcmp(json_string_value(type), "muscles");
     if (!json_is_object(v)) return 0;
     if (!sc->muscles && json_object_size(v) > 1)
-        return FAIL(r, "actuation", "actuation options other than \"type\" need \"type\": "
-                                    "\"muscles\"");
+        return FAIL(r, "actuation",
+                    "actuation options other than \"type\" need \"type\": "
+                    "\"muscles\"");
     const char *solver;
     if (opt_string(r, v, "solver", "actuation", &solver)) return RC(r);
     if (solver && tlbf_qp_solver_from_name(solver, &sc->muscle_solver, r->err))
@@ -776,9 +777,9 @@ static int parse_actuation(reader *r, json_t *v, tlbf_scenario *sc)
 static int parse(reader *r, json_t *root, const char *base_dir, tlbf_scenario *sc)
 {
     static const char *const keys[] = {
-        "scenario",   "name",     "description", "model",   "variants",
-        "variant",    "passive",  "initial",     "tasks",   "constraint_force",
-        "posture",    "duration", "integrator",  "control", "output",
+        "scenario",   "name",     "description", "model",     "variants",
+        "variant",    "passive",  "initial",     "tasks",     "constraint_force",
+        "posture",    "duration", "integrator",  "control",   "output",
         "divergence", "figure",   "limits",      "actuation", NULL};
     static const char *const posture_keys[] = {"kp", "kv", NULL};
     if (!json_is_object(root)) return FAIL(r, NULL, "a scenario must be a JSON object");

@@ -299,16 +299,16 @@ typedef struct tlbf_scenario {
      * by the law (39) (the default), or the model's muscles with activations
      * from the QP min ||a||^2 s.t. (45), 0 <= a <= 1, at every control
      * evaluation. */
-    int muscles;                   /* 1: "actuation": "muscles" */
-    tlbf_qp_solver muscle_solver;  /* "solver" (sphere) */
-    int muscle_physiology;         /* "physiology" (1): force-length-velocity gains */
+    int muscles;                     /* 1: "actuation": "muscles" */
+    tlbf_qp_solver muscle_solver;    /* "solver" (sphere) */
+    int muscle_physiology;           /* "physiology" (1): force-length-velocity gains */
     double activation_time_constant; /* s; 0: none (activations = the QP's command) */
-    int n_torque_actuators;        /* "torques": coordinates that keep ideal torque */
-    char **torque_actuators;       /*   actuators, always in the QP (cost (tau/F)^2) */
-    double torque_optimal_force;   /*   F (N m or N; 100) */
-    int n_reserves;                /* "reserves": the declared fallback, used only */
-    char **reserves;               /*   when the muscles (and torques) cannot meet (45) */
-    double reserve_optimal_force;  /*   F (N m or N; 10) */
+    int n_torque_actuators;          /* "torques": coordinates that keep ideal torque */
+    char **torque_actuators;         /*   actuators, always in the QP (cost (tau/F)^2) */
+    double torque_optimal_force;     /*   F (N m or N; 100) */
+    int n_reserves;                  /* "reserves": the declared fallback, used only */
+    char **reserves;                 /*   when the muscles (and torques) cannot meet (45) */
+    double reserve_optimal_force;    /*   F (N m or N; 10) */
 } tlbf_scenario;
 
 /* Read a scenario. Errors name the file, the line and the element
@@ -350,19 +350,24 @@ typedef struct tlbf_variant_result {
     char **row_names;   /* k */
     /* muscle actuation (zero with torques): over every control evaluation */
     int n_muscles;
-    long qp_solves, qp_infeasible; /* evaluations; of which the muscles (and torques)
+    long qp_solves, qp_infeasible;  /* evaluations; of which the muscles (and torques)
                                       could not meet (45) */
     long qp_reserve_used, qp_unmet; /* of those: met with the reserves; met by nothing (the
                                        best activations applied) */
     double first_infeasible_t, last_infeasible_t; /* of the muscles' shortfall; NaN: never */
-    double max_infeasible_residual; /* max |G tau - rhs| the muscles left (N m, N) */
+    double max_infeasible_residual;               /* max |G tau - rhs| the muscles left (N m, N) */
     double max_infeasible_residual_t;
-    double max_reserve_force;          /* max |F x| of a reserve */
+    double max_reserve_force;              /* max |F x| of a reserve */
     double min_activation, max_activation; /* over the samples */
     /* at the samples where the QP was feasible: |J udot + Jdot u - f*| (forward
      * dynamics with the muscle forces) and |phi| */
     double max_task_accel_error_feasible, max_constraint_error_feasible;
     long feasible_samples, infeasible_samples;
+    /* evaluations at which a muscle's path could not be solved (that muscle
+     * left out there), the first time and muscle */
+    long path_unsolved;
+    double path_unsolved_first_t;
+    char path_unsolved_muscle[64];
 } tlbf_variant_result;
 
 typedef struct tlbf_scenario_result {
