@@ -325,6 +325,68 @@ static int step_fig7(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* The humeral pointing of Fig. 7 driven by the 20 shoulder muscles through
+ * the activation QP of the law (45) (docs/control.md, "Muscle actuation"):
+ * where the QP is feasible the task acceleration must equal f* (1e-8) and
+ * the constraints hold (1e-9), activations in [0, 1]; when and by how much
+ * the muscles fall short is printed. */
+static int step_fig7_muscles(tlbf_demo_ctx *ctx)
+{
+    char path[4096], out[4200];
+    snprintf(path, sizeof path, "%s/models/scenarios/fig7_muscles.json", ctx->source_dir);
+    if (ctx->out_dir) snprintf(out, sizeof out, "%s/fig7_muscles", ctx->out_dir);
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("fig7_muscles"));
+    json_object_set_new(e, "file", json_string(path));
+    tlbf_scenario sc;
+    tlbf_scenario_result res;
+    memset(&res, 0, sizeof res);
+    tlbf_error err = {0};
+    int rc = tlbf_scenario_read(path, &sc, &err), read_ok = !rc;
+    if (!rc) {
+        tlbf_scenario_options so = {ctx->out_dir ? out : NULL, 0, 0.0};
+        rc = tlbf_scenario_run(&sc, &so, &res, &err);
+    }
+    int ok = !rc;
+    if (rc) {
+        tlbf_cli_report(&err);
+        json_object_set_new(e, "message", json_string(err.message));
+    }
+    for (int i = 0; !rc && i < res.n_variants; ++i) {
+        const tlbf_variant_result *r = &res.v[i];
+        int vok = r->status == 0 && r->max_task_accel_error_feasible < 1e-8 &&
+            r->max_constraint_error_feasible < 1e-9 && r->min_activation >= 0 &&
+            r->max_activation <= 1;
+        ok &= vok;
+        printf("%-12s task accel error %.3g (limit 1e-8), max|phi| %.3g (1e-9), activations "
+               "[%.3g, %.3g]; muscles short of (45) at %ld of %ld QPs (by up to %.3g N m, "
+               "t = %.3g..%.3g s; reserves up to %.3g N m); %ld evaluations without a muscle "
+               "whose path did not solve  %s\n",
+               r->variant, r->max_task_accel_error_feasible, r->max_constraint_error_feasible,
+               r->min_activation, r->max_activation, r->qp_infeasible, r->qp_solves,
+               r->max_infeasible_residual, r->first_infeasible_t, r->last_infeasible_t,
+               r->max_reserve_force, r->path_unsolved, vok ? "ok" : "FAILED");
+        json_t *o = json_object();
+        json_object_set_new(o, "variant", json_string(r->variant));
+        json_object_set_new(o, "max_task_accel_error", json_real(r->max_task_accel_error_feasible));
+        json_object_set_new(o, "qp_infeasible", json_integer(r->qp_infeasible));
+        json_object_set_new(o, "qp_solves", json_integer(r->qp_solves));
+        json_object_set_new(e, r->variant, o);
+    }
+    if (!rc && ctx->out_dir)
+        printf("figure: %s/fig7_muscles.svg, per variant %s/<variant>_activations.svg\n", out, out);
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    tlbf_scenario_result_free(&res);
+    if (read_ok) tlbf_scenario_free(&sc);
+    fflush(stdout);
+    return 0;
+}
+
 /* The activation-QP comparison at the issue's reference size (50 muscles,
  * 7 equalities): accuracy is the pass criterion, times are printed as
  * ratios measured in this run (speed is a benchmark, never a test). */
@@ -609,6 +671,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_reference_models},
     {"fig7", "Fig. 7: humeral pointing on the constrained and simple shoulders (docs/control.md)",
      step_fig7},
+    {"fig7_muscles", "Fig. 7's pointing driven by the 20 shoulder muscles, law (45) (docs/control.md)",
+     step_fig7_muscles},
     {"qp", "activation QPs: sphere method vs Ipopt vs the active-set reference (docs/qp.md)",
      step_qp},
     {"fig9", "Fig. 9: deltoid moment arms, forces and capacities, constrained vs simple",
