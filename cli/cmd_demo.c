@@ -334,6 +334,18 @@ static int step_fig7_muscles(tlbf_demo_ctx *ctx)
 {
     char path[4096], out[4200];
     snprintf(path, sizeof path, "%s/models/scenarios/fig7_muscles.json", ctx->source_dir);
+    struct stat sb;
+    if (stat(path, &sb) != 0) { /* a source tree without the scenario: as step fig7 */
+        if (ctx->explicit_step) {
+            tlbf_cli_error("demo: step 'fig7_muscles': %s was not found (TLBF_SOURCE_DIR points "
+                           "at a source tree without it)",
+                           path);
+            ++ctx->failures;
+        } else {
+            printf("%s not in this source tree: step not run\n", path);
+        }
+        return 0;
+    }
     if (ctx->out_dir) snprintf(out, sizeof out, "%s/fig7_muscles", ctx->out_dir);
     json_t *e = json_object();
     json_object_set_new(e, "step", json_string("fig7_muscles"));
