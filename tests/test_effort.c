@@ -27,6 +27,37 @@
 
 static tlbf_error err;
 
+#ifndef TLBF_SANITIZED
+/* Allocation counting for the "no allocation per solve" check: this program's
+ * malloc family forwards to glibc's own and counts calls while `counting` is
+ * set (sanitizer builds replace the allocator themselves: not there). */
+extern void *__libc_malloc(size_t size);
+extern void *__libc_calloc(size_t n, size_t size);
+extern void *__libc_realloc(void *p, size_t size);
+extern void __libc_free(void *p);
+static int counting;
+static long n_allocations;
+void *malloc(size_t size)
+{
+    n_allocations += counting;
+    return __libc_malloc(size);
+}
+void *calloc(size_t n, size_t size)
+{
+    n_allocations += counting;
+    return __libc_calloc(n, size);
+}
+void *realloc(void *p, size_t size)
+{
+    n_allocations += counting;
+    return __libc_realloc(p, size);
+}
+void free(void *p)
+{
+    __libc_free(p);
+}
+#endif
+
 /* A planar girdle-shoulder-elbow chain (as test_muscle_system's): variant
  * "constrained" couples the clavicle to the shoulder nonlinearly, "simple"
  * does not. Five muscles over a cylinder, via points, a sphere, a
@@ -539,6 +570,70 @@ static void test_actuated(void **state)
     close_model(&f);
 }
 
+/* No allocation per solve: after a first call (OpenBLAS sets up its buffers
+ * once), each call allocates exactly what the queries it makes allocate on
+ * their own (the muscle set's path evaluation; gravity for the static
+ * effort), so the effort code itself allocates nothing, with the sphere and
+ * the active-set solvers, feasible, bounded and infeasible. */
+static long allocations_of_paths(fixture *f, double *L)
+{
+    long c = n_allocations;
+    OK(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
+    return n_allocations - c;
+}
+
+static void test_no_allocation(void **state)
+{
+    (void)state;
+#ifdef TLBF_SANITIZED
+    skip();
+#else
+    tlbf_qp_solver solvers[] = {TLBF_QP_SPHERE, TLBF_QP_ACTIVE_SET};
+    for (int s = 0; s < 2; ++s) {
+        tlbf_effort_options o;
+        tlbf_effort_options_default(&o);
+        o.solver = solvers[s];
+        o.physiology = 0;
+        fixture f;
+        open_model(&f, chain_json, NULL, "constrained", &o);
+        double BT[64], taup[8], a[8], aln[8], x[8], C[16], L[64], g[8], big = 1e6;
+        double G[6] = {0, 0, 1, 0, 0, 1}, rhs[2], force[2] = {30, 20};
+        int coord[2] = {1, 2};
+        long paths = 0, gravity = 0, effort_own = 0;
+        tlbf_effort_result res;
+        for (int trial = 0; trial < 6; ++trial) {
+            random_state(&f, 1.0);
+            rhs[0] = 2.0 * trial - 4.0;
+            rhs[1] = 1.0 - trial;
+            counting = trial > 0; /* the first pass sets up OpenBLAS */
+            paths = allocations_of_paths(&f, L);
+            long c = n_allocations;
+            OK(tlbf_gravity(f.sys, f.st, g, &err));
+            gravity = n_allocations - c;
+            long before = n_allocations;
+            OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
+            int rc = tlbf_activation_qp(f.ws, f.st, 2, G, 2, rhs, a, aln, &res, &err);
+            assert_true(rc == 0 || rc == TLBF_EINFEASIBLE);
+            assert_int_equal(tlbf_activation_qp(f.ws, f.st, 1, G, 2, &big, a, NULL, &res, &err),
+                             TLBF_EINFEASIBLE);
+            OK(tlbf_activation_qp_actuated(f.ws, f.st, 2, G, 2, rhs, 2, coord, force, a, x, &res,
+                                           &err));
+            rc = tlbf_effort_static(f.ws, f.st, NULL, a, &res, &err);
+            assert_true(rc == 0 || rc == TLBF_EINFEASIBLE);
+            OK(tlbf_effort_capacity(f.ws, f.st, C, &err));
+            /* six path evaluations and one gravity query */
+            effort_own += n_allocations - before - 6 * paths - gravity;
+            counting = 0;
+        }
+        print_message("%s: the queries allocate %ld (paths) and %ld (gravity) times per call; "
+                      "the effort code itself %ld times in 5 x 6 calls\n",
+                      tlbf_qp_solver_name(solvers[s]), paths, gravity, effort_own);
+        assert_int_equal(effort_own, 0);
+        close_model(&f);
+    }
+#endif
+}
+
 /* Bad arguments: exact codes and messages. */
 static void test_bad_arguments(void **state)
 {
@@ -582,7 +677,8 @@ int main(void)
         cmocka_unit_test(test_matrices_identity), cmocka_unit_test(test_qp_references),
         cmocka_unit_test(test_capacity),          cmocka_unit_test(test_static_balance),
         cmocka_unit_test(test_infeasible),        cmocka_unit_test(test_actuated),
-        cmocka_unit_test(test_bad_arguments),     cmocka_unit_test(test_shoulder),
+        cmocka_unit_test(test_no_allocation),     cmocka_unit_test(test_bad_arguments),
+        cmocka_unit_test(test_shoulder),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

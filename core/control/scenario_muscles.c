@@ -22,8 +22,9 @@ void tlbf_scn_muscles_free(scenario_run *r)
     if (!m) return;
     tlbf_effort_free(m->eff);
     tlbf_muscle_set_free(m->set);
-    double *arrays[] = {m->act_force, m->G,    m->rhs,    m->w,   m->cmd, m->a,  m->x,    m->held,
-                        m->tau,       m->udot, m->lambda, m->phi, m->st,  m->sa, m->sres, m->qrow};
+    double *arrays[] = {m->act_force, m->G,    m->rhs,  m->w,    m->cmd,    m->a,
+                        m->x,         m->held, m->tau,  m->udot, m->lambda, m->phi,
+                        m->st,        m->sa,   m->sres, m->qrow, m->arow};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(arrays[k]);
     free(m->act_coord);
