@@ -17,6 +17,7 @@
 #include "tlbf_analysis.h"
 #include "tlbf_dynamics.h"
 #include "tlbf_model.h"
+#include "tlbf_io.h"
 #include "tlbf_muscle.h"
 
 #define OK(call)                                                                                   \
@@ -671,7 +672,59 @@ static void test_shoulder(void **state)
     }
 }
 
-int main(void)
+/* OpenSim's arm26 (Thelen muscles, reference data) at every 4th frame of the
+ * tutorial's inverse-kinematics motion: the static effort of the sphere
+ * solver equals the active-set reference (U to 1e-9 relative, a to 1e-7),
+ * and the activations balance gravity by tlbf_muscle_forces to 1e-9. */
+static void test_arm26_static(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(motion,
+                      "arm26/reference_results_opensim-models/InverseKinematics/"
+                      "arm26_InverseKinematics.mot");
+    fixture f;
+    open_model(&f, NULL, model, NULL, NULL);
+    tlbf_effort_options o;
+    tlbf_effort_options_default(&o);
+    o.solver = TLBF_QP_ACTIVE_SET;
+    tlbf_effort *ref;
+    OK(tlbf_effort_create(f.set, &o, &ref, &err));
+    tlbf_table t;
+    OK(tlbf_table_read(motion, &t, &err));
+    double q[8], a[16], b[16], tau[8], g[8];
+    int feasible = 0, frames = 0;
+    for (int row = 0; row < t.n_rows; row += 4, ++frames) {
+        for (int i = 0; i < f.n; ++i) {
+            int c = tlbf_table_find(&t, tlbf_system_coordinate_name(f.sys, i));
+            assert_true(c >= 0);
+            q[i] = t.data[(size_t)row * t.n_cols + c] *
+                (t.in_degrees ? 3.14159265358979323846 / 180 : 1);
+        }
+        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        tlbf_effort_result rs, rr;
+        int rc1 = tlbf_effort_static(f.ws, f.st, NULL, a, &rs, &err);
+        int rc2 = tlbf_effort_static(ref, f.st, NULL, b, &rr, &err);
+        assert_int_equal(rc1, rc2);
+        if (rc1 == TLBF_EINFEASIBLE) continue;
+        OK(rc1);
+        ++feasible;
+        assert_near_rel(rs.U, rr.U, 1e-9, 1e-12);
+        for (int i = 0; i < f.r; ++i)
+            assert_near(a[i], b[i], 1e-7);
+        OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, NULL, tau, &err));
+        OK(tlbf_gravity(f.sys, f.st, g, &err));
+        for (int j = 0; j < f.n; ++j)
+            assert_near(tau[j], g[j], 1e-9 * fmax(1.0, fabs(g[j])));
+    }
+    print_message("arm26: %d of %d frames feasible for the static effort\n", feasible, frames);
+    assert_true(feasible > frames / 2);
+    tlbf_table_free(&t);
+    tlbf_effort_free(ref);
+    close_model(&f);
+}
+
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_matrices_identity), cmocka_unit_test(test_qp_references),
@@ -680,5 +733,8 @@ int main(void)
         cmocka_unit_test(test_no_allocation),     cmocka_unit_test(test_bad_arguments),
         cmocka_unit_test(test_shoulder),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    const struct CMUnitTest reference_tests[] = {
+        cmocka_unit_test(test_arm26_static),
+    };
+    return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }
