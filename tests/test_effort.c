@@ -576,12 +576,14 @@ static void test_actuated(void **state)
  * their own (the muscle set's path evaluation; gravity for the static
  * effort), so the effort code itself allocates nothing, with the sphere and
  * the active-set solvers, feasible, bounded and infeasible. */
+#ifndef TLBF_SANITIZED
 static long allocations_of_paths(fixture *f, double *L)
 {
     long c = n_allocations;
     OK(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
     return n_allocations - c;
 }
+#endif
 
 static void test_no_allocation(void **state)
 {
