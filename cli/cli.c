@@ -121,6 +121,10 @@ static const struct {
      "--coord shoulder_elv --from 0 --to 120 --steps 60 --muscles DELT1,DELT2,DELT3 "
      "--out /tmp/tlbf-momentarms"},
     {"mesh", "build/tlbf mesh info ../shared/data/arm26/Geometry/arm_r_humerus.vtp --json"},
+    {"so",
+     "build/tlbf so ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
+     "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
+     "--lowpass 6 --out /tmp/tlbf-arm26-so"},
 };
 
 const char *tlbf_cli_example(const char *command)

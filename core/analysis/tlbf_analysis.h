@@ -91,7 +91,117 @@ int tlbf_effort_capacity(tlbf_effort *ws, tlbf_state *st, double *C, tlbf_error 
 /* static optimization (docs/static-optimization.md)                    */
 /* ================================================================== */
 
-/* Declared by the static-optimization work (core/analysis/so*.c). */
+/* OpenSim's StaticOptimization (docs/static-optimization.md) over a motion:
+ * the motion is processed as tlbf_invdyn_run does it (pad, low-pass,
+ * quintic splines), and at every sample of the processed grid inside the
+ * motion (and inside [t_from, t_to]) the activations x of the r muscles and
+ * the controls of the reserve actuators solve
+ *
+ *     minimize  sum_i |x_i|^P
+ *     s.t.      G (B^T x_muscles + R x_reserves) = G tau_id,  bounds on x
+ *
+ * with tau_id = M qddot + b + g (tlbf_invdyn_run's forces), B^T = -L^T F,
+ * R the reserves' unit generalized forces times their optimal force and
+ * G = E^T on the constraint manifold (the identity without constraints).
+ * F_ii is OpenSim's Muscle::calcInextensibleTendonActiveFiberForce(s, 1):
+ * the rigid-tendon active fibre force at a = 1, force-length and
+ * force-velocity at the frame's fibre length and velocity (physiology), or
+ * the maximum isometric force without it. Like OpenSim, the muscles' forces
+ * are overridden by x F_ii, so passive fibre forces are not counted unless
+ * count_passive asks for them (then G tau_passive joins the demand side).
+ * Muscle activations are bounded to [0, 1]; P = 2 is a QP for the chosen QP
+ * solver, other P go to Ipopt's C interface with the exact Hessian. */
+
+/* A CoordinateActuator of OpenSim's reserve-actuator files. */
+typedef struct tlbf_so_reserve {
+    char *name;           /* column name in the results */
+    int coordinate;       /* system coordinate index */
+    double optimal_force; /* N m or N per unit control */
+    double min_control, max_control; /* may be -INFINITY / INFINITY */
+} tlbf_so_reserve;
+
+typedef struct tlbf_so_reserves {
+    int count;
+    tlbf_so_reserve *items;
+} tlbf_so_reserves;
+
+/* Read the CoordinateActuators of an OpenSim ForceSet file (the
+ * <force_set_files> of a setup); a coordinate the system does not have, a
+ * non-positive optimal force, min_control > max_control or another actuator
+ * class is an error naming the file, its line and the actuator. */
+int tlbf_so_reserves_read(const char *path, const tlbf_system *sys, tlbf_so_reserves *out,
+                          tlbf_error *err);
+void tlbf_so_reserves_free(tlbf_so_reserves *r);
+
+typedef struct tlbf_so_options {
+    double lowpass_hz;    /* coordinate filter; <= 0 or NaN: none (as tlbf_invdyn_options) */
+    double exponent;      /* P (default 2); P != 2 needs TLBF_QP_IPOPT; at least 1 */
+    int physiology;       /* 1 (default): force-length-velocity; 0: F_ii = F0 */
+    int count_passive;    /* 0 (default, as OpenSim): passive fibre forces not counted */
+    tlbf_qp_solver solver; /* TLBF_QP_SPHERE (default), TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT */
+    tlbf_qp_options qp;   /* passed to the QP workspace */
+    double t_from, t_to;  /* frames with t_from <= t <= t_to (defaults -/+INFINITY) */
+    const tlbf_so_reserves *reserves; /* NULL: none */
+    tlbf_path_engine engine;          /* TLBF_PATHS_ANALYTIC (default) */
+    const char *source;               /* motion name for messages (NULL: the table's) */
+    /* A frame counts as met when max |G (tau_x - tau_id)| <= met_tol max(1, |G tau_id|)
+     * (default 1e-6). */
+    double met_tol;
+} tlbf_so_options;
+
+void tlbf_so_options_default(tlbf_so_options *o);
+
+/* One solved frame, valid during the callback only. */
+typedef struct tlbf_so_frame {
+    int index;                /* 0, 1, ... over the frames solved */
+    double time;
+    int n_columns;            /* r muscles then the reserves */
+    const double *activation; /* n_columns: activations and reserve controls */
+    const double *force;      /* n_columns: x F_ii (N) and control x optimal force */
+    int met;                  /* 0: the actuators cannot meet the demand */
+    double residual;          /* max |G (tau_x - tau_id)|, N m or N */
+    int worst_row;            /* row of G where it is largest (a coordinate without constraints) */
+    double objective;         /* sum |x_i|^P */
+    tlbf_qp_status status;    /* of the solve that gave x (the fallback's when not met) */
+    double kkt;               /* tlbf_qp_kkt_max of its certificate (NaN for P != 2) */
+    int iterations;
+} tlbf_so_frame;
+
+/* Called after every frame; a non-zero return stops the run with that code
+ * (the callback fills err). */
+typedef int (*tlbf_so_frame_fn)(void *user, const tlbf_so_frame *frame, tlbf_error *err);
+
+typedef struct tlbf_so_summary {
+    int n_frames;
+    int n_unmet;          /* frames the actuators could not meet */
+    int n_not_optimal;    /* frames whose solver status is not TLBF_QP_OPTIMAL */
+    double worst_residual;
+    double worst_time;    /* of the worst residual */
+    int worst_coordinate; /* system coordinate of the worst residual */
+    int n_muscles, n_reserves;
+} tlbf_so_summary;
+
+/* Column labels of the results: the muscles' names then the reserves'
+ * (pointers into the system's description and opt->reserves). labels must
+ * hold r + reserves entries; returns that count. */
+int tlbf_so_labels(const tlbf_system *sys, const tlbf_so_options *opt, const char **labels);
+
+/* The whole analysis. A motion that lacks a coordinate is an error naming
+ * it and the muscles that span it; errors at a frame (a path the engine
+ * cannot solve, a fibre of no length) stop the run naming the time, after
+ * the frames before it went to the callback. Unmet frames do not stop the
+ * run: they are solved in the least-squares sense (tlbf_qp_reserve_problem)
+ * and reported through frame->met and the summary. notes may be NULL. */
+int tlbf_so_run(const tlbf_system *sys, const tlbf_table *motion, const tlbf_so_options *opt,
+                tlbf_so_frame_fn on_frame, void *user, tlbf_so_summary *summary,
+                tlbf_notes *notes, tlbf_error *err);
+
+/* tlbf_so_run into two tables (initialized here, OpenSim's names "Static
+ * Optimization"; the caller frees them, also on error, when they hold the
+ * frames solved before it). */
+int tlbf_so_run_tables(const tlbf_system *sys, const tlbf_table *motion,
+                       const tlbf_so_options *opt, tlbf_table *activation, tlbf_table *force,
+                       tlbf_so_summary *summary, tlbf_notes *notes, tlbf_error *err);
 
 /* ================================================================== */
 /* forward simulation with muscles (docs/forward.md)                    */
