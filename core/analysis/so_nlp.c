@@ -195,6 +195,7 @@ static void set_options(so_nlp *q, IpoptProblem p)
     q->add_int(p, "print_level", 0);
     q->add_str(p, "sb", "yes");
     q->add_num(p, "tol", 1e-12);
+    q->add_num(p, "compl_inf_tol", 1e-12); /* as for P = 2 (so_frame.c) */
     q->add_int(p, "max_iter", 3000);
     q->add_str(p, "jac_c_constant", "yes");
     q->add_str(p, "mu_strategy", "adaptive");
