@@ -135,9 +135,9 @@ static int write_frame(void *user, const tlbf_so_frame *fr, tlbf_error *err)
     writers *w = user;
     if (!fr->met && w->unmet_printed++ < SO_UNMET_NOTES)
         tlbf_cli_note("so: time %.8g: the actuators cannot meet the demand: residual %.6g at "
-                      "coordinate '%s' (%s)",
+                      "coordinate '%s'%s",
                       fr->time, fr->residual, tlbf_system_coordinate_name(w->sys, fr->worst_row),
-                      tlbf_qp_status_name(fr->status));
+                      w->unmet_printed == SO_UNMET_NOTES ? " (further frames: the summary)" : "");
     int rc = tlbf_sto_writer_row(&w->act, fr->time, fr->activation, err);
     return rc ? rc : tlbf_sto_writer_row(&w->force, fr->time, fr->force, err);
 }

@@ -428,10 +428,382 @@ static void test_shoulder_solvers_agree(void **state)
     model_close(&m);
 }
 
+/* ------------------------------------------- activation exponent 3 */
+
+typedef struct keep_frames {
+    int n, cols;
+    double time[MAX_FRAMES], act[MAX_FRAMES][8];
+} keep_frames;
+
+static int keep_frame(void *user, const tlbf_so_frame *fr, tlbf_error *err)
+{
+    (void)err;
+    keep_frames *k = user;
+    if (k->n >= MAX_FRAMES || fr->n_columns > 8) return TLBF_EINVAL;
+    k->cols = fr->n_columns;
+    k->time[k->n] = fr->time;
+    memcpy(k->act[k->n], fr->activation, (size_t)fr->n_columns * sizeof(double));
+    k->n++;
+    return 0;
+}
+
+/* Muscles clearly inside (0, 1): with P = 3 the gradient vanishes at 0, so
+ * a muscle whose optimum is 0 is degenerate and Ipopt leaves it at 1e-5 or
+ * so; those are checked by the sign condition instead. */
+#define SO_INSIDE 1e-3
+/* P = 3 without physiology through Ipopt, checked against the first-order
+ * conditions of the convex problem (sufficient for its global optimum): at
+ * every frame P a_i^(P-1) = (R F0)_i^T lambda for the muscles inside
+ * (0, 1), with lambda from a least-squares fit over them, and
+ * (R F0)_i^T lambda <= P a_i^(P-1) (a non-negative bound multiplier) for
+ * the others; R are tlbf's moment arms. */
+static void test_arm26_exponent_3(void **state)
+{
+    (void)state;
+    model m;
+    model_open(&m, tlbf_test_data(ARM26), NULL);
+    tlbf_table motion = read_table(tlbf_test_data(IK_MOTION));
+    tlbf_so_options o;
+    arm26_options(&o, 0);
+    o.exponent = 3.0;
+    o.solver = TLBF_QP_IPOPT;
+    static keep_frames kf;
+    memset(&kf, 0, sizeof kf);
+    tlbf_error err;
+    tlbf_error_clear(&err);
+    tlbf_so_summary sum;
+    if (tlbf_so_run(m.sys, &motion, &o, keep_frame, &kf, &sum, NULL, &err))
+        fail_msg("%s", err.message);
+    assert_int_equal(kf.n, 121);
+    /* the frames' q on the same grid */
+    const int n = tlbf_system_n(m.sys), r = kf.cols;
+    int cols[2], rot[2] = {1, 1};
+    for (int j = 0; j < n; ++j)
+        cols[j] = tlbf_table_find(&motion, tlbf_system_coordinate_name(m.sys, j));
+    tlbf_invdyn_options io = {.lowpass_hz = 6.0};
+    tlbf_kinematics kin;
+    OK(tlbf_invdyn_kinematics(&motion, n, cols, rot, &io, &kin, &err));
+    assert_int_equal(kin.n_times, kf.n);
+    tlbf_muscle_set *set;
+    OK(tlbf_muscle_set_create(m.sys, TLBF_PATHS_ANALYTIC, &set, &err));
+    tlbf_state *st;
+    OK(tlbf_state_create(m.sys, &st, &err));
+    double worst_stat = 0.0, worst_sign = 0.0, arms[6 * 2];
+    for (int k = 0; k < kf.n; ++k) {
+        OK(tlbf_state_set_q(m.sys, st, kin.q + (size_t)k * n, &err));
+        OK(tlbf_muscle_moment_arms(set, st, NULL, arms, &err));
+        double col[6][2], g[6], scale = 0.0;
+        for (int i = 0; i < r; ++i) {
+            const double F0 = tlbf_muscle_set_desc(set, i)->max_isometric_force, a = kf.act[k][i];
+            for (int j = 0; j < n; ++j)
+                col[i][j] = arms[i + r * j] * F0;
+            g[i] = 3.0 * a * a;
+            scale = fmax(scale, g[i]);
+        }
+        /* lambda: least squares of col_i^T lambda = g_i over the inside ones */
+        double N[2][2] = {{0, 0}, {0, 0}}, b[2] = {0, 0};
+        for (int i = 0; i < r; ++i) {
+            if (!(kf.act[k][i] > SO_INSIDE && kf.act[k][i] < 1 - SO_INSIDE)) continue;
+            for (int p = 0; p < 2; ++p) {
+                b[p] += col[i][p] * g[i];
+                for (int q = 0; q < 2; ++q)
+                    N[p][q] += col[i][p] * col[i][q];
+            }
+        }
+        double det = N[0][0] * N[1][1] - N[0][1] * N[1][0];
+        assert_true(fabs(det) > 0);
+        double lam[2] = {(N[1][1] * b[0] - N[0][1] * b[1]) / det,
+                         (N[0][0] * b[1] - N[1][0] * b[0]) / det};
+        for (int i = 0; i < r; ++i) {
+            double s = col[i][0] * lam[0] + col[i][1] * lam[1];
+            if (kf.act[k][i] > SO_INSIDE)
+                worst_stat = fmax(worst_stat, fabs(s - g[i]) / scale);
+            else
+                worst_sign = fmax(worst_sign, (s - g[i]) / scale);
+        }
+    }
+    print_message("exponent 3: stationarity max %.2e, sign condition max %.2e (relative), %d "
+                  "frames not optimal\n",
+                  worst_stat, worst_sign, sum.n_not_optimal);
+    assert_below(worst_stat, 1e-9);
+    assert_below(worst_sign, 1e-9);
+    tlbf_state_free(st);
+    tlbf_muscle_set_free(set);
+    tlbf_kinematics_free(&kin);
+    tlbf_table_free(&motion);
+    model_close(&m);
+}
+
+/* --------------------------------------------------------- the CLI */
+
+static char *run_cli(const char *args, int *status, char **errout)
+{
+    char *out = NULL;
+    *status = tlbf_test_run_tlbf(args, &out, errout);
+    return out;
+}
+
+/* `tlbf so` writes OpenSim's two files, with the reference's columns, the
+ * same numbers as the library. */
+static void test_cli_arm26(void **state)
+{
+    (void)state;
+    char args[2400], dir[600], path[700];
+    snprintf(dir, sizeof dir, "%s/so-cli", tlbf_test_tmpdir());
+    snprintf(args, sizeof args, "so %s %s --lowpass 6 --out %s", tlbf_test_data(ARM26),
+             tlbf_test_data(IK_MOTION), dir);
+    int status;
+    char *err = NULL, *out = run_cli(args, &status, &err);
+    assert_int_equal(status, 0);
+    assert_non_null(strstr(out, "6 muscles + 0 reserves x 121 frames"));
+    snprintf(path, sizeof path, "%s/arm26_StaticOptimization_activation.sto", dir);
+    tlbf_table a = read_table(path);
+    snprintf(path, sizeof path, "%s/arm26_StaticOptimization_force.sto", dir);
+    tlbf_table f = read_table(path);
+    assert_string_equal(a.name, "Static Optimization");
+    model m;
+    model_open(&m, tlbf_test_data(ARM26), NULL);
+    tlbf_table motion = read_table(tlbf_test_data(IK_MOTION));
+    tlbf_so_options o;
+    arm26_options(&o, 1);
+    tlbf_table la, lf;
+    tlbf_error e;
+    tlbf_error_clear(&e);
+    OK(tlbf_so_run_tables(m.sys, &motion, &o, &la, &lf, NULL, NULL, &e));
+    assert_int_equal(a.n_rows, la.n_rows);
+    for (int k = 0; k < a.n_rows; ++k)
+        for (int c = 0; c < a.n_cols; ++c) {
+            assert_near(a.data[(size_t)k * a.n_cols + c], la.data[(size_t)k * la.n_cols + c],
+                        1e-12);
+            assert_near(f.data[(size_t)k * f.n_cols + c], lf.data[(size_t)k * lf.n_cols + c], 1e-9);
+        }
+    tlbf_table_free(&a);
+    tlbf_table_free(&f);
+    tlbf_table_free(&la);
+    tlbf_table_free(&lf);
+    tlbf_table_free(&motion);
+    model_close(&m);
+    free(out);
+    free(err);
+}
+
+/* A motion without r_elbow_flex: the message names it and its muscles. */
+static void test_cli_missing_coordinate(void **state)
+{
+    (void)state;
+    tlbf_table ik = read_table(tlbf_test_data(IK_MOTION));
+    char mpath[600], args[2400];
+    snprintf(mpath, sizeof mpath, "%s/shoulder_only.mot", tlbf_test_tmpdir());
+    FILE *fp = fopen(mpath, "w");
+    assert_non_null(fp);
+    fprintf(fp,
+            "shoulder only\nversion=1\nnRows=%d\nnColumns=2\ninDegrees=yes\nendheader\n"
+            "time\tr_shoulder_elev\n",
+            ik.n_rows);
+    for (int k = 0; k < ik.n_rows; ++k)
+        fprintf(fp, "%.8f\t%.8f\n", ik.time[k], ik.data[(size_t)k * ik.n_cols]);
+    fclose(fp);
+    snprintf(args, sizeof args, "so %s %s --out %s/so-missing", tlbf_test_data(ARM26), mpath,
+             tlbf_test_tmpdir());
+    int status;
+    char *err = NULL, *out = run_cli(args, &status, &err);
+    assert_int_equal(status, 1);
+    assert_non_null(strstr(err, "tlbf: error: "));
+    assert_non_null(strstr(err,
+                           "shoulder_only.mot: the motion has no column for coordinate "
+                           "'r_elbow_flex', which muscles"));
+    assert_non_null(strstr(err, "'BRA'"));
+    assert_non_null(strstr(err, "'TRIlat'"));
+    free(out);
+    free(err);
+    tlbf_table_free(&ik);
+}
+
+static int count_rows(const char *path)
+{
+    tlbf_table t = read_table(path);
+    int n = t.n_rows;
+    tlbf_table_free(&t);
+    return n;
+}
+
+/* The tutorial motion ten times faster: the elbow needs 100 times the
+ * moment. Every frame is still written, the unmet ones are named with
+ * their residual, the exit status is 1; with the CMC tutorial's reserves
+ * the same run meets every frame. */
+static void test_cli_unmet_frames(void **state)
+{
+    (void)state;
+    tlbf_table ik = read_table(tlbf_test_data(IK_MOTION));
+    char mpath[600], args[2400], dir[600], path[700];
+    snprintf(mpath, sizeof mpath, "%s/fast.mot", tlbf_test_tmpdir());
+    FILE *fp = fopen(mpath, "w");
+    assert_non_null(fp);
+    fprintf(fp,
+            "fast\nversion=1\nnRows=%d\nnColumns=3\ninDegrees=yes\nendheader\n"
+            "time\tr_shoulder_elev\tr_elbow_flex\n",
+            ik.n_rows);
+    for (int k = 0; k < ik.n_rows; ++k)
+        fprintf(fp, "%.10f\t%.8f\t%.8f\n", 0.1 * ik.time[k], ik.data[(size_t)k * ik.n_cols],
+                ik.data[(size_t)k * ik.n_cols + 1]);
+    fclose(fp);
+    snprintf(dir, sizeof dir, "%s/so-fast", tlbf_test_tmpdir());
+    snprintf(args, sizeof args, "so %s %s --out %s", tlbf_test_data(ARM26), mpath, dir);
+    int status;
+    char *err = NULL, *out = run_cli(args, &status, &err);
+    assert_int_equal(status, 1);
+    assert_non_null(strstr(err, "the actuators cannot meet the demand: residual"));
+    assert_non_null(strstr(err,
+                           "tlbf: error: so: the actuators cannot meet the inverse-dynamics "
+                           "forces at"));
+    assert_non_null(strstr(err, "of 121 frames (worst residual"));
+    snprintf(path, sizeof path, "%s/arm26_StaticOptimization_activation.sto", dir);
+    assert_int_equal(count_rows(path), 121);
+    snprintf(path, sizeof path, "%s/arm26_StaticOptimization_force.sto", dir);
+    assert_int_equal(count_rows(path), 121);
+    free(out);
+    free(err);
+    snprintf(args, sizeof args, "so %s %s --out %s --reserves %s", tlbf_test_data(ARM26), mpath,
+             dir, tlbf_test_data(REF "ComputedMuscleControl/arm26_Reserve_Actuators.xml"));
+    out = run_cli(args, &status, &err);
+    assert_int_equal(status, 0);
+    assert_non_null(strstr(out, "6 muscles + 2 reserves x 121 frames"));
+    snprintf(path, sizeof path, "%s/arm26_StaticOptimization_activation.sto", dir);
+    tlbf_table a = read_table(path);
+    assert_int_equal(a.n_cols, 8);
+    assert_string_equal(a.labels[7], "r_elbow_flex_reserve");
+    tlbf_table_free(&a);
+    free(out);
+    free(err);
+    tlbf_table_free(&ik);
+}
+
+/* ------------------------------------------------- data-free checks */
+
+static int stop_at_ten(void *user, const tlbf_so_frame *fr, tlbf_error *err)
+{
+    (void)user;
+    if (fr->index == 10) return tlbf_error_set(err, TLBF_EIO, "disk full (test)");
+    return 0;
+}
+
+/* Option errors by their messages; a run its callback stops returns the
+ * callback's error after the frames before it. */
+static void test_options_and_stop(void **state)
+{
+    (void)state;
+    model m;
+    model_open(&m, tlbf_test_source(SHOULDER), "constrained");
+    tlbf_table motion;
+    shoulder_motion(&m, 21, &motion);
+    tlbf_so_reserves res;
+    tlbf_so_reserve items[3];
+    forearm_reserves(&m, &res, items);
+    tlbf_so_options o;
+    tlbf_so_options_default(&o);
+    o.reserves = &res;
+    tlbf_error err;
+    tlbf_error_clear(&err);
+    o.exponent = 3.0;
+    assert_int_equal(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, NULL, NULL, &err), TLBF_EINVAL);
+    assert_string_equal(err.message,
+                        "static optimization: activation exponent 3 is not a QP: "
+                        "the sphere solver takes exponent 2 only; use ipopt");
+    o.exponent = 2.0;
+    o.t_from = 5.0;
+    o.t_to = 6.0;
+    assert_int_equal(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, NULL, NULL, &err), TLBF_EINVAL);
+    assert_non_null(strstr(err.message, "no frame between --from 5 and --to 6"));
+    o.t_from = -INFINITY;
+    o.t_to = INFINITY;
+    tlbf_so_summary sum;
+    assert_int_equal(tlbf_so_run(m.sys, &motion, &o, stop_at_ten, NULL, &sum, NULL, &err),
+                     TLBF_EIO);
+    assert_string_equal(err.message, "disk full (test)");
+    assert_int_equal(sum.n_frames, 11);
+    tlbf_table_free(&motion);
+    model_close(&m);
+}
+
+static void write_text(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+}
+
+/* Reserve files: a coordinate the model lacks, a bad number, another
+ * actuator class; each message names the file, its line and the actuator. */
+static void test_reserves_errors(void **state)
+{
+    (void)state;
+    model m;
+    model_open(&m, tlbf_test_source(SHOULDER), "constrained");
+    char path[600];
+    snprintf(path, sizeof path, "%s/reserves.xml", tlbf_test_tmpdir());
+    tlbf_so_reserves res;
+    tlbf_error err;
+    tlbf_error_clear(&err);
+    const char *head = "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"30000\">\n"
+                       "<ForceSet name=\"r\">\n<objects>\n";
+    const char *tail = "</objects>\n</ForceSet>\n</OpenSimDocument>\n";
+    char text[2000];
+    snprintf(text, sizeof text,
+             "%s<CoordinateActuator name=\"elbow_reserve\">\n<coordinate>elbow_flexion"
+             "</coordinate>\n<optimal_force> 10 </optimal_force>\n<min_control> -infinity "
+             "</min_control>\n</CoordinateActuator>\n%s",
+             head, tail);
+    write_text(path, text);
+    OK(tlbf_so_reserves_read(path, m.sys, &res, &err));
+    assert_int_equal(res.count, 1);
+    assert_string_equal(res.items[0].name, "elbow_reserve");
+    assert_int_equal(res.items[0].coordinate, tlbf_system_find_coordinate(m.sys, "elbow_flexion"));
+    assert_true(res.items[0].optimal_force == 10.0);
+    assert_true(res.items[0].min_control == -INFINITY && res.items[0].max_control == INFINITY);
+    tlbf_so_reserves_free(&res);
+
+    snprintf(text, sizeof text,
+             "%s<CoordinateActuator name=\"knee_reserve\">\n<coordinate>knee_angle</coordinate>"
+             "\n</CoordinateActuator>\n%s",
+             head, tail);
+    write_text(path, text);
+    assert_int_equal(tlbf_so_reserves_read(path, m.sys, &res, &err), TLBF_EINVAL);
+    char want[800];
+    snprintf(want, sizeof want,
+             "%s:5: reserve actuator 'knee_reserve': the model has no unlocked coordinate "
+             "'knee_angle'",
+             path);
+    assert_string_equal(err.message, want);
+
+    snprintf(text, sizeof text,
+             "%s<CoordinateActuator name=\"e\">\n<coordinate>elbow_flexion</coordinate>\n"
+             "<optimal_force>ten</optimal_force>\n</CoordinateActuator>\n%s",
+             head, tail);
+    write_text(path, text);
+    assert_int_equal(tlbf_so_reserves_read(path, m.sys, &res, &err), TLBF_EPARSE);
+    snprintf(want, sizeof want, "%s:5: reserve actuator 'e': <optimal_force> 'ten' is not a number",
+             path);
+    assert_string_equal(err.message, want);
+
+    snprintf(text, sizeof text, "%s<PointActuator name=\"push\">\n</PointActuator>\n%s", head,
+             tail);
+    write_text(path, text);
+    assert_int_equal(tlbf_so_reserves_read(path, m.sys, &res, &err), TLBF_EUNSUPPORTED);
+    snprintf(want, sizeof want,
+             "%s:5: actuator 'push' is a PointActuator; static optimization takes "
+             "CoordinateActuator reserves only",
+             path);
+    assert_string_equal(err.message, want);
+    model_close(&m);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_shoulder_solvers_agree),
+        cmocka_unit_test(test_options_and_stop),
+        cmocka_unit_test(test_reserves_errors),
     };
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_arm26_nonphysiological),
@@ -439,6 +811,10 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_arm26_reference_forces_balance),
         cmocka_unit_test(test_legacy_header),
         cmocka_unit_test(test_arm26_solvers_agree),
+        cmocka_unit_test(test_arm26_exponent_3),
+        cmocka_unit_test(test_cli_arm26),
+        cmocka_unit_test(test_cli_missing_coordinate),
+        cmocka_unit_test(test_cli_unmet_frames),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

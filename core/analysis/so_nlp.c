@@ -190,17 +190,36 @@ static tlbf_qp_status status_of(enum ApplicationReturnStatus s)
     }
 }
 
-static void set_options(so_nlp *q, IpoptProblem p)
+static void set_options(so_nlp *q, IpoptProblem p, double obj_scale)
 {
     q->add_int(p, "print_level", 0);
     q->add_str(p, "sb", "yes");
+    q->add_str(p, "option_file_name", "");
     q->add_num(p, "tol", 1e-12);
-    q->add_num(p, "compl_inf_tol", 1e-12); /* as for P = 2 (so_frame.c) */
+    q->add_num(p, "compl_inf_tol", 1e-12);    /* as for P = 2 (so_frame.c) */
+    q->add_num(p, "bound_relax_factor", 0.0); /* the stated bounds, as core/qp */
+    q->add_num(p, "obj_scaling_factor", obj_scale);
     q->add_int(p, "max_iter", 3000);
     q->add_str(p, "jac_c_constant", "yes");
     q->add_str(p, "mu_strategy", "adaptive");
-    /* the objective is often 1e-4 .. 1e-2: scale it to order one */
-    q->add_str(p, "nlp_scaling_method", "gradient-based");
+}
+
+/* One Ipopt run from x with the objective times obj_scale. */
+static enum ApplicationReturnStatus run_ipopt(so_nlp *q, double obj_scale, double *x,
+                                              int *status_rc, tlbf_error *err)
+{
+    IpoptProblem p = q->create(q->nx, q->xl, q->xu, q->m, q->g, q->g, q->nx * q->m, q->nx, 0,
+                               eval_f, eval_g, eval_grad_f, eval_jac_g, eval_h);
+    *status_rc = 0;
+    if (!p) {
+        *status_rc = tlbf_error_set(err, TLBF_ENOMEM, "ipopt: cannot create the problem");
+        return Internal_Error;
+    }
+    set_options(q, p, obj_scale);
+    double obj = 0.0;
+    enum ApplicationReturnStatus s = q->solve(p, x, NULL, &obj, q->mult_g, q->mult_l, q->mult_u, q);
+    q->free_problem(p);
+    return s;
 }
 
 int so_nlp_solve(so_nlp *q, double exponent, const double *Aeq, const double *beq, const double *lb,
@@ -217,21 +236,27 @@ int so_nlp_solve(so_nlp *q, double exponent, const double *Aeq, const double *be
         x[i] = isfinite(lb[i]) && isfinite(ub[i]) ? 0.5 * (lb[i] + ub[i]) : 0.0;
         if (lb[i] == 0.0 && ub[i] == 1.0) x[i] = 0.01;
     }
-    double *gb = q->g; /* g_L = g_U = beq */
-    memcpy(gb, beq, (size_t)q->m * sizeof *gb);
-    IpoptProblem p = q->create(q->nx, q->xl, q->xu, q->m, gb, gb, q->nx * q->m, q->nx, 0, eval_f,
-                               eval_g, eval_grad_f, eval_jac_g, eval_h);
-    if (!p) return tlbf_error_set(err, TLBF_ENOMEM, "ipopt: cannot create the problem");
-    set_options(q, p);
-    double obj = 0.0;
-    enum ApplicationReturnStatus s = q->solve(p, x, NULL, &obj, q->mult_g, q->mult_l, q->mult_u, q);
-    q->free_problem(p);
+    memcpy(q->g, beq, (size_t)q->m * sizeof *q->g); /* g_L = g_U = beq */
+    int rc;
+    enum ApplicationReturnStatus s = run_ipopt(q, 1.0, x, &rc, err);
+    if (rc) return rc;
+    /* Ipopt's stationarity is absolute in the objective's units, and
+     * sum a^P of a frame is often 1e-4: solve again from there with the
+     * objective scaled to one (as core/qp does for P = 2), which takes the
+     * relative first-order error from 3.5e-6 to 7e-12 on arm26 (test_so). */
+    double f = 0.0;
+    eval_f(q->nx, x, 1, &f, q);
+    if ((s == Solve_Succeeded || s == Solved_To_Acceptable_Level) && f > 0.0 && isfinite(f) &&
+        (f < 1e-2 || f > 1e2)) {
+        enum ApplicationReturnStatus s2 = run_ipopt(q, 1.0 / f, x, &rc, err);
+        if (rc) return rc;
+        s = s2;
+    }
     *iterations = 0;
     *status = status_of(s);
     if (*status == TLBF_QP_INFEASIBLE)
         return tlbf_error_set(err, TLBF_EINFEASIBLE,
-                              "ipopt: the equality has no point within the "
-                              "bounds");
+                              "ipopt: the equality has no point within the bounds");
     if (*status == TLBF_QP_NUMERICAL)
         return tlbf_error_set(err, TLBF_ENUMERIC, "ipopt: solve failed (status %d)", (int)s);
     return TLBF_OK;
