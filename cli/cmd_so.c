@@ -5,6 +5,7 @@
 #define _POSIX_C_SOURCE 200809L /* mkdir */
 #include "cli.h"
 #include "load_model.h"
+#include "so_compare.h"
 #include "tlbf_analysis.h"
 #include "tlbf_io.h"
 
@@ -267,4 +268,77 @@ int tlbf_cmd_so(int argc, char **argv)
     tlbf_so_options o;
     int rc = parse_options(opts, &o);
     return rc ? rc : run(pos, opts, &o);
+}
+
+/* ------------------------------------------------ the demo's so step */
+
+/* RMS over the rows of column c of a against the same label of b. */
+static double rms_column(const tlbf_table *a, const tlbf_table *b, int c)
+{
+    int cb = tlbf_table_find(b, a->labels[c]);
+    if (cb < 0 || a->n_rows != b->n_rows) return INFINITY;
+    double s = 0.0;
+    for (int k = 0; k < a->n_rows; ++k) {
+        double d = a->data[(size_t)k * a->n_cols + c] - b->data[(size_t)k * b->n_cols + cb];
+        s += d * d;
+    }
+    return sqrt(s / (a->n_rows ? a->n_rows : 1));
+}
+
+static void worst_column(const tlbf_table *a, const tlbf_table *b, double *worst, char *name,
+                         size_t size)
+{
+    *worst = 0.0;
+    for (int c = 0; c < a->n_cols; ++c) {
+        double r = rms_column(a, b, c);
+        if (r > *worst || c == 0) {
+            *worst = r;
+            snprintf(name, size, "%s", a->labels[c]);
+        }
+    }
+}
+
+int tlbf_so_compare_arm26(const char *data_dir, int physiology, tlbf_so_comparison *out,
+                          tlbf_error *err)
+{
+    char model_path[4200], motion_path[4200], ref[2][4200];
+    const char *base = "arm26/reference_results_opensim-models";
+    const char *folder = physiology ? "PhysiologicalResults" : "NonphysiologicalResults";
+    snprintf(model_path, sizeof model_path, "%s/arm26/arm26.osim", data_dir);
+    snprintf(motion_path, sizeof motion_path,
+             "%s/%s/InverseKinematics/arm26_InverseKinematics.mot", data_dir, base);
+    for (int i = 0; i < 2; ++i)
+        snprintf(ref[i], sizeof ref[i], "%s/%s/StaticOptimization/%s/arm26_StaticOptimization_%s.sto",
+                 data_dir, base, folder, i ? "force" : "activation");
+    memset(out, 0, sizeof *out);
+    tlbf_model_desc d;
+    tlbf_system *sys = NULL;
+    tlbf_table motion, ra, rf, a, f;
+    memset(&motion, 0, sizeof motion);
+    memset(&ra, 0, sizeof ra);
+    memset(&rf, 0, sizeof rf);
+    memset(&a, 0, sizeof a);
+    memset(&f, 0, sizeof f);
+    int rc = tlbf_model_read(model_path, NULL, NULL, &d, NULL, err);
+    if (rc) return rc;
+    tlbf_so_options o;
+    tlbf_so_options_default(&o);
+    o.lowpass_hz = 6.0; /* the tutorial's setup file */
+    o.physiology = physiology;
+    tlbf_so_summary sum;
+    if (!(rc = tlbf_system_build(&d, &sys, err)) &&
+        !(rc = tlbf_table_read(motion_path, &motion, err)) &&
+        !(rc = tlbf_table_read(ref[0], &ra, err)) && !(rc = tlbf_table_read(ref[1], &rf, err)) &&
+        !(rc = tlbf_so_run_tables(sys, &motion, &o, &a, &f, &sum, NULL, err))) {
+        out->frames = sum.n_frames;
+        worst_column(&a, &ra, &out->activation_rms, out->activation_muscle,
+                     sizeof out->activation_muscle);
+        worst_column(&f, &rf, &out->force_rms, out->force_muscle, sizeof out->force_muscle);
+    }
+    tlbf_table *tabs[] = {&motion, &ra, &rf, &a, &f};
+    for (size_t i = 0; i < sizeof tabs / sizeof tabs[0]; ++i)
+        tlbf_table_free(tabs[i]);
+    if (sys) tlbf_system_free(sys);
+    tlbf_model_desc_free(&d);
+    return rc;
 }
