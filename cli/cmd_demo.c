@@ -635,9 +635,9 @@ static int step_so(tlbf_demo_ctx *ctx)
         json_object_set_new(e, phys ? "physiological" : "nonphysiological", r);
     }
     if (!ran && ok) {
-        printf("reference data (arm26 StaticOptimization) not found: step SKIPPED\n");
-        json_object_set_new(e, "status", json_string("skipped"));
-        ++ctx->skipped;
+        /* the reference step already counts the missing folder as skipped */
+        printf("%s not found: step not run\n", probe);
+        json_object_set_new(e, "status", json_string("not run"));
     } else {
         json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
         if (ok)
