@@ -606,22 +606,27 @@ static int step_fig9(tlbf_demo_ctx *ctx)
  * physiological one is held at its measured 0.02 / 3 N (the known gap). */
 static int step_so(tlbf_demo_ctx *ctx)
 {
-    json_t *e = json_object();
-    json_object_set_new(e, "step", json_string("so"));
     char probe[4200];
     snprintf(probe, sizeof probe, "%s/arm26/arm26.osim", ctx->data_dir);
     struct stat sb;
-    int ok = 1, ran = 0, have = stat(probe, &sb) == 0 || ctx->explicit_step;
+    if (stat(probe, &sb) != 0 && !ctx->explicit_step) {
+        /* the reference step already counts the missing folder as skipped */
+        printf("%s not found: step not run\n", probe);
+        return 0;
+    }
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("so"));
+    int ok = 1, broken = 0;
     static const double limits[2][2] = {{0.01, 2.0}, {0.02, 3.0}};
-    for (int phys = 0; phys <= 1 && have; ++phys) {
+    for (int phys = 0; phys <= 1 && !broken; ++phys) {
         tlbf_so_comparison c;
         tlbf_error err = {0};
         if (tlbf_so_compare_arm26(ctx->data_dir, phys, &c, &err)) {
             tlbf_cli_report(&err);
             ok = 0;
+            broken = 1; /* the same error twice says nothing more */
             continue;
         }
-        ran = 1;
         const int pass = c.activation_rms <= limits[phys][0] && c.force_rms <= limits[phys][1];
         ok &= pass;
         printf("arm26 %-16s %d frames: activation RMS vs OpenSim %.4f (%s; limit %g), force RMS "
@@ -634,17 +639,11 @@ static int step_so(tlbf_demo_ctx *ctx)
         json_object_set_new(r, "force_rms", json_real(c.force_rms));
         json_object_set_new(e, phys ? "physiological" : "nonphysiological", r);
     }
-    if (!ran && ok) {
-        /* the reference step already counts the missing folder as skipped */
-        printf("%s not found: step not run\n", probe);
-        json_object_set_new(e, "status", json_string("not run"));
-    } else {
-        json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-        if (ok)
-            ++ctx->passed;
-        else
-            ++ctx->failures;
-    }
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
     json_array_append_new(ctx->summary, e);
     fflush(stdout);
     return 0;
