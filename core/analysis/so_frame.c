@@ -71,18 +71,8 @@ static void set_bounds(so_ws *ws)
     }
 }
 
-/* Ipopt stops when its complementarity is below compl_inf_tol, 1e-4 in
- * absolute units by default: on arm26's frames (objective 1e-2..1) that left
- * the relative complementarity at 3e-9 whatever tol was. 1e-12 brings every
- * frame's certificate below 1e-10 (docs/static-optimization.md). */
-static const char *const so_ipopt_options[] = {"compl_inf_tol=1e-12"};
-
 static int alloc_solvers(so_ws *ws, tlbf_error *err)
 {
-    if (ws->opt.solver == TLBF_QP_IPOPT && ws->opt.qp.n_ipopt_options == 0) {
-        ws->opt.qp.ipopt_options = so_ipopt_options;
-        ws->opt.qp.n_ipopt_options = 1;
-    }
     int rc;
     if (ws->opt.exponent != 2.0) {
         rc = so_nlp_create(ws->nx, ws->m, &ws->nlp, err);

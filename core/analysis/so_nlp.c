@@ -196,7 +196,8 @@ static void set_options(so_nlp *q, IpoptProblem p, double obj_scale)
     q->add_str(p, "sb", "yes");
     q->add_str(p, "option_file_name", "");
     q->add_num(p, "tol", 1e-12);
-    q->add_num(p, "compl_inf_tol", 1e-12);    /* as for P = 2 (so_frame.c) */
+    /* Ipopt's default is 1e-4 in absolute units, loose for objectives of 1e-4 */
+    q->add_num(p, "compl_inf_tol", 1e-12);
     q->add_num(p, "bound_relax_factor", 0.0); /* the stated bounds, as core/qp */
     q->add_num(p, "obj_scaling_factor", obj_scale);
     q->add_int(p, "max_iter", 3000);
