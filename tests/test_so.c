@@ -795,6 +795,12 @@ static void test_reserves_errors(void **state)
              "CoordinateActuator reserves only",
              path);
     assert_string_equal(err.message, want);
+
+    write_text(path, "<?xml version=\"1.0\"?>\n<ForceSet>\n<objects>\n</ForceSet>\n");
+    assert_int_equal(tlbf_so_reserves_read(path, m.sys, &res, &err), TLBF_EPARSE);
+    snprintf(want, sizeof want, "%s:5: not a readable XML file: Premature end of data", path);
+    if (strncmp(err.message, want, strlen(want))) fail_msg("%s", err.message);
+    assert_null(strchr(err.message, '\n'));
     model_close(&m);
 }
 

@@ -166,9 +166,11 @@ int tlbf_so_reserves_read(const char *path, const tlbf_system *sys, tlbf_so_rese
         xmlReadFile(path, NULL, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING);
     if (!doc) {
         const xmlError *xe = xmlGetLastError();
+        char why[256];
+        snprintf(why, sizeof why, "%s", xe && xe->message ? xe->message : "cannot open or parse");
+        why[strcspn(why, "\r\n")] = 0; /* libxml2 ends its messages with a newline */
         return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: not a readable XML file: %s", path,
-                              xe ? xe->line : 0,
-                              xe && xe->message ? xe->message : "cannot open or parse");
+                              xe ? xe->line : 0, why);
     }
     reader rd = {path, sys, out, err};
     int rc = walk(&rd, xmlDocGetRootElement(doc));
