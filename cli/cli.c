@@ -129,6 +129,10 @@ static const struct {
     {"effort",
      "build/tlbf effort ../shared/data/arm26/arm26.osim --state ../shared/data/arm26/"
      "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot"},
+    {"so",
+     "build/tlbf so ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
+     "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
+     "--lowpass 6 --out /tmp/tlbf-arm26-so"},
 };
 
 const char *tlbf_cli_example(const char *command)

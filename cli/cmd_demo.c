@@ -18,6 +18,7 @@
 #include "demo_forward.h"
 #include "load_model.h"
 #include "momentarm_sweep.h"
+#include "so_compare.h"
 #include "model_report.h"
 #include "tlbf_qpbench.h"
 #include "tlbf_control.h"
@@ -709,6 +710,49 @@ static int step_forward(tlbf_demo_ctx *ctx)
         json_object_set_new(e, "elbow_rms_deg", json_real(r.angle_rms_deg[1]));
         json_object_set_new(e, "activation_rms_max", json_real(r.activation_rms_max));
     }
+/* Static optimization of arm26 against OpenSim's results (docs/static-optimization.md):
+ * the nonphysiological run must meet the issue's 0.01 / 2 N RMS; the
+ * physiological one is held at its measured 0.02 / 3 N (the known gap). */
+static int step_so(tlbf_demo_ctx *ctx)
+{
+    char probe[4200];
+    snprintf(probe, sizeof probe, "%s/arm26/arm26.osim", ctx->data_dir);
+    struct stat sb;
+    if (stat(probe, &sb) != 0 && !ctx->explicit_step) {
+        /* the reference step already counts the missing folder as skipped */
+        printf("%s not found: step not run\n", probe);
+        return 0;
+    }
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("so"));
+    int ok = 1, broken = 0;
+    static const double limits[2][2] = {{0.01, 2.0}, {0.02, 3.0}};
+    for (int phys = 0; phys <= 1 && !broken; ++phys) {
+        tlbf_so_comparison c;
+        tlbf_error err = {0};
+        if (tlbf_so_compare_arm26(ctx->data_dir, phys, &c, &err)) {
+            tlbf_cli_report(&err);
+            ok = 0;
+            broken = 1; /* the same error twice says nothing more */
+            continue;
+        }
+        const int pass = c.activation_rms <= limits[phys][0] && c.force_rms <= limits[phys][1];
+        ok &= pass;
+        printf("arm26 %-16s %d frames: activation RMS vs OpenSim %.4f (%s; limit %g), force RMS "
+               "%.3f N (%s; limit %g N)  %s\n",
+               phys ? "physiological" : "nonphysiological", c.frames, c.activation_rms,
+               c.activation_muscle, limits[phys][0], c.force_rms, c.force_muscle, limits[phys][1],
+               pass ? "ok" : "FAILED");
+        json_t *r = json_object();
+        json_object_set_new(r, "activation_rms", json_real(c.activation_rms));
+        json_object_set_new(r, "force_rms", json_real(c.force_rms));
+        json_object_set_new(e, phys ? "physiological" : "nonphysiological", r);
+    }
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
     json_array_append_new(ctx->summary, e);
     fflush(stdout);
     return 0;
@@ -731,6 +775,7 @@ static const tlbf_demo_step demo_steps[] = {
      step_fig9},
     {"forward", "OpenSim's arm26 forward run reproduced by tlbf forward (docs/forward.md)",
      step_forward},
+    {"so", "static optimization of arm26 vs OpenSim's (docs/static-optimization.md)", step_so},
 };
 
 /* ----------------------------------------------------------------- main */

@@ -20,6 +20,7 @@ TLBF_COMMAND(qpbench)
 TLBF_COMMAND(momentarms)
 TLBF_COMMAND(mesh)
 TLBF_COMMAND(effort)
+TLBF_COMMAND(so)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -53,6 +54,7 @@ int main(int argc, char **argv)
         {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},
         {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
         {"effort", tlbf_cmd_effort, "muscle effort and capacity at a state (eqs. 47-49)"},
+        {"so", tlbf_cmd_so, "static optimization over a motion, as OpenSim's"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||
