@@ -106,6 +106,16 @@ tlbf_core_module(dynamics DEPS tlbf_model tlbf_io tlbf_simbody ${TLBF_OPTIONAL_M
   PkgConfig::LAPACKE PkgConfig::OPENBLAS PkgConfig::GSL)
 tlbf_core_module(analysis DEPS tlbf_dynamics tlbf_qp tlbf_io PkgConfig::JANSSON
   PkgConfig::LAPACKE PkgConfig::OPENBLAS)
+# sweeps (core/analysis/sweep*.c): threads always, MPI ranks when Open MPI is installed
+find_package(Threads REQUIRED)
+find_package(MPI COMPONENTS C)
+target_link_libraries(tlbf_analysis PUBLIC Threads::Threads)
+if(MPI_C_FOUND)
+  target_link_libraries(tlbf_analysis PRIVATE MPI::MPI_C)
+  target_compile_definitions(tlbf_analysis PRIVATE TLBF_HAVE_MPI=1)
+else()
+  message(STATUS "MPI not found (libopenmpi-dev): sweeps run on threads only")
+endif()
 tlbf_core_module(control DEPS tlbf_analysis tlbf_dynamics tlbf_io PkgConfig::JANSSON
   PkgConfig::LAPACKE PkgConfig::OPENBLAS)
 

@@ -103,7 +103,248 @@ int tlbf_effort_capacity(tlbf_effort *ws, tlbf_state *st, double *C, tlbf_error 
 /* posture prediction (docs/prediction.md)                              */
 /* ================================================================== */
 
-/* Declared by the posture work (core/analysis/posture*.c). */
+/* Where the hand can be put and what it costs (docs/prediction.md). The
+ * self-motion manifold M(x_o) = {q | x_h(q) = x_o} is explored in the
+ * independent coordinates (tlbf_muscle_set_independent; the dependents follow
+ * the couplings): Newton steps q <- q - (J_h E)^+ (x_h(q) - x_o) put the hand
+ * on the target, the null space of J_h E gives the directions along M, and a
+ * one-parameter family (a coordinate, or the swivel angle of the elbow about
+ * the shoulder-hand axis) is traced by holding the parameter as one more
+ * Newton row. U(q) is the static effort of the activation QP (52) with the
+ * hand load as a generalized force; coordinates carried by ideal reserves
+ * drop their rows from the equilibrium. One workspace per thread. */
+
+/* The hand load's generalized force (n): tau_load = J_h^T (m g0 e_up), with
+ * g0 = |gravity| and e_up = -gravity / g0: the gradient of the potential
+ * m g0 h(q) the load adds. */
+int tlbf_posture_hand_load(const tlbf_system *sys, tlbf_state *st, int body,
+                           const double station[3], double load_kg, double *tau_load,
+                           tlbf_error *err);
+
+typedef enum tlbf_posture_parameter_type {
+    TLBF_POSTURE_PARAM_COORDINATE = 0, /* the value of one independent coordinate */
+    TLBF_POSTURE_PARAM_SWIVEL          /* the elbow's angle about the shoulder-hand axis */
+} tlbf_posture_parameter_type;
+
+typedef struct tlbf_posture_parameter {
+    tlbf_posture_parameter_type type;
+    int coordinate; /* COORDINATE: system coordinate index (independent) */
+    /* SWIVEL: shoulder and elbow points (description body, station). The
+     * angle is 0 with the elbow straight "down" (along gravity projected
+     * normal to the axis), positive counter-clockwise about shoulder->hand. */
+    int shoulder_body, elbow_body;
+    double shoulder_station[3], elbow_station[3];
+} tlbf_posture_parameter;
+
+typedef struct tlbf_posture_options {
+    int hand_body;          /* description body index */
+    double hand_station[3]; /* in the body frame (m) */
+    tlbf_posture_parameter parameter;
+    int n_reserves;      /* independent coordinates carried by ideal reserves */
+    const int *reserves; /* their system indices (copied at create) */
+    tlbf_path_engine engine;
+    tlbf_effort_options effort; /* speed_scale is forced to 0 (statics) */
+    double tol_position;        /* Newton stop |x_h - x_o|_inf (m); <= 0: 1e-12 */
+    int max_newton;             /* <= 0: 60 */
+    double min_step;            /* manifold search resolution (rad); <= 0: 1e-9 */
+} tlbf_posture_options;
+
+void tlbf_posture_options_default(tlbf_posture_options *o);
+
+/* What one posture came to, one per row of effort.csv. */
+typedef enum tlbf_posture_status {
+    TLBF_POSTURE_OK = 0,          /* QP solved, no bound active: U = (48) */
+    TLBF_POSTURE_BOUNDS_ACTIVE,   /* QP solved with an activation at 0 or 1 */
+    TLBF_POSTURE_INFEASIBLE,      /* the muscles cannot hold it: U = +inf */
+    TLBF_POSTURE_JOINT_LIMIT,     /* the posture is outside a coordinate's range */
+    TLBF_POSTURE_OFF_MANIFOLD,    /* Newton found no posture with that parameter */
+    TLBF_POSTURE_UNREACHABLE,     /* the hand cannot reach the target */
+    TLBF_POSTURE_PATH_FAILED,     /* a muscle path could not be solved */
+    TLBF_POSTURE_QP_FAILED        /* the QP solver failed */
+} tlbf_posture_status;
+#define TLBF_POSTURE_N_STATUS 8
+
+/* "ok", "bounds_active", "infeasible", "joint_limit", "off_manifold",
+ * "unreachable", "path_failed", "qp_failed". */
+const char *tlbf_posture_status_name(tlbf_posture_status s);
+
+typedef struct tlbf_posture tlbf_posture;
+
+/* A workspace (its own muscle set, effort workspace and state) over sys,
+ * which must outlive it. Errors: a hand or parameter body out of range, a
+ * parameter or reserve coordinate that is not independent. */
+int tlbf_posture_create(const tlbf_system *sys, const tlbf_posture_options *opt,
+                        tlbf_posture **ws, tlbf_error *err);
+void tlbf_posture_free(tlbf_posture *ws);
+
+int tlbf_posture_n(const tlbf_posture *ws);        /* system coordinates n */
+int tlbf_posture_p(const tlbf_posture *ws);        /* independent coordinates p */
+int tlbf_posture_muscles(const tlbf_posture *ws);  /* r */
+tlbf_state *tlbf_posture_state(tlbf_posture *ws);  /* at the last posture */
+tlbf_muscle_set *tlbf_posture_muscle_set(tlbf_posture *ws);
+
+/* Hand position (ground) and the family parameter at q (n; dependents are
+ * assembled from the independent entries). */
+int tlbf_posture_hand(tlbf_posture *ws, const double *q, double x[3], tlbf_error *err);
+int tlbf_posture_parameter_value(tlbf_posture *ws, const double *q, double *value,
+                                 tlbf_error *err);
+
+/* Newton re-projection of q (n, in/out) onto x_h(q) = target, also holding
+ * the parameter at *parameter when it is not NULL. Returns 0 with the hand
+ * within tol_position; TLBF_EDIVERGED when Newton stalls (the message gives
+ * the closest distance reached), TLBF_ERANK when the parameter does not move
+ * along the manifold there. */
+int tlbf_posture_project(tlbf_posture *ws, const double target[3], const double *parameter,
+                         double *q, tlbf_error *err);
+
+/* 1 when every system coordinate of q is inside its range (to 1e-12);
+ * otherwise 0 and *which gets the first offending coordinate. */
+int tlbf_posture_within_limits(const tlbf_posture *ws, const double *q, int *which);
+
+/* Static effort at q with a hand load: U = ||a||^2 of the activation QP
+ * (52) with G = E^T (less the reserve rows), rhs = G (g + tau_load). a (r)
+ * may be NULL. Fills *status; returns 0 also when the QP is infeasible
+ * (U = +inf), a negative code (with the message) for path or QP failures. */
+int tlbf_posture_effort(tlbf_posture *ws, const double *q, double load_kg, double *a,
+                        tlbf_effort_result *res, tlbf_posture_status *status,
+                        tlbf_error *err);
+
+/* The posture minimizing U over the whole manifold from q (n, in/out; on
+ * the manifold already): a compass search over the null space of J_h E
+ * (every trial re-projected and held within the limits), halving its step
+ * from step0 down to min_step, then Newton steps on the central-difference
+ * gradient and Hessian of U in the tangent coordinates, kept when U falls.
+ * *U gets the minimum, *evaluations the QPs spent. */
+int tlbf_posture_minimize(tlbf_posture *ws, const double target[3], double load_kg,
+                          double step0, double *q, double *U, int *evaluations,
+                          tlbf_error *err);
+
+/* ------------------------------------------------------------ sweeps */
+
+/* A sweep is n independent work units (docs/scaling.md). Units run on
+ * threads (one worker, with its own muscle set and states, per thread) and,
+ * when tlbf is built with MPI and launched by mpirun, over the ranks too
+ * (pending units dealt round-robin; results sent to rank 0 as each
+ * finishes). Every finished unit is appended to a journal at once, so an
+ * interrupted sweep resumes from it; results are kept in unit order, so what
+ * is written from them does not depend on threads, ranks or resumption. */
+
+typedef struct tlbf_sweep_unit {
+    int code;      /* 0, or the unit's failure (TLBF_E*): the sweep goes on */
+    char *message; /* the failure's message (malloc'd), NULL when code is 0 */
+    int n;         /* values */
+    double *values; /* malloc'd; what the unit computed */
+} tlbf_sweep_unit;
+
+typedef struct tlbf_sweep_ops {
+    void *user;
+    /* One worker per thread, created before the threads start. */
+    int (*worker_create)(void *user, void **worker, tlbf_error *err);
+    void (*worker_free)(void *user, void *worker);
+    /* Compute unit `unit` into out->n, out->values (malloc'd by run). A
+     * negative return with err filled records the unit as failed. */
+    int (*run)(void *user, void *worker, long unit, tlbf_sweep_unit *out, tlbf_error *err);
+} tlbf_sweep_ops;
+
+typedef struct tlbf_sweep_progress {
+    long done, total;    /* units finished (resumed ones included) and all */
+    long resumed;        /* read back from the journal */
+    double wall_seconds; /* since the sweep started */
+    double rate;         /* units per wall second, this run's units only */
+    double seconds_left; /* INFINITY until a unit finished */
+} tlbf_sweep_progress;
+typedef void (*tlbf_sweep_progress_fn)(void *user, const tlbf_sweep_progress *p);
+
+/* "12/40 units (30%), 3.1 units/s, about 9 s left" */
+void tlbf_sweep_progress_format(const tlbf_sweep_progress *p, char *buf, size_t size);
+
+typedef struct tlbf_sweep_options {
+    int threads;           /* per process; <= 0: every core of the machine */
+    const char *journal;   /* file of finished units, for resuming; NULL: none */
+    const char *signature; /* what the units compute (one line, no tabs): a journal written
+                              for another signature is refused */
+    int use_mpi;           /* 1: use the MPI ranks when launched by mpirun */
+    tlbf_sweep_progress_fn progress; /* called on the root, serialized; NULL: none */
+    void *progress_user;
+    double progress_interval; /* wall seconds between reports; <= 0: 1 s */
+} tlbf_sweep_options;
+
+typedef struct tlbf_sweep_result {
+    long n_units;
+    tlbf_sweep_unit *units; /* n_units in unit order, on the root only */
+    long resumed, computed, failed;
+    int rank, ranks, threads;
+    int is_root; /* 1 on rank 0 (always without MPI): the process that writes */
+    double wall_seconds;
+} tlbf_sweep_result;
+
+/* 1 when this tlbf was built with MPI; 1 when this process was launched by
+ * mpirun (Open MPI's or a PMI environment). */
+int tlbf_sweep_mpi_built(void);
+int tlbf_sweep_mpi_launched(void);
+
+/* Run the sweep (at most once per process under MPI: it initializes and
+ * finalizes MPI). Returns 0 when every unit ran (failed units are in
+ * res->failed, each with its message); a negative code when the sweep itself
+ * could not run (journal unreadable or of another signature, a worker that
+ * could not be created, MPI failure), with what was finished kept in the
+ * journal. */
+int tlbf_sweep_run(long n_units, const tlbf_sweep_ops *ops, const tlbf_sweep_options *opt,
+                   tlbf_sweep_result *res, tlbf_error *err);
+void tlbf_sweep_result_free(tlbf_sweep_result *res);
+
+/* --------------------------------------------------- posture scenarios */
+
+/* A posture-prediction study read from JSON (docs/prediction.md): model and
+ * variant, hand point, locked coordinates and reserves, targets (a list or a
+ * grid), hand loads, the family parameter and its samples, QP solver and
+ * search. Its work units are (target, load) pairs, unit = target * n_loads +
+ * load; each unit traces the family from the initial posture, one QP per
+ * sample, then searches the whole manifold from the best sample. */
+typedef struct tlbf_posture_scenario {
+    char *source; /* the scenario path as given */
+    char *name, *description, *model_path, *variant, *figure_title;
+    tlbf_model_desc desc; /* the model with the scenario's coordinates locked */
+    tlbf_system *sys;
+    tlbf_posture_options opt;
+    int *reserves; /* opt.reserves points here */
+    int n_targets;
+    double *targets; /* 3 per target, ground frame (m) */
+    int n_loads;
+    double *loads; /* kg */
+    double *q0;    /* initial posture (system coordinates, n) */
+    double param_lo, param_hi;
+    int samples;       /* of the family, >= 2 */
+    char *param_label; /* for the figure and the summary */
+    double search_step; /* first compass step (rad) */
+} tlbf_posture_scenario;
+
+/* Read, build the system and check that every moving coordinate is spanned
+ * by a muscle or carried by a reserve. Errors name the file, the line and
+ * the element at fault. notes (may be NULL) gets the model's notes. */
+int tlbf_posture_scenario_read(const char *path, tlbf_posture_scenario *sc, tlbf_notes *notes,
+                               tlbf_error *err);
+void tlbf_posture_scenario_free(tlbf_posture_scenario *sc);
+
+long tlbf_posture_units(const tlbf_posture_scenario *sc);
+/* Values per unit: 3 per sample (parameter, U, status), then the manifold
+ * minimum: status, parameter, U, sampled parameter, sampled U, QPs spent,
+ * and q (n). */
+int tlbf_posture_unit_values(const tlbf_posture_scenario *sc);
+
+/* The sweep ops of the scenario's units (sc must outlive the sweep). */
+void tlbf_posture_sweep_ops(const tlbf_posture_scenario *sc, tlbf_sweep_ops *ops);
+
+/* A signature of everything a unit's numbers depend on (the scenario file's
+ * bytes and the model file's), for the journal. buf of size >= 64. */
+int tlbf_posture_signature(const tlbf_posture_scenario *sc, char *buf, size_t size,
+                           tlbf_error *err);
+
+/* effort.csv, summary.json and the figure (<figure>.svg/.png) in dir from a
+ * finished sweep's units (in unit order, so the files do not depend on how
+ * the sweep ran). plot 0 leaves the figure out. */
+int tlbf_posture_write(const tlbf_posture_scenario *sc, const tlbf_sweep_result *res,
+                       const char *dir, int plot, tlbf_error *err);
 
 #ifdef __cplusplus
 }

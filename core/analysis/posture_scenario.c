@@ -1,0 +1,502 @@
+/* posture_scenario.c - posture-prediction scenarios read from JSON
+ * (tlbf_analysis.h, "posture scenarios"; docs/prediction.md has the keys).
+ * jansson parses; errors say "file:line: element: cause", the line found by
+ * looking for the element's key in the text (jansson keeps no lines). */
+#define _POSIX_C_SOURCE 200809L
+#include "tlbf_analysis.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct reader {
+    const char *src; /* the path as given */
+    char *text;      /* the file's bytes */
+    const tlbf_model_desc *desc;
+    tlbf_error *err;
+} reader;
+
+/* Line of the first "key" (with its quotes) in the text; 0 when absent. */
+static int line_of(const reader *r, const char *key)
+{
+    if (!key || !r->text) return 0;
+    char needle[160];
+    snprintf(needle, sizeof needle, "\"%s\"", key);
+    const char *hit = strstr(r->text, needle);
+    if (!hit) return 0;
+    int line = 1;
+    for (const char *p = r->text; p < hit; ++p)
+        line += *p == '\n';
+    return line;
+}
+
+static int fail(reader *r, const char *key, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static int fail(reader *r, const char *key, const char *fmt, ...)
+{
+    char msg[768];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    int line = line_of(r, key);
+    if (line > 0) return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s:%d: %s", r->src, line, msg);
+    return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s: %s", r->src, msg);
+}
+
+static int check_keys(reader *r, json_t *obj, const char *what, const char *const *allowed)
+{
+    const char *key;
+    json_t *v;
+    json_object_foreach(obj, key, v)
+    {
+        int ok = 0;
+        for (int i = 0; allowed[i]; ++i)
+            ok |= strcmp(key, allowed[i]) == 0;
+        if (!ok) return fail(r, key, "%s: unknown key \"%s\"", what, key);
+    }
+    return 0;
+}
+
+static int number(reader *r, json_t *v, const char *key, const char *what, double *out)
+{
+    if (!json_is_number(v)) return fail(r, key, "%s: expected a number", what);
+    *out = json_number_value(v);
+    if (!isfinite(*out) || fabs(*out) > 1e6)
+        return fail(r, key, "%s: %g is out of range", what, *out);
+    return 0;
+}
+
+static int vec3(reader *r, json_t *v, const char *key, const char *what, double out[3])
+{
+    if (!json_is_array(v) || json_array_size(v) != 3)
+        return fail(r, key, "%s: expected [x, y, z] in metres", what);
+    for (int k = 0; k < 3; ++k)
+        if (number(r, json_array_get(v, (size_t)k), key, what, &out[k])) return r->err->code;
+    return 0;
+}
+
+static int body_point(reader *r, json_t *v, const char *key, int *body, double station[3])
+{
+    static const char *const keys[] = {"body", "point", NULL};
+    if (!json_is_object(v)) return fail(r, key, "\"%s\": expected {\"body\", \"point\"}", key);
+    if (check_keys(r, v, key, keys)) return r->err->code;
+    const char *name = json_string_value(json_object_get(v, "body"));
+    if (!name) return fail(r, key, "\"%s\": \"body\" missing (a body name)", key);
+    *body = tlbf_model_find_body(r->desc, name);
+    if (*body <= 0)
+        return fail(r, name, "\"%s\": body '%s' is not a moving body of the model %s", key, name,
+                    r->desc->source && r->desc->source[0] ? r->desc->source : r->desc->name);
+    return vec3(r, json_object_get(v, "point"), key, key, station);
+}
+
+static int coordinate_index(reader *r, const char *name, const char *key, int *desc_index)
+{
+    *desc_index = tlbf_model_find_coordinate(r->desc, name);
+    if (*desc_index < 0) return fail(r, name, "%s: the model has no coordinate '%s'", key, name);
+    return 0;
+}
+
+/* "locked": {"name": value}: those coordinates are compiled out at value. */
+static int parse_locked(reader *r, json_t *v, tlbf_model_desc *d)
+{
+    if (!v) return 0;
+    if (!json_is_object(v))
+        return fail(r, "locked", "\"locked\": expected {\"coordinate\": value}");
+    const char *key;
+    json_t *val;
+    json_object_foreach(v, key, val)
+    {
+        int c;
+        double x;
+        if (coordinate_index(r, key, "locked", &c) || number(r, val, key, key, &x))
+            return r->err->code;
+        if (x < d->coords[c].range[0] - 1e-12 || x > d->coords[c].range[1] + 1e-12)
+            return fail(r, key, "locked: '%s' = %g is outside its range [%g, %g]", key, x,
+                        d->coords[c].range[0], d->coords[c].range[1]);
+        d->coords[c].locked = 1;
+        d->coords[c].default_value = x;
+    }
+    return 0;
+}
+
+static int parse_targets(reader *r, json_t *v, tlbf_posture_scenario *sc)
+{
+    if (json_is_array(v) && json_array_size(v) > 0) {
+        sc->n_targets = (int)json_array_size(v);
+        if (!(sc->targets = malloc(3 * (size_t)sc->n_targets * sizeof *sc->targets)))
+            return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+        for (int t = 0; t < sc->n_targets; ++t)
+            if (vec3(r, json_array_get(v, (size_t)t), "targets", "targets", sc->targets + 3 * t))
+                return r->err->code;
+        return 0;
+    }
+    json_t *g = json_is_object(v) ? json_object_get(v, "grid") : NULL;
+    static const char *const axes[] = {"x", "y", "z", NULL};
+    if (!g || !json_is_object(g) || check_keys(r, g, "targets.grid", axes))
+        return r->err->code ? r->err->code
+                            : fail(r, "targets",
+                                   "\"targets\": expected a list of [x, y, z] or "
+                                   "{\"grid\": {\"x\": [...], \"y\": [...], \"z\": [...]}}");
+    size_t n[3];
+    json_t *ax[3];
+    for (int k = 0; k < 3; ++k) {
+        ax[k] = json_object_get(g, axes[k]);
+        n[k] = json_is_array(ax[k]) ? json_array_size(ax[k]) : 0;
+        if (n[k] == 0)
+            return fail(r, "grid", "targets.grid.%s: expected a non-empty list", axes[k]);
+    }
+    if (n[0] * n[1] * n[2] > 1000000)
+        return fail(r, "grid", "targets.grid: over a million targets");
+    sc->n_targets = (int)(n[0] * n[1] * n[2]);
+    if (!(sc->targets = malloc(3 * (size_t)sc->n_targets * sizeof *sc->targets)))
+        return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    int t = 0;
+    for (size_t i = 0; i < n[0]; ++i)
+        for (size_t j = 0; j < n[1]; ++j)
+            for (size_t k = 0; k < n[2]; ++k, ++t) {
+                size_t idx[3] = {i, j, k};
+                for (int a = 0; a < 3; ++a)
+                    if (number(r, json_array_get(ax[a], idx[a]), "grid", "targets.grid",
+                               sc->targets + 3 * t + a))
+                        return r->err->code;
+            }
+    return 0;
+}
+
+static int parse_loads(reader *r, json_t *v, tlbf_posture_scenario *sc)
+{
+    if (!json_is_array(v) || json_array_size(v) == 0)
+        return fail(r, "loads_kg", "\"loads_kg\": expected a non-empty list of hand loads (kg)");
+    sc->n_loads = (int)json_array_size(v);
+    if (!(sc->loads = malloc((size_t)sc->n_loads * sizeof *sc->loads)))
+        return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    for (int l = 0; l < sc->n_loads; ++l) {
+        if (number(r, json_array_get(v, (size_t)l), "loads_kg", "loads_kg", &sc->loads[l]))
+            return r->err->code;
+        if (sc->loads[l] < 0 || sc->loads[l] > 1000)
+            return fail(r, "loads_kg", "loads_kg[%d] = %g kg: a hand load is 0 to 1000 kg", l,
+                        sc->loads[l]);
+    }
+    return 0;
+}
+
+static int parse_parameter(reader *r, json_t *v, tlbf_posture_scenario *sc)
+{
+    static const char *const keys[] = {"type",  "coordinate", "shoulder", "elbow",
+                                       "range", "samples",    "label",    NULL};
+    if (!json_is_object(v)) return fail(r, "parameter", "\"parameter\": expected an object");
+    if (check_keys(r, v, "parameter", keys)) return r->err->code;
+    const char *type = json_string_value(json_object_get(v, "type"));
+    tlbf_posture_parameter *pa = &sc->opt.parameter;
+    char label[160];
+    if (type && strcmp(type, "swivel") == 0) {
+        pa->type = TLBF_POSTURE_PARAM_SWIVEL;
+        if (body_point(r, json_object_get(v, "shoulder"), "shoulder", &pa->shoulder_body,
+                       pa->shoulder_station) ||
+            body_point(r, json_object_get(v, "elbow"), "elbow", &pa->elbow_body, pa->elbow_station))
+            return r->err->code;
+        snprintf(label, sizeof label, "swivel angle (rad)");
+    } else if (type && strcmp(type, "coordinate") == 0) {
+        const char *name = json_string_value(json_object_get(v, "coordinate"));
+        int c;
+        if (!name) return fail(r, "parameter", "parameter: \"coordinate\" missing");
+        if (coordinate_index(r, name, "parameter.coordinate", &c)) return r->err->code;
+        pa->type = TLBF_POSTURE_PARAM_COORDINATE;
+        pa->coordinate = c; /* description index until the system exists */
+        snprintf(label, sizeof label, "%s (%s)", name,
+                 r->desc->coords[c].motion == TLBF_MOTION_TRANSLATIONAL ? "m" : "rad");
+    } else {
+        return fail(r, "type", "parameter.type: expected \"swivel\" or \"coordinate\"");
+    }
+    json_t *range = json_object_get(v, "range");
+    if (!json_is_array(range) || json_array_size(range) != 2 ||
+        number(r, json_array_get(range, 0), "range", "parameter.range", &sc->param_lo) ||
+        number(r, json_array_get(range, 1), "range", "parameter.range", &sc->param_hi) ||
+        !(sc->param_lo < sc->param_hi))
+        return r->err->code ? r->err->code
+                            : fail(r, "range", "parameter.range: expected [low, high], low < high");
+    json_t *ns = json_object_get(v, "samples");
+    sc->samples = ns ? (int)json_integer_value(ns) : 41;
+    if ((ns && !json_is_integer(ns)) || sc->samples < 2 || sc->samples > 100000)
+        return fail(r, "samples", "parameter.samples: expected an integer from 2 to 100000");
+    const char *lab = json_string_value(json_object_get(v, "label"));
+    if (!(sc->param_label = tlbf_strdup(lab ? lab : label)))
+        return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    return 0;
+}
+
+static int parse_solver(reader *r, json_t *root, tlbf_posture_scenario *sc)
+{
+    json_t *qp = json_object_get(root, "qp"), *eff = json_object_get(root, "effort");
+    json_t *search = json_object_get(root, "search");
+    static const char *const qp_keys[] = {"solver", NULL};
+    static const char *const eff_keys[] = {"physiology", "engine", NULL};
+    static const char *const search_keys[] = {"step", "resolution", NULL};
+    if (qp && (!json_is_object(qp) || check_keys(r, qp, "qp", qp_keys)))
+        return r->err->code ? r->err->code : fail(r, "qp", "\"qp\": expected an object");
+    const char *solver = qp ? json_string_value(json_object_get(qp, "solver")) : NULL;
+    if (solver && tlbf_qp_solver_from_name(solver, &sc->opt.effort.solver, r->err))
+        return fail(r, "solver", "qp.solver: %s", r->err->message);
+    if (eff && (!json_is_object(eff) || check_keys(r, eff, "effort", eff_keys)))
+        return r->err->code ? r->err->code : fail(r, "effort", "\"effort\": expected an object");
+    json_t *phys = eff ? json_object_get(eff, "physiology") : NULL;
+    if (phys && !json_is_boolean(phys))
+        return fail(r, "physiology", "effort.physiology: true or false");
+    if (phys) sc->opt.effort.physiology = json_is_true(phys);
+    const char *engine = eff ? json_string_value(json_object_get(eff, "engine")) : NULL;
+    if (engine) {
+        int e = tlbf_path_engine_from_name(engine);
+        if (e < 0) return fail(r, "engine", "effort.engine: '%s' (analytic or simbody)", engine);
+        sc->opt.engine = (tlbf_path_engine)e;
+    }
+    sc->search_step = 0.05;
+    if (search && (!json_is_object(search) || check_keys(r, search, "search", search_keys)))
+        return r->err->code ? r->err->code : fail(r, "search", "\"search\": expected an object");
+    json_t *st = search ? json_object_get(search, "step") : NULL;
+    json_t *res = search ? json_object_get(search, "resolution") : NULL;
+    if (st && (number(r, st, "step", "search.step", &sc->search_step) || sc->search_step <= 0))
+        return r->err->code ? r->err->code : fail(r, "step", "search.step: must be > 0");
+    if (res &&
+        (number(r, res, "resolution", "search.resolution", &sc->opt.min_step) ||
+         sc->opt.min_step <= 0))
+        return r->err->code ? r->err->code : fail(r, "resolution", "search.resolution: > 0");
+    return 0;
+}
+
+/* Names into description indices, then system indices (after the build). */
+static int parse_names_values(reader *r, json_t *v, const char *key, int **idx, double **val,
+                              int *count)
+{
+    *count = 0;
+    if (!v) return 0;
+    int is_list = json_is_array(v);
+    if (!is_list && !json_is_object(v))
+        return fail(r, key, "\"%s\": expected %s", key,
+                    strcmp(key, "reserves") == 0 ? "a list of coordinate names"
+                                                 : "{\"coordinate\": value}");
+    size_t n = is_list ? json_array_size(v) : json_object_size(v);
+    *idx = calloc(n + 1, sizeof **idx);
+    if (val) *val = calloc(n + 1, sizeof **val);
+    if (!*idx || (val && !*val)) return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    if (is_list) {
+        for (size_t i = 0; i < n; ++i) {
+            const char *name = json_string_value(json_array_get(v, i));
+            if (!name) return fail(r, key, "%s[%zu]: expected a coordinate name", key, i);
+            if (coordinate_index(r, name, key, &(*idx)[(*count)++])) return r->err->code;
+        }
+        return 0;
+    }
+    const char *name;
+    json_t *x;
+    json_object_foreach(v, name, x)
+    {
+        if (coordinate_index(r, name, key, &(*idx)[*count])) return r->err->code;
+        if (val && number(r, x, name, name, &(*val)[*count])) return r->err->code;
+        ++*count;
+    }
+    return 0;
+}
+
+static int to_system(reader *r, tlbf_posture_scenario *sc, int desc_index, const char *key,
+                     int *out)
+{
+    *out = tlbf_system_coordinate_of_desc(sc->sys, desc_index);
+    if (*out < 0)
+        return fail(r, sc->desc.coords[desc_index].name, "%s: coordinate '%s' is locked", key,
+                    sc->desc.coords[desc_index].name);
+    return 0;
+}
+
+/* Every moving coordinate must be spanned by a muscle or carried by a
+ * reserve: otherwise its equilibrium row is 0 = load and no activation holds. */
+static int check_spanned(reader *r, tlbf_posture_scenario *sc)
+{
+    tlbf_posture *ws = NULL;
+    int rc = tlbf_posture_create(sc->sys, &sc->opt, &ws, r->err);
+    if (rc) return fail(r, NULL, "%s", r->err->message);
+    int p = tlbf_posture_p(ws), m = tlbf_posture_muscles(ws);
+    double *arms = calloc((size_t)(m * p) + 1, sizeof *arms);
+    tlbf_state *st = tlbf_posture_state(ws);
+    if (!arms) rc = tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    if (!rc) rc = tlbf_state_set_q(sc->sys, st, sc->q0, r->err);
+    if (!rc) rc = tlbf_state_assemble(sc->sys, st, r->err);
+    if (!rc) rc = tlbf_muscle_moment_arms(tlbf_posture_muscle_set(ws), st, NULL, arms, r->err);
+    for (int j = 0; !rc && j < p; ++j) {
+        int c = tlbf_muscle_set_independent(tlbf_posture_muscle_set(ws), j), reserve = 0;
+        double big = 0;
+        for (int k = 0; k < sc->opt.n_reserves; ++k)
+            reserve |= sc->opt.reserves[k] == c;
+        for (int i = 0; i < m; ++i)
+            big = fmax(big, fabs(arms[i + (size_t)m * j]));
+        if (!reserve && !(big > 1e-9)) {
+            const char *name = tlbf_system_coordinate_name(sc->sys, c);
+            rc = fail(r, "locked",
+                      "coordinate '%s' moves but no muscle spans it: lock it (\"locked\") or "
+                      "carry it by a reserve (\"reserves\")",
+                      name);
+        }
+    }
+    free(arms);
+    tlbf_posture_free(ws);
+    return rc;
+}
+
+static int read_file_text(const char *path, char **text, tlbf_error *err)
+{
+    int rc = tlbf_check_input_file(path, "posture scenario", err);
+    if (rc) return rc;
+    FILE *f = fopen(path, "rb");
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open", path);
+    size_t cap = 4096, len = 0, got;
+    char *buf = malloc(cap);
+    while (buf && (got = fread(buf + len, 1, cap - len - 1, f)) > 0) {
+        len += got;
+        if (len + 1 == cap) {
+            char *nb = cap < ((size_t)64 << 20) ? realloc(buf, cap * 2) : NULL;
+            if (!nb) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = nb;
+            cap *= 2;
+        }
+    }
+    fclose(f);
+    if (!buf) return tlbf_error_set(err, TLBF_ENOMEM, "%s: too large or out of memory", path);
+    buf[len] = 0;
+    *text = buf;
+    return 0;
+}
+
+static int parse_model(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_notes *notes)
+{
+    const char *m = json_string_value(json_object_get(root, "model"));
+    const char *variant = json_string_value(json_object_get(root, "variant"));
+    const char *name = json_string_value(json_object_get(root, "scenario"));
+    const char *desc = json_string_value(json_object_get(root, "description"));
+    if (!m)
+        return fail(r, "model", "\"model\" missing (path of the model, relative to the scenario)");
+    const char *slash = strrchr(r->src, '/');
+    size_t dir = slash && m[0] != '/' ? (size_t)(slash - r->src + 1) : 0;
+    sc->model_path = malloc(dir + strlen(m) + 1);
+    sc->name = tlbf_strdup(name ? name : "posture");
+    sc->description = tlbf_strdup(desc ? desc : "");
+    sc->variant = variant ? tlbf_strdup(variant) : NULL;
+    if (!sc->model_path || !sc->name || !sc->description || (variant && !sc->variant))
+        return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    memcpy(sc->model_path, r->src, dir);
+    strcpy(sc->model_path + dir, m);
+    int rc = tlbf_model_read(sc->model_path, variant, NULL, &sc->desc, notes, r->err);
+    if (rc) return tlbf_error_prefix(r->err, "%s:%d: model: ", r->src, line_of(r, "model"));
+    r->desc = &sc->desc;
+    return 0;
+}
+
+static int parse_all(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_notes *notes)
+{
+    static const char *const keys[] = {"scenario", "description", "model",     "variant",
+                                       "hand",     "locked",      "reserves",  "initial",
+                                       "targets",  "loads_kg",    "parameter", "qp",
+                                       "effort",   "search",      "figure",    NULL};
+    if (!json_is_object(root)) return fail(r, NULL, "expected a JSON object");
+    if (check_keys(r, root, "scenario", keys) || parse_model(r, root, sc, notes) ||
+        parse_locked(r, json_object_get(root, "locked"), &sc->desc) ||
+        body_point(r, json_object_get(root, "hand"), "hand", &sc->opt.hand_body,
+                   sc->opt.hand_station) ||
+        parse_parameter(r, json_object_get(root, "parameter"), sc) ||
+        parse_targets(r, json_object_get(root, "targets"), sc) ||
+        parse_loads(r, json_object_get(root, "loads_kg"), sc) || parse_solver(r, root, sc))
+        return r->err->code;
+    json_t *fig = json_object_get(root, "figure");
+    const char *title = fig ? json_string_value(json_object_get(fig, "title")) : NULL;
+    if (!(sc->figure_title = tlbf_strdup(title ? title : "Effort along the self-motion manifold")))
+        return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    int *res_idx = NULL, *init_idx = NULL, n_res = 0, n_init = 0, rc;
+    double *init_val = NULL;
+    rc = parse_names_values(r, json_object_get(root, "reserves"), "reserves", &res_idx, NULL,
+                            &n_res);
+    if (!rc)
+        rc = parse_names_values(r, json_object_get(root, "initial"), "initial", &init_idx,
+                                &init_val, &n_init);
+    if (!rc) rc = tlbf_system_build(&sc->desc, &sc->sys, r->err);
+    int n = sc->sys ? tlbf_system_n(sc->sys) : 0;
+    if (!rc && !(sc->q0 = calloc((size_t)n + 1, sizeof *sc->q0)))
+        rc = tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    if (!rc) {
+        tlbf_state *st = NULL;
+        rc = tlbf_state_create(sc->sys, &st, r->err);
+        if (!rc) tlbf_state_get_q(sc->sys, st, sc->q0);
+        tlbf_state_free(st);
+    }
+    for (int k = 0; !rc && k < n_init; ++k) {
+        int c;
+        rc = to_system(r, sc, init_idx[k], "initial", &c);
+        if (!rc) sc->q0[c] = init_val[k];
+    }
+    if (!rc && n_res > 0 && !(sc->reserves = calloc((size_t)n_res, sizeof *sc->reserves)))
+        rc = tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    for (int k = 0; !rc && k < n_res; ++k)
+        rc = to_system(r, sc, res_idx[k], "reserves", &sc->reserves[k]);
+    sc->opt.n_reserves = n_res;
+    sc->opt.reserves = sc->reserves;
+    if (!rc && sc->opt.parameter.type == TLBF_POSTURE_PARAM_COORDINATE)
+        rc = to_system(r, sc, sc->opt.parameter.coordinate, "parameter.coordinate",
+                       &sc->opt.parameter.coordinate);
+    if (!rc) rc = check_spanned(r, sc);
+    free(res_idx);
+    free(init_idx);
+    free(init_val);
+    return rc;
+}
+
+int tlbf_posture_scenario_read(const char *path, tlbf_posture_scenario *sc, tlbf_notes *notes,
+                               tlbf_error *err)
+{
+    memset(sc, 0, sizeof *sc);
+    tlbf_posture_options_default(&sc->opt);
+    reader r = {.src = path, .err = err};
+    tlbf_error local;
+    if (!r.err) r.err = &local;
+    r.err->code = 0;
+    r.err->message[0] = 0;
+    int rc = read_file_text(path, &r.text, r.err);
+    if (!rc && !(sc->source = tlbf_strdup(path)))
+        rc = tlbf_error_set(r.err, TLBF_ENOMEM, "out of memory");
+    json_t *root = NULL;
+    if (!rc) {
+        json_error_t je;
+        root = json_loads(r.text, JSON_REJECT_DUPLICATES, &je);
+        if (!root)
+            rc = tlbf_error_set(r.err, TLBF_EPARSE, "%s:%d:%d: %s", path, je.line, je.column,
+                                je.text);
+    }
+    if (!rc) rc = parse_all(&r, root, sc, notes);
+    json_decref(root);
+    free(r.text);
+    if (rc) tlbf_posture_scenario_free(sc);
+    return rc;
+}
+
+void tlbf_posture_scenario_free(tlbf_posture_scenario *sc)
+{
+    if (!sc) return;
+    tlbf_system_free(sc->sys);
+    tlbf_model_desc_free(&sc->desc);
+    free(sc->source);
+    free(sc->name);
+    free(sc->description);
+    free(sc->model_path);
+    free(sc->variant);
+    free(sc->figure_title);
+    free(sc->reserves);
+    free(sc->targets);
+    free(sc->loads);
+    free(sc->q0);
+    free(sc->param_label);
+    memset(sc, 0, sizeof *sc);
+}
