@@ -121,6 +121,7 @@ static const struct {
      "--coord shoulder_elv --from 0 --to 120 --steps 60 --muscles DELT1,DELT2,DELT3 "
      "--out /tmp/tlbf-momentarms"},
     {"mesh", "build/tlbf mesh info ../shared/data/arm26/Geometry/arm_r_humerus.vtp --json"},
+    {"posture", "build/tlbf posture models/scenarios/fig11.json --out /tmp/tlbf-fig11"},
 };
 
 const char *tlbf_cli_example(const char *command)

@@ -18,6 +18,7 @@ TLBF_COMMAND(qpsolve)
 TLBF_COMMAND(qpbench)
 TLBF_COMMAND(momentarms)
 TLBF_COMMAND(mesh)
+TLBF_COMMAND(posture)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -49,6 +50,7 @@ int main(int argc, char **argv)
         {"qpbench", tlbf_cmd_qpbench, "accuracy and speed benchmark of the QP solvers"},
         {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},
         {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
+        {"posture", tlbf_cmd_posture, "predict the least-effort posture over targets and loads"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||

@@ -590,6 +590,51 @@ int tlbf_posture_effort(tlbf_posture *ws, const double *q, double load_kg, doubl
     return 0;
 }
 
+/* Sample k of the family from q (its neighbour; updated when found). */
+static int trace_sample(tlbf_posture *ws, const double target[3], double phi, double *q,
+                        double *row, tlbf_posture_status *status, tlbf_error *err)
+{
+    int n = ws->n;
+    tlbf_error e;
+    memcpy(row, q, (size_t)n * sizeof *q);
+    int rc = tlbf_posture_project(ws, target, &phi, row, &e);
+    if (rc == TLBF_EDIVERGED || rc == TLBF_ERANK) {
+        for (int i = 0; i < n; ++i)
+            row[i] = NAN;
+        *status = TLBF_POSTURE_OFF_MANIFOLD;
+        return 0;
+    }
+    if (rc) return *err = e, rc;
+    memcpy(q, row, (size_t)n * sizeof *q);
+    *status =
+        tlbf_posture_within_limits(ws, row, NULL) ? TLBF_POSTURE_OK : TLBF_POSTURE_JOINT_LIMIT;
+    return 0;
+}
+
+int tlbf_posture_trace(tlbf_posture *ws, const double target[3], double lo, double hi, int K,
+                       const double *q_start, double *Q, tlbf_posture_status *status,
+                       tlbf_error *err)
+{
+    if (K < 2 || !(lo < hi))
+        return tlbf_error_set(err, TLBF_EINVAL, "family: %d samples over [%g, %g]", K, lo, hi);
+    int n = ws->n;
+    double phi0, *q = malloc((size_t)n * sizeof *q);
+    if (!q) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    int rc = tlbf_posture_parameter_value(ws, q_start, &phi0, err);
+    int k0 = rc ? 0 : (int)floor((phi0 - lo) / (hi - lo) * (K - 1) + 0.5);
+    k0 = k0 < 0 ? 0 : k0 > K - 1 ? K - 1 : k0;
+    memcpy(q, q_start, (size_t)n * sizeof *q);
+    for (int k = k0; !rc && k < K; ++k)
+        rc = trace_sample(ws, target, (lo * (K - 1 - k) + hi * k) / (K - 1), q, Q + (size_t)n * k,
+                          &status[k], err);
+    memcpy(q, q_start, (size_t)n * sizeof *q);
+    for (int k = k0 - 1; !rc && k >= 0; --k)
+        rc = trace_sample(ws, target, (lo * (K - 1 - k) + hi * k) / (K - 1), q, Q + (size_t)n * k,
+                          &status[k], err);
+    free(q);
+    return rc;
+}
+
 /* ------------------------------------------------------ the manifold search */
 
 #define MAX_EVALUATIONS 4000

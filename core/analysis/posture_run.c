@@ -31,73 +31,8 @@ int tlbf_posture_unit_values(const tlbf_posture_scenario *sc)
 
 static double sample_value(const tlbf_posture_scenario *sc, int k)
 {
-    return sc->param_lo + (sc->param_hi - sc->param_lo) * k / (sc->samples - 1);
-}
-
-typedef struct unit_ctx {
-    const tlbf_posture_scenario *sc;
-    tlbf_posture *ws;
-    const double *target;
-    double load;
-    double *v;      /* the unit's values */
-    double *q_best; /* best sample's posture */
-    double U_best;
-    int k_best;
-} unit_ctx;
-
-/* Sample k from the posture q (in: its neighbour; out: the sample when it
- * was found, unchanged otherwise). */
-static int sample(unit_ctx *c, int k, double *q, double *q_work, tlbf_error *err)
-{
-    int n = tlbf_posture_n(c->ws);
-    double phi = sample_value(c->sc, k), *row = c->v + 3 * k;
-    tlbf_error e;
-    memcpy(q_work, q, (size_t)n * sizeof *q);
-    row[0] = phi;
-    int rc = tlbf_posture_project(c->ws, c->target, &phi, q_work, &e);
-    if (rc == TLBF_EDIVERGED || rc == TLBF_ERANK) {
-        row[2] = TLBF_POSTURE_OFF_MANIFOLD;
-        return 0;
-    }
-    if (rc) return *err = e, rc;
-    memcpy(q, q_work, (size_t)n * sizeof *q);
-    if (!tlbf_posture_within_limits(c->ws, q, NULL)) {
-        row[2] = TLBF_POSTURE_JOINT_LIMIT;
-        return 0;
-    }
-    tlbf_effort_result res;
-    tlbf_posture_status st;
-    rc = tlbf_posture_effort(c->ws, q, c->load, NULL, &res, &st, &e);
-    row[1] = res.U;
-    row[2] = st;
-    if (rc) return 0; /* a path or QP failure is that sample's status */
-    if ((st == TLBF_POSTURE_OK || st == TLBF_POSTURE_BOUNDS_ACTIVE) && res.U < c->U_best) {
-        c->U_best = res.U;
-        c->k_best = k;
-        memcpy(c->q_best, q, (size_t)n * sizeof *q);
-    }
-    return 0;
-}
-
-static int trace_family(unit_ctx *c, const double *q_start, double *q, double *q_work,
-                        tlbf_error *err)
-{
-    const tlbf_posture_scenario *sc = c->sc;
-    int n = tlbf_posture_n(c->ws), rc = 0;
-    double phi0;
-    rc = tlbf_posture_parameter_value(c->ws, q_start, &phi0, err);
-    if (rc) return rc;
-    double t = (phi0 - sc->param_lo) / (sc->param_hi - sc->param_lo) * (sc->samples - 1);
-    int k0 = (int)floor(t + 0.5);
-    if (k0 < 0) k0 = 0;
-    if (k0 > sc->samples - 1) k0 = sc->samples - 1;
-    memcpy(q, q_start, (size_t)n * sizeof *q);
-    for (int k = k0; !rc && k < sc->samples; ++k)
-        rc = sample(c, k, q, q_work, err);
-    memcpy(q, q_start, (size_t)n * sizeof *q);
-    for (int k = k0 - 1; !rc && k >= 0; --k)
-        rc = sample(c, k, q, q_work, err);
-    return rc;
+    /* as tlbf_posture_trace computes them: the ends exact, 0.3 not 0.30000000000000004 */
+    return (sc->param_lo * (sc->samples - 1 - k) + sc->param_hi * k) / (sc->samples - 1);
 }
 
 static void fill_failed_unit(const tlbf_posture_scenario *sc, double *v, tlbf_posture_status st)
@@ -110,67 +45,85 @@ static void fill_failed_unit(const tlbf_posture_scenario *sc, double *v, tlbf_po
     v[3 * sc->samples] = st;
 }
 
+/* U at every sample found; the best one's index (-1: none finite). */
+static int sample_efforts(const tlbf_posture_scenario *sc, tlbf_posture *ws, double load,
+                          const double *Q, const tlbf_posture_status *found, double *v)
+{
+    int n = tlbf_system_n(sc->sys), best = -1;
+    for (int k = 0; k < sc->samples; ++k) {
+        double *row = v + 3 * k;
+        row[0] = sample_value(sc, k);
+        row[2] = found[k];
+        if (found[k] != TLBF_POSTURE_OK) continue;
+        tlbf_effort_result res;
+        tlbf_posture_status st;
+        tlbf_error e;
+        tlbf_posture_effort(ws, Q + (size_t)n * k, load, NULL, &res, &st, &e);
+        row[1] = res.U; /* a path or QP failure is that sample's status */
+        row[2] = st;
+        if ((st == TLBF_POSTURE_OK || st == TLBF_POSTURE_BOUNDS_ACTIVE) &&
+            (best < 0 || res.U < v[3 * best + 1]))
+            best = k;
+    }
+    return best;
+}
+
 static int run_unit(void *user, void *worker, long unit, tlbf_sweep_unit *out, tlbf_error *err)
 {
     const tlbf_posture_scenario *sc = user;
     tlbf_posture *ws = worker;
-    int n = tlbf_system_n(sc->sys), nv = tlbf_posture_unit_values(sc);
+    int n = tlbf_system_n(sc->sys), nv = tlbf_posture_unit_values(sc), K = sc->samples;
     int t = (int)(unit / sc->n_loads), l = (int)(unit % sc->n_loads);
+    const double *target = sc->targets + 3 * t;
+    double load = sc->loads[l];
     out->n = nv;
     out->values = malloc((size_t)nv * sizeof *out->values);
-    double *buf = malloc(4 * (size_t)n * sizeof *buf);
-    if (!out->values || !buf) {
-        free(buf);
+    double *Q = malloc((size_t)(K + 1) * n * sizeof *Q);
+    tlbf_posture_status *found = malloc((size_t)K * sizeof *found);
+    if (!out->values || !Q || !found) {
+        free(Q);
+        free(found);
         return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (posture unit)");
     }
     for (int i = 0; i < nv; ++i)
         out->values[i] = NAN;
-    double *q_start = buf, *q = buf + n, *q_work = buf + 2 * n, *q_best = buf + 3 * n;
-    unit_ctx c = {.sc = sc,
-                  .ws = ws,
-                  .target = sc->targets + 3 * t,
-                  .load = sc->loads[l],
-                  .v = out->values,
-                  .q_best = q_best,
-                  .U_best = INFINITY,
-                  .k_best = -1};
-    memcpy(q_start, sc->q0, (size_t)n * sizeof *q_start);
-    int rc = tlbf_posture_project(ws, c.target, NULL, q_start, err);
+    double *q = Q + (size_t)K * n, *m = out->values + 3 * K;
+    memcpy(q, sc->q0, (size_t)n * sizeof *q);
+    int rc = tlbf_posture_project(ws, target, NULL, q, err);
     if (rc) {
         fill_failed_unit(sc, out->values, TLBF_POSTURE_UNREACHABLE);
-        free(buf);
-        return tlbf_error_prefix(err, "target %d (%.4g, %.4g, %.4g) m: unreachable: ", t,
-                                 c.target[0], c.target[1], c.target[2]);
+        tlbf_error_prefix(err, "target %d (%.4g, %.4g, %.4g) m: unreachable: ", t, target[0],
+                          target[1], target[2]);
     }
-    rc = trace_family(&c, q_start, q, q_work, err);
-    double *m = out->values + 3 * sc->samples;
-    if (!rc && c.k_best < 0) {
+    if (!rc) rc = tlbf_posture_trace(ws, target, sc->param_lo, sc->param_hi, K, q, Q, found, err);
+    int best = rc ? -1 : sample_efforts(sc, ws, load, Q, found, out->values);
+    if (!rc && best < 0) {
         m[0] = TLBF_POSTURE_INFEASIBLE;
-        m[2] = INFINITY;
-        m[4] = INFINITY;
+        m[2] = m[4] = INFINITY;
         rc = tlbf_error_set(err, TLBF_EINFEASIBLE,
                             "target %d, load %g kg: no sampled posture has a finite effort "
-                            "(every sample's status is in effort.csv)",
-                            t, c.load);
+                            "(each sample's status is in effort.csv)",
+                            t, load);
     } else if (!rc) {
         int evals = 0;
-        double U = c.U_best;
-        m[3] = out->values[3 * c.k_best];
-        m[4] = c.U_best;
-        rc = tlbf_posture_minimize(ws, c.target, c.load, sc->search_step, q_best, &U, &evals, err);
-        double phi = NAN;
-        if (!rc) rc = tlbf_posture_parameter_value(ws, q_best, &phi, err);
+        double U = out->values[3 * best + 1], phi = NAN;
+        m[3] = out->values[3 * best];
+        m[4] = U;
+        memcpy(q, Q + (size_t)n * best, (size_t)n * sizeof *q);
+        rc = tlbf_posture_minimize(ws, target, load, sc->search_step, q, &U, &evals, err);
+        if (!rc) rc = tlbf_posture_parameter_value(ws, q, &phi, err);
         tlbf_effort_result res;
         tlbf_posture_status st = TLBF_POSTURE_QP_FAILED;
-        if (!rc) rc = tlbf_posture_effort(ws, q_best, c.load, NULL, &res, &st, err);
+        if (!rc) rc = tlbf_posture_effort(ws, q, load, NULL, &res, &st, err);
         m[0] = st;
         m[1] = phi;
         m[2] = U;
         m[5] = evals;
-        memcpy(m + MIN_FIELDS, q_best, (size_t)n * sizeof *q_best);
-        if (rc) tlbf_error_prefix(err, "target %d, load %g kg: manifold search: ", t, c.load);
+        memcpy(m + MIN_FIELDS, q, (size_t)n * sizeof *q);
+        if (rc) tlbf_error_prefix(err, "target %d, load %g kg: manifold search: ", t, load);
     }
-    free(buf);
+    free(Q);
+    free(found);
     return rc;
 }
 

@@ -197,6 +197,17 @@ int tlbf_posture_parameter_value(tlbf_posture *ws, const double *q, double *valu
 int tlbf_posture_project(tlbf_posture *ws, const double target[3], const double *parameter,
                          double *q, tlbf_error *err);
 
+/* The one-parameter family at the K values (lo (K-1-k) + hi k) / (K - 1), by
+ * continuation from q_start (on the manifold): upwards, then downwards from
+ * the sample nearest q_start's parameter, each sample re-projected from its
+ * neighbour. Q (K x n, sample k at Q + k n) gets each posture found;
+ * status[k] is TLBF_POSTURE_OK when found within the limits, else
+ * TLBF_POSTURE_OFF_MANIFOLD (no posture with that value: Q row NaN) or
+ * TLBF_POSTURE_JOINT_LIMIT. */
+int tlbf_posture_trace(tlbf_posture *ws, const double target[3], double lo, double hi, int K,
+                       const double *q_start, double *Q, tlbf_posture_status *status,
+                       tlbf_error *err);
+
 /* 1 when every system coordinate of q is inside its range (to 1e-12);
  * otherwise 0 and *which gets the first offending coordinate. */
 int tlbf_posture_within_limits(const tlbf_posture *ws, const double *q, int *which);
