@@ -13,7 +13,8 @@ what=${1:-test}
 
 packages=(build-essential cmake pkg-config g++ libsimbody-dev coinor-libipopt-dev
   libassimp-dev liblapacke-dev libopenblas-dev libgsl-dev libxml2-dev libjansson-dev
-  libplplot-dev plplot-driver-cairo libcmocka-dev zlib1g-dev libmujoco-dev valgrind jq)
+  libplplot-dev plplot-driver-cairo libcmocka-dev zlib1g-dev libmujoco-dev valgrind jq
+  libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -9,6 +9,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "sweep_internal.h"
 
+#include <cblas.h>
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
@@ -324,6 +325,10 @@ int tlbf_sweep_run(long n_units, const tlbf_sweep_ops *ops, const tlbf_sweep_opt
     memset(res, 0, sizeof *res);
     res->n_units = n_units;
     if (n_units < 0) return tlbf_error_set(err, TLBF_EINVAL, "sweep of %ld units", n_units);
+    /* BLAS on one thread: the parallelism is the units', and OpenBLAS's own
+     * threads would change the summation order, and so the last bits, with
+     * the cores it finds (mpirun's binding, another machine) */
+    openblas_set_num_threads(1);
     sweep_run r = {.ops = ops, .opt = opt, .res = res, .total = n_units};
     pthread_mutex_init(&r.lock, NULL);
     r.t0 = r.last_report = now_seconds();
