@@ -18,6 +18,7 @@
 #include "load_model.h"
 #include "momentarm_sweep.h"
 #include "model_report.h"
+#include "posture_run.h"
 #include "tlbf_qpbench.h"
 #include "tlbf_control.h"
 
@@ -600,6 +601,31 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* Fig. 11 (docs/prediction.md): the shipped scenario's sweep; passes when
+ * every unit ran and the minimum moves one way as the load grows. */
+static int step_fig11(tlbf_demo_ctx *ctx)
+{
+    char scenario[4096], dir[4200];
+    snprintf(scenario, sizeof scenario, "%s/models/scenarios/fig11.json", ctx->source_dir);
+    snprintf(dir, sizeof dir, "%s/fig11", ctx->out_dir ? ctx->out_dir : "/tmp/tlbf-demo");
+    int monotonic = 0;
+    int code = tlbf_cli_posture_run(scenario, dir, 0, 1, ctx->out_dir != NULL, 1, &monotonic);
+    int ok = code == 0 && monotonic;
+    printf("the minimizing swivel angle %s with the load: step %s\n",
+           monotonic ? "moves one way" : "does NOT move one way", ok ? "passed" : "FAILED");
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("fig11"));
+    json_object_set_new(e, "file", json_string(scenario));
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    fflush(stdout);
+    return 0;
+}
+
 /* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
  * above and append a row here. */
 static const tlbf_demo_step demo_steps[] = {
@@ -613,6 +639,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_qp},
     {"fig9", "Fig. 9: deltoid moment arms, forces and capacities, constrained vs simple",
      step_fig9},
+    {"fig11", "Fig. 11: effort along the self-motion manifold, hand loads 0-3 kg (docs/prediction.md)",
+     step_fig11},
 };
 
 /* ----------------------------------------------------------------- main */

@@ -4,6 +4,7 @@
  * docs/scaling.md). */
 #define _POSIX_C_SOURCE 200809L
 #include "cli.h"
+#include "posture_run.h"
 #include "tlbf_analysis.h"
 
 #include <errno.h>
@@ -82,8 +83,23 @@ static void print_minima(const tlbf_posture_scenario *sc, const tlbf_sweep_resul
     }
 }
 
+/* 1 when the first target's minimizing parameter moves one way over the loads. */
+static int minima_monotonic(const tlbf_posture_scenario *sc, const tlbf_sweep_result *res)
+{
+    int sign = 0;
+    for (int l = 1; l < sc->n_loads && l < res->n_units; ++l) {
+        const tlbf_sweep_unit *a = &res->units[l - 1], *b = &res->units[l];
+        if (a->code || b->code) return 0;
+        double pa = a->values[3 * sc->samples + 1], pb = b->values[3 * sc->samples + 1];
+        int s = pb > pa ? 1 : pb < pa ? -1 : 0;
+        if (s == 0 || (sign && s != sign)) return 0;
+        sign = s;
+    }
+    return 1;
+}
+
 static int run(const tlbf_posture_scenario *sc, const char *out, long threads, int restart,
-               int plot, int quiet, int root)
+               int plot, int quiet, int root, int *monotonic)
 {
     tlbf_error err = {0};
     char journal[4096], signature[512];
@@ -112,6 +128,7 @@ static int run(const tlbf_posture_scenario *sc, const char *out, long threads, i
         rc = tlbf_posture_write(sc, &res, out, plot, &err);
         if (rc) code = tlbf_cli_report(&err);
         print_minima(sc, &res);
+        if (monotonic) *monotonic = minima_monotonic(sc, &res);
         printf("summary: %ld units (%ld resumed from the journal, %ld computed, %ld failed) on %d "
                "rank%s x %d thread%s in %.3g s; files in %s\n",
                res.n_units, res.resumed, res.n_units - res.resumed, res.failed, res.ranks,
@@ -120,6 +137,32 @@ static int run(const tlbf_posture_scenario *sc, const char *out, long threads, i
         if (res.failed) code = TLBF_EXIT_FAIL;
     }
     tlbf_sweep_result_free(&res);
+    return code;
+}
+
+int tlbf_cli_posture_run(const char *scenario, const char *out_dir, long threads, int restart,
+                         int plot, int quiet, int *monotonic)
+{
+    if (monotonic) *monotonic = 0;
+    if (tlbf_sweep_mpi_launched() && !tlbf_sweep_mpi_built())
+        return tlbf_cli_error("posture: launched by mpirun, but this tlbf was built without MPI "
+                              "(install libopenmpi-dev and rebuild): every rank would run the "
+                              "whole sweep");
+    int root = launcher_rank() == 0;
+    tlbf_posture_scenario sc;
+    tlbf_notes notes = {0};
+    tlbf_error err = {0};
+    int rc = tlbf_posture_scenario_read(scenario, &sc, &notes, &err);
+    for (int i = 0; root && i < notes.count; ++i)
+        tlbf_cli_note("%s", notes.lines[i]);
+    tlbf_notes_free(&notes);
+    if (rc) return root ? tlbf_cli_report(&err) : TLBF_EXIT_FAIL;
+    if (make_dirs(out_dir)) {
+        tlbf_posture_scenario_free(&sc);
+        return tlbf_cli_error("%s: cannot create the output folder: %s", out_dir, strerror(errno));
+    }
+    int code = run(&sc, out_dir, threads, restart, plot, quiet, root, monotonic);
+    tlbf_posture_scenario_free(&sc);
     return code;
 }
 
@@ -146,26 +189,6 @@ int tlbf_cmd_posture(int argc, char **argv)
         if (threads < 1 || threads > 4096) tlbf_cli_error("--threads: expected 1 to 4096");
         return TLBF_EXIT_USAGE;
     }
-    if (tlbf_sweep_mpi_launched() && !tlbf_sweep_mpi_built())
-        return tlbf_cli_error("posture: launched by mpirun, but this tlbf was built without MPI "
-                              "(install libopenmpi-dev and rebuild): every rank would run the "
-                              "whole sweep");
-    int root = launcher_rank() == 0;
-    tlbf_posture_scenario sc;
-    tlbf_notes notes = {0};
-    tlbf_error err = {0};
-    int rc = tlbf_posture_scenario_read(pos[0], &sc, &notes, &err);
-    for (int i = 0; root && i < notes.count; ++i)
-        tlbf_cli_note("%s", notes.lines[i]);
-    tlbf_notes_free(&notes);
-    if (rc) return root ? tlbf_cli_report(&err) : TLBF_EXIT_FAIL;
-    if (make_dirs(o[0].value)) {
-        tlbf_posture_scenario_free(&sc);
-        return tlbf_cli_error("%s: cannot create the output folder: %s", o[0].value,
-                              strerror(errno));
-    }
-    code = run(&sc, o[0].value, threads, o[2].value != NULL, o[3].value == NULL, o[4].value != NULL,
-               root);
-    tlbf_posture_scenario_free(&sc);
-    return code;
+    return tlbf_cli_posture_run(pos[0], o[0].value, threads, o[2].value != NULL, o[3].value == NULL,
+                                o[4].value != NULL, NULL);
 }
