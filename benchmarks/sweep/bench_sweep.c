@@ -1,0 +1,309 @@
+/* bench_sweep.c - how a posture sweep scales (docs/scaling.md): one run that
+ * times the same scenario on 1 and 2 threads (in this process) and on 1 and
+ * 2 MPI ranks (`mpirun -n N tlbf posture`, one thread each), and prints the
+ * speed-ups and efficiencies, plus what docs/scaling.md's estimate for 64
+ * and 1024 ranks is built from: the cost of each unit (mean, spread), the
+ * start-up cost of a rank and the bytes a finished unit sends to rank 0.
+ * It also checks that all four runs wrote identical files.
+ *
+ *   bench_sweep [--scenario FILE] [--tlbf PATH] [--out DIR] [--json FILE]
+ *               [--quick] [--callgrind]
+ *
+ * Default scenario models/scenarios/fig11_grid.json (24 units); --quick uses
+ * fig11.json (4 units). Callgrind mode counts the instructions of one unit
+ * in this process (no threads, no ranks). */
+#define _POSIX_C_SOURCE 200809L
+#include "tlbf_analysis.h"
+#include "tlbf_bench.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+
+typedef struct options {
+    const char *scenario, *tlbf, *out, *json;
+    int quick, callgrind;
+} options;
+
+static double now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* Times every unit of a one-thread run (the posture ops, wrapped). */
+typedef struct timed {
+    tlbf_sweep_ops inner;
+    double *seconds; /* per unit */
+} timed;
+
+static int timed_create(void *user, void **w, tlbf_error *err)
+{
+    timed *t = user;
+    return t->inner.worker_create(t->inner.user, w, err);
+}
+
+static void timed_free(void *user, void *w)
+{
+    timed *t = user;
+    t->inner.worker_free(t->inner.user, w);
+}
+
+static int timed_run(void *user, void *w, long unit, tlbf_sweep_unit *out, tlbf_error *err)
+{
+    timed *t = user;
+    double t0 = now();
+    int rc = t->inner.run(t->inner.user, w, unit, out, err);
+    t->seconds[unit] = now() - t0;
+    return rc;
+}
+
+static int run_threads(const tlbf_posture_scenario *sc, int threads, double *seconds, double *wall,
+                       tlbf_sweep_result *res, tlbf_error *err)
+{
+    timed t = {.seconds = seconds};
+    tlbf_posture_sweep_ops(sc, &t.inner);
+    tlbf_sweep_ops ops = {&t, timed_create, timed_free, timed_run};
+    tlbf_sweep_options so = {.threads = threads};
+    double t0 = now();
+    int rc = tlbf_sweep_run(tlbf_posture_units(sc), &ops, &so, res, err);
+    *wall = now() - t0;
+    return rc;
+}
+
+/* Wall seconds of `mpirun -n ranks tlbf posture ...` (NAN when it fails). */
+static double run_ranks(const options *o, int ranks, const char *dir)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd,
+             "mpirun --allow-run-as-root --oversubscribe -n %d %s posture %s --out %s "
+             "--threads 1 --restart --quiet --no-plot > %s.log 2>&1",
+             ranks, o->tlbf, o->scenario, dir, dir);
+    double t0 = now();
+    int status = system(cmd);
+    double wall = now() - t0;
+    if (status != 0) {
+        printf("mpirun -n %d failed (exit %d): see %s.log\n", ranks,
+               WIFEXITED(status) ? WEXITSTATUS(status) : -1, dir);
+        return NAN;
+    }
+    return wall;
+}
+
+static int same_file(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    int same = fa && fb;
+    while (same) {
+        int ca = fgetc(fa), cb = fgetc(fb);
+        if (ca != cb) same = 0;
+        if (ca == EOF || cb == EOF) break;
+    }
+    if (fa) fclose(fa);
+    if (fb) fclose(fb);
+    return same;
+}
+
+static void add_figure(tlbf_bench *b, const char *name, const char *per, double seconds, long ops,
+                       tlbf_error *err)
+{
+    tlbf_bench_figure f;
+    tlbf_bench_figure_init(&f, name, per);
+    f.ops = ops;
+    f.median_us = f.p95_us = 1e6 * seconds / (double)ops;
+    tlbf_bench_add(b, &f, err);
+}
+
+static int parse(int argc, char **argv, options *o)
+{
+    for (int i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--scenario") && i + 1 < argc)
+            o->scenario = argv[++i];
+        else if (!strcmp(argv[i], "--tlbf") && i + 1 < argc)
+            o->tlbf = argv[++i];
+        else if (!strcmp(argv[i], "--out") && i + 1 < argc)
+            o->out = argv[++i];
+        else if (!strcmp(argv[i], "--json") && i + 1 < argc)
+            o->json = argv[++i];
+        else if (!strcmp(argv[i], "--quick"))
+            o->quick = 1;
+        else if (!strcmp(argv[i], "--callgrind"))
+            o->callgrind = 1;
+        else {
+            printf("usage: bench_sweep [--scenario FILE] [--tlbf PATH] [--out DIR] [--json FILE] "
+                   "[--quick] [--callgrind]\n");
+            return strcmp(argv[i], "--help") ? 2 : 1;
+        }
+    }
+    return 0;
+}
+
+/* One unit under callgrind: its instructions, the per-unit cost of the model. */
+static int callgrind_unit(tlbf_bench *b, const tlbf_posture_scenario *sc, tlbf_error *err)
+{
+    tlbf_sweep_ops ops;
+    tlbf_posture_sweep_ops(sc, &ops);
+    void *w = NULL;
+    int rc = ops.worker_create(ops.user, &w, err);
+    if (rc) return rc;
+    tlbf_sweep_unit u = {0};
+    tlbf_bench_mark m = tlbf_bench_start(b);
+    rc = ops.run(ops.user, w, 0, &u, err);
+    tlbf_bench_sample s = tlbf_bench_stop(b, &m);
+    double ir = tlbf_bench_dump(b, "unit");
+    tlbf_bench_figure f;
+    tlbf_bench_figure_init(&f, "posture_unit", "work unit");
+    f.ops = 1;
+    f.median_us = f.p95_us = s.us;
+    f.perf_instructions = s.instructions;
+    f.callgrind_instructions = ir;
+    tlbf_bench_add(b, &f, err);
+    printf("one unit: %.0f instructions (callgrind), %.3f s\n", ir, 1e-6 * s.us);
+    free(u.values);
+    free(u.message);
+    ops.worker_free(ops.user, w);
+    return rc;
+}
+
+static int write_run(const tlbf_posture_scenario *sc, const tlbf_sweep_result *res, const char *dir,
+                     tlbf_error *err)
+{
+    int rc = tlbf_bench_make_dirs(dir, err);
+    return rc ? rc : tlbf_posture_write(sc, res, dir, 0, err);
+}
+
+static int identical(const char *a, const char *b)
+{
+    const char *names[2] = {"effort.csv", "summary.json"};
+    for (int i = 0; i < 2; ++i) {
+        char pa[4200], pb[4200];
+        snprintf(pa, sizeof pa, "%s/%s", a, names[i]);
+        snprintf(pb, sizeof pb, "%s/%s", b, names[i]);
+        if (!same_file(pa, pb)) return 0;
+    }
+    return 1;
+}
+
+static void unit_stats(const double *s, long n, double *mean, double *sd, double *max)
+{
+    double sum = 0, sq = 0;
+    *max = 0;
+    for (long i = 0; i < n; ++i) {
+        sum += s[i];
+        *max = fmax(*max, s[i]);
+    }
+    *mean = sum / (double)n;
+    for (long i = 0; i < n; ++i)
+        sq += (s[i] - *mean) * (s[i] - *mean);
+    *sd = n > 1 ? sqrt(sq / (double)(n - 1)) : 0;
+}
+
+static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *sc, tlbf_error *err)
+{
+    long U = tlbf_posture_units(sc);
+    double *s1 = calloc((size_t)U, sizeof *s1), *s2 = calloc((size_t)U, sizeof *s2);
+    double wall[4] = {NAN, NAN, NAN, NAN};
+    tlbf_sweep_result r1, r2;
+    int rc = run_threads(sc, 1, s1, &wall[0], &r1, err);
+    if (!rc) rc = run_threads(sc, 2, s2, &wall[1], &r2, err);
+    char d[4][4200];
+    const char *names[4] = {"threads1", "threads2", "ranks1", "ranks2"};
+    for (int k = 0; k < 4; ++k)
+        snprintf(d[k], sizeof d[k], "%s/%s", o->out, names[k]);
+    if (!rc) rc = write_run(sc, &r1, d[0], err);
+    if (!rc) rc = write_run(sc, &r2, d[1], err);
+    if (rc) return rc;
+    wall[2] = run_ranks(o, 1, d[2]);
+    wall[3] = run_ranks(o, 2, d[3]);
+    int same[4] = {1, identical(d[0], d[1]), identical(d[0], d[2]), identical(d[0], d[3])};
+    double mean, sd, max;
+    unit_stats(s1, U, &mean, &sd, &max);
+    int values = tlbf_posture_unit_values(sc);
+    long message = 24 + 8L * values; /* sweep_mpi.c: header, then the values */
+    double startup = wall[2] - wall[0];
+    printf("scenario %s: %ld units, %d values per unit (%ld bytes sent to rank 0 per unit)\n",
+           o->scenario, U, values, message);
+    printf("unit cost (1 thread): mean %.4f s, sd %.4f s, max %.4f s\n", mean, sd, max);
+    printf("%-22s %10s %9s %11s %10s\n", "run", "wall (s)", "speed-up", "efficiency", "identical");
+    for (int k = 0; k < 4; ++k) {
+        double base = k < 2 ? wall[0] : wall[2], p = k % 2 ? 2 : 1;
+        printf("%-22s %10.3f %9.3f %10.1f%% %10s\n",
+               k == 0       ? "1 thread"
+                   : k == 1 ? "2 threads"
+                   : k == 2 ? "mpirun -n 1"
+                            : "mpirun -n 2",
+               wall[k], base / wall[k], 100 * base / wall[k] / p, same[k] ? "yes" : "NO");
+    }
+    printf("rank start-up (mpirun -n 1 minus 1 thread in-process): %.3f s\n", startup);
+    printf("load average at the end: see the JSON record (the machine is shared)\n");
+    json_t *p = tlbf_bench_parameters(b);
+    json_object_set_new(p, "scenario", json_string(o->scenario));
+    json_object_set_new(p, "units", json_integer(U));
+    json_object_set_new(p, "values_per_unit", json_integer(values));
+    json_object_set_new(p, "message_bytes_per_unit", json_integer(message));
+    json_object_set_new(p, "unit_seconds_mean", json_real(mean));
+    json_object_set_new(p, "unit_seconds_sd", json_real(sd));
+    json_object_set_new(p, "unit_seconds_max", json_real(max));
+    json_object_set_new(p, "rank_startup_seconds", json_real(startup));
+    json_t *runs = json_object();
+    for (int k = 0; k < 4; ++k) {
+        json_t *r = json_object();
+        double base = k < 2 ? wall[0] : wall[2], q = k % 2 ? 2 : 1;
+        json_object_set_new(r, "wall_seconds", json_real(wall[k]));
+        json_object_set_new(r, "speedup", json_real(base / wall[k]));
+        json_object_set_new(r, "efficiency", json_real(base / wall[k] / q));
+        json_object_set_new(r, "identical_to_serial", json_boolean(same[k]));
+        json_object_set_new(runs, names[k], r);
+    }
+    json_object_set_new(p, "runs", runs);
+    for (int k = 0; k < 4; ++k)
+        add_figure(b, names[k], "work unit", wall[k], U, err);
+    tlbf_sweep_result_free(&r1);
+    tlbf_sweep_result_free(&r2);
+    free(s1);
+    free(s2);
+    return same[1] && same[2] && same[3]
+        ? 0
+        : tlbf_error_set(err, TLBF_ETOLERANCE, "the runs did not write identical files");
+}
+
+int main(int argc, char **argv)
+{
+    options o = {0};
+    int prc = parse(argc, argv, &o);
+    if (prc) return prc == 1 ? 0 : prc;
+    char scen[4096], exe[4096];
+    if (!o.scenario) {
+        snprintf(scen, sizeof scen, "%s/models/scenarios/%s", TLBF_SOURCE_DIR,
+                 o.quick ? "fig11.json" : "fig11_grid.json");
+        o.scenario = scen;
+    }
+    if (!o.tlbf) {
+        const char *slash = strrchr(argv[0], '/');
+        snprintf(exe, sizeof exe, "%.*s/tlbf", slash ? (int)(slash - argv[0]) : 1,
+                 slash ? argv[0] : ".");
+        o.tlbf = exe;
+    }
+    if (!o.out) o.out = "bench-sweep";
+    tlbf_error err = {0};
+    tlbf_bench b;
+    tlbf_bench_mode mode = tlbf_bench_mode_select(o.callgrind, o.quick);
+    tlbf_posture_scenario sc;
+    int rc = tlbf_bench_open(&b, "bench_sweep", mode, &err);
+    if (!rc) rc = tlbf_bench_make_dirs(o.out, &err);
+    if (!rc) rc = tlbf_posture_scenario_read(o.scenario, &sc, NULL, &err);
+    if (rc) {
+        fprintf(stderr, "bench_sweep: error: %s\n", err.message);
+        return 1;
+    }
+    rc = mode == TLBF_BENCH_CALLGRIND ? callgrind_unit(&b, &sc, &err) : timing(&b, &o, &sc, &err);
+    int wrc = o.json ? tlbf_bench_write_file(&b, o.json, &err) : tlbf_bench_write(&b, o.out, &err);
+    if (rc || wrc) fprintf(stderr, "bench_sweep: error: %s\n", err.message);
+    tlbf_posture_scenario_free(&sc);
+    tlbf_bench_close(&b);
+    return rc || wrc ? 1 : 0;
+}
