@@ -8,6 +8,7 @@
 #include "tlbf_analysis.h"
 
 #include <errno.h>
+#include <signal.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -56,6 +57,35 @@ static int launcher_rank(void)
     if (!v) v = getenv("PMIX_RANK");
     if (!v) v = getenv("PMI_RANK");
     return v ? atoi(v) : 0;
+}
+
+/* A sweep stopped by a signal (Ctrl-C, or mpirun ending the job because a
+ * rank died) says where its finished units are: prepared before, written
+ * with write(2), the one call a signal handler may make here. */
+static char stop_message[4400];
+static size_t stop_length;
+
+static void on_stop(int sig)
+{
+    if (write(STDERR_FILENO, stop_message, stop_length) < 0) stop_length = 0;
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+static void catch_stops(const char *journal)
+{
+    snprintf(stop_message, sizeof stop_message,
+             "tlbf: error: posture: the sweep was stopped before the end; the units it finished "
+             "are kept in %s: run the same command again to resume from them\n",
+             journal);
+    stop_length = strlen(stop_message);
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_stop;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
 }
 
 static void progress(void *user, const tlbf_sweep_progress *p)
@@ -107,6 +137,7 @@ static int run(const tlbf_posture_scenario *sc, const char *out, long threads, i
     if (tlbf_posture_signature(sc, signature, sizeof signature, &err)) return tlbf_cli_report(&err);
     if (root && restart && unlink(journal) && errno != ENOENT)
         return tlbf_cli_error("%s: cannot remove: %s", journal, strerror(errno));
+    if (root) catch_stops(journal);
     tlbf_sweep_ops ops;
     tlbf_posture_sweep_ops(sc, &ops);
     tlbf_sweep_options so = {.threads = (int)threads,
