@@ -38,8 +38,17 @@ static double now(void)
 /* Times every unit of a one-thread run (the posture ops, wrapped). */
 typedef struct timed {
     tlbf_sweep_ops inner;
-    double *seconds; /* per unit */
+    double *seconds; /* per unit, wall */
+    double *cpu;     /* per unit, the thread's CPU time: what the unit costs on a
+                        machine nobody else uses */
 } timed;
+
+static double thread_cpu(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
 
 static int timed_create(void *user, void **w, tlbf_error *err)
 {
@@ -56,9 +65,10 @@ static void timed_free(void *user, void *w)
 static int timed_run(void *user, void *w, long unit, tlbf_sweep_unit *out, tlbf_error *err)
 {
     timed *t = user;
-    double t0 = now();
+    double t0 = now(), c0 = thread_cpu();
     int rc = t->inner.run(t->inner.user, w, unit, out, err);
     t->seconds[unit] = now() - t0;
+    if (t->cpu) t->cpu[unit] = thread_cpu() - c0;
     return rc;
 }
 
@@ -206,10 +216,11 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
 {
     long U = tlbf_posture_units(sc);
     double *s1 = calloc((size_t)U, sizeof *s1), *s2 = calloc((size_t)U, sizeof *s2);
+    double *c1 = calloc((size_t)U, sizeof *c1);
     double wall[4] = {NAN, NAN, NAN, NAN};
     tlbf_sweep_result r1, r2;
-    int rc = run_threads(sc, 1, s1, &wall[0], &r1, err);
-    if (!rc) rc = run_threads(sc, 2, s2, &wall[1], &r2, err);
+    int rc = run_threads(sc, 1, s1, c1, &wall[0], &r1, err);
+    if (!rc) rc = run_threads(sc, 2, s2, NULL, &wall[1], &r2, err);
     char d[4][4200];
     const char *names[4] = {"threads1", "threads2", "ranks1", "ranks2"};
     for (int k = 0; k < 4; ++k)
@@ -220,14 +231,23 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     wall[2] = run_ranks(o, 1, d[2]);
     wall[3] = run_ranks(o, 2, d[3]);
     int same[4] = {1, identical(d[0], d[1]), identical(d[0], d[2]), identical(d[0], d[3])};
-    double mean, sd, max;
+    double mean, sd, max, cmean, csd, cmax;
     unit_stats(s1, U, &mean, &sd, &max);
+    unit_stats(c1, U, &cmean, &csd, &cmax);
     int values = tlbf_posture_unit_values(sc);
     long message = 24 + 8L * values; /* sweep_mpi.c: header, then the values */
     double startup = wall[2] - wall[0];
     printf("scenario %s: %ld units, %d values per unit (%ld bytes sent to rank 0 per unit)\n",
            o->scenario, U, values, message);
-    printf("unit cost (1 thread): mean %.4f s, sd %.4f s, max %.4f s\n", mean, sd, max);
+    printf("unit cost (1 thread): wall mean %.4f s, sd %.4f s, max %.4f s; CPU mean %.4f s, "
+           "sd %.4f s, max %.4f s\n",
+           mean, sd, max, cmean, csd, cmax);
+    double busy = 0;
+    for (long i = 0; i < U; ++i)
+        busy += c1[i];
+    printf("CPU share this process got while running alone on 1 thread: %.0f%% (the rest went "
+           "to the machine's other work)\n",
+           100 * busy / wall[0]);
     printf("%-22s %10s %9s %11s %10s\n", "run", "wall (s)", "speed-up", "efficiency", "identical");
     for (int k = 0; k < 4; ++k) {
         double base = k < 2 ? wall[0] : wall[2], p = k % 2 ? 2 : 1;
@@ -248,6 +268,9 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     json_object_set_new(p, "unit_seconds_mean", json_real(mean));
     json_object_set_new(p, "unit_seconds_sd", json_real(sd));
     json_object_set_new(p, "unit_seconds_max", json_real(max));
+    json_object_set_new(p, "unit_cpu_seconds_mean", json_real(cmean));
+    json_object_set_new(p, "unit_cpu_seconds_sd", json_real(csd));
+    json_object_set_new(p, "unit_cpu_seconds_max", json_real(cmax));
     json_object_set_new(p, "rank_startup_seconds", json_real(startup));
     json_t *runs = json_object();
     for (int k = 0; k < 4; ++k) {
@@ -266,6 +289,7 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     tlbf_sweep_result_free(&r2);
     free(s1);
     free(s2);
+    free(c1);
     return same[1] && same[2] && same[3]
         ? 0
         : tlbf_error_set(err, TLBF_ETOLERANCE, "the runs did not write identical files");
