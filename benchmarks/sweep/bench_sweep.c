@@ -72,10 +72,10 @@ static int timed_run(void *user, void *w, long unit, tlbf_sweep_unit *out, tlbf_
     return rc;
 }
 
-static int run_threads(const tlbf_posture_scenario *sc, int threads, double *seconds, double *wall,
-                       tlbf_sweep_result *res, tlbf_error *err)
+static int run_threads(const tlbf_posture_scenario *sc, int threads, double *seconds, double *cpu,
+                       double *wall, tlbf_sweep_result *res, tlbf_error *err)
 {
-    timed t = {.seconds = seconds};
+    timed t = {.seconds = seconds, .cpu = cpu};
     tlbf_posture_sweep_ops(sc, &t.inner);
     tlbf_sweep_ops ops = {&t, timed_create, timed_free, timed_run};
     tlbf_sweep_options so = {.threads = threads};
