@@ -301,6 +301,41 @@ static void test_posture_threads_and_resume_match_serial(void **state)
     same_files(serial, resumed);
 }
 
+/* Ctrl-C after the first unit of the Fig. 11 sweep: the run says where its
+ * units are, the next run resumes from them and writes the files a run that
+ * was never stopped writes. */
+static void test_posture_interrupted_resumes(void **state)
+{
+    (void)state;
+    const char *dir = tlbf_test_tmpdir();
+    char fig11[1024], whole[1024], cut[1024], cmd[16384];
+    snprintf(fig11, sizeof fig11, "%s", tlbf_test_source("models/scenarios/fig11.json"));
+    snprintf(whole, sizeof whole, "%s/fig11_whole", dir);
+    snprintf(cut, sizeof cut, "%s/fig11_cut", dir);
+    run_posture("", fig11, whole, "--threads 1 --restart --quiet", NULL);
+    snprintf(cmd, sizeof cmd,
+             "mkdir -p '%s'; rm -f '%s/sweep.journal'; '%s' posture '%s' --out '%s' --threads 1 "
+             "--quiet --no-plot 2> '%s/stderr' & pid=$!; "
+             "while [ \"$(cat '%s/sweep.journal' 2>/dev/null | wc -l)\" -lt 2 ]; do "
+             "kill -0 $pid 2>/dev/null || break; sleep 0.02; done; "
+             "kill -INT $pid; wait $pid; echo \"exit $?\"; cat '%s/stderr'",
+             cut, cut, tlbf_test_exe(), fig11, cut, cut, cut, cut);
+    char *out = NULL;
+    tlbf_test_run(cmd, &out);
+    assert_non_null(out);
+    print_message("%s", out);
+    assert_non_null(strstr(out, "exit 130"));
+    assert_non_null(strstr(out,
+                           "tlbf: error: posture: the sweep was stopped before the end; the "
+                           "units it finished are kept in"));
+    free(out);
+    run_posture("", fig11, cut, "--threads 1 --quiet", &out);
+    assert_null(strstr(out, "(0 resumed"));
+    assert_non_null(strstr(out, "summary: 4 units ("));
+    free(out);
+    same_files(whole, cut);
+}
+
 static void test_posture_mpirun_matches_serial(void **state)
 {
     (void)state;
@@ -328,6 +363,7 @@ int main(void)
         cmocka_unit_test(test_journal_resumes),
         cmocka_unit_test(test_progress_format),
         cmocka_unit_test(test_posture_threads_and_resume_match_serial),
+        cmocka_unit_test(test_posture_interrupted_resumes),
         cmocka_unit_test(test_posture_mpirun_matches_serial),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
