@@ -608,6 +608,12 @@ static int step_fig11(tlbf_demo_ctx *ctx)
     char scenario[4096], dir[4200];
     snprintf(scenario, sizeof scenario, "%s/models/scenarios/fig11.json", ctx->source_dir);
     snprintf(dir, sizeof dir, "%s/fig11", ctx->out_dir ? ctx->out_dir : "/tmp/tlbf-demo");
+    struct stat sb;
+    if (stat(scenario, &sb) != 0 && !ctx->explicit_step) {
+        /* a source tree without the scenario (TLBF_SOURCE_DIR at a private tree) */
+        printf("%s not in this source tree: step not run\n", scenario);
+        return 0;
+    }
     int monotonic = 0;
     int code = tlbf_cli_posture_run(scenario, dir, 0, 1, ctx->out_dir != NULL, 1, &monotonic);
     int ok = code == 0 && monotonic;
