@@ -122,6 +122,7 @@ static const struct {
      "--out /tmp/tlbf-momentarms"},
     {"mesh", "build/tlbf mesh info ../shared/data/arm26/Geometry/arm_r_humerus.vtp --json"},
     {"posture", "build/tlbf posture models/scenarios/fig11.json --out /tmp/tlbf-fig11"},
+    {"reach", "build/tlbf reach models/scenarios/fig13.json --out /tmp/tlbf-fig13"},
 };
 
 const char *tlbf_cli_example(const char *command)

@@ -19,6 +19,7 @@ TLBF_COMMAND(qpbench)
 TLBF_COMMAND(momentarms)
 TLBF_COMMAND(mesh)
 TLBF_COMMAND(posture)
+TLBF_COMMAND(reach)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -51,6 +52,7 @@ int main(int argc, char **argv)
         {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},
         {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
         {"posture", tlbf_cmd_posture, "predict the least-effort posture over targets and loads"},
+        {"reach", tlbf_cmd_reach, "least-action movement to a hand target (Fig. 13, reconstructed)"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||

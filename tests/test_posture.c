@@ -631,6 +631,128 @@ static void test_family_beyond_the_manifold(void **state)
     tlbf_system_free(sys);
 }
 
+/* ------------------------------------------- the trajectory model (R3) */
+
+/* I recomputed here from the lengths alone (tlbf_muscle_paths at each knot,
+ * the formula of docs/prediction.md), for knots Q ((N + 1) x 3). */
+static double arm3_action(tlbf_muscle_set *set, const tlbf_system *sys, const double *Q, int N,
+                          double T, double w3)
+{
+    tlbf_state *st = NULL;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_state_create(sys, &st, &err), 0);
+    int r = tlbf_muscle_set_count(set);
+    double l[2][8], act = 0, h = T / N;
+    for (int k = 0; k <= N; ++k) {
+        assert_int_equal(tlbf_state_set_q(sys, st, Q + 3 * k, &err), 0);
+        assert_int_equal(tlbf_muscle_paths(set, st, l[k % 2], NULL, NULL, &err), 0);
+        if (k == 0) continue;
+        double U = 0;
+        for (int i = 0; i < r; ++i) {
+            const tlbf_muscle_desc *m = tlbf_muscle_set_desc(set, i);
+            double lo = m->optimal_fiber_length + m->tendon_slack_length;
+            double vo = (m->max_contraction_velocity > 0 ? m->max_contraction_velocity : 10) *
+                m->optimal_fiber_length;
+            double s = (l[k % 2][i] - lo) / lo, v = (l[k % 2][i] - l[(k - 1) % 2][i]) / (h * vo);
+            U += s * s + v * v;
+        }
+        double d = (Q[3 * k + 2] - Q[3 * (k - 1) + 2]) / h;
+        act += h * (U + w3 * d * d);
+    }
+    tlbf_state_free(st);
+    return act;
+}
+
+/* The arm with lengths that have a rest length: give the PathActuators
+ * fibre and tendon lengths so that lo is defined. */
+static tlbf_system *arm3_reach_system(void)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/arm3_reach.json", tlbf_test_tmpdir());
+    write_arm3(path, 1);
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "sed -i 's/\"max_isometric_force\": \\([0-9]*\\),/\"max_isometric_force\": \\1, "
+             "\"optimal_fiber_length\": 0.05, \"tendon_slack_length\": 0.04, "
+             "\"max_contraction_velocity\": 10,/' '%s'",
+             path);
+    assert_int_equal(tlbf_test_run(cmd, NULL), 0);
+    tlbf_model_desc d;
+    tlbf_error err = {0};
+    int rc = tlbf_model_read(path, NULL, NULL, &d, NULL, &err);
+    if (rc) fail_msg("%s", err.message);
+    tlbf_system *sys = NULL;
+    rc = tlbf_system_build(&d, &sys, &err);
+    tlbf_model_desc_free(&d);
+    if (rc) fail_msg("%s", err.message);
+    return sys;
+}
+
+static void test_reach_gradient_and_optimality(void **state)
+{
+    (void)state;
+    tlbf_system *sys = arm3_reach_system();
+    tlbf_posture *ws = arm3_workspace(sys);
+    tlbf_muscle_set *set = tlbf_posture_muscle_set(ws);
+    tlbf_error err = {0};
+    const double q0[3] = {-0.5, 1.0, 0.8}, xf[3] = {0.45, 0.25, 0};
+    const int c3 = 2;
+    const double w3 = 1.0;
+    tlbf_reach_options o;
+    tlbf_reach_options_default(&o);
+    o.knots = 6;
+    o.duration = 0.8;
+    o.n_speed_terms = 1;
+    o.speed_coords = &c3;
+    o.speed_weights = &w3;
+    /* the gradient against central differences of I, on a bent trajectory */
+    double z[18], g[18], act;
+    for (int k = 0; k < 6; ++k)
+        for (int j = 0; j < 3; ++j)
+            z[3 * k + j] = q0[j] + 0.05 * (k + 1) * (j + 1) - 0.02 * k * k;
+    assert_int_equal(tlbf_reach_action(ws, &o, q0, z, &act, NULL, g, &err), 0);
+    double worst = 0, big = 0;
+    for (int i = 0; i < 18; ++i) {
+        double zz = z[i], Ip, Im;
+        z[i] = zz + 1e-6;
+        assert_int_equal(tlbf_reach_action(ws, &o, q0, z, &Ip, NULL, NULL, &err), 0);
+        z[i] = zz - 1e-6;
+        assert_int_equal(tlbf_reach_action(ws, &o, q0, z, &Im, NULL, NULL, &err), 0);
+        z[i] = zz;
+        worst = fmax(worst, fabs(g[i] - (Ip - Im) / 2e-6));
+        big = fmax(big, fabs(g[i]));
+    }
+    assert_below(worst, 1e-6 * big);
+    /* the solve: hand on the target, I as recomputed here, stationary */
+    tlbf_reach_result res;
+    int rc = tlbf_reach_solve(ws, &o, q0, xf, &res, &err);
+    if (rc) fail_msg("%s", err.message);
+    assert_below(res.target_error, 1e-10);
+    for (int j = 0; j < 3; ++j)
+        assert_near(res.q[j], q0[j], 0);
+    double Iref = arm3_action(set, sys, res.q, 6, 0.8, w3);
+    assert_near_rel(res.action, Iref, 1e-12, 1e-12);
+    /* interior knots: the central difference of I (recomputed here) is 0 */
+    double Q[21], gmax = 0;
+    memcpy(Q, res.q, sizeof Q);
+    for (int i = 3; i < 18; ++i) {
+        double qq = Q[i];
+        Q[i] = qq + 1e-6;
+        double Ip = arm3_action(set, sys, Q, 6, 0.8, w3);
+        Q[i] = qq - 1e-6;
+        double Im = arm3_action(set, sys, Q, 6, 0.8, w3);
+        Q[i] = qq;
+        gmax = fmax(gmax, fabs((Ip - Im) / 2e-6));
+    }
+    print_message("reach: I %.10g (recomputed %.10g), |dI/dq| interior %.2e (at a bent "
+                  "trajectory %.2e), %d BFGS iterations, %d rounds\n",
+                  res.action, Iref, gmax, big, res.iterations, res.rounds);
+    assert_below(gmax, 1e-4 * big);
+    tlbf_reach_result_free(&res);
+    tlbf_posture_free(ws);
+    tlbf_system_free(sys);
+}
+
 static int teardown(void **state)
 {
     (void)state;
@@ -651,6 +773,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_fig11_minimum_moves_monotonically),
         cmocka_unit_test(test_bad_scenarios),
         cmocka_unit_test(test_family_beyond_the_manifold),
+        cmocka_unit_test(test_reach_gradient_and_optimality),
     };
     (void)argc;
     (void)argv;

@@ -420,6 +420,16 @@ static int newton_matrix(tlbf_posture *ws, int hold, tlbf_error *err)
     return swivel_row(ws, ws->A, ROWS_MAX, err);
 }
 
+int tlbf_posture_hand_jacobian(tlbf_posture *ws, const double *q, double *JE, tlbf_error *err)
+{
+    memcpy(ws->q_try, q, (size_t)ws->n * sizeof *q);
+    int rc = set_posture(ws, ws->q_try, err);
+    if (!rc) rc = newton_matrix(ws, 0, err);
+    for (int j = 0; !rc && j < ws->p; ++j)
+        for (int k = 0; k < 3; ++k) JE[k + 3 * j] = ws->A[k + ROWS_MAX * j];
+    return rc;
+}
+
 /* SVD of A (rows x p) into S, U, VT; returns the numerical rank. */
 static int svd_rank(tlbf_posture *ws, int rows, int *rank, tlbf_error *err)
 {

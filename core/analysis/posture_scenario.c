@@ -397,20 +397,108 @@ static int parse_model(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_
     return 0;
 }
 
+/* A reach scenario needs no family or loads; a posture one needs both. */
+static int parse_family_and_loads(reader *r, json_t *root, tlbf_posture_scenario *sc)
+{
+    json_t *par = json_object_get(root, "parameter"), *loads = json_object_get(root, "loads_kg");
+    if (sc->has_reach && !par && !loads) {
+        sc->samples = 2;
+        sc->param_lo = 0;
+        sc->param_hi = 1;
+        sc->n_loads = 1;
+        sc->loads = calloc(1, sizeof *sc->loads);
+        sc->param_label = tlbf_strdup("none");
+        return sc->loads && sc->param_label ? 0
+                                            : tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    }
+    if (parse_parameter(r, par, sc)) return r->err->code;
+    return parse_loads(r, loads, sc);
+}
+
+/* "figure": {"points": [{"body", "point"}, ...], "plane": "xy"}: the stick
+ * figure of tlbf reach. */
+static int parse_figure_points(reader *r, json_t *fig, tlbf_posture_scenario *sc)
+{
+    static const char *const keys[] = {"title", "points", "plane", NULL};
+    sc->figure_plane[0] = 0;
+    sc->figure_plane[1] = 1;
+    if (!fig) return 0;
+    if (!json_is_object(fig) || check_keys(r, fig, "figure", keys))
+        return r->err->code ? r->err->code : fail(r, "figure", "\"figure\": expected an object");
+    json_t *pts = json_object_get(fig, "points");
+    if (pts && (!json_is_array(pts) || json_array_size(pts) > 16))
+        return fail(r, "points", "figure.points: a list of at most 16 {\"body\", \"point\"}");
+    for (size_t i = 0; pts && i < json_array_size(pts); ++i) {
+        if (body_point(r, json_array_get(pts, i), "points", &sc->figure_bodies[i],
+                       sc->figure_stations[i]))
+            return r->err->code;
+        sc->n_figure_points = (int)i + 1;
+    }
+    const char *plane = json_string_value(json_object_get(fig, "plane"));
+    if (plane) {
+        if (strlen(plane) != 2 || !strchr("xyz", plane[0]) || !strchr("xyz", plane[1]) ||
+            plane[0] == plane[1])
+            return fail(r, "plane", "figure.plane: two of x, y, z (\"xy\", \"zy\", ...)");
+        sc->figure_plane[0] = plane[0] - 'x';
+        sc->figure_plane[1] = plane[1] - 'x';
+    }
+    return 0;
+}
+
+/* "reach": {"knots", "duration", "speed_terms": {"coordinate": weight}} */
+static int parse_reach(reader *r, json_t *v, tlbf_posture_scenario *sc)
+{
+    static const char *const keys[] = {"knots", "duration", "speed_terms", "max_iterations", NULL};
+    if (!json_is_object(v) || check_keys(r, v, "reach", keys))
+        return r->err->code ? r->err->code : fail(r, "reach", "\"reach\": expected an object");
+    tlbf_reach_options_default(&sc->reach);
+    json_t *k = json_object_get(v, "knots"), *d = json_object_get(v, "duration");
+    json_t *it = json_object_get(v, "max_iterations");
+    if (k && (!json_is_integer(k) || json_integer_value(k) < 1 || json_integer_value(k) > 1000))
+        return fail(r, "knots", "reach.knots: an integer from 1 to 1000");
+    if (k) sc->reach.knots = (int)json_integer_value(k);
+    if (it && (!json_is_integer(it) || json_integer_value(it) < 1))
+        return fail(r, "max_iterations", "reach.max_iterations: a positive integer");
+    if (it) sc->reach.max_iterations = (int)json_integer_value(it);
+    if (d &&
+        (number(r, d, "duration", "reach.duration", &sc->reach.duration) ||
+         !(sc->reach.duration > 0)))
+        return r->err->code ? r->err->code : fail(r, "duration", "reach.duration: > 0 s");
+    int *idx = NULL, n = 0;
+    double *w = NULL;
+    int rc = parse_names_values(r, json_object_get(v, "speed_terms"), "speed_terms", &idx, &w, &n);
+    if (!rc && n > 0) {
+        sc->reach_coords = calloc((size_t)n, sizeof *sc->reach_coords);
+        sc->reach_weights = w;
+        w = NULL;
+        if (!sc->reach_coords) rc = tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    }
+    for (int i = 0; !rc && i < n; ++i)
+        rc = to_system(r, sc, idx[i], "speed_terms", &sc->reach_coords[i]);
+    sc->reach.n_speed_terms = n;
+    sc->reach.speed_coords = sc->reach_coords;
+    sc->reach.speed_weights = sc->reach_weights;
+    free(idx);
+    free(w);
+    return rc;
+}
+
 static int parse_all(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_notes *notes)
 {
-    static const char *const keys[] = {"scenario", "description", "model",     "variant",
-                                       "hand",     "locked",      "reserves",  "initial",
-                                       "targets",  "loads_kg",    "parameter", "qp",
-                                       "effort",   "search",      "figure",    NULL};
+    static const char *const keys[] = {"scenario",  "description", "model",   "variant", "hand",
+                                       "locked",    "reserves",    "initial", "targets", "loads_kg",
+                                       "parameter", "qp",          "effort",  "search",  "figure",
+                                       "reach",     NULL};
     if (!json_is_object(root)) return fail(r, NULL, "expected a JSON object");
+    json_t *reach = json_object_get(root, "reach");
+    sc->has_reach = reach != NULL;
     if (check_keys(r, root, "scenario", keys) || parse_model(r, root, sc, notes) ||
         parse_locked(r, json_object_get(root, "locked"), &sc->desc) ||
         body_point(r, json_object_get(root, "hand"), "hand", &sc->opt.hand_body,
                    sc->opt.hand_station) ||
-        parse_parameter(r, json_object_get(root, "parameter"), sc) ||
-        parse_targets(r, json_object_get(root, "targets"), sc) ||
-        parse_loads(r, json_object_get(root, "loads_kg"), sc) || parse_solver(r, root, sc))
+        parse_family_and_loads(r, root, sc) ||
+        parse_targets(r, json_object_get(root, "targets"), sc) || parse_solver(r, root, sc) ||
+        parse_figure_points(r, json_object_get(root, "figure"), sc))
         return r->err->code;
     json_t *fig = json_object_get(root, "figure");
     const char *title = fig ? json_string_value(json_object_get(fig, "title")) : NULL;
@@ -444,9 +532,11 @@ static int parse_all(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_no
         rc = to_system(r, sc, res_idx[k], "reserves", &sc->reserves[k]);
     sc->opt.n_reserves = n_res;
     sc->opt.reserves = sc->reserves;
-    if (!rc && sc->opt.parameter.type == TLBF_POSTURE_PARAM_COORDINATE)
+    if (!rc && sc->opt.parameter.type == TLBF_POSTURE_PARAM_COORDINATE &&
+        sc->opt.parameter.coordinate >= 0)
         rc = to_system(r, sc, sc->opt.parameter.coordinate, "parameter.coordinate",
                        &sc->opt.parameter.coordinate);
+    if (!rc && reach) rc = parse_reach(r, reach, sc);
     if (!rc) rc = check_spanned(r, sc);
     free(res_idx);
     free(init_idx);
@@ -498,5 +588,7 @@ void tlbf_posture_scenario_free(tlbf_posture_scenario *sc)
     free(sc->loads);
     free(sc->q0);
     free(sc->param_label);
+    free(sc->reach_coords);
+    free(sc->reach_weights);
     memset(sc, 0, sizeof *sc);
 }

@@ -209,6 +209,10 @@ int tlbf_posture_hand(tlbf_posture *ws, const double *q, double x[3], tlbf_error
 int tlbf_posture_parameter_value(tlbf_posture *ws, const double *q, double *value,
                                  tlbf_error *err);
 
+/* J_h E (3 x p, column-major): the hand's Jacobian in the independent
+ * coordinates, along the constraint manifold, at q. */
+int tlbf_posture_hand_jacobian(tlbf_posture *ws, const double *q, double *JE, tlbf_error *err);
+
 /* Newton re-projection of q (n, in/out) onto x_h(q) = target, also holding
  * the parameter at *parameter when it is not NULL. Returns 0 with the hand
  * within tol_position; TLBF_EDIVERGED when Newton stalls (the message gives
@@ -249,6 +253,46 @@ int tlbf_posture_effort(tlbf_posture *ws, const double *q, double load_kg, doubl
 int tlbf_posture_minimize(tlbf_posture *ws, const double target[3], double load_kg,
                           double step0, double *q, double *U, int *evaluations,
                           tlbf_error *err);
+
+/* ------------------------------------------------ the trajectory model */
+
+/* Reconstruction R3 of the chapter's trajectory model (docs/prediction.md,
+ * "The trajectory model": the chapter's eqs. (72)-(89) are missing, so this
+ * is a reconstruction, not the chapter's method): minimize the discretized
+ * action I = h sum_k U_k of the criterion (91) over the knots q_1..q_N of a
+ * movement from q_0 with the hand at x_f at the end (core/analysis/
+ * posture_reach.c has the formula and the readings of l_o and v_o). */
+typedef struct tlbf_reach_options {
+    int knots;       /* N >= 1 (default 10) */
+    double duration; /* t_f - t_o, s (default 1) */
+    int n_speed_terms; /* coordinates with the q-dot^2 term of (91) */
+    const int *speed_coords;     /* their system indices (independent) */
+    const double *speed_weights; /* and weights (1 in (91)) */
+    int max_iterations;          /* BFGS iterations per round (default 400) */
+} tlbf_reach_options;
+
+void tlbf_reach_options_default(tlbf_reach_options *o);
+
+typedef struct tlbf_reach_result {
+    int knots, n;
+    double *q;  /* (knots + 1) x n postures, knot k at q + k n */
+    double *U;  /* knots: U_k of interval k */
+    double action;
+    double target_error; /* |x_h(q_N) - x_f|_inf, m */
+    int iterations, rounds; /* BFGS iterations, augmented-Lagrangian rounds */
+} tlbf_reach_result;
+
+/* From q0 (n, on the constraints) to x_f with ws's hand point and muscles:
+ * the knots minimizing I, the last on the target to ws's Newton tolerance. */
+int tlbf_reach_solve(tlbf_posture *ws, const tlbf_reach_options *opt, const double *q0,
+                     const double x_f[3], tlbf_reach_result *res, tlbf_error *err);
+void tlbf_reach_result_free(tlbf_reach_result *res);
+
+/* I (into *action), the U_k (knots; may be NULL) and the gradient of I (knots x p; may be
+ * NULL) for the independent coordinates z (knots x p, knots 1..N) from q0. */
+int tlbf_reach_action(tlbf_posture *ws, const tlbf_reach_options *opt, const double *q0,
+                      const double *z, double *action, double *U, double *grad,
+                      tlbf_error *err);
 
 /* ------------------------------------------------------------ sweeps */
 
@@ -348,6 +392,16 @@ typedef struct tlbf_posture_scenario {
     int samples;       /* of the family, >= 2 */
     char *param_label; /* for the figure and the summary */
     double search_step; /* first compass step (rad) */
+    /* "reach" (tlbf reach): the trajectory model's options, speed terms in
+     * system indices, and the figure's stick-figure points and plane */
+    int has_reach;
+    tlbf_reach_options reach;
+    int *reach_coords;
+    double *reach_weights;
+    int n_figure_points;
+    int figure_bodies[16];
+    double figure_stations[16][3];
+    int figure_plane[2]; /* ground axes of the figure's plane (0 x, 1 y, 2 z) */
 } tlbf_posture_scenario;
 
 /* Read, build the system and check that every moving coordinate is spanned
@@ -376,6 +430,13 @@ int tlbf_posture_signature(const tlbf_posture_scenario *sc, char *buf, size_t si
  * the sweep ran). plot 0 leaves the figure out. */
 int tlbf_posture_write(const tlbf_posture_scenario *sc, const tlbf_sweep_result *res,
                        const char *dir, int plot, tlbf_error *err);
+
+/* reach.sto (q(t)), reach.csv (t, hand position, U), reach_summary.json
+ * (the action, target error, iterations, first and last postures) and, with
+ * plot and at least two figure points, <name>.svg/.png in dir. */
+int tlbf_reach_write(const tlbf_posture_scenario *sc, const tlbf_reach_result *res,
+                     const char *dir, int plot, tlbf_error *err);
+
 
 #ifdef __cplusplus
 }
