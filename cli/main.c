@@ -20,6 +20,7 @@ TLBF_COMMAND(momentarms)
 TLBF_COMMAND(mesh)
 TLBF_COMMAND(posture)
 TLBF_COMMAND(reach)
+TLBF_COMMAND(effort)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -53,6 +54,7 @@ int main(int argc, char **argv)
         {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
         {"posture", tlbf_cmd_posture, "predict the least-effort posture over targets and loads"},
         {"reach", tlbf_cmd_reach, "least-action movement to a hand target (Fig. 13, reconstructed)"},
+        {"effort", tlbf_cmd_effort, "muscle effort and capacity at a state (eqs. 47-49)"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||
