@@ -20,6 +20,7 @@
 #include "momentarm_sweep.h"
 #include "so_compare.h"
 #include "model_report.h"
+#include "posture_run.h"
 #include "tlbf_qpbench.h"
 #include "tlbf_control.h"
 
@@ -749,6 +750,29 @@ static int step_so(tlbf_demo_ctx *ctx)
         json_object_set_new(e, phys ? "physiological" : "nonphysiological", r);
     }
     json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+/* Fig. 11 (docs/prediction.md): the shipped scenario's sweep; passes when
+ * every unit ran and the minimum moves one way as the load grows. */
+static int step_fig11(tlbf_demo_ctx *ctx)
+{
+    char scenario[4096], dir[4200];
+    snprintf(scenario, sizeof scenario, "%s/models/scenarios/fig11.json", ctx->source_dir);
+    snprintf(dir, sizeof dir, "%s/fig11", ctx->out_dir ? ctx->out_dir : "/tmp/tlbf-demo");
+    struct stat sb;
+    if (stat(scenario, &sb) != 0 && !ctx->explicit_step) {
+        /* a source tree without the scenario (TLBF_SOURCE_DIR at a private tree) */
+        printf("%s not in this source tree: step not run\n", scenario);
+        return 0;
+    }
+    int monotonic = 0;
+    int code = tlbf_cli_posture_run(scenario, dir, 0, 1, ctx->out_dir != NULL, 1, &monotonic);
+    int ok = code == 0 && monotonic;
+    printf("the minimizing swivel angle %s with the load: step %s\n",
+           monotonic ? "moves one way" : "does NOT move one way", ok ? "passed" : "FAILED");
+    json_t *e = json_object();
+    json_object_set_new(e, "step", json_string("fig11"));
+    json_object_set_new(e, "file", json_string(scenario));
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
     if (ok)
         ++ctx->passed;
     else
@@ -776,6 +800,8 @@ static const tlbf_demo_step demo_steps[] = {
     {"forward", "OpenSim's arm26 forward run reproduced by tlbf forward (docs/forward.md)",
      step_forward},
     {"so", "static optimization of arm26 vs OpenSim's (docs/static-optimization.md)", step_so},
+    {"fig11", "Fig. 11: effort along the self-motion manifold, hand loads 0-3 kg (docs/prediction.md)",
+     step_fig11},
 };
 
 /* ----------------------------------------------------------------- main */
