@@ -109,10 +109,16 @@ tlbf_core_module(analysis DEPS tlbf_dynamics tlbf_qp tlbf_io PkgConfig::JANSSON
 tlbf_core_module(control DEPS tlbf_analysis tlbf_dynamics tlbf_io PkgConfig::JANSSON
   PkgConfig::LAPACKE PkgConfig::OPENBLAS)
 
+# views: scenes exported by assimp, rendered offscreen by Mesa (OSMesa), PNG by libpng
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
+tlbf_core_module(views DEPS tlbf_dynamics tlbf_io ${TLBF_OPTIONAL_MODULES} PkgConfig::ASSIMP
+  PkgConfig::JANSSON PkgConfig::OSMESA PkgConfig::LIBPNG)
+
 # tlbf_core: everything of core/, for the program, tests and benchmarks.
 add_library(tlbf_core INTERFACE)
-target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_analysis tlbf_dynamics tlbf_qp tlbf_io
-  tlbf_model tlbf_simbody tlbf_base)
+target_link_libraries(tlbf_core INTERFACE tlbf_views tlbf_control tlbf_analysis tlbf_dynamics tlbf_qp
+  tlbf_io tlbf_model tlbf_simbody tlbf_base)
 
 # --- what every benchmark measures and records (benchmarks/common, docs/benchmarks.md)
 add_library(tlbf_benchkit STATIC benchmarks/common/benchkit.c)

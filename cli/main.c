@@ -18,6 +18,9 @@ TLBF_COMMAND(qpsolve)
 TLBF_COMMAND(qpbench)
 TLBF_COMMAND(momentarms)
 TLBF_COMMAND(mesh)
+TLBF_COMMAND(scene)
+TLBF_COMMAND(render)
+TLBF_COMMAND(view)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -49,6 +52,9 @@ int main(int argc, char **argv)
         {"qpbench", tlbf_cmd_qpbench, "accuracy and speed benchmark of the QP solvers"},
         {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},
         {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
+        {"scene", tlbf_cmd_scene, "export bones, muscle paths and wraps (glTF, GLB, OBJ, PLY)"},
+        {"render", tlbf_cmd_render, "picture of a model at a state, offscreen (PNG)"},
+        {"view", tlbf_cmd_view, "interactive page of a model and motion for the browser"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||

@@ -127,6 +127,16 @@ int tlbf_muscle_describe(const tlbf_muscle *m, char *buf, size_t size);
 int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
                          const tlbf_path_input *in, tlbf_path_solution *out, tlbf_error *err);
 
+/* The same, drawing arc_samples (>= 0) points inside each wrapped arc instead
+ * of TLBF_WRAP_ARC_SAMPLES: pictures want arcs whose polyline length matches
+ * the path length (docs/views.md). The polyline then needs
+ * TLBF_WRAP_POLYLINE_DRAWN points. */
+#define TLBF_WRAP_POLYLINE_DRAWN(n_points, n_wraps, arc_samples)                                  \
+    ((n_points) + (n_wraps) * (2 + (arc_samples)))
+int tlbf_wrap_path_solve_drawn(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
+                               const tlbf_path_input *in, tlbf_path_solution *out,
+                               int arc_samples, tlbf_error *err);
+
 #ifdef __cplusplus
 }
 #endif

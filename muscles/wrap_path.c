@@ -271,7 +271,8 @@ static void unit_tension_forces(path_state *ps, tlbf_path_solution *out)
     }
 }
 
-static int fill_polyline(const path_state *ps, tlbf_path_solution *out, tlbf_error *err)
+static int fill_polyline(const path_state *ps, tlbf_path_solution *out, int arc_samples,
+                         tlbf_error *err)
 {
     out->n_polyline = 0;
     if (!out->polyline) return TLBF_OK;
@@ -279,17 +280,17 @@ static int fill_polyline(const path_state *ps, tlbf_path_solution *out, tlbf_err
     for (int i = 0; i < ps->n_nodes; ++i) {
         const int a = ps->nodes[i];
         const int arc = i + 1 < ps->n_nodes && is_arc(a, ps->nodes[i + 1]);
-        if (n + 1 + (arc ? TLBF_WRAP_ARC_SAMPLES : 0) > out->max_polyline)
+        if (n + 1 + (arc ? arc_samples : 0) > out->max_polyline)
             return tlbf_error_set(err, TLBF_EINVAL,
                                   "path '%s': the polyline needs more than %d points (give "
-                                  "TLBF_WRAP_POLYLINE_MAX(n_points, n_wraps))",
+                                  "TLBF_WRAP_POLYLINE_DRAWN(n_points, n_wraps, arc_samples))",
                                   name_of(ps->layout->name), out->max_polyline);
         memcpy(out->polyline + 3 * n++, node_position(ps, a), 3 * sizeof(double));
         if (!arc) continue;
         const int w = node_wrap(a);
-        for (int s = 1; s <= TLBF_WRAP_ARC_SAMPLES; ++s)
-            wrap_arc_point(&ps->arcs[w], &ps->in->wrap_pose[w],
-                           (double)s / (TLBF_WRAP_ARC_SAMPLES + 1), out->polyline + 3 * n++);
+        for (int s = 1; s <= arc_samples; ++s)
+            wrap_arc_point(&ps->arcs[w], &ps->in->wrap_pose[w], (double)s / (arc_samples + 1),
+                           out->polyline + 3 * n++);
     }
     out->n_polyline = n;
     return TLBF_OK;
@@ -298,6 +299,16 @@ static int fill_polyline(const path_state *ps, tlbf_path_solution *out, tlbf_err
 int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
                          const tlbf_path_input *in, tlbf_path_solution *out, tlbf_error *err)
 {
+    return tlbf_wrap_path_solve_drawn(surfaces, layout, in, out, TLBF_WRAP_ARC_SAMPLES, err);
+}
+
+int tlbf_wrap_path_solve_drawn(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
+                               const tlbf_path_input *in, tlbf_path_solution *out,
+                               int arc_samples, tlbf_error *err)
+{
+    if (arc_samples < 0)
+        return tlbf_error_set(err, TLBF_EINVAL, "path '%s': %d arc samples (at least 0)",
+                              name_of(layout ? layout->name : NULL), arc_samples);
     int rc = wrap_check_input(surfaces, layout, in, out, err);
     if (rc) return rc;
     path_state ps;
@@ -316,5 +327,5 @@ int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layo
         return tlbf_error_set(err, TLBF_ENUMERIC, "path '%s': the length is not finite",
                               name_of(layout->name));
     unit_tension_forces(&ps, out);
-    return fill_polyline(&ps, out, err);
+    return fill_polyline(&ps, out, arc_samples, err);
 }

@@ -89,7 +89,9 @@ static int solve_path(tlbf_muscle_set *set, tlbf_state *st, int i, tlbf_error *e
     if (set->engine == TLBF_PATHS_SIMBODY)
         rc = tlbf_sb_paths_solve(set->sb_paths, i, &p->in, &p->out, err);
     else
-        rc = tlbf_wrap_path_solve(set->surfaces, &p->layout, &p->in, &p->out, err);
+        rc = set->arc_samples ? tlbf_wrap_path_solve_drawn(set->surfaces, &p->layout, &p->in,
+                                                           &p->out, set->arc_samples, err)
+                              : tlbf_wrap_path_solve(set->surfaces, &p->layout, &p->in, &p->out, err);
     if (rc) return rc;
     if (!isfinite(p->out.length))
         return tlbf_error_set(err, TLBF_ENUMERIC, "muscle '%s': the %s engine gave length %g",

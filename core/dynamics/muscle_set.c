@@ -503,6 +503,26 @@ const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *
     return set->paths[i].polyline;
 }
 
+int tlbf_muscle_set_arc_samples(tlbf_muscle_set *set, int arc_samples, tlbf_error *err)
+{
+    if (!set || arc_samples < 1 || arc_samples > TLBF_MUSCLE_MAX_ARC_SAMPLES)
+        return tlbf_error_set(err, TLBF_EINVAL, "%d samples per wrapped arc (1 to %d)",
+                              arc_samples, TLBF_MUSCLE_MAX_ARC_SAMPLES);
+    const int per_wrap = arc_samples + 2 > MSYS_POLYLINE_PER_WRAP ? arc_samples + 2
+                                                                  : MSYS_POLYLINE_PER_WRAP;
+    for (int i = 0; i < set->r; ++i) {
+        tlbf_msys_path *p = &set->paths[i];
+        const int npoly = p->layout.n_points + per_wrap * p->layout.n_wraps;
+        double *poly = realloc(p->polyline, 3 * (size_t)npoly * sizeof *poly);
+        if (!poly) return tlbf_error_set(err, TLBF_ENOMEM, "polylines: out of memory");
+        p->polyline = p->out.polyline = poly;
+        p->out.max_polyline = npoly;
+        p->out.n_polyline = 0;
+    }
+    set->arc_samples = arc_samples;
+    return TLBF_OK;
+}
+
 int tlbf_muscle_path_solved(const tlbf_muscle_set *set, int i)
 {
     return set && i >= 0 && i < set->r ? set->solved[i] : 0;

@@ -120,6 +120,7 @@ struct tlbf_muscle_set {
     tlbf_sb_transform *wrap_frame; /* desc wrap object: its frame in its body */
     tlbf_sb_paths *sb_paths;     /* TLBF_PATHS_SIMBODY */
     int has_moving;              /* some path point moves with coordinates */
+    int arc_samples;             /* drawn per analytic arc; 0: TLBF_WRAP_ARC_SAMPLES */
     /* per-evaluation workspaces */
     double *qd;                  /* nd: every description coordinate */
     tlbf_sb_transform *pose;     /* nb: body poses of this evaluation */

@@ -468,6 +468,12 @@ int tlbf_muscle_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *length
 const int *tlbf_muscle_path_contacts(const tlbf_muscle_set *set, int i, int *n_wraps);
 unsigned long long tlbf_muscle_path_contact_mask(const tlbf_muscle_set *set, int i);
 const double *tlbf_muscle_path_polyline(const tlbf_muscle_set *set, int i, int *n_points);
+/* Draw arc_samples (1..TLBF_MUSCLE_MAX_ARC_SAMPLES) points inside each arc of
+ * the analytic engine's polylines from now on (default TLBF_WRAP_ARC_SAMPLES):
+ * pictures want the polyline's length to match the path's (docs/views.md).
+ * Reallocates the polyline buffers: call it once, not per evaluation. */
+#define TLBF_MUSCLE_MAX_ARC_SAMPLES 100000
+int tlbf_muscle_set_arc_samples(tlbf_muscle_set *set, int arc_samples, tlbf_error *err);
 /* 1 if the engine solved muscle i's path in the last evaluation. */
 int tlbf_muscle_path_solved(const tlbf_muscle_set *set, int i);
 
