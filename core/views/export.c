@@ -135,18 +135,41 @@ static int mesh_from(builder *b, const char *name, const tlbf_mesh *src, unsigne
     return id;
 }
 
-/* A line mesh through n points (n - 1 segments). */
+/* assimp's exporter joins vertices closer than 1e-5 (JoinIdenticalVertices,
+ * which glTF export enforces), which would move points of finely sampled
+ * arcs; points closer than this to the last kept one are left out instead,
+ * which on a smooth arc changes the length by less than 1e-11 m. */
+#define LINE_MIN_SPACING 2.5e-5
+
+static double gap(const double *a, const double *b)
+{
+    return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+/* A line mesh through n points (n - 1 segments, minus those too short). */
 static int line_mesh(builder *b, const char *name, int n, const double *pts, const float rgb[3])
 {
+    int *keep = malloc(((size_t)n + 1) * sizeof *keep), nk = 0;
+    if (!keep) return b->failed = 1, -1;
+    for (int v = 0; v < n; ++v) {
+        if (nk && gap(pts + 3 * keep[nk - 1], pts + 3 * v) < LINE_MIN_SPACING) {
+            if (v + 1 < n) continue;
+            if (nk > 1) --nk; /* the end point stays; the one before it goes */
+        }
+        keep[nk++] = v;
+    }
     struct aiMesh *m;
-    int id = new_mesh(b, name, (unsigned)n, (unsigned)(n > 1 ? n - 1 : 0), 2, MAT_MUSCLE, &m);
-    if (id < 0) return -1;
-    for (int v = 0; v < n; ++v)
-        m->mVertices[v] =
-            (struct aiVector3D){(float)pts[3 * v], (float)pts[3 * v + 1], (float)pts[3 * v + 2]};
-    for (int s = 0; s + 1 < n; ++s)
+    int id = new_mesh(b, name, (unsigned)nk, (unsigned)(nk > 1 ? nk - 1 : 0), 2, MAT_MUSCLE, &m);
+    if (id < 0) return free(keep), -1;
+    for (int v = 0; v < nk; ++v) {
+        const double *x = pts + 3 * keep[v];
+        m->mVertices[v] = (struct aiVector3D){(float)x[0], (float)x[1], (float)x[2]};
+    }
+    for (int s = 0; s + 1 < nk; ++s)
         m->mFaces[s].mIndices[0] = (unsigned)s, m->mFaces[s].mIndices[1] = (unsigned)s + 1;
     set_color(m, rgb);
+    free(keep);
     return id;
 }
 
