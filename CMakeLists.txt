@@ -217,6 +217,18 @@ foreach(src ${TLBF_TEST_SOURCES})
   endif()
 endforeach()
 
+# --- the viewer page in a real browser (tests/browser/view_test.js, docs/views.md):
+# headless chromium driven by playwright-core from npm (scripts/run.sh installs both);
+# it reports Skipped (77) when either is missing.
+find_program(TLBF_NODE node)
+find_program(TLBF_CHROMIUM NAMES chromium chromium-browser)
+if(TLBF_NODE)
+  add_test(NAME browser_view COMMAND ${TLBF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/browser/view_test.js)
+  set_tests_properties(browser_view PROPERTIES ENVIRONMENT
+    "TLBF_EXE=$<TARGET_FILE:tlbf>;TLBF_CHROMIUM=${TLBF_CHROMIUM};TLBF_REFERENCE_DATA=${TLBF_REFERENCE_DATA}"
+    SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
+
 # --- benchmarks: every benchmarks/<name>/ is one executable bench_<name>
 file(GLOB TLBF_BENCH_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS benchmarks/*)
 foreach(dir ${TLBF_BENCH_DIRS})

@@ -121,6 +121,13 @@ static const struct {
      "--coord shoulder_elv --from 0 --to 120 --steps 60 --muscles DELT1,DELT2,DELT3 "
      "--out /tmp/tlbf-momentarms"},
     {"mesh", "build/tlbf mesh info ../shared/data/arm26/Geometry/arm_r_humerus.vtp --json"},
+    {"scene",
+     "build/tlbf scene models/shoulder_desapio13.json --variant constrained --out "
+     "/tmp/tlbf-shoulder.gltf"},
+    {"render",
+     "build/tlbf render ../shared/data/arm26/arm26.osim --view side --size 640x480 --out "
+     "/tmp/tlbf-arm26.png"},
+    {"view", "build/tlbf view models/shoulder_desapio13.json --variant simple --out /tmp/tlbf-view"},
 };
 
 const char *tlbf_cli_example(const char *command)

@@ -13,7 +13,8 @@ what=${1:-test}
 
 packages=(build-essential cmake pkg-config g++ libsimbody-dev coinor-libipopt-dev
   libassimp-dev liblapacke-dev libopenblas-dev libgsl-dev libxml2-dev libjansson-dev
-  libplplot-dev plplot-driver-cairo libcmocka-dev zlib1g-dev libmujoco-dev valgrind jq)
+  libplplot-dev plplot-driver-cairo libcmocka-dev zlib1g-dev libmujoco-dev valgrind jq
+  libosmesa6-dev libpng-dev chromium)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -25,6 +26,16 @@ if [ ${#missing[@]} -gt 0 ]; then
   "${sudo_cmd[@]}" apt-get update -qq
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+
+# the browser viewer's three.js and its test's playwright-core (package-lock.json);
+# after this the page and its test work offline
+sudo_npm=()
+command -v npm >/dev/null || missing_npm=1
+if [ -n "${missing_npm:-}" ]; then
+  [ "$(id -u)" -eq 0 ] || sudo_npm=(sudo)
+  DEBIAN_FRONTEND=noninteractive "${sudo_npm[@]}" apt-get install -y -qq --no-install-recommends nodejs npm
+fi
+[ -d node_modules/three ] && [ -d node_modules/playwright-core ] || npm ci --no-audit --no-fund
 
 build=${BUILD_DIR:-build}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE="${CMAKE_BUILD_TYPE:-RelWithDebInfo}" \
