@@ -304,13 +304,13 @@ static void test_motion_animation(void **state)
     assert_non_null(root);
     json_t *anim = json_array_get(json_object_get(root, "animations"), 0);
     assert_non_null(anim);
-    /* one channel set per body (translation, rotation, scale) and per frame group */
+    /* per body a translation and a rotation channel, per frame group a scale one */
     const size_t channels = json_array_size(json_object_get(anim, "channels"));
     print_message("animation: %zu channels for %d bodies and %d frames\n", channels,
                   f.desc.n_bodies, sc->n_frames);
-    assert_int_equal(channels, 3 * (size_t)(f.desc.n_bodies + sc->n_frames));
+    assert_int_equal(channels, 2 * (size_t)f.desc.n_bodies + (size_t)sc->n_frames);
     assert_non_null(node_named(root, "frame30"));
-    assert_non_null(node_named(root, "DELT1@30"));
+    assert_non_null(node_named(root, "muscles@30"));
     json_decref(root);
     tlbf_notes_free(&notes);
     tlbf_scene_free(sc);

@@ -112,14 +112,6 @@ static int new_mesh(builder *b, const char *name, unsigned nv, unsigned nf, unsi
     return (int)b->n_meshes++;
 }
 
-static void set_color(struct aiMesh *m, const float rgb[3])
-{
-    m->mColors[0] = calloc(m->mNumVertices ? m->mNumVertices : 1, sizeof *m->mColors[0]);
-    if (!m->mColors[0]) return;
-    for (unsigned v = 0; v < m->mNumVertices; ++v)
-        m->mColors[0][v] = (struct aiColor4D){rgb[0], rgb[1], rgb[2], 1.0f};
-}
-
 static int mesh_from(builder *b, const char *name, const tlbf_mesh *src, unsigned mat)
 {
     struct aiMesh *m;
@@ -147,29 +139,44 @@ static double gap(const double *a, const double *b)
                 (a[2] - b[2]) * (a[2] - b[2]));
 }
 
-/* A line mesh through n points (n - 1 segments, minus those too short). */
-static int line_mesh(builder *b, const char *name, int n, const double *pts, const float rgb[3])
+/* One line mesh of n_lines polylines: line k runs through points
+ * start[k] .. start[k+1]-1 of pts in colour rgb[3k..3k+2] (points too close to the
+ * last kept one left out). */
+static int line_mesh(builder *b, const char *name, int n_lines, const int *start, const double *pts,
+                     const float *rgb)
 {
-    int *keep = malloc(((size_t)n + 1) * sizeof *keep), nk = 0;
-    if (!keep) return b->failed = 1, -1;
-    for (int v = 0; v < n; ++v) {
-        if (nk && gap(pts + 3 * keep[nk - 1], pts + 3 * v) < LINE_MIN_SPACING) {
-            if (v + 1 < n) continue;
-            if (nk > 1) --nk; /* the end point stays; the one before it goes */
+    const int n = start[n_lines];
+    int *keep = malloc(((size_t)n + 1) * sizeof *keep),
+        *line = malloc(((size_t)n + 1) * sizeof *line);
+    int nk = 0, ns = 0;
+    if (!keep || !line) return free(keep), free(line), b->failed = 1, -1;
+    for (int l = 0; l < n_lines; ++l) {
+        const int first = nk;
+        for (int v = start[l]; v < start[l + 1]; ++v) {
+            if (nk > first && gap(pts + 3 * keep[nk - 1], pts + 3 * v) < LINE_MIN_SPACING) {
+                if (v + 1 < start[l + 1]) continue;
+                if (nk - first > 1) --nk; /* the end point stays; the one before it goes */
+            }
+            line[nk] = l;
+            keep[nk++] = v;
         }
-        keep[nk++] = v;
+        if (nk - first < 2) nk = first; /* nothing to draw */
+        ns += nk > first ? nk - first - 1 : 0;
     }
     struct aiMesh *m;
-    int id = new_mesh(b, name, (unsigned)nk, (unsigned)(nk > 1 ? nk - 1 : 0), 2, MAT_MUSCLE, &m);
-    if (id < 0) return free(keep), -1;
-    for (int v = 0; v < nk; ++v) {
+    int id = new_mesh(b, name, (unsigned)nk, (unsigned)ns, 2, MAT_MUSCLE, &m);
+    if (id >= 0) m->mColors[0] = calloc(nk ? (size_t)nk : 1, sizeof *m->mColors[0]);
+    if (id < 0 || !m->mColors[0]) return free(keep), free(line), b->failed = 1, -1;
+    for (int v = 0, s = 0; v < nk; ++v) {
         const double *x = pts + 3 * keep[v];
+        const float *c = rgb + 3 * line[v];
         m->mVertices[v] = (struct aiVector3D){(float)x[0], (float)x[1], (float)x[2]};
+        m->mColors[0][v] = (struct aiColor4D){c[0], c[1], c[2], 1.0f};
+        if (v + 1 < nk && line[v + 1] == line[v])
+            m->mFaces[s].mIndices[0] = (unsigned)v, m->mFaces[s++].mIndices[1] = (unsigned)v + 1;
     }
-    for (int s = 0; s + 1 < nk; ++s)
-        m->mFaces[s].mIndices[0] = (unsigned)s, m->mFaces[s].mIndices[1] = (unsigned)s + 1;
-    set_color(m, rgb);
     free(keep);
+    free(line);
     return id;
 }
 
@@ -267,22 +274,37 @@ static int body_node(const tlbf_scene *sc, builder *bl, int b, double axis_len, 
 }
 
 /* Muscle lines and path points of frame f under parent. */
+/* Muscle lines and path points of frame f under parent: one mesh per muscle
+ * for a single frame (named as the muscle), one mesh per frame for a motion
+ * (assimp's glTF writer grows its buffer per accessor, so thousands of
+ * small meshes would take minutes). */
 static int frame_lines(const tlbf_scene *sc, builder *bl, int f, const char *suffix,
                        struct aiNode *parent)
 {
     const tlbf_scene_frame *fr = &sc->frames[f];
     char name[512];
-    for (int i = 0; i < sc->n_muscles; ++i) {
-        const int n = fr->poly_start[i + 1] - fr->poly_start[i];
-        if (n < 2) continue;
-        float rgb[3];
-        tlbf_scene_muscle_color(fr->value[i], sc->value_max, rgb);
-        snprintf(name, sizeof name, "%s%s", tlbf_muscle_set_desc(sc->muscles, i)->name, suffix);
+    float *rgb = malloc(3 * ((size_t)sc->n_muscles + 1) * sizeof *rgb);
+    if (!rgb) return -1;
+    for (int i = 0; i < sc->n_muscles; ++i)
+        tlbf_scene_muscle_color(fr->value[i], sc->value_max, rgb + 3 * i);
+    int rc = 0;
+    if (suffix[0]) {
+        snprintf(name, sizeof name, "muscles%s", suffix);
         struct aiNode *c = node(name, parent);
-        if (add_child(parent, c) ||
-            attach_mesh(c, line_mesh(bl, name, n, fr->poly + 3 * fr->poly_start[i], rgb)))
-            return -1;
+        rc = add_child(parent, c) ||
+            attach_mesh(c, line_mesh(bl, name, sc->n_muscles, fr->poly_start, fr->poly, rgb));
     }
+    for (int i = 0; !suffix[0] && !rc && i < sc->n_muscles; ++i) {
+        if (fr->poly_start[i + 1] - fr->poly_start[i] < 2) continue;
+        snprintf(name, sizeof name, "%s", tlbf_muscle_set_desc(sc->muscles, i)->name);
+        const int start[2] = {0, fr->poly_start[i + 1] - fr->poly_start[i]};
+        struct aiNode *c = node(name, parent);
+        rc = add_child(parent, c) ||
+            attach_mesh(
+                 c, line_mesh(bl, name, 1, start, fr->poly + 3 * fr->poly_start[i], rgb + 3 * i));
+    }
+    free(rgb);
+    if (rc) return -1;
     int np = 0;
     for (int k = 0; k < sc->n_points; ++k)
         np += isfinite(fr->point[3 * k]);

@@ -101,9 +101,9 @@ static struct aiNodeAnim *channel(const char *name, unsigned n_pos, unsigned n_r
     memcpy(c->mNodeName.data, name, len);
     c->mNodeName.length = (ai_uint32)len;
     c->mNumPositionKeys = n_pos, c->mNumRotationKeys = n_rot, c->mNumScalingKeys = n_scale;
-    c->mPositionKeys = calloc(n_pos, sizeof *c->mPositionKeys);
-    c->mRotationKeys = calloc(n_rot, sizeof *c->mRotationKeys);
-    c->mScalingKeys = calloc(n_scale, sizeof *c->mScalingKeys);
+    c->mPositionKeys = n_pos ? calloc(n_pos, sizeof *c->mPositionKeys) : NULL;
+    c->mRotationKeys = n_rot ? calloc(n_rot, sizeof *c->mRotationKeys) : NULL;
+    c->mScalingKeys = n_scale ? calloc(n_scale, sizeof *c->mScalingKeys) : NULL;
     return c;
 }
 
@@ -127,8 +127,6 @@ static void visibility_keys(const tlbf_scene *sc, int f, struct aiNodeAnim *c)
         s[k++] = (struct aiVectorKey){.mTime = off, .mValue = {0, 0, 0}};
     }
     c->mNumScalingKeys = k;
-    c->mPositionKeys[0] = (struct aiVectorKey){.mTime = 0.0, .mValue = {0, 0, 0}};
-    c->mRotationKeys[0].mValue = (struct aiQuaternion){1, 0, 0, 0};
 }
 
 int views_build_animation(const tlbf_scene *sc, struct aiScene *s)
@@ -147,10 +145,10 @@ int views_build_animation(const tlbf_scene *sc, struct aiScene *s)
     a->mChannels = calloc(nb + nf, sizeof *a->mChannels);
     if (!a->mChannels) return -1;
     for (unsigned b = 0; b < nb; ++b) {
-        struct aiNodeAnim *c = channel(d->bodies[b].name, nf, nf, 1);
+        /* translation and rotation only: each sampler costs assimp a buffer copy */
+        struct aiNodeAnim *c = channel(d->bodies[b].name, nf, nf, 0);
         a->mChannels[a->mNumChannels++] = c;
-        if (!c || !c->mPositionKeys || !c->mRotationKeys || !c->mScalingKeys) return -1;
-        c->mScalingKeys[0] = (struct aiVectorKey){.mTime = 0.0, .mValue = {1, 1, 1}};
+        if (!c || !c->mPositionKeys || !c->mRotationKeys) return -1;
         for (unsigned f = 0; f < nf; ++f) {
             const tlbf_sb_transform *X = &sc->frames[f].body_pose[b];
             double q[4];
@@ -166,9 +164,9 @@ int views_build_animation(const tlbf_scene *sc, struct aiScene *s)
     for (unsigned f = 0; f < nf; ++f) {
         char name[32];
         snprintf(name, sizeof name, "frame%u", f);
-        struct aiNodeAnim *c = channel(name, 1, 1, 5);
+        struct aiNodeAnim *c = channel(name, 0, 0, 5);
         a->mChannels[a->mNumChannels++] = c;
-        if (!c || !c->mPositionKeys || !c->mRotationKeys || !c->mScalingKeys) return -1;
+        if (!c || !c->mScalingKeys) return -1;
         visibility_keys(sc, (int)f, c);
     }
     return 0;
