@@ -7,6 +7,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "tlbf_bones.h"
 #include "tlbf_views.h"
 
 static int file_exists(const char *path)
@@ -14,43 +15,8 @@ static int file_exists(const char *path)
     return access(path, R_OK) == 0;
 }
 
-/* The folder part of path ("" for a bare name), into dir. */
-static void folder_of(const char *path, char *dir, size_t size)
-{
-    const char *slash = path ? strrchr(path, '/') : NULL;
-    size_t n = slash ? (size_t)(slash - path) : 0;
-    if (n >= size) n = size - 1;
-    if (n) memcpy(dir, path, n);
-    dir[n] = '\0';
-}
-
-/* Where OpenSim looks for a model's mesh file: as written, the model's
- * folder, its Geometry/ folder, then the extra folder. 0 when found. */
-static int find_mesh(const char *model_path, const char *geometry_dir, const char *file, char *out,
-                     size_t size)
-{
-    char dir[1024];
-    folder_of(model_path, dir, sizeof dir);
-    const char *base = strrchr(file, '/') ? strrchr(file, '/') + 1 : file;
-    const char *tries[4][2] = {
-        {"", file}, {dir, file}, {dir, base}, {geometry_dir ? geometry_dir : NULL, base}};
-    for (int k = 0; k < 4; ++k) {
-        if (!tries[k][0]) continue;
-        if (k == 0)
-            snprintf(out, size, "%s", file);
-        else
-            snprintf(out, size, "%s%s%s", tries[k][0], tries[k][0][0] ? "/" : "", tries[k][1]);
-        if (file_exists(out)) return 0;
-        if (k >= 1 && k <= 2) {
-            snprintf(out, size, "%s%sGeometry/%s", dir, dir[0] ? "/" : "", base);
-            if (file_exists(out)) return 0;
-        }
-    }
-    return -1;
-}
-
-static int add_bone(tlbf_scene *sc, int body, const char *file, const double scale[3],
-                    const tlbf_frame_desc *offset, tlbf_notes *notes, tlbf_error *err)
+/* A bone file given by body (its vertices already in the body frame). */
+static int add_bone(tlbf_scene *sc, int body, const char *file, tlbf_notes *notes, tlbf_error *err)
 {
     tlbf_scene_bone b = {.body = body};
     tlbf_error merr = {0};
@@ -59,16 +25,6 @@ static int add_bone(tlbf_scene *sc, int body, const char *file, const double sca
             tlbf_notes_add(notes, "bone of body '%s' left out: %s",
                            tlbf_system_desc(sc->sys)->bodies[body].name, merr.message);
         return TLBF_OK;
-    }
-    double R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    if (offset) tlbf_rotation_from_xyz(offset->rotation_xyz, R);
-    for (int v = 0; v < b.mesh.n_vertices; ++v) {
-        double *x = b.mesh.vertices + 3 * v, s[3];
-        for (int i = 0; i < 3; ++i)
-            s[i] = x[i] * (scale ? scale[i] : 1.0);
-        for (int i = 0; i < 3; ++i)
-            x[i] = R[i] * s[0] + R[i + 3] * s[1] + R[i + 6] * s[2] +
-                (offset ? offset->translation[i] : 0.0);
     }
     b.file = tlbf_strdup(file);
     tlbf_scene_bone *nb = realloc(sc->bones, (size_t)(sc->n_bones + 1) * sizeof *nb);
@@ -97,7 +53,7 @@ static int add_named_bones(tlbf_scene *sc, const char *dir, tlbf_notes *notes, t
             char path[4096];
             snprintf(path, sizeof path, "%s/%s.%s", dir, d->bodies[b].name, ext[e]);
             if (!file_exists(path)) continue;
-            int rc = add_bone(sc, b, path, NULL, NULL, notes, err);
+            int rc = add_bone(sc, b, path, notes, err);
             if (rc) return rc;
             break;
         }
@@ -105,28 +61,36 @@ static int add_named_bones(tlbf_scene *sc, const char *dir, tlbf_notes *notes, t
     return TLBF_OK;
 }
 
+/* The model's meshes, found and placed by core/bones (OpenSim's search:
+ * the model's folder, its Geometry/, then geometry_dir); then the extra bones. */
 static int read_bones(tlbf_scene *sc, const tlbf_scene_options *opt, tlbf_notes *notes,
                       tlbf_error *err)
 {
     const tlbf_model_desc *d = tlbf_system_desc(sc->sys);
-    int rc;
-    for (int k = 0; k < d->n_meshes; ++k) {
-        const tlbf_mesh_desc *m = &d->meshes[k];
-        char path[4096];
-        if (find_mesh(d->source, opt->geometry_dir, m->file, path, sizeof path)) {
-            if (notes)
-                tlbf_notes_add(notes,
-                               "mesh '%s' of body '%s' not found (looked beside %s, in its "
-                               "Geometry/ folder%s%s): drawn without it",
-                               m->file, d->bodies[m->frame_body].name,
-                               d->source && d->source[0] ? d->source : "the model",
-                               opt->geometry_dir ? " and in " : "",
-                               opt->geometry_dir ? opt->geometry_dir : "");
-            continue;
+    tlbf_bones found = {0};
+    const char *dirs[1] = {opt->geometry_dir};
+    tlbf_notes bone_notes = {0};
+    int rc = tlbf_bones_load(d, dirs, opt->geometry_dir ? 1 : 0, &found, &bone_notes, err);
+    for (int k = 0; notes && k < bone_notes.count; ++k)
+        tlbf_notes_add(notes, "%s%s", bone_notes.lines[k],
+                       strstr(bone_notes.lines[k], "not found") ? " (drawn without it)" : "");
+    tlbf_notes_free(&bone_notes);
+    for (int k = 0; !rc && k < found.n; ++k) {
+        tlbf_bone *b = &found.bones[k];
+        if (!b->path || !b->mesh.n_vertices) continue;
+        tlbf_scene_bone *nb = realloc(sc->bones, (size_t)(sc->n_bones + 1) * sizeof *nb);
+        if (!nb) {
+            rc = tlbf_error_set(err, TLBF_ENOMEM, "scene: out of memory reading bones");
+            break;
         }
-        if ((rc = add_bone(sc, m->frame_body, path, m->scale, &m->offset, notes, err))) return rc;
+        sc->bones = nb;
+        sc->bones[sc->n_bones++] =
+            (tlbf_scene_bone){.body = b->body, .file = b->path, .mesh = b->mesh};
+        b->path = NULL; /* the scene owns them now */
+        memset(&b->mesh, 0, sizeof b->mesh);
     }
-    for (int k = 0; k < opt->n_bones; ++k) {
+    tlbf_bones_free(&found);
+    for (int k = 0; !rc && k < opt->n_bones; ++k) {
         const int b = tlbf_model_find_body(d, opt->bone_body[k]);
         if (b < 0)
             return tlbf_error_set(err, TLBF_EINVAL, "bone %s=%s: the model has no body '%s'",
@@ -134,10 +98,10 @@ static int read_bones(tlbf_scene *sc, const tlbf_scene_options *opt, tlbf_notes 
         if (!file_exists(opt->bone_file[k]))
             return tlbf_error_set(err, TLBF_EIO, "bone %s=%s: cannot read %s", opt->bone_body[k],
                                   opt->bone_file[k], opt->bone_file[k]);
-        if ((rc = add_bone(sc, b, opt->bone_file[k], NULL, NULL, notes, err))) return rc;
+        rc = add_bone(sc, b, opt->bone_file[k], notes, err);
     }
-    if (opt->geometry_dir) return add_named_bones(sc, opt->geometry_dir, notes, err);
-    return TLBF_OK;
+    if (!rc && opt->geometry_dir) rc = add_named_bones(sc, opt->geometry_dir, notes, err);
+    return rc;
 }
 
 int tlbf_scene_create(const tlbf_system *sys, const tlbf_scene_options *opt, tlbf_scene **scene,
