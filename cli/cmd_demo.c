@@ -15,6 +15,7 @@
 
 #include "cli.h"
 #include "check_report.h"
+#include "demo_views.h"
 #include "load_model.h"
 #include "momentarm_sweep.h"
 #include "model_report.h"
@@ -600,6 +601,21 @@ static int step_fig9(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* Fig. 8 and a strip of the Fig. 7 motion, rendered (cli/demo_views.c, docs/views.md). */
+static int step_fig8(tlbf_demo_ctx *ctx)
+{
+    json_t *e = json_object();
+    const int rc = tlbf_demo_views(ctx->source_dir, ctx->data_dir, ctx->out_dir, e);
+    json_array_append_new(ctx->summary, e);
+    if (rc > 0)
+        ++ctx->skipped;
+    else if (rc == 0)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    return 0;
+}
+
 /* The demo's steps, in order. To add one: write `static int step_x(tlbf_demo_ctx *)`
  * above and append a row here. */
 static const tlbf_demo_step demo_steps[] = {
@@ -613,6 +629,8 @@ static const tlbf_demo_step demo_steps[] = {
      step_qp},
     {"fig9", "Fig. 9: deltoid moment arms, forces and capacities, constrained vs simple",
      step_fig9},
+    {"fig8", "Fig. 8 and the Fig. 7 motion as pictures: bones, paths, wraps (docs/views.md)",
+     step_fig8},
 };
 
 /* ----------------------------------------------------------------- main */
