@@ -606,10 +606,13 @@ static int step_fig8(tlbf_demo_ctx *ctx)
 {
     json_t *e = json_object();
     const int rc = tlbf_demo_views(ctx->source_dir, ctx->data_dir, ctx->out_dir, e);
+    if (rc == 2) { /* not run, as step fig7 on a private source tree */
+        json_decref(e);
+        ctx->failures += ctx->explicit_step;
+        return 0;
+    }
     json_array_append_new(ctx->summary, e);
-    if (rc > 0)
-        ++ctx->skipped;
-    else if (rc == 0)
+    if (rc == 0)
         ++ctx->passed;
     else
         ++ctx->failures;

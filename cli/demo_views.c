@@ -159,17 +159,19 @@ int tlbf_demo_views(const char *source_dir, const char *data_dir, const char *ou
                     json_t *entry)
 {
     json_object_set_new(entry, "step", json_string("fig8"));
-    if (!out_dir) {
-        json_object_set_new(entry, "status", json_string("skipped"));
-        printf("no --out: no pictures\n");
-        return 1;
-    }
     char model[4200], bones[4200], out[4200]; /* callers' paths are < 4096 */
     snprintf(model, sizeof model, "%s/models/shoulder_desapio13.json", source_dir);
+    struct stat sb;
+    if (!out_dir || stat(model, &sb)) { /* as step fig7: a private source tree, or no --out */
+        if (out_dir)
+            printf("%s not in this source tree: step not run\n", model);
+        else
+            printf("no --out: no pictures written, step not run\n");
+        return 2;
+    }
     snprintf(bones, sizeof bones, "%s/holzbaur2005_upper_limb/geometry_stl_from_myo_sim", data_dir);
     snprintf(out, sizeof out, "%s/fig8", out_dir);
     mkdir(out, 0755);
-    struct stat sb;
     const int have_bones = stat(bones, &sb) == 0;
     if (!have_bones) printf("no %s: the pictures show no bones\n", bones);
     tlbf_error err = {0};

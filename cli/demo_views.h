@@ -6,7 +6,8 @@
 
 /* Fig. 8 (constrained and simple shoulder paths at one pose) and a strip of
  * frames of the Fig. 7 motion into OUT/fig8/; fills entry (step, status,
- * message). Returns 0 passed, 1 skipped (no out_dir), -1 failed (printed). */
+ * message). Returns 0 passed, -1 failed (printed), 2 not run (no out_dir,
+ * or a source tree without the shoulder). */
 int tlbf_demo_views(const char *source_dir, const char *data_dir, const char *out_dir,
                     json_t *entry);
 

@@ -52,10 +52,25 @@ static int check_matches(const tlbf_system *sys, const tlbf_table *t, const char
                               "motion for another model?",
                               path, labels[0] ? labels : "none", d->name ? d->name : "");
     }
-    for (int i = 0; notes && i < tlbf_system_n(sys); ++i)
-        if (column[i] < 0 && !tlbf_system_coordinate_is_dependent(sys, i))
-            tlbf_notes_add(notes, "%s: no column for coordinate '%s': kept at its default", path,
-                           tlbf_system_coordinate_name(sys, i));
+    char missing[512] = "";
+    size_t len = 0;
+    int n_missing = 0;
+    for (int i = 0; i < tlbf_system_n(sys); ++i) {
+        if (column[i] >= 0 || tlbf_system_coordinate_is_dependent(sys, i)) continue;
+        const int k = len + 8 < sizeof missing
+                          ? snprintf(missing + len, sizeof missing - len, "%s%s",
+                                     n_missing ? ", " : "", tlbf_system_coordinate_name(sys, i))
+                          : -1;
+        if (k > 0 && len + (size_t)k < sizeof missing)
+            len += (size_t)k;
+        else if (len + 4 < sizeof missing)
+            memcpy(missing + len, "...", 4), len = sizeof missing; /* full: no more names */
+        ++n_missing;
+    }
+    if (notes && n_missing)
+        tlbf_notes_add(notes, "%s: no column for %s %s: kept at %s default%s", path,
+                       n_missing > 1 ? "coordinates" : "coordinate", missing,
+                       n_missing > 1 ? "their" : "its", n_missing > 1 ? "s" : "");
     return TLBF_OK;
 }
 

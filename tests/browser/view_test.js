@@ -76,7 +76,8 @@ function countPixels() {
     executablePath: chromium,
     args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
   });
-  const page = await browser.newPage({ viewport: { width: 1200, height: 800 } });
+  const page = await browser.newPage({
+    viewport: process.env.TLBF_VIEW_SCREENSHOT ? { width: 960, height: 600 } : { width: 1200, height: 800 } });
   const errors = [];
   page.on('console', function (m) { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', function (e) { errors.push(String(e)); });
