@@ -372,6 +372,46 @@ static void test_bad_input(void **state)
     unload(&f);
 }
 
+/* The commands print the same messages as `tlbf: error: ...` and exit 1. */
+static void test_cli_bad_input(void **state)
+{
+    (void)state;
+    char args[8192], motion[4200], *out = NULL, *eout = NULL;
+    const char *model = tlbf_test_source("models/shoulder_desapio13.json");
+    snprintf(args, sizeof args, "render '%s' --no-meshes --size 64x48 --out /nonexistent-dir/x.png",
+             model);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 1);
+    assert_non_null(strstr(eout, "tlbf: error: /nonexistent-dir/x.png: cannot write the PNG"));
+    free(out), free(eout);
+    snprintf(motion, sizeof motion, "%s/arm26.mot", tlbf_test_tmpdir());
+    FILE *f = fopen(motion, "w");
+    assert_non_null(f);
+    fprintf(f,
+            "arm26\nversion=1\nnRows=1\nnColumns=3\ninDegrees=yes\nendheader\n"
+            "time\tr_shoulder_elev\tr_elbow_flex\n0\t10\t20\n");
+    fclose(f);
+    snprintf(args, sizeof args, "scene '%s' --motion '%s' --out '%s/x.glb'", model, motion,
+             tlbf_test_tmpdir());
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 1);
+    char expect[4400];
+    snprintf(expect, sizeof expect,
+             "tlbf: error: %s: none of its columns (r_shoulder_elev, r_elbow_flex) is a "
+             "coordinate of model 'shoulder_desapio13': a motion for another model?",
+             motion);
+    assert_non_null(strstr(eout, expect));
+    free(out), free(eout);
+    snprintf(args, sizeof args, "view '%s' --out /nonexistent-dir/page", model);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 1);
+    assert_non_null(strstr(eout,
+                           "tlbf: error: --out /nonexistent-dir/page: cannot create the "
+                           "folder: No such file or directory"));
+    free(out), free(eout);
+    snprintf(args, sizeof args, "render '%s' --view back --out x.png", model);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &eout), 2);
+    assert_non_null(strstr(eout, "tlbf: error: --view: 'back' is not front, side, top or iso"));
+    free(out), free(eout);
+}
+
 /* --------------------------------------------------------- rendering */
 
 static void png_size(const char *path, int *w, int *h)
@@ -481,6 +521,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_gltf_is_the_solvers_data),
         cmocka_unit_test(test_motion_animation),
         cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_cli_bad_input),
     };
     const struct CMUnitTest reference[] = {
         cmocka_unit_test(test_render_shoulder),
