@@ -15,6 +15,15 @@
 #include "tlbf_test_util.h"
 #include "tlbf_views.h"
 
+/* LeakSanitizer's hook (sanitizer builds), as core/io/plot.c has it for the
+ * programs that link it (this test does not): OSMesa keeps its framebuffers
+ * in a list of its own until exit. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void)
+{
+    return "leak:libOSMesa.so\n";
+}
+
 typedef struct fixture {
     tlbf_model_desc desc;
     tlbf_system *sys;

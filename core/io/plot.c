@@ -164,12 +164,15 @@ static int one_device(const char *dev, const char *file, int width, int height, 
 
 /* The PNG device draws text through cairo, pango and fontconfig; fontconfig
  * keeps a process-wide cache that is never freed (libfontconfig allocations at
- * exit, no tlbf frame). Tell LeakSanitizer, which CI runs, that this is not a
- * tlbf leak: the sanitizer runtime calls this hook when the program defines it. */
+ * exit, no tlbf frame). Likewise Mesa's OSMesa (core/views renders through it)
+ * keeps the framebuffers it made in a list of its own until exit. Tell
+ * LeakSanitizer, which CI runs, that these are not tlbf leaks: the sanitizer
+ * runtime calls this hook when the program defines it (one per program, so
+ * it lives here, in the library every program links). */
 const char *__lsan_default_suppressions(void);
 const char *__lsan_default_suppressions(void)
 {
-    return "leak:libfontconfig.so\n";
+    return "leak:libfontconfig.so\nleak:libOSMesa.so\n";
 }
 
 int tlbf_plot_write(const char *base, const char *title, int n_panels,
