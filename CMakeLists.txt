@@ -121,10 +121,16 @@ endif()
 tlbf_core_module(control DEPS tlbf_analysis tlbf_dynamics tlbf_io PkgConfig::JANSSON
   PkgConfig::LAPACKE PkgConfig::OPENBLAS)
 
+# views: scenes exported by assimp, rendered offscreen by Mesa (OSMesa), PNG by libpng
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
+tlbf_core_module(views DEPS tlbf_dynamics tlbf_bones tlbf_io ${TLBF_OPTIONAL_MODULES} PkgConfig::ASSIMP
+  PkgConfig::JANSSON PkgConfig::OSMESA PkgConfig::LIBPNG)
+
 # tlbf_core: everything of core/, for the program, tests and benchmarks.
 add_library(tlbf_core INTERFACE)
-target_link_libraries(tlbf_core INTERFACE tlbf_control tlbf_analysis tlbf_dynamics tlbf_qp tlbf_io
-  tlbf_bones tlbf_model tlbf_simbody tlbf_base)
+target_link_libraries(tlbf_core INTERFACE tlbf_views tlbf_control tlbf_analysis tlbf_dynamics tlbf_qp
+  tlbf_io tlbf_bones tlbf_model tlbf_simbody tlbf_base)
 
 # --- what every benchmark measures and records (benchmarks/common, docs/benchmarks.md)
 add_library(tlbf_benchkit STATIC benchmarks/common/benchkit.c)
@@ -222,6 +228,18 @@ foreach(src ${TLBF_TEST_SOURCES})
       SKIP_RETURN_CODE 77 LABELS reference TIMEOUT 900)
   endif()
 endforeach()
+
+# --- the viewer page in a real browser (tests/browser/view_test.js, docs/views.md):
+# headless chromium driven by playwright-core from npm (scripts/run.sh installs both);
+# it reports Skipped (77) when either is missing.
+find_program(TLBF_NODE node)
+find_program(TLBF_CHROMIUM NAMES chromium chromium-browser)
+if(TLBF_NODE)
+  add_test(NAME browser_view COMMAND ${TLBF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/browser/view_test.js)
+  set_tests_properties(browser_view PROPERTIES ENVIRONMENT
+    "TLBF_EXE=$<TARGET_FILE:tlbf>;TLBF_CHROMIUM=${TLBF_CHROMIUM};TLBF_REFERENCE_DATA=${TLBF_REFERENCE_DATA}"
+    SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
 
 # --- benchmarks: every benchmarks/<name>/ is one executable bench_<name>
 file(GLOB TLBF_BENCH_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS benchmarks/*)

@@ -135,6 +135,13 @@ static const struct {
      "build/tlbf so ../shared/data/arm26/arm26.osim ../shared/data/arm26/"
      "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot "
      "--lowpass 6 --out /tmp/tlbf-arm26-so"},
+    {"scene",
+     "build/tlbf scene models/shoulder_desapio13.json --variant constrained --out "
+     "/tmp/tlbf-shoulder.gltf"},
+    {"render",
+     "build/tlbf render ../shared/data/arm26/arm26.osim --view side --size 640x480 --out "
+     "/tmp/tlbf-arm26.png"},
+    {"view", "build/tlbf view models/shoulder_desapio13.json --variant simple --out /tmp/tlbf-view"},
 };
 
 const char *tlbf_cli_example(const char *command)

@@ -16,6 +16,7 @@
 #include "cli.h"
 #include "check_report.h"
 #include "demo_forward.h"
+#include "demo_views.h"
 #include "load_model.h"
 #include "momentarm_sweep.h"
 #include "so_compare.h"
@@ -711,6 +712,11 @@ static int step_forward(tlbf_demo_ctx *ctx)
         json_object_set_new(e, "elbow_rms_deg", json_real(r.angle_rms_deg[1]));
         json_object_set_new(e, "activation_rms_max", json_real(r.activation_rms_max));
     }
+    json_array_append_new(ctx->summary, e);
+    fflush(stdout);
+    return 0;
+}
+
 /* Static optimization of arm26 against OpenSim's results (docs/static-optimization.md):
  * the nonphysiological run must meet the issue's 0.01 / 2 N RMS; the
  * physiological one is held at its measured 0.02 / 3 N (the known gap). */
@@ -750,6 +756,15 @@ static int step_so(tlbf_demo_ctx *ctx)
         json_object_set_new(e, phys ? "physiological" : "nonphysiological", r);
     }
     json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    json_array_append_new(ctx->summary, e);
+    fflush(stdout);
+    return 0;
+}
+
 /* Fig. 11 (docs/prediction.md): the shipped scenario's sweep; passes when
  * every unit ran and the minimum moves one way as the load grows. */
 static int step_fig11(tlbf_demo_ctx *ctx)
@@ -777,8 +792,25 @@ static int step_fig11(tlbf_demo_ctx *ctx)
         ++ctx->passed;
     else
         ++ctx->failures;
-    json_array_append_new(ctx->summary, e);
     fflush(stdout);
+    return 0;
+}
+
+/* Fig. 8 and a strip of the Fig. 7 motion, rendered (cli/demo_views.c, docs/views.md). */
+static int step_fig8(tlbf_demo_ctx *ctx)
+{
+    json_t *e = json_object();
+    const int rc = tlbf_demo_views(ctx->source_dir, ctx->data_dir, ctx->out_dir, e);
+    if (rc == 2) { /* not run, as step fig7 on a private source tree */
+        json_decref(e);
+        ctx->failures += ctx->explicit_step;
+        return 0;
+    }
+    json_array_append_new(ctx->summary, e);
+    if (rc == 0)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
     return 0;
 }
 
@@ -802,6 +834,8 @@ static const tlbf_demo_step demo_steps[] = {
     {"so", "static optimization of arm26 vs OpenSim's (docs/static-optimization.md)", step_so},
     {"fig11", "Fig. 11: effort along the self-motion manifold, hand loads 0-3 kg (docs/prediction.md)",
      step_fig11},
+    {"fig8", "Fig. 8 and the Fig. 7 motion as pictures: bones, paths, wraps (docs/views.md)",
+     step_fig8},
 };
 
 /* ----------------------------------------------------------------- main */

@@ -23,6 +23,9 @@ TLBF_COMMAND(posture)
 TLBF_COMMAND(reach)
 TLBF_COMMAND(effort)
 TLBF_COMMAND(so)
+TLBF_COMMAND(scene)
+TLBF_COMMAND(render)
+TLBF_COMMAND(view)
 #undef TLBF_COMMAND
 
 typedef struct command {
@@ -59,6 +62,9 @@ int main(int argc, char **argv)
         {"reach", tlbf_cmd_reach, "least-action movement to a hand target (Fig. 13, reconstructed)"},
         {"effort", tlbf_cmd_effort, "muscle effort and capacity at a state (eqs. 47-49)"},
         {"so", tlbf_cmd_so, "static optimization over a motion, as OpenSim's"},
+        {"scene", tlbf_cmd_scene, "export bones, muscle paths and wraps (glTF, GLB, OBJ, PLY)"},
+        {"render", tlbf_cmd_render, "picture of a model at a state, offscreen (PNG)"},
+        {"view", tlbf_cmd_view, "interactive page of a model and motion for the browser"},
     };
     const size_t n = sizeof cmds / sizeof cmds[0];
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") ||
