@@ -24,6 +24,11 @@ typedef struct wrap_arc {
     double length;       /* along the surface, >= 0 */
     double o[3], e1[3], e2[3], e3[3];
     double radius, phi1, sweep, z1, dz;
+    /* In ground, the part of d(length)/d(segment end) that the unit tension
+     * along the straight pieces does not carry: the ellipsoid's wrap plane
+     * and the torus's cylinder move with the ends (zero for the sphere and
+     * the cylinder, whose wraps are shortest paths). */
+    double grad_a[3], grad_b[3];
 } wrap_arc;
 
 /* A wrap of the plane points a -> b (relative to a circle's centre) over

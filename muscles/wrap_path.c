@@ -245,6 +245,33 @@ static void add_force(path_state *ps, tlbf_path_solution *out, int node, const d
         f[i] += u[i];
 }
 
+/* A wrap whose length depends on its segment's ends beyond the tension
+ * along the straight pieces (ellipsoid, torus: wrap_arc's grad_a, grad_b)
+ * adds -grad to an end that is a path point, and +grad to the surface at
+ * that point (the length depends only on the ends relative to the
+ * surface). An end that is another wrap's tangent point would need that
+ * wrap's tangent-point sensitivity: not carried (docs/paths.md). */
+static void add_tilt_forces(path_state *ps, tlbf_path_solution *out, int w, int at)
+{
+    const wrap_arc *arc = &ps->arcs[w];
+    const double *p = ps->in->wrap_pose[w].p;
+    double *m = out->wrap_force + 6 * w, *f = m + 3;
+    for (int side = 0; side < 2; ++side) {
+        const int i = side ? at + 2 : at - 1;
+        if (i < 0 || i >= ps->n_nodes || ps->nodes[i] < 0) continue;
+        const double *g = side ? arc->grad_b : arc->grad_a;
+        const double *x = node_position(ps, ps->nodes[i]);
+        const double r[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
+        for (int k = 0; k < 3; ++k) {
+            out->point_force[3 * ps->nodes[i] + k] -= g[k];
+            f[k] += g[k];
+        }
+        m[0] += r[1] * g[2] - r[2] * g[1];
+        m[1] += r[2] * g[0] - r[0] * g[2];
+        m[2] += r[0] * g[1] - r[1] * g[0];
+    }
+}
+
 /* Unit tension along every straight segment pulls each end towards the
  * other; a wrapped surface takes the pulls at its two tangent points. A
  * segment of zero length pulls nowhere (its direction is undefined). */
@@ -269,6 +296,9 @@ static void unit_tension_forces(path_state *ps, tlbf_path_solution *out)
             u[k] = -u[k];
         add_force(ps, out, b, u);
     }
+    for (int i = 0; i + 1 < ps->n_nodes; ++i)
+        if (is_arc(ps->nodes[i], ps->nodes[i + 1]) && (-ps->nodes[i] - 1) % 2 == 0)
+            add_tilt_forces(ps, out, node_wrap(ps->nodes[i]), i);
 }
 
 static int fill_polyline(const path_state *ps, tlbf_path_solution *out, tlbf_error *err)

@@ -65,6 +65,45 @@ static int ring_choose(const tlbf_wrap_surface *s, const double x1[3], double d1
     return 1;
 }
 
+/* How the ring point's angle phi moves with the segment's ends (surface
+ * frame): x is the stationary point of the squared distance to the ring on
+ * the line a + t n, g(x, n) = 0; differentiating g gives dt, and
+ * phi = atan2(x_y, x_x). */
+static void ring_angle_gradient(double ring, const double a[3], const double b[3],
+                                const double x[3], double dphi_da[3], double dphi_db[3])
+{
+    double n[3], len = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        n[i] = b[i] - a[i];
+        len += n[i] * n[i];
+    }
+    len = sqrt(len);
+    for (int i = 0; i < 3; ++i)
+        n[i] /= len;
+    const double rho = hypot(x[0], x[1]), s = x[0] * n[0] + x[1] * n[1];
+    const double t = (x[0] - a[0]) * n[0] + (x[1] - a[1]) * n[1] + (x[2] - a[2]) * n[2];
+    double gx[3], gn[3];
+    for (int i = 0; i < 3; ++i) {
+        const double xy = i < 2 ? x[i] : 0.0, nxy = i < 2 ? n[i] : 0.0;
+        gx[i] = 2.0 * n[i] - 2.0 * ring * (nxy / rho - s * xy / (rho * rho * rho));
+        gn[i] = 2.0 * x[i] - 2.0 * ring * xy / rho;
+    }
+    const double h = gx[0] * n[0] + gx[1] * n[1] + gx[2] * n[2];
+    const double q[3] = {-x[1] / (rho * rho), x[0] / (rho * rho), 0.0};
+    const double qn = q[0] * n[0] + q[1] * n[1];
+    double k[3], m[3];
+    for (int i = 0; i < 3; ++i) {
+        k[i] = q[i] - qn / h * gx[i];
+        m[i] = t * q[i] - qn / h * (t * gx[i] + gn[i]);
+    }
+    const double mn = m[0] * n[0] + m[1] * n[1] + m[2] * n[2];
+    for (int i = 0; i < 3; ++i) {
+        const double pm = (m[i] - mn * n[i]) / len; /* (I - n n^T) m / len */
+        dphi_da[i] = k[i] - pm;
+        dphi_db[i] = pm;
+    }
+}
+
 wrap_status wrap_line_torus(const tlbf_wrap_surface *s, const tlbf_pose *pose, const double ag[3],
                             const double bg[3], wrap_arc *arc)
 {
@@ -119,5 +158,27 @@ wrap_status wrap_line_torus(const tlbf_wrap_surface *s, const tlbf_pose *pose, c
     memcpy(arc->e2, e2, sizeof e2);
     memcpy(arc->e3, e3, sizeof e3);
     memcpy(arc->o, origin, sizeof origin);
+    /* The cylinder turns about the torus axis with phi: dl/dphi = -M_z, the
+     * pulls' moment about that axis (the cylinder wrap itself is shortest). */
+    double t1[3], t2[3], dphi_da[3], dphi_db[3];
+    wrap_to_surface(pose, arc->t1, t1);
+    wrap_to_surface(pose, arc->t2, t2);
+    double p1[3] = {a[0] - t1[0], a[1] - t1[1], a[2] - t1[2]};
+    double p2[3] = {b[0] - t2[0], b[1] - t2[1], b[2] - t2[2]};
+    const double n1 = sqrt(p1[0] * p1[0] + p1[1] * p1[1] + p1[2] * p1[2]);
+    const double n2 = sqrt(p2[0] * p2[0] + p2[1] * p2[1] + p2[2] * p2[2]);
+    double mz = 0.0;
+    if (n1 > 0.0) mz += (t1[0] * p1[1] - t1[1] * p1[0]) / n1;
+    if (n2 > 0.0) mz += (t2[0] * p2[1] - t2[1] * p2[0]) / n2;
+    ring_angle_gradient(s->outer_radius, a, b, x, dphi_da, dphi_db);
+    for (int i = 0; i < 3; ++i) {
+        double ga = 0.0, gb = 0.0;
+        for (int j = 0; j < 3; ++j) {
+            ga += pose->R[i + 3 * j] * dphi_da[j];
+            gb += pose->R[i + 3 * j] * dphi_db[j];
+        }
+        arc->grad_a[i] = -mz * ga;
+        arc->grad_b[i] = -mz * gb;
+    }
     return WRAP_WRAPPED; /* OpenSim's torus never wraps mandatorily */
 }

@@ -661,9 +661,11 @@ static void test_ellipsoid_symmetry_plane(void **state)
 }
 
 /* Random configurations: OpenSim's plane makes the length shortest only
- * within the plane, so the unit-tension forces are not exact gradients;
- * measure how far off they are (docs/paths.md quotes these figures). */
-static void test_ellipsoid_gradient_gap(void **state)
+ * within the plane, and the plane turns with the ends; the engine adds the
+ * plane's tilt (through c1's dependence on the ends by each method) to the
+ * unit-tension forces, which must then be -dl/dx by central differences
+ * (docs/paths.md quotes these figures). */
+static void test_ellipsoid_gradient(void **state)
 {
     (void)state;
     for (int m = 0; m < 3; ++m) {
@@ -693,6 +695,7 @@ static void test_ellipsoid_gradient_gap(void **state)
             const int checked = st.checked;
             fd_check(&r, &st);
             if (st.checked > checked) gaps[n_gaps++] = st.last;
+
         }
         char what[64];
         snprintf(what, sizeof what, "ellipsoid, %s", method_names[m]);
@@ -701,9 +704,14 @@ static void test_ellipsoid_gradient_gap(void **state)
         const double median = gaps[n_gaps / 2], p90 = gaps[(9 * n_gaps) / 10];
         printf("  ellipsoid, %s: gap median %.2e, 90th percentile %.2e\n", method_names[m], median,
                p90);
+
         assert_true(st.wrapped >= 100);
-        assert_true(isfinite(st.worst));
-        assert_below(median, 0.5);
+        /* the differences' own error (h = 1e-7 against the closest-point
+         * iterations' round-off) is 1e-10 to 1e-5; a missing tilt term
+         * was 1e-2 to 1e4 */
+        assert_below(median, 1e-8);
+        assert_below(p90, 1e-6);
+        assert_below(st.worst, 1e-4);
     }
 }
 
@@ -762,8 +770,9 @@ static void test_torus_through_hole(void **state)
                 1e-13);
 }
 
-/* The cylinder moves with the segment: measure the forces' gap. */
-static void test_torus_gradient_gap(void **state)
+/* The cylinder turns about the torus axis with the segment's ring point:
+ * with that turn's share, the forces are -dl/dx. */
+static void test_torus_gradient(void **state)
 {
     (void)state;
     fd_stats st = {0};
@@ -788,7 +797,7 @@ static void test_torus_gradient_gap(void **state)
     }
     report_fd("torus", &st);
     assert_true(st.wrapped >= 100);
-    assert_true(isfinite(st.worst));
+    assert_below(st.worst, 1e-8);
 }
 
 /* --------------------------------------------------------- quadrants */
@@ -1074,9 +1083,9 @@ int main(void)
         cmocka_unit_test(test_fd_chained_wraps),
         cmocka_unit_test(test_ellipsoid_equal_axes_is_sphere),
         cmocka_unit_test(test_ellipsoid_symmetry_plane),
-        cmocka_unit_test(test_ellipsoid_gradient_gap),
+        cmocka_unit_test(test_ellipsoid_gradient),
         cmocka_unit_test(test_torus_through_hole),
-        cmocka_unit_test(test_torus_gradient_gap),
+        cmocka_unit_test(test_torus_gradient),
         cmocka_unit_test(test_quadrant_cylinder),
         cmocka_unit_test(test_quadrant_sphere),
         cmocka_unit_test(test_point_range),
