@@ -17,7 +17,13 @@
 #include <math.h>
 #include <string.h>
 
-enum { max_nodes = TLBF_WRAP_MAX_POINTS + 2 * TLBF_WRAP_MAX_WRAPS, max_passes = 100 };
+/* max_frozen_passes: wraps sharing one segment converge linearly, at
+ * ratios up to about 0.9 seen on the shoulder */
+enum {
+    max_nodes = TLBF_WRAP_MAX_POINTS + 2 * TLBF_WRAP_MAX_WRAPS,
+    max_passes = 100,
+    max_frozen_passes = 2000
+};
 
 /* A node of the current path: an active point k >= 0, or the tangent point
  * j (0, 1) of wrap w, coded -(2 w + j) - 1. */
@@ -184,47 +190,124 @@ static double pass_change(const path_state *ps, const wrap_arc *before, const in
     return change;
 }
 
-/* OpenSim's passes over the wraps; with two or more wraps until the tangent
- * points settle to round-off (OpenSim stops at 0.5 mm of length change
- * within 8 passes; a settled path is what makes the forces exact). */
+static int failed_wrap(path_state *ps, int w, tlbf_error *err)
+{
+    return tlbf_error_set(err, TLBF_ENUMERIC,
+                          "path '%s': wrap surface '%s': no wrap could be computed (the "
+                          "closest-point iteration did not converge, or the wrap plane is "
+                          "degenerate)",
+                          name_of(ps->layout->name),
+                          name_of(ps->surfaces[ps->layout->wraps[w].surface].name));
+}
+
+/* One pass over all wraps in order; status[i] is order[i]'s. */
+static int one_pass(path_state *ps, const int *order, wrap_status *status, tlbf_error *err)
+{
+    for (int i = 0; i < ps->layout->n_wraps; ++i) {
+        status[i] = apply_wrap(ps, order[i]);
+        if (status[i] == WRAP_FAILED) return failed_wrap(ps, order[i], err);
+    }
+    return TLBF_OK;
+}
+
+/* OpenSim's one re-ordering: when in the first pass the first wrap missed
+ * and the second saw a point inside its surface, the two swap. */
+static void maybe_swap(path_state *ps, int *order, const wrap_status *status)
+{
+    if (status[0] == WRAP_NONE && status[1] == WRAP_INSIDE) {
+        order[0] = 1;
+        order[1] = 0;
+        remove_wrap_nodes(ps, 0);
+        ps->contact[0] = 0;
+    }
+}
+
+static void reset_path(path_state *ps, int *order)
+{
+    ps->n_nodes = ps->in->n_active;
+    for (int k = 0; k < ps->in->n_active; ++k)
+        ps->nodes[k] = k;
+    memset(ps->contact, 0, sizeof ps->contact);
+    for (int w = 0; w < ps->layout->n_wraps; ++w)
+        order[w] = w;
+}
+
+/* With the contact set and each wrap's segment frozen, move the tangent
+ * points until they settle: each wrap in contact re-wraps the segment
+ * between its neighbours in the path; one that no longer wraps its
+ * segment leaves the contact set. Returns 0 when settled, 1 when the
+ * points keep moving. */
+static int settle_frozen(path_state *ps, tlbf_error *err)
+{
+    const int n_wraps = ps->layout->n_wraps;
+    for (int pass = 0; pass < max_frozen_passes; ++pass) {
+        double change = 0.0;
+        for (int w = 0; w < n_wraps; ++w) {
+            if (!ps->contact[w]) continue;
+            int at = 0;
+            while (ps->nodes[at] != tangent_node(w, 0))
+                ++at;
+            wrap_arc arc;
+            const wrap_status st =
+                wrap_line(&ps->surfaces[ps->layout->wraps[w].surface], &ps->in->wrap_pose[w],
+                          node_position(ps, ps->nodes[at - 1]),
+                          node_position(ps, ps->nodes[at + 2]), &arc);
+            if (st == WRAP_FAILED) return failed_wrap(ps, w, err);
+            if (st != WRAP_WRAPPED && st != WRAP_MANDATORY) { /* it lets go: drop it */
+                remove_wrap_nodes(ps, w);
+                ps->contact[w] = 0;
+                change = INFINITY;
+                continue;
+            }
+            change = fmax(change, fmax(distance3(arc.t1, ps->arcs[w].t1),
+                                       distance3(arc.t2, ps->arcs[w].t2)));
+            ps->arcs[w] = arc;
+        }
+        if (change <= 1e-13 * (1.0 + path_length(ps))) return TLBF_OK;
+    }
+    return 1;
+}
+
+/* OpenSim's passes over the wraps; with two or more wraps until the contact
+ * set is unchanged and the tangent points settle to round-off (a settled
+ * path is what makes the forces exact). Where the passes cycle between
+ * contact sets (wraps that take one segment in turn), OpenSim's own rule
+ * decides: its passes from the start, stopped at the first length change
+ * below 0.5 mm or after 8; that contact set is then settled with each wrap
+ * kept on its segment (docs/paths.md). */
 static int wrap_passes(path_state *ps, tlbf_error *err)
 {
     const int n_wraps = ps->layout->n_wraps;
     int order[TLBF_WRAP_MAX_WRAPS];
     wrap_status status[TLBF_WRAP_MAX_WRAPS];
-    for (int w = 0; w < n_wraps; ++w)
-        order[w] = w;
-    for (int pass = 0; pass < (n_wraps < 2 ? 1 : max_passes); ++pass) {
+    reset_path(ps, order);
+    int rc = one_pass(ps, order, status, err);
+    if (rc || n_wraps < 2) return rc;
+    maybe_swap(ps, order, status);
+    for (int pass = 1; pass < max_passes; ++pass) {
         wrap_arc before[TLBF_WRAP_MAX_WRAPS];
         int contact_before[TLBF_WRAP_MAX_WRAPS];
         memcpy(before, ps->arcs, (size_t)n_wraps * sizeof before[0]);
         memcpy(contact_before, ps->contact, (size_t)n_wraps * sizeof contact_before[0]);
-        for (int i = 0; i < n_wraps; ++i) {
-            status[i] = apply_wrap(ps, order[i]);
-            if (status[i] == WRAP_FAILED)
-                return tlbf_error_set(
-                    err, TLBF_ENUMERIC,
-                    "path '%s': wrap surface '%s': no wrap could be computed (the closest-point "
-                    "iteration did not converge, or the wrap plane is degenerate)",
-                    name_of(ps->layout->name),
-                    name_of(ps->surfaces[ps->layout->wraps[order[i]].surface].name));
-        }
-        if (n_wraps < 2) return TLBF_OK;
-        if (pass > 0 && pass_change(ps, before, contact_before) <= 1e-13 * (1.0 + path_length(ps)))
+        if ((rc = one_pass(ps, order, status, err))) return rc;
+        if (pass_change(ps, before, contact_before) <= 1e-13 * (1.0 + path_length(ps)))
             return TLBF_OK;
-        /* OpenSim: when the first wrap missed because the second wrap's
-         * segment has a point inside the second surface, swap them. */
-        if (pass == 0 && status[0] == WRAP_NONE && status[1] == WRAP_INSIDE) {
-            order[0] = 1;
-            order[1] = 0;
-            remove_wrap_nodes(ps, 0);
-            ps->contact[0] = 0;
-        }
     }
+    reset_path(ps, order);
+    double last = INFINITY;
+    for (int pass = 0; pass < 8; ++pass) {
+        if ((rc = one_pass(ps, order, status, err))) return rc;
+        const double length = path_length(ps);
+        if (fabs(length - last) < 0.0005) break;
+        last = length;
+        if (pass == 0) maybe_swap(ps, order, status);
+    }
+    rc = settle_frozen(ps, err);
+    if (rc <= 0) return rc;
     return tlbf_error_set(err, TLBF_ENUMERIC,
-                          "path '%s': its %d wraps did not settle in %d passes (the tangent "
-                          "points keep moving: surfaces that compete for one segment?)",
-                          name_of(ps->layout->name), n_wraps, max_passes);
+                          "path '%s': its %d wraps did not settle (the tangent points keep "
+                          "moving, also with the contact set OpenSim's passes choose held fixed)",
+                          name_of(ps->layout->name), n_wraps);
 }
 
 static void add_force(path_state *ps, tlbf_path_solution *out, int node, const double u[3])
