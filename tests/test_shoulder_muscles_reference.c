@@ -601,12 +601,224 @@ static void test_points_at_upper_limb_osim_positions(void **state)
     posed_close(&h);
 }
 
+/* ------------------------------- the analytic engine on the shoulder */
+
+/* A muscle set on the constrained variant, analytic engine. */
+typedef struct shoulder_set {
+    posed p;
+    tlbf_muscle_set *set;
+    int n, r, n_ind;
+} shoulder_set;
+
+static void shoulder_set_open(shoulder_set *s)
+{
+    tlbf_error err;
+    posed_open(&s->p, "constrained");
+    int rc = tlbf_muscle_set_create(s->p.sys, TLBF_PATHS_ANALYTIC, &s->set, &err);
+    if (rc) print_error("%s\n", err.message);
+    assert_int_equal(rc, 0);
+    s->n = tlbf_system_n(s->p.sys);
+    s->r = tlbf_muscle_set_count(s->set);
+    s->n_ind = tlbf_muscle_set_n_independent(s->set);
+    assert_int_equal(s->r, N_MUSCLES);
+}
+
+static void shoulder_set_close(shoulder_set *s)
+{
+    tlbf_muscle_set_free(s->set);
+    posed_close(&s->p);
+}
+
+/* Random independent coordinates within their ranges, dependents
+ * assembled; q gets the system coordinates. */
+static void random_shoulder_pose(shoulder_set *s, double *q)
+{
+    tlbf_error err;
+    memset(q, 0, (size_t)s->n * sizeof *q);
+    for (int c = 0; c < s->n_ind; ++c) {
+        const int i = tlbf_muscle_set_independent(s->set, c);
+        const tlbf_coordinate_desc *cd = &s->p.d.coords[tlbf_system_coordinate_desc(s->p.sys, i)];
+        q[i] = cd->range[0] + (cd->range[1] - cd->range[0]) * rand() / (double)RAND_MAX;
+    }
+    assert_int_equal(tlbf_state_set_q(s->p.sys, s->p.st, q, &err), 0);
+    assert_int_equal(tlbf_state_assemble(s->p.sys, s->p.st, &err), 0);
+    tlbf_state_get_q(s->p.sys, s->p.st, q);
+}
+
+/* Muscles whose ellipsoid or torus wrap has another wrap's tangent point
+ * as a segment end at some poses: the tilt term there would need that
+ * wrap's tangent-point sensitivity, which the engine does not carry
+ * (docs/paths.md); their gap is printed, not asserted. */
+static int coupled_wraps(const char *muscle)
+{
+    static const char *const coupled[] = {"DELT3", "INFSP", "TMIN", "PECM1", "TRIlong"};
+    for (size_t k = 0; k < sizeof coupled / sizeof coupled[0]; ++k)
+        if (!strcmp(muscle, coupled[k])) return 1;
+    return 0;
+}
+
+/* L against central differences (h = 1e-6) of the lengths, per muscle,
+ * over random poses; a difference across a contact change is not used. */
+static void test_shoulder_fd_per_muscle(void **state)
+{
+    (void)state;
+    shoulder_set s;
+    shoulder_set_open(&s);
+    tlbf_error err;
+    const int n = s.n, r = s.r;
+    double *q0 = calloc((size_t)n, sizeof *q0), *q = calloc((size_t)n, sizeof *q);
+    double *L = calloc((size_t)r * n, sizeof *L), *lp = calloc((size_t)r, sizeof *lp),
+           *lm = calloc((size_t)r, sizeof *lm), worst[N_MUSCLES] = {0};
+    unsigned long long m0[N_MUSCLES];
+    int poses = 0, differences = 0, refused = 0;
+    srand(9101);
+    for (int t = 0; t < 40; ++t) {
+        random_shoulder_pose(&s, q0);
+        /* at about 2% of random poses TMAJ and LAT1-3 do not settle
+         * (docs/paths.md): TLBF_ENUMERIC with a message, skipped here */
+        int rc = tlbf_muscle_paths(s.set, s.p.st, NULL, L, NULL, &err);
+        if (rc == TLBF_ENUMERIC && strstr(err.message, "did not settle")) {
+            ++refused;
+            continue;
+        }
+        assert_int_equal(rc, 0);
+        for (int i = 0; i < r; ++i)
+            m0[i] = tlbf_muscle_path_contact_mask(s.set, i);
+        ++poses;
+        for (int j = 0; j < n; ++j)
+            for (int side = 0; side < 2; ++side) {
+                memcpy(q, q0, (size_t)n * sizeof *q);
+                q[j] += side ? -1e-6 : 1e-6;
+                assert_int_equal(tlbf_state_set_q(s.p.sys, s.p.st, q, &err), 0);
+                rc = tlbf_muscle_paths(s.set, s.p.st, side ? lm : lp, NULL, NULL, &err);
+                for (int i = 0; rc && i < r; ++i)
+                    if (!tlbf_muscle_path_solved(s.set, i)) (side ? lm : lp)[i] = NAN;
+                assert_true(rc == 0 || rc == TLBF_ENUMERIC);
+                for (int i = 0; i < r; ++i)
+                    if (tlbf_muscle_path_contact_mask(s.set, i) != m0[i]) (side ? lm : lp)[i] = NAN;
+                if (!side) continue;
+                for (int i = 0; i < r; ++i) {
+                    const double e = fabs(L[i + (size_t)r * j] - (lp[i] - lm[i]) / 2e-6);
+                    if (isnan(e)) continue;
+                    worst[i] = fmax(worst[i], e);
+                    ++differences;
+                }
+            }
+    }
+    print_message("shoulder, constrained, analytic engine: max |L - dl/dq (central, h = 1e-6)| "
+                  "over %d random poses (%d differences; %d poses refused):\n",
+                  poses, differences, refused);
+    double exact_worst = 0;
+    for (int i = 0; i < r; ++i) {
+        const char *name = tlbf_muscle_set_desc(s.set, i)->name;
+        print_message("  %-9s %.2e m%s\n", name, worst[i],
+                      coupled_wraps(name) ? "  (ellipsoid or torus after another wrap)" : "");
+        if (!coupled_wraps(name)) exact_worst = fmax(exact_worst, worst[i]);
+    }
+    assert_below(exact_worst, 1e-6);
+    assert_true(refused <= 4);
+    free(q0);
+    free(q);
+    free(L);
+    free(lp);
+    free(lm);
+    shoulder_set_close(&s);
+}
+
+#ifdef TLBF_SANITIZED
+#define SWEEP_STEPS 200
+#else
+#define SWEEP_STEPS 1000
+#endif
+
+/* The moment-arm jumps without a contact change that OpenSim's hybrid
+ * ellipsoid method makes itself (docs/paths.md, "Where OpenSim's length
+ * jumps or kinks"): SUBSC over SUBSCAP in the shoulder_rot sweep, where
+ * Frans' c1 crosses the medial axis of its cross-section (near -1.486 rad,
+ * the wrap flips side) and where the fan-Frans blend weight hits its floor
+ * (near -0.758 rad, a kink in the length). */
+static int opensim_jump(const char *coord, const char *muscle, double at)
+{
+    if (strcmp(coord, "shoulder_rot") || strcmp(muscle, "SUBSC")) return 0;
+    return fabs(at + 1.486) < 0.01 || fabs(at + 0.758) < 0.01;
+}
+
+/* SWEEP_STEPS-step sweeps of each of the 7 independent coordinates over
+ * its range, the others at their defaults: every muscle solves at every
+ * step, and every moment-arm jump is a contact change or one of the
+ * listed places. */
+static void test_shoulder_sweeps(void **state)
+{
+    (void)state;
+    shoulder_set s;
+    shoulder_set_open(&s);
+    tlbf_error err;
+    const int r = s.r, p = s.n_ind;
+    double *q = calloc((size_t)s.n, sizeof *q), *at = calloc(SWEEP_STEPS, sizeof *at);
+    double *arms = calloc((size_t)SWEEP_STEPS * r * p, sizeof *arms);
+    unsigned long long *masks = calloc((size_t)SWEEP_STEPS * r, sizeof *masks);
+    int defects = 0, listed = 0, contacts = 0;
+    double *q_default = calloc((size_t)s.n, sizeof *q_default);
+    tlbf_state *defaults;
+    assert_int_equal(tlbf_state_create(s.p.sys, &defaults, &err), 0);
+    tlbf_state_get_q(s.p.sys, defaults, q_default);
+    tlbf_state_free(defaults);
+    for (int c = 0; c < p; ++c) {
+        const int coord = tlbf_muscle_set_independent(s.set, c);
+        const char *cname = tlbf_system_coordinate_name(s.p.sys, coord);
+        const tlbf_coordinate_desc *cd =
+            &s.p.d.coords[tlbf_system_coordinate_desc(s.p.sys, coord)];
+        for (int k = 0; k < SWEEP_STEPS; ++k) {
+            memcpy(q, q_default, (size_t)s.n * sizeof *q);
+            q[coord] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (SWEEP_STEPS - 1);
+            at[k] = q[coord];
+            assert_int_equal(tlbf_state_set_q(s.p.sys, s.p.st, q, &err), 0);
+            assert_int_equal(tlbf_state_assemble(s.p.sys, s.p.st, &err), 0);
+            int rc = tlbf_muscle_moment_arms(s.set, s.p.st, NULL, arms + (size_t)k * r * p, &err);
+            if (rc) print_error("%s = %.4f: %s\n", cname, q[coord], err.message);
+            assert_int_equal(rc, 0);
+            for (int i = 0; i < r; ++i)
+                masks[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(s.set, i);
+        }
+        tlbf_moment_arm_jump jumps[256];
+        const int nj = tlbf_moment_arm_jumps(SWEEP_STEPS, r, p, arms, masks, NULL, jumps, 256, &err);
+        assert_true(nj >= 0 && nj <= 256);
+        for (int k = 0; k < nj; ++k) {
+            const tlbf_moment_arm_jump *j = &jumps[k];
+            const char *muscle = tlbf_muscle_set_desc(s.set, j->muscle)->name;
+            const int known = !j->contact_changed && opensim_jump(cname, muscle, at[j->step]);
+            print_message("  %s sweep: %s about %s %.5f -> %.5f m at %.4f (%s)\n", cname, muscle,
+                          tlbf_system_coordinate_name(s.p.sys,
+                                                      tlbf_muscle_set_independent(s.set, j->column)),
+                          j->before, j->after, at[j->step],
+                          j->contact_changed ? "a wrap touches or leaves"
+                          : known            ? "OpenSim's hybrid ellipsoid, listed"
+                                             : "NO CONTACT CHANGE");
+            contacts += j->contact_changed;
+            listed += known;
+            defects += !j->contact_changed && !known;
+        }
+    }
+    print_message("shoulder sweeps (%d steps x %d coordinates, 20 muscles): every sample solved; "
+                  "%d jumps at contact changes, %d at the listed places, %d elsewhere\n",
+                  SWEEP_STEPS, p, contacts, listed, defects);
+    assert_int_equal(defects, 0);
+    free(q_default);
+    free(q);
+    free(at);
+    free(arms);
+    free(masks);
+    shoulder_set_close(&s);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_variants_carry_the_same_muscles),
         cmocka_unit_test(test_point_difference_constrained),
         cmocka_unit_test(test_point_difference_simple),
+        cmocka_unit_test(test_shoulder_fd_per_muscle),
+        cmocka_unit_test(test_shoulder_sweeps),
     };
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_muscles_equal_upper_limb_osim),
