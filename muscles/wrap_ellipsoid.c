@@ -619,6 +619,72 @@ static void plane_tilt_weights(const double radii[3], const plane_ellipse *e, co
     }
 }
 
+/* How the tangent points move with the ends: T (t1 from a, t2 from b) is
+ * fixed by G1 = sum T_i^2 / r_i^2 - 1 = 0 (on the surface), G2 = n . (T - c1)
+ * = 0 (in the plane), G3 = (e - T) . (T / r^2) = 0 (the line from the end e
+ * is tangent to the section), n = unit((a - b) x (a - c1)); the implicit
+ * function theorem gives dT = -(dG/dT)^-1 dG/d(a, b). */
+static void tangent_jacobians(const double r[3], const double a[3], const double b[3],
+                              const double c1[3], const double n[3], const jac36 *J,
+                              const double t[2][3], wrap_arc *arc)
+{
+    const double ab[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+    const double ac[3] = {a[0] - c1[0], a[1] - c1[1], a[2] - c1[2]};
+    double N[3];
+    cross3(ab, ac, N);
+    const double nN = sqrt(dot3(N, N));
+    arc->has_t_jac = 0;
+    for (int which = 0; which < 2; ++which) {
+        const double *T = t[which], *e = which ? b : a;
+        double A[3][3]; /* dG/dT, rows G1..G3 */
+        for (int j = 0; j < 3; ++j) {
+            A[0][j] = 2.0 * T[j] / (r[j] * r[j]);
+            A[1][j] = n[j];
+            A[2][j] = (e[j] - 2.0 * T[j]) / (r[j] * r[j]);
+        }
+        const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
+            A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+            A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+        if (!(fabs(det) > 1e-300) || !(nN > 0.0)) return;
+        for (int col = 0; col < 6; ++col) {
+            double da[3] = {0.0, 0.0, 0.0}, db[3] = {0.0, 0.0, 0.0}, dc[3], dN[3], x1[3], x2[3];
+            (col < 3 ? da : db)[col % 3] = 1.0;
+            for (int i = 0; i < 3; ++i) {
+                dc[i] = J->m[i][col];
+                x1[i] = da[i] - db[i];
+                x2[i] = da[i] - dc[i];
+            }
+            double p1[3], p2[3];
+            cross3(x1, ac, p1);
+            cross3(ab, x2, p2);
+            for (int i = 0; i < 3; ++i)
+                dN[i] = p1[i] + p2[i];
+            const double along = dot3(n, dN);
+            double dn[3], tc[3], de[3] = {0.0, 0.0, 0.0};
+            for (int i = 0; i < 3; ++i) {
+                dn[i] = (dN[i] - n[i] * along) / nN;
+                tc[i] = T[i] - c1[i];
+            }
+            de[col % 3] = (col < 3) == (which == 0) ? 1.0 : 0.0;
+            double g[3] = {0.0, dot3(dn, tc) - dot3(n, dc), 0.0};
+            for (int i = 0; i < 3; ++i)
+                g[2] += de[i] * T[i] / (r[i] * r[i]);
+            /* solve A dT = -g by Cramer's rule */
+            for (int k = 0; k < 3; ++k) {
+                double M[3][3];
+                memcpy(M, A, sizeof M);
+                for (int i = 0; i < 3; ++i)
+                    M[i][k] = -g[i];
+                const double dk = M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) -
+                    M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                    M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+                arc->t_jac[2 * which + (col < 3 ? 0 : 1)][k + 3 * (col % 3)] = dk / det;
+            }
+        }
+    }
+    arc->has_t_jac = 1;
+}
+
 /* The length's gradient beyond the unit tension: the plane's tilt, with
  * c1's dependence on the ends through OpenSim's method (J), in ground. */
 static void tilt_gradient(const double radii[3], const plane_ellipse *e, const double n[3],
@@ -690,6 +756,12 @@ wrap_status wrap_line_ellipsoid(const tlbf_wrap_surface *s, const tlbf_pose *pos
     arc->length = arc_length(&e, arc->phi1, arc->sweep);
     wrap_arc_point(arc, pose, 0.0, arc->t1);
     wrap_arc_point(arc, pose, 1.0, arc->t2);
-    if (D.ok) tilt_gradient(s->radii, &e, n, arc, a, b, c1, &D.c1, pose);
+    if (D.ok) {
+        tilt_gradient(s->radii, &e, n, arc, a, b, c1, &D.c1, pose);
+        double t[2][3];
+        wrap_to_surface(pose, arc->t1, t[0]);
+        wrap_to_surface(pose, arc->t2, t[1]);
+        tangent_jacobians(s->radii, a, b, c1, n, &D.c1, (const double(*)[3])t, arc);
+    }
     return status;
 }

@@ -29,6 +29,12 @@ typedef struct wrap_arc {
      * and the torus's cylinder move with the ends (zero for the sphere and
      * the cylinder, whose wraps are shortest paths). */
     double grad_a[3], grad_b[3];
+    /* ellipsoid, torus: dt/da and dt/db of both tangent points in the surface
+     * frame (t_jac[0] t1 by a, [1] t1 by b, [2] t2 by a, [3] t2 by b;
+     * 3 x 3 column-major), valid when has_t_jac */
+    double t_jac[4][9];
+    int has_t_jac;
+    double dphi[2][3]; /* torus: d(ring angle)/da, /db in ground */
 } wrap_arc;
 
 /* A wrap of the plane points a -> b (relative to a circle's centre) over
@@ -65,6 +71,15 @@ wrap_status wrap_line_ellipsoid(const tlbf_wrap_surface *surface, const tlbf_pos
  * radius placed at the ring point closest to the segment's line. */
 wrap_status wrap_line_torus(const tlbf_wrap_surface *surface, const tlbf_pose *pose,
                             const double a[3], const double b[3], wrap_arc *arc);
+
+/* How tangent point `which` (0: t1, 1: t2) of a sphere, cylinder or
+ * ellipsoid wrap of the segment a -> b moves with the ends, and of a
+ * torus's (from wrap_arc), in ground: dT = Ja da + Jb db (3 x 3,
+ * column-major; the surface held still). Returns -1 for a degenerate wrap
+ * (wrap_surfaces.c). */
+int wrap_tangent_jacobian(const tlbf_wrap_surface *s, const tlbf_pose *pose, const double ag[3],
+                          const double bg[3], const wrap_arc *arc, int which, double Ja[9],
+                          double Jb[9]);
 
 /* The point of the arc at u in [0, 1], in ground. */
 void wrap_arc_point(const wrap_arc *arc, const tlbf_pose *pose, double u, double out[3]);

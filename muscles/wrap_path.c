@@ -328,30 +328,105 @@ static void add_force(path_state *ps, tlbf_path_solution *out, int node, const d
         f[i] += u[i];
 }
 
+/* Position in the path of wrap w's first tangent point. */
+static int tangent_at(const path_state *ps, int w)
+{
+    for (int i = 0; i < ps->n_nodes; ++i)
+        if (ps->nodes[i] == tangent_node(w, 0)) return i;
+    return -1;
+}
+
+/* Add the gradient g (d length / d x) at node i: a path point takes the
+ * force -g; a tangent point's g is kept in lambda for propagation. */
+static void add_gradient(path_state *ps, tlbf_path_solution *out, double lambda[][3], int i,
+                         const double g[3])
+{
+    const int node = ps->nodes[i];
+    for (int k = 0; k < 3; ++k) {
+        if (node >= 0)
+            out->point_force[3 * node + k] -= g[k];
+        else
+            lambda[i][k] += g[k];
+    }
+}
+
+/* The surface of wrap w takes -d length / d(its displacement) for a
+ * gradient g that acts at x and moves with the surface. */
+static void add_surface_gradient(path_state *ps, tlbf_path_solution *out, int w,
+                                 const double x[3], const double g[3], double sign)
+{
+    const double *p = ps->in->wrap_pose[w].p;
+    const double r[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
+    double *m = out->wrap_force + 6 * w, *f = m + 3;
+    for (int k = 0; k < 3; ++k)
+        f[k] += sign * g[k];
+    m[0] += sign * (r[1] * g[2] - r[2] * g[1]);
+    m[1] += sign * (r[2] * g[0] - r[0] * g[2]);
+    m[2] += sign * (r[0] * g[1] - r[1] * g[0]);
+}
+
+/* A gradient lambda on a sphere's or cylinder's tangent point T moves on
+ * to that wrap's segment ends by T's sensitivity (dT = Ja du + Jb dv, the
+ * surface's own share by rigid motion); on a torus's tangent point it
+ * stops (not carried, docs/paths.md). Returns 1 if it moved on. */
+static int propagate(path_state *ps, tlbf_path_solution *out, double lambda[][3], int i)
+{
+    const int w = node_wrap(ps->nodes[i]), which = (-ps->nodes[i] - 1) % 2;
+    const int at = tangent_at(ps, w);
+    const double *u = node_position(ps, ps->nodes[at - 1]);
+    const double *v = node_position(ps, ps->nodes[at + 2]);
+    double Ja[9], Jb[9], ga[3], gb[3], g[3] = {lambda[i][0], lambda[i][1], lambda[i][2]};
+    memset(lambda[i], 0, sizeof lambda[i]);
+    if (wrap_tangent_jacobian(&ps->surfaces[ps->layout->wraps[w].surface], &ps->in->wrap_pose[w],
+                              u, v, &ps->arcs[w], which, Ja, Jb)) {
+        /* not carried: T taken as fixed on its surface, which keeps the
+         * forces in balance */
+        add_surface_gradient(ps, out, w, which ? ps->arcs[w].t2 : ps->arcs[w].t1, g, -1.0);
+        return 0;
+    }
+    for (int c = 0; c < 3; ++c) { /* J^T g */
+        ga[c] = Ja[3 * c] * g[0] + Ja[1 + 3 * c] * g[1] + Ja[2 + 3 * c] * g[2];
+        gb[c] = Jb[3 * c] * g[0] + Jb[1 + 3 * c] * g[1] + Jb[2 + 3 * c] * g[2];
+    }
+    /* T moves with the surface as a point fixed on it, less what the ends'
+     * motion relative to the surface does */
+    add_surface_gradient(ps, out, w, which ? ps->arcs[w].t2 : ps->arcs[w].t1, g, -1.0);
+    add_surface_gradient(ps, out, w, u, ga, 1.0);
+    add_surface_gradient(ps, out, w, v, gb, 1.0);
+    add_gradient(ps, out, lambda, at - 1, ga);
+    add_gradient(ps, out, lambda, at + 2, gb);
+    return 1;
+}
+
 /* A wrap whose length depends on its segment's ends beyond the tension
  * along the straight pieces (ellipsoid, torus: wrap_arc's grad_a, grad_b)
- * adds -grad to an end that is a path point, and +grad to the surface at
- * that point (the length depends only on the ends relative to the
- * surface). An end that is another wrap's tangent point would need that
- * wrap's tangent-point sensitivity: not carried (docs/paths.md). */
-static void add_tilt_forces(path_state *ps, tlbf_path_solution *out, int w, int at)
+ * adds that gradient at its ends, and its surface takes it back (the
+ * length depends only on the ends relative to the surface). An end that
+ * is another wrap's tangent point passes it on through that wrap
+ * (propagate), round after round while wraps share a segment. */
+static void add_tilt_forces(path_state *ps, tlbf_path_solution *out)
 {
-    const wrap_arc *arc = &ps->arcs[w];
-    const double *p = ps->in->wrap_pose[w].p;
-    double *m = out->wrap_force + 6 * w, *f = m + 3;
-    for (int side = 0; side < 2; ++side) {
-        const int i = side ? at + 2 : at - 1;
-        if (i < 0 || i >= ps->n_nodes || ps->nodes[i] < 0) continue;
-        const double *g = side ? arc->grad_b : arc->grad_a;
-        const double *x = node_position(ps, ps->nodes[i]);
-        const double r[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
-        for (int k = 0; k < 3; ++k) {
-            out->point_force[3 * ps->nodes[i] + k] -= g[k];
-            f[k] += g[k];
+    double lambda[max_nodes][3];
+    memset(lambda, 0, (size_t)ps->n_nodes * sizeof lambda[0]);
+    for (int i = 0; i + 1 < ps->n_nodes; ++i) {
+        if (!is_arc(ps->nodes[i], ps->nodes[i + 1]) || (-ps->nodes[i] - 1) % 2) continue;
+        const int w = node_wrap(ps->nodes[i]);
+        for (int side = 0; side < 2; ++side) {
+            const int at = side ? i + 2 : i - 1;
+            const double *g = side ? ps->arcs[w].grad_b : ps->arcs[w].grad_a;
+            add_surface_gradient(ps, out, w, node_position(ps, ps->nodes[at]), g, 1.0);
+            add_gradient(ps, out, lambda, at, g);
         }
-        m[0] += r[1] * g[2] - r[2] * g[1];
-        m[1] += r[2] * g[0] - r[0] * g[2];
-        m[2] += r[0] * g[1] - r[1] * g[0];
+    }
+    for (int round = 0; round < max_frozen_passes; ++round) {
+        double largest = 0.0;
+        for (int i = 0; i < ps->n_nodes; ++i)
+            if (ps->nodes[i] < 0)
+                largest = fmax(largest, fabs(lambda[i][0]) + fabs(lambda[i][1]) + fabs(lambda[i][2]));
+        if (!(largest > 1e-16)) return;
+        for (int i = 0; i < ps->n_nodes; ++i)
+            if (ps->nodes[i] < 0 && (lambda[i][0] != 0.0 || lambda[i][1] != 0.0 || lambda[i][2] != 0.0))
+                propagate(ps, out, lambda, i);
     }
 }
 
@@ -379,9 +454,7 @@ static void unit_tension_forces(path_state *ps, tlbf_path_solution *out)
             u[k] = -u[k];
         add_force(ps, out, b, u);
     }
-    for (int i = 0; i + 1 < ps->n_nodes; ++i)
-        if (is_arc(ps->nodes[i], ps->nodes[i + 1]) && (-ps->nodes[i] - 1) % 2 == 0)
-            add_tilt_forces(ps, out, node_wrap(ps->nodes[i]), i);
+    add_tilt_forces(ps, out);
 }
 
 static int fill_polyline(const path_state *ps, tlbf_path_solution *out, tlbf_error *err)

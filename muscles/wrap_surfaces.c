@@ -261,3 +261,124 @@ wrap_status wrap_line_cylinder(const tlbf_wrap_surface *s, const tlbf_pose *pose
     wrap_arc_point(arc, pose, 1.0, arc->t2);
     return status;
 }
+
+/* d T / d x and d T / d y of the tangent point T = k x + s h e from x onto
+ * the sphere of radius r in the plane of x, y and the centre (k = r^2 /
+ * |x|^2, h = r sqrt(1 - k), e the unit vector of that plane normal to x
+ * towards y, s the side), by directional derivatives: rows i, columns j of
+ * Jx[i + 3 j]. Returns -1 when x, y and the centre are in line. */
+static int sphere_tangent_jac(const double x[3], const double y[3], const double T[3], double r,
+                              double Jx[9], double Jy[9])
+{
+    const double xx = dot3(x, x), yx = dot3(y, x), k = r * r / xx, h = r * sqrt(fmax(0.0, 1.0 - k));
+    double w[3];
+    for (int i = 0; i < 3; ++i)
+        w[i] = y[i] - yx * x[i] / xx;
+    const double nw = sqrt(dot3(w, w));
+    if (!(nw > 1e-12 * sqrt(dot3(y, y))) || !(h > 0.0)) return -1;
+    double e[3], off[3];
+    for (int i = 0; i < 3; ++i) {
+        e[i] = w[i] / nw;
+        off[i] = T[i] - k * x[i];
+    }
+    const double s = dot3(off, e) < 0.0 ? -1.0 : 1.0;
+    for (int col = 0; col < 6; ++col) {
+        double dx[3] = {0.0, 0.0, 0.0}, dy[3] = {0.0, 0.0, 0.0};
+        (col < 3 ? dx : dy)[col % 3] = 1.0;
+        const double dxx = 2.0 * dot3(x, dx);
+        const double dk = -r * r * dxx / (xx * xx);
+        const double dh = r * (r * r * dxx / (xx * xx)) / (2.0 * sqrt(1.0 - k));
+        const double dyx = dot3(dy, x) + dot3(y, dx);
+        double dw[3], de[3];
+        for (int i = 0; i < 3; ++i)
+            dw[i] = dy[i] - (dyx * x[i] + yx * dx[i]) / xx + yx * x[i] * dxx / (xx * xx);
+        const double ew = dot3(e, dw);
+        for (int i = 0; i < 3; ++i)
+            de[i] = (dw[i] - e[i] * ew) / nw;
+        double *J = col < 3 ? Jx : Jy;
+        for (int i = 0; i < 3; ++i)
+            J[i + 3 * (col % 3)] = dk * x[i] + k * dx[i] + s * (dh * e[i] + h * de[i]);
+    }
+    return 0;
+}
+
+/* The cylinder's tangent points: in the cross-section the 2-d tangent
+ * point from each end (T_xy = k x + s h perp(x) / |x|, depending on that
+ * end alone); along the axis the rise shared in proportion to the planar
+ * lengths, z1 = a_z + rise ta / planar, z2 = b_z - rise tb / planar. */
+static int cylinder_tangent_jac(const double a[3], const double b[3], const wrap_arc *arc,
+                                const double T[3], int which, double r, double Ja[9],
+                                double Jb[9])
+{
+    const double *x = which ? b : a;
+    const double ra2 = a[0] * a[0] + a[1] * a[1], rb2 = b[0] * b[0] + b[1] * b[1];
+    const double ta = sqrt(fmax(0.0, ra2 - r * r)), tb = sqrt(fmax(0.0, rb2 - r * r));
+    const double sigma = arc->sweep < 0.0 ? -1.0 : 1.0, turn = fabs(arc->sweep);
+    const double planar = ta + r * turn + tb, rise = b[2] - a[2];
+    if (!(ta > 0.0 && tb > 0.0 && planar > 0.0)) return -1;
+    const double xx = x[0] * x[0] + x[1] * x[1], k = r * r / xx, h = r * sqrt(1.0 - k);
+    const double nx = sqrt(xx), perp[2] = {-x[1] / nx, x[0] / nx};
+    const double s = (T[0] - k * x[0]) * perp[0] + (T[1] - k * x[1]) * perp[1] < 0.0 ? -1.0 : 1.0;
+    for (int col = 0; col < 6; ++col) {
+        double da[3] = {0.0, 0.0, 0.0}, db[3] = {0.0, 0.0, 0.0};
+        (col < 3 ? da : db)[col % 3] = 1.0;
+        const double *dx = which ? db : da;
+        /* cross-section */
+        const double dxx = 2.0 * (x[0] * dx[0] + x[1] * dx[1]);
+        const double dk = -r * r * dxx / (xx * xx);
+        const double dh = r * (r * r * dxx / (xx * xx)) / (2.0 * sqrt(1.0 - k));
+        const double xdx = (x[0] * dx[0] + x[1] * dx[1]) / (nx * nx * nx);
+        const double dperp[2] = {-dx[1] / nx + x[1] * xdx, dx[0] / nx - x[0] * xdx};
+        double *J = col < 3 ? Ja : Jb;
+        for (int i = 0; i < 2; ++i)
+            J[i + 3 * (col % 3)] = dk * x[i] + k * dx[i] + s * (dh * perp[i] + h * dperp[i]);
+        /* along the axis */
+        const double dra = a[0] * da[0] + a[1] * da[1], drb = b[0] * db[0] + b[1] * db[1];
+        const double dta = dra / ta, dtb = drb / tb;
+        const double dth_a = (a[0] * da[1] - a[1] * da[0]) / ra2;
+        const double dth_b = (b[0] * db[1] - b[1] * db[0]) / rb2;
+        const double dal_a = r * dra / (ra2 * ta), dal_b = r * drb / (rb2 * tb);
+        const double dturn = sigma * (dth_b - dth_a) - dal_a - dal_b;
+        const double dplanar = dta + r * dturn + dtb, drise = db[2] - da[2];
+        J[2 + 3 * (col % 3)] =
+            which ? db[2] - (drise * tb + rise * dtb) / planar + rise * tb * dplanar / (planar * planar)
+                  : da[2] + (drise * ta + rise * dta) / planar - rise * ta * dplanar / (planar * planar);
+    }
+    return 0;
+}
+
+int wrap_tangent_jacobian(const tlbf_wrap_surface *s, const tlbf_pose *pose, const double ag[3],
+                          const double bg[3], const wrap_arc *arc, int which, double Ja[9],
+                          double Jb[9])
+{
+    double a[3], b[3], T[3], Sa[9], Sb[9];
+    wrap_to_surface(pose, ag, a);
+    wrap_to_surface(pose, bg, b);
+    wrap_to_surface(pose, which ? arc->t2 : arc->t1, T);
+    int rc = -1;
+    if (s->type == TLBF_WRAP_SPHERE)
+        rc = which ? sphere_tangent_jac(b, a, T, s->radius, Sb, Sa)
+                   : sphere_tangent_jac(a, b, T, s->radius, Sa, Sb);
+    else if (s->type == TLBF_WRAP_CYLINDER)
+        rc = cylinder_tangent_jac(a, b, arc, T, which, s->radius, Sa, Sb);
+    else if ((s->type == TLBF_WRAP_ELLIPSOID || s->type == TLBF_WRAP_TORUS) && arc->has_t_jac) {
+        memcpy(Sa, arc->t_jac[2 * which], sizeof Sa);
+        memcpy(Sb, arc->t_jac[2 * which + 1], sizeof Sb);
+        rc = 0;
+    }
+    if (rc) return rc;
+    /* ground: R S R^T */
+    const double *R = pose->R;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            double va = 0.0, vb = 0.0;
+            for (int p = 0; p < 3; ++p)
+                for (int q = 0; q < 3; ++q) {
+                    va += R[i + 3 * p] * Sa[p + 3 * q] * R[j + 3 * q];
+                    vb += R[i + 3 * p] * Sb[p + 3 * q] * R[j + 3 * q];
+                }
+            Ja[i + 3 * j] = va;
+            Jb[i + 3 * j] = vb;
+        }
+    return 0;
+}

@@ -104,6 +104,57 @@ static void ring_angle_gradient(double ring, const double a[3], const double b[3
     }
 }
 
+/* The tangent points' sensitivity: the cylinder's own (its pose held) plus
+ * its turn with phi about the torus axis, dT/dphi = z x (T - p) - Ja (z x
+ * (a - p)) - Jb (z x (b - p)) (the ends stay, the cylinder turns). Stored
+ * in the torus frame, as the ellipsoid's. */
+static void torus_tangent_jacobians(const tlbf_wrap_surface *cyl, const tlbf_pose *cyl_pose,
+                                    const tlbf_pose *pose, const double ag[3], const double bg[3],
+                                    wrap_arc *arc)
+{
+    arc->has_t_jac = 0;
+    const double *p = pose->p, z[3] = {pose->R[6], pose->R[7], pose->R[8]};
+    double dphi_a[3], dphi_b[3]; /* ground, from grad = -M_z dphi */
+    for (int which = 0; which < 2; ++which) {
+        double Ja[9], Jb[9];
+        const double *T = which ? arc->t2 : arc->t1;
+        if (wrap_tangent_jacobian(cyl, cyl_pose, ag, bg, arc, which, Ja, Jb)) return;
+        double turn[3], za[3], zb[3];
+        const double rt[3] = {T[0] - p[0], T[1] - p[1], T[2] - p[2]};
+        const double ra[3] = {ag[0] - p[0], ag[1] - p[1], ag[2] - p[2]};
+        const double rb[3] = {bg[0] - p[0], bg[1] - p[1], bg[2] - p[2]};
+        for (int i = 0; i < 3; ++i) {
+            const int j = (i + 1) % 3, k = (i + 2) % 3;
+            turn[i] = z[j] * rt[k] - z[k] * rt[j];
+            za[i] = z[j] * ra[k] - z[k] * ra[j];
+            zb[i] = z[j] * rb[k] - z[k] * rb[j];
+        }
+        for (int i = 0; i < 3; ++i)
+            for (int c = 0; c < 3; ++c)
+                turn[i] -= Ja[i + 3 * c] * za[c] + Jb[i + 3 * c] * zb[c];
+        for (int i = 0; i < 3; ++i) {
+            dphi_a[i] = arc->dphi[0][i];
+            dphi_b[i] = arc->dphi[1][i];
+        }
+        double G[2][9];
+        for (int i = 0; i < 3; ++i)
+            for (int c = 0; c < 3; ++c) {
+                G[0][i + 3 * c] = Ja[i + 3 * c] + turn[i] * dphi_a[c];
+                G[1][i + 3 * c] = Jb[i + 3 * c] + turn[i] * dphi_b[c];
+            }
+        for (int m = 0; m < 2; ++m) /* to the torus frame: R^T G R */
+            for (int i = 0; i < 3; ++i)
+                for (int j = 0; j < 3; ++j) {
+                    double v = 0.0;
+                    for (int q = 0; q < 3; ++q)
+                        for (int t = 0; t < 3; ++t)
+                            v += pose->R[q + 3 * i] * G[m][q + 3 * t] * pose->R[t + 3 * j];
+                    arc->t_jac[2 * which + m][i + 3 * j] = v;
+                }
+    }
+    arc->has_t_jac = 1;
+}
+
 wrap_status wrap_line_torus(const tlbf_wrap_surface *s, const tlbf_pose *pose, const double ag[3],
                             const double bg[3], wrap_arc *arc)
 {
@@ -179,6 +230,9 @@ wrap_status wrap_line_torus(const tlbf_wrap_surface *s, const tlbf_pose *pose, c
         }
         arc->grad_a[i] = -mz * ga;
         arc->grad_b[i] = -mz * gb;
+        arc->dphi[0][i] = ga;
+        arc->dphi[1][i] = gb;
     }
+    torus_tangent_jacobians(&cyl, &cyl_pose, pose, ag, bg, arc);
     return WRAP_WRAPPED; /* OpenSim's torus never wraps mandatorily */
 }

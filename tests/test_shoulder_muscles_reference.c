@@ -645,20 +645,10 @@ static void random_shoulder_pose(shoulder_set *s, double *q)
     tlbf_state_get_q(s->p.sys, s->p.st, q);
 }
 
-/* Muscles whose ellipsoid or torus wrap has another wrap's tangent point
- * as a segment end at some poses: the tilt term there would need that
- * wrap's tangent-point sensitivity, which the engine does not carry
- * (docs/paths.md); their gap is printed, not asserted. */
-static int coupled_wraps(const char *muscle)
-{
-    static const char *const coupled[] = {"DELT3", "INFSP", "TMIN", "PECM1", "TRIlong"};
-    for (size_t k = 0; k < sizeof coupled / sizeof coupled[0]; ++k)
-        if (!strcmp(muscle, coupled[k])) return 1;
-    return 0;
-}
-
 /* L against central differences (h = 1e-6) of the lengths, per muscle,
- * over random poses; a difference across a contact change is not used. */
+ * over random poses; a difference across a contact change is not used.
+ * Over ellipsoids and tori too: the engine's forces carry the wrap
+ * plane's tilt and the tangent points' sensitivities (docs/paths.md). */
 static void test_shoulder_fd_per_muscle(void **state)
 {
     (void)state;
@@ -708,14 +698,13 @@ static void test_shoulder_fd_per_muscle(void **state)
     print_message("shoulder, constrained, analytic engine: max |L - dl/dq (central, h = 1e-6)| "
                   "over %d random poses (%d differences; %d poses refused):\n",
                   poses, differences, refused);
-    double exact_worst = 0;
+    double all_worst = 0;
     for (int i = 0; i < r; ++i) {
-        const char *name = tlbf_muscle_set_desc(s.set, i)->name;
-        print_message("  %-9s %.2e m%s\n", name, worst[i],
-                      coupled_wraps(name) ? "  (ellipsoid or torus after another wrap)" : "");
-        if (!coupled_wraps(name)) exact_worst = fmax(exact_worst, worst[i]);
+        print_message("  %-9s %.2e m\n", tlbf_muscle_set_desc(s.set, i)->name, worst[i]);
+        all_worst = fmax(all_worst, worst[i]);
     }
-    assert_below(exact_worst, 1e-6);
+    /* every muscle, ellipsoids and tori included (the 1e-6 m) */
+    assert_below(all_worst, 1e-6);
     assert_true(refused <= 4);
     free(q0);
     free(q);

@@ -715,6 +715,43 @@ static void test_ellipsoid_gradient(void **state)
     }
 }
 
+/* A cylinder and an ellipsoid wrapping one segment in turn, in either
+ * order: the ellipsoid's plane tilts with its end at the cylinder's
+ * tangent point, whose own motion the engine carries back to the path's
+ * points and the cylinder. */
+static void test_fd_cylinder_then_ellipsoid(void **state)
+{
+    (void)state;
+    fd_stats st = {0};
+    int both = 0;
+    for (int trial = 0; trial < 120; ++trial) {
+        rig r;
+        rig_init(&r, 2, 2);
+        const int cyl = trial % 2, ell = 1 - cyl;
+        cylinder(&r, cyl, 0.02, 0.5);
+        ellipsoid(&r, ell, uniform(0.015, 0.025), uniform(0.02, 0.03), uniform(0.02, 0.04),
+                  methods[(trial / 2) % 3]);
+        const double c0[3] = {0.0, 0.0, 0.0}, c1[3] = {0.08, 0.035, 0.0};
+        const double w0[3] = {uniform(-0.2, 0.2), uniform(-0.2, 0.2), 0.0};
+        const double w1[3] = {uniform(-0.3, 0.3), uniform(-0.3, 0.3), uniform(-0.3, 0.3)};
+        rotation(w0, r.pose[cyl].R);
+        rotation(w1, r.pose[ell].R);
+        memcpy(r.pose[cyl].p, c0, sizeof c0);
+        memcpy(r.pose[ell].p, c1, sizeof c1);
+        set_point(&r, 0, -0.1, uniform(0.005, 0.015), uniform(-0.02, 0.02));
+        set_point(&r, 1, 0.18, uniform(0.025, 0.035), uniform(-0.02, 0.02));
+        solve_ok(&r);
+        check_equilibrium(&r);
+        const int touching = r.contact[0] && r.contact[1];
+        both += touching;
+        if (touching) fd_check(&r, &st);
+    }
+    report_fd("cylinder and ellipsoid on one segment", &st);
+    printf("  cylinder and ellipsoid: %d of 120 with both in contact\n", both);
+    assert_true(both >= 20);
+    assert_below(st.worst, 1e-5);
+}
+
 /* -------------------------------------------------------------- torus */
 
 static void torus(rig *r, int w, double tube, double ring)
@@ -1084,6 +1121,7 @@ int main(void)
         cmocka_unit_test(test_ellipsoid_equal_axes_is_sphere),
         cmocka_unit_test(test_ellipsoid_symmetry_plane),
         cmocka_unit_test(test_ellipsoid_gradient),
+        cmocka_unit_test(test_fd_cylinder_then_ellipsoid),
         cmocka_unit_test(test_torus_through_hole),
         cmocka_unit_test(test_torus_gradient),
         cmocka_unit_test(test_quadrant_cylinder),
