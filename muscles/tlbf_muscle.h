@@ -118,12 +118,14 @@ int tlbf_muscle_describe(const tlbf_muscle *m, char *buf, size_t size);
  * tlbf_base.h) over the given surfaces, with OpenSim's rules for which
  * segment a wrap takes, when it lifts off, quadrants and point ranges
  * (docs/paths.md). Sphere and cylinder are exact shortest paths (great
- * circle, helix), so point_force and wrap_force are exactly -dl/dx. An end
- * point inside a surface leaves that segment straight, as in OpenSim.
- * Ellipsoid and torus follow OpenSim's WrapEllipsoid (its methods) and
- * WrapTorus; their forces are not exact gradients (docs/paths.md measures
- * the gap). Bad input and a path that cannot be solved are errors naming
- * the path and the surface, never a number. No allocation; reentrant. */
+ * circle, helix). Ellipsoid and torus follow OpenSim's WrapEllipsoid (its
+ * methods) and WrapTorus, whose paths are not shortest; their forces add
+ * what the wrap plane's tilt and the torus cylinder's turn contribute, so
+ * that point_force and wrap_force are -dl/dx of the returned length for
+ * every surface. An end point inside a surface leaves that segment
+ * straight, as in OpenSim. Bad input and a path that cannot be solved are
+ * errors naming the path and the surface, never a number. No allocation;
+ * reentrant. */
 int tlbf_wrap_path_solve(const tlbf_wrap_surface *surfaces, const tlbf_path_layout *layout,
                          const tlbf_path_input *in, tlbf_path_solution *out, tlbf_error *err);
 

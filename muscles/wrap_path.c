@@ -8,9 +8,13 @@
  * current path (points and the tangent points of the wraps before it) in
  * its point range that it must wrap (the first that pierces it) or, failing
  * that, the one whose wrap adds least length; with two or more wraps the
- * passes repeat until the tangent points settle. The path is then locally
+ * passes repeat until the tangent points settle (where they cycle,
+ * OpenSim's own stopping rule picks the contact set, which is then
+ * settled). Over spheres and cylinders the settled path is locally
  * shortest, so the unit tension along each straight segment is exactly
- * -dl/dx (envelope theorem). No allocation: the path lives on the stack. */
+ * -dl/dx (envelope theorem); ellipsoid and torus wraps add the terms their
+ * moving planes and cylinders contribute (add_tilt_forces). No allocation:
+ * the path lives on the stack. */
 #include "tlbf_muscle.h"
 #include "wrap_internal.h"
 

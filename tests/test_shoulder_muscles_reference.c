@@ -800,6 +800,62 @@ static void test_shoulder_sweeps(void **state)
     shoulder_set_close(&s);
 }
 
+/* arm26 (Thelen muscles over ellipsoids and cylinders) swept over the
+ * shoulder's elevation range in 1000 steps, the elbow at its default:
+ * every path solves, every moment-arm jump is a contact change (BIClong
+ * and TRIlong used to flip side near -78 and 109 degrees, where Frans'
+ * closest point left its symmetry plane on a side chosen by round-off). */
+static void test_arm26_shoulder_sweep(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(path, "arm26/arm26.osim");
+    tlbf_notes notes = {0, NULL};
+    tlbf_osim_options oo = {0};
+    tlbf_error err;
+    posed a;
+    int rc = tlbf_model_read_osim(path, &oo, &a.d, &notes, &err);
+    if (rc) print_error("%s\n", err.message);
+    assert_int_equal(rc, 0);
+    tlbf_notes_free(&notes);
+    posed_from_desc(&a);
+    tlbf_muscle_set *set;
+    assert_int_equal(tlbf_muscle_set_create(a.sys, TLBF_PATHS_ANALYTIC, &set, &err), 0);
+    const int r = tlbf_muscle_set_count(set), p = tlbf_muscle_set_n_independent(set);
+    const int coord = tlbf_system_find_coordinate(a.sys, "r_shoulder_elev");
+    assert_true(coord >= 0);
+    const tlbf_coordinate_desc *cd = &a.d.coords[tlbf_system_coordinate_desc(a.sys, coord)];
+    enum { steps = 1000 };
+    double *arms = calloc((size_t)steps * r * p, sizeof *arms), *at = calloc(steps, sizeof *at);
+    unsigned long long *masks = calloc((size_t)steps * r, sizeof *masks);
+    tlbf_state_get_q(a.sys, a.st, a.q);
+    for (int k = 0; k < steps; ++k) {
+        at[k] = a.q[coord] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (steps - 1);
+        assert_int_equal(tlbf_state_set_q(a.sys, a.st, a.q, &err), 0);
+        rc = tlbf_muscle_moment_arms(set, a.st, NULL, arms + (size_t)k * r * p, &err);
+        if (rc) print_error("r_shoulder_elev = %.4f: %s\n", at[k], err.message);
+        assert_int_equal(rc, 0);
+        for (int i = 0; i < r; ++i)
+            masks[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(set, i);
+    }
+    tlbf_moment_arm_jump jumps[64];
+    const int nj = tlbf_moment_arm_jumps(steps, r, p, arms, masks, NULL, jumps, 64, &err);
+    assert_true(nj >= 0 && nj <= 64);
+    int defects = 0;
+    for (int k = 0; k < nj; ++k) {
+        print_message("  arm26 shoulder sweep: %s jumps %.5f -> %.5f m at %.4f (%s)\n",
+                      tlbf_muscle_set_desc(set, jumps[k].muscle)->name, jumps[k].before,
+                      jumps[k].after, at[jumps[k].step],
+                      jumps[k].contact_changed ? "a wrap touches or leaves" : "NO CONTACT CHANGE");
+        defects += !jumps[k].contact_changed;
+    }
+    assert_int_equal(defects, 0);
+    free(arms);
+    free(at);
+    free(masks);
+    tlbf_muscle_set_free(set);
+    posed_close(&a);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
@@ -812,6 +868,7 @@ int main(int argc, char **argv)
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_muscles_equal_upper_limb_osim),
         cmocka_unit_test(test_points_at_upper_limb_osim_positions),
+        cmocka_unit_test(test_arm26_shoulder_sweep),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }
