@@ -661,9 +661,11 @@ static void test_ellipsoid_symmetry_plane(void **state)
 }
 
 /* Random configurations: OpenSim's plane makes the length shortest only
- * within the plane, so the unit-tension forces are not exact gradients;
- * measure how far off they are (docs/paths.md quotes these figures). */
-static void test_ellipsoid_gradient_gap(void **state)
+ * within the plane, and the plane turns with the ends; the engine adds the
+ * plane's tilt (through c1's dependence on the ends by each method) to the
+ * unit-tension forces, which must then be -dl/dx by central differences
+ * (docs/paths.md quotes these figures). */
+static void test_ellipsoid_gradient(void **state)
 {
     (void)state;
     for (int m = 0; m < 3; ++m) {
@@ -693,6 +695,7 @@ static void test_ellipsoid_gradient_gap(void **state)
             const int checked = st.checked;
             fd_check(&r, &st);
             if (st.checked > checked) gaps[n_gaps++] = st.last;
+
         }
         char what[64];
         snprintf(what, sizeof what, "ellipsoid, %s", method_names[m]);
@@ -701,10 +704,52 @@ static void test_ellipsoid_gradient_gap(void **state)
         const double median = gaps[n_gaps / 2], p90 = gaps[(9 * n_gaps) / 10];
         printf("  ellipsoid, %s: gap median %.2e, 90th percentile %.2e\n", method_names[m], median,
                p90);
+
         assert_true(st.wrapped >= 100);
-        assert_true(isfinite(st.worst));
-        assert_below(median, 0.5);
+        /* the differences' own error (h = 1e-7 against the closest-point
+         * iterations' round-off) is 1e-10 to 1e-5; a missing tilt term
+         * was 1e-2 to 1e4 */
+        assert_below(median, 1e-8);
+        assert_below(p90, 1e-6);
+        assert_below(st.worst, 1e-4);
     }
+}
+
+/* A cylinder and an ellipsoid wrapping one segment in turn, in either
+ * order: the ellipsoid's plane tilts with its end at the cylinder's
+ * tangent point, whose own motion the engine carries back to the path's
+ * points and the cylinder. */
+static void test_fd_cylinder_then_ellipsoid(void **state)
+{
+    (void)state;
+    fd_stats st = {0};
+    int both = 0;
+    for (int trial = 0; trial < 120; ++trial) {
+        rig r;
+        rig_init(&r, 2, 2);
+        const int cyl = trial % 2, ell = 1 - cyl;
+        cylinder(&r, cyl, 0.02, 0.5);
+        ellipsoid(&r, ell, uniform(0.015, 0.025), uniform(0.02, 0.03), uniform(0.02, 0.04),
+                  methods[(trial / 2) % 3]);
+        const double c0[3] = {0.0, 0.0, 0.0}, c1[3] = {0.08, 0.035, 0.0};
+        const double w0[3] = {uniform(-0.2, 0.2), uniform(-0.2, 0.2), 0.0};
+        const double w1[3] = {uniform(-0.3, 0.3), uniform(-0.3, 0.3), uniform(-0.3, 0.3)};
+        rotation(w0, r.pose[cyl].R);
+        rotation(w1, r.pose[ell].R);
+        memcpy(r.pose[cyl].p, c0, sizeof c0);
+        memcpy(r.pose[ell].p, c1, sizeof c1);
+        set_point(&r, 0, -0.1, uniform(0.005, 0.015), uniform(-0.02, 0.02));
+        set_point(&r, 1, 0.18, uniform(0.025, 0.035), uniform(-0.02, 0.02));
+        solve_ok(&r);
+        check_equilibrium(&r);
+        const int touching = r.contact[0] && r.contact[1];
+        both += touching;
+        if (touching) fd_check(&r, &st);
+    }
+    report_fd("cylinder and ellipsoid on one segment", &st);
+    printf("  cylinder and ellipsoid: %d of 120 with both in contact\n", both);
+    assert_true(both >= 20);
+    assert_below(st.worst, 1e-5);
 }
 
 /* -------------------------------------------------------------- torus */
@@ -762,8 +807,9 @@ static void test_torus_through_hole(void **state)
                 1e-13);
 }
 
-/* The cylinder moves with the segment: measure the forces' gap. */
-static void test_torus_gradient_gap(void **state)
+/* The cylinder turns about the torus axis with the segment's ring point:
+ * with that turn's share, the forces are -dl/dx. */
+static void test_torus_gradient(void **state)
 {
     (void)state;
     fd_stats st = {0};
@@ -788,7 +834,7 @@ static void test_torus_gradient_gap(void **state)
     }
     report_fd("torus", &st);
     assert_true(st.wrapped >= 100);
-    assert_true(isfinite(st.worst));
+    assert_below(st.worst, 1e-8);
 }
 
 /* --------------------------------------------------------- quadrants */
@@ -1074,9 +1120,10 @@ int main(void)
         cmocka_unit_test(test_fd_chained_wraps),
         cmocka_unit_test(test_ellipsoid_equal_axes_is_sphere),
         cmocka_unit_test(test_ellipsoid_symmetry_plane),
-        cmocka_unit_test(test_ellipsoid_gradient_gap),
+        cmocka_unit_test(test_ellipsoid_gradient),
+        cmocka_unit_test(test_fd_cylinder_then_ellipsoid),
         cmocka_unit_test(test_torus_through_hole),
-        cmocka_unit_test(test_torus_gradient_gap),
+        cmocka_unit_test(test_torus_gradient),
         cmocka_unit_test(test_quadrant_cylinder),
         cmocka_unit_test(test_quadrant_sphere),
         cmocka_unit_test(test_point_range),
