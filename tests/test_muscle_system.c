@@ -900,9 +900,111 @@ static void test_mobl_fd(void **state)
     close_model(&f);
 }
 
-/* ------------------------------------------------- the shipped shoulder */
+/* ------------------------------------------ where body kinematics come from */
 
 #define SHOULDER "models/shoulder_desapio13.json"
+
+/* Worst differences of lengths and L between the tree route (the default:
+ * poses and frame Jacobians composed in C from the joints) and Simbody's own
+ * frame Jacobians, over random poses: the reference is Simbody's kinematics. */
+static void kinematics_routes(fixture *f, int n_poses, const char *label)
+{
+    int n = tlbf_system_n(f->sys), r = tlbf_muscle_set_count(f->set);
+    assert_int_equal(tlbf_muscle_set_kinematics(f->set), TLBF_MUSCLE_KINEMATICS_TREE);
+    double *q = calloc((size_t)n, sizeof *q), *L1 = calloc((size_t)r * n, sizeof *L1),
+           *L2 = calloc((size_t)r * n, sizeof *L2), *l1 = calloc((size_t)r, sizeof *l1),
+           *l2 = calloc((size_t)r, sizeof *l2);
+    double wl = 0, wL = 0, scale = 0;
+    int compared = 0;
+    for (int k = 0; k < n_poses; ++k) {
+        random_pose(f, q);
+        OK(tlbf_muscle_set_use_kinematics(f->set, TLBF_MUSCLE_KINEMATICS_TREE, &err));
+        PATHS(tlbf_muscle_paths(f->set, f->st, l1, L1, NULL, &err));
+        OK(tlbf_muscle_set_use_kinematics(f->set, TLBF_MUSCLE_KINEMATICS_SIMBODY, &err));
+        PATHS(tlbf_muscle_paths(f->set, f->st, l2, L2, NULL, &err));
+        for (int i = 0; i < r; ++i) {
+            if (!isfinite(l1[i]) || !isfinite(l2[i])) continue;
+            ++compared;
+            wl = fmax(wl, fabs(l1[i] - l2[i]));
+            for (int j = 0; j < n; ++j) {
+                wL = fmax(wL, fabs(L1[i + (size_t)r * j] - L2[i + (size_t)r * j]));
+                scale = fmax(scale, fabs(L2[i + (size_t)r * j]));
+            }
+        }
+    }
+    OK(tlbf_muscle_set_use_kinematics(f->set, TLBF_MUSCLE_KINEMATICS_TREE, &err));
+    print_message("%s: tree route vs Simbody's frame Jacobians on %d muscle-poses: length %.2e m, "
+                  "L %.2e m (largest |L| %.3f m)\n",
+                  label, compared, wl, wL, scale);
+    assert_true(compared >= r * n_poses / 2);
+    assert_true(scale > 1e-3); /* the comparison saw real moment arms */
+    assert_below(wl, 1e-13);
+    assert_below(wL, 1e-12);
+    free(q);
+    free(L1);
+    free(L2);
+    free(l1);
+    free(l2);
+}
+
+/* The tree route gives Simbody's numbers on the test chain (couplings, a
+ * moving point), the shipped shoulder (custom joints, kinematic-only point
+ * bodies) in both variants, with both engines. */
+static void test_kinematics_routes(void **state)
+{
+    (void)state;
+    const char *variants[] = {"constrained", "simple"};
+    for (int e = 0; e < 2; ++e)
+        for (int v = 0; v < 2; ++v) {
+            char label[96];
+            fixture f;
+            open_model(&f, chain_json, NULL, variants[v], (tlbf_path_engine)e);
+            snprintf(label, sizeof label, "chain, %s, %s", variants[v],
+                     tlbf_path_engine_name((tlbf_path_engine)e));
+            kinematics_routes(&f, 10, label);
+            close_model(&f);
+            open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], (tlbf_path_engine)e);
+            snprintf(label, sizeof label, "shoulder, %s, %s", variants[v],
+                     tlbf_path_engine_name((tlbf_path_engine)e));
+            kinematics_routes(&f, e == TLBF_PATHS_ANALYTIC ? 6 : 3, label);
+            close_model(&f);
+        }
+}
+
+/* A ball joint's u are an angular velocity, not qdot: the tree route
+ * refuses it by name and the set stays on Simbody's Jacobians. */
+static void test_kinematics_ball_joint(void **state)
+{
+    (void)state;
+    static const char *ball_json =
+        "{\"format\": \"tlbf-model-1\", \"name\": \"ball\", \"gravity\": [0, -9.81, 0],"
+        " \"bodies\": [{\"name\": \"arm\", \"mass\": 2, \"mass_center\": [0, -0.15, 0],"
+        "   \"inertia\": [0.01, 0.004, 0.01, 0, 0, 0]}],"
+        " \"coordinates\": [{\"name\": \"b1\"}, {\"name\": \"b2\"}, {\"name\": \"b3\"}],"
+        " \"joints\": [{\"name\": \"shoulder_ball\", \"type\": \"ball\", \"parent\": \"ground\","
+        "   \"child\": \"arm\", \"coordinates\": [\"b1\", \"b2\", \"b3\"]}],"
+        " \"muscles\": [{\"name\": \"m\", \"class\": \"Thelen2003Muscle\","
+        "   \"max_isometric_force\": 500, \"optimal_fiber_length\": 0.12,"
+        "   \"tendon_slack_length\": 0.1, \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
+        "   \"path_points\": [{\"name\": \"o\", \"body\": \"ground\", \"location\": [0.1, 0.1, 0]},"
+        "    {\"name\": \"i\", \"body\": \"arm\", \"location\": [0.02, -0.2, 0]}]}]}";
+    fixture f;
+    open_model(&f, ball_json, NULL, NULL, TLBF_PATHS_ANALYTIC);
+    assert_int_equal(tlbf_muscle_set_kinematics(f.set), TLBF_MUSCLE_KINEMATICS_SIMBODY);
+    tlbf_error e = {0};
+    assert_int_equal(
+        tlbf_muscle_set_use_kinematics(f.set, TLBF_MUSCLE_KINEMATICS_TREE, &e), TLBF_EUNSUPPORTED);
+    assert_string_equal(e.message,
+                        "muscle set: joint 'shoulder_ball' is a ball or free joint (its u are not "
+                        "qdot), so the muscle paths' kinematics must come from Simbody");
+    double l = 0, L[3];
+    OK(tlbf_muscle_paths(f.set, f.st, &l, L, NULL, &err));
+    /* at q = 0 the straight line from (0.1, 0.1, 0) to (0.02, -0.2, 0) */
+    assert_near(l, hypot(0.08, 0.3), 1e-15);
+    close_model(&f);
+}
+
+/* ------------------------------------------------- the shipped shoulder */
 
 /* L against central differences on random poses of the shipped shoulder,
  * both engines, the constrained and the simple variant. */
@@ -1158,6 +1260,8 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_forces),
         cmocka_unit_test(test_continuity_rule),
         cmocka_unit_test(test_summary),
+        cmocka_unit_test(test_kinematics_routes),
+        cmocka_unit_test(test_kinematics_ball_joint),
         cmocka_unit_test(test_shoulder_fd),
         cmocka_unit_test(test_shoulder_manifold),
         cmocka_unit_test(test_shoulder_continuity),

@@ -197,7 +197,8 @@ typedef struct shoulder {
     int measured[64];   /* 1: both engines solve it at every pose */
     char why[64][1100]; /* else the first engine's error */
     int n_measured;
-    muscle_ctx whole[2]; /* the measured muscles together, per engine */
+    muscle_ctx whole[3]; /* the measured muscles together: analytic, simbody, and analytic
+                            on Simbody's frame Jacobians (the muscle set's other route) */
     muscle_ctx *one;     /* 2 per selected muscle: analytic, simbody */
 } shoulder;
 
@@ -288,12 +289,13 @@ static int shoulder_open(bench_run *r, shoulder *s, tlbf_error *err)
         if (muscles_ctx(s, idx, s->n_measured, e ? TLBF_PATHS_SIMBODY : TLBF_PATHS_ANALYTIC,
                         &s->whole[e], err))
             return -1;
-    return 0;
+    if (muscles_ctx(s, idx, s->n_measured, TLBF_PATHS_ANALYTIC, &s->whole[2], err)) return -1;
+    return tlbf_muscle_set_use_kinematics(s->whole[2].set, TLBF_MUSCLE_KINEMATICS_SIMBODY, err);
 }
 
 static void shoulder_close(shoulder *s)
 {
-    for (int e = 0; e < 2; ++e)
+    for (int e = 0; e < 3; ++e)
         muscle_ctx_close(&s->whole[e]);
     for (int k = 0; s->one && k < 2 * s->n_sel; ++k)
         muscle_ctx_close(&s->one[k]);
@@ -319,7 +321,9 @@ static int shoulder_figures(bench_run *r, shoulder *s, tlbf_error *err)
     if (measure_group(r, first, r->n_fig, err)) return -1;
     first = r->n_fig;
     if (!add_figure(r, "shoulder/L/simbody", "L matrix", op_muscle_paths, &s->whole[1], 1, err) ||
-        !add_figure(r, "shoulder/L/analytic", "L matrix", op_muscle_paths, &s->whole[0], 0, err))
+        !add_figure(r, "shoulder/L/analytic", "L matrix", op_muscle_paths, &s->whole[0], 0, err) ||
+        !add_figure(r, "shoulder/L/analytic_simbody_kinematics", "L matrix", op_muscle_paths,
+                    &s->whole[2], 0, err))
         return -1;
     return measure_group(r, first, r->n_fig, err);
 }
@@ -458,6 +462,9 @@ static int report(bench_run *r, tlbf_error *err)
         const int mujoco_case = !strncmp(f->name, "mujoco/", 7);
         /* analytic vs its CablePath twin (the figure before it) */
         if (analytic) x.peer = r->fig[i - 1].name;
+        /* the same muscle set on Simbody's frame Jacobians: the tree route is its peer */
+        const int kin = len > 19 && !strcmp(f->name + len - 19, "_simbody_kinematics");
+        if (kin) x.peer = r->fig[i - 1].name;
         if (tlbf_bench_add(&r->b, &x, err)) return -1;
         if (analytic && mujoco_case &&
             tlbf_bench_add_ratio(&r->b, f->name, r->fig[i - 2].name, err))

@@ -205,8 +205,9 @@ static int body_jacobians(tlbf_muscle_set *set, tlbf_state *st, tlbf_error *err)
 static int map_to_coordinates(tlbf_muscle_set *set, tlbf_state *st, tlbf_error *err)
 {
     int r = set->r, n = set->n, nb = set->nb, nd = set->nd;
+    const int tree = set->kinematics == TLBF_MUSCLE_KINEMATICS_TREE;
     memset(set->L, 0, (size_t)r * n * sizeof *set->L);
-    int rc = body_jacobians(set, st, err);
+    int rc = tree ? 0 : body_jacobians(set, st, err);
     if (rc) return rc;
     for (int b = 1; b < nb; ++b) {
         if (!set->J_done[b]) continue;
@@ -224,7 +225,7 @@ static int map_to_coordinates(tlbf_muscle_set *set, tlbf_state *st, tlbf_error *
         }
     }
     if (!set->has_moving) return 0;
-    tlbf_sys_fill_D(set->sys, st); /* st->qd was filled by tlbf_state_desc_q */
+    if (!tree) tlbf_sys_fill_D(set->sys, st); /* st->qd was filled by tlbf_state_desc_q */
     for (int i = 0; i < r; ++i)
         for (int c = 0; c < nd; ++c) {
             double g = set->g_desc[(size_t)c + (size_t)nd * i];
@@ -239,6 +240,12 @@ int tlbf_msys_eval_paths(tlbf_muscle_set *set, tlbf_state *st, int jacobian, tlb
 {
     tlbf_state_desc_q(set->sys, st, set->qd, NULL);
     memset(set->pose_done, 0, (size_t)set->nb * sizeof *set->pose_done);
+    if (set->kinematics == TLBF_MUSCLE_KINEMATICS_TREE) {
+        /* every pose (and Jacobian) the paths need, before any path */
+        memset(set->J_done, 0, (size_t)set->nb);
+        if (jacobian) tlbf_sys_fill_D(set->sys, st); /* st->qd: tlbf_state_desc_q */
+        tlbf_msys_tree_kinematics(set, st, jacobian);
+    }
     int first = 0;
     tlbf_error e;
     for (int i = 0; i < set->r; ++i) {

@@ -347,6 +347,7 @@ int tlbf_muscle_set_create(const tlbf_system *sys, tlbf_path_engine engine, tlbf
     for (int i = 0; !rc && i < set->r; ++i)
         rc = build_path(set, i, err);
     if (!rc) rc = build_workspaces(set, err);
+    if (!rc) rc = tlbf_msys_kinematics_init(set, err);
     if (!rc) rc = build_engine(set, err);
     if (rc) {
         tlbf_muscle_set_free(set);
@@ -386,7 +387,7 @@ void tlbf_muscle_set_free(tlbf_muscle_set *set)
                   set->g_desc, set->Jb,   set->J_done,    set->depth_order, set->derives_parent,
                   set->length, set->L,    set->u,         set->indep,       set->dep,
                   set->Phi,    set->A,    set->X,         set->E,           set->ipiv,
-                  set->solved};
+                  set->solved, set->tree_order, set->X_PF, set->X_MB};
     for (size_t k = 0; k < sizeof ws / sizeof ws[0]; ++k)
         free(ws[k]);
     free(set);

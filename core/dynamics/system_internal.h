@@ -86,6 +86,21 @@ void tlbf_sys_fill_desc(const tlbf_system *sys, tlbf_state *st, int all_dependen
  * fills first (tlbf_sys_fill_desc(sys, st, 0)). */
 void tlbf_sys_fill_D(const tlbf_system *sys, tlbf_state *st);
 
+/* One of a joint's six axes (three rotations, then three translations, in
+ * F): its direction, value and partial derivatives with respect to the
+ * description coordinates it depends on. */
+typedef struct tlbf_sys_axis {
+    double dir[3];
+    double value;
+    int n;
+    int coord[6];
+    double dvalue[6];
+} tlbf_sys_axis;
+/* Custom joints from their functions, the others as identity functions of
+ * their coordinates (PIN z; UNIVERSAL x, y; GIMBAL/BALL x, y, z; FREE adds
+ * translations); qd holds every description coordinate. */
+void tlbf_sys_joint_axes(const tlbf_joint_desc *j, const double *qd, tlbf_sys_axis ax[6]);
+
 /* ----------------------------------------------------------- muscle_*.c */
 
 #include "tlbf_muscle.h"
@@ -137,6 +152,13 @@ struct tlbf_muscle_set {
     int *indep, *dep;            /* p, nc */
     double *Phi, *A, *X, *E;     /* nc n, nc nc, nc p, n p */
     int *ipiv;                   /* nc */
+    /* body kinematics composed from the joints (muscle_kinematics.c) */
+    tlbf_muscle_kinematics kinematics; /* the route in use */
+    int tree_ok;                 /* every joint a path depends on allows the tree route */
+    int n_tree;                  /* bodies the paths depend on, ground excluded */
+    int *tree_order;             /* n_tree: those bodies, each after its parent */
+    tlbf_sb_transform *X_PF;     /* nb: each body's joint frame in its parent */
+    tlbf_sb_transform *X_MB;     /* nb: the body in its joint's moving frame */
 };
 
 /* Evaluate every path at the state's configuration into set->length and,
@@ -144,5 +166,13 @@ struct tlbf_muscle_set {
  * gets NaN entries and solved[i] = 0; the others are still evaluated, and
  * the first such error is returned (muscle_paths.c). */
 int tlbf_msys_eval_paths(tlbf_muscle_set *set, tlbf_state *st, int jacobian, tlbf_error *err);
+
+/* muscle_kinematics.c: which bodies the paths depend on, their order and
+ * joint frames, and whether the tree route can serve them (at create). */
+int tlbf_msys_kinematics_init(tlbf_muscle_set *set, tlbf_error *err);
+/* Every such body's pose into set->pose and, when `jacobian`, its frame
+ * Jacobian at its origin into set->Jb (J_done set), from set->qd and
+ * st->D (filled by the caller), with no call into Simbody. */
+void tlbf_msys_tree_kinematics(tlbf_muscle_set *set, const tlbf_state *st, int jacobian);
 
 #endif

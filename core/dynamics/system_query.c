@@ -117,15 +117,9 @@ static int check_body(const tlbf_system *sys, int body, const char *what, int al
  * derivatives with respect to description coordinates): custom joints from
  * their functions, the others as identity functions of their coordinates
  * (PIN z; UNIVERSAL x, y; GIMBAL/BALL x, y, z; FREE adds translations). */
-typedef struct axis_eval {
-    double dir[3];
-    double value;
-    int n;
-    int coord[6];
-    double dvalue[6];
-} axis_eval;
+typedef tlbf_sys_axis axis_eval;
 
-static void joint_axes(const tlbf_joint_desc *j, const double *qd, axis_eval ax[6])
+void tlbf_sys_joint_axes(const tlbf_joint_desc *j, const double *qd, tlbf_sys_axis ax[6])
 {
     memset(ax, 0, 6 * sizeof *ax);
     for (int a = 0; a < 6; ++a)
@@ -251,7 +245,7 @@ static int kinematic_frame_jacobian(const tlbf_system *sys, tlbf_state *st, int 
     for (int l = nch - 1; l >= 0; --l) {
         const tlbf_joint_desc *j = &d->joints[sys->body_joint[chain[l]]];
         axis_eval ax[6];
-        joint_axes(j, st->qd, ax);
+        tlbf_sys_joint_axes(j, st->qd, ax);
         /* w_a in F */
         double w[3][3], R[9], Racc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
         for (int a = 0; a < 3; ++a) {

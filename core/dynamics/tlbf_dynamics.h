@@ -416,6 +416,23 @@ const struct tlbf_muscle *tlbf_muscle_set_muscle(const tlbf_muscle_set *set, int
 /* Muscle index by name, -1 when absent. */
 int tlbf_muscle_set_find(const tlbf_muscle_set *set, const char *name);
 
+/* Where a muscle set takes the body poses and frame Jacobians its paths
+ * need (docs/paths.md, "Speed"). TREE composes them in C from the
+ * description's joints, once per evaluation for every body a path depends
+ * on, without realizing Simbody (the default wherever every such joint is a
+ * weld, pin, universal, gimbal or custom joint, whose u are qdot). SIMBODY
+ * asks Simbody for each body's frame Jacobian (the route for ball and free
+ * joints, and the reference the tree route is tested against). */
+typedef enum tlbf_muscle_kinematics {
+    TLBF_MUSCLE_KINEMATICS_TREE = 0,
+    TLBF_MUSCLE_KINEMATICS_SIMBODY
+} tlbf_muscle_kinematics;
+/* Selects the route; TLBF_EUNSUPPORTED (naming the joint) when TREE cannot
+ * serve this model. */
+int tlbf_muscle_set_use_kinematics(tlbf_muscle_set *set, tlbf_muscle_kinematics k,
+                                   tlbf_error *err);
+tlbf_muscle_kinematics tlbf_muscle_set_kinematics(const tlbf_muscle_set *set);
+
 /* What `tlbf info` lists per muscle. Strings point into the description. */
 typedef struct tlbf_muscle_summary {
     const char *name;
