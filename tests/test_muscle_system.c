@@ -183,6 +183,14 @@ static void drop_unsupported_wraps(tlbf_model_desc *d)
     }
 }
 
+static void build_model(fixture *f, tlbf_path_engine engine)
+{
+    drop_unsupported_wraps(&f->d);
+    OK(tlbf_system_build(&f->d, &f->sys, &err));
+    OK(tlbf_state_create(f->sys, &f->st, &err));
+    OK(tlbf_muscle_set_create(f->sys, engine, &f->set, &err));
+}
+
 static void open_model(fixture *f, const char *json, const char *path, const char *variant,
                        tlbf_path_engine engine)
 {
@@ -191,10 +199,18 @@ static void open_model(fixture *f, const char *json, const char *path, const cha
         OK(tlbf_model_read_json_string(json, "chain.json", variant, &f->d, &err));
     else
         OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
-    drop_unsupported_wraps(&f->d);
-    OK(tlbf_system_build(&f->d, &f->sys, &err));
-    OK(tlbf_state_create(f->sys, &f->st, &err));
-    OK(tlbf_muscle_set_create(f->sys, engine, &f->set, &err));
+    build_model(f, engine);
+}
+
+/* The model with every wrap object's quadrant "all", analytic engine: where
+ * its path equals the model's own, no quadrant is acting. */
+static void open_model_free_quadrants(fixture *f, const char *path, const char *variant)
+{
+    memset(f, 0, sizeof *f);
+    OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
+    for (int w = 0; w < f->d.n_wrap_objects; ++w)
+        snprintf(f->d.wrap_objects[w].quadrant, sizeof f->d.wrap_objects[w].quadrant, "all");
+    build_model(f, TLBF_PATHS_ANALYTIC);
 }
 
 static void close_model(fixture *f)
@@ -1128,124 +1144,186 @@ static void test_shoulder_continuity(void **state)
     assert_int_equal(defects, 0);
 }
 
-/* Where both engines claim the same geometry: shortest paths over via
- * points, spheres and cylinders, and no quadrant (OpenSim's quadrant keeps a
- * path on one side where a geodesic would leave it: different by design). */
-static int same_claim(const fixture *f, int i)
+/* Does muscle i touch an ellipsoid or a torus in this evaluation (contact
+ * mask m)? There the analytic engine follows OpenSim's wrap methods, not
+ * geodesics: the engines differ by design. */
+static int touches_method_surface(const fixture *f, int i, unsigned long long m)
 {
-    const tlbf_muscle_desc *m = tlbf_muscle_set_desc(f->set, i);
-    for (int k = 0; k < m->n_wraps; ++k) {
-        const tlbf_wrap_object_desc *w = &f->d.wrap_objects[m->wraps[k].wrap_object];
-        if (w->active && strcmp(w->quadrant, "all")) return 0;
+    const tlbf_muscle_desc *md = tlbf_muscle_set_desc(f->set, i);
+    for (int k = 0, w = 0; k < md->n_wraps; ++k) {
+        const tlbf_wrap_object_desc *o = &f->d.wrap_objects[md->wraps[k].wrap_object];
+        if (!o->active) continue;
+        if ((o->type == TLBF_WRAP_ELLIPSOID || o->type == TLBF_WRAP_TORUS) && w < 32 &&
+            (m >> w & 1))
+            return 1;
+        ++w;
     }
-    return engine_exact(f, i);
+    return 0;
 }
 
-/* The engines agree on the shoulder over sweeps of elevation, plane and
- * rotation wherever both see the same contacts; a sweep in random order
+/* One sweep sample of every muscle with one engine: lengths, manifold
+ * moment arms and contact masks (~0 for a path the engine refused). */
+typedef struct engine_sample {
+    double *l, *R;
+    unsigned long long *mask;
+} engine_sample;
+
+static void sample_engine(fixture *f, const double *q, engine_sample *x, int k, int r, int p)
+{
+    OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+    OK(tlbf_state_assemble(f->sys, f->st, &err));
+    int rc = tlbf_muscle_moment_arms(f->set, f->st, x->l + (size_t)k * r,
+                                     x->R + (size_t)k * r * p, &err);
+    if (rc && rc != TLBF_ENUMERIC) fail_msg("moment arms -> %d: %s", rc, err.message);
+    for (int i = 0; i < r; ++i)
+        x->mask[(size_t)k * r + i] =
+            tlbf_muscle_path_solved(f->set, i) ? tlbf_muscle_path_contact_mask(f->set, i) : ~0ULL;
+}
+
+static double max_moment_arm_gap(const engine_sample *a, const engine_sample *b, size_t k, int i,
+                                 int r, int p)
+{
+    double w = 0;
+    for (int j = 0; j < p; ++j)
+        w = fmax(w, fabs(a->R[k * r * p + i + (size_t)r * j] - b->R[k * r * p + i + (size_t)r * j]));
+    return w;
+}
+
+/* Per muscle, over the sweeps: samples compared (wrapped among them) and
+ * their worst gaps; samples where the engines differ by design. */
+typedef struct engine_tally {
+    int same, same_wrapped, quadrant, method, contacts, refused;
+    double wl, wr, quadrant_l, quadrant_r, method_l, method_r;
+} engine_tally;
+
+/* Classify muscle i's sample k: where both engines claim the same geometry
+ * (same contacts, no ellipsoid or torus touched, and no quadrant acting:
+ * the analytic engine gives the same path with every quadrant "all"), the
+ * gaps are tallied as agreement; else as a difference by design. */
+static void tally_sample(const fixture *a, const engine_sample *xa, const engine_sample *xs,
+                         const engine_sample *xf, size_t k, int i, int r, int p, engine_tally *t)
+{
+    size_t at = k * r + i;
+    unsigned long long ma = xa->mask[at], ms = xs->mask[at];
+    if (ma == ~0ULL || ms == ~0ULL || xf->mask[at] == ~0ULL) {
+        ++t->refused;
+        return;
+    }
+    double dl = fabs(xa->l[at] - xs->l[at]), dr = max_moment_arm_gap(xa, xs, k, i, r, p);
+    if (ma != ms) {
+        ++t->contacts;
+    } else if (touches_method_surface(a, i, ma)) {
+        ++t->method;
+        t->method_l = fmax(t->method_l, dl), t->method_r = fmax(t->method_r, dr);
+    } else if (xf->mask[at] != ma || fabs(xa->l[at] - xf->l[at]) > 1e-12 ||
+               max_moment_arm_gap(xa, xf, k, i, r, p) > 1e-10) {
+        ++t->quadrant;
+        t->quadrant_l = fmax(t->quadrant_l, dl), t->quadrant_r = fmax(t->quadrant_r, dr);
+    } else {
+        ++t->same;
+        t->same_wrapped += (ma & 0xffffffffULL) != 0; /* the high bits: conditional points */
+        t->wl = fmax(t->wl, dl), t->wr = fmax(t->wr, dr);
+    }
+}
+
+/* The engines on the constrained shoulder over sweeps of elevation, plane
+ * and rotation: where both claim the same geometry they agree to the
+ * issue's 1e-6 m in length and 1e-5 m in moment arm; the samples where they
+ * differ by design (a quadrant acting, OpenSim's ellipsoid and torus
+ * methods, other contacts) are counted and their gaps printed per muscle
+ * (docs/paths.md, "How the engines compare"). A sweep in a shuffled order
  * gives the same numbers as in order, for each engine. */
 static void test_shoulder_engines(void **state)
 {
     (void)state;
     enum { NS = 30 };
-    fixture a, s;
+    fixture a, s, fq;
     open_model(&a, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_ANALYTIC);
     open_model(&s, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_SIMBODY);
+    open_model_free_quadrants(&fq, tlbf_test_source(SHOULDER), "constrained");
     int r = tlbf_muscle_set_count(a.set), p = tlbf_muscle_set_n_independent(a.set);
     size_t blk = (size_t)r * p;
-    double *Ra = calloc(NS * blk, sizeof *Ra), *Rs = calloc(NS * blk, sizeof *Rs);
-    double *la = calloc((size_t)NS * r, sizeof *la), *ls = calloc((size_t)NS * r, sizeof *ls);
-    double *R2 = calloc(blk, sizeof *R2), *l2 = calloc((size_t)r, sizeof *l2);
-    unsigned long long *ma = calloc((size_t)NS * r, sizeof *ma),
-                       *ms = calloc((size_t)NS * r, sizeof *ms);
+    engine_sample x[3];
+    for (int e = 0; e < 3; ++e) {
+        x[e].l = calloc((size_t)NS * r, sizeof *x[e].l);
+        x[e].R = calloc(NS * blk, sizeof *x[e].R);
+        x[e].mask = calloc((size_t)NS * r, sizeof *x[e].mask);
+    }
+    engine_sample y = {calloc((size_t)r, sizeof(double)), calloc(blk, sizeof(double)),
+                       calloc((size_t)r, sizeof(unsigned long long))};
+    engine_tally *t = calloc((size_t)r, sizeof *t);
     const char *sweep[] = {"shoulder_elv", "elv_angle", "shoulder_rot"};
-    double wl = 0, wr = 0, worder = 0;
-    int worst_muscle = 0;
-    int compared = 0, differ = 0, refused = 0;
-    int valid[NS];
+    double worder = 0;
+    fixture *fx[3] = {&a, &s, &fq};
     for (int w = 0; w < 3; ++w) {
         int c = tlbf_system_find_coordinate(a.sys, sweep[w]);
         const tlbf_coordinate_desc *cd = &a.d.coords[tlbf_system_coordinate_desc(a.sys, c)];
         double q[13] = {0};
         for (int k = 0; k < NS; ++k) {
             q[c] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (NS - 1);
-            valid[k] = 1;
-            for (int e = 0; e < 2; ++e) {
-                fixture *f = e ? &s : &a;
-                OK(tlbf_state_set_q(f->sys, f->st, q, &err));
-                OK(tlbf_state_assemble(f->sys, f->st, &err));
-                int rc = tlbf_muscle_moment_arms(f->set, f->st, (e ? ls : la) + (size_t)k * r,
-                                                 (e ? Rs : Ra) + k * blk, &err);
-                if (rc && rc != TLBF_ENUMERIC) fail_msg("moment arms -> %d: %s", rc, err.message);
-                if (rc) valid[k] = 0;
-                for (int i = 0; i < r; ++i) {
-                    (e ? ms : ma)[(size_t)k * r + i] = tlbf_muscle_path_contact_mask(f->set, i);
-                    refused += !tlbf_muscle_path_solved(f->set, i);
-                    /* an unsolved path's entries are NaN: never compared */
-                    if (!tlbf_muscle_path_solved(f->set, i))
-                        (e ? ms : ma)[(size_t)k * r + i] = ~0ULL;
-                }
-            }
+            for (int e = 0; e < 3; ++e)
+                sample_engine(fx[e], q, &x[e], k, r, (int)p);
+            for (int i = 0; i < r; ++i)
+                tally_sample(&a, &x[0], &x[1], &x[2], (size_t)k, i, r, p, &t[i]);
         }
-        for (int k = 0; k < NS; ++k)
-            for (int i = 0; i < r; ++i) {
-                if (!same_claim(&a, i)) continue;
-                if (ma[(size_t)k * r + i] == ~0ULL || ms[(size_t)k * r + i] == ~0ULL) continue;
-                if (ma[(size_t)k * r + i] != ms[(size_t)k * r + i]) {
-                    ++differ;
-                    continue;
-                }
-                ++compared;
-                if (fabs(la[(size_t)k * r + i] - ls[(size_t)k * r + i]) > wl) worst_muscle = i;
-                wl = fmax(wl, fabs(la[(size_t)k * r + i] - ls[(size_t)k * r + i]));
-                for (int j = 0; j < p; ++j)
-                    wr = fmax(
-                        wr,
-                        fabs(Ra[k * blk + i + (size_t)r * j] - Rs[k * blk + i + (size_t)r * j]));
-            }
-        /* the same sweep again in a shuffled order */
+        /* the same sweep again in a shuffled order, both engines */
         for (int kk = 0; kk < NS; ++kk) {
             int k = (kk * 37) % NS;
-            if (!valid[k]) continue;
             q[c] = cd->range[0] + (cd->range[1] - cd->range[0]) * k / (NS - 1);
             for (int e = 0; e < 2; ++e) {
-                fixture *f = e ? &s : &a;
-                OK(tlbf_state_set_q(f->sys, f->st, q, &err));
-                OK(tlbf_state_assemble(f->sys, f->st, &err));
-                if (!solved(tlbf_muscle_moment_arms(f->set, f->st, l2, R2, &err), "shuffled"))
-                    fail_msg("a pose solved in order was refused out of order");
+                sample_engine(fx[e], q, &y, 0, r, p);
                 for (int i = 0; i < r; ++i) {
-                    worder = fmax(worder, fabs(l2[i] - (e ? ls : la)[(size_t)k * r + i]));
+                    if (x[e].mask[(size_t)k * r + i] == ~0ULL) continue;
+                    if (y.mask[i] != x[e].mask[(size_t)k * r + i])
+                        fail_msg("%s: the shuffled sweep changed the contacts",
+                                 tlbf_muscle_set_desc(a.set, i)->name);
+                    worder = fmax(worder, fabs(y.l[i] - x[e].l[(size_t)k * r + i]));
                     for (int j = 0; j < p; ++j)
-                        worder = fmax(worder,
-                                      fabs(R2[i + (size_t)r * j] -
-                                           (e ? Rs : Ra)[k * blk + i + (size_t)r * j]));
+                        worder = fmax(worder, fabs(y.R[i + (size_t)r * j] -
+                                                   x[e].R[k * blk + i + (size_t)r * j]));
                 }
             }
         }
     }
-    print_message(
-        "shoulder, analytic vs simbody on %d muscle-samples over via points, spheres "
-        "and cylinders without quadrants, with the same contacts (%d differ; %d muscle-samples of "
-        "%d refused by an "
-        "engine): length %.2e m (%s), moment arm %.2e m; shuffled sweep differs by %.2e\n",
-        compared, differ, refused, 2 * 3 * NS * r, wl,
-        tlbf_muscle_set_desc(a.set, worst_muscle)->name, wr, worder);
-    assert_true(refused <= 3 * NS * r / 4);
-    assert_true(compared > 0);
-    assert_below(wl, 1e-6);
-    assert_below(wr, 1e-5);
+    engine_tally all = {0};
+    print_message("shoulder (constrained), analytic vs simbody over %d-step sweeps of %s, %s, %s; "
+                  "per muscle: samples with the same geometry (wrapped) and the worst gaps in "
+                  "length / moment arm (m); different by design: a quadrant acting, OpenSim's "
+                  "ellipsoid or torus method, other contacts; refused\n",
+                  NS, sweep[0], sweep[1], sweep[2]);
+    for (int i = 0; i < r; ++i) {
+        const engine_tally *u = &t[i];
+        print_message("  %-8s same %3d (%3d wrapped) %.1e / %.1e | quadrant %3d %.1e / %.1e | "
+                      "method %3d %.1e / %.1e | contacts %3d | refused %3d\n",
+                      tlbf_muscle_set_desc(a.set, i)->name, u->same, u->same_wrapped, u->wl, u->wr,
+                      u->quadrant, u->quadrant_l, u->quadrant_r, u->method, u->method_l,
+                      u->method_r, u->contacts, u->refused);
+        all.same += u->same, all.same_wrapped += u->same_wrapped, all.quadrant += u->quadrant;
+        all.method += u->method, all.contacts += u->contacts, all.refused += u->refused;
+        all.wl = fmax(all.wl, u->wl), all.wr = fmax(all.wr, u->wr);
+    }
+    print_message("  all: same geometry %d (%d wrapped): length %.2e m, moment arm %.2e m; "
+                  "quadrant %d, method %d, contacts %d, refused %d; shuffled sweeps differ by "
+                  "%.2e\n",
+                  all.same, all.same_wrapped, all.wl, all.wr, all.quadrant, all.method,
+                  all.contacts, all.refused, worder);
+    assert_true(all.refused <= 3 * NS * r / 4);
+    assert_true(all.same_wrapped >= 10); /* the agreement covers wrapped paths */
+    assert_below(all.wl, 1e-6);
+    assert_below(all.wr, 1e-5);
     assert_below(worder, 1e-12);
-    free(Ra);
-    free(Rs);
-    free(la);
-    free(ls);
-    free(R2);
-    free(l2);
-    free(ma);
-    free(ms);
+    for (int e = 0; e < 3; ++e) {
+        free(x[e].l);
+        free(x[e].R);
+        free(x[e].mask);
+    }
+    free(y.l);
+    free(y.R);
+    free(y.mask);
+    free(t);
     close_model(&a);
     close_model(&s);
+    close_model(&fq);
 }
 
 int main(int argc, char **argv)
