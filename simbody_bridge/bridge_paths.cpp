@@ -427,6 +427,7 @@ struct PieceResult {
  * clearance (zero for a tangent line). */
 struct Recovered {
     Vec3 P[max_surfaces_per_piece], Q[max_surfaces_per_piece];
+    Vec3 e_in[max_surfaces_per_piece]; /* the direction the path arrives at each surface */
     double gapP[max_surfaces_per_piece], gapQ[max_surfaces_per_piece];
     double straight;   /* the straight parts' length */
     double worst_unit; /* | |e| - 1 | of the lines' directions */
@@ -455,6 +456,7 @@ void recover(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piec
         Vec3 P_S, Q_S;
         rc.gapP[j] = path_surface_tangent(g, ~X * x0, ~X.R() * e, ~X * nearP[j], P_S);
         rc.P[j] = X * P_S;
+        rc.e_in[j] = e;
         const Vec3 line_moment = Fs[0] + cross(rc.P[j] - X.p(), e);
         const Vec3 x1 = X.p() + cross(e_unit, line_moment);
         rc.gapQ[j] = path_surface_tangent(g, ~X * x1, ~X.R() * e_unit, ~X * nearQ[j], Q_S);
@@ -546,6 +548,46 @@ int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const
     return 0;
 }
 
+/* The length of the geodesic from P to Q (ground) that a path arriving
+ * along e_in follows over a sphere (the great circle) or a cylinder (the
+ * helix round its z axis); false for other surfaces. CablePath integrates
+ * its geodesics numerically, with an error of up to about 1e-7 m that does
+ * not vary smoothly with the end points, so central differences of its own
+ * length are noisy; the closed form between its contact points is smooth,
+ * and off by only the square of their error (they are where the length is
+ * stationary). */
+bool closed_form_arc(const PathSurface &g, const Transform &X, const Vec3 &P, const Vec3 &Q,
+                     const Vec3 &e_in, double &length)
+{
+    const Vec3 p = ~X * P, q = ~X * Q, e = ~X.R() * e_in;
+    if (g.type == TLBF_WRAP_SPHERE) {
+        length = g.radius * std::atan2(cross(p, q).norm(), dot(p, q));
+        return true;
+    }
+    if (g.type != TLBF_WRAP_CYLINDER) return false;
+    double turn = std::atan2(p[0] * q[1] - p[1] * q[0], p[0] * q[0] + p[1] * q[1]);
+    const double travel = p[0] * e[1] - p[1] * e[0]; /* + when the path turns positively */
+    if (travel * turn < 0) turn += travel > 0 ? 2 * Pi : -2 * Pi;
+    length = std::sqrt(g.radius * turn * g.radius * turn + (q[2] - p[2]) * (q[2] - p[2]));
+    return true;
+}
+
+/* The piece's length from the recovered contact points where every surface
+ * on it has a closed-form geodesic; else CablePath's own. */
+double piece_length(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
+                    const Recovered &rc, double cable_length)
+{
+    double length = rc.straight;
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        double arc;
+        if (!closed_form_arc(surface_of(ps, l, pc.contacts[j]), ps->pose[(size_t)pc.contacts[j].wrap],
+                             rc.P[j], rc.Q[j], rc.e_in[j], arc))
+            return cable_length;
+        length += arc;
+    }
+    return length;
+}
+
 /* Solve one wrapped piece with its CablePath, restarted from the hints;
  * over ellipsoids and tori (approximate hints), restarted again from where
  * it stopped until the length settles; then checked. */
@@ -583,6 +625,7 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
     }
     const int code = check_wrapped(ps, l, pc, A, B, res, rc, err);
     if (code) return code;
+    res.length = piece_length(ps, l, pc, rc, res.length);
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
         add_point(out, rc.P[j]);
         add_point(out, rc.Q[j]);

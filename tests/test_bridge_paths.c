@@ -261,6 +261,7 @@ static void check_fd(tlbf_sb_paths *p, int n, const int *active, double *x, tlbf
     result r;
     solve_ok(p, n, active, x, poses, &r);
     const double h = 1e-5;
+    double worst[MAX_POINTS] = {0};
     for (int k = 0; k < 3 * n; ++k) {
         const double keep = x[k];
         x[k] = keep + h;
@@ -268,8 +269,11 @@ static void check_fd(tlbf_sb_paths *p, int n, const int *active, double *x, tlbf
         x[k] = keep - h;
         const double lm = length_at(p, n, active, x, poses);
         x[k] = keep;
+        worst[k / 3] = fmax(worst[k / 3], fabs(-(lp - lm) / (2 * h) - r.point_force[k]));
         assert_near(-(lp - lm) / (2 * h), r.point_force[k], point_tol[k / 3]);
     }
+    for (int k = 0; k < n; ++k)
+        print_message("point %d: |F + dl/dx| = %.2e\n", k, worst[k]);
     for (int w = 0; w < n_wraps; ++w)
         for (int i = 0; i < 3; ++i) { /* moving the surface by dp changes l by -F . dp */
             const double keep = poses[w].p[i];
@@ -309,9 +313,10 @@ static void test_forces_are_length_gradient(void **state)
     assert_int_equal(r.wrap_contact[1], 1);
     assert_int_equal(r.wrap_contact[2], 1);
     /* CablePath integrates its geodesics numerically: its unit forces match
-     * -dl/dx to 5e-8 over the sphere, 1.6e-6 over the cylinder and only
-     * 1.3e-4 over the ellipsoid (points 2 and 3; docs/paths.md) */
-    const double point_tol[4] = {1e-7, 5e-6, 5e-4, 5e-4};
+     * -dl/dx to 7e-8 over the sphere, 2.5e-7 over the cylinder (lengths
+     * there in closed form between its contact points) and only 1.3e-4 over
+     * the ellipsoid (points 2 and 3; docs/paths.md) */
+    const double point_tol[4] = {2e-7, 1e-6, 5e-4, 5e-4};
     check_fd(p, 4, active, x, poses, 3, point_tol, 5e-4);
     tlbf_sb_paths_free(p);
 }

@@ -294,8 +294,11 @@ static int engine_exact(const fixture *f, int i)
     return 1;
 }
 
-/* Central-difference step: CablePath's lengths carry solver noise of about
- * 1e-11 m, which a step of 1e-6 would magnify to 1e-5 m. */
+/* Central-difference step: over ellipsoids and tori CablePath's lengths are
+ * its integrated geodesics', with a noise of about 1e-11 m that a step of
+ * 1e-6 would magnify to 1e-5 m (over spheres and cylinders the bridge reads
+ * the closed-form length between CablePath's contact points, which is
+ * smooth). */
 static double fd_step(const fixture *f)
 {
     return tlbf_muscle_set_engine(f->set) == TLBF_PATHS_SIMBODY ? 1e-4 : 1e-6;
@@ -357,9 +360,8 @@ static void test_jacobian_fd(void **state)
             }
             print_message("%s engine, %s: max |L - FD| = %.2e m\n",
                           tlbf_path_engine_name((tlbf_path_engine)e), variants[v], worst);
-            /* CablePath converges its geodesic to a tolerance, not to rounding:
-             * measured 6e-6 m here (docs/paths.md) */
-            assert_below(worst, e == TLBF_PATHS_SIMBODY ? 1e-5 : 1e-6);
+            /* measured 9e-11 m analytic, 1.2e-9 m CablePath (docs/paths.md) */
+            assert_below(worst, 1e-6);
             close_model(&f);
         }
 }
@@ -1046,11 +1048,9 @@ static void test_shoulder_fd(void **state)
                           variants[v], tlbf_path_engine_name((tlbf_path_engine)e), worst, exact,
                           tlbf_muscle_set_count(f.set), inexact_worst);
             inexact_worst = 0;
-            /* the issue's 1e-6 m holds for the analytic engine; CablePath's
-             * geodesic solver converges to about 1e-5 relative, so its
-             * forces miss -dl/dq by up to 6.5e-6 m here (docs/paths.md):
-             * held to 1e-5 m, an open gap */
-            assert_below(worst, e == TLBF_PATHS_ANALYTIC ? 1e-6 : 1e-5);
+            /* the issue's 1e-6 m; measured 8e-11 m analytic, 1.2e-8 m
+             * CablePath (docs/paths.md) */
+            assert_below(worst, 1e-6);
             close_model(&f);
         }
 }
