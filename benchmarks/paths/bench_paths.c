@@ -142,6 +142,14 @@ static int op_muscle_paths(void *vctx, int k, tlbf_error *err)
     return tlbf_muscle_paths(c->set, c->st, c->length, c->L, NULL, err);
 }
 
+/* The same with paths the engine refuses (their rows NaN): the whole
+ * model's L as a caller gets it. */
+static int op_all_paths(void *vctx, int k, tlbf_error *err)
+{
+    int rc = op_muscle_paths(vctx, k, err);
+    return rc == TLBF_ENUMERIC ? 0 : rc;
+}
+
 /* N_POSES configurations: each independent coordinate at a fixed fraction
  * of its range (a fixed function of the pose and coordinate index, so every
  * run evaluates the same poses), dependents assembled. */
@@ -199,6 +207,9 @@ typedef struct shoulder {
     int n_measured;
     muscle_ctx whole[3]; /* the measured muscles together: analytic, simbody, and analytic
                             on Simbody's frame Jacobians (the muscle set's other route) */
+    muscle_ctx all;      /* every muscle of the model, analytic, unsolved paths included */
+    int all_unsolved;    /* muscle-poses of `all` the engine refuses, of N_POSES r */
+    int all_index[64];
     muscle_ctx *one;     /* 2 per selected muscle: analytic, simbody */
 } shoulder;
 
@@ -285,11 +296,22 @@ static int shoulder_open(bench_run *r, shoulder *s, tlbf_error *err)
     }
     if (s->n_measured == 0)
         return tlbf_error_set(err, TLBF_EINVAL, "%s: no muscle both engines solve", r->o.model);
+    int *every = s->all_index, n_all = s->d.n_muscles < 64 ? s->d.n_muscles : 64;
+    for (int i = 0; i < n_all; ++i)
+        every[i] = i;
     for (int e = 0; e < 2; ++e)
         if (muscles_ctx(s, idx, s->n_measured, e ? TLBF_PATHS_SIMBODY : TLBF_PATHS_ANALYTIC,
                         &s->whole[e], err))
             return -1;
-    if (muscles_ctx(s, idx, s->n_measured, TLBF_PATHS_ANALYTIC, &s->whole[2], err)) return -1;
+    if (muscles_ctx(s, idx, s->n_measured, TLBF_PATHS_ANALYTIC, &s->whole[2], err) ||
+        muscles_ctx(s, every, n_all, TLBF_PATHS_ANALYTIC, &s->all, err))
+        return -1;
+    for (int p = 0; p < N_POSES; ++p) {
+        tlbf_error why;
+        if (op_muscle_paths(&s->all, p, &why) == TLBF_ENUMERIC)
+            for (int i = 0; i < s->all.r; ++i)
+                s->all_unsolved += !tlbf_muscle_path_solved(s->all.set, i);
+    }
     return tlbf_muscle_set_use_kinematics(s->whole[2].set, TLBF_MUSCLE_KINEMATICS_SIMBODY, err);
 }
 
@@ -297,6 +319,7 @@ static void shoulder_close(shoulder *s)
 {
     for (int e = 0; e < 3; ++e)
         muscle_ctx_close(&s->whole[e]);
+    muscle_ctx_close(&s->all);
     for (int k = 0; s->one && k < 2 * s->n_sel; ++k)
         muscle_ctx_close(&s->one[k]);
     free(s->one);
@@ -323,7 +346,9 @@ static int shoulder_figures(bench_run *r, shoulder *s, tlbf_error *err)
     if (!add_figure(r, "shoulder/L/simbody", "L matrix", op_muscle_paths, &s->whole[1], 1, err) ||
         !add_figure(r, "shoulder/L/analytic", "L matrix", op_muscle_paths, &s->whole[0], 0, err) ||
         !add_figure(r, "shoulder/L/analytic_simbody_kinematics", "L matrix", op_muscle_paths,
-                    &s->whole[2], 0, err))
+                    &s->whole[2], 0, err) ||
+        !add_figure(r, "shoulder/L_all_muscles/analytic_alone", "L matrix", op_all_paths, &s->all,
+                    0, err))
         return -1;
     return measure_group(r, first, r->n_fig, err);
 }
@@ -579,6 +604,8 @@ int main(int argc, char **argv)
             json_array_append_new(left, x);
         }
     json_object_set_new(par, "muscles_left_out", left);
+    json_object_set_new(par, "all_muscles", json_integer(s.all.r));
+    json_object_set_new(par, "all_muscles_unsolved_muscle_poses", json_integer(s.all_unsolved));
     json_object_set_new(par, "poses", json_integer(N_POSES));
     json_object_set_new(par, "batches", json_integer(r->o.batches));
     json_object_set_new(par, "calls_per_region", json_integer(r->o.calls));
@@ -592,6 +619,9 @@ int main(int argc, char **argv)
            r->o.model, s.n_measured, s.whole[0].n, r->o.batches);
     for (int k = 0; k < s.n_sel; ++k)
         if (!s.measured[k]) printf("left out: %s: %s\n", s.d.muscles[s.sel[k]].name, s.why[k]);
+    printf("shoulder/L_all_muscles: all %d muscles, analytic; %d of %d muscle-poses unsolved "
+           "(NaN rows)\n",
+           s.all.r, s.all_unsolved, s.all.r * N_POSES);
     printf("instructions per evaluation: perf %s; callgrind %s\n", r->b.perf_status,
            r->b.callgrind_status);
     if (report(r, &err) || tlbf_bench_write(&r->b, r->o.out, &err)) return fail(&err);
