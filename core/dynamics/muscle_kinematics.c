@@ -102,6 +102,9 @@ static void body_jacobian(const tlbf_muscle_set *set, const tlbf_state *st, int 
     double *J = set->Jb + 6 * (size_t)n * b;
     double d[3] = {ob[0] - (op ? op[0] : 0), ob[1] - (op ? op[1] : 0), ob[2] - (op ? op[2] : 0)};
     double rel[3] = {ob[0] - X_GM->p[0], ob[1] - X_GM->p[1], ob[2] - X_GM->p[2]};
+    int moving[6], n_moving = 0; /* the axes that depend on a coordinate */
+    for (int a = 0; a < 6; ++a)
+        if (ax[a].n > 0) moving[n_moving++] = a;
     for (int i = 0; i < n; ++i) {
         double *o = J + 6 * (size_t)i;
         if (Jp) {
@@ -115,7 +118,8 @@ static void body_jacobian(const tlbf_muscle_set *set, const tlbf_state *st, int 
         }
         double om[3] = {0, 0, 0}, pd[3] = {0, 0, 0};
         int moves = 0;
-        for (int a = 0; a < 6; ++a) {
+        for (int k = 0; k < n_moving; ++k) {
+            const int a = moving[k];
             double fd = 0;
             for (int m = 0; m < ax[a].n; ++m)
                 fd += ax[a].dvalue[m] * st->D[ax[a].coord[m] + (size_t)nd * i];
@@ -123,8 +127,8 @@ static void body_jacobian(const tlbf_muscle_set *set, const tlbf_state *st, int 
             moves = 1;
             const double *dir = a < 3 ? w[a] : ax[a].dir;
             double *acc = a < 3 ? om : pd;
-            for (int k = 0; k < 3; ++k)
-                acc[k] += dir[k] * fd;
+            for (int e = 0; e < 3; ++e)
+                acc[e] += dir[e] * fd;
         }
         if (!moves) continue;
         double Om[3], V[3];
