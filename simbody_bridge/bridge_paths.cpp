@@ -37,6 +37,12 @@ constexpr double exact_tolerance = 1e-6;
  * 174 degree wrap over a cylinder converged to a path through it). */
 constexpr double max_turn = 0.9 * 3.14159265358979323846;
 
+/* A longer wrap over a lone sphere or cylinder is walked there from one of
+ * walk_start, at most walk_step more per solve (rad), up to max_walk_turn. */
+constexpr double walk_start = 2.0;
+constexpr double walk_step = 0.35;
+constexpr double max_walk_turn = 1.8 * 3.14159265358979323846;
+
 /* The least clearance of a tangent line the check of a converged path
  * allows (m): CablePath's own noise on small wraps of real muscles. */
 constexpr double tangency_floor = 1e-9;
@@ -56,6 +62,7 @@ struct CableRig {
     std::vector<CableObstacle::Surface> obstacles;
     std::unique_ptr<CablePath> path;
     State state;
+    State fresh; /* the default state: no solve accepted into it */
     Vector_<SpatialVec> F;
 
     CableRig(const std::vector<PathSurface> &all, const std::vector<int> &list)
@@ -72,6 +79,7 @@ struct CableRig {
         }
         sys.realizeTopology();
         state = sys.getDefaultState();
+        fresh = state;
         F.resize(matter.getNumBodies());
     }
 
@@ -560,8 +568,11 @@ bool closed_form_arc(const PathSurface &g, const Transform &X, const Vec3 &P, co
                      const Vec3 &e_in, double &length)
 {
     const Vec3 p = ~X * P, q = ~X * Q, e = ~X.R() * e_in;
-    if (g.type == TLBF_WRAP_SPHERE) {
-        length = g.radius * std::atan2(cross(p, q).norm(), dot(p, q));
+    if (g.type == TLBF_WRAP_SPHERE) { /* the great circle the path enters along e */
+        const Vec3 n = cross(p, e);
+        double turn = std::atan2(dot(cross(p, q), n) / n.norm(), dot(p, q));
+        if (turn < 0) turn += 2 * Pi;
+        length = g.radius * turn;
         return true;
     }
     if (g.type != TLBF_WRAP_CYLINDER) return false;
@@ -588,6 +599,36 @@ double piece_length(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, con
     return length;
 }
 
+/* A wrap beyond max_turn over a lone sphere or cylinder, which CablePath
+ * started afresh would take the short way between its contact points: the
+ * piece's end B is turned back about the wrap's axis (through the surface
+ * origin) until the wrap turns walk_start, solved, then turned forward by at
+ * most walk_step per solve, each answer accepted into the State
+ * (autoUpdateDiscreteVariables) so that the next continues its geodesic the
+ * same way round. The contact point of A does not move; Q turns with B.
+ * Every walk starts from the default State and the State is reset after it,
+ * so the answer depends only on the input. */
+void walk_long_wrap(const tlbf_sb_paths *ps, const Piece &pc, CableRig &rig, const Vec3 &A,
+                    const Vec3 &B, PieceResult &res)
+{
+    const Contact &c = pc.contacts[0];
+    const Transform &X = ps->pose[(size_t)c.wrap];
+    const Vec3 o = X.p(), z = X.R().z().asVec3();
+    Vec3 axis = cross(c.P - o, c.P - A); /* the way the path turns at P */
+    axis = ps->surfaces[(size_t)rig.surfaces[0]].type == TLBF_WRAP_CYLINDER
+        ? (dot(axis, z) >= 0 ? z : Vec3(-z))
+        : axis / axis.norm();
+    const double back = c.turn - walk_start;
+    const int steps = (int)std::ceil(back / walk_step);
+    rig.state = rig.fresh;
+    for (int k = 0; k <= steps; ++k) {
+        const Rotation R(-back * (1.0 - (double)k / steps), UnitVec3(axis, true));
+        const Vec3 Bk = o + R * (B - o), Qk = o + R * (c.Q - o);
+        run_rig(ps, pc, rig, A, Bk, &c.P, &Qk, res);
+        rig.state.autoUpdateDiscreteVariables();
+    }
+}
+
 /* Solve one wrapped piece with its CablePath, restarted from the hints;
  * over ellipsoids and tori (approximate hints), restarted again from where
  * it stopped until the length settles; then checked. */
@@ -595,18 +636,22 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
                   const double *pts, tlbf_path_solution *out, PieceResult &res, tlbf_error *err)
 {
     int list_buf[max_surfaces_per_piece];
-    bool approximate = false;
+    bool approximate = false, walk = false;
     Vec3 hintP[max_surfaces_per_piece], hintQ[max_surfaces_per_piece];
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
         const Contact &c = pc.contacts[j];
         const PathSurface &g = surface_of(ps, l, c);
-        if (c.turn > max_turn)
+        const bool walkable = pc.contacts.size() == 1 && c.turn <= max_walk_turn &&
+            (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER);
+        if (c.turn > max_turn && !walkable)
             return fail(err, TLBF_ENUMERIC,
                         "%s: path '%s': the wrap over %s turns %.0f degrees; CablePath cannot "
                         "solve wraps beyond %.0f degrees (its geodesic between the contact points "
-                        "may take the other way round)",
+                        "may take the other way round; a lone sphere or cylinder is walked there, "
+                        "up to %.0f degrees)",
                         solve_where, l.name.c_str(), g.name.c_str(), c.turn * 180 / Pi,
-                        max_turn * 180 / Pi);
+                        max_turn * 180 / Pi, max_walk_turn * 180 / Pi);
+        walk = c.turn > max_turn;
         list_buf[j] = l.wraps[(size_t)c.wrap].surface;
         approximate |= g.type == TLBF_WRAP_ELLIPSOID || g.type == TLBF_WRAP_TORUS;
         hintP[j] = c.P, hintQ[j] = c.Q;
@@ -615,8 +660,12 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
     CableRig &rig = rig_for(ps, ps->key);
     const Vec3 A = to_vec(pts + 3 * pc.first), B = to_vec(pts + 3 * (pc.first + 1));
     Recovered rc;
-    run_rig(ps, pc, rig, A, B, hintP, hintQ, res);
+    if (walk)
+        walk_long_wrap(ps, pc, rig, A, B, res);
+    else
+        run_rig(ps, pc, rig, A, B, hintP, hintQ, res);
     recover(ps, l, pc, rig, A, B, hintP, hintQ, res.f_start, rc);
+    if (walk) rig.state = rig.fresh; /* no answer carries over to the next solve */
     for (int round = 0; approximate && round < polish_rounds; ++round) {
         const double before = res.length;
         run_rig(ps, pc, rig, A, B, rc.P, rc.Q, res);

@@ -391,16 +391,40 @@ static void test_large_jump_keeps_side(void **state)
     const double expected =
         2 * sqrt(0.1 * 0.1 + 0.01 * 0.01 - rcyl * rcyl) + rcyl * (between - 2 * a);
     assert_near(r.length, expected, 5e-7);
-    /* forced round the far side by half a turn: beyond what CablePath solves */
+    /* forced round the far side by 169 degrees: beyond what CablePath holds
+     * from a fresh start, walked there by the bridge; the closed form */
     double x2[6];
     memcpy(x2, x0, sizeof x2);
-    tlbf_error err = {0, ""};
     x2[3] = 0.1 * cos(-2.0), x2[4] = 0.1 * sin(-2.0);
-    assert_int_equal(solve(p, 2, active, x2, &identity_pose, &r, &err), TLBF_ENUMERIC);
+    solve_ok(p, 2, active, x2, &identity_pose, &r);
+    assert_int_equal(r.wrap_contact[0], 1);
+    const double rA = hypot(x2[0], x2[1]), rB = hypot(x2[3], x2[4]);
+    const double span = atan2(x2[1], x2[0]) + 2.0; /* from A to B through +y */
+    const double arc = span - acos(rcyl / rA) - acos(rcyl / rB);
+    assert_near(arc * 180 / pi, 169, 0.5);
+    assert_near(r.length,
+                sqrt(rA * rA - rcyl * rcyl) + sqrt(rB * rB - rcyl * rcyl) + rcyl * arc, 1e-9);
+    assert_below(-r.polyline[4], 0.0); /* P on y > 0 (Q is past the +x axis, below) */
+    /* the same after a short wrap: the walk leaves nothing behind */
+    result again;
+    solve_ok(p, 2, active, x0, &identity_pose, &again);
+    solve_ok(p, 2, active, x2, &identity_pose, &again);
+    assert_true(again.length == r.length);
+    for (int i = 0; i < 6; ++i)
+        assert_true(again.point_force[i] == r.point_force[i]);
+    /* ends just off the surface, forced round the far side: 344 degrees,
+     * beyond the walk */
+    const double x3[6] = {0.0502, 0.002, 0, 0.0502, -0.002, 0};
+    const tlbf_wrap_surface far = cylinder("pulley", rcyl, 0, -1);
+    tlbf_sb_paths *pf = make_paths(1, &far, 2, 1, &w);
+    tlbf_error err = {0, ""};
+    assert_int_equal(solve(pf, 2, active, x3, &identity_pose, &r, &err), TLBF_ENUMERIC);
     assert_string_equal(err.message,
-                        "tlbf_sb_paths_solve: path 'muscle': the wrap over pulley turns 169 "
+                        "tlbf_sb_paths_solve: path 'muscle': the wrap over pulley turns 344 "
                         "degrees; CablePath cannot solve wraps beyond 162 degrees (its geodesic "
-                        "between the contact points may take the other way round)");
+                        "between the contact points may take the other way round; a lone sphere "
+                        "or cylinder is walked there, up to 324 degrees)");
+    tlbf_sb_paths_free(pf);
     tlbf_sb_paths_free(p);
 }
 
