@@ -590,9 +590,10 @@ double piece_length(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, con
 {
     double length = rc.straight;
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const Contact &c = pc.contacts[j];
         double arc;
-        if (!closed_form_arc(surface_of(ps, l, pc.contacts[j]), ps->pose[(size_t)pc.contacts[j].wrap],
-                             rc.P[j], rc.Q[j], rc.e_in[j], arc))
+        if (!closed_form_arc(surface_of(ps, l, c), ps->pose[(size_t)c.wrap], rc.P[j], rc.Q[j],
+                             rc.e_in[j], arc))
             return cable_length;
         length += arc;
     }
