@@ -37,6 +37,12 @@ constexpr double exact_tolerance = 1e-6;
  * 174 degree wrap over a cylinder converged to a path through it). */
 constexpr double max_turn = 0.9 * 3.14159265358979323846;
 
+/* A longer wrap over a lone sphere or cylinder is walked there from one of
+ * walk_start, at most walk_step more per solve (rad), up to max_walk_turn. */
+constexpr double walk_start = 2.0;
+constexpr double walk_step = 0.35;
+constexpr double max_walk_turn = 1.8 * 3.14159265358979323846;
+
 /* The least clearance of a tangent line the check of a converged path
  * allows (m): CablePath's own noise on small wraps of real muscles. */
 constexpr double tangency_floor = 1e-9;
@@ -56,6 +62,7 @@ struct CableRig {
     std::vector<CableObstacle::Surface> obstacles;
     std::unique_ptr<CablePath> path;
     State state;
+    State fresh; /* the default state: no solve accepted into it */
     Vector_<SpatialVec> F;
 
     CableRig(const std::vector<PathSurface> &all, const std::vector<int> &list)
@@ -72,6 +79,7 @@ struct CableRig {
         }
         sys.realizeTopology();
         state = sys.getDefaultState();
+        fresh = state;
         F.resize(matter.getNumBodies());
     }
 
@@ -427,6 +435,7 @@ struct PieceResult {
  * clearance (zero for a tangent line). */
 struct Recovered {
     Vec3 P[max_surfaces_per_piece], Q[max_surfaces_per_piece];
+    Vec3 e_in[max_surfaces_per_piece]; /* the direction the path arrives at each surface */
     double gapP[max_surfaces_per_piece], gapQ[max_surfaces_per_piece];
     double straight;   /* the straight parts' length */
     double worst_unit; /* | |e| - 1 | of the lines' directions */
@@ -455,6 +464,7 @@ void recover(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piec
         Vec3 P_S, Q_S;
         rc.gapP[j] = path_surface_tangent(g, ~X * x0, ~X.R() * e, ~X * nearP[j], P_S);
         rc.P[j] = X * P_S;
+        rc.e_in[j] = e;
         const Vec3 line_moment = Fs[0] + cross(rc.P[j] - X.p(), e);
         const Vec3 x1 = X.p() + cross(e_unit, line_moment);
         rc.gapQ[j] = path_surface_tangent(g, ~X * x1, ~X.R() * e_unit, ~X * nearQ[j], Q_S);
@@ -546,6 +556,80 @@ int check_wrapped(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const
     return 0;
 }
 
+/* The length of the geodesic from P to Q (ground) that a path arriving
+ * along e_in follows over a sphere (the great circle) or a cylinder (the
+ * helix round its z axis); false for other surfaces. CablePath integrates
+ * its geodesics numerically, with an error of up to about 1e-7 m that does
+ * not vary smoothly with the end points, so central differences of its own
+ * length are noisy; the closed form between its contact points is smooth,
+ * and off by only the square of their error (they are where the length is
+ * stationary). */
+bool closed_form_arc(const PathSurface &g, const Transform &X, const Vec3 &P, const Vec3 &Q,
+                     const Vec3 &e_in, double &length)
+{
+    const Vec3 p = ~X * P, q = ~X * Q, e = ~X.R() * e_in;
+    if (g.type == TLBF_WRAP_SPHERE) { /* the great circle the path enters along e */
+        const Vec3 n = cross(p, e);
+        double turn = std::atan2(dot(cross(p, q), n) / n.norm(), dot(p, q));
+        if (turn < 0) turn += 2 * Pi;
+        length = g.radius * turn;
+        return true;
+    }
+    if (g.type != TLBF_WRAP_CYLINDER) return false;
+    double turn = std::atan2(p[0] * q[1] - p[1] * q[0], p[0] * q[0] + p[1] * q[1]);
+    const double travel = p[0] * e[1] - p[1] * e[0]; /* + when the path turns positively */
+    if (travel * turn < 0) turn += travel > 0 ? 2 * Pi : -2 * Pi;
+    length = std::sqrt(g.radius * turn * g.radius * turn + (q[2] - p[2]) * (q[2] - p[2]));
+    return true;
+}
+
+/* The piece's length from the recovered contact points where every surface
+ * on it has a closed-form geodesic; else CablePath's own. */
+double piece_length(const tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece &pc,
+                    const Recovered &rc, double cable_length)
+{
+    double length = rc.straight;
+    for (size_t j = 0; j < pc.contacts.size(); ++j) {
+        const Contact &c = pc.contacts[j];
+        double arc;
+        if (!closed_form_arc(surface_of(ps, l, c), ps->pose[(size_t)c.wrap], rc.P[j], rc.Q[j],
+                             rc.e_in[j], arc))
+            return cable_length;
+        length += arc;
+    }
+    return length;
+}
+
+/* A wrap beyond max_turn over a lone sphere or cylinder, which CablePath
+ * started afresh would take the short way between its contact points: the
+ * piece's end B is turned back about the wrap's axis (through the surface
+ * origin) until the wrap turns walk_start, solved, then turned forward by at
+ * most walk_step per solve, each answer accepted into the State
+ * (autoUpdateDiscreteVariables) so that the next continues its geodesic the
+ * same way round. The contact point of A does not move; Q turns with B.
+ * Every walk starts from the default State and the State is reset after it,
+ * so the answer depends only on the input. */
+void walk_long_wrap(const tlbf_sb_paths *ps, const Piece &pc, CableRig &rig, const Vec3 &A,
+                    const Vec3 &B, PieceResult &res)
+{
+    const Contact &c = pc.contacts[0];
+    const Transform &X = ps->pose[(size_t)c.wrap];
+    const Vec3 o = X.p(), z = X.R().z().asVec3();
+    Vec3 axis = cross(c.P - o, c.P - A); /* the way the path turns at P */
+    axis = ps->surfaces[(size_t)rig.surfaces[0]].type == TLBF_WRAP_CYLINDER
+        ? (dot(axis, z) >= 0 ? z : Vec3(-z))
+        : axis / axis.norm();
+    const double back = c.turn - walk_start;
+    const int steps = (int)std::ceil(back / walk_step);
+    rig.state = rig.fresh;
+    for (int k = 0; k <= steps; ++k) {
+        const Rotation R(-back * (1.0 - (double)k / steps), UnitVec3(axis, true));
+        const Vec3 Bk = o + R * (B - o), Qk = o + R * (c.Q - o);
+        run_rig(ps, pc, rig, A, Bk, &c.P, &Qk, res);
+        rig.state.autoUpdateDiscreteVariables();
+    }
+}
+
 /* Solve one wrapped piece with its CablePath, restarted from the hints;
  * over ellipsoids and tori (approximate hints), restarted again from where
  * it stopped until the length settles; then checked. */
@@ -553,18 +637,22 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
                   const double *pts, tlbf_path_solution *out, PieceResult &res, tlbf_error *err)
 {
     int list_buf[max_surfaces_per_piece];
-    bool approximate = false;
+    bool approximate = false, walk = false;
     Vec3 hintP[max_surfaces_per_piece], hintQ[max_surfaces_per_piece];
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
         const Contact &c = pc.contacts[j];
         const PathSurface &g = surface_of(ps, l, c);
-        if (c.turn > max_turn)
+        const bool walkable = pc.contacts.size() == 1 && c.turn <= max_walk_turn &&
+            (g.type == TLBF_WRAP_SPHERE || g.type == TLBF_WRAP_CYLINDER);
+        if (c.turn > max_turn && !walkable)
             return fail(err, TLBF_ENUMERIC,
                         "%s: path '%s': the wrap over %s turns %.0f degrees; CablePath cannot "
                         "solve wraps beyond %.0f degrees (its geodesic between the contact points "
-                        "may take the other way round)",
+                        "may take the other way round; a lone sphere or cylinder is walked there, "
+                        "up to %.0f degrees)",
                         solve_where, l.name.c_str(), g.name.c_str(), c.turn * 180 / Pi,
-                        max_turn * 180 / Pi);
+                        max_turn * 180 / Pi, max_walk_turn * 180 / Pi);
+        walk = c.turn > max_turn;
         list_buf[j] = l.wraps[(size_t)c.wrap].surface;
         approximate |= g.type == TLBF_WRAP_ELLIPSOID || g.type == TLBF_WRAP_TORUS;
         hintP[j] = c.P, hintQ[j] = c.Q;
@@ -573,8 +661,12 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
     CableRig &rig = rig_for(ps, ps->key);
     const Vec3 A = to_vec(pts + 3 * pc.first), B = to_vec(pts + 3 * (pc.first + 1));
     Recovered rc;
-    run_rig(ps, pc, rig, A, B, hintP, hintQ, res);
+    if (walk)
+        walk_long_wrap(ps, pc, rig, A, B, res);
+    else
+        run_rig(ps, pc, rig, A, B, hintP, hintQ, res);
     recover(ps, l, pc, rig, A, B, hintP, hintQ, res.f_start, rc);
+    if (walk) rig.state = rig.fresh; /* no answer carries over to the next solve */
     for (int round = 0; approximate && round < polish_rounds; ++round) {
         const double before = res.length;
         run_rig(ps, pc, rig, A, B, rc.P, rc.Q, res);
@@ -583,6 +675,7 @@ int solve_wrapped(tlbf_sb_paths *ps, const tlbf_sb_paths::Layout &l, const Piece
     }
     const int code = check_wrapped(ps, l, pc, A, B, res, rc, err);
     if (code) return code;
+    res.length = piece_length(ps, l, pc, rc, res.length);
     for (size_t j = 0; j < pc.contacts.size(); ++j) {
         add_point(out, rc.P[j]);
         add_point(out, rc.Q[j]);
