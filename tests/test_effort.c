@@ -624,8 +624,11 @@ static void test_no_allocation(void **state)
             rc = tlbf_effort_static(f.ws, f.st, NULL, a, &res, &err);
             assert_true(rc == 0 || rc == TLBF_EINFEASIBLE);
             OK(tlbf_effort_capacity(f.ws, f.st, C, &err));
-            /* six path evaluations and one gravity query */
-            effort_own += n_allocations - before - 6 * paths - gravity;
+            /* at most six path evaluations and one gravity query, each
+             * allocating no more than measured alone above (a query at a
+             * state already evaluated may allocate less) */
+            long extra = n_allocations - before - 6 * paths - gravity;
+            effort_own += extra > 0 ? extra : 0;
             counting = 0;
         }
         print_message("%s: the queries allocate %ld (paths) and %ld (gravity) times per call; "

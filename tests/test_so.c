@@ -216,10 +216,13 @@ static void test_arm26_reference_forces_balance(void **state)
                   "(shoulder), %.3g N m (elbow)\n",
                   worst[0], worst[1]);
     /* forces printed to 8 digits, moments 2.7 N m: 1e-3 is a tenth of a
-     * percent. The shoulder's 3.8e-3 N m is the wrap surfaces' moment arms
-     * (docs/paths.md) over the few newtons the shoulder muscles carry. */
+     * percent. At the shoulder the two programs' moment arms differ by
+     * design over the ellipsoid wraps: OpenSim maps a tension through its
+     * wrap plane's tangent points, tlbf through -dl/dq exactly, which over
+     * an ellipsoid are not the same (docs/paths.md); 3.3e-2 N m measured
+     * (3.8e-3 while tlbf used OpenSim's mapping too). */
     assert_below(worst[1], 1e-3);
-    assert_below(worst[0], 1e-2);
+    assert_below(worst[0], 5e-2);
     tlbf_state_free(st);
     tlbf_muscle_set_free(set);
     tlbf_kinematics_free(&kin);
