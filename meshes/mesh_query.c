@@ -72,6 +72,50 @@ static void closest_on_triangle(const double p[3], const double a[3], const doub
         out[i] = a[i] + ab[i] * v + ac[i] * w;
 }
 
+/* The point of segment ab closest to p. */
+static void closest_on_segment(const double p[3], const double a[3], const double b[3],
+                               double out[3])
+{
+    double ab[3], ap[3];
+    for (int i = 0; i < 3; ++i) {
+        ab[i] = b[i] - a[i];
+        ap[i] = p[i] - a[i];
+    }
+    const double l2 = dot3(ab, ab);
+    double t = l2 > 0 ? dot3(ap, ab) / l2 : 0.0;
+    t = t < 0 ? 0 : (t > 1 ? 1 : t);
+    for (int i = 0; i < 3; ++i)
+        out[i] = a[i] + t * ab[i];
+}
+
+static double distance2(const double x[3], const double p[3])
+{
+    return (x[0] - p[0]) * (x[0] - p[0]) + (x[1] - p[1]) * (x[1] - p[1]) +
+           (x[2] - p[2]) * (x[2] - p[2]);
+}
+
+/* The region test above misjudges nearly degenerate (sliver) triangles by
+ * rounding; the closest point is either inside the triangle or on an edge,
+ * so the nearest of its answer and the three edges' is the closest point
+ * (fuzz_mesh found a triangle with two equal corners answered 7e-4 beyond
+ * its third: the region test divides 0 by 0 there). */
+static void closest_on_triangle_robust(const double p[3], const double a[3], const double b[3],
+                                       const double c[3], double out[3])
+{
+    closest_on_triangle(p, a, b, c, out);
+    double best = distance2(out, p), e[3];
+    if (!(best < INFINITY)) best = INFINITY; /* 0/0 on a triangle with two equal corners */
+    const double *ends[3][2] = {{a, b}, {b, c}, {c, a}};
+    for (int k = 0; k < 3; ++k) {
+        closest_on_segment(p, ends[k][0], ends[k][1], e);
+        const double d = distance2(e, p);
+        if (d < best) {
+            best = d;
+            memcpy(out, e, 3 * sizeof *out);
+        }
+    }
+}
+
 int tlbf_mesh_closest_point(const tlbf_mesh *m, const double p[3], double closest[3],
                             double *distance, int *triangle, tlbf_error *err)
 {
@@ -90,8 +134,8 @@ int tlbf_mesh_closest_point(const tlbf_mesh *m, const double p[3], double closes
                                   "vertex out of range",
                                   t);
         double x[3];
-        closest_on_triangle(p, m->vertices + 3 * v[0], m->vertices + 3 * v[1],
-                            m->vertices + 3 * v[2], x);
+        closest_on_triangle_robust(p, m->vertices + 3 * v[0], m->vertices + 3 * v[1],
+                                   m->vertices + 3 * v[2], x);
         const double d2 = (x[0] - p[0]) * (x[0] - p[0]) + (x[1] - p[1]) * (x[1] - p[1]) +
             (x[2] - p[2]) * (x[2] - p[2]);
         if (d2 < best) {
