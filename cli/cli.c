@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* "<prefix><message>\n" on stderr. */
 static void print_line(const char *prefix, const char *fmt, va_list ap)
@@ -207,4 +208,17 @@ const char *tlbf_cli_source_dir(void)
 {
     const char *env = getenv("TLBF_SOURCE_DIR");
     return env && *env ? env : TLBF_SOURCE_DIR;
+}
+
+int tlbf_cli_make_dirs(const char *dir)
+{
+    char buf[4096];
+    if (snprintf(buf, sizeof buf, "%s", dir) >= (int)sizeof buf) return -1;
+    for (char *p = buf + 1; *p; ++p) {
+        if (*p != '/') continue;
+        *p = '\0';
+        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
+        *p = '/';
+    }
+    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
 }

@@ -63,6 +63,9 @@ const char *tlbf_cli_example(const char *command);
 int tlbf_cli_double(const char *option, const char *text, double *value);
 int tlbf_cli_int(const char *option, const char *text, long *value);
 
+/* mkdir -p: dir and its missing parents; 0, or -1 with errno set. */
+int tlbf_cli_make_dirs(const char *dir);
+
 /* Root of the source tree (models/ lives there), for `tlbf demo`. */
 const char *tlbf_cli_source_dir(void);
 

@@ -161,9 +161,6 @@ static int demo_model(tlbf_demo_ctx *ctx, const char *path, const char *variant,
     return status;
 }
 
-/* mkdir -p (defined below, with main) */
-static int make_dirs(const char *dir);
-
 /* --------------------------------------------------------------- steps */
 
 /* Every native model the project ships, every variant. */
@@ -622,7 +619,7 @@ static int step_fig9(tlbf_demo_ctx *ctx)
         return 0;
     }
     if (ctx->out_dir) snprintf(dir, sizeof dir, "%s/fig9", ctx->out_dir);
-    if (ctx->out_dir && make_dirs(dir)) tlbf_cli_error("demo: cannot create %s", dir);
+    if (ctx->out_dir && tlbf_cli_make_dirs(dir)) tlbf_cli_error("demo: cannot create %s", dir);
     static const char *variants[2] = {"constrained", "simple"};
     tlbf_ma_result res[2];
     memset(res, 0, sizeof res);
@@ -854,19 +851,6 @@ static void help(void)
     printf("\nReference data: TLBF_REFERENCE_DATA, default <source>/../shared/data.\n");
 }
 
-static int make_dirs(const char *dir)
-{
-    char buf[4096];
-    snprintf(buf, sizeof buf, "%s", dir);
-    for (char *p = buf + 1; *p; ++p) {
-        if (*p != '/') continue;
-        *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
-}
-
 int tlbf_cmd_demo(int argc, char **argv)
 {
     tlbf_cli_option o[] = {
@@ -889,7 +873,7 @@ int tlbf_cmd_demo(int argc, char **argv)
         snprintf(data, sizeof data, "%s/../shared/data", ctx.source_dir);
     ctx.data_dir = data;
     ctx.out_dir = o[0].value;
-    if (ctx.out_dir && make_dirs(ctx.out_dir)) {
+    if (ctx.out_dir && tlbf_cli_make_dirs(ctx.out_dir)) {
         tlbf_cli_error("demo: cannot create output folder %s: %s", ctx.out_dir, strerror(errno));
         return TLBF_EXIT_FAIL;
     }

@@ -100,19 +100,6 @@ static int parse_sets(int n, const char **sets, char (*buf)[256], const char **n
     return 0;
 }
 
-static int make_dirs(const char *dir)
-{
-    char buf[4096];
-    snprintf(buf, sizeof buf, "%s", dir);
-    for (char *p = buf + 1; *p; ++p) {
-        if (*p != '/') continue;
-        *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
-}
-
 /* The jumps as notes: genuine contact changes and defects alike. */
 static void print_jumps(const tlbf_ma_result *res)
 {
@@ -346,7 +333,7 @@ int tlbf_cmd_momentarms(int argc, char **argv)
     const int n_variants = split_variants(o[6].value, variant_buf, variants);
     if (n_variants < 0) return TLBF_EXIT_USAGE;
     const char *out_dir = o[4].value;
-    if (make_dirs(out_dir))
+    if (tlbf_cli_make_dirs(out_dir))
         return tlbf_cli_error("momentarms: cannot create output folder %s: %s", out_dir,
                               strerror(errno));
     tlbf_ma_result res[2 * MAX_VARIANTS];

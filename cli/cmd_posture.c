@@ -36,19 +36,6 @@ static void help(void)
            "Progress (done/total, rate, time left) goes to stderr.\n");
 }
 
-static int make_dirs(const char *dir)
-{
-    char buf[4096];
-    if (snprintf(buf, sizeof buf, "%s", dir) >= (int)sizeof buf) return -1;
-    for (char *p = buf + 1; *p; ++p) {
-        if (*p != '/') continue;
-        *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
-}
-
 /* This process's MPI rank from the launcher's environment (0 without one),
  * known before MPI starts: only rank 0 prints. */
 static int launcher_rank(void)
@@ -188,7 +175,7 @@ int tlbf_cli_posture_run(const char *scenario, const char *out_dir, long threads
         tlbf_cli_note("%s", notes.lines[i]);
     tlbf_notes_free(&notes);
     if (rc) return root ? tlbf_cli_report(&err) : TLBF_EXIT_FAIL;
-    if (make_dirs(out_dir)) {
+    if (tlbf_cli_make_dirs(out_dir)) {
         tlbf_posture_scenario_free(&sc);
         return tlbf_cli_error("%s: cannot create the output folder: %s", out_dir, strerror(errno));
     }

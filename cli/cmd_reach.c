@@ -25,19 +25,6 @@ static void help(void)
            "  --no-plot    leave the figure out\n");
 }
 
-static int make_dir(const char *dir)
-{
-    char buf[4096];
-    if (snprintf(buf, sizeof buf, "%s", dir) >= (int)sizeof buf) return -1;
-    for (char *p = buf + 1; *p; ++p) {
-        if (*p != '/') continue;
-        *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
-}
-
 int tlbf_cmd_reach(int argc, char **argv)
 {
     tlbf_cli_option o[] = {{"--out", 1, NULL}, {"--no-plot", 0, NULL}};
@@ -65,7 +52,7 @@ int tlbf_cmd_reach(int argc, char **argv)
                               "runs posture scenarios)",
                               pos[0]);
     }
-    if (make_dir(o[0].value)) {
+    if (tlbf_cli_make_dirs(o[0].value)) {
         tlbf_posture_scenario_free(&sc);
         return tlbf_cli_error("%s: cannot create the output folder: %s", o[0].value,
                               strerror(errno));

@@ -45,19 +45,6 @@ static void help(void)
            "compares the results with OpenSim's.\n");
 }
 
-static int make_dirs(const char *dir)
-{
-    char buf[4096];
-    snprintf(buf, sizeof buf, "%s", dir);
-    for (char *p = buf + 1; *p; ++p) {
-        if (*p != '/') continue;
-        *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return mkdir(buf, 0777) && errno != EEXIST ? -1 : 0;
-}
-
 enum {
     O_OUT,
     O_LOWPASS,
@@ -212,7 +199,7 @@ static int run(const char *const *pos, tlbf_cli_option *opts, tlbf_so_options *o
     }
     if (motion.unit_note) tlbf_cli_note("%s", motion.unit_note);
     if (res.count) o->reserves = &res;
-    if (make_dirs(dir)) {
+    if (tlbf_cli_make_dirs(dir)) {
         code = tlbf_cli_error("so: cannot create the output folder %s: %s", dir, strerror(errno));
         goto done;
     }
