@@ -21,23 +21,6 @@ int tlbf_so_labels(const tlbf_system *sys, const tlbf_so_options *opt, const cha
     return k;
 }
 
-/* Column of coordinate `name`: the exact label or an OpenSim 4 state label
- * ".../<name>/value" (as tlbf_invdyn_run matches them). */
-static int coordinate_column(const tlbf_table *m, const char *name)
-{
-    int c = tlbf_table_find(m, name);
-    if (c >= 0) return c;
-    size_t ln = strlen(name);
-    for (c = 0; c < m->n_cols; ++c) {
-        const char *l = m->labels[c];
-        size_t ll = strlen(l);
-        if (ll > ln + 7 && strcmp(l + ll - 6, "/value") == 0 && l[ll - 7 - ln] == '/' &&
-            strncmp(l + ll - 6 - ln, name, ln) == 0)
-            return c;
-    }
-    return -1;
-}
-
 static void append(char *buf, size_t size, const char *s)
 {
     size_t len = strlen(buf);
@@ -96,7 +79,7 @@ static int process_motion(so_ws *ws, const tlbf_table *motion, const char *mname
         return tlbf_error_set(err, TLBF_ENOMEM, "static optimization: out of memory");
     for (int j = 0; j < n; ++j) {
         const tlbf_coordinate_desc *c = &d->coords[tlbf_system_coordinate_desc(ws->sys, j)];
-        sm->cols[j] = coordinate_column(motion, c->name);
+        sm->cols[j] = tlbf_table_find_coordinate(motion, c->name);
         sm->rot[j] = c->motion != TLBF_MOTION_TRANSLATIONAL;
         if (sm->cols[j] < 0) return missing_coordinate(ws, mname, j, err);
     }

@@ -576,23 +576,6 @@ int tlbf_invdyn_kinematics(const tlbf_table *motion, int n, const int *columns,
  * somewhere else entirely. */
 #define TLBF_INVDYN_MAX_COORDINATE 1e6
 
-/* Column of `name`: an exact label, or an OpenSim 4 state label
- * ".../<name>/value". */
-static int find_column(const tlbf_table *m, const char *name)
-{
-    int c = tlbf_table_find(m, name);
-    if (c >= 0) return c;
-    size_t ln = strlen(name);
-    for (c = 0; c < m->n_cols; ++c) {
-        const char *l = m->labels[c];
-        size_t ll = strlen(l);
-        if (ll > ln + 7 && strcmp(l + ll - 6, "/value") == 0 && l[ll - 7 - ln] == '/' &&
-            strncmp(l + ll - 6 - ln, name, ln) == 0)
-            return c;
-    }
-    return -1;
-}
-
 /* Append s to a growing message buffer (truncating politely). */
 static void cat_name(char *buf, size_t size, const char *s)
 {
@@ -639,7 +622,7 @@ static int match_coordinates(const tlbf_system *sys, const tlbf_table *motion, c
     int n_missing = 0;
     for (int i = 0; i < n; ++i) {
         const tlbf_coordinate_desc *c = &d->coords[tlbf_system_coordinate_desc(sys, i)];
-        cols[i] = find_column(motion, c->name);
+        cols[i] = tlbf_table_find_coordinate(motion, c->name);
         rot[i] = c->motion != TLBF_MOTION_TRANSLATIONAL;
         if (cols[i] < 0) {
             cat_name(list, sizeof list, c->name);
@@ -667,7 +650,7 @@ static int check_other_columns(const tlbf_model_desc *d, const tlbf_table *motio
     for (int j = 0; j < d->n_coords; ++j) {
         const tlbf_coordinate_desc *c = &d->coords[j];
         if (!c->locked) continue;
-        int cc = find_column(motion, c->name);
+        int cc = tlbf_table_find_coordinate(motion, c->name);
         if (cc < 0) continue;
         used[cc] = 1;
         double scale =

@@ -120,6 +120,21 @@ int tlbf_table_find(const tlbf_table *t, const char *label)
     return -1;
 }
 
+int tlbf_table_find_coordinate(const tlbf_table *t, const char *name)
+{
+    int c = tlbf_table_find(t, name);
+    if (c >= 0) return c;
+    size_t ln = strlen(name);
+    for (c = 0; c < t->n_cols; ++c) {
+        const char *l = t->labels[c];
+        size_t ll = strlen(l);
+        if (ll > ln + 7 && strcmp(l + ll - 6, "/value") == 0 && l[ll - 7 - ln] == '/' &&
+            strncmp(l + ll - 6 - ln, name, ln) == 0)
+            return c;
+    }
+    return -1;
+}
+
 /* ------------------------------------------------------------- reading */
 
 typedef struct line_reader {

@@ -39,6 +39,9 @@ int tlbf_table_init(tlbf_table *t, const char *name, int n_cols, const char *con
 int tlbf_table_append(tlbf_table *t, double time, const double *row, tlbf_error *err);
 void tlbf_table_free(tlbf_table *t);
 int tlbf_table_find(const tlbf_table *t, const char *label); /* -1 if absent */
+/* Column of coordinate `name`: the exact label, or an OpenSim 4 state label
+ * ".../<name>/value"; -1 if absent. */
+int tlbf_table_find_coordinate(const tlbf_table *t, const char *name);
 
 /* Read; errors name the file as given and the line (bad numbers, short
  * rows, missing endheader, non-monotonic time, a directory). Numbers must be
