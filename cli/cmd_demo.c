@@ -247,6 +247,60 @@ static int step_reference_models(tlbf_demo_ctx *ctx)
     return 0;
 }
 
+/* A file a step needs is missing from this source tree (TLBF_SOURCE_DIR
+ * pointing at a private tree): asked for with --only, the step fails; else it
+ * is not run. Returns 1 when missing. */
+static int step_file_missing(tlbf_demo_ctx *ctx, const char *step, const char *path)
+{
+    struct stat sb;
+    if (stat(path, &sb) == 0) return 0;
+    if (ctx->explicit_step) {
+        tlbf_cli_error("demo: step '%s': %s was not found (TLBF_SOURCE_DIR points at a source "
+                       "tree without it)",
+                       step, path);
+        ++ctx->failures;
+    } else {
+        printf("%s not in this source tree: step not run\n", path);
+    }
+    return 1;
+}
+
+/* A step's verdict: its summary entry's status, the count, the output flushed. */
+static void step_verdict(tlbf_demo_ctx *ctx, json_t *e, int ok)
+{
+    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
+    json_array_append_new(ctx->summary, e);
+    if (ok)
+        ++ctx->passed;
+    else
+        ++ctx->failures;
+    fflush(stdout);
+}
+
+/* Read and run a shipped scenario for a step, its summary entry started in *e;
+ * *read_ok says whether sc must be freed. A failure is reported and recorded. */
+static int run_step_scenario(tlbf_demo_ctx *ctx, const char *step, const char *path,
+                             const char *out, json_t **e, tlbf_scenario *sc,
+                             tlbf_scenario_result *res, int *read_ok)
+{
+    *e = json_object();
+    json_object_set_new(*e, "step", json_string(step));
+    json_object_set_new(*e, "file", json_string(path));
+    memset(res, 0, sizeof *res);
+    tlbf_error err = {0};
+    int rc = tlbf_scenario_read(path, sc, &err);
+    *read_ok = !rc;
+    if (!rc) {
+        tlbf_scenario_options so = {ctx->out_dir ? out : NULL, 0, 0.0};
+        rc = tlbf_scenario_run(sc, &so, res, &err);
+    }
+    if (rc) {
+        tlbf_cli_report(&err);
+        json_object_set_new(*e, "message", json_string(err.message));
+    }
+    return rc;
+}
+
 /* Fig. 7 of the chapter (docs/control.md): humeral pointing with kp = 100, kv = 20
  * on the constrained and simple shoulders; checks the closed-form response, the
  * passive-joint condition and the constraints, and writes the figure. */
@@ -254,38 +308,15 @@ static int step_fig7(tlbf_demo_ctx *ctx)
 {
     char path[4096], out[4200];
     snprintf(path, sizeof path, "%s/models/scenarios/fig7.json", ctx->source_dir);
-    struct stat sb;
-    if (stat(path, &sb) != 0) {
-        /* a source tree without the scenario (TLBF_SOURCE_DIR pointing at a private tree) */
-        if (ctx->explicit_step) {
-            tlbf_cli_error("demo: step 'fig7': %s was not found (TLBF_SOURCE_DIR points at a "
-                           "source tree without it)",
-                           path);
-            ++ctx->failures;
-        } else {
-            printf("%s not in this source tree: step not run\n", path);
-        }
-        return 0;
-    }
+    if (step_file_missing(ctx, "fig7", path)) return 0;
     if (ctx->out_dir) snprintf(out, sizeof out, "%s/fig7", ctx->out_dir);
-    json_t *e = json_object();
-    json_object_set_new(e, "step", json_string("fig7"));
-    json_object_set_new(e, "file", json_string(path));
+    json_t *e;
     tlbf_scenario sc;
     tlbf_scenario_result res;
-    memset(&res, 0, sizeof res);
-    tlbf_error err = {0};
-    int rc = tlbf_scenario_read(path, &sc, &err);
-    int read_ok = !rc;
-    if (!rc) {
-        tlbf_scenario_options so = {ctx->out_dir ? out : NULL, 0, 0.0};
-        rc = tlbf_scenario_run(&sc, &so, &res, &err);
-    }
+    int read_ok;
+    const int rc = run_step_scenario(ctx, "fig7", path, out, &e, &sc, &res, &read_ok);
     int ok = !rc;
-    if (rc) {
-        tlbf_cli_report(&err);
-        json_object_set_new(e, "message", json_string(err.message));
-    } else {
+    if (!rc) {
         printf("%-12s %11s %12s %11s %8s  (limits 1e-6 rad, rounding, 1e-9)\n", "variant",
                "cf error", "max|S_p tau|", "max|phi|", "RTF");
         json_t *vs = json_array();
@@ -314,15 +345,9 @@ static int step_fig7(tlbf_demo_ctx *ctx)
                        res.max_tau[i * res.n_compare + j], res.max_dtau[i * res.n_compare + j]);
         if (ctx->out_dir) printf("figure: %s/fig7.svg, %s/fig7.png\n", out, out);
     }
-    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-    json_array_append_new(ctx->summary, e);
-    if (ok)
-        ++ctx->passed;
-    else
-        ++ctx->failures;
+    step_verdict(ctx, e, ok);
     tlbf_scenario_result_free(&res);
     if (read_ok) tlbf_scenario_free(&sc);
-    fflush(stdout);
     return 0;
 }
 
@@ -335,36 +360,14 @@ static int step_fig7_muscles(tlbf_demo_ctx *ctx)
 {
     char path[4096], out[4200];
     snprintf(path, sizeof path, "%s/models/scenarios/fig7_muscles.json", ctx->source_dir);
-    struct stat sb;
-    if (stat(path, &sb) != 0) { /* a source tree without the scenario: as step fig7 */
-        if (ctx->explicit_step) {
-            tlbf_cli_error("demo: step 'fig7_muscles': %s was not found (TLBF_SOURCE_DIR points "
-                           "at a source tree without it)",
-                           path);
-            ++ctx->failures;
-        } else {
-            printf("%s not in this source tree: step not run\n", path);
-        }
-        return 0;
-    }
+    if (step_file_missing(ctx, "fig7_muscles", path)) return 0;
     if (ctx->out_dir) snprintf(out, sizeof out, "%s/fig7_muscles", ctx->out_dir);
-    json_t *e = json_object();
-    json_object_set_new(e, "step", json_string("fig7_muscles"));
-    json_object_set_new(e, "file", json_string(path));
+    json_t *e;
     tlbf_scenario sc;
     tlbf_scenario_result res;
-    memset(&res, 0, sizeof res);
-    tlbf_error err = {0};
-    int rc = tlbf_scenario_read(path, &sc, &err), read_ok = !rc;
-    if (!rc) {
-        tlbf_scenario_options so = {ctx->out_dir ? out : NULL, 0, 0.0};
-        rc = tlbf_scenario_run(&sc, &so, &res, &err);
-    }
+    int read_ok;
+    const int rc = run_step_scenario(ctx, "fig7_muscles", path, out, &e, &sc, &res, &read_ok);
     int ok = !rc;
-    if (rc) {
-        tlbf_cli_report(&err);
-        json_object_set_new(e, "message", json_string(err.message));
-    }
     for (int i = 0; !rc && i < res.n_variants; ++i) {
         const tlbf_variant_result *r = &res.v[i];
         int vok = r->status == 0 && r->max_task_accel_error_feasible < 1e-8 &&
@@ -388,15 +391,9 @@ static int step_fig7_muscles(tlbf_demo_ctx *ctx)
     }
     if (!rc && ctx->out_dir)
         printf("figure: %s/fig7_muscles.svg, per variant %s/<variant>_activations.svg\n", out, out);
-    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-    json_array_append_new(ctx->summary, e);
-    if (ok)
-        ++ctx->passed;
-    else
-        ++ctx->failures;
+    step_verdict(ctx, e, ok);
     tlbf_scenario_result_free(&res);
     if (read_ok) tlbf_scenario_free(&sc);
-    fflush(stdout);
     return 0;
 }
 
@@ -462,13 +459,7 @@ static int step_qp(tlbf_demo_ctx *ctx)
             printf("tables: %s/qpbench.{csv,json,md}; all sizes: tlbf qpbench --out DIR\n", out);
     }
     free(rows);
-    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-    json_array_append_new(ctx->summary, e);
-    if (ok)
-        ++ctx->passed;
-    else
-        ++ctx->failures;
-    fflush(stdout);
+    step_verdict(ctx, e, ok);
     return 0;
 }
 
@@ -591,12 +582,7 @@ static int step_fig9(tlbf_demo_ctx *ctx)
 {
     char path[4096], dir[4200];
     snprintf(path, sizeof path, "%s/models/shoulder_desapio13.json", ctx->source_dir);
-    struct stat sb;
-    if (stat(path, &sb) != 0 && !ctx->explicit_step) {
-        /* a source tree without the shoulder (TLBF_SOURCE_DIR at a private tree) */
-        printf("%s not in this source tree: step not run\n", path);
-        return 0;
-    }
+    if (step_file_missing(ctx, "fig9", path)) return 0;
     tlbf_model_desc d;
     tlbf_error err = {0};
     int have = !tlbf_cli_read_model(path, "constrained", 0, 1, &d, &err);
@@ -663,15 +649,9 @@ static int step_fig9(tlbf_demo_ctx *ctx)
         }
     }
     json_object_set_new(e, "variants", vs);
-    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-    json_array_append_new(ctx->summary, e);
-    if (ok)
-        ++ctx->passed;
-    else
-        ++ctx->failures;
     tlbf_ma_result_free(&res[0]);
     tlbf_ma_result_free(&res[1]);
-    fflush(stdout);
+    step_verdict(ctx, e, ok);
     return 0;
 }
 
@@ -752,13 +732,7 @@ static int step_so(tlbf_demo_ctx *ctx)
         json_object_set_new(r, "force_rms", json_real(c.force_rms));
         json_object_set_new(e, phys ? "physiological" : "nonphysiological", r);
     }
-    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-    if (ok)
-        ++ctx->passed;
-    else
-        ++ctx->failures;
-    json_array_append_new(ctx->summary, e);
-    fflush(stdout);
+    step_verdict(ctx, e, ok);
     return 0;
 }
 
@@ -769,12 +743,7 @@ static int step_fig11(tlbf_demo_ctx *ctx)
     char scenario[4096], dir[4200];
     snprintf(scenario, sizeof scenario, "%s/models/scenarios/fig11.json", ctx->source_dir);
     snprintf(dir, sizeof dir, "%s/fig11", ctx->out_dir ? ctx->out_dir : "/tmp/tlbf-demo");
-    struct stat sb;
-    if (stat(scenario, &sb) != 0 && !ctx->explicit_step) {
-        /* a source tree without the scenario (TLBF_SOURCE_DIR at a private tree) */
-        printf("%s not in this source tree: step not run\n", scenario);
-        return 0;
-    }
+    if (step_file_missing(ctx, "fig11", scenario)) return 0;
     int monotonic = 0;
     int code = tlbf_cli_posture_run(scenario, dir, 0, 1, ctx->out_dir != NULL, 1, &monotonic);
     int ok = code == 0 && monotonic;
@@ -783,13 +752,7 @@ static int step_fig11(tlbf_demo_ctx *ctx)
     json_t *e = json_object();
     json_object_set_new(e, "step", json_string("fig11"));
     json_object_set_new(e, "file", json_string(scenario));
-    json_object_set_new(e, "status", json_string(ok ? "passed" : "failed"));
-    json_array_append_new(ctx->summary, e);
-    if (ok)
-        ++ctx->passed;
-    else
-        ++ctx->failures;
-    fflush(stdout);
+    step_verdict(ctx, e, ok);
     return 0;
 }
 
