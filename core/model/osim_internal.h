@@ -44,6 +44,14 @@ typedef struct osim_ctx {
     int motion_given[6];
 } osim_ctx;
 
+/* ---------------------------------------------- the document (osim_reader.c) */
+
+/* Parse the file at path (or buf[0..len) when path is NULL) into c->doc, libxml2's own
+ * messages silenced; errors name c->src and the line. */
+int osim_read_doc(osim_ctx *c, const char *buf, size_t len, const char *path);
+/* <OpenSimDocument Version> into c->version (0 when absent). */
+int osim_read_version(osim_ctx *c, xmlNodePtr root);
+
 /* ------------------------------------------------ errors and notes (osim_xml.c) */
 
 /* Error "src:line: message" (line of `at`, when known); returns code. */

@@ -233,7 +233,7 @@ static void quiet_structured(void *ctx, xmlErrorPtr e)
     (void)e;
 }
 
-static int read_doc(osim_ctx *c, const char *buf, size_t len, const char *path)
+int osim_read_doc(osim_ctx *c, const char *buf, size_t len, const char *path)
 {
     /* libxml2 2.9 reports through per-thread global handlers: silence them
      * for this parse and restore them after. */
@@ -288,7 +288,7 @@ out:
 /* Version attribute of <OpenSimDocument>: absent is accepted (version 0, as
  * for a bare <Model>); present, it must be a decimal integer in the range
  * this reader knows. */
-static int read_version(osim_ctx *c, xmlNodePtr root)
+int osim_read_version(osim_ctx *c, xmlNodePtr root)
 {
     const char *v = osim_attr(root, "Version");
     c->version = 0;
@@ -323,7 +323,7 @@ static int find_model(osim_ctx *c, xmlNodePtr *model)
     xmlNodePtr root = xmlDocGetRootElement(c->doc);
     *model = NULL;
     if (root && osim_tag_is(root, "OpenSimDocument")) {
-        int rc = read_version(c, root);
+        int rc = osim_read_version(c, root);
         if (rc) return rc;
         *model = osim_child(root, "Model");
         if (!*model) return osim_fail(c, root, TLBF_EINVAL, "<OpenSimDocument> holds no <Model>");
@@ -379,7 +379,7 @@ static int read_osim(const char *buf, size_t len, const char *path, const char *
     memset(&d, 0, sizeof d);
     c.d = &d;
     tlbf_notes collected = {0, NULL};
-    int rc = read_doc(&c, buf, len, path);
+    int rc = osim_read_doc(&c, buf, len, path);
     if (rc) return rc;
     xmlNodePtr model = NULL;
     if ((rc = find_model(&c, &model))) goto done;

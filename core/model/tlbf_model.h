@@ -363,6 +363,51 @@ int tlbf_model_read_osim_memory(const char *buf, size_t len, const char *source_
                                 const tlbf_osim_options *opt, tlbf_model_desc *d, tlbf_notes *notes,
                                 tlbf_error *err);
 
+/* ------------------------------------------------- OpenSim tool setup files */
+
+/* What tlbf takes from an OpenSim tool's setup file (docs/opensim-import.md,
+ * "Setup files"): an AnalyzeTool (its StaticOptimization analysis), a ForwardTool
+ * or an InverseDynamicsTool. File names are resolved against the setup file's
+ * folder, as OpenSim resolves them; what the file does not give is NaN, -1 or "". */
+typedef enum tlbf_setup_tool {
+    TLBF_SETUP_ANALYZE,
+    TLBF_SETUP_FORWARD,
+    TLBF_SETUP_INVERSE_DYNAMICS
+} tlbf_setup_tool;
+
+typedef struct tlbf_setup_file {
+    char path[1024];     /* resolved; "" when absent or empty */
+    char element[48];    /* the element it came from, for messages */
+    int line;            /* of that element in the setup file (0: absent) */
+} tlbf_setup_file;
+
+#define TLBF_SETUP_MAX_FORCE_SETS 8
+
+typedef struct tlbf_setup {
+    tlbf_setup_tool tool;
+    char tool_element[32]; /* "AnalyzeTool", ... */
+    int version;           /* <OpenSimDocument Version>, 0 when absent */
+    tlbf_setup_file model, coordinates, states, controls, external_loads, results_directory;
+    tlbf_setup_file force_sets[TLBF_SETUP_MAX_FORCE_SETS];
+    int n_force_sets;
+    int replace_force_set;       /* -1: absent */
+    double initial_time, final_time; /* the tool's range (InverseDynamicsTool: time_range) */
+    double lowpass_hz;           /* lowpass_cutoff_frequency_for_coordinates; <= 0: none */
+    double integrator_tolerance; /* integrator_error_tolerance */
+    int solve_for_equilibrium;   /* solve_for_equilibrium_for_auxiliary_states; -1: absent */
+    /* the AnalyzeTool's first StaticOptimization analysis that is on */
+    int has_static_optimization;
+    double activation_exponent;
+    int use_muscle_physiology, use_model_force_set; /* -1: absent */
+    double so_start_time, so_end_time;
+} tlbf_setup;
+
+/* Read a setup file. Errors name the file as given, the line and the element:
+ * malformed XML, a tool tlbf does not run, a value that is not a number or not
+ * true/false, more than TLBF_SETUP_MAX_FORCE_SETS force set files. Whether the
+ * named files exist is for the caller to judge (a command line may replace them). */
+int tlbf_setup_read(const char *path, tlbf_setup *s, tlbf_error *err);
+
 /* Any model by extension: .osim, otherwise native JSON. Either way the
  * description is validated with TLBF_VALIDATE_KINEMATIC before returning
  * (zero-mass moving bodies are left for the system compiler to judge). */

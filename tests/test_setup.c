@@ -1,0 +1,230 @@
+/* test_setup.c - OpenSim tool setup files (tlbf_setup_read, docs/opensim-import.md
+ * "Setup files"): the fields tlbf takes, file names resolved against the setup's
+ * folder, and every refusal naming the file, line and element. The reference group
+ * reads the arm26 tutorial's own setups. */
+#include "tlbf_test_util.h"
+
+#include "tlbf_model.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *write_setup(const char *name, const char *text)
+{
+    static char path[4][1024];
+    static int next;
+    char *p = path[next++ % 4];
+    snprintf(p, 1024, "%s/%s", tlbf_test_tmpdir(), name);
+    FILE *f = fopen(p, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+    return p;
+}
+
+/* the path of name in the folder of setup */
+static void beside(const char *setup, const char *name, char *out, size_t size)
+{
+    const char *slash = strrchr(setup, '/');
+    snprintf(out, size, "%.*s/%s", (int)(slash - setup), setup, name);
+}
+
+static void test_analyze_tool_fields(void **state)
+{
+    (void)state;
+    const char *path =
+        write_setup("so_setup.xml",
+                    "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+                    "<OpenSimDocument Version=\"30000\">\n"
+                    "  <AnalyzeTool name=\"arm\">\n"
+                    "    <model_file> ../models/arm.osim </model_file>\n"
+                    "    <force_set_files> reserves.xml  /abs/more.xml </force_set_files>\n"
+                    "    <results_directory> out </results_directory>\n"
+                    "    <initial_time> 0.25 </initial_time>\n"
+                    "    <final_time> 0.75 </final_time>\n"
+                    "    <AnalysisSet name=\"Analyses\"><objects>\n"
+                    "      <StaticOptimization name=\"off\"><on> false </on>\n"
+                    "        <activation_exponent> 3 </activation_exponent></StaticOptimization>\n"
+                    "      <StaticOptimization name=\"so\"><on> true </on>\n"
+                    "        <activation_exponent> 2.5 </activation_exponent>\n"
+                    "        <use_muscle_physiology> false </use_muscle_physiology>\n"
+                    "      </StaticOptimization>\n"
+                    "    </objects></AnalysisSet>\n"
+                    "    <coordinates_file> /data/walk.mot </coordinates_file>\n"
+                    "    <speeds_file> </speeds_file>\n"
+                    "    <lowpass_cutoff_frequency_for_coordinates> -1 "
+                    "</lowpass_cutoff_frequency_for_coordinates>\n"
+                    "  </AnalyzeTool>\n"
+                    "</OpenSimDocument>\n");
+    tlbf_setup s;
+    tlbf_error err;
+    assert_int_equal(tlbf_setup_read(path, &s, &err), TLBF_OK);
+    assert_int_equal(s.tool, TLBF_SETUP_ANALYZE);
+    assert_string_equal(s.tool_element, "AnalyzeTool");
+    assert_int_equal(s.version, 30000);
+    char want[1200];
+    beside(path, "../models/arm.osim", want, sizeof want);
+    assert_string_equal(s.model.path, want);
+    assert_string_equal(s.model.element, "model_file");
+    assert_int_equal(s.model.line, 4);
+    assert_string_equal(s.coordinates.path, "/data/walk.mot"); /* absolute: kept */
+    assert_int_equal(s.coordinates.line, 17);
+    beside(path, "out", want, sizeof want);
+    assert_string_equal(s.results_directory.path, want);
+    assert_int_equal(s.n_force_sets, 2);
+    beside(path, "reserves.xml", want, sizeof want);
+    assert_string_equal(s.force_sets[0].path, want);
+    assert_string_equal(s.force_sets[1].path, "/abs/more.xml");
+    assert_string_equal(s.states.path, ""); /* absent */
+    assert_int_equal(s.states.line, 0);
+    assert_true(s.initial_time == 0.25 && s.final_time == 0.75);
+    assert_true(s.lowpass_hz == -1.0); /* OpenSim's "no filter" */
+    /* the first analysis that is on */
+    assert_int_equal(s.has_static_optimization, 1);
+    assert_true(s.activation_exponent == 2.5);
+    assert_int_equal(s.use_muscle_physiology, 0);
+    assert_int_equal(s.use_model_force_set, -1);
+    assert_true(isnan(s.integrator_tolerance) && isnan(s.so_start_time));
+    assert_int_equal(s.replace_force_set, -1);
+}
+
+static void test_forward_and_inverse_dynamics_tools(void **state)
+{
+    (void)state;
+    const char *fwd = write_setup(
+        "fwd_setup.xml",
+        "<OpenSimDocument Version=\"40000\"><ForwardTool name=\"arm\">\n"
+        "  <model_file>arm.osim</model_file>\n"
+        "  <integrator_error_tolerance> 1e-6 </integrator_error_tolerance>\n"
+        "  <solve_for_equilibrium_for_auxiliary_states> true "
+        "</solve_for_equilibrium_for_auxiliary_states>\n"
+        "  <ControllerSet name=\"Controllers\"><objects><ControlSetController name=\"c\">\n"
+        "    <controls_file> ctl/arm_controls.xml </controls_file>\n"
+        "  </ControlSetController></objects></ControllerSet>\n"
+        "  <states_file> arm_states.sto </states_file>\n"
+        "</ForwardTool></OpenSimDocument>\n");
+    tlbf_setup s;
+    tlbf_error err;
+    assert_int_equal(tlbf_setup_read(fwd, &s, &err), TLBF_OK);
+    assert_int_equal(s.tool, TLBF_SETUP_FORWARD);
+    char want[1200];
+    beside(fwd, "ctl/arm_controls.xml", want, sizeof want);
+    assert_string_equal(s.controls.path, want);
+    assert_int_equal(s.controls.line, 6);
+    beside(fwd, "arm_states.sto", want, sizeof want);
+    assert_string_equal(s.states.path, want);
+    assert_true(s.integrator_tolerance == 1e-6);
+    assert_int_equal(s.solve_for_equilibrium, 1);
+    assert_int_equal(s.has_static_optimization, 0);
+    assert_true(isnan(s.initial_time) && isnan(s.lowpass_hz));
+
+    /* a bare tool element (no OpenSimDocument), InverseDynamicsTool's time_range */
+    const char *id = write_setup("id_setup.xml",
+                                 "<InverseDynamicsTool name=\"x\">\n"
+                                 "  <coordinates_file>ik.mot</coordinates_file>\n"
+                                 "  <time_range> 0.1 0.9 </time_range>\n"
+                                 "  <lowpass_cutoff_frequency_for_coordinates> 6 "
+                                 "</lowpass_cutoff_frequency_for_coordinates>\n"
+                                 "</InverseDynamicsTool>\n");
+    assert_int_equal(tlbf_setup_read(id, &s, &err), TLBF_OK);
+    assert_int_equal(s.tool, TLBF_SETUP_INVERSE_DYNAMICS);
+    assert_int_equal(s.version, 0);
+    assert_true(s.initial_time == 0.1 && s.final_time == 0.9 && s.lowpass_hz == 6.0);
+    assert_string_equal(s.model.path, "");
+}
+
+/* each refusal: its code, and a message with the file, the line and the element */
+static void expect_refusal(const char *name, const char *text, int code, const char *const *parts)
+{
+    const char *path = write_setup(name, text);
+    tlbf_setup s;
+    tlbf_error err;
+    assert_int_equal(tlbf_setup_read(path, &s, &err), code);
+    assert_non_null(strstr(err.message, path));
+    for (const char *const *p = parts; *p; ++p)
+        if (!strstr(err.message, *p)) fail_msg("'%s' not in: %s", *p, err.message);
+}
+
+static void test_refusals_name_file_line_element(void **state)
+{
+    (void)state;
+    expect_refusal(
+        "bad_number.xml",
+        "<OpenSimDocument Version=\"30000\">\n<AnalyzeTool name=\"a\">\n"
+        "<AnalysisSet><objects><StaticOptimization name=\"so\">\n"
+        "<activation_exponent> two </activation_exponent>\n"
+        "</StaticOptimization></objects></AnalysisSet></AnalyzeTool></OpenSimDocument>\n",
+        TLBF_EPARSE, (const char *const[]){":4:", "activation_exponent", "'two'", NULL});
+    expect_refusal("bad_flag.xml",
+                   "<ForwardTool>\n<solve_for_equilibrium_for_auxiliary_states> maybe "
+                   "</solve_for_equilibrium_for_auxiliary_states>\n</ForwardTool>\n",
+                   TLBF_EPARSE,
+                   (const char *const[]){":2:", "solve_for_equilibrium_for_auxiliary_states",
+                                         "'maybe' is not true or false", NULL});
+    expect_refusal("cmc.xml",
+                   "<OpenSimDocument Version=\"30000\">\n\n<CMCTool name=\"c\"/>\n"
+                   "</OpenSimDocument>\n",
+                   TLBF_EUNSUPPORTED, (const char *const[]){":3:", "<CMCTool>", NULL});
+    expect_refusal("model.xml", "<OpenSimDocument Version=\"30000\"><Model/></OpenSimDocument>\n",
+                   TLBF_EPARSE, (const char *const[]){"not an OpenSim setup file", NULL});
+    expect_refusal("broken.xml", "<ForwardTool>\n<model_file>a.osim</model_file>\n<oops>\n",
+                   TLBF_EPARSE, (const char *const[]){"malformed XML", NULL});
+    expect_refusal("range.xml",
+                   "<InverseDynamicsTool><time_range> 0 </time_range>"
+                   "</InverseDynamicsTool>\n",
+                   TLBF_EPARSE, (const char *const[]){"time_range", "needs 2 numbers", NULL});
+    tlbf_setup s;
+    tlbf_error err;
+    assert_int_equal(tlbf_setup_read("/nonexistent/setup.xml", &s, &err), TLBF_EIO);
+    assert_non_null(strstr(err.message, "/nonexistent/setup.xml"));
+}
+
+/* The arm26 tutorial's own setups, as shipped with OpenSim's results. */
+static void test_arm26_tutorial_setups(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(so,
+                      "arm26/reference_results_opensim-models/StaticOptimization/"
+                      "arm26_Setup_StaticOptimization.xml");
+    tlbf_setup s;
+    tlbf_error err;
+    assert_int_equal(tlbf_setup_read(so, &s, &err), TLBF_OK);
+    assert_int_equal(s.tool, TLBF_SETUP_ANALYZE);
+    assert_int_equal(s.version, 20302);
+    assert_int_equal(s.has_static_optimization, 1);
+    assert_true(s.lowpass_hz == 6.0 && s.activation_exponent == 2.0);
+    assert_int_equal(s.use_muscle_physiology, 1);
+    assert_true(s.initial_time == 0.0 && s.final_time == 1.0);
+    char want[1200];
+    beside(so, "arm26_InverseKinematics.mot", want, sizeof want);
+    assert_string_equal(s.coordinates.path, want);
+    beside(so, "PhysiologicalResults", want, sizeof want);
+    assert_string_equal(s.results_directory.path, want);
+    assert_int_equal(s.n_force_sets, 0);
+
+    TLBF_REQUIRE_DATA(fwd,
+                      "arm26/reference_results_opensim-models/ForwardDynamics/"
+                      "arm26_Setup_Forward.xml");
+    assert_int_equal(tlbf_setup_read(fwd, &s, &err), TLBF_OK);
+    assert_int_equal(s.tool, TLBF_SETUP_FORWARD);
+    beside(fwd,
+           "../StaticOptimization/NonphysiologicalResults/arm26_StaticOptimization_controls.xml",
+           want, sizeof want);
+    assert_string_equal(s.controls.path, want);
+    assert_true(s.integrator_tolerance == 1e-5);
+    assert_int_equal(s.solve_for_equilibrium, 1);
+}
+
+int main(int argc, char **argv)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_analyze_tool_fields),
+        cmocka_unit_test(test_forward_and_inverse_dynamics_tools),
+        cmocka_unit_test(test_refusals_name_file_line_element),
+    };
+    const struct CMUnitTest reference[] = {
+        cmocka_unit_test(test_arm26_tutorial_setups),
+    };
+    return tlbf_test_main(argc, argv, tests, reference, NULL, NULL);
+}
