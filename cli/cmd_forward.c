@@ -3,6 +3,7 @@
  * runs it (tlbf_analysis.h, docs/forward.md). */
 #include "cli.h"
 #include "load_model.h"
+#include "setup_args.h"
 #include "tlbf_analysis.h"
 #include "tlbf_io.h"
 
@@ -15,6 +16,7 @@ static void help(void)
            "                    [--from T] [--to T] [--accuracy A]\n"
            "                    [--muscle-dynamics model|opensim2] [--no-equilibrate]\n"
            "                    [--max-steps N] [--max-rows N] [--max-wall-seconds S]\n"
+           "       tlbf forward --setup SETUP.xml [MODEL] --out DIR [options]\n"
            "\n"
            "Forward simulation driven by muscle excitations, as OpenSim's Forward tool runs\n"
            "it: every muscle's activation and fibre length are integrated with the joint\n"
@@ -38,7 +40,10 @@ static void help(void)
            "                         published arm26 forward results were computed with\n"
            "  --no-equilibrate       keep the file's fibre lengths (default: solve for\n"
            "                         fibre-tendon equilibrium, OpenSim's\n"
-           "                         solve_for_equilibrium_for_auxiliary_states)\n"
+           "                         solve_for_equilibrium_for_auxiliary_states)\n"           "  --setup FILE           an OpenSim ForwardTool setup: its model, controls file,\n"
+           "                         states file, time range, integrator tolerance and\n"
+           "                         equilibrium flag fill what the command line leaves unset\n"
+           "                         (a note says what was taken; --out stays required)\n"
            "\n"
            "Rows are written at the start, at every control node and at the end, as they are\n"
            "computed: a run that stops keeps what it wrote. Long runs report their progress\n"
@@ -65,6 +70,7 @@ enum {
     MAXSTEPS,
     MAXROWS,
     MAXWALL,
+    SETUP,
     NOPT
 };
 
@@ -105,6 +111,24 @@ static int parse_options(const tlbf_cli_option *o, tlbf_forward_options *f)
     return 0;
 }
 
+/* --setup: the ForwardTool's files and settings where the command line gives none
+ * (cli/setup_args.h); the option values point into *cs. */
+static int apply_setup(tlbf_cli_option *o, const char **pos, tlbf_cli_setup *cs)
+{
+    int rc = tlbf_cli_setup_read(o[SETUP].value, TLBF_SETUP_FORWARD, "forward", cs);
+    const tlbf_setup *s = &cs->s;
+    if (!rc) rc = tlbf_cli_setup_file(cs, &pos[0], &s->model, "MODEL");
+    if (!rc) rc = tlbf_cli_setup_file(cs, &o[CONTROLS].value, &s->controls, "--controls");
+    if (!rc) rc = tlbf_cli_setup_file(cs, &o[STATES].value, &s->states, "--initial-states");
+    if (rc) return rc;
+    tlbf_cli_setup_number(cs, &o[FROM], s->initial_time);
+    tlbf_cli_setup_number(cs, &o[TO], s->final_time);
+    tlbf_cli_setup_number(cs, &o[ACCURACY], s->integrator_tolerance);
+    tlbf_cli_setup_flag(cs, &o[NOEQ], s->solve_for_equilibrium == 0);
+    tlbf_cli_setup_note(cs);
+    return 0;
+}
+
 int tlbf_cmd_forward(int argc, char **argv)
 {
     tlbf_cli_option o[NOPT] = {
@@ -119,12 +143,19 @@ int tlbf_cmd_forward(int argc, char **argv)
         {"--max-steps", 1, NULL},
         {"--max-rows", 1, NULL},
         {"--max-wall-seconds", 1, NULL},
+        {"--setup", 1, NULL},
     };
     const char *pos[1];
     int npos = 0, prc;
-    if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 1, 1, &npos, help,
-                       "forward: expected MODEL (see 'tlbf forward --help')", &prc))
-        return prc;
+    if (tlbf_cli_begin(argc, argv, o, NOPT, pos, 0, 1, &npos, help, NULL, &prc)) return prc;
+    pos[0] = npos ? pos[0] : NULL;
+    tlbf_cli_setup setup;
+    if (o[SETUP].value) {
+        if ((prc = apply_setup(o, pos, &setup))) return prc;
+    } else if (npos != 1) {
+        tlbf_cli_error("forward: expected MODEL, or --setup FILE (see 'tlbf forward --help')");
+        return TLBF_EXIT_USAGE;
+    }
     const char *need[3] = {"--controls FILE", "--initial-states FILE", "--out DIR"};
     for (int k = CONTROLS; k <= OUT; ++k)
         if (!o[k].value) return tlbf_cli_error("forward: %s is required", need[k]), TLBF_EXIT_USAGE;

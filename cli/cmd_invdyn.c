@@ -3,6 +3,7 @@
 #define _POSIX_C_SOURCE 200809L /* stat */
 #include "cli.h"
 #include "load_model.h"
+#include "setup_args.h"
 #include "tlbf_dynamics.h"
 #include "tlbf_io.h"
 
@@ -13,6 +14,7 @@
 static void help(void)
 {
     printf("usage: tlbf invdyn MODEL MOTION.mot [--lowpass HZ] [--variant V] --out FILE.sto\n"
+           "       tlbf invdyn --setup SETUP.xml [MODEL [MOTION]] --out FILE.sto [options]\n"
            "\n"
            "Inverse dynamics over a motion, as OpenSim's Inverse Dynamics tool computes it:\n"
            "the coordinates of MOTION (.mot or .sto; degrees or radians as its header says)\n"
@@ -28,6 +30,10 @@ static void help(void)
            "                 OpenSim's lowpass_cutoff_frequency_for_coordinates; it must be\n"
            "                 below 0.9 x the Nyquist frequency of the (resampled) motion\n"
            "  --out FILE     output storage file (required; not the model or the motion)\n"
+           "  --setup FILE   an OpenSim InverseDynamicsTool setup: its model, coordinates file\n"
+           "                 and lowpass fill what the command line leaves unset (a note says\n"
+           "                 what was taken); every row of the motion is computed, whatever\n"
+           "                 its time_range" "\n"
            "\n"
            "Every unlocked model coordinate must be in the motion; other columns are\n"
            "ignored (with a note). Numbers must be decimal (no hex, inf or nan);\n"
@@ -47,18 +53,40 @@ static int parse_lowpass(const char *text, double *hz)
     return 0;
 }
 
+/* --setup: the InverseDynamicsTool's model, coordinates and lowpass where the
+ * command line gives none (cli/setup_args.h); the values point into *cs. */
+static int apply_setup(tlbf_cli_option *opts, const char **pos, tlbf_cli_setup *cs)
+{
+    int rc = tlbf_cli_setup_read(opts[3].value, TLBF_SETUP_INVERSE_DYNAMICS, "invdyn", cs);
+    if (!rc) rc = tlbf_cli_setup_file(cs, &pos[0], &cs->s.model, "MODEL");
+    if (!rc) rc = tlbf_cli_setup_file(cs, &pos[1], &cs->s.coordinates, "MOTION");
+    if (rc) return rc;
+    if (cs->s.lowpass_hz > 0) tlbf_cli_setup_number(cs, &opts[0], cs->s.lowpass_hz);
+    tlbf_cli_setup_note(cs);
+    return 0;
+}
+
 int tlbf_cmd_invdyn(int argc, char **argv)
 {
     tlbf_cli_option opts[] = {
         {"--lowpass", 1, NULL},
         {"--variant", 1, NULL},
         {"--out", 1, NULL},
+        {"--setup", 1, NULL},
     };
     const char *pos[2];
     int npos = 0, prc;
-    if (tlbf_cli_begin(argc, argv, opts, 3, pos, 2, 2, &npos, help,
-                       "invdyn: expected MODEL and MOTION (see 'tlbf invdyn --help')", &prc))
-        return prc;
+    if (tlbf_cli_begin(argc, argv, opts, 4, pos, 0, 2, &npos, help, NULL, &prc)) return prc;
+    pos[1] = npos > 1 ? pos[1] : NULL;
+    pos[0] = npos > 0 ? pos[0] : NULL;
+    tlbf_cli_setup setup;
+    if (opts[3].value) {
+        if ((prc = apply_setup(opts, pos, &setup))) return prc;
+    } else if (npos != 2) {
+        tlbf_cli_error("invdyn: expected MODEL and MOTION, or --setup FILE (see 'tlbf invdyn "
+                       "--help')");
+        return TLBF_EXIT_USAGE;
+    }
     const char *out_path = opts[2].value;
     if (!out_path) {
         tlbf_cli_error("invdyn: --out FILE.sto is required");

@@ -5,6 +5,7 @@
 #define _POSIX_C_SOURCE 200809L /* mkdir */
 #include "cli.h"
 #include "load_model.h"
+#include "setup_args.h"
 #include "so_compare.h"
 #include "tlbf_analysis.h"
 #include "tlbf_io.h"
@@ -21,6 +22,7 @@ static void help(void)
     printf("usage: tlbf so MODEL MOTION --out DIR [--lowpass HZ] [--activation-exponent P]\n"
            "               [--no-physiology] [--reserves FILE] [--solver sphere|active-set|ipopt]\n"
            "               [--from T] [--to T] [--variant V] [--count-passive]\n"
+           "       tlbf so --setup SETUP.xml [MODEL [MOTION]] [options]\n"
            "\n"
            "Static optimization, as OpenSim's StaticOptimization analysis computes it: the\n"
            "motion is processed as by 'tlbf invdyn' (low-pass filter, quintic splines), and at\n"
@@ -39,6 +41,13 @@ static void help(void)
            "  --solver S                QP solver for P = 2 (default sphere)\n"
            "  --from T, --to T          frames with T_from <= t <= T_to (default: all)\n"
            "  --variant V               variant of a native model file\n"
+           "  --setup FILE              an OpenSim AnalyzeTool setup with a StaticOptimization\n"
+           "                            analysis: its model, coordinates file, force set file\n"
+           "                            (reserves), lowpass, exponent, physiology and time\n"
+           "                            range fill what the command line leaves unset (a note\n"
+           "                            says what was taken); --out stays required, so that\n"
+           "                            OpenSim's results in the setup's results folder are\n"
+           "                            never overwritten\n"
            "\n"
            "Frames the muscles cannot meet are solved in the least-squares sense, reported\n"
            "with their residual, written, and make the exit status 1. docs/static-optimization.md\n"
@@ -56,6 +65,7 @@ enum {
     O_TO,
     O_VARIANT,
     O_PASSIVE,
+    O_SETUP,
     NOPT
 };
 
@@ -229,6 +239,31 @@ done:
     return code;
 }
 
+/* --setup: the AnalyzeTool's files and StaticOptimization settings where the
+ * command line gives none (cli/setup_args.h). */
+static int apply_setup(tlbf_cli_option *opts, const char **pos, tlbf_cli_setup *cs)
+{
+    int rc = tlbf_cli_setup_read(opts[O_SETUP].value, TLBF_SETUP_ANALYZE, "so", cs);
+    const tlbf_setup *s = &cs->s;
+    if (!rc && s->n_force_sets > 1)
+        return tlbf_cli_error("so: the setup %s names %d force set files; tlbf so reads one "
+                              "reserve file (--reserves FILE)",
+                              cs->path, s->n_force_sets),
+               TLBF_EXIT_USAGE;
+    if (!rc) rc = tlbf_cli_setup_file(cs, &pos[0], &s->model, "MODEL");
+    if (!rc) rc = tlbf_cli_setup_file(cs, &pos[1], &s->coordinates, "MOTION");
+    if (!rc && s->n_force_sets == 1)
+        rc = tlbf_cli_setup_file(cs, &opts[O_RES].value, &s->force_sets[0], "--reserves");
+    if (rc) return rc;
+    if (s->lowpass_hz > 0) tlbf_cli_setup_number(cs, &opts[O_LOWPASS], s->lowpass_hz);
+    tlbf_cli_setup_number(cs, &opts[O_EXP], s->activation_exponent);
+    tlbf_cli_setup_flag(cs, &opts[O_NOPHYS], s->use_muscle_physiology == 0);
+    tlbf_cli_setup_number(cs, &opts[O_FROM], s->initial_time);
+    tlbf_cli_setup_number(cs, &opts[O_TO], s->final_time);
+    tlbf_cli_setup_note(cs);
+    return 0;
+}
+
 int tlbf_cmd_so(int argc, char **argv)
 {
     tlbf_cli_option opts[NOPT] = {
@@ -242,18 +277,29 @@ int tlbf_cmd_so(int argc, char **argv)
         [O_TO] = {"--to", 1, NULL},
         [O_VARIANT] = {"--variant", 1, NULL},
         [O_PASSIVE] = {"--count-passive", 0, NULL},
+        [O_SETUP] = {"--setup", 1, NULL},
     };
     const char *pos[2];
     int npos = 0, prc;
-    if (tlbf_cli_begin(argc, argv, opts, NOPT, pos, 2, 2, &npos, help,
-                       "so: expected MODEL and MOTION (see 'tlbf so --help')", &prc))
-        return prc;
+    if (tlbf_cli_begin(argc, argv, opts, NOPT, pos, 0, 2, &npos, help, NULL, &prc)) return prc;
+    pos[1] = npos > 1 ? pos[1] : NULL;
+    pos[0] = npos > 0 ? pos[0] : NULL;
+    tlbf_cli_setup setup;
+    /* the setup's initial_time as OpenSim's AnalyzeTool reads it (tlbf_so_options) */
+    const int opensim_start = opts[O_SETUP].value && !opts[O_FROM].value;
+    if (opts[O_SETUP].value) {
+        if ((prc = apply_setup(opts, pos, &setup))) return prc;
+    } else if (npos != 2) {
+        tlbf_cli_error("so: expected MODEL and MOTION, or --setup FILE (see 'tlbf so --help')");
+        return TLBF_EXIT_USAGE;
+    }
     if (!opts[O_OUT].value) {
         tlbf_cli_error("so: --out DIR is required");
         return TLBF_EXIT_USAGE;
     }
     tlbf_so_options o;
     int rc = parse_options(opts, &o);
+    o.from_sample_at_or_before = opensim_start;
     return rc ? rc : run(pos, opts, &o);
 }
 

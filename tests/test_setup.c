@@ -4,6 +4,7 @@
  * reads the arm26 tutorial's own setups. */
 #include "tlbf_test_util.h"
 
+#include "tlbf_io.h"
 #include "tlbf_model.h"
 
 #include <stdio.h>
@@ -216,6 +217,140 @@ static void test_arm26_tutorial_setups(void **state)
     assert_int_equal(s.solve_for_equilibrium, 1);
 }
 
+/* the whole text of a file (malloc'd) */
+static char *slurp(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)n + 1);
+    if (text && fread(text, 1, (size_t)n, f) != (size_t)n) n = 0;
+    if (text) text[n] = '\0';
+    fclose(f);
+    return text;
+}
+
+static void assert_same_file(const char *a, const char *b)
+{
+    char *ta = slurp(a), *tb = slurp(b);
+    assert_non_null(ta);
+    assert_non_null(tb);
+    if (strcmp(ta, tb) != 0) fail_msg("%s and %s differ", a, b);
+    free(ta);
+    free(tb);
+}
+
+#define SO_REF "arm26/reference_results_opensim-models/"
+
+/* `tlbf so --setup` on the tutorial's setup gives, bit for bit, the run with the
+ * setup's values on the command line, and OpenSim's frames (its first at
+ * -2e-7 s, the last sample at or before initial_time 0). */
+static void test_cli_so_setup_equals_command_line(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(motion, SO_REF "InverseKinematics/arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(setup, SO_REF "StaticOptimization/arm26_Setup_StaticOptimization.xml");
+    TLBF_REQUIRE_DATA(ref,
+                      SO_REF "StaticOptimization/PhysiologicalResults/"
+                             "arm26_StaticOptimization_activation.sto");
+    const char *dir = tlbf_test_tmpdir();
+    char args[8192], *out = NULL, *errout = NULL;
+    snprintf(args, sizeof args, "so '%s' '%s' --setup '%s' --out '%s/by_setup'", model, motion,
+             setup, dir);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &errout), 0);
+    assert_non_null(strstr(errout, "from the setup"));
+    assert_non_null(strstr(errout, "--lowpass 6"));
+    free(out);
+    free(errout);
+    snprintf(args, sizeof args, "so '%s' '%s' --lowpass 6 --from -1e-6 --to 1 --out '%s/by_hand'",
+             model, motion, dir);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
+    char a[4096], b[4096];
+    snprintf(a, sizeof a, "%s/by_setup/arm26_StaticOptimization_activation.sto", dir);
+    snprintf(b, sizeof b, "%s/by_hand/arm26_StaticOptimization_activation.sto", dir);
+    assert_same_file(a, b);
+    tlbf_table mine, theirs;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(a, &mine, &err), 0);
+    assert_int_equal(tlbf_table_read(ref, &theirs, &err), 0);
+    assert_int_equal(mine.n_rows, theirs.n_rows);
+    assert_near(mine.time[0], theirs.time[0], 1e-9);
+    assert_near(mine.time[mine.n_rows - 1], theirs.time[theirs.n_rows - 1], 1e-9);
+    tlbf_table_free(&mine);
+    tlbf_table_free(&theirs);
+
+    /* the setup turned nonphysiological equals --no-physiology */
+    char *text = slurp(setup);
+    assert_non_null(text);
+    char *at = strstr(text, "<use_muscle_physiology> true");
+    assert_non_null(at);
+    memcpy(at, "<use_muscle_physiology>false", strlen("<use_muscle_physiology>false"));
+    const char *copy = write_setup("so_nonphys.xml", text);
+    free(text);
+    snprintf(args, sizeof args, "so '%s' '%s' --setup '%s' --out '%s/np_setup'", model, motion,
+             copy, dir);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
+    snprintf(args, sizeof args,
+             "so '%s' '%s' --lowpass 6 --no-physiology --from -1e-6 --out '%s/np_hand'", model,
+             motion, dir);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
+    snprintf(a, sizeof a, "%s/np_setup/arm26_StaticOptimization_force.sto", dir);
+    snprintf(b, sizeof b, "%s/np_hand/arm26_StaticOptimization_force.sto", dir);
+    assert_same_file(a, b);
+}
+
+/* a file the setup names but that is not there, the wrong tool, no setup at all */
+static void test_cli_setup_refusals(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(so_setup, SO_REF "StaticOptimization/arm26_Setup_StaticOptimization.xml");
+    TLBF_REQUIRE_DATA(fwd_setup, SO_REF "ForwardDynamics/arm26_Setup_Forward.xml");
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    char args[8192], *errout = NULL;
+    snprintf(args, sizeof args, "so --setup '%s' --out '%s/x'", so_setup, tlbf_test_tmpdir());
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, &errout), 1);
+    assert_non_null(strstr(errout, "arm26_Setup_StaticOptimization.xml:5: <model_file> names"));
+    assert_non_null(strstr(errout, "give MODEL on the command line"));
+    free(errout);
+    snprintf(args, sizeof args, "forward '%s' --setup '%s' --out '%s/f'", model, fwd_setup,
+             tlbf_test_tmpdir());
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, &errout), 1);
+    assert_non_null(strstr(errout, "arm26_Setup_Forward.xml:48: <controls_file> names"));
+    assert_non_null(strstr(errout, "give --controls on the command line"));
+    free(errout);
+    snprintf(args, sizeof args, "so '%s' x.mot --setup '%s' --out '%s/y'", model, fwd_setup,
+             tlbf_test_tmpdir());
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, &errout), 2);
+    assert_non_null(strstr(errout, "is a <ForwardTool> setup; 'tlbf so' runs <AnalyzeTool>"));
+    free(errout);
+    assert_int_equal(tlbf_test_run_tlbf("so onlyone.osim --out z", NULL, &errout), 2);
+    assert_non_null(strstr(errout, "expected MODEL and MOTION, or --setup FILE"));
+    free(errout);
+}
+
+/* `tlbf invdyn --setup` on the tutorial's inverse dynamics setup: the run with
+ * --lowpass 6, bit for bit. */
+static void test_cli_invdyn_setup(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(motion, SO_REF "InverseKinematics/arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(setup, SO_REF "InverseDynamics/arm26_Setup_InverseDynamics.xml");
+    const char *dir = tlbf_test_tmpdir();
+    char args[8192], a[4096], b[4096];
+    snprintf(a, sizeof a, "%s/id_setup.sto", dir);
+    snprintf(b, sizeof b, "%s/id_hand.sto", dir);
+    snprintf(args, sizeof args, "invdyn '%s' '%s' --setup '%s' --out '%s'", model, motion, setup,
+             a);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
+    snprintf(args, sizeof args, "invdyn '%s' '%s' --lowpass 6 --out '%s'", model, motion, b);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
+    assert_same_file(a, b);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
@@ -225,6 +360,9 @@ int main(int argc, char **argv)
     };
     const struct CMUnitTest reference[] = {
         cmocka_unit_test(test_arm26_tutorial_setups),
+        cmocka_unit_test(test_cli_so_setup_equals_command_line),
+        cmocka_unit_test(test_cli_setup_refusals),
+        cmocka_unit_test(test_cli_invdyn_setup),
     };
     return tlbf_test_main(argc, argv, tests, reference, NULL, NULL);
 }

@@ -123,9 +123,14 @@ static int run_frames(so_ws *ws, const so_motion *sm, const char *mname, tlbf_so
     tlbf_state *st = NULL;
     int rc = tlbf_state_create(ws->sys, &st, err);
     const int n = ws->n;
+    double t_from = ws->opt.t_from;
+    for (int k = 0; ws->opt.from_sample_at_or_before && k < sm->kin.n_times &&
+                    sm->kin.time[k] <= ws->opt.t_from;
+         ++k)
+        t_from = sm->kin.time[k];
     for (int k = 0; k < sm->kin.n_times && !rc; ++k) {
         const double t = sm->kin.time[k];
-        if (t < ws->opt.t_from || t > ws->opt.t_to) continue;
+        if (t < t_from || t > ws->opt.t_to) continue;
         const size_t at = (size_t)k * (size_t)n;
         tlbf_so_frame fr;
         if ((rc = tlbf_state_set_time(ws->sys, st, t, err)) ||

@@ -167,6 +167,9 @@ typedef struct tlbf_so_options {
     tlbf_qp_solver solver; /* TLBF_QP_SPHERE (default), TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT */
     tlbf_qp_options qp;   /* passed to the QP workspace */
     double t_from, t_to;  /* frames with t_from <= t <= t_to (defaults -/+INFINITY) */
+    /* 1: the first frame is the last sample at or before t_from, as OpenSim's
+     * AnalyzeTool starts (Storage::findIndex); 0 (default): t >= t_from */
+    int from_sample_at_or_before;
     const tlbf_so_reserves *reserves; /* NULL: none */
     tlbf_path_engine engine;          /* TLBF_PATHS_ANALYTIC (default) */
     const char *source;               /* motion name for messages (NULL: the table's) */
