@@ -224,10 +224,11 @@ static int read_tool(osim_ctx *c, xmlNodePtr tool, const char *setup, tlbf_setup
     return read_static_optimization(c, tool, s);
 }
 
-int tlbf_setup_read(const char *path, tlbf_setup *s, tlbf_error *err)
+/* path: read the file; else buf[0..len), named source in messages */
+static int read_setup(const char *path, const char *buf, size_t len, const char *source,
+                      tlbf_setup *s, tlbf_error *err)
 {
     tlbf_error_clear(err);
-    if (!path || !s) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_setup_read: NULL argument");
     memset(s, 0, sizeof *s);
     s->replace_force_set = s->solve_for_equilibrium = -1;
     s->use_muscle_physiology = s->use_model_force_set = -1;
@@ -235,12 +236,26 @@ int tlbf_setup_read(const char *path, tlbf_setup *s, tlbf_error *err)
     s->activation_exponent = s->so_start_time = s->so_end_time = NAN;
     osim_ctx c;
     memset(&c, 0, sizeof c);
-    c.src = path;
+    c.src = source;
     c.err = err;
-    int rc = osim_read_doc(&c, NULL, 0, path);
+    int rc = osim_read_doc(&c, buf, len, path);
     xmlNodePtr tool = NULL;
     if (!rc) rc = find_tool(&c, &tool, s);
-    if (!rc) rc = read_tool(&c, tool, path, s);
+    if (!rc) rc = read_tool(&c, tool, source, s);
     if (c.doc) xmlFreeDoc(c.doc);
     return rc;
+}
+
+int tlbf_setup_read(const char *path, tlbf_setup *s, tlbf_error *err)
+{
+    if (!path || !s) return tlbf_error_set(err, TLBF_EINVAL, "tlbf_setup_read: NULL argument");
+    return read_setup(path, NULL, 0, path, s, err);
+}
+
+int tlbf_setup_read_memory(const char *buf, size_t len, const char *source_name, tlbf_setup *s,
+                           tlbf_error *err)
+{
+    if (!buf || !source_name || !s)
+        return tlbf_error_set(err, TLBF_EINVAL, "tlbf_setup_read_memory: NULL argument");
+    return read_setup(NULL, buf, len, source_name, s, err);
 }

@@ -407,6 +407,9 @@ typedef struct tlbf_setup {
  * true/false, more than TLBF_SETUP_MAX_FORCE_SETS force set files. Whether the
  * named files exist is for the caller to judge (a command line may replace them). */
 int tlbf_setup_read(const char *path, tlbf_setup *s, tlbf_error *err);
+/* The same from memory; file names resolve against source_name's folder. */
+int tlbf_setup_read_memory(const char *buf, size_t len, const char *source_name, tlbf_setup *s,
+                           tlbf_error *err);
 
 /* Any model by extension: .osim, otherwise native JSON. Either way the
  * description is validated with TLBF_VALIDATE_KINEMATIC before returning

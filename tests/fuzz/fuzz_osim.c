@@ -5,7 +5,8 @@
  * validation to its caller (docs/opensim-import.md), so a description must
  * only satisfy the validator's contract; one that validates must also
  * convert: write as native JSON and read back equal (check "roundtrip", what
- * `tlbf convert` does). docs/fuzzing.md. */
+ * `tlbf convert` does). The same bytes also go through the setup-file reader
+ * (tlbf_setup_read_memory), which shares the XML layer. docs/fuzzing.md. */
 #include "fuzz_common.h"
 #include "tlbf_model.h"
 
@@ -49,5 +50,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         tlbf_model_desc_free(&d);
     }
     tlbf_notes_free(&notes);
+    tlbf_setup setup;
+    rc = tlbf_setup_read_memory((const char *)data, size, "fuzz_setup.xml", &setup, &err);
+    fuzz_check_result("tlbf_setup_read_memory", rc, &err, "fuzz_setup.xml");
     return 0;
 }
