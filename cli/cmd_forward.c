@@ -32,10 +32,12 @@ static void help(void)
            "  --from T, --to T       time span (default: the first initial state to the last\n"
            "                         control node)\n"
            "  --accuracy A           integrator accuracy (default 1e-5, OpenSim's setup)\n"
-           "  --muscle-dynamics D    activation and fibre dynamics: 'model' (default), the\n"
-           "                         muscle model's own (OpenSim 4's Thelen2003Muscle);\n"
+           "  --muscle-dynamics D    activation and fibre dynamics: 'model', the muscle\n"
+           "                         model's own (OpenSim 4's Thelen2003Muscle);\n"
            "                         'opensim2': OpenSim 2's Thelen2003Muscle, which OpenSim's\n"
-           "                         published arm26 forward results were computed with\n"
+           "                         published arm26 forward results were computed with;\n"
+           "                         default: opensim2 for .osim files of version below 30000\n"
+           "                         with Thelen2003Muscles, model otherwise (a note says)\n"
            "  --no-equilibrate       keep the file's fibre lengths (default: solve for\n"
            "                         fibre-tendon equilibrium, OpenSim's\n"
            "                         solve_for_equilibrium_for_auxiliary_states)\n"
@@ -81,7 +83,9 @@ static int parse_options(const tlbf_cli_option *o, tlbf_forward_options *f)
     if (o[ACTIVATION].value) {
         if (strcmp(o[ACTIVATION].value, "opensim2") == 0)
             f->dynamics = TLBF_MUSCLE_DYNAMICS_OPENSIM2;
-        else if (strcmp(o[ACTIVATION].value, "model") != 0)
+        else if (strcmp(o[ACTIVATION].value, "model") == 0)
+            f->dynamics = TLBF_MUSCLE_DYNAMICS_MODEL;
+        else
             return tlbf_cli_error("forward: --muscle-dynamics is 'model' or 'opensim2', not "
                                   "'%s'",
                                   o[ACTIVATION].value),

@@ -21,6 +21,7 @@ static void help(void)
     printf("usage: tlbf so MODEL MOTION --out DIR [--lowpass HZ] [--activation-exponent P]\n"
            "               [--no-physiology] [--reserves FILE] [--solver sphere|active-set|ipopt]\n"
            "               [--from T] [--to T] [--variant V] [--count-passive]\n"
+           "               [--physiology opensim2|opensim4]\n"
            "\n"
            "Static optimization, as OpenSim's StaticOptimization analysis computes it: the\n"
            "motion is processed as by 'tlbf invdyn' (low-pass filter, quintic splines), and at\n"
@@ -35,6 +36,12 @@ static void help(void)
            "  --no-physiology           force = activation x max isometric force (default:\n"
            "                            force-length-velocity of a rigid tendon at the frame)\n"
            "  --count-passive           count passive fibre forces (OpenSim does not)\n"
+           "  --physiology R            whose force per unit activation: 'opensim4' (rigid\n"
+           "                            tendon, calcInextensibleTendonActiveFiberForce) or\n"
+           "                            'opensim2' (isometric force with elastic tendon times\n"
+           "                            a generic force-velocity factor, as OpenSim 2.x);\n"
+           "                            default: opensim2 for .osim files of version below\n"
+           "                            30000 with Thelen2003Muscles, opensim4 otherwise\n"
            "  --reserves FILE           OpenSim ForceSet file of CoordinateActuator reserves\n"
            "  --solver S                QP solver for P = 2 (default sphere)\n"
            "  --from T, --to T          frames with T_from <= t <= T_to (default: all)\n"
@@ -56,6 +63,7 @@ enum {
     O_TO,
     O_VARIANT,
     O_PASSIVE,
+    O_RULES,
     NOPT
 };
 
@@ -106,6 +114,17 @@ static int parse_options(tlbf_cli_option *opts, tlbf_so_options *o)
                TLBF_EXIT_USAGE;
     o->physiology = !opts[O_NOPHYS].value;
     o->count_passive = opts[O_PASSIVE].value != NULL;
+    const char *rules = opts[O_RULES].value;
+    if (rules && strcmp(rules, "opensim2") == 0)
+        o->rules = TLBF_OPENSIM_2;
+    else if (rules && strcmp(rules, "opensim4") == 0)
+        o->rules = TLBF_OPENSIM_4;
+    else if (rules)
+        return tlbf_cli_error("so: --physiology is 'opensim2' or 'opensim4', not '%s'", rules),
+               TLBF_EXIT_USAGE;
+    if (rules && !o->physiology)
+        return tlbf_cli_error("so: --physiology %s and --no-physiology exclude each other", rules),
+               TLBF_EXIT_USAGE;
     return 0;
 }
 
@@ -162,7 +181,9 @@ static int report_summary(const tlbf_system *sys, const tlbf_so_summary *s,
     printf("so: %d muscles + %d reserves x %d frames (%s, exponent %g, %s) -> "
            "%s/%s_StaticOptimization_{activation,force}.sto\n",
            s->n_muscles, s->n_reserves, s->n_frames, tlbf_qp_solver_name(o->solver), o->exponent,
-           o->physiology ? "physiology" : "no physiology", dir, model);
+           !o->physiology ? "no physiology"
+                          : (s->rules == TLBF_OPENSIM_2 ? "physiology opensim2" : "physiology"),
+           dir, model);
     if (s->n_not_optimal)
         tlbf_cli_note("so: %d of %d frames: the solver did not certify optimality (see the "
                       "status in docs/static-optimization.md)",
@@ -242,6 +263,7 @@ int tlbf_cmd_so(int argc, char **argv)
         [O_TO] = {"--to", 1, NULL},
         [O_VARIANT] = {"--variant", 1, NULL},
         [O_PASSIVE] = {"--count-passive", 0, NULL},
+        [O_RULES] = {"--physiology", 1, NULL},
     };
     const char *pos[2];
     int npos = 0, prc;

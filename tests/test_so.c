@@ -107,13 +107,15 @@ static void column_rms(const tlbf_table *ours, const tlbf_table *ref, int c, dou
 }
 
 /* Run arm26 and compare with OpenSim's folder; returns the worst RMS values. */
-static void compare_arm26(int physiology, double *act_rms_max, double *force_rms_max)
+static void compare_arm26(int physiology, tlbf_opensim_rules rules, double *act_rms_max,
+                          double *force_rms_max)
 {
     model m;
     model_open(&m, tlbf_test_data(ARM26), NULL);
     tlbf_table motion = read_table(tlbf_test_data(IK_MOTION));
     tlbf_so_options o;
     arm26_options(&o, physiology);
+    o.rules = rules;
     tlbf_table act, force;
     tlbf_so_summary sum;
     tlbf_error err;
@@ -138,8 +140,10 @@ static void compare_arm26(int physiology, double *act_rms_max, double *force_rms
         column_rms(&force, &rf, c, &fr, &fw, &ft);
         print_message("%s %-8s activation RMS %.5f (worst %+.5f at t = %.4f), force RMS %.3f N "
                       "(worst %+.3f N at t = %.4f)\n",
-                      physiology ? "physiological   " : "nonphysiological", act.labels[c], ar, aw,
-                      at, fr, fw, ft);
+                      !physiology                   ? "nonphysiological"
+                      : rules == TLBF_OPENSIM_2 ? "opensim2        "
+                                                : "opensim4        ",
+                      act.labels[c], ar, aw, at, fr, fw, ft);
         *act_rms_max = fmax(*act_rms_max, ar);
         *force_rms_max = fmax(*force_rms_max, fr);
     }
@@ -155,23 +159,210 @@ static void test_arm26_nonphysiological(void **state)
 {
     (void)state;
     double a, f;
-    compare_arm26(0, &a, &f);
+    compare_arm26(0, TLBF_OPENSIM_AUTO, &a, &f);
     /* the tolerances */
     assert_below(a, 0.01);
     assert_below(f, 2.0);
 }
 
-/* Measured: BIClong's activation RMS 0.018 and BICshort's force RMS 2.6 N
- * exceed the issue's 0.01 and 2 N (docs/static-optimization.md explains
- * the gap: OpenSim's F_ii is not the formula its source gives for this
- * model). The bounds hold the measured state so that a regression shows. */
+/* OpenSim's physiological results were made by OpenSim 2.3 (the setup
+ * files are version 20302): with OpenSim 2's force per unit activation the
+ * issue's 0.01 and 2 N hold for every muscle (measured: 0.0020, 1.17 N). */
 static void test_arm26_physiological(void **state)
 {
     (void)state;
     double a, f;
-    compare_arm26(1, &a, &f);
+    compare_arm26(1, TLBF_OPENSIM_2, &a, &f);
+    assert_below(a, 0.01);
+    assert_below(f, 2.0);
+}
+
+/* OpenSim 4's formula, the default for this version-40000 model file, on
+ * the same run: BIClong's activation RMS 0.018 and BICshort's force RMS
+ * 2.6 N are the measured gap to OpenSim 2.3's results (F_ii differs by up
+ * to 18 %); the bounds hold that state so that a change shows. */
+static void test_arm26_physiological_opensim4(void **state)
+{
+    (void)state;
+    double a, f;
+    compare_arm26(1, TLBF_OPENSIM_AUTO, &a, &f);
     assert_below(a, 0.02);
     assert_below(f, 3.0);
+    assert_true(a > 0.015); /* still OpenSim 4's formula, not OpenSim 2's */
+}
+
+/* F_ii = force / activation at every frame, for each rule, against the
+ * same ratio in OpenSim's physiological results (frames where both
+ * activations exceed 1e-3, so that 8 printed digits give the ratio to
+ * 1e-5): worst relative difference per rule. */
+typedef struct ratio_check {
+    const tlbf_table *ra, *rf;
+    double worst;
+    int compared;
+} ratio_check;
+
+static int check_ratio(void *user, const tlbf_so_frame *fr, tlbf_error *err)
+{
+    (void)err;
+    ratio_check *rc = user;
+    const tlbf_table *ra = rc->ra, *rf = rc->rf;
+    if (fr->index >= ra->n_rows) return TLBF_EINVAL;
+    for (int i = 0; i < fr->n_columns; ++i) {
+        double a_ref = ra->data[(size_t)fr->index * ra->n_cols + i];
+        double f_ref = rf->data[(size_t)fr->index * rf->n_cols + i];
+        if (a_ref <= 1e-3 || fr->activation[i] <= 1e-3) continue;
+        double ours = fr->force[i] / fr->activation[i], theirs = f_ref / a_ref;
+        rc->worst = fmax(rc->worst, fabs(ours - theirs) / theirs);
+        rc->compared++;
+    }
+    return 0;
+}
+
+static double worst_ratio(const model *m, const tlbf_table *motion, tlbf_opensim_rules rules,
+                          const tlbf_table *ra, const tlbf_table *rf, int *compared)
+{
+    tlbf_so_options o;
+    arm26_options(&o, 1);
+    o.rules = rules;
+    ratio_check rc = {ra, rf, 0.0, 0};
+    tlbf_so_summary sum;
+    tlbf_error err;
+    tlbf_error_clear(&err);
+    if (tlbf_so_run(m->sys, motion, &o, check_ratio, &rc, &sum, NULL, &err))
+        fail_msg("%s", err.message);
+    assert_int_equal(sum.n_frames, 121);
+    assert_int_equal((int)sum.rules, (int)rules);
+    *compared = rc.compared;
+    return rc.worst;
+}
+
+static void test_arm26_force_per_activation(void **state)
+{
+    (void)state;
+    model m;
+    model_open(&m, tlbf_test_data(ARM26), NULL);
+    tlbf_table motion = read_table(tlbf_test_data(IK_MOTION));
+    tlbf_table ra =
+        read_table(tlbf_test_data(SO_REF "PhysiologicalResults/arm26_StaticOptimization_activation.sto"));
+    tlbf_table rf =
+        read_table(tlbf_test_data(SO_REF "PhysiologicalResults/arm26_StaticOptimization_force.sto"));
+    int n2, n4;
+    double w2 = worst_ratio(&m, &motion, TLBF_OPENSIM_2, &ra, &rf, &n2);
+    double w4 = worst_ratio(&m, &motion, TLBF_OPENSIM_4, &ra, &rf, &n4);
+    print_message("F_ii against OpenSim 2.3's force / activation: OpenSim 2's rule %.2e over %d "
+                  "values, OpenSim 4's %.2e over %d\n",
+                  w2, n2, w4, n4);
+    /* 2.4e-5 measured; OpenSim stops its fibre equilibrium at 0.01 N */
+    assert_true(n2 > 400);
+    assert_below(w2, 1e-3);
+    assert_true(w4 > 0.1); /* 18 % measured: the other formula is far off */
+    tlbf_table_free(&ra);
+    tlbf_table_free(&rf);
+    tlbf_table_free(&motion);
+    model_close(&m);
+}
+
+static void set_document_version(tlbf_model_desc *d, const char *version)
+{
+    for (int k = 0; k < d->n_metadata; ++k)
+        if (strcmp(d->metadata_keys[k], "opensim_document_version") == 0) {
+            free(d->metadata_values[k]);
+            d->metadata_values[k] = tlbf_strdup(version);
+            return;
+        }
+    fail_msg("no opensim_document_version in the model's metadata");
+}
+
+/* The default follows the model file's version, with a note; the explicit
+ * rules and their errors. */
+static void test_physiology_rules(void **state)
+{
+    (void)state;
+    tlbf_table motion = read_table(tlbf_test_data(IK_MOTION));
+    tlbf_error err;
+    tlbf_error_clear(&err);
+    char path[512], want[1024];
+    snprintf(path, sizeof path, "%s", tlbf_test_data(ARM26));
+    for (int legacy = 0; legacy < 2; ++legacy) {
+        model m;
+        memset(&m, 0, sizeof m);
+        OK(tlbf_model_read(path, NULL, NULL, &m.d, NULL, &err));
+        if (legacy) set_document_version(&m.d, "20302");
+        OK(tlbf_system_build(&m.d, &m.sys, &err));
+        tlbf_so_options o;
+        arm26_options(&o, 1);
+        o.t_to = 0.05;
+        tlbf_notes notes = {0, NULL};
+        tlbf_so_summary sum;
+        OK(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, &sum, &notes, &err));
+        assert_int_equal((int)sum.rules, legacy ? TLBF_OPENSIM_2 : TLBF_OPENSIM_4);
+        assert_int_equal(notes.count, 1);
+        if (legacy)
+            snprintf(want, sizeof want,
+                     "%s: an OpenSim 2 document (version 20302): static optimization's force per "
+                     "unit activation is OpenSim 2's isokinetic force (elastic tendon, passive "
+                     "force included) (--physiology opensim4 gives OpenSim 4's)",
+                     path);
+        else
+            snprintf(want, sizeof want,
+                     "%s: an OpenSim 4 document (version 40000): static optimization's force per "
+                     "unit activation is OpenSim 4's rigid-tendon active fibre force "
+                     "(--physiology opensim2 gives OpenSim 2's)",
+                     path);
+        assert_string_equal(notes.lines[0], want);
+        tlbf_notes_free(&notes);
+        /* without physiology both rules give F0: no note */
+        o.physiology = 0;
+        OK(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, &sum, &notes, &err));
+        assert_int_equal(notes.count, 0);
+        /* OpenSim 2's F_ii holds the passive force already */
+        o.physiology = 1;
+        o.rules = TLBF_OPENSIM_2;
+        o.count_passive = 1;
+        assert_int_equal(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, &sum, NULL, &err),
+                         TLBF_EINVAL);
+        assert_string_equal(err.message,
+                            "static optimization: --count-passive does not go with OpenSim 2's "
+                            "physiology, whose force per unit activation already includes the "
+                            "passive fibre force");
+        model_close(&m);
+    }
+    /* a legacy file with another muscle class keeps OpenSim 4's rule; asked
+     * for OpenSim 2's, it is refused naming the muscle */
+    model m;
+    memset(&m, 0, sizeof m);
+    OK(tlbf_model_read(path, NULL, NULL, &m.d, NULL, &err));
+    set_document_version(&m.d, "20302");
+    free(m.d.muscles[4].class_name);
+    m.d.muscles[4].class_name = tlbf_strdup("Millard2012EquilibriumMuscle");
+    OK(tlbf_system_build(&m.d, &m.sys, &err));
+    tlbf_so_options o;
+    arm26_options(&o, 1);
+    o.t_to = 0.05;
+    tlbf_notes notes = {0, NULL};
+    tlbf_so_summary sum;
+    OK(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, &sum, &notes, &err));
+    assert_int_equal((int)sum.rules, TLBF_OPENSIM_4);
+    assert_int_equal(notes.count, 1);
+    snprintf(want, sizeof want,
+             "%s: an OpenSim 2 document (version 20302) whose muscle 'BICshort' is a "
+             "Millard2012EquilibriumMuscle, which tlbf models as OpenSim 4 does: static "
+             "optimization's force per unit activation is OpenSim 4's rigid-tendon active fibre "
+             "force (--physiology opensim2 gives OpenSim 2's)",
+             path);
+    assert_string_equal(notes.lines[0], want);
+    tlbf_notes_free(&notes);
+    o.rules = TLBF_OPENSIM_2;
+    assert_int_equal(tlbf_so_run(m.sys, &motion, &o, NULL, NULL, &sum, NULL, &err),
+                     TLBF_EUNSUPPORTED);
+    snprintf(want, sizeof want,
+             "%s: muscle 'BICshort' is a Millard2012EquilibriumMuscle: OpenSim 2's static "
+             "optimization physiology exists for Thelen2003Muscle only (use --physiology "
+             "opensim4)",
+             path);
+    assert_string_equal(err.message, want);
+    model_close(&m);
+    tlbf_table_free(&motion);
 }
 
 /* OpenSim's own forces, through tlbf's moment arms, give the inverse
@@ -817,6 +1008,9 @@ int main(int argc, char **argv)
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_arm26_nonphysiological),
         cmocka_unit_test(test_arm26_physiological),
+        cmocka_unit_test(test_arm26_physiological_opensim4),
+        cmocka_unit_test(test_arm26_force_per_activation),
+        cmocka_unit_test(test_physiology_rules),
         cmocka_unit_test(test_arm26_reference_forces_balance),
         cmocka_unit_test(test_legacy_header),
         cmocka_unit_test(test_arm26_solvers_agree),

@@ -23,7 +23,23 @@ void tlbf_forward_options_default(tlbf_forward_options *o)
     o->t_end = NAN;
     o->accuracy = 1e-5;
     o->equilibrate = 1;
-    o->dynamics = TLBF_MUSCLE_DYNAMICS_MODEL;
+    o->dynamics = TLBF_MUSCLE_DYNAMICS_AUTO;
+}
+
+/* AUTO follows the model file (fwd_opensim2_is_default), with a note. */
+static tlbf_muscle_dynamics resolve_dynamics(const tlbf_model_desc *d, tlbf_muscle_dynamics asked,
+                                             tlbf_notes *notes)
+{
+    if (asked != TLBF_MUSCLE_DYNAMICS_AUTO) return asked;
+    char why[300];
+    const int legacy = fwd_opensim2_is_default(d, why, sizeof why);
+    if (notes)
+        tlbf_notes_add(notes,
+                       "%s: %s: its muscles follow %s (--muscle-dynamics %s gives the other)",
+                       d->source && d->source[0] ? d->source : d->name, why,
+                       legacy ? "OpenSim 2's Thelen2003Muscle" : "the muscle model (OpenSim 4's)",
+                       legacy ? "model" : "opensim2");
+    return legacy ? TLBF_MUSCLE_DYNAMICS_OPENSIM2 : TLBF_MUSCLE_DYNAMICS_MODEL;
 }
 
 /* Everything one dynamics evaluation needs, sized before the run. */
@@ -63,9 +79,9 @@ static int fwd_init(fwd *f, const tlbf_system *sys, const tlbf_controls *c,
     memset(f, 0, sizeof *f);
     f->sys = sys;
     f->controls = c;
-    f->dynamics = o->dynamics;
     f->n = tlbf_system_n(sys);
     const tlbf_model_desc *d = tlbf_system_desc(sys);
+    f->dynamics = resolve_dynamics(d, o->dynamics, notes);
     int rc = tlbf_muscle_set_create(sys, TLBF_PATHS_ANALYTIC, &f->set, err);
     if (rc) return rc;
     const int r = f->r = tlbf_muscle_set_count(f->set), n = f->n;
@@ -545,6 +561,7 @@ int tlbf_forward_run(const tlbf_system *sys, const tlbf_controls *controls,
     double *z = NULL, *times = NULL;
     int n_times = 0;
     int rc = fwd_init(&f, sys, controls, &opt, notes, err);
+    res->dynamics = f.dynamics;
     if (!rc) rc = tlbf_state_create(sys, &st, err);
     if (!rc && !(z = calloc(2 * (size_t)f.r, sizeof *z)))
         rc = tlbf_error_set(err, TLBF_ENOMEM, "out of memory");

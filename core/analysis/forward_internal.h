@@ -34,4 +34,19 @@ double fwd_thelen2_activation_rate(const fwd_thelen2 *p, double u, double a);
  * rounding rather than to OpenSim's 0.01 N. */
 double fwd_thelen2_equilibrium(const fwd_thelen2 *p, double lmt, double a);
 
+/* OpenSim 2's computeIsokineticForceAssumingInfinitelyStiffTendon(s, a), the
+ * force per unit activation of its static optimization: the isometric
+ * tendon force at activation a (computeIsometricForce: elastic tendon in
+ * equilibrium with the active and passive fibre force) times the generic
+ * force-velocity factor of Muscle::evaluateForceLengthVelocityCurve at the
+ * path's lengthening rate vmt taken as the fibre's (N;
+ * docs/static-optimization.md). */
+double fwd_thelen2_isokinetic_force(const fwd_thelen2 *p, double lmt, double vmt, double a);
+
+/* Whether OpenSim 2's muscle semantics are the model's own: its .osim
+ * document version (metadata opensim_document_version) is below 30000, as
+ * OpenSim 2.x and earlier wrote them, and every muscle is a
+ * Thelen2003Muscle. why (n bytes) receives the reason in words. */
+int fwd_opensim2_is_default(const tlbf_model_desc *d, char *why, size_t n);
+
 #endif

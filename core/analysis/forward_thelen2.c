@@ -10,6 +10,8 @@
 #include "forward_internal.h"
 
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static double param_of(const tlbf_muscle_desc *m, const char *name, double def)
@@ -147,4 +149,51 @@ double fwd_thelen2_equilibrium(const fwd_thelen2 *p, double lmt, double a)
             hi = mid;
     }
     return 0.5 * (lo + hi);
+}
+
+/* OpenSim 2's Muscle::evaluateForceLengthVelocityCurve(1, 1, v): a generic
+ * sigmoid in the normalized shortening speed v, not Thelen's own curve. */
+static double generic_force_velocity(double v)
+{
+    return 1.8 - 1.8 / (1.0 + exp((0.04 - v) / 0.18));
+}
+
+double fwd_thelen2_isokinetic_force(const fwd_thelen2 *p, double lmt, double vmt, double a)
+{
+    double isometric = 0.0;
+    if (lmt > p->lts) {
+        const double lf = fwd_thelen2_equilibrium(p, lmt, a);
+        isometric = p->F0 * tendon_force(p, (lmt - lf * cos_pennation(p, lf) - p->lts) / p->lts);
+    }
+    /* the pennation at the optimal length, as OpenSim 2 takes it here */
+    const double s0 = p->width / p->lopt, cos0 = sqrt(fmax(0.0, 1.0 - s0 * s0));
+    return isometric * generic_force_velocity(-cos0 * vmt / (p->vmax * p->lopt));
+}
+
+int fwd_opensim2_is_default(const tlbf_model_desc *d, char *why, size_t n)
+{
+    const char *ver = NULL;
+    for (int k = 0; k < d->n_metadata; ++k)
+        if (strcmp(d->metadata_keys[k], "opensim_document_version") == 0)
+            ver = d->metadata_values[k];
+    if (!ver) {
+        snprintf(why, n, "not an OpenSim document");
+        return 0;
+    }
+    const long version = strtol(ver, NULL, 10);
+    if (version >= 30000) {
+        snprintf(why, n, "an OpenSim %ld document (version %s)", version / 10000, ver);
+        return 0;
+    }
+    for (int i = 0; i < d->n_muscles; ++i)
+        if (strcmp(d->muscles[i].class_name, "Thelen2003Muscle") != 0) {
+            snprintf(why, n,
+                     "an OpenSim %s document (version %s) whose muscle '%s' is a %s, which "
+                     "tlbf models as OpenSim 4 does",
+                     version < 20000 ? "1" : "2", ver, d->muscles[i].name,
+                     d->muscles[i].class_name);
+            return 0;
+        }
+    snprintf(why, n, "an OpenSim %s document (version %s)", version < 20000 ? "1" : "2", ver);
+    return 1;
 }

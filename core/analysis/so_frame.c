@@ -92,6 +92,28 @@ static int alloc_solvers(so_ws *ws, tlbf_error *err)
     return tlbf_qp_solution_alloc(&ws->fsol, ws->nx + ws->m, 0, ws->m, err);
 }
 
+/* OpenSim 2's muscle parameters, when its rules give F_ii. */
+static int opensim2_muscles(so_ws *ws, tlbf_error *err)
+{
+    if (!ws->opt.physiology || ws->opt.rules != TLBF_OPENSIM_2) return TLBF_OK;
+    ws->thelen2 = calloc((size_t)ws->r + 1, sizeof *ws->thelen2);
+    if (!ws->thelen2) return tlbf_error_set(err, TLBF_ENOMEM, "static optimization: out of memory");
+    const tlbf_model_desc *d = tlbf_system_desc(ws->sys);
+    const char *src = d->source && d->source[0] ? d->source : d->name;
+    for (int i = 0; i < ws->r; ++i) {
+        const tlbf_muscle_desc *m = tlbf_muscle_set_desc(ws->set, i);
+        if (strcmp(m->class_name, "Thelen2003Muscle") != 0)
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "%s: muscle '%s' is a %s: OpenSim 2's static optimization "
+                                  "physiology exists for Thelen2003Muscle only (use --physiology "
+                                  "opensim4)",
+                                  src, m->name, m->class_name);
+        int rc = fwd_thelen2_init(m, src, &ws->thelen2[i], err);
+        if (rc) return rc;
+    }
+    return TLBF_OK;
+}
+
 int so_ws_create(const tlbf_system *sys, const tlbf_so_options *opt, so_ws *ws, tlbf_error *err)
 {
     memset(ws, 0, sizeof *ws);
@@ -108,7 +130,8 @@ int so_ws_create(const tlbf_system *sys, const tlbf_so_options *opt, so_ws *ws, 
     if (alloc_arrays(ws))
         return tlbf_error_set(err, TLBF_ENOMEM, "static optimization: out of memory");
     set_bounds(ws);
-    return alloc_solvers(ws, err);
+    rc = opensim2_muscles(ws, err);
+    return rc ? rc : alloc_solvers(ws, err);
 }
 
 void so_ws_free(so_ws *ws)
@@ -134,11 +157,13 @@ void so_ws_free(so_ws *ws)
     tlbf_qp_solution_free(&ws->fsol);
     free(ws->fstorage);
     if (ws->nlp) so_nlp_free(ws->nlp);
+    free(ws->thelen2);
     memset(ws, 0, sizeof *ws);
 }
 
-/* F_ii and the passive force of every muscle at the frame (OpenSim's
- * calcInextensibleTendonActiveFiberForce(s, 1): rigid tendon, a = 1). */
+/* F_ii and the passive force of every muscle at the frame: OpenSim 4's
+ * calcInextensibleTendonActiveFiberForce(s, 1) (rigid tendon, a = 1), or
+ * OpenSim 2's isokinetic force at a = 1, whose passive part is inside F_ii. */
 static int muscle_gains(so_ws *ws, tlbf_error *err)
 {
     for (int i = 0; i < ws->r; ++i) {
@@ -146,6 +171,11 @@ static int muscle_gains(so_ws *ws, tlbf_error *err)
         ws->passive[i] = 0.0;
         if (!ws->opt.physiology) {
             ws->gain[i] = md->max_isometric_force;
+            continue;
+        }
+        if (ws->thelen2) {
+            ws->gain[i] =
+                fwd_thelen2_isokinetic_force(&ws->thelen2[i], ws->length[i], ws->ldot[i], 1.0);
             continue;
         }
         tlbf_muscle_eval e;

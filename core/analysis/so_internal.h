@@ -3,6 +3,7 @@
 #ifndef TLBF_SO_INTERNAL_H
 #define TLBF_SO_INTERNAL_H
 
+#include "forward_internal.h"
 #include "tlbf_analysis.h"
 
 typedef struct so_nlp so_nlp;
@@ -25,6 +26,7 @@ typedef struct so_ws {
     tlbf_qp_solution sol, fsol;
     double *fstorage; /* the fallback problem's arrays */
     so_nlp *nlp;      /* P != 2 */
+    fwd_thelen2 *thelen2; /* r, OpenSim 2's rules with physiology; NULL otherwise */
 } so_ws;
 
 int so_ws_create(const tlbf_system *sys, const tlbf_so_options *opt, so_ws *ws, tlbf_error *err);

@@ -116,6 +116,36 @@ static int check_options(const tlbf_so_options *o, tlbf_error *err)
     return TLBF_OK;
 }
 
+/* AUTO resolved by the model file (fwd_opensim2_is_default), with a note
+ * when physiology is on (without it both rules give F_ii = F0). */
+static int resolve_rules(const tlbf_system *sys, tlbf_so_options *o, tlbf_notes *notes,
+                         tlbf_error *err)
+{
+    const tlbf_model_desc *d = tlbf_system_desc(sys);
+    const char *src = d->source && d->source[0] ? d->source : d->name;
+    if (o->rules == TLBF_OPENSIM_AUTO) {
+        char why[300];
+        o->rules = fwd_opensim2_is_default(d, why, sizeof why) ? TLBF_OPENSIM_2 : TLBF_OPENSIM_4;
+        if (o->physiology && notes)
+            tlbf_notes_add(notes,
+                           "%s: %s: static optimization's force per unit activation is "
+                           "%s (--physiology %s gives %s)",
+                           src, why,
+                           o->rules == TLBF_OPENSIM_2
+                               ? "OpenSim 2's isokinetic force (elastic tendon, passive force "
+                                 "included)"
+                               : "OpenSim 4's rigid-tendon active fibre force",
+                           o->rules == TLBF_OPENSIM_2 ? "opensim4" : "opensim2",
+                           o->rules == TLBF_OPENSIM_2 ? "OpenSim 4's" : "OpenSim 2's");
+    }
+    if (o->physiology && o->count_passive && o->rules == TLBF_OPENSIM_2)
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "static optimization: --count-passive does not go with OpenSim 2's "
+                              "physiology, whose force per unit activation already includes the "
+                              "passive fibre force");
+    return TLBF_OK;
+}
+
 /* The frames of the processed grid; the error (if any) names the time. */
 static int run_frames(so_ws *ws, const so_motion *sm, const char *mname, tlbf_so_frame_fn on_frame,
                       void *user, tlbf_so_summary *sum, tlbf_error *err)
@@ -165,7 +195,9 @@ int tlbf_so_run(const tlbf_system *sys, const tlbf_table *motion, const tlbf_so_
         tlbf_so_options_default(&o);
     const char *mname = o.source ? o.source : (motion->name ? motion->name : "motion");
     int rc = check_options(&o, err);
+    if (!rc) rc = resolve_rules(sys, &o, notes, err);
     if (rc) return rc;
+    sum->rules = o.rules;
     so_ws ws;
     so_motion sm;
     memset(&sm, 0, sizeof sm);

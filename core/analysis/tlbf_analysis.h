@@ -135,6 +135,11 @@ const double *tlbf_effort_last_tau_passive(const tlbf_effort *ws);
  * the maximum isometric force without it. Like OpenSim, the muscles' forces
  * are overridden by x F_ii, so passive fibre forces are not counted unless
  * count_passive asks for them (then G tau_passive joins the demand side).
+ * With OpenSim 2's rules (rules, below) F_ii is instead OpenSim 2's
+ * computeIsokineticForceAssumingInfinitelyStiffTendon(s, 1): the isometric
+ * tendon force at a = 1 (elastic tendon, passive force included) times a
+ * generic force-velocity factor, what OpenSim 2.x's StaticOptimizationTarget
+ * used (docs/static-optimization.md).
  * Muscle activations are bounded to [0, 1]; P = 2 is a QP for the chosen QP
  * solver, other P go to Ipopt's C interface with the exact Hessian. */
 
@@ -159,11 +164,22 @@ int tlbf_so_reserves_read(const char *path, const tlbf_system *sys, tlbf_so_rese
                           tlbf_error *err);
 void tlbf_so_reserves_free(tlbf_so_reserves *r);
 
+/* Whose muscle formulas a run follows. AUTO: OpenSim 2's when the model's
+ * .osim document version is below 30000 (written by OpenSim 2.x or earlier)
+ * and every muscle is a Thelen2003Muscle, OpenSim 4's otherwise; the run
+ * adds a note saying which and why. */
+typedef enum tlbf_opensim_rules {
+    TLBF_OPENSIM_AUTO = 0,
+    TLBF_OPENSIM_4,
+    TLBF_OPENSIM_2
+} tlbf_opensim_rules;
+
 typedef struct tlbf_so_options {
     double lowpass_hz;    /* coordinate filter; <= 0 or NaN: none (as tlbf_invdyn_options) */
     double exponent;      /* P (default 2); P != 2 needs TLBF_QP_IPOPT; at least 1 */
     int physiology;       /* 1 (default): force-length-velocity; 0: F_ii = F0 */
     int count_passive;    /* 0 (default, as OpenSim): passive fibre forces not counted */
+    tlbf_opensim_rules rules; /* F_ii's formula with physiology (default AUTO) */
     tlbf_qp_solver solver; /* TLBF_QP_SPHERE (default), TLBF_QP_ACTIVE_SET, TLBF_QP_IPOPT */
     tlbf_qp_options qp;   /* passed to the QP workspace */
     double t_from, t_to;  /* frames with t_from <= t <= t_to (defaults -/+INFINITY) */
@@ -205,6 +221,7 @@ typedef struct tlbf_so_summary {
     double worst_time;    /* of the worst residual */
     int worst_coordinate; /* system coordinate of the worst residual */
     int n_muscles, n_reserves;
+    tlbf_opensim_rules rules; /* the formula used: TLBF_OPENSIM_4 or TLBF_OPENSIM_2 */
 } tlbf_so_summary;
 
 /* Column labels of the results: the muscles' names then the reserves'
@@ -263,7 +280,10 @@ int tlbf_controls_find(const tlbf_controls *c, const char *name); /* -1 if absen
  * with (docs/forward.md). */
 typedef enum tlbf_muscle_dynamics {
     TLBF_MUSCLE_DYNAMICS_MODEL = 0,
-    TLBF_MUSCLE_DYNAMICS_OPENSIM2
+    TLBF_MUSCLE_DYNAMICS_OPENSIM2,
+    /* the default: OpenSim 2's for the models TLBF_OPENSIM_AUTO gives
+     * OpenSim 2's rules, the model's own otherwise (a note says which) */
+    TLBF_MUSCLE_DYNAMICS_AUTO
 } tlbf_muscle_dynamics;
 
 typedef struct tlbf_forward_options {
@@ -284,6 +304,7 @@ typedef struct tlbf_forward_result {
     long steps, evaluations;
     double t_start;   /* time of the first row */
     double t_reached; /* time of the last row written */
+    tlbf_muscle_dynamics dynamics; /* used: MODEL or OPENSIM2 */
     char states_path[1024], forces_path[1024], controls_path[1024];
 } tlbf_forward_result;
 
