@@ -715,8 +715,8 @@ static int step_forward(tlbf_demo_ctx *ctx)
 }
 
 /* Static optimization of arm26 against OpenSim's results (docs/static-optimization.md):
- * the nonphysiological run must meet the issue's 0.01 / 2 N RMS; the
- * physiological one is held at its measured 0.02 / 3 N (the known gap). */
+ * both runs must meet the issue's 0.01 / 2 N RMS, the physiological one
+ * with OpenSim 2's rules (the reference was made by OpenSim 2.3). */
 static int step_so(tlbf_demo_ctx *ctx)
 {
     char probe[4200];
@@ -730,7 +730,7 @@ static int step_so(tlbf_demo_ctx *ctx)
     json_t *e = json_object();
     json_object_set_new(e, "step", json_string("so"));
     int ok = 1, broken = 0;
-    static const double limits[2][2] = {{0.01, 2.0}, {0.02, 3.0}};
+    static const double limits[2][2] = {{0.01, 2.0}, {0.01, 2.0}};
     for (int phys = 0; phys <= 1 && !broken; ++phys) {
         tlbf_so_comparison c;
         tlbf_error err = {0};

@@ -334,6 +334,7 @@ int tlbf_so_compare_arm26(const char *data_dir, int physiology, tlbf_so_comparis
     tlbf_so_options_default(&o);
     o.lowpass_hz = 6.0; /* the tutorial's setup file */
     o.physiology = physiology;
+    o.rules = TLBF_OPENSIM_2; /* the reference's setup files are OpenSim 2.3's */
     tlbf_so_summary sum;
     if (!(rc = tlbf_system_build(&d, &sys, err)) &&
         !(rc = tlbf_table_read(motion_path, &motion, err)) &&

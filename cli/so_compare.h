@@ -14,7 +14,7 @@ typedef struct tlbf_so_comparison {
 } tlbf_so_comparison;
 
 /* Runs arm26's tutorial motion (lowpass 6 Hz, exponent 2) with or without
- * physiology and compares with OpenSim's PhysiologicalResults or
+ * physiology (OpenSim 2's rules, as the reference was made) and compares with OpenSim's PhysiologicalResults or
  * NonphysiologicalResults under data_dir/arm26/. */
 int tlbf_so_compare_arm26(const char *data_dir, int physiology, tlbf_so_comparison *out,
                           tlbf_error *err);

@@ -469,6 +469,76 @@ static void test_arm26_results_kept(void **state)
     tlbf_table_free(&ref);
 }
 
+/* Last row of a run's states file. */
+static void last_row(const char *path, int n_cols, double *row)
+{
+    tlbf_table t;
+    tlbf_error err;
+    assert_int_equal(tlbf_table_read(path, &t, &err), 0);
+    assert_int_equal(t.n_cols, n_cols);
+    memcpy(row, t.data + (size_t)(t.n_rows - 1) * t.n_cols, (size_t)n_cols * sizeof *row);
+    tlbf_table_free(&t);
+}
+
+/* The default muscle dynamics follow the model file's version, with a note:
+ * OpenSim 4's muscle for arm26.osim (version 40000), OpenSim 2's (the same
+ * run as asking for it) when the file says OpenSim 2.3 (20302). */
+static void test_arm26_dynamics_default(void **state)
+{
+    (void)state;
+    arm26_run a;
+    arm26_load(&a);
+    tlbf_forward_options o;
+    tlbf_forward_options_default(&o);
+    assert_int_equal((int)o.dynamics, TLBF_MUSCLE_DYNAMICS_AUTO);
+    o.t_end = 0.05;
+    tlbf_forward_result res;
+    tlbf_error err;
+    tlbf_notes notes = {0, NULL};
+    char want[8192];
+    const char *src = a.d.source;
+    assert_int_equal(
+        tlbf_forward_run(a.sys, &a.controls, &a.initial, &o, out_dir("auto4"), &res, &notes, &err),
+        0);
+    assert_int_equal((int)res.dynamics, TLBF_MUSCLE_DYNAMICS_MODEL);
+    assert_true(notes.count >= 1);
+    snprintf(want, sizeof want,
+             "%s: an OpenSim 4 document (version 40000): the muscles follow the muscle model "
+             "(OpenSim 4's); --muscle-dynamics opensim2 gives OpenSim 2's Thelen2003Muscle",
+             src);
+    assert_string_equal(notes.lines[0], want);
+    tlbf_notes_free(&notes);
+    /* the same description, its file version OpenSim 2.3's */
+    for (int k = 0; k < a.d.n_metadata; ++k)
+        if (strcmp(a.d.metadata_keys[k], "opensim_document_version") == 0) {
+            free(a.d.metadata_values[k]);
+            a.d.metadata_values[k] = tlbf_strdup("20302");
+        }
+    tlbf_system_free(a.sys);
+    assert_int_equal(tlbf_system_build(&a.d, &a.sys, &err), 0);
+    assert_int_equal(
+        tlbf_forward_run(a.sys, &a.controls, &a.initial, &o, out_dir("auto2"), &res, &notes, &err),
+        0);
+    assert_int_equal((int)res.dynamics, TLBF_MUSCLE_DYNAMICS_OPENSIM2);
+    snprintf(want, sizeof want,
+             "%s: an OpenSim 2 document (version 20302): the muscles follow OpenSim 2's "
+             "Thelen2003Muscle; --muscle-dynamics model gives the muscle model's",
+             src);
+    assert_string_equal(notes.lines[0], want);
+    tlbf_notes_free(&notes);
+    double auto_row[64], asked_row[64];
+    const int nc = 4 + 2 * 6;
+    last_row(res.states_path, nc, auto_row);
+    o.dynamics = TLBF_MUSCLE_DYNAMICS_OPENSIM2;
+    assert_int_equal(
+        tlbf_forward_run(a.sys, &a.controls, &a.initial, &o, out_dir("asked2"), &res, NULL, &err),
+        0);
+    last_row(res.states_path, nc, asked_row);
+    for (int c = 0; c < nc; ++c)
+        assert_near(auto_row[c], asked_row[c], 0.0);
+    arm26_free(&a);
+}
+
 /* OpenSim 4's state paths name the same states as the older names. */
 static void test_arm26_opensim4_state_names(void **state)
 {
@@ -531,6 +601,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_arm26_bad_input),
         cmocka_unit_test(test_arm26_results_kept),
         cmocka_unit_test(test_arm26_opensim4_state_names),
+        cmocka_unit_test(test_arm26_dynamics_default),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

@@ -781,6 +781,70 @@ static void test_cli_arm26(void **state)
     free(err);
 }
 
+/* The documented command for OpenSim's physiological results
+ * (docs/static-optimization.md) meets the issue's figures through the CLI;
+ * the default says which rule it took; bad values are usage errors. */
+static void test_cli_physiology(void **state)
+{
+    (void)state;
+    char args[2400], dir[600], path[700];
+    snprintf(dir, sizeof dir, "%s/so-cli-os2", tlbf_test_tmpdir());
+    snprintf(args, sizeof args, "so %s %s --lowpass 6 --physiology opensim2 --out %s",
+             tlbf_test_data(ARM26), tlbf_test_data(IK_MOTION), dir);
+    int status;
+    char *err = NULL, *out = run_cli(args, &status, &err);
+    assert_int_equal(status, 0);
+    assert_non_null(strstr(out, "(sphere, exponent 2, physiology opensim2)"));
+    assert_null(strstr(err, "force per unit activation is")); /* asked: no note */
+    free(out);
+    free(err);
+    const char *kind[2] = {"activation", "force"};
+    const double limit[2] = {0.01, 2.0};
+    for (int t = 0; t < 2; ++t) {
+        snprintf(path, sizeof path, "%s/arm26_StaticOptimization_%s.sto", dir, kind[t]);
+        tlbf_table ours = read_table(path);
+        snprintf(path, sizeof path, SO_REF "PhysiologicalResults/arm26_StaticOptimization_%s.sto",
+                 kind[t]);
+        tlbf_table ref = read_table(tlbf_test_data(path));
+        for (int c = 0; c < ours.n_cols; ++c) {
+            double rms, worst, tw = 0.0;
+            column_rms(&ours, &ref, c, &rms, &worst, &tw);
+            assert_below(rms, limit[t]);
+        }
+        tlbf_table_free(&ours);
+        tlbf_table_free(&ref);
+    }
+    snprintf(args, sizeof args, "so %s %s --lowpass 6 --to 0.02 --out %s", tlbf_test_data(ARM26),
+             tlbf_test_data(IK_MOTION), dir);
+    out = run_cli(args, &status, &err);
+    assert_int_equal(status, 0);
+    assert_non_null(strstr(err, "tlbf: note: "));
+    assert_non_null(strstr(err, "arm26.osim: an OpenSim 4 document (version 40000): static "
+                                "optimization's force per unit activation is OpenSim 4's "
+                                "rigid-tendon active fibre force (--physiology opensim2 gives "
+                                "OpenSim 2's)\n"));
+    free(out);
+    free(err);
+    snprintf(args, sizeof args, "so %s %s --physiology opensim3 --out %s", tlbf_test_data(ARM26),
+             tlbf_test_data(IK_MOTION), dir);
+    out = run_cli(args, &status, &err);
+    assert_int_equal(status, 2);
+    assert_string_equal(err,
+                        "tlbf: error: so: --physiology is 'opensim2' or 'opensim4', not "
+                        "'opensim3'\n");
+    free(out);
+    free(err);
+    snprintf(args, sizeof args, "so %s %s --physiology opensim4 --no-physiology --out %s",
+             tlbf_test_data(ARM26), tlbf_test_data(IK_MOTION), dir);
+    out = run_cli(args, &status, &err);
+    assert_int_equal(status, 2);
+    assert_string_equal(err,
+                        "tlbf: error: so: --physiology opensim4 and --no-physiology exclude each "
+                        "other\n");
+    free(out);
+    free(err);
+}
+
 /* A motion without r_elbow_flex: the message names it and its muscles. */
 static void test_cli_missing_coordinate(void **state)
 {
@@ -1016,6 +1080,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_arm26_solvers_agree),
         cmocka_unit_test(test_arm26_exponent_3),
         cmocka_unit_test(test_cli_arm26),
+        cmocka_unit_test(test_cli_physiology),
         cmocka_unit_test(test_cli_missing_coordinate),
         cmocka_unit_test(test_cli_unmet_frames),
     };

@@ -34,11 +34,11 @@ static tlbf_muscle_dynamics resolve_dynamics(const tlbf_model_desc *d, tlbf_musc
     char why[300];
     const int legacy = fwd_opensim2_is_default(d, why, sizeof why);
     if (notes)
-        tlbf_notes_add(notes,
-                       "%s: %s: its muscles follow %s (--muscle-dynamics %s gives the other)",
+        tlbf_notes_add(notes, "%s: %s: the muscles follow %s; --muscle-dynamics %s gives %s",
                        d->source && d->source[0] ? d->source : d->name, why,
                        legacy ? "OpenSim 2's Thelen2003Muscle" : "the muscle model (OpenSim 4's)",
-                       legacy ? "model" : "opensim2");
+                       legacy ? "model" : "opensim2",
+                       legacy ? "the muscle model's" : "OpenSim 2's Thelen2003Muscle");
     return legacy ? TLBF_MUSCLE_DYNAMICS_OPENSIM2 : TLBF_MUSCLE_DYNAMICS_MODEL;
 }
 
