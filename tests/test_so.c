@@ -177,20 +177,6 @@ static void test_arm26_physiological(void **state)
     assert_below(f, 2.0);
 }
 
-/* OpenSim 4's formula, the default for this version-40000 model file, on
- * the same run: BIClong's activation RMS 0.018 and BICshort's force RMS
- * 2.6 N are the measured gap to OpenSim 2.3's results (F_ii differs by up
- * to 18 %); the bounds hold that state so that a change shows. */
-static void test_arm26_physiological_opensim4(void **state)
-{
-    (void)state;
-    double a, f;
-    compare_arm26(1, TLBF_OPENSIM_AUTO, &a, &f);
-    assert_below(a, 0.02);
-    assert_below(f, 3.0);
-    assert_true(a > 0.015); /* still OpenSim 4's formula, not OpenSim 2's */
-}
-
 /* F_ii = force / activation at every frame, for each rule, against the
  * same ratio in OpenSim's physiological results (frames where both
  * activations exceed 1e-3, so that 8 printed digits give the ratio to
@@ -199,6 +185,7 @@ typedef struct ratio_check {
     const tlbf_table *ra, *rf;
     double worst;
     int compared;
+    double act_sq[16]; /* per muscle: sum of squared activation differences */
 } ratio_check;
 
 static int check_ratio(void *user, const tlbf_so_frame *fr, tlbf_error *err)
@@ -210,6 +197,7 @@ static int check_ratio(void *user, const tlbf_so_frame *fr, tlbf_error *err)
     for (int i = 0; i < fr->n_columns; ++i) {
         double a_ref = ra->data[(size_t)fr->index * ra->n_cols + i];
         double f_ref = rf->data[(size_t)fr->index * rf->n_cols + i];
+        if (i < 16) rc->act_sq[i] += (fr->activation[i] - a_ref) * (fr->activation[i] - a_ref);
         if (a_ref <= 1e-3 || fr->activation[i] <= 1e-3) continue;
         double ours = fr->force[i] / fr->activation[i], theirs = f_ref / a_ref;
         rc->worst = fmax(rc->worst, fabs(ours - theirs) / theirs);
@@ -219,12 +207,13 @@ static int check_ratio(void *user, const tlbf_so_frame *fr, tlbf_error *err)
 }
 
 static double worst_ratio(const model *m, const tlbf_table *motion, tlbf_opensim_rules rules,
-                          const tlbf_table *ra, const tlbf_table *rf, int *compared)
+                          const tlbf_table *ra, const tlbf_table *rf, int *compared,
+                          double *act_rms_max)
 {
     tlbf_so_options o;
     arm26_options(&o, 1);
     o.rules = rules;
-    ratio_check rc = {ra, rf, 0.0, 0};
+    ratio_check rc = {ra, rf, 0.0, 0, {0.0}};
     tlbf_so_summary sum;
     tlbf_error err;
     tlbf_error_clear(&err);
@@ -233,6 +222,9 @@ static double worst_ratio(const model *m, const tlbf_table *motion, tlbf_opensim
     assert_int_equal(sum.n_frames, 121);
     assert_int_equal((int)sum.rules, (int)rules);
     *compared = rc.compared;
+    *act_rms_max = 0.0;
+    for (int i = 0; i < 16; ++i)
+        *act_rms_max = fmax(*act_rms_max, sqrt(rc.act_sq[i] / sum.n_frames));
     return rc.worst;
 }
 
@@ -247,11 +239,17 @@ static void test_arm26_force_per_activation(void **state)
     tlbf_table rf =
         read_table(tlbf_test_data(SO_REF "PhysiologicalResults/arm26_StaticOptimization_force.sto"));
     int n2, n4;
-    double w2 = worst_ratio(&m, &motion, TLBF_OPENSIM_2, &ra, &rf, &n2);
-    double w4 = worst_ratio(&m, &motion, TLBF_OPENSIM_4, &ra, &rf, &n4);
+    double a2, a4;
+    double w2 = worst_ratio(&m, &motion, TLBF_OPENSIM_2, &ra, &rf, &n2, &a2);
+    double w4 = worst_ratio(&m, &motion, TLBF_OPENSIM_4, &ra, &rf, &n4, &a4);
     print_message("F_ii against OpenSim 2.3's force / activation: OpenSim 2's rule %.2e over %d "
-                  "values, OpenSim 4's %.2e over %d\n",
-                  w2, n2, w4, n4);
+                  "values, OpenSim 4's %.2e over %d; worst activation RMS %.5f and %.5f\n",
+                  w2, n2, w4, n4, a2, a4);
+    /* OpenSim 4's formula, the default for this version-40000 file, misses
+     * the issue's 0.01 (BIClong, 0.0197 measured): held there so that a
+     * change shows */
+    assert_below(a2, 0.01);
+    assert_true(a4 > 0.015 && a4 < 0.02);
     /* 2.4e-5 measured; OpenSim stops its fibre equilibrium at 0.01 N */
     assert_true(n2 > 400);
     assert_below(w2, 1e-3);
@@ -1072,7 +1070,6 @@ int main(int argc, char **argv)
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_arm26_nonphysiological),
         cmocka_unit_test(test_arm26_physiological),
-        cmocka_unit_test(test_arm26_physiological_opensim4),
         cmocka_unit_test(test_arm26_force_per_activation),
         cmocka_unit_test(test_physiology_rules),
         cmocka_unit_test(test_arm26_reference_forces_balance),
