@@ -45,7 +45,8 @@ static void help(void)
            "                         solve_for_equilibrium_for_auxiliary_states)\n"           "  --setup FILE           an OpenSim ForwardTool setup: its model, controls file,\n"
            "                         states file, time range, integrator tolerance and\n"
            "                         equilibrium flag fill what the command line leaves unset\n"
-           "                         (a note says what was taken; --out stays required)\n"
+           "                         (a note says what was taken; an OpenSim 2 setup also\n"
+           "                         gives --muscle-dynamics opensim2; --out stays required)\n"
            "\n"
            "Rows are written at the start, at every control node and at the end, as they are\n"
            "computed: a run that stops keeps what it wrote. Long runs report their progress\n"
@@ -129,6 +130,9 @@ static int apply_setup(tlbf_cli_option *o, const char **pos, tlbf_cli_setup *cs)
     tlbf_cli_setup_number(cs, &o[TO], s->final_time);
     tlbf_cli_setup_number(cs, &o[ACCURACY], s->integrator_tolerance);
     tlbf_cli_setup_flag(cs, &o[NOEQ], s->solve_for_equilibrium == 0);
+    if (tlbf_cli_setup_is_opensim2(cs))
+        tlbf_cli_setup_value(cs, &o[ACTIVATION], "opensim2",
+                             "the setup is an OpenSim 2 document: OpenSim 2 ran it");
     tlbf_cli_setup_note(cs);
     return 0;
 }

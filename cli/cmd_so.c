@@ -52,7 +52,8 @@ static void help(void)
            "                            analysis: its model, coordinates file, force set file\n"
            "                            (reserves), lowpass, exponent, physiology and time\n"
            "                            range fill what the command line leaves unset (a note\n"
-           "                            says what was taken); --out stays required, so that\n"
+           "                            says what was taken); an OpenSim 2 setup also gives\n"
+           "                            --physiology opensim2. --out stays required, so that\n"
            "                            OpenSim's results in the setup's results folder are\n"
            "                            never overwritten\n"
            "\n"
@@ -279,6 +280,9 @@ static int apply_setup(tlbf_cli_option *opts, const char **pos, tlbf_cli_setup *
     if (s->lowpass_hz > 0) tlbf_cli_setup_number(cs, &opts[O_LOWPASS], s->lowpass_hz);
     tlbf_cli_setup_number(cs, &opts[O_EXP], s->activation_exponent);
     tlbf_cli_setup_flag(cs, &opts[O_NOPHYS], s->use_muscle_physiology == 0);
+    if (!opts[O_NOPHYS].value && tlbf_cli_setup_is_opensim2(cs))
+        tlbf_cli_setup_value(cs, &opts[O_RULES], "opensim2",
+                             "the setup is an OpenSim 2 document: OpenSim 2 ran it");
     tlbf_cli_setup_number(cs, &opts[O_FROM], s->initial_time);
     tlbf_cli_setup_number(cs, &opts[O_TO], s->final_time);
     tlbf_cli_setup_note(cs);

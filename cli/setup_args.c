@@ -67,6 +67,21 @@ void tlbf_cli_setup_number(tlbf_cli_setup *cs, tlbf_cli_option *opt, double v)
     note_taken(cs, opt->name, text);
 }
 
+void tlbf_cli_setup_value(tlbf_cli_setup *cs, tlbf_cli_option *opt, const char *value,
+                          const char *why)
+{
+    if (opt->value) return;
+    opt->value = value;
+    char text[160];
+    snprintf(text, sizeof text, "%s (%s)", value, why);
+    note_taken(cs, opt->name, text);
+}
+
+int tlbf_cli_setup_is_opensim2(const tlbf_cli_setup *cs)
+{
+    return cs->s.version > 0 && cs->s.version < 30000;
+}
+
 void tlbf_cli_setup_flag(tlbf_cli_setup *cs, tlbf_cli_option *opt, int set)
 {
     if (opt->value || set != 1) return;

@@ -31,6 +31,15 @@ int tlbf_cli_setup_file(tlbf_cli_setup *cs, const char **slot, const tlbf_setup_
 /* When opt is unset and v is finite, opt gets v (as text, round-trip). */
 void tlbf_cli_setup_number(tlbf_cli_setup *cs, tlbf_cli_option *opt, double v);
 
+/* When opt is unset, it gets value (a string that outlives the options), the reason
+ * going into the note. */
+void tlbf_cli_setup_value(tlbf_cli_setup *cs, tlbf_cli_option *opt, const char *value,
+                          const char *why);
+
+/* The setup was written by OpenSim 2 (<OpenSimDocument Version> below 30000): the
+ * run it records is OpenSim 2's. */
+int tlbf_cli_setup_is_opensim2(const tlbf_cli_setup *cs);
+
 /* When the flag opt is unset and set is 1, opt is set. */
 void tlbf_cli_setup_flag(tlbf_cli_setup *cs, tlbf_cli_option *opt, int set);
 

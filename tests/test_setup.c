@@ -263,9 +263,12 @@ static void test_cli_so_setup_equals_command_line(void **state)
     assert_int_equal(tlbf_test_run_tlbf(args, &out, &errout), 0);
     assert_non_null(strstr(errout, "from the setup"));
     assert_non_null(strstr(errout, "--lowpass 6"));
+    assert_non_null(strstr(errout, "--physiology opensim2 (the setup is an OpenSim 2 document"));
     free(out);
     free(errout);
-    snprintf(args, sizeof args, "so '%s' '%s' --lowpass 6 --from -1e-6 --to 1 --out '%s/by_hand'",
+    snprintf(args, sizeof args,
+             "so '%s' '%s' --lowpass 6 --physiology opensim2 --from -1e-6 --to 1 --out "
+             "'%s/by_hand'",
              model, motion, dir);
     assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
     char a[4096], b[4096];
@@ -279,6 +282,18 @@ static void test_cli_so_setup_equals_command_line(void **state)
     assert_int_equal(mine.n_rows, theirs.n_rows);
     assert_near(mine.time[0], theirs.time[0], 1e-9);
     assert_near(mine.time[mine.n_rows - 1], theirs.time[theirs.n_rows - 1], 1e-9);
+    /* the setup's run is OpenSim's: every muscle within the 0.01 RMS */
+    for (int c = 0; c < mine.n_cols; ++c) {
+        int ct = tlbf_table_find(&theirs, mine.labels[c]);
+        assert_true(ct >= 0);
+        double ss = 0;
+        for (int k = 0; k < mine.n_rows; ++k) {
+            double d = mine.data[(size_t)k * mine.n_cols + c] -
+                theirs.data[(size_t)k * theirs.n_cols + ct];
+            ss += d * d;
+        }
+        assert_true(sqrt(ss / mine.n_rows) <= 0.01);
+    }
     tlbf_table_free(&mine);
     tlbf_table_free(&theirs);
 
