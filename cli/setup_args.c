@@ -4,6 +4,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -62,7 +63,11 @@ void tlbf_cli_setup_number(tlbf_cli_setup *cs, tlbf_cli_option *opt, double v)
         cs->n_numbers == (int)(sizeof cs->numbers / sizeof cs->numbers[0]))
         return;
     char *text = cs->numbers[cs->n_numbers++];
-    snprintf(text, sizeof cs->numbers[0], "%.17g", v);
+    /* the shortest text that reads back as v: 1e-05, not 1.0000000000000001e-05 */
+    for (int digits = 6; digits <= 17; ++digits) {
+        snprintf(text, sizeof cs->numbers[0], "%.*g", digits, v);
+        if (strtod(text, NULL) == v) break;
+    }
     opt->value = text;
     note_taken(cs, opt->name, text);
 }

@@ -346,6 +346,37 @@ static void test_cli_setup_refusals(void **state)
     free(errout);
 }
 
+/* `tlbf forward --setup` on the tutorial's forward setup (the physiological run's
+ * controls and first state given, as its setup names other files) over 0.05 s: the
+ * run with the setup's values on the command line, bit for bit. */
+static void test_cli_forward_setup(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(setup, SO_REF "ForwardDynamics/arm26_Setup_Forward.xml");
+    TLBF_REQUIRE_DATA(controls, SO_REF "ForwardDynamics/PhysiologicalResults/arm26_controls.sto");
+    TLBF_REQUIRE_DATA(states, SO_REF "ForwardDynamics/PhysiologicalResults/arm26_states.sto");
+    const char *dir = tlbf_test_tmpdir();
+    char args[8192], *errout = NULL;
+    snprintf(args, sizeof args,
+             "forward '%s' --setup '%s' --controls '%s' --initial-states '%s' --to 0.05 --out "
+             "'%s/fw_setup'",
+             model, setup, controls, states, dir);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, &errout), 0);
+    assert_non_null(strstr(errout, "--muscle-dynamics opensim2 (the setup is an OpenSim 2"));
+    assert_non_null(strstr(errout, "--accuracy 1e-05"));
+    free(errout);
+    snprintf(args, sizeof args,
+             "forward '%s' --controls '%s' --initial-states '%s' --from 0 --to 0.05 --accuracy "
+             "1e-5 --muscle-dynamics opensim2 --out '%s/fw_hand'",
+             model, controls, states, dir);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
+    char a[4096], b[4096];
+    snprintf(a, sizeof a, "%s/fw_setup/arm26_states.sto", dir);
+    snprintf(b, sizeof b, "%s/fw_hand/arm26_states.sto", dir);
+    assert_same_file(a, b);
+}
+
 /* `tlbf invdyn --setup` on the tutorial's inverse dynamics setup: the run with
  * --lowpass 6, bit for bit. */
 static void test_cli_invdyn_setup(void **state)
@@ -377,6 +408,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_arm26_tutorial_setups),
         cmocka_unit_test(test_cli_so_setup_equals_command_line),
         cmocka_unit_test(test_cli_setup_refusals),
+        cmocka_unit_test(test_cli_forward_setup),
         cmocka_unit_test(test_cli_invdyn_setup),
     };
     return tlbf_test_main(argc, argv, tests, reference, NULL, NULL);
