@@ -49,6 +49,32 @@ void tlbf_reach_options_default(tlbf_reach_options *o)
     o->max_iterations = 400;
 }
 
+void tlbf_reach_r1_options_default(tlbf_reach_r1_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->kp = 100;
+    o->kv = 20;
+    o->k_U = 1;
+    o->kv_posture = 20;
+    o->duration = 2;
+    o->output_interval = 0.01;
+    o->axes = 7;
+    o->accuracy = 1e-9;
+    o->fd_step = 1e-6;
+}
+
+void tlbf_reach_r1_result_free(tlbf_reach_r1_result *res)
+{
+    if (!res) return;
+    free(res->t);
+    free(res->q);
+    free(res->u);
+    free(res->hand);
+    free(res->U);
+    free(res->Us);
+    memset(res, 0, sizeof *res);
+}
+
 void tlbf_reach_result_free(tlbf_reach_result *res)
 {
     if (!res) return;
@@ -344,5 +370,49 @@ int tlbf_reach_solve(tlbf_posture *ws, const tlbf_reach_options *opt, const doub
     }
     if (z) gsl_vector_free(z);
     reach_free(&R);
+    return rc;
+}
+
+/* R1's samples at R3's knot times (the last one projected onto x_f), as R3's
+ * variables z, so that tlbf_reach_action prices R1's movement as R3's. */
+int tlbf_reach_r1_action_on_knots(tlbf_posture *ws, const tlbf_reach_options *opt,
+                                  const tlbf_reach_r1_result *r1, const double x_f[3],
+                                  double *value, double *moved, tlbf_error *err)
+{
+    int N = opt->knots, n = tlbf_posture_n(ws), p = tlbf_posture_p(ws);
+    tlbf_muscle_set *set = tlbf_posture_muscle_set(ws);
+    double T = opt->duration, tol = 1e-9 * fmax(1.0, T);
+    if (N < 1 || r1->samples < 2 || fabs(r1->t[r1->samples - 1] - T) > tol)
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "reach: R1 ran %g s and R3's %d knots span %g s: not the same "
+                              "problem, so their actions are not compared",
+                              r1->samples > 0 ? r1->t[r1->samples - 1] : 0.0, N, T);
+    double *z = malloc(((size_t)N * p + (size_t)n) * sizeof *z), *qN = z ? z + (size_t)N * p : NULL;
+    if (!z) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    int rc = 0, s = 0;
+    for (int k = 1; !rc && k <= N; ++k) {
+        double tk = T * k / N;
+        while (s < r1->samples && r1->t[s] < tk - tol)
+            ++s;
+        if (s == r1->samples || fabs(r1->t[s] - tk) > tol) {
+            rc = tlbf_error_set(err, TLBF_EINVAL, "reach: R1 has no sample at R3's knot t = %g s",
+                                tk);
+            break;
+        }
+        const double *q = r1->q + (size_t)n * s;
+        if (k == N) {
+            memcpy(qN, q, (size_t)n * sizeof *qN);
+            rc = tlbf_posture_project(ws, x_f, NULL, qN, err);
+            double d = 0;
+            for (int i = 0; i < n; ++i)
+                d = fmax(d, fabs(qN[i] - q[i]));
+            if (moved) *moved = d;
+            q = qN;
+        }
+        for (int j = 0; j < p; ++j)
+            z[(size_t)p * (k - 1) + j] = q[tlbf_muscle_set_independent(set, j)];
+    }
+    if (!rc) rc = tlbf_reach_action(ws, opt, r1->q, z, value, NULL, NULL, err);
+    free(z);
     return rc;
 }

@@ -17,6 +17,7 @@ typedef struct reader {
     char *text;      /* the file's bytes */
     const tlbf_model_desc *desc;
     tlbf_error *err;
+    const char *from; /* where line_of starts looking (NULL: the start) */
 } reader;
 
 /* Line of the first "key" (with its quotes) in the text; 0 when absent. */
@@ -25,7 +26,7 @@ static int line_of(const reader *r, const char *key)
     if (!key || !r->text) return 0;
     char needle[160];
     snprintf(needle, sizeof needle, "\"%s\"", key);
-    const char *hit = strstr(r->text, needle);
+    const char *hit = strstr(r->from ? r->from : r->text, needle);
     if (!hit) return 0;
     int line = 1;
     for (const char *p = r->text; p < hit; ++p)
@@ -445,13 +446,90 @@ static int parse_figure_points(reader *r, json_t *fig, tlbf_posture_scenario *sc
     return 0;
 }
 
-/* "reach": {"knots", "duration", "speed_terms": {"coordinate": weight}} */
+/* A number of reach.R1 that must be > 0 (or >= 0 when zero_ok). */
+static int r1_number(reader *r, json_t *o, const char *key, int zero_ok, const char *unit,
+                     double *out)
+{
+    json_t *v = json_object_get(o, key);
+    if (!v) return 0;
+    char what[64];
+    snprintf(what, sizeof what, "reach.R1.%s", key);
+    if (number(r, v, key, what, out)) return r->err->code;
+    if (zero_ok ? *out >= 0 : *out > 0) return 0;
+    return fail(r, key, "%s = %g: must be %s 0 (%s)", what, *out, zero_ok ? ">=" : ">", unit);
+}
+
+/* "R1": {"kp", "kv", "k_U", "kv_posture", "duration", "output_interval",
+ * "effort": "lengths" | "activation", "load_kg", "axes": "xyz", "accuracy",
+ * "max_steps"} (tlbf_reach_r1_options). */
+static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
+{
+    static const char *const keys[] = {"kp",       "kv",       "k_U",  "kv_posture",
+                                       "duration", "output_interval", "effort", "load_kg",
+                                       "axes",     "accuracy", "max_steps", NULL};
+    tlbf_reach_r1_options *o = &sc->reach_r1;
+    if (!v) return 0;
+    reader sub = *r; /* lines of R1's keys, not of same-named ones before it */
+    sub.from = strstr(r->text, "\"R1\"");
+    r = &sub;
+    if (!json_is_object(v) || check_keys(r, v, "reach.R1", keys))
+        return r->err->code ? r->err->code : fail(r, "R1", "reach.R1: expected an object");
+    if (r1_number(r, v, "kp", 0, "1/s^2", &o->kp) || r1_number(r, v, "kv", 0, "1/s", &o->kv) ||
+        r1_number(r, v, "k_U", 1, "N m per unit effort per rad", &o->k_U) ||
+        r1_number(r, v, "kv_posture", 1, "1/s", &o->kv_posture) ||
+        r1_number(r, v, "duration", 0, "s", &o->duration) ||
+        r1_number(r, v, "output_interval", 0, "s", &o->output_interval) ||
+        r1_number(r, v, "load_kg", 1, "kg", &o->load_kg) ||
+        r1_number(r, v, "accuracy", 0, "relative", &o->accuracy))
+        return r->err->code;
+    if (o->output_interval > o->duration)
+        return fail(r, "output_interval", "reach.R1.output_interval = %g s: over the %g s run",
+                    o->output_interval, o->duration);
+    if (o->duration / o->output_interval > 1e6)
+        return fail(r, "output_interval", "reach.R1.output_interval: over a million samples");
+    const char *effort = json_string_value(json_object_get(v, "effort"));
+    if (json_object_get(v, "effort") && (!effort || (strcmp(effort, "lengths") != 0 &&
+                                                     strcmp(effort, "activation") != 0)))
+        return fail(r, "effort", "reach.R1.effort: \"lengths\" (the first sum of (91)) or "
+                                 "\"activation\" (U(q) of eq. (52))");
+    if (effort && strcmp(effort, "activation") == 0) o->effort = TLBF_REACH_EFFORT_ACTIVATION;
+    json_t *axes = json_object_get(v, "axes");
+    if (axes) {
+        const char *a = json_string_value(axes);
+        int mask = 0, ok = a && a[0];
+        for (const char *c = a; ok && *c; ++c) {
+            ok = strchr("xyz", *c) && !(mask & (1 << (*c - 'x')));
+            if (ok) mask |= 1 << (*c - 'x');
+        }
+        if (!ok || mask == 0)
+            return fail(r, "axes", "reach.R1.axes: ground axes of the hand task, e.g. \"xyz\" "
+                                   "or \"xy\" (each once)");
+        o->axes = mask;
+    }
+    json_t *ms = json_object_get(v, "max_steps");
+    if (ms && (!json_is_integer(ms) || json_integer_value(ms) < 1))
+        return fail(r, "max_steps", "reach.R1.max_steps: a positive integer");
+    if (ms) o->max_steps = (long)json_integer_value(ms);
+    return 0;
+}
+
+/* "reach": {"method", "knots", "duration", "speed_terms": {"coordinate": weight},
+ * "max_iterations", "R1"} */
 static int parse_reach(reader *r, json_t *v, tlbf_posture_scenario *sc)
 {
-    static const char *const keys[] = {"knots", "duration", "speed_terms", "max_iterations", NULL};
+    static const char *const keys[] = {"method",         "knots", "duration", "speed_terms",
+                                       "max_iterations", "R1",    NULL};
     if (!json_is_object(v) || check_keys(r, v, "reach", keys))
         return r->err->code ? r->err->code : fail(r, "reach", "\"reach\": expected an object");
     tlbf_reach_options_default(&sc->reach);
+    tlbf_reach_r1_options_default(&sc->reach_r1);
+    const char *method = json_string_value(json_object_get(v, "method"));
+    if (json_object_get(v, "method") &&
+        (!method || (strcmp(method, "R1") && strcmp(method, "R3") && strcmp(method, "both"))))
+        return fail(r, "method", "reach.method: \"R1\", \"R3\" or \"both\"");
+    sc->reach_method = !method || strcmp(method, "R3") == 0 ? TLBF_REACH_METHOD_R3
+        : strcmp(method, "R1") == 0                         ? TLBF_REACH_METHOD_R1
+                                                            : TLBF_REACH_METHOD_BOTH;
     json_t *k = json_object_get(v, "knots"), *d = json_object_get(v, "duration");
     json_t *it = json_object_get(v, "max_iterations");
     if (k && (!json_is_integer(k) || json_integer_value(k) < 1 || json_integer_value(k) > 1000))
@@ -480,6 +558,15 @@ static int parse_reach(reader *r, json_t *v, tlbf_posture_scenario *sc)
     sc->reach.speed_weights = sc->reach_weights;
     free(idx);
     free(w);
+    /* R1 runs as long as R3's movement unless told otherwise, sampled at its knots */
+    sc->reach_r1.duration = sc->reach.duration;
+    sc->reach_r1.knots = sc->reach.knots;
+    sc->reach_r1.n_speed_terms = n;
+    sc->reach_r1.speed_coords = sc->reach_coords;
+    sc->reach_r1.speed_weights = sc->reach_weights;
+    if (!rc) rc = parse_reach_r1(r, json_object_get(v, "R1"), sc);
+    if (!rc && fabs(sc->reach_r1.duration - sc->reach.duration) > 1e-12)
+        sc->reach_r1.knots = 0;
     return rc;
 }
 

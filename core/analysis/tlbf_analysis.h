@@ -483,6 +483,79 @@ int tlbf_reach_action(tlbf_posture *ws, const tlbf_reach_options *opt, const dou
                       const double *z, double *action, double *U, double *grad,
                       tlbf_error *err);
 
+/* Reconstruction R1 (docs/prediction.md, "R1"): task-level control of the
+ * hand to x_f by the operational-space law (40), f* = kp (x_f - x) - kv xdot,
+ * with the posture descending a static effort U_s in the task's null space:
+ *   tau + Phi^T lambda = Theta^T J^T (Lambda_c f* + mu_c + p_c) + Phi^T (alpha + rho)
+ *                        + N_c^T tau0,
+ *   tau0 = b + g - k_U grad_q U_s(q) - kv_posture M qdot
+ * (the unconstrained form J^T (Lambda f* + mu + p) + N^T tau0 when there are
+ * no constraints; the dependent coordinates are held passive, S_p tau = 0).
+ * The bias and gravity in tau0 and the damping are what make the posture
+ * settle where U_s is least on the self-motion manifold; docs/prediction.md
+ * says why. The closed loop is integrated by the bridge (core/control's
+ * tlbf_reach_r1_run: the algebra lives there). These are its options and
+ * results, which the scenario reader and the writer below share. */
+typedef enum tlbf_reach_method {
+    TLBF_REACH_METHOD_R3 = 0, /* "R3" (the default): direct minimization of the action */
+    TLBF_REACH_METHOD_R1,     /* "R1": the closed loop above */
+    TLBF_REACH_METHOD_BOTH    /* "both": R1, then R3, compared on R3's knots */
+} tlbf_reach_method;
+
+typedef enum tlbf_reach_effort {
+    TLBF_REACH_EFFORT_LENGTHS = 0, /* U_s = sum ((l_i - l_oi) / l_oi)^2, the first sum of (91) */
+    TLBF_REACH_EFFORT_ACTIVATION   /* U_s = U(q) of eq. (52), ||a_o||^2 of the activation QP */
+} tlbf_reach_effort;
+
+typedef struct tlbf_reach_r1_options {
+    double kp, kv;          /* hand task gains, 1/s^2 and 1/s (default 100, 20: Fig. 7's) */
+    double k_U;             /* null-space gain on -grad_q U_s, N m per unit U_s per rad (1) */
+    double kv_posture;      /* null-space damping, 1/s (default 20) */
+    double duration;        /* s (default 2) */
+    double output_interval; /* s between samples (default 0.01) */
+    int knots;              /* also sample at k duration / knots (R3's knots; 0: none) */
+    tlbf_reach_effort effort;
+    double load_kg;  /* the activation effort's hand load (0) */
+    int axes;        /* bit mask of the hand's ground axes the task holds (7: x, y, z) */
+    double accuracy; /* integrator relative accuracy (default 1e-9) */
+    long max_steps;  /* integrator steps; <= 0: TLBF_DEFAULT_MAX_STEPS */
+    double fd_step;  /* central-difference step of the activation effort's gradient (1e-6) */
+    int n_speed_terms; /* criterion (91)'s q-dot^2 terms, for U(t) (as tlbf_reach_options) */
+    const int *speed_coords;
+    const double *speed_weights;
+} tlbf_reach_r1_options;
+
+void tlbf_reach_r1_options_default(tlbf_reach_r1_options *o);
+
+typedef struct tlbf_reach_r1_result {
+    int samples, n, capacity;
+    double *t;    /* samples */
+    double *q;    /* samples x n, sample s at q + s n */
+    double *u;    /* samples x n */
+    double *hand; /* samples x 3, ground (m) */
+    double *U;    /* criterion (91) at the sample, ldot = L u */
+    double *Us;   /* the static effort U_s */
+    double action;        /* integral of U dt over the samples (trapezoid) */
+    double target_error;  /* |x_h - x_f|_inf at the last sample (m) */
+    double final_speed;   /* |u|_inf at the last sample */
+    double null_gradient; /* |Z^T grad U_s| at the last sample, Z an orthonormal basis of
+                             the self-motion manifold's tangent (null space of J_h E) */
+    long steps, evaluations;
+    double cpu_seconds;
+} tlbf_reach_r1_result;
+
+void tlbf_reach_r1_result_free(tlbf_reach_r1_result *res);
+
+/* R3's discretized action (tlbf_reach_action, opt's knots and duration) of
+ * R1's movement sampled at R3's knot times (r1 must hold samples at k
+ * duration / knots over the same duration), its last knot re-projected onto
+ * x_f by Newton (*moved: the largest change of a coordinate, rad; may be NULL), so that R1
+ * and R3 are compared on the same problem. TLBF_EINVAL when r1 lacks a knot
+ * time or its duration is not opt's. */
+int tlbf_reach_r1_action_on_knots(tlbf_posture *ws, const tlbf_reach_options *opt,
+                                  const tlbf_reach_r1_result *r1, const double x_f[3],
+                                  double *action, double *moved, tlbf_error *err);
+
 /* ------------------------------------------------------------ sweeps */
 
 /* A sweep is n independent work units (docs/scaling.md). Units run on
@@ -591,6 +664,8 @@ typedef struct tlbf_posture_scenario {
     int figure_bodies[16];
     double figure_stations[16][3];
     int figure_plane[2]; /* ground axes of the figure's plane (0 x, 1 y, 2 z) */
+    tlbf_reach_method reach_method; /* "reach.method" */
+    tlbf_reach_r1_options reach_r1; /* "reach.R1" (speed terms: reach's) */
 } tlbf_posture_scenario;
 
 /* Read, build the system and check that every moving coordinate is spanned
@@ -625,6 +700,16 @@ int tlbf_posture_write(const tlbf_posture_scenario *sc, const tlbf_sweep_result 
  * plot and at least two figure points, <name>.svg/.png in dir. */
 int tlbf_reach_write(const tlbf_posture_scenario *sc, const tlbf_reach_result *res,
                      const char *dir, int plot, tlbf_error *err);
+
+/* R1's files in dir: reach_r1.sto (q(t)), reach_r1.csv (t, hand position, U,
+ * U_s), reach_r1_summary.json (the action, errors at the end, first and last
+ * postures and, when r3 is not NULL, the comparison: comparison_action is R1's
+ * action on R3's knots, NAN when not computed) and, with plot, the figure
+ * <name>.svg/.png with R1 and (r3 not NULL) R3 on it. r1 may hold fewer
+ * samples than asked for (a run that stopped): what it has is written. */
+int tlbf_reach_r1_write(const tlbf_posture_scenario *sc, const tlbf_reach_r1_result *r1,
+                        const tlbf_reach_result *r3, double comparison_action, const char *dir,
+                        int plot, tlbf_error *err);
 
 
 #ifdef __cplusplus

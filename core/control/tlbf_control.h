@@ -4,6 +4,7 @@
 #ifndef TLBF_CONTROL_H
 #define TLBF_CONTROL_H
 
+#include "tlbf_analysis.h"
 #include "tlbf_base.h"
 #include "tlbf_dynamics.h"
 #include "tlbf_qp.h"
@@ -401,6 +402,40 @@ void tlbf_scenario_result_free(tlbf_scenario_result *res);
 /* Closed-form solution of e'' + kv e' + kp e = 0 with e(0) = e0, e'(0) = e0dot
  * (under-, critically and over-damped). */
 double tlbf_second_order_response(double kp, double kv, double e0, double e0dot, double t);
+
+/* ================================================================== */
+/* reach R1: task-level control with null-space effort descent        */
+/* ================================================================== */
+
+/* Reconstruction R1 of the trajectory model (tlbf_analysis.h has the law
+ * and tlbf_reach_r1_options; docs/prediction.md, "R1"), on a posture
+ * workspace (its system, muscles and effort QP), the hand point given by
+ * description body and station. core/control/reach_r1.c. */
+typedef struct tlbf_reach_r1 tlbf_reach_r1;
+
+/* TLBF_EINVAL for gains that are not positive (kp, kv) or negative (k_U,
+ * kv_posture), and for a task with as many rows as coordinates. */
+int tlbf_reach_r1_create(tlbf_posture *ws, int hand_body, const double hand_station[3],
+                         const tlbf_reach_r1_options *opt, const double x_f[3],
+                         tlbf_reach_r1 **r1, tlbf_error *err);
+void tlbf_reach_r1_free(tlbf_reach_r1 *r1);
+
+/* The law at st (q and u set): tau (n), and when not NULL f* (task rows)
+ * and the null-space part N_c^T tau0 (n). Allocation-free. */
+int tlbf_reach_r1_law(tlbf_reach_r1 *r1, tlbf_state *st, double *tau, double *fstar,
+                      double *tau_null, tlbf_error *err);
+/* U_s at st and (grad not NULL) grad_q U_s (n). */
+int tlbf_reach_r1_static_effort(tlbf_reach_r1 *r1, tlbf_state *st, double *Us, double *grad,
+                                tlbf_error *err);
+/* The control workspace of the last law call (Theta, N_c^T, Lambda_c, ...). */
+const tlbf_control *tlbf_reach_r1_control(const tlbf_reach_r1 *r1);
+
+/* The closed loop from q0 (at rest) over opt's duration. The target is
+ * checked first (Newton from q0 must put the hand on it). A run that stops
+ * (a bound of max_steps, a path that cannot be solved, divergence) returns
+ * its code with the samples so far in res. */
+int tlbf_reach_r1_run(tlbf_reach_r1 *r1, const double *q0, tlbf_reach_r1_result *res,
+                      tlbf_error *err);
 
 #ifdef __cplusplus
 }
