@@ -544,7 +544,7 @@ static void test_bad_scenarios(void **state)
                      ":4: \"hand\": body 'forearm' is not a moving body");
     /* a target out of reach: said before the run, with the target */
     expect_cli_error(scenario("far.json", "link3", "[2, 0, 0]", ok),
-                     "reach R1: target (2, 0, 0) m: ");
+                     "reach R1: \"targets\"[0]: the hand cannot be put on the target (2, 0, 0) m");
     /* an unknown method */
     char *p = (char *)scenario("method.json", "link3", "[0.45, 0.25, 0]", ok);
     char cmd[9000];
@@ -554,7 +554,8 @@ static void test_bad_scenarios(void **state)
     /* a run stopped by its step bound: the message names it, the samples so far are kept */
     expect_cli_error(scenario("steps.json", "link3", "[0.45, 0.25, 0]",
                               "\"kp\": 400, \"kv\": 40, \"axes\": \"xy\", \"max_steps\": 40"),
-                     "40");
+                     "reach R1 (reach.R1.max_steps): the step limit of 40 integrator steps was "
+                     "reached");
     char csv[4200];
     snprintf(csv, sizeof csv, "%s/bad_out/reach_r1.csv", tlbf_test_tmpdir());
     FILE *f = fopen(csv, "r");

@@ -401,7 +401,8 @@ static int integrate(tlbf_reach_r1 *R, tlbf_state *st, tlbf_reach_r1_result *res
     tlbf_run_limits lim = {.max_steps = R->opt.max_steps};
     tlbf_integrator *it = NULL;
     int rc = tlbf_integrator_create(R->sys, st, &io, force_cb, R, &it, err);
-    if (!rc) rc = tlbf_integrator_set_limits(it, &lim, "reach R1", R->opt.duration, err);
+    if (!rc) rc = tlbf_integrator_set_limits(it, &lim, "reach R1 (reach.R1.max_steps)",
+                                               R->opt.duration, err);
     if (!rc) rc = sample(R, st, res, err);
     double t = 0;
     while (!rc && t < R->opt.duration - 1e-12) {
@@ -430,9 +431,7 @@ int tlbf_reach_r1_run(tlbf_reach_r1 *R, const double *q0, tlbf_reach_r1_result *
     if (!rc) {
         memcpy(R->qfd, q0, (size_t)R->n * sizeof *R->qfd);
         rc = tlbf_posture_project(R->ws, R->x_f, NULL, R->qfd, err);
-        if (rc)
-            tlbf_error_prefix(err, "reach R1: target (%g, %g, %g) m: ", R->x_f[0], R->x_f[1],
-                              R->x_f[2]);
+        if (rc) tlbf_error_prefix(err, "reach R1: \"targets\"[0]: ");
     }
     if (!rc) rc = tlbf_state_create(R->sys, &st, err);
     if (!rc) rc = tlbf_state_set_q(R->sys, st, q0, err);
