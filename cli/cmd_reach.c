@@ -93,7 +93,14 @@ int tlbf_cmd_reach(int argc, char **argv)
     int plot = o[1].value == NULL, want_r1 = sc.reach_method != TLBF_REACH_METHOD_R3;
     int want_r3 = sc.reach_method != TLBF_REACH_METHOD_R1;
     rc = tlbf_posture_create(sc.sys, &sc.opt, &ws, &err);
-    if (!rc && want_r1) rc = run_r1(&sc, ws, o[0].value, plot && !want_r3, &r1, &err);
+    /* R1 on a workspace of its own: the path engine's warm starts then do not
+     * depend on whether R1 ran, so R3's result is the same either way */
+    if (!rc && want_r1) {
+        tlbf_posture *ws1 = NULL;
+        rc = tlbf_posture_create(sc.sys, &sc.opt, &ws1, &err);
+        if (!rc) rc = run_r1(&sc, ws1, o[0].value, plot && !want_r3, &r1, &err);
+        tlbf_posture_free(ws1);
+    }
     if (!rc && want_r3) rc = tlbf_reach_solve(ws, &sc.reach, sc.q0, sc.targets, &res, &err);
     if (!rc && want_r3) rc = tlbf_reach_write(&sc, &res, o[0].value, plot && !want_r1, &err);
     double compared = NAN;
