@@ -128,6 +128,11 @@ int tlbf_cmd_reach(int argc, char **argv)
         if (want_r1 && want_r3)
             printf("reach: on R3's %d knots R1's action is %.10g, R3's %.10g\n", res.knots,
                    compared, res.action);
+        if (want_r1 && r1.first_out_of_range >= 0)
+            tlbf_cli_note("%s: reach R1 left the range of '%s' at t = %g s (R1 does not hold "
+                          "the coordinates' ranges)",
+                          pos[0], tlbf_system_coordinate_name(sc.sys, r1.out_of_range_coordinate),
+                          r1.t[r1.first_out_of_range]);
         if (!want_r3) printf("reach R1: files in %s\n", o[0].value);
         code = TLBF_EXIT_OK;
     }

@@ -385,6 +385,7 @@ static void test_converges_to_least_lengths_effort(void **state)
                   res.target_error, res.final_speed, tg, res.null_gradient, Us, Us0, Uref,
                   qf[0] - qref[0], qf[1] - qref[1], qf[2] - qref[2], res.steps, res.cpu_seconds);
     assert_below(res.target_error, 1e-6);
+    assert_int_equal(res.first_out_of_range, -1); /* inside the arm's ranges throughout */
     assert_near(res.Us[res.samples - 1], Us, 1e-12); /* the library's U_s is (91)'s first sum */
     assert_below(fabs(tg), 1e-6);
     assert_below(res.null_gradient, 1e-6);

@@ -246,6 +246,12 @@ static int r1_summary(const tlbf_posture_scenario *sc, const tlbf_reach_r1_resul
     json_object_set_new(root, "null_gradient", num(r1->null_gradient));
     json_object_set_new(root, "U_s_initial", num(r1->samples > 0 ? r1->Us[0] : NAN));
     json_object_set_new(root, "U_s_final", num(r1->samples > 0 ? r1->Us[last] : NAN));
+    int out = r1->first_out_of_range;
+    json_object_set_new(root, "first_out_of_range",
+                        out >= 0 ? json_pack("{s:f, s:s}", "t", r1->t[out], "coordinate",
+                                             tlbf_system_coordinate_name(
+                                                 sc->sys, r1->out_of_range_coordinate))
+                                 : json_null());
     json_object_set_new(root, "steps", json_integer(r1->steps));
     json_object_set_new(root, "evaluations", json_integer(r1->evaluations));
     json_object_set_new(root, "cpu_seconds", num(r1->cpu_seconds));

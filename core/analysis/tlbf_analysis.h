@@ -542,6 +542,9 @@ typedef struct tlbf_reach_r1_result {
                              the self-motion manifold's tangent (null space of J_h E) */
     long steps, evaluations;
     double cpu_seconds;
+    /* R1 does not hold the coordinates' ranges: the first sample outside one
+     * (-1: none) and the coordinate (system index) */
+    int first_out_of_range, out_of_range_coordinate;
 } tlbf_reach_r1_result;
 
 void tlbf_reach_r1_result_free(tlbf_reach_r1_result *res);

@@ -342,6 +342,12 @@ static int sample(tlbf_reach_r1 *R, tlbf_state *st, tlbf_reach_r1_result *res, t
     int rc = tlbf_station_position(R->sys, st, R->hand_body, R->hand_station,
                                    res->hand + 3 * (size_t)s, err);
     if (!rc) rc = criterion(R, st, &res->U[s], &res->Us[s], err);
+    int which = -1;
+    if (!rc && res->first_out_of_range < 0 &&
+        !tlbf_posture_within_limits(R->ws, res->q + (size_t)n * s, &which)) {
+        res->first_out_of_range = s;
+        res->out_of_range_coordinate = which;
+    }
     if (!rc) ++res->samples;
     return rc;
 }
@@ -424,6 +430,7 @@ int tlbf_reach_r1_run(tlbf_reach_r1 *R, const double *q0, tlbf_reach_r1_result *
                       tlbf_error *err)
 {
     memset(res, 0, sizeof *res);
+    res->first_out_of_range = res->out_of_range_coordinate = -1;
     double c0 = cpu_now();
     tlbf_state *st = NULL;
     int rc = result_alloc(R, res, err);
