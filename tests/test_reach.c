@@ -49,17 +49,19 @@ static const char *arm_path(void)
     snprintf(path, sizeof path, "%s/arm3_r1.json", tlbf_test_tmpdir());
     FILE *f = fopen(path, "w");
     assert_non_null(f);
-    fprintf(f, "{\"format\": \"tlbf-model-1\", \"name\": \"arm3\", \"gravity\": [0, -9.80665, 0],\n"
-               " \"bodies\": [\n");
+    fprintf(f,
+            "{\"format\": \"tlbf-model-1\", \"name\": \"arm3\", \"gravity\": [0, -9.80665, 0],\n"
+            " \"bodies\": [\n");
     for (int i = 0; i < 3; ++i)
         fprintf(f,
                 "  {\"name\": \"link%d\", \"mass\": %.17g, \"mass_center\": [%.17g, 0, 0], "
                 "\"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]}%s\n",
                 i + 1, MASS[i], MC[i], i < 2 ? "," : "");
-    fprintf(f, " ],\n \"coordinates\": [\n"
-               "  {\"name\": \"q1\", \"range\": [-1.5, 1.5]},\n"
-               "  {\"name\": \"q2\", \"range\": [-2.5, 2.5]},\n"
-               "  {\"name\": \"q3\", \"range\": [-2.5, 2.5]}],\n \"joints\": [\n");
+    fprintf(f,
+            " ],\n \"coordinates\": [\n"
+            "  {\"name\": \"q1\", \"range\": [-1.5, 1.5]},\n"
+            "  {\"name\": \"q2\", \"range\": [-2.5, 2.5]},\n"
+            "  {\"name\": \"q3\", \"range\": [-2.5, 2.5]}],\n \"joints\": [\n");
     const char *parent[3] = {"ground", "link1", "link2"};
     double at[3] = {0, LEN[0], LEN[1]};
     for (int i = 0; i < 3; ++i)
@@ -329,8 +331,7 @@ static void test_law_is_decoupled_shoulder(void **state)
         fail_msg("%s", err.message);
     int n = tlbf_system_n(sc.sys);
     assert_true(tlbf_system_nc(sc.sys) > 0);
-    double *q = calloc((size_t)n, sizeof *q), *u = calloc((size_t)n, sizeof *u), acc = 0,
-           null = 0;
+    double *q = calloc((size_t)n, sizeof *q), *u = calloc((size_t)n, sizeof *u), acc = 0, null = 0;
     for (int s = 0; s < 3; ++s) {
         for (int i = 0; i < n; ++i) {
             q[i] = sc.q0[i] + 0.1 * s * sin(i + 1.0);
@@ -385,7 +386,7 @@ static void test_converges_to_least_lengths_effort(void **state)
                   res.target_error, res.final_speed, tg, res.null_gradient, Us, Us0, Uref,
                   qf[0] - qref[0], qf[1] - qref[1], qf[2] - qref[2], res.steps, res.cpu_seconds);
     assert_below(res.target_error, 1e-6);
-    assert_int_equal(res.first_out_of_range, -1); /* inside the arm's ranges throughout */
+    assert_int_equal(res.first_out_of_range, -1);    /* inside the arm's ranges throughout */
     assert_near(res.Us[res.samples - 1], Us, 1e-12); /* the library's U_s is (91)'s first sum */
     assert_below(fabs(tg), 1e-6);
     assert_below(res.null_gradient, 1e-6);
@@ -486,8 +487,7 @@ static void test_r1_action_at_least_r3(void **state)
 
 /* ------------------------------------------------------- bad scenarios */
 
-static const char *scenario(const char *name, const char *hand, const char *target,
-                            const char *r1)
+static const char *scenario(const char *name, const char *hand, const char *target, const char *r1)
 {
     static char path[4096];
     char model[4096];
@@ -495,17 +495,19 @@ static const char *scenario(const char *name, const char *hand, const char *targ
     snprintf(path, sizeof path, "%s/%s", tlbf_test_tmpdir(), name);
     FILE *f = fopen(path, "w");
     assert_non_null(f);
-    fprintf(f,
-            "{\n  \"scenario\": \"arm3_r1\",\n  \"model\": \"%s\",\n"
-            "  \"hand\": {\"body\": \"%s\", \"point\": [0.2, 0, 0]},\n"
-            "  \"initial\": {\"q1\": -0.5, \"q2\": 1.0, \"q3\": 0.8},\n"
-            "  \"targets\": [%s],\n  \"effort\": {\"physiology\": false},\n"
-            "  \"figure\": {\"plane\": \"xy\", \"points\": [{\"body\": \"link1\", \"point\": [0, 0, 0]}, "
-            "{\"body\": \"link2\", \"point\": [0, 0, 0]}, {\"body\": \"link3\", \"point\": [0, 0, 0]}, "
-            "{\"body\": \"link3\", \"point\": [0.2, 0, 0]}]},\n"
-            "  \"reach\": {\"method\": \"R1\", \"duration\": 0.5,\n"
-            "    \"R1\": {%s}}\n}\n",
-            model, hand, target, r1);
+    fprintf(
+        f,
+        "{\n  \"scenario\": \"arm3_r1\",\n  \"model\": \"%s\",\n"
+        "  \"hand\": {\"body\": \"%s\", \"point\": [0.2, 0, 0]},\n"
+        "  \"initial\": {\"q1\": -0.5, \"q2\": 1.0, \"q3\": 0.8},\n"
+        "  \"targets\": [%s],\n  \"effort\": {\"physiology\": false},\n"
+        "  \"figure\": {\"plane\": \"xy\", \"points\": [{\"body\": \"link1\", \"point\": [0, 0, "
+        "0]}, "
+        "{\"body\": \"link2\", \"point\": [0, 0, 0]}, {\"body\": \"link3\", \"point\": [0, 0, 0]}, "
+        "{\"body\": \"link3\", \"point\": [0.2, 0, 0]}]},\n"
+        "  \"reach\": {\"method\": \"R1\", \"duration\": 0.5,\n"
+        "    \"R1\": {%s}}\n}\n",
+        model, hand, target, r1);
     fclose(f);
     return path;
 }

@@ -189,8 +189,9 @@ static int r1_path(const tlbf_reach_r1_result *r1, const char *dir, tlbf_error *
     if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot write: %s", path, strerror(errno));
     fprintf(f, "time,hand_x,hand_y,hand_z,U,U_s\n");
     for (int s = 0; s < r1->samples; ++s) {
-        double v[6] = {r1->t[s],    r1->hand[3 * s + 0], r1->hand[3 * s + 1],
-                       r1->hand[3 * s + 2], r1->U[s],   r1->Us[s]};
+        double v[6] = {
+            r1->t[s], r1->hand[3 * s + 0], r1->hand[3 * s + 1], r1->hand[3 * s + 2], r1->U[s],
+            r1->Us[s]};
         for (int c = 0; c < 6; ++c)
             tlbf_format_double(v[c], a[c], sizeof a[c]);
         fprintf(f, "%s,%s,%s,%s,%s,%s\n", a[0], a[1], a[2], a[3], a[4], a[5]);
@@ -227,17 +228,17 @@ static int r1_summary(const tlbf_posture_scenario *sc, const tlbf_reach_r1_resul
     json_object_set_new(root, "reconstruction",
                         json_string("R1: task-level control of the hand to x_f (law (40)) with "
                                     "null-space descent of a static effort U_s"));
-    json_object_set_new(root, "effort", json_string(o->effort == TLBF_REACH_EFFORT_ACTIVATION
-                                                        ? "activation"
-                                                        : "lengths"));
+    json_object_set_new(
+        root, "effort",
+        json_string(o->effort == TLBF_REACH_EFFORT_ACTIVATION ? "activation" : "lengths"));
     json_object_set_new(root, "kp", num(o->kp));
     json_object_set_new(root, "kv", num(o->kv));
     json_object_set_new(root, "k_U", num(o->k_U));
     json_object_set_new(root, "kv_posture", num(o->kv_posture));
     json_object_set_new(root, "duration", num(o->duration));
     json_object_set_new(root, "t_end", num(r1->samples > 0 ? r1->t[last] : 0.0));
-    json_object_set_new(root, "complete", json_boolean(r1->samples > 0 &&
-                                                       r1->t[last] >= o->duration - 1e-12));
+    json_object_set_new(root, "complete",
+                        json_boolean(r1->samples > 0 && r1->t[last] >= o->duration - 1e-12));
     json_object_set_new(root, "samples", json_integer(r1->samples));
     json_object_set_new(root, "target", target);
     json_object_set_new(root, "action", num(r1->action));
@@ -247,11 +248,11 @@ static int r1_summary(const tlbf_posture_scenario *sc, const tlbf_reach_r1_resul
     json_object_set_new(root, "U_s_initial", num(r1->samples > 0 ? r1->Us[0] : NAN));
     json_object_set_new(root, "U_s_final", num(r1->samples > 0 ? r1->Us[last] : NAN));
     int out = r1->first_out_of_range;
-    json_object_set_new(root, "first_out_of_range",
-                        out >= 0 ? json_pack("{s:f, s:s}", "t", r1->t[out], "coordinate",
-                                             tlbf_system_coordinate_name(
-                                                 sc->sys, r1->out_of_range_coordinate))
-                                 : json_null());
+    json_object_set_new(
+        root, "first_out_of_range",
+        out >= 0 ? json_pack("{s:f, s:s}", "t", r1->t[out], "coordinate",
+                             tlbf_system_coordinate_name(sc->sys, r1->out_of_range_coordinate))
+                 : json_null());
     json_object_set_new(root, "steps", json_integer(r1->steps));
     json_object_set_new(root, "evaluations", json_integer(r1->evaluations));
     json_object_set_new(root, "cpu_seconds", num(r1->cpu_seconds));
@@ -262,8 +263,7 @@ static int r1_summary(const tlbf_posture_scenario *sc, const tlbf_reach_r1_resul
     if (r3) {
         json_t *c = json_object();
         json_object_set_new(c, "R3_action", num(r3->action));
-        json_object_set_new(c, "R1_action_on_R3_knots",
-                            num(comparison));
+        json_object_set_new(c, "R1_action_on_R3_knots", num(comparison));
         json_object_set_new(c, "knots", json_integer(r3->knots));
         json_object_set_new(root, "comparison", c);
     }
@@ -278,8 +278,8 @@ static int r1_summary(const tlbf_posture_scenario *sc, const tlbf_reach_r1_resul
 /* One figure with R1 (and R3 when given): initial configuration dashed, the
  * final ones solid, both hand paths; U(t) of each below. */
 static int r1_figure(const tlbf_posture_scenario *sc, tlbf_state *st,
-                     const tlbf_reach_r1_result *r1, const tlbf_reach_result *r3,
-                     const char *dir, tlbf_error *err)
+                     const tlbf_reach_r1_result *r1, const tlbf_reach_result *r3, const char *dir,
+                     tlbf_error *err)
 {
     int m = sc->n_figure_points, S = r1->samples, N = r3 ? r3->knots : 0;
     double sx[3][16], sy[3][16];
@@ -314,9 +314,9 @@ static int r1_figure(const tlbf_posture_scenario *sc, tlbf_state *st,
                                 {rx, ry, N + 1, "hand path, R3", 3, 3}};
     tlbf_plot_series eff[2] = {{r1->t, r1->U, S, "U(t), R1", 2, 1},
                                {rt, r3 ? r3->U : NULL, N, "U(t), R3 (per interval)", 3, 2}};
-    tlbf_plot_panel panels[2] = {{"initial and final configurations", xl, yl, r3 ? 5 : 3, conf},
-                                 {"effort along the movement, criterion (91)", "time (s)", "U",
-                                  r3 ? 2 : 1, eff}};
+    tlbf_plot_panel panels[2] = {
+        {"initial and final configurations", xl, yl, r3 ? 5 : 3, conf},
+        {"effort along the movement, criterion (91)", "time (s)", "U", r3 ? 2 : 1, eff}};
     snprintf(base, sizeof base, "%s/%s", dir, sc->name);
     if (!rc) rc = tlbf_plot_write(base, sc->figure_title, 2, panels, 0, 0, err);
     free(px);

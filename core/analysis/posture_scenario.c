@@ -464,9 +464,9 @@ static int r1_number(reader *r, json_t *o, const char *key, int zero_ok, const c
  * "max_steps"} (tlbf_reach_r1_options). */
 static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
 {
-    static const char *const keys[] = {"kp",       "kv",       "k_U",  "kv_posture",
-                                       "duration", "output_interval", "effort", "load_kg",
-                                       "axes",     "accuracy", "max_steps", NULL};
+    static const char *const keys[] = {
+        "kp",     "kv",      "k_U",  "kv_posture", "duration",  "output_interval",
+        "effort", "load_kg", "axes", "accuracy",   "max_steps", NULL};
     tlbf_reach_r1_options *o = &sc->reach_r1;
     if (!v) return 0;
     reader sub = *r; /* lines of R1's keys, not of same-named ones before it */
@@ -488,10 +488,11 @@ static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
     if (o->duration / o->output_interval > 1e6)
         return fail(r, "output_interval", "reach.R1.output_interval: over a million samples");
     const char *effort = json_string_value(json_object_get(v, "effort"));
-    if (json_object_get(v, "effort") && (!effort || (strcmp(effort, "lengths") != 0 &&
-                                                     strcmp(effort, "activation") != 0)))
-        return fail(r, "effort", "reach.R1.effort: \"lengths\" (the first sum of (91)) or "
-                                 "\"activation\" (U(q) of eq. (52))");
+    if (json_object_get(v, "effort") &&
+        (!effort || (strcmp(effort, "lengths") != 0 && strcmp(effort, "activation") != 0)))
+        return fail(r, "effort",
+                    "reach.R1.effort: \"lengths\" (the first sum of (91)) or "
+                    "\"activation\" (U(q) of eq. (52))");
     if (effort && strcmp(effort, "activation") == 0) o->effort = TLBF_REACH_EFFORT_ACTIVATION;
     json_t *axes = json_object_get(v, "axes");
     if (axes) {
@@ -502,8 +503,9 @@ static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
             if (ok) mask |= 1 << (*c - 'x');
         }
         if (!ok || mask == 0)
-            return fail(r, "axes", "reach.R1.axes: ground axes of the hand task, e.g. \"xyz\" "
-                                   "or \"xy\" (each once)");
+            return fail(r, "axes",
+                        "reach.R1.axes: ground axes of the hand task, e.g. \"xyz\" "
+                        "or \"xy\" (each once)");
         o->axes = mask;
     }
     json_t *ms = json_object_get(v, "max_steps");
@@ -565,8 +567,7 @@ static int parse_reach(reader *r, json_t *v, tlbf_posture_scenario *sc)
     sc->reach_r1.speed_coords = sc->reach_coords;
     sc->reach_r1.speed_weights = sc->reach_weights;
     if (!rc) rc = parse_reach_r1(r, json_object_get(v, "R1"), sc);
-    if (!rc && fabs(sc->reach_r1.duration - sc->reach.duration) > 1e-12)
-        sc->reach_r1.knots = 0;
+    if (!rc && fabs(sc->reach_r1.duration - sc->reach.duration) > 1e-12) sc->reach_r1.knots = 0;
     return rc;
 }
 

@@ -44,7 +44,7 @@ void tlbf_reach_r1_free(tlbf_reach_r1 *R)
 {
     if (!R) return;
     tlbf_control_free(R->ctl);
-    double *bufs[] = {R->M,   R->b,   R->g,    R->Phi, R->Phidot_u, R->J3, R->J, R->q, R->u,
+    double *bufs[] = {R->M,    R->b,    R->g,   R->Phi, R->Phidot_u, R->J3,   R->J,  R->q, R->u,
                       R->tau0, R->grad, R->qfd, R->l,   R->L,        R->ldot, R->lo, R->vo};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; ++i)
         free(bufs[i]);
@@ -82,8 +82,8 @@ static void criterion_constants(tlbf_reach_r1 *R)
 }
 
 int tlbf_reach_r1_create(tlbf_posture *ws, int hand_body, const double hand_station[3],
-                         const tlbf_reach_r1_options *opt, const double x_f[3],
-                         tlbf_reach_r1 **out, tlbf_error *err)
+                         const tlbf_reach_r1_options *opt, const double x_f[3], tlbf_reach_r1 **out,
+                         tlbf_error *err)
 {
     *out = NULL;
     int rc = check_options(opt, err);
@@ -367,10 +367,10 @@ static int null_gradient(tlbf_reach_r1 *R, tlbf_state *st, double *out, tlbf_err
     if (!rc) rc = tlbf_muscle_set_constraint_basis(R->set, st, E, err);
     if (!rc) {
         cblas_dgemv(CblasColMajor, CblasTrans, n, p, 1.0, E, n, R->grad, 1, 0.0, gz, 1);
-        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, k, p, n, 1.0, R->J, k, E, n, 0.0,
-                    JE, k);
-        lapack_int info = LAPACKE_dgesvd(LAPACK_COL_MAJOR, 'N', 'A', k, p, JE, k, sv, Udummy, 1,
-                                         Vt, p, superb);
+        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, k, p, n, 1.0, R->J, k, E, n, 0.0, JE,
+                    k);
+        lapack_int info =
+            LAPACKE_dgesvd(LAPACK_COL_MAJOR, 'N', 'A', k, p, JE, k, sv, Udummy, 1, Vt, p, superb);
         if (info != 0) rc = tlbf_error_set(err, TLBF_ENUMERIC, "reach R1: SVD of J E failed");
         int rank = 0;
         for (int i = 0; !rc && i < k && i < p; ++i)
@@ -400,15 +400,15 @@ static double next_time(const tlbf_reach_r1_options *o, double t)
     return best;
 }
 
-static int integrate(tlbf_reach_r1 *R, tlbf_state *st, tlbf_reach_r1_result *res,
-                     tlbf_error *err)
+static int integrate(tlbf_reach_r1 *R, tlbf_state *st, tlbf_reach_r1_result *res, tlbf_error *err)
 {
     tlbf_sb_integrator_options io = {.accuracy = R->opt.accuracy};
     tlbf_run_limits lim = {.max_steps = R->opt.max_steps};
     tlbf_integrator *it = NULL;
     int rc = tlbf_integrator_create(R->sys, st, &io, force_cb, R, &it, err);
-    if (!rc) rc = tlbf_integrator_set_limits(it, &lim, "reach R1 (reach.R1.max_steps)",
-                                               R->opt.duration, err);
+    if (!rc)
+        rc = tlbf_integrator_set_limits(it, &lim, "reach R1 (reach.R1.max_steps)", R->opt.duration,
+                                        err);
     if (!rc) rc = sample(R, st, res, err);
     double t = 0;
     while (!rc && t < R->opt.duration - 1e-12) {

@@ -416,8 +416,8 @@ typedef struct tlbf_reach_r1 tlbf_reach_r1;
 /* TLBF_EINVAL for gains that are not positive (kp, kv) or negative (k_U,
  * kv_posture), and for a task with as many rows as coordinates. */
 int tlbf_reach_r1_create(tlbf_posture *ws, int hand_body, const double hand_station[3],
-                         const tlbf_reach_r1_options *opt, const double x_f[3],
-                         tlbf_reach_r1 **r1, tlbf_error *err);
+                         const tlbf_reach_r1_options *opt, const double x_f[3], tlbf_reach_r1 **r1,
+                         tlbf_error *err);
 void tlbf_reach_r1_free(tlbf_reach_r1 *r1);
 
 /* The law at st (q and u set): tau (n), and when not NULL f* (task rows)
