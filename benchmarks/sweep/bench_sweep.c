@@ -3,15 +3,19 @@
  * 2 MPI ranks (`mpirun -n N tlbf posture`, one thread each), and prints the
  * speed-ups and efficiencies, plus what docs/scaling.md's estimate for 64
  * and 1024 ranks is built from: the cost of each unit (mean, spread), the
- * start-up cost of a rank and the bytes a finished unit sends to rank 0.
- * It also checks that all four runs wrote identical files.
+ * start-up cost of the ranks (mpirun on a finished journal: launch, MPI_Init,
+ * reading the scenario, no units) and the bytes a finished unit sends to
+ * rank 0. It also checks that all four runs wrote identical files.
  *
- *   bench_sweep [--scenario FILE] [--tlbf PATH] [--out DIR] [--json FILE]
- *               [--quick] [--callgrind]
+ *   bench_sweep [--scenario FILE] [--grid N] [--tlbf PATH] [--out DIR]
+ *               [--json FILE] [--quick] [--callgrind]
  *
- * Default scenario models/scenarios/fig11_grid.json (24 units); --quick uses
- * fig11.json (4 units). Callgrind mode counts the instructions of one unit
- * in this process (no threads, no ranks). */
+ * Default scenario models/scenarios/fig11_grid.json with its target grid
+ * refined to N points per axis over the same box (--grid, default 3: 27
+ * targets x 3 loads = 81 units, a run long enough that the ranks' start-up
+ * does not decide the efficiency; 0 keeps the scenario's own grid); --quick
+ * uses fig11.json (4 units) as it is. Callgrind mode counts the instructions
+ * of one unit in this process (no threads, no ranks). */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_analysis.h"
 #include "tlbf_bench.h"
@@ -25,7 +29,7 @@
 
 typedef struct options {
     const char *scenario, *tlbf, *out, *json;
-    int quick, callgrind;
+    int quick, callgrind, grid;
 } options;
 
 static double now(void)
@@ -85,14 +89,17 @@ static int run_threads(const tlbf_posture_scenario *sc, int threads, double *sec
     return rc;
 }
 
-/* Wall seconds of `mpirun -n ranks tlbf posture ...` (NAN when it fails). */
-static double run_ranks(const options *o, int ranks, const char *dir)
+/* Wall seconds of `mpirun -n ranks tlbf posture ...` (NAN when it fails);
+ * resume 1: from the journal already in dir (the start-up alone when it is
+ * complete). */
+static double run_ranks(const options *o, int ranks, const char *dir, int resume)
 {
     char cmd[8192];
     snprintf(cmd, sizeof cmd,
              "mpirun --allow-run-as-root --oversubscribe -n %d %s posture %s --out %s "
-             "--threads 1 --restart --quiet --no-plot > %s.log 2>&1",
-             ranks, o->tlbf, o->scenario, dir, dir);
+             "--threads 1 %s --quiet --no-plot > %s%s.log 2>&1",
+             ranks, o->tlbf, o->scenario, dir, resume ? "" : "--restart", dir,
+             resume ? "_startup" : "");
     double t0 = now();
     int status = system(cmd);
     double wall = now() - t0;
@@ -139,13 +146,15 @@ static int parse(int argc, char **argv, options *o)
             o->out = argv[++i];
         else if (!strcmp(argv[i], "--json") && i + 1 < argc)
             o->json = argv[++i];
+        else if (!strcmp(argv[i], "--grid") && i + 1 < argc)
+            o->grid = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--quick"))
             o->quick = 1;
         else if (!strcmp(argv[i], "--callgrind"))
             o->callgrind = 1;
         else {
-            printf("usage: bench_sweep [--scenario FILE] [--tlbf PATH] [--out DIR] [--json FILE] "
-                   "[--quick] [--callgrind]\n");
+            printf("usage: bench_sweep [--scenario FILE] [--grid N] [--tlbf PATH] [--out DIR] "
+                   "[--json FILE] [--quick] [--callgrind]\n");
             return strcmp(argv[i], "--help") ? 2 : 1;
         }
     }
@@ -228,16 +237,18 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     if (!rc) rc = write_run(sc, &r1, d[0], err);
     if (!rc) rc = write_run(sc, &r2, d[1], err);
     if (rc) return rc;
-    wall[2] = run_ranks(o, 1, d[2]);
-    wall[3] = run_ranks(o, 2, d[3]);
+    wall[2] = run_ranks(o, 1, d[2], 0);
+    wall[3] = run_ranks(o, 2, d[3], 0);
+    /* the same commands again on the finished journals: nothing to compute */
+    double startup[2] = {run_ranks(o, 1, d[2], 1), run_ranks(o, 2, d[3], 1)};
     int same[4] = {1, identical(d[0], d[1]), identical(d[0], d[2]), identical(d[0], d[3])};
     double mean, sd, max, cmean, csd, cmax;
     unit_stats(s1, U, &mean, &sd, &max);
     unit_stats(c1, U, &cmean, &csd, &cmax);
     int values = tlbf_posture_unit_values(sc);
     long message = 24 + 8L * values; /* sweep_mpi.c: header, then the values */
-    double startup = wall[2] - wall[0];
-    printf("scenario %s: %ld units, %d values per unit (%ld bytes sent to rank 0 per unit)\n",
+    printf("scenario %s: %ld units, %d values per unit (%ld bytes sent to rank 0 per unit, "
+           "8 bytes back)\n",
            o->scenario, U, values, message);
     printf("unit cost (1 thread): wall mean %.4f s, sd %.4f s, max %.4f s; CPU mean %.4f s, "
            "sd %.4f s, max %.4f s\n",
@@ -258,8 +269,21 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
                             : "mpirun -n 2",
                wall[k], base / wall[k], 100 * base / wall[k] / p, same[k] ? "yes" : "NO");
     }
-    printf("rank start-up (mpirun -n 1 minus 1 thread in-process): %.3f s\n", startup);
-    printf("load average at the end: see the JSON record (the machine is shared)\n");
+    double w1 = wall[2] - startup[0], w2 = wall[3] - startup[1];
+    printf("rank start-up (the same mpirun on the finished journal, no units): -n 1 %.3f s, "
+           "-n 2 %.3f s\n",
+           startup[0], startup[1]);
+    printf("mpirun -n 2 without the start-up: %.3f s against %.3f s, speed-up %.3f, efficiency "
+           "%.1f%%\n",
+           w2, w1, w1 / w2, 50 * w1 / w2);
+    double load[3] = {NAN, NAN, NAN};
+    FILE *la = fopen("/proc/loadavg", "r");
+    if (la) {
+        if (fscanf(la, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = NAN;
+        fclose(la);
+    }
+    printf("load average at the end: %.2f %.2f %.2f (the machine is shared)\n", load[0], load[1],
+           load[2]);
     json_t *p = tlbf_bench_parameters(b);
     json_object_set_new(p, "scenario", json_string(o->scenario));
     json_object_set_new(p, "units", json_integer(U));
@@ -271,7 +295,10 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     json_object_set_new(p, "unit_cpu_seconds_mean", json_real(cmean));
     json_object_set_new(p, "unit_cpu_seconds_sd", json_real(csd));
     json_object_set_new(p, "unit_cpu_seconds_max", json_real(cmax));
-    json_object_set_new(p, "rank_startup_seconds", json_real(startup));
+    json_object_set_new(p, "rank_startup_seconds_n1", json_real(startup[0]));
+    json_object_set_new(p, "rank_startup_seconds_n2", json_real(startup[1]));
+    json_object_set_new(p, "ranks2_efficiency_without_startup", json_real(0.5 * w1 / w2));
+    json_object_set_new(p, "load_average_1min_at_end", json_real(load[0]));
     json_t *runs = json_object();
     for (int k = 0; k < 4; ++k) {
         json_t *r = json_object();
@@ -295,9 +322,53 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
         : tlbf_error_set(err, TLBF_ETOLERANCE, "the runs did not write identical files");
 }
 
+/* The scenario with its target grid refined to n points per axis over the
+ * same box, written to out (the model path made absolute). */
+static int refine_grid(const char *scenario, int n, const char *out, tlbf_error *err)
+{
+    json_error_t je;
+    json_t *root = json_load_file(scenario, 0, &je);
+    if (!root)
+        return tlbf_error_set(err, TLBF_EPARSE, "%s:%d: %s", scenario, je.line, je.text);
+    json_t *grid = json_object_get(json_object_get(root, "targets"), "grid");
+    const char *model = json_string_value(json_object_get(root, "model"));
+    if (!json_is_object(grid) || !model) {
+        json_decref(root);
+        return tlbf_error_set(err, TLBF_EINVAL,
+                              "%s: --grid needs a scenario with \"model\" and a target \"grid\"",
+                              scenario);
+    }
+    char model_path[8192];
+    const char *slash = strrchr(scenario, '/');
+    snprintf(model_path, sizeof model_path, "%.*s%s", slash ? (int)(slash - scenario + 1) : 0,
+             scenario, model);
+    json_object_set_new(root, "model", json_string(model_path));
+    const char *axes[3] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a) {
+        json_t *list = json_object_get(grid, axes[a]), *v;
+        size_t i;
+        double lo = INFINITY, hi = -INFINITY;
+        json_array_foreach(list, i, v)
+        {
+            lo = fmin(lo, json_number_value(v));
+            hi = fmax(hi, json_number_value(v));
+        }
+        if (!(lo < hi)) continue; /* one value: kept */
+        json_t *fine = json_array();
+        for (int k = 0; k < n; ++k)
+            json_array_append_new(fine, json_real(n > 1 ? lo + (hi - lo) * k / (n - 1) : lo));
+        json_object_set_new(grid, axes[a], fine);
+    }
+    int rc = json_dump_file(root, out, JSON_INDENT(2) | JSON_REAL_PRECISION(17))
+        ? tlbf_error_set(err, TLBF_EIO, "%s: cannot write", out)
+        : 0;
+    json_decref(root);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
-    options o = {0};
+    options o = {.grid = 3};
     int prc = parse(argc, argv, &o);
     if (prc) return prc == 1 ? 0 : prc;
     char scen[4096], exe[4096];
@@ -319,6 +390,12 @@ int main(int argc, char **argv)
     tlbf_posture_scenario sc;
     int rc = tlbf_bench_open(&b, "bench_sweep", mode, &err);
     if (!rc) rc = tlbf_bench_make_dirs(o.out, &err);
+    char refined[4200];
+    if (!rc && !o.quick && o.grid > 0 && mode != TLBF_BENCH_CALLGRIND) {
+        snprintf(refined, sizeof refined, "%s/grid%d.json", o.out, o.grid);
+        rc = refine_grid(o.scenario, o.grid, refined, &err);
+        o.scenario = refined;
+    }
     if (!rc) rc = tlbf_posture_scenario_read(o.scenario, &sc, NULL, &err);
     if (rc) {
         fprintf(stderr, "bench_sweep: error: %s\n", err.message);

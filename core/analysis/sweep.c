@@ -173,10 +173,11 @@ typedef struct sweep_run {
     const tlbf_sweep_ops *ops;
     const tlbf_sweep_options *opt;
     tlbf_sweep_result *res;
-    pthread_mutex_t lock;
-    long *mine; /* this process's units */
-    long n_mine, next;
+    pthread_mutex_t lock; /* the counter, the results, the journal and every MPI call */
+    long *pending;        /* on rank 0: the units nobody has finished, in unit order */
+    long n_pending, next; /* next: the counter every thread of every rank draws from */
     long done, total, computed_here;
+    int remote_threads; /* on rank 0: the other ranks' threads, each told "no more" once */
     FILE *journal;
     double t0, last_report;
     int rc; /* the first sweep-level failure */
@@ -212,31 +213,30 @@ static void keep_unit(sweep_run *r, long unit, tlbf_sweep_unit *u)
     report(r, 0);
 }
 
-static void drain_remote(sweep_run *r, int block)
+/* The next pending unit from rank 0's counter (-1: none left, or the sweep
+ * failed). Under the lock. */
+static long draw_unit(sweep_run *r)
 {
-    long unit;
-    tlbf_sweep_unit u;
-    int got;
-    while (!r->rc && (got = sweep_mpi_receive_unit(block, &unit, &u, &r->err)) > 0) {
-        keep_unit(r, unit, &u);
-        if (block) break;
-    }
-    if (got < 0 && !r->rc) r->rc = got;
+    return !r->rc && r->next < r->n_pending ? r->pending[r->next++] : -1;
 }
 
-static void finish_unit(sweep_run *r, long unit, tlbf_sweep_unit *u)
+/* Hand in the unit just finished (u NULL: none yet) and get the next one
+ * (-1: no more). On rank 0 from the counter; on another rank from rank 0. */
+static long next_unit(sweep_run *r, long unit, tlbf_sweep_unit *u)
 {
+    long next = -1;
     pthread_mutex_lock(&r->lock);
-    ++r->computed_here;
+    if (u) ++r->computed_here;
     if (r->res->is_root) {
-        keep_unit(r, unit, u);
-        if (r->res->ranks > 1) drain_remote(r, 0);
-    } else {
-        int rc = sweep_mpi_send_unit(unit, u, &r->err);
-        if (rc && !r->rc) r->rc = rc;
-        unit_clear(u);
+        if (u) keep_unit(r, unit, u);
+        next = draw_unit(r);
+    } else if (!r->rc) {
+        int rc = sweep_mpi_request(unit, u, &next, &r->err);
+        if (rc) r->rc = rc, next = -1;
     }
+    if (u) unit_clear(u);
     pthread_mutex_unlock(&r->lock);
+    return next;
 }
 
 typedef struct worker_arg {
@@ -248,12 +248,7 @@ static void *worker_main(void *arg)
 {
     worker_arg *w = arg;
     sweep_run *r = w->run;
-    for (;;) {
-        pthread_mutex_lock(&r->lock);
-        long k = r->rc ? r->n_mine : r->next++;
-        pthread_mutex_unlock(&r->lock);
-        if (k >= r->n_mine) break;
-        long unit = r->mine[k];
+    for (long unit = next_unit(r, -1, NULL); unit >= 0;) {
         tlbf_sweep_unit u = {0};
         tlbf_error e = {0};
         int rc = r->ops->run(r->ops->user, w->worker, unit, &u, &e);
@@ -262,7 +257,44 @@ static void *worker_main(void *arg)
             free(u.message);
             u.message = tlbf_strdup(e.message[0] ? e.message : tlbf_strerror(rc));
         }
-        finish_unit(r, unit, &u);
+        unit = next_unit(r, unit, &u);
+    }
+    return NULL;
+}
+
+/* Rank 0's dealer: answers the other ranks' requests, keeping the units they
+ * carry, until every other thread has been told there are no more. It polls
+ * (MPI_Iprobe, then a 1 ms sleep) rather than blocking in MPI_Probe, which
+ * Open MPI implements by spinning: a core taken from the units. */
+static void *dealer_main(void *arg)
+{
+    sweep_run *r = arg;
+    const struct timespec pause = {0, 1000000};
+    int told = 0;
+    while (told < r->remote_threads) {
+        pthread_mutex_lock(&r->lock);
+        int source = 0, got = 0;
+        long unit = -1;
+        tlbf_sweep_unit u = {0};
+        tlbf_error e = {0};
+        got = sweep_mpi_poll_request(&source, &unit, &u, &e);
+        if (got > 0) {
+            if (unit >= 0 && unit < r->total) keep_unit(r, unit, &u);
+            unit_clear(&u);
+            if (unit == SWEEP_LEAVING) {
+                ++told;
+            } else {
+                long next = draw_unit(r);
+                int rc = sweep_mpi_reply(source, next, &e);
+                if (rc) got = rc;
+                told += next < 0;
+            }
+        }
+        if (got < 0 && !r->rc) r->rc = got, r->err = e;
+        int stop = got < 0;
+        pthread_mutex_unlock(&r->lock);
+        if (stop) break; /* MPI failed: nobody can be told any more */
+        if (got == 0) nanosleep(&pause, NULL);
     }
     return NULL;
 }
@@ -273,32 +305,60 @@ static int default_threads(void)
     return n > 0 ? (int)n : 1;
 }
 
-/* Create the workers and run this process's units on them. */
-static int run_threads(sweep_run *r, tlbf_error *err)
+/* This process's workers: as asked (every core by default), no more than
+ * there are pending units, at least one. */
+static int thread_count(const sweep_run *r)
 {
     int T = r->opt->threads > 0 ? r->opt->threads : default_threads();
-    if (T > r->n_mine) T = (int)(r->n_mine > 0 ? r->n_mine : 1);
+    if (T > r->n_pending) T = (int)r->n_pending;
+    return T > 0 ? T : 1;
+}
+
+static void fail_run(sweep_run *r, int rc, const tlbf_error *err)
+{
+    pthread_mutex_lock(&r->lock);
+    if (!r->rc) r->rc = rc, r->err = *err;
+    pthread_mutex_unlock(&r->lock);
+}
+
+/* Create the workers and run the units on them (with rank 0's dealer when
+ * other ranks ask for units). Threads that rank 0 counted on but that did
+ * not start (a worker that could not be created) tell it they leave. */
+static int run_threads(sweep_run *r, int T, tlbf_error *err)
+{
     r->res->threads = T;
     worker_arg *args = calloc((size_t)T, sizeof *args);
-    pthread_t *tid = calloc((size_t)T, sizeof *tid);
+    pthread_t *tid = calloc((size_t)T, sizeof *tid), dealer;
     int rc = args && tid ? 0 : tlbf_error_set(err, TLBF_ENOMEM, "out of memory (sweep threads)");
-    int created = 0, started = 0;
+    int created = 0, started = 0, dealing = 0;
     for (; !rc && created < T; ++created) {
         args[created].run = r;
         rc = r->ops->worker_create(r->ops->user, &args[created].worker, err);
         if (rc) break;
     }
-    for (; !rc && started < T && r->n_mine > 0; ++started)
+    if (rc) fail_run(r, rc, err); /* rank 0 tells the others there is nothing for them */
+    if (r->remote_threads > 0) {
+        if (pthread_create(&dealer, NULL, dealer_main, r) == 0)
+            dealing = 1;
+        else if (!rc)
+            rc = tlbf_error_set(err, TLBF_ENOMEM, "cannot start the sweep's dealer thread");
+    }
+    for (; !rc && started < T && r->n_pending > 0; ++started)
         if (pthread_create(&tid[started], NULL, worker_main, &args[started]) != 0) {
-            rc = tlbf_error_set(err, TLBF_ENOMEM, "cannot start sweep thread %d", started + 1);
-            pthread_mutex_lock(&r->lock);
-            if (!r->rc) r->rc = rc, r->err = *err;
-            pthread_mutex_unlock(&r->lock);
-            rc = 0; /* the threads started finish what they hold */
-            break;
+            tlbf_error e = {0};
+            fail_run(r, tlbf_error_set(&e, TLBF_ENOMEM, "cannot start sweep thread %d", started + 1),
+                     &e);
+            break; /* the threads started finish what they hold */
         }
+    for (int k = started; !r->res->is_root && r->n_pending > 0 && k < T; ++k) {
+        tlbf_error e = {0};
+        pthread_mutex_lock(&r->lock);
+        if (sweep_mpi_leave(&e) && !r->rc) r->rc = TLBF_EIO, r->err = e;
+        pthread_mutex_unlock(&r->lock);
+    }
     for (int k = 0; k < started; ++k)
         pthread_join(tid[k], NULL);
+    if (dealing) pthread_join(dealer, NULL);
     for (int k = 0; k < created; ++k)
         if (args[k].worker) r->ops->worker_free(r->ops->user, args[k].worker);
     free(args);
@@ -306,16 +366,13 @@ static int run_threads(sweep_run *r, tlbf_error *err)
     return rc;
 }
 
-/* The units nobody has finished, dealt round-robin over the ranks. */
-static int deal_units(sweep_run *r, const unsigned char *done, long n_units, tlbf_error *err)
+/* On rank 0: the units nobody has finished, in unit order. */
+static int list_pending(sweep_run *r, const unsigned char *done, long n_units, tlbf_error *err)
 {
-    r->mine = malloc((size_t)(n_units > 0 ? n_units : 1) * sizeof *r->mine);
-    if (!r->mine) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (sweep units)");
-    long k = 0;
-    for (long i = 0; i < n_units; ++i) {
-        if (done[i]) continue;
-        if (k++ % r->res->ranks == r->res->rank) r->mine[r->n_mine++] = i;
-    }
+    r->pending = malloc((size_t)(n_units > 0 ? n_units : 1) * sizeof *r->pending);
+    if (!r->pending) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (sweep units)");
+    for (long i = 0; i < n_units; ++i)
+        if (!done[i]) r->pending[r->n_pending++] = i;
     return 0;
 }
 
@@ -345,17 +402,18 @@ int tlbf_sweep_run(long n_units, const tlbf_sweep_ops *ops, const tlbf_sweep_opt
         for (long i = 0; !rc && i < n_units; ++i)
             if (done[i] && res->units[i].code) ++res->failed;
     }
-    /* every rank learns the root's verdict and the journal's units */
-    if (mpi_started && res->ranks > 1) rc = sweep_mpi_share_done(rc, done, n_units, err);
+    if (!rc && res->is_root) rc = list_pending(&r, done, n_units, err);
+    /* every rank learns the root's verdict and how many units are pending */
+    if (mpi_started && res->ranks > 1) rc = sweep_mpi_share_start(rc, &r.n_pending, err);
     r.done = res->resumed;
-    if (!rc) rc = deal_units(&r, done, n_units, err);
+    int T = thread_count(&r);
+    if (!rc && res->ranks > 1)
+        rc = sweep_mpi_count_threads(res->is_root || !r.n_pending ? 0 : T, &r.remote_threads,
+                                     err);
     if (!rc) {
         report(&r, 1);
-        rc = run_threads(&r, err);
+        rc = run_threads(&r, T, err);
     }
-    if (!rc && res->is_root)
-        while (!r.rc && r.done < n_units)
-            drain_remote(&r, 1);
     if (!rc && r.rc) {
         rc = r.rc;
         *err = r.err;
@@ -369,7 +427,7 @@ int tlbf_sweep_run(long n_units, const tlbf_sweep_ops *ops, const tlbf_sweep_opt
         int rc2 = sweep_mpi_finish(&e2);
         if (!rc && rc2) rc = rc2, *err = e2;
     }
-    free(r.mine);
+    free(r.pending);
     free(done);
     pthread_mutex_destroy(&r.lock);
     return rc;

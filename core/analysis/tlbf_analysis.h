@@ -488,8 +488,8 @@ int tlbf_reach_action(tlbf_posture *ws, const tlbf_reach_options *opt, const dou
 /* A sweep is n independent work units (docs/scaling.md). Units run on
  * threads (one worker, with its own muscle set and states, per thread) and,
  * when tlbf is built with MPI and launched by mpirun, over the ranks too
- * (pending units dealt round-robin; results sent to rank 0 as each
- * finishes). Every finished unit is appended to a journal at once, so an
+ * (every thread of every rank draws its next unit from one counter on
+ * rank 0, handing in the unit it finished with the request). Every finished unit is appended to a journal at once, so an
  * interrupted sweep resumes from it; results are kept in unit order, so what
  * is written from them does not depend on threads, ranks or resumption. */
 
