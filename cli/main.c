@@ -20,6 +20,7 @@ TLBF_COMMAND(qpbench)
 TLBF_COMMAND(momentarms)
 TLBF_COMMAND(mesh)
 TLBF_COMMAND(posture)
+TLBF_COMMAND(study)
 TLBF_COMMAND(reach)
 TLBF_COMMAND(effort)
 TLBF_COMMAND(so)
@@ -59,6 +60,7 @@ int main(int argc, char **argv)
         {"momentarms", tlbf_cmd_momentarms, "muscle lengths, moment arms and capacities over a sweep"},
         {"mesh", tlbf_cmd_mesh, "measure a bone mesh (.vtp, STL, OBJ, PLY, ...)"},
         {"posture", tlbf_cmd_posture, "predict the least-effort posture over targets and loads"},
+        {"study", tlbf_cmd_study, "Monte Carlo study of muscle parameters (static optimization)"},
         {"reach", tlbf_cmd_reach, "least-action movement to a hand target (Fig. 13, reconstructed)"},
         {"effort", tlbf_cmd_effort, "muscle effort and capacity at a state (eqs. 47-49)"},
         {"so", tlbf_cmd_so, "static optimization over a motion, as OpenSim's"},

@@ -557,6 +557,71 @@ int tlbf_sweep_run(long n_units, const tlbf_sweep_ops *ops, const tlbf_sweep_opt
                    tlbf_sweep_result *res, tlbf_error *err);
 void tlbf_sweep_result_free(tlbf_sweep_result *res);
 
+/* ----------------------------------------------- parameter studies */
+
+/* A Monte Carlo study of muscle parameters (docs/scaling.md, "Parameter
+ * studies"), read from JSON: a base model, a motion, static optimization's
+ * options, N samples, a seed and, per parameter (max_isometric_force,
+ * optimal_fiber_length, tendon_slack_length), the distribution of a scale
+ * factor drawn for each chosen muscle. Unit i is sample i: its factors come
+ * from GSL's MT19937 seeded from (seed, i) alone, so a unit draws the same
+ * model however the sweep runs; the unit runs tlbf_so_run on that model. */
+
+enum { TLBF_STUDY_MAX_PARAMETERS = 3 };
+
+typedef enum tlbf_study_distribution {
+    TLBF_STUDY_UNIFORM, /* a, b: the interval */
+    TLBF_STUDY_NORMAL   /* a, b: mean and standard deviation, truncated to [lo, hi] */
+} tlbf_study_distribution;
+
+typedef struct tlbf_study_parameter {
+    int which; /* 0 max_isometric_force, 1 optimal_fiber_length, 2 tendon_slack_length */
+    tlbf_study_distribution distribution;
+    double a, b, lo, hi;
+} tlbf_study_parameter;
+
+typedef struct tlbf_study {
+    char *source; /* the study path as given */
+    char *name, *description, *model_path, *motion_path, *variant;
+    tlbf_model_desc desc; /* the base model */
+    tlbf_table motion;
+    tlbf_so_options so;
+    long samples;
+    unsigned long seed;
+    int n_drawn;  /* muscles whose parameters are drawn */
+    int *drawn;   /* their description indices */
+    int n_params; /* in the order the study lists them */
+    tlbf_study_parameter params[TLBF_STUDY_MAX_PARAMETERS];
+    int n_muscles; /* results per muscle: static optimization's muscles, in its order */
+    char **muscle_names;
+} tlbf_study;
+
+/* Read the study, the model and the motion; build the base model once to
+ * check it. Errors name the file, the line and the element at fault. */
+int tlbf_study_read(const char *path, tlbf_study *st, tlbf_notes *notes, tlbf_error *err);
+void tlbf_study_free(tlbf_study *st);
+const char *tlbf_study_parameter_name(int which);
+
+long tlbf_study_units(const tlbf_study *st);
+/* Values per unit: the factors drawn (n_params x n_drawn, parameter-major),
+ * then per muscle activation RMS, peak activation and peak force (3 x
+ * n_muscles), then frames, unmet frames, worst residual. */
+int tlbf_study_unit_values(const tlbf_study *st);
+/* The factors of unit `unit` (n_params x n_drawn). */
+int tlbf_study_draw(const tlbf_study *st, long unit, double *factors, tlbf_error *err);
+/* The model of unit `unit`: the base with its factors applied (out is
+ * initialized here; the caller frees it). */
+int tlbf_study_model(const tlbf_study *st, long unit, tlbf_model_desc *out, tlbf_error *err);
+
+void tlbf_study_sweep_ops(const tlbf_study *st, tlbf_sweep_ops *ops);
+/* What a unit's numbers depend on (the study, model and motion files'
+ * bytes), for the journal. buf of size >= 64. */
+int tlbf_study_signature(const tlbf_study *st, char *buf, size_t size, tlbf_error *err);
+/* study.csv (one row per unit, in unit order: factors, per-muscle results,
+ * status) and summary.json (statistics over the units, failures). */
+int tlbf_study_write(const tlbf_study *st, const tlbf_sweep_result *res, const char *dir,
+                     tlbf_error *err);
+
 /* --------------------------------------------------- posture scenarios */
 
 /* A posture-prediction study read from JSON (docs/prediction.md): model and

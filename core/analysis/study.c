@@ -1,0 +1,414 @@
+/* study.c - Monte Carlo studies of muscle parameters read from JSON
+ * (tlbf_analysis.h, "parameter studies"; docs/scaling.md has the keys) and
+ * the draws of their units. jansson parses; errors say "file:line: element:
+ * cause", the line found by looking for the element's key in the text
+ * (jansson keeps no lines). The units' runs and files are study_run.c's. */
+#define _POSIX_C_SOURCE 200809L
+#include "tlbf_analysis.h"
+
+#include <gsl/gsl_cdf.h>
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *const parameter_names[TLBF_STUDY_MAX_PARAMETERS] = {
+    "max_isometric_force", "optimal_fiber_length", "tendon_slack_length"};
+
+const char *tlbf_study_parameter_name(int which)
+{
+    return which >= 0 && which < TLBF_STUDY_MAX_PARAMETERS ? parameter_names[which] : "?";
+}
+
+typedef struct reader {
+    const char *src; /* the path as given */
+    char *text;      /* the file's bytes */
+    tlbf_error *err;
+} reader;
+
+/* Line of the first "key" (with its quotes) in the text; 0 when absent. */
+static int line_of(const reader *r, const char *key)
+{
+    if (!key || !r->text) return 0;
+    char needle[160];
+    snprintf(needle, sizeof needle, "\"%s\"", key);
+    const char *hit = strstr(r->text, needle);
+    if (!hit) return 0;
+    int line = 1;
+    for (const char *p = r->text; p < hit; ++p)
+        line += *p == '\n';
+    return line;
+}
+
+static int fail(reader *r, const char *key, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static int fail(reader *r, const char *key, const char *fmt, ...)
+{
+    char msg[768];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    int line = line_of(r, key);
+    if (line > 0) return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s:%d: %s", r->src, line, msg);
+    return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s: %s", r->src, msg);
+}
+
+static int check_keys(reader *r, json_t *obj, const char *what, const char *const *allowed)
+{
+    const char *key;
+    json_t *v;
+    json_object_foreach(obj, key, v)
+    {
+        int ok = 0;
+        for (int i = 0; allowed[i]; ++i)
+            ok |= strcmp(key, allowed[i]) == 0;
+        if (!ok) return fail(r, key, "%s: unknown key \"%s\"", what, key);
+    }
+    return 0;
+}
+
+static int number(reader *r, json_t *v, const char *key, const char *what, double *out)
+{
+    if (!json_is_number(v)) return fail(r, key, "%s: expected a number", what);
+    *out = json_number_value(v);
+    if (!isfinite(*out) || fabs(*out) > 1e9)
+        return fail(r, key, "%s: %g is out of range", what, *out);
+    return 0;
+}
+
+/* A path in the study, relative to the study file's folder. */
+static char *relative_path(const char *study, const char *path)
+{
+    const char *slash = strrchr(study, '/');
+    if (path[0] == '/' || !slash) return tlbf_strdup(path);
+    size_t n = (size_t)(slash - study) + 1 + strlen(path) + 1;
+    char *out = malloc(n);
+    if (out) snprintf(out, n, "%.*s%s", (int)(slash - study + 1), study, path);
+    return out;
+}
+
+static int read_text(const char *path, char **text, tlbf_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open the study", path);
+    size_t cap = 4096, len = 0;
+    char *buf = malloc(cap);
+    size_t got;
+    while (buf && (got = fread(buf + len, 1, cap - len - 1, f)) > 0) {
+        len += got;
+        if (len + 1 == cap) {
+            char *bigger = realloc(buf, cap *= 2);
+            if (!bigger) free(buf);
+            buf = bigger;
+        }
+    }
+    fclose(f);
+    if (!buf) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (study)");
+    buf[len] = 0;
+    *text = buf;
+    return 0;
+}
+
+/* One "parameters" entry: {"distribution": "uniform", "min", "max"} or
+ * {"distribution": "normal", "mean", "sd", optional "min", "max"}. The
+ * factors scale the model's values, so they must stay positive. */
+static int read_parameter(reader *r, json_t *v, const char *key, tlbf_study_parameter *p)
+{
+    static const char *const keys[] = {"distribution", "min", "max", "mean", "sd", NULL};
+    char what[160];
+    snprintf(what, sizeof what, "parameters: %s", key);
+    if (!json_is_object(v)) return fail(r, key, "%s: expected an object", what);
+    if (check_keys(r, v, what, keys)) return r->err->code;
+    const char *dist = json_string_value(json_object_get(v, "distribution"));
+    json_t *lo = json_object_get(v, "min"), *hi = json_object_get(v, "max");
+    p->lo = 0;
+    p->hi = INFINITY;
+    if (lo && number(r, lo, key, what, &p->lo)) return r->err->code;
+    if (hi && number(r, hi, key, what, &p->hi)) return r->err->code;
+    if (dist && !strcmp(dist, "uniform")) {
+        p->distribution = TLBF_STUDY_UNIFORM;
+        if (!lo || !hi) return fail(r, key, "%s: a uniform factor needs \"min\" and \"max\"", what);
+        p->a = p->lo;
+        p->b = p->hi;
+    } else if (dist && !strcmp(dist, "normal")) {
+        p->distribution = TLBF_STUDY_NORMAL;
+        if (number(r, json_object_get(v, "mean"), key, what, &p->a) ||
+            number(r, json_object_get(v, "sd"), key, what, &p->b))
+            return fail(r, key, "%s: a normal factor needs \"mean\" and \"sd\" (numbers)", what);
+        if (!(p->b > 0)) return fail(r, key, "%s: \"sd\" must be positive, not %g", what, p->b);
+        /* the truncation keeps at least a 1e-4 chance per draw */
+        double mass =
+            gsl_cdf_gaussian_P(p->hi - p->a, p->b) - gsl_cdf_gaussian_P(p->lo - p->a, p->b);
+        if (!(mass > 1e-4))
+            return fail(r, key, "%s: [%g, %g] holds almost none of the normal (mean %g, sd %g)",
+                        what, p->lo, p->hi, p->a, p->b);
+    } else {
+        return fail(r, key, "%s: \"distribution\" must be \"uniform\" or \"normal\"", what);
+    }
+    if (!(p->lo > 0) || !(p->lo < p->hi))
+        return fail(r, key,
+                    "%s: the factors must lie in an interval of positive numbers, not [%g, %g] "
+                    "(give \"min\" > 0)",
+                    what, p->lo, p->hi);
+    return 0;
+}
+
+static int read_parameters(reader *r, json_t *root, tlbf_study *st)
+{
+    json_t *ps = json_object_get(root, "parameters");
+    if (!json_is_object(ps) || json_object_size(ps) == 0)
+        return fail(r, "parameters",
+                    "parameters: expected an object naming at least one of "
+                    "max_isometric_force, optimal_fiber_length, "
+                    "tendon_slack_length");
+    if (check_keys(r, ps, "parameters",
+                   (const char *const[]){parameter_names[0], parameter_names[1], parameter_names[2],
+                                         NULL}))
+        return r->err->code;
+    /* the fixed order of the names, whatever the file's order: the draws
+     * must not depend on how jansson iterates */
+    for (int k = 0; k < TLBF_STUDY_MAX_PARAMETERS; ++k) {
+        json_t *v = json_object_get(ps, parameter_names[k]);
+        if (!v) continue;
+        tlbf_study_parameter *p = &st->params[st->n_params];
+        p->which = k;
+        if (read_parameter(r, v, parameter_names[k], p)) return r->err->code;
+        ++st->n_params;
+    }
+    return 0;
+}
+
+/* "muscles": names of the muscles whose parameters are drawn (all when absent). */
+static int read_muscles(reader *r, json_t *root, tlbf_study *st)
+{
+    json_t *list = json_object_get(root, "muscles");
+    int n = list ? (int)json_array_size(list) : st->desc.n_muscles;
+    if (list && (!json_is_array(list) || n == 0))
+        return fail(r, "muscles", "muscles: expected a list of the model's muscle names");
+    if (n == 0) return fail(r, "model", "model %s has no muscles to draw", st->model_path);
+    st->drawn = calloc((size_t)n, sizeof *st->drawn);
+    if (!st->drawn) return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory (study)");
+    for (int i = 0; i < n; ++i) {
+        if (!list) {
+            st->drawn[st->n_drawn++] = i;
+            continue;
+        }
+        const char *name = json_string_value(json_array_get(list, (size_t)i));
+        int m = name ? tlbf_model_find_muscle(&st->desc, name) : -1;
+        if (m < 0)
+            return fail(r, "muscles", "muscles: \"%s\" is not a muscle of %s",
+                        name ? name : "(not a string)", st->model_path);
+        for (int j = 0; j < st->n_drawn; ++j)
+            if (st->drawn[j] == m) return fail(r, "muscles", "muscles: \"%s\" twice", name);
+        st->drawn[st->n_drawn++] = m;
+    }
+    return 0;
+}
+
+static int read_so(reader *r, json_t *root, tlbf_study *st)
+{
+    static const char *const keys[] = {"lowpass_hz", "physiology",    "solver", "from",
+                                       "to",         "count_passive", NULL};
+    tlbf_so_options_default(&st->so);
+    json_t *so = json_object_get(root, "static_optimization"), *v;
+    if (!so) return 0;
+    const char *what = "static_optimization";
+    if (!json_is_object(so)) return fail(r, what, "%s: expected an object", what);
+    if (check_keys(r, so, what, keys)) return r->err->code;
+    if ((v = json_object_get(so, "lowpass_hz")) &&
+        (number(r, v, "lowpass_hz", what, &st->so.lowpass_hz) || !(st->so.lowpass_hz > 0)))
+        return fail(r, "lowpass_hz", "%s: \"lowpass_hz\" must be a positive frequency", what);
+    if ((v = json_object_get(so, "from")) && number(r, v, "from", what, &st->so.t_from))
+        return r->err->code;
+    if ((v = json_object_get(so, "to")) && number(r, v, "to", what, &st->so.t_to))
+        return r->err->code;
+    if ((v = json_object_get(so, "physiology"))) {
+        if (!json_is_boolean(v))
+            return fail(r, "physiology", "%s: physiology: true or false", what);
+        st->so.physiology = json_is_true(v);
+    }
+    if ((v = json_object_get(so, "count_passive"))) {
+        if (!json_is_boolean(v))
+            return fail(r, "count_passive", "%s: count_passive: true or false", what);
+        st->so.count_passive = json_is_true(v);
+    }
+    if ((v = json_object_get(so, "solver"))) {
+        tlbf_error e = {0};
+        if (!json_is_string(v) ||
+            tlbf_qp_solver_from_name(json_string_value(v), &st->so.solver, &e))
+            return fail(r, "solver", "%s: solver: %s", what,
+                        e.message[0] ? e.message : "expected a solver name");
+    }
+    return 0;
+}
+
+static int read_strings(reader *r, json_t *root, tlbf_study *st)
+{
+    static const char *const keys[] = {
+        "study",   "description", "model",   "variant",    "motion",
+        "samples", "seed",        "muscles", "parameters", "static_optimization",
+        NULL};
+    if (check_keys(r, root, "study", keys)) return r->err->code;
+    const char *name = json_string_value(json_object_get(root, "study"));
+    const char *model = json_string_value(json_object_get(root, "model"));
+    const char *motion = json_string_value(json_object_get(root, "motion"));
+    const char *desc = json_string_value(json_object_get(root, "description"));
+    const char *variant = json_string_value(json_object_get(root, "variant"));
+    if (!name || !name[0] || strpbrk(name, "\t\n"))
+        return fail(r, "study", "\"study\": expected the study's name (one line)");
+    if (!model) return fail(r, "model", "\"model\": expected the model file (.osim or .json)");
+    if (!motion) return fail(r, "motion", "\"motion\": expected the motion file (.mot or .sto)");
+    st->name = tlbf_strdup(name);
+    st->description = tlbf_strdup(desc ? desc : "");
+    st->variant = variant ? tlbf_strdup(variant) : NULL;
+    st->model_path = relative_path(r->src, model);
+    st->motion_path = relative_path(r->src, motion);
+    json_t *n = json_object_get(root, "samples"), *seed = json_object_get(root, "seed");
+    if (!json_is_integer(n) || json_integer_value(n) < 1 || json_integer_value(n) > 100000000)
+        return fail(r, "samples", "\"samples\": expected a whole number from 1 to 10^8");
+    if (!json_is_integer(seed) || json_integer_value(seed) < 0)
+        return fail(r, "seed", "\"seed\": expected a whole number >= 0");
+    st->samples = (long)json_integer_value(n);
+    st->seed = (unsigned long)json_integer_value(seed);
+    return 0;
+}
+
+/* The base model built once: it compiles, and static optimization's muscle
+ * columns give the per-muscle results their names. */
+static int check_model(reader *r, tlbf_study *st)
+{
+    tlbf_system *sys = NULL;
+    int rc = tlbf_system_build(&st->desc, &sys, r->err);
+    if (rc) return rc;
+    const char **labels = calloc((size_t)st->desc.n_muscles + 1, sizeof *labels);
+    int n = labels ? tlbf_so_labels(sys, &st->so, labels) : 0;
+    st->muscle_names = calloc((size_t)n + 1, sizeof *st->muscle_names);
+    if (!labels || !st->muscle_names) rc = tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
+    for (int i = 0; !rc && i < n; ++i)
+        st->muscle_names[st->n_muscles++] = tlbf_strdup(labels[i]);
+    if (!rc && n == 0)
+        rc = tlbf_error_set(r->err, TLBF_EINVAL, "%s: no muscle static optimization can use",
+                            st->model_path);
+    free(labels);
+    tlbf_system_free(sys);
+    return rc;
+}
+
+int tlbf_study_read(const char *path, tlbf_study *st, tlbf_notes *notes, tlbf_error *err)
+{
+    memset(st, 0, sizeof *st);
+    st->source = tlbf_strdup(path);
+    reader r = {.src = path, .err = err};
+    int rc = read_text(path, &r.text, err);
+    json_error_t je;
+    json_t *root = NULL;
+    if (!rc && !(root = json_loads(r.text, 0, &je)))
+        rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: %s", path, je.line, je.text);
+    if (!rc && !json_is_object(root)) rc = fail(&r, NULL, "expected a JSON object");
+    if (!rc) rc = read_strings(&r, root, st);
+    if (!rc) rc = tlbf_model_read(st->model_path, st->variant, NULL, &st->desc, notes, err);
+    if (!rc) rc = read_muscles(&r, root, st);
+    if (!rc) rc = read_parameters(&r, root, st);
+    if (!rc) rc = read_so(&r, root, st);
+    if (!rc) rc = tlbf_table_read(st->motion_path, &st->motion, err);
+    if (!rc) rc = check_model(&r, st);
+    st->so.source = st->motion_path;
+    json_decref(root);
+    free(r.text);
+    if (rc) tlbf_study_free(st);
+    return rc;
+}
+
+void tlbf_study_free(tlbf_study *st)
+{
+    if (!st) return;
+    free(st->source);
+    free(st->name);
+    free(st->description);
+    free(st->model_path);
+    free(st->motion_path);
+    free(st->variant);
+    tlbf_model_desc_free(&st->desc);
+    tlbf_table_free(&st->motion);
+    free(st->drawn);
+    for (int i = 0; st->muscle_names && i < st->n_muscles; ++i)
+        free(st->muscle_names[i]);
+    free(st->muscle_names);
+    memset(st, 0, sizeof *st);
+}
+
+long tlbf_study_units(const tlbf_study *st)
+{
+    return st->samples;
+}
+
+int tlbf_study_unit_values(const tlbf_study *st)
+{
+    return st->n_params * st->n_drawn + 3 * st->n_muscles + 3;
+}
+
+/* SplitMix64 (Steele, Lea & Flood 2014), hand-written: GSL has no hash of
+ * two integers to a seed. Mixing (seed, unit) this way gives every unit
+ * its own MT19937 stream, whatever order the units run in. */
+static unsigned long unit_seed(unsigned long seed, long unit)
+{
+    uint64_t z = (uint64_t)seed * 0x9E3779B97F4A7C15ULL + (uint64_t)unit + 1;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    return (unsigned long)(z & 0xffffffffUL) | 1UL; /* MT19937 takes 32 bits; 0 is its default */
+}
+
+int tlbf_study_draw(const tlbf_study *st, long unit, double *factors, tlbf_error *err)
+{
+    gsl_rng *g = gsl_rng_alloc(gsl_rng_mt19937);
+    if (!g) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (random numbers)");
+    gsl_rng_set(g, unit_seed(st->seed, unit));
+    int rc = 0;
+    for (int p = 0; p < st->n_params && !rc; ++p) {
+        const tlbf_study_parameter *par = &st->params[p];
+        for (int m = 0; m < st->n_drawn && !rc; ++m) {
+            double x;
+            if (par->distribution == TLBF_STUDY_UNIFORM) {
+                x = par->a + (par->b - par->a) * gsl_rng_uniform(g);
+            } else { /* truncated by rejection: the read checked it keeps >= 1e-4 */
+                int tries = 0;
+                do
+                    x = par->a + gsl_ran_gaussian(g, par->b);
+                while ((x < par->lo || x > par->hi) && ++tries < 1000000);
+                if (tries >= 1000000)
+                    rc = tlbf_error_set(err, TLBF_ENUMERIC,
+                                        "unit %ld: no %s factor drawn inside [%g, %g]", unit,
+                                        parameter_names[par->which], par->lo, par->hi);
+            }
+            factors[p * st->n_drawn + m] = x;
+        }
+    }
+    gsl_rng_free(g);
+    return rc;
+}
+
+int tlbf_study_model(const tlbf_study *st, long unit, tlbf_model_desc *out, tlbf_error *err)
+{
+    int n = st->n_params * st->n_drawn;
+    double *f = malloc((size_t)(n > 0 ? n : 1) * sizeof *f);
+    if (!f) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (study)");
+    int rc = tlbf_study_draw(st, unit, f, err);
+    if (!rc) rc = tlbf_model_desc_copy(out, &st->desc, err);
+    for (int p = 0; !rc && p < st->n_params; ++p)
+        for (int m = 0; m < st->n_drawn; ++m) {
+            tlbf_muscle_desc *mu = &out->muscles[st->drawn[m]];
+            double x = f[p * st->n_drawn + m];
+            if (st->params[p].which == 0) mu->max_isometric_force *= x;
+            if (st->params[p].which == 1) mu->optimal_fiber_length *= x;
+            if (st->params[p].which == 2) mu->tendon_slack_length *= x;
+        }
+    free(f);
+    return rc;
+}

@@ -1,0 +1,261 @@
+/* study_run.c - the units of a parameter study (tlbf_analysis.h, "parameter
+ * studies"; docs/scaling.md): each draws its model, builds it and runs
+ * static optimization over the motion; and the study's files, written from
+ * the units in unit order so they do not depend on how the sweep ran. */
+#define _POSIX_C_SOURCE 200809L
+#include "tlbf_analysis.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Per-muscle sums over the frames of one unit's run. */
+typedef struct accumulator {
+    int n;          /* columns: the muscles */
+    double *sum_sq; /* activation^2 */
+    double *peak_a, *peak_f;
+    long frames;
+} accumulator;
+
+static int on_frame(void *user, const tlbf_so_frame *fr, tlbf_error *err)
+{
+    accumulator *acc = user;
+    if (fr->n_columns < acc->n)
+        return tlbf_error_set(err, TLBF_EINVAL, "static optimization gave %d columns, not %d",
+                              fr->n_columns, acc->n);
+    for (int k = 0; k < acc->n; ++k) {
+        acc->sum_sq[k] += fr->activation[k] * fr->activation[k];
+        acc->peak_a[k] = fmax(acc->peak_a[k], fr->activation[k]);
+        acc->peak_f[k] = fmax(acc->peak_f[k], fr->force[k]);
+    }
+    ++acc->frames;
+    return 0;
+}
+
+/* Static optimization on the unit's model; the results into v (3 per muscle,
+ * then frames, unmet frames, worst residual). */
+static int run_so(const tlbf_study *st, long unit, double *v, tlbf_error *err)
+{
+    int r = st->n_muscles;
+    accumulator acc = {.n = r, .sum_sq = calloc((size_t)(3 * r), sizeof(double))};
+    if (!acc.sum_sq) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (study unit)");
+    acc.peak_a = acc.sum_sq + r;
+    acc.peak_f = acc.sum_sq + 2 * r;
+    for (int k = 0; k < r; ++k)
+        acc.peak_a[k] = acc.peak_f[k] = -INFINITY;
+    tlbf_model_desc d;
+    tlbf_system *sys = NULL;
+    tlbf_so_summary sum;
+    int rc = tlbf_study_model(st, unit, &d, err);
+    if (!rc) {
+        rc = tlbf_system_build(&d, &sys, err);
+        tlbf_model_desc_free(&d);
+    }
+    if (!rc) rc = tlbf_so_run(sys, &st->motion, &st->so, on_frame, &acc, &sum, NULL, err);
+    if (!rc && acc.frames == 0)
+        rc = tlbf_error_set(err, TLBF_EINVAL, "%s: no frame of the motion inside [%g, %g] s",
+                            st->motion_path, st->so.t_from, st->so.t_to);
+    for (int k = 0; !rc && k < r; ++k) {
+        v[3 * k] = sqrt(acc.sum_sq[k] / (double)acc.frames);
+        v[3 * k + 1] = acc.peak_a[k];
+        v[3 * k + 2] = acc.peak_f[k];
+    }
+    if (!rc) {
+        v[3 * r] = (double)sum.n_frames;
+        v[3 * r + 1] = (double)sum.n_unmet;
+        v[3 * r + 2] = sum.worst_residual;
+    }
+    if (sys) tlbf_system_free(sys);
+    free(acc.sum_sq);
+    return rc;
+}
+
+/* Units need no per-thread state: each builds its own model and system. */
+static int worker_create(void *user, void **worker, tlbf_error *err)
+{
+    (void)user;
+    *worker = malloc(1);
+    return *worker ? 0 : tlbf_error_set(err, TLBF_ENOMEM, "out of memory (study worker)");
+}
+
+static void worker_free(void *user, void *worker)
+{
+    (void)user;
+    free(worker);
+}
+
+static int run_unit(void *user, void *worker, long unit, tlbf_sweep_unit *out, tlbf_error *err)
+{
+    (void)worker;
+    const tlbf_study *st = user;
+    int V = tlbf_study_unit_values(st), nf = st->n_params * st->n_drawn;
+    out->n = V;
+    out->values = malloc((size_t)V * sizeof *out->values);
+    if (!out->values) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory (study unit)");
+    for (int k = 0; k < V; ++k)
+        out->values[k] = NAN; /* a failed unit keeps its factors, its results NaN */
+    int rc = tlbf_study_draw(st, unit, out->values, err);
+    if (!rc) rc = run_so(st, unit, out->values + nf, err);
+    if (rc) {
+        char msg[sizeof err->message];
+        snprintf(msg, sizeof msg, "%s", err->message);
+        tlbf_error_set(err, rc, "unit %ld: %s", unit, msg);
+    }
+    return rc;
+}
+
+void tlbf_study_sweep_ops(const tlbf_study *st, tlbf_sweep_ops *ops)
+{
+    ops->user = (void *)st;
+    ops->worker_create = worker_create;
+    ops->worker_free = worker_free;
+    ops->run = run_unit;
+}
+
+/* FNV-1a over a file's bytes, hand-written (a few lines; no library needed). */
+static int hash_file(const char *path, unsigned long long *h, tlbf_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
+    int ch;
+    while ((ch = fgetc(f)) != EOF) {
+        *h ^= (unsigned char)ch;
+        *h *= 1099511628211ULL;
+    }
+    fclose(f);
+    return 0;
+}
+
+int tlbf_study_signature(const tlbf_study *st, char *buf, size_t size, tlbf_error *err)
+{
+    unsigned long long h = 1469598103934665603ULL;
+    int rc = hash_file(st->source, &h, err);
+    if (!rc) rc = hash_file(st->model_path, &h, err);
+    if (!rc) rc = hash_file(st->motion_path, &h, err);
+    if (!rc)
+        snprintf(buf, size, "study %s units %ld values %d fnv1a %016llx", st->name,
+                 tlbf_study_units(st), tlbf_study_unit_values(st), h);
+    return rc;
+}
+
+/* ------------------------------------------------------------ files */
+
+static void put_number(FILE *f, double v)
+{
+    char num[40] = "";
+    if (isfinite(v)) tlbf_format_double(v, num, sizeof num);
+    fprintf(f, ",%s", num);
+}
+
+static int write_csv(const tlbf_study *st, const tlbf_sweep_result *res, const char *path,
+                     tlbf_error *err)
+{
+    FILE *f = fopen(path, "w");
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot write: %s", path, strerror(errno));
+    static const char *const results[3] = {"activation_rms", "activation_peak", "force_peak"};
+    fprintf(f, "unit");
+    for (int p = 0; p < st->n_params; ++p)
+        for (int m = 0; m < st->n_drawn; ++m)
+            fprintf(f, ",%s.%s_factor", st->desc.muscles[st->drawn[m]].name,
+                    tlbf_study_parameter_name(st->params[p].which));
+    for (int k = 0; k < st->n_muscles; ++k)
+        for (int j = 0; j < 3; ++j)
+            fprintf(f, ",%s.%s", st->muscle_names[k], results[j]);
+    fprintf(f, ",frames,unmet_frames,worst_residual,status\n");
+    int nf = st->n_params * st->n_drawn, r = st->n_muscles;
+    for (long u = 0; u < res->n_units; ++u) {
+        const tlbf_sweep_unit *un = &res->units[u];
+        fprintf(f, "%ld", u);
+        for (int k = 0; k < nf + 3 * r + 3; ++k)
+            put_number(f, k < un->n ? un->values[k] : NAN);
+        const char *status = un->code                                  ? "failed"
+            : un->n > nf + 3 * r + 1 && un->values[nf + 3 * r + 1] > 0 ? "unmet"
+                                                                       : "ok";
+        fprintf(f, ",%s\n", status);
+    }
+    int bad = ferror(f);
+    if (fclose(f) != 0 || bad)
+        return tlbf_error_set(err, TLBF_EIO, "%s: cannot write: %s", path, strerror(errno));
+    return 0;
+}
+
+/* mean, sd, min, max of column k over the units that ran */
+static json_t *column_stats(const tlbf_sweep_result *res, int k)
+{
+    double sum = 0, sq = 0, lo = INFINITY, hi = -INFINITY;
+    long n = 0;
+    for (long u = 0; u < res->n_units; ++u) {
+        const tlbf_sweep_unit *un = &res->units[u];
+        if (un->code || k >= un->n) continue;
+        sum += un->values[k];
+        lo = fmin(lo, un->values[k]);
+        hi = fmax(hi, un->values[k]);
+        ++n;
+    }
+    double mean = n ? sum / (double)n : NAN;
+    for (long u = 0; u < res->n_units; ++u) {
+        const tlbf_sweep_unit *un = &res->units[u];
+        if (!un->code && k < un->n) sq += (un->values[k] - mean) * (un->values[k] - mean);
+    }
+    json_t *o = json_object();
+    json_object_set_new(o, "mean", n ? json_real(mean) : json_null());
+    json_object_set_new(o, "sd", n > 1 ? json_real(sqrt(sq / (double)(n - 1))) : json_null());
+    json_object_set_new(o, "min", n ? json_real(lo) : json_null());
+    json_object_set_new(o, "max", n ? json_real(hi) : json_null());
+    return o;
+}
+
+static int write_summary(const tlbf_study *st, const tlbf_sweep_result *res, const char *path,
+                         tlbf_error *err)
+{
+    int nf = st->n_params * st->n_drawn, r = st->n_muscles;
+    json_t *root = json_object(), *failed = json_array(), *muscles = json_array();
+    json_object_set_new(root, "study", json_string(st->name));
+    json_object_set_new(root, "model", json_string(st->model_path));
+    json_object_set_new(root, "motion", json_string(st->motion_path));
+    json_object_set_new(root, "units", json_integer(res->n_units));
+    json_object_set_new(root, "seed", json_integer((json_int_t)st->seed));
+    long unmet = 0;
+    for (long u = 0; u < res->n_units; ++u) {
+        const tlbf_sweep_unit *un = &res->units[u];
+        if (!un->code) {
+            unmet += un->n > nf + 3 * r + 1 && un->values[nf + 3 * r + 1] > 0;
+            continue;
+        }
+        json_t *fu = json_object();
+        json_object_set_new(fu, "unit", json_integer(u));
+        json_object_set_new(fu, "message", json_string(un->message ? un->message : ""));
+        json_array_append_new(failed, fu);
+    }
+    json_object_set_new(root, "units_with_unmet_frames", json_integer(unmet));
+    json_object_set_new(root, "failed", failed);
+    for (int k = 0; k < r; ++k) {
+        json_t *m = json_object();
+        json_object_set_new(m, "name", json_string(st->muscle_names[k]));
+        json_object_set_new(m, "activation_rms", column_stats(res, nf + 3 * k));
+        json_object_set_new(m, "activation_peak", column_stats(res, nf + 3 * k + 1));
+        json_object_set_new(m, "force_peak", column_stats(res, nf + 3 * k + 2));
+        json_array_append_new(muscles, m);
+    }
+    json_object_set_new(root, "muscles", muscles);
+    int rc =
+        json_dump_file(root, path, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17))
+        ? tlbf_error_set(err, TLBF_EIO, "%s: cannot write", path)
+        : 0;
+    json_decref(root);
+    return rc;
+}
+
+int tlbf_study_write(const tlbf_study *st, const tlbf_sweep_result *res, const char *dir,
+                     tlbf_error *err)
+{
+    char path[4200];
+    snprintf(path, sizeof path, "%s/study.csv", dir);
+    int rc = write_csv(st, res, path, err);
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    if (!rc) rc = write_summary(st, res, path, err);
+    return rc;
+}
