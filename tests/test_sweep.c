@@ -165,8 +165,9 @@ static void test_progress_format(void **state)
 
 /* ------------------------------------------------------ tlbf posture */
 
-/* A planar 2-link arm and a grid scenario on it: quick units. */
-static const char *grid_scenario(void)
+/* A planar 3-link arm and a grid scenario on it (file name, loads and
+ * samples of the family as given): quick units. */
+static const char *grid_scenario_sized(const char *name, const char *loads, int samples)
 {
     static char path[4096];
     char model[4096];
@@ -204,7 +205,7 @@ static const char *grid_scenario(void)
                 i < 3 ? h[i % 3] : -h[i % 3], i % 3 + 1, b[i % 3]);
     fprintf(f, " ]}\n");
     fclose(f);
-    snprintf(path, sizeof path, "%s/grid.json", dir);
+    snprintf(path, sizeof path, "%s/%s", dir, name);
     f = fopen(path, "w");
     assert_non_null(f);
     fprintf(f,
@@ -212,12 +213,18 @@ static const char *grid_scenario(void)
             " \"hand\": {\"body\": \"l3\", \"point\": [0.2, 0, 0]},\n"
             " \"initial\": {\"q1\": -0.6, \"q2\": 1.1, \"q3\": 0.9},\n"
             " \"targets\": {\"grid\": {\"x\": [0.45, 0.5], \"y\": [0.1, 0.15], \"z\": [0]}},\n"
-            " \"loads_kg\": [0, 1.5, 3],\n"
+            " \"loads_kg\": %s,\n"
             " \"parameter\": {\"type\": \"coordinate\", \"coordinate\": \"q3\", \"range\": "
-            "[0.2, 1.3], \"samples\": 12},\n"
-            " \"effort\": {\"physiology\": false}, \"search\": {\"resolution\": 1e-7}}\n");
+            "[0.2, 1.3], \"samples\": %d},\n"
+            " \"effort\": {\"physiology\": false}, \"search\": {\"resolution\": 1e-7}}\n",
+            loads, samples);
     fclose(f);
     return path;
+}
+
+static const char *grid_scenario(void)
+{
+    return grid_scenario_sized("grid.json", "[0, 1.5, 3]", 12);
 }
 
 static char *slurp(const char *path)
@@ -356,6 +363,77 @@ static void test_posture_mpirun_matches_serial(void **state)
     same_files(serial, ranks);
 }
 
+/* Count of lines in a file (0 when absent). */
+static int line_count(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) return 0;
+    int n = 0, ch;
+    while ((ch = fgetc(f)) != EOF)
+        n += ch == '\n';
+    fclose(f);
+    return n;
+}
+
+/* An MPI rank killed (SIGKILL) mid-sweep: found by its launcher environment
+ * (OMPI_COMM_WORLD_RANK=1) among the processes whose command line names this
+ * run's folder (pgrep -f), killed
+ * once rank 0 has journalled two units. mpirun ends the job; rank 0 says
+ * where the finished units are; the exit status is not 0; the journal keeps
+ * what reached rank 0, and a serial run resumed from it writes the files of
+ * a serial run that was never stopped. */
+static void test_posture_mpi_rank_killed_resumes(void **state)
+{
+    (void)state;
+    if (!tlbf_sweep_mpi_built()) skip();
+    if (tlbf_test_run("command -v mpirun >/dev/null 2>&1", NULL) != 0) skip();
+    /* 4 targets x 8 loads, 1000 samples each: about 0.05 s of CPU a unit */
+    const char *sc =
+        grid_scenario_sized("grid_kill.json", "[0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5]", 1000);
+    const char *dir = tlbf_test_tmpdir();
+    char serial[1024], killed[1024], journal[1100], cmd[16384];
+    snprintf(serial, sizeof serial, "%s/kill_serial", dir);
+    snprintf(killed, sizeof killed, "%s/kill_ranks2", dir);
+    snprintf(journal, sizeof journal, "%s/sweep.journal", killed);
+    run_posture("", sc, serial, "--threads 1 --restart --quiet", NULL);
+    snprintf(cmd, sizeof cmd,
+             "mkdir -p '%s'; rm -f '%s'; "
+             "ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -n 2 '%s' "
+             "posture '%s' --out '%s' --quiet --no-plot > '%s/stdout' 2> '%s/stderr' & pid=$!; "
+             "while [ \"$(cat '%s' 2>/dev/null | wc -l)\" -lt 3 ]; do "
+             "kill -0 $pid 2>/dev/null || break; sleep 0.02; done; "
+             "victim=; for p in $(pgrep -f -- '%s'); do "
+             "if tr '\\0' '\\n' 2>/dev/null < /proc/$p/environ | grep -qx OMPI_COMM_WORLD_RANK=1; "
+             "then victim=$p; fi; done; "
+             "echo \"victim [$victim]\"; [ -n \"$victim\" ] && kill -9 $victim; "
+             "wait $pid; echo \"exit $?\"; cat '%s/stderr'",
+             killed, journal, tlbf_test_exe(), sc, killed, dir, dir, journal, killed, dir);
+    char *out = NULL;
+    tlbf_test_run(cmd, &out);
+    assert_non_null(out);
+    print_message("%s", out);
+    assert_null(strstr(out, "victim []"));
+    assert_null(strstr(out, "exit 0\n"));
+    assert_non_null(strstr(out, "exit "));
+    assert_non_null(strstr(out,
+                           "tlbf: error: posture: the sweep was stopped before the end; the "
+                           "units it finished are kept in"));
+    assert_non_null(strstr(out, journal));
+    free(out);
+    /* the journal holds the units that reached rank 0: at least the two
+     * waited for, and not all 32 (the rank died mid-run) */
+    int kept = line_count(journal) - 1;
+    print_message("units kept in the journal: %d of 32\n", kept);
+    assert_in_range(kept, 2, 31);
+    char expect[128];
+    snprintf(expect, sizeof expect, "summary: 32 units (%d resumed from the journal, %d computed",
+             kept, 32 - kept);
+    run_posture("", sc, killed, "--threads 1 --quiet", &out);
+    if (!strstr(out, expect)) fail_msg("expected \"%s\" in:\n%s", expect, out);
+    free(out);
+    same_files(serial, killed);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -365,6 +443,7 @@ int main(void)
         cmocka_unit_test(test_posture_threads_and_resume_match_serial),
         cmocka_unit_test(test_posture_interrupted_resumes),
         cmocka_unit_test(test_posture_mpirun_matches_serial),
+        cmocka_unit_test(test_posture_mpi_rank_killed_resumes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
