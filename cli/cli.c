@@ -129,6 +129,7 @@ static const struct {
     {"mesh", "build/tlbf mesh info ../shared/data/arm26/Geometry/arm_r_humerus.vtp --json"},
     {"posture", "build/tlbf posture models/scenarios/fig11.json --out /tmp/tlbf-fig11"},
     {"reach", "build/tlbf reach models/scenarios/fig13.json --out /tmp/tlbf-fig13"},
+    {"study", "build/tlbf study models/scenarios/arm26_so_study.json --out /tmp/tlbf-study"},
     {"effort",
      "build/tlbf effort ../shared/data/arm26/arm26.osim --state ../shared/data/arm26/"
      "reference_results_opensim-models/InverseKinematics/arm26_InverseKinematics.mot"},

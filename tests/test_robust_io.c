@@ -448,7 +448,7 @@ static void test_help_examples_run(void **state)
     (void)state;
     static const char *commands[] = {"demo",   "info",    "check",   "simulate", "convert",
                                      "invdyn", "qpsolve", "qpbench", "mesh",   "momentarms",
-                                     "forward", "effort", "so", "posture", "scene", "render", "view"};
+                                     "forward", "effort", "so", "posture", "study", "scene", "render", "view"};
     char root[4096]; /* tlbf_test_source returns a buffer the next call reuses */
     snprintf(root, sizeof root, "%s", tlbf_test_source("."));
     for (size_t k = 0; k < sizeof commands / sizeof commands[0]; ++k) {
