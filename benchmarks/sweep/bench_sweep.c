@@ -111,6 +111,56 @@ static double run_ranks(const options *o, int ranks, const char *dir, int resume
     return wall;
 }
 
+/* Rank 0's own cost per unit, without the unit's work: a sweep of units that
+ * only fill `values` numbers, kept and journalled as any unit (formatting
+ * the line, fflush). What the dealer spends per request besides MPI. */
+typedef struct empty_units {
+    int values;
+} empty_units;
+
+static int empty_create(void *user, void **w, tlbf_error *err)
+{
+    (void)user;
+    (void)err;
+    *w = NULL;
+    return 0;
+}
+
+static void empty_free(void *user, void *w)
+{
+    (void)user;
+    (void)w;
+}
+
+static int empty_run(void *user, void *w, long unit, tlbf_sweep_unit *out, tlbf_error *err)
+{
+    (void)w;
+    const empty_units *e = user;
+    out->n = e->values;
+    out->values = malloc((size_t)e->values * sizeof *out->values);
+    if (!out->values) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory");
+    for (int k = 0; k < e->values; ++k)
+        out->values[k] = sin((double)(unit + k)); /* full-length hexadecimal floats */
+    return 0;
+}
+
+static double root_cost_per_unit(const char *out_dir, int values, long n, tlbf_error *err)
+{
+    char journal[4200];
+    snprintf(journal, sizeof journal, "%s/empty.journal", out_dir);
+    remove(journal);
+    empty_units e = {values};
+    tlbf_sweep_ops ops = {&e, empty_create, empty_free, empty_run};
+    tlbf_sweep_options so = {.threads = 1, .journal = journal, .signature = "empty units"};
+    tlbf_sweep_result res;
+    double t0 = now();
+    int rc = tlbf_sweep_run(n, &ops, &so, &res, err);
+    double t = now() - t0;
+    tlbf_sweep_result_free(&res);
+    remove(journal);
+    return rc ? NAN : t / (double)n;
+}
+
 static int same_file(const char *a, const char *b)
 {
     FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
@@ -276,6 +326,10 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     printf("mpirun -n 2 without the start-up: %.3f s against %.3f s, speed-up %.3f, efficiency "
            "%.1f%%\n",
            w2, w1, w1 / w2, 50 * w1 / w2);
+    double c0 = root_cost_per_unit(o->out, values, 20000, err);
+    printf("rank 0's cost per unit besides the unit's work (20000 empty units of %d values, "
+           "kept and journalled): %.1f us\n",
+           values, 1e6 * c0);
     double load[3] = {NAN, NAN, NAN};
     FILE *la = fopen("/proc/loadavg", "r");
     if (la) {
@@ -299,6 +353,7 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     json_object_set_new(p, "rank_startup_seconds_n2", json_real(startup[1]));
     json_object_set_new(p, "ranks2_efficiency_without_startup", json_real(0.5 * w1 / w2));
     json_object_set_new(p, "load_average_1min_at_end", json_real(load[0]));
+    json_object_set_new(p, "root_seconds_per_unit", json_real(c0));
     json_t *runs = json_object();
     for (int k = 0; k < 4; ++k) {
         json_t *r = json_object();
