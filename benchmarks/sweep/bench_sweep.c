@@ -11,9 +11,10 @@
  *               [--json FILE] [--quick] [--callgrind]
  *
  * Default scenario models/scenarios/fig11_grid.json with its target grid
- * refined to N points per axis over the same box (--grid, default 3: 27
- * targets x 3 loads = 81 units, a run long enough that the ranks' start-up
- * does not decide the efficiency; 0 keeps the scenario's own grid); --quick
+ * refined to N points per axis over the same box (--grid, default 4: 64
+ * targets x 3 loads = 192 units, enough that neither the ranks' start-up nor
+ * the longest unit (about 4% of the work) decides the efficiency; 0 keeps
+ * the scenario's own grid); --quick
  * uses fig11.json (4 units) as it is. Callgrind mode counts the instructions
  * of one unit in this process (no threads, no ranks). */
 #define _POSIX_C_SOURCE 200809L
@@ -257,6 +258,26 @@ static int identical(const char *a, const char *b)
     return 1;
 }
 
+/* Wall time of p workers on units of the given costs, in unit order: each
+ * worker draws the next unit when it is free (dynamic), or holds every p-th
+ * unit (the round-robin deal this engine used before). What the schedule
+ * alone costs, whatever the machine's load. */
+static double makespan(const double *cost, long n, int p, int dynamic)
+{
+    double busy[64] = {0};
+    for (long i = 0; i < n; ++i) {
+        int w = (int)(i % p);
+        if (dynamic)
+            for (int k = 1; k < p; ++k)
+                if (busy[k] < busy[w]) w = k;
+        busy[w] += cost[i];
+    }
+    double m = 0;
+    for (int k = 0; k < p; ++k)
+        m = fmax(m, busy[k]);
+    return m;
+}
+
 static void unit_stats(const double *s, long n, double *mean, double *sd, double *max)
 {
     double sum = 0, sq = 0;
@@ -326,6 +347,12 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     printf("mpirun -n 2 without the start-up: %.3f s against %.3f s, speed-up %.3f, efficiency "
            "%.1f%%\n",
            w2, w1, w1 / w2, 50 * w1 / w2);
+    double total = 0;
+    for (long i = 0; i < U; ++i)
+        total += c1[i];
+    printf("the schedule alone, on the measured CPU cost of each unit (%.3f s in all): 2 workers "
+           "drawing units as they free, %.1f%% efficiency; the round-robin deal, %.1f%%\n",
+           total, 50 * total / makespan(c1, U, 2, 1), 50 * total / makespan(c1, U, 2, 0));
     double c0 = root_cost_per_unit(o->out, values, 20000, err);
     printf("rank 0's cost per unit besides the unit's work (20000 empty units of %d values, "
            "kept and journalled): %.1f us\n",
@@ -354,6 +381,9 @@ static int timing(tlbf_bench *b, const options *o, const tlbf_posture_scenario *
     json_object_set_new(p, "ranks2_efficiency_without_startup", json_real(0.5 * w1 / w2));
     json_object_set_new(p, "load_average_1min_at_end", json_real(load[0]));
     json_object_set_new(p, "root_seconds_per_unit", json_real(c0));
+    json_object_set_new(p, "schedule_efficiency_2_dynamic", json_real(0.5 * total / makespan(c1, U, 2, 1)));
+    json_object_set_new(p, "schedule_efficiency_2_round_robin",
+                        json_real(0.5 * total / makespan(c1, U, 2, 0)));
     json_t *runs = json_object();
     for (int k = 0; k < 4; ++k) {
         json_t *r = json_object();
@@ -423,7 +453,7 @@ static int refine_grid(const char *scenario, int n, const char *out, tlbf_error 
 
 int main(int argc, char **argv)
 {
-    options o = {.grid = 3};
+    options o = {.grid = 4};
     int prc = parse(argc, argv, &o);
     if (prc) return prc == 1 ? 0 : prc;
     char scen[4096], exe[4096];
