@@ -7,6 +7,7 @@
  * by tlbf_muscle_forces, and an unreachable demand is TLBF_EINFEASIBLE with
  * the bounded least-squares activations of its closed form. */
 #include "tlbf_test_util.h"
+#include "tlbf_test_muscles.h"
 
 #include <lapacke.h>
 #include <math.h>
@@ -59,144 +60,38 @@ void free(void *p)
 }
 #endif
 
-/* A planar girdle-shoulder-elbow chain (as test_muscle_system's): variant
- * "constrained" couples the clavicle to the shoulder nonlinearly, "simple"
- * does not. Five muscles over a cylinder, via points, a sphere, a
- * conditional and a moving point. */
-static const char *chain_json =
-    "{\"format\": \"tlbf-model-1\", \"default_variant\": \"constrained\", \"variants\": {"
-    "\"constrained\": {\"name\": \"chain\", \"gravity\": [0, -9.81, 0],"
-    " \"bodies\": ["
-    "  {\"name\": \"clav\", \"mass\": 0.5, \"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]},"
-    "  {\"name\": \"upper_arm\", \"mass\": 2, \"mass_center\": [0, -0.15, 0],"
-    "   \"inertia\": [0.01, 0.004, 0.01, 0, 0, 0]},"
-    "  {\"name\": \"forearm\", \"mass\": 1.5, \"mass_center\": [0, -0.12, 0],"
-    "   \"inertia\": [0.01, 0.002, 0.01, 0, 0, 0]}],"
-    " \"coordinates\": ["
-    "  {\"name\": \"q_c\", \"range\": [-2, 2]},"
-    "  {\"name\": \"q_sh\", \"range\": [-0.8, 1.2]},"
-    "  {\"name\": \"q_el\", \"range\": [0, 2.2], \"default_value\": 0.5}],"
-    " \"joints\": ["
-    "  {\"name\": \"sc\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"clav\","
-    "   \"coordinates\": [\"q_c\"]},"
-    "  {\"name\": \"gh\", \"type\": \"pin\", \"parent\": \"clav\", \"child\": \"upper_arm\","
-    "   \"in_parent\": {\"translation\": [0.05, 0, 0]}, \"coordinates\": [\"q_sh\"]},"
-    "  {\"name\": \"elbow\", \"type\": \"pin\", \"parent\": \"upper_arm\", \"child\": \"forearm\","
-    "   \"in_parent\": {\"translation\": [0, -0.3, 0]}, \"coordinates\": [\"q_el\"]}],"
-    " \"couplings\": [{\"name\": \"rhythm\", \"dependent\": \"q_c\", \"independent\": [\"q_sh\"],"
-    "   \"function\": {\"type\": \"polynomial\", \"coefficients\": [0, 0.3, 0.1]}}],"
-    " \"wrap_objects\": ["
-    "  {\"name\": \"elbow_cyl\", \"type\": \"cylinder\", \"body\": \"upper_arm\","
-    "   \"translation\": [0, -0.3, 0], \"radius\": 0.02, \"length\": 0.1},"
-    "  {\"name\": \"head\", \"type\": \"sphere\", \"body\": \"clav\","
-    "   \"translation\": [0.05, 0, 0], \"radius\": 0.025}],"
-    " \"muscles\": ["
-    "  {\"name\": \"extensor\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 800,"
-    "   \"optimal_fiber_length\": 0.13, \"tendon_slack_length\": 0.14,"
-    "   \"pennation_angle\": 0.2, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [-0.025, -0.2, 0]},"
-    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [-0.025, -0.08, 0]}],"
-    "   \"path_wraps\": [{\"wrap_object\": \"elbow_cyl\"}]},"
-    "  {\"name\": \"via\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 500,"
-    "   \"optimal_fiber_length\": 0.12, \"tendon_slack_length\": 0.25,"
-    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"a\", \"body\": \"ground\", \"location\": [0, 0.1, 0.01]},"
-    "    {\"name\": \"b\", \"body\": \"clav\", \"location\": [0.03, 0.02, 0.01]},"
-    "    {\"name\": \"c\", \"body\": \"upper_arm\", \"location\": [0.01, -0.15, 0.02]},"
-    "    {\"name\": \"d\", \"body\": \"forearm\", \"location\": [0, -0.1, 0.01]}]},"
-    "  {\"name\": \"over_head\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 600,"
-    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.05,"
-    "   \"pennation_angle\": 0.1, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"clav\", \"location\": [0.01, 0.03, 0.005]},"
-    "    {\"name\": \"i\", \"body\": \"upper_arm\", \"location\": [0.03, -0.08, 0.005]}],"
-    "   \"path_wraps\": [{\"wrap_object\": \"head\"}]},"
-    "  {\"name\": \"cond\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 300,"
-    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.2,"
-    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0.02, -0.05, 0]},"
-    "    {\"name\": \"v\", \"type\": \"conditional\", \"body\": \"upper_arm\","
-    "     \"location\": [0.035, -0.2, 0], \"coordinate\": \"q_el\", \"range\": [1.0, 3.0]},"
-    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [0.02, -0.1, 0]}]},"
-    "  {\"name\": \"moving\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 400,"
-    "   \"optimal_fiber_length\": 0.15, \"tendon_slack_length\": 0.12,"
-    "   \"pennation_angle\": 0.05, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0, -0.05, 0.01]},"
-    "    {\"name\": \"m\", \"type\": \"moving\", \"body\": \"forearm\", \"location\": [0, 0, 0],"
-    "     \"x\": {\"coordinate\": \"q_el\", \"function\": {\"type\": \"linear\","
-    "             \"coefficients\": [0.01, 0.02]}},"
-    "     \"y\": {\"coordinate\": null, \"function\": {\"type\": \"constant\", \"value\": -0.06}},"
-    "     \"z\": {\"coordinate\": \"q_c\", \"function\": {\"type\": \"polynomial\","
-    "             \"coefficients\": [0.01, 0.02, 0.03]}}}]}]},"
-    "\"simple\": {\"base\": \"constrained\", \"couplings\": []}}}";
+/* The planar chain of tests/tlbf_test_muscles.h: variant "constrained"
+ * couples the clavicle to the shoulder nonlinearly, "simple" does not. Five
+ * muscles over a cylinder, via points, a sphere, a conditional and a moving
+ * point. */
+#define chain_json tlbf_test_chain_json
 
+/* A model on the analytic engine with its effort workspace. */
 typedef struct fixture {
-    tlbf_model_desc d;
-    tlbf_system *sys;
-    tlbf_state *st;
-    tlbf_muscle_set *set;
+    tlbf_test_muscles m;
     tlbf_effort *ws;
-    int n, r, p;
 } fixture;
 
 static void open_model(fixture *f, const char *json, const char *path, const char *variant,
                        const tlbf_effort_options *opt)
 {
-    memset(f, 0, sizeof *f);
-    if (json)
-        OK(tlbf_model_read_json_string(json, "chain.json", variant, &f->d, &err));
-    else
-        OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
-    OK(tlbf_system_build(&f->d, &f->sys, &err));
-    OK(tlbf_state_create(f->sys, &f->st, &err));
-    OK(tlbf_muscle_set_create(f->sys, TLBF_PATHS_ANALYTIC, &f->set, &err));
-    OK(tlbf_effort_create(f->set, opt, &f->ws, &err));
-    f->n = tlbf_system_n(f->sys);
-    f->r = tlbf_muscle_set_count(f->set);
-    f->p = tlbf_muscle_set_n_independent(f->set);
+    tlbf_test_muscles_open(&f->m, json, path, variant, TLBF_PATHS_ANALYTIC);
+    OK(tlbf_effort_create(f->m.set, opt, &f->ws, &err));
 }
 
 static void close_model(fixture *f)
 {
     tlbf_effort_free(f->ws);
-    tlbf_muscle_set_free(f->set);
-    tlbf_state_free(f->st);
-    tlbf_system_free(f->sys);
-    tlbf_model_desc_free(&f->d);
+    tlbf_test_muscles_close(&f->m);
 }
 
-static unsigned long long rng_state = 88172645463325252ULL;
-static double uniform(double lo, double hi)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return lo + (hi - lo) * (double)(rng_state >> 11) / 9007199254740992.0;
-}
-
-/* A random configuration (independents in the inner 60% of their ranges,
- * dependents assembled) with random speeds; redrawn while a path is
+/* A random configuration (coordinates in the inner 60% of their ranges,
+ * dependents assembled) with random speeds; drawn again while a path is
  * unsolved. */
 static void random_state(fixture *f, double speed)
 {
-    double q[64], u[64];
-    for (int attempt = 0; attempt < 20; ++attempt) {
-        for (int i = 0; i < f->n; ++i) {
-            const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
-            double w = c->range[1] - c->range[0];
-            q[i] = uniform(c->range[0] + 0.2 * w, c->range[1] - 0.2 * w);
-            u[i] = uniform(-speed, speed);
-        }
-        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
-        OK(tlbf_state_set_u(f->sys, f->st, u, &err));
-        OK(tlbf_state_assemble(f->sys, f->st, &err));
-        if (tlbf_muscle_paths(f->set, f->st, NULL, NULL, NULL, &err) == 0) return;
-    }
-    fail_msg("20 random poses in a row with an unsolved path: %s", err.message);
+    double u[64];
+    tlbf_test_random_pose(&f->m, 0.2, NULL, u, speed, f->m.r, NULL);
 }
 
 static double max_abs(const double *x, int n)
@@ -221,36 +116,83 @@ static void test_matrices_identity(void **state)
             o.physiology = phys;
             fixture f;
             open_model(&f, chain_json, NULL, variants[v], &o);
-            double *BT = calloc((size_t)f.n * f.r, sizeof *BT), taup[64], tau[64], mine[64];
+            double *BT = calloc((size_t)f.m.n * f.m.r, sizeof *BT), taup[64], tau[64], mine[64];
             double a[64], L[512];
             for (int trial = 0; trial < 10; ++trial) {
                 random_state(&f, 2.0);
-                for (int i = 0; i < f.r; ++i)
-                    a[i] = uniform(0, 1);
-                OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
+                for (int i = 0; i < f.m.r; ++i)
+                    a[i] = tlbf_test_uniform(0, 1);
+                OK(tlbf_effort_matrices(f.ws, f.m.st, BT, taup, &err));
                 if (phys) {
-                    OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, NULL, tau, &err));
+                    OK(tlbf_muscle_forces(f.m.set, f.m.st, a, TLBF_TENDON_RIGID, NULL, tau, &err));
                 } else {
-                    OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
-                    for (int j = 0; j < f.n; ++j) {
+                    OK(tlbf_muscle_paths(f.m.set, f.m.st, NULL, L, NULL, &err));
+                    for (int j = 0; j < f.m.n; ++j) {
                         tau[j] = 0;
-                        for (int i = 0; i < f.r; ++i)
-                            tau[j] -= L[i + f.r * j] * f.d.muscles[i].max_isometric_force * a[i];
+                        for (int i = 0; i < f.m.r; ++i)
+                            tau[j] -=
+                                L[i + f.m.r * j] * f.m.d.muscles[i].max_isometric_force * a[i];
                     }
                 }
-                for (int j = 0; j < f.n; ++j) {
+                for (int j = 0; j < f.m.n; ++j) {
                     mine[j] = taup[j];
-                    for (int i = 0; i < f.r; ++i)
-                        mine[j] += BT[j + (size_t)f.n * i] * a[i];
+                    for (int i = 0; i < f.m.r; ++i)
+                        mine[j] += BT[j + (size_t)f.m.n * i] * a[i];
                     if (!phys) assert_near(taup[j], 0.0, 0.0);
                 }
-                double scale = fmax(1.0, max_abs(tau, f.n));
-                for (int j = 0; j < f.n; ++j)
+                double scale = fmax(1.0, max_abs(tau, f.m.n));
+                for (int j = 0; j < f.m.n; ++j)
                     assert_near(mine[j], tau[j], 1e-12 * scale);
             }
             free(BT);
             close_model(&f);
         }
+}
+
+/* The reference problem formed here from the demand G tau = rhs (m rows):
+ * Aeq = G B^T (m x r, then a column G e_c force_c per torque actuator),
+ * beq = rhs - G tau_passive. */
+static void form_reference(const fixture *f, int m, const double *G, const double *rhs,
+                           const double *BT, const double *taup, int n_act, const int *coord,
+                           const double *force, double *Aeq, double *beq)
+{
+    int n = f->m.n, r = f->m.r;
+    for (int k = 0; k < m; ++k) {
+        beq[k] = rhs[k];
+        for (int j = 0; j < n; ++j)
+            beq[k] -= G[k + m * j] * taup[j];
+        for (int i = 0; i < r; ++i) {
+            Aeq[k + m * i] = 0;
+            for (int j = 0; j < n; ++j)
+                Aeq[k + m * i] += G[k + m * j] * BT[j + (size_t)n * i];
+        }
+        for (int c = 0; c < n_act; ++c)
+            Aeq[k + m * (r + c)] = G[k + m * coord[c]] * force[c];
+    }
+}
+
+/* min |x|^2 subject to Aeq x = beq, activations (the first r) in [0, 1],
+ * actuator controls free, by the active-set solver: x and its |x|^2. */
+static double active_set_reference(const fixture *f, int nv, int m, const double *Aeq,
+                                   const double *beq, double *x)
+{
+    double lb[64], ub[64];
+    for (int i = 0; i < nv; ++i) {
+        lb[i] = i < f->m.r ? 0 : -INFINITY;
+        ub[i] = i < f->m.r ? 1 : INFINITY;
+    }
+    tlbf_qp_problem p = {
+        .n = nv, .m_eq = m, .Aeq = Aeq, .ldaeq = m, .beq = beq, .lb = lb, .ub = ub, .lda = 1};
+    tlbf_qp_solution s;
+    OK(tlbf_qp_solution_alloc(&s, nv, 0, m, &err));
+    OK(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &p, NULL, &s, &err));
+    double U = 0;
+    for (int i = 0; i < nv; ++i) {
+        x[i] = s.x[i];
+        U += x[i] * x[i];
+    }
+    tlbf_qp_solution_free(&s);
+    return U;
 }
 
 /* The effort quantities against references computed here: the closed form
@@ -259,45 +201,35 @@ static void test_matrices_identity(void **state)
  * least-norm U where bounds are active (the QP only adds constraints). */
 static void check_random_demands(fixture *f, int m, int trials, int *n_free, int *n_bounded)
 {
-    double *BT = calloc((size_t)f->n * f->r, sizeof *BT), taup[64], G[64 * 64], rhs[64];
+    double *BT = calloc((size_t)f->m.n * f->m.r, sizeof *BT), taup[64], G[64 * 64], rhs[64];
     double Aeq[64 * 64], beq[64], W[64 * 64], y[64], a[64], aln[64], a0[64];
     for (int trial = 0; trial < trials; ++trial) {
         random_state(f, 1.0);
-        OK(tlbf_effort_matrices(f->ws, f->st, BT, taup, &err));
+        OK(tlbf_effort_matrices(f->ws, f->m.st, BT, taup, &err));
         for (int k = 0; k < m; ++k)
-            for (int j = 0; j < f->n; ++j)
-                G[k + m * j] = uniform(-1, 1);
+            for (int j = 0; j < f->m.n; ++j)
+                G[k + m * j] = tlbf_test_uniform(-1, 1);
         /* a demand some activations in (0, 0.6) realize: feasible */
-        for (int i = 0; i < f->r; ++i)
-            a0[i] = uniform(0, 0.6);
+        for (int i = 0; i < f->m.r; ++i)
+            a0[i] = tlbf_test_uniform(0, 0.6);
         for (int k = 0; k < m; ++k) {
             rhs[k] = 0;
-            for (int j = 0; j < f->n; ++j) {
+            for (int j = 0; j < f->m.n; ++j) {
                 double t = taup[j];
-                for (int i = 0; i < f->r; ++i)
-                    t += BT[j + (size_t)f->n * i] * a0[i];
+                for (int i = 0; i < f->m.r; ++i)
+                    t += BT[j + (size_t)f->m.n * i] * a0[i];
                 rhs[k] += G[k + m * j] * t;
             }
         }
         tlbf_effort_result res;
-        OK(tlbf_activation_qp(f->ws, f->st, m, G, m, rhs, a, aln, &res, &err));
+        OK(tlbf_activation_qp(f->ws, f->m.st, m, G, m, rhs, a, aln, &res, &err));
         assert_int_equal(res.feasible, 1);
         assert_int_equal(res.status, TLBF_QP_OPTIMAL);
-        /* the reference: Aeq = G B^T, beq = rhs - G tau_passive formed here */
-        for (int k = 0; k < m; ++k) {
-            beq[k] = rhs[k];
-            for (int j = 0; j < f->n; ++j)
-                beq[k] -= G[k + m * j] * taup[j];
-            for (int i = 0; i < f->r; ++i) {
-                Aeq[k + m * i] = 0;
-                for (int j = 0; j < f->n; ++j)
-                    Aeq[k + m * i] += G[k + m * j] * BT[j + (size_t)f->n * i];
-            }
-        }
+        form_reference(f, m, G, rhs, BT, taup, 0, NULL, NULL, Aeq, beq);
         for (int k = 0; k < m; ++k)
             for (int l = 0; l < m; ++l) {
                 W[k + m * l] = 0;
-                for (int i = 0; i < f->r; ++i)
+                for (int i = 0; i < f->m.r; ++i)
                     W[k + m * l] += Aeq[k + m * i] * Aeq[l + m * i];
             }
         memcpy(y, beq, sizeof(double) * (size_t)m);
@@ -307,7 +239,7 @@ static void check_random_demands(fixture *f, int m, int trials, int *n_free, int
             U48 += beq[k] * y[k];
         assert_near_rel(res.U_least_norm, U48, 1e-9, 1e-12);
         int inside = 1;
-        for (int i = 0; i < f->r; ++i) {
+        for (int i = 0; i < f->m.r; ++i) {
             double ai = 0; /* (47): a = (G B^T)^T y */
             for (int k = 0; k < m; ++k)
                 ai += Aeq[k + m * i] * y[k];
@@ -322,27 +254,14 @@ static void check_random_demands(fixture *f, int m, int trials, int *n_free, int
             ++*n_bounded;
             assert_true(res.U >= U48 * (1 - 1e-12));
         }
-        tlbf_qp_problem p = {.n = f->r, .m_eq = m, .Aeq = Aeq, .ldaeq = m, .beq = beq, .lda = 1};
-        double lb[64], ub[64];
-        for (int i = 0; i < f->r; ++i) {
-            lb[i] = 0;
-            ub[i] = 1;
-        }
-        p.lb = lb;
-        p.ub = ub;
-        tlbf_qp_solution s;
-        OK(tlbf_qp_solution_alloc(&s, f->r, 0, m, &err));
-        OK(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &p, NULL, &s, &err));
-        double ref = 0;
-        for (int i = 0; i < f->r; ++i) {
-            assert_near(a[i], s.x[i], 1e-7);
+        double xref[64], ref = active_set_reference(f, f->m.r, m, Aeq, beq, xref);
+        for (int i = 0; i < f->m.r; ++i) {
+            assert_near(a[i], xref[i], 1e-7);
             assert_true(a[i] >= 0 && a[i] <= 1);
-            ref += s.x[i] * s.x[i];
         }
         assert_near_rel(res.U, ref, 1e-8, 1e-12);
         assert_below(res.residual, 1e-9 * fmax(1.0, max_abs(beq, m)));
         assert_below(res.kkt, 1e-8);
-        tlbf_qp_solution_free(&s);
     }
     free(BT);
 }
@@ -381,23 +300,23 @@ static void test_capacity(void **state)
         open_model(&f, chain_json, NULL, variants[v], NULL);
         double C[64], R[512], a[64];
         tlbf_muscle_eval ev[64];
-        for (int i = 0; i < f.r; ++i)
+        for (int i = 0; i < f.m.r; ++i)
             a[i] = 1;
         for (int trial = 0; trial < 10; ++trial) {
             random_state(&f, 1.0);
-            OK(tlbf_effort_capacity(f.ws, f.st, C, &err));
-            OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
-            OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, NULL, &err));
+            OK(tlbf_effort_capacity(f.ws, f.m.st, C, &err));
+            OK(tlbf_muscle_moment_arms(f.m.set, f.m.st, NULL, R, &err));
+            OK(tlbf_muscle_forces(f.m.set, f.m.st, a, TLBF_TENDON_RIGID, ev, NULL, &err));
             double scale = 0;
-            for (int k = 0; k < f.p * f.p; ++k)
+            for (int k = 0; k < f.m.p * f.m.p; ++k)
                 scale = fmax(scale, fabs(C[k]));
-            for (int k = 0; k < f.p; ++k)
-                for (int l = 0; l < f.p; ++l) {
+            for (int k = 0; k < f.m.p; ++k)
+                for (int l = 0; l < f.m.p; ++l) {
                     double ref = 0;
-                    for (int i = 0; i < f.r; ++i)
-                        ref +=
-                            ev[i].active_gain * ev[i].active_gain * R[i + f.r * k] * R[i + f.r * l];
-                    assert_near(C[k + f.p * l], ref, 1e-12 * scale);
+                    for (int i = 0; i < f.m.r; ++i)
+                        ref += ev[i].active_gain * ev[i].active_gain * R[i + f.m.r * k] *
+                            R[i + f.m.r * l];
+                    assert_near(C[k + f.m.p * l], ref, 1e-12 * scale);
                 }
         }
         close_model(&f);
@@ -424,38 +343,38 @@ static void test_static_balance(void **state)
         for (int trial = 0; trial < 10; ++trial) {
             random_state(&f, 0.0);
             /* a load that some activations in (0, 0.6) balance: BT a0 - g(q) */
-            double *BT = calloc((size_t)f.n * f.r, sizeof *BT), a0[64];
-            OK(tlbf_effort_matrices(f.ws, f.st, BT, NULL, &err));
-            OK(tlbf_gravity(f.sys, f.st, g, &err));
-            for (int i = 0; i < f.r; ++i)
-                a0[i] = uniform(0, 0.6);
-            for (int j = 0; j < f.n; ++j) {
+            double *BT = calloc((size_t)f.m.n * f.m.r, sizeof *BT), a0[64];
+            OK(tlbf_effort_matrices(f.ws, f.m.st, BT, NULL, &err));
+            OK(tlbf_gravity(f.m.sys, f.m.st, g, &err));
+            for (int i = 0; i < f.m.r; ++i)
+                a0[i] = tlbf_test_uniform(0, 0.6);
+            for (int j = 0; j < f.m.n; ++j) {
                 load[j] = -g[j];
-                for (int i = 0; i < f.r; ++i)
-                    load[j] += BT[j + (size_t)f.n * i] * a0[i];
+                for (int i = 0; i < f.m.r; ++i)
+                    load[j] += BT[j + (size_t)f.m.n * i] * a0[i];
             }
             free(BT);
             tlbf_effort_result res;
-            int rc = tlbf_effort_static(f.ws, f.st, load, a, &res, &err);
+            int rc = tlbf_effort_static(f.ws, f.m.st, load, a, &res, &err);
             if (rc == TLBF_EINFEASIBLE) {
                 print_message("infeasible: %s\n", err.message);
                 continue;
             }
             OK(rc);
             ++solved;
-            OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
-            for (int j = 0; j < f.n; ++j) {
+            OK(tlbf_muscle_paths(f.m.set, f.m.st, NULL, L, NULL, &err));
+            for (int j = 0; j < f.m.n; ++j) {
                 tau[j] = 0; /* -L^T (F0 a) */
-                for (int i = 0; i < f.r; ++i)
-                    tau[j] -= L[i + f.r * j] * f.d.muscles[i].max_isometric_force * a[i];
+                for (int i = 0; i < f.m.r; ++i)
+                    tau[j] -= L[i + f.m.r * j] * f.m.d.muscles[i].max_isometric_force * a[i];
             }
-            OK(tlbf_gravity(f.sys, f.st, g, &err));
-            OK(tlbf_muscle_set_constraint_basis(f.set, f.st, E, &err));
-            for (int k = 0; k < f.p; ++k) {
+            OK(tlbf_gravity(f.m.sys, f.m.st, g, &err));
+            OK(tlbf_muscle_set_constraint_basis(f.m.set, f.m.st, E, &err));
+            for (int k = 0; k < f.m.p; ++k) {
                 double lhs = 0, rhs = 0;
-                for (int j = 0; j < f.n; ++j) {
-                    lhs += E[j + f.n * k] * tau[j];
-                    rhs += E[j + f.n * k] * (g[j] + load[j]);
+                for (int j = 0; j < f.m.n; ++j) {
+                    lhs += E[j + f.m.n * k] * tau[j];
+                    rhs += E[j + f.m.n * k] * (g[j] + load[j]);
                 }
                 assert_near(lhs, rhs, 1e-9 * fmax(1.0, fabs(rhs)));
             }
@@ -474,23 +393,23 @@ static void test_infeasible(void **state)
     (void)state;
     fixture f;
     open_model(&f, chain_json, NULL, "simple", NULL);
-    double *BT = calloc((size_t)f.n * f.r, sizeof *BT), taup[64], a[64], G[64], rhs = 1e6;
+    double *BT = calloc((size_t)f.m.n * f.m.r, sizeof *BT), taup[64], a[64], G[64], rhs = 1e6;
     random_state(&f, 0.0);
-    OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
-    for (int j = 0; j < f.n; ++j)
+    OK(tlbf_effort_matrices(f.ws, f.m.st, BT, taup, &err));
+    for (int j = 0; j < f.m.n; ++j)
         G[j] = j == 1; /* the shoulder row */
     tlbf_effort_result res;
-    int rc = tlbf_activation_qp(f.ws, f.st, 1, G, 1, &rhs, a, NULL, &res, &err);
+    int rc = tlbf_activation_qp(f.ws, f.m.st, 1, G, 1, &rhs, a, NULL, &res, &err);
     assert_int_equal(rc, TLBF_EINFEASIBLE);
     assert_non_null(strstr(err.message, "the muscles cannot meet the demand"));
     assert_non_null(strstr(err.message, "1e+06 asked"));
     assert_int_equal(res.feasible, 0);
     assert_true(isinf(res.U));
     double reached = taup[1];
-    for (int i = 0; i < f.r; ++i) {
-        double expect = BT[1 + f.n * i] > 1e-9 ? 1.0 : 0.0;
-        if (fabs(BT[1 + f.n * i]) > 1e-9) assert_near(a[i], expect, 1e-6);
-        reached += BT[1 + f.n * i] * a[i];
+    for (int i = 0; i < f.m.r; ++i) {
+        double expect = BT[1 + f.m.n * i] > 1e-9 ? 1.0 : 0.0;
+        if (fabs(BT[1 + f.m.n * i]) > 1e-9) assert_near(a[i], expect, 1e-6);
+        reached += BT[1 + f.m.n * i] * a[i];
     }
     assert_near_rel(res.residual, rhs - reached, 1e-9, 1.0);
     /* the message names the reached value */
@@ -509,60 +428,38 @@ static void test_actuated(void **state)
     (void)state;
     fixture f;
     open_model(&f, chain_json, NULL, "simple", NULL);
-    double *BT = calloc((size_t)f.n * f.r, sizeof *BT), taup[64], a[64], x[4], G[3 * 64];
+    double *BT = calloc((size_t)f.m.n * f.m.r, sizeof *BT), taup[64], a[64], x[4], G[3 * 64];
     int coord[3] = {0, 1, 2};
     double force[3] = {30, 50, 20};
     for (int trial = 0; trial < 10; ++trial) {
         random_state(&f, 1.0);
-        OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
+        OK(tlbf_effort_matrices(f.ws, f.m.st, BT, taup, &err));
         int m = 1 + trial % 3;
         double rhs[3];
         for (int k = 0; k < m; ++k) {
-            for (int j = 0; j < f.n; ++j)
-                G[k + m * j] = uniform(-1, 1);
-            rhs[k] = uniform(-300, 300); /* beyond the chain's muscles */
+            for (int j = 0; j < f.m.n; ++j)
+                G[k + m * j] = tlbf_test_uniform(-1, 1);
+            rhs[k] = tlbf_test_uniform(-300, 300); /* beyond the chain's muscles */
         }
         tlbf_effort_result res;
-        OK(tlbf_activation_qp_actuated(f.ws, f.st, m, G, m, rhs, 3, coord, force, a, x, &res,
+        OK(tlbf_activation_qp_actuated(f.ws, f.m.st, m, G, m, rhs, 3, coord, force, a, x, &res,
                                        &err));
-        int nv = f.r + 3;
-        double Aeq[3 * 64], beq[3], lb[64], ub[64];
-        for (int k = 0; k < m; ++k) {
-            beq[k] = rhs[k];
-            for (int j = 0; j < f.n; ++j)
-                beq[k] -= G[k + m * j] * taup[j];
-            for (int i = 0; i < f.r; ++i) {
-                Aeq[k + m * i] = 0;
-                for (int j = 0; j < f.n; ++j)
-                    Aeq[k + m * i] += G[k + m * j] * BT[j + (size_t)f.n * i];
-            }
-            for (int c = 0; c < 3; ++c)
-                Aeq[k + m * (f.r + c)] = G[k + m * coord[c]] * force[c];
-        }
+        int nv = f.m.r + 3;
+        double Aeq[3 * 64], beq[3], xref[64];
+        form_reference(&f, m, G, rhs, BT, taup, 3, coord, force, Aeq, beq);
+        double ref = active_set_reference(&f, nv, m, Aeq, beq, xref);
         for (int i = 0; i < nv; ++i) {
-            lb[i] = i < f.r ? 0 : -INFINITY;
-            ub[i] = i < f.r ? 1 : INFINITY;
-        }
-        tlbf_qp_problem p = {
-            .n = nv, .m_eq = m, .Aeq = Aeq, .ldaeq = m, .beq = beq, .lb = lb, .ub = ub, .lda = 1};
-        tlbf_qp_solution s;
-        OK(tlbf_qp_solution_alloc(&s, nv, 0, m, &err));
-        OK(tlbf_qp_solve_once(TLBF_QP_ACTIVE_SET, &p, NULL, &s, &err));
-        double ref = 0;
-        for (int i = 0; i < nv; ++i) {
-            double mine = i < f.r ? a[i] : x[i - f.r];
-            assert_near(mine, s.x[i], 1e-7 * fmax(1.0, fabs(s.x[i])));
-            ref += s.x[i] * s.x[i];
+            double mine = i < f.m.r ? a[i] : x[i - f.m.r];
+            assert_near(mine, xref[i], 1e-7 * fmax(1.0, fabs(xref[i])));
         }
         assert_near_rel(res.U, ref, 1e-8, 1e-12);
         assert_below(res.residual, 1e-9 * fmax(1.0, max_abs(beq, m)));
-        tlbf_qp_solution_free(&s);
     }
     /* an actuator on a coordinate the model does not have */
     int bad = 7;
     double rhs1 = 1;
     int rc =
-        tlbf_activation_qp_actuated(f.ws, f.st, 1, G, 1, &rhs1, 1, &bad, force, a, x, NULL, &err);
+        tlbf_activation_qp_actuated(f.ws, f.m.st, 1, G, 1, &rhs1, 1, &bad, force, a, x, NULL, &err);
     assert_int_equal(rc, TLBF_EINVAL);
     assert_string_equal(err.message,
                         "tlbf_activation_qp_actuated: actuator 0 acts on coordinate "
@@ -580,7 +477,7 @@ static void test_actuated(void **state)
 static long allocations_of_paths(fixture *f, double *L)
 {
     long c = n_allocations;
-    OK(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
+    OK(tlbf_muscle_paths(f->m.set, f->m.st, NULL, L, NULL, &err));
     return n_allocations - c;
 }
 #endif
@@ -611,19 +508,19 @@ static void test_no_allocation(void **state)
             counting = trial > 0; /* the first pass sets up OpenBLAS */
             paths = allocations_of_paths(&f, L);
             long c = n_allocations;
-            OK(tlbf_gravity(f.sys, f.st, g, &err));
+            OK(tlbf_gravity(f.m.sys, f.m.st, g, &err));
             gravity = n_allocations - c;
             long before = n_allocations;
-            OK(tlbf_effort_matrices(f.ws, f.st, BT, taup, &err));
-            int rc = tlbf_activation_qp(f.ws, f.st, 2, G, 2, rhs, a, aln, &res, &err);
+            OK(tlbf_effort_matrices(f.ws, f.m.st, BT, taup, &err));
+            int rc = tlbf_activation_qp(f.ws, f.m.st, 2, G, 2, rhs, a, aln, &res, &err);
             assert_true(rc == 0 || rc == TLBF_EINFEASIBLE);
-            assert_int_equal(tlbf_activation_qp(f.ws, f.st, 1, G, 2, &big, a, NULL, &res, &err),
+            assert_int_equal(tlbf_activation_qp(f.ws, f.m.st, 1, G, 2, &big, a, NULL, &res, &err),
                              TLBF_EINFEASIBLE);
-            OK(tlbf_activation_qp_actuated(f.ws, f.st, 2, G, 2, rhs, 2, coord, force, a, x, &res,
+            OK(tlbf_activation_qp_actuated(f.ws, f.m.st, 2, G, 2, rhs, 2, coord, force, a, x, &res,
                                            &err));
-            rc = tlbf_effort_static(f.ws, f.st, NULL, a, &res, &err);
+            rc = tlbf_effort_static(f.ws, f.m.st, NULL, a, &res, &err);
             assert_true(rc == 0 || rc == TLBF_EINFEASIBLE);
-            OK(tlbf_effort_capacity(f.ws, f.st, C, &err));
+            OK(tlbf_effort_capacity(f.ws, f.m.st, C, &err));
             /* at most six path evaluations and one gravity query, each
              * allocating no more than measured alone above (a query at a
              * state already evaluated may allocate less) */
@@ -647,13 +544,13 @@ static void test_bad_arguments(void **state)
     fixture f;
     open_model(&f, chain_json, NULL, "simple", NULL);
     double G[64] = {0}, rhs[8] = {0}, a[64];
-    int rc = tlbf_activation_qp(f.ws, f.st, 4, G, 4, rhs, a, NULL, NULL, &err);
+    int rc = tlbf_activation_qp(f.ws, f.m.st, 4, G, 4, rhs, a, NULL, NULL, &err);
     assert_int_equal(rc, TLBF_EINVAL);
     assert_string_equal(err.message,
                         "tlbf_activation_qp: 4 demand rows (leading dimension 4) "
                         "for a model of 3 coordinates: expected 1 to 3 rows");
     rhs[0] = NAN;
-    rc = tlbf_activation_qp(f.ws, f.st, 1, G, 1, rhs, a, NULL, NULL, &err);
+    rc = tlbf_activation_qp(f.ws, f.m.st, 1, G, 1, rhs, a, NULL, NULL, &err);
     assert_int_equal(rc, TLBF_ENUMERIC);
     assert_string_equal(err.message, "tlbf_activation_qp: demand row 0 is not finite (nan)");
     close_model(&f);
@@ -694,32 +591,32 @@ static void test_arm26_static(void **state)
     tlbf_effort_options_default(&o);
     o.solver = TLBF_QP_ACTIVE_SET;
     tlbf_effort *ref;
-    OK(tlbf_effort_create(f.set, &o, &ref, &err));
+    OK(tlbf_effort_create(f.m.set, &o, &ref, &err));
     tlbf_table t;
     OK(tlbf_table_read(motion, &t, &err));
     double q[8], a[16], b[16], tau[8], g[8];
     int feasible = 0, frames = 0;
     for (int row = 0; row < t.n_rows; row += 4, ++frames) {
-        for (int i = 0; i < f.n; ++i) {
-            int c = tlbf_table_find(&t, tlbf_system_coordinate_name(f.sys, i));
+        for (int i = 0; i < f.m.n; ++i) {
+            int c = tlbf_table_find(&t, tlbf_system_coordinate_name(f.m.sys, i));
             assert_true(c >= 0);
             q[i] = t.data[(size_t)row * t.n_cols + c] *
                 (t.in_degrees ? 3.14159265358979323846 / 180 : 1);
         }
-        OK(tlbf_state_set_q(f.sys, f.st, q, &err));
+        OK(tlbf_state_set_q(f.m.sys, f.m.st, q, &err));
         tlbf_effort_result rs, rr;
-        int rc1 = tlbf_effort_static(f.ws, f.st, NULL, a, &rs, &err);
-        int rc2 = tlbf_effort_static(ref, f.st, NULL, b, &rr, &err);
+        int rc1 = tlbf_effort_static(f.ws, f.m.st, NULL, a, &rs, &err);
+        int rc2 = tlbf_effort_static(ref, f.m.st, NULL, b, &rr, &err);
         assert_int_equal(rc1, rc2);
         if (rc1 == TLBF_EINFEASIBLE) continue;
         OK(rc1);
         ++feasible;
         assert_near_rel(rs.U, rr.U, 1e-9, 1e-12);
-        for (int i = 0; i < f.r; ++i)
+        for (int i = 0; i < f.m.r; ++i)
             assert_near(a[i], b[i], 1e-7);
-        OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, NULL, tau, &err));
-        OK(tlbf_gravity(f.sys, f.st, g, &err));
-        for (int j = 0; j < f.n; ++j)
+        OK(tlbf_muscle_forces(f.m.set, f.m.st, a, TLBF_TENDON_RIGID, NULL, tau, &err));
+        OK(tlbf_gravity(f.m.sys, f.m.st, g, &err));
+        for (int j = 0; j < f.m.n; ++j)
             assert_near(tau[j], g[j], 1e-9 * fmax(1.0, fabs(g[j])));
     }
     print_message("arm26: %d of %d frames feasible for the static effort\n", feasible, frames);

@@ -4,8 +4,12 @@
  * against an independent reference: central finite differences of the
  * length, closed forms over a cylinder, the identity Phi E = 0, the second
  * path engine, the power balance tau.u = -f.ldot. The data-free group runs
- * on models written here; the reference group on OpenSim's arm26 and MoBL. */
+ * on the test chain (tests/tlbf_test_muscles.c) and the shipped shoulder;
+ * the reference group on OpenSim's arm26 and MoBL. L = dl/dq is checked on
+ * every path, ellipsoids and tori included (over them CablePath's own
+ * integrator error is held to its measured size). */
 #include "tlbf_test_util.h"
+#include "tlbf_test_muscles.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -36,93 +40,16 @@ static tlbf_error err;
 
 /* ------------------------------------------------------------ the models */
 
-/* A planar girdle-shoulder-elbow chain (pins about z): clavicle q_c,
- * upper arm q_sh, forearm q_el. Variant "constrained" couples the clavicle
- * to the shoulder nonlinearly, q_c = 0.3 q_sh + 0.1 q_sh^2; "simple" has no
- * coupling. Muscles: over a cylinder whose axis is the elbow axis, through
- * via points in 3-D, over a sphere at the shoulder, with a conditional
- * point, and with a moving point that depends on the elbow and on the
- * coupled clavicle coordinate. */
-static const char *chain_json =
-    "{\"format\": \"tlbf-model-1\", \"default_variant\": \"constrained\", \"variants\": {"
-    "\"constrained\": {\"name\": \"chain\", \"gravity\": [0, -9.81, 0],"
-    " \"bodies\": ["
-    "  {\"name\": \"clav\", \"mass\": 0.5, \"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]},"
-    "  {\"name\": \"upper_arm\", \"mass\": 2, \"mass_center\": [0, -0.15, 0],"
-    "   \"inertia\": [0.01, 0.004, 0.01, 0, 0, 0]},"
-    "  {\"name\": \"forearm\", \"mass\": 1.5, \"mass_center\": [0, -0.12, 0],"
-    "   \"inertia\": [0.01, 0.002, 0.01, 0, 0, 0]}],"
-    " \"coordinates\": ["
-    "  {\"name\": \"q_c\", \"range\": [-2, 2]},"
-    "  {\"name\": \"q_sh\", \"range\": [-0.8, 1.2]},"
-    "  {\"name\": \"q_el\", \"range\": [0, 2.2], \"default_value\": 0.5}],"
-    " \"joints\": ["
-    "  {\"name\": \"sc\", \"type\": \"pin\", \"parent\": \"ground\", \"child\": \"clav\","
-    "   \"coordinates\": [\"q_c\"]},"
-    "  {\"name\": \"gh\", \"type\": \"pin\", \"parent\": \"clav\", \"child\": \"upper_arm\","
-    "   \"in_parent\": {\"translation\": [0.05, 0, 0]}, \"coordinates\": [\"q_sh\"]},"
-    "  {\"name\": \"elbow\", \"type\": \"pin\", \"parent\": \"upper_arm\", \"child\": \"forearm\","
-    "   \"in_parent\": {\"translation\": [0, -0.3, 0]}, \"coordinates\": [\"q_el\"]}],"
-    " \"couplings\": [{\"name\": \"rhythm\", \"dependent\": \"q_c\", \"independent\": [\"q_sh\"],"
-    "   \"function\": {\"type\": \"polynomial\", \"coefficients\": [0, 0.3, 0.1]}}],"
-    " \"wrap_objects\": ["
-    "  {\"name\": \"elbow_cyl\", \"type\": \"cylinder\", \"body\": \"upper_arm\","
-    "   \"translation\": [0, -0.3, 0], \"radius\": 0.02, \"length\": 0.1},"
-    "  {\"name\": \"head\", \"type\": \"sphere\", \"body\": \"clav\","
-    "   \"translation\": [0.05, 0, 0], \"radius\": 0.025}],"
-    " \"muscles\": ["
-    "  {\"name\": \"extensor\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 800,"
-    "   \"optimal_fiber_length\": 0.13, \"tendon_slack_length\": 0.14,"
-    "   \"pennation_angle\": 0.2, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [-0.025, -0.2, 0]},"
-    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [-0.025, -0.08, 0]}],"
-    "   \"path_wraps\": [{\"wrap_object\": \"elbow_cyl\"}]},"
-    "  {\"name\": \"via\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 500,"
-    "   \"optimal_fiber_length\": 0.12, \"tendon_slack_length\": 0.25,"
-    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"a\", \"body\": \"ground\", \"location\": [0, 0.1, 0.01]},"
-    "    {\"name\": \"b\", \"body\": \"clav\", \"location\": [0.03, 0.02, 0.01]},"
-    "    {\"name\": \"c\", \"body\": \"upper_arm\", \"location\": [0.01, -0.15, 0.02]},"
-    "    {\"name\": \"d\", \"body\": \"forearm\", \"location\": [0, -0.1, 0.01]}]},"
-    "  {\"name\": \"over_head\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 600,"
-    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.05,"
-    "   \"pennation_angle\": 0.1, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"clav\", \"location\": [0.01, 0.03, 0.005]},"
-    "    {\"name\": \"i\", \"body\": \"upper_arm\", \"location\": [0.03, -0.08, 0.005]}],"
-    "   \"path_wraps\": [{\"wrap_object\": \"head\"}]},"
-    "  {\"name\": \"cond\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 300,"
-    "   \"optimal_fiber_length\": 0.1, \"tendon_slack_length\": 0.2,"
-    "   \"pennation_angle\": 0, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0.02, -0.05, 0]},"
-    "    {\"name\": \"v\", \"type\": \"conditional\", \"body\": \"upper_arm\","
-    "     \"location\": [0.035, -0.2, 0], \"coordinate\": \"q_el\", \"range\": [1.0, 3.0]},"
-    "    {\"name\": \"i\", \"body\": \"forearm\", \"location\": [0.02, -0.1, 0]}]},"
-    "  {\"name\": \"moving\", \"class\": \"Thelen2003Muscle\", \"max_isometric_force\": 400,"
-    "   \"optimal_fiber_length\": 0.15, \"tendon_slack_length\": 0.12,"
-    "   \"pennation_angle\": 0.05, \"max_contraction_velocity\": 10,"
-    "   \"path_points\": ["
-    "    {\"name\": \"o\", \"body\": \"upper_arm\", \"location\": [0, -0.05, 0.01]},"
-    "    {\"name\": \"m\", \"type\": \"moving\", \"body\": \"forearm\", \"location\": [0, 0, 0],"
-    "     \"x\": {\"coordinate\": \"q_el\", \"function\": {\"type\": \"linear\","
-    "             \"coefficients\": [0.01, 0.02]}},"
-    "     \"y\": {\"coordinate\": null, \"function\": {\"type\": \"constant\", \"value\": -0.06}},"
-    "     \"z\": {\"coordinate\": \"q_c\", \"function\": {\"type\": \"polynomial\","
-    "             \"coefficients\": [0.01, 0.02, 0.03]}}}]}]},"
-    "\"simple\": {\"base\": \"constrained\", \"couplings\": []}}}";
+/* The planar chain of tests/tlbf_test_muscles.h and its muscles by index. */
+#define chain_json tlbf_test_chain_json
+enum {
+    M_EXTENSOR = TLBF_TEST_CHAIN_EXTENSOR,
+    M_COND = TLBF_TEST_CHAIN_COND,
+    M_MOVING = TLBF_TEST_CHAIN_MOVING,
+    N_CHAIN_MUSCLES = TLBF_TEST_CHAIN_MUSCLES
+};
 
-enum { M_EXTENSOR = 0, M_VIA, M_OVER_HEAD, M_COND, M_MOVING, N_CHAIN_MUSCLES };
-
-typedef struct fixture {
-    tlbf_model_desc d;
-    tlbf_system *sys;
-    tlbf_state *st;
-    tlbf_muscle_set *set;
-} fixture;
-
+typedef tlbf_test_muscles fixture;
 /* Does the engine wrap surfaces of this type? A two-point path across a
  * unit-sized surface at the origin tells (TLBF_EUNSUPPORTED or not). */
 static int engine_wraps(tlbf_path_engine engine, tlbf_wrap_type type)
@@ -186,19 +113,13 @@ static void drop_unsupported_wraps(tlbf_model_desc *d)
 static void build_model(fixture *f, tlbf_path_engine engine)
 {
     drop_unsupported_wraps(&f->d);
-    OK(tlbf_system_build(&f->d, &f->sys, &err));
-    OK(tlbf_state_create(f->sys, &f->st, &err));
-    OK(tlbf_muscle_set_create(f->sys, engine, &f->set, &err));
+    tlbf_test_muscles_build(f, engine);
 }
 
 static void open_model(fixture *f, const char *json, const char *path, const char *variant,
                        tlbf_path_engine engine)
 {
-    memset(f, 0, sizeof *f);
-    if (json)
-        OK(tlbf_model_read_json_string(json, "chain.json", variant, &f->d, &err));
-    else
-        OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
+    tlbf_test_muscles_read(f, json, path, variant);
     build_model(f, engine);
 }
 
@@ -206,8 +127,7 @@ static void open_model(fixture *f, const char *json, const char *path, const cha
  * its path equals the model's own, no quadrant is acting. */
 static void open_model_free_quadrants(fixture *f, const char *path, const char *variant)
 {
-    memset(f, 0, sizeof *f);
-    OK(tlbf_model_read(path, variant, NULL, &f->d, NULL, &err));
+    tlbf_test_muscles_read(f, NULL, path, variant);
     for (int w = 0; w < f->d.n_wrap_objects; ++w)
         snprintf(f->d.wrap_objects[w].quadrant, sizeof f->d.wrap_objects[w].quadrant, "all");
     build_model(f, TLBF_PATHS_ANALYTIC);
@@ -215,59 +135,27 @@ static void open_model_free_quadrants(fixture *f, const char *path, const char *
 
 static void close_model(fixture *f)
 {
-    tlbf_muscle_set_free(f->set);
-    tlbf_state_free(f->st);
-    tlbf_system_free(f->sys);
-    tlbf_model_desc_free(&f->d);
-}
-
-static unsigned long long rng_state = 88172645463325252ULL;
-static double uniform(double lo, double hi)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return lo + (hi - lo) * (double)(rng_state >> 11) / 9007199254740992.0;
+    tlbf_test_muscles_close(f);
 }
 
 /* A path an engine could not solve is an error (TLBF_ENUMERIC), never a
- * number (docs/paths.md): the tests report each such pose, skip it, and
- * bound how many they skip. Any other error fails the test. */
-static int engine_refusals;
+ * number (docs/paths.md): the tests report each such pose and skip it.
+ * Any other error fails the test. */
 static int solved(int rc, const char *what)
 {
     if (rc == 0) return 1;
     if (rc != TLBF_ENUMERIC) fail_msg("%s -> %d: %s", what, rc, err.message);
-    ++engine_refusals;
     print_message("engine refused a pose (%s): %s\n", what, err.message);
     return 0;
 }
 
-/* A random configuration: independents uniform in the inner 80% of their
- * ranges (away from clamps), dependents assembled; poses where an engine
- * refuses a path are drawn again (at most 20 times). */
+/* A random configuration: coordinates uniform in the inner 80% of their
+ * ranges (away from clamps), dependents assembled; drawn again while an
+ * engine refuses more than half the paths (refused paths are NaN and drop
+ * out of the comparisons). */
 static void random_pose(fixture *f, double *q)
 {
-    int n = tlbf_system_n(f->sys);
-    for (int attempt = 0; attempt < 20; ++attempt) {
-        for (int i = 0; i < n; ++i) {
-            const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, i)];
-            double w = c->range[1] - c->range[0];
-            q[i] = uniform(c->range[0] + 0.1 * w, c->range[1] - 0.1 * w);
-        }
-        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
-        OK(tlbf_state_assemble(f->sys, f->st, &err));
-        tlbf_state_get_q(f->sys, f->st, q);
-        int rc = tlbf_muscle_paths(f->set, f->st, NULL, NULL, NULL, &err), ok = 0;
-        if (rc == 0) return;
-        solved(rc, "random pose");
-        for (int i = 0; i < tlbf_muscle_set_count(f->set); ++i)
-            ok += tlbf_muscle_path_solved(f->set, i);
-        /* refused paths are NaN and drop out of the comparisons */
-        if (2 * ok >= tlbf_muscle_set_count(f->set)) return;
-    }
-    fail_msg("20 random poses in a row refused by the %s engine",
-             tlbf_path_engine_name(tlbf_muscle_set_engine(f->set)));
+    tlbf_test_random_pose(f, 0.1, q, NULL, 0, (f->r + 1) / 2, NULL);
 }
 
 /* Lengths at q; a path the engine refuses is NaN (and so never compared). */
@@ -278,21 +166,32 @@ static void lengths_at(fixture *f, const double *q, int assemble, double *l)
     PATHS(tlbf_muscle_paths(f->set, f->st, l, NULL, NULL, &err));
 }
 
-/* Is muscle i's L expected to equal dl/dq to rounding? Over via points,
+/* Does muscle i wrap an active ellipsoid or torus? Over via points,
  * spheres and cylinders both engines solve shortest paths, whose
- * unit-tension forces are -dl/dx. Over ellipsoids and tori: the analytic
- * engine follows OpenSim's wrap planes, not shortest paths; CablePath's
- * geodesics should be exact but are not yet (docs/paths.md); the gap is
- * printed, not asserted. */
-static int engine_exact(const fixture *f, int i)
+ * unit-tension forces are -dl/dx. Over ellipsoids and tori the analytic
+ * engine's forces are the exact gradients of OpenSim's wrap-plane lengths
+ * (docs/paths.md), so L = dl/dq holds there as well; CablePath's length is
+ * its integrated geodesic's, and its forces miss that length's gradient by
+ * more (CABLEPATH_CURVED_TOL). */
+static int over_curved_surface(const fixture *f, int i)
 {
     const tlbf_muscle_desc *m = tlbf_muscle_set_desc(f->set, i);
     for (int k = 0; k < m->n_wraps; ++k) {
         const tlbf_wrap_object_desc *w = &f->d.wrap_objects[m->wraps[k].wrap_object];
-        if (w->active && (w->type == TLBF_WRAP_ELLIPSOID || w->type == TLBF_WRAP_TORUS)) return 0;
+        if (w->active && (w->type == TLBF_WRAP_ELLIPSOID || w->type == TLBF_WRAP_TORUS)) return 1;
     }
-    return 1;
+    return 0;
 }
+
+/* What |L - dl/dq| holds to by central differences (docs/paths.md, "Moment
+ * arms"): the analytic engine on every path (measured <= 6.1e-10 m, MoBL's
+ * ellipsoids and tori; h = 1e-6, whose rounding is ~1e-10 m); CablePath
+ * over via points, spheres and cylinders (measured 1.2e-8 m on the
+ * shoulder; h = 1e-4) and over ellipsoids and tori (measured 2.3e-5 m:
+ * its geodesic integrator's error, which the bridge cannot tighten). */
+#define ANALYTIC_TOL 1e-8
+#define CABLEPATH_TOL 1e-7
+#define CABLEPATH_CURVED_TOL 1e-4
 
 /* Central-difference step: over ellipsoids and tori CablePath's lengths are
  * its integrated geodesics', with a noise of about 1e-11 m that a step of
@@ -304,21 +203,45 @@ static double fd_step(const fixture *f)
     return tlbf_muscle_set_engine(f->set) == TLBF_PATHS_SIMBODY ? 1e-4 : 1e-6;
 }
 
-/* Worst |L - dl/dq| of the muscles without an exact claim (informative). */
-static double inexact_worst;
+/* The worst |L - dl/dq| found, apart for the paths over ellipsoids and tori,
+ * with the muscle where the latter was found. */
+typedef struct fd_gap {
+    double plain, curved;
+    int curved_muscle;
+} fd_gap;
+
+static void fd_gap_add(fd_gap *g, const fixture *f, int i, double e)
+{
+    if (!over_curved_surface(f, i)) {
+        g->plain = fmax(g->plain, e);
+    } else if (e > g->curved) {
+        g->curved = e;
+        g->curved_muscle = i;
+    }
+}
+
+/* Assert the gaps against what the engine holds to (above). */
+static void fd_gap_check(const fd_gap *g, const fixture *f)
+{
+    int cable = tlbf_muscle_set_engine(f->set) == TLBF_PATHS_SIMBODY;
+    assert_below(g->plain, cable ? CABLEPATH_TOL : ANALYTIC_TOL);
+    assert_below(g->curved, cable ? CABLEPATH_CURVED_TOL : ANALYTIC_TOL);
+}
+
+static const char *fd_gap_curved_name(const fd_gap *g, const fixture *f)
+{
+    return g->curved > 0 ? tlbf_muscle_set_desc(f->set, g->curved_muscle)->name : "-";
+}
 
 /* max over muscles and coordinates of |L - dl/dq (central FD, step h)|,
- * each coordinate moved alone (L is the tree Jacobian), over the muscles
- * whose forces the engine claims exact; the others go to inexact_worst. */
-static double jacobian_fd_error(fixture *f, const double *q0, double h)
+ * each coordinate moved alone (L is the tree Jacobian), added to g. */
+static void jacobian_fd_gap(fixture *f, const double *q0, double h, fd_gap *g)
 {
-    int n = tlbf_system_n(f->sys), r = tlbf_muscle_set_count(f->set);
+    int n = f->n, r = f->r;
     double *L = calloc((size_t)r * n, sizeof *L), *q = calloc((size_t)n, sizeof *q);
     double *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
     OK(tlbf_state_set_q(f->sys, f->st, q0, &err));
-    int rc = tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err);
-    if (rc && rc != TLBF_ENUMERIC) fail_msg("L -> %d: %s", rc, err.message);
-    double worst = 0;
+    PATHS(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
     for (int j = 0; j < n; ++j) {
         memcpy(q, q0, (size_t)n * sizeof *q);
         q[j] = q0[j] + h;
@@ -327,17 +250,38 @@ static double jacobian_fd_error(fixture *f, const double *q0, double h)
         lengths_at(f, q, 0, lm);
         for (int i = 0; i < r; ++i) {
             double e = fabs(L[i + (size_t)r * j] - (lp[i] - lm[i]) / (2 * h));
-            if (!engine_exact(f, i))
-                inexact_worst = fmax(inexact_worst, e);
-            else if (e > worst)
-                worst = e;
+            if (!isnan(e)) fd_gap_add(g, f, i, e);
         }
     }
     free(L);
     free(q);
     free(lp);
     free(lm);
-    return worst;
+}
+
+/* The manifold moment arms R (r x p, at q0) against the central difference
+ * of -l along the manifold: each independent coordinate moved by +-h, the
+ * dependents assembled with it; added to g. */
+static void manifold_fd_gap(fixture *f, const double *q0, const double *R, double h, fd_gap *g)
+{
+    int n = f->n, r = f->r;
+    double *q = calloc((size_t)n, sizeof *q), *lp = calloc((size_t)r, sizeof *lp),
+           *lm = calloc((size_t)r, sizeof *lm);
+    for (int c = 0; c < f->p; ++c) {
+        int ic = tlbf_muscle_set_independent(f->set, c);
+        memcpy(q, q0, (size_t)n * sizeof *q);
+        q[ic] = q0[ic] + h;
+        lengths_at(f, q, 1, lp);
+        q[ic] = q0[ic] - h;
+        lengths_at(f, q, 1, lm);
+        for (int i = 0; i < r; ++i) {
+            double e = fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / (2 * h));
+            if (!isnan(e)) fd_gap_add(g, f, i, e);
+        }
+    }
+    free(q);
+    free(lp);
+    free(lm);
 }
 
 /* ------------------------------------------------------------ the tests */
@@ -352,16 +296,16 @@ static void test_jacobian_fd(void **state)
         for (int v = 0; v < 2; ++v) {
             fixture f;
             open_model(&f, chain_json, NULL, variants[v], (tlbf_path_engine)e);
-            double q[8], worst = 0;
+            double q[8];
+            fd_gap g = {0};
             for (int k = 0; k < 10; ++k) {
                 random_pose(&f, q);
-                double w = jacobian_fd_error(&f, q, fd_step(&f));
-                if (w > worst) worst = w;
+                jacobian_fd_gap(&f, q, fd_step(&f), &g);
             }
             print_message("%s engine, %s: max |L - FD| = %.2e m\n",
-                          tlbf_path_engine_name((tlbf_path_engine)e), variants[v], worst);
+                          tlbf_path_engine_name((tlbf_path_engine)e), variants[v], g.plain);
             /* measured 9e-11 m analytic, 1.2e-9 m CablePath (docs/paths.md) */
-            assert_below(worst, 1e-6);
+            fd_gap_check(&g, &f);
             close_model(&f);
         }
 }
@@ -375,14 +319,13 @@ static void test_manifold_moment_arms(void **state)
     for (int e = 0; e < 2; ++e) {
         fixture f;
         open_model(&f, chain_json, NULL, "constrained", (tlbf_path_engine)e);
-        int n = tlbf_system_n(f.sys), nc = tlbf_system_nc(f.sys), r = tlbf_muscle_set_count(f.set);
-        int p = tlbf_muscle_set_n_independent(f.set);
+        int n = f.n, nc = tlbf_system_nc(f.sys), r = f.r, p = f.p;
         assert_int_equal(n, 3);
         assert_int_equal(nc, 1);
         assert_int_equal(p, 2);
         double q[3], L[N_CHAIN_MUSCLES * 3], E[3 * 2], Phi[3], R[N_CHAIN_MUSCLES * 2];
-        double lp[N_CHAIN_MUSCLES], lm[N_CHAIN_MUSCLES], qq[3];
-        double worst_fd = 0, worst_le = 0;
+        double worst_le = 0;
+        fd_gap g = {0};
         for (int k = 0; k < 10; ++k) {
             random_pose(&f, q);
             OK(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
@@ -399,24 +342,20 @@ static void test_manifold_moment_arms(void **state)
                     assert_near(E[tlbf_muscle_set_independent(f.set, c2) + n * c], c2 == c, 0);
                 /* the coupling's slope, by hand: dq_c/dq_sh = 0.3 + 0.2 q_sh */
                 if (ic == 1) assert_near(E[0 + n * c], 0.3 + 0.2 * q[1], 1e-14);
-                memcpy(qq, q, sizeof qq);
-                qq[ic] = q[ic] + 1e-6;
-                lengths_at(&f, qq, 1, lp);
-                qq[ic] = q[ic] - 1e-6;
-                lengths_at(&f, qq, 1, lm);
                 for (int i = 0; i < r; ++i) {
                     double le = 0;
                     for (int j = 0; j < n; ++j)
                         le += L[i + r * j] * E[j + n * c];
                     worst_le = fmax(worst_le, fabs(R[i + r * c] + le));
-                    worst_fd = fmax(worst_fd, fabs(R[i + r * c] + (lp[i] - lm[i]) / 2e-6));
                 }
             }
+            manifold_fd_gap(&f, q, R, 1e-6, &g);
         }
         print_message("%s: max |R + L E| = %.2e, max |R - FD on the manifold| = %.2e m\n",
-                      tlbf_path_engine_name((tlbf_path_engine)e), worst_le, worst_fd);
+                      tlbf_path_engine_name((tlbf_path_engine)e), worst_le, g.plain);
         assert_below(worst_le, 1e-15);
-        assert_below(worst_fd, 1e-6);
+        /* measured 5.6e-11 m analytic, 7.5e-11 m CablePath */
+        assert_below(g.plain, ANALYTIC_TOL);
         close_model(&f);
     }
 }
@@ -434,7 +373,7 @@ static void test_ldot(void **state)
         for (int k = 0; k < 10; ++k) {
             random_pose(&f, q);
             for (int j = 0; j < n; ++j)
-                u[j] = uniform(-2, 2);
+                u[j] = tlbf_test_uniform(-2, 2);
             OK(tlbf_state_set_u(f.sys, f.st, u, &err));
             OK(tlbf_muscle_paths(f.set, f.st, NULL, NULL, ldot, &err));
             for (int j = 0; j < n; ++j)
@@ -448,7 +387,8 @@ static void test_ldot(void **state)
         }
         print_message("%s: max |ldot - FD| = %.2e m/s\n",
                       tlbf_path_engine_name((tlbf_path_engine)e), worst);
-        assert_below(worst, 1e-6);
+        /* measured 5.3e-11 m/s analytic, 8e-11 m/s CablePath */
+        assert_below(worst, ANALYTIC_TOL);
         close_model(&f);
     }
 }
@@ -518,7 +458,7 @@ static void test_sweep_order(void **state)
         for (int k = 0; k < NS; ++k)
             order[k] = k;
         for (int k = NS - 1; k > 0; --k) {
-            int j = (int)uniform(0, k + 1), t = order[k];
+            int j = (int)tlbf_test_uniform(0, k + 1), t = order[k];
             order[k] = order[j];
             order[j] = t;
         }
@@ -588,10 +528,10 @@ static void test_forces(void **state)
     for (int k = 0; k < 5; ++k) {
         random_pose(&f, q);
         for (int j = 0; j < n; ++j)
-            u[j] = uniform(-0.5, 0.5);
+            u[j] = tlbf_test_uniform(-0.5, 0.5);
         OK(tlbf_state_set_u(f.sys, f.st, u, &err));
         for (int i = 0; i < r; ++i)
-            a[i] = uniform(0, 1);
+            a[i] = tlbf_test_uniform(0, 1);
         OK(tlbf_muscle_forces(f.set, f.st, a, TLBF_TENDON_RIGID, ev, tau, &err));
         OK(tlbf_muscle_paths(f.set, f.st, NULL, L, ldot, &err));
         double power = 0, fl = 0;
@@ -763,7 +703,7 @@ static void test_arm26_opensim(void **state)
     for (int i = 0; i < r; ++i)
         print_message("  %s: max |ldot - OpenSim| %.2e m/s%s\n",
                       tlbf_muscle_set_desc(f.set, i)->name, worst_i[i],
-                      engine_exact(&f, i) ? "" : " (over an ellipsoid)");
+                      over_curved_surface(&f, i) ? " (over an ellipsoid)" : "");
     /* every arm26 path wraps a cylinder or an ellipsoid, where OpenSim's own
      * wrap algorithms differ from the engine's exact shortest paths by a few
      * 0.1% (docs/paths.md, "How the engines compare") */
@@ -873,48 +813,32 @@ static void test_arm26_continuity(void **state)
 
 /* MoBL (13 couplings, moving and conditional points, all four surfaces):
  * L against central differences on random poses, and the manifold moment
- * arms against central differences along the manifold. */
+ * arms against central differences along the manifold, every path. */
 static void test_mobl_fd(void **state)
 {
     (void)state;
     TLBF_REQUIRE_DATA(model, "mobl2016_ideal_muscles/mobl_2016_ideal_muscles.osim");
     fixture f;
     open_model(&f, NULL, model, NULL, TLBF_PATHS_ANALYTIC);
-    int n = tlbf_system_n(f.sys), r = tlbf_muscle_set_count(f.set);
-    int p = tlbf_muscle_set_n_independent(f.set);
-    double *q = calloc((size_t)n, sizeof *q), *qq = calloc((size_t)n, sizeof *qq);
-    double *R = calloc((size_t)r * p, sizeof *R), *lp = calloc((size_t)r, sizeof *lp),
-           *lm = calloc((size_t)r, sizeof *lm);
-    double worst = 0, worst_m = 0;
+    int n = f.n, r = f.r, p = f.p;
+    double *q = calloc((size_t)n, sizeof *q), *R = calloc((size_t)r * p, sizeof *R);
+    fd_gap g = {0}, gm = {0};
     for (int k = 0; k < 3; ++k) {
         random_pose(&f, q);
-        worst = fmax(worst, jacobian_fd_error(&f, q, fd_step(&f)));
+        jacobian_fd_gap(&f, q, fd_step(&f), &g);
         OK(tlbf_state_set_q(f.sys, f.st, q, &err));
         OK(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
-        for (int c = 0; c < p; ++c) {
-            int ic = tlbf_muscle_set_independent(f.set, c);
-            memcpy(qq, q, (size_t)n * sizeof *qq);
-            qq[ic] = q[ic] + 1e-6;
-            lengths_at(&f, qq, 1, lp);
-            qq[ic] = q[ic] - 1e-6;
-            lengths_at(&f, qq, 1, lm);
-            for (int i = 0; i < r; ++i)
-                if (engine_exact(&f, i))
-                    worst_m = fmax(worst_m, fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / 2e-6));
-        }
+        manifold_fd_gap(&f, q, R, 1e-6, &gm);
     }
-    print_message("MoBL (%d muscles, %d coordinates, %d independent): max |L - FD| = %.2e m, "
-                  "max |manifold moment arm - FD| = %.2e m (muscles with exact forces; the "
-                  "others %.2e m)\n",
-                  r, n, p, worst, worst_m, inexact_worst);
-    inexact_worst = 0;
-    assert_below(worst, 1e-6);
-    assert_below(worst_m, 1e-6);
+    print_message("MoBL (%d muscles, %d coordinates, %d independent): max |L - FD| = %.2e m "
+                  "over via points, spheres and cylinders, %.2e m over ellipsoids and tori "
+                  "(%s); max |manifold moment arm - FD| = %.2e m, %.2e m (%s)\n",
+                  r, n, p, g.plain, g.curved, fd_gap_curved_name(&g, &f), gm.plain, gm.curved,
+                  fd_gap_curved_name(&gm, &f));
+    fd_gap_check(&g, &f);
+    fd_gap_check(&gm, &f);
     free(q);
-    free(qq);
     free(R);
-    free(lp);
-    free(lm);
     close_model(&f);
 }
 
@@ -1025,7 +949,8 @@ static void test_kinematics_ball_joint(void **state)
 /* ------------------------------------------------- the shipped shoulder */
 
 /* L against central differences on random poses of the shipped shoulder,
- * both engines, the constrained and the simple variant. */
+ * both engines, the constrained and the simple variant, every muscle
+ * (ellipsoids and tori included). */
 static void test_shoulder_fd(void **state)
 {
     (void)state;
@@ -1034,23 +959,23 @@ static void test_shoulder_fd(void **state)
         for (int v = 0; v < 2; ++v) {
             fixture f;
             open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], (tlbf_path_engine)e);
-            double q[32], worst = 0;
+            double q[32];
+            fd_gap g = {0};
             for (int k = 0; k < 4; ++k) {
                 random_pose(&f, q);
-                worst = fmax(worst, jacobian_fd_error(&f, q, fd_step(&f)));
+                jacobian_fd_gap(&f, q, fd_step(&f), &g);
             }
-            int exact = 0;
-            for (int i = 0; i < tlbf_muscle_set_count(f.set); ++i)
-                exact += engine_exact(&f, i);
+            int curved = 0;
+            for (int i = 0; i < f.r; ++i)
+                curved += over_curved_surface(&f, i);
             print_message("shoulder, %s, %s engine: max |L - FD| = %.2e m over the %d of %d "
-                          "muscles over via points, spheres and cylinders (the others, over "
-                          "ellipsoids: %.2e m)\n",
-                          variants[v], tlbf_path_engine_name((tlbf_path_engine)e), worst, exact,
-                          tlbf_muscle_set_count(f.set), inexact_worst);
-            inexact_worst = 0;
-            /* the issue's 1e-6 m; measured 8e-11 m analytic, 1.2e-8 m
+                          "muscles over via points, spheres and cylinders, %.2e m (%s) over the "
+                          "others, over ellipsoids and tori\n",
+                          variants[v], tlbf_path_engine_name((tlbf_path_engine)e), g.plain,
+                          f.r - curved, f.r, g.curved, fd_gap_curved_name(&g, &f));
+            /* measured 8e-11 m and 1.7e-10 m analytic, 1.2e-8 m and 2e-5 m
              * CablePath (docs/paths.md) */
-            assert_below(worst, 1e-6);
+            fd_gap_check(&g, &f);
             close_model(&f);
         }
 }
@@ -1067,36 +992,27 @@ static void test_shoulder_manifold(void **state)
     int p = tlbf_muscle_set_n_independent(f.set);
     assert_int_equal(n, 13);
     assert_int_equal(p, 7);
-    double q[13], qq[13], *R = calloc((size_t)r * p, sizeof *R),
-                          *L = calloc((size_t)r * n, sizeof *L);
-    double E[13 * 7], *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
-    double worst = 0, worst_le = 0;
+    double q[13], *R = calloc((size_t)r * p, sizeof *R), *L = calloc((size_t)r * n, sizeof *L);
+    double E[13 * 7], worst_le = 0;
+    fd_gap g = {0};
     for (int k = 0; k < 4; ++k) {
         random_pose(&f, q);
         PATHS(tlbf_muscle_moment_arms(f.set, f.st, NULL, R, &err));
         PATHS(tlbf_muscle_paths(f.set, f.st, NULL, L, NULL, &err));
         OK(tlbf_muscle_set_constraint_basis(f.set, f.st, E, &err));
-        for (int c = 0; c < p; ++c) {
-            int ic = tlbf_muscle_set_independent(f.set, c);
-            memcpy(qq, q, sizeof qq);
-            qq[ic] = q[ic] + 1e-6;
-            lengths_at(&f, qq, 1, lp);
-            qq[ic] = q[ic] - 1e-6;
-            lengths_at(&f, qq, 1, lm);
+        for (int c = 0; c < p; ++c)
             for (int i = 0; i < r; ++i) {
                 double le = 0;
                 for (int j = 0; j < n; ++j)
                     le += L[i + (size_t)r * j] * E[j + n * c];
                 worst_le = fmax(worst_le, fabs(R[i + (size_t)r * c] + le));
-                if (engine_exact(&f, i))
-                    worst = fmax(worst, fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / 2e-6));
             }
-        }
+        manifold_fd_gap(&f, q, R, 1e-6, &g);
     }
-    print_message("shoulder, constrained: max |R - FD on the manifold| = %.2e m, max |R + L E| = "
-                  "%.2e m\n",
-                  worst, worst_le);
-    assert_below(worst, 1e-6);
+    print_message("shoulder, constrained: max |R - FD on the manifold| = %.2e m (%.2e m over "
+                  "ellipsoids and tori, %s), max |R + L E| = %.2e m\n",
+                  g.plain, g.curved, fd_gap_curved_name(&g, &f), worst_le);
+    fd_gap_check(&g, &f);
     assert_below(worst_le, 1e-15);
     /* at 60 degrees of elevation: the girdle's share of the deltoids' arms */
     memset(q, 0, sizeof q);
@@ -1119,28 +1035,26 @@ static void test_shoulder_manifold(void **state)
     }
     free(R);
     free(L);
-    free(lp);
-    free(lm);
     close_model(&f);
 }
 
-/* 1000-step sweeps of each of the 13 coordinates (the constrained variant
- * sweeps its 7 independent ones, the simple variant all 13): no moment-arm
- * jump without a contact change; the jumps are printed. */
+/* 1000-step sweeps of each of the simple variant's 7 independent
+ * coordinates (the girdle locked at 0): no moment-arm jump without a
+ * contact change; the jumps are printed. The constrained variant's are
+ * swept the same way, with every sample required to solve and SUBSC's two
+ * places of OpenSim's own jumps pinned down, by
+ * test_shoulder_muscles_reference's test_shoulder_sweeps. */
 static void test_shoulder_continuity(void **state)
 {
     (void)state;
-    const char *variants[] = {"constrained", "simple"};
+    fixture f;
+    open_model(&f, NULL, tlbf_test_source(SHOULDER), "simple", TLBF_PATHS_ANALYTIC);
+    assert_int_equal(f.p, 7);
     int defects = 0;
-    for (int v = 0; v < 2; ++v) {
-        fixture f;
-        open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], TLBF_PATHS_ANALYTIC);
-        for (int c = 0; c < tlbf_muscle_set_n_independent(f.set); ++c)
-            defects +=
-                sweep_continuity(&f, tlbf_muscle_set_independent(f.set, c), SWEEP_STEPS,
-                                 variants[v]);
-        close_model(&f);
-    }
+    for (int c = 0; c < f.p; ++c)
+        defects +=
+            sweep_continuity(&f, tlbf_muscle_set_independent(f.set, c), SWEEP_STEPS, "simple");
+    close_model(&f);
     assert_int_equal(defects, 0);
 }
 
