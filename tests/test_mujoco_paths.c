@@ -25,11 +25,11 @@
 #include <stdio.h>
 #include <string.h>
 
+/* Both engines (CablePath's length over spheres and cylinders is the
+ * closed form between its contact points: measured 1.9e-14 m; its moment
+ * arms 1.4e-9 m) */
 #define LENGTH_TOL 1e-9
 #define MOMENT_ARM_TOL 1e-8
-/* CablePath's length converges to ~1e-7 m on these paths (its moment arms
- * to < 2e-9 m): it is held to 2e-7 m, the analytic engine to LENGTH_TOL. */
-#define CABLE_LENGTH_TOL 2e-7
 #define SWEEP_STEPS 1000
 #define RANDOM_POSES 500
 
@@ -208,7 +208,6 @@ static void check_engine(int cable)
         engine_run e;
         engine_init(&e, &r, cable);
         unsigned long long seed = 7 + c;
-        const double length_tol = cable ? CABLE_LENGTH_TOL : LENGTH_TOL;
         int compared = 0, wrapped = 0, unsolved = 0;
         double worst_l = 0, worst_r = 0;
         for (int k = 0; k < n_poses(&r); ++k) {
@@ -234,8 +233,8 @@ static void check_engine(int cable)
             tlbf_mjrig_moment_arms(&r, &e.sol, arm);
             const double dl = fabs(e.sol.length - tlbf_mjrig_mujoco_length(&r));
             worst_l = dl > worst_l ? dl : worst_l;
-            if (dl > length_tol) print_error("%s pose %d (q0 %.6f): length\n", r.name, k, q[0]);
-            assert_near(e.sol.length, tlbf_mjrig_mujoco_length(&r), length_tol);
+            if (dl > LENGTH_TOL) print_error("%s pose %d (q0 %.6f): length\n", r.name, k, q[0]);
+            assert_near(e.sol.length, tlbf_mjrig_mujoco_length(&r), LENGTH_TOL);
             for (int j = 0; j < r.n_joints; ++j) {
                 const double d = fabs(arm[j] - mj[j]);
                 worst_r = d > worst_r ? d : worst_r;
@@ -254,10 +253,9 @@ static void check_engine(int cable)
                       "%.2e m, worst moment arm %.2e m\n",
                       cable ? "CablePath" : "analytic", r.name, compared, n_poses(&r), wrapped,
                       unsolved, worst_l, worst_r);
-        /* the skipped poses (MuJoCo's side-site-only wraps) are the exception;
-         * CablePath leaves up to 40% of the long cylinder wraps unsolved */
-        assert_true(compared + unsolved >= n_poses(&r) * 9 / 10);
-        assert_true(compared >= n_poses(&r) * (cable ? 5 : 9) / 10);
+        /* the skipped poses (MuJoCo's side-site-only wraps) are the
+         * exception; CablePath, which walks the long wraps, solves them all */
+        assert_true(compared >= n_poses(&r) * 9 / 10);
         if (r.n_wraps) assert_in_range(wrapped, compared / 20, compared * 9 / 10);
         tlbf_mjrig_close(&r);
     }
