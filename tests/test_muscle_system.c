@@ -1038,11 +1038,73 @@ static void test_shoulder_manifold(void **state)
     close_model(&f);
 }
 
+/* Does no path depend on system coordinate `coord`? No conditional point
+ * switches on it, and its column of L is exactly zero for every muscle at
+ * the default pose: the tree route composes Jacobians only for the bodies
+ * a path point or wrap sits on and their ancestors, so such zeros mean the
+ * coordinate moves none of them (rounding would not give exact zeros). */
+static int spans_no_path(fixture *f, int coord)
+{
+    int dc = tlbf_system_coordinate_desc(f->sys, coord);
+    for (int i = 0; i < f->r; ++i) {
+        const tlbf_muscle_desc *m = tlbf_muscle_set_desc(f->set, i);
+        for (int k = 0; k < m->n_points; ++k)
+            if (m->points[k].type == TLBF_POINT_CONDITIONAL && m->points[k].coordinate == dc)
+                return 0;
+    }
+    tlbf_state *defaults;
+    double *L = calloc((size_t)f->r * f->n, sizeof *L);
+    OK(tlbf_state_create(f->sys, &defaults, &err));
+    OK(tlbf_muscle_paths(f->set, defaults, NULL, L, NULL, &err));
+    tlbf_state_free(defaults);
+    int none = 1;
+    for (int i = 0; i < f->r; ++i)
+        none &= L[i + (size_t)f->r * coord] == 0;
+    free(L);
+    return none;
+}
+
+/* A coordinate no path spans, at n_steps over its range with the others at
+ * their defaults: every length and moment arm bit-identical to the first
+ * sample's, so its full sweep could find no jump. */
+static void check_constant_sweep(fixture *f, int coord, int n_steps, const char *label)
+{
+    int r = f->r, p = f->p;
+    double *q = calloc((size_t)f->n, sizeof *q), *l0 = calloc((size_t)r, sizeof *l0);
+    double *R0 = calloc((size_t)r * p, sizeof *R0), *l = calloc((size_t)r, sizeof *l);
+    double *R = calloc((size_t)r * p, sizeof *R);
+    tlbf_state *defaults;
+    OK(tlbf_state_create(f->sys, &defaults, &err));
+    tlbf_state_get_q(f->sys, defaults, q);
+    tlbf_state_free(defaults);
+    const tlbf_coordinate_desc *c = &f->d.coords[tlbf_system_coordinate_desc(f->sys, coord)];
+    for (int k = 0; k < n_steps; ++k) {
+        q[coord] = c->range[0] + (c->range[1] - c->range[0]) * k / (n_steps - 1);
+        OK(tlbf_state_set_q(f->sys, f->st, q, &err));
+        OK(tlbf_state_assemble(f->sys, f->st, &err));
+        OK(tlbf_muscle_moment_arms(f->set, f->st, k ? l : l0, k ? R : R0, &err));
+        for (int i = 0; k && i < r; ++i) {
+            assert_near(l[i], l0[i], 0);
+            for (int j = 0; j < p; ++j)
+                assert_near(R[i + (size_t)r * j], R0[i + (size_t)r * j], 0);
+        }
+    }
+    print_message("%s: %s spans no path: %d samples over its range give the same lengths and "
+                  "moment arms to the bit\n",
+                  label, c->name, n_steps);
+    free(q);
+    free(l0);
+    free(R0);
+    free(l);
+    free(R);
+}
+
 /* 1000-step sweeps of each of the simple variant's 7 independent
  * coordinates (the girdle locked at 0): no moment-arm jump without a
- * contact change; the jumps are printed. The constrained variant's are
- * swept the same way, with every sample required to solve and SUBSC's two
- * places of OpenSim's own jumps pinned down, by
+ * contact change; the jumps are printed. The wrist's two coordinates span
+ * no path: 20 samples show that instead. The constrained variant's
+ * coordinates are swept the same way, with every sample required to solve
+ * and SUBSC's two places of OpenSim's own jumps pinned down, by
  * test_shoulder_muscles_reference's test_shoulder_sweeps. */
 static void test_shoulder_continuity(void **state)
 {
@@ -1050,11 +1112,18 @@ static void test_shoulder_continuity(void **state)
     fixture f;
     open_model(&f, NULL, tlbf_test_source(SHOULDER), "simple", TLBF_PATHS_ANALYTIC);
     assert_int_equal(f.p, 7);
-    int defects = 0;
-    for (int c = 0; c < f.p; ++c)
-        defects +=
-            sweep_continuity(&f, tlbf_muscle_set_independent(f.set, c), SWEEP_STEPS, "simple");
+    int defects = 0, spanning = 0;
+    for (int c = 0; c < f.p; ++c) {
+        int coord = tlbf_muscle_set_independent(f.set, c);
+        if (spans_no_path(&f, coord)) {
+            check_constant_sweep(&f, coord, 20, "simple");
+            continue;
+        }
+        ++spanning;
+        defects += sweep_continuity(&f, coord, SWEEP_STEPS, "simple");
+    }
     close_model(&f);
+    assert_int_equal(spanning, 5); /* shoulder (3), elbow, forearm */
     assert_int_equal(defects, 0);
 }
 
