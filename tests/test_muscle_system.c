@@ -233,55 +233,48 @@ static const char *fd_gap_curved_name(const fd_gap *g, const fixture *f)
     return g->curved > 0 ? tlbf_muscle_set_desc(f->set, g->curved_muscle)->name : "-";
 }
 
-/* max over muscles and coordinates of |L - dl/dq (central FD, step h)|,
- * each coordinate moved alone (L is the tree Jacobian), added to g. */
-static void jacobian_fd_gap(fixture *f, const double *q0, double h, fd_gap *g)
+/* |sign D - dl/dq_k| over muscles and coordinates k, each moved by +-h
+ * (central differences), added to g: the tree Jacobian (D = L, sign 1,
+ * every coordinate moved alone) or the manifold one (D = R, sign -1, each
+ * independent coordinate moved with the dependents assembled). */
+static void central_difference_gap(fixture *f, const double *q0, const double *D, double sign,
+                                   int manifold, double h, fd_gap *g)
 {
     int n = f->n, r = f->r;
-    double *L = calloc((size_t)r * n, sizeof *L), *q = calloc((size_t)n, sizeof *q);
-    double *lp = calloc((size_t)r, sizeof *lp), *lm = calloc((size_t)r, sizeof *lm);
-    OK(tlbf_state_set_q(f->sys, f->st, q0, &err));
-    PATHS(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
-    for (int j = 0; j < n; ++j) {
+    double *q = calloc((size_t)n, sizeof *q), *lp = calloc((size_t)r, sizeof *lp),
+           *lm = calloc((size_t)r, sizeof *lm);
+    for (int c = 0; c < (manifold ? f->p : n); ++c) {
+        int j = manifold ? tlbf_muscle_set_independent(f->set, c) : c;
         memcpy(q, q0, (size_t)n * sizeof *q);
         q[j] = q0[j] + h;
-        lengths_at(f, q, 0, lp);
+        lengths_at(f, q, manifold, lp);
         q[j] = q0[j] - h;
-        lengths_at(f, q, 0, lm);
+        lengths_at(f, q, manifold, lm);
         for (int i = 0; i < r; ++i) {
-            double e = fabs(L[i + (size_t)r * j] - (lp[i] - lm[i]) / (2 * h));
+            double e = fabs(sign * D[i + (size_t)r * c] - (lp[i] - lm[i]) / (2 * h));
             if (!isnan(e)) fd_gap_add(g, f, i, e);
         }
     }
-    free(L);
     free(q);
     free(lp);
     free(lm);
 }
 
-/* The manifold moment arms R (r x p, at q0) against the central difference
- * of -l along the manifold: each independent coordinate moved by +-h, the
- * dependents assembled with it; added to g. */
+/* L at q0 against central differences, step h, added to g. */
+static void jacobian_fd_gap(fixture *f, const double *q0, double h, fd_gap *g)
+{
+    double *L = calloc((size_t)f->r * f->n, sizeof *L);
+    OK(tlbf_state_set_q(f->sys, f->st, q0, &err));
+    PATHS(tlbf_muscle_paths(f->set, f->st, NULL, L, NULL, &err));
+    central_difference_gap(f, q0, L, 1, 0, h, g);
+    free(L);
+}
+
+/* The manifold moment arms R (r x p, at q0) against central differences
+ * of -l along the manifold, step h, added to g. */
 static void manifold_fd_gap(fixture *f, const double *q0, const double *R, double h, fd_gap *g)
 {
-    int n = f->n, r = f->r;
-    double *q = calloc((size_t)n, sizeof *q), *lp = calloc((size_t)r, sizeof *lp),
-           *lm = calloc((size_t)r, sizeof *lm);
-    for (int c = 0; c < f->p; ++c) {
-        int ic = tlbf_muscle_set_independent(f->set, c);
-        memcpy(q, q0, (size_t)n * sizeof *q);
-        q[ic] = q0[ic] + h;
-        lengths_at(f, q, 1, lp);
-        q[ic] = q0[ic] - h;
-        lengths_at(f, q, 1, lm);
-        for (int i = 0; i < r; ++i) {
-            double e = fabs(R[i + (size_t)r * c] + (lp[i] - lm[i]) / (2 * h));
-            if (!isnan(e)) fd_gap_add(g, f, i, e);
-        }
-    }
-    free(q);
-    free(lp);
-    free(lm);
+    central_difference_gap(f, q0, R, -1, 1, h, g);
 }
 
 /* ------------------------------------------------------------ the tests */
