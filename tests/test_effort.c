@@ -91,7 +91,7 @@ static void close_model(fixture *f)
 static void random_state(fixture *f, double speed)
 {
     double u[64];
-    tlbf_test_random_pose(&f->m, 0.2, NULL, u, speed, f->m.r, NULL);
+    tlbf_test_random_pose(&f->m, 0.2, NULL, u, speed, f->m.r);
 }
 
 static double max_abs(const double *x, int n)

@@ -155,7 +155,7 @@ static int solved(int rc, const char *what)
  * out of the comparisons). */
 static void random_pose(fixture *f, double *q)
 {
-    tlbf_test_random_pose(f, 0.1, q, NULL, 0, (f->r + 1) / 2, NULL);
+    tlbf_test_random_pose(f, 0.1, q, NULL, 0, (f->r + 1) / 2);
 }
 
 /* Lengths at q; a path the engine refuses is NaN (and so never compared). */

@@ -131,7 +131,7 @@ double tlbf_test_uniform(double lo, double hi)
 enum { MAX_COORDS = 64 };
 
 void tlbf_test_random_pose(tlbf_test_muscles *f, double margin, double *q, double *u, double speed,
-                           int min_solved, int *refusals)
+                           int min_solved)
 {
     double qq[MAX_COORDS];
     if (f->n > MAX_COORDS) fail_msg("random pose: %d coordinates, at most %d", f->n, MAX_COORDS);
@@ -153,7 +153,6 @@ void tlbf_test_random_pose(tlbf_test_muscles *f, double margin, double *q, doubl
          * (docs/paths.md); its entries are NaN */
         if (rc != TLBF_ENUMERIC) fail_msg("random pose -> %d: %s", rc, err.message);
         print_message("engine refused a pose (random pose): %s\n", err.message);
-        if (refusals) ++*refusals;
         int ok = 0;
         for (int i = 0; i < f->r; ++i)
             ok += tlbf_muscle_path_solved(f->set, i);

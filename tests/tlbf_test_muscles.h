@@ -54,9 +54,9 @@ double tlbf_test_uniform(double lo, double hi);
  * `margin` of the width at each end (away from clamps), then the dependents
  * assembled; with u, speeds uniform in [-speed, speed] (drawn
  * after each coordinate). Poses where fewer than min_solved paths are
- * solved are drawn again, at most 20 times, each refusal printed; *refusals
- * (when given) counts them. q (may be NULL) gets the assembled q. */
+ * solved are drawn again, at most 20 times, each refusal printed. q (may
+ * be NULL) gets the assembled q. */
 void tlbf_test_random_pose(tlbf_test_muscles *f, double margin, double *q, double *u, double speed,
-                           int min_solved, int *refusals);
+                           int min_solved);
 
 #endif
