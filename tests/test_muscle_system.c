@@ -941,6 +941,15 @@ static void test_kinematics_ball_joint(void **state)
 
 /* ------------------------------------------------- the shipped shoulder */
 
+/* Random poses per variant in test_shoulder_fd: 4; for CablePath 2 in
+ * sanitizer builds, where each of its 27 evaluations a pose costs about
+ * 90 ms (8 ms in release). */
+#ifdef TLBF_SANITIZED
+#define SHOULDER_FD_POSES_CABLEPATH 2
+#else
+#define SHOULDER_FD_POSES_CABLEPATH 4
+#endif
+
 /* L against central differences on random poses of the shipped shoulder,
  * both engines, the constrained and the simple variant, every muscle
  * (ellipsoids and tori included). */
@@ -954,7 +963,8 @@ static void test_shoulder_fd(void **state)
             open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], (tlbf_path_engine)e);
             double q[32];
             fd_gap g = {0};
-            for (int k = 0; k < 4; ++k) {
+            int poses = e == TLBF_PATHS_SIMBODY ? SHOULDER_FD_POSES_CABLEPATH : 4;
+            for (int k = 0; k < poses; ++k) {
                 random_pose(&f, q);
                 jacobian_fd_gap(&f, q, fd_step(&f), &g);
             }
@@ -1202,6 +1212,16 @@ static void tally_sample(const fixture *a, const engine_sample *xa, const engine
     }
 }
 
+/* The engine comparison's sweep length: 30 steps per coordinate; 10 in
+ * sanitizer builds, which look for memory errors, not for the figures:
+ * there CablePath's walked wraps at these poses cost about 0.5 s a sample
+ * (40 ms in release), and its 180 samples were 100 s of the ASan run. */
+#ifdef TLBF_SANITIZED
+#define ENGINE_SWEEP_STEPS 10
+#else
+#define ENGINE_SWEEP_STEPS 30
+#endif
+
 /* The engines on the constrained shoulder over sweeps of elevation, plane
  * and rotation: where both claim the same geometry they agree to the
  * issue's 1e-6 m in length and 1e-5 m in moment arm; the samples where they
@@ -1212,7 +1232,7 @@ static void tally_sample(const fixture *a, const engine_sample *xa, const engine
 static void test_shoulder_engines(void **state)
 {
     (void)state;
-    enum { NS = 30 };
+    enum { NS = ENGINE_SWEEP_STEPS };
     fixture a, s, fq;
     open_model(&a, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_ANALYTIC);
     open_model(&s, NULL, tlbf_test_source(SHOULDER), "constrained", TLBF_PATHS_SIMBODY);
