@@ -977,15 +977,6 @@ static void test_kinematics_ball_joint(void **state)
 
 /* ------------------------------------------------- the shipped shoulder */
 
-/* Random poses per variant in test_shoulder_fd: 4; for CablePath 2 in
- * sanitizer builds, where each of its 27 evaluations a pose costs about
- * 90 ms (8 ms in release). */
-#ifdef TLBF_SANITIZED
-#define SHOULDER_FD_POSES_CABLEPATH 2
-#else
-#define SHOULDER_FD_POSES_CABLEPATH 4
-#endif
-
 /* L against central differences on random poses of the shipped shoulder,
  * both engines, the constrained and the simple variant, every muscle
  * (ellipsoids and tori included). */
@@ -999,8 +990,7 @@ static void test_shoulder_fd(void **state)
             open_model(&f, NULL, tlbf_test_source(SHOULDER), variants[v], (tlbf_path_engine)e);
             double q[32];
             fd_gap g = {0};
-            int poses = e == TLBF_PATHS_SIMBODY ? SHOULDER_FD_POSES_CABLEPATH : 4;
-            for (int k = 0; k < poses; ++k) {
+            for (int k = 0; k < 4; ++k) {
                 random_pose(&f, q);
                 jacobian_fd_gap(&f, q, fd_step(&f), &g);
             }
@@ -1253,8 +1243,9 @@ static void tally_sample(const fixture *a, const engine_sample *xa, const engine
 
 /* The engine comparison's sweep length: 30 steps per coordinate; 10 in
  * sanitizer builds, which look for memory errors, not for the figures:
- * there CablePath's walked wraps at these poses cost about 0.5 s a sample
- * (40 ms in release), and its 180 samples were 100 s of the ASan run. */
+ * there CablePath costs about 0.5 s a sample (25-50 ms in release; 2.1 s
+ * at shoulder_elv = pi, evaluated twice), and its 180 samples were 100 s
+ * of the ASan run. */
 #ifdef TLBF_SANITIZED
 #define ENGINE_SWEEP_STEPS 10
 #else
