@@ -4,14 +4,13 @@
  * "Parameter studies"). */
 #define _POSIX_C_SOURCE 200809L
 #include "cli.h"
+#include "sweep_cli.h"
 #include "tlbf_analysis.h"
 
 #include <errno.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 static void help(void)
 {
@@ -37,50 +36,6 @@ static void help(void)
            "Progress (done/total, rate, time left) goes to stderr.\n");
 }
 
-static int launcher_rank(void)
-{
-    const char *v = getenv("OMPI_COMM_WORLD_RANK");
-    if (!v) v = getenv("PMIX_RANK");
-    if (!v) v = getenv("PMI_RANK");
-    return v ? atoi(v) : 0;
-}
-
-/* As cmd_posture.c: a sweep stopped by a signal says where its units are,
- * with write(2), prepared before. */
-static char stop_message[4400];
-static size_t stop_length;
-
-static void on_stop(int sig)
-{
-    if (write(STDERR_FILENO, stop_message, stop_length) < 0) stop_length = 0;
-    signal(sig, SIG_DFL);
-    raise(sig);
-}
-
-static void catch_stops(const char *journal)
-{
-    snprintf(stop_message, sizeof stop_message,
-             "tlbf: error: study: the sweep was stopped before the end; the samples it finished "
-             "are kept in %s: run the same command again to resume from them\n",
-             journal);
-    stop_length = strlen(stop_message);
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_stop;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    sigaction(SIGHUP, &sa, NULL);
-}
-
-static void progress(void *user, const tlbf_sweep_progress *p)
-{
-    (void)user;
-    char buf[256];
-    tlbf_sweep_progress_format(p, buf, sizeof buf);
-    fprintf(stderr, "tlbf: study: %s\n", buf);
-}
-
 static int write_model(const tlbf_study *st, const char *out, long unit)
 {
     if (unit < 0 || unit >= tlbf_study_units(st))
@@ -99,44 +54,23 @@ static int write_model(const tlbf_study *st, const char *out, long unit)
     return TLBF_EXIT_OK;
 }
 
-static int run(const tlbf_study *st, const char *out, long threads, int restart, int quiet,
-               int root)
+static int run(const tlbf_study *st, const tlbf_cli_sweep *c, int root)
 {
     tlbf_error err = {0};
-    char journal[4096], signature[512];
-    snprintf(journal, sizeof journal, "%s/sweep.journal", out);
+    char signature[512];
     if (tlbf_study_signature(st, signature, sizeof signature, &err)) return tlbf_cli_report(&err);
-    if (root && restart && unlink(journal) && errno != ENOENT)
-        return tlbf_cli_error("%s: cannot remove: %s", journal, strerror(errno));
-    if (root) catch_stops(journal);
     tlbf_sweep_ops ops;
     tlbf_study_sweep_ops(st, &ops);
-    tlbf_sweep_options so = {.threads = (int)threads,
-                             .journal = journal,
-                             .signature = signature,
-                             .use_mpi = 1,
-                             .progress = quiet ? NULL : progress};
-    if (threads <= 0 && tlbf_sweep_mpi_launched()) so.threads = 1;
     tlbf_sweep_result res;
-    int rc = tlbf_sweep_run(tlbf_study_units(st), &ops, &so, &res, &err);
-    if (rc) {
-        if (res.is_root || !res.ranks) tlbf_cli_report(&err);
-        if (root)
-            tlbf_cli_note("the finished samples are kept in %s: run again to resume", journal);
-        tlbf_sweep_result_free(&res);
+    if (tlbf_cli_sweep_run(c, signature, tlbf_study_units(st), &ops, root, &res))
         return TLBF_EXIT_FAIL;
-    }
     int code = TLBF_EXIT_OK;
     if (res.is_root) {
-        if (tlbf_study_write(st, &res, out, &err)) code = tlbf_cli_report(&err);
+        if (tlbf_study_write(st, &res, c->out, &err)) code = tlbf_cli_report(&err);
         for (long u = 0; u < res.n_units; ++u)
             if (res.units[u].code)
                 tlbf_cli_error("%s", res.units[u].message ? res.units[u].message : "failed");
-        printf("summary: %ld units (%ld resumed from the journal, %ld computed, %ld failed) on %d "
-               "rank%s x %d thread%s in %.3g s; files in %s\n",
-               res.n_units, res.resumed, res.n_units - res.resumed, res.failed, res.ranks,
-               res.ranks == 1 ? "" : "s", res.threads, res.threads == 1 ? "" : "s",
-               res.wall_seconds, out);
+        tlbf_cli_sweep_summary(c, &res);
         if (res.failed) code = TLBF_EXIT_FAIL;
     }
     tlbf_sweep_result_free(&res);
@@ -160,17 +94,10 @@ int tlbf_cmd_study(int argc, char **argv)
         return TLBF_EXIT_USAGE;
     }
     long threads = 0, unit = -1;
-    if (o[1].value &&
-        (tlbf_cli_int("--threads", o[1].value, &threads) || threads < 1 || threads > 4096)) {
-        if (threads < 1 || threads > 4096) tlbf_cli_error("--threads: expected 1 to 4096");
-        return TLBF_EXIT_USAGE;
-    }
+    if (o[1].value && tlbf_cli_threads(o[1].value, &threads)) return TLBF_EXIT_USAGE;
     if (o[4].value && tlbf_cli_int("--write-model", o[4].value, &unit)) return TLBF_EXIT_USAGE;
-    if (tlbf_sweep_mpi_launched() && !tlbf_sweep_mpi_built())
-        return tlbf_cli_error("study: launched by mpirun, but this tlbf was built without MPI "
-                              "(install libopenmpi-dev and rebuild): every rank would run the "
-                              "whole study");
-    int root = launcher_rank() == 0;
+    if (tlbf_cli_sweep_check_mpi("study")) return TLBF_EXIT_FAIL;
+    int root = tlbf_cli_launcher_rank() == 0;
     tlbf_study st;
     tlbf_notes notes = {0};
     tlbf_error err = {0};
@@ -185,7 +112,10 @@ int tlbf_cmd_study(int argc, char **argv)
                               strerror(errno));
     }
     code = o[4].value ? write_model(&st, o[0].value, unit)
-                      : run(&st, o[0].value, threads, o[2].value != NULL, o[3].value != NULL, root);
+                      : run(&st,
+                            &(const tlbf_cli_sweep){"study", "samples", o[0].value, threads,
+                                                    o[2].value != NULL, o[3].value != NULL},
+                            root);
     tlbf_study_free(&st);
     return code;
 }
