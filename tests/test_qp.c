@@ -980,6 +980,51 @@ static void test_bad_input_api(void **state)
     tlbf_qp_free(w);
 }
 
+/* Phase-I once read a rounding-level rate (1e-32) of a facet along its
+ * direction as an unbounded inscribed radius and stepped 7e29; the polish then
+ * started from noise and returned the minimum on the equalities, which
+ * ignores ub[2] (tests/fuzz/regressions/qp/sphere_phase1_flat_slope.json).
+ * Closed form: the equalities fix x3 = -5 and then x0 = -5; with x2 at its
+ * upper bound -5, stationarity in x1 gives 2.5 x1 + 2 x2 = 25, x1 = 14, and in
+ * x2 the bound's multiplier 19.5; objective 148.75. */
+static void test_phase_one_flat_rate(void **state)
+{
+    (void)state;
+    double H[16] = {1.5, 1, 1, 1, 1, 2.5, 2, 2, 1, 2, 3.5, 3, 1, 2, 3, 4.5};
+    double f[4] = {-10, -10, -10, -10};
+    double A[4] = {0.69411764705882373, -3, 0, 0}, b[1] = {11.52941176470588};
+    /* rows 0 and 1 equal (the reduction drops one) */
+    double Aeq[12] = {0, 0, -1.3529411764705883, 0, 0, 0, 0, 0, 0, -3, -3, -0.17647058823529393};
+    double beq[3] = {15, 15, 7.6470588235294112};
+    double lb[4] = {-INFINITY, -INFINITY, -INFINITY, -5};
+    double ub[4] = {-4.9882352941176471, INFINITY, -5, INFINITY};
+    tlbf_qp_problem p = {.n = 4,
+                         .H = H,
+                         .ldh = 4,
+                         .f = f,
+                         .m_ineq = 1,
+                         .A = A,
+                         .lda = 1,
+                         .b = b,
+                         .m_eq = 3,
+                         .Aeq = Aeq,
+                         .ldaeq = 3,
+                         .beq = beq,
+                         .lb = lb,
+                         .ub = ub};
+    const double xs[4] = {-5, 14, -5, -5};
+    for (int k = 0; k < 2; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(EXACT[k], &p, NULL, &s), 0);
+        for (int j = 0; j < 4; ++j)
+            assert_near(s.x[j], xs[j], 1e-9);
+        assert_near(s.lambda_upper[2], 19.5, 1e-8);
+        assert_near(s.objective, 148.75, 1e-9);
+        assert_below(tlbf_qp_kkt_max(&s.kkt), 1e-9);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
 /* Every QP the fuzzer found a solver wrong on (tests/fuzz/regressions/qp/)
  * stays fixed: the exact solvers and Ipopt either all call it infeasible or
  * all return "optimal" at the same objective, and the certificate holds. */
@@ -993,7 +1038,8 @@ static void test_fuzz_regressions(void **state)
                                   "ipopt_infeasible_zero_row_maxiter.json",
                                   "ipopt_zero_rows_objective.json",
                                   "literal_outside_slab.json",
-                                  "sphere_false_infeasible.json"};
+                                  "sphere_false_infeasible.json",
+                                  "sphere_phase1_flat_slope.json"};
     static const tlbf_qp_solver solvers[] = {TLBF_QP_ACTIVE_SET, TLBF_QP_SPHERE, TLBF_QP_IPOPT};
     for (size_t k = 0; k < sizeof files / sizeof *files; ++k) {
         char rel[256];
@@ -1050,6 +1096,7 @@ int main(void)
         cmocka_unit_test(test_random_property),
         cmocka_unit_test(test_ipopt_small_effort_objectives),
         cmocka_unit_test(test_fuzz_regressions),
+        cmocka_unit_test(test_phase_one_flat_rate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

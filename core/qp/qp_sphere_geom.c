@@ -279,6 +279,15 @@ static double envelope_walk(const sph_ctx *c, double amax, double *delta_out)
             *delta_out = v;
             return a;
         }
+        /* unlimited search (Phase-I): a slope below 1e-12 is flat. Rates are
+         * unit normals along a unit y, so such a slope is the rounding of a
+         * normal orthogonal to y; following it as "unbounded" stepped ~1/slope
+         * (1e17) and the distances at that x were rounding noise, a false
+         * proof of infeasibility (docs/fuzzing.md) */
+        if (!isfinite(amax) && slope <= 1e-12) {
+            *delta_out = v;
+            return a;
+        }
         /* next crossing of a lower-slope facet */
         double b = INFINITY;
         for (int t = 0; t < nfl; ++t) {
