@@ -535,7 +535,9 @@ static void test_literal_variant(void **state)
         tlbf_qp_options_default(&o);
         tlbf_qp_solution s;
         int rc = solve(TLBF_QP_SPHERE_LITERAL, &e.p, &o, &s);
-        assert_true(rc == 0 || rc == TLBF_EMAXITER);
+        /* its slab point misses the equalities: a stop before the iteration
+         * limit fails the certificate (docs/qp.md, "inaccurate") */
+        assert_true(rc == TLBF_ETOLERANCE || rc == TLBF_EMAXITER);
         /* slab problem as inequalities */
         double A[4 * 10], b[4];
         for (int q = 0; q < k; ++q) {
@@ -1025,6 +1027,30 @@ static void test_phase_one_flat_rate(void **state)
     }
 }
 
+/* An equality row of norm 1e-15 is a constraint like any other: the active-set
+ * solver once took it for dependent (its test is absolute) and left it out
+ * (tests/fuzz/regressions/qp/active_set_tiny_equality_row.json); the solvers
+ * now see every row normalized. min 1/2 |x|^2 - x0 s.t. 1e-15 (x0 - x1) = 0:
+ * x = (1/2, 1/2), objective -1/4, and stationarity x0 - 1 + 1e-15 l = 0 gives
+ * l = 5e14 (without the row: x = (1, 0), objective -1/2). */
+static void test_tiny_equality_row(void **state)
+{
+    (void)state;
+    double f[2] = {-1, 0}, Aeq[2] = {1e-15, -1e-15}, beq[1] = {0};
+    tlbf_qp_problem p = {
+        .n = 2, .f = f, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = beq, .lda = 1, .ldh = 2};
+    for (int k = 0; k < 2; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(EXACT[k], &p, NULL, &s), 0);
+        assert_near(s.x[0], 0.5, 1e-12);
+        assert_near(s.x[1], 0.5, 1e-12);
+        assert_near(s.objective, -0.25, 1e-12);
+        assert_near_rel(s.lambda_eq[0], 5e14, 1e-9, 1.0);
+        assert_below(tlbf_qp_kkt_max(&s.kkt), 1e-9);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
 /* Every QP the fuzzer found a solver wrong on (tests/fuzz/regressions/qp/)
  * stays fixed: the exact solvers and Ipopt either all call it infeasible or
  * all return "optimal" at the same objective, and the certificate holds. */
@@ -1032,6 +1058,7 @@ static void test_fuzz_regressions(void **state)
 {
     (void)state;
     static const char *files[] = {"active_set_dependent_eq.json",
+                                  "active_set_tiny_equality_row.json",
                                   "active_set_false_infeasible.json",
                                   "active_set_wide_eq_overflow.json",
                                   "ipopt_fixed_variable_kkt.json",
@@ -1097,6 +1124,7 @@ int main(void)
         cmocka_unit_test(test_ipopt_small_effort_objectives),
         cmocka_unit_test(test_fuzz_regressions),
         cmocka_unit_test(test_phase_one_flat_rate),
+        cmocka_unit_test(test_tiny_equality_row),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

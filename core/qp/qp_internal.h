@@ -160,7 +160,7 @@ double qp_primal_violation(const tlbf_qp_problem *p, const double *x);
  * A rank-revealing factorization (pivoted QR of the row-normalized Aeq^T) picks
  * the independent rows; a dropped row must agree with the independent ones
  * (else the problem is infeasible, with a message naming the rows). The solvers
- * then see only the independent rows (reduced problem), and the dropped rows
+ * then see only the independent rows, normalized (reduced problem), and the dropped rows
  * get multiplier 0. Sized once (n x m_eq). */
 typedef struct qp_eqred {
     int n, me; /* capacities */
@@ -169,21 +169,21 @@ typedef struct qp_eqred {
     int *jpvt, *keep, lwork_n;
     int rank;          /* independent rows found by the last qp_eqred_run */
     int *rows;         /* rank: indices of the kept rows, ascending */
-    double *Aeq, *beq; /* rank x n (ld me) and rank: the kept rows */
+    double *Aeq, *beq; /* rank x n (ld rank) and rank: the kept rows, normalized */
 } qp_eqred;
 
 int qp_eqred_alloc(qp_eqred *r, int n, int me, tlbf_error *err);
 void qp_eqred_free(qp_eqred *r);
 
 /* Find the independent rows of p's equalities. Returns 0 and fills *out with
- * p itself (all rows independent) or a copy of p that points at the kept rows;
+ * a copy of p that points at the kept rows, each divided by its 2-norm;
  * TLBF_EINFEASIBLE (message: the conflicting rows and by how much, xln in
  * r->xln) when a dropped row contradicts them; TLBF_ENUMERIC if LAPACK fails. */
 int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp_problem *out,
                  tlbf_error *err);
 
-/* Move the multipliers of the kept rows (s->lambda_eq[0..rank)) to their rows of
- * the full problem, 0 for the dropped ones. */
+/* Move the multipliers of the kept rows (s->lambda_eq[0..rank), of the
+ * normalized rows) to their rows of the full problem, 0 for the dropped ones. */
 void qp_eqred_scatter(const qp_eqred *r, tlbf_qp_solution *s);
 
 /* ---------------------------------------------- box + rows, diagonal H

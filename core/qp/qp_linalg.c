@@ -546,39 +546,46 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
     int rk = 0;
     while (rk < kmax && r00 > 0 && fabs(r->Q[rk + (size_t)rk * n]) > 1e-10 * r00)
         ++rk;
-    if (rk == me) return 0; /* all independent: the problem as given */
     r->rank = rk;
-    if (least_norm_point(r, p))
-        return tlbf_error_set(err, TLBF_ENUMERIC,
-                              "forming the basis of range(Aeq^T) failed (LAPACK dorgqr)");
     memset(r->keep, 0, sizeof(int) * (size_t)me);
     for (int a = 0; a < rk; ++a)
         r->keep[r->jpvt[a] - 1] = 1;
-    /* each dropped row must agree with the kept ones at x_ln */
-    double xn = 0.0;
-    for (int j = 0; j < n; ++j)
-        xn += r->xln[j] * r->xln[j];
-    xn = sqrt(xn);
-    for (int k = 0; k < me; ++k) {
-        if (r->keep[k]) continue;
-        double v = 0.0, vabs = 0.0;
-        for (int j = 0; j < n; ++j) {
-            double t = p->Aeq[k + (size_t)j * p->ldaeq] * r->xln[j];
-            v += t;
-            vabs += fabs(t);
+    if (rk < me) {
+        if (least_norm_point(r, p))
+            return tlbf_error_set(err, TLBF_ENUMERIC,
+                                  "forming the basis of range(Aeq^T) failed (LAPACK dorgqr)");
+        /* each dropped row must agree with the kept ones at x_ln */
+        double xn = 0.0;
+        for (int j = 0; j < n; ++j)
+            xn += r->xln[j] * r->xln[j];
+        xn = sqrt(xn);
+        for (int k = 0; k < me; ++k) {
+            if (r->keep[k]) continue;
+            double v = 0.0, vabs = 0.0;
+            for (int j = 0; j < n; ++j) {
+                double t = p->Aeq[k + (size_t)j * p->ldaeq] * r->xln[j];
+                v += t;
+                vabs += fabs(t);
+            }
+            double scale = fmax(fabs(p->beq[k]), fmax(vabs, r->rn[k] * xn));
+            if (fabs(v - p->beq[k]) > feas_tol * scale || (scale == 0.0 && p->beq[k] != 0.0))
+                return conflict_message(r, p, k, v, err);
         }
-        double scale = fmax(fabs(p->beq[k]), fmax(vabs, r->rn[k] * xn));
-        if (fabs(v - p->beq[k]) > feas_tol * scale || (scale == 0.0 && p->beq[k] != 0.0))
-            return conflict_message(r, p, k, v, err);
     }
-    /* the kept rows, in their original order */
+    /* the kept rows, in their original order and normalized: the solvers then
+     * hold every row to the same relative accuracy as the certificate does. A
+     * row of norm 1e-15 (the rounding residue of two rows that nearly cancel)
+     * is as independent as any once normalized, and the active-set solver,
+     * given it as it was, met it only to 3e-2 of its own scale */
     int m = 0;
     for (int k = 0; k < me; ++k)
         if (r->keep[k]) r->rows[m++] = k;
     for (int a = 0; a < rk; ++a) {
-        r->beq[a] = p->beq[r->rows[a]];
+        const int k = r->rows[a];
+        const double inv = 1.0 / r->rn[k];
+        r->beq[a] = p->beq[k] * inv;
         for (int j = 0; j < n; ++j)
-            r->Aeq[a + (size_t)j * rk] = p->Aeq[r->rows[a] + (size_t)j * p->ldaeq];
+            r->Aeq[a + (size_t)j * rk] = p->Aeq[k + (size_t)j * p->ldaeq] * inv;
     }
     out->m_eq = rk;
     out->Aeq = rk ? r->Aeq : NULL;
@@ -589,12 +596,12 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
 
 void qp_eqred_scatter(const qp_eqred *r, tlbf_qp_solution *s)
 {
-    if (r->rank == s->m_eq) return;
     /* rows[] ascending, rows[a] >= a: moving from the back never overwrites a
-     * value still to be moved */
+     * value still to be moved; a multiplier of the normalized row a_k / |a_k|
+     * is |a_k| times the row's own */
     for (int k = s->m_eq - 1, a = r->rank - 1; k >= 0; --k) {
         if (a >= 0 && r->rows[a] == k)
-            s->lambda_eq[k] = s->lambda_eq[a--];
+            s->lambda_eq[k] = s->lambda_eq[a--] / r->rn[k];
         else
             s->lambda_eq[k] = 0.0;
     }
