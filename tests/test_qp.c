@@ -1065,7 +1065,10 @@ static void test_fuzz_regressions(void **state)
                                   "ipopt_infeasible_zero_row_maxiter.json",
                                   "ipopt_zero_rows_objective.json",
                                   "literal_outside_slab.json",
+                                  "sphere_centering_stale_distances.json",
+                                  "sphere_fallback_stale_multipliers.json",
                                   "sphere_false_infeasible.json",
+                                  "sphere_fixed_bound_normal.json",
                                   "sphere_phase1_flat_slope.json"};
     static const tlbf_qp_solver solvers[] = {TLBF_QP_ACTIVE_SET, TLBF_QP_SPHERE, TLBF_QP_IPOPT};
     for (size_t k = 0; k < sizeof files / sizeof *files; ++k) {

@@ -423,6 +423,11 @@ int qp_gi_solve(qp_gi *g, const double *Lh, const tlbf_qp_options *opt, const tl
     if (status == TLBF_QP_MAXITER)
         tlbf_error_set(err, TLBF_EMAXITER, "no optimum after %d iterations", maxit);
     sol->iterations = iters;
+    /* only the active constraints get a multiplier: the rest are zero, not what
+     * sol held (the sphere's fallback hands over a failed polish's
+     * multipliers, which once failed stationarity by 0.04, docs/fuzzing.md) */
+    qp_clear_multipliers(sol);
+    memset(sol->working_set, 0, sizeof(int) * (size_t)m);
     for (int k = 0; k < iq; ++k) {
         int a = g->A[k];
         if (a < 0)

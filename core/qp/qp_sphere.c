@@ -189,8 +189,6 @@ static double minnorm_direction(const sph_ctx *c, int nt, double *y)
                           .lb = s->zerosmn,
                           .lda = 1};
     tlbf_qp_solution *sm = &s->smn;
-    memset(sm->lambda_lower, 0, sizeof(double) * (size_t)k);
-    memset(sm->lambda_upper, 0, sizeof(double) * (size_t)k);
     qp_gi_solve(s->gmn, s->Lmn, &s->omn, &mp, sm, NULL);
     if (sm->status != TLBF_QP_OPTIMAL) return -1.0;
     sph_combine(c, nt, sm->x, NULL, 0, y);
@@ -338,10 +336,14 @@ static double zval(const sph_ctx *c, const double *x)
     return z;
 }
 
-/* line search maximizing delta along unit y on [0, amax]; moves x */
+/* line search maximizing delta along unit y on [0, amax]; moves x. The
+ * distances are taken at x here: LSCPD's second direction once used those of
+ * the point before its first move, stepped past the boundary (delta -0.05) and
+ * the polish started outside K (docs/fuzzing.md) */
 static int center_along(const sph_ctx *c, double *x, const double *y, double amax)
 {
     qp_sphere *s = c->s;
+    sph_distances(c, x);
     sph_rates(c, y);
     double sig = sph_step_to_boundary(c);
     if (sig < amax) amax = sig;
@@ -633,6 +635,17 @@ static int facets(run *r)
                 for (int k = 0; k < c->re; ++k)
                     q2 += s->Q[j + (size_t)k * n] * s->Q[j + (size_t)k * n];
                 pg = sqrt(fmax(1.0 - q2, 0.0));
+                if (pg < 1e-2) {
+                    /* the difference keeps only sqrt(rounding) = 1e-8: a
+                     * variable the equalities fix came out at 2e-8, above the
+                     * 1e-8 test below, its distances and rates 1e7 times
+                     * rounding, and Phase-I stepped to 1e37. P e_j itself is
+                     * exact to rounding */
+                    memset(s->nj, 0, sizeof(double) * (size_t)n);
+                    s->nj[j] = 1.0;
+                    sph_project(c, s->nj);
+                    pg = sph_nrm2(s->nj, n);
+                }
             }
         } else {
             double *ng = (double *)sph_stored_normal(c, i);
@@ -925,6 +938,12 @@ static void polish(run *r, const double *x, int interior)
             memset(s->W, 0, sizeof(int) * (size_t)mall);
             rc = qp_primal_active_set(e, p, s->c, s->W, maxit, r->w->opt.feas_tol, sol, &pit2);
             sol->polish_iterations += pit2;
+            if (rc == 0) {
+                /* held to the certificate like the first try: from a start
+                 * outside K the primal method ends outside it too */
+                tlbf_qp_kkt_check(p, sol, &kk);
+                if (!(tlbf_qp_kkt_max(&kk) <= 1e-9)) rc = TLBF_ETOLERANCE;
+            }
         }
         if (rc == 0) {
             sol->polished = 1;
@@ -938,9 +957,9 @@ static void polish(run *r, const double *x, int interior)
             s->W[i] = s->on[i] && s->dist[i] <= act;
         tlbf_error_set(r->err, TLBF_ENUMERIC,
                        "the active-set polish failed (%s after %d iterations)",
-                       rc == TLBF_EMAXITER ? "iteration limit"
-                                           : "singular or inconsistent "
-                                             "working set",
+                       rc == TLBF_EMAXITER         ? "iteration limit"
+                           : rc == TLBF_ETOLERANCE ? "an answer that fails the certificate"
+                                                   : "singular or inconsistent working set",
                        sol->polish_iterations);
         if (interior < 0 || qp_primal_violation(p, x) > r->w->opt.feas_tol) {
             /* no feasible point in hand: an infeasible problem ends here when

@@ -279,15 +279,6 @@ static double envelope_walk(const sph_ctx *c, double amax, double *delta_out)
             *delta_out = v;
             return a;
         }
-        /* unlimited search (Phase-I): a slope below 1e-12 is flat. Rates are
-         * unit normals along a unit y, so such a slope is the rounding of a
-         * normal orthogonal to y; following it as "unbounded" stepped ~1/slope
-         * (1e17) and the distances at that x were rounding noise, a false
-         * proof of infeasibility (docs/fuzzing.md) */
-        if (!isfinite(amax) && slope <= 1e-12) {
-            *delta_out = v;
-            return a;
-        }
         /* next crossing of a lower-slope facet */
         double b = INFINITY;
         for (int t = 0; t < nfl; ++t) {
@@ -335,18 +326,29 @@ static void envelopes(const sph_ctx *c, double a, double *D, int *p, double *U, 
     }
 }
 
-/* max over alpha in [0, amax] of delta(x + alpha y) (dist, rate filled).
- * delta = min(D, U) with D strictly decreasing and U nondecreasing, so the
- * maximizer is where D = U: found by crossing the active lines of D and U,
- * safeguarded by a bisection bracket, O(facets) per step and few steps (the
- * breakpoint walk costs O(facets) per breakpoint, O(facets^2) per search).
- * Returns alpha*, and the new delta. */
+/* max over alpha in [0, amax] of delta(x + alpha y) (dist, rate filled; an
+ * unlimited search flattens rounding-level rates, below). delta = min(D, U)
+ * with D strictly decreasing and U nondecreasing, so the maximizer is where
+ * D = U: found by crossing the active lines of D and U, safeguarded by a
+ * bisection bracket, O(facets) per step and few steps (the breakpoint walk
+ * costs O(facets) per breakpoint, O(facets^2) per search). Returns alpha*, and
+ * the new delta. */
 double sph_envelope_max(const sph_ctx *c, double amax, double *delta_out)
 {
     qp_sphere *s = c->s;
     double D, U;
     int p, q;
     s->unbounded = 0;
+    if (!isfinite(amax)) {
+        /* an unlimited search (Phase-I) first sets rates within 1e-12 of zero
+         * to zero: a rate is a unit normal along a unit y, so such a rate is
+         * the rounding of a normal orthogonal to y, and following it (as an
+         * unbounded radius, or a crossing with a facet as flat) stepped ~1/rate,
+         * 1e17 to 1e37, to a point whose distances are rounding noise
+         * (docs/fuzzing.md) */
+        for (int t = 0; t < s->nfl; ++t)
+            if (fabs(s->rate[s->fl[t]]) <= 1e-12) s->rate[s->fl[t]] = 0.0;
+    }
     envelopes(c, 0.0, &D, &p, &U, &q);
     if (p < 0) /* nothing decreases: the walk handles flat and unbounded cases */
         return envelope_walk(c, amax, delta_out);
