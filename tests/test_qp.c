@@ -851,13 +851,15 @@ static void test_ipopt_small_effort_objectives(void **state)
             assert_below(off, 1e-8);
         else
             ++old_refused;
-        if (off > 1e-8) ++old_far;
+        /* Ipopt's own point (raw_objective, before the crossover that now
+         * repairs most of them) */
+        if (fabs(old.raw_objective - ref.objective) / fabs(ref.objective) > 1e-8) ++old_far;
         tlbf_qp_solution_free(&ref);
         tlbf_qp_solution_free(&ip);
         tlbf_qp_solution_free(&old);
     }
-    print_message("single-pass Ipopt (tol 1e-10): %d of 80 answers more than 1e-8 off, %d "
-                  "refused by the certificate\n",
+    print_message("single-pass Ipopt (tol 1e-10): %d of 80 points more than 1e-8 off, %d "
+                  "answers refused by the certificate\n",
                   old_far, old_refused);
     assert_true(old_far > 0); /* the case this guards against does arise */
 }
@@ -1051,6 +1053,43 @@ static void test_tiny_equality_row(void **state)
     }
 }
 
+/* Rows 1 and 2 (x >= -b1 / 3) and row 4 (x <= b4 / a4, the same point) pin the
+ * one variable from both sides, row 0 is all zeros: Ipopt ends at the edge of
+ * an empty interior with complementarity 1e-4, and the crossover's EQP on its
+ * suggested working set (three dependent rows) failed, so the answer was
+ * "inaccurate" (tests/fuzz/regressions/qp/ipopt_pinned_vertex_crossover.json).
+ * The crossover continues as the primal active-set method from Ipopt's point;
+ * the answer is x = -b1 / 3, the active-set reference's. */
+static void test_ipopt_pinned_vertex(void **state)
+{
+    (void)state;
+    double H[1] = {0.01}, f[1] = {-5.6078431372549016}, lb[1] = {-4.9725490196078432},
+           ub[1] = {INFINITY};
+    double A[5] = {0, -3, -3, -2.9764705882352942, 1.6823529411764708};
+    double b[5] = {0, 14.882352941176471, 14.882352941176471, 16.589158016147636,
+                   -8.3457900807381797};
+    tlbf_qp_problem p = {.n = 1,
+                         .H = H,
+                         .ldh = 1,
+                         .f = f,
+                         .m_ineq = 5,
+                         .A = A,
+                         .lda = 5,
+                         .b = b,
+                         .lb = lb,
+                         .ub = ub,
+                         .ldaeq = 1};
+    tlbf_qp_solution ref, s;
+    assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &p, NULL, &ref), 0);
+    assert_near(ref.x[0], -b[1] / 3.0, 1e-12);
+    assert_int_equal(solve(TLBF_QP_IPOPT, &p, NULL, &s), 0);
+    assert_near(s.x[0], -b[1] / 3.0, 1e-12);
+    assert_near_rel(s.objective, ref.objective, 1e-12, 1.0);
+    assert_below(tlbf_qp_kkt_max(&s.kkt), 1e-8);
+    tlbf_qp_solution_free(&s);
+    tlbf_qp_solution_free(&ref);
+}
+
 /* Every QP the fuzzer found a solver wrong on (tests/fuzz/regressions/qp/)
  * stays fixed: the exact solvers and Ipopt either all call it infeasible or
  * all return "optimal" at the same objective, and the certificate holds. */
@@ -1063,6 +1102,7 @@ static void test_fuzz_regressions(void **state)
                                   "active_set_wide_eq_overflow.json",
                                   "ipopt_fixed_variable_kkt.json",
                                   "ipopt_infeasible_zero_row_maxiter.json",
+                                  "ipopt_pinned_vertex_crossover.json",
                                   "ipopt_zero_rows_objective.json",
                                   "literal_outside_slab.json",
                                   "sphere_centering_stale_distances.json",
@@ -1128,6 +1168,7 @@ int main(void)
         cmocka_unit_test(test_fuzz_regressions),
         cmocka_unit_test(test_phase_one_flat_rate),
         cmocka_unit_test(test_tiny_equality_row),
+        cmocka_unit_test(test_ipopt_pinned_vertex),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -37,9 +37,10 @@ tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m
         return NULL;
     }
     if (solver == TLBF_QP_IPOPT) {
-        /* room for the crossover trial (gate_optimal) */
-        w->trial_x = qp_calloc(3 * (size_t)n + (size_t)m_ineq + (size_t)m_eq, sizeof(double), err);
-        w->trial_ws = qp_calloc((size_t)m_ineq + 2 * (size_t)n, sizeof(int), err);
+        /* room for the crossover trial (ipopt_crossover): x, multipliers and
+         * a start point; its working set and the primal method's */
+        w->trial_x = qp_calloc(4 * (size_t)n + (size_t)m_ineq + (size_t)m_eq, sizeof(double), err);
+        w->trial_ws = qp_calloc(2 * ((size_t)m_ineq + 2 * (size_t)n), sizeof(int), err);
         if (!w->trial_x || !w->trial_ws) {
             tlbf_qp_free(w);
             return NULL;
@@ -198,43 +199,58 @@ static int run_solver(tlbf_qp_workspace *w, const tlbf_qp_problem *pr, tlbf_qp_s
     return tlbf_error_set(cause, TLBF_EINVAL, "unknown solver %d", (int)w->solver);
 }
 
+/* Ipopt's interior point crossed over to an exact vertex: the EQP on the
+ * working set its multipliers suggest, or, when that guess fails (a degenerate
+ * vertex: two rows pin x from both sides and Ipopt ended with complementarity
+ * 1e-4), the primal active-set method from Ipopt's point with that guess.
+ * 1 when the result passes the certificate and replaced s. */
+static int ipopt_crossover(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
+                           const tlbf_qp_problem *pr, tlbf_qp_solution *s)
+{
+    /* the trial in the workspace's spare arrays, laid out for p's sizes */
+    const int n = p->n, mi = p->m_ineq, me = p->m_eq, mall = qp_mall(p);
+    tlbf_qp_solution t = {.n = n,
+                          .m_ineq = mi,
+                          .m_eq = me,
+                          .x = w->trial_x,
+                          .lambda_lower = w->trial_x + n,
+                          .lambda_upper = w->trial_x + 2 * n,
+                          .lambda_ineq = w->trial_x + 3 * n,
+                          .lambda_eq = w->trial_x + 3 * n + mi,
+                          .working_set = w->trial_ws};
+    int ok = qp_try_working_set(&w->eqp, pr, s->working_set, w->opt.feas_tol, &t);
+    if (!ok) {
+        double *x0 = w->trial_x + 3 * n + mi + me;
+        int *W = w->trial_ws + mall, iters = 0;
+        memcpy(x0, s->x, sizeof(double) * (size_t)n);
+        memcpy(W, s->working_set, sizeof(int) * (size_t)mall);
+        ok = qp_primal_active_set(&w->eqp, pr, x0, W, 4 * (n + mi) + 20, w->opt.feas_tol, &t,
+                                  &iters) == 0;
+    }
+    if (!ok) return 0;
+    qp_eqred_scatter(&w->eqred, &t);
+    tlbf_qp_kkt_check(p, &t, &t.kkt);
+    if (!(tlbf_qp_kkt_max(&t.kkt) <= w->opt.kkt_tol)) return 0;
+    memcpy(s->x, t.x, sizeof(double) * (size_t)n);
+    memcpy(s->lambda_lower, t.lambda_lower, sizeof(double) * (size_t)n);
+    memcpy(s->lambda_upper, t.lambda_upper, sizeof(double) * (size_t)n);
+    if (mi) memcpy(s->lambda_ineq, t.lambda_ineq, sizeof(double) * (size_t)mi);
+    if (me) memcpy(s->lambda_eq, t.lambda_eq, sizeof(double) * (size_t)me);
+    memcpy(s->working_set, t.working_set, sizeof(int) * (size_t)mall);
+    s->kkt = t.kkt;
+    s->objective = tlbf_qp_objective(p, s->x);
+    s->polished = 1;
+    return 1;
+}
+
 /* An "optimal" answer must pass the certificate on the full problem. Ipopt's
- * interior point is first crossed over to the working set its multipliers
- * suggest (one EQP solve, exact when the guess is right). */
+ * interior point is first crossed over to an exact vertex (ipopt_crossover). */
 static void gate_optimal(tlbf_qp_workspace *w, const tlbf_qp_problem *p, const tlbf_qp_problem *pr,
                          tlbf_qp_solution *s, tlbf_error *cause)
 {
     const double tol = w->opt.kkt_tol;
     if (s->status != TLBF_QP_OPTIMAL || tlbf_qp_kkt_max(&s->kkt) <= tol) return;
-    if (w->solver == TLBF_QP_IPOPT && w->trial_x) {
-        /* the trial in the workspace's spare arrays, laid out for p's sizes */
-        const int n = p->n, mi = p->m_ineq;
-        tlbf_qp_solution t = {.n = n,
-                              .m_ineq = mi,
-                              .m_eq = p->m_eq,
-                              .x = w->trial_x,
-                              .lambda_lower = w->trial_x + n,
-                              .lambda_upper = w->trial_x + 2 * n,
-                              .lambda_ineq = w->trial_x + 3 * n,
-                              .lambda_eq = w->trial_x + 3 * n + mi,
-                              .working_set = w->trial_ws};
-        if (qp_try_working_set(&w->eqp, pr, s->working_set, w->opt.feas_tol, &t)) {
-            qp_eqred_scatter(&w->eqred, &t);
-            tlbf_qp_kkt_check(p, &t, &t.kkt);
-            if (tlbf_qp_kkt_max(&t.kkt) <= tol) {
-                memcpy(s->x, t.x, sizeof(double) * (size_t)n);
-                memcpy(s->lambda_lower, t.lambda_lower, sizeof(double) * (size_t)n);
-                memcpy(s->lambda_upper, t.lambda_upper, sizeof(double) * (size_t)n);
-                if (mi) memcpy(s->lambda_ineq, t.lambda_ineq, sizeof(double) * (size_t)mi);
-                if (p->m_eq) memcpy(s->lambda_eq, t.lambda_eq, sizeof(double) * (size_t)p->m_eq);
-                memcpy(s->working_set, t.working_set, sizeof(int) * (size_t)qp_mall(p));
-                s->kkt = t.kkt;
-                s->objective = tlbf_qp_objective(p, s->x);
-                s->polished = 1;
-                return;
-            }
-        }
-    }
+    if (w->solver == TLBF_QP_IPOPT && w->trial_x && ipopt_crossover(w, p, pr, s)) return;
     s->status = TLBF_QP_INACCURATE;
     tlbf_error_set(cause, TLBF_ETOLERANCE,
                    "the solver stopped as optimal but the KKT certificate fails: stationarity "
