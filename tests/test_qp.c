@@ -535,7 +535,9 @@ static void test_literal_variant(void **state)
         tlbf_qp_options_default(&o);
         tlbf_qp_solution s;
         int rc = solve(TLBF_QP_SPHERE_LITERAL, &e.p, &o, &s);
-        assert_true(rc == 0 || rc == TLBF_EMAXITER);
+        /* its slab point misses the equalities: a stop before the iteration
+         * limit fails the certificate (docs/qp.md, "inaccurate") */
+        assert_true(rc == TLBF_ETOLERANCE || rc == TLBF_EMAXITER);
         /* slab problem as inequalities */
         double A[4 * 10], b[4];
         for (int q = 0; q < k; ++q) {
@@ -849,13 +851,15 @@ static void test_ipopt_small_effort_objectives(void **state)
             assert_below(off, 1e-8);
         else
             ++old_refused;
-        if (off > 1e-8) ++old_far;
+        /* Ipopt's own point (raw_objective, before the crossover that now
+         * repairs most of them) */
+        if (fabs(old.raw_objective - ref.objective) / fabs(ref.objective) > 1e-8) ++old_far;
         tlbf_qp_solution_free(&ref);
         tlbf_qp_solution_free(&ip);
         tlbf_qp_solution_free(&old);
     }
-    print_message("single-pass Ipopt (tol 1e-10): %d of 80 answers more than 1e-8 off, %d "
-                  "refused by the certificate\n",
+    print_message("single-pass Ipopt (tol 1e-10): %d of 80 points more than 1e-8 off, %d "
+                  "answers refused by the certificate\n",
                   old_far, old_refused);
     assert_true(old_far > 0); /* the case this guards against does arise */
 }
@@ -980,6 +984,112 @@ static void test_bad_input_api(void **state)
     tlbf_qp_free(w);
 }
 
+/* Phase-I once read a rounding-level rate (1e-32) of a facet along its
+ * direction as an unbounded inscribed radius and stepped 7e29; the polish then
+ * started from noise and returned the minimum on the equalities, which
+ * ignores ub[2] (tests/fuzz/regressions/qp/sphere_phase1_flat_slope.json).
+ * Closed form: the equalities fix x3 = -5 and then x0 = -5; with x2 at its
+ * upper bound -5, stationarity in x1 gives 2.5 x1 + 2 x2 = 25, x1 = 14, and in
+ * x2 the bound's multiplier 19.5; objective 148.75. */
+static void test_phase_one_flat_rate(void **state)
+{
+    (void)state;
+    double H[16] = {1.5, 1, 1, 1, 1, 2.5, 2, 2, 1, 2, 3.5, 3, 1, 2, 3, 4.5};
+    double f[4] = {-10, -10, -10, -10};
+    double A[4] = {0.69411764705882373, -3, 0, 0}, b[1] = {11.52941176470588};
+    /* rows 0 and 1 equal (the reduction drops one) */
+    double Aeq[12] = {0, 0, -1.3529411764705883, 0, 0, 0, 0, 0, 0, -3, -3, -0.17647058823529393};
+    double beq[3] = {15, 15, 7.6470588235294112};
+    double lb[4] = {-INFINITY, -INFINITY, -INFINITY, -5};
+    double ub[4] = {-4.9882352941176471, INFINITY, -5, INFINITY};
+    tlbf_qp_problem p = {.n = 4,
+                         .H = H,
+                         .ldh = 4,
+                         .f = f,
+                         .m_ineq = 1,
+                         .A = A,
+                         .lda = 1,
+                         .b = b,
+                         .m_eq = 3,
+                         .Aeq = Aeq,
+                         .ldaeq = 3,
+                         .beq = beq,
+                         .lb = lb,
+                         .ub = ub};
+    const double xs[4] = {-5, 14, -5, -5};
+    for (int k = 0; k < 2; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(EXACT[k], &p, NULL, &s), 0);
+        for (int j = 0; j < 4; ++j)
+            assert_near(s.x[j], xs[j], 1e-9);
+        assert_near(s.lambda_upper[2], 19.5, 1e-8);
+        assert_near(s.objective, 148.75, 1e-9);
+        assert_below(tlbf_qp_kkt_max(&s.kkt), 1e-9);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+/* An equality row of norm 1e-15 is a constraint like any other: the active-set
+ * solver once took it for dependent (its test is absolute) and left it out
+ * (tests/fuzz/regressions/qp/active_set_tiny_equality_row.json); the solvers
+ * now see every row normalized. min 1/2 |x|^2 - x0 s.t. 1e-15 (x0 - x1) = 0:
+ * x = (1/2, 1/2), objective -1/4, and stationarity x0 - 1 + 1e-15 l = 0 gives
+ * l = 5e14 (without the row: x = (1, 0), objective -1/2). */
+static void test_tiny_equality_row(void **state)
+{
+    (void)state;
+    double f[2] = {-1, 0}, Aeq[2] = {1e-15, -1e-15}, beq[1] = {0};
+    tlbf_qp_problem p = {
+        .n = 2, .f = f, .m_eq = 1, .Aeq = Aeq, .ldaeq = 1, .beq = beq, .lda = 1, .ldh = 2};
+    for (int k = 0; k < 2; ++k) {
+        tlbf_qp_solution s;
+        assert_int_equal(solve(EXACT[k], &p, NULL, &s), 0);
+        assert_near(s.x[0], 0.5, 1e-12);
+        assert_near(s.x[1], 0.5, 1e-12);
+        assert_near(s.objective, -0.25, 1e-12);
+        assert_near_rel(s.lambda_eq[0], 5e14, 1e-9, 1.0);
+        assert_below(tlbf_qp_kkt_max(&s.kkt), 1e-9);
+        tlbf_qp_solution_free(&s);
+    }
+}
+
+/* Rows 1 and 2 (x >= -b1 / 3) and row 4 (x <= b4 / a4, the same point) pin the
+ * one variable from both sides, row 0 is all zeros: Ipopt ends at the edge of
+ * an empty interior with complementarity 1e-4, and the crossover's EQP on its
+ * suggested working set (three dependent rows) failed, so the answer was
+ * "inaccurate" (tests/fuzz/regressions/qp/ipopt_pinned_vertex_crossover.json).
+ * The crossover continues as the primal active-set method from Ipopt's point;
+ * the answer is x = -b1 / 3, the active-set reference's. */
+static void test_ipopt_pinned_vertex(void **state)
+{
+    (void)state;
+    double H[1] = {0.01}, f[1] = {-5.6078431372549016}, lb[1] = {-4.9725490196078432},
+           ub[1] = {INFINITY};
+    double A[5] = {0, -3, -3, -2.9764705882352942, 1.6823529411764708};
+    double b[5] = {0, 14.882352941176471, 14.882352941176471, 16.589158016147636,
+                   -8.3457900807381797};
+    tlbf_qp_problem p = {.n = 1,
+                         .H = H,
+                         .ldh = 1,
+                         .f = f,
+                         .m_ineq = 5,
+                         .A = A,
+                         .lda = 5,
+                         .b = b,
+                         .lb = lb,
+                         .ub = ub,
+                         .ldaeq = 1};
+    tlbf_qp_solution ref, s;
+    assert_int_equal(solve(TLBF_QP_ACTIVE_SET, &p, NULL, &ref), 0);
+    assert_near(ref.x[0], -b[1] / 3.0, 1e-12);
+    assert_int_equal(solve(TLBF_QP_IPOPT, &p, NULL, &s), 0);
+    assert_near(s.x[0], -b[1] / 3.0, 1e-12);
+    assert_near_rel(s.objective, ref.objective, 1e-12, 1.0);
+    assert_below(tlbf_qp_kkt_max(&s.kkt), 1e-8);
+    tlbf_qp_solution_free(&s);
+    tlbf_qp_solution_free(&ref);
+}
+
 /* Every QP the fuzzer found a solver wrong on (tests/fuzz/regressions/qp/)
  * stays fixed: the exact solvers and Ipopt either all call it infeasible or
  * all return "optimal" at the same objective, and the certificate holds. */
@@ -987,13 +1097,19 @@ static void test_fuzz_regressions(void **state)
 {
     (void)state;
     static const char *files[] = {"active_set_dependent_eq.json",
+                                  "active_set_tiny_equality_row.json",
                                   "active_set_false_infeasible.json",
                                   "active_set_wide_eq_overflow.json",
                                   "ipopt_fixed_variable_kkt.json",
                                   "ipopt_infeasible_zero_row_maxiter.json",
+                                  "ipopt_pinned_vertex_crossover.json",
                                   "ipopt_zero_rows_objective.json",
                                   "literal_outside_slab.json",
-                                  "sphere_false_infeasible.json"};
+                                  "sphere_centering_stale_distances.json",
+                                  "sphere_fallback_stale_multipliers.json",
+                                  "sphere_false_infeasible.json",
+                                  "sphere_fixed_bound_normal.json",
+                                  "sphere_phase1_flat_slope.json"};
     static const tlbf_qp_solver solvers[] = {TLBF_QP_ACTIVE_SET, TLBF_QP_SPHERE, TLBF_QP_IPOPT};
     for (size_t k = 0; k < sizeof files / sizeof *files; ++k) {
         char rel[256];
@@ -1050,6 +1166,9 @@ int main(void)
         cmocka_unit_test(test_random_property),
         cmocka_unit_test(test_ipopt_small_effort_objectives),
         cmocka_unit_test(test_fuzz_regressions),
+        cmocka_unit_test(test_phase_one_flat_rate),
+        cmocka_unit_test(test_tiny_equality_row),
+        cmocka_unit_test(test_ipopt_pinned_vertex),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
