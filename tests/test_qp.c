@@ -1100,6 +1100,7 @@ static void test_fuzz_regressions(void **state)
                                   "active_set_tiny_equality_row.json",
                                   "active_set_false_infeasible.json",
                                   "active_set_wide_eq_overflow.json",
+                                  "eqred_rounding_level_rows.json",
                                   "ipopt_fixed_variable_kkt.json",
                                   "ipopt_infeasible_zero_row_maxiter.json",
                                   "ipopt_pinned_vertex_crossover.json",
@@ -1134,6 +1135,8 @@ static void test_fuzz_regressions(void **state)
         print_message("%s: active-set %s %.17g, sphere %s, ipopt %s\n", files[k],
                       tlbf_qp_status_name(status[0]), objective[0], tlbf_qp_status_name(status[1]),
                       tlbf_qp_status_name(status[2]));
+        /* feasible by construction (the fuzzer's known point): no solver may refuse it */
+        if (strncmp(files[k], "eqred_", 6) == 0) assert_int_equal(status[0], TLBF_QP_OPTIMAL);
         for (int j = 1; j < 3; ++j) {
             assert_int_equal(status[j], status[0]);
             if (status[0] == TLBF_QP_OPTIMAL)

@@ -567,7 +567,10 @@ int qp_eqred_run(qp_eqred *r, const tlbf_qp_problem *p, double feas_tol, tlbf_qp
                 v += t;
                 vabs += fabs(t);
             }
-            double scale = fmax(fabs(p->beq[k]), fmax(vabs, r->rn[k] * xn));
+            /* x at unit scale at least: where beq and x_ln are at rounding level
+             * (1e-15), the miss of a dependent row is rounding too (2.8e-16), and
+             * the certificate, relative to the answer's own size, never sees it */
+            double scale = fmax(fabs(p->beq[k]), fmax(vabs, r->rn[k] * fmax(xn, 1.0)));
             if (fabs(v - p->beq[k]) > feas_tol * scale || (scale == 0.0 && p->beq[k] != 0.0))
                 return conflict_message(r, p, k, v, err);
         }
