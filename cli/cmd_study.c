@@ -22,7 +22,10 @@ static void help(void)
            "static optimization's options, N samples, a seed and the distributions of scale\n"
            "factors of max_isometric_force, optimal_fiber_length and tendon_slack_length.\n"
            "Each sample is one model, drawn from (seed, sample) alone, on which static\n"
-           "optimization runs over the motion (docs/scaling.md). Writes to DIR:\n"
+           "optimization runs over the motion. A study with \"momentarms\" instead sweeps a\n"
+           "coordinate of each model (path_point_offset displaces its path points, metres)\n"
+           "and gives per muscle the peak |moment arm|, the one at mid-range and the length\n"
+           "range (docs/scaling.md). Writes to DIR:\n"
            "  study.csv       one row per sample, in sample order: the factors drawn, per\n"
            "                  muscle the activation RMS, peak activation and peak force\n"
            "  summary.json    statistics over the samples, and the samples that failed\n"
@@ -33,7 +36,7 @@ static void help(void)
            "  --restart           ignore and replace an existing journal instead of resuming\n"
            "  --quiet             no progress lines\n"
            "  --write-model UNIT  write sample UNIT's model to DIR/unitUNIT.json and stop\n"
-           "                      (`tlbf so` on it recomputes that row)\n\n"
+           "                      (`tlbf so`/`momentarms` on it recompute the row)\n\n"
            "Progress (done/total, rate, time left) goes to stderr.\n");
 }
 

@@ -667,7 +667,23 @@ void tlbf_sweep_result_free(tlbf_sweep_result *res);
  * from GSL's MT19937 seeded from (seed, i) alone, so a unit draws the same
  * model however the sweep runs; the unit runs tlbf_so_run on that model. */
 
-enum { TLBF_STUDY_MAX_PARAMETERS = 3 };
+/* A moment-arm study (docs/scaling.md) instead sweeps one coordinate of each
+ * sampled model and reports per muscle its peak |r|, r at the range's middle
+ * and its length range; its draws may also displace the path points of the
+ * chosen muscles (path_point_offset, metres, one draw per point and axis). */
+
+enum { TLBF_STUDY_MAX_PARAMETERS = 4, TLBF_STUDY_PATH_POINT_OFFSET = 3 };
+
+typedef enum tlbf_study_kind {
+    TLBF_STUDY_STATIC_OPTIMIZATION,
+    TLBF_STUDY_MOMENT_ARMS
+} tlbf_study_kind;
+
+typedef struct tlbf_study_momentarms {
+    char *coordinate; /* an independent rotational coordinate */
+    double from_deg, to_deg;
+    int steps; /* steps + 1 samples from from_deg to to_deg */
+} tlbf_study_momentarms;
 
 typedef enum tlbf_study_distribution {
     TLBF_STUDY_UNIFORM, /* a, b: the interval */
@@ -675,7 +691,8 @@ typedef enum tlbf_study_distribution {
 } tlbf_study_distribution;
 
 typedef struct tlbf_study_parameter {
-    int which; /* 0 max_isometric_force, 1 optimal_fiber_length, 2 tendon_slack_length */
+    int which; /* 0 max_isometric_force, 1 optimal_fiber_length, 2 tendon_slack_length,
+                  3 path_point_offset (metres, not a factor) */
     tlbf_study_distribution distribution;
     double a, b, lo, hi;
 } tlbf_study_parameter;
@@ -684,15 +701,21 @@ typedef struct tlbf_study {
     char *source; /* the study path as given */
     char *name, *description, *model_path, *motion_path, *variant;
     tlbf_model_desc desc; /* the base model */
-    tlbf_table motion;
+    tlbf_study_kind kind;
+    tlbf_table motion; /* static optimization only */
     tlbf_so_options so;
+    tlbf_study_momentarms ma;
     long samples;
     unsigned long seed;
     int n_drawn;  /* muscles whose parameters are drawn */
     int *drawn;   /* their description indices */
     int n_params; /* in the order the study lists them */
     tlbf_study_parameter params[TLBF_STUDY_MAX_PARAMETERS];
-    int n_muscles; /* results per muscle: static optimization's muscles, in its order */
+    int n_factors; /* n_params x n_drawn minus the offsets' row */
+    int n_offsets; /* 3 per fixed or conditional path point of a drawn muscle, when
+                      path_point_offset is drawn (moving points keep their functions) */
+    int n_muscles; /* results per muscle: static optimization's muscles, in its order;
+                      for moment arms every muscle, in description order */
     char **muscle_names;
 } tlbf_study;
 
@@ -703,11 +726,15 @@ void tlbf_study_free(tlbf_study *st);
 const char *tlbf_study_parameter_name(int which);
 
 long tlbf_study_units(const tlbf_study *st);
-/* Values per unit: the factors drawn (n_params x n_drawn, parameter-major),
- * then per muscle activation RMS, peak activation and peak force (3 x
- * n_muscles), then frames, unmet frames, worst residual. */
+/* Values per unit: the draws (tlbf_study_draws), then per muscle activation
+ * RMS, peak activation and peak force (3 x n_muscles), then frames, unmet
+ * frames, worst residual; for moment arms per muscle peak |r|, r at the
+ * middle of the range (m) and max l - min l (m), then the samples. */
 int tlbf_study_unit_values(const tlbf_study *st);
-/* The factors of unit `unit` (n_params x n_drawn). */
+/* Draws per unit: n_factors scale factors (parameter-major, n_drawn each)
+ * then n_offsets path-point offsets (drawn muscle, point, axis). */
+int tlbf_study_draws(const tlbf_study *st);
+/* The draws of unit `unit` (tlbf_study_draws of them). */
 int tlbf_study_draw(const tlbf_study *st, long unit, double *factors, tlbf_error *err);
 /* The model of unit `unit`: the base with its factors applied (out is
  * initialized here; the caller frees it). */
