@@ -8,7 +8,11 @@
  *     writes) gives its row's activation RMS, peak activation and peak force;
  *   - `--threads 2`, `mpirun -n 2` and a resumed run write study.csv and
  *     summary.json identical to the serial run's;
- *   - bad studies: exact codes and messages naming the file and line. */
+ *   - bad studies: exact codes and messages naming the file and line;
+ *   - moment-arm studies: with no offset every row is the base model's
+ *     moment arms by central differences of the path lengths, a unit's
+ *     written model has its path points moved by exactly its draws, and
+ *     `--threads 2` (and `mpirun -n 2`) write the serial run's files. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_test_util.h"
 #include "tlbf_analysis.h"
@@ -272,6 +276,231 @@ static void expect_bad(const char *name, const char *parameters, int code, const
         fail_msg("message \"%s\" lacks \"%s\" or the path", err.message, text);
 }
 
+/* ------------------------------------------------- moment-arm studies */
+
+/* A moment-arm study of arm26 about r_elbow_flex: `sweep` is the
+ * "momentarms" object's body, `parameters` the parameters' body, `extra`
+ * more keys (with a leading comma) or "". */
+static const char *write_ma_study(const char *name, int samples, const char *sweep,
+                                  const char *parameters, const char *extra)
+{
+    static char path[4096];
+    char model[2048];
+    snprintf(model, sizeof model, "%s", tlbf_test_data(ARM26));
+    snprintf(path, sizeof path, "%s/%s", tlbf_test_tmpdir(), name);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f,
+            "{\"study\": \"ma\", \"model\": \"%s\",\n"
+            " \"momentarms\": {%s},\n"
+            " \"samples\": %d, \"seed\": 11%s,\n"
+            " \"parameters\": {%s}}\n",
+            model, sweep, samples, extra, parameters);
+    fclose(f);
+    return path;
+}
+
+static const char *const ma_sweep =
+    "\"coordinate\": \"r_elbow_flex\", \"from_deg\": 0, \"to_deg\": 130, \"steps\": 27";
+
+/* Lengths of every muscle of sys at r_elbow_flex = deg (the rest at defaults). */
+static void lengths_at(tlbf_muscle_set *set, tlbf_state *st, double *q, int swept, double rad,
+                       double *length)
+{
+    const tlbf_system *sys = tlbf_muscle_set_system(set);
+    tlbf_error err = {0};
+    q[swept] = rad;
+    if (tlbf_state_set_q(sys, st, q, &err) || tlbf_state_assemble(sys, st, &err) ||
+        tlbf_muscle_paths(set, st, length, NULL, NULL, &err))
+        fail_msg("%s", err.message);
+}
+
+/* r = -dl/dq by central differences (h = 1e-6 rad: truncation ~1e-13 m,
+ * rounding ~1e-10 m) at rad, into r (n_muscles). */
+static void fd_moment_arms(tlbf_muscle_set *set, tlbf_state *st, double *q, int swept, double rad,
+                           double *r, int nm)
+{
+    const double h = 1e-6;
+    double lp[64], lm[64];
+    lengths_at(set, st, q, swept, rad + h, lp);
+    lengths_at(set, st, q, swept, rad - h, lm);
+    for (int m = 0; m < nm; ++m)
+        r[m] = -(lp[m] - lm[m]) / (2 * h);
+}
+
+static void test_ma_rows_are_the_base_moment_arms(void **state)
+{
+    (void)state;
+    /* no offset, and a tendon factor: neither moves a path */
+    const char *path = write_ma_study(
+        "ma_base.json", 3, ma_sweep,
+        "\"path_point_offset\": {\"distribution\": \"normal\", \"sd\": 0},\n"
+        " \"tendon_slack_length\": {\"distribution\": \"uniform\", \"min\": 0.9, \"max\": 1.1}",
+        "");
+    tlbf_study st;
+    tlbf_error err = {0};
+    if (tlbf_study_read(path, &st, NULL, &err)) fail_msg("%s", err.message);
+    assert_int_equal(st.kind, TLBF_STUDY_MOMENT_ARMS);
+    const int nm = st.n_muscles, nd = tlbf_study_draws(&st);
+    assert_int_equal(nm, 6);
+    assert_true(st.n_offsets > 0);
+    assert_int_equal(tlbf_study_unit_values(&st), nd + 3 * nm + 1);
+    /* the reference: the base model's paths, differenced */
+    tlbf_system *sys = NULL;
+    tlbf_muscle_set *set = NULL;
+    tlbf_state *s = NULL;
+    if (tlbf_system_build(&st.desc, &sys, &err) ||
+        tlbf_muscle_set_create(sys, TLBF_PATHS_ANALYTIC, &set, &err) ||
+        tlbf_state_create(sys, &s, &err))
+        fail_msg("%s", err.message);
+    double q[64], length[64], r[64], peak[64], lo[64], hi[64], mid[64];
+    assert_true(tlbf_system_n(sys) <= 64);
+    tlbf_state_get_q(sys, s, q);
+    const int swept = tlbf_system_find_coordinate(sys, "r_elbow_flex");
+    const double deg = 3.14159265358979323846 / 180;
+    for (int m = 0; m < nm; ++m) {
+        peak[m] = 0;
+        lo[m] = INFINITY;
+        hi[m] = -INFINITY;
+    }
+    for (int k = 0; k <= 27; ++k) {
+        double rad = 130.0 * k / 27 * deg;
+        fd_moment_arms(set, s, q, swept, rad, r, nm);
+        lengths_at(set, s, q, swept, rad, length);
+        for (int m = 0; m < nm; ++m) {
+            peak[m] = fmax(peak[m], fabs(r[m]));
+            lo[m] = fmin(lo[m], length[m]);
+            hi[m] = fmax(hi[m], length[m]);
+        }
+    }
+    fd_moment_arms(set, s, q, swept, 65 * deg, mid, nm);
+    tlbf_sweep_ops ops;
+    tlbf_study_sweep_ops(&st, &ops);
+    for (long u = 0; u < st.samples; ++u) {
+        tlbf_sweep_unit out = {0};
+        if (ops.run(ops.user, NULL, u, &out, &err)) fail_msg("%s", err.message);
+        assert_int_equal(out.n, nd + 3 * nm + 1);
+        const double *v = out.values + nd;
+        for (int m = 0; m < nm; ++m) {
+            assert_near(v[3 * m], peak[m], 1e-7);
+            assert_near(v[3 * m + 1], mid[m], 1e-7);
+            assert_near(v[3 * m + 2], hi[m] - lo[m], 1e-12);
+        }
+        assert_near(v[3 * nm], 28, 0);
+        /* the biceps flex the elbow, the triceps extend it */
+        assert_true(v[3 * 3 + 1] > 0.02 && v[3 * 0 + 1] < -0.01);
+        free(out.values);
+    }
+    tlbf_state_free(s);
+    tlbf_muscle_set_free(set);
+    tlbf_system_free(sys);
+    tlbf_study_free(&st);
+}
+
+static void test_ma_written_model_has_the_draws(void **state)
+{
+    (void)state;
+    const char *study =
+        write_ma_study("ma_model.json", 8, ma_sweep,
+                       "\"path_point_offset\": {\"distribution\": \"normal\", \"sd\": 0.002}", "");
+    char dir[1024], model[1100];
+    snprintf(dir, sizeof dir, "%s/ma_model", tlbf_test_tmpdir());
+    free(run_study("", study, dir, "--write-model 5", 0));
+    snprintf(model, sizeof model, "%s/unit5.json", dir);
+    tlbf_study st;
+    tlbf_model_desc d;
+    tlbf_error err = {0};
+    if (tlbf_study_read(study, &st, NULL, &err) ||
+        tlbf_model_read(model, NULL, NULL, &d, NULL, &err))
+        fail_msg("%s", err.message);
+    double draws[512];
+    assert_true(tlbf_study_draws(&st) <= 512);
+    assert_int_equal(tlbf_study_draw(&st, 5, draws, &err), 0);
+    int j = 0;
+    double sq = 0;
+    for (int m = 0; m < st.desc.n_muscles; ++m) {
+        const tlbf_muscle_desc *base = &st.desc.muscles[m], *got = &d.muscles[m];
+        assert_int_equal(got->n_points, base->n_points);
+        for (int i = 0; i < base->n_points; ++i)
+            for (int a = 0; a < 3 && base->points[i].type != TLBF_POINT_MOVING; ++a, ++j) {
+                assert_near(got->points[i].location[a], base->points[i].location[a] + draws[j], 0);
+                sq += draws[j] * draws[j];
+            }
+    }
+    assert_int_equal(j, st.n_offsets);
+    /* the draws are the normal's: their RMS is near its sd (n ~ 100) */
+    assert_near_rel(sqrt(sq / j), 0.002, 0.3, 0);
+    tlbf_model_desc_free(&d);
+    tlbf_study_free(&st);
+}
+
+static void test_ma_parallel_matches_serial(void **state)
+{
+    (void)state;
+    const char *study = write_ma_study(
+        "ma_par.json", 12, ma_sweep,
+        "\"path_point_offset\": {\"distribution\": \"normal\", \"sd\": 0.002},\n"
+        " \"max_isometric_force\": {\"distribution\": \"uniform\", \"min\": 0.9, \"max\": 1.1}",
+        "");
+    const char *dir = tlbf_test_tmpdir();
+    char serial[1024], threads[1024], ranks[1024];
+    snprintf(serial, sizeof serial, "%s/ma_serial", dir);
+    snprintf(threads, sizeof threads, "%s/ma_threads2", dir);
+    snprintf(ranks, sizeof ranks, "%s/ma_ranks2", dir);
+    free(run_study("", study, serial, "--threads 1 --restart --quiet", 0));
+    char *out = run_study("", study, threads, "--threads 2 --restart --quiet", 0);
+    assert_non_null(strstr(out,
+                           "summary: 12 units (0 resumed from the journal, 12 computed, 0 "
+                           "failed) on 1 rank x 2 threads"));
+    free(out);
+    same_files(serial, threads);
+    char csv[1100];
+    snprintf(csv, sizeof csv, "%s/study.csv", serial);
+    assert_near(csv_field(csv, 4, "samples"), 28, 0);
+    if (!tlbf_sweep_mpi_built() || tlbf_test_run("command -v mpirun >/dev/null 2>&1", NULL)) {
+        print_message("mpirun -n 2: skipped (no MPI)\n");
+        return;
+    }
+    out = run_study("ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -n 2 ",
+                    study, ranks, "--restart --quiet", 0);
+    assert_non_null(strstr(out, "on 2 ranks x 1 thread"));
+    free(out);
+    same_files(serial, ranks);
+}
+
+static void expect_bad_ma(const char *name, const char *sweep, const char *extra, const char *text)
+{
+    const char *path = write_ma_study(
+        name, 2, sweep, "\"path_point_offset\": {\"distribution\": \"normal\", \"sd\": 0.001}",
+        extra);
+    tlbf_study st;
+    tlbf_error err = {0};
+    assert_int_equal(tlbf_study_read(path, &st, NULL, &err), TLBF_EINVAL);
+    if (!strstr(err.message, text) || strncmp(err.message, path, strlen(path)) != 0)
+        fail_msg("message \"%s\" lacks \"%s\" or does not start with the path", err.message, text);
+}
+
+static void test_bad_ma_studies(void **state)
+{
+    (void)state;
+    expect_bad_ma("ma_bad1.json", ma_sweep, ", \"static_optimization\": {}",
+                  ".json:2: \"momentarms\": a study is either \"static_optimization\" or "
+                  "\"momentarms\", not both");
+    expect_bad_ma("ma_bad2.json",
+                  "\"coordinate\": \"elbow\", \"from_deg\": 0, \"to_deg\": 130, \"steps\": 27", "",
+                  ".json:2: momentarms: model ");
+    expect_bad_ma("ma_bad2.json",
+                  "\"coordinate\": \"elbow\", \"from_deg\": 0, \"to_deg\": 130, \"steps\": 27", "",
+                  "arm26.osim has no coordinate \"elbow\"");
+    expect_bad_ma("ma_bad3.json",
+                  "\"coordinate\": \"r_elbow_flex\", \"from_deg\": 90, \"to_deg\": 10, "
+                  "\"steps\": 4",
+                  "", ".json:2: momentarms: \"to_deg\" 10 must be above \"from_deg\" 90");
+    expect_bad_ma("ma_bad4.json", ma_sweep, ", \"motion\": \"q.mot\"",
+                  ".json:3: \"motion\": a moment-arm study sweeps a coordinate, it takes no "
+                  "motion");
+}
+
 static void test_bad_studies(void **state)
 {
     (void)state;
@@ -331,6 +560,10 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_parallel_and_resumed_match_serial),
         cmocka_unit_test(test_unit_recomputed_alone),
         cmocka_unit_test(test_bad_studies),
+        cmocka_unit_test(test_ma_rows_are_the_base_moment_arms),
+        cmocka_unit_test(test_ma_written_model_has_the_draws),
+        cmocka_unit_test(test_ma_parallel_matches_serial),
+        cmocka_unit_test(test_bad_ma_studies),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

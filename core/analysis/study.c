@@ -322,7 +322,8 @@ static int read_momentarms(reader *r, json_t *ma, tlbf_study *st)
     return st->ma.coordinate ? 0 : tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory (study)");
 }
 
-/* Exactly one of "static_optimization" and "momentarms" says the kind. */
+/* "momentarms" makes a moment-arm study; without it the study is one of
+ * static optimization (its options optional); never both. */
 static int read_kind(reader *r, json_t *root, tlbf_study *st)
 {
     json_t *so = json_object_get(root, "static_optimization"),
@@ -331,10 +332,6 @@ static int read_kind(reader *r, json_t *root, tlbf_study *st)
         return fail(r, "momentarms",
                     "\"momentarms\": a study is either \"static_optimization\" or "
                     "\"momentarms\", not both");
-    if (!so && !ma)
-        return fail(r, NULL,
-                    "expected \"static_optimization\" or \"momentarms\" (what each sample "
-                    "runs)");
     st->kind = ma ? TLBF_STUDY_MOMENT_ARMS : TLBF_STUDY_STATIC_OPTIMIZATION;
     return ma ? read_momentarms(r, ma, st) : 0;
 }
