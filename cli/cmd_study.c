@@ -1,7 +1,7 @@
 /* cmd_study.c - `tlbf study STUDY.json --out DIR`: a Monte Carlo study of
- * muscle parameters, one static optimization per sampled model, as one
- * sweep on threads and, under mpirun, over MPI ranks (docs/scaling.md,
- * "Parameter studies"). */
+ * muscle parameters, one static optimization or moment-arm sweep per
+ * sampled model, as one sweep on threads and, under mpirun, over MPI ranks
+ * (docs/scaling.md, "Parameter studies"). */
 #define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 #include "tlbf_analysis.h"

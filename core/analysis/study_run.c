@@ -1,7 +1,8 @@
 /* study_run.c - the units of a parameter study (tlbf_analysis.h, "parameter
  * studies"; docs/scaling.md): each draws its model, builds it and runs
- * static optimization over the motion; and the study's files, written from
- * the units in unit order so they do not depend on how the sweep ran. */
+ * static optimization over the motion, or sweeps a coordinate for the
+ * muscles' moment arms; and the study's files, written from the units in
+ * unit order so they do not depend on how the sweep ran. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_analysis.h"
 
