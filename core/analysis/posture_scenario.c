@@ -3,6 +3,7 @@
  * jansson parses; errors say "file:line: element: cause", the line found by
  * looking for the element's key in the text (jansson keeps no lines). */
 #define _POSIX_C_SOURCE 200809L
+#include "json_reader_internal.h"
 #include "tlbf_analysis.h"
 
 #include <jansson.h>
@@ -12,69 +13,17 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct reader {
-    const char *src; /* the path as given */
-    char *text;      /* the file's bytes */
-    const tlbf_model_desc *desc;
-    tlbf_error *err;
-    const char *from; /* where line_of starts looking (NULL: the start) */
-} reader;
-
-/* Line of the first "key" (with its quotes) in the text; 0 when absent. */
-static int line_of(const reader *r, const char *key)
-{
-    if (!key || !r->text) return 0;
-    char needle[160];
-    snprintf(needle, sizeof needle, "\"%s\"", key);
-    const char *hit = strstr(r->from ? r->from : r->text, needle);
-    if (!hit) return 0;
-    int line = 1;
-    for (const char *p = r->text; p < hit; ++p)
-        line += *p == '\n';
-    return line;
-}
-
-static int fail(reader *r, const char *key, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static int fail(reader *r, const char *key, const char *fmt, ...)
-{
-    char msg[768];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    int line = line_of(r, key);
-    if (line > 0) return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s:%d: %s", r->src, line, msg);
-    return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s: %s", r->src, msg);
-}
-
-static int check_keys(reader *r, json_t *obj, const char *what, const char *const *allowed)
-{
-    const char *key;
-    json_t *v;
-    json_object_foreach(obj, key, v)
-    {
-        int ok = 0;
-        for (int i = 0; allowed[i]; ++i)
-            ok |= strcmp(key, allowed[i]) == 0;
-        if (!ok) return fail(r, key, "%s: unknown key \"%s\"", what, key);
-    }
-    return 0;
-}
+typedef json_reader reader;
 
 static int number(reader *r, json_t *v, const char *key, const char *what, double *out)
 {
-    if (!json_is_number(v)) return fail(r, key, "%s: expected a number", what);
-    *out = json_number_value(v);
-    if (!isfinite(*out) || fabs(*out) > 1e6)
-        return fail(r, key, "%s: %g is out of range", what, *out);
-    return 0;
+    return json_reader_number(r, v, key, what, 1e6, out);
 }
 
 static int vec3(reader *r, json_t *v, const char *key, const char *what, double out[3])
 {
     if (!json_is_array(v) || json_array_size(v) != 3)
-        return fail(r, key, "%s: expected [x, y, z] in metres", what);
+        return json_reader_fail(r, key, "%s: expected [x, y, z] in metres", what);
     for (int k = 0; k < 3; ++k)
         if (number(r, json_array_get(v, (size_t)k), key, what, &out[k])) return r->err->code;
     return 0;
@@ -83,13 +32,13 @@ static int vec3(reader *r, json_t *v, const char *key, const char *what, double 
 static int body_point(reader *r, json_t *v, const char *key, int *body, double station[3])
 {
     static const char *const keys[] = {"body", "point", NULL};
-    if (!json_is_object(v)) return fail(r, key, "\"%s\": expected {\"body\", \"point\"}", key);
-    if (check_keys(r, v, key, keys)) return r->err->code;
+    if (!json_is_object(v)) return json_reader_fail(r, key, "\"%s\": expected {\"body\", \"point\"}", key);
+    if (json_reader_check_keys(r, v, key, keys)) return r->err->code;
     const char *name = json_string_value(json_object_get(v, "body"));
-    if (!name) return fail(r, key, "\"%s\": \"body\" missing (a body name)", key);
+    if (!name) return json_reader_fail(r, key, "\"%s\": \"body\" missing (a body name)", key);
     *body = tlbf_model_find_body(r->desc, name);
     if (*body <= 0)
-        return fail(r, name, "\"%s\": body '%s' is not a moving body of the model %s", key, name,
+        return json_reader_fail(r, name, "\"%s\": body '%s' is not a moving body of the model %s", key, name,
                     r->desc->source && r->desc->source[0] ? r->desc->source : r->desc->name);
     return vec3(r, json_object_get(v, "point"), key, key, station);
 }
@@ -97,7 +46,7 @@ static int body_point(reader *r, json_t *v, const char *key, int *body, double s
 static int coordinate_index(reader *r, const char *name, const char *key, int *desc_index)
 {
     *desc_index = tlbf_model_find_coordinate(r->desc, name);
-    if (*desc_index < 0) return fail(r, name, "%s: the model has no coordinate '%s'", key, name);
+    if (*desc_index < 0) return json_reader_fail(r, name, "%s: the model has no coordinate '%s'", key, name);
     return 0;
 }
 
@@ -106,7 +55,7 @@ static int parse_locked(reader *r, json_t *v, tlbf_model_desc *d)
 {
     if (!v) return 0;
     if (!json_is_object(v))
-        return fail(r, "locked", "\"locked\": expected {\"coordinate\": value}");
+        return json_reader_fail(r, "locked", "\"locked\": expected {\"coordinate\": value}");
     const char *key;
     json_t *val;
     json_object_foreach(v, key, val)
@@ -116,7 +65,7 @@ static int parse_locked(reader *r, json_t *v, tlbf_model_desc *d)
         if (coordinate_index(r, key, "locked", &c) || number(r, val, key, key, &x))
             return r->err->code;
         if (x < d->coords[c].range[0] - 1e-12 || x > d->coords[c].range[1] + 1e-12)
-            return fail(r, key, "locked: '%s' = %g is outside its range [%g, %g]", key, x,
+            return json_reader_fail(r, key, "locked: '%s' = %g is outside its range [%g, %g]", key, x,
                         d->coords[c].range[0], d->coords[c].range[1]);
         d->coords[c].locked = 1;
         d->coords[c].default_value = x;
@@ -137,9 +86,9 @@ static int parse_targets(reader *r, json_t *v, tlbf_posture_scenario *sc)
     }
     json_t *g = json_is_object(v) ? json_object_get(v, "grid") : NULL;
     static const char *const axes[] = {"x", "y", "z", NULL};
-    if (!g || !json_is_object(g) || check_keys(r, g, "targets.grid", axes))
+    if (!g || !json_is_object(g) || json_reader_check_keys(r, g, "targets.grid", axes))
         return r->err->code ? r->err->code
-                            : fail(r, "targets",
+                            : json_reader_fail(r, "targets",
                                    "\"targets\": expected a list of [x, y, z] or "
                                    "{\"grid\": {\"x\": [...], \"y\": [...], \"z\": [...]}}");
     size_t n[3];
@@ -148,10 +97,10 @@ static int parse_targets(reader *r, json_t *v, tlbf_posture_scenario *sc)
         ax[k] = json_object_get(g, axes[k]);
         n[k] = json_is_array(ax[k]) ? json_array_size(ax[k]) : 0;
         if (n[k] == 0)
-            return fail(r, "grid", "targets.grid.%s: expected a non-empty list", axes[k]);
+            return json_reader_fail(r, "grid", "targets.grid.%s: expected a non-empty list", axes[k]);
     }
     if (n[0] * n[1] * n[2] > 1000000)
-        return fail(r, "grid", "targets.grid: over a million targets");
+        return json_reader_fail(r, "grid", "targets.grid: over a million targets");
     sc->n_targets = (int)(n[0] * n[1] * n[2]);
     if (!(sc->targets = malloc(3 * (size_t)sc->n_targets * sizeof *sc->targets)))
         return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
@@ -171,7 +120,7 @@ static int parse_targets(reader *r, json_t *v, tlbf_posture_scenario *sc)
 static int parse_loads(reader *r, json_t *v, tlbf_posture_scenario *sc)
 {
     if (!json_is_array(v) || json_array_size(v) == 0)
-        return fail(r, "loads_kg", "\"loads_kg\": expected a non-empty list of hand loads (kg)");
+        return json_reader_fail(r, "loads_kg", "\"loads_kg\": expected a non-empty list of hand loads (kg)");
     sc->n_loads = (int)json_array_size(v);
     if (!(sc->loads = malloc((size_t)sc->n_loads * sizeof *sc->loads)))
         return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
@@ -179,7 +128,7 @@ static int parse_loads(reader *r, json_t *v, tlbf_posture_scenario *sc)
         if (number(r, json_array_get(v, (size_t)l), "loads_kg", "loads_kg", &sc->loads[l]))
             return r->err->code;
         if (sc->loads[l] < 0 || sc->loads[l] > 1000)
-            return fail(r, "loads_kg", "loads_kg[%d] = %g kg: a hand load is 0 to 1000 kg", l,
+            return json_reader_fail(r, "loads_kg", "loads_kg[%d] = %g kg: a hand load is 0 to 1000 kg", l,
                         sc->loads[l]);
     }
     return 0;
@@ -189,8 +138,8 @@ static int parse_parameter(reader *r, json_t *v, tlbf_posture_scenario *sc)
 {
     static const char *const keys[] = {"type",  "coordinate", "shoulder", "elbow",
                                        "range", "samples",    "label",    NULL};
-    if (!json_is_object(v)) return fail(r, "parameter", "\"parameter\": expected an object");
-    if (check_keys(r, v, "parameter", keys)) return r->err->code;
+    if (!json_is_object(v)) return json_reader_fail(r, "parameter", "\"parameter\": expected an object");
+    if (json_reader_check_keys(r, v, "parameter", keys)) return r->err->code;
     const char *type = json_string_value(json_object_get(v, "type"));
     tlbf_posture_parameter *pa = &sc->opt.parameter;
     char label[160];
@@ -204,14 +153,14 @@ static int parse_parameter(reader *r, json_t *v, tlbf_posture_scenario *sc)
     } else if (type && strcmp(type, "coordinate") == 0) {
         const char *name = json_string_value(json_object_get(v, "coordinate"));
         int c;
-        if (!name) return fail(r, "parameter", "parameter: \"coordinate\" missing");
+        if (!name) return json_reader_fail(r, "parameter", "parameter: \"coordinate\" missing");
         if (coordinate_index(r, name, "parameter.coordinate", &c)) return r->err->code;
         pa->type = TLBF_POSTURE_PARAM_COORDINATE;
         pa->coordinate = c; /* description index until the system exists */
         snprintf(label, sizeof label, "%s (%s)", name,
                  r->desc->coords[c].motion == TLBF_MOTION_TRANSLATIONAL ? "m" : "rad");
     } else {
-        return fail(r, "type", "parameter.type: expected \"swivel\" or \"coordinate\"");
+        return json_reader_fail(r, "type", "parameter.type: expected \"swivel\" or \"coordinate\"");
     }
     json_t *range = json_object_get(v, "range");
     if (!json_is_array(range) || json_array_size(range) != 2 ||
@@ -219,11 +168,11 @@ static int parse_parameter(reader *r, json_t *v, tlbf_posture_scenario *sc)
         number(r, json_array_get(range, 1), "range", "parameter.range", &sc->param_hi) ||
         !(sc->param_lo < sc->param_hi))
         return r->err->code ? r->err->code
-                            : fail(r, "range", "parameter.range: expected [low, high], low < high");
+                            : json_reader_fail(r, "range", "parameter.range: expected [low, high], low < high");
     json_t *ns = json_object_get(v, "samples");
     sc->samples = ns ? (int)json_integer_value(ns) : 41;
     if ((ns && !json_is_integer(ns)) || sc->samples < 2 || sc->samples > 100000)
-        return fail(r, "samples", "parameter.samples: expected an integer from 2 to 100000");
+        return json_reader_fail(r, "samples", "parameter.samples: expected an integer from 2 to 100000");
     const char *lab = json_string_value(json_object_get(v, "label"));
     if (!(sc->param_label = tlbf_strdup(lab ? lab : label)))
         return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory");
@@ -237,34 +186,34 @@ static int parse_solver(reader *r, json_t *root, tlbf_posture_scenario *sc)
     static const char *const qp_keys[] = {"solver", NULL};
     static const char *const eff_keys[] = {"physiology", "engine", NULL};
     static const char *const search_keys[] = {"step", "resolution", NULL};
-    if (qp && (!json_is_object(qp) || check_keys(r, qp, "qp", qp_keys)))
-        return r->err->code ? r->err->code : fail(r, "qp", "\"qp\": expected an object");
+    if (qp && (!json_is_object(qp) || json_reader_check_keys(r, qp, "qp", qp_keys)))
+        return r->err->code ? r->err->code : json_reader_fail(r, "qp", "\"qp\": expected an object");
     const char *solver = qp ? json_string_value(json_object_get(qp, "solver")) : NULL;
     if (solver && tlbf_qp_solver_from_name(solver, &sc->opt.effort.solver, r->err))
-        return fail(r, "solver", "qp.solver: %s", r->err->message);
-    if (eff && (!json_is_object(eff) || check_keys(r, eff, "effort", eff_keys)))
-        return r->err->code ? r->err->code : fail(r, "effort", "\"effort\": expected an object");
+        return json_reader_fail(r, "solver", "qp.solver: %s", r->err->message);
+    if (eff && (!json_is_object(eff) || json_reader_check_keys(r, eff, "effort", eff_keys)))
+        return r->err->code ? r->err->code : json_reader_fail(r, "effort", "\"effort\": expected an object");
     json_t *phys = eff ? json_object_get(eff, "physiology") : NULL;
     if (phys && !json_is_boolean(phys))
-        return fail(r, "physiology", "effort.physiology: true or false");
+        return json_reader_fail(r, "physiology", "effort.physiology: true or false");
     if (phys) sc->opt.effort.physiology = json_is_true(phys);
     const char *engine = eff ? json_string_value(json_object_get(eff, "engine")) : NULL;
     if (engine) {
         int e = tlbf_path_engine_from_name(engine);
-        if (e < 0) return fail(r, "engine", "effort.engine: '%s' (analytic or simbody)", engine);
+        if (e < 0) return json_reader_fail(r, "engine", "effort.engine: '%s' (analytic or simbody)", engine);
         sc->opt.engine = (tlbf_path_engine)e;
     }
     sc->search_step = 0.05;
-    if (search && (!json_is_object(search) || check_keys(r, search, "search", search_keys)))
-        return r->err->code ? r->err->code : fail(r, "search", "\"search\": expected an object");
+    if (search && (!json_is_object(search) || json_reader_check_keys(r, search, "search", search_keys)))
+        return r->err->code ? r->err->code : json_reader_fail(r, "search", "\"search\": expected an object");
     json_t *st = search ? json_object_get(search, "step") : NULL;
     json_t *res = search ? json_object_get(search, "resolution") : NULL;
     if (st && (number(r, st, "step", "search.step", &sc->search_step) || sc->search_step <= 0))
-        return r->err->code ? r->err->code : fail(r, "step", "search.step: must be > 0");
+        return r->err->code ? r->err->code : json_reader_fail(r, "step", "search.step: must be > 0");
     if (res &&
         (number(r, res, "resolution", "search.resolution", &sc->opt.min_step) ||
          sc->opt.min_step <= 0))
-        return r->err->code ? r->err->code : fail(r, "resolution", "search.resolution: > 0");
+        return r->err->code ? r->err->code : json_reader_fail(r, "resolution", "search.resolution: > 0");
     return 0;
 }
 
@@ -276,7 +225,7 @@ static int parse_names_values(reader *r, json_t *v, const char *key, int **idx, 
     if (!v) return 0;
     int is_list = json_is_array(v);
     if (!is_list && !json_is_object(v))
-        return fail(r, key, "\"%s\": expected %s", key,
+        return json_reader_fail(r, key, "\"%s\": expected %s", key,
                     strcmp(key, "reserves") == 0 ? "a list of coordinate names"
                                                  : "{\"coordinate\": value}");
     size_t n = is_list ? json_array_size(v) : json_object_size(v);
@@ -286,7 +235,7 @@ static int parse_names_values(reader *r, json_t *v, const char *key, int **idx, 
     if (is_list) {
         for (size_t i = 0; i < n; ++i) {
             const char *name = json_string_value(json_array_get(v, i));
-            if (!name) return fail(r, key, "%s[%zu]: expected a coordinate name", key, i);
+            if (!name) return json_reader_fail(r, key, "%s[%zu]: expected a coordinate name", key, i);
             if (coordinate_index(r, name, key, &(*idx)[(*count)++])) return r->err->code;
         }
         return 0;
@@ -307,7 +256,7 @@ static int to_system(reader *r, tlbf_posture_scenario *sc, int desc_index, const
 {
     *out = tlbf_system_coordinate_of_desc(sc->sys, desc_index);
     if (*out < 0)
-        return fail(r, sc->desc.coords[desc_index].name, "%s: coordinate '%s' is locked", key,
+        return json_reader_fail(r, sc->desc.coords[desc_index].name, "%s: coordinate '%s' is locked", key,
                     sc->desc.coords[desc_index].name);
     return 0;
 }
@@ -318,7 +267,7 @@ static int check_spanned(reader *r, tlbf_posture_scenario *sc)
 {
     tlbf_posture *ws = NULL;
     int rc = tlbf_posture_create(sc->sys, &sc->opt, &ws, r->err);
-    if (rc) return fail(r, NULL, "%s", r->err->message);
+    if (rc) return json_reader_fail(r, NULL, "%s", r->err->message);
     int p = tlbf_posture_p(ws), m = tlbf_posture_muscles(ws);
     double *arms = calloc((size_t)(m * p) + 1, sizeof *arms);
     tlbf_state *st = tlbf_posture_state(ws);
@@ -335,7 +284,7 @@ static int check_spanned(reader *r, tlbf_posture_scenario *sc)
             big = fmax(big, fabs(arms[i + (size_t)m * j]));
         if (!reserve && !(big > 1e-9)) {
             const char *name = tlbf_system_coordinate_name(sc->sys, c);
-            rc = fail(r, "locked",
+            rc = json_reader_fail(r, "locked",
                       "coordinate '%s' moves but no muscle spans it: lock it (\"locked\") or "
                       "carry it by a reserve (\"reserves\")",
                       name);
@@ -381,7 +330,7 @@ static int parse_model(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_
     const char *name = json_string_value(json_object_get(root, "scenario"));
     const char *desc = json_string_value(json_object_get(root, "description"));
     if (!m)
-        return fail(r, "model", "\"model\" missing (path of the model, relative to the scenario)");
+        return json_reader_fail(r, "model", "\"model\" missing (path of the model, relative to the scenario)");
     const char *slash = strrchr(r->src, '/');
     size_t dir = slash && m[0] != '/' ? (size_t)(slash - r->src + 1) : 0;
     sc->model_path = malloc(dir + strlen(m) + 1);
@@ -393,7 +342,7 @@ static int parse_model(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_
     memcpy(sc->model_path, r->src, dir);
     strcpy(sc->model_path + dir, m);
     int rc = tlbf_model_read(sc->model_path, variant, NULL, &sc->desc, notes, r->err);
-    if (rc) return tlbf_error_prefix(r->err, "%s:%d: model: ", r->src, line_of(r, "model"));
+    if (rc) return tlbf_error_prefix(r->err, "%s:%d: model: ", r->src, json_reader_line(r, "model"));
     r->desc = &sc->desc;
     return 0;
 }
@@ -424,11 +373,11 @@ static int parse_figure_points(reader *r, json_t *fig, tlbf_posture_scenario *sc
     sc->figure_plane[0] = 0;
     sc->figure_plane[1] = 1;
     if (!fig) return 0;
-    if (!json_is_object(fig) || check_keys(r, fig, "figure", keys))
-        return r->err->code ? r->err->code : fail(r, "figure", "\"figure\": expected an object");
+    if (!json_is_object(fig) || json_reader_check_keys(r, fig, "figure", keys))
+        return r->err->code ? r->err->code : json_reader_fail(r, "figure", "\"figure\": expected an object");
     json_t *pts = json_object_get(fig, "points");
     if (pts && (!json_is_array(pts) || json_array_size(pts) > 16))
-        return fail(r, "points", "figure.points: a list of at most 16 {\"body\", \"point\"}");
+        return json_reader_fail(r, "points", "figure.points: a list of at most 16 {\"body\", \"point\"}");
     for (size_t i = 0; pts && i < json_array_size(pts); ++i) {
         if (body_point(r, json_array_get(pts, i), "points", &sc->figure_bodies[i],
                        sc->figure_stations[i]))
@@ -439,7 +388,7 @@ static int parse_figure_points(reader *r, json_t *fig, tlbf_posture_scenario *sc
     if (plane) {
         if (strlen(plane) != 2 || !strchr("xyz", plane[0]) || !strchr("xyz", plane[1]) ||
             plane[0] == plane[1])
-            return fail(r, "plane", "figure.plane: two of x, y, z (\"xy\", \"zy\", ...)");
+            return json_reader_fail(r, "plane", "figure.plane: two of x, y, z (\"xy\", \"zy\", ...)");
         sc->figure_plane[0] = plane[0] - 'x';
         sc->figure_plane[1] = plane[1] - 'x';
     }
@@ -456,7 +405,7 @@ static int r1_number(reader *r, json_t *o, const char *key, int zero_ok, const c
     snprintf(what, sizeof what, "reach.R1.%s", key);
     if (number(r, v, key, what, out)) return r->err->code;
     if (zero_ok ? *out >= 0 : *out > 0) return 0;
-    return fail(r, key, "%s = %g: must be %s 0 (%s)", what, *out, zero_ok ? ">=" : ">", unit);
+    return json_reader_fail(r, key, "%s = %g: must be %s 0 (%s)", what, *out, zero_ok ? ">=" : ">", unit);
 }
 
 /* "R1": {"kp", "kv", "k_U", "kv_posture", "duration", "output_interval",
@@ -472,8 +421,8 @@ static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
     reader sub = *r; /* lines of R1's keys, not of same-named ones before it */
     sub.from = strstr(r->text, "\"R1\"");
     r = &sub;
-    if (!json_is_object(v) || check_keys(r, v, "reach.R1", keys))
-        return r->err->code ? r->err->code : fail(r, "R1", "reach.R1: expected an object");
+    if (!json_is_object(v) || json_reader_check_keys(r, v, "reach.R1", keys))
+        return r->err->code ? r->err->code : json_reader_fail(r, "R1", "reach.R1: expected an object");
     if (r1_number(r, v, "kp", 0, "1/s^2", &o->kp) || r1_number(r, v, "kv", 0, "1/s", &o->kv) ||
         r1_number(r, v, "k_U", 1, "N m per unit effort per rad", &o->k_U) ||
         r1_number(r, v, "kv_posture", 1, "1/s", &o->kv_posture) ||
@@ -483,14 +432,14 @@ static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
         r1_number(r, v, "accuracy", 0, "relative", &o->accuracy))
         return r->err->code;
     if (o->output_interval > o->duration)
-        return fail(r, "output_interval", "reach.R1.output_interval = %g s: over the %g s run",
+        return json_reader_fail(r, "output_interval", "reach.R1.output_interval = %g s: over the %g s run",
                     o->output_interval, o->duration);
     if (o->duration / o->output_interval > 1e6)
-        return fail(r, "output_interval", "reach.R1.output_interval: over a million samples");
+        return json_reader_fail(r, "output_interval", "reach.R1.output_interval: over a million samples");
     const char *effort = json_string_value(json_object_get(v, "effort"));
     if (json_object_get(v, "effort") &&
         (!effort || (strcmp(effort, "lengths") != 0 && strcmp(effort, "activation") != 0)))
-        return fail(r, "effort",
+        return json_reader_fail(r, "effort",
                     "reach.R1.effort: \"lengths\" (the first sum of (91)) or "
                     "\"activation\" (U(q) of eq. (52))");
     if (effort && strcmp(effort, "activation") == 0) o->effort = TLBF_REACH_EFFORT_ACTIVATION;
@@ -503,14 +452,14 @@ static int parse_reach_r1(reader *r, json_t *v, tlbf_posture_scenario *sc)
             if (ok) mask |= 1 << (*c - 'x');
         }
         if (!ok || mask == 0)
-            return fail(r, "axes",
+            return json_reader_fail(r, "axes",
                         "reach.R1.axes: ground axes of the hand task, e.g. \"xyz\" "
                         "or \"xy\" (each once)");
         o->axes = mask;
     }
     json_t *ms = json_object_get(v, "max_steps");
     if (ms && (!json_is_integer(ms) || json_integer_value(ms) < 1))
-        return fail(r, "max_steps", "reach.R1.max_steps: a positive integer");
+        return json_reader_fail(r, "max_steps", "reach.R1.max_steps: a positive integer");
     if (ms) o->max_steps = (long)json_integer_value(ms);
     return 0;
 }
@@ -521,29 +470,29 @@ static int parse_reach(reader *r, json_t *v, tlbf_posture_scenario *sc)
 {
     static const char *const keys[] = {"method",         "knots", "duration", "speed_terms",
                                        "max_iterations", "R1",    NULL};
-    if (!json_is_object(v) || check_keys(r, v, "reach", keys))
-        return r->err->code ? r->err->code : fail(r, "reach", "\"reach\": expected an object");
+    if (!json_is_object(v) || json_reader_check_keys(r, v, "reach", keys))
+        return r->err->code ? r->err->code : json_reader_fail(r, "reach", "\"reach\": expected an object");
     tlbf_reach_options_default(&sc->reach);
     tlbf_reach_r1_options_default(&sc->reach_r1);
     const char *method = json_string_value(json_object_get(v, "method"));
     if (json_object_get(v, "method") &&
         (!method || (strcmp(method, "R1") && strcmp(method, "R3") && strcmp(method, "both"))))
-        return fail(r, "method", "reach.method: \"R1\", \"R3\" or \"both\"");
+        return json_reader_fail(r, "method", "reach.method: \"R1\", \"R3\" or \"both\"");
     sc->reach_method = !method || strcmp(method, "R3") == 0 ? TLBF_REACH_METHOD_R3
         : strcmp(method, "R1") == 0                         ? TLBF_REACH_METHOD_R1
                                                             : TLBF_REACH_METHOD_BOTH;
     json_t *k = json_object_get(v, "knots"), *d = json_object_get(v, "duration");
     json_t *it = json_object_get(v, "max_iterations");
     if (k && (!json_is_integer(k) || json_integer_value(k) < 1 || json_integer_value(k) > 1000))
-        return fail(r, "knots", "reach.knots: an integer from 1 to 1000");
+        return json_reader_fail(r, "knots", "reach.knots: an integer from 1 to 1000");
     if (k) sc->reach.knots = (int)json_integer_value(k);
     if (it && (!json_is_integer(it) || json_integer_value(it) < 1))
-        return fail(r, "max_iterations", "reach.max_iterations: a positive integer");
+        return json_reader_fail(r, "max_iterations", "reach.max_iterations: a positive integer");
     if (it) sc->reach.max_iterations = (int)json_integer_value(it);
     if (d &&
         (number(r, d, "duration", "reach.duration", &sc->reach.duration) ||
          !(sc->reach.duration > 0)))
-        return r->err->code ? r->err->code : fail(r, "duration", "reach.duration: > 0 s");
+        return r->err->code ? r->err->code : json_reader_fail(r, "duration", "reach.duration: > 0 s");
     int *idx = NULL, n = 0;
     double *w = NULL;
     int rc = parse_names_values(r, json_object_get(v, "speed_terms"), "speed_terms", &idx, &w, &n);
@@ -577,10 +526,10 @@ static int parse_all(reader *r, json_t *root, tlbf_posture_scenario *sc, tlbf_no
                                        "locked",    "reserves",    "initial", "targets", "loads_kg",
                                        "parameter", "qp",          "effort",  "search",  "figure",
                                        "reach",     NULL};
-    if (!json_is_object(root)) return fail(r, NULL, "expected a JSON object");
+    if (!json_is_object(root)) return json_reader_fail(r, NULL, "expected a JSON object");
     json_t *reach = json_object_get(root, "reach");
     sc->has_reach = reach != NULL;
-    if (check_keys(r, root, "scenario", keys) || parse_model(r, root, sc, notes) ||
+    if (json_reader_check_keys(r, root, "scenario", keys) || parse_model(r, root, sc, notes) ||
         parse_locked(r, json_object_get(root, "locked"), &sc->desc) ||
         body_point(r, json_object_get(root, "hand"), "hand", &sc->opt.hand_body,
                    sc->opt.hand_station) ||

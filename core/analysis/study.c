@@ -4,6 +4,7 @@
  * cause", the line found by looking for the element's key in the text
  * (jansson keeps no lines). The units' runs and files are study_run.c's. */
 #define _POSIX_C_SOURCE 200809L
+#include "json_reader_internal.h"
 #include "tlbf_analysis.h"
 
 #include <gsl/gsl_cdf.h>
@@ -25,61 +26,11 @@ const char *tlbf_study_parameter_name(int which)
     return which >= 0 && which < TLBF_STUDY_MAX_PARAMETERS ? parameter_names[which] : "?";
 }
 
-typedef struct reader {
-    const char *src; /* the path as given */
-    char *text;      /* the file's bytes */
-    tlbf_error *err;
-} reader;
-
-/* Line of the first "key" (with its quotes) in the text; 0 when absent. */
-static int line_of(const reader *r, const char *key)
-{
-    if (!key || !r->text) return 0;
-    char needle[160];
-    snprintf(needle, sizeof needle, "\"%s\"", key);
-    const char *hit = strstr(r->text, needle);
-    if (!hit) return 0;
-    int line = 1;
-    for (const char *p = r->text; p < hit; ++p)
-        line += *p == '\n';
-    return line;
-}
-
-static int fail(reader *r, const char *key, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static int fail(reader *r, const char *key, const char *fmt, ...)
-{
-    char msg[768];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    int line = line_of(r, key);
-    if (line > 0) return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s:%d: %s", r->src, line, msg);
-    return tlbf_error_set(r->err, TLBF_EINVAL, "%.200s: %s", r->src, msg);
-}
-
-static int check_keys(reader *r, json_t *obj, const char *what, const char *const *allowed)
-{
-    const char *key;
-    json_t *v;
-    json_object_foreach(obj, key, v)
-    {
-        int ok = 0;
-        for (int i = 0; allowed[i]; ++i)
-            ok |= strcmp(key, allowed[i]) == 0;
-        if (!ok) return fail(r, key, "%s: unknown key \"%s\"", what, key);
-    }
-    return 0;
-}
+typedef json_reader reader;
 
 static int number(reader *r, json_t *v, const char *key, const char *what, double *out)
 {
-    if (!json_is_number(v)) return fail(r, key, "%s: expected a number", what);
-    *out = json_number_value(v);
-    if (!isfinite(*out) || fabs(*out) > 1e9)
-        return fail(r, key, "%s: %g is out of range", what, *out);
-    return 0;
+    return json_reader_number(r, v, key, what, 1e9, out);
 }
 
 /* A path in the study, relative to the study file's folder. */
@@ -131,24 +82,24 @@ static int read_offset(reader *r, json_t *v, const char *key, const char *what,
     if (dist && !strcmp(dist, "uniform")) {
         p->distribution = TLBF_STUDY_UNIFORM;
         if (!lo || !hi || !(p->lo < p->hi))
-            return fail(r, key, "%s: a uniform offset needs \"min\" < \"max\" (metres)", what);
+            return json_reader_fail(r, key, "%s: a uniform offset needs \"min\" < \"max\" (metres)", what);
         p->a = p->lo;
         p->b = p->hi;
         return 0;
     }
     if (!dist || strcmp(dist, "normal"))
-        return fail(r, key, "%s: \"distribution\" must be \"uniform\" or \"normal\"", what);
+        return json_reader_fail(r, key, "%s: \"distribution\" must be \"uniform\" or \"normal\"", what);
     p->distribution = TLBF_STUDY_NORMAL;
     if ((mean && number(r, mean, key, what, &p->a)) ||
         number(r, json_object_get(v, "sd"), key, what, &p->b))
-        return fail(r, key, "%s: a normal offset needs \"sd\" (metres; \"mean\" 0 unless given)",
+        return json_reader_fail(r, key, "%s: a normal offset needs \"sd\" (metres; \"mean\" 0 unless given)",
                     what);
-    if (!(p->b >= 0)) return fail(r, key, "%s: \"sd\" must be >= 0, not %g", what, p->b);
+    if (!(p->b >= 0)) return json_reader_fail(r, key, "%s: \"sd\" must be >= 0, not %g", what, p->b);
     double mass = p->b > 0 ? gsl_cdf_gaussian_P(p->hi - p->a, p->b) -
                                  gsl_cdf_gaussian_P(p->lo - p->a, p->b)
                            : (double)(p->a >= p->lo && p->a <= p->hi);
     if (!(mass > 1e-4))
-        return fail(r, key, "%s: [%g, %g] holds almost none of the normal (mean %g, sd %g)", what,
+        return json_reader_fail(r, key, "%s: [%g, %g] holds almost none of the normal (mean %g, sd %g)", what,
                     p->lo, p->hi, p->a, p->b);
     return 0;
 }
@@ -161,8 +112,8 @@ static int read_parameter(reader *r, json_t *v, const char *key, tlbf_study_para
     static const char *const keys[] = {"distribution", "min", "max", "mean", "sd", NULL};
     char what[160];
     snprintf(what, sizeof what, "parameters: %s", key);
-    if (!json_is_object(v)) return fail(r, key, "%s: expected an object", what);
-    if (check_keys(r, v, what, keys)) return r->err->code;
+    if (!json_is_object(v)) return json_reader_fail(r, key, "%s: expected an object", what);
+    if (json_reader_check_keys(r, v, what, keys)) return r->err->code;
     if (p->which == TLBF_STUDY_PATH_POINT_OFFSET) return read_offset(r, v, key, what, p);
     const char *dist = json_string_value(json_object_get(v, "distribution"));
     json_t *lo = json_object_get(v, "min"), *hi = json_object_get(v, "max");
@@ -172,26 +123,26 @@ static int read_parameter(reader *r, json_t *v, const char *key, tlbf_study_para
     if (hi && number(r, hi, key, what, &p->hi)) return r->err->code;
     if (dist && !strcmp(dist, "uniform")) {
         p->distribution = TLBF_STUDY_UNIFORM;
-        if (!lo || !hi) return fail(r, key, "%s: a uniform factor needs \"min\" and \"max\"", what);
+        if (!lo || !hi) return json_reader_fail(r, key, "%s: a uniform factor needs \"min\" and \"max\"", what);
         p->a = p->lo;
         p->b = p->hi;
     } else if (dist && !strcmp(dist, "normal")) {
         p->distribution = TLBF_STUDY_NORMAL;
         if (number(r, json_object_get(v, "mean"), key, what, &p->a) ||
             number(r, json_object_get(v, "sd"), key, what, &p->b))
-            return fail(r, key, "%s: a normal factor needs \"mean\" and \"sd\" (numbers)", what);
-        if (!(p->b > 0)) return fail(r, key, "%s: \"sd\" must be positive, not %g", what, p->b);
+            return json_reader_fail(r, key, "%s: a normal factor needs \"mean\" and \"sd\" (numbers)", what);
+        if (!(p->b > 0)) return json_reader_fail(r, key, "%s: \"sd\" must be positive, not %g", what, p->b);
         /* the truncation keeps at least a 1e-4 chance per draw */
         double mass =
             gsl_cdf_gaussian_P(p->hi - p->a, p->b) - gsl_cdf_gaussian_P(p->lo - p->a, p->b);
         if (!(mass > 1e-4))
-            return fail(r, key, "%s: [%g, %g] holds almost none of the normal (mean %g, sd %g)",
+            return json_reader_fail(r, key, "%s: [%g, %g] holds almost none of the normal (mean %g, sd %g)",
                         what, p->lo, p->hi, p->a, p->b);
     } else {
-        return fail(r, key, "%s: \"distribution\" must be \"uniform\" or \"normal\"", what);
+        return json_reader_fail(r, key, "%s: \"distribution\" must be \"uniform\" or \"normal\"", what);
     }
     if (!(p->lo > 0) || !(p->lo < p->hi))
-        return fail(r, key,
+        return json_reader_fail(r, key,
                     "%s: the factors must lie in an interval of positive numbers, not [%g, %g] "
                     "(give \"min\" > 0)",
                     what, p->lo, p->hi);
@@ -202,11 +153,11 @@ static int read_parameters(reader *r, json_t *root, tlbf_study *st)
 {
     json_t *ps = json_object_get(root, "parameters");
     if (!json_is_object(ps) || json_object_size(ps) == 0)
-        return fail(r, "parameters",
+        return json_reader_fail(r, "parameters",
                     "parameters: expected an object naming at least one of "
                     "max_isometric_force, optimal_fiber_length, "
                     "tendon_slack_length, path_point_offset");
-    if (check_keys(r, ps, "parameters",
+    if (json_reader_check_keys(r, ps, "parameters",
                    (const char *const[]){parameter_names[0], parameter_names[1], parameter_names[2],
                                          parameter_names[3], NULL}))
         return r->err->code;
@@ -238,8 +189,8 @@ static int read_muscles(reader *r, json_t *root, tlbf_study *st)
     json_t *list = json_object_get(root, "muscles");
     int n = list ? (int)json_array_size(list) : st->desc.n_muscles;
     if (list && (!json_is_array(list) || n == 0))
-        return fail(r, "muscles", "muscles: expected a list of the model's muscle names");
-    if (n == 0) return fail(r, "model", "model %s has no muscles to draw", st->model_path);
+        return json_reader_fail(r, "muscles", "muscles: expected a list of the model's muscle names");
+    if (n == 0) return json_reader_fail(r, "model", "model %s has no muscles to draw", st->model_path);
     st->drawn = calloc((size_t)n, sizeof *st->drawn);
     if (!st->drawn) return tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory (study)");
     for (int i = 0; i < n; ++i) {
@@ -250,10 +201,10 @@ static int read_muscles(reader *r, json_t *root, tlbf_study *st)
         const char *name = json_string_value(json_array_get(list, (size_t)i));
         int m = name ? tlbf_model_find_muscle(&st->desc, name) : -1;
         if (m < 0)
-            return fail(r, "muscles", "muscles: \"%s\" is not a muscle of %s",
+            return json_reader_fail(r, "muscles", "muscles: \"%s\" is not a muscle of %s",
                         name ? name : "(not a string)", st->model_path);
         for (int j = 0; j < st->n_drawn; ++j)
-            if (st->drawn[j] == m) return fail(r, "muscles", "muscles: \"%s\" twice", name);
+            if (st->drawn[j] == m) return json_reader_fail(r, "muscles", "muscles: \"%s\" twice", name);
         st->drawn[st->n_drawn++] = m;
     }
     return 0;
@@ -267,30 +218,30 @@ static int read_so(reader *r, json_t *root, tlbf_study *st)
     json_t *so = json_object_get(root, "static_optimization"), *v;
     if (!so) return 0;
     const char *what = "static_optimization";
-    if (!json_is_object(so)) return fail(r, what, "%s: expected an object", what);
-    if (check_keys(r, so, what, keys)) return r->err->code;
+    if (!json_is_object(so)) return json_reader_fail(r, what, "%s: expected an object", what);
+    if (json_reader_check_keys(r, so, what, keys)) return r->err->code;
     if ((v = json_object_get(so, "lowpass_hz")) &&
         (number(r, v, "lowpass_hz", what, &st->so.lowpass_hz) || !(st->so.lowpass_hz > 0)))
-        return fail(r, "lowpass_hz", "%s: \"lowpass_hz\" must be a positive frequency", what);
+        return json_reader_fail(r, "lowpass_hz", "%s: \"lowpass_hz\" must be a positive frequency", what);
     if ((v = json_object_get(so, "from")) && number(r, v, "from", what, &st->so.t_from))
         return r->err->code;
     if ((v = json_object_get(so, "to")) && number(r, v, "to", what, &st->so.t_to))
         return r->err->code;
     if ((v = json_object_get(so, "physiology"))) {
         if (!json_is_boolean(v))
-            return fail(r, "physiology", "%s: physiology: true or false", what);
+            return json_reader_fail(r, "physiology", "%s: physiology: true or false", what);
         st->so.physiology = json_is_true(v);
     }
     if ((v = json_object_get(so, "count_passive"))) {
         if (!json_is_boolean(v))
-            return fail(r, "count_passive", "%s: count_passive: true or false", what);
+            return json_reader_fail(r, "count_passive", "%s: count_passive: true or false", what);
         st->so.count_passive = json_is_true(v);
     }
     if ((v = json_object_get(so, "solver"))) {
         tlbf_error e = {0};
         if (!json_is_string(v) ||
             tlbf_qp_solver_from_name(json_string_value(v), &st->so.solver, &e))
-            return fail(r, "solver", "%s: solver: %s", what,
+            return json_reader_fail(r, "solver", "%s: solver: %s", what,
                         e.message[0] ? e.message : "expected a solver name");
     }
     return 0;
@@ -302,21 +253,21 @@ static int read_momentarms(reader *r, json_t *ma, tlbf_study *st)
 {
     static const char *const keys[] = {"coordinate", "from_deg", "to_deg", "steps", NULL};
     const char *what = "momentarms";
-    if (!json_is_object(ma)) return fail(r, what, "%s: expected an object", what);
-    if (check_keys(r, ma, what, keys)) return r->err->code;
+    if (!json_is_object(ma)) return json_reader_fail(r, what, "%s: expected an object", what);
+    if (json_reader_check_keys(r, ma, what, keys)) return r->err->code;
     const char *name = json_string_value(json_object_get(ma, "coordinate"));
-    if (!name) return fail(r, what, "%s: \"coordinate\": expected the swept coordinate's name", what);
+    if (!name) return json_reader_fail(r, what, "%s: \"coordinate\": expected the swept coordinate's name", what);
     if (number(r, json_object_get(ma, "from_deg"), "from_deg", "momentarms: from_deg",
                &st->ma.from_deg) ||
         number(r, json_object_get(ma, "to_deg"), "to_deg", "momentarms: to_deg", &st->ma.to_deg))
         return r->err->code;
     if (!(st->ma.from_deg < st->ma.to_deg))
-        return fail(r, "to_deg", "%s: \"to_deg\" %g must be above \"from_deg\" %g", what,
+        return json_reader_fail(r, "to_deg", "%s: \"to_deg\" %g must be above \"from_deg\" %g", what,
                     st->ma.to_deg, st->ma.from_deg);
     json_t *steps = json_object_get(ma, "steps");
     if (!json_is_integer(steps) || json_integer_value(steps) < 1 ||
         json_integer_value(steps) > 1000000)
-        return fail(r, "steps", "%s: \"steps\": expected a whole number from 1 to 10^6", what);
+        return json_reader_fail(r, "steps", "%s: \"steps\": expected a whole number from 1 to 10^6", what);
     st->ma.steps = (int)json_integer_value(steps);
     st->ma.coordinate = tlbf_strdup(name);
     return st->ma.coordinate ? 0 : tlbf_error_set(r->err, TLBF_ENOMEM, "out of memory (study)");
@@ -329,7 +280,7 @@ static int read_kind(reader *r, json_t *root, tlbf_study *st)
     json_t *so = json_object_get(root, "static_optimization"),
            *ma = json_object_get(root, "momentarms");
     if (so && ma)
-        return fail(r, "momentarms",
+        return json_reader_fail(r, "momentarms",
                     "\"momentarms\": a study is either \"static_optimization\" or "
                     "\"momentarms\", not both");
     st->kind = ma ? TLBF_STUDY_MOMENT_ARMS : TLBF_STUDY_STATIC_OPTIMIZATION;
@@ -342,19 +293,19 @@ static int read_strings(reader *r, json_t *root, tlbf_study *st)
         "study",   "description", "model",   "variant",    "motion",
         "samples", "seed",        "muscles", "parameters", "static_optimization",
         "momentarms", NULL};
-    if (check_keys(r, root, "study", keys)) return r->err->code;
+    if (json_reader_check_keys(r, root, "study", keys)) return r->err->code;
     const char *name = json_string_value(json_object_get(root, "study"));
     const char *model = json_string_value(json_object_get(root, "model"));
     const char *motion = json_string_value(json_object_get(root, "motion"));
     const char *desc = json_string_value(json_object_get(root, "description"));
     const char *variant = json_string_value(json_object_get(root, "variant"));
     if (!name || !name[0] || strpbrk(name, "\t\n"))
-        return fail(r, "study", "\"study\": expected the study's name (one line)");
-    if (!model) return fail(r, "model", "\"model\": expected the model file (.osim or .json)");
+        return json_reader_fail(r, "study", "\"study\": expected the study's name (one line)");
+    if (!model) return json_reader_fail(r, "model", "\"model\": expected the model file (.osim or .json)");
     if (st->kind == TLBF_STUDY_STATIC_OPTIMIZATION && !motion)
-        return fail(r, "motion", "\"motion\": expected the motion file (.mot or .sto)");
+        return json_reader_fail(r, "motion", "\"motion\": expected the motion file (.mot or .sto)");
     if (st->kind == TLBF_STUDY_MOMENT_ARMS && motion)
-        return fail(r, "motion", "\"motion\": a moment-arm study sweeps a coordinate, it takes no "
+        return json_reader_fail(r, "motion", "\"motion\": a moment-arm study sweeps a coordinate, it takes no "
                                  "motion");
     st->name = tlbf_strdup(name);
     st->description = tlbf_strdup(desc ? desc : "");
@@ -363,9 +314,9 @@ static int read_strings(reader *r, json_t *root, tlbf_study *st)
     st->motion_path = motion ? relative_path(r->src, motion) : NULL;
     json_t *n = json_object_get(root, "samples"), *seed = json_object_get(root, "seed");
     if (!json_is_integer(n) || json_integer_value(n) < 1 || json_integer_value(n) > 100000000)
-        return fail(r, "samples", "\"samples\": expected a whole number from 1 to 10^8");
+        return json_reader_fail(r, "samples", "\"samples\": expected a whole number from 1 to 10^8");
     if (!json_is_integer(seed) || json_integer_value(seed) < 0)
-        return fail(r, "seed", "\"seed\": expected a whole number >= 0");
+        return json_reader_fail(r, "seed", "\"seed\": expected a whole number >= 0");
     st->samples = (long)json_integer_value(n);
     st->seed = (unsigned long)json_integer_value(seed);
     return 0;
@@ -378,16 +329,16 @@ static int check_momentarms(reader *r, tlbf_study *st, const tlbf_system *sys)
     const char *name = st->ma.coordinate;
     int c = tlbf_model_find_coordinate(&st->desc, name);
     if (c < 0)
-        return fail(r, "coordinate", "momentarms: model %s has no coordinate \"%s\"",
+        return json_reader_fail(r, "coordinate", "momentarms: model %s has no coordinate \"%s\"",
                     st->model_path, name);
     int si = tlbf_system_coordinate_of_desc(sys, c);
     if (st->desc.coords[c].locked || si < 0 || tlbf_system_coordinate_is_dependent(sys, si))
-        return fail(r, "coordinate",
+        return json_reader_fail(r, "coordinate",
                     "momentarms: coordinate \"%s\" of %s is locked or follows a coupling: give "
                     "an independent one",
                     name, st->model_path);
     if (st->desc.coords[c].motion == TLBF_MOTION_TRANSLATIONAL)
-        return fail(r, "coordinate",
+        return json_reader_fail(r, "coordinate",
                     "momentarms: coordinate \"%s\" is translational; from_deg/to_deg are "
                     "degrees of a rotational coordinate",
                     name);
@@ -434,7 +385,7 @@ int tlbf_study_read(const char *path, tlbf_study *st, tlbf_notes *notes, tlbf_er
     json_t *root = NULL;
     if (!rc && !(root = json_loads(r.text, 0, &je)))
         rc = tlbf_error_set(err, TLBF_EPARSE, "%s:%d: %s", path, je.line, je.text);
-    if (!rc && !json_is_object(root)) rc = fail(&r, NULL, "expected a JSON object");
+    if (!rc && !json_is_object(root)) rc = json_reader_fail(&r, NULL, "expected a JSON object");
     if (!rc) rc = read_kind(&r, root, st);
     if (!rc) rc = read_strings(&r, root, st);
     if (!rc) rc = tlbf_model_read(st->model_path, st->variant, NULL, &st->desc, notes, err);
