@@ -1096,7 +1096,8 @@ static void test_ipopt_pinned_vertex(void **state)
 static void test_fuzz_regressions(void **state)
 {
     (void)state;
-    static const char *files[] = {"active_set_dependent_eq.json",
+    static const char *files[] = {"active_set_degenerate_crossover.json",
+                                  "active_set_dependent_eq.json",
                                   "active_set_tiny_equality_row.json",
                                   "active_set_false_infeasible.json",
                                   "active_set_wide_eq_overflow.json",
@@ -1136,7 +1137,8 @@ static void test_fuzz_regressions(void **state)
                       tlbf_qp_status_name(status[0]), objective[0], tlbf_qp_status_name(status[1]),
                       tlbf_qp_status_name(status[2]));
         /* feasible by construction (the fuzzer's known point): no solver may refuse it */
-        if (strncmp(files[k], "eqred_", 6) == 0) assert_int_equal(status[0], TLBF_QP_OPTIMAL);
+        if (strncmp(files[k], "eqred_", 6) == 0 || strstr(files[k], "_crossover"))
+            assert_int_equal(status[0], TLBF_QP_OPTIMAL);
         for (int j = 1; j < 3; ++j) {
             assert_int_equal(status[j], status[0]);
             if (status[0] == TLBF_QP_OPTIMAL)

@@ -36,8 +36,8 @@ tlbf_qp_workspace *tlbf_qp_alloc(tlbf_qp_solver solver, int n, int m_ineq, int m
         tlbf_qp_free(w);
         return NULL;
     }
-    if (solver == TLBF_QP_IPOPT) {
-        /* room for the crossover trial (ipopt_crossover): x, multipliers and
+    if (solver == TLBF_QP_IPOPT || solver == TLBF_QP_ACTIVE_SET) {
+        /* room for the crossover trial (crossover): x, multipliers and
          * a start point; its working set and the primal method's */
         w->trial_x = qp_calloc(4 * (size_t)n + (size_t)m_ineq + (size_t)m_eq, sizeof(double), err);
         w->trial_ws = qp_calloc(2 * ((size_t)m_ineq + 2 * (size_t)n), sizeof(int), err);
@@ -199,12 +199,14 @@ static int run_solver(tlbf_qp_workspace *w, const tlbf_qp_problem *pr, tlbf_qp_s
     return tlbf_error_set(cause, TLBF_EINVAL, "unknown solver %d", (int)w->solver);
 }
 
-/* Ipopt's interior point crossed over to an exact vertex: the EQP on the
- * working set its multipliers suggest, or, when that guess fails (a degenerate
- * vertex: two rows pin x from both sides and Ipopt ended with complementarity
- * 1e-4), the primal active-set method from Ipopt's point with that guess.
- * 1 when the result passes the certificate and replaced s. */
-static int ipopt_crossover(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
+/* An answer that fails the certificate crossed over to an exact vertex: the
+ * EQP on the working set the solver ended with, or, when that guess fails (a
+ * degenerate vertex: two rows pin x from both sides and Ipopt ended with
+ * complementarity 1e-4; the dual active-set method stopped on a working set
+ * with dependent rows and multipliers of 1e16), the primal active-set method
+ * from the solver's point with that guess. 1 when the result passes the
+ * certificate and replaced s. */
+static int crossover(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
                            const tlbf_qp_problem *pr, tlbf_qp_solution *s)
 {
     /* the trial in the workspace's spare arrays, laid out for p's sizes */
@@ -244,13 +246,14 @@ static int ipopt_crossover(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
 }
 
 /* An "optimal" answer must pass the certificate on the full problem. Ipopt's
- * interior point is first crossed over to an exact vertex (ipopt_crossover). */
+ * interior point, or an active-set answer that fails it, is first crossed
+ * over to an exact vertex (crossover). */
 static void gate_optimal(tlbf_qp_workspace *w, const tlbf_qp_problem *p, const tlbf_qp_problem *pr,
                          tlbf_qp_solution *s, tlbf_error *cause)
 {
     const double tol = w->opt.kkt_tol;
     if (s->status != TLBF_QP_OPTIMAL || tlbf_qp_kkt_max(&s->kkt) <= tol) return;
-    if (w->solver == TLBF_QP_IPOPT && w->trial_x && ipopt_crossover(w, p, pr, s)) return;
+    if (w->trial_x && crossover(w, p, pr, s)) return;
     s->status = TLBF_QP_INACCURATE;
     tlbf_error_set(cause, TLBF_ETOLERANCE,
                    "the solver stopped as optimal but the KKT certificate fails: stationarity "
