@@ -1100,6 +1100,7 @@ static void test_fuzz_regressions(void **state)
                                   "active_set_dependent_eq.json",
                                   "active_set_tiny_equality_row.json",
                                   "active_set_false_infeasible.json",
+                                  "active_set_near_feasible_crossover.json",
                                   "active_set_wide_eq_overflow.json",
                                   "eqred_rounding_level_rows.json",
                                   "ipopt_fixed_variable_kkt.json",

@@ -245,6 +245,22 @@ static int crossover(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
     return 1;
 }
 
+/* The dual active-set method calls a problem infeasible when it cannot add a
+ * violated row; at a degenerate vertex (dependent active rows, multipliers of
+ * 1e5) that row can be violated by rounding only (8e-9). Such an answer, within
+ * 1e-6 of feasibility, is crossed over; it becomes "optimal" only if the result
+ * passes the certificate. */
+static void rescue_near_feasible(tlbf_qp_workspace *w, const tlbf_qp_problem *p,
+                                 const tlbf_qp_problem *pr, tlbf_qp_solution *s, tlbf_error *cause)
+{
+    if (s->status != TLBF_QP_INFEASIBLE || w->solver != TLBF_QP_ACTIVE_SET || !w->trial_x ||
+        !(s->kkt.primal <= 1e-6))
+        return;
+    if (!crossover(w, p, pr, s)) return;
+    s->status = TLBF_QP_OPTIMAL;
+    tlbf_error_clear(cause);
+}
+
 /* An "optimal" answer must pass the certificate on the full problem. Ipopt's
  * interior point, or an active-set answer that fails it, is first crossed
  * over to an exact vertex (crossover). */
@@ -292,6 +308,7 @@ int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_soluti
     reset_solution(p, s);
     tlbf_error cause = {0};
     tlbf_qp_problem pr;
+    int solved = 0; /* the solver ran (the reduction found no conflict) */
     rc = qp_eqred_run(&w->eqred, p, w->opt.feas_tol, &pr, &cause);
     if (rc == TLBF_EINFEASIBLE) {
         /* the least-norm point of the independent rows, as the best point */
@@ -301,6 +318,7 @@ int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_soluti
         s->status = TLBF_QP_NUMERICAL;
         memset(s->x, 0, sizeof(double) * (size_t)p->n);
     } else {
+        solved = 1;
         rc = run_solver(w, &pr, s, &cause);
         if (rc && rc != TLBF_EINFEASIBLE && rc != TLBF_EMAXITER && rc != TLBF_ENUMERIC)
             return tlbf_error_set(err, rc, "qp (%s): %s", tlbf_qp_solver_name(w->solver),
@@ -318,6 +336,7 @@ int tlbf_qp_solve(tlbf_qp_workspace *w, const tlbf_qp_problem *p, tlbf_qp_soluti
                        "(objective %g)",
                        s->objective);
     }
+    if (solved) rescue_near_feasible(w, p, &pr, s, &cause);
     gate_optimal(w, p, &pr, s, &cause);
     return report(w, s, &cause, err);
 }
