@@ -8,6 +8,7 @@
  * A unit depends on nothing but its inputs, so any thread or rank computes
  * the same bits. */
 #define _POSIX_C_SOURCE 200809L
+#include "sweep_internal.h"
 #include "tlbf_analysis.h"
 
 #include <errno.h>
@@ -147,25 +148,11 @@ void tlbf_posture_sweep_ops(const tlbf_posture_scenario *sc, tlbf_sweep_ops *ops
     ops->run = run_unit;
 }
 
-/* FNV-1a over a file's bytes (a fingerprint, not a security measure). */
-static int hash_file(const char *path, unsigned long long *h, tlbf_error *err)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
-    int ch;
-    while ((ch = fgetc(f)) != EOF) {
-        *h ^= (unsigned char)ch;
-        *h *= 1099511628211ULL;
-    }
-    fclose(f);
-    return 0;
-}
-
 int tlbf_posture_signature(const tlbf_posture_scenario *sc, char *buf, size_t size, tlbf_error *err)
 {
-    unsigned long long h = 1469598103934665603ULL;
-    int rc = hash_file(sc->source, &h, err);
-    if (!rc) rc = hash_file(sc->model_path, &h, err);
+    unsigned long long h = SWEEP_HASH_START;
+    int rc = sweep_hash_file(sc->source, &h, err);
+    if (!rc) rc = sweep_hash_file(sc->model_path, &h, err);
     if (!rc)
         snprintf(buf, size, "posture %s units %ld values %d fnv1a %016llx", sc->name,
                  tlbf_posture_units(sc), tlbf_posture_unit_values(sc), h);

@@ -4,6 +4,7 @@
  * muscles' moment arms; and the study's files, written from the units in
  * unit order so they do not depend on how the sweep ran. */
 #define _POSIX_C_SOURCE 200809L
+#include "sweep_internal.h"
 #include "tlbf_analysis.h"
 
 #include <errno.h>
@@ -208,26 +209,12 @@ void tlbf_study_sweep_ops(const tlbf_study *st, tlbf_sweep_ops *ops)
     ops->run = run_unit;
 }
 
-/* FNV-1a over a file's bytes, hand-written (a few lines; no library needed). */
-static int hash_file(const char *path, unsigned long long *h, tlbf_error *err)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
-    int ch;
-    while ((ch = fgetc(f)) != EOF) {
-        *h ^= (unsigned char)ch;
-        *h *= 1099511628211ULL;
-    }
-    fclose(f);
-    return 0;
-}
-
 int tlbf_study_signature(const tlbf_study *st, char *buf, size_t size, tlbf_error *err)
 {
-    unsigned long long h = 1469598103934665603ULL;
-    int rc = hash_file(st->source, &h, err);
-    if (!rc) rc = hash_file(st->model_path, &h, err);
-    if (!rc && st->motion_path) rc = hash_file(st->motion_path, &h, err);
+    unsigned long long h = SWEEP_HASH_START;
+    int rc = sweep_hash_file(st->source, &h, err);
+    if (!rc) rc = sweep_hash_file(st->model_path, &h, err);
+    if (!rc && st->motion_path) rc = sweep_hash_file(st->motion_path, &h, err);
     if (!rc)
         snprintf(buf, size, "study %s units %ld values %d fnv1a %016llx", st->name,
                  tlbf_study_units(st), tlbf_study_unit_values(st), h);

@@ -432,3 +432,17 @@ int tlbf_sweep_run(long n_units, const tlbf_sweep_ops *ops, const tlbf_sweep_opt
     pthread_mutex_destroy(&r.lock);
     return rc;
 }
+
+/* FNV-1a, hand-written: a few lines, and no library offers it */
+int sweep_hash_file(const char *path, unsigned long long *h, tlbf_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return tlbf_error_set(err, TLBF_EIO, "%s: cannot open: %s", path, strerror(errno));
+    int ch;
+    while ((ch = fgetc(f)) != EOF) {
+        *h ^= (unsigned char)ch;
+        *h *= 1099511628211ULL;
+    }
+    fclose(f);
+    return 0;
+}

@@ -36,4 +36,9 @@ int sweep_mpi_reply(int source, long next, tlbf_error *err);
 /* The sweep's end on every rank (a barrier, then MPI_Finalize). */
 int sweep_mpi_finish(tlbf_error *err);
 
+/* The journal signature's fingerprint of the files a sweep reads: FNV-1a over
+ * their bytes (not a security measure), starting from SWEEP_HASH_START. */
+#define SWEEP_HASH_START 1469598103934665603ULL
+int sweep_hash_file(const char *path, unsigned long long *h, tlbf_error *err);
+
 #endif
