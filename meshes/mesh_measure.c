@@ -6,6 +6,7 @@
  * Properties"): written here, no packaged library computes them. */
 #include "mesh_internal.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -95,11 +96,14 @@ static int topology(const tlbf_mesh *m, tlbf_mesh_properties *p, tlbf_error *err
 }
 
 /* Integrals over the solid (signed tetrahedra from the origin o): volume,
- * first moments s[3], second moments ss[6] (xx yy zz xy xz yz), area. */
+ * first moments s[3], second moments ss[6] (xx yy zz xy xz yz), area, and
+ * volume_scale = sum |a||b||c| / 6, the Hadamard bound on the tetrahedra
+ * that scales the rounding error of the volume. */
 static void integrals(const tlbf_mesh *m, const double o[3], double diag2, double *volume,
-                      double s[3], double ss[6], double *area, int *degenerate)
+                      double *volume_scale, double s[3], double ss[6], double *area,
+                      int *degenerate)
 {
-    *volume = *area = 0.0;
+    *volume = *volume_scale = *area = 0.0;
     memset(s, 0, 3 * sizeof *s);
     memset(ss, 0, 6 * sizeof *ss);
     for (int t = 0; t < m->n_triangles; ++t) {
@@ -121,6 +125,10 @@ static void integrals(const tlbf_mesh *m, const double o[3], double diag2, doubl
         const double det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
             a[2] * (b[0] * c[1] - b[1] * c[0]);
         *volume += det / 6.0;
+        *volume_scale += sqrt((a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) *
+                              (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) *
+                              (c[0] * c[0] + c[1] * c[1] + c[2] * c[2])) /
+            6.0;
         for (int i = 0; i < 3; ++i) {
             s[i] += det / 24.0 * (a[i] + b[i] + c[i]);
             ss[i] += det / 60.0 *
@@ -134,6 +142,20 @@ static void integrals(const tlbf_mesh *m, const double o[3], double diag2, doubl
                  a[i] * c[j] + a[j] * c[i] + b[i] * c[j] + b[j] * c[i]);
         }
     }
+}
+
+/* Whether the symmetric 3x3 matrix (xx yy zz xy xz yz) plus shift * I is
+ * positive definite: its Cholesky factor exists (three pivots by hand; a
+ * 3x3 needs no library and no allocation). */
+static int positive_definite_sym3(const double v[6], double shift)
+{
+    const double a00 = v[0] + shift, a11 = v[1] + shift, a22 = v[2] + shift;
+    if (!(a00 > 0.0)) return 0;
+    const double l10 = v[3] / sqrt(a00), l20 = v[4] / sqrt(a00);
+    const double p1 = a11 - l10 * l10;
+    if (!(p1 > 0.0)) return 0;
+    const double l21 = (v[5] - l20 * l10) / sqrt(p1);
+    return a22 - l20 * l20 - l21 * l21 > 0.0;
 }
 
 static int measure(const tlbf_mesh *m, double density, int allow_open, tlbf_mesh_properties *p,
@@ -166,12 +188,12 @@ static int measure(const tlbf_mesh *m, double density, int allow_open, tlbf_mesh
     int rc = topology(m, p, err);
     if (rc) return rc;
     /* the origin at the box centre keeps the moments well conditioned */
-    double o[3], diag2 = 0.0, vol, s[3], ss[6];
+    double o[3], diag2 = 0.0, vol, vol_scale, s[3], ss[6];
     for (int i = 0; i < 3; ++i) {
         o[i] = 0.5 * (p->bbox_min[i] + p->bbox_max[i]);
         diag2 += (p->bbox_max[i] - p->bbox_min[i]) * (p->bbox_max[i] - p->bbox_min[i]);
     }
-    integrals(m, o, diag2, &vol, s, ss, &p->area, &p->degenerate_triangles);
+    integrals(m, o, diag2, &vol, &vol_scale, s, ss, &p->area, &p->degenerate_triangles);
     int finite = isfinite(diag2) && isfinite(p->area) && isfinite(vol);
     for (int i = 0; i < 6; ++i)
         finite = finite && isfinite(ss[i]) && (i >= 3 || isfinite(s[i]));
@@ -181,6 +203,12 @@ static int measure(const tlbf_mesh *m, double density, int allow_open, tlbf_mesh
                               "or moments overflow; box %g .. %g)",
                               fmin(fmin(p->bbox_min[0], p->bbox_min[1]), p->bbox_min[2]),
                               fmax(fmax(p->bbox_max[0], p->bbox_max[1]), p->bbox_max[2]));
+    /* A volume within rounding of zero (a flat or self-cancelling surface far
+     * from its box centre) is zero: its s/vol would put the centroid and
+     * mass centre anywhere. The bound is generous (1e3 eps of the Hadamard
+     * sum); a real bone of a million triangles clears it by eight orders. */
+    const double vol_bound = 1e3 * DBL_EPSILON * vol_scale;
+    if (fabs(vol) <= vol_bound) vol = 0.0;
     /* an inside-out (consistently inward) surface encloses the same solid */
     const double sign = vol < 0 ? -1.0 : 1.0;
     p->volume_valid = p->oriented;
@@ -219,6 +247,33 @@ static int measure(const tlbf_mesh *m, double density, int allow_open, tlbf_mesh
         !tlbf_all_finite(p->mass_center, 3))
         return tlbf_error_set(err, TLBF_ENUMERIC,
                               "mesh: the mass properties overflow at density %g", density);
+    if (p->mass_valid) {
+        /* A solid's mass centre lies in its box and its second-moment matrix
+         * is positive semidefinite. A closed, oriented surface can break both
+         * only if it bounds no solid (a component inside-out and outside the
+         * others: a signed mass) or its moments were lost to cancellation;
+         * either way the numbers are an error, not a result. (A hollow bone,
+         * its cavity inside-out within the outer surface, passes. An open
+         * surface's estimate has no such guarantee; it is mass_valid 0.) */
+        const double slack = 1e-9 * sqrt(diag2);
+        for (int i = 0; i < 3; ++i)
+            if (!(p->mass_center[i] >= p->bbox_min[i] - slack &&
+                  p->mass_center[i] <= p->bbox_max[i] + slack))
+                return tlbf_error_set(err, TLBF_ENUMERIC,
+                                      "mesh: the mass centre (%g %g %g) falls outside the "
+                                      "bounding box: the surface bounds no solid (an "
+                                      "inside-out component?) or its moments are lost to "
+                                      "rounding",
+                                      p->mass_center[0], p->mass_center[1], p->mass_center[2]);
+        const double second[6] = {xx, yy, zz, xy, xz, yz}, trace = xx + yy + zz;
+        if (!(trace > 0.0) || !positive_definite_sym3(second, 1e-9 * trace))
+            return tlbf_error_set(err, TLBF_ENUMERIC,
+                                  "mesh: the second moments (xx yy zz %g %g %g, xy xz yz %g %g "
+                                  "%g) are not positive semidefinite: the surface bounds no "
+                                  "solid (an inside-out component?) or its moments are lost "
+                                  "to rounding",
+                                  xx, yy, zz, xy, xz, yz);
+    }
     return TLBF_OK;
 }
 

@@ -166,6 +166,102 @@ static void test_box(void **state)
     tlbf_mesh_free(&b.m);
 }
 
+/* Two axis-aligned boxes in one mesh: the outer one outward, the second
+ * (half sizes h2 about c2) outward or, with reverse, inside-out. */
+static void make_two_boxes(built *b, const double h1[3], const double c1[3], const double h2[3],
+                           const double c2[3], int reverse)
+{
+    static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    built one, two;
+    make_box(&one, h1, I3, c1);
+    make_box(&two, h2, I3, c2);
+    built_init(b, 16, 24);
+    for (int v = 0; v < 8; ++v)
+        add_vertex(b, one.m.vertices[3 * v], one.m.vertices[3 * v + 1], one.m.vertices[3 * v + 2]);
+    for (int v = 0; v < 8; ++v)
+        add_vertex(b, two.m.vertices[3 * v], two.m.vertices[3 * v + 1], two.m.vertices[3 * v + 2]);
+    for (int t = 0; t < 12; ++t)
+        add_triangle(b, one.m.triangles[3 * t], one.m.triangles[3 * t + 1],
+                     one.m.triangles[3 * t + 2]);
+    for (int t = 0; t < 12; ++t) {
+        const int *v = two.m.triangles + 3 * t;
+        if (reverse)
+            add_triangle(b, 8 + v[0], 8 + v[2], 8 + v[1]);
+        else
+            add_triangle(b, 8 + v[0], 8 + v[1], 8 + v[2]);
+    }
+    tlbf_mesh_free(&one.m);
+    tlbf_mesh_free(&two.m);
+}
+
+/* The second moments (xx yy zz xy xz yz) of a uniform box about the point p. */
+static void box_second_moments(double M, const double h[3], const double c[3], const double p[3],
+                               double out[6])
+{
+    const double d[3] = {c[0] - p[0], c[1] - p[1], c[2] - p[2]};
+    for (int i = 0; i < 3; ++i)
+        out[i] = M * (h[i] * h[i] / 3.0 + d[i] * d[i]);
+    out[3] = M * d[0] * d[1];
+    out[4] = M * d[0] * d[2];
+    out[5] = M * d[1] * d[2];
+}
+
+/* A hollow bone (its cavity an inside-out surface within the outer one) has
+ * the exact properties of outer minus cavity. A closed, oriented surface
+ * that bounds no solid (an inside-out box outside the other: a negative
+ * mass) or whose volume is rounding (a box minus its copy moved by 1e-9, as
+ * fuzz_vtp found with moments of -2.5e17) is an error, never numbers that
+ * break the triangle inequality. */
+static void test_hollow_and_signed_solids(void **state)
+{
+    (void)state;
+    const double rho = 1500.0;
+    const double h1[3] = {0.3, 0.25, 0.2}, c1[3] = {1.0, -2.0, 0.5};
+    const double h2[3] = {0.1, 0.15, 0.05}, c2[3] = {1.1, -2.05, 0.55};
+    built b;
+    make_two_boxes(&b, h1, c1, h2, c2, 1);
+    tlbf_mesh_properties p;
+    measure_ok(&b.m, rho, &p);
+    assert_int_equal(p.oriented, 1);
+    const double V1 = 8 * h1[0] * h1[1] * h1[2], V2 = 8 * h2[0] * h2[1] * h2[2];
+    assert_near_rel(p.volume, V1 - V2, 1e-13, 0.0);
+    assert_near_rel(p.mass, rho * (V1 - V2), 1e-13, 0.0);
+    double com[3];
+    for (int i = 0; i < 3; ++i) {
+        com[i] = (V1 * c1[i] - V2 * c2[i]) / (V1 - V2);
+        assert_near(p.mass_center[i], com[i], 1e-13);
+    }
+    double s1[6], s2[6];
+    box_second_moments(rho * V1, h1, c1, com, s1);
+    box_second_moments(rho * V2, h2, c2, com, s2);
+    double sm[6];
+    for (int k = 0; k < 6; ++k)
+        sm[k] = s1[k] - s2[k];
+    const double expect[6] = {sm[1] + sm[2], sm[0] + sm[2], sm[0] + sm[1], -sm[3], -sm[4], -sm[5]};
+    for (int k = 0; k < 6; ++k)
+        assert_near(p.inertia[k], expect[k], 1e-12 * expect[0]);
+    tlbf_mesh_free(&b.m);
+
+    /* the inside-out box 3 m away: positive volume, negative mass there */
+    tlbf_error err = {0};
+    const double far[3] = {4.0, -2.0, 0.5};
+    make_two_boxes(&b, h1, c1, h2, far, 1);
+    assert_int_equal(tlbf_mesh_measure(&b.m, rho, &p, &err), TLBF_ENUMERIC);
+    assert_non_null(strstr(err.message, "the surface bounds no solid"));
+    tlbf_mesh_measure(&b.m, 0.0, &p, &err); /* without a density: the volume only */
+    assert_near_rel(p.volume, V1 - V2, 1e-13, 0.0);
+    tlbf_mesh_free(&b.m);
+
+    /* a box minus its copy moved by 1e-9: the volume is rounding */
+    const double moved[3] = {c1[0] + 1e-9, c1[1], c1[2] + 1e-9};
+    make_two_boxes(&b, h1, c1, h1, moved, 1);
+    assert_int_equal(tlbf_mesh_measure(&b.m, rho, &p, &err), TLBF_ENUMERIC);
+    assert_string_equal(err.message, "mesh: the surface encloses no volume");
+    assert_int_equal(tlbf_mesh_measure(&b.m, 0.0, &p, &err), TLBF_OK);
+    assert_true(p.volume == 0.0);
+    tlbf_mesh_free(&b.m);
+}
+
 /* Volume error of an inscribed tessellation falls as h^2: halving the
  * element size divides it by about 4. */
 static void test_sphere_converges(void **state)
@@ -742,6 +838,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_box),
         cmocka_unit_test(test_sphere_converges),
         cmocka_unit_test(test_torus),
+        cmocka_unit_test(test_hollow_and_signed_solids),
         cmocka_unit_test(test_topology_defects),
         cmocka_unit_test(test_assimp_text_formats),
         cmocka_unit_test(test_vtp_layouts),
