@@ -13,6 +13,9 @@
  *     manifold: for U_s = the first sum of (91), a golden-section search
  *     over the closed-form manifold here; for U_s = U(q) of (52), the
  *     existing posture search tlbf_posture_minimize (1e-6 rad);
+ *   - on the shoulder (fig13.json as shipped, 0.6 s), the posture ends at a
+ *     minimum of U_s along the 1-D manifold, by central differences of
+ *     postures re-projected at fixed elv_angle (within 5e-3 rad);
  *   - R1's action on R3's knots is at least R3's (R3 minimizes it);
  *   - bad scenarios: gains that are not positive, an unknown method, an
  *     unreachable target, a hand on a missing body, a run stopped by its
@@ -435,6 +438,87 @@ static void test_converges_to_posture_search_minimum(void **state)
     tlbf_system_free(sys);
 }
 
+/* U_s at the manifold point whose elv_angle is `elv` (Newton from q, in/out). */
+static double shoulder_Us_at(tlbf_posture *ws, tlbf_reach_r1 *law, const tlbf_system *sys,
+                             const double *x_f, double elv, double *q)
+{
+    tlbf_error err = {0};
+    if (tlbf_posture_project(ws, x_f, &elv, q, &err)) fail_msg("%s", err.message);
+    tlbf_state *st = NULL;
+    assert_int_equal(tlbf_state_create(sys, &st, &err), 0);
+    assert_int_equal(tlbf_state_set_q(sys, st, q, &err), 0);
+    assert_int_equal(tlbf_state_assemble(sys, st, &err), 0);
+    double Us = 0;
+    if (tlbf_reach_r1_static_effort(law, st, &Us, NULL, &err)) fail_msg("%s", err.message);
+    tlbf_state_free(st);
+    return Us;
+}
+
+/* The shipped fig13.json's R1 run on the constrained shoulder (4 moving
+ * coordinates, 3-D hand: a 1-D self-motion manifold, parameterized here by
+ * elv_angle through Newton re-projection, an independent route to U_s along
+ * it): within the scenario's 0.6 s the hand is on the target and the
+ * posture is at a minimum of U_s along the manifold, by central differences
+ * of the re-projected postures (not the library's gradient), with the
+ * library's |Z^T grad U_s| agreeing. */
+static void test_converges_on_shoulder(void **state)
+{
+    (void)state;
+    tlbf_posture_scenario sc;
+    tlbf_error err = {0};
+    if (tlbf_posture_scenario_read(tlbf_test_source("models/scenarios/fig13.json"), &sc, NULL,
+                                   &err))
+        fail_msg("%s", err.message);
+    const int elv = tlbf_model_find_coordinate(tlbf_system_desc(sc.sys), "elv_angle");
+    assert_true(elv >= 0);
+    sc.opt.parameter.type = TLBF_POSTURE_PARAM_COORDINATE;
+    sc.opt.parameter.coordinate = elv;
+    tlbf_posture *ws = NULL;
+    assert_int_equal(tlbf_posture_create(sc.sys, &sc.opt, &ws, &err), 0);
+    tlbf_reach_r1 *law = NULL;
+    if (tlbf_reach_r1_create(ws, sc.opt.hand_body, sc.opt.hand_station, &sc.reach_r1, sc.targets,
+                             &law, &err))
+        fail_msg("%s", err.message);
+    tlbf_reach_r1_result res;
+    if (tlbf_reach_r1_run(law, sc.q0, &res, &err)) fail_msg("%s", err.message);
+    const int n = tlbf_system_n(sc.sys);
+    const double *qf = res.q + (size_t)n * (size_t)(res.samples - 1);
+    double *q = malloc((size_t)n * sizeof *q);
+    assert_non_null(q);
+    const double h = 1e-3, e0 = qf[elv], Uf = res.Us[res.samples - 1];
+    const double offsets[5] = {-0.1, -h, 0, h, 0.1};
+    double U[5];
+    for (int k = 0; k < 5; ++k) {
+        memcpy(q, qf, (size_t)n * sizeof *q);
+        U[k] = shoulder_Us_at(ws, law, sc.sys, sc.targets, e0 + offsets[k], q);
+    }
+    const double slope = (U[3] - U[1]) / (2 * h), curv = (U[3] - 2 * U[2] + U[1]) / (h * h);
+    print_message("R1 shoulder (fig13.json, %.2g s): hand %.2e m from x_f, U_s %.6f -> %.10f; "
+                  "along the manifold dU_s/d elv_angle %.2e (curvature %.3g), library |Z^T grad "
+                  "U_s| %.2e; U_s at elv_angle -+0.1 rad: %.6f %.6f (re-projected: %+.1e); %ld steps, "
+                  "%.2f s CPU\n",
+                  sc.reach_r1.duration, res.target_error, res.Us[0], Uf, slope, curv,
+                  res.null_gradient, U[0], U[4], U[2] - Uf, res.steps, res.cpu_seconds);
+    assert_below(res.target_error, 1e-6);
+    assert_int_equal(res.first_out_of_range, -1);
+    /* re-projecting the final posture (1.8e-7 m off x_f at the run's
+     * accuracy) moves it by that much only */
+    assert_near(U[2], Uf, 1e-6);
+    assert_true(curv > 0);
+    /* within 5e-3 rad (elv_angle) of the minimum along the manifold, within
+     * 1e-5 of its U_s (the quadratic's), and below both far sides */
+    assert_below(fabs(slope / curv), 5e-3);
+    assert_below(slope * slope / (2 * curv), 1e-5);
+    assert_true(U[0] > Uf && U[4] > Uf);
+    assert_below(res.null_gradient, 2e-3);
+    assert_below(Uf, res.Us[0] - 0.2);
+    free(q);
+    tlbf_reach_r1_result_free(&res);
+    tlbf_reach_r1_free(law);
+    tlbf_posture_free(ws);
+    tlbf_posture_scenario_free(&sc);
+}
+
 /* R3 minimizes the discretized action: R1's movement on R3's knots cannot
  * do better (a consistency check of both). */
 static void test_r1_action_at_least_r3(void **state)
@@ -601,6 +685,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_law_is_decoupled_shoulder),
         cmocka_unit_test(test_converges_to_least_lengths_effort),
         cmocka_unit_test(test_converges_to_posture_search_minimum),
+        cmocka_unit_test(test_converges_on_shoulder),
         cmocka_unit_test(test_r1_action_at_least_r3),
         cmocka_unit_test(test_bad_scenarios),
         cmocka_unit_test(test_cli_files),
