@@ -202,6 +202,9 @@ foreach(src ${TLBF_TEST_SOURCES})
   if(name MATCHES "^test_(muscle_system|effort)$")
     target_sources(${name} PRIVATE tests/tlbf_test_muscles.c) # tests/tlbf_test_muscles.h
   endif()
+  if(name MATCHES "^test_(posture|reach)$")
+    target_sources(${name} PRIVATE tests/tlbf_test_arm3.c) # tests/tlbf_test_arm3.h
+  endif()
   target_include_directories(${name} PRIVATE tests)
   target_link_libraries(${name} PRIVATE tlbf_core tlbf_qpbench PkgConfig::CMOCKA)
   if(src MATCHES "\\.cpp$")

@@ -17,6 +17,7 @@
  *     family parameter that is locked, a coordinate no muscle spans. */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_test_util.h"
+#include "tlbf_test_arm3.h"
 #include "tlbf_analysis.h"
 
 #include <lapacke.h>
@@ -30,65 +31,15 @@
 
 /* ------------------------------------------------ the planar 3-link arm */
 
-/* Links along x at q = 0, pins about z (ranges +-1.4 rad), gravity -y. Each
- * link's mass sits at MC along it. At each joint a flexor PathActuator runs
- * straight from H above the joint (on the proximal body) to B along the
- * distal link, moment arm r+ = H B cos q / sqrt(B^2 + H^2 - 2 H B sin q);
- * with extensors, a second one from H below, r- = -H B cos q / sqrt(B^2 +
- * H^2 + 2 H B sin q), as strong. */
-static const double LEN[3] = {0.3, 0.25, 0.2}, MASS[3] = {2.0, 1.5, 0.5};
-static const double MC[3] = {0.15, 0.12, 0.1}, HGT[3] = {0.05, 0.04, 0.03};
-static const double BB[3] = {0.1, 0.08, 0.06}, F0[3] = {3000, 2000, 1000};
-static const double G0 = 9.80665;
-
-static void write_arm3(const char *path, int extensors)
-{
-    FILE *f = fopen(path, "w");
-    assert_non_null(f);
-    fprintf(f,
-            "{\"format\": \"tlbf-model-1\", \"name\": \"arm3\", \"gravity\": [0, %.17g, 0],\n"
-            " \"bodies\": [\n",
-            -G0);
-    for (int i = 0; i < 3; ++i)
-        fprintf(f,
-                "  {\"name\": \"link%d\", \"mass\": %.17g, \"mass_center\": [%.17g, 0, 0], "
-                "\"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]}%s\n",
-                i + 1, MASS[i], MC[i], i < 2 ? "," : "");
-    fprintf(f,
-            " ],\n \"coordinates\": [\n"
-            "  {\"name\": \"q1\", \"range\": [-1.5, 1.5]},\n"
-            "  {\"name\": \"q2\", \"range\": [-2.5, 2.5]},\n"
-            "  {\"name\": \"q3\", \"range\": [-2.5, 2.5]}],\n \"joints\": [\n");
-    const char *parent[3] = {"ground", "link1", "link2"};
-    double at[3] = {0, LEN[0], LEN[1]};
-    for (int i = 0; i < 3; ++i)
-        fprintf(f,
-                "  {\"name\": \"j%d\", \"type\": \"pin\", \"parent\": \"%s\", \"child\": "
-                "\"link%d\", \"in_parent\": {\"translation\": [%.17g, 0, 0]}, "
-                "\"coordinates\": [\"q%d\"]}%s\n",
-                i + 1, parent[i], i + 1, at[i], i + 1, i < 2 ? "," : "");
-    fprintf(f, " ],\n \"muscles\": [\n");
-    for (int i = 0; i < (extensors == 1 ? 6 : extensors == 2 ? 2 : 3); ++i) {
-        int j = i % 3;
-        fprintf(f,
-                "  %s{\"name\": \"m%d%s\", \"class\": \"PathActuator\", \"max_isometric_force\": "
-                "%.17g, \"path_points\": [\n"
-                "    {\"name\": \"o\", \"body\": \"%s\", \"location\": [%.17g, %.17g, 0]},\n"
-                "    {\"name\": \"i\", \"body\": \"link%d\", \"location\": [%.17g, 0, 0]}]}\n",
-                i ? "," : "", j + 1, i < 3 ? "f" : "e", F0[j], parent[j], at[j],
-                i < 3 ? HGT[j] : -HGT[j], j + 1, BB[j]);
-    }
-    fprintf(f, " ]}\n");
-    fclose(f);
-}
-
+/* The arm of tlbf_test_arm3.h: flexors only, flexor-extensor pairs, or the
+ * first two flexors (extensors 0, 1, 2). */
 static const char *arm3_path(int extensors)
 {
     static char path[3][4096];
     const char *suffix[3] = {"", "_pairs", "_no_m3"};
     snprintf(path[extensors], sizeof path[0], "%s/arm3%s.json", tlbf_test_tmpdir(),
              suffix[extensors]);
-    write_arm3(path[extensors], extensors);
+    tlbf_test_write_arm3(path[extensors], extensors == 1 ? 6 : extensors == 2 ? 2 : 3, "");
     return path[extensors];
 }
 
@@ -101,32 +52,37 @@ static const char *arm3_path(int extensors)
 static double arm3_effort(double psi, const double xo[2], int branch, double M, int extensors,
                           double q[3])
 {
-    double w[2] = {xo[0] - LEN[2] * cos(psi), xo[1] - LEN[2] * sin(psi)};
+    double w[2] = {xo[0] - ARM3_LEN[2] * cos(psi), xo[1] - ARM3_LEN[2] * sin(psi)};
     double c2 =
-        (w[0] * w[0] + w[1] * w[1] - LEN[0] * LEN[0] - LEN[1] * LEN[1]) / (2 * LEN[0] * LEN[1]);
+        (w[0] * w[0] + w[1] * w[1] - ARM3_LEN[0] * ARM3_LEN[0] - ARM3_LEN[1] * ARM3_LEN[1]) /
+        (2 * ARM3_LEN[0] * ARM3_LEN[1]);
     if (fabs(c2) > 1) return NAN;
     q[1] = branch * acos(c2);
-    q[0] = atan2(w[1], w[0]) - atan2(LEN[1] * sin(q[1]), LEN[0] + LEN[1] * cos(q[1]));
+    q[0] =
+        atan2(w[1], w[0]) - atan2(ARM3_LEN[1] * sin(q[1]), ARM3_LEN[0] + ARM3_LEN[1] * cos(q[1]));
     q[2] = psi - q[0] - q[1];
     double a1 = q[0], a2 = q[0] + q[1];
-    double e[2] = {LEN[0] * cos(a1), LEN[0] * sin(a1)};
-    double xc1 = MC[0] * cos(a1), xc2 = e[0] + MC[1] * cos(a2), xc3 = w[0] + MC[2] * cos(psi);
-    double tau[3] = {G0 * (MASS[0] * xc1 + MASS[1] * xc2 + MASS[2] * xc3 + M * xo[0]),
-                     G0 * (MASS[1] * (xc2 - e[0]) + MASS[2] * (xc3 - e[0]) + M * (xo[0] - e[0])),
-                     G0 * (MASS[2] * (xc3 - w[0]) + M * (xo[0] - w[0]))};
+    double e[2] = {ARM3_LEN[0] * cos(a1), ARM3_LEN[0] * sin(a1)};
+    double xc1 = ARM3_MC[0] * cos(a1), xc2 = e[0] + ARM3_MC[1] * cos(a2),
+           xc3 = w[0] + ARM3_MC[2] * cos(psi);
+    double tau[3] = {
+        ARM3_G0 * (ARM3_MASS[0] * xc1 + ARM3_MASS[1] * xc2 + ARM3_MASS[2] * xc3 + M * xo[0]),
+        ARM3_G0 * (ARM3_MASS[1] * (xc2 - e[0]) + ARM3_MASS[2] * (xc3 - e[0]) + M * (xo[0] - e[0])),
+        ARM3_G0 * (ARM3_MASS[2] * (xc3 - w[0]) + M * (xo[0] - w[0]))};
     double U = 0;
     for (int j = 0; j < 3; ++j) {
-        double hb = HGT[j] * BB[j], bh2 = BB[j] * BB[j] + HGT[j] * HGT[j];
+        double hb = ARM3_HGT[j] * ARM3_BB[j],
+               bh2 = ARM3_BB[j] * ARM3_BB[j] + ARM3_HGT[j] * ARM3_HGT[j];
         double r = tau[j] > 0 ? hb * cos(q[j]) / sqrt(bh2 - 2 * hb * sin(q[j]))
                               : -hb * cos(q[j]) / sqrt(bh2 + 2 * hb * sin(q[j]));
         if (fabs(q[j]) > 1.4 || (!extensors && !(tau[j] > 0))) return NAN;
-        double a = tau[j] / (F0[j] * r);
+        double a = tau[j] / (ARM3_F0[j] * r);
         U += a * a;
     }
     return U;
 }
 
-/* A workspace on the arm (parameter: q3, no physiology: F_ii = F0). */
+/* A workspace on the arm (parameter: q3, no physiology: F_ii = ARM3_F0). */
 static tlbf_system *arm3_system(int extensors)
 {
     tlbf_model_desc d;
@@ -145,7 +101,7 @@ static tlbf_posture *arm3_workspace(tlbf_system *sys)
     tlbf_posture_options o;
     tlbf_posture_options_default(&o);
     o.hand_body = tlbf_model_find_body(tlbf_system_desc(sys), "link3");
-    o.hand_station[0] = LEN[2];
+    o.hand_station[0] = ARM3_LEN[2];
     o.parameter.coordinate = 2;
     o.effort.physiology = 0;
     tlbf_posture *ws = NULL;
@@ -190,7 +146,7 @@ static void test_hand_load_is_potential_gradient_arm3(void **state)
     tlbf_system *sys = arm3_system(1);
     tlbf_state *st = NULL;
     assert_int_equal(tlbf_state_create(sys, &st, NULL), 0);
-    const double p[3] = {LEN[2], 0, 0}, q[3] = {0.4, 0.7, -0.3};
+    const double p[3] = {ARM3_LEN[2], 0, 0}, q[3] = {0.4, 0.7, -0.3};
     assert_below(load_fd_error(sys, st, 3, p, q, 2.5), 1e-7);
     tlbf_state_free(st);
     tlbf_system_free(sys);
@@ -669,7 +625,7 @@ static tlbf_system *arm3_reach_system(void)
 {
     char path[4096];
     snprintf(path, sizeof path, "%s/arm3_reach.json", tlbf_test_tmpdir());
-    write_arm3(path, 1);
+    tlbf_test_write_arm3(path, 6, "");
     char cmd[9000];
     snprintf(cmd, sizeof cmd,
              "sed -i 's/\"max_isometric_force\": \\([0-9]*\\),/\"max_isometric_force\": \\1, "

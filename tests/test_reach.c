@@ -22,6 +22,7 @@
  *     step bound (its samples so far are written). */
 #define _POSIX_C_SOURCE 200809L
 #include "tlbf_test_util.h"
+#include "tlbf_test_arm3.h"
 #include "tlbf_analysis.h"
 #include "tlbf_control.h"
 
@@ -36,57 +37,17 @@
 
 /* ------------------------------------------------ the planar 3-link arm */
 
-/* Links along x at q = 0, pins about z, gravity -y, point masses at MC. At
- * each joint a flexor runs straight from H above the joint (proximal body) to
- * B along the distal link, l+ = sqrt(B^2 + H^2 - 2 H B sin q), and an
- * extensor from H below, l- = sqrt(B^2 + H^2 + 2 H B sin q). Rest length
+/* The arm of tlbf_test_arm3.h with flexor-extensor pairs whose rest length
  * l_o = optimal fibre + tendon slack = LO. */
-static const double LEN[3] = {0.3, 0.25, 0.2}, MASS[3] = {2.0, 1.5, 0.5};
-static const double MC[3] = {0.15, 0.12, 0.1}, HGT[3] = {0.05, 0.04, 0.03};
-static const double BB[3] = {0.1, 0.08, 0.06}, F0[3] = {3000, 2000, 1000};
 static const double LO = 0.09;
 
 static const char *arm_path(void)
 {
     static char path[4096];
     snprintf(path, sizeof path, "%s/arm3_r1.json", tlbf_test_tmpdir());
-    FILE *f = fopen(path, "w");
-    assert_non_null(f);
-    fprintf(f,
-            "{\"format\": \"tlbf-model-1\", \"name\": \"arm3\", \"gravity\": [0, -9.80665, 0],\n"
-            " \"bodies\": [\n");
-    for (int i = 0; i < 3; ++i)
-        fprintf(f,
-                "  {\"name\": \"link%d\", \"mass\": %.17g, \"mass_center\": [%.17g, 0, 0], "
-                "\"inertia\": [0.001, 0.001, 0.001, 0, 0, 0]}%s\n",
-                i + 1, MASS[i], MC[i], i < 2 ? "," : "");
-    fprintf(f,
-            " ],\n \"coordinates\": [\n"
-            "  {\"name\": \"q1\", \"range\": [-1.5, 1.5]},\n"
-            "  {\"name\": \"q2\", \"range\": [-2.5, 2.5]},\n"
-            "  {\"name\": \"q3\", \"range\": [-2.5, 2.5]}],\n \"joints\": [\n");
-    const char *parent[3] = {"ground", "link1", "link2"};
-    double at[3] = {0, LEN[0], LEN[1]};
-    for (int i = 0; i < 3; ++i)
-        fprintf(f,
-                "  {\"name\": \"j%d\", \"type\": \"pin\", \"parent\": \"%s\", \"child\": "
-                "\"link%d\", \"in_parent\": {\"translation\": [%.17g, 0, 0]}, "
-                "\"coordinates\": [\"q%d\"]}%s\n",
-                i + 1, parent[i], i + 1, at[i], i + 1, i < 2 ? "," : "");
-    fprintf(f, " ],\n \"muscles\": [\n");
-    for (int i = 0; i < 6; ++i) {
-        int j = i % 3;
-        fprintf(f,
-                "  %s{\"name\": \"m%d%s\", \"class\": \"PathActuator\", \"max_isometric_force\": "
-                "%.17g, \"optimal_fiber_length\": 0.05, \"tendon_slack_length\": 0.04, "
-                "\"max_contraction_velocity\": 10, \"path_points\": [\n"
-                "    {\"name\": \"o\", \"body\": \"%s\", \"location\": [%.17g, %.17g, 0]},\n"
-                "    {\"name\": \"i\", \"body\": \"link%d\", \"location\": [%.17g, 0, 0]}]}\n",
-                i ? "," : "", j + 1, i < 3 ? "f" : "e", F0[j], parent[j], at[j],
-                i < 3 ? HGT[j] : -HGT[j], j + 1, BB[j]);
-    }
-    fprintf(f, " ]}\n");
-    fclose(f);
+    tlbf_test_write_arm3(path, 6,
+                         ", \"optimal_fiber_length\": 0.05, \"tendon_slack_length\": 0.04, "
+                         "\"max_contraction_velocity\": 10");
     return path;
 }
 
@@ -135,8 +96,9 @@ static double lengths_Us(const double q[3])
     double U = 0;
     for (int j = 0; j < 3; ++j)
         for (int sgn = -1; sgn <= 1; sgn += 2) {
-            double hb = HGT[j] * BB[j];
-            double l = sqrt(BB[j] * BB[j] + HGT[j] * HGT[j] + sgn * 2 * hb * sin(q[j]));
+            double hb = ARM3_HGT[j] * ARM3_BB[j];
+            double l = sqrt(ARM3_BB[j] * ARM3_BB[j] + ARM3_HGT[j] * ARM3_HGT[j] +
+                            sgn * 2 * hb * sin(q[j]));
             U += (l - LO) / LO * ((l - LO) / LO);
         }
     return U;
@@ -146,12 +108,14 @@ static double lengths_Us(const double q[3])
  * (closed-form inverse kinematics on the elbow branch sign(q2) = branch). */
 static int arm_ik(double psi, const double xo[2], int branch, double q[3])
 {
-    double w[2] = {xo[0] - LEN[2] * cos(psi), xo[1] - LEN[2] * sin(psi)};
+    double w[2] = {xo[0] - ARM3_LEN[2] * cos(psi), xo[1] - ARM3_LEN[2] * sin(psi)};
     double c2 =
-        (w[0] * w[0] + w[1] * w[1] - LEN[0] * LEN[0] - LEN[1] * LEN[1]) / (2 * LEN[0] * LEN[1]);
+        (w[0] * w[0] + w[1] * w[1] - ARM3_LEN[0] * ARM3_LEN[0] - ARM3_LEN[1] * ARM3_LEN[1]) /
+        (2 * ARM3_LEN[0] * ARM3_LEN[1]);
     if (fabs(c2) > 1) return 0;
     q[1] = branch * acos(c2);
-    q[0] = atan2(w[1], w[0]) - atan2(LEN[1] * sin(q[1]), LEN[0] + LEN[1] * cos(q[1]));
+    q[0] =
+        atan2(w[1], w[0]) - atan2(ARM3_LEN[1] * sin(q[1]), ARM3_LEN[0] + ARM3_LEN[1] * cos(q[1]));
     q[2] = psi - q[0] - q[1];
     return 1;
 }
@@ -192,8 +156,8 @@ static double tangent_gradient(const double q[3])
     for (int j = 0; j < 3; ++j) {
         J[0][j] = J[1][j] = 0;
         for (int i = j; i < 3; ++i) {
-            J[0][j] -= LEN[i] * sin(a[i]);
-            J[1][j] += LEN[i] * cos(a[i]);
+            J[0][j] -= ARM3_LEN[i] * sin(a[i]);
+            J[1][j] += ARM3_LEN[i] * cos(a[i]);
         }
     }
     double t[3] = {J[0][1] * J[1][2] - J[0][2] * J[1][1], J[0][2] * J[1][0] - J[0][0] * J[1][2],
@@ -493,12 +457,13 @@ static void test_converges_on_shoulder(void **state)
         U[k] = shoulder_Us_at(ws, law, sc.sys, sc.targets, e0 + offsets[k], q);
     }
     const double slope = (U[3] - U[1]) / (2 * h), curv = (U[3] - 2 * U[2] + U[1]) / (h * h);
-    print_message("R1 shoulder (fig13.json, %.2g s): hand %.2e m from x_f, U_s %.6f -> %.10f; "
-                  "along the manifold dU_s/d elv_angle %.2e (curvature %.3g), library |Z^T grad "
-                  "U_s| %.2e; U_s at elv_angle -+0.1 rad: %.6f %.6f (re-projected: %+.1e); %ld steps, "
-                  "%.2f s CPU\n",
-                  sc.reach_r1.duration, res.target_error, res.Us[0], Uf, slope, curv,
-                  res.null_gradient, U[0], U[4], U[2] - Uf, res.steps, res.cpu_seconds);
+    print_message(
+        "R1 shoulder (fig13.json, %.2g s): hand %.2e m from x_f, U_s %.6f -> %.10f; "
+        "along the manifold dU_s/d elv_angle %.2e (curvature %.3g), library |Z^T grad "
+        "U_s| %.2e; U_s at elv_angle -+0.1 rad: %.6f %.6f (re-projected: %+.1e); %ld steps, "
+        "%.2f s CPU\n",
+        sc.reach_r1.duration, res.target_error, res.Us[0], Uf, slope, curv, res.null_gradient, U[0],
+        U[4], U[2] - Uf, res.steps, res.cpu_seconds);
     assert_below(res.target_error, 1e-6);
     assert_int_equal(res.first_out_of_range, -1);
     /* re-projecting the final posture (1.8e-7 m off x_f at the run's
