@@ -281,21 +281,34 @@ static void test_law_is_decoupled_arm(void **state)
 
 /* The same identities on the shipped constrained shoulder (fig13.json):
  * Lambda_c, Theta and N_c^T of docs/math.md sec. 4, the girdle passive. */
+/* The shipped fig13.json, its posture workspace (with `parameter`, when not
+ * NULL, the family coordinate) and its R1 law. */
+static void open_fig13(tlbf_posture_scenario *sc, const char *parameter, tlbf_posture **ws,
+                       tlbf_reach_r1 **law)
+{
+    tlbf_error err = {0};
+    if (tlbf_posture_scenario_read(tlbf_test_source("models/scenarios/fig13.json"), sc, NULL, &err))
+        fail_msg("%s", err.message);
+    assert_int_equal(sc->reach_method, TLBF_REACH_METHOD_BOTH);
+    if (parameter) {
+        sc->opt.parameter.type = TLBF_POSTURE_PARAM_COORDINATE;
+        sc->opt.parameter.coordinate =
+            tlbf_model_find_coordinate(tlbf_system_desc(sc->sys), parameter);
+        assert_true(sc->opt.parameter.coordinate >= 0);
+    }
+    assert_int_equal(tlbf_posture_create(sc->sys, &sc->opt, ws, &err), 0);
+    if (tlbf_reach_r1_create(*ws, sc->opt.hand_body, sc->opt.hand_station, &sc->reach_r1,
+                             sc->targets, law, &err))
+        fail_msg("%s", err.message);
+}
+
 static void test_law_is_decoupled_shoulder(void **state)
 {
     (void)state;
     tlbf_posture_scenario sc;
-    tlbf_error err = {0};
-    if (tlbf_posture_scenario_read(tlbf_test_source("models/scenarios/fig13.json"), &sc, NULL,
-                                   &err))
-        fail_msg("%s", err.message);
-    assert_int_equal(sc.reach_method, TLBF_REACH_METHOD_BOTH);
     tlbf_posture *ws = NULL;
-    assert_int_equal(tlbf_posture_create(sc.sys, &sc.opt, &ws, &err), 0);
     tlbf_reach_r1 *law = NULL;
-    if (tlbf_reach_r1_create(ws, sc.opt.hand_body, sc.opt.hand_station, &sc.reach_r1, sc.targets,
-                             &law, &err))
-        fail_msg("%s", err.message);
+    open_fig13(&sc, NULL, &ws, &law);
     int n = tlbf_system_n(sc.sys);
     assert_true(tlbf_system_nc(sc.sys) > 0);
     double *q = calloc((size_t)n, sizeof *q), *u = calloc((size_t)n, sizeof *u), acc = 0, null = 0;
@@ -429,20 +442,11 @@ static void test_converges_on_shoulder(void **state)
 {
     (void)state;
     tlbf_posture_scenario sc;
-    tlbf_error err = {0};
-    if (tlbf_posture_scenario_read(tlbf_test_source("models/scenarios/fig13.json"), &sc, NULL,
-                                   &err))
-        fail_msg("%s", err.message);
-    const int elv = tlbf_model_find_coordinate(tlbf_system_desc(sc.sys), "elv_angle");
-    assert_true(elv >= 0);
-    sc.opt.parameter.type = TLBF_POSTURE_PARAM_COORDINATE;
-    sc.opt.parameter.coordinate = elv;
     tlbf_posture *ws = NULL;
-    assert_int_equal(tlbf_posture_create(sc.sys, &sc.opt, &ws, &err), 0);
     tlbf_reach_r1 *law = NULL;
-    if (tlbf_reach_r1_create(ws, sc.opt.hand_body, sc.opt.hand_station, &sc.reach_r1, sc.targets,
-                             &law, &err))
-        fail_msg("%s", err.message);
+    open_fig13(&sc, "elv_angle", &ws, &law);
+    const int elv = sc.opt.parameter.coordinate;
+    tlbf_error err = {0};
     tlbf_reach_r1_result res;
     if (tlbf_reach_r1_run(law, sc.q0, &res, &err)) fail_msg("%s", err.message);
     const int n = tlbf_system_n(sc.sys);
