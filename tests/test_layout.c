@@ -410,20 +410,6 @@ static int is_source_name(const char *name)
         (!strcmp(dot, ".c") || !strcmp(dot, ".h") || !strcmp(dot, ".cpp") || !strcmp(dot, ".hpp"));
 }
 
-static char *read_text(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long size = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = malloc((size_t)size + 1);
-    size_t got = fread(text, 1, (size_t)size, f);
-    text[got] = '\0';
-    fclose(f);
-    return text;
-}
-
 static int is_build_dir(const char *abs)
 {
     char probe[1500];
@@ -452,7 +438,7 @@ static void walk(const char *rel)
             files = realloc(files, (size_t)(n_files + 1) * sizeof *files);
             source_file *f = &files[n_files++];
             snprintf(f->path, sizeof f->path, "%s", child_rel);
-            f->text = read_text(child_abs);
+            f->text = tlbf_test_read_file(child_abs, NULL);
             assert_non_null(f->text);
             f->lines = 0;
             for (const char *p = f->text; *p; ++p)
@@ -494,7 +480,7 @@ static int n_allow;
 
 static void read_allow_list(void)
 {
-    char *text = read_text(TLBF_SOURCE_DIR "/tests/layout_allow.txt");
+    char *text = tlbf_test_read_file(TLBF_SOURCE_DIR "/tests/layout_allow.txt", NULL);
     if (!text) return;
     for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
         char *hash = strchr(line, '#');
@@ -871,7 +857,7 @@ static int folder_has_sources(const char *folder)
 static void test_architecture_doc(void **state)
 {
     (void)state;
-    char *doc = read_text(TLBF_SOURCE_DIR "/docs/architecture.md");
+    char *doc = tlbf_test_read_file(TLBF_SOURCE_DIR "/docs/architecture.md", NULL);
     assert_non_null(doc);
     int missing = 0, folders = 0;
     /* every top-level folder with sources, and every folder of core/ */

@@ -627,22 +627,6 @@ static void test_planar_slider(void **state)
     tlbf_model_desc_free(&d);
 }
 
-static char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    assert_non_null(f);
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = malloc((size_t)n + 1);
-    assert_non_null(buf);
-    assert_int_equal(fread(buf, 1, (size_t)n, f), (size_t)n);
-    fclose(f);
-    buf[n] = '\0';
-    *len = (size_t)n;
-    return buf;
-}
-
 static void test_v3_defaults_and_memory(void **state)
 {
     (void)state;
@@ -678,7 +662,8 @@ static void test_v3_defaults_and_memory(void **state)
 
     /* the same text from memory gives the same description */
     size_t len;
-    char *buf = slurp(path, &len);
+    char *buf = tlbf_test_read_file(path, &len);
+    assert_non_null(buf);
     tlbf_error err;
     assert_int_equal(tlbf_model_read_osim_memory(buf, len, "mem.osim", NULL, &dm, &nm, &err), 0);
     assert_true(tlbf_model_desc_equal(&d, &dm));

@@ -455,18 +455,6 @@ static void test_convert_validates(void **state)
     free(in);
 }
 
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    assert_non_null(f);
-    char *buf = calloc(1, 1 << 16);
-    assert_non_null(buf);
-    size_t n = fread(buf, 1, (1 << 16) - 1, f);
-    buf[n] = '\0';
-    fclose(f);
-    return buf;
-}
-
 static void test_convert_refuses_its_input(void **state)
 {
     (void)state;
@@ -491,7 +479,7 @@ static void test_convert_refuses_its_input(void **state)
                  "tlbf: error: %s: is the input model %s; refusing to overwrite it\n", outs[i], in);
         assert_string_equal(log, expect);
         free(log);
-        char *now = slurp(in);
+        char *now = tlbf_test_slurp(in);
         assert_string_equal(now, text);
         free(now);
     }

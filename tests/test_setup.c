@@ -218,30 +218,6 @@ static void test_arm26_tutorial_setups(void **state)
 }
 
 /* the whole text of a file (malloc'd) */
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = malloc((size_t)n + 1);
-    if (text && fread(text, 1, (size_t)n, f) != (size_t)n) n = 0;
-    if (text) text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-static void assert_same_file(const char *a, const char *b)
-{
-    char *ta = slurp(a), *tb = slurp(b);
-    assert_non_null(ta);
-    assert_non_null(tb);
-    if (strcmp(ta, tb) != 0) fail_msg("%s and %s differ", a, b);
-    free(ta);
-    free(tb);
-}
-
 #define SO_REF "arm26/reference_results_opensim-models/"
 
 /* `tlbf so --setup` on the tutorial's setup gives, bit for bit, the run with the
@@ -274,7 +250,7 @@ static void test_cli_so_setup_equals_command_line(void **state)
     char a[4096], b[4096];
     snprintf(a, sizeof a, "%s/by_setup/arm26_StaticOptimization_activation.sto", dir);
     snprintf(b, sizeof b, "%s/by_hand/arm26_StaticOptimization_activation.sto", dir);
-    assert_same_file(a, b);
+    tlbf_test_assert_same_file(a, b);
     tlbf_table mine, theirs;
     tlbf_error err;
     assert_int_equal(tlbf_table_read(a, &mine, &err), 0);
@@ -298,7 +274,7 @@ static void test_cli_so_setup_equals_command_line(void **state)
     tlbf_table_free(&theirs);
 
     /* the setup turned nonphysiological equals --no-physiology */
-    char *text = slurp(setup);
+    char *text = tlbf_test_slurp(setup);
     assert_non_null(text);
     char *at = strstr(text, "<use_muscle_physiology> true");
     assert_non_null(at);
@@ -314,7 +290,7 @@ static void test_cli_so_setup_equals_command_line(void **state)
     assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
     snprintf(a, sizeof a, "%s/np_setup/arm26_StaticOptimization_force.sto", dir);
     snprintf(b, sizeof b, "%s/np_hand/arm26_StaticOptimization_force.sto", dir);
-    assert_same_file(a, b);
+    tlbf_test_assert_same_file(a, b);
 }
 
 /* a file the setup names but that is not there, the wrong tool, no setup at all */
@@ -374,7 +350,7 @@ static void test_cli_forward_setup(void **state)
     char a[4096], b[4096];
     snprintf(a, sizeof a, "%s/fw_setup/arm26_states.sto", dir);
     snprintf(b, sizeof b, "%s/fw_hand/arm26_states.sto", dir);
-    assert_same_file(a, b);
+    tlbf_test_assert_same_file(a, b);
 }
 
 /* `tlbf invdyn --setup` on the tutorial's inverse dynamics setup: the run with
@@ -394,7 +370,7 @@ static void test_cli_invdyn_setup(void **state)
     assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
     snprintf(args, sizeof args, "invdyn '%s' '%s' --lowpass 6 --out '%s'", model, motion, b);
     assert_int_equal(tlbf_test_run_tlbf(args, NULL, NULL), 0);
-    assert_same_file(a, b);
+    tlbf_test_assert_same_file(a, b);
 }
 
 int main(int argc, char **argv)

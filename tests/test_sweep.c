@@ -227,29 +227,10 @@ static const char *grid_scenario(void)
     return grid_scenario_sized("grid.json", "[0, 1.5, 3]", 12);
 }
 
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) fail_msg("cannot read %s", path);
-    char *text = calloc(1 << 22, 1);
-    size_t n = fread(text, 1, (1 << 22) - 1, f);
-    text[n] = 0;
-    fclose(f);
-    return text;
-}
-
 static void same_files(const char *dir_a, const char *dir_b)
 {
-    const char *names[2] = {"effort.csv", "summary.json"};
-    for (int i = 0; i < 2; ++i) {
-        char a[4096], b[4096];
-        snprintf(a, sizeof a, "%s/%s", dir_a, names[i]);
-        snprintf(b, sizeof b, "%s/%s", dir_b, names[i]);
-        char *ta = slurp(a), *tb = slurp(b);
-        if (strcmp(ta, tb) != 0) fail_msg("%s and %s differ", a, b);
-        free(ta);
-        free(tb);
-    }
+    const char *const names[2] = {"effort.csv", "summary.json"};
+    tlbf_test_assert_same_files(dir_a, dir_b, names, 2);
 }
 
 static void run_posture(const char *prefix, const char *scenario, const char *out,
@@ -289,7 +270,7 @@ static void test_posture_threads_and_resume_match_serial(void **state)
      * unit lines (in whatever order they finished), the rest recomputed */
     run_posture("", sc, resumed, "--threads 2 --restart", NULL);
     snprintf(journal, sizeof journal, "%s/sweep.journal", resumed);
-    char *text = slurp(journal);
+    char *text = tlbf_test_slurp(journal);
     char *p = text;
     for (int lines = 0; *p && lines < 6; ++p)
         lines += *p == '\n';

@@ -108,29 +108,10 @@ static void test_draws(void **state)
     tlbf_study_free(&st);
 }
 
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) fail_msg("cannot read %s", path);
-    char *text = calloc(1 << 22, 1);
-    size_t n = fread(text, 1, (1 << 22) - 1, f);
-    text[n] = 0;
-    fclose(f);
-    return text;
-}
-
 static void same_files(const char *dir_a, const char *dir_b)
 {
-    const char *names[2] = {"study.csv", "summary.json"};
-    for (int i = 0; i < 2; ++i) {
-        char a[4200], b[4200];
-        snprintf(a, sizeof a, "%s/%s", dir_a, names[i]);
-        snprintf(b, sizeof b, "%s/%s", dir_b, names[i]);
-        char *ta = slurp(a), *tb = slurp(b);
-        if (strcmp(ta, tb) != 0) fail_msg("%s and %s differ", a, b);
-        free(ta);
-        free(tb);
-    }
+    const char *const names[2] = {"study.csv", "summary.json"};
+    tlbf_test_assert_same_files(dir_a, dir_b, names, 2);
 }
 
 static char *run_study(const char *prefix, const char *study, const char *out, const char *extra,
@@ -168,7 +149,7 @@ static void test_parallel_and_resumed_match_serial(void **state)
     /* a run cut to its first 4 units resumes the other 6 */
     free(run_study("", study, resumed, "--threads 2 --restart --quiet", 0));
     snprintf(journal, sizeof journal, "%s/sweep.journal", resumed);
-    char *text = slurp(journal), *p = text;
+    char *text = tlbf_test_slurp(journal), *p = text;
     for (int lines = 0; *p && lines < 5; ++p)
         lines += *p == '\n';
     FILE *f = fopen(journal, "w");
@@ -204,7 +185,7 @@ static void read_so_tables(const char *dir, tlbf_table *act, tlbf_table *force)
 /* Field `column` of row `unit` of a CSV with a header line. */
 static double csv_field(const char *csv, int unit, const char *column)
 {
-    char *text = slurp(csv);
+    char *text = tlbf_test_slurp(csv);
     char *line = strtok(text, "\n");
     int col = -1, k = 0;
     for (char *p = line; p; ++k) {

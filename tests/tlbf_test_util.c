@@ -91,6 +91,53 @@ const char *tlbf_test_exe(void)
     return exe && *exe ? exe : TLBF_BINARY_DIR "/tlbf";
 }
 
+char *tlbf_test_read_file(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    char *text = NULL;
+    long n = -1;
+    if (fseek(f, 0, SEEK_END) == 0) n = ftell(f);
+    if (n >= 0 && fseek(f, 0, SEEK_SET) == 0) text = malloc((size_t)n + 1);
+    if (text && fread(text, 1, (size_t)n, f) != (size_t)n) {
+        free(text);
+        text = NULL;
+    }
+    fclose(f);
+    if (!text) return NULL;
+    text[n] = '\0';
+    if (len) *len = (size_t)n;
+    return text;
+}
+
+char *tlbf_test_slurp(const char *path)
+{
+    char *text = tlbf_test_read_file(path, NULL);
+    if (!text) fail_msg("cannot read %s", path);
+    return text;
+}
+
+void tlbf_test_assert_same_file(const char *a, const char *b)
+{
+    size_t na = 0, nb = 0;
+    char *ta = tlbf_test_read_file(a, &na), *tb = tlbf_test_read_file(b, &nb);
+    if (!ta || !tb) fail_msg("cannot read %s", ta ? b : a);
+    if (na != nb || memcmp(ta, tb, na) != 0) fail_msg("%s and %s differ", a, b);
+    free(ta);
+    free(tb);
+}
+
+void tlbf_test_assert_same_files(const char *dir_a, const char *dir_b, const char *const *names,
+                                 int n)
+{
+    for (int i = 0; i < n; ++i) {
+        char a[4200], b[4200];
+        snprintf(a, sizeof a, "%s/%s", dir_a, names[i]);
+        snprintf(b, sizeof b, "%s/%s", dir_b, names[i]);
+        tlbf_test_assert_same_file(a, b);
+    }
+}
+
 const char *tlbf_test_tmpdir(void)
 {
     static char dir[4096];

@@ -34,6 +34,16 @@ int tlbf_test_run(const char *command, char **output);
 /* Run `tlbf ARGS` (the program under test), returning the exit status;
  * stdout into *out and stderr into *errout apart (either may be NULL). */
 int tlbf_test_run_tlbf(const char *args, char **out, char **errout);
+/* The whole file, malloc'd and NUL-terminated (*len its size when len is not
+ * NULL); NULL when it cannot be read. */
+char *tlbf_test_read_file(const char *path, size_t *len);
+/* The same, failing the test when the file cannot be read. */
+char *tlbf_test_slurp(const char *path);
+/* Fail unless the two files (or the files `names` in the two folders) are
+ * byte for byte the same. */
+void tlbf_test_assert_same_file(const char *a, const char *b);
+void tlbf_test_assert_same_files(const char *dir_a, const char *dir_b, const char *const *names,
+                                 int n);
 /* max |a - b| / max(scale, max|b|) */
 double tlbf_test_rel_diff(const double *a, const double *b, size_t n, double scale);
 
