@@ -20,8 +20,8 @@ static void help(void)
 {
     printf(
         "usage: tlbf effort MODEL --state FILE [--time T] [--variant V] [--load COORD=VALUE ...]\n"
-        "                   [--solver S] [--no-physiology] [--isometric] [--json] [--out FILE]\n"
-        "                   [--strict]\n\n"
+        "                   [--solver S] [--no-physiology] [--physiology opensim2|opensim4]\n"
+        "                   [--isometric] [--json] [--out FILE] [--strict]\n\n"
         "The muscle effort at one state (docs/math.md eqs. (47)-(52)): the activations a that\n"
         "hold the model against gravity (and the loads) on its constraint manifold,\n"
         "E^T (B^T a + tau_passive) = E^T (g(q) + tau_load), B^T = -L^T F:\n"
@@ -30,7 +30,9 @@ static void help(void)
         "  the muscular capacity C = E^T L^T F F^T L E (49), one row and column per\n"
         "  independent coordinate.\n"
         "F_ii is the muscle's active force gain at the state (rigid tendon,\n"
-        "force-length-velocity), or its maximum isometric force with --no-physiology.\n\n"
+        "force-length-velocity), or its maximum isometric force with --no-physiology;\n"
+        "for .osim files of version below 30000 with Thelen2003Muscles, OpenSim 2's force per\n"
+        "unit activation, as tlbf so (a note says so).\n\n"
         "  --state FILE      .sto/.mot: a column per coordinate (its name, or OpenSim's\n"
         "                    /jointset/<joint>/<coord>/value) and optionally speeds\n"
         "                    (/.../speed); inDegrees=yes angles are converted\n"
@@ -40,6 +42,10 @@ static void help(void)
         "                    repeatable\n"
         "  --solver S        sphere (default), active-set, ipopt or sphere-literal\n"
         "  --no-physiology   F_ii = maximum isometric force, no passive force\n"
+        "  --physiology R    F_ii's formula: 'opensim4' (rigid tendon, active gain) or\n"
+        "                    'opensim2' (isometric force with elastic tendon, passive force\n"
+        "                    included, times a generic force-velocity factor: OpenSim 2's\n"
+        "                    static optimization); default: the model file decides, as tlbf so\n"
         "  --isometric       speeds taken as 0 (no force-velocity effect)\n"
         "  --json            print the result as JSON instead of text\n"
         "  --out FILE        also write the JSON to FILE\n"
@@ -301,6 +307,18 @@ static int effort_options(const tlbf_cli_option *o, tlbf_effort_options *eo)
     }
     eo->physiology = o[4].value == NULL;
     eo->speed_scale = o[5].value ? 0.0 : 1.0;
+    const char *rules = o[9].value;
+    if (rules && strcmp(rules, "opensim2") == 0)
+        eo->rules = TLBF_OPENSIM_2;
+    else if (rules && strcmp(rules, "opensim4") == 0)
+        eo->rules = TLBF_OPENSIM_4;
+    else if (rules)
+        return tlbf_cli_error("effort: --physiology is 'opensim2' or 'opensim4', not '%s'", rules),
+               TLBF_EXIT_USAGE;
+    if (rules && !eo->physiology)
+        return tlbf_cli_error("effort: --physiology %s and --no-physiology exclude each other",
+                              rules),
+               TLBF_EXIT_USAGE;
     return 0;
 }
 
@@ -324,6 +342,11 @@ static int run(const char *model, const tlbf_cli_option *o, int n_loads, const c
         code = tlbf_cli_report(&err);
         goto done;
     }
+    if (eo.physiology && eo.rules == TLBF_OPENSIM_AUTO && tlbf_effort_rules(ws) == TLBF_OPENSIM_2)
+        tlbf_cli_note("effort: %s: an OpenSim 2 document whose muscles are all Thelen2003Muscle: "
+                      "F_ii is OpenSim 2's isokinetic force per unit activation, as tlbf so "
+                      "(--physiology opensim4 gives OpenSim 4's)",
+                      model);
     out.r = tlbf_muscle_set_count(set);
     out.n = tlbf_system_n(sys);
     out.p = tlbf_muscle_set_n_independent(set);
@@ -339,6 +362,10 @@ static int run(const char *model, const tlbf_cli_option *o, int n_loads, const c
         goto done;
     }
     json_t *j = to_json(set, sys, st, &out, model, o[2].value);
+    json_object_set_new(j, "physiology",
+                        json_string(!eo.physiology                                ? "none"
+                                        : tlbf_effort_rules(ws) == TLBF_OPENSIM_2 ? "opensim2"
+                                                                                  : "opensim4"));
     if (o[6].value) {
         char *text = json_dumps(j, JSON_INDENT(2) | JSON_REAL_PRECISION(17));
         if (text) printf("%s\n", text);
@@ -379,13 +406,14 @@ int tlbf_cmd_effort(int argc, char **argv)
     const char *loads[MAX_LOADS];
     int n_loads = take_loads(&argc, argv, loads);
     if (n_loads < 0) return TLBF_EXIT_USAGE;
-    tlbf_cli_option o[] = {
-        {"--state", 1, NULL},  {"--time", 1, NULL},          {"--variant", 1, NULL},
-        {"--solver", 1, NULL}, {"--no-physiology", 0, NULL}, {"--isometric", 0, NULL},
-        {"--json", 0, NULL},   {"--out", 1, NULL},           {"--strict", 0, NULL}};
+    tlbf_cli_option o[] = {{"--state", 1, NULL},         {"--time", 1, NULL},
+                           {"--variant", 1, NULL},       {"--solver", 1, NULL},
+                           {"--no-physiology", 0, NULL}, {"--isometric", 0, NULL},
+                           {"--json", 0, NULL},          {"--out", 1, NULL},
+                           {"--strict", 0, NULL},        {"--physiology", 1, NULL}};
     const char *pos[1];
     int npos = 0, rc;
-    if (tlbf_cli_begin(argc, argv, o, 9, pos, 1, 1, &npos, help,
+    if (tlbf_cli_begin(argc, argv, o, 10, pos, 1, 1, &npos, help,
                        "effort: expected one MODEL argument (see 'tlbf effort --help')", &rc))
         return rc;
     if (!o[0].value) {

@@ -626,6 +626,163 @@ static void test_arm26_static(void **state)
     close_model(&f);
 }
 
+/* OpenSim 2's force per unit activation (rules TLBF_OPENSIM_2, as tlbf so
+ * --physiology opensim2) against OpenSim's own: at the states of the
+ * tutorial's motion (the 6 Hz filtered kinematics static optimization
+ * uses), F_ii read back from B^T = -L^T F equals OpenSim 2.3's published
+ * force / activation wherever both activations exceed 1e-3, and
+ * tau_passive is 0 since the passive force is inside F_ii. AUTO follows the
+ * model file: OpenSim 4's for this version-40000 file, OpenSim 2's once its
+ * version says 20302. */
+static void test_arm26_opensim2_rules(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(motion,
+                      "arm26/reference_results_opensim-models/InverseKinematics/"
+                      "arm26_InverseKinematics.mot");
+    TLBF_REQUIRE_DATA(ref_a,
+                      "arm26/reference_results_opensim-models/StaticOptimization/"
+                      "PhysiologicalResults/arm26_StaticOptimization_activation.sto");
+    TLBF_REQUIRE_DATA(ref_f,
+                      "arm26/reference_results_opensim-models/StaticOptimization/"
+                      "PhysiologicalResults/arm26_StaticOptimization_force.sto");
+    fixture f;
+    open_model(&f, NULL, model, NULL, NULL);
+    assert_int_equal(tlbf_effort_rules(f.ws), TLBF_OPENSIM_4);
+    tlbf_effort_options o;
+    tlbf_effort_options_default(&o);
+    o.rules = TLBF_OPENSIM_2;
+    tlbf_effort *ws2;
+    OK(tlbf_effort_create(f.m.set, &o, &ws2, &err));
+    tlbf_table t, ra, rf;
+    OK(tlbf_table_read(motion, &t, &err));
+    OK(tlbf_table_read(ref_a, &ra, &err));
+    OK(tlbf_table_read(ref_f, &rf, &err));
+    int cols[8], rot[8], col_a[16], col_f[16];
+    for (int i = 0; i < f.m.n; ++i) {
+        cols[i] = tlbf_table_find(&t, tlbf_system_coordinate_name(f.m.sys, i));
+        rot[i] = 1;
+        assert_true(cols[i] >= 0);
+    }
+    for (int i = 0; i < f.m.r; ++i) {
+        col_a[i] = tlbf_table_find(&ra, tlbf_muscle_set_desc(f.m.set, i)->name);
+        col_f[i] = tlbf_table_find(&rf, tlbf_muscle_set_desc(f.m.set, i)->name);
+        assert_true(col_a[i] >= 0 && col_f[i] >= 0);
+    }
+    tlbf_invdyn_options io = {.lowpass_hz = 6.0, .source = "arm26_InverseKinematics.mot"};
+    tlbf_kinematics kin;
+    OK(tlbf_invdyn_kinematics(&t, f.m.n, cols, rot, &io, &kin, &err));
+    double BT[8 * 16], taup[8], L[16 * 8], worst = 0;
+    int compared = 0, row = 0;
+    for (int k = 0; k < kin.n_times; ++k) {
+        while (row < ra.n_rows && ra.time[row] < kin.time[k] - 1e-6)
+            ++row;
+        if (row >= ra.n_rows || fabs(ra.time[row] - kin.time[k]) > 1e-6) continue;
+        OK(tlbf_state_set_q(f.m.sys, f.m.st, kin.q + (size_t)k * f.m.n, &err));
+        OK(tlbf_state_set_u(f.m.sys, f.m.st, kin.qd + (size_t)k * f.m.n, &err));
+        OK(tlbf_effort_matrices(ws2, f.m.st, BT, taup, &err));
+        OK(tlbf_muscle_paths(f.m.set, f.m.st, NULL, L, NULL, &err));
+        for (int j = 0; j < f.m.n; ++j)
+            assert_true(taup[j] == 0.0);
+        for (int i = 0; i < f.m.r; ++i) {
+            const double a_ref = ra.data[(size_t)row * ra.n_cols + col_a[i]];
+            const double f_ref = rf.data[(size_t)row * rf.n_cols + col_f[i]];
+            if (a_ref <= 1e-3) continue;
+            int jmax = 0;
+            for (int j = 1; j < f.m.n; ++j)
+                if (fabs(L[i + f.m.r * j]) > fabs(L[i + f.m.r * jmax])) jmax = j;
+            const double Fii = -BT[jmax + f.m.n * i] / L[i + f.m.r * jmax];
+            worst = fmax(worst, fabs(Fii - f_ref / a_ref) / (f_ref / a_ref));
+            ++compared;
+        }
+    }
+    print_message("arm26, effort's OpenSim 2 F_ii against OpenSim 2.3's force / activation: "
+                  "worst %.2e relative over %d muscle-frames\n",
+                  worst, compared);
+    assert_true(compared > 400);
+    assert_below(worst, 1e-3); /* OpenSim stops its fibre equilibrium at 0.01 N */
+    tlbf_kinematics_free(&kin);
+    tlbf_table_free(&t);
+    tlbf_table_free(&ra);
+    tlbf_table_free(&rf);
+    tlbf_effort_free(ws2);
+    close_model(&f);
+
+    /* AUTO on the same model marked as an OpenSim 2.3 document */
+    tlbf_test_muscles legacy;
+    tlbf_test_muscles_read(&legacy, NULL, model, NULL);
+    int found = 0;
+    for (int k = 0; k < legacy.d.n_metadata; ++k)
+        if (strcmp(legacy.d.metadata_keys[k], "opensim_document_version") == 0) {
+            free(legacy.d.metadata_values[k]);
+            legacy.d.metadata_values[k] = tlbf_strdup("20302");
+            found = 1;
+        }
+    assert_true(found);
+    tlbf_test_muscles_build(&legacy, TLBF_PATHS_ANALYTIC);
+    tlbf_effort *auto_ws;
+    OK(tlbf_effort_create(legacy.set, NULL, &auto_ws, &err));
+    assert_int_equal(tlbf_effort_rules(auto_ws), TLBF_OPENSIM_2);
+    tlbf_effort_free(auto_ws);
+    /* and a model with another muscle class cannot take OpenSim 2's rules */
+    tlbf_test_muscles_close(&legacy);
+}
+
+/* The CLI: --physiology opensim2 (and its JSON key), the model file's
+ * default with its note, and the bad spellings. */
+static void test_cli_physiology_rules(void **state)
+{
+    (void)state;
+    TLBF_REQUIRE_DATA(model, "arm26/arm26.osim");
+    TLBF_REQUIRE_DATA(motion,
+                      "arm26/reference_results_opensim-models/InverseKinematics/"
+                      "arm26_InverseKinematics.mot");
+    char legacy[4200], args[9000], *out = NULL, *errout = NULL, *out2 = NULL;
+    snprintf(legacy, sizeof legacy, "%s/arm26_v20302.osim", tlbf_test_tmpdir());
+    char *text = tlbf_test_slurp(model);
+    char *v = strstr(text, "Version=\"40000\"");
+    assert_non_null(v);
+    memcpy(v, "Version=\"20302\"", 15);
+    FILE *fp = fopen(legacy, "w");
+    assert_non_null(fp);
+    fputs(text, fp);
+    fclose(fp);
+    free(text);
+    snprintf(args, sizeof args, "effort '%s' --state '%s' --json --physiology opensim2", model,
+             motion);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, NULL), 0);
+    assert_non_null(strstr(out, "\"physiology\": \"opensim2\""));
+    snprintf(args, sizeof args, "effort '%s' --state '%s' --json", legacy, motion);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out2, &errout), 0);
+    assert_non_null(strstr(errout, "F_ii is OpenSim 2's isokinetic force per unit activation"));
+    /* the same numbers: only the file name differs */
+    const char *a = strstr(out, "\"U\""), *b = strstr(out2, "\"U\"");
+    assert_non_null(a);
+    assert_non_null(b);
+    assert_int_equal(strncmp(a, b, 40), 0);
+    free(out);
+    free(out2);
+    free(errout);
+    snprintf(args, sizeof args, "effort '%s' --state '%s' --json", model, motion);
+    assert_int_equal(tlbf_test_run_tlbf(args, &out, &errout), 0);
+    assert_non_null(strstr(out, "\"physiology\": \"opensim4\""));
+    assert_null(strstr(errout, "OpenSim 2's isokinetic"));
+    free(out);
+    free(errout);
+    snprintf(args, sizeof args, "effort '%s' --state '%s' --physiology opensim3", model, motion);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, &errout), 2);
+    assert_non_null(strstr(errout, "--physiology is 'opensim2' or 'opensim4', not 'opensim3'"));
+    free(errout);
+    snprintf(args, sizeof args, "effort '%s' --variant simple --state '%s' --physiology opensim2",
+             tlbf_test_source("models/shoulder_desapio13.json"), motion);
+    assert_int_equal(tlbf_test_run_tlbf(args, NULL, &errout), 1);
+    assert_non_null(strstr(errout,
+                           "OpenSim 2's force per unit activation exists for "
+                           "Thelen2003Muscle only"));
+    free(errout);
+}
+
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
@@ -637,6 +794,8 @@ int main(int argc, char **argv)
     };
     const struct CMUnitTest reference_tests[] = {
         cmocka_unit_test(test_arm26_static),
+        cmocka_unit_test(test_arm26_opensim2_rules),
+        cmocka_unit_test(test_cli_physiology_rules),
     };
     return tlbf_test_main(argc, argv, tests, reference_tests, NULL, NULL);
 }

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "forward_internal.h"
 #include "tlbf_muscle.h"
 
 struct tlbf_effort {
@@ -33,6 +34,7 @@ struct tlbf_effort {
     tlbf_qp_solution sol;
     tlbf_qp_workspace *lsq; /* active set over the bounds only */
     tlbf_qp_solution lsq_sol;
+    fwd_thelen2 *thelen2; /* r, with OpenSim 2's rules: its muscle parameters */
 };
 
 void tlbf_effort_free(tlbf_effort *ws)
@@ -48,6 +50,7 @@ void tlbf_effort_free(tlbf_effort *ws)
                          &ws->ub,     &ws->H,    &ws->f,    &ws->BE,   &ws->aln,   &ws->xall};
     for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; ++k)
         free(*arrays[k]);
+    free(ws->thelen2);
     free(ws);
 }
 
@@ -92,6 +95,29 @@ static int alloc_arrays(tlbf_effort *ws, tlbf_error *err)
     return 0;
 }
 
+/* OpenSim 2's muscle parameters, when its rules give F_ii (as
+ * so_frame.c's static optimization). */
+static int opensim2_muscles(tlbf_effort *ws, tlbf_error *err)
+{
+    if (!ws->opt.physiology || ws->opt.rules != TLBF_OPENSIM_2) return 0;
+    ws->thelen2 = calloc((size_t)ws->r + 1, sizeof *ws->thelen2);
+    if (!ws->thelen2) return tlbf_error_set(err, TLBF_ENOMEM, "tlbf_effort_create: out of memory");
+    const tlbf_model_desc *d = tlbf_system_desc(ws->sys);
+    const char *src = d->source && d->source[0] ? d->source : d->name;
+    for (int i = 0; i < ws->r; ++i) {
+        const tlbf_muscle_desc *m = tlbf_muscle_set_desc(ws->set, i);
+        if (strcmp(m->class_name, "Thelen2003Muscle") != 0)
+            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                                  "%s: muscle '%s' is a %s: OpenSim 2's force per unit "
+                                  "activation exists for Thelen2003Muscle only (use "
+                                  "--physiology opensim4)",
+                                  src, m->name, m->class_name);
+        int rc = fwd_thelen2_init(m, src, &ws->thelen2[i], err);
+        if (rc) return rc;
+    }
+    return 0;
+}
+
 int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlbf_effort **out,
                        tlbf_error *err)
 {
@@ -115,7 +141,17 @@ int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlb
         rc = tlbf_error_set(err, TLBF_EINVAL,
                             "tlbf_effort_create: model '%s' has no muscles to share the load",
                             tlbf_system_desc(ws->sys)->name);
+    if (!rc && ws->opt.rules == TLBF_OPENSIM_AUTO) {
+        char why[300];
+        ws->opt.rules = fwd_opensim2_is_default(tlbf_system_desc(ws->sys), why, sizeof why)
+            ? TLBF_OPENSIM_2
+            : TLBF_OPENSIM_4;
+    }
+    if (!rc && ws->opt.rules != TLBF_OPENSIM_4 && ws->opt.rules != TLBF_OPENSIM_2)
+        rc = tlbf_error_set(err, TLBF_EINVAL, "tlbf_effort_create: unknown muscle rules %d",
+                            (int)ws->opt.rules);
     if (!rc) rc = alloc_arrays(ws, err);
+    if (!rc) rc = opensim2_muscles(ws, err);
     if (!rc) rc = least_norm_workspace(ws, err);
     if (!rc) rc = tlbf_qp_solution_alloc(&ws->sol, ws->nv_max, 0, ws->m_max, err);
     if (!rc) rc = tlbf_qp_solution_alloc(&ws->lsq_sol, ws->nv_max, 0, 0, err);
@@ -130,6 +166,11 @@ int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlb
     }
     *out = ws;
     return 0;
+}
+
+tlbf_opensim_rules tlbf_effort_rules(const tlbf_effort *ws)
+{
+    return ws->opt.rules;
 }
 
 /* Muscles whose path the engine could not solve: their rows of L zero,
@@ -158,6 +199,12 @@ static int muscle_gains(tlbf_effort *ws, tlbf_error *err)
         }
         if (!ws->opt.physiology) {
             ws->gain[i] = tlbf_muscle_set_desc(ws->set, i)->max_isometric_force;
+            ws->fpass[i] = 0.0;
+            continue;
+        }
+        if (ws->thelen2) { /* OpenSim 2: the passive force is inside F_ii */
+            ws->gain[i] = fwd_thelen2_isokinetic_force(&ws->thelen2[i], ws->length[i],
+                                                       ws->opt.speed_scale * ws->ldot[i], 1.0);
             ws->fpass[i] = 0.0;
             continue;
         }

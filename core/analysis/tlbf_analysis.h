@@ -35,12 +35,29 @@ extern "C" {
  * tlbf_muscle_set_constraint_basis; the identity for unconstrained models),
  * rhs = E^T tau; the law (45) is G = Jbar^T Theta^T. */
 
+/* Whose muscle formulas a run follows. AUTO: OpenSim 2's when the model's
+ * .osim document version is below 30000 (written by OpenSim 2.x or earlier)
+ * and every muscle is a Thelen2003Muscle, OpenSim 4's otherwise; the run
+ * adds a note saying which and why. */
+typedef enum tlbf_opensim_rules {
+    TLBF_OPENSIM_AUTO = 0,
+    TLBF_OPENSIM_4,
+    TLBF_OPENSIM_2
+} tlbf_opensim_rules;
+
 typedef struct tlbf_effort tlbf_effort;
 
 typedef struct tlbf_effort_options {
     tlbf_qp_solver solver; /* TLBF_QP_SPHERE (default) */
     int physiology;        /* 1 (default): F_ii = active gain, passive counted;
                               0: F_ii = max isometric force, no passive */
+    /* F_ii's formula with physiology: TLBF_OPENSIM_4 (the rigid-tendon
+     * active gain above), TLBF_OPENSIM_2 (OpenSim 2's isokinetic force at
+     * a = 1, elastic tendon, its passive force inside F_ii and f_pass 0, as
+     * tlbf so with --physiology opensim2; Thelen2003Muscle only), or AUTO
+     * (default: the model file decides, as for tlbf so; tlbf_effort_rules
+     * says which). */
+    tlbf_opensim_rules rules;
     double speed_scale;    /* 1 (default): velocities from the state's u;
                               0: isometric (speeds taken as 0) */
     tlbf_qp_options qp;    /* passed to the QP workspace (defaults) */
@@ -57,6 +74,8 @@ void tlbf_effort_options_default(tlbf_effort_options *o);
 int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlbf_effort **ws,
                        tlbf_error *err);
 void tlbf_effort_free(tlbf_effort *ws);
+/* The formula F_ii follows (AUTO resolved): TLBF_OPENSIM_4 or TLBF_OPENSIM_2. */
+tlbf_opensim_rules tlbf_effort_rules(const tlbf_effort *ws);
 
 typedef struct tlbf_effort_result {
     tlbf_qp_status status; /* of the bounded QP */
@@ -163,16 +182,6 @@ typedef struct tlbf_so_reserves {
 int tlbf_so_reserves_read(const char *path, const tlbf_system *sys, tlbf_so_reserves *out,
                           tlbf_error *err);
 void tlbf_so_reserves_free(tlbf_so_reserves *r);
-
-/* Whose muscle formulas a run follows. AUTO: OpenSim 2's when the model's
- * .osim document version is below 30000 (written by OpenSim 2.x or earlier)
- * and every muscle is a Thelen2003Muscle, OpenSim 4's otherwise; the run
- * adds a note saying which and why. */
-typedef enum tlbf_opensim_rules {
-    TLBF_OPENSIM_AUTO = 0,
-    TLBF_OPENSIM_4,
-    TLBF_OPENSIM_2
-} tlbf_opensim_rules;
 
 typedef struct tlbf_so_options {
     double lowpass_hz;    /* coordinate filter; <= 0 or NaN: none (as tlbf_invdyn_options) */
