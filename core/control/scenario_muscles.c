@@ -96,6 +96,9 @@ int tlbf_scn_muscles_prepare(scenario_run *r, tlbf_error *err)
     tlbf_effort_options_default(&o);
     o.solver = sc->muscle_solver;
     o.physiology = sc->muscle_physiology;
+    /* the plant's muscles are tlbf's (OpenSim 4's rigid tendon): the law's
+     * F_ii must be theirs whatever the model file's age */
+    o.rules = TLBF_OPENSIM_4;
     o.skip_unsolved = 1; /* a path the engine cannot solve drops that muscle there, reported */
     m->n_tq = sc->n_torque_actuators;
     m->n_res = sc->n_reserves;
