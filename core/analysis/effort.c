@@ -95,27 +95,11 @@ static int alloc_arrays(tlbf_effort *ws, tlbf_error *err)
     return 0;
 }
 
-/* OpenSim 2's muscle parameters, when its rules give F_ii (as
- * so_frame.c's static optimization). */
+/* OpenSim 2's muscle parameters, when its rules give F_ii. */
 static int opensim2_muscles(tlbf_effort *ws, tlbf_error *err)
 {
     if (!ws->opt.physiology || ws->opt.rules != TLBF_OPENSIM_2) return 0;
-    ws->thelen2 = calloc((size_t)ws->r + 1, sizeof *ws->thelen2);
-    if (!ws->thelen2) return tlbf_error_set(err, TLBF_ENOMEM, "tlbf_effort_create: out of memory");
-    const tlbf_model_desc *d = tlbf_system_desc(ws->sys);
-    const char *src = d->source && d->source[0] ? d->source : d->name;
-    for (int i = 0; i < ws->r; ++i) {
-        const tlbf_muscle_desc *m = tlbf_muscle_set_desc(ws->set, i);
-        if (strcmp(m->class_name, "Thelen2003Muscle") != 0)
-            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
-                                  "%s: muscle '%s' is a %s: OpenSim 2's force per unit "
-                                  "activation exists for Thelen2003Muscle only (use "
-                                  "--physiology opensim4)",
-                                  src, m->name, m->class_name);
-        int rc = fwd_thelen2_init(m, src, &ws->thelen2[i], err);
-        if (rc) return rc;
-    }
-    return 0;
+    return fwd_thelen2_init_set(ws->set, "force per unit activation", &ws->thelen2, err);
 }
 
 int tlbf_effort_create(tlbf_muscle_set *set, const tlbf_effort_options *opt, tlbf_effort **out,

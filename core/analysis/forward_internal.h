@@ -5,6 +5,7 @@
 #define TLBF_FORWARD_INTERNAL_H
 
 #include "tlbf_base.h"
+#include "tlbf_dynamics.h"
 #include "tlbf_model.h"
 
 /* The parameters, by OpenSim 2's names and defaults. */
@@ -19,6 +20,14 @@ typedef struct fwd_thelen2 {
 /* From a Thelen2003Muscle's description; other classes are refused. */
 int fwd_thelen2_init(const tlbf_muscle_desc *m, const char *source, fwd_thelen2 *p,
                      tlbf_error *err);
+
+/* The parameters of every muscle of the set, for OpenSim 2's force per unit
+ * activation: *out (count, malloc'd) on success; a muscle of another class
+ * is TLBF_EUNSUPPORTED, the message naming it and `what` ("static
+ * optimization physiology", "force per unit activation") and pointing to
+ * --physiology opensim4. */
+int fwd_thelen2_init_set(const tlbf_muscle_set *set, const char *what, fwd_thelen2 **out,
+                         tlbf_error *err);
 
 /* At musculotendon length lmt (m), lengthening rate vmt (m/s), activation a
  * and fibre length lf (m): the tendon force (N) and the fibre velocity

@@ -55,6 +55,31 @@ int fwd_thelen2_init(const tlbf_muscle_desc *m, const char *source, fwd_thelen2 
     return 0;
 }
 
+int fwd_thelen2_init_set(const tlbf_muscle_set *set, const char *what, fwd_thelen2 **out,
+                         tlbf_error *err)
+{
+    const int r = tlbf_muscle_set_count(set);
+    const tlbf_model_desc *d = tlbf_system_desc(tlbf_muscle_set_system(set));
+    const char *src = d->source && d->source[0] ? d->source : d->name;
+    fwd_thelen2 *p = calloc((size_t)r + 1, sizeof *p);
+    if (!p) return tlbf_error_set(err, TLBF_ENOMEM, "out of memory for %d muscles", r);
+    for (int i = 0; i < r; ++i) {
+        const tlbf_muscle_desc *m = tlbf_muscle_set_desc(set, i);
+        int rc = strcmp(m->class_name, "Thelen2003Muscle") != 0
+            ? tlbf_error_set(err, TLBF_EUNSUPPORTED,
+                             "%s: muscle '%s' is a %s: OpenSim 2's %s exists for "
+                             "Thelen2003Muscle only (use --physiology opensim4)",
+                             src, m->name, m->class_name, what)
+            : fwd_thelen2_init(m, src, &p[i], err);
+        if (rc) {
+            free(p);
+            return rc;
+        }
+    }
+    *out = p;
+    return TLBF_OK;
+}
+
 static double tendon_force(const fwd_thelen2 *p, double strain)
 {
     const double toe_strain = 0.609 * p->tendon_strain0, toe_force = 1.0 / 3.0, ktoe = 3.0;

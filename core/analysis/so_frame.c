@@ -96,22 +96,7 @@ static int alloc_solvers(so_ws *ws, tlbf_error *err)
 static int opensim2_muscles(so_ws *ws, tlbf_error *err)
 {
     if (!ws->opt.physiology || ws->opt.rules != TLBF_OPENSIM_2) return TLBF_OK;
-    ws->thelen2 = calloc((size_t)ws->r + 1, sizeof *ws->thelen2);
-    if (!ws->thelen2) return tlbf_error_set(err, TLBF_ENOMEM, "static optimization: out of memory");
-    const tlbf_model_desc *d = tlbf_system_desc(ws->sys);
-    const char *src = d->source && d->source[0] ? d->source : d->name;
-    for (int i = 0; i < ws->r; ++i) {
-        const tlbf_muscle_desc *m = tlbf_muscle_set_desc(ws->set, i);
-        if (strcmp(m->class_name, "Thelen2003Muscle") != 0)
-            return tlbf_error_set(err, TLBF_EUNSUPPORTED,
-                                  "%s: muscle '%s' is a %s: OpenSim 2's static optimization "
-                                  "physiology exists for Thelen2003Muscle only (use --physiology "
-                                  "opensim4)",
-                                  src, m->name, m->class_name);
-        int rc = fwd_thelen2_init(m, src, &ws->thelen2[i], err);
-        if (rc) return rc;
-    }
-    return TLBF_OK;
+    return fwd_thelen2_init_set(ws->set, "static optimization physiology", &ws->thelen2, err);
 }
 
 int so_ws_create(const tlbf_system *sys, const tlbf_so_options *opt, so_ws *ws, tlbf_error *err)
