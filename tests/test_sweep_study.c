@@ -127,6 +127,21 @@ static char *run_study(const char *prefix, const char *study, const char *out, c
     return output;
 }
 
+/* mpirun -n 2 writes the serial run's files (skipped without MPI). */
+static void ranks_write_serial_files(const char *study, const char *serial, const char *ranks)
+{
+    if (!tlbf_sweep_mpi_built() || tlbf_test_run("command -v mpirun >/dev/null 2>&1", NULL)) {
+        print_message("mpirun -n 2: skipped (no MPI)\n");
+        return;
+    }
+    char *out =
+        run_study("ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -n 2 ",
+                  study, ranks, "--restart --quiet", 0);
+    assert_non_null(strstr(out, "on 2 ranks x 1 thread"));
+    free(out);
+    same_files(serial, ranks);
+}
+
 static void test_parallel_and_resumed_match_serial(void **state)
 {
     (void)state;
@@ -160,15 +175,7 @@ static void test_parallel_and_resumed_match_serial(void **state)
     assert_non_null(strstr(out, "summary: 10 units (4 resumed from the journal, 6 computed"));
     free(out);
     same_files(serial, resumed);
-    if (!tlbf_sweep_mpi_built() || tlbf_test_run("command -v mpirun >/dev/null 2>&1", NULL)) {
-        print_message("mpirun -n 2: skipped (no MPI)\n");
-        return;
-    }
-    out = run_study("ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -n 2 ",
-                    study, ranks, "--restart --quiet", 0);
-    assert_non_null(strstr(out, "on 2 ranks x 1 thread"));
-    free(out);
-    same_files(serial, ranks);
+    ranks_write_serial_files(study, serial, ranks);
 }
 
 /* The activation and force tables `tlbf so` wrote. */
@@ -438,15 +445,7 @@ static void test_ma_parallel_matches_serial(void **state)
     char csv[1100];
     snprintf(csv, sizeof csv, "%s/study.csv", serial);
     assert_near(csv_field(csv, 4, "samples"), 28, 0);
-    if (!tlbf_sweep_mpi_built() || tlbf_test_run("command -v mpirun >/dev/null 2>&1", NULL)) {
-        print_message("mpirun -n 2: skipped (no MPI)\n");
-        return;
-    }
-    out = run_study("ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -n 2 ",
-                    study, ranks, "--restart --quiet", 0);
-    assert_non_null(strstr(out, "on 2 ranks x 1 thread"));
-    free(out);
-    same_files(serial, ranks);
+    ranks_write_serial_files(study, serial, ranks);
 }
 
 static void expect_bad_ma(const char *name, const char *sweep, const char *extra, const char *text)
